@@ -4,8 +4,23 @@
 #![warn(missing_docs)]
 
 pub mod error;
+pub mod gradient;
 pub mod gridworld;
+pub mod likelihood;
+pub mod map;
+pub mod math;
 pub mod mdp;
+pub mod model;
+pub mod observe;
+pub mod solve;
+pub mod workspace;
 
 pub use error::{Error, Field};
+pub use gradient::{Evaluation, Problem};
+pub use likelihood::BoltzmannPolicy;
+pub use map::{BoxPrior, MapOptions, MapState, MapStatus};
 pub use mdp::{Demonstration, Mdp, Pair, Reward, RewardKind, TransitionStorage, Transitions};
+pub use model::{GaussianBumps, Linear, Quadratic, RewardModel, Tabular};
+pub use observe::Observer;
+pub use solve::{SolveOptions, SolveReport, SolveStatus};
+pub use workspace::{Workspace, WorkspaceMut};

@@ -1,0 +1,202 @@
+//! The Boltzmann expert model (paper eq. 2) and the likelihood of a demonstration.
+//!
+//! `L_r(x, a) = exp(eta Q*(x,a) - logsumexp_b eta Q*(x,b))`, computed in log space from the
+//! differences `Q*(x,b) - max_c Q*(x,c)` so that it stays finite and exact for `eta = 500`
+//! and `|Q| = 1000`.
+
+use crate::error::{Error, Field, check_len};
+use crate::math;
+use crate::mdp::{Demonstration, MAX_ACTIONS};
+
+/// The Boltzmann (softmax) policy of a `Q` table with confidence `eta`.
+#[derive(Clone, Copy, Debug)]
+pub struct BoltzmannPolicy<'a> {
+    q: &'a [f32],
+    num_actions: usize,
+    eta: f32,
+}
+
+impl<'a> BoltzmannPolicy<'a> {
+    /// Checks `q.len()` is a non-zero multiple of `num_actions`, `q` finite and `eta >= 0`
+    /// finite.
+    pub fn new_checked(q: &'a [f32], num_actions: usize, eta: f32) -> Result<Self, Error> {
+        if num_actions == 0 || num_actions > MAX_ACTIONS {
+            return Err(Error::Count {
+                field: Field::NumActions,
+                min: 1,
+                max: MAX_ACTIONS,
+                got: num_actions,
+            });
+        }
+        if q.is_empty() || q.len() % num_actions != 0 {
+            let rows = (q.len() / num_actions).max(1);
+            return Err(Error::Shape {
+                field: Field::Q,
+                expected: rows * num_actions,
+                got: q.len(),
+            });
+        }
+        crate::error::check_finite(Field::Q, q)?;
+        check_eta(eta)?;
+        Ok(BoltzmannPolicy {
+            q,
+            num_actions,
+            eta,
+        })
+    }
+
+    /// The number of states of the table.
+    pub fn num_states(&self) -> usize {
+        self.q.len() / self.num_actions
+    }
+
+    /// The number of actions.
+    pub fn num_actions(&self) -> usize {
+        self.num_actions
+    }
+
+    /// `eta`.
+    pub fn eta(&self) -> f32 {
+        self.eta
+    }
+
+    fn row(&self, x: usize) -> &'a [f32] {
+        &self.q[x * self.num_actions..(x + 1) * self.num_actions]
+    }
+
+    /// `ln sum_b exp(eta (Q(x,b) - max_c Q(x,c)))`, and that max.
+    fn log_normaliser(&self, x: usize) -> (f32, f32) {
+        let q_x = self.row(x);
+        let m = q_x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let s: f32 = q_x.iter().map(|&q| math::exp(self.eta * (q - m))).sum();
+        (m, math::ln(s))
+    }
+
+    /// `ln L(x, a)`; `None` when out of range.
+    pub fn log_prob(&self, x: usize, a: usize) -> Option<f32> {
+        if x >= self.num_states() || a >= self.num_actions {
+            return None;
+        }
+        let (m, lse) = self.log_normaliser(x);
+        Some(self.eta * (self.row(x)[a] - m) - lse)
+    }
+
+    /// Writes `ln L(x, a)` for every state-action (length `S * A`).
+    pub fn write_log_probs(&self, out: &mut [f32]) -> Result<(), Error> {
+        check_len(Field::Buffer, out, self.q.len())?;
+        for (x, out_x) in out.chunks_exact_mut(self.num_actions).enumerate() {
+            let (m, lse) = self.log_normaliser(x);
+            for (o, &q) in out_x.iter_mut().zip(self.row(x)) {
+                *o = self.eta * (q - m) - lse;
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes `L(x, a)` for every state-action (length `S * A`).
+    pub fn write_probs(&self, out: &mut [f32]) -> Result<(), Error> {
+        self.write_log_probs(out)?;
+        out.iter_mut().for_each(|v| *v = math::exp(*v));
+        Ok(())
+    }
+
+    /// Writes the probabilities of one state into `out` (length `A`).
+    pub fn write_state_probs(&self, x: usize, out: &mut [f32]) -> Result<(), Error> {
+        check_len(Field::Buffer, out, self.num_actions)?;
+        if x >= self.num_states() {
+            return Err(Error::Index {
+                field: Field::DemoState,
+                at: 0,
+                value: x,
+                limit: self.num_states(),
+            });
+        }
+        let (m, lse) = self.log_normaliser(x);
+        for (o, &q) in out.iter_mut().zip(self.row(x)) {
+            *o = math::exp(self.eta * (q - m) - lse);
+        }
+        Ok(())
+    }
+
+    fn check_demo(&self, demo: &Demonstration<'_>) -> Result<(), Error> {
+        for (at, p) in demo.pairs().iter().enumerate() {
+            if p.state as usize >= self.num_states() {
+                let (value, limit) = (p.state as usize, self.num_states());
+                return Err(Error::Index {
+                    field: Field::DemoState,
+                    at,
+                    value,
+                    limit,
+                });
+            }
+            if p.action as usize >= self.num_actions {
+                let (value, limit) = (p.action as usize, self.num_actions);
+                return Err(Error::Index {
+                    field: Field::DemoAction,
+                    at,
+                    value,
+                    limit,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The log-likelihood of a demonstration, `sum_i ln L(x_i, a_i)`.
+    pub fn log_likelihood(&self, demo: &Demonstration<'_>) -> Result<f32, Error> {
+        self.check_demo(demo)?;
+        Ok(self.log_likelihood_unchecked(demo))
+    }
+
+    pub(crate) fn log_likelihood_unchecked(&self, demo: &Demonstration<'_>) -> f32 {
+        demo.pairs()
+            .iter()
+            .map(|p| {
+                let (x, a) = (p.state as usize, p.action as usize);
+                let (m, lse) = self.log_normaliser(x);
+                self.eta * (self.row(x)[a] - m) - lse
+            })
+            .sum()
+    }
+
+    /// `dLogLik/dQ*(y, b) = eta sum_i ([y = x_i][b = a_i] - L(x_i, b) [y = x_i])` into `out`
+    /// (length `S * A`).
+    pub fn dloglik_dq(&self, demo: &Demonstration<'_>, out: &mut [f32]) -> Result<(), Error> {
+        self.check_demo(demo)?;
+        check_len(Field::Buffer, out, self.q.len())?;
+        self.dloglik_dq_unchecked(demo, out);
+        Ok(())
+    }
+
+    pub(crate) fn dloglik_dq_unchecked(&self, demo: &Demonstration<'_>, out: &mut [f32]) {
+        out.fill(0.0);
+        let a_n = self.num_actions;
+        for p in demo.pairs() {
+            let x = p.state as usize;
+            let (m, lse) = self.log_normaliser(x);
+            let out_x = &mut out[x * a_n..(x + 1) * a_n];
+            for (o, &q) in out_x.iter_mut().zip(self.row(x)) {
+                *o -= self.eta * math::exp(self.eta * (q - m) - lse);
+            }
+            out_x[p.action as usize] += self.eta;
+        }
+    }
+}
+
+/// Checks that `eta` is finite and non-negative.
+pub fn check_eta(eta: f32) -> Result<(), Error> {
+    if !eta.is_finite() {
+        return Err(Error::NotFinite {
+            field: Field::Eta,
+            at: 0,
+        });
+    }
+    if eta < 0.0 {
+        return Err(Error::OutOfRange {
+            field: Field::Eta,
+            at: 0,
+            value: eta,
+        });
+    }
+    Ok(())
+}

@@ -1,0 +1,255 @@
+//! Parameterised rewards `r = f(theta)` (paper section 3: "parameterised rewards").
+//!
+//! The gradient reaches `theta` through the vector-Jacobian product
+//! `(df/dtheta)^T grad_r` of a [`RewardModel`].
+
+use nalgebra::{DMatrixView, DVectorView, DVectorViewMut};
+
+use crate::error::{Error, Field, check_finite, check_len};
+use crate::math;
+use crate::mdp::RewardKind;
+
+/// A reward `r = f(theta)` with its vector-Jacobian product.
+///
+/// The callers in this crate check the slice lengths (`theta` of [`num_params`](Self::num_params),
+/// rewards of [`reward_len`](Self::reward_len)) before calling `reward` or `vjp`.
+pub trait RewardModel {
+    /// `P`, the number of parameters.
+    fn num_params(&self) -> usize;
+    /// Whether the model gives `r(x)` or `r(x, a)`.
+    fn kind(&self) -> RewardKind;
+    /// The length of the reward vector it writes.
+    fn reward_len(&self) -> usize;
+    /// Writes `f(theta)`.
+    fn reward(&self, theta: &[f32], out: &mut [f32]);
+    /// Writes `(df/dtheta)^T grad_reward` (length `P`).
+    fn vjp(&self, theta: &[f32], grad_reward: &[f32], out: &mut [f32]);
+}
+
+/// The reward itself is the parameter: `theta = r` (state or state-action).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Tabular {
+    kind: RewardKind,
+    len: usize,
+}
+
+impl Tabular {
+    /// A tabular reward of the given kind for an MDP of `num_states x num_actions`.
+    pub fn new(kind: RewardKind, num_states: usize, num_actions: usize) -> Self {
+        Tabular {
+            kind,
+            len: kind.len(num_states, num_actions),
+        }
+    }
+}
+
+impl RewardModel for Tabular {
+    fn num_params(&self) -> usize {
+        self.len
+    }
+    fn kind(&self) -> RewardKind {
+        self.kind
+    }
+    fn reward_len(&self) -> usize {
+        self.len
+    }
+    fn reward(&self, theta: &[f32], out: &mut [f32]) {
+        out.copy_from_slice(theta);
+    }
+    fn vjp(&self, _theta: &[f32], grad_reward: &[f32], out: &mut [f32]) {
+        out.copy_from_slice(grad_reward);
+    }
+}
+
+/// Linear features: `r(x) = phi(x) . theta`, with `Phi` an `S x P` row-major matrix borrowed
+/// from the caller and read through nalgebra views (no copy, no allocation).
+#[derive(Clone, Copy, Debug)]
+pub struct Linear<'a> {
+    features: &'a [f32],
+    num_states: usize,
+    num_params: usize,
+}
+
+impl<'a> Linear<'a> {
+    /// Checks `features.len() == num_states * num_params`, `num_params >= 1`, all finite.
+    pub fn new_checked(
+        features: &'a [f32],
+        num_states: usize,
+        num_params: usize,
+    ) -> Result<Self, Error> {
+        if num_params == 0 || num_states == 0 {
+            return Err(Error::Count {
+                field: Field::Features,
+                min: 1,
+                max: usize::MAX,
+                got: 0,
+            });
+        }
+        let expected = num_states.checked_mul(num_params).ok_or(Error::Count {
+            field: Field::Features,
+            min: 1,
+            max: usize::MAX,
+            got: num_params,
+        })?;
+        check_len(Field::Features, features, expected)?;
+        check_finite(Field::Features, features)?;
+        Ok(Linear {
+            features,
+            num_states,
+            num_params,
+        })
+    }
+
+    /// `Phi^T` as a contiguous column-major `P x S` view: the row-major `S x P` storage of
+    /// `Phi` is exactly that, so no strided view (and no copy) is needed.
+    fn transposed(&self) -> DMatrixView<'a, f32> {
+        DMatrixView::from_slice(self.features, self.num_params, self.num_states)
+    }
+}
+
+impl RewardModel for Linear<'_> {
+    fn num_params(&self) -> usize {
+        self.num_params
+    }
+    fn kind(&self) -> RewardKind {
+        RewardKind::State
+    }
+    fn reward_len(&self) -> usize {
+        self.num_states
+    }
+    fn reward(&self, theta: &[f32], out: &mut [f32]) {
+        let theta = DVectorView::from_slice(theta, self.num_params);
+        let mut r = DVectorViewMut::from_slice(out, self.num_states);
+        r.fill(0.0);
+        r.gemv_tr(1.0, &self.transposed(), &theta, 0.0);
+    }
+    fn vjp(&self, _theta: &[f32], grad_reward: &[f32], out: &mut [f32]) {
+        let g = DVectorView::from_slice(grad_reward, self.num_states);
+        let mut o = DVectorViewMut::from_slice(out, self.num_params);
+        o.fill(0.0);
+        o.gemv(1.0, &self.transposed(), &g, 0.0);
+    }
+}
+
+/// The paper's section 4.1 reward `r(x) = theta_1 (x - theta_2)^2` over state positions `x`.
+#[derive(Clone, Copy, Debug)]
+pub struct Quadratic<'a> {
+    positions: &'a [f32],
+}
+
+impl<'a> Quadratic<'a> {
+    /// Checks that there is at least one position and all are finite.
+    pub fn new_checked(positions: &'a [f32]) -> Result<Self, Error> {
+        if positions.is_empty() {
+            return Err(Error::Count {
+                field: Field::NumStates,
+                min: 1,
+                max: usize::MAX,
+                got: 0,
+            });
+        }
+        check_finite(Field::Features, positions)?;
+        Ok(Quadratic { positions })
+    }
+}
+
+impl RewardModel for Quadratic<'_> {
+    fn num_params(&self) -> usize {
+        2
+    }
+    fn kind(&self) -> RewardKind {
+        RewardKind::State
+    }
+    fn reward_len(&self) -> usize {
+        self.positions.len()
+    }
+    fn reward(&self, theta: &[f32], out: &mut [f32]) {
+        for (r, &x) in out.iter_mut().zip(self.positions) {
+            let d = x - theta[1];
+            *r = theta[0] * d * d;
+        }
+    }
+    fn vjp(&self, theta: &[f32], grad_reward: &[f32], out: &mut [f32]) {
+        let (mut g1, mut g2) = (0.0f32, 0.0f32);
+        for (&g, &x) in grad_reward.iter().zip(self.positions) {
+            let d = x - theta[1];
+            g1 += g * d * d;
+            g2 -= g * 2.0 * theta[0] * d;
+        }
+        out[0] = g1;
+        out[1] = g2;
+    }
+}
+
+/// The puddle world's reward (paper section 4.2): two Gaussian bumps over 2-D positions,
+/// `r(x) = r_goal exp(-|x - mu_goal|^2 / alpha) + r_puddle exp(-|x - mu_puddle|^2 / alpha)`.
+///
+/// `theta = [mu_goal.x, mu_goal.y, mu_puddle.x, mu_puddle.y, r_goal, r_puddle]`.
+#[derive(Clone, Copy, Debug)]
+pub struct GaussianBumps<'a> {
+    positions: &'a [[f32; 2]],
+    alpha: f32,
+}
+
+impl<'a> GaussianBumps<'a> {
+    /// Checks positions (at least one, finite) and `alpha > 0` (finite).
+    pub fn new_checked(positions: &'a [[f32; 2]], alpha: f32) -> Result<Self, Error> {
+        if positions.is_empty() {
+            return Err(Error::Count {
+                field: Field::NumStates,
+                min: 1,
+                max: usize::MAX,
+                got: 0,
+            });
+        }
+        check_finite(Field::Features, positions.as_flattened())?;
+        if !(alpha.is_finite() && alpha > 0.0) {
+            return Err(Error::OutOfRange {
+                field: Field::Option,
+                at: 0,
+                value: alpha,
+            });
+        }
+        Ok(GaussianBumps { positions, alpha })
+    }
+
+    fn bumps(&self, theta: &[f32], p: [f32; 2]) -> (f32, f32, [f32; 2], [f32; 2]) {
+        let dg = [p[0] - theta[0], p[1] - theta[1]];
+        let dp = [p[0] - theta[2], p[1] - theta[3]];
+        let eg = math::exp(-(dg[0] * dg[0] + dg[1] * dg[1]) / self.alpha);
+        let ep = math::exp(-(dp[0] * dp[0] + dp[1] * dp[1]) / self.alpha);
+        (eg, ep, dg, dp)
+    }
+}
+
+impl RewardModel for GaussianBumps<'_> {
+    fn num_params(&self) -> usize {
+        6
+    }
+    fn kind(&self) -> RewardKind {
+        RewardKind::State
+    }
+    fn reward_len(&self) -> usize {
+        self.positions.len()
+    }
+    fn reward(&self, theta: &[f32], out: &mut [f32]) {
+        for (r, &p) in out.iter_mut().zip(self.positions) {
+            let (eg, ep, _, _) = self.bumps(theta, p);
+            *r = theta[4] * eg + theta[5] * ep;
+        }
+    }
+    fn vjp(&self, theta: &[f32], grad_reward: &[f32], out: &mut [f32]) {
+        out.fill(0.0);
+        let k = 2.0 / self.alpha;
+        for (&g, &p) in grad_reward.iter().zip(self.positions) {
+            let (eg, ep, dg, dp) = self.bumps(theta, p);
+            let (sg, sp) = (g * theta[4] * eg * k, g * theta[5] * ep * k);
+            out[0] += sg * dg[0];
+            out[1] += sg * dg[1];
+            out[2] += sp * dp[0];
+            out[3] += sp * dp[1];
+            out[4] += g * eg;
+            out[5] += g * ep;
+        }
+    }
+}

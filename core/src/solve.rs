@@ -1,0 +1,426 @@
+//! Value iteration, `Q*`, the greedy policy and policy evaluation (the paper's section 2).
+//!
+//! Value iteration is Jacobi-style: `V_{k+1}(x) = max_a r(x,a) + gamma sum_y P_a(x,y) V_k(y)`,
+//! stopped when `max_x |V_{k+1}(x) - V_k(x)| <= eps (1 - gamma) / (2 gamma)`, which bounds the
+//! distance to `V*` by `eps / 2` in the max norm. Every solve starts from the `values` the
+//! caller passes in, so passing the previous solution warm-starts it.
+
+use crate::error::{Error, Field, check_finite, check_len};
+use crate::mdp::{Mdp, Reward};
+use crate::observe::Observer;
+
+/// Stopping settings of the iterative solvers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct SolveOptions {
+    /// `eps`: the allowed max-norm distance (times two) to the exact values.
+    pub tolerance: f32,
+    /// The number of sweeps after which the solver gives up with
+    /// [`SolveStatus::IterationLimit`].
+    pub max_iterations: u32,
+}
+
+impl SolveOptions {
+    /// `tolerance = 1e-5`, `max_iterations = 100_000`.
+    pub const DEFAULT: SolveOptions = SolveOptions {
+        tolerance: 1e-5,
+        max_iterations: 100_000,
+    };
+
+    /// Checks `tolerance > 0` (finite) and `max_iterations >= 1`.
+    pub fn check(&self) -> Result<(), Error> {
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            return Err(Error::OutOfRange {
+                field: Field::Option,
+                at: 0,
+                value: self.tolerance,
+            });
+        }
+        if self.max_iterations == 0 {
+            return Err(Error::Count {
+                field: Field::Option,
+                min: 1,
+                max: u32::MAX as usize,
+                got: 0,
+            });
+        }
+        Ok(())
+    }
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// How an iterative solve ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum SolveStatus {
+    /// The stop rule holds.
+    Converged,
+    /// The changes fell to `f32` rounding noise (a few ulps of the values) before the stop rule
+    /// held: the answer is as exact as single precision allows.
+    PrecisionFloor,
+    /// `max_iterations` sweeps ran without meeting the stop rule.
+    IterationLimit,
+}
+
+impl SolveStatus {
+    /// `converged`, `precision_floor` or `iteration_limit` (the CLI's JSON spelling).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SolveStatus::Converged => "converged",
+            SolveStatus::PrecisionFloor => "precision_floor",
+            SolveStatus::IterationLimit => "iteration_limit",
+        }
+    }
+
+    /// Whether the result is usable (anything but the iteration limit).
+    pub fn is_converged(self) -> bool {
+        !matches!(self, SolveStatus::IterationLimit)
+    }
+}
+
+/// The outcome of a solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct SolveReport {
+    /// How it ended.
+    pub status: SolveStatus,
+    /// The number of sweeps run.
+    pub iterations: u32,
+    /// The last sweep's `max_x |V_{k+1}(x) - V_k(x)|`.
+    pub residual: f32,
+}
+
+/// What an observer of [`ValueIteration`] sees after each sweep.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sweep {
+    /// Sweeps so far.
+    pub iteration: u32,
+    /// This sweep's max-norm change of `V`.
+    pub residual: f32,
+}
+
+/// The stop threshold `eps (1 - gamma) / (2 gamma)` (infinite for `gamma = 0`).
+pub fn stop_threshold(tolerance: f32, gamma: f32) -> f32 {
+    if gamma == 0.0 {
+        f32::INFINITY
+    } else {
+        tolerance * (1.0 - gamma) / (2.0 * gamma)
+    }
+}
+
+/// Whether a residual is at the `f32` rounding floor of values of magnitude `scale`.
+fn at_precision_floor(residual: f32, scale: f32) -> bool {
+    residual <= 4.0 * f32::EPSILON * scale
+}
+
+/// Value iteration as a steppable state over borrowed buffers.
+#[derive(Debug)]
+pub struct ValueIteration<'m, 'b> {
+    mdp: Mdp<'m>,
+    reward: Reward<'m>,
+    values: &'b mut [f32],
+    scratch: &'b mut [f32],
+    q: &'b mut [f32],
+    swapped: bool,
+    options: SolveOptions,
+    threshold: f32,
+    iterations: u32,
+    residual: f32,
+}
+
+impl<'m, 'b> ValueIteration<'m, 'b> {
+    /// Checks the buffers: `values` and `scratch` of length `S`, `q` of length `S * A`;
+    /// `values` (the warm start) must be finite.
+    pub fn new_checked(
+        mdp: &Mdp<'m>,
+        reward: Reward<'m>,
+        values: &'b mut [f32],
+        scratch: &'b mut [f32],
+        q: &'b mut [f32],
+        options: SolveOptions,
+    ) -> Result<Self, Error> {
+        options.check()?;
+        let (s, a) = (mdp.num_states(), mdp.num_actions());
+        check_len(Field::Reward, reward.values(), reward.kind().len(s, a))?;
+        check_len(Field::Values, values, s)?;
+        check_len(Field::Buffer, scratch, s)?;
+        check_len(Field::Q, q, s * a)?;
+        check_finite(Field::Values, values)?;
+        Ok(ValueIteration {
+            mdp: *mdp,
+            reward,
+            values,
+            scratch,
+            q,
+            swapped: false,
+            options,
+            threshold: stop_threshold(options.tolerance, mdp.gamma()),
+            iterations: 0,
+            residual: f32::INFINITY,
+        })
+    }
+
+    /// One Bellman sweep; returns its residual.
+    pub fn step(&mut self) -> f32 {
+        self.residual = bellman_sweep(&self.mdp, &self.reward, self.values, self.q, self.scratch);
+        core::mem::swap(&mut self.values, &mut self.scratch);
+        self.swapped = !self.swapped;
+        self.iterations += 1;
+        self.residual
+    }
+
+    /// The status the current iterate has.
+    pub fn status(&self) -> Option<SolveStatus> {
+        if self.residual <= self.threshold {
+            Some(SolveStatus::Converged)
+        } else if at_precision_floor(self.residual, max_abs(self.values)) {
+            Some(SolveStatus::PrecisionFloor)
+        } else if self.iterations >= self.options.max_iterations {
+            Some(SolveStatus::IterationLimit)
+        } else {
+            None
+        }
+    }
+
+    /// Sweeps until a status is reached, showing every sweep to `observer`; the values end up
+    /// in the caller's `values` buffer and `Q` in `q`.
+    pub fn run(mut self, observer: &mut impl Observer<Sweep>) -> SolveReport {
+        let status = loop {
+            let residual = self.step();
+            observer.observe(&Sweep {
+                iteration: self.iterations,
+                residual,
+            });
+            if let Some(status) = self.status() {
+                break status;
+            }
+        };
+        if self.swapped {
+            // `scratch` is now the caller's `values` buffer.
+            self.scratch.copy_from_slice(self.values);
+        }
+        SolveReport {
+            status,
+            iterations: self.iterations,
+            residual: self.residual,
+        }
+    }
+}
+
+/// Solves for `V*` and `Q*` by value iteration, warm-started from `values`.
+///
+/// `values` (length `S`) holds the start on entry and `V*` on return, `q` (length `S * A`)
+/// receives `Q*`, `scratch` (length `S`) is working space.
+pub fn value_iteration(
+    mdp: &Mdp<'_>,
+    reward: Reward<'_>,
+    values: &mut [f32],
+    scratch: &mut [f32],
+    q: &mut [f32],
+    options: SolveOptions,
+) -> Result<SolveReport, Error> {
+    Ok(ValueIteration::new_checked(mdp, reward, values, scratch, q, options)?.run(&mut ()))
+}
+
+/// One sweep: `q = r + gamma P v`, `v_next = max_a q`; returns `max |v_next - v|`.
+fn bellman_sweep(
+    mdp: &Mdp<'_>,
+    reward: &Reward<'_>,
+    v: &[f32],
+    q: &mut [f32],
+    v_next: &mut [f32],
+) -> f32 {
+    match reward.kind() {
+        crate::mdp::RewardKind::State => {
+            let r = reward.values();
+            sweep_with(mdp, v, q, v_next, |x, _| r[x])
+        }
+        crate::mdp::RewardKind::StateAction => {
+            let r = reward.values();
+            sweep_with(mdp, v, q, v_next, |_, row| r[row])
+        }
+    }
+}
+
+#[inline(always)]
+fn sweep_with(
+    mdp: &Mdp<'_>,
+    v: &[f32],
+    q: &mut [f32],
+    v_next: &mut [f32],
+    reward: impl Fn(usize, usize) -> f32,
+) -> f32 {
+    let t = mdp.transitions();
+    let (run_end, next, prob) = t.as_slices();
+    let a_n = t.num_actions();
+    let gamma = mdp.gamma();
+    let mut residual = 0.0f32;
+    let mut start = 0usize;
+    let rows = run_end.chunks_exact(a_n).zip(q.chunks_exact_mut(a_n));
+    for (x, ((ends, q_x), (v_new, &v_old))) in rows.zip(v_next.iter_mut().zip(v)).enumerate() {
+        let mut best = f32::NEG_INFINITY;
+        for (a, (&end, q_xa)) in ends.iter().zip(q_x.iter_mut()).enumerate() {
+            let end = end as usize;
+            let expected = expectation(&next[start..end], &prob[start..end], v);
+            let value = reward(x, x * a_n + a) + gamma * expected;
+            *q_xa = value;
+            best = best.max(value);
+            start = end;
+        }
+        residual = residual.max((best - v_old).abs());
+        *v_new = best;
+    }
+    residual
+}
+
+/// `sum_k p_k v[next_k]`.
+#[inline(always)]
+fn expectation(next: &[u16], prob: &[f32], v: &[f32]) -> f32 {
+    let mut acc = 0.0f32;
+    for (&y, &p) in next.iter().zip(prob) {
+        acc += p * v[y as usize];
+    }
+    acc
+}
+
+/// The largest `|v_i|` (0 for an empty slice).
+pub fn max_abs(v: &[f32]) -> f32 {
+    v.iter().fold(0.0f32, |m, x| m.max(x.abs()))
+}
+
+/// `Q(x,a) = r(x,a) + gamma sum_y P_a(x,y) V(y)` for given values (one backup, no max).
+pub fn q_from_values(
+    mdp: &Mdp<'_>,
+    reward: Reward<'_>,
+    values: &[f32],
+    q: &mut [f32],
+) -> Result<(), Error> {
+    let (s, a_n) = (mdp.num_states(), mdp.num_actions());
+    check_len(Field::Reward, reward.values(), reward.kind().len(s, a_n))?;
+    check_len(Field::Values, values, s)?;
+    check_len(Field::Q, q, s * a_n)?;
+    let gamma = mdp.gamma();
+    mdp.transitions().for_each_row(|row, next, prob| {
+        q[row] = reward.at(row / a_n, row) + gamma * expectation(next, prob, values);
+    });
+    Ok(())
+}
+
+/// The greedy policy `pi*(x) = argmax_a Q(x, a)`, ties to the lowest action index.
+pub fn greedy_policy(q: &[f32], num_actions: usize, policy: &mut [u8]) -> Result<(), Error> {
+    if num_actions == 0 || num_actions > crate::mdp::MAX_ACTIONS {
+        return Err(Error::Count {
+            field: Field::NumActions,
+            min: 1,
+            max: crate::mdp::MAX_ACTIONS,
+            got: num_actions,
+        });
+    }
+    check_len(Field::Q, q, policy.len() * num_actions)?;
+    for (q_x, pi) in q.chunks_exact(num_actions).zip(policy.iter_mut()) {
+        *pi = argmax(q_x) as u8;
+    }
+    Ok(())
+}
+
+/// The index of the largest entry, the first one among ties (NaN never wins).
+pub(crate) fn argmax(q: &[f32]) -> usize {
+    let mut best = 0;
+    for (a, &v) in q.iter().enumerate().skip(1) {
+        if v > q[best] {
+            best = a;
+        }
+    }
+    best
+}
+
+/// Whether `policy` is greedy for `q` (every chosen action attains the row maximum).
+pub fn is_greedy(q: &[f32], num_actions: usize, policy: &[u8]) -> bool {
+    q.chunks_exact(num_actions).zip(policy).all(|(q_x, &pi)| {
+        q_x.get(pi as usize)
+            .is_some_and(|&v| q_x.iter().all(|&w| w <= v))
+    })
+}
+
+/// Evaluates a fixed deterministic policy: `V(x) = r(x,pi(x)) + gamma sum_y P(x,y) V(y)`,
+/// iterated from the given `values` with the same stop rule as value iteration.
+pub fn evaluate_policy(
+    mdp: &Mdp<'_>,
+    reward: Reward<'_>,
+    policy: &[u8],
+    values: &mut [f32],
+    scratch: &mut [f32],
+    options: SolveOptions,
+) -> Result<SolveReport, Error> {
+    options.check()?;
+    let (s, a_n) = (mdp.num_states(), mdp.num_actions());
+    check_len(Field::Reward, reward.values(), reward.kind().len(s, a_n))?;
+    check_len(Field::Policy, policy, s)?;
+    check_len(Field::Values, values, s)?;
+    check_len(Field::Buffer, scratch, s)?;
+    check_finite(Field::Values, values)?;
+    if let Some(at) = policy.iter().position(|&a| a as usize >= a_n) {
+        return Err(Error::Index {
+            field: Field::Policy,
+            at,
+            value: policy[at] as usize,
+            limit: a_n,
+        });
+    }
+    let t = mdp.transitions();
+    let gamma = mdp.gamma();
+    let threshold = stop_threshold(options.tolerance, gamma);
+    let mut iterations = 0;
+    loop {
+        let mut residual = 0.0f32;
+        for (x, (new, &old)) in scratch.iter_mut().zip(values.iter()).enumerate() {
+            let row = x * a_n + policy[x] as usize;
+            let (start, end) = t.range(row);
+            let (next, prob) = (&t.as_slices().1[start..end], &t.as_slices().2[start..end]);
+            *new = reward.at(x, row) + gamma * expectation(next, prob, values);
+            residual = residual.max((*new - old).abs());
+        }
+        values.copy_from_slice(scratch);
+        iterations += 1;
+        let status = if residual <= threshold {
+            Some(SolveStatus::Converged)
+        } else if at_precision_floor(residual, max_abs(values)) {
+            Some(SolveStatus::PrecisionFloor)
+        } else if iterations >= options.max_iterations {
+            Some(SolveStatus::IterationLimit)
+        } else {
+            None
+        };
+        if let Some(status) = status {
+            return Ok(SolveReport {
+                status,
+                iterations,
+                residual,
+            });
+        }
+    }
+}
+
+/// `max_x |V(x) - max_a (r(x,a) + gamma sum_y P_a(x,y) V(y))|`, the Bellman residual of `values`.
+pub fn bellman_residual(mdp: &Mdp<'_>, reward: Reward<'_>, values: &[f32]) -> Result<f32, Error> {
+    let (s, a_n) = (mdp.num_states(), mdp.num_actions());
+    check_len(Field::Reward, reward.values(), reward.kind().len(s, a_n))?;
+    check_len(Field::Values, values, s)?;
+    let gamma = mdp.gamma();
+    let mut best = f32::NEG_INFINITY;
+    let mut residual = 0.0f32;
+    mdp.transitions().for_each_row(|row, next, prob| {
+        let x = row / a_n;
+        best = best.max(reward.at(x, row) + gamma * expectation(next, prob, values));
+        if row % a_n == a_n - 1 {
+            residual = residual.max((values[x] - best).abs());
+            best = f32::NEG_INFINITY;
+        }
+    });
+    Ok(residual)
+}

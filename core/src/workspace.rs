@@ -1,0 +1,175 @@
+//! Working memory of the solver, the likelihood and the gradient, in one place.
+//!
+//! Firmware uses the owned [`Workspace`] (`const fn new()`, so it can live in a `static`);
+//! host code sizes two `Vec`s with [`WorkspaceMut::f32_len`] and [`WorkspaceMut::u8_len`] and
+//! borrows them through [`WorkspaceMut::from_slices`]. Both give the same [`WorkspaceMut`].
+
+use crate::error::{Error, Field, check_len};
+
+/// Borrowed working buffers for an MDP with `S` states and `A` actions.
+#[derive(Debug)]
+pub struct WorkspaceMut<'b> {
+    pub(crate) num_states: usize,
+    pub(crate) num_actions: usize,
+    /// `V` (length `S`); the warm start of the next solve.
+    pub values: &'b mut [f32],
+    pub(crate) values_scratch: &'b mut [f32],
+    /// `Q*` (length `S * A`).
+    pub q: &'b mut [f32],
+    /// `dLogLik/dQ*`, then the state-action reward gradient (length `S * A`).
+    pub grad_state_action: &'b mut [f32],
+    /// The adjoint `mu = T^-T d` (length `S`); the warm start of the next adjoint solve.
+    pub adjoint: &'b mut [f32],
+    pub(crate) adjoint_scratch: &'b mut [f32],
+    /// The current reward `f(theta)` (length `S * A`; a state reward uses the first `S`).
+    pub reward: &'b mut [f32],
+    /// The gradient with respect to the model's reward (length `S * A`, prefix used).
+    pub grad_reward: &'b mut [f32],
+    /// The greedy policy of `Q*` (length `S`).
+    pub policy: &'b mut [u8],
+}
+
+impl<'b> WorkspaceMut<'b> {
+    /// The `f32` buffer length for `S` states and `A` actions: `4 S + 4 S A`.
+    pub const fn f32_len(num_states: usize, num_actions: usize) -> usize {
+        4 * num_states + 4 * num_states * num_actions
+    }
+
+    /// The `u8` buffer length: `S`.
+    pub const fn u8_len(num_states: usize) -> usize {
+        num_states
+    }
+
+    /// Splits two caller buffers into a workspace. `floats` must be exactly
+    /// [`f32_len`](Self::f32_len) long and `bytes` [`u8_len`](Self::u8_len).
+    /// The values and adjoint start at zero (a cold start).
+    pub fn from_slices(
+        num_states: usize,
+        num_actions: usize,
+        floats: &'b mut [f32],
+        bytes: &'b mut [u8],
+    ) -> Result<Self, Error> {
+        let len = num_states
+            .checked_mul(num_actions)
+            .and_then(|sa| sa.checked_add(num_states))
+            .and_then(|n| n.checked_mul(4))
+            .ok_or(Error::Count {
+                field: Field::NumStates,
+                min: 1,
+                max: crate::mdp::MAX_STATES,
+                got: num_states,
+            })?;
+        check_len(Field::Buffer, floats, len)?;
+        check_len(Field::Policy, bytes, num_states)?;
+        floats.fill(0.0);
+        let sa = num_states * num_actions;
+        let (values, rest) = floats.split_at_mut(num_states);
+        let (values_scratch, rest) = rest.split_at_mut(num_states);
+        let (adjoint, rest) = rest.split_at_mut(num_states);
+        let (adjoint_scratch, rest) = rest.split_at_mut(num_states);
+        let (q, rest) = rest.split_at_mut(sa);
+        let (grad_state_action, rest) = rest.split_at_mut(sa);
+        let (reward, grad_reward) = rest.split_at_mut(sa);
+        Ok(WorkspaceMut {
+            num_states,
+            num_actions,
+            values,
+            values_scratch,
+            q,
+            grad_state_action,
+            adjoint,
+            adjoint_scratch,
+            reward,
+            grad_reward,
+            policy: bytes,
+        })
+    }
+
+    /// `S`.
+    pub fn num_states(&self) -> usize {
+        self.num_states
+    }
+
+    /// `A`.
+    pub fn num_actions(&self) -> usize {
+        self.num_actions
+    }
+
+    /// Forgets the warm starts (values and adjoint back to zero).
+    pub fn reset(&mut self) {
+        self.values.fill(0.0);
+        self.adjoint.fill(0.0);
+    }
+
+    pub(crate) fn check_dims(&self, num_states: usize, num_actions: usize) -> Result<(), Error> {
+        if self.num_states != num_states {
+            return Err(Error::Shape {
+                field: Field::NumStates,
+                expected: num_states,
+                got: self.num_states,
+            });
+        }
+        if self.num_actions != num_actions {
+            return Err(Error::Shape {
+                field: Field::NumActions,
+                expected: num_actions,
+                got: self.num_actions,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Owned workspace for exactly `S` states and `A` actions.
+#[derive(Clone, Debug)]
+pub struct Workspace<const S: usize, const A: usize> {
+    values: [f32; S],
+    values_scratch: [f32; S],
+    adjoint: [f32; S],
+    adjoint_scratch: [f32; S],
+    q: [[f32; A]; S],
+    grad_state_action: [[f32; A]; S],
+    reward: [[f32; A]; S],
+    grad_reward: [[f32; A]; S],
+    policy: [u8; S],
+}
+
+impl<const S: usize, const A: usize> Workspace<S, A> {
+    /// A zeroed workspace (a cold start).
+    pub const fn new() -> Self {
+        Workspace {
+            values: [0.0; S],
+            values_scratch: [0.0; S],
+            adjoint: [0.0; S],
+            adjoint_scratch: [0.0; S],
+            q: [[0.0; A]; S],
+            grad_state_action: [[0.0; A]; S],
+            reward: [[0.0; A]; S],
+            grad_reward: [[0.0; A]; S],
+            policy: [0; S],
+        }
+    }
+
+    /// Borrows it as a [`WorkspaceMut`], keeping the warm starts.
+    pub fn view(&mut self) -> WorkspaceMut<'_> {
+        WorkspaceMut {
+            num_states: S,
+            num_actions: A,
+            values: &mut self.values,
+            values_scratch: &mut self.values_scratch,
+            q: self.q.as_flattened_mut(),
+            grad_state_action: self.grad_state_action.as_flattened_mut(),
+            adjoint: &mut self.adjoint,
+            adjoint_scratch: &mut self.adjoint_scratch,
+            reward: self.reward.as_flattened_mut(),
+            grad_reward: self.grad_reward.as_flattened_mut(),
+            policy: &mut self.policy,
+        }
+    }
+}
+
+impl<const S: usize, const A: usize> Default for Workspace<S, A> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
