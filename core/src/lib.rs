@@ -12,6 +12,7 @@ pub mod math;
 pub mod mdp;
 pub mod model;
 pub mod observe;
+pub mod random;
 pub mod solve;
 pub mod workspace;
 

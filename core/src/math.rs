@@ -34,6 +34,12 @@ pub fn sqrt(x: f32) -> f32 {
     libm::sqrtf(x)
 }
 
+/// The cosine (used by the samplers' normal draws).
+#[inline]
+pub fn cos(x: f32) -> f32 {
+    libm::cosf(x)
+}
+
 /// `ln(sum_i exp(z_i))`, stable for any finite inputs; `-inf` for an empty slice.
 pub fn log_sum_exp(z: &[f32]) -> f32 {
     let m = z.iter().copied().fold(f32::NEG_INFINITY, f32::max);

@@ -1,2 +1,4 @@
-//! active-irl on the host: file formats, CLI and experiments over `active-irl-core`.
+//! active-irl on the host: the file formats (`io`), the command line (`cli`) and the paper's
+//! experiments, over the allocation-free `active-irl-core`.
+pub mod cli;
 pub mod io;

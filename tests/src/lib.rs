@@ -125,3 +125,50 @@ pub fn assert_close(case: &str, what: &str, got: &[f32], want: &[f64], tol: f64)
         want[at]
     );
 }
+
+/// The `active-irl` binary of this workspace, built on first use when `cargo test` was not
+/// run over the whole workspace (which builds it anyway).
+pub fn cli_binary() -> PathBuf {
+    static BUILT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    BUILT
+        .get_or_init(|| {
+            // target/<profile>/deps/<test> -> target/<profile>/active-irl
+            let exe = std::env::current_exe().expect("test executable path");
+            let dir = exe
+                .parent()
+                .and_then(|d| d.parent())
+                .expect("target dir")
+                .to_path_buf();
+            let bin = dir.join(format!("active-irl{}", std::env::consts::EXE_SUFFIX));
+            let release = dir.file_name().is_some_and(|n| n == "release");
+            let mut build = std::process::Command::new(env!("CARGO"));
+            build.args([
+                "build",
+                "--quiet",
+                "-p",
+                "active-irl",
+                "--bin",
+                "active-irl",
+            ]);
+            if release {
+                build.arg("--release");
+            }
+            let status = build.status().expect("cargo build runs");
+            assert!(status.success(), "building the active-irl binary failed");
+            bin
+        })
+        .clone()
+}
+
+/// A `Command` for the CLI.
+pub fn cli() -> std::process::Command {
+    std::process::Command::new(cli_binary())
+}
+
+/// A fresh temporary folder for one test (removed by the OS's tmp cleaning, named by test).
+pub fn temp_dir(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("active-irl-tests-{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
