@@ -3,6 +3,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod entropy;
 pub mod error;
 pub mod gradient;
 pub mod gridworld;
@@ -13,6 +14,7 @@ pub mod mdp;
 pub mod model;
 pub mod observe;
 pub mod random;
+pub mod sampler;
 pub mod solve;
 pub mod workspace;
 

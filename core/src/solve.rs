@@ -424,3 +424,43 @@ pub fn bellman_residual(mdp: &Mdp<'_>, reward: Reward<'_>, values: &[f32]) -> Re
     });
     Ok(residual)
 }
+
+/// The policy error of `policy` against a target (FORMATS.md): the fraction of states whose
+/// action is not optimal for the target, `Q*_target(x, a) < V*_target(x) - 1e-6 (1 + |V*|)`
+/// (ties in the target count as right). `q_target` is `S x A`, `V*` is its row maximum.
+pub fn policy_error(q_target: &[f32], num_actions: usize, policy: &[u8]) -> Result<f32, Error> {
+    if num_actions == 0 || num_actions > crate::mdp::MAX_ACTIONS {
+        let got = num_actions;
+        return Err(Error::Count {
+            field: Field::NumActions,
+            min: 1,
+            max: crate::mdp::MAX_ACTIONS,
+            got,
+        });
+    }
+    check_len(Field::Q, q_target, policy.len() * num_actions)?;
+    if policy.is_empty() {
+        return Err(Error::Count {
+            field: Field::Policy,
+            min: 1,
+            max: crate::mdp::MAX_STATES,
+            got: 0,
+        });
+    }
+    let mut wrong = 0usize;
+    for (x, (q_x, &a)) in q_target.chunks_exact(num_actions).zip(policy).enumerate() {
+        let Some(&q_a) = q_x.get(a as usize) else {
+            return Err(Error::Index {
+                field: Field::Policy,
+                at: x,
+                value: a as usize,
+                limit: num_actions,
+            });
+        };
+        let v = q_x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        if q_a < v - 1e-6 * (1.0 + v.abs()) {
+            wrong += 1;
+        }
+    }
+    Ok(wrong as f32 / policy.len() as f32)
+}

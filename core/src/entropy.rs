@@ -1,0 +1,343 @@
+//! The entropy query criterion (paper eqs. 10-11) and the posterior summaries of section 3.
+//!
+//! For each state-action, the sampled policies give a distribution of `pi(x, a)`. We bin
+//! `[0, 1]` into `K` intervals (`I_0 = [0, 1/K]`, `I_k = (k/K, (k+1)/K]`), histogram the
+//! (weighted) samples, and average the histograms' Shannon entropies over the actions:
+//! `Hbar(x) = -(1/|A|) sum_a sum_k mu_xa(k) ln mu_xa(k)` (eq. 11). The query is
+//! `argmax_x Hbar(x)` (ties to the lowest index).
+//!
+//! [`PosteriorSummary`] streams the samples one at a time into per-`(x, a, k)` weights, so no
+//! more than one policy is ever in memory; it also accumulates the mean policy `pi_D`
+//! (eq. 3), its per-state-action variance and the mean reward. Weights are given in log space
+//! and rescaled on the fly (a running log-sum-exp), so importance weights that are far below
+//! `f32`'s range still combine exactly.
+
+use crate::error::{Error, Field, check_len};
+use crate::math;
+
+/// The bin of probability `p` among `bins` equal intervals: 0 if `p <= 1/K`, else
+/// `ceil(p K) - 1` (so `p = 1` goes to bin `K - 1`), computed in `f64` so that the edges are
+/// exact for `f32` inputs. Values outside `[0, 1]` are clamped.
+pub fn bin_index(p: f64, bins: usize) -> usize {
+    let k = bins.max(1);
+    let scaled = p * k as f64;
+    if scaled <= 1.0 || scaled.is_nan() {
+        return 0;
+    }
+    let b = libm::ceil(scaled) as usize - 1;
+    b.min(k - 1)
+}
+
+/// The state with the largest `Hbar`, ties to the lowest index (`None` for an empty slice).
+pub fn argmax_state(hbar: &[f32]) -> Option<usize> {
+    if hbar.is_empty() {
+        None
+    } else {
+        Some(crate::solve::argmax(hbar))
+    }
+}
+
+/// Writes the `out.len()` distinct states with the largest `hbar` into `out`, in decreasing
+/// order of `hbar`, ties to the lowest index; returns how many were written (at most
+/// `hbar.len()`). Runs in `O(S q)` without allocating.
+pub fn top_states(hbar: &[f32], out: &mut [u16]) -> usize {
+    let count = out.len().min(hbar.len());
+    for i in 0..count {
+        let mut best: Option<usize> = None;
+        for (x, &h) in hbar.iter().enumerate() {
+            if out[..i].iter().any(|&s| s as usize == x) {
+                continue;
+            }
+            // `>` keeps the lowest index among ties; NaN never wins.
+            if best.is_none_or(|b| h > hbar[b]) {
+                best = Some(x);
+            }
+        }
+        out[i] = best.unwrap_or(0) as u16;
+    }
+    count
+}
+
+/// Streaming summary of a (weighted) posterior sample of policies and rewards.
+#[derive(Debug)]
+pub struct PosteriorSummary<'b> {
+    num_states: usize,
+    num_actions: usize,
+    bins: usize,
+    histogram: &'b mut [f32],
+    policy_sum: &'b mut [f32],
+    policy_square_sum: &'b mut [f32],
+    reward_sum: &'b mut [f32],
+    weight_sum: f32,
+    log_scale: f32,
+    samples: u32,
+}
+
+impl<'b> PosteriorSummary<'b> {
+    /// The buffer length for `S` states, `A` actions, `K` bins and a reward of
+    /// `reward_len` numbers: `S A K + 2 S A + reward_len`.
+    pub const fn required_len(
+        num_states: usize,
+        num_actions: usize,
+        bins: usize,
+        reward_len: usize,
+    ) -> usize {
+        num_states * num_actions * bins + 2 * num_states * num_actions + reward_len
+    }
+
+    /// Splits `buffer` (exactly [`required_len`](Self::required_len) long) into the
+    /// accumulators, zeroed. `bins >= 1`.
+    pub fn new_checked(
+        num_states: usize,
+        num_actions: usize,
+        bins: usize,
+        reward_len: usize,
+        buffer: &'b mut [f32],
+    ) -> Result<Self, Error> {
+        if bins == 0 || bins > 1 << 16 {
+            return Err(Error::Count {
+                field: Field::Bins,
+                min: 1,
+                max: 1 << 16,
+                got: bins,
+            });
+        }
+        if num_states == 0 || num_actions == 0 {
+            return Err(Error::Count {
+                field: Field::NumStates,
+                min: 1,
+                max: crate::mdp::MAX_STATES,
+                got: 0,
+            });
+        }
+        let sa = num_states.checked_mul(num_actions).ok_or(Error::Count {
+            field: Field::NumStates,
+            min: 1,
+            max: crate::mdp::MAX_STATES,
+            got: num_states,
+        })?;
+        let len = sa
+            .checked_mul(bins)
+            .and_then(|h| h.checked_add(2 * sa))
+            .and_then(|n| n.checked_add(reward_len))
+            .ok_or(Error::Count {
+                field: Field::Bins,
+                min: 1,
+                max: 1 << 16,
+                got: bins,
+            })?;
+        check_len(Field::Buffer, buffer, len)?;
+        buffer.fill(0.0);
+        let (histogram, rest) = buffer.split_at_mut(sa * bins);
+        let (policy_sum, rest) = rest.split_at_mut(sa);
+        let (policy_square_sum, reward_sum) = rest.split_at_mut(sa);
+        Ok(PosteriorSummary {
+            num_states,
+            num_actions,
+            bins,
+            histogram,
+            policy_sum,
+            policy_square_sum,
+            reward_sum,
+            weight_sum: 0.0,
+            log_scale: f32::NEG_INFINITY,
+            samples: 0,
+        })
+    }
+
+    /// Forgets every sample.
+    pub fn clear(&mut self) {
+        self.histogram.fill(0.0);
+        self.policy_sum.fill(0.0);
+        self.policy_square_sum.fill(0.0);
+        self.reward_sum.fill(0.0);
+        self.weight_sum = 0.0;
+        self.log_scale = f32::NEG_INFINITY;
+        self.samples = 0;
+    }
+
+    /// The number of samples added.
+    pub fn samples(&self) -> u32 {
+        self.samples
+    }
+
+    /// `K`.
+    pub fn bins(&self) -> usize {
+        self.bins
+    }
+
+    /// Adds one sample with weight 1 (MCMC samples).
+    pub fn add(&mut self, policy: &[f32], reward: &[f32]) -> Result<(), Error> {
+        self.add_log_weighted(policy, reward, 0.0)
+    }
+
+    /// Adds one sample: its Boltzmann policy (`S x A`), its reward (`reward_len`) and the log
+    /// of its unnormalised weight. A weight of `-inf` (zero) is counted but adds nothing.
+    pub fn add_log_weighted(
+        &mut self,
+        policy: &[f32],
+        reward: &[f32],
+        log_weight: f32,
+    ) -> Result<(), Error> {
+        check_len(Field::Policy, policy, self.policy_sum.len())?;
+        check_len(Field::Reward, reward, self.reward_sum.len())?;
+        crate::error::check_finite(Field::Policy, policy)?;
+        crate::error::check_finite(Field::Reward, reward)?;
+        if log_weight.is_nan() || log_weight == f32::INFINITY {
+            return Err(Error::NotFinite {
+                field: Field::Samples,
+                at: self.samples as usize,
+            });
+        }
+        self.samples += 1;
+        if log_weight == f32::NEG_INFINITY {
+            return Ok(());
+        }
+        if log_weight > self.log_scale {
+            // Rescale what we have to the new, larger reference weight.
+            let factor = math::exp(self.log_scale - log_weight);
+            let scale = |v: &mut [f32]| v.iter_mut().for_each(|x| *x *= factor);
+            scale(self.histogram);
+            scale(self.policy_sum);
+            scale(self.policy_square_sum);
+            scale(self.reward_sum);
+            self.weight_sum *= factor;
+            self.log_scale = log_weight;
+        }
+        let w = math::exp(log_weight - self.log_scale);
+        self.weight_sum += w;
+        let k = self.bins;
+        for (i, &p) in policy.iter().enumerate() {
+            self.histogram[i * k + bin_index(p as f64, k)] += w;
+            self.policy_sum[i] += w * p;
+            self.policy_square_sum[i] += w * p * p;
+        }
+        for (s, &r) in self.reward_sum.iter_mut().zip(reward) {
+            *s += w * r;
+        }
+        Ok(())
+    }
+
+    fn total(&self) -> Result<f32, Error> {
+        if self.weight_sum > 0.0 {
+            Ok(self.weight_sum)
+        } else {
+            Err(Error::ZeroWeight)
+        }
+    }
+
+    /// `Hbar(x)` for every state (eq. 11), into `out` (length `S`).
+    pub fn mean_entropy(&self, out: &mut [f32]) -> Result<(), Error> {
+        check_len(Field::Buffer, out, self.num_states)?;
+        let total = self.total()?;
+        let (a_n, k) = (self.num_actions, self.bins);
+        for (x, h) in out.iter_mut().enumerate() {
+            let mut sum = 0.0f32;
+            for a in 0..a_n {
+                let row = &self.histogram[(x * a_n + a) * k..(x * a_n + a + 1) * k];
+                for &w in row {
+                    if w > 0.0 {
+                        let mu = w / total;
+                        sum -= mu * math::ln(mu);
+                    }
+                }
+            }
+            *h = (sum / a_n as f32).max(0.0);
+        }
+        Ok(())
+    }
+
+    /// The mean policy `pi_D(x, a)` (eq. 3), into `out` (length `S A`).
+    pub fn mean_policy(&self, out: &mut [f32]) -> Result<(), Error> {
+        check_len(Field::Buffer, out, self.policy_sum.len())?;
+        let total = self.total()?;
+        for (o, &s) in out.iter_mut().zip(self.policy_sum.iter()) {
+            *o = s / total;
+        }
+        Ok(())
+    }
+
+    /// The posterior variance of `pi(x, a)`, into `out` (length `S A`).
+    pub fn policy_variance(&self, out: &mut [f32]) -> Result<(), Error> {
+        check_len(Field::Buffer, out, self.policy_sum.len())?;
+        let total = self.total()?;
+        for ((o, &s), &s2) in out
+            .iter_mut()
+            .zip(self.policy_sum.iter())
+            .zip(self.policy_square_sum.iter())
+        {
+            let mean = s / total;
+            *o = (s2 / total - mean * mean).max(0.0);
+        }
+        Ok(())
+    }
+
+    /// The posterior mean reward, into `out` (length `reward_len`).
+    pub fn mean_reward(&self, out: &mut [f32]) -> Result<(), Error> {
+        check_len(Field::Buffer, out, self.reward_sum.len())?;
+        let total = self.total()?;
+        for (o, &s) in out.iter_mut().zip(self.reward_sum.iter()) {
+            *o = s / total;
+        }
+        Ok(())
+    }
+
+    /// The total weight, relative to the heaviest sample seen (1 when one sample dominates,
+    /// the sample count when all weigh the same): a cheap effective-sample-size indicator.
+    pub fn relative_weight(&self) -> f32 {
+        self.weight_sum
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bins_follow_formats() {
+        let k = 10;
+        let cases = [
+            (0.0, 0),
+            (1e-300, 0),
+            (0.05, 0),
+            (0.1, 0),
+            (0.100000001, 1),
+            (0.15, 1),
+            (0.55, 5),
+            (0.999, 9),
+            (1.0, 9),
+        ];
+        for (p, b) in cases {
+            assert_eq!(bin_index(p, k), b, "p = {p}");
+        }
+    }
+
+    #[test]
+    fn top_states_takes_distinct_largest_lowest_first() {
+        let h = [0.1, 0.5, 0.5, 0.2, 0.5];
+        let mut out = [0u16; 3];
+        assert_eq!(top_states(&h, &mut out), 3);
+        assert_eq!(out, [1, 2, 4]);
+        let mut out = [0u16; 9];
+        assert_eq!(top_states(&h, &mut out), 5);
+        assert_eq!(&out[..5], &[1, 2, 4, 3, 0]);
+    }
+
+    #[test]
+    fn identical_samples_have_zero_entropy_and_weights_rescale() {
+        let mut buf = [0.0f32; PosteriorSummary::required_len(1, 2, 4, 1)];
+        let mut s = PosteriorSummary::new_checked(1, 2, 4, 1, &mut buf).unwrap();
+        s.add_log_weighted(&[0.3, 0.7], &[1.0], -200.0).unwrap();
+        s.add_log_weighted(&[0.3, 0.7], &[3.0], -200.0).unwrap();
+        let mut h = [1.0f32];
+        s.mean_entropy(&mut h).unwrap();
+        assert_eq!(h[0], 0.0);
+        let mut r = [0.0f32];
+        s.mean_reward(&mut r).unwrap();
+        assert!((r[0] - 2.0).abs() < 1e-6);
+        // A sample a hundred nats heavier dominates completely.
+        s.add_log_weighted(&[0.9, 0.1], &[10.0], -100.0).unwrap();
+        s.mean_reward(&mut r).unwrap();
+        assert!((r[0] - 10.0).abs() < 1e-4, "{r:?}");
+    }
+}
