@@ -95,6 +95,25 @@ impl<'b> WorkspaceMut<'b> {
         self.num_actions
     }
 
+    /// A workspace over the same buffers with a shorter borrow, so that an algorithm that
+    /// takes a workspace by value (and keeps its warm starts in it) can be handed this one
+    /// and the buffers used again afterwards.
+    pub fn reborrow(&mut self) -> WorkspaceMut<'_> {
+        WorkspaceMut {
+            num_states: self.num_states,
+            num_actions: self.num_actions,
+            values: self.values,
+            values_scratch: self.values_scratch,
+            q: self.q,
+            grad_state_action: self.grad_state_action,
+            adjoint: self.adjoint,
+            adjoint_scratch: self.adjoint_scratch,
+            reward: self.reward,
+            grad_reward: self.grad_reward,
+            policy: self.policy,
+        }
+    }
+
     /// Forgets the warm starts (values and adjoint back to zero).
     pub fn reset(&mut self) {
         self.values.fill(0.0);
