@@ -14,7 +14,7 @@ use crate::error::{Error, Field, check_finite, check_len};
 use crate::likelihood::{BoltzmannPolicy, check_eta};
 use crate::mdp::{Demonstration, Mdp, Reward, RewardKind};
 use crate::model::RewardModel;
-use crate::solve::{self, SolveOptions, SolveReport, SolveStatus};
+use crate::solve::{self, SolveOptions, SolveReport};
 use crate::workspace::WorkspaceMut;
 
 /// Solves the adjoint system `mu = d + gamma P_pi^T mu` by fixed-point iteration.
@@ -67,6 +67,7 @@ fn adjoint_iterations(
         gamma / (1.0 - gamma)
     };
     let mut iterations = 0;
+    let mut stagnation = solve::Stagnation::new();
     loop {
         scratch.copy_from_slice(d);
         for (x, (&pi, &mu_x)) in policy.iter().zip(mu.iter()).enumerate() {
@@ -83,15 +84,13 @@ fn adjoint_iterations(
             *old = new;
         }
         iterations += 1;
-        let status = if ratio * change <= options.tolerance * size {
-            Some(SolveStatus::Converged)
-        } else if change <= 8.0 * f32::EPSILON * size {
-            Some(SolveStatus::PrecisionFloor)
-        } else if iterations >= options.max_iterations {
-            Some(SolveStatus::IterationLimit)
-        } else {
-            None
-        };
+        let floor = stagnation.stalled(change) || change <= 8.0 * f32::EPSILON * size;
+        let status = solve::stop_status(
+            ratio * change <= options.tolerance * size,
+            floor,
+            iterations,
+            options.max_iterations,
+        );
         if let Some(status) = status {
             return SolveReport {
                 status,

@@ -8,6 +8,8 @@ pub mod entropy;
 pub mod error;
 pub mod gradient;
 pub mod gridworld;
+#[cfg(feature = "embedded-hal")]
+pub mod hal;
 pub mod likelihood;
 pub mod map;
 pub mod math;

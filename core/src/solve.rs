@@ -118,6 +118,61 @@ fn at_precision_floor(residual: f32, scale: f32) -> bool {
     residual <= 4.0 * f32::EPSILON * scale
 }
 
+/// The status of an iterative solve after a sweep: the stop rule first, then the precision
+/// floor, then the iteration limit; `None` to go on.
+pub(crate) fn stop_status(
+    converged: bool,
+    floor: bool,
+    iterations: u32,
+    max_iterations: u32,
+) -> Option<SolveStatus> {
+    if converged {
+        Some(SolveStatus::Converged)
+    } else if floor {
+        Some(SolveStatus::PrecisionFloor)
+    } else if iterations >= max_iterations {
+        Some(SolveStatus::IterationLimit)
+    } else {
+        None
+    }
+}
+
+/// Detects a fixed-point iteration that has stopped contracting.
+///
+/// In exact arithmetic the changes of value iteration (max norm), of policy evaluation (max
+/// norm) and of the adjoint iteration (l1 norm) shrink by at least `gamma` every sweep. When
+/// the change has not reached a new low for [`Stagnation::PATIENCE`] sweeps, what is left is
+/// `f32` rounding noise (it can sit above a few ulps when large terms cancel), and more sweeps
+/// cannot help.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Stagnation {
+    best: f32,
+    stalled: u32,
+}
+
+impl Stagnation {
+    /// Sweeps without a new low before the iteration counts as stalled.
+    pub(crate) const PATIENCE: u32 = 8;
+
+    pub(crate) const fn new() -> Self {
+        Stagnation {
+            best: f32::INFINITY,
+            stalled: 0,
+        }
+    }
+
+    /// Records one sweep's change; true once the iteration has stalled.
+    pub(crate) fn stalled(&mut self, change: f32) -> bool {
+        if change < self.best {
+            self.best = change;
+            self.stalled = 0;
+        } else {
+            self.stalled += 1;
+        }
+        self.stalled >= Self::PATIENCE
+    }
+}
+
 /// Value iteration as a steppable state over borrowed buffers.
 #[derive(Debug)]
 pub struct ValueIteration<'m, 'b> {
@@ -131,6 +186,8 @@ pub struct ValueIteration<'m, 'b> {
     threshold: f32,
     iterations: u32,
     residual: f32,
+    stagnation: Stagnation,
+    stalled: bool,
 }
 
 impl<'m, 'b> ValueIteration<'m, 'b> {
@@ -162,6 +219,8 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
             threshold: stop_threshold(options.tolerance, mdp.gamma()),
             iterations: 0,
             residual: f32::INFINITY,
+            stagnation: Stagnation::new(),
+            stalled: false,
         })
     }
 
@@ -171,20 +230,19 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
         core::mem::swap(&mut self.values, &mut self.scratch);
         self.swapped = !self.swapped;
         self.iterations += 1;
+        self.stalled = self.stagnation.stalled(self.residual);
         self.residual
     }
 
     /// The status the current iterate has.
     pub fn status(&self) -> Option<SolveStatus> {
-        if self.residual <= self.threshold {
-            Some(SolveStatus::Converged)
-        } else if at_precision_floor(self.residual, max_abs(self.values)) {
-            Some(SolveStatus::PrecisionFloor)
-        } else if self.iterations >= self.options.max_iterations {
-            Some(SolveStatus::IterationLimit)
-        } else {
-            None
-        }
+        let floor = self.stalled || at_precision_floor(self.residual, max_abs(self.values));
+        stop_status(
+            self.residual <= self.threshold,
+            floor,
+            self.iterations,
+            self.options.max_iterations,
+        )
     }
 
     /// Sweeps until a status is reached, showing every sweep to `observer`; the values end up
@@ -376,6 +434,7 @@ pub fn evaluate_policy(
     let gamma = mdp.gamma();
     let threshold = stop_threshold(options.tolerance, gamma);
     let mut iterations = 0;
+    let mut stagnation = Stagnation::new();
     loop {
         let mut residual = 0.0f32;
         for (x, (new, &old)) in scratch.iter_mut().zip(values.iter()).enumerate() {
@@ -387,15 +446,13 @@ pub fn evaluate_policy(
         }
         values.copy_from_slice(scratch);
         iterations += 1;
-        let status = if residual <= threshold {
-            Some(SolveStatus::Converged)
-        } else if at_precision_floor(residual, max_abs(values)) {
-            Some(SolveStatus::PrecisionFloor)
-        } else if iterations >= options.max_iterations {
-            Some(SolveStatus::IterationLimit)
-        } else {
-            None
-        };
+        let floor = stagnation.stalled(residual) || at_precision_floor(residual, max_abs(values));
+        let status = stop_status(
+            residual <= threshold,
+            floor,
+            iterations,
+            options.max_iterations,
+        );
         if let Some(status) = status {
             return Ok(SolveReport {
                 status,

@@ -57,7 +57,7 @@ impl From<InputError> for CliError {
 
 /// A core error about an input that passed the file checks (for example a feature matrix that
 /// does not match `--theta`), with the context it arose in.
-fn core_error(context: &str, e: active_irl_core::Error) -> CliError {
+pub(crate) fn core_error(context: &str, e: active_irl_core::Error) -> CliError {
     CliError::input(format!("{context}: {e}"))
 }
 
@@ -139,6 +139,39 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// The posterior of the reward (MCMC or the local sampler around the MAP): mean reward,
+    /// mean policy and its variance, the entropy criterion and the query.
+    Posterior {
+        /// The MDP file.
+        mdp: PathBuf,
+        /// The demonstration file.
+        demo: PathBuf,
+        /// The sampler's settings.
+        #[command(flatten)]
+        args: crate::posterior::PosteriorArgs,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The states to ask the expert next: the largest entropy criterion of the posterior.
+    Query {
+        /// The MDP file.
+        mdp: PathBuf,
+        /// The demonstration file.
+        demo: PathBuf,
+        /// How many distinct states to ask.
+        #[arg(long, allow_hyphen_values = true)]
+        count: i64,
+        /// The sampler's settings.
+        #[command(flatten)]
+        args: crate::posterior::PosteriorArgs,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The active-learning loop: estimate the posterior, ask the most uncertain states,
+    /// repeat (Algorithms 1 and 2).
+    Active(crate::active::ActiveArgs),
     /// Write a generated MDP file to stdout.
     Gen {
         /// Which MDP.
@@ -293,6 +326,28 @@ pub fn run(command: &Command) -> Result<String, CliError> {
             };
             map_command(&file, &pairs, &settings, *json)
         }
+        Command::Posterior {
+            mdp,
+            demo,
+            args,
+            json,
+        } => {
+            let file = io::read_mdp(mdp)?;
+            let pairs = io::read_demo(demo, &file)?;
+            crate::posterior::posterior_command(&file, &pairs, args, *json)
+        }
+        Command::Query {
+            mdp,
+            demo,
+            count,
+            args,
+            json,
+        } => {
+            let file = io::read_mdp(mdp)?;
+            let pairs = io::read_demo(demo, &file)?;
+            crate::posterior::query_command(&file, &pairs, *count, args, *json)
+        }
+        Command::Active(args) => crate::active::active_command(args),
         Command::Gen { kind } => gen_command(kind).map(|v| format!("{v}\n")),
     }
 }
@@ -328,7 +383,7 @@ impl HostWorkspace {
     }
 }
 
-fn check_tolerance(tolerance: f32) -> Result<SolveOptions, CliError> {
+pub(crate) fn check_tolerance(tolerance: f32) -> Result<SolveOptions, CliError> {
     let options = SolveOptions {
         tolerance,
         ..SolveOptions::DEFAULT
@@ -339,7 +394,7 @@ fn check_tolerance(tolerance: f32) -> Result<SolveOptions, CliError> {
     Ok(options)
 }
 
-fn check_eta(eta: f32) -> Result<(), CliError> {
+pub(crate) fn check_eta(eta: f32) -> Result<(), CliError> {
     active_irl_core::likelihood::check_eta(eta).map_err(|e| CliError::input(format!("--eta: {e}")))
 }
 
@@ -382,7 +437,7 @@ fn reward_source<'f>(
     }
 }
 
-fn linear_features(file: &MdpFile) -> Result<Linear<'_>, CliError> {
+pub(crate) fn linear_features(file: &MdpFile) -> Result<Linear<'_>, CliError> {
     let Some(Features { num_params, values }) = &file.features else {
         return Err(CliError::input(
             "the MDP file has no features (needed by --theta and --model linear)",
@@ -462,7 +517,7 @@ fn evaluate_source(
     }
 }
 
-fn rows(v: &[f32], width: usize) -> Vec<Vec<f32>> {
+pub(crate) fn rows(v: &[f32], width: usize) -> Vec<Vec<f32>> {
     v.chunks(width.max(1)).map(<[f32]>::to_vec).collect()
 }
 
@@ -587,7 +642,7 @@ pub struct MapSettings<'a> {
 }
 
 /// Positions `x` of the quadratic model, from numeric state names.
-fn positions(file: &MdpFile) -> Result<Vec<f32>, CliError> {
+pub(crate) fn positions(file: &MdpFile) -> Result<Vec<f32>, CliError> {
     let Some(names) = &file.state_names else {
         return Err(CliError::input(
             "--model quadratic: the MDP file has no state_names to read positions from",
@@ -698,7 +753,7 @@ struct MapResult {
     status: &'static str,
 }
 
-fn parse_bounds<'b>(
+pub(crate) fn parse_bounds<'b>(
     bounds: &'b [f32],
     num_params: usize,
 ) -> Result<(Vec<f32>, Vec<f32>), CliError> {

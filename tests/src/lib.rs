@@ -126,12 +126,16 @@ pub fn assert_close(case: &str, what: &str, got: &[f32], want: &[f64], tol: f64)
     );
 }
 
-/// The `active-irl` binary of this workspace, built on first use when `cargo test` was not
-/// run over the whole workspace (which builds it anyway).
+/// The `active-irl` binary under test: `$ACTIVE_IRL_BIN` when set (the check script builds
+/// the binary once and sets it), otherwise this workspace's binary, built on first use with
+/// `cargo build` in the test's profile.
 pub fn cli_binary() -> PathBuf {
     static BUILT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
     BUILT
         .get_or_init(|| {
+            if let Some(bin) = std::env::var_os("ACTIVE_IRL_BIN") {
+                return PathBuf::from(bin);
+            }
             // target/<profile>/deps/<test> -> target/<profile>/active-irl
             let exe = std::env::current_exe().expect("test executable path");
             let dir = exe

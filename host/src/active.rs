@@ -1,0 +1,674 @@
+//! The `active` command: the whole active-learning loop (Algorithm 1 or 2) against a
+//! simulated expert (`--target`) or a person at the terminal (`--expert human`).
+//!
+//! Every answer is appended to `--out` (CSV `state,action`, flushed and synced) before the next
+//! question, so an interrupted session loses nothing. `--resume` replays the answers in `--out`:
+//! the loop runs again from the start with the same seed, and each query that the file already
+//! answers takes that answer instead of asking, so the session continues exactly where it
+//! stopped (a saved answer whose state differs from the replayed query is an error: the
+//! settings changed).
+
+use std::cell::RefCell;
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+
+use active_irl_core::active::{
+    ActiveBuffers, ActiveLearner, ActiveSettings, BoltzmannExpert, DemoStore, Expert, Inference, Iteration,
+    Strategy,
+};
+use active_irl_core::entropy::PosteriorSummary;
+use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions};
+use active_irl_core::{
+    BoxPrior, MapOptions, Pair, Quadratic, Reward, RewardKind, RewardModel, SolveOptions, Tabular, WorkspaceMut,
+    solve,
+};
+use clap::{Args, ValueEnum};
+use rand_core::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde_json::{Value, json};
+
+use crate::cli::{CliError, EXIT_FAILURE, core_error, jittered_start, linear_features, parse_bounds, positions};
+use crate::io::{self, MdpFile, RewardData};
+use crate::posterior::snap_to_grid;
+
+/// The largest demonstration the loop keeps (initial pairs plus answers).
+pub const DEMO_CAPACITY: usize = 4096;
+
+/// Who answers the queries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ExpertKind {
+    /// A person at the terminal.
+    Human,
+}
+
+/// The two query strategies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum StrategyChoice {
+    /// The states of largest `Hbar` (eq. 11).
+    Entropy,
+    /// Uniformly random states (the baseline).
+    Random,
+}
+
+/// The reward models of the loop.
+pub use crate::cli::ModelChoice;
+
+/// Flags of `active`.
+#[derive(Args, Debug, Clone)]
+#[command(group(clap::ArgGroup::new("who").required(true).args(["target", "expert"])))]
+pub struct ActiveArgs {
+    /// The MDP file.
+    pub mdp: PathBuf,
+    /// The initial demonstration (JSON or CSV); none when absent.
+    #[arg(long)]
+    pub demo: Option<PathBuf>,
+    /// 1: PolicyWalk MCMC; 2: MAP by gradient ascent plus the local sampler.
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=2))]
+    pub algorithm: u8,
+    /// Iterations of the loop.
+    #[arg(long, default_value_t = 5)]
+    pub iterations: u32,
+    /// Queries per iteration (distinct states).
+    #[arg(long, default_value_t = 1)]
+    pub queries_per_iter: usize,
+    /// Seed of every random choice of the learner.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Simulate the expert with this MDP file's reward (same states and actions).
+    #[arg(long)]
+    pub target: Option<PathBuf>,
+    /// Ask a person instead.
+    #[arg(long, value_enum)]
+    pub expert: Option<ExpertKind>,
+    /// The simulated expert draws from its Boltzmann policy with this `eta` (greedy when
+    /// absent).
+    #[arg(long)]
+    pub expert_eta: Option<f32>,
+    /// Where the answers go (CSV), appended one by one.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Continue the session saved in `--out`.
+    #[arg(long)]
+    pub resume: bool,
+    /// The learner's confidence in the expert.
+    #[arg(long, default_value_t = 5.0)]
+    pub eta: f32,
+    /// The box prior: `LO,HI`, or one pair per parameter.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_value = "0,1")]
+    pub bounds: Vec<f32>,
+    /// The reward model.
+    #[arg(long, value_enum, default_value_t = ModelChoice::Tabular)]
+    pub model: ModelChoice,
+    /// The query strategy.
+    #[arg(long, value_enum, default_value_t = StrategyChoice::Entropy)]
+    pub strategy: StrategyChoice,
+    /// Posterior samples `N` per iteration.
+    #[arg(long, default_value_t = 100)]
+    pub samples: u32,
+    /// PolicyWalk's grid step (default: a twentieth of the first box side).
+    #[arg(long)]
+    pub delta: Option<f32>,
+    /// PolicyWalk's burn-in steps.
+    #[arg(long, default_value_t = 500)]
+    pub burn_in: u32,
+    /// PolicyWalk's steps between kept samples.
+    #[arg(long, default_value_t = 5)]
+    pub thinning: u32,
+    /// The local sampler's ball radius (default: a tenth of the widest box side).
+    #[arg(long)]
+    pub radius: Option<f32>,
+    /// Histogram bins `K` of the entropy criterion.
+    #[arg(long, default_value_t = 10)]
+    pub bins: usize,
+    /// Print one JSON object at the end instead of a line per iteration.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// What happened in one iteration, as printed and as JSON.
+#[derive(Clone, Debug)]
+pub struct IterationRecord {
+    /// 1-based.
+    pub iteration: u32,
+    /// The queried states.
+    pub queries: Vec<u16>,
+    /// The answers.
+    pub answers: Vec<u8>,
+    /// The learner's policy error against the target after the answers' iteration, if known.
+    pub policy_error: Option<f32>,
+    /// MDP solves spent.
+    pub solves: u32,
+    /// The largest `Hbar`.
+    pub max_entropy: f32,
+    /// PolicyWalk's acceptance (0 for Algorithm 2).
+    pub acceptance: f32,
+}
+
+/// The outcome of a loop.
+#[derive(Clone, Debug)]
+pub struct ActiveOutcome {
+    /// Per iteration.
+    pub iterations: Vec<IterationRecord>,
+    /// The learner's final policy.
+    pub policy: Vec<u8>,
+    /// The final `theta`.
+    pub theta: Vec<f32>,
+    /// The final demonstration size.
+    pub demo_size: usize,
+    /// All MDP solves.
+    pub solves: u64,
+}
+
+/// The answer source of the loop: saved answers first (replay), then the live expert;
+/// every live answer is appended to the log before it is returned.
+struct Recorder<'f, E> {
+    saved: Vec<Pair>,
+    used: usize,
+    live: E,
+    log: Option<File>,
+    mdp: &'f MdpFile,
+    failure: RefCell<Option<CliError>>,
+    answers: Vec<u8>,
+}
+
+/// A live expert that can fail with a full host error.
+trait LiveExpert {
+    fn ask(&mut self, state: u16, asked: usize) -> Result<u8, CliError>;
+}
+
+impl<E: LiveExpert> Expert for Recorder<'_, E> {
+    fn answer(&mut self, state: u16) -> Result<u8, active_irl_core::Error> {
+        let result = if let Some(pair) = self.saved.get(self.used) {
+            self.used += 1;
+            if pair.state == state {
+                Ok(pair.action)
+            } else {
+                Err(CliError::input(format!(
+                    "--resume: answer {} in the file is for state {}, but the replayed loop asks state {state} \
+                     (were the settings or the seed changed?)",
+                    self.used, pair.state
+                )))
+            }
+        } else {
+            self.live.ask(state, self.used + self.answers.len()).and_then(|action| {
+                self.append(Pair { state, action })?;
+                Ok(action)
+            })
+        };
+        match result {
+            Ok(action) => {
+                self.answers.push(action);
+                Ok(action)
+            }
+            Err(e) => {
+                *self.failure.borrow_mut() = Some(e);
+                Err(active_irl_core::Error::Expert)
+            }
+        }
+    }
+}
+
+impl<E> Recorder<'_, E> {
+    fn append(&mut self, pair: Pair) -> Result<(), CliError> {
+        if let Some(file) = self.log.as_mut() {
+            let line = io::demo_csv_line(pair, self.mdp);
+            file.write_all(line.as_bytes())
+                .and_then(|_| file.flush())
+                .and_then(|_| file.sync_data())
+                .map_err(|e| CliError { message: format!("writing an answer to the answer file: {e}"), code: EXIT_FAILURE })?;
+        }
+        Ok(())
+    }
+}
+
+/// The simulated expert's policy or Boltzmann draws.
+enum Simulated<'q> {
+    Greedy(Vec<u8>),
+    Boltzmann(BoltzmannExpert<'q, Xoshiro256PlusPlus>),
+}
+
+impl LiveExpert for Simulated<'_> {
+    fn ask(&mut self, state: u16, _asked: usize) -> Result<u8, CliError> {
+        match self {
+            Simulated::Greedy(policy) => Ok(policy[state as usize]),
+            Simulated::Boltzmann(expert) => expert.answer(state).map_err(|e| core_error("expert", e)),
+        }
+    }
+}
+
+/// A person at the terminal: the question on stderr, the answer from stdin.
+struct Human<'f, R> {
+    mdp: &'f MdpFile,
+    input: R,
+}
+
+impl<R: BufRead> LiveExpert for Human<'_, R> {
+    fn ask(&mut self, state: u16, asked: usize) -> Result<u8, CliError> {
+        let mut err = std::io::stderr().lock();
+        let x = state as usize;
+        let _ = writeln!(err, "\nquestion {}: what would you do in state {} ({})?", asked + 1, x, self.mdp.state_name(x));
+        if let Some(grid) = self.mdp.grid {
+            for y in (0..grid.height).rev() {
+                let row: String =
+                    (0..grid.width).map(|cx| if cx + y * grid.width == x { " @" } else { " ." }).collect();
+                let _ = writeln!(err, "{row}");
+            }
+        }
+        let names: Vec<String> =
+            (0..self.mdp.num_actions()).map(|a| format!("{a}={}", self.mdp.action_name(a))).collect();
+        loop {
+            let _ = write!(err, "actions {}: ", names.join(" "));
+            let _ = err.flush();
+            let mut line = String::new();
+            let read = self
+                .input
+                .read_line(&mut line)
+                .map_err(|e| CliError { message: format!("reading the answer: {e}"), code: EXIT_FAILURE })?;
+            if read == 0 {
+                return Err(CliError {
+                    message: "no answer (end of input); the answers so far are saved: run again with --resume"
+                        .into(),
+                    code: EXIT_FAILURE,
+                });
+            }
+            match self.mdp.action_index(line.trim()) {
+                Some(a) => return Ok(a),
+                None => {
+                    let _ = writeln!(err, "{:?} is not one of the actions; try again", line.trim());
+                }
+            }
+        }
+    }
+}
+
+/// Opens the answer file: replays it with `--resume`, refuses to overwrite answers without.
+fn open_log(path: &Path, resume: bool, mdp: &MdpFile) -> Result<(Vec<Pair>, File), CliError> {
+    let name = path.display().to_string();
+    let existing = std::fs::read(path).ok().filter(|b| !b.iter().all(u8::is_ascii_whitespace));
+    let saved = match (&existing, resume) {
+        (Some(bytes), true) => io::parse_demo(&name, bytes, mdp)?,
+        (Some(_), false) => {
+            return Err(CliError::input(format!("{name}: already holds answers; pass --resume to continue them")));
+        }
+        (None, _) => Vec::new(),
+    };
+    let mut file = OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(|e| CliError { message: format!("{name}: cannot open: {e}"), code: EXIT_FAILURE })?;
+    if existing.is_none() {
+        file.write_all(io::DEMO_CSV_HEADER.as_bytes())
+            .and_then(|_| file.sync_data())
+            .map_err(|e| CliError { message: format!("{name}: cannot write: {e}"), code: EXIT_FAILURE })?;
+    }
+    Ok((saved, file))
+}
+
+/// The target's `Q*` (for the simulated expert and the policy error).
+pub fn target_q(file: &MdpFile, target: &MdpFile, name: &str) -> Result<Vec<f32>, CliError> {
+    if target.num_states != file.num_states || target.num_actions() != file.num_actions() {
+        return Err(CliError::input(format!(
+            "{name}: {} states and {} actions, but the MDP has {} and {}",
+            target.num_states,
+            target.num_actions(),
+            file.num_states,
+            file.num_actions()
+        )));
+    }
+    let mdp = target.mdp().map_err(|e| core_error(name, e))?;
+    let (kind, values) = match &target.reward {
+        Some(RewardData::State(r)) => (RewardKind::State, r),
+        Some(RewardData::StateAction(r)) => (RewardKind::StateAction, r),
+        None => return Err(CliError::input(format!("{name}: reward: the target needs a reward"))),
+    };
+    let reward = Reward::new_checked(&mdp, kind, values).map_err(|e| core_error(name, e))?;
+    let s = file.num_states;
+    let (mut v, mut scratch, mut q) = (vec![0.0; s], vec![0.0; s], vec![0.0; s * file.num_actions()]);
+    solve::value_iteration(&mdp, reward, &mut v, &mut scratch, &mut q, SolveOptions::DEFAULT)
+        .map_err(|e| core_error(name, e))?;
+    Ok(q)
+}
+
+/// Owned memory for one learner, sized for the MDP, the model and the settings.
+pub struct LearnerMemory {
+    ws: (Vec<f32>, Vec<u8>),
+    proposal: (Vec<f32>, Vec<u8>),
+    params: Vec<f32>,
+    summary: Vec<f32>,
+    probs: Vec<f32>,
+    mean: Vec<f32>,
+    entropy: Vec<f32>,
+    policy: Vec<u8>,
+    queries: Vec<u16>,
+    dims: (usize, usize, usize, usize, usize),
+}
+
+impl LearnerMemory {
+    /// Memory for `S` states, `A` actions, `P` parameters, `K` bins, a reward of
+    /// `reward_len` numbers and `q` queries per iteration.
+    pub fn new(s: usize, a: usize, p: usize, k: usize, reward_len: usize, q: usize) -> Self {
+        let ws = || (vec![0.0; WorkspaceMut::f32_len(s, a)], vec![0; WorkspaceMut::u8_len(s)]);
+        LearnerMemory {
+            ws: ws(),
+            proposal: ws(),
+            params: vec![0.0; 4 * p],
+            summary: vec![0.0; PosteriorSummary::required_len(s, a, k, reward_len)],
+            probs: vec![0.0; s * a],
+            mean: vec![0.0; s * a],
+            entropy: vec![0.0; s],
+            policy: vec![0; s],
+            queries: vec![0; q],
+            dims: (s, a, p, k, reward_len),
+        }
+    }
+
+    /// The buffers, with `theta` set to `start`.
+    pub fn buffers(&mut self, start: &[f32]) -> Result<ActiveBuffers<'_>, active_irl_core::Error> {
+        let (s, a, p, k, reward_len) = self.dims;
+        let (theta, rest) = self.params.split_at_mut(p);
+        let (grad, rest) = rest.split_at_mut(p);
+        let (trial, proposal_theta) = rest.split_at_mut(p);
+        if start.len() != p {
+            return Err(active_irl_core::Error::Shape { field: active_irl_core::Field::Theta, expected: p, got: start.len() });
+        }
+        theta.copy_from_slice(start);
+        Ok(ActiveBuffers {
+            ws: WorkspaceMut::from_slices(s, a, &mut self.ws.0, &mut self.ws.1)?,
+            proposal: WorkspaceMut::from_slices(s, a, &mut self.proposal.0, &mut self.proposal.1)?,
+            theta,
+            grad,
+            trial,
+            proposal_theta,
+            summary: PosteriorSummary::new_checked(s, a, k, reward_len, &mut self.summary)?,
+            policy_probs: &mut self.probs,
+            mean_policy: &mut self.mean,
+            entropy: &mut self.entropy,
+            learned_policy: &mut self.policy,
+            queries: &mut self.queries,
+        })
+    }
+}
+
+/// The loop's settings after validation.
+pub struct LoopSettings {
+    /// The core settings.
+    pub settings: ActiveSettings,
+    /// The learner's `eta`.
+    pub eta: f32,
+    /// Lower bounds per parameter.
+    pub lo: Vec<f32>,
+    /// Upper bounds per parameter.
+    pub hi: Vec<f32>,
+    /// Iterations.
+    pub iterations: u32,
+    /// Queries per iteration.
+    pub queries: usize,
+    /// The seed.
+    pub seed: u64,
+}
+
+fn build_settings(args: &ActiveArgs, num_params: usize, num_states: usize) -> Result<LoopSettings, CliError> {
+    crate::cli::check_eta(args.eta)?;
+    let (lo, hi) = parse_bounds(&args.bounds, num_params)?;
+    if args.queries_per_iter == 0 || args.queries_per_iter > num_states {
+        return Err(CliError::input(format!("--queries-per-iter: give 1 to {num_states}")));
+    }
+    if args.samples == 0 {
+        return Err(CliError::input("--samples: give at least 1"));
+    }
+    if args.bins == 0 || args.bins > 1 << 16 {
+        return Err(CliError::input("--bins: give 1 to 65536"));
+    }
+    let widest = lo.iter().zip(&hi).fold(0.0f32, |m, (l, h)| m.max(h - l));
+    let positive = |flag: &str, v: f32| {
+        if v.is_finite() && v > 0.0 { Ok(v) } else { Err(CliError::input(format!("{flag}: {v} is not a positive number"))) }
+    };
+    let inference = if args.algorithm == 1 {
+        let delta = positive("--delta", args.delta.unwrap_or((hi[0] - lo[0]) / 20.0))?;
+        Inference::PolicyWalk {
+            walk: WalkOptions { delta, burn_in: args.burn_in, thinning: args.thinning.max(1) },
+            samples: args.samples,
+        }
+    } else {
+        let radius = positive("--radius", args.radius.unwrap_or(0.1 * widest))?;
+        Inference::Local {
+            map: MapOptions::DEFAULT,
+            local: LocalOptions { radius, proposal: LocalProposal::UniformBall, off_box: OffBox::Clamp },
+            samples: args.samples,
+        }
+    };
+    let strategy = match args.strategy {
+        StrategyChoice::Entropy => Strategy::Entropy,
+        StrategyChoice::Random => Strategy::Random,
+    };
+    if let Some(e) = args.expert_eta {
+        crate::cli::check_eta(e).map_err(|_| CliError::input(format!("--expert-eta: {e} is not a finite number >= 0")))?;
+    }
+    Ok(LoopSettings {
+        settings: ActiveSettings { inference, strategy, bins: args.bins },
+        eta: args.eta,
+        lo,
+        hi,
+        iterations: args.iterations,
+        queries: args.queries_per_iter,
+        seed: args.seed,
+    })
+}
+
+/// The start of the loop's `theta`: a seeded jitter around the box centre (Algorithm 2), or
+/// the box centre snapped to PolicyWalk's grid (Algorithm 1).
+pub fn loop_start(settings: &LoopSettings, rng: &mut Xoshiro256PlusPlus) -> Result<Vec<f32>, CliError> {
+    let prior = BoxPrior::per_parameter(&settings.lo, &settings.hi).map_err(|e| core_error("--bounds", e))?;
+    let centre = jittered_start(&prior, settings.lo.len(), rng);
+    Ok(match settings.settings.inference {
+        Inference::PolicyWalk { walk, .. } => snap_to_grid(&centre, &settings.lo, &settings.hi, walk.delta),
+        Inference::Local { .. } => centre,
+    })
+}
+
+/// Runs the loop with any reward model.
+#[allow(clippy::too_many_arguments)]
+pub fn run_loop<M: RewardModel, E: Expert>(
+    file: &MdpFile,
+    model: M,
+    settings: &LoopSettings,
+    demo: &mut DemoStore<DEMO_CAPACITY>,
+    expert: &mut E,
+    target_q: Option<&[f32]>,
+    mut on_iteration: impl FnMut(&IterationRecord),
+) -> Result<ActiveOutcome, CliError> {
+    let mdp = file.mdp().map_err(|e| core_error("mdp", e))?;
+    let (s, a, p) = (mdp.num_states(), mdp.num_actions(), model.num_params());
+    let prior = BoxPrior::per_parameter(&settings.lo, &settings.hi).map_err(|e| core_error("--bounds", e))?;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(settings.seed);
+    let start = loop_start(settings, &mut rng)?;
+    let mut memory = LearnerMemory::new(s, a, p, settings.settings.bins, model.reward_len(), settings.queries);
+    let buffers = memory.buffers(&start).map_err(|e| core_error("buffers", e))?;
+    let mut learner = ActiveLearner::new_checked(mdp, model, prior, settings.eta, settings.settings, buffers)
+        .map_err(|e| core_error("learner", e))?;
+    let mut records = Vec::new();
+    for _ in 0..settings.iterations {
+        let before = demo.len();
+        let mut record = None;
+        learner
+            .step(demo.as_mut_view(), expert, &mut rng, &mut |it: &Iteration<'_>| {
+                record = Some(IterationRecord {
+                    iteration: it.iteration,
+                    queries: it.queries.to_vec(),
+                    answers: it.demonstration[before..].iter().map(|p| p.action).collect(),
+                    policy_error: target_q.and_then(|q| solve::policy_error(q, a, it.learned_policy).ok()),
+                    solves: it.solves,
+                    max_entropy: it.entropy.iter().copied().fold(0.0, f32::max),
+                    acceptance: it.acceptance,
+                });
+            })
+            .map_err(|e| core_error("active loop", e))?;
+        if let Some(r) = record {
+            on_iteration(&r);
+            records.push(r);
+        }
+    }
+    let b = learner.buffers();
+    Ok(ActiveOutcome {
+        iterations: records,
+        policy: b.learned_policy.to_vec(),
+        theta: b.theta.to_vec(),
+        demo_size: demo.len(),
+        solves: learner.total_solves(),
+    })
+}
+
+/// Dispatches on the reward model.
+fn run_with_model<E: Expert>(
+    file: &MdpFile,
+    args: &ActiveArgs,
+    demo: &mut DemoStore<DEMO_CAPACITY>,
+    expert: &mut E,
+    target_q: Option<&[f32]>,
+    on_iteration: impl FnMut(&IterationRecord),
+) -> Result<ActiveOutcome, CliError> {
+    let (s, a) = (file.num_states, file.num_actions());
+    match args.model {
+        ModelChoice::Tabular => {
+            let kind = crate::posterior::tabular_kind(file);
+            let model = Tabular::new(kind, s, a);
+            let settings = build_settings(args, model.num_params(), s)?;
+            run_loop(file, model, &settings, demo, expert, target_q, on_iteration)
+        }
+        ModelChoice::Linear => {
+            let model = linear_features(file)?;
+            let settings = build_settings(args, model.num_params(), s)?;
+            run_loop(file, model, &settings, demo, expert, target_q, on_iteration)
+        }
+        ModelChoice::Quadratic => {
+            let xs = positions(file)?;
+            let model = Quadratic::new_checked(&xs).map_err(|e| core_error("positions", e))?;
+            let settings = build_settings(args, model.num_params(), s)?;
+            run_loop(file, model, &settings, demo, expert, target_q, on_iteration)
+        }
+    }
+}
+
+/// Runs `active` and returns what it prints on stdout.
+pub fn active_command(args: &ActiveArgs) -> Result<String, CliError> {
+    let file = io::read_mdp(&args.mdp)?;
+    let initial = match &args.demo {
+        Some(path) => io::read_demo(path, &file)?,
+        None => Vec::new(),
+    };
+    let mut demo = DemoStore::<DEMO_CAPACITY>::new();
+    let needed = initial.len() + args.iterations as usize * args.queries_per_iter;
+    if needed > DEMO_CAPACITY {
+        return Err(CliError::input(format!(
+            "--iterations x --queries-per-iter: {needed} pairs with the initial demonstration, more than {DEMO_CAPACITY}"
+        )));
+    }
+    for pair in &initial {
+        let _ = demo.push(*pair);
+    }
+    let target = match &args.target {
+        Some(path) => {
+            let t = io::read_mdp(path)?;
+            Some(target_q(&file, &t, &path.display().to_string())?)
+        }
+        None => None,
+    };
+    let (saved, log) = open_log(&args.out, args.resume, &file)?;
+    let mut lines = String::new();
+    let json = args.json;
+    let names = |qs: &[u16]| qs.iter().map(|&x| file.state_name(x as usize)).collect::<Vec<_>>().join(", ");
+    let progress = indicatif::ProgressBar::new(args.iterations as u64);
+    if args.expert.is_some() || json {
+        progress.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let print = |r: &IterationRecord| {
+        progress.inc(1);
+        if json {
+            return;
+        }
+        let error = r.policy_error.map(|e| format!(", policy error {e:.3}")).unwrap_or_default();
+        let line = format!("iteration {}: queried {} ({} solves{error})\n", r.iteration, names(&r.queries), r.solves);
+        progress.suspend(|| print!("{line}"));
+    };
+    let outcome = match (&target, args.expert) {
+        (Some(q), _) => {
+            let a = file.num_actions();
+            let simulated = match args.expert_eta {
+                Some(eta) => {
+                    let rng = Xoshiro256PlusPlus::seed_from_u64(args.seed ^ 0x9e37_79b9_7f4a_7c15);
+                    Simulated::Boltzmann(BoltzmannExpert::new_checked(q, a, eta, rng).map_err(|e| core_error("--expert-eta", e))?)
+                }
+                None => {
+                    let mut policy = vec![0; file.num_states];
+                    solve::greedy_policy(q, a, &mut policy).map_err(|e| core_error("target", e))?;
+                    Simulated::Greedy(policy)
+                }
+            };
+            let mut recorder = recorder(saved, simulated, log, &file);
+            let result = run_with_model(&file, args, &mut demo, &mut recorder, Some(q), print);
+            finish(result, &recorder)?
+        }
+        (None, _) => {
+            let stdin = std::io::stdin();
+            let human = Human { mdp: &file, input: stdin.lock() };
+            let mut recorder = recorder(saved, human, log, &file);
+            let result = run_with_model(&file, args, &mut demo, &mut recorder, None, print);
+            finish(result, &recorder)?
+        }
+    };
+    progress.finish_and_clear();
+    if json {
+        return Ok(format!("{}\n", outcome_json(&outcome)));
+    }
+    lines.push_str(&format!(
+        "{} iterations, {} pairs in the demonstration, {} MDP solves\n",
+        outcome.iterations.len(),
+        outcome.demo_size,
+        outcome.solves
+    ));
+    if let Some(e) = outcome.iterations.last().and_then(|r| r.policy_error) {
+        lines.push_str(&format!("final policy error {e:.4}\n"));
+    }
+    if let Some(grid) = file.grid {
+        lines.push_str(&crate::cli::grid_picture(&file, grid, &outcome.policy, &[]));
+    }
+    Ok(lines)
+}
+
+fn recorder<'f, E>(saved: Vec<Pair>, live: E, log: File, mdp: &'f MdpFile) -> Recorder<'f, E> {
+    Recorder { saved, used: 0, live, log: Some(log), mdp, failure: RefCell::new(None), answers: Vec::new() }
+}
+
+/// Prefers the expert's own error over the core's generic `Expert` error.
+fn finish<E>(result: Result<ActiveOutcome, CliError>, recorder: &Recorder<'_, E>) -> Result<ActiveOutcome, CliError> {
+    result.map_err(|e| recorder.failure.borrow_mut().take().unwrap_or(e))
+}
+
+/// The JSON of an outcome.
+pub fn outcome_json(outcome: &ActiveOutcome) -> Value {
+    let iterations: Vec<Value> = outcome
+        .iterations
+        .iter()
+        .map(|r| {
+            json!({
+                "iteration": r.iteration,
+                "queries": r.queries,
+                "answers": r.answers,
+                "policy_error": r.policy_error,
+                "solves": r.solves,
+                "max_entropy": r.max_entropy,
+                "acceptance": r.acceptance,
+            })
+        })
+        .collect();
+    json!({
+        "iterations": iterations,
+        "policy": outcome.policy,
+        "theta": outcome.theta,
+        "demo_size": outcome.demo_size,
+        "solves": outcome.solves,
+        "policy_error": outcome.iterations.last().and_then(|r| r.policy_error),
+    })
+}

@@ -1,0 +1,691 @@
+//! The posterior step of the paper's two algorithms, for the `posterior` and `query`
+//! commands and for the active-learning loop.
+//!
+//! [`estimate_posterior`] builds the reward model, the problem and the box prior from an MDP
+//! file and a demonstration, then runs either
+//! - MCMC PolicyWalk (Algorithm 1), from a grid point (the box centre snapped to the
+//!   `delta`-grid from the lower bounds, or a warm start snapped the same way), or
+//! - the local sampler of Algorithm 2: the MAP by gradient ascent (from a seeded jitter
+//!   around the box centre, or a warm start), then `N` points uniform in a ball around it
+//!   (off-box points clamped), warm-started from the MAP's workspace,
+//!
+//! and summarises the samples: mean reward, mean policy (eq. 3), its variance, and the entropy
+//! criterion `Hbar` (eq. 11) with its argmax, the query.
+
+use active_irl_core::entropy::{PosteriorSummary, top_states};
+use active_irl_core::sampler::{
+    LocalOptions, LocalProposal, OffBox, PolicyWalk, WalkOptions, local_sampler,
+};
+use active_irl_core::{
+    BoxPrior, Demonstration, MapOptions, MapState, Pair, Problem, Quadratic, RewardKind,
+    RewardModel, SolveOptions, Tabular,
+};
+use clap::{Args, ValueEnum};
+use rand_core::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde_json::json;
+
+use crate::cli::{
+    CliError, HostWorkspace, ModelChoice, check_eta, check_tolerance, core_error, jittered_start,
+    linear_features, parse_bounds, positions, rows,
+};
+use crate::io::{Grid, MdpFile, RewardData};
+
+/// How the posterior is sampled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Method {
+    /// MCMC PolicyWalk over the reward box (Algorithm 1).
+    Mcmc,
+    /// The MAP by gradient ascent, then a fixed number of samples in a ball around it
+    /// (Algorithm 2).
+    Local,
+}
+
+impl Method {
+    /// `mcmc` or `local`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Method::Mcmc => "mcmc",
+            Method::Local => "local",
+        }
+    }
+}
+
+/// The flags `posterior` and `query` share.
+#[derive(Args, Debug, Clone)]
+pub struct PosteriorArgs {
+    /// The sampler.
+    #[arg(long, value_enum, default_value_t = Method::Mcmc)]
+    pub method: Method,
+    /// The expert's confidence `eta >= 0`.
+    #[arg(long, allow_hyphen_values = true)]
+    pub eta: f32,
+    /// The box: `LO,HI` for every parameter, or `LO1,HI1,LO2,HI2,...` per parameter.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        required = true
+    )]
+    pub bounds: Vec<f32>,
+    /// The number of posterior samples `N` (at least 1).
+    #[arg(long, allow_hyphen_values = true)]
+    pub samples: i64,
+    /// Seed of the sampler (and of the MAP's start for `--method local`).
+    #[arg(long)]
+    pub seed: u64,
+    /// MCMC grid step (default: a twentieth of the first parameter's box side).
+    #[arg(long, allow_hyphen_values = true)]
+    pub delta: Option<f32>,
+    /// MCMC steps discarded before the first sample.
+    #[arg(long, default_value_t = 500, allow_hyphen_values = true)]
+    pub burn_in: i64,
+    /// MCMC steps between two kept samples (at least 1).
+    #[arg(long, default_value_t = 5, allow_hyphen_values = true)]
+    pub thinning: i64,
+    /// Radius of the local sampler's ball (default: a tenth of the widest box side).
+    #[arg(long, allow_hyphen_values = true)]
+    pub radius: Option<f32>,
+    /// Histogram bins `K` of the entropy criterion (at least 1).
+    #[arg(long, default_value_t = 10, allow_hyphen_values = true)]
+    pub bins: i64,
+    /// The reward model.
+    #[arg(long, value_enum, default_value_t = ModelChoice::Tabular)]
+    pub model: ModelChoice,
+    /// The largest number of accepted gradient steps of the MAP (`--method local`).
+    #[arg(long, default_value_t = 200, allow_hyphen_values = true)]
+    pub max_iterations: i64,
+    /// Value-iteration tolerance.
+    #[arg(long, default_value_t = 1e-5, allow_hyphen_values = true)]
+    pub tolerance: f32,
+}
+
+/// The largest `K` of the entropy histogram (the core's limit).
+pub const MAX_BINS: usize = 1 << 16;
+
+fn count_flag(flag: &str, value: i64, min: i64, max: i64) -> Result<u64, CliError> {
+    if value < min || value > max {
+        return Err(CliError::input(format!(
+            "{flag}: {value} is not in {min}..={max}"
+        )));
+    }
+    Ok(value as u64)
+}
+
+impl PosteriorArgs {
+    /// Checks the counts and converts the flags into settings (the values that need the
+    /// file, such as the bounds and the default step, are checked by [`estimate_posterior`]).
+    pub fn settings(&self) -> Result<PosteriorSettings, CliError> {
+        let max = u32::MAX as i64;
+        Ok(PosteriorSettings {
+            method: self.method,
+            eta: self.eta,
+            bounds: self.bounds.clone(),
+            model: self.model,
+            samples: count_flag("--samples", self.samples, 1, max)? as usize,
+            delta: self.delta,
+            burn_in: count_flag("--burn-in", self.burn_in, 0, max)? as u32,
+            thinning: count_flag("--thinning", self.thinning, 1, max)? as u32,
+            radius: self.radius,
+            bins: count_flag("--bins", self.bins, 1, MAX_BINS as i64)? as usize,
+            max_iterations: count_flag("--max-iterations", self.max_iterations, 1, max)? as u32,
+            tolerance: self.tolerance,
+        })
+    }
+}
+
+/// What [`estimate_posterior`] needs to know.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PosteriorSettings {
+    /// The sampler.
+    pub method: Method,
+    /// `eta >= 0`.
+    pub eta: f32,
+    /// The box as given on the command line: `LO,HI` or one pair per parameter.
+    pub bounds: Vec<f32>,
+    /// The reward model.
+    pub model: ModelChoice,
+    /// `N >= 1`.
+    pub samples: usize,
+    /// MCMC grid step; `None` for `(HI - LO) / 20` of the first parameter.
+    pub delta: Option<f32>,
+    /// MCMC burn-in steps.
+    pub burn_in: u32,
+    /// MCMC thinning (at least 1).
+    pub thinning: u32,
+    /// Local-sampler radius; `None` for a tenth of the widest box side.
+    pub radius: Option<f32>,
+    /// `K >= 1`.
+    pub bins: usize,
+    /// MAP iteration limit (local).
+    pub max_iterations: u32,
+    /// Value-iteration tolerance.
+    pub tolerance: f32,
+}
+
+impl PosteriorSettings {
+    /// The defaults of the command line for `eta`, `bounds`, `N` and a method.
+    pub fn new(method: Method, eta: f32, bounds: &[f32], samples: usize) -> Self {
+        PosteriorSettings {
+            method,
+            eta,
+            bounds: bounds.to_vec(),
+            model: ModelChoice::Tabular,
+            samples,
+            delta: None,
+            burn_in: 500,
+            thinning: 5,
+            radius: None,
+            bins: 10,
+            max_iterations: 200,
+            tolerance: 1e-5,
+        }
+    }
+
+    fn check(&self) -> Result<SolveOptions, CliError> {
+        check_eta(self.eta)?;
+        let options = check_tolerance(self.tolerance)?;
+        if self.samples == 0 || self.samples > u32::MAX as usize {
+            return Err(CliError::input(format!(
+                "--samples: {} is not in 1..={}",
+                self.samples,
+                u32::MAX
+            )));
+        }
+        if self.bins == 0 || self.bins > MAX_BINS {
+            return Err(CliError::input(format!(
+                "--bins: {} is not in 1..={MAX_BINS}",
+                self.bins
+            )));
+        }
+        if self.thinning == 0 {
+            return Err(CliError::input("--thinning: 0 is not in 1..=4294967295"));
+        }
+        if self.max_iterations == 0 {
+            return Err(CliError::input(
+                "--max-iterations: 0 is not in 1..=4294967295",
+            ));
+        }
+        if self.method == Method::Mcmc {
+            let steps = self.burn_in as u64 + self.samples as u64 * self.thinning as u64;
+            if steps > u32::MAX as u64 {
+                return Err(CliError::input(format!(
+                    "--samples: burn-in + samples * thinning = {steps} steps, more than {}",
+                    u32::MAX
+                )));
+            }
+        }
+        positive_flag("--delta", self.delta)?;
+        positive_flag("--radius", self.radius)?;
+        Ok(options)
+    }
+}
+
+fn positive_flag(flag: &str, value: Option<f32>) -> Result<(), CliError> {
+    match value {
+        Some(v) if !(v.is_finite() && v > 0.0) => Err(CliError::input(format!(
+            "{flag}: {v} is not a finite number > 0"
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// The summary of one posterior estimate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PosteriorResult {
+    /// The method that produced it.
+    pub method: Method,
+    /// `S`.
+    pub num_states: usize,
+    /// `A`.
+    pub num_actions: usize,
+    /// The kind of the model's reward (`State`: `mean_reward` has `S` numbers;
+    /// `StateAction`: `S A`, row-major by state).
+    pub reward_kind: RewardKind,
+    /// The posterior mean of the reward vector.
+    pub mean_reward: Vec<f32>,
+    /// The mean policy `pi_D(x, a)` (eq. 3), `S A` row-major.
+    pub mean_policy: Vec<f32>,
+    /// The posterior variance of `pi(x, a)`, `S A` row-major.
+    pub policy_variance: Vec<f32>,
+    /// `Hbar(x)` (eq. 11), `S`.
+    pub entropy: Vec<f32>,
+    /// `argmax_x Hbar(x)`, ties to the lowest index.
+    pub query: usize,
+    /// The MAP `theta` (local), the centre of the ball; the warm start of the next MAP.
+    pub map_theta: Option<Vec<f32>>,
+    /// The chain's last `theta` (MCMC), or the MAP `theta` (local): a warm start for the
+    /// next estimate.
+    pub last_theta: Vec<f32>,
+    /// The number of samples.
+    pub samples: usize,
+    /// MDP solves: the MAP's and the sampler's.
+    pub solves: u32,
+    /// Accepted proposals over steps, burn-in included (MCMC only).
+    pub acceptance: Option<f32>,
+}
+
+impl PosteriorResult {
+    /// The `q` distinct states with the largest `Hbar`, ties to the lowest index (at most
+    /// `S`).
+    pub fn top_states(&self, q: usize) -> Vec<usize> {
+        let mut out = vec![0u16; q.min(self.entropy.len())];
+        let n = top_states(&self.entropy, &mut out);
+        out[..n].iter().map(|&x| x as usize).collect()
+    }
+}
+
+/// The kind of the tabular model for `file`: a state-action reward when the file's reward is
+/// one, a state reward otherwise.
+pub fn tabular_kind(file: &MdpFile) -> RewardKind {
+    match file.reward {
+        Some(RewardData::StateAction(_)) => RewardKind::StateAction,
+        _ => RewardKind::State,
+    }
+}
+
+/// Estimates the posterior of `file`'s reward given `pairs` with `settings.method`, drawing
+/// from `rng`. `warm_theta` (length `P`) replaces the default start: the MAP's start for
+/// the local method (Algorithm 2's warm start from the previous MAP), the chain's start
+/// (snapped to the grid and into the box) for MCMC.
+pub fn estimate_posterior(
+    file: &MdpFile,
+    pairs: &[Pair],
+    settings: &PosteriorSettings,
+    rng: &mut Xoshiro256PlusPlus,
+    warm_theta: Option<&[f32]>,
+) -> Result<PosteriorResult, CliError> {
+    let options = settings.check()?;
+    match settings.model {
+        ModelChoice::Tabular => {
+            let model = Tabular::new(tabular_kind(file), file.num_states, file.num_actions());
+            estimate_with(file, model, pairs, settings, options, rng, warm_theta)
+        }
+        ModelChoice::Linear => {
+            let model = linear_features(file)?;
+            estimate_with(file, model, pairs, settings, options, rng, warm_theta)
+        }
+        ModelChoice::Quadratic => {
+            let xs = positions(file)?;
+            let model = Quadratic::new_checked(&xs).map_err(|e| core_error("positions", e))?;
+            estimate_with(file, model, pairs, settings, options, rng, warm_theta)
+        }
+    }
+}
+
+/// The grid point nearest to `theta` on the grid `lo_i + k delta` inside the box.
+pub fn snap_to_grid(theta: &[f32], lo: &[f32], hi: &[f32], delta: f32) -> Vec<f32> {
+    theta
+        .iter()
+        .zip(lo.iter().zip(hi))
+        .map(|(&t, (&l, &h))| {
+            let max_k = ((h - l) / delta).floor().max(0.0);
+            let k = ((t.clamp(l, h) - l) / delta).round().clamp(0.0, max_k);
+            let mut v = l + k * delta;
+            // Rounding of `l + k delta` may overshoot `h` by an ulp.
+            if v > h {
+                v = (l + (k - 1.0).max(0.0) * delta).min(h);
+            }
+            v
+        })
+        .collect()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn estimate_with<M: RewardModel>(
+    file: &MdpFile,
+    model: M,
+    pairs: &[Pair],
+    settings: &PosteriorSettings,
+    options: SolveOptions,
+    rng: &mut Xoshiro256PlusPlus,
+    warm_theta: Option<&[f32]>,
+) -> Result<PosteriorResult, CliError> {
+    let mdp = file.mdp().map_err(|e| core_error("mdp", e))?;
+    let (s, a) = (mdp.num_states(), mdp.num_actions());
+    let demo = Demonstration::new_checked(&mdp, pairs).map_err(|e| core_error("demo", e))?;
+    let p = model.num_params();
+    let reward_kind = model.kind();
+    let reward_len = model.reward_len();
+    let (lo, hi) = parse_bounds(&settings.bounds, p)?;
+    let prior =
+        BoxPrior::per_parameter(&lo, &hi).map_err(|e| CliError::input(format!("--bounds: {e}")))?;
+    if let Some(w) = warm_theta {
+        if w.len() != p {
+            return Err(CliError::input(format!(
+                "warm start: {} values, but the model has {p} parameters",
+                w.len()
+            )));
+        }
+        if let Some(at) = w.iter().position(|t| !t.is_finite()) {
+            return Err(CliError::input(format!(
+                "warm start[{at}]: not a finite number"
+            )));
+        }
+    }
+    let problem = Problem::new_checked(mdp, model, demo, settings.eta)
+        .and_then(|pr| {
+            pr.with_options(
+                options,
+                SolveOptions {
+                    tolerance: 1e-6,
+                    max_iterations: 100_000,
+                },
+            )
+        })
+        .map_err(|e| core_error("problem", e))?;
+    let bins = settings.bins;
+    let mut summary_buf = vec![0.0f32; PosteriorSummary::required_len(s, a, bins, reward_len)];
+    let mut summary = PosteriorSummary::new_checked(s, a, bins, reward_len, &mut summary_buf)
+        .map_err(|e| core_error("--bins", e))?;
+    let mut policy_buf = vec![0.0f32; s * a];
+    let (solves, acceptance, map_theta, last_theta) = match settings.method {
+        Method::Mcmc => {
+            let delta = match settings.delta {
+                Some(d) => d,
+                None => {
+                    let d = (hi[0] - lo[0]) / 20.0;
+                    if !(d.is_finite() && d > 0.0) {
+                        return Err(CliError::input(
+                            "--delta: the default (HI - LO) / 20 of a flat box is 0; give --delta",
+                        ));
+                    }
+                    d
+                }
+            };
+            let start: Vec<f32> = match warm_theta {
+                Some(w) => w.to_vec(),
+                None => lo.iter().zip(&hi).map(|(l, h)| 0.5 * (l + h)).collect(),
+            };
+            let mut theta = snap_to_grid(&start, &lo, &hi, delta);
+            let mut proposal_theta = vec![0.0f32; p];
+            let mut current = HostWorkspace::new(s, a);
+            let mut proposal = HostWorkspace::new(s, a);
+            let mut walk = PolicyWalk::new_checked(
+                &problem,
+                prior,
+                delta,
+                current.view(),
+                proposal.view(),
+                &mut theta,
+                &mut proposal_theta,
+            )
+            .map_err(|e| core_error("mcmc", e))?;
+            let walk_options = WalkOptions {
+                delta,
+                burn_in: settings.burn_in,
+                thinning: settings.thinning,
+            };
+            let report = walk
+                .sample(
+                    rng,
+                    walk_options,
+                    settings.samples,
+                    &mut summary,
+                    &mut policy_buf,
+                    &mut [],
+                    &mut (),
+                )
+                .map_err(|e| core_error("mcmc", e))?;
+            let last = walk.theta().to_vec();
+            (report.solves, Some(report.acceptance()), None, last)
+        }
+        Method::Local => {
+            let widest = lo.iter().zip(&hi).fold(0.0f32, |m, (l, h)| m.max(h - l));
+            let radius = match settings.radius {
+                Some(r) => r,
+                None => {
+                    let r = 0.1 * widest;
+                    if !(r.is_finite() && r > 0.0) {
+                        return Err(CliError::input(
+                            "--radius: the default (a tenth of the widest box side) of a flat box is 0; give --radius",
+                        ));
+                    }
+                    r
+                }
+            };
+            let mut theta = match warm_theta {
+                Some(w) => w.to_vec(),
+                None => jittered_start(&prior, p, rng),
+            };
+            let (mut grad, mut trial) = (vec![0.0f32; p], vec![0.0f32; p]);
+            let mut host = HostWorkspace::new(s, a);
+            let map_options = MapOptions {
+                max_iterations: settings.max_iterations,
+                ..MapOptions::DEFAULT
+            };
+            let mut state = MapState::new_checked(
+                &problem,
+                prior,
+                map_options,
+                host.view(),
+                &mut theta,
+                &mut grad,
+                &mut trial,
+            )
+            .map_err(|e| core_error("map", e))?;
+            state.run(&mut ()).map_err(|e| core_error("map", e))?;
+            let center = state.theta().to_vec();
+            let map_solves = state.solves();
+            let mut ws = state.into_workspace();
+            let mut point = vec![0.0f32; p];
+            let local = LocalOptions {
+                radius,
+                proposal: LocalProposal::UniformBall,
+                off_box: OffBox::Clamp,
+            };
+            let report = local_sampler(
+                &problem,
+                &prior,
+                &center,
+                local,
+                settings.samples,
+                rng,
+                &mut ws,
+                &mut point,
+                &mut summary,
+                &mut policy_buf,
+                &mut [],
+                &mut [],
+            )
+            .map_err(|e| core_error("local sampler", e))?;
+            (
+                map_solves + report.solves,
+                None,
+                Some(center.clone()),
+                center,
+            )
+        }
+    };
+    let mut mean_reward = vec![0.0f32; reward_len];
+    let mut mean_policy = vec![0.0f32; s * a];
+    let mut policy_variance = vec![0.0f32; s * a];
+    let mut entropy = vec![0.0f32; s];
+    let summarise = |e| core_error("posterior summary", e);
+    summary.mean_reward(&mut mean_reward).map_err(summarise)?;
+    summary.mean_policy(&mut mean_policy).map_err(summarise)?;
+    summary
+        .policy_variance(&mut policy_variance)
+        .map_err(summarise)?;
+    summary.mean_entropy(&mut entropy).map_err(summarise)?;
+    let mut query = [0u16; 1];
+    top_states(&entropy, &mut query);
+    Ok(PosteriorResult {
+        method: settings.method,
+        num_states: s,
+        num_actions: a,
+        reward_kind,
+        mean_reward,
+        mean_policy,
+        policy_variance,
+        entropy,
+        query: query[0] as usize,
+        map_theta,
+        last_theta,
+        samples: settings.samples,
+        solves,
+        acceptance,
+    })
+}
+
+/// A map of the grid, north up, with `Hbar` of each cell as a digit `0-9` (scaled by the
+/// largest `Hbar`; all `0` when every entropy is 0).
+pub fn entropy_picture(grid: Grid, entropy: &[f32]) -> String {
+    let max = entropy.iter().fold(0.0f32, |m, &h| m.max(h));
+    let mut out = String::new();
+    for y in (0..grid.height).rev() {
+        for x in 0..grid.width {
+            let h = entropy.get(x + y * grid.width).copied().unwrap_or(0.0);
+            let digit = if max > 0.0 {
+                ((h / max) * 9.0).round().clamp(0.0, 9.0) as u32
+            } else {
+                0
+            };
+            out.push_str(&format!("{digit:>2}"));
+        }
+        out.push('\n');
+    }
+    out
+}
+
+fn seeded(args: &PosteriorArgs) -> Xoshiro256PlusPlus {
+    Xoshiro256PlusPlus::seed_from_u64(args.seed)
+}
+
+fn summary_header(result: &PosteriorResult) -> String {
+    let mut out = format!(
+        "posterior by {}: {} samples, {} MDP solves",
+        result.method.as_str(),
+        result.samples,
+        result.solves
+    );
+    if let Some(acc) = result.acceptance {
+        out.push_str(&format!(", acceptance {acc:.3}"));
+    }
+    out.push('\n');
+    if let Some(theta) = result.map_theta.as_ref().filter(|t| t.len() <= 8) {
+        out.push_str(&format!("MAP theta {theta:?}\n"));
+    }
+    out
+}
+
+fn state_table(file: &MdpFile, result: &PosteriorResult) -> String {
+    let a = result.num_actions;
+    let mut out = String::new();
+    if let Some(grid) = file.grid {
+        out.push_str("entropy (0-9 of the largest):\n");
+        out.push_str(&entropy_picture(grid, &result.entropy));
+    }
+    out.push_str("state        Hbar  mean policy\n");
+    for (x, h) in result.entropy.iter().enumerate() {
+        let probs: Vec<String> = result.mean_policy[x * a..(x + 1) * a]
+            .iter()
+            .enumerate()
+            .map(|(b, p)| format!("{} {p:.3}", file.action_name(b)))
+            .collect();
+        out.push_str(&format!(
+            "{:<8} {h:>8.4}  {}\n",
+            file.state_name(x),
+            probs.join("  ")
+        ));
+    }
+    out
+}
+
+fn reward_json(result: &PosteriorResult) -> serde_json::Value {
+    match result.reward_kind {
+        RewardKind::State => json!(result.mean_reward),
+        RewardKind::StateAction => json!(rows(&result.mean_reward, result.num_actions)),
+    }
+}
+
+/// The `posterior` command: one JSON object with `--json`, else a summary and a table.
+pub fn posterior_command(
+    file: &MdpFile,
+    pairs: &[Pair],
+    args: &PosteriorArgs,
+    json: bool,
+) -> Result<String, CliError> {
+    let settings = args.settings()?;
+    let result = estimate_posterior(file, pairs, &settings, &mut seeded(args), None)?;
+    let a = result.num_actions;
+    if json {
+        let mut v = json!({
+            "mean_reward": reward_json(&result),
+            "mean_policy": rows(&result.mean_policy, a),
+            "policy_variance": rows(&result.policy_variance, a),
+            "entropy": result.entropy,
+            "query": result.query,
+            "solves": result.solves,
+        });
+        if let Some(acc) = result.acceptance {
+            v["acceptance"] = json!(acc);
+        }
+        if let Some(theta) = &result.map_theta {
+            v["map_theta"] = json!(theta);
+        }
+        return Ok(format!("{v}\n"));
+    }
+    let mut out = summary_header(&result);
+    out.push_str(&format!(
+        "query: state {} (Hbar {:.4})\n",
+        file.state_name(result.query),
+        result.entropy[result.query]
+    ));
+    out.push_str(&state_table(file, &result));
+    Ok(out)
+}
+
+/// The `query` command: the `count` distinct states with the largest `Hbar`.
+pub fn query_command(
+    file: &MdpFile,
+    pairs: &[Pair],
+    count: i64,
+    args: &PosteriorArgs,
+    json: bool,
+) -> Result<String, CliError> {
+    let count = count_flag("--count", count, 1, file.num_states as i64)? as usize;
+    let settings = args.settings()?;
+    let result = estimate_posterior(file, pairs, &settings, &mut seeded(args), None)?;
+    let states = result.top_states(count);
+    if json {
+        let v = json!({
+            "states": states,
+            "entropy": result.entropy,
+        });
+        return Ok(format!("{v}\n"));
+    }
+    let mut out = summary_header(&result);
+    let names: Vec<String> = states.iter().map(|&x| file.state_name(x)).collect();
+    out.push_str(&format!("queries: {}\n", names.join(", ")));
+    out.push_str(&state_table(file, &result));
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn snapping_lands_on_the_grid_inside_the_box() {
+        let lo = [-1.0, 0.0, 0.0];
+        let hi = [1.0, 0.3, 0.05];
+        let got = snap_to_grid(&[0.0, 0.29, 0.04], &lo, &hi, 0.2);
+        // 0.29 goes to the nearest grid point 0.2; a box narrower than delta has only its
+        // lower corner.
+        assert_eq!(got, vec![-1.0 + 5.0 * 0.2, 0.2, 0.0]);
+        let got = snap_to_grid(&[5.0, -3.0, 0.0], &lo, &hi, 0.5);
+        assert_eq!(got, vec![1.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn the_entropy_picture_is_north_up_and_scaled_to_the_largest() {
+        let grid = Grid {
+            width: 3,
+            height: 2,
+        };
+        let pic = entropy_picture(grid, &[0.0, 0.5, 1.0, 0.25, 0.0, 0.0]);
+        assert_eq!(pic, " 2 0 0\n 0 5 9\n");
+        assert_eq!(entropy_picture(grid, &[0.0; 6]), " 0 0 0\n 0 0 0\n");
+    }
+}
