@@ -14,21 +14,23 @@ use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 
 use active_irl_core::active::{
-    ActiveBuffers, ActiveLearner, ActiveSettings, BoltzmannExpert, DemoStore, Expert, Inference, Iteration,
-    Strategy,
+    ActiveBuffers, ActiveLearner, ActiveSettings, BoltzmannExpert, DemoStore, Expert, Inference,
+    Iteration, Strategy,
 };
 use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions};
 use active_irl_core::{
-    BoxPrior, MapOptions, Pair, Quadratic, Reward, RewardKind, RewardModel, SolveOptions, Tabular, WorkspaceMut,
-    solve,
+    BoxPrior, MapOptions, Pair, Quadratic, Reward, RewardKind, RewardModel, SolveOptions, Tabular,
+    WorkspaceMut, solve,
 };
 use clap::{Args, ValueEnum};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::{Value, json};
 
-use crate::cli::{CliError, EXIT_FAILURE, core_error, jittered_start, linear_features, parse_bounds, positions};
+use crate::cli::{
+    CliError, EXIT_FAILURE, core_error, jittered_start, linear_features, parse_bounds, positions,
+};
 use crate::io::{self, MdpFile, RewardData};
 use crate::posterior::snap_to_grid;
 
@@ -83,7 +85,7 @@ pub struct ActiveArgs {
     pub expert: Option<ExpertKind>,
     /// The simulated expert draws from its Boltzmann policy with this `eta` (greedy when
     /// absent).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub expert_eta: Option<f32>,
     /// Where the answers go (CSV), appended one by one.
     #[arg(long)]
@@ -92,10 +94,15 @@ pub struct ActiveArgs {
     #[arg(long)]
     pub resume: bool,
     /// The learner's confidence in the expert.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, allow_hyphen_values = true)]
     pub eta: f32,
     /// The box prior: `LO,HI`, or one pair per parameter.
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_value = "0,1")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        default_value = "0,1"
+    )]
     pub bounds: Vec<f32>,
     /// The reward model.
     #[arg(long, value_enum, default_value_t = ModelChoice::Tabular)]
@@ -107,7 +114,7 @@ pub struct ActiveArgs {
     #[arg(long, default_value_t = 100)]
     pub samples: u32,
     /// PolicyWalk's grid step (default: a twentieth of the first box side).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub delta: Option<f32>,
     /// PolicyWalk's burn-in steps.
     #[arg(long, default_value_t = 500)]
@@ -116,7 +123,7 @@ pub struct ActiveArgs {
     #[arg(long, default_value_t = 5)]
     pub thinning: u32,
     /// The local sampler's ball radius (default: a tenth of the widest box side).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub radius: Option<f32>,
     /// Histogram bins `K` of the entropy criterion.
     #[arg(long, default_value_t = 10)]
@@ -191,10 +198,12 @@ impl<E: LiveExpert> Expert for Recorder<'_, E> {
                 )))
             }
         } else {
-            self.live.ask(state, self.used + self.answers.len()).and_then(|action| {
-                self.append(Pair { state, action })?;
-                Ok(action)
-            })
+            self.live
+                .ask(state, self.used + self.answers.len())
+                .and_then(|action| {
+                    self.append(Pair { state, action })?;
+                    Ok(action)
+                })
         };
         match result {
             Ok(action) => {
@@ -216,7 +225,10 @@ impl<E> Recorder<'_, E> {
             file.write_all(line.as_bytes())
                 .and_then(|_| file.flush())
                 .and_then(|_| file.sync_data())
-                .map_err(|e| CliError { message: format!("writing an answer to the answer file: {e}"), code: EXIT_FAILURE })?;
+                .map_err(|e| CliError {
+                    message: format!("writing an answer to the answer file: {e}"),
+                    code: EXIT_FAILURE,
+                })?;
         }
         Ok(())
     }
@@ -232,7 +244,9 @@ impl LiveExpert for Simulated<'_> {
     fn ask(&mut self, state: u16, _asked: usize) -> Result<u8, CliError> {
         match self {
             Simulated::Greedy(policy) => Ok(policy[state as usize]),
-            Simulated::Boltzmann(expert) => expert.answer(state).map_err(|e| core_error("expert", e)),
+            Simulated::Boltzmann(expert) => {
+                expert.answer(state).map_err(|e| core_error("expert", e))
+            }
         }
     }
 }
@@ -247,24 +261,32 @@ impl<R: BufRead> LiveExpert for Human<'_, R> {
     fn ask(&mut self, state: u16, asked: usize) -> Result<u8, CliError> {
         let mut err = std::io::stderr().lock();
         let x = state as usize;
-        let _ = writeln!(err, "\nquestion {}: what would you do in state {} ({})?", asked + 1, x, self.mdp.state_name(x));
+        let _ = writeln!(
+            err,
+            "\nquestion {}: what would you do in state {} ({})?",
+            asked + 1,
+            x,
+            self.mdp.state_name(x)
+        );
         if let Some(grid) = self.mdp.grid {
             for y in (0..grid.height).rev() {
-                let row: String =
-                    (0..grid.width).map(|cx| if cx + y * grid.width == x { " @" } else { " ." }).collect();
+                let row: String = (0..grid.width)
+                    .map(|cx| if cx + y * grid.width == x { " @" } else { " ." })
+                    .collect();
                 let _ = writeln!(err, "{row}");
             }
         }
-        let names: Vec<String> =
-            (0..self.mdp.num_actions()).map(|a| format!("{a}={}", self.mdp.action_name(a))).collect();
+        let names: Vec<String> = (0..self.mdp.num_actions())
+            .map(|a| format!("{a}={}", self.mdp.action_name(a)))
+            .collect();
         loop {
             let _ = write!(err, "actions {}: ", names.join(" "));
             let _ = err.flush();
             let mut line = String::new();
-            let read = self
-                .input
-                .read_line(&mut line)
-                .map_err(|e| CliError { message: format!("reading the answer: {e}"), code: EXIT_FAILURE })?;
+            let read = self.input.read_line(&mut line).map_err(|e| CliError {
+                message: format!("reading the answer: {e}"),
+                code: EXIT_FAILURE,
+            })?;
             if read == 0 {
                 return Err(CliError {
                     message: "no answer (end of input); the answers so far are saved: run again with --resume"
@@ -275,7 +297,11 @@ impl<R: BufRead> LiveExpert for Human<'_, R> {
             match self.mdp.action_index(line.trim()) {
                 Some(a) => return Ok(a),
                 None => {
-                    let _ = writeln!(err, "{:?} is not one of the actions; try again", line.trim());
+                    let _ = writeln!(
+                        err,
+                        "{:?} is not one of the actions; try again",
+                        line.trim()
+                    );
                 }
             }
         }
@@ -285,23 +311,33 @@ impl<R: BufRead> LiveExpert for Human<'_, R> {
 /// Opens the answer file: replays it with `--resume`, refuses to overwrite answers without.
 fn open_log(path: &Path, resume: bool, mdp: &MdpFile) -> Result<(Vec<Pair>, File), CliError> {
     let name = path.display().to_string();
-    let existing = std::fs::read(path).ok().filter(|b| !b.iter().all(u8::is_ascii_whitespace));
-    let saved = match (&existing, resume) {
-        (Some(bytes), true) => io::parse_demo(&name, bytes, mdp)?,
-        (Some(_), false) => {
-            return Err(CliError::input(format!("{name}: already holds answers; pass --resume to continue them")));
-        }
-        (None, _) => Vec::new(),
+    let existing = std::fs::read(path)
+        .ok()
+        .filter(|b| !b.iter().all(u8::is_ascii_whitespace));
+    let saved = match &existing {
+        Some(bytes) => io::parse_demo(&name, bytes, mdp)?,
+        None => Vec::new(),
     };
+    if !saved.is_empty() && !resume {
+        return Err(CliError::input(format!(
+            "{name}: already holds answers; pass --resume to continue them"
+        )));
+    }
     let mut file = OpenOptions::new()
         .create(true)
         .append(true)
         .open(path)
-        .map_err(|e| CliError { message: format!("{name}: cannot open: {e}"), code: EXIT_FAILURE })?;
+        .map_err(|e| CliError {
+            message: format!("{name}: cannot open: {e}"),
+            code: EXIT_FAILURE,
+        })?;
     if existing.is_none() {
         file.write_all(io::DEMO_CSV_HEADER.as_bytes())
             .and_then(|_| file.sync_data())
-            .map_err(|e| CliError { message: format!("{name}: cannot write: {e}"), code: EXIT_FAILURE })?;
+            .map_err(|e| CliError {
+                message: format!("{name}: cannot write: {e}"),
+                code: EXIT_FAILURE,
+            })?;
     }
     Ok((saved, file))
 }
@@ -321,13 +357,28 @@ pub fn target_q(file: &MdpFile, target: &MdpFile, name: &str) -> Result<Vec<f32>
     let (kind, values) = match &target.reward {
         Some(RewardData::State(r)) => (RewardKind::State, r),
         Some(RewardData::StateAction(r)) => (RewardKind::StateAction, r),
-        None => return Err(CliError::input(format!("{name}: reward: the target needs a reward"))),
+        None => {
+            return Err(CliError::input(format!(
+                "{name}: reward: the target needs a reward"
+            )));
+        }
     };
     let reward = Reward::new_checked(&mdp, kind, values).map_err(|e| core_error(name, e))?;
     let s = file.num_states;
-    let (mut v, mut scratch, mut q) = (vec![0.0; s], vec![0.0; s], vec![0.0; s * file.num_actions()]);
-    solve::value_iteration(&mdp, reward, &mut v, &mut scratch, &mut q, SolveOptions::DEFAULT)
-        .map_err(|e| core_error(name, e))?;
+    let (mut v, mut scratch, mut q) = (
+        vec![0.0; s],
+        vec![0.0; s],
+        vec![0.0; s * file.num_actions()],
+    );
+    solve::value_iteration(
+        &mdp,
+        reward,
+        &mut v,
+        &mut scratch,
+        &mut q,
+        SolveOptions::DEFAULT,
+    )
+    .map_err(|e| core_error(name, e))?;
     Ok(q)
 }
 
@@ -349,7 +400,12 @@ impl LearnerMemory {
     /// Memory for `S` states, `A` actions, `P` parameters, `K` bins, a reward of
     /// `reward_len` numbers and `q` queries per iteration.
     pub fn new(s: usize, a: usize, p: usize, k: usize, reward_len: usize, q: usize) -> Self {
-        let ws = || (vec![0.0; WorkspaceMut::f32_len(s, a)], vec![0; WorkspaceMut::u8_len(s)]);
+        let ws = || {
+            (
+                vec![0.0; WorkspaceMut::f32_len(s, a)],
+                vec![0; WorkspaceMut::u8_len(s)],
+            )
+        };
         LearnerMemory {
             ws: ws(),
             proposal: ws(),
@@ -371,7 +427,11 @@ impl LearnerMemory {
         let (grad, rest) = rest.split_at_mut(p);
         let (trial, proposal_theta) = rest.split_at_mut(p);
         if start.len() != p {
-            return Err(active_irl_core::Error::Shape { field: active_irl_core::Field::Theta, expected: p, got: start.len() });
+            return Err(active_irl_core::Error::Shape {
+                field: active_irl_core::Field::Theta,
+                expected: p,
+                got: start.len(),
+            });
         }
         theta.copy_from_slice(start);
         Ok(ActiveBuffers {
@@ -409,11 +469,17 @@ pub struct LoopSettings {
     pub seed: u64,
 }
 
-fn build_settings(args: &ActiveArgs, num_params: usize, num_states: usize) -> Result<LoopSettings, CliError> {
+fn build_settings(
+    args: &ActiveArgs,
+    num_params: usize,
+    num_states: usize,
+) -> Result<LoopSettings, CliError> {
     crate::cli::check_eta(args.eta)?;
     let (lo, hi) = parse_bounds(&args.bounds, num_params)?;
     if args.queries_per_iter == 0 || args.queries_per_iter > num_states {
-        return Err(CliError::input(format!("--queries-per-iter: give 1 to {num_states}")));
+        return Err(CliError::input(format!(
+            "--queries-per-iter: give 1 to {num_states}"
+        )));
     }
     if args.samples == 0 {
         return Err(CliError::input("--samples: give at least 1"));
@@ -423,19 +489,33 @@ fn build_settings(args: &ActiveArgs, num_params: usize, num_states: usize) -> Re
     }
     let widest = lo.iter().zip(&hi).fold(0.0f32, |m, (l, h)| m.max(h - l));
     let positive = |flag: &str, v: f32| {
-        if v.is_finite() && v > 0.0 { Ok(v) } else { Err(CliError::input(format!("{flag}: {v} is not a positive number"))) }
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(CliError::input(format!(
+                "{flag}: {v} is not a positive number"
+            )))
+        }
     };
     let inference = if args.algorithm == 1 {
         let delta = positive("--delta", args.delta.unwrap_or((hi[0] - lo[0]) / 20.0))?;
         Inference::PolicyWalk {
-            walk: WalkOptions { delta, burn_in: args.burn_in, thinning: args.thinning.max(1) },
+            walk: WalkOptions {
+                delta,
+                burn_in: args.burn_in,
+                thinning: args.thinning.max(1),
+            },
             samples: args.samples,
         }
     } else {
         let radius = positive("--radius", args.radius.unwrap_or(0.1 * widest))?;
         Inference::Local {
             map: MapOptions::DEFAULT,
-            local: LocalOptions { radius, proposal: LocalProposal::UniformBall, off_box: OffBox::Clamp },
+            local: LocalOptions {
+                radius,
+                proposal: LocalProposal::UniformBall,
+                off_box: OffBox::Clamp,
+            },
             samples: args.samples,
         }
     };
@@ -444,10 +524,16 @@ fn build_settings(args: &ActiveArgs, num_params: usize, num_states: usize) -> Re
         StrategyChoice::Random => Strategy::Random,
     };
     if let Some(e) = args.expert_eta {
-        crate::cli::check_eta(e).map_err(|_| CliError::input(format!("--expert-eta: {e} is not a finite number >= 0")))?;
+        crate::cli::check_eta(e).map_err(|_| {
+            CliError::input(format!("--expert-eta: {e} is not a finite number >= 0"))
+        })?;
     }
     Ok(LoopSettings {
-        settings: ActiveSettings { inference, strategy, bins: args.bins },
+        settings: ActiveSettings {
+            inference,
+            strategy,
+            bins: args.bins,
+        },
         eta: args.eta,
         lo,
         hi,
@@ -459,11 +545,17 @@ fn build_settings(args: &ActiveArgs, num_params: usize, num_states: usize) -> Re
 
 /// The start of the loop's `theta`: a seeded jitter around the box centre (Algorithm 2), or
 /// the box centre snapped to PolicyWalk's grid (Algorithm 1).
-pub fn loop_start(settings: &LoopSettings, rng: &mut Xoshiro256PlusPlus) -> Result<Vec<f32>, CliError> {
-    let prior = BoxPrior::per_parameter(&settings.lo, &settings.hi).map_err(|e| core_error("--bounds", e))?;
+pub fn loop_start(
+    settings: &LoopSettings,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Result<Vec<f32>, CliError> {
+    let prior = BoxPrior::per_parameter(&settings.lo, &settings.hi)
+        .map_err(|e| core_error("--bounds", e))?;
     let centre = jittered_start(&prior, settings.lo.len(), rng);
     Ok(match settings.settings.inference {
-        Inference::PolicyWalk { walk, .. } => snap_to_grid(&centre, &settings.lo, &settings.hi, walk.delta),
+        Inference::PolicyWalk { walk, .. } => {
+            snap_to_grid(&centre, &settings.lo, &settings.hi, walk.delta)
+        }
         Inference::Local { .. } => centre,
     })
 }
@@ -481,29 +573,49 @@ pub fn run_loop<M: RewardModel, E: Expert>(
 ) -> Result<ActiveOutcome, CliError> {
     let mdp = file.mdp().map_err(|e| core_error("mdp", e))?;
     let (s, a, p) = (mdp.num_states(), mdp.num_actions(), model.num_params());
-    let prior = BoxPrior::per_parameter(&settings.lo, &settings.hi).map_err(|e| core_error("--bounds", e))?;
+    let prior = BoxPrior::per_parameter(&settings.lo, &settings.hi)
+        .map_err(|e| core_error("--bounds", e))?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(settings.seed);
     let start = loop_start(settings, &mut rng)?;
-    let mut memory = LearnerMemory::new(s, a, p, settings.settings.bins, model.reward_len(), settings.queries);
-    let buffers = memory.buffers(&start).map_err(|e| core_error("buffers", e))?;
-    let mut learner = ActiveLearner::new_checked(mdp, model, prior, settings.eta, settings.settings, buffers)
-        .map_err(|e| core_error("learner", e))?;
+    let mut memory = LearnerMemory::new(
+        s,
+        a,
+        p,
+        settings.settings.bins,
+        model.reward_len(),
+        settings.queries,
+    );
+    let buffers = memory
+        .buffers(&start)
+        .map_err(|e| core_error("buffers", e))?;
+    let mut learner =
+        ActiveLearner::new_checked(mdp, model, prior, settings.eta, settings.settings, buffers)
+            .map_err(|e| core_error("learner", e))?;
     let mut records = Vec::new();
     for _ in 0..settings.iterations {
         let before = demo.len();
         let mut record = None;
         learner
-            .step(demo.as_mut_view(), expert, &mut rng, &mut |it: &Iteration<'_>| {
-                record = Some(IterationRecord {
-                    iteration: it.iteration,
-                    queries: it.queries.to_vec(),
-                    answers: it.demonstration[before..].iter().map(|p| p.action).collect(),
-                    policy_error: target_q.and_then(|q| solve::policy_error(q, a, it.learned_policy).ok()),
-                    solves: it.solves,
-                    max_entropy: it.entropy.iter().copied().fold(0.0, f32::max),
-                    acceptance: it.acceptance,
-                });
-            })
+            .step(
+                demo.as_mut_view(),
+                expert,
+                &mut rng,
+                &mut |it: &Iteration<'_>| {
+                    record = Some(IterationRecord {
+                        iteration: it.iteration,
+                        queries: it.queries.to_vec(),
+                        answers: it.demonstration[before..]
+                            .iter()
+                            .map(|p| p.action)
+                            .collect(),
+                        policy_error: target_q
+                            .and_then(|q| solve::policy_error(q, a, it.learned_policy).ok()),
+                        solves: it.solves,
+                        max_entropy: it.entropy.iter().copied().fold(0.0, f32::max),
+                        acceptance: it.acceptance,
+                    });
+                },
+            )
             .map_err(|e| core_error("active loop", e))?;
         if let Some(r) = record {
             on_iteration(&r);
@@ -575,10 +687,24 @@ pub fn active_command(args: &ActiveArgs) -> Result<String, CliError> {
         }
         None => None,
     };
+    // Every flag is checked before the answer file is touched.
+    let num_params = match args.model {
+        ModelChoice::Tabular => {
+            crate::posterior::tabular_kind(&file).len(file.num_states, file.num_actions())
+        }
+        ModelChoice::Linear => linear_features(&file)?.num_params(),
+        ModelChoice::Quadratic => 2,
+    };
+    build_settings(args, num_params, file.num_states)?;
     let (saved, log) = open_log(&args.out, args.resume, &file)?;
     let mut lines = String::new();
     let json = args.json;
-    let names = |qs: &[u16]| qs.iter().map(|&x| file.state_name(x as usize)).collect::<Vec<_>>().join(", ");
+    let names = |qs: &[u16]| {
+        qs.iter()
+            .map(|&x| file.state_name(x as usize))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     let progress = indicatif::ProgressBar::new(args.iterations as u64);
     if args.expert.is_some() || json {
         progress.set_draw_target(indicatif::ProgressDrawTarget::hidden());
@@ -588,8 +714,16 @@ pub fn active_command(args: &ActiveArgs) -> Result<String, CliError> {
         if json {
             return;
         }
-        let error = r.policy_error.map(|e| format!(", policy error {e:.3}")).unwrap_or_default();
-        let line = format!("iteration {}: queried {} ({} solves{error})\n", r.iteration, names(&r.queries), r.solves);
+        let error = r
+            .policy_error
+            .map(|e| format!(", policy error {e:.3}"))
+            .unwrap_or_default();
+        let line = format!(
+            "iteration {}: queried {} ({} solves{error})\n",
+            r.iteration,
+            names(&r.queries),
+            r.solves
+        );
         progress.suspend(|| print!("{line}"));
     };
     let outcome = match (&target, args.expert) {
@@ -598,7 +732,10 @@ pub fn active_command(args: &ActiveArgs) -> Result<String, CliError> {
             let simulated = match args.expert_eta {
                 Some(eta) => {
                     let rng = Xoshiro256PlusPlus::seed_from_u64(args.seed ^ 0x9e37_79b9_7f4a_7c15);
-                    Simulated::Boltzmann(BoltzmannExpert::new_checked(q, a, eta, rng).map_err(|e| core_error("--expert-eta", e))?)
+                    Simulated::Boltzmann(
+                        BoltzmannExpert::new_checked(q, a, eta, rng)
+                            .map_err(|e| core_error("--expert-eta", e))?,
+                    )
                 }
                 None => {
                     let mut policy = vec![0; file.num_states];
@@ -612,7 +749,10 @@ pub fn active_command(args: &ActiveArgs) -> Result<String, CliError> {
         }
         (None, _) => {
             let stdin = std::io::stdin();
-            let human = Human { mdp: &file, input: stdin.lock() };
+            let human = Human {
+                mdp: &file,
+                input: stdin.lock(),
+            };
             let mut recorder = recorder(saved, human, log, &file);
             let result = run_with_model(&file, args, &mut demo, &mut recorder, None, print);
             finish(result, &recorder)?
@@ -638,11 +778,22 @@ pub fn active_command(args: &ActiveArgs) -> Result<String, CliError> {
 }
 
 fn recorder<'f, E>(saved: Vec<Pair>, live: E, log: File, mdp: &'f MdpFile) -> Recorder<'f, E> {
-    Recorder { saved, used: 0, live, log: Some(log), mdp, failure: RefCell::new(None), answers: Vec::new() }
+    Recorder {
+        saved,
+        used: 0,
+        live,
+        log: Some(log),
+        mdp,
+        failure: RefCell::new(None),
+        answers: Vec::new(),
+    }
 }
 
 /// Prefers the expert's own error over the core's generic `Expert` error.
-fn finish<E>(result: Result<ActiveOutcome, CliError>, recorder: &Recorder<'_, E>) -> Result<ActiveOutcome, CliError> {
+fn finish<E>(
+    result: Result<ActiveOutcome, CliError>,
+    recorder: &Recorder<'_, E>,
+) -> Result<ActiveOutcome, CliError> {
     result.map_err(|e| recorder.failure.borrow_mut().take().unwrap_or(e))
 }
 
