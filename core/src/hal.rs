@@ -490,6 +490,30 @@ mod tests {
         done(expert);
     }
 
+    #[test]
+    fn polls_are_spaced_by_the_delay() {
+        use embedded_hal_mock::eh1::delay::{CheckedDelay, Transaction as D};
+        let request = PinMock::new(&[T::set(State::High), T::set(State::Low)]);
+        // 3 polls to the press and 3 to the release: no delay before the first poll of
+        // each wait, one before each later poll.
+        let polls = [B1, B1, B1, UP, UP, UP];
+        let delays: Vec<D> = (0..4).map(|_| D::delay_us(1_000)).collect();
+        let mut expert = PinExpert::new(
+            request,
+            buttons(&polls),
+            CheckedDelay::new(&delays),
+            (),
+            CONFIG,
+        );
+        assert_eq!(expert.answer(2), Ok(1));
+        let (mut q, b, mut d, _) = expert.release();
+        q.done();
+        d.done();
+        for mut pin in b {
+            pin.done();
+        }
+    }
+
     struct Shown(Vec<u16>);
     impl Presenter for &mut Shown {
         fn show(&mut self, state: u16) -> Result<(), ErrorKind> {

@@ -298,13 +298,14 @@ pub struct TransitionStorage<const S: usize, const A: usize, const NNZ: usize> {
 }
 
 impl<const S: usize, const A: usize, const NNZ: usize> TransitionStorage<S, A, NNZ> {
-    /// Zeroed storage (not a valid MDP until filled, e.g. by [`crate::gridworld`]).
+    /// Zeroed storage (not a valid MDP until filled, e.g. by [`crate::gridworld`]); all zeros,
+    /// so that a `static` of it lands in `.bss` and costs no flash.
     pub const fn new() -> Self {
         TransitionStorage {
             run_end: [[0; A]; S],
             next: [0; NNZ],
             prob: [0.0; NNZ],
-            num_states: S,
+            num_states: 0,
             num_nonzeros: 0,
         }
     }

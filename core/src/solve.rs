@@ -437,14 +437,14 @@ pub fn evaluate_policy(
     let mut stagnation = Stagnation::new();
     loop {
         let mut residual = 0.0f32;
-        for (x, (new, &old)) in scratch.iter_mut().zip(values.iter()).enumerate() {
+        for x in 0..s {
             let row = x * a_n + policy[x] as usize;
             let (start, end) = t.range(row);
             let (next, prob) = (&t.as_slices().1[start..end], &t.as_slices().2[start..end]);
-            *new = reward.at(x, row) + gamma * expectation(next, prob, values);
-            residual = residual.max((*new - old).abs());
+            let new = reward.at(x, row) + gamma * expectation(next, prob, values);
+            residual = residual.max((new - values[x]).abs());
+            values[x] = new;
         }
-        values.copy_from_slice(scratch);
         iterations += 1;
         let floor = stagnation.stalled(residual) || at_precision_floor(residual, max_abs(values));
         let status = stop_status(

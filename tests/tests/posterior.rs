@@ -158,12 +158,12 @@ fn exact_ball_mean_policy(
             weights.push(ll);
             mean.push(probs.iter().map(|&p| p as f64).collect::<Vec<_>>());
         }
-        for i in 0..s {
-            idx[i] += 1;
-            if idx[i] < n {
+        for k in idx.iter_mut() {
+            *k += 1;
+            if *k < n {
                 continue 'outer;
             }
-            idx[i] = 0;
+            *k = 0;
         }
         break;
     }
@@ -269,7 +269,7 @@ fn entropy_vector_hbar_query_and_bins() {
     // Recomputing the policies from the sampled rewards gives the same bins and query.
     let mdp = v.mdp.mdp().unwrap();
     let mut b = Buffers::new(s, a);
-    let mut ws = b.view(s, a);
+    let ws = b.view(s, a);
     summary.clear();
     let mut target_q = vec![0.0; s * a];
     {

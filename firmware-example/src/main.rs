@@ -1,0 +1,720 @@
+//! Active IRL (Algorithm 2: MAP + local sampler + entropy queries) on a Cortex-M4F.
+//!
+//! An 8x8 slippery grid world with a goal reward is built by the core's `GridWorld`; a
+//! simulated teacher who knows the goal answers the learner's queries through
+//! `embedded-hal` pins (`active_irl_core::hal::PinExpert`). The learner is set up exactly as
+//! `active-irl active --algorithm 2 --model tabular` on the host sets it up (the same start
+//! `theta`, the same generator stream, the same settings), so the queried states and the
+//! final policy error are the host's. Everything lives in one zero-initialised `static` and
+//! on the stack: there is no allocator.
+//!
+//! Machine-readable lines (parsed by `scripts/firmware-check`):
+//! `CONFIG ...`, `CALIBRATE ...`, `ITER ...` (one per iteration, with instruction counts per
+//! phase), `RESULT ...`, `STACK ...`, then `DONE`. Any error or panic exits with a non-zero
+//! semihosting status.
+
+#![no_std]
+#![no_main]
+
+use core::cell::Cell;
+use core::sync::atomic::{AtomicU32, Ordering};
+
+use active_irl_core::active::{
+    ActiveBuffers, ActiveLearner, ActiveSettings, DemoStore, Expert, Inference, Iteration, Strategy,
+};
+use active_irl_core::entropy::{PosteriorSummary, top_states};
+use active_irl_core::gridworld::GridWorld;
+use active_irl_core::hal::{PinExpert, PinExpertConfig, Presenter};
+use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox};
+use active_irl_core::{
+    BoxPrior, Error, MapOptions, Mdp, Pair, Reward, RewardKind, SolveOptions, Tabular,
+    TransitionStorage, Workspace, random, solve,
+};
+use cortex_m::peripheral::SYST;
+use cortex_m::peripheral::syst::SystClkSource;
+use cortex_m_rt::{ExceptionFrame, entry, exception};
+use cortex_m_semihosting::debug;
+use defmt_semihosting as _;
+use embedded_hal::delay::DelayNs;
+use embedded_hal::digital::{ErrorKind, ErrorType, InputPin, OutputPin};
+use rand_core::{Rng, SeedableRng, TryRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+// --- The experiment (printed in the CONFIG line; the host run is built from it). ---
+
+const WIDTH: usize = 8;
+const HEIGHT: usize = 8;
+const SLIP: f32 = 0.1;
+const GAMMA: f32 = 0.95;
+const GOAL: (usize, usize) = (6, 5);
+const SEED: u64 = 7;
+const ITERATIONS: usize = 6;
+const QUERIES: usize = 2;
+const SAMPLES: u32 = 20;
+const RADIUS: f32 = 0.1;
+const ETA: f32 = 5.0;
+const BINS: usize = 10;
+const LO: f32 = 0.0;
+const HI: f32 = 1.0;
+/// The states of the initial demonstration; the teacher gives their actions.
+const DEMO_STATES: [u16; 4] = [0, 7, 56, 63];
+
+const S: usize = WIDTH * HEIGHT;
+const A: usize = GridWorld::NUM_ACTIONS;
+/// Tabular state reward: one parameter per state.
+const P: usize = S;
+const NNZ: usize = S * A * 4;
+const SUMMARY_LEN: usize = PosteriorSummary::required_len(S, A, BINS, P);
+const DEMO_CAPACITY: usize = DEMO_STATES.len() + ITERATIONS * QUERIES;
+
+/// SysTick runs from the 25 MHz core clock of the mps2-an386; under `-icount shift=0` one
+/// instruction is one nanosecond, so one tick is 40 instructions (checked by CALIBRATE).
+const INSTRUCTIONS_PER_TICK: u64 = 40;
+
+// --- Memory: everything big, in one zero-initialised static (.bss). ---
+
+struct Memory {
+    ws: Workspace<S, A>,
+    proposal: Workspace<S, A>,
+    theta: [f32; P],
+    grad: [f32; P],
+    trial: [f32; P],
+    proposal_theta: [f32; P],
+    summary: [f32; SUMMARY_LEN],
+    policy_probs: [f32; S * A],
+    mean_policy: [f32; S * A],
+    entropy: [f32; S],
+    learned_policy: [u8; S],
+    queries: [u16; QUERIES],
+    lo: [f32; P],
+    hi: [f32; P],
+    goal_reward: [f32; S],
+    target_q: [f32; S * A],
+    target_policy: [u8; S],
+    /// Scratch of the standalone phase measurements.
+    values: [f32; S],
+    values_scratch: [f32; S],
+    q: [f32; S * A],
+    entropy_again: [f32; S],
+    mean_again: [f32; S * A],
+    queries_again: [u16; QUERIES],
+}
+
+impl Memory {
+    const fn new() -> Self {
+        Memory {
+            ws: Workspace::new(),
+            proposal: Workspace::new(),
+            theta: [0.0; P],
+            grad: [0.0; P],
+            trial: [0.0; P],
+            proposal_theta: [0.0; P],
+            summary: [0.0; SUMMARY_LEN],
+            policy_probs: [0.0; S * A],
+            mean_policy: [0.0; S * A],
+            entropy: [0.0; S],
+            learned_policy: [0; S],
+            queries: [0; QUERIES],
+            lo: [0.0; P],
+            hi: [0.0; P],
+            goal_reward: [0.0; S],
+            target_q: [0.0; S * A],
+            target_policy: [0; S],
+            values: [0.0; S],
+            values_scratch: [0.0; S],
+            q: [0.0; S * A],
+            entropy_again: [0.0; S],
+            mean_again: [0.0; S * A],
+            queries_again: [0; QUERIES],
+        }
+    }
+}
+
+/// All zeros, so it lands in .bss (no flash image).
+static mut MEMORY: Memory = Memory::new();
+/// Apart from [`MEMORY`]: `TransitionStorage::new()` is not all zeros (its `num_states` is
+/// `S`), so this one is in .data and its 7 KiB initial image takes flash too.
+static mut TRANSITIONS: TransitionStorage<S, A, NNZ> = TransitionStorage::new();
+
+/// The one `&mut` to each of [`MEMORY`] and [`TRANSITIONS`]. `static mut` rather than
+/// `cortex_m::singleton!`, whose initialiser would build the 30 KiB value on the stack first.
+fn memory() -> (
+    &'static mut Memory,
+    &'static mut TransitionStorage<S, A, NNZ>,
+) {
+    static TAKEN: AtomicU32 = AtomicU32::new(0);
+    assert!(TAKEN.swap(1, Ordering::Relaxed) == 0, "memory taken twice");
+    // SAFETY: reached once (checked above), so these are the only references ever made.
+    unsafe {
+        (
+            &mut *core::ptr::addr_of_mut!(MEMORY),
+            &mut *core::ptr::addr_of_mut!(TRANSITIONS),
+        )
+    }
+}
+
+// --- Instruction counting with SysTick. ---
+
+static WRAPS: AtomicU32 = AtomicU32::new(0);
+
+#[exception]
+fn SysTick() {
+    WRAPS.fetch_add(1, Ordering::Relaxed);
+}
+
+fn start_clock(mut syst: SYST) {
+    syst.set_clock_source(SystClkSource::Core);
+    syst.set_reload(0x00FF_FFFF);
+    syst.clear_current();
+    syst.enable_interrupt();
+    syst.enable_counter();
+    // The counter starts at 0 and reloads on the first tick without an interrupt: wait for
+    // that, so that `ticks` never goes back.
+    while SYST::get_current() == 0 {}
+}
+
+/// SysTick ticks since `start_clock`.
+fn ticks() -> u64 {
+    loop {
+        let before = WRAPS.load(Ordering::Relaxed);
+        let current = SYST::get_current();
+        if WRAPS.load(Ordering::Relaxed) == before {
+            return ((before as u64) << 24) + (0x00FF_FFFF - current) as u64;
+        }
+    }
+}
+
+fn instructions(from: u64, to: u64) -> u64 {
+    (to - from) * INSTRUCTIONS_PER_TICK
+}
+
+/// Runs a loop of exactly `2 * n` instructions (`subs` + `bne`) and returns the ticks.
+fn calibrate(n: u32) -> u64 {
+    let t0 = ticks();
+    // SAFETY: a register-only countdown loop.
+    unsafe {
+        core::arch::asm!(
+            "2:",
+            "subs {n}, {n}, #1",
+            "bne 2b",
+            n = inout(reg) n => _,
+            options(nomem, nostack),
+        );
+    }
+    ticks() - t0
+}
+
+// --- A generator that notes when it is first drawn from (the sampler's start). ---
+
+struct NotingRng<R> {
+    inner: R,
+    first_draw: Option<u64>,
+}
+
+impl<R: Rng> TryRng for NotingRng<R> {
+    type Error = core::convert::Infallible;
+    fn try_next_u32(&mut self) -> Result<u32, Self::Error> {
+        self.note();
+        Ok(self.inner.next_u32())
+    }
+    fn try_next_u64(&mut self) -> Result<u64, Self::Error> {
+        self.note();
+        Ok(self.inner.next_u64())
+    }
+    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Self::Error> {
+        self.note();
+        self.inner.fill_bytes(dst);
+        Ok(())
+    }
+}
+
+impl<R> NotingRng<R> {
+    fn note(&mut self) {
+        if self.first_draw.is_none() {
+            self.first_draw = Some(ticks());
+        }
+    }
+}
+
+/// An expert that notes when it is first asked (the end of the query choice).
+struct NotingExpert<E> {
+    inner: E,
+    first_call: Option<u64>,
+}
+
+impl<E: Expert> Expert for NotingExpert<E> {
+    fn answer(&mut self, state: u16) -> Result<u8, Error> {
+        if self.first_call.is_none() {
+            self.first_call = Some(ticks());
+        }
+        self.inner.answer(state)
+    }
+}
+
+// --- The simulated teacher behind the pins. ---
+
+/// Reaction time from the request to the first contact.
+const REACTION_US: u64 = 150_000;
+/// The contact bounces for this long after the first contact and after the release.
+const BOUNCE_US: u64 = 4_000;
+/// The button is held this long after the acknowledgement.
+const HOLD_US: u64 = 60_000;
+
+/// A teacher who knows the target reward: it answers with the greedy policy of the true
+/// reward, pressing one button per action, with bouncing contacts.
+struct Teacher {
+    policy: [u8; S],
+    now_us: Cell<u64>,
+    now_ns: Cell<u32>,
+    shown: Cell<u16>,
+    requested_at: Cell<Option<u64>>,
+    acked_at: Cell<Option<u64>>,
+    answered: Cell<u32>,
+}
+
+impl Teacher {
+    fn new(policy: &[u8; S]) -> Self {
+        Teacher {
+            policy: *policy,
+            now_us: Cell::new(0),
+            now_ns: Cell::new(0),
+            shown: Cell::new(0),
+            requested_at: Cell::new(None),
+            acked_at: Cell::new(None),
+            answered: Cell::new(0),
+        }
+    }
+
+    fn advance_ns(&self, ns: u32) {
+        let total = self.now_ns.get() as u64 + ns as u64;
+        self.now_us.set(self.now_us.get() + total / 1000);
+        self.now_ns.set((total % 1000) as u32);
+    }
+
+    /// Whether button `action` is closed now.
+    fn closed(&self, action: u8) -> bool {
+        let Some(asked) = self.requested_at.get() else {
+            return false;
+        };
+        if action != self.policy[self.shown.get() as usize] {
+            return false;
+        }
+        let now = self.now_us.get();
+        let bouncing = |since: u64| (since / 1000) % 2 == 1;
+        let Some(press) = now.checked_sub(asked + REACTION_US) else {
+            return false;
+        };
+        match self.acked_at.get() {
+            None => press >= BOUNCE_US || !bouncing(press),
+            Some(acked) => {
+                let held = now - acked;
+                if held < HOLD_US {
+                    true
+                } else if held < HOLD_US + BOUNCE_US {
+                    bouncing(held - HOLD_US)
+                } else {
+                    // Released: the query is over.
+                    self.requested_at.set(None);
+                    self.acked_at.set(None);
+                    false
+                }
+            }
+        }
+    }
+}
+
+struct Screen<'t>(&'t Teacher);
+impl Presenter for Screen<'_> {
+    fn show(&mut self, state: u16) -> Result<(), ErrorKind> {
+        self.0.shown.set(state);
+        Ok(())
+    }
+}
+
+struct RequestPin<'t>(&'t Teacher);
+impl ErrorType for RequestPin<'_> {
+    type Error = core::convert::Infallible;
+}
+impl OutputPin for RequestPin<'_> {
+    fn set_high(&mut self) -> Result<(), Self::Error> {
+        self.0.requested_at.set(Some(self.0.now_us.get()));
+        self.0.acked_at.set(None);
+        Ok(())
+    }
+    fn set_low(&mut self) -> Result<(), Self::Error> {
+        if self.0.requested_at.get().is_some() {
+            self.0.acked_at.set(Some(self.0.now_us.get()));
+            self.0.answered.set(self.0.answered.get() + 1);
+        }
+        Ok(())
+    }
+}
+
+struct Button<'t> {
+    teacher: &'t Teacher,
+    action: u8,
+}
+impl ErrorType for Button<'_> {
+    type Error = core::convert::Infallible;
+}
+impl InputPin for Button<'_> {
+    fn is_high(&mut self) -> Result<bool, Self::Error> {
+        Ok(self.teacher.closed(self.action))
+    }
+    fn is_low(&mut self) -> Result<bool, Self::Error> {
+        Ok(!self.teacher.closed(self.action))
+    }
+}
+
+struct Clock<'t>(&'t Teacher);
+impl DelayNs for Clock<'_> {
+    fn delay_ns(&mut self, ns: u32) {
+        self.0.advance_ns(ns);
+    }
+}
+
+// --- The run. ---
+
+fn fail(what: &str, e: Error) -> ! {
+    defmt::error!("ERROR {}: {}", what, e);
+    debug::exit(debug::EXIT_FAILURE);
+    loop {
+        cortex_m::asm::bkpt();
+    }
+}
+
+trait OrFail<T> {
+    fn or_fail(self, what: &str) -> T;
+}
+
+impl<T> OrFail<T> for Result<T, Error> {
+    fn or_fail(self, what: &str) -> T {
+        match self {
+            Ok(v) => v,
+            Err(e) => fail(what, e),
+        }
+    }
+}
+
+#[entry]
+fn main() -> ! {
+    let peripherals = cortex_m::Peripherals::take().expect("peripherals");
+    start_clock(peripherals.SYST);
+    let calibration_loops = 100_000;
+    let calibration_ticks = calibrate(calibration_loops);
+    defmt::info!(
+        "CALIBRATE instructions={=u32} ticks={=u64}",
+        2 * calibration_loops,
+        calibration_ticks
+    );
+
+    let (m, storage) = memory();
+    let grid = GridWorld::new_checked(WIDTH, HEIGHT, SLIP).or_fail("grid");
+    grid.build_into(storage).or_fail("grid build");
+    let transitions = storage.transitions().or_fail("transitions");
+    let mdp = Mdp::new_checked(transitions, GAMMA).or_fail("mdp");
+    let goal = grid.state(GOAL.0, GOAL.1).unwrap_or(0);
+    grid.goal_reward(goal, &mut m.goal_reward).or_fail("goal");
+
+    // The teacher's policy: greedy in the true reward (as the host's --target).
+    let t0 = ticks();
+    let reward = Reward::state(&mdp, &m.goal_reward).or_fail("reward");
+    let report = solve::value_iteration(
+        &mdp,
+        reward,
+        &mut m.values,
+        &mut m.values_scratch,
+        &mut m.target_q,
+        SolveOptions::DEFAULT,
+    )
+    .or_fail("target solve");
+    let target_solve = instructions(t0, ticks());
+    solve::greedy_policy(&m.target_q, A, &mut m.target_policy).or_fail("target policy");
+    defmt::info!(
+        "TARGET solve_instructions={=u64} sweeps={=u32}",
+        target_solve,
+        report.iterations
+    );
+    let teacher = Teacher::new(&m.target_policy);
+
+    let mut demo = DemoStore::<DEMO_CAPACITY>::new();
+    for &state in &DEMO_STATES {
+        let action = m.target_policy[state as usize];
+        if demo.push(Pair { state, action }).is_err() {
+            fail("demo", Error::Expert);
+        }
+    }
+    let demo_actions = DEMO_STATES.map(|s| m.target_policy[s as usize]);
+    defmt::info!(
+        "CONFIG width={=usize} height={=usize} slip={=f32} gamma={=f32} goal_x={=usize} goal_y={=usize} seed={=u64} iterations={=usize} queries_per_iter={=usize} samples={=u32} radius={=f32} eta={=f32} bins={=usize} lo={=f32} hi={=f32} demo_states={=[?]} demo_actions={=[u8]} fast_math={=bool}",
+        WIDTH,
+        HEIGHT,
+        SLIP,
+        GAMMA,
+        GOAL.0,
+        GOAL.1,
+        SEED,
+        ITERATIONS,
+        QUERIES,
+        SAMPLES,
+        RADIUS,
+        ETA,
+        BINS,
+        LO,
+        HI,
+        &DEMO_STATES[..],
+        &demo_actions[..],
+        cfg!(feature = "fast-math"),
+    );
+
+    // As the host's `loop_start`: one generator, first the jittered start, then the loop.
+    m.lo.fill(LO);
+    m.hi.fill(HI);
+    let prior = BoxPrior::per_parameter(&m.lo, &m.hi).or_fail("bounds");
+    let mut rng = NotingRng {
+        inner: Xoshiro256PlusPlus::seed_from_u64(SEED),
+        first_draw: None,
+    };
+    for (i, t) in m.theta.iter_mut().enumerate() {
+        let (lo, hi) = prior.bounds(i);
+        let u = random::uniform01(&mut rng.inner) * 2.0 - 1.0;
+        *t = 0.5 * (lo + hi) + 0.05 * (hi - lo) * u;
+    }
+    let settings = ActiveSettings {
+        inference: Inference::Local {
+            map: MapOptions::DEFAULT,
+            local: LocalOptions {
+                radius: RADIUS,
+                proposal: LocalProposal::UniformBall,
+                off_box: OffBox::Clamp,
+            },
+            samples: SAMPLES,
+        },
+        strategy: Strategy::Entropy,
+        bins: BINS,
+    };
+    let buffers = ActiveBuffers {
+        ws: m.ws.view(),
+        proposal: m.proposal.view(),
+        theta: &mut m.theta,
+        grad: &mut m.grad,
+        trial: &mut m.trial,
+        proposal_theta: &mut m.proposal_theta,
+        summary: PosteriorSummary::new_checked(S, A, BINS, P, &mut m.summary).or_fail("summary"),
+        policy_probs: &mut m.policy_probs,
+        mean_policy: &mut m.mean_policy,
+        entropy: &mut m.entropy,
+        learned_policy: &mut m.learned_policy,
+        queries: &mut m.queries,
+    };
+    let model = Tabular::new(RewardKind::State, S, A);
+    let mut learner =
+        ActiveLearner::new_checked(mdp, model, prior, ETA, settings, buffers).or_fail("learner");
+
+    let config = PinExpertConfig {
+        poll_interval_us: 1_000,
+        debounce_polls: 5,
+        timeout_polls: 30_000,
+        active_high: true,
+    };
+    let buttons: [Button<'_>; A] = core::array::from_fn(|a| Button {
+        teacher: &teacher,
+        action: a as u8,
+    });
+    let pins = PinExpert::new(
+        RequestPin(&teacher),
+        buttons,
+        Clock(&teacher),
+        Screen(&teacher),
+        config,
+    );
+    let mut expert = NotingExpert {
+        inner: pins,
+        first_call: None,
+    };
+
+    let mut all_queries = [0u16; ITERATIONS * QUERIES];
+    let mut all_answers = [0u8; ITERATIONS * QUERIES];
+    let mut policy_error = 0.0f32;
+    let mut totals = [0u64; 6];
+    let loop_start = ticks();
+    for i in 0..ITERATIONS {
+        rng.first_draw = None;
+        expert.first_call = None;
+        let before = demo.len();
+        let mut solves = 0u32;
+        let mut iteration_queries = [0u16; QUERIES];
+        let t_start = ticks();
+        let stepped = learner.step(
+            demo.as_mut_view(),
+            &mut expert,
+            &mut rng,
+            &mut |it: &Iteration<'_>| {
+                solves = it.solves;
+                iteration_queries.copy_from_slice(it.queries);
+            },
+        );
+        let t_end = ticks();
+        if let Err(e) = stepped {
+            if let Some(detail) = expert.inner.last_error() {
+                defmt::error!("expert: {}", detail);
+            }
+            fail("step", e);
+        }
+        let sampler_start = rng.first_draw.unwrap_or(t_end);
+        let asked = expert.first_call.unwrap_or(t_end);
+
+        // The entropy phase again, on the same summary: mean Hbar, mean policy, top states.
+        let b = learner.buffers();
+        let t_entropy = ticks();
+        b.summary
+            .mean_entropy(&mut m.entropy_again)
+            .or_fail("entropy");
+        b.summary
+            .mean_policy(&mut m.mean_again)
+            .or_fail("mean policy");
+        top_states(&m.entropy_again, &mut m.queries_again);
+        let entropy = instructions(t_entropy, ticks());
+        // One cold solve of the MAP reward.
+        let t_solve = ticks();
+        let map_reward = Reward::state(learner.mdp(), b.theta).or_fail("map reward");
+        m.values.fill(0.0);
+        solve::value_iteration(
+            learner.mdp(),
+            map_reward,
+            &mut m.values,
+            &mut m.values_scratch,
+            &mut m.q,
+            SolveOptions::DEFAULT,
+        )
+        .or_fail("cold solve");
+        let solve_cold = instructions(t_solve, ticks());
+
+        policy_error = solve::policy_error(&m.target_q, A, b.learned_policy).or_fail("error");
+        let map = instructions(t_start, sampler_start);
+        let sampler_and_choice = instructions(sampler_start, asked);
+        let sampler = sampler_and_choice.saturating_sub(entropy);
+        let expert_phase = instructions(asked, t_end);
+        let total = instructions(t_start, t_end);
+        for (sum, x) in
+            totals
+                .iter_mut()
+                .zip([map, sampler, entropy, expert_phase, solve_cold, total])
+        {
+            *sum += x;
+        }
+        let answers = &demo[before..];
+        for (k, (q, pair)) in iteration_queries.iter().zip(answers).enumerate() {
+            all_queries[i * QUERIES + k] = *q;
+            all_answers[i * QUERIES + k] = pair.action;
+        }
+        let status = expert.inner.last_status();
+        defmt::info!(
+            "ITER iteration={=usize} queries={=[?]} answers={=[u8]} policy_error={=f32} policy_error_bits={=u32:#x} solves={=u32} map={=u64} sampler={=u64} entropy={=u64} expert={=u64} solve_cold={=u64} total={=u64} press_polls={=u32} bounces={=u32}",
+            i + 1,
+            &iteration_queries[..],
+            &all_answers[i * QUERIES..(i + 1) * QUERIES],
+            policy_error,
+            policy_error.to_bits(),
+            solves,
+            map,
+            sampler,
+            entropy,
+            expert_phase,
+            solve_cold,
+            total,
+            status.press_polls,
+            status.bounces,
+        );
+    }
+    let loop_instructions = instructions(loop_start, ticks());
+    defmt::info!(
+        "TOTAL map={=u64} sampler={=u64} entropy={=u64} expert={=u64} solve_cold={=u64} steps={=u64} loop={=u64}",
+        totals[0],
+        totals[1],
+        totals[2],
+        totals[3],
+        totals[4],
+        totals[5],
+        loop_instructions
+    );
+    let b = learner.buffers();
+    defmt::info!(
+        "RESULT queries={=[?]} answers={=[u8]} policy_error={=f32} policy_error_bits={=u32:#x} demo_size={=usize} solves={=u64} teacher_answers={=u32}",
+        &all_queries[..],
+        &all_answers[..],
+        policy_error,
+        policy_error.to_bits(),
+        demo.len(),
+        learner.total_solves(),
+        teacher.answered.get(),
+    );
+    defmt::info!("POLICY policy={=[u8]}", b.learned_policy);
+    let mut theta_bits = [0u32; P];
+    for (bits, t) in theta_bits.iter_mut().zip(b.theta.iter()) {
+        *bits = t.to_bits();
+    }
+    defmt::info!("THETA bits={=[?]}", &theta_bits[..]);
+
+    report_stack();
+    defmt::info!("DONE");
+    debug::exit(debug::EXIT_SUCCESS);
+    loop {
+        cortex_m::asm::bkpt();
+    }
+}
+
+/// The stack's high-water mark: cortex-m-rt (feature `paint-stack`) painted everything
+/// between `_stack_end` (the end of .bss/.uninit) and `_stack_start` with 0xcccccccc; the
+/// lowest word that is no longer paint is as deep as the stack went.
+fn report_stack() {
+    unsafe extern "C" {
+        static _stack_start: u32;
+        static _stack_end: u32;
+    }
+    let top = core::ptr::addr_of!(_stack_start) as usize;
+    let bottom = core::ptr::addr_of!(_stack_end) as usize;
+    let mut at = bottom;
+    while at < top {
+        // SAFETY: word-aligned addresses inside the RAM region reserved for the stack.
+        let word = unsafe { core::ptr::read_volatile(at as *const u32) };
+        if word != 0xcccc_cccc {
+            break;
+        }
+        at += 4;
+    }
+    const RAM_ORIGIN: usize = 0x2000_0000;
+    defmt::info!(
+        "STACK used={=usize} available={=usize} static_ram={=usize} ram_total={=usize}",
+        top - at,
+        top - bottom,
+        bottom - RAM_ORIGIN,
+        top - RAM_ORIGIN
+    );
+}
+
+#[exception]
+unsafe fn HardFault(_frame: &ExceptionFrame) -> ! {
+    defmt::error!("HARDFAULT");
+    debug::exit(debug::EXIT_FAILURE);
+    loop {
+        cortex_m::asm::bkpt();
+    }
+}
+
+#[panic_handler]
+fn panic(info: &core::panic::PanicInfo<'_>) -> ! {
+    defmt::error!("PANIC {}", defmt::Display2Format(info));
+    debug::exit(debug::EXIT_FAILURE);
+    loop {
+        cortex_m::asm::bkpt();
+    }
+}
+
+#[defmt::panic_handler]
+fn defmt_panic() -> ! {
+    debug::exit(debug::EXIT_FAILURE);
+    loop {
+        cortex_m::asm::bkpt();
+    }
+}

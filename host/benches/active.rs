@@ -1,0 +1,263 @@
+//! Benchmarks of the posterior samplers and of one active-learning iteration.
+//!
+//! - PolicyWalk steps per second on a 10x10 grid-world (slip 0.1, gamma 0.95) with a tabular
+//!   100-dimensional state reward in `[0, 1]` (grid step 0.05), a 20-pair demonstration and
+//!   `eta = 5`; with the counts of policy evaluations and full solves.
+//! - One Algorithm 2 iteration (MAP from the previous MAP, then the local sampler) on 10x10 with
+//!   `N = 40` and 15x15 with `N = 15`, and the MDP solves it spent; against one Algorithm 1
+//!   posterior estimate (PolicyWalk, 2,000 burn-in steps and 1,000 samples thinned by 10) on
+//!   the same 10x10 problem.
+//!
+//! Run with `cargo bench -p active-irl --bench active`. Figures are the median of 5 runs.
+
+use std::time::Instant;
+
+use active_irl::active::LearnerMemory;
+use active_irl_core::active::DemoStore;
+use active_irl_core::active::{ActiveLearner, ActiveSettings, Inference, PolicyExpert, Strategy};
+use active_irl_core::entropy::PosteriorSummary;
+use active_irl_core::gridworld::GridWorld;
+use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, PolicyWalk, WalkOptions};
+use active_irl_core::{
+    BoxPrior, Demonstration, MapOptions, Mdp, Pair, Problem, Reward, RewardKind, SolveOptions,
+    Tabular, Transitions, WorkspaceMut, random, solve,
+};
+use rand_core::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+struct World {
+    run_end: Vec<u32>,
+    next: Vec<u16>,
+    prob: Vec<f32>,
+    side: usize,
+}
+
+impl World {
+    fn new(side: usize) -> Self {
+        let g = GridWorld::new_checked(side, side, 0.1).unwrap();
+        let (mut run_end, mut next, mut prob) = (
+            vec![0; g.num_states() * 4],
+            vec![0; g.max_nonzeros()],
+            vec![0.0; g.max_nonzeros()],
+        );
+        let nnz = g.build(&mut run_end, &mut next, &mut prob).unwrap();
+        next.truncate(nnz);
+        prob.truncate(nnz);
+        World {
+            run_end,
+            next,
+            prob,
+            side,
+        }
+    }
+    fn mdp(&self) -> Mdp<'_> {
+        let t = Transitions::new_checked(
+            self.side * self.side,
+            4,
+            &self.run_end,
+            &self.next,
+            &self.prob,
+        )
+        .unwrap();
+        Mdp::new_checked(t, 0.95).unwrap()
+    }
+}
+
+/// A smooth random reward in [0, 1] and the target's greedy policy.
+fn target(mdp: &Mdp<'_>, rng: &mut Xoshiro256PlusPlus) -> (Vec<f32>, Vec<u8>) {
+    let s = mdp.num_states();
+    let r: Vec<f32> = (0..s).map(|_| random::uniform01(rng)).collect();
+    let (mut v, mut scratch, mut q) = (vec![0.0; s], vec![0.0; s], vec![0.0; s * 4]);
+    solve::value_iteration(
+        mdp,
+        Reward::state(mdp, &r).unwrap(),
+        &mut v,
+        &mut scratch,
+        &mut q,
+        SolveOptions::DEFAULT,
+    )
+    .unwrap();
+    let mut policy = vec![0; s];
+    solve::greedy_policy(&q, 4, &mut policy).unwrap();
+    (r, policy)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+fn policy_walk_rate() {
+    let world = World::new(10);
+    let mdp = world.mdp();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+    let (_, policy) = target(&mdp, &mut rng);
+    let pairs: Vec<Pair> = (0..20)
+        .map(|i| {
+            let state = random::below(&mut rng, 100) as u16;
+            let _ = i;
+            Pair {
+                state,
+                action: policy[state as usize],
+            }
+        })
+        .collect();
+    let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
+    let problem =
+        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), demo, 5.0).unwrap();
+    let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
+    let steps = 20_000u32;
+    let mut rates = Vec::new();
+    let mut last = None;
+    for run in 0..5 {
+        let mut theta = vec![0.5f32; 100];
+        let mut proposal = vec![0.0f32; 100];
+        let mut a = (vec![0.0; WorkspaceMut::f32_len(100, 4)], vec![0; 100]);
+        let mut b = (vec![0.0; WorkspaceMut::f32_len(100, 4)], vec![0; 100]);
+        let wa = WorkspaceMut::from_slices(100, 4, &mut a.0, &mut a.1).unwrap();
+        let wb = WorkspaceMut::from_slices(100, 4, &mut b.0, &mut b.1).unwrap();
+        let mut walk =
+            PolicyWalk::new_checked(&problem, prior, 0.05, wa, wb, &mut theta, &mut proposal)
+                .unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(run);
+        let t = Instant::now();
+        for _ in 0..steps {
+            walk.step(&mut rng).unwrap();
+        }
+        rates.push(steps as f64 / t.elapsed().as_secs_f64());
+        last = Some(walk.report());
+    }
+    let r = last.unwrap();
+    println!(
+        "policy_walk/10x10/100-dim: {:.0} steps/s (median of 5 x {steps} steps); acceptance {:.2}, {} solves of which {} full value iterations",
+        median(rates),
+        r.acceptance(),
+        r.solves,
+        r.full_solves
+    );
+}
+
+fn algorithm2_iteration(side: usize, samples: u32, queries: usize) {
+    let world = World::new(side);
+    let mdp = world.mdp();
+    let s = side * side;
+    let mut times = Vec::new();
+    let mut solves = Vec::new();
+    for run in 0..5u64 {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(100 + run);
+        let (_, policy) = target(&mdp, &mut rng);
+        let mut expert = PolicyExpert::new(&policy);
+        let mut demo = DemoStore::<256>::new();
+        for _ in 0..10 {
+            let state = random::below(&mut rng, s as u32) as u16;
+            demo.push(Pair {
+                state,
+                action: policy[state as usize],
+            })
+            .unwrap();
+        }
+        let settings = ActiveSettings {
+            inference: Inference::Local {
+                map: MapOptions::DEFAULT,
+                local: LocalOptions {
+                    radius: 0.1,
+                    proposal: LocalProposal::UniformBall,
+                    off_box: OffBox::Clamp,
+                },
+                samples,
+            },
+            strategy: Strategy::Entropy,
+            bins: 10,
+        };
+        let mut memory = LearnerMemory::new(s, 4, s, 10, s, queries);
+        let start: Vec<f32> = (0..s)
+            .map(|_| 0.5 + 0.05 * (2.0 * random::uniform01(&mut rng) - 1.0))
+            .collect();
+        let buffers = memory.buffers(&start).unwrap();
+        let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
+        let model = Tabular::new(RewardKind::State, s, 4);
+        let mut learner =
+            ActiveLearner::new_checked(mdp, model, prior, 5.0, settings, buffers).unwrap();
+        // The first iteration warms the MAP up; time the second (warm-started, as in the loop).
+        learner
+            .step(demo.as_mut_view(), &mut expert, &mut rng, &mut ())
+            .unwrap();
+        let before = learner.total_solves();
+        let t = Instant::now();
+        learner
+            .step(demo.as_mut_view(), &mut expert, &mut rng, &mut ())
+            .unwrap();
+        times.push(t.elapsed().as_secs_f64());
+        solves.push((learner.total_solves() - before) as f64);
+    }
+    println!(
+        "algorithm2/{side}x{side}/N={samples}: {:.2} ms per iteration, {:.0} MDP solves (medians of 5)",
+        median(times) * 1e3,
+        median(solves)
+    );
+}
+
+fn algorithm1_estimate() {
+    let world = World::new(10);
+    let mdp = world.mdp();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+    let (_, policy) = target(&mdp, &mut rng);
+    let pairs: Vec<Pair> = (0..20)
+        .map(|_| {
+            let state = random::below(&mut rng, 100) as u16;
+            Pair {
+                state,
+                action: policy[state as usize],
+            }
+        })
+        .collect();
+    let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
+    let problem =
+        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), demo, 5.0).unwrap();
+    let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
+    let mut theta = vec![0.5f32; 100];
+    let mut proposal = vec![0.0f32; 100];
+    let mut a = (vec![0.0; WorkspaceMut::f32_len(100, 4)], vec![0; 100]);
+    let mut b = (vec![0.0; WorkspaceMut::f32_len(100, 4)], vec![0; 100]);
+    let wa = WorkspaceMut::from_slices(100, 4, &mut a.0, &mut a.1).unwrap();
+    let wb = WorkspaceMut::from_slices(100, 4, &mut b.0, &mut b.1).unwrap();
+    let mut walk =
+        PolicyWalk::new_checked(&problem, prior, 0.05, wa, wb, &mut theta, &mut proposal).unwrap();
+    let mut buf = vec![0.0; PosteriorSummary::required_len(100, 4, 10, 100)];
+    let mut summary = PosteriorSummary::new_checked(100, 4, 10, 100, &mut buf).unwrap();
+    let mut probs = vec![0.0; 400];
+    let t = Instant::now();
+    let options = WalkOptions {
+        delta: 0.05,
+        burn_in: 2_000,
+        thinning: 10,
+    };
+    let report = walk
+        .sample(
+            &mut rng,
+            options,
+            1_000,
+            &mut summary,
+            &mut probs,
+            &mut [],
+            &mut (),
+        )
+        .unwrap();
+    println!(
+        "algorithm1/10x10/N=1000 (burn-in 2000, thinning 10): {:.2} ms per posterior estimate, {} MDP solves ({} full)",
+        t.elapsed().as_secs_f64() * 1e3,
+        report.solves,
+        report.full_solves
+    );
+}
+
+fn main() {
+    // `cargo bench` passes --bench; `cargo test --benches` passes nothing we need.
+    if std::env::args().any(|a| a == "--list") {
+        return;
+    }
+    policy_walk_rate();
+    algorithm2_iteration(10, 40, 2);
+    algorithm2_iteration(15, 15, 10);
+    algorithm1_estimate();
+}
