@@ -352,7 +352,11 @@ pub fn state_gradient(
             got: 0,
         });
     }
-    check_len(Field::Buffer, grad_state_action, out.len() * num_actions)?;
+    check_len(
+        Field::Buffer,
+        grad_state_action,
+        out.len().saturating_mul(num_actions),
+    )?;
     for (o, row) in out
         .iter_mut()
         .zip(grad_state_action.chunks_exact(num_actions))

@@ -59,7 +59,8 @@ impl Run {
             at += 1;
         }
         if at < self.len && self.next[at] == y {
-            self.prob[at] += p;
+            // A merged probability can round past one in f32 (a 1x1 grid sums all four).
+            self.prob[at] = (self.prob[at] + p).min(1.0);
             return;
         }
         let mut j = self.len;

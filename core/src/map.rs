@@ -59,11 +59,20 @@ impl<'a> BoxPrior<'a> {
         }
     }
 
-    /// Checks that the box has `num_params` dimensions.
+    /// Checks that the box has `num_params` dimensions and is a box (finite bounds,
+    /// `lo <= hi`): every algorithm calls this first, so a prior built directly from the
+    /// public variants is checked too.
     pub fn check_params(&self, num_params: usize) -> Result<(), Error> {
         match *self {
-            BoxPrior::Uniform { .. } => Ok(()),
-            BoxPrior::PerParameter { lo, .. } => check_len(Field::Bounds, lo, num_params),
+            BoxPrior::Uniform { lo, hi } => check_bounds(0, lo, hi),
+            BoxPrior::PerParameter { lo, hi } => {
+                check_len(Field::Bounds, lo, num_params)?;
+                check_len(Field::Bounds, hi, num_params)?;
+                lo.iter()
+                    .zip(hi)
+                    .enumerate()
+                    .try_for_each(|(i, (&l, &h))| check_bounds(i, l, h))
+            }
         }
     }
 

@@ -49,6 +49,14 @@ impl<'a> Transitions<'a> {
         for (row, &end) in run_end.iter().enumerate() {
             let end = end as usize;
             let (state, action) = (row / num_actions, row % num_actions);
+            if end > nnz {
+                return Err(Error::Index {
+                    field: Field::RunEnd,
+                    at: row,
+                    value: end,
+                    limit: nnz + 1,
+                });
+            }
             if end <= start {
                 if end < start {
                     return Err(Error::Index {
@@ -180,7 +188,7 @@ impl RewardKind {
     pub fn len(self, num_states: usize, num_actions: usize) -> usize {
         match self {
             RewardKind::State => num_states,
-            RewardKind::StateAction => num_states * num_actions,
+            RewardKind::StateAction => num_states.saturating_mul(num_actions),
         }
     }
 }

@@ -399,6 +399,9 @@ pub(crate) fn argmax(q: &[f32]) -> usize {
 
 /// Whether `policy` is greedy for `q` (every chosen action attains the row maximum).
 pub fn is_greedy(q: &[f32], num_actions: usize, policy: &[u8]) -> bool {
+    if num_actions == 0 || q.len() != policy.len().saturating_mul(num_actions) {
+        return false;
+    }
     q.chunks_exact(num_actions).zip(policy).all(|(q_x, &pi)| {
         q_x.get(pi as usize)
             .is_some_and(|&v| q_x.iter().all(|&w| w <= v))

@@ -62,6 +62,7 @@ impl<'b> WorkspaceMut<'b> {
         check_len(Field::Buffer, floats, len)?;
         check_len(Field::Policy, bytes, num_states)?;
         floats.fill(0.0);
+        bytes.fill(0);
         let sa = num_states * num_actions;
         let (values, rest) = floats.split_at_mut(num_states);
         let (values_scratch, rest) = rest.split_at_mut(num_states);
@@ -120,7 +121,28 @@ impl<'b> WorkspaceMut<'b> {
         self.adjoint.fill(0.0);
     }
 
+    /// Checks the dimensions, every buffer's length (the fields are public, so a caller may
+    /// have replaced one) and that the policy's actions are in range.
     pub(crate) fn check_dims(&self, num_states: usize, num_actions: usize) -> Result<(), Error> {
+        let sa = num_states.saturating_mul(num_actions);
+        check_len(Field::Values, self.values, num_states)?;
+        check_len(Field::Buffer, self.values_scratch, num_states)?;
+        check_len(Field::Values, self.adjoint, num_states)?;
+        check_len(Field::Buffer, self.adjoint_scratch, num_states)?;
+        check_len(Field::Q, self.q, sa)?;
+        check_len(Field::Buffer, self.grad_state_action, sa)?;
+        check_len(Field::Reward, self.reward, sa)?;
+        check_len(Field::Buffer, self.grad_reward, sa)?;
+        check_len(Field::Policy, self.policy, num_states)?;
+        if let Some(at) = self.policy.iter().position(|&a| a as usize >= num_actions) {
+            let value = self.policy[at] as usize;
+            return Err(Error::Index {
+                field: Field::Policy,
+                at,
+                value,
+                limit: num_actions,
+            });
+        }
         if self.num_states != num_states {
             return Err(Error::Shape {
                 field: Field::NumStates,

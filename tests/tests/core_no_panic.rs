@@ -1,0 +1,1893 @@
+//! The core's checked entry points never panic: arbitrary slices, counts and numbers
+//! (zero, huge, NaN, infinite, negative, out of range, non-monotone) give `Ok` or `Err`.
+//!
+//! Where the outcome is easy to predict independently (a reference validator of the CSR
+//! rules, the length and finiteness checks), the tests also assert it, and a few specific
+//! errors are pinned down, so that a checker that accepts everything would fail.
+//!
+//! The panics these tests found in the core (since fixed) are kept as regression tests at the
+//! end of this file, each with its input. The arbitrary-input tests still steer around those
+//! inputs (they were written while the bugs were open); the regressions cover them.
+
+use active_irl_core::gradient::{solve_adjoint, state_gradient};
+use active_irl_core::gridworld::{Chain, GridWorld, Line};
+use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES, PROBABILITY_SUM_TOLERANCE};
+use active_irl_core::solve;
+use active_irl_core::{
+    BoltzmannPolicy, BoxPrior, Demonstration, Error, Field, GaussianBumps, Linear, MapOptions,
+    MapState, Mdp, Pair, Problem, Quadratic, Reward, RewardKind, RewardModel, SolveOptions,
+    Tabular, TransitionStorage, Transitions, WorkspaceMut,
+};
+use proptest::prelude::*;
+
+/// `cases` random cases, no failure files written (a failure prints its minimal input).
+fn config(cases: u32) -> ProptestConfig {
+    ProptestConfig {
+        cases,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    }
+}
+
+/// Any `f32`, weighted towards the troublesome ones.
+fn wild_f32() -> impl Strategy<Value = f32> {
+    prop_oneof![
+        4 => -2.0f32..=2.0,
+        2 => any::<f32>(),
+        1 => prop::sample::select(vec![
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -0.0,
+            0.0,
+            1.0,
+            -1.0,
+            f32::MAX,
+            f32::MIN,
+            f32::MIN_POSITIVE,
+            1e-45,
+            0.7,
+        ]),
+    ]
+}
+
+/// A count: small, at a limit, just past it, or anything.
+fn wild_count(limit: usize) -> impl Strategy<Value = usize> {
+    prop_oneof![
+        6 => 0usize..=7,
+        1 => Just(limit),
+        1 => Just(limit + 1),
+        1 => any::<usize>(),
+    ]
+}
+
+/// A pool of floats to fill buffers from: all finite and tame (so deeper code runs), or wild.
+fn pool() -> impl Strategy<Value = Vec<f32>> {
+    prop_oneof![
+        prop::collection::vec(-2.0f32..=2.0, 1..12),
+        prop::collection::vec(wild_f32(), 1..12),
+    ]
+}
+
+/// A buffer length relative to the expected one.
+#[derive(Clone, Copy, Debug)]
+enum Len {
+    Exact,
+    Short,
+    Long,
+    Empty,
+    Any(usize),
+}
+
+impl Len {
+    fn of(self, expected: usize) -> usize {
+        match self {
+            Len::Exact => expected,
+            Len::Short => expected.saturating_sub(1),
+            Len::Long => expected + 1,
+            Len::Empty => 0,
+            Len::Any(n) => n,
+        }
+    }
+}
+
+fn len() -> impl Strategy<Value = Len> {
+    prop_oneof![
+        8 => Just(Len::Exact),
+        1 => Just(Len::Short),
+        1 => Just(Len::Long),
+        1 => Just(Len::Empty),
+        1 => (0usize..48).prop_map(Len::Any),
+    ]
+}
+
+/// `n` floats cycled from `pool`.
+fn fill(pool: &[f32], n: usize) -> Vec<f32> {
+    (0..n).map(|i| pool[i % pool.len()]).collect()
+}
+
+fn all_finite(v: &[f32]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+/// Everything arbitrary that the downstream calls need.
+#[derive(Clone, Debug)]
+struct Junk {
+    pool: Vec<f32>,
+    lens: Vec<Len>,
+    pairs: Vec<(u16, u8)>,
+    bytes: Vec<u8>,
+    eta: f32,
+    tolerance: f32,
+    max_iterations: u32,
+    num_actions: usize,
+    index: (usize, usize),
+    kind: bool,
+    dims: (usize, usize),
+    bounds: (f32, f32, u8),
+    map: MapOptions,
+    alpha: f32,
+}
+
+/// Junk, half of the time tamed (exact lengths, finite numbers, valid options) so that the
+/// deep paths (solves, gradients, MAP steps) run often.
+fn junk() -> impl Strategy<Value = Junk> {
+    (wild_junk(), any::<bool>()).prop_map(|(j, tame)| if tame { j.tamed() } else { j })
+}
+
+fn wild_junk() -> impl Strategy<Value = Junk> {
+    let options = (
+        prop_oneof![3 => 1e-6f32..=1e-2, 1 => wild_f32()],
+        0u32..=120,
+        prop_oneof![3 => 0.0f32..=5.0, 1 => wild_f32()],
+    );
+    let map = (
+        0u32..=4,
+        prop_oneof![3 => 1e-3f32..=1.0, 1 => wild_f32()],
+        prop_oneof![3 => 0.0f32..=0.5, 1 => wild_f32()],
+        0u32..=12,
+        prop_oneof![3 => 1e-6f32..=1e-2, 1 => wild_f32()],
+        prop_oneof![3 => 1e-8f32..=1e-3, 1 => wild_f32()],
+    )
+        .prop_map(
+            |(max_iterations, initial_step, armijo, max_backtracks, step_tol, ll_tol)| MapOptions {
+                max_iterations,
+                initial_step,
+                armijo,
+                max_backtracks,
+                step_tolerance: step_tol,
+                loglik_tolerance: ll_tol,
+            },
+        );
+    (
+        (pool(), prop::collection::vec(len(), 16)),
+        prop::collection::vec((0u16..8, 0u8..6), 0..6),
+        prop::collection::vec(prop_oneof![4 => 0u8..4, 1 => any::<u8>()], 0..10),
+        options,
+        (wild_count(MAX_ACTIONS), (any::<usize>(), 0usize..8)),
+        any::<bool>(),
+        (0u8..4, 0u8..4),
+        (wild_f32(), wild_f32(), any::<u8>()),
+        map,
+        wild_f32(),
+    )
+        .prop_map(
+            |(
+                (pool, lens),
+                pairs,
+                bytes,
+                (tolerance, max_iterations, eta),
+                (num_actions, (i, j)),
+                kind,
+                dims,
+                bounds,
+                map,
+                alpha,
+            )| Junk {
+                pool,
+                lens,
+                pairs,
+                bytes,
+                eta,
+                tolerance,
+                max_iterations,
+                num_actions,
+                index: (i, j),
+                kind,
+                dims: (dims.0 as usize, dims.1 as usize),
+                bounds,
+                map,
+                alpha,
+            },
+        )
+}
+
+impl Junk {
+    fn tamed(mut self) -> Junk {
+        let valid = |v: f32, lo: f32, hi: f32, or: f32| {
+            if v.is_finite() && lo <= v && v <= hi {
+                v
+            } else {
+                or
+            }
+        };
+        self.lens.iter_mut().for_each(|l| *l = Len::Exact);
+        self.pool
+            .iter_mut()
+            .for_each(|v| *v = valid(*v, -2.0, 2.0, 0.25));
+        self.tolerance = valid(self.tolerance, 1e-6, 1.0, 1e-4);
+        self.max_iterations = self.max_iterations.max(1);
+        self.eta = valid(self.eta, 0.0, 10.0, 1.0);
+        self.index.1 = 0;
+        self.dims.0 = 0;
+        let (lo, hi, which) = self.bounds;
+        self.bounds = if valid(lo, -4.0, 4.0, f32::NAN) <= valid(hi, -4.0, 4.0, f32::NAN) {
+            (lo, hi, which)
+        } else {
+            (-1.0, 1.0, which)
+        };
+        let m = &mut self.map;
+        m.max_iterations = m.max_iterations.max(1);
+        m.initial_step = valid(m.initial_step, 1e-6, 10.0, 0.1);
+        m.armijo = valid(m.armijo, 0.0, 0.99, 1e-4);
+        m.step_tolerance = valid(m.step_tolerance, 1e-9, 1.0, 1e-5);
+        m.loglik_tolerance = valid(m.loglik_tolerance, 1e-9, 1.0, 1e-7);
+        self.alpha = valid(self.alpha, 1e-3, 10.0, 0.5);
+        self
+    }
+
+    fn buf(&self, which: usize, expected: usize) -> Vec<f32> {
+        fill(&self.pool, self.lens[which % self.lens.len()].of(expected))
+    }
+
+    fn options(&self) -> SolveOptions {
+        SolveOptions {
+            tolerance: self.tolerance,
+            max_iterations: self.max_iterations,
+        }
+    }
+
+    /// Solver settings that are valid and cheap, for calls whose options are not the point.
+    fn bounded_options(&self) -> SolveOptions {
+        let o = self.options();
+        if o.check().is_ok() {
+            o
+        } else {
+            SolveOptions {
+                tolerance: 1e-4,
+                max_iterations: 100,
+            }
+        }
+    }
+
+    fn pairs(&self) -> Vec<Pair> {
+        self.pairs
+            .iter()
+            .map(|&(state, action)| Pair { state, action })
+            .collect()
+    }
+}
+
+/// The CSR rules of `Transitions::new_checked`, written out independently.
+fn reference_valid(s: usize, a: usize, run_end: &[u32], next: &[u16], prob: &[f32]) -> bool {
+    if !(1..=MAX_STATES).contains(&s) || !(1..=MAX_ACTIONS).contains(&a) {
+        return false;
+    }
+    if run_end.len() != s * a {
+        return false;
+    }
+    let nnz = *run_end.last().expect("s * a >= 1") as usize;
+    if next.len() != nnz || prob.len() != nnz {
+        return false;
+    }
+    let mut start = 0usize;
+    for &end in run_end {
+        let end = end as usize;
+        if end <= start {
+            return false;
+        }
+        let mut sum = 0.0f32;
+        for k in start..end {
+            if next[k] as usize >= s || !prob[k].is_finite() || !(0.0..=1.0).contains(&prob[k]) {
+                return false;
+            }
+            sum += prob[k];
+        }
+        if (sum - 1.0).abs() > PROBABILITY_SUM_TOLERANCE {
+            return false;
+        }
+        start = end;
+    }
+    true
+}
+
+/// Checks the accessors of validated transitions.
+fn check_transitions(t: &Transitions<'_>, s: usize, a: usize) {
+    assert_eq!((t.num_states(), t.num_actions()), (s, a));
+    for x in 0..s {
+        for b in 0..a {
+            let (next, prob) = t.run(x, b).expect("in range");
+            assert!(!next.is_empty() && next.len() == prob.len());
+            assert!(next.iter().all(|&y| (y as usize) < s));
+        }
+    }
+    assert!(t.run(s, 0).is_none() && t.run(0, a).is_none());
+    let (run_end, next, _) = t.as_slices();
+    assert_eq!(run_end.len(), s * a);
+    assert_eq!(t.num_nonzeros(), next.len());
+}
+
+/// Throws arbitrary inputs at everything downstream of a valid MDP.
+fn exercise_mdp(mdp: &Mdp<'_>, j: &Junk) {
+    let (s, a) = (mdp.num_states(), mdp.num_actions());
+    let sa = s * a;
+
+    // Reward::new_checked: Ok exactly when the length is right and all entries are finite.
+    let kind = if j.kind {
+        RewardKind::StateAction
+    } else {
+        RewardKind::State
+    };
+    let values = j.buf(0, kind.len(s, a));
+    let reward = Reward::new_checked(mdp, kind, &values);
+    assert_eq!(
+        reward.is_ok(),
+        values.len() == kind.len(s, a) && all_finite(&values)
+    );
+    if values.len() != kind.len(s, a) {
+        assert_eq!(
+            reward.unwrap_err(),
+            Error::Shape {
+                field: Field::Reward,
+                expected: kind.len(s, a),
+                got: values.len(),
+            }
+        );
+    }
+    let zeros = vec![0.0f32; kind.len(s, a)];
+    let reward = reward.unwrap_or_else(|_| Reward::new_checked(mdp, kind, &zeros).unwrap());
+    let _ = Reward::state(mdp, &values);
+    let _ = Reward::state_action(mdp, &values);
+
+    // The solvers with buffers of arbitrary lengths and arbitrary options.
+    let options = j.options();
+    let (mut v, mut scratch, mut q) = (j.buf(1, s), j.buf(2, s), j.buf(3, sa));
+    let lengths_ok = v.len() == s && scratch.len() == s && q.len() == sa;
+    let v_finite = all_finite(&v);
+    let report = solve::value_iteration(mdp, reward, &mut v, &mut scratch, &mut q, options);
+    assert_eq!(
+        report.is_ok(),
+        lengths_ok && options.check().is_ok() && v_finite,
+        "{report:?}"
+    );
+    let _ = solve::q_from_values(mdp, reward, &v, &mut q);
+    let _ = solve::bellman_residual(mdp, reward, &v);
+    let mut policy = j.bytes.clone();
+    let _ = solve::greedy_policy(&q, a, &mut policy);
+    let _ = solve::greedy_policy(&q, j.num_actions, &mut policy);
+    let _ = solve::is_greedy(&q, a, &policy);
+    let mut v_pi = j.buf(4, s);
+    let _ = solve::evaluate_policy(mdp, reward, &policy, &mut v_pi, &mut scratch, options);
+    let _ = solve::max_abs(&v);
+    let _ = solve::stop_threshold(j.tolerance, mdp.gamma());
+
+    // Demonstrations: Ok exactly when every index is in range.
+    let pairs = j.pairs();
+    let demo = Demonstration::new_checked(mdp, &pairs);
+    let in_range = pairs
+        .iter()
+        .all(|p| (p.state as usize) < s && (p.action as usize) < a);
+    assert_eq!(demo.is_ok(), in_range);
+    if let Err(e) = demo {
+        assert!(
+            matches!(e, Error::Index { field, limit, .. }
+                if (field == Field::DemoState && limit == s)
+                    || (field == Field::DemoAction && limit == a)),
+            "{e:?}"
+        );
+    }
+    let no_pairs: [Pair; 0] = [];
+    let demo = demo.unwrap_or_else(|_| Demonstration::new_checked(mdp, &no_pairs).unwrap());
+
+    // The Boltzmann policy of an arbitrary table.
+    let q_any = j.buf(5, sa);
+    let expect_ok = (1..=MAX_ACTIONS).contains(&j.num_actions)
+        && !q_any.is_empty()
+        && q_any.len() % j.num_actions == 0
+        && all_finite(&q_any)
+        && j.eta.is_finite()
+        && j.eta >= 0.0;
+    let pi = BoltzmannPolicy::new_checked(&q_any, j.num_actions, j.eta);
+    assert_eq!(pi.is_ok(), expect_ok, "{pi:?}");
+    for pi in [pi.ok(), BoltzmannPolicy::new_checked(&q, a, j.eta).ok()]
+        .into_iter()
+        .flatten()
+    {
+        let _ = pi.log_prob(j.index.0, j.index.1);
+        let _ = pi.log_prob(j.index.1, j.index.1);
+        let mut out = j.buf(6, pi.num_states() * pi.num_actions());
+        let _ = pi.write_probs(&mut out);
+        let _ = pi.write_log_probs(&mut out);
+        let mut row = j.buf(7, pi.num_actions());
+        let _ = pi.write_state_probs(j.index.1, &mut row);
+        let _ = pi.write_state_probs(j.index.0, &mut row);
+        let _ = pi.log_likelihood(&demo);
+        let _ = pi.dloglik_dq(&demo, &mut out);
+    }
+
+    // The adjoint solve and the state gradient with arbitrary buffers.
+    let (d, mut mu, mut mu_scratch) = (j.buf(8, s), j.buf(9, s), j.buf(10, s));
+    let _ = solve_adjoint(mdp, &policy, &d, &mut mu, &mut mu_scratch, options);
+    let mut out = j.buf(11, s);
+    if j.num_actions <= MAX_ACTIONS {
+        // Larger counts overflow: see `state_gradient_with_a_huge_action_count`.
+        let r = state_gradient(&q_any, j.num_actions, &mut out);
+        assert_eq!(
+            r.is_ok(),
+            j.num_actions >= 1 && q_any.len() == out.len() * j.num_actions
+        );
+    }
+
+    // Problems over every reward model, some of the wrong size.
+    let (ds, da) = j.dims;
+    let dims = [(s, a), (s + ds, a), (s, a + da), (ds, da)];
+    let (ms, ma) = dims[(j.index.1 + ds) % dims.len()];
+    exercise_problem(mdp, Tabular::new(kind, ms, ma), demo, j);
+    let features = j.buf(12, s * (1 + da));
+    if let Ok(linear) = Linear::new_checked(&features, ms, 1 + da) {
+        exercise_problem(mdp, linear, demo, j);
+    }
+    let positions = j.buf(13, ms);
+    if let Ok(quadratic) = Quadratic::new_checked(&positions) {
+        exercise_problem(mdp, quadratic, demo, j);
+    }
+    let flat = j.buf(14, 2 * ms);
+    let points: Vec<[f32; 2]> = flat.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
+    if let Ok(bumps) = GaussianBumps::new_checked(&points, j.alpha) {
+        exercise_problem(mdp, bumps, demo, j);
+    }
+}
+
+/// Arbitrary calls on a problem (when its constructor accepts the model).
+fn exercise_problem<M: RewardModel + Copy>(
+    mdp: &Mdp<'_>,
+    model: M,
+    demo: Demonstration<'_>,
+    j: &Junk,
+) {
+    let (s, a) = (mdp.num_states(), mdp.num_actions());
+    let expected_len = model.kind().len(s, a);
+    let problem = Problem::new_checked(*mdp, model, demo, j.eta);
+    let eta_ok = j.eta.is_finite() && j.eta >= 0.0;
+    assert_eq!(
+        problem.is_ok(),
+        eta_ok && model.reward_len() == expected_len,
+        "{:?}",
+        problem.err()
+    );
+    let Ok(problem) = problem else { return };
+    let with = problem.with_options(j.options(), j.options());
+    assert_eq!(with.is_ok(), j.options().check().is_ok());
+    let problem = problem
+        .with_options(j.bounded_options(), j.bounded_options())
+        .expect("bounded options are valid");
+
+    let p = model.num_params();
+    let (ws_s, ws_a) = [(s, a), (s, a), (s, a), (s + 1, a), (s, a + 1), (0, a)][j.index.1 % 6];
+    let f32_len = j.lens[15].of(WorkspaceMut::f32_len(ws_s, ws_a));
+    let mut floats = vec![0.0f32; f32_len];
+    let mut bytes = vec![0u8; WorkspaceMut::u8_len(ws_s)];
+    let ws = WorkspaceMut::from_slices(ws_s, ws_a, &mut floats, &mut bytes);
+    assert_eq!(ws.is_ok(), f32_len == WorkspaceMut::f32_len(ws_s, ws_a));
+    let Ok(mut ws) = ws else { return };
+    let dims_ok = (ws_s, ws_a) == (s, a);
+
+    // evaluate: wrong theta lengths and NaN theta are errors with the right facts.
+    let theta = j.buf(1, p);
+    let mut grad = j.buf(2, p);
+    let eval = problem.evaluate(&theta, &mut ws, Some(&mut grad));
+    if dims_ok && theta.len() != p {
+        assert_eq!(
+            eval,
+            Err(Error::Shape {
+                field: Field::Theta,
+                expected: p,
+                got: theta.len(),
+            })
+        );
+    } else if dims_ok && !all_finite(&theta) {
+        let at = theta.iter().position(|t| !t.is_finite()).unwrap();
+        assert_eq!(
+            eval,
+            Err(Error::NotFinite {
+                field: Field::Theta,
+                at,
+            })
+        );
+    } else if !dims_ok {
+        assert!(eval.is_err());
+    }
+    let solved = problem.solve(&theta, &mut ws).is_ok();
+    let _ = problem.log_likelihood(&ws);
+    let _ = problem.boltzmann(&ws).map(|pi| pi.num_states());
+    if solved {
+        // Only after a successful solve: see `gradient_before_solve_with_dirty_policy_bytes`.
+        let _ = problem.gradient(&theta, &mut ws, &mut grad);
+    }
+    let mut nan_theta = theta.clone();
+    if let Some(t) = nan_theta.first_mut() {
+        *t = f32::NAN;
+        let e = problem.evaluate(&nan_theta, &mut ws, None);
+        assert!(e.is_err());
+    }
+
+    // MAP from arbitrary starts, buffers, priors and options.
+    let (lo, hi, which) = j.bounds;
+    let lo_v = fill(&[lo, -1.0, lo], j.lens[3].of(p));
+    let hi_v = fill(&[hi, 1.0, 2.0], j.lens[4].of(p));
+    let prior = if which % 2 == 0 {
+        BoxPrior::uniform(lo, hi)
+    } else {
+        BoxPrior::per_parameter(&lo_v, &hi_v)
+    };
+    let prior_ok = if which % 2 == 0 {
+        lo.is_finite() && hi.is_finite() && lo <= hi
+    } else {
+        lo_v.len() == hi_v.len()
+            && lo_v
+                .iter()
+                .zip(&hi_v)
+                .all(|(l, h)| l.is_finite() && h.is_finite() && l <= h)
+    };
+    assert_eq!(prior.is_ok(), prior_ok, "{prior:?}");
+    let prior = prior.unwrap_or(BoxPrior::Uniform { lo: -1.0, hi: 1.0 });
+    let _ = prior.bounds(j.index.0);
+    let _ = prior.log_volume(p.min(64));
+    let _ = prior.check_params(p);
+    let mut probe = theta.clone();
+    prior.project(&mut probe);
+    let _ = prior.contains(&probe);
+
+    let (mut start, mut map_grad, mut trial) = (j.buf(5, p), j.buf(6, p), j.buf(7, p));
+    let start_len = start.len();
+    let lengths_ok = prior.check_params(p).is_ok() && map_grad.len() == p && trial.len() == p;
+    let map = MapState::new_checked(
+        &problem,
+        prior,
+        j.map,
+        ws,
+        &mut start,
+        &mut map_grad,
+        &mut trial,
+    );
+    match map {
+        Ok(mut state) => {
+            assert!(prior.contains(state.theta()));
+            for _ in 0..3 {
+                if state.step().is_err() {
+                    break;
+                }
+            }
+            let _ = state.run(&mut |_: &active_irl_core::map::MapIterate| {});
+            let _ = (state.theta(), state.gradient(), state.log_likelihood());
+            let _ = (state.iterate(), state.status(), state.solves());
+        }
+        Err(e) => {
+            if start_len != p && lengths_ok && dims_ok {
+                // The options are checked first, then the prior, then theta's length.
+                assert!(
+                    matches!(
+                        e,
+                        Error::OutOfRange {
+                            field: Field::Option,
+                            ..
+                        } | Error::Count {
+                            field: Field::Option,
+                            ..
+                        }
+                    ) || e
+                        == Error::Shape {
+                            field: Field::Theta,
+                            expected: p,
+                            got: start_len,
+                        },
+                    "{e:?}"
+                );
+            }
+        }
+    }
+}
+
+/// Raw CSR input: arbitrary counts, run ends, next states and probabilities.
+#[derive(Clone, Debug)]
+struct RawTransitions {
+    num_states: usize,
+    num_actions: usize,
+    run_end: Vec<u32>,
+    next: Vec<u16>,
+    prob: Vec<f32>,
+    /// Resize `run_end` to `num_states * num_actions` (when small) to get past the shape check.
+    fit_rows: bool,
+    /// Sort `run_end` to get past the monotonicity check more often.
+    sorted: bool,
+    /// Resize `next` and `prob` to `run_end.last()` (when small).
+    fit_nonzeros: bool,
+    /// Replace `run_end` by strictly increasing partial sums (runs of one, a few of two).
+    cumulative: bool,
+    /// Set every probability to one (valid for runs of one) and wrap the next states into
+    /// range.
+    tidy: bool,
+    gamma: f32,
+}
+
+/// A count for raw transitions: mostly small and valid.
+fn raw_count(limit: usize) -> impl Strategy<Value = usize> {
+    prop_oneof![
+        12 => 1usize..=6,
+        1 => Just(0usize),
+        1 => Just(limit),
+        1 => Just(limit + 1),
+        1 => any::<usize>(),
+    ]
+}
+
+fn raw_transitions() -> impl Strategy<Value = RawTransitions> {
+    (
+        (raw_count(MAX_STATES), raw_count(MAX_ACTIONS)),
+        prop::collection::vec(prop_oneof![6 => 0u32..16, 1 => any::<u32>()], 0..20),
+        prop::collection::vec(prop_oneof![6 => 0u16..8, 1 => any::<u16>()], 0..24),
+        prop::collection::vec(
+            prop_oneof![2 => Just(1.0f32), 2 => Just(0.5f32), 4 => wild_f32()],
+            0..24,
+        ),
+        (
+            any::<bool>(),
+            any::<bool>(),
+            any::<bool>(),
+            any::<bool>(),
+            any::<bool>(),
+        ),
+        wild_f32(),
+    )
+        .prop_map(
+            |(
+                (num_states, num_actions),
+                run_end,
+                next,
+                prob,
+                (fit_rows, sorted, fit, cumulative, tidy),
+                gamma,
+            )| {
+                RawTransitions {
+                    num_states,
+                    num_actions,
+                    run_end,
+                    next,
+                    prob,
+                    fit_rows,
+                    sorted,
+                    fit_nonzeros: fit,
+                    cumulative,
+                    tidy,
+                    gamma,
+                }
+            },
+        )
+}
+
+/// Runs `Transitions::new_checked` (and, on success, everything downstream) on raw input.
+/// With `avoid_known_panic`, run ends above `run_end.last()` are lowered to it first: those
+/// make the core index `next` out of bounds (see `transitions_run_end_past_next_len`).
+fn transitions_case(raw: &RawTransitions, j: &Junk, avoid_known_panic: bool) {
+    let (s, a) = (raw.num_states, raw.num_actions);
+    let mut run_end = raw.run_end.clone();
+    if raw.fit_rows
+        && let Some(rows) = s.checked_mul(a).filter(|&r| (1..=64).contains(&r))
+    {
+        let fill_with = run_end.last().copied().unwrap_or(1);
+        run_end.resize(rows, fill_with);
+    }
+    if raw.sorted {
+        run_end.sort_unstable();
+    }
+    if raw.cumulative {
+        let mut total = 0u32;
+        for e in &mut run_end {
+            total += 1 + u32::from(*e % 8 == 7);
+            *e = total;
+        }
+    }
+    let last = run_end.last().copied().unwrap_or(0);
+    if avoid_known_panic {
+        run_end.iter_mut().for_each(|e| *e = (*e).min(last));
+    }
+    let (mut next, mut prob) = (raw.next.clone(), raw.prob.clone());
+    if raw.fit_nonzeros && last <= 64 {
+        next.resize(last as usize, 0);
+        prob.resize(last as usize, 1.0);
+    }
+    if raw.tidy && (1..=MAX_STATES).contains(&s) {
+        prob.iter_mut().for_each(|p| *p = 1.0);
+        next.iter_mut().for_each(|y| *y %= s as u16);
+    }
+    let result = Transitions::new_checked(s, a, &run_end, &next, &prob);
+    if avoid_known_panic {
+        assert_eq!(
+            result.is_ok(),
+            reference_valid(s, a, &run_end, &next, &prob),
+            "{result:?}"
+        );
+    }
+    match result {
+        Ok(t) => {
+            check_transitions(&t, s, a);
+            let mdp = Mdp::new_checked(t, raw.gamma);
+            let gamma_ok = raw.gamma.is_finite() && (0.0..1.0).contains(&raw.gamma);
+            assert_eq!(mdp.is_ok(), gamma_ok);
+            let mdp = mdp.unwrap_or_else(|_| Mdp::new_checked(t, 0.9).unwrap());
+            exercise_mdp(&mdp, j);
+        }
+        Err(e) => {
+            let _ = e.to_string();
+            if !(1..=MAX_STATES).contains(&s) {
+                assert!(matches!(e, Error::Count { field: Field::NumStates, got, .. } if got == s));
+            } else if !(1..=MAX_ACTIONS).contains(&a) {
+                assert!(
+                    matches!(e, Error::Count { field: Field::NumActions, got, .. } if got == a)
+                );
+            } else if run_end.len() != s * a {
+                assert_eq!(
+                    e,
+                    Error::Shape {
+                        field: Field::RunEnd,
+                        expected: s * a,
+                        got: run_end.len(),
+                    }
+                );
+            }
+        }
+    }
+}
+
+/// A valid random MDP, then one corruption.
+#[derive(Clone, Debug)]
+enum Corruption {
+    None,
+    Prob(usize, f32),
+    Next(usize, u16),
+    DropRunEnd,
+    SwapRunEnds(usize, usize),
+    EmptyRun(usize),
+    ExtraNonzero,
+}
+
+#[derive(Clone, Debug)]
+struct NearValid {
+    num_states: usize,
+    num_actions: usize,
+    run_end: Vec<u32>,
+    next: Vec<u16>,
+    prob: Vec<f32>,
+    corruption: Corruption,
+    gamma: f32,
+}
+
+fn near_valid() -> impl Strategy<Value = NearValid> {
+    (1usize..=5, 1usize..=3).prop_flat_map(|(s, a)| {
+        let run = prop::collection::vec((0..s as u16, 0.05f32..=1.0), 1..=3);
+        let corruption = prop_oneof![
+            4 => Just(Corruption::None),
+            3 => (any::<usize>(), wild_f32()).prop_map(|(k, p)| Corruption::Prob(k, p)),
+            1 => (any::<usize>(), any::<u16>()).prop_map(|(k, y)| Corruption::Next(k, y)),
+            1 => Just(Corruption::DropRunEnd),
+            1 => (any::<usize>(), any::<usize>()).prop_map(|(i, k)| Corruption::SwapRunEnds(i, k)),
+            1 => any::<usize>().prop_map(Corruption::EmptyRun),
+            1 => Just(Corruption::ExtraNonzero),
+        ];
+        (
+            prop::collection::vec(run, s * a),
+            corruption,
+            prop_oneof![4 => 0.0f32..0.99, 1 => wild_f32()],
+        )
+            .prop_map(move |(runs, corruption, gamma)| {
+                let mut run_end = Vec::new();
+                let (mut next, mut prob) = (Vec::new(), Vec::new());
+                for run in runs {
+                    let total: f32 = run.iter().map(|&(_, w)| w).sum();
+                    let mut rest = 1.0f32;
+                    for (k, &(y, w)) in run.iter().enumerate() {
+                        let p = if k + 1 == run.len() { rest } else { w / total };
+                        rest -= p;
+                        next.push(y);
+                        prob.push(p);
+                    }
+                    run_end.push(next.len() as u32);
+                }
+                NearValid {
+                    num_states: s,
+                    num_actions: a,
+                    run_end,
+                    next,
+                    prob,
+                    corruption,
+                    gamma,
+                }
+            })
+    })
+}
+
+/// The row (state-action) whose run holds nonzero `k`.
+fn row_of(run_end: &[u32], k: usize) -> usize {
+    run_end.iter().position(|&e| k < e as usize).unwrap()
+}
+
+fn near_valid_case(c: &NearValid, j: &Junk) {
+    let (s, a) = (c.num_states, c.num_actions);
+    let (mut run_end, mut next, mut prob) = (c.run_end.clone(), c.next.clone(), c.prob.clone());
+    let nnz = next.len();
+    let rows = s * a;
+    let expected = match c.corruption {
+        Corruption::None => None,
+        Corruption::Prob(k, p) => {
+            let k = k % nnz;
+            prob[k] = p;
+            let row = row_of(&run_end, k);
+            if !p.is_finite() {
+                Some(Error::NotFinite {
+                    field: Field::Probability,
+                    at: k,
+                })
+            } else if !(0.0..=1.0).contains(&p) {
+                Some(Error::OutOfRange {
+                    field: Field::Probability,
+                    at: k,
+                    value: p,
+                })
+            } else {
+                let start = if row == 0 {
+                    0
+                } else {
+                    run_end[row - 1] as usize
+                };
+                let sum: f32 = prob[start..run_end[row] as usize].iter().sum();
+                ((sum - 1.0).abs() > PROBABILITY_SUM_TOLERANCE).then_some(Error::ProbabilitySum {
+                    state: row / a,
+                    action: row % a,
+                    sum,
+                })
+            }
+        }
+        Corruption::Next(k, y) => {
+            let k = k % nnz;
+            let y = y.max(s as u16);
+            next[k] = y;
+            Some(Error::Index {
+                field: Field::NextState,
+                at: k,
+                value: y as usize,
+                limit: s,
+            })
+        }
+        Corruption::DropRunEnd => {
+            run_end.pop();
+            Some(Error::Shape {
+                field: Field::RunEnd,
+                expected: rows,
+                got: rows - 1,
+            })
+        }
+        Corruption::SwapRunEnds(i, k) => {
+            // Never the last entry: that would change the nonzero count (a plain Shape error).
+            if rows > 2 {
+                let (i, k) = (i % (rows - 1), k % (rows - 1));
+                run_end.swap(i, k);
+            }
+            None
+        }
+        Corruption::EmptyRun(i) => {
+            if rows >= 2 {
+                let i = i % (rows - 1);
+                run_end[i] = if i == 0 { 0 } else { run_end[i - 1] };
+                Some(Error::EmptyRun {
+                    state: i / a,
+                    action: i % a,
+                })
+            } else {
+                None
+            }
+        }
+        Corruption::ExtraNonzero => {
+            next.push(0);
+            Some(Error::Shape {
+                field: Field::NextState,
+                expected: nnz,
+                got: nnz + 1,
+            })
+        }
+    };
+    let result = Transitions::new_checked(s, a, &run_end, &next, &prob);
+    match (&c.corruption, expected) {
+        (Corruption::SwapRunEnds(..), _) => {
+            let monotone = run_end.windows(2).all(|w| w[0] < w[1]);
+            assert_eq!(
+                result.is_ok(),
+                run_end == c.run_end && monotone,
+                "{result:?}"
+            );
+        }
+        (_, Some(e)) => assert_eq!(result.unwrap_err(), e),
+        (_, None) => assert!(result.is_ok(), "{result:?}"),
+    }
+    if let Ok(t) = result {
+        check_transitions(&t, s, a);
+        let mdp =
+            Mdp::new_checked(t, c.gamma).unwrap_or_else(|_| Mdp::new_checked(t, 0.5).unwrap());
+        exercise_mdp(&mdp, j);
+    }
+}
+
+proptest! {
+    #![proptest_config(config(256))]
+
+    /// Arbitrary CSR input, then everything downstream: never a panic, and `Ok` exactly when
+    /// the reference validator says the input is valid.
+    #[test]
+    fn transitions_and_everything_downstream_never_panic(raw in raw_transitions(), j in junk()) {
+        transitions_case(&raw, &j, true);
+    }
+
+    /// Valid random MDPs with one corruption give the specific error of that corruption; the
+    /// valid ones run everything downstream with arbitrary buffers, numbers and options.
+    #[test]
+    fn near_valid_mdps_give_the_right_error(c in near_valid(), j in junk()) {
+        near_valid_case(&c, &j);
+    }
+
+    /// The same as `transitions_and_everything_downstream_never_panic`, without steering
+    /// around the known panic.
+    #[test]
+    fn transitions_never_panic_on_any_run_end(raw in raw_transitions(), j in junk()) {
+        transitions_case(&raw, &j, false);
+    }
+}
+
+/// Grid, chain and line inputs.
+#[derive(Clone, Debug)]
+struct Builders {
+    width: usize,
+    height: usize,
+    slip: f32,
+    n: usize,
+    lo: f32,
+    hi: f32,
+    lens: [Len; 3],
+    index: (usize, usize),
+    storage_states: usize,
+    storage_nonzeros: usize,
+}
+
+fn builders() -> impl Strategy<Value = Builders> {
+    let side = || {
+        prop_oneof![
+            8 => 0usize..=7,
+            1 => Just(MAX_STATES),
+            1 => Just(MAX_STATES + 1),
+            1 => any::<usize>(),
+        ]
+    };
+    (
+        (side(), side(), wild_f32()),
+        (side(), wild_f32(), wild_f32()),
+        (len(), len(), len()),
+        (any::<usize>(), any::<usize>()),
+        (wild_count(64), wild_count(1024)),
+    )
+        .prop_map(
+            |(
+                (width, height, slip),
+                (n, lo, hi),
+                (l0, l1, l2),
+                index,
+                (storage_states, storage_nonzeros),
+            )| Builders {
+                width,
+                height,
+                slip,
+                n,
+                lo,
+                hi,
+                lens: [l0, l1, l2],
+                index,
+                storage_states,
+                storage_nonzeros,
+            },
+        )
+}
+
+/// Builds with buffers of the chosen lengths; on success the output is valid CSR (checked
+/// when `check_valid`).
+fn build_with(
+    num_states: usize,
+    num_actions: usize,
+    nnz: usize,
+    lens: [Len; 3],
+    check_valid: bool,
+    build: impl FnOnce(&mut [u32], &mut [u16], &mut [f32]) -> Result<usize, Error>,
+) {
+    if num_states > 4096 {
+        // Large models: only the cheap failing shapes (empty buffers).
+        let r = build(&mut [], &mut [], &mut []);
+        assert!(
+            matches!(
+                r,
+                Err(Error::Shape {
+                    field: Field::RunEnd,
+                    ..
+                })
+            ),
+            "{r:?}"
+        );
+        return;
+    }
+    let rows = num_states * num_actions;
+    let mut run_end = vec![7u32; lens[0].of(rows)];
+    let mut next = vec![7u16; lens[1].of(nnz)];
+    let mut prob = vec![7.0f32; lens[2].of(nnz)];
+    let before = (run_end.clone(), next.clone(), prob.clone());
+    match build(&mut run_end, &mut next, &mut prob) {
+        Ok(written) => {
+            assert_eq!(written, nnz);
+            if !check_valid {
+                return;
+            }
+            let t = Transitions::new_checked(
+                num_states,
+                num_actions,
+                &run_end,
+                &next[..written],
+                &prob[..written],
+            );
+            assert!(t.is_ok(), "builder wrote invalid transitions: {t:?}");
+        }
+        Err(e) => {
+            assert!(matches!(e, Error::Shape { .. }), "{e:?}");
+            // A failed build writes nothing.
+            assert_eq!((run_end, next, prob), before);
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(config(256))]
+
+    /// GridWorld, Chain and Line constructors with arbitrary sizes and numbers, and their
+    /// builders with buffers of the wrong sizes.
+    #[test]
+    fn builders_never_panic(b in builders()) {
+        let (i, k) = b.index;
+        match GridWorld::new_checked(b.width, b.height, b.slip) {
+            Ok(g) => {
+                let s = g.num_states();
+                prop_assert!((1..=MAX_STATES).contains(&s));
+                prop_assert!((0.0..=1.0).contains(&b.slip));
+                let _ = (g.state(i, k), g.coords(i), g.chebyshev(i, k), g.step(i, k % 6));
+                let _ = (g.width(), g.height(), g.slip(), g.max_nonzeros());
+                let nnz = if s <= 4096 { g.num_nonzeros() } else { 0 };
+                // A single cell can round to a probability above one: see
+                // `one_cell_grid_builds_valid_transitions`.
+                let valid = s > 1;
+                let build = |r: &mut [u32], n: &mut [u16], p: &mut [f32]| g.build(r, n, p);
+                build_with(s, GridWorld::NUM_ACTIONS, nnz, b.lens, valid, build);
+                let mut storage = TransitionStorage::<9, 4, 144>::new();
+                let r = g.build_into(&mut storage);
+                prop_assert_eq!(r.is_ok(), s <= 9, "{:?}", r);
+                if r.is_ok() {
+                    prop_assert!(!valid || storage.transitions().is_ok());
+                    // Corrupt the public counts: still no panic. A zero nonzero count with
+                    // rows past the filled ones is the known panic of
+                    // `transition_storage_with_counts_past_the_filled_part`.
+                    storage.num_states = b.storage_states;
+                    storage.num_nonzeros = b.storage_nonzeros.max(1);
+                    let _ = storage.transitions();
+                }
+                let mut reward = vec![0.0f32; b.lens[0].of(s)];
+                let r = g.goal_reward(i % (s + 2), &mut reward);
+                prop_assert_eq!(r.is_ok(), reward.len() == s && i % (s + 2) < s);
+            }
+            Err(e) => prop_assert!(
+                matches!(
+                    e,
+                    Error::Count { .. } | Error::NotFinite { .. } | Error::OutOfRange { .. }
+                ),
+                "{:?}",
+                e
+            ),
+        }
+        match Chain::new_checked(b.n) {
+            Ok(c) => {
+                let s = c.num_states();
+                let _ = c.step(i, k % 4);
+                let build = |r: &mut [u32], n: &mut [u16], p: &mut [f32]| c.build(r, n, p);
+                build_with(s, Chain::NUM_ACTIONS, c.max_nonzeros(), b.lens, true, build);
+                let mut storage = TransitionStorage::<8, 2, 16>::new();
+                prop_assert_eq!(c.build_into(&mut storage).is_ok(), s <= 8);
+            }
+            Err(e) => prop_assert_eq!(
+                e,
+                Error::Count { field: Field::NumStates, min: 2, max: MAX_STATES, got: b.n }
+            ),
+        }
+        match Line::new_checked(b.n, b.lo, b.hi) {
+            Ok(line) => {
+                let s = line.num_states();
+                prop_assert!(b.lo < b.hi);
+                let _ = (line.position(i), line.step(i, k % 4), line.lo(), line.hi());
+                let mut x = vec![0.0f32; b.lens[1].of(s)];
+                let r = line.positions(&mut x);
+                prop_assert_eq!(r.is_ok(), x.len() == s);
+                if r.is_ok() {
+                    prop_assert!(all_finite(&x));
+                }
+                let mut phi = vec![0.0f32; b.lens[2].of(3 * s)];
+                let r = line.quadratic_features(&mut phi);
+                prop_assert_eq!(r.is_ok(), phi.len() == 3 * s);
+                if r.is_ok() {
+                    prop_assert!(all_finite(&phi));
+                }
+                let build = |r: &mut [u32], n: &mut [u16], p: &mut [f32]| line.build(r, n, p);
+                build_with(s, Line::NUM_ACTIONS, line.max_nonzeros(), b.lens, true, build);
+                let mut storage = TransitionStorage::<8, 2, 16>::new();
+                let _ = line.build_into(&mut storage);
+            }
+            Err(e) => prop_assert!(
+                matches!(
+                    e,
+                    Error::Count { .. }
+                        | Error::NotFinite { .. }
+                        | Error::OutOfRange { .. }
+                        | Error::Bounds { .. }
+                ),
+                "{:?}",
+                e
+            ),
+        }
+        let _ = Line::paper().num_states();
+    }
+
+    /// Workspaces, reward models and priors built from arbitrary sizes and numbers.
+    #[test]
+    fn small_constructors_never_panic(
+        s in wild_count(MAX_STATES),
+        a in wild_count(MAX_ACTIONS),
+        float_len in len(),
+        byte_len in len(),
+        values in pool(),
+        p in wild_count(8),
+        alpha in wild_f32(),
+        (lo, hi) in (wild_f32(), wild_f32()),
+        bound_lens in (len(), len()),
+    ) {
+        // WorkspaceMut::from_slices: Ok exactly at the documented lengths.
+        let want = s.checked_mul(a).and_then(|sa| sa.checked_add(s)).and_then(|n| n.checked_mul(4));
+        let small = want.filter(|&n| n <= 4096);
+        let mut floats = vec![0.0f32; float_len.of(small.unwrap_or(3))];
+        let mut bytes = vec![0u8; byte_len.of(if small.is_some() { s } else { 2 })];
+        let (f_len, b_len) = (floats.len(), bytes.len());
+        let ws = WorkspaceMut::from_slices(s, a, &mut floats, &mut bytes);
+        prop_assert_eq!(ws.is_ok(), want == Some(f_len) && b_len == s, "{:?}", ws.err());
+        if let Ok(mut ws) = ws {
+            ws.reset();
+            prop_assert_eq!((ws.num_states(), ws.num_actions()), (s, a));
+        }
+
+        // Reward models.
+        let features = fill(&values, float_len.of(s.saturating_mul(p).min(4096)));
+        let linear = Linear::new_checked(&features, s, p);
+        let expect = s >= 1
+            && p >= 1
+            && s.checked_mul(p) == Some(features.len())
+            && all_finite(&features);
+        prop_assert_eq!(linear.is_ok(), expect, "{:?}", linear.err());
+        if let Ok(m) = linear {
+            prop_assert_eq!((m.num_params(), m.reward_len(), m.kind()), (p, s, RewardKind::State));
+            let theta = fill(&values, p);
+            let mut r = vec![0.0f32; s];
+            m.reward(&theta, &mut r);
+            let mut g = vec![0.0f32; p];
+            m.vjp(&theta, &r, &mut g);
+        }
+        let positions = fill(&values, float_len.of(s.min(64)));
+        let quadratic = Quadratic::new_checked(&positions);
+        prop_assert_eq!(quadratic.is_ok(), !positions.is_empty() && all_finite(&positions));
+        let points: Vec<[f32; 2]> = positions.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
+        let bumps = GaussianBumps::new_checked(&points, alpha);
+        prop_assert_eq!(
+            bumps.is_ok(),
+            !points.is_empty()
+                && all_finite(points.as_flattened())
+                && alpha.is_finite()
+                && alpha > 0.0
+        );
+        for kind in [RewardKind::State, RewardKind::StateAction] {
+            if s.checked_mul(a).is_some() {
+                let _ = Tabular::new(kind, s, a).num_params();
+            }
+        }
+
+        // Priors.
+        let uniform = BoxPrior::uniform(lo, hi);
+        prop_assert_eq!(uniform.is_ok(), lo.is_finite() && hi.is_finite() && lo <= hi);
+        if let Err(e) = uniform {
+            // Compared bitwise: the bounds may be NaN.
+            prop_assert!(
+                matches!(e, Error::Bounds { at: 0, lo: l, hi: h }
+                    if l.to_bits() == lo.to_bits() && h.to_bits() == hi.to_bits()),
+                "{:?}",
+                e
+            );
+        }
+        let lo_v = fill(&[lo, -1.0], bound_lens.0.of(3));
+        let hi_v = fill(&[hi, 1.0], bound_lens.1.of(3));
+        let per = BoxPrior::per_parameter(&lo_v, &hi_v);
+        if lo_v.len() != hi_v.len() {
+            prop_assert_eq!(
+                per.unwrap_err(),
+                Error::Shape { field: Field::Bounds, expected: lo_v.len(), got: hi_v.len() }
+            );
+        } else if let Ok(prior) = per {
+            let mut theta = fill(&values, 3);
+            if all_finite(&theta) {
+                prior.project(&mut theta);
+                prop_assert!(prior.contains(&theta));
+            }
+            let _ = prior.log_volume(3);
+        }
+    }
+}
+
+/// One state-action row per entry of `next`, each with probability one.
+fn deterministic(next: &[u16]) -> (Vec<u32>, Vec<f32>) {
+    ((1..=next.len() as u32).collect(), vec![1.0; next.len()])
+}
+
+#[test]
+fn specific_errors_carry_the_facts() {
+    // A run summing to 0.7.
+    let e = Transitions::new_checked(1, 1, &[2], &[0, 0], &[0.3, 0.4]).unwrap_err();
+    assert!(
+        matches!(e, Error::ProbabilitySum { state: 0, action: 0, sum } if (sum - 0.7).abs() < 1e-6),
+        "{e:?}"
+    );
+    // The third state-action of two states x two actions sums to 1.5.
+    let e = Transitions::new_checked(
+        2,
+        2,
+        &[1, 2, 4, 5],
+        &[0, 1, 0, 1, 1],
+        &[1.0, 1.0, 0.5, 1.0, 1.0],
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, Error::ProbabilitySum { state: 1, action: 0, sum } if sum == 1.5),
+        "{e:?}"
+    );
+    // A short run_end.
+    assert_eq!(
+        Transitions::new_checked(2, 2, &[1, 2, 3], &[0, 1, 0], &[1.0; 3]).unwrap_err(),
+        Error::Shape {
+            field: Field::RunEnd,
+            expected: 4,
+            got: 3
+        }
+    );
+    // next and prob must match the last run end.
+    assert_eq!(
+        Transitions::new_checked(1, 2, &[1, 2], &[0], &[1.0]).unwrap_err(),
+        Error::Shape {
+            field: Field::NextState,
+            expected: 2,
+            got: 1
+        }
+    );
+    assert_eq!(
+        Transitions::new_checked(1, 2, &[1, 2], &[0, 0], &[1.0]).unwrap_err(),
+        Error::Shape {
+            field: Field::Probability,
+            expected: 2,
+            got: 1
+        }
+    );
+    // Counts.
+    assert_eq!(
+        Transitions::new_checked(0, 1, &[], &[], &[]).unwrap_err(),
+        Error::Count {
+            field: Field::NumStates,
+            min: 1,
+            max: MAX_STATES,
+            got: 0
+        }
+    );
+    assert_eq!(
+        Transitions::new_checked(1, 256, &[], &[], &[]).unwrap_err(),
+        Error::Count {
+            field: Field::NumActions,
+            min: 1,
+            max: MAX_ACTIONS,
+            got: 256
+        }
+    );
+    assert!(matches!(
+        Transitions::new_checked(usize::MAX, usize::MAX, &[], &[], &[]),
+        Err(Error::Count {
+            field: Field::NumStates,
+            ..
+        })
+    ));
+    // Empty runs, decreasing run ends, bad next states and probabilities.
+    assert_eq!(
+        Transitions::new_checked(2, 1, &[1, 1], &[0], &[1.0]).unwrap_err(),
+        Error::EmptyRun {
+            state: 1,
+            action: 0
+        }
+    );
+    assert_eq!(
+        Transitions::new_checked(3, 1, &[2, 1, 3], &[0, 0, 0], &[0.5, 0.5, 1.0]).unwrap_err(),
+        Error::Index {
+            field: Field::RunEnd,
+            at: 1,
+            value: 1,
+            limit: 2
+        }
+    );
+    assert_eq!(
+        Transitions::new_checked(2, 1, &[1, 2], &[0, 2], &[1.0, 1.0]).unwrap_err(),
+        Error::Index {
+            field: Field::NextState,
+            at: 1,
+            value: 2,
+            limit: 2
+        }
+    );
+    assert_eq!(
+        Transitions::new_checked(1, 1, &[2], &[0, 0], &[f32::NAN, 1.0]).unwrap_err(),
+        Error::NotFinite {
+            field: Field::Probability,
+            at: 0
+        }
+    );
+    assert_eq!(
+        Transitions::new_checked(1, 1, &[2], &[0, 0], &[1.5, -0.5]).unwrap_err(),
+        Error::OutOfRange {
+            field: Field::Probability,
+            at: 0,
+            value: 1.5
+        }
+    );
+
+    // A valid 2-state chain for the rest.
+    let next = [0u16, 1, 0, 1];
+    let (run_end, prob) = deterministic(&next);
+    let t = Transitions::new_checked(2, 2, &run_end, &next, &prob).unwrap();
+    assert_eq!(
+        Mdp::new_checked(t, 1.0).unwrap_err(),
+        Error::OutOfRange {
+            field: Field::Gamma,
+            at: 0,
+            value: 1.0
+        }
+    );
+    assert_eq!(
+        Mdp::new_checked(t, f32::NAN).unwrap_err(),
+        Error::NotFinite {
+            field: Field::Gamma,
+            at: 0
+        }
+    );
+    let mdp = Mdp::new_checked(t, 0.9).unwrap();
+    assert_eq!(
+        Reward::state(&mdp, &[0.0; 3]).unwrap_err(),
+        Error::Shape {
+            field: Field::Reward,
+            expected: 2,
+            got: 3
+        }
+    );
+    assert_eq!(
+        Reward::state_action(&mdp, &[0.0, 1.0, f32::INFINITY, 0.0]).unwrap_err(),
+        Error::NotFinite {
+            field: Field::Reward,
+            at: 2
+        }
+    );
+    assert_eq!(
+        Demonstration::new_checked(
+            &mdp,
+            &[
+                Pair {
+                    state: 0,
+                    action: 0
+                },
+                Pair {
+                    state: 2,
+                    action: 0
+                }
+            ]
+        )
+        .unwrap_err(),
+        Error::Index {
+            field: Field::DemoState,
+            at: 1,
+            value: 2,
+            limit: 2
+        }
+    );
+    assert_eq!(
+        Demonstration::new_checked(
+            &mdp,
+            &[Pair {
+                state: 1,
+                action: 9
+            }]
+        )
+        .unwrap_err(),
+        Error::Index {
+            field: Field::DemoAction,
+            at: 0,
+            value: 9,
+            limit: 2
+        }
+    );
+
+    // Workspaces.
+    let mut floats = vec![0.0f32; WorkspaceMut::f32_len(2, 2) - 1];
+    let mut bytes = vec![0u8; 2];
+    assert_eq!(
+        WorkspaceMut::from_slices(2, 2, &mut floats, &mut bytes).unwrap_err(),
+        Error::Shape {
+            field: Field::Buffer,
+            expected: 24,
+            got: 23
+        }
+    );
+    let mut floats = vec![0.0f32; 24];
+    let mut short = vec![0u8; 1];
+    assert_eq!(
+        WorkspaceMut::from_slices(2, 2, &mut floats, &mut short).unwrap_err(),
+        Error::Shape {
+            field: Field::Policy,
+            expected: 2,
+            got: 1
+        }
+    );
+    assert!(matches!(
+        WorkspaceMut::from_slices(usize::MAX, 2, &mut floats, &mut bytes),
+        Err(Error::Count { .. })
+    ));
+
+    // Value iteration with mismatched buffers and options.
+    let reward = Reward::state(&mdp, &[0.0, 1.0]).unwrap();
+    let (mut v, mut scratch, mut q) = (vec![0.0f32; 2], vec![0.0f32; 2], vec![0.0f32; 3]);
+    assert_eq!(
+        solve::value_iteration(
+            &mdp,
+            reward,
+            &mut v,
+            &mut scratch,
+            &mut q,
+            SolveOptions::DEFAULT
+        )
+        .unwrap_err(),
+        Error::Shape {
+            field: Field::Q,
+            expected: 4,
+            got: 3
+        }
+    );
+    let mut q = vec![0.0f32; 4];
+    let bad = SolveOptions {
+        tolerance: 0.0,
+        max_iterations: 10,
+    };
+    assert_eq!(
+        solve::value_iteration(&mdp, reward, &mut v, &mut scratch, &mut q, bad).unwrap_err(),
+        Error::OutOfRange {
+            field: Field::Option,
+            at: 0,
+            value: 0.0
+        }
+    );
+    let mut nan_start = vec![f32::NAN, 0.0];
+    assert_eq!(
+        solve::value_iteration(
+            &mdp,
+            reward,
+            &mut nan_start,
+            &mut scratch,
+            &mut q,
+            SolveOptions::DEFAULT
+        )
+        .unwrap_err(),
+        Error::NotFinite {
+            field: Field::Values,
+            at: 0
+        }
+    );
+    assert_eq!(
+        solve::evaluate_policy(
+            &mdp,
+            reward,
+            &[0, 2],
+            &mut v,
+            &mut scratch,
+            SolveOptions::DEFAULT
+        )
+        .unwrap_err(),
+        Error::Index {
+            field: Field::Policy,
+            at: 1,
+            value: 2,
+            limit: 2
+        }
+    );
+
+    // Boltzmann policies.
+    assert_eq!(
+        BoltzmannPolicy::new_checked(&[0.0; 5], 2, 1.0).unwrap_err(),
+        Error::Shape {
+            field: Field::Q,
+            expected: 4,
+            got: 5
+        }
+    );
+    assert_eq!(
+        BoltzmannPolicy::new_checked(&[0.0; 4], 2, -1.0).unwrap_err(),
+        Error::OutOfRange {
+            field: Field::Eta,
+            at: 0,
+            value: -1.0
+        }
+    );
+    assert!(matches!(
+        BoltzmannPolicy::new_checked(&[0.0; 4], 0, 1.0),
+        Err(Error::Count {
+            field: Field::NumActions,
+            got: 0,
+            ..
+        })
+    ));
+
+    // Problems: wrong theta lengths, NaN theta, a model of the wrong size.
+    let pairs = [Pair {
+        state: 0,
+        action: 1,
+    }];
+    let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
+    assert_eq!(
+        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 3, 2), demo, 1.0).unwrap_err(),
+        Error::Shape {
+            field: Field::Reward,
+            expected: 2,
+            got: 3
+        }
+    );
+    let problem =
+        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 2, 2), demo, 1.0).unwrap();
+    let mut floats = vec![0.0f32; 24];
+    let mut bytes = vec![0u8; 2];
+    let mut ws = WorkspaceMut::from_slices(2, 2, &mut floats, &mut bytes).unwrap();
+    assert_eq!(
+        problem.evaluate(&[0.0; 3], &mut ws, None).unwrap_err(),
+        Error::Shape {
+            field: Field::Theta,
+            expected: 2,
+            got: 3
+        }
+    );
+    assert_eq!(
+        problem
+            .evaluate(&[0.0, f32::NAN], &mut ws, None)
+            .unwrap_err(),
+        Error::NotFinite {
+            field: Field::Theta,
+            at: 1
+        }
+    );
+    let mut grad = [0.0f32; 1];
+    assert_eq!(
+        problem
+            .evaluate(&[0.0, 1.0], &mut ws, Some(&mut grad))
+            .unwrap_err(),
+        Error::Shape {
+            field: Field::Buffer,
+            expected: 2,
+            got: 1
+        }
+    );
+
+    // MAP with wrong lengths.
+    let prior = BoxPrior::uniform(-1.0, 1.0).unwrap();
+    let (mut theta, mut g, mut trial) = (vec![0.0f32; 3], vec![0.0f32; 2], vec![0.0f32; 2]);
+    let e = MapState::new_checked(
+        &problem,
+        prior,
+        MapOptions::DEFAULT,
+        ws,
+        &mut theta,
+        &mut g,
+        &mut trial,
+    )
+    .err()
+    .unwrap();
+    assert_eq!(
+        e,
+        Error::Shape {
+            field: Field::Theta,
+            expected: 2,
+            got: 3
+        }
+    );
+    let lo = [0.0f32; 3];
+    let hi = [1.0f32; 3];
+    let prior = BoxPrior::per_parameter(&lo, &hi).unwrap();
+    let mut ws = WorkspaceMut::from_slices(2, 2, &mut floats, &mut bytes).unwrap();
+    ws.reset();
+    let mut theta = vec![0.0f32; 2];
+    let e = MapState::new_checked(
+        &problem,
+        prior,
+        MapOptions::DEFAULT,
+        ws,
+        &mut theta,
+        &mut g,
+        &mut trial,
+    )
+    .err()
+    .unwrap();
+    assert_eq!(
+        e,
+        Error::Shape {
+            field: Field::Bounds,
+            expected: 2,
+            got: 3
+        }
+    );
+
+    // Priors and builders.
+    assert_eq!(
+        BoxPrior::uniform(1.0, 0.0).unwrap_err(),
+        Error::Bounds {
+            at: 0,
+            lo: 1.0,
+            hi: 0.0
+        }
+    );
+    assert_eq!(
+        BoxPrior::per_parameter(&[0.0, 2.0], &[1.0, 1.0]).unwrap_err(),
+        Error::Bounds {
+            at: 1,
+            lo: 2.0,
+            hi: 1.0
+        }
+    );
+    assert_eq!(
+        GridWorld::new_checked(0, 3, 0.1).unwrap_err(),
+        Error::Count {
+            field: Field::Grid,
+            min: 1,
+            max: MAX_STATES,
+            got: 0
+        }
+    );
+    assert_eq!(
+        GridWorld::new_checked(256, 256, 0.1).unwrap_err(),
+        Error::Count {
+            field: Field::NumStates,
+            min: 1,
+            max: MAX_STATES,
+            got: 65536
+        }
+    );
+    assert_eq!(
+        GridWorld::new_checked(2, 2, 1.5).unwrap_err(),
+        Error::OutOfRange {
+            field: Field::Option,
+            at: 0,
+            value: 1.5
+        }
+    );
+    let g = GridWorld::new_checked(2, 2, 0.1).unwrap();
+    let (mut run_end, mut next, mut prob) = (vec![0u32; 16], vec![0u16; 63], vec![0f32; 64]);
+    assert_eq!(
+        g.build(&mut run_end[..15], &mut next, &mut prob)
+            .unwrap_err(),
+        Error::Shape {
+            field: Field::RunEnd,
+            expected: 16,
+            got: 15
+        }
+    );
+    let nnz = g.num_nonzeros();
+    assert!(matches!(
+        g.build(&mut run_end, &mut next[..nnz - 1], &mut prob),
+        Err(Error::Shape { field: Field::NextState, got, .. }) if got == nnz - 1
+    ));
+    assert_eq!(
+        Line::new_checked(5, 1.0, 1.0).unwrap_err(),
+        Error::Bounds {
+            at: 0,
+            lo: 1.0,
+            hi: 1.0
+        }
+    );
+    assert_eq!(
+        Chain::new_checked(1).unwrap_err(),
+        Error::Count {
+            field: Field::NumStates,
+            min: 2,
+            max: MAX_STATES,
+            got: 1
+        }
+    );
+}
+
+// ---------------------------------------------------------------------------------------
+// Regressions: inputs that made the core panic before it returned an error for them.
+
+/// A run end above `run_end.last()` (the nonzero count that `next` and `prob` are checked
+/// against) makes the run loop read `next[3]` of a 3-long slice: `index out of bounds` at
+/// `core/src/mdp.rs` (the `next[k]` read in `Transitions::new_checked`), instead of
+/// `Error::Index { field: RunEnd, at: 1, value: 3, limit: 5 }`.
+#[test]
+fn transitions_run_end_past_next_len() {
+    let r = Transitions::new_checked(1, 2, &[5, 3], &[0, 0, 0], &[0.5, 0.5, 1.0]);
+    assert!(r.is_err());
+}
+
+/// The same bug through `TransitionStorage::transitions()`, whose counts are public fields:
+/// with `num_states` past the filled states the last run end is an unfilled 0, so
+/// `num_nonzeros = 0` passes the length checks and the first run reads `next[0]` of an
+/// empty slice.
+#[test]
+fn transition_storage_with_counts_past_the_filled_part() {
+    let g = GridWorld::new_checked(2, 2, 0.1).unwrap();
+    let mut storage = TransitionStorage::<9, 4, 144>::new();
+    g.build_into(&mut storage).unwrap();
+    storage.num_states = 5;
+    storage.num_nonzeros = 0;
+    assert!(storage.transitions().is_err());
+}
+
+/// `GridWorld::new_checked(1, 1, slip)` is accepted, but in a single cell all four moves stay
+/// put, and `build` sums `(1 - slip) + slip / 3 + slip / 3 + slip / 3` in `f32`: for 279 of
+/// the slips `k / 10000` (e.g. `slip = 0.402877`) that is `1.0000001`, so the built transitions
+/// fail `Transitions::new_checked` (and `TransitionStorage::transitions`) with
+/// `Error::OutOfRange { field: Probability, at: 0, value: 1.0000001 }`. No larger grid showed
+/// it over the same slips.
+#[test]
+fn one_cell_grid_builds_valid_transitions() {
+    let g = GridWorld::new_checked(1, 1, 0.402877).unwrap();
+    let (mut run_end, mut next, mut prob) = ([0u32; 4], [0u16; 16], [0f32; 16]);
+    let nnz = g.build(&mut run_end, &mut next, &mut prob).unwrap();
+    let t = Transitions::new_checked(1, 4, &run_end, &next[..nnz], &prob[..nnz]);
+    assert!(t.is_ok(), "{t:?}, probabilities {:?}", &prob[..nnz]);
+}
+
+/// The box variants are public, so an inverted or NaN box reaches `MapState::new_checked`
+/// without `BoxPrior::uniform`/`per_parameter`; `new_checked` only checks the dimensions,
+/// then `BoxPrior::project` calls `f32::clamp(lo, hi)`, which panics for `lo > hi` or NaN.
+/// A `PerParameter` box with `hi` shorter than `lo` passes `check_params` and panics the
+/// same way (`bounds(i)` falls back to `hi = 0`).
+#[test]
+fn map_state_with_a_directly_built_invalid_box() {
+    let next = [0u16];
+    let (run_end, prob) = deterministic(&next);
+    let t = Transitions::new_checked(1, 1, &run_end, &next, &prob).unwrap();
+    let mdp = Mdp::new_checked(t, 0.9).unwrap();
+    let demo = Demonstration::new_checked(&mdp, &[]).unwrap();
+    let problem =
+        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 1, 1), demo, 1.0).unwrap();
+    let boxes = [
+        BoxPrior::Uniform { lo: 1.0, hi: 0.0 },
+        BoxPrior::Uniform {
+            lo: f32::NAN,
+            hi: 1.0,
+        },
+        BoxPrior::PerParameter {
+            lo: &[1.0],
+            hi: &[],
+        },
+    ];
+    for prior in boxes {
+        let mut floats = vec![0.0f32; WorkspaceMut::f32_len(1, 1)];
+        let mut bytes = vec![0u8; 1];
+        let ws = WorkspaceMut::from_slices(1, 1, &mut floats, &mut bytes).unwrap();
+        let (mut theta, mut g, mut trial) = ([0.5f32], [0.0f32], [0.0f32]);
+        let r = MapState::new_checked(
+            &problem,
+            prior,
+            MapOptions::DEFAULT,
+            ws,
+            &mut theta,
+            &mut g,
+            &mut trial,
+        );
+        assert!(r.is_err(), "{prior:?}");
+    }
+}
+
+/// `WorkspaceMut::from_slices` zeroes the policy bytes, and `Problem::gradient` checks
+/// `ws.policy` (a public field): a policy byte `>= num_actions` is an `Error::Index`, not an
+/// out-of-bounds read in the adjoint (a bug found by this test).
+#[test]
+fn gradient_before_solve_with_dirty_policy_bytes() {
+    let next = [0u16];
+    let (run_end, prob) = deterministic(&next);
+    let t = Transitions::new_checked(1, 1, &run_end, &next, &prob).unwrap();
+    let mdp = Mdp::new_checked(t, 0.9).unwrap();
+    let demo = Demonstration::new_checked(&mdp, &[]).unwrap();
+    let problem =
+        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 1, 1), demo, 1.0).unwrap();
+    let mut floats = vec![0.0f32; WorkspaceMut::f32_len(1, 1)];
+    let mut bytes = vec![255u8; 1];
+    let mut ws = WorkspaceMut::from_slices(1, 1, &mut floats, &mut bytes).unwrap();
+    assert_eq!(ws.policy, &[0], "from_slices zeroes the policy bytes");
+    let mut grad = [0.0f32];
+    assert!(problem.gradient(&[0.5], &mut ws, &mut grad).is_ok());
+    // A policy byte out of range (the field is public) is an error, not a panic.
+    ws.policy[0] = 255;
+    assert!(matches!(
+        problem.gradient(&[0.5], &mut ws, &mut grad),
+        Err(active_irl_core::Error::Index {
+            value: 255,
+            limit: 1,
+            ..
+        })
+    ));
+}
+
+/// The buffers of `WorkspaceMut` are public `&mut [f32]` fields, so safe code can swap one
+/// for a slice of another length after `from_slices` checked them; `Problem::solve` then
+/// slices `ws.reward[..len]` (`range end index 1 out of range for slice of length 0` in
+/// `core/src/gradient.rs`), and `Problem::gradient` indexes `ws.grad_state_action` likewise.
+#[test]
+fn reassigned_workspace_buffer() {
+    let next = [0u16];
+    let (run_end, prob) = deterministic(&next);
+    let t = Transitions::new_checked(1, 1, &run_end, &next, &prob).unwrap();
+    let mdp = Mdp::new_checked(t, 0.9).unwrap();
+    let demo = Demonstration::new_checked(&mdp, &[]).unwrap();
+    let problem =
+        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 1, 1), demo, 1.0).unwrap();
+    let mut floats = vec![0.0f32; WorkspaceMut::f32_len(1, 1)];
+    let mut bytes = vec![0u8; 1];
+    let mut ws = WorkspaceMut::from_slices(1, 1, &mut floats, &mut bytes).unwrap();
+    ws.reward = &mut [];
+    assert!(problem.solve(&[0.5], &mut ws).is_err());
+}
+
+/// `solve::is_greedy(q, 0, policy)` calls `chunks_exact(0)` (`chunk size must be non-zero`);
+/// `greedy_policy` checks the same count and returns `Error::Count`.
+#[test]
+fn is_greedy_with_zero_actions() {
+    assert!(!solve::is_greedy(&[1.0], 0, &[0]));
+}
+
+/// `Tabular::new` (infallible) multiplies `num_states * num_actions` unchecked in
+/// `RewardKind::len`: `attempt to multiply with overflow` in debug builds (it wraps in
+/// release). Its size then fails `Problem::new_checked` anyway, so only the panic matters.
+#[test]
+fn tabular_with_an_overflowing_size() {
+    let model = Tabular::new(RewardKind::StateAction, usize::MAX, 2);
+    let _ = model.num_params();
+}
+
+/// `gradient::state_gradient` checks `num_actions != 0` but then computes
+/// `out.len() * num_actions` unchecked: `attempt to multiply with overflow`
+/// (`core/src/gradient.rs`, in `state_gradient`) in debug builds for a huge count, instead of
+/// `Error::Count { field: NumActions, .. }` as `greedy_policy` returns above 255.
+#[test]
+fn state_gradient_with_a_huge_action_count() {
+    let mut out = [0.0f32; 2];
+    assert!(state_gradient(&[0.0; 4], usize::MAX, &mut out).is_err());
+}
