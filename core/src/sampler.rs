@@ -185,14 +185,7 @@ impl<'p, 'a, 'b, M: RewardModel> PolicyWalk<'p, 'a, 'b, M> {
         model.reward(self.proposal_theta, &mut ws.reward[..len]);
         let reward = Reward::new_checked(mdp, model.kind(), &ws.reward[..len])?;
         ws.values.copy_from_slice(self.current.values);
-        solve::evaluate_policy(
-            mdp,
-            reward,
-            self.current.policy,
-            ws.values,
-            ws.values_scratch,
-            options,
-        )?;
+        solve::evaluate_policy(mdp, reward, self.current.policy, ws.values, options)?;
         solve::q_from_values(mdp, reward, ws.values, ws.q)?;
         self.report.solves += 1;
         if solve::is_greedy(ws.q, mdp.num_actions(), self.current.policy) {

@@ -409,13 +409,15 @@ pub fn is_greedy(q: &[f32], num_actions: usize, policy: &[u8]) -> bool {
 }
 
 /// Evaluates a fixed deterministic policy: `V(x) = r(x,pi(x)) + gamma sum_y P(x,y) V(y)`,
-/// iterated from the given `values` with the same stop rule as value iteration.
+/// iterated in place (Gauss-Seidel: each state sees the values already updated in this sweep,
+/// which needs no second buffer and about halves the sweeps on grid-worlds) from the given
+/// `values`, with the same stop rule as value iteration (the Gauss-Seidel operator is a
+/// `gamma`-contraction in the max norm too).
 pub fn evaluate_policy(
     mdp: &Mdp<'_>,
     reward: Reward<'_>,
     policy: &[u8],
     values: &mut [f32],
-    scratch: &mut [f32],
     options: SolveOptions,
 ) -> Result<SolveReport, Error> {
     options.check()?;
@@ -423,7 +425,6 @@ pub fn evaluate_policy(
     check_len(Field::Reward, reward.values(), reward.kind().len(s, a_n))?;
     check_len(Field::Policy, policy, s)?;
     check_len(Field::Values, values, s)?;
-    check_len(Field::Buffer, scratch, s)?;
     check_finite(Field::Values, values)?;
     if let Some(at) = policy.iter().position(|&a| a as usize >= a_n) {
         return Err(Error::Index {

@@ -367,7 +367,7 @@ fn exercise_mdp(mdp: &Mdp<'_>, j: &Junk) {
     let _ = solve::greedy_policy(&q, j.num_actions, &mut policy);
     let _ = solve::is_greedy(&q, a, &policy);
     let mut v_pi = j.buf(4, s);
-    let _ = solve::evaluate_policy(mdp, reward, &policy, &mut v_pi, &mut scratch, options);
+    let _ = solve::evaluate_policy(mdp, reward, &policy, &mut v_pi, options);
     let _ = solve::max_abs(&v);
     let _ = solve::stop_threshold(j.tolerance, mdp.gamma());
 
@@ -1519,7 +1519,6 @@ fn specific_errors_carry_the_facts() {
             reward,
             &[0, 2],
             &mut v,
-            &mut scratch,
             SolveOptions::DEFAULT
         )
         .unwrap_err(),

@@ -340,9 +340,9 @@ fn check_solve(mdp: &Mdp<'_>, reward: Reward<'_>, eps: f32) -> Result<(), TestCa
     let mut policy = vec![0u8; s];
     solve::greedy_policy(&q, a, &mut policy).map_err(core_err)?;
     prop_assert!(solve::is_greedy(&q, a, &policy));
-    let (mut v_pi, mut scratch_pi) = (vec![0.0f32; s], vec![0.0f32; s]);
-    let report = solve::evaluate_policy(mdp, reward, &policy, &mut v_pi, &mut scratch_pi, options)
-        .map_err(core_err)?;
+    let mut v_pi = vec![0.0f32; s];
+    let report =
+        solve::evaluate_policy(mdp, reward, &policy, &mut v_pi, options).map_err(core_err)?;
     prop_assert!(report.status.is_converged(), "{report:?}");
     let gamma = mdp.gamma();
     let loss = if min_gap(&q, a) > 2.0 * eps {
