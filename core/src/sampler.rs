@@ -19,6 +19,9 @@ use crate::random;
 use crate::solve;
 use crate::workspace::WorkspaceMut;
 
+/// Policy-iteration rounds of one PolicyWalk proposal before value iteration takes over.
+const POLICY_ITERATION_ROUNDS: u32 = 8;
+
 /// Burn-in and thinning of a PolicyWalk run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -55,10 +58,12 @@ pub struct WalkReport {
     pub accepted: u32,
     /// Proposals that left the box (rejected without a solve).
     pub off_box: u32,
-    /// MDP solves: one per in-box proposal (a policy evaluation, plus a full value iteration
-    /// when the current policy is no longer greedy), and the initial solve.
+    /// MDP solves: one per in-box proposal, and the initial solve. A proposal's solve is
+    /// policy iteration from the current greedy policy (warm-started): usually one policy
+    /// evaluation, more when the policy must improve.
     pub solves: u32,
-    /// Of those, the full value iterations.
+    /// Of those, the solves where the current policy was no longer greedy (policy
+    /// improvement, or value iteration after a few rounds), and the initial solve.
     pub full_solves: u32,
 }
 
@@ -184,17 +189,32 @@ impl<'p, 'a, 'b, M: RewardModel> PolicyWalk<'p, 'a, 'b, M> {
         let ws = &mut self.proposal;
         model.reward(self.proposal_theta, &mut ws.reward[..len]);
         let reward = Reward::new_checked(mdp, model.kind(), &ws.reward[..len])?;
+        let a_n = mdp.num_actions();
         ws.values.copy_from_slice(self.current.values);
-        solve::evaluate_policy(mdp, reward, self.current.policy, ws.values, options)?;
-        solve::q_from_values(mdp, reward, ws.values, ws.q)?;
+        ws.policy.copy_from_slice(self.current.policy);
         self.report.solves += 1;
-        if solve::is_greedy(ws.q, mdp.num_actions(), self.current.policy) {
-            ws.policy.copy_from_slice(self.current.policy);
-        } else {
-            solve::value_iteration(mdp, reward, ws.values, ws.values_scratch, ws.q, options)?;
-            solve::greedy_policy(ws.q, mdp.num_actions(), ws.policy)?;
-            self.report.full_solves += 1;
+        // Policy iteration from the current policy, warm-started: evaluate, and improve while
+        // the policy is not greedy. Usually the current policy is still greedy (one
+        // evaluation); otherwise one or two improvements follow. Near-ties can make f32
+        // policy iteration cycle, so after a few rounds value iteration finishes the solve.
+        let mut greedy = false;
+        for round in 0..POLICY_ITERATION_ROUNDS {
+            solve::evaluate_policy(mdp, reward, ws.policy, ws.values, options)?;
+            solve::q_from_values(mdp, reward, ws.values, ws.q)?;
+            if solve::is_greedy(ws.q, a_n, ws.policy) {
+                greedy = true;
+                break;
+            }
+            if round == 0 {
+                self.report.full_solves += 1;
+            }
+            solve::greedy_policy(ws.q, a_n, ws.policy)?;
         }
+        if !greedy {
+            solve::value_iteration(mdp, reward, ws.values, ws.values_scratch, ws.q, options)?;
+        }
+        // Ties to the lowest action index, as everywhere.
+        solve::greedy_policy(ws.q, a_n, ws.policy)?;
         self.problem.log_likelihood(ws)
     }
 
