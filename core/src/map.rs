@@ -342,11 +342,32 @@ impl<'p, 'a, 'b, M: RewardModel> MapState<'p, 'a, 'b, M> {
                 && ll >= self.log_likelihood
             {
                 let gain = ll - self.log_likelihood;
-                self.theta.copy_from_slice(self.trial);
+                // Keep the step s = theta' - theta in `trial` for the next step size.
+                let mut step_square = 0.0f32;
+                for (s, t) in self.trial.iter_mut().zip(self.theta.iter_mut()) {
+                    let step = *s - *t;
+                    *t = *s;
+                    *s = step;
+                    step_square += step * step;
+                }
                 self.log_likelihood = ll;
                 self.problem.gradient(self.theta, &mut self.ws, self.grad)?;
                 self.iterations += 1;
-                self.alpha = alpha * 2.0;
+                // Barzilai-Borwein: alpha = s.s / -(s.y) with y = g' - g, the secant estimate
+                // of the inverse curvature along the step; where the likelihood is not
+                // concave along it (s.y >= 0), keep growing the step instead.
+                let s_dot_new: f32 = self
+                    .trial
+                    .iter()
+                    .zip(self.grad.iter())
+                    .map(|(s, g)| s * g)
+                    .sum();
+                let curvature = directional - s_dot_new;
+                self.alpha = if curvature > 0.0 && step_square > 0.0 {
+                    (step_square / curvature).clamp(alpha * 1e-3, alpha * 1e3)
+                } else {
+                    alpha * 2.0
+                };
                 self.status = if gain <= self.options.loglik_tolerance * (1.0 + ll.abs()) {
                     MapStatus::Converged
                 } else if self.iterations >= self.options.max_iterations {

@@ -1514,14 +1514,7 @@ fn specific_errors_carry_the_facts() {
         }
     );
     assert_eq!(
-        solve::evaluate_policy(
-            &mdp,
-            reward,
-            &[0, 2],
-            &mut v,
-            SolveOptions::DEFAULT
-        )
-        .unwrap_err(),
+        solve::evaluate_policy(&mdp, reward, &[0, 2], &mut v, SolveOptions::DEFAULT).unwrap_err(),
         Error::Index {
             field: Field::Policy,
             at: 1,
