@@ -1,4 +1,70 @@
 //! # active-irl-core
+//!
+//! Active learning for reward estimation in inverse reinforcement learning (Lopes, Melo,
+//! Montesano, ECML PKDD 2009), without an allocator, without `unsafe` and without panics:
+//! every public entry point validates its inputs and returns an [`Error`].
+//!
+//! ## The pipeline, top-down
+//!
+//! 1. **An MDP** ([`mdp`]): [`Transitions::new_checked`] wraps sparse CSR-like slices (per
+//!    state-action a run of `(next, p)`), checked once; [`Mdp`] adds `gamma`, [`Reward`] a
+//!    state or state-action reward, [`Demonstration`] the expert's pairs. [`gridworld`]
+//!    builds the standard MDPs into caller buffers or a [`TransitionStorage`].
+//! 2. **Its solution** ([`solve`]): value iteration warm-started from the caller's values,
+//!    `Q*`, the greedy policy (ties to the lowest action), policy evaluation, the policy
+//!    error.
+//! 3. **The expert model** ([`likelihood`], eq. 2): the [`BoltzmannPolicy`] of `Q*` with
+//!    confidence `eta`, in log space, and the log-likelihood of a demonstration.
+//! 4. **Its gradient** ([`gradient`], eqs. 6-8): a [`Problem`] ties the MDP, a reward model
+//!    ([`model`]: [`Tabular`], [`Linear`], [`Quadratic`], [`GaussianBumps`]), the
+//!    demonstration and `eta`; its gradient solves the adjoint system `T^T mu = d` over the
+//!    sparse transitions instead of forming `T^-1`.
+//! 5. **The MAP reward** ([`map`], eqs. 4-5): projected gradient ascent on a [`BoxPrior`],
+//!    one [`MapState::step`] at a time, with an [`Observer`].
+//! 6. **The posterior** ([`sampler`]): MCMC [`sampler::PolicyWalk`] (Algorithm 1) or the
+//!    fixed-size [`sampler::local_sampler`] around the MAP (Algorithm 2).
+//! 7. **The query criterion** ([`entropy`], eqs. 10-11): [`entropy::PosteriorSummary`]
+//!    streams the samples into histograms of `pi(x, a)` and gives `Hbar(x)`, the mean policy
+//!    (eq. 3) and its variance; [`entropy::top_states`] picks the queries.
+//! 8. **The loop** ([`active`]): [`active::ActiveLearner::step`] estimates the posterior,
+//!    queries the states of largest `Hbar` (or random ones, the baseline), asks an
+//!    [`active::Expert`] and grows the demonstration. Under the `embedded-hal` feature,
+//!    `hal::PinExpert` is an expert behind GPIO pins.
+//!
+//! Memory is the caller's: a [`WorkspaceMut`] over slices (sized by
+//! [`WorkspaceMut::f32_len`]) or an owned [`Workspace`] whose `const fn new()` fits a
+//! `static`. Randomness is the caller's too ([`random`], any `rand_core::Rng`), so one seed
+//! gives the same queries on every platform. Every `exp` and `ln` goes through [`math`]
+//! (`libm`, or `micromath` under `fast-math`).
+//!
+//! ## Example: the gradient of a demonstration's log-likelihood
+//!
+//! ```
+//! use active_irl_core::gridworld::Chain;
+//! use active_irl_core::{Demonstration, Mdp, Pair, Problem, RewardKind, Tabular, Transitions, WorkspaceMut};
+//!
+//! // A 3-state chain (moves L/R, walls at the ends), built into caller buffers.
+//! let chain = Chain::new_checked(3)?;
+//! let (mut run_end, mut next, mut prob) = ([0u32; 6], [0u16; 6], [0f32; 6]);
+//! let nnz = chain.build(&mut run_end, &mut next, &mut prob)?;
+//! let mdp = Mdp::new_checked(Transitions::new_checked(3, 2, &run_end, &next[..nnz], &prob[..nnz])?, 0.9)?;
+//!
+//! // The expert went right twice; the reward is tabular over the states.
+//! let pairs = [Pair { state: 0, action: 1 }, Pair { state: 1, action: 1 }];
+//! let demo = Demonstration::new_checked(&mdp, &pairs)?;
+//! let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, 3, 2), demo, 2.0)?;
+//!
+//! let mut floats = [0f32; WorkspaceMut::f32_len(3, 2)];
+//! let mut bytes = [0u8; WorkspaceMut::u8_len(3)];
+//! let mut ws = WorkspaceMut::from_slices(3, 2, &mut floats, &mut bytes)?;
+//! let reward = [0.0, 0.0, 1.0];
+//! let mut gradient = [0f32; 3];
+//! let eval = problem.evaluate(&reward, &mut ws, Some(&mut gradient))?;
+//! assert!(eval.log_likelihood < 0.0);
+//! assert_eq!(ws.policy, &[1, 1, 1]); // right, everywhere
+//! assert!(gradient[2] > 0.0); // more reward at the right end explains "right" better
+//! # Ok::<(), active_irl_core::Error>(())
+//! ```
 #![no_std]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
