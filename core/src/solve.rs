@@ -224,9 +224,10 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
         })
     }
 
-    /// One Bellman sweep; returns its residual.
+    /// One Bellman sweep of the values; returns its residual. (`Q` is filled by
+    /// [`run`](Self::run), from the final values.)
     pub fn step(&mut self) -> f32 {
-        self.residual = bellman_sweep(&self.mdp, &self.reward, self.values, self.q, self.scratch);
+        self.residual = bellman_sweep(&self.mdp, &self.reward, self.values, self.scratch);
         core::mem::swap(&mut self.values, &mut self.scratch);
         self.swapped = !self.swapped;
         self.iterations += 1;
@@ -258,6 +259,7 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
                 break status;
             }
         };
+        backup_q(&self.mdp, &self.reward, self.values, self.q);
         if self.swapped {
             // `scratch` is now the caller's `values` buffer.
             self.scratch.copy_from_slice(self.values);
@@ -285,22 +287,18 @@ pub fn value_iteration(
     Ok(ValueIteration::new_checked(mdp, reward, values, scratch, q, options)?.run(&mut ()))
 }
 
-/// One sweep: `q = r + gamma P v`, `v_next = max_a q`; returns `max |v_next - v|`.
-fn bellman_sweep(
-    mdp: &Mdp<'_>,
-    reward: &Reward<'_>,
-    v: &[f32],
-    q: &mut [f32],
-    v_next: &mut [f32],
-) -> f32 {
+/// One sweep: `v_next(x) = max_a r(x,a) + gamma sum_y P_a(x,y) v(y)`; returns
+/// `max |v_next - v|`. `Q` is not stored here (that would double the memory traffic of every
+/// sweep); [`ValueIteration::run`] backs it up once from the final values.
+fn bellman_sweep(mdp: &Mdp<'_>, reward: &Reward<'_>, v: &[f32], v_next: &mut [f32]) -> f32 {
     match reward.kind() {
         crate::mdp::RewardKind::State => {
             let r = reward.values();
-            sweep_with(mdp, v, q, v_next, |x, _| r[x])
+            sweep_with(mdp, v, v_next, |x, _| r[x])
         }
         crate::mdp::RewardKind::StateAction => {
             let r = reward.values();
-            sweep_with(mdp, v, q, v_next, |_, row| r[row])
+            sweep_with(mdp, v, v_next, |_, row| r[row])
         }
     }
 }
@@ -309,7 +307,6 @@ fn bellman_sweep(
 fn sweep_with(
     mdp: &Mdp<'_>,
     v: &[f32],
-    q: &mut [f32],
     v_next: &mut [f32],
     reward: impl Fn(usize, usize) -> f32,
 ) -> f32 {
@@ -319,21 +316,31 @@ fn sweep_with(
     let gamma = mdp.gamma();
     let mut residual = 0.0f32;
     let mut start = 0usize;
-    let rows = run_end.chunks_exact(a_n).zip(q.chunks_exact_mut(a_n));
-    for (x, ((ends, q_x), (v_new, &v_old))) in rows.zip(v_next.iter_mut().zip(v)).enumerate() {
+    for (x, (ends, (v_new, &v_old))) in run_end
+        .chunks_exact(a_n)
+        .zip(v_next.iter_mut().zip(v))
+        .enumerate()
+    {
         let mut best = f32::NEG_INFINITY;
-        for (a, (&end, q_xa)) in ends.iter().zip(q_x.iter_mut()).enumerate() {
+        for (a, &end) in ends.iter().enumerate() {
             let end = end as usize;
             let expected = expectation(&next[start..end], &prob[start..end], v);
-            let value = reward(x, x * a_n + a) + gamma * expected;
-            *q_xa = value;
-            best = best.max(value);
+            best = best.max(reward(x, x * a_n + a) + gamma * expected);
             start = end;
         }
         residual = residual.max((best - v_old).abs());
         *v_new = best;
     }
     residual
+}
+
+/// `q = r + gamma P v` for every state-action (checked inputs).
+fn backup_q(mdp: &Mdp<'_>, reward: &Reward<'_>, v: &[f32], q: &mut [f32]) {
+    let a_n = mdp.num_actions();
+    let gamma = mdp.gamma();
+    mdp.transitions().for_each_row(|row, next, prob| {
+        q[row] = reward.at(row / a_n, row) + gamma * expectation(next, prob, v);
+    });
 }
 
 /// `sum_k p_k v[next_k]`.
@@ -362,10 +369,7 @@ pub fn q_from_values(
     check_len(Field::Reward, reward.values(), reward.kind().len(s, a_n))?;
     check_len(Field::Values, values, s)?;
     check_len(Field::Q, q, s * a_n)?;
-    let gamma = mdp.gamma();
-    mdp.transitions().for_each_row(|row, next, prob| {
-        q[row] = reward.at(row / a_n, row) + gamma * expectation(next, prob, values);
-    });
+    backup_q(mdp, &reward, values, q);
     Ok(())
 }
 
