@@ -172,6 +172,9 @@ pub enum Command {
     /// The active-learning loop: estimate the posterior, ask the most uncertain states,
     /// repeat (Algorithms 1 and 2).
     Active(crate::active::ActiveArgs),
+    /// Reproduce one of the paper's experiments: CSV, summary.json and an SVG figure in
+    /// `--out`, and a summary beside the paper's numbers.
+    Experiment(crate::experiments::ExperimentArgs),
     /// Write a generated MDP file to stdout.
     Gen {
         /// Which MDP.
@@ -348,6 +351,7 @@ pub fn run(command: &Command) -> Result<String, CliError> {
             crate::posterior::query_command(&file, &pairs, *count, args, *json)
         }
         Command::Active(args) => crate::active::active_command(args),
+        Command::Experiment(args) => crate::experiments::run(args),
         Command::Gen { kind } => gen_command(kind).map(|v| format!("{v}\n")),
     }
 }

@@ -2,5 +2,6 @@
 //! experiments, over the allocation-free `active-irl-core`.
 pub mod active;
 pub mod cli;
+pub mod experiments;
 pub mod io;
 pub mod posterior;
