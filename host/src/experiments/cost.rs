@@ -1,0 +1,386 @@
+//! Section 4.3, cost: on a 100-state grid-world with a general reward, the MDP solves and the
+//! wall time of one Algorithm 1 posterior estimate (a PolicyWalk chain) against one
+//! Algorithm 2 iteration (the gradient MAP from a cold start, then `N` local samples).
+//!
+//! The paper reports about 12,000 MCMC samples (one MDP solve each) against about 50 gradient
+//! steps and 20 samples (70 solves). The chain's length is a setting, not a measurement: the
+//! default runs 2,000 burn-in steps and 2,000 samples 5 steps apart, 12,000 steps, the paper's
+//! count. What is measured is what each step and each iteration costs here.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use active_irl_core::active::{BoltzmannExpert, Expert};
+use active_irl_core::entropy::PosteriorSummary;
+use active_irl_core::sampler::{
+    LocalOptions, LocalProposal, OffBox, PolicyWalk, WalkOptions, local_sampler,
+};
+use active_irl_core::{
+    BoxPrior, Demonstration, MapOptions, MapState, Pair, Problem, Reward, RewardKind, SolveOptions,
+    Tabular, random, solve,
+};
+use clap::Args;
+use plotters::prelude::*;
+use rand_core::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde_json::json;
+
+use super::{
+    GridMdp, at_least, create_out, plot_error, positive, random_queries, seconds, trial_seed,
+    write_summary,
+};
+use crate::cli::{CliError, HostWorkspace, core_error, jittered_start};
+use crate::posterior::snap_to_grid;
+
+/// Flags of `experiment cost`.
+#[derive(Args, Debug, Clone)]
+pub struct CostArgs {
+    /// The grid side (10: the paper's 100 states).
+    #[arg(long, default_value_t = 10)]
+    pub size: usize,
+    /// The run's seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Repetitions (different targets and demonstrations), run one after the other so the
+    /// timings do not compete for the cores.
+    #[arg(long, default_value_t = 3)]
+    pub trials: usize,
+    /// The demonstration size (distinct random states answered by the expert).
+    #[arg(long, default_value_t = 20)]
+    pub demo_size: usize,
+    /// The slip probability.
+    #[arg(long, default_value_t = 0.1)]
+    pub slip: f32,
+    /// The discount.
+    #[arg(long, default_value_t = 0.95)]
+    pub gamma: f32,
+    /// The expert's and the learner's `eta`.
+    #[arg(long, default_value_t = 50.0)]
+    pub eta: f32,
+    /// Algorithm 1: PolicyWalk's grid step on the `[0, 1]` box.
+    #[arg(long, default_value_t = 0.05)]
+    pub delta: f32,
+    /// Algorithm 1: burn-in steps.
+    #[arg(long, default_value_t = 2000)]
+    pub burn_in: u32,
+    /// Algorithm 1: kept samples.
+    #[arg(long, default_value_t = 2000)]
+    pub mcmc_samples: usize,
+    /// Algorithm 1: steps between kept samples.
+    #[arg(long, default_value_t = 5)]
+    pub thinning: u32,
+    /// Algorithm 2: local samples `N`.
+    #[arg(long, default_value_t = 20)]
+    pub samples: usize,
+    /// Algorithm 2: the ball radius (default `0.1 sqrt(S)`).
+    #[arg(long)]
+    pub radius: Option<f32>,
+    /// The output folder.
+    #[arg(long, default_value = "results/cost")]
+    pub out: PathBuf,
+}
+
+/// The costs of one trial.
+#[derive(Clone, Debug, Default)]
+struct Costs {
+    mcmc_steps: u32,
+    mcmc_solves: u32,
+    mcmc_full_solves: u32,
+    mcmc_acceptance: f32,
+    mcmc_seconds: f64,
+    map_iterations: u32,
+    map_solves: u32,
+    map_status: &'static str,
+    map_iterations_99: u32,
+    map_solves_99: u32,
+    map_log_likelihood: (f32, f32),
+    local_solves: u32,
+    alg2_seconds: f64,
+}
+
+fn trial(args: &CostArgs, grid: &GridMdp, t: u64, radius: f32) -> Result<Costs, CliError> {
+    let e = |ctx: &'static str| move |err| core_error(ctx, err);
+    let mdp = grid.mdp()?;
+    let s = grid.grid.num_states();
+    let mut setup = Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, t, 0));
+    let target: Vec<f32> = (0..s).map(|_| random::uniform01(&mut setup)).collect();
+    let states = random_queries(s, args.demo_size.min(s), &mut setup);
+    let (mut v, mut scratch, mut q) = (vec![0.0; s], vec![0.0; s], vec![0.0; s * 4]);
+    solve::value_iteration(
+        &mdp,
+        Reward::state(&mdp, &target).map_err(e("target"))?,
+        &mut v,
+        &mut scratch,
+        &mut q,
+        SolveOptions::DEFAULT,
+    )
+    .map_err(e("target"))?;
+    let mut expert = BoltzmannExpert::new_checked(
+        &q,
+        4,
+        args.eta,
+        Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, t, 2)),
+    )
+    .map_err(e("expert"))?;
+    let mut pairs = Vec::new();
+    for x in states {
+        let action = expert.answer(x).map_err(e("expert"))?;
+        pairs.push(Pair { state: x, action });
+    }
+    let demo = Demonstration::new_checked(&mdp, &pairs).map_err(e("demo"))?;
+    let model = Tabular::new(RewardKind::State, s, 4);
+    let problem = Problem::new_checked(mdp, model, demo, args.eta).map_err(e("problem"))?;
+    let prior = BoxPrior::uniform(0.0, 1.0).map_err(e("prior"))?;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, t, 1));
+    let centre = jittered_start(&prior, s, &mut rng);
+    let mut summary_buf = vec![0.0f32; PosteriorSummary::required_len(s, 4, 10, s)];
+    let mut probs = vec![0.0f32; s * 4];
+    let mut costs = Costs::default();
+
+    // Algorithm 1: one posterior estimate by PolicyWalk.
+    {
+        let (lo, hi) = (vec![0.0f32; s], vec![1.0f32; s]);
+        let mut theta = snap_to_grid(&centre, &lo, &hi, args.delta);
+        let mut proposal_theta = vec![0.0f32; s];
+        let (mut ws, mut proposal) = (HostWorkspace::new(s, 4), HostWorkspace::new(s, 4));
+        let mut summary =
+            PosteriorSummary::new_checked(s, 4, 10, s, &mut summary_buf).map_err(e("summary"))?;
+        let clock = Instant::now();
+        let mut chain = PolicyWalk::new_checked(
+            &problem,
+            prior,
+            args.delta,
+            ws.view(),
+            proposal.view(),
+            &mut theta,
+            &mut proposal_theta,
+        )
+        .map_err(e("policywalk"))?;
+        let walk = WalkOptions {
+            delta: args.delta,
+            burn_in: args.burn_in,
+            thinning: args.thinning.max(1),
+        };
+        let report = chain
+            .sample(
+                &mut rng,
+                walk,
+                args.mcmc_samples,
+                &mut summary,
+                &mut probs,
+                &mut [],
+                &mut (),
+            )
+            .map_err(e("policywalk"))?;
+        costs.mcmc_seconds = seconds(clock);
+        costs.mcmc_steps = report.steps;
+        costs.mcmc_solves = report.solves;
+        costs.mcmc_full_solves = report.full_solves;
+        costs.mcmc_acceptance = report.acceptance();
+    }
+
+    // Algorithm 2: one iteration from a cold start.
+    {
+        let mut ws = HostWorkspace::new(s, 4);
+        let mut theta = centre.clone();
+        let (mut grad, mut trial) = (vec![0.0f32; s], vec![0.0f32; s]);
+        let mut summary =
+            PosteriorSummary::new_checked(s, 4, 10, s, &mut summary_buf).map_err(e("summary"))?;
+        let clock = Instant::now();
+        let mut view = ws.view();
+        {
+            let mut state = MapState::new_checked(
+                &problem,
+                prior,
+                MapOptions::DEFAULT,
+                view.reborrow(),
+                &mut theta,
+                &mut grad,
+                &mut trial,
+            )
+            .map_err(e("map"))?;
+            let ll0 = state.log_likelihood();
+            let mut path: Vec<(u32, u32, f32)> = Vec::new();
+            let status = state
+                .run(&mut |it: &active_irl_core::map::MapIterate| {
+                    path.push((it.iteration, it.solves, it.log_likelihood));
+                })
+                .map_err(e("map"))?;
+            costs.map_iterations = state.iterations();
+            costs.map_solves = state.solves();
+            costs.map_status = status.as_str();
+            // The first step within 1% of the ascent's total gain in log-likelihood.
+            let ll_end = state.log_likelihood();
+            let near = path
+                .iter()
+                .find(|&&(_, _, ll)| ll >= ll_end - 0.01 * (ll_end - ll0).abs())
+                .map_or((0, 1), |&(i, sv, _)| (i, sv));
+            costs.map_iterations_99 = near.0;
+            costs.map_solves_99 = near.1;
+            costs.map_log_likelihood = (ll0, ll_end);
+        }
+        let report = local_sampler(
+            &problem,
+            &prior,
+            &theta,
+            LocalOptions {
+                radius,
+                proposal: LocalProposal::UniformBall,
+                off_box: OffBox::Clamp,
+            },
+            args.samples,
+            &mut rng,
+            &mut view,
+            &mut trial,
+            &mut summary,
+            &mut probs,
+            &mut [],
+            &mut [],
+        )
+        .map_err(e("local sampler"))?;
+        let mut hbar = vec![0.0f32; s];
+        summary.mean_entropy(&mut hbar).map_err(e("entropy"))?;
+        costs.alg2_seconds = seconds(clock);
+        costs.local_solves = report.solves;
+    }
+    Ok(costs)
+}
+
+/// Runs `experiment cost`.
+pub fn run(args: &CostArgs) -> Result<String, CliError> {
+    let start = Instant::now();
+    at_least("--size", args.size, 2)?;
+    at_least("--trials", args.trials, 1)?;
+    at_least("--demo-size", args.demo_size, 1)?;
+    at_least("--mcmc-samples", args.mcmc_samples, 1)?;
+    at_least("--samples", args.samples, 1)?;
+    positive("--delta", args.delta)?;
+    crate::cli::check_eta(args.eta)?;
+    let grid = GridMdp::new(args.size, args.slip, args.gamma)?;
+    let s = grid.grid.num_states();
+    let radius = positive("--radius", args.radius.unwrap_or(0.1 * (s as f32).sqrt()))?;
+    create_out(&args.out)?;
+    let bar = super::progress(args.trials as u64, "cost trials");
+    let mut all = Vec::new();
+    for t in 0..args.trials as u64 {
+        all.push(trial(args, &grid, t, radius)?);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let n = all.len() as f64;
+    let mean = |f: &dyn Fn(&Costs) -> f64| all.iter().map(f).sum::<f64>() / n;
+    let mcmc_solves = mean(&|c| c.mcmc_solves as f64);
+    let mcmc_full = mean(&|c| c.mcmc_full_solves as f64);
+    let mcmc_s = mean(&|c| c.mcmc_seconds);
+    let map_it = mean(&|c| c.map_iterations as f64);
+    let map_solves = mean(&|c| c.map_solves as f64);
+    let local = mean(&|c| c.local_solves as f64);
+    let alg2_solves = map_solves + local;
+    let alg2_s = mean(&|c| c.alg2_seconds);
+    let it99 = mean(&|c| c.map_iterations_99 as f64);
+    let solves99 = mean(&|c| c.map_solves_99 as f64);
+    let statuses: Vec<&str> = all.iter().map(|c| c.map_status).collect();
+    let per_trial: Vec<_> = all
+        .iter()
+        .map(|c| {
+            json!({
+                "mcmc_steps": c.mcmc_steps, "mcmc_solves": c.mcmc_solves,
+                "mcmc_full_solves": c.mcmc_full_solves, "mcmc_acceptance": c.mcmc_acceptance,
+                "mcmc_seconds": c.mcmc_seconds, "map_iterations": c.map_iterations,
+                "map_solves": c.map_solves, "local_solves": c.local_solves,
+                "map_status": c.map_status, "map_log_likelihood_start_end": [c.map_log_likelihood.0, c.map_log_likelihood.1],
+                "map_iterations_to_99_percent": c.map_iterations_99, "map_solves_to_99_percent": c.map_solves_99,
+                "algorithm2_seconds": c.alg2_seconds,
+            })
+        })
+        .collect();
+    let figure = "cost.svg";
+    draw(&args.out.join(figure), mcmc_solves, alg2_solves).map_err(|e| plot_error(figure, e))?;
+    let wall = seconds(start);
+    let total_solves: u64 = all
+        .iter()
+        .map(|c| (c.mcmc_solves + c.map_solves + c.local_solves) as u64)
+        .sum();
+    let summary = json!({
+        "experiment": "cost",
+        "settings": {
+            "size": args.size, "states": s, "trials": args.trials, "demo_size": args.demo_size,
+            "slip": args.slip, "gamma": args.gamma, "eta": args.eta, "delta": args.delta,
+            "burn_in": args.burn_in, "mcmc_samples": args.mcmc_samples,
+            "thinning": args.thinning, "samples": args.samples, "radius": radius,
+        },
+        "seeds": {"run": args.seed, "trial_setup": (0..args.trials as u64).map(|t| trial_seed(args.seed, t, 0)).collect::<Vec<_>>()},
+        "algorithm1": {
+            "steps": all[0].mcmc_steps,
+            "solves": mcmc_solves, "full_solves": mcmc_full, "seconds": mcmc_s,
+            "note": "a solve is one policy evaluation of the proposal, plus a full value iteration when the current policy stops being greedy (full_solves)",
+        },
+        "algorithm2": {
+            "gradient_steps": map_it, "map_solves": map_solves, "local_solves": local,
+            "solves": alg2_solves, "seconds": alg2_s,
+            "map_status": statuses,
+            "gradient_steps_to_99_percent": it99,
+            "solves_to_99_percent": solves99 + local,
+            "note": "the ascent stops on the MapOptions defaults (200 steps, step tolerance 1e-5, log-likelihood tolerance 1e-7); *_to_99_percent is where it first came within 1% of its total log-likelihood gain",
+        },
+        "solve_ratio": mcmc_solves / alg2_solves,
+        "time_ratio": mcmc_s / alg2_s,
+        "per_trial": per_trial,
+        "paper": {"algorithm1_solves": 12000, "algorithm2_gradient_steps": 50, "algorithm2_samples": 20, "algorithm2_solves": 70},
+        "mdp_solves": total_solves,
+        "wall_seconds": wall,
+        "files": [figure, "summary.json"],
+    });
+    write_summary(&args.out, &summary)?;
+    Ok(format!(
+        "cost (section 4.3): {s} states, {} trial(s)\n\
+         Algorithm 1 (PolicyWalk, {} steps): {mcmc_solves:.0} solves ({mcmc_full:.0} full value iterations), {mcmc_s:.3} s (paper: about 12,000 solves)\n\
+         Algorithm 2 (one iteration): {map_it:.1} gradient steps, {map_solves:.1} MAP solves + {local:.0} samples = {alg2_solves:.1} solves, {alg2_s:.4} s (paper: about 50 + 20 = 70); MAP {statuses:?}, within 1% of its gain after {it99:.1} steps ({:.1} solves with the samples)\n\
+         ratio: {:.0}x the solves, {:.0}x the time\n\
+         {wall:.2} s; wrote {}\n",
+        args.trials,
+        all[0].mcmc_steps,
+        solves99 + local,
+        mcmc_solves / alg2_solves,
+        mcmc_s / alg2_s,
+        super::quadratic::files_in(&args.out, &[figure, "summary.json"])
+    ))
+}
+
+/// A bar chart of the solves (log scale) of both methods.
+fn draw(path: &std::path::Path, alg1: f64, alg2: f64) -> Result<(), Box<dyn std::error::Error>> {
+    let root = SVGBackend::new(path, (560, 400)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let top = alg1.max(12000.0) * 2.0;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("MDP solves per posterior estimate", ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0f64..4.0f64, (1.0f64..top).log_scale())?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(0)
+        .y_desc("solves (log scale)")
+        .draw()?;
+    let bars = [
+        (0.3, alg1, BLUE.mix(1.0), "Alg. 1 (ours)"),
+        (1.1, 12000.0, BLUE.mix(0.4), "Alg. 1 (paper)"),
+        (2.1, alg2, RED.mix(1.0), "Alg. 2 (ours)"),
+        (2.9, 70.0, RED.mix(0.4), "Alg. 2 (paper)"),
+    ];
+    for (x, v, color, label) in bars {
+        chart.draw_series(std::iter::once(Rectangle::new(
+            [(x, 1.0), (x + 0.7, v.max(1.0))],
+            color.filled(),
+        )))?;
+        chart.draw_series(std::iter::once(Text::new(
+            format!("{label}: {v:.0}"),
+            (x, v.max(1.0) * 1.3),
+            ("sans-serif", 12),
+        )))?;
+    }
+    root.present()?;
+    Ok(())
+}

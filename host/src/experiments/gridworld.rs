@@ -1,0 +1,737 @@
+//! Section 4.3: random grid-worlds, Algorithm 2 against random queries (Figure 6).
+//!
+//! `--reward goal`: the reward is `delta_{x*}` for one random goal cell per trial. The goal is
+//! a discrete parameter and the dynamics are fixed, so every cell's `Q*` is solved once per
+//! grid (S solves in all) and the log-likelihood of each candidate goal is kept up to date
+//! pair by pair. The MAP is the most likely cell (ties to the lowest index); the local sampler
+//! draws `N` cells uniformly within Chebyshev distance `--neighbourhood` of the MAP cell and
+//! weights them by their likelihood (self-normalised: the proposal is uniform).
+//!
+//! `--reward general`: `r in [0, 1]^S` with a uniform prior on the box; the core
+//! `ActiveLearner` with the tabular model, the projected gradient MAP and the local sampler in
+//! reward space (a uniform ball of radius `--radius`, clamped into the box).
+//!
+//! Both strategies use the same learner and, per trial, the same target and initial
+//! demonstration; only the queries differ. The error at each demonstration size is the policy
+//! error (FORMATS.md) of the MAP reward's greedy policy against the target's `Q*`.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use active_irl_core::active::{
+    ActiveLearner, ActiveSettings, BoltzmannExpert, Expert, Inference, Iteration, Strategy,
+};
+use active_irl_core::entropy::PosteriorSummary;
+use active_irl_core::likelihood::BoltzmannPolicy;
+use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox};
+use active_irl_core::{
+    BoxPrior, MapOptions, Pair, Reward, RewardKind, SolveOptions, Tabular, random, solve,
+};
+use clap::{Args, ValueEnum};
+use plotters::prelude::*;
+use rand_core::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use rayon::prelude::*;
+use serde_json::{Value, json};
+
+use super::{
+    GridMdp, at_least, create_out, entropy_queries, mean_and_stderr, plot_error, positive,
+    progress, random_queries, seconds, trial_seed, write_file, write_summary,
+};
+use crate::active::{DEMO_CAPACITY, LearnerMemory};
+use crate::cli::{CliError, core_error, jittered_start};
+
+/// The two reward families of section 4.3.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum GridReward {
+    /// One goal cell: `r = delta_{x*}` (a parameterised reward).
+    Goal,
+    /// A general reward `r in [0, 1]^S`.
+    General,
+}
+
+/// Flags of `experiment gridworld`.
+#[derive(Args, Debug, Clone)]
+pub struct GridworldArgs {
+    /// The reward family.
+    #[arg(long, value_enum, default_value_t = GridReward::Goal)]
+    pub reward: GridReward,
+    /// The grid side (default: 15 for goal, 10 for general).
+    #[arg(long)]
+    pub size: Option<usize>,
+    /// Posterior samples `N` per iteration (default: 15 for goal, 40 for general).
+    #[arg(long)]
+    pub samples: Option<usize>,
+    /// Queries per iteration (default: 10 for goal, 2 for general).
+    #[arg(long)]
+    pub queries_per_iter: Option<usize>,
+    /// Independent trials (one seed each, run in parallel).
+    #[arg(long, default_value_t = 50)]
+    pub trials: usize,
+    /// The run's seed; trial seeds are derived from it.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// The probability that a move slips to one of the other three.
+    #[arg(long, default_value_t = 0.1)]
+    pub slip: f32,
+    /// The discount.
+    #[arg(long, default_value_t = 0.95)]
+    pub gamma: f32,
+    /// The learner's `eta` (and the simulated expert's, unless `--expert-eta`).
+    #[arg(long, default_value_t = 50.0)]
+    pub eta: f32,
+    /// The simulated expert's Boltzmann `eta` (default: `--eta`).
+    #[arg(long)]
+    pub expert_eta: Option<f32>,
+    /// Size of the initial demonstration (distinct random states).
+    #[arg(long, default_value_t = 10)]
+    pub initial: usize,
+    /// The largest demonstration size (initial pairs plus answers).
+    #[arg(long, default_value_t = 100)]
+    pub max_pairs: usize,
+    /// Histogram bins `K` of the entropy criterion.
+    #[arg(long, default_value_t = 10)]
+    pub bins: usize,
+    /// Goal reward: the local sampler's Chebyshev radius around the MAP cell.
+    #[arg(long, default_value_t = 2)]
+    pub neighbourhood: usize,
+    /// General reward: the local sampler's ball radius (default `0.1 sqrt(S)`, so that each
+    /// coordinate moves about a tenth of the box side).
+    #[arg(long)]
+    pub radius: Option<f32>,
+    /// The mean policy error whose demonstration size the summary compares.
+    #[arg(long, default_value_t = 0.02)]
+    pub threshold: f64,
+    /// The output folder (default: results/gridworld-goal or results/gridworld-general).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// The resolved settings.
+#[derive(Clone, Debug)]
+struct Settings {
+    reward: GridReward,
+    size: usize,
+    samples: usize,
+    queries: usize,
+    trials: usize,
+    seed: u64,
+    slip: f32,
+    gamma: f32,
+    eta: f32,
+    expert_eta: f32,
+    initial: usize,
+    max_pairs: usize,
+    bins: usize,
+    neighbourhood: usize,
+    radius: f32,
+    threshold: f64,
+    out: PathBuf,
+}
+
+impl Settings {
+    fn resolve(a: &GridworldArgs) -> Result<Self, CliError> {
+        let goal = a.reward == GridReward::Goal;
+        let size = a.size.unwrap_or(if goal { 15 } else { 10 });
+        let s = size * size;
+        let settings = Settings {
+            reward: a.reward,
+            size,
+            samples: a.samples.unwrap_or(if goal { 15 } else { 40 }),
+            queries: a.queries_per_iter.unwrap_or(if goal { 10 } else { 2 }),
+            trials: a.trials,
+            seed: a.seed,
+            slip: a.slip,
+            gamma: a.gamma,
+            eta: a.eta,
+            expert_eta: a.expert_eta.unwrap_or(a.eta),
+            initial: a.initial,
+            max_pairs: a.max_pairs,
+            bins: a.bins,
+            neighbourhood: a.neighbourhood,
+            radius: a.radius.unwrap_or(0.1 * (s as f32).sqrt()),
+            threshold: a.threshold,
+            out: a.out.clone().unwrap_or_else(|| {
+                PathBuf::from(if goal {
+                    "results/gridworld-goal"
+                } else {
+                    "results/gridworld-general"
+                })
+            }),
+        };
+        at_least("--size", size, 2)?;
+        at_least("--trials", settings.trials, 1)?;
+        at_least("--samples", settings.samples, 1)?;
+        at_least("--queries-per-iter", settings.queries, 1)?;
+        at_least("--initial", settings.initial, 1)?;
+        at_least("--bins", settings.bins, 1)?;
+        if settings.queries > s || settings.initial > s {
+            return Err(CliError::input(format!(
+                "--queries-per-iter and --initial: at most the {s} states"
+            )));
+        }
+        if settings.max_pairs < settings.initial || settings.max_pairs > DEMO_CAPACITY {
+            return Err(CliError::input(format!(
+                "--max-pairs: give {} to {DEMO_CAPACITY}",
+                settings.initial
+            )));
+        }
+        crate::cli::check_eta(settings.eta)?;
+        crate::cli::check_eta(settings.expert_eta)
+            .map_err(|_| CliError::input("--expert-eta: not a finite number >= 0"))?;
+        positive("--radius", settings.radius)?;
+        if !(0.0..1.0).contains(&settings.gamma) {
+            return Err(CliError::input("--gamma: give a number in [0, 1)"));
+        }
+        Ok(settings)
+    }
+
+    /// The demonstration sizes at which the error is measured.
+    fn sizes(&self) -> Vec<usize> {
+        let mut sizes = vec![self.initial];
+        while sizes[sizes.len() - 1] + self.queries <= self.max_pairs {
+            sizes.push(sizes[sizes.len() - 1] + self.queries);
+        }
+        sizes
+    }
+}
+
+/// The query strategies, as written in `curve.csv`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Which {
+    Active,
+    Random,
+}
+
+impl Which {
+    fn name(self) -> &'static str {
+        match self {
+            Which::Active => "active",
+            Which::Random => "random",
+        }
+    }
+}
+
+/// One trial of one strategy: the error at each size, the solves, the queries.
+struct TrialCurve {
+    errors: Vec<f64>,
+    solves: u64,
+}
+
+/// The per-trial target and initial demonstration (shared by both strategies).
+struct TrialSetup {
+    /// The goal cell (goal reward).
+    goal: usize,
+    /// The target reward (general reward).
+    reward: Vec<f32>,
+    /// The initial states.
+    states: Vec<u16>,
+}
+
+fn setup(settings: &Settings, trial: u64, num_states: usize) -> TrialSetup {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(settings.seed, trial, 0));
+    let goal = random::below(&mut rng, num_states as u32) as usize;
+    let reward = (0..num_states)
+        .map(|_| random::uniform01(&mut rng))
+        .collect();
+    let states = random_queries(num_states, settings.initial, &mut rng);
+    TrialSetup {
+        goal,
+        reward,
+        states,
+    }
+}
+
+/// One goal cell's `Q*`, greedy policy, Boltzmann policy and log-policy.
+type GoalRow = (Vec<f32>, Vec<u8>, Vec<f32>, Vec<f32>);
+
+/// Every goal cell's `Q*`, its greedy policy and the learner's Boltzmann policy and
+/// log-policy (`S` solves, once per grid).
+struct GoalTables {
+    s: usize,
+    q: Vec<f32>,
+    greedy: Vec<u8>,
+    probs: Vec<f32>,
+    log_probs: Vec<f32>,
+}
+
+impl GoalTables {
+    fn new(grid: &GridMdp, eta: f32) -> Result<Self, CliError> {
+        let mdp = grid.mdp()?;
+        let s = grid.grid.num_states();
+        let sa = s * 4;
+        let rows: Vec<Result<GoalRow, active_irl_core::Error>> = (0..s)
+            .into_par_iter()
+            .map(|g| {
+                let mut r = vec![0.0f32; s];
+                grid.grid.goal_reward(g, &mut r)?;
+                let (mut v, mut scratch, mut q) = (vec![0.0; s], vec![0.0; s], vec![0.0; sa]);
+                let reward = Reward::state(&mdp, &r)?;
+                solve::value_iteration(
+                    &mdp,
+                    reward,
+                    &mut v,
+                    &mut scratch,
+                    &mut q,
+                    SolveOptions::DEFAULT,
+                )?;
+                let mut greedy = vec![0u8; s];
+                solve::greedy_policy(&q, 4, &mut greedy)?;
+                let policy = BoltzmannPolicy::new_checked(&q, 4, eta)?;
+                let (mut probs, mut log_probs) = (vec![0.0; sa], vec![0.0; sa]);
+                policy.write_probs(&mut probs)?;
+                policy.write_log_probs(&mut log_probs)?;
+                Ok((q, greedy, probs, log_probs))
+            })
+            .collect();
+        let mut t = GoalTables {
+            s,
+            q: Vec::with_capacity(s * sa),
+            greedy: Vec::with_capacity(s * s),
+            probs: Vec::with_capacity(s * sa),
+            log_probs: Vec::with_capacity(s * sa),
+        };
+        for row in rows {
+            let (q, greedy, probs, log_probs) = row.map_err(|e| core_error("goal tables", e))?;
+            t.q.extend_from_slice(&q);
+            t.greedy.extend_from_slice(&greedy);
+            t.probs.extend_from_slice(&probs);
+            t.log_probs.extend_from_slice(&log_probs);
+        }
+        Ok(t)
+    }
+
+    fn q(&self, g: usize) -> &[f32] {
+        &self.q[g * self.s * 4..(g + 1) * self.s * 4]
+    }
+}
+
+/// One trial of the goal experiment with one strategy.
+fn goal_trial(
+    settings: &Settings,
+    grid: &GridMdp,
+    tables: &GoalTables,
+    trial: u64,
+    which: Which,
+) -> Result<TrialCurve, active_irl_core::Error> {
+    let s = tables.s;
+    let sa = s * 4;
+    let setup = setup(settings, trial, s);
+    let q_true = tables.q(setup.goal);
+    let mut expert = BoltzmannExpert::new_checked(
+        q_true,
+        4,
+        settings.expert_eta,
+        Xoshiro256PlusPlus::seed_from_u64(trial_seed(settings.seed, trial, 2)),
+    )?;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(settings.seed, trial, 1));
+    let mut loglik = vec![0.0f32; s];
+    let add = |loglik: &mut [f32], pair: Pair| {
+        let row = pair.state as usize * 4 + pair.action as usize;
+        for (c, l) in loglik.iter_mut().enumerate() {
+            *l += tables.log_probs[c * sa + row];
+        }
+    };
+    let mut demo_len = 0usize;
+    for &x in &setup.states {
+        let action = expert.answer(x)?;
+        add(&mut loglik, Pair { state: x, action });
+        demo_len += 1;
+    }
+    let mut summary_buf = vec![0.0f32; PosteriorSummary::required_len(s, 4, settings.bins, 0)];
+    let mut entropy = vec![0.0f32; s];
+    let mut errors = Vec::new();
+    loop {
+        let map = solve_argmax(&loglik);
+        let greedy = &tables.greedy[map * s..(map + 1) * s];
+        errors.push(solve::policy_error(q_true, 4, greedy)? as f64);
+        if demo_len + settings.queries > settings.max_pairs {
+            break;
+        }
+        let queries = match which {
+            Which::Random => random_queries(s, settings.queries, &mut rng),
+            Which::Active => {
+                let near: Vec<usize> = (0..s)
+                    .filter(|&c| {
+                        grid.grid
+                            .chebyshev(c, map)
+                            .is_some_and(|d| d <= settings.neighbourhood)
+                    })
+                    .collect();
+                let mut summary =
+                    PosteriorSummary::new_checked(s, 4, settings.bins, 0, &mut summary_buf)?;
+                for _ in 0..settings.samples {
+                    let c = near[random::below(&mut rng, near.len() as u32) as usize];
+                    summary.add_log_weighted(
+                        &tables.probs[c * sa..(c + 1) * sa],
+                        &[],
+                        loglik[c],
+                    )?;
+                }
+                summary.mean_entropy(&mut entropy)?;
+                entropy_queries(&entropy, settings.queries, &mut rng)
+            }
+        };
+        for x in queries {
+            let action = expert.answer(x)?;
+            add(&mut loglik, Pair { state: x, action });
+            demo_len += 1;
+        }
+    }
+    Ok(TrialCurve { errors, solves: 0 })
+}
+
+/// The first index of the largest value (NaN never wins).
+fn solve_argmax(v: &[f32]) -> usize {
+    let mut best = 0;
+    for (i, &x) in v.iter().enumerate().skip(1) {
+        if x > v[best] {
+            best = i;
+        }
+    }
+    best
+}
+
+/// One trial of the general-reward experiment with one strategy (the core learner).
+fn general_trial(
+    settings: &Settings,
+    mdp: active_irl_core::Mdp<'_>,
+    grid: &GridMdp,
+    trial: u64,
+    which: Which,
+) -> Result<TrialCurve, active_irl_core::Error> {
+    let s = grid.grid.num_states();
+    let setup = setup(settings, trial, s);
+    // The target's Q*.
+    let (mut v, mut scratch, mut q_true) = (vec![0.0; s], vec![0.0; s], vec![0.0; s * 4]);
+    solve::value_iteration(
+        &mdp,
+        Reward::state(&mdp, &setup.reward)?,
+        &mut v,
+        &mut scratch,
+        &mut q_true,
+        SolveOptions::DEFAULT,
+    )?;
+    let mut expert = BoltzmannExpert::new_checked(
+        &q_true,
+        4,
+        settings.expert_eta,
+        Xoshiro256PlusPlus::seed_from_u64(trial_seed(settings.seed, trial, 2)),
+    )?;
+    let mut demo = active_irl_core::active::DemoStore::<DEMO_CAPACITY>::new();
+    for &x in &setup.states {
+        let action = expert.answer(x)?;
+        let _ = demo.push(Pair { state: x, action });
+    }
+    let model = Tabular::new(RewardKind::State, s, 4);
+    let prior = BoxPrior::uniform(0.0, 1.0)?;
+    let learner_settings = ActiveSettings {
+        inference: Inference::Local {
+            map: MapOptions::DEFAULT,
+            local: LocalOptions {
+                radius: settings.radius,
+                proposal: LocalProposal::UniformBall,
+                off_box: OffBox::Clamp,
+            },
+            samples: settings.samples as u32,
+        },
+        strategy: match which {
+            Which::Active => Strategy::Entropy,
+            Which::Random => Strategy::Random,
+        },
+        bins: settings.bins,
+    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(settings.seed, trial, 1));
+    let start = jittered_start(&prior, s, &mut rng);
+    let mut memory = LearnerMemory::new(s, 4, s, settings.bins, s, settings.queries);
+    let buffers = memory.buffers(&start)?;
+    let mut learner =
+        ActiveLearner::new_checked(mdp, model, prior, settings.eta, learner_settings, buffers)?;
+    let mut errors = Vec::new();
+    while demo.len() + settings.queries <= settings.max_pairs {
+        let mut error = 0.0;
+        learner.step(
+            demo.as_mut_view(),
+            &mut expert,
+            &mut rng,
+            &mut |it: &Iteration<'_>| {
+                error = solve::policy_error(&q_true, 4, it.learned_policy).unwrap_or(f32::NAN);
+            },
+        )?;
+        errors.push(error as f64);
+    }
+    // The error at the final size.
+    let (_, solves, _) = learner.estimate_posterior(demo.as_slice(), &mut rng)?;
+    errors.push(solve::policy_error(&q_true, 4, learner.buffers().learned_policy)? as f64);
+    Ok(TrialCurve {
+        errors,
+        solves: learner.total_solves() + solves as u64,
+    })
+}
+
+/// One row of the curve.
+struct CurvePoint {
+    which: Which,
+    size: usize,
+    mean: f64,
+    stderr: f64,
+    trials: usize,
+}
+
+/// The smallest demonstration size whose mean error is at most `threshold`.
+fn pairs_to_reach(points: &[CurvePoint], which: Which, threshold: f64) -> Option<usize> {
+    points
+        .iter()
+        .filter(|p| p.which == which)
+        .find(|p| p.mean <= threshold)
+        .map(|p| p.size)
+}
+
+/// Runs `experiment gridworld`.
+pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
+    let start = Instant::now();
+    let st = Settings::resolve(args)?;
+    let grid = GridMdp::new(st.size, st.slip, st.gamma)?;
+    let s = grid.grid.num_states();
+    create_out(&st.out)?;
+    let goal = st.reward == GridReward::Goal;
+    let mdp = grid.mdp()?;
+    let tables = if goal {
+        Some(GoalTables::new(&grid, st.eta)?)
+    } else {
+        None
+    };
+    let table_solves = if goal { s as u64 } else { 0 };
+    let jobs: Vec<(u64, Which)> = (0..st.trials as u64)
+        .flat_map(|t| [(t, Which::Active), (t, Which::Random)])
+        .collect();
+    let bar = progress(jobs.len() as u64, "gridworld trials");
+    let results: Vec<Result<TrialCurve, active_irl_core::Error>> = jobs
+        .par_iter()
+        .map(|&(t, which)| {
+            let r = match &tables {
+                Some(tables) => goal_trial(&st, &grid, tables, t, which),
+                None => general_trial(&st, mdp, &grid, t, which),
+            };
+            bar.inc(1);
+            r
+        })
+        .collect();
+    bar.finish_and_clear();
+    let results: Vec<TrialCurve> = results
+        .into_iter()
+        .collect::<Result<_, _>>()
+        .map_err(|e| core_error("gridworld trial", e))?;
+    let sizes = st.sizes();
+    let mut points = Vec::new();
+    let mut per_trial = String::from("strategy,trial,demo_size,error\n");
+    for which in [Which::Active, Which::Random] {
+        for (i, &size) in sizes.iter().enumerate() {
+            let errs: Vec<f64> = jobs
+                .iter()
+                .zip(&results)
+                .filter(|((_, w), _)| *w == which)
+                .filter_map(|(_, r)| r.errors.get(i).copied())
+                .collect();
+            let (mean, stderr) = mean_and_stderr(&errs);
+            points.push(CurvePoint {
+                which,
+                size,
+                mean,
+                stderr,
+                trials: errs.len(),
+            });
+        }
+        for ((t, w), r) in jobs.iter().zip(&results) {
+            if *w == which {
+                for (i, e) in r.errors.iter().enumerate() {
+                    per_trial.push_str(&format!("{},{t},{},{e}\n", which.name(), sizes[i]));
+                }
+            }
+        }
+    }
+    let mut csv = String::from("strategy,demo_size,mean_error,std_error,trials\n");
+    for p in &points {
+        csv.push_str(&format!(
+            "{},{},{:.6},{:.6},{}\n",
+            p.which.name(),
+            p.size,
+            p.mean,
+            p.stderr,
+            p.trials
+        ));
+    }
+    write_file(&st.out, "curve.csv", &csv)?;
+    write_file(&st.out, "trials.csv", &per_trial)?;
+    let figure_name = if goal {
+        "figure6-goal.svg"
+    } else {
+        "figure6-general.svg"
+    };
+    draw_curve(&st.out.join(figure_name), &points, &st).map_err(|e| plot_error(figure_name, e))?;
+    let active_n = pairs_to_reach(&points, Which::Active, st.threshold);
+    let random_n = pairs_to_reach(&points, Which::Random, st.threshold);
+    let ratio = match (active_n, random_n) {
+        (Some(a), Some(r)) => Some(a as f64 / r as f64),
+        _ => None,
+    };
+    // The random baseline's final error, and the size at which active learning matches it.
+    let last = |w: Which| {
+        points
+            .iter()
+            .rfind(|p| p.which == w)
+            .map(|p| p.mean)
+            .unwrap_or(f64::NAN)
+    };
+    let random_final = last(Which::Random);
+    let active_matches = pairs_to_reach(&points, Which::Active, random_final);
+    let solves: u64 = table_solves + results.iter().map(|r| r.solves).sum::<u64>();
+    let wall = seconds(start);
+    let seeds: Vec<u64> = (0..st.trials as u64)
+        .map(|t| trial_seed(st.seed, t, 0))
+        .collect();
+    let summary = json!({
+        "experiment": if goal { "gridworld-goal" } else { "gridworld-general" },
+        "settings": {
+            "reward": if goal { "goal" } else { "general" },
+            "size": st.size, "states": s, "samples": st.samples,
+            "queries_per_iter": st.queries, "trials": st.trials, "seed": st.seed,
+            "slip": st.slip, "gamma": st.gamma, "eta": st.eta, "expert_eta": st.expert_eta,
+            "initial": st.initial, "max_pairs": st.max_pairs, "bins": st.bins,
+            "neighbourhood": if goal { json!(st.neighbourhood) } else { Value::Null },
+            "radius": if goal { Value::Null } else { json!(st.radius) },
+            "threshold": st.threshold,
+        },
+        "seeds": {"run": st.seed, "trial_setup": seeds,
+                  "rule": "trial t: setup seed trial_seed(run, t, 0), learner trial_seed(run, t, 1), expert trial_seed(run, t, 2)"},
+        "pairs_to_reach_threshold": {"active": active_n, "random": random_n, "ratio": ratio},
+        "final_error": {"active": last(Which::Active), "random": random_final},
+        "active_pairs_to_match_random_final": active_matches,
+        "paper": if goal {
+            json!({"claim": "active reaches the random baseline's error with about 1/3 of the samples", "ratio": 1.0 / 3.0})
+        } else {
+            json!({"claim": "no apparent advantage for active sampling"})
+        },
+        "mdp_solves": solves,
+        "goal_table_solves": table_solves,
+        "wall_seconds": wall,
+        "files": ["curve.csv", "trials.csv", figure_name, "summary.json"],
+    });
+    write_summary(&st.out, &summary)?;
+    let show = |n: Option<usize>| n.map_or(format!("> {}", st.max_pairs), |n| n.to_string());
+    let mut text = format!(
+        "gridworld {} (section 4.3): {}x{}, N = {}, {} queries per iteration, {} trials\n",
+        if goal { "goal" } else { "general" },
+        st.size,
+        st.size,
+        st.samples,
+        st.queries,
+        st.trials
+    );
+    for which in [Which::Active, Which::Random] {
+        // At most about a dozen sizes on the line; curve.csv has them all.
+        let stride = sizes.len().div_ceil(12).max(1);
+        let row: Vec<String> = points
+            .iter()
+            .filter(|p| p.which == which)
+            .enumerate()
+            .filter(|(i, _)| i % stride == 0 || *i == sizes.len() - 1)
+            .map(|(_, p)| format!("{}:{:.3}", p.size, p.mean))
+            .collect();
+        text.push_str(&format!("{:>6}: {}\n", which.name(), row.join(" ")));
+    }
+    text.push_str(&format!(
+        "pairs to reach a mean policy error of {}: active {}, random {}, ratio {} (paper: about 1/3 for the goal reward, no advantage for the general reward)\n",
+        st.threshold,
+        show(active_n),
+        show(random_n),
+        ratio.map_or("n/a".into(), |r| format!("{r:.2}"))
+    ));
+    text.push_str(&format!(
+        "active reaches the random baseline's final error ({random_final:.4} at {} pairs) with {} pairs\n",
+        sizes[sizes.len() - 1],
+        show(active_matches)
+    ));
+    text.push_str(&format!(
+        "{solves} MDP solves, {wall:.2} s; wrote {}\n",
+        super::quadratic::files_in(
+            &st.out,
+            &["curve.csv", "trials.csv", figure_name, "summary.json"]
+        )
+    ));
+    Ok(text)
+}
+
+/// Figure 6: mean policy error against demonstration size, with standard-error bars.
+fn draw_curve(
+    path: &Path,
+    points: &[CurvePoint],
+    st: &Settings,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let root = SVGBackend::new(path, (720, 480)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let top = points
+        .iter()
+        .map(|p| p.mean + p.stderr)
+        .fold(0.05f64, f64::max)
+        * 1.05;
+    let (lo, hi) = (st.initial as f64, st.max_pairs as f64);
+    let title = match st.reward {
+        GridReward::Goal => format!(
+            "{0}x{0} grid-world, goal reward (N = {1})",
+            st.size, st.samples
+        ),
+        GridReward::General => format!(
+            "{0}x{0} grid-world, general reward (N = {1})",
+            st.size, st.samples
+        ),
+    };
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(50)
+        .build_cartesian_2d(lo - 2.0..hi + 2.0, 0.0f64..top)?;
+    chart
+        .configure_mesh()
+        .x_desc("demonstration size")
+        .x_label_formatter(&|x| format!("{x:.0}"))
+        .y_desc("policy error")
+        .draw()?;
+    for (which, color) in [(Which::Active, BLUE), (Which::Random, RED)] {
+        let pts: Vec<(f64, f64)> = points
+            .iter()
+            .filter(|p| p.which == which)
+            .map(|p| (p.size as f64, p.mean))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))?
+            .label(format!("{} ({} trials)", which.name(), st.trials))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
+            });
+        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+        for p in points.iter().filter(|p| p.which == which) {
+            let x = p.size as f64;
+            chart.draw_series(std::iter::once(PathElement::new(
+                vec![(x, p.mean - p.stderr), (x, p.mean + p.stderr)],
+                color.stroke_width(1),
+            )))?;
+        }
+    }
+    chart
+        .draw_series(LineSeries::new(
+            vec![(lo, st.threshold), (hi, st.threshold)],
+            BLACK.mix(0.4),
+        ))?
+        .label(format!("error {}", st.threshold))
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK.mix(0.4)));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}

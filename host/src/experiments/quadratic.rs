@@ -1,0 +1,542 @@
+//! Section 4.1: the 1-D quadratic reward `r(x) = theta1 (x - theta2)^2` on 21 states of
+//! `[-1, 1]`, learned by Algorithm 1 (PolicyWalk) from an optimal expert; Figure 3.
+//!
+//! "Iteration k" is the posterior after `k - 1` queries: iteration 1 is the posterior of the
+//! initial demonstration alone. Each iteration runs the chain (carried over from the last
+//! iteration, `burn_in` steps then `N` samples `thinning` steps apart), computes `Hbar`,
+//! queries its largest state and adds the expert's answer.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use active_irl_core::entropy::PosteriorSummary;
+use active_irl_core::gridworld::Line;
+use active_irl_core::sampler::{PolicyWalk, WalkOptions};
+use active_irl_core::{
+    BoxPrior, Demonstration, Mdp, Pair, Problem, Quadratic, Reward, RewardModel, SolveOptions,
+    Transitions, solve,
+};
+use clap::Args;
+use plotters::prelude::*;
+use rand_core::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use rayon::prelude::*;
+use serde_json::json;
+
+use super::{
+    at_least, create_out, entropy_queries, plot_error, positive, progress, seconds, trial_seed,
+    write_file, write_summary,
+};
+use crate::cli::{CliError, HostWorkspace, core_error};
+
+/// The paper's initial demonstration: `(-1, R), (-0.9, R), (-0.8, R), (0.8, L), (0.9, L),
+/// (1.0, L)` (action 0 is left, 1 is right).
+pub const INITIAL_DEMO: [(u16, u8); 6] = [(0, 1), (1, 1), (2, 1), (18, 0), (19, 0), (20, 0)];
+
+/// The true parameters: `r(x) = -(x - 0.15)^2`.
+pub const TRUE_THETA: [f32; 2] = [-1.0, 0.15];
+
+/// Flags of `experiment quadratic`.
+#[derive(Args, Debug, Clone)]
+pub struct QuadraticArgs {
+    /// The seed of the first trial (the one drawn in the figure).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Independent trials (one seed each, run in parallel).
+    #[arg(long, default_value_t = 1)]
+    pub trials: usize,
+    /// Iterations per trial (posterior estimates; one query each).
+    #[arg(long, default_value_t = 5)]
+    pub iterations: usize,
+    /// Posterior samples `N` per iteration.
+    #[arg(long, default_value_t = 400)]
+    pub samples: usize,
+    /// PolicyWalk's burn-in steps per iteration.
+    #[arg(long, default_value_t = 500)]
+    pub burn_in: u32,
+    /// PolicyWalk's steps between kept samples.
+    #[arg(long, default_value_t = 5)]
+    pub thinning: u32,
+    /// PolicyWalk's grid step over `theta`.
+    #[arg(long, default_value_t = 0.05)]
+    pub delta: f32,
+    /// The learner's confidence `eta` in the expert.
+    #[arg(long, default_value_t = 500.0)]
+    pub eta: f32,
+    /// The discount.
+    #[arg(long, default_value_t = 0.9)]
+    pub gamma: f32,
+    /// Histogram bins `K` of the entropy criterion.
+    #[arg(long, default_value_t = 10)]
+    pub bins: usize,
+    /// The output folder.
+    #[arg(long, default_value = "results/quadratic")]
+    pub out: PathBuf,
+}
+
+/// One iteration of one trial.
+#[derive(Clone, Debug)]
+pub struct QuadIteration {
+    /// 1-based.
+    pub iteration: usize,
+    /// The queried state.
+    pub query: u16,
+    /// Whether the greedy actions of the mean policy are optimal in every state.
+    pub optimal: bool,
+    /// The largest `Hbar`.
+    pub max_entropy: f32,
+    /// MDP solves spent (policy evaluations and full solves).
+    pub solves: u32,
+    /// PolicyWalk's acceptance rate.
+    pub acceptance: f32,
+    /// The sampled `theta`s (`N x 2`; kept for the figure's trial only).
+    pub samples: Vec<[f32; 2]>,
+    /// The mean policy's `pi(x, right)` (kept for the figure's trial only).
+    pub mean_right: Vec<f32>,
+    /// Its posterior variance.
+    pub var_right: Vec<f32>,
+    /// `Hbar(x)`.
+    pub entropy: Vec<f32>,
+}
+
+/// The line problem's owned transitions and positions.
+struct LineProblem {
+    run_end: Vec<u32>,
+    next: Vec<u16>,
+    prob: Vec<f32>,
+    positions: Vec<f32>,
+    gamma: f32,
+}
+
+impl LineProblem {
+    fn new(gamma: f32) -> Result<Self, CliError> {
+        let line = Line::paper();
+        let n = line.num_states();
+        let (mut run_end, mut next, mut prob) = (
+            vec![0; n * 2],
+            vec![0; line.max_nonzeros()],
+            vec![0.0; line.max_nonzeros()],
+        );
+        let nnz = line
+            .build(&mut run_end, &mut next, &mut prob)
+            .map_err(|e| core_error("line", e))?;
+        next.truncate(nnz);
+        prob.truncate(nnz);
+        let mut positions = vec![0.0; n];
+        line.positions(&mut positions)
+            .map_err(|e| core_error("line", e))?;
+        let problem = LineProblem {
+            run_end,
+            next,
+            prob,
+            positions,
+            gamma,
+        };
+        problem.mdp()?;
+        Ok(problem)
+    }
+
+    fn mdp(&self) -> Result<Mdp<'_>, CliError> {
+        let t = Transitions::new_checked(
+            self.positions.len(),
+            2,
+            &self.run_end,
+            &self.next,
+            &self.prob,
+        )
+        .map_err(|e| core_error("line", e))?;
+        Mdp::new_checked(t, self.gamma).map_err(|e| core_error("--gamma", e))
+    }
+
+    /// `Q*` of the true reward and its greedy policy (the expert).
+    fn target(&self) -> Result<(Vec<f32>, Vec<u8>), CliError> {
+        let mdp = self.mdp()?;
+        let model = Quadratic::new_checked(&self.positions).map_err(|e| core_error("model", e))?;
+        let s = self.positions.len();
+        let mut r = vec![0.0; s];
+        model.reward(&TRUE_THETA, &mut r);
+        let (mut v, mut scratch, mut q) = (vec![0.0; s], vec![0.0; s], vec![0.0; s * 2]);
+        let reward = Reward::state(&mdp, &r).map_err(|e| core_error("target", e))?;
+        solve::value_iteration(
+            &mdp,
+            reward,
+            &mut v,
+            &mut scratch,
+            &mut q,
+            SolveOptions::DEFAULT,
+        )
+        .map_err(|e| core_error("target", e))?;
+        let mut policy = vec![0; s];
+        solve::greedy_policy(&q, 2, &mut policy).map_err(|e| core_error("target", e))?;
+        Ok((q, policy))
+    }
+}
+
+/// Runs one trial; `keep` keeps the samples and policies of every iteration for the figure.
+fn run_trial(
+    mdp: Mdp<'_>,
+    lp: &LineProblem,
+    args: &QuadraticArgs,
+    seed: u64,
+    q_target: &[f32],
+    expert: &[u8],
+    keep: bool,
+) -> Result<Vec<QuadIteration>, active_irl_core::Error> {
+    let (s, a, k) = (lp.positions.len(), 2usize, args.bins);
+    let (lo, hi) = ([-1.0f32, -1.0], [0.0f32, 1.0]);
+    let prior = BoxPrior::per_parameter(&lo, &hi)?;
+    let walk = WalkOptions {
+        delta: args.delta,
+        burn_in: args.burn_in,
+        thinning: args.thinning.max(1),
+    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mut demo: Vec<Pair> = INITIAL_DEMO
+        .iter()
+        .map(|&(state, action)| Pair { state, action })
+        .collect();
+    // The box centre, on the walk's grid.
+    let mut theta = vec![-0.5f32, 0.0];
+    let mut proposal_theta = vec![0.0f32; 2];
+    let mut ws = HostWorkspace::new(s, a);
+    let mut proposal = HostWorkspace::new(s, a);
+    let mut summary_buf = vec![0.0f32; PosteriorSummary::required_len(s, a, k, s)];
+    let mut probs = vec![0.0f32; s * a];
+    let mut samples = vec![0.0f32; args.samples * 2];
+    let (mut mean, mut var, mut entropy) = (vec![0.0; s * a], vec![0.0; s * a], vec![0.0; s]);
+    let mut greedy = vec![0u8; s];
+    let mut out = Vec::with_capacity(args.iterations);
+    for iteration in 1..=args.iterations {
+        let model = Quadratic::new_checked(&lp.positions)?;
+        let d = Demonstration::new_checked(&mdp, &demo)?;
+        let problem = Problem::new_checked(mdp, model, d, args.eta)?;
+        let mut summary = PosteriorSummary::new_checked(s, a, k, s, &mut summary_buf)?;
+        let (report, end) = {
+            let mut chain = PolicyWalk::new_checked(
+                &problem,
+                prior,
+                walk.delta,
+                ws.view(),
+                proposal.view(),
+                &mut theta,
+                &mut proposal_theta,
+            )?;
+            let report = chain.sample(
+                &mut rng,
+                walk,
+                args.samples,
+                &mut summary,
+                &mut probs,
+                &mut samples,
+                &mut (),
+            )?;
+            (report, chain.theta().to_vec())
+        };
+        // The chain may end in either buffer: keep its state as the next start.
+        theta.copy_from_slice(&end);
+        summary.mean_entropy(&mut entropy)?;
+        summary.mean_policy(&mut mean)?;
+        summary.policy_variance(&mut var)?;
+        solve::greedy_policy(&mean, a, &mut greedy)?;
+        let optimal = solve::policy_error(q_target, a, &greedy)? == 0.0;
+        let query = entropy_queries(&entropy, 1, &mut rng)[0];
+        demo.push(Pair {
+            state: query,
+            action: expert[query as usize],
+        });
+        let right = |v: &[f32]| v.chunks_exact(2).map(|p| p[1]).collect::<Vec<f32>>();
+        out.push(QuadIteration {
+            iteration,
+            query,
+            optimal,
+            max_entropy: entropy.iter().copied().fold(0.0, f32::max),
+            solves: report.solves,
+            acceptance: report.acceptance(),
+            samples: if keep {
+                samples.chunks_exact(2).map(|t| [t[0], t[1]]).collect()
+            } else {
+                Vec::new()
+            },
+            mean_right: if keep { right(&mean) } else { Vec::new() },
+            var_right: if keep { right(&var) } else { Vec::new() },
+            entropy: if keep { entropy.clone() } else { Vec::new() },
+        });
+    }
+    Ok(out)
+}
+
+/// Runs `experiment quadratic`.
+pub fn run(args: &QuadraticArgs) -> Result<String, CliError> {
+    let start = Instant::now();
+    at_least("--trials", args.trials, 1)?;
+    at_least("--iterations", args.iterations, 1)?;
+    at_least("--samples", args.samples, 1)?;
+    at_least("--bins", args.bins, 1)?;
+    positive("--delta", args.delta)?;
+    crate::cli::check_eta(args.eta)?;
+    let lp = LineProblem::new(args.gamma)?;
+    let (q_target, expert) = lp.target()?;
+    let mdp = lp.mdp()?;
+    create_out(&args.out)?;
+    let bar = progress(args.trials as u64, "quadratic trials");
+    let trials: Vec<Result<Vec<QuadIteration>, active_irl_core::Error>> = (0..args.trials)
+        .into_par_iter()
+        .map(|t| {
+            let seed = if t == 0 {
+                args.seed
+            } else {
+                trial_seed(args.seed, t as u64, 0)
+            };
+            let r = run_trial(mdp, &lp, args, seed, &q_target, &expert, t == 0);
+            bar.inc(1);
+            r
+        })
+        .collect();
+    bar.finish_and_clear();
+    let trials: Vec<Vec<QuadIteration>> = trials
+        .into_iter()
+        .collect::<Result<_, _>>()
+        .map_err(|e| core_error("quadratic trial", e))?;
+    let seeds: Vec<u64> = (0..args.trials)
+        .map(|t| {
+            if t == 0 {
+                args.seed
+            } else {
+                trial_seed(args.seed, t as u64, 0)
+            }
+        })
+        .collect();
+    let x = |s: u16| lp.positions[s as usize];
+
+    // queries.csv
+    let mut csv = String::from("trial,iteration,state,x\n");
+    for (t, its) in trials.iter().enumerate() {
+        for it in its {
+            csv.push_str(&format!(
+                "{t},{},{},{:.2}\n",
+                it.iteration,
+                it.query,
+                x(it.query)
+            ));
+        }
+    }
+    write_file(&args.out, "queries.csv", &csv)?;
+
+    let n = args.iterations;
+    let frac = |f: &dyn Fn(&[QuadIteration], usize) -> bool| -> Vec<f64> {
+        (0..n)
+            .map(|i| trials.iter().filter(|its| f(its, i)).count() as f64 / trials.len() as f64)
+            .collect()
+    };
+    let optimal_by_iteration = frac(&|its, i| its[i].optimal);
+    let optimal_at_or_before = frac(&|its, i| its[..=i].iter().any(|it| it.optimal));
+    let first_optimal: Vec<Option<usize>> = trials
+        .iter()
+        .map(|its| its.iter().find(|it| it.optimal).map(|it| it.iteration))
+        .collect();
+    // The distribution of the queries per iteration: x -> count.
+    let query_distribution: Vec<serde_json::Value> = (0..n)
+        .map(|i| {
+            let mut counts = std::collections::BTreeMap::<u16, usize>::new();
+            for its in &trials {
+                *counts.entry(its[i].query).or_default() += 1;
+            }
+            let list: Vec<_> = counts
+                .iter()
+                .map(|(&s, &c)| json!({"x": round2(x(s)), "count": c}))
+                .collect();
+            json!({"iteration": i + 1, "queries": list})
+        })
+        .collect();
+    let first = &trials[0];
+    let figure = args.out.join("figure3.svg");
+    draw_figure(&figure, &lp.positions, first, n).map_err(|e| plot_error("figure3.svg", e))?;
+    let solves: u64 = trials.iter().flatten().map(|it| it.solves as u64).sum();
+    let wall = seconds(start);
+    let by5 = optimal_at_or_before.get(4).copied();
+    let first_queries: Vec<f64> = first.iter().map(|it| round2(x(it.query))).collect();
+    let summary = json!({
+        "experiment": "quadratic",
+        "settings": {
+            "iterations": n, "samples": args.samples, "burn_in": args.burn_in,
+            "thinning": args.thinning, "delta": args.delta, "eta": args.eta,
+            "gamma": args.gamma, "bins": args.bins, "trials": args.trials,
+            "box": {"theta1": [-1.0, 0.0], "theta2": [-1.0, 1.0]},
+            "true_theta": TRUE_THETA,
+            "initial_demo": INITIAL_DEMO.iter().map(|&(s, a)| json!({"x": round2(x(s)), "action": if a == 1 {"R"} else {"L"}})).collect::<Vec<_>>(),
+        },
+        "seeds": seeds,
+        "optimal_by_iteration": optimal_by_iteration,
+        "optimal_at_or_before_iteration": optimal_at_or_before,
+        "optimal_by_iteration_5": by5,
+        "first_optimal_iteration": first_optimal,
+        "figure_trial": {
+            "seed": args.seed,
+            "queries_x": first_queries,
+            "first_optimal_iteration": first_optimal[0],
+            "max_entropy": first.iter().map(|it| it.max_entropy).collect::<Vec<_>>(),
+            "acceptance": first.iter().map(|it| it.acceptance).collect::<Vec<_>>(),
+        },
+        "query_distribution": query_distribution,
+        "paper": {"queries_x": [0.0, 0.3, 0.1, 0.2], "first_optimal_iteration": 5},
+        "mdp_solves": solves,
+        "wall_seconds": wall,
+        "files": ["queries.csv", "figure3.svg", "summary.json"],
+    });
+    write_summary(&args.out, &summary)?;
+    let mut text = format!(
+        "quadratic (section 4.1): {} trial(s), N = {}, eta = {}, {} iterations\n",
+        args.trials, args.samples, args.eta, n
+    );
+    text.push_str(&format!(
+        "trial 0 (seed {}): queries x = {:?} (paper: 0, 0.3, 0.1, 0.2); mean policy optimal from iteration {} (paper: 5)\n",
+        args.seed,
+        first_queries,
+        first_optimal[0].map_or("never".to_string(), |i| i.to_string())
+    ));
+    text.push_str(&format!(
+        "fraction of trials optimal at iteration 1..{n}: {:?}\n",
+        optimal_by_iteration
+            .iter()
+            .map(|f| (f * 1000.0).round() / 1000.0)
+            .collect::<Vec<_>>()
+    ));
+    if let Some(f) = by5 {
+        text.push_str(&format!("optimal at or before iteration 5: {f:.3}\n"));
+    }
+    text.push_str(&format!(
+        "{} MDP solves, {:.2} s; wrote {}\n",
+        solves,
+        wall,
+        files_in(&args.out, &["queries.csv", "figure3.svg", "summary.json"])
+    ));
+    Ok(text)
+}
+
+/// A position rounded to two decimals, in `f64` (so the JSON shows 0.1, not 0.10000000149).
+fn round2(x: f32) -> f64 {
+    (x as f64 * 100.0).round() / 100.0
+}
+
+/// `dir/a, dir/b` for the summary line.
+pub fn files_in(dir: &Path, names: &[&str]) -> String {
+    names
+        .iter()
+        .map(|n| dir.join(n).display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Figure 3: for iterations 1, 2 and 5 (those that ran), the sampled reward curves (top) and
+/// the mean policy `pi(x, R)` with its variance (bottom).
+fn draw_figure(
+    path: &Path,
+    xs: &[f32],
+    its: &[QuadIteration],
+    n: usize,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let shown: Vec<usize> = [1usize, 2, 5].into_iter().filter(|&i| i <= n).collect();
+    let root = SVGBackend::new(path, (400 * shown.len() as u32, 640)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let rows = root.split_evenly((2, shown.len()));
+    let true_model = Quadratic::new_checked(xs).map_err(|e| format!("{e}"))?;
+    let mut r_true = vec![0.0f32; xs.len()];
+    true_model.reward(&TRUE_THETA, &mut r_true);
+    for (col, &i) in shown.iter().enumerate() {
+        let it = &its[i - 1];
+        let mut chart = ChartBuilder::on(&rows[col])
+            .caption(
+                format!("iteration {i}: sampled rewards"),
+                ("sans-serif", 16),
+            )
+            .margin(8)
+            .x_label_area_size(28)
+            .y_label_area_size(40)
+            .build_cartesian_2d(-1.0f32..1.0f32, -4.0f32..0.2f32)?;
+        chart.configure_mesh().x_desc("x").y_desc("r(x)").draw()?;
+        let mut distinct: Vec<[f32; 2]> = Vec::new();
+        for t in &it.samples {
+            let key = [
+                (t[0] * 100.0).round() / 100.0,
+                (t[1] * 100.0).round() / 100.0,
+            ];
+            if !distinct.contains(&key) {
+                distinct.push(key);
+            }
+        }
+        for t in distinct.iter().take(200) {
+            let pts: Vec<(f32, f32)> = (0..=80)
+                .map(|j| {
+                    let x = -1.0 + j as f32 * 0.025;
+                    (x, t[0] * (x - t[1]) * (x - t[1]))
+                })
+                .collect();
+            chart.draw_series(LineSeries::new(pts, BLUE.mix(0.25)))?;
+        }
+        chart
+            .draw_series(LineSeries::new(
+                xs.iter().zip(&r_true).map(|(&x, &r)| (x, r)),
+                BLACK.stroke_width(2),
+            ))?
+            .label("true reward")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK.stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerMiddle)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()?;
+
+        let mut chart = ChartBuilder::on(&rows[shown.len() + col])
+            .caption(
+                format!(
+                    "iteration {i}: mean policy, query x = {:.1}",
+                    xs[it.query as usize]
+                ),
+                ("sans-serif", 16),
+            )
+            .margin(8)
+            .x_label_area_size(28)
+            .y_label_area_size(40)
+            .build_cartesian_2d(-1.05f32..1.05f32, -0.02f32..1.05f32)?;
+        chart
+            .configure_mesh()
+            .x_desc("x")
+            .y_desc("pi(x, R)")
+            .draw()?;
+        chart
+            .draw_series(LineSeries::new(
+                xs.iter().zip(&it.mean_right).map(|(&x, &p)| (x, p)),
+                BLUE.stroke_width(2),
+            ))?
+            .label("mean pi(x, R)")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLUE.stroke_width(2)));
+        chart.draw_series(
+            xs.iter()
+                .zip(&it.mean_right)
+                .map(|(&x, &p)| Circle::new((x, p), 3, BLUE.filled())),
+        )?;
+        chart
+            .draw_series(xs.iter().zip(&it.var_right).map(|(&x, &v)| {
+                Rectangle::new([(x - 0.03, 0.0), (x + 0.03, v)], RED.mix(0.6).filled())
+            }))?
+            .label("variance")
+            .legend(|(x, y)| Rectangle::new([(x, y - 4), (x + 16, y + 4)], RED.mix(0.6).filled()));
+        let qx = xs[it.query as usize];
+        chart
+            .draw_series(LineSeries::new(
+                vec![(qx, -0.02), (qx, 1.05)],
+                GREEN.stroke_width(2),
+            ))?
+            .label("query")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], GREEN.stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::MiddleLeft)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
+}

@@ -1,0 +1,302 @@
+//! Smoke tests of `active-irl experiment ...` at reduced settings: the files are written and
+//! their shapes and values are sane. The paper's claims are measured by the full runs
+//! (docs/RESULTS.md), not asserted here.
+
+use std::path::Path;
+
+use active_irl_tests::{cli, temp_dir};
+use serde_json::Value;
+
+fn run(args: &[&str]) -> String {
+    let out = cli().args(args).output().expect("the CLI runs");
+    assert!(
+        out.status.success(),
+        "{args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn read(dir: &Path, name: &str) -> String {
+    std::fs::read_to_string(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+fn summary(dir: &Path) -> Value {
+    serde_json::from_str(&read(dir, "summary.json")).expect("summary.json is JSON")
+}
+
+fn assert_svg(dir: &Path, name: &str) {
+    let svg = read(dir, name);
+    assert!(svg.starts_with("<svg"), "{name} is an SVG");
+    assert!(svg.trim_end().ends_with("</svg>"), "{name} is complete");
+}
+
+fn rows(csv: &str, header: &str) -> Vec<Vec<String>> {
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some(header), "CSV header");
+    lines
+        .map(|l| l.split(',').map(str::to_string).collect::<Vec<_>>())
+        .inspect(|r| assert_eq!(r.len(), header.split(',').count(), "columns: {r:?}"))
+        .collect()
+}
+
+fn check_common(s: &Value) {
+    assert!(s["settings"].is_object(), "settings");
+    assert!(!s["seeds"].is_null(), "seeds");
+    let wall = s["wall_seconds"].as_f64().expect("wall_seconds");
+    assert!(wall >= 0.0 && wall.is_finite());
+    assert!(s["mdp_solves"].as_u64().is_some(), "mdp_solves");
+}
+
+#[test]
+fn quadratic_writes_queries_and_optimality() {
+    let dir = temp_dir("experiment-quadratic");
+    let out = dir.to_str().unwrap();
+    let text = run(&[
+        "experiment",
+        "quadratic",
+        "--trials",
+        "2",
+        "--samples",
+        "40",
+        "--burn-in",
+        "50",
+        "--iterations",
+        "3",
+        "--seed",
+        "1",
+        "--out",
+        out,
+    ]);
+    assert!(text.contains("quadratic"), "{text}");
+    let r = rows(&read(&dir, "queries.csv"), "trial,iteration,state,x");
+    assert_eq!(r.len(), 2 * 3, "one row per trial and iteration");
+    for row in &r {
+        let state: usize = row[2].parse().unwrap();
+        let x: f64 = row[3].parse().unwrap();
+        assert!(state < 21);
+        assert!((x - (-1.0 + 0.1 * state as f64)).abs() < 1e-6, "{row:?}");
+    }
+    let s = summary(&dir);
+    check_common(&s);
+    let by = s["optimal_by_iteration"]
+        .as_array()
+        .expect("optimal_by_iteration");
+    assert_eq!(by.len(), 3);
+    for f in by {
+        let f = f.as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&f));
+    }
+    assert_svg(&dir, "figure3.svg");
+}
+
+fn check_curve(dir: &Path, trials: usize, sizes: &[usize]) {
+    let r = rows(
+        &read(dir, "curve.csv"),
+        "strategy,demo_size,mean_error,std_error,trials",
+    );
+    assert_eq!(r.len(), 2 * sizes.len());
+    for strategy in ["active", "random"] {
+        let mine: Vec<&Vec<String>> = r.iter().filter(|row| row[0] == strategy).collect();
+        let got: Vec<usize> = mine.iter().map(|row| row[1].parse().unwrap()).collect();
+        assert_eq!(got, sizes, "{strategy}: increasing demonstration sizes");
+        for row in mine {
+            let (mean, se): (f64, f64) = (row[2].parse().unwrap(), row[3].parse().unwrap());
+            assert!((0.0..=1.0).contains(&mean), "{row:?}");
+            assert!((0.0..=1.0).contains(&se), "{row:?}");
+            assert_eq!(row[4].parse::<usize>().unwrap(), trials);
+        }
+    }
+    // Both strategies start from the same initial demonstration, so the same first error.
+    let first: Vec<&String> = r
+        .iter()
+        .filter(|row| row[1] == "10")
+        .map(|row| &row[2])
+        .collect();
+    assert_eq!(first[0], first[1], "same learner, same start");
+}
+
+#[test]
+fn gridworld_goal_writes_the_curve() {
+    let dir = temp_dir("experiment-gridworld-goal");
+    let text = run(&[
+        "experiment",
+        "gridworld",
+        "--reward",
+        "goal",
+        "--size",
+        "8",
+        "--trials",
+        "3",
+        "--samples",
+        "5",
+        "--queries-per-iter",
+        "5",
+        "--max-pairs",
+        "30",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(text.contains("active"), "{text}");
+    check_curve(&dir, 3, &[10, 15, 20, 25, 30]);
+    let s = summary(&dir);
+    check_common(&s);
+    assert!(s["pairs_to_reach_threshold"].is_object());
+    assert_eq!(
+        s["goal_table_solves"].as_u64(),
+        Some(64),
+        "one solve per goal cell"
+    );
+    assert_svg(&dir, "figure6-goal.svg");
+}
+
+#[test]
+fn gridworld_runs_do_not_depend_on_the_thread_count() {
+    let curve = |threads: &str, name: &str| {
+        let dir = temp_dir(name);
+        let out = cli()
+            .env("RAYON_NUM_THREADS", threads)
+            .args([
+                "experiment",
+                "gridworld",
+                "--size",
+                "6",
+                "--trials",
+                "4",
+                "--samples",
+                "5",
+                "--queries-per-iter",
+                "4",
+                "--max-pairs",
+                "22",
+                "--out",
+                dir.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+        read(&dir, "curve.csv")
+    };
+    assert_eq!(curve("1", "threads-1"), curve("2", "threads-2"));
+}
+
+#[test]
+fn gridworld_general_writes_the_curve() {
+    let dir = temp_dir("experiment-gridworld-general");
+    run(&[
+        "experiment",
+        "gridworld",
+        "--reward",
+        "general",
+        "--size",
+        "5",
+        "--trials",
+        "2",
+        "--samples",
+        "5",
+        "--queries-per-iter",
+        "5",
+        "--max-pairs",
+        "20",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    check_curve(&dir, 2, &[10, 15, 20]);
+    let s = summary(&dir);
+    check_common(&s);
+    assert!(s["mdp_solves"].as_u64().unwrap() > 0);
+    assert_svg(&dir, "figure6-general.svg");
+}
+
+#[test]
+fn cost_reports_both_methods() {
+    let dir = temp_dir("experiment-cost");
+    run(&[
+        "experiment",
+        "cost",
+        "--size",
+        "5",
+        "--trials",
+        "1",
+        "--burn-in",
+        "50",
+        "--mcmc-samples",
+        "50",
+        "--samples",
+        "5",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let s = summary(&dir);
+    check_common(&s);
+    assert_eq!(s["algorithm1"]["steps"].as_u64(), Some(50 + 50 * 5));
+    assert!(s["algorithm1"]["solves"].as_f64().unwrap() > 0.0);
+    assert!(s["algorithm1"]["seconds"].as_f64().unwrap() >= 0.0);
+    assert!(s["algorithm2"]["solves"].as_f64().unwrap() >= 5.0);
+    assert!(s["algorithm2"]["seconds"].as_f64().unwrap() >= 0.0);
+    assert_svg(&dir, "cost.svg");
+}
+
+#[test]
+fn bad_flags_are_input_errors() {
+    let dir = temp_dir("experiment-bad");
+    let out = cli()
+        .args([
+            "experiment",
+            "gridworld",
+            "--trials",
+            "0",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--trials"));
+}
+
+#[test]
+fn puddle_writes_samples_and_queries() {
+    let dir = temp_dir("experiment-puddle");
+    run(&[
+        "experiment",
+        "puddle",
+        "--iterations",
+        "2",
+        "--samples",
+        "8",
+        "--burn-in",
+        "4",
+        "--batch",
+        "400",
+        "--rbf",
+        "4",
+        "--grid",
+        "8",
+        "--queries-per-iter",
+        "3",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let samples = rows(
+        &read(&dir, "samples.csv"),
+        "iteration,sample,mu_goal_x,mu_goal_y,mu_puddle_x,mu_puddle_y,r_goal,r_puddle",
+    );
+    assert_eq!(samples.len(), 2 * 8, "N samples per iteration");
+    for row in &samples {
+        let v: Vec<f64> = row[2..].iter().map(|x| x.parse().unwrap()).collect();
+        assert!(
+            v[..4].iter().all(|m| (0.0..=1.0).contains(m)),
+            "centres in the square: {row:?}"
+        );
+        assert!(
+            (0.0..=2.0).contains(&v[4]) && (-2.0..=0.0).contains(&v[5]),
+            "{row:?}"
+        );
+    }
+    let queries = rows(&read(&dir, "queries.csv"), "iteration,state,x,y,action");
+    assert_eq!(queries.len(), 2 * 3);
+    let s = summary(&dir);
+    check_common(&s);
+    assert_svg(&dir, "figure5.svg");
+}
