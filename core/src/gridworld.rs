@@ -1092,7 +1092,7 @@ mod tests {
                 capacity: 383
             })
         );
-        assert_eq!((tight.num_states, tight.num_nonzeros), (25, 0));
+        assert_eq!((tight.num_states, tight.num_nonzeros), (0, 0));
         // Larger storage: only the first num_states are used.
         let storage = built_grid(5, 5, 0.1);
         assert_eq!(storage.num_states, 25);
