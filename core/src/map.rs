@@ -134,14 +134,16 @@ pub struct MapOptions {
 
 impl MapOptions {
     /// 200 iterations, initial step 0.1, Armijo 1e-4, 30 backtracks, step tolerance 1e-5,
-    /// log-likelihood tolerance 1e-7.
+    /// log-likelihood tolerance 1e-4 (a step that gains less than `1e-4 (1 + |ll|)` ends the
+    /// ascent: with few pairs on many free rewards the likelihood keeps creeping up as rewards
+    /// move toward the box faces, and the active loop warm-starts the next MAP anyway).
     pub const DEFAULT: MapOptions = MapOptions {
         max_iterations: 200,
         initial_step: 0.1,
         armijo: 1e-4,
         max_backtracks: 30,
         step_tolerance: 1e-5,
-        loglik_tolerance: 1e-7,
+        loglik_tolerance: 1e-4,
     };
 
     fn check(&self) -> Result<(), Error> {
