@@ -313,7 +313,7 @@ pub fn run(args: &CostArgs) -> Result<String, CliError> {
         "algorithm1": {
             "steps": all[0].mcmc_steps,
             "solves": mcmc_solves, "full_solves": mcmc_full, "seconds": mcmc_s,
-            "note": "a solve is one policy evaluation of the proposal, plus a full value iteration when the current policy stops being greedy (full_solves)",
+            "note": "a solve is warm policy iteration from the current policy: one policy evaluation, plus policy improvements when the current policy stops being greedy (full_solves)",
         },
         "algorithm2": {
             "gradient_steps": map_it, "map_solves": map_solves, "local_solves": local,
@@ -321,7 +321,7 @@ pub fn run(args: &CostArgs) -> Result<String, CliError> {
             "map_status": statuses,
             "gradient_steps_to_99_percent": it99,
             "solves_to_99_percent": solves99 + local,
-            "note": "the ascent stops on the MapOptions defaults (200 steps, step tolerance 1e-5, log-likelihood tolerance 1e-7); *_to_99_percent is where it first came within 1% of its total log-likelihood gain",
+            "note": "the ascent stops on the MapOptions defaults (200 steps, step tolerance 1e-5, log-likelihood tolerance 1e-4); *_to_99_percent is where it first came within 1% of its total log-likelihood gain",
         },
         "solve_ratio": mcmc_solves / alg2_solves,
         "time_ratio": mcmc_s / alg2_s,
@@ -334,7 +334,7 @@ pub fn run(args: &CostArgs) -> Result<String, CliError> {
     write_summary(&args.out, &summary)?;
     Ok(format!(
         "cost (section 4.3): {s} states, {} trial(s)\n\
-         Algorithm 1 (PolicyWalk, {} steps): {mcmc_solves:.0} solves ({mcmc_full:.0} full value iterations), {mcmc_s:.3} s (paper: about 12,000 solves)\n\
+         Algorithm 1 (PolicyWalk, {} steps): {mcmc_solves:.0} solves ({mcmc_full:.0} with a policy improvement), {mcmc_s:.3} s (paper: about 12,000 solves)\n\
          Algorithm 2 (one iteration): {map_it:.1} gradient steps, {map_solves:.1} MAP solves + {local:.0} samples = {alg2_solves:.1} solves, {alg2_s:.4} s (paper: about 50 + 20 = 70); MAP {statuses:?}, within 1% of its gain after {it99:.1} steps ({:.1} solves with the samples)\n\
          ratio: {:.0}x the solves, {:.0}x the time\n\
          {wall:.2} s; wrote {}\n",
