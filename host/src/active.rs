@@ -32,7 +32,7 @@ use crate::cli::{
     CliError, EXIT_FAILURE, core_error, jittered_start, linear_features, parse_bounds, positions,
 };
 use crate::io::{self, MdpFile, RewardData};
-use crate::posterior::snap_to_grid;
+use crate::posterior::{default_radius, snap_to_grid};
 
 /// The largest demonstration the loop keeps (initial pairs plus answers).
 pub const DEMO_CAPACITY: usize = 4096;
@@ -122,7 +122,8 @@ pub struct ActiveArgs {
     /// PolicyWalk's steps between kept samples.
     #[arg(long, default_value_t = 5)]
     pub thinning: u32,
-    /// The local sampler's ball radius (default: a tenth of the widest box side).
+    /// The local sampler's ball radius (default: a tenth of the widest box side times
+    /// `sqrt(P)`, so that each parameter moves by about a tenth of its side).
     #[arg(long, allow_hyphen_values = true)]
     pub radius: Option<f32>,
     /// Histogram bins `K` of the entropy criterion.
@@ -487,7 +488,6 @@ fn build_settings(
     if args.bins == 0 || args.bins > 1 << 16 {
         return Err(CliError::input("--bins: give 1 to 65536"));
     }
-    let widest = lo.iter().zip(&hi).fold(0.0f32, |m, (l, h)| m.max(h - l));
     let positive = |flag: &str, v: f32| {
         if v.is_finite() && v > 0.0 {
             Ok(v)
@@ -508,7 +508,7 @@ fn build_settings(
             samples: args.samples,
         }
     } else {
-        let radius = positive("--radius", args.radius.unwrap_or(0.1 * widest))?;
+        let radius = positive("--radius", args.radius.unwrap_or(default_radius(&lo, &hi)))?;
         Inference::Local {
             map: MapOptions::DEFAULT,
             local: LocalOptions {

@@ -83,7 +83,8 @@ pub struct PosteriorArgs {
     /// MCMC steps between two kept samples (at least 1).
     #[arg(long, default_value_t = 5, allow_hyphen_values = true)]
     pub thinning: i64,
-    /// Radius of the local sampler's ball (default: a tenth of the widest box side).
+    /// Radius of the local sampler's ball (default: a tenth of the widest box side times
+    /// `sqrt(P)`, see `default_radius`).
     #[arg(long, allow_hyphen_values = true)]
     pub radius: Option<f32>,
     /// Histogram bins `K` of the entropy criterion (at least 1).
@@ -153,7 +154,7 @@ pub struct PosteriorSettings {
     pub burn_in: u32,
     /// MCMC thinning (at least 1).
     pub thinning: u32,
-    /// Local-sampler radius; `None` for a tenth of the widest box side.
+    /// Local-sampler radius; `None` for [`default_radius`].
     pub radius: Option<f32>,
     /// `K >= 1`.
     pub bins: usize,
@@ -313,6 +314,15 @@ pub fn estimate_posterior(
     }
 }
 
+/// The local sampler's default radius: `0.1 * widest side * sqrt(P)`. A point uniform in a
+/// ball of `P` dimensions lies near its sphere and moves each coordinate by about
+/// `radius / sqrt(P)`, so this moves each parameter by about a tenth of the box side, whatever
+/// the dimension (a radius of a tenth of the side would barely move 100 tabular rewards).
+pub fn default_radius(lo: &[f32], hi: &[f32]) -> f32 {
+    let widest = lo.iter().zip(hi).fold(0.0f32, |m, (l, h)| m.max(h - l));
+    0.1 * widest * (lo.len().max(1) as f32).sqrt()
+}
+
 /// The grid point nearest to `theta` on the grid `lo_i + k delta` inside the box.
 pub fn snap_to_grid(theta: &[f32], lo: &[f32], hi: &[f32], delta: f32) -> Vec<f32> {
     theta
@@ -431,14 +441,13 @@ fn estimate_with<M: RewardModel>(
             (report.solves, Some(report.acceptance()), None, last)
         }
         Method::Local => {
-            let widest = lo.iter().zip(&hi).fold(0.0f32, |m, (l, h)| m.max(h - l));
             let radius = match settings.radius {
                 Some(r) => r,
                 None => {
-                    let r = 0.1 * widest;
+                    let r = default_radius(&lo, &hi);
                     if !(r.is_finite() && r > 0.0) {
                         return Err(CliError::input(
-                            "--radius: the default (a tenth of the widest box side) of a flat box is 0; give --radius",
+                            "--radius: the default (from the widest box side) of a flat box is 0; give --radius",
                         ));
                     }
                     r
