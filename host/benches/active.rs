@@ -10,6 +10,7 @@
 //!
 //! Run with `cargo bench -p active-irl --bench active`. Figures are the median of 5 runs.
 
+use active_irl::optimal::Optimal;
 use std::time::Instant;
 
 use active_irl::active::LearnerMemory;
@@ -19,8 +20,8 @@ use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::gridworld::GridWorld;
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, PolicyWalk, WalkOptions};
 use active_irl_core::{
-    BoxPrior, Demonstration, MapOptions, Mdp, Pair, Problem, Reward, RewardKind, SolveOptions,
-    Tabular, Transitions, WorkspaceMut, random, solve,
+    BoxPrior, Demonstration, MapOptions, Mdp, Pair, Problem, Reward, RewardKind, Tabular,
+    Transitions, WorkspaceMut, random,
 };
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -67,18 +68,9 @@ impl World {
 fn target(mdp: &Mdp<'_>, rng: &mut Xoshiro256PlusPlus) -> (Vec<f32>, Vec<u8>) {
     let s = mdp.num_states();
     let r: Vec<f32> = (0..s).map(|_| random::uniform01(rng)).collect();
-    let (mut v, mut scratch, mut q) = (vec![0.0; s], vec![0.0; s], vec![0.0; s * 4]);
-    solve::value_iteration(
-        mdp,
-        Reward::state(mdp, &r).unwrap(),
-        &mut v,
-        &mut scratch,
-        &mut q,
-        SolveOptions::DEFAULT,
-    )
-    .unwrap();
-    let mut policy = vec![0; s];
-    solve::greedy_policy(&q, 4, &mut policy).unwrap();
+    let policy = Optimal::solve(mdp, Reward::state(mdp, &r).unwrap())
+        .unwrap()
+        .policy;
     (r, policy)
 }
 

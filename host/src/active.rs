@@ -8,6 +8,7 @@
 //! stopped (a saved answer whose state differs from the replayed query is an error: the
 //! settings changed).
 
+use crate::optimal::Optimal;
 use std::cell::RefCell;
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, Write};
@@ -20,8 +21,8 @@ use active_irl_core::active::{
 use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions};
 use active_irl_core::{
-    BoxPrior, MapOptions, Pair, Quadratic, Reward, RewardKind, RewardModel, SolveOptions, Tabular,
-    WorkspaceMut, solve,
+    BoxPrior, MapOptions, Pair, Quadratic, Reward, RewardKind, RewardModel, Tabular, WorkspaceMut,
+    solve,
 };
 use clap::{Args, ValueEnum};
 use rand_core::SeedableRng;
@@ -365,22 +366,9 @@ pub fn target_q(file: &MdpFile, target: &MdpFile, name: &str) -> Result<Vec<f32>
         }
     };
     let reward = Reward::new_checked(&mdp, kind, values).map_err(|e| core_error(name, e))?;
-    let s = file.num_states;
-    let (mut v, mut scratch, mut q) = (
-        vec![0.0; s],
-        vec![0.0; s],
-        vec![0.0; s * file.num_actions()],
-    );
-    solve::value_iteration(
-        &mdp,
-        reward,
-        &mut v,
-        &mut scratch,
-        &mut q,
-        SolveOptions::DEFAULT,
-    )
-    .map_err(|e| core_error(name, e))?;
-    Ok(q)
+    Ok(Optimal::solve(&mdp, reward)
+        .map_err(|e| core_error(name, e))?
+        .q)
 }
 
 /// Owned memory for one learner, sized for the MDP, the model and the settings.

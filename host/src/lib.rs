@@ -4,4 +4,5 @@ pub mod active;
 pub mod cli;
 pub mod experiments;
 pub mod io;
+pub mod optimal;
 pub mod posterior;

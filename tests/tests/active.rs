@@ -1,84 +1,18 @@
 //! The active-learning loop (Algorithms 1 and 2) through the core API: the paper's quadratic
 //! problem, determinism, and the random baseline.
 
+use active_irl::active::LearnerMemory;
+use active_irl::optimal::Optimal;
 use active_irl_core::active::{
-    ActiveBuffers, ActiveLearner, ActiveSettings, DemoStore, Inference, Iteration, PolicyExpert,
-    Strategy,
+    ActiveLearner, ActiveSettings, DemoStore, Inference, Iteration, PolicyExpert, Strategy,
 };
-use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::gridworld::Line;
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions};
 use active_irl_core::{
-    BoxPrior, MapOptions, Mdp, Pair, Quadratic, Reward, RewardModel, SolveOptions, Transitions,
-    WorkspaceMut, solve,
+    BoxPrior, MapOptions, Mdp, Pair, Quadratic, Reward, RewardModel, Transitions, solve,
 };
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
-
-/// Owned memory for one learner.
-struct Memory {
-    ws: (Vec<f32>, Vec<u8>),
-    proposal: (Vec<f32>, Vec<u8>),
-    params: Vec<f32>,
-    summary: Vec<f32>,
-    probs: Vec<f32>,
-    mean: Vec<f32>,
-    entropy: Vec<f32>,
-    policy: Vec<u8>,
-    queries: Vec<u16>,
-}
-
-impl Memory {
-    fn new(s: usize, a: usize, p: usize, k: usize, reward_len: usize, q: usize) -> Self {
-        let ws = || {
-            (
-                vec![0.0; WorkspaceMut::f32_len(s, a)],
-                vec![0; WorkspaceMut::u8_len(s)],
-            )
-        };
-        Memory {
-            ws: ws(),
-            proposal: ws(),
-            params: vec![0.0; 4 * p],
-            summary: vec![0.0; PosteriorSummary::required_len(s, a, k, reward_len)],
-            probs: vec![0.0; s * a],
-            mean: vec![0.0; s * a],
-            entropy: vec![0.0; s],
-            policy: vec![0; s],
-            queries: vec![0; q],
-        }
-    }
-
-    fn buffers(
-        &mut self,
-        s: usize,
-        a: usize,
-        k: usize,
-        reward_len: usize,
-        start: &[f32],
-    ) -> ActiveBuffers<'_> {
-        let p = start.len();
-        let (theta, rest) = self.params.split_at_mut(p);
-        let (grad, rest) = rest.split_at_mut(p);
-        let (trial, proposal_theta) = rest.split_at_mut(p);
-        theta.copy_from_slice(start);
-        ActiveBuffers {
-            ws: WorkspaceMut::from_slices(s, a, &mut self.ws.0, &mut self.ws.1).unwrap(),
-            proposal: WorkspaceMut::from_slices(s, a, &mut self.proposal.0, &mut self.proposal.1)
-                .unwrap(),
-            theta,
-            grad,
-            trial,
-            proposal_theta,
-            summary: PosteriorSummary::new_checked(s, a, k, reward_len, &mut self.summary).unwrap(),
-            policy_probs: &mut self.probs,
-            mean_policy: &mut self.mean,
-            entropy: &mut self.entropy,
-            learned_policy: &mut self.policy,
-            queries: &mut self.queries,
-        }
-    }
-}
 
 struct LineProblem {
     run_end: Vec<u32>,
@@ -121,27 +55,14 @@ impl LineProblem {
         Mdp::new_checked(t, 0.9).unwrap()
     }
 
-    /// The expert's greedy policy of `r(x) = -(x - 0.15)^2`.
+    /// The expert's greedy policy of `r(x) = -(x - 0.15)^2`, and the target's `Q*`.
     fn target_policy(&self) -> (Vec<u8>, Vec<f32>) {
         let mdp = self.mdp();
         let model = Quadratic::new_checked(&self.positions).unwrap();
         let mut r = vec![0.0; self.positions.len()];
         model.reward(&[-1.0, 0.15], &mut r);
-        let s = r.len();
-        let (mut v, mut scratch, mut q) = (vec![0.0; s], vec![0.0; s], vec![0.0; s * 2]);
-        let reward = Reward::state(&mdp, &r).unwrap();
-        solve::value_iteration(
-            &mdp,
-            reward,
-            &mut v,
-            &mut scratch,
-            &mut q,
-            SolveOptions::DEFAULT,
-        )
-        .unwrap();
-        let mut policy = vec![0; s];
-        solve::greedy_policy(&q, 2, &mut policy).unwrap();
-        (policy, q)
+        let target = Optimal::solve(&mdp, Reward::state(&mdp, &r).unwrap()).unwrap();
+        (target.policy, target.q)
     }
 }
 
@@ -174,8 +95,8 @@ fn quadratic_alg1(seed: u64, iterations: usize) -> (Vec<u16>, Vec<f32>, Vec<u8>)
         strategy: Strategy::Entropy,
         bins: k,
     };
-    let mut memory = Memory::new(s, a, 2, k, s, 1);
-    let buffers = memory.buffers(s, a, k, s, &[-0.5, 0.0]);
+    let mut memory = LearnerMemory::new(s, a, 2, k, s, 1);
+    let buffers = memory.buffers(&[-0.5, 0.0]).unwrap();
     let mut learner =
         ActiveLearner::new_checked(mdp, model, prior, 500.0, settings, buffers).unwrap();
     let (target, _) = lp.target_policy();
@@ -268,8 +189,8 @@ fn algorithm2_and_random_baseline_run_with_the_same_learner() {
             strategy,
             bins: k,
         };
-        let mut memory = Memory::new(s, a, 2, k, s, q);
-        let buffers = memory.buffers(s, a, k, s, &[-0.45, 0.05]);
+        let mut memory = LearnerMemory::new(s, a, 2, k, s, q);
+        let buffers = memory.buffers(&[-0.45, 0.05]).unwrap();
         let mut learner =
             ActiveLearner::new_checked(mdp, model, prior, 50.0, settings, buffers).unwrap();
         let mut expert = PolicyExpert::new(&target);
@@ -324,8 +245,8 @@ fn a_full_store_is_an_error_before_asking() {
         strategy: Strategy::Entropy,
         bins: 10,
     };
-    let mut memory = Memory::new(21, 2, 2, 10, 21, 1);
-    let buffers = memory.buffers(21, 2, 10, 21, &[-0.5, 0.1]);
+    let mut memory = LearnerMemory::new(21, 2, 2, 10, 21, 1);
+    let buffers = memory.buffers(&[-0.5, 0.1]).unwrap();
     let mut learner =
         ActiveLearner::new_checked(mdp, model, prior, 5.0, settings, buffers).unwrap();
     let mut demo = DemoStore::<6>::new();

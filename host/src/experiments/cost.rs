@@ -7,6 +7,7 @@
 //! default runs 2,000 burn-in steps and 2,000 samples 5 steps apart, 12,000 steps, the paper's
 //! count. What is measured is what each step and each iteration costs here.
 
+use crate::optimal::Optimal;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -16,8 +17,8 @@ use active_irl_core::sampler::{
     LocalOptions, LocalProposal, OffBox, PolicyWalk, WalkOptions, local_sampler,
 };
 use active_irl_core::{
-    BoxPrior, Demonstration, MapOptions, MapState, Pair, Problem, Reward, RewardKind, SolveOptions,
-    Tabular, random, solve,
+    BoxPrior, Demonstration, MapOptions, MapState, Pair, Problem, Reward, RewardKind, Tabular,
+    random,
 };
 use clap::Args;
 use plotters::prelude::*;
@@ -105,16 +106,8 @@ fn trial(args: &CostArgs, grid: &GridMdp, t: u64, radius: f32) -> Result<Costs, 
     let mut setup = Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, t, 0));
     let target: Vec<f32> = (0..s).map(|_| random::uniform01(&mut setup)).collect();
     let states = random_queries(s, args.demo_size.min(s), &mut setup);
-    let (mut v, mut scratch, mut q) = (vec![0.0; s], vec![0.0; s], vec![0.0; s * 4]);
-    solve::value_iteration(
-        &mdp,
-        Reward::state(&mdp, &target).map_err(e("target"))?,
-        &mut v,
-        &mut scratch,
-        &mut q,
-        SolveOptions::DEFAULT,
-    )
-    .map_err(e("target"))?;
+    let reward = Reward::state(&mdp, &target).map_err(e("target"))?;
+    let q = Optimal::solve(&mdp, reward).map_err(e("target"))?.q;
     let mut expert = BoltzmannExpert::new_checked(
         &q,
         4,

@@ -15,6 +15,7 @@
 //! demonstration; only the queries differ. The error at each demonstration size is the policy
 //! error (FORMATS.md) of the MAP reward's greedy policy against the target's `Q*`.
 
+use crate::optimal::Optimal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -24,9 +25,7 @@ use active_irl_core::active::{
 use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::likelihood::BoltzmannPolicy;
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox};
-use active_irl_core::{
-    BoxPrior, MapOptions, Pair, Reward, RewardKind, SolveOptions, Tabular, random, solve,
-};
+use active_irl_core::{BoxPrior, MapOptions, Pair, Reward, RewardKind, Tabular, random, solve};
 use clap::{Args, ValueEnum};
 use plotters::prelude::*;
 use rand_core::SeedableRng;
@@ -265,18 +264,9 @@ impl GoalTables {
             .map(|g| {
                 let mut r = vec![0.0f32; s];
                 grid.grid.goal_reward(g, &mut r)?;
-                let (mut v, mut scratch, mut q) = (vec![0.0; s], vec![0.0; s], vec![0.0; sa]);
-                let reward = Reward::state(&mdp, &r)?;
-                solve::value_iteration(
-                    &mdp,
-                    reward,
-                    &mut v,
-                    &mut scratch,
-                    &mut q,
-                    SolveOptions::DEFAULT,
-                )?;
-                let mut greedy = vec![0u8; s];
-                solve::greedy_policy(&q, 4, &mut greedy)?;
+                let Optimal {
+                    q, policy: greedy, ..
+                } = Optimal::solve(&mdp, Reward::state(&mdp, &r)?)?;
                 let policy = BoltzmannPolicy::new_checked(&q, 4, eta)?;
                 let (mut probs, mut log_probs) = (vec![0.0; sa], vec![0.0; sa]);
                 policy.write_probs(&mut probs)?;
@@ -403,15 +393,7 @@ fn general_trial(
     let s = grid.grid.num_states();
     let setup = setup(settings, trial, s);
     // The target's Q*.
-    let (mut v, mut scratch, mut q_true) = (vec![0.0; s], vec![0.0; s], vec![0.0; s * 4]);
-    solve::value_iteration(
-        &mdp,
-        Reward::state(&mdp, &setup.reward)?,
-        &mut v,
-        &mut scratch,
-        &mut q_true,
-        SolveOptions::DEFAULT,
-    )?;
+    let q_true = Optimal::solve(&mdp, Reward::state(&mdp, &setup.reward)?)?.q;
     let mut expert = BoltzmannExpert::new_checked(
         &q_true,
         4,

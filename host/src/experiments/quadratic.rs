@@ -6,6 +6,7 @@
 //! iteration, `burn_in` steps then `N` samples `thinning` steps apart), computes `Hbar`,
 //! queries its largest state and adds the expert's answer.
 
+use crate::optimal::Optimal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -13,8 +14,7 @@ use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::gridworld::Line;
 use active_irl_core::sampler::{PolicyWalk, WalkOptions};
 use active_irl_core::{
-    BoxPrior, Demonstration, Mdp, Pair, Problem, Quadratic, Reward, RewardModel, SolveOptions,
-    Transitions, solve,
+    BoxPrior, Demonstration, Mdp, Pair, Problem, Quadratic, Reward, RewardModel, Transitions, solve,
 };
 use clap::Args;
 use plotters::prelude::*;
@@ -155,19 +155,9 @@ impl LineProblem {
         let s = self.positions.len();
         let mut r = vec![0.0; s];
         model.reward(&TRUE_THETA, &mut r);
-        let (mut v, mut scratch, mut q) = (vec![0.0; s], vec![0.0; s], vec![0.0; s * 2]);
         let reward = Reward::state(&mdp, &r).map_err(|e| core_error("target", e))?;
-        solve::value_iteration(
-            &mdp,
-            reward,
-            &mut v,
-            &mut scratch,
-            &mut q,
-            SolveOptions::DEFAULT,
-        )
-        .map_err(|e| core_error("target", e))?;
-        let mut policy = vec![0; s];
-        solve::greedy_policy(&q, 2, &mut policy).map_err(|e| core_error("target", e))?;
+        let Optimal { q, policy, .. } =
+            Optimal::solve(&mdp, reward).map_err(|e| core_error("target", e))?;
         Ok((q, policy))
     }
 }
