@@ -241,3 +241,16 @@ pub(crate) fn check_finite(field: Field, slice: &[f32]) -> Result<(), Error> {
         None => Ok(()),
     }
 }
+
+/// Checks that an iteration limit allows at least one iteration.
+pub(crate) fn check_iterations(max_iterations: u32) -> Result<(), Error> {
+    if max_iterations == 0 {
+        return Err(Error::Count {
+            field: Field::Option,
+            min: 1,
+            max: u32::MAX as usize,
+            got: 0,
+        });
+    }
+    Ok(())
+}

@@ -7,7 +7,7 @@
 //! `alpha` grow again. [`MapState::step`] runs one accepted step; [`MapState::run`] loops with
 //! an observer. The state borrows everything, so a later call warm-starts from the last MAP.
 
-use crate::error::{Error, Field, check_finite, check_len};
+use crate::error::{Error, Field, check_finite, check_iterations, check_len};
 use crate::gradient::Problem;
 use crate::model::RewardModel;
 use crate::observe::Observer;
@@ -168,15 +168,7 @@ impl MapOptions {
                 value: self.armijo,
             });
         }
-        if self.max_iterations == 0 {
-            return Err(Error::Count {
-                field: Field::Option,
-                min: 1,
-                max: u32::MAX as usize,
-                got: 0,
-            });
-        }
-        Ok(())
+        check_iterations(self.max_iterations)
     }
 }
 

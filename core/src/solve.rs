@@ -5,7 +5,7 @@
 //! distance to `V*` by `eps / 2` in the max norm. Every solve starts from the `values` the
 //! caller passes in, so passing the previous solution warm-starts it.
 
-use crate::error::{Error, Field, check_finite, check_len};
+use crate::error::{Error, Field, check_finite, check_iterations, check_len};
 use crate::mdp::{Mdp, Reward};
 use crate::observe::Observer;
 
@@ -36,15 +36,7 @@ impl SolveOptions {
                 value: self.tolerance,
             });
         }
-        if self.max_iterations == 0 {
-            return Err(Error::Count {
-                field: Field::Option,
-                min: 1,
-                max: u32::MAX as usize,
-                got: 0,
-            });
-        }
-        Ok(())
+        check_iterations(self.max_iterations)
     }
 }
 
