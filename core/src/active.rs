@@ -69,7 +69,9 @@ pub enum Strategy {
     /// The states of largest `Hbar` (eq. 11); ties at the cut are drawn uniformly (so a
     /// collapsed posterior, `Hbar = 0` everywhere, gives random queries rather than 0, 1, 2...).
     Entropy,
-    /// Uniformly random distinct states: the baseline.
+    /// Uniformly random distinct states: the baseline. With Algorithm 2 it skips the local
+    /// sampler (its posterior summary is the MAP alone, `Hbar = 0`); with Algorithm 1 the
+    /// chain still runs, since the learner's policy is the posterior mean's.
     Random,
 }
 
@@ -126,6 +128,8 @@ pub struct Iteration<'s> {
     pub iteration: u32,
     /// `Hbar(x)` of this iteration's posterior.
     pub entropy: &'s [f32],
+    /// The posterior mean policy `pi_D(x, a)` (eq. 3) of this iteration (`S A`).
+    pub mean_policy: &'s [f32],
     /// The states queried.
     pub queries: &'s [u16],
     /// The demonstration after the answers.
@@ -263,6 +267,7 @@ impl<'m, 'b, M: RewardModel> ActiveLearner<'m, 'b, M> {
         observer.observe(&Iteration {
             iteration: self.iteration,
             entropy: b.entropy,
+            mean_policy: b.mean_policy,
             queries: b.queries,
             demonstration: demo.as_slice(),
             theta: b.theta,
@@ -303,21 +308,34 @@ impl<'m, 'b, M: RewardModel> ActiveLearner<'m, 'b, M> {
                 state.run(&mut ())?;
                 let (ll, map_solves) = (state.log_likelihood(), state.solves());
                 b.learned_policy.copy_from_slice(state.workspace().policy);
-                let report = local_sampler(
-                    &problem,
-                    &self.prior,
-                    b.theta,
-                    local,
-                    samples as usize,
-                    rng,
-                    &mut b.ws,
-                    b.trial,
-                    &mut b.summary,
-                    b.policy_probs,
-                    &mut [],
-                    &mut [],
-                )?;
-                (ll, map_solves + report.solves, 0.0)
+                let sampler_solves = if self.settings.strategy == Strategy::Random {
+                    // The random baseline does not look at the posterior: its summary is the
+                    // MAP alone (Hbar = 0), which spends no sampler solves.
+                    problem
+                        .boltzmann(state.workspace())?
+                        .write_probs(b.policy_probs)?;
+                    let len = problem.model().reward_len();
+                    b.summary
+                        .add(b.policy_probs, &state.workspace().reward[..len])?;
+                    0
+                } else {
+                    local_sampler(
+                        &problem,
+                        &self.prior,
+                        b.theta,
+                        local,
+                        samples as usize,
+                        rng,
+                        &mut b.ws,
+                        b.trial,
+                        &mut b.summary,
+                        b.policy_probs,
+                        &mut [],
+                        &mut [],
+                    )?
+                    .solves
+                };
+                (ll, map_solves + sampler_solves, 0.0)
             }
             Inference::PolicyWalk { walk, samples } => {
                 let mut chain = PolicyWalk::new_checked(

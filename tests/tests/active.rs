@@ -174,6 +174,7 @@ fn algorithm2_and_random_baseline_run_with_the_same_learner() {
     let prior = BoxPrior::per_parameter(&lo, &hi).unwrap();
     let (target, q_target) = lp.target_policy();
     let mut all_queries = Vec::new();
+    let mut all_solves = Vec::new();
     for strategy in [Strategy::Entropy, Strategy::Random] {
         let model = Quadratic::new_checked(&lp.positions).unwrap();
         let settings = ActiveSettings {
@@ -212,10 +213,7 @@ fn algorithm2_and_random_baseline_run_with_the_same_learner() {
                 .unwrap();
         }
         assert_eq!(demo.len(), 6 + 4 * q);
-        assert!(
-            learner.total_solves() >= 4 * 20,
-            "at least N solves per iteration"
-        );
+        all_solves.push(learner.total_solves());
         let error = solve::policy_error(&q_target, a, learner.buffers().learned_policy).unwrap();
         assert!((0.0..=1.0).contains(&error));
         all_queries.push(queries);
@@ -223,6 +221,13 @@ fn algorithm2_and_random_baseline_run_with_the_same_learner() {
     assert_ne!(
         all_queries[0], all_queries[1],
         "the strategies query differently"
+    );
+    // The entropy strategy spends N = 20 sampler solves per iteration on top of the MAP; the
+    // random baseline needs no posterior and spends only the MAP's.
+    assert!(all_solves[0] >= 4 * 20 + 4, "{all_solves:?}");
+    assert!(
+        all_solves[1] >= 4,
+        "the MAP solves at least once per iteration: {all_solves:?}"
     );
 }
 
