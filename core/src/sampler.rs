@@ -65,6 +65,8 @@ pub struct WalkReport {
     /// Of those, the solves where the current policy was no longer greedy (policy
     /// improvement, or value iteration after a few rounds), and the initial solve.
     pub full_solves: u32,
+    /// Policy-evaluation sweeps over all proposals (the walk's main cost).
+    pub evaluation_sweeps: u64,
 }
 
 impl WalkReport {
@@ -199,7 +201,8 @@ impl<'p, 'a, 'b, M: RewardModel> PolicyWalk<'p, 'a, 'b, M> {
         // policy iteration cycle, so after a few rounds value iteration finishes the solve.
         let mut greedy = false;
         for round in 0..POLICY_ITERATION_ROUNDS {
-            solve::evaluate_policy(mdp, reward, ws.policy, ws.values, options)?;
+            let evaluation = solve::evaluate_policy(mdp, reward, ws.policy, ws.values, options)?;
+            self.report.evaluation_sweeps += evaluation.iterations as u64;
             solve::q_from_values(mdp, reward, ws.values, ws.q)?;
             if solve::is_greedy(ws.q, a_n, ws.policy) {
                 greedy = true;

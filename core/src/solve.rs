@@ -435,18 +435,25 @@ pub fn evaluate_policy(
     let threshold = stop_threshold(options.tolerance, gamma);
     let mut iterations = 0;
     let mut stagnation = Stagnation::new();
+    let (run_end, next, prob) = t.as_slices();
     loop {
-        let mut residual = 0.0f32;
-        for x in 0..s {
-            let row = x * a_n + policy[x] as usize;
-            let (start, end) = t.range(row);
-            let (next, prob) = (&t.as_slices().1[start..end], &t.as_slices().2[start..end]);
-            let new = reward.at(x, row) + gamma * expectation(next, prob, values);
+        let (mut residual, mut scale) = (0.0f32, 0.0f32);
+        for (x, &a) in policy.iter().enumerate() {
+            let row = x * a_n + a as usize;
+            let start = if row == 0 {
+                0
+            } else {
+                run_end[row - 1] as usize
+            };
+            let end = run_end[row] as usize;
+            let new = reward.at(x, row)
+                + gamma * expectation(&next[start..end], &prob[start..end], values);
             residual = residual.max((new - values[x]).abs());
+            scale = scale.max(new.abs());
             values[x] = new;
         }
         iterations += 1;
-        let floor = stagnation.stalled(residual) || at_precision_floor(residual, max_abs(values));
+        let floor = stagnation.stalled(residual) || at_precision_floor(residual, scale);
         let status = stop_status(
             residual <= threshold,
             floor,

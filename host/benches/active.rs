@@ -121,11 +121,12 @@ fn policy_walk_rate() {
     }
     let r = last.unwrap();
     println!(
-        "policy_walk/10x10/100-dim: {:.0} steps/s (median of 5 x {steps} steps); acceptance {:.2}, {} solves of which {} full value iterations",
+        "policy_walk/10x10/100-dim: {:.0} steps/s (median of 5 x {steps} steps); acceptance {:.2}, {} solves of which {} with a policy improvement; {:.1} evaluation sweeps per solve",
         median(rates),
         r.acceptance(),
         r.solves,
-        r.full_solves
+        r.full_solves,
+        r.evaluation_sweeps as f64 / r.solves as f64
     );
 }
 
