@@ -208,6 +208,10 @@ fn main() {
     );
     println!();
 
+    // Untimed warm-up (clock ramp-up, page faults), so the first row is not penalised.
+    for (_, inputs) in &exp_ranges {
+        ns_per_call(inputs, math::exp);
+    }
     for (title, inputs) in &exp_ranges {
         table(title, inputs, &EXP_FUNCTIONS, f64::exp);
     }
