@@ -413,7 +413,7 @@ fn print_summary(cases: &[Case]) {
          (warm), or from its own converged value (repeat)"
     );
     println!(
-        "{:>6} {:>7} | {:>9} {:>6} | {:>9} {:>6} | {:>9} {:>6} | {:>9} {:>6} | {:>8} {:>8}",
+        "{:>6} {:>7} | {:>9} {:>6} | {:>9} {:>6} | {:>9} {:>6} | {:>9} {:>6} | {:>8} {:>8} | status",
         "grid",
         "pi nnz",
         "cold us",
@@ -440,7 +440,7 @@ fn print_summary(cases: &[Case]) {
         let pi_nnz = policy_nonzeros(case, &problem, &case.spot);
         println!(
             "{:>6} {:>7} | {:>9.1} {:>6} | {:>9.1} {:>6} | {:>9.1} {:>6} | {:>9.1} {:>6} | \
-             {:>8.0} {:>8.3}",
+             {:>8.0} {:>8.3} | {} {} {} {}",
             case.name(),
             pi_nnz,
             cold_ns / 1e3,
@@ -452,7 +452,11 @@ fn print_summary(cases: &[Case]) {
             repeat_ns / 1e3,
             repeat.iterations,
             per_iter,
-            per_iter / pi_nnz as f64
+            per_iter / pi_nnz as f64,
+            cold.status.as_str(),
+            spot.status.as_str(),
+            noise.status.as_str(),
+            repeat.status.as_str()
         );
     }
     println!();
