@@ -1,9 +1,10 @@
 //! The one place where the core calls transcendental functions.
 //!
 //! By default `exp` and `ln` are `libm`'s `expf` and `logf` (correctly rounded to within an
-//! ulp or so). With the `fast-math` feature, `exp` goes through `micromath` instead (a few
-//! times faster on a Cortex-M4F, relative error about 1e-3, measured in the README); `ln`
-//! stays on `libm` because `micromath`'s `ln` has absolute errors near 0.1.
+//! ulp or so). With the `fast-math` feature, `exp` goes through `micromath` instead (relative
+//! error up to 2.4e-3; on an x86-64 host it is about twice as slow as `libm`'s, and its speed
+//! on the Cortex-M4F has not been measured in isolation: see the README); `ln` stays on
+//! `libm` because `micromath`'s `ln` has absolute errors near 0.1.
 
 /// `e^x`.
 #[inline]
