@@ -74,6 +74,41 @@ fn target(mdp: &Mdp<'_>, rng: &mut Xoshiro256PlusPlus) -> (Vec<f32>, Vec<u8>) {
     (r, policy)
 }
 
+/// `n` pairs at random states, answered by `policy`.
+fn demonstration(policy: &[u8], n: usize, rng: &mut Xoshiro256PlusPlus) -> Vec<Pair> {
+    (0..n)
+        .map(|_| {
+            let state = random::below(rng, policy.len() as u32) as u16;
+            Pair {
+                state,
+                action: policy[state as usize],
+            }
+        })
+        .collect()
+}
+
+/// Owned buffers of one workspace.
+struct Buffers {
+    floats: Vec<f32>,
+    bytes: Vec<u8>,
+    dims: (usize, usize),
+}
+
+impl Buffers {
+    fn new(s: usize, a: usize) -> Self {
+        Buffers {
+            floats: vec![0.0; WorkspaceMut::f32_len(s, a)],
+            bytes: vec![0; s],
+            dims: (s, a),
+        }
+    }
+
+    fn view(&mut self) -> WorkspaceMut<'_> {
+        WorkspaceMut::from_slices(self.dims.0, self.dims.1, &mut self.floats, &mut self.bytes)
+            .unwrap()
+    }
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     v[v.len() / 2]
@@ -84,16 +119,7 @@ fn policy_walk_rate() {
     let mdp = world.mdp();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
     let (_, policy) = target(&mdp, &mut rng);
-    let pairs: Vec<Pair> = (0..20)
-        .map(|i| {
-            let state = random::below(&mut rng, 100) as u16;
-            let _ = i;
-            Pair {
-                state,
-                action: policy[state as usize],
-            }
-        })
-        .collect();
+    let pairs = demonstration(&policy, 20, &mut rng);
     let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
     let problem =
         Problem::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), demo, 5.0).unwrap();
@@ -104,10 +130,8 @@ fn policy_walk_rate() {
     for run in 0..5 {
         let mut theta = vec![0.5f32; 100];
         let mut proposal = vec![0.0f32; 100];
-        let mut a = (vec![0.0; WorkspaceMut::f32_len(100, 4)], vec![0; 100]);
-        let mut b = (vec![0.0; WorkspaceMut::f32_len(100, 4)], vec![0; 100]);
-        let wa = WorkspaceMut::from_slices(100, 4, &mut a.0, &mut a.1).unwrap();
-        let wb = WorkspaceMut::from_slices(100, 4, &mut b.0, &mut b.1).unwrap();
+        let (mut a, mut b) = (Buffers::new(100, 4), Buffers::new(100, 4));
+        let (wa, wb) = (a.view(), b.view());
         let mut walk =
             PolicyWalk::new_checked(&problem, prior, 0.05, wa, wb, &mut theta, &mut proposal)
                 .unwrap();
@@ -195,25 +219,15 @@ fn algorithm1_estimate() {
     let mdp = world.mdp();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
     let (_, policy) = target(&mdp, &mut rng);
-    let pairs: Vec<Pair> = (0..20)
-        .map(|_| {
-            let state = random::below(&mut rng, 100) as u16;
-            Pair {
-                state,
-                action: policy[state as usize],
-            }
-        })
-        .collect();
+    let pairs = demonstration(&policy, 20, &mut rng);
     let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
     let problem =
         Problem::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), demo, 5.0).unwrap();
     let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
     let mut theta = vec![0.5f32; 100];
     let mut proposal = vec![0.0f32; 100];
-    let mut a = (vec![0.0; WorkspaceMut::f32_len(100, 4)], vec![0; 100]);
-    let mut b = (vec![0.0; WorkspaceMut::f32_len(100, 4)], vec![0; 100]);
-    let wa = WorkspaceMut::from_slices(100, 4, &mut a.0, &mut a.1).unwrap();
-    let wb = WorkspaceMut::from_slices(100, 4, &mut b.0, &mut b.1).unwrap();
+    let (mut a, mut b) = (Buffers::new(100, 4), Buffers::new(100, 4));
+    let (wa, wb) = (a.view(), b.view());
     let mut walk =
         PolicyWalk::new_checked(&problem, prior, 0.05, wa, wb, &mut theta, &mut proposal).unwrap();
     let mut buf = vec![0.0; PosteriorSummary::required_len(100, 4, 10, 100)];

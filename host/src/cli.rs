@@ -9,8 +9,8 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use active_irl_core::{
-    BoxPrior, Demonstration, Linear, MapOptions, MapState, Pair, Problem, Quadratic, RewardKind,
-    RewardModel, SolveOptions, Tabular, WorkspaceMut, gridworld,
+    BoxPrior, Demonstration, Linear, MapOptions, MapState, MapStatus, Pair, Problem, Quadratic,
+    RewardKind, RewardModel, SolveOptions, Tabular, WorkspaceMut, gridworld,
 };
 use clap::{Parser, Subcommand, ValueEnum};
 use rand_core::{Rng, SeedableRng};
@@ -801,33 +801,66 @@ fn run_map<M: RewardModel>(
         .map_err(|e| core_error("problem", e))?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(settings.seed);
     let mut theta = jittered_start(&prior, p, &mut rng);
-    let (mut grad, mut trial) = (vec![0.0; p], vec![0.0; p]);
     let mut host = HostWorkspace::new(mdp.num_states(), mdp.num_actions());
-    let map_options = MapOptions {
-        max_iterations: settings.max_iterations.max(1),
+    let mut ws = host.view();
+    let ascent = ascend(
+        &problem,
+        prior,
+        settings.max_iterations,
+        &mut ws,
+        &mut theta,
+    )?;
+    let len = problem.model().reward_len();
+    Ok(MapResult {
+        reward: ws.reward[..len].to_vec(),
+        theta,
+        policy: ws.policy.to_vec(),
+        loglik: ascent.log_likelihood,
+        iterations: ascent.iterations,
+        solves: ascent.solves,
+        status: ascent.status.as_str(),
+    })
+}
+
+/// How a MAP ascent ended.
+pub(crate) struct Ascent {
+    pub(crate) status: MapStatus,
+    pub(crate) log_likelihood: f32,
+    pub(crate) iterations: u32,
+    pub(crate) solves: u32,
+}
+
+/// The MAP by gradient ascent from `theta` (updated in place) with the default options and
+/// `max_iterations` steps; `ws` keeps the MAP's solution (and so the next warm start).
+pub(crate) fn ascend<M: RewardModel>(
+    problem: &Problem<'_, M>,
+    prior: BoxPrior<'_>,
+    max_iterations: u32,
+    ws: &mut WorkspaceMut<'_>,
+    theta: &mut [f32],
+) -> Result<Ascent, CliError> {
+    let p = theta.len();
+    let (mut grad, mut trial) = (vec![0.0; p], vec![0.0; p]);
+    let options = MapOptions {
+        max_iterations: max_iterations.max(1),
         ..MapOptions::DEFAULT
     };
     let mut state = MapState::new_checked(
-        &problem,
+        problem,
         prior,
-        map_options,
-        host.view(),
-        &mut theta,
+        options,
+        ws.reborrow(),
+        theta,
         &mut grad,
         &mut trial,
     )
     .map_err(|e| core_error("map", e))?;
     let status = state.run(&mut ()).map_err(|e| core_error("map", e))?;
-    let ws = state.workspace();
-    let len = problem.model().reward_len();
-    Ok(MapResult {
-        reward: ws.reward[..len].to_vec(),
-        theta: state.theta().to_vec(),
-        policy: ws.policy.to_vec(),
-        loglik: state.log_likelihood(),
+    Ok(Ascent {
+        status,
+        log_likelihood: state.log_likelihood(),
         iterations: state.iterations(),
         solves: state.solves(),
-        status: status.as_str(),
     })
 }
 

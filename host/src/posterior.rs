@@ -17,8 +17,8 @@ use active_irl_core::sampler::{
     LocalOptions, LocalProposal, OffBox, PolicyWalk, WalkOptions, local_sampler,
 };
 use active_irl_core::{
-    BoxPrior, Demonstration, MapOptions, MapState, Pair, Problem, Quadratic, RewardKind,
-    RewardModel, SolveOptions, Tabular,
+    BoxPrior, Demonstration, Pair, Problem, Quadratic, RewardKind, RewardModel, SolveOptions,
+    Tabular,
 };
 use clap::{Args, ValueEnum};
 use rand_core::SeedableRng;
@@ -26,8 +26,8 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::json;
 
 use crate::cli::{
-    CliError, HostWorkspace, ModelChoice, check_eta, check_tolerance, core_error, jittered_start,
-    linear_features, parse_bounds, positions, rows,
+    CliError, HostWorkspace, ModelChoice, ascend, check_eta, check_tolerance, core_error,
+    jittered_start, linear_features, parse_bounds, positions, rows,
 };
 use crate::io::{Grid, MdpFile, RewardData};
 
@@ -457,26 +457,17 @@ fn estimate_with<M: RewardModel>(
                 Some(w) => w.to_vec(),
                 None => jittered_start(&prior, p, rng),
             };
-            let (mut grad, mut trial) = (vec![0.0f32; p], vec![0.0f32; p]);
             let mut host = HostWorkspace::new(s, a);
-            let map_options = MapOptions {
-                max_iterations: settings.max_iterations,
-                ..MapOptions::DEFAULT
-            };
-            let mut state = MapState::new_checked(
+            let mut ws = host.view();
+            let map_solves = ascend(
                 &problem,
                 prior,
-                map_options,
-                host.view(),
+                settings.max_iterations,
+                &mut ws,
                 &mut theta,
-                &mut grad,
-                &mut trial,
-            )
-            .map_err(|e| core_error("map", e))?;
-            state.run(&mut ()).map_err(|e| core_error("map", e))?;
-            let center = state.theta().to_vec();
-            let map_solves = state.solves();
-            let mut ws = state.into_workspace();
+            )?
+            .solves;
+            let center = theta.clone();
             let mut point = vec![0.0f32; p];
             let local = LocalOptions {
                 radius,

@@ -269,14 +269,3 @@ fn a_full_store_is_an_error_before_asking() {
         "{err:?}"
     );
 }
-
-#[test]
-#[ignore = "prints the query sequences of a few seeds"]
-fn print_quadratic_queries() {
-    let lp = LineProblem::new();
-    for seed in 0..6 {
-        let (queries, theta, _) = quadratic_alg1(seed, 5);
-        let xs: Vec<f32> = queries.iter().map(|&s| lp.positions[s as usize]).collect();
-        println!("seed {seed}: queries {xs:?} theta {theta:?}");
-    }
-}
