@@ -1,36 +1,44 @@
 //! The active-learning loop: Algorithm 1 (MCMC posterior) and Algorithm 2 (MAP, then the
-//! local sampler), with the entropy query criterion or the random baseline.
+//! local sampler), with any query [`Criterion`], as ask and tell.
 //!
-//! One [`ActiveLearner::step`] is one iteration of the paper's loop: estimate the posterior
-//! from the demonstration so far, compute `Hbar` (eq. 11), choose the query states, ask the
-//! [`Expert`] and append its answers to the demonstration. An observer sees each iteration's
-//! [`Iteration`] summary. All memory is borrowed from the caller ([`ActiveBuffers`]) and the
-//! demonstration lives in a fixed-capacity `heapless` vector.
+//! One iteration of the paper's loop is [`ActiveLearner::ask`]: the posterior step
+//! ([`crate::posterior::estimate`]) on the demonstration so far, `Hbar` (eq. 11), the mean
+//! policy (eq. 3), the learner's policy, and the query states chosen by the criterion; then
+//! one [`ActiveLearner::tell`] per answer appends it to the demonstration. Between the two
+//! the caller may wait as long as it likes (a button, a person, an async task), without the
+//! learner blocking. [`ActiveLearner::step`] is the convenience that asks, gets the answers
+//! from an [`Expert`] and tells, in one call, and shows each [`Iteration`] to an observer.
+//!
+//! All memory is borrowed from the caller ([`ActiveBuffers`]); the demonstration lives in a
+//! fixed-capacity `heapless` vector.
 
 use heapless::vec::VecView;
 use rand_core::Rng;
 
-use crate::entropy::{PosteriorSummary, top_states};
+use crate::entropy::PosteriorSummary;
 use crate::error::{Error, Field, check_finite, check_len};
-use crate::gradient::Problem;
-use crate::map::{BoxPrior, MapOptions, MapState};
-use crate::mdp::{Demonstration, Mdp, Pair};
-use crate::model::RewardModel;
+use crate::likelihood::BoltzmannPolicy;
+use crate::mdp::{Demonstration, Pair};
 use crate::observe::Observer;
+use crate::posterior::{self, Estimate, Inference, PosteriorBuffers, Sampling};
+use crate::problem::{Cost, LikelihoodGradient, Posterior, Prior};
+use crate::query::{Criterion, PosteriorView};
 use crate::random;
-use crate::sampler::{LocalOptions, PolicyWalk, WalkOptions, local_sampler};
 use crate::solve;
-use crate::workspace::WorkspaceMut;
 
 /// The oracle: answers a state with the action it would take there. It may fail (a timeout,
-/// a broken link), which ends the step with its error.
+/// a broken link, a closed terminal) with its own error type, which reaches the caller of
+/// [`ActiveLearner::step`] unchanged.
 pub trait Expert {
+    /// Why an answer failed.
+    type Error;
     /// The action for `state`.
-    fn answer(&mut self, state: u16) -> Result<u8, Error>;
+    fn answer(&mut self, state: u16) -> Result<u8, Self::Error>;
 }
 
 impl<E: Expert + ?Sized> Expert for &mut E {
-    fn answer(&mut self, state: u16) -> Result<u8, Error> {
+    type Error = E::Error;
+    fn answer(&mut self, state: u16) -> Result<u8, E::Error> {
         (**self).answer(state)
     }
 }
@@ -38,90 +46,55 @@ impl<E: Expert + ?Sized> Expert for &mut E {
 /// A demonstration store of fixed capacity `N`.
 pub type DemoStore<const N: usize> = heapless::Vec<Pair, N>;
 
-/// How the posterior is estimated each iteration.
+/// Why [`ActiveLearner::step`] failed: the learner's own error, or the expert's.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub enum Inference {
-    /// Algorithm 1: PolicyWalk MCMC, `samples` kept samples; the chain carries over from one
-    /// iteration to the next.
-    PolicyWalk {
-        /// Grid step, burn-in and thinning.
-        walk: WalkOptions,
-        /// The number of kept samples `N`.
-        samples: u32,
-    },
-    /// Algorithm 2: the MAP by gradient ascent (warm-started from the last iteration's), then
-    /// `samples` points of the local sampler around it.
-    Local {
-        /// The gradient ascent's settings.
-        map: MapOptions,
-        /// The local sampler's settings.
-        local: LocalOptions,
-        /// The number of samples `N`.
-        samples: u32,
-    },
+pub enum StepError<E> {
+    /// The learner failed (bad input, a full demonstration store, ...).
+    Learner(Error),
+    /// The expert failed; its error as it gave it.
+    Expert(E),
 }
 
-/// How the queries are chosen.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub enum Strategy {
-    /// The states of largest `Hbar` (eq. 11); ties at the cut are drawn uniformly (so a
-    /// collapsed posterior, `Hbar = 0` everywhere, gives random queries rather than 0, 1, 2...).
-    Entropy,
-    /// Uniformly random distinct states: the baseline. With Algorithm 2 it skips the local
-    /// sampler (its posterior summary is the MAP alone, `Hbar = 0`); with Algorithm 1 the
-    /// chain still runs, since the learner's policy is the posterior mean's.
-    Random,
+impl<E> From<Error> for StepError<E> {
+    fn from(e: Error) -> Self {
+        StepError::Learner(e)
+    }
 }
 
-/// Settings of the loop.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct ActiveSettings {
-    /// The posterior estimate.
-    pub inference: Inference,
-    /// The query strategy.
-    pub strategy: Strategy,
-    /// Histogram bins `K` of the entropy criterion.
-    pub bins: usize,
+impl<E: core::fmt::Display> core::fmt::Display for StepError<E> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            StepError::Learner(e) => e.fmt(f),
+            StepError::Expert(e) => write!(f, "the expert: {e}"),
+        }
+    }
 }
 
-/// Caller memory of the loop. Lengths: `theta`, `grad`, `trial`, `proposal_theta`: `P`;
-/// `policy_probs`, `mean_policy`: `S A`; `entropy`: `S`; `learned_policy`: `S`;
-/// `queries`: the number of queries per iteration; `summary`: see
-/// [`PosteriorSummary::required_len`].
+impl<E: core::fmt::Display + core::fmt::Debug> core::error::Error for StepError<E> {}
+
+/// Caller memory of the loop. Lengths: `mean_policy`: `S A`; `entropy`, `scores`: `S`;
+/// `queries`: the number of queries per iteration, `1..=S`; `posterior.map_policy`: `S` (the
+/// learner's policy). The demonstration holds the initial pairs and receives the answers.
 #[derive(Debug)]
-pub struct ActiveBuffers<'b> {
-    /// The main workspace (its values are the warm start of every solve).
-    pub ws: WorkspaceMut<'b>,
-    /// The second workspace of PolicyWalk's proposals.
-    pub proposal: WorkspaceMut<'b>,
-    /// The current `theta`: the MAP (Algorithm 2) or the chain's state (Algorithm 1); set it
-    /// to the start before the first step.
-    pub theta: &'b mut [f32],
-    /// The gradient (MAP).
-    pub grad: &'b mut [f32],
-    /// The line-search trial point (MAP) and the local sampler's point.
-    pub trial: &'b mut [f32],
-    /// The chain's proposal (Algorithm 1).
-    pub proposal_theta: &'b mut [f32],
-    /// The streaming posterior summary.
-    pub summary: PosteriorSummary<'b>,
-    /// One sample's Boltzmann policy.
-    pub policy_probs: &'b mut [f32],
+pub struct ActiveBuffers<'b, W> {
+    /// The posterior step's memory; its `theta` is the start (projected into the box for
+    /// Algorithm 2, required inside it for Algorithm 1).
+    pub posterior: PosteriorBuffers<'b, W>,
     /// The posterior mean policy `pi_D` of the last iteration.
     pub mean_policy: &'b mut [f32],
     /// `Hbar` of the last iteration.
     pub entropy: &'b mut [f32],
-    /// The learner's policy after the last iteration: the MAP reward's greedy policy
-    /// (Algorithm 2) or the greedy actions of `pi_D` (Algorithm 1).
-    pub learned_policy: &'b mut [u8],
+    /// The criterion's scores of the last iteration.
+    pub scores: &'b mut [f32],
     /// The last iteration's queries.
     pub queries: &'b mut [u16],
+    /// The demonstration: the initial pairs, then every answer told.
+    pub demonstration: &'b mut VecView<Pair>,
 }
 
-/// What an observer of the loop sees after each iteration.
+/// What an observer of [`ActiveLearner::step`] sees after each iteration (and what
+/// [`ActiveLearner::last_iteration`] gives after an `ask` and its `tell`s).
 #[derive(Clone, Copy, Debug)]
 pub struct Iteration<'s> {
     /// Iterations so far (1 after the first).
@@ -130,13 +103,16 @@ pub struct Iteration<'s> {
     pub entropy: &'s [f32],
     /// The posterior mean policy `pi_D(x, a)` (eq. 3) of this iteration (`S A`).
     pub mean_policy: &'s [f32],
+    /// The criterion's scores.
+    pub scores: &'s [f32],
     /// The states queried.
     pub queries: &'s [u16],
-    /// The demonstration after the answers.
+    /// The demonstration now (with the answers told so far).
     pub demonstration: &'s [Pair],
     /// `theta` after this iteration (the MAP, or the chain's state).
     pub theta: &'s [f32],
-    /// The learner's policy (see [`ActiveBuffers::learned_policy`]).
+    /// The learner's policy: the MAP reward's greedy policy (Algorithm 2) or the greedy
+    /// actions of `pi_D` (Algorithm 1).
     pub learned_policy: &'s [u8],
     /// The log-likelihood at `theta` of the demonstration before the answers.
     pub log_likelihood: f32,
@@ -144,58 +120,79 @@ pub struct Iteration<'s> {
     pub solves: u32,
     /// PolicyWalk's acceptance rate this iteration (0 for Algorithm 2).
     pub acceptance: f32,
+    /// The posterior step's record (its cost by kind, the MAP's status, the samplers'
+    /// counts).
+    pub estimate: Estimate,
 }
 
-/// The active learner: an MDP, a reward model, a prior, the expert's `eta` and the settings.
+/// The active learner: a likelihood, a prior, a query criterion, the inference settings and
+/// the caller's memory.
 #[derive(Debug)]
-pub struct ActiveLearner<'m, 'b, M> {
-    mdp: Mdp<'m>,
-    model: M,
-    prior: BoxPrior<'m>,
-    eta: f32,
-    settings: ActiveSettings,
-    buffers: ActiveBuffers<'b>,
+pub struct ActiveLearner<'b, L, P, C, W> {
+    likelihood: L,
+    prior: P,
+    criterion: C,
+    inference: Inference,
+    buffers: ActiveBuffers<'b, W>,
     iteration: u32,
     total_solves: u64,
+    total_cost: Cost,
+    last: Option<Estimate>,
 }
 
-impl<'m, 'b, M: RewardModel> ActiveLearner<'m, 'b, M> {
-    /// Checks every buffer against the MDP, the model and the settings. `buffers.theta` is the
-    /// start: projected into the box (Algorithm 2) or required inside it (Algorithm 1).
+impl<'b, L, P, C, W> ActiveLearner<'b, L, P, C, W>
+where
+    L: LikelihoodGradient<W>,
+    P: Prior,
+    C: Criterion,
+{
+    /// Checks every buffer against the likelihood, the prior and the settings, and the
+    /// demonstration's pairs against the likelihood's states and actions.
     pub fn new_checked(
-        mdp: Mdp<'m>,
-        model: M,
-        prior: BoxPrior<'m>,
-        eta: f32,
-        settings: ActiveSettings,
-        buffers: ActiveBuffers<'b>,
+        likelihood: L,
+        prior: P,
+        criterion: C,
+        inference: Inference,
+        buffers: ActiveBuffers<'b, W>,
     ) -> Result<Self, Error> {
-        crate::likelihood::check_eta(eta)?;
-        let (s, a, p) = (mdp.num_states(), mdp.num_actions(), model.num_params());
+        let (s, a, p) = (
+            likelihood.num_states(),
+            likelihood.num_actions(),
+            likelihood.num_params(),
+        );
         prior.check_params(p)?;
-        let expected = model.kind().len(s, a);
-        if model.reward_len() != expected {
-            return Err(Error::Shape {
-                field: Field::Reward,
-                expected,
-                got: model.reward_len(),
-            });
-        }
-        buffers.ws.check_dims(s, a)?;
-        buffers.proposal.check_dims(s, a)?;
-        for buffer in [
-            &*buffers.theta,
-            &*buffers.grad,
-            &*buffers.trial,
-            &*buffers.proposal_theta,
-        ] {
+        let pb = &buffers.posterior;
+        likelihood.check_solution(&pb.solution)?;
+        likelihood.check_solution(&pb.proposal)?;
+        for buffer in [&*pb.theta, &*pb.grad, &*pb.trial, &*pb.proposal_theta] {
             check_len(Field::Theta, buffer, p)?;
         }
-        check_finite(Field::Theta, buffers.theta)?;
-        check_len(Field::Buffer, buffers.policy_probs, s * a)?;
-        check_len(Field::Buffer, buffers.mean_policy, s * a)?;
+        check_finite(Field::Theta, pb.theta)?;
+        check_len(Field::Policy, pb.map_policy, s)?;
+        let n = inference.samples() as usize;
+        if !pb.thetas.is_empty() {
+            check_len(Field::Samples, pb.thetas, n.saturating_mul(p))?;
+        }
+        if !pb.log_weights.is_empty() {
+            check_len(Field::Samples, pb.log_weights, n)?;
+        }
+        if pb.summary.num_states() != s {
+            return Err(Error::Shape {
+                field: Field::NumStates,
+                expected: s,
+                got: pb.summary.num_states(),
+            });
+        }
+        if pb.summary.num_actions() != a {
+            return Err(Error::Shape {
+                field: Field::NumActions,
+                expected: a,
+                got: pb.summary.num_actions(),
+            });
+        }
+        check_len(Field::Buffer, buffers.mean_policy, s.saturating_mul(a))?;
         check_len(Field::Buffer, buffers.entropy, s)?;
-        check_len(Field::Policy, buffers.learned_policy, s)?;
+        check_len(Field::Buffer, buffers.scores, s)?;
         if buffers.queries.is_empty() || buffers.queries.len() > s {
             return Err(Error::Count {
                 field: Field::Samples,
@@ -204,195 +201,163 @@ impl<'m, 'b, M: RewardModel> ActiveLearner<'m, 'b, M> {
                 got: buffers.queries.len(),
             });
         }
-        if buffers.summary.bins() != settings.bins {
-            return Err(Error::Shape {
-                field: Field::Bins,
-                expected: settings.bins,
-                got: buffers.summary.bins(),
-            });
-        }
-        if let Inference::PolicyWalk { .. } = settings.inference {
-            if !prior.contains(buffers.theta) {
-                let (lo, hi) = prior.bounds(0);
-                return Err(Error::Bounds { at: 0, lo, hi });
+        Demonstration::with_dims(s, a, buffers.demonstration.as_slice())?;
+        if let Inference::PolicyWalk { .. } = inference {
+            if let Some(at) = (0..p).find(|&i| {
+                let (lo, hi) = prior.bounds(i);
+                !(lo <= pb.theta[i] && pb.theta[i] <= hi)
+            }) {
+                let (lo, hi) = prior.bounds(at);
+                return Err(Error::Bounds { at, lo, hi });
             }
         }
         Ok(ActiveLearner {
-            mdp,
-            model,
+            likelihood,
             prior,
-            eta,
-            settings,
+            criterion,
+            inference,
             buffers,
             iteration: 0,
             total_solves: 0,
+            total_cost: Cost::ZERO,
+            last: None,
         })
     }
 
-    /// One iteration: posterior, `Hbar`, queries, answers. The answers are appended to
-    /// `demo`; when it is full the step fails with [`Error::Capacity`] before asking.
-    pub fn step<R: Rng + ?Sized, E: Expert + ?Sized>(
-        &mut self,
-        demo: &mut VecView<Pair>,
-        expert: &mut E,
-        rng: &mut R,
-        observer: &mut impl for<'s> Observer<Iteration<'s>>,
-    ) -> Result<(), Error> {
-        let q = self.buffers.queries.len();
-        if demo.capacity() - demo.len() < q {
+    /// The posterior step on the demonstration so far, then `Hbar`, the mean policy and the
+    /// learner's policy (no queries are chosen).
+    pub fn estimate<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<Estimate, Error> {
+        let (s, a) = (self.likelihood.num_states(), self.likelihood.num_actions());
+        let b = &mut self.buffers;
+        let demo = Demonstration::with_dims(s, a, b.demonstration.as_slice())?;
+        let target = Posterior::new_checked(&self.likelihood, &self.prior, demo)?;
+        let sampling = if self.criterion.uses_posterior() {
+            Sampling::Full
+        } else {
+            Sampling::MapOnly
+        };
+        let estimate = posterior::estimate(
+            target,
+            &self.inference,
+            sampling,
+            &mut b.posterior,
+            rng,
+            &mut (),
+        )?;
+        let summary = &b.posterior.summary;
+        summary.mean_entropy(b.entropy)?;
+        summary.mean_policy(b.mean_policy)?;
+        if let Inference::PolicyWalk { .. } = self.inference {
+            solve::greedy_policy(b.mean_policy, a, b.posterior.map_policy)?;
+        }
+        Ok(estimate)
+    }
+
+    /// One iteration's question: the posterior step, then the criterion's choice of the
+    /// query states (distinct). Fails with [`Error::Capacity`], before any work, when the
+    /// demonstration has no room left for their answers.
+    pub fn ask<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<&[u16], Error> {
+        let demo = &self.buffers.demonstration;
+        if demo.capacity() - demo.len() < self.buffers.queries.len() {
             return Err(Error::Capacity {
                 field: Field::Samples,
                 capacity: demo.capacity(),
             });
         }
-        let (log_likelihood, solves, acceptance) = self.estimate_posterior(demo.as_slice(), rng)?;
-        self.choose_queries(rng);
-        for &state in self.buffers.queries.iter() {
-            let action = expert.answer(state)?;
-            if action as usize >= self.mdp.num_actions() {
-                let limit = self.mdp.num_actions();
-                return Err(Error::Index {
-                    field: Field::DemoAction,
-                    at: state as usize,
-                    value: action as usize,
-                    limit,
-                });
-            }
-            // Capacity was checked above.
-            let _ = demo.push(Pair { state, action });
-        }
-        self.iteration += 1;
-        self.total_solves += solves as u64;
-        let b = &self.buffers;
-        observer.observe(&Iteration {
-            iteration: self.iteration,
+        let estimate = self.estimate(rng)?;
+        let b = &mut self.buffers;
+        let view = PosteriorView {
+            summary: &b.posterior.summary,
             entropy: b.entropy,
             mean_policy: b.mean_policy,
-            queries: b.queries,
-            demonstration: demo.as_slice(),
-            theta: b.theta,
-            learned_policy: b.learned_policy,
-            log_likelihood,
-            solves,
-            acceptance,
-        });
+            learned_policy: b.posterior.map_policy,
+        };
+        self.criterion.scores(&view, b.scores)?;
+        self.criterion.select(b.scores, b.queries, rng)?;
+        self.iteration += 1;
+        self.total_solves += estimate.cost.solves as u64;
+        self.total_cost += estimate.cost;
+        self.last = Some(estimate);
+        Ok(self.buffers.queries)
+    }
+
+    /// Records an answer: the expert takes `action` in `state` (usually one of the queries
+    /// of the last [`ask`](Self::ask), but any state may be told).
+    pub fn tell(&mut self, state: u16, action: u8) -> Result<(), Error> {
+        let (s, a) = (self.likelihood.num_states(), self.likelihood.num_actions());
+        if state as usize >= s {
+            return Err(Error::Index {
+                field: Field::DemoState,
+                at: state as usize,
+                value: state as usize,
+                limit: s,
+            });
+        }
+        if action as usize >= a {
+            return Err(Error::Index {
+                field: Field::DemoAction,
+                at: state as usize,
+                value: action as usize,
+                limit: a,
+            });
+        }
+        let demo = &mut self.buffers.demonstration;
+        let capacity = demo.capacity();
+        demo.push(Pair { state, action })
+            .map_err(|_| Error::Capacity {
+                field: Field::Samples,
+                capacity,
+            })
+    }
+
+    /// One whole iteration: [`ask`](Self::ask), the expert's answer to each query,
+    /// [`tell`](Self::tell), then `observer` sees the [`Iteration`]. The expert's error is
+    /// returned as [`StepError::Expert`]; the answers given before it are kept.
+    pub fn step<R, E, O>(
+        &mut self,
+        expert: &mut E,
+        rng: &mut R,
+        observer: &mut O,
+    ) -> Result<(), StepError<E::Error>>
+    where
+        R: Rng + ?Sized,
+        E: Expert + ?Sized,
+        O: for<'s> Observer<Iteration<'s>> + ?Sized,
+    {
+        self.ask(rng)?;
+        for i in 0..self.buffers.queries.len() {
+            let state = self.buffers.queries[i];
+            let action = expert.answer(state).map_err(StepError::Expert)?;
+            self.tell(state, action)?;
+        }
+        if let Some(iteration) = self.last_iteration() {
+            observer.observe(&iteration);
+        }
         Ok(())
     }
 
-    /// Estimates the posterior of `pairs` into the summary, `entropy`, `mean_policy` and
-    /// `learned_policy`; returns the log-likelihood at `theta`, the solves and the acceptance.
-    pub fn estimate_posterior<R: Rng + ?Sized>(
-        &mut self,
-        pairs: &[Pair],
-        rng: &mut R,
-    ) -> Result<(f32, u32, f32), Error> {
-        let demo = Demonstration::new_checked(&self.mdp, pairs)?;
-        let problem = Problem::new_checked(self.mdp, &self.model, demo, self.eta)?;
-        let b = &mut self.buffers;
-        b.summary.clear();
-        let (log_likelihood, solves, acceptance) = match self.settings.inference {
-            Inference::Local {
-                map,
-                local,
-                samples,
-            } => {
-                let mut state = MapState::new_checked(
-                    &problem,
-                    self.prior,
-                    map,
-                    b.ws.reborrow(),
-                    b.theta,
-                    b.grad,
-                    b.trial,
-                )?;
-                state.run(&mut ())?;
-                let (ll, map_solves) = (state.log_likelihood(), state.solves());
-                b.learned_policy.copy_from_slice(state.workspace().policy);
-                let sampler_solves = if self.settings.strategy == Strategy::Random {
-                    // The random baseline does not look at the posterior: its summary is the
-                    // MAP alone (Hbar = 0), which spends no sampler solves.
-                    problem
-                        .boltzmann(state.workspace())?
-                        .write_probs(b.policy_probs)?;
-                    let len = problem.model().reward_len();
-                    b.summary
-                        .add(b.policy_probs, &state.workspace().reward[..len])?;
-                    0
-                } else {
-                    local_sampler(
-                        &problem,
-                        &self.prior,
-                        b.theta,
-                        local,
-                        samples as usize,
-                        rng,
-                        &mut b.ws,
-                        b.trial,
-                        &mut b.summary,
-                        b.policy_probs,
-                        &mut [],
-                        &mut [],
-                    )?
-                    .solves
-                };
-                (ll, map_solves + sampler_solves, 0.0)
-            }
-            Inference::PolicyWalk { walk, samples } => {
-                let mut chain = PolicyWalk::new_checked(
-                    &problem,
-                    self.prior,
-                    walk.delta,
-                    b.ws.reborrow(),
-                    b.proposal.reborrow(),
-                    b.theta,
-                    b.proposal_theta,
-                )?;
-                let report = chain.sample(
-                    rng,
-                    walk,
-                    samples as usize,
-                    &mut b.summary,
-                    b.policy_probs,
-                    &mut [],
-                    &mut (),
-                )?;
-                let ll = chain.log_likelihood();
-                // The chain may end in either buffer: keep its state as the next start.
-                b.trial.copy_from_slice(chain.theta());
-                b.theta.copy_from_slice(b.trial);
-                (ll, report.solves, report.acceptance())
-            }
-        };
-        b.summary.mean_entropy(b.entropy)?;
-        b.summary.mean_policy(b.mean_policy)?;
-        if let Inference::PolicyWalk { .. } = self.settings.inference {
-            solve::greedy_policy(b.mean_policy, self.mdp.num_actions(), b.learned_policy)?;
-        }
-        Ok((log_likelihood, solves, acceptance))
+    /// The last iteration (after its `ask`, with the answers told since), or `None` before
+    /// the first.
+    pub fn last_iteration(&self) -> Option<Iteration<'_>> {
+        let estimate = self.last?;
+        let b = &self.buffers;
+        Some(Iteration {
+            iteration: self.iteration,
+            entropy: b.entropy,
+            mean_policy: b.mean_policy,
+            scores: b.scores,
+            queries: b.queries,
+            demonstration: b.demonstration.as_slice(),
+            theta: b.posterior.theta,
+            learned_policy: b.posterior.map_policy,
+            log_likelihood: estimate.log_likelihood,
+            solves: estimate.cost.solves,
+            acceptance: estimate.acceptance(),
+            estimate,
+        })
     }
 
-    /// Fills `queries` by the strategy from the current `entropy`.
-    fn choose_queries<R: Rng + ?Sized>(&mut self, rng: &mut R) {
-        let b = &mut self.buffers;
-        let q = b.queries.len();
-        match self.settings.strategy {
-            Strategy::Random => random_distinct(b.entropy.len(), b.queries, 0, rng),
-            Strategy::Entropy => {
-                top_states(b.entropy, b.queries);
-                let cut = b.entropy[b.queries[q - 1] as usize];
-                // The states strictly above the cut are certain; the slots left are drawn
-                // uniformly among the states tied at the cut.
-                let sure = b.entropy.iter().filter(|&&h| h > cut).count().min(q);
-                let tied = b.entropy.iter().filter(|&&h| h == cut).count();
-                if tied > q - sure {
-                    let (entropy, queries) = (&*b.entropy, &mut *b.queries);
-                    fill_from_ties(entropy, cut, tied, queries, sure, rng);
-                }
-            }
-        }
-    }
-
-    /// Iterations so far.
+    /// Iterations asked so far.
     pub fn iteration(&self) -> u32 {
         self.iteration
     }
@@ -402,55 +367,64 @@ impl<'m, 'b, M: RewardModel> ActiveLearner<'m, 'b, M> {
         self.total_solves
     }
 
-    /// The buffers (the last iteration's entropy, queries, policies, theta).
-    pub fn buffers(&self) -> &ActiveBuffers<'b> {
-        &self.buffers
+    /// Everything spent over all iterations, by kind.
+    pub fn total_cost(&self) -> Cost {
+        self.total_cost
     }
 
-    /// The MDP.
-    pub fn mdp(&self) -> &Mdp<'m> {
-        &self.mdp
+    /// The current `theta` (the MAP, or the chain's state).
+    pub fn theta(&self) -> &[f32] {
+        self.buffers.posterior.theta
     }
-}
 
-/// Writes distinct uniformly drawn states of `0..num_states` into `out[from..]`, avoiding
-/// those already in `out[..from]`.
-fn random_distinct<R: Rng + ?Sized>(num_states: usize, out: &mut [u16], from: usize, rng: &mut R) {
-    for i in from..out.len() {
-        loop {
-            let x = random::below(rng, num_states as u32) as u16;
-            if !out[..i].contains(&x) {
-                out[i] = x;
-                break;
-            }
-        }
+    /// The learner's policy after the last estimate.
+    pub fn learned_policy(&self) -> &[u8] {
+        self.buffers.posterior.map_policy
     }
-}
 
-/// Fills `out[from..]` with distinct states drawn uniformly among the `tied` states whose
-/// entropy equals `cut`.
-fn fill_from_ties<R: Rng + ?Sized>(
-    entropy: &[f32],
-    cut: f32,
-    tied: usize,
-    out: &mut [u16],
-    from: usize,
-    rng: &mut R,
-) {
-    for i in from..out.len() {
-        loop {
-            let j = random::below(rng, tied as u32) as usize;
-            let x = entropy
-                .iter()
-                .enumerate()
-                .filter(|&(_, &h)| h == cut)
-                .nth(j)
-                .map_or(0, |(x, _)| x) as u16;
-            if !out[..i].contains(&x) {
-                out[i] = x;
-                break;
-            }
-        }
+    /// `Hbar` of the last estimate.
+    pub fn entropy(&self) -> &[f32] {
+        self.buffers.entropy
+    }
+
+    /// The mean policy `pi_D` of the last estimate.
+    pub fn mean_policy(&self) -> &[f32] {
+        self.buffers.mean_policy
+    }
+
+    /// The last queries.
+    pub fn queries(&self) -> &[u16] {
+        self.buffers.queries
+    }
+
+    /// The demonstration.
+    pub fn demonstration(&self) -> &[Pair] {
+        self.buffers.demonstration.as_slice()
+    }
+
+    /// The streamed summary of the last estimate's samples.
+    pub fn summary(&self) -> &PosteriorSummary<'b> {
+        &self.buffers.posterior.summary
+    }
+
+    /// The last estimate's samples' parameters (`N x P`), when the buffer was given.
+    pub fn sample_thetas(&self) -> &[f32] {
+        self.buffers.posterior.thetas
+    }
+
+    /// The likelihood.
+    pub fn likelihood(&self) -> &L {
+        &self.likelihood
+    }
+
+    /// The prior.
+    pub fn prior(&self) -> &P {
+        &self.prior
+    }
+
+    /// The main solution (the MAP's, or the chain's first buffer).
+    pub fn solution(&self) -> &W {
+        &self.buffers.posterior.solution
     }
 }
 
@@ -469,6 +443,7 @@ impl<'a> PolicyExpert<'a> {
 }
 
 impl Expert for PolicyExpert<'_> {
+    type Error = Error;
     fn answer(&mut self, state: u16) -> Result<u8, Error> {
         self.policy
             .get(state as usize)
@@ -486,7 +461,7 @@ impl Expert for PolicyExpert<'_> {
 /// teacher with confidence `eta`), with its own seeded generator.
 #[derive(Debug)]
 pub struct BoltzmannExpert<'a, R> {
-    policy: crate::likelihood::BoltzmannPolicy<'a>,
+    policy: BoltzmannPolicy<'a>,
     rng: R,
 }
 
@@ -494,13 +469,14 @@ impl<'a, R: Rng> BoltzmannExpert<'a, R> {
     /// The Boltzmann policy of `q` (`S x A`) with `eta`, drawing from `rng`.
     pub fn new_checked(q: &'a [f32], num_actions: usize, eta: f32, rng: R) -> Result<Self, Error> {
         Ok(BoltzmannExpert {
-            policy: crate::likelihood::BoltzmannPolicy::new_checked(q, num_actions, eta)?,
+            policy: BoltzmannPolicy::new_checked(q, num_actions, eta)?,
             rng,
         })
     }
 }
 
 impl<R: Rng> Expert for BoltzmannExpert<'_, R> {
+    type Error = Error;
     fn answer(&mut self, state: u16) -> Result<u8, Error> {
         let x = state as usize;
         let u = random::uniform01(&mut self.rng);

@@ -14,6 +14,7 @@
 
 use crate::error::{Error, Field, check_len};
 use crate::math;
+use crate::problem::Likelihood;
 
 /// The bin of probability `p` among `bins` equal intervals: 0 if `p <= 1/K`, else
 /// `ceil(p K) - 1` (so `p = 1` goes to bin `K - 1`), computed in `f64` so that the edges are
@@ -28,36 +29,6 @@ pub fn bin_index(p: f64, bins: usize) -> usize {
     b.min(k - 1)
 }
 
-/// The state with the largest `Hbar`, ties to the lowest index (`None` for an empty slice).
-pub fn argmax_state(hbar: &[f32]) -> Option<usize> {
-    if hbar.is_empty() {
-        None
-    } else {
-        Some(crate::solve::argmax(hbar))
-    }
-}
-
-/// Writes the `out.len()` distinct states with the largest `hbar` into `out`, in decreasing
-/// order of `hbar`, ties to the lowest index; returns how many were written (at most
-/// `hbar.len()`). Runs in `O(S q)` without allocating.
-pub fn top_states(hbar: &[f32], out: &mut [u16]) -> usize {
-    let count = out.len().min(hbar.len());
-    for i in 0..count {
-        let mut best: Option<usize> = None;
-        for (x, &h) in hbar.iter().enumerate() {
-            if out[..i].iter().any(|&s| s as usize == x) {
-                continue;
-            }
-            // `>` keeps the lowest index among ties; NaN never wins.
-            if best.is_none_or(|b| h > hbar[b]) {
-                best = Some(x);
-            }
-        }
-        out[i] = best.unwrap_or(0) as u16;
-    }
-    count
-}
-
 /// Streaming summary of a (weighted) posterior sample of policies and rewards.
 #[derive(Debug)]
 pub struct PosteriorSummary<'b> {
@@ -68,6 +39,7 @@ pub struct PosteriorSummary<'b> {
     policy_sum: &'b mut [f32],
     policy_square_sum: &'b mut [f32],
     reward_sum: &'b mut [f32],
+    policy_scratch: &'b mut [f32],
     weight_sum: f32,
     log_scale: f32,
     samples: u32,
@@ -75,14 +47,16 @@ pub struct PosteriorSummary<'b> {
 
 impl<'b> PosteriorSummary<'b> {
     /// The buffer length for `S` states, `A` actions, `K` bins and a reward of
-    /// `reward_len` numbers: `S A K + 2 S A + reward_len`.
+    /// `reward_len` numbers (0 for a model without a reward to average):
+    /// `S A K + 3 S A + reward_len` (the histograms, the sums of `pi` and `pi^2`, the mean
+    /// reward's sum, and room for one sample's policy).
     pub const fn required_len(
         num_states: usize,
         num_actions: usize,
         bins: usize,
         reward_len: usize,
     ) -> usize {
-        num_states * num_actions * bins + 2 * num_states * num_actions + reward_len
+        num_states * num_actions * bins + 3 * num_states * num_actions + reward_len
     }
 
     /// Splits `buffer` (exactly [`required_len`](Self::required_len) long) into the
@@ -118,7 +92,7 @@ impl<'b> PosteriorSummary<'b> {
         })?;
         let len = sa
             .checked_mul(bins)
-            .and_then(|h| h.checked_add(2 * sa))
+            .and_then(|h| h.checked_add(3 * sa))
             .and_then(|n| n.checked_add(reward_len))
             .ok_or(Error::Count {
                 field: Field::Bins,
@@ -130,7 +104,8 @@ impl<'b> PosteriorSummary<'b> {
         buffer.fill(0.0);
         let (histogram, rest) = buffer.split_at_mut(sa * bins);
         let (policy_sum, rest) = rest.split_at_mut(sa);
-        let (policy_square_sum, reward_sum) = rest.split_at_mut(sa);
+        let (policy_square_sum, rest) = rest.split_at_mut(sa);
+        let (policy_scratch, reward_sum) = rest.split_at_mut(sa);
         Ok(PosteriorSummary {
             num_states,
             num_actions,
@@ -139,6 +114,7 @@ impl<'b> PosteriorSummary<'b> {
             policy_sum,
             policy_square_sum,
             reward_sum,
+            policy_scratch,
             weight_sum: 0.0,
             log_scale: f32::NEG_INFINITY,
             samples: 0,
@@ -180,21 +156,57 @@ impl<'b> PosteriorSummary<'b> {
         log_weight: f32,
     ) -> Result<(), Error> {
         check_len(Field::Policy, policy, self.policy_sum.len())?;
-        check_len(Field::Reward, reward, self.reward_sum.len())?;
         crate::error::check_finite(Field::Policy, policy)?;
-        crate::error::check_finite(Field::Reward, reward)?;
-        if log_weight.is_nan() || log_weight == f32::INFINITY {
-            return Err(Error::NotFinite {
-                field: Field::Samples,
-                at: self.samples as usize,
-            });
+        self.policy_scratch.copy_from_slice(policy);
+        self.add_scratch(reward, log_weight)
+    }
+
+    /// Adds the solution of a likelihood as one sample: its Boltzmann policy and reward, with
+    /// the log of its unnormalised weight (`-inf` counts the sample but adds nothing, and
+    /// the solution is not read).
+    pub fn add_solution<L: Likelihood<W> + ?Sized, W: ?Sized>(
+        &mut self,
+        likelihood: &L,
+        solution: &W,
+        log_weight: f32,
+    ) -> Result<(), Error> {
+        check_log_weight(log_weight, self.samples)?;
+        if log_weight == f32::NEG_INFINITY {
+            self.samples += 1;
+            return Ok(());
         }
+        likelihood.write_policy(solution, self.policy_scratch)?;
+        self.add_scratch(likelihood.reward(solution), log_weight)
+    }
+
+    /// Adds the policy in the scratch buffer with `reward` and `log_weight`.
+    fn add_scratch(&mut self, reward: &[f32], log_weight: f32) -> Result<(), Error> {
+        check_len(Field::Reward, reward, self.reward_sum.len())?;
+        crate::error::check_finite(Field::Reward, reward)?;
+        check_log_weight(log_weight, self.samples)?;
         self.samples += 1;
         if log_weight == f32::NEG_INFINITY {
             return Ok(());
         }
+        self.rescale_to(log_weight);
+        let w = math::exp(log_weight - self.log_scale);
+        self.weight_sum += w;
+        let k = self.bins;
+        for (i, &p) in self.policy_scratch.iter().enumerate() {
+            self.histogram[i * k + bin_index(p as f64, k)] += w;
+            self.policy_sum[i] += w * p;
+            self.policy_square_sum[i] += w * p * p;
+        }
+        for (s, &r) in self.reward_sum.iter_mut().zip(reward) {
+            *s += w * r;
+        }
+        Ok(())
+    }
+
+    /// Rescales what is accumulated so far to the reference weight `log_weight` when it is
+    /// larger than the current one.
+    fn rescale_to(&mut self, log_weight: f32) {
         if log_weight > self.log_scale {
-            // Rescale what we have to the new, larger reference weight.
             let factor = math::exp(self.log_scale - log_weight);
             let scale = |v: &mut [f32]| v.iter_mut().for_each(|x| *x *= factor);
             scale(self.histogram);
@@ -204,18 +216,53 @@ impl<'b> PosteriorSummary<'b> {
             self.weight_sum *= factor;
             self.log_scale = log_weight;
         }
-        let w = math::exp(log_weight - self.log_scale);
-        self.weight_sum += w;
-        let k = self.bins;
-        for (i, &p) in policy.iter().enumerate() {
-            self.histogram[i * k + bin_index(p as f64, k)] += w;
-            self.policy_sum[i] += w * p;
-            self.policy_square_sum[i] += w * p * p;
+    }
+
+    /// Adds every sample of `other` (a summary of the same dimensions and bins, for example
+    /// another chain's or another shard's): the result is the summary of both sets of samples
+    /// (up to `f32` rounding of the sums).
+    pub fn merge(&mut self, other: &PosteriorSummary<'_>) -> Result<(), Error> {
+        for (field, expected, got) in [
+            (Field::NumStates, self.num_states, other.num_states),
+            (Field::NumActions, self.num_actions, other.num_actions),
+            (Field::Bins, self.bins, other.bins),
+            (Field::Reward, self.reward_sum.len(), other.reward_sum.len()),
+        ] {
+            if expected != got {
+                return Err(Error::Shape {
+                    field,
+                    expected,
+                    got,
+                });
+            }
         }
-        for (s, &r) in self.reward_sum.iter_mut().zip(reward) {
-            *s += w * r;
+        self.samples = self.samples.saturating_add(other.samples);
+        if other.weight_sum <= 0.0 {
+            return Ok(());
         }
+        self.rescale_to(other.log_scale);
+        let w = math::exp(other.log_scale - self.log_scale);
+        let add = |mine: &mut [f32], theirs: &[f32]| {
+            for (m, &t) in mine.iter_mut().zip(theirs) {
+                *m += w * t;
+            }
+        };
+        add(self.histogram, other.histogram);
+        add(self.policy_sum, other.policy_sum);
+        add(self.policy_square_sum, other.policy_square_sum);
+        add(self.reward_sum, other.reward_sum);
+        self.weight_sum += w * other.weight_sum;
         Ok(())
+    }
+
+    /// `S`.
+    pub fn num_states(&self) -> usize {
+        self.num_states
+    }
+
+    /// `A`.
+    pub fn num_actions(&self) -> usize {
+        self.num_actions
     }
 
     fn total(&self) -> Result<f32, Error> {
@@ -289,6 +336,17 @@ impl<'b> PosteriorSummary<'b> {
     }
 }
 
+/// Checks that a log weight is a number below `+inf` (`-inf` is a zero weight).
+fn check_log_weight(log_weight: f32, at: u32) -> Result<(), Error> {
+    if log_weight.is_nan() || log_weight == f32::INFINITY {
+        return Err(Error::NotFinite {
+            field: Field::Samples,
+            at: at as usize,
+        });
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -310,17 +368,6 @@ mod tests {
         for (p, b) in cases {
             assert_eq!(bin_index(p, k), b, "p = {p}");
         }
-    }
-
-    #[test]
-    fn top_states_takes_distinct_largest_lowest_first() {
-        let h = [0.1, 0.5, 0.5, 0.2, 0.5];
-        let mut out = [0u16; 3];
-        assert_eq!(top_states(&h, &mut out), 3);
-        assert_eq!(out, [1, 2, 4]);
-        let mut out = [0u16; 9];
-        assert_eq!(top_states(&h, &mut out), 5);
-        assert_eq!(&out[..5], &[1, 2, 4, 3, 0]);
     }
 
     #[test]

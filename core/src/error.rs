@@ -131,8 +131,6 @@ pub enum Error {
     RewardKind,
     /// Every sample has zero weight (the likelihood underflowed everywhere).
     ZeroWeight,
-    /// The expert could not answer.
-    Expert,
     /// A fixed-capacity store is full.
     Capacity {
         /// Which store.
@@ -211,7 +209,6 @@ impl fmt::Display for Error {
             Error::Bounds { at, lo, hi } => write!(f, "bounds[{at}]: [{lo}, {hi}] is not a box"),
             Error::RewardKind => f.write_str("reward model does not match the reward kind"),
             Error::ZeroWeight => f.write_str("every sample has zero weight"),
-            Error::Expert => f.write_str("the expert did not answer"),
             Error::Capacity { field, capacity } => {
                 write!(f, "{field}: full at capacity {capacity}")
             }

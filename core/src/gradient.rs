@@ -11,9 +11,7 @@
 //! vector-Jacobian product.
 
 use crate::error::{Error, Field, check_finite, check_len};
-use crate::likelihood::{BoltzmannPolicy, check_eta};
-use crate::mdp::{Demonstration, Mdp, Reward, RewardKind};
-use crate::model::RewardModel;
+use crate::mdp::Mdp;
 use crate::solve::{self, SolveOptions, SolveReport};
 use crate::workspace::WorkspaceMut;
 
@@ -101,241 +99,36 @@ fn adjoint_iterations(
     }
 }
 
-impl<M: RewardModel + ?Sized> RewardModel for &M {
-    fn num_params(&self) -> usize {
-        (**self).num_params()
-    }
-    fn kind(&self) -> RewardKind {
-        (**self).kind()
-    }
-    fn reward_len(&self) -> usize {
-        (**self).reward_len()
-    }
-    fn reward(&self, theta: &[f32], out: &mut [f32]) {
-        (**self).reward(theta, out)
-    }
-    fn vjp(&self, theta: &[f32], grad_reward: &[f32], out: &mut [f32]) {
-        (**self).vjp(theta, grad_reward, out)
-    }
-}
-
-/// What one evaluation of a [`Problem`] computed.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct Evaluation {
-    /// `ln L_r(D)`.
-    pub log_likelihood: f32,
-    /// How the MDP solve ended.
-    pub solve: SolveReport,
-    /// How the adjoint solve ended (`None` when no gradient was asked for).
-    pub adjoint: Option<SolveReport>,
-}
-
-/// An IRL problem: an MDP, a reward model, a demonstration and the expert's confidence `eta`.
-///
-/// Every method works in a caller-provided [`WorkspaceMut`], whose values and adjoint carry
-/// over from call to call as warm starts.
-#[derive(Clone, Copy, Debug)]
-pub struct Problem<'a, M> {
-    mdp: Mdp<'a>,
-    model: M,
-    demo: Demonstration<'a>,
-    eta: f32,
-    solve_options: SolveOptions,
-    adjoint_options: SolveOptions,
-}
-
-impl<'a, M: RewardModel> Problem<'a, M> {
-    /// Checks that the model's reward fits the MDP and that `eta >= 0` is finite. The
-    /// demonstration was already checked against the MDP by its constructor, but is checked
-    /// again here in case it was made for another MDP.
-    pub fn new_checked(
-        mdp: Mdp<'a>,
-        model: M,
-        demo: Demonstration<'a>,
-        eta: f32,
-    ) -> Result<Self, Error> {
-        check_eta(eta)?;
-        let expected = model.kind().len(mdp.num_states(), mdp.num_actions());
-        if model.reward_len() != expected {
-            return Err(Error::Shape {
-                field: Field::Reward,
-                expected,
-                got: model.reward_len(),
-            });
-        }
-        let demo = Demonstration::new_checked(&mdp, demo.pairs())?;
-        Ok(Problem {
-            mdp,
-            model,
-            demo,
-            eta,
-            solve_options: SolveOptions::DEFAULT,
-            adjoint_options: SolveOptions {
-                tolerance: 1e-6,
-                max_iterations: 100_000,
-            },
-        })
-    }
-
-    /// Replaces the stopping settings of the MDP solve and of the adjoint solve.
-    pub fn with_options(
-        mut self,
-        solve: SolveOptions,
-        adjoint: SolveOptions,
-    ) -> Result<Self, Error> {
-        solve.check()?;
-        adjoint.check()?;
-        self.solve_options = solve;
-        self.adjoint_options = adjoint;
-        Ok(self)
-    }
-
-    /// The MDP.
-    pub fn mdp(&self) -> &Mdp<'a> {
-        &self.mdp
-    }
-
-    /// The reward model.
-    pub fn model(&self) -> &M {
-        &self.model
-    }
-
-    /// The demonstration.
-    pub fn demonstration(&self) -> &Demonstration<'a> {
-        &self.demo
-    }
-
-    /// Replaces the demonstration (for example after the expert answered a query).
-    pub fn set_demonstration(&mut self, demo: Demonstration<'a>) -> Result<(), Error> {
-        self.demo = Demonstration::new_checked(&self.mdp, demo.pairs())?;
-        Ok(())
-    }
-
-    /// `eta`.
-    pub fn eta(&self) -> f32 {
-        self.eta
-    }
-
-    /// The MDP solve's stopping settings.
-    pub fn solve_options(&self) -> SolveOptions {
-        self.solve_options
-    }
-
-    fn check(&self, theta: &[f32], ws: &WorkspaceMut<'_>) -> Result<(), Error> {
-        ws.check_dims(self.mdp.num_states(), self.mdp.num_actions())?;
-        check_len(Field::Theta, theta, self.model.num_params())?;
-        check_finite(Field::Theta, theta)
-    }
-
-    /// Writes `r = f(theta)` into the workspace, solves for `Q*` (warm-started from the
-    /// workspace's values) and takes the greedy policy.
-    pub fn solve(&self, theta: &[f32], ws: &mut WorkspaceMut<'_>) -> Result<SolveReport, Error> {
-        self.check(theta, ws)?;
-        let len = self.model.reward_len();
-        self.model.reward(theta, &mut ws.reward[..len]);
-        let reward = Reward::new_checked(&self.mdp, self.model.kind(), &ws.reward[..len])?;
-        let report = solve::value_iteration(
-            &self.mdp,
-            reward,
-            ws.values,
-            ws.values_scratch,
-            ws.q,
-            self.solve_options,
-        )?;
-        solve::greedy_policy(ws.q, self.mdp.num_actions(), ws.policy)?;
-        Ok(report)
-    }
-
-    /// The log-likelihood of the demonstration under the workspace's current `Q*`.
-    pub fn log_likelihood(&self, ws: &WorkspaceMut<'_>) -> Result<f32, Error> {
-        ws.check_dims(self.mdp.num_states(), self.mdp.num_actions())?;
-        let policy = BoltzmannPolicy::new_checked(ws.q, self.mdp.num_actions(), self.eta)?;
-        Ok(policy.log_likelihood_unchecked(&self.demo))
-    }
-
-    /// The Boltzmann policy of the workspace's current `Q*`.
-    pub fn boltzmann<'w>(&self, ws: &'w WorkspaceMut<'_>) -> Result<BoltzmannPolicy<'w>, Error> {
-        BoltzmannPolicy::new_checked(ws.q, self.mdp.num_actions(), self.eta)
-    }
-
-    /// The gradient at the workspace's current solution (call [`solve`](Self::solve) with the
-    /// same `theta` first). Leaves `dLogLik/dr(z,u)` in `ws.grad_state_action`, the gradient
-    /// with respect to the model's reward in `ws.grad_reward`, and writes
-    /// `dLogLik/dtheta` into `grad_theta`.
-    pub fn gradient(
-        &self,
-        theta: &[f32],
-        ws: &mut WorkspaceMut<'_>,
-        grad_theta: &mut [f32],
-    ) -> Result<SolveReport, Error> {
-        self.check(theta, ws)?;
-        check_len(Field::Buffer, grad_theta, self.model.num_params())?;
-        let a_n = self.mdp.num_actions();
-        let gamma = self.mdp.gamma();
-        // eq. 7: g = dLogLik/dQ*.
-        let policy = BoltzmannPolicy::new_checked(ws.q, a_n, self.eta)?;
-        policy.dloglik_dq_unchecked(&self.demo, ws.grad_state_action);
-        // d = gamma P^T g, into the values scratch (free between solves).
-        let d = &mut *ws.values_scratch;
-        d.fill(0.0);
-        let g = &*ws.grad_state_action;
-        self.mdp.transitions().for_each_row(|row, next, prob| {
-            let w = gamma * g[row];
-            if w != 0.0 {
-                for (&y, &p) in next.iter().zip(prob) {
-                    d[y as usize] += w * p;
-                }
-            }
-        });
-        // mu = T^-T d, warm-started.
-        let report = adjoint_iterations(
-            &self.mdp,
-            ws.policy,
-            d,
-            ws.adjoint,
-            ws.adjoint_scratch,
-            self.adjoint_options,
-        );
-        // eq. 8: dLogLik/dr(z,u) = g(z,u) + mu(z) [u = pi*(z)].
-        for (z, (&mu_z, &pi)) in ws.adjoint.iter().zip(ws.policy.iter()).enumerate() {
-            ws.grad_state_action[z * a_n + pi as usize] += mu_z;
-        }
-        let len = self.model.reward_len();
-        match self.model.kind() {
-            RewardKind::StateAction => ws.grad_reward[..len].copy_from_slice(ws.grad_state_action),
-            RewardKind::State => {
-                for (gr, row) in ws.grad_reward[..len]
-                    .iter_mut()
-                    .zip(ws.grad_state_action.chunks_exact(a_n))
-                {
-                    *gr = row.iter().sum();
-                }
+/// The reward gradient of eq. 8 at the workspace's solution, given `g = dLogLik/dQ*` in
+/// `ws.grad_state_action`: solves the adjoint `mu = T^-T d`, `d = gamma P^T g` (warm-started
+/// from `ws.adjoint`), and leaves `dLogLik/dr(z,u) = g(z,u) + mu(z) [u = pi*(z)]` in
+/// `ws.grad_state_action`. The inputs were checked by the caller.
+pub(crate) fn reward_gradient(
+    mdp: &Mdp<'_>,
+    ws: &mut WorkspaceMut<'_>,
+    options: SolveOptions,
+) -> SolveReport {
+    let a_n = mdp.num_actions();
+    let gamma = mdp.gamma();
+    // d = gamma P^T g, into the values scratch (free between solves).
+    let d = &mut *ws.values_scratch;
+    d.fill(0.0);
+    let g = &*ws.grad_state_action;
+    mdp.transitions().for_each_row(|row, next, prob| {
+        let w = gamma * g[row];
+        if w != 0.0 {
+            for (&y, &p) in next.iter().zip(prob) {
+                d[y as usize] += w * p;
             }
         }
-        self.model.vjp(theta, &ws.grad_reward[..len], grad_theta);
-        Ok(report)
+    });
+    // mu = T^-T d, warm-started.
+    let report = adjoint_iterations(mdp, ws.policy, d, ws.adjoint, ws.adjoint_scratch, options);
+    // eq. 8: dLogLik/dr(z,u) = g(z,u) + mu(z) [u = pi*(z)].
+    for (z, (&mu_z, &pi)) in ws.adjoint.iter().zip(ws.policy.iter()).enumerate() {
+        ws.grad_state_action[z * a_n + pi as usize] += mu_z;
     }
-
-    /// Solves, then returns the log-likelihood and, when `grad_theta` is given, the gradient.
-    pub fn evaluate(
-        &self,
-        theta: &[f32],
-        ws: &mut WorkspaceMut<'_>,
-        grad_theta: Option<&mut [f32]>,
-    ) -> Result<Evaluation, Error> {
-        let solve = self.solve(theta, ws)?;
-        let log_likelihood = self.log_likelihood(ws)?;
-        let adjoint = match grad_theta {
-            Some(g) => Some(self.gradient(theta, ws, g)?),
-            None => None,
-        };
-        Ok(Evaluation {
-            log_likelihood,
-            solve,
-            adjoint,
-        })
-    }
+    report
 }
 
 /// `sum_u grad_state_action(z, u)`: the gradient with respect to a state reward.

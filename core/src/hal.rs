@@ -13,15 +13,14 @@
 //!    does not see the same press.
 //!
 //! Waiting in steps 3 or 5 longer than [`PinExpertConfig::timeout_polls`] polls is a
-//! timeout. Every failure returns the core's [`Error::Expert`]; the detailed reason stays
-//! available from [`PinExpert::last_error`], and the counts of the last answer from
-//! [`PinExpert::last_status`].
+//! timeout. Every failure is a [`PinExpertError`], which reaches the caller of
+//! [`crate::active::ActiveLearner::step`] unchanged (as `StepError::Expert`); the counts of
+//! the last answer are available from [`PinExpert::last_status`].
 
 use embedded_hal::delay::DelayNs;
 use embedded_hal::digital::{self, ErrorKind, InputPin, OutputPin};
 
 use crate::active::Expert;
-use crate::error::Error;
 
 /// Shows the queried state to the person (or the machine) that answers.
 pub trait Presenter {
@@ -149,7 +148,6 @@ pub struct PinExpert<Q, I, D, P, const A: usize> {
     delay: D,
     presenter: P,
     config: PinExpertConfig,
-    last_error: Option<PinExpertError>,
     last_status: PinExpertStatus,
 }
 
@@ -182,14 +180,8 @@ where
             delay,
             presenter,
             config,
-            last_error: None,
             last_status: PinExpertStatus::default(),
         }
-    }
-
-    /// Why the last query failed (`None` after a success).
-    pub fn last_error(&self) -> Option<PinExpertError> {
-        self.last_error
     }
 
     /// The counts of the last successful answer.
@@ -209,12 +201,6 @@ where
 
     /// Asks `state` and returns the action, with the detailed error on failure.
     pub fn ask(&mut self, state: u16) -> Result<u8, PinExpertError> {
-        let result = self.ask_inner(state);
-        self.last_error = result.err();
-        result
-    }
-
-    fn ask_inner(&mut self, state: u16) -> Result<u8, PinExpertError> {
         if A == 0 || A > 256 || self.config.debounce_polls == 0 {
             return Err(PinExpertError::Config);
         }
@@ -321,8 +307,9 @@ where
     D: DelayNs,
     P: Presenter,
 {
-    fn answer(&mut self, state: u16) -> Result<u8, Error> {
-        self.ask(state).map_err(|_| Error::Expert)
+    type Error = PinExpertError;
+    fn answer(&mut self, state: u16) -> Result<u8, PinExpertError> {
+        self.ask(state)
     }
 }
 
@@ -376,7 +363,6 @@ mod tests {
         let polls = [UP, B1, B1, B1, UP, UP, UP];
         let mut expert = PinExpert::new(request, buttons(&polls), NoopDelay, (), CONFIG);
         assert_eq!(expert.answer(7), Ok(1));
-        assert_eq!(expert.last_error(), None);
         let s = expert.last_status();
         assert_eq!(
             (s.state, s.action, s.press_polls, s.release_polls, s.bounces),
@@ -425,10 +411,9 @@ mod tests {
         let request = PinMock::new(&[T::set(State::High), T::set(State::Low)]);
         let polls = vec![UP; 20];
         let mut expert = PinExpert::new(request, buttons(&polls), NoopDelay, (), CONFIG);
-        assert_eq!(expert.answer(5), Err(Error::Expert));
         assert_eq!(
-            expert.last_error(),
-            Some(PinExpertError::Timeout {
+            expert.answer(5),
+            Err(PinExpertError::Timeout {
                 state: 5,
                 polls: 20
             })
@@ -441,10 +426,9 @@ mod tests {
         let request = PinMock::new(&[T::set(State::High), T::set(State::Low)]);
         let polls = vec![B1; 3 + 20];
         let mut expert = PinExpert::new(request, buttons(&polls), NoopDelay, (), CONFIG);
-        assert_eq!(expert.answer(9), Err(Error::Expert));
         assert_eq!(
-            expert.last_error(),
-            Some(PinExpertError::ReleaseTimeout {
+            expert.answer(9),
+            Err(PinExpertError::ReleaseTimeout {
                 state: 9,
                 action: 1
             })
@@ -461,10 +445,9 @@ mod tests {
                 &[T::get(State::Low).with_error(MockError::Io(std::io::ErrorKind::Other))],
             );
         let mut expert = PinExpert::new(request, [b0, b1], NoopDelay, (), CONFIG);
-        assert_eq!(expert.answer(1), Err(Error::Expert));
         assert_eq!(
-            expert.last_error(),
-            Some(PinExpertError::Button {
+            expert.answer(1),
+            Err(PinExpertError::Button {
                 action: 1,
                 kind: ErrorKind::Other
             })
@@ -482,10 +465,9 @@ mod tests {
             T::set(State::High).with_error(MockError::Io(std::io::ErrorKind::Other))
         ]);
         let mut expert = PinExpert::new(request, buttons::<3>(&[]), NoopDelay, (), CONFIG);
-        assert_eq!(expert.answer(1), Err(Error::Expert));
         assert_eq!(
-            expert.last_error(),
-            Some(PinExpertError::RequestPin(ErrorKind::Other))
+            expert.answer(1),
+            Err(PinExpertError::RequestPin(ErrorKind::Other))
         );
         done(expert);
     }

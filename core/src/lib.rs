@@ -8,28 +8,36 @@
 //!
 //! 1. **An MDP** ([`mdp`]): [`Transitions::new_checked`] wraps sparse CSR-like slices (per
 //!    state-action a run of `(next, p)`), checked once; [`Mdp`] adds `gamma`, [`Reward`] a
-//!    state or state-action reward, [`Demonstration`] the expert's pairs. [`gridworld`]
-//!    builds the standard MDPs into caller buffers or a [`TransitionStorage`].
+//!    state or state-action reward, [`Demonstration`] the expert's pairs. [`worlds`] builds
+//!    the standard MDPs (grid world, chain, the paper's line) into caller buffers or a
+//!    [`TransitionStorage`].
 //! 2. **Its solution** ([`solve`]): value iteration warm-started from the caller's values,
 //!    `Q*`, the greedy policy (ties to the lowest action), policy evaluation, the policy
 //!    error.
 //! 3. **The expert model** ([`likelihood`], eq. 2): the [`BoltzmannPolicy`] of `Q*` with
 //!    confidence `eta`, in log space, and the log-likelihood of a demonstration.
-//! 4. **Its gradient** ([`gradient`], eqs. 6-8): a [`Problem`] ties the MDP, a reward model
-//!    ([`model`]: [`Tabular`], [`Linear`], [`Quadratic`], [`GaussianBumps`]), the
-//!    demonstration and `eta`; its gradient solves the adjoint system `T^T mu = d` over the
-//!    sparse transitions instead of forming `T^-1`.
-//! 5. **The MAP reward** ([`map`], eqs. 4-5): projected gradient ascent on a [`BoxPrior`],
+//! 4. **The extension points** ([`problem`], [`prior`]): a [`Likelihood`] with its
+//!    [`LikelihoodGradient`], a [`Prior`], and the unnormalised [`Posterior`] (eq. 4) that
+//!    ties them to a demonstration. The tabular MDP's likelihood is [`Problem`] ([`tabular`]:
+//!    an MDP, a reward model of [`model`] ([`Tabular`], [`Linear`], [`Quadratic`],
+//!    [`GaussianBumps`]) and `eta`); its gradient (eqs. 6-8, [`gradient`]) solves the adjoint
+//!    system `T^T mu = d` over the sparse transitions instead of forming `T^-1`. The box prior
+//!    is [`BoxPrior`]. A host adds another model (the puddle world's fitted Q-iteration) with
+//!    one `impl`.
+//! 5. **The MAP reward** ([`map`], eqs. 4-5): projected gradient ascent on the prior's box,
 //!    one [`MapState::step`] at a time, with an [`Observer`].
-//! 6. **The posterior** ([`sampler`]): MCMC [`sampler::PolicyWalk`] (Algorithm 1) or the
-//!    fixed-size [`sampler::local_sampler`] around the MAP (Algorithm 2).
-//! 7. **The query criterion** ([`entropy`], eqs. 10-11): [`entropy::PosteriorSummary`]
-//!    streams the samples into histograms of `pi(x, a)` and gives `Hbar(x)`, the mean policy
-//!    (eq. 3) and its variance; [`entropy::top_states`] picks the queries.
-//! 8. **The loop** ([`active`]): [`active::ActiveLearner::step`] estimates the posterior,
-//!    queries the states of largest `Hbar` (or random ones, the baseline), asks an
-//!    [`active::Expert`] and grows the demonstration. Under the `embedded-hal` feature,
-//!    `hal::PinExpert` is an expert behind GPIO pins.
+//! 6. **The posterior** ([`sampler`], [`posterior`]): MCMC [`sampler::PolicyWalk`]
+//!    (Algorithm 1) or the fixed-size [`sampler::LocalSampler`] around the MAP (Algorithm 2),
+//!    each a `step()` plus a loop; [`posterior::estimate`] is the one posterior step that
+//!    every caller runs, with a [`Cost`] record of what it spent.
+//! 7. **The query criterion** ([`entropy`], [`query`], eqs. 10-11):
+//!    [`entropy::PosteriorSummary`] streams the samples into histograms of `pi(x, a)` and
+//!    gives `Hbar(x)`, the mean policy (eq. 3) and its variance; a [`query::Criterion`]
+//!    ([`query::Entropy`], the paper's; [`query::Random`], the baseline) picks the queries.
+//! 8. **The loop** ([`active`]): [`active::ActiveLearner::ask`] runs the posterior step and
+//!    returns the query states, [`active::ActiveLearner::tell`] records an answer, and
+//!    [`active::ActiveLearner::step`] asks an [`active::Expert`] in between. Under the
+//!    `embedded-hal` feature, `hal::PinExpert` is an expert behind GPIO pins.
 //!
 //! Memory is the caller's: a [`WorkspaceMut`] over slices (sized by
 //! [`WorkspaceMut::f32_len`]) or an owned [`Workspace`] whose `const fn new()` fits a
@@ -40,7 +48,7 @@
 //! ## Example: the gradient of a demonstration's log-likelihood
 //!
 //! ```
-//! use active_irl_core::gridworld::Chain;
+//! use active_irl_core::worlds::{Chain, World};
 //! use active_irl_core::{Demonstration, Mdp, Pair, Problem, RewardKind, Tabular, Transitions, WorkspaceMut};
 //!
 //! // A 3-state chain (moves L/R, walls at the ends), built into caller buffers.
@@ -52,16 +60,16 @@
 //! // The expert went right twice; the reward is tabular over the states.
 //! let pairs = [Pair { state: 0, action: 1 }, Pair { state: 1, action: 1 }];
 //! let demo = Demonstration::new_checked(&mdp, &pairs)?;
-//! let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, 3, 2), demo, 2.0)?;
+//! let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, 3, 2), 2.0)?;
 //!
 //! let mut floats = [0f32; WorkspaceMut::f32_len(3, 2)];
 //! let mut bytes = [0u8; WorkspaceMut::u8_len(3)];
 //! let mut ws = WorkspaceMut::from_slices(3, 2, &mut floats, &mut bytes)?;
 //! let reward = [0.0, 0.0, 1.0];
 //! let mut gradient = [0f32; 3];
-//! let eval = problem.evaluate(&reward, &mut ws, Some(&mut gradient))?;
+//! let eval = problem.evaluate(&reward, &mut ws, &demo, Some(&mut gradient))?;
 //! assert!(eval.log_likelihood < 0.0);
-//! assert_eq!(ws.policy, &[1, 1, 1]); // right, everywhere
+//! assert_eq!(ws.policy(), &[1, 1, 1]); // right, everywhere
 //! assert!(gradient[2] > 0.0); // more reward at the right end explains "right" better
 //! # Ok::<(), active_irl_core::Error>(())
 //! ```
@@ -73,7 +81,6 @@ pub mod active;
 pub mod entropy;
 pub mod error;
 pub mod gradient;
-pub mod gridworld;
 #[cfg(feature = "embedded-hal")]
 pub mod hal;
 pub mod likelihood;
@@ -82,17 +89,25 @@ pub mod math;
 pub mod mdp;
 pub mod model;
 pub mod observe;
+pub mod posterior;
+pub mod prior;
+pub mod problem;
+pub mod query;
 pub mod random;
 pub mod sampler;
 pub mod solve;
+pub mod tabular;
 pub mod workspace;
+pub mod worlds;
 
 pub use error::{Error, Field};
-pub use gradient::{Evaluation, Problem};
 pub use likelihood::BoltzmannPolicy;
-pub use map::{BoxPrior, MapOptions, MapState, MapStatus};
+pub use map::{MapOptions, MapState, MapStatus};
 pub use mdp::{Demonstration, Mdp, Pair, Reward, RewardKind, TransitionStorage, Transitions};
 pub use model::{GaussianBumps, Linear, Quadratic, RewardModel, Tabular};
 pub use observe::Observer;
+pub use prior::{BoxPrior, Prior};
+pub use problem::{Cost, Likelihood, LikelihoodGradient, Posterior};
 pub use solve::{SolveOptions, SolveReport, SolveStatus};
+pub use tabular::{Evaluation, Problem};
 pub use workspace::{Workspace, WorkspaceMut};

@@ -1,115 +1,17 @@
-//! The MAP reward by projected gradient ascent (paper eqs. 4-5) on a box prior.
+//! The MAP reward by projected gradient ascent (paper eqs. 4-5) on a prior's box.
 //!
-//! The prior is uniform on a box `[lo_i, hi_i]`, so the MAP maximises the log-likelihood
-//! inside it: `theta <- P_box(theta + alpha grad)`, where the step `alpha` comes from a
-//! backtracking line search (accept when the log-likelihood rises by at least
+//! The MAP maximises the log-posterior `ln L_theta(D) + ln P(theta)` inside the prior's
+//! support box: `theta <- P_box(theta + alpha grad)`, where the step `alpha` comes from a
+//! backtracking line search (accept when the log-posterior rises by at least
 //! `armijo * grad . (theta' - theta)`, otherwise halve `alpha`). Each accepted step lets
-//! `alpha` grow again. [`MapState::step`] runs one accepted step; [`MapState::run`] loops with
-//! an observer. The state borrows everything, so a later call warm-starts from the last MAP.
+//! `alpha` grow again (Barzilai-Borwein). With the paper's uniform box prior the log-posterior
+//! is the log-likelihood. [`MapState::step`] runs one accepted step; [`MapState::run`] loops
+//! with an observer. The state borrows everything, so a later call warm-starts from the last
+//! MAP. Generic over the [`LikelihoodGradient`] and the [`Prior`].
 
 use crate::error::{Error, Field, check_finite, check_iterations, check_len};
-use crate::gradient::Problem;
-use crate::model::RewardModel;
 use crate::observe::Observer;
-use crate::workspace::WorkspaceMut;
-
-/// A box `lo_i <= theta_i <= hi_i`: the support of the uniform prior.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum BoxPrior<'a> {
-    /// The same bounds for every parameter.
-    Uniform {
-        /// Lower bound.
-        lo: f32,
-        /// Upper bound.
-        hi: f32,
-    },
-    /// Bounds per parameter.
-    PerParameter {
-        /// Lower bounds.
-        lo: &'a [f32],
-        /// Upper bounds.
-        hi: &'a [f32],
-    },
-}
-
-impl<'a> BoxPrior<'a> {
-    /// Checks finite bounds with `lo <= hi`.
-    pub fn uniform(lo: f32, hi: f32) -> Result<Self, Error> {
-        check_bounds(0, lo, hi)?;
-        Ok(BoxPrior::Uniform { lo, hi })
-    }
-
-    /// Checks per-parameter bounds (equal lengths, finite, `lo_i <= hi_i`).
-    pub fn per_parameter(lo: &'a [f32], hi: &'a [f32]) -> Result<Self, Error> {
-        check_len(Field::Bounds, hi, lo.len())?;
-        for (i, (&l, &h)) in lo.iter().zip(hi).enumerate() {
-            check_bounds(i, l, h)?;
-        }
-        Ok(BoxPrior::PerParameter { lo, hi })
-    }
-
-    /// The bounds of parameter `i` (the uniform box for any `i`).
-    pub fn bounds(&self, i: usize) -> (f32, f32) {
-        match *self {
-            BoxPrior::Uniform { lo, hi } => (lo, hi),
-            BoxPrior::PerParameter { lo, hi } => (
-                lo.get(i).copied().unwrap_or(0.0),
-                hi.get(i).copied().unwrap_or(0.0),
-            ),
-        }
-    }
-
-    /// Checks that the box has `num_params` dimensions and is a box (finite bounds,
-    /// `lo <= hi`): every algorithm calls this first, so a prior built directly from the
-    /// public variants is checked too.
-    pub fn check_params(&self, num_params: usize) -> Result<(), Error> {
-        match *self {
-            BoxPrior::Uniform { lo, hi } => check_bounds(0, lo, hi),
-            BoxPrior::PerParameter { lo, hi } => {
-                check_len(Field::Bounds, lo, num_params)?;
-                check_len(Field::Bounds, hi, num_params)?;
-                lo.iter()
-                    .zip(hi)
-                    .enumerate()
-                    .try_for_each(|(i, (&l, &h))| check_bounds(i, l, h))
-            }
-        }
-    }
-
-    /// Clamps `theta` into the box.
-    pub fn project(&self, theta: &mut [f32]) {
-        for (i, t) in theta.iter_mut().enumerate() {
-            let (lo, hi) = self.bounds(i);
-            *t = t.clamp(lo, hi);
-        }
-    }
-
-    /// Whether `theta` lies in the box.
-    pub fn contains(&self, theta: &[f32]) -> bool {
-        theta.iter().enumerate().all(|(i, &t)| {
-            let (lo, hi) = self.bounds(i);
-            lo <= t && t <= hi
-        })
-    }
-
-    /// `ln` of the box's volume, `-inf` for a flat box; the uniform prior's density is its
-    /// negative inside the box.
-    pub fn log_volume(&self, num_params: usize) -> f32 {
-        (0..num_params)
-            .map(|i| {
-                let (lo, hi) = self.bounds(i);
-                crate::math::ln(hi - lo)
-            })
-            .sum()
-    }
-}
-
-fn check_bounds(at: usize, lo: f32, hi: f32) -> Result<(), Error> {
-    if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
-        return Err(Error::Bounds { at, lo, hi });
-    }
-    Ok(())
-}
+use crate::problem::{Cost, LikelihoodGradient, Posterior, Prior};
 
 /// Settings of the gradient ascent.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -212,6 +114,8 @@ pub struct MapIterate {
     pub iteration: u32,
     /// The log-likelihood at the current `theta`.
     pub log_likelihood: f32,
+    /// The log-posterior (log-likelihood plus log-prior) at the current `theta`.
+    pub log_posterior: f32,
     /// The step size `alpha` of the last accepted step.
     pub step_size: f32,
     /// MDP solves so far.
@@ -222,47 +126,53 @@ pub struct MapIterate {
 
 /// Borrowed state of the gradient ascent.
 #[derive(Debug)]
-pub struct MapState<'p, 'a, 'b, M> {
-    problem: &'p Problem<'a, M>,
-    prior: BoxPrior<'p>,
+pub struct MapState<'p, 'w, L, P, W: ?Sized> {
+    posterior: Posterior<'p, L, P>,
     options: MapOptions,
-    ws: WorkspaceMut<'b>,
-    theta: &'b mut [f32],
-    grad: &'b mut [f32],
-    trial: &'b mut [f32],
+    solution: &'w mut W,
+    theta: &'w mut [f32],
+    grad: &'w mut [f32],
+    trial: &'w mut [f32],
     log_likelihood: f32,
+    log_posterior: f32,
     alpha: f32,
     scale: f32,
     iterations: u32,
-    solves: u32,
+    cost: Cost,
     status: MapStatus,
 }
 
-impl<'p, 'a, 'b, M: RewardModel> MapState<'p, 'a, 'b, M> {
-    /// Projects the start `theta` into the box, solves there and takes the gradient.
-    /// `theta`, `grad` and `trial` each have length `P`. The workspace's values and adjoint
-    /// are the warm starts.
+impl<'p, 'w, L, P, W> MapState<'p, 'w, L, P, W>
+where
+    L: LikelihoodGradient<W>,
+    P: Prior,
+    W: ?Sized,
+{
+    /// Projects the start `theta` into the prior's box, solves there and takes the gradient.
+    /// `theta`, `grad` and `trial` each have length `P`. `solution`'s warm starts are used.
     pub fn new_checked(
-        problem: &'p Problem<'a, M>,
-        prior: BoxPrior<'p>,
+        posterior: Posterior<'p, L, P>,
         options: MapOptions,
-        mut ws: WorkspaceMut<'b>,
-        theta: &'b mut [f32],
-        grad: &'b mut [f32],
-        trial: &'b mut [f32],
+        solution: &'w mut W,
+        theta: &'w mut [f32],
+        grad: &'w mut [f32],
+        trial: &'w mut [f32],
     ) -> Result<Self, Error> {
         options.check()?;
-        let p = problem.model().num_params();
-        prior.check_params(p)?;
+        let likelihood = posterior.likelihood();
+        let prior = posterior.prior();
+        likelihood.check_solution(solution)?;
+        let p = likelihood.num_params();
         check_len(Field::Theta, theta, p)?;
         check_len(Field::Buffer, grad, p)?;
         check_len(Field::Buffer, trial, p)?;
         check_finite(Field::Theta, theta)?;
         prior.project(theta);
-        let eval = problem.evaluate(theta, &mut ws, Some(grad))?;
-        let scale = (0..p)
-            .map(|i| prior.bounds(i))
-            .fold(0.0f32, |m, (lo, hi)| m.max(hi - lo));
+        let mut cost = likelihood.solve(theta, solution)?;
+        let (log_likelihood, log_prior) = posterior.log_terms(theta, solution)?;
+        cost += likelihood.gradient(theta, solution, posterior.demonstration(), grad)?;
+        prior.add_gradient(theta, grad);
+        let scale = prior.widest_side(p);
         let gmax = grad.iter().fold(0.0f32, |m, g| m.max(g.abs()));
         let alpha = if gmax > 0.0 && scale > 0.0 {
             options.initial_step * scale / gmax
@@ -270,18 +180,18 @@ impl<'p, 'a, 'b, M: RewardModel> MapState<'p, 'a, 'b, M> {
             0.0
         };
         Ok(MapState {
-            problem,
-            prior,
+            posterior,
             options,
-            ws,
+            solution,
             theta,
             grad,
             trial,
-            log_likelihood: eval.log_likelihood,
+            log_likelihood,
+            log_posterior: log_likelihood + log_prior,
             alpha,
             scale,
             iterations: 0,
-            solves: 1,
+            cost,
             status: if alpha == 0.0 {
                 MapStatus::Converged
             } else {
@@ -299,6 +209,8 @@ impl<'p, 'a, 'b, M: RewardModel> MapState<'p, 'a, 'b, M> {
             self.status = MapStatus::IterationLimit;
             return Ok(self.status);
         }
+        let likelihood = self.posterior.likelihood();
+        let prior = self.posterior.prior();
         let mut alpha = self.alpha;
         let mut tried_full = false;
         for _ in 0..=self.options.max_backtracks {
@@ -311,7 +223,7 @@ impl<'p, 'a, 'b, M: RewardModel> MapState<'p, 'a, 'b, M> {
                 .zip(self.grad.iter())
                 .enumerate()
             {
-                let (lo, hi) = self.prior.bounds(i);
+                let (lo, hi) = prior.bounds(i);
                 *t = (x + alpha * g).clamp(lo, hi);
                 let width = (hi - lo).max(f32::MIN_POSITIVE);
                 max_move = max_move.max((*t - x).abs() / width);
@@ -329,13 +241,14 @@ impl<'p, 'a, 'b, M: RewardModel> MapState<'p, 'a, 'b, M> {
                 return Ok(self.status);
             }
             tried_full = true;
-            let eval = self.problem.evaluate(self.trial, &mut self.ws, None)?;
-            self.solves += 1;
-            let ll = eval.log_likelihood;
-            if ll >= self.log_likelihood + self.options.armijo * directional
-                && ll >= self.log_likelihood
+            self.cost += likelihood.solve(self.trial, self.solution)?;
+            self.cost.line_search_trials += 1;
+            let (ll, lp) = self.posterior.log_terms(self.trial, self.solution)?;
+            let objective = ll + lp;
+            if objective >= self.log_posterior + self.options.armijo * directional
+                && objective >= self.log_posterior
             {
-                let gain = ll - self.log_likelihood;
+                let gain = objective - self.log_posterior;
                 // Keep the step s = theta' - theta in `trial` for the next step size.
                 let mut step_square = 0.0f32;
                 for (s, t) in self.trial.iter_mut().zip(self.theta.iter_mut()) {
@@ -345,10 +258,17 @@ impl<'p, 'a, 'b, M: RewardModel> MapState<'p, 'a, 'b, M> {
                     step_square += step * step;
                 }
                 self.log_likelihood = ll;
-                self.problem.gradient(self.theta, &mut self.ws, self.grad)?;
+                self.log_posterior = objective;
+                self.cost += likelihood.gradient(
+                    self.theta,
+                    self.solution,
+                    self.posterior.demonstration(),
+                    self.grad,
+                )?;
+                prior.add_gradient(self.theta, self.grad);
                 self.iterations += 1;
                 // Barzilai-Borwein: alpha = s.s / -(s.y) with y = g' - g, the secant estimate
-                // of the inverse curvature along the step; where the likelihood is not
+                // of the inverse curvature along the step; where the objective is not
                 // concave along it (s.y >= 0), keep growing the step instead.
                 let s_dot_new: f32 = self
                     .trial
@@ -362,7 +282,7 @@ impl<'p, 'a, 'b, M: RewardModel> MapState<'p, 'a, 'b, M> {
                 } else {
                     alpha * 2.0
                 };
-                self.status = if gain <= self.options.loglik_tolerance * (1.0 + ll.abs()) {
+                self.status = if gain <= self.options.loglik_tolerance * (1.0 + objective.abs()) {
                     MapStatus::Converged
                 } else if self.iterations >= self.options.max_iterations {
                     MapStatus::IterationLimit
@@ -378,11 +298,14 @@ impl<'p, 'a, 'b, M: RewardModel> MapState<'p, 'a, 'b, M> {
         Ok(self.status)
     }
 
-    /// Re-solves at the accepted `theta` so that the workspace matches it again.
+    /// Re-solves at the accepted `theta` so that the solution matches it again (after a
+    /// rejected trial overwrote it).
     fn restore(&mut self) -> Result<(), Error> {
-        if self.solves > 1 {
-            self.problem.solve(self.theta, &mut self.ws)?;
-            self.solves += 1;
+        if self.cost.line_search_trials > 0 {
+            self.cost += self
+                .posterior
+                .likelihood()
+                .solve(self.theta, self.solution)?;
         }
         Ok(())
     }
@@ -402,8 +325,9 @@ impl<'p, 'a, 'b, M: RewardModel> MapState<'p, 'a, 'b, M> {
         MapIterate {
             iteration: self.iterations,
             log_likelihood: self.log_likelihood,
+            log_posterior: self.log_posterior,
             step_size: self.alpha * 0.5,
-            solves: self.solves,
+            solves: self.cost.solves,
             status: self.status,
         }
     }
@@ -413,7 +337,7 @@ impl<'p, 'a, 'b, M: RewardModel> MapState<'p, 'a, 'b, M> {
         self.theta
     }
 
-    /// The gradient at the current `theta`.
+    /// The gradient of the log-posterior at the current `theta`.
     pub fn gradient(&self) -> &[f32] {
         self.grad
     }
@@ -423,14 +347,14 @@ impl<'p, 'a, 'b, M: RewardModel> MapState<'p, 'a, 'b, M> {
         self.log_likelihood
     }
 
-    /// The workspace (its `Q*`, policy and reward match the current `theta`).
-    pub fn workspace(&self) -> &WorkspaceMut<'b> {
-        &self.ws
+    /// The log-posterior at the current `theta` (the log-likelihood for a flat prior).
+    pub fn log_posterior(&self) -> f32 {
+        self.log_posterior
     }
 
-    /// Ends the ascent and returns the workspace for the next use.
-    pub fn into_workspace(self) -> WorkspaceMut<'b> {
-        self.ws
+    /// The solution at the current `theta` (its `Q*`, policy and reward).
+    pub fn solution(&self) -> &W {
+        self.solution
     }
 
     /// The status.
@@ -440,7 +364,12 @@ impl<'p, 'a, 'b, M: RewardModel> MapState<'p, 'a, 'b, M> {
 
     /// MDP solves so far.
     pub fn solves(&self) -> u32 {
-        self.solves
+        self.cost.solves
+    }
+
+    /// Everything spent so far, by kind.
+    pub fn cost(&self) -> Cost {
+        self.cost
     }
 
     /// Accepted steps so far.

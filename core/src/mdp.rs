@@ -291,23 +291,22 @@ impl<'a> Mdp<'a> {
 
 /// Owned storage for the transitions of an MDP with at most `S` states, `A` actions and
 /// `NNZ` nonzeros; `const fn new()` so that firmware can keep it in a `static`.
+///
+/// The arrays are private: they are written only by [`fill`](Self::fill) (or a world's
+/// `build_into`, which calls it), which validates what was written, so that
+/// [`transitions`](Self::transitions) hands out the view without checking again.
 #[derive(Clone, Debug)]
 pub struct TransitionStorage<const S: usize, const A: usize, const NNZ: usize> {
-    /// The run ends, one per state-action (row-major by state).
-    pub run_end: [[u32; A]; S],
-    /// The next states.
-    pub next: [u16; NNZ],
-    /// The probabilities.
-    pub prob: [f32; NNZ],
-    /// The number of states in use (at most `S`).
-    pub num_states: usize,
-    /// The number of nonzeros in use (at most `NNZ`).
-    pub num_nonzeros: usize,
+    run_end: [[u32; A]; S],
+    next: [u16; NNZ],
+    prob: [f32; NNZ],
+    num_states: usize,
+    num_nonzeros: usize,
 }
 
 impl<const S: usize, const A: usize, const NNZ: usize> TransitionStorage<S, A, NNZ> {
-    /// Zeroed storage (not a valid MDP until filled, e.g. by [`crate::gridworld`]); all zeros,
-    /// so that a `static` of it lands in `.bss` and costs no flash.
+    /// Empty storage (no states until filled); all zeros, so that a `static` of it lands in
+    /// `.bss` and costs no flash.
     pub const fn new() -> Self {
         TransitionStorage {
             run_end: [[0; A]; S],
@@ -318,26 +317,81 @@ impl<const S: usize, const A: usize, const NNZ: usize> TransitionStorage<S, A, N
         }
     }
 
-    /// Mutable access to the three arrays, flattened, for a builder to fill.
-    pub fn as_mut_slices(&mut self) -> (&mut [u32], &mut [u16], &mut [f32]) {
-        (
-            self.run_end.as_flattened_mut(),
+    /// Fills the storage for `num_states` states: `build` receives the run ends of exactly
+    /// `num_states * A` rows and the whole `next` and `prob` arrays, writes the CSR layout of
+    /// [`Transitions`] and returns the number of nonzeros it used. What it wrote is then
+    /// validated by [`Transitions::new_checked`].
+    ///
+    /// Errors: [`Error::Capacity`] ([`Field::NumStates`]) when `num_states > S`, before
+    /// `build` runs; [`Error::Capacity`] ([`Field::NextState`]) when `build` reports more than
+    /// `NNZ` nonzeros; `build`'s own error; or the validation's. After an error the storage
+    /// holds no states.
+    pub fn fill(
+        &mut self,
+        num_states: usize,
+        build: impl FnOnce(&mut [u32], &mut [u16], &mut [f32]) -> Result<usize, Error>,
+    ) -> Result<Transitions<'_>, Error> {
+        if num_states > S {
+            return Err(Error::Capacity {
+                field: Field::NumStates,
+                capacity: S,
+            });
+        }
+        self.num_states = 0;
+        self.num_nonzeros = 0;
+        let rows = num_states * A;
+        let written = build(
+            &mut self.run_end.as_flattened_mut()[..rows],
             &mut self.next,
             &mut self.prob,
-        )
-    }
-
-    /// Validates the filled part and returns its view.
-    pub fn transitions(&self) -> Result<Transitions<'_>, Error> {
-        let rows = self.num_states.min(S) * A;
-        let nnz = self.num_nonzeros.min(NNZ);
+        )?;
+        if written > NNZ {
+            return Err(Error::Capacity {
+                field: Field::NextState,
+                capacity: NNZ,
+            });
+        }
         Transitions::new_checked(
-            self.num_states,
+            num_states,
             A,
             &self.run_end.as_flattened()[..rows],
-            &self.next[..nnz],
-            &self.prob[..nnz],
-        )
+            &self.next[..written],
+            &self.prob[..written],
+        )?;
+        self.num_states = num_states;
+        self.num_nonzeros = written;
+        self.transitions()
+    }
+
+    /// The validated transitions; [`Error::Count`] ([`Field::NumStates`]) while the storage
+    /// is empty.
+    pub fn transitions(&self) -> Result<Transitions<'_>, Error> {
+        if self.num_states == 0 {
+            return Err(Error::Count {
+                field: Field::NumStates,
+                min: 1,
+                max: S,
+                got: 0,
+            });
+        }
+        let rows = self.num_states * A;
+        Ok(Transitions {
+            num_states: self.num_states,
+            num_actions: A,
+            run_end: &self.run_end.as_flattened()[..rows],
+            next: &self.next[..self.num_nonzeros],
+            prob: &self.prob[..self.num_nonzeros],
+        })
+    }
+
+    /// The number of states in use (0 until filled).
+    pub fn num_states(&self) -> usize {
+        self.num_states
+    }
+
+    /// The number of nonzeros in use.
+    pub fn num_nonzeros(&self) -> usize {
+        self.num_nonzeros
     }
 }
 
@@ -357,34 +411,51 @@ pub struct Pair {
     pub action: u8,
 }
 
-/// A demonstration `D = {(x_i, a_i)}`, validated against an MDP's dimensions.
+/// A demonstration `D = {(x_i, a_i)}`, validated against the dimensions of the policy it
+/// demonstrates (an MDP's states and actions, or any `S x A` table of candidate states).
 #[derive(Clone, Copy, Debug)]
 pub struct Demonstration<'a> {
     pairs: &'a [Pair],
+    num_states: usize,
+    num_actions: usize,
 }
 
 impl<'a> Demonstration<'a> {
-    /// Checks every state and action index. An empty demonstration is allowed.
+    /// Checks every state and action index against the MDP. An empty demonstration is
+    /// allowed.
     pub fn new_checked(mdp: &Mdp<'_>, pairs: &'a [Pair]) -> Result<Self, Error> {
+        Self::with_dims(mdp.num_states(), mdp.num_actions(), pairs)
+    }
+
+    /// Checks every pair against `num_states` states and `num_actions` actions.
+    pub fn with_dims(
+        num_states: usize,
+        num_actions: usize,
+        pairs: &'a [Pair],
+    ) -> Result<Self, Error> {
         for (at, p) in pairs.iter().enumerate() {
-            if p.state as usize >= mdp.num_states() {
+            if p.state as usize >= num_states {
                 return Err(Error::Index {
                     field: Field::DemoState,
                     at,
                     value: p.state as usize,
-                    limit: mdp.num_states(),
+                    limit: num_states,
                 });
             }
-            if p.action as usize >= mdp.num_actions() {
+            if p.action as usize >= num_actions {
                 return Err(Error::Index {
                     field: Field::DemoAction,
                     at,
                     value: p.action as usize,
-                    limit: mdp.num_actions(),
+                    limit: num_actions,
                 });
             }
         }
-        Ok(Demonstration { pairs })
+        Ok(Demonstration {
+            pairs,
+            num_states,
+            num_actions,
+        })
     }
 
     /// The pairs.
@@ -400,5 +471,35 @@ impl<'a> Demonstration<'a> {
     /// Whether there are no pairs.
     pub fn is_empty(&self) -> bool {
         self.pairs.is_empty()
+    }
+
+    /// The states it was checked against.
+    pub fn num_states(&self) -> usize {
+        self.num_states
+    }
+
+    /// The actions it was checked against.
+    pub fn num_actions(&self) -> usize {
+        self.num_actions
+    }
+
+    /// Checks in `O(1)` that every pair indexes an `num_states x num_actions` table: the
+    /// demonstration was checked against at most that many states and actions.
+    pub fn check_fits(&self, num_states: usize, num_actions: usize) -> Result<(), Error> {
+        if self.num_states > num_states {
+            return Err(Error::Shape {
+                field: Field::DemoState,
+                expected: num_states,
+                got: self.num_states,
+            });
+        }
+        if self.num_actions > num_actions {
+            return Err(Error::Shape {
+                field: Field::DemoAction,
+                expected: num_actions,
+                got: self.num_actions,
+            });
+        }
+        Ok(())
     }
 }

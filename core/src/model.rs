@@ -253,3 +253,21 @@ impl RewardModel for GaussianBumps<'_> {
         }
     }
 }
+
+impl<M: RewardModel + ?Sized> RewardModel for &M {
+    fn num_params(&self) -> usize {
+        (**self).num_params()
+    }
+    fn kind(&self) -> RewardKind {
+        (**self).kind()
+    }
+    fn reward_len(&self) -> usize {
+        (**self).reward_len()
+    }
+    fn reward(&self, theta: &[f32], out: &mut [f32]) {
+        (**self).reward(theta, out)
+    }
+    fn vjp(&self, theta: &[f32], grad_reward: &[f32], out: &mut [f32]) {
+        (**self).vjp(theta, grad_reward, out)
+    }
+}

@@ -1,33 +1,155 @@
 //! Posterior samplers: MCMC PolicyWalk (Algorithm 1) and the fixed-size local sampler
-//! around the MAP (Algorithm 2).
+//! around the MAP (Algorithm 2), generic over the [`Likelihood`] and the [`Prior`].
 //!
-//! Both stream every sample into a [`PosteriorSummary`] (its Boltzmann policy, its reward and
-//! its weight) and can also write the sampled parameters into caller storage.
+//! Both are a `step()` plus a loop with an observer, and both stream every sample into a
+//! [`SampleSink`]: a [`PosteriorSummary`] (the sample's Boltzmann policy, reward and weight)
+//! and, when the caller gives the buffers, the sampled parameters and their log weights.
 
 use rand_core::Rng;
 
 use crate::entropy::PosteriorSummary;
 use crate::error::{Error, Field, check_finite, check_len};
-use crate::gradient::Problem;
-use crate::likelihood::BoltzmannPolicy;
-use crate::map::BoxPrior;
 use crate::math;
-use crate::mdp::Reward;
-use crate::model::RewardModel;
 use crate::observe::Observer;
+use crate::problem::{Cost, Likelihood, Posterior, Prior};
 use crate::random;
-use crate::solve;
-use crate::workspace::WorkspaceMut;
 
-/// Policy-iteration rounds of one PolicyWalk proposal before value iteration takes over.
-const POLICY_ITERATION_ROUNDS: u32 = 8;
+/// Where the samples of a sampler go: the streaming summary, and optionally each sample's
+/// parameters (`N x P`, row-major) and its unnormalised log weight (`N`).
+#[derive(Debug)]
+pub struct SampleSink<'s, 'b> {
+    summary: &'s mut PosteriorSummary<'b>,
+    thetas: &'s mut [f32],
+    log_weights: &'s mut [f32],
+    recorded: usize,
+}
 
-/// Burn-in and thinning of a PolicyWalk run.
+impl<'s, 'b> SampleSink<'s, 'b> {
+    /// A sink that only summarises.
+    pub fn new(summary: &'s mut PosteriorSummary<'b>) -> Self {
+        SampleSink {
+            summary,
+            thetas: &mut [],
+            log_weights: &mut [],
+            recorded: 0,
+        }
+    }
+
+    /// Also keeps each sample's parameters, row `i` of `thetas` for the `i`-th sample (a
+    /// sampler checks the length against its `N x P` before it starts).
+    pub fn with_thetas(mut self, thetas: &'s mut [f32]) -> Self {
+        self.thetas = thetas;
+        self
+    }
+
+    /// Also keeps each sample's unnormalised log weight (0 for MCMC samples).
+    pub fn with_log_weights(mut self, log_weights: &'s mut [f32]) -> Self {
+        self.log_weights = log_weights;
+        self
+    }
+
+    /// The samples recorded so far.
+    pub fn recorded(&self) -> usize {
+        self.recorded
+    }
+
+    /// The summary.
+    pub fn summary(&self) -> &PosteriorSummary<'b> {
+        self.summary
+    }
+
+    /// Checks that the optional buffers have room for `more` samples of `num_params`.
+    pub fn check_room(&self, more: usize, num_params: usize) -> Result<(), Error> {
+        let rows = self.recorded.saturating_add(more);
+        if !self.thetas.is_empty() {
+            let needed = rows.saturating_mul(num_params);
+            if self.thetas.len() < needed {
+                return Err(Error::Shape {
+                    field: Field::Samples,
+                    expected: needed,
+                    got: self.thetas.len(),
+                });
+            }
+        }
+        if !self.log_weights.is_empty() && self.log_weights.len() < rows {
+            return Err(Error::Shape {
+                field: Field::Samples,
+                expected: rows,
+                got: self.log_weights.len(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Records one sample: `solution`'s Boltzmann policy and reward into the summary with
+    /// `log_weight` (`-inf` counts the sample but adds nothing), `theta` and the weight into
+    /// the optional buffers.
+    pub fn record<L: Likelihood<W> + ?Sized, W: ?Sized>(
+        &mut self,
+        likelihood: &L,
+        solution: &W,
+        theta: &[f32],
+        log_weight: f32,
+    ) -> Result<(), Error> {
+        self.summary
+            .add_solution(likelihood, solution, log_weight)?;
+        let (i, p) = (self.recorded, theta.len());
+        if let Some(row) = self.thetas.get_mut(i * p..(i + 1) * p) {
+            row.copy_from_slice(theta);
+        }
+        if let Some(w) = self.log_weights.get_mut(i) {
+            *w = log_weight;
+        }
+        self.recorded += 1;
+        Ok(())
+    }
+}
+
+/// The grid step of PolicyWalk, per parameter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum WalkStep {
+    /// The same step `delta` for every parameter.
+    Uniform(f32),
+    /// `delta_i = fraction * (hi_i - lo_i)`: the same fraction of each side of the prior's
+    /// box (the puddle world's parameters have boxes of different sizes).
+    BoxFraction(f32),
+}
+
+impl WalkStep {
+    fn check(self) -> Result<(), Error> {
+        let v = match self {
+            WalkStep::Uniform(d) | WalkStep::BoxFraction(d) => d,
+        };
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(Error::OutOfRange {
+                field: Field::Option,
+                at: 0,
+                value: v,
+            })
+        }
+    }
+
+    /// The step of parameter `i` under `prior`.
+    pub fn delta(self, prior: &impl Prior, i: usize) -> f32 {
+        match self {
+            WalkStep::Uniform(d) => d,
+            WalkStep::BoxFraction(f) => {
+                let (lo, hi) = prior.bounds(i);
+                f * (hi - lo)
+            }
+        }
+    }
+}
+
+/// The step, burn-in and thinning of a PolicyWalk run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct WalkOptions {
     /// The grid step `delta` of the walk.
-    pub delta: f32,
+    pub step: WalkStep,
     /// Steps discarded before the first sample.
     pub burn_in: u32,
     /// Steps between two kept samples (1 keeps every step).
@@ -58,15 +180,14 @@ pub struct WalkReport {
     pub accepted: u32,
     /// Proposals that left the box (rejected without a solve).
     pub off_box: u32,
-    /// MDP solves: one per in-box proposal, and the initial solve. A proposal's solve is
-    /// policy iteration from the current greedy policy (warm-started): usually one policy
-    /// evaluation, more when the policy must improve.
-    pub solves: u32,
-    /// Of those, the solves where the current policy was no longer greedy (policy
-    /// improvement, or value iteration after a few rounds), and the initial solve.
+    /// The solves that were more than one policy evaluation: the initial solve, and the
+    /// proposals whose current policy was no longer greedy (policy improvement, or value
+    /// iteration after a few rounds).
     pub full_solves: u32,
-    /// Policy-evaluation sweeps over all proposals (the walk's main cost).
-    pub evaluation_sweeps: u64,
+    /// What the walk spent: one solve per in-box proposal and the initial solve; a
+    /// proposal's solve is warm policy iteration from the current greedy policy (usually one
+    /// policy evaluation, more when the policy must improve).
+    pub cost: Cost,
 }
 
 impl WalkReport {
@@ -81,72 +202,74 @@ impl WalkReport {
 }
 
 /// The PolicyWalk chain (Ramachandran and Amir 2007; the paper's inference method 2) over a
-/// grid of step `delta` in the box prior.
+/// grid of step `delta_i` in the prior's box.
 ///
-/// Each step picks a coordinate and a direction uniformly and proposes `theta +- delta e_i`.
+/// Each step picks a coordinate and a direction uniformly and proposes `theta +- delta_i e_i`.
 /// A proposal off the box is rejected (the chain stays, which keeps the proposal symmetric).
-/// Otherwise the current greedy policy is evaluated under the proposed reward first; only
-/// when it stops being greedy does a full value iteration run (warm-started). The proposal is
-/// accepted with probability `min(1, exp(ll' - ll))`, all in log space.
+/// Otherwise it is solved near the current solution ([`Likelihood::solve_near`]: for the
+/// tabular MDP, the current greedy policy is evaluated under the proposed reward first, and
+/// only when it stops being greedy does policy improvement run) and accepted with probability
+/// `min(1, exp(lp' - lp))`, `lp` the log-posterior, all in log space.
 #[derive(Debug)]
-pub struct PolicyWalk<'p, 'a, 'b, M> {
-    problem: &'p Problem<'a, M>,
-    prior: BoxPrior<'p>,
-    delta: f32,
-    current: WorkspaceMut<'b>,
-    proposal: WorkspaceMut<'b>,
-    theta: &'b mut [f32],
-    proposal_theta: &'b mut [f32],
+pub struct PolicyWalk<'p, 'w, L, P, W: ?Sized> {
+    posterior: Posterior<'p, L, P>,
+    step: WalkStep,
+    current: &'w mut W,
+    proposal: &'w mut W,
+    theta: &'w mut [f32],
+    proposal_theta: &'w mut [f32],
     log_likelihood: f32,
+    log_posterior: f32,
     report: WalkReport,
 }
 
-impl<'p, 'a, 'b, M: RewardModel> PolicyWalk<'p, 'a, 'b, M> {
-    /// Starts the chain at `theta` (inside the box), solving there once in `current`.
-    /// `proposal` is a second workspace of the same size; `theta` and `proposal_theta` have
-    /// length `P`.
+impl<'p, 'w, L, P, W> PolicyWalk<'p, 'w, L, P, W>
+where
+    L: Likelihood<W>,
+    P: Prior,
+    W: ?Sized,
+{
+    /// Starts the chain at `theta` (inside the prior's box), solving there once in
+    /// `current` (warm-started from what it holds). `proposal` is a second solution of the
+    /// same likelihood; `theta` and `proposal_theta` have length `P`.
     pub fn new_checked(
-        problem: &'p Problem<'a, M>,
-        prior: BoxPrior<'p>,
-        delta: f32,
-        mut current: WorkspaceMut<'b>,
-        proposal: WorkspaceMut<'b>,
-        theta: &'b mut [f32],
-        proposal_theta: &'b mut [f32],
+        posterior: Posterior<'p, L, P>,
+        step: WalkStep,
+        current: &'w mut W,
+        proposal: &'w mut W,
+        theta: &'w mut [f32],
+        proposal_theta: &'w mut [f32],
     ) -> Result<Self, Error> {
-        let p = problem.model().num_params();
-        prior.check_params(p)?;
+        let likelihood = posterior.likelihood();
+        let prior = posterior.prior();
+        likelihood.check_solution(current)?;
+        likelihood.check_solution(proposal)?;
+        let p = likelihood.num_params();
         check_len(Field::Theta, theta, p)?;
         check_len(Field::Buffer, proposal_theta, p)?;
         check_finite(Field::Theta, theta)?;
-        if !(delta.is_finite() && delta > 0.0) {
-            return Err(Error::OutOfRange {
-                field: Field::Option,
-                at: 0,
-                value: delta,
-            });
+        step.check()?;
+        if let Some(at) = (0..p).find(|&i| {
+            let (lo, hi) = prior.bounds(i);
+            !(lo <= theta[i] && theta[i] <= hi)
+        }) {
+            let (lo, hi) = prior.bounds(at);
+            return Err(Error::Bounds { at, lo, hi });
         }
-        if !prior.contains(theta) {
-            return Err(Error::Bounds {
-                at: 0,
-                lo: prior.bounds(0).0,
-                hi: prior.bounds(0).1,
-            });
-        }
-        proposal.check_dims(current.num_states, current.num_actions)?;
-        let eval = problem.evaluate(theta, &mut current, None)?;
+        let cost = likelihood.solve(theta, current)?;
+        let (log_likelihood, log_prior) = posterior.log_terms(theta, current)?;
         Ok(PolicyWalk {
-            problem,
-            prior,
-            delta,
+            posterior,
+            step,
             current,
             proposal,
             theta,
             proposal_theta,
-            log_likelihood: eval.log_likelihood,
+            log_likelihood,
+            log_posterior: log_likelihood + log_prior,
             report: WalkReport {
-                solves: 1,
                 full_solves: 1,
+                cost,
                 ..WalkReport::default()
             },
         })
@@ -155,87 +278,47 @@ impl<'p, 'a, 'b, M: RewardModel> PolicyWalk<'p, 'a, 'b, M> {
     /// One step of the chain; returns whether the proposal was accepted.
     pub fn step<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<bool, Error> {
         self.report.steps += 1;
+        let likelihood = self.posterior.likelihood();
+        let prior = self.posterior.prior();
         let p = self.theta.len();
         let i = random::below(rng, p as u32) as usize;
         let up = rng.next_u32() & 1 == 1;
+        let delta = self.step.delta(prior, i);
         self.proposal_theta.copy_from_slice(self.theta);
-        self.proposal_theta[i] += if up { self.delta } else { -self.delta };
-        let (lo, hi) = self.prior.bounds(i);
+        self.proposal_theta[i] += if up { delta } else { -delta };
+        let (lo, hi) = prior.bounds(i);
         // A tiny slack absorbs the rounding of repeated +-delta steps on the grid.
-        let slack = 1e-4 * self.delta;
+        let slack = 1e-4 * delta;
         if self.proposal_theta[i] < lo - slack || self.proposal_theta[i] > hi + slack {
             self.report.off_box += 1;
             return Ok(false);
         }
         self.proposal_theta[i] = self.proposal_theta[i].clamp(lo, hi);
-        let ll = self.solve_proposal()?;
-        // Accept with probability min(1, exp(ll - current)): u in (0, 1], ln u <= 0.
+        let cost = likelihood.solve_near(self.proposal_theta, self.current, self.proposal)?;
+        if cost.policy_improvements > 0 {
+            self.report.full_solves += 1;
+        }
+        self.report.cost += cost;
+        let (ll, lp) = self
+            .posterior
+            .log_terms(self.proposal_theta, self.proposal)?;
+        let log_posterior = ll + lp;
+        // Accept with probability min(1, exp(lp' - lp)): u in (0, 1], ln u <= 0.
         let u = 1.0 - random::uniform01(rng);
-        let accept = math::ln(u) <= ll - self.log_likelihood;
+        let accept = math::ln(u) <= log_posterior - self.log_posterior;
         if accept {
             core::mem::swap(&mut self.current, &mut self.proposal);
             core::mem::swap(&mut self.theta, &mut self.proposal_theta);
             self.log_likelihood = ll;
+            self.log_posterior = log_posterior;
             self.report.accepted += 1;
         }
         Ok(accept)
     }
 
-    /// Solves the MDP of `proposal_theta` in the proposal workspace: policy evaluation of the
-    /// current greedy policy first, value iteration only if that policy is not greedy.
-    fn solve_proposal(&mut self) -> Result<f32, Error> {
-        let mdp = self.problem.mdp();
-        let model = self.problem.model();
-        let options = self.problem.solve_options();
-        let len = model.reward_len();
-        let ws = &mut self.proposal;
-        model.reward(self.proposal_theta, &mut ws.reward[..len]);
-        let reward = Reward::new_checked(mdp, model.kind(), &ws.reward[..len])?;
-        let a_n = mdp.num_actions();
-        ws.values.copy_from_slice(self.current.values);
-        ws.policy.copy_from_slice(self.current.policy);
-        self.report.solves += 1;
-        // Policy iteration from the current policy, warm-started: evaluate, and improve while
-        // the policy is not greedy. Usually the current policy is still greedy (one
-        // evaluation); otherwise one or two improvements follow. Near-ties can make f32
-        // policy iteration cycle, so after a few rounds value iteration finishes the solve.
-        let mut greedy = false;
-        for round in 0..POLICY_ITERATION_ROUNDS {
-            let evaluation = solve::evaluate_policy(mdp, reward, ws.policy, ws.values, options)?;
-            self.report.evaluation_sweeps += evaluation.iterations as u64;
-            solve::q_from_values(mdp, reward, ws.values, ws.q)?;
-            if solve::is_greedy(ws.q, a_n, ws.policy) {
-                greedy = true;
-                break;
-            }
-            if round == 0 {
-                self.report.full_solves += 1;
-            }
-            solve::greedy_policy(ws.q, a_n, ws.policy)?;
-        }
-        if !greedy {
-            solve::value_iteration(mdp, reward, ws.values, ws.values_scratch, ws.q, options)?;
-        }
-        // Ties to the lowest action index, as everywhere.
-        solve::greedy_policy(ws.q, a_n, ws.policy)?;
-        self.problem.log_likelihood(ws)
-    }
-
-    /// Adds the current state of the chain to `summary`; `policy_buffer` (length `S A`)
-    /// receives its Boltzmann policy.
-    pub fn record(
-        &self,
-        summary: &mut PosteriorSummary<'_>,
-        policy_buffer: &mut [f32],
-    ) -> Result<(), Error> {
-        BoltzmannPolicy::new_checked(
-            self.current.q,
-            self.problem.mdp().num_actions(),
-            self.problem.eta(),
-        )?
-        .write_probs(policy_buffer)?;
-        let len = self.problem.model().reward_len();
-        summary.add(policy_buffer, &self.current.reward[..len])
+    /// Adds the current state of the chain to `sink` (weight 1).
+    pub fn record(&self, sink: &mut SampleSink<'_, '_>) -> Result<(), Error> {
+        sink.record(self.posterior.likelihood(), self.current, self.theta, 0.0)
     }
 
     /// The current `theta`.
@@ -248,35 +331,32 @@ impl<'p, 'a, 'b, M: RewardModel> PolicyWalk<'p, 'a, 'b, M> {
         self.log_likelihood
     }
 
+    /// The current log-posterior (the log-likelihood for a flat prior).
+    pub fn log_posterior(&self) -> f32 {
+        self.log_posterior
+    }
+
     /// The counts so far.
     pub fn report(&self) -> WalkReport {
         self.report
     }
 
-    /// The workspace of the current state (its `Q*`, policy, reward).
-    pub fn current(&self) -> &WorkspaceMut<'b> {
-        &self.current
+    /// The solution of the current state.
+    pub fn current(&self) -> &W {
+        self.current
     }
 
-    /// Runs `burn_in` steps, then `num_samples` samples each `thinning` steps apart: each is
-    /// recorded into `summary` and, when `samples` is not empty, its `theta` written to row
-    /// `i` of `samples` (length `num_samples * P`).
-    #[allow(clippy::too_many_arguments)]
+    /// Runs `burn_in` steps, then `num_samples` samples each `thinning` steps apart, each
+    /// recorded into `sink`; every step is shown to `observer`.
     pub fn sample<R: Rng + ?Sized>(
         &mut self,
         rng: &mut R,
         options: WalkOptions,
         num_samples: usize,
-        summary: &mut PosteriorSummary<'_>,
-        policy_buffer: &mut [f32],
-        samples: &mut [f32],
+        sink: &mut SampleSink<'_, '_>,
         observer: &mut impl Observer<WalkIterate>,
     ) -> Result<WalkReport, Error> {
-        let p = self.theta.len();
-        if !samples.is_empty() {
-            check_len(Field::Samples, samples, num_samples.saturating_mul(p))?;
-        }
-        check_len(Field::Buffer, policy_buffer, self.current.q.len())?;
+        sink.check_room(num_samples, self.theta.len())?;
         let thinning = options.thinning.max(1);
         let mut run_steps = |walk: &mut Self, rng: &mut R, n: u32| -> Result<(), Error> {
             for _ in 0..n {
@@ -285,18 +365,15 @@ impl<'p, 'a, 'b, M: RewardModel> PolicyWalk<'p, 'a, 'b, M> {
                     step: walk.report.steps,
                     accepted,
                     log_likelihood: walk.log_likelihood,
-                    solves: walk.report.solves,
+                    solves: walk.report.cost.solves,
                 });
             }
             Ok(())
         };
         run_steps(self, rng, options.burn_in)?;
-        for i in 0..num_samples {
+        for _ in 0..num_samples {
             run_steps(self, rng, thinning)?;
-            self.record(summary, policy_buffer)?;
-            if let Some(row) = samples.get_mut(i * p..(i + 1) * p) {
-                row.copy_from_slice(self.theta);
-            }
+            self.record(sink)?;
         }
         Ok(self.report)
     }
@@ -312,7 +389,7 @@ pub enum LocalProposal {
     Gaussian,
 }
 
-/// What the local sampler does with a point outside the box prior.
+/// What the local sampler does with a point outside the prior's box.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum OffBox {
@@ -343,109 +420,146 @@ pub struct LocalOptions {
 pub struct LocalReport {
     /// Points drawn.
     pub samples: u32,
-    /// MDP solves spent (one per point kept).
-    pub solves: u32,
     /// Points rejected for leaving the box.
     pub off_box: u32,
+    /// What the sampler spent (one solve per point kept).
+    pub cost: Cost,
 }
 
-/// The local sampler of Algorithm 2: `N` points around the MAP `center`, each solved once
-/// (warm-started from the previous solve in `ws`), weighted by
-/// `prior * likelihood / proposal` and streamed into `summary` (which normalises the weights).
-///
-/// `theta` (length `P`) is working space; `samples` (empty, or `N * P`) and `log_weights`
-/// (empty, or `N`) receive the points and their unnormalised log weights when given.
-#[allow(clippy::too_many_arguments)]
-pub fn local_sampler<M: RewardModel, R: Rng + ?Sized>(
-    problem: &Problem<'_, M>,
-    prior: &BoxPrior<'_>,
-    center: &[f32],
+/// The local sampler of Algorithm 2: points around the MAP `center`, each solved once
+/// (warm-started from the previous solve), weighted by `prior x likelihood / proposal`
+/// (self-normalised by the summary).
+#[derive(Debug)]
+pub struct LocalSampler<'p, 'w, L, P, W: ?Sized> {
+    posterior: Posterior<'p, L, P>,
+    center: &'w [f32],
     options: LocalOptions,
-    num_samples: usize,
-    rng: &mut R,
-    ws: &mut WorkspaceMut<'_>,
-    theta: &mut [f32],
-    summary: &mut PosteriorSummary<'_>,
-    policy_buffer: &mut [f32],
-    samples: &mut [f32],
-    log_weights: &mut [f32],
-) -> Result<LocalReport, Error> {
-    let p = problem.model().num_params();
-    prior.check_params(p)?;
-    check_len(Field::Theta, center, p)?;
-    check_finite(Field::Theta, center)?;
-    check_len(Field::Buffer, theta, p)?;
-    check_len(Field::Buffer, policy_buffer, ws.q.len())?;
-    if !samples.is_empty() {
-        check_len(Field::Samples, samples, num_samples.saturating_mul(p))?;
+    solution: &'w mut W,
+    point: &'w mut [f32],
+    report: LocalReport,
+}
+
+impl<'p, 'w, L, P, W> LocalSampler<'p, 'w, L, P, W>
+where
+    L: Likelihood<W>,
+    P: Prior,
+    W: ?Sized,
+{
+    /// Checks the centre (length `P`, finite), the point buffer (length `P`), the solution
+    /// and the radius (finite, `> 0`).
+    pub fn new_checked(
+        posterior: Posterior<'p, L, P>,
+        center: &'w [f32],
+        options: LocalOptions,
+        solution: &'w mut W,
+        point: &'w mut [f32],
+    ) -> Result<Self, Error> {
+        let likelihood = posterior.likelihood();
+        likelihood.check_solution(solution)?;
+        let p = likelihood.num_params();
+        check_len(Field::Theta, center, p)?;
+        check_finite(Field::Theta, center)?;
+        check_len(Field::Buffer, point, p)?;
+        if !(options.radius.is_finite() && options.radius > 0.0) {
+            return Err(Error::OutOfRange {
+                field: Field::Option,
+                at: 0,
+                value: options.radius,
+            });
+        }
+        Ok(LocalSampler {
+            posterior,
+            center,
+            options,
+            solution,
+            point,
+            report: LocalReport::default(),
+        })
     }
-    if !log_weights.is_empty() {
-        check_len(Field::Samples, log_weights, num_samples)?;
-    }
-    if !(options.radius.is_finite() && options.radius > 0.0) {
-        return Err(Error::OutOfRange {
-            field: Field::Option,
-            at: 0,
-            value: options.radius,
-        });
-    }
-    let mut report = LocalReport::default();
-    let len = problem.model().reward_len();
-    for i in 0..num_samples {
-        report.samples += 1;
+
+    /// Draws one point and solves it; returns its unnormalised log weight
+    /// `ln P(theta) + ln L(D) - ln q(theta)` (`-inf` for a point rejected off the box, which
+    /// is not solved). [`point`](Self::point) and [`solution`](Self::solution) hold it after.
+    pub fn step<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<f32, Error> {
+        self.report.samples += 1;
+        let p = self.point.len();
         // Draw a direction from P normals; its length decides the point.
         let mut norm2 = 0.0f32;
-        for t in theta.iter_mut() {
+        for t in self.point.iter_mut() {
             let z = random::standard_normal(rng);
             *t = z;
             norm2 += z * z;
         }
         let mut log_proposal = 0.0f32;
-        match options.proposal {
+        match self.options.proposal {
             LocalProposal::UniformBall => {
                 // Radius eps * u^(1/P) makes the point uniform in the ball; the density is
                 // constant, so it drops out of the normalised weights.
                 let u = 1.0 - random::uniform01(rng);
-                let r = options.radius * math::exp(math::ln(u) / p as f32);
+                let r = self.options.radius * math::exp(math::ln(u) / p as f32);
                 let scale = if norm2 > 0.0 {
                     r / math::sqrt(norm2)
                 } else {
                     0.0
                 };
-                for (t, &c) in theta.iter_mut().zip(center) {
+                for (t, &c) in self.point.iter_mut().zip(self.center) {
                     *t = c + scale * *t;
                 }
             }
             LocalProposal::Gaussian => {
                 // ln q(theta) = -|z|^2 / 2 + const.
                 log_proposal = -0.5 * norm2;
-                for (t, &c) in theta.iter_mut().zip(center) {
-                    *t = c + options.radius * *t;
+                for (t, &c) in self.point.iter_mut().zip(self.center) {
+                    *t = c + self.options.radius * *t;
                 }
             }
         }
-        let inside = prior.contains(theta);
-        let log_weight = if !inside && options.off_box == OffBox::Reject {
-            report.off_box += 1;
-            f32::NEG_INFINITY
-        } else {
-            prior.project(theta);
-            problem.solve(theta, ws)?;
-            report.solves += 1;
-            problem.log_likelihood(ws)? - log_proposal
-        };
-        if log_weight == f32::NEG_INFINITY {
-            summary.add_log_weighted(policy_buffer, &ws.reward[..len], log_weight)?;
-        } else {
-            problem.boltzmann(ws)?.write_probs(policy_buffer)?;
-            summary.add_log_weighted(policy_buffer, &ws.reward[..len], log_weight)?;
+        let prior = self.posterior.prior();
+        if !prior.contains(self.point) && self.options.off_box == OffBox::Reject {
+            self.report.off_box += 1;
+            return Ok(f32::NEG_INFINITY);
         }
-        if let Some(row) = samples.get_mut(i * p..(i + 1) * p) {
-            row.copy_from_slice(theta);
-        }
-        if let Some(w) = log_weights.get_mut(i) {
-            *w = log_weight;
-        }
+        prior.project(self.point);
+        self.report.cost += self
+            .posterior
+            .likelihood()
+            .solve(self.point, self.solution)?;
+        let (ll, lp) = self.posterior.log_terms(self.point, self.solution)?;
+        Ok(ll + lp - log_proposal)
     }
-    Ok(report)
+
+    /// Draws `num_samples` points, recording each into `sink` with its weight.
+    pub fn run<R: Rng + ?Sized>(
+        &mut self,
+        rng: &mut R,
+        num_samples: usize,
+        sink: &mut SampleSink<'_, '_>,
+    ) -> Result<LocalReport, Error> {
+        sink.check_room(num_samples, self.point.len())?;
+        for _ in 0..num_samples {
+            let log_weight = self.step(rng)?;
+            sink.record(
+                self.posterior.likelihood(),
+                self.solution,
+                self.point,
+                log_weight,
+            )?;
+        }
+        Ok(self.report)
+    }
+
+    /// The last point drawn.
+    pub fn point(&self) -> &[f32] {
+        self.point
+    }
+
+    /// The solution of the last point solved.
+    pub fn solution(&self) -> &W {
+        self.solution
+    }
+
+    /// The counts so far.
+    pub fn report(&self) -> LocalReport {
+        self.report
+    }
 }

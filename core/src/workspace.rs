@@ -6,27 +6,32 @@
 
 use crate::error::{Error, Field, check_len};
 
-/// Borrowed working buffers for an MDP with `S` states and `A` actions.
+/// Borrowed working buffers for an MDP with `S` states and `A` actions: one solution of the
+/// tabular likelihood ([`crate::Problem`]) and the warm starts of the next one.
+///
+/// The buffers are split once by [`from_slices`](Self::from_slices) and stay private, so
+/// their lengths and the policy's actions are valid by construction: only the core writes
+/// them (and [`set_values`](Self::set_values), which checks what it is given).
 #[derive(Debug)]
 pub struct WorkspaceMut<'b> {
-    pub(crate) num_states: usize,
-    pub(crate) num_actions: usize,
+    num_states: usize,
+    num_actions: usize,
     /// `V` (length `S`); the warm start of the next solve.
-    pub values: &'b mut [f32],
+    pub(crate) values: &'b mut [f32],
     pub(crate) values_scratch: &'b mut [f32],
     /// `Q*` (length `S * A`).
-    pub q: &'b mut [f32],
+    pub(crate) q: &'b mut [f32],
     /// `dLogLik/dQ*`, then the state-action reward gradient (length `S * A`).
-    pub grad_state_action: &'b mut [f32],
+    pub(crate) grad_state_action: &'b mut [f32],
     /// The adjoint `mu = T^-T d` (length `S`); the warm start of the next adjoint solve.
-    pub adjoint: &'b mut [f32],
+    pub(crate) adjoint: &'b mut [f32],
     pub(crate) adjoint_scratch: &'b mut [f32],
     /// The current reward `f(theta)` (length `S * A`; a state reward uses the first `S`).
-    pub reward: &'b mut [f32],
+    pub(crate) reward: &'b mut [f32],
     /// The gradient with respect to the model's reward (length `S * A`, prefix used).
-    pub grad_reward: &'b mut [f32],
+    pub(crate) grad_reward: &'b mut [f32],
     /// The greedy policy of `Q*` (length `S`).
-    pub policy: &'b mut [u8],
+    pub(crate) policy: &'b mut [u8],
 }
 
 impl<'b> WorkspaceMut<'b> {
@@ -96,6 +101,45 @@ impl<'b> WorkspaceMut<'b> {
         self.num_actions
     }
 
+    /// `V` of the last solve (length `S`): the warm start of the next one.
+    pub fn values(&self) -> &[f32] {
+        self.values
+    }
+
+    /// Replaces the warm start `V` (length `S`, finite).
+    pub fn set_values(&mut self, values: &[f32]) -> Result<(), Error> {
+        check_len(Field::Values, values, self.num_states)?;
+        crate::error::check_finite(Field::Values, values)?;
+        self.values.copy_from_slice(values);
+        Ok(())
+    }
+
+    /// `Q*` of the last solve (length `S A`, row-major by state).
+    pub fn q(&self) -> &[f32] {
+        self.q
+    }
+
+    /// The greedy policy of `Q*` (length `S`), ties to the lowest action.
+    pub fn policy(&self) -> &[u8] {
+        self.policy
+    }
+
+    /// The reward `f(theta)` of the last solve: the first `S` entries for a state reward,
+    /// all `S A` for a state-action reward.
+    pub fn reward(&self) -> &[f32] {
+        self.reward
+    }
+
+    /// `dLogLik/dr(x, a)` of the last gradient (length `S A`).
+    pub fn grad_state_action(&self) -> &[f32] {
+        self.grad_state_action
+    }
+
+    /// The adjoint `mu` of the last gradient (length `S`): its warm start.
+    pub fn adjoint(&self) -> &[f32] {
+        self.adjoint
+    }
+
     /// A workspace over the same buffers with a shorter borrow, so that an algorithm that
     /// takes a workspace by value (and keeps its warm starts in it) can be handed this one
     /// and the buffers used again afterwards.
@@ -121,28 +165,9 @@ impl<'b> WorkspaceMut<'b> {
         self.adjoint.fill(0.0);
     }
 
-    /// Checks the dimensions, every buffer's length (the fields are public, so a caller may
-    /// have replaced one) and that the policy's actions are in range.
+    /// Checks in `O(1)` that the workspace was made for `S` states and `A` actions (its
+    /// buffers were sized and its policy kept in range when it was made).
     pub(crate) fn check_dims(&self, num_states: usize, num_actions: usize) -> Result<(), Error> {
-        let sa = num_states.saturating_mul(num_actions);
-        check_len(Field::Values, self.values, num_states)?;
-        check_len(Field::Buffer, self.values_scratch, num_states)?;
-        check_len(Field::Values, self.adjoint, num_states)?;
-        check_len(Field::Buffer, self.adjoint_scratch, num_states)?;
-        check_len(Field::Q, self.q, sa)?;
-        check_len(Field::Buffer, self.grad_state_action, sa)?;
-        check_len(Field::Reward, self.reward, sa)?;
-        check_len(Field::Buffer, self.grad_reward, sa)?;
-        check_len(Field::Policy, self.policy, num_states)?;
-        if let Some(at) = self.policy.iter().position(|&a| a as usize >= num_actions) {
-            let value = self.policy[at] as usize;
-            return Err(Error::Index {
-                field: Field::Policy,
-                at,
-                value,
-                limit: num_actions,
-            });
-        }
         if self.num_states != num_states {
             return Err(Error::Shape {
                 field: Field::NumStates,

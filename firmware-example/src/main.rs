@@ -20,15 +20,17 @@ use core::cell::Cell;
 use core::sync::atomic::{AtomicU32, Ordering};
 
 use active_irl_core::active::{
-    ActiveBuffers, ActiveLearner, ActiveSettings, DemoStore, Expert, Inference, Iteration, Strategy,
+    ActiveBuffers, ActiveLearner, DemoStore, Expert, Iteration, StepError,
 };
-use active_irl_core::entropy::{PosteriorSummary, top_states};
-use active_irl_core::gridworld::GridWorld;
+use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::hal::{PinExpert, PinExpertConfig, Presenter};
+use active_irl_core::posterior::{Inference, PosteriorBuffers};
+use active_irl_core::query::{Entropy, top_states};
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox};
+use active_irl_core::worlds::{GridWorld, World};
 use active_irl_core::{
-    BoxPrior, Error, MapOptions, Mdp, Pair, Reward, RewardKind, SolveOptions, Tabular,
-    TransitionStorage, Workspace, random, solve,
+    BoxPrior, Error, Field, MapOptions, Mdp, Pair, Prior, Problem, Reward, RewardKind,
+    SolveOptions, Tabular, TransitionStorage, Workspace, solve,
 };
 use cortex_m::peripheral::SYST;
 use cortex_m::peripheral::syst::SystClkSource;
@@ -81,10 +83,10 @@ struct Memory {
     trial: [f32; P],
     proposal_theta: [f32; P],
     summary: [f32; SUMMARY_LEN],
-    policy_probs: [f32; S * A],
+    scores: [f32; S],
     mean_policy: [f32; S * A],
     entropy: [f32; S],
-    learned_policy: [u8; S],
+    map_policy: [u8; S],
     queries: [u16; QUERIES],
     lo: [f32; P],
     hi: [f32; P],
@@ -110,10 +112,10 @@ impl Memory {
             trial: [0.0; P],
             proposal_theta: [0.0; P],
             summary: [0.0; SUMMARY_LEN],
-            policy_probs: [0.0; S * A],
+            scores: [0.0; S],
             mean_policy: [0.0; S * A],
             entropy: [0.0; S],
-            learned_policy: [0; S],
+            map_policy: [0; S],
             queries: [0; QUERIES],
             lo: [0.0; P],
             hi: [0.0; P],
@@ -243,7 +245,8 @@ struct NotingExpert<E> {
 }
 
 impl<E: Expert> Expert for NotingExpert<E> {
-    fn answer(&mut self, state: u16) -> Result<u8, Error> {
+    type Error = E::Error;
+    fn answer(&mut self, state: u16) -> Result<u8, E::Error> {
         if self.first_call.is_none() {
             self.first_call = Some(ticks());
         }
@@ -410,8 +413,7 @@ fn main() -> ! {
 
     let (m, storage) = memory();
     let grid = GridWorld::new_checked(WIDTH, HEIGHT, SLIP).or_fail("grid");
-    grid.build_into(storage).or_fail("grid build");
-    let transitions = storage.transitions().or_fail("transitions");
+    let transitions = grid.build_into(storage).or_fail("grid build");
     let mdp = Mdp::new_checked(transitions, GAMMA).or_fail("mdp");
     let goal = grid.state(GOAL.0, GOAL.1).unwrap_or(0);
     grid.goal_reward(goal, &mut m.goal_reward).or_fail("goal");
@@ -441,7 +443,13 @@ fn main() -> ! {
     for &state in &DEMO_STATES {
         let action = m.target_policy[state as usize];
         if demo.push(Pair { state, action }).is_err() {
-            fail("demo", Error::Expert);
+            fail(
+                "demo",
+                Error::Capacity {
+                    field: Field::Samples,
+                    capacity: DEMO_CAPACITY,
+                },
+            );
         }
     }
     let demo_actions = DEMO_STATES.map(|s| m.target_policy[s as usize]);
@@ -475,41 +483,40 @@ fn main() -> ! {
         inner: Xoshiro256PlusPlus::seed_from_u64(SEED),
         first_draw: None,
     };
-    for (i, t) in m.theta.iter_mut().enumerate() {
-        let (lo, hi) = prior.bounds(i);
-        let u = random::uniform01(&mut rng.inner) * 2.0 - 1.0;
-        *t = 0.5 * (lo + hi) + 0.05 * (hi - lo) * u;
-    }
-    let settings = ActiveSettings {
-        inference: Inference::Local {
-            map: MapOptions::DEFAULT,
-            local: LocalOptions {
-                radius: RADIUS,
-                proposal: LocalProposal::UniformBall,
-                off_box: OffBox::Clamp,
-            },
-            samples: SAMPLES,
+    prior.jittered_start(&mut rng.inner, &mut m.theta);
+    let inference = Inference::Local {
+        map: MapOptions::DEFAULT,
+        local: LocalOptions {
+            radius: RADIUS,
+            proposal: LocalProposal::UniformBall,
+            off_box: OffBox::Clamp,
         },
-        strategy: Strategy::Entropy,
-        bins: BINS,
+        samples: SAMPLES,
     };
     let buffers = ActiveBuffers {
-        ws: m.ws.view(),
-        proposal: m.proposal.view(),
-        theta: &mut m.theta,
-        grad: &mut m.grad,
-        trial: &mut m.trial,
-        proposal_theta: &mut m.proposal_theta,
-        summary: PosteriorSummary::new_checked(S, A, BINS, P, &mut m.summary).or_fail("summary"),
-        policy_probs: &mut m.policy_probs,
+        posterior: PosteriorBuffers {
+            solution: m.ws.view(),
+            proposal: m.proposal.view(),
+            theta: &mut m.theta,
+            grad: &mut m.grad,
+            trial: &mut m.trial,
+            proposal_theta: &mut m.proposal_theta,
+            map_policy: &mut m.map_policy,
+            summary: PosteriorSummary::new_checked(S, A, BINS, P, &mut m.summary)
+                .or_fail("summary"),
+            thetas: &mut [],
+            log_weights: &mut [],
+        },
         mean_policy: &mut m.mean_policy,
         entropy: &mut m.entropy,
-        learned_policy: &mut m.learned_policy,
+        scores: &mut m.scores,
         queries: &mut m.queries,
+        demonstration: demo.as_mut_view(),
     };
     let model = Tabular::new(RewardKind::State, S, A);
+    let problem = Problem::new_checked(mdp, model, ETA).or_fail("problem");
     let mut learner =
-        ActiveLearner::new_checked(mdp, model, prior, ETA, settings, buffers).or_fail("learner");
+        ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers).or_fail("learner");
 
     let config = PinExpertConfig {
         poll_interval_us: 1_000,
@@ -541,46 +548,47 @@ fn main() -> ! {
     for i in 0..ITERATIONS {
         rng.first_draw = None;
         expert.first_call = None;
-        let before = demo.len();
+        let before = learner.demonstration().len();
         let mut solves = 0u32;
         let mut iteration_queries = [0u16; QUERIES];
         let t_start = ticks();
-        let stepped = learner.step(
-            demo.as_mut_view(),
-            &mut expert,
-            &mut rng,
-            &mut |it: &Iteration<'_>| {
-                solves = it.solves;
-                iteration_queries.copy_from_slice(it.queries);
-            },
-        );
+        let stepped = learner.step(&mut expert, &mut rng, &mut |it: &Iteration<'_>| {
+            solves = it.solves;
+            iteration_queries.copy_from_slice(it.queries);
+        });
         let t_end = ticks();
-        if let Err(e) = stepped {
-            if let Some(detail) = expert.inner.last_error() {
-                defmt::error!("expert: {}", detail);
+        match stepped {
+            Ok(()) => {}
+            Err(StepError::Learner(e)) => fail("step", e),
+            Err(StepError::Expert(e)) => {
+                defmt::error!("ERROR expert: {}", e);
+                debug::exit(debug::EXIT_FAILURE);
+                loop {
+                    cortex_m::asm::bkpt();
+                }
             }
-            fail("step", e);
         }
         let sampler_start = rng.first_draw.unwrap_or(t_end);
         let asked = expert.first_call.unwrap_or(t_end);
 
         // The entropy phase again, on the same summary: mean Hbar, mean policy, top states.
-        let b = learner.buffers();
         let t_entropy = ticks();
-        b.summary
+        let summary = learner.summary();
+        summary
             .mean_entropy(&mut m.entropy_again)
             .or_fail("entropy");
-        b.summary
+        summary
             .mean_policy(&mut m.mean_again)
             .or_fail("mean policy");
         top_states(&m.entropy_again, &mut m.queries_again);
         let entropy = instructions(t_entropy, ticks());
         // One cold solve of the MAP reward.
         let t_solve = ticks();
-        let map_reward = Reward::state(learner.mdp(), b.theta).or_fail("map reward");
+        let map_mdp = learner.likelihood().mdp();
+        let map_reward = Reward::state(map_mdp, learner.theta()).or_fail("map reward");
         m.values.fill(0.0);
         solve::value_iteration(
-            learner.mdp(),
+            map_mdp,
             map_reward,
             &mut m.values,
             &mut m.values_scratch,
@@ -590,7 +598,8 @@ fn main() -> ! {
         .or_fail("cold solve");
         let solve_cold = instructions(t_solve, ticks());
 
-        policy_error = solve::policy_error(&m.target_q, A, b.learned_policy).or_fail("error");
+        policy_error =
+            solve::policy_error(&m.target_q, A, learner.learned_policy()).or_fail("error");
         let map = instructions(t_start, sampler_start);
         let sampler_and_choice = instructions(sampler_start, asked);
         let sampler = sampler_and_choice.saturating_sub(entropy);
@@ -603,7 +612,7 @@ fn main() -> ! {
         {
             *sum += x;
         }
-        let answers = &demo[before..];
+        let answers = &learner.demonstration()[before..];
         for (k, (q, pair)) in iteration_queries.iter().zip(answers).enumerate() {
             all_queries[i * QUERIES + k] = *q;
             all_answers[i * QUERIES + k] = pair.action;
@@ -638,20 +647,19 @@ fn main() -> ! {
         totals[5],
         loop_instructions
     );
-    let b = learner.buffers();
     defmt::info!(
         "RESULT queries={=[?]} answers={=[u8]} policy_error={=f32} policy_error_bits={=u32:#x} demo_size={=usize} solves={=u64} teacher_answers={=u32}",
         &all_queries[..],
         &all_answers[..],
         policy_error,
         policy_error.to_bits(),
-        demo.len(),
+        learner.demonstration().len(),
         learner.total_solves(),
         teacher.answered.get(),
     );
-    defmt::info!("POLICY policy={=[u8]}", b.learned_policy);
+    defmt::info!("POLICY policy={=[u8]}", learner.learned_policy());
     let mut theta_bits = [0u32; P];
-    for (bits, t) in theta_bits.iter_mut().zip(b.theta.iter()) {
+    for (bits, t) in theta_bits.iter_mut().zip(learner.theta().iter()) {
         *bits = t.to_bits();
     }
     defmt::info!("THETA bits={=[?]}", &theta_bits[..]);

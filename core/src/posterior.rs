@@ -1,0 +1,275 @@
+//! The posterior step of both algorithms: one function, [`estimate`], that the active loop,
+//! the host's `posterior` and `query` commands and every experiment call.
+//!
+//! - Algorithm 1 ([`Inference::PolicyWalk`]): the PolicyWalk chain from `theta` (the last
+//!   iteration's state, or a start inside the box), `burn_in` steps then `N` samples
+//!   `thinning` steps apart; the chain's final state is left in `theta`.
+//! - Algorithm 2 ([`Inference::Local`]): the MAP by projected gradient ascent from `theta`
+//!   (warm-started from the last iteration's MAP), left in `theta`, then `N` points of the
+//!   local sampler around it, weighted by `prior x likelihood / proposal`.
+//!
+//! Every sample streams into the [`PosteriorSummary`] of the buffers (and, when given, its
+//! parameters and log weight into the optional sample buffers). The result carries a
+//! [`Cost`] record that counts solves, value iterations, policy evaluations, sweeps, gradients
+//! and line-search trials apart.
+
+use rand_core::Rng;
+
+use crate::entropy::PosteriorSummary;
+use crate::error::{Error, Field, check_finite, check_len};
+use crate::map::{MapIterate, MapOptions, MapState, MapStatus};
+use crate::observe::Observer;
+use crate::problem::{Cost, LikelihoodGradient, Posterior, Prior};
+use crate::sampler::{
+    LocalOptions, LocalReport, LocalSampler, PolicyWalk, SampleSink, WalkIterate, WalkOptions,
+    WalkReport,
+};
+
+/// How the posterior is estimated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Inference {
+    /// Algorithm 1: PolicyWalk MCMC, `samples` kept samples; the chain carries over from one
+    /// estimate to the next through `theta`.
+    PolicyWalk {
+        /// Grid step, burn-in and thinning.
+        walk: WalkOptions,
+        /// The number of kept samples `N`.
+        samples: u32,
+    },
+    /// Algorithm 2: the MAP by gradient ascent (warm-started from `theta`), then `samples`
+    /// points of the local sampler around it.
+    Local {
+        /// The gradient ascent's settings.
+        map: MapOptions,
+        /// The local sampler's settings.
+        local: LocalOptions,
+        /// The number of samples `N`.
+        samples: u32,
+    },
+}
+
+impl Inference {
+    /// The number of samples `N`.
+    pub fn samples(&self) -> u32 {
+        match *self {
+            Inference::PolicyWalk { samples, .. } | Inference::Local { samples, .. } => samples,
+        }
+    }
+}
+
+/// Whether the step samples at all.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Sampling {
+    /// Draw the `N` samples.
+    Full,
+    /// For Algorithm 2, the MAP alone: the summary gets the MAP's solution as its one sample
+    /// (what a criterion that ignores the posterior needs, at no sampler cost). Algorithm 1
+    /// always samples (its estimate of the policy is the posterior mean).
+    MapOnly,
+}
+
+/// The caller's memory of the posterior step. Lengths: `theta`, `grad`, `trial`,
+/// `proposal_theta`: `P`; `map_policy`: empty, or `S`; `thetas`: empty, or `N P`;
+/// `log_weights`: empty, or `N`.
+#[derive(Debug)]
+pub struct PosteriorBuffers<'b, W> {
+    /// The main solution (the MAP's; the chain's first), and the warm start of every solve.
+    pub solution: W,
+    /// The second solution of PolicyWalk's proposals (unused by Algorithm 2).
+    pub proposal: W,
+    /// The current `theta`: the start on entry, the MAP (Algorithm 2) or the chain's last
+    /// state (Algorithm 1) on return.
+    pub theta: &'b mut [f32],
+    /// The gradient (MAP).
+    pub grad: &'b mut [f32],
+    /// The line-search trial point (MAP) and the local sampler's point.
+    pub trial: &'b mut [f32],
+    /// The chain's proposal (Algorithm 1).
+    pub proposal_theta: &'b mut [f32],
+    /// The greedy policy of the MAP's solution (Algorithm 2), taken before the sampler reuses
+    /// the solution (empty: not kept).
+    pub map_policy: &'b mut [u8],
+    /// The streaming summary of the samples.
+    pub summary: PosteriorSummary<'b>,
+    /// Each sample's parameters, row-major `N x P` (empty: not kept).
+    pub thetas: &'b mut [f32],
+    /// Each sample's unnormalised log weight (empty: not kept).
+    pub log_weights: &'b mut [f32],
+}
+
+/// Sees the iterates of the posterior step: the MAP's steps, the chain's steps. Both hooks
+/// default to nothing; `()` is the no-op observer.
+pub trait StepObserver {
+    /// After each accepted MAP step (Algorithm 2).
+    fn map_step(&mut self, iterate: &MapIterate) {
+        let _ = iterate;
+    }
+    /// After each PolicyWalk step (Algorithm 1).
+    fn walk_step(&mut self, iterate: &WalkIterate) {
+        let _ = iterate;
+    }
+}
+
+impl StepObserver for () {}
+
+struct MapHook<'o, O: ?Sized>(&'o mut O);
+impl<O: StepObserver + ?Sized> Observer<MapIterate> for MapHook<'_, O> {
+    fn observe(&mut self, iterate: &MapIterate) {
+        self.0.map_step(iterate);
+    }
+}
+
+struct WalkHook<'o, O: ?Sized>(&'o mut O);
+impl<O: StepObserver + ?Sized> Observer<WalkIterate> for WalkHook<'_, O> {
+    fn observe(&mut self, iterate: &WalkIterate) {
+        self.0.walk_step(iterate);
+    }
+}
+
+/// What one posterior step did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Estimate {
+    /// The log-likelihood at the final `theta` (the MAP's, or the chain's last state's).
+    pub log_likelihood: f32,
+    /// How the MAP ended (Algorithm 2).
+    pub map_status: Option<MapStatus>,
+    /// Accepted MAP steps (Algorithm 2).
+    pub map_iterations: u32,
+    /// The chain's counts (Algorithm 1).
+    pub walk: Option<WalkReport>,
+    /// The local sampler's counts (Algorithm 2 with [`Sampling::Full`]).
+    pub local: Option<LocalReport>,
+    /// Everything spent, the MAP's and the sampler's.
+    pub cost: Cost,
+}
+
+impl Estimate {
+    /// PolicyWalk's acceptance rate (0 for Algorithm 2).
+    pub fn acceptance(&self) -> f32 {
+        self.walk.map_or(0.0, |w| w.acceptance())
+    }
+}
+
+/// One posterior step: clears the summary, then runs Algorithm 1's chain or Algorithm 2's
+/// MAP and local sampler (see the module docs), streaming every sample into the summary.
+pub fn estimate<L, P, W, R, O>(
+    posterior: Posterior<'_, L, P>,
+    inference: &Inference,
+    sampling: Sampling,
+    buffers: &mut PosteriorBuffers<'_, W>,
+    rng: &mut R,
+    observer: &mut O,
+) -> Result<Estimate, Error>
+where
+    L: LikelihoodGradient<W>,
+    P: Prior,
+    R: Rng + ?Sized,
+    O: StepObserver + ?Sized,
+{
+    let likelihood = posterior.likelihood();
+    let p = likelihood.num_params();
+    let b = buffers;
+    for buffer in [&*b.theta, &*b.grad, &*b.trial, &*b.proposal_theta] {
+        check_len(Field::Theta, buffer, p)?;
+    }
+    check_finite(Field::Theta, b.theta)?;
+    let (s, a) = (likelihood.num_states(), likelihood.num_actions());
+    if !b.map_policy.is_empty() {
+        check_len(Field::Policy, b.map_policy, s)?;
+    }
+    if b.summary.num_states() != s || b.summary.num_actions() != a {
+        return Err(Error::Shape {
+            field: Field::NumStates,
+            expected: s,
+            got: b.summary.num_states(),
+        });
+    }
+    b.summary.clear();
+    let samples = inference.samples() as usize;
+    let mut sink = SampleSink::new(&mut b.summary)
+        .with_thetas(b.thetas)
+        .with_log_weights(b.log_weights);
+    match *inference {
+        Inference::Local { map, local, .. } => {
+            let (log_likelihood, map_status, map_iterations, map_cost) = {
+                let mut state = MapState::new_checked(
+                    posterior,
+                    map,
+                    &mut b.solution,
+                    b.theta,
+                    b.grad,
+                    b.trial,
+                )?;
+                let status = state.run(&mut MapHook(&mut *observer))?;
+                (
+                    state.log_likelihood(),
+                    status,
+                    state.iterations(),
+                    state.cost(),
+                )
+            };
+            if !b.map_policy.is_empty() {
+                let greedy = likelihood.greedy_policy(&b.solution);
+                check_len(Field::Policy, greedy, s)?;
+                b.map_policy.copy_from_slice(greedy);
+            }
+            let mut estimate = Estimate {
+                log_likelihood,
+                map_status: Some(map_status),
+                map_iterations,
+                walk: None,
+                local: None,
+                cost: map_cost,
+            };
+            match sampling {
+                Sampling::MapOnly => {
+                    sink.record(likelihood, &b.solution, b.theta, 0.0)?;
+                }
+                Sampling::Full => {
+                    let mut sampler = LocalSampler::new_checked(
+                        posterior,
+                        b.theta,
+                        local,
+                        &mut b.solution,
+                        b.trial,
+                    )?;
+                    let report = sampler.run(rng, samples, &mut sink)?;
+                    estimate.cost += report.cost;
+                    estimate.local = Some(report);
+                }
+            }
+            Ok(estimate)
+        }
+        Inference::PolicyWalk { walk, .. } => {
+            let (report, log_likelihood, swapped) = {
+                let mut chain = PolicyWalk::new_checked(
+                    posterior,
+                    walk.step,
+                    &mut b.solution,
+                    &mut b.proposal,
+                    b.theta,
+                    b.proposal_theta,
+                )?;
+                let report =
+                    chain.sample(rng, walk, samples, &mut sink, &mut WalkHook(&mut *observer))?;
+                // The chain's state is in `theta` or, after an odd number of accepted
+                // proposals, in `proposal_theta`.
+                (report, chain.log_likelihood(), report.accepted % 2 == 1)
+            };
+            if swapped {
+                b.theta.copy_from_slice(b.proposal_theta);
+            }
+            Ok(Estimate {
+                log_likelihood,
+                map_status: None,
+                map_iterations: 0,
+                walk: Some(report),
+                local: None,
+                cost: report.cost,
+            })
+        }
+    }
+}

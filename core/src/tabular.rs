@@ -1,0 +1,332 @@
+//! The tabular MDP's likelihood: an MDP solved exactly for `Q*` (value iteration, or warm
+//! policy iteration near an earlier solution), a parameterised reward `r = f(theta)`
+//! ([`crate::model`]) and the Boltzmann expert with confidence `eta` (paper eq. 2), with the
+//! gradient of eqs. 6-8 by the adjoint `T^T mu = d` ([`crate::gradient`]).
+//!
+//! [`Problem`] implements [`Likelihood`] and [`LikelihoodGradient`] over a [`WorkspaceMut`],
+//! which holds one solution (reward, `V`, `Q*`, greedy policy) and the warm starts of the
+//! next solve and of the next adjoint solve.
+
+use crate::error::{Error, Field, check_finite, check_len};
+use crate::gradient;
+use crate::likelihood::{BoltzmannPolicy, check_eta};
+use crate::mdp::{Demonstration, Mdp, Reward, RewardKind};
+use crate::model::RewardModel;
+use crate::problem::{Cost, Likelihood, LikelihoodGradient};
+use crate::solve::{self, SolveOptions, SolveReport, SolveStatus};
+use crate::workspace::WorkspaceMut;
+
+/// Rounds of policy iteration in [`Likelihood::solve_near`] before value iteration takes over
+/// (near-ties can make `f32` policy iteration cycle).
+const POLICY_ITERATION_ROUNDS: u32 = 8;
+
+/// What one [`Problem::evaluate`] computed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Evaluation {
+    /// `ln L_r(D)`.
+    pub log_likelihood: f32,
+    /// How the MDP solve ended.
+    pub solve: SolveReport,
+    /// How the adjoint solve ended (`None` when no gradient was asked for).
+    pub adjoint: Option<SolveReport>,
+}
+
+/// The tabular IRL likelihood: an MDP, a reward model and the expert's confidence `eta`.
+///
+/// Every method works in a caller-provided [`WorkspaceMut`], whose values and adjoint carry
+/// over from call to call as warm starts.
+#[derive(Clone, Copy, Debug)]
+pub struct Problem<'a, M> {
+    mdp: Mdp<'a>,
+    model: M,
+    eta: f32,
+    solve_options: SolveOptions,
+    adjoint_options: SolveOptions,
+}
+
+fn limit(report: &SolveReport) -> u32 {
+    u32::from(report.status == SolveStatus::IterationLimit)
+}
+
+impl<'a, M: RewardModel> Problem<'a, M> {
+    /// Checks that the model's reward fits the MDP and that `eta >= 0` is finite.
+    pub fn new_checked(mdp: Mdp<'a>, model: M, eta: f32) -> Result<Self, Error> {
+        check_eta(eta)?;
+        let expected = model.kind().len(mdp.num_states(), mdp.num_actions());
+        if model.reward_len() != expected {
+            return Err(Error::Shape {
+                field: Field::Reward,
+                expected,
+                got: model.reward_len(),
+            });
+        }
+        Ok(Problem {
+            mdp,
+            model,
+            eta,
+            solve_options: SolveOptions::DEFAULT,
+            adjoint_options: SolveOptions {
+                tolerance: 1e-6,
+                max_iterations: 100_000,
+            },
+        })
+    }
+
+    /// Replaces the stopping settings of the MDP solve and of the adjoint solve.
+    pub fn with_options(
+        mut self,
+        solve: SolveOptions,
+        adjoint: SolveOptions,
+    ) -> Result<Self, Error> {
+        solve.check()?;
+        adjoint.check()?;
+        self.solve_options = solve;
+        self.adjoint_options = adjoint;
+        Ok(self)
+    }
+
+    /// The MDP.
+    pub fn mdp(&self) -> &Mdp<'a> {
+        &self.mdp
+    }
+
+    /// The reward model.
+    pub fn model(&self) -> &M {
+        &self.model
+    }
+
+    /// `eta`.
+    pub fn eta(&self) -> f32 {
+        self.eta
+    }
+
+    /// The MDP solve's stopping settings.
+    pub fn solve_options(&self) -> SolveOptions {
+        self.solve_options
+    }
+
+    /// The adjoint solve's stopping settings.
+    pub fn adjoint_options(&self) -> SolveOptions {
+        self.adjoint_options
+    }
+
+    fn check(&self, theta: &[f32], ws: &WorkspaceMut<'_>) -> Result<(), Error> {
+        ws.check_dims(self.mdp.num_states(), self.mdp.num_actions())?;
+        check_len(Field::Theta, theta, self.model.num_params())?;
+        check_finite(Field::Theta, theta)
+    }
+
+    /// Writes `r = f(theta)`, solves for `Q*` by value iteration (warm-started from the
+    /// workspace's values) and takes the greedy policy; the solve's report.
+    fn solve_reported(
+        &self,
+        theta: &[f32],
+        ws: &mut WorkspaceMut<'_>,
+    ) -> Result<SolveReport, Error> {
+        self.check(theta, ws)?;
+        let len = self.model.reward_len();
+        self.model.reward(theta, &mut ws.reward[..len]);
+        let reward = Reward::new_checked(&self.mdp, self.model.kind(), &ws.reward[..len])?;
+        let report = solve::value_iteration(
+            &self.mdp,
+            reward,
+            ws.values,
+            ws.values_scratch,
+            ws.q,
+            self.solve_options,
+        )?;
+        solve::greedy_policy(ws.q, self.mdp.num_actions(), ws.policy)?;
+        Ok(report)
+    }
+
+    /// The gradient at the workspace's solution with its adjoint report.
+    fn gradient_reported(
+        &self,
+        theta: &[f32],
+        ws: &mut WorkspaceMut<'_>,
+        demo: &Demonstration<'_>,
+        grad_theta: &mut [f32],
+    ) -> Result<SolveReport, Error> {
+        self.check(theta, ws)?;
+        let (s, a_n) = (self.mdp.num_states(), self.mdp.num_actions());
+        demo.check_fits(s, a_n)?;
+        check_len(Field::Buffer, grad_theta, self.model.num_params())?;
+        // eq. 7: g = dLogLik/dQ*.
+        let policy = BoltzmannPolicy::new_checked(ws.q, a_n, self.eta)?;
+        policy.dloglik_dq_unchecked(demo, ws.grad_state_action);
+        let report = gradient::reward_gradient(&self.mdp, ws, self.adjoint_options);
+        let len = self.model.reward_len();
+        match self.model.kind() {
+            RewardKind::StateAction => ws.grad_reward[..len].copy_from_slice(ws.grad_state_action),
+            RewardKind::State => {
+                for (gr, row) in ws.grad_reward[..len]
+                    .iter_mut()
+                    .zip(ws.grad_state_action.chunks_exact(a_n))
+                {
+                    *gr = row.iter().sum();
+                }
+            }
+        }
+        self.model.vjp(theta, &ws.grad_reward[..len], grad_theta);
+        Ok(report)
+    }
+
+    /// Solves at `theta`, then returns the log-likelihood of `demo` and, when `grad_theta`
+    /// is given, writes the gradient; with the reports of both solves. The gradient leaves
+    /// `dLogLik/dr(z,u)` in [`WorkspaceMut::grad_state_action`].
+    pub fn evaluate(
+        &self,
+        theta: &[f32],
+        ws: &mut WorkspaceMut<'_>,
+        demo: &Demonstration<'_>,
+        grad_theta: Option<&mut [f32]>,
+    ) -> Result<Evaluation, Error> {
+        let solve = self.solve_reported(theta, ws)?;
+        let log_likelihood = self.log_likelihood(ws, demo)?;
+        let adjoint = match grad_theta {
+            Some(g) => Some(self.gradient_reported(theta, ws, demo, g)?),
+            None => None,
+        };
+        Ok(Evaluation {
+            log_likelihood,
+            solve,
+            adjoint,
+        })
+    }
+
+    /// The Boltzmann policy of the workspace's current `Q*`.
+    pub fn boltzmann<'w>(&self, ws: &'w WorkspaceMut<'_>) -> Result<BoltzmannPolicy<'w>, Error> {
+        ws.check_dims(self.mdp.num_states(), self.mdp.num_actions())?;
+        BoltzmannPolicy::new_checked(ws.q, self.mdp.num_actions(), self.eta)
+    }
+}
+
+impl<'b, M: RewardModel> Likelihood<WorkspaceMut<'b>> for Problem<'_, M> {
+    fn num_params(&self) -> usize {
+        self.model.num_params()
+    }
+
+    fn num_states(&self) -> usize {
+        self.mdp.num_states()
+    }
+
+    fn num_actions(&self) -> usize {
+        self.mdp.num_actions()
+    }
+
+    fn reward_len(&self) -> usize {
+        self.model.reward_len()
+    }
+
+    fn check_solution(&self, solution: &WorkspaceMut<'b>) -> Result<(), Error> {
+        solution.check_dims(self.mdp.num_states(), self.mdp.num_actions())
+    }
+
+    /// Value iteration warm-started from the workspace's values, then the greedy policy.
+    fn solve(&self, theta: &[f32], ws: &mut WorkspaceMut<'b>) -> Result<Cost, Error> {
+        let report = self.solve_reported(theta, ws)?;
+        Ok(Cost {
+            iteration_limits: limit(&report),
+            ..Cost::value_iteration(report.iterations)
+        })
+    }
+
+    /// Warm policy iteration from `near`'s greedy policy and values: usually that policy is
+    /// still greedy for the new reward (one Gauss-Seidel policy evaluation); otherwise one or
+    /// two improvements follow, and after a few rounds value iteration finishes the solve.
+    fn solve_near(
+        &self,
+        theta: &[f32],
+        near: &WorkspaceMut<'b>,
+        ws: &mut WorkspaceMut<'b>,
+    ) -> Result<Cost, Error> {
+        self.check(theta, ws)?;
+        self.check_solution(near)?;
+        let options = self.solve_options;
+        let a_n = self.mdp.num_actions();
+        let mdp = self.mdp;
+        ws.values.copy_from_slice(near.values);
+        ws.policy.copy_from_slice(near.policy);
+        let len = self.model.reward_len();
+        self.model.reward(theta, &mut ws.reward[..len]);
+        let reward = Reward::new_checked(&mdp, self.model.kind(), &ws.reward[..len])?;
+        let mut cost = Cost {
+            solves: 1,
+            ..Cost::ZERO
+        };
+        let mut greedy = false;
+        for round in 0..POLICY_ITERATION_ROUNDS {
+            let evaluation = solve::evaluate_policy(&mdp, reward, ws.policy, ws.values, options)?;
+            cost.policy_evaluations += 1;
+            cost.evaluation_sweeps += evaluation.iterations as u64;
+            cost.iteration_limits += limit(&evaluation);
+            solve::q_from_values(&mdp, reward, ws.values, ws.q)?;
+            if solve::is_greedy(ws.q, a_n, ws.policy) {
+                greedy = true;
+                break;
+            }
+            if round == 0 {
+                cost.policy_improvements += 1;
+            }
+            solve::greedy_policy(ws.q, a_n, ws.policy)?;
+        }
+        if !greedy {
+            let report =
+                solve::value_iteration(&mdp, reward, ws.values, ws.values_scratch, ws.q, options)?;
+            cost.value_iterations += 1;
+            cost.value_sweeps += report.iterations as u64;
+            cost.iteration_limits += limit(&report);
+        }
+        // Ties to the lowest action index, as everywhere.
+        solve::greedy_policy(ws.q, a_n, ws.policy)?;
+        Ok(cost)
+    }
+
+    fn log_likelihood(
+        &self,
+        ws: &WorkspaceMut<'b>,
+        demo: &Demonstration<'_>,
+    ) -> Result<f32, Error> {
+        let (s, a_n) = (self.mdp.num_states(), self.mdp.num_actions());
+        ws.check_dims(s, a_n)?;
+        demo.check_fits(s, a_n)?;
+        let policy = BoltzmannPolicy::new_checked(ws.q, a_n, self.eta)?;
+        Ok(policy.log_likelihood_unchecked(demo))
+    }
+
+    fn write_policy(&self, ws: &WorkspaceMut<'b>, out: &mut [f32]) -> Result<(), Error> {
+        self.boltzmann(ws)?.write_probs(out)
+    }
+
+    fn reward<'s>(&self, ws: &'s WorkspaceMut<'b>) -> &'s [f32] {
+        let len = self.model.reward_len().min(ws.reward.len());
+        &ws.reward[..len]
+    }
+
+    fn greedy_policy<'s>(&self, ws: &'s WorkspaceMut<'b>) -> &'s [u8] {
+        ws.policy
+    }
+}
+
+impl<'b, M: RewardModel> LikelihoodGradient<WorkspaceMut<'b>> for Problem<'_, M> {
+    /// Eqs. 6-8: with the greedy policy held fixed, `dLogLik/dr(z,u) = g(z,u) + mu(z)
+    /// pi*(z,u)` where the adjoint `mu` solves `mu = d + gamma P_pi^T mu`, `d = gamma P^T g`
+    /// (warm-started from the workspace's previous `mu`); then the model's vector-Jacobian
+    /// product.
+    fn gradient(
+        &self,
+        theta: &[f32],
+        ws: &mut WorkspaceMut<'b>,
+        demo: &Demonstration<'_>,
+        grad: &mut [f32],
+    ) -> Result<Cost, Error> {
+        let report = self.gradient_reported(theta, ws, demo, grad)?;
+        Ok(Cost {
+            gradients: 1,
+            adjoint_iterations: report.iterations as u64,
+            iteration_limits: limit(&report),
+            ..Cost::ZERO
+        })
+    }
+}

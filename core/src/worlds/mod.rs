@@ -1,0 +1,254 @@
+//! The standard test MDPs, built into caller buffers: a slippery [`GridWorld`], a
+//! deterministic [`Chain`] and the paper's one-dimensional [`Line`] (section 4.1), one file
+//! each. They share the [`World`] trait: a world gives the [`Successors`] of each
+//! state-action, and the trait builds the CSR transitions from them, into slices
+//! ([`World::build`]) or a [`TransitionStorage`] ([`World::build_into`]).
+//!
+//! Every builder writes the CSR layout of [`crate::mdp`]: the run of state-action row
+//! `i = x * A + a` is `next[run_end[i - 1]..run_end[i]]` (with `run_end[-1] = 0`). Within a
+//! run the next states are strictly ascending, no next state repeats and no probability is
+//! zero, so a run always has between one and four entries. Nothing is allocated: the caller
+//! owns the buffers (or a [`TransitionStorage`], e.g. in a `static`). Every builder checks
+//! all sizes before it writes anything, so a failed call leaves the buffers untouched.
+//!
+//! ```
+//! use active_irl_core::Transitions;
+//! use active_irl_core::worlds::{GridWorld, World};
+//!
+//! let grid = GridWorld::new_checked(5, 5, 0.1)?;
+//! let mut run_end = [0u32; 25 * 4];
+//! let (mut next, mut prob) = ([0u16; 25 * 16], [0f32; 25 * 16]);
+//! let nnz = grid.build(&mut run_end, &mut next, &mut prob)?;
+//! let t = Transitions::new_checked(25, 4, &run_end, &next[..nnz], &prob[..nnz])?;
+//! assert_eq!(t.num_nonzeros(), nnz);
+//! # Ok::<(), active_irl_core::Error>(())
+//! ```
+
+mod chain;
+mod grid;
+mod line;
+#[cfg(test)]
+mod tests;
+
+pub use chain::Chain;
+pub use grid::GridWorld;
+pub use line::Line;
+
+use crate::error::{Error, Field, check_len};
+use crate::mdp::{MAX_STATES, TransitionStorage, Transitions};
+
+/// The most `(next, p)` pairs of one state-action in a [`World`].
+pub const MAX_SUCCESSORS: usize = 4;
+
+/// A finite world whose transitions are built into the CSR layout of [`crate::mdp`]: the
+/// required methods describe it, the provided ones build it (checking every size before they
+/// write anything).
+pub trait World {
+    /// The number of states.
+    fn num_states(&self) -> usize;
+
+    /// The action names; action `a` is `action_names()[a]`.
+    fn action_names(&self) -> &'static [&'static str];
+
+    /// The number of actions.
+    fn num_actions(&self) -> usize {
+        self.action_names().len()
+    }
+
+    /// The transitions of `state` under `action` ([`Successors::EMPTY`] out of range).
+    fn successors(&self, state: usize, action: usize) -> Successors;
+
+    /// The state that `action` leads to from `state` without noise (`state` itself at a
+    /// wall), or `None` if either is out of range.
+    fn step(&self, state: usize, action: usize) -> Option<usize>;
+
+    /// An upper bound on the nonzeros, for sizing buffers: `S A` times
+    /// [`MAX_SUCCESSORS`].
+    fn max_nonzeros(&self) -> usize {
+        self.num_states() * self.num_actions() * MAX_SUCCESSORS
+    }
+
+    /// The exact number of nonzeros that [`build`](Self::build) writes.
+    fn num_nonzeros(&self) -> usize {
+        let a = self.num_actions().max(1);
+        count(self.num_states() * a, |row| {
+            self.successors(row / a, row % a)
+        })
+    }
+
+    /// Writes the transitions and returns the number of nonzeros used.
+    ///
+    /// `run_end` must have exactly `S A` entries, `next` and `prob` at least
+    /// [`num_nonzeros`](Self::num_nonzeros) (at most [`max_nonzeros`](Self::max_nonzeros)),
+    /// else [`Error::Shape`] (with [`Field::RunEnd`], [`Field::NextState`] or
+    /// [`Field::Probability`]) and nothing is written. The valid transitions are then
+    /// `(run_end, &next[..nnz], &prob[..nnz])`.
+    fn build(
+        &self,
+        run_end: &mut [u32],
+        next: &mut [u16],
+        prob: &mut [f32],
+    ) -> Result<usize, Error> {
+        let a = self.num_actions().max(1);
+        let rows = self.num_states() * a;
+        fill(rows, self.num_nonzeros(), run_end, next, prob, |row| {
+            self.successors(row / a, row % a)
+        })
+    }
+
+    /// Builds into a fixed-size storage (e.g. a `static`) and returns the validated
+    /// transitions. Errors with [`Error::Capacity`] ([`Field::NumStates`] or
+    /// [`Field::NextState`]) when `S` or `NNZ` is too small, or [`Error::Shape`]
+    /// ([`Field::NumActions`]) when `A` is not the world's number of actions, leaving the
+    /// storage untouched.
+    fn build_into<'s, const S: usize, const A: usize, const NNZ: usize>(
+        &self,
+        storage: &'s mut TransitionStorage<S, A, NNZ>,
+    ) -> Result<Transitions<'s>, Error> {
+        let n = self.num_states();
+        if A != self.num_actions() {
+            return Err(Error::Shape {
+                field: Field::NumActions,
+                expected: self.num_actions(),
+                got: A,
+            });
+        }
+        if n > S {
+            return Err(Error::Capacity {
+                field: Field::NumStates,
+                capacity: S,
+            });
+        }
+        if self.num_nonzeros() > NNZ {
+            return Err(Error::Capacity {
+                field: Field::NextState,
+                capacity: NNZ,
+            });
+        }
+        storage.fill(n, |run_end, next, prob| self.build(run_end, next, prob))
+    }
+}
+
+/// The transitions of one state-action: at most [`MAX_SUCCESSORS`] `(next, p)` pairs, next
+/// ascending, no next state repeated, no zero probability.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Successors {
+    next: [u16; 4],
+    prob: [f32; 4],
+    len: usize,
+}
+
+impl Successors {
+    /// No transitions.
+    pub const EMPTY: Successors = Successors {
+        next: [0; 4],
+        prob: [0.0; 4],
+        len: 0,
+    };
+
+    /// A deterministic run: `y` with probability one.
+    pub fn single(y: usize) -> Successors {
+        let mut run = Successors::EMPTY;
+        run.push(y, 1.0);
+        run
+    }
+
+    /// Adds probability `p` of moving to `y`: merged into an existing entry for `y`, else
+    /// inserted in ascending order; zero (or negative) probabilities are dropped.
+    /// (A state above 65535 or a fifth distinct state is dropped.)
+    pub fn push(&mut self, y: usize, p: f32) {
+        // Positive probabilities only, and only states that fit a `u16`.
+        if p <= 0.0 || y > MAX_STATES || self.len >= self.next.len() {
+            return;
+        }
+        let y = y as u16;
+        let mut at = 0;
+        while at < self.len && self.next[at] < y {
+            at += 1;
+        }
+        if at < self.len && self.next[at] == y {
+            // A merged probability can round past one in f32 (a 1x1 grid sums all four).
+            self.prob[at] = (self.prob[at] + p).min(1.0);
+            return;
+        }
+        let mut j = self.len;
+        while j > at {
+            self.next[j] = self.next[j - 1];
+            self.prob[j] = self.prob[j - 1];
+            j -= 1;
+        }
+        self.next[at] = y;
+        self.prob[at] = p;
+        self.len += 1;
+    }
+
+    /// The `(next, p)` pairs, next ascending.
+    pub fn pairs(&self) -> impl Iterator<Item = (u16, f32)> + '_ {
+        self.next
+            .iter()
+            .copied()
+            .zip(self.prob.iter().copied())
+            .take(self.len)
+    }
+
+    /// The number of pairs.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+}
+
+/// Checks the three CSR buffers against `rows` run ends and `nnz` nonzeros, then writes the
+/// runs `run(row)` for `row` in `0..rows`; returns the number of nonzeros written.
+fn fill(
+    rows: usize,
+    nnz: usize,
+    run_end: &mut [u32],
+    next: &mut [u16],
+    prob: &mut [f32],
+    run: impl Fn(usize) -> Successors,
+) -> Result<usize, Error> {
+    check_len(Field::RunEnd, run_end, rows)?;
+    check_at_least(Field::NextState, next.len(), nnz)?;
+    check_at_least(Field::Probability, prob.len(), nnz)?;
+    let mut slots = next.iter_mut().zip(prob.iter_mut());
+    let mut written = 0usize;
+    for (row, end) in run_end.iter_mut().enumerate() {
+        for (y, p) in run(row).pairs() {
+            // `nnz` was counted with the same `run`, so a slot is always there.
+            let Some((n_slot, p_slot)) = slots.next() else {
+                return Err(Error::Shape {
+                    field: Field::NextState,
+                    expected: written + 1,
+                    got: written,
+                });
+            };
+            *n_slot = y;
+            *p_slot = p;
+            written += 1;
+        }
+        *end = written as u32;
+    }
+    Ok(written)
+}
+
+/// Counts the nonzeros of the runs `run(row)` for `row` in `0..rows`.
+fn count(rows: usize, run: impl Fn(usize) -> Successors) -> usize {
+    (0..rows).map(|row| run(row).len).sum()
+}
+
+fn check_at_least(field: Field, got: usize, expected: usize) -> Result<(), Error> {
+    if got >= expected {
+        Ok(())
+    } else {
+        Err(Error::Shape {
+            field,
+            expected,
+            got,
+        })
+    }
+}
