@@ -19,7 +19,7 @@ use crate::entropy::PosteriorSummary;
 use crate::error::{Error, Field, check_finite, check_len};
 use crate::map::{MapIterate, MapOptions, MapState, MapStatus};
 use crate::observe::Observer;
-use crate::problem::{Cost, LikelihoodGradient, Posterior, Prior};
+use crate::problem::{Cost, Likelihood, LikelihoodGradient, Posterior, Prior};
 use crate::sampler::{
     LocalOptions, LocalReport, LocalSampler, PolicyWalk, SampleSink, WalkIterate, WalkOptions,
     WalkReport,
@@ -153,8 +153,42 @@ impl Estimate {
     }
 }
 
-/// One posterior step: clears the summary, then runs Algorithm 1's chain or Algorithm 2's
-/// MAP and local sampler (see the module docs), streaming every sample into the summary.
+/// Checks the buffers of one algorithm against the likelihood (`theta` and, for the MAP,
+/// `grad` and `trial`, or for the chain `proposal_theta`), and clears the summary.
+fn prepare<L: Likelihood<W>, W>(
+    likelihood: &L,
+    buffers: &mut PosteriorBuffers<'_, W>,
+    map: bool,
+) -> Result<(), Error> {
+    let p = likelihood.num_params();
+    let b = &*buffers;
+    let others = if map {
+        [&*b.grad, &*b.trial]
+    } else {
+        [&*b.proposal_theta, &*b.proposal_theta]
+    };
+    for buffer in [&*b.theta].into_iter().chain(others) {
+        check_len(Field::Theta, buffer, p)?;
+    }
+    check_finite(Field::Theta, buffers.theta)?;
+    let (s, a) = (likelihood.num_states(), likelihood.num_actions());
+    if !buffers.map_policy.is_empty() {
+        check_len(Field::Policy, buffers.map_policy, s)?;
+    }
+    if buffers.summary.num_states() != s || buffers.summary.num_actions() != a {
+        return Err(Error::Shape {
+            field: Field::NumStates,
+            expected: s,
+            got: buffers.summary.num_states(),
+        });
+    }
+    buffers.summary.clear();
+    Ok(())
+}
+
+/// One posterior step: clears the summary, then runs Algorithm 1's chain
+/// ([`estimate_walk`]) or Algorithm 2's MAP and local sampler (see the module docs),
+/// streaming every sample into the summary.
 pub fn estimate<L, P, W, R, O>(
     posterior: Posterior<'_, L, P>,
     inference: &Inference,
@@ -169,107 +203,114 @@ where
     R: Rng + ?Sized,
     O: StepObserver + ?Sized,
 {
+    let (map, local, samples) = match *inference {
+        Inference::PolicyWalk { walk, samples } => {
+            return estimate_walk(posterior, walk, samples, buffers, rng, observer);
+        }
+        Inference::Local {
+            map,
+            local,
+            samples,
+        } => (map, local, samples as usize),
+    };
     let likelihood = posterior.likelihood();
-    let p = likelihood.num_params();
     let b = buffers;
-    for buffer in [&*b.theta, &*b.grad, &*b.trial, &*b.proposal_theta] {
-        check_len(Field::Theta, buffer, p)?;
-    }
-    check_finite(Field::Theta, b.theta)?;
-    let (s, a) = (likelihood.num_states(), likelihood.num_actions());
-    if !b.map_policy.is_empty() {
-        check_len(Field::Policy, b.map_policy, s)?;
-    }
-    if b.summary.num_states() != s || b.summary.num_actions() != a {
-        return Err(Error::Shape {
-            field: Field::NumStates,
-            expected: s,
-            got: b.summary.num_states(),
-        });
-    }
-    b.summary.clear();
-    let samples = inference.samples() as usize;
+    prepare(likelihood, b, true)?;
     let mut sink = SampleSink::new(&mut b.summary)
         .with_thetas(b.thetas)
         .with_log_weights(b.log_weights);
-    match *inference {
-        Inference::Local { map, local, .. } => {
-            let (log_likelihood, map_status, map_iterations, map_cost) = {
-                let mut state = MapState::new_checked(
-                    posterior,
-                    map,
-                    &mut b.solution,
-                    b.theta,
-                    b.grad,
-                    b.trial,
-                )?;
-                let status = state.run(&mut MapHook(&mut *observer))?;
-                (
-                    state.log_likelihood(),
-                    status,
-                    state.iterations(),
-                    state.cost(),
-                )
-            };
-            if !b.map_policy.is_empty() {
-                let greedy = likelihood.greedy_policy(&b.solution);
-                check_len(Field::Policy, greedy, s)?;
-                b.map_policy.copy_from_slice(greedy);
-            }
-            let mut estimate = Estimate {
-                log_likelihood,
-                map_status: Some(map_status),
-                map_iterations,
-                walk: None,
-                local: None,
-                cost: map_cost,
-            };
-            match sampling {
-                Sampling::MapOnly => {
-                    sink.record(likelihood, &b.solution, b.theta, 0.0)?;
-                }
-                Sampling::Full => {
-                    let mut sampler = LocalSampler::new_checked(
-                        posterior,
-                        b.theta,
-                        local,
-                        &mut b.solution,
-                        b.trial,
-                    )?;
-                    let report = sampler.run(rng, samples, &mut sink)?;
-                    estimate.cost += report.cost;
-                    estimate.local = Some(report);
-                }
-            }
-            Ok(estimate)
+    let (log_likelihood, map_status, map_iterations, map_cost) = {
+        let mut state =
+            MapState::new_checked(posterior, map, &mut b.solution, b.theta, b.grad, b.trial)?;
+        let status = state.run(&mut MapHook(&mut *observer))?;
+        (
+            state.log_likelihood(),
+            status,
+            state.iterations(),
+            state.cost(),
+        )
+    };
+    if !b.map_policy.is_empty() {
+        let greedy = likelihood.greedy_policy(&b.solution);
+        check_len(Field::Policy, greedy, likelihood.num_states())?;
+        b.map_policy.copy_from_slice(greedy);
+    }
+    let mut estimate = Estimate {
+        log_likelihood,
+        map_status: Some(map_status),
+        map_iterations,
+        walk: None,
+        local: None,
+        cost: map_cost,
+    };
+    match sampling {
+        Sampling::MapOnly => {
+            sink.record(likelihood, &b.solution, b.theta, 0.0)?;
         }
-        Inference::PolicyWalk { walk, .. } => {
-            let (report, log_likelihood, swapped) = {
-                let mut chain = PolicyWalk::new_checked(
-                    posterior,
-                    walk.step,
-                    &mut b.solution,
-                    &mut b.proposal,
-                    b.theta,
-                    b.proposal_theta,
-                )?;
-                let report =
-                    chain.sample(rng, walk, samples, &mut sink, &mut WalkHook(&mut *observer))?;
-                // The chain's state is in `theta` or, after an odd number of accepted
-                // proposals, in `proposal_theta`.
-                (report, chain.log_likelihood(), report.accepted % 2 == 1)
-            };
-            if swapped {
-                b.theta.copy_from_slice(b.proposal_theta);
-            }
-            Ok(Estimate {
-                log_likelihood,
-                map_status: None,
-                map_iterations: 0,
-                walk: Some(report),
-                local: None,
-                cost: report.cost,
-            })
+        Sampling::Full => {
+            let mut sampler =
+                LocalSampler::new_checked(posterior, b.theta, local, &mut b.solution, b.trial)?;
+            let report = sampler.run(rng, samples, &mut sink)?;
+            estimate.cost += report.cost;
+            estimate.local = Some(report);
         }
     }
+    Ok(estimate)
+}
+
+/// Algorithm 1's posterior step, which needs no gradient: clears the summary, runs the
+/// PolicyWalk chain from `buffers.theta` (inside the prior's box) for `walk.burn_in` steps
+/// and then `samples` samples `walk.thinning` steps apart, and leaves the chain's last state
+/// in `buffers.theta`. Uses `solution`, `proposal`, `theta`, `proposal_theta`, the summary
+/// and the optional sample buffers (`grad`, `trial` and `map_policy` are not touched).
+pub fn estimate_walk<L, P, W, R, O>(
+    posterior: Posterior<'_, L, P>,
+    walk: WalkOptions,
+    samples: u32,
+    buffers: &mut PosteriorBuffers<'_, W>,
+    rng: &mut R,
+    observer: &mut O,
+) -> Result<Estimate, Error>
+where
+    L: Likelihood<W>,
+    P: Prior,
+    R: Rng + ?Sized,
+    O: StepObserver + ?Sized,
+{
+    let b = buffers;
+    prepare(posterior.likelihood(), b, false)?;
+    let mut sink = SampleSink::new(&mut b.summary)
+        .with_thetas(b.thetas)
+        .with_log_weights(b.log_weights);
+    let (report, log_likelihood) = {
+        let mut chain = PolicyWalk::new_checked(
+            posterior,
+            walk.step,
+            &mut b.solution,
+            &mut b.proposal,
+            b.theta,
+            b.proposal_theta,
+        )?;
+        let report = chain.sample(
+            rng,
+            walk,
+            samples as usize,
+            &mut sink,
+            &mut WalkHook(&mut *observer),
+        )?;
+        (report, chain.log_likelihood())
+    };
+    // The chain's state is in `theta` or, after an odd number of accepted proposals, in
+    // `proposal_theta`.
+    if report.accepted % 2 == 1 {
+        b.theta.copy_from_slice(b.proposal_theta);
+    }
+    Ok(Estimate {
+        log_likelihood,
+        map_status: None,
+        map_iterations: 0,
+        walk: Some(report),
+        local: None,
+        cost: report.cost,
+    })
 }
