@@ -13,7 +13,7 @@
 use active_irl::optimal::Optimal;
 use std::time::Instant;
 
-use active_irl::active::LearnerMemory;
+use active_irl::memory::LearnerMemory;
 use active_irl_core::active::DemoStore;
 use active_irl_core::active::{ActiveLearner, ActiveSettings, Inference, PolicyExpert, Strategy};
 use active_irl_core::entropy::PosteriorSummary;

@@ -1,8 +1,29 @@
-//! active-irl on the host: the file formats (`io`), the command line (`cli`) and the paper's
-//! experiments, over the allocation-free `active-irl-core`.
-pub mod active;
+//! active-irl on the host: the file formats, the command line and the paper's experiments,
+//! over the allocation-free `active-irl-core`.
+//!
+//! The modules form layers, and a module imports only from the layers below it:
+//!
+//! 1. `main.rs` calls [`cli::main_with_args`];
+//! 2. [`cli`]: the clap parser and the dispatch, nothing else; no module imports it;
+//! 3. [`commands`]: one module per subcommand (its `Args` and `run`); a command never imports
+//!    another; `experiment` hands over to [`experiments`], whose modules share
+//!    [`experiments::common`] and never import each other;
+//! 4. the shared leaf modules: [`errors`], [`setup`], [`model`], [`memory`], [`evaluation`],
+//!    [`posterior_step`], [`rendering`], [`optimal`] and [`io`] (the file formats); they
+//!    import each other (without a cycle) and the core, never a command, an experiment or
+//!    the command line;
+//! 5. the core, `active-irl-core`.
+//!
+//! `docs/ARCHITECTURE.md` has the module map.
 pub mod cli;
+pub mod commands;
+pub mod errors;
+pub mod evaluation;
 pub mod experiments;
 pub mod io;
+pub mod memory;
+pub mod model;
 pub mod optimal;
-pub mod posterior;
+pub mod posterior_step;
+pub mod rendering;
+pub mod setup;

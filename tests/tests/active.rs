@@ -1,7 +1,7 @@
 //! The active-learning loop (Algorithms 1 and 2) through the core API: the paper's quadratic
 //! problem, determinism, and the random baseline.
 
-use active_irl::active::LearnerMemory;
+use active_irl::memory::LearnerMemory;
 use active_irl::optimal::Optimal;
 use active_irl_core::active::{
     ActiveLearner, ActiveSettings, DemoStore, Inference, Iteration, PolicyExpert, Strategy,

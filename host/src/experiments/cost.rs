@@ -27,11 +27,12 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::json;
 
 use super::{
-    GridMdp, at_least, create_out, plot_error, positive, random_queries, seconds, trial_seed,
+    GridMdp, at_least, create_out, plot_error, progress, random_queries, seconds, trial_seed,
     write_summary,
 };
-use crate::cli::{CliError, HostWorkspace, core_error, jittered_start};
-use crate::posterior::snap_to_grid;
+use crate::errors::{CliError, Context};
+use crate::memory::HostWorkspace;
+use crate::setup::{check_eta, jittered_start, positive, snap_to_grid};
 
 /// Flags of `experiment cost`.
 #[derive(Args, Debug, Clone)]
@@ -100,30 +101,29 @@ struct Costs {
 }
 
 fn trial(args: &CostArgs, grid: &GridMdp, t: u64, radius: f32) -> Result<Costs, CliError> {
-    let e = |ctx: &'static str| move |err| core_error(ctx, err);
     let mdp = grid.mdp()?;
     let s = grid.grid.num_states();
     let mut setup = Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, t, 0));
     let target: Vec<f32> = (0..s).map(|_| random::uniform01(&mut setup)).collect();
     let states = random_queries(s, args.demo_size.min(s), &mut setup);
-    let reward = Reward::state(&mdp, &target).map_err(e("target"))?;
-    let q = Optimal::solve(&mdp, reward).map_err(e("target"))?.q;
+    let reward = Reward::state(&mdp, &target).context("target")?;
+    let q = Optimal::solve(&mdp, reward).context("target")?.q;
     let mut expert = BoltzmannExpert::new_checked(
         &q,
         4,
         args.eta,
         Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, t, 2)),
     )
-    .map_err(e("expert"))?;
+    .context("expert")?;
     let mut pairs = Vec::new();
     for x in states {
-        let action = expert.answer(x).map_err(e("expert"))?;
+        let action = expert.answer(x).context("expert")?;
         pairs.push(Pair { state: x, action });
     }
-    let demo = Demonstration::new_checked(&mdp, &pairs).map_err(e("demo"))?;
+    let demo = Demonstration::new_checked(&mdp, &pairs).context("demo")?;
     let model = Tabular::new(RewardKind::State, s, 4);
-    let problem = Problem::new_checked(mdp, model, demo, args.eta).map_err(e("problem"))?;
-    let prior = BoxPrior::uniform(0.0, 1.0).map_err(e("prior"))?;
+    let problem = Problem::new_checked(mdp, model, demo, args.eta).context("problem")?;
+    let prior = BoxPrior::uniform(0.0, 1.0).context("prior")?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, t, 1));
     let centre = jittered_start(&prior, s, &mut rng);
     let mut summary_buf = vec![0.0f32; PosteriorSummary::required_len(s, 4, 10, s)];
@@ -137,7 +137,7 @@ fn trial(args: &CostArgs, grid: &GridMdp, t: u64, radius: f32) -> Result<Costs, 
         let mut proposal_theta = vec![0.0f32; s];
         let (mut ws, mut proposal) = (HostWorkspace::new(s, 4), HostWorkspace::new(s, 4));
         let mut summary =
-            PosteriorSummary::new_checked(s, 4, 10, s, &mut summary_buf).map_err(e("summary"))?;
+            PosteriorSummary::new_checked(s, 4, 10, s, &mut summary_buf).context("summary")?;
         let clock = Instant::now();
         let mut chain = PolicyWalk::new_checked(
             &problem,
@@ -148,7 +148,7 @@ fn trial(args: &CostArgs, grid: &GridMdp, t: u64, radius: f32) -> Result<Costs, 
             &mut theta,
             &mut proposal_theta,
         )
-        .map_err(e("policywalk"))?;
+        .context("policywalk")?;
         let walk = WalkOptions {
             delta: args.delta,
             burn_in: args.burn_in,
@@ -164,7 +164,7 @@ fn trial(args: &CostArgs, grid: &GridMdp, t: u64, radius: f32) -> Result<Costs, 
                 &mut [],
                 &mut (),
             )
-            .map_err(e("policywalk"))?;
+            .context("policywalk")?;
         costs.mcmc_seconds = seconds(clock);
         costs.mcmc_steps = report.steps;
         costs.mcmc_solves = report.solves;
@@ -178,7 +178,7 @@ fn trial(args: &CostArgs, grid: &GridMdp, t: u64, radius: f32) -> Result<Costs, 
         let mut theta = centre.clone();
         let (mut grad, mut trial) = (vec![0.0f32; s], vec![0.0f32; s]);
         let mut summary =
-            PosteriorSummary::new_checked(s, 4, 10, s, &mut summary_buf).map_err(e("summary"))?;
+            PosteriorSummary::new_checked(s, 4, 10, s, &mut summary_buf).context("summary")?;
         let clock = Instant::now();
         let mut view = ws.view();
         {
@@ -191,14 +191,14 @@ fn trial(args: &CostArgs, grid: &GridMdp, t: u64, radius: f32) -> Result<Costs, 
                 &mut grad,
                 &mut trial,
             )
-            .map_err(e("map"))?;
+            .context("map")?;
             let ll0 = state.log_likelihood();
             let mut path: Vec<(u32, u32, f32)> = Vec::new();
             let status = state
                 .run(&mut |it: &active_irl_core::map::MapIterate| {
                     path.push((it.iteration, it.solves, it.log_likelihood));
                 })
-                .map_err(e("map"))?;
+                .context("map")?;
             costs.map_iterations = state.iterations();
             costs.map_solves = state.solves();
             costs.map_status = status.as_str();
@@ -230,9 +230,9 @@ fn trial(args: &CostArgs, grid: &GridMdp, t: u64, radius: f32) -> Result<Costs, 
             &mut [],
             &mut [],
         )
-        .map_err(e("local sampler"))?;
+        .context("local sampler")?;
         let mut hbar = vec![0.0f32; s];
-        summary.mean_entropy(&mut hbar).map_err(e("entropy"))?;
+        summary.mean_entropy(&mut hbar).context("entropy")?;
         costs.alg2_seconds = seconds(clock);
         costs.local_solves = report.solves;
     }
@@ -248,12 +248,12 @@ pub fn run(args: &CostArgs) -> Result<String, CliError> {
     at_least("--mcmc-samples", args.mcmc_samples, 1)?;
     at_least("--samples", args.samples, 1)?;
     positive("--delta", args.delta)?;
-    crate::cli::check_eta(args.eta)?;
+    check_eta(args.eta)?;
     let grid = GridMdp::new(args.size, args.slip, args.gamma)?;
     let s = grid.grid.num_states();
     let radius = positive("--radius", args.radius.unwrap_or(0.1 * (s as f32).sqrt()))?;
     create_out(&args.out)?;
-    let bar = super::progress(args.trials as u64, "cost trials");
+    let bar = progress(args.trials as u64, "cost trials");
     let mut all = Vec::new();
     for t in 0..args.trials as u64 {
         all.push(trial(args, &grid, t, radius)?);

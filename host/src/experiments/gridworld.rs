@@ -34,11 +34,12 @@ use rayon::prelude::*;
 use serde_json::{Value, json};
 
 use super::{
-    GridMdp, at_least, create_out, entropy_queries, mean_and_stderr, plot_error, positive,
-    progress, random_queries, seconds, trial_seed, write_file, write_summary,
+    GridMdp, at_least, create_out, entropy_queries, mean_and_stderr, plot_error, progress,
+    random_queries, seconds, trial_seed, write_file, write_summary,
 };
-use crate::active::{DEMO_CAPACITY, LearnerMemory};
-use crate::cli::{CliError, core_error, jittered_start};
+use crate::errors::{CliError, Context};
+use crate::memory::{DEMO_CAPACITY, LearnerMemory};
+use crate::setup::{check_eta, jittered_start, positive};
 
 /// The two reward families of section 4.3.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -175,8 +176,8 @@ impl Settings {
                 settings.initial
             )));
         }
-        crate::cli::check_eta(settings.eta)?;
-        crate::cli::check_eta(settings.expert_eta)
+        check_eta(settings.eta)?;
+        check_eta(settings.expert_eta)
             .map_err(|_| CliError::input("--expert-eta: not a finite number >= 0"))?;
         positive("--radius", settings.radius)?;
         if !(0.0..1.0).contains(&settings.gamma) {
@@ -282,7 +283,7 @@ impl GoalTables {
             log_probs: Vec::with_capacity(s * sa),
         };
         for row in rows {
-            let (q, greedy, probs, log_probs) = row.map_err(|e| core_error("goal tables", e))?;
+            let (q, greedy, probs, log_probs) = row.context("goal tables")?;
             t.q.extend_from_slice(&q);
             t.greedy.extend_from_slice(&greedy);
             t.probs.extend_from_slice(&probs);
@@ -503,7 +504,7 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
     let results: Vec<TrialCurve> = results
         .into_iter()
         .collect::<Result<_, _>>()
-        .map_err(|e| core_error("gridworld trial", e))?;
+        .context("gridworld trial")?;
     let sizes = st.sizes();
     let mut points = Vec::new();
     let mut per_trial = String::from("strategy,trial,demo_size,error\n");

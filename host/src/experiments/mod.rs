@@ -19,7 +19,7 @@ use clap::{Args, Subcommand};
 use rand_core::Rng;
 use serde_json::Value;
 
-use crate::cli::{CliError, EXIT_FAILURE, core_error};
+use crate::errors::{CliError, Context};
 
 /// Flags of `experiment`.
 #[derive(Args, Debug, Clone)]
@@ -65,19 +65,19 @@ pub fn trial_seed(seed: u64, trial: u64, stream: u64) -> u64 {
 
 /// Creates the output folder.
 pub fn create_out(dir: &Path) -> Result<(), CliError> {
-    std::fs::create_dir_all(dir).map_err(|e| CliError {
-        message: format!("{}: cannot create the output folder: {e}", dir.display()),
-        code: EXIT_FAILURE,
+    std::fs::create_dir_all(dir).map_err(|e| {
+        CliError::failure(format!(
+            "{}: cannot create the output folder: {e}",
+            dir.display()
+        ))
     })
 }
 
 /// Writes one output file.
 pub fn write_file(dir: &Path, name: &str, contents: &str) -> Result<PathBuf, CliError> {
     let path = dir.join(name);
-    std::fs::write(&path, contents).map_err(|e| CliError {
-        message: format!("{}: cannot write: {e}", path.display()),
-        code: EXIT_FAILURE,
-    })?;
+    std::fs::write(&path, contents)
+        .map_err(|e| CliError::failure(format!("{}: cannot write: {e}", path.display())))?;
     Ok(path)
 }
 
@@ -89,10 +89,7 @@ pub fn write_summary(dir: &Path, summary: &Value) -> Result<PathBuf, CliError> {
 
 /// A failure while drawing a figure.
 pub fn plot_error(name: &str, e: impl std::fmt::Display) -> CliError {
-    CliError {
-        message: format!("{name}: drawing the figure: {e}"),
-        code: EXIT_FAILURE,
-    }
+    CliError::failure(format!("{name}: drawing the figure: {e}"))
 }
 
 /// A progress bar on stderr (hidden when stderr is not a terminal, as indicatif does).
@@ -120,17 +117,6 @@ pub fn at_least(flag: &str, value: usize, min: usize) -> Result<(), CliError> {
         )));
     }
     Ok(())
-}
-
-/// Checks a positive finite flag.
-pub fn positive(flag: &str, value: f32) -> Result<f32, CliError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(value)
-    } else {
-        Err(CliError::input(format!(
-            "{flag}: {value} is not a positive number"
-        )))
-    }
 }
 
 /// The entropy strategy's queries: the `q` distinct states of largest `Hbar`, ties to the
@@ -188,12 +174,12 @@ pub struct GridMdp {
 impl GridMdp {
     /// Builds a `size x size` grid with the slip and the discount.
     pub fn new(size: usize, slip: f32, gamma: f32) -> Result<Self, CliError> {
-        let grid = GridWorld::new_checked(size, size, slip).map_err(|e| core_error("--size", e))?;
+        let grid = GridWorld::new_checked(size, size, slip).context("--size")?;
         let s = grid.num_states();
         let nnz = grid.num_nonzeros();
         let (mut run_end, mut next, mut prob) = (vec![0; s * 4], vec![0; nnz], vec![0.0; nnz]);
         grid.build(&mut run_end, &mut next, &mut prob)
-            .map_err(|e| core_error("grid", e))?;
+            .context("grid")?;
         let built = GridMdp {
             grid,
             run_end,
@@ -209,8 +195,8 @@ impl GridMdp {
     pub fn mdp(&self) -> Result<Mdp<'_>, CliError> {
         let s = self.grid.num_states();
         let t = Transitions::new_checked(s, 4, &self.run_end, &self.next, &self.prob)
-            .map_err(|e| core_error("grid", e))?;
-        Mdp::new_checked(t, self.gamma).map_err(|e| core_error("--gamma", e))
+            .context("grid")?;
+        Mdp::new_checked(t, self.gamma).context("--gamma")
     }
 }
 

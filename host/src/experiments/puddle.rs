@@ -38,10 +38,11 @@ use rayon::prelude::*;
 use serde_json::json;
 
 use super::{
-    at_least, create_out, entropy_queries, plot_error, positive, progress, random_queries, seconds,
+    at_least, create_out, entropy_queries, plot_error, progress, random_queries, seconds,
     trial_seed, write_file, write_summary,
 };
-use crate::cli::{CliError, core_error};
+use crate::errors::{CliError, Context};
+use crate::setup::{check_eta, positive};
 
 /// The true parameters: goal at (0.8, 0.8) worth 1, puddle at (0.45, 0.45) costing 1.
 pub const TRUE_THETA: [f32; 6] = [0.8, 0.8, 0.45, 0.45, 1.0, -1.0];
@@ -389,7 +390,7 @@ pub fn run(args: &PuddleArgs) -> Result<String, CliError> {
     at_least("--grid", args.grid, 2)?;
     at_least("--bins", args.bins, 1)?;
     positive("--alpha", args.alpha)?;
-    crate::cli::check_eta(args.eta)?;
+    check_eta(args.eta)?;
     if !(0.0..1.0).contains(&args.gamma) {
         return Err(CliError::input("--gamma: give a number in [0, 1)"));
     }
@@ -414,8 +415,7 @@ pub fn run(args: &PuddleArgs) -> Result<String, CliError> {
         .collect();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, 0, 0));
     let fqi = Fqi::new(args, &positions, &mut rng);
-    let model = GaussianBumps::new_checked(&fqi.origins, args.alpha)
-        .map_err(|e| core_error("--alpha", e))?;
+    let model = GaussianBumps::new_checked(&fqi.origins, args.alpha).context("--alpha")?;
     let world = World {
         fqi: &fqi,
         model,
@@ -426,11 +426,11 @@ pub fn run(args: &PuddleArgs) -> Result<String, CliError> {
     let mut w_true = DMatrix::<f64>::zeros(k, 4);
     let (q_true, _, true_sweeps) = world.evaluate(&TRUE_THETA, &mut w_true, &[]);
     let mut expert_policy = vec![0u8; s];
-    solve::greedy_policy(&q_true, 4, &mut expert_policy).map_err(|e| core_error("expert", e))?;
+    solve::greedy_policy(&q_true, 4, &mut expert_policy).context("expert")?;
     let mut expert = PolicyExpert::new(&expert_policy);
     let mut demo: Vec<Pair> = Vec::new();
     for x in random_queries(s, args.initial, &mut rng) {
-        let action = expert.answer(x).map_err(|e| core_error("expert", e))?;
+        let action = expert.answer(x).context("expert")?;
         demo.push(Pair { state: x, action });
     }
     // Chains start at the box centre, solved cold.
@@ -457,12 +457,12 @@ pub fn run(args: &PuddleArgs) -> Result<String, CliError> {
             .map(|chain| run_chain(&world, chain, &demo, args, per_chain))
             .collect();
         let mut summary = PosteriorSummary::new_checked(s, 4, args.bins, 0, &mut summary_buf)
-            .map_err(|e| core_error("summary", e))?;
+            .context("summary")?;
         let mut samples = Vec::new();
         let (mut accepted, mut steps) = (0u32, 0u32);
         for r in &runs {
             for p in &r.policies {
-                summary.add(p, &[]).map_err(|e| core_error("summary", e))?;
+                summary.add(p, &[]).context("summary")?;
             }
             samples.extend_from_slice(&r.samples);
             solves += r.solves;
@@ -470,13 +470,11 @@ pub fn run(args: &PuddleArgs) -> Result<String, CliError> {
             accepted += r.accepted;
             steps += r.steps;
         }
-        summary
-            .mean_entropy(&mut entropy)
-            .map_err(|e| core_error("entropy", e))?;
+        summary.mean_entropy(&mut entropy).context("entropy")?;
         let queries = entropy_queries(&entropy, args.queries_per_iter, &mut query_rng);
         let demo_before = demo.clone();
         for &x in &queries {
-            let action = expert.answer(x).map_err(|e| core_error("expert", e))?;
+            let action = expert.answer(x).context("expert")?;
             demo.push(Pair { state: x, action });
         }
         let n = samples.len() as f64;

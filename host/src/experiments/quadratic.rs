@@ -24,10 +24,12 @@ use rayon::prelude::*;
 use serde_json::json;
 
 use super::{
-    at_least, create_out, entropy_queries, plot_error, positive, progress, seconds, trial_seed,
-    write_file, write_summary,
+    at_least, create_out, entropy_queries, plot_error, progress, seconds, trial_seed, write_file,
+    write_summary,
 };
-use crate::cli::{CliError, HostWorkspace, core_error};
+use crate::errors::{CliError, Context};
+use crate::memory::HostWorkspace;
+use crate::setup::{check_eta, positive};
 
 /// The paper's initial demonstration: `(-1, R), (-0.9, R), (-0.8, R), (0.8, L), (0.9, L),
 /// (1.0, L)` (action 0 is left, 1 is right).
@@ -119,12 +121,11 @@ impl LineProblem {
         );
         let nnz = line
             .build(&mut run_end, &mut next, &mut prob)
-            .map_err(|e| core_error("line", e))?;
+            .context("line")?;
         next.truncate(nnz);
         prob.truncate(nnz);
         let mut positions = vec![0.0; n];
-        line.positions(&mut positions)
-            .map_err(|e| core_error("line", e))?;
+        line.positions(&mut positions).context("line")?;
         let problem = LineProblem {
             run_end,
             next,
@@ -144,20 +145,19 @@ impl LineProblem {
             &self.next,
             &self.prob,
         )
-        .map_err(|e| core_error("line", e))?;
-        Mdp::new_checked(t, self.gamma).map_err(|e| core_error("--gamma", e))
+        .context("line")?;
+        Mdp::new_checked(t, self.gamma).context("--gamma")
     }
 
     /// `Q*` of the true reward and its greedy policy (the expert).
     fn target(&self) -> Result<(Vec<f32>, Vec<u8>), CliError> {
         let mdp = self.mdp()?;
-        let model = Quadratic::new_checked(&self.positions).map_err(|e| core_error("model", e))?;
+        let model = Quadratic::new_checked(&self.positions).context("model")?;
         let s = self.positions.len();
         let mut r = vec![0.0; s];
         model.reward(&TRUE_THETA, &mut r);
-        let reward = Reward::state(&mdp, &r).map_err(|e| core_error("target", e))?;
-        let Optimal { q, policy, .. } =
-            Optimal::solve(&mdp, reward).map_err(|e| core_error("target", e))?;
+        let reward = Reward::state(&mdp, &r).context("target")?;
+        let Optimal { q, policy, .. } = Optimal::solve(&mdp, reward).context("target")?;
         Ok((q, policy))
     }
 }
@@ -263,7 +263,7 @@ pub fn run(args: &QuadraticArgs) -> Result<String, CliError> {
     at_least("--samples", args.samples, 1)?;
     at_least("--bins", args.bins, 1)?;
     positive("--delta", args.delta)?;
-    crate::cli::check_eta(args.eta)?;
+    check_eta(args.eta)?;
     let lp = LineProblem::new(args.gamma)?;
     let (q_target, expert) = lp.target()?;
     let mdp = lp.mdp()?;
@@ -286,7 +286,7 @@ pub fn run(args: &QuadraticArgs) -> Result<String, CliError> {
     let trials: Vec<Vec<QuadIteration>> = trials
         .into_iter()
         .collect::<Result<_, _>>()
-        .map_err(|e| core_error("quadratic trial", e))?;
+        .context("quadratic trial")?;
     let seeds: Vec<u64> = (0..args.trials)
         .map(|t| {
             if t == 0 {

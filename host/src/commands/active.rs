@@ -8,35 +8,30 @@
 //! stopped (a saved answer whose state differs from the replayed query is an error: the
 //! settings changed).
 
-use crate::optimal::Optimal;
 use std::cell::RefCell;
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 
 use active_irl_core::active::{
-    ActiveBuffers, ActiveLearner, ActiveSettings, BoltzmannExpert, DemoStore, Expert, Inference,
-    Iteration, Strategy,
+    ActiveLearner, ActiveSettings, BoltzmannExpert, DemoStore, Expert, Inference, Iteration,
+    Strategy,
 };
-use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions};
-use active_irl_core::{
-    BoxPrior, MapOptions, Pair, Quadratic, Reward, RewardKind, RewardModel, Tabular, WorkspaceMut,
-    solve,
-};
-use clap::{Args, ValueEnum};
+use active_irl_core::{BoxPrior, MapOptions, Pair, RewardModel, solve};
+use clap::ValueEnum;
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::{Value, json};
 
-use crate::cli::{
-    CliError, EXIT_FAILURE, core_error, jittered_start, linear_features, parse_bounds, positions,
+use crate::errors::{CliError, Context};
+use crate::io::{self, MdpFile};
+use crate::memory::{DEMO_CAPACITY, LearnerMemory};
+use crate::model::{ModelChoice, ModelInputs};
+use crate::rendering::{grid_picture, json_line};
+use crate::setup::{
+    check_eta, default_radius, jittered_start, parse_bounds, positive, snap_to_grid, target_q,
 };
-use crate::io::{self, MdpFile, RewardData};
-use crate::posterior::{default_radius, snap_to_grid};
-
-/// The largest demonstration the loop keeps (initial pairs plus answers).
-pub const DEMO_CAPACITY: usize = 4096;
 
 /// Who answers the queries.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -54,13 +49,10 @@ pub enum StrategyChoice {
     Random,
 }
 
-/// The reward models of the loop.
-pub use crate::cli::ModelChoice;
-
 /// Flags of `active`.
-#[derive(Args, Debug, Clone)]
+#[derive(clap::Args, Debug, Clone)]
 #[command(group(clap::ArgGroup::new("who").required(true).args(["target", "expert"])))]
-pub struct ActiveArgs {
+pub struct Args {
     /// The MDP file.
     pub mdp: PathBuf,
     /// The initial demonstration (JSON or CSV); none when absent.
@@ -227,9 +219,8 @@ impl<E> Recorder<'_, E> {
             file.write_all(line.as_bytes())
                 .and_then(|_| file.flush())
                 .and_then(|_| file.sync_data())
-                .map_err(|e| CliError {
-                    message: format!("writing an answer to the answer file: {e}"),
-                    code: EXIT_FAILURE,
+                .map_err(|e| {
+                    CliError::failure(format!("writing an answer to the answer file: {e}"))
                 })?;
         }
         Ok(())
@@ -246,9 +237,7 @@ impl LiveExpert for Simulated<'_> {
     fn ask(&mut self, state: u16, _asked: usize) -> Result<u8, CliError> {
         match self {
             Simulated::Greedy(policy) => Ok(policy[state as usize]),
-            Simulated::Boltzmann(expert) => {
-                expert.answer(state).map_err(|e| core_error("expert", e))
-            }
+            Simulated::Boltzmann(expert) => expert.answer(state).context("expert"),
         }
     }
 }
@@ -285,16 +274,14 @@ impl<R: BufRead> LiveExpert for Human<'_, R> {
             let _ = write!(err, "actions {}: ", names.join(" "));
             let _ = err.flush();
             let mut line = String::new();
-            let read = self.input.read_line(&mut line).map_err(|e| CliError {
-                message: format!("reading the answer: {e}"),
-                code: EXIT_FAILURE,
-            })?;
+            let read = self
+                .input
+                .read_line(&mut line)
+                .map_err(|e| CliError::failure(format!("reading the answer: {e}")))?;
             if read == 0 {
-                return Err(CliError {
-                    message: "no answer (end of input); the answers so far are saved: run again with --resume"
-                        .into(),
-                    code: EXIT_FAILURE,
-                });
+                return Err(CliError::failure(
+                    "no answer (end of input); the answers so far are saved: run again with --resume",
+                ));
             }
             match self.mdp.action_index(line.trim()) {
                 Some(a) => return Ok(a),
@@ -329,115 +316,13 @@ fn open_log(path: &Path, resume: bool, mdp: &MdpFile) -> Result<(Vec<Pair>, File
         .create(true)
         .append(true)
         .open(path)
-        .map_err(|e| CliError {
-            message: format!("{name}: cannot open: {e}"),
-            code: EXIT_FAILURE,
-        })?;
+        .map_err(|e| CliError::failure(format!("{name}: cannot open: {e}")))?;
     if existing.is_none() {
         file.write_all(io::DEMO_CSV_HEADER.as_bytes())
             .and_then(|_| file.sync_data())
-            .map_err(|e| CliError {
-                message: format!("{name}: cannot write: {e}"),
-                code: EXIT_FAILURE,
-            })?;
+            .map_err(|e| CliError::failure(format!("{name}: cannot write: {e}")))?;
     }
     Ok((saved, file))
-}
-
-/// The target's `Q*` (for the simulated expert and the policy error).
-pub fn target_q(file: &MdpFile, target: &MdpFile, name: &str) -> Result<Vec<f32>, CliError> {
-    if target.num_states != file.num_states || target.num_actions() != file.num_actions() {
-        return Err(CliError::input(format!(
-            "{name}: {} states and {} actions, but the MDP has {} and {}",
-            target.num_states,
-            target.num_actions(),
-            file.num_states,
-            file.num_actions()
-        )));
-    }
-    let mdp = target.mdp().map_err(|e| core_error(name, e))?;
-    let (kind, values) = match &target.reward {
-        Some(RewardData::State(r)) => (RewardKind::State, r),
-        Some(RewardData::StateAction(r)) => (RewardKind::StateAction, r),
-        None => {
-            return Err(CliError::input(format!(
-                "{name}: reward: the target needs a reward"
-            )));
-        }
-    };
-    let reward = Reward::new_checked(&mdp, kind, values).map_err(|e| core_error(name, e))?;
-    Ok(Optimal::solve(&mdp, reward)
-        .map_err(|e| core_error(name, e))?
-        .q)
-}
-
-/// Owned memory for one learner, sized for the MDP, the model and the settings.
-pub struct LearnerMemory {
-    ws: (Vec<f32>, Vec<u8>),
-    proposal: (Vec<f32>, Vec<u8>),
-    params: Vec<f32>,
-    summary: Vec<f32>,
-    probs: Vec<f32>,
-    mean: Vec<f32>,
-    entropy: Vec<f32>,
-    policy: Vec<u8>,
-    queries: Vec<u16>,
-    dims: (usize, usize, usize, usize, usize),
-}
-
-impl LearnerMemory {
-    /// Memory for `S` states, `A` actions, `P` parameters, `K` bins, a reward of
-    /// `reward_len` numbers and `q` queries per iteration.
-    pub fn new(s: usize, a: usize, p: usize, k: usize, reward_len: usize, q: usize) -> Self {
-        let ws = || {
-            (
-                vec![0.0; WorkspaceMut::f32_len(s, a)],
-                vec![0; WorkspaceMut::u8_len(s)],
-            )
-        };
-        LearnerMemory {
-            ws: ws(),
-            proposal: ws(),
-            params: vec![0.0; 4 * p],
-            summary: vec![0.0; PosteriorSummary::required_len(s, a, k, reward_len)],
-            probs: vec![0.0; s * a],
-            mean: vec![0.0; s * a],
-            entropy: vec![0.0; s],
-            policy: vec![0; s],
-            queries: vec![0; q],
-            dims: (s, a, p, k, reward_len),
-        }
-    }
-
-    /// The buffers, with `theta` set to `start`.
-    pub fn buffers(&mut self, start: &[f32]) -> Result<ActiveBuffers<'_>, active_irl_core::Error> {
-        let (s, a, p, k, reward_len) = self.dims;
-        let (theta, rest) = self.params.split_at_mut(p);
-        let (grad, rest) = rest.split_at_mut(p);
-        let (trial, proposal_theta) = rest.split_at_mut(p);
-        if start.len() != p {
-            return Err(active_irl_core::Error::Shape {
-                field: active_irl_core::Field::Theta,
-                expected: p,
-                got: start.len(),
-            });
-        }
-        theta.copy_from_slice(start);
-        Ok(ActiveBuffers {
-            ws: WorkspaceMut::from_slices(s, a, &mut self.ws.0, &mut self.ws.1)?,
-            proposal: WorkspaceMut::from_slices(s, a, &mut self.proposal.0, &mut self.proposal.1)?,
-            theta,
-            grad,
-            trial,
-            proposal_theta,
-            summary: PosteriorSummary::new_checked(s, a, k, reward_len, &mut self.summary)?,
-            policy_probs: &mut self.probs,
-            mean_policy: &mut self.mean,
-            entropy: &mut self.entropy,
-            learned_policy: &mut self.policy,
-            queries: &mut self.queries,
-        })
-    }
 }
 
 /// The loop's settings after validation.
@@ -459,11 +344,11 @@ pub struct LoopSettings {
 }
 
 fn build_settings(
-    args: &ActiveArgs,
+    args: &Args,
     num_params: usize,
     num_states: usize,
 ) -> Result<LoopSettings, CliError> {
-    crate::cli::check_eta(args.eta)?;
+    check_eta(args.eta)?;
     let (lo, hi) = parse_bounds(&args.bounds, num_params)?;
     if args.queries_per_iter == 0 || args.queries_per_iter > num_states {
         return Err(CliError::input(format!(
@@ -476,15 +361,6 @@ fn build_settings(
     if args.bins == 0 || args.bins > 1 << 16 {
         return Err(CliError::input("--bins: give 1 to 65536"));
     }
-    let positive = |flag: &str, v: f32| {
-        if v.is_finite() && v > 0.0 {
-            Ok(v)
-        } else {
-            Err(CliError::input(format!(
-                "{flag}: {v} is not a positive number"
-            )))
-        }
-    };
     let inference = if args.algorithm == 1 {
         let delta = positive("--delta", args.delta.unwrap_or((hi[0] - lo[0]) / 20.0))?;
         Inference::PolicyWalk {
@@ -512,7 +388,7 @@ fn build_settings(
         StrategyChoice::Random => Strategy::Random,
     };
     if let Some(e) = args.expert_eta {
-        crate::cli::check_eta(e).map_err(|_| {
+        check_eta(e).map_err(|_| {
             CliError::input(format!("--expert-eta: {e} is not a finite number >= 0"))
         })?;
     }
@@ -537,8 +413,7 @@ pub fn loop_start(
     settings: &LoopSettings,
     rng: &mut Xoshiro256PlusPlus,
 ) -> Result<Vec<f32>, CliError> {
-    let prior = BoxPrior::per_parameter(&settings.lo, &settings.hi)
-        .map_err(|e| core_error("--bounds", e))?;
+    let prior = BoxPrior::per_parameter(&settings.lo, &settings.hi).context("--bounds")?;
     let centre = jittered_start(&prior, settings.lo.len(), rng);
     Ok(match settings.settings.inference {
         Inference::PolicyWalk { walk, .. } => {
@@ -559,10 +434,9 @@ pub fn run_loop<M: RewardModel, E: Expert>(
     target_q: Option<&[f32]>,
     mut on_iteration: impl FnMut(&IterationRecord),
 ) -> Result<ActiveOutcome, CliError> {
-    let mdp = file.mdp().map_err(|e| core_error("mdp", e))?;
+    let mdp = file.mdp().context("mdp")?;
     let (s, a, p) = (mdp.num_states(), mdp.num_actions(), model.num_params());
-    let prior = BoxPrior::per_parameter(&settings.lo, &settings.hi)
-        .map_err(|e| core_error("--bounds", e))?;
+    let prior = BoxPrior::per_parameter(&settings.lo, &settings.hi).context("--bounds")?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(settings.seed);
     let start = loop_start(settings, &mut rng)?;
     let mut memory = LearnerMemory::new(
@@ -573,12 +447,10 @@ pub fn run_loop<M: RewardModel, E: Expert>(
         model.reward_len(),
         settings.queries,
     );
-    let buffers = memory
-        .buffers(&start)
-        .map_err(|e| core_error("buffers", e))?;
+    let buffers = memory.buffers(&start).context("buffers")?;
     let mut learner =
         ActiveLearner::new_checked(mdp, model, prior, settings.eta, settings.settings, buffers)
-            .map_err(|e| core_error("learner", e))?;
+            .context("learner")?;
     let mut records = Vec::new();
     for _ in 0..settings.iterations {
         let before = demo.len();
@@ -604,7 +476,7 @@ pub fn run_loop<M: RewardModel, E: Expert>(
                     });
                 },
             )
-            .map_err(|e| core_error("active loop", e))?;
+            .context("active loop")?;
         if let Some(r) = record {
             on_iteration(&r);
             records.push(r);
@@ -620,39 +492,23 @@ pub fn run_loop<M: RewardModel, E: Expert>(
     })
 }
 
-/// Dispatches on the reward model.
+/// Builds the reward model (once) and runs the loop with it.
 fn run_with_model<E: Expert>(
     file: &MdpFile,
-    args: &ActiveArgs,
+    args: &Args,
     demo: &mut DemoStore<DEMO_CAPACITY>,
     expert: &mut E,
     target_q: Option<&[f32]>,
     on_iteration: impl FnMut(&IterationRecord),
 ) -> Result<ActiveOutcome, CliError> {
-    let (s, a) = (file.num_states, file.num_actions());
-    match args.model {
-        ModelChoice::Tabular => {
-            let kind = crate::posterior::tabular_kind(file);
-            let model = Tabular::new(kind, s, a);
-            let settings = build_settings(args, model.num_params(), s)?;
-            run_loop(file, model, &settings, demo, expert, target_q, on_iteration)
-        }
-        ModelChoice::Linear => {
-            let model = linear_features(file)?;
-            let settings = build_settings(args, model.num_params(), s)?;
-            run_loop(file, model, &settings, demo, expert, target_q, on_iteration)
-        }
-        ModelChoice::Quadratic => {
-            let xs = positions(file)?;
-            let model = Quadratic::new_checked(&xs).map_err(|e| core_error("positions", e))?;
-            let settings = build_settings(args, model.num_params(), s)?;
-            run_loop(file, model, &settings, demo, expert, target_q, on_iteration)
-        }
-    }
+    let inputs = ModelInputs::new(file, args.model)?;
+    let model = inputs.model()?;
+    let settings = build_settings(args, model.num_params(), file.num_states)?;
+    run_loop(file, model, &settings, demo, expert, target_q, on_iteration)
 }
 
 /// Runs `active` and returns what it prints on stdout.
-pub fn active_command(args: &ActiveArgs) -> Result<String, CliError> {
+pub fn run(args: &Args) -> Result<String, CliError> {
     let file = io::read_mdp(&args.mdp)?;
     let initial = match &args.demo {
         Some(path) => io::read_demo(path, &file)?,
@@ -676,14 +532,7 @@ pub fn active_command(args: &ActiveArgs) -> Result<String, CliError> {
         None => None,
     };
     // Every flag is checked before the answer file is touched.
-    let num_params = match args.model {
-        ModelChoice::Tabular => {
-            crate::posterior::tabular_kind(&file).len(file.num_states, file.num_actions())
-        }
-        ModelChoice::Linear => linear_features(&file)?.num_params(),
-        ModelChoice::Quadratic => 2,
-    };
-    build_settings(args, num_params, file.num_states)?;
+    build_settings(args, args.model.num_params(&file)?, file.num_states)?;
     let (saved, log) = open_log(&args.out, args.resume, &file)?;
     let mut lines = String::new();
     let json = args.json;
@@ -721,13 +570,12 @@ pub fn active_command(args: &ActiveArgs) -> Result<String, CliError> {
                 Some(eta) => {
                     let rng = Xoshiro256PlusPlus::seed_from_u64(args.seed ^ 0x9e37_79b9_7f4a_7c15);
                     Simulated::Boltzmann(
-                        BoltzmannExpert::new_checked(q, a, eta, rng)
-                            .map_err(|e| core_error("--expert-eta", e))?,
+                        BoltzmannExpert::new_checked(q, a, eta, rng).context("--expert-eta")?,
                     )
                 }
                 None => {
                     let mut policy = vec![0; file.num_states];
-                    solve::greedy_policy(q, a, &mut policy).map_err(|e| core_error("target", e))?;
+                    solve::greedy_policy(q, a, &mut policy).context("target")?;
                     Simulated::Greedy(policy)
                 }
             };
@@ -748,7 +596,7 @@ pub fn active_command(args: &ActiveArgs) -> Result<String, CliError> {
     };
     progress.finish_and_clear();
     if json {
-        return Ok(format!("{}\n", outcome_json(&outcome)));
+        return Ok(json_line(&outcome_json(&outcome)));
     }
     lines.push_str(&format!(
         "{} iterations, {} pairs in the demonstration, {} MDP solves\n",
@@ -760,7 +608,7 @@ pub fn active_command(args: &ActiveArgs) -> Result<String, CliError> {
         lines.push_str(&format!("final policy error {e:.4}\n"));
     }
     if let Some(grid) = file.grid {
-        lines.push_str(&crate::cli::grid_picture(&file, grid, &outcome.policy, &[]));
+        lines.push_str(&grid_picture(&file, grid, &outcome.policy, &[]));
     }
     Ok(lines)
 }

@@ -1,5 +1,6 @@
-//! The posterior step of the paper's two algorithms, for the `posterior` and `query`
-//! commands and for the active-learning loop.
+//! The posterior step of the paper's two algorithms, shared by the `posterior` and `query`
+//! commands (their common flags, [`PosteriorArgs`]) and open to library callers, and the MAP
+//! ascent it starts from (also the `map` command's).
 //!
 //! [`estimate_posterior`] builds the reward model, the problem and the box prior from an MDP
 //! file and a demonstration, then runs either
@@ -17,19 +18,20 @@ use active_irl_core::sampler::{
     LocalOptions, LocalProposal, OffBox, PolicyWalk, WalkOptions, local_sampler,
 };
 use active_irl_core::{
-    BoxPrior, Demonstration, Pair, Problem, Quadratic, RewardKind, RewardModel, SolveOptions,
-    Tabular,
+    BoxPrior, Demonstration, MapOptions, MapState, MapStatus, Pair, Problem, RewardKind,
+    RewardModel, SolveOptions, WorkspaceMut,
 };
 use clap::{Args, ValueEnum};
-use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use serde_json::json;
 
-use crate::cli::{
-    CliError, HostWorkspace, ModelChoice, ascend, check_eta, check_tolerance, core_error,
-    jittered_start, linear_features, parse_bounds, positions, rows,
+use crate::errors::{CliError, Context};
+use crate::io::MdpFile;
+use crate::memory::HostWorkspace;
+use crate::model::{ModelChoice, ModelInputs};
+use crate::setup::{
+    check_eta, check_tolerance, count_flag, default_radius, host_problem, jittered_start,
+    parse_bounds, snap_to_grid,
 };
-use crate::io::{Grid, MdpFile, RewardData};
 
 /// How the posterior is sampled.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -103,15 +105,6 @@ pub struct PosteriorArgs {
 
 /// The largest `K` of the entropy histogram (the core's limit).
 pub const MAX_BINS: usize = 1 << 16;
-
-fn count_flag(flag: &str, value: i64, min: i64, max: i64) -> Result<u64, CliError> {
-    if value < min || value > max {
-        return Err(CliError::input(format!(
-            "{flag}: {value} is not in {min}..={max}"
-        )));
-    }
-    Ok(value as u64)
-}
 
 impl PosteriorArgs {
     /// Checks the counts and converts the flags into settings (the values that need the
@@ -276,15 +269,6 @@ impl PosteriorResult {
     }
 }
 
-/// The kind of the tabular model for `file`: a state-action reward when the file's reward is
-/// one, a state reward otherwise.
-pub fn tabular_kind(file: &MdpFile) -> RewardKind {
-    match file.reward {
-        Some(RewardData::StateAction(_)) => RewardKind::StateAction,
-        _ => RewardKind::State,
-    }
-}
-
 /// Estimates the posterior of `file`'s reward given `pairs` with `settings.method`, drawing
 /// from `rng`. `warm_theta` (length `P`) replaces the default start: the MAP's start for
 /// the local method (Algorithm 2's warm start from the previous MAP), the chain's start
@@ -297,69 +281,16 @@ pub fn estimate_posterior(
     warm_theta: Option<&[f32]>,
 ) -> Result<PosteriorResult, CliError> {
     let options = settings.check()?;
-    match settings.model {
-        ModelChoice::Tabular => {
-            let model = Tabular::new(tabular_kind(file), file.num_states, file.num_actions());
-            estimate_with(file, model, pairs, settings, options, rng, warm_theta)
-        }
-        ModelChoice::Linear => {
-            let model = linear_features(file)?;
-            estimate_with(file, model, pairs, settings, options, rng, warm_theta)
-        }
-        ModelChoice::Quadratic => {
-            let xs = positions(file)?;
-            let model = Quadratic::new_checked(&xs).map_err(|e| core_error("positions", e))?;
-            estimate_with(file, model, pairs, settings, options, rng, warm_theta)
-        }
-    }
-}
-
-/// The local sampler's default radius: `0.1 * widest side * sqrt(P)`. A point uniform in a
-/// ball of `P` dimensions lies near its sphere and moves each coordinate by about
-/// `radius / sqrt(P)`, so this moves each parameter by about a tenth of the box side, whatever
-/// the dimension (a radius of a tenth of the side would barely move 100 tabular rewards).
-pub fn default_radius(lo: &[f32], hi: &[f32]) -> f32 {
-    let widest = lo.iter().zip(hi).fold(0.0f32, |m, (l, h)| m.max(h - l));
-    0.1 * widest * (lo.len().max(1) as f32).sqrt()
-}
-
-/// The grid point nearest to `theta` on the grid `lo_i + k delta` inside the box.
-pub fn snap_to_grid(theta: &[f32], lo: &[f32], hi: &[f32], delta: f32) -> Vec<f32> {
-    theta
-        .iter()
-        .zip(lo.iter().zip(hi))
-        .map(|(&t, (&l, &h))| {
-            let max_k = ((h - l) / delta).floor().max(0.0);
-            let k = ((t.clamp(l, h) - l) / delta).round().clamp(0.0, max_k);
-            let mut v = l + k * delta;
-            // Rounding of `l + k delta` may overshoot `h` by an ulp.
-            if v > h {
-                v = (l + (k - 1.0).max(0.0) * delta).min(h);
-            }
-            v
-        })
-        .collect()
-}
-
-#[allow(clippy::too_many_arguments)]
-fn estimate_with<M: RewardModel>(
-    file: &MdpFile,
-    model: M,
-    pairs: &[Pair],
-    settings: &PosteriorSettings,
-    options: SolveOptions,
-    rng: &mut Xoshiro256PlusPlus,
-    warm_theta: Option<&[f32]>,
-) -> Result<PosteriorResult, CliError> {
-    let mdp = file.mdp().map_err(|e| core_error("mdp", e))?;
+    let inputs = ModelInputs::new(file, settings.model)?;
+    let model = inputs.model()?;
+    let mdp = file.mdp().context("mdp")?;
     let (s, a) = (mdp.num_states(), mdp.num_actions());
-    let demo = Demonstration::new_checked(&mdp, pairs).map_err(|e| core_error("demo", e))?;
+    let demo = Demonstration::new_checked(&mdp, pairs).context("demo")?;
     let p = model.num_params();
     let reward_kind = model.kind();
     let reward_len = model.reward_len();
     let (lo, hi) = parse_bounds(&settings.bounds, p)?;
-    let prior =
-        BoxPrior::per_parameter(&lo, &hi).map_err(|e| CliError::input(format!("--bounds: {e}")))?;
+    let prior = BoxPrior::per_parameter(&lo, &hi).context("--bounds")?;
     if let Some(w) = warm_theta {
         if w.len() != p {
             return Err(CliError::input(format!(
@@ -373,21 +304,11 @@ fn estimate_with<M: RewardModel>(
             )));
         }
     }
-    let problem = Problem::new_checked(mdp, model, demo, settings.eta)
-        .and_then(|pr| {
-            pr.with_options(
-                options,
-                SolveOptions {
-                    tolerance: 1e-6,
-                    max_iterations: 100_000,
-                },
-            )
-        })
-        .map_err(|e| core_error("problem", e))?;
+    let problem = host_problem(mdp, model, demo, settings.eta, options)?;
     let bins = settings.bins;
     let mut summary_buf = vec![0.0f32; PosteriorSummary::required_len(s, a, bins, reward_len)];
     let mut summary = PosteriorSummary::new_checked(s, a, bins, reward_len, &mut summary_buf)
-        .map_err(|e| core_error("--bins", e))?;
+        .context("--bins")?;
     let mut policy_buf = vec![0.0f32; s * a];
     let (solves, acceptance, map_theta, last_theta) = match settings.method {
         Method::Mcmc => {
@@ -420,7 +341,7 @@ fn estimate_with<M: RewardModel>(
                 &mut theta,
                 &mut proposal_theta,
             )
-            .map_err(|e| core_error("mcmc", e))?;
+            .context("mcmc")?;
             let walk_options = WalkOptions {
                 delta,
                 burn_in: settings.burn_in,
@@ -436,7 +357,7 @@ fn estimate_with<M: RewardModel>(
                     &mut [],
                     &mut (),
                 )
-                .map_err(|e| core_error("mcmc", e))?;
+                .context("mcmc")?;
             let last = walk.theta().to_vec();
             (report.solves, Some(report.acceptance()), None, last)
         }
@@ -488,7 +409,7 @@ fn estimate_with<M: RewardModel>(
                 &mut [],
                 &mut [],
             )
-            .map_err(|e| core_error("local sampler", e))?;
+            .context("local sampler")?;
             (
                 map_solves + report.solves,
                 None,
@@ -501,13 +422,13 @@ fn estimate_with<M: RewardModel>(
     let mut mean_policy = vec![0.0f32; s * a];
     let mut policy_variance = vec![0.0f32; s * a];
     let mut entropy = vec![0.0f32; s];
-    let summarise = |e| core_error("posterior summary", e);
-    summary.mean_reward(&mut mean_reward).map_err(summarise)?;
-    summary.mean_policy(&mut mean_policy).map_err(summarise)?;
+    let what = "posterior summary";
+    summary.mean_reward(&mut mean_reward).context(what)?;
+    summary.mean_policy(&mut mean_policy).context(what)?;
     summary
         .policy_variance(&mut policy_variance)
-        .map_err(summarise)?;
-    summary.mean_entropy(&mut entropy).map_err(summarise)?;
+        .context(what)?;
+    summary.mean_entropy(&mut entropy).context(what)?;
     let mut query = [0u16; 1];
     top_states(&entropy, &mut query);
     Ok(PosteriorResult {
@@ -528,164 +449,48 @@ fn estimate_with<M: RewardModel>(
     })
 }
 
-/// A map of the grid, north up, with `Hbar` of each cell as a digit `0-9` (scaled by the
-/// largest `Hbar`; all `0` when every entropy is 0).
-pub fn entropy_picture(grid: Grid, entropy: &[f32]) -> String {
-    let max = entropy.iter().fold(0.0f32, |m, &h| m.max(h));
-    let mut out = String::new();
-    for y in (0..grid.height).rev() {
-        for x in 0..grid.width {
-            let h = entropy.get(x + y * grid.width).copied().unwrap_or(0.0);
-            let digit = if max > 0.0 {
-                ((h / max) * 9.0).round().clamp(0.0, 9.0) as u32
-            } else {
-                0
-            };
-            out.push_str(&format!("{digit:>2}"));
-        }
-        out.push('\n');
-    }
-    out
+/// How a MAP ascent ended.
+pub struct Ascent {
+    /// Why it stopped.
+    pub status: MapStatus,
+    /// The log-likelihood at the MAP.
+    pub log_likelihood: f32,
+    /// Accepted gradient steps.
+    pub iterations: u32,
+    /// MDP solves spent.
+    pub solves: u32,
 }
 
-fn seeded(args: &PosteriorArgs) -> Xoshiro256PlusPlus {
-    Xoshiro256PlusPlus::seed_from_u64(args.seed)
-}
-
-fn summary_header(result: &PosteriorResult) -> String {
-    let mut out = format!(
-        "posterior by {}: {} samples, {} MDP solves",
-        result.method.as_str(),
-        result.samples,
-        result.solves
-    );
-    if let Some(acc) = result.acceptance {
-        out.push_str(&format!(", acceptance {acc:.3}"));
-    }
-    out.push('\n');
-    if let Some(theta) = result.map_theta.as_ref().filter(|t| t.len() <= 8) {
-        out.push_str(&format!("MAP theta {theta:?}\n"));
-    }
-    out
-}
-
-fn state_table(file: &MdpFile, result: &PosteriorResult) -> String {
-    let a = result.num_actions;
-    let mut out = String::new();
-    if let Some(grid) = file.grid {
-        out.push_str("entropy (0-9 of the largest):\n");
-        out.push_str(&entropy_picture(grid, &result.entropy));
-    }
-    out.push_str("state        Hbar  mean policy\n");
-    for (x, h) in result.entropy.iter().enumerate() {
-        let probs: Vec<String> = result.mean_policy[x * a..(x + 1) * a]
-            .iter()
-            .enumerate()
-            .map(|(b, p)| format!("{} {p:.3}", file.action_name(b)))
-            .collect();
-        out.push_str(&format!(
-            "{:<8} {h:>8.4}  {}\n",
-            file.state_name(x),
-            probs.join("  ")
-        ));
-    }
-    out
-}
-
-fn reward_json(result: &PosteriorResult) -> serde_json::Value {
-    match result.reward_kind {
-        RewardKind::State => json!(result.mean_reward),
-        RewardKind::StateAction => json!(rows(&result.mean_reward, result.num_actions)),
-    }
-}
-
-/// The `posterior` command: one JSON object with `--json`, else a summary and a table.
-pub fn posterior_command(
-    file: &MdpFile,
-    pairs: &[Pair],
-    args: &PosteriorArgs,
-    json: bool,
-) -> Result<String, CliError> {
-    let settings = args.settings()?;
-    let result = estimate_posterior(file, pairs, &settings, &mut seeded(args), None)?;
-    let a = result.num_actions;
-    if json {
-        let mut v = json!({
-            "mean_reward": reward_json(&result),
-            "mean_policy": rows(&result.mean_policy, a),
-            "policy_variance": rows(&result.policy_variance, a),
-            "entropy": result.entropy,
-            "query": result.query,
-            "solves": result.solves,
-        });
-        if let Some(acc) = result.acceptance {
-            v["acceptance"] = json!(acc);
-        }
-        if let Some(theta) = &result.map_theta {
-            v["map_theta"] = json!(theta);
-        }
-        return Ok(format!("{v}\n"));
-    }
-    let mut out = summary_header(&result);
-    out.push_str(&format!(
-        "query: state {} (Hbar {:.4})\n",
-        file.state_name(result.query),
-        result.entropy[result.query]
-    ));
-    out.push_str(&state_table(file, &result));
-    Ok(out)
-}
-
-/// The `query` command: the `count` distinct states with the largest `Hbar`.
-pub fn query_command(
-    file: &MdpFile,
-    pairs: &[Pair],
-    count: i64,
-    args: &PosteriorArgs,
-    json: bool,
-) -> Result<String, CliError> {
-    let count = count_flag("--count", count, 1, file.num_states as i64)? as usize;
-    let settings = args.settings()?;
-    let result = estimate_posterior(file, pairs, &settings, &mut seeded(args), None)?;
-    let states = result.top_states(count);
-    if json {
-        let v = json!({
-            "states": states,
-            "entropy": result.entropy,
-        });
-        return Ok(format!("{v}\n"));
-    }
-    let mut out = summary_header(&result);
-    let names: Vec<String> = states.iter().map(|&x| file.state_name(x)).collect();
-    out.push_str(&format!("queries: {}\n", names.join(", ")));
-    out.push_str(&state_table(file, &result));
-    Ok(out)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn snapping_lands_on_the_grid_inside_the_box() {
-        let lo = [-1.0, 0.0, 0.0];
-        let hi = [1.0, 0.3, 0.05];
-        let got = snap_to_grid(&[0.0, 0.29, 0.04], &lo, &hi, 0.2);
-        // 0.29 goes to the nearest grid point 0.2; a box narrower than delta has only its
-        // lower corner.
-        assert_eq!(got, vec![-1.0 + 5.0 * 0.2, 0.2, 0.0]);
-        let got = snap_to_grid(&[5.0, -3.0, 0.0], &lo, &hi, 0.5);
-        assert_eq!(got, vec![1.0, 0.0, 0.0]);
-    }
-
-    #[test]
-    fn the_entropy_picture_is_north_up_and_scaled_to_the_largest() {
-        let grid = Grid {
-            width: 3,
-            height: 2,
-        };
-        let pic = entropy_picture(grid, &[0.0, 0.5, 1.0, 0.25, 0.0, 0.0]);
-        assert_eq!(pic, " 2 0 0\n 0 5 9\n");
-        assert_eq!(entropy_picture(grid, &[0.0; 6]), " 0 0 0\n 0 0 0\n");
-    }
+/// The MAP by gradient ascent from `theta` (updated in place) with the default options and
+/// `max_iterations` steps; `ws` keeps the MAP's solution (and so the next warm start).
+pub fn ascend<M: RewardModel>(
+    problem: &Problem<'_, M>,
+    prior: BoxPrior<'_>,
+    max_iterations: u32,
+    ws: &mut WorkspaceMut<'_>,
+    theta: &mut [f32],
+) -> Result<Ascent, CliError> {
+    let p = theta.len();
+    let (mut grad, mut trial) = (vec![0.0; p], vec![0.0; p]);
+    let options = MapOptions {
+        max_iterations: max_iterations.max(1),
+        ..MapOptions::DEFAULT
+    };
+    let mut state = MapState::new_checked(
+        problem,
+        prior,
+        options,
+        ws.reborrow(),
+        theta,
+        &mut grad,
+        &mut trial,
+    )
+    .context("map")?;
+    let status = state.run(&mut ()).context("map")?;
+    Ok(Ascent {
+        status,
+        log_likelihood: state.log_likelihood(),
+        iterations: state.iterations(),
+        solves: state.solves(),
+    })
 }

@@ -1,0 +1,212 @@
+//! `gen`: writes a generated MDP file (a grid-world, the paper's quadratic line, a chain) to
+//! stdout.
+
+use active_irl_core::gridworld;
+use clap::{Subcommand, ValueEnum};
+use rand_core::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde_json::Value;
+
+use crate::errors::{CliError, Context};
+use crate::io::{Features, Grid, MdpFile, RewardData};
+use crate::rendering::json_line;
+
+/// Flags of `gen`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Which MDP.
+    #[command(subcommand)]
+    pub kind: GenKind,
+}
+
+/// The generated MDPs.
+#[derive(Subcommand, Debug)]
+pub enum GenKind {
+    /// A grid-world with N/S/E/W moves that slip.
+    Gridworld {
+        /// Columns.
+        #[arg(long)]
+        width: usize,
+        /// Rows.
+        #[arg(long)]
+        height: usize,
+        /// Slip probability: the intended move with `1 - slip`, else one of the others.
+        #[arg(long, default_value_t = 0.1)]
+        slip: f32,
+        /// Discount.
+        #[arg(long, default_value_t = 0.95)]
+        gamma: f32,
+        /// The reward to write.
+        #[arg(long, value_enum, default_value_t = GenReward::None)]
+        reward: GenReward,
+        /// The goal cell `X,Y` (a random one when absent).
+        #[arg(long, value_delimiter = ',')]
+        goal: Option<Vec<usize>>,
+        /// Seed of the random reward or goal.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+    /// The paper's section 4.1 line: 21 states in [-1, 1], features `[x^2, x, 1]`,
+    /// reward `-(x - 0.15)^2`.
+    Quadratic {
+        /// Discount.
+        #[arg(long, default_value_t = 0.9)]
+        gamma: f32,
+    },
+    /// A deterministic chain with moves L/R and reward 1 at its right end.
+    Chain {
+        /// Number of states.
+        #[arg(long)]
+        states: usize,
+        /// Discount.
+        #[arg(long, default_value_t = 0.9)]
+        gamma: f32,
+    },
+}
+
+/// The rewards of `gen gridworld`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum GenReward {
+    /// No reward field.
+    None,
+    /// Uniform in `[0, 1)` per state (the paper's general reward box).
+    Random,
+    /// 1 at the goal cell, 0 elsewhere.
+    Goal,
+}
+
+/// Runs `gen` and returns the MDP file it prints on stdout.
+pub fn run(args: &Args) -> Result<String, CliError> {
+    generate(&args.kind).map(|v| json_line(&v))
+}
+
+fn generate(kind: &GenKind) -> Result<Value, CliError> {
+    match kind {
+        GenKind::Gridworld {
+            width,
+            height,
+            slip,
+            gamma,
+            reward,
+            goal,
+            seed,
+        } => {
+            let world = gridworld::GridWorld::new_checked(*width, *height, *slip)
+                .context("--width/--height/--slip")?;
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(*seed);
+            let n = world.num_states();
+            let reward = match reward {
+                GenReward::None => None,
+                GenReward::Random => Some(
+                    (0..n)
+                        .map(|_| active_irl_core::random::uniform01(&mut rng))
+                        .collect::<Vec<f32>>(),
+                ),
+                GenReward::Goal => {
+                    let cell = match goal.as_deref() {
+                        Some([x, y]) => world.state(*x, *y).ok_or_else(|| {
+                            CliError::input(format!("--goal: ({x},{y}) is outside the grid"))
+                        })?,
+                        Some(_) => return Err(CliError::input("--goal: give X,Y")),
+                        None => active_irl_core::random::below(&mut rng, n as u32) as usize,
+                    };
+                    let mut r = vec![0.0; n];
+                    world.goal_reward(cell, &mut r).context("--goal")?;
+                    Some(r)
+                }
+            };
+            let mut file = build_file(
+                *gamma,
+                &gridworld::GridWorld::ACTIONS,
+                n,
+                world.max_nonzeros(),
+                |e, nx, p| world.build(e, nx, p),
+            )?;
+            file.reward = reward.map(RewardData::State);
+            file.grid = Some(Grid {
+                width: *width,
+                height: *height,
+            });
+            file.state_names = Some(
+                (0..n)
+                    .map(|s| {
+                        let (x, y) = world.coords(s).unwrap_or((0, 0));
+                        format!("({x},{y})")
+                    })
+                    .collect(),
+            );
+            Ok(file.to_json_value())
+        }
+        GenKind::Quadratic { gamma } => {
+            let line = gridworld::Line::paper();
+            let n = line.num_states();
+            let mut file = build_file(
+                *gamma,
+                &gridworld::Line::ACTIONS,
+                n,
+                line.max_nonzeros(),
+                |e, nx, p| line.build(e, nx, p),
+            )?;
+            let mut xs = vec![0.0; n];
+            line.positions(&mut xs).context("positions")?;
+            let mut features = vec![0.0; n * 3];
+            line.quadratic_features(&mut features).context("features")?;
+            file.reward = Some(RewardData::State(
+                xs.iter().map(|x| -(x - 0.15) * (x - 0.15)).collect(),
+            ));
+            file.features = Some(Features {
+                num_params: 3,
+                values: features,
+            });
+            file.state_names = Some(xs.iter().map(|x| format!("{x:.1}")).collect());
+            Ok(file.to_json_value())
+        }
+        GenKind::Chain { states, gamma } => {
+            let chain = gridworld::Chain::new_checked(*states).context("--states")?;
+            let mut file = build_file(
+                *gamma,
+                &gridworld::Chain::ACTIONS,
+                *states,
+                chain.max_nonzeros(),
+                |e, nx, p| chain.build(e, nx, p),
+            )?;
+            let mut r = vec![0.0; *states];
+            r[*states - 1] = 1.0;
+            file.reward = Some(RewardData::State(r));
+            Ok(file.to_json_value())
+        }
+    }
+}
+
+/// Runs a core builder into fresh buffers and wraps the result as an MDP file.
+fn build_file(
+    gamma: f32,
+    actions: &[&str],
+    num_states: usize,
+    max_nonzeros: usize,
+    build: impl FnOnce(&mut [u32], &mut [u16], &mut [f32]) -> Result<usize, active_irl_core::Error>,
+) -> Result<MdpFile, CliError> {
+    if !(gamma.is_finite() && (0.0..1.0).contains(&gamma)) {
+        return Err(CliError::input(format!(
+            "--gamma: {gamma} is not in [0, 1)"
+        )));
+    }
+    let mut run_end = vec![0u32; num_states * actions.len()];
+    let mut next = vec![0u16; max_nonzeros];
+    let mut prob = vec![0.0f32; max_nonzeros];
+    let nnz = build(&mut run_end, &mut next, &mut prob).context("build")?;
+    next.truncate(nnz);
+    prob.truncate(nnz);
+    Ok(MdpFile {
+        gamma,
+        actions: actions.iter().map(|a| a.to_string()).collect(),
+        num_states,
+        run_end,
+        next,
+        prob,
+        reward: None,
+        features: None,
+        grid: None,
+        state_names: None,
+    })
+}

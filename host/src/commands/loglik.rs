@@ -1,0 +1,74 @@
+//! `loglik`: the log-likelihood of a demonstration and its gradient, for the MDP's own reward
+//! or for `features . theta`.
+
+use std::path::PathBuf;
+
+use serde_json::json;
+
+use crate::errors::CliError;
+use crate::evaluation::{RewardSource, evaluate};
+use crate::io;
+use crate::rendering::{json_line, rows};
+use crate::setup::{check_eta, check_tolerance};
+
+/// Flags of `loglik`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The MDP file.
+    pub mdp: PathBuf,
+    /// The demonstration file (JSON or CSV).
+    pub demo: PathBuf,
+    /// The expert's confidence `eta >= 0`.
+    #[arg(long)]
+    pub eta: f32,
+    /// Reward parameters for the MDP's features.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub theta: Option<Vec<f32>>,
+    /// Value-iteration tolerance.
+    #[arg(long, default_value_t = 1e-5)]
+    pub tolerance: f32,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `loglik` and returns what it prints on stdout.
+pub fn run(args: &Args) -> Result<String, CliError> {
+    let file = io::read_mdp(&args.mdp)?;
+    let pairs = io::read_demo(&args.demo, &file)?;
+    let eta = args.eta;
+    check_eta(eta)?;
+    let options = check_tolerance(args.tolerance)?;
+    let source = RewardSource::new(&file, args.theta.as_deref())?;
+    let s = evaluate(&file, &source, &pairs, eta, options, true)?;
+    let a = file.num_actions();
+    let grad_state: Vec<f32> = s
+        .grad_state_action
+        .chunks(a)
+        .map(|r| r.iter().sum())
+        .collect();
+    if args.json {
+        let mut v = json!({
+            "loglik": s.loglik,
+            "grad_state": grad_state,
+            "grad_state_action": rows(&s.grad_state_action, a),
+        });
+        if source.is_linear() {
+            v["grad_theta"] = json!(s.grad_theta);
+        }
+        return Ok(json_line(&v));
+    }
+    let mut out = format!(
+        "log-likelihood {:.6} of {} pairs (eta {eta})\n",
+        s.loglik,
+        pairs.len()
+    );
+    if source.is_linear() {
+        out.push_str(&format!("dLogLik/dtheta {:?}\n", s.grad_theta));
+    }
+    out.push_str("state    dLogLik/dr(x)\n");
+    for (x, g) in grad_state.iter().enumerate() {
+        out.push_str(&format!("{:<8} {g:>12.6}\n", file.state_name(x)));
+    }
+    Ok(out)
+}

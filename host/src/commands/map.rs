@@ -1,0 +1,146 @@
+//! `map`: the MAP reward by projected gradient ascent on a box prior, for the tabular,
+//! linear or quadratic model.
+
+use std::path::PathBuf;
+
+use active_irl_core::{BoxPrior, Demonstration, Pair, RewardModel, SolveOptions};
+use rand_core::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde_json::json;
+
+use crate::errors::{CliError, Context};
+use crate::io::{self, MdpFile};
+use crate::memory::HostWorkspace;
+use crate::model::{FileModel, ModelChoice, ModelInputs};
+use crate::posterior_step::ascend;
+use crate::rendering::{grid_picture, json_line, rows, value_policy_table};
+use crate::setup::{check_eta, check_tolerance, host_problem, jittered_start, parse_bounds};
+
+/// Flags of `map`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The MDP file.
+    pub mdp: PathBuf,
+    /// The demonstration file.
+    pub demo: PathBuf,
+    /// The expert's confidence `eta >= 0`.
+    #[arg(long)]
+    pub eta: f32,
+    /// The box: `LO,HI` for every parameter, or `LO1,HI1,LO2,HI2,...` per parameter.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        required = true
+    )]
+    pub bounds: Vec<f32>,
+    /// The reward model.
+    #[arg(long, value_enum, default_value_t = ModelChoice::Tabular)]
+    pub model: ModelChoice,
+    /// Seed of the start's jitter around the box centre.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// The largest number of accepted gradient steps.
+    #[arg(long, default_value_t = 200)]
+    pub max_iterations: u32,
+    /// Value-iteration tolerance.
+    #[arg(long, default_value_t = 1e-5)]
+    pub tolerance: f32,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `map` and returns what it prints on stdout.
+pub fn run(args: &Args) -> Result<String, CliError> {
+    let file = io::read_mdp(&args.mdp)?;
+    let pairs = io::read_demo(&args.demo, &file)?;
+    check_eta(args.eta)?;
+    let options = check_tolerance(args.tolerance)?;
+    let mdp = file.mdp().context("mdp")?;
+    let (s, a) = (mdp.num_states(), mdp.num_actions());
+    let inputs = ModelInputs::new(&file, args.model)?;
+    let result = run_map(&file, inputs.model()?, &pairs, args, options)?;
+    let reward_json = if result.reward.len() == s {
+        json!(result.reward)
+    } else {
+        json!(rows(&result.reward, a))
+    };
+    if args.json {
+        return Ok(json_line(&json!({
+            "reward": reward_json,
+            "theta": result.theta,
+            "loglik": result.loglik,
+            "iterations": result.iterations,
+            "status": result.status,
+        })));
+    }
+    let mut out = format!(
+        "MAP after {} steps ({}), log-likelihood {:.6}, {} MDP solves\n",
+        result.iterations, result.status, result.loglik, result.solves
+    );
+    if result.theta.len() <= 8 {
+        out.push_str(&format!("theta {:?}\n", result.theta));
+    }
+    if let Some(grid) = file.grid {
+        out.push_str(&grid_picture(&file, grid, &result.policy, &[]));
+    }
+    // The reward of each state (of its greedy action, for a state-action reward).
+    let reward: Vec<f32> = (0..s)
+        .map(|x| {
+            if result.reward.len() == s {
+                result.reward[x]
+            } else {
+                result.reward[x * a + result.policy[x] as usize]
+            }
+        })
+        .collect();
+    out.push_str(&value_policy_table(
+        &file,
+        "state      reward  policy\n",
+        &reward,
+        &result.policy,
+    ));
+    Ok(out)
+}
+
+/// The MAP and what its ascent reported.
+struct MapResult {
+    reward: Vec<f32>,
+    theta: Vec<f32>,
+    policy: Vec<u8>,
+    loglik: f32,
+    iterations: u32,
+    solves: u32,
+    status: &'static str,
+}
+
+fn run_map(
+    file: &MdpFile,
+    model: FileModel<'_>,
+    pairs: &[Pair],
+    args: &Args,
+    options: SolveOptions,
+) -> Result<MapResult, CliError> {
+    let mdp = file.mdp().context("mdp")?;
+    let demo = Demonstration::new_checked(&mdp, pairs).context("demo")?;
+    let p = model.num_params();
+    let (lo, hi) = parse_bounds(&args.bounds, p)?;
+    let prior = BoxPrior::per_parameter(&lo, &hi).context("--bounds")?;
+    let problem = host_problem(mdp, model, demo, args.eta, options)?;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(args.seed);
+    let mut theta = jittered_start(&prior, p, &mut rng);
+    let mut host = HostWorkspace::new(mdp.num_states(), mdp.num_actions());
+    let mut ws = host.view();
+    let ascent = ascend(&problem, prior, args.max_iterations, &mut ws, &mut theta)?;
+    let len = problem.model().reward_len();
+    Ok(MapResult {
+        reward: ws.reward[..len].to_vec(),
+        theta,
+        policy: ws.policy.to_vec(),
+        loglik: ascent.log_likelihood,
+        iterations: ascent.iterations,
+        solves: ascent.solves,
+        status: ascent.status.as_str(),
+    })
+}

@@ -1,0 +1,116 @@
+//! One solve of one reward, for `solve` and `loglik`: the reward they use (the file's own, or
+//! `features . theta` with `--theta`) and what the solve, the log-likelihood and its gradient
+//! produced.
+
+use active_irl_core::{Demonstration, Pair, RewardModel, SolveOptions, Tabular};
+
+use crate::errors::{CliError, Context};
+use crate::io::{MdpFile, RewardData};
+use crate::memory::HostWorkspace;
+use crate::model::{FileModel, linear_features, tabular_kind};
+use crate::setup::host_problem;
+
+/// The reward a command uses: a model and its parameters.
+pub struct RewardSource<'f> {
+    /// Tabular (the file's reward) or linear (`--theta` over the file's features).
+    pub model: FileModel<'f>,
+    /// The file's reward, or `--theta`.
+    pub theta: Vec<f32>,
+}
+
+impl<'f> RewardSource<'f> {
+    /// The file's reward, or `features . theta` when `theta` is given.
+    pub fn new(file: &'f MdpFile, theta: Option<&[f32]>) -> Result<Self, CliError> {
+        match theta {
+            Some(theta) => {
+                let features = linear_features(file)?;
+                if theta.len() != features.num_params() {
+                    return Err(CliError::input(format!(
+                        "--theta: {} values, but the features have {} columns",
+                        theta.len(),
+                        features.num_params()
+                    )));
+                }
+                if let Some(at) = theta.iter().position(|t| !t.is_finite()) {
+                    return Err(CliError::input(format!(
+                        "--theta[{at}]: not a finite number"
+                    )));
+                }
+                Ok(RewardSource {
+                    model: FileModel::Linear(features),
+                    theta: theta.to_vec(),
+                })
+            }
+            None => match &file.reward {
+                Some(RewardData::State(r) | RewardData::StateAction(r)) => Ok(RewardSource {
+                    model: FileModel::Tabular(Tabular::new(
+                        tabular_kind(file),
+                        file.num_states,
+                        file.num_actions(),
+                    )),
+                    theta: r.clone(),
+                }),
+                None => Err(CliError::input(
+                    "the MDP file has no reward: give --theta with its features",
+                )),
+            },
+        }
+    }
+
+    /// Whether the reward is `features . theta` (then there is a gradient in `theta`).
+    pub fn is_linear(&self) -> bool {
+        matches!(self.model, FileModel::Linear(_))
+    }
+}
+
+/// What one solve of one reward produced.
+pub struct Solved {
+    /// `V*`.
+    pub values: Vec<f32>,
+    /// `Q*`, row-major by state.
+    pub q: Vec<f32>,
+    /// The greedy policy.
+    pub policy: Vec<u8>,
+    /// Value-iteration sweeps.
+    pub iterations: u32,
+    /// How the solve ended.
+    pub status: &'static str,
+    /// The log-likelihood of the demonstration.
+    pub loglik: f32,
+    /// `dLogLik/dr(x, a)`, row-major by state (with `gradient`).
+    pub grad_state_action: Vec<f32>,
+    /// `dLogLik/dtheta` (with `gradient`).
+    pub grad_theta: Vec<f32>,
+}
+
+/// Solves `file` for `source` and evaluates the log-likelihood of `pairs` with `eta` (and
+/// its gradient when `gradient`).
+pub fn evaluate(
+    file: &MdpFile,
+    source: &RewardSource<'_>,
+    pairs: &[Pair],
+    eta: f32,
+    options: SolveOptions,
+    gradient: bool,
+) -> Result<Solved, CliError> {
+    let mdp = file.mdp().context("mdp")?;
+    let demo = Demonstration::new_checked(&mdp, pairs).context("demo")?;
+    let problem = host_problem(mdp, source.model, demo, eta, options)?;
+    let mut host = HostWorkspace::new(mdp.num_states(), mdp.num_actions());
+    let mut ws = host.view();
+    let theta = &source.theta;
+    let mut grad_theta = vec![0.0; theta.len()];
+    let eval = problem
+        .evaluate(theta, &mut ws, gradient.then_some(&mut grad_theta[..]))
+        .context("evaluate")?;
+    Ok(Solved {
+        values: ws.values.to_vec(),
+        q: ws.q.to_vec(),
+        policy: ws.policy.to_vec(),
+        iterations: eval.solve.iterations,
+        status: eval.solve.status.as_str(),
+        loglik: eval.log_likelihood,
+        grad_state_action: ws.grad_state_action.to_vec(),
+        grad_theta,
+    })
+}
