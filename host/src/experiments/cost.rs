@@ -26,9 +26,9 @@ use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::json;
 
-use super::{
-    GridMdp, at_least, create_out, plot_error, progress, random_queries, seconds, trial_seed,
-    write_summary,
+use super::common::{
+    GridMdp, at_least, create_out, files_in, plot_error, progress, random_queries, seconds,
+    trial_seed, write_summary,
 };
 use crate::errors::{CliError, Context};
 use crate::memory::HostWorkspace;
@@ -336,7 +336,7 @@ pub fn run(args: &CostArgs) -> Result<String, CliError> {
         solves99 + local,
         mcmc_solves / alg2_solves,
         mcmc_s / alg2_s,
-        super::quadratic::files_in(&args.out, &[figure, "summary.json"])
+        files_in(&args.out, &[figure, "summary.json"])
     ))
 }
 

@@ -33,9 +33,9 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 use serde_json::{Value, json};
 
-use super::{
-    GridMdp, at_least, create_out, entropy_queries, mean_and_stderr, plot_error, progress,
-    random_queries, seconds, trial_seed, write_file, write_summary,
+use super::common::{
+    GridMdp, at_least, create_out, entropy_queries, files_in, mean_and_stderr, plot_error,
+    progress, random_queries, seconds, trial_seed, write_file, write_summary,
 };
 use crate::errors::{CliError, Context};
 use crate::memory::{DEMO_CAPACITY, LearnerMemory};
@@ -637,7 +637,7 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
     ));
     text.push_str(&format!(
         "{solves} MDP solves, {wall:.2} s; wrote {}\n",
-        super::quadratic::files_in(
+        files_in(
             &st.out,
             &["curve.csv", "trials.csv", figure_name, "summary.json"]
         )

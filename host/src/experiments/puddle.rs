@@ -37,8 +37,8 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 use serde_json::json;
 
-use super::{
-    at_least, create_out, entropy_queries, plot_error, progress, random_queries, seconds,
+use super::common::{
+    at_least, create_out, entropy_queries, files_in, plot_error, progress, random_queries, seconds,
     trial_seed, write_file, write_summary,
 };
 use crate::errors::{CliError, Context};
@@ -600,7 +600,7 @@ pub fn run(args: &PuddleArgs) -> Result<String, CliError> {
     }
     text.push_str(&format!(
         "{solves} FQI solves ({sweeps} sweeps), {wall:.2} s; wrote {}\n",
-        super::quadratic::files_in(
+        files_in(
             &args.out,
             &["samples.csv", "queries.csv", figure, "summary.json"]
         )

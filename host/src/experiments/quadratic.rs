@@ -23,9 +23,9 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 use serde_json::json;
 
-use super::{
-    at_least, create_out, entropy_queries, plot_error, progress, seconds, trial_seed, write_file,
-    write_summary,
+use super::common::{
+    at_least, create_out, entropy_queries, files_in, plot_error, progress, seconds, trial_seed,
+    write_file, write_summary,
 };
 use crate::errors::{CliError, Context};
 use crate::memory::HostWorkspace;
@@ -406,15 +406,6 @@ pub fn run(args: &QuadraticArgs) -> Result<String, CliError> {
 /// A position rounded to two decimals, in `f64` (so the JSON shows 0.1, not 0.10000000149).
 fn round2(x: f32) -> f64 {
     (x as f64 * 100.0).round() / 100.0
-}
-
-/// `dir/a, dir/b` for the summary line.
-pub fn files_in(dir: &Path, names: &[&str]) -> String {
-    names
-        .iter()
-        .map(|n| dir.join(n).display().to_string())
-        .collect::<Vec<_>>()
-        .join(", ")
 }
 
 /// Figure 3: for iterations 1, 2 and 5 (those that ran), the sampled reward curves (top) and

@@ -1,0 +1,184 @@
+//! What the experiments share: trial seeds, the output folder and its files, the progress
+//! bar and the clock, count checks, the two query strategies, an owned grid-world and the
+//! mean with its standard error.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use active_irl_core::entropy::top_states;
+use active_irl_core::{Mdp, Transitions, gridworld::GridWorld, random};
+use rand_core::Rng;
+use serde_json::Value;
+
+use crate::errors::{CliError, Context};
+
+/// The seed of trial `trial` (and of an independent `stream` within it) from the run's seed:
+/// a SplitMix64 mix, so neighbouring seeds give unrelated generators.
+pub fn trial_seed(seed: u64, trial: u64, stream: u64) -> u64 {
+    let mut z = seed
+        .wrapping_add(trial.wrapping_mul(0x9e37_79b9_7f4a_7c15))
+        .wrapping_add(stream.wrapping_mul(0xd1b5_4a32_d192_ed03));
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// Creates the output folder.
+pub fn create_out(dir: &Path) -> Result<(), CliError> {
+    std::fs::create_dir_all(dir).map_err(|e| {
+        CliError::failure(format!(
+            "{}: cannot create the output folder: {e}",
+            dir.display()
+        ))
+    })
+}
+
+/// Writes one output file.
+pub fn write_file(dir: &Path, name: &str, contents: &str) -> Result<PathBuf, CliError> {
+    let path = dir.join(name);
+    std::fs::write(&path, contents)
+        .map_err(|e| CliError::failure(format!("{}: cannot write: {e}", path.display())))?;
+    Ok(path)
+}
+
+/// Writes `summary.json` (pretty-printed).
+pub fn write_summary(dir: &Path, summary: &Value) -> Result<PathBuf, CliError> {
+    let text = serde_json::to_string_pretty(summary).unwrap_or_default();
+    write_file(dir, "summary.json", &format!("{text}\n"))
+}
+
+/// `dir/a, dir/b` for the summary line.
+pub fn files_in(dir: &Path, names: &[&str]) -> String {
+    names
+        .iter()
+        .map(|n| dir.join(n).display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// A failure while drawing a figure.
+pub fn plot_error(name: &str, e: impl std::fmt::Display) -> CliError {
+    CliError::failure(format!("{name}: drawing the figure: {e}"))
+}
+
+/// A progress bar on stderr (hidden when stderr is not a terminal, as indicatif does).
+pub fn progress(len: u64, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} ({elapsed})")
+    {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_message(what.to_string());
+    bar
+}
+
+/// Wall-clock seconds since `start`.
+pub fn seconds(start: Instant) -> f64 {
+    start.elapsed().as_secs_f64()
+}
+
+/// Checks a count flag.
+pub fn at_least(flag: &str, value: usize, min: usize) -> Result<(), CliError> {
+    if value < min {
+        return Err(CliError::input(format!(
+            "{flag}: {value} is below the smallest allowed value {min}"
+        )));
+    }
+    Ok(())
+}
+
+/// The entropy strategy's queries: the `q` distinct states of largest `Hbar`, ties to the
+/// lowest index, except that the slots left at the cut are drawn uniformly among the tied
+/// states with `rng` (the core's `ActiveLearner` rule, so a collapsed posterior gives random
+/// queries rather than 0, 1, 2, ...).
+pub fn entropy_queries<R: Rng + ?Sized>(entropy: &[f32], q: usize, rng: &mut R) -> Vec<u16> {
+    let mut out = vec![0u16; q.min(entropy.len())];
+    if out.is_empty() {
+        return out;
+    }
+    top_states(entropy, &mut out);
+    let cut = entropy[out[out.len() - 1] as usize];
+    let sure = entropy.iter().filter(|&&h| h > cut).count().min(out.len());
+    let tied: Vec<u16> = (0..entropy.len())
+        .filter(|&x| entropy[x] == cut)
+        .map(|x| x as u16)
+        .collect();
+    if tied.len() > out.len() - sure {
+        for i in sure..out.len() {
+            loop {
+                let x = tied[random::below(rng, tied.len() as u32) as usize];
+                if !out[..i].contains(&x) {
+                    out[i] = x;
+                    break;
+                }
+            }
+        }
+    }
+    out
+}
+
+/// `q` distinct states drawn uniformly (the random baseline).
+pub fn random_queries<R: Rng + ?Sized>(num_states: usize, q: usize, rng: &mut R) -> Vec<u16> {
+    let mut out: Vec<u16> = Vec::with_capacity(q);
+    while out.len() < q.min(num_states) {
+        let x = random::below(rng, num_states as u32) as u16;
+        if !out.contains(&x) {
+            out.push(x);
+        }
+    }
+    out
+}
+
+/// The transitions of a grid-world, owned.
+pub struct GridMdp {
+    /// The grid.
+    pub grid: GridWorld,
+    run_end: Vec<u32>,
+    next: Vec<u16>,
+    prob: Vec<f32>,
+    gamma: f32,
+}
+
+impl GridMdp {
+    /// Builds a `size x size` grid with the slip and the discount.
+    pub fn new(size: usize, slip: f32, gamma: f32) -> Result<Self, CliError> {
+        let grid = GridWorld::new_checked(size, size, slip).context("--size")?;
+        let s = grid.num_states();
+        let nnz = grid.num_nonzeros();
+        let (mut run_end, mut next, mut prob) = (vec![0; s * 4], vec![0; nnz], vec![0.0; nnz]);
+        grid.build(&mut run_end, &mut next, &mut prob)
+            .context("grid")?;
+        let built = GridMdp {
+            grid,
+            run_end,
+            next,
+            prob,
+            gamma,
+        };
+        built.mdp()?;
+        Ok(built)
+    }
+
+    /// The MDP.
+    pub fn mdp(&self) -> Result<Mdp<'_>, CliError> {
+        let s = self.grid.num_states();
+        let t = Transitions::new_checked(s, 4, &self.run_end, &self.next, &self.prob)
+            .context("grid")?;
+        Mdp::new_checked(t, self.gamma).context("--gamma")
+    }
+}
+
+/// The mean and the standard error of the mean.
+pub fn mean_and_stderr(values: &[f64]) -> (f64, f64) {
+    let n = values.len() as f64;
+    if values.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mean = values.iter().sum::<f64>() / n;
+    if values.len() < 2 {
+        return (mean, 0.0);
+    }
+    let var = values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
