@@ -102,6 +102,10 @@ pub struct PosteriorBuffers<'b, W> {
 /// Sees the iterates of the posterior step: the MAP's steps, the chain's steps. Both hooks
 /// default to nothing; `()` is the no-op observer.
 pub trait StepObserver {
+    /// Once, at the MAP's start (Algorithm 2): the solved start point.
+    fn map_start(&mut self, iterate: &MapIterate) {
+        let _ = iterate;
+    }
     /// After each accepted MAP step (Algorithm 2).
     fn map_step(&mut self, iterate: &MapIterate) {
         let _ = iterate;
@@ -222,6 +226,7 @@ where
     let (log_likelihood, map_status, map_iterations, map_cost) = {
         let mut state =
             MapState::new_checked(posterior, map, &mut b.solution, b.theta, b.grad, b.trial)?;
+        observer.map_start(&state.iterate());
         let status = state.run(&mut MapHook(&mut *observer))?;
         (
             state.log_likelihood(),

@@ -118,8 +118,9 @@ impl<'a, M: RewardModel> Problem<'a, M> {
     }
 
     /// Writes `r = f(theta)`, solves for `Q*` by value iteration (warm-started from the
-    /// workspace's values) and takes the greedy policy; the solve's report.
-    fn solve_reported(
+    /// workspace's values) and takes the greedy policy; the solve's report (what
+    /// [`Likelihood::solve`] does, with the report instead of a [`Cost`]).
+    pub fn solve_with_report(
         &self,
         theta: &[f32],
         ws: &mut WorkspaceMut<'_>,
@@ -140,8 +141,9 @@ impl<'a, M: RewardModel> Problem<'a, M> {
         Ok(report)
     }
 
-    /// The gradient at the workspace's solution with its adjoint report.
-    fn gradient_reported(
+    /// The gradient at the workspace's solution (what [`LikelihoodGradient::gradient`] does),
+    /// with the adjoint solve's report.
+    pub fn gradient_with_report(
         &self,
         theta: &[f32],
         ws: &mut WorkspaceMut<'_>,
@@ -182,10 +184,10 @@ impl<'a, M: RewardModel> Problem<'a, M> {
         demo: &Demonstration<'_>,
         grad_theta: Option<&mut [f32]>,
     ) -> Result<Evaluation, Error> {
-        let solve = self.solve_reported(theta, ws)?;
+        let solve = self.solve_with_report(theta, ws)?;
         let log_likelihood = self.log_likelihood(ws, demo)?;
         let adjoint = match grad_theta {
-            Some(g) => Some(self.gradient_reported(theta, ws, demo, g)?),
+            Some(g) => Some(self.gradient_with_report(theta, ws, demo, g)?),
             None => None,
         };
         Ok(Evaluation {
@@ -225,7 +227,7 @@ impl<'b, M: RewardModel> Likelihood<WorkspaceMut<'b>> for Problem<'_, M> {
 
     /// Value iteration warm-started from the workspace's values, then the greedy policy.
     fn solve(&self, theta: &[f32], ws: &mut WorkspaceMut<'b>) -> Result<Cost, Error> {
-        let report = self.solve_reported(theta, ws)?;
+        let report = self.solve_with_report(theta, ws)?;
         Ok(Cost {
             iteration_limits: limit(&report),
             ..Cost::value_iteration(report.iterations)
@@ -321,7 +323,7 @@ impl<'b, M: RewardModel> LikelihoodGradient<WorkspaceMut<'b>> for Problem<'_, M>
         demo: &Demonstration<'_>,
         grad: &mut [f32],
     ) -> Result<Cost, Error> {
-        let report = self.gradient_reported(theta, ws, demo, grad)?;
+        let report = self.gradient_with_report(theta, ws, demo, grad)?;
         Ok(Cost {
             gradients: 1,
             adjoint_iterations: report.iterations as u64,

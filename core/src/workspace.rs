@@ -140,6 +140,14 @@ impl<'b> WorkspaceMut<'b> {
         self.adjoint
     }
 
+    /// Replaces the adjoint's warm start `mu` (length `S`, finite).
+    pub fn set_adjoint(&mut self, adjoint: &[f32]) -> Result<(), Error> {
+        check_len(Field::Values, adjoint, self.num_states)?;
+        crate::error::check_finite(Field::Values, adjoint)?;
+        self.adjoint.copy_from_slice(adjoint);
+        Ok(())
+    }
+
     /// A workspace over the same buffers with a shorter borrow, so that an algorithm that
     /// takes a workspace by value (and keeps its warm starts in it) can be handed this one
     /// and the buffers used again afterwards.

@@ -10,18 +10,20 @@
 //!
 //! Run with `cargo bench -p active-irl --bench active`. Figures are the median of 5 runs.
 
+use active_irl::memory::{LearnerMemory, StepMemory};
 use active_irl::optimal::Optimal;
 use std::time::Instant;
 
-use active_irl::memory::LearnerMemory;
-use active_irl_core::active::DemoStore;
-use active_irl_core::active::{ActiveLearner, ActiveSettings, Inference, PolicyExpert, Strategy};
-use active_irl_core::entropy::PosteriorSummary;
-use active_irl_core::gridworld::GridWorld;
-use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, PolicyWalk, WalkOptions};
+use active_irl_core::active::{ActiveLearner, DemoStore, PolicyExpert};
+use active_irl_core::posterior::{self, Inference};
+use active_irl_core::query::Entropy;
+use active_irl_core::sampler::{
+    LocalOptions, LocalProposal, OffBox, PolicyWalk, WalkOptions, WalkStep,
+};
+use active_irl_core::worlds::{GridWorld, World as _};
 use active_irl_core::{
-    BoxPrior, Demonstration, MapOptions, Mdp, Pair, Problem, Reward, RewardKind, Tabular,
-    Transitions, WorkspaceMut, random,
+    BoxPrior, Demonstration, MapOptions, Mdp, Pair, Posterior, Problem, Reward, RewardKind,
+    Tabular, Transitions, WorkspaceMut, random,
 };
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -121,9 +123,9 @@ fn policy_walk_rate() {
     let (_, policy) = target(&mdp, &mut rng);
     let pairs = demonstration(&policy, 20, &mut rng);
     let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
-    let problem =
-        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), demo, 5.0).unwrap();
+    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), 5.0).unwrap();
     let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
+    let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
     let steps = 20_000u32;
     let mut rates = Vec::new();
     let mut last = None;
@@ -131,10 +133,16 @@ fn policy_walk_rate() {
         let mut theta = vec![0.5f32; 100];
         let mut proposal = vec![0.0f32; 100];
         let (mut a, mut b) = (Buffers::new(100, 4), Buffers::new(100, 4));
-        let (wa, wb) = (a.view(), b.view());
-        let mut walk =
-            PolicyWalk::new_checked(&problem, prior, 0.05, wa, wb, &mut theta, &mut proposal)
-                .unwrap();
+        let (mut wa, mut wb) = (a.view(), b.view());
+        let mut walk = PolicyWalk::new_checked(
+            posterior,
+            WalkStep::Uniform(0.05),
+            &mut wa,
+            &mut wb,
+            &mut theta,
+            &mut proposal,
+        )
+        .unwrap();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(run);
         let t = Instant::now();
         for _ in 0..steps {
@@ -148,9 +156,9 @@ fn policy_walk_rate() {
         "policy_walk/10x10/100-dim: {:.0} steps/s (median of 5 x {steps} steps); acceptance {:.2}, {} solves of which {} with a policy improvement; {:.1} evaluation sweeps per solve",
         median(rates),
         r.acceptance(),
-        r.solves,
+        r.cost.solves,
         r.full_solves,
-        r.evaluation_sweeps as f64 / r.solves as f64
+        r.cost.evaluation_sweeps as f64 / r.cost.solves as f64
     );
 }
 
@@ -173,37 +181,30 @@ fn algorithm2_iteration(side: usize, samples: u32, queries: usize) {
             })
             .unwrap();
         }
-        let settings = ActiveSettings {
-            inference: Inference::Local {
-                map: MapOptions::DEFAULT,
-                local: LocalOptions {
-                    radius: 0.1,
-                    proposal: LocalProposal::UniformBall,
-                    off_box: OffBox::Clamp,
-                },
-                samples,
+        let inference = Inference::Local {
+            map: MapOptions::DEFAULT,
+            local: LocalOptions {
+                radius: 0.1,
+                proposal: LocalProposal::UniformBall,
+                off_box: OffBox::Clamp,
             },
-            strategy: Strategy::Entropy,
-            bins: 10,
+            samples,
         };
         let mut memory = LearnerMemory::new(s, 4, s, 10, s, queries);
         let start: Vec<f32> = (0..s)
             .map(|_| 0.5 + 0.05 * (2.0 * random::uniform01(&mut rng) - 1.0))
             .collect();
-        let buffers = memory.buffers(&start).unwrap();
+        let buffers = memory.buffers(&start, demo.as_mut_view()).unwrap();
         let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
-        let model = Tabular::new(RewardKind::State, s, 4);
+        let problem =
+            Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, 4), 5.0).unwrap();
         let mut learner =
-            ActiveLearner::new_checked(mdp, model, prior, 5.0, settings, buffers).unwrap();
+            ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers).unwrap();
         // The first iteration warms the MAP up; time the second (warm-started, as in the loop).
-        learner
-            .step(demo.as_mut_view(), &mut expert, &mut rng, &mut ())
-            .unwrap();
+        learner.step(&mut expert, &mut rng, &mut ()).unwrap();
         let before = learner.total_solves();
         let t = Instant::now();
-        learner
-            .step(demo.as_mut_view(), &mut expert, &mut rng, &mut ())
-            .unwrap();
+        learner.step(&mut expert, &mut rng, &mut ()).unwrap();
         times.push(t.elapsed().as_secs_f64());
         solves.push((learner.total_solves() - before) as f64);
     }
@@ -221,39 +222,24 @@ fn algorithm1_estimate() {
     let (_, policy) = target(&mdp, &mut rng);
     let pairs = demonstration(&policy, 20, &mut rng);
     let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
-    let problem =
-        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), demo, 5.0).unwrap();
+    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), 5.0).unwrap();
     let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
-    let mut theta = vec![0.5f32; 100];
-    let mut proposal = vec![0.0f32; 100];
-    let (mut a, mut b) = (Buffers::new(100, 4), Buffers::new(100, 4));
-    let (wa, wb) = (a.view(), b.view());
-    let mut walk =
-        PolicyWalk::new_checked(&problem, prior, 0.05, wa, wb, &mut theta, &mut proposal).unwrap();
-    let mut buf = vec![0.0; PosteriorSummary::required_len(100, 4, 10, 100)];
-    let mut summary = PosteriorSummary::new_checked(100, 4, 10, 100, &mut buf).unwrap();
-    let mut probs = vec![0.0; 400];
+    let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+    let mut memory = StepMemory::new(100, 4, 100, 10, 100);
+    let mut buffers = memory.buffers(&[0.5f32; 100]).unwrap();
     let t = Instant::now();
-    let options = WalkOptions {
-        delta: 0.05,
+    let walk = WalkOptions {
+        step: WalkStep::Uniform(0.05),
         burn_in: 2_000,
         thinning: 10,
     };
-    let report = walk
-        .sample(
-            &mut rng,
-            options,
-            1_000,
-            &mut summary,
-            &mut probs,
-            &mut [],
-            &mut (),
-        )
-        .unwrap();
+    let estimate =
+        posterior::estimate_walk(posterior, walk, 1_000, &mut buffers, &mut rng, &mut ()).unwrap();
+    let report = estimate.walk.unwrap();
     println!(
         "algorithm1/10x10/N=1000 (burn-in 2000, thinning 10): {:.2} ms per posterior estimate, {} MDP solves ({} full)",
         t.elapsed().as_secs_f64() * 1e3,
-        report.solves,
+        report.cost.solves,
         report.full_solves
     );
 }

@@ -26,8 +26,8 @@
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use active_irl_core::gridworld::GridWorld;
 use active_irl_core::solve::{ValueIteration, value_iteration};
+use active_irl_core::worlds::{GridWorld, World};
 use active_irl_core::{
     Demonstration, Mdp, Pair, Problem, Reward, RewardKind, SolveOptions, SolveReport, SolveStatus,
     Tabular, Transitions, WorkspaceMut,
@@ -145,11 +145,14 @@ impl Case {
 
     fn problem(&self) -> Problem<'_, Tabular> {
         let mdp = self.mdp();
-        let demo = Demonstration::new_checked(&mdp, &self.demo).expect("demo");
         let model = Tabular::new(RewardKind::State, self.num_states, GridWorld::NUM_ACTIONS);
-        Problem::new_checked(mdp, model, demo, ETA)
+        Problem::new_checked(mdp, model, ETA)
             .and_then(|p| p.with_options(OPTIONS, OPTIONS))
             .expect("problem")
+    }
+
+    fn demonstration(&self) -> Demonstration<'_> {
+        Demonstration::new_checked(&self.mdp(), &self.demo).expect("demo")
     }
 }
 
@@ -219,15 +222,18 @@ impl WorkspaceData {
 
 /// The adjoint at the base reward (the warm start of the perturbed gradients).
 fn base_adjoint(case: &Case, problem: &Problem<'_, Tabular>) -> Vec<f32> {
+    let demo = case.demonstration();
     let mut data = WorkspaceData::new(case);
     let mut ws = data.view(case);
     let mut grad = vec![0.0; case.num_states];
-    problem.solve(&case.reward, &mut ws).expect("solve");
+    problem
+        .solve_with_report(&case.reward, &mut ws)
+        .expect("solve");
     let report = problem
-        .gradient(&case.reward, &mut ws, &mut grad)
+        .gradient_with_report(&case.reward, &mut ws, &demo, &mut grad)
         .expect("gradient");
     assert!(report.status.is_converged(), "{}: {report:?}", case.name());
-    ws.adjoint.to_vec()
+    ws.adjoint().to_vec()
 }
 
 /// The median of a few timings of `f`, each long enough to be above timer noise, in ns per
@@ -293,22 +299,23 @@ fn time_gradient(
     theta: &[f32],
     start: Option<&[f32]>,
 ) -> (SolveReport, f64) {
+    let demo = case.demonstration();
     let mut data = WorkspaceData::new(case);
     let mut ws = data.view(case);
     let mut grad = vec![0.0; case.num_states];
-    problem.solve(theta, &mut ws).expect("solve");
+    problem.solve_with_report(theta, &mut ws).expect("solve");
     if start.is_none() {
         // Converge the adjoint once, so that every timed call repeats a converged one.
         problem
-            .gradient(theta, &mut ws, &mut grad)
+            .gradient_with_report(theta, &mut ws, &demo, &mut grad)
             .expect("gradient");
     }
     let mut run = |ws: &mut WorkspaceMut<'_>| {
         if let Some(mu) = start {
-            ws.adjoint.copy_from_slice(mu);
+            ws.set_adjoint(mu).expect("adjoint");
         }
         problem
-            .gradient(black_box(theta), ws, &mut grad)
+            .gradient_with_report(black_box(theta), ws, &demo, &mut grad)
             .expect("gradient")
     };
     let report = run(&mut ws);
@@ -326,9 +333,9 @@ fn time_gradient(
 fn policy_nonzeros(case: &Case, problem: &Problem<'_, Tabular>, reward: &[f32]) -> usize {
     let mut data = WorkspaceData::new(case);
     let mut ws = data.view(case);
-    problem.solve(reward, &mut ws).expect("solve");
+    problem.solve_with_report(reward, &mut ws).expect("solve");
     let t = *problem.mdp().transitions();
-    ws.policy
+    ws.policy()
         .iter()
         .enumerate()
         .map(|(x, &a)| t.run(x, a as usize).expect("run").0.len())
@@ -541,6 +548,7 @@ fn bench_gradient(c: &mut Criterion, cases: &[Case]) {
         .measurement_time(Duration::from_secs(2));
     for case in cases {
         let problem = case.problem();
+        let demo = case.demonstration();
         let mu0 = base_adjoint(case, &problem);
         let zeros = vec![0.0; case.num_states];
         let variants: [Variant<'_>; 4] = [
@@ -553,16 +561,16 @@ fn bench_gradient(c: &mut Criterion, cases: &[Case]) {
             let mut data = WorkspaceData::new(case);
             let mut ws = data.view(case);
             let mut grad = vec![0.0; case.num_states];
-            problem.solve(theta, &mut ws).expect("solve");
+            problem.solve_with_report(theta, &mut ws).expect("solve");
             problem
-                .gradient(theta, &mut ws, &mut grad)
+                .gradient_with_report(theta, &mut ws, &demo, &mut grad)
                 .expect("gradient");
             group.bench_function(BenchmarkId::new(label, case.name()), |bench| {
                 bench.iter(|| {
                     if let Some(mu) = start {
-                        ws.adjoint.copy_from_slice(mu);
+                        ws.set_adjoint(mu).expect("adjoint");
                     }
-                    problem.gradient(black_box(theta), &mut ws, &mut grad)
+                    problem.gradient_with_report(black_box(theta), &mut ws, &demo, &mut grad)
                 })
             });
         }

@@ -9,7 +9,7 @@ use std::io::Write;
 
 use clap::{Parser, Subcommand};
 
-use crate::commands::{active, experiment, r#gen, loglik, map, posterior, query, solve};
+use crate::commands::{active, experiment, generate, loglik, map, posterior, query, solve};
 use crate::errors::{CliError, EXIT_BAD_INPUT, EXIT_FAILURE};
 
 /// Active inverse reinforcement learning (Lopes, Melo, Montesano 2009).
@@ -42,7 +42,7 @@ pub enum Command {
     /// `--out`, and a summary beside the paper's numbers.
     Experiment(experiment::Args),
     /// Write a generated MDP file to stdout.
-    Gen(r#gen::Args),
+    Gen(generate::Args),
 }
 
 /// Parses the arguments, runs the command and returns the process exit code.
@@ -87,6 +87,6 @@ pub fn run(command: &Command) -> Result<String, CliError> {
         Command::Query(args) => query::run(args),
         Command::Active(args) => active::run(args),
         Command::Experiment(args) => experiment::run(args),
-        Command::Gen(args) => r#gen::run(args),
+        Command::Gen(args) => generate::run(args),
     }
 }

@@ -95,22 +95,27 @@ pub fn evaluate(
 ) -> Result<Solved, CliError> {
     let mdp = file.mdp().context("mdp")?;
     let demo = Demonstration::new_checked(&mdp, pairs).context("demo")?;
-    let problem = host_problem(mdp, source.model, demo, eta, options)?;
+    let problem = host_problem(mdp, source.model, eta, options)?;
     let mut host = HostWorkspace::new(mdp.num_states(), mdp.num_actions());
-    let mut ws = host.view();
+    let mut ws = host.try_view().context("workspace")?;
     let theta = &source.theta;
     let mut grad_theta = vec![0.0; theta.len()];
     let eval = problem
-        .evaluate(theta, &mut ws, gradient.then_some(&mut grad_theta[..]))
+        .evaluate(
+            theta,
+            &mut ws,
+            &demo,
+            gradient.then_some(&mut grad_theta[..]),
+        )
         .context("evaluate")?;
     Ok(Solved {
-        values: ws.values.to_vec(),
-        q: ws.q.to_vec(),
-        policy: ws.policy.to_vec(),
+        values: ws.values().to_vec(),
+        q: ws.q().to_vec(),
+        policy: ws.policy().to_vec(),
         iterations: eval.solve.iterations,
         status: eval.solve.status.as_str(),
         loglik: eval.log_likelihood,
-        grad_state_action: ws.grad_state_action.to_vec(),
+        grad_state_action: ws.grad_state_action().to_vec(),
         grad_theta,
     })
 }

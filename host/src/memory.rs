@@ -1,9 +1,11 @@
 //! Owned memory for the core's borrowed buffers: a solve workspace sized for an MDP
 //! ([`HostWorkspace`]) and everything one active learner needs ([`LearnerMemory`]).
 
-use active_irl_core::WorkspaceMut;
 use active_irl_core::active::ActiveBuffers;
 use active_irl_core::entropy::PosteriorSummary;
+use active_irl_core::posterior::PosteriorBuffers;
+use active_irl_core::{Pair, WorkspaceMut};
+use heapless::vec::VecView;
 
 /// The largest demonstration the loop keeps (initial pairs plus answers).
 pub const DEMO_CAPACITY: usize = 4096;
@@ -28,57 +30,57 @@ impl HostWorkspace {
     }
 
     /// Borrows them (zeroed: a cold start).
-    pub fn view(&mut self) -> WorkspaceMut<'_> {
+    pub fn try_view(&mut self) -> Result<WorkspaceMut<'_>, active_irl_core::Error> {
         WorkspaceMut::from_slices(
             self.num_states,
             self.num_actions,
             &mut self.floats,
             &mut self.bytes,
         )
-        .expect("sized by WorkspaceMut::f32_len and u8_len")
     }
 }
 
-/// Owned memory for one learner, sized for the MDP, the model and the settings.
-pub struct LearnerMemory {
-    ws: (Vec<f32>, Vec<u8>),
-    proposal: (Vec<f32>, Vec<u8>),
+/// Owned memory for one posterior step ([`PosteriorBuffers`]): two workspaces, the four
+/// parameter vectors and the summary, sized for `S` states, `A` actions, `P` parameters, `K`
+/// bins and a reward of `reward_len` numbers.
+pub struct StepMemory {
+    ws: HostWorkspace,
+    proposal: HostWorkspace,
     params: Vec<f32>,
     summary: Vec<f32>,
-    probs: Vec<f32>,
-    mean: Vec<f32>,
-    entropy: Vec<f32>,
-    policy: Vec<u8>,
-    queries: Vec<u16>,
     dims: (usize, usize, usize, usize, usize),
 }
 
-impl LearnerMemory {
-    /// Memory for `S` states, `A` actions, `P` parameters, `K` bins, a reward of
-    /// `reward_len` numbers and `q` queries per iteration.
-    pub fn new(s: usize, a: usize, p: usize, k: usize, reward_len: usize, q: usize) -> Self {
-        let ws = || {
-            (
-                vec![0.0; WorkspaceMut::f32_len(s, a)],
-                vec![0; WorkspaceMut::u8_len(s)],
-            )
-        };
-        LearnerMemory {
-            ws: ws(),
-            proposal: ws(),
+impl StepMemory {
+    /// Memory for `S` states, `A` actions, `P` parameters, `K` bins and a reward of
+    /// `reward_len` numbers.
+    pub fn new(s: usize, a: usize, p: usize, k: usize, reward_len: usize) -> Self {
+        StepMemory {
+            ws: HostWorkspace::new(s, a),
+            proposal: HostWorkspace::new(s, a),
             params: vec![0.0; 4 * p],
             summary: vec![0.0; PosteriorSummary::required_len(s, a, k, reward_len)],
-            probs: vec![0.0; s * a],
-            mean: vec![0.0; s * a],
-            entropy: vec![0.0; s],
-            policy: vec![0; s],
-            queries: vec![0; q],
             dims: (s, a, p, k, reward_len),
         }
     }
 
-    /// The buffers, with `theta` set to `start`.
-    pub fn buffers(&mut self, start: &[f32]) -> Result<ActiveBuffers<'_>, active_irl_core::Error> {
+    /// The buffers (workspaces cold), with `theta` set to `start`; no MAP policy and no
+    /// sample buffers.
+    pub fn buffers(
+        &mut self,
+        start: &[f32],
+    ) -> Result<PosteriorBuffers<'_, WorkspaceMut<'_>>, active_irl_core::Error> {
+        self.buffers_with(start, &mut [], &mut [])
+    }
+
+    /// The buffers with a MAP policy buffer (`S`, or empty) and a sample buffer (`N P`, or
+    /// empty).
+    pub fn buffers_with<'m>(
+        &'m mut self,
+        start: &[f32],
+        map_policy: &'m mut [u8],
+        thetas: &'m mut [f32],
+    ) -> Result<PosteriorBuffers<'m, WorkspaceMut<'m>>, active_irl_core::Error> {
         let (s, a, p, k, reward_len) = self.dims;
         let (theta, rest) = self.params.split_at_mut(p);
         let (grad, rest) = rest.split_at_mut(p);
@@ -91,19 +93,70 @@ impl LearnerMemory {
             });
         }
         theta.copy_from_slice(start);
-        Ok(ActiveBuffers {
-            ws: WorkspaceMut::from_slices(s, a, &mut self.ws.0, &mut self.ws.1)?,
-            proposal: WorkspaceMut::from_slices(s, a, &mut self.proposal.0, &mut self.proposal.1)?,
+        Ok(PosteriorBuffers {
+            solution: self.ws.try_view()?,
+            proposal: self.proposal.try_view()?,
             theta,
             grad,
             trial,
             proposal_theta,
+            map_policy,
             summary: PosteriorSummary::new_checked(s, a, k, reward_len, &mut self.summary)?,
-            policy_probs: &mut self.probs,
+            thetas,
+            log_weights: &mut [],
+        })
+    }
+}
+
+/// Owned memory for one learner, sized for the MDP, the model and the settings.
+pub struct LearnerMemory {
+    step: StepMemory,
+    mean: Vec<f32>,
+    entropy: Vec<f32>,
+    scores: Vec<f32>,
+    policy: Vec<u8>,
+    queries: Vec<u16>,
+    thetas: Vec<f32>,
+    num_params: usize,
+}
+
+impl LearnerMemory {
+    /// Memory for `S` states, `A` actions, `P` parameters, `K` bins, a reward of
+    /// `reward_len` numbers and `q` queries per iteration.
+    pub fn new(s: usize, a: usize, p: usize, k: usize, reward_len: usize, q: usize) -> Self {
+        LearnerMemory {
+            step: StepMemory::new(s, a, p, k, reward_len),
+            mean: vec![0.0; s * a],
+            entropy: vec![0.0; s],
+            scores: vec![0.0; s],
+            policy: vec![0; s],
+            queries: vec![0; q],
+            thetas: Vec::new(),
+            num_params: p,
+        }
+    }
+
+    /// Also keeps the parameters of each of the `samples` posterior samples of an iteration.
+    pub fn keep_samples(mut self, samples: usize) -> Self {
+        self.thetas = vec![0.0; samples * self.num_params];
+        self
+    }
+
+    /// The buffers, with `theta` set to `start` and the demonstration `demo`.
+    pub fn buffers<'m>(
+        &'m mut self,
+        start: &[f32],
+        demo: &'m mut VecView<Pair>,
+    ) -> Result<ActiveBuffers<'m, WorkspaceMut<'m>>, active_irl_core::Error> {
+        Ok(ActiveBuffers {
+            posterior: self
+                .step
+                .buffers_with(start, &mut self.policy, &mut self.thetas)?,
             mean_policy: &mut self.mean,
             entropy: &mut self.entropy,
-            learned_policy: &mut self.policy,
+            scores: &mut self.scores,
             queries: &mut self.queries,
+            demonstration: demo,
         })
     }
 }

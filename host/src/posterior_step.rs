@@ -13,12 +13,11 @@
 //! and summarises the samples: mean reward, mean policy (eq. 3), its variance, and the entropy
 //! criterion `Hbar` (eq. 11) with its argmax, the query.
 
-use active_irl_core::entropy::{PosteriorSummary, top_states};
-use active_irl_core::sampler::{
-    LocalOptions, LocalProposal, OffBox, PolicyWalk, WalkOptions, local_sampler,
-};
+use active_irl_core::posterior::{self, Inference, Sampling};
+use active_irl_core::query::top_states;
+use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
 use active_irl_core::{
-    BoxPrior, Demonstration, MapOptions, MapState, MapStatus, Pair, Problem, RewardKind,
+    BoxPrior, Demonstration, MapOptions, MapState, MapStatus, Pair, Posterior, Problem, RewardKind,
     RewardModel, SolveOptions, WorkspaceMut,
 };
 use clap::{Args, ValueEnum};
@@ -26,7 +25,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::errors::{CliError, Context};
 use crate::io::MdpFile;
-use crate::memory::HostWorkspace;
+use crate::memory::StepMemory;
 use crate::model::{ModelChoice, ModelInputs};
 use crate::setup::{
     check_eta, check_tolerance, count_flag, default_radius, host_problem, jittered_start,
@@ -304,13 +303,8 @@ pub fn estimate_posterior(
             )));
         }
     }
-    let problem = host_problem(mdp, model, demo, settings.eta, options)?;
-    let bins = settings.bins;
-    let mut summary_buf = vec![0.0f32; PosteriorSummary::required_len(s, a, bins, reward_len)];
-    let mut summary = PosteriorSummary::new_checked(s, a, bins, reward_len, &mut summary_buf)
-        .context("--bins")?;
-    let mut policy_buf = vec![0.0f32; s * a];
-    let (solves, acceptance, map_theta, last_theta) = match settings.method {
+    let problem = host_problem(mdp, model, settings.eta, options)?;
+    let (inference, start) = match settings.method {
         Method::Mcmc => {
             let delta = match settings.delta {
                 Some(d) => d,
@@ -328,38 +322,14 @@ pub fn estimate_posterior(
                 Some(w) => w.to_vec(),
                 None => lo.iter().zip(&hi).map(|(l, h)| 0.5 * (l + h)).collect(),
             };
-            let mut theta = snap_to_grid(&start, &lo, &hi, delta);
-            let mut proposal_theta = vec![0.0f32; p];
-            let mut current = HostWorkspace::new(s, a);
-            let mut proposal = HostWorkspace::new(s, a);
-            let mut walk = PolicyWalk::new_checked(
-                &problem,
-                prior,
-                delta,
-                current.view(),
-                proposal.view(),
-                &mut theta,
-                &mut proposal_theta,
-            )
-            .context("mcmc")?;
-            let walk_options = WalkOptions {
-                delta,
+            let walk = WalkOptions {
+                step: WalkStep::Uniform(delta),
                 burn_in: settings.burn_in,
                 thinning: settings.thinning,
             };
-            let report = walk
-                .sample(
-                    rng,
-                    walk_options,
-                    settings.samples,
-                    &mut summary,
-                    &mut policy_buf,
-                    &mut [],
-                    &mut (),
-                )
-                .context("mcmc")?;
-            let last = walk.theta().to_vec();
-            (report.solves, Some(report.acceptance()), None, last)
+            let samples = settings.samples as u32;
+            let inference = Inference::PolicyWalk { walk, samples };
+            (inference, snap_to_grid(&start, &lo, &hi, delta))
         }
         Method::Local => {
             let radius = match settings.radius {
@@ -374,50 +344,40 @@ pub fn estimate_posterior(
                     r
                 }
             };
-            let mut theta = match warm_theta {
+            let start = match warm_theta {
                 Some(w) => w.to_vec(),
                 None => jittered_start(&prior, p, rng),
             };
-            let mut host = HostWorkspace::new(s, a);
-            let mut ws = host.view();
-            let map_solves = ascend(
-                &problem,
-                prior,
-                settings.max_iterations,
-                &mut ws,
-                &mut theta,
-            )?
-            .solves;
-            let center = theta.clone();
-            let mut point = vec![0.0f32; p];
-            let local = LocalOptions {
-                radius,
-                proposal: LocalProposal::UniformBall,
-                off_box: OffBox::Clamp,
+            let inference = Inference::Local {
+                map: map_options(settings.max_iterations),
+                local: LocalOptions {
+                    radius,
+                    proposal: LocalProposal::UniformBall,
+                    off_box: OffBox::Clamp,
+                },
+                samples: settings.samples as u32,
             };
-            let report = local_sampler(
-                &problem,
-                &prior,
-                &center,
-                local,
-                settings.samples,
-                rng,
-                &mut ws,
-                &mut point,
-                &mut summary,
-                &mut policy_buf,
-                &mut [],
-                &mut [],
-            )
-            .context("local sampler")?;
-            (
-                map_solves + report.solves,
-                None,
-                Some(center.clone()),
-                center,
-            )
+            (inference, start)
         }
     };
+    let mut memory = StepMemory::new(s, a, p, settings.bins, reward_len);
+    let mut buffers = memory.buffers(&start).context("--bins")?;
+    let target = Posterior::new_checked(&problem, &prior, demo).context("demo")?;
+    let what = match settings.method {
+        Method::Mcmc => "mcmc",
+        Method::Local => "local sampler",
+    };
+    let estimate = posterior::estimate(
+        target,
+        &inference,
+        Sampling::Full,
+        &mut buffers,
+        rng,
+        &mut (),
+    )
+    .context(what)?;
+    let last_theta = buffers.theta.to_vec();
+    let summary = &buffers.summary;
     let mut mean_reward = vec![0.0f32; reward_len];
     let mut mean_policy = vec![0.0f32; s * a];
     let mut policy_variance = vec![0.0f32; s * a];
@@ -441,12 +401,20 @@ pub fn estimate_posterior(
         policy_variance,
         entropy,
         query: query[0] as usize,
-        map_theta,
+        map_theta: (settings.method == Method::Local).then(|| last_theta.clone()),
         last_theta,
         samples: settings.samples,
-        solves,
-        acceptance,
+        solves: estimate.cost.solves,
+        acceptance: estimate.walk.map(|w| w.acceptance()),
     })
+}
+
+/// The MAP options of the host: the core's defaults with `max_iterations` accepted steps.
+pub fn map_options(max_iterations: u32) -> MapOptions {
+    MapOptions {
+        max_iterations: max_iterations.max(1),
+        ..MapOptions::DEFAULT
+    }
 }
 
 /// How a MAP ascent ended.
@@ -464,23 +432,17 @@ pub struct Ascent {
 /// The MAP by gradient ascent from `theta` (updated in place) with the default options and
 /// `max_iterations` steps; `ws` keeps the MAP's solution (and so the next warm start).
 pub fn ascend<M: RewardModel>(
-    problem: &Problem<'_, M>,
-    prior: BoxPrior<'_>,
+    posterior: Posterior<'_, Problem<'_, M>, BoxPrior<'_>>,
     max_iterations: u32,
     ws: &mut WorkspaceMut<'_>,
     theta: &mut [f32],
 ) -> Result<Ascent, CliError> {
     let p = theta.len();
     let (mut grad, mut trial) = (vec![0.0; p], vec![0.0; p]);
-    let options = MapOptions {
-        max_iterations: max_iterations.max(1),
-        ..MapOptions::DEFAULT
-    };
     let mut state = MapState::new_checked(
-        problem,
-        prior,
-        options,
-        ws.reborrow(),
+        posterior,
+        map_options(max_iterations),
+        ws,
         theta,
         &mut grad,
         &mut trial,

@@ -4,7 +4,7 @@
 //! problem with the host's solve options, and a target MDP's `Q*`.
 
 use active_irl_core::{
-    BoxPrior, Demonstration, Mdp, Problem, Reward, RewardKind, RewardModel, SolveOptions,
+    BoxPrior, Mdp, Prior, Problem, Reward, RewardKind, RewardModel, SolveOptions,
 };
 use rand_core::Rng;
 
@@ -64,16 +64,12 @@ pub fn parse_bounds(bounds: &[f32], num_params: usize) -> Result<(Vec<f32>, Vec<
     Ok((lo, hi))
 }
 
-/// A start `theta`: the box centre plus a seeded jitter of +-5% of each side (never a
-/// constant reward, where every action ties and the gradient has no uphill direction).
-pub fn jittered_start(prior: &BoxPrior<'_>, num_params: usize, rng: &mut impl Rng) -> Vec<f32> {
-    (0..num_params)
-        .map(|i| {
-            let (lo, hi) = prior.bounds(i);
-            let u = active_irl_core::random::uniform01(rng) * 2.0 - 1.0;
-            0.5 * (lo + hi) + 0.05 * (hi - lo) * u
-        })
-        .collect()
+/// A start `theta` of `num_params` parameters: the core's [`Prior::jittered_start`], the box
+/// centre plus a seeded jitter of +-5% of each side.
+pub fn jittered_start(prior: &impl Prior, num_params: usize, rng: &mut impl Rng) -> Vec<f32> {
+    let mut theta = vec![0.0; num_params];
+    prior.jittered_start(rng, &mut theta);
+    theta
 }
 
 /// The local sampler's default radius: `0.1 * widest side * sqrt(P)`. A point uniform in a
@@ -103,16 +99,15 @@ pub fn snap_to_grid(theta: &[f32], lo: &[f32], hi: &[f32], delta: f32) -> Vec<f3
         .collect()
 }
 
-/// The problem of `model` and `demo` on `mdp` with the MDP solve's `options` and the host's
+/// The tabular likelihood of `model` on `mdp` with the MDP solve's `options` and the host's
 /// adjoint solve (tolerance `1e-6`, at most 100,000 sweeps).
-pub fn host_problem<'a, M: RewardModel>(
-    mdp: Mdp<'a>,
+pub fn host_problem<M: RewardModel>(
+    mdp: Mdp<'_>,
     model: M,
-    demo: Demonstration<'a>,
     eta: f32,
     options: SolveOptions,
-) -> Result<Problem<'a, M>, CliError> {
-    Problem::new_checked(mdp, model, demo, eta)
+) -> Result<Problem<'_, M>, CliError> {
+    Problem::new_checked(mdp, model, eta)
         .and_then(|p| {
             p.with_options(
                 options,

@@ -8,17 +8,15 @@
 //! stopped (a saved answer whose state differs from the replayed query is an error: the
 //! settings changed).
 
-use std::cell::RefCell;
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 
-use active_irl_core::active::{
-    ActiveLearner, ActiveSettings, BoltzmannExpert, DemoStore, Expert, Inference, Iteration,
-    Strategy,
-};
-use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions};
-use active_irl_core::{BoxPrior, MapOptions, Pair, RewardModel, solve};
+use active_irl_core::active::{ActiveLearner, BoltzmannExpert, DemoStore, Expert};
+use active_irl_core::posterior::Inference;
+use active_irl_core::query::Strategy;
+use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
+use active_irl_core::{BoxPrior, MapOptions, Pair, Problem, RewardModel, solve};
 use clap::ValueEnum;
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -162,14 +160,14 @@ pub struct ActiveOutcome {
 }
 
 /// The answer source of the loop: saved answers first (replay), then the live expert;
-/// every live answer is appended to the log before it is returned.
+/// every live answer is appended to the log before it is returned. Its errors are the
+/// host's own, and reach the caller unchanged.
 struct Recorder<'f, E> {
     saved: Vec<Pair>,
     used: usize,
     live: E,
     log: Option<File>,
     mdp: &'f MdpFile,
-    failure: RefCell<Option<CliError>>,
     answers: Vec<u8>,
 }
 
@@ -179,7 +177,8 @@ trait LiveExpert {
 }
 
 impl<E: LiveExpert> Expert for Recorder<'_, E> {
-    fn answer(&mut self, state: u16) -> Result<u8, active_irl_core::Error> {
+    type Error = CliError;
+    fn answer(&mut self, state: u16) -> Result<u8, CliError> {
         let result = if let Some(pair) = self.saved.get(self.used) {
             self.used += 1;
             if pair.state == state {
@@ -199,16 +198,9 @@ impl<E: LiveExpert> Expert for Recorder<'_, E> {
                     Ok(action)
                 })
         };
-        match result {
-            Ok(action) => {
-                self.answers.push(action);
-                Ok(action)
-            }
-            Err(e) => {
-                *self.failure.borrow_mut() = Some(e);
-                Err(active_irl_core::Error::Expert)
-            }
-        }
+        let action = result?;
+        self.answers.push(action);
+        Ok(action)
     }
 }
 
@@ -327,8 +319,12 @@ fn open_log(path: &Path, resume: bool, mdp: &MdpFile) -> Result<(Vec<Pair>, File
 
 /// The loop's settings after validation.
 pub struct LoopSettings {
-    /// The core settings.
-    pub settings: ActiveSettings,
+    /// The posterior step.
+    pub inference: Inference,
+    /// The query criterion.
+    pub strategy: Strategy,
+    /// Histogram bins `K` of the entropy criterion.
+    pub bins: usize,
     /// The learner's `eta`.
     pub eta: f32,
     /// Lower bounds per parameter.
@@ -365,7 +361,7 @@ fn build_settings(
         let delta = positive("--delta", args.delta.unwrap_or((hi[0] - lo[0]) / 20.0))?;
         Inference::PolicyWalk {
             walk: WalkOptions {
-                delta,
+                step: WalkStep::Uniform(delta),
                 burn_in: args.burn_in,
                 thinning: args.thinning.max(1),
             },
@@ -393,11 +389,9 @@ fn build_settings(
         })?;
     }
     Ok(LoopSettings {
-        settings: ActiveSettings {
-            inference,
-            strategy,
-            bins: args.bins,
-        },
+        inference,
+        strategy,
+        bins: args.bins,
         eta: args.eta,
         lo,
         hi,
@@ -415,17 +409,19 @@ pub fn loop_start(
 ) -> Result<Vec<f32>, CliError> {
     let prior = BoxPrior::per_parameter(&settings.lo, &settings.hi).context("--bounds")?;
     let centre = jittered_start(&prior, settings.lo.len(), rng);
-    Ok(match settings.settings.inference {
+    Ok(match settings.inference {
         Inference::PolicyWalk { walk, .. } => {
-            snap_to_grid(&centre, &settings.lo, &settings.hi, walk.delta)
+            let delta = walk.step.delta(&prior, 0);
+            snap_to_grid(&centre, &settings.lo, &settings.hi, delta)
         }
         Inference::Local { .. } => centre,
     })
 }
 
-/// Runs the loop with any reward model.
-#[allow(clippy::too_many_arguments)]
-pub fn run_loop<M: RewardModel, E: Expert>(
+/// Runs the loop with any reward model, as ask and tell: each iteration asks the learner
+/// for its queries, gets each answer from `expert` (the saved answers, then the live
+/// expert) and tells it.
+pub fn run_loop<M: RewardModel, E: Expert<Error = CliError>>(
     file: &MdpFile,
     model: M,
     settings: &LoopSettings,
@@ -439,61 +435,57 @@ pub fn run_loop<M: RewardModel, E: Expert>(
     let prior = BoxPrior::per_parameter(&settings.lo, &settings.hi).context("--bounds")?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(settings.seed);
     let start = loop_start(settings, &mut rng)?;
-    let mut memory = LearnerMemory::new(
-        s,
-        a,
-        p,
-        settings.settings.bins,
-        model.reward_len(),
-        settings.queries,
-    );
-    let buffers = memory.buffers(&start).context("buffers")?;
-    let mut learner =
-        ActiveLearner::new_checked(mdp, model, prior, settings.eta, settings.settings, buffers)
-            .context("learner")?;
+    let reward_len = model.reward_len();
+    let mut memory = LearnerMemory::new(s, a, p, settings.bins, reward_len, settings.queries);
+    let buffers = memory
+        .buffers(&start, demo.as_mut_view())
+        .context("buffers")?;
+    let problem = Problem::new_checked(mdp, model, settings.eta).context("learner")?;
+    let mut learner = ActiveLearner::new_checked(
+        problem,
+        prior,
+        settings.strategy,
+        settings.inference,
+        buffers,
+    )
+    .context("learner")?;
     let mut records = Vec::new();
     for _ in 0..settings.iterations {
-        let before = demo.len();
-        let mut record = None;
-        learner
-            .step(
-                demo.as_mut_view(),
-                expert,
-                &mut rng,
-                &mut |it: &Iteration<'_>| {
-                    record = Some(IterationRecord {
-                        iteration: it.iteration,
-                        queries: it.queries.to_vec(),
-                        answers: it.demonstration[before..]
-                            .iter()
-                            .map(|p| p.action)
-                            .collect(),
-                        policy_error: target_q
-                            .and_then(|q| solve::policy_error(q, a, it.learned_policy).ok()),
-                        solves: it.solves,
-                        max_entropy: it.entropy.iter().copied().fold(0.0, f32::max),
-                        acceptance: it.acceptance,
-                    });
-                },
-            )
-            .context("active loop")?;
-        if let Some(r) = record {
-            on_iteration(&r);
-            records.push(r);
+        let before = learner.demonstration().len();
+        let queries = learner.ask(&mut rng).context("active loop")?.to_vec();
+        for state in queries {
+            let action = expert.answer(state)?;
+            learner.tell(state, action).context("active loop")?;
+        }
+        if let Some(it) = learner.last_iteration() {
+            let record = IterationRecord {
+                iteration: it.iteration,
+                queries: it.queries.to_vec(),
+                answers: it.demonstration[before..]
+                    .iter()
+                    .map(|p| p.action)
+                    .collect(),
+                policy_error: target_q
+                    .and_then(|q| solve::policy_error(q, a, it.learned_policy).ok()),
+                solves: it.solves,
+                max_entropy: it.entropy.iter().copied().fold(0.0, f32::max),
+                acceptance: it.acceptance,
+            };
+            on_iteration(&record);
+            records.push(record);
         }
     }
-    let b = learner.buffers();
     Ok(ActiveOutcome {
         iterations: records,
-        policy: b.learned_policy.to_vec(),
-        theta: b.theta.to_vec(),
-        demo_size: demo.len(),
+        policy: learner.learned_policy().to_vec(),
+        theta: learner.theta().to_vec(),
+        demo_size: learner.demonstration().len(),
         solves: learner.total_solves(),
     })
 }
 
 /// Builds the reward model (once) and runs the loop with it.
-fn run_with_model<E: Expert>(
+fn run_with_model<E: Expert<Error = CliError>>(
     file: &MdpFile,
     args: &Args,
     demo: &mut DemoStore<DEMO_CAPACITY>,
@@ -580,8 +572,7 @@ pub fn run(args: &Args) -> Result<String, CliError> {
                 }
             };
             let mut recorder = recorder(saved, simulated, log, &file);
-            let result = run_with_model(&file, args, &mut demo, &mut recorder, Some(q), print);
-            finish(result, &recorder)?
+            run_with_model(&file, args, &mut demo, &mut recorder, Some(q), print)?
         }
         (None, _) => {
             let stdin = std::io::stdin();
@@ -590,8 +581,7 @@ pub fn run(args: &Args) -> Result<String, CliError> {
                 input: stdin.lock(),
             };
             let mut recorder = recorder(saved, human, log, &file);
-            let result = run_with_model(&file, args, &mut demo, &mut recorder, None, print);
-            finish(result, &recorder)?
+            run_with_model(&file, args, &mut demo, &mut recorder, None, print)?
         }
     };
     progress.finish_and_clear();
@@ -620,17 +610,8 @@ fn recorder<'f, E>(saved: Vec<Pair>, live: E, log: File, mdp: &'f MdpFile) -> Re
         live,
         log: Some(log),
         mdp,
-        failure: RefCell::new(None),
         answers: Vec::new(),
     }
-}
-
-/// Prefers the expert's own error over the core's generic `Expert` error.
-fn finish<E>(
-    result: Result<ActiveOutcome, CliError>,
-    recorder: &Recorder<'_, E>,
-) -> Result<ActiveOutcome, CliError> {
-    result.map_err(|e| recorder.failure.borrow_mut().take().unwrap_or(e))
 }
 
 /// The JSON of an outcome.

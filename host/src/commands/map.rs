@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use active_irl_core::{BoxPrior, Demonstration, Pair, RewardModel, SolveOptions};
+use active_irl_core::{BoxPrior, Demonstration, Pair, Posterior, RewardModel, SolveOptions};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::json;
@@ -127,17 +127,18 @@ fn run_map(
     let p = model.num_params();
     let (lo, hi) = parse_bounds(&args.bounds, p)?;
     let prior = BoxPrior::per_parameter(&lo, &hi).context("--bounds")?;
-    let problem = host_problem(mdp, model, demo, args.eta, options)?;
+    let problem = host_problem(mdp, model, args.eta, options)?;
+    let posterior = Posterior::new_checked(&problem, &prior, demo).context("demo")?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(args.seed);
     let mut theta = jittered_start(&prior, p, &mut rng);
     let mut host = HostWorkspace::new(mdp.num_states(), mdp.num_actions());
-    let mut ws = host.view();
-    let ascent = ascend(&problem, prior, args.max_iterations, &mut ws, &mut theta)?;
+    let mut ws = host.try_view().context("workspace")?;
+    let ascent = ascend(posterior, args.max_iterations, &mut ws, &mut theta)?;
     let len = problem.model().reward_len();
     Ok(MapResult {
-        reward: ws.reward[..len].to_vec(),
+        reward: ws.reward()[..len].to_vec(),
         theta,
-        policy: ws.policy.to_vec(),
+        policy: ws.policy().to_vec(),
         loglik: ascent.log_likelihood,
         iterations: ascent.iterations,
         solves: ascent.solves,

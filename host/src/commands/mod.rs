@@ -5,7 +5,7 @@
 
 pub mod active;
 pub mod experiment;
-pub mod r#gen;
+pub mod generate;
 pub mod loglik;
 pub mod map;
 pub mod posterior;

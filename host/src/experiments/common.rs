@@ -5,8 +5,9 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use active_irl_core::entropy::top_states;
-use active_irl_core::{Mdp, Transitions, gridworld::GridWorld, random};
+use active_irl_core::query::{random_distinct, select_top};
+use active_irl_core::worlds::{GridWorld, World};
+use active_irl_core::{Mdp, Transitions};
 use rand_core::Rng;
 use serde_json::Value;
 
@@ -88,45 +89,22 @@ pub fn at_least(flag: &str, value: usize, min: usize) -> Result<(), CliError> {
     Ok(())
 }
 
-/// The entropy strategy's queries: the `q` distinct states of largest `Hbar`, ties to the
-/// lowest index, except that the slots left at the cut are drawn uniformly among the tied
-/// states with `rng` (the core's `ActiveLearner` rule, so a collapsed posterior gives random
-/// queries rather than 0, 1, 2, ...).
+/// The entropy strategy's queries: the core's [`select_top`] (the `q` distinct states of
+/// largest `Hbar`, the slots left at the cut drawn uniformly among the tied states with
+/// `rng`), into a vector (at most `S` states).
 pub fn entropy_queries<R: Rng + ?Sized>(entropy: &[f32], q: usize, rng: &mut R) -> Vec<u16> {
     let mut out = vec![0u16; q.min(entropy.len())];
-    if out.is_empty() {
-        return out;
-    }
-    top_states(entropy, &mut out);
-    let cut = entropy[out[out.len() - 1] as usize];
-    let sure = entropy.iter().filter(|&&h| h > cut).count().min(out.len());
-    let tied: Vec<u16> = (0..entropy.len())
-        .filter(|&x| entropy[x] == cut)
-        .map(|x| x as u16)
-        .collect();
-    if tied.len() > out.len() - sure {
-        for i in sure..out.len() {
-            loop {
-                let x = tied[random::below(rng, tied.len() as u32) as usize];
-                if !out[..i].contains(&x) {
-                    out[i] = x;
-                    break;
-                }
-            }
-        }
+    if select_top(entropy, &mut out, rng).is_err() {
+        out.clear();
     }
     out
 }
 
-/// `q` distinct states drawn uniformly (the random baseline).
+/// `q` distinct states drawn uniformly (the random baseline): the core's
+/// [`random_distinct`], into a vector (at most `S` states).
 pub fn random_queries<R: Rng + ?Sized>(num_states: usize, q: usize, rng: &mut R) -> Vec<u16> {
-    let mut out: Vec<u16> = Vec::with_capacity(q);
-    while out.len() < q.min(num_states) {
-        let x = random::below(rng, num_states as u32) as u16;
-        if !out.contains(&x) {
-            out.push(x);
-        }
-    }
+    let mut out = vec![0u16; q.min(num_states)];
+    random_distinct(num_states, &mut out, 0, rng);
     out
 }
 

@@ -12,12 +12,12 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use active_irl_core::active::{BoltzmannExpert, Expert};
-use active_irl_core::entropy::PosteriorSummary;
-use active_irl_core::sampler::{
-    LocalOptions, LocalProposal, OffBox, PolicyWalk, WalkOptions, local_sampler,
-};
+use active_irl_core::map::MapIterate;
+use active_irl_core::posterior::{self, Inference, Sampling, StepObserver};
+use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
+use active_irl_core::worlds::World;
 use active_irl_core::{
-    BoxPrior, Demonstration, MapOptions, MapState, Pair, Problem, Reward, RewardKind, Tabular,
+    BoxPrior, Demonstration, MapOptions, Pair, Posterior, Problem, Reward, RewardKind, Tabular,
     random,
 };
 use clap::Args;
@@ -31,7 +31,7 @@ use super::common::{
     trial_seed, write_summary,
 };
 use crate::errors::{CliError, Context};
-use crate::memory::HostWorkspace;
+use crate::memory::StepMemory;
 use crate::setup::{check_eta, jittered_start, positive, snap_to_grid};
 
 /// Flags of `experiment cost`.
@@ -122,121 +122,104 @@ fn trial(args: &CostArgs, grid: &GridMdp, t: u64, radius: f32) -> Result<Costs, 
     }
     let demo = Demonstration::new_checked(&mdp, &pairs).context("demo")?;
     let model = Tabular::new(RewardKind::State, s, 4);
-    let problem = Problem::new_checked(mdp, model, demo, args.eta).context("problem")?;
+    let problem = Problem::new_checked(mdp, model, args.eta).context("problem")?;
     let prior = BoxPrior::uniform(0.0, 1.0).context("prior")?;
+    let posterior = Posterior::new_checked(&problem, &prior, demo).context("posterior")?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, t, 1));
     let centre = jittered_start(&prior, s, &mut rng);
-    let mut summary_buf = vec![0.0f32; PosteriorSummary::required_len(s, 4, 10, s)];
-    let mut probs = vec![0.0f32; s * 4];
     let mut costs = Costs::default();
 
-    // Algorithm 1: one posterior estimate by PolicyWalk.
+    // Algorithm 1: one posterior estimate by PolicyWalk, from the centre on the walk's grid.
     {
         let (lo, hi) = (vec![0.0f32; s], vec![1.0f32; s]);
-        let mut theta = snap_to_grid(&centre, &lo, &hi, args.delta);
-        let mut proposal_theta = vec![0.0f32; s];
-        let (mut ws, mut proposal) = (HostWorkspace::new(s, 4), HostWorkspace::new(s, 4));
-        let mut summary =
-            PosteriorSummary::new_checked(s, 4, 10, s, &mut summary_buf).context("summary")?;
-        let clock = Instant::now();
-        let mut chain = PolicyWalk::new_checked(
-            &problem,
-            prior,
-            args.delta,
-            ws.view(),
-            proposal.view(),
-            &mut theta,
-            &mut proposal_theta,
-        )
-        .context("policywalk")?;
+        let start = snap_to_grid(&centre, &lo, &hi, args.delta);
+        let mut memory = StepMemory::new(s, 4, s, 10, s);
+        let mut buffers = memory.buffers(&start).context("buffers")?;
         let walk = WalkOptions {
-            delta: args.delta,
+            step: WalkStep::Uniform(args.delta),
             burn_in: args.burn_in,
             thinning: args.thinning.max(1),
         };
-        let report = chain
-            .sample(
-                &mut rng,
-                walk,
-                args.mcmc_samples,
-                &mut summary,
-                &mut probs,
-                &mut [],
-                &mut (),
-            )
-            .context("policywalk")?;
+        let clock = Instant::now();
+        let estimate = posterior::estimate_walk(
+            posterior,
+            walk,
+            args.mcmc_samples as u32,
+            &mut buffers,
+            &mut rng,
+            &mut (),
+        )
+        .context("policywalk")?;
         costs.mcmc_seconds = seconds(clock);
+        let report = estimate.walk.unwrap_or_default();
         costs.mcmc_steps = report.steps;
-        costs.mcmc_solves = report.solves;
+        costs.mcmc_solves = report.cost.solves;
         costs.mcmc_full_solves = report.full_solves;
         costs.mcmc_acceptance = report.acceptance();
     }
 
     // Algorithm 2: one iteration from a cold start.
     {
-        let mut ws = HostWorkspace::new(s, 4);
-        let mut theta = centre.clone();
-        let (mut grad, mut trial) = (vec![0.0f32; s], vec![0.0f32; s]);
-        let mut summary =
-            PosteriorSummary::new_checked(s, 4, 10, s, &mut summary_buf).context("summary")?;
-        let clock = Instant::now();
-        let mut view = ws.view();
-        {
-            let mut state = MapState::new_checked(
-                &problem,
-                prior,
-                MapOptions::DEFAULT,
-                view.reborrow(),
-                &mut theta,
-                &mut grad,
-                &mut trial,
-            )
-            .context("map")?;
-            let ll0 = state.log_likelihood();
-            let mut path: Vec<(u32, u32, f32)> = Vec::new();
-            let status = state
-                .run(&mut |it: &active_irl_core::map::MapIterate| {
-                    path.push((it.iteration, it.solves, it.log_likelihood));
-                })
-                .context("map")?;
-            costs.map_iterations = state.iterations();
-            costs.map_solves = state.solves();
-            costs.map_status = status.as_str();
-            // The first step within 1% of the ascent's total gain in log-likelihood.
-            let ll_end = state.log_likelihood();
-            let near = path
-                .iter()
-                .find(|&&(_, _, ll)| ll >= ll_end - 0.01 * (ll_end - ll0).abs())
-                .map_or((0, 1), |&(i, sv, _)| (i, sv));
-            costs.map_iterations_99 = near.0;
-            costs.map_solves_99 = near.1;
-            costs.map_log_likelihood = (ll0, ll_end);
-        }
-        let report = local_sampler(
-            &problem,
-            &prior,
-            &theta,
-            LocalOptions {
+        let mut memory = StepMemory::new(s, 4, s, 10, s);
+        let mut buffers = memory.buffers(&centre).context("buffers")?;
+        let inference = Inference::Local {
+            map: MapOptions::DEFAULT,
+            local: LocalOptions {
                 radius,
                 proposal: LocalProposal::UniformBall,
                 off_box: OffBox::Clamp,
             },
-            args.samples,
+            samples: args.samples as u32,
+        };
+        let mut path = MapPath::default();
+        let clock = Instant::now();
+        let estimate = posterior::estimate(
+            posterior,
+            &inference,
+            Sampling::Full,
+            &mut buffers,
             &mut rng,
-            &mut view,
-            &mut trial,
-            &mut summary,
-            &mut probs,
-            &mut [],
-            &mut [],
+            &mut path,
         )
-        .context("local sampler")?;
+        .context("algorithm 2")?;
         let mut hbar = vec![0.0f32; s];
-        summary.mean_entropy(&mut hbar).context("entropy")?;
+        buffers.summary.mean_entropy(&mut hbar).context("entropy")?;
         costs.alg2_seconds = seconds(clock);
-        costs.local_solves = report.solves;
+        let local = estimate.local.unwrap_or_default();
+        costs.local_solves = local.cost.solves;
+        costs.map_iterations = estimate.map_iterations;
+        costs.map_solves = estimate.cost.solves - local.cost.solves;
+        costs.map_status = estimate.map_status.map_or("none", |m| m.as_str());
+        // The first step within 1% of the ascent's total gain in log-likelihood.
+        let ll_end = estimate.log_likelihood;
+        let near = path
+            .steps
+            .iter()
+            .find(|&&(_, _, ll)| ll >= ll_end - 0.01 * (ll_end - path.start).abs())
+            .map_or((0, 1), |&(i, sv, _)| (i, sv));
+        costs.map_iterations_99 = near.0;
+        costs.map_solves_99 = near.1;
+        costs.map_log_likelihood = (path.start, ll_end);
     }
     Ok(costs)
+}
+
+/// The MAP's path: the start's log-likelihood, then `(step, solves, log-likelihood)` after
+/// each accepted step.
+#[derive(Default)]
+struct MapPath {
+    start: f32,
+    steps: Vec<(u32, u32, f32)>,
+}
+
+impl StepObserver for MapPath {
+    fn map_start(&mut self, it: &MapIterate) {
+        self.start = it.log_likelihood;
+    }
+    fn map_step(&mut self, it: &MapIterate) {
+        self.steps
+            .push((it.iteration, it.solves, it.log_likelihood));
+    }
 }
 
 /// Runs `experiment cost`.

@@ -20,12 +20,17 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use active_irl_core::active::{
-    ActiveLearner, ActiveSettings, BoltzmannExpert, Expert, Inference, Iteration, Strategy,
+    ActiveLearner, BoltzmannExpert, DemoStore, Expert, Iteration, StepError,
 };
 use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::likelihood::BoltzmannPolicy;
+use active_irl_core::posterior::Inference;
+use active_irl_core::query::Strategy;
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox};
-use active_irl_core::{BoxPrior, MapOptions, Pair, Reward, RewardKind, Tabular, random, solve};
+use active_irl_core::worlds::World;
+use active_irl_core::{
+    BoxPrior, MapOptions, Pair, Problem, Reward, RewardKind, Tabular, random, solve,
+};
 use clap::{Args, ValueEnum};
 use plotters::prelude::*;
 use rand_core::SeedableRng;
@@ -401,54 +406,50 @@ fn general_trial(
         settings.expert_eta,
         Xoshiro256PlusPlus::seed_from_u64(trial_seed(settings.seed, trial, 2)),
     )?;
-    let mut demo = active_irl_core::active::DemoStore::<DEMO_CAPACITY>::new();
+    let mut demo = DemoStore::<DEMO_CAPACITY>::new();
     for &x in &setup.states {
         let action = expert.answer(x)?;
         let _ = demo.push(Pair { state: x, action });
     }
     let model = Tabular::new(RewardKind::State, s, 4);
     let prior = BoxPrior::uniform(0.0, 1.0)?;
-    let learner_settings = ActiveSettings {
-        inference: Inference::Local {
-            map: MapOptions::DEFAULT,
-            local: LocalOptions {
-                radius: settings.radius,
-                proposal: LocalProposal::UniformBall,
-                off_box: OffBox::Clamp,
-            },
-            samples: settings.samples as u32,
+    let inference = Inference::Local {
+        map: MapOptions::DEFAULT,
+        local: LocalOptions {
+            radius: settings.radius,
+            proposal: LocalProposal::UniformBall,
+            off_box: OffBox::Clamp,
         },
-        strategy: match which {
-            Which::Active => Strategy::Entropy,
-            Which::Random => Strategy::Random,
-        },
-        bins: settings.bins,
+        samples: settings.samples as u32,
+    };
+    let strategy = match which {
+        Which::Active => Strategy::Entropy,
+        Which::Random => Strategy::Random,
     };
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(settings.seed, trial, 1));
     let start = jittered_start(&prior, s, &mut rng);
     let mut memory = LearnerMemory::new(s, 4, s, settings.bins, s, settings.queries);
-    let buffers = memory.buffers(&start)?;
-    let mut learner =
-        ActiveLearner::new_checked(mdp, model, prior, settings.eta, learner_settings, buffers)?;
+    let buffers = memory.buffers(&start, demo.as_mut_view())?;
+    let problem = Problem::new_checked(mdp, model, settings.eta)?;
+    let mut learner = ActiveLearner::new_checked(problem, prior, strategy, inference, buffers)?;
     let mut errors = Vec::new();
-    while demo.len() + settings.queries <= settings.max_pairs {
+    while learner.demonstration().len() + settings.queries <= settings.max_pairs {
         let mut error = 0.0;
-        learner.step(
-            demo.as_mut_view(),
-            &mut expert,
-            &mut rng,
-            &mut |it: &Iteration<'_>| {
+        learner
+            .step(&mut expert, &mut rng, &mut |it: &Iteration<'_>| {
                 error = solve::policy_error(&q_true, 4, it.learned_policy).unwrap_or(f32::NAN);
-            },
-        )?;
+            })
+            .map_err(|e| match e {
+                StepError::Learner(e) | StepError::Expert(e) => e,
+            })?;
         errors.push(error as f64);
     }
     // The error at the final size.
-    let (_, solves, _) = learner.estimate_posterior(demo.as_slice(), &mut rng)?;
-    errors.push(solve::policy_error(&q_true, 4, learner.buffers().learned_policy)? as f64);
+    let last = learner.estimate(&mut rng)?;
+    errors.push(solve::policy_error(&q_true, 4, learner.learned_policy())? as f64);
     Ok(TrialCurve {
         errors,
-        solves: learner.total_solves() + solves as u64,
+        solves: learner.total_solves() + last.cost.solves as u64,
     })
 }
 

@@ -21,6 +21,13 @@
 //! policy of each sample (the core's [`BoltzmannPolicy`] and [`PosteriorSummary`]), the
 //! demonstration and the queries are indices into that grid, and the expert is the core's
 //! [`PolicyExpert`] with the greedy policy of the true reward's approximate `Q`.
+//!
+//! [`FittedQ`] is this model as an implementation of the core's [`Likelihood`] trait, so the
+//! chains are the core's PolicyWalk (through its posterior step
+//! `active_irl_core::posterior::estimate_walk`, with a step of a twentieth of each
+//! parameter's box side); nothing of the walk is written here. The chains run in parallel,
+//! each with its own seeded generator and memory, and their summaries are merged in chain
+//! order.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -28,7 +35,12 @@ use std::time::Instant;
 use active_irl_core::active::{Expert, PolicyExpert};
 use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::likelihood::BoltzmannPolicy;
-use active_irl_core::{GaussianBumps, Pair, RewardModel, random, solve};
+use active_irl_core::posterior::{self, PosteriorBuffers};
+use active_irl_core::sampler::{WalkOptions, WalkStep};
+use active_irl_core::{
+    BoxPrior, Cost, Demonstration, Error as CoreError, Field, GaussianBumps, Likelihood, Pair,
+    Posterior, RewardModel, random, solve,
+};
 use clap::Args;
 use nalgebra::DMatrix;
 use plotters::prelude::*;
@@ -253,118 +265,207 @@ impl Fqi {
     }
 }
 
-/// A chain's state.
-struct Chain {
-    theta: [f32; 6],
+/// One solution of the fitted-Q likelihood: the regressor's weights (features x 4), `Q` at
+/// the candidate grid states (`S x 4`) and its greedy policy.
+#[derive(Default)]
+struct FqiSolution {
     w: DMatrix<f64>,
     q: Vec<f32>,
-    log_likelihood: f32,
+    policy: Vec<u8>,
+}
+
+impl FqiSolution {
+    fn new(features: usize, states: usize) -> Self {
+        FqiSolution {
+            w: DMatrix::zeros(features, 4),
+            q: vec![0.0; states * 4],
+            policy: vec![0; states],
+        }
+    }
+}
+
+/// The puddle world's likelihood: fitted Q-iteration on the fixed batch for the reward of
+/// the Gaussian bumps, and the Boltzmann expert on the candidate grid states. It implements
+/// the core's [`Likelihood`], so the core's PolicyWalk runs on it unchanged.
+struct FittedQ<'a> {
+    fqi: &'a Fqi,
+    model: GaussianBumps<'a>,
+    eta: f32,
+    states: usize,
+}
+
+impl Likelihood<FqiSolution> for FittedQ<'_> {
+    fn num_params(&self) -> usize {
+        6
+    }
+
+    fn num_states(&self) -> usize {
+        self.states
+    }
+
+    fn num_actions(&self) -> usize {
+        4
+    }
+
+    /// The summary keeps no reward (the bumps' parameters are kept as samples instead).
+    fn reward_len(&self) -> usize {
+        0
+    }
+
+    fn check_solution(&self, solution: &FqiSolution) -> Result<(), CoreError> {
+        let rows = self.fqi.solve.nrows();
+        for (field, expected, got) in [
+            (Field::Values, rows * 4, solution.w.len()),
+            (Field::Q, self.states * 4, solution.q.len()),
+            (Field::Policy, self.states, solution.policy.len()),
+        ] {
+            if expected != got {
+                return Err(CoreError::Shape {
+                    field,
+                    expected,
+                    got,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Fitted Q-iteration warm-started from the solution's weights.
+    fn solve(&self, theta: &[f32], solution: &mut FqiSolution) -> Result<Cost, CoreError> {
+        self.check_solution(solution)?;
+        if theta.len() != 6 {
+            return Err(CoreError::Shape {
+                field: Field::Theta,
+                expected: 6,
+                got: theta.len(),
+            });
+        }
+        if let Some(at) = theta.iter().position(|t| !t.is_finite()) {
+            return Err(CoreError::NotFinite {
+                field: Field::Theta,
+                at,
+            });
+        }
+        let mut r = vec![0.0f32; self.fqi.origins.len()];
+        self.model.reward(theta, &mut r);
+        let sweeps = self.fqi.solve(&r, &mut solution.w);
+        solution.q = self.fqi.grid_q(&solution.w);
+        solve::greedy_policy(&solution.q, 4, &mut solution.policy)?;
+        Ok(Cost {
+            iteration_limits: u32::from(sweeps >= self.fqi.max_sweeps),
+            ..Cost::value_iteration(sweeps as u32)
+        })
+    }
+
+    /// From the weights of `near` (the chain's current state).
+    fn solve_near(
+        &self,
+        theta: &[f32],
+        near: &FqiSolution,
+        solution: &mut FqiSolution,
+    ) -> Result<Cost, CoreError> {
+        self.check_solution(near)?;
+        self.check_solution(solution)?;
+        solution.w.copy_from(&near.w);
+        self.solve(theta, solution)
+    }
+
+    fn log_likelihood(
+        &self,
+        solution: &FqiSolution,
+        demo: &Demonstration<'_>,
+    ) -> Result<f32, CoreError> {
+        BoltzmannPolicy::new_checked(&solution.q, 4, self.eta)?.log_likelihood(demo)
+    }
+
+    fn write_policy(&self, solution: &FqiSolution, out: &mut [f32]) -> Result<(), CoreError> {
+        BoltzmannPolicy::new_checked(&solution.q, 4, self.eta)?.write_probs(out)
+    }
+
+    fn reward<'s>(&self, _solution: &'s FqiSolution) -> &'s [f32] {
+        &[]
+    }
+
+    fn greedy_policy<'s>(&self, solution: &'s FqiSolution) -> &'s [u8] {
+        &solution.policy
+    }
+}
+
+/// One chain's memory, kept from iteration to iteration (its state and warm starts).
+struct ChainMemory {
+    current: FqiSolution,
+    proposal: FqiSolution,
+    theta: [f32; 6],
+    proposal_theta: [f32; 6],
+    summary: Vec<f32>,
+    thetas: Vec<f32>,
     rng: Xoshiro256PlusPlus,
 }
 
 /// What one chain gives back from one iteration.
-struct ChainRun {
+struct ChainRun<'c> {
+    summary: PosteriorSummary<'c>,
     samples: Vec<[f32; 6]>,
-    policies: Vec<Vec<f32>>,
-    solves: u64,
-    sweeps: u64,
+    cost: Cost,
     accepted: u32,
     steps: u32,
 }
 
-struct World<'a> {
-    fqi: &'a Fqi,
-    model: GaussianBumps<'a>,
-    eta: f32,
-}
-
-impl World<'_> {
-    fn evaluate(
-        &self,
-        theta: &[f32; 6],
-        w: &mut DMatrix<f64>,
-        demo: &[Pair],
-    ) -> (Vec<f32>, f32, usize) {
-        let mut r = vec![0.0f32; self.fqi.origins.len()];
-        self.model.reward(theta, &mut r);
-        let sweeps = self.fqi.solve(&r, w);
-        let q = self.fqi.grid_q(w);
-        let ll = log_likelihood(&q, self.eta, demo);
-        (q, ll, sweeps)
-    }
-}
-
-fn log_likelihood(q: &[f32], eta: f32, demo: &[Pair]) -> f32 {
-    match BoltzmannPolicy::new_checked(q, 4, eta) {
-        Ok(p) => demo
-            .iter()
-            .map(|d| {
-                p.log_prob(d.state as usize, d.action as usize)
-                    .unwrap_or(f32::NEG_INFINITY)
-            })
-            .sum(),
-        Err(_) => f32::NEG_INFINITY,
-    }
-}
-
-/// Runs one chain for one iteration: burn-in, then `samples` samples `thinning` apart.
-fn run_chain(
-    world: &World<'_>,
-    chain: &mut Chain,
+/// Runs one chain for one iteration with the core's posterior step (PolicyWalk with a step
+/// of a twentieth of each parameter's box side): burn-in, then `samples` samples
+/// `thinning` apart.
+fn run_chain<'c>(
+    likelihood: &FittedQ<'_>,
+    chain: &'c mut ChainMemory,
     demo: &[Pair],
     args: &PuddleArgs,
     samples: usize,
-) -> ChainRun {
-    let mut run = ChainRun {
-        samples: Vec::with_capacity(samples),
-        policies: Vec::with_capacity(samples),
-        solves: 1,
-        sweeps: 0,
-        accepted: 0,
-        steps: 0,
+) -> Result<ChainRun<'c>, CoreError> {
+    let prior = BoxPrior::per_parameter(&LO, &HI)?;
+    let demo = Demonstration::with_dims(likelihood.states, 4, demo)?;
+    let posterior = Posterior::new_checked(likelihood, &prior, demo)?;
+    let walk = WalkOptions {
+        step: WalkStep::BoxFraction(1.0 / 20.0),
+        burn_in: args.burn_in,
+        thinning: args.thinning.max(1),
     };
-    // The demonstration changed: re-evaluate the current state.
-    let (q, ll, sweeps) = world.evaluate(&chain.theta, &mut chain.w, demo);
-    chain.q = q;
-    chain.log_likelihood = ll;
-    run.sweeps += sweeps as u64;
-    let total = args.burn_in as usize + samples * args.thinning.max(1) as usize;
-    for t in 1..=total {
-        run.steps += 1;
-        let i = random::below(&mut chain.rng, 6) as usize;
-        let up = random::below(&mut chain.rng, 2) == 1;
-        let delta = (HI[i] - LO[i]) / 20.0;
-        let mut proposal = chain.theta;
-        proposal[i] += if up { delta } else { -delta };
-        let slack = 1e-4 * delta;
-        let inside = proposal[i] >= LO[i] - slack && proposal[i] <= HI[i] + slack;
-        if inside {
-            proposal[i] = proposal[i].clamp(LO[i], HI[i]);
-            let mut w = chain.w.clone();
-            let (q, ll, sweeps) = world.evaluate(&proposal, &mut w, demo);
-            run.solves += 1;
-            run.sweeps += sweeps as u64;
-            let u = 1.0 - random::uniform01(&mut chain.rng);
-            if u.ln() <= ll - chain.log_likelihood {
-                chain.theta = proposal;
-                chain.w = w;
-                chain.q = q;
-                chain.log_likelihood = ll;
-                run.accepted += 1;
-            }
-        }
-        if t > args.burn_in as usize
-            && (t - args.burn_in as usize) % args.thinning.max(1) as usize == 0
-        {
-            run.samples.push(chain.theta);
-            let mut probs = vec![0.0f32; chain.q.len()];
-            if let Ok(p) = BoltzmannPolicy::new_checked(&chain.q, 4, world.eta) {
-                let _ = p.write_probs(&mut probs);
-            }
-            run.policies.push(probs);
-        }
-    }
-    run
+    let summary =
+        PosteriorSummary::new_checked(likelihood.states, 4, args.bins, 0, &mut chain.summary)?;
+    let mut buffers = PosteriorBuffers {
+        solution: std::mem::take(&mut chain.current),
+        proposal: std::mem::take(&mut chain.proposal),
+        theta: &mut chain.theta,
+        grad: &mut [],
+        trial: &mut [],
+        proposal_theta: &mut chain.proposal_theta,
+        map_policy: &mut [],
+        summary,
+        thetas: &mut chain.thetas,
+        log_weights: &mut [],
+    };
+    let estimate = posterior::estimate_walk(
+        posterior,
+        walk,
+        samples as u32,
+        &mut buffers,
+        &mut chain.rng,
+        &mut (),
+    );
+    chain.current = buffers.solution;
+    chain.proposal = buffers.proposal;
+    let estimate = estimate?;
+    let report = estimate.walk.unwrap_or_default();
+    let thetas: &[f32] = buffers.thetas;
+    Ok(ChainRun {
+        summary: buffers.summary,
+        samples: thetas
+            .chunks_exact(6)
+            .map(|t| core::array::from_fn(|i| t[i]))
+            .collect(),
+        cost: estimate.cost,
+        accepted: report.accepted,
+        steps: report.steps,
+    })
 }
 
 /// One iteration's record.
@@ -416,17 +517,19 @@ pub fn run(args: &PuddleArgs) -> Result<String, CliError> {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, 0, 0));
     let fqi = Fqi::new(args, &positions, &mut rng);
     let model = GaussianBumps::new_checked(&fqi.origins, args.alpha).context("--alpha")?;
-    let world = World {
+    let likelihood = FittedQ {
         fqi: &fqi,
         model,
         eta: args.eta,
+        states: s,
     };
     // The expert: the greedy policy of the true reward's approximate Q on the grid.
     let k = fqi.solve.nrows();
-    let mut w_true = DMatrix::<f64>::zeros(k, 4);
-    let (q_true, _, true_sweeps) = world.evaluate(&TRUE_THETA, &mut w_true, &[]);
-    let mut expert_policy = vec![0u8; s];
-    solve::greedy_policy(&q_true, 4, &mut expert_policy).context("expert")?;
+    let mut truth = FqiSolution::new(k, s);
+    let true_cost = likelihood
+        .solve(&TRUE_THETA, &mut truth)
+        .context("expert")?;
+    let expert_policy = truth.policy.clone();
     let mut expert = PolicyExpert::new(&expert_policy);
     let mut demo: Vec<Pair> = Vec::new();
     for x in random_queries(s, args.initial, &mut rng) {
@@ -435,38 +538,40 @@ pub fn run(args: &PuddleArgs) -> Result<String, CliError> {
     }
     // Chains start at the box centre, solved cold.
     let centre: [f32; 6] = core::array::from_fn(|i| 0.5 * (LO[i] + HI[i]));
-    let mut chains: Vec<Chain> = (0..args.chains)
-        .map(|c| Chain {
+    let per_chain = args.samples / args.chains;
+    let summary_len = PosteriorSummary::required_len(s, 4, args.bins, 0);
+    let mut chains: Vec<ChainMemory> = (0..args.chains)
+        .map(|c| ChainMemory {
+            current: FqiSolution::new(k, s),
+            proposal: FqiSolution::new(k, s),
             theta: centre,
-            w: DMatrix::zeros(k, 4),
-            q: Vec::new(),
-            log_likelihood: f32::NEG_INFINITY,
+            proposal_theta: centre,
+            summary: vec![0.0; summary_len],
+            thetas: vec![0.0; per_chain * 6],
             rng: Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, 1, c as u64)),
         })
         .collect();
     let mut query_rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, 2, 0));
-    let per_chain = args.samples / args.chains;
-    let mut summary_buf = vec![0.0f32; PosteriorSummary::required_len(s, 4, args.bins, 0)];
+    let mut summary_buf = vec![0.0f32; summary_len];
     let mut entropy = vec![0.0f32; s];
-    let (mut solves, mut sweeps) = (1u64, true_sweeps as u64);
+    let (mut solves, mut sweeps) = (true_cost.solves as u64, true_cost.value_sweeps);
     let mut records = Vec::new();
     let bar = progress(args.iterations as u64, "puddle iterations");
     for _ in 0..args.iterations {
         let runs: Vec<ChainRun> = chains
             .par_iter_mut()
-            .map(|chain| run_chain(&world, chain, &demo, args, per_chain))
-            .collect();
+            .map(|chain| run_chain(&likelihood, chain, &demo, args, per_chain))
+            .collect::<Result<_, _>>()
+            .context("policywalk")?;
         let mut summary = PosteriorSummary::new_checked(s, 4, args.bins, 0, &mut summary_buf)
             .context("summary")?;
         let mut samples = Vec::new();
         let (mut accepted, mut steps) = (0u32, 0u32);
         for r in &runs {
-            for p in &r.policies {
-                summary.add(p, &[]).context("summary")?;
-            }
+            summary.merge(&r.summary).context("summary")?;
             samples.extend_from_slice(&r.samples);
-            solves += r.solves;
-            sweeps += r.sweeps;
+            solves += r.cost.solves as u64;
+            sweeps += r.cost.value_sweeps;
             accepted += r.accepted;
             steps += r.steps;
         }

@@ -10,11 +10,13 @@ use crate::optimal::Optimal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use active_irl_core::entropy::PosteriorSummary;
-use active_irl_core::gridworld::Line;
-use active_irl_core::sampler::{PolicyWalk, WalkOptions};
+use active_irl_core::active::{ActiveLearner, DemoStore, PolicyExpert, StepError};
+use active_irl_core::posterior::Inference;
+use active_irl_core::query::Entropy;
+use active_irl_core::sampler::{WalkOptions, WalkStep};
+use active_irl_core::worlds::{Line, World};
 use active_irl_core::{
-    BoxPrior, Demonstration, Mdp, Pair, Problem, Quadratic, Reward, RewardModel, Transitions, solve,
+    BoxPrior, Mdp, Pair, Problem, Quadratic, Reward, RewardModel, Transitions, solve,
 };
 use clap::Args;
 use plotters::prelude::*;
@@ -24,11 +26,11 @@ use rayon::prelude::*;
 use serde_json::json;
 
 use super::common::{
-    at_least, create_out, entropy_queries, files_in, plot_error, progress, seconds, trial_seed,
-    write_file, write_summary,
+    at_least, create_out, files_in, plot_error, progress, seconds, trial_seed, write_file,
+    write_summary,
 };
 use crate::errors::{CliError, Context};
-use crate::memory::HostWorkspace;
+use crate::memory::{DEMO_CAPACITY, LearnerMemory};
 use crate::setup::{check_eta, positive};
 
 /// The paper's initial demonstration: `(-1, R), (-0.9, R), (-0.8, R), (0.8, L), (0.9, L),
@@ -162,7 +164,8 @@ impl LineProblem {
     }
 }
 
-/// Runs one trial; `keep` keeps the samples and policies of every iteration for the figure.
+/// Runs one trial with the core's learner (Algorithm 1 with the entropy criterion and the
+/// optimal expert); `keep` keeps the samples and policies of every iteration for the figure.
 fn run_trial(
     mdp: Mdp<'_>,
     lp: &LineProblem,
@@ -175,81 +178,71 @@ fn run_trial(
     let (s, a, k) = (lp.positions.len(), 2usize, args.bins);
     let (lo, hi) = ([-1.0f32, -1.0], [0.0f32, 1.0]);
     let prior = BoxPrior::per_parameter(&lo, &hi)?;
-    let walk = WalkOptions {
-        delta: args.delta,
-        burn_in: args.burn_in,
-        thinning: args.thinning.max(1),
+    let inference = Inference::PolicyWalk {
+        walk: WalkOptions {
+            step: WalkStep::Uniform(args.delta),
+            burn_in: args.burn_in,
+            thinning: args.thinning.max(1),
+        },
+        samples: args.samples as u32,
     };
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-    let mut demo: Vec<Pair> = INITIAL_DEMO
-        .iter()
-        .map(|&(state, action)| Pair { state, action })
-        .collect();
+    let mut demo = DemoStore::<DEMO_CAPACITY>::new();
+    for &(state, action) in &INITIAL_DEMO {
+        demo.push(Pair { state, action })
+            .map_err(|_| active_irl_core::Error::Capacity {
+                field: active_irl_core::Field::Samples,
+                capacity: DEMO_CAPACITY,
+            })?;
+    }
+    let problem = Problem::new_checked(mdp, Quadratic::new_checked(&lp.positions)?, args.eta)?;
+    let mut memory = LearnerMemory::new(s, a, 2, k, s, 1).keep_samples(args.samples);
     // The box centre, on the walk's grid.
-    let mut theta = vec![-0.5f32, 0.0];
-    let mut proposal_theta = vec![0.0f32; 2];
-    let mut ws = HostWorkspace::new(s, a);
-    let mut proposal = HostWorkspace::new(s, a);
-    let mut summary_buf = vec![0.0f32; PosteriorSummary::required_len(s, a, k, s)];
-    let mut probs = vec![0.0f32; s * a];
-    let mut samples = vec![0.0f32; args.samples * 2];
-    let (mut mean, mut var, mut entropy) = (vec![0.0; s * a], vec![0.0; s * a], vec![0.0; s]);
-    let mut greedy = vec![0u8; s];
+    let buffers = memory.buffers(&[-0.5, 0.0], demo.as_mut_view())?;
+    let mut learner = ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers)?;
+    let mut teacher = PolicyExpert::new(expert);
+    let (mut var, mut greedy) = (vec![0.0; s * a], vec![0u8; s]);
     let mut out = Vec::with_capacity(args.iterations);
     for iteration in 1..=args.iterations {
-        let model = Quadratic::new_checked(&lp.positions)?;
-        let d = Demonstration::new_checked(&mdp, &demo)?;
-        let problem = Problem::new_checked(mdp, model, d, args.eta)?;
-        let mut summary = PosteriorSummary::new_checked(s, a, k, s, &mut summary_buf)?;
-        let (report, end) = {
-            let mut chain = PolicyWalk::new_checked(
-                &problem,
-                prior,
-                walk.delta,
-                ws.view(),
-                proposal.view(),
-                &mut theta,
-                &mut proposal_theta,
-            )?;
-            let report = chain.sample(
-                &mut rng,
-                walk,
-                args.samples,
-                &mut summary,
-                &mut probs,
-                &mut samples,
-                &mut (),
-            )?;
-            (report, chain.theta().to_vec())
-        };
-        // The chain may end in either buffer: keep its state as the next start.
-        theta.copy_from_slice(&end);
-        summary.mean_entropy(&mut entropy)?;
-        summary.mean_policy(&mut mean)?;
-        summary.policy_variance(&mut var)?;
-        solve::greedy_policy(&mean, a, &mut greedy)?;
+        learner
+            .step(&mut teacher, &mut rng, &mut ())
+            .map_err(|e| match e {
+                StepError::Learner(e) | StepError::Expert(e) => e,
+            })?;
+        learner.summary().policy_variance(&mut var)?;
+        greedy.copy_from_slice(learner.learned_policy());
         let optimal = solve::policy_error(q_target, a, &greedy)? == 0.0;
-        let query = entropy_queries(&entropy, 1, &mut rng)[0];
-        demo.push(Pair {
-            state: query,
-            action: expert[query as usize],
-        });
+        let Some(it) = learner.last_iteration() else {
+            break;
+        };
         let right = |v: &[f32]| v.chunks_exact(2).map(|p| p[1]).collect::<Vec<f32>>();
         out.push(QuadIteration {
             iteration,
-            query,
+            query: it.queries[0],
             optimal,
-            max_entropy: entropy.iter().copied().fold(0.0, f32::max),
-            solves: report.solves,
-            acceptance: report.acceptance(),
+            max_entropy: it.entropy.iter().copied().fold(0.0, f32::max),
+            solves: it.solves,
+            acceptance: it.acceptance,
             samples: if keep {
-                samples.chunks_exact(2).map(|t| [t[0], t[1]]).collect()
+                learner
+                    .sample_thetas()
+                    .chunks_exact(2)
+                    .map(|t| [t[0], t[1]])
+                    .collect()
             } else {
                 Vec::new()
             },
-            mean_right: if keep { right(&mean) } else { Vec::new() },
+            mean_right: if keep {
+                right(it.mean_policy)
+            } else {
+                Vec::new()
+            },
             var_right: if keep { right(&var) } else { Vec::new() },
-            entropy: if keep { entropy.clone() } else { Vec::new() },
+            entropy: if keep {
+                it.entropy.to_vec()
+            } else {
+                Vec::new()
+            },
         });
     }
     Ok(out)

@@ -1,7 +1,7 @@
 //! `gen`: writes a generated MDP file (a grid-world, the paper's quadratic line, a chain) to
 //! stdout.
 
-use active_irl_core::gridworld;
+use active_irl_core::worlds::{self, World};
 use clap::{Subcommand, ValueEnum};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -91,7 +91,7 @@ fn generate(kind: &GenKind) -> Result<Value, CliError> {
             goal,
             seed,
         } => {
-            let world = gridworld::GridWorld::new_checked(*width, *height, *slip)
+            let world = worlds::GridWorld::new_checked(*width, *height, *slip)
                 .context("--width/--height/--slip")?;
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(*seed);
             let n = world.num_states();
@@ -117,7 +117,7 @@ fn generate(kind: &GenKind) -> Result<Value, CliError> {
             };
             let mut file = build_file(
                 *gamma,
-                &gridworld::GridWorld::ACTIONS,
+                &worlds::GridWorld::ACTIONS,
                 n,
                 world.max_nonzeros(),
                 |e, nx, p| world.build(e, nx, p),
@@ -138,11 +138,11 @@ fn generate(kind: &GenKind) -> Result<Value, CliError> {
             Ok(file.to_json_value())
         }
         GenKind::Quadratic { gamma } => {
-            let line = gridworld::Line::paper();
+            let line = worlds::Line::paper();
             let n = line.num_states();
             let mut file = build_file(
                 *gamma,
-                &gridworld::Line::ACTIONS,
+                &worlds::Line::ACTIONS,
                 n,
                 line.max_nonzeros(),
                 |e, nx, p| line.build(e, nx, p),
@@ -162,10 +162,10 @@ fn generate(kind: &GenKind) -> Result<Value, CliError> {
             Ok(file.to_json_value())
         }
         GenKind::Chain { states, gamma } => {
-            let chain = gridworld::Chain::new_checked(*states).context("--states")?;
+            let chain = worlds::Chain::new_checked(*states).context("--states")?;
             let mut file = build_file(
                 *gamma,
-                &gridworld::Chain::ACTIONS,
+                &worlds::Chain::ACTIONS,
                 *states,
                 chain.max_nonzeros(),
                 |e, nx, p| chain.build(e, nx, p),
