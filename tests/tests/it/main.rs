@@ -1,0 +1,16 @@
+//! The integration tests of active-irl, as one test binary (one link instead of one per file).
+//! Each module is one former test file; shared helpers live in the crate's library
+//! (`tests/src/`).
+
+mod active;
+mod cli_active;
+mod cli_bad_input;
+mod cli_posterior;
+mod cli_vectors;
+mod core_no_panic;
+mod experiments;
+mod io_rules;
+mod posterior;
+mod properties;
+mod vectors;
+mod vectors_copy;
