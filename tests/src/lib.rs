@@ -1,10 +1,19 @@
-//! Shared helpers of the integration tests: loading the float64 test vectors of
-//! `tests/vectors/` and the f32 tolerances of their README.
+//! Shared helpers of the integration tests (`tests/tests/it/`): loading the float64 test
+//! vectors of `tests/vectors/` and the f32 tolerances of their README, running the CLI,
+//! workspace buffers, tables of error cases ([`table`]) and the proptest strategies
+//! ([`strategies`]).
 
-use std::path::PathBuf;
+pub mod strategies;
+pub mod table;
+
+use std::collections::HashSet;
+use std::ffi::OsStr;
+use std::path::{Path, PathBuf};
+use std::process::Output;
+use std::sync::Mutex;
 
 use active_irl::io::{self, MdpFile};
-use active_irl_core::Pair;
+use active_irl_core::{Pair, WorkspaceMut};
 use serde_json::Value;
 
 /// The folder of the copied test vectors.
@@ -170,9 +179,120 @@ pub fn cli() -> std::process::Command {
 }
 
 /// A fresh temporary folder for one test (removed by the OS's tmp cleaning, named by test).
+/// All tests run in one process, so a name may be taken only once: a second use panics
+/// rather than letting two tests share a folder.
 pub fn temp_dir(test: &str) -> PathBuf {
+    static TAKEN: Mutex<Option<HashSet<String>>> = Mutex::new(None);
+    let fresh = TAKEN
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+        .get_or_insert_with(HashSet::new)
+        .insert(test.to_string());
+    assert!(fresh, "temp_dir({test:?}) is already used by another test");
     let dir = std::env::temp_dir().join(format!("active-irl-tests-{}-{test}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("temp dir");
     dir
+}
+
+/// Runs the CLI with `args`.
+pub fn run_cli<S: AsRef<OsStr>>(args: &[S]) -> Output {
+    cli().args(args).output().expect("the CLI runs")
+}
+
+/// Runs the CLI with `args` and asserts that it succeeded (showing its stderr otherwise).
+pub fn run_ok<S: AsRef<OsStr> + std::fmt::Debug>(args: &[S]) -> Output {
+    let out = run_cli(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// Runs the CLI with `args` (which should hold `--json`) and parses its stdout.
+pub fn run_json<S: AsRef<OsStr> + std::fmt::Debug>(args: &[S]) -> Value {
+    let out = run_ok(args);
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("{args:?}: stdout is not JSON: {e}"))
+}
+
+/// Asserts that a CLI run was an input error: exit code 2, nothing on stdout, no panic, and
+/// every one of `fragments` on stderr. `what` names the case in the messages.
+pub fn assert_input_error(out: &Output, what: &str, fragments: &[&str]) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{what}: exit code; stderr: {stderr}"
+    );
+    assert!(out.stdout.is_empty(), "{what}: partial result on stdout");
+    assert!(!stderr.contains("panicked"), "{what}: {stderr}");
+    for fragment in fragments {
+        assert!(
+            stderr.contains(fragment),
+            "{what}: {fragment:?} not named: {stderr}"
+        );
+    }
+}
+
+/// `template` with every argument that is exactly one of the `vars`' names (`"{mdp}"`)
+/// replaced by its value.
+pub fn fill_args(template: &[&str], vars: &[(&str, &str)]) -> Vec<String> {
+    template
+        .iter()
+        .map(|arg| {
+            let value = vars.iter().find(|(name, _)| name == arg).map(|(_, v)| *v);
+            value.unwrap_or(arg).to_string()
+        })
+        .collect()
+}
+
+/// Writes the vector's MDP and demonstration to `<temp>/<test>-<name>/case.{mdp,demo}.json`;
+/// returns their paths.
+pub fn write_case(test: &str, v: &Vector) -> (String, String) {
+    let dir = temp_dir(&format!("{test}-{}", v.name));
+    let mdp = dir.join("case.mdp.json");
+    let demo = dir.join("case.demo.json");
+    std::fs::write(&mdp, serde_json::to_vec(&v.json["mdp"]).unwrap()).unwrap();
+    std::fs::write(&demo, serde_json::to_vec(&v.json["demo"]).unwrap()).unwrap();
+    (mdp.display().to_string(), demo.display().to_string())
+}
+
+/// The paper's quadratic problem: `gen quadratic` written to `dir`, and the paper's initial
+/// demonstration (`vectors/files/quadratic1d_paper.demo.csv`: right at x = -1, -0.9, -0.8,
+/// left at 0.8, 0.9, 1). Returns the two paths.
+pub fn quadratic_files(dir: &Path) -> (String, String) {
+    let out = run_ok(&["gen", "quadratic"]);
+    let mdp = dir.join("quadratic.mdp.json");
+    std::fs::write(&mdp, &out.stdout).unwrap();
+    let demo = vectors_dir().join("files/quadratic1d_paper.demo.csv");
+    (mdp.display().to_string(), demo.display().to_string())
+}
+
+/// Whether every entry is finite.
+pub fn all_finite(v: &[f32]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+/// Owned buffers of a [`WorkspaceMut`] of the documented lengths.
+pub struct WorkspaceBuffers {
+    floats: Vec<f32>,
+    bytes: Vec<u8>,
+}
+
+impl WorkspaceBuffers {
+    /// Zeroed buffers for `s` states and `a` actions.
+    pub fn new(s: usize, a: usize) -> Self {
+        WorkspaceBuffers {
+            floats: vec![0.0; WorkspaceMut::f32_len(s, a)],
+            bytes: vec![0; WorkspaceMut::u8_len(s)],
+        }
+    }
+
+    /// The workspace over these buffers (`s` and `a` as given to `new`).
+    pub fn view(&mut self, s: usize, a: usize) -> WorkspaceMut<'_> {
+        WorkspaceMut::from_slices(s, a, &mut self.floats, &mut self.bytes).expect("workspace")
+    }
 }

@@ -1,24 +1,15 @@
 //! The `active` command: a simulated expert, a person at the terminal (piped stdin), an
 //! interrupted session resumed with every earlier answer intact, and determinism.
 
+use std::ffi::OsStr;
 use std::io::Write;
-use std::path::Path;
 use std::process::{Output, Stdio};
 
-use active_irl_tests::{cli, temp_dir};
+use active_irl_tests::table::{Named, for_each_case};
+use active_irl_tests::{assert_input_error, cli, fill_args, quadratic_files, run_ok, temp_dir};
 use serde_json::Value;
 
-fn write_quadratic(dir: &Path) -> (String, String) {
-    let out = cli().args(["gen", "quadratic"]).output().unwrap();
-    assert!(out.status.success());
-    let mdp = dir.join("quadratic.mdp.json");
-    std::fs::write(&mdp, &out.stdout).unwrap();
-    let demo = dir.join("initial.demo.csv");
-    std::fs::write(&demo, "state,action\n0,r\n1,r\n2,r\n18,l\n19,l\n20,l\n").unwrap();
-    (mdp.display().to_string(), demo.display().to_string())
-}
-
-fn run(args: &[&str], stdin: &str) -> Output {
+fn run<S: AsRef<OsStr>>(args: &[S], stdin: &str) -> Output {
     let mut child = cli()
         .args(args)
         .stdin(Stdio::piped())
@@ -63,7 +54,7 @@ fn algorithm1<'a>(mdp: &'a str, demo: &'a str, out: &'a str, iterations: &'a str
 #[test]
 fn simulated_expert_paper_problem() {
     let dir = temp_dir("active-target");
-    let (mdp, demo) = write_quadratic(&dir);
+    let (mdp, demo) = quadratic_files(&dir);
     let out = dir.join("answers.csv").display().to_string();
     let mut args = algorithm1(&mdp, &demo, &out, "4");
     args.extend(["--target", mdp.as_str()]);
@@ -107,7 +98,7 @@ fn simulated_expert_paper_problem() {
 #[test]
 fn human_expert_interrupted_and_resumed_matches_an_uninterrupted_session() {
     let dir = temp_dir("active-human");
-    let (mdp, demo) = write_quadratic(&dir);
+    let (mdp, demo) = quadratic_files(&dir);
     // The person answers like the optimal teacher: right of x = 0.15 go left, else right.
     let teacher = |state: u64| {
         if -1.0 + 0.1 * state as f64 > 0.149 {
@@ -173,25 +164,21 @@ fn human_expert_interrupted_and_resumed_matches_an_uninterrupted_session() {
 }
 
 #[test]
-fn same_seed_same_queries_and_bad_flags() {
+fn same_seed_same_queries() {
     let dir = temp_dir("active-seed");
-    let (mdp, demo) = write_quadratic(&dir);
     let grid = dir.join("grid.mdp.json");
-    let out = cli()
-        .args([
-            "gen",
-            "gridworld",
-            "--width",
-            "5",
-            "--height",
-            "5",
-            "--reward",
-            "goal",
-            "--goal",
-            "3,3",
-        ])
-        .output()
-        .unwrap();
+    let out = run_ok(&[
+        "gen",
+        "gridworld",
+        "--width",
+        "5",
+        "--height",
+        "5",
+        "--reward",
+        "goal",
+        "--goal",
+        "3,3",
+    ]);
     std::fs::write(&grid, &out.stdout).unwrap();
     let grid = grid.display().to_string();
     let run_seed = |seed: &str, name: &str| {
@@ -232,49 +219,75 @@ fn same_seed_same_queries_and_bad_flags() {
     let c = run_seed("2", "c.csv");
     assert_eq!(a, b);
     assert_ne!(a, c);
+}
 
-    let answers = dir.join("bad.csv").display().to_string();
-    for (flag, value) in [
-        ("--queries-per-iter", "0"),
-        ("--samples", "0"),
-        ("--bins", "0"),
-        ("--algorithm", "3"),
-        ("--radius", "-1"),
-    ] {
-        let args = [
-            "active",
-            mdp.as_str(),
-            "--demo",
-            demo.as_str(),
-            "--algorithm",
-            "2",
-            "--target",
-            mdp.as_str(),
-            "--out",
-            answers.as_str(),
-            flag,
-            value,
-        ];
-        let o = run(&args, "");
-        assert_eq!(o.status.code(), Some(2), "{flag} {value}");
-        assert!(
-            String::from_utf8_lossy(&o.stderr).contains(flag),
-            "{flag}: {}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-        assert!(o.stdout.is_empty());
+/// A bad `active` command line: exit code 2 and stderr naming the flags.
+struct BadFlags {
+    name: &'static str,
+    /// The arguments before `extra`, with `{mdp}`, `{demo}` and `{out}` filled in.
+    base: &'static [&'static str],
+    extra: &'static [&'static str],
+    names: &'static [&'static str],
+}
+
+const fn bad(
+    name: &'static str,
+    base: &'static [&'static str],
+    extra: &'static [&'static str],
+    names: &'static [&'static str],
+) -> BadFlags {
+    BadFlags {
+        name,
+        base,
+        extra,
+        names,
     }
-    // Neither --target nor --expert.
-    let o = run(
-        &[
-            "active",
-            mdp.as_str(),
-            "--algorithm",
-            "1",
-            "--out",
-            answers.as_str(),
-        ],
-        "",
-    );
-    assert_eq!(o.status.code(), Some(2));
+}
+
+/// Algorithm 2 with a demonstration and a target.
+const TARGET: &[&str] = &[
+    "active",
+    "{mdp}",
+    "--demo",
+    "{demo}",
+    "--algorithm",
+    "2",
+    "--target",
+    "{mdp}",
+    "--out",
+    "{out}",
+];
+/// Neither `--target` nor `--expert`.
+const NO_EXPERT: &[&str] = &["active", "{mdp}", "--algorithm", "1", "--out", "{out}"];
+
+impl Named for BadFlags {
+    fn name(&self) -> &str {
+        self.name
+    }
+}
+
+#[rustfmt::skip]
+const BAD_FLAGS: &[BadFlags] = &[
+    bad("queries_per_iter_0", TARGET, &["--queries-per-iter", "0"], &["--queries-per-iter"]),
+    bad("samples_0",          TARGET, &["--samples", "0"], &["--samples"]),
+    bad("bins_0",             TARGET, &["--bins", "0"], &["--bins"]),
+    bad("algorithm_3",        TARGET, &["--algorithm", "3"], &["--algorithm"]),
+    bad("radius_negative",    TARGET, &["--radius", "-1"], &["--radius"]),
+    bad("no_expert",          NO_EXPERT, &[], &["--target", "--expert"]),
+];
+
+#[test]
+fn bad_flags_exit_2_naming_the_flag() {
+    let dir = temp_dir("active-bad-flags");
+    let (mdp, demo) = quadratic_files(&dir);
+    let out = dir.join("bad.csv").display().to_string();
+    let vars = [
+        ("{mdp}", mdp.as_str()),
+        ("{demo}", demo.as_str()),
+        ("{out}", out.as_str()),
+    ];
+    for_each_case(BAD_FLAGS, |c| {
+        let args = fill_args(&[c.base, c.extra].concat(), &vars);
+        assert_input_error(&run(&args, ""), &format!("{args:?}"), c.names);
+    });
 }

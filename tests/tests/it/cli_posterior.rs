@@ -2,35 +2,14 @@
 //! `posterior_tiny3`, the local sampler's bookkeeping, determinism, the paper's quadratic
 //! first query, and flag validation.
 
-use std::path::{Path, PathBuf};
-use std::process::Output;
+use std::path::Path;
 
-use active_irl_tests::{Vector, assert_close, cli, flatten, load_vector, temp_dir, vectors_dir};
+use active_irl_tests::table::{Named, for_each_case};
+use active_irl_tests::{
+    Vector, assert_close, assert_input_error, cli, flatten, load_vector, quadratic_files, run_cli,
+    run_json, temp_dir, write_case,
+};
 use serde_json::Value;
-
-fn run(args: &[&str]) -> Output {
-    cli().args(args).output().expect("cli runs")
-}
-
-fn run_json(args: &[&str]) -> Value {
-    let out = run(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout)
-        .unwrap_or_else(|e| panic!("{args:?}: stdout is not JSON: {e}"))
-}
-
-fn write_case(test: &str, v: &Vector) -> (String, String) {
-    let dir = temp_dir(&format!("{test}-{}", v.name));
-    let mdp = dir.join("case.mdp.json");
-    let demo = dir.join("case.demo.json");
-    std::fs::write(&mdp, serde_json::to_vec(&v.json["mdp"]).unwrap()).unwrap();
-    std::fs::write(&demo, serde_json::to_vec(&v.json["demo"]).unwrap()).unwrap();
-    (mdp.display().to_string(), demo.display().to_string())
-}
 
 fn tiny3(test: &str) -> (Vector, String, String) {
     let v = load_vector("posterior_tiny3");
@@ -127,7 +106,7 @@ fn mcmc_matches_the_exact_posterior_mean_policy() {
 
 /// The `N MDP solves` and `theta` of `map`'s human-readable output.
 fn map_solves_and_theta(mdp: &str, demo: &str, seed: &str) -> (u64, Vec<f64>) {
-    let out = run(&[
+    let out = run_cli(&[
         "map", mdp, demo, "--bounds", "-1,1", "--eta", "5", "--seed", seed,
     ]);
     assert!(out.status.success());
@@ -218,19 +197,9 @@ fn the_same_seed_gives_the_same_bytes() {
     }
 }
 
-fn quadratic_files(test: &str) -> (String, String) {
-    let dir = temp_dir(test);
-    let out = run(&["gen", "quadratic"]);
-    assert!(out.status.success());
-    let mdp = dir.join("quadratic.mdp.json");
-    std::fs::write(&mdp, &out.stdout).unwrap();
-    let demo: PathBuf = vectors_dir().join("files/quadratic1d_paper.demo.csv");
-    (mdp.display().to_string(), demo.display().to_string())
-}
-
 #[test]
 fn the_first_quadratic_query_lies_between_the_demonstrated_regions() {
-    let (mdp, demo) = quadratic_files("quadratic-query");
+    let (mdp, demo) = quadratic_files(&temp_dir("quadratic-query"));
     for seed in ["0", "1", "2"] {
         let out = run_json(&[
             "query",
@@ -267,7 +236,7 @@ fn the_first_quadratic_query_lies_between_the_demonstrated_regions() {
 
 #[test]
 fn query_takes_distinct_states_in_decreasing_entropy() {
-    let (mdp, demo) = quadratic_files("quadratic-count");
+    let (mdp, demo) = quadratic_files(&temp_dir("quadratic-count"));
     let out = run_json(&[
         "query",
         &mdp,
@@ -329,7 +298,7 @@ fn a_state_action_reward_gives_a_state_action_mean_reward_and_a_grid_picture() {
     let reward = rows_of(&out["mean_reward"]);
     assert_eq!(reward.len(), s);
     assert!(reward.iter().all(|r| r.len() == a));
-    let human = run(&[
+    let human = run_cli(&[
         "posterior",
         &mdp,
         &demo,
@@ -368,85 +337,62 @@ fn a_state_action_reward_gives_a_state_action_mean_reward_and_a_grid_picture() {
     }
 }
 
-fn assert_rejected(args: &[&str], flag: &str) {
-    let out = run(args);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
-    assert!(out.stdout.is_empty(), "{args:?}: nothing on stdout");
-    assert!(stderr.contains(flag), "{args:?}: {stderr:?} names {flag}");
+/// A bad flag value of `posterior` and `query`.
+struct BadFlag {
+    name: &'static str,
+    /// The commands it is tried with.
+    commands: &'static [&'static str],
+    /// Flag-value pairs: each replaces the base's value of its flag, or is appended.
+    args: &'static [&'static str],
+    /// What stderr must name.
+    flag: &'static str,
 }
 
-#[test]
-fn bad_flags_exit_2_naming_the_flag() {
-    let (_, mdp, demo) = tiny3("bad-flags");
-    let base = |command: &'static str| -> Vec<String> {
-        [
-            command,
-            &mdp,
-            &demo,
-            "--bounds",
-            "-1,1",
-            "--eta",
-            "5",
-            "--seed",
-            "1",
-            "--samples",
-            "10",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect()
-    };
-    let cases: &[(&[&str], &str)] = &[
-        (&["--samples", "0"], "--samples"),
-        (&["--bins", "0"], "--bins"),
-        (&["--radius", "-1", "--method", "local"], "--radius"),
-        (&["--radius", "-1"], "--radius"),
-        (&["--delta", "0"], "--delta"),
-        (&["--delta", "nan"], "--delta"),
-        (&["--method", "foo"], "--method"),
-        (&["--bounds", "1,0"], "--bounds"),
-        (&["--thinning", "0"], "--thinning"),
-        (&["--eta", "-1"], "--eta"),
-    ];
-    for command in ["posterior", "query"] {
-        for (extra, flag) in cases {
-            let mut args = base(command);
-            if command == "query" {
-                args.extend(["--count".to_string(), "1".to_string()]);
-            }
-            // A later flag overrides the base's value.
-            let overridden: Vec<String> =
-                if extra[0] == "--samples" || extra[0] == "--bounds" || extra[0] == "--eta" {
-                    let mut a = args.clone();
-                    let at = a.iter().position(|x| x == extra[0]).unwrap();
-                    a[at + 1] = extra[1].to_string();
-                    a
-                } else {
-                    let mut a = args.clone();
-                    a.extend(extra.iter().map(|s| s.to_string()));
-                    a
-                };
-            let refs: Vec<&str> = overridden.iter().map(String::as_str).collect();
-            assert_rejected(&refs, flag);
-        }
-    }
-    for count in ["0", "4", "-2"] {
-        let mut args = base("query");
-        args.extend(["--count".to_string(), count.to_string()]);
-        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
-        assert_rejected(&refs, "--count");
+const fn bad(
+    name: &'static str,
+    commands: &'static [&'static str],
+    args: &'static [&'static str],
+    flag: &'static str,
+) -> BadFlag {
+    BadFlag {
+        name,
+        commands,
+        args,
+        flag,
     }
 }
 
-#[test]
-fn a_missing_file_exits_2_with_nothing_on_stdout() {
-    let (_, _, demo) = tiny3("missing");
-    let missing = Path::new(&demo).with_file_name("nope.mdp.json");
-    let out = run(&[
-        "posterior",
-        &missing.display().to_string(),
-        &demo,
+const BOTH: &[&str] = &["posterior", "query"];
+
+#[rustfmt::skip]
+const BAD_FLAGS: &[BadFlag] = &[
+    bad("samples_0",             BOTH, &["--samples", "0"], "--samples"),
+    bad("bins_0",                BOTH, &["--bins", "0"], "--bins"),
+    bad("radius_negative_local", BOTH, &["--radius", "-1", "--method", "local"], "--radius"),
+    bad("radius_negative",       BOTH, &["--radius", "-1"], "--radius"),
+    bad("delta_0",               BOTH, &["--delta", "0"], "--delta"),
+    bad("delta_nan",             BOTH, &["--delta", "nan"], "--delta"),
+    bad("method_unknown",        BOTH, &["--method", "foo"], "--method"),
+    bad("bounds_inverted",       BOTH, &["--bounds", "1,0"], "--bounds"),
+    bad("thinning_0",            BOTH, &["--thinning", "0"], "--thinning"),
+    bad("eta_negative",          BOTH, &["--eta", "-1"], "--eta"),
+    bad("count_0",               &["query"], &["--count", "0"], "--count"),
+    bad("count_above_states",    &["query"], &["--count", "4"], "--count"),
+    bad("count_negative",        &["query"], &["--count", "-2"], "--count"),
+];
+
+impl Named for BadFlag {
+    fn name(&self) -> &str {
+        self.name
+    }
+}
+
+/// The arguments of `command` on `mdp` and `demo` that the flag tests vary.
+fn base_args<'a>(command: &'a str, mdp: &'a str, demo: &'a str) -> Vec<&'a str> {
+    vec![
+        command,
+        mdp,
+        demo,
         "--bounds",
         "-1,1",
         "--eta",
@@ -455,9 +401,36 @@ fn a_missing_file_exits_2_with_nothing_on_stdout() {
         "1",
         "--samples",
         "10",
-    ]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(out.stdout.is_empty());
+    ]
+}
+
+#[test]
+fn bad_flags_exit_2_naming_the_flag() {
+    let (_, mdp, demo) = tiny3("bad-flags");
+    for_each_case(BAD_FLAGS, |c| {
+        for &command in c.commands {
+            let mut args = base_args(command, &mdp, &demo);
+            if command == "query" {
+                args.extend(["--count", "1"]);
+            }
+            for pair in c.args.chunks(2) {
+                match args.iter().position(|a| *a == pair[0]) {
+                    Some(at) => args[at + 1] = pair[1],
+                    None => args.extend(pair),
+                }
+            }
+            assert_input_error(&run_cli(&args), &format!("{args:?}"), &[c.flag]);
+        }
+    });
+}
+
+#[test]
+fn a_missing_file_exits_2_with_nothing_on_stdout() {
+    let (_, _, demo) = tiny3("missing");
+    let missing = Path::new(&demo).with_file_name("nope.mdp.json");
+    let missing = missing.display().to_string();
+    let out = run_cli(&base_args("posterior", &missing, &demo));
+    assert_input_error(&out, "a missing MDP file", &["nope.mdp.json"]);
 }
 
 #[test]

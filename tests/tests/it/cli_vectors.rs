@@ -1,32 +1,12 @@
 //! Every gradient/likelihood vector through the CLI's `--json` output.
 
 use active_irl_tests::{
-    GRADIENT_VECTORS, Vector, assert_close, cli, flatten, load_vector, temp_dir,
+    GRADIENT_VECTORS, Vector, assert_close, flatten, load_vector, run_json, write_case,
 };
 use serde_json::Value;
 
-fn run_json(args: &[&str]) -> Value {
-    let out = cli().args(args).output().expect("cli runs");
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout)
-        .unwrap_or_else(|e| panic!("{args:?}: stdout is not JSON: {e}"))
-}
-
 fn as_f32(v: &Value) -> Vec<f32> {
     flatten(v).into_iter().map(|x| x as f32).collect()
-}
-
-fn write_case(test: &str, v: &Vector) -> (String, String) {
-    let dir = temp_dir(&format!("{test}-{}", v.name));
-    let mdp = dir.join("case.mdp.json");
-    let demo = dir.join("case.demo.json");
-    std::fs::write(&mdp, serde_json::to_vec(&v.json["mdp"]).unwrap()).unwrap();
-    std::fs::write(&demo, serde_json::to_vec(&v.json["demo"]).unwrap()).unwrap();
-    (mdp.display().to_string(), demo.display().to_string())
 }
 
 fn theta_arg(v: &Vector) -> Option<String> {

@@ -18,255 +18,12 @@ use active_irl_core::{
     MapState, Mdp, Pair, Problem, Quadratic, Reward, RewardKind, RewardModel, SolveOptions,
     Tabular, TransitionStorage, Transitions, WorkspaceMut,
 };
+use active_irl_tests::all_finite;
+use active_irl_tests::strategies::{
+    Corruption, Junk, Len, NearValid, RawTransitions, builders, config, fill, junk, len,
+    near_valid, pool, raw_transitions, wild_count, wild_f32,
+};
 use proptest::prelude::*;
-
-/// `cases` random cases, no failure files written (a failure prints its minimal input).
-fn config(cases: u32) -> ProptestConfig {
-    ProptestConfig {
-        cases,
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
-}
-
-/// Any `f32`, weighted towards the troublesome ones.
-fn wild_f32() -> impl Strategy<Value = f32> {
-    prop_oneof![
-        4 => -2.0f32..=2.0,
-        2 => any::<f32>(),
-        1 => prop::sample::select(vec![
-            f32::NAN,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-            -0.0,
-            0.0,
-            1.0,
-            -1.0,
-            f32::MAX,
-            f32::MIN,
-            f32::MIN_POSITIVE,
-            1e-45,
-            0.7,
-        ]),
-    ]
-}
-
-/// A count: small, at a limit, just past it, or anything.
-fn wild_count(limit: usize) -> impl Strategy<Value = usize> {
-    prop_oneof![
-        6 => 0usize..=7,
-        1 => Just(limit),
-        1 => Just(limit + 1),
-        1 => any::<usize>(),
-    ]
-}
-
-/// A pool of floats to fill buffers from: all finite and tame (so deeper code runs), or wild.
-fn pool() -> impl Strategy<Value = Vec<f32>> {
-    prop_oneof![
-        prop::collection::vec(-2.0f32..=2.0, 1..12),
-        prop::collection::vec(wild_f32(), 1..12),
-    ]
-}
-
-/// A buffer length relative to the expected one.
-#[derive(Clone, Copy, Debug)]
-enum Len {
-    Exact,
-    Short,
-    Long,
-    Empty,
-    Any(usize),
-}
-
-impl Len {
-    fn of(self, expected: usize) -> usize {
-        match self {
-            Len::Exact => expected,
-            Len::Short => expected.saturating_sub(1),
-            Len::Long => expected + 1,
-            Len::Empty => 0,
-            Len::Any(n) => n,
-        }
-    }
-}
-
-fn len() -> impl Strategy<Value = Len> {
-    prop_oneof![
-        8 => Just(Len::Exact),
-        1 => Just(Len::Short),
-        1 => Just(Len::Long),
-        1 => Just(Len::Empty),
-        1 => (0usize..48).prop_map(Len::Any),
-    ]
-}
-
-/// `n` floats cycled from `pool`.
-fn fill(pool: &[f32], n: usize) -> Vec<f32> {
-    (0..n).map(|i| pool[i % pool.len()]).collect()
-}
-
-fn all_finite(v: &[f32]) -> bool {
-    v.iter().all(|x| x.is_finite())
-}
-
-/// Everything arbitrary that the downstream calls need.
-#[derive(Clone, Debug)]
-struct Junk {
-    pool: Vec<f32>,
-    lens: Vec<Len>,
-    pairs: Vec<(u16, u8)>,
-    bytes: Vec<u8>,
-    eta: f32,
-    tolerance: f32,
-    max_iterations: u32,
-    num_actions: usize,
-    index: (usize, usize),
-    kind: bool,
-    dims: (usize, usize),
-    bounds: (f32, f32, u8),
-    map: MapOptions,
-    alpha: f32,
-}
-
-/// Junk, half of the time tamed (exact lengths, finite numbers, valid options) so that the
-/// deep paths (solves, gradients, MAP steps) run often.
-fn junk() -> impl Strategy<Value = Junk> {
-    (wild_junk(), any::<bool>()).prop_map(|(j, tame)| if tame { j.tamed() } else { j })
-}
-
-fn wild_junk() -> impl Strategy<Value = Junk> {
-    let options = (
-        prop_oneof![3 => 1e-6f32..=1e-2, 1 => wild_f32()],
-        0u32..=120,
-        prop_oneof![3 => 0.0f32..=5.0, 1 => wild_f32()],
-    );
-    let map = (
-        0u32..=4,
-        prop_oneof![3 => 1e-3f32..=1.0, 1 => wild_f32()],
-        prop_oneof![3 => 0.0f32..=0.5, 1 => wild_f32()],
-        0u32..=12,
-        prop_oneof![3 => 1e-6f32..=1e-2, 1 => wild_f32()],
-        prop_oneof![3 => 1e-8f32..=1e-3, 1 => wild_f32()],
-    )
-        .prop_map(
-            |(max_iterations, initial_step, armijo, max_backtracks, step_tol, ll_tol)| MapOptions {
-                max_iterations,
-                initial_step,
-                armijo,
-                max_backtracks,
-                step_tolerance: step_tol,
-                loglik_tolerance: ll_tol,
-            },
-        );
-    (
-        (pool(), prop::collection::vec(len(), 16)),
-        prop::collection::vec((0u16..8, 0u8..6), 0..6),
-        prop::collection::vec(prop_oneof![4 => 0u8..4, 1 => any::<u8>()], 0..10),
-        options,
-        (wild_count(MAX_ACTIONS), (any::<usize>(), 0usize..8)),
-        any::<bool>(),
-        (0u8..4, 0u8..4),
-        (wild_f32(), wild_f32(), any::<u8>()),
-        map,
-        wild_f32(),
-    )
-        .prop_map(
-            |(
-                (pool, lens),
-                pairs,
-                bytes,
-                (tolerance, max_iterations, eta),
-                (num_actions, (i, j)),
-                kind,
-                dims,
-                bounds,
-                map,
-                alpha,
-            )| Junk {
-                pool,
-                lens,
-                pairs,
-                bytes,
-                eta,
-                tolerance,
-                max_iterations,
-                num_actions,
-                index: (i, j),
-                kind,
-                dims: (dims.0 as usize, dims.1 as usize),
-                bounds,
-                map,
-                alpha,
-            },
-        )
-}
-
-impl Junk {
-    fn tamed(mut self) -> Junk {
-        let valid = |v: f32, lo: f32, hi: f32, or: f32| {
-            if v.is_finite() && lo <= v && v <= hi {
-                v
-            } else {
-                or
-            }
-        };
-        self.lens.iter_mut().for_each(|l| *l = Len::Exact);
-        self.pool
-            .iter_mut()
-            .for_each(|v| *v = valid(*v, -2.0, 2.0, 0.25));
-        self.tolerance = valid(self.tolerance, 1e-6, 1.0, 1e-4);
-        self.max_iterations = self.max_iterations.max(1);
-        self.eta = valid(self.eta, 0.0, 10.0, 1.0);
-        self.index.1 = 0;
-        self.dims.0 = 0;
-        let (lo, hi, which) = self.bounds;
-        self.bounds = if valid(lo, -4.0, 4.0, f32::NAN) <= valid(hi, -4.0, 4.0, f32::NAN) {
-            (lo, hi, which)
-        } else {
-            (-1.0, 1.0, which)
-        };
-        let m = &mut self.map;
-        m.max_iterations = m.max_iterations.max(1);
-        m.initial_step = valid(m.initial_step, 1e-6, 10.0, 0.1);
-        m.armijo = valid(m.armijo, 0.0, 0.99, 1e-4);
-        m.step_tolerance = valid(m.step_tolerance, 1e-9, 1.0, 1e-5);
-        m.loglik_tolerance = valid(m.loglik_tolerance, 1e-9, 1.0, 1e-7);
-        self.alpha = valid(self.alpha, 1e-3, 10.0, 0.5);
-        self
-    }
-
-    fn buf(&self, which: usize, expected: usize) -> Vec<f32> {
-        fill(&self.pool, self.lens[which % self.lens.len()].of(expected))
-    }
-
-    fn options(&self) -> SolveOptions {
-        SolveOptions {
-            tolerance: self.tolerance,
-            max_iterations: self.max_iterations,
-        }
-    }
-
-    /// Solver settings that are valid and cheap, for calls whose options are not the point.
-    fn bounded_options(&self) -> SolveOptions {
-        let o = self.options();
-        if o.check().is_ok() {
-            o
-        } else {
-            SolveOptions {
-                tolerance: 1e-4,
-                max_iterations: 100,
-            }
-        }
-    }
-
-    fn pairs(&self) -> Vec<Pair> {
-        self.pairs
-            .iter()
-            .map(|&(state, action)| Pair { state, action })
-            .collect()
-    }
-}
 
 /// The CSR rules of `Transitions::new_checked`, written out independently.
 fn reference_valid(s: usize, a: usize, run_end: &[u32], next: &[u16], prob: &[f32]) -> bool {
@@ -598,83 +355,6 @@ fn exercise_problem<M: RewardModel + Copy>(
     }
 }
 
-/// Raw CSR input: arbitrary counts, run ends, next states and probabilities.
-#[derive(Clone, Debug)]
-struct RawTransitions {
-    num_states: usize,
-    num_actions: usize,
-    run_end: Vec<u32>,
-    next: Vec<u16>,
-    prob: Vec<f32>,
-    /// Resize `run_end` to `num_states * num_actions` (when small) to get past the shape check.
-    fit_rows: bool,
-    /// Sort `run_end` to get past the monotonicity check more often.
-    sorted: bool,
-    /// Resize `next` and `prob` to `run_end.last()` (when small).
-    fit_nonzeros: bool,
-    /// Replace `run_end` by strictly increasing partial sums (runs of one, a few of two).
-    cumulative: bool,
-    /// Set every probability to one (valid for runs of one) and wrap the next states into
-    /// range.
-    tidy: bool,
-    gamma: f32,
-}
-
-/// A count for raw transitions: mostly small and valid.
-fn raw_count(limit: usize) -> impl Strategy<Value = usize> {
-    prop_oneof![
-        12 => 1usize..=6,
-        1 => Just(0usize),
-        1 => Just(limit),
-        1 => Just(limit + 1),
-        1 => any::<usize>(),
-    ]
-}
-
-fn raw_transitions() -> impl Strategy<Value = RawTransitions> {
-    (
-        (raw_count(MAX_STATES), raw_count(MAX_ACTIONS)),
-        prop::collection::vec(prop_oneof![6 => 0u32..16, 1 => any::<u32>()], 0..20),
-        prop::collection::vec(prop_oneof![6 => 0u16..8, 1 => any::<u16>()], 0..24),
-        prop::collection::vec(
-            prop_oneof![2 => Just(1.0f32), 2 => Just(0.5f32), 4 => wild_f32()],
-            0..24,
-        ),
-        (
-            any::<bool>(),
-            any::<bool>(),
-            any::<bool>(),
-            any::<bool>(),
-            any::<bool>(),
-        ),
-        wild_f32(),
-    )
-        .prop_map(
-            |(
-                (num_states, num_actions),
-                run_end,
-                next,
-                prob,
-                (fit_rows, sorted, fit, cumulative, tidy),
-                gamma,
-            )| {
-                RawTransitions {
-                    num_states,
-                    num_actions,
-                    run_end,
-                    next,
-                    prob,
-                    fit_rows,
-                    sorted,
-                    fit_nonzeros: fit,
-                    cumulative,
-                    tidy,
-                    gamma,
-                }
-            },
-        )
-}
-
 /// Runs `Transitions::new_checked` (and, on success, everything downstream) on raw input.
 /// With `avoid_known_panic`, run ends above `run_end.last()` are lowered to it first: those
 /// make the core index `next` out of bounds (see `transitions_run_end_past_next_len`).
@@ -749,81 +429,15 @@ fn transitions_case(raw: &RawTransitions, j: &Junk, avoid_known_panic: bool) {
     }
 }
 
-/// A valid random MDP, then one corruption.
-#[derive(Clone, Debug)]
-enum Corruption {
-    None,
-    Prob(usize, f32),
-    Next(usize, u16),
-    DropRunEnd,
-    SwapRunEnds(usize, usize),
-    EmptyRun(usize),
-    ExtraNonzero,
-}
-
-#[derive(Clone, Debug)]
-struct NearValid {
-    num_states: usize,
-    num_actions: usize,
-    run_end: Vec<u32>,
-    next: Vec<u16>,
-    prob: Vec<f32>,
-    corruption: Corruption,
-    gamma: f32,
-}
-
-fn near_valid() -> impl Strategy<Value = NearValid> {
-    (1usize..=5, 1usize..=3).prop_flat_map(|(s, a)| {
-        let run = prop::collection::vec((0..s as u16, 0.05f32..=1.0), 1..=3);
-        let corruption = prop_oneof![
-            4 => Just(Corruption::None),
-            3 => (any::<usize>(), wild_f32()).prop_map(|(k, p)| Corruption::Prob(k, p)),
-            1 => (any::<usize>(), any::<u16>()).prop_map(|(k, y)| Corruption::Next(k, y)),
-            1 => Just(Corruption::DropRunEnd),
-            1 => (any::<usize>(), any::<usize>()).prop_map(|(i, k)| Corruption::SwapRunEnds(i, k)),
-            1 => any::<usize>().prop_map(Corruption::EmptyRun),
-            1 => Just(Corruption::ExtraNonzero),
-        ];
-        (
-            prop::collection::vec(run, s * a),
-            corruption,
-            prop_oneof![4 => 0.0f32..0.99, 1 => wild_f32()],
-        )
-            .prop_map(move |(runs, corruption, gamma)| {
-                let mut run_end = Vec::new();
-                let (mut next, mut prob) = (Vec::new(), Vec::new());
-                for run in runs {
-                    let total: f32 = run.iter().map(|&(_, w)| w).sum();
-                    let mut rest = 1.0f32;
-                    for (k, &(y, w)) in run.iter().enumerate() {
-                        let p = if k + 1 == run.len() { rest } else { w / total };
-                        rest -= p;
-                        next.push(y);
-                        prob.push(p);
-                    }
-                    run_end.push(next.len() as u32);
-                }
-                NearValid {
-                    num_states: s,
-                    num_actions: a,
-                    run_end,
-                    next,
-                    prob,
-                    corruption,
-                    gamma,
-                }
-            })
-    })
-}
-
 /// The row (state-action) whose run holds nonzero `k`.
 fn row_of(run_end: &[u32], k: usize) -> usize {
     run_end.iter().position(|&e| k < e as usize).unwrap()
 }
 
 fn near_valid_case(c: &NearValid, j: &Junk) {
-    let (s, a) = (c.num_states, c.num_actions);
-    let (mut run_end, mut next, mut prob) = (c.run_end.clone(), c.next.clone(), c.prob.clone());
+    let m = &c.mdp;
+    let (s, a) = (m.num_states, m.num_actions);
+    let (mut run_end, mut next, mut prob) = (m.run_end.clone(), m.next.clone(), m.prob.clone());
     let nnz = next.len();
     let rows = s * a;
     let expected = match c.corruption {
@@ -911,7 +525,7 @@ fn near_valid_case(c: &NearValid, j: &Junk) {
             let monotone = run_end.windows(2).all(|w| w[0] < w[1]);
             assert_eq!(
                 result.is_ok(),
-                run_end == c.run_end && monotone,
+                run_end == m.run_end && monotone,
                 "{result:?}"
             );
         }
@@ -921,7 +535,7 @@ fn near_valid_case(c: &NearValid, j: &Junk) {
     if let Ok(t) = result {
         check_transitions(&t, s, a);
         let mdp =
-            Mdp::new_checked(t, c.gamma).unwrap_or_else(|_| Mdp::new_checked(t, 0.5).unwrap());
+            Mdp::new_checked(t, m.gamma).unwrap_or_else(|_| Mdp::new_checked(t, 0.5).unwrap());
         exercise_mdp(&mdp, j);
     }
 }
@@ -949,59 +563,6 @@ proptest! {
     fn transitions_never_panic_on_any_run_end(raw in raw_transitions(), j in junk()) {
         transitions_case(&raw, &j, false);
     }
-}
-
-/// Grid, chain and line inputs.
-#[derive(Clone, Debug)]
-struct Builders {
-    width: usize,
-    height: usize,
-    slip: f32,
-    n: usize,
-    lo: f32,
-    hi: f32,
-    lens: [Len; 3],
-    index: (usize, usize),
-    storage_states: usize,
-    storage_nonzeros: usize,
-}
-
-fn builders() -> impl Strategy<Value = Builders> {
-    let side = || {
-        prop_oneof![
-            8 => 0usize..=7,
-            1 => Just(MAX_STATES),
-            1 => Just(MAX_STATES + 1),
-            1 => any::<usize>(),
-        ]
-    };
-    (
-        (side(), side(), wild_f32()),
-        (side(), wild_f32(), wild_f32()),
-        (len(), len(), len()),
-        (any::<usize>(), any::<usize>()),
-        (wild_count(64), wild_count(1024)),
-    )
-        .prop_map(
-            |(
-                (width, height, slip),
-                (n, lo, hi),
-                (l0, l1, l2),
-                index,
-                (storage_states, storage_nonzeros),
-            )| Builders {
-                width,
-                height,
-                slip,
-                n,
-                lo,
-                hi,
-                lens: [l0, l1, l2],
-                index,
-                storage_states,
-                storage_nonzeros,
-            },
-        )
 }
 
 /// Builds with buffers of the chosen lengths; on success the output is valid CSR (checked

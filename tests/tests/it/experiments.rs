@@ -4,17 +4,11 @@
 
 use std::path::Path;
 
-use active_irl_tests::{cli, temp_dir};
+use active_irl_tests::{assert_input_error, cli, run_cli, run_ok, temp_dir};
 use serde_json::Value;
 
 fn run(args: &[&str]) -> String {
-    let out = cli().args(args).output().expect("the CLI runs");
-    assert!(
-        out.status.success(),
-        "{args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
+    String::from_utf8_lossy(&run_ok(args).stdout).into_owned()
 }
 
 fn read(dir: &Path, name: &str) -> String {
@@ -240,19 +234,15 @@ fn cost_reports_both_methods() {
 #[test]
 fn bad_flags_are_input_errors() {
     let dir = temp_dir("experiment-bad");
-    let out = cli()
-        .args([
-            "experiment",
-            "gridworld",
-            "--trials",
-            "0",
-            "--out",
-            dir.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--trials"));
+    let out = run_cli(&[
+        "experiment",
+        "gridworld",
+        "--trials",
+        "0",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_input_error(&out, "--trials 0", &["--trials"]);
 }
 
 #[test]

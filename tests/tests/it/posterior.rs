@@ -7,29 +7,11 @@ use active_irl_core::sampler::{
     LocalOptions, LocalProposal, OffBox, PolicyWalk, WalkOptions, local_sampler,
 };
 use active_irl_core::{
-    BoltzmannPolicy, BoxPrior, Demonstration, Problem, RewardKind, SolveOptions, Tabular,
-    WorkspaceMut, solve,
+    BoltzmannPolicy, BoxPrior, Demonstration, Problem, RewardKind, SolveOptions, Tabular, solve,
 };
-use active_irl_tests::{assert_close, flatten, load_vector};
+use active_irl_tests::{WorkspaceBuffers, assert_close, flatten, load_vector};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
-
-struct Buffers {
-    floats: Vec<f32>,
-    bytes: Vec<u8>,
-}
-
-impl Buffers {
-    fn new(s: usize, a: usize) -> Self {
-        Buffers {
-            floats: vec![0.0; WorkspaceMut::f32_len(s, a)],
-            bytes: vec![0; WorkspaceMut::u8_len(s)],
-        }
-    }
-    fn view(&mut self, s: usize, a: usize) -> WorkspaceMut<'_> {
-        WorkspaceMut::from_slices(s, a, &mut self.floats, &mut self.bytes).unwrap()
-    }
-}
 
 #[test]
 fn policy_walk_matches_the_exact_posterior() {
@@ -61,7 +43,7 @@ fn policy_walk_matches_the_exact_posterior() {
         .map(|_| lo + step * active_irl_core::random::below(&mut rng, n_per_dim) as f32)
         .collect();
     let mut proposal_theta = vec![0.0; s];
-    let (mut b1, mut b2) = (Buffers::new(s, a), Buffers::new(s, a));
+    let (mut b1, mut b2) = (WorkspaceBuffers::new(s, a), WorkspaceBuffers::new(s, a));
     let mut walk = PolicyWalk::new_checked(
         &problem,
         prior,
@@ -132,7 +114,7 @@ fn exact_ball_mean_policy(
 ) -> Vec<f64> {
     let s = center.len();
     let a = problem.mdp().num_actions();
-    let mut b = Buffers::new(s, a);
+    let mut b = WorkspaceBuffers::new(s, a);
     let mut ws = b.view(s, a);
     let h = 0.04f32;
     let n = (2.0 * radius / h).round() as i32;
@@ -194,7 +176,7 @@ fn local_sampler_matches_the_exact_posterior_in_its_ball() {
     let want = exact_ball_mean_policy(&problem, &prior, &center, radius);
 
     let n = 4000;
-    let mut b = Buffers::new(s, a);
+    let mut b = WorkspaceBuffers::new(s, a);
     let mut ws = b.view(s, a);
     let mut buf = vec![0.0; PosteriorSummary::required_len(s, a, 10, s)];
     let mut summary = PosteriorSummary::new_checked(s, a, 10, s, &mut buf).unwrap();
@@ -268,7 +250,7 @@ fn entropy_vector_hbar_query_and_bins() {
 
     // Recomputing the policies from the sampled rewards gives the same bins and query.
     let mdp = v.mdp.mdp().unwrap();
-    let mut b = Buffers::new(s, a);
+    let mut b = WorkspaceBuffers::new(s, a);
     let ws = b.view(s, a);
     summary.clear();
     let mut target_q = vec![0.0; s * a];

@@ -5,150 +5,18 @@
 //! Every MDP has 2-6 states, 1-4 actions and 1-3 next states per state-action with positive
 //! probabilities normalised in `f32` (checked to sum to one within 1e-5), `gamma` in
 //! `[0.5, 0.95]`; rewards and features are in `[-1, 1]`, demonstrations have 1-8 pairs and
-//! `eta` is in `[0.5, 5]`.
+//! `eta` is in `[0.5, 5]` (the strategies of `active_irl_tests::strategies`).
 
 use active_irl_core::map::MapIterate;
 use active_irl_core::solve::{self, SolveStatus};
 use active_irl_core::{
     BoltzmannPolicy, BoxPrior, Demonstration, Linear, MapOptions, MapState, MapStatus, Mdp, Pair,
-    Problem, Reward, RewardKind, RewardModel, SolveOptions, Tabular, Transitions, WorkspaceMut,
+    Problem, Reward, RewardKind, RewardModel, SolveOptions, Tabular, Transitions,
 };
+use active_irl_tests::WorkspaceBuffers;
+use active_irl_tests::strategies::{RandomCase, config, jitter, q_entry, random_case};
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
-
-/// The transitions of a random MDP, owned (the core's types borrow them).
-#[derive(Clone, Debug)]
-struct RandomMdp {
-    num_states: usize,
-    num_actions: usize,
-    run_end: Vec<u32>,
-    next: Vec<u16>,
-    prob: Vec<f32>,
-    gamma: f32,
-}
-
-impl RandomMdp {
-    fn mdp(&self) -> Mdp<'_> {
-        let t = Transitions::new_checked(
-            self.num_states,
-            self.num_actions,
-            &self.run_end,
-            &self.next,
-            &self.prob,
-        )
-        .expect("random transitions are valid");
-        Mdp::new_checked(t, self.gamma).expect("gamma is in range")
-    }
-
-    /// The largest distance of a run's probability sum from one.
-    fn worst_sum_error(&self) -> f32 {
-        let mut start = 0;
-        let mut worst = 0.0f32;
-        for &end in &self.run_end {
-            let sum: f32 = self.prob[start..end as usize].iter().sum();
-            worst = worst.max((sum - 1.0).abs());
-            start = end as usize;
-        }
-        worst
-    }
-}
-
-/// A random MDP as described in the module docs, with `min_actions..=4` actions.
-fn random_mdp(min_actions: usize) -> impl Strategy<Value = RandomMdp> {
-    (2usize..=6, min_actions..=4, 0.5f32..=0.95).prop_flat_map(|(s, a, gamma)| {
-        let run = prop::collection::vec((0..s as u16, 0.05f32..=1.0), 1..=3);
-        prop::collection::vec(run, s * a).prop_map(move |runs| {
-            let mut run_end = Vec::with_capacity(s * a);
-            let (mut next, mut prob) = (Vec::new(), Vec::new());
-            for run in runs {
-                let total: f32 = run.iter().map(|&(_, w)| w).sum();
-                let mut rest = 1.0f32;
-                for (k, &(y, w)) in run.iter().enumerate() {
-                    // The last entry takes what is left, so that the f32 sum is one to an ulp.
-                    let p = if k + 1 == run.len() { rest } else { w / total };
-                    rest -= p;
-                    next.push(y);
-                    prob.push(p);
-                }
-                run_end.push(next.len() as u32);
-            }
-            RandomMdp {
-                num_states: s,
-                num_actions: a,
-                run_end,
-                next,
-                prob,
-                gamma,
-            }
-        })
-    })
-}
-
-/// A random IRL problem on a random MDP.
-#[derive(Clone, Debug)]
-struct Case {
-    mdp: RandomMdp,
-    reward_state: Vec<f32>,
-    reward_state_action: Vec<f32>,
-    num_features: usize,
-    features: Vec<f32>,
-    theta_linear: Vec<f32>,
-    demo: Vec<Pair>,
-    eta: f32,
-}
-
-fn random_case(min_actions: usize) -> impl Strategy<Value = Case> {
-    random_mdp(min_actions).prop_flat_map(|m| {
-        let (s, a) = (m.num_states, m.num_actions);
-        let pair = (0..s as u16, 0..a as u8).prop_map(|(state, action)| Pair { state, action });
-        let linear = (2usize..=3).prop_flat_map(move |p| {
-            (
-                Just(p),
-                prop::collection::vec(-1.0f32..=1.0, s * p),
-                prop::collection::vec(-1.0f32..=1.0, p),
-            )
-        });
-        (
-            Just(m),
-            prop::collection::vec(-1.0f32..=1.0, s),
-            prop::collection::vec(-1.0f32..=1.0, s * a),
-            linear,
-            prop::collection::vec(pair, 1..=8),
-            0.5f32..=5.0,
-        )
-            .prop_map(
-                |(mdp, reward_state, reward_state_action, (p, features, theta), demo, eta)| Case {
-                    mdp,
-                    reward_state,
-                    reward_state_action,
-                    num_features: p,
-                    features,
-                    theta_linear: theta,
-                    demo,
-                    eta,
-                },
-            )
-    })
-}
-
-/// Owned buffers of a workspace.
-struct Buffers {
-    floats: Vec<f32>,
-    bytes: Vec<u8>,
-}
-
-impl Buffers {
-    fn new(s: usize, a: usize) -> Self {
-        Buffers {
-            floats: vec![0.0; WorkspaceMut::f32_len(s, a)],
-            bytes: vec![0; WorkspaceMut::u8_len(s)],
-        }
-    }
-
-    fn workspace(&mut self, s: usize, a: usize) -> WorkspaceMut<'_> {
-        WorkspaceMut::from_slices(s, a, &mut self.floats, &mut self.bytes).expect("workspace")
-    }
-}
 
 /// The smallest gap `max_a Q(x, a) - (second largest Q(x, .))` over all states (infinite with
 /// one action).
@@ -222,7 +90,7 @@ const ADJOINT: SolveOptions = SolveOptions {
 /// `core/src/gradient.rs` was run against this property in a scratch copy of the workspace
 /// and failed within its first few generated cases, by about 1.7 to 45 times the tolerance.
 fn check_gradient<M: RewardModel>(
-    case: &Case,
+    case: &RandomCase,
     model: M,
     theta: &[f32],
 ) -> Result<bool, TestCaseError> {
@@ -233,8 +101,8 @@ fn check_gradient<M: RewardModel>(
     let problem = Problem::new_checked(mdp, model, demo, case.eta)
         .and_then(|p| p.with_options(TIGHT, ADJOINT))
         .map_err(core_err)?;
-    let mut buffers = Buffers::new(s, a);
-    let mut ws = buffers.workspace(s, a);
+    let mut buffers = WorkspaceBuffers::new(s, a);
+    let mut ws = buffers.view(s, a);
     let mut grad = vec![0.0f32; theta.len()];
     let eval = problem
         .evaluate(theta, &mut ws, Some(&mut grad))
@@ -361,7 +229,7 @@ fn check_solve(mdp: &Mdp<'_>, reward: Reward<'_>, eps: f32) -> Result<(), TestCa
 
 /// Runs the MAP ascent and checks property 3.
 fn check_map<M: RewardModel>(
-    case: &Case,
+    case: &RandomCase,
     model: M,
     prior: BoxPrior<'_>,
     start: &[f32],
@@ -371,8 +239,8 @@ fn check_map<M: RewardModel>(
     let demo = Demonstration::new_checked(&mdp, &case.demo).map_err(core_err)?;
     let problem = Problem::new_checked(mdp, model, demo, case.eta).map_err(core_err)?;
     let p = start.len();
-    let mut buffers = Buffers::new(s, a);
-    let ws = buffers.workspace(s, a);
+    let mut buffers = WorkspaceBuffers::new(s, a);
+    let ws = buffers.view(s, a);
     let (mut theta, mut grad, mut trial) = (start.to_vec(), vec![0.0f32; p], vec![0.0f32; p]);
     let options = MapOptions {
         max_iterations: 60,
@@ -421,8 +289,8 @@ fn check_map<M: RewardModel>(
         "MAP loglik {final_ll} vs its workspace's {in_workspace}"
     );
     let final_theta = state.theta().to_vec();
-    let mut fresh = Buffers::new(s, a);
-    let mut ws = fresh.workspace(s, a);
+    let mut fresh = WorkspaceBuffers::new(s, a);
+    let mut ws = fresh.view(s, a);
     let again = problem
         .evaluate(&final_theta, &mut ws, None)
         .map_err(core_err)?;
@@ -432,20 +300,6 @@ fn check_map<M: RewardModel>(
         again.log_likelihood
     );
     Ok(())
-}
-
-/// `cases` random cases, no failure files written (a failure prints its minimal input).
-fn config(cases: u32) -> ProptestConfig {
-    ProptestConfig {
-        cases,
-        max_global_rejects: 4096,
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
-}
-
-fn jitter(len: usize) -> impl Strategy<Value = Vec<f32>> {
-    prop::collection::vec(-3.0f32..=3.0, len)
 }
 
 proptest! {
@@ -517,15 +371,6 @@ proptest! {
         let linear = Linear::new_checked(&case.features, s, k).map_err(core_err)?;
         check_map(&case, linear, prior, &start[..k])?;
     }
-}
-
-/// A `Q` entry for property 4: anywhere in `[-1000, 1000]`, or one of a few values that make
-/// exact ties and near-ties at the extremes.
-fn q_entry() -> impl Strategy<Value = f32> {
-    prop_oneof![
-        3 => -1000.0f32..=1000.0,
-        1 => prop::sample::select(vec![1000.0f32, -1000.0, 999.999, -999.999, 0.0, 1e-3]),
-    ]
 }
 
 proptest! {
@@ -726,8 +571,8 @@ fn adjoint_regression_limit_cycle() {
         0.0,
         0.8744954,
     ];
-    let mut buffers = Buffers::new(3, 4);
-    let mut ws = buffers.workspace(3, 4);
+    let mut buffers = WorkspaceBuffers::new(3, 4);
+    let mut ws = buffers.view(3, 4);
     let mut grad = [0.0f32; 12];
     let eval = problem.evaluate(&theta, &mut ws, Some(&mut grad)).unwrap();
     let adjoint = eval.adjoint.unwrap();
@@ -756,8 +601,8 @@ proptest! {
         let demo = Demonstration::new_checked(&mdp, &case.demo).map_err(core_err)?;
         let model = Tabular::new(RewardKind::StateAction, s, a);
         let problem = Problem::new_checked(mdp, model, demo, case.eta).map_err(core_err)?;
-        let mut buffers = Buffers::new(s, a);
-        let mut ws = buffers.workspace(s, a);
+        let mut buffers = WorkspaceBuffers::new(s, a);
+        let mut ws = buffers.view(s, a);
         let mut theta = case.reward_state_action.clone();
         let mut grad = vec![0.0f32; s * a];
         for round in 0..2 {

@@ -3,9 +3,9 @@
 
 use active_irl::io::RewardData;
 use active_irl_core::{
-    BoltzmannPolicy, Demonstration, Linear, Problem, RewardKind, RewardModel, Tabular, WorkspaceMut,
+    BoltzmannPolicy, Demonstration, Linear, Problem, RewardKind, RewardModel, Tabular,
 };
-use active_irl_tests::{GRADIENT_VECTORS, Vector, assert_close, load_vector};
+use active_irl_tests::{GRADIENT_VECTORS, Vector, WorkspaceBuffers, assert_close, load_vector};
 
 struct Outcome {
     values: Vec<f32>,
@@ -21,9 +21,8 @@ fn run<M: RewardModel>(v: &Vector, model: M, theta: &[f32]) -> Outcome {
     let demo = Demonstration::new_checked(&mdp, &v.demo).expect("valid demo");
     let problem = Problem::new_checked(mdp, model, demo, v.eta).expect("valid problem");
     let (s, a) = (mdp.num_states(), mdp.num_actions());
-    let mut floats = vec![0.0; WorkspaceMut::f32_len(s, a)];
-    let mut bytes = vec![0u8; WorkspaceMut::u8_len(s)];
-    let mut ws = WorkspaceMut::from_slices(s, a, &mut floats, &mut bytes).expect("workspace");
+    let mut buffers = WorkspaceBuffers::new(s, a);
+    let mut ws = buffers.view(s, a);
     let mut grad_theta = vec![0.0; theta.len()];
     let eval = problem
         .evaluate(theta, &mut ws, Some(&mut grad_theta))
