@@ -79,7 +79,8 @@ pub struct Rule {
     pub name: &'static str,
     /// The input.
     pub input: Input,
-    /// The field the error names (`""`: the file as a whole, e.g. a JSON syntax error).
+    /// The field the error names (`""`: none, the error is about the file as a whole, e.g. a
+    /// JSON syntax error). The CLI tests look for it on stderr.
     pub field: &'static str,
     /// Fragments the message must hold as well.
     pub says: &'static [&'static str],

@@ -18,11 +18,12 @@ use active_irl_core::{
     MapState, Mdp, Pair, Problem, Quadratic, Reward, RewardKind, RewardModel, SolveOptions,
     Tabular, TransitionStorage, Transitions, WorkspaceMut,
 };
-use active_irl_tests::all_finite;
 use active_irl_tests::strategies::{
     Corruption, Junk, Len, NearValid, RawTransitions, builders, config, fill, junk, len,
     near_valid, pool, raw_transitions, wild_count, wild_f32,
 };
+use active_irl_tests::table::{Named, for_each_case};
+use active_irl_tests::{WorkspaceBuffers, all_finite};
 use proptest::prelude::*;
 
 /// The CSR rules of `Transitions::new_checked`, written out independently.
@@ -806,482 +807,232 @@ proptest! {
     }
 }
 
-/// One state-action row per entry of `next`, each with probability one.
-fn deterministic(next: &[u16]) -> (Vec<u32>, Vec<f32>) {
-    ((1..=next.len() as u32).collect(), vec![1.0; next.len()])
+// ---- specific errors ---------------------------------------------------------------------
+
+/// The 2-state, 2-action chain of the fixtures: action 0 goes to state 0, action 1 to state 1.
+fn chain() -> Transitions<'static> {
+    Transitions::new_checked(2, 2, &[1, 2, 3, 4], &[0, 1, 0, 1], &[1.0; 4]).unwrap()
 }
+
+fn chain_mdp() -> Mdp<'static> {
+    Mdp::new_checked(chain(), 0.9).unwrap()
+}
+
+/// One pair demonstrated on the chain.
+fn chain_demo() -> Demonstration<'static> {
+    Demonstration::new_checked(
+        &chain_mdp(),
+        &[Pair {
+            state: 0,
+            action: 1,
+        }],
+    )
+    .unwrap()
+}
+
+/// A state-reward problem on the chain, `eta = 1`.
+fn chain_problem() -> Problem<'static, Tabular> {
+    let model = Tabular::new(RewardKind::State, 2, 2);
+    Problem::new_checked(chain_mdp(), model, chain_demo(), 1.0).unwrap()
+}
+
+/// A state-reward problem on one state with one action, nothing demonstrated.
+fn one_state_problem() -> Problem<'static, Tabular> {
+    let t = Transitions::new_checked(1, 1, &[1], &[0], &[1.0]).unwrap();
+    let mdp = Mdp::new_checked(t, 0.9).unwrap();
+    let demo = Demonstration::new_checked(&mdp, &[]).unwrap();
+    Problem::new_checked(mdp, Tabular::new(RewardKind::State, 1, 1), demo, 1.0).unwrap()
+}
+
+/// `WorkspaceMut::from_slices` over `floats` and `bytes` zeroes.
+fn workspace(s: usize, a: usize, floats: usize, bytes: usize) -> Result<(), Error> {
+    let (mut f, mut b) = (vec![0.0f32; floats], vec![0u8; bytes]);
+    WorkspaceMut::from_slices(s, a, &mut f, &mut b).map(drop)
+}
+
+/// Value iteration on the chain (reward `[0, 1]`) from `start`, with a `q` of `q_len`.
+fn chain_solve(mut start: [f32; 2], q_len: usize, options: SolveOptions) -> Result<(), Error> {
+    let mdp = chain_mdp();
+    let reward = Reward::state(&mdp, &[0.0, 1.0]).unwrap();
+    let (mut scratch, mut q) = ([0.0f32; 2], vec![0.0f32; q_len]);
+    solve::value_iteration(&mdp, reward, &mut start, &mut scratch, &mut q, options).map(drop)
+}
+
+/// Policy evaluation on the chain (reward `[0, 1]`).
+fn chain_evaluate_policy(policy: &[u8]) -> Result<(), Error> {
+    let mdp = chain_mdp();
+    let reward = Reward::state(&mdp, &[0.0, 1.0]).unwrap();
+    solve::evaluate_policy(&mdp, reward, policy, &mut [0.0; 2], SolveOptions::DEFAULT).map(drop)
+}
+
+/// `chain_problem().evaluate(theta)`, with a gradient of `grad` entries when given.
+fn chain_evaluate(theta: &[f32], grad: Option<usize>) -> Result<(), Error> {
+    let mut buffers = WorkspaceBuffers::new(2, 2);
+    let mut grad = grad.map(|n| vec![0.0f32; n]);
+    chain_problem()
+        .evaluate(theta, &mut buffers.view(2, 2), grad.as_deref_mut())
+        .map(drop)
+}
+
+/// `MapState::new_checked` on the chain problem from a zero `theta` of `theta_len`.
+fn chain_map(prior: BoxPrior<'_>, theta_len: usize) -> Result<(), Error> {
+    let problem = chain_problem();
+    let mut buffers = WorkspaceBuffers::new(2, 2);
+    let (mut theta, mut g, mut trial) = (vec![0.0f32; theta_len], [0.0f32; 2], [0.0f32; 2]);
+    let ws = buffers.view(2, 2);
+    let options = MapOptions::DEFAULT;
+    MapState::new_checked(&problem, prior, options, ws, &mut theta, &mut g, &mut trial).map(drop)
+}
+
+fn grid2x2() -> GridWorld {
+    GridWorld::new_checked(2, 2, 0.1).unwrap()
+}
+
+/// The 2x2 grid built into buffers of `run_end` and `next` entries (and 64 probabilities).
+fn grid_build(run_end: usize, next: usize) -> Result<(), Error> {
+    let (mut r, mut n, mut p) = (vec![0u32; run_end], vec![0u16; next], vec![0f32; 64]);
+    grid2x2().build(&mut r, &mut n, &mut p).map(drop)
+}
+
+/// What a failing call must return.
+enum Want {
+    /// Exactly this error.
+    Is(Error),
+    /// An error this accepts (where a fact is approximate, computed, or not the point).
+    Like(fn(&Error) -> bool),
+}
+
+/// A call of a checked entry point that must fail, and its error.
+struct ErrorCase {
+    name: &'static str,
+    call: fn() -> Result<(), Error>,
+    want: Want,
+}
+
+impl Named for ErrorCase {
+    fn name(&self) -> &str {
+        self.name
+    }
+}
+
+const fn case(name: &'static str, call: fn() -> Result<(), Error>, want: Want) -> ErrorCase {
+    ErrorCase { name, call, want }
+}
+
+use Want::{Is, Like};
+use {Error as E, Field as F};
+
+#[rustfmt::skip]
+const SPECIFIC_ERRORS: &[ErrorCase] = &[
+    // Transitions: sums, shapes, counts, runs, next states and probabilities.
+    case("run_sums_to_0_7",         || Transitions::new_checked(1, 1, &[2], &[0, 0], &[0.3, 0.4]).map(drop),
+         Like(|e| matches!(e, E::ProbabilitySum { state: 0, action: 0, sum } if (sum - 0.7).abs() < 1e-6))),
+    // The third state-action of two states x two actions sums to 1.5.
+    case("third_run_sums_to_1_5",   || Transitions::new_checked(2, 2, &[1, 2, 4, 5], &[0, 1, 0, 1, 1], &[1.0, 1.0, 0.5, 1.0, 1.0]).map(drop),
+         Is(E::ProbabilitySum { state: 1, action: 0, sum: 1.5 })),
+    case("run_end_short",           || Transitions::new_checked(2, 2, &[1, 2, 3], &[0, 1, 0], &[1.0; 3]).map(drop),
+         Is(E::Shape { field: F::RunEnd, expected: 4, got: 3 })),
+    // next and prob must match the last run end.
+    case("next_short",              || Transitions::new_checked(1, 2, &[1, 2], &[0], &[1.0]).map(drop),
+         Is(E::Shape { field: F::NextState, expected: 2, got: 1 })),
+    case("prob_short",              || Transitions::new_checked(1, 2, &[1, 2], &[0, 0], &[1.0]).map(drop),
+         Is(E::Shape { field: F::Probability, expected: 2, got: 1 })),
+    case("no_states",               || Transitions::new_checked(0, 1, &[], &[], &[]).map(drop),
+         Is(E::Count { field: F::NumStates, min: 1, max: MAX_STATES, got: 0 })),
+    case("256_actions",             || Transitions::new_checked(1, 256, &[], &[], &[]).map(drop),
+         Is(E::Count { field: F::NumActions, min: 1, max: MAX_ACTIONS, got: 256 })),
+    case("overflowing_counts",      || Transitions::new_checked(usize::MAX, usize::MAX, &[], &[], &[]).map(drop),
+         Like(|e| matches!(e, E::Count { field: F::NumStates, .. }))),
+    case("empty_run",               || Transitions::new_checked(2, 1, &[1, 1], &[0], &[1.0]).map(drop),
+         Is(E::EmptyRun { state: 1, action: 0 })),
+    case("run_ends_decrease",       || Transitions::new_checked(3, 1, &[2, 1, 3], &[0, 0, 0], &[0.5, 0.5, 1.0]).map(drop),
+         Is(E::Index { field: F::RunEnd, at: 1, value: 1, limit: 2 })),
+    case("next_out_of_range",       || Transitions::new_checked(2, 1, &[1, 2], &[0, 2], &[1.0, 1.0]).map(drop),
+         Is(E::Index { field: F::NextState, at: 1, value: 2, limit: 2 })),
+    case("prob_nan",                || Transitions::new_checked(1, 1, &[2], &[0, 0], &[f32::NAN, 1.0]).map(drop),
+         Is(E::NotFinite { field: F::Probability, at: 0 })),
+    case("prob_above_one",          || Transitions::new_checked(1, 1, &[2], &[0, 0], &[1.5, -0.5]).map(drop),
+         Is(E::OutOfRange { field: F::Probability, at: 0, value: 1.5 })),
+    // MDPs, rewards and demonstrations on the chain.
+    case("gamma_1",                 || Mdp::new_checked(chain(), 1.0).map(drop),
+         Is(E::OutOfRange { field: F::Gamma, at: 0, value: 1.0 })),
+    case("gamma_nan",               || Mdp::new_checked(chain(), f32::NAN).map(drop),
+         Is(E::NotFinite { field: F::Gamma, at: 0 })),
+    case("reward_long",             || Reward::state(&chain_mdp(), &[0.0; 3]).map(drop),
+         Is(E::Shape { field: F::Reward, expected: 2, got: 3 })),
+    case("reward_infinite",         || Reward::state_action(&chain_mdp(), &[0.0, 1.0, f32::INFINITY, 0.0]).map(drop),
+         Is(E::NotFinite { field: F::Reward, at: 2 })),
+    case("demo_state",              || Demonstration::new_checked(&chain_mdp(), &[Pair { state: 0, action: 0 }, Pair { state: 2, action: 0 }]).map(drop),
+         Is(E::Index { field: F::DemoState, at: 1, value: 2, limit: 2 })),
+    case("demo_action",             || Demonstration::new_checked(&chain_mdp(), &[Pair { state: 1, action: 9 }]).map(drop),
+         Is(E::Index { field: F::DemoAction, at: 0, value: 9, limit: 2 })),
+    // Workspaces.
+    case("workspace_floats_short",  || workspace(2, 2, WorkspaceMut::f32_len(2, 2) - 1, 2),
+         Is(E::Shape { field: F::Buffer, expected: 24, got: 23 })),
+    case("workspace_policy_short",  || workspace(2, 2, 24, 1),
+         Is(E::Shape { field: F::Policy, expected: 2, got: 1 })),
+    case("workspace_overflowing",   || workspace(usize::MAX, 2, 24, 2),
+         Like(|e| matches!(e, E::Count { .. }))),
+    // Value iteration with mismatched buffers and options.
+    case("q_short",                 || chain_solve([0.0; 2], 3, SolveOptions::DEFAULT),
+         Is(E::Shape { field: F::Q, expected: 4, got: 3 })),
+    case("tolerance_0",             || chain_solve([0.0; 2], 4, SolveOptions { tolerance: 0.0, max_iterations: 10 }),
+         Is(E::OutOfRange { field: F::Option, at: 0, value: 0.0 })),
+    case("start_nan",               || chain_solve([f32::NAN, 0.0], 4, SolveOptions::DEFAULT),
+         Is(E::NotFinite { field: F::Values, at: 0 })),
+    case("policy_out_of_range",     || chain_evaluate_policy(&[0, 2]),
+         Is(E::Index { field: F::Policy, at: 1, value: 2, limit: 2 })),
+    // Boltzmann policies.
+    case("boltzmann_q_long",        || BoltzmannPolicy::new_checked(&[0.0; 5], 2, 1.0).map(drop),
+         Is(E::Shape { field: F::Q, expected: 4, got: 5 })),
+    case("boltzmann_eta_negative",  || BoltzmannPolicy::new_checked(&[0.0; 4], 2, -1.0).map(drop),
+         Is(E::OutOfRange { field: F::Eta, at: 0, value: -1.0 })),
+    case("boltzmann_no_actions",    || BoltzmannPolicy::new_checked(&[0.0; 4], 0, 1.0).map(drop),
+         Like(|e| matches!(e, E::Count { field: F::NumActions, got: 0, .. }))),
+    // Problems: a model of the wrong size, wrong theta lengths, NaN theta, a short gradient.
+    case("model_too_large",         || Problem::new_checked(chain_mdp(), Tabular::new(RewardKind::State, 3, 2), chain_demo(), 1.0).map(drop),
+         Is(E::Shape { field: F::Reward, expected: 2, got: 3 })),
+    case("theta_long",              || chain_evaluate(&[0.0; 3], None),
+         Is(E::Shape { field: F::Theta, expected: 2, got: 3 })),
+    case("theta_nan",               || chain_evaluate(&[0.0, f32::NAN], None),
+         Is(E::NotFinite { field: F::Theta, at: 1 })),
+    case("gradient_short",          || chain_evaluate(&[0.0, 1.0], Some(1)),
+         Is(E::Shape { field: F::Buffer, expected: 2, got: 1 })),
+    // MAP with wrong lengths.
+    case("map_theta_long",          || chain_map(BoxPrior::uniform(-1.0, 1.0).unwrap(), 3),
+         Is(E::Shape { field: F::Theta, expected: 2, got: 3 })),
+    case("map_bounds_long",         || chain_map(BoxPrior::per_parameter(&[0.0; 3], &[1.0; 3]).unwrap(), 2),
+         Is(E::Shape { field: F::Bounds, expected: 2, got: 3 })),
+    // Priors and builders.
+    case("uniform_inverted",        || BoxPrior::uniform(1.0, 0.0).map(drop),
+         Is(E::Bounds { at: 0, lo: 1.0, hi: 0.0 })),
+    case("per_parameter_inverted",  || BoxPrior::per_parameter(&[0.0, 2.0], &[1.0, 1.0]).map(drop),
+         Is(E::Bounds { at: 1, lo: 2.0, hi: 1.0 })),
+    case("grid_width_0",            || GridWorld::new_checked(0, 3, 0.1).map(drop),
+         Is(E::Count { field: F::Grid, min: 1, max: MAX_STATES, got: 0 })),
+    case("grid_65536_cells",        || GridWorld::new_checked(256, 256, 0.1).map(drop),
+         Is(E::Count { field: F::NumStates, min: 1, max: MAX_STATES, got: 65536 })),
+    case("grid_slip_1_5",           || GridWorld::new_checked(2, 2, 1.5).map(drop),
+         Is(E::OutOfRange { field: F::Option, at: 0, value: 1.5 })),
+    case("grid_run_end_short",      || grid_build(15, 63),
+         Is(E::Shape { field: F::RunEnd, expected: 16, got: 15 })),
+    case("grid_next_short",         || grid_build(16, grid2x2().num_nonzeros() - 1),
+         Like(|e| matches!(e, E::Shape { field: F::NextState, got, .. } if *got == grid2x2().num_nonzeros() - 1))),
+    case("line_empty_interval",     || Line::new_checked(5, 1.0, 1.0).map(drop),
+         Is(E::Bounds { at: 0, lo: 1.0, hi: 1.0 })),
+    case("chain_of_1",              || Chain::new_checked(1).map(drop),
+         Is(E::Count { field: F::NumStates, min: 2, max: MAX_STATES, got: 1 })),
+];
 
 #[test]
 fn specific_errors_carry_the_facts() {
-    // A run summing to 0.7.
-    let e = Transitions::new_checked(1, 1, &[2], &[0, 0], &[0.3, 0.4]).unwrap_err();
-    assert!(
-        matches!(e, Error::ProbabilitySum { state: 0, action: 0, sum } if (sum - 0.7).abs() < 1e-6),
-        "{e:?}"
-    );
-    // The third state-action of two states x two actions sums to 1.5.
-    let e = Transitions::new_checked(
-        2,
-        2,
-        &[1, 2, 4, 5],
-        &[0, 1, 0, 1, 1],
-        &[1.0, 1.0, 0.5, 1.0, 1.0],
-    )
-    .unwrap_err();
-    assert!(
-        matches!(e, Error::ProbabilitySum { state: 1, action: 0, sum } if sum == 1.5),
-        "{e:?}"
-    );
-    // A short run_end.
-    assert_eq!(
-        Transitions::new_checked(2, 2, &[1, 2, 3], &[0, 1, 0], &[1.0; 3]).unwrap_err(),
-        Error::Shape {
-            field: Field::RunEnd,
-            expected: 4,
-            got: 3
+    for_each_case(SPECIFIC_ERRORS, |c| {
+        let e = (c.call)().expect_err("must fail");
+        match &c.want {
+            Is(want) => assert_eq!(&e, want),
+            Like(accepts) => assert!(accepts(&e), "{e:?}"),
         }
-    );
-    // next and prob must match the last run end.
-    assert_eq!(
-        Transitions::new_checked(1, 2, &[1, 2], &[0], &[1.0]).unwrap_err(),
-        Error::Shape {
-            field: Field::NextState,
-            expected: 2,
-            got: 1
-        }
-    );
-    assert_eq!(
-        Transitions::new_checked(1, 2, &[1, 2], &[0, 0], &[1.0]).unwrap_err(),
-        Error::Shape {
-            field: Field::Probability,
-            expected: 2,
-            got: 1
-        }
-    );
-    // Counts.
-    assert_eq!(
-        Transitions::new_checked(0, 1, &[], &[], &[]).unwrap_err(),
-        Error::Count {
-            field: Field::NumStates,
-            min: 1,
-            max: MAX_STATES,
-            got: 0
-        }
-    );
-    assert_eq!(
-        Transitions::new_checked(1, 256, &[], &[], &[]).unwrap_err(),
-        Error::Count {
-            field: Field::NumActions,
-            min: 1,
-            max: MAX_ACTIONS,
-            got: 256
-        }
-    );
-    assert!(matches!(
-        Transitions::new_checked(usize::MAX, usize::MAX, &[], &[], &[]),
-        Err(Error::Count {
-            field: Field::NumStates,
-            ..
-        })
-    ));
-    // Empty runs, decreasing run ends, bad next states and probabilities.
-    assert_eq!(
-        Transitions::new_checked(2, 1, &[1, 1], &[0], &[1.0]).unwrap_err(),
-        Error::EmptyRun {
-            state: 1,
-            action: 0
-        }
-    );
-    assert_eq!(
-        Transitions::new_checked(3, 1, &[2, 1, 3], &[0, 0, 0], &[0.5, 0.5, 1.0]).unwrap_err(),
-        Error::Index {
-            field: Field::RunEnd,
-            at: 1,
-            value: 1,
-            limit: 2
-        }
-    );
-    assert_eq!(
-        Transitions::new_checked(2, 1, &[1, 2], &[0, 2], &[1.0, 1.0]).unwrap_err(),
-        Error::Index {
-            field: Field::NextState,
-            at: 1,
-            value: 2,
-            limit: 2
-        }
-    );
-    assert_eq!(
-        Transitions::new_checked(1, 1, &[2], &[0, 0], &[f32::NAN, 1.0]).unwrap_err(),
-        Error::NotFinite {
-            field: Field::Probability,
-            at: 0
-        }
-    );
-    assert_eq!(
-        Transitions::new_checked(1, 1, &[2], &[0, 0], &[1.5, -0.5]).unwrap_err(),
-        Error::OutOfRange {
-            field: Field::Probability,
-            at: 0,
-            value: 1.5
-        }
-    );
-
-    // A valid 2-state chain for the rest.
-    let next = [0u16, 1, 0, 1];
-    let (run_end, prob) = deterministic(&next);
-    let t = Transitions::new_checked(2, 2, &run_end, &next, &prob).unwrap();
-    assert_eq!(
-        Mdp::new_checked(t, 1.0).unwrap_err(),
-        Error::OutOfRange {
-            field: Field::Gamma,
-            at: 0,
-            value: 1.0
-        }
-    );
-    assert_eq!(
-        Mdp::new_checked(t, f32::NAN).unwrap_err(),
-        Error::NotFinite {
-            field: Field::Gamma,
-            at: 0
-        }
-    );
-    let mdp = Mdp::new_checked(t, 0.9).unwrap();
-    assert_eq!(
-        Reward::state(&mdp, &[0.0; 3]).unwrap_err(),
-        Error::Shape {
-            field: Field::Reward,
-            expected: 2,
-            got: 3
-        }
-    );
-    assert_eq!(
-        Reward::state_action(&mdp, &[0.0, 1.0, f32::INFINITY, 0.0]).unwrap_err(),
-        Error::NotFinite {
-            field: Field::Reward,
-            at: 2
-        }
-    );
-    assert_eq!(
-        Demonstration::new_checked(
-            &mdp,
-            &[
-                Pair {
-                    state: 0,
-                    action: 0
-                },
-                Pair {
-                    state: 2,
-                    action: 0
-                }
-            ]
-        )
-        .unwrap_err(),
-        Error::Index {
-            field: Field::DemoState,
-            at: 1,
-            value: 2,
-            limit: 2
-        }
-    );
-    assert_eq!(
-        Demonstration::new_checked(
-            &mdp,
-            &[Pair {
-                state: 1,
-                action: 9
-            }]
-        )
-        .unwrap_err(),
-        Error::Index {
-            field: Field::DemoAction,
-            at: 0,
-            value: 9,
-            limit: 2
-        }
-    );
-
-    // Workspaces.
-    let mut floats = vec![0.0f32; WorkspaceMut::f32_len(2, 2) - 1];
-    let mut bytes = vec![0u8; 2];
-    assert_eq!(
-        WorkspaceMut::from_slices(2, 2, &mut floats, &mut bytes).unwrap_err(),
-        Error::Shape {
-            field: Field::Buffer,
-            expected: 24,
-            got: 23
-        }
-    );
-    let mut floats = vec![0.0f32; 24];
-    let mut short = vec![0u8; 1];
-    assert_eq!(
-        WorkspaceMut::from_slices(2, 2, &mut floats, &mut short).unwrap_err(),
-        Error::Shape {
-            field: Field::Policy,
-            expected: 2,
-            got: 1
-        }
-    );
-    assert!(matches!(
-        WorkspaceMut::from_slices(usize::MAX, 2, &mut floats, &mut bytes),
-        Err(Error::Count { .. })
-    ));
-
-    // Value iteration with mismatched buffers and options.
-    let reward = Reward::state(&mdp, &[0.0, 1.0]).unwrap();
-    let (mut v, mut scratch, mut q) = (vec![0.0f32; 2], vec![0.0f32; 2], vec![0.0f32; 3]);
-    assert_eq!(
-        solve::value_iteration(
-            &mdp,
-            reward,
-            &mut v,
-            &mut scratch,
-            &mut q,
-            SolveOptions::DEFAULT
-        )
-        .unwrap_err(),
-        Error::Shape {
-            field: Field::Q,
-            expected: 4,
-            got: 3
-        }
-    );
-    let mut q = vec![0.0f32; 4];
-    let bad = SolveOptions {
-        tolerance: 0.0,
-        max_iterations: 10,
-    };
-    assert_eq!(
-        solve::value_iteration(&mdp, reward, &mut v, &mut scratch, &mut q, bad).unwrap_err(),
-        Error::OutOfRange {
-            field: Field::Option,
-            at: 0,
-            value: 0.0
-        }
-    );
-    let mut nan_start = vec![f32::NAN, 0.0];
-    assert_eq!(
-        solve::value_iteration(
-            &mdp,
-            reward,
-            &mut nan_start,
-            &mut scratch,
-            &mut q,
-            SolveOptions::DEFAULT
-        )
-        .unwrap_err(),
-        Error::NotFinite {
-            field: Field::Values,
-            at: 0
-        }
-    );
-    assert_eq!(
-        solve::evaluate_policy(&mdp, reward, &[0, 2], &mut v, SolveOptions::DEFAULT).unwrap_err(),
-        Error::Index {
-            field: Field::Policy,
-            at: 1,
-            value: 2,
-            limit: 2
-        }
-    );
-
-    // Boltzmann policies.
-    assert_eq!(
-        BoltzmannPolicy::new_checked(&[0.0; 5], 2, 1.0).unwrap_err(),
-        Error::Shape {
-            field: Field::Q,
-            expected: 4,
-            got: 5
-        }
-    );
-    assert_eq!(
-        BoltzmannPolicy::new_checked(&[0.0; 4], 2, -1.0).unwrap_err(),
-        Error::OutOfRange {
-            field: Field::Eta,
-            at: 0,
-            value: -1.0
-        }
-    );
-    assert!(matches!(
-        BoltzmannPolicy::new_checked(&[0.0; 4], 0, 1.0),
-        Err(Error::Count {
-            field: Field::NumActions,
-            got: 0,
-            ..
-        })
-    ));
-
-    // Problems: wrong theta lengths, NaN theta, a model of the wrong size.
-    let pairs = [Pair {
-        state: 0,
-        action: 1,
-    }];
-    let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
-    assert_eq!(
-        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 3, 2), demo, 1.0).unwrap_err(),
-        Error::Shape {
-            field: Field::Reward,
-            expected: 2,
-            got: 3
-        }
-    );
-    let problem =
-        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 2, 2), demo, 1.0).unwrap();
-    let mut floats = vec![0.0f32; 24];
-    let mut bytes = vec![0u8; 2];
-    let mut ws = WorkspaceMut::from_slices(2, 2, &mut floats, &mut bytes).unwrap();
-    assert_eq!(
-        problem.evaluate(&[0.0; 3], &mut ws, None).unwrap_err(),
-        Error::Shape {
-            field: Field::Theta,
-            expected: 2,
-            got: 3
-        }
-    );
-    assert_eq!(
-        problem
-            .evaluate(&[0.0, f32::NAN], &mut ws, None)
-            .unwrap_err(),
-        Error::NotFinite {
-            field: Field::Theta,
-            at: 1
-        }
-    );
-    let mut grad = [0.0f32; 1];
-    assert_eq!(
-        problem
-            .evaluate(&[0.0, 1.0], &mut ws, Some(&mut grad))
-            .unwrap_err(),
-        Error::Shape {
-            field: Field::Buffer,
-            expected: 2,
-            got: 1
-        }
-    );
-
-    // MAP with wrong lengths.
-    let prior = BoxPrior::uniform(-1.0, 1.0).unwrap();
-    let (mut theta, mut g, mut trial) = (vec![0.0f32; 3], vec![0.0f32; 2], vec![0.0f32; 2]);
-    let e = MapState::new_checked(
-        &problem,
-        prior,
-        MapOptions::DEFAULT,
-        ws,
-        &mut theta,
-        &mut g,
-        &mut trial,
-    )
-    .err()
-    .unwrap();
-    assert_eq!(
-        e,
-        Error::Shape {
-            field: Field::Theta,
-            expected: 2,
-            got: 3
-        }
-    );
-    let lo = [0.0f32; 3];
-    let hi = [1.0f32; 3];
-    let prior = BoxPrior::per_parameter(&lo, &hi).unwrap();
-    let mut ws = WorkspaceMut::from_slices(2, 2, &mut floats, &mut bytes).unwrap();
-    ws.reset();
-    let mut theta = vec![0.0f32; 2];
-    let e = MapState::new_checked(
-        &problem,
-        prior,
-        MapOptions::DEFAULT,
-        ws,
-        &mut theta,
-        &mut g,
-        &mut trial,
-    )
-    .err()
-    .unwrap();
-    assert_eq!(
-        e,
-        Error::Shape {
-            field: Field::Bounds,
-            expected: 2,
-            got: 3
-        }
-    );
-
-    // Priors and builders.
-    assert_eq!(
-        BoxPrior::uniform(1.0, 0.0).unwrap_err(),
-        Error::Bounds {
-            at: 0,
-            lo: 1.0,
-            hi: 0.0
-        }
-    );
-    assert_eq!(
-        BoxPrior::per_parameter(&[0.0, 2.0], &[1.0, 1.0]).unwrap_err(),
-        Error::Bounds {
-            at: 1,
-            lo: 2.0,
-            hi: 1.0
-        }
-    );
-    assert_eq!(
-        GridWorld::new_checked(0, 3, 0.1).unwrap_err(),
-        Error::Count {
-            field: Field::Grid,
-            min: 1,
-            max: MAX_STATES,
-            got: 0
-        }
-    );
-    assert_eq!(
-        GridWorld::new_checked(256, 256, 0.1).unwrap_err(),
-        Error::Count {
-            field: Field::NumStates,
-            min: 1,
-            max: MAX_STATES,
-            got: 65536
-        }
-    );
-    assert_eq!(
-        GridWorld::new_checked(2, 2, 1.5).unwrap_err(),
-        Error::OutOfRange {
-            field: Field::Option,
-            at: 0,
-            value: 1.5
-        }
-    );
-    let g = GridWorld::new_checked(2, 2, 0.1).unwrap();
-    let (mut run_end, mut next, mut prob) = (vec![0u32; 16], vec![0u16; 63], vec![0f32; 64]);
-    assert_eq!(
-        g.build(&mut run_end[..15], &mut next, &mut prob)
-            .unwrap_err(),
-        Error::Shape {
-            field: Field::RunEnd,
-            expected: 16,
-            got: 15
-        }
-    );
-    let nnz = g.num_nonzeros();
-    assert!(matches!(
-        g.build(&mut run_end, &mut next[..nnz - 1], &mut prob),
-        Err(Error::Shape { field: Field::NextState, got, .. }) if got == nnz - 1
-    ));
-    assert_eq!(
-        Line::new_checked(5, 1.0, 1.0).unwrap_err(),
-        Error::Bounds {
-            at: 0,
-            lo: 1.0,
-            hi: 1.0
-        }
-    );
-    assert_eq!(
-        Chain::new_checked(1).unwrap_err(),
-        Error::Count {
-            field: Field::NumStates,
-            min: 2,
-            max: MAX_STATES,
-            got: 1
-        }
-    );
+    });
 }
 
 // ---------------------------------------------------------------------------------------
@@ -1333,13 +1084,7 @@ fn one_cell_grid_builds_valid_transitions() {
 /// same way (`bounds(i)` falls back to `hi = 0`).
 #[test]
 fn map_state_with_a_directly_built_invalid_box() {
-    let next = [0u16];
-    let (run_end, prob) = deterministic(&next);
-    let t = Transitions::new_checked(1, 1, &run_end, &next, &prob).unwrap();
-    let mdp = Mdp::new_checked(t, 0.9).unwrap();
-    let demo = Demonstration::new_checked(&mdp, &[]).unwrap();
-    let problem =
-        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 1, 1), demo, 1.0).unwrap();
+    let problem = one_state_problem();
     let boxes = [
         BoxPrior::Uniform { lo: 1.0, hi: 0.0 },
         BoxPrior::Uniform {
@@ -1352,9 +1097,8 @@ fn map_state_with_a_directly_built_invalid_box() {
         },
     ];
     for prior in boxes {
-        let mut floats = vec![0.0f32; WorkspaceMut::f32_len(1, 1)];
-        let mut bytes = vec![0u8; 1];
-        let ws = WorkspaceMut::from_slices(1, 1, &mut floats, &mut bytes).unwrap();
+        let mut buffers = WorkspaceBuffers::new(1, 1);
+        let ws = buffers.view(1, 1);
         let (mut theta, mut g, mut trial) = ([0.5f32], [0.0f32], [0.0f32]);
         let r = MapState::new_checked(
             &problem,
@@ -1374,13 +1118,7 @@ fn map_state_with_a_directly_built_invalid_box() {
 /// out-of-bounds read in the adjoint (a bug found by this test).
 #[test]
 fn gradient_before_solve_with_dirty_policy_bytes() {
-    let next = [0u16];
-    let (run_end, prob) = deterministic(&next);
-    let t = Transitions::new_checked(1, 1, &run_end, &next, &prob).unwrap();
-    let mdp = Mdp::new_checked(t, 0.9).unwrap();
-    let demo = Demonstration::new_checked(&mdp, &[]).unwrap();
-    let problem =
-        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 1, 1), demo, 1.0).unwrap();
+    let problem = one_state_problem();
     let mut floats = vec![0.0f32; WorkspaceMut::f32_len(1, 1)];
     let mut bytes = vec![255u8; 1];
     let mut ws = WorkspaceMut::from_slices(1, 1, &mut floats, &mut bytes).unwrap();
@@ -1405,16 +1143,9 @@ fn gradient_before_solve_with_dirty_policy_bytes() {
 /// `core/src/gradient.rs`), and `Problem::gradient` indexes `ws.grad_state_action` likewise.
 #[test]
 fn reassigned_workspace_buffer() {
-    let next = [0u16];
-    let (run_end, prob) = deterministic(&next);
-    let t = Transitions::new_checked(1, 1, &run_end, &next, &prob).unwrap();
-    let mdp = Mdp::new_checked(t, 0.9).unwrap();
-    let demo = Demonstration::new_checked(&mdp, &[]).unwrap();
-    let problem =
-        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 1, 1), demo, 1.0).unwrap();
-    let mut floats = vec![0.0f32; WorkspaceMut::f32_len(1, 1)];
-    let mut bytes = vec![0u8; 1];
-    let mut ws = WorkspaceMut::from_slices(1, 1, &mut floats, &mut bytes).unwrap();
+    let problem = one_state_problem();
+    let mut buffers = WorkspaceBuffers::new(1, 1);
+    let mut ws = buffers.view(1, 1);
     ws.reward = &mut [];
     assert!(problem.solve(&[0.5], &mut ws).is_err());
 }

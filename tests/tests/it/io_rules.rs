@@ -1,5 +1,7 @@
-//! The rules of FORMATS.md for the MDP and demonstration files, one test per rule, plus the
-//! test vectors, round trips and a no-panic fuzz loop over the readers.
+//! The rules of FORMATS.md for the MDP and demonstration files, one table row per rule
+//! (the base MDP broken one way, or bytes, and the field the error must name), plus the
+//! accepted edge cases, the test vectors, round trips and a no-panic fuzz loop over the
+//! readers.
 
 use std::path::{Path, PathBuf};
 
@@ -7,6 +9,9 @@ use active_irl::io::{
     self, InputError, MdpFile, RewardData, demo_csv_line, demo_to_json_value, parse_demo, parse_mdp,
 };
 use active_irl_core::Pair;
+use active_irl_tests::table::Input::{Edit, Raw, Text};
+use active_irl_tests::table::{Rule, for_each_case, rule};
+use active_irl_tests::vectors_dir;
 use serde_json::{Value, json};
 
 const MDP_FILE: &str = "bad.mdp.json";
@@ -42,41 +47,8 @@ fn with(key: &str, value: Value) -> Value {
     v
 }
 
-fn without(key: &str) -> Value {
-    let mut v = base();
-    v.as_object_mut().unwrap().remove(key);
-    v
-}
-
-/// Asserts that `v` is rejected with `field`, and that the message names the file and field.
-fn rejects(v: &Value, field: &str) -> InputError {
-    let e = parse(v).expect_err("must be rejected");
-    check_error(&e, MDP_FILE, field);
-    e
-}
-
-fn check_error(e: &InputError, file: &str, field: &str) {
-    assert_eq!(e.field, field, "wrong field in: {e}");
-    assert_eq!(e.file, file, "wrong file in: {e}");
-    let shown = e.to_string();
-    assert!(
-        shown.starts_with(&format!("{file}: ")),
-        "file not named: {shown}"
-    );
-    assert!(
-        shown.contains(&format!(": {field}: ")),
-        "field not named: {shown}"
-    );
-}
-
 fn base_mdp() -> MdpFile {
     parse(&base()).expect("the base MDP is valid")
-}
-
-fn demo_rejects(bytes: &[u8], field: &str) -> InputError {
-    let e = parse_demo(DEMO_FILE, bytes, &base_mdp()).expect_err("must be rejected");
-    check_error(&e, DEMO_FILE, field);
-    e
 }
 
 fn transitions_with(x: usize, a: usize, list: Value) -> Value {
@@ -85,7 +57,211 @@ fn transitions_with(x: usize, a: usize, list: Value) -> Value {
     v
 }
 
-// ---- The base case -----------------------------------------------------------------------
+/// Removes `key` from the object `v`.
+fn remove(v: &mut Value, key: &str) {
+    v.as_object_mut().expect("an object").remove(key);
+}
+
+/// Removes the last entry of the list `v`.
+fn pop(v: &mut Value) {
+    v.as_array_mut().expect("a list").pop();
+}
+
+/// Appends `entry` to the list `v`.
+fn push(v: &mut Value, entry: Value) {
+    v.as_array_mut().expect("a list").push(entry);
+}
+
+/// `n` distinct action names.
+fn action_names(n: usize) -> Value {
+    json!((0..n).map(|i| format!("a{i}")).collect::<Vec<_>>())
+}
+
+/// Checks that `e` is about `file` and `field` (`""`: the file as a whole), that its message
+/// says every one of `says`, and that its display names the file and the field.
+fn check_error(e: &InputError, file: &str, field: &str, says: &[&str]) {
+    assert_eq!(e.field, field, "wrong field in: {e}");
+    assert_eq!(e.file, file, "wrong file in: {e}");
+    let shown = e.to_string();
+    assert!(
+        shown.starts_with(&format!("{file}: ")),
+        "file not named: {shown}"
+    );
+    if !field.is_empty() {
+        assert!(
+            shown.contains(&format!(": {field}: ")),
+            "field not named: {shown}"
+        );
+    }
+    for fragment in says {
+        assert!(e.message.contains(fragment), "{fragment:?} not said: {e}");
+    }
+}
+
+/// Every rule of the MDP file, broken in the base MDP, and the field the error names.
+#[rustfmt::skip]
+const MDP_RULES: &[Rule] = &[
+    // format
+    rule("format_v2",             Edit(|v| v["format"] = json!("active-irl/mdp-v2")), "format"),
+    rule("format_of_a_demo",      Edit(|v| v["format"] = json!("active-irl/demo-v1")), "format"),
+    rule("format_number",         Edit(|v| v["format"] = json!(1)), "format"),
+    rule("format_missing",        Edit(|v| remove(v, "format")), "format"),
+    // gamma: in [0, 1) as an f32, a number
+    rule("gamma_1",               Edit(|v| v["gamma"] = json!(1.0)), "gamma"),
+    rule("gamma_1_integer",       Edit(|v| v["gamma"] = json!(1)), "gamma"),
+    rule("gamma_negative",        Edit(|v| v["gamma"] = json!(-0.01)), "gamma"),
+    // 1 - 1e-12 is below 1 in f64 but is 1 as an f32, which the core rejects.
+    rule("gamma_1_as_f32",        Edit(|v| v["gamma"] = json!(1.0 - 1e-12)), "gamma"),
+    rule("gamma_string",          Edit(|v| v["gamma"] = json!("NaN")), "gamma"),
+    rule("gamma_null",            Edit(|v| v["gamma"] = json!(null)), "gamma"),
+    rule("gamma_list",            Edit(|v| v["gamma"] = json!([0.5])), "gamma"),
+    // JSON cannot hold NaN or infinity; serde_json rejects an overflowing literal as a syntax
+    // error (with its position), so no field is named, only the file.
+    rule("gamma_1e999",           Text(|t| t.replacen("\"gamma\":0.9", "\"gamma\":1e999", 1)), "").says(&["line 1"]),
+    // actions: 1 to 255 distinct names
+    rule("actions_repeated",      Edit(|v| v["actions"] = json!(["L", "R", "L"])), "actions[2]").says(&["actions[0]"]),
+    rule("actions_none",          Edit(|v| v["actions"] = json!([])), "actions"),
+    rule("actions_256",           Edit(|v| v["actions"] = action_names(256)), "actions"),
+    rule("actions_string",        Edit(|v| v["actions"] = json!("LR")), "actions"),
+    rule("actions_number",        Edit(|v| v["actions"] = json!(["L", 7])), "actions[1]"),
+    // num_states: 1 to 65535, an integer, checked against the data
+    rule("num_states_0",          Edit(|v| v["num_states"] = json!(0)), "num_states"),
+    rule("num_states_65536",      Edit(|v| v["num_states"] = json!(65536)), "num_states"),
+    rule("num_states_negative",   Edit(|v| v["num_states"] = json!(-1)), "num_states"),
+    rule("num_states_float",      Edit(|v| v["num_states"] = json!(4.0)), "num_states"),
+    rule("num_states_1e30",       Edit(|v| v["num_states"] = json!(1e30)), "num_states"),
+    rule("num_states_string",     Edit(|v| v["num_states"] = json!("4")), "num_states"),
+    // A huge count must neither allocate nor pass: only the data present is trusted.
+    rule("num_states_beyond_u64", Text(|t| t.replacen("\"num_states\":4", "\"num_states\":99999999999999999999999999", 1)), "num_states"),
+    rule("num_states_65535",      Edit(|v| v["num_states"] = json!(65535)), "transitions"),
+    // transitions: one list per state, of one list per action
+    rule("transitions_3_of_4",    Edit(|v| pop(&mut v["transitions"])), "transitions").says(&["3", "4"]),
+    rule("transitions_object",    Edit(|v| v["transitions"] = json!({})), "transitions"),
+    rule("transitions_missing",   Edit(|v| remove(v, "transitions")), "transitions"),
+    rule("action_lists_1_of_2",   Edit(|v| pop(&mut v["transitions"][2])), "transitions[2]"),
+    rule("action_lists_3_of_2",   Edit(|v| push(&mut v["transitions"][1], json!([[0, 1.0]]))), "transitions[1]"),
+    rule("action_lists_number",   Edit(|v| v["transitions"][3] = json!(5)), "transitions[3]"),
+    rule("list_empty",            Edit(|v| v["transitions"][3][1] = json!([])), "transitions[3][1]"),
+    rule("list_null",             Edit(|v| v["transitions"][3][1] = json!(null)), "transitions[3][1]"),
+    // [next, probability] pairs
+    rule("pair_of_one",           Edit(|v| v["transitions"][1][0] = json!([[0]])), "transitions[1][0][0]"),
+    rule("pair_of_three",         Edit(|v| v["transitions"][1][0] = json!([[0, 1.0], [1, 0.0, 0]])), "transitions[1][0][1]"),
+    rule("pair_flat",             Edit(|v| v["transitions"][1][0] = json!([0, 1.0])), "transitions[1][0][0]"),
+    rule("next_4",                Edit(|v| v["transitions"][3][1] = json!([[3, 0.5], [4, 0.5]])), "transitions[3][1][1]").says(&["num_states = 4"]),
+    rule("next_negative",         Edit(|v| v["transitions"][0][0] = json!([[-1, 1.0]])), "transitions[0][0][0]"),
+    rule("next_float",            Edit(|v| v["transitions"][0][0] = json!([[1.5, 1.0]])), "transitions[0][0][0]"),
+    rule("next_string",           Edit(|v| v["transitions"][0][0] = json!([["1", 1.0]])), "transitions[0][0][0]"),
+    rule("next_huge",             Edit(|v| v["transitions"][0][0] = json!([[99999999999u64, 1.0]])), "transitions[0][0][0]"),
+    rule("p_negative_second",     Edit(|v| v["transitions"][2][0] = json!([[1, 1.1], [0, -0.1]])), "transitions[2][0][0]"),
+    rule("p_negative_middle",     Edit(|v| v["transitions"][2][0] = json!([[1, 0.5], [0, -0.1], [2, 0.6]])), "transitions[2][0][1]"),
+    rule("p_above_one",           Edit(|v| v["transitions"][2][1] = json!([[3, 1.5]])), "transitions[2][1][0]").says(&["1.5"]),
+    rule("p_string",              Edit(|v| v["transitions"][2][1] = json!([[3, "1"]])), "transitions[2][1][0]"),
+    rule("p_sum_0_7",             Edit(|v| v["transitions"][3][0] = json!([[2, 0.5], [3, 0.2]])), "transitions[3][0]").says(&["sum to 0.7", "expected 1"]),
+    // Beyond the 1e-6 tolerance, on either side.
+    rule("p_sum_below_tolerance", Edit(|v| v["transitions"][3][0] = json!([[2, 0.5], [3, 0.499998]])), "transitions[3][0]"),
+    rule("p_sum_above_tolerance", Edit(|v| v["transitions"][3][0] = json!([[2, 0.5], [3, 0.500002]])), "transitions[3][0]"),
+    // reward: S numbers or S rows of A, finite as f32
+    rule("reward_3_of_4",         Edit(|v| v["reward"] = json!([0.0, 0.0, 1.0])), "reward"),
+    rule("reward_empty",          Edit(|v| v["reward"] = json!([])), "reward"),
+    rule("reward_number",         Edit(|v| v["reward"] = json!(1.0)), "reward"),
+    rule("reward_row_short",      Edit(|v| v["reward"] = json!([[0, 1], [0, 1], [0], [0, 1]])), "reward[2]"),
+    rule("reward_row_number",     Edit(|v| v["reward"] = json!([[0, 1], [0, 1], [0, 1], 3])), "reward[3]"),
+    rule("reward_mixed",          Edit(|v| v["reward"] = json!([0, [0, 1], 0, 0])), "reward[1]"),
+    rule("reward_1e300",          Edit(|v| v["reward"] = json!([0.0, 1e300, 0.0, 0.0])), "reward[1]").says(&["finite"]),
+    rule("reward_row_1e39",       Edit(|v| v["reward"] = json!([[0, 1], [0, 1], [0, -1e39], [0, 1]])), "reward[2][1]"),
+    rule("reward_string",         Edit(|v| v["reward"] = json!([0.0, "1", 0.0, 0.0])), "reward[1]"),
+    // features: S rows of the same positive length, finite as f32
+    rule("features_ragged",       Edit(|v| v["features"] = json!([[1, 0], [0, 1], [0.5], [0, 0]])), "features[2]"),
+    rule("features_3_rows",       Edit(|v| v["features"] = json!([[1, 0], [0, 1], [0, 0]])), "features"),
+    rule("features_1e300",        Edit(|v| v["features"] = json!([[1, 0], [0, 1], [0, 1e300], [0, 0]])), "features[2][1]"),
+    rule("features_number_row",   Edit(|v| v["features"] = json!([[1, 0], [0, 1], 0, [0, 0]])), "features[2]"),
+    rule("features_empty_rows",   Edit(|v| v["features"] = json!([[], [], [], []])), "features[0]"),
+    rule("features_one_empty",    Edit(|v| v["features"] = json!([[1], [], [1], [1]])), "features[1]"),
+    // grid: width x height = num_states, nothing else
+    rule("grid_3x2",              Edit(|v| v["grid"] = json!({"width": 3, "height": 2})), "grid").says(&["num_states = 4"]),
+    rule("grid_overflowing",      Edit(|v| v["grid"] = json!({"width": 4294967296u64, "height": 4294967296u64})), "grid"),
+    rule("grid_width_0",          Edit(|v| v["grid"] = json!({"width": 0, "height": 4})), "grid.width"),
+    rule("grid_no_height",        Edit(|v| v["grid"] = json!({"width": 4})), "grid.height"),
+    rule("grid_unknown_field",    Edit(|v| v["grid"] = json!({"width": 2, "height": 2, "wrap": true})), "grid.wrap"),
+    rule("grid_list",             Edit(|v| v["grid"] = json!([2, 2])), "grid"),
+    // state_names: S strings
+    rule("state_names_3_of_4",    Edit(|v| v["state_names"] = json!(["a", "b", "c"])), "state_names"),
+    rule("state_names_number",    Edit(|v| v["state_names"] = json!(["a", "b", "c", 4])), "state_names[3]"),
+    // unknown and missing fields
+    rule("unknown_field",         Edit(|v| v["rewards"] = json!([0, 0, 0, 1])), "rewards").says(&["unknown"]),
+    rule("misspelt_field",        Edit(|v| { remove(v, "gamma"); v["gama"] = json!(0.9) }), "gama").says(&["gamma"]),
+    rule("actions_missing",       Edit(|v| remove(v, "actions")), "actions").says(&["missing"]),
+    rule("only_format",           Edit(|v| *v = json!({"format": "active-irl/mdp-v1"})), "gamma").says(&["actions", "num_states", "transitions"]),
+    // malformed files: about the file as a whole
+    rule("empty",                 Raw(b""), ""),
+    rule("blank",                 Raw(b"   "), ""),
+    rule("unclosed",              Raw(b"{"), ""),
+    rule("trailing_comma",        Raw(b"{\"format\": \"active-irl/mdp-v1\",}"), ""),
+    rule("a_list",                Raw(b"[]"), ""),
+    rule("a_number",              Raw(b"42"), ""),
+    rule("a_string",              Raw(b"\"active-irl/mdp-v1\""), ""),
+    rule("null",                  Raw(b"null"), ""),
+    rule("trailing_text",         Raw(b"{\"format\": \"active-irl/mdp-v1\"} trailing"), ""),
+    rule("deeply_nested",         Text(|_| "[".repeat(100_000)), ""),
+    rule("syntax_error_line_3",   Raw(b"{\n\"format\": \"active-irl/mdp-v1\",\n\"gamma\": 0.9 x}"), "").says(&["line 3"]),
+];
+
+#[test]
+fn every_mdp_rule_is_rejected_naming_the_field() {
+    for_each_case(MDP_RULES, |r| {
+        let e = parse_mdp(MDP_FILE, &r.input.bytes(&base())).expect_err("must be rejected");
+        check_error(&e, MDP_FILE, r.field, r.says);
+    });
+}
+
+/// Every rule of the demonstration files (JSON and CSV) over the base MDP.
+#[rustfmt::skip]
+const DEMO_RULES: &[Rule] = &[
+    // JSON: the format, known fields
+    rule("format_of_an_mdp",     Raw(br#"{"format": "active-irl/mdp-v1", "pairs": []}"#), "format"),
+    rule("format_missing",       Raw(br#"{"pairs": []}"#), "format"),
+    rule("unknown_field",        Raw(br#"{"format": "active-irl/demo-v1", "pairs": [], "eta": 1}"#), "eta"),
+    rule("pairs_missing",        Raw(br#"{"format": "active-irl/demo-v1"}"#), "pairs"),
+    rule("pairs_object",         Raw(br#"{"format": "active-irl/demo-v1", "pairs": {}}"#), "pairs"),
+    rule("unclosed",             Raw(br#"{"format": "#), ""),
+    // actions: a name of the MDP or an index below A
+    rule("action_unknown_name",  Raw(br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0, "action": "L"}, {"state": 1, "action": "Up"}]}"#), "pairs[1].action").says(&["\"Up\""]),
+    rule("action_null",          Raw(br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0, "action": null}]}"#), "pairs[0].action"),
+    rule("csv_action_unknown",   Raw(b"state,action\n0,L\n1,Up\n"), "line 3"),
+    rule("action_index_2",       Raw(br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0, "action": 2}]}"#), "pairs[0].action"),
+    rule("action_index_negative", Raw(br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0, "action": -1}]}"#), "pairs[0].action"),
+    rule("csv_action_index_2",   Raw(b"state,action\n0,2\n"), "line 2"),
+    // states: an index below S
+    rule("state_4",              Raw(br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0, "action": 0}, {"state": 0, "action": 0}, {"state": 4, "action": 0}]}"#), "pairs[2].state"),
+    rule("state_huge",           Raw(br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 99999999999, "action": 0}]}"#), "pairs[0].state"),
+    rule("state_string",         Raw(br#"{"format": "active-irl/demo-v1", "pairs": [{"state": "1", "action": 0}]}"#), "pairs[0].state"),
+    rule("state_missing",        Raw(br#"{"format": "active-irl/demo-v1", "pairs": [{"action": 0}]}"#), "pairs[0].state"),
+    rule("pair_unknown_field",   Raw(br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0, "action": 0, "t": 1}]}"#), "pairs[0].t"),
+    rule("csv_state_4",          Raw(b"state,action\n4,L\n"), "line 2"),
+    // CSV: the header `state,action`, then `state,action` lines
+    rule("csv_no_header",        Raw(b"0,L\n1,R\n"), "line 1"),
+    rule("csv_semicolon",        Raw(b"state;action\n0,L\n"), "line 1"),
+    rule("csv_capitalised",      Raw(b"State,Action\n0,L\n"), "line 1"),
+    rule("csv_third_column",     Raw(b"state,action,time\n0,L\n"), "line 1"),
+    rule("empty",                Raw(b""), ""),
+    rule("csv_one_field",        Raw(b"state,action\n0,L\n1\n"), "line 3"),
+    rule("csv_three_fields",     Raw(b"state,action\n0,L\n1,R,2\n"), "line 3"),
+    rule("csv_state_not_number", Raw(b"state,action\n0,L\nx,R\n"), "line 3"),
+    rule("csv_state_negative",   Raw(b"state,action\n0,L\n-1,R\n"), "line 3"),
+    rule("csv_blank_line",       Raw(b"state,action\n0,L\n\n1,R\n"), "line 3"),
+    rule("csv_not_utf8",         Raw(b"state,action\n0,L\n1,\xFF\n"), "line 3"),
+];
+
+#[test]
+fn every_demo_rule_is_rejected_naming_the_field() {
+    let m = base_mdp();
+    for_each_case(DEMO_RULES, |r| {
+        let e = parse_demo(DEMO_FILE, &r.input.bytes(&base()), &m).expect_err("must be rejected");
+        check_error(&e, DEMO_FILE, r.field, r.says);
+    });
+}
+
+// ---- accepted edge cases -----------------------------------------------------------------
 
 #[test]
 fn base_mdp_is_valid_and_core_accepts_it() {
@@ -123,61 +299,9 @@ fn optional_fields_may_be_left_out() {
     assert_eq!(m.state_name(2), "2");
 }
 
-// ---- format ------------------------------------------------------------------------------
-
 #[test]
-fn bad_format_string() {
-    rejects(&with("format", json!("active-irl/mdp-v2")), "format");
-    rejects(&with("format", json!("active-irl/demo-v1")), "format");
-    rejects(&with("format", json!(1)), "format");
-    rejects(&without("format"), "format");
-}
-
-// ---- gamma -------------------------------------------------------------------------------
-
-#[test]
-fn gamma_one_is_rejected() {
-    rejects(&with("gamma", json!(1.0)), "gamma");
-    rejects(&with("gamma", json!(1)), "gamma");
-    rejects(&with("gamma", json!(-0.01)), "gamma");
-    // 1 - 1e-12 is below 1 in f64 but is 1 as an f32, which the core rejects.
-    rejects(&with("gamma", json!(1.0 - 1e-12)), "gamma");
+fn gamma_zero_is_accepted() {
     assert!(parse(&with("gamma", json!(0))).is_ok());
-}
-
-#[test]
-fn gamma_not_a_number_is_rejected() {
-    rejects(&with("gamma", json!("NaN")), "gamma");
-    rejects(&with("gamma", json!(null)), "gamma");
-    rejects(&with("gamma", json!([0.5])), "gamma");
-    // JSON cannot hold NaN or infinity; serde_json rejects an overflowing literal as a syntax
-    // error (with its position), so no field is named, only the file.
-    let text =
-        serde_json::to_string(&base())
-            .unwrap()
-            .replacen("\"gamma\":0.9", "\"gamma\":1e999", 1);
-    assert!(text.contains("1e999"));
-    let e = parse_mdp(MDP_FILE, text.as_bytes()).expect_err("1e999 must be rejected");
-    assert!(e.to_string().starts_with("bad.mdp.json: "), "{e}");
-    assert!(e.field.is_empty() || e.field == "gamma", "{e}");
-    assert!(e.message.contains("line 1"), "position kept: {e}");
-}
-
-// ---- actions -----------------------------------------------------------------------------
-
-#[test]
-fn duplicate_action_names() {
-    let e = rejects(&with("actions", json!(["L", "R", "L"])), "actions[2]");
-    assert!(e.message.contains("actions[0]"), "{e}");
-}
-
-#[test]
-fn zero_and_256_actions() {
-    rejects(&with("actions", json!([])), "actions");
-    let names: Vec<String> = (0..256).map(|i| format!("a{i}")).collect();
-    rejects(&with("actions", json!(names)), "actions");
-    rejects(&with("actions", json!("LR")), "actions");
-    rejects(&with("actions", json!(["L", 7])), "actions[1]");
 }
 
 #[test]
@@ -192,151 +316,6 @@ fn two_hundred_fifty_five_actions_are_accepted() {
     assert_eq!(m.num_actions(), 255);
     assert_eq!(m.action_index("a254"), Some(254));
     assert!(m.mdp().is_ok());
-}
-
-// ---- num_states --------------------------------------------------------------------------
-
-#[test]
-fn num_states_zero_and_65536() {
-    rejects(&with("num_states", json!(0)), "num_states");
-    rejects(&with("num_states", json!(65536)), "num_states");
-    rejects(&with("num_states", json!(-1)), "num_states");
-    rejects(&with("num_states", json!(4.0)), "num_states");
-    rejects(&with("num_states", json!(1e30)), "num_states");
-    rejects(&with("num_states", json!("4")), "num_states");
-    // A huge count must neither allocate nor pass: only the data present is trusted.
-    let text = serde_json::to_string(&base()).unwrap().replacen(
-        "\"num_states\":4",
-        "\"num_states\":99999999999999999999999999",
-        1,
-    );
-    let e = parse_mdp(MDP_FILE, text.as_bytes()).unwrap_err();
-    check_error(&e, MDP_FILE, "num_states");
-}
-
-#[test]
-fn num_states_65535_is_checked_against_the_data() {
-    // Allowed count, but the transitions hold only 4 entries.
-    rejects(&with("num_states", json!(65535)), "transitions");
-}
-
-// ---- transitions -------------------------------------------------------------------------
-
-#[test]
-fn transitions_count_mismatch() {
-    let mut v = base();
-    v["transitions"].as_array_mut().unwrap().pop();
-    let e = rejects(&v, "transitions");
-    assert!(e.message.contains('3') && e.message.contains('4'), "{e}");
-    rejects(&with("transitions", json!({})), "transitions");
-    rejects(&without("transitions"), "transitions");
-}
-
-#[test]
-fn wrong_number_of_action_lists() {
-    let mut v = base();
-    v["transitions"][2].as_array_mut().unwrap().pop();
-    rejects(&v, "transitions[2]");
-    let mut v = base();
-    v["transitions"][1]
-        .as_array_mut()
-        .unwrap()
-        .push(json!([[0, 1.0]]));
-    rejects(&v, "transitions[1]");
-    let mut v = base();
-    v["transitions"][3] = json!(5);
-    rejects(&v, "transitions[3]");
-}
-
-#[test]
-fn empty_transition_list() {
-    rejects(&transitions_with(3, 1, json!([])), "transitions[3][1]");
-    rejects(&transitions_with(3, 1, json!(null)), "transitions[3][1]");
-}
-
-#[test]
-fn pair_not_two_elements() {
-    rejects(
-        &transitions_with(1, 0, json!([[0]])),
-        "transitions[1][0][0]",
-    );
-    rejects(
-        &transitions_with(1, 0, json!([[0, 1.0], [1, 0.0, 0]])),
-        "transitions[1][0][1]",
-    );
-    rejects(
-        &transitions_with(1, 0, json!([0, 1.0])),
-        "transitions[1][0][0]",
-    );
-}
-
-#[test]
-fn next_out_of_range() {
-    let e = rejects(
-        &transitions_with(3, 1, json!([[3, 0.5], [4, 0.5]])),
-        "transitions[3][1][1]",
-    );
-    assert!(e.message.contains("num_states = 4"), "{e}");
-    rejects(
-        &transitions_with(0, 0, json!([[-1, 1.0]])),
-        "transitions[0][0][0]",
-    );
-    rejects(
-        &transitions_with(0, 0, json!([[1.5, 1.0]])),
-        "transitions[0][0][0]",
-    );
-    rejects(
-        &transitions_with(0, 0, json!([["1", 1.0]])),
-        "transitions[0][0][0]",
-    );
-    rejects(
-        &transitions_with(0, 0, json!([[99999999999u64, 1.0]])),
-        "transitions[0][0][0]",
-    );
-}
-
-#[test]
-fn probability_below_zero() {
-    rejects(
-        &transitions_with(2, 0, json!([[1, 1.1], [0, -0.1]])),
-        "transitions[2][0][0]",
-    );
-    rejects(
-        &transitions_with(2, 0, json!([[1, 0.5], [0, -0.1], [2, 0.6]])),
-        "transitions[2][0][1]",
-    );
-}
-
-#[test]
-fn probability_above_one() {
-    let e = rejects(
-        &transitions_with(2, 1, json!([[3, 1.5]])),
-        "transitions[2][1][0]",
-    );
-    assert!(e.message.contains("1.5"), "{e}");
-    rejects(
-        &transitions_with(2, 1, json!([[3, "1"]])),
-        "transitions[2][1][0]",
-    );
-}
-
-#[test]
-fn probabilities_sum_to_0_7() {
-    let e = rejects(
-        &transitions_with(3, 0, json!([[2, 0.5], [3, 0.2]])),
-        "transitions[3][0]",
-    );
-    assert!(e.message.contains("sum to 0.7"), "{e}");
-    assert!(e.message.contains("expected 1"), "{e}");
-    // Beyond the 1e-6 tolerance, on either side.
-    rejects(
-        &transitions_with(3, 0, json!([[2, 0.5], [3, 0.499998]])),
-        "transitions[3][0]",
-    );
-    rejects(
-        &transitions_with(3, 0, json!([[2, 0.5], [3, 0.500002]])),
-        "transitions[3][0]",
-    );
 }
 
 #[test]
@@ -369,157 +348,11 @@ fn repeated_next_is_summed() {
     assert!(m.mdp().is_ok());
 }
 
-// ---- reward ------------------------------------------------------------------------------
-
-#[test]
-fn reward_wrong_length() {
-    rejects(&with("reward", json!([0.0, 0.0, 1.0])), "reward");
-    rejects(&with("reward", json!([])), "reward");
-    rejects(&with("reward", json!(1.0)), "reward");
-}
-
-#[test]
-fn reward_row_wrong_length() {
-    rejects(
-        &with("reward", json!([[0, 1], [0, 1], [0], [0, 1]])),
-        "reward[2]",
-    );
-    rejects(
-        &with("reward", json!([[0, 1], [0, 1], [0, 1], 3])),
-        "reward[3]",
-    );
-    rejects(&with("reward", json!([0, [0, 1], 0, 0])), "reward[1]");
-}
-
 #[test]
 fn state_action_reward_is_read_row_major() {
     let m = parse(&with("reward", json!([[0, 1], [2, 3], [4, 5], [6, 7]]))).unwrap();
     let expected: Vec<f32> = (0..8).map(|i| i as f32).collect();
     assert_eq!(m.reward, Some(RewardData::StateAction(expected)));
-}
-
-#[test]
-fn reward_not_finite() {
-    let e = rejects(&with("reward", json!([0.0, 1e300, 0.0, 0.0])), "reward[1]");
-    assert!(e.message.contains("finite"), "{e}");
-    rejects(
-        &with("reward", json!([[0, 1], [0, 1], [0, -1e39], [0, 1]])),
-        "reward[2][1]",
-    );
-    rejects(&with("reward", json!([0.0, "1", 0.0, 0.0])), "reward[1]");
-}
-
-// ---- features ----------------------------------------------------------------------------
-
-#[test]
-fn features_ragged() {
-    rejects(
-        &with("features", json!([[1, 0], [0, 1], [0.5], [0, 0]])),
-        "features[2]",
-    );
-    rejects(
-        &with("features", json!([[1, 0], [0, 1], [0, 0]])),
-        "features",
-    );
-    rejects(
-        &with("features", json!([[1, 0], [0, 1], [0, 1e300], [0, 0]])),
-        "features[2][1]",
-    );
-    rejects(
-        &with("features", json!([[1, 0], [0, 1], 0, [0, 0]])),
-        "features[2]",
-    );
-}
-
-#[test]
-fn features_empty_rows() {
-    rejects(&with("features", json!([[], [], [], []])), "features[0]");
-    rejects(&with("features", json!([[1], [], [1], [1]])), "features[1]");
-}
-
-// ---- grid --------------------------------------------------------------------------------
-
-#[test]
-fn grid_mismatch() {
-    let e = rejects(&with("grid", json!({"width": 3, "height": 2})), "grid");
-    assert!(e.message.contains("num_states = 4"), "{e}");
-    rejects(
-        &with(
-            "grid",
-            json!({"width": 4294967296u64, "height": 4294967296u64}),
-        ),
-        "grid",
-    );
-    rejects(
-        &with("grid", json!({"width": 0, "height": 4})),
-        "grid.width",
-    );
-    rejects(&with("grid", json!({"width": 4})), "grid.height");
-    rejects(
-        &with("grid", json!({"width": 2, "height": 2, "wrap": true})),
-        "grid.wrap",
-    );
-    rejects(&with("grid", json!([2, 2])), "grid");
-}
-
-// ---- state_names -------------------------------------------------------------------------
-
-#[test]
-fn state_names_wrong_length() {
-    rejects(&with("state_names", json!(["a", "b", "c"])), "state_names");
-    rejects(
-        &with("state_names", json!(["a", "b", "c", 4])),
-        "state_names[3]",
-    );
-}
-
-// ---- unknown and missing fields ----------------------------------------------------------
-
-#[test]
-fn unknown_field_at_top_level() {
-    let e = rejects(&with("rewards", json!([0, 0, 0, 1])), "rewards");
-    assert!(e.message.contains("unknown"), "{e}");
-    let mut v = without("gamma");
-    v["gama"] = json!(0.9);
-    let e = rejects(&v, "gama");
-    assert!(e.message.contains("gamma"), "suggests the right name: {e}");
-}
-
-#[test]
-fn missing_required_fields_are_named() {
-    let e = rejects(&without("actions"), "actions");
-    assert!(e.message.contains("missing"), "{e}");
-    let v = json!({"format": "active-irl/mdp-v1"});
-    let e = rejects(&v, "gamma");
-    for k in ["actions", "num_states", "transitions"] {
-        assert!(e.message.contains(k), "{k} not named: {e}");
-    }
-}
-
-#[test]
-fn malformed_files_are_errors() {
-    for text in [
-        "",
-        "   ",
-        "{",
-        "{\"format\": \"active-irl/mdp-v1\",}",
-        "[]",
-        "42",
-        "\"active-irl/mdp-v1\"",
-        "null",
-        "{\"format\": \"active-irl/mdp-v1\"} trailing",
-    ] {
-        let e = parse_mdp(MDP_FILE, text.as_bytes()).expect_err(text);
-        assert!(e.to_string().starts_with("bad.mdp.json: "), "{e}");
-    }
-    let deep = "[".repeat(100_000);
-    assert!(parse_mdp(MDP_FILE, deep.as_bytes()).is_err());
-    let e = parse_mdp(
-        MDP_FILE,
-        b"{\n\"format\": \"active-irl/mdp-v1\",\n\"gamma\": 0.9 x}",
-    )
-    .unwrap_err();
-    assert!(e.message.contains("line 3"), "position kept: {e}");
 }
 
 #[test]
@@ -566,92 +399,6 @@ fn demo_json_and_csv_are_read() {
 }
 
 #[test]
-fn demo_bad_format() {
-    demo_rejects(br#"{"format": "active-irl/mdp-v1", "pairs": []}"#, "format");
-    demo_rejects(br#"{"pairs": []}"#, "format");
-    demo_rejects(
-        br#"{"format": "active-irl/demo-v1", "pairs": [], "eta": 1}"#,
-        "eta",
-    );
-    demo_rejects(br#"{"format": "active-irl/demo-v1"}"#, "pairs");
-    demo_rejects(br#"{"format": "active-irl/demo-v1", "pairs": {}}"#, "pairs");
-    let e = parse_demo(DEMO_FILE, b"{\"format\": ", &base_mdp()).unwrap_err();
-    assert!(e.to_string().starts_with("bad.demo: "), "{e}");
-}
-
-#[test]
-fn demo_unknown_action_name() {
-    let e = demo_rejects(
-        br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0, "action": "L"}, {"state": 1, "action": "Up"}]}"#,
-        "pairs[1].action",
-    );
-    assert!(e.message.contains("\"Up\""), "{e}");
-    demo_rejects(
-        br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0, "action": null}]}"#,
-        "pairs[0].action",
-    );
-    demo_rejects(b"state,action\n0,L\n1,Up\n", "line 3");
-}
-
-#[test]
-fn demo_action_index_out_of_range() {
-    demo_rejects(
-        br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0, "action": 2}]}"#,
-        "pairs[0].action",
-    );
-    demo_rejects(
-        br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0, "action": -1}]}"#,
-        "pairs[0].action",
-    );
-    demo_rejects(b"state,action\n0,2\n", "line 2");
-}
-
-#[test]
-fn demo_state_out_of_range() {
-    demo_rejects(
-        br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0, "action": 0}, {"state": 0, "action": 0}, {"state": 4, "action": 0}]}"#,
-        "pairs[2].state",
-    );
-    demo_rejects(
-        br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 99999999999, "action": 0}]}"#,
-        "pairs[0].state",
-    );
-    demo_rejects(
-        br#"{"format": "active-irl/demo-v1", "pairs": [{"state": "1", "action": 0}]}"#,
-        "pairs[0].state",
-    );
-    demo_rejects(
-        br#"{"format": "active-irl/demo-v1", "pairs": [{"action": 0}]}"#,
-        "pairs[0].state",
-    );
-    demo_rejects(
-        br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0, "action": 0, "t": 1}]}"#,
-        "pairs[0].t",
-    );
-    demo_rejects(b"state,action\n4,L\n", "line 2");
-}
-
-#[test]
-fn demo_csv_bad_header() {
-    demo_rejects(b"0,L\n1,R\n", "line 1");
-    demo_rejects(b"state;action\n0,L\n", "line 1");
-    demo_rejects(b"State,Action\n0,L\n", "line 1");
-    demo_rejects(b"state,action,time\n0,L\n", "line 1");
-    let e = parse_demo(DEMO_FILE, b"", &base_mdp()).unwrap_err();
-    assert!(e.to_string().starts_with("bad.demo: "), "{e}");
-}
-
-#[test]
-fn demo_csv_bad_line() {
-    demo_rejects(b"state,action\n0,L\n1\n", "line 3");
-    demo_rejects(b"state,action\n0,L\n1,R,2\n", "line 3");
-    demo_rejects(b"state,action\n0,L\nx,R\n", "line 3");
-    demo_rejects(b"state,action\n0,L\n-1,R\n", "line 3");
-    demo_rejects(b"state,action\n0,L\n\n1,R\n", "line 3");
-    demo_rejects(b"state,action\n0,L\n1,\xFF\n", "line 3");
-}
-
-#[test]
 fn demo_writers_round_trip() {
     let m = base_mdp();
     let pairs = vec![
@@ -681,10 +428,6 @@ fn demo_writers_round_trip() {
 }
 
 // ---- test vectors ------------------------------------------------------------------------
-
-fn vectors_dir() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/vectors"))
-}
 
 fn vector_files() -> Vec<PathBuf> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(vectors_dir())
