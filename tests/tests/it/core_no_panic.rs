@@ -6,8 +6,10 @@
 //! errors are pinned down, so that a checker that accepts everything would fail.
 //!
 //! The panics these tests found in the core (since fixed) are kept as regression tests at the
-//! end of this file, each with its input. The arbitrary-input tests still steer around those
-//! inputs (they were written while the bugs were open); the regressions cover them.
+//! end of this file, each with its input; the arbitrary-input tests feed those inputs too
+//! (run ends past the nonzeros, a one-cell grid, corrupt storage counts, directly built
+//! invalid boxes, dirty policy bytes, reassigned workspace buffers, zero and overflowing
+//! action counts and sizes).
 
 use active_irl_core::gradient::{solve_adjoint, state_gradient};
 use active_irl_core::gridworld::{Chain, GridWorld, Line};
@@ -41,7 +43,8 @@ fn reference_valid(s: usize, a: usize, run_end: &[u32], next: &[u16], prob: &[f3
     let mut start = 0usize;
     for &end in run_end {
         let end = end as usize;
-        if end <= start {
+        // Strictly increasing, up to the last: no run may reach past the nonzeros.
+        if end <= start || end > nnz {
             return false;
         }
         let mut sum = 0.0f32;
@@ -124,6 +127,7 @@ fn exercise_mdp(mdp: &Mdp<'_>, j: &Junk) {
     let _ = solve::greedy_policy(&q, a, &mut policy);
     let _ = solve::greedy_policy(&q, j.num_actions, &mut policy);
     let _ = solve::is_greedy(&q, a, &policy);
+    let _ = solve::is_greedy(&q, j.num_actions, &policy);
     let mut v_pi = j.buf(4, s);
     let _ = solve::evaluate_policy(mdp, reward, &policy, &mut v_pi, options);
     let _ = solve::max_abs(&v);
@@ -177,14 +181,11 @@ fn exercise_mdp(mdp: &Mdp<'_>, j: &Junk) {
     let (d, mut mu, mut mu_scratch) = (j.buf(8, s), j.buf(9, s), j.buf(10, s));
     let _ = solve_adjoint(mdp, &policy, &d, &mut mu, &mut mu_scratch, options);
     let mut out = j.buf(11, s);
-    if j.num_actions <= MAX_ACTIONS {
-        // Larger counts overflow: see `state_gradient_with_a_huge_action_count`.
-        let r = state_gradient(&q_any, j.num_actions, &mut out);
-        assert_eq!(
-            r.is_ok(),
-            j.num_actions >= 1 && q_any.len() == out.len() * j.num_actions
-        );
-    }
+    let r = state_gradient(&q_any, j.num_actions, &mut out);
+    assert_eq!(
+        r.is_ok(),
+        j.num_actions >= 1 && out.len().checked_mul(j.num_actions) == Some(q_any.len())
+    );
 
     // Problems over every reward model, some of the wrong size.
     let (ds, da) = j.dims;
@@ -204,6 +205,22 @@ fn exercise_mdp(mdp: &Mdp<'_>, j: &Junk) {
     if let Ok(bumps) = GaussianBumps::new_checked(&points, j.alpha) {
         exercise_problem(mdp, bumps, demo, j);
     }
+}
+
+/// Swaps buffer `which` (0 to 6) of the workspace for an empty slice; returns whether it did
+/// (a larger `which` leaves the workspace alone).
+fn break_workspace(ws: &mut WorkspaceMut<'_>, which: usize) -> bool {
+    match which {
+        0 => ws.values = &mut [],
+        1 => ws.q = &mut [],
+        2 => ws.grad_state_action = &mut [],
+        3 => ws.adjoint = &mut [],
+        4 => ws.reward = &mut [],
+        5 => ws.grad_reward = &mut [],
+        6 => ws.policy = &mut [],
+        _ => return false,
+    }
+    true
 }
 
 /// Arbitrary calls on a problem (when its constructor accepts the model).
@@ -265,18 +282,32 @@ fn exercise_problem<M: RewardModel + Copy>(
     } else if !dims_ok {
         assert!(eval.is_err());
     }
-    let solved = problem.solve(&theta, &mut ws).is_ok();
+    let _ = problem.solve(&theta, &mut ws);
     let _ = problem.log_likelihood(&ws);
     let _ = problem.boltzmann(&ws).map(|pi| pi.num_states());
-    if solved {
-        // Only after a successful solve: see `gradient_before_solve_with_dirty_policy_bytes`.
-        let _ = problem.gradient(&theta, &mut ws, &mut grad);
-    }
+    let _ = problem.gradient(&theta, &mut ws, &mut grad);
     let mut nan_theta = theta.clone();
     if let Some(t) = nan_theta.first_mut() {
         *t = f32::NAN;
         let e = problem.evaluate(&nan_theta, &mut ws, None);
         assert!(e.is_err());
+    }
+
+    // The workspace's buffers are public fields: safe code may write any policy bytes (see
+    // `gradient_before_solve_with_dirty_policy_bytes`) and swap a buffer for an empty one
+    // after `from_slices` checked them (see `reassigned_workspace_buffer`).
+    ws.policy
+        .iter_mut()
+        .zip(j.bytes.iter().cycle())
+        .for_each(|(p, &b)| *p = b);
+    let _ = problem.gradient(&theta, &mut ws, &mut grad);
+    let broken = break_workspace(&mut ws, j.index.0 % 28);
+    if broken {
+        let _ = problem.solve(&theta, &mut ws);
+        let _ = problem.log_likelihood(&ws);
+        let _ = problem.boltzmann(&ws).map(|pi| pi.num_states());
+        let _ = problem.gradient(&theta, &mut ws, &mut grad);
+        let _ = problem.evaluate(&theta, &mut ws, Some(&mut grad));
     }
 
     // MAP from arbitrary starts, buffers, priors and options.
@@ -298,12 +329,24 @@ fn exercise_problem<M: RewardModel + Copy>(
                 .all(|(l, h)| l.is_finite() && h.is_finite() && l <= h)
     };
     assert_eq!(prior.is_ok(), prior_ok, "{prior:?}");
-    let prior = prior.unwrap_or(BoxPrior::Uniform { lo: -1.0, hi: 1.0 });
+    // A box the constructors reject can still be built from the public variants, and goes on
+    // to the MAP (see `map_state_with_a_directly_built_invalid_box`).
+    let prior = prior.unwrap_or(if which % 2 == 0 {
+        BoxPrior::Uniform { lo, hi }
+    } else {
+        BoxPrior::PerParameter {
+            lo: &lo_v,
+            hi: &hi_v,
+        }
+    });
     let _ = prior.bounds(j.index.0);
     let _ = prior.log_volume(p.min(64));
     let _ = prior.check_params(p);
     let mut probe = theta.clone();
-    prior.project(&mut probe);
+    if prior_ok {
+        // `project` is unchecked: it clamps into a box it takes to be valid.
+        prior.project(&mut probe);
+    }
     let _ = prior.contains(&probe);
 
     let (mut start, mut map_grad, mut trial) = (j.buf(5, p), j.buf(6, p), j.buf(7, p));
@@ -331,7 +374,7 @@ fn exercise_problem<M: RewardModel + Copy>(
             let _ = (state.iterate(), state.status(), state.solves());
         }
         Err(e) => {
-            if start_len != p && lengths_ok && dims_ok {
+            if start_len != p && lengths_ok && dims_ok && !broken {
                 // The options are checked first, then the prior, then theta's length.
                 assert!(
                     matches!(
@@ -356,10 +399,9 @@ fn exercise_problem<M: RewardModel + Copy>(
     }
 }
 
-/// Runs `Transitions::new_checked` (and, on success, everything downstream) on raw input.
-/// With `avoid_known_panic`, run ends above `run_end.last()` are lowered to it first: those
-/// make the core index `next` out of bounds (see `transitions_run_end_past_next_len`).
-fn transitions_case(raw: &RawTransitions, j: &Junk, avoid_known_panic: bool) {
+/// Runs `Transitions::new_checked` (and, on success, everything downstream) on raw input,
+/// run ends above `run_end.last()` included (see `transitions_run_end_past_next_len`).
+fn transitions_case(raw: &RawTransitions, j: &Junk) {
     let (s, a) = (raw.num_states, raw.num_actions);
     let mut run_end = raw.run_end.clone();
     if raw.fit_rows
@@ -379,9 +421,6 @@ fn transitions_case(raw: &RawTransitions, j: &Junk, avoid_known_panic: bool) {
         }
     }
     let last = run_end.last().copied().unwrap_or(0);
-    if avoid_known_panic {
-        run_end.iter_mut().for_each(|e| *e = (*e).min(last));
-    }
     let (mut next, mut prob) = (raw.next.clone(), raw.prob.clone());
     if raw.fit_nonzeros && last <= 64 {
         next.resize(last as usize, 0);
@@ -392,13 +431,11 @@ fn transitions_case(raw: &RawTransitions, j: &Junk, avoid_known_panic: bool) {
         next.iter_mut().for_each(|y| *y %= s as u16);
     }
     let result = Transitions::new_checked(s, a, &run_end, &next, &prob);
-    if avoid_known_panic {
-        assert_eq!(
-            result.is_ok(),
-            reference_valid(s, a, &run_end, &next, &prob),
-            "{result:?}"
-        );
-    }
+    assert_eq!(
+        result.is_ok(),
+        reference_valid(s, a, &run_end, &next, &prob),
+        "{result:?}"
+    );
     match result {
         Ok(t) => {
             check_transitions(&t, s, a);
@@ -542,14 +579,19 @@ fn near_valid_case(c: &NearValid, j: &Junk) {
 }
 
 proptest! {
-    #![proptest_config(config(256))]
+    #![proptest_config(config(512))]
 
     /// Arbitrary CSR input, then everything downstream: never a panic, and `Ok` exactly when
-    /// the reference validator says the input is valid.
+    /// the reference validator says the input is valid. (512 cases: this test also does the
+    /// work of the former `transitions_never_panic_on_any_run_end`, its unsteered twin.)
     #[test]
     fn transitions_and_everything_downstream_never_panic(raw in raw_transitions(), j in junk()) {
-        transitions_case(&raw, &j, true);
+        transitions_case(&raw, &j);
     }
+}
+
+proptest! {
+    #![proptest_config(config(256))]
 
     /// Valid random MDPs with one corruption give the specific error of that corruption; the
     /// valid ones run everything downstream with arbitrary buffers, numbers and options.
@@ -557,23 +599,14 @@ proptest! {
     fn near_valid_mdps_give_the_right_error(c in near_valid(), j in junk()) {
         near_valid_case(&c, &j);
     }
-
-    /// The same as `transitions_and_everything_downstream_never_panic`, without steering
-    /// around the known panic.
-    #[test]
-    fn transitions_never_panic_on_any_run_end(raw in raw_transitions(), j in junk()) {
-        transitions_case(&raw, &j, false);
-    }
 }
 
-/// Builds with buffers of the chosen lengths; on success the output is valid CSR (checked
-/// when `check_valid`).
+/// Builds with buffers of the chosen lengths; on success the output is valid CSR.
 fn build_with(
     num_states: usize,
     num_actions: usize,
     nnz: usize,
     lens: [Len; 3],
-    check_valid: bool,
     build: impl FnOnce(&mut [u32], &mut [u16], &mut [f32]) -> Result<usize, Error>,
 ) {
     if num_states > 4096 {
@@ -599,9 +632,6 @@ fn build_with(
     match build(&mut run_end, &mut next, &mut prob) {
         Ok(written) => {
             assert_eq!(written, nnz);
-            if !check_valid {
-                return;
-            }
             let t = Transitions::new_checked(
                 num_states,
                 num_actions,
@@ -635,21 +665,18 @@ proptest! {
                 let _ = (g.state(i, k), g.coords(i), g.chebyshev(i, k), g.step(i, k % 6));
                 let _ = (g.width(), g.height(), g.slip(), g.max_nonzeros());
                 let nnz = if s <= 4096 { g.num_nonzeros() } else { 0 };
-                // A single cell can round to a probability above one: see
-                // `one_cell_grid_builds_valid_transitions`.
-                let valid = s > 1;
+                // A single cell included: see `one_cell_grid_builds_valid_transitions`.
                 let build = |r: &mut [u32], n: &mut [u16], p: &mut [f32]| g.build(r, n, p);
-                build_with(s, GridWorld::NUM_ACTIONS, nnz, b.lens, valid, build);
+                build_with(s, GridWorld::NUM_ACTIONS, nnz, b.lens, build);
                 let mut storage = TransitionStorage::<9, 4, 144>::new();
                 let r = g.build_into(&mut storage);
                 prop_assert_eq!(r.is_ok(), s <= 9, "{:?}", r);
                 if r.is_ok() {
-                    prop_assert!(!valid || storage.transitions().is_ok());
-                    // Corrupt the public counts: still no panic. A zero nonzero count with
-                    // rows past the filled ones is the known panic of
-                    // `transition_storage_with_counts_past_the_filled_part`.
+                    prop_assert!(storage.transitions().is_ok());
+                    // Corrupt the public counts (a zero nonzero count included: see
+                    // `transition_storage_with_counts_past_the_filled_part`): still no panic.
                     storage.num_states = b.storage_states;
-                    storage.num_nonzeros = b.storage_nonzeros.max(1);
+                    storage.num_nonzeros = b.storage_nonzeros;
                     let _ = storage.transitions();
                 }
                 let mut reward = vec![0.0f32; b.lens[0].of(s)];
@@ -670,7 +697,7 @@ proptest! {
                 let s = c.num_states();
                 let _ = c.step(i, k % 4);
                 let build = |r: &mut [u32], n: &mut [u16], p: &mut [f32]| c.build(r, n, p);
-                build_with(s, Chain::NUM_ACTIONS, c.max_nonzeros(), b.lens, true, build);
+                build_with(s, Chain::NUM_ACTIONS, c.max_nonzeros(), b.lens, build);
                 let mut storage = TransitionStorage::<8, 2, 16>::new();
                 prop_assert_eq!(c.build_into(&mut storage).is_ok(), s <= 8);
             }
@@ -697,7 +724,7 @@ proptest! {
                     prop_assert!(all_finite(&phi));
                 }
                 let build = |r: &mut [u32], n: &mut [u16], p: &mut [f32]| line.build(r, n, p);
-                build_with(s, Line::NUM_ACTIONS, line.max_nonzeros(), b.lens, true, build);
+                build_with(s, Line::NUM_ACTIONS, line.max_nonzeros(), b.lens, build);
                 let mut storage = TransitionStorage::<8, 2, 16>::new();
                 let _ = line.build_into(&mut storage);
             }
@@ -770,10 +797,9 @@ proptest! {
                 && alpha.is_finite()
                 && alpha > 0.0
         );
+        // Sizes that overflow included: see `tabular_with_an_overflowing_size`.
         for kind in [RewardKind::State, RewardKind::StateAction] {
-            if s.checked_mul(a).is_some() {
-                let _ = Tabular::new(kind, s, a).num_params();
-            }
+            let _ = Tabular::new(kind, s, a).num_params();
         }
 
         // Priors.
