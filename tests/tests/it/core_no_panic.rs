@@ -6,8 +6,10 @@
 //! errors are pinned down, so that a checker that accepts everything would fail.
 //!
 //! The panics these tests found in the core (since fixed) are kept as regression tests at the
-//! end of this file, each with its input. The arbitrary-input tests still steer around those
-//! inputs (they were written while the bugs were open); the regressions cover them.
+//! end of this file, each with its input; the arbitrary-input tests feed those inputs too
+//! (run ends past the nonzeros, a one-cell grid, corrupt storage counts, directly built
+//! invalid boxes, dirty policy bytes, reassigned workspace buffers, zero and overflowing
+//! action counts and sizes).
 
 use active_irl_core::gradient::{solve_adjoint, state_gradient};
 use active_irl_core::gridworld::{Chain, GridWorld, Line};
@@ -18,255 +20,13 @@ use active_irl_core::{
     MapState, Mdp, Pair, Problem, Quadratic, Reward, RewardKind, RewardModel, SolveOptions,
     Tabular, TransitionStorage, Transitions, WorkspaceMut,
 };
+use active_irl_tests::strategies::{
+    Corruption, Junk, Len, NearValid, RawTransitions, builders, config, fill, junk, len,
+    near_valid, pool, raw_transitions, wild_count, wild_f32,
+};
+use active_irl_tests::table::{Named, for_each_case};
+use active_irl_tests::{WorkspaceBuffers, all_finite};
 use proptest::prelude::*;
-
-/// `cases` random cases, no failure files written (a failure prints its minimal input).
-fn config(cases: u32) -> ProptestConfig {
-    ProptestConfig {
-        cases,
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
-}
-
-/// Any `f32`, weighted towards the troublesome ones.
-fn wild_f32() -> impl Strategy<Value = f32> {
-    prop_oneof![
-        4 => -2.0f32..=2.0,
-        2 => any::<f32>(),
-        1 => prop::sample::select(vec![
-            f32::NAN,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-            -0.0,
-            0.0,
-            1.0,
-            -1.0,
-            f32::MAX,
-            f32::MIN,
-            f32::MIN_POSITIVE,
-            1e-45,
-            0.7,
-        ]),
-    ]
-}
-
-/// A count: small, at a limit, just past it, or anything.
-fn wild_count(limit: usize) -> impl Strategy<Value = usize> {
-    prop_oneof![
-        6 => 0usize..=7,
-        1 => Just(limit),
-        1 => Just(limit + 1),
-        1 => any::<usize>(),
-    ]
-}
-
-/// A pool of floats to fill buffers from: all finite and tame (so deeper code runs), or wild.
-fn pool() -> impl Strategy<Value = Vec<f32>> {
-    prop_oneof![
-        prop::collection::vec(-2.0f32..=2.0, 1..12),
-        prop::collection::vec(wild_f32(), 1..12),
-    ]
-}
-
-/// A buffer length relative to the expected one.
-#[derive(Clone, Copy, Debug)]
-enum Len {
-    Exact,
-    Short,
-    Long,
-    Empty,
-    Any(usize),
-}
-
-impl Len {
-    fn of(self, expected: usize) -> usize {
-        match self {
-            Len::Exact => expected,
-            Len::Short => expected.saturating_sub(1),
-            Len::Long => expected + 1,
-            Len::Empty => 0,
-            Len::Any(n) => n,
-        }
-    }
-}
-
-fn len() -> impl Strategy<Value = Len> {
-    prop_oneof![
-        8 => Just(Len::Exact),
-        1 => Just(Len::Short),
-        1 => Just(Len::Long),
-        1 => Just(Len::Empty),
-        1 => (0usize..48).prop_map(Len::Any),
-    ]
-}
-
-/// `n` floats cycled from `pool`.
-fn fill(pool: &[f32], n: usize) -> Vec<f32> {
-    (0..n).map(|i| pool[i % pool.len()]).collect()
-}
-
-fn all_finite(v: &[f32]) -> bool {
-    v.iter().all(|x| x.is_finite())
-}
-
-/// Everything arbitrary that the downstream calls need.
-#[derive(Clone, Debug)]
-struct Junk {
-    pool: Vec<f32>,
-    lens: Vec<Len>,
-    pairs: Vec<(u16, u8)>,
-    bytes: Vec<u8>,
-    eta: f32,
-    tolerance: f32,
-    max_iterations: u32,
-    num_actions: usize,
-    index: (usize, usize),
-    kind: bool,
-    dims: (usize, usize),
-    bounds: (f32, f32, u8),
-    map: MapOptions,
-    alpha: f32,
-}
-
-/// Junk, half of the time tamed (exact lengths, finite numbers, valid options) so that the
-/// deep paths (solves, gradients, MAP steps) run often.
-fn junk() -> impl Strategy<Value = Junk> {
-    (wild_junk(), any::<bool>()).prop_map(|(j, tame)| if tame { j.tamed() } else { j })
-}
-
-fn wild_junk() -> impl Strategy<Value = Junk> {
-    let options = (
-        prop_oneof![3 => 1e-6f32..=1e-2, 1 => wild_f32()],
-        0u32..=120,
-        prop_oneof![3 => 0.0f32..=5.0, 1 => wild_f32()],
-    );
-    let map = (
-        0u32..=4,
-        prop_oneof![3 => 1e-3f32..=1.0, 1 => wild_f32()],
-        prop_oneof![3 => 0.0f32..=0.5, 1 => wild_f32()],
-        0u32..=12,
-        prop_oneof![3 => 1e-6f32..=1e-2, 1 => wild_f32()],
-        prop_oneof![3 => 1e-8f32..=1e-3, 1 => wild_f32()],
-    )
-        .prop_map(
-            |(max_iterations, initial_step, armijo, max_backtracks, step_tol, ll_tol)| MapOptions {
-                max_iterations,
-                initial_step,
-                armijo,
-                max_backtracks,
-                step_tolerance: step_tol,
-                loglik_tolerance: ll_tol,
-            },
-        );
-    (
-        (pool(), prop::collection::vec(len(), 16)),
-        prop::collection::vec((0u16..8, 0u8..6), 0..6),
-        prop::collection::vec(prop_oneof![4 => 0u8..4, 1 => any::<u8>()], 0..10),
-        options,
-        (wild_count(MAX_ACTIONS), (any::<usize>(), 0usize..8)),
-        any::<bool>(),
-        (0u8..4, 0u8..4),
-        (wild_f32(), wild_f32(), any::<u8>()),
-        map,
-        wild_f32(),
-    )
-        .prop_map(
-            |(
-                (pool, lens),
-                pairs,
-                bytes,
-                (tolerance, max_iterations, eta),
-                (num_actions, (i, j)),
-                kind,
-                dims,
-                bounds,
-                map,
-                alpha,
-            )| Junk {
-                pool,
-                lens,
-                pairs,
-                bytes,
-                eta,
-                tolerance,
-                max_iterations,
-                num_actions,
-                index: (i, j),
-                kind,
-                dims: (dims.0 as usize, dims.1 as usize),
-                bounds,
-                map,
-                alpha,
-            },
-        )
-}
-
-impl Junk {
-    fn tamed(mut self) -> Junk {
-        let valid = |v: f32, lo: f32, hi: f32, or: f32| {
-            if v.is_finite() && lo <= v && v <= hi {
-                v
-            } else {
-                or
-            }
-        };
-        self.lens.iter_mut().for_each(|l| *l = Len::Exact);
-        self.pool
-            .iter_mut()
-            .for_each(|v| *v = valid(*v, -2.0, 2.0, 0.25));
-        self.tolerance = valid(self.tolerance, 1e-6, 1.0, 1e-4);
-        self.max_iterations = self.max_iterations.max(1);
-        self.eta = valid(self.eta, 0.0, 10.0, 1.0);
-        self.index.1 = 0;
-        self.dims.0 = 0;
-        let (lo, hi, which) = self.bounds;
-        self.bounds = if valid(lo, -4.0, 4.0, f32::NAN) <= valid(hi, -4.0, 4.0, f32::NAN) {
-            (lo, hi, which)
-        } else {
-            (-1.0, 1.0, which)
-        };
-        let m = &mut self.map;
-        m.max_iterations = m.max_iterations.max(1);
-        m.initial_step = valid(m.initial_step, 1e-6, 10.0, 0.1);
-        m.armijo = valid(m.armijo, 0.0, 0.99, 1e-4);
-        m.step_tolerance = valid(m.step_tolerance, 1e-9, 1.0, 1e-5);
-        m.loglik_tolerance = valid(m.loglik_tolerance, 1e-9, 1.0, 1e-7);
-        self.alpha = valid(self.alpha, 1e-3, 10.0, 0.5);
-        self
-    }
-
-    fn buf(&self, which: usize, expected: usize) -> Vec<f32> {
-        fill(&self.pool, self.lens[which % self.lens.len()].of(expected))
-    }
-
-    fn options(&self) -> SolveOptions {
-        SolveOptions {
-            tolerance: self.tolerance,
-            max_iterations: self.max_iterations,
-        }
-    }
-
-    /// Solver settings that are valid and cheap, for calls whose options are not the point.
-    fn bounded_options(&self) -> SolveOptions {
-        let o = self.options();
-        if o.check().is_ok() {
-            o
-        } else {
-            SolveOptions {
-                tolerance: 1e-4,
-                max_iterations: 100,
-            }
-        }
-    }
-
-    fn pairs(&self) -> Vec<Pair> {
-        self.pairs
-            .iter()
-            .map(|&(state, action)| Pair { state, action })
-            .collect()
-    }
-}
 
 /// The CSR rules of `Transitions::new_checked`, written out independently.
 fn reference_valid(s: usize, a: usize, run_end: &[u32], next: &[u16], prob: &[f32]) -> bool {
@@ -283,7 +43,8 @@ fn reference_valid(s: usize, a: usize, run_end: &[u32], next: &[u16], prob: &[f3
     let mut start = 0usize;
     for &end in run_end {
         let end = end as usize;
-        if end <= start {
+        // Strictly increasing, up to the last: no run may reach past the nonzeros.
+        if end <= start || end > nnz {
             return false;
         }
         let mut sum = 0.0f32;
@@ -366,6 +127,7 @@ fn exercise_mdp(mdp: &Mdp<'_>, j: &Junk) {
     let _ = solve::greedy_policy(&q, a, &mut policy);
     let _ = solve::greedy_policy(&q, j.num_actions, &mut policy);
     let _ = solve::is_greedy(&q, a, &policy);
+    let _ = solve::is_greedy(&q, j.num_actions, &policy);
     let mut v_pi = j.buf(4, s);
     let _ = solve::evaluate_policy(mdp, reward, &policy, &mut v_pi, options);
     let _ = solve::max_abs(&v);
@@ -419,14 +181,11 @@ fn exercise_mdp(mdp: &Mdp<'_>, j: &Junk) {
     let (d, mut mu, mut mu_scratch) = (j.buf(8, s), j.buf(9, s), j.buf(10, s));
     let _ = solve_adjoint(mdp, &policy, &d, &mut mu, &mut mu_scratch, options);
     let mut out = j.buf(11, s);
-    if j.num_actions <= MAX_ACTIONS {
-        // Larger counts overflow: see `state_gradient_with_a_huge_action_count`.
-        let r = state_gradient(&q_any, j.num_actions, &mut out);
-        assert_eq!(
-            r.is_ok(),
-            j.num_actions >= 1 && q_any.len() == out.len() * j.num_actions
-        );
-    }
+    let r = state_gradient(&q_any, j.num_actions, &mut out);
+    assert_eq!(
+        r.is_ok(),
+        j.num_actions >= 1 && out.len().checked_mul(j.num_actions) == Some(q_any.len())
+    );
 
     // Problems over every reward model, some of the wrong size.
     let (ds, da) = j.dims;
@@ -446,6 +205,22 @@ fn exercise_mdp(mdp: &Mdp<'_>, j: &Junk) {
     if let Ok(bumps) = GaussianBumps::new_checked(&points, j.alpha) {
         exercise_problem(mdp, bumps, demo, j);
     }
+}
+
+/// Swaps buffer `which` (0 to 6) of the workspace for an empty slice; returns whether it did
+/// (a larger `which` leaves the workspace alone).
+fn break_workspace(ws: &mut WorkspaceMut<'_>, which: usize) -> bool {
+    match which {
+        0 => ws.values = &mut [],
+        1 => ws.q = &mut [],
+        2 => ws.grad_state_action = &mut [],
+        3 => ws.adjoint = &mut [],
+        4 => ws.reward = &mut [],
+        5 => ws.grad_reward = &mut [],
+        6 => ws.policy = &mut [],
+        _ => return false,
+    }
+    true
 }
 
 /// Arbitrary calls on a problem (when its constructor accepts the model).
@@ -507,18 +282,32 @@ fn exercise_problem<M: RewardModel + Copy>(
     } else if !dims_ok {
         assert!(eval.is_err());
     }
-    let solved = problem.solve(&theta, &mut ws).is_ok();
+    let _ = problem.solve(&theta, &mut ws);
     let _ = problem.log_likelihood(&ws);
     let _ = problem.boltzmann(&ws).map(|pi| pi.num_states());
-    if solved {
-        // Only after a successful solve: see `gradient_before_solve_with_dirty_policy_bytes`.
-        let _ = problem.gradient(&theta, &mut ws, &mut grad);
-    }
+    let _ = problem.gradient(&theta, &mut ws, &mut grad);
     let mut nan_theta = theta.clone();
     if let Some(t) = nan_theta.first_mut() {
         *t = f32::NAN;
         let e = problem.evaluate(&nan_theta, &mut ws, None);
         assert!(e.is_err());
+    }
+
+    // The workspace's buffers are public fields: safe code may write any policy bytes (see
+    // `gradient_before_solve_with_dirty_policy_bytes`) and swap a buffer for an empty one
+    // after `from_slices` checked them (see `reassigned_workspace_buffer`).
+    ws.policy
+        .iter_mut()
+        .zip(j.bytes.iter().cycle())
+        .for_each(|(p, &b)| *p = b);
+    let _ = problem.gradient(&theta, &mut ws, &mut grad);
+    let broken = break_workspace(&mut ws, j.index.0 % 28);
+    if broken {
+        let _ = problem.solve(&theta, &mut ws);
+        let _ = problem.log_likelihood(&ws);
+        let _ = problem.boltzmann(&ws).map(|pi| pi.num_states());
+        let _ = problem.gradient(&theta, &mut ws, &mut grad);
+        let _ = problem.evaluate(&theta, &mut ws, Some(&mut grad));
     }
 
     // MAP from arbitrary starts, buffers, priors and options.
@@ -540,12 +329,24 @@ fn exercise_problem<M: RewardModel + Copy>(
                 .all(|(l, h)| l.is_finite() && h.is_finite() && l <= h)
     };
     assert_eq!(prior.is_ok(), prior_ok, "{prior:?}");
-    let prior = prior.unwrap_or(BoxPrior::Uniform { lo: -1.0, hi: 1.0 });
+    // A box the constructors reject can still be built from the public variants, and goes on
+    // to the MAP (see `map_state_with_a_directly_built_invalid_box`).
+    let prior = prior.unwrap_or(if which % 2 == 0 {
+        BoxPrior::Uniform { lo, hi }
+    } else {
+        BoxPrior::PerParameter {
+            lo: &lo_v,
+            hi: &hi_v,
+        }
+    });
     let _ = prior.bounds(j.index.0);
     let _ = prior.log_volume(p.min(64));
     let _ = prior.check_params(p);
     let mut probe = theta.clone();
-    prior.project(&mut probe);
+    if prior_ok {
+        // `project` is unchecked: it clamps into a box it takes to be valid.
+        prior.project(&mut probe);
+    }
     let _ = prior.contains(&probe);
 
     let (mut start, mut map_grad, mut trial) = (j.buf(5, p), j.buf(6, p), j.buf(7, p));
@@ -573,7 +374,7 @@ fn exercise_problem<M: RewardModel + Copy>(
             let _ = (state.iterate(), state.status(), state.solves());
         }
         Err(e) => {
-            if start_len != p && lengths_ok && dims_ok {
+            if start_len != p && lengths_ok && dims_ok && !broken {
                 // The options are checked first, then the prior, then theta's length.
                 assert!(
                     matches!(
@@ -598,87 +399,9 @@ fn exercise_problem<M: RewardModel + Copy>(
     }
 }
 
-/// Raw CSR input: arbitrary counts, run ends, next states and probabilities.
-#[derive(Clone, Debug)]
-struct RawTransitions {
-    num_states: usize,
-    num_actions: usize,
-    run_end: Vec<u32>,
-    next: Vec<u16>,
-    prob: Vec<f32>,
-    /// Resize `run_end` to `num_states * num_actions` (when small) to get past the shape check.
-    fit_rows: bool,
-    /// Sort `run_end` to get past the monotonicity check more often.
-    sorted: bool,
-    /// Resize `next` and `prob` to `run_end.last()` (when small).
-    fit_nonzeros: bool,
-    /// Replace `run_end` by strictly increasing partial sums (runs of one, a few of two).
-    cumulative: bool,
-    /// Set every probability to one (valid for runs of one) and wrap the next states into
-    /// range.
-    tidy: bool,
-    gamma: f32,
-}
-
-/// A count for raw transitions: mostly small and valid.
-fn raw_count(limit: usize) -> impl Strategy<Value = usize> {
-    prop_oneof![
-        12 => 1usize..=6,
-        1 => Just(0usize),
-        1 => Just(limit),
-        1 => Just(limit + 1),
-        1 => any::<usize>(),
-    ]
-}
-
-fn raw_transitions() -> impl Strategy<Value = RawTransitions> {
-    (
-        (raw_count(MAX_STATES), raw_count(MAX_ACTIONS)),
-        prop::collection::vec(prop_oneof![6 => 0u32..16, 1 => any::<u32>()], 0..20),
-        prop::collection::vec(prop_oneof![6 => 0u16..8, 1 => any::<u16>()], 0..24),
-        prop::collection::vec(
-            prop_oneof![2 => Just(1.0f32), 2 => Just(0.5f32), 4 => wild_f32()],
-            0..24,
-        ),
-        (
-            any::<bool>(),
-            any::<bool>(),
-            any::<bool>(),
-            any::<bool>(),
-            any::<bool>(),
-        ),
-        wild_f32(),
-    )
-        .prop_map(
-            |(
-                (num_states, num_actions),
-                run_end,
-                next,
-                prob,
-                (fit_rows, sorted, fit, cumulative, tidy),
-                gamma,
-            )| {
-                RawTransitions {
-                    num_states,
-                    num_actions,
-                    run_end,
-                    next,
-                    prob,
-                    fit_rows,
-                    sorted,
-                    fit_nonzeros: fit,
-                    cumulative,
-                    tidy,
-                    gamma,
-                }
-            },
-        )
-}
-
-/// Runs `Transitions::new_checked` (and, on success, everything downstream) on raw input.
-/// With `avoid_known_panic`, run ends above `run_end.last()` are lowered to it first: those
-/// make the core index `next` out of bounds (see `transitions_run_end_past_next_len`).
-fn transitions_case(raw: &RawTransitions, j: &Junk, avoid_known_panic: bool) {
+/// Runs `Transitions::new_checked` (and, on success, everything downstream) on raw input,
+/// run ends above `run_end.last()` included (see `transitions_run_end_past_next_len`).
+fn transitions_case(raw: &RawTransitions, j: &Junk) {
     let (s, a) = (raw.num_states, raw.num_actions);
     let mut run_end = raw.run_end.clone();
     if raw.fit_rows
@@ -698,9 +421,6 @@ fn transitions_case(raw: &RawTransitions, j: &Junk, avoid_known_panic: bool) {
         }
     }
     let last = run_end.last().copied().unwrap_or(0);
-    if avoid_known_panic {
-        run_end.iter_mut().for_each(|e| *e = (*e).min(last));
-    }
     let (mut next, mut prob) = (raw.next.clone(), raw.prob.clone());
     if raw.fit_nonzeros && last <= 64 {
         next.resize(last as usize, 0);
@@ -711,13 +431,11 @@ fn transitions_case(raw: &RawTransitions, j: &Junk, avoid_known_panic: bool) {
         next.iter_mut().for_each(|y| *y %= s as u16);
     }
     let result = Transitions::new_checked(s, a, &run_end, &next, &prob);
-    if avoid_known_panic {
-        assert_eq!(
-            result.is_ok(),
-            reference_valid(s, a, &run_end, &next, &prob),
-            "{result:?}"
-        );
-    }
+    assert_eq!(
+        result.is_ok(),
+        reference_valid(s, a, &run_end, &next, &prob),
+        "{result:?}"
+    );
     match result {
         Ok(t) => {
             check_transitions(&t, s, a);
@@ -749,81 +467,15 @@ fn transitions_case(raw: &RawTransitions, j: &Junk, avoid_known_panic: bool) {
     }
 }
 
-/// A valid random MDP, then one corruption.
-#[derive(Clone, Debug)]
-enum Corruption {
-    None,
-    Prob(usize, f32),
-    Next(usize, u16),
-    DropRunEnd,
-    SwapRunEnds(usize, usize),
-    EmptyRun(usize),
-    ExtraNonzero,
-}
-
-#[derive(Clone, Debug)]
-struct NearValid {
-    num_states: usize,
-    num_actions: usize,
-    run_end: Vec<u32>,
-    next: Vec<u16>,
-    prob: Vec<f32>,
-    corruption: Corruption,
-    gamma: f32,
-}
-
-fn near_valid() -> impl Strategy<Value = NearValid> {
-    (1usize..=5, 1usize..=3).prop_flat_map(|(s, a)| {
-        let run = prop::collection::vec((0..s as u16, 0.05f32..=1.0), 1..=3);
-        let corruption = prop_oneof![
-            4 => Just(Corruption::None),
-            3 => (any::<usize>(), wild_f32()).prop_map(|(k, p)| Corruption::Prob(k, p)),
-            1 => (any::<usize>(), any::<u16>()).prop_map(|(k, y)| Corruption::Next(k, y)),
-            1 => Just(Corruption::DropRunEnd),
-            1 => (any::<usize>(), any::<usize>()).prop_map(|(i, k)| Corruption::SwapRunEnds(i, k)),
-            1 => any::<usize>().prop_map(Corruption::EmptyRun),
-            1 => Just(Corruption::ExtraNonzero),
-        ];
-        (
-            prop::collection::vec(run, s * a),
-            corruption,
-            prop_oneof![4 => 0.0f32..0.99, 1 => wild_f32()],
-        )
-            .prop_map(move |(runs, corruption, gamma)| {
-                let mut run_end = Vec::new();
-                let (mut next, mut prob) = (Vec::new(), Vec::new());
-                for run in runs {
-                    let total: f32 = run.iter().map(|&(_, w)| w).sum();
-                    let mut rest = 1.0f32;
-                    for (k, &(y, w)) in run.iter().enumerate() {
-                        let p = if k + 1 == run.len() { rest } else { w / total };
-                        rest -= p;
-                        next.push(y);
-                        prob.push(p);
-                    }
-                    run_end.push(next.len() as u32);
-                }
-                NearValid {
-                    num_states: s,
-                    num_actions: a,
-                    run_end,
-                    next,
-                    prob,
-                    corruption,
-                    gamma,
-                }
-            })
-    })
-}
-
 /// The row (state-action) whose run holds nonzero `k`.
 fn row_of(run_end: &[u32], k: usize) -> usize {
     run_end.iter().position(|&e| k < e as usize).unwrap()
 }
 
 fn near_valid_case(c: &NearValid, j: &Junk) {
-    let (s, a) = (c.num_states, c.num_actions);
-    let (mut run_end, mut next, mut prob) = (c.run_end.clone(), c.next.clone(), c.prob.clone());
+    let m = &c.mdp;
+    let (s, a) = (m.num_states, m.num_actions);
+    let (mut run_end, mut next, mut prob) = (m.run_end.clone(), m.next.clone(), m.prob.clone());
     let nnz = next.len();
     let rows = s * a;
     let expected = match c.corruption {
@@ -911,7 +563,7 @@ fn near_valid_case(c: &NearValid, j: &Junk) {
             let monotone = run_end.windows(2).all(|w| w[0] < w[1]);
             assert_eq!(
                 result.is_ok(),
-                run_end == c.run_end && monotone,
+                run_end == m.run_end && monotone,
                 "{result:?}"
             );
         }
@@ -921,20 +573,25 @@ fn near_valid_case(c: &NearValid, j: &Junk) {
     if let Ok(t) = result {
         check_transitions(&t, s, a);
         let mdp =
-            Mdp::new_checked(t, c.gamma).unwrap_or_else(|_| Mdp::new_checked(t, 0.5).unwrap());
+            Mdp::new_checked(t, m.gamma).unwrap_or_else(|_| Mdp::new_checked(t, 0.5).unwrap());
         exercise_mdp(&mdp, j);
     }
 }
 
 proptest! {
-    #![proptest_config(config(256))]
+    #![proptest_config(config(512))]
 
     /// Arbitrary CSR input, then everything downstream: never a panic, and `Ok` exactly when
-    /// the reference validator says the input is valid.
+    /// the reference validator says the input is valid. (512 cases: this test also does the
+    /// work of the former `transitions_never_panic_on_any_run_end`, its unsteered twin.)
     #[test]
     fn transitions_and_everything_downstream_never_panic(raw in raw_transitions(), j in junk()) {
-        transitions_case(&raw, &j, true);
+        transitions_case(&raw, &j);
     }
+}
+
+proptest! {
+    #![proptest_config(config(256))]
 
     /// Valid random MDPs with one corruption give the specific error of that corruption; the
     /// valid ones run everything downstream with arbitrary buffers, numbers and options.
@@ -942,76 +599,14 @@ proptest! {
     fn near_valid_mdps_give_the_right_error(c in near_valid(), j in junk()) {
         near_valid_case(&c, &j);
     }
-
-    /// The same as `transitions_and_everything_downstream_never_panic`, without steering
-    /// around the known panic.
-    #[test]
-    fn transitions_never_panic_on_any_run_end(raw in raw_transitions(), j in junk()) {
-        transitions_case(&raw, &j, false);
-    }
 }
 
-/// Grid, chain and line inputs.
-#[derive(Clone, Debug)]
-struct Builders {
-    width: usize,
-    height: usize,
-    slip: f32,
-    n: usize,
-    lo: f32,
-    hi: f32,
-    lens: [Len; 3],
-    index: (usize, usize),
-    storage_states: usize,
-    storage_nonzeros: usize,
-}
-
-fn builders() -> impl Strategy<Value = Builders> {
-    let side = || {
-        prop_oneof![
-            8 => 0usize..=7,
-            1 => Just(MAX_STATES),
-            1 => Just(MAX_STATES + 1),
-            1 => any::<usize>(),
-        ]
-    };
-    (
-        (side(), side(), wild_f32()),
-        (side(), wild_f32(), wild_f32()),
-        (len(), len(), len()),
-        (any::<usize>(), any::<usize>()),
-        (wild_count(64), wild_count(1024)),
-    )
-        .prop_map(
-            |(
-                (width, height, slip),
-                (n, lo, hi),
-                (l0, l1, l2),
-                index,
-                (storage_states, storage_nonzeros),
-            )| Builders {
-                width,
-                height,
-                slip,
-                n,
-                lo,
-                hi,
-                lens: [l0, l1, l2],
-                index,
-                storage_states,
-                storage_nonzeros,
-            },
-        )
-}
-
-/// Builds with buffers of the chosen lengths; on success the output is valid CSR (checked
-/// when `check_valid`).
+/// Builds with buffers of the chosen lengths; on success the output is valid CSR.
 fn build_with(
     num_states: usize,
     num_actions: usize,
     nnz: usize,
     lens: [Len; 3],
-    check_valid: bool,
     build: impl FnOnce(&mut [u32], &mut [u16], &mut [f32]) -> Result<usize, Error>,
 ) {
     if num_states > 4096 {
@@ -1037,9 +632,6 @@ fn build_with(
     match build(&mut run_end, &mut next, &mut prob) {
         Ok(written) => {
             assert_eq!(written, nnz);
-            if !check_valid {
-                return;
-            }
             let t = Transitions::new_checked(
                 num_states,
                 num_actions,
@@ -1073,21 +665,18 @@ proptest! {
                 let _ = (g.state(i, k), g.coords(i), g.chebyshev(i, k), g.step(i, k % 6));
                 let _ = (g.width(), g.height(), g.slip(), g.max_nonzeros());
                 let nnz = if s <= 4096 { g.num_nonzeros() } else { 0 };
-                // A single cell can round to a probability above one: see
-                // `one_cell_grid_builds_valid_transitions`.
-                let valid = s > 1;
+                // A single cell included: see `one_cell_grid_builds_valid_transitions`.
                 let build = |r: &mut [u32], n: &mut [u16], p: &mut [f32]| g.build(r, n, p);
-                build_with(s, GridWorld::NUM_ACTIONS, nnz, b.lens, valid, build);
+                build_with(s, GridWorld::NUM_ACTIONS, nnz, b.lens, build);
                 let mut storage = TransitionStorage::<9, 4, 144>::new();
                 let r = g.build_into(&mut storage);
                 prop_assert_eq!(r.is_ok(), s <= 9, "{:?}", r);
                 if r.is_ok() {
-                    prop_assert!(!valid || storage.transitions().is_ok());
-                    // Corrupt the public counts: still no panic. A zero nonzero count with
-                    // rows past the filled ones is the known panic of
-                    // `transition_storage_with_counts_past_the_filled_part`.
+                    prop_assert!(storage.transitions().is_ok());
+                    // Corrupt the public counts (a zero nonzero count included: see
+                    // `transition_storage_with_counts_past_the_filled_part`): still no panic.
                     storage.num_states = b.storage_states;
-                    storage.num_nonzeros = b.storage_nonzeros.max(1);
+                    storage.num_nonzeros = b.storage_nonzeros;
                     let _ = storage.transitions();
                 }
                 let mut reward = vec![0.0f32; b.lens[0].of(s)];
@@ -1108,7 +697,7 @@ proptest! {
                 let s = c.num_states();
                 let _ = c.step(i, k % 4);
                 let build = |r: &mut [u32], n: &mut [u16], p: &mut [f32]| c.build(r, n, p);
-                build_with(s, Chain::NUM_ACTIONS, c.max_nonzeros(), b.lens, true, build);
+                build_with(s, Chain::NUM_ACTIONS, c.max_nonzeros(), b.lens, build);
                 let mut storage = TransitionStorage::<8, 2, 16>::new();
                 prop_assert_eq!(c.build_into(&mut storage).is_ok(), s <= 8);
             }
@@ -1135,7 +724,7 @@ proptest! {
                     prop_assert!(all_finite(&phi));
                 }
                 let build = |r: &mut [u32], n: &mut [u16], p: &mut [f32]| line.build(r, n, p);
-                build_with(s, Line::NUM_ACTIONS, line.max_nonzeros(), b.lens, true, build);
+                build_with(s, Line::NUM_ACTIONS, line.max_nonzeros(), b.lens, build);
                 let mut storage = TransitionStorage::<8, 2, 16>::new();
                 let _ = line.build_into(&mut storage);
             }
@@ -1208,10 +797,9 @@ proptest! {
                 && alpha.is_finite()
                 && alpha > 0.0
         );
+        // Sizes that overflow included: see `tabular_with_an_overflowing_size`.
         for kind in [RewardKind::State, RewardKind::StateAction] {
-            if s.checked_mul(a).is_some() {
-                let _ = Tabular::new(kind, s, a).num_params();
-            }
+            let _ = Tabular::new(kind, s, a).num_params();
         }
 
         // Priors.
@@ -1245,482 +833,232 @@ proptest! {
     }
 }
 
-/// One state-action row per entry of `next`, each with probability one.
-fn deterministic(next: &[u16]) -> (Vec<u32>, Vec<f32>) {
-    ((1..=next.len() as u32).collect(), vec![1.0; next.len()])
+// ---- specific errors ---------------------------------------------------------------------
+
+/// The 2-state, 2-action chain of the fixtures: action 0 goes to state 0, action 1 to state 1.
+fn chain() -> Transitions<'static> {
+    Transitions::new_checked(2, 2, &[1, 2, 3, 4], &[0, 1, 0, 1], &[1.0; 4]).unwrap()
 }
+
+fn chain_mdp() -> Mdp<'static> {
+    Mdp::new_checked(chain(), 0.9).unwrap()
+}
+
+/// One pair demonstrated on the chain.
+fn chain_demo() -> Demonstration<'static> {
+    Demonstration::new_checked(
+        &chain_mdp(),
+        &[Pair {
+            state: 0,
+            action: 1,
+        }],
+    )
+    .unwrap()
+}
+
+/// A state-reward problem on the chain, `eta = 1`.
+fn chain_problem() -> Problem<'static, Tabular> {
+    let model = Tabular::new(RewardKind::State, 2, 2);
+    Problem::new_checked(chain_mdp(), model, chain_demo(), 1.0).unwrap()
+}
+
+/// A state-reward problem on one state with one action, nothing demonstrated.
+fn one_state_problem() -> Problem<'static, Tabular> {
+    let t = Transitions::new_checked(1, 1, &[1], &[0], &[1.0]).unwrap();
+    let mdp = Mdp::new_checked(t, 0.9).unwrap();
+    let demo = Demonstration::new_checked(&mdp, &[]).unwrap();
+    Problem::new_checked(mdp, Tabular::new(RewardKind::State, 1, 1), demo, 1.0).unwrap()
+}
+
+/// `WorkspaceMut::from_slices` over `floats` and `bytes` zeroes.
+fn workspace(s: usize, a: usize, floats: usize, bytes: usize) -> Result<(), Error> {
+    let (mut f, mut b) = (vec![0.0f32; floats], vec![0u8; bytes]);
+    WorkspaceMut::from_slices(s, a, &mut f, &mut b).map(drop)
+}
+
+/// Value iteration on the chain (reward `[0, 1]`) from `start`, with a `q` of `q_len`.
+fn chain_solve(mut start: [f32; 2], q_len: usize, options: SolveOptions) -> Result<(), Error> {
+    let mdp = chain_mdp();
+    let reward = Reward::state(&mdp, &[0.0, 1.0]).unwrap();
+    let (mut scratch, mut q) = ([0.0f32; 2], vec![0.0f32; q_len]);
+    solve::value_iteration(&mdp, reward, &mut start, &mut scratch, &mut q, options).map(drop)
+}
+
+/// Policy evaluation on the chain (reward `[0, 1]`).
+fn chain_evaluate_policy(policy: &[u8]) -> Result<(), Error> {
+    let mdp = chain_mdp();
+    let reward = Reward::state(&mdp, &[0.0, 1.0]).unwrap();
+    solve::evaluate_policy(&mdp, reward, policy, &mut [0.0; 2], SolveOptions::DEFAULT).map(drop)
+}
+
+/// `chain_problem().evaluate(theta)`, with a gradient of `grad` entries when given.
+fn chain_evaluate(theta: &[f32], grad: Option<usize>) -> Result<(), Error> {
+    let mut buffers = WorkspaceBuffers::new(2, 2);
+    let mut grad = grad.map(|n| vec![0.0f32; n]);
+    chain_problem()
+        .evaluate(theta, &mut buffers.view(2, 2), grad.as_deref_mut())
+        .map(drop)
+}
+
+/// `MapState::new_checked` on the chain problem from a zero `theta` of `theta_len`.
+fn chain_map(prior: BoxPrior<'_>, theta_len: usize) -> Result<(), Error> {
+    let problem = chain_problem();
+    let mut buffers = WorkspaceBuffers::new(2, 2);
+    let (mut theta, mut g, mut trial) = (vec![0.0f32; theta_len], [0.0f32; 2], [0.0f32; 2]);
+    let ws = buffers.view(2, 2);
+    let options = MapOptions::DEFAULT;
+    MapState::new_checked(&problem, prior, options, ws, &mut theta, &mut g, &mut trial).map(drop)
+}
+
+fn grid2x2() -> GridWorld {
+    GridWorld::new_checked(2, 2, 0.1).unwrap()
+}
+
+/// The 2x2 grid built into buffers of `run_end` and `next` entries (and 64 probabilities).
+fn grid_build(run_end: usize, next: usize) -> Result<(), Error> {
+    let (mut r, mut n, mut p) = (vec![0u32; run_end], vec![0u16; next], vec![0f32; 64]);
+    grid2x2().build(&mut r, &mut n, &mut p).map(drop)
+}
+
+/// What a failing call must return.
+enum Want {
+    /// Exactly this error.
+    Is(Error),
+    /// An error this accepts (where a fact is approximate, computed, or not the point).
+    Like(fn(&Error) -> bool),
+}
+
+/// A call of a checked entry point that must fail, and its error.
+struct ErrorCase {
+    name: &'static str,
+    call: fn() -> Result<(), Error>,
+    want: Want,
+}
+
+impl Named for ErrorCase {
+    fn name(&self) -> &str {
+        self.name
+    }
+}
+
+const fn case(name: &'static str, call: fn() -> Result<(), Error>, want: Want) -> ErrorCase {
+    ErrorCase { name, call, want }
+}
+
+use Want::{Is, Like};
+use {Error as E, Field as F};
+
+#[rustfmt::skip]
+const SPECIFIC_ERRORS: &[ErrorCase] = &[
+    // Transitions: sums, shapes, counts, runs, next states and probabilities.
+    case("run_sums_to_0_7",         || Transitions::new_checked(1, 1, &[2], &[0, 0], &[0.3, 0.4]).map(drop),
+         Like(|e| matches!(e, E::ProbabilitySum { state: 0, action: 0, sum } if (sum - 0.7).abs() < 1e-6))),
+    // The third state-action of two states x two actions sums to 1.5.
+    case("third_run_sums_to_1_5",   || Transitions::new_checked(2, 2, &[1, 2, 4, 5], &[0, 1, 0, 1, 1], &[1.0, 1.0, 0.5, 1.0, 1.0]).map(drop),
+         Is(E::ProbabilitySum { state: 1, action: 0, sum: 1.5 })),
+    case("run_end_short",           || Transitions::new_checked(2, 2, &[1, 2, 3], &[0, 1, 0], &[1.0; 3]).map(drop),
+         Is(E::Shape { field: F::RunEnd, expected: 4, got: 3 })),
+    // next and prob must match the last run end.
+    case("next_short",              || Transitions::new_checked(1, 2, &[1, 2], &[0], &[1.0]).map(drop),
+         Is(E::Shape { field: F::NextState, expected: 2, got: 1 })),
+    case("prob_short",              || Transitions::new_checked(1, 2, &[1, 2], &[0, 0], &[1.0]).map(drop),
+         Is(E::Shape { field: F::Probability, expected: 2, got: 1 })),
+    case("no_states",               || Transitions::new_checked(0, 1, &[], &[], &[]).map(drop),
+         Is(E::Count { field: F::NumStates, min: 1, max: MAX_STATES, got: 0 })),
+    case("256_actions",             || Transitions::new_checked(1, 256, &[], &[], &[]).map(drop),
+         Is(E::Count { field: F::NumActions, min: 1, max: MAX_ACTIONS, got: 256 })),
+    case("overflowing_counts",      || Transitions::new_checked(usize::MAX, usize::MAX, &[], &[], &[]).map(drop),
+         Like(|e| matches!(e, E::Count { field: F::NumStates, .. }))),
+    case("empty_run",               || Transitions::new_checked(2, 1, &[1, 1], &[0], &[1.0]).map(drop),
+         Is(E::EmptyRun { state: 1, action: 0 })),
+    case("run_ends_decrease",       || Transitions::new_checked(3, 1, &[2, 1, 3], &[0, 0, 0], &[0.5, 0.5, 1.0]).map(drop),
+         Is(E::Index { field: F::RunEnd, at: 1, value: 1, limit: 2 })),
+    case("next_out_of_range",       || Transitions::new_checked(2, 1, &[1, 2], &[0, 2], &[1.0, 1.0]).map(drop),
+         Is(E::Index { field: F::NextState, at: 1, value: 2, limit: 2 })),
+    case("prob_nan",                || Transitions::new_checked(1, 1, &[2], &[0, 0], &[f32::NAN, 1.0]).map(drop),
+         Is(E::NotFinite { field: F::Probability, at: 0 })),
+    case("prob_above_one",          || Transitions::new_checked(1, 1, &[2], &[0, 0], &[1.5, -0.5]).map(drop),
+         Is(E::OutOfRange { field: F::Probability, at: 0, value: 1.5 })),
+    // MDPs, rewards and demonstrations on the chain.
+    case("gamma_1",                 || Mdp::new_checked(chain(), 1.0).map(drop),
+         Is(E::OutOfRange { field: F::Gamma, at: 0, value: 1.0 })),
+    case("gamma_nan",               || Mdp::new_checked(chain(), f32::NAN).map(drop),
+         Is(E::NotFinite { field: F::Gamma, at: 0 })),
+    case("reward_long",             || Reward::state(&chain_mdp(), &[0.0; 3]).map(drop),
+         Is(E::Shape { field: F::Reward, expected: 2, got: 3 })),
+    case("reward_infinite",         || Reward::state_action(&chain_mdp(), &[0.0, 1.0, f32::INFINITY, 0.0]).map(drop),
+         Is(E::NotFinite { field: F::Reward, at: 2 })),
+    case("demo_state",              || Demonstration::new_checked(&chain_mdp(), &[Pair { state: 0, action: 0 }, Pair { state: 2, action: 0 }]).map(drop),
+         Is(E::Index { field: F::DemoState, at: 1, value: 2, limit: 2 })),
+    case("demo_action",             || Demonstration::new_checked(&chain_mdp(), &[Pair { state: 1, action: 9 }]).map(drop),
+         Is(E::Index { field: F::DemoAction, at: 0, value: 9, limit: 2 })),
+    // Workspaces.
+    case("workspace_floats_short",  || workspace(2, 2, WorkspaceMut::f32_len(2, 2) - 1, 2),
+         Is(E::Shape { field: F::Buffer, expected: 24, got: 23 })),
+    case("workspace_policy_short",  || workspace(2, 2, 24, 1),
+         Is(E::Shape { field: F::Policy, expected: 2, got: 1 })),
+    case("workspace_overflowing",   || workspace(usize::MAX, 2, 24, 2),
+         Like(|e| matches!(e, E::Count { .. }))),
+    // Value iteration with mismatched buffers and options.
+    case("q_short",                 || chain_solve([0.0; 2], 3, SolveOptions::DEFAULT),
+         Is(E::Shape { field: F::Q, expected: 4, got: 3 })),
+    case("tolerance_0",             || chain_solve([0.0; 2], 4, SolveOptions { tolerance: 0.0, max_iterations: 10 }),
+         Is(E::OutOfRange { field: F::Option, at: 0, value: 0.0 })),
+    case("start_nan",               || chain_solve([f32::NAN, 0.0], 4, SolveOptions::DEFAULT),
+         Is(E::NotFinite { field: F::Values, at: 0 })),
+    case("policy_out_of_range",     || chain_evaluate_policy(&[0, 2]),
+         Is(E::Index { field: F::Policy, at: 1, value: 2, limit: 2 })),
+    // Boltzmann policies.
+    case("boltzmann_q_long",        || BoltzmannPolicy::new_checked(&[0.0; 5], 2, 1.0).map(drop),
+         Is(E::Shape { field: F::Q, expected: 4, got: 5 })),
+    case("boltzmann_eta_negative",  || BoltzmannPolicy::new_checked(&[0.0; 4], 2, -1.0).map(drop),
+         Is(E::OutOfRange { field: F::Eta, at: 0, value: -1.0 })),
+    case("boltzmann_no_actions",    || BoltzmannPolicy::new_checked(&[0.0; 4], 0, 1.0).map(drop),
+         Like(|e| matches!(e, E::Count { field: F::NumActions, got: 0, .. }))),
+    // Problems: a model of the wrong size, wrong theta lengths, NaN theta, a short gradient.
+    case("model_too_large",         || Problem::new_checked(chain_mdp(), Tabular::new(RewardKind::State, 3, 2), chain_demo(), 1.0).map(drop),
+         Is(E::Shape { field: F::Reward, expected: 2, got: 3 })),
+    case("theta_long",              || chain_evaluate(&[0.0; 3], None),
+         Is(E::Shape { field: F::Theta, expected: 2, got: 3 })),
+    case("theta_nan",               || chain_evaluate(&[0.0, f32::NAN], None),
+         Is(E::NotFinite { field: F::Theta, at: 1 })),
+    case("gradient_short",          || chain_evaluate(&[0.0, 1.0], Some(1)),
+         Is(E::Shape { field: F::Buffer, expected: 2, got: 1 })),
+    // MAP with wrong lengths.
+    case("map_theta_long",          || chain_map(BoxPrior::uniform(-1.0, 1.0).unwrap(), 3),
+         Is(E::Shape { field: F::Theta, expected: 2, got: 3 })),
+    case("map_bounds_long",         || chain_map(BoxPrior::per_parameter(&[0.0; 3], &[1.0; 3]).unwrap(), 2),
+         Is(E::Shape { field: F::Bounds, expected: 2, got: 3 })),
+    // Priors and builders.
+    case("uniform_inverted",        || BoxPrior::uniform(1.0, 0.0).map(drop),
+         Is(E::Bounds { at: 0, lo: 1.0, hi: 0.0 })),
+    case("per_parameter_inverted",  || BoxPrior::per_parameter(&[0.0, 2.0], &[1.0, 1.0]).map(drop),
+         Is(E::Bounds { at: 1, lo: 2.0, hi: 1.0 })),
+    case("grid_width_0",            || GridWorld::new_checked(0, 3, 0.1).map(drop),
+         Is(E::Count { field: F::Grid, min: 1, max: MAX_STATES, got: 0 })),
+    case("grid_65536_cells",        || GridWorld::new_checked(256, 256, 0.1).map(drop),
+         Is(E::Count { field: F::NumStates, min: 1, max: MAX_STATES, got: 65536 })),
+    case("grid_slip_1_5",           || GridWorld::new_checked(2, 2, 1.5).map(drop),
+         Is(E::OutOfRange { field: F::Option, at: 0, value: 1.5 })),
+    case("grid_run_end_short",      || grid_build(15, 63),
+         Is(E::Shape { field: F::RunEnd, expected: 16, got: 15 })),
+    case("grid_next_short",         || grid_build(16, grid2x2().num_nonzeros() - 1),
+         Like(|e| matches!(e, E::Shape { field: F::NextState, got, .. } if *got == grid2x2().num_nonzeros() - 1))),
+    case("line_empty_interval",     || Line::new_checked(5, 1.0, 1.0).map(drop),
+         Is(E::Bounds { at: 0, lo: 1.0, hi: 1.0 })),
+    case("chain_of_1",              || Chain::new_checked(1).map(drop),
+         Is(E::Count { field: F::NumStates, min: 2, max: MAX_STATES, got: 1 })),
+];
 
 #[test]
 fn specific_errors_carry_the_facts() {
-    // A run summing to 0.7.
-    let e = Transitions::new_checked(1, 1, &[2], &[0, 0], &[0.3, 0.4]).unwrap_err();
-    assert!(
-        matches!(e, Error::ProbabilitySum { state: 0, action: 0, sum } if (sum - 0.7).abs() < 1e-6),
-        "{e:?}"
-    );
-    // The third state-action of two states x two actions sums to 1.5.
-    let e = Transitions::new_checked(
-        2,
-        2,
-        &[1, 2, 4, 5],
-        &[0, 1, 0, 1, 1],
-        &[1.0, 1.0, 0.5, 1.0, 1.0],
-    )
-    .unwrap_err();
-    assert!(
-        matches!(e, Error::ProbabilitySum { state: 1, action: 0, sum } if sum == 1.5),
-        "{e:?}"
-    );
-    // A short run_end.
-    assert_eq!(
-        Transitions::new_checked(2, 2, &[1, 2, 3], &[0, 1, 0], &[1.0; 3]).unwrap_err(),
-        Error::Shape {
-            field: Field::RunEnd,
-            expected: 4,
-            got: 3
+    for_each_case(SPECIFIC_ERRORS, |c| {
+        let e = (c.call)().expect_err("must fail");
+        match &c.want {
+            Is(want) => assert_eq!(&e, want),
+            Like(accepts) => assert!(accepts(&e), "{e:?}"),
         }
-    );
-    // next and prob must match the last run end.
-    assert_eq!(
-        Transitions::new_checked(1, 2, &[1, 2], &[0], &[1.0]).unwrap_err(),
-        Error::Shape {
-            field: Field::NextState,
-            expected: 2,
-            got: 1
-        }
-    );
-    assert_eq!(
-        Transitions::new_checked(1, 2, &[1, 2], &[0, 0], &[1.0]).unwrap_err(),
-        Error::Shape {
-            field: Field::Probability,
-            expected: 2,
-            got: 1
-        }
-    );
-    // Counts.
-    assert_eq!(
-        Transitions::new_checked(0, 1, &[], &[], &[]).unwrap_err(),
-        Error::Count {
-            field: Field::NumStates,
-            min: 1,
-            max: MAX_STATES,
-            got: 0
-        }
-    );
-    assert_eq!(
-        Transitions::new_checked(1, 256, &[], &[], &[]).unwrap_err(),
-        Error::Count {
-            field: Field::NumActions,
-            min: 1,
-            max: MAX_ACTIONS,
-            got: 256
-        }
-    );
-    assert!(matches!(
-        Transitions::new_checked(usize::MAX, usize::MAX, &[], &[], &[]),
-        Err(Error::Count {
-            field: Field::NumStates,
-            ..
-        })
-    ));
-    // Empty runs, decreasing run ends, bad next states and probabilities.
-    assert_eq!(
-        Transitions::new_checked(2, 1, &[1, 1], &[0], &[1.0]).unwrap_err(),
-        Error::EmptyRun {
-            state: 1,
-            action: 0
-        }
-    );
-    assert_eq!(
-        Transitions::new_checked(3, 1, &[2, 1, 3], &[0, 0, 0], &[0.5, 0.5, 1.0]).unwrap_err(),
-        Error::Index {
-            field: Field::RunEnd,
-            at: 1,
-            value: 1,
-            limit: 2
-        }
-    );
-    assert_eq!(
-        Transitions::new_checked(2, 1, &[1, 2], &[0, 2], &[1.0, 1.0]).unwrap_err(),
-        Error::Index {
-            field: Field::NextState,
-            at: 1,
-            value: 2,
-            limit: 2
-        }
-    );
-    assert_eq!(
-        Transitions::new_checked(1, 1, &[2], &[0, 0], &[f32::NAN, 1.0]).unwrap_err(),
-        Error::NotFinite {
-            field: Field::Probability,
-            at: 0
-        }
-    );
-    assert_eq!(
-        Transitions::new_checked(1, 1, &[2], &[0, 0], &[1.5, -0.5]).unwrap_err(),
-        Error::OutOfRange {
-            field: Field::Probability,
-            at: 0,
-            value: 1.5
-        }
-    );
-
-    // A valid 2-state chain for the rest.
-    let next = [0u16, 1, 0, 1];
-    let (run_end, prob) = deterministic(&next);
-    let t = Transitions::new_checked(2, 2, &run_end, &next, &prob).unwrap();
-    assert_eq!(
-        Mdp::new_checked(t, 1.0).unwrap_err(),
-        Error::OutOfRange {
-            field: Field::Gamma,
-            at: 0,
-            value: 1.0
-        }
-    );
-    assert_eq!(
-        Mdp::new_checked(t, f32::NAN).unwrap_err(),
-        Error::NotFinite {
-            field: Field::Gamma,
-            at: 0
-        }
-    );
-    let mdp = Mdp::new_checked(t, 0.9).unwrap();
-    assert_eq!(
-        Reward::state(&mdp, &[0.0; 3]).unwrap_err(),
-        Error::Shape {
-            field: Field::Reward,
-            expected: 2,
-            got: 3
-        }
-    );
-    assert_eq!(
-        Reward::state_action(&mdp, &[0.0, 1.0, f32::INFINITY, 0.0]).unwrap_err(),
-        Error::NotFinite {
-            field: Field::Reward,
-            at: 2
-        }
-    );
-    assert_eq!(
-        Demonstration::new_checked(
-            &mdp,
-            &[
-                Pair {
-                    state: 0,
-                    action: 0
-                },
-                Pair {
-                    state: 2,
-                    action: 0
-                }
-            ]
-        )
-        .unwrap_err(),
-        Error::Index {
-            field: Field::DemoState,
-            at: 1,
-            value: 2,
-            limit: 2
-        }
-    );
-    assert_eq!(
-        Demonstration::new_checked(
-            &mdp,
-            &[Pair {
-                state: 1,
-                action: 9
-            }]
-        )
-        .unwrap_err(),
-        Error::Index {
-            field: Field::DemoAction,
-            at: 0,
-            value: 9,
-            limit: 2
-        }
-    );
-
-    // Workspaces.
-    let mut floats = vec![0.0f32; WorkspaceMut::f32_len(2, 2) - 1];
-    let mut bytes = vec![0u8; 2];
-    assert_eq!(
-        WorkspaceMut::from_slices(2, 2, &mut floats, &mut bytes).unwrap_err(),
-        Error::Shape {
-            field: Field::Buffer,
-            expected: 24,
-            got: 23
-        }
-    );
-    let mut floats = vec![0.0f32; 24];
-    let mut short = vec![0u8; 1];
-    assert_eq!(
-        WorkspaceMut::from_slices(2, 2, &mut floats, &mut short).unwrap_err(),
-        Error::Shape {
-            field: Field::Policy,
-            expected: 2,
-            got: 1
-        }
-    );
-    assert!(matches!(
-        WorkspaceMut::from_slices(usize::MAX, 2, &mut floats, &mut bytes),
-        Err(Error::Count { .. })
-    ));
-
-    // Value iteration with mismatched buffers and options.
-    let reward = Reward::state(&mdp, &[0.0, 1.0]).unwrap();
-    let (mut v, mut scratch, mut q) = (vec![0.0f32; 2], vec![0.0f32; 2], vec![0.0f32; 3]);
-    assert_eq!(
-        solve::value_iteration(
-            &mdp,
-            reward,
-            &mut v,
-            &mut scratch,
-            &mut q,
-            SolveOptions::DEFAULT
-        )
-        .unwrap_err(),
-        Error::Shape {
-            field: Field::Q,
-            expected: 4,
-            got: 3
-        }
-    );
-    let mut q = vec![0.0f32; 4];
-    let bad = SolveOptions {
-        tolerance: 0.0,
-        max_iterations: 10,
-    };
-    assert_eq!(
-        solve::value_iteration(&mdp, reward, &mut v, &mut scratch, &mut q, bad).unwrap_err(),
-        Error::OutOfRange {
-            field: Field::Option,
-            at: 0,
-            value: 0.0
-        }
-    );
-    let mut nan_start = vec![f32::NAN, 0.0];
-    assert_eq!(
-        solve::value_iteration(
-            &mdp,
-            reward,
-            &mut nan_start,
-            &mut scratch,
-            &mut q,
-            SolveOptions::DEFAULT
-        )
-        .unwrap_err(),
-        Error::NotFinite {
-            field: Field::Values,
-            at: 0
-        }
-    );
-    assert_eq!(
-        solve::evaluate_policy(&mdp, reward, &[0, 2], &mut v, SolveOptions::DEFAULT).unwrap_err(),
-        Error::Index {
-            field: Field::Policy,
-            at: 1,
-            value: 2,
-            limit: 2
-        }
-    );
-
-    // Boltzmann policies.
-    assert_eq!(
-        BoltzmannPolicy::new_checked(&[0.0; 5], 2, 1.0).unwrap_err(),
-        Error::Shape {
-            field: Field::Q,
-            expected: 4,
-            got: 5
-        }
-    );
-    assert_eq!(
-        BoltzmannPolicy::new_checked(&[0.0; 4], 2, -1.0).unwrap_err(),
-        Error::OutOfRange {
-            field: Field::Eta,
-            at: 0,
-            value: -1.0
-        }
-    );
-    assert!(matches!(
-        BoltzmannPolicy::new_checked(&[0.0; 4], 0, 1.0),
-        Err(Error::Count {
-            field: Field::NumActions,
-            got: 0,
-            ..
-        })
-    ));
-
-    // Problems: wrong theta lengths, NaN theta, a model of the wrong size.
-    let pairs = [Pair {
-        state: 0,
-        action: 1,
-    }];
-    let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
-    assert_eq!(
-        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 3, 2), demo, 1.0).unwrap_err(),
-        Error::Shape {
-            field: Field::Reward,
-            expected: 2,
-            got: 3
-        }
-    );
-    let problem =
-        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 2, 2), demo, 1.0).unwrap();
-    let mut floats = vec![0.0f32; 24];
-    let mut bytes = vec![0u8; 2];
-    let mut ws = WorkspaceMut::from_slices(2, 2, &mut floats, &mut bytes).unwrap();
-    assert_eq!(
-        problem.evaluate(&[0.0; 3], &mut ws, None).unwrap_err(),
-        Error::Shape {
-            field: Field::Theta,
-            expected: 2,
-            got: 3
-        }
-    );
-    assert_eq!(
-        problem
-            .evaluate(&[0.0, f32::NAN], &mut ws, None)
-            .unwrap_err(),
-        Error::NotFinite {
-            field: Field::Theta,
-            at: 1
-        }
-    );
-    let mut grad = [0.0f32; 1];
-    assert_eq!(
-        problem
-            .evaluate(&[0.0, 1.0], &mut ws, Some(&mut grad))
-            .unwrap_err(),
-        Error::Shape {
-            field: Field::Buffer,
-            expected: 2,
-            got: 1
-        }
-    );
-
-    // MAP with wrong lengths.
-    let prior = BoxPrior::uniform(-1.0, 1.0).unwrap();
-    let (mut theta, mut g, mut trial) = (vec![0.0f32; 3], vec![0.0f32; 2], vec![0.0f32; 2]);
-    let e = MapState::new_checked(
-        &problem,
-        prior,
-        MapOptions::DEFAULT,
-        ws,
-        &mut theta,
-        &mut g,
-        &mut trial,
-    )
-    .err()
-    .unwrap();
-    assert_eq!(
-        e,
-        Error::Shape {
-            field: Field::Theta,
-            expected: 2,
-            got: 3
-        }
-    );
-    let lo = [0.0f32; 3];
-    let hi = [1.0f32; 3];
-    let prior = BoxPrior::per_parameter(&lo, &hi).unwrap();
-    let mut ws = WorkspaceMut::from_slices(2, 2, &mut floats, &mut bytes).unwrap();
-    ws.reset();
-    let mut theta = vec![0.0f32; 2];
-    let e = MapState::new_checked(
-        &problem,
-        prior,
-        MapOptions::DEFAULT,
-        ws,
-        &mut theta,
-        &mut g,
-        &mut trial,
-    )
-    .err()
-    .unwrap();
-    assert_eq!(
-        e,
-        Error::Shape {
-            field: Field::Bounds,
-            expected: 2,
-            got: 3
-        }
-    );
-
-    // Priors and builders.
-    assert_eq!(
-        BoxPrior::uniform(1.0, 0.0).unwrap_err(),
-        Error::Bounds {
-            at: 0,
-            lo: 1.0,
-            hi: 0.0
-        }
-    );
-    assert_eq!(
-        BoxPrior::per_parameter(&[0.0, 2.0], &[1.0, 1.0]).unwrap_err(),
-        Error::Bounds {
-            at: 1,
-            lo: 2.0,
-            hi: 1.0
-        }
-    );
-    assert_eq!(
-        GridWorld::new_checked(0, 3, 0.1).unwrap_err(),
-        Error::Count {
-            field: Field::Grid,
-            min: 1,
-            max: MAX_STATES,
-            got: 0
-        }
-    );
-    assert_eq!(
-        GridWorld::new_checked(256, 256, 0.1).unwrap_err(),
-        Error::Count {
-            field: Field::NumStates,
-            min: 1,
-            max: MAX_STATES,
-            got: 65536
-        }
-    );
-    assert_eq!(
-        GridWorld::new_checked(2, 2, 1.5).unwrap_err(),
-        Error::OutOfRange {
-            field: Field::Option,
-            at: 0,
-            value: 1.5
-        }
-    );
-    let g = GridWorld::new_checked(2, 2, 0.1).unwrap();
-    let (mut run_end, mut next, mut prob) = (vec![0u32; 16], vec![0u16; 63], vec![0f32; 64]);
-    assert_eq!(
-        g.build(&mut run_end[..15], &mut next, &mut prob)
-            .unwrap_err(),
-        Error::Shape {
-            field: Field::RunEnd,
-            expected: 16,
-            got: 15
-        }
-    );
-    let nnz = g.num_nonzeros();
-    assert!(matches!(
-        g.build(&mut run_end, &mut next[..nnz - 1], &mut prob),
-        Err(Error::Shape { field: Field::NextState, got, .. }) if got == nnz - 1
-    ));
-    assert_eq!(
-        Line::new_checked(5, 1.0, 1.0).unwrap_err(),
-        Error::Bounds {
-            at: 0,
-            lo: 1.0,
-            hi: 1.0
-        }
-    );
-    assert_eq!(
-        Chain::new_checked(1).unwrap_err(),
-        Error::Count {
-            field: Field::NumStates,
-            min: 2,
-            max: MAX_STATES,
-            got: 1
-        }
-    );
+    });
 }
 
 // ---------------------------------------------------------------------------------------
@@ -1772,13 +1110,7 @@ fn one_cell_grid_builds_valid_transitions() {
 /// same way (`bounds(i)` falls back to `hi = 0`).
 #[test]
 fn map_state_with_a_directly_built_invalid_box() {
-    let next = [0u16];
-    let (run_end, prob) = deterministic(&next);
-    let t = Transitions::new_checked(1, 1, &run_end, &next, &prob).unwrap();
-    let mdp = Mdp::new_checked(t, 0.9).unwrap();
-    let demo = Demonstration::new_checked(&mdp, &[]).unwrap();
-    let problem =
-        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 1, 1), demo, 1.0).unwrap();
+    let problem = one_state_problem();
     let boxes = [
         BoxPrior::Uniform { lo: 1.0, hi: 0.0 },
         BoxPrior::Uniform {
@@ -1791,9 +1123,8 @@ fn map_state_with_a_directly_built_invalid_box() {
         },
     ];
     for prior in boxes {
-        let mut floats = vec![0.0f32; WorkspaceMut::f32_len(1, 1)];
-        let mut bytes = vec![0u8; 1];
-        let ws = WorkspaceMut::from_slices(1, 1, &mut floats, &mut bytes).unwrap();
+        let mut buffers = WorkspaceBuffers::new(1, 1);
+        let ws = buffers.view(1, 1);
         let (mut theta, mut g, mut trial) = ([0.5f32], [0.0f32], [0.0f32]);
         let r = MapState::new_checked(
             &problem,
@@ -1813,13 +1144,7 @@ fn map_state_with_a_directly_built_invalid_box() {
 /// out-of-bounds read in the adjoint (a bug found by this test).
 #[test]
 fn gradient_before_solve_with_dirty_policy_bytes() {
-    let next = [0u16];
-    let (run_end, prob) = deterministic(&next);
-    let t = Transitions::new_checked(1, 1, &run_end, &next, &prob).unwrap();
-    let mdp = Mdp::new_checked(t, 0.9).unwrap();
-    let demo = Demonstration::new_checked(&mdp, &[]).unwrap();
-    let problem =
-        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 1, 1), demo, 1.0).unwrap();
+    let problem = one_state_problem();
     let mut floats = vec![0.0f32; WorkspaceMut::f32_len(1, 1)];
     let mut bytes = vec![255u8; 1];
     let mut ws = WorkspaceMut::from_slices(1, 1, &mut floats, &mut bytes).unwrap();
@@ -1844,16 +1169,9 @@ fn gradient_before_solve_with_dirty_policy_bytes() {
 /// `core/src/gradient.rs`), and `Problem::gradient` indexes `ws.grad_state_action` likewise.
 #[test]
 fn reassigned_workspace_buffer() {
-    let next = [0u16];
-    let (run_end, prob) = deterministic(&next);
-    let t = Transitions::new_checked(1, 1, &run_end, &next, &prob).unwrap();
-    let mdp = Mdp::new_checked(t, 0.9).unwrap();
-    let demo = Demonstration::new_checked(&mdp, &[]).unwrap();
-    let problem =
-        Problem::new_checked(mdp, Tabular::new(RewardKind::State, 1, 1), demo, 1.0).unwrap();
-    let mut floats = vec![0.0f32; WorkspaceMut::f32_len(1, 1)];
-    let mut bytes = vec![0u8; 1];
-    let mut ws = WorkspaceMut::from_slices(1, 1, &mut floats, &mut bytes).unwrap();
+    let problem = one_state_problem();
+    let mut buffers = WorkspaceBuffers::new(1, 1);
+    let mut ws = buffers.view(1, 1);
     ws.reward = &mut [];
     assert!(problem.solve(&[0.5], &mut ws).is_err());
 }
