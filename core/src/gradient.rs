@@ -59,11 +59,9 @@ fn adjoint_iterations(
     let t = mdp.transitions();
     let (_, next, prob) = t.as_slices();
     let a_n = t.num_actions();
-    let ratio = if gamma == 0.0 {
-        0.0
-    } else {
-        gamma / (1.0 - gamma)
-    };
+    let ratio = solve::certificate_factor(gamma);
+    // The l1 size of the constant term, part of the scale of the rounding floor.
+    let d_size: f32 = d.iter().map(|v| v.abs()).sum();
     let mut iterations = 0;
     let mut stagnation = solve::Stagnation::new();
     loop {
@@ -82,7 +80,9 @@ fn adjoint_iterations(
             *old = new;
         }
         iterations += 1;
-        let floor = stagnation.stalled(change) || change <= 8.0 * f32::EPSILON * size;
+        let stalled = stagnation.stalled(change);
+        let floor = change <= 8.0 * f32::EPSILON * size
+            || solve::at_precision_floor(change, size + d_size, stalled);
         let status = solve::stop_status(
             ratio * change <= options.tolerance * size,
             floor,
@@ -94,6 +94,7 @@ fn adjoint_iterations(
                 status,
                 iterations,
                 residual: change,
+                error_bound: ratio * change,
             };
         }
     }

@@ -148,15 +148,14 @@ impl<'a> BoltzmannPolicy<'a> {
         Ok(self.log_likelihood_unchecked(demo))
     }
 
+    /// The sum over the pairs, compensated ([`math::sum`]): a million pairs stay within a few
+    /// ulps of the exact sum.
     pub(crate) fn log_likelihood_unchecked(&self, demo: &Demonstration<'_>) -> f32 {
-        demo.pairs()
-            .iter()
-            .map(|p| {
-                let (x, a) = (p.state as usize, p.action as usize);
-                let (m, lse) = self.log_normaliser(x);
-                self.eta * (self.row(x)[a] - m) - lse
-            })
-            .sum()
+        math::sum(demo.pairs().iter().map(|p| {
+            let (x, a) = (p.state as usize, p.action as usize);
+            let (m, lse) = self.log_normaliser(x);
+            self.eta * (self.row(x)[a] - m) - lse
+        }))
     }
 
     /// `dLogLik/dQ*(y, b) = eta sum_i ([y = x_i][b = a_i] - L(x_i, b) [y = x_i])` into `out`
@@ -168,17 +167,24 @@ impl<'a> BoltzmannPolicy<'a> {
         Ok(())
     }
 
+    /// Counts the pairs per state-action first (exact in `f32` up to 2^24 pairs per cell), so
+    /// that `g(x, b) = eta (n(x, b) - n(x) L(x, b))` is rounded once per entry, whatever the
+    /// number of pairs.
     pub(crate) fn dloglik_dq_unchecked(&self, demo: &Demonstration<'_>, out: &mut [f32]) {
         out.fill(0.0);
         let a_n = self.num_actions;
         for p in demo.pairs() {
-            let x = p.state as usize;
-            let (m, lse) = self.log_normaliser(x);
-            let out_x = &mut out[x * a_n..(x + 1) * a_n];
-            for (o, &q) in out_x.iter_mut().zip(self.row(x)) {
-                *o -= self.eta * math::exp(self.eta * (q - m) - lse);
+            out[p.state as usize * a_n + p.action as usize] += 1.0;
+        }
+        for (x, counts) in out.chunks_exact_mut(a_n).enumerate() {
+            let n: f32 = counts.iter().sum();
+            if n == 0.0 {
+                continue;
             }
-            out_x[p.action as usize] += self.eta;
+            let (m, lse) = self.log_normaliser(x);
+            for (o, &q) in counts.iter_mut().zip(self.row(x)) {
+                *o = self.eta * (*o - n * math::exp(self.eta * (q - m) - lse));
+            }
         }
     }
 }

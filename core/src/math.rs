@@ -51,6 +51,67 @@ pub fn log_sum_exp(z: &[f32]) -> f32 {
     m + ln(s)
 }
 
+/// A compensated sum in `f32` (Kahan-Babuska-Klein, the second-order Neumaier sum): the
+/// running sum, the rounding error it has lost, and the error of that correction, so that the
+/// sum of many terms (a million demonstration pairs, the states of a large MDP) stays within a
+/// few ulps of the exact sum instead of drifting by up to `n` ulps.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Compensated {
+    sum: f32,
+    lost: f32,
+    lost_of_lost: f32,
+}
+
+/// `a + b` and its exact rounding error (Neumaier's branch: the larger term first).
+#[inline]
+fn two_sum(a: f32, b: f32) -> (f32, f32) {
+    let s = a + b;
+    let e = if a.abs() >= b.abs() {
+        (a - s) + b
+    } else {
+        (b - s) + a
+    };
+    (s, e)
+}
+
+impl Compensated {
+    /// Zero.
+    pub const fn new() -> Self {
+        Compensated {
+            sum: 0.0,
+            lost: 0.0,
+            lost_of_lost: 0.0,
+        }
+    }
+
+    /// The sum with `x` added.
+    #[inline]
+    #[must_use]
+    pub fn add(self, x: f32) -> Self {
+        let (sum, e) = two_sum(self.sum, x);
+        let (lost, ee) = two_sum(self.lost, e);
+        Compensated {
+            sum,
+            lost,
+            lost_of_lost: self.lost_of_lost + ee,
+        }
+    }
+
+    /// The compensated value.
+    #[inline]
+    pub fn value(self) -> f32 {
+        self.sum + (self.lost + self.lost_of_lost)
+    }
+}
+
+/// The compensated sum of `values`.
+pub fn sum(values: impl IntoIterator<Item = f32>) -> f32 {
+    values
+        .into_iter()
+        .fold(Compensated::new(), Compensated::add)
+        .value()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -60,6 +121,19 @@ mod tests {
         assert!((exp(1.0) - core::f32::consts::E).abs() < 1e-2);
         assert!((ln(core::f32::consts::E) - 1.0).abs() < 1e-6);
         assert_eq!(exp(-1000.0), 0.0);
+    }
+
+    #[test]
+    fn compensated_sums_keep_what_plain_f32_sums_lose() {
+        // 1 + a million times 1e-8: plain f32 never moves off 1 (each term is below half an
+        // ulp of 1); the compensated sum finds the 0.01.
+        let plain = (0..1_000_000).fold(1.0f32, |s, _| s + 1e-8);
+        assert_eq!(plain, 1.0);
+        let terms = core::iter::once(1.0f32).chain((0..1_000_000).map(|_| 1e-8));
+        let total = sum(terms);
+        assert!((total - 1.01).abs() < 1e-6, "{total}");
+        // Cancellation: (1e8 + 1 - 1e8) is 1, not 0.
+        assert_eq!(sum([1e8f32, 1.0, -1e8]), 1.0);
     }
 
     #[test]

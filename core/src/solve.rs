@@ -46,18 +46,30 @@ impl Default for SolveOptions {
     }
 }
 
-/// How an iterative solve ended.
+/// How an iterative solve ended. Every status comes with the report's
+/// [`error_bound`](SolveReport::error_bound), the certificate `gamma / (1 - gamma)` times the
+/// last sweep's change.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum SolveStatus {
-    /// The stop rule holds.
+    /// The stop rule holds: the certified error bound is within the tolerance (for value
+    /// iteration and policy evaluation, `||V - V*|| <= eps / 2` in the max norm).
     Converged,
-    /// The changes fell to `f32` rounding noise (a few ulps of the values) before the stop rule
-    /// held: the answer is as exact as single precision allows.
+    /// The stop rule cannot be met in `f32`: the last change is within
+    /// [`FLOOR_ULPS`] units of `f32` rounding of the largest term of a sweep (reward plus
+    /// discounted value) and no longer falls. The values are then as exact as single precision
+    /// resolves; the error bound says how exact that is.
     PrecisionFloor,
-    /// `max_iterations` sweeps ran without meeting the stop rule.
+    /// `max_iterations` sweeps ran without meeting the stop rule or reaching the floor: the
+    /// values are still moving, and only the error bound (usually large) is certain.
     IterationLimit,
 }
+
+/// The precision floor: a change counts as `f32` rounding noise only when it is at most this
+/// many units of `f32::EPSILON` times the largest term of a sweep. A slowly contracting
+/// iteration (`gamma` near 1) whose changes are still far above that keeps going, however
+/// flat its changes look.
+pub const FLOOR_ULPS: f32 = 8.0;
 
 impl SolveStatus {
     /// `converged`, `precision_floor` or `iteration_limit` (the CLI's JSON spelling).
@@ -83,8 +95,22 @@ pub struct SolveReport {
     pub status: SolveStatus,
     /// The number of sweeps run.
     pub iterations: u32,
-    /// The last sweep's `max_x |V_{k+1}(x) - V_k(x)|`.
+    /// The last sweep's change: `max_x |V_{k+1}(x) - V_k(x)|` for value iteration and policy
+    /// evaluation, `|mu_{k+1} - mu_k|_1` for the adjoint.
     pub residual: f32,
+    /// The certificate `gamma / (1 - gamma) * residual`: a bound on the distance of the result
+    /// to the exact fixed point (`V*`, `V^pi`, or the adjoint `mu`) in the same norm, in exact
+    /// arithmetic (0 for `gamma = 0`, where one sweep is exact).
+    pub error_bound: f32,
+}
+
+/// `gamma / (1 - gamma)` (0 for `gamma = 0`), the factor of the certificate.
+pub(crate) fn certificate_factor(gamma: f32) -> f32 {
+    if gamma == 0.0 {
+        0.0
+    } else {
+        gamma / (1.0 - gamma)
+    }
 }
 
 /// What an observer of [`ValueIteration`] sees after each sweep.
@@ -105,9 +131,12 @@ pub fn stop_threshold(tolerance: f32, gamma: f32) -> f32 {
     }
 }
 
-/// Whether a residual is at the `f32` rounding floor of values of magnitude `scale`.
-fn at_precision_floor(residual: f32, scale: f32) -> bool {
+/// Whether a residual is at the `f32` rounding floor of terms of magnitude `scale`: a few
+/// ulps (the iteration is done), or no new low while within [`FLOOR_ULPS`] ulps (a limit
+/// cycle of the rounding).
+pub(crate) fn at_precision_floor(residual: f32, scale: f32, stalled: bool) -> bool {
     residual <= 4.0 * f32::EPSILON * scale
+        || (stalled && residual <= FLOOR_ULPS * f32::EPSILON * scale)
 }
 
 /// The status of an iterative solve after a sweep: the stop rule first, then the precision
@@ -133,9 +162,11 @@ pub(crate) fn stop_status(
 ///
 /// In exact arithmetic the changes of value iteration (max norm), of policy evaluation (max
 /// norm) and of the adjoint iteration (l1 norm) shrink by at least `gamma` every sweep. When
-/// the change has not reached a new low for [`Stagnation::PATIENCE`] sweeps, what is left is
-/// `f32` rounding noise (it can sit above a few ulps when large terms cancel), and more sweeps
-/// cannot help.
+/// the change has not reached a new low for [`Stagnation::PATIENCE`] sweeps, and it is within
+/// [`FLOOR_ULPS`] ulps of the sweep's terms, what is left is `f32` rounding noise (it can sit
+/// above a few ulps when large terms cancel), and more sweeps cannot help. A flat but large
+/// change (`gamma` near 1: the values still climb by a nearly constant amount each sweep) is
+/// not noise.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Stagnation {
     best: f32,
@@ -180,6 +211,7 @@ pub struct ValueIteration<'m, 'b> {
     residual: f32,
     stagnation: Stagnation,
     stalled: bool,
+    reward_scale: f32,
 }
 
 impl<'m, 'b> ValueIteration<'m, 'b> {
@@ -213,6 +245,7 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
             residual: f32::INFINITY,
             stagnation: Stagnation::new(),
             stalled: false,
+            reward_scale: max_abs(reward.values()),
         })
     }
 
@@ -229,7 +262,8 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
 
     /// The status the current iterate has.
     pub fn status(&self) -> Option<SolveStatus> {
-        let floor = self.stalled || at_precision_floor(self.residual, max_abs(self.values));
+        let scale = self.reward_scale + max_abs(self.values);
+        let floor = at_precision_floor(self.residual, scale, self.stalled);
         stop_status(
             self.residual <= self.threshold,
             floor,
@@ -260,6 +294,7 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
             status,
             iterations: self.iterations,
             residual: self.residual,
+            error_bound: certificate_factor(self.mdp.gamma()) * self.residual,
         }
     }
 }
@@ -433,6 +468,7 @@ pub fn evaluate_policy(
     let t = mdp.transitions();
     let gamma = mdp.gamma();
     let threshold = stop_threshold(options.tolerance, gamma);
+    let reward_scale = max_abs(reward.values());
     let mut iterations = 0;
     let mut stagnation = Stagnation::new();
     let (run_end, next, prob) = t.as_slices();
@@ -453,7 +489,8 @@ pub fn evaluate_policy(
             values[x] = new;
         }
         iterations += 1;
-        let floor = stagnation.stalled(residual) || at_precision_floor(residual, scale);
+        let stalled = stagnation.stalled(residual);
+        let floor = at_precision_floor(residual, reward_scale + scale, stalled);
         let status = stop_status(
             residual <= threshold,
             floor,
@@ -462,6 +499,7 @@ pub fn evaluate_policy(
         );
         if let Some(status) = status {
             return Ok(SolveReport {
+                error_bound: certificate_factor(gamma) * residual,
                 status,
                 iterations,
                 residual,

@@ -75,6 +75,9 @@ pub struct Solved {
     pub iterations: u32,
     /// How the solve ended.
     pub status: &'static str,
+    /// The certificate `gamma / (1 - gamma)` times the last change: a bound on `|V - V*|` in
+    /// the max norm.
+    pub error_bound: f32,
     /// The log-likelihood of the demonstration.
     pub loglik: f32,
     /// `dLogLik/dr(x, a)`, row-major by state (with `gradient`).
@@ -114,6 +117,7 @@ pub fn evaluate(
         policy: ws.policy().to_vec(),
         iterations: eval.solve.iterations,
         status: eval.solve.status.as_str(),
+        error_bound: eval.solve.error_bound,
         loglik: eval.log_likelihood,
         grad_state_action: ws.grad_state_action().to_vec(),
         grad_theta,

@@ -41,9 +41,13 @@ pub fn run(args: &Args) -> Result<String, CliError> {
             "policy": s.policy,
             "iterations": s.iterations,
             "status": s.status,
+            "error_bound": s.error_bound,
         })));
     }
-    let mut out = format!("solved in {} sweeps ({})\n", s.iterations, s.status);
+    let mut out = format!(
+        "solved in {} sweeps ({}, |V - V*| <= {:.3e})\n",
+        s.iterations, s.status, s.error_bound
+    );
     if let Some(grid) = file.grid {
         out.push_str(&grid_picture(&file, grid, &s.policy, &s.values));
     }
