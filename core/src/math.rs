@@ -87,7 +87,7 @@ impl Compensated {
     /// The sum with `x` added.
     #[inline]
     #[must_use]
-    pub fn add(self, x: f32) -> Self {
+    pub fn plus(self, x: f32) -> Self {
         let (sum, e) = two_sum(self.sum, x);
         let (lost, ee) = two_sum(self.lost, e);
         Compensated {
@@ -108,7 +108,7 @@ impl Compensated {
 pub fn sum(values: impl IntoIterator<Item = f32>) -> f32 {
     values
         .into_iter()
-        .fold(Compensated::new(), Compensated::add)
+        .fold(Compensated::new(), Compensated::plus)
         .value()
 }
 
