@@ -11,7 +11,7 @@
 //! vector-Jacobian product.
 
 use crate::error::{Error, Field, check_finite, check_len};
-use crate::mdp::Mdp;
+use crate::mdp::{Mdp, Rows, with_rows};
 use crate::solve::{self, SolveOptions, SolveReport};
 use crate::workspace::WorkspaceMut;
 
@@ -57,7 +57,6 @@ fn adjoint_iterations(
 ) -> SolveReport {
     let gamma = mdp.gamma();
     let t = mdp.transitions();
-    let (_, next, prob) = t.as_slices();
     let a_n = t.num_actions();
     let ratio = solve::certificate_factor(gamma);
     // The l1 size of the constant term, part of the scale of the rounding floor.
@@ -66,13 +65,11 @@ fn adjoint_iterations(
     let mut stagnation = solve::Stagnation::new();
     loop {
         scratch.copy_from_slice(d);
-        for (x, (&pi, &mu_x)) in policy.iter().zip(mu.iter()).enumerate() {
-            let (start, end) = t.range(x * a_n + pi as usize);
-            let w = gamma * mu_x;
-            for (&y, &p) in next[start..end].iter().zip(&prob[start..end]) {
-                scratch[y as usize] += w * p;
+        with_rows!(t, |rows| {
+            for (x, (&pi, &mu_x)) in policy.iter().zip(mu.iter()).enumerate() {
+                rows.scatter(x * a_n + pi as usize, gamma * mu_x, scratch);
             }
-        }
+        });
         let (mut change, mut size) = (0.0f32, 0.0f32);
         for (old, &new) in mu.iter_mut().zip(scratch.iter()) {
             change += (new - *old).abs();
@@ -115,11 +112,11 @@ pub(crate) fn reward_gradient(
     let d = &mut *ws.values_scratch;
     d.fill(0.0);
     let g = &*ws.grad_state_action;
-    mdp.transitions().for_each_row(|row, next, prob| {
-        let w = gamma * g[row];
-        if w != 0.0 {
-            for (&y, &p) in next.iter().zip(prob) {
-                d[y as usize] += w * p;
+    with_rows!(mdp.transitions(), |rows| {
+        for (row, &g_row) in g.iter().enumerate() {
+            let w = gamma * g_row;
+            if w != 0.0 {
+                rows.scatter(row, w, d);
             }
         }
     });

@@ -1,17 +1,47 @@
-//! The MAP reward by projected gradient ascent (paper eqs. 4-5) on a prior's box.
+//! The MAP reward by projected gradient ascent (paper eqs. 4-5) on a prior's box: projected
+//! L-BFGS with a fixed small memory in caller storage.
 //!
-//! The MAP maximises the log-posterior `ln L_theta(D) + ln P(theta)` inside the prior's
-//! support box: `theta <- P_box(theta + alpha grad)`, where the step `alpha` comes from a
-//! backtracking line search (accept when the log-posterior rises by at least
-//! `armijo * grad . (theta' - theta)`, otherwise halve `alpha`). Each accepted step lets
-//! `alpha` grow again (Barzilai-Borwein). With the paper's uniform box prior the log-posterior
-//! is the log-likelihood. [`MapState::step`] runs one accepted step; [`MapState::run`] loops
-//! with an observer. The state borrows everything, so a later call warm-starts from the last
-//! MAP. Generic over the [`LikelihoodGradient`] and the [`Prior`].
+//! The MAP maximises the log-posterior `F(theta) = ln L_theta(D) + ln P(theta)` inside the
+//! prior's support box `B` (with the paper's uniform box prior, `F` is the log-likelihood).
+//! With the greedy policy fixed, the tabular likelihood is concave in the reward (a sum of
+//! log-softmaxes of `Q = M r`), so a quasi-Newton direction fits it well between the policy
+//! changes. Each step:
+//!
+//! 1. the *binding* coordinates (at a bound, with the gradient pushing outwards) are held;
+//! 2. the direction `d` is the L-BFGS two-loop product `H g` over the last
+//!    [`MapOptions::memory`] steps `s` and gradient changes `y` (kept only when `s.y < 0`,
+//!    the curvature of an ascent), restricted to the free coordinates; without a usable pair,
+//!    or when `g.d <= 0`, the spectral (Barzilai-Borwein) step `alpha g` instead;
+//! 3. a backtracking (Armijo) search along the projected arc `P_B(theta + lambda d)`,
+//!    `lambda = 1, 1/2, ...`, so that the quasi-Newton step is taken as it is when it
+//!    ascends.
+//!
+//! Each trial point is solved near the current solution ([`crate::Likelihood::solve_near`]:
+//! for the tabular MDP, warm policy iteration from the current greedy policy) into a second
+//! solution buffer, which becomes the current one when the trial is accepted: a rejected
+//! trial costs no re-solve.
+//!
+//! Stop rules, each status true as stated:
+//! - [`MapStatus::Converged`]: a certificate of first-order optimality, the projected gradient
+//!   `|P_B(theta + g) - theta|` below [`MapOptions::gradient_tolerance`] times the box side in
+//!   every coordinate;
+//! - [`MapStatus::PolicyStable`]: what the active loop uses is settled: the greedy policy has
+//!   not changed for [`MapOptions::stable_steps`] accepted steps and they gained less than
+//!   [`MapOptions::loglik_tolerance`] `(1 + |F|)` in all (the likelihood of a consistent
+//!   demonstration keeps creeping up as rewards move toward the box faces, without changing
+//!   any greedy action);
+//! - [`MapStatus::IterationLimit`] and [`MapStatus::LineSearchFailed`] otherwise.
+//!
+//! [`MapState::step`] runs one accepted step; [`MapState::run`] loops with an observer. The
+//! state borrows everything, so a later call warm-starts from the last MAP. Generic over the
+//! [`LikelihoodGradient`] and the [`Prior`].
 
 use crate::error::{Error, Field, check_finite, check_iterations, check_len};
 use crate::observe::Observer;
 use crate::problem::{Cost, LikelihoodGradient, Posterior, Prior};
+
+/// The largest L-BFGS memory.
+pub const MAX_MEMORY: usize = 8;
 
 /// Settings of the gradient ascent.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -19,36 +49,49 @@ use crate::problem::{Cost, LikelihoodGradient, Posterior, Prior};
 pub struct MapOptions {
     /// The largest number of accepted steps.
     pub max_iterations: u32,
-    /// The first trial step moves the largest coordinate by this fraction of the widest box
-    /// side.
+    /// The first (gradient) step moves the largest coordinate by this fraction of the widest
+    /// box side.
     pub initial_step: f32,
     /// Sufficient-increase constant of the line search.
     pub armijo: f32,
-    /// Halvings of the step before the line search gives up.
+    /// Shrinkings of the step before the line search gives up.
     pub max_backtracks: u32,
-    /// Converged when a full projected step moves no coordinate by more than this fraction
-    /// of its box side.
+    /// The line search fails when a step moves no coordinate by more than this fraction of
+    /// its box side.
     pub step_tolerance: f32,
-    /// Converged when an accepted step raises the log-likelihood by less than this
-    /// (relative to `1 + |loglik|`).
+    /// [`MapStatus::Converged`] when the projected gradient `|P(theta + g) - theta|` is at
+    /// most this fraction of the box side in every coordinate.
+    pub gradient_tolerance: f32,
+    /// [`MapStatus::PolicyStable`] needs the last `stable_steps` steps to gain less than
+    /// this, relative to `1 + |F|`, in all.
     pub loglik_tolerance: f32,
+    /// The accepted steps without a change of the greedy policy that
+    /// [`MapStatus::PolicyStable`] needs (0: never stop on that rule).
+    pub stable_steps: u32,
+    /// The L-BFGS memory: the steps whose curvature the direction uses (0: projected
+    /// gradient with spectral steps; at most [`MAX_MEMORY`]). The caller's pair buffer holds
+    /// [`MapState::pairs_len`] numbers.
+    pub memory: u32,
 }
 
 impl MapOptions {
-    /// 200 iterations, initial step 0.1, Armijo 1e-4, 30 backtracks, step tolerance 1e-5,
-    /// log-likelihood tolerance 1e-4 (a step that gains less than `1e-4 (1 + |ll|)` ends the
-    /// ascent: with few pairs on many free rewards the likelihood keeps creeping up as rewards
-    /// move toward the box faces, and the active loop warm-starts the next MAP anyway).
+    /// 200 iterations, initial step 0.1, Armijo 1e-4, 20 backtracks, step tolerance 1e-6,
+    /// gradient tolerance 1e-4, and the policy-stable stop after 3 steps that gain less than
+    /// `1e-2 (1 + |F|)` in all (chosen on `experiment cost`: the greedy policy is settled by
+    /// then, and the log-likelihood is above the old ascent's final value); L-BFGS memory 8.
     pub const DEFAULT: MapOptions = MapOptions {
         max_iterations: 200,
         initial_step: 0.1,
         armijo: 1e-4,
-        max_backtracks: 30,
-        step_tolerance: 1e-5,
-        loglik_tolerance: 1e-4,
+        max_backtracks: 20,
+        step_tolerance: 1e-6,
+        gradient_tolerance: 1e-4,
+        loglik_tolerance: 1e-2,
+        stable_steps: 3,
+        memory: 8,
     };
 
-    fn check(&self) -> Result<(), Error> {
+    pub(crate) fn check(&self) -> Result<(), Error> {
         let positive = |v: f32, at| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
@@ -63,6 +106,15 @@ impl MapOptions {
         positive(self.initial_step, 0)?;
         positive(self.step_tolerance, 1)?;
         positive(self.loglik_tolerance, 2)?;
+        positive(self.gradient_tolerance, 4)?;
+        if self.memory as usize > MAX_MEMORY {
+            return Err(Error::Count {
+                field: Field::Option,
+                min: 0,
+                max: MAX_MEMORY,
+                got: self.memory as usize,
+            });
+        }
         if !(self.armijo.is_finite() && (0.0..1.0).contains(&self.armijo)) {
             return Err(Error::OutOfRange {
                 field: Field::Option,
@@ -86,20 +138,25 @@ impl Default for MapOptions {
 pub enum MapStatus {
     /// More steps may help.
     Running,
-    /// A stop rule holds (small projected step or small increase).
+    /// The projected gradient is below the tolerance: a first-order optimum (the
+    /// certificate).
     Converged,
+    /// The greedy policy has been the same for the last steps and they gained almost nothing:
+    /// what the active loop uses is settled (not a certificate of optimality).
+    PolicyStable,
     /// `max_iterations` steps were taken.
     IterationLimit,
-    /// No step size gave a sufficient increase.
+    /// No step size along the projected direction gave a sufficient increase.
     LineSearchFailed,
 }
 
 impl MapStatus {
-    /// `running`, `converged`, `iteration_limit` or `line_search_failed`.
+    /// `running`, `converged`, `policy_stable`, `iteration_limit` or `line_search_failed`.
     pub fn as_str(self) -> &'static str {
         match self {
             MapStatus::Running => "running",
             MapStatus::Converged => "converged",
+            MapStatus::PolicyStable => "policy_stable",
             MapStatus::IterationLimit => "iteration_limit",
             MapStatus::LineSearchFailed => "line_search_failed",
         }
@@ -124,20 +181,60 @@ pub struct MapIterate {
     pub status: MapStatus,
 }
 
+/// `a . b`.
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// An FNV-1a hash of a policy: its changes are tracked without storing the policy.
+fn policy_hash(policy: &[u8]) -> u64 {
+    policy.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &a| {
+        (h ^ a as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// The caller's memory of a MAP ascent: the two solutions (the current one and the trial
+/// points'), `theta` (the start on entry, the MAP after), and three working buffers.
+#[derive(Debug)]
+pub struct MapBuffers<'w, W: ?Sized> {
+    /// The solution at `theta` (warm start on entry).
+    pub solution: &'w mut W,
+    /// A second solution of the same likelihood, for the trial points.
+    pub spare: &'w mut W,
+    /// `theta` (length `P`).
+    pub theta: &'w mut [f32],
+    /// The gradient (length `P`).
+    pub grad: &'w mut [f32],
+    /// The trial point and the direction (length `P`).
+    pub trial: &'w mut [f32],
+    /// The L-BFGS pairs ([`MapState::pairs_len`] numbers).
+    pub pairs: &'w mut [f32],
+}
+
 /// Borrowed state of the gradient ascent.
 #[derive(Debug)]
 pub struct MapState<'p, 'w, L, P, W: ?Sized> {
     posterior: Posterior<'p, L, P>,
     options: MapOptions,
-    solution: &'w mut W,
+    current: &'w mut W,
+    spare: &'w mut W,
+    swapped: bool,
     theta: &'w mut [f32],
     grad: &'w mut [f32],
     trial: &'w mut [f32],
+    pairs: &'w mut [f32],
+    rho: [f32; MAX_MEMORY],
+    stored: usize,
+    newest: usize,
     log_likelihood: f32,
     log_posterior: f32,
     alpha: f32,
+    alpha_range: (f32, f32),
     scale: f32,
     iterations: u32,
+    policy: u64,
+    stable: u32,
+    stable_start: f32,
     cost: Cost,
     status: MapStatus,
 }
@@ -148,24 +245,41 @@ where
     P: Prior,
     W: ?Sized,
 {
-    /// Projects the start `theta` into the prior's box, solves there and takes the gradient.
-    /// `theta`, `grad` and `trial` each have length `P`. `solution`'s warm starts are used.
+    /// The length of the pair buffer for `num_params` parameters and an L-BFGS memory of
+    /// `memory`: `2 memory P` (the steps `s` and the gradient changes `y`).
+    pub const fn pairs_len(num_params: usize, memory: usize) -> usize {
+        2 * memory * num_params
+    }
+
+    /// Projects the start `theta` into the prior's box, solves there (into
+    /// `buffers.solution`, warm-started from what it holds) and takes the gradient.
     pub fn new_checked(
         posterior: Posterior<'p, L, P>,
         options: MapOptions,
-        solution: &'w mut W,
-        theta: &'w mut [f32],
-        grad: &'w mut [f32],
-        trial: &'w mut [f32],
+        buffers: MapBuffers<'w, W>,
     ) -> Result<Self, Error> {
         options.check()?;
+        let MapBuffers {
+            solution,
+            spare,
+            theta,
+            grad,
+            trial,
+            pairs,
+        } = buffers;
         let likelihood = posterior.likelihood();
         let prior = posterior.prior();
         likelihood.check_solution(solution)?;
+        likelihood.check_solution(spare)?;
         let p = likelihood.num_params();
         check_len(Field::Theta, theta, p)?;
         check_len(Field::Buffer, grad, p)?;
         check_len(Field::Buffer, trial, p)?;
+        check_len(
+            Field::Buffer,
+            pairs,
+            Self::pairs_len(p, options.memory as usize),
+        )?;
         check_finite(Field::Theta, theta)?;
         prior.project(theta);
         let mut cost = likelihood.solve(theta, solution)?;
@@ -173,31 +287,144 @@ where
         cost += likelihood.gradient(theta, solution, posterior.demonstration(), grad)?;
         prior.add_gradient(theta, grad);
         let scale = prior.widest_side(p);
-        let gmax = grad.iter().fold(0.0f32, |m, g| m.max(g.abs()));
+        let gmax = grad
+            .iter()
+            .fold(0.0f32, |m, g| if g.abs() > m { g.abs() } else { m });
         let alpha = if gmax > 0.0 && scale > 0.0 {
             options.initial_step * scale / gmax
         } else {
             0.0
         };
-        Ok(MapState {
+        let log_posterior = log_likelihood + log_prior;
+        let mut state = MapState {
             posterior,
             options,
-            solution,
+            policy: policy_hash(likelihood.greedy_policy(solution)),
+            current: solution,
+            spare,
+            swapped: false,
             theta,
             grad,
             trial,
+            pairs,
+            rho: [0.0; MAX_MEMORY],
+            stored: 0,
+            newest: 0,
             log_likelihood,
-            log_posterior: log_likelihood + log_prior,
+            log_posterior,
             alpha,
+            alpha_range: (alpha * 1e-6, alpha * 1e6),
             scale,
             iterations: 0,
+            stable: 0,
+            stable_start: log_posterior,
             cost,
-            status: if alpha == 0.0 {
-                MapStatus::Converged
+            status: MapStatus::Running,
+        };
+        if alpha == 0.0 || state.stationary() {
+            state.status = MapStatus::Converged;
+        }
+        Ok(state)
+    }
+
+    /// Whether the projected gradient `P(theta + g) - theta` is within the tolerance of the
+    /// box side in every coordinate (the first-order certificate).
+    fn stationary(&self) -> bool {
+        let prior = self.posterior.prior();
+        self.theta
+            .iter()
+            .zip(self.grad.iter())
+            .enumerate()
+            .all(|(i, (&x, &g))| {
+                let (lo, hi) = prior.bounds(i);
+                let moved = ((x + g).clamp(lo, hi) - x).abs();
+                moved <= self.options.gradient_tolerance * (hi - lo)
+            })
+    }
+
+    /// Whether coordinate `i` is held: at a bound with the gradient pushing outwards.
+    fn binding(prior: &P, i: usize, x: f32, g: f32) -> bool {
+        let (lo, hi) = prior.bounds(i);
+        (x <= lo && g < 0.0) || (x >= hi && g > 0.0)
+    }
+
+    /// The `j`-th stored pair (0 the newest): `(s, y)` with `y` the decrease of the gradient
+    /// (`g_old - g_new`), so that `s.y > 0` for an ascent with curvature.
+    fn pair(pairs: &[f32], p: usize, memory: usize, slot: usize) -> (&[f32], &[f32]) {
+        let s = pairs.get(slot * p..(slot + 1) * p).unwrap_or(&[]);
+        let y = pairs
+            .get((memory + slot) * p..(memory + slot + 1) * p)
+            .unwrap_or(&[]);
+        (s, y)
+    }
+
+    /// Writes the ascent direction into `trial` (see the module docs); returns `g.d`.
+    fn direction(&mut self) -> f32 {
+        let prior = self.posterior.prior();
+        let p = self.theta.len();
+        let memory = self.options.memory as usize;
+        // q = g on the free coordinates.
+        for (i, ((d, &x), &g)) in self
+            .trial
+            .iter_mut()
+            .zip(self.theta.iter())
+            .zip(self.grad.iter())
+            .enumerate()
+        {
+            *d = if Self::binding(prior, i, x, g) {
+                0.0
             } else {
-                MapStatus::Running
-            },
-        })
+                g
+            };
+        }
+        if self.stored > 0 {
+            let mut a = [0.0f32; MAX_MEMORY];
+            // The two-loop recursion, newest pair first.
+            for k in 0..self.stored {
+                let slot = (self.newest + memory - k) % memory;
+                let (s, y) = Self::pair(self.pairs, p, memory, slot);
+                let ak = self.rho[slot] * dot(s, self.trial);
+                a[k] = ak;
+                for (d, &yi) in self.trial.iter_mut().zip(y) {
+                    *d -= ak * yi;
+                }
+            }
+            let (s, y) = Self::pair(self.pairs, p, memory, self.newest);
+            let h0 = dot(s, y) / dot(y, y);
+            for d in self.trial.iter_mut() {
+                *d *= h0;
+            }
+            for k in (0..self.stored).rev() {
+                let slot = (self.newest + memory - k) % memory;
+                let (s, y) = Self::pair(self.pairs, p, memory, slot);
+                let b = self.rho[slot] * dot(y, self.trial);
+                for (d, &si) in self.trial.iter_mut().zip(s) {
+                    *d += (a[k] - b) * si;
+                }
+            }
+        }
+        let mut slope = 0.0f32;
+        for (i, ((d, &x), &g)) in self
+            .trial
+            .iter_mut()
+            .zip(self.theta.iter())
+            .zip(self.grad.iter())
+            .enumerate()
+        {
+            if Self::binding(prior, i, x, g) || !d.is_finite() {
+                *d = 0.0;
+            }
+            if self.stored == 0 {
+                *d *= self.alpha;
+            }
+            slope += g * *d;
+        }
+        if self.stored > 0 && !(slope > 0.0) {
+            // Not an ascent direction: forget the pairs, take the spectral gradient step.
+            self.stored = 0;
+            return self.direction();
+        }
+        slope
     }
 
     /// One accepted step (or the end): returns the status after it.
@@ -211,105 +438,148 @@ where
         }
         let likelihood = self.posterior.likelihood();
         let prior = self.posterior.prior();
-        let mut alpha = self.alpha;
-        let mut tried_full = false;
+        self.direction();
+        let mut lambda = 1.0f32;
         for _ in 0..=self.options.max_backtracks {
+            // The trial point P(theta + lambda d); `trial` keeps the direction, so the point
+            // goes into the gradient's place for the solve and is rebuilt after.
+            let mut gain_bound = 0.0f32;
             let mut max_move = 0.0f32;
-            let mut directional = 0.0f32;
-            for (i, ((t, &x), &g)) in self
+            for (i, (d, &x)) in self.trial.iter_mut().zip(self.theta.iter()).enumerate() {
+                let (lo, hi) = prior.bounds(i);
+                let t = (x + lambda * *d).clamp(lo, hi);
+                let width = (hi - lo).max(f32::MIN_POSITIVE);
+                if (t - x).abs() / width > max_move {
+                    max_move = (t - x).abs() / width;
+                }
+                // Store the point; the direction is recovered from the point when rejected.
+                *d = t;
+            }
+            for ((t, &x), &g) in self
                 .trial
-                .iter_mut()
+                .iter()
                 .zip(self.theta.iter())
                 .zip(self.grad.iter())
-                .enumerate()
             {
-                let (lo, hi) = prior.bounds(i);
-                *t = (x + alpha * g).clamp(lo, hi);
-                let width = (hi - lo).max(f32::MIN_POSITIVE);
-                max_move = max_move.max((*t - x).abs() / width);
-                directional += g * (*t - x);
+                gain_bound += g * (*t - x);
             }
             if max_move <= self.options.step_tolerance {
-                // Even this step moves nothing: the projected gradient is (numerically) zero
-                // when the step is the full one, otherwise we backtracked too far.
-                self.status = if tried_full {
-                    MapStatus::LineSearchFailed
-                } else {
-                    MapStatus::Converged
-                };
-                self.restore()?;
-                return Ok(self.status);
+                break;
             }
-            tried_full = true;
-            self.cost += likelihood.solve(self.trial, self.solution)?;
+            self.cost += likelihood.solve_near(self.trial, self.current, self.spare)?;
             self.cost.line_search_trials += 1;
-            let (ll, lp) = self.posterior.log_terms(self.trial, self.solution)?;
+            let (ll, lp) = self.posterior.log_terms(self.trial, self.spare)?;
             let objective = ll + lp;
-            if objective >= self.log_posterior + self.options.armijo * directional
+            if objective.is_finite()
+                && objective >= self.log_posterior + self.options.armijo * gain_bound
                 && objective >= self.log_posterior
             {
-                let gain = objective - self.log_posterior;
-                // Keep the step s = theta' - theta in `trial` for the next step size.
-                let mut step_square = 0.0f32;
-                for (s, t) in self.trial.iter_mut().zip(self.theta.iter_mut()) {
-                    let step = *s - *t;
-                    *t = *s;
-                    *s = step;
-                    step_square += step * step;
-                }
-                self.log_likelihood = ll;
-                self.log_posterior = objective;
-                self.cost += likelihood.gradient(
-                    self.theta,
-                    self.solution,
-                    self.posterior.demonstration(),
-                    self.grad,
-                )?;
-                prior.add_gradient(self.theta, self.grad);
-                self.iterations += 1;
-                // Barzilai-Borwein: alpha = s.s / -(s.y) with y = g' - g, the secant estimate
-                // of the inverse curvature along the step; where the objective is not
-                // concave along it (s.y >= 0), keep growing the step instead.
-                let s_dot_new: f32 = self
-                    .trial
-                    .iter()
-                    .zip(self.grad.iter())
-                    .map(|(s, g)| s * g)
-                    .sum();
-                let curvature = directional - s_dot_new;
-                self.alpha = if curvature > 0.0 && step_square > 0.0 {
-                    (step_square / curvature).clamp(alpha * 1e-3, alpha * 1e3)
-                } else {
-                    alpha * 2.0
-                };
-                self.status = if gain <= self.options.loglik_tolerance * (1.0 + objective.abs()) {
-                    MapStatus::Converged
-                } else if self.iterations >= self.options.max_iterations {
-                    MapStatus::IterationLimit
-                } else {
-                    MapStatus::Running
-                };
-                return Ok(self.status);
+                return self.accept(ll, objective);
             }
-            alpha *= 0.5;
+            self.direction();
+            lambda *= 0.5;
         }
-        self.status = MapStatus::LineSearchFailed;
-        self.restore()?;
+        self.status = if self.stationary() {
+            MapStatus::Converged
+        } else {
+            MapStatus::LineSearchFailed
+        };
         Ok(self.status)
     }
 
-    /// Re-solves at the accepted `theta` so that the solution matches it again (after a
-    /// rejected trial overwrote it).
-    fn restore(&mut self) -> Result<(), Error> {
-        if self.cost.line_search_trials > 0 {
-            self.cost += self
-                .posterior
-                .likelihood()
-                .solve(self.theta, self.solution)?;
+    /// Moves to the trial point in `trial`, whose solution is in `spare`.
+    fn accept(&mut self, ll: f32, objective: f32) -> Result<MapStatus, Error> {
+        let likelihood = self.posterior.likelihood();
+        let prior = self.posterior.prior();
+        let p = self.theta.len();
+        let memory = self.options.memory as usize;
+        core::mem::swap(&mut self.current, &mut self.spare);
+        self.swapped = !self.swapped;
+        // s = theta' - theta (kept in `trial`), theta = theta'.
+        for (t, x) in self.trial.iter_mut().zip(self.theta.iter_mut()) {
+            let s = *t - *x;
+            *x = *t;
+            *t = s;
         }
-        Ok(())
+        // y = g_old - g_new: start with g_old in the next pair slot.
+        let slot = if memory > 0 {
+            (self.newest + 1) % memory
+        } else {
+            0
+        };
+        if let Some(y) = self
+            .pairs
+            .get_mut((memory + slot) * p..(memory + slot + 1) * p)
+        {
+            y.copy_from_slice(self.grad);
+        }
+        let s_dot_old = dot(self.trial, self.grad);
+        self.cost += likelihood.gradient(
+            self.theta,
+            self.current,
+            self.posterior.demonstration(),
+            self.grad,
+        )?;
+        prior.add_gradient(self.theta, self.grad);
+        self.iterations += 1;
+        let gain = objective - self.log_posterior;
+        self.log_likelihood = ll;
+        self.log_posterior = objective;
+        let s_dot_s = dot(self.trial, self.trial);
+        // s.y with y = g_old - g_new: positive where F curves down along the step.
+        let s_dot_y = s_dot_old - dot(self.trial, self.grad);
+        if let Some(y) = self
+            .pairs
+            .get_mut((memory + slot) * p..(memory + slot + 1) * p)
+        {
+            for (yi, &g) in y.iter_mut().zip(self.grad.iter()) {
+                *yi -= g;
+            }
+        }
+        if memory > 0 && s_dot_y > 1e-8 * s_dot_s {
+            if let Some(s) = self.pairs.get_mut(slot * p..(slot + 1) * p) {
+                s.copy_from_slice(self.trial);
+            }
+            self.rho[slot] = 1.0 / s_dot_y;
+            self.newest = slot;
+            self.stored = (self.stored + 1).min(memory);
+        }
+        // The spectral step for the next gradient direction.
+        let (lo, hi) = self.alpha_range;
+        self.alpha = if s_dot_y > 0.0 && s_dot_s > 0.0 {
+            (s_dot_s / s_dot_y).clamp(lo, hi)
+        } else {
+            hi
+        };
+        // The policy-stable rule.
+        let policy = policy_hash(likelihood.greedy_policy(self.current));
+        if policy == self.policy && gain.is_finite() {
+            self.stable += 1;
+        } else {
+            self.policy = policy;
+            self.stable = 0;
+            self.stable_start = objective;
+        }
+        let settled = self.options.stable_steps > 0
+            && self.stable >= self.options.stable_steps
+            && objective - self.stable_start
+                <= self.options.loglik_tolerance * (1.0 + objective.abs());
+        self.status = if self.stationary() {
+            MapStatus::Converged
+        } else if settled {
+            MapStatus::PolicyStable
+        } else if self.iterations >= self.options.max_iterations {
+            MapStatus::IterationLimit
+        } else {
+            MapStatus::Running
+        };
+        if self.stable >= self.options.stable_steps {
+            // Measure the next window's gain from here.
+            self.stable_start = objective;
+            self.stable = 0;
+        }
+        Ok(self.status)
     }
-
     /// Steps until the status is no longer [`MapStatus::Running`], showing each step to
     /// `observer`.
     pub fn run(&mut self, observer: &mut impl Observer<MapIterate>) -> Result<MapStatus, Error> {
@@ -326,7 +596,7 @@ where
             iteration: self.iterations,
             log_likelihood: self.log_likelihood,
             log_posterior: self.log_posterior,
-            step_size: self.alpha * 0.5,
+            step_size: self.alpha,
             solves: self.cost.solves,
             status: self.status,
         }
@@ -354,7 +624,13 @@ where
 
     /// The solution at the current `theta` (its `Q*`, policy and reward).
     pub fn solution(&self) -> &W {
-        self.solution
+        self.current
+    }
+
+    /// Whether the current solution is in the `spare` buffer given to
+    /// [`new_checked`](Self::new_checked) (after an odd number of accepted steps).
+    pub fn is_swapped(&self) -> bool {
+        self.swapped
     }
 
     /// The status.

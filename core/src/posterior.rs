@@ -5,8 +5,9 @@
 //!   iteration's state, or a start inside the box), `burn_in` steps then `N` samples
 //!   `thinning` steps apart; the chain's final state is left in `theta`.
 //! - Algorithm 2 ([`Inference::Local`]): the MAP by projected gradient ascent from `theta`
-//!   (warm-started from the last iteration's MAP), left in `theta`, then `N` points of the
-//!   local sampler around it, weighted by `prior x likelihood / proposal`.
+//!   (warm-started from the last iteration's MAP), left in `theta` (and its solution in
+//!   `solution`), then `N` points of the local sampler around it, each solved near the MAP's
+//!   solution (into `proposal`) and weighted by `prior x likelihood / proposal`.
 //!
 //! Every sample streams into the [`PosteriorSummary`] of the buffers (and, when given, its
 //! parameters and log weight into the optional sample buffers). The result carries a
@@ -17,7 +18,7 @@ use rand_core::Rng;
 
 use crate::entropy::PosteriorSummary;
 use crate::error::{Error, Field, check_finite, check_len};
-use crate::map::{MapIterate, MapOptions, MapState, MapStatus};
+use crate::map::{MapBuffers, MapIterate, MapOptions, MapState, MapStatus};
 use crate::observe::Observer;
 use crate::problem::{Cost, Likelihood, LikelihoodGradient, Posterior, Prior};
 use crate::sampler::{
@@ -86,6 +87,9 @@ pub struct PosteriorBuffers<'b, W> {
     pub grad: &'b mut [f32],
     /// The line-search trial point (MAP) and the local sampler's point.
     pub trial: &'b mut [f32],
+    /// The MAP's L-BFGS pairs ([`MapState::pairs_len`] of `P` and the MAP options' memory;
+    /// Algorithm 2 only).
+    pub map_pairs: &'b mut [f32],
     /// The chain's proposal (Algorithm 1).
     pub proposal_theta: &'b mut [f32],
     /// The greedy policy of the MAP's solution (Algorithm 2), taken before the sampler reuses
@@ -223,9 +227,19 @@ where
     let mut sink = SampleSink::new(&mut b.summary)
         .with_thetas(b.thetas)
         .with_log_weights(b.log_weights);
-    let (log_likelihood, map_status, map_iterations, map_cost) = {
-        let mut state =
-            MapState::new_checked(posterior, map, &mut b.solution, b.theta, b.grad, b.trial)?;
+    let (log_likelihood, map_status, map_iterations, map_cost, swapped) = {
+        let mut state = MapState::new_checked(
+            posterior,
+            map,
+            MapBuffers {
+                solution: &mut b.solution,
+                spare: &mut b.proposal,
+                theta: b.theta,
+                grad: b.grad,
+                trial: b.trial,
+                pairs: b.map_pairs,
+            },
+        )?;
         observer.map_start(&state.iterate());
         let status = state.run(&mut MapHook(&mut *observer))?;
         (
@@ -233,8 +247,14 @@ where
             status,
             state.iterations(),
             state.cost(),
+            state.is_swapped(),
         )
     };
+    // Keep the MAP's solution in `solution` (the next MAP's warm start); `proposal` is then
+    // free for the sampler's points.
+    if swapped {
+        core::mem::swap(&mut b.solution, &mut b.proposal);
+    }
     if !b.map_policy.is_empty() {
         let greedy = likelihood.greedy_policy(&b.solution);
         check_len(Field::Policy, greedy, likelihood.num_states())?;
@@ -253,8 +273,14 @@ where
             sink.record(likelihood, &b.solution, b.theta, 0.0)?;
         }
         Sampling::Full => {
-            let mut sampler =
-                LocalSampler::new_checked(posterior, b.theta, local, &mut b.solution, b.trial)?;
+            let mut sampler = LocalSampler::new_checked(
+                posterior,
+                b.theta,
+                local,
+                &b.solution,
+                &mut b.proposal,
+                b.trial,
+            )?;
             let report = sampler.run(rng, samples, &mut sink)?;
             estimate.cost += report.cost;
             estimate.local = Some(report);

@@ -426,14 +426,16 @@ pub struct LocalReport {
     pub cost: Cost,
 }
 
-/// The local sampler of Algorithm 2: points around the MAP `center`, each solved once
-/// (warm-started from the previous solve), weighted by `prior x likelihood / proposal`
-/// (self-normalised by the summary).
+/// The local sampler of Algorithm 2: points around the MAP `center`, each solved once near
+/// the MAP's solution ([`Likelihood::solve_near`]: for the tabular MDP, policy iteration from
+/// the MAP's greedy policy), weighted by `prior x likelihood / proposal` (self-normalised by
+/// the summary).
 #[derive(Debug)]
 pub struct LocalSampler<'p, 'w, L, P, W: ?Sized> {
     posterior: Posterior<'p, L, P>,
     center: &'w [f32],
     options: LocalOptions,
+    near: &'w W,
     solution: &'w mut W,
     point: &'w mut [f32],
     report: LocalReport,
@@ -445,16 +447,18 @@ where
     P: Prior,
     W: ?Sized,
 {
-    /// Checks the centre (length `P`, finite), the point buffer (length `P`), the solution
-    /// and the radius (finite, `> 0`).
+    /// Checks the centre (length `P`, finite), its solution `near`, the point buffer (length
+    /// `P`), the solution buffer of the points and the radius (finite, `> 0`).
     pub fn new_checked(
         posterior: Posterior<'p, L, P>,
         center: &'w [f32],
         options: LocalOptions,
+        near: &'w W,
         solution: &'w mut W,
         point: &'w mut [f32],
     ) -> Result<Self, Error> {
         let likelihood = posterior.likelihood();
+        likelihood.check_solution(near)?;
         likelihood.check_solution(solution)?;
         let p = likelihood.num_params();
         check_len(Field::Theta, center, p)?;
@@ -471,6 +475,7 @@ where
             posterior,
             center,
             options,
+            near,
             solution,
             point,
             report: LocalReport::default(),
@@ -520,10 +525,10 @@ where
             return Ok(f32::NEG_INFINITY);
         }
         prior.project(self.point);
-        self.report.cost += self
-            .posterior
-            .likelihood()
-            .solve(self.point, self.solution)?;
+        self.report.cost +=
+            self.posterior
+                .likelihood()
+                .solve_near(self.point, self.near, self.solution)?;
         let (ll, lp) = self.posterior.log_terms(self.point, self.solution)?;
         Ok(ll + lp - log_proposal)
     }

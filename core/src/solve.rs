@@ -1,12 +1,16 @@
 //! Value iteration, `Q*`, the greedy policy and policy evaluation (the paper's section 2).
 //!
-//! Value iteration is Jacobi-style: `V_{k+1}(x) = max_a r(x,a) + gamma sum_y P_a(x,y) V_k(y)`,
-//! stopped when `max_x |V_{k+1}(x) - V_k(x)| <= eps (1 - gamma) / (2 gamma)`, which bounds the
-//! distance to `V*` by `eps / 2` in the max norm. Every solve starts from the `values` the
-//! caller passes in, so passing the previous solution warm-starts it.
+//! Value iteration sweeps Gauss-Seidel-style, in place: `V(x) <- max_a r(x,a) + gamma sum_y
+//! P_a(x,y) V(y)`, each state reading the values already updated in this sweep (about half
+//! the sweeps of the Jacobi form on grid worlds; the operator is a `gamma`-contraction in the
+//! max norm all the same). It stops when `max_x |V_{k+1}(x) - V_k(x)| <= eps (1 - gamma) /
+//! (2 gamma)`, which bounds the distance to `V*` by `eps / 2` in the max norm; every report
+//! carries that certificate. Every solve starts from the `values` the caller passes in, so
+//! passing the previous solution warm-starts it. The hot loops are specialised per layout of
+//! the transitions ([`crate::mdp`]) and have no panic path.
 
 use crate::error::{Error, Field, check_finite, check_iterations, check_len};
-use crate::mdp::{Mdp, Reward};
+use crate::mdp::{Mdp, Reward, Rows, with_rows};
 use crate::observe::Observer;
 
 /// Stopping settings of the iterative solvers.
@@ -202,9 +206,7 @@ pub struct ValueIteration<'m, 'b> {
     mdp: Mdp<'m>,
     reward: Reward<'m>,
     values: &'b mut [f32],
-    scratch: &'b mut [f32],
     q: &'b mut [f32],
-    swapped: bool,
     options: SolveOptions,
     threshold: f32,
     iterations: u32,
@@ -215,13 +217,12 @@ pub struct ValueIteration<'m, 'b> {
 }
 
 impl<'m, 'b> ValueIteration<'m, 'b> {
-    /// Checks the buffers: `values` and `scratch` of length `S`, `q` of length `S * A`;
-    /// `values` (the warm start) must be finite.
+    /// Checks the buffers: `values` of length `S`, `q` of length `S * A`; `values` (the warm
+    /// start) must be finite.
     pub fn new_checked(
         mdp: &Mdp<'m>,
         reward: Reward<'m>,
         values: &'b mut [f32],
-        scratch: &'b mut [f32],
         q: &'b mut [f32],
         options: SolveOptions,
     ) -> Result<Self, Error> {
@@ -229,16 +230,13 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
         let (s, a) = (mdp.num_states(), mdp.num_actions());
         check_len(Field::Reward, reward.values(), reward.kind().len(s, a))?;
         check_len(Field::Values, values, s)?;
-        check_len(Field::Buffer, scratch, s)?;
         check_len(Field::Q, q, s * a)?;
         check_finite(Field::Values, values)?;
         Ok(ValueIteration {
             mdp: *mdp,
             reward,
             values,
-            scratch,
             q,
-            swapped: false,
             options,
             threshold: stop_threshold(options.tolerance, mdp.gamma()),
             iterations: 0,
@@ -252,9 +250,7 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
     /// One Bellman sweep of the values; returns its residual. (`Q` is filled by
     /// [`run`](Self::run), from the final values.)
     pub fn step(&mut self) -> f32 {
-        self.residual = bellman_sweep(&self.mdp, &self.reward, self.values, self.scratch);
-        core::mem::swap(&mut self.values, &mut self.scratch);
-        self.swapped = !self.swapped;
+        self.residual = bellman_sweep(&self.mdp, &self.reward, self.values);
         self.iterations += 1;
         self.stalled = self.stagnation.stalled(self.residual);
         self.residual
@@ -286,10 +282,6 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
             }
         };
         backup_q(&self.mdp, &self.reward, self.values, self.q);
-        if self.swapped {
-            // `scratch` is now the caller's `values` buffer.
-            self.scratch.copy_from_slice(self.values);
-        }
         SolveReport {
             status,
             iterations: self.iterations,
@@ -299,65 +291,97 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
     }
 }
 
-/// Solves for `V*` and `Q*` by value iteration, warm-started from `values`.
+/// Solves for `V*` and `Q*` by value iteration (Gauss-Seidel sweeps in place),
+/// warm-started from `values`.
 ///
 /// `values` (length `S`) holds the start on entry and `V*` on return, `q` (length `S * A`)
-/// receives `Q*`, `scratch` (length `S`) is working space.
+/// receives `Q*`.
 pub fn value_iteration(
     mdp: &Mdp<'_>,
     reward: Reward<'_>,
     values: &mut [f32],
-    scratch: &mut [f32],
     q: &mut [f32],
     options: SolveOptions,
 ) -> Result<SolveReport, Error> {
-    Ok(ValueIteration::new_checked(mdp, reward, values, scratch, q, options)?.run(&mut ()))
+    Ok(ValueIteration::new_checked(mdp, reward, values, q, options)?.run(&mut ()))
 }
 
 /// One sweep: `v_next(x) = max_a r(x,a) + gamma sum_y P_a(x,y) v(y)`; returns
 /// `max |v_next - v|`. `Q` is not stored here (that would double the memory traffic of every
 /// sweep); [`ValueIteration::run`] backs it up once from the final values.
-fn bellman_sweep(mdp: &Mdp<'_>, reward: &Reward<'_>, v: &[f32], v_next: &mut [f32]) -> f32 {
+fn bellman_sweep(mdp: &Mdp<'_>, reward: &Reward<'_>, v: &mut [f32]) -> f32 {
+    let r = reward.values();
+    let t = mdp.transitions();
     match reward.kind() {
+        // `max_a (r(x) + gamma E_a)` is `r(x) + gamma max_a E_a` exactly (rounding is
+        // monotone), with one multiply-add per state instead of per row.
         crate::mdp::RewardKind::State => {
-            let r = reward.values();
-            sweep_with(mdp, v, v_next, |x, _| r[x])
+            with_rows!(t, |rows| sweep_with(
+                rows,
+                mdp,
+                v,
+                |_, e| e,
+                |x, best| { at(r, x) + mdp.gamma() * best }
+            ))
         }
         crate::mdp::RewardKind::StateAction => {
-            let r = reward.values();
-            sweep_with(mdp, v, v_next, |_, row| r[row])
+            let gamma = mdp.gamma();
+            with_rows!(t, |rows| sweep_with(
+                rows,
+                mdp,
+                v,
+                |row, e| at(r, row) + gamma * e,
+                |_, best| best
+            ))
         }
     }
 }
 
+/// `values[i]`, or 0 out of range (validated lengths never are: no panic path).
 #[inline(always)]
-fn sweep_with(
+fn at(values: &[f32], i: usize) -> f32 {
+    values.get(i).copied().unwrap_or(0.0)
+}
+
+/// One Gauss-Seidel sweep in place: for each state the largest `row_value(row, E_row[v])`
+/// over its rows, then `state_value(x, that)`, written at once so that the next states' rows
+/// read it; returns the largest change. (The Gauss-Seidel operator is a `gamma`-contraction
+/// in the max norm too, so the stop rule and its certificate hold; on grid worlds it takes
+/// about half the sweeps of Jacobi's.)
+#[inline(always)]
+fn sweep_with<R: Rows>(
+    rows: R,
     mdp: &Mdp<'_>,
-    v: &[f32],
-    v_next: &mut [f32],
-    reward: impl Fn(usize, usize) -> f32,
+    v: &mut [f32],
+    row_value: impl Fn(usize, f32) -> f32,
+    state_value: impl Fn(usize, f32) -> f32,
 ) -> f32 {
-    let t = mdp.transitions();
-    let (run_end, next, prob) = t.as_slices();
-    let a_n = t.num_actions();
-    let gamma = mdp.gamma();
+    let a_n = mdp.num_actions();
     let mut residual = 0.0f32;
-    let mut start = 0usize;
-    for (x, (ends, (v_new, &v_old))) in run_end
-        .chunks_exact(a_n)
-        .zip(v_next.iter_mut().zip(v))
-        .enumerate()
-    {
-        let mut best = f32::NEG_INFINITY;
-        for (a, &end) in ends.iter().enumerate() {
-            let end = end as usize;
-            let expected = expectation(&next[start..end], &prob[start..end], v);
-            best = best.max(reward(x, x * a_n + a) + gamma * expected);
-            start = end;
-        }
-        residual = residual.max((best - v_old).abs());
-        *v_new = best;
+    if v.is_empty() {
+        return residual;
     }
+    let v = core::cell::Cell::from_mut(v).as_slice_of_cells();
+    let (mut x, mut a, mut best) = (0usize, 0usize, f32::NEG_INFINITY);
+    rows.for_each_expectation(v, |row, expected| {
+        let q = row_value(row, expected);
+        // A comparison, not `f32::max`: on the Cortex-M4F that is a call.
+        if q > best {
+            best = q;
+        }
+        a += 1;
+        if a == a_n {
+            if let Some(cell) = v.get(x) {
+                let value = state_value(x, best);
+                let change = (value - cell.get()).abs();
+                if change > residual {
+                    residual = change;
+                }
+                cell.set(value);
+            }
+            (x, a, best) = (x + 1, 0, f32::NEG_INFINITY);
+        }
+    });
     residual
 }
 
@@ -365,24 +389,26 @@ fn sweep_with(
 fn backup_q(mdp: &Mdp<'_>, reward: &Reward<'_>, v: &[f32], q: &mut [f32]) {
     let a_n = mdp.num_actions();
     let gamma = mdp.gamma();
-    mdp.transitions().for_each_row(|row, next, prob| {
-        q[row] = reward.at(row / a_n, row) + gamma * expectation(next, prob, v);
-    });
-}
-
-/// `sum_k p_k v[next_k]`.
-#[inline(always)]
-fn expectation(next: &[u16], prob: &[f32], v: &[f32]) -> f32 {
-    let mut acc = 0.0f32;
-    for (&y, &p) in next.iter().zip(prob) {
-        acc += p * v[y as usize];
+    if v.is_empty() {
+        return;
     }
-    acc
+    with_rows!(mdp.transitions(), |rows| {
+        for (row, q_row) in q.iter_mut().enumerate() {
+            *q_row = reward.at(row / a_n, row) + gamma * rows.expectation(row, v);
+        }
+    })
 }
 
-/// The largest `|v_i|` (0 for an empty slice).
+/// The largest `|v_i|` (0 for an empty slice; NaN entries are skipped).
 pub fn max_abs(v: &[f32]) -> f32 {
-    v.iter().fold(0.0f32, |m, x| m.max(x.abs()))
+    let mut m = 0.0f32;
+    for x in v {
+        // A comparison, not `f32::max` (a call on the Cortex-M4F).
+        if x.abs() > m {
+            m = x.abs();
+        }
+    }
+    m
 }
 
 /// `Q(x,a) = r(x,a) + gamma sum_y P_a(x,y) V(y)` for given values (one backup, no max).
@@ -465,45 +491,60 @@ pub fn evaluate_policy(
             limit: a_n,
         });
     }
-    let t = mdp.transitions();
     let gamma = mdp.gamma();
     let threshold = stop_threshold(options.tolerance, gamma);
     let reward_scale = max_abs(reward.values());
+    let report = with_rows!(mdp.transitions(), |rows| evaluation_sweeps(
+        rows,
+        &reward,
+        policy,
+        values,
+        (a_n, gamma, threshold, reward_scale),
+        options.max_iterations,
+    ));
+    Ok(report)
+}
+
+/// Gauss-Seidel sweeps of policy evaluation until a status (checked inputs).
+#[inline(always)]
+fn evaluation_sweeps<R: Rows>(
+    rows: R,
+    reward: &Reward<'_>,
+    policy: &[u8],
+    values: &mut [f32],
+    (a_n, gamma, threshold, reward_scale): (usize, f32, f32, f32),
+    max_iterations: u32,
+) -> SolveReport {
     let mut iterations = 0;
     let mut stagnation = Stagnation::new();
-    let (run_end, next, prob) = t.as_slices();
     loop {
         let (mut residual, mut scale) = (0.0f32, 0.0f32);
         for (x, &a) in policy.iter().enumerate() {
             let row = x * a_n + a as usize;
-            let start = if row == 0 {
-                0
-            } else {
-                run_end[row - 1] as usize
+            let new = reward.at(x, row) + gamma * rows.expectation(row, values);
+            let Some(v) = values.get_mut(x) else {
+                break;
             };
-            let end = run_end[row] as usize;
-            let new = reward.at(x, row)
-                + gamma * expectation(&next[start..end], &prob[start..end], values);
-            residual = residual.max((new - values[x]).abs());
-            scale = scale.max(new.abs());
-            values[x] = new;
+            let change = (new - *v).abs();
+            if change > residual {
+                residual = change;
+            }
+            if new.abs() > scale {
+                scale = new.abs();
+            }
+            *v = new;
         }
         iterations += 1;
         let stalled = stagnation.stalled(residual);
         let floor = at_precision_floor(residual, reward_scale + scale, stalled);
-        let status = stop_status(
-            residual <= threshold,
-            floor,
-            iterations,
-            options.max_iterations,
-        );
-        if let Some(status) = status {
-            return Ok(SolveReport {
+        if let Some(status) = stop_status(residual <= threshold, floor, iterations, max_iterations)
+        {
+            return SolveReport {
                 error_bound: certificate_factor(gamma) * residual,
                 status,
                 iterations,
                 residual,
-            });
+            };
         }
     }
 }
@@ -514,14 +555,18 @@ pub fn bellman_residual(mdp: &Mdp<'_>, reward: Reward<'_>, values: &[f32]) -> Re
     check_len(Field::Reward, reward.values(), reward.kind().len(s, a_n))?;
     check_len(Field::Values, values, s)?;
     let gamma = mdp.gamma();
-    let mut best = f32::NEG_INFINITY;
     let mut residual = 0.0f32;
-    mdp.transitions().for_each_row(|row, next, prob| {
-        let x = row / a_n;
-        best = best.max(reward.at(x, row) + gamma * expectation(next, prob, values));
-        if row % a_n == a_n - 1 {
-            residual = residual.max((values[x] - best).abs());
-            best = f32::NEG_INFINITY;
+    if values.is_empty() {
+        return Ok(residual);
+    }
+    with_rows!(mdp.transitions(), |rows| {
+        for (x, &v) in values.iter().enumerate() {
+            let mut best = f32::NEG_INFINITY;
+            for a in 0..a_n {
+                let row = x * a_n + a;
+                best = best.max(reward.at(x, row) + gamma * rows.expectation(row, values));
+            }
+            residual = residual.max((v - best).abs());
         }
     });
     Ok(residual)

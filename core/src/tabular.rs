@@ -129,14 +129,8 @@ impl<'a, M: RewardModel> Problem<'a, M> {
         let len = self.model.reward_len();
         self.model.reward(theta, &mut ws.reward[..len]);
         let reward = Reward::new_checked(&self.mdp, self.model.kind(), &ws.reward[..len])?;
-        let report = solve::value_iteration(
-            &self.mdp,
-            reward,
-            ws.values,
-            ws.values_scratch,
-            ws.q,
-            self.solve_options,
-        )?;
+        let report =
+            solve::value_iteration(&self.mdp, reward, ws.values, ws.q, self.solve_options)?;
         solve::greedy_policy(ws.q, self.mdp.num_actions(), ws.policy)?;
         Ok(report)
     }
@@ -250,6 +244,8 @@ impl<'b, M: RewardModel> Likelihood<WorkspaceMut<'b>> for Problem<'_, M> {
         let mdp = self.mdp;
         ws.values.copy_from_slice(near.values);
         ws.policy.copy_from_slice(near.policy);
+        // The adjoint's warm start too, for a gradient at this point (the MAP's next step).
+        ws.adjoint.copy_from_slice(near.adjoint);
         let len = self.model.reward_len();
         self.model.reward(theta, &mut ws.reward[..len]);
         let reward = Reward::new_checked(&mdp, self.model.kind(), &ws.reward[..len])?;
@@ -274,8 +270,7 @@ impl<'b, M: RewardModel> Likelihood<WorkspaceMut<'b>> for Problem<'_, M> {
             solve::greedy_policy(ws.q, a_n, ws.policy)?;
         }
         if !greedy {
-            let report =
-                solve::value_iteration(&mdp, reward, ws.values, ws.values_scratch, ws.q, options)?;
+            let report = solve::value_iteration(&mdp, reward, ws.values, ws.q, options)?;
             cost.value_iterations += 1;
             cost.value_sweeps += report.iterations as u64;
             cost.iteration_limits += limit(&report);

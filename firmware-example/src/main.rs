@@ -27,10 +27,11 @@ use active_irl_core::hal::{PinExpert, PinExpertConfig, Presenter};
 use active_irl_core::posterior::{Inference, PosteriorBuffers};
 use active_irl_core::query::{Entropy, top_states};
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox};
+use active_irl_core::mdp::PaddedStorage;
 use active_irl_core::worlds::{GridWorld, World};
 use active_irl_core::{
     BoxPrior, Error, Field, MapOptions, Mdp, Pair, Prior, Problem, Reward, RewardKind,
-    SolveOptions, Tabular, TransitionStorage, Workspace, solve,
+    SolveOptions, Tabular, Workspace, solve,
 };
 use cortex_m::peripheral::SYST;
 use cortex_m::peripheral::syst::SystClkSource;
@@ -65,8 +66,8 @@ const S: usize = WIDTH * HEIGHT;
 const A: usize = GridWorld::NUM_ACTIONS;
 /// Tabular state reward: one parameter per state.
 const P: usize = S;
-const NNZ: usize = S * A * 4;
 const SUMMARY_LEN: usize = PosteriorSummary::required_len(S, A, BINS, P);
+const MAP_PAIRS: usize = 2 * MapOptions::DEFAULT.memory as usize * P;
 const DEMO_CAPACITY: usize = DEMO_STATES.len() + ITERATIONS * QUERIES;
 
 /// SysTick runs from the 25 MHz core clock of the mps2-an386; under `-icount shift=0` one
@@ -81,6 +82,7 @@ struct Memory {
     theta: [f32; P],
     grad: [f32; P],
     trial: [f32; P],
+    map_pairs: [f32; MAP_PAIRS],
     proposal_theta: [f32; P],
     summary: [f32; SUMMARY_LEN],
     scores: [f32; S],
@@ -95,7 +97,6 @@ struct Memory {
     target_policy: [u8; S],
     /// Scratch of the standalone phase measurements.
     values: [f32; S],
-    values_scratch: [f32; S],
     q: [f32; S * A],
     entropy_again: [f32; S],
     mean_again: [f32; S * A],
@@ -110,6 +111,7 @@ impl Memory {
             theta: [0.0; P],
             grad: [0.0; P],
             trial: [0.0; P],
+            map_pairs: [0.0; MAP_PAIRS],
             proposal_theta: [0.0; P],
             summary: [0.0; SUMMARY_LEN],
             scores: [0.0; S],
@@ -123,7 +125,6 @@ impl Memory {
             target_q: [0.0; S * A],
             target_policy: [0; S],
             values: [0.0; S],
-            values_scratch: [0.0; S],
             q: [0.0; S * A],
             entropy_again: [0.0; S],
             mean_again: [0.0; S * A],
@@ -136,13 +137,13 @@ impl Memory {
 static mut MEMORY: Memory = Memory::new();
 /// Apart from [`MEMORY`]: `TransitionStorage::new()` is not all zeros (its `num_states` is
 /// `S`), so this one is in .data and its 7 KiB initial image takes flash too.
-static mut TRANSITIONS: TransitionStorage<S, A, NNZ> = TransitionStorage::new();
+static mut TRANSITIONS: PaddedStorage<S, A> = PaddedStorage::new();
 
 /// The one `&mut` to each of [`MEMORY`] and [`TRANSITIONS`]. `static mut` rather than
 /// `cortex_m::singleton!`, whose initialiser would build the 30 KiB value on the stack first.
 fn memory() -> (
     &'static mut Memory,
-    &'static mut TransitionStorage<S, A, NNZ>,
+    &'static mut PaddedStorage<S, A>,
 ) {
     static TAKEN: AtomicU32 = AtomicU32::new(0);
     assert!(TAKEN.swap(1, Ordering::Relaxed) == 0, "memory taken twice");
@@ -413,7 +414,7 @@ fn main() -> ! {
 
     let (m, storage) = memory();
     let grid = GridWorld::new_checked(WIDTH, HEIGHT, SLIP).or_fail("grid");
-    let transitions = grid.build_into(storage).or_fail("grid build");
+    let transitions = grid.build_into_padded(storage).or_fail("grid build");
     let mdp = Mdp::new_checked(transitions, GAMMA).or_fail("mdp");
     let goal = grid.state(GOAL.0, GOAL.1).unwrap_or(0);
     grid.goal_reward(goal, &mut m.goal_reward).or_fail("goal");
@@ -425,7 +426,6 @@ fn main() -> ! {
         &mdp,
         reward,
         &mut m.values,
-        &mut m.values_scratch,
         &mut m.target_q,
         SolveOptions::DEFAULT,
     )
@@ -500,6 +500,7 @@ fn main() -> ! {
             theta: &mut m.theta,
             grad: &mut m.grad,
             trial: &mut m.trial,
+            map_pairs: &mut m.map_pairs,
             proposal_theta: &mut m.proposal_theta,
             map_policy: &mut m.map_policy,
             summary: PosteriorSummary::new_checked(S, A, BINS, P, &mut m.summary)
@@ -591,7 +592,6 @@ fn main() -> ! {
             map_mdp,
             map_reward,
             &mut m.values,
-            &mut m.values_scratch,
             &mut m.q,
             SolveOptions::DEFAULT,
         )

@@ -156,10 +156,9 @@ impl Case {
     }
 }
 
-/// The buffers of a value iteration: values, scratch and Q.
+/// The buffers of a value iteration: values and Q.
 struct Buffers {
     values: Vec<f32>,
-    scratch: Vec<f32>,
     q: Vec<f32>,
 }
 
@@ -167,22 +166,13 @@ impl Buffers {
     fn new(case: &Case) -> Buffers {
         Buffers {
             values: vec![0.0; case.num_states],
-            scratch: vec![0.0; case.num_states],
             q: vec![0.0; case.num_states * GridWorld::NUM_ACTIONS],
         }
     }
 
     fn solve(&mut self, mdp: &Mdp<'_>, reward: &[f32]) -> SolveReport {
         let reward = Reward::state(mdp, reward).expect("reward");
-        value_iteration(
-            mdp,
-            reward,
-            &mut self.values,
-            &mut self.scratch,
-            &mut self.q,
-            OPTIONS,
-        )
-        .expect("solve")
+        value_iteration(mdp, reward, &mut self.values, &mut self.q, OPTIONS).expect("solve")
     }
 }
 
@@ -371,15 +361,8 @@ fn print_summary(cases: &[Case]) {
         let mdp = case.mdp();
         let reward = Reward::state(&mdp, &case.reward).expect("reward");
         let mut b = Buffers::new(case);
-        let mut vi = ValueIteration::new_checked(
-            &mdp,
-            reward,
-            &mut b.values,
-            &mut b.scratch,
-            &mut b.q,
-            OPTIONS,
-        )
-        .expect("value iteration");
+        let mut vi = ValueIteration::new_checked(&mdp, reward, &mut b.values, &mut b.q, OPTIONS)
+            .expect("value iteration");
         let sweep = time_ns(
             || {
                 black_box(vi.step());
@@ -478,15 +461,8 @@ fn bench_sweep(c: &mut Criterion, cases: &[Case]) {
         let mdp = case.mdp();
         let reward = Reward::state(&mdp, &case.reward).expect("reward");
         let mut b = Buffers::new(case);
-        let mut vi = ValueIteration::new_checked(
-            &mdp,
-            reward,
-            &mut b.values,
-            &mut b.scratch,
-            &mut b.q,
-            OPTIONS,
-        )
-        .expect("value iteration");
+        let mut vi = ValueIteration::new_checked(&mdp, reward, &mut b.values, &mut b.q, OPTIONS)
+            .expect("value iteration");
         group.throughput(Throughput::Elements(case.nnz as u64));
         group.bench_function(BenchmarkId::from_parameter(case.name()), |bench| {
             bench.iter(|| vi.step())

@@ -4,7 +4,7 @@
 use active_irl_core::active::ActiveBuffers;
 use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::posterior::PosteriorBuffers;
-use active_irl_core::{Pair, WorkspaceMut};
+use active_irl_core::{MapOptions, Pair, WorkspaceMut};
 use heapless::vec::VecView;
 
 /// The largest demonstration the loop keeps (initial pairs plus answers).
@@ -41,12 +41,14 @@ impl HostWorkspace {
 }
 
 /// Owned memory for one posterior step ([`PosteriorBuffers`]): two workspaces, the four
-/// parameter vectors and the summary, sized for `S` states, `A` actions, `P` parameters, `K`
+/// parameter vectors, the MAP's L-BFGS pairs (for the default MAP memory) and the summary,
+/// sized for `S` states, `A` actions, `P` parameters, `K`
 /// bins and a reward of `reward_len` numbers.
 pub struct StepMemory {
     ws: HostWorkspace,
     proposal: HostWorkspace,
     params: Vec<f32>,
+    pairs: Vec<f32>,
     summary: Vec<f32>,
     dims: (usize, usize, usize, usize, usize),
 }
@@ -59,6 +61,7 @@ impl StepMemory {
             ws: HostWorkspace::new(s, a),
             proposal: HostWorkspace::new(s, a),
             params: vec![0.0; 4 * p],
+            pairs: vec![0.0; 2 * MapOptions::DEFAULT.memory as usize * p],
             summary: vec![0.0; PosteriorSummary::required_len(s, a, k, reward_len)],
             dims: (s, a, p, k, reward_len),
         }
@@ -99,6 +102,7 @@ impl StepMemory {
             theta,
             grad,
             trial,
+            map_pairs: &mut self.pairs,
             proposal_theta,
             map_policy,
             summary: PosteriorSummary::new_checked(s, a, k, reward_len, &mut self.summary)?,

@@ -20,15 +20,9 @@ impl Optimal {
     /// Solves `mdp` for `reward` from `V = 0` with the default options.
     pub fn solve(mdp: &Mdp<'_>, reward: Reward<'_>) -> Result<Self, Error> {
         let (s, a) = (mdp.num_states(), mdp.num_actions());
-        let (mut values, mut scratch, mut q) = (vec![0.0; s], vec![0.0; s], vec![0.0; s * a]);
-        let report = solve::value_iteration(
-            mdp,
-            reward,
-            &mut values,
-            &mut scratch,
-            &mut q,
-            SolveOptions::DEFAULT,
-        )?;
+        let (mut values, mut q) = (vec![0.0; s], vec![0.0; s * a]);
+        let report =
+            solve::value_iteration(mdp, reward, &mut values, &mut q, SolveOptions::DEFAULT)?;
         let mut policy = vec![0; s];
         solve::greedy_policy(&q, a, &mut policy)?;
         Ok(Optimal {

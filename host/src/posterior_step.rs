@@ -13,19 +13,20 @@
 //! and summarises the samples: mean reward, mean policy (eq. 3), its variance, and the entropy
 //! criterion `Hbar` (eq. 11) with its argmax, the query.
 
+use active_irl_core::map::MapBuffers;
 use active_irl_core::posterior::{self, Inference, Sampling};
 use active_irl_core::query::top_states;
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
 use active_irl_core::{
-    BoxPrior, Demonstration, MapOptions, MapState, MapStatus, Pair, Posterior, Problem, RewardKind,
-    RewardModel, SolveOptions, WorkspaceMut,
+    BoxPrior, Demonstration, Likelihood, MapOptions, MapState, MapStatus, Pair, Posterior, Problem,
+    RewardKind, RewardModel, SolveOptions, WorkspaceMut,
 };
 use clap::{Args, ValueEnum};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::errors::{CliError, Context};
 use crate::io::MdpFile;
-use crate::memory::StepMemory;
+use crate::memory::{HostWorkspace, StepMemory};
 use crate::model::{ModelChoice, ModelInputs};
 use crate::setup::{
     check_eta, check_tolerance, count_flag, default_radius, host_problem, jittered_start,
@@ -427,32 +428,53 @@ pub struct Ascent {
     pub iterations: u32,
     /// MDP solves spent.
     pub solves: u32,
+    /// The reward at the MAP.
+    pub reward: Vec<f32>,
+    /// The greedy policy at the MAP.
+    pub policy: Vec<u8>,
 }
 
 /// The MAP by gradient ascent from `theta` (updated in place) with the default options and
-/// `max_iterations` steps; `ws` keeps the MAP's solution (and so the next warm start).
+/// `max_iterations` steps, in cold workspaces.
 pub fn ascend<M: RewardModel>(
     posterior: Posterior<'_, Problem<'_, M>, BoxPrior<'_>>,
     max_iterations: u32,
-    ws: &mut WorkspaceMut<'_>,
     theta: &mut [f32],
 ) -> Result<Ascent, CliError> {
     let p = theta.len();
+    let problem = posterior.likelihood();
+    let (s, a) = (problem.mdp().num_states(), problem.mdp().num_actions());
+    let (mut host, mut spare) = (HostWorkspace::new(s, a), HostWorkspace::new(s, a));
+    let (mut ws, mut spare) = (
+        host.try_view().context("workspace")?,
+        spare.try_view().context("workspace")?,
+    );
+    let options = map_options(max_iterations);
     let (mut grad, mut trial) = (vec![0.0; p], vec![0.0; p]);
-    let mut state = MapState::new_checked(
-        posterior,
-        map_options(max_iterations),
-        ws,
+    let mut pairs = vec![
+        0.0;
+        MapState::<Problem<'_, M>, BoxPrior<'_>, WorkspaceMut<'_>>::pairs_len(
+            p,
+            options.memory as usize
+        )
+    ];
+    let buffers = MapBuffers {
+        solution: &mut ws,
+        spare: &mut spare,
         theta,
-        &mut grad,
-        &mut trial,
-    )
-    .context("map")?;
+        grad: &mut grad,
+        trial: &mut trial,
+        pairs: &mut pairs,
+    };
+    let mut state = MapState::new_checked(posterior, options, buffers).context("map")?;
     let status = state.run(&mut ()).context("map")?;
+    let solution = state.solution();
     Ok(Ascent {
         status,
         log_likelihood: state.log_likelihood(),
         iterations: state.iterations(),
         solves: state.solves(),
+        reward: Likelihood::reward(problem, solution).to_vec(),
+        policy: solution.policy().to_vec(),
     })
 }

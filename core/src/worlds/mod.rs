@@ -35,10 +35,10 @@ pub use grid::GridWorld;
 pub use line::Line;
 
 use crate::error::{Error, Field, check_len};
-use crate::mdp::{MAX_STATES, TransitionStorage, Transitions};
+use crate::mdp::{MAX_STATES, PADDED_WIDTH, PaddedStorage, TransitionStorage, Transitions};
 
 /// The most `(next, p)` pairs of one state-action in a [`World`].
-pub const MAX_SUCCESSORS: usize = 4;
+pub const MAX_SUCCESSORS: usize = PADDED_WIDTH;
 
 /// A finite world whose transitions are built into the CSR layout of [`crate::mdp`]: the
 /// required methods describe it, the provided ones build it (checking every size before they
@@ -93,6 +93,56 @@ pub trait World {
         let rows = self.num_states() * a;
         fill(rows, self.num_nonzeros(), run_end, next, prob, |row| {
             self.successors(row / a, row % a)
+        })
+    }
+
+    /// Writes the transitions in the padded layout ([`Transitions::padded_checked`]): row
+    /// `x A + a` holds the successors of `(x, a)` in ascending order, then zero-probability
+    /// pairs (next state `x`). `next` and `prob` must have exactly `S A` rows ([`Error::Shape`]
+    /// otherwise, nothing written).
+    fn build_padded(
+        &self,
+        next: &mut [[u16; PADDED_WIDTH]],
+        prob: &mut [[f32; PADDED_WIDTH]],
+    ) -> Result<(), Error> {
+        let a = self.num_actions().max(1);
+        let rows = self.num_states() * a;
+        check_len(Field::NextState, next, rows)?;
+        check_len(Field::Probability, prob, rows)?;
+        for (row, (n, p)) in next.iter_mut().zip(prob.iter_mut()).enumerate() {
+            let run = self.successors(row / a, row % a);
+            // The padding points at the state itself, whose value is in the cache anyway.
+            *n = [(row / a).min(MAX_STATES) as u16; PADDED_WIDTH];
+            *p = [0.0; PADDED_WIDTH];
+            for (k, (y, q)) in run.pairs().enumerate() {
+                n[k] = y;
+                p[k] = q;
+            }
+        }
+        Ok(())
+    }
+
+    /// Builds into a fixed-size padded storage (e.g. a `static`) and returns the validated
+    /// transitions; errors as [`build_into`](Self::build_into).
+    fn build_into_padded<'s, const S: usize, const A: usize>(
+        &self,
+        storage: &'s mut PaddedStorage<S, A>,
+    ) -> Result<Transitions<'s>, Error> {
+        if A != self.num_actions() {
+            return Err(Error::Shape {
+                field: Field::NumActions,
+                expected: self.num_actions(),
+                got: A,
+            });
+        }
+        if self.num_states() > S {
+            return Err(Error::Capacity {
+                field: Field::NumStates,
+                capacity: S,
+            });
+        }
+        storage.fill(self.num_states(), |next, prob| {
+            self.build_padded(next, prob)
         })
     }
 

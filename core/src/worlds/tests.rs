@@ -513,7 +513,7 @@ fn grid_build_into_storage() {
     let storage = built_grid(5, 5, 0.1);
     assert_eq!(storage.num_states(), 25);
     let (a, b) = (storage.transitions().unwrap(), exact.transitions().unwrap());
-    assert_eq!(a.as_slices(), b.as_slices());
+    assert_eq!(a.csr().unwrap(), b.csr().unwrap());
 }
 
 #[test]
@@ -610,7 +610,7 @@ fn chain_checks_and_builds() {
     let mut big = TransitionStorage::<10, 2, 20>::new();
     c.build_into(&mut big).unwrap();
     assert_eq!((big.num_states(), big.num_nonzeros()), (4, 8));
-    assert_eq!(big.transitions().unwrap().as_slices().1, &next);
+    assert_eq!(big.transitions().unwrap().csr().unwrap().1, &next);
     // The largest chain counts without overflow.
     assert_eq!(Chain::new_checked(65535).unwrap().max_nonzeros(), 131070);
 }
@@ -662,8 +662,8 @@ fn line_paper_positions_and_features() {
     line.build_into(&mut a).unwrap();
     Chain::new_checked(21).unwrap().build_into(&mut b).unwrap();
     assert_eq!(
-        a.transitions().unwrap().as_slices(),
-        b.transitions().unwrap().as_slices()
+        a.transitions().unwrap().csr().unwrap(),
+        b.transitions().unwrap().csr().unwrap()
     );
     assert_eq!(line.step(20, 1), Some(20));
     let (mut run_end, mut next, mut prob) = ([0u32; 42], [0u16; 42], [0f32; 42]);

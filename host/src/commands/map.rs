@@ -10,7 +10,6 @@ use serde_json::json;
 
 use crate::errors::{CliError, Context};
 use crate::io::{self, MdpFile};
-use crate::memory::HostWorkspace;
 use crate::model::{FileModel, ModelChoice, ModelInputs};
 use crate::posterior_step::ascend;
 use crate::rendering::{grid_picture, json_line, rows, value_policy_table};
@@ -131,14 +130,11 @@ fn run_map(
     let posterior = Posterior::new_checked(&problem, &prior, demo).context("demo")?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(args.seed);
     let mut theta = jittered_start(&prior, p, &mut rng);
-    let mut host = HostWorkspace::new(mdp.num_states(), mdp.num_actions());
-    let mut ws = host.try_view().context("workspace")?;
-    let ascent = ascend(posterior, args.max_iterations, &mut ws, &mut theta)?;
-    let len = problem.model().reward_len();
+    let ascent = ascend(posterior, args.max_iterations, &mut theta)?;
     Ok(MapResult {
-        reward: ws.reward()[..len].to_vec(),
+        reward: ascent.reward,
         theta,
-        policy: ws.policy().to_vec(),
+        policy: ascent.policy,
         loglik: ascent.log_likelihood,
         iterations: ascent.iterations,
         solves: ascent.solves,

@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use active_irl_core::mdp::PADDED_WIDTH;
 use active_irl_core::query::{random_distinct, select_top};
 use active_irl_core::worlds::{GridWorld, World};
 use active_irl_core::{Mdp, Transitions};
@@ -108,13 +109,13 @@ pub fn random_queries<R: Rng + ?Sized>(num_states: usize, q: usize, rng: &mut R)
     out
 }
 
-/// The transitions of a grid-world, owned.
+/// The transitions of a grid-world, owned, in the core's padded layout (four pairs per
+/// state-action: the solvers' fastest).
 pub struct GridMdp {
     /// The grid.
     pub grid: GridWorld,
-    run_end: Vec<u32>,
-    next: Vec<u16>,
-    prob: Vec<f32>,
+    next: Vec<[u16; PADDED_WIDTH]>,
+    prob: Vec<[f32; PADDED_WIDTH]>,
     gamma: f32,
 }
 
@@ -122,14 +123,14 @@ impl GridMdp {
     /// Builds a `size x size` grid with the slip and the discount.
     pub fn new(size: usize, slip: f32, gamma: f32) -> Result<Self, CliError> {
         let grid = GridWorld::new_checked(size, size, slip).context("--size")?;
-        let s = grid.num_states();
-        let nnz = grid.num_nonzeros();
-        let (mut run_end, mut next, mut prob) = (vec![0; s * 4], vec![0; nnz], vec![0.0; nnz]);
-        grid.build(&mut run_end, &mut next, &mut prob)
-            .context("grid")?;
+        let rows = grid.num_states() * grid.num_actions();
+        let (mut next, mut prob) = (
+            vec![[0; PADDED_WIDTH]; rows],
+            vec![[0.0; PADDED_WIDTH]; rows],
+        );
+        grid.build_padded(&mut next, &mut prob).context("grid")?;
         let built = GridMdp {
             grid,
-            run_end,
             next,
             prob,
             gamma,
@@ -141,8 +142,7 @@ impl GridMdp {
     /// The MDP.
     pub fn mdp(&self) -> Result<Mdp<'_>, CliError> {
         let s = self.grid.num_states();
-        let t = Transitions::new_checked(s, 4, &self.run_end, &self.next, &self.prob)
-            .context("grid")?;
+        let t = Transitions::padded_checked(s, 4, &self.next, &self.prob).context("grid")?;
         Mdp::new_checked(t, self.gamma).context("--gamma")
     }
 }

@@ -437,6 +437,7 @@ fn run_chain<'c>(
         theta: &mut chain.theta,
         grad: &mut [],
         trial: &mut [],
+        map_pairs: &mut [],
         proposal_theta: &mut chain.proposal_theta,
         map_policy: &mut [],
         summary,
