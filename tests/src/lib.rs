@@ -1,7 +1,7 @@
 //! Shared helpers of the integration tests (`tests/tests/it/`): loading the float64 test
 //! vectors of `tests/vectors/` and the f32 tolerances of their README, running the CLI,
-//! workspace buffers, tables of error cases ([`table`]) and the proptest strategies
-//! ([`strategies`]).
+//! workspace buffers, Algorithm 2's settings, tables of error cases ([`table`]) and the
+//! proptest strategies ([`strategies`]).
 
 pub mod strategies;
 pub mod table;
@@ -13,7 +13,9 @@ use std::process::Output;
 use std::sync::Mutex;
 
 use active_irl::io::{self, MdpFile};
-use active_irl_core::{Pair, WorkspaceMut};
+use active_irl_core::posterior::Inference;
+use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox};
+use active_irl_core::{MapOptions, Pair, WorkspaceMut};
 use serde_json::Value;
 
 /// The folder of the copied test vectors.
@@ -294,5 +296,24 @@ impl WorkspaceBuffers {
     /// The workspace over these buffers (`s` and `a` as given to `new`).
     pub fn view(&mut self, s: usize, a: usize) -> WorkspaceMut<'_> {
         WorkspaceMut::from_slices(s, a, &mut self.floats, &mut self.bytes).expect("workspace")
+    }
+}
+
+/// Algorithm 2 with the default MAP settings and `samples` points of the local sampler in a
+/// ball (or Gaussian) of `radius`.
+pub fn local_inference(
+    radius: f32,
+    proposal: LocalProposal,
+    off_box: OffBox,
+    samples: u32,
+) -> Inference {
+    Inference::Local {
+        map: MapOptions::DEFAULT,
+        local: LocalOptions {
+            radius,
+            proposal,
+            off_box,
+        },
+        samples,
     }
 }

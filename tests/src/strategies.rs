@@ -554,7 +554,8 @@ pub struct Builders {
     /// The lengths of the builders' three buffers.
     pub lens: [Len; 3],
     pub index: (usize, usize),
-    /// Counts written into a `TransitionStorage`'s public fields.
+    /// Counts handed to `TransitionStorage::fill` (the states, and the nonzeros its build
+    /// reports).
     pub storage_states: usize,
     pub storage_nonzeros: usize,
 }

@@ -8,25 +8,34 @@
 //! The panics these tests found in the core (since fixed) are kept as regression tests at the
 //! end of this file, each with its input; the arbitrary-input tests feed those inputs too
 //! (run ends past the nonzeros, a one-cell grid, corrupt storage counts, directly built
-//! invalid boxes, dirty policy bytes, reassigned workspace buffers, zero and overflowing
-//! action counts and sizes).
+//! invalid boxes, zero and overflowing action counts and sizes). Some former inputs can no
+//! longer be written: the workspace's buffers and the storage's counts are private, so safe
+//! code can neither swap a buffer nor write policy bytes behind `from_slices`'s checks, and
+//! sets counts only through `TransitionStorage::fill`, which validates them.
 
+use active_irl::memory::LearnerMemory;
+use active_irl_core::active::{ActiveLearner, DemoStore};
 use active_irl_core::gradient::{solve_adjoint, state_gradient};
-use active_irl_core::gridworld::{Chain, GridWorld, Line};
 use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES, PROBABILITY_SUM_TOLERANCE};
+use active_irl_core::query::Entropy;
+use active_irl_core::sampler::{LocalProposal, OffBox};
 use active_irl_core::solve;
+use active_irl_core::worlds::{Chain, GridWorld, Line, World};
 use active_irl_core::{
-    BoltzmannPolicy, BoxPrior, Demonstration, Error, Field, GaussianBumps, Linear, MapOptions,
-    MapState, Mdp, Pair, Problem, Quadratic, Reward, RewardKind, RewardModel, SolveOptions,
-    Tabular, TransitionStorage, Transitions, WorkspaceMut,
+    BoltzmannPolicy, BoxPrior, Demonstration, Error, Field, GaussianBumps, Likelihood,
+    LikelihoodGradient, Linear, MapOptions, MapState, Mdp, Pair, Posterior, Prior, Problem,
+    Quadratic, Reward, RewardKind, RewardModel, SolveOptions, Tabular, TransitionStorage,
+    Transitions, WorkspaceMut,
 };
 use active_irl_tests::strategies::{
     Corruption, Junk, Len, NearValid, RawTransitions, builders, config, fill, junk, len,
     near_valid, pool, raw_transitions, wild_count, wild_f32,
 };
 use active_irl_tests::table::{Named, for_each_case};
-use active_irl_tests::{WorkspaceBuffers, all_finite};
+use active_irl_tests::{WorkspaceBuffers, all_finite, local_inference};
 use proptest::prelude::*;
+use rand_core::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
 
 /// The CSR rules of `Transitions::new_checked`, written out independently.
 fn reference_valid(s: usize, a: usize, run_end: &[u32], next: &[u16], prob: &[f32]) -> bool {
@@ -207,22 +216,6 @@ fn exercise_mdp(mdp: &Mdp<'_>, j: &Junk) {
     }
 }
 
-/// Swaps buffer `which` (0 to 6) of the workspace for an empty slice; returns whether it did
-/// (a larger `which` leaves the workspace alone).
-fn break_workspace(ws: &mut WorkspaceMut<'_>, which: usize) -> bool {
-    match which {
-        0 => ws.values = &mut [],
-        1 => ws.q = &mut [],
-        2 => ws.grad_state_action = &mut [],
-        3 => ws.adjoint = &mut [],
-        4 => ws.reward = &mut [],
-        5 => ws.grad_reward = &mut [],
-        6 => ws.policy = &mut [],
-        _ => return false,
-    }
-    true
-}
-
 /// Arbitrary calls on a problem (when its constructor accepts the model).
 fn exercise_problem<M: RewardModel + Copy>(
     mdp: &Mdp<'_>,
@@ -232,7 +225,7 @@ fn exercise_problem<M: RewardModel + Copy>(
 ) {
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let expected_len = model.kind().len(s, a);
-    let problem = Problem::new_checked(*mdp, model, demo, j.eta);
+    let problem = Problem::new_checked(*mdp, model, j.eta);
     let eta_ok = j.eta.is_finite() && j.eta >= 0.0;
     assert_eq!(
         problem.is_ok(),
@@ -260,7 +253,7 @@ fn exercise_problem<M: RewardModel + Copy>(
     // evaluate: wrong theta lengths and NaN theta are errors with the right facts.
     let theta = j.buf(1, p);
     let mut grad = j.buf(2, p);
-    let eval = problem.evaluate(&theta, &mut ws, Some(&mut grad));
+    let eval = problem.evaluate(&theta, &mut ws, &demo, Some(&mut grad));
     if dims_ok && theta.len() != p {
         assert_eq!(
             eval,
@@ -283,31 +276,34 @@ fn exercise_problem<M: RewardModel + Copy>(
         assert!(eval.is_err());
     }
     let _ = problem.solve(&theta, &mut ws);
-    let _ = problem.log_likelihood(&ws);
+    let _ = problem.solve_with_report(&theta, &mut ws);
+    let _ = problem.log_likelihood(&ws, &demo);
     let _ = problem.boltzmann(&ws).map(|pi| pi.num_states());
-    let _ = problem.gradient(&theta, &mut ws, &mut grad);
+    let _ = problem.gradient(&theta, &mut ws, &demo, &mut grad);
+    let _ = problem.gradient_with_report(&theta, &mut ws, &demo, &mut grad);
     let mut nan_theta = theta.clone();
     if let Some(t) = nan_theta.first_mut() {
         *t = f32::NAN;
-        let e = problem.evaluate(&nan_theta, &mut ws, None);
+        let e = problem.evaluate(&nan_theta, &mut ws, &demo, None);
         assert!(e.is_err());
     }
-
-    // The workspace's buffers are public fields: safe code may write any policy bytes (see
-    // `gradient_before_solve_with_dirty_policy_bytes`) and swap a buffer for an empty one
-    // after `from_slices` checked them (see `reassigned_workspace_buffer`).
-    ws.policy
-        .iter_mut()
-        .zip(j.bytes.iter().cycle())
-        .for_each(|(p, &b)| *p = b);
-    let _ = problem.gradient(&theta, &mut ws, &mut grad);
-    let broken = break_workspace(&mut ws, j.index.0 % 28);
-    if broken {
-        let _ = problem.solve(&theta, &mut ws);
-        let _ = problem.log_likelihood(&ws);
-        let _ = problem.boltzmann(&ws).map(|pi| pi.num_states());
-        let _ = problem.gradient(&theta, &mut ws, &mut grad);
-        let _ = problem.evaluate(&theta, &mut ws, Some(&mut grad));
+    // Warm policy iteration near another solution, and the solution's views.
+    let mut near_floats = vec![0.0f32; WorkspaceMut::f32_len(ws_s, ws_a)];
+    let mut near_bytes = vec![0u8; WorkspaceMut::u8_len(ws_s)];
+    if let Ok(near) = WorkspaceMut::from_slices(ws_s, ws_a, &mut near_floats, &mut near_bytes) {
+        let _ = problem.solve_near(&theta, &near, &mut ws);
+    }
+    let mut policy_out = j.buf(3, s * a);
+    let _ = problem.write_policy(&ws, &mut policy_out);
+    let _ = (problem.reward(&ws).len(), problem.greedy_policy(&ws).len());
+    let _ = (ws.values(), ws.q(), ws.policy(), ws.reward());
+    let _ = (ws.grad_state_action(), ws.adjoint());
+    let (values, adjoint) = (j.buf(4, ws_s), j.buf(8, ws_s));
+    for (r, v) in [
+        (ws.set_values(&values), &values),
+        (ws.set_adjoint(&adjoint), &adjoint),
+    ] {
+        assert_eq!(r.is_ok(), v.len() == ws_s && all_finite(v), "{r:?}");
     }
 
     // MAP from arbitrary starts, buffers, priors and options.
@@ -344,23 +340,38 @@ fn exercise_problem<M: RewardModel + Copy>(
     let _ = prior.check_params(p);
     let mut probe = theta.clone();
     if prior_ok {
-        // `project` is unchecked: it clamps into a box it takes to be valid.
+        // `project` and the start are unchecked: they take the box to be valid.
         prior.project(&mut probe);
+        let mut jittered = j.buf(9, p);
+        prior.jittered_start(&mut Xoshiro256PlusPlus::seed_from_u64(0), &mut jittered);
+        let _ = prior.widest_side(p.min(64));
     }
     let _ = prior.contains(&probe);
+    let _ = prior.log_density(&probe);
+    let mut prior_grad = j.buf(10, p);
+    prior.add_gradient(&probe, &mut prior_grad);
 
     let (mut start, mut map_grad, mut trial) = (j.buf(5, p), j.buf(6, p), j.buf(7, p));
     let start_len = start.len();
     let lengths_ok = prior.check_params(p).is_ok() && map_grad.len() == p && trial.len() == p;
-    let map = MapState::new_checked(
-        &problem,
-        prior,
-        j.map,
-        ws,
-        &mut start,
-        &mut map_grad,
-        &mut trial,
+    // The posterior checks the prior once (see `map_state_with_a_directly_built_invalid_box`).
+    let posterior = Posterior::new_checked(&problem, &prior, demo);
+    assert_eq!(
+        posterior.is_ok(),
+        prior.check_params(p).is_ok(),
+        "{:?}",
+        posterior.as_ref().err()
     );
+    let map = posterior.and_then(|posterior| {
+        MapState::new_checked(
+            posterior,
+            j.map,
+            &mut ws,
+            &mut start,
+            &mut map_grad,
+            &mut trial,
+        )
+    });
     match map {
         Ok(mut state) => {
             assert!(prior.contains(state.theta()));
@@ -372,10 +383,12 @@ fn exercise_problem<M: RewardModel + Copy>(
             let _ = state.run(&mut |_: &active_irl_core::map::MapIterate| {});
             let _ = (state.theta(), state.gradient(), state.log_likelihood());
             let _ = (state.iterate(), state.status(), state.solves());
+            let _ = (state.solution().policy(), state.cost(), state.iterations());
         }
         Err(e) => {
-            if start_len != p && lengths_ok && dims_ok && !broken {
-                // The options are checked first, then the prior, then theta's length.
+            if start_len != p && lengths_ok && dims_ok {
+                // The posterior checked the prior; the MAP checks its options first, then
+                // theta's length.
                 assert!(
                     matches!(
                         e,
@@ -673,11 +686,27 @@ proptest! {
                 prop_assert_eq!(r.is_ok(), s <= 9, "{:?}", r);
                 if r.is_ok() {
                     prop_assert!(storage.transitions().is_ok());
-                    // Corrupt the public counts (a zero nonzero count included: see
-                    // `transition_storage_with_counts_past_the_filled_part`): still no panic.
-                    storage.num_states = b.storage_states;
-                    storage.num_nonzeros = b.storage_nonzeros;
-                    let _ = storage.transitions();
+                    prop_assert_eq!(
+                        (storage.num_states(), storage.num_nonzeros()),
+                        (s, g.num_nonzeros())
+                    );
+                    // Arbitrary counts over what the build left (a zero nonzero count
+                    // included: see `transition_storage_with_counts_past_the_filled_part`):
+                    // validated, and an error after the build leaves the storage empty.
+                    let r = storage.fill(b.storage_states, |_, _, _| Ok(b.storage_nonzeros));
+                    match r {
+                        Ok(t) => prop_assert_eq!(
+                            (t.num_states(), t.num_nonzeros()),
+                            (b.storage_states, b.storage_nonzeros)
+                        ),
+                        // Too many states for the storage: refused before the build runs.
+                        Err(Error::Capacity {
+                            field: Field::NumStates,
+                            capacity: 9,
+                        }) => prop_assert!(b.storage_states > 9),
+                        Err(_) => prop_assert_eq!(storage.num_states(), 0),
+                    }
+                    prop_assert_eq!(storage.transitions().is_ok(), storage.num_states() > 0);
                 }
                 let mut reward = vec![0.0f32; b.lens[0].of(s)];
                 let r = g.goal_reward(i % (s + 2), &mut reward);
@@ -859,15 +888,14 @@ fn chain_demo() -> Demonstration<'static> {
 /// A state-reward problem on the chain, `eta = 1`.
 fn chain_problem() -> Problem<'static, Tabular> {
     let model = Tabular::new(RewardKind::State, 2, 2);
-    Problem::new_checked(chain_mdp(), model, chain_demo(), 1.0).unwrap()
+    Problem::new_checked(chain_mdp(), model, 1.0).unwrap()
 }
 
-/// A state-reward problem on one state with one action, nothing demonstrated.
+/// A state-reward problem on one state with one action.
 fn one_state_problem() -> Problem<'static, Tabular> {
     let t = Transitions::new_checked(1, 1, &[1], &[0], &[1.0]).unwrap();
     let mdp = Mdp::new_checked(t, 0.9).unwrap();
-    let demo = Demonstration::new_checked(&mdp, &[]).unwrap();
-    Problem::new_checked(mdp, Tabular::new(RewardKind::State, 1, 1), demo, 1.0).unwrap()
+    Problem::new_checked(mdp, Tabular::new(RewardKind::State, 1, 1), 1.0).unwrap()
 }
 
 /// `WorkspaceMut::from_slices` over `floats` and `bytes` zeroes.
@@ -896,7 +924,12 @@ fn chain_evaluate(theta: &[f32], grad: Option<usize>) -> Result<(), Error> {
     let mut buffers = WorkspaceBuffers::new(2, 2);
     let mut grad = grad.map(|n| vec![0.0f32; n]);
     chain_problem()
-        .evaluate(theta, &mut buffers.view(2, 2), grad.as_deref_mut())
+        .evaluate(
+            theta,
+            &mut buffers.view(2, 2),
+            &chain_demo(),
+            grad.as_deref_mut(),
+        )
         .map(drop)
 }
 
@@ -905,9 +938,10 @@ fn chain_map(prior: BoxPrior<'_>, theta_len: usize) -> Result<(), Error> {
     let problem = chain_problem();
     let mut buffers = WorkspaceBuffers::new(2, 2);
     let (mut theta, mut g, mut trial) = (vec![0.0f32; theta_len], [0.0f32; 2], [0.0f32; 2]);
-    let ws = buffers.view(2, 2);
+    let mut ws = buffers.view(2, 2);
     let options = MapOptions::DEFAULT;
-    MapState::new_checked(&problem, prior, options, ws, &mut theta, &mut g, &mut trial).map(drop)
+    let posterior = Posterior::new_checked(&problem, &prior, chain_demo())?;
+    MapState::new_checked(posterior, options, &mut ws, &mut theta, &mut g, &mut trial).map(drop)
 }
 
 fn grid2x2() -> GridWorld {
@@ -1016,7 +1050,7 @@ const SPECIFIC_ERRORS: &[ErrorCase] = &[
     case("boltzmann_no_actions",    || BoltzmannPolicy::new_checked(&[0.0; 4], 0, 1.0).map(drop),
          Like(|e| matches!(e, E::Count { field: F::NumActions, got: 0, .. }))),
     // Problems: a model of the wrong size, wrong theta lengths, NaN theta, a short gradient.
-    case("model_too_large",         || Problem::new_checked(chain_mdp(), Tabular::new(RewardKind::State, 3, 2), chain_demo(), 1.0).map(drop),
+    case("model_too_large",         || Problem::new_checked(chain_mdp(), Tabular::new(RewardKind::State, 3, 2), 1.0).map(drop),
          Is(E::Shape { field: F::Reward, expected: 2, got: 3 })),
     case("theta_long",              || chain_evaluate(&[0.0; 3], None),
          Is(E::Shape { field: F::Theta, expected: 2, got: 3 })),
@@ -1074,17 +1108,19 @@ fn transitions_run_end_past_next_len() {
     assert!(r.is_err());
 }
 
-/// The same bug through `TransitionStorage::transitions()`, whose counts are public fields:
-/// with `num_states` past the filled states the last run end is an unfilled 0, so
-/// `num_nonzeros = 0` passes the length checks and the first run reads `next[0]` of an
-/// empty slice.
+/// The same bug through `TransitionStorage::transitions()`, when its counts were public
+/// fields: with `num_states` past the filled states the last run end is an unfilled 0, so
+/// `num_nonzeros = 0` passed the length checks and the first run read `next[0]` of an empty
+/// slice. The same counts now go through `fill`, which must reject them and leave the storage
+/// empty.
 #[test]
 fn transition_storage_with_counts_past_the_filled_part() {
     let g = GridWorld::new_checked(2, 2, 0.1).unwrap();
     let mut storage = TransitionStorage::<9, 4, 144>::new();
     g.build_into(&mut storage).unwrap();
-    storage.num_states = 5;
-    storage.num_nonzeros = 0;
+    // The counts are private now; `fill` is the one way to set them, and it validates.
+    assert!(storage.fill(5, |_, _, _| Ok(0)).is_err());
+    assert_eq!((storage.num_states(), storage.num_nonzeros()), (0, 0));
     assert!(storage.transitions().is_err());
 }
 
@@ -1103,14 +1139,17 @@ fn one_cell_grid_builds_valid_transitions() {
     assert!(t.is_ok(), "{t:?}, probabilities {:?}", &prob[..nnz]);
 }
 
-/// The box variants are public, so an inverted or NaN box reaches `MapState::new_checked`
-/// without `BoxPrior::uniform`/`per_parameter`; `new_checked` only checks the dimensions,
-/// then `BoxPrior::project` calls `f32::clamp(lo, hi)`, which panics for `lo > hi` or NaN.
-/// A `PerParameter` box with `hi` shorter than `lo` passes `check_params` and panics the
-/// same way (`bounds(i)` falls back to `hi = 0`).
+/// The box variants are public, so an inverted or NaN box reached `MapState::new_checked`
+/// without `BoxPrior::uniform`/`per_parameter`; `new_checked` only checked the dimensions,
+/// then `BoxPrior::project` called `f32::clamp(lo, hi)`, which panics for `lo > hi` or NaN.
+/// A `PerParameter` box with `hi` shorter than `lo` passed `check_params` and panicked the
+/// same way (`bounds(i)` falls back to `hi = 0`). The MAP now takes a `Posterior`, whose
+/// constructor checks the prior, and the learner checks it too.
 #[test]
 fn map_state_with_a_directly_built_invalid_box() {
     let problem = one_state_problem();
+    let no_pairs: [Pair; 0] = [];
+    let demo = Demonstration::with_dims(1, 1, &no_pairs).unwrap();
     let boxes = [
         BoxPrior::Uniform { lo: 1.0, hi: 0.0 },
         BoxPrior::Uniform {
@@ -1124,56 +1163,52 @@ fn map_state_with_a_directly_built_invalid_box() {
     ];
     for prior in boxes {
         let mut buffers = WorkspaceBuffers::new(1, 1);
-        let ws = buffers.view(1, 1);
+        let mut ws = buffers.view(1, 1);
         let (mut theta, mut g, mut trial) = ([0.5f32], [0.0f32], [0.0f32]);
-        let r = MapState::new_checked(
-            &problem,
-            prior,
-            MapOptions::DEFAULT,
-            ws,
-            &mut theta,
-            &mut g,
-            &mut trial,
+        let r = Posterior::new_checked(&problem, &prior, demo).and_then(|posterior| {
+            MapState::new_checked(
+                posterior,
+                MapOptions::DEFAULT,
+                &mut ws,
+                &mut theta,
+                &mut g,
+                &mut trial,
+            )
+        });
+        assert!(
+            matches!(
+                r,
+                Err(Error::Bounds { at: 0, .. }
+                    | Error::Shape {
+                        field: Field::Bounds,
+                        ..
+                    })
+            ),
+            "{prior:?}: {r:?}"
         );
-        assert!(r.is_err(), "{prior:?}");
+        let mut store = DemoStore::<4>::new();
+        let mut memory = LearnerMemory::new(1, 1, 1, 2, 1, 1);
+        let buffers = memory.buffers(&[0.5], store.as_mut_view()).unwrap();
+        let inference = local_inference(0.1, LocalProposal::UniformBall, OffBox::Clamp, 2);
+        let learner = ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers);
+        assert!(learner.is_err(), "{prior:?}");
     }
 }
 
-/// `WorkspaceMut::from_slices` zeroes the policy bytes, and `Problem::gradient` checks
-/// `ws.policy` (a public field): a policy byte `>= num_actions` is an `Error::Index`, not an
-/// out-of-bounds read in the adjoint (a bug found by this test).
+/// `WorkspaceMut::from_slices` zeroes the policy bytes, so a gradient before any solve reads
+/// a valid policy, not the caller's dirty bytes (an out-of-bounds read in the adjoint, found
+/// by this test when the policy was a public field).
 #[test]
 fn gradient_before_solve_with_dirty_policy_bytes() {
     let problem = one_state_problem();
     let mut floats = vec![0.0f32; WorkspaceMut::f32_len(1, 1)];
     let mut bytes = vec![255u8; 1];
     let mut ws = WorkspaceMut::from_slices(1, 1, &mut floats, &mut bytes).unwrap();
-    assert_eq!(ws.policy, &[0], "from_slices zeroes the policy bytes");
+    assert_eq!(ws.policy(), &[0], "from_slices zeroes the policy bytes");
     let mut grad = [0.0f32];
-    assert!(problem.gradient(&[0.5], &mut ws, &mut grad).is_ok());
-    // A policy byte out of range (the field is public) is an error, not a panic.
-    ws.policy[0] = 255;
-    assert!(matches!(
-        problem.gradient(&[0.5], &mut ws, &mut grad),
-        Err(active_irl_core::Error::Index {
-            value: 255,
-            limit: 1,
-            ..
-        })
-    ));
-}
-
-/// The buffers of `WorkspaceMut` are public `&mut [f32]` fields, so safe code can swap one
-/// for a slice of another length after `from_slices` checked them; `Problem::solve` then
-/// slices `ws.reward[..len]` (`range end index 1 out of range for slice of length 0` in
-/// `core/src/gradient.rs`), and `Problem::gradient` indexes `ws.grad_state_action` likewise.
-#[test]
-fn reassigned_workspace_buffer() {
-    let problem = one_state_problem();
-    let mut buffers = WorkspaceBuffers::new(1, 1);
-    let mut ws = buffers.view(1, 1);
-    ws.reward = &mut [];
-    assert!(problem.solve(&[0.5], &mut ws).is_err());
+    let no_pairs: [Pair; 0] = [];
+    let demo = Demonstration::with_dims(1, 1, &no_pairs).unwrap();
+    assert!(problem.gradient(&[0.5], &mut ws, &demo, &mut grad).is_ok());
 }
 
 /// `solve::is_greedy(q, 0, policy)` calls `chunks_exact(0)` (`chunk size must be non-zero`);

@@ -2,12 +2,15 @@
 //! local sampler against the exact posterior restricted to its ball, and the entropy
 //! criterion.
 
-use active_irl_core::entropy::{PosteriorSummary, bin_index, top_states};
+use active_irl_core::entropy::{PosteriorSummary, bin_index};
+use active_irl_core::query::top_states;
 use active_irl_core::sampler::{
-    LocalOptions, LocalProposal, OffBox, PolicyWalk, WalkOptions, local_sampler,
+    LocalOptions, LocalProposal, LocalSampler, OffBox, PolicyWalk, SampleSink, WalkOptions,
+    WalkStep,
 };
 use active_irl_core::{
-    BoltzmannPolicy, BoxPrior, Demonstration, Problem, RewardKind, SolveOptions, Tabular, solve,
+    BoltzmannPolicy, BoxPrior, Demonstration, Likelihood, Posterior, Prior, Problem, RewardKind,
+    SolveOptions, Tabular, solve,
 };
 use active_irl_tests::{WorkspaceBuffers, assert_close, flatten, load_vector};
 use rand_core::SeedableRng;
@@ -19,7 +22,7 @@ fn policy_walk_matches_the_exact_posterior() {
     let mdp = v.mdp.mdp().unwrap();
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let demo = Demonstration::new_checked(&mdp, &v.demo).unwrap();
-    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, a), demo, v.eta)
+    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta)
         .unwrap()
         .with_options(
             SolveOptions {
@@ -44,12 +47,13 @@ fn policy_walk_matches_the_exact_posterior() {
         .collect();
     let mut proposal_theta = vec![0.0; s];
     let (mut b1, mut b2) = (WorkspaceBuffers::new(s, a), WorkspaceBuffers::new(s, a));
+    let (mut current, mut proposal) = (b1.view(s, a), b2.view(s, a));
+    let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
     let mut walk = PolicyWalk::new_checked(
-        &problem,
-        prior,
-        step,
-        b1.view(s, a),
-        b2.view(s, a),
+        posterior,
+        WalkStep::Uniform(step),
+        &mut current,
+        &mut proposal,
         &mut theta,
         &mut proposal_theta,
     )
@@ -57,9 +61,8 @@ fn policy_walk_matches_the_exact_posterior() {
     let steps = 50_000;
     let mut buf = vec![0.0; PosteriorSummary::required_len(s, a, 10, s)];
     let mut summary = PosteriorSummary::new_checked(s, a, 10, s, &mut buf).unwrap();
-    let mut policy = vec![0.0; s * a];
     let options = WalkOptions {
-        delta: step,
+        step: WalkStep::Uniform(step),
         burn_in: 0,
         thinning: 1,
     };
@@ -68,20 +71,19 @@ fn policy_walk_matches_the_exact_posterior() {
             &mut rng,
             options,
             steps,
-            &mut summary,
-            &mut policy,
-            &mut [],
+            &mut SampleSink::new(&mut summary),
             &mut (),
         )
         .unwrap();
     assert_eq!(report.steps as usize, steps);
+    assert_eq!(summary.samples() as usize, steps, "one sample per step");
     assert!(
         report.acceptance() > 0.2 && report.acceptance() < 0.8,
         "acceptance {}",
         report.acceptance()
     );
     assert!(
-        report.full_solves < report.solves,
+        report.full_solves < report.cost.solves,
         "the policy-evaluation shortcut saves solves: {report:?}"
     );
     let tol = &v.json["meta"]["recommended_tolerance"]["n=50000"];
@@ -109,6 +111,7 @@ fn policy_walk_matches_the_exact_posterior() {
 fn exact_ball_mean_policy(
     problem: &Problem<'_, Tabular>,
     prior: &BoxPrior<'_>,
+    demo: &Demonstration<'_>,
     center: &[f32],
     radius: f32,
 ) -> Vec<f64> {
@@ -131,7 +134,7 @@ fn exact_ball_mean_policy(
         }
         if d2 <= radius * radius && prior.contains(&theta) {
             problem.solve(&theta, &mut ws).unwrap();
-            let ll = problem.log_likelihood(&ws).unwrap() as f64;
+            let ll = problem.log_likelihood(&ws, demo).unwrap() as f64;
             problem
                 .boltzmann(&ws)
                 .unwrap()
@@ -163,8 +166,7 @@ fn local_sampler_matches_the_exact_posterior_in_its_ball() {
     let mdp = v.mdp.mdp().unwrap();
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let demo = Demonstration::new_checked(&mdp, &v.demo).unwrap();
-    let problem =
-        Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, a), demo, v.eta).unwrap();
+    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta).unwrap();
     let prior = BoxPrior::uniform(-1.0, 1.0).unwrap();
     let points = flatten(&v.json["expected"]["points"]);
     let map = v.json["expected"]["map_index"].as_u64().unwrap() as usize;
@@ -173,42 +175,56 @@ fn local_sampler_matches_the_exact_posterior_in_its_ball() {
         .map(|&x| x as f32)
         .collect();
     let radius = 0.5;
-    let want = exact_ball_mean_policy(&problem, &prior, &center, radius);
+    let want = exact_ball_mean_policy(&problem, &prior, &demo, &center, radius);
 
     let n = 4000;
     let mut b = WorkspaceBuffers::new(s, a);
     let mut ws = b.view(s, a);
     let mut buf = vec![0.0; PosteriorSummary::required_len(s, a, 10, s)];
     let mut summary = PosteriorSummary::new_checked(s, a, 10, s, &mut buf).unwrap();
-    let (mut theta, mut policy) = (vec![0.0; s], vec![0.0; s * a]);
-    let mut log_weights = vec![0.0; n];
+    let mut point = vec![0.0; s];
+    let (mut thetas, mut log_weights) = (vec![f32::NAN; n * s], vec![f32::NAN; n]);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
     let options = LocalOptions {
         radius,
         proposal: LocalProposal::UniformBall,
         off_box: OffBox::Reject,
     };
-    let report = local_sampler(
-        &problem,
-        &prior,
-        &center,
-        options,
-        n,
-        &mut rng,
-        &mut ws,
-        &mut theta,
-        &mut summary,
-        &mut policy,
-        &mut [],
-        &mut log_weights,
-    )
-    .unwrap();
+    let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+    let mut sampler =
+        LocalSampler::new_checked(posterior, &center, options, &mut ws, &mut point).unwrap();
+    let mut sink = SampleSink::new(&mut summary)
+        .with_thetas(&mut thetas)
+        .with_log_weights(&mut log_weights);
+    let report = sampler.run(&mut rng, n, &mut sink).unwrap();
+    assert_eq!(sink.recorded(), n);
     assert_eq!(report.samples as usize, n);
+    assert_eq!(summary.samples() as usize, n);
     assert_eq!(
-        report.solves + report.off_box,
+        report.cost.solves + report.off_box,
         report.samples,
         "one solve per kept point"
     );
+    // Each point is recorded with its weight: in the ball, and weighted zero exactly when it
+    // left the box.
+    let rejected = log_weights
+        .iter()
+        .filter(|&&w| w == f32::NEG_INFINITY)
+        .count();
+    assert_eq!(rejected, report.off_box as usize);
+    assert!(log_weights.iter().all(|w| !w.is_nan()));
+    for (row, &w) in thetas.chunks_exact(s).zip(&log_weights) {
+        let d2: f32 = row
+            .iter()
+            .zip(&center)
+            .map(|(t, c)| (t - c) * (t - c))
+            .sum();
+        assert!(
+            d2 <= radius * radius * (1.0 + 1e-5),
+            "{row:?} outside the ball"
+        );
+        assert_eq!(prior.contains(row), w != f32::NEG_INFINITY, "{row:?}: {w}");
+    }
     let mut mean_policy = vec![0.0; s * a];
     summary.mean_policy(&mut mean_policy).unwrap();
     assert_close(
@@ -250,8 +266,7 @@ fn entropy_vector_hbar_query_and_bins() {
 
     // Recomputing the policies from the sampled rewards gives the same bins and query.
     let mdp = v.mdp.mdp().unwrap();
-    let mut b = WorkspaceBuffers::new(s, a);
-    let ws = b.view(s, a);
+    let (mut values, mut q, mut policy) = (vec![0.0; s], vec![0.0; s * a], vec![0u8; s]);
     summary.clear();
     let mut target_q = vec![0.0; s * a];
     {
@@ -283,25 +298,25 @@ fn entropy_vector_hbar_query_and_bins() {
         solve::value_iteration(
             &mdp,
             reward,
-            ws.values,
+            &mut values,
             &mut vec![0.0; s],
-            ws.q,
+            &mut q,
             SolveOptions::DEFAULT,
         )
         .unwrap();
-        solve::greedy_policy(ws.q, a, ws.policy).unwrap();
+        solve::greedy_policy(&q, a, &mut policy).unwrap();
         let want: Vec<u8> = greedy[i * s..(i + 1) * s]
             .iter()
             .map(|&x| x as u8)
             .collect();
-        assert_eq!(ws.policy, &want[..], "greedy policy of sample {i}");
-        let err = solve::policy_error(&target_q, a, ws.policy).unwrap();
+        assert_eq!(policy, want, "greedy policy of sample {i}");
+        let err = solve::policy_error(&target_q, a, &policy).unwrap();
         assert!(
             (err as f64 - errors[i]).abs() < 1e-6,
             "policy error of sample {i}: {err} vs {}",
             errors[i]
         );
-        BoltzmannPolicy::new_checked(ws.q, a, v.eta)
+        BoltzmannPolicy::new_checked(&q, a, v.eta)
             .unwrap()
             .write_probs(&mut probs)
             .unwrap();

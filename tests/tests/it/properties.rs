@@ -10,8 +10,9 @@
 use active_irl_core::map::MapIterate;
 use active_irl_core::solve::{self, SolveStatus};
 use active_irl_core::{
-    BoltzmannPolicy, BoxPrior, Demonstration, Linear, MapOptions, MapState, MapStatus, Mdp, Pair,
-    Problem, Reward, RewardKind, RewardModel, SolveOptions, Tabular, Transitions,
+    BoltzmannPolicy, BoxPrior, Demonstration, Likelihood, Linear, MapOptions, MapState, MapStatus,
+    Mdp, Pair, Posterior, Prior, Problem, Reward, RewardKind, RewardModel, SolveOptions, Tabular,
+    Transitions,
 };
 use active_irl_tests::WorkspaceBuffers;
 use active_irl_tests::strategies::{RandomCase, config, jitter, q_entry, random_case};
@@ -98,14 +99,14 @@ fn check_gradient<M: RewardModel>(
     let mdp = case.mdp.mdp();
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let demo = Demonstration::new_checked(&mdp, &case.demo).map_err(core_err)?;
-    let problem = Problem::new_checked(mdp, model, demo, case.eta)
+    let problem = Problem::new_checked(mdp, model, case.eta)
         .and_then(|p| p.with_options(TIGHT, ADJOINT))
         .map_err(core_err)?;
     let mut buffers = WorkspaceBuffers::new(s, a);
     let mut ws = buffers.view(s, a);
     let mut grad = vec![0.0f32; theta.len()];
     let eval = problem
-        .evaluate(theta, &mut ws, Some(&mut grad))
+        .evaluate(theta, &mut ws, &demo, Some(&mut grad))
         .map_err(core_err)?;
     prop_assert!(eval.solve.status.is_converged(), "{:?}", eval.solve);
     prop_assert!(
@@ -118,10 +119,10 @@ fn check_gradient<M: RewardModel>(
         "gradient asked for but no adjoint report"
     );
     prop_assert!(grad.iter().all(|g| g.is_finite()), "{grad:?}");
-    if min_gap(ws.q, a) < GAP_MARGIN {
+    if min_gap(ws.q(), a) < GAP_MARGIN {
         return Ok(false);
     }
-    let policy = ws.policy.to_vec();
+    let policy = ws.policy().to_vec();
 
     // Central differences, each from a cold start: solves that take the same path from zero
     // round alike, so their f32 noise largely cancels in the difference (warm starts from
@@ -133,12 +134,14 @@ fn check_gradient<M: RewardModel>(
         for (end, sign) in ends.iter_mut().zip([1.0f32, -1.0]) {
             point[i] = theta[i] + sign * H;
             ws.reset();
-            let e = problem.evaluate(&point, &mut ws, None).map_err(core_err)?;
+            let e = problem
+                .evaluate(&point, &mut ws, &demo, None)
+                .map_err(core_err)?;
             prop_assert!(e.solve.status.is_converged(), "{:?}", e.solve);
             // The gradient holds pi* fixed: it is the derivative only where pi* does not
             // change over the whole step (the set of rewards with a given optimal policy is
             // convex, so equal policies at both ends suffice).
-            if ws.policy != policy.as_slice() {
+            if ws.policy() != policy.as_slice() {
                 return Ok(false);
             }
             *end = (f64::from(point[i]), f64::from(e.log_likelihood));
@@ -237,17 +240,18 @@ fn check_map<M: RewardModel>(
     let mdp = case.mdp.mdp();
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let demo = Demonstration::new_checked(&mdp, &case.demo).map_err(core_err)?;
-    let problem = Problem::new_checked(mdp, model, demo, case.eta).map_err(core_err)?;
+    let problem = Problem::new_checked(mdp, model, case.eta).map_err(core_err)?;
     let p = start.len();
     let mut buffers = WorkspaceBuffers::new(s, a);
-    let ws = buffers.view(s, a);
+    let mut ws = buffers.view(s, a);
     let (mut theta, mut grad, mut trial) = (start.to_vec(), vec![0.0f32; p], vec![0.0f32; p]);
     let options = MapOptions {
         max_iterations: 60,
         ..MapOptions::DEFAULT
     };
+    let posterior = Posterior::new_checked(&problem, &prior, demo).map_err(core_err)?;
     let mut state = MapState::new_checked(
-        &problem, prior, options, ws, &mut theta, &mut grad, &mut trial,
+        posterior, options, &mut ws, &mut theta, &mut grad, &mut trial,
     )
     .map_err(core_err)?;
     let start_ll = state.log_likelihood();
@@ -282,7 +286,7 @@ fn check_map<M: RewardModel>(
     // up to f32 solver noise.
     let noise = 1e-4 * (1.0 + final_ll.abs()) * case.eta;
     let in_workspace = problem
-        .log_likelihood(state.workspace())
+        .log_likelihood(state.solution(), &demo)
         .map_err(core_err)?;
     prop_assert!(
         (in_workspace - final_ll).abs() <= noise,
@@ -292,7 +296,7 @@ fn check_map<M: RewardModel>(
     let mut fresh = WorkspaceBuffers::new(s, a);
     let mut ws = fresh.view(s, a);
     let again = problem
-        .evaluate(&final_theta, &mut ws, None)
+        .evaluate(&final_theta, &mut ws, &demo, None)
         .map_err(core_err)?;
     prop_assert!(
         (again.log_likelihood - final_ll).abs() <= noise,
@@ -556,7 +560,7 @@ fn adjoint_regression_limit_cycle() {
     }];
     let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
     let model = Tabular::new(RewardKind::StateAction, 3, 4);
-    let problem = Problem::new_checked(mdp, model, demo, 4.868861).unwrap();
+    let problem = Problem::new_checked(mdp, model, 4.868861).unwrap();
     let theta = [
         -0.94553816f32,
         0.0,
@@ -574,12 +578,14 @@ fn adjoint_regression_limit_cycle() {
     let mut buffers = WorkspaceBuffers::new(3, 4);
     let mut ws = buffers.view(3, 4);
     let mut grad = [0.0f32; 12];
-    let eval = problem.evaluate(&theta, &mut ws, Some(&mut grad)).unwrap();
+    let eval = problem
+        .evaluate(&theta, &mut ws, &demo, Some(&mut grad))
+        .unwrap();
     let adjoint = eval.adjoint.unwrap();
     assert!(
         adjoint.status.is_converged(),
         "{adjoint:?}, mu = {:?}",
-        ws.adjoint
+        ws.adjoint()
     );
     assert!(adjoint.iterations < 1000, "{adjoint:?}");
 }
@@ -600,13 +606,13 @@ proptest! {
         let (s, a) = (mdp.num_states(), mdp.num_actions());
         let demo = Demonstration::new_checked(&mdp, &case.demo).map_err(core_err)?;
         let model = Tabular::new(RewardKind::StateAction, s, a);
-        let problem = Problem::new_checked(mdp, model, demo, case.eta).map_err(core_err)?;
+        let problem = Problem::new_checked(mdp, model, case.eta).map_err(core_err)?;
         let mut buffers = WorkspaceBuffers::new(s, a);
         let mut ws = buffers.view(s, a);
         let mut theta = case.reward_state_action.clone();
         let mut grad = vec![0.0f32; s * a];
         for round in 0..2 {
-            let eval = problem.evaluate(&theta, &mut ws, Some(&mut grad)).map_err(core_err)?;
+            let eval = problem.evaluate(&theta, &mut ws, &demo, Some(&mut grad)).map_err(core_err)?;
             let adjoint = eval.adjoint.expect("gradient was asked for");
             prop_assert!(eval.solve.status.is_converged(), "round {round}: solve {:?}", eval.solve);
             prop_assert!(adjoint.status.is_converged(), "round {round}: adjoint {adjoint:?}");

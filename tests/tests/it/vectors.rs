@@ -19,13 +19,13 @@ struct Outcome {
 fn run<M: RewardModel>(v: &Vector, model: M, theta: &[f32]) -> Outcome {
     let mdp = v.mdp.mdp().expect("valid mdp");
     let demo = Demonstration::new_checked(&mdp, &v.demo).expect("valid demo");
-    let problem = Problem::new_checked(mdp, model, demo, v.eta).expect("valid problem");
+    let problem = Problem::new_checked(mdp, model, v.eta).expect("valid problem");
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let mut buffers = WorkspaceBuffers::new(s, a);
     let mut ws = buffers.view(s, a);
     let mut grad_theta = vec![0.0; theta.len()];
     let eval = problem
-        .evaluate(theta, &mut ws, Some(&mut grad_theta))
+        .evaluate(theta, &mut ws, &demo, Some(&mut grad_theta))
         .expect("evaluate");
     assert!(
         eval.solve.status.is_converged(),
@@ -40,11 +40,11 @@ fn run<M: RewardModel>(v: &Vector, model: M, theta: &[f32]) -> Outcome {
         eval.adjoint
     );
     Outcome {
-        values: ws.values.to_vec(),
-        q: ws.q.to_vec(),
-        policy: ws.policy.to_vec(),
+        values: ws.values().to_vec(),
+        q: ws.q().to_vec(),
+        policy: ws.policy().to_vec(),
         loglik: eval.log_likelihood,
-        grad_state_action: ws.grad_state_action.to_vec(),
+        grad_state_action: ws.grad_state_action().to_vec(),
         grad_theta,
     }
 }
