@@ -1,15 +1,19 @@
 //! The active-learning loop (Algorithms 1 and 2) through the core API: the paper's quadratic
-//! problem, determinism, and the random baseline.
+//! problem, determinism, the random baseline, ask/tell against `step`, and the expert's own
+//! errors.
 
 use active_irl::memory::LearnerMemory;
 use active_irl::optimal::Optimal;
-use active_irl_core::active::{ActiveLearner, DemoStore, Iteration, PolicyExpert, StepError};
+use active_irl_core::active::{
+    ActiveLearner, DemoStore, Expert, Iteration, PolicyExpert, StepError,
+};
 use active_irl_core::posterior::Inference;
 use active_irl_core::query::{Entropy, Strategy};
 use active_irl_core::sampler::{LocalProposal, OffBox, WalkOptions, WalkStep};
-use active_irl_core::worlds::{Line, World};
+use active_irl_core::worlds::{GridWorld, Line, World};
 use active_irl_core::{
-    BoxPrior, Error, Mdp, Pair, Problem, Quadratic, Reward, RewardModel, Transitions, solve,
+    BoxPrior, Error, Mdp, Observer, Pair, Prior, Problem, Quadratic, Reward, RewardKind,
+    RewardModel, Tabular, Transitions, solve,
 };
 use active_irl_tests::local_inference;
 use rand_core::SeedableRng;
@@ -270,4 +274,282 @@ fn a_full_store_is_an_error_before_asking() {
     assert!(learner.last_iteration().is_none());
     assert!(learner.tell(3, 0).is_err(), "no room for an answer either");
     assert_eq!(learner.demonstration().len(), 6);
+}
+
+// ---- ask/tell by hand against step --------------------------------------------------------
+
+/// A 3x3 slippery grid whose expert heads for the far corner (state 8), with a
+/// state-tabular reward on the box `[0, 1]`.
+struct GridCase {
+    built: Built,
+    target: Vec<u8>,
+}
+
+impl GridCase {
+    fn new() -> Self {
+        let grid = GridWorld::new_checked(3, 3, 0.1).unwrap();
+        let built = Built::new(&grid);
+        let mut goal = vec![0.0; grid.num_states()];
+        grid.goal_reward(8, &mut goal).unwrap();
+        let (target, _) = built.optimal(&goal);
+        GridCase { built, target }
+    }
+}
+
+/// What the learner did, iteration by iteration.
+#[derive(Debug, PartialEq)]
+struct Trace {
+    /// The iteration number after each iteration.
+    iterations: Vec<u32>,
+    /// The queries of each iteration.
+    queries: Vec<Vec<u16>>,
+    /// `theta` after each iteration.
+    thetas: Vec<Vec<f32>>,
+    /// The learned policy after each iteration.
+    policies: Vec<Vec<u8>>,
+    /// `Hbar` of each iteration.
+    entropies: Vec<Vec<f32>>,
+    /// The MDP solves of each iteration.
+    solves: Vec<u32>,
+    /// The demonstration at the end.
+    demonstration: Vec<Pair>,
+    /// All MDP solves.
+    total_solves: u64,
+}
+
+impl Trace {
+    fn record(&mut self, it: &Iteration<'_>) {
+        self.iterations.push(it.iteration);
+        self.queries.push(it.queries.to_vec());
+        self.thetas.push(it.theta.to_vec());
+        self.policies.push(it.learned_policy.to_vec());
+        self.entropies.push(it.entropy.to_vec());
+        self.solves.push(it.solves);
+    }
+}
+
+/// How the loop is driven.
+#[derive(Clone, Copy, Debug)]
+enum Drive {
+    /// `step` with the expert; the observer records each iteration.
+    Step,
+    /// `ask`, the expert's answers, `tell`, recorded from the learner's accessors.
+    ByHand,
+}
+
+const INITIAL_GRID_STATES: [u16; 2] = [0, 4];
+
+/// Runs `iterations` iterations of the loop with `q` queries each on the grid, from the same
+/// seeded start whatever the drive.
+fn grid_trace(case: &GridCase, inference: Inference, drive: Drive, iterations: usize) -> Trace {
+    let (s, a, q) = (case.built.num_states, case.built.num_actions, 2);
+    let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
+    let mut start = vec![0.0; s];
+    prior.jittered_start(&mut Xoshiro256PlusPlus::seed_from_u64(11), &mut start);
+    let problem =
+        Problem::new_checked(case.built.mdp(), Tabular::new(RewardKind::State, s, a), 5.0).unwrap();
+    let mut demo = DemoStore::<64>::new();
+    for state in INITIAL_GRID_STATES {
+        let action = case.target[state as usize];
+        demo.push(Pair { state, action }).unwrap();
+    }
+    let mut memory = LearnerMemory::new(s, a, s, 10, s, q);
+    let buffers = memory.buffers(&start, demo.as_mut_view()).unwrap();
+    let mut learner =
+        ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers).unwrap();
+    let mut expert = PolicyExpert::new(&case.target);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(2009);
+    let mut trace = Trace {
+        iterations: Vec::new(),
+        queries: Vec::new(),
+        thetas: Vec::new(),
+        policies: Vec::new(),
+        entropies: Vec::new(),
+        solves: Vec::new(),
+        demonstration: Vec::new(),
+        total_solves: 0,
+    };
+    for _ in 0..iterations {
+        match drive {
+            Drive::Step => learner
+                .step(&mut expert, &mut rng, &mut |it: &Iteration<'_>| {
+                    trace.record(it)
+                })
+                .unwrap(),
+            Drive::ByHand => {
+                let queries = learner.ask(&mut rng).unwrap().to_vec();
+                assert_eq!(learner.queries(), queries.as_slice());
+                for &state in &queries {
+                    let action = expert.answer(state).unwrap();
+                    learner.tell(state, action).unwrap();
+                }
+                let estimate = learner.last_iteration().expect("asked").estimate;
+                trace.iterations.push(learner.iteration());
+                trace.queries.push(queries);
+                trace.thetas.push(learner.theta().to_vec());
+                trace.policies.push(learner.learned_policy().to_vec());
+                trace.entropies.push(learner.entropy().to_vec());
+                trace.solves.push(estimate.cost.solves);
+            }
+        }
+    }
+    trace.demonstration = learner.demonstration().to_vec();
+    trace.total_solves = learner.total_solves();
+    trace
+}
+
+/// `ask`/`tell` by hand and `step` with the same expert give the same run, and the run is a
+/// real one: distinct queries each iteration, answered by the expert's policy.
+fn by_hand_matches_step(inference: Inference) {
+    let case = GridCase::new();
+    let iterations = 3;
+    let stepped = grid_trace(&case, inference, Drive::Step, iterations);
+    let by_hand = grid_trace(&case, inference, Drive::ByHand, iterations);
+    assert_eq!(by_hand, stepped);
+    assert_eq!(stepped.iterations, [1, 2, 3]);
+    let initial = INITIAL_GRID_STATES.len();
+    assert_eq!(stepped.demonstration.len(), initial + 2 * iterations);
+    for (i, queries) in stepped.queries.iter().enumerate() {
+        assert_ne!(queries[0], queries[1], "distinct queries: {queries:?}");
+        let told = &stepped.demonstration[initial + 2 * i..initial + 2 * (i + 1)];
+        for (pair, &state) in told.iter().zip(queries) {
+            assert_eq!(
+                *pair,
+                Pair {
+                    state,
+                    action: case.target[state as usize]
+                }
+            );
+        }
+    }
+    assert!(
+        stepped.solves.iter().all(|&n| n > 0),
+        "{:?}",
+        stepped.solves
+    );
+    assert_eq!(
+        stepped.total_solves,
+        stepped.solves.iter().map(|&n| n as u64).sum::<u64>()
+    );
+    assert_ne!(
+        stepped.thetas[0],
+        stepped.thetas[iterations - 1],
+        "the answers move theta"
+    );
+}
+
+#[test]
+fn ask_and_tell_by_hand_match_step_algorithm2() {
+    by_hand_matches_step(local_inference(
+        0.2,
+        LocalProposal::UniformBall,
+        OffBox::Clamp,
+        15,
+    ));
+}
+
+#[test]
+fn ask_and_tell_by_hand_match_step_algorithm1() {
+    by_hand_matches_step(Inference::PolicyWalk {
+        walk: WalkOptions {
+            step: WalkStep::Uniform(0.1),
+            burn_in: 40,
+            thinning: 2,
+        },
+        samples: 30,
+    });
+}
+
+// ---- the expert's own errors ----------------------------------------------------------------
+
+/// The error of [`FlakyExpert`]: its own type, not the core's.
+#[derive(Debug, PartialEq)]
+struct LinkDown {
+    answered: usize,
+}
+
+/// Answers from a policy until `left` answers are used up, then fails.
+struct FlakyExpert<'a> {
+    policy: &'a [u8],
+    left: usize,
+    answered: usize,
+}
+
+impl Expert for FlakyExpert<'_> {
+    type Error = LinkDown;
+    fn answer(&mut self, state: u16) -> Result<u8, LinkDown> {
+        if self.left == 0 {
+            return Err(LinkDown {
+                answered: self.answered,
+            });
+        }
+        self.left -= 1;
+        self.answered += 1;
+        Ok(self.policy[state as usize])
+    }
+}
+
+/// Keeps the number of each iteration it sees.
+struct Seen(Vec<u32>);
+
+impl Observer<Iteration<'_>> for Seen {
+    fn observe(&mut self, it: &Iteration<'_>) {
+        self.0.push(it.iteration);
+    }
+}
+
+#[test]
+fn the_experts_error_comes_back_unchanged_and_the_answers_before_it_stay() {
+    let case = GridCase::new();
+    let (s, a, q) = (case.built.num_states, case.built.num_actions, 2);
+    let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
+    let problem =
+        Problem::new_checked(case.built.mdp(), Tabular::new(RewardKind::State, s, a), 5.0).unwrap();
+    let inference = local_inference(0.2, LocalProposal::UniformBall, OffBox::Clamp, 10);
+    let mut memory = LearnerMemory::new(s, a, s, 10, s, q);
+    let mut demo = DemoStore::<64>::new();
+    demo.push(Pair {
+        state: 0,
+        action: case.target[0],
+    })
+    .unwrap();
+    let start = vec![0.45; s];
+    let buffers = memory.buffers(&start, demo.as_mut_view()).unwrap();
+    let mut learner =
+        ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers).unwrap();
+    // Three answers: the first iteration's two, then one of the second's.
+    let mut expert = FlakyExpert {
+        policy: &case.target,
+        left: 3,
+        answered: 0,
+    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+    let mut seen = Seen(Vec::new());
+    learner.step(&mut expert, &mut rng, &mut seen).unwrap();
+    let err: StepError<LinkDown> = learner.step(&mut expert, &mut rng, &mut seen).unwrap_err();
+    assert_eq!(err, StepError::Expert(LinkDown { answered: 3 }));
+    assert_eq!(seen.0, [1], "the failed iteration is not observed");
+    assert_eq!(learner.iteration(), 2, "the second iteration asked");
+    let queries = learner.queries().to_vec();
+    let demonstration = learner.demonstration();
+    assert_eq!(
+        demonstration.len(),
+        1 + 2 + 1,
+        "the answers before the error stay"
+    );
+    assert_eq!(
+        demonstration[3],
+        Pair {
+            state: queries[0],
+            action: case.target[queries[0] as usize]
+        }
+    );
+    // The caller may answer the rest by hand and go on.
+    learner
+        .tell(queries[1], case.target[queries[1] as usize])
+        .unwrap();
+    let mut expert = PolicyExpert::new(&case.target);
+    learner.step(&mut expert, &mut rng, &mut seen).unwrap();
+    assert_eq!(seen.0, [1, 3]);
+    assert_eq!(learner.demonstration().len(), 1 + 3 * q);
 }
