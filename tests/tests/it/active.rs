@@ -1,52 +1,57 @@
 //! The active-learning loop (Algorithms 1 and 2) through the core API: the paper's quadratic
-//! problem, determinism, and the random baseline.
+//! problem, determinism, the random baseline, ask/tell against `step`, and the expert's own
+//! errors.
 
 use active_irl::memory::LearnerMemory;
 use active_irl::optimal::Optimal;
 use active_irl_core::active::{
-    ActiveLearner, ActiveSettings, DemoStore, Inference, Iteration, PolicyExpert, Strategy,
+    ActiveLearner, DemoStore, Expert, Iteration, PolicyExpert, StepError,
 };
-use active_irl_core::gridworld::Line;
-use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions};
+use active_irl_core::posterior::Inference;
+use active_irl_core::query::{Entropy, Strategy};
+use active_irl_core::sampler::{LocalProposal, OffBox, WalkOptions, WalkStep};
+use active_irl_core::worlds::{GridWorld, Line, World};
 use active_irl_core::{
-    BoxPrior, MapOptions, Mdp, Pair, Quadratic, Reward, RewardModel, Transitions, solve,
+    BoxPrior, Error, Mdp, Observer, Pair, Prior, Problem, Quadratic, Reward, RewardKind,
+    RewardModel, Tabular, Transitions, solve,
 };
+use active_irl_tests::local_inference;
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-struct LineProblem {
+/// The transitions of a world, built once into owned buffers.
+struct Built {
+    num_states: usize,
+    num_actions: usize,
     run_end: Vec<u32>,
     next: Vec<u16>,
     prob: Vec<f32>,
-    positions: Vec<f32>,
 }
 
-impl LineProblem {
-    fn new() -> Self {
-        let line = Line::paper();
-        let n = line.num_states();
+impl Built {
+    fn new(world: &impl World) -> Self {
+        let (s, a) = (world.num_states(), world.num_actions());
         let (mut run_end, mut next, mut prob) = (
-            vec![0; n * 2],
-            vec![0; line.max_nonzeros()],
-            vec![0.0; line.max_nonzeros()],
+            vec![0; s * a],
+            vec![0; world.max_nonzeros()],
+            vec![0.0; world.max_nonzeros()],
         );
-        let nnz = line.build(&mut run_end, &mut next, &mut prob).unwrap();
+        let nnz = world.build(&mut run_end, &mut next, &mut prob).unwrap();
         next.truncate(nnz);
         prob.truncate(nnz);
-        let mut positions = vec![0.0; n];
-        line.positions(&mut positions).unwrap();
-        LineProblem {
+        Built {
+            num_states: s,
+            num_actions: a,
             run_end,
             next,
             prob,
-            positions,
         }
     }
 
     fn mdp(&self) -> Mdp<'_> {
         let t = Transitions::new_checked(
-            self.positions.len(),
-            2,
+            self.num_states,
+            self.num_actions,
             &self.run_end,
             &self.next,
             &self.prob,
@@ -55,14 +60,40 @@ impl LineProblem {
         Mdp::new_checked(t, 0.9).unwrap()
     }
 
+    /// The greedy policy and `Q*` of a state reward.
+    fn optimal(&self, reward: &[f32]) -> (Vec<u8>, Vec<f32>) {
+        let mdp = self.mdp();
+        let target = Optimal::solve(&mdp, Reward::state(&mdp, reward).unwrap()).unwrap();
+        (target.policy, target.q)
+    }
+}
+
+struct LineProblem {
+    built: Built,
+    positions: Vec<f32>,
+}
+
+impl LineProblem {
+    fn new() -> Self {
+        let line = Line::paper();
+        let mut positions = vec![0.0; line.num_states()];
+        line.positions(&mut positions).unwrap();
+        LineProblem {
+            built: Built::new(&line),
+            positions,
+        }
+    }
+
+    fn mdp(&self) -> Mdp<'_> {
+        self.built.mdp()
+    }
+
     /// The expert's greedy policy of `r(x) = -(x - 0.15)^2`, and the target's `Q*`.
     fn target_policy(&self) -> (Vec<u8>, Vec<f32>) {
-        let mdp = self.mdp();
         let model = Quadratic::new_checked(&self.positions).unwrap();
         let mut r = vec![0.0; self.positions.len()];
         model.reward(&[-1.0, 0.15], &mut r);
-        let target = Optimal::solve(&mdp, Reward::state(&mdp, &r).unwrap()).unwrap();
-        (target.policy, target.q)
+        self.built.optimal(&r)
     }
 }
 
@@ -74,8 +105,8 @@ fn initial_demo() -> DemoStore<64> {
     demo
 }
 
-/// Runs Algorithm 1 on the quadratic problem; returns the queried states per iteration and
-/// the final mean reward parameters.
+/// Runs Algorithm 1 on the quadratic problem; returns the queried states per iteration, the
+/// final chain state and the learned policy.
 fn quadratic_alg1(seed: u64, iterations: usize) -> (Vec<u16>, Vec<f32>, Vec<u8>) {
     let lp = LineProblem::new();
     let mdp = lp.mdp();
@@ -83,39 +114,31 @@ fn quadratic_alg1(seed: u64, iterations: usize) -> (Vec<u16>, Vec<f32>, Vec<u8>)
     let (lo, hi) = ([-1.0f32, -1.0], [0.0f32, 1.0]);
     let prior = BoxPrior::per_parameter(&lo, &hi).unwrap();
     let (s, a, k) = (21, 2, 10);
-    let settings = ActiveSettings {
-        inference: Inference::PolicyWalk {
-            walk: WalkOptions {
-                delta: 0.05,
-                burn_in: 500,
-                thinning: 5,
-            },
-            samples: 400,
+    let inference = Inference::PolicyWalk {
+        walk: WalkOptions {
+            step: WalkStep::Uniform(0.05),
+            burn_in: 500,
+            thinning: 5,
         },
-        strategy: Strategy::Entropy,
-        bins: k,
+        samples: 400,
     };
+    let problem = Problem::new_checked(mdp, model, 500.0).unwrap();
     let mut memory = LearnerMemory::new(s, a, 2, k, s, 1);
-    let buffers = memory.buffers(&[-0.5, 0.0]).unwrap();
+    let mut demo = initial_demo();
+    let buffers = memory.buffers(&[-0.5, 0.0], demo.as_mut_view()).unwrap();
     let mut learner =
-        ActiveLearner::new_checked(mdp, model, prior, 500.0, settings, buffers).unwrap();
+        ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers).unwrap();
     let (target, _) = lp.target_policy();
     let mut expert = PolicyExpert::new(&target);
-    let mut demo = initial_demo();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let mut queries = Vec::new();
     let mut solves = Vec::new();
     for _ in 0..iterations {
         learner
-            .step(
-                demo.as_mut_view(),
-                &mut expert,
-                &mut rng,
-                &mut |it: &Iteration<'_>| {
-                    queries.extend_from_slice(it.queries);
-                    solves.push(it.solves);
-                },
-            )
+            .step(&mut expert, &mut rng, &mut |it: &Iteration<'_>| {
+                queries.extend_from_slice(it.queries);
+                solves.push(it.solves);
+            })
             .unwrap();
     }
     assert!(
@@ -124,8 +147,8 @@ fn quadratic_alg1(seed: u64, iterations: usize) -> (Vec<u16>, Vec<f32>, Vec<u8>)
     );
     (
         queries,
-        learner.buffers().theta.to_vec(),
-        learner.buffers().learned_policy.to_vec(),
+        learner.theta().to_vec(),
+        learner.learned_policy().to_vec(),
     )
 }
 
@@ -168,7 +191,6 @@ fn same_seed_same_queries_other_seed_other_chain() {
 #[test]
 fn algorithm2_and_random_baseline_run_with_the_same_learner() {
     let lp = LineProblem::new();
-    let mdp = lp.mdp();
     let (s, a, k, q) = (21, 2, 10, 2);
     let (lo, hi) = ([-1.0f32, -1.0], [0.0f32, 1.0]);
     let prior = BoxPrior::per_parameter(&lo, &hi).unwrap();
@@ -177,45 +199,34 @@ fn algorithm2_and_random_baseline_run_with_the_same_learner() {
     let mut all_solves = Vec::new();
     for strategy in [Strategy::Entropy, Strategy::Random] {
         let model = Quadratic::new_checked(&lp.positions).unwrap();
-        let settings = ActiveSettings {
-            inference: Inference::Local {
-                map: MapOptions::DEFAULT,
-                local: LocalOptions {
-                    radius: 0.1,
-                    proposal: LocalProposal::UniformBall,
-                    off_box: OffBox::Clamp,
-                },
-                samples: 20,
-            },
-            strategy,
-            bins: k,
-        };
+        let problem = Problem::new_checked(lp.mdp(), model, 50.0).unwrap();
+        let inference = local_inference(0.1, LocalProposal::UniformBall, OffBox::Clamp, 20);
         let mut memory = LearnerMemory::new(s, a, 2, k, s, q);
-        let buffers = memory.buffers(&[-0.45, 0.05]).unwrap();
-        let mut learner =
-            ActiveLearner::new_checked(mdp, model, prior, 50.0, settings, buffers).unwrap();
-        let mut expert = PolicyExpert::new(&target);
         let mut demo = initial_demo();
+        let buffers = memory.buffers(&[-0.45, 0.05], demo.as_mut_view()).unwrap();
+        let mut learner =
+            ActiveLearner::new_checked(problem, prior, strategy, inference, buffers).unwrap();
+        let mut expert = PolicyExpert::new(&target);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
         let mut queries = Vec::new();
         for _ in 0..4 {
             learner
-                .step(
-                    demo.as_mut_view(),
-                    &mut expert,
-                    &mut rng,
-                    &mut |it: &Iteration<'_>| {
-                        assert_eq!(it.queries.len(), q);
-                        assert_ne!(it.queries[0], it.queries[1], "distinct queries");
-                        queries.extend_from_slice(it.queries);
-                    },
-                )
+                .step(&mut expert, &mut rng, &mut |it: &Iteration<'_>| {
+                    assert_eq!(it.queries.len(), q);
+                    assert_ne!(it.queries[0], it.queries[1], "distinct queries");
+                    queries.extend_from_slice(it.queries);
+                })
                 .unwrap();
         }
-        assert_eq!(demo.len(), 6 + 4 * q);
+        assert_eq!(learner.demonstration().len(), 6 + 4 * q);
         all_solves.push(learner.total_solves());
-        let error = solve::policy_error(&q_target, a, learner.buffers().learned_policy).unwrap();
+        let error = solve::policy_error(&q_target, a, learner.learned_policy()).unwrap();
         assert!((0.0..=1.0).contains(&error));
+        assert_eq!(
+            demo.len(),
+            6 + 4 * q,
+            "the answers are in the caller's store"
+        );
         all_queries.push(queries);
     }
     assert_ne!(
@@ -234,38 +245,311 @@ fn algorithm2_and_random_baseline_run_with_the_same_learner() {
 #[test]
 fn a_full_store_is_an_error_before_asking() {
     let lp = LineProblem::new();
-    let mdp = lp.mdp();
     let model = Quadratic::new_checked(&lp.positions).unwrap();
+    let problem = Problem::new_checked(lp.mdp(), model, 5.0).unwrap();
     let prior = BoxPrior::uniform(-1.0, 1.0).unwrap();
-    let settings = ActiveSettings {
-        inference: Inference::Local {
-            map: MapOptions::DEFAULT,
-            local: LocalOptions {
-                radius: 0.1,
-                proposal: LocalProposal::Gaussian,
-                off_box: OffBox::Reject,
-            },
-            samples: 5,
-        },
-        strategy: Strategy::Entropy,
-        bins: 10,
-    };
+    let inference = local_inference(0.1, LocalProposal::Gaussian, OffBox::Reject, 5);
     let mut memory = LearnerMemory::new(21, 2, 2, 10, 21, 1);
-    let buffers = memory.buffers(&[-0.5, 0.1]).unwrap();
-    let mut learner =
-        ActiveLearner::new_checked(mdp, model, prior, 5.0, settings, buffers).unwrap();
     let mut demo = DemoStore::<6>::new();
     for pair in initial_demo() {
         demo.push(pair).unwrap();
     }
+    let buffers = memory.buffers(&[-0.5, 0.1], demo.as_mut_view()).unwrap();
+    let mut learner =
+        ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers).unwrap();
     let (target, _) = lp.target_policy();
     let mut expert = PolicyExpert::new(&target);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
-    let err = learner
-        .step(demo.as_mut_view(), &mut expert, &mut rng, &mut ())
-        .unwrap_err();
+    let err = learner.step(&mut expert, &mut rng, &mut ()).unwrap_err();
     assert!(
-        matches!(err, active_irl_core::Error::Capacity { capacity: 6, .. }),
+        matches!(err, StepError::Learner(Error::Capacity { capacity: 6, .. })),
         "{err:?}"
     );
+    let err = learner.ask(&mut rng).unwrap_err();
+    assert!(
+        matches!(err, Error::Capacity { capacity: 6, .. }),
+        "{err:?}"
+    );
+    assert_eq!(learner.total_solves(), 0, "nothing was solved");
+    assert!(learner.last_iteration().is_none());
+    assert!(learner.tell(3, 0).is_err(), "no room for an answer either");
+    assert_eq!(learner.demonstration().len(), 6);
+}
+
+// ---- ask/tell by hand against step --------------------------------------------------------
+
+/// A 3x3 slippery grid whose expert heads for the far corner (state 8), with a
+/// state-tabular reward on the box `[0, 1]`.
+struct GridCase {
+    built: Built,
+    target: Vec<u8>,
+}
+
+impl GridCase {
+    fn new() -> Self {
+        let grid = GridWorld::new_checked(3, 3, 0.1).unwrap();
+        let built = Built::new(&grid);
+        let mut goal = vec![0.0; grid.num_states()];
+        grid.goal_reward(8, &mut goal).unwrap();
+        let (target, _) = built.optimal(&goal);
+        GridCase { built, target }
+    }
+}
+
+/// What the learner did, iteration by iteration.
+#[derive(Debug, PartialEq)]
+struct Trace {
+    /// The iteration number after each iteration.
+    iterations: Vec<u32>,
+    /// The queries of each iteration.
+    queries: Vec<Vec<u16>>,
+    /// `theta` after each iteration.
+    thetas: Vec<Vec<f32>>,
+    /// The learned policy after each iteration.
+    policies: Vec<Vec<u8>>,
+    /// `Hbar` of each iteration.
+    entropies: Vec<Vec<f32>>,
+    /// The MDP solves of each iteration.
+    solves: Vec<u32>,
+    /// The demonstration at the end.
+    demonstration: Vec<Pair>,
+    /// All MDP solves.
+    total_solves: u64,
+}
+
+impl Trace {
+    fn record(&mut self, it: &Iteration<'_>) {
+        self.iterations.push(it.iteration);
+        self.queries.push(it.queries.to_vec());
+        self.thetas.push(it.theta.to_vec());
+        self.policies.push(it.learned_policy.to_vec());
+        self.entropies.push(it.entropy.to_vec());
+        self.solves.push(it.solves);
+    }
+}
+
+/// How the loop is driven.
+#[derive(Clone, Copy, Debug)]
+enum Drive {
+    /// `step` with the expert; the observer records each iteration.
+    Step,
+    /// `ask`, the expert's answers, `tell`, recorded from the learner's accessors.
+    ByHand,
+}
+
+const INITIAL_GRID_STATES: [u16; 2] = [0, 4];
+
+/// Runs `iterations` iterations of the loop with `q` queries each on the grid, from the same
+/// seeded start whatever the drive.
+fn grid_trace(case: &GridCase, inference: Inference, drive: Drive, iterations: usize) -> Trace {
+    let (s, a, q) = (case.built.num_states, case.built.num_actions, 2);
+    let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
+    let mut start = vec![0.0; s];
+    prior.jittered_start(&mut Xoshiro256PlusPlus::seed_from_u64(11), &mut start);
+    let problem =
+        Problem::new_checked(case.built.mdp(), Tabular::new(RewardKind::State, s, a), 5.0).unwrap();
+    let mut demo = DemoStore::<64>::new();
+    for state in INITIAL_GRID_STATES {
+        let action = case.target[state as usize];
+        demo.push(Pair { state, action }).unwrap();
+    }
+    let mut memory = LearnerMemory::new(s, a, s, 10, s, q);
+    let buffers = memory.buffers(&start, demo.as_mut_view()).unwrap();
+    let mut learner =
+        ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers).unwrap();
+    let mut expert = PolicyExpert::new(&case.target);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(2009);
+    let mut trace = Trace {
+        iterations: Vec::new(),
+        queries: Vec::new(),
+        thetas: Vec::new(),
+        policies: Vec::new(),
+        entropies: Vec::new(),
+        solves: Vec::new(),
+        demonstration: Vec::new(),
+        total_solves: 0,
+    };
+    for _ in 0..iterations {
+        match drive {
+            Drive::Step => learner
+                .step(&mut expert, &mut rng, &mut |it: &Iteration<'_>| {
+                    trace.record(it)
+                })
+                .unwrap(),
+            Drive::ByHand => {
+                let queries = learner.ask(&mut rng).unwrap().to_vec();
+                assert_eq!(learner.queries(), queries.as_slice());
+                for &state in &queries {
+                    let action = expert.answer(state).unwrap();
+                    learner.tell(state, action).unwrap();
+                }
+                let estimate = learner.last_iteration().expect("asked").estimate;
+                trace.iterations.push(learner.iteration());
+                trace.queries.push(queries);
+                trace.thetas.push(learner.theta().to_vec());
+                trace.policies.push(learner.learned_policy().to_vec());
+                trace.entropies.push(learner.entropy().to_vec());
+                trace.solves.push(estimate.cost.solves);
+            }
+        }
+    }
+    trace.demonstration = learner.demonstration().to_vec();
+    trace.total_solves = learner.total_solves();
+    trace
+}
+
+/// `ask`/`tell` by hand and `step` with the same expert give the same run, and the run is a
+/// real one: distinct queries each iteration, answered by the expert's policy.
+fn by_hand_matches_step(inference: Inference) {
+    let case = GridCase::new();
+    let iterations = 3;
+    let stepped = grid_trace(&case, inference, Drive::Step, iterations);
+    let by_hand = grid_trace(&case, inference, Drive::ByHand, iterations);
+    assert_eq!(by_hand, stepped);
+    assert_eq!(stepped.iterations, [1, 2, 3]);
+    let initial = INITIAL_GRID_STATES.len();
+    assert_eq!(stepped.demonstration.len(), initial + 2 * iterations);
+    for (i, queries) in stepped.queries.iter().enumerate() {
+        assert_ne!(queries[0], queries[1], "distinct queries: {queries:?}");
+        let told = &stepped.demonstration[initial + 2 * i..initial + 2 * (i + 1)];
+        for (pair, &state) in told.iter().zip(queries) {
+            assert_eq!(
+                *pair,
+                Pair {
+                    state,
+                    action: case.target[state as usize]
+                }
+            );
+        }
+    }
+    assert!(
+        stepped.solves.iter().all(|&n| n > 0),
+        "{:?}",
+        stepped.solves
+    );
+    assert_eq!(
+        stepped.total_solves,
+        stepped.solves.iter().map(|&n| n as u64).sum::<u64>()
+    );
+    assert_ne!(
+        stepped.thetas[0],
+        stepped.thetas[iterations - 1],
+        "the answers move theta"
+    );
+}
+
+#[test]
+fn ask_and_tell_by_hand_match_step_algorithm2() {
+    by_hand_matches_step(local_inference(
+        0.2,
+        LocalProposal::UniformBall,
+        OffBox::Clamp,
+        15,
+    ));
+}
+
+#[test]
+fn ask_and_tell_by_hand_match_step_algorithm1() {
+    by_hand_matches_step(Inference::PolicyWalk {
+        walk: WalkOptions {
+            step: WalkStep::Uniform(0.1),
+            burn_in: 40,
+            thinning: 2,
+        },
+        samples: 30,
+    });
+}
+
+// ---- the expert's own errors ----------------------------------------------------------------
+
+/// The error of [`FlakyExpert`]: its own type, not the core's.
+#[derive(Debug, PartialEq)]
+struct LinkDown {
+    answered: usize,
+}
+
+/// Answers from a policy until `left` answers are used up, then fails.
+struct FlakyExpert<'a> {
+    policy: &'a [u8],
+    left: usize,
+    answered: usize,
+}
+
+impl Expert for FlakyExpert<'_> {
+    type Error = LinkDown;
+    fn answer(&mut self, state: u16) -> Result<u8, LinkDown> {
+        if self.left == 0 {
+            return Err(LinkDown {
+                answered: self.answered,
+            });
+        }
+        self.left -= 1;
+        self.answered += 1;
+        Ok(self.policy[state as usize])
+    }
+}
+
+/// Keeps the number of each iteration it sees.
+struct Seen(Vec<u32>);
+
+impl Observer<Iteration<'_>> for Seen {
+    fn observe(&mut self, it: &Iteration<'_>) {
+        self.0.push(it.iteration);
+    }
+}
+
+#[test]
+fn the_experts_error_comes_back_unchanged_and_the_answers_before_it_stay() {
+    let case = GridCase::new();
+    let (s, a, q) = (case.built.num_states, case.built.num_actions, 2);
+    let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
+    let problem =
+        Problem::new_checked(case.built.mdp(), Tabular::new(RewardKind::State, s, a), 5.0).unwrap();
+    let inference = local_inference(0.2, LocalProposal::UniformBall, OffBox::Clamp, 10);
+    let mut memory = LearnerMemory::new(s, a, s, 10, s, q);
+    let mut demo = DemoStore::<64>::new();
+    demo.push(Pair {
+        state: 0,
+        action: case.target[0],
+    })
+    .unwrap();
+    let start = vec![0.45; s];
+    let buffers = memory.buffers(&start, demo.as_mut_view()).unwrap();
+    let mut learner =
+        ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers).unwrap();
+    // Three answers: the first iteration's two, then one of the second's.
+    let mut expert = FlakyExpert {
+        policy: &case.target,
+        left: 3,
+        answered: 0,
+    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+    let mut seen = Seen(Vec::new());
+    learner.step(&mut expert, &mut rng, &mut seen).unwrap();
+    let err: StepError<LinkDown> = learner.step(&mut expert, &mut rng, &mut seen).unwrap_err();
+    assert_eq!(err, StepError::Expert(LinkDown { answered: 3 }));
+    assert_eq!(seen.0, [1], "the failed iteration is not observed");
+    assert_eq!(learner.iteration(), 2, "the second iteration asked");
+    let queries = learner.queries().to_vec();
+    let demonstration = learner.demonstration();
+    assert_eq!(
+        demonstration.len(),
+        1 + 2 + 1,
+        "the answers before the error stay"
+    );
+    assert_eq!(
+        demonstration[3],
+        Pair {
+            state: queries[0],
+            action: case.target[queries[0] as usize]
+        }
+    );
+    // The caller may answer the rest by hand and go on.
+    learner
+        .tell(queries[1], case.target[queries[1] as usize])
+        .unwrap();
+    let mut expert = PolicyExpert::new(&case.target);
+    learner.step(&mut expert, &mut rng, &mut seen).unwrap();
+    assert_eq!(seen.0, [1, 3]);
+    assert_eq!(learner.demonstration().len(), 1 + 3 * q);
 }
