@@ -70,7 +70,7 @@ pub struct MapOptions {
     pub stable_steps: u32,
     /// The L-BFGS memory: the steps whose curvature the direction uses (0: projected
     /// gradient with spectral steps; at most [`MAX_MEMORY`]). The caller's pair buffer holds
-    /// [`MapState::pairs_len`] numbers.
+    /// [`pairs_len`] numbers.
     pub memory: u32,
 }
 
@@ -181,6 +181,12 @@ pub struct MapIterate {
     pub status: MapStatus,
 }
 
+/// The length of the L-BFGS pair buffer ([`MapBuffers::pairs`]) for `num_params` parameters
+/// and a memory of `memory`: `2 memory P` (the steps `s` and the gradient changes `y`).
+pub const fn pairs_len(num_params: usize, memory: usize) -> usize {
+    2 * memory * num_params
+}
+
 /// `a . b`.
 fn dot(a: &[f32], b: &[f32]) -> f32 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
@@ -207,7 +213,7 @@ pub struct MapBuffers<'w, W: ?Sized> {
     pub grad: &'w mut [f32],
     /// The trial point and the direction (length `P`).
     pub trial: &'w mut [f32],
-    /// The L-BFGS pairs ([`MapState::pairs_len`] numbers).
+    /// The L-BFGS pairs ([`pairs_len`] numbers).
     pub pairs: &'w mut [f32],
 }
 
@@ -245,12 +251,6 @@ where
     P: Prior,
     W: ?Sized,
 {
-    /// The length of the pair buffer for `num_params` parameters and an L-BFGS memory of
-    /// `memory`: `2 memory P` (the steps `s` and the gradient changes `y`).
-    pub const fn pairs_len(num_params: usize, memory: usize) -> usize {
-        2 * memory * num_params
-    }
-
     /// Projects the start `theta` into the prior's box, solves there (into
     /// `buffers.solution`, warm-started from what it holds) and takes the gradient.
     pub fn new_checked(
@@ -275,11 +275,7 @@ where
         check_len(Field::Theta, theta, p)?;
         check_len(Field::Buffer, grad, p)?;
         check_len(Field::Buffer, trial, p)?;
-        check_len(
-            Field::Buffer,
-            pairs,
-            Self::pairs_len(p, options.memory as usize),
-        )?;
+        check_len(Field::Buffer, pairs, pairs_len(p, options.memory as usize))?;
         check_finite(Field::Theta, theta)?;
         prior.project(theta);
         let mut cost = likelihood.solve(theta, solution)?;

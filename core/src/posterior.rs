@@ -87,7 +87,7 @@ pub struct PosteriorBuffers<'b, W> {
     pub grad: &'b mut [f32],
     /// The line-search trial point (MAP) and the local sampler's point.
     pub trial: &'b mut [f32],
-    /// The MAP's L-BFGS pairs ([`MapState::pairs_len`] of `P` and the MAP options' memory;
+    /// The MAP's L-BFGS pairs ([`crate::map::pairs_len`] of `P` and the MAP options' memory;
     /// Algorithm 2 only).
     pub map_pairs: &'b mut [f32],
     /// The chain's proposal (Algorithm 1).

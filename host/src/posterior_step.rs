@@ -13,13 +13,13 @@
 //! and summarises the samples: mean reward, mean policy (eq. 3), its variance, and the entropy
 //! criterion `Hbar` (eq. 11) with its argmax, the query.
 
-use active_irl_core::map::MapBuffers;
+use active_irl_core::map::{MapBuffers, pairs_len};
 use active_irl_core::posterior::{self, Inference, Sampling};
 use active_irl_core::query::top_states;
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
 use active_irl_core::{
     BoxPrior, Demonstration, Likelihood, MapOptions, MapState, MapStatus, Pair, Posterior, Problem,
-    RewardKind, RewardModel, SolveOptions, WorkspaceMut,
+    RewardKind, RewardModel, SolveOptions,
 };
 use clap::{Args, ValueEnum};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -451,13 +451,7 @@ pub fn ascend<M: RewardModel>(
     );
     let options = map_options(max_iterations);
     let (mut grad, mut trial) = (vec![0.0; p], vec![0.0; p]);
-    let mut pairs = vec![
-        0.0;
-        MapState::<Problem<'_, M>, BoxPrior<'_>, WorkspaceMut<'_>>::pairs_len(
-            p,
-            options.memory as usize
-        )
-    ];
+    let mut pairs = vec![0.0; pairs_len(p, options.memory as usize)];
     let buffers = MapBuffers {
         solution: &mut ws,
         spare: &mut spare,

@@ -62,7 +62,7 @@ fn the_leaf_and_command_modules_exist() {
         [
             "active",
             "experiment",
-            "gen",
+            "generate",
             "loglik",
             "map",
             "posterior",

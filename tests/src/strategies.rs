@@ -297,21 +297,34 @@ fn wild_junk() -> impl Strategy<Value = Junk> {
         prop_oneof![3 => 0.0f32..=5.0, 1 => wild_f32()],
     );
     let map = (
-        0u32..=4,
-        prop_oneof![3 => 1e-3f32..=1.0, 1 => wild_f32()],
-        prop_oneof![3 => 0.0f32..=0.5, 1 => wild_f32()],
-        0u32..=12,
-        prop_oneof![3 => 1e-6f32..=1e-2, 1 => wild_f32()],
-        prop_oneof![3 => 1e-8f32..=1e-3, 1 => wild_f32()],
+        (
+            0u32..=4,
+            prop_oneof![3 => 1e-3f32..=1.0, 1 => wild_f32()],
+            prop_oneof![3 => 0.0f32..=0.5, 1 => wild_f32()],
+            0u32..=12,
+        ),
+        (
+            prop_oneof![3 => 1e-6f32..=1e-2, 1 => wild_f32()],
+            prop_oneof![3 => 1e-8f32..=1e-3, 1 => wild_f32()],
+            prop_oneof![3 => 1e-6f32..=1e-2, 1 => wild_f32()],
+            0u32..=6,
+            prop_oneof![4 => 0u32..=8, 1 => any::<u32>()],
+        ),
     )
         .prop_map(
-            |(max_iterations, initial_step, armijo, max_backtracks, step_tol, ll_tol)| MapOptions {
+            |(
+                (max_iterations, initial_step, armijo, max_backtracks),
+                (step_tol, ll_tol, grad_tol, stable_steps, memory),
+            )| MapOptions {
                 max_iterations,
                 initial_step,
                 armijo,
                 max_backtracks,
                 step_tolerance: step_tol,
+                gradient_tolerance: grad_tol,
                 loglik_tolerance: ll_tol,
+                stable_steps,
+                memory,
             },
         );
     (

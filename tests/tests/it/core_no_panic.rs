@@ -16,6 +16,7 @@
 use active_irl::memory::LearnerMemory;
 use active_irl_core::active::{ActiveLearner, DemoStore};
 use active_irl_core::gradient::{solve_adjoint, state_gradient};
+use active_irl_core::map::{MAX_MEMORY, MapBuffers, pairs_len};
 use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES, PROBABILITY_SUM_TOLERANCE};
 use active_irl_core::query::Entropy;
 use active_irl_core::sampler::{LocalProposal, OffBox};
@@ -82,7 +83,7 @@ fn check_transitions(t: &Transitions<'_>, s: usize, a: usize) {
         }
     }
     assert!(t.run(s, 0).is_none() && t.run(0, a).is_none());
-    let (run_end, next, _) = t.as_slices();
+    let (run_end, next, _) = t.csr().expect("a CSR layout");
     assert_eq!(run_end.len(), s * a);
     assert_eq!(t.num_nonzeros(), next.len());
 }
@@ -121,10 +122,10 @@ fn exercise_mdp(mdp: &Mdp<'_>, j: &Junk) {
 
     // The solvers with buffers of arbitrary lengths and arbitrary options.
     let options = j.options();
-    let (mut v, mut scratch, mut q) = (j.buf(1, s), j.buf(2, s), j.buf(3, sa));
-    let lengths_ok = v.len() == s && scratch.len() == s && q.len() == sa;
+    let (mut v, mut q) = (j.buf(1, s), j.buf(3, sa));
+    let lengths_ok = v.len() == s && q.len() == sa;
     let v_finite = all_finite(&v);
-    let report = solve::value_iteration(mdp, reward, &mut v, &mut scratch, &mut q, options);
+    let report = solve::value_iteration(mdp, reward, &mut v, &mut q, options);
     assert_eq!(
         report.is_ok(),
         lengths_ok && options.check().is_ok() && v_finite,
@@ -362,15 +363,25 @@ fn exercise_problem<M: RewardModel + Copy>(
         "{:?}",
         posterior.as_ref().err()
     );
+    let mut spare_floats = vec![0.0f32; WorkspaceMut::f32_len(ws_s, ws_a)];
+    let mut spare_bytes = vec![0u8; WorkspaceMut::u8_len(ws_s)];
+    let Ok(mut spare) = WorkspaceMut::from_slices(ws_s, ws_a, &mut spare_floats, &mut spare_bytes)
+    else {
+        return;
+    };
+    let pairs_want = pairs_len(p, (j.map.memory as usize).min(MAX_MEMORY));
+    let mut pairs = vec![0.0f32; j.lens[14].of(pairs_want)];
+    let pairs_ok = pairs.len() == pairs_want;
     let map = posterior.and_then(|posterior| {
-        MapState::new_checked(
-            posterior,
-            j.map,
-            &mut ws,
-            &mut start,
-            &mut map_grad,
-            &mut trial,
-        )
+        let buffers = MapBuffers {
+            solution: &mut ws,
+            spare: &mut spare,
+            theta: &mut start,
+            grad: &mut map_grad,
+            trial: &mut trial,
+            pairs: &mut pairs,
+        };
+        MapState::new_checked(posterior, j.map, buffers)
     });
     match map {
         Ok(mut state) => {
@@ -386,7 +397,7 @@ fn exercise_problem<M: RewardModel + Copy>(
             let _ = (state.solution().policy(), state.cost(), state.iterations());
         }
         Err(e) => {
-            if start_len != p && lengths_ok && dims_ok {
+            if start_len != p && lengths_ok && dims_ok && pairs_ok {
                 // The posterior checked the prior; the MAP checks its options first, then
                 // theta's length.
                 assert!(
@@ -908,8 +919,8 @@ fn workspace(s: usize, a: usize, floats: usize, bytes: usize) -> Result<(), Erro
 fn chain_solve(mut start: [f32; 2], q_len: usize, options: SolveOptions) -> Result<(), Error> {
     let mdp = chain_mdp();
     let reward = Reward::state(&mdp, &[0.0, 1.0]).unwrap();
-    let (mut scratch, mut q) = ([0.0f32; 2], vec![0.0f32; q_len]);
-    solve::value_iteration(&mdp, reward, &mut start, &mut scratch, &mut q, options).map(drop)
+    let mut q = vec![0.0f32; q_len];
+    solve::value_iteration(&mdp, reward, &mut start, &mut q, options).map(drop)
 }
 
 /// Policy evaluation on the chain (reward `[0, 1]`).
@@ -936,12 +947,21 @@ fn chain_evaluate(theta: &[f32], grad: Option<usize>) -> Result<(), Error> {
 /// `MapState::new_checked` on the chain problem from a zero `theta` of `theta_len`.
 fn chain_map(prior: BoxPrior<'_>, theta_len: usize) -> Result<(), Error> {
     let problem = chain_problem();
-    let mut buffers = WorkspaceBuffers::new(2, 2);
+    let (mut buffers, mut spare) = (WorkspaceBuffers::new(2, 2), WorkspaceBuffers::new(2, 2));
     let (mut theta, mut g, mut trial) = (vec![0.0f32; theta_len], [0.0f32; 2], [0.0f32; 2]);
-    let mut ws = buffers.view(2, 2);
+    let (mut ws, mut spare) = (buffers.view(2, 2), spare.view(2, 2));
     let options = MapOptions::DEFAULT;
+    let mut pairs = vec![0.0; pairs_len(2, options.memory as usize)];
     let posterior = Posterior::new_checked(&problem, &prior, chain_demo())?;
-    MapState::new_checked(posterior, options, &mut ws, &mut theta, &mut g, &mut trial).map(drop)
+    let buffers = MapBuffers {
+        solution: &mut ws,
+        spare: &mut spare,
+        theta: &mut theta,
+        grad: &mut g,
+        trial: &mut trial,
+        pairs: &mut pairs,
+    };
+    MapState::new_checked(posterior, options, buffers).map(drop)
 }
 
 fn grid2x2() -> GridWorld {
@@ -1162,18 +1182,20 @@ fn map_state_with_a_directly_built_invalid_box() {
         },
     ];
     for prior in boxes {
-        let mut buffers = WorkspaceBuffers::new(1, 1);
-        let mut ws = buffers.view(1, 1);
+        let (mut buffers, mut spare) = (WorkspaceBuffers::new(1, 1), WorkspaceBuffers::new(1, 1));
+        let (mut ws, mut spare) = (buffers.view(1, 1), spare.view(1, 1));
         let (mut theta, mut g, mut trial) = ([0.5f32], [0.0f32], [0.0f32]);
+        let mut pairs = vec![0.0; pairs_len(1, MapOptions::DEFAULT.memory as usize)];
         let r = Posterior::new_checked(&problem, &prior, demo).and_then(|posterior| {
-            MapState::new_checked(
-                posterior,
-                MapOptions::DEFAULT,
-                &mut ws,
-                &mut theta,
-                &mut g,
-                &mut trial,
-            )
+            let buffers = MapBuffers {
+                solution: &mut ws,
+                spare: &mut spare,
+                theta: &mut theta,
+                grad: &mut g,
+                trial: &mut trial,
+                pairs: &mut pairs,
+            };
+            MapState::new_checked(posterior, MapOptions::DEFAULT, buffers)
         });
         assert!(
             matches!(

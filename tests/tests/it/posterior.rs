@@ -178,8 +178,8 @@ fn local_sampler_matches_the_exact_posterior_in_its_ball() {
     let want = exact_ball_mean_policy(&problem, &prior, &demo, &center, radius);
 
     let n = 4000;
-    let mut b = WorkspaceBuffers::new(s, a);
-    let mut ws = b.view(s, a);
+    let (mut b, mut m) = (WorkspaceBuffers::new(s, a), WorkspaceBuffers::new(s, a));
+    let (mut ws, mut near) = (b.view(s, a), m.view(s, a));
     let mut buf = vec![0.0; PosteriorSummary::required_len(s, a, 10, s)];
     let mut summary = PosteriorSummary::new_checked(s, a, 10, s, &mut buf).unwrap();
     let mut point = vec![0.0; s];
@@ -191,8 +191,10 @@ fn local_sampler_matches_the_exact_posterior_in_its_ball() {
         off_box: OffBox::Reject,
     };
     let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+    // The centre's own solution: the points are solved near it.
+    problem.solve(&center, &mut near).unwrap();
     let mut sampler =
-        LocalSampler::new_checked(posterior, &center, options, &mut ws, &mut point).unwrap();
+        LocalSampler::new_checked(posterior, &center, options, &near, &mut ws, &mut point).unwrap();
     let mut sink = SampleSink::new(&mut summary)
         .with_thetas(&mut thetas)
         .with_log_weights(&mut log_weights);
@@ -275,16 +277,9 @@ fn entropy_vector_hbar_query_and_bins() {
             _ => unreachable!(),
         };
         let reward = active_irl_core::Reward::state(&mdp, &target).unwrap();
-        let (mut val, mut scratch) = (vec![0.0; s], vec![0.0; s]);
-        solve::value_iteration(
-            &mdp,
-            reward,
-            &mut val,
-            &mut scratch,
-            &mut target_q,
-            SolveOptions::DEFAULT,
-        )
-        .unwrap();
+        let mut val = vec![0.0; s];
+        solve::value_iteration(&mdp, reward, &mut val, &mut target_q, SolveOptions::DEFAULT)
+            .unwrap();
     }
     let errors = v.expected("policy_error");
     let greedy = v.expected("greedy_policies");
@@ -295,15 +290,7 @@ fn entropy_vector_hbar_query_and_bins() {
             .map(|&x| x as f32)
             .collect();
         let reward = active_irl_core::Reward::state(&mdp, &r).unwrap();
-        solve::value_iteration(
-            &mdp,
-            reward,
-            &mut values,
-            &mut vec![0.0; s],
-            &mut q,
-            SolveOptions::DEFAULT,
-        )
-        .unwrap();
+        solve::value_iteration(&mdp, reward, &mut values, &mut q, SolveOptions::DEFAULT).unwrap();
         solve::greedy_policy(&q, a, &mut policy).unwrap();
         let want: Vec<u8> = greedy[i * s..(i + 1) * s]
             .iter()

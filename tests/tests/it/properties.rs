@@ -8,6 +8,7 @@
 //! `eta` is in `[0.5, 5]` (the strategies of `active_irl_tests::strategies`).
 
 use active_irl_core::map::MapIterate;
+use active_irl_core::map::{MapBuffers, pairs_len};
 use active_irl_core::solve::{self, SolveStatus};
 use active_irl_core::{
     BoltzmannPolicy, BoxPrior, Demonstration, Likelihood, Linear, MapOptions, MapState, MapStatus,
@@ -169,9 +170,8 @@ fn check_solve(mdp: &Mdp<'_>, reward: Reward<'_>, eps: f32) -> Result<(), TestCa
         tolerance: eps,
         max_iterations: 100_000,
     };
-    let (mut v, mut scratch, mut q) = (vec![0.0f32; s], vec![0.0f32; s], vec![0.0f32; s * a]);
-    let report = solve::value_iteration(mdp, reward, &mut v, &mut scratch, &mut q, options)
-        .map_err(core_err)?;
+    let (mut v, mut q) = (vec![0.0f32; s], vec![0.0f32; s * a]);
+    let report = solve::value_iteration(mdp, reward, &mut v, &mut q, options).map_err(core_err)?;
     prop_assert!(report.status.is_converged(), "{report:?}");
     // With a threshold well above the f32 floor, the stop rule itself must be what ended it.
     let threshold = solve::stop_threshold(eps, mdp.gamma());
@@ -187,8 +187,7 @@ fn check_solve(mdp: &Mdp<'_>, reward: Reward<'_>, eps: f32) -> Result<(), TestCa
 
     // Warm start from the solution: done within a couple of sweeps.
     let v_star = v.clone();
-    let again = solve::value_iteration(mdp, reward, &mut v, &mut scratch, &mut q, options)
-        .map_err(core_err)?;
+    let again = solve::value_iteration(mdp, reward, &mut v, &mut q, options).map_err(core_err)?;
     prop_assert!(again.status.is_converged(), "{again:?}");
     // Once the stop rule held, the first sweep's change is at most `gamma` times the last
     // one, so one sweep (two with rounding) suffices when the threshold is well above the
@@ -242,18 +241,24 @@ fn check_map<M: RewardModel>(
     let demo = Demonstration::new_checked(&mdp, &case.demo).map_err(core_err)?;
     let problem = Problem::new_checked(mdp, model, case.eta).map_err(core_err)?;
     let p = start.len();
-    let mut buffers = WorkspaceBuffers::new(s, a);
-    let mut ws = buffers.view(s, a);
+    let (mut buffers, mut spare) = (WorkspaceBuffers::new(s, a), WorkspaceBuffers::new(s, a));
+    let (mut ws, mut spare) = (buffers.view(s, a), spare.view(s, a));
     let (mut theta, mut grad, mut trial) = (start.to_vec(), vec![0.0f32; p], vec![0.0f32; p]);
     let options = MapOptions {
         max_iterations: 60,
         ..MapOptions::DEFAULT
     };
+    let mut pairs = vec![0.0f32; pairs_len(p, options.memory as usize)];
     let posterior = Posterior::new_checked(&problem, &prior, demo).map_err(core_err)?;
-    let mut state = MapState::new_checked(
-        posterior, options, &mut ws, &mut theta, &mut grad, &mut trial,
-    )
-    .map_err(core_err)?;
+    let buffers = MapBuffers {
+        solution: &mut ws,
+        spare: &mut spare,
+        theta: &mut theta,
+        grad: &mut grad,
+        trial: &mut trial,
+        pairs: &mut pairs,
+    };
+    let mut state = MapState::new_checked(posterior, options, buffers).map_err(core_err)?;
     let start_ll = state.log_likelihood();
     prop_assert!(start_ll.is_finite());
     prop_assert!(
@@ -519,16 +524,9 @@ fn value_iteration_regression_limit_cycle() {
     ];
     let reward = Reward::state(&mdp, &r).unwrap();
     let mut v = vec![5.8603334f32, 4.3315034, 5.741199, 4.7054377, 4.8073435];
-    let (mut scratch, mut q) = (vec![0.0f32; 5], vec![0.0f32; 20]);
-    let report = solve::value_iteration(
-        &mdp,
-        reward,
-        &mut v,
-        &mut scratch,
-        &mut q,
-        SolveOptions::DEFAULT,
-    )
-    .unwrap();
+    let mut q = vec![0.0f32; 20];
+    let report =
+        solve::value_iteration(&mdp, reward, &mut v, &mut q, SolveOptions::DEFAULT).unwrap();
     assert!(report.status.is_converged(), "{report:?}, V = {v:?}");
     assert!(report.iterations < 1000, "{report:?}");
 }
