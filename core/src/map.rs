@@ -376,11 +376,11 @@ where
         if self.stored > 0 {
             let mut a = [0.0f32; MAX_MEMORY];
             // The two-loop recursion, newest pair first.
-            for k in 0..self.stored {
+            for (k, ak_out) in a.iter_mut().enumerate().take(self.stored) {
                 let slot = (self.newest + memory - k) % memory;
                 let (s, y) = Self::pair(self.pairs, p, memory, slot);
                 let ak = self.rho[slot] * dot(s, self.trial);
-                a[k] = ak;
+                *ak_out = ak;
                 for (d, &yi) in self.trial.iter_mut().zip(y) {
                     *d -= ak * yi;
                 }
@@ -415,7 +415,7 @@ where
             }
             slope += g * *d;
         }
-        if self.stored > 0 && !(slope > 0.0) {
+        if self.stored > 0 && (slope <= 0.0 || slope.is_nan()) {
             // Not an ascent direction: forget the pairs, take the spectral gradient step.
             self.stored = 0;
             return self.direction();

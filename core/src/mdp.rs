@@ -26,6 +26,10 @@ pub const PROBABILITY_SUM_TOLERANCE: f32 = 1e-5;
 /// The pairs per row of the padded layout.
 pub const PADDED_WIDTH: usize = 4;
 
+/// The padded layout's next states and probabilities, one row of [`PADDED_WIDTH`] pairs per
+/// state-action.
+pub type PaddedRowsRef<'a> = (&'a [[u16; PADDED_WIDTH]], &'a [[f32; PADDED_WIDTH]]);
+
 /// The CSR layout's arrays.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct CsrRows<'a> {
@@ -389,7 +393,7 @@ impl<'a> Transitions<'a> {
     }
 
     /// The padded arrays, as given (`None` for the CSR layout).
-    pub fn padded(&self) -> Option<(&'a [[u16; PADDED_WIDTH]], &'a [[f32; PADDED_WIDTH]])> {
+    pub fn padded(&self) -> Option<PaddedRowsRef<'a>> {
         match self.layout {
             Layout::Csr(_) => None,
             Layout::Padded(p) => Some((p.next, p.prob)),
