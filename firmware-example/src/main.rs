@@ -24,10 +24,10 @@ use active_irl_core::active::{
 };
 use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::hal::{PinExpert, PinExpertConfig, Presenter};
+use active_irl_core::mdp::PaddedStorage;
 use active_irl_core::posterior::{Inference, PosteriorBuffers};
 use active_irl_core::query::{Entropy, top_states};
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox};
-use active_irl_core::mdp::PaddedStorage;
 use active_irl_core::worlds::{GridWorld, World};
 use active_irl_core::{
     BoxPrior, Error, Field, MapOptions, Mdp, Pair, Prior, Problem, Reward, RewardKind,
@@ -141,10 +141,7 @@ static mut TRANSITIONS: PaddedStorage<S, A> = PaddedStorage::new();
 
 /// The one `&mut` to each of [`MEMORY`] and [`TRANSITIONS`]. `static mut` rather than
 /// `cortex_m::singleton!`, whose initialiser would build the 30 KiB value on the stack first.
-fn memory() -> (
-    &'static mut Memory,
-    &'static mut PaddedStorage<S, A>,
-) {
+fn memory() -> (&'static mut Memory, &'static mut PaddedStorage<S, A>) {
     static TAKEN: AtomicU32 = AtomicU32::new(0);
     assert!(TAKEN.swap(1, Ordering::Relaxed) == 0, "memory taken twice");
     // SAFETY: reached once (checked above), so these are the only references ever made.
