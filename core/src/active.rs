@@ -138,6 +138,7 @@ pub struct ActiveLearner<'b, L, P, C, W> {
     total_solves: u64,
     total_cost: Cost,
     last: Option<Estimate>,
+    told: usize,
 }
 
 impl<'b, L, P, C, W> ActiveLearner<'b, L, P, C, W>
@@ -221,6 +222,7 @@ where
             total_solves: 0,
             total_cost: Cost::ZERO,
             last: None,
+            told: 0,
         })
     }
 
@@ -278,6 +280,7 @@ where
         self.total_solves += estimate.cost.solves as u64;
         self.total_cost += estimate.cost;
         self.last = Some(estimate);
+        self.told = 0;
         Ok(self.buffers.queries)
     }
 
