@@ -30,6 +30,9 @@
 //!   [`MapOptions::loglik_tolerance`] `(1 + |F|)` in all (the likelihood of a consistent
 //!   demonstration keeps creeping up as rewards move toward the box faces, without changing
 //!   any greedy action);
+//! - [`MapStatus::Stalled`]: twice as many steps gained less than a tenth of that, while
+//!   the greedy policy still changed somewhere (states no pair constrains can flip on
+//!   near-ties);
 //! - [`MapStatus::IterationLimit`] and [`MapStatus::LineSearchFailed`] otherwise.
 //!
 //! [`MapState::step`] runs one accepted step; [`MapState::run`] loops with an observer. The
@@ -144,6 +147,10 @@ pub enum MapStatus {
     /// The greedy policy has been the same for the last steps and they gained almost nothing:
     /// what the active loop uses is settled (not a certificate of optimality).
     PolicyStable,
+    /// The last steps gained almost nothing (a tenth of the policy-stable tolerance over twice
+    /// its steps) while the greedy policy still changed somewhere: more steps are unlikely to
+    /// help (not a certificate of optimality).
+    Stalled,
     /// `max_iterations` steps were taken.
     IterationLimit,
     /// No step size along the projected direction gave a sufficient increase.
@@ -151,12 +158,14 @@ pub enum MapStatus {
 }
 
 impl MapStatus {
-    /// `running`, `converged`, `policy_stable`, `iteration_limit` or `line_search_failed`.
+    /// `running`, `converged`, `policy_stable`, `stalled`, `iteration_limit` or
+    /// `line_search_failed`.
     pub fn as_str(self) -> &'static str {
         match self {
             MapStatus::Running => "running",
             MapStatus::Converged => "converged",
             MapStatus::PolicyStable => "policy_stable",
+            MapStatus::Stalled => "stalled",
             MapStatus::IterationLimit => "iteration_limit",
             MapStatus::LineSearchFailed => "line_search_failed",
         }
@@ -241,6 +250,8 @@ pub struct MapState<'p, 'w, L, P, W: ?Sized> {
     policy: u64,
     stable: u32,
     stable_start: f32,
+    window: u32,
+    window_start: f32,
     cost: Cost,
     status: MapStatus,
 }
@@ -314,6 +325,8 @@ where
             iterations: 0,
             stable: 0,
             stable_start: log_posterior,
+            window: 0,
+            window_start: log_posterior,
             cost,
             status: MapStatus::Running,
         };
@@ -473,7 +486,16 @@ where
                 return self.accept(ll, objective);
             }
             self.direction();
-            lambda *= 0.5;
+            // Safeguarded quadratic interpolation: the maximiser of the parabola through
+            // F(theta), its slope g.(theta' - theta) / lambda and F(theta'), in
+            // [0.1, 0.5] lambda.
+            let curvature = objective - self.log_posterior - gain_bound;
+            let next = if curvature < 0.0 && curvature.is_finite() && gain_bound > 0.0 {
+                -0.5 * gain_bound * lambda / curvature
+            } else {
+                0.5 * lambda
+            };
+            lambda = next.clamp(0.1 * lambda, 0.5 * lambda);
         }
         self.status = if self.stationary() {
             MapStatus::Converged
@@ -560,10 +582,19 @@ where
             && self.stable >= self.options.stable_steps
             && objective - self.stable_start
                 <= self.options.loglik_tolerance * (1.0 + objective.abs());
+        // The stalled rule: a window of `2 stable_steps` steps, whatever the policy did, that
+        // gained less than a tenth of the tolerance.
+        self.window += 1;
+        let stalled = self.options.stable_steps > 0
+            && self.window >= 2 * self.options.stable_steps
+            && objective - self.window_start
+                <= 0.1 * self.options.loglik_tolerance * (1.0 + objective.abs());
         self.status = if self.stationary() {
             MapStatus::Converged
         } else if settled {
             MapStatus::PolicyStable
+        } else if stalled {
+            MapStatus::Stalled
         } else if self.iterations >= self.options.max_iterations {
             MapStatus::IterationLimit
         } else {
@@ -574,8 +605,13 @@ where
             self.stable_start = objective;
             self.stable = 0;
         }
+        if self.window >= 2 * self.options.stable_steps {
+            self.window_start = objective;
+            self.window = 0;
+        }
         Ok(self.status)
     }
+
     /// Steps until the status is no longer [`MapStatus::Running`], showing each step to
     /// `observer`.
     pub fn run(&mut self, observer: &mut impl Observer<MapIterate>) -> Result<MapStatus, Error> {

@@ -20,6 +20,10 @@ use crate::workspace::WorkspaceMut;
 /// (near-ties can make `f32` policy iteration cycle).
 const POLICY_ITERATION_ROUNDS: u32 = 8;
 
+/// The loose evaluations of [`Likelihood::solve_near`] stop at this many times the solve's
+/// tolerance.
+const LOOSE_EVALUATION: f32 = 1000.0;
+
 /// What one [`Problem::evaluate`] computed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -253,22 +257,44 @@ impl<'b, M: RewardModel> Likelihood<WorkspaceMut<'b>> for Problem<'_, M> {
             solves: 1,
             ..Cost::ZERO
         };
-        let mut greedy = false;
-        for round in 0..POLICY_ITERATION_ROUNDS {
-            let evaluation = solve::evaluate_policy(&mdp, reward, ws.policy, ws.values, options)?;
-            cost.policy_evaluations += 1;
-            cost.evaluation_sweeps += evaluation.iterations as u64;
-            cost.iteration_limits += limit(&evaluation);
-            solve::q_from_values(&mdp, reward, ws.values, ws.q)?;
-            if solve::is_greedy(ws.q, a_n, ws.policy) {
-                greedy = true;
-                break;
-            }
-            if round == 0 {
-                cost.policy_improvements += 1;
-            }
+        // Modified policy iteration: the policy is first made greedy for the new reward under
+        // the old values (one backup); while it keeps changing, each evaluation stops at a
+        // loose tolerance (the values only have to be good enough to improve on); once it is
+        // greedy after a loose evaluation, the last evaluation runs to the full tolerance and
+        // the policy is checked once more.
+        let loose = SolveOptions {
+            tolerance: options.tolerance * LOOSE_EVALUATION,
+            ..options
+        };
+        solve::q_from_values(&mdp, reward, ws.values, ws.q)?;
+        let mut improved = !solve::is_greedy(ws.q, a_n, ws.policy);
+        if improved {
             solve::greedy_policy(ws.q, a_n, ws.policy)?;
         }
+        let mut greedy = false;
+        let mut tight = false;
+        for _ in 0..POLICY_ITERATION_ROUNDS {
+            let round = if tight { options } else { loose };
+            let evaluation = solve::evaluate_policy(&mdp, reward, ws.policy, ws.values, round)?;
+            cost.policy_evaluations += 1;
+            cost.evaluation_sweeps += evaluation.iterations as u64;
+            if tight {
+                cost.iteration_limits += limit(&evaluation);
+            }
+            solve::q_from_values(&mdp, reward, ws.values, ws.q)?;
+            if solve::is_greedy(ws.q, a_n, ws.policy) {
+                if tight {
+                    greedy = true;
+                    break;
+                }
+                tight = true;
+            } else {
+                tight = false;
+                improved = true;
+                solve::greedy_policy(ws.q, a_n, ws.policy)?;
+            }
+        }
+        cost.policy_improvements += u32::from(improved);
         if !greedy {
             let report = solve::value_iteration(&mdp, reward, ws.values, ws.q, options)?;
             cost.value_iterations += 1;
