@@ -177,6 +177,9 @@ where
         if !pb.log_weights.is_empty() {
             check_len(Field::Samples, pb.log_weights, n)?;
         }
+        if !pb.value_losses.is_empty() {
+            check_len(Field::Samples, pb.value_losses, n.saturating_mul(s))?;
+        }
         if pb.summary.num_states() != s {
             return Err(Error::Shape {
                 field: Field::NumStates,
@@ -273,6 +276,9 @@ where
             entropy: b.entropy,
             mean_policy: b.mean_policy,
             learned_policy: b.posterior.map_policy,
+            demonstration: b.demonstration.as_slice(),
+            log_weights: b.posterior.log_weights,
+            value_losses: b.posterior.value_losses,
         };
         self.criterion.scores(&view, b.scores)?;
         self.criterion.select(b.scores, b.queries, rng)?;

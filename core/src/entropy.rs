@@ -40,6 +40,7 @@ pub struct PosteriorSummary<'b> {
     policy_square_sum: &'b mut [f32],
     reward_sum: &'b mut [f32],
     policy_scratch: &'b mut [f32],
+    policy_entropy_sum: &'b mut [f32],
     weight_sum: f32,
     log_scale: f32,
     samples: u32,
@@ -48,15 +49,16 @@ pub struct PosteriorSummary<'b> {
 impl<'b> PosteriorSummary<'b> {
     /// The buffer length for `S` states, `A` actions, `K` bins and a reward of
     /// `reward_len` numbers (0 for a model without a reward to average):
-    /// `S A K + 3 S A + reward_len` (the histograms, the sums of `pi` and `pi^2`, the mean
-    /// reward's sum, and room for one sample's policy).
+    /// `S A K + 3 S A + S + reward_len` (the histograms, the sums of `pi` and `pi^2`, room for
+    /// one sample's policy, the sums of each state's policy entropy, and the mean reward's
+    /// sum).
     pub const fn required_len(
         num_states: usize,
         num_actions: usize,
         bins: usize,
         reward_len: usize,
     ) -> usize {
-        num_states * num_actions * bins + 3 * num_states * num_actions + reward_len
+        num_states * num_actions * bins + 3 * num_states * num_actions + num_states + reward_len
     }
 
     /// Splits `buffer` (exactly [`required_len`](Self::required_len) long) into the
@@ -93,6 +95,7 @@ impl<'b> PosteriorSummary<'b> {
         let len = sa
             .checked_mul(bins)
             .and_then(|h| h.checked_add(3 * sa))
+            .and_then(|h| h.checked_add(num_states))
             .and_then(|n| n.checked_add(reward_len))
             .ok_or(Error::Count {
                 field: Field::Bins,
@@ -105,7 +108,8 @@ impl<'b> PosteriorSummary<'b> {
         let (histogram, rest) = buffer.split_at_mut(sa * bins);
         let (policy_sum, rest) = rest.split_at_mut(sa);
         let (policy_square_sum, rest) = rest.split_at_mut(sa);
-        let (policy_scratch, reward_sum) = rest.split_at_mut(sa);
+        let (policy_scratch, rest) = rest.split_at_mut(sa);
+        let (policy_entropy_sum, reward_sum) = rest.split_at_mut(num_states);
         Ok(PosteriorSummary {
             num_states,
             num_actions,
@@ -115,6 +119,7 @@ impl<'b> PosteriorSummary<'b> {
             policy_square_sum,
             reward_sum,
             policy_scratch,
+            policy_entropy_sum,
             weight_sum: 0.0,
             log_scale: f32::NEG_INFINITY,
             samples: 0,
@@ -127,6 +132,7 @@ impl<'b> PosteriorSummary<'b> {
         self.policy_sum.fill(0.0);
         self.policy_square_sum.fill(0.0);
         self.reward_sum.fill(0.0);
+        self.policy_entropy_sum.fill(0.0);
         self.weight_sum = 0.0;
         self.log_scale = f32::NEG_INFINITY;
         self.samples = 0;
@@ -200,6 +206,14 @@ impl<'b> PosteriorSummary<'b> {
         for (s, &r) in self.reward_sum.iter_mut().zip(reward) {
             *s += w * r;
         }
+        let a_n = self.num_actions;
+        for (h, row) in self
+            .policy_entropy_sum
+            .iter_mut()
+            .zip(self.policy_scratch.chunks_exact(a_n))
+        {
+            *h += w * shannon(row);
+        }
         Ok(())
     }
 
@@ -213,6 +227,7 @@ impl<'b> PosteriorSummary<'b> {
             scale(self.policy_sum);
             scale(self.policy_square_sum);
             scale(self.reward_sum);
+            scale(self.policy_entropy_sum);
             self.weight_sum *= factor;
             self.log_scale = log_weight;
         }
@@ -251,6 +266,7 @@ impl<'b> PosteriorSummary<'b> {
         add(self.policy_sum, other.policy_sum);
         add(self.policy_square_sum, other.policy_square_sum);
         add(self.reward_sum, other.reward_sum);
+        add(self.policy_entropy_sum, other.policy_entropy_sum);
         self.weight_sum += w * other.weight_sum;
         Ok(())
     }
@@ -319,6 +335,38 @@ impl<'b> PosteriorSummary<'b> {
         Ok(())
     }
 
+    /// The posterior mean of the entropy of each state's policy,
+    /// `mean_theta H(pi_theta(x, .))`, into `out` (length `S`).
+    pub fn mean_policy_entropy(&self, out: &mut [f32]) -> Result<(), Error> {
+        check_len(Field::Buffer, out, self.num_states)?;
+        let total = self.total()?;
+        for (o, &h) in out.iter_mut().zip(self.policy_entropy_sum.iter()) {
+            *o = h / total;
+        }
+        Ok(())
+    }
+
+    /// The posterior variance of `pi(x, .)` summed over the actions, into `out` (length
+    /// `S`).
+    pub fn state_policy_variance(&self, out: &mut [f32]) -> Result<(), Error> {
+        check_len(Field::Buffer, out, self.num_states)?;
+        let total = self.total()?;
+        let a_n = self.num_actions;
+        for (x, o) in out.iter_mut().enumerate() {
+            let mut v = 0.0f32;
+            for i in x * a_n..(x + 1) * a_n {
+                let (Some(&s), Some(&s2)) = (self.policy_sum.get(i), self.policy_square_sum.get(i))
+                else {
+                    continue;
+                };
+                let mean = s / total;
+                v += (s2 / total - mean * mean).max(0.0);
+            }
+            *o = v;
+        }
+        Ok(())
+    }
+
     /// The posterior mean reward, into `out` (length `reward_len`).
     pub fn mean_reward(&self, out: &mut [f32]) -> Result<(), Error> {
         check_len(Field::Buffer, out, self.reward_sum.len())?;
@@ -334,6 +382,17 @@ impl<'b> PosteriorSummary<'b> {
     pub fn relative_weight(&self) -> f32 {
         self.weight_sum
     }
+}
+
+/// The Shannon entropy `-sum_a p_a ln p_a` of a distribution (terms with `p = 0` are 0).
+pub fn shannon(p: &[f32]) -> f32 {
+    let mut h = 0.0f32;
+    for &q in p {
+        if q > 0.0 {
+            h -= q * math::ln(q);
+        }
+    }
+    h.max(0.0)
 }
 
 /// Checks that a log weight is a number below `+inf` (`-inf` is a zero weight).

@@ -106,7 +106,7 @@ pub use map::{MapOptions, MapState, MapStatus};
 pub use mdp::{Demonstration, Mdp, Pair, Reward, RewardKind, TransitionStorage, Transitions};
 pub use model::{GaussianBumps, Linear, Quadratic, RewardModel, Tabular};
 pub use observe::Observer;
-pub use prior::{BoxPrior, Prior};
+pub use prior::{BoxPrior, GaussianPrior, GmrfPrior, Neighbours, PerParameter, Prior};
 pub use problem::{Cost, Likelihood, LikelihoodGradient, Posterior};
 pub use solve::{SolveOptions, SolveReport, SolveStatus};
 pub use tabular::{Evaluation, Problem};

@@ -73,7 +73,7 @@ pub enum Sampling {
 
 /// The caller's memory of the posterior step. Lengths: `theta`, `grad`, `trial`,
 /// `proposal_theta`: `P`; `map_policy`: empty, or `S`; `thetas`: empty, or `N P`;
-/// `log_weights`: empty, or `N`.
+/// `log_weights`: empty, or `N`; `value_losses`: empty, or `N S` (with `map_policy`).
 #[derive(Debug)]
 pub struct PosteriorBuffers<'b, W> {
     /// The main solution (the MAP's; the chain's first), and the warm start of every solve.
@@ -101,6 +101,9 @@ pub struct PosteriorBuffers<'b, W> {
     pub thetas: &'b mut [f32],
     /// Each sample's unnormalised log weight (empty: not kept).
     pub log_weights: &'b mut [f32],
+    /// Each sample's value loss of the MAP's greedy policy (`map_policy`, which must then be
+    /// given): row-major `N x S`, see [`SampleSink::with_value_losses`] (empty: not kept).
+    pub value_losses: &'b mut [f32],
 }
 
 /// Sees the iterates of the posterior step: the MAP's steps, the chain's steps. Both hooks
@@ -224,9 +227,6 @@ where
     let likelihood = posterior.likelihood();
     let b = buffers;
     prepare(likelihood, b, true)?;
-    let mut sink = SampleSink::new(&mut b.summary)
-        .with_thetas(b.thetas)
-        .with_log_weights(b.log_weights);
     let (log_likelihood, map_status, map_iterations, map_cost, swapped) = {
         let mut state = MapState::new_checked(
             posterior,
@@ -260,6 +260,10 @@ where
         check_len(Field::Policy, greedy, likelihood.num_states())?;
         b.map_policy.copy_from_slice(greedy);
     }
+    let mut sink = SampleSink::new(&mut b.summary)
+        .with_thetas(b.thetas)
+        .with_log_weights(b.log_weights)
+        .with_value_losses(b.value_losses, b.map_policy);
     let mut estimate = Estimate {
         log_likelihood,
         map_status: Some(map_status),
@@ -312,7 +316,8 @@ where
     prepare(posterior.likelihood(), b, false)?;
     let mut sink = SampleSink::new(&mut b.summary)
         .with_thetas(b.thetas)
-        .with_log_weights(b.log_weights);
+        .with_log_weights(b.log_weights)
+        .with_value_losses(b.value_losses, b.map_policy);
     let (report, log_likelihood) = {
         let mut chain = PolicyWalk::new_checked(
             posterior,

@@ -185,3 +185,447 @@ impl Prior for BoxPrior<'_> {
     /// Nothing: the density is flat on the box.
     fn add_gradient(&self, _theta: &[f32], _grad: &mut [f32]) {}
 }
+
+/// The neighbour graph of a [`GmrfPrior`], in caller storage, validated once: node `i`'s
+/// neighbours are `neighbours[ends[i - 1]..ends[i]]` (with `ends[-1] = 0`); the graph is
+/// undirected (every edge is listed from both ends) and has no self-loops.
+#[derive(Clone, Copy, Debug)]
+pub struct Neighbours<'a> {
+    ends: &'a [u32],
+    neighbours: &'a [u16],
+}
+
+impl<'a> Neighbours<'a> {
+    /// Checks the CSR lists: `ends` non-decreasing with `ends.last() == neighbours.len()`,
+    /// every neighbour a node (`< ends.len()`), no self-loop, and every edge listed from both
+    /// ends (`O(E * degree)`).
+    pub fn new_checked(ends: &'a [u32], neighbours: &'a [u16]) -> Result<Self, Error> {
+        let n = ends.len();
+        if n == 0 || n > crate::mdp::MAX_STATES {
+            return Err(Error::Count {
+                field: Field::Features,
+                min: 1,
+                max: crate::mdp::MAX_STATES,
+                got: n,
+            });
+        }
+        check_len(
+            Field::Features,
+            neighbours,
+            ends.last().map_or(0, |&e| e as usize),
+        )?;
+        let graph = Neighbours { ends, neighbours };
+        let mut start = 0usize;
+        for (i, &end) in ends.iter().enumerate() {
+            let end = end as usize;
+            if end < start || end > neighbours.len() {
+                return Err(Error::Index {
+                    field: Field::Features,
+                    at: i,
+                    value: end,
+                    limit: neighbours.len() + 1,
+                });
+            }
+            for (k, &j) in neighbours[start..end].iter().enumerate() {
+                let j = j as usize;
+                if j >= n || j == i || !graph.of(j).contains(&(i as u16)) {
+                    return Err(Error::Index {
+                        field: Field::Features,
+                        at: start + k,
+                        value: j,
+                        limit: n,
+                    });
+                }
+            }
+            start = end;
+        }
+        Ok(graph)
+    }
+
+    /// The number of nodes.
+    pub fn num_nodes(&self) -> usize {
+        self.ends.len()
+    }
+
+    /// The neighbours of node `i` (empty out of range).
+    pub fn of(&self, i: usize) -> &'a [u16] {
+        let start = match i.checked_sub(1) {
+            Some(prev) => self.ends.get(prev).map_or(0, |&e| e as usize),
+            None => 0,
+        };
+        let end = self.ends.get(i).map_or(start, |&e| e as usize);
+        self.neighbours.get(start..end).unwrap_or(&[])
+    }
+
+    /// The 4-neighbours of a `width x height` grid (state `x + y * width`), written into
+    /// `ends` (length `width * height`) and `neighbours` (at least `4 * width * height`);
+    /// returns the number of neighbours written. Errors ([`Error::Shape`]) when a buffer is
+    /// too small, before anything is written.
+    pub fn grid(
+        width: usize,
+        height: usize,
+        ends: &mut [u32],
+        neighbours: &mut [u16],
+    ) -> Result<usize, Error> {
+        let n = width.saturating_mul(height);
+        if n == 0 || n > crate::mdp::MAX_STATES {
+            return Err(Error::Count {
+                field: Field::Grid,
+                min: 1,
+                max: crate::mdp::MAX_STATES,
+                got: n,
+            });
+        }
+        check_len(Field::Features, ends, n)?;
+        let total = 2 * (width - 1) * height + 2 * width * (height - 1);
+        if neighbours.len() < total {
+            return Err(Error::Shape {
+                field: Field::Features,
+                expected: total,
+                got: neighbours.len(),
+            });
+        }
+        let mut k = 0usize;
+        for (s, end) in ends.iter_mut().enumerate() {
+            let (x, y) = (s % width, s / width);
+            let candidates = [
+                (y + 1 < height).then(|| s + width),
+                (y > 0).then(|| s - width),
+                (x + 1 < width).then(|| s + 1),
+                (x > 0).then(|| s - 1),
+            ];
+            for j in candidates.into_iter().flatten() {
+                if let Some(slot) = neighbours.get_mut(k) {
+                    *slot = j as u16;
+                    k += 1;
+                }
+            }
+            *end = k as u32;
+        }
+        Ok(k)
+    }
+
+    /// The states linked by any transition of `transitions` (in either direction, self-links
+    /// left out), written into `ends` (length `S`) and `neighbours`; returns the number
+    /// written. `O(S * nonzeros)`: meant for setting up, once. Errors ([`Error::Shape`]) when
+    /// `neighbours` is too small (its first entries are then written).
+    pub fn from_transitions(
+        transitions: &crate::mdp::Transitions<'_>,
+        ends: &mut [u32],
+        neighbours: &mut [u16],
+    ) -> Result<usize, Error> {
+        let (s, a) = (transitions.num_states(), transitions.num_actions());
+        check_len(Field::Features, ends, s)?;
+        let mut k = 0usize;
+        for x in 0..s {
+            // The candidates in ascending order, each once: y linked to x either way.
+            for y in 0..s {
+                if y == x {
+                    continue;
+                }
+                let linked = |from: usize, to: usize| {
+                    (0..a).any(|b| {
+                        transitions.run(from, b).is_some_and(|(next, prob)| {
+                            next.iter()
+                                .zip(prob)
+                                .any(|(&n, &p)| n as usize == to && p > 0.0)
+                        })
+                    })
+                };
+                if linked(x, y) || linked(y, x) {
+                    let Some(slot) = neighbours.get_mut(k) else {
+                        return Err(Error::Shape {
+                            field: Field::Features,
+                            expected: k + 1,
+                            got: neighbours.len(),
+                        });
+                    };
+                    *slot = y as u16;
+                    k += 1;
+                }
+            }
+            if let Some(end) = ends.get_mut(x) {
+                *end = k as u32;
+            }
+        }
+        Ok(k)
+    }
+}
+
+/// A Gaussian Markov random field on the reward (the structured prior the paper names as the
+/// way out of its negative result): `ln P(r) = -lambda sum over edges (r_i - r_j)^2` on a
+/// neighbour graph ([`Neighbours`]: a grid's 4-neighbours, or the states an MDP links), inside
+/// a box. Neighbouring rewards are pulled together with strength `lambda`, so one answer
+/// informs the states around the one asked.
+#[derive(Clone, Copy, Debug)]
+pub struct GmrfPrior<'a> {
+    bounds: BoxPrior<'a>,
+    strength: f32,
+    graph: Neighbours<'a>,
+}
+
+impl<'a> GmrfPrior<'a> {
+    /// Checks `strength >= 0` (finite); the box and the graph are checked against the number
+    /// of parameters by [`Prior::check_params`].
+    pub fn new_checked(
+        bounds: BoxPrior<'a>,
+        strength: f32,
+        graph: Neighbours<'a>,
+    ) -> Result<Self, Error> {
+        if !(strength.is_finite() && strength >= 0.0) {
+            return Err(Error::OutOfRange {
+                field: Field::Option,
+                at: 0,
+                value: strength,
+            });
+        }
+        Ok(GmrfPrior {
+            bounds,
+            strength,
+            graph,
+        })
+    }
+
+    /// `lambda`.
+    pub fn strength(&self) -> f32 {
+        self.strength
+    }
+
+    /// The neighbour graph.
+    pub fn graph(&self) -> &Neighbours<'a> {
+        &self.graph
+    }
+}
+
+impl Prior for GmrfPrior<'_> {
+    /// The box's checks, and one graph node per parameter.
+    fn check_params(&self, num_params: usize) -> Result<(), Error> {
+        self.bounds.check_box(num_params)?;
+        if self.graph.num_nodes() != num_params {
+            return Err(Error::Shape {
+                field: Field::Features,
+                expected: num_params,
+                got: self.graph.num_nodes(),
+            });
+        }
+        Ok(())
+    }
+
+    fn bounds(&self, i: usize) -> (f32, f32) {
+        self.bounds.bounds(i)
+    }
+
+    /// `-lambda sum_{i < j neighbours} (theta_i - theta_j)^2` (compensated), `-inf` outside
+    /// the box.
+    fn log_density(&self, theta: &[f32]) -> f32 {
+        if !self.contains(theta) {
+            return f32::NEG_INFINITY;
+        }
+        let mut energy = crate::math::Compensated::new();
+        for (i, &ti) in theta.iter().enumerate() {
+            for &j in self.graph.of(i) {
+                if (j as usize) > i {
+                    if let Some(&tj) = theta.get(j as usize) {
+                        energy = energy.plus((ti - tj) * (ti - tj));
+                    }
+                }
+            }
+        }
+        -self.strength * energy.value()
+    }
+
+    /// `d/d theta_i = -2 lambda sum_{j neighbour of i} (theta_i - theta_j)`.
+    fn add_gradient(&self, theta: &[f32], grad: &mut [f32]) {
+        for (i, (&ti, g)) in theta.iter().zip(grad.iter_mut()).enumerate() {
+            let mut pull = 0.0f32;
+            for &j in self.graph.of(i) {
+                if let Some(&tj) = theta.get(j as usize) {
+                    pull += ti - tj;
+                }
+            }
+            *g -= 2.0 * self.strength * pull;
+        }
+    }
+}
+
+/// A value per parameter: the same for all, or one each.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PerParameter<'a> {
+    /// The same for every parameter.
+    Uniform(f32),
+    /// One per parameter.
+    Each(&'a [f32]),
+}
+
+impl PerParameter<'_> {
+    /// The value of parameter `i` (0 out of range).
+    pub fn at(&self, i: usize) -> f32 {
+        match *self {
+            PerParameter::Uniform(v) => v,
+            PerParameter::Each(v) => v.get(i).copied().unwrap_or(0.0),
+        }
+    }
+
+    fn check(&self, num_params: usize, positive: bool) -> Result<(), Error> {
+        let ok = |v: f32| v.is_finite() && (!positive || v > 0.0);
+        match *self {
+            PerParameter::Uniform(v) if !ok(v) => Err(Error::OutOfRange {
+                field: Field::Option,
+                at: 0,
+                value: v,
+            }),
+            PerParameter::Uniform(_) => Ok(()),
+            PerParameter::Each(v) => {
+                check_len(Field::Option, v, num_params)?;
+                match v.iter().position(|&x| !ok(x)) {
+                    Some(at) => Err(Error::OutOfRange {
+                        field: Field::Option,
+                        at,
+                        value: v[at],
+                    }),
+                    None => Ok(()),
+                }
+            }
+        }
+    }
+}
+
+/// An independent Gaussian prior per parameter, `ln P(theta) = -sum_i (theta_i - m_i)^2 /
+/// (2 s_i^2)`, inside a box (for the parameterised models: a linear model's weights, the
+/// quadratic's `theta`, the bumps' centres).
+#[derive(Clone, Copy, Debug)]
+pub struct GaussianPrior<'a> {
+    bounds: BoxPrior<'a>,
+    mean: PerParameter<'a>,
+    std: PerParameter<'a>,
+}
+
+impl<'a> GaussianPrior<'a> {
+    /// The prior with the given means and standard deviations (checked against the number of
+    /// parameters by [`Prior::check_params`]: finite means, positive finite deviations).
+    pub fn new(bounds: BoxPrior<'a>, mean: PerParameter<'a>, std: PerParameter<'a>) -> Self {
+        GaussianPrior { bounds, mean, std }
+    }
+}
+
+impl Prior for GaussianPrior<'_> {
+    fn check_params(&self, num_params: usize) -> Result<(), Error> {
+        self.bounds.check_box(num_params)?;
+        self.mean.check(num_params, false)?;
+        self.std.check(num_params, true)
+    }
+
+    fn bounds(&self, i: usize) -> (f32, f32) {
+        self.bounds.bounds(i)
+    }
+
+    /// `-sum_i (theta_i - m_i)^2 / (2 s_i^2)`, `-inf` outside the box.
+    fn log_density(&self, theta: &[f32]) -> f32 {
+        if !self.contains(theta) {
+            return f32::NEG_INFINITY;
+        }
+        let terms = theta.iter().enumerate().map(|(i, &t)| {
+            let z = (t - self.mean.at(i)) / self.std.at(i);
+            -0.5 * z * z
+        });
+        crate::math::sum(terms)
+    }
+
+    /// `-(theta_i - m_i) / s_i^2`.
+    fn add_gradient(&self, theta: &[f32], grad: &mut [f32]) {
+        for (i, (&t, g)) in theta.iter().zip(grad.iter_mut()).enumerate() {
+            let s = self.std.at(i);
+            *g -= (t - self.mean.at(i)) / (s * s);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 2 x 2 grid's neighbours (0-1, 0-2, 1-3, 2-3).
+    fn square() -> ([u32; 4], [u16; 8]) {
+        let (mut ends, mut nb) = ([0u32; 4], [0u16; 8]);
+        assert_eq!(Neighbours::grid(2, 2, &mut ends, &mut nb), Ok(8));
+        (ends, nb)
+    }
+
+    #[test]
+    fn gmrf_density_and_gradient_by_hand() {
+        let (ends, nb) = square();
+        let graph = Neighbours::new_checked(&ends, &nb).unwrap();
+        assert_eq!(graph.of(0), &[2, 1]);
+        let prior =
+            GmrfPrior::new_checked(BoxPrior::uniform(0.0, 1.0).unwrap(), 2.0, graph).unwrap();
+        prior.check_params(4).unwrap();
+        assert!(prior.check_params(5).is_err());
+        let theta = [0.0, 0.5, 1.0, 0.25];
+        // Edges: (0,1) 0.25, (0,2) 1, (1,3) 0.0625, (2,3) 0.5625: sum 1.875, times -2.
+        assert!((prior.log_density(&theta) - -3.75).abs() < 1e-6);
+        let mut g = [0.0f32; 4];
+        prior.add_gradient(&theta, &mut g);
+        // -2 lambda sum_j (t_i - t_j): node 0: (0 - 0.5) + (0 - 1) = -1.5 -> 6; node 1:
+        // (0.5 - 0.25) + (0.5 - 0) -> -3; node 2: 1 + 0.75 -> -7; node 3: -0.25 - 0.75 -> 4.
+        assert_eq!(g, [6.0, -3.0, -7.0, 4.0]);
+        assert_eq!(prior.log_density(&[2.0, 0.0, 0.0, 0.0]), f32::NEG_INFINITY);
+    }
+
+    #[test]
+    fn gmrf_gradient_matches_central_differences() {
+        let (ends, nb) = square();
+        let graph = Neighbours::new_checked(&ends, &nb).unwrap();
+        let prior =
+            GmrfPrior::new_checked(BoxPrior::uniform(-5.0, 5.0).unwrap(), 0.7, graph).unwrap();
+        let theta = [0.3f32, -1.2, 2.0, 0.9];
+        let mut g = [0.0f32; 4];
+        prior.add_gradient(&theta, &mut g);
+        for i in 0..4 {
+            let h = 1e-2f32;
+            let (mut up, mut down) = (theta, theta);
+            up[i] += h;
+            down[i] -= h;
+            let fd = (prior.log_density(&up) - prior.log_density(&down)) / (2.0 * h);
+            assert!(
+                (fd - g[i]).abs() < 1e-3 * (1.0 + g[i].abs()),
+                "{i}: {fd} vs {}",
+                g[i]
+            );
+        }
+    }
+
+    #[test]
+    fn neighbours_reject_asymmetric_self_and_out_of_range_lists() {
+        // 0 -> 1 without 1 -> 0.
+        assert!(Neighbours::new_checked(&[1, 1], &[1]).is_err());
+        // A self-loop.
+        assert!(Neighbours::new_checked(&[1], &[0]).is_err());
+        // A neighbour that is not a node.
+        assert!(Neighbours::new_checked(&[1, 2], &[5, 0]).is_err());
+        // Ends past the list.
+        assert!(Neighbours::new_checked(&[3], &[0]).is_err());
+        assert!(Neighbours::new_checked(&[1, 2], &[1, 0]).is_ok());
+    }
+
+    #[test]
+    fn gaussian_density_and_gradient() {
+        let prior = GaussianPrior::new(
+            BoxPrior::uniform(-10.0, 10.0).unwrap(),
+            PerParameter::Each(&[1.0, -2.0]),
+            PerParameter::Uniform(2.0),
+        );
+        prior.check_params(2).unwrap();
+        assert!(prior.check_params(3).is_err());
+        let theta = [3.0, -2.0];
+        assert!((prior.log_density(&theta) - -0.5).abs() < 1e-6);
+        let mut g = [0.0f32; 2];
+        prior.add_gradient(&theta, &mut g);
+        assert_eq!(g, [-0.5, 0.0]);
+        let bad = GaussianPrior::new(
+            BoxPrior::uniform(0.0, 1.0).unwrap(),
+            PerParameter::Uniform(0.0),
+            PerParameter::Uniform(0.0),
+        );
+        assert!(bad.check_params(1).is_err());
+    }
+}

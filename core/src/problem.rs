@@ -140,6 +140,12 @@ pub trait Likelihood<W: ?Sized> {
     fn reward<'s>(&self, solution: &'s W) -> &'s [f32];
     /// The greedy policy of `solution` (`S` actions).
     fn greedy_policy<'s>(&self, solution: &'s W) -> &'s [u8];
+    /// The action values `Q(x, a)` of `solution` (`S A`, row-major), when the model has them
+    /// (what the value-at-risk criterion needs); the default has none.
+    fn q_values<'s>(&self, solution: &'s W) -> Option<&'s [f32]> {
+        let _ = solution;
+        None
+    }
 }
 
 /// The gradient `dLogLik/dtheta` of a [`Likelihood`] (paper eqs. 6-8 for the tabular MDP).
@@ -188,6 +194,9 @@ impl<W: ?Sized, L: Likelihood<W> + ?Sized> Likelihood<W> for &L {
     }
     fn greedy_policy<'s>(&self, solution: &'s W) -> &'s [u8] {
         (**self).greedy_policy(solution)
+    }
+    fn q_values<'s>(&self, solution: &'s W) -> Option<&'s [f32]> {
+        (**self).q_values(solution)
     }
 }
 

@@ -1,10 +1,24 @@
 //! Query criteria: which states to ask the expert about next.
 //!
 //! A [`Criterion`] scores every state from the posterior of one iteration (a
-//! [`PosteriorView`]: the streamed [`PosteriorSummary`], `Hbar` and the mean policy) and
-//! selects the `q` distinct states to ask. The paper's criterion is [`Entropy`] (eq. 11: the
-//! largest `Hbar(x)`); [`Random`] is the baseline that ignores the posterior. [`Strategy`]
-//! chooses between them at run time.
+//! [`PosteriorView`]: the streamed [`PosteriorSummary`], `Hbar`, the mean policy, the
+//! learner's policy, the demonstration and, when kept, each sample's weight and value losses)
+//! and selects the `q` distinct states to ask. The criteria:
+//!
+//! - [`Entropy`], the paper's (eq. 11): the largest `Hbar(x)`;
+//! - [`InformationGain`] (BALD; the action-query form of the expected information gain of
+//!   Bayesian active IRL): the mutual information between the expert's answer at `x` and the
+//!   reward, `H(mean_theta pi_theta(x, .)) - mean_theta H(pi_theta(x, .))`;
+//! - [`ValueAtRisk`] (Brown, Cui and Niekum, CoRL 2018, ActiveVaR, in its action-query
+//!   form): the largest `alpha`-quantile over the posterior samples of the value lost by
+//!   following the learner's current action, `V_theta(x) - Q_theta(x, pi_L(x))`;
+//! - [`Variance`]: the largest posterior variance of the policy at `x`, summed over the
+//!   actions, `sum_a Var_theta[pi_theta(x, a)]`;
+//! - [`Random`], the baseline, and [`Fresh`], uniformly among the states that have no pair in
+//!   the demonstration yet (plain random once every state has one).
+//!
+//! [`Strategy`] chooses among them at run time. Each selects in batches (the top `q` distinct
+//! states, ties at the cut drawn with the seeded generator) and allocates nothing.
 //!
 //! The selection helpers are public so that other loops reuse them: [`top_states`] (the `q`
 //! largest scores, ties to the lowest index), [`select_top`] (the same, but the slots left
@@ -14,8 +28,9 @@
 
 use rand_core::Rng;
 
-use crate::entropy::PosteriorSummary;
+use crate::entropy::{PosteriorSummary, shannon};
 use crate::error::{Error, Field, check_len};
+use crate::mdp::Pair;
 use crate::random;
 
 /// What a criterion sees of one iteration's posterior.
@@ -29,6 +44,13 @@ pub struct PosteriorView<'a> {
     pub mean_policy: &'a [f32],
     /// The learner's current policy (`S` actions).
     pub learned_policy: &'a [u8],
+    /// The demonstration so far.
+    pub demonstration: &'a [Pair],
+    /// Each sample's unnormalised log weight (`N`; empty when not kept: equal weights).
+    pub log_weights: &'a [f32],
+    /// Each sample's value loss of the learner's policy at the time of sampling (`N x S`,
+    /// sample-major; empty when not kept).
+    pub value_losses: &'a [f32],
 }
 
 /// A query criterion: scores the states, then selects the queries.
@@ -111,30 +133,191 @@ impl Criterion for Random {
     }
 }
 
+/// Information gain (BALD): the mutual information between the answer at `x` and the reward,
+/// `I(x) = H(mean_theta pi_theta(x, .)) - mean_theta H(pi_theta(x, .))`: large where the
+/// samples disagree with each other, not where each is unsure.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct InformationGain;
+
+impl Criterion for InformationGain {
+    fn scores(&mut self, view: &PosteriorView<'_>, out: &mut [f32]) -> Result<(), Error> {
+        view.summary.mean_policy_entropy(out)?;
+        let a_n = view.summary.num_actions();
+        check_len(
+            Field::Buffer,
+            view.mean_policy,
+            out.len().saturating_mul(a_n),
+        )?;
+        for (o, mean) in out
+            .iter_mut()
+            .zip(view.mean_policy.chunks_exact(a_n.max(1)))
+        {
+            *o = (shannon(mean) - *o).max(0.0);
+        }
+        Ok(())
+    }
+}
+
+/// The posterior variance of the policy at `x`, summed over the actions:
+/// `sum_a Var_theta[pi_theta(x, a)]`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Variance;
+
+impl Criterion for Variance {
+    fn scores(&mut self, view: &PosteriorView<'_>, out: &mut [f32]) -> Result<(), Error> {
+        view.summary.state_policy_variance(out)
+    }
+}
+
+/// Uniformly random among the states without a pair in the demonstration (the stronger
+/// baseline: it never asks what is already shown); plain random once every state has one.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Fresh;
+
+impl Criterion for Fresh {
+    fn uses_posterior(&self) -> bool {
+        false
+    }
+
+    /// 1 for a state without a pair, 0 for one with (the selection then draws among the
+    /// tied top).
+    fn scores(&mut self, view: &PosteriorView<'_>, out: &mut [f32]) -> Result<(), Error> {
+        out.fill(1.0);
+        for pair in view.demonstration {
+            if let Some(o) = out.get_mut(pair.state as usize) {
+                *o = 0.0;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Value at risk (ActiveVaR's action-query form, Brown, Cui and Niekum 2018): for each state,
+/// the `alpha`-quantile over the weighted posterior samples of the value lost by following
+/// the learner's current action there, `V_theta(x) - Q_theta(x, pi_L(x))`; the states of
+/// largest risk are asked. Needs the samples' value losses in the view (the posterior
+/// buffers' `value_losses`) and `N` pairs of scratch.
+#[derive(Debug)]
+pub struct ValueAtRisk<'a> {
+    alpha: f32,
+    scratch: &'a mut [(f32, f32)],
+}
+
+impl<'a> ValueAtRisk<'a> {
+    /// The quantile `alpha` in `(0, 1]` (0.95 in the paper) and scratch for `N` samples.
+    pub fn new_checked(alpha: f32, scratch: &'a mut [(f32, f32)]) -> Result<Self, Error> {
+        if !(alpha > 0.0 && alpha <= 1.0) {
+            return Err(Error::OutOfRange {
+                field: Field::Option,
+                at: 0,
+                value: alpha,
+            });
+        }
+        Ok(ValueAtRisk { alpha, scratch })
+    }
+}
+
+impl Criterion for ValueAtRisk<'_> {
+    fn scores(&mut self, view: &PosteriorView<'_>, out: &mut [f32]) -> Result<(), Error> {
+        let s = out.len();
+        let n = view.value_losses.len() / s.max(1);
+        if n == 0 || n > self.scratch.len() || view.value_losses.len() != n * s {
+            return Err(Error::Shape {
+                field: Field::Samples,
+                expected: self.scratch.len().saturating_mul(s),
+                got: view.value_losses.len(),
+            });
+        }
+        if !view.log_weights.is_empty() {
+            check_len(Field::Samples, view.log_weights, n)?;
+        }
+        let top = view
+            .log_weights
+            .iter()
+            .fold(f32::NEG_INFINITY, |m, &w| if w > m { w } else { m });
+        let scratch = &mut self.scratch[..n];
+        for (x, o) in out.iter_mut().enumerate() {
+            let mut total = 0.0f32;
+            for (k, slot) in scratch.iter_mut().enumerate() {
+                let loss = view.value_losses.get(k * s + x).copied().unwrap_or(0.0);
+                let w = match view.log_weights.get(k) {
+                    Some(&lw) if top.is_finite() => crate::math::exp(lw - top),
+                    Some(_) => 0.0,
+                    None => 1.0,
+                };
+                *slot = (loss, w);
+                total += w;
+            }
+            scratch.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+            // The smallest loss whose cumulative weight reaches alpha of the total.
+            let target = self.alpha * total;
+            let mut acc = 0.0f32;
+            *o = scratch.last().map_or(0.0, |p| p.0);
+            for &(loss, w) in scratch.iter() {
+                acc += w;
+                if acc >= target && w > 0.0 {
+                    *o = loss;
+                    break;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The core's criteria, chosen at run time.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub enum Strategy {
+#[derive(Debug)]
+pub enum Strategy<'a> {
     /// [`Entropy`], the paper's.
     Entropy,
+    /// [`InformationGain`] (BALD).
+    InformationGain,
+    /// [`ValueAtRisk`] (ActiveVaR).
+    ValueAtRisk(ValueAtRisk<'a>),
+    /// [`Variance`].
+    Variance,
     /// [`Random`], the baseline. With Algorithm 2 the loop then skips the local sampler
     /// (`Hbar = 0`); with Algorithm 1 the chain still runs, since the learner's policy is
     /// the posterior mean's.
     Random,
+    /// [`Fresh`], random among the states not yet demonstrated (no sampler either).
+    Fresh,
 }
 
-impl Criterion for Strategy {
+impl Strategy<'_> {
+    /// `entropy`, `information-gain`, `var`, `variance`, `random` or `fresh`.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Strategy::Entropy => "entropy",
+            Strategy::InformationGain => "information-gain",
+            Strategy::ValueAtRisk(_) => "var",
+            Strategy::Variance => "variance",
+            Strategy::Random => "random",
+            Strategy::Fresh => "fresh",
+        }
+    }
+}
+
+impl Criterion for Strategy<'_> {
     fn uses_posterior(&self) -> bool {
         match self {
             Strategy::Entropy => Entropy.uses_posterior(),
+            Strategy::InformationGain => InformationGain.uses_posterior(),
+            Strategy::ValueAtRisk(c) => c.uses_posterior(),
+            Strategy::Variance => Variance.uses_posterior(),
             Strategy::Random => Random.uses_posterior(),
+            Strategy::Fresh => Fresh.uses_posterior(),
         }
     }
 
     fn scores(&mut self, view: &PosteriorView<'_>, out: &mut [f32]) -> Result<(), Error> {
         match self {
             Strategy::Entropy => Entropy.scores(view, out),
+            Strategy::InformationGain => InformationGain.scores(view, out),
+            Strategy::ValueAtRisk(c) => c.scores(view, out),
+            Strategy::Variance => Variance.scores(view, out),
             Strategy::Random => Random.scores(view, out),
+            Strategy::Fresh => Fresh.scores(view, out),
         }
     }
 
@@ -145,8 +328,8 @@ impl Criterion for Strategy {
         rng: &mut R,
     ) -> Result<(), Error> {
         match self {
-            Strategy::Entropy => Entropy.select(scores, out, rng),
             Strategy::Random => Random.select(scores, out, rng),
+            _ => select_top(scores, out, rng),
         }
     }
 }
@@ -319,5 +502,121 @@ mod tests {
         assert_eq!(out, [7, 7, 7]);
         fill_from_ties(&[0.0, 1.0], 1.0, 1, &mut out, 0, &mut rng);
         assert_eq!(out, [7, 7, 7]);
+    }
+}
+
+#[cfg(test)]
+mod criteria {
+    use super::*;
+    use rand_core::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    /// Two states, two actions; two samples with weights 3 : 1: state 0's policies
+    /// `(0.9, 0.1)` and `(0.1, 0.9)` disagree, state 1's `(0.5, 0.5)` agree.
+    fn two_samples(buf: &mut [f32]) -> PosteriorSummary<'_> {
+        let mut s = PosteriorSummary::new_checked(2, 2, 10, 0, buf).unwrap();
+        s.add_log_weighted(&[0.9, 0.1, 0.5, 0.5], &[], libm::logf(3.0))
+            .unwrap();
+        s.add_log_weighted(&[0.1, 0.9, 0.5, 0.5], &[], 0.0).unwrap();
+        s
+    }
+
+    fn view<'a>(
+        summary: &'a PosteriorSummary<'a>,
+        mean: &'a [f32],
+        demo: &'a [Pair],
+        log_weights: &'a [f32],
+        losses: &'a [f32],
+    ) -> PosteriorView<'a> {
+        PosteriorView {
+            summary,
+            entropy: &[0.0, 0.0],
+            mean_policy: mean,
+            learned_policy: &[0, 0],
+            demonstration: demo,
+            log_weights,
+            value_losses: losses,
+        }
+    }
+
+    #[test]
+    fn information_gain_and_variance_by_hand() {
+        let mut buf = [0.0f32; PosteriorSummary::required_len(2, 2, 10, 0)];
+        let summary = two_samples(&mut buf);
+        let mut mean = [0.0f32; 4];
+        summary.mean_policy(&mut mean).unwrap();
+        // Mean policy at state 0: 0.75 * (0.9, 0.1) + 0.25 * (0.1, 0.9) = (0.7, 0.3).
+        assert!((mean[0] - 0.7).abs() < 1e-6 && (mean[1] - 0.3).abs() < 1e-6);
+        let v = view(&summary, &mean, &[], &[], &[]);
+        let mut out = [0.0f32; 2];
+        InformationGain.scores(&v, &mut out).unwrap();
+        let h = |p: f64| -(p * p.ln() + (1.0 - p) * (1.0 - p).ln());
+        let want = h(0.7) - h(0.9);
+        assert!((out[0] as f64 - want).abs() < 1e-5, "{out:?} vs {want}");
+        assert!(out[1].abs() < 1e-6);
+        Variance.scores(&v, &mut out).unwrap();
+        // Var of pi(0, a) = 0.75 0.81 + 0.25 0.01 - 0.49 = 0.12 for each action.
+        assert!((out[0] - 0.24).abs() < 1e-5, "{out:?}");
+        assert!(out[1].abs() < 1e-6);
+    }
+
+    #[test]
+    fn value_at_risk_takes_the_weighted_quantile() {
+        let mut buf = [0.0f32; PosteriorSummary::required_len(2, 2, 10, 0)];
+        let summary = two_samples(&mut buf);
+        let mean = [0.5f32; 4];
+        // Three samples with weights 1 : 1 : 2 (log weights); losses per state.
+        let log_weights = [0.0, 0.0, libm::logf(2.0)];
+        let losses = [0.0, 3.0, 1.0, 2.0, 5.0, 1.0];
+        let v = view(&summary, &mean, &[], &log_weights, &losses);
+        let mut scratch = [(0.0f32, 0.0f32); 3];
+        let mut var = ValueAtRisk::new_checked(0.5, &mut scratch).unwrap();
+        let mut out = [0.0f32; 2];
+        var.scores(&v, &mut out).unwrap();
+        // State 0: losses 0 (w 1), 1 (w 1), 5 (w 2): half the weight (2) is reached at 1.
+        // State 1: 1 (w 2), 2 (w 1), 3 (w 1): reached at 1.
+        assert_eq!(out, [1.0, 1.0]);
+        let mut scratch = [(0.0f32, 0.0f32); 3];
+        let mut var = ValueAtRisk::new_checked(0.95, &mut scratch).unwrap();
+        var.scores(&v, &mut out).unwrap();
+        assert_eq!(out, [5.0, 3.0]);
+        assert!(ValueAtRisk::new_checked(0.0, &mut []).is_err());
+    }
+
+    #[test]
+    fn fresh_asks_undemonstrated_states_then_any() {
+        let mut buf = [0.0f32; PosteriorSummary::required_len(2, 2, 10, 0)];
+        let summary = two_samples(&mut buf);
+        let mean = [0.5f32; 4];
+        let demo = [Pair {
+            state: 0,
+            action: 1,
+        }];
+        let v = view(&summary, &mean, &demo, &[], &[]);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        let (mut scores, mut out) = ([0.0f32; 2], [0u16; 1]);
+        for _ in 0..20 {
+            Fresh.scores(&v, &mut scores).unwrap();
+            Fresh.select(&scores, &mut out, &mut rng).unwrap();
+            assert_eq!(out, [1]);
+        }
+        let both = [
+            Pair {
+                state: 0,
+                action: 1,
+            },
+            Pair {
+                state: 1,
+                action: 0,
+            },
+        ];
+        let v = view(&summary, &mean, &both, &[], &[]);
+        let mut seen = [false; 2];
+        for _ in 0..50 {
+            Fresh.scores(&v, &mut scores).unwrap();
+            Fresh.select(&scores, &mut out, &mut rng).unwrap();
+            seen[out[0] as usize] = true;
+        }
+        assert_eq!(seen, [true, true]);
     }
 }

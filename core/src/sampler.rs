@@ -21,6 +21,8 @@ pub struct SampleSink<'s, 'b> {
     summary: &'s mut PosteriorSummary<'b>,
     thetas: &'s mut [f32],
     log_weights: &'s mut [f32],
+    losses: &'s mut [f32],
+    loss_policy: &'s [u8],
     recorded: usize,
 }
 
@@ -31,6 +33,8 @@ impl<'s, 'b> SampleSink<'s, 'b> {
             summary,
             thetas: &mut [],
             log_weights: &mut [],
+            losses: &mut [],
+            loss_policy: &[],
             recorded: 0,
         }
     }
@@ -45,6 +49,15 @@ impl<'s, 'b> SampleSink<'s, 'b> {
     /// Also keeps each sample's unnormalised log weight (0 for MCMC samples).
     pub fn with_log_weights(mut self, log_weights: &'s mut [f32]) -> Self {
         self.log_weights = log_weights;
+        self
+    }
+
+    /// Also keeps each sample's value loss of `policy` (`S` actions): row `i` of `losses`
+    /// (`N x S`) holds `max_a Q_i(x, a) - Q_i(x, policy(x))` for the `i`-th sample (0 for a
+    /// zero-weight sample, and for a model without `Q`, [`Likelihood::q_values`]).
+    pub fn with_value_losses(mut self, losses: &'s mut [f32], policy: &'s [u8]) -> Self {
+        self.losses = losses;
+        self.loss_policy = policy;
         self
     }
 
@@ -78,6 +91,14 @@ impl<'s, 'b> SampleSink<'s, 'b> {
                 got: self.log_weights.len(),
             });
         }
+        let states = self.loss_policy.len();
+        if !self.losses.is_empty() && self.losses.len() < rows.saturating_mul(states) {
+            return Err(Error::Shape {
+                field: Field::Samples,
+                expected: rows.saturating_mul(states),
+                got: self.losses.len(),
+            });
+        }
         Ok(())
     }
 
@@ -99,6 +120,26 @@ impl<'s, 'b> SampleSink<'s, 'b> {
         }
         if let Some(w) = self.log_weights.get_mut(i) {
             *w = log_weight;
+        }
+        let states = self.loss_policy.len();
+        if let Some(row) = self.losses.get_mut(i * states..(i + 1) * states) {
+            row.fill(0.0);
+            let q = likelihood
+                .q_values(solution)
+                .filter(|_| log_weight > f32::NEG_INFINITY);
+            if let Some(q) = q {
+                let a_n = q.len() / states.max(1);
+                for ((loss, &action), q_x) in row
+                    .iter_mut()
+                    .zip(self.loss_policy)
+                    .zip(q.chunks_exact(a_n.max(1)))
+                {
+                    let best = q_x
+                        .iter()
+                        .fold(f32::NEG_INFINITY, |m, &v| if v > m { v } else { m });
+                    *loss = best - q_x.get(action as usize).copied().unwrap_or(best);
+                }
+            }
         }
         self.recorded += 1;
         Ok(())
@@ -387,7 +428,16 @@ pub enum LocalProposal {
     UniformBall,
     /// Gaussian around `theta*` with standard deviation `eps` per coordinate.
     Gaussian,
+    /// Gaussian around `theta*` with standard deviation `eps` per coordinate, truncated to the
+    /// prior's box: each coordinate is drawn again until it falls inside its side (at most
+    /// [`TRUNCATION_TRIES`] times, then clamped). The truncation's normalisers are the same
+    /// for every point, so they cancel in the self-normalised weights; no point leaves the
+    /// box, even with the MAP on a face of a high-dimensional box.
+    TruncatedGaussian,
 }
+
+/// Draws of one coordinate of [`LocalProposal::TruncatedGaussian`] before it is clamped.
+pub const TRUNCATION_TRIES: u32 = 64;
 
 /// What the local sampler does with a point outside the prior's box.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -517,6 +567,25 @@ where
                 for (t, &c) in self.point.iter_mut().zip(self.center) {
                     *t = c + self.options.radius * *t;
                 }
+            }
+            LocalProposal::TruncatedGaussian => {
+                let prior = self.posterior.prior();
+                let mut z2 = 0.0f32;
+                for (i, (t, &c)) in self.point.iter_mut().zip(self.center).enumerate() {
+                    let (lo, hi) = prior.bounds(i);
+                    let mut z = *t;
+                    let mut tries = 1;
+                    while !(lo..=hi).contains(&(c + self.options.radius * z))
+                        && tries < TRUNCATION_TRIES
+                    {
+                        z = random::standard_normal(rng);
+                        tries += 1;
+                    }
+                    *t = (c + self.options.radius * z).clamp(lo, hi);
+                    z2 += z * z;
+                }
+                // ln q(theta) = -|z|^2 / 2 + const (the truncation's constants cancel).
+                log_proposal = -0.5 * z2;
             }
         }
         let prior = self.posterior.prior();

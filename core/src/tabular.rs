@@ -330,6 +330,10 @@ impl<'b, M: RewardModel> Likelihood<WorkspaceMut<'b>> for Problem<'_, M> {
     fn greedy_policy<'s>(&self, ws: &'s WorkspaceMut<'b>) -> &'s [u8] {
         ws.policy
     }
+
+    fn q_values<'s>(&self, ws: &'s WorkspaceMut<'b>) -> Option<&'s [f32]> {
+        Some(ws.q)
+    }
 }
 
 impl<'b, M: RewardModel> LikelihoodGradient<WorkspaceMut<'b>> for Problem<'_, M> {

@@ -504,6 +504,7 @@ fn main() -> ! {
                 .or_fail("summary"),
             thetas: &mut [],
             log_weights: &mut [],
+            value_losses: &mut [],
         },
         mean_policy: &mut m.mean_policy,
         entropy: &mut m.entropy,

@@ -108,6 +108,7 @@ impl StepMemory {
             summary: PosteriorSummary::new_checked(s, a, k, reward_len, &mut self.summary)?,
             thetas,
             log_weights: &mut [],
+            value_losses: &mut [],
         })
     }
 }

@@ -322,7 +322,7 @@ pub struct LoopSettings {
     /// The posterior step.
     pub inference: Inference,
     /// The query criterion.
-    pub strategy: Strategy,
+    pub strategy: StrategyChoice,
     /// Histogram bins `K` of the entropy criterion.
     pub bins: usize,
     /// The learner's `eta`.
@@ -379,10 +379,7 @@ fn build_settings(
             samples: args.samples,
         }
     };
-    let strategy = match args.strategy {
-        StrategyChoice::Entropy => Strategy::Entropy,
-        StrategyChoice::Random => Strategy::Random,
-    };
+    let strategy = args.strategy;
     if let Some(e) = args.expert_eta {
         check_eta(e).map_err(|_| {
             CliError::input(format!("--expert-eta: {e} is not a finite number >= 0"))
@@ -444,7 +441,10 @@ pub fn run_loop<M: RewardModel, E: Expert<Error = CliError>>(
     let mut learner = ActiveLearner::new_checked(
         problem,
         prior,
-        settings.strategy,
+        match settings.strategy {
+            StrategyChoice::Entropy => Strategy::Entropy,
+            StrategyChoice::Random => Strategy::Random,
+        },
         settings.inference,
         buffers,
     )

@@ -443,6 +443,7 @@ fn run_chain<'c>(
         summary,
         thetas: &mut chain.thetas,
         log_weights: &mut [],
+        value_losses: &mut [],
     };
     let estimate = posterior::estimate_walk(
         posterior,
