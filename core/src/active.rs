@@ -206,14 +206,14 @@ where
             });
         }
         Demonstration::with_dims(s, a, buffers.demonstration.as_slice())?;
-        if let Inference::PolicyWalk { .. } = inference {
-            if let Some(at) = (0..p).find(|&i| {
+        if let Inference::PolicyWalk { .. } = inference
+            && let Some(at) = (0..p).find(|&i| {
                 let (lo, hi) = prior.bounds(i);
                 !(lo <= pb.theta[i] && pb.theta[i] <= hi)
-            }) {
-                let (lo, hi) = prior.bounds(at);
-                return Err(Error::Bounds { at, lo, hi });
-            }
+            })
+        {
+            let (lo, hi) = prior.bounds(at);
+            return Err(Error::Bounds { at, lo, hi });
         }
         Ok(ActiveLearner {
             likelihood,

@@ -11,7 +11,7 @@
 //! vector-Jacobian product.
 
 use crate::error::{Error, Field, check_finite, check_len};
-use crate::mdp::{Mdp, Rows, with_rows};
+use crate::mdp::{LayoutRows, Mdp, PaddedRows, Rows, SmallValues, with_rows};
 use crate::solve::{self, SolveOptions, SolveReport};
 use crate::workspace::WorkspaceMut;
 
@@ -63,18 +63,35 @@ fn adjoint_iterations(
     let d_size: f32 = d.iter().map(|v| v.abs()).sum();
     let mut iterations = 0;
     let mut stagnation = solve::Stagnation::new();
+    // The padded layout of a small MDP scatters into a fixed array that a next state's low
+    // byte indexes ([`SmallValues`]: no bounds check per pair).
+    let small = match t.layout_rows() {
+        LayoutRows::Padded(rows) => SmallValues::load(d).map(|s| (rows, s)),
+        LayoutRows::Csr(_) => None,
+    };
     loop {
-        scratch.copy_from_slice(d);
-        with_rows!(t, |rows| {
-            for (x, (&pi, &mu_x)) in policy.iter().zip(mu.iter()).enumerate() {
-                rows.scatter(x * a_n + pi as usize, gamma * mu_x, scratch);
-            }
-        });
         let (mut change, mut size) = (0.0f32, 0.0f32);
-        for (old, &new) in mu.iter_mut().zip(scratch.iter()) {
-            change += (new - *old).abs();
-            size += new.abs();
-            *old = new;
+        if let Some((rows, next_mu)) = &small {
+            next_mu.reload(d);
+            padded_scatter(*rows, a_n, policy, mu, gamma, next_mu);
+            for (old, new) in mu.iter_mut().zip(next_mu.cells()) {
+                let new = new.get();
+                change += (new - *old).abs();
+                size += new.abs();
+                *old = new;
+            }
+        } else {
+            scratch.copy_from_slice(d);
+            with_rows!(t, |rows| {
+                for (x, (&pi, &mu_x)) in policy.iter().zip(mu.iter()).enumerate() {
+                    rows.scatter(x * a_n + pi as usize, gamma * mu_x, scratch);
+                }
+            });
+            for (old, &new) in mu.iter_mut().zip(scratch.iter()) {
+                change += (new - *old).abs();
+                size += new.abs();
+                *old = new;
+            }
         }
         iterations += 1;
         let stalled = stagnation.stalled(change);
@@ -93,6 +110,32 @@ fn adjoint_iterations(
                 residual: change,
                 error_bound: ratio * change,
             };
+        }
+    }
+}
+
+/// `out += gamma P_pi^T mu` over the padded layout, state by state, in the same order as the
+/// CSR scatter (so both layouts give the same sums).
+#[inline(always)]
+fn padded_scatter(
+    rows: PaddedRows<'_>,
+    a_n: usize,
+    policy: &[u8],
+    mu: &[f32],
+    gamma: f32,
+    out: &SmallValues,
+) {
+    if a_n == 0 {
+        return;
+    }
+    let states = rows.next.chunks_exact(a_n).zip(rows.prob.chunks_exact(a_n));
+    for (((next, prob), &pi), &mu_x) in states.zip(policy).zip(mu) {
+        let (Some(n), Some(p)) = (next.get(pi as usize), prob.get(pi as usize)) else {
+            return;
+        };
+        let w = gamma * mu_x;
+        for (&y, &p) in n.iter().zip(p) {
+            out.add(y, w * p);
         }
     }
 }

@@ -28,7 +28,7 @@ impl<'a> BoltzmannPolicy<'a> {
                 got: num_actions,
             });
         }
-        if q.is_empty() || q.len() % num_actions != 0 {
+        if q.is_empty() || !q.len().is_multiple_of(num_actions) {
             let rows = (q.len() / num_actions).max(1);
             return Err(Error::Shape {
                 field: Field::Q,

@@ -15,6 +15,8 @@
 //! cannot index out of bounds, and they have no panic path either (every access is proven in
 //! range or falls back to an empty row).
 
+use core::cell::Cell;
+
 use crate::error::{Error, Field, check_finite, check_len};
 
 /// The largest number of states (state indices are `u16`).
@@ -41,8 +43,25 @@ pub(crate) struct CsrRows<'a> {
 /// The padded layout's arrays.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct PaddedRows<'a> {
-    next: &'a [[u16; PADDED_WIDTH]],
-    prob: &'a [[f32; PADDED_WIDTH]],
+    pub(crate) next: &'a [[u16; PADDED_WIDTH]],
+    pub(crate) prob: &'a [[f32; PADDED_WIDTH]],
+}
+
+/// `sum_k p_k v[next_k]` over one padded row, in pair order (the padding's zero
+/// probabilities add nothing); the first product starts the sum. `None` when a next state
+/// is out of range, which validated rows never are: a compare and a branch never taken per
+/// pair, where clamping the index would cost three instructions on the Cortex-M4F.
+#[inline(always)]
+pub(crate) fn padded_dot<V: Values + ?Sized>(
+    next: &[u16; PADDED_WIDTH],
+    prob: &[f32; PADDED_WIDTH],
+    v: &V,
+) -> Option<f32> {
+    let mut acc = prob[0] * v.get_value(next[0])?;
+    for k in 1..PADDED_WIDTH {
+        acc += prob[k] * v.get_value(next[k])?;
+    }
+    Some(acc)
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -69,6 +88,8 @@ pub(crate) trait Values {
     /// `v[y]`, clamped into range so that the compiler needs no bounds check (validated next
     /// states are always in range; `v` is not empty).
     fn at(&self, y: u16) -> f32;
+    /// `v[y]`, `None` out of range (one compare and a branch never taken).
+    fn get_value(&self, y: u16) -> Option<f32>;
 }
 
 impl Values for [f32] {
@@ -76,6 +97,11 @@ impl Values for [f32] {
     fn at(&self, y: u16) -> f32 {
         let last = self.len().saturating_sub(1);
         self.get((y as usize).min(last)).copied().unwrap_or(0.0)
+    }
+
+    #[inline(always)]
+    fn get_value(&self, y: u16) -> Option<f32> {
+        self.get(y as usize).copied()
     }
 }
 
@@ -85,6 +111,91 @@ impl Values for [core::cell::Cell<f32>] {
         let last = self.len().saturating_sub(1);
         self.get((y as usize).min(last))
             .map_or(0.0, core::cell::Cell::get)
+    }
+
+    #[inline(always)]
+    fn get_value(&self, y: u16) -> Option<f32> {
+        self.get(y as usize).map(core::cell::Cell::get)
+    }
+}
+
+/// The state count up to which the padded sweeps read the values from a [`SmallValues`].
+pub(crate) const SMALL_STATES: usize = 256;
+
+/// The values of an MDP of at most [`SMALL_STATES`] states, copied into a fixed array that a
+/// next state's low byte indexes. A validated next state `y < S <= 256` is its own low byte,
+/// and every byte is in range of the array, so the sweeps read without a bounds check (a
+/// slice of runtime length needs one compare per pair: a quarter of the pair's instructions
+/// on the Cortex-M4F).
+pub(crate) struct SmallValues {
+    cells: [Cell<f32>; SMALL_STATES],
+    len: usize,
+}
+
+impl core::fmt::Debug for SmallValues {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("SmallValues")
+            .field("len", &self.len)
+            .finish_non_exhaustive()
+    }
+}
+
+impl SmallValues {
+    /// A copy of `v`, or `None` when it has more than [`SMALL_STATES`] entries.
+    #[inline(always)]
+    pub(crate) fn load(v: &[f32]) -> Option<Self> {
+        if v.len() > SMALL_STATES {
+            return None;
+        }
+        let values = SmallValues {
+            cells: [const { Cell::new(0.0) }; SMALL_STATES],
+            len: v.len(),
+        };
+        for (cell, &x) in values.cells.iter().zip(v) {
+            cell.set(x);
+        }
+        Some(values)
+    }
+
+    /// The loaded values, one cell per state.
+    #[inline(always)]
+    pub(crate) fn cells(&self) -> &[Cell<f32>] {
+        self.cells.get(..self.len).unwrap_or(&[])
+    }
+
+    /// Overwrites the loaded values with `v` (of the loaded length).
+    #[inline(always)]
+    pub(crate) fn reload(&self, v: &[f32]) {
+        for (cell, &x) in self.cells().iter().zip(v) {
+            cell.set(x);
+        }
+    }
+
+    /// `v[y] += w` (the index's low byte, as [`Values::get_value`] reads).
+    #[inline(always)]
+    pub(crate) fn add(&self, y: u16, w: f32) {
+        let cell = &self.cells[usize::from(y as u8)];
+        cell.set(cell.get() + w);
+    }
+
+    /// Copies the values back into `v`.
+    #[inline(always)]
+    pub(crate) fn store(&self, v: &mut [f32]) {
+        for (x, cell) in v.iter_mut().zip(self.cells()) {
+            *x = cell.get();
+        }
+    }
+}
+
+impl Values for SmallValues {
+    #[inline(always)]
+    fn at(&self, y: u16) -> f32 {
+        self.cells[usize::from(y as u8)].get()
+    }
+
+    #[inline(always)]
+    fn get_value(&self, y: u16) -> Option<f32> {
+        Some(self.cells[usize::from(y as u8)].get())
     }
 }
 

@@ -424,10 +424,10 @@ impl Prior for GmrfPrior<'_> {
         let mut energy = crate::math::Compensated::new();
         for (i, &ti) in theta.iter().enumerate() {
             for &j in self.graph.of(i) {
-                if (j as usize) > i {
-                    if let Some(&tj) = theta.get(j as usize) {
-                        energy = energy.plus((ti - tj) * (ti - tj));
-                    }
+                if (j as usize) > i
+                    && let Some(&tj) = theta.get(j as usize)
+                {
+                    energy = energy.plus((ti - tj) * (ti - tj));
                 }
             }
         }

@@ -10,7 +10,12 @@
 //! the transitions ([`crate::mdp`]) and have no panic path.
 
 use crate::error::{Error, Field, check_finite, check_iterations, check_len};
-use crate::mdp::{Mdp, Reward, Rows, with_rows};
+use core::cell::Cell;
+
+use crate::mdp::{
+    CsrRows, LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues,
+    Values, padded_dot, with_rows,
+};
 use crate::observe::Observer;
 
 /// Stopping settings of the iterative solvers.
@@ -214,6 +219,17 @@ pub struct ValueIteration<'m, 'b> {
     stagnation: Stagnation,
     stalled: bool,
     reward_scale: f32,
+    /// The values of a small padded MDP during the sweeps ([`SmallValues`]), written back
+    /// into `values` when the iteration ends (it holds `values` until then).
+    small: Option<SmallValues>,
+}
+
+impl Drop for ValueIteration<'_, '_> {
+    fn drop(&mut self) {
+        if let Some(small) = &self.small {
+            small.store(self.values);
+        }
+    }
 }
 
 impl<'m, 'b> ValueIteration<'m, 'b> {
@@ -232,6 +248,10 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
         check_len(Field::Values, values, s)?;
         check_len(Field::Q, q, s * a)?;
         check_finite(Field::Values, values)?;
+        let small = match mdp.transitions().layout_rows() {
+            LayoutRows::Padded(_) => SmallValues::load(values),
+            LayoutRows::Csr(_) => None,
+        };
         Ok(ValueIteration {
             mdp: *mdp,
             reward,
@@ -244,13 +264,14 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
             stagnation: Stagnation::new(),
             stalled: false,
             reward_scale: max_abs(reward.values()),
+            small,
         })
     }
 
     /// One Bellman sweep of the values; returns its residual. (`Q` is filled by
     /// [`run`](Self::run), from the final values.)
     pub fn step(&mut self) -> f32 {
-        self.residual = bellman_sweep(&self.mdp, &self.reward, self.values);
+        self.residual = bellman_sweep(&self.mdp, &self.reward, self.values, self.small.as_ref());
         self.iterations += 1;
         self.stalled = self.stagnation.stalled(self.residual);
         self.residual
@@ -258,7 +279,11 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
 
     /// The status the current iterate has.
     pub fn status(&self) -> Option<SolveStatus> {
-        let scale = self.reward_scale + max_abs(self.values);
+        let values_scale = match &self.small {
+            Some(small) => max_abs_cells(small.cells()),
+            None => max_abs(self.values),
+        };
+        let scale = self.reward_scale + values_scale;
         let floor = at_precision_floor(self.residual, scale, self.stalled);
         stop_status(
             self.residual <= self.threshold,
@@ -281,6 +306,9 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
                 break status;
             }
         };
+        if let Some(small) = self.small.take() {
+            small.store(self.values);
+        }
         backup_q(&self.mdp, &self.reward, self.values, self.q);
         SolveReport {
             status,
@@ -309,32 +337,131 @@ pub fn value_iteration(
 /// One sweep: `v_next(x) = max_a r(x,a) + gamma sum_y P_a(x,y) v(y)`; returns
 /// `max |v_next - v|`. `Q` is not stored here (that would double the memory traffic of every
 /// sweep); [`ValueIteration::run`] backs it up once from the final values.
-fn bellman_sweep(mdp: &Mdp<'_>, reward: &Reward<'_>, v: &mut [f32]) -> f32 {
+fn bellman_sweep(
+    mdp: &Mdp<'_>,
+    reward: &Reward<'_>,
+    v: &mut [f32],
+    small: Option<&SmallValues>,
+) -> f32 {
     let r = reward.values();
-    let t = mdp.transitions();
-    match reward.kind() {
+    let gamma = mdp.gamma();
+    let a_n = mdp.num_actions();
+    match (reward.kind(), mdp.transitions().layout_rows()) {
         // `max_a (r(x) + gamma E_a)` is `r(x) + gamma max_a E_a` exactly (rounding is
         // monotone), with one multiply-add per state instead of per row.
-        crate::mdp::RewardKind::State => {
-            with_rows!(t, |rows| sweep_with(
-                rows,
-                mdp,
-                v,
-                |_, e| e,
-                |x, best| { at(r, x) + mdp.gamma() * best }
-            ))
+        (RewardKind::State, LayoutRows::Padded(rows)) => padded_sweep(
+            rows,
+            a_n,
+            v,
+            small,
+            |_, e| e,
+            |x, best| at(r, x) + gamma * best,
+        ),
+        (RewardKind::State, LayoutRows::Csr(rows)) => {
+            sweep_with(rows, mdp, v, |_, e| e, |x, best| at(r, x) + gamma * best)
         }
-        crate::mdp::RewardKind::StateAction => {
-            let gamma = mdp.gamma();
-            with_rows!(t, |rows| sweep_with(
-                rows,
-                mdp,
-                v,
-                |row, e| at(r, row) + gamma * e,
-                |_, best| best
-            ))
-        }
+        (RewardKind::StateAction, LayoutRows::Padded(rows)) => padded_sweep(
+            rows,
+            a_n,
+            v,
+            small,
+            |row, e| at(r, row) + gamma * e,
+            |_, best| best,
+        ),
+        (RewardKind::StateAction, LayoutRows::Csr(rows)) => sweep_with(
+            rows,
+            mdp,
+            v,
+            |row, e| at(r, row) + gamma * e,
+            |_, best| best,
+        ),
     }
+}
+
+/// [`sweep_with`] for the padded layout: the rows taken state by state (`A` rows of
+/// [`PADDED_WIDTH`](crate::mdp::PADDED_WIDTH) pairs each) and the values cell by cell, so
+/// that the loop indexes nothing but the next states (read from a [`SmallValues`] copy when
+/// the MDP is small enough).
+#[inline(always)]
+fn padded_sweep(
+    rows: PaddedRows<'_>,
+    a_n: usize,
+    v: &mut [f32],
+    small: Option<&SmallValues>,
+    row_value: impl Fn(usize, f32) -> f32,
+    state_value: impl Fn(usize, f32) -> f32,
+) -> f32 {
+    if let Some(small) = small {
+        padded_sweep_in(rows, a_n, small.cells(), small, &row_value, &state_value)
+    } else {
+        let cells = Cell::from_mut(v).as_slice_of_cells();
+        padded_sweep_in(rows, a_n, cells, cells, &row_value, &state_value)
+    }
+}
+
+/// [`padded_sweep`] over `cells` (written), reading the next states' values from `reads`
+/// (the same cells, or a [`SmallValues`] holding them). Four actions (the grid-worlds') take
+/// each state's rows as a fixed-size array, so the loop over them unrolls.
+#[inline(always)]
+fn padded_sweep_in<V: Values + ?Sized>(
+    rows: PaddedRows<'_>,
+    a_n: usize,
+    cells: &[Cell<f32>],
+    reads: &V,
+    row_value: &impl Fn(usize, f32) -> f32,
+    state_value: &impl Fn(usize, f32) -> f32,
+) -> f32 {
+    if a_n == 4 {
+        let states = rows.next.as_chunks::<4>().0.iter();
+        let states = states.zip(rows.prob.as_chunks::<4>().0);
+        padded_states_sweep(states, cells, reads, row_value, state_value)
+    } else if a_n > 0 {
+        let states = rows.next.chunks_exact(a_n);
+        let states = states.zip(rows.prob.chunks_exact(a_n));
+        padded_states_sweep(states, cells, reads, row_value, state_value)
+    } else {
+        0.0
+    }
+}
+
+/// The sweep of [`padded_sweep_in`] over the states' rows (`N` and `P` a state's next
+/// states and probabilities: a slice, or an array of the action count).
+#[inline(always)]
+fn padded_states_sweep<'a, V, N, P>(
+    states: impl Iterator<Item = (&'a N, &'a P)>,
+    cells: &[Cell<f32>],
+    reads: &V,
+    row_value: &impl Fn(usize, f32) -> f32,
+    state_value: &impl Fn(usize, f32) -> f32,
+) -> f32
+where
+    V: Values + ?Sized,
+    N: AsRef<[[u16; PADDED_WIDTH]]> + ?Sized + 'a,
+    P: AsRef<[[f32; PADDED_WIDTH]]> + ?Sized + 'a,
+{
+    let mut residual = 0.0f32;
+    let mut row = 0usize;
+    for (x, ((next, prob), cell)) in states.zip(cells).enumerate() {
+        let mut best = f32::NEG_INFINITY;
+        for (n, p) in next.as_ref().iter().zip(prob.as_ref()) {
+            let Some(expected) = padded_dot(n, p, reads) else {
+                return residual;
+            };
+            let q = row_value(row, expected);
+            // A comparison, not `f32::max`: on the Cortex-M4F that is a call.
+            if q > best {
+                best = q;
+            }
+            row += 1;
+        }
+        let value = state_value(x, best);
+        let change = (value - cell.get()).abs();
+        if change > residual {
+            residual = change;
+        }
+        cell.set(value);
+    }
+    residual
 }
 
 /// `values[i]`, or 0 out of range (validated lengths never are: no panic path).
@@ -392,11 +519,60 @@ fn backup_q(mdp: &Mdp<'_>, reward: &Reward<'_>, v: &[f32], q: &mut [f32]) {
     if v.is_empty() {
         return;
     }
-    with_rows!(mdp.transitions(), |rows| {
-        for (row, q_row) in q.iter_mut().enumerate() {
-            *q_row = reward.at(row / a_n, row) + gamma * rows.expectation(row, v);
+    let r = reward.values();
+    match (reward.kind(), mdp.transitions().layout_rows()) {
+        (RewardKind::State, LayoutRows::Padded(rows)) => {
+            padded_backup(rows, a_n, v, q, |x, _, e| at(r, x) + gamma * e)
         }
-    })
+        (RewardKind::StateAction, LayoutRows::Padded(rows)) => {
+            padded_backup(rows, a_n, v, q, |_, row, e| at(r, row) + gamma * e)
+        }
+        (_, LayoutRows::Csr(rows)) => {
+            for (row, q_row) in q.iter_mut().enumerate() {
+                *q_row = reward.at(row / a_n, row) + gamma * rows.expectation(row, v);
+            }
+        }
+    }
+}
+
+/// [`backup_q`] over the padded layout, state by state: `q(x, a) = value(x, row, E_row[v])`
+/// (reading `v` from a [`SmallValues`] copy when the MDP is small enough).
+#[inline(always)]
+fn padded_backup(
+    rows: PaddedRows<'_>,
+    a_n: usize,
+    v: &[f32],
+    q: &mut [f32],
+    value: impl Fn(usize, usize, f32) -> f32,
+) {
+    match SmallValues::load(v) {
+        Some(small) => padded_backup_in(rows, a_n, &small, q, &value),
+        None => padded_backup_in(rows, a_n, v, q, &value),
+    }
+}
+
+#[inline(always)]
+fn padded_backup_in<V: Values + ?Sized>(
+    rows: PaddedRows<'_>,
+    a_n: usize,
+    reads: &V,
+    q: &mut [f32],
+    value: &impl Fn(usize, usize, f32) -> f32,
+) {
+    if a_n == 0 {
+        return;
+    }
+    let states = rows.next.chunks_exact(a_n).zip(rows.prob.chunks_exact(a_n));
+    let mut row = 0usize;
+    for (x, ((next, prob), q_x)) in states.zip(q.chunks_exact_mut(a_n)).enumerate() {
+        for ((n, p), q_row) in next.iter().zip(prob).zip(q_x) {
+            let Some(expected) = padded_dot(n, p, reads) else {
+                return;
+            };
+            *q_row = value(x, row, expected);
+            row += 1;
+        }
+    }
 }
 
 /// The largest `|v_i|` (0 for an empty slice; NaN entries are skipped).
@@ -494,49 +670,74 @@ pub fn evaluate_policy(
     let gamma = mdp.gamma();
     let threshold = stop_threshold(options.tolerance, gamma);
     let reward_scale = max_abs(reward.values());
-    let report = with_rows!(mdp.transitions(), |rows| evaluation_sweeps(
-        rows,
-        &reward,
-        policy,
-        values,
-        (a_n, gamma, threshold, reward_scale),
-        options.max_iterations,
-    ));
+    let r = reward.values();
+    let limits = (gamma, threshold, reward_scale, options.max_iterations);
+    let report = match (reward.kind(), mdp.transitions().layout_rows()) {
+        (RewardKind::State, LayoutRows::Padded(rows)) => {
+            let sweep = PaddedEvaluation {
+                rows,
+                a_n,
+                gamma,
+                policy,
+            };
+            sweep.run(values, r.chunks_exact(1), |r, _| r.first(), limits)
+        }
+        (RewardKind::StateAction, LayoutRows::Padded(rows)) => {
+            let sweep = PaddedEvaluation {
+                rows,
+                a_n,
+                gamma,
+                policy,
+            };
+            sweep.run(values, r.chunks_exact(a_n), |r, a| r.get(a), limits)
+        }
+        (_, LayoutRows::Csr(rows)) => {
+            let cells = Cell::from_mut(values).as_slice_of_cells();
+            evaluation_sweeps(cells, limits, || {
+                csr_evaluation_sweep(rows, &reward, a_n, gamma, policy, cells)
+            })
+        }
+    };
     Ok(report)
 }
 
-/// Gauss-Seidel sweeps of policy evaluation until a status (checked inputs).
+/// The largest `|v_i|` of cells.
+fn max_abs_cells(v: &[Cell<f32>]) -> f32 {
+    let mut m = 0.0f32;
+    for x in v {
+        if x.get().abs() > m {
+            m = x.get().abs();
+        }
+    }
+    m
+}
+
+/// Policy-evaluation sweeps of `cells` until a status: `sweep` runs one and returns its
+/// change (checked inputs).
+///
+/// The precision-floor test needs `max |V|` only when the change is within a few ulps of
+/// it: the sweeps carry an upper bound instead (`max |V|` moves by at most the change), and
+/// `max |V|` itself is taken only when the bound could pass the test (the same decisions as
+/// taking it every sweep, without a compare per state).
 #[inline(always)]
-fn evaluation_sweeps<R: Rows>(
-    rows: R,
-    reward: &Reward<'_>,
-    policy: &[u8],
-    values: &mut [f32],
-    (a_n, gamma, threshold, reward_scale): (usize, f32, f32, f32),
-    max_iterations: u32,
+fn evaluation_sweeps(
+    cells: &[Cell<f32>],
+    (gamma, threshold, reward_scale, max_iterations): (f32, f32, f32, u32),
+    mut sweep: impl FnMut() -> f32,
 ) -> SolveReport {
     let mut iterations = 0;
     let mut stagnation = Stagnation::new();
+    let mut scale_bound = max_abs_cells(cells);
     loop {
-        let (mut residual, mut scale) = (0.0f32, 0.0f32);
-        for (x, &a) in policy.iter().enumerate() {
-            let row = x * a_n + a as usize;
-            let new = reward.at(x, row) + gamma * rows.expectation(row, values);
-            let Some(v) = values.get_mut(x) else {
-                break;
-            };
-            let change = (new - *v).abs();
-            if change > residual {
-                residual = change;
-            }
-            if new.abs() > scale {
-                scale = new.abs();
-            }
-            *v = new;
-        }
+        let residual = sweep();
         iterations += 1;
+        scale_bound += residual;
         let stalled = stagnation.stalled(residual);
-        let floor = at_precision_floor(residual, reward_scale + scale, stalled);
+        let mut floor = false;
+        if at_precision_floor(residual, reward_scale + scale_bound, stalled) {
+            scale_bound = max_abs_cells(cells);
+            floor = at_precision_floor(residual, reward_scale + scale_bound, stalled);
+        }
         if let Some(status) = stop_status(residual <= threshold, floor, iterations, max_iterations)
         {
             return SolveReport {
@@ -547,6 +748,101 @@ fn evaluation_sweeps<R: Rows>(
             };
         }
     }
+}
+
+/// Policy evaluation over the padded layout.
+#[derive(Clone, Copy)]
+struct PaddedEvaluation<'a> {
+    rows: PaddedRows<'a>,
+    a_n: usize,
+    gamma: f32,
+    policy: &'a [u8],
+}
+
+impl PaddedEvaluation<'_> {
+    /// Sweeps `values` until a status (`rewards` yields each state's reward entries, `pick`
+    /// the policy's one), through a [`SmallValues`] copy when the MDP is small enough.
+    #[inline(always)]
+    fn run<'r>(
+        self,
+        values: &mut [f32],
+        rewards: core::slice::ChunksExact<'r, f32>,
+        pick: impl Fn(&'r [f32], usize) -> Option<&'r f32>,
+        limits: (f32, f32, f32, u32),
+    ) -> SolveReport {
+        if let Some(small) = SmallValues::load(values) {
+            let cells = small.cells();
+            let report = evaluation_sweeps(cells, limits, || {
+                self.sweep(cells, &small, rewards.clone(), &pick)
+            });
+            small.store(values);
+            report
+        } else {
+            let cells = Cell::from_mut(values).as_slice_of_cells();
+            evaluation_sweeps(cells, limits, || {
+                self.sweep(cells, cells, rewards.clone(), &pick)
+            })
+        }
+    }
+
+    /// One Gauss-Seidel sweep of `V(x) = r(x, pi(x)) + gamma E_{pi(x)}[V]`, state by state;
+    /// returns the largest change.
+    #[inline(always)]
+    fn sweep<'r, V: Values + ?Sized>(
+        self,
+        cells: &[Cell<f32>],
+        reads: &V,
+        rewards: core::slice::ChunksExact<'r, f32>,
+        pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
+    ) -> f32 {
+        let mut residual = 0.0f32;
+        if self.a_n == 0 {
+            return residual;
+        }
+        let states =
+            (self.rows.next.chunks_exact(self.a_n)).zip(self.rows.prob.chunks_exact(self.a_n));
+        for ((((next, prob), cell), &a), r) in states.zip(cells).zip(self.policy).zip(rewards) {
+            let a = a as usize;
+            let (Some(n), Some(p), Some(&r)) = (next.get(a), prob.get(a), pick(r, a)) else {
+                break;
+            };
+            let Some(expected) = padded_dot(n, p, reads) else {
+                break;
+            };
+            let new = r + self.gamma * expected;
+            let change = (new - cell.get()).abs();
+            if change > residual {
+                residual = change;
+            }
+            cell.set(new);
+        }
+        residual
+    }
+}
+
+/// [`PaddedEvaluation::sweep`] over the CSR layout.
+fn csr_evaluation_sweep(
+    rows: CsrRows<'_>,
+    reward: &Reward<'_>,
+    a_n: usize,
+    gamma: f32,
+    policy: &[u8],
+    values: &[Cell<f32>],
+) -> f32 {
+    let mut residual = 0.0f32;
+    if values.is_empty() {
+        return residual;
+    }
+    for (x, (&a, cell)) in policy.iter().zip(values).enumerate() {
+        let row = x * a_n + a as usize;
+        let new = reward.at(x, row) + gamma * rows.expectation(row, values);
+        let change = (new - cell.get()).abs();
+        if change > residual {
+            residual = change;
+        }
+        cell.set(new);
+    }
+    residual
 }
 
 /// `max_x |V(x) - max_a (r(x,a) + gamma sum_y P_a(x,y) V(y))|`, the Bellman residual of `values`.

@@ -165,7 +165,7 @@ fn exercise_mdp(mdp: &Mdp<'_>, j: &Junk) {
     let q_any = j.buf(5, sa);
     let expect_ok = (1..=MAX_ACTIONS).contains(&j.num_actions)
         && !q_any.is_empty()
-        && q_any.len() % j.num_actions == 0
+        && q_any.len().is_multiple_of(j.num_actions)
         && all_finite(&q_any)
         && j.eta.is_finite()
         && j.eta >= 0.0;
