@@ -95,6 +95,7 @@ pub mod problem;
 pub mod query;
 pub mod random;
 pub mod sampler;
+pub mod sizing;
 pub mod solve;
 pub mod tabular;
 pub mod workspace;

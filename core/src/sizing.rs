@@ -1,0 +1,306 @@
+//! The memory of an active-learning loop, computed before a line of firmware is written.
+//!
+//! [`LoopSizing`] holds the sizes that fix every buffer of [`crate::active::ActiveLearner`]
+//! (states `S`, actions `A`, transition nonzeros, parameters `P`, the reward's length, the
+//! entropy bins `K`, the queries per iteration `q`, the demonstration's capacity and how
+//! many samples are kept), and its `const fn`s give
+//!
+//! - the element counts to declare the arrays with ([`summary_len`](LoopSizing::summary_len),
+//!   [`workspace_f32_len`](LoopSizing::workspace_f32_len), ...), so a firmware's `static`
+//!   is declared from the same numbers as it is checked against;
+//! - the bytes of each buffer, as `core::mem::size_of` gives them for the owned types
+//!   ([`Workspace`](crate::Workspace), [`TransitionStorage`](crate::TransitionStorage),
+//!   [`DemoStore`](crate::active::DemoStore)) on the target it is compiled for;
+//! - the totals: [`learner_bytes`](LoopSizing::learner_bytes) (everything the learner
+//!   borrows) and [`total_bytes`](LoopSizing::total_bytes) (with the transitions, when they
+//!   are built into RAM).
+//!
+//! The formulas are the core's own: [`WorkspaceMut::f32_len`] and [`WorkspaceMut::u8_len`],
+//! [`PosteriorSummary::required_len`], and the layouts of the owned types. The
+//! integration test `core/tests/sizing.rs` checks every byte count against `size_of` of a
+//! struct that holds the buffers, and builds a learner over it.
+//!
+//! What does not change the memory: the number of samples `N` and the algorithm. The
+//! summary streams the samples (`S A K + 3 S A + reward_len` numbers however many), and both
+//! algorithms need the same buffers (the learner checks the proposal workspace for both;
+//! Algorithm 2 leaves it untouched). `N` costs memory only when each sample's `theta` and log
+//! weight are kept ([`LoopSizing::kept_samples`]); it costs time in proportion (see the
+//! crate docs' table). The stack is not counted here: the firmware example measures it
+//! (about 3 KiB on the Cortex-M4F and M3).
+//!
+//! Every count saturates at `usize::MAX` instead of overflowing, so no call panics; in a
+//! `const` an absurd size then fails the `static`'s declaration rather than wrapping.
+//!
+//! ```
+//! use active_irl_core::sizing::LoopSizing;
+//!
+//! // The firmware example: an 8x8 grid world (4 actions, at most 4 successors a row), a
+//! // tabular state reward, 10 bins, 2 queries per iteration, room for 16 pairs.
+//! const PLAN: LoopSizing = LoopSizing {
+//!     queries: 2,
+//!     ..LoopSizing::new(64, 4, 64 * 4 * 4, 64, 16)
+//! };
+//! let mut summary = [0f32; PLAN.summary_len()];
+//! assert_eq!(summary.len(), 64 * 4 * 10 + 3 * 64 * 4 + 64);
+//! assert_eq!(PLAN.workspace_bytes(), 4 * (4 * 64 + 4 * 256) + 64);
+//! // 26 KiB for the learner (to a few bytes: the demonstration store's length is a `usize`),
+//! // 7 KiB more for the transitions when they are built into RAM.
+//! assert!((26_000..27_000).contains(&PLAN.learner_bytes()));
+//! assert!((7_000..7_300).contains(&PLAN.transitions_bytes()));
+//! # summary[0] = 1.0;
+//! ```
+
+use crate::entropy::PosteriorSummary;
+use crate::mdp::Pair;
+use crate::workspace::WorkspaceMut;
+use core::mem::{align_of, size_of};
+
+/// The entropy criterion's bins `K` that [`LoopSizing::new`] assumes (the host's default).
+pub const DEFAULT_BINS: usize = 10;
+
+/// The sizes that fix the memory of an active-learning loop; see the [module](self) docs.
+///
+/// Build it with [`new`](Self::new) and change a field with the struct update syntax, in a
+/// `const`:
+///
+/// ```
+/// use active_irl_core::sizing::LoopSizing;
+/// const PLAN: LoopSizing = LoopSizing { bins: 20, queries: 3, ..LoopSizing::new(100, 4, 1_600, 100, 40) };
+/// assert_eq!(PLAN.summary_len(), 100 * 4 * 20 + 3 * 100 * 4 + 100);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LoopSizing {
+    /// The MDP's states `S`.
+    pub states: usize,
+    /// The MDP's actions `A`.
+    pub actions: usize,
+    /// The transitions' nonzeros (the `NNZ` of a [`TransitionStorage`](crate::TransitionStorage);
+    /// for a built-in world at most `S A` times [`crate::worlds::MAX_SUCCESSORS`]).
+    pub nonzeros: usize,
+    /// The reward model's parameters `P` (`S` for a tabular state reward).
+    pub params: usize,
+    /// The length of the reward the summary averages (the likelihood's `reward_len`: `S`
+    /// for a state reward, `S A` for a state-action reward; 0 for none).
+    pub reward_len: usize,
+    /// The entropy criterion's histogram bins `K`.
+    pub bins: usize,
+    /// The queries per iteration `q`.
+    pub queries: usize,
+    /// The capacity of the demonstration store: the initial pairs plus every answer.
+    pub demo_capacity: usize,
+    /// Samples whose `theta` and log weight are kept (`PosteriorBuffers::thetas` and
+    /// `log_weights`): 0 (the default, not kept) or the inference's `N`.
+    pub kept_samples: usize,
+}
+
+impl LoopSizing {
+    /// The workspaces the learner borrows: the posterior step's `solution` and `proposal`.
+    pub const WORKSPACES: usize = 2;
+    /// The `P`-vectors the learner borrows: `theta`, `grad`, `trial`, `proposal_theta`.
+    pub const PARAM_VECTORS: usize = 4;
+
+    /// `S` states, `A` actions, `nonzeros` transition nonzeros, `P` parameters and room for
+    /// `demo_capacity` demonstration pairs; a state reward (`reward_len = S`),
+    /// [`DEFAULT_BINS`] bins, one query per iteration, no samples kept.
+    pub const fn new(
+        states: usize,
+        actions: usize,
+        nonzeros: usize,
+        params: usize,
+        demo_capacity: usize,
+    ) -> Self {
+        LoopSizing {
+            states,
+            actions,
+            nonzeros,
+            params,
+            reward_len: states,
+            bins: DEFAULT_BINS,
+            queries: 1,
+            demo_capacity,
+            kept_samples: 0,
+        }
+    }
+
+    // --- Element counts, to declare the arrays with. ---
+
+    /// `S A`: the length of `Q*`, of the mean policy and of the transitions' run ends.
+    pub const fn state_actions(&self) -> usize {
+        self.states.saturating_mul(self.actions)
+    }
+
+    /// The `f32`s of one workspace: [`WorkspaceMut::f32_len`] (`4 S + 4 S A`).
+    pub const fn workspace_f32_len(&self) -> usize {
+        let limit = usize::MAX / 8;
+        if self.states > limit || self.state_actions() > limit {
+            return usize::MAX;
+        }
+        WorkspaceMut::f32_len(self.states, self.actions)
+    }
+
+    /// The bytes (`u8`) of one workspace: [`WorkspaceMut::u8_len`] (`S`).
+    pub const fn workspace_u8_len(&self) -> usize {
+        WorkspaceMut::u8_len(self.states)
+    }
+
+    /// The `f32`s of the posterior summary: [`PosteriorSummary::required_len`]
+    /// (`S A K + 3 S A + reward_len`).
+    pub const fn summary_len(&self) -> usize {
+        let sa = self.state_actions();
+        if sa.checked_mul(self.bins.saturating_add(3)).is_none() {
+            return usize::MAX;
+        }
+        let len = PosteriorSummary::required_len(self.states, self.actions, self.bins, 0);
+        len.saturating_add(self.reward_len)
+    }
+
+    // --- Bytes per buffer (on the target this is compiled for). ---
+
+    /// One owned [`Workspace<S, A>`](crate::Workspace): its `f32`s and its policy bytes,
+    /// padded to the `f32` alignment. The learner needs [`WORKSPACES`](Self::WORKSPACES).
+    pub const fn workspace_bytes(&self) -> usize {
+        let floats = self.workspace_f32_len().saturating_mul(size_of::<f32>());
+        pad(
+            floats.saturating_add(self.workspace_u8_len()),
+            align_of::<f32>(),
+        )
+    }
+
+    /// One `P`-vector of `f32`. The learner needs [`PARAM_VECTORS`](Self::PARAM_VECTORS).
+    pub const fn param_vector_bytes(&self) -> usize {
+        self.params.saturating_mul(size_of::<f32>())
+    }
+
+    /// The learner's policy (`map_policy`): `S` bytes.
+    pub const fn policy_bytes(&self) -> usize {
+        self.states
+    }
+
+    /// The posterior summary's buffer: [`summary_len`](Self::summary_len) `f32`s.
+    pub const fn summary_bytes(&self) -> usize {
+        self.summary_len().saturating_mul(size_of::<f32>())
+    }
+
+    /// The mean policy `pi_D`: `S A` `f32`s.
+    pub const fn mean_policy_bytes(&self) -> usize {
+        self.state_actions().saturating_mul(size_of::<f32>())
+    }
+
+    /// One per-state vector of `f32` (the entropy `Hbar`, and again the criterion's scores).
+    pub const fn state_vector_bytes(&self) -> usize {
+        self.states.saturating_mul(size_of::<f32>())
+    }
+
+    /// The query states of one iteration: `q` `u16`s.
+    pub const fn queries_bytes(&self) -> usize {
+        self.queries.saturating_mul(size_of::<u16>())
+    }
+
+    /// The demonstration store, a [`DemoStore<N>`](crate::active::DemoStore) of
+    /// `demo_capacity` pairs: its length (`usize`) and the pairs, padded to `usize`.
+    pub const fn demonstration_bytes(&self) -> usize {
+        let pairs = self.demo_capacity.saturating_mul(size_of::<Pair>());
+        pad(
+            pairs.saturating_add(size_of::<usize>()),
+            align_of::<usize>(),
+        )
+    }
+
+    /// The kept samples: `kept_samples` rows of `P` `f32`s (`thetas`) and `kept_samples`
+    /// `f32` log weights; 0 when none are kept.
+    pub const fn kept_samples_bytes(&self) -> usize {
+        let rows = self
+            .kept_samples
+            .saturating_mul(self.params.saturating_add(1));
+        rows.saturating_mul(size_of::<f32>())
+    }
+
+    /// A [`TransitionStorage<S, A, NNZ>`](crate::TransitionStorage): the run ends
+    /// (`S A` `u32`s), the next states (`NNZ` `u16`s), the probabilities (`NNZ` `f32`s) and
+    /// two `usize` counts, padded to `usize`. In RAM when the MDP is built at run time; an
+    /// MDP in `static` arrays (flash) needs the same bytes there instead, less the counts.
+    pub const fn transitions_bytes(&self) -> usize {
+        let run_end = self.state_actions().saturating_mul(size_of::<u32>());
+        let per_nonzero = size_of::<u16>() + size_of::<f32>();
+        let arrays = run_end.saturating_add(self.nonzeros.saturating_mul(per_nonzero));
+        pad(
+            arrays.saturating_add(2 * size_of::<usize>()),
+            align_of::<usize>(),
+        )
+    }
+
+    // --- Totals. ---
+
+    /// Everything [`ActiveBuffers`](crate::active::ActiveBuffers) borrows, as one struct of
+    /// the buffers above (two workspaces, four `P`-vectors, the policy, the summary, the mean
+    /// policy, the entropy, the scores, the queries, the demonstration store and the kept
+    /// samples) is laid out: their sum padded to `usize`.
+    pub const fn learner_bytes(&self) -> usize {
+        let parts = [
+            self.workspace_bytes().saturating_mul(Self::WORKSPACES),
+            self.param_vector_bytes()
+                .saturating_mul(Self::PARAM_VECTORS),
+            self.policy_bytes(),
+            self.summary_bytes(),
+            self.mean_policy_bytes(),
+            self.state_vector_bytes().saturating_mul(2),
+            self.queries_bytes(),
+            self.demonstration_bytes(),
+            self.kept_samples_bytes(),
+        ];
+        pad(sum(&parts), align_of::<usize>())
+    }
+
+    /// [`learner_bytes`](Self::learner_bytes) plus the
+    /// [`transitions_bytes`](Self::transitions_bytes): the RAM of a loop whose MDP is built
+    /// at run time (one struct of all the buffers, or the two apart: both are multiples of
+    /// the `usize` alignment). The stack comes on top.
+    pub const fn total_bytes(&self) -> usize {
+        self.learner_bytes()
+            .saturating_add(self.transitions_bytes())
+    }
+}
+
+/// `n` rounded up to a multiple of `align` (a power of two), saturating.
+const fn pad(n: usize, align: usize) -> usize {
+    match n.checked_add(align - 1) {
+        Some(m) => m & !(align - 1),
+        None => usize::MAX,
+    }
+}
+
+/// The saturating sum of `parts`.
+const fn sum(parts: &[usize]) -> usize {
+    let mut total = 0usize;
+    let mut i = 0;
+    while i < parts.len() {
+        total = total.saturating_add(parts[i]);
+        i += 1;
+    }
+    total
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn absurd_sizes_saturate() {
+        let huge = LoopSizing::new(usize::MAX / 2, 255, usize::MAX, usize::MAX, usize::MAX);
+        assert_eq!(huge.workspace_f32_len(), usize::MAX);
+        assert_eq!(huge.summary_len(), usize::MAX);
+        assert_eq!(huge.learner_bytes(), usize::MAX);
+        assert_eq!(huge.total_bytes(), usize::MAX);
+        assert_eq!(pad(usize::MAX - 1, 4), usize::MAX);
+    }
+
+    #[test]
+    fn the_sample_count_costs_memory_only_when_samples_are_kept() {
+        let plan = LoopSizing::new(64, 4, 1_024, 64, 16);
+        let kept = LoopSizing {
+            kept_samples: 20,
+            ..plan
+        };
+        assert_eq!(kept.learner_bytes() - plan.learner_bytes(), 20 * 65 * 4);
+    }
+}

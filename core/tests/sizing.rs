@@ -1,0 +1,303 @@
+//! `sizing::LoopSizing` against `core::mem::size_of` of structs that hold every buffer of the
+//! loop, declared from the plan's own counts; and a learner built over each struct, run for
+//! an iteration or two, so the plan's buffers are known to be the ones the loop accepts.
+
+use core::mem::size_of;
+
+use active_irl_core::active::{ActiveBuffers, ActiveLearner, DemoStore, PolicyExpert};
+use active_irl_core::entropy::PosteriorSummary;
+use active_irl_core::posterior::{Inference, PosteriorBuffers};
+use active_irl_core::query::Entropy;
+use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
+use active_irl_core::sizing::LoopSizing;
+use active_irl_core::worlds::{Chain, GridWorld, MAX_SUCCESSORS, World};
+use active_irl_core::{
+    BoxPrior, MapOptions, Mdp, Pair, Prior, Problem, RewardKind, SolveOptions, Tabular,
+    TransitionStorage, Workspace, solve,
+};
+use rand_core::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// Declares `$name`, a module with the plan `PLAN`, a struct `Memory` of every buffer of
+/// the loop (declared from `PLAN`'s counts) and `Transitions`, and a test that checks each
+/// byte count against `size_of`.
+macro_rules! plan_test {
+    ($name:ident, $plan:expr, states = $s:expr, actions = $a:expr, demo = $demo:expr, kept = $kept:expr) => {
+        mod $name {
+            use super::*;
+
+            pub const PLAN: LoopSizing = $plan;
+            pub const S: usize = $s;
+            pub const A: usize = $a;
+            pub const NNZ: usize = PLAN.nonzeros;
+            pub const P: usize = PLAN.params;
+            pub const Q: usize = PLAN.queries;
+            pub const DEMO: usize = $demo;
+            pub const KEPT: usize = $kept;
+            const _: () = assert!(PLAN.states == S && PLAN.actions == A);
+            const _: () = assert!(PLAN.demo_capacity == DEMO && PLAN.kept_samples == KEPT);
+
+            pub type Transitions = TransitionStorage<S, A, NNZ>;
+
+            /// Everything the learner borrows, in one struct.
+            pub struct Memory {
+                pub solution: Workspace<S, A>,
+                pub proposal: Workspace<S, A>,
+                pub theta: [f32; P],
+                pub grad: [f32; P],
+                pub trial: [f32; P],
+                pub proposal_theta: [f32; P],
+                pub map_policy: [u8; S],
+                pub summary: [f32; PLAN.summary_len()],
+                pub mean_policy: [f32; PLAN.state_actions()],
+                pub entropy: [f32; S],
+                pub scores: [f32; S],
+                pub queries: [u16; Q],
+                pub demonstration: DemoStore<DEMO>,
+                pub thetas: [f32; KEPT * P],
+                pub log_weights: [f32; KEPT],
+            }
+
+            impl Memory {
+                pub fn new() -> Box<Self> {
+                    Box::new(Memory {
+                        solution: Workspace::new(),
+                        proposal: Workspace::new(),
+                        theta: [0.0; P],
+                        grad: [0.0; P],
+                        trial: [0.0; P],
+                        proposal_theta: [0.0; P],
+                        map_policy: [0; S],
+                        summary: [0.0; PLAN.summary_len()],
+                        mean_policy: [0.0; PLAN.state_actions()],
+                        entropy: [0.0; S],
+                        scores: [0.0; S],
+                        queries: [0; Q],
+                        demonstration: DemoStore::new(),
+                        thetas: [0.0; KEPT * P],
+                        log_weights: [0.0; KEPT],
+                    })
+                }
+
+                pub fn buffers(&mut self) -> ActiveBuffers<'_, active_irl_core::WorkspaceMut<'_>> {
+                    ActiveBuffers {
+                        posterior: PosteriorBuffers {
+                            solution: self.solution.view(),
+                            proposal: self.proposal.view(),
+                            theta: &mut self.theta,
+                            grad: &mut self.grad,
+                            trial: &mut self.trial,
+                            proposal_theta: &mut self.proposal_theta,
+                            map_policy: &mut self.map_policy,
+                            summary: PosteriorSummary::new_checked(
+                                S,
+                                A,
+                                PLAN.bins,
+                                PLAN.reward_len,
+                                &mut self.summary,
+                            )
+                            .unwrap(),
+                            thetas: &mut self.thetas,
+                            log_weights: &mut self.log_weights,
+                        },
+                        mean_policy: &mut self.mean_policy,
+                        entropy: &mut self.entropy,
+                        scores: &mut self.scores,
+                        queries: &mut self.queries,
+                        demonstration: self.demonstration.as_mut_view(),
+                    }
+                }
+            }
+
+            #[test]
+            fn bytes_are_size_of() {
+                assert_eq!(PLAN.workspace_bytes(), size_of::<Workspace<S, A>>());
+                assert_eq!(PLAN.param_vector_bytes(), size_of::<[f32; P]>());
+                assert_eq!(PLAN.policy_bytes(), size_of::<[u8; S]>());
+                assert_eq!(
+                    PLAN.summary_len(),
+                    PosteriorSummary::required_len(S, A, PLAN.bins, PLAN.reward_len)
+                );
+                assert_eq!(PLAN.summary_bytes(), size_of::<[f32; PLAN.summary_len()]>());
+                assert_eq!(PLAN.mean_policy_bytes(), size_of::<[f32; S * A]>());
+                assert_eq!(PLAN.state_vector_bytes(), size_of::<[f32; S]>());
+                assert_eq!(PLAN.queries_bytes(), size_of::<[u16; Q]>());
+                assert_eq!(PLAN.demonstration_bytes(), size_of::<DemoStore<DEMO>>());
+                assert_eq!(
+                    PLAN.kept_samples_bytes(),
+                    size_of::<[f32; KEPT * P]>() + size_of::<[f32; KEPT]>()
+                );
+                assert_eq!(PLAN.transitions_bytes(), size_of::<Transitions>());
+                assert_eq!(PLAN.learner_bytes(), size_of::<Memory>());
+                assert_eq!(
+                    PLAN.total_bytes(),
+                    size_of::<(Memory, Transitions)>(),
+                    "the learner's memory and the transitions side by side"
+                );
+            }
+        }
+    };
+}
+
+plan_test!(
+    chain,
+    LoopSizing {
+        queries: 1,
+        ..LoopSizing::new(5, 2, 5 * 2 * MAX_SUCCESSORS, 5, 7)
+    },
+    states = 5,
+    actions = 2,
+    demo = 7,
+    kept = 0
+);
+
+plan_test!(
+    grid_8x8,
+    LoopSizing {
+        queries: 2,
+        ..LoopSizing::new(64, 4, 64 * 4 * MAX_SUCCESSORS, 64, 16)
+    },
+    states = 64,
+    actions = 4,
+    demo = 16,
+    kept = 0
+);
+
+// Odd sizes (padding), another bin count, kept samples, a state-action reward.
+plan_test!(
+    grid_3x5_kept,
+    LoopSizing {
+        bins: 7,
+        queries: 3,
+        reward_len: 15 * 4,
+        kept_samples: 9,
+        ..LoopSizing::new(15, 4, 15 * 4 * MAX_SUCCESSORS - 1, 15 * 4, 11)
+    },
+    states = 15,
+    actions = 4,
+    demo = 11,
+    kept = 9
+);
+
+fn local(samples: u32) -> Inference {
+    Inference::Local {
+        map: MapOptions::DEFAULT,
+        local: LocalOptions {
+            radius: 0.1,
+            proposal: LocalProposal::UniformBall,
+            off_box: OffBox::Clamp,
+        },
+        samples,
+    }
+}
+
+/// The greedy policy of the goal reward on `world`.
+fn target_policy<W: World>(world: &W, mdp: &Mdp<'_>, goal: &[f32], policy: &mut [u8]) {
+    let (s, a) = (world.num_states(), world.num_actions());
+    let (mut v, mut scratch, mut q) = (vec![0.0; s], vec![0.0; s], vec![0.0; s * a]);
+    let reward = active_irl_core::Reward::state(mdp, goal).unwrap();
+    solve::value_iteration(
+        mdp,
+        reward,
+        &mut v,
+        &mut scratch,
+        &mut q,
+        SolveOptions::DEFAULT,
+    )
+    .unwrap();
+    solve::greedy_policy(&q, a, policy).unwrap();
+}
+
+#[test]
+fn a_learner_runs_over_the_planned_8x8_memory() {
+    use grid_8x8::*;
+    let grid = GridWorld::new_checked(8, 8, 0.1).unwrap();
+    let mut storage = Box::new(Transitions::new());
+    let mdp = Mdp::new_checked(grid.build_into(&mut storage).unwrap(), 0.95).unwrap();
+    let mut goal = [0.0; S];
+    grid.goal_reward(grid.state(6, 5).unwrap(), &mut goal)
+        .unwrap();
+    let mut policy = [0u8; S];
+    target_policy(&grid, &mdp, &goal, &mut policy);
+
+    let mut memory = Memory::new();
+    for state in [0u16, 7, 56, 63] {
+        let action = policy[state as usize];
+        memory.demonstration.push(Pair { state, action }).unwrap();
+    }
+    let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+    prior.jittered_start(&mut rng, &mut memory.theta);
+    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, S, A), 5.0).unwrap();
+    let buffers = memory.buffers();
+    let mut learner =
+        ActiveLearner::new_checked(problem, prior, Entropy, local(5), buffers).unwrap();
+    let mut expert = PolicyExpert::new(&policy);
+    for _ in 0..2 {
+        learner.step(&mut expert, &mut rng, &mut ()).unwrap();
+    }
+    assert_eq!(learner.demonstration().len(), 4 + 2 * Q);
+}
+
+#[test]
+fn a_walk_and_kept_samples_run_over_the_planned_memory() {
+    use grid_3x5_kept::*;
+    let grid = GridWorld::new_checked(3, 5, 0.1).unwrap();
+    let mut storage = Box::new(Transitions::new());
+    let mdp = Mdp::new_checked(grid.build_into(&mut storage).unwrap(), 0.9).unwrap();
+    let mut goal = [0.0; S];
+    grid.goal_reward(grid.state(2, 4).unwrap(), &mut goal)
+        .unwrap();
+    let mut policy = [0u8; S];
+    target_policy(&grid, &mdp, &goal, &mut policy);
+
+    let mut memory = Memory::new();
+    memory
+        .demonstration
+        .push(Pair {
+            state: 0,
+            action: policy[0],
+        })
+        .unwrap();
+    let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+    prior.jittered_start(&mut rng, &mut memory.theta);
+    let model = Tabular::new(RewardKind::StateAction, S, A);
+    let problem = Problem::new_checked(mdp, model, 5.0).unwrap();
+    let walk = Inference::PolicyWalk {
+        walk: WalkOptions {
+            step: WalkStep::Uniform(0.25),
+            burn_in: 10,
+            thinning: 2,
+        },
+        samples: KEPT as u32,
+    };
+    let mut learner =
+        ActiveLearner::new_checked(problem, prior, Entropy, walk, memory.buffers()).unwrap();
+    let mut expert = PolicyExpert::new(&policy);
+    learner.step(&mut expert, &mut rng, &mut ()).unwrap();
+    assert_eq!(learner.sample_thetas().len(), KEPT * P);
+}
+
+#[test]
+fn the_chain_plan_builds_a_learner() {
+    use chain::*;
+    let world = Chain::new_checked(S).unwrap();
+    let mut storage = Box::new(Transitions::new());
+    let mdp = Mdp::new_checked(world.build_into(&mut storage).unwrap(), 0.9).unwrap();
+    let mut memory = Memory::new();
+    memory
+        .demonstration
+        .push(Pair {
+            state: 0,
+            action: 1,
+        })
+        .unwrap();
+    memory.theta.fill(0.5);
+    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, S, A), 2.0).unwrap();
+    let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
+    let mut learner =
+        ActiveLearner::new_checked(problem, prior, Entropy, local(4), memory.buffers()).unwrap();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+    assert_eq!(learner.ask(&mut rng).unwrap().len(), Q);
+}
