@@ -75,13 +75,15 @@
 //! ```
 #![no_std]
 #![forbid(unsafe_code)]
-#![warn(missing_docs)]
+#![deny(missing_docs)]
+#![cfg_attr(docsrs, feature(doc_cfg))]
 
 pub mod active;
 pub mod entropy;
 pub mod error;
 pub mod gradient;
 #[cfg(feature = "embedded-hal")]
+#[cfg_attr(docsrs, doc(cfg(feature = "embedded-hal")))]
 pub mod hal;
 pub mod likelihood;
 pub mod map;
