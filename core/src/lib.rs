@@ -1,8 +1,4 @@
-//! # active-irl-core
-//!
-//! Active learning for reward estimation in inverse reinforcement learning (Lopes, Melo,
-//! Montesano, ECML PKDD 2009), without an allocator, without `unsafe` and without panics:
-//! every public entry point validates its inputs and returns an [`Error`].
+#![doc = include_str!("../README.md")]
 //!
 //! ## The pipeline, top-down
 //!
