@@ -1,4 +1,6 @@
-//! Active IRL (Algorithm 2: MAP + local sampler + entropy queries) on a Cortex-M4F.
+//! Active IRL (Algorithm 2: MAP + local sampler + entropy queries) on a Cortex-M4F
+//! (`thumbv7em-none-eabihf`, QEMU's mps2-an386) or a Cortex-M3 without an FPU
+//! (`thumbv7m-none-eabi`, mps2-an385): the same source for both.
 //!
 //! An 8x8 slippery grid world with a goal reward is built by the core's `GridWorld`; a
 //! simulated teacher who knows the goal answers the learner's queries through
@@ -6,17 +8,25 @@
 //! `active-irl active --algorithm 2 --model tabular` on the host sets it up (the same start
 //! `theta`, the same generator stream, the same settings), so the queried states and the
 //! final policy error are the host's. Everything lives in one zero-initialised `static` and
-//! on the stack: there is no allocator.
+//! on the stack: there is no allocator. The learner's part of the `static` is declared from
+//! the core's `sizing::LoopSizing`, and checked against it at compile time.
 //!
-//! Machine-readable lines (parsed by `scripts/firmware-check`):
-//! `CONFIG ...`, `CALIBRATE ...`, `ITER ...` (one per iteration, with instruction counts per
-//! phase), `RESULT ...`, `STACK ...`, then `DONE`. Any error or panic exits with a non-zero
-//! semihosting status.
+//! The sizes come from `build.rs` (`FIRMWARE_GRID`, `FIRMWARE_ALGORITHM`, `FIRMWARE_SAMPLES`,
+//! ...; unset, the checked run's), so `scripts/firmware-sizes` measures other sizes with the
+//! same program.
+//!
+//! Machine-readable lines (parsed by `scripts/firmware-check` and `scripts/firmware-sizes`):
+//! `CALIBRATE ...`, `MATH ...` (instructions per `exp` and `ln` call), `PLAN ...` (the
+//! sizing's bytes), `TARGET ...`, `CONFIG ...`, `ITER ...` (one per iteration, with
+//! instruction counts per phase), `TOTAL ...`, `RESULT ...`, `POLICY ...`, `THETA ...`,
+//! `STACK ...`, then `DONE`. Any error or panic exits with a non-zero semihosting status.
 
 #![no_std]
 #![no_main]
 
 use core::cell::Cell;
+use core::hint::black_box;
+use core::mem::size_of;
 use core::sync::atomic::{AtomicU32, Ordering};
 
 use active_irl_core::active::{
@@ -26,11 +36,12 @@ use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::hal::{PinExpert, PinExpertConfig, Presenter};
 use active_irl_core::posterior::{Inference, PosteriorBuffers};
 use active_irl_core::query::{Entropy, top_states};
-use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox};
-use active_irl_core::worlds::{GridWorld, World};
+use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
+use active_irl_core::sizing::LoopSizing;
+use active_irl_core::worlds::{GridWorld, MAX_SUCCESSORS, World};
 use active_irl_core::{
     BoxPrior, Error, Field, MapOptions, Mdp, Pair, Prior, Problem, Reward, RewardKind,
-    SolveOptions, Tabular, TransitionStorage, Workspace, solve,
+    SolveOptions, Tabular, TransitionStorage, Workspace, math, solve,
 };
 use cortex_m::peripheral::SYST;
 use cortex_m::peripheral::syst::SystClkSource;
@@ -41,33 +52,40 @@ use embedded_hal::delay::DelayNs;
 use embedded_hal::digital::{ErrorKind, ErrorType, InputPin, OutputPin};
 use rand_core::{Rng, SeedableRng, TryRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
+use static_cell::ConstStaticCell;
 
 // --- The experiment (printed in the CONFIG line; the host run is built from it). ---
 
-const WIDTH: usize = 8;
-const HEIGHT: usize = 8;
+// WIDTH, HEIGHT, ALGORITHM, SAMPLES, BURN_IN, THINNING, ITERATIONS (see build.rs).
+include!(concat!(env!("OUT_DIR"), "/config.rs"));
 const SLIP: f32 = 0.1;
 const GAMMA: f32 = 0.95;
 const GOAL: (usize, usize) = (6, 5);
 const SEED: u64 = 7;
-const ITERATIONS: usize = 6;
 const QUERIES: usize = 2;
-const SAMPLES: u32 = 20;
 const RADIUS: f32 = 0.1;
+/// PolicyWalk's grid step: the host's default, a twentieth of the box side.
+const DELTA: f32 = (HI - LO) / 20.0;
 const ETA: f32 = 5.0;
 const BINS: usize = 10;
 const LO: f32 = 0.0;
 const HI: f32 = 1.0;
-/// The states of the initial demonstration; the teacher gives their actions.
-const DEMO_STATES: [u16; 4] = [0, 7, 56, 63];
-
 const S: usize = WIDTH * HEIGHT;
 const A: usize = GridWorld::NUM_ACTIONS;
 /// Tabular state reward: one parameter per state.
 const P: usize = S;
-const NNZ: usize = S * A * 4;
-const SUMMARY_LEN: usize = PosteriorSummary::required_len(S, A, BINS, P);
+const NNZ: usize = S * A * MAX_SUCCESSORS;
+/// The states of the initial demonstration (the four corners); the teacher gives their
+/// actions.
+const DEMO_STATES: [u16; 4] = [0, (WIDTH - 1) as u16, (S - WIDTH) as u16, (S - 1) as u16];
 const DEMO_CAPACITY: usize = DEMO_STATES.len() + ITERATIONS * QUERIES;
+
+/// The learner's memory, sized by the core: everything below is declared from it.
+const PLAN: LoopSizing = LoopSizing {
+    bins: BINS,
+    queries: QUERIES,
+    ..LoopSizing::new(S, A, NNZ, P, DEMO_CAPACITY)
+};
 
 /// SysTick runs from the 25 MHz core clock of the mps2-an386; under `-icount shift=0` one
 /// instruction is one nanosecond, so one tick is 40 instructions (checked by CALIBRATE).
@@ -75,25 +93,35 @@ const INSTRUCTIONS_PER_TICK: u64 = 40;
 
 // --- Memory: everything big, in one zero-initialised static (.bss). ---
 
-struct Memory {
+/// Everything the learner borrows (`ActiveBuffers`), declared from [`PLAN`].
+struct LoopMemory {
     ws: Workspace<S, A>,
     proposal: Workspace<S, A>,
     theta: [f32; P],
     grad: [f32; P],
     trial: [f32; P],
     proposal_theta: [f32; P],
-    summary: [f32; SUMMARY_LEN],
-    scores: [f32; S],
-    mean_policy: [f32; S * A],
-    entropy: [f32; S],
     map_policy: [u8; S],
-    queries: [u16; QUERIES],
+    summary: [f32; PLAN.summary_len()],
+    mean_policy: [f32; PLAN.state_actions()],
+    entropy: [f32; S],
+    scores: [f32; S],
+    queries: [u16; PLAN.queries],
+    demo: DemoStore<DEMO_CAPACITY>,
+}
+
+// The plan is the memory, byte for byte, on this target.
+const _: () = assert!(size_of::<LoopMemory>() == PLAN.learner_bytes());
+const _: () = assert!(size_of::<TransitionStorage<S, A, NNZ>>() == PLAN.transitions_bytes());
+
+/// The firmware's own buffers: the prior's box, the teacher's target, and the scratch of the
+/// standalone phase measurements.
+struct Scratch {
     lo: [f32; P],
     hi: [f32; P],
     goal_reward: [f32; S],
     target_q: [f32; S * A],
     target_policy: [u8; S],
-    /// Scratch of the standalone phase measurements.
     values: [f32; S],
     values_scratch: [f32; S],
     q: [f32; S * A],
@@ -102,58 +130,52 @@ struct Memory {
     queries_again: [u16; QUERIES],
 }
 
+struct Memory {
+    learner: LoopMemory,
+    transitions: TransitionStorage<S, A, NNZ>,
+    scratch: Scratch,
+}
+
 impl Memory {
     const fn new() -> Self {
         Memory {
-            ws: Workspace::new(),
-            proposal: Workspace::new(),
-            theta: [0.0; P],
-            grad: [0.0; P],
-            trial: [0.0; P],
-            proposal_theta: [0.0; P],
-            summary: [0.0; SUMMARY_LEN],
-            scores: [0.0; S],
-            mean_policy: [0.0; S * A],
-            entropy: [0.0; S],
-            map_policy: [0; S],
-            queries: [0; QUERIES],
-            lo: [0.0; P],
-            hi: [0.0; P],
-            goal_reward: [0.0; S],
-            target_q: [0.0; S * A],
-            target_policy: [0; S],
-            values: [0.0; S],
-            values_scratch: [0.0; S],
-            q: [0.0; S * A],
-            entropy_again: [0.0; S],
-            mean_again: [0.0; S * A],
-            queries_again: [0; QUERIES],
+            learner: LoopMemory {
+                ws: Workspace::new(),
+                proposal: Workspace::new(),
+                theta: [0.0; P],
+                grad: [0.0; P],
+                trial: [0.0; P],
+                proposal_theta: [0.0; P],
+                map_policy: [0; S],
+                summary: [0.0; PLAN.summary_len()],
+                mean_policy: [0.0; PLAN.state_actions()],
+                entropy: [0.0; S],
+                scores: [0.0; S],
+                queries: [0; PLAN.queries],
+                demo: DemoStore::new(),
+            },
+            transitions: TransitionStorage::new(),
+            scratch: Scratch {
+                lo: [0.0; P],
+                hi: [0.0; P],
+                goal_reward: [0.0; S],
+                target_q: [0.0; S * A],
+                target_policy: [0; S],
+                values: [0.0; S],
+                values_scratch: [0.0; S],
+                q: [0.0; S * A],
+                entropy_again: [0.0; S],
+                mean_again: [0.0; S * A],
+                queries_again: [0; QUERIES],
+            },
         }
     }
 }
 
-/// All zeros, so it lands in .bss (no flash image).
-static mut MEMORY: Memory = Memory::new();
-/// Apart from [`MEMORY`]: `TransitionStorage::new()` is not all zeros (its `num_states` is
-/// `S`), so this one is in .data and its 7 KiB initial image takes flash too.
-static mut TRANSITIONS: TransitionStorage<S, A, NNZ> = TransitionStorage::new();
-
-/// The one `&mut` to each of [`MEMORY`] and [`TRANSITIONS`]. `static mut` rather than
-/// `cortex_m::singleton!`, whose initialiser would build the 30 KiB value on the stack first.
-fn memory() -> (
-    &'static mut Memory,
-    &'static mut TransitionStorage<S, A, NNZ>,
-) {
-    static TAKEN: AtomicU32 = AtomicU32::new(0);
-    assert!(TAKEN.swap(1, Ordering::Relaxed) == 0, "memory taken twice");
-    // SAFETY: reached once (checked above), so these are the only references ever made.
-    unsafe {
-        (
-            &mut *core::ptr::addr_of_mut!(MEMORY),
-            &mut *core::ptr::addr_of_mut!(TRANSITIONS),
-        )
-    }
-}
+/// All zeros, so it lands in .bss (no flash image). `ConstStaticCell::take` hands out the one
+/// `&'static mut` without building the value on the stack first (as `cortex_m::singleton!`
+/// would) and without `unsafe`.
+static MEMORY: ConstStaticCell<Memory> = ConstStaticCell::new(Memory::new());
 
 // --- Instruction counting with SysTick. ---
 
@@ -376,6 +398,53 @@ impl DelayNs for Clock<'_> {
     }
 }
 
+// --- Helpers of the run. ---
+
+/// The host's `snap_to_grid` for one parameter: the grid point `lo + k delta` nearest to `t`
+/// inside the box (the start of PolicyWalk).
+fn snap_to_grid(t: f32, lo: f32, hi: f32, delta: f32) -> f32 {
+    let max_k = libm::floorf((hi - lo) / delta).max(0.0);
+    let k = libm::roundf((t.clamp(lo, hi) - lo) / delta).clamp(0.0, max_k);
+    let v = lo + k * delta;
+    // Rounding of `lo + k delta` may overshoot `hi` by an ulp.
+    if v > hi {
+        (lo + (k - 1.0).max(0.0) * delta).min(hi)
+    } else {
+        v
+    }
+}
+
+/// Instructions per call of the core's `exp` and `ln` (the backends that `fast-math`
+/// switches), over 1,000 arguments spread like the likelihood's: `exp` on `[-20, 0]`, `ln`
+/// on `(0, 1]`.
+fn math_costs() {
+    const CALLS: u32 = 1_000;
+    let time = |f: fn(f32) -> f32, arg: fn(u32) -> f32| {
+        // The loop alone, then the loop with the call.
+        let t0 = ticks();
+        let mut acc = 0.0f32;
+        for i in 0..CALLS {
+            acc += black_box(arg(black_box(i)));
+        }
+        let t1 = ticks();
+        for i in 0..CALLS {
+            acc += f(black_box(arg(black_box(i))));
+        }
+        let t2 = ticks();
+        black_box(acc);
+        let with = instructions(t1, t2);
+        let without = instructions(t0, t1);
+        with.saturating_sub(without) / CALLS as u64
+    };
+    let exp = time(math::exp, |i| -20.0 * i as f32 / CALLS as f32);
+    let ln = time(math::ln, |i| (i + 1) as f32 / CALLS as f32);
+    defmt::info!(
+        "MATH exp_instructions={=u64} ln_instructions={=u64}",
+        exp,
+        ln
+    );
+}
+
 // --- The run. ---
 
 fn fail(what: &str, e: Error) -> ! {
@@ -411,9 +480,24 @@ fn main() -> ! {
         calibration_ticks
     );
 
-    let (m, storage) = memory();
+    math_costs();
+    defmt::info!(
+        "PLAN learner_bytes={=usize} transitions_bytes={=usize} total_bytes={=usize} memory_bytes={=usize}",
+        PLAN.learner_bytes(),
+        PLAN.transitions_bytes(),
+        PLAN.total_bytes(),
+        size_of::<Memory>(),
+    );
+
+    let memory = MEMORY.take();
+    let (l, storage, m) = (
+        &mut memory.learner,
+        &mut memory.transitions,
+        &mut memory.scratch,
+    );
     let grid = GridWorld::new_checked(WIDTH, HEIGHT, SLIP).or_fail("grid");
     let transitions = grid.build_into(storage).or_fail("grid build");
+    let nonzeros = transitions.num_nonzeros();
     let mdp = Mdp::new_checked(transitions, GAMMA).or_fail("mdp");
     let goal = grid.state(GOAL.0, GOAL.1).unwrap_or(0);
     grid.goal_reward(goal, &mut m.goal_reward).or_fail("goal");
@@ -433,16 +517,16 @@ fn main() -> ! {
     let target_solve = instructions(t0, ticks());
     solve::greedy_policy(&m.target_q, A, &mut m.target_policy).or_fail("target policy");
     defmt::info!(
-        "TARGET solve_instructions={=u64} sweeps={=u32}",
+        "TARGET solve_instructions={=u64} sweeps={=u32} nonzeros={=usize}",
         target_solve,
-        report.iterations
+        report.iterations,
+        nonzeros
     );
     let teacher = Teacher::new(&m.target_policy);
 
-    let mut demo = DemoStore::<DEMO_CAPACITY>::new();
     for &state in &DEMO_STATES {
         let action = m.target_policy[state as usize];
-        if demo.push(Pair { state, action }).is_err() {
+        if l.demo.push(Pair { state, action }).is_err() {
             fail(
                 "demo",
                 Error::Capacity {
@@ -454,7 +538,7 @@ fn main() -> ! {
     }
     let demo_actions = DEMO_STATES.map(|s| m.target_policy[s as usize]);
     defmt::info!(
-        "CONFIG width={=usize} height={=usize} slip={=f32} gamma={=f32} goal_x={=usize} goal_y={=usize} seed={=u64} iterations={=usize} queries_per_iter={=usize} samples={=u32} radius={=f32} eta={=f32} bins={=usize} lo={=f32} hi={=f32} demo_states={=[?]} demo_actions={=[u8]} fast_math={=bool}",
+        "CONFIG width={=usize} height={=usize} slip={=f32} gamma={=f32} goal_x={=usize} goal_y={=usize} seed={=u64} algorithm={=u32} iterations={=usize} queries_per_iter={=usize} samples={=u32} radius={=f32} delta={=f32} burn_in={=u32} thinning={=u32} eta={=f32} bins={=usize} lo={=f32} hi={=f32} demo_states={=[?]} demo_actions={=[u8]} fast_math={=bool}",
         WIDTH,
         HEIGHT,
         SLIP,
@@ -462,10 +546,14 @@ fn main() -> ! {
         GOAL.0,
         GOAL.1,
         SEED,
+        ALGORITHM,
         ITERATIONS,
         QUERIES,
         SAMPLES,
         RADIUS,
+        DELTA,
+        BURN_IN,
+        THINNING,
         ETA,
         BINS,
         LO,
@@ -475,7 +563,8 @@ fn main() -> ! {
         cfg!(feature = "fast-math"),
     );
 
-    // As the host's `loop_start`: one generator, first the jittered start, then the loop.
+    // As the host's `loop_start`: one generator, first the jittered start (snapped to
+    // PolicyWalk's grid for Algorithm 1), then the loop.
     m.lo.fill(LO);
     m.hi.fill(HI);
     let prior = BoxPrior::per_parameter(&m.lo, &m.hi).or_fail("bounds");
@@ -483,35 +572,55 @@ fn main() -> ! {
         inner: Xoshiro256PlusPlus::seed_from_u64(SEED),
         first_draw: None,
     };
-    prior.jittered_start(&mut rng.inner, &mut m.theta);
-    let inference = Inference::Local {
-        map: MapOptions::DEFAULT,
-        local: LocalOptions {
-            radius: RADIUS,
-            proposal: LocalProposal::UniformBall,
-            off_box: OffBox::Clamp,
-        },
-        samples: SAMPLES,
+    prior.jittered_start(&mut rng.inner, &mut l.theta);
+    let inference = if ALGORITHM == 1 {
+        for t in l.theta.iter_mut() {
+            *t = snap_to_grid(*t, LO, HI, DELTA);
+        }
+        Inference::PolicyWalk {
+            walk: WalkOptions {
+                step: WalkStep::Uniform(DELTA),
+                burn_in: BURN_IN,
+                thinning: THINNING,
+            },
+            samples: SAMPLES,
+        }
+    } else {
+        Inference::Local {
+            map: MapOptions::DEFAULT,
+            local: LocalOptions {
+                radius: RADIUS,
+                proposal: LocalProposal::UniformBall,
+                off_box: OffBox::Clamp,
+            },
+            samples: SAMPLES,
+        }
     };
     let buffers = ActiveBuffers {
         posterior: PosteriorBuffers {
-            solution: m.ws.view(),
-            proposal: m.proposal.view(),
-            theta: &mut m.theta,
-            grad: &mut m.grad,
-            trial: &mut m.trial,
-            proposal_theta: &mut m.proposal_theta,
-            map_policy: &mut m.map_policy,
-            summary: PosteriorSummary::new_checked(S, A, BINS, P, &mut m.summary)
-                .or_fail("summary"),
+            solution: l.ws.view(),
+            proposal: l.proposal.view(),
+            theta: &mut l.theta,
+            grad: &mut l.grad,
+            trial: &mut l.trial,
+            proposal_theta: &mut l.proposal_theta,
+            map_policy: &mut l.map_policy,
+            summary: PosteriorSummary::new_checked(
+                S,
+                A,
+                PLAN.bins,
+                PLAN.reward_len,
+                &mut l.summary,
+            )
+            .or_fail("summary"),
             thetas: &mut [],
             log_weights: &mut [],
         },
-        mean_policy: &mut m.mean_policy,
-        entropy: &mut m.entropy,
-        scores: &mut m.scores,
-        queries: &mut m.queries,
-        demonstration: demo.as_mut_view(),
+        mean_policy: &mut l.mean_policy,
+        entropy: &mut l.entropy,
+        scores: &mut l.scores,
+        queries: &mut l.queries,
+        demonstration: l.demo.as_mut_view(),
     };
     let model = Tabular::new(RewardKind::State, S, A);
     let problem = Problem::new_checked(mdp, model, ETA).or_fail("problem");
@@ -710,9 +819,12 @@ unsafe fn HardFault(_frame: &ExceptionFrame) -> ! {
     }
 }
 
+/// `info` is left unread: reading any of it (the message, even the location) keeps every
+/// panic site's formatting code, `core::fmt` with its float printing, about 30 KiB of flash
+/// (docs/EMBEDDED.md).
 #[panic_handler]
-fn panic(info: &core::panic::PanicInfo<'_>) -> ! {
-    defmt::error!("PANIC {}", defmt::Display2Format(info));
+fn panic(_info: &core::panic::PanicInfo<'_>) -> ! {
+    defmt::error!("PANIC");
     debug::exit(debug::EXIT_FAILURE);
     loop {
         cortex_m::asm::bkpt();
