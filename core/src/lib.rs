@@ -72,6 +72,14 @@
 #![no_std]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
+// With the MSRV at 1.89 (nalgebra 0.35's), clippy asks for let chains (1.88) and
+// `is_multiple_of` (1.87) where the code was written for 1.85; the modules' owners will
+// take them up.
+#![allow(
+    clippy::collapsible_if,
+    clippy::manual_is_multiple_of,
+    reason = "written for a 1.85 MSRV; the MSRV is 1.89 since nalgebra 0.35"
+)]
 #![cfg_attr(docsrs, feature(doc_cfg))]
 
 pub mod active;
