@@ -192,8 +192,9 @@ pub struct MapIterate {
 
 /// The length of the L-BFGS pair buffer ([`MapBuffers::pairs`]) for `num_params` parameters
 /// and a memory of `memory`: `2 memory P` (the steps `s` and the gradient changes `y`).
+/// Saturates at `usize::MAX` instead of overflowing.
 pub const fn pairs_len(num_params: usize, memory: usize) -> usize {
-    2 * memory * num_params
+    memory.saturating_mul(2).saturating_mul(num_params)
 }
 
 /// `a . b`.
