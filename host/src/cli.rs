@@ -5,12 +5,12 @@
 //! writes one message naming the file, field and index to stderr and exits with code 2; on
 //! success it writes one result (human-readable, or one JSON object with `--json`) to stdout.
 
-use std::io::Write;
-
 use clap::{Parser, Subcommand};
 
 use crate::commands::{active, experiment, generate, loglik, map, posterior, query, solve};
-use crate::errors::{CliError, EXIT_BAD_INPUT, EXIT_FAILURE};
+use crate::errors::{CliError, EXIT_BAD_INPUT};
+use crate::io::{DEFAULT_MAX_INPUT_BYTES, set_max_input_bytes};
+use crate::output;
 
 /// Active inverse reinforcement learning (Lopes, Melo, Montesano 2009).
 #[derive(Parser, Debug)]
@@ -19,6 +19,26 @@ pub struct Cli {
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
+    /// The largest input file read (MDP, demonstration, answer file), in bytes, or with a
+    /// suffix K, M or G (powers of 1024); a larger one is refused.
+    #[arg(long, global = true, value_parser = parse_size, default_value_t = DEFAULT_MAX_INPUT_BYTES)]
+    pub max_input_bytes: u64,
+}
+
+/// A byte count: digits, optionally followed by `K`, `M` or `G` (powers of 1024).
+fn parse_size(text: &str) -> Result<u64, String> {
+    let (digits, shift) = match text.char_indices().last() {
+        Some((at, 'k' | 'K')) => (&text[..at], 10),
+        Some((at, 'm' | 'M')) => (&text[..at], 20),
+        Some((at, 'g' | 'G')) => (&text[..at], 30),
+        _ => (text, 0),
+    };
+    let n: u64 = digits
+        .parse()
+        .map_err(|_| format!("{text:?} is not a byte count (digits, optionally K, M or G)"))?;
+    n.checked_mul(1 << shift)
+        .filter(|&n| n > 0)
+        .ok_or_else(|| format!("{text} is not between 1 byte and 2^64 - 1 bytes"))
 }
 
 /// The subcommands.
@@ -51,27 +71,18 @@ pub fn main_with_args(args: impl IntoIterator<Item = std::ffi::OsString>) -> i32
         Ok(cli) => cli,
         Err(e) => {
             let code = if e.use_stderr() { EXIT_BAD_INPUT } else { 0 };
+            // clap's own help and errors; a closed pipe or a full disk is not worth a panic.
             let _ = e.print();
             return code;
         }
     };
-    match run(&cli.command) {
-        Ok(out) => {
-            let mut stdout = std::io::stdout().lock();
-            match stdout
-                .write_all(out.as_bytes())
-                .and_then(|_| stdout.flush())
-            {
-                Ok(()) => 0,
-                Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => 0,
-                Err(e) => {
-                    eprintln!("active-irl: writing the result: {e}");
-                    EXIT_FAILURE
-                }
-            }
-        }
+    set_max_input_bytes(cli.max_input_bytes);
+    match run(&cli.command).and_then(|out| output::stdout(&out)) {
+        Ok(()) => 0,
+        Err(e) if e.is_quiet() => e.code,
         Err(e) => {
-            eprintln!("active-irl: {e}");
+            // Nowhere is left to report a failure of stderr itself.
+            let _ = output::stderr(&format!("active-irl: {e}\n"));
             e.code
         }
     }

@@ -35,6 +35,20 @@ impl CliError {
             code: EXIT_FAILURE,
         }
     }
+
+    /// The reader of stdout went away (`| head -n 1`): the command ends quietly, with exit
+    /// code 0 and no message.
+    pub fn closed_pipe() -> Self {
+        CliError {
+            message: String::new(),
+            code: 0,
+        }
+    }
+
+    /// Whether this ends the command quietly ([`CliError::closed_pipe`]).
+    pub fn is_quiet(&self) -> bool {
+        self.code == 0
+    }
 }
 
 impl fmt::Display for CliError {
@@ -61,3 +75,38 @@ impl<T> Context<T> for Result<T, active_irl_core::Error> {
         self.map_err(|e| CliError::input(format!("{what}: {e}")))
     }
 }
+
+/// A solve that overflowed `f32` (the core's "q[i]: not a finite number" from finite inputs),
+/// told as what it is: `source` names where the reward came from (`"FILE: reward"`,
+/// `"--theta"`), the state is named, and what to do; any other core error is bad input with
+/// the context `what`.
+pub fn solve_error(
+    e: active_irl_core::Error,
+    what: &str,
+    source: &str,
+    num_actions: usize,
+) -> CliError {
+    use active_irl_core::{Error, Field};
+    let state = match e {
+        Error::NotFinite {
+            field: Field::Q,
+            at,
+            ..
+        } => Some(at / num_actions.max(1)),
+        Error::NotFinite {
+            field: Field::Values,
+            at,
+        } => Some(at),
+        _ => None,
+    };
+    match state {
+        Some(x) => CliError::input(format!(
+            "{source}: the values overflow a 32-bit float (beyond {:e}) at state {x}: \
+             the discounted sum of rewards must stay below that; scale the reward down",
+            f32::MAX
+        )),
+        None => CliError::input(format!("{what}: {e}")),
+    }
+}
+
+impl std::error::Error for CliError {}

@@ -9,7 +9,8 @@
 //!    another; `experiment` hands over to [`experiments`], whose modules share
 //!    [`experiments::common`] and never import each other;
 //! 4. the shared leaf modules: [`errors`], [`setup`], [`model`], [`memory`], [`evaluation`],
-//!    [`posterior_step`], [`rendering`], [`optimal`] and [`io`] (the file formats); they
+//!    [`posterior_step`], [`rendering`], [`optimal`], [`output`] (every write) and [`io`] (the
+//!    file formats); they
 //!    import each other (without a cycle) and the core, never a command, an experiment or
 //!    the command line;
 //! 5. the core, `active-irl-core`.
@@ -24,6 +25,7 @@ pub mod io;
 pub mod memory;
 pub mod model;
 pub mod optimal;
+pub mod output;
 pub mod posterior_step;
 pub mod rendering;
 pub mod setup;

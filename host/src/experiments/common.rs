@@ -9,10 +9,13 @@ use active_irl_core::mdp::PADDED_WIDTH;
 use active_irl_core::query::{random_distinct, select_top};
 use active_irl_core::worlds::{GridWorld, World};
 use active_irl_core::{Mdp, Transitions};
+use plotters::coord::Shift;
+use plotters::prelude::{DrawingArea, IntoDrawingArea, SVGBackend};
 use rand_core::Rng;
 use serde_json::Value;
 
 use crate::errors::{CliError, Context};
+use crate::output::write_atomic;
 
 /// The seed of trial `trial` (and of an independent `stream` within it) from the run's seed:
 /// a SplitMix64 mix, so neighbouring seeds give unrelated generators.
@@ -35,12 +38,24 @@ pub fn create_out(dir: &Path) -> Result<(), CliError> {
     })
 }
 
-/// Writes one output file.
+/// Writes one output file, whole or not at all ([`write_atomic`]).
 pub fn write_file(dir: &Path, name: &str, contents: &str) -> Result<PathBuf, CliError> {
     let path = dir.join(name);
-    std::fs::write(&path, contents)
-        .map_err(|e| CliError::failure(format!("{}: cannot write: {e}", path.display())))?;
+    write_atomic(&path, contents.as_bytes())?;
     Ok(path)
+}
+
+/// Draws an SVG figure of `size` pixels with `draw` (given the whole drawing area) into
+/// memory, then writes it to `path` whole or not at all ([`write_atomic`]).
+pub fn write_svg(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), Box<dyn std::error::Error>>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let mut svg = String::new();
+    draw(SVGBackend::with_string(&mut svg, size).into_drawing_area())?;
+    write_atomic(path, svg.as_bytes())?;
+    Ok(())
 }
 
 /// Writes `summary.json` (pretty-printed).

@@ -28,7 +28,7 @@ use serde_json::json;
 
 use super::common::{
     GridMdp, at_least, create_out, files_in, plot_error, progress, random_queries, seconds,
-    trial_seed, write_summary,
+    trial_seed, write_summary, write_svg,
 };
 use crate::errors::{CliError, Context};
 use crate::memory::StepMemory;
@@ -51,16 +51,16 @@ pub struct CostArgs {
     #[arg(long, default_value_t = 20)]
     pub demo_size: usize,
     /// The slip probability.
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.1)]
     pub slip: f32,
     /// The discount.
-    #[arg(long, default_value_t = 0.95)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.95)]
     pub gamma: f32,
     /// The expert's and the learner's `eta`.
-    #[arg(long, default_value_t = 50.0)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 50.0)]
     pub eta: f32,
     /// Algorithm 1: PolicyWalk's grid step on the `[0, 1]` box.
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.05)]
     pub delta: f32,
     /// Algorithm 1: burn-in steps.
     #[arg(long, default_value_t = 2000)]
@@ -75,7 +75,7 @@ pub struct CostArgs {
     #[arg(long, default_value_t = 20)]
     pub samples: usize,
     /// Algorithm 2: the ball radius (default `0.1 sqrt(S)`).
-    #[arg(long)]
+    #[arg(value_parser = crate::setup::f32_flag, long)]
     pub radius: Option<f32>,
     /// The output folder.
     #[arg(long, default_value = "results/cost")]
@@ -325,38 +325,39 @@ pub fn run(args: &CostArgs) -> Result<String, CliError> {
 
 /// A bar chart of the solves (log scale) of both methods.
 fn draw(path: &std::path::Path, alg1: f64, alg2: f64) -> Result<(), Box<dyn std::error::Error>> {
-    let root = SVGBackend::new(path, (560, 400)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let top = alg1.max(12000.0) * 2.0;
-    let mut chart = ChartBuilder::on(&root)
-        .caption("MDP solves per posterior estimate", ("sans-serif", 18))
-        .margin(12)
-        .x_label_area_size(36)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0f64..4.0f64, (1.0f64..top).log_scale())?;
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
-        .x_labels(0)
-        .y_desc("solves (log scale)")
-        .draw()?;
-    let bars = [
-        (0.3, alg1, BLUE.mix(1.0), "Alg. 1 (ours)"),
-        (1.1, 12000.0, BLUE.mix(0.4), "Alg. 1 (paper)"),
-        (2.1, alg2, RED.mix(1.0), "Alg. 2 (ours)"),
-        (2.9, 70.0, RED.mix(0.4), "Alg. 2 (paper)"),
-    ];
-    for (x, v, color, label) in bars {
-        chart.draw_series(std::iter::once(Rectangle::new(
-            [(x, 1.0), (x + 0.7, v.max(1.0))],
-            color.filled(),
-        )))?;
-        chart.draw_series(std::iter::once(Text::new(
-            format!("{label}: {v:.0}"),
-            (x, v.max(1.0) * 1.3),
-            ("sans-serif", 12),
-        )))?;
-    }
-    root.present()?;
-    Ok(())
+    write_svg(path, (560, 400), |root| {
+        root.fill(&WHITE)?;
+        let top = alg1.max(12000.0) * 2.0;
+        let mut chart = ChartBuilder::on(&root)
+            .caption("MDP solves per posterior estimate", ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0f64..4.0f64, (1.0f64..top).log_scale())?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(0)
+            .y_desc("solves (log scale)")
+            .draw()?;
+        let bars = [
+            (0.3, alg1, BLUE.mix(1.0), "Alg. 1 (ours)"),
+            (1.1, 12000.0, BLUE.mix(0.4), "Alg. 1 (paper)"),
+            (2.1, alg2, RED.mix(1.0), "Alg. 2 (ours)"),
+            (2.9, 70.0, RED.mix(0.4), "Alg. 2 (paper)"),
+        ];
+        for (x, v, color, label) in bars {
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(x, 1.0), (x + 0.7, v.max(1.0))],
+                color.filled(),
+            )))?;
+            chart.draw_series(std::iter::once(Text::new(
+                format!("{label}: {v:.0}"),
+                (x, v.max(1.0) * 1.3),
+                ("sans-serif", 12),
+            )))?;
+        }
+        root.present()?;
+        Ok(())
+    })
 }

@@ -40,11 +40,11 @@ use serde_json::{Value, json};
 
 use super::common::{
     GridMdp, at_least, create_out, entropy_queries, files_in, mean_and_stderr, plot_error,
-    progress, random_queries, seconds, trial_seed, write_file, write_summary,
+    progress, random_queries, seconds, trial_seed, write_file, write_summary, write_svg,
 };
 use crate::errors::{CliError, Context};
 use crate::memory::{DEMO_CAPACITY, LearnerMemory};
-use crate::setup::{check_eta, jittered_start, positive};
+use crate::setup::{check_eta, check_eta_flag, jittered_start, positive};
 
 /// The two reward families of section 4.3.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -77,16 +77,16 @@ pub struct GridworldArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// The probability that a move slips to one of the other three.
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.1)]
     pub slip: f32,
     /// The discount.
-    #[arg(long, default_value_t = 0.95)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.95)]
     pub gamma: f32,
     /// The learner's `eta` (and the simulated expert's, unless `--expert-eta`).
-    #[arg(long, default_value_t = 50.0)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 50.0)]
     pub eta: f32,
     /// The simulated expert's Boltzmann `eta` (default: `--eta`).
-    #[arg(long)]
+    #[arg(value_parser = crate::setup::f32_flag, long)]
     pub expert_eta: Option<f32>,
     /// Size of the initial demonstration (distinct random states).
     #[arg(long, default_value_t = 10)]
@@ -102,7 +102,7 @@ pub struct GridworldArgs {
     pub neighbourhood: usize,
     /// General reward: the local sampler's ball radius (default `0.1 sqrt(S)`, so that each
     /// coordinate moves about a tenth of the box side).
-    #[arg(long)]
+    #[arg(value_parser = crate::setup::f32_flag, long)]
     pub radius: Option<f32>,
     /// The mean policy error whose demonstration size the summary compares.
     #[arg(long, default_value_t = 0.02)]
@@ -182,8 +182,7 @@ impl Settings {
             )));
         }
         check_eta(settings.eta)?;
-        check_eta(settings.expert_eta)
-            .map_err(|_| CliError::input("--expert-eta: not a finite number >= 0"))?;
+        check_eta_flag("--expert-eta", settings.expert_eta)?;
         positive("--radius", settings.radius)?;
         if !(0.0..1.0).contains(&settings.gamma) {
             return Err(CliError::input("--gamma: give a number in [0, 1)"));
@@ -652,70 +651,71 @@ fn draw_curve(
     points: &[CurvePoint],
     st: &Settings,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let root = SVGBackend::new(path, (720, 480)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let top = points
-        .iter()
-        .map(|p| p.mean + p.stderr)
-        .fold(0.05f64, f64::max)
-        * 1.05;
-    let (lo, hi) = (st.initial as f64, st.max_pairs as f64);
-    let title = match st.reward {
-        GridReward::Goal => format!(
-            "{0}x{0} grid-world, goal reward (N = {1})",
-            st.size, st.samples
-        ),
-        GridReward::General => format!(
-            "{0}x{0} grid-world, general reward (N = {1})",
-            st.size, st.samples
-        ),
-    };
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 18))
-        .margin(12)
-        .x_label_area_size(36)
-        .y_label_area_size(50)
-        .build_cartesian_2d(lo - 2.0..hi + 2.0, 0.0f64..top)?;
-    chart
-        .configure_mesh()
-        .x_desc("demonstration size")
-        .x_label_formatter(&|x| format!("{x:.0}"))
-        .y_desc("policy error")
-        .draw()?;
-    for (which, color) in [(Which::Active, BLUE), (Which::Random, RED)] {
-        let pts: Vec<(f64, f64)> = points
+    write_svg(path, (720, 480), |root| {
+        root.fill(&WHITE)?;
+        let top = points
             .iter()
-            .filter(|p| p.which == which)
-            .map(|p| (p.size as f64, p.mean))
-            .collect();
+            .map(|p| p.mean + p.stderr)
+            .fold(0.05f64, f64::max)
+            * 1.05;
+        let (lo, hi) = (st.initial as f64, st.max_pairs as f64);
+        let title = match st.reward {
+            GridReward::Goal => format!(
+                "{0}x{0} grid-world, goal reward (N = {1})",
+                st.size, st.samples
+            ),
+            GridReward::General => format!(
+                "{0}x{0} grid-world, general reward (N = {1})",
+                st.size, st.samples
+            ),
+        };
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(50)
+            .build_cartesian_2d(lo - 2.0..hi + 2.0, 0.0f64..top)?;
         chart
-            .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))?
-            .label(format!("{} ({} trials)", which.name(), st.trials))
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
-            });
-        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
-        for p in points.iter().filter(|p| p.which == which) {
-            let x = p.size as f64;
-            chart.draw_series(std::iter::once(PathElement::new(
-                vec![(x, p.mean - p.stderr), (x, p.mean + p.stderr)],
-                color.stroke_width(1),
-            )))?;
+            .configure_mesh()
+            .x_desc("demonstration size")
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .y_desc("policy error")
+            .draw()?;
+        for (which, color) in [(Which::Active, BLUE), (Which::Random, RED)] {
+            let pts: Vec<(f64, f64)> = points
+                .iter()
+                .filter(|p| p.which == which)
+                .map(|p| (p.size as f64, p.mean))
+                .collect();
+            chart
+                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))?
+                .label(format!("{} ({} trials)", which.name(), st.trials))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
+                });
+            chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+            for p in points.iter().filter(|p| p.which == which) {
+                let x = p.size as f64;
+                chart.draw_series(std::iter::once(PathElement::new(
+                    vec![(x, p.mean - p.stderr), (x, p.mean + p.stderr)],
+                    color.stroke_width(1),
+                )))?;
+            }
         }
-    }
-    chart
-        .draw_series(LineSeries::new(
-            vec![(lo, st.threshold), (hi, st.threshold)],
-            BLACK.mix(0.4),
-        ))?
-        .label(format!("error {}", st.threshold))
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK.mix(0.4)));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
-    root.present()?;
-    Ok(())
+        chart
+            .draw_series(LineSeries::new(
+                vec![(lo, st.threshold), (hi, st.threshold)],
+                BLACK.mix(0.4),
+            ))?
+            .label(format!("error {}", st.threshold))
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK.mix(0.4)));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()?;
+        root.present()?;
+        Ok(())
+    })
 }

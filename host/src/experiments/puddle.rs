@@ -51,7 +51,7 @@ use serde_json::json;
 
 use super::common::{
     at_least, create_out, entropy_queries, files_in, plot_error, progress, random_queries, seconds,
-    trial_seed, write_file, write_summary,
+    trial_seed, write_file, write_summary, write_svg,
 };
 use crate::errors::{CliError, Context};
 use crate::setup::{check_eta, positive};
@@ -102,16 +102,16 @@ pub struct PuddleArgs {
     #[arg(long, default_value_t = 20)]
     pub grid: usize,
     /// The standard deviation of the move noise (0: deterministic moves).
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.01)]
     pub noise: f32,
     /// The bumps' fixed width `alpha`.
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.05)]
     pub alpha: f32,
     /// The discount.
-    #[arg(long, default_value_t = 0.9)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.9)]
     pub gamma: f32,
     /// The learner's `eta`.
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 20.0)]
     pub eta: f32,
     /// Histogram bins `K` of the entropy criterion.
     #[arg(long, default_value_t = 10)]
@@ -726,65 +726,66 @@ fn draw(
     } else {
         vec![0]
     };
-    let root = SVGBackend::new(path, (480 * shown.len() as u32, 500)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let panels = root.split_evenly((1, shown.len()));
-    for (panel, &i) in panels.iter().zip(&shown) {
-        let rec = &records[i];
-        let mut chart = ChartBuilder::on(panel)
-            .caption(format!("iteration {}", i + 1), ("sans-serif", 18))
-            .margin(10)
-            .x_label_area_size(30)
-            .y_label_area_size(36)
-            .build_cartesian_2d(0.0f32..1.0f32, 0.0f32..1.0f32)?;
-        chart.configure_mesh().x_desc("x").y_desc("y").draw()?;
-        chart
-            .draw_series(
-                rec.samples
-                    .iter()
-                    .map(|t| Circle::new((t[0], t[1]), 2, BLUE.mix(0.3).filled())),
-            )?
-            .label("mu_goal samples")
-            .legend(|(x, y)| Circle::new((x + 8, y), 3, BLUE.filled()));
-        chart
-            .draw_series(
-                rec.samples
-                    .iter()
-                    .map(|t| Circle::new((t[2], t[3]), 2, RED.mix(0.3).filled())),
-            )?
-            .label("mu_puddle samples")
-            .legend(|(x, y)| Circle::new((x + 8, y), 3, RED.filled()));
-        chart
-            .draw_series(rec.demo_before.iter().map(|p| {
-                let q = positions[p.state as usize];
-                TriangleMarker::new((q[0], q[1]), 5, BLACK.mix(0.5).filled())
-            }))?
-            .label("demonstration")
-            .legend(|(x, y)| TriangleMarker::new((x + 8, y), 5, BLACK.mix(0.5).filled()));
-        chart
-            .draw_series(rec.queries.iter().map(|&x| {
-                let q = positions[x as usize];
-                Cross::new((q[0], q[1]), 6, GREEN.stroke_width(2))
-            }))?
-            .label("queries")
-            .legend(|(x, y)| Cross::new((x + 8, y), 5, GREEN.stroke_width(2)));
-        chart
-            .draw_series(
-                [
-                    (TRUE_THETA[0], TRUE_THETA[1], BLUE),
-                    (TRUE_THETA[2], TRUE_THETA[3], RED),
-                ]
-                .map(|(x, y, c)| Circle::new((x, y), 8, c.stroke_width(3))),
-            )?
-            .label("targets")
-            .legend(|(x, y)| Circle::new((x + 8, y), 5, BLACK.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()?;
-    }
-    root.present()?;
-    Ok(())
+    write_svg(path, (480 * shown.len() as u32, 500), |root| {
+        root.fill(&WHITE)?;
+        let panels = root.split_evenly((1, shown.len()));
+        for (panel, &i) in panels.iter().zip(&shown) {
+            let rec = &records[i];
+            let mut chart = ChartBuilder::on(panel)
+                .caption(format!("iteration {}", i + 1), ("sans-serif", 18))
+                .margin(10)
+                .x_label_area_size(30)
+                .y_label_area_size(36)
+                .build_cartesian_2d(0.0f32..1.0f32, 0.0f32..1.0f32)?;
+            chart.configure_mesh().x_desc("x").y_desc("y").draw()?;
+            chart
+                .draw_series(
+                    rec.samples
+                        .iter()
+                        .map(|t| Circle::new((t[0], t[1]), 2, BLUE.mix(0.3).filled())),
+                )?
+                .label("mu_goal samples")
+                .legend(|(x, y)| Circle::new((x + 8, y), 3, BLUE.filled()));
+            chart
+                .draw_series(
+                    rec.samples
+                        .iter()
+                        .map(|t| Circle::new((t[2], t[3]), 2, RED.mix(0.3).filled())),
+                )?
+                .label("mu_puddle samples")
+                .legend(|(x, y)| Circle::new((x + 8, y), 3, RED.filled()));
+            chart
+                .draw_series(rec.demo_before.iter().map(|p| {
+                    let q = positions[p.state as usize];
+                    TriangleMarker::new((q[0], q[1]), 5, BLACK.mix(0.5).filled())
+                }))?
+                .label("demonstration")
+                .legend(|(x, y)| TriangleMarker::new((x + 8, y), 5, BLACK.mix(0.5).filled()));
+            chart
+                .draw_series(rec.queries.iter().map(|&x| {
+                    let q = positions[x as usize];
+                    Cross::new((q[0], q[1]), 6, GREEN.stroke_width(2))
+                }))?
+                .label("queries")
+                .legend(|(x, y)| Cross::new((x + 8, y), 5, GREEN.stroke_width(2)));
+            chart
+                .draw_series(
+                    [
+                        (TRUE_THETA[0], TRUE_THETA[1], BLUE),
+                        (TRUE_THETA[2], TRUE_THETA[3], RED),
+                    ]
+                    .map(|(x, y, c)| Circle::new((x, y), 8, c.stroke_width(3))),
+                )?
+                .label("targets")
+                .legend(|(x, y)| Circle::new((x + 8, y), 5, BLACK.stroke_width(2)));
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
+        }
+        root.present()?;
+        Ok(())
+    })
 }

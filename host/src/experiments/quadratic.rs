@@ -27,7 +27,7 @@ use serde_json::json;
 
 use super::common::{
     at_least, create_out, files_in, plot_error, progress, seconds, trial_seed, write_file,
-    write_summary,
+    write_summary, write_svg,
 };
 use crate::errors::{CliError, Context};
 use crate::memory::{DEMO_CAPACITY, LearnerMemory};
@@ -62,13 +62,13 @@ pub struct QuadraticArgs {
     #[arg(long, default_value_t = 5)]
     pub thinning: u32,
     /// PolicyWalk's grid step over `theta`.
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.05)]
     pub delta: f32,
     /// The learner's confidence `eta` in the expert.
-    #[arg(long, default_value_t = 500.0)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 500.0)]
     pub eta: f32,
     /// The discount.
-    #[arg(long, default_value_t = 0.9)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.9)]
     pub gamma: f32,
     /// Histogram bins `K` of the entropy criterion.
     #[arg(long, default_value_t = 10)]
@@ -410,107 +410,114 @@ fn draw_figure(
     n: usize,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let shown: Vec<usize> = [1usize, 2, 5].into_iter().filter(|&i| i <= n).collect();
-    let root = SVGBackend::new(path, (400 * shown.len() as u32, 640)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let rows = root.split_evenly((2, shown.len()));
-    let true_model = Quadratic::new_checked(xs).map_err(|e| format!("{e}"))?;
-    let mut r_true = vec![0.0f32; xs.len()];
-    true_model.reward(&TRUE_THETA, &mut r_true);
-    for (col, &i) in shown.iter().enumerate() {
-        let it = &its[i - 1];
-        let mut chart = ChartBuilder::on(&rows[col])
-            .caption(
-                format!("iteration {i}: sampled rewards"),
-                ("sans-serif", 16),
-            )
-            .margin(8)
-            .x_label_area_size(28)
-            .y_label_area_size(40)
-            .build_cartesian_2d(-1.0f32..1.0f32, -4.0f32..0.2f32)?;
-        chart.configure_mesh().x_desc("x").y_desc("r(x)").draw()?;
-        let mut distinct: Vec<[f32; 2]> = Vec::new();
-        for t in &it.samples {
-            let key = [
-                (t[0] * 100.0).round() / 100.0,
-                (t[1] * 100.0).round() / 100.0,
-            ];
-            if !distinct.contains(&key) {
-                distinct.push(key);
+    write_svg(path, (400 * shown.len() as u32, 640), |root| {
+        root.fill(&WHITE)?;
+        let rows = root.split_evenly((2, shown.len()));
+        let true_model = Quadratic::new_checked(xs).map_err(|e| format!("{e}"))?;
+        let mut r_true = vec![0.0f32; xs.len()];
+        true_model.reward(&TRUE_THETA, &mut r_true);
+        for (col, &i) in shown.iter().enumerate() {
+            let it = &its[i - 1];
+            let mut chart = ChartBuilder::on(&rows[col])
+                .caption(
+                    format!("iteration {i}: sampled rewards"),
+                    ("sans-serif", 16),
+                )
+                .margin(8)
+                .x_label_area_size(28)
+                .y_label_area_size(40)
+                .build_cartesian_2d(-1.0f32..1.0f32, -4.0f32..0.2f32)?;
+            chart.configure_mesh().x_desc("x").y_desc("r(x)").draw()?;
+            let mut distinct: Vec<[f32; 2]> = Vec::new();
+            for t in &it.samples {
+                let key = [
+                    (t[0] * 100.0).round() / 100.0,
+                    (t[1] * 100.0).round() / 100.0,
+                ];
+                if !distinct.contains(&key) {
+                    distinct.push(key);
+                }
             }
-        }
-        for t in distinct.iter().take(200) {
-            let pts: Vec<(f32, f32)> = (0..=80)
-                .map(|j| {
-                    let x = -1.0 + j as f32 * 0.025;
-                    (x, t[0] * (x - t[1]) * (x - t[1]))
-                })
-                .collect();
-            chart.draw_series(LineSeries::new(pts, BLUE.mix(0.25)))?;
-        }
-        chart
-            .draw_series(LineSeries::new(
-                xs.iter().zip(&r_true).map(|(&x, &r)| (x, r)),
-                BLACK.stroke_width(2),
-            ))?
-            .label("true reward")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerMiddle)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()?;
+            for t in distinct.iter().take(200) {
+                let pts: Vec<(f32, f32)> = (0..=80)
+                    .map(|j| {
+                        let x = -1.0 + j as f32 * 0.025;
+                        (x, t[0] * (x - t[1]) * (x - t[1]))
+                    })
+                    .collect();
+                chart.draw_series(LineSeries::new(pts, BLUE.mix(0.25)))?;
+            }
+            chart
+                .draw_series(LineSeries::new(
+                    xs.iter().zip(&r_true).map(|(&x, &r)| (x, r)),
+                    BLACK.stroke_width(2),
+                ))?
+                .label("true reward")
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 16, y)], BLACK.stroke_width(2))
+                });
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::LowerMiddle)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
 
-        let mut chart = ChartBuilder::on(&rows[shown.len() + col])
-            .caption(
-                format!(
-                    "iteration {i}: mean policy, query x = {:.1}",
-                    xs[it.query as usize]
-                ),
-                ("sans-serif", 16),
-            )
-            .margin(8)
-            .x_label_area_size(28)
-            .y_label_area_size(40)
-            .build_cartesian_2d(-1.05f32..1.05f32, -0.02f32..1.05f32)?;
-        chart
-            .configure_mesh()
-            .x_desc("x")
-            .y_desc("pi(x, R)")
-            .draw()?;
-        chart
-            .draw_series(LineSeries::new(
-                xs.iter().zip(&it.mean_right).map(|(&x, &p)| (x, p)),
-                BLUE.stroke_width(2),
-            ))?
-            .label("mean pi(x, R)")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLUE.stroke_width(2)));
-        chart.draw_series(
-            xs.iter()
-                .zip(&it.mean_right)
-                .map(|(&x, &p)| Circle::new((x, p), 3, BLUE.filled())),
-        )?;
-        chart
-            .draw_series(xs.iter().zip(&it.var_right).map(|(&x, &v)| {
-                Rectangle::new([(x - 0.03, 0.0), (x + 0.03, v)], RED.mix(0.6).filled())
-            }))?
-            .label("variance")
-            .legend(|(x, y)| Rectangle::new([(x, y - 4), (x + 16, y + 4)], RED.mix(0.6).filled()));
-        let qx = xs[it.query as usize];
-        chart
-            .draw_series(LineSeries::new(
-                vec![(qx, -0.02), (qx, 1.05)],
-                GREEN.stroke_width(2),
-            ))?
-            .label("query")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], GREEN.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::MiddleLeft)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()?;
-    }
-    root.present()?;
-    Ok(())
+            let mut chart = ChartBuilder::on(&rows[shown.len() + col])
+                .caption(
+                    format!(
+                        "iteration {i}: mean policy, query x = {:.1}",
+                        xs[it.query as usize]
+                    ),
+                    ("sans-serif", 16),
+                )
+                .margin(8)
+                .x_label_area_size(28)
+                .y_label_area_size(40)
+                .build_cartesian_2d(-1.05f32..1.05f32, -0.02f32..1.05f32)?;
+            chart
+                .configure_mesh()
+                .x_desc("x")
+                .y_desc("pi(x, R)")
+                .draw()?;
+            chart
+                .draw_series(LineSeries::new(
+                    xs.iter().zip(&it.mean_right).map(|(&x, &p)| (x, p)),
+                    BLUE.stroke_width(2),
+                ))?
+                .label("mean pi(x, R)")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLUE.stroke_width(2)));
+            chart.draw_series(
+                xs.iter()
+                    .zip(&it.mean_right)
+                    .map(|(&x, &p)| Circle::new((x, p), 3, BLUE.filled())),
+            )?;
+            chart
+                .draw_series(xs.iter().zip(&it.var_right).map(|(&x, &v)| {
+                    Rectangle::new([(x - 0.03, 0.0), (x + 0.03, v)], RED.mix(0.6).filled())
+                }))?
+                .label("variance")
+                .legend(|(x, y)| {
+                    Rectangle::new([(x, y - 4), (x + 16, y + 4)], RED.mix(0.6).filled())
+                });
+            let qx = xs[it.query as usize];
+            chart
+                .draw_series(LineSeries::new(
+                    vec![(qx, -0.02), (qx, 1.05)],
+                    GREEN.stroke_width(2),
+                ))?
+                .label("query")
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 16, y)], GREEN.stroke_width(2))
+                });
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::MiddleLeft)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
+        }
+        root.present()?;
+        Ok(())
+    })
 }
