@@ -4,7 +4,7 @@
 
 use active_irl_core::{Demonstration, Pair, RewardModel, SolveOptions, Tabular};
 
-use crate::errors::{CliError, Context};
+use crate::errors::{CliError, Context, solve_error};
 use crate::io::{MdpFile, RewardData};
 use crate::memory::HostWorkspace;
 use crate::model::{FileModel, linear_features, tabular_kind};
@@ -16,11 +16,13 @@ pub struct RewardSource<'f> {
     pub model: FileModel<'f>,
     /// The file's reward, or `--theta`.
     pub theta: Vec<f32>,
+    /// Where the reward comes from, for messages: `FILE: reward` or `--theta`.
+    pub label: String,
 }
 
 impl<'f> RewardSource<'f> {
-    /// The file's reward, or `features . theta` when `theta` is given.
-    pub fn new(file: &'f MdpFile, theta: Option<&[f32]>) -> Result<Self, CliError> {
+    /// The file's reward, or `features . theta` when `theta` is given; `name` names the file.
+    pub fn new(file: &'f MdpFile, name: &str, theta: Option<&[f32]>) -> Result<Self, CliError> {
         match theta {
             Some(theta) => {
                 let features = linear_features(file)?;
@@ -39,20 +41,22 @@ impl<'f> RewardSource<'f> {
                 Ok(RewardSource {
                     model: FileModel::Linear(features),
                     theta: theta.to_vec(),
+                    label: format!("--theta (over the features of {name})"),
                 })
             }
-            None => match &file.reward {
+            None => match file.reward() {
                 Some(RewardData::State(r) | RewardData::StateAction(r)) => Ok(RewardSource {
                     model: FileModel::Tabular(Tabular::new(
                         tabular_kind(file),
-                        file.num_states,
+                        file.num_states(),
                         file.num_actions(),
                     )),
                     theta: r.clone(),
+                    label: format!("{name}: reward"),
                 }),
-                None => Err(CliError::input(
-                    "the MDP file has no reward: give --theta with its features",
-                )),
+                None => Err(CliError::input(format!(
+                    "{name}: the MDP file has no reward: give --theta with its features"
+                ))),
             },
         }
     }
@@ -110,7 +114,7 @@ pub fn evaluate(
             &demo,
             gradient.then_some(&mut grad_theta[..]),
         )
-        .context("evaluate")?;
+        .map_err(|e| solve_error(e, "evaluate", &source.label, mdp.num_actions()))?;
     Ok(Solved {
         values: ws.values().to_vec(),
         q: ws.q().to_vec(),

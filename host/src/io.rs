@@ -11,9 +11,12 @@
 
 use std::collections::HashMap;
 use std::fmt;
+use std::fs::File;
+use std::io::Read;
 use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
 
-use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES};
+use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES, PADDED_WIDTH};
 use active_irl_core::{Mdp, Pair, RewardKind, Transitions};
 use serde::de::{self, Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde_json::{Map, Value};
@@ -144,14 +147,72 @@ pub struct Grid {
     pub height: usize,
 }
 
-/// The contents of an `active-irl/mdp-v1` file, validated.
+/// The contents of an `active-irl/mdp-v1` file, validated: every way to build one checks every
+/// rule of `FORMATS.md` ([`parse_mdp`], [`MdpFile::from_parts`]), and the fields are private,
+/// so an `MdpFile` never holds unvalidated data.
 ///
-/// The transitions are in the CSR layout of `active_irl_core::mdp`: the run of row
-/// `i = x * A + a` is `run_end[i - 1]..run_end[i]` (with `run_end[-1] = 0`). Repeated next
-/// states of one list are merged (first-appearance order) and each list is renormalised to
-/// sum to one (in `f64`) before the cast to `f32`.
+/// The transitions are kept in the CSR layout of `active_irl_core::mdp` (what the file is
+/// written back from): the run of row `i = x * A + a` is `run_end[i - 1]..run_end[i]` (with
+/// `run_end[-1] = 0`). Repeated next states of one list are merged (first-appearance order)
+/// and each list is renormalised to sum to one (in `f64`) before the cast to `f32`. When every
+/// state-action has at most [`PADDED_WIDTH`] next states, the file also holds the core's
+/// padded layout of the same transitions (the real pairs first, in the file's order, then
+/// zero-probability pairs to the row's own state), which [`MdpFile::mdp`] hands out: it solves
+/// bit-identically to the CSR layout, and faster.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MdpFile {
+    gamma: f32,
+    actions: Vec<String>,
+    num_states: usize,
+    run_end: Vec<u32>,
+    next: Vec<u16>,
+    prob: Vec<f32>,
+    padded: Option<Padded>,
+    reward: Option<RewardData>,
+    features: Option<Features>,
+    grid: Option<Grid>,
+    state_names: Option<Vec<String>>,
+}
+
+/// The padded layout's rows, derived from the CSR arrays.
+#[derive(Clone, Debug, PartialEq)]
+struct Padded {
+    next: Vec<[u16; PADDED_WIDTH]>,
+    prob: Vec<[f32; PADDED_WIDTH]>,
+}
+
+impl Padded {
+    /// The padded rows of the CSR arrays, or `None` when a row has more than
+    /// [`PADDED_WIDTH`] pairs (the arrays are consistent: checked by the caller).
+    fn of(num_actions: usize, run_end: &[u32], next: &[u16], prob: &[f32]) -> Option<Padded> {
+        let mut rows = Padded {
+            next: Vec::with_capacity(run_end.len()),
+            prob: Vec::with_capacity(run_end.len()),
+        };
+        let mut start = 0usize;
+        for (row, &end) in run_end.iter().enumerate() {
+            let end = end as usize;
+            let (ys, ps) = (next.get(start..end)?, prob.get(start..end)?);
+            if ys.len() > PADDED_WIDTH {
+                return None;
+            }
+            // Padding points to the row's own state with probability 0.
+            let own = u16::try_from(row / num_actions.max(1)).ok()?;
+            let (mut n, mut p) = ([own; PADDED_WIDTH], [0.0f32; PADDED_WIDTH]);
+            n[..ys.len()].copy_from_slice(ys);
+            p[..ps.len()].copy_from_slice(ps);
+            rows.next.push(n);
+            rows.prob.push(p);
+            start = end;
+        }
+        Some(rows)
+    }
+}
+
+/// The parts of an MDP file, for [`MdpFile::from_parts`] (which checks them) and from
+/// [`MdpFile::into_parts`]. The transitions are the CSR arrays of [`MdpFile`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct MdpParts {
     /// The discount factor, `0 <= gamma < 1`.
     pub gamma: f32,
     /// The action names, 1 to 255, distinct.
@@ -162,36 +223,231 @@ pub struct MdpFile {
     pub run_end: Vec<u32>,
     /// The next states.
     pub next: Vec<u16>,
-    /// The probabilities.
+    /// The probabilities (each run summing to one).
     pub prob: Vec<f32>,
-    /// The reward, if the file has one.
+    /// The reward, if any.
     pub reward: Option<RewardData>,
-    /// The features, if the file has them.
+    /// The features, if any.
     pub features: Option<Features>,
-    /// The grid layout, if the file has one.
+    /// The grid layout, if any.
     pub grid: Option<Grid>,
-    /// The state names, if the file has them.
+    /// The state names, if any.
     pub state_names: Option<Vec<String>>,
 }
 
+impl MdpParts {
+    /// The transitions and discount, with no reward, features, grid or names.
+    pub fn new(
+        gamma: f32,
+        actions: Vec<String>,
+        num_states: usize,
+        (run_end, next, prob): (Vec<u32>, Vec<u16>, Vec<f32>),
+    ) -> Self {
+        MdpParts {
+            gamma,
+            actions,
+            num_states,
+            run_end,
+            next,
+            prob,
+            reward: None,
+            features: None,
+            grid: None,
+            state_names: None,
+        }
+    }
+}
+
 impl MdpFile {
+    /// Checks `parts` against every rule of `FORMATS.md` (the transitions by the core's
+    /// checked constructor) and builds the file; errors name `file` and the field.
+    pub fn from_parts(file: &str, parts: MdpParts) -> Result<MdpFile, InputError> {
+        let ctx = Ctx { file };
+        let MdpParts {
+            gamma,
+            actions,
+            num_states,
+            run_end,
+            next,
+            prob,
+            reward,
+            features,
+            grid,
+            state_names,
+        } = parts;
+        if !(gamma.is_finite() && (0.0..1.0).contains(&gamma)) {
+            return Err(ctx.err("gamma", format!("{gamma} is outside 0 <= gamma < 1")));
+        }
+        if actions.is_empty() || actions.len() > MAX_ACTIONS {
+            return Err(ctx.err(
+                "actions",
+                format!("has {} names, expected 1 to {MAX_ACTIONS}", actions.len()),
+            ));
+        }
+        for (i, name) in actions.iter().enumerate() {
+            if let Some(first) = actions[..i].iter().position(|n| n == name) {
+                return Err(ctx.err(
+                    format!("actions[{i}]"),
+                    format!(
+                        "duplicate action name {} (also actions[{first}])",
+                        quote(name)
+                    ),
+                ));
+            }
+        }
+        if !(1..=MAX_STATES).contains(&num_states) {
+            return Err(ctx.err(
+                "num_states",
+                format!("{num_states} is outside 1 to {MAX_STATES}"),
+            ));
+        }
+        let a = actions.len();
+        Transitions::new_checked(num_states, a, &run_end, &next, &prob)
+            .map_err(|e| ctx.err("transitions", e.to_string()))?;
+        if let Some(r) = &reward {
+            let (expected, shape) = match r {
+                RewardData::State(_) => (num_states, "num_states"),
+                RewardData::StateAction(_) => (num_states * a, "num_states x actions"),
+            };
+            check_values(ctx, "reward", r.values(), expected, shape)?;
+        }
+        if let Some(f) = &features {
+            if f.num_params == 0 {
+                return Err(ctx.err("features", "rows of 0 numbers; each row needs P >= 1"));
+            }
+            check_values(
+                ctx,
+                "features",
+                &f.values,
+                num_states.saturating_mul(f.num_params),
+                "num_states x P",
+            )?;
+        }
+        if let Some(g) = grid {
+            if g.width.checked_mul(g.height) != Some(num_states) {
+                return Err(ctx.err(
+                    "grid",
+                    format!(
+                        "width * height = {} * {}, expected num_states = {num_states}",
+                        g.width, g.height
+                    ),
+                ));
+            }
+        }
+        if let Some(names) = &state_names {
+            if names.len() != num_states {
+                return Err(ctx.err(
+                    "state_names",
+                    format!(
+                        "has {} names, expected num_states = {num_states}",
+                        names.len()
+                    ),
+                ));
+            }
+        }
+        let padded = Padded::of(a, &run_end, &next, &prob);
+        Ok(MdpFile {
+            gamma,
+            actions,
+            num_states,
+            run_end,
+            next,
+            prob,
+            padded,
+            reward,
+            features,
+            grid,
+            state_names,
+        })
+    }
+
+    /// The parts of this file (to edit and check again with [`MdpFile::from_parts`]).
+    pub fn into_parts(self) -> MdpParts {
+        MdpParts {
+            gamma: self.gamma,
+            actions: self.actions,
+            num_states: self.num_states,
+            run_end: self.run_end,
+            next: self.next,
+            prob: self.prob,
+            reward: self.reward,
+            features: self.features,
+            grid: self.grid,
+            state_names: self.state_names,
+        }
+    }
+
+    /// The same file without its padded layout: [`MdpFile::mdp`] then hands out the CSR
+    /// layout (to compare the two).
+    pub fn without_padding(mut self) -> MdpFile {
+        self.padded = None;
+        self
+    }
+
+    /// The discount factor, `0 <= gamma < 1`.
+    pub fn gamma(&self) -> f32 {
+        self.gamma
+    }
+
+    /// The action names, 1 to 255, distinct.
+    pub fn actions(&self) -> &[String] {
+        &self.actions
+    }
+
+    /// The number of states, 1 to 65535.
+    pub fn num_states(&self) -> usize {
+        self.num_states
+    }
+
     /// `|A|`.
     pub fn num_actions(&self) -> usize {
         self.actions.len()
     }
 
-    /// The transitions as the core's checked view.
-    pub fn transitions(&self) -> Result<Transitions<'_>, active_irl_core::Error> {
-        Transitions::new_checked(
-            self.num_states,
-            self.num_actions(),
-            &self.run_end,
-            &self.next,
-            &self.prob,
-        )
+    /// The CSR arrays `(run_end, next, prob)` of the transitions (see [`MdpFile`]).
+    pub fn csr(&self) -> (&[u32], &[u16], &[f32]) {
+        (&self.run_end, &self.next, &self.prob)
     }
 
-    /// The MDP (transitions and discount) as the core's checked view.
+    /// The reward, if the file has one.
+    pub fn reward(&self) -> Option<&RewardData> {
+        self.reward.as_ref()
+    }
+
+    /// The features, if the file has them.
+    pub fn features(&self) -> Option<&Features> {
+        self.features.as_ref()
+    }
+
+    /// The grid layout, if the file has one.
+    pub fn grid(&self) -> Option<Grid> {
+        self.grid
+    }
+
+    /// The state names, if the file has them.
+    pub fn state_names(&self) -> Option<&[String]> {
+        self.state_names.as_deref()
+    }
+
+    /// The transitions as the core's checked view: the padded layout when every
+    /// state-action has at most [`PADDED_WIDTH`] next states, else the CSR layout.
+    pub fn transitions(&self) -> Result<Transitions<'_>, active_irl_core::Error> {
+        match &self.padded {
+            Some(p) => {
+                Transitions::padded_checked(self.num_states, self.num_actions(), &p.next, &p.prob)
+            }
+            None => Transitions::new_checked(
+                self.num_states,
+                self.num_actions(),
+                &self.run_end,
+                &self.next,
+                &self.prob,
+            ),
+        }
+    }
+
+    /// The MDP (transitions and discount) as the core's checked view (see
+    /// [`MdpFile::transitions`] for the layout).
     pub fn mdp(&self) -> Result<Mdp<'_>, active_irl_core::Error> {
         Mdp::new_checked(self.transitions()?, self.gamma)
     }
@@ -214,6 +470,24 @@ impl MdpFile {
         }
     }
 
+    /// As [`MdpFile::action_index`], and when that finds nothing, the one action whose name
+    /// equals the text in any case (`n` for `N`; none when two names match that way).
+    pub fn action_index_any_case(&self, text: &str) -> Option<u8> {
+        if let Some(a) = self.action_index(text) {
+            return Some(a);
+        }
+        let lower = text.to_lowercase();
+        let mut matches = self
+            .actions
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| n.to_lowercase() == lower);
+        match (matches.next(), matches.next()) {
+            (Some((a, _)), None) => u8::try_from(a).ok(),
+            _ => None,
+        }
+    }
+
     /// The name of state `x`: its `state_names` entry, else its index.
     pub fn state_name(&self, x: usize) -> String {
         match self.state_names.as_ref().and_then(|names| names.get(x)) {
@@ -233,8 +507,7 @@ impl MdpFile {
     /// This MDP as an `active-irl/mdp-v1` JSON object (read back by [`parse_mdp`]).
     ///
     /// Numbers are written in the shortest decimal form that reads back as the same `f32`.
-    /// Never panics, even when the public fields were edited into an inconsistent state
-    /// (then the output is simply not a valid file).
+    /// Never panics, even on inconsistent fields (which the checked constructors rule out).
     pub fn to_json_value(&self) -> Value {
         let a_count = self.num_actions();
         let mut transitions = Vec::with_capacity(self.num_states.min(self.run_end.len()));
@@ -364,6 +637,7 @@ pub fn parse_mdp(file: &str, bytes: &[u8]) -> Result<MdpFile, InputError> {
         Some(j) => Some(parse_state_names(ctx, j, num_states)?),
         None => None,
     };
+    let padded = Padded::of(actions.len(), &run_end, &next, &prob);
     Ok(MdpFile {
         gamma,
         actions,
@@ -371,6 +645,7 @@ pub fn parse_mdp(file: &str, bytes: &[u8]) -> Result<MdpFile, InputError> {
         run_end,
         next,
         prob,
+        padded,
         reward,
         features,
         grid,
@@ -385,8 +660,117 @@ pub fn read_mdp(path: &Path) -> Result<MdpFile, InputError> {
     parse_mdp(&file, &bytes)
 }
 
+// ---------------------------------------------------------------------------------------------
+// Reading input files: regular files and pipes only, up to a size limit
+
+/// The default of the largest input file read ([`max_input_bytes`]): 64 MiB, far above any
+/// MDP the solvers handle in reasonable time (a 100 x 100 grid-world is about 2 MB).
+pub const DEFAULT_MAX_INPUT_BYTES: u64 = 64 << 20;
+
+static MAX_INPUT_BYTES: AtomicU64 = AtomicU64::new(DEFAULT_MAX_INPUT_BYTES);
+
+/// Sets the largest input file the readers accept, in bytes (the CLI's `--max-input-bytes`).
+pub fn set_max_input_bytes(limit: u64) {
+    MAX_INPUT_BYTES.store(limit, Ordering::Relaxed);
+}
+
+/// The largest input file the readers accept, in bytes.
+pub fn max_input_bytes() -> u64 {
+    MAX_INPUT_BYTES.load(Ordering::Relaxed)
+}
+
+/// What a path is, for messages: `a regular file`, `a pipe`, `a socket`, `a character
+/// device`, `a block device`, `a folder` or `a special file`.
+pub fn file_kind(meta: &std::fs::Metadata) -> &'static str {
+    let kind = meta.file_type();
+    if kind.is_file() {
+        return "a regular file";
+    }
+    if kind.is_dir() {
+        return "a folder";
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if kind.is_fifo() {
+            return "a pipe";
+        }
+        if kind.is_socket() {
+            return "a socket";
+        }
+        if kind.is_char_device() {
+            return "a character device";
+        }
+        if kind.is_block_device() {
+            return "a block device";
+        }
+    }
+    "a special file"
+}
+
+/// What an input path is, when it is not something to read (a regular file, a pipe or a
+/// socket).
+fn refused_kind(meta: &std::fs::Metadata) -> Option<&'static str> {
+    match file_kind(meta) {
+        "a regular file" | "a pipe" | "a socket" => None,
+        other => Some(other),
+    }
+}
+
+/// Opens `path` for reading: a regular file or a pipe, nothing else (a device such as
+/// `/dev/zero` never ends).
+pub fn open_input(file: &str, path: &Path) -> Result<File, InputError> {
+    let opened = File::open(path)
+        .map_err(|e| InputError::new(file, "", format!("cannot read the file: {e}")))?;
+    let meta = opened
+        .metadata()
+        .map_err(|e| InputError::new(file, "", format!("cannot read the file: {e}")))?;
+    if let Some(kind) = refused_kind(&meta) {
+        return Err(InputError::new(
+            file,
+            "",
+            format!("is {kind}; give a regular file or a pipe"),
+        ));
+    }
+    Ok(opened)
+}
+
+/// Reads all of `reader`, at most [`max_input_bytes`]; `file` names it in errors.
+pub fn read_limited(file: &str, reader: impl Read) -> Result<Vec<u8>, InputError> {
+    let limit = max_input_bytes();
+    let mut bytes = Vec::new();
+    reader
+        .take(limit.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(|e| InputError::new(file, "", format!("cannot read the file: {e}")))?;
+    if bytes.len() as u64 > limit {
+        return Err(too_large(file, limit));
+    }
+    Ok(bytes)
+}
+
+fn too_large(file: &str, limit: u64) -> InputError {
+    InputError::new(
+        file,
+        "",
+        format!(
+            "larger than the input limit of {limit} bytes; raise it with --max-input-bytes \
+             if the file is meant to be this large"
+        ),
+    )
+}
+
+/// Reads a regular file or a pipe up to the size limit.
 fn read_bytes(file: &str, path: &Path) -> Result<Vec<u8>, InputError> {
-    std::fs::read(path).map_err(|e| InputError::new(file, "", format!("cannot read the file: {e}")))
+    let opened = open_input(file, path)?;
+    let limit = max_input_bytes();
+    if opened
+        .metadata()
+        .is_ok_and(|m| m.is_file() && m.len() > limit)
+    {
+        return Err(too_large(file, limit));
+    }
+    read_limited(file, opened)
 }
 
 fn parse_gamma(ctx: Ctx<'_>, j: &J) -> Result<f32, InputError> {
@@ -898,6 +1282,156 @@ fn parse_demo_json(ctx: Ctx<'_>, bytes: &[u8], mdp: &MdpFile) -> Result<Vec<Pair
 }
 
 fn parse_demo_csv(ctx: Ctx<'_>, bytes: &[u8], mdp: &MdpFile) -> Result<Vec<Pair>, InputError> {
+    let lines = parse_csv_lines(ctx, bytes, mdp, false)?;
+    Ok(lines
+        .into_iter()
+        .filter_map(|(_, entry)| match entry {
+            JournalEntry::Answer(pair) => Some(pair),
+            JournalEntry::Retract => None,
+        })
+        .collect())
+}
+
+/// One line of an answer journal after its header.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JournalEntry {
+    /// An answer `state,action`.
+    Answer(Pair),
+    /// `retract`: the answer before it (of the same batch of questions) is taken back.
+    Retract,
+}
+
+/// The line of an answer journal that takes back the answer before it.
+pub const RETRACT_LINE: &str = "retract\n";
+
+/// An answer journal (`active --out`), read: the CSV demonstration format plus `retract`
+/// lines, and the torn last line a crash mid-write leaves (the bytes after the last newline).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Journal {
+    /// Whether the file has its header line (complete).
+    pub has_header: bool,
+    /// The complete lines after the header: the 1-based line number and the entry.
+    pub entries: Vec<(usize, JournalEntry)>,
+    /// The bytes after the last newline, when there are any.
+    pub torn: Option<TornLine>,
+}
+
+/// The last line of a journal when it has no newline.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TornLine {
+    /// Its 1-based line number.
+    pub line: usize,
+    /// Its text (lossy UTF-8).
+    pub text: String,
+    /// Where the line starts: the length of the file without it.
+    pub offset: u64,
+    /// What it reads as, when it is a whole line: `Some(None)` for the header, `Some(Some(e))`
+    /// for an entry; `None` when it does not parse (it is cut off).
+    pub parsed: Option<Option<JournalEntry>>,
+}
+
+impl Journal {
+    /// The answers that stand after the retractions, in order.
+    pub fn answers(&self) -> Vec<Pair> {
+        let mut out = Vec::new();
+        for (_, entry) in &self.entries {
+            match entry {
+                JournalEntry::Answer(p) => out.push(*p),
+                JournalEntry::Retract => {
+                    out.pop();
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Reads an answer journal against `mdp`: the complete lines must be a CSV demonstration
+/// whose lines may also be `retract`; the last line, when it has no newline, is returned
+/// apart ([`Journal::torn`]) for the caller to complete or cut off. An empty file (or one of
+/// whitespace only) is an empty journal without a header. `file` names it in errors.
+pub fn parse_journal(file: &str, bytes: &[u8], mdp: &MdpFile) -> Result<Journal, InputError> {
+    let ctx = Ctx { file };
+    if strip_bom(bytes).iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{') {
+        return Err(ctx.err(
+            "",
+            "holds JSON; an answer file is CSV (`state,action` lines): give another --out",
+        ));
+    }
+    let complete = bytes
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .map_or(0, |at| at + 1);
+    let (head, tail) = bytes.split_at(complete);
+    let line = 1 + head.iter().filter(|&&b| b == b'\n').count();
+    let has_header = head.iter().any(|b| !b.is_ascii_whitespace());
+    let entries = if has_header {
+        parse_csv_lines(ctx, head, mdp, true)?
+    } else {
+        Vec::new()
+    };
+    let torn = (!tail.is_empty()).then(|| {
+        let text = String::from_utf8_lossy(tail).into_owned();
+        let parsed = if has_header {
+            parse_entry(text.trim(), mdp).ok().map(Some)
+        } else {
+            header_ok(text.trim()).then_some(None)
+        };
+        TornLine {
+            line,
+            text,
+            offset: complete as u64,
+            parsed,
+        }
+    });
+    Ok(Journal {
+        has_header,
+        entries,
+        torn,
+    })
+}
+
+fn header_ok(line: &str) -> bool {
+    let mut cols = line.split(',').map(str::trim);
+    (cols.next(), cols.next(), cols.next()) == (Some("state"), Some("action"), None)
+}
+
+/// One line after the header, or what is wrong with it (without the file and line).
+fn parse_entry(line: &str, mdp: &MdpFile) -> Result<JournalEntry, String> {
+    if line == RETRACT_LINE.trim() {
+        return Ok(JournalEntry::Retract);
+    }
+    let mut cols = line.split(',').map(str::trim);
+    let (Some(state), Some(action), None) = (cols.next(), cols.next(), cols.next()) else {
+        return Err(format!("expected `state,action`, found {}", quote(line)));
+    };
+    let state = parse_csv_state(state, mdp.num_states).ok_or_else(|| {
+        format!(
+            "state {} is not a state index below num_states = {}",
+            quote(state),
+            mdp.num_states
+        )
+    })?;
+    let action = mdp.action_index(action).ok_or_else(|| {
+        format!(
+            "unknown action {} (actions: {}; or an index below {})",
+            quote(action),
+            list_names(&mdp.actions),
+            mdp.num_actions()
+        )
+    })?;
+    Ok(JournalEntry::Answer(Pair { state, action }))
+}
+
+/// The CSV lines: the header, then one entry per line (`retract` only when `journal`), blank
+/// lines only at the end.
+fn parse_csv_lines(
+    ctx: Ctx<'_>,
+    bytes: &[u8],
+    mdp: &MdpFile,
+    journal: bool,
+) -> Result<Vec<(usize, JournalEntry)>, InputError> {
+    let bytes = strip_bom(bytes);
     let text = std::str::from_utf8(bytes).map_err(|e| {
         let line = 1 + bytes[..e.valid_up_to()]
             .iter()
@@ -918,15 +1452,14 @@ fn parse_demo_csv(ctx: Ctx<'_>, bytes: &[u8], mdp: &MdpFile) -> Result<Vec<Pair>
     let Some((n, line)) = header else {
         return Err(ctx.err("", "empty file; expected a CSV header line `state,action`"));
     };
-    let mut cols = line.split(',').map(str::trim);
-    if (cols.next(), cols.next(), cols.next()) != (Some("state"), Some("action"), None) {
+    if !header_ok(line) {
         return Err(ctx.err(
             format!("line {n}"),
             format!("expected the header `state,action`, found {}", quote(line)),
         ));
     }
 
-    let mut pairs = Vec::new();
+    let mut entries = Vec::new();
     let mut blank: Option<usize> = None;
     for (n, line) in lines {
         if line.is_empty() {
@@ -939,37 +1472,17 @@ fn parse_demo_csv(ctx: Ctx<'_>, bytes: &[u8], mdp: &MdpFile) -> Result<Vec<Pair>
                 "blank line between pairs (only trailing blank lines are allowed)",
             ));
         }
-        let mut cols = line.split(',').map(str::trim);
-        let (Some(state), Some(action), None) = (cols.next(), cols.next(), cols.next()) else {
+        let entry = parse_entry(line, mdp).map_err(|m| ctx.err(format!("line {n}"), m))?;
+        if entry == JournalEntry::Retract && !journal {
             return Err(ctx.err(
                 format!("line {n}"),
-                format!("expected `state,action`, found {}", quote(line)),
+                "`retract` belongs to answer files of `active --out`, not to demonstrations; \
+                 drop the line and the answer before it",
             ));
-        };
-        let state = parse_csv_state(state, mdp.num_states).ok_or_else(|| {
-            ctx.err(
-                format!("line {n}"),
-                format!(
-                    "state {} is not a state index below num_states = {}",
-                    quote(state),
-                    mdp.num_states
-                ),
-            )
-        })?;
-        let action = mdp.action_index(action).ok_or_else(|| {
-            ctx.err(
-                format!("line {n}"),
-                format!(
-                    "unknown action {} (actions: {}; or an index below {})",
-                    quote(action),
-                    list_names(&mdp.actions),
-                    mdp.num_actions()
-                ),
-            )
-        })?;
-        pairs.push(Pair { state, action });
+        }
+        entries.push((n, entry));
     }
-    Ok(pairs)
+    Ok(entries)
 }
 
 fn parse_csv_state(text: &str, num_states: usize) -> Option<u16> {
@@ -1234,6 +1747,30 @@ fn array<'a>(ctx: Ctx<'_>, field: &str, j: &'a J, expected: &str) -> Result<&'a 
 fn number(ctx: Ctx<'_>, field: &str, j: &J) -> Result<f64, InputError> {
     j.as_f64()
         .ok_or_else(|| ctx.err(field, format!("expected a number, found {}", describe(j))))
+}
+
+/// Checks that `values` has `expected` entries (`shape` names the count in the message) and
+/// that every one is finite.
+fn check_values(
+    ctx: Ctx<'_>,
+    field: &str,
+    values: &[f32],
+    expected: usize,
+    shape: &str,
+) -> Result<(), InputError> {
+    if values.len() != expected {
+        return Err(ctx.err(
+            field,
+            format!(
+                "has {} numbers, expected {shape} = {expected}",
+                values.len()
+            ),
+        ));
+    }
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(at) => Err(ctx.err(format!("{field}[{at}]"), "not a finite number")),
+        None => Ok(()),
+    }
 }
 
 /// A number that is finite as an `f32` too (so `1e300` is rejected).

@@ -27,7 +27,7 @@ impl ModelChoice {
     /// positions are read.
     pub fn num_params(self, file: &MdpFile) -> Result<usize, CliError> {
         Ok(match self {
-            ModelChoice::Tabular => tabular_kind(file).len(file.num_states, file.num_actions()),
+            ModelChoice::Tabular => tabular_kind(file).len(file.num_states(), file.num_actions()),
             ModelChoice::Linear => linear_features(file)?.num_params(),
             ModelChoice::Quadratic => 2,
         })
@@ -117,7 +117,7 @@ impl<'f> ModelInputs<'f> {
         Ok(match self.choice {
             ModelChoice::Tabular => FileModel::Tabular(Tabular::new(
                 tabular_kind(self.file),
-                self.file.num_states,
+                self.file.num_states(),
                 self.file.num_actions(),
             )),
             ModelChoice::Linear => FileModel::Linear(linear_features(self.file)?),
@@ -131,7 +131,7 @@ impl<'f> ModelInputs<'f> {
 /// The kind of the tabular model for `file`: a state-action reward when the file's reward is
 /// one, a state reward otherwise.
 pub fn tabular_kind(file: &MdpFile) -> RewardKind {
-    match file.reward {
+    match file.reward() {
         Some(RewardData::StateAction(_)) => RewardKind::StateAction,
         _ => RewardKind::State,
     }
@@ -139,17 +139,17 @@ pub fn tabular_kind(file: &MdpFile) -> RewardKind {
 
 /// The linear model over the file's features.
 pub fn linear_features(file: &MdpFile) -> Result<Linear<'_>, CliError> {
-    let Some(Features { num_params, values }) = &file.features else {
+    let Some(Features { num_params, values }) = file.features() else {
         return Err(CliError::input(
             "the MDP file has no features (needed by --theta and --model linear)",
         ));
     };
-    Linear::new_checked(values, file.num_states, *num_params).context("features")
+    Linear::new_checked(values, file.num_states(), *num_params).context("features")
 }
 
 /// Positions `x` of the quadratic model, from numeric state names.
 pub fn positions(file: &MdpFile) -> Result<Vec<f32>, CliError> {
-    let Some(names) = &file.state_names else {
+    let Some(names) = file.state_names() else {
         return Err(CliError::input(
             "--model quadratic: the MDP file has no state_names to read positions from",
         ));

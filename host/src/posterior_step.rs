@@ -60,10 +60,11 @@ pub struct PosteriorArgs {
     #[arg(long, value_enum, default_value_t = Method::Mcmc)]
     pub method: Method,
     /// The expert's confidence `eta >= 0`.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
     pub eta: f32,
     /// The box: `LO,HI` for every parameter, or `LO1,HI1,LO2,HI2,...` per parameter.
     #[arg(
+        value_parser = crate::setup::f32_flag,
         long,
         value_delimiter = ',',
         allow_hyphen_values = true,
@@ -77,7 +78,7 @@ pub struct PosteriorArgs {
     #[arg(long)]
     pub seed: u64,
     /// MCMC grid step (default: a twentieth of the first parameter's box side).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
     pub delta: Option<f32>,
     /// MCMC steps discarded before the first sample.
     #[arg(long, default_value_t = 500, allow_hyphen_values = true)]
@@ -87,7 +88,7 @@ pub struct PosteriorArgs {
     pub thinning: i64,
     /// Radius of the local sampler's ball (default: a tenth of the widest box side times
     /// `sqrt(P)`, see `default_radius`).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
     pub radius: Option<f32>,
     /// Histogram bins `K` of the entropy criterion (at least 1).
     #[arg(long, default_value_t = 10, allow_hyphen_values = true)]
@@ -99,7 +100,7 @@ pub struct PosteriorArgs {
     #[arg(long, default_value_t = 200, allow_hyphen_values = true)]
     pub max_iterations: i64,
     /// Value-iteration tolerance.
-    #[arg(long, default_value_t = 1e-5, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 1e-5, allow_hyphen_values = true)]
     pub tolerance: f32,
 }
 
@@ -461,7 +462,12 @@ pub fn ascend<M: RewardModel>(
         pairs: &mut pairs,
     };
     let mut state = MapState::new_checked(posterior, options, buffers).context("map")?;
-    let status = state.run(&mut ()).context("map")?;
+    // No step at all with a limit of 0: the start, solved, is the answer.
+    let status = if max_iterations == 0 {
+        MapStatus::IterationLimit
+    } else {
+        state.run(&mut ()).context("map")?
+    };
     let solution = state.solution();
     Ok(Ascent {
         status,

@@ -8,13 +8,43 @@ use active_irl_core::{
 };
 use rand_core::Rng;
 
-use crate::errors::{CliError, Context};
+use crate::errors::{CliError, Context, solve_error};
 use crate::io::{MdpFile, RewardData};
 use crate::optimal::Optimal;
 
+/// The value parser of every `f32` flag: a decimal number that is finite as a 32-bit float,
+/// so that `1e39` is refused as what it is (it overflows `f32`) rather than as infinity.
+pub fn f32_flag(text: &str) -> Result<f32, String> {
+    let v: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("{text:?} is not a number"))?;
+    if !v.is_finite() {
+        return Err(format!("{text} is not a finite number; give a finite one"));
+    }
+    let v32 = v as f32;
+    if !v32.is_finite() {
+        return Err(format!(
+            "{text} overflows a 32-bit float (its magnitude must be below {:e}); give a smaller number",
+            f32::MAX
+        ));
+    }
+    Ok(v32)
+}
+
 /// Checks `--eta`: finite and `>= 0`.
 pub fn check_eta(eta: f32) -> Result<(), CliError> {
-    active_irl_core::likelihood::check_eta(eta).context("--eta")
+    check_eta_flag("--eta", eta)
+}
+
+/// Checks an `eta` flag (`--eta`, `--expert-eta`): finite and `>= 0`.
+pub fn check_eta_flag(flag: &str, eta: f32) -> Result<(), CliError> {
+    active_irl_core::likelihood::check_eta(eta).map_err(|_| {
+        CliError::input(format!(
+            "{flag}: {eta} is not allowed; give a finite number >= 0 (0: a random expert, \
+             larger: a more reliable one)"
+        ))
+    })
 }
 
 /// Checks `--tolerance` and returns the solve options with it.
@@ -23,7 +53,12 @@ pub fn check_tolerance(tolerance: f32) -> Result<SolveOptions, CliError> {
         tolerance,
         ..SolveOptions::DEFAULT
     };
-    options.check().context("--tolerance")?;
+    options.check().map_err(|_| {
+        CliError::input(format!(
+            "--tolerance: {tolerance} is not allowed; give a finite number > 0 (the default is {:e})",
+            SolveOptions::DEFAULT.tolerance
+        ))
+    })?;
     Ok(options)
 }
 
@@ -123,17 +158,17 @@ pub fn host_problem<M: RewardModel>(
 /// The target's `Q*` (for the simulated expert and the policy error); `name` names the
 /// target file in messages.
 pub fn target_q(file: &MdpFile, target: &MdpFile, name: &str) -> Result<Vec<f32>, CliError> {
-    if target.num_states != file.num_states || target.num_actions() != file.num_actions() {
+    if target.num_states() != file.num_states() || target.num_actions() != file.num_actions() {
         return Err(CliError::input(format!(
             "{name}: {} states and {} actions, but the MDP has {} and {}",
-            target.num_states,
+            target.num_states(),
             target.num_actions(),
-            file.num_states,
+            file.num_states(),
             file.num_actions()
         )));
     }
     let mdp = target.mdp().context(name)?;
-    let (kind, values) = match &target.reward {
+    let (kind, values) = match target.reward() {
         Some(RewardData::State(r)) => (RewardKind::State, r),
         Some(RewardData::StateAction(r)) => (RewardKind::StateAction, r),
         None => {
@@ -143,7 +178,9 @@ pub fn target_q(file: &MdpFile, target: &MdpFile, name: &str) -> Result<Vec<f32>
         }
     };
     let reward = Reward::new_checked(&mdp, kind, values).context(name)?;
-    Ok(Optimal::solve(&mdp, reward).context(name)?.q)
+    let solved = Optimal::solve(&mdp, reward)
+        .map_err(|e| solve_error(e, name, &format!("{name}: reward"), target.num_actions()))?;
+    Ok(solved.q)
 }
 
 #[cfg(test)]

@@ -1,6 +1,7 @@
 //! `gen`: writes a generated MDP file (a grid-world, the paper's quadratic line, a chain) to
 //! stdout.
 
+use active_irl_core::mdp::MAX_STATES;
 use active_irl_core::worlds::{self, World};
 use clap::{Subcommand, ValueEnum};
 use rand_core::SeedableRng;
@@ -8,7 +9,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::Value;
 
 use crate::errors::{CliError, Context};
-use crate::io::{Features, Grid, MdpFile, RewardData};
+use crate::io::{Features, Grid, MdpFile, MdpParts, RewardData};
 use crate::rendering::json_line;
 
 /// Flags of `gen`.
@@ -31,10 +32,10 @@ pub enum GenKind {
         #[arg(long)]
         height: usize,
         /// Slip probability: the intended move with `1 - slip`, else one of the others.
-        #[arg(long, default_value_t = 0.1)]
+        #[arg(long, default_value_t = 0.1, value_parser = crate::setup::f32_flag)]
         slip: f32,
         /// Discount.
-        #[arg(long, default_value_t = 0.95)]
+        #[arg(long, default_value_t = 0.95, value_parser = crate::setup::f32_flag)]
         gamma: f32,
         /// The reward to write.
         #[arg(long, value_enum, default_value_t = GenReward::None)]
@@ -50,7 +51,7 @@ pub enum GenKind {
     /// reward `-(x - 0.15)^2`.
     Quadratic {
         /// Discount.
-        #[arg(long, default_value_t = 0.9)]
+        #[arg(long, default_value_t = 0.9, value_parser = crate::setup::f32_flag)]
         gamma: f32,
     },
     /// A deterministic chain with moves L/R and reward 1 at its right end.
@@ -59,7 +60,7 @@ pub enum GenKind {
         #[arg(long)]
         states: usize,
         /// Discount.
-        #[arg(long, default_value_t = 0.9)]
+        #[arg(long, default_value_t = 0.9, value_parser = crate::setup::f32_flag)]
         gamma: f32,
     },
 }
@@ -91,6 +92,12 @@ fn generate(kind: &GenKind) -> Result<Value, CliError> {
             goal,
             seed,
         } => {
+            check_grid_flags(*width, *height, *slip)?;
+            if goal.is_some() && *reward != GenReward::Goal {
+                return Err(CliError::input(
+                    "--goal: only used with --reward goal; add --reward goal, or drop --goal",
+                ));
+            }
             let world = worlds::GridWorld::new_checked(*width, *height, *slip)
                 .context("--width/--height/--slip")?;
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(*seed);
@@ -115,19 +122,19 @@ fn generate(kind: &GenKind) -> Result<Value, CliError> {
                     Some(r)
                 }
             };
-            let mut file = build_file(
+            let mut parts = build_parts(
                 *gamma,
                 &worlds::GridWorld::ACTIONS,
                 n,
                 world.max_nonzeros(),
                 |e, nx, p| world.build(e, nx, p),
             )?;
-            file.reward = reward.map(RewardData::State);
-            file.grid = Some(Grid {
+            parts.reward = reward.map(RewardData::State);
+            parts.grid = Some(Grid {
                 width: *width,
                 height: *height,
             });
-            file.state_names = Some(
+            parts.state_names = Some(
                 (0..n)
                     .map(|s| {
                         let (x, y) = world.coords(s).unwrap_or((0, 0));
@@ -135,12 +142,12 @@ fn generate(kind: &GenKind) -> Result<Value, CliError> {
                     })
                     .collect(),
             );
-            Ok(file.to_json_value())
+            checked_json(parts)
         }
         GenKind::Quadratic { gamma } => {
             let line = worlds::Line::paper();
             let n = line.num_states();
-            let mut file = build_file(
+            let mut parts = build_parts(
                 *gamma,
                 &worlds::Line::ACTIONS,
                 n,
@@ -151,19 +158,23 @@ fn generate(kind: &GenKind) -> Result<Value, CliError> {
             line.positions(&mut xs).context("positions")?;
             let mut features = vec![0.0; n * 3];
             line.quadratic_features(&mut features).context("features")?;
-            file.reward = Some(RewardData::State(
+            parts.reward = Some(RewardData::State(
                 xs.iter().map(|x| -(x - 0.15) * (x - 0.15)).collect(),
             ));
-            file.features = Some(Features {
+            parts.features = Some(Features {
                 num_params: 3,
                 values: features,
             });
-            file.state_names = Some(xs.iter().map(|x| format!("{x:.1}")).collect());
-            Ok(file.to_json_value())
+            parts.state_names = Some(xs.iter().map(|x| format!("{x:.1}")).collect());
+            checked_json(parts)
         }
         GenKind::Chain { states, gamma } => {
-            let chain = worlds::Chain::new_checked(*states).context("--states")?;
-            let mut file = build_file(
+            let chain = worlds::Chain::new_checked(*states).map_err(|_| {
+                CliError::input(format!(
+                    "--states: {states} is outside 2..={MAX_STATES}; give a chain of 2 to {MAX_STATES} states"
+                ))
+            })?;
+            let mut parts = build_parts(
                 *gamma,
                 &worlds::Chain::ACTIONS,
                 *states,
@@ -172,20 +183,49 @@ fn generate(kind: &GenKind) -> Result<Value, CliError> {
             )?;
             let mut r = vec![0.0; *states];
             r[*states - 1] = 1.0;
-            file.reward = Some(RewardData::State(r));
-            Ok(file.to_json_value())
+            parts.reward = Some(RewardData::State(r));
+            checked_json(parts)
         }
     }
 }
 
-/// Runs a core builder into fresh buffers and wraps the result as an MDP file.
-fn build_file(
+/// `--width`, `--height` and `--slip` of `gen gridworld`, each checked on its own.
+fn check_grid_flags(width: usize, height: usize, slip: f32) -> Result<(), CliError> {
+    for (flag, side) in [("--width", width), ("--height", height)] {
+        if !(1..=MAX_STATES).contains(&side) {
+            return Err(CliError::input(format!(
+                "{flag}: {side} is outside 1..={MAX_STATES}"
+            )));
+        }
+    }
+    if width * height > MAX_STATES {
+        return Err(CliError::input(format!(
+            "--width x --height: {width} x {height} = {} cells, more than the {MAX_STATES} states an MDP may have; make the grid smaller",
+            width * height
+        )));
+    }
+    if !(0.0..=1.0).contains(&slip) {
+        return Err(CliError::input(format!(
+            "--slip: {slip} is not a probability; give a number from 0 to 1"
+        )));
+    }
+    Ok(())
+}
+
+/// The generated file, checked like any MDP file, as JSON.
+fn checked_json(parts: MdpParts) -> Result<Value, CliError> {
+    let file = MdpFile::from_parts("the generated MDP", parts)?;
+    Ok(file.to_json_value())
+}
+
+/// Runs a core builder into fresh buffers: the parts of an MDP file, without reward.
+fn build_parts(
     gamma: f32,
     actions: &[&str],
     num_states: usize,
     max_nonzeros: usize,
     build: impl FnOnce(&mut [u32], &mut [u16], &mut [f32]) -> Result<usize, active_irl_core::Error>,
-) -> Result<MdpFile, CliError> {
+) -> Result<MdpParts, CliError> {
     if !(gamma.is_finite() && (0.0..1.0).contains(&gamma)) {
         return Err(CliError::input(format!(
             "--gamma: {gamma} is not in [0, 1)"
@@ -197,16 +237,10 @@ fn build_file(
     let nnz = build(&mut run_end, &mut next, &mut prob).context("build")?;
     next.truncate(nnz);
     prob.truncate(nnz);
-    Ok(MdpFile {
+    Ok(MdpParts::new(
         gamma,
-        actions: actions.iter().map(|a| a.to_string()).collect(),
+        actions.iter().map(|a| a.to_string()).collect(),
         num_states,
-        run_end,
-        next,
-        prob,
-        reward: None,
-        features: None,
-        grid: None,
-        state_names: None,
-    })
+        (run_end, next, prob),
+    ))
 }

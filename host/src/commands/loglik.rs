@@ -3,11 +3,13 @@
 
 use std::path::PathBuf;
 
+use active_irl_core::Pair;
+
 use serde_json::json;
 
 use crate::errors::CliError;
 use crate::evaluation::{RewardSource, evaluate};
-use crate::io;
+use crate::io::{self, MdpFile};
 use crate::rendering::{json_line, rows};
 use crate::setup::{check_eta, check_tolerance};
 
@@ -19,13 +21,13 @@ pub struct Args {
     /// The demonstration file (JSON or CSV).
     pub demo: PathBuf,
     /// The expert's confidence `eta >= 0`.
-    #[arg(long)]
+    #[arg(value_parser = crate::setup::f32_flag, long)]
     pub eta: f32,
     /// Reward parameters for the MDP's features.
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    #[arg(value_parser = crate::setup::f32_flag, long, value_delimiter = ',', allow_hyphen_values = true)]
     pub theta: Option<Vec<f32>>,
     /// Value-iteration tolerance.
-    #[arg(long, default_value_t = 1e-5)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 1e-5)]
     pub tolerance: f32,
     /// Print one JSON object.
     #[arg(long)]
@@ -36,11 +38,17 @@ pub struct Args {
 pub fn run(args: &Args) -> Result<String, CliError> {
     let file = io::read_mdp(&args.mdp)?;
     let pairs = io::read_demo(&args.demo, &file)?;
+    run_on(&file, &pairs, args)
+}
+
+/// Runs `loglik` on `file` and `pairs` (read from `args.mdp` and `args.demo`) and returns
+/// what it prints on stdout.
+pub fn run_on(file: &MdpFile, pairs: &[Pair], args: &Args) -> Result<String, CliError> {
     let eta = args.eta;
     check_eta(eta)?;
     let options = check_tolerance(args.tolerance)?;
-    let source = RewardSource::new(&file, args.theta.as_deref())?;
-    let s = evaluate(&file, &source, &pairs, eta, options, true)?;
+    let source = RewardSource::new(file, &args.mdp.display().to_string(), args.theta.as_deref())?;
+    let s = evaluate(file, &source, pairs, eta, options, true)?;
     let a = file.num_actions();
     let grad_state: Vec<f32> = s
         .grad_state_action

@@ -23,10 +23,11 @@ pub struct Args {
     /// The demonstration file.
     pub demo: PathBuf,
     /// The expert's confidence `eta >= 0`.
-    #[arg(long)]
+    #[arg(value_parser = crate::setup::f32_flag, long)]
     pub eta: f32,
     /// The box: `LO,HI` for every parameter, or `LO1,HI1,LO2,HI2,...` per parameter.
     #[arg(
+        value_parser = crate::setup::f32_flag,
         long,
         value_delimiter = ',',
         allow_hyphen_values = true,
@@ -43,7 +44,7 @@ pub struct Args {
     #[arg(long, default_value_t = 200)]
     pub max_iterations: u32,
     /// Value-iteration tolerance.
-    #[arg(long, default_value_t = 1e-5)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 1e-5)]
     pub tolerance: f32,
     /// Print one JSON object.
     #[arg(long)]
@@ -81,7 +82,7 @@ pub fn run(args: &Args) -> Result<String, CliError> {
     if result.theta.len() <= 8 {
         out.push_str(&format!("theta {:?}\n", result.theta));
     }
-    if let Some(grid) = file.grid {
+    if let Some(grid) = file.grid() {
         out.push_str(&grid_picture(&file, grid, &result.policy, &[]));
     }
     // The reward of each state (of its greedy action, for a state-action reward).

@@ -35,7 +35,7 @@ pub struct Args {
 pub fn run(args: &Args) -> Result<String, CliError> {
     let file = io::read_mdp(&args.mdp)?;
     let pairs = io::read_demo(&args.demo, &file)?;
-    let count = count_flag("--count", args.count, 1, file.num_states as i64)? as usize;
+    let count = count_flag("--count", args.count, 1, file.num_states() as i64)? as usize;
     let settings = args.sampler.settings()?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(args.sampler.seed);
     let result = estimate_posterior(&file, &pairs, &settings, &mut rng, None)?;

@@ -54,7 +54,7 @@ fn assert_normalised(out: &Value) {
 #[test]
 fn mcmc_matches_the_exact_posterior_mean_policy() {
     let (v, mdp, demo) = tiny3("mcmc");
-    let s = v.mdp.num_states;
+    let s = v.mdp.num_states();
     let a = v.mdp.num_actions();
     let out = run_json(&[
         "posterior",
@@ -143,7 +143,7 @@ fn local_runs_the_map_then_one_solve_per_sample() {
         "7",
         "--json",
     ]);
-    assert_shape(&out, v.mdp.num_states, v.mdp.num_actions());
+    assert_shape(&out, v.mdp.num_states(), v.mdp.num_actions());
     assert_normalised(&out);
     assert!(out.get("acceptance").is_none(), "acceptance only for mcmc");
     let solves = out["solves"].as_u64().expect("solves");
@@ -279,7 +279,7 @@ fn query_takes_distinct_states_in_decreasing_entropy() {
 fn a_state_action_reward_gives_a_state_action_mean_reward_and_a_grid_picture() {
     let v = load_vector("grid4x4_state_action");
     let (mdp, demo) = write_case("state-action", &v);
-    let (s, a) = (v.mdp.num_states, v.mdp.num_actions());
+    let (s, a) = (v.mdp.num_states(), v.mdp.num_actions());
     let out = run_json(&[
         "posterior",
         &mdp,
@@ -317,7 +317,7 @@ fn a_state_action_reward_gives_a_state_action_mean_reward_and_a_grid_picture() {
     let text = String::from_utf8(human.stdout).unwrap();
     assert!(text.starts_with("posterior by local: 20 samples"), "{text}");
     assert!(text.contains("query: state"), "{text}");
-    if let Some(grid) = v.mdp.grid {
+    if let Some(grid) = v.mdp.grid() {
         let picture: Vec<&str> = text
             .lines()
             .skip_while(|l| !l.starts_with("entropy"))
@@ -462,7 +462,7 @@ fn the_library_call_warm_starts_the_local_map() {
         assert!((w - c).abs() < 5e-2, "{warm_map:?} vs {map:?}");
     }
     assert_eq!(warm.top_states(2).len(), 2);
-    assert_eq!(warm.top_states(9).len(), v.mdp.num_states);
+    assert_eq!(warm.top_states(9).len(), v.mdp.num_states());
     assert_eq!(warm.top_states(1), vec![warm.query]);
 
     // MCMC from a warm start: the chain starts at the snapped point and stays on the grid.
@@ -471,7 +471,7 @@ fn the_library_call_warm_starts_the_local_map() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
     let chain = estimate_posterior(&v.mdp, &v.demo, &settings, &mut rng, Some(&map)).unwrap();
     assert!(chain.acceptance.is_some_and(|a| a > 0.0 && a < 1.0));
-    assert_eq!(chain.last_theta.len(), v.mdp.num_states);
+    assert_eq!(chain.last_theta.len(), v.mdp.num_states());
     assert!(
         chain
             .last_theta

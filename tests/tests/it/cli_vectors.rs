@@ -53,7 +53,7 @@ fn solve_json_matches_every_vector() {
         );
         assert_eq!(
             out["q"].as_array().map(Vec::len),
-            Some(v.mdp.num_states),
+            Some(v.mdp.num_states()),
             "{name}: q is S rows"
         );
     }

@@ -266,16 +266,19 @@ fn every_demo_rule_is_rejected_naming_the_field() {
 #[test]
 fn base_mdp_is_valid_and_core_accepts_it() {
     let m = base_mdp();
-    assert_eq!(m.num_states, 4);
+    assert_eq!(m.num_states(), 4);
     assert_eq!(m.num_actions(), 2);
-    assert_eq!(m.run_end, vec![1, 3, 4, 5, 6, 7, 9, 10]);
-    assert_eq!(m.next, vec![0, 1, 0, 0, 2, 1, 3, 2, 3, 3]);
+    assert_eq!(m.csr().0, vec![1, 3, 4, 5, 6, 7, 9, 10]);
+    assert_eq!(m.csr().1, vec![0, 1, 0, 0, 2, 1, 3, 2, 3, 3]);
     let mdp = m.mdp().expect("core accepts it");
     assert_eq!(mdp.num_states(), 4);
-    assert_eq!(m.reward, Some(RewardData::State(vec![0.0, 0.0, 0.0, 1.0])));
-    assert_eq!(m.features.as_ref().map(|f| f.num_params), Some(2));
     assert_eq!(
-        m.grid,
+        m.reward(),
+        Some(&RewardData::State(vec![0.0, 0.0, 0.0, 1.0]))
+    );
+    assert_eq!(m.features().as_ref().map(|f| f.num_params), Some(2));
+    assert_eq!(
+        m.grid(),
         Some(io::Grid {
             width: 2,
             height: 2
@@ -294,8 +297,8 @@ fn optional_fields_may_be_left_out() {
         v.as_object_mut().unwrap().remove(k);
     }
     let m = parse(&v).unwrap();
-    assert!(m.reward.is_none() && m.features.is_none());
-    assert!(m.grid.is_none() && m.state_names.is_none());
+    assert!(m.reward().is_none() && m.features().is_none());
+    assert!(m.grid().is_none() && m.state_names().is_none());
     assert_eq!(m.state_name(2), "2");
 }
 
@@ -322,16 +325,16 @@ fn two_hundred_fifty_five_actions_are_accepted() {
 fn sum_within_tolerance_is_accepted_and_renormalised() {
     let m = parse(&transitions_with(3, 0, json!([[2, 0.5], [3, 0.4999999]]))).unwrap();
     let row = 3 * 2;
-    let (s, e) = (m.run_end[row - 1] as usize, m.run_end[row] as usize);
-    assert_eq!(&m.next[s..e], &[2, 3]);
-    let p = &m.prob[s..e];
+    let (s, e) = (m.csr().0[row - 1] as usize, m.csr().0[row] as usize);
+    assert_eq!(&m.csr().1[s..e], &[2, 3]);
+    let p = &m.csr().2[s..e];
     let sum: f64 = p.iter().map(|&q| f64::from(q)).sum();
     assert!((sum - 1.0).abs() < 1e-7, "renormalised sum {sum}");
     assert!((f64::from(p[0]) - 0.5 / 0.9999999).abs() < 1e-7, "{p:?}");
     assert!(m.mdp().is_ok());
     // A single entry just short of 1 becomes exactly 1.
     let m = parse(&transitions_with(0, 0, json!([[0, 0.9999995]]))).unwrap();
-    assert_eq!(m.prob[0], 1.0);
+    assert_eq!(m.csr().2[0], 1.0);
 }
 
 #[test]
@@ -342,9 +345,9 @@ fn repeated_next_is_summed() {
         json!([[1, 0.3], [0, 0.2], [1, 0.5]]),
     ))
     .unwrap();
-    assert_eq!(m.run_end[..2], [1, 3]);
-    assert_eq!(m.next[1..3], [1, 0]);
-    assert!((m.prob[1] - 0.8).abs() < 1e-7 && (m.prob[2] - 0.2).abs() < 1e-7);
+    assert_eq!(m.csr().0[..2], [1, 3]);
+    assert_eq!(m.csr().1[1..3], [1, 0]);
+    assert!((m.csr().2[1] - 0.8).abs() < 1e-7 && (m.csr().2[2] - 0.2).abs() < 1e-7);
     assert!(m.mdp().is_ok());
 }
 
@@ -352,7 +355,7 @@ fn repeated_next_is_summed() {
 fn state_action_reward_is_read_row_major() {
     let m = parse(&with("reward", json!([[0, 1], [2, 3], [4, 5], [6, 7]]))).unwrap();
     let expected: Vec<f32> = (0..8).map(|i| i as f32).collect();
-    assert_eq!(m.reward, Some(RewardData::StateAction(expected)));
+    assert_eq!(m.reward(), Some(&RewardData::StateAction(expected)));
 }
 
 #[test]
@@ -440,19 +443,19 @@ fn vector_files() -> Vec<PathBuf> {
 }
 
 fn assert_same_mdp(a: &MdpFile, b: &MdpFile) {
-    assert_eq!(a.gamma, b.gamma);
-    assert_eq!(a.actions, b.actions);
-    assert_eq!(a.num_states, b.num_states);
-    assert_eq!(a.run_end, b.run_end);
-    assert_eq!(a.next, b.next);
-    assert_eq!(a.prob.len(), b.prob.len());
-    for (p, q) in a.prob.iter().zip(&b.prob) {
+    assert_eq!(a.gamma(), b.gamma());
+    assert_eq!(a.actions(), b.actions());
+    assert_eq!(a.num_states(), b.num_states());
+    assert_eq!(a.csr().0, b.csr().0);
+    assert_eq!(a.csr().1, b.csr().1);
+    assert_eq!(a.csr().2.len(), b.csr().2.len());
+    for (p, q) in a.csr().2.iter().zip(b.csr().2) {
         assert!((p - q).abs() <= 1e-7, "{p} vs {q}");
     }
-    assert_eq!(a.reward, b.reward);
-    assert_eq!(a.features, b.features);
-    assert_eq!(a.grid, b.grid);
-    assert_eq!(a.state_names, b.state_names);
+    assert_eq!(a.reward(), b.reward());
+    assert_eq!(a.features(), b.features());
+    assert_eq!(a.grid(), b.grid());
+    assert_eq!(a.state_names(), b.state_names());
 }
 
 #[test]
@@ -467,10 +470,10 @@ fn every_vector_parses() {
         m.mdp()
             .unwrap_or_else(|e| panic!("{name}: core rejects: {e}"));
         assert_eq!(
-            m.num_states as u64,
+            m.num_states() as u64,
             doc["mdp"]["num_states"].as_u64().unwrap()
         );
-        if let Some(r) = &m.reward {
+        if let Some(r) = &m.reward() {
             let kind = r.kind();
             let mdp = m.mdp().unwrap();
             active_irl_core::Reward::new_checked(&mdp, kind, r.values())
@@ -494,9 +497,9 @@ fn every_vector_parses() {
 fn vector_files_parse_and_demo_forms_agree() {
     let dir = vectors_dir().join("files");
     let m = io::read_mdp(&dir.join("quadratic1d_paper.mdp.json")).unwrap();
-    assert_eq!(m.num_states, 21);
-    assert_eq!(m.actions, ["l", "r"]);
-    assert_eq!(m.features.as_ref().map(|f| f.num_params), Some(3));
+    assert_eq!(m.num_states(), 21);
+    assert_eq!(m.actions(), ["l", "r"]);
+    assert_eq!(m.features().as_ref().map(|f| f.num_params), Some(3));
     m.mdp().unwrap();
     let from_json = io::read_demo(&dir.join("quadratic1d_paper.demo.json"), &m).unwrap();
     let from_csv = io::read_demo(&dir.join("quadratic1d_paper.demo.csv"), &m).unwrap();

@@ -241,7 +241,7 @@ fn local_sampler_matches_the_exact_posterior_in_its_ball() {
 #[test]
 fn entropy_vector_hbar_query_and_bins() {
     let v = load_vector("entropy_grid5x5");
-    let (s, a) = (v.mdp.num_states, v.mdp.num_actions());
+    let (s, a) = (v.mdp.num_states(), v.mdp.num_actions());
     let k = v.json["K"].as_u64().unwrap() as usize;
     let n = v.json["N"].as_u64().unwrap() as usize;
     let policies = flatten(&v.json["policies"]);
@@ -272,7 +272,7 @@ fn entropy_vector_hbar_query_and_bins() {
     summary.clear();
     let mut target_q = vec![0.0; s * a];
     {
-        let target = match v.mdp.reward.as_ref().unwrap() {
+        let target = match v.mdp.reward().as_ref().unwrap() {
             active_irl::io::RewardData::State(r) => r.clone(),
             _ => unreachable!(),
         };

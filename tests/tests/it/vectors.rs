@@ -117,8 +117,8 @@ fn check(v: &Vector, out: &Outcome) {
 fn every_gradient_vector_matches_through_the_tabular_model() {
     for name in GRADIENT_VECTORS {
         let v = load_vector(name);
-        let (s, a) = (v.mdp.num_states, v.mdp.num_actions());
-        let (kind, reward) = match v.mdp.reward.as_ref().expect("vector has a reward") {
+        let (s, a) = (v.mdp.num_states(), v.mdp.num_actions());
+        let (kind, reward) = match v.mdp.reward().as_ref().expect("vector has a reward") {
             RewardData::State(r) => (RewardKind::State, r.clone()),
             RewardData::StateAction(r) => (RewardKind::StateAction, r.clone()),
         };
@@ -144,11 +144,11 @@ fn feature_vectors_match_through_the_linear_model() {
     let mut seen = 0;
     for name in GRADIENT_VECTORS {
         let v = load_vector(name);
-        let (Some(features), Some(theta)) = (v.mdp.features.as_ref(), v.theta.as_ref()) else {
+        let (Some(features), Some(theta)) = (v.mdp.features(), v.theta.as_ref()) else {
             continue;
         };
         let model =
-            Linear::new_checked(&features.values, v.mdp.num_states, features.num_params).unwrap();
+            Linear::new_checked(&features.values, v.mdp.num_states(), features.num_params).unwrap();
         let out = run(&v, model, theta);
         check(&v, &out);
         let want = v.expected("grad_theta");
