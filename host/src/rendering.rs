@@ -2,7 +2,7 @@
 //! per-state tables, the posterior summary lines and the JSON helpers (row-major matrices as
 //! nested arrays, one JSON object per line).
 
-use active_irl_core::RewardKind;
+use active_irl_core::{Pair, RewardKind};
 use serde_json::{Value, json};
 
 use crate::io::{Grid, MdpFile};
@@ -18,28 +18,97 @@ pub fn json_line(v: &Value) -> String {
     format!("{v}\n")
 }
 
+/// How a map shows action `a`: an arrow for the grid's `N`, `S`, `E`, `W`, else its name.
+fn glyph(file: &MdpFile, a: u8) -> String {
+    let name = file.action_name(a as usize);
+    match name.as_str() {
+        "N" => "^".into(),
+        "S" => "v".into(),
+        "E" => ">".into(),
+        "W" => "<".into(),
+        _ => name,
+    }
+}
+
 /// A map of the grid, north up, with the greedy action of each cell.
 pub fn grid_picture(file: &MdpFile, grid: Grid, policy: &[u8], values: &[f32]) -> String {
     let _ = values;
     let mut out = String::new();
     for y in (0..grid.height).rev() {
         for x in 0..grid.width {
-            let s = x + y * grid.width;
-            let name = policy
-                .get(s)
-                .map(|&a| file.action_name(a as usize))
+            let glyph = policy
+                .get(x + y * grid.width)
+                .map(|&a| glyph(file, a))
                 .unwrap_or_default();
-            let glyph = match name.as_str() {
-                "N" => "^",
-                "S" => "v",
-                "E" => ">",
-                "W" => "<",
-                other => other,
-            };
             out.push_str(&format!("{glyph:>2}"));
         }
         out.push('\n');
     }
+    out
+}
+
+/// The most states a map of an MDP without a grid shows (as one row).
+const MAX_ROW_STATES: usize = 40;
+
+/// What a person answering questions sees: the learner's current greedy `policy` on the map
+/// (the grid, north up, or one row of the states when the MDP has no grid and at most 40
+/// states), the `answered` states marked `(a)` with their (last) answer, the `asked` state
+/// marked `[@]`, and a one-line legend. Empty for a large MDP without a grid.
+pub fn question_picture(
+    file: &MdpFile,
+    policy: &[u8],
+    answered: &[Pair],
+    asked: Option<usize>,
+) -> String {
+    let n = file.num_states();
+    let grid = match file.grid() {
+        Some(g) => g,
+        None if n <= MAX_ROW_STATES => Grid {
+            width: n,
+            height: 1,
+        },
+        None => return String::new(),
+    };
+    let mut answer: Vec<Option<u8>> = vec![None; n];
+    for p in answered {
+        if let Some(slot) = answer.get_mut(p.state as usize) {
+            *slot = Some(p.action);
+        }
+    }
+    let mut out = String::new();
+    for y in (0..grid.height).rev() {
+        out.push(' ');
+        for x in 0..grid.width {
+            let s = x + y * grid.width;
+            let cell = if Some(s) == asked {
+                "[@]".to_string()
+            } else if let Some(a) = answer.get(s).copied().flatten() {
+                format!("({})", glyph(file, a))
+            } else {
+                let g = policy.get(s).map(|&a| glyph(file, a)).unwrap_or_default();
+                format!(" {g} ")
+            };
+            out.push_str(&cell);
+        }
+        out.push('\n');
+    }
+    let layout = if file.grid().is_some() {
+        "north up"
+    } else {
+        "states left to right"
+    };
+    let glyphs: Vec<String> = (0..file.num_actions())
+        .map(|a| glyph(file, a as u8))
+        .collect();
+    out.push_str(&format!(
+        " {layout}; {}: the learner's current choice, (x): answered x, {}\n",
+        glyphs.join(" "),
+        if asked.is_some() {
+            "[@]: this question"
+        } else {
+            "the final policy"
+        }
+    ));
     out
 }
 
@@ -100,7 +169,7 @@ pub fn posterior_header(result: &PosteriorResult) -> String {
 pub fn posterior_table(file: &MdpFile, result: &PosteriorResult) -> String {
     let a = result.num_actions;
     let mut out = String::new();
-    if let Some(grid) = file.grid {
+    if let Some(grid) = file.grid() {
         out.push_str("entropy (0-9 of the largest):\n");
         out.push_str(&entropy_picture(grid, &result.entropy));
     }

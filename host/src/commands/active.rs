@@ -1,16 +1,22 @@
 //! The `active` command: the whole active-learning loop (Algorithm 1 or 2) against a
 //! simulated expert (`--target`) or a person at the terminal (`--expert human`).
 //!
-//! Every answer is appended to `--out` (CSV `state,action`, flushed and synced) before the next
-//! question, so an interrupted session loses nothing. `--resume` replays the answers in `--out`:
-//! the loop runs again from the start with the same seed, and each query that the file already
-//! answers takes that answer instead of asking, so the session continues exactly where it
-//! stopped (a saved answer whose state differs from the replayed query is an error: the
-//! settings changed).
+//! The answers go to the answer file `--out`, a journal: the CSV demonstration format
+//! (`state,action` header, one answer a line) plus `retract` lines, each of which takes back
+//! the answer before it (a person's `u`). Every line is written, flushed and synced before the
+//! next question, and the file is locked (an exclusive advisory lock) for the whole session,
+//! so a second session on it is refused. `--resume` replays the journal: the loop runs again
+//! from the start with the same seed, and each question that the file already answers takes
+//! that answer instead of asking, so the session continues exactly where it stopped (a saved
+//! answer whose state differs from the replayed question is an error naming the line: the
+//! settings changed). A last line without its newline (a crash mid-write) is completed when it
+//! is a whole line and cut off, with a warning, when not, before anything is appended. Ctrl-C
+//! says where the answers are and exits with code 1.
 
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard, Once, PoisonError};
 
 use active_irl_core::active::{ActiveLearner, BoltzmannExpert, DemoStore, Expert};
 use active_irl_core::posterior::Inference;
@@ -18,17 +24,20 @@ use active_irl_core::query::Strategy;
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
 use active_irl_core::{BoxPrior, MapOptions, Pair, Problem, RewardModel, solve};
 use clap::ValueEnum;
+use fs4::{FileExt, TryLockError};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::{Value, json};
 
-use crate::errors::{CliError, Context};
-use crate::io::{self, MdpFile};
+use crate::errors::{CliError, Context, EXIT_FAILURE};
+use crate::io::{self, JournalEntry, MdpFile};
 use crate::memory::{DEMO_CAPACITY, LearnerMemory};
 use crate::model::{ModelChoice, ModelInputs};
-use crate::rendering::{grid_picture, json_line};
+use crate::output;
+use crate::rendering::{grid_picture, json_line, question_picture};
 use crate::setup::{
-    check_eta, default_radius, jittered_start, parse_bounds, positive, snap_to_grid, target_q,
+    check_eta, check_eta_flag, default_radius, jittered_start, parse_bounds, positive,
+    snap_to_grid, target_q,
 };
 
 /// Who answers the queries.
@@ -76,7 +85,7 @@ pub struct Args {
     pub expert: Option<ExpertKind>,
     /// The simulated expert draws from its Boltzmann policy with this `eta` (greedy when
     /// absent).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
     pub expert_eta: Option<f32>,
     /// Where the answers go (CSV), appended one by one.
     #[arg(long)]
@@ -85,10 +94,11 @@ pub struct Args {
     #[arg(long)]
     pub resume: bool,
     /// The learner's confidence in the expert.
-    #[arg(long, default_value_t = 5.0, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 5.0, allow_hyphen_values = true)]
     pub eta: f32,
     /// The box prior: `LO,HI`, or one pair per parameter.
     #[arg(
+        value_parser = crate::setup::f32_flag,
         long,
         value_delimiter = ',',
         allow_hyphen_values = true,
@@ -105,7 +115,7 @@ pub struct Args {
     #[arg(long, default_value_t = 100)]
     pub samples: u32,
     /// PolicyWalk's grid step (default: a twentieth of the first box side).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
     pub delta: Option<f32>,
     /// PolicyWalk's burn-in steps.
     #[arg(long, default_value_t = 500)]
@@ -115,7 +125,7 @@ pub struct Args {
     pub thinning: u32,
     /// The local sampler's ball radius (default: a tenth of the widest box side times
     /// `sqrt(P)`, so that each parameter moves by about a tenth of its side).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
     pub radius: Option<f32>,
     /// Histogram bins `K` of the entropy criterion.
     #[arg(long, default_value_t = 10)]
@@ -157,66 +167,302 @@ pub struct ActiveOutcome {
     pub demo_size: usize,
     /// All MDP solves.
     pub solves: u64,
+    /// The final policy's error against the target, if known.
+    pub policy_error: Option<f32>,
+    /// The final demonstration (the initial pairs, then the answers).
+    pub demonstration: Vec<Pair>,
 }
 
-/// The answer source of the loop: saved answers first (replay), then the live expert;
-/// every live answer is appended to the log before it is returned. Its errors are the
-/// host's own, and reach the caller unchanged.
+/// What the expert says to one question.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reply {
+    /// The action to take in the asked state.
+    Answer(u8),
+    /// Take back the last answer of this batch (its question is asked again).
+    Retract,
+}
+
+/// One question of the loop, with what an expert may want to see.
+pub struct Question<'q> {
+    /// The state asked.
+    pub state: u16,
+    /// The question's number in this session (1-based; the questions of a resumed session go
+    /// on from those answered before).
+    pub number: usize,
+    /// How many questions the session asks in all.
+    pub total: usize,
+    /// The answers given so far to this batch's questions (a retraction takes back the last).
+    pub batch: &'q [Pair],
+    /// The learner's current greedy policy.
+    pub policy: &'q [u8],
+    /// The demonstration the learner has (the initial pairs and the earlier batches').
+    pub demonstration: &'q [Pair],
+}
+
+/// Where the loop's answers come from: the saved answers first (replay), then the live
+/// expert; every live answer (and retraction) is on disk before it is returned.
+pub trait AnswerSource {
+    /// The reply to `question`.
+    fn next(&mut self, question: &Question<'_>) -> Result<Reply, CliError>;
+}
+
+/// A live expert, asked what the saved answers do not answer.
+trait LiveExpert {
+    fn ask(&mut self, question: &Question<'_>) -> Result<Reply, CliError>;
+}
+
+/// The answer source of the command: the journal's entries first, then the live expert.
 struct Recorder<'f, E> {
-    saved: Vec<Pair>,
+    saved: Vec<(usize, JournalEntry)>,
     used: usize,
     live: E,
-    log: Option<File>,
-    mdp: &'f MdpFile,
-    answers: Vec<u8>,
+    log: AnswerLog<'f>,
 }
 
-/// A live expert that can fail with a full host error.
-trait LiveExpert {
-    fn ask(&mut self, state: u16, asked: usize) -> Result<u8, CliError>;
-}
-
-impl<E: LiveExpert> Expert for Recorder<'_, E> {
-    type Error = CliError;
-    fn answer(&mut self, state: u16) -> Result<u8, CliError> {
-        let result = if let Some(pair) = self.saved.get(self.used) {
+impl<E: LiveExpert> AnswerSource for Recorder<'_, E> {
+    fn next(&mut self, question: &Question<'_>) -> Result<Reply, CliError> {
+        let name = &self.log.name;
+        if let Some(&(line, entry)) = self.saved.get(self.used) {
             self.used += 1;
-            if pair.state == state {
-                Ok(pair.action)
-            } else {
-                Err(CliError::input(format!(
-                    "--resume: answer {} in the file is for state {}, but the replayed loop asks state {state} \
-                     (were the settings or the seed changed?)",
-                    self.used, pair.state
-                )))
-            }
-        } else {
-            self.live
-                .ask(state, self.used + self.answers.len())
-                .and_then(|action| {
-                    self.append(Pair { state, action })?;
-                    Ok(action)
-                })
-        };
-        let action = result?;
-        self.answers.push(action);
-        Ok(action)
+            let state = question.state;
+            return match entry {
+                JournalEntry::Answer(pair) if pair.state == state => Ok(Reply::Answer(pair.action)),
+                JournalEntry::Answer(pair) => Err(CliError::input(format!(
+                    "{name}: line {line}: the saved answer is for state {}, but the replayed session \
+                     asks state {state} there: the MDP, the demonstration, the seed or the settings \
+                     differ from the session that wrote the file; resume with the same ones, or \
+                     give another --out",
+                    pair.state
+                ))),
+                JournalEntry::Retract if question.batch.is_empty() => {
+                    Err(CliError::input(format!(
+                        "{name}: line {line}: `retract` takes back no answer: the answer before it is \
+                     not of the same batch of questions"
+                    )))
+                }
+                JournalEntry::Retract => Ok(Reply::Retract),
+            };
+        }
+        if self.used > 0 && self.used == self.saved.len() {
+            // Said once, when the replay ends and the live questions begin.
+            self.used += 1;
+            let _ = output::stderr(&format!(
+                "resumed: the {} saved lines of {name} replayed\n",
+                self.saved.len()
+            ));
+        }
+        let reply = self.live.ask(question)?;
+        match reply {
+            Reply::Answer(action) => self.log.append_answer(Pair {
+                state: question.state,
+                action,
+            })?,
+            Reply::Retract => self.log.append_retract()?,
+        }
+        Ok(reply)
     }
 }
 
 impl<E> Recorder<'_, E> {
-    fn append(&mut self, pair: Pair) -> Result<(), CliError> {
-        if let Some(file) = self.log.as_mut() {
-            let line = io::demo_csv_line(pair, self.mdp);
-            file.write_all(line.as_bytes())
-                .and_then(|_| file.flush())
-                .and_then(|_| file.sync_data())
-                .map_err(|e| {
-                    CliError::failure(format!("writing an answer to the answer file: {e}"))
-                })?;
+    /// The saved answers the session did not reach, and the line of the first.
+    fn left_over(&self) -> Option<(usize, usize)> {
+        let rest = self.saved.get(self.used..)?;
+        let answers = rest
+            .iter()
+            .filter(|(_, e)| matches!(e, JournalEntry::Answer(_)))
+            .count();
+        rest.first().map(|&(line, _)| (answers, line))
+    }
+}
+
+/// What the Ctrl-C handler needs to tell: the answer file and how many answers it holds.
+struct SessionNote {
+    name: String,
+    answers: usize,
+}
+
+/// The running session, for the Ctrl-C handler; an append holds the lock while it writes, so
+/// the handler (which exits while holding it) never cuts an answer in half.
+static SESSION: Mutex<Option<SessionNote>> = Mutex::new(None);
+
+fn session() -> MutexGuard<'static, Option<SessionNote>> {
+    SESSION.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// Installs (once per process) the handler of Ctrl-C (and of SIGTERM and SIGHUP): it says
+/// where the answers are and how to go on, and exits with code 1.
+fn handle_interrupts() {
+    static INSTALLED: Once = Once::new();
+    INSTALLED.call_once(|| {
+        // When the process already has a handler (a program embedding the library), that
+        // one stays.
+        let _ = ctrlc::set_handler(|| {
+            let note = session();
+            let message = match &*note {
+                Some(n) => format!(
+                    "\nactive-irl: interrupted; the {} answers so far are in {}: run the same \
+                     command with --resume to continue\n",
+                    n.answers, n.name
+                ),
+                None => "\nactive-irl: interrupted\n".to_string(),
+            };
+            let _ = output::stderr(&message);
+            std::process::exit(EXIT_FAILURE);
+        });
+    });
+}
+
+/// The answer file of a session: locked for the session's length, appended line by line
+/// (each line written, flushed and synced before the next question).
+struct AnswerLog<'f> {
+    file: File,
+    name: String,
+    mdp: &'f MdpFile,
+}
+
+impl AnswerLog<'_> {
+    fn append_answer(&mut self, pair: Pair) -> Result<(), CliError> {
+        let line = io::demo_csv_line(pair, self.mdp);
+        self.append(&line, 1)
+    }
+
+    fn append_retract(&mut self) -> Result<(), CliError> {
+        self.append(io::RETRACT_LINE, -1)
+    }
+
+    fn append(&mut self, line: &str, change: isize) -> Result<(), CliError> {
+        let mut note = session();
+        let file = &mut self.file;
+        file.write_all(line.as_bytes())
+            .and_then(|()| file.flush())
+            .and_then(|()| file.sync_data())
+            .map_err(|e| CliError::failure(format!("{}: writing an answer: {e}", self.name)))?;
+        if let Some(n) = note.as_mut() {
+            n.answers = n.answers.saturating_add_signed(change);
         }
         Ok(())
     }
+}
+
+impl Drop for AnswerLog<'_> {
+    fn drop(&mut self) {
+        *session() = None;
+    }
+}
+
+/// What a path is when it is not a regular file.
+fn not_regular(meta: &std::fs::Metadata) -> Option<&'static str> {
+    Some(io::file_kind(meta)).filter(|&kind| kind != "a regular file")
+}
+
+/// Opens the answer file (`--out`), locks it, reads it and repairs a torn last line: returns
+/// the saved entries (replayed with `--resume`) and the log to append to. Refuses a file that
+/// is not a regular file, one locked by another session, and a started session (any content,
+/// a header alone included) without `--resume`.
+fn open_log<'f>(
+    path: &Path,
+    resume: bool,
+    mdp: &'f MdpFile,
+) -> Result<(Vec<(usize, JournalEntry)>, AnswerLog<'f>), CliError> {
+    let name = path.display().to_string();
+    let refuse = |kind: &str| {
+        CliError::input(format!(
+            "{name}: --out is {kind}; the answers need a regular file (appended, locked and read \
+             back by --resume)"
+        ))
+    };
+    if let Some(kind) = std::fs::metadata(path).ok().as_ref().and_then(not_regular) {
+        return Err(refuse(kind));
+    }
+    let mut file = OpenOptions::new()
+        .read(true)
+        .append(true)
+        .create(true)
+        .open(path)
+        .map_err(|e| CliError::failure(format!("{name}: cannot open: {e}")))?;
+    // Fully qualified: the standard library's newer inherent `File::try_lock` would win.
+    match FileExt::try_lock(&file) {
+        Ok(()) => {}
+        Err(TryLockError::WouldBlock) => {
+            return Err(CliError::failure(format!(
+                "{name}: another active session is using this answer file (it holds the \
+                 file's lock); let that session end, or give another --out"
+            )));
+        }
+        Err(TryLockError::Error(e)) => {
+            return Err(CliError::failure(format!("{name}: cannot lock: {e}")));
+        }
+    }
+    let meta = file
+        .metadata()
+        .map_err(|e| CliError::failure(format!("{name}: cannot read: {e}")))?;
+    if let Some(kind) = not_regular(&meta) {
+        return Err(refuse(kind));
+    }
+    let bytes = io::read_limited(&name, &file)?;
+    let journal = io::parse_journal(&name, &bytes, mdp)?;
+    if !bytes.is_empty() && !resume {
+        let answers = journal.answers().len();
+        return Err(CliError::input(if answers == 0 {
+            format!(
+                "{name}: holds a started session (no answers yet); pass --resume to continue it, \
+                 or give another --out"
+            )
+        } else {
+            format!(
+                "{name}: already holds {answers} answers; pass --resume to continue them, or give \
+                 another --out"
+            )
+        }));
+    }
+    let fail = |e: std::io::Error| CliError::failure(format!("{name}: cannot repair: {e}"));
+    let mut entries = journal.entries;
+    let mut has_header = journal.has_header;
+    if let Some(torn) = &journal.torn {
+        match torn.parsed {
+            Some(parsed) => {
+                file.write_all(b"\n")
+                    .and_then(|()| file.sync_data())
+                    .map_err(fail)?;
+                match parsed {
+                    Some(entry) => entries.push((torn.line, entry)),
+                    None => has_header = true,
+                }
+                let _ = output::stderr(&format!(
+                    "note: {name}: line {} {:?} had no newline (the session stopped while writing \
+                     it); completed it\n",
+                    torn.line, torn.text
+                ));
+            }
+            None => {
+                file.set_len(torn.offset)
+                    .and_then(|()| file.sync_data())
+                    .map_err(fail)?;
+                let _ = output::stderr(&format!(
+                    "warning: {name}: line {} {:?} is cut short (the session stopped while \
+                     writing it) and is not a whole line; cut it off\n",
+                    torn.line, torn.text
+                ));
+            }
+        }
+    }
+    if !has_header {
+        file.write_all(io::DEMO_CSV_HEADER.as_bytes())
+            .and_then(|()| file.sync_data())
+            .map_err(|e| CliError::failure(format!("{name}: cannot write: {e}")))?;
+    }
+    let answers = io::Journal {
+        has_header,
+        entries: entries.clone(),
+        torn: None,
+    }
+    .answers()
+    .len();
+    *session() = Some(SessionNote {
+        name: name.clone(),
+        answers,
+    });
+    Ok((entries, AnswerLog { file, name, mdp }))
 }
 
 /// The simulated expert's policy or Boltzmann draws.
@@ -226,95 +472,104 @@ enum Simulated<'q> {
 }
 
 impl LiveExpert for Simulated<'_> {
-    fn ask(&mut self, state: u16, _asked: usize) -> Result<u8, CliError> {
+    fn ask(&mut self, question: &Question<'_>) -> Result<Reply, CliError> {
+        let state = question.state;
         match self {
-            Simulated::Greedy(policy) => Ok(policy[state as usize]),
-            Simulated::Boltzmann(expert) => expert.answer(state).context("expert"),
+            Simulated::Greedy(policy) => Ok(Reply::Answer(policy[state as usize])),
+            Simulated::Boltzmann(expert) => {
+                expert.answer(state).map(Reply::Answer).context("expert")
+            }
         }
     }
 }
 
-/// A person at the terminal: the question on stderr, the answer from stdin.
+/// A person at the terminal: the question on stderr (with the learner's current policy on the
+/// map), the answer from stdin.
 struct Human<'f, R> {
     mdp: &'f MdpFile,
     input: R,
+    out: String,
+}
+
+impl<R: BufRead> Human<'_, R> {
+    fn help(&self) -> String {
+        let names: Vec<String> = (0..self.mdp.num_actions())
+            .map(|a| format!("{a} or {}", self.mdp.action_name(a)))
+            .collect();
+        format!(
+            "keys: an action by name (any case) or by index ({}); u (or undo) takes back your \
+             last answer of this batch and asks it again; ? (or help) shows this; Ctrl-C or \
+             Ctrl-D stops, and --resume continues later\n",
+            names.join(", ")
+        )
+    }
 }
 
 impl<R: BufRead> LiveExpert for Human<'_, R> {
-    fn ask(&mut self, state: u16, asked: usize) -> Result<u8, CliError> {
-        let mut err = std::io::stderr().lock();
-        let x = state as usize;
-        let _ = writeln!(
-            err,
-            "\nquestion {}: what would you do in state {} ({})?",
-            asked + 1,
-            x,
-            self.mdp.state_name(x)
+    fn ask(&mut self, q: &Question<'_>) -> Result<Reply, CliError> {
+        let x = q.state as usize;
+        let mdp = self.mdp;
+        let guess = q
+            .policy
+            .get(x)
+            .map(|&a| mdp.action_name(a as usize))
+            .unwrap_or_default();
+        let mut text = format!(
+            "\nquestion {} of {}: what would you do in state {x} ({})? (the learner now \
+             chooses {guess} there)\n",
+            q.number,
+            q.total,
+            mdp.state_name(x)
         );
-        if let Some(grid) = self.mdp.grid {
-            for y in (0..grid.height).rev() {
-                let row: String = (0..grid.width)
-                    .map(|cx| if cx + y * grid.width == x { " @" } else { " ." })
-                    .collect();
-                let _ = writeln!(err, "{row}");
-            }
-        }
-        let names: Vec<String> = (0..self.mdp.num_actions())
-            .map(|a| format!("{a}={}", self.mdp.action_name(a)))
+        let answered: Vec<Pair> = q.demonstration.iter().chain(q.batch).copied().collect();
+        text.push_str(&question_picture(mdp, q.policy, &answered, Some(x)));
+        output::stderr(&text)?;
+        let names: Vec<String> = (0..mdp.num_actions())
+            .map(|a| format!("{a}={}", mdp.action_name(a)))
             .collect();
         loop {
-            let _ = write!(err, "actions {}: ", names.join(" "));
-            let _ = err.flush();
+            output::stderr(&format!("actions {} (? for help): ", names.join(" ")))?;
             let mut line = String::new();
             let read = self
                 .input
                 .read_line(&mut line)
                 .map_err(|e| CliError::failure(format!("reading the answer: {e}")))?;
             if read == 0 {
-                return Err(CliError::failure(
-                    "no answer (end of input); the answers so far are saved: run again with --resume",
-                ));
+                return Err(CliError::failure(format!(
+                    "no answer (end of input); the answers so far are in {}: run the same command \
+                     with --resume to continue",
+                    self.out
+                )));
             }
-            match self.mdp.action_index(line.trim()) {
-                Some(a) => return Ok(a),
-                None => {
-                    let _ = writeln!(
-                        err,
-                        "{:?} is not one of the actions; try again",
-                        line.trim()
-                    );
-                }
+            let given = line.trim();
+            if let Some(a) = mdp.action_index(given) {
+                return Ok(Reply::Answer(a));
+            }
+            match given {
+                "?" | "help" => output::stderr(&self.help())?,
+                "u" | "undo" => match q.batch.last() {
+                    Some(last) => {
+                        output::stderr(&format!(
+                            "took back {} for state {}; asking it again\n",
+                            mdp.action_name(last.action as usize),
+                            last.state
+                        ))?;
+                        return Ok(Reply::Retract);
+                    }
+                    None => output::stderr(
+                        "nothing to take back: the answers before this question are already \
+                         learned (only answers of the current batch can be taken back)\n",
+                    )?,
+                },
+                _ => match mdp.action_index_any_case(given) {
+                    Some(a) => return Ok(Reply::Answer(a)),
+                    None => output::stderr(&format!(
+                        "{given:?} is not one of the actions; try again (? for help)\n"
+                    ))?,
+                },
             }
         }
     }
-}
-
-/// Opens the answer file: replays it with `--resume`, refuses to overwrite answers without.
-fn open_log(path: &Path, resume: bool, mdp: &MdpFile) -> Result<(Vec<Pair>, File), CliError> {
-    let name = path.display().to_string();
-    let existing = std::fs::read(path)
-        .ok()
-        .filter(|b| !b.iter().all(u8::is_ascii_whitespace));
-    let saved = match &existing {
-        Some(bytes) => io::parse_demo(&name, bytes, mdp)?,
-        None => Vec::new(),
-    };
-    if !saved.is_empty() && !resume {
-        return Err(CliError::input(format!(
-            "{name}: already holds answers; pass --resume to continue them"
-        )));
-    }
-    let mut file = OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-        .map_err(|e| CliError::failure(format!("{name}: cannot open: {e}")))?;
-    if existing.is_none() {
-        file.write_all(io::DEMO_CSV_HEADER.as_bytes())
-            .and_then(|_| file.sync_data())
-            .map_err(|e| CliError::failure(format!("{name}: cannot write: {e}")))?;
-    }
-    Ok((saved, file))
 }
 
 /// The loop's settings after validation.
@@ -384,9 +639,7 @@ fn build_settings(
         StrategyChoice::Random => Strategy::Random,
     };
     if let Some(e) = args.expert_eta {
-        check_eta(e).map_err(|_| {
-            CliError::input(format!("--expert-eta: {e} is not a finite number >= 0"))
-        })?;
+        check_eta_flag("--expert-eta", e)?;
     }
     Ok(LoopSettings {
         inference,
@@ -419,16 +672,18 @@ pub fn loop_start(
 }
 
 /// Runs the loop with any reward model, as ask and tell: each iteration asks the learner
-/// for its queries, gets each answer from `expert` (the saved answers, then the live
-/// expert) and tells it.
-pub fn run_loop<M: RewardModel, E: Expert<Error = CliError>>(
+/// for its queries, gets each reply from `source` (the saved answers, then the live expert;
+/// a retraction takes back the batch's last answer and asks its question again), then tells
+/// the learner the batch's answers. With no iterations, the learner's estimate of the initial
+/// demonstration gives the policy and `theta`.
+pub fn run_loop<M: RewardModel>(
     file: &MdpFile,
     model: M,
     settings: &LoopSettings,
     demo: &mut DemoStore<DEMO_CAPACITY>,
-    expert: &mut E,
+    source: &mut impl AnswerSource,
     target_q: Option<&[f32]>,
-    mut on_iteration: impl FnMut(&IterationRecord),
+    mut on_iteration: impl FnMut(&IterationRecord) -> Result<(), CliError>,
 ) -> Result<ActiveOutcome, CliError> {
     let mdp = file.mdp().context("mdp")?;
     let (s, a, p) = (mdp.num_states(), mdp.num_actions(), model.num_params());
@@ -450,13 +705,35 @@ pub fn run_loop<M: RewardModel, E: Expert<Error = CliError>>(
     )
     .context("learner")?;
     let mut records = Vec::new();
+    let total = settings.iterations as usize * settings.queries;
+    let mut answered = 0usize;
+    let mut extra_solves = 0u64;
     for _ in 0..settings.iterations {
         let before = learner.demonstration().len();
         let queries = learner.ask(&mut rng).context("active loop")?.to_vec();
-        for state in queries {
-            let action = expert.answer(state)?;
-            learner.tell(state, action).context("active loop")?;
+        let mut batch: Vec<Pair> = Vec::with_capacity(queries.len());
+        while let Some(&state) = queries.get(batch.len()) {
+            let question = Question {
+                state,
+                number: answered + batch.len() + 1,
+                total,
+                batch: &batch,
+                policy: learner.learned_policy(),
+                demonstration: learner.demonstration(),
+            };
+            match source.next(&question)? {
+                Reply::Answer(action) => batch.push(Pair { state, action }),
+                Reply::Retract => {
+                    batch.pop();
+                }
+            }
         }
+        for pair in &batch {
+            learner
+                .tell(pair.state, pair.action)
+                .context("active loop")?;
+        }
+        answered += batch.len();
         if let Some(it) = learner.last_iteration() {
             let record = IterationRecord {
                 iteration: it.iteration,
@@ -471,32 +748,58 @@ pub fn run_loop<M: RewardModel, E: Expert<Error = CliError>>(
                 max_entropy: it.entropy.iter().copied().fold(0.0, f32::max),
                 acceptance: it.acceptance,
             };
-            on_iteration(&record);
+            on_iteration(&record)?;
             records.push(record);
         }
     }
+    if settings.iterations == 0 {
+        let estimate = learner.estimate(&mut rng).context("active loop")?;
+        extra_solves = u64::from(estimate.cost.solves);
+    }
+    let policy = learner.learned_policy().to_vec();
+    let policy_error = match records.last() {
+        Some(r) => r.policy_error,
+        None => target_q.and_then(|q| solve::policy_error(q, a, &policy).ok()),
+    };
     Ok(ActiveOutcome {
         iterations: records,
-        policy: learner.learned_policy().to_vec(),
+        policy,
         theta: learner.theta().to_vec(),
         demo_size: learner.demonstration().len(),
-        solves: learner.total_solves(),
+        solves: learner.total_solves() + extra_solves,
+        policy_error,
+        demonstration: learner.demonstration().to_vec(),
     })
 }
 
 /// Builds the reward model (once) and runs the loop with it.
-fn run_with_model<E: Expert<Error = CliError>>(
+fn run_with_model(
     file: &MdpFile,
     args: &Args,
     demo: &mut DemoStore<DEMO_CAPACITY>,
-    expert: &mut E,
+    source: &mut impl AnswerSource,
     target_q: Option<&[f32]>,
-    on_iteration: impl FnMut(&IterationRecord),
+    on_iteration: impl FnMut(&IterationRecord) -> Result<(), CliError>,
 ) -> Result<ActiveOutcome, CliError> {
     let inputs = ModelInputs::new(file, args.model)?;
     let model = inputs.model()?;
-    let settings = build_settings(args, model.num_params(), file.num_states)?;
-    run_loop(file, model, &settings, demo, expert, target_q, on_iteration)
+    let settings = build_settings(args, model.num_params(), file.num_states())?;
+    run_loop(file, model, &settings, demo, source, target_q, on_iteration)
+}
+
+/// Checks `--out`: the answers are CSV, so a JSON name is refused.
+fn check_out(path: &Path) -> Result<(), CliError> {
+    let json = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    if json {
+        return Err(CliError::input(format!(
+            "--out {}: the answer file is CSV (`state,action` lines), not JSON; give a name \
+             ending in .csv",
+            path.display()
+        )));
+    }
+    Ok(())
 }
 
 /// Runs `active` and returns what it prints on stdout.
@@ -506,13 +809,28 @@ pub fn run(args: &Args) -> Result<String, CliError> {
         Some(path) => io::read_demo(path, &file)?,
         None => Vec::new(),
     };
-    let mut demo = DemoStore::<DEMO_CAPACITY>::new();
-    let needed = initial.len() + args.iterations as usize * args.queries_per_iter;
-    if needed > DEMO_CAPACITY {
+    check_out(&args.out)?;
+    if initial.len() > DEMO_CAPACITY {
         return Err(CliError::input(format!(
-            "--iterations x --queries-per-iter: {needed} pairs with the initial demonstration, more than {DEMO_CAPACITY}"
+            "--demo {}: {} pairs, more than the {DEMO_CAPACITY} the loop holds; give a shorter \
+             demonstration",
+            args.demo.as_deref().unwrap_or(Path::new("")).display(),
+            initial.len()
         )));
     }
+    let asked = args.iterations as usize * args.queries_per_iter;
+    if initial.len() + asked > DEMO_CAPACITY {
+        return Err(CliError::input(format!(
+            "--iterations x --queries-per-iter: {} x {} = {asked} answers, with the {} pairs of \
+             the initial demonstration more than the {DEMO_CAPACITY} the loop holds; ask at most \
+             {} questions",
+            args.iterations,
+            args.queries_per_iter,
+            initial.len(),
+            DEMO_CAPACITY - initial.len()
+        )));
+    }
+    let mut demo = DemoStore::<DEMO_CAPACITY>::new();
     for pair in &initial {
         let _ = demo.push(*pair);
     }
@@ -524,9 +842,10 @@ pub fn run(args: &Args) -> Result<String, CliError> {
         None => None,
     };
     // Every flag is checked before the answer file is touched.
-    build_settings(args, args.model.num_params(&file)?, file.num_states)?;
+    build_settings(args, args.model.num_params(&file)?, file.num_states())?;
+    handle_interrupts();
     let (saved, log) = open_log(&args.out, args.resume, &file)?;
-    let mut lines = String::new();
+    let out_name = log.name.clone();
     let json = args.json;
     let names = |qs: &[u16]| {
         qs.iter()
@@ -541,7 +860,7 @@ pub fn run(args: &Args) -> Result<String, CliError> {
     let print = |r: &IterationRecord| {
         progress.inc(1);
         if json {
-            return;
+            return Ok(());
         }
         let error = r
             .policy_error
@@ -553,10 +872,10 @@ pub fn run(args: &Args) -> Result<String, CliError> {
             names(&r.queries),
             r.solves
         );
-        progress.suspend(|| print!("{line}"));
+        progress.suspend(|| output::stdout(&line))
     };
-    let outcome = match (&target, args.expert) {
-        (Some(q), _) => {
+    let (outcome, left_over) = match &target {
+        Some(q) => {
             let a = file.num_actions();
             let simulated = match args.expert_eta {
                 Some(eta) => {
@@ -566,51 +885,77 @@ pub fn run(args: &Args) -> Result<String, CliError> {
                     )
                 }
                 None => {
-                    let mut policy = vec![0; file.num_states];
+                    let mut policy = vec![0; file.num_states()];
                     solve::greedy_policy(q, a, &mut policy).context("target")?;
                     Simulated::Greedy(policy)
                 }
             };
-            let mut recorder = recorder(saved, simulated, log, &file);
-            run_with_model(&file, args, &mut demo, &mut recorder, Some(q), print)?
+            let mut recorder = recorder(saved, simulated, log);
+            let outcome = run_with_model(&file, args, &mut demo, &mut recorder, Some(q), print)?;
+            (outcome, recorder.left_over())
         }
-        (None, _) => {
+        None => {
             let stdin = std::io::stdin();
             let human = Human {
                 mdp: &file,
                 input: stdin.lock(),
+                out: out_name.clone(),
             };
-            let mut recorder = recorder(saved, human, log, &file);
-            run_with_model(&file, args, &mut demo, &mut recorder, None, print)?
+            let mut recorder = recorder(saved, human, log);
+            let outcome = run_with_model(&file, args, &mut demo, &mut recorder, None, print)?;
+            (outcome, recorder.left_over())
         }
     };
     progress.finish_and_clear();
+    if let Some((count, line)) = left_over {
+        let _ = output::stderr(&format!(
+            "warning: {out_name}: the session ended before the saved lines from line {line} on \
+             ({count} answers): they stay in the file, not learned; resume with more \
+             --iterations to use them\n"
+        ));
+    }
+    if args.expert.is_some() {
+        let mut end = format!(
+            "\nthe learner's final policy ({} answers in the demonstration):\n",
+            outcome.demo_size
+        );
+        end.push_str(&question_picture(
+            &file,
+            &outcome.policy,
+            &outcome.demonstration,
+            None,
+        ));
+        end.push_str(&format!("your answers are in {out_name}\n"));
+        let _ = output::stderr(&end);
+    }
     if json {
         return Ok(json_line(&outcome_json(&outcome)));
     }
-    lines.push_str(&format!(
+    let mut lines = format!(
         "{} iterations, {} pairs in the demonstration, {} MDP solves\n",
         outcome.iterations.len(),
         outcome.demo_size,
         outcome.solves
-    ));
-    if let Some(e) = outcome.iterations.last().and_then(|r| r.policy_error) {
+    );
+    if let Some(e) = outcome.policy_error {
         lines.push_str(&format!("final policy error {e:.4}\n"));
     }
-    if let Some(grid) = file.grid {
+    if let Some(grid) = file.grid() {
         lines.push_str(&grid_picture(&file, grid, &outcome.policy, &[]));
     }
     Ok(lines)
 }
 
-fn recorder<'f, E>(saved: Vec<Pair>, live: E, log: File, mdp: &'f MdpFile) -> Recorder<'f, E> {
+fn recorder<'f, E>(
+    saved: Vec<(usize, JournalEntry)>,
+    live: E,
+    log: AnswerLog<'f>,
+) -> Recorder<'f, E> {
     Recorder {
         saved,
         used: 0,
         live,
-        log: Some(log),
-        mdp,
-        answers: Vec::new(),
+        log,
     }
 }
 
@@ -637,6 +982,6 @@ pub fn outcome_json(outcome: &ActiveOutcome) -> Value {
         "theta": outcome.theta,
         "demo_size": outcome.demo_size,
         "solves": outcome.solves,
-        "policy_error": outcome.iterations.last().and_then(|r| r.policy_error),
+        "policy_error": outcome.policy_error,
     })
 }
