@@ -345,20 +345,41 @@ impl MdpFile {
                 ));
             }
         }
-        let padded = Padded::of(a, &run_end, &next, &prob);
-        Ok(MdpFile {
+        Ok(MdpFile::assemble(MdpParts {
             gamma,
             actions,
             num_states,
             run_end,
             next,
             prob,
-            padded,
             reward,
             features,
             grid,
             state_names,
-        })
+        }))
+    }
+
+    /// The file of parts already checked, with its padded layout when the rows fit.
+    fn assemble(parts: MdpParts) -> MdpFile {
+        let padded = Padded::of(
+            parts.actions.len(),
+            &parts.run_end,
+            &parts.next,
+            &parts.prob,
+        );
+        MdpFile {
+            gamma: parts.gamma,
+            actions: parts.actions,
+            num_states: parts.num_states,
+            run_end: parts.run_end,
+            next: parts.next,
+            prob: parts.prob,
+            padded,
+            reward: parts.reward,
+            features: parts.features,
+            grid: parts.grid,
+            state_names: parts.state_names,
+        }
     }
 
     /// The parts of this file (to edit and check again with [`MdpFile::from_parts`]).
@@ -637,20 +658,18 @@ pub fn parse_mdp(file: &str, bytes: &[u8]) -> Result<MdpFile, InputError> {
         Some(j) => Some(parse_state_names(ctx, j, num_states)?),
         None => None,
     };
-    let padded = Padded::of(actions.len(), &run_end, &next, &prob);
-    Ok(MdpFile {
+    Ok(MdpFile::assemble(MdpParts {
         gamma,
         actions,
         num_states,
         run_end,
         next,
         prob,
-        padded,
         reward,
         features,
         grid,
         state_names,
-    })
+    }))
 }
 
 /// Reads and validates an MDP file; errors name the file by `path` as given.

@@ -13,6 +13,7 @@ const LEAVES: &[&str] = &[
     "posterior_step",
     "rendering",
     "optimal",
+    "output",
     "io",
 ];
 
@@ -137,6 +138,36 @@ fn leaves_import_no_command_experiment_or_cli() {
                 _ => false,
             };
             assert!(allowed, "{f} names {p}");
+        }
+    }
+}
+
+/// Every `.rs` file under `src/`, relative to it.
+fn all_sources() -> Vec<String> {
+    let mut files = vec!["cli.rs".to_string(), "lib.rs".into(), "main.rs".into()];
+    files.extend(LEAVES.iter().map(|l| format!("{l}.rs")));
+    for dir in ["commands", "experiments"] {
+        files.push(format!("{dir}/mod.rs"));
+        files.extend(modules_in(dir).iter().map(|m| format!("{dir}/{m}.rs")));
+    }
+    files
+}
+
+#[test]
+fn every_write_is_fallible_no_print_macros() {
+    let macros = ["println!", "print!", "eprintln!", "eprint!", "dbg!"];
+    let files = all_sources();
+    assert!(files.len() > 20, "{files:?}");
+    for f in files {
+        for (n, line) in read(&f).lines().enumerate() {
+            let code = line.split("//").next().unwrap_or("");
+            for m in macros {
+                // `print!` is also the tail of `eprint!` and `println!`; match whole names.
+                let found = code.match_indices(m).any(|(at, _)| {
+                    !code[..at].ends_with(|c: char| c.is_alphanumeric() || c == '_')
+                });
+                assert!(!found, "{f}:{}: {m} (write through output.rs)", n + 1);
+            }
         }
     }
 }

@@ -298,6 +298,9 @@ fn handle_interrupts() {
         // one stays.
         let _ = ctrlc::set_handler(|| {
             let note = session();
+            // A terminal flushes its output queue right after it turns Ctrl-C into SIGINT
+            // (unless NOFLSH): a message written at once may be thrown away with it.
+            std::thread::sleep(std::time::Duration::from_millis(50));
             let message = match &*note {
                 Some(n) => format!(
                     "\nactive-irl: interrupted; the {} answers so far are in {}: run the same \

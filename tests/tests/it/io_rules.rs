@@ -6,7 +6,8 @@
 use std::path::{Path, PathBuf};
 
 use active_irl::io::{
-    self, InputError, MdpFile, RewardData, demo_csv_line, demo_to_json_value, parse_demo, parse_mdp,
+    self, Features, Grid, InputError, JournalEntry, MdpFile, MdpParts, RewardData, demo_csv_line,
+    demo_to_json_value, parse_demo, parse_journal, parse_mdp,
 };
 use active_irl_core::Pair;
 use active_irl_tests::table::Input::{Edit, Raw, Text};
@@ -643,4 +644,151 @@ fn fuzz_readers_never_panic() {
     }
     // Both outcomes must occur, or the mutations test nothing.
     assert!(ok > 100 && err > 100, "ok {ok}, err {err}");
+}
+
+/// An edit of an MDP file's parts that `MdpFile::from_parts` must refuse, naming the field.
+struct PartsRule {
+    name: &'static str,
+    edit: fn(&mut MdpParts),
+    field: &'static str,
+}
+
+impl active_irl_tests::table::Named for PartsRule {
+    fn name(&self) -> &str {
+        self.name
+    }
+}
+
+#[rustfmt::skip]
+const PARTS_RULES: &[PartsRule] = &[
+    PartsRule { name: "gamma_one", edit: |p| p.gamma = 1.0, field: "gamma" },
+    PartsRule { name: "gamma_nan", edit: |p| p.gamma = f32::NAN, field: "gamma" },
+    PartsRule { name: "no_actions", edit: |p| p.actions.clear(), field: "actions" },
+    PartsRule { name: "duplicate_action", edit: |p| p.actions[1] = p.actions[0].clone(), field: "actions[1]" },
+    PartsRule { name: "no_states", edit: |p| p.num_states = 0, field: "num_states" },
+    PartsRule { name: "run_end_short", edit: |p| { p.run_end.pop(); }, field: "transitions" },
+    PartsRule { name: "probability_sum", edit: |p| p.prob[0] *= 0.5, field: "transitions" },
+    PartsRule { name: "next_out_of_range", edit: |p| p.next[0] = 99, field: "transitions" },
+    PartsRule { name: "reward_length", edit: |p| p.reward = Some(RewardData::State(vec![0.0])), field: "reward" },
+    PartsRule { name: "reward_nan", edit: |p| p.reward = Some(RewardData::State(vec![f32::NAN; 4])), field: "reward[0]" },
+    PartsRule { name: "features_shape", edit: |p| p.features = Some(Features { num_params: 3, values: vec![0.0; 8] }), field: "features" },
+    PartsRule { name: "features_empty_rows", edit: |p| p.features = Some(Features { num_params: 0, values: vec![] }), field: "features" },
+    PartsRule { name: "grid", edit: |p| p.grid = Some(Grid { width: 3, height: 1 }), field: "grid" },
+    PartsRule { name: "state_names", edit: |p| p.state_names = Some(vec!["a".into()]), field: "state_names" },
+];
+
+#[test]
+fn mdp_parts_are_checked_like_a_file() {
+    let base = base_mdp();
+    let back = MdpFile::from_parts("parts", base.clone().into_parts()).unwrap();
+    assert_eq!(back, base, "the parts of a valid file build it again");
+    for_each_case(PARTS_RULES, |r| {
+        let mut parts = base.clone().into_parts();
+        (r.edit)(&mut parts);
+        let e = MdpFile::from_parts("parts", parts).expect_err("must be refused");
+        assert_eq!(e.file, "parts");
+        assert_eq!(e.field, r.field, "{e}");
+    });
+}
+
+#[test]
+fn the_padded_layout_keeps_the_pairs_in_order_and_pads_to_the_own_state() {
+    let m = base_mdp();
+    let t = m.mdp().unwrap();
+    let t = t.transitions();
+    let (next, prob) = t
+        .padded()
+        .expect("every row of the base has at most 4 pairs");
+    let (run_end, csr_next, csr_prob) = m.csr();
+    let mut start = 0;
+    for (row, &end) in run_end.iter().enumerate() {
+        let end = end as usize;
+        let k = end - start;
+        assert_eq!(next[row][..k], csr_next[start..end], "row {row}");
+        assert_eq!(prob[row][..k], csr_prob[start..end], "row {row}");
+        let own = (row / m.num_actions()) as u16;
+        assert!(next[row][k..].iter().all(|&y| y == own), "row {row}");
+        assert!(prob[row][k..].iter().all(|&p| p == 0.0), "row {row}");
+        start = end;
+    }
+    // Five next states in one list: the CSR layout.
+    let mut v = base();
+    v["num_states"] = json!(5);
+    v["transitions"] = json!(vec![
+        vec![
+            json!([
+                [0, 0.2],
+                [1, 0.2],
+                [2, 0.2],
+                [3, 0.2],
+                [4, 0.2]
+            ]);
+            2
+        ];
+        5
+    ]);
+    for key in ["reward", "features", "grid", "state_names"] {
+        remove(&mut v, key);
+    }
+    let wide = parse(&v).unwrap();
+    assert!(!wide.mdp().unwrap().transitions().is_padded());
+}
+
+#[test]
+fn an_answer_journal_reads_retractions_and_a_torn_line() {
+    let m = base_mdp();
+    let name = |a: u8| m.action_name(a as usize);
+    let text = format!(
+        "state,action\n0,{}\nretract\n1,{}\n2,{}",
+        name(0),
+        name(1),
+        name(0)
+    );
+    let j = parse_journal("j.csv", text.as_bytes(), &m).unwrap();
+    assert!(j.has_header);
+    assert_eq!(
+        j.entries,
+        vec![
+            (
+                2,
+                JournalEntry::Answer(Pair {
+                    state: 0,
+                    action: 0
+                })
+            ),
+            (3, JournalEntry::Retract),
+            (
+                4,
+                JournalEntry::Answer(Pair {
+                    state: 1,
+                    action: 1
+                })
+            ),
+        ]
+    );
+    let torn = j.torn.as_ref().expect("no newline at the end");
+    assert_eq!(torn.line, 5);
+    assert_eq!(
+        torn.parsed,
+        Some(Some(JournalEntry::Answer(Pair {
+            state: 2,
+            action: 0
+        })))
+    );
+    assert_eq!(
+        j.answers(),
+        vec![Pair {
+            state: 1,
+            action: 1
+        }]
+    );
+    // Half a line does not parse; a half header neither; JSON is not a journal.
+    let half = parse_journal("j.csv", b"state,action\n0,", &m).unwrap();
+    assert_eq!(half.torn.map(|t| (t.offset, t.parsed)), Some((13, None)));
+    let header = parse_journal("j.csv", b"state,act", &m).unwrap();
+    assert!(!header.has_header && header.torn.unwrap().parsed.is_none());
+    assert!(parse_journal("j.csv", b"{}", &m).is_err());
+    // A demonstration has no retractions.
+    let e = parse_demo("d.csv", b"state,action\n0,0\nretract\n", &m).unwrap_err();
+    assert_eq!(e.field, "line 3");
 }

@@ -12,5 +12,8 @@ mod experiments;
 mod io_rules;
 mod posterior;
 mod properties;
+#[cfg(unix)]
+mod pty_session;
+mod reliability;
 mod vectors;
 mod vectors_copy;
