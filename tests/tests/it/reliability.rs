@@ -272,6 +272,41 @@ fn a_second_session_on_a_locked_file_is_refused() {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Item 6: Ctrl-C
+
+#[cfg(unix)]
+#[test]
+fn sigint_at_a_question_says_where_the_answers_are_and_exits_1() {
+    let dir = temp_dir("rel-sigint");
+    let mdp = grid(&dir);
+    let path = dir.join("int.csv");
+    let out = path.display().to_string();
+    let mut child = spawn(&with(
+        active_args(&mdp, &out, "3", "1"),
+        &["--expert", "human"],
+    ));
+    let mut stdin = child.stdin.take().unwrap();
+    stdin.write_all(b"N\n").unwrap();
+    let start = Instant::now();
+    while std::fs::read_to_string(&path).map_or(0, |t| t.lines().count()) < 2 {
+        assert!(start.elapsed() < Duration::from_secs(20), "no answer saved");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let killed = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let done = child.wait_with_output().unwrap();
+    drop(stdin);
+    let err = stderr_of(&done);
+    assert_eq!(done.status.code(), Some(1), "exit 1, not the signal: {err}");
+    assert!(err.contains("interrupted") && err.contains(&out), "{err}");
+    assert!(err.contains("--resume"), "{err}");
+    assert_eq!(std::fs::read_to_string(&path).unwrap().lines().count(), 2);
+}
+
+// ---------------------------------------------------------------------------------------------
 // Item 7: resume with answers left over, question numbers
 
 #[test]
