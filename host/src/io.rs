@@ -323,27 +323,27 @@ impl MdpFile {
                 "num_states x P",
             )?;
         }
-        if let Some(g) = grid {
-            if g.width.checked_mul(g.height) != Some(num_states) {
-                return Err(ctx.err(
-                    "grid",
-                    format!(
-                        "width * height = {} * {}, expected num_states = {num_states}",
-                        g.width, g.height
-                    ),
-                ));
-            }
+        if let Some(g) = grid
+            && g.width.checked_mul(g.height) != Some(num_states)
+        {
+            return Err(ctx.err(
+                "grid",
+                format!(
+                    "width * height = {} * {}, expected num_states = {num_states}",
+                    g.width, g.height
+                ),
+            ));
         }
-        if let Some(names) = &state_names {
-            if names.len() != num_states {
-                return Err(ctx.err(
-                    "state_names",
-                    format!(
-                        "has {} names, expected num_states = {num_states}",
-                        names.len()
-                    ),
-                ));
-            }
+        if let Some(names) = &state_names
+            && names.len() != num_states
+        {
+            return Err(ctx.err(
+                "state_names",
+                format!(
+                    "has {} names, expected num_states = {num_states}",
+                    names.len()
+                ),
+            ));
         }
         Ok(MdpFile::assemble(MdpParts {
             gamma,

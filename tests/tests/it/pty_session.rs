@@ -100,7 +100,7 @@ const QUESTIONS: usize = 6;
 
 /// The person's answer in a state of the 5-state chain (the reward is at the right end).
 fn teacher(state: u16) -> &'static str {
-    if state % 2 == 0 { "R" } else { "r" }
+    if state.is_multiple_of(2) { "R" } else { "r" }
 }
 
 fn command(mdp: &str, out: &Path, resume: bool) -> Command {
@@ -170,7 +170,7 @@ fn next(t: &mut Terminal) -> Next {
     let state: u16 = words[10].parse().expect("the state");
     Next::Question {
         state,
-        second: number % 2 == 0,
+        second: number.is_multiple_of(2),
         last: number == total,
     }
 }
