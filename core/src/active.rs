@@ -204,9 +204,10 @@ where
         }
         Demonstration::with_dims(s, a, buffers.demonstration.as_slice())?;
         if let Inference::PolicyWalk { .. } = inference {
-            if let Some(at) = (0..p).find(|&i| {
+            // `position` over the slice, not `theta[i]` over `0..p`: no bounds check to survive.
+            if let Some(at) = pb.theta.iter().enumerate().position(|(i, &t)| {
                 let (lo, hi) = prior.bounds(i);
-                !(lo <= pb.theta[i] && pb.theta[i] <= hi)
+                !(lo <= t && t <= hi)
             }) {
                 let (lo, hi) = prior.bounds(at);
                 return Err(Error::Bounds { at, lo, hi });
@@ -329,7 +330,10 @@ where
     {
         self.ask(rng)?;
         for i in 0..self.buffers.queries.len() {
-            let state = self.buffers.queries[i];
+            // `tell` cannot change the queries, but the compiler cannot see that: `get`.
+            let Some(&state) = self.buffers.queries.get(i) else {
+                break;
+            };
             let action = expert.answer(state).map_err(StepError::Expert)?;
             self.tell(state, action)?;
         }

@@ -56,7 +56,12 @@ impl<'b> PosteriorSummary<'b> {
         bins: usize,
         reward_len: usize,
     ) -> usize {
-        num_states * num_actions * bins + 3 * num_states * num_actions + reward_len
+        // Saturating: no buffer has the length of an overflow, so `new_checked` refuses it
+        // (and the debug build has no overflow panic here).
+        let sa = num_states.saturating_mul(num_actions);
+        sa.saturating_mul(bins)
+            .saturating_add(sa.saturating_mul(3))
+            .saturating_add(reward_len)
     }
 
     /// Splits `buffer` (exactly [`required_len`](Self::required_len) long) into the
@@ -102,10 +107,16 @@ impl<'b> PosteriorSummary<'b> {
             })?;
         check_len(Field::Buffer, buffer, len)?;
         buffer.fill(0.0);
-        let (histogram, rest) = buffer.split_at_mut(sa * bins);
-        let (policy_sum, rest) = rest.split_at_mut(sa);
-        let (policy_square_sum, rest) = rest.split_at_mut(sa);
-        let (policy_scratch, reward_sum) = rest.split_at_mut(sa);
+        // The parts add up to `len` (checked); the checked splits have no panic path.
+        let short = Error::Shape {
+            field: Field::Buffer,
+            expected: len,
+            got: buffer.len(),
+        };
+        let (histogram, rest) = buffer.split_at_mut_checked(sa * bins).ok_or(short)?;
+        let (policy_sum, rest) = rest.split_at_mut_checked(sa).ok_or(short)?;
+        let (policy_square_sum, rest) = rest.split_at_mut_checked(sa).ok_or(short)?;
+        let (policy_scratch, reward_sum) = rest.split_at_mut_checked(sa).ok_or(short)?;
         Ok(PosteriorSummary {
             num_states,
             num_actions,
@@ -157,7 +168,9 @@ impl<'b> PosteriorSummary<'b> {
     ) -> Result<(), Error> {
         check_len(Field::Policy, policy, self.policy_sum.len())?;
         crate::error::check_finite(Field::Policy, policy)?;
-        self.policy_scratch.copy_from_slice(policy);
+        // Equal lengths (the scratch is as long as `policy_sum`): a copy without a length
+        // assertion.
+        crate::error::copy_checked(self.policy_scratch, policy);
         self.add_scratch(reward, log_weight)
     }
 
@@ -192,10 +205,20 @@ impl<'b> PosteriorSummary<'b> {
         let w = math::exp(log_weight - self.log_scale);
         self.weight_sum += w;
         let k = self.bins;
-        for (i, &p) in self.policy_scratch.iter().enumerate() {
-            self.histogram[i * k + bin_index(p as f64, k)] += w;
-            self.policy_sum[i] += w * p;
-            self.policy_square_sum[i] += w * p * p;
+        // The histogram has `k >= 1` bins per entry of the policy (checked at construction);
+        // zipped chunks and `get_mut` instead of indices leave no bounds check to survive.
+        let entries = self
+            .policy_scratch
+            .iter()
+            .zip(self.histogram.chunks_exact_mut(k.max(1)))
+            .zip(self.policy_sum.iter_mut())
+            .zip(self.policy_square_sum.iter_mut());
+        for (((&p, bins), sum), square_sum) in entries {
+            if let Some(bin) = bins.get_mut(bin_index(p as f64, k)) {
+                *bin += w;
+            }
+            *sum += w * p;
+            *square_sum += w * p * p;
         }
         for (s, &r) in self.reward_sum.iter_mut().zip(reward) {
             *s += w * r;
@@ -281,7 +304,11 @@ impl<'b> PosteriorSummary<'b> {
         for (x, h) in out.iter_mut().enumerate() {
             let mut sum = 0.0f32;
             for a in 0..a_n {
-                let row = &self.histogram[(x * a_n + a) * k..(x * a_n + a + 1) * k];
+                // In range by construction; `get` has no panic path.
+                let row = self
+                    .histogram
+                    .get((x * a_n + a) * k..(x * a_n + a + 1) * k)
+                    .unwrap_or(&[]);
                 for &w in row {
                     if w > 0.0 {
                         let mu = w / total;

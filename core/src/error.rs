@@ -231,6 +231,16 @@ pub(crate) fn check_len<T>(field: Field, slice: &[T], expected: usize) -> Result
     }
 }
 
+/// `dst.copy_from_slice(src)` for two slices whose equal length was checked before, without
+/// `copy_from_slice`'s length assertion: when the check was made elsewhere (a constructor),
+/// the compiler cannot remove that panic path. Copies the common prefix.
+#[inline]
+pub(crate) fn copy_checked<T: Copy>(dst: &mut [T], src: &[T]) {
+    for (d, &s) in dst.iter_mut().zip(src) {
+        *d = s;
+    }
+}
+
 /// Checks that every entry is finite.
 pub(crate) fn check_finite(field: Field, slice: &[f32]) -> Result<(), Error> {
     match slice.iter().position(|v| !v.is_finite()) {

@@ -64,7 +64,8 @@ fn adjoint_iterations(
     let mut iterations = 0;
     let mut stagnation = solve::Stagnation::new();
     loop {
-        scratch.copy_from_slice(d);
+        // Equal lengths (checked): a copy without a length assertion.
+        crate::error::copy_checked(scratch, d);
         with_rows!(t, |rows| {
             for (x, (&pi, &mu_x)) in policy.iter().zip(mu.iter()).enumerate() {
                 rows.scatter(x * a_n + pi as usize, gamma * mu_x, scratch);
@@ -124,7 +125,10 @@ pub(crate) fn reward_gradient(
     let report = adjoint_iterations(mdp, ws.policy, d, ws.adjoint, ws.adjoint_scratch, options);
     // eq. 8: dLogLik/dr(z,u) = g(z,u) + mu(z) [u = pi*(z)].
     for (z, (&mu_z, &pi)) in ws.adjoint.iter().zip(ws.policy.iter()).enumerate() {
-        ws.grad_state_action[z * a_n + pi as usize] += mu_z;
+        // In range (a checked policy); `get_mut` has no panic path.
+        if let Some(g) = ws.grad_state_action.get_mut(z * a_n + pi as usize) {
+            *g += mu_z;
+        }
     }
     report
 }

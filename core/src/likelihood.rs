@@ -47,7 +47,8 @@ impl<'a> BoltzmannPolicy<'a> {
 
     /// The number of states of the table.
     pub fn num_states(&self) -> usize {
-        self.q.len() / self.num_actions
+        // `num_actions >= 1` (checked); `checked_div` lets the compiler drop the panic path.
+        self.q.len().checked_div(self.num_actions).unwrap_or(0)
     }
 
     /// The number of actions.
@@ -60,8 +61,11 @@ impl<'a> BoltzmannPolicy<'a> {
         self.eta
     }
 
+    /// Row `x` of `Q` (empty out of range: callers pass checked states, and `get` has no
+    /// panic path).
     fn row(&self, x: usize) -> &'a [f32] {
-        &self.q[x * self.num_actions..(x + 1) * self.num_actions]
+        let n = self.num_actions;
+        self.q.get(x * n..(x + 1) * n).unwrap_or(&[])
     }
 
     /// `ln sum_b exp(eta (Q(x,b) - max_c Q(x,c)))`, and that max.
@@ -78,13 +82,15 @@ impl<'a> BoltzmannPolicy<'a> {
             return None;
         }
         let (m, lse) = self.log_normaliser(x);
-        Some(self.eta * (self.row(x)[a] - m) - lse)
+        let q = self.row(x).get(a).copied().unwrap_or(f32::NEG_INFINITY);
+        Some(self.eta * (q - m) - lse)
     }
 
     /// Writes `ln L(x, a)` for every state-action (length `S * A`).
     pub fn write_log_probs(&self, out: &mut [f32]) -> Result<(), Error> {
         check_len(Field::Buffer, out, self.q.len())?;
-        for (x, out_x) in out.chunks_exact_mut(self.num_actions).enumerate() {
+        // `num_actions >= 1` (checked); `max(1)` lets the compiler drop the zero-chunk panic.
+        for (x, out_x) in out.chunks_exact_mut(self.num_actions.max(1)).enumerate() {
             let (m, lse) = self.log_normaliser(x);
             for (o, &q) in out_x.iter_mut().zip(self.row(x)) {
                 *o = self.eta * (q - m) - lse;
@@ -154,7 +160,9 @@ impl<'a> BoltzmannPolicy<'a> {
         math::sum(demo.pairs().iter().map(|p| {
             let (x, a) = (p.state as usize, p.action as usize);
             let (m, lse) = self.log_normaliser(x);
-            self.eta * (self.row(x)[a] - m) - lse
+            // Checked pairs are in range; `get` has no panic path.
+            let q = self.row(x).get(a).copied().unwrap_or(f32::NEG_INFINITY);
+            self.eta * (q - m) - lse
         }))
     }
 
@@ -172,9 +180,13 @@ impl<'a> BoltzmannPolicy<'a> {
     /// number of pairs.
     pub(crate) fn dloglik_dq_unchecked(&self, demo: &Demonstration<'_>, out: &mut [f32]) {
         out.fill(0.0);
-        let a_n = self.num_actions;
+        // `num_actions >= 1` (checked); `max(1)` lets the compiler drop the zero-chunk panic.
+        let a_n = self.num_actions.max(1);
         for p in demo.pairs() {
-            out[p.state as usize * a_n + p.action as usize] += 1.0;
+            // Checked pairs are in range; `get_mut` has no panic path.
+            if let Some(c) = out.get_mut(p.state as usize * a_n + p.action as usize) {
+                *c += 1.0;
+            }
         }
         for (x, counts) in out.chunks_exact_mut(a_n).enumerate() {
             let n: f32 = counts.iter().sum();

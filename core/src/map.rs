@@ -184,7 +184,9 @@ pub struct MapIterate {
 /// The length of the L-BFGS pair buffer ([`MapBuffers::pairs`]) for `num_params` parameters
 /// and a memory of `memory`: `2 memory P` (the steps `s` and the gradient changes `y`).
 pub const fn pairs_len(num_params: usize, memory: usize) -> usize {
-    2 * memory * num_params
+    // Saturating: no buffer has the length of an overflow, so the MAP refuses it (and the
+    // debug build has no overflow panic here).
+    memory.saturating_mul(num_params).saturating_mul(2)
 }
 
 /// `a . b`.
@@ -333,7 +335,8 @@ where
             .enumerate()
             .all(|(i, (&x, &g))| {
                 let (lo, hi) = prior.bounds(i);
-                let moved = ((x + g).clamp(lo, hi) - x).abs();
+                // Not `f32::clamp`: its `lo <= hi` assertion is a panic path.
+                let moved = (crate::math::clamp(x + g, lo, hi) - x).abs();
                 moved <= self.options.gradient_tolerance * (hi - lo)
             })
     }
@@ -377,9 +380,11 @@ where
             let mut a = [0.0f32; MAX_MEMORY];
             // The two-loop recursion, newest pair first.
             for (k, ak_out) in a.iter_mut().enumerate().take(self.stored) {
-                let slot = (self.newest + memory - k) % memory;
+                // `stored > 0` implies `memory >= 1`, and `memory <= MAX_MEMORY` (checked);
+                // `max(1)` and `get` keep the compiler from a division and a bounds panic.
+                let slot = (self.newest + memory - k) % memory.max(1);
                 let (s, y) = Self::pair(self.pairs, p, memory, slot);
-                let ak = self.rho[slot] * dot(s, self.trial);
+                let ak = self.rho.get(slot).copied().unwrap_or(0.0) * dot(s, self.trial);
                 *ak_out = ak;
                 for (d, &yi) in self.trial.iter_mut().zip(y) {
                     *d -= ak * yi;
@@ -391,11 +396,13 @@ where
                 *d *= h0;
             }
             for k in (0..self.stored).rev() {
-                let slot = (self.newest + memory - k) % memory;
+                let slot = (self.newest + memory - k) % memory.max(1);
                 let (s, y) = Self::pair(self.pairs, p, memory, slot);
-                let b = self.rho[slot] * dot(y, self.trial);
+                let b = self.rho.get(slot).copied().unwrap_or(0.0) * dot(y, self.trial);
+                // `k < stored <= MAX_MEMORY`; `get` has no panic path.
+                let ak = a.get(k).copied().unwrap_or(0.0);
                 for (d, &si) in self.trial.iter_mut().zip(s) {
-                    *d += (a[k] - b) * si;
+                    *d += (ak - b) * si;
                 }
             }
         }
@@ -443,7 +450,8 @@ where
             let mut max_move = 0.0f32;
             for (i, (d, &x)) in self.trial.iter_mut().zip(self.theta.iter()).enumerate() {
                 let (lo, hi) = prior.bounds(i);
-                let t = (x + lambda * *d).clamp(lo, hi);
+                // Not `f32::clamp`: its `lo <= hi` assertion is a panic path.
+                let t = crate::math::clamp(x + lambda * *d, lo, hi);
                 let width = (hi - lo).max(f32::MIN_POSITIVE);
                 if (t - x).abs() / width > max_move {
                     max_move = (t - x).abs() / width;
@@ -507,7 +515,8 @@ where
             .pairs
             .get_mut((memory + slot) * p..(memory + slot + 1) * p)
         {
-            y.copy_from_slice(self.grad);
+            // Both of length `P`: a copy without a length assertion.
+            crate::error::copy_checked(y, self.grad);
         }
         let s_dot_old = dot(self.trial, self.grad);
         self.cost += likelihood.gradient(
@@ -534,16 +543,21 @@ where
         }
         if memory > 0 && s_dot_y > 1e-8 * s_dot_s {
             if let Some(s) = self.pairs.get_mut(slot * p..(slot + 1) * p) {
-                s.copy_from_slice(self.trial);
+                // Both of length `P`: a copy without a length assertion.
+                crate::error::copy_checked(s, self.trial);
             }
-            self.rho[slot] = 1.0 / s_dot_y;
+            // `slot < memory <= MAX_MEMORY` (checked); `get_mut` has no panic path.
+            if let Some(rho) = self.rho.get_mut(slot) {
+                *rho = 1.0 / s_dot_y;
+            }
             self.newest = slot;
             self.stored = (self.stored + 1).min(memory);
         }
         // The spectral step for the next gradient direction.
         let (lo, hi) = self.alpha_range;
         self.alpha = if s_dot_y > 0.0 && s_dot_s > 0.0 {
-            (s_dot_s / s_dot_y).clamp(lo, hi)
+            // Not `f32::clamp`: its `lo <= hi` assertion is a panic path.
+            crate::math::clamp(s_dot_s / s_dot_y, lo, hi)
         } else {
             hi
         };

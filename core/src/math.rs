@@ -41,6 +41,21 @@ pub fn cos(x: f32) -> f32 {
     libm::cosf(x)
 }
 
+/// `x` clamped into `[lo, hi]`: exactly `f32::clamp` (NaN stays NaN) without its assertion
+/// `lo <= hi`, which is a panic path the compiler cannot remove when the bounds come from
+/// checked data (for `lo > hi` the result is `hi` when `x > hi`, else `lo` when `x < lo`).
+#[inline(always)]
+pub fn clamp(x: f32, lo: f32, hi: f32) -> f32 {
+    let mut x = x;
+    if x < lo {
+        x = lo;
+    }
+    if x > hi {
+        x = hi;
+    }
+    x
+}
+
 /// `ln(sum_i exp(z_i))`, stable for any finite inputs; `-inf` for an empty slice.
 pub fn log_sum_exp(z: &[f32]) -> f32 {
     let m = z.iter().copied().fold(f32::NEG_INFINITY, f32::max);

@@ -12,7 +12,9 @@ use crate::mdp::RewardKind;
 /// A reward `r = f(theta)` with its vector-Jacobian product.
 ///
 /// The callers in this crate check the slice lengths (`theta` of [`num_params`](Self::num_params),
-/// rewards of [`reward_len`](Self::reward_len)) before calling `reward` or `vjp`.
+/// rewards of [`reward_len`](Self::reward_len)) before calling `reward` or `vjp`. The core's
+/// models never panic on other lengths: they then write at most what fits (`theta` of the
+/// wrong length: nothing).
 pub trait RewardModel {
     /// `P`, the number of parameters.
     fn num_params(&self) -> usize;
@@ -53,11 +55,12 @@ impl RewardModel for Tabular {
     fn reward_len(&self) -> usize {
         self.len
     }
+    // Copies without `copy_from_slice`'s length assertion (a panic path).
     fn reward(&self, theta: &[f32], out: &mut [f32]) {
-        out.copy_from_slice(theta);
+        crate::error::copy_checked(out, theta);
     }
     fn vjp(&self, _theta: &[f32], grad_reward: &[f32], out: &mut [f32]) {
-        out.copy_from_slice(grad_reward);
+        crate::error::copy_checked(out, grad_reward);
     }
 }
 
@@ -105,6 +108,14 @@ impl<'a> Linear<'a> {
     fn transposed(&self) -> DMatrixView<'a, f32> {
         DMatrixView::from_slice(self.features, self.num_params, self.num_states)
     }
+
+    /// Whether `params` has `P` numbers, `states` `S` and the features `S P` (checked by
+    /// `new_checked`; restated where nalgebra asserts it).
+    fn fits(&self, params: &[f32], states: &[f32]) -> bool {
+        params.len() == self.num_params
+            && states.len() == self.num_states
+            && self.features.len() == self.num_params * self.num_states
+    }
 }
 
 impl RewardModel for Linear<'_> {
@@ -118,12 +129,21 @@ impl RewardModel for Linear<'_> {
         self.num_states
     }
     fn reward(&self, theta: &[f32], out: &mut [f32]) {
+        // nalgebra's views assert their lengths: nothing to do for other lengths (and the
+        // compiler sees the asserted lengths hold).
+        if !self.fits(theta, out) {
+            return;
+        }
         let theta = DVectorView::from_slice(theta, self.num_params);
         let mut r = DVectorViewMut::from_slice(out, self.num_states);
         r.fill(0.0);
         r.gemv_tr(1.0, &self.transposed(), &theta, 0.0);
     }
     fn vjp(&self, _theta: &[f32], grad_reward: &[f32], out: &mut [f32]) {
+        // As in `reward`: nothing to do for other lengths.
+        if !self.fits(out, grad_reward) {
+            return;
+        }
         let g = DVectorView::from_slice(grad_reward, self.num_states);
         let mut o = DVectorViewMut::from_slice(out, self.num_params);
         o.fill(0.0);
@@ -164,20 +184,27 @@ impl RewardModel for Quadratic<'_> {
         self.positions.len()
     }
     fn reward(&self, theta: &[f32], out: &mut [f32]) {
+        // Slice patterns, not `theta[1]`: no bounds check (nothing to do for another length).
+        let &[t0, t1] = theta else {
+            return;
+        };
         for (r, &x) in out.iter_mut().zip(self.positions) {
-            let d = x - theta[1];
-            *r = theta[0] * d * d;
+            let d = x - t1;
+            *r = t0 * d * d;
         }
     }
     fn vjp(&self, theta: &[f32], grad_reward: &[f32], out: &mut [f32]) {
+        let (&[t0, t1], [o0, o1]) = (theta, out) else {
+            return;
+        };
         let (mut g1, mut g2) = (0.0f32, 0.0f32);
         for (&g, &x) in grad_reward.iter().zip(self.positions) {
-            let d = x - theta[1];
+            let d = x - t1;
             g1 += g * d * d;
-            g2 -= g * 2.0 * theta[0] * d;
+            g2 -= g * 2.0 * t0 * d;
         }
-        out[0] = g1;
-        out[1] = g2;
+        *o0 = g1;
+        *o1 = g2;
     }
 }
 
@@ -213,7 +240,7 @@ impl<'a> GaussianBumps<'a> {
         Ok(GaussianBumps { positions, alpha })
     }
 
-    fn bumps(&self, theta: &[f32], p: [f32; 2]) -> (f32, f32, [f32; 2], [f32; 2]) {
+    fn bumps(&self, theta: &[f32; 6], p: [f32; 2]) -> (f32, f32, [f32; 2], [f32; 2]) {
         let dg = [p[0] - theta[0], p[1] - theta[1]];
         let dp = [p[0] - theta[2], p[1] - theta[3]];
         let eg = math::exp(-(dg[0] * dg[0] + dg[1] * dg[1]) / self.alpha);
@@ -233,12 +260,21 @@ impl RewardModel for GaussianBumps<'_> {
         self.positions.len()
     }
     fn reward(&self, theta: &[f32], out: &mut [f32]) {
+        // Arrays, not slices: constant indices without bounds checks (nothing to do for
+        // another length).
+        let Ok(theta) = <&[f32; 6]>::try_from(theta) else {
+            return;
+        };
         for (r, &p) in out.iter_mut().zip(self.positions) {
             let (eg, ep, _, _) = self.bumps(theta, p);
             *r = theta[4] * eg + theta[5] * ep;
         }
     }
     fn vjp(&self, theta: &[f32], grad_reward: &[f32], out: &mut [f32]) {
+        let (Ok(theta), Ok(out)) = (<&[f32; 6]>::try_from(theta), <&mut [f32; 6]>::try_from(out))
+        else {
+            return;
+        };
         out.fill(0.0);
         let k = 2.0 / self.alpha;
         for (&g, &p) in grad_reward.iter().zip(self.positions) {

@@ -258,7 +258,9 @@ where
     if !b.map_policy.is_empty() {
         let greedy = likelihood.greedy_policy(&b.solution);
         check_len(Field::Policy, greedy, likelihood.num_states())?;
-        b.map_policy.copy_from_slice(greedy);
+        // Both of length `S` (checked here and in `prepare`): a copy without a length
+        // assertion.
+        crate::error::copy_checked(b.map_policy, greedy);
     }
     let mut estimate = Estimate {
         log_likelihood,
@@ -334,7 +336,8 @@ where
     // The chain's state is in `theta` or, after an odd number of accepted proposals, in
     // `proposal_theta`.
     if report.accepted % 2 == 1 {
-        b.theta.copy_from_slice(b.proposal_theta);
+        // Both of length `P` (checked in `prepare`): a copy without a length assertion.
+        crate::error::copy_checked(b.theta, b.proposal_theta);
     }
     Ok(Estimate {
         log_likelihood,

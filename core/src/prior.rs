@@ -38,7 +38,8 @@ pub trait Prior {
     fn project(&self, theta: &mut [f32]) {
         for (i, t) in theta.iter_mut().enumerate() {
             let (lo, hi) = self.bounds(i);
-            *t = t.clamp(lo, hi);
+            // Not `f32::clamp`: its `lo <= hi` assertion is a panic path.
+            *t = crate::math::clamp(*t, lo, hi);
         }
     }
 

@@ -178,17 +178,19 @@ fn check_selection(num_states: usize, out: &[u16]) -> Result<(), Error> {
 pub fn top_states(scores: &[f32], out: &mut [u16]) -> usize {
     let count = out.len().min(scores.len());
     for i in 0..count {
-        let mut best: Option<usize> = None;
+        // The best score is kept with its state rather than read back as `scores[b]` (a
+        // bounds check).
+        let mut best: Option<(usize, f32)> = None;
         for (x, &h) in scores.iter().enumerate() {
             if out[..i].iter().any(|&s| s as usize == x) {
                 continue;
             }
             // `>` keeps the lowest index among ties; NaN never wins.
-            if best.is_none_or(|b| h > scores[b]) {
-                best = Some(x);
+            if best.is_none_or(|(_, top)| h > top) {
+                best = Some((x, h));
             }
         }
-        out[i] = best.unwrap_or(0) as u16;
+        out[i] = best.map_or(0, |(x, _)| x) as u16;
     }
     count
 }
@@ -206,7 +208,11 @@ pub fn select_top<R: Rng + ?Sized>(
     check_selection(scores.len(), out)?;
     let q = out.len();
     top_states(scores, out);
-    let cut = scores[out[q - 1] as usize];
+    // `out` is not empty and holds states (checked, and written by `top_states`); `get` has
+    // no panic path.
+    let Some(&cut) = out.last().and_then(|&x| scores.get(x as usize)) else {
+        return Ok(());
+    };
     let sure = scores.iter().filter(|&&h| h > cut).count().min(q);
     let tied = scores.iter().filter(|&&h| h == cut).count();
     if tied > q - sure {

@@ -249,9 +249,10 @@ where
         check_len(Field::Buffer, proposal_theta, p)?;
         check_finite(Field::Theta, theta)?;
         step.check()?;
-        if let Some(at) = (0..p).find(|&i| {
+        // `position` over the slice, not `theta[i]` over `0..p`: no bounds check to survive.
+        if let Some(at) = theta.iter().enumerate().position(|(i, &t)| {
             let (lo, hi) = prior.bounds(i);
-            !(lo <= theta[i] && theta[i] <= hi)
+            !(lo <= t && t <= hi)
         }) {
             let (lo, hi) = prior.bounds(at);
             return Err(Error::Bounds { at, lo, hi });
@@ -284,16 +285,22 @@ where
         let i = random::below(rng, p as u32) as usize;
         let up = rng.next_u32() & 1 == 1;
         let delta = self.step.delta(prior, i);
-        self.proposal_theta.copy_from_slice(self.theta);
-        self.proposal_theta[i] += if up { delta } else { -delta };
+        // Both have length `P` (checked): a copy without a length assertion.
+        crate::error::copy_checked(self.proposal_theta, self.theta);
+        // `i < P`, except for a likelihood without parameters: nothing to propose then.
+        let Some(t) = self.proposal_theta.get_mut(i) else {
+            return Ok(false);
+        };
+        *t += if up { delta } else { -delta };
         let (lo, hi) = prior.bounds(i);
         // A tiny slack absorbs the rounding of repeated +-delta steps on the grid.
         let slack = 1e-4 * delta;
-        if self.proposal_theta[i] < lo - slack || self.proposal_theta[i] > hi + slack {
+        if *t < lo - slack || *t > hi + slack {
             self.report.off_box += 1;
             return Ok(false);
         }
-        self.proposal_theta[i] = self.proposal_theta[i].clamp(lo, hi);
+        // Not `f32::clamp`: its `lo <= hi` assertion is a panic path.
+        *t = math::clamp(*t, lo, hi);
         let cost = likelihood.solve_near(self.proposal_theta, self.current, self.proposal)?;
         if cost.policy_improvements > 0 {
             self.report.full_solves += 1;

@@ -394,7 +394,8 @@ fn backup_q(mdp: &Mdp<'_>, reward: &Reward<'_>, v: &[f32], q: &mut [f32]) {
     }
     with_rows!(mdp.transitions(), |rows| {
         for (row, q_row) in q.iter_mut().enumerate() {
-            *q_row = reward.at(row / a_n, row) + gamma * rows.expectation(row, v);
+            // `a_n >= 1` (checked); `max(1)` lets the compiler drop the division panic.
+            *q_row = reward.at(row / a_n.max(1), row) + gamma * rows.expectation(row, v);
         }
     })
 }
@@ -445,10 +446,14 @@ pub fn greedy_policy(q: &[f32], num_actions: usize, policy: &mut [u8]) -> Result
 
 /// The index of the largest entry, the first one among ties (NaN never wins).
 pub(crate) fn argmax(q: &[f32]) -> usize {
-    let mut best = 0;
+    // The best value is kept rather than read back as `q[best]` (a bounds check).
+    let Some(&first) = q.first() else {
+        return 0;
+    };
+    let (mut best, mut top) = (0, first);
     for (a, &v) in q.iter().enumerate().skip(1) {
-        if v > q[best] {
-            best = a;
+        if v > top {
+            (best, top) = (a, v);
         }
     }
     best

@@ -127,8 +127,15 @@ impl<'a, M: RewardModel> Problem<'a, M> {
     ) -> Result<SolveReport, Error> {
         self.check(theta, ws)?;
         let len = self.model.reward_len();
-        self.model.reward(theta, &mut ws.reward[..len]);
-        let reward = Reward::new_checked(&self.mdp, self.model.kind(), &ws.reward[..len])?;
+        // `len <= S A` (checked by `new_checked`); `get` has no panic path (a shorter slice
+        // would fail `Reward::new_checked`).
+        self.model
+            .reward(theta, ws.reward.get_mut(..len).unwrap_or(&mut []));
+        let reward = Reward::new_checked(
+            &self.mdp,
+            self.model.kind(),
+            ws.reward.get(..len).unwrap_or(&[]),
+        )?;
         let report =
             solve::value_iteration(&self.mdp, reward, ws.values, ws.q, self.solve_options)?;
         solve::greedy_policy(ws.q, self.mdp.num_actions(), ws.policy)?;
@@ -153,18 +160,24 @@ impl<'a, M: RewardModel> Problem<'a, M> {
         policy.dloglik_dq_unchecked(demo, ws.grad_state_action);
         let report = gradient::reward_gradient(&self.mdp, ws, self.adjoint_options);
         let len = self.model.reward_len();
+        // `len <= S A` and `a_n >= 1` (checked); `get`, `max(1)` and the checked copy leave
+        // no panic path.
+        let grad_reward = ws.grad_reward.get_mut(..len).unwrap_or(&mut []);
         match self.model.kind() {
-            RewardKind::StateAction => ws.grad_reward[..len].copy_from_slice(ws.grad_state_action),
+            RewardKind::StateAction => {
+                crate::error::copy_checked(grad_reward, ws.grad_state_action)
+            }
             RewardKind::State => {
-                for (gr, row) in ws.grad_reward[..len]
+                for (gr, row) in grad_reward
                     .iter_mut()
-                    .zip(ws.grad_state_action.chunks_exact(a_n))
+                    .zip(ws.grad_state_action.chunks_exact(a_n.max(1)))
                 {
                     *gr = row.iter().sum();
                 }
             }
         }
-        self.model.vjp(theta, &ws.grad_reward[..len], grad_theta);
+        self.model
+            .vjp(theta, ws.grad_reward.get(..len).unwrap_or(&[]), grad_theta);
         Ok(report)
     }
 
@@ -242,13 +255,17 @@ impl<'b, M: RewardModel> Likelihood<WorkspaceMut<'b>> for Problem<'_, M> {
         let options = self.solve_options;
         let a_n = self.mdp.num_actions();
         let mdp = self.mdp;
-        ws.values.copy_from_slice(near.values);
-        ws.policy.copy_from_slice(near.policy);
+        // Same dimensions (checked): copies without length assertions.
+        crate::error::copy_checked(ws.values, near.values);
+        crate::error::copy_checked(ws.policy, near.policy);
         // The adjoint's warm start too, for a gradient at this point (the MAP's next step).
-        ws.adjoint.copy_from_slice(near.adjoint);
+        crate::error::copy_checked(ws.adjoint, near.adjoint);
         let len = self.model.reward_len();
-        self.model.reward(theta, &mut ws.reward[..len]);
-        let reward = Reward::new_checked(&mdp, self.model.kind(), &ws.reward[..len])?;
+        // As in `solve_with_report`: `get` has no panic path.
+        self.model
+            .reward(theta, ws.reward.get_mut(..len).unwrap_or(&mut []));
+        let reward =
+            Reward::new_checked(&mdp, self.model.kind(), ws.reward.get(..len).unwrap_or(&[]))?;
         let mut cost = Cost {
             solves: 1,
             ..Cost::ZERO

@@ -37,7 +37,12 @@ pub struct WorkspaceMut<'b> {
 impl<'b> WorkspaceMut<'b> {
     /// The `f32` buffer length for `S` states and `A` actions: `4 S + 4 S A`.
     pub const fn f32_len(num_states: usize, num_actions: usize) -> usize {
-        4 * num_states + 4 * num_states * num_actions
+        // Saturating: no buffer has the length of an overflow, so `from_slices` refuses it
+        // (and the debug build has no overflow panic here).
+        num_states
+            .saturating_mul(num_actions)
+            .saturating_add(num_states)
+            .saturating_mul(4)
     }
 
     /// The `u8` buffer length: `S`.
@@ -69,13 +74,19 @@ impl<'b> WorkspaceMut<'b> {
         floats.fill(0.0);
         bytes.fill(0);
         let sa = num_states * num_actions;
-        let (values, rest) = floats.split_at_mut(num_states);
-        let (values_scratch, rest) = rest.split_at_mut(num_states);
-        let (adjoint, rest) = rest.split_at_mut(num_states);
-        let (adjoint_scratch, rest) = rest.split_at_mut(num_states);
-        let (q, rest) = rest.split_at_mut(sa);
-        let (grad_state_action, rest) = rest.split_at_mut(sa);
-        let (reward, grad_reward) = rest.split_at_mut(sa);
+        // The parts add up to `len` (checked); the checked splits have no panic path.
+        let short = Error::Shape {
+            field: Field::Buffer,
+            expected: len,
+            got: floats.len(),
+        };
+        let (values, rest) = floats.split_at_mut_checked(num_states).ok_or(short)?;
+        let (values_scratch, rest) = rest.split_at_mut_checked(num_states).ok_or(short)?;
+        let (adjoint, rest) = rest.split_at_mut_checked(num_states).ok_or(short)?;
+        let (adjoint_scratch, rest) = rest.split_at_mut_checked(num_states).ok_or(short)?;
+        let (q, rest) = rest.split_at_mut_checked(sa).ok_or(short)?;
+        let (grad_state_action, rest) = rest.split_at_mut_checked(sa).ok_or(short)?;
+        let (reward, grad_reward) = rest.split_at_mut_checked(sa).ok_or(short)?;
         Ok(WorkspaceMut {
             num_states,
             num_actions,
@@ -110,7 +121,8 @@ impl<'b> WorkspaceMut<'b> {
     pub fn set_values(&mut self, values: &[f32]) -> Result<(), Error> {
         check_len(Field::Values, values, self.num_states)?;
         crate::error::check_finite(Field::Values, values)?;
-        self.values.copy_from_slice(values);
+        // Equal lengths (checked): a copy without a length assertion.
+        crate::error::copy_checked(self.values, values);
         Ok(())
     }
 
@@ -144,7 +156,8 @@ impl<'b> WorkspaceMut<'b> {
     pub fn set_adjoint(&mut self, adjoint: &[f32]) -> Result<(), Error> {
         check_len(Field::Values, adjoint, self.num_states)?;
         crate::error::check_finite(Field::Values, adjoint)?;
-        self.adjoint.copy_from_slice(adjoint);
+        // Equal lengths (checked): a copy without a length assertion.
+        crate::error::copy_checked(self.adjoint, adjoint);
         Ok(())
     }
 

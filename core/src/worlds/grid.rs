@@ -91,7 +91,9 @@ impl GridWorld {
 
     /// The cell `(x, y)` of state `s`, or `None` for `s >= num_states`.
     pub fn coords(&self, s: usize) -> Option<(usize, usize)> {
-        (s < self.width * self.height).then(|| (s % self.width, s / self.width))
+        // `width >= 1` (checked); `max(1)` lets the compiler drop the division panics.
+        let w = self.width.max(1);
+        (s < self.width * self.height).then(|| (s % w, s / w))
     }
 
     /// The Chebyshev (king-move) distance `max(|dx|, |dy|)` between the cells of states `a`
