@@ -51,6 +51,11 @@ pub trait Prior {
             let (lo, hi) = self.bounds(i);
             let u = crate::random::uniform01(rng) * 2.0 - 1.0;
             *t = 0.5 * (lo + hi) + 0.05 * (hi - lo) * u;
+            if !t.is_finite() {
+                // A finite box wider than f32's range (`lo + hi` or `hi - lo` overflows,
+                // found by fuzzing): the same point, computed without the overflow.
+                *t = 0.5 * lo + 0.5 * hi + (0.05 * hi - 0.05 * lo) * u;
+            }
         }
     }
 
