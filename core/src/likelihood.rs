@@ -68,11 +68,23 @@ impl<'a> BoltzmannPolicy<'a> {
         self.q.get(x * n..(x + 1) * n).unwrap_or(&[])
     }
 
+    /// `eta (q - m)` for a difference `q - m <= 0`; 0 for `eta = 0` even when the difference
+    /// overflowed to `-inf` (a row of finite `Q` spread wider than `f32`'s range, found by
+    /// fuzzing), where the product would be NaN: the `eta = 0` policy is uniform.
+    #[inline(always)]
+    fn scaled(&self, difference: f32) -> f32 {
+        if self.eta == 0.0 && difference == f32::NEG_INFINITY {
+            0.0
+        } else {
+            self.eta * difference
+        }
+    }
+
     /// `ln sum_b exp(eta (Q(x,b) - max_c Q(x,c)))`, and that max.
     fn log_normaliser(&self, x: usize) -> (f32, f32) {
         let q_x = self.row(x);
         let m = q_x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        let s: f32 = q_x.iter().map(|&q| math::exp(self.eta * (q - m))).sum();
+        let s: f32 = q_x.iter().map(|&q| math::exp(self.scaled(q - m))).sum();
         (m, math::ln(s))
     }
 
@@ -83,7 +95,7 @@ impl<'a> BoltzmannPolicy<'a> {
         }
         let (m, lse) = self.log_normaliser(x);
         let q = self.row(x).get(a).copied().unwrap_or(f32::NEG_INFINITY);
-        Some(self.eta * (q - m) - lse)
+        Some(self.scaled(q - m) - lse)
     }
 
     /// Writes `ln L(x, a)` for every state-action (length `S * A`).
@@ -93,7 +105,7 @@ impl<'a> BoltzmannPolicy<'a> {
         for (x, out_x) in out.chunks_exact_mut(self.num_actions.max(1)).enumerate() {
             let (m, lse) = self.log_normaliser(x);
             for (o, &q) in out_x.iter_mut().zip(self.row(x)) {
-                *o = self.eta * (q - m) - lse;
+                *o = self.scaled(q - m) - lse;
             }
         }
         Ok(())
@@ -119,7 +131,7 @@ impl<'a> BoltzmannPolicy<'a> {
         }
         let (m, lse) = self.log_normaliser(x);
         for (o, &q) in out.iter_mut().zip(self.row(x)) {
-            *o = math::exp(self.eta * (q - m) - lse);
+            *o = math::exp(self.scaled(q - m) - lse);
         }
         Ok(())
     }
@@ -162,7 +174,7 @@ impl<'a> BoltzmannPolicy<'a> {
             let (m, lse) = self.log_normaliser(x);
             // Checked pairs are in range; `get` has no panic path.
             let q = self.row(x).get(a).copied().unwrap_or(f32::NEG_INFINITY);
-            self.eta * (q - m) - lse
+            self.scaled(q - m) - lse
         }))
     }
 
@@ -195,7 +207,7 @@ impl<'a> BoltzmannPolicy<'a> {
             }
             let (m, lse) = self.log_normaliser(x);
             for (o, &q) in counts.iter_mut().zip(self.row(x)) {
-                *o = self.eta * (*o - n * math::exp(self.eta * (q - m) - lse));
+                *o = self.eta * (*o - n * math::exp(self.scaled(q - m) - lse));
             }
         }
     }

@@ -279,7 +279,18 @@ impl RewardModel for GaussianBumps<'_> {
         let k = 2.0 / self.alpha;
         for (&g, &p) in grad_reward.iter().zip(self.positions) {
             let (eg, ep, dg, dp) = self.bumps(theta, p);
-            let (sg, sp) = (g * theta[4] * eg * k, g * theta[5] * ep * k);
+            // A bump that underflowed to 0 contributes 0, also when `g theta` overflows
+            // (0 * inf would be NaN; found by fuzzing with |theta| near f32's limit).
+            let sg = if eg == 0.0 {
+                0.0
+            } else {
+                g * theta[4] * eg * k
+            };
+            let sp = if ep == 0.0 {
+                0.0
+            } else {
+                g * theta[5] * ep * k
+            };
             out[0] += sg * dg[0];
             out[1] += sg * dg[1];
             out[2] += sp * dp[0];
