@@ -585,8 +585,13 @@ fn experts() -> Result<(), Error> {
     let mut q = [0f32; SA];
     let mut b = BoltzmannExpert::new_checked(sl(&mut q), n(A), n(2.0), rng())?;
     keep(b.answer(n(3)));
-    keep((&mut b).answer(n(4)));
+    keep(answer_through(&mut b, n(4)));
     Ok(())
+}
+
+/// An answer through the `Expert` impl for `&mut E`.
+fn answer_through<E: Expert>(mut expert: E, state: u16) -> Result<u8, E::Error> {
+    expert.answer(state)
 }
 
 /// A pin whose every read is opaque.
@@ -713,7 +718,6 @@ fn problem<M: RewardModel + Copy>(mdp: Mdp<'_>, model: M) -> Result<(), Error> {
     keep(problem.reward(&ws).len());
     keep(problem.greedy_policy(&ws).len());
     keep(problem.gradient(sl(&mut theta), &mut ws, &demo, sl(&mut grad)));
-    keep((&problem).gradient(sl(&mut theta), &mut ws, &demo, sl(&mut grad)));
     Ok(())
 }
 
