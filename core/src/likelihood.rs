@@ -230,3 +230,22 @@ pub fn check_eta(eta: f32) -> Result<(), Error> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eta_zero_is_uniform_even_when_a_row_of_q_spans_more_than_f32() {
+        // Found by fuzzing: Q(x, b) - max Q(x, .) overflowed to -inf and 0 * -inf was NaN.
+        let q = [-1.7095956e38f32, 3.3839237e38, 0.0, 1.0];
+        let pi = BoltzmannPolicy::new_checked(&q, 4, 0.0).unwrap();
+        let mut p = [0.0f32; 4];
+        pi.write_probs(&mut p).unwrap();
+        assert_eq!(p, [0.25; 4]);
+        // With eta > 0 the far action's probability underflows to 0, as it should.
+        let pi = BoltzmannPolicy::new_checked(&q, 4, 1.0).unwrap();
+        pi.write_probs(&mut p).unwrap();
+        assert_eq!(p, [0.0, 1.0, 0.0, 0.0]);
+    }
+}

@@ -318,3 +318,38 @@ impl<M: RewardModel + ?Sized> RewardModel for &M {
         (**self).vjp(theta, grad_reward, out)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn models_never_panic_on_slices_of_the_wrong_length() {
+        let positions = [0.0f32, 0.5, 1.0];
+        let bumps = [[0.0f32, 0.0], [1.0, 1.0]];
+        let features = [1.0f32, 0.0, 0.0, 1.0, 1.0, 1.0];
+        let linear = Linear::new_checked(&features, 3, 2).unwrap();
+        let quadratic = Quadratic::new_checked(&positions).unwrap();
+        let gaussian = GaussianBumps::new_checked(&bumps, 0.5).unwrap();
+        let tabular = Tabular::new(RewardKind::State, 3, 2);
+        let models: [&dyn RewardModel; 4] = [&linear, &quadratic, &gaussian, &tabular];
+        for model in models {
+            for (t, o) in [(0, 0), (1, 7), (9, 2), (6, 6)] {
+                let (theta, mut out) = ([0.5f32; 9], [7.0f32; 9]);
+                model.reward(&theta[..t], &mut out[..o]);
+                model.vjp(&theta[..t], &theta[..o], &mut out[..t]);
+            }
+        }
+    }
+
+    #[test]
+    fn an_underflowed_bump_adds_no_nan_to_the_gradient() {
+        // Found by fuzzing: theta near f32's limit, exp underflowed to 0 and g theta to inf.
+        let bumps = [[1.0f32, 0.5]];
+        let model = GaussianBumps::new_checked(&bumps, 0.86).unwrap();
+        let theta = [-1.17e38f32; 6];
+        let mut grad = [0.0f32; 6];
+        model.vjp(&theta, &[5.0], &mut grad);
+        assert!(grad.iter().all(|g| g.is_finite()), "{grad:?}");
+    }
+}

@@ -191,3 +191,22 @@ impl Prior for BoxPrior<'_> {
     /// Nothing: the density is flat on the box.
     fn add_gradient(&self, _theta: &[f32], _grad: &mut [f32]) {}
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand_core::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    #[test]
+    fn the_jittered_start_of_a_box_wider_than_f32_is_inside_it() {
+        // Found by fuzzing: lo + hi overflowed to -inf.
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        for (lo, hi) in [(-1.7412378e38, -1.7033409e38), (-3e38, 3e38), (0.0, 1.0)] {
+            let prior = BoxPrior::uniform(lo, hi).unwrap();
+            let mut start = [0.0f32; 4];
+            prior.jittered_start(&mut rng, &mut start);
+            assert!(prior.contains(&start), "{start:?} outside [{lo}, {hi}]");
+        }
+    }
+}
