@@ -11,7 +11,7 @@ use active_irl_core::{
     BoltzmannPolicy, BoxPrior, Demonstration, Pair, Prior, TransitionStorage, Transitions,
     WorkspaceMut,
 };
-use active_irl_fuzz::{all_finite, check_transitions};
+use active_irl_fuzz::{all_finite, check_transitions, ok_or_shown};
 use arbitrary::Arbitrary;
 use libfuzzer_sys::fuzz_target;
 
@@ -122,9 +122,13 @@ fn run(case: Case) {
             next,
             prob,
         } => {
-            if let Ok(t) =
-                Transitions::new_checked(states.get(), actions.get(), &run_end, &next, &prob)
-            {
+            if let Some(t) = ok_or_shown(Transitions::new_checked(
+                states.get(),
+                actions.get(),
+                &run_end,
+                &next,
+                &prob,
+            )) {
                 check_transitions(&t);
                 assert_eq!(t.num_nonzeros(), next.len());
                 assert!(t.csr().is_some() && t.padded().is_none() && !t.is_padded());
@@ -136,7 +140,12 @@ fn run(case: Case) {
             next,
             prob,
         } => {
-            if let Ok(t) = Transitions::padded_checked(states.get(), actions.get(), &next, &prob) {
+            if let Some(t) = ok_or_shown(Transitions::padded_checked(
+                states.get(),
+                actions.get(),
+                &next,
+                &prob,
+            )) {
                 check_transitions(&t);
                 assert!(t.is_padded() && t.csr().is_none());
             }
@@ -272,7 +281,7 @@ fn run(case: Case) {
             x,
             a,
         } => {
-            let Ok(pi) = BoltzmannPolicy::new_checked(&q, actions.get(), eta) else {
+            let Some(pi) = ok_or_shown(BoltzmannPolicy::new_checked(&q, actions.get(), eta)) else {
                 return;
             };
             let (s, n) = (pi.num_states(), pi.num_actions());
@@ -344,7 +353,8 @@ fn run(case: Case) {
             slip,
             lens,
         } => {
-            if let Ok(grid) = GridWorld::new_checked(width.get(), height.get(), slip) {
+            if let Some(grid) = ok_or_shown(GridWorld::new_checked(width.get(), height.get(), slip))
+            {
                 let n = grid.num_states();
                 let _ = grid.chebyshev(0, n - 1);
                 let _ = grid.coords(n);
@@ -364,7 +374,7 @@ fn run(case: Case) {
             hi,
             lens,
         } => {
-            if let Ok(line) = Line::new_checked(states.get(), lo, hi) {
+            if let Some(line) = ok_or_shown(Line::new_checked(states.get(), lo, hi)) {
                 let n = line.num_states();
                 if n <= 1 << 12 {
                     let mut x = vec![0.0; n];

@@ -54,8 +54,13 @@ fuzz_target!(|data: &[u8]| {
     };
     let fixtures = fixtures();
     let file = &fixtures[pick as usize % fixtures.len()];
-    let Ok(pairs) = parse_demo("fuzz.demo", bytes, file) else {
-        return;
+    let pairs = match parse_demo("fuzz.demo", bytes, file) {
+        Ok(pairs) => pairs,
+        Err(e) => {
+            // The error names the file and says what is wrong.
+            assert!(e.to_string().starts_with("fuzz.demo: ") && !e.message.is_empty());
+            return;
+        }
     };
     Demonstration::with_dims(file.num_states, file.num_actions(), &pairs)
         .expect("an accepted demonstration fits its MDP");

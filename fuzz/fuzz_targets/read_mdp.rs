@@ -10,8 +10,13 @@ use active_irl_fuzz::{all_finite, check_transitions};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let Ok(file) = parse_mdp("fuzz.json", data) else {
-        return;
+    let file = match parse_mdp("fuzz.json", data) {
+        Ok(file) => file,
+        Err(e) => {
+            // The error names the file and says what is wrong.
+            assert!(e.to_string().starts_with("fuzz.json: ") && !e.message.is_empty());
+            return;
+        }
     };
     let mdp = file.mdp().expect("an accepted file is a valid MDP");
     check_transitions(mdp.transitions());

@@ -70,11 +70,25 @@ macro_rules! ok {
         match $e {
             Ok(v) => v,
             Err(e) => {
-                let _: active_irl_core::Error = e;
+                // Every error formats (the `Display` of the core's errors is not covered by
+                // the panic-freedom proof: `core::fmt` keeps panic paths of its own).
+                let _: String = $crate::shown(&e);
                 return;
             }
         }
     };
+}
+
+/// The message of a core error (formatting it is part of what is fuzzed).
+pub fn shown(e: &Error) -> String {
+    let text = e.to_string();
+    assert!(!text.is_empty());
+    text
+}
+
+/// The value of a result, formatting its error.
+pub fn ok_or_shown<T>(r: Result<T, Error>) -> Option<T> {
+    r.map_err(|e| shown(&e)).ok()
 }
 
 /// One state-action's transitions: up to [`PADDED_WIDTH`] successors (taken modulo the
