@@ -23,7 +23,7 @@ use active_irl_core::sampler::{
 };
 use active_irl_core::solve;
 use active_irl_core::{
-    BoltzmannPolicy, BoxPrior, Demonstration, GaussianBumps, Likelihood, Linear, MapOptions,
+    BoltzmannPolicy, BoxPrior, Demonstration, Error, GaussianBumps, Likelihood, Linear, MapOptions,
     MapState, Mdp, Pair, Posterior, Prior, Problem, Quadratic, Reward, RewardKind, RewardModel,
     SolveOptions, Tabular, WorkspaceMut,
 };
@@ -390,6 +390,76 @@ impl WsMemory {
     }
 }
 
+/// Owned memory of one posterior step (and of a learner's).
+struct StepMemory {
+    solution: WsMemory,
+    proposal: WsMemory,
+    summary: Vec<f32>,
+    dims: (usize, usize, usize, usize),
+    theta: Vec<f32>,
+    grad: Vec<f32>,
+    trial: Vec<f32>,
+    proposal_theta: Vec<f32>,
+    map_pairs: Vec<f32>,
+    map_policy: Vec<u8>,
+    thetas: Vec<f32>,
+    weights: Vec<f32>,
+}
+
+impl StepMemory {
+    /// For `problem`, starting at `start`; with room for every sample's parameters and
+    /// weight when `keep_samples`.
+    fn new<M: RewardModel>(
+        problem: &Problem<'_, M>,
+        setup: &Setup,
+        start: &[f32],
+        keep_samples: bool,
+    ) -> Self {
+        let (s, a, p) = (
+            problem.num_states(),
+            problem.num_actions(),
+            problem.num_params(),
+        );
+        let (r, k) = (problem.reward_len(), setup.bins);
+        let n = if keep_samples {
+            setup.samples as usize
+        } else {
+            0
+        };
+        StepMemory {
+            solution: WsMemory::new(s, a),
+            proposal: WsMemory::new(s, a),
+            summary: vec![0.0; PosteriorSummary::required_len(s, a, k, r)],
+            dims: (s, a, k, r),
+            theta: start.to_vec(),
+            grad: vec![0.0; p],
+            trial: vec![0.0; p],
+            proposal_theta: vec![0.0; p],
+            map_pairs: vec![0.0; pairs_len(p, setup.map.memory as usize)],
+            map_policy: vec![0; s],
+            thetas: vec![0.0; n * p],
+            weights: vec![0.0; n],
+        }
+    }
+
+    fn buffers(&mut self) -> Result<PosteriorBuffers<'_, WorkspaceMut<'_>>, Error> {
+        let (s, a, k, r) = self.dims;
+        Ok(PosteriorBuffers {
+            solution: self.solution.view(),
+            proposal: self.proposal.view(),
+            theta: &mut self.theta,
+            grad: &mut self.grad,
+            trial: &mut self.trial,
+            map_pairs: &mut self.map_pairs,
+            proposal_theta: &mut self.proposal_theta,
+            map_policy: &mut self.map_policy,
+            summary: PosteriorSummary::new_checked(s, a, k, r, &mut self.summary)?,
+            thetas: &mut self.thetas,
+            log_weights: &mut self.weights,
+        })
+    }
+}
+
 type Target<'p, M> = Posterior<'p, Problem<'p, M>, BoxPrior<'p>>;
 
 fn map<M: RewardModel + Copy>(
@@ -540,41 +610,9 @@ fn estimate<M: RewardModel + Copy>(
     setup: &Setup,
     input: &Input,
 ) {
-    let problem = posterior.likelihood();
-    let (s, a, p) = (
-        problem.num_states(),
-        problem.num_actions(),
-        problem.num_params(),
-    );
-    let n = setup.samples as usize;
-    let mut summary_mem =
-        vec![0.0; PosteriorSummary::required_len(s, a, setup.bins, problem.reward_len())];
-    let summary = ok!(PosteriorSummary::new_checked(
-        s,
-        a,
-        setup.bins,
-        problem.reward_len(),
-        &mut summary_mem
-    ));
-    let (mut m1, mut m2) = (WsMemory::new(s, a), WsMemory::new(s, a));
-    let mut theta = start.to_vec();
-    let (mut grad, mut trial, mut proposal_theta) = (vec![0.0; p], vec![0.0; p], vec![0.0; p]);
-    let mut map_pairs = vec![0.0; pairs_len(p, setup.map.memory as usize)];
-    let mut map_policy = vec![0u8; s];
-    let (mut thetas, mut weights) = (vec![0.0; n * p], vec![0.0; n]);
-    let mut buffers = PosteriorBuffers {
-        solution: m1.view(),
-        proposal: m2.view(),
-        theta: &mut theta,
-        grad: &mut grad,
-        trial: &mut trial,
-        map_pairs: &mut map_pairs,
-        proposal_theta: &mut proposal_theta,
-        map_policy: &mut map_policy,
-        summary,
-        thetas: &mut thetas,
-        log_weights: &mut weights,
-    };
+    let a = posterior.likelihood().num_actions();
+    let mut memory = StepMemory::new(posterior.likelihood(), setup, start, true);
+    let mut buffers = ok!(memory.buffers());
     let inference = inference(setup, input.walk);
     let sampling = if input.map_only {
         Sampling::MapOnly
@@ -651,11 +689,7 @@ fn ask_tell<M: RewardModel + Copy, C: Criterion>(
     input: &Input,
     pairs: &[Pair],
 ) {
-    let (s, a, p) = (
-        problem.num_states(),
-        problem.num_actions(),
-        problem.num_params(),
-    );
+    let (s, a) = (problem.num_states(), problem.num_actions());
     // The expert: greedy (or Boltzmann) in the reward at the start.
     let mut target_mem = WsMemory::new(s, a);
     let mut target = target_mem.view();
@@ -663,20 +697,7 @@ fn ask_tell<M: RewardModel + Copy, C: Criterion>(
     let expert_policy = target.policy().to_vec();
     let expert_q = target.q().to_vec();
 
-    let mut summary_mem =
-        vec![0.0; PosteriorSummary::required_len(s, a, setup.bins, problem.reward_len())];
-    let summary = ok!(PosteriorSummary::new_checked(
-        s,
-        a,
-        setup.bins,
-        problem.reward_len(),
-        &mut summary_mem
-    ));
-    let (mut m1, mut m2) = (WsMemory::new(s, a), WsMemory::new(s, a));
-    let mut theta = start.to_vec();
-    let (mut grad, mut trial, mut proposal_theta) = (vec![0.0; p], vec![0.0; p], vec![0.0; p]);
-    let mut map_pairs = vec![0.0; pairs_len(p, setup.map.memory as usize)];
-    let mut map_policy = vec![0u8; s];
+    let mut memory = StepMemory::new(problem, setup, start, false);
     let (mut mean, mut entropy, mut scores) = (vec![0.0; s * a], vec![0.0; s], vec![0.0; s]);
     let mut queries = vec![0u16; setup.queries.min(s + 1)];
     let mut store = heapless::Vec::<Pair, 64>::new();
@@ -684,19 +705,7 @@ fn ask_tell<M: RewardModel + Copy, C: Criterion>(
         let _ = store.push(pair);
     }
     let buffers = ActiveBuffers {
-        posterior: PosteriorBuffers {
-            solution: m1.view(),
-            proposal: m2.view(),
-            theta: &mut theta,
-            grad: &mut grad,
-            trial: &mut trial,
-            map_pairs: &mut map_pairs,
-            proposal_theta: &mut proposal_theta,
-            map_policy: &mut map_policy,
-            summary,
-            thetas: &mut [],
-            log_weights: &mut [],
-        },
+        posterior: ok!(memory.buffers()),
         mean_policy: &mut mean,
         entropy: &mut entropy,
         scores: &mut scores,

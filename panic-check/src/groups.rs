@@ -122,6 +122,26 @@ fn kind() -> RewardKind {
     }
 }
 
+/// The memory of one workspace.
+struct WsMemory {
+    floats: [f32; WorkspaceMut::f32_len(S, A)],
+    bytes: [u8; WorkspaceMut::u8_len(S)],
+}
+
+impl WsMemory {
+    fn new() -> Self {
+        WsMemory {
+            floats: [0.0; WorkspaceMut::f32_len(S, A)],
+            bytes: [0; WorkspaceMut::u8_len(S)],
+        }
+    }
+
+    /// A workspace over opaque buffers with opaque dimensions.
+    fn view(&mut self) -> Result<WorkspaceMut<'_>, Error> {
+        WorkspaceMut::from_slices(n(S), n(A), sl(&mut self.floats), sl(&mut self.bytes))
+    }
+}
+
 /// Runs every group that the build includes.
 pub fn run_all() {
     keep(mdp_and_storage());
@@ -138,9 +158,7 @@ pub fn run_all() {
     keep(workspace());
     keep(draws());
     with_mdp(|mdp| {
-        keep(problem(mdp, Tabular::new(kind(), n(S), n(A))));
-        keep(inference(mdp, Tabular::new(kind(), n(S), n(A))));
-        keep(learner(mdp, Tabular::new(kind(), n(S), n(A))));
+        keep(model_groups(mdp, Tabular::new(kind(), n(S), n(A))));
         parameterised(mdp);
     });
     #[cfg(feature = "unproven")]
@@ -198,19 +216,13 @@ fn parameterised(mdp: Mdp<'_>) {
     let positions = sl(&mut positions);
     let bumps = sl(&mut bumps);
     if let Ok(m) = Linear::new_checked(features, n(S), n(3)) {
-        keep(problem(mdp, m));
-        keep(inference(mdp, m));
-        keep(learner(mdp, m));
+        keep(model_groups(mdp, m));
     }
     if let Ok(m) = Quadratic::new_checked(positions) {
-        keep(problem(mdp, m));
-        keep(inference(mdp, m));
-        keep(learner(mdp, m));
+        keep(model_groups(mdp, m));
     }
     if let Ok(m) = GaussianBumps::new_checked(bumps, n(0.5)) {
-        keep(problem(mdp, m));
-        keep(inference(mdp, m));
-        keep(learner(mdp, m));
+        keep(model_groups(mdp, m));
     }
 }
 
@@ -651,9 +663,8 @@ fn pin_expert() -> Result<(), Error> {
 
 #[inline(never)]
 fn workspace() -> Result<(), Error> {
-    let mut floats = [0f32; WorkspaceMut::f32_len(S, A)];
-    let mut bytes = [0u8; WorkspaceMut::u8_len(S)];
-    let mut ws = WorkspaceMut::from_slices(n(S), n(A), sl(&mut floats), sl(&mut bytes))?;
+    let mut memory = WsMemory::new();
+    let mut ws = memory.view()?;
     let mut v = [0f32; S];
     keep(ws.set_values(sl(&mut v)));
     keep(ws.set_adjoint(sl(&mut v)));
@@ -679,20 +690,26 @@ fn workspace() -> Result<(), Error> {
     Ok(())
 }
 
-/// A tabular problem over a workspace, through its own methods and the traits.
-#[inline(never)]
-fn problem<M: RewardModel + Copy>(mdp: Mdp<'_>, model: M) -> Result<(), Error> {
+/// The groups of one reward model: its problem, the inference over it, the learner.
+fn model_groups<M: RewardModel + Copy>(mdp: Mdp<'_>, model: M) -> Result<(), Error> {
     let problem =
         Problem::new_checked(mdp, model, n(2.0))?.with_options(solve_options(), solve_options())?;
+    let (mut lo, mut hi) = ([0f32; P], [0f32; P]);
+    let prior = BoxPrior::per_parameter(sl(&mut lo), sl(&mut hi))?;
+    keep(problem_group(&problem));
+    keep(inference(&problem, &prior));
+    keep(learner(&problem, &prior));
+    Ok(())
+}
+
+/// A tabular problem over a workspace, through its own methods and the traits.
+#[inline(never)]
+fn problem_group<M: RewardModel>(problem: &Problem<'_, M>) -> Result<(), Error> {
     keep((problem.mdp().num_states(), problem.eta()));
     keep((problem.solve_options(), problem.adjoint_options()));
     keep(problem.model().num_params());
-    let mut floats = [0f32; WorkspaceMut::f32_len(S, A)];
-    let mut bytes = [0u8; WorkspaceMut::u8_len(S)];
-    let mut ws = WorkspaceMut::from_slices(n(S), n(A), sl(&mut floats), sl(&mut bytes))?;
-    let mut floats2 = [0f32; WorkspaceMut::f32_len(S, A)];
-    let mut bytes2 = [0u8; WorkspaceMut::u8_len(S)];
-    let mut near = WorkspaceMut::from_slices(n(S), n(A), sl(&mut floats2), sl(&mut bytes2))?;
+    let (mut m1, mut m2) = (WsMemory::new(), WsMemory::new());
+    let (mut ws, mut near) = (m1.view()?, m2.view()?);
     let (mut theta, mut grad) = ([0f32; P], [0f32; P]);
     let mut pairs = [Pair::default(); 8];
     let demo = Demonstration::with_dims(n(S), n(A), sl(&mut pairs))?;
@@ -723,21 +740,14 @@ fn problem<M: RewardModel + Copy>(mdp: Mdp<'_>, model: M) -> Result<(), Error> {
 
 /// The MAP, both samplers and the posterior step over a tabular problem.
 #[inline(never)]
-fn inference<M: RewardModel + Copy>(mdp: Mdp<'_>, model: M) -> Result<(), Error> {
-    let problem = Problem::new_checked(mdp, model, n(2.0))?;
-    let (mut lo, mut hi) = ([0f32; P], [0f32; P]);
-    let prior = BoxPrior::per_parameter(sl(&mut lo), sl(&mut hi))?;
+fn inference<M: RewardModel>(problem: &Problem<'_, M>, prior: &BoxPrior<'_>) -> Result<(), Error> {
     let mut pairs = [Pair::default(); 8];
     let demo = Demonstration::with_dims(n(S), n(A), sl(&mut pairs))?;
-    let target = Posterior::new_checked(&problem, &prior, demo)?;
+    let target = Posterior::new_checked(problem, prior, demo)?;
     keep((target.likelihood().eta(), target.prior().bounds(0)));
     keep(target.demonstration().len());
-    let mut f1 = [0f32; WorkspaceMut::f32_len(S, A)];
-    let mut b1 = [0u8; WorkspaceMut::u8_len(S)];
-    let mut f2 = [0f32; WorkspaceMut::f32_len(S, A)];
-    let mut b2 = [0u8; WorkspaceMut::u8_len(S)];
-    let mut ws = WorkspaceMut::from_slices(n(S), n(A), sl(&mut f1), sl(&mut b1))?;
-    let mut spare = WorkspaceMut::from_slices(n(S), n(A), sl(&mut f2), sl(&mut b2))?;
+    let (mut m1, mut m2) = (WsMemory::new(), WsMemory::new());
+    let (mut ws, mut spare) = (m1.view()?, m2.view()?);
     let (mut theta, mut grad, mut trial) = ([0f32; P], [0f32; P], [0f32; P]);
     let mut pairs_buf = [0f32; PAIRS];
     keep(target.log_terms(sl(&mut theta), &ws));
@@ -822,9 +832,9 @@ fn inference<M: RewardModel + Copy>(mdp: Mdp<'_>, model: M) -> Result<(), Error>
             local.report(),
         ));
         keep((sink.recorded(), sink.summary().samples()));
-        keep(sink.record(&problem, &ws, sl(&mut theta), n(-1.0)));
+        keep(sink.record(problem, &ws, sl(&mut theta), n(-1.0)));
     }
-    keep(walk_options().step.delta(&prior, n(2)));
+    keep(walk_options().step.delta(prior, n(2)));
 
     // The posterior step, both algorithms.
     let mut map_pairs = [0f32; PAIRS];
@@ -881,16 +891,13 @@ fn inference<M: RewardModel + Copy>(mdp: Mdp<'_>, model: M) -> Result<(), Error>
 
 /// The ask/tell learner with each criterion, and its step with each expert.
 #[inline(never)]
-fn learner<M: RewardModel + Copy>(mdp: Mdp<'_>, model: M) -> Result<(), Error> {
-    let problem = Problem::new_checked(mdp, model, n(2.0))?;
-    let (mut lo, mut hi) = ([0f32; P], [0f32; P]);
-    let prior = BoxPrior::per_parameter(sl(&mut lo), sl(&mut hi))?;
+fn learner<M: RewardModel>(problem: &Problem<'_, M>, prior: &BoxPrior<'_>) -> Result<(), Error> {
     let mut policy = [0u8; S];
     let policy = sl(&mut policy);
     if n(true) {
-        run_learner(&problem, &prior, Entropy, &mut PolicyExpert::new(policy))
+        run_learner(problem, prior, Entropy, &mut PolicyExpert::new(policy))
     } else if n(true) {
-        run_learner(&problem, &prior, Random, &mut PolicyExpert::new(policy))
+        run_learner(problem, prior, Random, &mut PolicyExpert::new(policy))
     } else {
         let strategy = if n(true) {
             Strategy::Entropy
@@ -899,7 +906,7 @@ fn learner<M: RewardModel + Copy>(mdp: Mdp<'_>, model: M) -> Result<(), Error> {
         };
         let mut q = [0f32; SA];
         let mut expert = BoltzmannExpert::new_checked(sl(&mut q), n(A), n(2.0), rng())?;
-        run_learner(&problem, &prior, strategy, &mut expert)
+        run_learner(problem, prior, strategy, &mut expert)
     }
 }
 
@@ -914,12 +921,8 @@ where
     C: Criterion,
     E: Expert,
 {
-    let mut f1 = [0f32; WorkspaceMut::f32_len(S, A)];
-    let mut b1 = [0u8; WorkspaceMut::u8_len(S)];
-    let mut f2 = [0f32; WorkspaceMut::f32_len(S, A)];
-    let mut b2 = [0u8; WorkspaceMut::u8_len(S)];
-    let ws = WorkspaceMut::from_slices(n(S), n(A), sl(&mut f1), sl(&mut b1))?;
-    let spare = WorkspaceMut::from_slices(n(S), n(A), sl(&mut f2), sl(&mut b2))?;
+    let (mut m1, mut m2) = (WsMemory::new(), WsMemory::new());
+    let (ws, spare) = (m1.view()?, m2.view()?);
     let (mut theta, mut grad, mut trial) = ([0f32; P], [0f32; P], [0f32; P]);
     let (mut map_pairs, mut proposal_theta, mut map_policy) = ([0f32; PAIRS], [0f32; P], [0u8; S]);
     let mut summary_buf = [0f32; SUMMARY];
