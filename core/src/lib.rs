@@ -1,8 +1,4 @@
-//! # active-irl-core
-//!
-//! Active learning for reward estimation in inverse reinforcement learning (Lopes, Melo,
-//! Montesano, ECML PKDD 2009), without an allocator, without `unsafe` and without panics:
-//! every public entry point validates its inputs and returns an [`Error`].
+#![doc = include_str!("../README.md")]
 //!
 //! ## The pipeline, top-down
 //!
@@ -75,13 +71,15 @@
 //! ```
 #![no_std]
 #![forbid(unsafe_code)]
-#![warn(missing_docs)]
+#![deny(missing_docs)]
+#![cfg_attr(docsrs, feature(doc_cfg))]
 
 pub mod active;
 pub mod entropy;
 pub mod error;
 pub mod gradient;
 #[cfg(feature = "embedded-hal")]
+#[cfg_attr(docsrs, doc(cfg(feature = "embedded-hal")))]
 pub mod hal;
 pub mod likelihood;
 pub mod map;
@@ -95,6 +93,7 @@ pub mod problem;
 pub mod query;
 pub mod random;
 pub mod sampler;
+pub mod sizing;
 pub mod solve;
 pub mod tabular;
 pub mod workspace;
@@ -106,7 +105,7 @@ pub use map::{MapOptions, MapState, MapStatus};
 pub use mdp::{Demonstration, Mdp, Pair, Reward, RewardKind, TransitionStorage, Transitions};
 pub use model::{GaussianBumps, Linear, Quadratic, RewardModel, Tabular};
 pub use observe::Observer;
-pub use prior::{BoxPrior, Prior};
+pub use prior::{BoxPrior, GaussianPrior, GmrfPrior, Neighbours, PerParameter, Prior};
 pub use problem::{Cost, Likelihood, LikelihoodGradient, Posterior};
 pub use solve::{SolveOptions, SolveReport, SolveStatus};
 pub use tabular::{Evaluation, Problem};

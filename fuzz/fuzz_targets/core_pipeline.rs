@@ -456,6 +456,7 @@ impl StepMemory {
             summary: PosteriorSummary::new_checked(s, a, k, r, &mut self.summary)?,
             thetas: &mut self.thetas,
             log_weights: &mut self.weights,
+            value_losses: &mut [],
         })
     }
 }

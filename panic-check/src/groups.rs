@@ -14,8 +14,8 @@ use active_irl_core::map::{MAX_MEMORY, MapBuffers, pairs_len};
 use active_irl_core::mdp::{PADDED_WIDTH, PaddedStorage};
 use active_irl_core::posterior::{self, Inference, PosteriorBuffers, Sampling};
 use active_irl_core::query::{
-    self, Criterion, Entropy, PosteriorView, Random, Strategy, fill_from_ties, random_distinct,
-    select_top, top_states,
+    self, Criterion, Entropy, Fresh, InformationGain, PosteriorView, Random, Strategy, ValueAtRisk,
+    Variance, fill_from_ties, random_distinct, select_top, top_states,
 };
 use active_irl_core::sampler::{
     LocalOptions, LocalProposal, LocalSampler, OffBox, PolicyWalk, SampleSink, WalkOptions,
@@ -24,10 +24,10 @@ use active_irl_core::sampler::{
 use active_irl_core::solve::{self, ValueIteration};
 use active_irl_core::worlds::{Chain, GridWorld, Line, Successors, World};
 use active_irl_core::{
-    BoltzmannPolicy, BoxPrior, Demonstration, Error, GaussianBumps, Likelihood, LikelihoodGradient,
-    Linear, MapOptions, MapState, Mdp, Pair, Posterior, Prior, Problem, Quadratic, Reward,
-    RewardKind, RewardModel, SolveOptions, Tabular, TransitionStorage, Transitions, Workspace,
-    WorkspaceMut, math, random,
+    BoltzmannPolicy, BoxPrior, Demonstration, Error, GaussianBumps, GaussianPrior, GmrfPrior,
+    Likelihood, LikelihoodGradient, Linear, MapOptions, MapState, Mdp, Neighbours, Pair,
+    PerParameter, Posterior, Prior, Problem, Quadratic, Reward, RewardKind, RewardModel,
+    SolveOptions, Tabular, TransitionStorage, Transitions, Workspace, WorkspaceMut, math, random,
 };
 use embedded_hal::delay::DelayNs;
 use embedded_hal::digital::{ErrorType, InputPin, OutputPin};
@@ -515,6 +515,31 @@ fn priors() -> Result<(), Error> {
     };
     exercise_prior(&raw);
     keep(raw.bounds(n(2)));
+    // The structured priors: a GMRF over a grid's 4-neighbours and over an MDP's links, and
+    // a Gaussian per parameter.
+    let (mut ends, mut neighbours) = ([0u32; P], [0u16; 4 * P]);
+    keep(Neighbours::grid(
+        n(4),
+        n(P / 4),
+        sl(&mut ends),
+        sl(&mut neighbours),
+    ));
+    let graph = Neighbours::new_checked(sl(&mut ends), sl(&mut neighbours))?;
+    keep(graph.of(n(3)));
+    let gmrf = GmrfPrior::new_checked(uniform, n(0.5), graph)?;
+    exercise_prior(&gmrf);
+    let (mut mean, mut std) = ([0f32; P], [1f32; P]);
+    let gaussian = GaussianPrior::new(
+        uniform,
+        PerParameter::Each(sl(&mut mean)),
+        PerParameter::Each(sl(&mut std)),
+    );
+    exercise_prior(&gaussian);
+    exercise_prior(&GaussianPrior::new(
+        uniform,
+        PerParameter::Uniform(n(0.5)),
+        PerParameter::Uniform(n(0.2)),
+    ));
     Ok(())
 }
 
@@ -565,11 +590,22 @@ fn criteria() -> Result<(), Error> {
         entropy: sl(&mut entropy),
         mean_policy: sl(&mut mean),
         learned_policy: sl(&mut learned),
+        demonstration: &[],
+        log_weights: &[],
+        value_losses: &[],
     };
     exercise_criterion(&mut Entropy, &view);
     exercise_criterion(&mut Random, &view);
     exercise_criterion(&mut Strategy::Entropy, &view);
     exercise_criterion(&mut Strategy::Random, &view);
+    exercise_criterion(&mut InformationGain, &view);
+    exercise_criterion(&mut Variance, &view);
+    exercise_criterion(&mut Fresh, &view);
+    let mut var_scratch = [(0f32, 0f32); 8];
+    exercise_criterion(
+        &mut ValueAtRisk::new_checked(n(0.95), sl(&mut var_scratch))?,
+        &view,
+    );
     exercise_criterion(&mut &mut Entropy, &view);
     let mut scores = [0f32; S];
     let mut out = [0u16; 4];
@@ -852,6 +888,7 @@ fn inference<M: RewardModel>(problem: &Problem<'_, M>, prior: &BoxPrior<'_>) -> 
         summary,
         thetas: sl(&mut thetas),
         log_weights: sl(&mut log_weights),
+        value_losses: &mut [],
     };
     let local = Inference::Local {
         map: map_options(),
@@ -949,6 +986,7 @@ where
             summary,
             thetas: &mut [],
             log_weights: &mut [],
+            value_losses: &mut [],
         },
         mean_policy: sl(&mut mean),
         entropy: sl(&mut entropy),
