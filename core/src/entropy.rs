@@ -58,7 +58,13 @@ impl<'b> PosteriorSummary<'b> {
         bins: usize,
         reward_len: usize,
     ) -> usize {
-        num_states * num_actions * bins + 3 * num_states * num_actions + num_states + reward_len
+        // Saturating: no buffer has the length of an overflow, so `new_checked` refuses it
+        // (and the debug build has no overflow panic here).
+        let sa = num_states.saturating_mul(num_actions);
+        sa.saturating_mul(bins)
+            .saturating_add(sa.saturating_mul(3))
+            .saturating_add(num_states)
+            .saturating_add(reward_len)
     }
 
     /// Splits `buffer` (exactly [`required_len`](Self::required_len) long) into the
@@ -94,7 +100,7 @@ impl<'b> PosteriorSummary<'b> {
         })?;
         let len = sa
             .checked_mul(bins)
-            .and_then(|h| h.checked_add(3 * sa))
+            .and_then(|h| sa.checked_mul(3).and_then(|t| h.checked_add(t)))
             .and_then(|h| h.checked_add(num_states))
             .and_then(|n| n.checked_add(reward_len))
             .ok_or(Error::Count {
@@ -105,11 +111,18 @@ impl<'b> PosteriorSummary<'b> {
             })?;
         check_len(Field::Buffer, buffer, len)?;
         buffer.fill(0.0);
-        let (histogram, rest) = buffer.split_at_mut(sa * bins);
-        let (policy_sum, rest) = rest.split_at_mut(sa);
-        let (policy_square_sum, rest) = rest.split_at_mut(sa);
-        let (policy_scratch, rest) = rest.split_at_mut(sa);
-        let (policy_entropy_sum, reward_sum) = rest.split_at_mut(num_states);
+        // The parts add up to `len` (checked); the checked splits have no panic path.
+        let short = Error::Shape {
+            field: Field::Buffer,
+            expected: len,
+            got: buffer.len(),
+        };
+        let (histogram, rest) = buffer.split_at_mut_checked(sa * bins).ok_or(short)?;
+        let (policy_sum, rest) = rest.split_at_mut_checked(sa).ok_or(short)?;
+        let (policy_square_sum, rest) = rest.split_at_mut_checked(sa).ok_or(short)?;
+        let (policy_scratch, rest) = rest.split_at_mut_checked(sa).ok_or(short)?;
+        let (policy_entropy_sum, reward_sum) =
+            rest.split_at_mut_checked(num_states).ok_or(short)?;
         Ok(PosteriorSummary {
             num_states,
             num_actions,
@@ -163,7 +176,9 @@ impl<'b> PosteriorSummary<'b> {
     ) -> Result<(), Error> {
         check_len(Field::Policy, policy, self.policy_sum.len())?;
         crate::error::check_finite(Field::Policy, policy)?;
-        self.policy_scratch.copy_from_slice(policy);
+        // Equal lengths (the scratch is as long as `policy_sum`): a copy without a length
+        // assertion.
+        crate::error::copy_checked(self.policy_scratch, policy);
         self.add_scratch(reward, log_weight)
     }
 
@@ -198,10 +213,20 @@ impl<'b> PosteriorSummary<'b> {
         let w = math::exp(log_weight - self.log_scale);
         self.weight_sum += w;
         let k = self.bins;
-        for (i, &p) in self.policy_scratch.iter().enumerate() {
-            self.histogram[i * k + bin_index(p as f64, k)] += w;
-            self.policy_sum[i] += w * p;
-            self.policy_square_sum[i] += w * p * p;
+        // The histogram has `k >= 1` bins per entry of the policy (checked at construction);
+        // zipped chunks and `get_mut` instead of indices leave no bounds check to survive.
+        let entries = self
+            .policy_scratch
+            .iter()
+            .zip(self.histogram.chunks_exact_mut(k.max(1)))
+            .zip(self.policy_sum.iter_mut())
+            .zip(self.policy_square_sum.iter_mut());
+        for (((&p, bins), sum), square_sum) in entries {
+            if let Some(bin) = bins.get_mut(bin_index(p as f64, k)) {
+                *bin += w;
+            }
+            *sum += w * p;
+            *square_sum += w * p * p;
         }
         for (s, &r) in self.reward_sum.iter_mut().zip(reward) {
             *s += w * r;
@@ -210,7 +235,8 @@ impl<'b> PosteriorSummary<'b> {
         for (h, row) in self
             .policy_entropy_sum
             .iter_mut()
-            .zip(self.policy_scratch.chunks_exact(a_n))
+            // `a_n >= 1` (checked); `max(1)` lets the compiler drop the zero-size panic.
+            .zip(self.policy_scratch.chunks_exact(a_n.max(1)))
         {
             *h += w * shannon(row);
         }
@@ -297,7 +323,11 @@ impl<'b> PosteriorSummary<'b> {
         for (x, h) in out.iter_mut().enumerate() {
             let mut sum = 0.0f32;
             for a in 0..a_n {
-                let row = &self.histogram[(x * a_n + a) * k..(x * a_n + a + 1) * k];
+                // In range by construction; `get` has no panic path.
+                let row = self
+                    .histogram
+                    .get((x * a_n + a) * k..(x * a_n + a + 1) * k)
+                    .unwrap_or(&[]);
                 for &w in row {
                     if w > 0.0 {
                         let mu = w / total;

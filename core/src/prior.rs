@@ -38,7 +38,8 @@ pub trait Prior {
     fn project(&self, theta: &mut [f32]) {
         for (i, t) in theta.iter_mut().enumerate() {
             let (lo, hi) = self.bounds(i);
-            *t = t.clamp(lo, hi);
+            // Not `f32::clamp`: its `lo <= hi` assertion is a panic path.
+            *t = crate::math::clamp(*t, lo, hi);
         }
     }
 
@@ -50,6 +51,11 @@ pub trait Prior {
             let (lo, hi) = self.bounds(i);
             let u = crate::random::uniform01(rng) * 2.0 - 1.0;
             *t = 0.5 * (lo + hi) + 0.05 * (hi - lo) * u;
+            if !t.is_finite() {
+                // A finite box wider than f32's range (`lo + hi` or `hi - lo` overflows,
+                // found by fuzzing): the same point, computed without the overflow.
+                *t = 0.5 * lo + 0.5 * hi + (0.05 * hi - 0.05 * lo) * u;
+            }
         }
     }
 
@@ -286,8 +292,10 @@ impl<'a> Neighbours<'a> {
             });
         }
         let mut k = 0usize;
+        // `width >= 1` (checked above); `max(1)` lets the compiler drop the division panic.
+        let w = width.max(1);
         for (s, end) in ends.iter_mut().enumerate() {
-            let (x, y) = (s % width, s / width);
+            let (x, y) = (s % w, s / w);
             let candidates = [
                 (y + 1 < height).then(|| s + width),
                 (y > 0).then(|| s - width),
@@ -543,6 +551,8 @@ impl Prior for GaussianPrior<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand_core::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
 
     /// A 2 x 2 grid's neighbours (0-1, 0-2, 1-3, 2-3).
     fn square() -> ([u32; 4], [u16; 8]) {
@@ -627,5 +637,17 @@ mod tests {
             PerParameter::Uniform(0.0),
         );
         assert!(bad.check_params(1).is_err());
+    }
+
+    #[test]
+    fn the_jittered_start_of_a_box_wider_than_f32_is_inside_it() {
+        // Found by fuzzing: lo + hi overflowed to -inf.
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        for (lo, hi) in [(-1.7412378e38, -1.7033409e38), (-3e38, 3e38), (0.0, 1.0)] {
+            let prior = BoxPrior::uniform(lo, hi).unwrap();
+            let mut start = [0.0f32; 4];
+            prior.jittered_start(&mut rng, &mut start);
+            assert!(prior.contains(&start), "{start:?} outside [{lo}, {hi}]");
+        }
     }
 }

@@ -529,7 +529,8 @@ fn backup_q(mdp: &Mdp<'_>, reward: &Reward<'_>, v: &[f32], q: &mut [f32]) {
         }
         (_, LayoutRows::Csr(rows)) => {
             for (row, q_row) in q.iter_mut().enumerate() {
-                *q_row = reward.at(row / a_n, row) + gamma * rows.expectation(row, v);
+                // `a_n >= 1` (checked); `max(1)` lets the compiler drop the division panic.
+                *q_row = reward.at(row / a_n.max(1), row) + gamma * rows.expectation(row, v);
             }
         }
     }
@@ -621,10 +622,14 @@ pub fn greedy_policy(q: &[f32], num_actions: usize, policy: &mut [u8]) -> Result
 
 /// The index of the largest entry, the first one among ties (NaN never wins).
 pub(crate) fn argmax(q: &[f32]) -> usize {
-    let mut best = 0;
+    // The best value is kept rather than read back as `q[best]` (a bounds check).
+    let Some(&first) = q.first() else {
+        return 0;
+    };
+    let (mut best, mut top) = (0, first);
     for (a, &v) in q.iter().enumerate().skip(1) {
-        if v > q[best] {
-            best = a;
+        if v > top {
+            (best, top) = (a, v);
         }
     }
     best
@@ -689,7 +694,8 @@ pub fn evaluate_policy(
                 gamma,
                 policy,
             };
-            sweep.run(values, r.chunks_exact(a_n), |r, a| r.get(a), limits)
+            // `a_n >= 1` (checked); `max(1)` lets the compiler drop the zero-size panic.
+            sweep.run(values, r.chunks_exact(a_n.max(1)), |r, a| r.get(a), limits)
         }
         (_, LayoutRows::Csr(rows)) => {
             let cells = Cell::from_mut(values).as_slice_of_cells();
@@ -799,9 +805,16 @@ impl PaddedEvaluation<'_> {
         if self.a_n == 0 {
             return residual;
         }
-        let states =
-            (self.rows.next.chunks_exact(self.a_n)).zip(self.rows.prob.chunks_exact(self.a_n));
-        for ((((next, prob), cell), &a), r) in states.zip(cells).zip(self.policy).zip(rewards) {
+        // `a_n >= 1` (checked); `max(1)` lets the compiler drop the zero-size panic.
+        let a_n = self.a_n.max(1);
+        let states = (self.rows.next.chunks_exact(a_n)).zip(self.rows.prob.chunks_exact(a_n));
+        // The rewards' rows by `next`, not by `zip`: zipping a `ChunksExact` divides by its
+        // chunk size, a panic path the compiler cannot rule out for a caller's iterator.
+        let mut rewards = rewards;
+        for (((next, prob), cell), &a) in states.zip(cells).zip(self.policy) {
+            let Some(r) = rewards.next() else {
+                break;
+            };
             let a = a as usize;
             let (Some(n), Some(p), Some(&r)) = (next.get(a), prob.get(a), pick(r, a)) else {
                 break;
