@@ -505,3 +505,72 @@ impl<R: Rng> Expert for BoltzmannExpert<'_, R> {
         Ok((a_n - 1) as u8)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand_core::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    /// `BoltzmannExpert` answers each state from that state's Boltzmann policy: over 20,000
+    /// seeded answers per state (the states asked in turn), the counts of each action match
+    /// `exp(eta Q(x, a)) / sum_b exp(eta Q(x, b))`, computed here in `f64` from the table,
+    /// within the chi-square test's 1e-6 quantile (2 degrees of freedom per state: 27.6).
+    /// The rows differ (a different best action per state, one near-uniform row, one
+    /// near-deterministic), so answering every state from state 0's policy, or drawing from
+    /// an unnormalised or shifted cumulative sum, fails by orders of magnitude.
+    #[test]
+    fn boltzmann_expert_draws_each_states_own_policy() {
+        let q = [
+            0.0f32, 0.5, 1.0, // state 0: the last action is best
+            1.0, 0.2, 0.0, // state 1: the first
+            0.1, 0.0, 0.05, // state 2: nearly uniform
+            -1.0, 2.0, -1.0, // state 3: nearly deterministic
+        ];
+        let (s, a, eta) = (4usize, 3usize, 2.0f32);
+        let mut expert =
+            BoltzmannExpert::new_checked(&q, a, eta, Xoshiro256PlusPlus::seed_from_u64(10))
+                .unwrap();
+        let n = 20_000u32;
+        let mut counts = [[0u32; 3]; 4];
+        for _ in 0..n {
+            for (x, row) in counts.iter_mut().enumerate() {
+                let b = expert.answer(x as u16).unwrap() as usize;
+                row[b] += 1;
+            }
+        }
+        // The 1e-6 upper quantile of chi-square with 2 degrees of freedom: -2 ln 1e-6.
+        let critical = -2.0 * libm::log(1e-6);
+        for x in 0..s {
+            let row = &q[x * a..(x + 1) * a];
+            let m = row.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v as f64));
+            let w: [f64; 3] = core::array::from_fn(|b| libm::exp(eta as f64 * (row[b] as f64 - m)));
+            let total: f64 = w.iter().sum();
+            let mut stat = 0.0;
+            for b in 0..a {
+                let expected = n as f64 * w[b] / total;
+                let d = counts[x][b] as f64 - expected;
+                stat += d * d / expected;
+            }
+            assert!(
+                stat <= critical,
+                "state {x}: counts {:?} vs probabilities {:?}: chi-square {stat} > {critical}",
+                counts[x],
+                w.map(|v| v / total)
+            );
+        }
+        // An out-of-range state is an error, not a panic.
+        assert!(expert.answer(4).is_err());
+    }
+
+    /// `PolicyExpert` answers from its policy, and an out-of-range state is an error.
+    #[test]
+    fn policy_expert_answers_its_policy() {
+        let policy = [2u8, 0, 1];
+        let mut expert = PolicyExpert::new(&policy);
+        for (x, &b) in policy.iter().enumerate() {
+            assert_eq!(expert.answer(x as u16), Ok(b));
+        }
+        assert!(expert.answer(3).is_err());
+    }
+}

@@ -429,6 +429,99 @@ mod tests {
         }
     }
 
+    /// FORMATS.md: `p` is in bin 0 if `p <= 1/K`, else in bin `ceil(pK) - 1`, so every
+    /// interior edge `k/K` belongs to the lower bin `k - 1`, and the values just above it to
+    /// bin `k`. Checked for every `k` of every `K` up to 64 on `f32` probabilities (what the
+    /// core bins): the `f32` nearest to `k/K`, whose bin follows from whether it lies on, above
+    /// or below the edge (decided exactly: an `f32` times `K <= 64` is exact in `f64`), and
+    /// its two `f32` neighbours; and on the `f64` values `k/K` that are exact edges
+    /// (`(k/K) K == k`). Catches `floor(pK)` for `ceil(pK) - 1`.
+    #[test]
+    fn interior_bin_edges_go_to_the_lower_bin() {
+        let mut exact_edges = 0;
+        for bins in 1..=64usize {
+            for k in 1..=bins {
+                // Where an f32 lies against the edge k/K decides its bin by the definition.
+                let expected = |p: f32| {
+                    let scaled = p as f64 * bins as f64;
+                    let edge = k as f64;
+                    if scaled == edge || (scaled < edge && scaled > edge - 1.0) {
+                        k - 1
+                    } else if scaled > edge && scaled < edge + 1.0 {
+                        k
+                    } else {
+                        unreachable!("{p} is not next to {k}/{bins}")
+                    }
+                };
+                let p = k as f32 / bins as f32;
+                if p as f64 * bins as f64 == k as f64 {
+                    exact_edges += 1;
+                }
+                assert_eq!(bin_index(p as f64, bins), expected(p), "f32 {k}/{bins}");
+                let below = f32::from_bits(p.to_bits() - 1);
+                assert_eq!(
+                    bin_index(below as f64, bins),
+                    expected(below),
+                    "below {k}/{bins}"
+                );
+                if k < bins {
+                    let above = f32::from_bits(p.to_bits() + 1);
+                    assert_eq!(
+                        bin_index(above as f64, bins),
+                        expected(above),
+                        "above {k}/{bins}"
+                    );
+                }
+                let p = k as f64 / bins as f64;
+                if p * bins as f64 == k as f64 {
+                    assert_eq!(bin_index(p, bins), k - 1, "f64 edge {k}/{bins}");
+                }
+            }
+        }
+        // The powers of two and the other exact f32 edges: enough to make the edge rule bite.
+        assert!(exact_edges >= 250, "{exact_edges} exact f32 edges");
+    }
+
+    /// Two tied best actions give `p = 0.5` exactly; with `K = 2` that is the edge `1/K`,
+    /// bin 0, the same bin as `0.45`. A summary of a tied sample `(0.5, 0.5, 0)` and an untied
+    /// one `(0.45, 0.45, 0.1)` puts every action's two values in one bin, so `Hbar = 0`;
+    /// with the edge in the upper bin, both tied actions would split their two samples
+    /// between two bins, and `Hbar = 2 ln 2 / 3`.
+    #[test]
+    fn a_tie_gives_one_half_in_the_lower_bin() {
+        // The tie through the Boltzmann policy: Q = (1, 1, -1) at eta 100, so the third
+        // action's weight exp(-200) is 0 in f32 and the tied pair gets 1/2 each, exactly.
+        let q = [1.0f32, 1.0, -1.0];
+        let tied = crate::BoltzmannPolicy::new_checked(&q, 3, 100.0).unwrap();
+        let mut p = [0.0f32; 3];
+        tied.write_probs(&mut p).unwrap();
+        assert_eq!(p, [0.5, 0.5, 0.0]);
+        let mut buf = [0.0f32; PosteriorSummary::required_len(1, 3, 2, 0)];
+        let mut s = PosteriorSummary::new_checked(1, 3, 2, 0, &mut buf).unwrap();
+        s.add(&p, &[]).unwrap();
+        s.add(&[0.45, 0.45, 0.1], &[]).unwrap();
+        let mut h = [1.0f32];
+        s.mean_entropy(&mut h).unwrap();
+        assert_eq!(h[0], 0.0, "0.5 and 0.45 share bin 0 of K = 2");
+        // The same two samples with K = 4: 0.5 is the edge 2/4 (bin 1) and 0.45 is in bin 1
+        // too; 0 and 0.1 are both in bin 0.
+        let mut buf = [0.0f32; PosteriorSummary::required_len(1, 3, 4, 0)];
+        let mut s = PosteriorSummary::new_checked(1, 3, 4, 0, &mut buf).unwrap();
+        s.add(&p, &[]).unwrap();
+        s.add(&[0.45, 0.45, 0.1], &[]).unwrap();
+        s.mean_entropy(&mut h).unwrap();
+        assert_eq!(h[0], 0.0, "0.5 and 0.45 share bin 1 of K = 4");
+        // Control: 0.55 is past the edge (bin 2), so a sample (0.55, 0.45, 0) beside the
+        // tie splits action 0's histogram evenly and leaves the others in one bin:
+        // Hbar = ln 2 / 3.
+        s.clear();
+        s.add(&p, &[]).unwrap();
+        s.add(&[0.55, 0.45, 0.0], &[]).unwrap();
+        s.mean_entropy(&mut h).unwrap();
+        let want = core::f32::consts::LN_2 / 3.0;
+        assert!((h[0] - want).abs() < 1e-6, "{} vs {want}", h[0]);
+    }
+
     #[test]
     fn identical_samples_have_zero_entropy_and_weights_rescale() {
         let mut buf = [0.0f32; PosteriorSummary::required_len(1, 2, 4, 1)];

@@ -116,11 +116,79 @@ pub fn sum(values: impl IntoIterator<Item = f32>) -> f32 {
 mod tests {
     use super::*;
 
+    extern crate std;
+
+    /// The distance in units in the last place between two finite `f32` of the same sign.
+    fn ulps(a: f32, b: f32) -> u32 {
+        assert_eq!(a.is_sign_negative(), b.is_sign_negative(), "{a} vs {b}");
+        a.to_bits().abs_diff(b.to_bits())
+    }
+
+    /// `exp` at the error its documentation states, against `std`'s `f64` `exp` (the
+    /// platform's libm, not the `libm` crate) on 200,001 points of `[-87, 0]` (the range the
+    /// core uses: differences from a maximum) and of `[0, 88]`: by default "correctly
+    /// rounded to within an ulp" (at most 1 ulp from the correctly rounded result); under
+    /// `fast-math` a relative error of at most 2.4e-3 on `[-87, 0]` and exactly 0 below
+    /// -87.
     #[test]
-    fn exp_and_ln_agree_with_known_values() {
-        assert!((exp(1.0) - core::f32::consts::E).abs() < 1e-2);
-        assert!((ln(core::f32::consts::E) - 1.0).abs() < 1e-6);
+    fn exp_meets_its_documented_error() {
+        let n = 100_000;
+        let mut worst = (0u32, 0.0f64, 0.0f32);
+        for i in 0..=2 * n {
+            let x = if i <= n {
+                -87.0 * (i as f32 / n as f32)
+            } else {
+                88.0 * ((i - n) as f32 / n as f32)
+            };
+            let want = std::primitive::f64::exp(x as f64);
+            let got = exp(x);
+            #[cfg(not(feature = "fast-math"))]
+            {
+                let u = ulps(got, want as f32);
+                if u > worst.0 {
+                    worst = (u, want, x);
+                }
+            }
+            #[cfg(feature = "fast-math")]
+            if x <= 0.0 {
+                let rel = ((got as f64 - want) / want).abs();
+                assert!(
+                    rel <= 2.4e-3,
+                    "exp({x}) = {got}, want {want}: relative {rel}"
+                );
+                worst.1 = worst.1.max(rel);
+            }
+        }
+        #[cfg(not(feature = "fast-math"))]
+        assert!(
+            worst.0 <= 1,
+            "exp: {} ulps at x = {} (want {})",
+            worst.0,
+            worst.2,
+            worst.1
+        );
         assert_eq!(exp(-1000.0), 0.0);
+        assert_eq!(exp(0.0), 1.0);
+    }
+
+    /// `ln` (always `libm`'s `logf`) within 1 ulp of the correctly rounded result, against
+    /// `std`'s `f64` `ln`, on 200,001 log-spaced points of `[1e-30, 1e30]`; `ln(1) = 0`
+    /// exactly and `ln(0) = -inf`.
+    #[test]
+    fn ln_meets_its_documented_error() {
+        let n = 200_000;
+        for i in 0..=n {
+            let x = std::primitive::f64::powf(10.0, -30.0 + 60.0 * (i as f64 / n as f64)) as f32;
+            let want = std::primitive::f64::ln(x as f64) as f32;
+            let got = ln(x);
+            if want == 0.0 {
+                assert_eq!(got, 0.0, "ln({x})");
+                continue;
+            }
+            assert!(ulps(got, want) <= 1, "ln({x}) = {got}, want {want}");
+        }
+        assert_eq!(ln(1.0), 0.0);
+        assert_eq!(ln(0.0), f32::NEG_INFINITY);
     }
 
     #[test]

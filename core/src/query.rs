@@ -462,6 +462,8 @@ pub fn random_distinct<R: Rng + ?Sized>(
 
 #[cfg(test)]
 mod tests {
+    extern crate std;
+
     use super::*;
     use rand_core::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
@@ -492,6 +494,101 @@ mod tests {
         assert_eq!(seen, [false, true, true, true, false]);
         let mut out = [0u16; 6];
         assert!(select_top(&h, &mut out, &mut rng).is_err());
+    }
+
+    /// Pearson's statistic of `observed` counts against a uniform expectation.
+    fn chi_square_uniform(observed: &[u32]) -> f64 {
+        let n: u32 = observed.iter().sum();
+        let e = n as f64 / observed.len() as f64;
+        observed
+            .iter()
+            .map(|&o| (o as f64 - e) * (o as f64 - e) / e)
+            .sum()
+    }
+
+    /// The chi-square distribution's upper 1e-6 quantile for `df` degrees of freedom
+    /// (Wilson-Hilferty, within a few per cent): a uniform draw exceeds it about once in a
+    /// million seeds.
+    fn chi_square_critical(df: usize) -> f64 {
+        let (k, z) = (df as f64, 4.753_424_3);
+        let c = 2.0 / (9.0 * k);
+        k * libm::pow(1.0 - c + z * libm::sqrt(c), 3.0)
+    }
+
+    /// `select_top` keeps the states above the cut and draws the remaining slots uniformly,
+    /// without replacement, from the states tied at the cut: over 30,000 seeded selections
+    /// of 3 among one sure state and 6 tied ones (not contiguous, so that index order and a
+    /// uniform draw differ), every ordered pair of tied states in the two open slots comes
+    /// up `n / 30` times within the chi-square test's 1e-6 quantile (29 degrees of freedom),
+    /// and so does every state of a fully tied (collapsed) score vector with one query.
+    /// Catches ties taken in index order, a draw that never reaches the last tied state,
+    /// and a draw that ignores the states already chosen.
+    #[test]
+    fn ties_at_the_cut_are_drawn_uniformly() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(2009);
+        let h = [0.5f32, 0.1, 0.5, 0.9, 0.5, 0.5, 0.2, 0.5, 0.5];
+        let tied = [0usize, 2, 4, 5, 7, 8];
+        let n = 30_000;
+        let mut ordered = [0u32; 36];
+        let mut each = [0u32; 9];
+        for _ in 0..n {
+            let mut out = [0u16; 3];
+            select_top(&h, &mut out, &mut rng).unwrap();
+            assert_eq!(out[0], 3, "the sure state first: {out:?}");
+            let (i, j) = (out[1] as usize, out[2] as usize);
+            assert_ne!(i, j, "distinct: {out:?}");
+            let (pi, pj) = (
+                tied.iter().position(|&t| t == i).expect("a tied state"),
+                tied.iter().position(|&t| t == j).expect("a tied state"),
+            );
+            ordered[pi * 6 + pj] += 1;
+            each[i] += 1;
+            each[j] += 1;
+        }
+        // The 30 ordered pairs of distinct tied states (the diagonal stays empty).
+        let pairs: std::vec::Vec<u32> = (0..36)
+            .filter(|k| k / 6 != k % 6)
+            .map(|k| ordered[k])
+            .collect();
+        let stat = chi_square_uniform(&pairs);
+        assert!(
+            stat <= chi_square_critical(29),
+            "ordered pairs: chi-square {stat} > {} ({pairs:?})",
+            chi_square_critical(29)
+        );
+        let marginal: std::vec::Vec<u32> = tied.iter().map(|&t| each[t]).collect();
+        let stat = chi_square_uniform(&marginal);
+        assert!(
+            stat <= chi_square_critical(5),
+            "tied states: chi-square {stat} ({marginal:?})"
+        );
+        assert_eq!(each[1] + each[6], 0, "states below the cut never come up");
+
+        // A collapsed posterior: every score equal, one query.
+        let flat = [0.0f32; 10];
+        let mut counts = [0u32; 10];
+        for _ in 0..n {
+            let mut out = [0u16; 1];
+            select_top(&flat, &mut out, &mut rng).unwrap();
+            counts[out[0] as usize] += 1;
+        }
+        let stat = chi_square_uniform(&counts);
+        assert!(
+            stat <= chi_square_critical(9),
+            "flat scores: chi-square {stat} ({counts:?})"
+        );
+        // The paper's criterion selects the same way.
+        let mut counts = [0u32; 10];
+        for _ in 0..n {
+            let mut out = [0u16; 1];
+            Strategy::Entropy.select(&flat, &mut out, &mut rng).unwrap();
+            counts[out[0] as usize] += 1;
+        }
+        let stat = chi_square_uniform(&counts);
+        assert!(
+            stat <= chi_square_critical(9),
+            "Strategy::Entropy: chi-square {stat} ({counts:?})"
+        );
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //! workspace buffers, Algorithm 2's settings, tables of error cases ([`table`]) and the
 //! proptest strategies ([`strategies`]).
 
+pub mod reference;
 pub mod strategies;
 pub mod table;
 

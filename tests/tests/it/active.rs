@@ -194,7 +194,7 @@ fn algorithm2_and_random_baseline_run_with_the_same_learner() {
     let (s, a, k, q) = (21, 2, 10, 2);
     let (lo, hi) = ([-1.0f32, -1.0], [0.0f32, 1.0]);
     let prior = BoxPrior::per_parameter(&lo, &hi).unwrap();
-    let (target, q_target) = lp.target_policy();
+    let (target, _) = lp.target_policy();
     let mut all_queries = Vec::new();
     let mut all_solves = Vec::new();
     for strategy in [Strategy::Entropy, Strategy::Random] {
@@ -220,8 +220,6 @@ fn algorithm2_and_random_baseline_run_with_the_same_learner() {
         }
         assert_eq!(learner.demonstration().len(), 6 + 4 * q);
         all_solves.push(learner.total_solves());
-        let error = solve::policy_error(&q_target, a, learner.learned_policy()).unwrap();
-        assert!((0.0..=1.0).contains(&error));
         assert_eq!(
             demo.len(),
             6 + 4 * q,

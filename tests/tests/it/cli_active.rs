@@ -73,8 +73,9 @@ fn simulated_expert_paper_problem() {
         "first query strictly between the demonstrated regions: {first}"
     );
     for it in iterations {
-        let e = it["policy_error"].as_f64().unwrap();
-        assert!((0.0..=1.0).contains(&e));
+        // A policy error is a whole number of the 21 states.
+        let wrong = it["policy_error"].as_f64().unwrap() * 21.0;
+        assert!((wrong - wrong.round()).abs() < 1e-4, "{wrong} of 21 states");
         assert!(it["solves"].as_u64().unwrap() > 0);
     }
     assert_eq!(v["demo_size"], 10);

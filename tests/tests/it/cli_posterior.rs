@@ -84,12 +84,16 @@ fn mcmc_matches_the_exact_posterior_mean_policy() {
         .iter()
         .map(|&x| x as f32)
         .collect();
+    // The README's PolicyWalk tolerance at this chain length (20,000 steps): 4 sd / sqrt(n).
+    let tol = v.json["meta"]["recommended_tolerance"]["n=20000"]["policy"]
+        .as_f64()
+        .expect("the vector's tolerance at 20,000 steps");
     assert_close(
         "posterior_tiny3",
         "mean_policy",
         &got,
         &v.expected("posterior_mean_boltzmann"),
-        0.02,
+        tol,
     );
     let acceptance = out["acceptance"].as_f64().expect("acceptance for mcmc");
     assert!(

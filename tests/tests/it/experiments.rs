@@ -77,18 +77,39 @@ fn quadratic_writes_queries_and_optimality() {
         .as_array()
         .expect("optimal_by_iteration");
     assert_eq!(by.len(), 3);
+    // Each fraction is a count of the 2 trials.
     for f in by {
         let f = f.as_f64().unwrap();
-        assert!((0.0..=1.0).contains(&f));
+        assert!(
+            [0.0, 0.5, 1.0].contains(&f),
+            "{f} is not a fraction of 2 trials"
+        );
     }
     assert_svg(&dir, "figure3.svg");
 }
 
-fn check_curve(dir: &Path, trials: usize, sizes: &[usize]) {
+/// Checks `curve.csv` against `trials.csv` for a grid of `num_states` states: each trial's
+/// error is a policy error (a whole number of states out of `num_states`), and each curve
+/// point is the mean and standard error of the trials' errors at its size.
+fn check_curve(dir: &Path, trials: usize, sizes: &[usize], num_states: usize) {
     let r = rows(
         &read(dir, "curve.csv"),
         "strategy,demo_size,mean_error,std_error,trials",
     );
+    let per_trial = rows(&read(dir, "trials.csv"), "strategy,trial,demo_size,error");
+    assert_eq!(
+        per_trial.len(),
+        2 * trials * sizes.len(),
+        "one row per trial and size"
+    );
+    for t in &per_trial {
+        let e: f64 = t[3].parse().unwrap();
+        let wrong = e * num_states as f64;
+        assert!(
+            (wrong - wrong.round()).abs() < 1e-4 && (0.0..=num_states as f64).contains(&wrong),
+            "{t:?}: not a fraction of the {num_states} states"
+        );
+    }
     assert_eq!(r.len(), 2 * sizes.len());
     for strategy in ["active", "random"] {
         let mine: Vec<&Vec<String>> = r.iter().filter(|row| row[0] == strategy).collect();
@@ -96,9 +117,31 @@ fn check_curve(dir: &Path, trials: usize, sizes: &[usize]) {
         assert_eq!(got, sizes, "{strategy}: increasing demonstration sizes");
         for row in mine {
             let (mean, se): (f64, f64) = (row[2].parse().unwrap(), row[3].parse().unwrap());
-            assert!((0.0..=1.0).contains(&mean), "{row:?}");
-            assert!((0.0..=1.0).contains(&se), "{row:?}");
             assert_eq!(row[4].parse::<usize>().unwrap(), trials);
+            // The curve is the mean and standard error of the trials' errors at that size
+            // (recomputed here from trials.csv, written with 6 decimals).
+            let errors: Vec<f64> = per_trial
+                .iter()
+                .filter(|t| t[0] == strategy && t[2] == row[1])
+                .map(|t| t[3].parse().unwrap())
+                .collect();
+            assert_eq!(
+                errors.len(),
+                trials,
+                "{strategy} at {}: one error per trial",
+                row[1]
+            );
+            let n = errors.len() as f64;
+            let m = errors.iter().sum::<f64>() / n;
+            let sd = (errors.iter().map(|e| (e - m) * (e - m)).sum::<f64>() / (n - 1.0)).sqrt();
+            assert!(
+                (mean - m).abs() <= 1e-6,
+                "{row:?}: mean of {errors:?} is {m}"
+            );
+            assert!(
+                (se - sd / n.sqrt()).abs() <= 1e-6,
+                "{row:?}: stderr of {errors:?}"
+            );
         }
     }
     // Both strategies start from the same initial demonstration, so the same first error.
@@ -132,7 +175,7 @@ fn gridworld_goal_writes_the_curve() {
         dir.to_str().unwrap(),
     ]);
     assert!(text.contains("active"), "{text}");
-    check_curve(&dir, 3, &[10, 15, 20, 25, 30]);
+    check_curve(&dir, 3, &[10, 15, 20, 25, 30], 64);
     let s = summary(&dir);
     check_common(&s);
     assert!(s["pairs_to_reach_threshold"].is_object());
@@ -195,7 +238,7 @@ fn gridworld_general_writes_the_curve() {
         "--out",
         dir.to_str().unwrap(),
     ]);
-    check_curve(&dir, 2, &[10, 15, 20]);
+    check_curve(&dir, 2, &[10, 15, 20], 25);
     let s = summary(&dir);
     check_common(&s);
     assert!(s["mdp_solves"].as_u64().unwrap() > 0);

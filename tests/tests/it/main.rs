@@ -10,6 +10,8 @@ mod cli_vectors;
 mod core_no_panic;
 mod experiments;
 mod io_rules;
+mod learning;
+mod map;
 mod posterior;
 mod properties;
 mod vectors;

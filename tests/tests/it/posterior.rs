@@ -2,6 +2,7 @@
 //! local sampler against the exact posterior restricted to its ball, and the entropy
 //! criterion.
 
+use active_irl_core::Pair;
 use active_irl_core::entropy::{PosteriorSummary, bin_index};
 use active_irl_core::query::top_states;
 use active_irl_core::sampler::{
@@ -12,6 +13,7 @@ use active_irl_core::{
     BoltzmannPolicy, BoxPrior, Demonstration, Likelihood, Posterior, Prior, Problem, RewardKind,
     SolveOptions, Tabular, solve,
 };
+use active_irl_tests::reference::{self, RefMdp};
 use active_irl_tests::{WorkspaceBuffers, assert_close, flatten, load_vector};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -107,41 +109,26 @@ fn policy_walk_matches_the_exact_posterior() {
     );
 }
 
-/// The exact posterior mean policy restricted to a ball, by quadrature on a fine cubic grid.
-fn exact_ball_mean_policy(
-    problem: &Problem<'_, Tabular>,
-    prior: &BoxPrior<'_>,
-    demo: &Demonstration<'_>,
-    center: &[f32],
-    radius: f32,
+/// The exact posterior mean policy under the uniform prior of the box `[lo, hi]^S`,
+/// restricted to `region`, by the midpoint rule on a cubic grid of step `h`, from the
+/// independent `f64` reference (`active_irl_tests::reference`), not the core's solver.
+fn exact_mean_policy(
+    mdp: &RefMdp,
+    pairs: &[Pair],
+    eta: f64,
+    (lo, hi, h): (f64, f64, f64),
+    region: impl Fn(&[f64]) -> bool,
 ) -> Vec<f64> {
-    let s = center.len();
-    let a = problem.mdp().num_actions();
-    let mut b = WorkspaceBuffers::new(s, a);
-    let mut ws = b.view(s, a);
-    let h = 0.04f32;
-    let n = (2.0 * radius / h).round() as i32;
-    let (mut weights, mut mean) = (Vec::new(), Vec::new());
-    let mut theta = vec![0.0f32; s];
-    let mut probs = vec![0.0f32; s * a];
-    let mut idx = vec![0i32; s];
+    let (s, a) = (mdp.num_states, mdp.num_actions);
+    let n = ((hi - lo) / h).round() as usize;
+    let (mut weights, mut policies) = (Vec::new(), Vec::new());
+    let mut idx = vec![0usize; s];
     'outer: loop {
-        let mut d2 = 0.0;
-        for i in 0..s {
-            let off = -radius + h * (idx[i] as f32 + 0.5);
-            theta[i] = center[i] + off;
-            d2 += off * off;
-        }
-        if d2 <= radius * radius && prior.contains(&theta) {
-            problem.solve(&theta, &mut ws).unwrap();
-            let ll = problem.log_likelihood(&ws, demo).unwrap() as f64;
-            problem
-                .boltzmann(&ws)
-                .unwrap()
-                .write_probs(&mut probs)
-                .unwrap();
-            weights.push(ll);
-            mean.push(probs.iter().map(|&p| p as f64).collect::<Vec<_>>());
+        let theta: Vec<f64> = idx.iter().map(|&k| lo + h * (k as f64 + 0.5)).collect();
+        if region(&theta) {
+            let q = mdp.q_star(&reference::broadcast(&theta, a));
+            weights.push(reference::log_likelihood(&q, a, eta, pairs));
+            policies.push(reference::boltzmann(&q, a, eta));
         }
         for k in idx.iter_mut() {
             *k += 1;
@@ -152,12 +139,53 @@ fn exact_ball_mean_policy(
         }
         break;
     }
-    let m = weights.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    let w: Vec<f64> = weights.iter().map(|l| (l - m).exp()).collect();
+    weighted_mean(&weights, &policies, s * a).0
+}
+
+/// The self-normalised mean of `values` under the log weights, and the delta-method
+/// standard error of each entry, `sqrt(sum_i w_i^2 (f_i - mean)^2)` with `sum_i w_i = 1`
+/// (the Monte Carlo error of an importance-sampling estimate).
+fn weighted_mean(log_weights: &[f64], values: &[Vec<f64>], len: usize) -> (Vec<f64>, Vec<f64>) {
+    let m = log_weights
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    let w: Vec<f64> = log_weights.iter().map(|l| (l - m).exp()).collect();
     let total: f64 = w.iter().sum();
-    (0..s * a)
-        .map(|k| w.iter().zip(&mean).map(|(wi, pi)| wi * pi[k]).sum::<f64>() / total)
-        .collect()
+    let mean: Vec<f64> = (0..len)
+        .map(|k| w.iter().zip(values).map(|(wi, f)| wi * f[k]).sum::<f64>() / total)
+        .collect();
+    let se = (0..len)
+        .map(|k| {
+            w.iter()
+                .zip(values)
+                .map(|(wi, f)| (wi / total * (f[k] - mean[k])).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .collect();
+    (mean, se)
+}
+
+/// The Monte Carlo tolerance of a weighted estimate from the recorded samples: the
+/// reference policies at the sampled points under the core's log weights give the
+/// estimate's standard error per entry; the check allows `4 SE` at the worst entry (a
+/// correct sampler fails it with probability below about 1e-4 per entry) plus `1e-3` for
+/// the midpoint rule of the exact reference and the core's `f32` policies.
+fn monte_carlo_tolerance(mdp: &RefMdp, eta: f64, thetas: &[f32], log_weights: &[f32]) -> f64 {
+    let (s, a) = (mdp.num_states, mdp.num_actions);
+    let (mut lw, mut policies) = (Vec::new(), Vec::new());
+    for (row, &w) in thetas.chunks_exact(s).zip(log_weights) {
+        if w == f32::NEG_INFINITY {
+            continue;
+        }
+        let theta: Vec<f64> = row.iter().map(|&t| f64::from(t)).collect();
+        let q = mdp.q_star(&reference::broadcast(&theta, a));
+        lw.push(f64::from(w));
+        policies.push(reference::boltzmann(&q, a, eta));
+    }
+    let (_, se) = weighted_mean(&lw, &policies, s * a);
+    4.0 * se.iter().copied().fold(0.0, f64::max) + 1e-3
 }
 
 #[test]
@@ -175,7 +203,14 @@ fn local_sampler_matches_the_exact_posterior_in_its_ball() {
         .map(|&x| x as f32)
         .collect();
     let radius = 0.5;
-    let want = exact_ball_mean_policy(&problem, &prior, &demo, &center, radius);
+    let reference_mdp = RefMdp::from_core(&mdp);
+    let eta = f64::from(v.eta);
+    let c64: Vec<f64> = center.iter().map(|&c| f64::from(c)).collect();
+    let in_ball = |t: &[f64]| {
+        let d2: f64 = t.iter().zip(&c64).map(|(t, c)| (t - c) * (t - c)).sum();
+        d2 <= f64::from(radius * radius)
+    };
+    let want = exact_mean_policy(&reference_mdp, &v.demo, eta, (-1.0, 1.0, 0.02), in_ball);
 
     let n = 4000;
     let (mut b, mut m) = (WorkspaceBuffers::new(s, a), WorkspaceBuffers::new(s, a));
@@ -229,13 +264,119 @@ fn local_sampler_matches_the_exact_posterior_in_its_ball() {
     }
     let mut mean_policy = vec![0.0; s * a];
     summary.mean_policy(&mut mean_policy).unwrap();
+    let tol = monte_carlo_tolerance(&reference_mdp, eta, &thetas, &log_weights);
+    assert!(
+        tol < 0.02,
+        "the Monte Carlo tolerance {tol} is no sharper than before"
+    );
     assert_close(
         "posterior_tiny3 ball",
         "mean policy",
         &mean_policy,
         &want,
-        0.02,
+        tol,
     );
+}
+
+/// The Gaussian local proposals weigh each point by `prior x likelihood / proposal`: each
+/// recorded log weight equals the reference log-likelihood at the point plus `|z|^2 / 2`
+/// (`z = (theta - centre) / eps`, the proposal's log-density up to its constant), the same
+/// constant for every point (within the vectors' README log-likelihood tolerance); points
+/// off the box weigh zero (untruncated, `OffBox::Reject`) or never occur (truncated); and the
+/// weighted mean policy is the exact posterior mean over the box, which is what both
+/// proposals cover (by quadrature from the `f64` reference), within its Monte Carlo error.
+/// Without the density correction the weights are off by `|z|^2 / 2`, several nats.
+#[test]
+fn gaussian_proposals_weigh_by_the_exact_posterior_over_the_box() {
+    let v = load_vector("posterior_tiny3");
+    let mdp = v.mdp.mdp().unwrap();
+    let (s, a) = (mdp.num_states(), mdp.num_actions());
+    let demo = Demonstration::new_checked(&mdp, &v.demo).unwrap();
+    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta).unwrap();
+    let prior = BoxPrior::uniform(-1.0, 1.0).unwrap();
+    let points = flatten(&v.json["expected"]["points"]);
+    let map = v.json["expected"]["map_index"].as_u64().unwrap() as usize;
+    let center: Vec<f32> = points[map * s..(map + 1) * s]
+        .iter()
+        .map(|&x| x as f32)
+        .collect();
+    let reference_mdp = RefMdp::from_core(&mdp);
+    let eta = f64::from(v.eta);
+    let want = exact_mean_policy(&reference_mdp, &v.demo, eta, (-1.0, 1.0, 0.04), |_| true);
+    // The README's log-likelihood tolerance: eps32 max(1, eta q) n, q = max|Q| <= 1/(1-gamma).
+    let q_bound = 1.0 / (1.0 - f64::from(mdp.gamma()));
+    let ll_tol = 1e-4 * (eta * q_bound).max(1.0) * v.demo.len() as f64;
+    let radius = 0.6f32;
+    for proposal in [LocalProposal::Gaussian, LocalProposal::TruncatedGaussian] {
+        let n = 4000;
+        let (mut b, mut m) = (WorkspaceBuffers::new(s, a), WorkspaceBuffers::new(s, a));
+        let (mut ws, mut near) = (b.view(s, a), m.view(s, a));
+        let mut buf = vec![0.0; PosteriorSummary::required_len(s, a, 10, s)];
+        let mut summary = PosteriorSummary::new_checked(s, a, 10, s, &mut buf).unwrap();
+        let mut point = vec![0.0; s];
+        let (mut thetas, mut log_weights) = (vec![f32::NAN; n * s], vec![f32::NAN; n]);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        let options = LocalOptions {
+            radius,
+            proposal,
+            off_box: OffBox::Reject,
+        };
+        let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+        problem.solve(&center, &mut near).unwrap();
+        let mut sampler =
+            LocalSampler::new_checked(posterior, &center, options, &near, &mut ws, &mut point)
+                .unwrap();
+        let mut sink = SampleSink::new(&mut summary)
+            .with_thetas(&mut thetas)
+            .with_log_weights(&mut log_weights);
+        let report = sampler.run(&mut rng, n, &mut sink).unwrap();
+        let mut residuals = Vec::new();
+        for (row, &w) in thetas.chunks_exact(s).zip(&log_weights) {
+            assert_eq!(
+                prior.contains(row),
+                w != f32::NEG_INFINITY,
+                "{proposal:?}: {row:?} weighs {w}"
+            );
+            if w == f32::NEG_INFINITY {
+                continue;
+            }
+            let theta: Vec<f64> = row.iter().map(|&t| f64::from(t)).collect();
+            let q = reference_mdp.q_star(&reference::broadcast(&theta, a));
+            let ll = reference::log_likelihood(&q, a, eta, &v.demo);
+            let z2: f64 = theta
+                .iter()
+                .zip(&center)
+                .map(|(t, &c)| ((t - f64::from(c)) / f64::from(radius)).powi(2))
+                .sum();
+            residuals.push(f64::from(w) - (ll + 0.5 * z2));
+        }
+        match proposal {
+            LocalProposal::TruncatedGaussian => {
+                assert_eq!(report.off_box, 0, "the truncated proposal stays in the box")
+            }
+            _ => assert!(report.off_box > 0, "some untruncated points leave the box"),
+        }
+        residuals.sort_by(f64::total_cmp);
+        let median = residuals[residuals.len() / 2];
+        let worst = residuals
+            .iter()
+            .map(|r| (r - median).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst <= ll_tol,
+            "{proposal:?}: log weight - (log-likelihood + |z|^2/2) varies by {worst} > {ll_tol}"
+        );
+        let mut mean_policy = vec![0.0; s * a];
+        summary.mean_policy(&mut mean_policy).unwrap();
+        let tol = monte_carlo_tolerance(&reference_mdp, eta, &thetas, &log_weights);
+        assert_close(
+            &format!("posterior_tiny3 box, {proposal:?}"),
+            "mean policy",
+            &mean_policy,
+            &want,
+            tol,
+        );
+    }
 }
 
 #[test]

@@ -11,9 +11,9 @@ use active_irl_core::map::MapIterate;
 use active_irl_core::map::{MapBuffers, pairs_len};
 use active_irl_core::solve::{self, SolveStatus};
 use active_irl_core::{
-    BoltzmannPolicy, BoxPrior, Demonstration, Likelihood, Linear, MapOptions, MapState, MapStatus,
-    Mdp, Pair, Posterior, Prior, Problem, Reward, RewardKind, RewardModel, SolveOptions, Tabular,
-    Transitions,
+    BoltzmannPolicy, BoxPrior, Demonstration, GaussianBumps, Likelihood, Linear, MapOptions,
+    MapState, MapStatus, Mdp, Pair, Posterior, Prior, Problem, Quadratic, Reward, RewardKind,
+    RewardModel, SolveOptions, Tabular, Transitions,
 };
 use active_irl_tests::WorkspaceBuffers;
 use active_irl_tests::strategies::{RandomCase, config, jitter, q_entry, random_case};
@@ -266,6 +266,10 @@ fn check_map<M: RewardModel>(
         "start not projected: {:?}",
         state.theta()
     );
+    // The projected gradient at the start, relative to each side: the first-order gain
+    // that an ascent must collect unless the start is already stationary.
+    let start_theta = state.theta().to_vec();
+    let start_pg = projected_gradient(&prior, &start_theta, state.gradient());
     let mut seen: Vec<(f32, MapStatus)> = Vec::new();
     let status = state
         .run(&mut |it: &MapIterate| seen.push((it.log_likelihood, it.status)))
@@ -283,6 +287,21 @@ fn check_map<M: RewardModel>(
     let final_ll = state.log_likelihood();
     prop_assert!(final_ll >= start_ll, "{start_ll} -> {final_ll}");
     prop_assert_eq!(final_ll, last);
+    // Ascending means moving: from a start that is not stationary (its projected gradient
+    // above the MAP's own tolerance), the MAP must take a step that gains (a MAP that never
+    // moves, or that steps down the gradient and so has every trial rejected, passes the
+    // monotonicity checks above vacuously).
+    if start_pg > f64::from(options.gradient_tolerance) {
+        prop_assert!(
+            state.iterations() >= 1 && final_ll > start_ll,
+            "the MAP did not move from a non-stationary start (projected gradient {start_pg}): \
+             {status:?} after {} steps, loglik {start_ll} -> {final_ll}",
+            state.iterations()
+        );
+    }
+    // A `Converged` status is a certificate: the projected gradient, recomputed below from a
+    // fresh evaluation at the final theta, is within the tolerance.
+    let converged = status == MapStatus::Converged;
     for (i, &t) in state.theta().iter().enumerate() {
         let (lo, hi) = prior.bounds(i);
         prop_assert!(lo <= t && t <= hi, "theta[{i}] = {t} outside [{lo}, {hi}]");
@@ -300,15 +319,40 @@ fn check_map<M: RewardModel>(
     let final_theta = state.theta().to_vec();
     let mut fresh = WorkspaceBuffers::new(s, a);
     let mut ws = fresh.view(s, a);
+    let mut fresh_grad = vec![0.0f32; p];
     let again = problem
-        .evaluate(&final_theta, &mut ws, &demo, None)
+        .evaluate(&final_theta, &mut ws, &demo, Some(&mut fresh_grad))
         .map_err(core_err)?;
     prop_assert!(
         (again.log_likelihood - final_ll).abs() <= noise,
         "MAP loglik {final_ll} vs re-evaluated {}",
         again.log_likelihood
     );
+    if converged {
+        // The uniform box adds no gradient; a factor 2 absorbs the adjoint's f32 noise.
+        let pg = projected_gradient(&prior, &final_theta, &fresh_grad);
+        prop_assert!(
+            pg <= 2.0 * f64::from(options.gradient_tolerance),
+            "Converged with a projected gradient of {pg} at {final_theta:?} ({fresh_grad:?})"
+        );
+    }
     Ok(())
+}
+
+/// `max_i |P_B(theta + g) - theta|_i / (hi_i - lo_i)`: the projected gradient relative to
+/// each side of the box (0 at a first-order optimum).
+fn projected_gradient(prior: &BoxPrior<'_>, theta: &[f32], g: &[f32]) -> f64 {
+    theta
+        .iter()
+        .zip(g)
+        .enumerate()
+        .map(|(i, (&t, &g))| {
+            let (lo, hi) = prior.bounds(i);
+            let moved = f64::from((t + g).clamp(lo, hi) - t).abs();
+            let side = f64::from(hi - lo);
+            if side > 0.0 { moved / side } else { 0.0 }
+        })
+        .fold(0.0, f64::max)
 }
 
 proptest! {
@@ -618,5 +662,160 @@ proptest! {
                 *t += d;
             }
         }
+    }
+}
+
+/// `v . f(theta)`, the reward contracted with the cotangent, summed in `f64`.
+fn contracted<M: RewardModel>(model: &M, theta: &[f32], v: &[f32]) -> (f64, f64) {
+    let mut r = vec![0.0f32; model.reward_len()];
+    model.reward(theta, &mut r);
+    let value = r
+        .iter()
+        .zip(v)
+        .map(|(&r, &v)| f64::from(r) * f64::from(v))
+        .sum();
+    let magnitude = r.iter().zip(v).map(|(&r, &v)| f64::from(r * v).abs()).sum();
+    (value, magnitude)
+}
+
+/// The step of the finite differences of [`check_vjp`].
+const VJP_STEP: f32 = 1e-2;
+
+/// Compares `model.vjp(theta, v)` with the fourth-order central difference
+/// `(-F(t + 2h) + 8 F(t + h) - 8 F(t - h) + F(t - 2h)) / 12h` of `F(theta) = v . f(theta)`
+/// in each coordinate (`h` the step as rounded in `f32`).
+///
+/// Tolerance `2e-3 max|vjp| + 1e-5 sum|v_j r_j| / h`: the models are smooth and the
+/// truncation `h^4 F^(5) / 30` is below 1e-6 of the scale for these ranges (the bumps'
+/// width `alpha >= 0.1` bounds their derivatives); the second term is the `f32` rounding of
+/// the rewards (a relative 6e-8 per term, amplified by the difference's `18 / 12h`). A sign
+/// flip or a dropped factor in a `vjp` misses by the size of the entry itself.
+fn check_vjp<M: RewardModel>(model: &M, theta: &[f32], v: &[f32]) -> Result<(), TestCaseError> {
+    let p = model.num_params();
+    prop_assert_eq!(theta.len(), p);
+    prop_assert_eq!(v.len(), model.reward_len());
+    let mut vjp = vec![f32::NAN; p];
+    model.vjp(theta, v, &mut vjp);
+    prop_assert!(vjp.iter().all(|g| g.is_finite()), "{vjp:?}");
+    let mut point = theta.to_vec();
+    let mut fd = vec![0.0f64; p];
+    let mut magnitude = 0.0f64;
+    for (i, fd_i) in fd.iter_mut().enumerate() {
+        let h = f64::from((theta[i] + VJP_STEP) - theta[i]);
+        let mut at = |k: f64| {
+            point[i] = theta[i] + (k * h) as f32;
+            let (value, mag) = contracted(model, &point, v);
+            magnitude = magnitude.max(mag);
+            value
+        };
+        let (p2, p1, m1, m2) = (at(2.0), at(1.0), at(-1.0), at(-2.0));
+        point[i] = theta[i];
+        *fd_i = (-p2 + 8.0 * p1 - 8.0 * m1 + m2) / (12.0 * h);
+    }
+    let max = vjp.iter().fold(0.0f64, |m, &g| m.max(f64::from(g).abs()));
+    let tol = 2e-3 * max + 1e-5 * magnitude / f64::from(VJP_STEP);
+    for (i, (&g, &f)) in vjp.iter().zip(&fd).enumerate() {
+        prop_assert!(
+            (f64::from(g) - f).abs() <= tol,
+            "d/dtheta[{i}]: vjp {g} vs finite difference {f} (tol {tol})\nvjp {vjp:?}\nfd {fd:?}"
+        );
+    }
+    Ok(())
+}
+
+/// A model's inputs: `S` states (1-8), `A` actions (1-4), a cotangent `v` of each reward
+/// length in `[-1, 1]`, tabular parameters in `[-1, 1]`, `P` (1-4) linear features and
+/// parameters in `[-1, 1]`, line positions in `[-1, 1]` with `theta` in `[-2, 2] x [-1, 1]`,
+/// 2-D positions in `[0, 1]^2` with bump centres there too, heights in `[-2, 2]` and a
+/// width `alpha` in `[0.1, 1]`.
+#[derive(Clone, Debug)]
+struct ModelCase {
+    s: usize,
+    a: usize,
+    v_state: Vec<f32>,
+    v_state_action: Vec<f32>,
+    tabular_state: Vec<f32>,
+    tabular_state_action: Vec<f32>,
+    p: usize,
+    features: Vec<f32>,
+    theta_linear: Vec<f32>,
+    positions: Vec<f32>,
+    theta_quadratic: [f32; 2],
+    positions_2d: Vec<[f32; 2]>,
+    theta_bumps: [f32; 6],
+    alpha: f32,
+}
+
+fn model_case() -> impl Strategy<Value = ModelCase> {
+    (1usize..=8, 1usize..=4, 1usize..=4).prop_flat_map(|(s, a, p)| {
+        let unit = || -1.0f32..=1.0;
+        (
+            (
+                prop::collection::vec(unit(), s),
+                prop::collection::vec(unit(), s * a),
+                prop::collection::vec(unit(), s),
+                prop::collection::vec(unit(), s * a),
+            ),
+            (
+                prop::collection::vec(unit(), s * p),
+                prop::collection::vec(unit(), p),
+            ),
+            (
+                prop::collection::vec(unit(), s),
+                (-2.0f32..=2.0, unit()),
+                prop::collection::vec((0.0f32..=1.0, 0.0f32..=1.0), s),
+                (
+                    (0.0f32..=1.0, 0.0f32..=1.0, 0.0f32..=1.0, 0.0f32..=1.0),
+                    (-2.0f32..=2.0, -2.0f32..=2.0),
+                ),
+                0.1f32..=1.0,
+            ),
+        )
+            .prop_map(
+                move |(
+                    (v_state, v_state_action, tabular_state, tabular_state_action),
+                    (features, theta_linear),
+                    (positions, (t1, t2), xy, ((gx, gy, px, py), (rg, rp)), alpha),
+                )| ModelCase {
+                    s,
+                    a,
+                    v_state,
+                    v_state_action,
+                    tabular_state,
+                    tabular_state_action,
+                    p,
+                    features,
+                    theta_linear,
+                    positions,
+                    theta_quadratic: [t1, t2],
+                    positions_2d: xy.into_iter().map(|(x, y)| [x, y]).collect(),
+                    theta_bumps: [gx, gy, px, py, rg, rp],
+                    alpha,
+                },
+            )
+    })
+}
+
+proptest! {
+    #![proptest_config(config(256))]
+
+    /// Every `RewardModel`'s vector-Jacobian product against central finite differences of
+    /// `v . f(theta)`: tabular (state and state-action), linear, the paper's quadratic and
+    /// the puddle world's Gaussian bumps. Catches a sign flip in `Quadratic::vjp`'s
+    /// `theta_2` entry, which no gradient test of the MDP caught.
+    #[test]
+    fn every_reward_models_vjp_matches_finite_differences(c in model_case()) {
+        check_vjp(&Tabular::new(RewardKind::State, c.s, c.a), &c.tabular_state, &c.v_state)?;
+        check_vjp(
+            &Tabular::new(RewardKind::StateAction, c.s, c.a),
+            &c.tabular_state_action,
+            &c.v_state_action,
+        )?;
+        let linear = Linear::new_checked(&c.features, c.s, c.p).map_err(core_err)?;
+        check_vjp(&linear, &c.theta_linear, &c.v_state)?;
+        let quadratic = Quadratic::new_checked(&c.positions).map_err(core_err)?;
+        check_vjp(&quadratic, &c.theta_quadratic, &c.v_state)?;
+        let bumps = GaussianBumps::new_checked(&c.positions_2d, c.alpha).map_err(core_err)?;
+        check_vjp(&bumps, &c.theta_bumps, &c.v_state)?;
     }
 }
