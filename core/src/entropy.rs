@@ -482,11 +482,11 @@ mod tests {
         assert!(exact_edges >= 250, "{exact_edges} exact f32 edges");
     }
 
-    /// Two tied best actions give `p = 0.5` exactly; with `K = 2` that is the edge `1/K`,
-    /// bin 0, the same bin as `0.45`. A summary of a tied sample `(0.5, 0.5, 0)` and an untied
-    /// one `(0.45, 0.45, 0.1)` puts every action's two values in one bin, so `Hbar = 0`;
-    /// with the edge in the upper bin, both tied actions would split their two samples
-    /// between two bins, and `Hbar = 2 ln 2 / 3`.
+    /// Two tied best actions give `p = 0.5` exactly: with `K = 2` the edge `1/K` (bin 0), with
+    /// `K = 4` the interior edge `2/4` (bin 1), in both cases the bin of `0.45`. A summary of a
+    /// tied sample `(0.5, 0.5, 0)` and an untied one `(0.45, 0.45, 0.1)` then puts every
+    /// action's two values in one bin, so `Hbar = 0`; with an edge in the upper bin, both
+    /// tied actions split their two samples between two bins, and `Hbar = 2 ln 2 / 3`.
     #[test]
     fn a_tie_gives_one_half_in_the_lower_bin() {
         // The tie through the Boltzmann policy: Q = (1, 1, -1) at eta 100, so the third

@@ -690,7 +690,12 @@ const VJP_STEP: f32 = 1e-2;
 /// width `alpha >= 0.1` bounds their derivatives); the second term is the `f32` rounding of
 /// the rewards (a relative 6e-8 per term, amplified by the difference's `18 / 12h`). A sign
 /// flip or a dropped factor in a `vjp` misses by the size of the entry itself.
-fn check_vjp<M: RewardModel>(model: &M, theta: &[f32], v: &[f32]) -> Result<(), TestCaseError> {
+fn check_vjp<M: RewardModel>(
+    name: &str,
+    model: &M,
+    theta: &[f32],
+    v: &[f32],
+) -> Result<(), TestCaseError> {
     let p = model.num_params();
     prop_assert_eq!(theta.len(), p);
     prop_assert_eq!(v.len(), model.reward_len());
@@ -717,7 +722,7 @@ fn check_vjp<M: RewardModel>(model: &M, theta: &[f32], v: &[f32]) -> Result<(), 
     for (i, (&g, &f)) in vjp.iter().zip(&fd).enumerate() {
         prop_assert!(
             (f64::from(g) - f).abs() <= tol,
-            "d/dtheta[{i}]: vjp {g} vs finite difference {f} (tol {tol})\nvjp {vjp:?}\nfd {fd:?}"
+            "{name}: d/dtheta[{i}]: vjp {g} vs finite difference {f} (tol {tol})\nvjp {vjp:?}\nfd {fd:?}"
         );
     }
     Ok(())
@@ -805,17 +810,18 @@ proptest! {
     /// `theta_2` entry, which no gradient test of the MDP caught.
     #[test]
     fn every_reward_models_vjp_matches_finite_differences(c in model_case()) {
-        check_vjp(&Tabular::new(RewardKind::State, c.s, c.a), &c.tabular_state, &c.v_state)?;
+        check_vjp("tabular state", &Tabular::new(RewardKind::State, c.s, c.a), &c.tabular_state, &c.v_state)?;
         check_vjp(
+            "tabular state-action",
             &Tabular::new(RewardKind::StateAction, c.s, c.a),
             &c.tabular_state_action,
             &c.v_state_action,
         )?;
         let linear = Linear::new_checked(&c.features, c.s, c.p).map_err(core_err)?;
-        check_vjp(&linear, &c.theta_linear, &c.v_state)?;
+        check_vjp("linear", &linear, &c.theta_linear, &c.v_state)?;
         let quadratic = Quadratic::new_checked(&c.positions).map_err(core_err)?;
-        check_vjp(&quadratic, &c.theta_quadratic, &c.v_state)?;
+        check_vjp("quadratic", &quadratic, &c.theta_quadratic, &c.v_state)?;
         let bumps = GaussianBumps::new_checked(&c.positions_2d, c.alpha).map_err(core_err)?;
-        check_vjp(&bumps, &c.theta_bumps, &c.v_state)?;
+        check_vjp("gaussian bumps", &bumps, &c.theta_bumps, &c.v_state)?;
     }
 }
