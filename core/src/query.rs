@@ -265,7 +265,8 @@ fn weighted_quantile(samples: &[(f32, f32)], target: f32) -> f32 {
         if loss.total_cmp(&largest).is_gt() {
             largest = loss;
         }
-        if !(weight > 0.0) || quantile.is_some_and(|q| q.total_cmp(&loss).is_le()) {
+        let positive = weight > 0.0;
+        if !positive || quantile.is_some_and(|q| q.total_cmp(&loss).is_le()) {
             continue;
         }
         // The weight of the samples up to this one, this one included.

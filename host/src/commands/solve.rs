@@ -2,6 +2,7 @@
 //! for `features . theta`.
 
 use std::path::PathBuf;
+use std::time::Instant;
 
 use serde_json::json;
 
@@ -25,6 +26,11 @@ pub struct Args {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Time the solve: RUNS cold solves after the file is read, and report the median
+    /// (`solve_seconds` in the JSON, a line of text otherwise). For benchmarks against other
+    /// solvers (`scripts/bench-peers`).
+    #[arg(long, value_name = "RUNS", value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    pub time: Option<u32>,
 }
 
 /// Runs `solve` and returns what it prints on stdout.
@@ -37,22 +43,49 @@ pub fn run(args: &Args) -> Result<String, CliError> {
 pub fn run_on(file: &MdpFile, args: &Args) -> Result<String, CliError> {
     let options = check_tolerance(args.tolerance)?;
     let source = RewardSource::new(file, &args.mdp.display().to_string(), args.theta.as_deref())?;
-    let s = evaluate(file, &source, &[], 0.0, options, false)?;
+    let solve = || evaluate(file, &source, &[], 0.0, options, false);
+    let (s, seconds) = match args.time {
+        None => (solve()?, None),
+        Some(runs) => {
+            let mut times = Vec::with_capacity(runs as usize);
+            let mut last = None;
+            for _ in 0..runs {
+                let start = Instant::now();
+                let solved = solve()?;
+                times.push(start.elapsed().as_secs_f64());
+                last = Some(solved);
+            }
+            let Some(solved) = last else {
+                return Err(CliError::input("--time needs at least one run"));
+            };
+            (solved, Some(median(&mut times)))
+        }
+    };
     let a = file.num_actions();
     if args.json {
-        return Ok(json_line(&json!({
+        let mut object = json!({
             "values": s.values,
             "q": rows(&s.q, a),
             "policy": s.policy,
             "iterations": s.iterations,
             "status": s.status,
             "error_bound": s.error_bound,
-        })));
+        });
+        if let (Some(seconds), Some(map)) = (seconds, object.as_object_mut()) {
+            map.insert("solve_seconds".into(), json!(seconds));
+        }
+        return Ok(json_line(&object));
     }
     let mut out = format!(
         "solved in {} sweeps ({}, |V - V*| <= {:.3e})\n",
         s.iterations, s.status, s.error_bound
     );
+    if let (Some(seconds), Some(runs)) = (seconds, args.time) {
+        out.push_str(&format!(
+            "median solve time {:.3} ms over {runs} runs (the file already read)\n",
+            seconds * 1e3
+        ));
+    }
     if let Some(grid) = file.grid() {
         out.push_str(&grid_picture(file, grid, &s.policy, &s.values));
     }
@@ -63,4 +96,15 @@ pub fn run_on(file: &MdpFile, args: &Args) -> Result<String, CliError> {
         &s.policy,
     ));
     Ok(out)
+}
+
+/// The median of `times` (sorted in place; not empty).
+fn median(times: &mut [f64]) -> f64 {
+    times.sort_by(f64::total_cmp);
+    let n = times.len();
+    match n {
+        0 => 0.0,
+        _ if n % 2 == 1 => times[n / 2],
+        _ => 0.5 * (times[n / 2 - 1] + times[n / 2]),
+    }
 }

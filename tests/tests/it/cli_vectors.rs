@@ -133,6 +133,7 @@ fn padded_and_csr_layouts_give_the_same_bits() {
             theta: theta.clone(),
             tolerance: 1e-5,
             json: true,
+            time: None,
         };
         let a = solve::run_on(&v.mdp, &solve_args).unwrap();
         let b = solve::run_on(&csr, &solve_args).unwrap();
@@ -167,4 +168,33 @@ fn padded_and_csr_layouts_give_the_same_bits() {
         padded >= 4,
         "the grid vectors use the padded layout: {padded}"
     );
+}
+
+#[test]
+fn solve_time_reports_a_median_and_the_same_solution() {
+    let name = GRADIENT_VECTORS[0];
+    let v = load_vector(name);
+    let (mdp, _) = write_case("solve-time", &v);
+    let mut plain = vec!["solve", mdp.as_str(), "--json"];
+    let theta = theta_arg(&v);
+    if let Some(t) = &theta {
+        plain.extend(["--theta", t]);
+    }
+    let untimed = run_json(&plain);
+    assert!(
+        untimed.get("solve_seconds").is_none(),
+        "no time unless asked"
+    );
+    let mut timed = plain.clone();
+    timed.extend(["--time", "3"]);
+    let out = run_json(&timed);
+    let seconds = out["solve_seconds"].as_f64().expect("solve_seconds");
+    assert!(seconds > 0.0 && seconds < 60.0, "{seconds}");
+    for key in ["values", "q", "policy", "iterations", "status"] {
+        assert_eq!(out[key], untimed[key], "{key}: timing changes nothing");
+    }
+    let mut zero = plain.clone();
+    zero.extend(["--time", "0"]);
+    let refused = active_irl_tests::run_cli(&zero);
+    assert_eq!(refused.status.code(), Some(2), "--time 0 is bad input");
 }
