@@ -7,9 +7,10 @@
 //!    state or state-action reward, [`Demonstration`] the expert's pairs. [`worlds`] builds
 //!    the standard MDPs (grid world, chain, the paper's line) into caller buffers or a
 //!    [`TransitionStorage`].
-//! 2. **Its solution** ([`solve`]): value iteration warm-started from the caller's values,
-//!    `Q*`, the greedy policy (ties to the lowest action), policy evaluation, the policy
-//!    error.
+//! 2. **Its solution** ([`solve`]): Gauss-Seidel value iteration warm-started from the
+//!    caller's values, stopped by a certified error bound (its status is true: converged,
+//!    precision floor or iteration limit), `Q*`, the greedy policy (ties to the lowest
+//!    action), policy evaluation, the policy error.
 //! 3. **The expert model** ([`likelihood`], eq. 2): the [`BoltzmannPolicy`] of `Q*` with
 //!    confidence `eta`, in log space, and the log-likelihood of a demonstration.
 //! 4. **The extension points** ([`problem`], [`prior`]): a [`Likelihood`] with its
@@ -17,10 +18,11 @@
 //!    ties them to a demonstration. The tabular MDP's likelihood is [`Problem`] ([`tabular`]:
 //!    an MDP, a reward model of [`model`] ([`Tabular`], [`Linear`], [`Quadratic`],
 //!    [`GaussianBumps`]) and `eta`); its gradient (eqs. 6-8, [`gradient`]) solves the adjoint
-//!    system `T^T mu = d` over the sparse transitions instead of forming `T^-1`. The box prior
-//!    is [`BoxPrior`]. A host adds another model (the puddle world's fitted Q-iteration) with
+//!    system `T^T mu = d` over the sparse transitions instead of forming `T^-1`. The priors
+//!    are [`BoxPrior`] (the paper's), [`GmrfPrior`] (neighbouring rewards pulled together)
+//!    and [`GaussianPrior`]. A host adds another model (the puddle world's fitted Q-iteration) with
 //!    one `impl`.
-//! 5. **The MAP reward** ([`map`], eqs. 4-5): projected gradient ascent on the prior's box,
+//! 5. **The MAP reward** ([`map`], eqs. 4-5): projected L-BFGS ascent on the prior's box,
 //!    one [`MapState::step`] at a time, with an [`Observer`].
 //! 6. **The posterior** ([`sampler`], [`posterior`]): MCMC [`sampler::PolicyWalk`]
 //!    (Algorithm 1) or the fixed-size [`sampler::LocalSampler`] around the MAP (Algorithm 2),
@@ -29,7 +31,9 @@
 //! 7. **The query criterion** ([`entropy`], [`query`], eqs. 10-11):
 //!    [`entropy::PosteriorSummary`] streams the samples into histograms of `pi(x, a)` and
 //!    gives `Hbar(x)`, the mean policy (eq. 3) and its variance; a [`query::Criterion`]
-//!    ([`query::Entropy`], the paper's; [`query::Random`], the baseline) picks the queries.
+//!    ([`query::Entropy`], the paper's; [`query::Random`], the baseline;
+//!    [`query::InformationGain`], [`query::ValueAtRisk`], [`query::Variance`],
+//!    [`query::Fresh`]) picks the queries.
 //! 8. **The loop** ([`active`]): [`active::ActiveLearner::ask`] runs the posterior step and
 //!    returns the query states, [`active::ActiveLearner::tell`] records an answer, and
 //!    [`active::ActiveLearner::step`] asks an [`active::Expert`] in between. Under the

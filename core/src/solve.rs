@@ -685,7 +685,7 @@ pub fn evaluate_policy(
                 gamma,
                 policy,
             };
-            sweep.run(values, r.chunks_exact(1), |r, _| r.first(), limits)
+            sweep.run(values, r, 1, |r, _| r.first(), limits)
         }
         (RewardKind::StateAction, LayoutRows::Padded(rows)) => {
             let sweep = PaddedEvaluation {
@@ -694,8 +694,7 @@ pub fn evaluate_policy(
                 gamma,
                 policy,
             };
-            // `a_n >= 1` (checked); `max(1)` lets the compiler drop the zero-size panic.
-            sweep.run(values, r.chunks_exact(a_n.max(1)), |r, a| r.get(a), limits)
+            sweep.run(values, r, a_n, |r, a| r.get(a), limits)
         }
         (_, LayoutRows::Csr(rows)) => {
             let cells = Cell::from_mut(values).as_slice_of_cells();
@@ -766,27 +765,28 @@ struct PaddedEvaluation<'a> {
 }
 
 impl PaddedEvaluation<'_> {
-    /// Sweeps `values` until a status (`rewards` yields each state's reward entries, `pick`
-    /// the policy's one), through a [`SmallValues`] copy when the MDP is small enough.
+    /// Sweeps `values` until a status (`rewards` holds each state's `width` reward entries,
+    /// `pick` the policy's one), through a [`SmallValues`] copy when the MDP is small enough.
     #[inline(always)]
     fn run<'r>(
         self,
         values: &mut [f32],
-        rewards: core::slice::ChunksExact<'r, f32>,
+        rewards: &'r [f32],
+        width: usize,
         pick: impl Fn(&'r [f32], usize) -> Option<&'r f32>,
         limits: (f32, f32, f32, u32),
     ) -> SolveReport {
         if let Some(small) = SmallValues::load(values) {
             let cells = small.cells();
             let report = evaluation_sweeps(cells, limits, || {
-                self.sweep(cells, &small, rewards.clone(), &pick)
+                self.sweep(cells, &small, rewards, width, &pick)
             });
             small.store(values);
             report
         } else {
             let cells = Cell::from_mut(values).as_slice_of_cells();
             evaluation_sweeps(cells, limits, || {
-                self.sweep(cells, cells, rewards.clone(), &pick)
+                self.sweep(cells, cells, rewards, width, &pick)
             })
         }
     }
@@ -798,23 +798,20 @@ impl PaddedEvaluation<'_> {
         self,
         cells: &[Cell<f32>],
         reads: &V,
-        rewards: core::slice::ChunksExact<'r, f32>,
+        rewards: &'r [f32],
+        width: usize,
         pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
     ) -> f32 {
         let mut residual = 0.0f32;
         if self.a_n == 0 {
             return residual;
         }
-        // `a_n >= 1` (checked); `max(1)` lets the compiler drop the zero-size panic.
+        // `a_n, width >= 1` (checked); `max(1)` here, where the chunks are made, lets the
+        // compiler drop the zero-size and division panics (also those of `zip`'s length).
         let a_n = self.a_n.max(1);
+        let rewards = rewards.chunks_exact(width.max(1));
         let states = (self.rows.next.chunks_exact(a_n)).zip(self.rows.prob.chunks_exact(a_n));
-        // The rewards' rows by `next`, not by `zip`: zipping a `ChunksExact` divides by its
-        // chunk size, a panic path the compiler cannot rule out for a caller's iterator.
-        let mut rewards = rewards;
-        for (((next, prob), cell), &a) in states.zip(cells).zip(self.policy) {
-            let Some(r) = rewards.next() else {
-                break;
-            };
+        for ((((next, prob), cell), &a), r) in states.zip(cells).zip(self.policy).zip(rewards) {
             let a = a as usize;
             let (Some(n), Some(p), Some(&r)) = (next.get(a), prob.get(a), pick(r, a)) else {
                 break;
