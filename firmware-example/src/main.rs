@@ -44,6 +44,8 @@ use active_irl_core::{
     BoxPrior, Error, Field, MapOptions, Mdp, Pair, Prior, Problem, Reward, RewardKind,
     SolveOptions, Tabular, Workspace, math, solve,
 };
+#[cfg(feature = "gmrf")]
+use active_irl_core::{GmrfPrior, Neighbours};
 use cortex_m::peripheral::SYST;
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::{ExceptionFrame, entry, exception};
@@ -80,6 +82,12 @@ const NNZ: usize = S * A * MAX_SUCCESSORS;
 /// actions.
 const DEMO_STATES: [u16; 4] = [0, (WIDTH - 1) as u16, (S - WIDTH) as u16, (S - 1) as u16];
 const DEMO_CAPACITY: usize = DEMO_STATES.len() + ITERATIONS * QUERIES;
+/// The GMRF prior's `lambda` (feature `gmrf`; the host's `--prior gmrf --strength`); 0 for
+/// the box, as the CONFIG line reports it.
+const GMRF_STRENGTH: f32 = if cfg!(feature = "gmrf") { 5.0 } else { 0.0 };
+/// The directed neighbour entries of the grid: each of its undirected edges twice.
+#[cfg(feature = "gmrf")]
+const GRID_NEIGHBOURS: usize = 2 * ((WIDTH - 1) * HEIGHT + WIDTH * (HEIGHT - 1));
 
 /// The learner's memory, sized by the core: everything below is declared from it.
 const PLAN: LoopSizing = LoopSizing {
@@ -129,6 +137,12 @@ struct Scratch {
     entropy_again: [f32; S],
     mean_again: [f32; S * A],
     queries_again: [u16; QUERIES],
+    /// The GMRF prior's neighbour graph (feature `gmrf`): the grid's 4-neighbours in CSR
+    /// form, as `Neighbours::grid` writes them (the host builds the same lists).
+    #[cfg(feature = "gmrf")]
+    neighbour_ends: [u32; S],
+    #[cfg(feature = "gmrf")]
+    neighbours: [u16; GRID_NEIGHBOURS],
 }
 
 struct Memory {
@@ -168,6 +182,10 @@ impl Memory {
                 entropy_again: [0.0; S],
                 mean_again: [0.0; S * A],
                 queries_again: [0; QUERIES],
+                #[cfg(feature = "gmrf")]
+                neighbour_ends: [0; S],
+                #[cfg(feature = "gmrf")]
+                neighbours: [0; GRID_NEIGHBOURS],
             },
         }
     }
@@ -538,7 +556,7 @@ fn main() -> ! {
     }
     let demo_actions = DEMO_STATES.map(|s| m.target_policy[s as usize]);
     defmt::info!(
-        "CONFIG width={=usize} height={=usize} slip={=f32} gamma={=f32} goal_x={=usize} goal_y={=usize} seed={=u64} algorithm={=u32} iterations={=usize} queries_per_iter={=usize} samples={=u32} radius={=f32} delta={=f32} burn_in={=u32} thinning={=u32} eta={=f32} bins={=usize} lo={=f32} hi={=f32} demo_states={=[?]} demo_actions={=[u8]} fast_math={=bool}",
+        "CONFIG width={=usize} height={=usize} slip={=f32} gamma={=f32} goal_x={=usize} goal_y={=usize} seed={=u64} algorithm={=u32} iterations={=usize} queries_per_iter={=usize} samples={=u32} radius={=f32} delta={=f32} burn_in={=u32} thinning={=u32} eta={=f32} bins={=usize} lo={=f32} hi={=f32} demo_states={=[?]} demo_actions={=[u8]} fast_math={=bool} gmrf_strength={=f32}",
         WIDTH,
         HEIGHT,
         SLIP,
@@ -561,13 +579,26 @@ fn main() -> ! {
         &DEMO_STATES[..],
         &demo_actions[..],
         cfg!(feature = "fast-math"),
+        GMRF_STRENGTH,
     );
 
     // As the host's `loop_start`: one generator, first the jittered start (snapped to
     // PolicyWalk's grid for Algorithm 1), then the loop.
     m.lo.fill(LO);
     m.hi.fill(HI);
-    let prior = BoxPrior::per_parameter(&m.lo, &m.hi).or_fail("bounds");
+    let bounds = BoxPrior::per_parameter(&m.lo, &m.hi).or_fail("bounds");
+    // The paper's uniform box, or (feature `gmrf`) the GMRF of issue 11 on the grid's
+    // 4-neighbours inside the same box: `ln p(r) = -lambda sum over neighbours (r_i - r_j)^2`.
+    #[cfg(not(feature = "gmrf"))]
+    let prior = bounds;
+    #[cfg(feature = "gmrf")]
+    let prior = {
+        let written = Neighbours::grid(WIDTH, HEIGHT, &mut m.neighbour_ends, &mut m.neighbours)
+            .or_fail("grid neighbours");
+        let graph = Neighbours::new_checked(&m.neighbour_ends, &m.neighbours[..written])
+            .or_fail("neighbours");
+        GmrfPrior::new_checked(bounds, GMRF_STRENGTH, graph).or_fail("gmrf")
+    };
     let mut rng = NotingRng {
         inner: Xoshiro256PlusPlus::seed_from_u64(SEED),
         first_draw: None,
