@@ -15,6 +15,7 @@ use active_irl::optimal::Optimal;
 use std::time::Instant;
 
 use active_irl_core::active::{ActiveLearner, DemoStore, PolicyExpert};
+use active_irl_core::mdp::PADDED_WIDTH;
 use active_irl_core::posterior::{self, Inference};
 use active_irl_core::query::Entropy;
 use active_irl_core::sampler::{
@@ -28,10 +29,15 @@ use active_irl_core::{
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
+/// A grid world in the padded layout (what the CLI hands the solvers for a grid world's
+/// file); `BENCH_LAYOUT=csr` takes the general layout instead.
 struct World {
     run_end: Vec<u32>,
     next: Vec<u16>,
     prob: Vec<f32>,
+    padded_next: Vec<[u16; PADDED_WIDTH]>,
+    padded_prob: Vec<[f32; PADDED_WIDTH]>,
+    padded: bool,
     side: usize,
 }
 
@@ -46,14 +52,31 @@ impl World {
         let nnz = g.build(&mut run_end, &mut next, &mut prob).unwrap();
         next.truncate(nnz);
         prob.truncate(nnz);
+        let rows = g.num_states() * 4;
+        let mut padded_next = vec![[0u16; PADDED_WIDTH]; rows];
+        let mut padded_prob = vec![[0f32; PADDED_WIDTH]; rows];
+        g.build_padded(&mut padded_next, &mut padded_prob).unwrap();
         World {
             run_end,
             next,
             prob,
+            padded_next,
+            padded_prob,
+            padded: std::env::var("BENCH_LAYOUT").as_deref() != Ok("csr"),
             side,
         }
     }
     fn mdp(&self) -> Mdp<'_> {
+        if self.padded {
+            let t = Transitions::padded_checked(
+                self.side * self.side,
+                4,
+                &self.padded_next,
+                &self.padded_prob,
+            )
+            .unwrap();
+            return Mdp::new_checked(t, 0.95).unwrap();
+        }
         let t = Transitions::new_checked(
             self.side * self.side,
             4,

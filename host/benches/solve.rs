@@ -26,6 +26,7 @@
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
+use active_irl_core::mdp::PADDED_WIDTH;
 use active_irl_core::solve::{ValueIteration, value_iteration};
 use active_irl_core::worlds::{GridWorld, World};
 use active_irl_core::{
@@ -73,6 +74,11 @@ struct Case {
     run_end: Vec<u32>,
     next: Vec<u16>,
     prob: Vec<f32>,
+    /// The same transitions in the padded layout, used when `padded` (what the CLI hands the
+    /// solvers for a grid world's file).
+    padded: bool,
+    padded_next: Vec<[u16; PADDED_WIDTH]>,
+    padded_prob: Vec<[f32; PADDED_WIDTH]>,
     /// The base reward, uniform in [-1, 1].
     reward: Vec<f32>,
     /// `reward` with `+PERTURBATION` on `PERTURBED_STATES` random states.
@@ -83,7 +89,7 @@ struct Case {
 }
 
 impl Case {
-    fn new(side: usize) -> Case {
+    fn new(side: usize, padded: bool) -> Case {
         let grid = GridWorld::new_checked(side, side, SLIP).expect("grid");
         let num_states = grid.num_states();
         let mut run_end = vec![0u32; num_states * GridWorld::NUM_ACTIONS];
@@ -95,6 +101,11 @@ impl Case {
         assert_eq!(nnz, grid.num_nonzeros());
         next.truncate(nnz);
         prob.truncate(nnz);
+        let rows = num_states * GridWorld::NUM_ACTIONS;
+        let mut padded_next = vec![[0u16; PADDED_WIDTH]; rows];
+        let mut padded_prob = vec![[0f32; PADDED_WIDTH]; rows];
+        grid.build_padded(&mut padded_next, &mut padded_prob)
+            .expect("build padded");
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0x5eed_0000 + side as u64);
         let reward: Vec<f32> = (0..num_states)
             .map(|_| 2.0 * unit(&mut rng) - 1.0)
@@ -120,6 +131,9 @@ impl Case {
             run_end,
             next,
             prob,
+            padded,
+            padded_next,
+            padded_prob,
             reward,
             spot,
             noise,
@@ -128,10 +142,21 @@ impl Case {
     }
 
     fn name(&self) -> String {
-        format!("{0}x{0}", self.side)
+        let layout = if self.padded { "p" } else { "" };
+        format!("{0}x{0}{layout}", self.side)
     }
 
     fn mdp(&self) -> Mdp<'_> {
+        if self.padded {
+            let t = Transitions::padded_checked(
+                self.num_states,
+                GridWorld::NUM_ACTIONS,
+                &self.padded_next,
+                &self.padded_prob,
+            )
+            .expect("padded transitions");
+            return Mdp::new_checked(t, GAMMA).expect("mdp");
+        }
         let t = Transitions::new_checked(
             self.num_states,
             GridWorld::NUM_ACTIONS,
@@ -555,7 +580,11 @@ fn bench_gradient(c: &mut Criterion, cases: &[Case]) {
 }
 
 fn main() {
-    let cases: Vec<Case> = SIDES.iter().map(|&side| Case::new(side)).collect();
+    // Each grid in the general (CSR) layout and in the padded one (`10x10p`).
+    let cases: Vec<Case> = [false, true]
+        .into_iter()
+        .flat_map(|padded| SIDES.iter().map(move |&side| Case::new(side, padded)))
+        .collect();
     // `cargo bench` passes `--bench`; without it (`cargo test --benches`) criterion runs each
     // benchmark once as a test, and the timed summary is skipped.
     let args: Vec<String> = std::env::args().collect();
