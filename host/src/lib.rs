@@ -9,7 +9,8 @@
 //!    another; `experiment` hands over to [`experiments`], whose modules share
 //!    [`experiments::common`] and never import each other;
 //! 4. the shared leaf modules: [`errors`], [`setup`], [`model`], [`memory`], [`evaluation`],
-//!    [`posterior_step`], [`rendering`], [`optimal`] and [`io`] (the file formats); they
+//!    [`posterior_step`], [`rendering`], [`optimal`], [`priors`], [`criteria`],
+//!    [`sampling`], [`rewards`], [`metrics`] and [`io`] (the file formats); they
 //!    import each other (without a cycle) and the core, never a command, an experiment or
 //!    the command line;
 //! 5. the core, `active-irl-core`.
@@ -17,13 +18,18 @@
 //! `docs/ARCHITECTURE.md` has the module map.
 pub mod cli;
 pub mod commands;
+pub mod criteria;
 pub mod errors;
 pub mod evaluation;
 pub mod experiments;
 pub mod io;
 pub mod memory;
+pub mod metrics;
 pub mod model;
 pub mod optimal;
 pub mod posterior_step;
+pub mod priors;
 pub mod rendering;
+pub mod rewards;
+pub mod sampling;
 pub mod setup;

@@ -122,6 +122,8 @@ pub struct LearnerMemory {
     policy: Vec<u8>,
     queries: Vec<u16>,
     thetas: Vec<f32>,
+    log_weights: Vec<f32>,
+    value_losses: Vec<f32>,
     num_params: usize,
 }
 
@@ -137,6 +139,8 @@ impl LearnerMemory {
             policy: vec![0; s],
             queries: vec![0; q],
             thetas: Vec::new(),
+            log_weights: Vec::new(),
+            value_losses: Vec::new(),
             num_params: p,
         }
     }
@@ -147,16 +151,28 @@ impl LearnerMemory {
         self
     }
 
+    /// Also keeps each of the `samples` posterior samples' log weight and value losses (`N`
+    /// and `N S` numbers): what the value-at-risk criterion reads.
+    pub fn keep_losses(mut self, samples: usize) -> Self {
+        let s = self.policy.len();
+        self.log_weights = vec![0.0; samples];
+        self.value_losses = vec![0.0; samples * s];
+        self
+    }
+
     /// The buffers, with `theta` set to `start` and the demonstration `demo`.
     pub fn buffers<'m>(
         &'m mut self,
         start: &[f32],
         demo: &'m mut VecView<Pair>,
     ) -> Result<ActiveBuffers<'m, WorkspaceMut<'m>>, active_irl_core::Error> {
+        let mut posterior = self
+            .step
+            .buffers_with(start, &mut self.policy, &mut self.thetas)?;
+        posterior.log_weights = &mut self.log_weights;
+        posterior.value_losses = &mut self.value_losses;
         Ok(ActiveBuffers {
-            posterior: self
-                .step
-                .buffers_with(start, &mut self.policy, &mut self.thetas)?,
+            posterior,
             mean_policy: &mut self.mean,
             entropy: &mut self.entropy,
             scores: &mut self.scores,

@@ -2,13 +2,15 @@
 //! commands (their common flags, [`PosteriorArgs`]) and open to library callers, and the MAP
 //! ascent it starts from (also the `map` command's).
 //!
-//! [`estimate_posterior`] builds the reward model, the problem and the box prior from an MDP
-//! file and a demonstration, then runs either
+//! [`estimate_posterior`] builds the reward model, the problem and the prior (`--prior`,
+//! [`crate::priors`]; the uniform box by default) from an MDP file and a demonstration, then
+//! runs either
 //! - MCMC PolicyWalk (Algorithm 1), from a grid point (the box centre snapped to the
 //!   `delta`-grid from the lower bounds, or a warm start snapped the same way), or
 //! - the local sampler of Algorithm 2: the MAP by gradient ascent (from a seeded jitter
-//!   around the box centre, or a warm start), then `N` points uniform in a ball around it
-//!   (off-box points clamped), warm-started from the MAP's workspace,
+//!   around the box centre, or a warm start), then `N` points of the `--proposal` around it
+//!   (uniform in a ball by default, off-box points clamped), warm-started from the MAP's
+//!   workspace,
 //!
 //! and summarises the samples: mean reward, mean policy (eq. 3), its variance, and the entropy
 //! criterion `Hbar` (eq. 11) with its argmax, the query.
@@ -16,9 +18,9 @@
 use active_irl_core::map::{MapBuffers, pairs_len};
 use active_irl_core::posterior::{self, Inference, Sampling};
 use active_irl_core::query::top_states;
-use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
+use active_irl_core::sampler::{WalkOptions, WalkStep};
 use active_irl_core::{
-    BoxPrior, Demonstration, Likelihood, MapOptions, MapState, MapStatus, Pair, Posterior, Problem,
+    Demonstration, Likelihood, MapOptions, MapState, MapStatus, Pair, Posterior, Prior, Problem,
     RewardKind, RewardModel, SolveOptions,
 };
 use clap::{Args, ValueEnum};
@@ -28,9 +30,11 @@ use crate::errors::{CliError, Context};
 use crate::io::MdpFile;
 use crate::memory::{HostWorkspace, StepMemory};
 use crate::model::{ModelChoice, ModelInputs};
+use crate::priors::{PriorArgs, PriorSpec, PriorStorage};
+use crate::sampling::{ProposalArgs, ProposalChoice, local_options};
 use crate::setup::{
-    check_eta, check_tolerance, count_flag, default_radius, host_problem, jittered_start,
-    parse_bounds, snap_to_grid,
+    check_eta, check_tolerance, count_flag, host_problem, jittered_start, parse_bounds,
+    snap_to_grid,
 };
 
 /// How the posterior is sampled.
@@ -85,10 +89,17 @@ pub struct PosteriorArgs {
     /// MCMC steps between two kept samples (at least 1).
     #[arg(long, default_value_t = 5, allow_hyphen_values = true)]
     pub thinning: i64,
-    /// Radius of the local sampler's ball (default: a tenth of the widest box side times
-    /// `sqrt(P)`, see `default_radius`).
+    /// Radius of the local sampler's ball, or the Gaussian proposals' standard deviation per
+    /// coordinate (default: a spread of a tenth of the widest box side per coordinate, the
+    /// ball's radius times `sqrt(P)`, see `default_radius`).
     #[arg(long, allow_hyphen_values = true)]
     pub radius: Option<f32>,
+    /// The local sampler's proposal.
+    #[command(flatten)]
+    pub proposal: ProposalArgs,
+    /// The prior.
+    #[command(flatten)]
+    pub prior: PriorArgs,
     /// Histogram bins `K` of the entropy criterion (at least 1).
     #[arg(long, default_value_t = 10, allow_hyphen_values = true)]
     pub bins: i64,
@@ -121,6 +132,8 @@ impl PosteriorArgs {
             burn_in: count_flag("--burn-in", self.burn_in, 0, max)? as u32,
             thinning: count_flag("--thinning", self.thinning, 1, max)? as u32,
             radius: self.radius,
+            proposal: self.proposal.proposal,
+            prior: self.prior.spec()?,
             bins: count_flag("--bins", self.bins, 1, MAX_BINS as i64)? as usize,
             max_iterations: count_flag("--max-iterations", self.max_iterations, 1, max)? as u32,
             tolerance: self.tolerance,
@@ -147,8 +160,13 @@ pub struct PosteriorSettings {
     pub burn_in: u32,
     /// MCMC thinning (at least 1).
     pub thinning: u32,
-    /// Local-sampler radius; `None` for [`default_radius`].
+    /// Local-sampler radius (the ball's) or standard deviation (the Gaussians'); `None` for
+    /// the default spread ([`crate::sampling::local_options`]).
     pub radius: Option<f32>,
+    /// The local sampler's proposal.
+    pub proposal: ProposalChoice,
+    /// The prior.
+    pub prior: PriorSpec,
     /// `K >= 1`.
     pub bins: usize,
     /// MAP iteration limit (local).
@@ -170,6 +188,8 @@ impl PosteriorSettings {
             burn_in: 500,
             thinning: 5,
             radius: None,
+            proposal: ProposalChoice::Ball,
+            prior: PriorSpec::Box,
             bins: 10,
             max_iterations: 200,
             tolerance: 1e-5,
@@ -290,7 +310,8 @@ pub fn estimate_posterior(
     let reward_kind = model.kind();
     let reward_len = model.reward_len();
     let (lo, hi) = parse_bounds(&settings.bounds, p)?;
-    let prior = BoxPrior::per_parameter(&lo, &hi).context("--bounds")?;
+    let storage = PriorStorage::for_file(&settings.prior, &lo, &hi, file, &mdp)?;
+    let prior = storage.prior()?;
     if let Some(w) = warm_theta {
         if w.len() != p {
             return Err(CliError::input(format!(
@@ -333,29 +354,14 @@ pub fn estimate_posterior(
             (inference, snap_to_grid(&start, &lo, &hi, delta))
         }
         Method::Local => {
-            let radius = match settings.radius {
-                Some(r) => r,
-                None => {
-                    let r = default_radius(&lo, &hi);
-                    if !(r.is_finite() && r > 0.0) {
-                        return Err(CliError::input(
-                            "--radius: the default (from the widest box side) of a flat box is 0; give --radius",
-                        ));
-                    }
-                    r
-                }
-            };
+            let local = local_options(settings.proposal, settings.radius, &lo, &hi)?;
             let start = match warm_theta {
                 Some(w) => w.to_vec(),
                 None => jittered_start(&prior, p, rng),
             };
             let inference = Inference::Local {
                 map: map_options(settings.max_iterations),
-                local: LocalOptions {
-                    radius,
-                    proposal: LocalProposal::UniformBall,
-                    off_box: OffBox::Clamp,
-                },
+                local,
                 samples: settings.samples as u32,
             };
             (inference, start)
@@ -436,8 +442,8 @@ pub struct Ascent {
 
 /// The MAP by gradient ascent from `theta` (updated in place) with the default options and
 /// `max_iterations` steps, in cold workspaces.
-pub fn ascend<M: RewardModel>(
-    posterior: Posterior<'_, Problem<'_, M>, BoxPrior<'_>>,
+pub fn ascend<M: RewardModel, P: Prior>(
+    posterior: Posterior<'_, Problem<'_, M>, P>,
     max_iterations: u32,
     theta: &mut [f32],
 ) -> Result<Ascent, CliError> {

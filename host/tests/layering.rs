@@ -13,6 +13,11 @@ const LEAVES: &[&str] = &[
     "posterior_step",
     "rendering",
     "optimal",
+    "priors",
+    "criteria",
+    "sampling",
+    "rewards",
+    "metrics",
     "io",
 ];
 

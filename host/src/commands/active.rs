@@ -14,22 +14,22 @@ use std::path::{Path, PathBuf};
 
 use active_irl_core::active::{ActiveLearner, BoltzmannExpert, DemoStore, Expert};
 use active_irl_core::posterior::Inference;
-use active_irl_core::query::Strategy;
-use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
+use active_irl_core::sampler::{WalkOptions, WalkStep};
 use active_irl_core::{BoxPrior, MapOptions, Pair, Problem, RewardModel, solve};
 use clap::ValueEnum;
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::{Value, json};
 
+use crate::criteria::{CriterionArgs, CriterionChoice, CriterionScratch, check_alpha};
 use crate::errors::{CliError, Context};
 use crate::io::{self, MdpFile};
 use crate::memory::{DEMO_CAPACITY, LearnerMemory};
 use crate::model::{ModelChoice, ModelInputs};
+use crate::priors::{PriorArgs, PriorSpec, PriorStorage};
 use crate::rendering::{grid_picture, json_line};
-use crate::setup::{
-    check_eta, default_radius, jittered_start, parse_bounds, positive, snap_to_grid, target_q,
-};
+use crate::sampling::{ProposalArgs, local_options};
+use crate::setup::{check_eta, jittered_start, parse_bounds, positive, snap_to_grid, target_q};
 
 /// Who answers the queries.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -38,14 +38,8 @@ pub enum ExpertKind {
     Human,
 }
 
-/// The two query strategies.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum StrategyChoice {
-    /// The states of largest `Hbar` (eq. 11).
-    Entropy,
-    /// Uniformly random states (the baseline).
-    Random,
-}
+/// The query strategies: the criteria of [`crate::criteria`].
+pub type StrategyChoice = CriterionChoice;
 
 /// Flags of `active`.
 #[derive(clap::Args, Debug, Clone)]
@@ -98,9 +92,15 @@ pub struct Args {
     /// The reward model.
     #[arg(long, value_enum, default_value_t = ModelChoice::Tabular)]
     pub model: ModelChoice,
-    /// The query strategy.
+    /// The prior.
+    #[command(flatten)]
+    pub prior: PriorArgs,
+    /// The query criterion.
     #[arg(long, value_enum, default_value_t = StrategyChoice::Entropy)]
     pub strategy: StrategyChoice,
+    /// The criterion's parameters.
+    #[command(flatten)]
+    pub criterion: CriterionArgs,
     /// Posterior samples `N` per iteration.
     #[arg(long, default_value_t = 100)]
     pub samples: u32,
@@ -113,10 +113,14 @@ pub struct Args {
     /// PolicyWalk's steps between kept samples.
     #[arg(long, default_value_t = 5)]
     pub thinning: u32,
-    /// The local sampler's ball radius (default: a tenth of the widest box side times
-    /// `sqrt(P)`, so that each parameter moves by about a tenth of its side).
+    /// The local sampler's ball radius, or the Gaussian proposals' standard deviation per
+    /// coordinate (default: a tenth of the widest box side per coordinate, the ball's radius
+    /// times `sqrt(P)`).
     #[arg(long, allow_hyphen_values = true)]
     pub radius: Option<f32>,
+    /// The local sampler's proposal.
+    #[command(flatten)]
+    pub proposal: ProposalArgs,
     /// Histogram bins `K` of the entropy criterion.
     #[arg(long, default_value_t = 10)]
     pub bins: usize,
@@ -323,6 +327,10 @@ pub struct LoopSettings {
     pub inference: Inference,
     /// The query criterion.
     pub strategy: StrategyChoice,
+    /// The value at risk's quantile.
+    pub alpha: f32,
+    /// The prior.
+    pub prior: PriorSpec,
     /// Histogram bins `K` of the entropy criterion.
     pub bins: usize,
     /// The learner's `eta`.
@@ -368,14 +376,9 @@ fn build_settings(
             samples: args.samples,
         }
     } else {
-        let radius = positive("--radius", args.radius.unwrap_or(default_radius(&lo, &hi)))?;
         Inference::Local {
             map: MapOptions::DEFAULT,
-            local: LocalOptions {
-                radius,
-                proposal: LocalProposal::UniformBall,
-                off_box: OffBox::Clamp,
-            },
+            local: local_options(args.proposal.proposal, args.radius, &lo, &hi)?,
             samples: args.samples,
         }
     };
@@ -388,6 +391,12 @@ fn build_settings(
     Ok(LoopSettings {
         inference,
         strategy,
+        alpha: check_alpha(args.criterion.alpha)?,
+        prior: {
+            let prior = args.prior.spec()?;
+            prior.check_dims(num_params, num_states)?;
+            prior
+        },
         bins: args.bins,
         eta: args.eta,
         lo,
@@ -429,26 +438,25 @@ pub fn run_loop<M: RewardModel, E: Expert<Error = CliError>>(
 ) -> Result<ActiveOutcome, CliError> {
     let mdp = file.mdp().context("mdp")?;
     let (s, a, p) = (mdp.num_states(), mdp.num_actions(), model.num_params());
-    let prior = BoxPrior::per_parameter(&settings.lo, &settings.hi).context("--bounds")?;
+    let storage = PriorStorage::for_file(&settings.prior, &settings.lo, &settings.hi, file, &mdp)?;
+    let prior = storage.prior()?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(settings.seed);
     let start = loop_start(settings, &mut rng)?;
     let reward_len = model.reward_len();
+    let samples = settings.inference.samples() as usize;
     let mut memory = LearnerMemory::new(s, a, p, settings.bins, reward_len, settings.queries);
+    if settings.strategy.needs_losses() {
+        memory = memory.keep_losses(samples);
+    }
+    let mut scratch = CriterionScratch::new(settings.strategy, samples);
+    let strategy = scratch.strategy(settings.strategy, settings.alpha)?;
     let buffers = memory
         .buffers(&start, demo.as_mut_view())
         .context("buffers")?;
     let problem = Problem::new_checked(mdp, model, settings.eta).context("learner")?;
-    let mut learner = ActiveLearner::new_checked(
-        problem,
-        prior,
-        match settings.strategy {
-            StrategyChoice::Entropy => Strategy::Entropy,
-            StrategyChoice::Random => Strategy::Random,
-        },
-        settings.inference,
-        buffers,
-    )
-    .context("learner")?;
+    let mut learner =
+        ActiveLearner::new_checked(problem, prior, strategy, settings.inference, buffers)
+            .context("learner")?;
     let mut records = Vec::new();
     for _ in 0..settings.iterations {
         let before = learner.demonstration().len();

@@ -10,6 +10,7 @@ use serde_json::Value;
 use crate::errors::{CliError, Context};
 use crate::io::{Features, Grid, MdpFile, RewardData};
 use crate::rendering::json_line;
+use crate::rewards::{smooth_reward, uniform_reward};
 
 /// Flags of `gen`.
 #[derive(clap::Args, Debug)]
@@ -42,7 +43,7 @@ pub enum GenKind {
         /// The goal cell `X,Y` (a random one when absent).
         #[arg(long, value_delimiter = ',')]
         goal: Option<Vec<usize>>,
-        /// Seed of the random reward or goal.
+        /// Seed of the random, smooth or goal reward.
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
@@ -73,6 +74,9 @@ pub enum GenReward {
     Random,
     /// 1 at the goal cell, 0 elsewhere.
     Goal,
+    /// A sum of 2 to 3 Gaussian bumps (standard deviation 1.5 to 3 cells, amplitudes
+    /// uniform in +-[0.3, 1], the first positive), rescaled to `[0, 1]`.
+    Smooth,
 }
 
 /// Runs `gen` and returns the MDP file it prints on stdout.
@@ -97,11 +101,8 @@ fn generate(kind: &GenKind) -> Result<Value, CliError> {
             let n = world.num_states();
             let reward = match reward {
                 GenReward::None => None,
-                GenReward::Random => Some(
-                    (0..n)
-                        .map(|_| active_irl_core::random::uniform01(&mut rng))
-                        .collect::<Vec<f32>>(),
-                ),
+                GenReward::Random => Some(uniform_reward(n, &mut rng)),
+                GenReward::Smooth => Some(smooth_reward(*width, *height, &mut rng)),
                 GenReward::Goal => {
                     let cell = match goal.as_deref() {
                         Some([x, y]) => world.state(*x, *y).ok_or_else(|| {

@@ -1,9 +1,9 @@
-//! `map`: the MAP reward by projected gradient ascent on a box prior, for the tabular,
-//! linear or quadratic model.
+//! `map`: the MAP reward by projected gradient ascent on the prior (`--prior`, the uniform box
+//! by default), for the tabular, linear or quadratic model.
 
 use std::path::PathBuf;
 
-use active_irl_core::{BoxPrior, Demonstration, Pair, Posterior, RewardModel, SolveOptions};
+use active_irl_core::{Demonstration, Pair, Posterior, RewardModel, SolveOptions};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::json;
@@ -12,6 +12,7 @@ use crate::errors::{CliError, Context};
 use crate::io::{self, MdpFile};
 use crate::model::{FileModel, ModelChoice, ModelInputs};
 use crate::posterior_step::ascend;
+use crate::priors::{PriorArgs, PriorStorage};
 use crate::rendering::{grid_picture, json_line, rows, value_policy_table};
 use crate::setup::{check_eta, check_tolerance, host_problem, jittered_start, parse_bounds};
 
@@ -36,6 +37,9 @@ pub struct Args {
     /// The reward model.
     #[arg(long, value_enum, default_value_t = ModelChoice::Tabular)]
     pub model: ModelChoice,
+    /// The prior.
+    #[command(flatten)]
+    pub prior: PriorArgs,
     /// Seed of the start's jitter around the box centre.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -125,7 +129,8 @@ fn run_map(
     let demo = Demonstration::new_checked(&mdp, pairs).context("demo")?;
     let p = model.num_params();
     let (lo, hi) = parse_bounds(&args.bounds, p)?;
-    let prior = BoxPrior::per_parameter(&lo, &hi).context("--bounds")?;
+    let storage = PriorStorage::for_file(&args.prior.spec()?, &lo, &hi, file, &mdp)?;
+    let prior = storage.prior()?;
     let problem = host_problem(mdp, model, args.eta, options)?;
     let posterior = Posterior::new_checked(&problem, &prior, demo).context("demo")?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(args.seed);

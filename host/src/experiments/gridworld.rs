@@ -7,7 +7,8 @@
 //! draws `N` cells uniformly within Chebyshev distance `--neighbourhood` of the MAP cell and
 //! weights them by their likelihood (self-normalised: the proposal is uniform).
 //!
-//! `--reward general`: `r in [0, 1]^S` with a uniform prior on the box; the core
+//! `--reward general`: `r in [0, 1]^S` with a uniform prior on the box (or `--prior gmrf` /
+//! `gaussian` inside it, [`crate::priors`]); the core
 //! `ActiveLearner` with the tabular model, the projected gradient MAP and the local sampler in
 //! reward space (a uniform ball of radius `--radius`, clamped into the box).
 //!
@@ -28,9 +29,7 @@ use active_irl_core::posterior::Inference;
 use active_irl_core::query::Strategy;
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox};
 use active_irl_core::worlds::World;
-use active_irl_core::{
-    BoxPrior, MapOptions, Pair, Problem, Reward, RewardKind, Tabular, random, solve,
-};
+use active_irl_core::{MapOptions, Pair, Problem, Reward, RewardKind, Tabular, random, solve};
 use clap::{Args, ValueEnum};
 use plotters::prelude::*;
 use rand_core::SeedableRng;
@@ -44,6 +43,7 @@ use super::common::{
 };
 use crate::errors::{CliError, Context};
 use crate::memory::{DEMO_CAPACITY, LearnerMemory};
+use crate::priors::{GraphSource, HostPrior, PriorArgs, PriorSpec, PriorStorage};
 use crate::setup::{check_eta, jittered_start, positive};
 
 /// The two reward families of section 4.3.
@@ -61,6 +61,9 @@ pub struct GridworldArgs {
     /// The reward family.
     #[arg(long, value_enum, default_value_t = GridReward::Goal)]
     pub reward: GridReward,
+    /// The prior of the general reward (the goal reward's is uniform over the cells).
+    #[command(flatten)]
+    pub prior: PriorArgs,
     /// The grid side (default: 15 for goal, 10 for general).
     #[arg(long)]
     pub size: Option<usize>,
@@ -116,6 +119,7 @@ pub struct GridworldArgs {
 #[derive(Clone, Debug)]
 struct Settings {
     reward: GridReward,
+    prior: PriorSpec,
     size: usize,
     samples: usize,
     queries: usize,
@@ -139,8 +143,15 @@ impl Settings {
         let goal = a.reward == GridReward::Goal;
         let size = a.size.unwrap_or(if goal { 15 } else { 10 });
         let s = size * size;
+        let prior = a.prior.spec()?;
+        if goal && prior != PriorSpec::Box {
+            return Err(CliError::input(
+                "--prior: the goal reward's prior is uniform over the cells; --prior is for --reward general",
+            ));
+        }
         let settings = Settings {
             reward: a.reward,
+            prior,
             size,
             samples: a.samples.unwrap_or(if goal { 15 } else { 40 }),
             queries: a.queries_per_iter.unwrap_or(if goal { 10 } else { 2 }),
@@ -392,6 +403,7 @@ fn solve_argmax(v: &[f32]) -> usize {
 fn general_trial(
     settings: &Settings,
     mdp: active_irl_core::Mdp<'_>,
+    prior: HostPrior<'_>,
     grid: &GridMdp,
     trial: u64,
     which: Which,
@@ -412,7 +424,6 @@ fn general_trial(
         let _ = demo.push(Pair { state: x, action });
     }
     let model = Tabular::new(RewardKind::State, s, 4);
-    let prior = BoxPrior::uniform(0.0, 1.0)?;
     let inference = Inference::Local {
         map: MapOptions::DEFAULT,
         local: LocalOptions {
@@ -486,6 +497,16 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
         None
     };
     let table_solves = if goal { s as u64 } else { 0 };
+    let storage = PriorStorage::new(
+        &st.prior,
+        &vec![0.0; s],
+        &vec![1.0; s],
+        GraphSource::Grid {
+            width: st.size,
+            height: st.size,
+        },
+    )?;
+    let prior = storage.prior()?;
     let jobs: Vec<(u64, Which)> = (0..st.trials as u64)
         .flat_map(|t| [(t, Which::Active), (t, Which::Random)])
         .collect();
@@ -495,7 +516,7 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
         .map(|&(t, which)| {
             let r = match &tables {
                 Some(tables) => goal_trial(&st, &grid, tables, t, which),
-                None => general_trial(&st, mdp, &grid, t, which),
+                None => general_trial(&st, mdp, prior, &grid, t, which),
             };
             bar.inc(1);
             r
@@ -578,6 +599,7 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
         "experiment": if goal { "gridworld-goal" } else { "gridworld-general" },
         "settings": {
             "reward": if goal { "goal" } else { "general" },
+            "prior": st.prior,
             "size": st.size, "states": s, "samples": st.samples,
             "queries_per_iter": st.queries, "trials": st.trials, "seed": st.seed,
             "slip": st.slip, "gamma": st.gamma, "eta": st.eta, "expert_eta": st.expert_eta,

@@ -6,6 +6,7 @@
 //! their own seed ([`common::trial_seed`]), so the results do not depend on the number of threads.
 
 pub mod common;
+pub mod compare;
 pub mod cost;
 pub mod gridworld;
 pub mod puddle;
@@ -34,6 +35,12 @@ pub enum ExperimentKind {
     Cost(cost::CostArgs),
     /// Section 4.2: the puddle world, fitted Q-iteration and Algorithm 1 (Figure 5).
     Puddle(puddle::PuddleArgs),
+    /// Beyond the paper: every query criterion on the same trials (same target, initial
+    /// demonstration and learner per trial), with a choice of prior; `--shard K/N` runs a
+    /// part of the trials.
+    Compare(compare::CompareArgs),
+    /// Joins the shards of `experiment compare --shard K/N` into the output of one run.
+    Merge(compare::MergeArgs),
 }
 
 /// Runs one experiment and returns what it prints on stdout.
@@ -43,5 +50,7 @@ pub fn run(args: &ExperimentArgs) -> Result<String, CliError> {
         ExperimentKind::Gridworld(a) => gridworld::run(a),
         ExperimentKind::Cost(a) => cost::run(a),
         ExperimentKind::Puddle(a) => puddle::run(a),
+        ExperimentKind::Compare(a) => compare::run(a),
+        ExperimentKind::Merge(a) => compare::merge(a),
     }
 }

@@ -3,6 +3,7 @@
 //! (`tests/src/`).
 
 mod active;
+mod beyond;
 mod cli_active;
 mod cli_bad_input;
 mod cli_posterior;
