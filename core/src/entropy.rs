@@ -58,7 +58,13 @@ impl<'b> PosteriorSummary<'b> {
         bins: usize,
         reward_len: usize,
     ) -> usize {
-        num_states * num_actions * bins + 3 * num_states * num_actions + num_states + reward_len
+        // Saturating: no buffer has the length of an overflow, so `new_checked` refuses it
+        // (and the debug build has no overflow panic here).
+        let sa = num_states.saturating_mul(num_actions);
+        sa.saturating_mul(bins)
+            .saturating_add(sa.saturating_mul(3))
+            .saturating_add(num_states)
+            .saturating_add(reward_len)
     }
 
     /// Splits `buffer` (exactly [`required_len`](Self::required_len) long) into the
@@ -94,7 +100,7 @@ impl<'b> PosteriorSummary<'b> {
         })?;
         let len = sa
             .checked_mul(bins)
-            .and_then(|h| h.checked_add(3 * sa))
+            .and_then(|h| sa.checked_mul(3).and_then(|t| h.checked_add(t)))
             .and_then(|h| h.checked_add(num_states))
             .and_then(|n| n.checked_add(reward_len))
             .ok_or(Error::Count {
@@ -105,11 +111,18 @@ impl<'b> PosteriorSummary<'b> {
             })?;
         check_len(Field::Buffer, buffer, len)?;
         buffer.fill(0.0);
-        let (histogram, rest) = buffer.split_at_mut(sa * bins);
-        let (policy_sum, rest) = rest.split_at_mut(sa);
-        let (policy_square_sum, rest) = rest.split_at_mut(sa);
-        let (policy_scratch, rest) = rest.split_at_mut(sa);
-        let (policy_entropy_sum, reward_sum) = rest.split_at_mut(num_states);
+        // The parts add up to `len` (checked); the checked splits have no panic path.
+        let short = Error::Shape {
+            field: Field::Buffer,
+            expected: len,
+            got: buffer.len(),
+        };
+        let (histogram, rest) = buffer.split_at_mut_checked(sa * bins).ok_or(short)?;
+        let (policy_sum, rest) = rest.split_at_mut_checked(sa).ok_or(short)?;
+        let (policy_square_sum, rest) = rest.split_at_mut_checked(sa).ok_or(short)?;
+        let (policy_scratch, rest) = rest.split_at_mut_checked(sa).ok_or(short)?;
+        let (policy_entropy_sum, reward_sum) =
+            rest.split_at_mut_checked(num_states).ok_or(short)?;
         Ok(PosteriorSummary {
             num_states,
             num_actions,
@@ -163,7 +176,9 @@ impl<'b> PosteriorSummary<'b> {
     ) -> Result<(), Error> {
         check_len(Field::Policy, policy, self.policy_sum.len())?;
         crate::error::check_finite(Field::Policy, policy)?;
-        self.policy_scratch.copy_from_slice(policy);
+        // Equal lengths (the scratch is as long as `policy_sum`): a copy without a length
+        // assertion.
+        crate::error::copy_checked(self.policy_scratch, policy);
         self.add_scratch(reward, log_weight)
     }
 
@@ -198,10 +213,20 @@ impl<'b> PosteriorSummary<'b> {
         let w = math::exp(log_weight - self.log_scale);
         self.weight_sum += w;
         let k = self.bins;
-        for (i, &p) in self.policy_scratch.iter().enumerate() {
-            self.histogram[i * k + bin_index(p as f64, k)] += w;
-            self.policy_sum[i] += w * p;
-            self.policy_square_sum[i] += w * p * p;
+        // The histogram has `k >= 1` bins per entry of the policy (checked at construction);
+        // zipped chunks and `get_mut` instead of indices leave no bounds check to survive.
+        let entries = self
+            .policy_scratch
+            .iter()
+            .zip(self.histogram.chunks_exact_mut(k.max(1)))
+            .zip(self.policy_sum.iter_mut())
+            .zip(self.policy_square_sum.iter_mut());
+        for (((&p, bins), sum), square_sum) in entries {
+            if let Some(bin) = bins.get_mut(bin_index(p as f64, k)) {
+                *bin += w;
+            }
+            *sum += w * p;
+            *square_sum += w * p * p;
         }
         for (s, &r) in self.reward_sum.iter_mut().zip(reward) {
             *s += w * r;
@@ -210,7 +235,8 @@ impl<'b> PosteriorSummary<'b> {
         for (h, row) in self
             .policy_entropy_sum
             .iter_mut()
-            .zip(self.policy_scratch.chunks_exact(a_n))
+            // `a_n >= 1` (checked); `max(1)` lets the compiler drop the zero-size panic.
+            .zip(self.policy_scratch.chunks_exact(a_n.max(1)))
         {
             *h += w * shannon(row);
         }
@@ -297,7 +323,11 @@ impl<'b> PosteriorSummary<'b> {
         for (x, h) in out.iter_mut().enumerate() {
             let mut sum = 0.0f32;
             for a in 0..a_n {
-                let row = &self.histogram[(x * a_n + a) * k..(x * a_n + a + 1) * k];
+                // In range by construction; `get` has no panic path.
+                let row = self
+                    .histogram
+                    .get((x * a_n + a) * k..(x * a_n + a + 1) * k)
+                    .unwrap_or(&[]);
                 for &w in row {
                     if w > 0.0 {
                         let mu = w / total;
@@ -427,6 +457,99 @@ mod tests {
         for (p, b) in cases {
             assert_eq!(bin_index(p, k), b, "p = {p}");
         }
+    }
+
+    /// FORMATS.md: `p` is in bin 0 if `p <= 1/K`, else in bin `ceil(pK) - 1`, so every
+    /// interior edge `k/K` belongs to the lower bin `k - 1`, and the values just above it to
+    /// bin `k`. Checked for every `k` of every `K` up to 64 on `f32` probabilities (what the
+    /// core bins): the `f32` nearest to `k/K`, whose bin follows from whether it lies on, above
+    /// or below the edge (decided exactly: an `f32` times `K <= 64` is exact in `f64`), and
+    /// its two `f32` neighbours; and on the `f64` values `k/K` that are exact edges
+    /// (`(k/K) K == k`). Catches `floor(pK)` for `ceil(pK) - 1`.
+    #[test]
+    fn interior_bin_edges_go_to_the_lower_bin() {
+        let mut exact_edges = 0;
+        for bins in 1..=64usize {
+            for k in 1..=bins {
+                // Where an f32 lies against the edge k/K decides its bin by the definition.
+                let expected = |p: f32| {
+                    let scaled = p as f64 * bins as f64;
+                    let edge = k as f64;
+                    if scaled == edge || (scaled < edge && scaled > edge - 1.0) {
+                        k - 1
+                    } else if scaled > edge && scaled < edge + 1.0 {
+                        k
+                    } else {
+                        unreachable!("{p} is not next to {k}/{bins}")
+                    }
+                };
+                let p = k as f32 / bins as f32;
+                if p as f64 * bins as f64 == k as f64 {
+                    exact_edges += 1;
+                }
+                assert_eq!(bin_index(p as f64, bins), expected(p), "f32 {k}/{bins}");
+                let below = f32::from_bits(p.to_bits() - 1);
+                assert_eq!(
+                    bin_index(below as f64, bins),
+                    expected(below),
+                    "below {k}/{bins}"
+                );
+                if k < bins {
+                    let above = f32::from_bits(p.to_bits() + 1);
+                    assert_eq!(
+                        bin_index(above as f64, bins),
+                        expected(above),
+                        "above {k}/{bins}"
+                    );
+                }
+                let p = k as f64 / bins as f64;
+                if p * bins as f64 == k as f64 {
+                    assert_eq!(bin_index(p, bins), k - 1, "f64 edge {k}/{bins}");
+                }
+            }
+        }
+        // The powers of two and the other exact f32 edges: enough to make the edge rule bite.
+        assert!(exact_edges >= 250, "{exact_edges} exact f32 edges");
+    }
+
+    /// Two tied best actions give `p = 0.5` exactly: with `K = 2` the edge `1/K` (bin 0), with
+    /// `K = 4` the interior edge `2/4` (bin 1), in both cases the bin of `0.45`. A summary of a
+    /// tied sample `(0.5, 0.5, 0)` and an untied one `(0.45, 0.45, 0.1)` then puts every
+    /// action's two values in one bin, so `Hbar = 0`; with an edge in the upper bin, both
+    /// tied actions split their two samples between two bins, and `Hbar = 2 ln 2 / 3`.
+    #[test]
+    fn a_tie_gives_one_half_in_the_lower_bin() {
+        // The tie through the Boltzmann policy: Q = (1, 1, -1) at eta 100, so the third
+        // action's weight exp(-200) is 0 in f32 and the tied pair gets 1/2 each, exactly.
+        let q = [1.0f32, 1.0, -1.0];
+        let tied = crate::BoltzmannPolicy::new_checked(&q, 3, 100.0).unwrap();
+        let mut p = [0.0f32; 3];
+        tied.write_probs(&mut p).unwrap();
+        assert_eq!(p, [0.5, 0.5, 0.0]);
+        let mut buf = [0.0f32; PosteriorSummary::required_len(1, 3, 2, 0)];
+        let mut s = PosteriorSummary::new_checked(1, 3, 2, 0, &mut buf).unwrap();
+        s.add(&p, &[]).unwrap();
+        s.add(&[0.45, 0.45, 0.1], &[]).unwrap();
+        let mut h = [1.0f32];
+        s.mean_entropy(&mut h).unwrap();
+        assert_eq!(h[0], 0.0, "0.5 and 0.45 share bin 0 of K = 2");
+        // The same two samples with K = 4: 0.5 is the edge 2/4 (bin 1) and 0.45 is in bin 1
+        // too; 0 and 0.1 are both in bin 0.
+        let mut buf = [0.0f32; PosteriorSummary::required_len(1, 3, 4, 0)];
+        let mut s = PosteriorSummary::new_checked(1, 3, 4, 0, &mut buf).unwrap();
+        s.add(&p, &[]).unwrap();
+        s.add(&[0.45, 0.45, 0.1], &[]).unwrap();
+        s.mean_entropy(&mut h).unwrap();
+        assert_eq!(h[0], 0.0, "0.5 and 0.45 share bin 1 of K = 4");
+        // Control: 0.55 is past the edge (bin 2), so a sample (0.55, 0.45, 0) beside the
+        // tie splits action 0's histogram evenly and leaves the others in one bin:
+        // Hbar = ln 2 / 3.
+        s.clear();
+        s.add(&p, &[]).unwrap();
+        s.add(&[0.55, 0.45, 0.0], &[]).unwrap();
+        s.mean_entropy(&mut h).unwrap();
+        let want = core::f32::consts::LN_2 / 3.0;
+        assert!((h[0] - want).abs() < 1e-6, "{} vs {want}", h[0]);
     }
 
     #[test]

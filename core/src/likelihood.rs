@@ -28,7 +28,7 @@ impl<'a> BoltzmannPolicy<'a> {
                 got: num_actions,
             });
         }
-        if q.is_empty() || q.len() % num_actions != 0 {
+        if q.is_empty() || !q.len().is_multiple_of(num_actions) {
             let rows = (q.len() / num_actions).max(1);
             return Err(Error::Shape {
                 field: Field::Q,
@@ -47,7 +47,8 @@ impl<'a> BoltzmannPolicy<'a> {
 
     /// The number of states of the table.
     pub fn num_states(&self) -> usize {
-        self.q.len() / self.num_actions
+        // `num_actions >= 1` (checked); `checked_div` lets the compiler drop the panic path.
+        self.q.len().checked_div(self.num_actions).unwrap_or(0)
     }
 
     /// The number of actions.
@@ -60,15 +61,30 @@ impl<'a> BoltzmannPolicy<'a> {
         self.eta
     }
 
+    /// Row `x` of `Q` (empty out of range: callers pass checked states, and `get` has no
+    /// panic path).
     fn row(&self, x: usize) -> &'a [f32] {
-        &self.q[x * self.num_actions..(x + 1) * self.num_actions]
+        let n = self.num_actions;
+        self.q.get(x * n..(x + 1) * n).unwrap_or(&[])
+    }
+
+    /// `eta (q - m)` for a difference `q - m <= 0`; 0 for `eta = 0` even when the difference
+    /// overflowed to `-inf` (a row of finite `Q` spread wider than `f32`'s range, found by
+    /// fuzzing), where the product would be NaN: the `eta = 0` policy is uniform.
+    #[inline(always)]
+    fn scaled(&self, difference: f32) -> f32 {
+        if self.eta == 0.0 && difference == f32::NEG_INFINITY {
+            0.0
+        } else {
+            self.eta * difference
+        }
     }
 
     /// `ln sum_b exp(eta (Q(x,b) - max_c Q(x,c)))`, and that max.
     fn log_normaliser(&self, x: usize) -> (f32, f32) {
         let q_x = self.row(x);
         let m = q_x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        let s: f32 = q_x.iter().map(|&q| math::exp(self.eta * (q - m))).sum();
+        let s: f32 = q_x.iter().map(|&q| math::exp(self.scaled(q - m))).sum();
         (m, math::ln(s))
     }
 
@@ -78,16 +94,18 @@ impl<'a> BoltzmannPolicy<'a> {
             return None;
         }
         let (m, lse) = self.log_normaliser(x);
-        Some(self.eta * (self.row(x)[a] - m) - lse)
+        let q = self.row(x).get(a).copied().unwrap_or(f32::NEG_INFINITY);
+        Some(self.scaled(q - m) - lse)
     }
 
     /// Writes `ln L(x, a)` for every state-action (length `S * A`).
     pub fn write_log_probs(&self, out: &mut [f32]) -> Result<(), Error> {
         check_len(Field::Buffer, out, self.q.len())?;
-        for (x, out_x) in out.chunks_exact_mut(self.num_actions).enumerate() {
+        // `num_actions >= 1` (checked); `max(1)` lets the compiler drop the zero-chunk panic.
+        for (x, out_x) in out.chunks_exact_mut(self.num_actions.max(1)).enumerate() {
             let (m, lse) = self.log_normaliser(x);
             for (o, &q) in out_x.iter_mut().zip(self.row(x)) {
-                *o = self.eta * (q - m) - lse;
+                *o = self.scaled(q - m) - lse;
             }
         }
         Ok(())
@@ -113,7 +131,7 @@ impl<'a> BoltzmannPolicy<'a> {
         }
         let (m, lse) = self.log_normaliser(x);
         for (o, &q) in out.iter_mut().zip(self.row(x)) {
-            *o = math::exp(self.eta * (q - m) - lse);
+            *o = math::exp(self.scaled(q - m) - lse);
         }
         Ok(())
     }
@@ -154,7 +172,9 @@ impl<'a> BoltzmannPolicy<'a> {
         math::sum(demo.pairs().iter().map(|p| {
             let (x, a) = (p.state as usize, p.action as usize);
             let (m, lse) = self.log_normaliser(x);
-            self.eta * (self.row(x)[a] - m) - lse
+            // Checked pairs are in range; `get` has no panic path.
+            let q = self.row(x).get(a).copied().unwrap_or(f32::NEG_INFINITY);
+            self.scaled(q - m) - lse
         }))
     }
 
@@ -172,9 +192,13 @@ impl<'a> BoltzmannPolicy<'a> {
     /// number of pairs.
     pub(crate) fn dloglik_dq_unchecked(&self, demo: &Demonstration<'_>, out: &mut [f32]) {
         out.fill(0.0);
-        let a_n = self.num_actions;
+        // `num_actions >= 1` (checked); `max(1)` lets the compiler drop the zero-chunk panic.
+        let a_n = self.num_actions.max(1);
         for p in demo.pairs() {
-            out[p.state as usize * a_n + p.action as usize] += 1.0;
+            // Checked pairs are in range; `get_mut` has no panic path.
+            if let Some(c) = out.get_mut(p.state as usize * a_n + p.action as usize) {
+                *c += 1.0;
+            }
         }
         for (x, counts) in out.chunks_exact_mut(a_n).enumerate() {
             let n: f32 = counts.iter().sum();
@@ -183,7 +207,7 @@ impl<'a> BoltzmannPolicy<'a> {
             }
             let (m, lse) = self.log_normaliser(x);
             for (o, &q) in counts.iter_mut().zip(self.row(x)) {
-                *o = self.eta * (*o - n * math::exp(self.eta * (q - m) - lse));
+                *o = self.eta * (*o - n * math::exp(self.scaled(q - m) - lse));
             }
         }
     }
@@ -205,4 +229,23 @@ pub fn check_eta(eta: f32) -> Result<(), Error> {
         });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eta_zero_is_uniform_even_when_a_row_of_q_spans_more_than_f32() {
+        // Found by fuzzing: Q(x, b) - max Q(x, .) overflowed to -inf and 0 * -inf was NaN.
+        let q = [-1.7095956e38f32, 3.3839237e38, 0.0, 1.0];
+        let pi = BoltzmannPolicy::new_checked(&q, 4, 0.0).unwrap();
+        let mut p = [0.0f32; 4];
+        pi.write_probs(&mut p).unwrap();
+        assert_eq!(p, [0.25; 4]);
+        // With eta > 0 the far action's probability underflows to 0, as it should.
+        let pi = BoltzmannPolicy::new_checked(&q, 4, 1.0).unwrap();
+        pi.write_probs(&mut p).unwrap();
+        assert_eq!(p, [0.0, 1.0, 0.0, 0.0]);
+    }
 }

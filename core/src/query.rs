@@ -248,21 +248,38 @@ impl Criterion for ValueAtRisk<'_> {
                 *slot = (loss, w);
                 total += w;
             }
-            scratch.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-            // The smallest loss whose cumulative weight reaches alpha of the total.
-            let target = self.alpha * total;
-            let mut acc = 0.0f32;
-            *o = scratch.last().map_or(0.0, |p| p.0);
-            for &(loss, w) in scratch.iter() {
-                acc += w;
-                if acc >= target && w > 0.0 {
-                    *o = loss;
-                    break;
-                }
-            }
+            *o = weighted_quantile(scratch, self.alpha * total);
         }
         Ok(())
     }
+}
+
+/// The smallest loss whose cumulative weight, over the samples in the order of `(loss,
+/// index)`, reaches `target`, among the samples of positive weight; the largest loss when
+/// none does. `O(N^2)` without sorting: a sort's panic paths (`core`'s quicksort divides
+/// by a length it cannot prove nonzero) would be the only ones left in the core.
+fn weighted_quantile(samples: &[(f32, f32)], target: f32) -> f32 {
+    let mut quantile: Option<f32> = None;
+    let mut largest = f32::NEG_INFINITY;
+    for (k, &(loss, weight)) in samples.iter().enumerate() {
+        if loss.total_cmp(&largest).is_gt() {
+            largest = loss;
+        }
+        if !(weight > 0.0) || quantile.is_some_and(|q| q.total_cmp(&loss).is_le()) {
+            continue;
+        }
+        // The weight of the samples up to this one, this one included.
+        let mut reached = 0.0f32;
+        for (j, &(other, w)) in samples.iter().enumerate() {
+            if other.total_cmp(&loss).then(j.cmp(&k)).is_le() {
+                reached += w;
+            }
+        }
+        if reached >= target {
+            quantile = Some(loss);
+        }
+    }
+    quantile.unwrap_or(if samples.is_empty() { 0.0 } else { largest })
 }
 
 /// The core's criteria, chosen at run time.
@@ -361,17 +378,19 @@ fn check_selection(num_states: usize, out: &[u16]) -> Result<(), Error> {
 pub fn top_states(scores: &[f32], out: &mut [u16]) -> usize {
     let count = out.len().min(scores.len());
     for i in 0..count {
-        let mut best: Option<usize> = None;
+        // The best score is kept with its state rather than read back as `scores[b]` (a
+        // bounds check).
+        let mut best: Option<(usize, f32)> = None;
         for (x, &h) in scores.iter().enumerate() {
             if out[..i].iter().any(|&s| s as usize == x) {
                 continue;
             }
             // `>` keeps the lowest index among ties; NaN never wins.
-            if best.is_none_or(|b| h > scores[b]) {
-                best = Some(x);
+            if best.is_none_or(|(_, top)| h > top) {
+                best = Some((x, h));
             }
         }
-        out[i] = best.unwrap_or(0) as u16;
+        out[i] = best.map_or(0, |(x, _)| x) as u16;
     }
     count
 }
@@ -389,7 +408,11 @@ pub fn select_top<R: Rng + ?Sized>(
     check_selection(scores.len(), out)?;
     let q = out.len();
     top_states(scores, out);
-    let cut = scores[out[q - 1] as usize];
+    // `out` is not empty and holds states (checked, and written by `top_states`); `get` has
+    // no panic path.
+    let Some(&cut) = out.last().and_then(|&x| scores.get(x as usize)) else {
+        return Ok(());
+    };
     let sure = scores.iter().filter(|&&h| h > cut).count().min(q);
     let tied = scores.iter().filter(|&&h| h == cut).count();
     if tied > q - sure {
@@ -462,7 +485,23 @@ pub fn random_distinct<R: Rng + ?Sized>(
 
 #[cfg(test)]
 mod tests {
+    extern crate std;
+
     use super::*;
+
+    #[test]
+    fn weighted_quantile_is_the_sorted_scan() {
+        // Losses 3, 1, 2, 1 with weights 1, 2, 0, 1 (total 4): sorted by loss the cumulative
+        // weights are 2 (1), 3 (1), 3 (2, weight 0), 4 (3).
+        let samples = [(3.0, 1.0), (1.0, 2.0), (2.0, 0.0), (1.0, 1.0)];
+        assert_eq!(weighted_quantile(&samples, 0.5 * 4.0), 1.0);
+        assert_eq!(weighted_quantile(&samples, 0.75 * 4.0), 1.0);
+        assert_eq!(weighted_quantile(&samples, 0.95 * 4.0), 3.0);
+        // A zero-weight sample is never the quantile; none reaching the target: the largest.
+        assert_eq!(weighted_quantile(&[(5.0, 0.0), (4.0, 1.0)], 1.0), 4.0);
+        assert_eq!(weighted_quantile(&[(5.0, 1.0), (4.0, 1.0)], 9.0), 5.0);
+        assert_eq!(weighted_quantile(&[], 1.0), 0.0);
+    }
     use rand_core::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -492,6 +531,101 @@ mod tests {
         assert_eq!(seen, [false, true, true, true, false]);
         let mut out = [0u16; 6];
         assert!(select_top(&h, &mut out, &mut rng).is_err());
+    }
+
+    /// Pearson's statistic of `observed` counts against a uniform expectation.
+    fn chi_square_uniform(observed: &[u32]) -> f64 {
+        let n: u32 = observed.iter().sum();
+        let e = n as f64 / observed.len() as f64;
+        observed
+            .iter()
+            .map(|&o| (o as f64 - e) * (o as f64 - e) / e)
+            .sum()
+    }
+
+    /// The chi-square distribution's upper 1e-6 quantile for `df` degrees of freedom
+    /// (Wilson-Hilferty, within a few per cent): a uniform draw exceeds it about once in a
+    /// million seeds.
+    fn chi_square_critical(df: usize) -> f64 {
+        let (k, z) = (df as f64, 4.753_424_3);
+        let c = 2.0 / (9.0 * k);
+        k * libm::pow(1.0 - c + z * libm::sqrt(c), 3.0)
+    }
+
+    /// `select_top` keeps the states above the cut and draws the remaining slots uniformly,
+    /// without replacement, from the states tied at the cut: over 30,000 seeded selections
+    /// of 3 among one sure state and 6 tied ones (not contiguous, so that index order and a
+    /// uniform draw differ), every ordered pair of tied states in the two open slots comes
+    /// up `n / 30` times within the chi-square test's 1e-6 quantile (29 degrees of freedom),
+    /// and so does every state of a fully tied (collapsed) score vector with one query.
+    /// Catches ties taken in index order, a draw that never reaches the last tied state,
+    /// and a draw that ignores the states already chosen.
+    #[test]
+    fn ties_at_the_cut_are_drawn_uniformly() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(2009);
+        let h = [0.5f32, 0.1, 0.5, 0.9, 0.5, 0.5, 0.2, 0.5, 0.5];
+        let tied = [0usize, 2, 4, 5, 7, 8];
+        let n = 30_000;
+        let mut ordered = [0u32; 36];
+        let mut each = [0u32; 9];
+        for _ in 0..n {
+            let mut out = [0u16; 3];
+            select_top(&h, &mut out, &mut rng).unwrap();
+            assert_eq!(out[0], 3, "the sure state first: {out:?}");
+            let (i, j) = (out[1] as usize, out[2] as usize);
+            assert_ne!(i, j, "distinct: {out:?}");
+            let (pi, pj) = (
+                tied.iter().position(|&t| t == i).expect("a tied state"),
+                tied.iter().position(|&t| t == j).expect("a tied state"),
+            );
+            ordered[pi * 6 + pj] += 1;
+            each[i] += 1;
+            each[j] += 1;
+        }
+        // The 30 ordered pairs of distinct tied states (the diagonal stays empty).
+        let pairs: std::vec::Vec<u32> = (0..36)
+            .filter(|k| k / 6 != k % 6)
+            .map(|k| ordered[k])
+            .collect();
+        let stat = chi_square_uniform(&pairs);
+        assert!(
+            stat <= chi_square_critical(29),
+            "ordered pairs: chi-square {stat} > {} ({pairs:?})",
+            chi_square_critical(29)
+        );
+        let marginal: std::vec::Vec<u32> = tied.iter().map(|&t| each[t]).collect();
+        let stat = chi_square_uniform(&marginal);
+        assert!(
+            stat <= chi_square_critical(5),
+            "tied states: chi-square {stat} ({marginal:?})"
+        );
+        assert_eq!(each[1] + each[6], 0, "states below the cut never come up");
+
+        // A collapsed posterior: every score equal, one query.
+        let flat = [0.0f32; 10];
+        let mut counts = [0u32; 10];
+        for _ in 0..n {
+            let mut out = [0u16; 1];
+            select_top(&flat, &mut out, &mut rng).unwrap();
+            counts[out[0] as usize] += 1;
+        }
+        let stat = chi_square_uniform(&counts);
+        assert!(
+            stat <= chi_square_critical(9),
+            "flat scores: chi-square {stat} ({counts:?})"
+        );
+        // The paper's criterion selects the same way.
+        let mut counts = [0u32; 10];
+        for _ in 0..n {
+            let mut out = [0u16; 1];
+            Strategy::Entropy.select(&flat, &mut out, &mut rng).unwrap();
+            counts[out[0] as usize] += 1;
+        }
+        let stat = chi_square_uniform(&counts);
+        assert!(
+            stat <= chi_square_critical(9),
+            "Strategy::Entropy: chi-square {stat} ({counts:?})"
+        );
     }
 
     #[test]

@@ -10,7 +10,8 @@
 //!    [`experiments::common`] and never import each other;
 //! 4. the shared leaf modules: [`errors`], [`setup`], [`model`], [`memory`], [`evaluation`],
 //!    [`posterior_step`], [`rendering`], [`optimal`], [`priors`], [`criteria`],
-//!    [`sampling`], [`rewards`], [`metrics`] and [`io`] (the file formats); they
+//!    [`sampling`], [`rewards`], [`metrics`], [`output`] (every write) and [`io`] (the
+//!    file formats); they
 //!    import each other (without a cycle) and the core, never a command, an experiment or
 //!    the command line;
 //! 5. the core, `active-irl-core`.
@@ -27,6 +28,7 @@ pub mod memory;
 pub mod metrics;
 pub mod model;
 pub mod optimal;
+pub mod output;
 pub mod posterior_step;
 pub mod priors;
 pub mod rendering;

@@ -17,7 +17,7 @@
 
 use active_irl_core::map::{MapBuffers, pairs_len};
 use active_irl_core::posterior::{self, Inference, Sampling};
-use active_irl_core::query::top_states;
+use active_irl_core::query::{Criterion, PosteriorView, top_states};
 use active_irl_core::sampler::{WalkOptions, WalkStep};
 use active_irl_core::{
     Demonstration, Likelihood, MapOptions, MapState, MapStatus, Pair, Posterior, Prior, Problem,
@@ -26,6 +26,7 @@ use active_irl_core::{
 use clap::{Args, ValueEnum};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
+use crate::criteria::{CriterionChoice, CriterionScratch};
 use crate::errors::{CliError, Context};
 use crate::io::MdpFile;
 use crate::memory::{HostWorkspace, StepMemory};
@@ -64,10 +65,11 @@ pub struct PosteriorArgs {
     #[arg(long, value_enum, default_value_t = Method::Mcmc)]
     pub method: Method,
     /// The expert's confidence `eta >= 0`.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
     pub eta: f32,
     /// The box: `LO,HI` for every parameter, or `LO1,HI1,LO2,HI2,...` per parameter.
     #[arg(
+        value_parser = crate::setup::f32_flag,
         long,
         value_delimiter = ',',
         allow_hyphen_values = true,
@@ -81,7 +83,7 @@ pub struct PosteriorArgs {
     #[arg(long)]
     pub seed: u64,
     /// MCMC grid step (default: a twentieth of the first parameter's box side).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
     pub delta: Option<f32>,
     /// MCMC steps discarded before the first sample.
     #[arg(long, default_value_t = 500, allow_hyphen_values = true)]
@@ -92,7 +94,7 @@ pub struct PosteriorArgs {
     /// Radius of the local sampler's ball, or the Gaussian proposals' standard deviation per
     /// coordinate (default: a spread of a tenth of the widest box side per coordinate, the
     /// ball's radius times `sqrt(P)`, see `default_radius`).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
     pub radius: Option<f32>,
     /// The local sampler's proposal.
     #[command(flatten)]
@@ -110,7 +112,7 @@ pub struct PosteriorArgs {
     #[arg(long, default_value_t = 200, allow_hyphen_values = true)]
     pub max_iterations: i64,
     /// Value-iteration tolerance.
-    #[arg(long, default_value_t = 1e-5, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 1e-5, allow_hyphen_values = true)]
     pub tolerance: f32,
 }
 
@@ -300,6 +302,62 @@ pub fn estimate_posterior(
     rng: &mut Xoshiro256PlusPlus,
     warm_theta: Option<&[f32]>,
 ) -> Result<PosteriorResult, CliError> {
+    estimate(file, pairs, settings, rng, warm_theta, None).map(|(result, _)| result)
+}
+
+/// What a query criterion asks of the posterior: the criterion, the value at risk's `alpha`
+/// and the number of distinct states to ask.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QueryRequest {
+    /// The criterion.
+    pub criterion: CriterionChoice,
+    /// The value at risk's quantile in `(0, 1]`.
+    pub alpha: f32,
+    /// How many distinct states (`1..=S`).
+    pub count: usize,
+}
+
+/// A criterion's choice.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QueryResult {
+    /// The criterion's score of every state (the larger, the more worth asking).
+    pub scores: Vec<f32>,
+    /// The states asked, distinct.
+    pub states: Vec<usize>,
+    /// The learner's policy the criterion saw: the MAP's greedy policy (`--method local`) or
+    /// the greedy policy of the posterior mean policy (`--method mcmc`).
+    pub learned_policy: Vec<u8>,
+}
+
+/// [`estimate_posterior`], then `request`'s criterion on the posterior: the scores of the
+/// core's criterion, and the `count` states of largest score (ties to the lowest index, as
+/// [`PosteriorResult::top_states`]) or, for `random` and `fresh`, the core's seeded draw
+/// from `rng` after the estimate. For `var` the value losses are those of the learner's
+/// policy: the MAP's, kept by the local sampler for each sample with its weight; with MCMC
+/// the chain's samples are solved again once the posterior mean policy (and its greedy
+/// policy) is known, each with an equal weight.
+pub fn estimate_and_query(
+    file: &MdpFile,
+    pairs: &[Pair],
+    settings: &PosteriorSettings,
+    rng: &mut Xoshiro256PlusPlus,
+    request: QueryRequest,
+) -> Result<(PosteriorResult, QueryResult), CliError> {
+    let (result, query) = estimate(file, pairs, settings, rng, None, Some(request))?;
+    match query {
+        Some(query) => Ok((result, query)),
+        None => Err(CliError::failure("query: no criterion was run")),
+    }
+}
+
+fn estimate(
+    file: &MdpFile,
+    pairs: &[Pair],
+    settings: &PosteriorSettings,
+    rng: &mut Xoshiro256PlusPlus,
+    warm_theta: Option<&[f32]>,
+    request: Option<QueryRequest>,
+) -> Result<(PosteriorResult, Option<QueryResult>), CliError> {
     let options = settings.check()?;
     let inputs = ModelInputs::new(file, settings.model)?;
     let model = inputs.model()?;
@@ -367,8 +425,29 @@ pub fn estimate_posterior(
             (inference, start)
         }
     };
+    if let Some(r) = request
+        && !(1..=s).contains(&r.count)
+    {
+        return Err(CliError::input(format!(
+            "--count: {} is not in 1..={s}",
+            r.count
+        )));
+    }
+    // What the value at risk needs: the learner's policy, and each sample's log weight and
+    // value losses (the local sampler's, kept as it samples), or the chain's samples.
+    let var = request.is_some_and(|r| r.criterion.needs_losses());
+    let n = settings.samples;
+    let local = settings.method == Method::Local;
+    let mut map_policy = vec![0u8; if var && local { s } else { 0 }];
+    let mut log_weights = vec![0.0f32; if var && local { n } else { 0 }];
+    let mut value_losses = vec![0.0f32; if var && local { n * s } else { 0 }];
+    let mut thetas = vec![0.0f32; if var && !local { n * p } else { 0 }];
     let mut memory = StepMemory::new(s, a, p, settings.bins, reward_len);
-    let mut buffers = memory.buffers(&start).context("--bins")?;
+    let mut buffers = memory
+        .buffers_with(&start, &mut map_policy, &mut thetas)
+        .context("--bins")?;
+    buffers.log_weights = &mut log_weights;
+    buffers.value_losses = &mut value_losses;
     let target = Posterior::new_checked(&problem, &prior, demo).context("demo")?;
     let what = match settings.method {
         Method::Mcmc => "mcmc",
@@ -398,7 +477,59 @@ pub fn estimate_posterior(
     summary.mean_entropy(&mut entropy).context(what)?;
     let mut query = [0u16; 1];
     top_states(&entropy, &mut query);
-    Ok(PosteriorResult {
+    let chosen = match request {
+        None => None,
+        Some(r) => {
+            // The learner's policy: the MAP's greedy policy (Algorithm 2), the greedy policy
+            // of the posterior mean (Algorithm 1).
+            let mut learned = vec![0u8; s];
+            if local {
+                let solution = &buffers.solution;
+                learned.copy_from_slice(Likelihood::greedy_policy(&problem, solution));
+            } else {
+                active_irl_core::solve::greedy_policy(&mean_policy, a, &mut learned)
+                    .context("posterior summary")?;
+            }
+            let chain_losses = if var && !local {
+                chain_value_losses(&problem, &buffers.thetas[..], &learned, p)?
+            } else {
+                Vec::new()
+            };
+            let view = PosteriorView {
+                summary,
+                entropy: &entropy,
+                mean_policy: &mean_policy,
+                learned_policy: &learned,
+                demonstration: pairs,
+                log_weights: &buffers.log_weights[..],
+                value_losses: if local {
+                    &buffers.value_losses[..]
+                } else {
+                    &chain_losses
+                },
+            };
+            let mut scratch = CriterionScratch::new(r.criterion, n);
+            let mut strategy = scratch.strategy(r.criterion, r.alpha)?;
+            let mut scores = vec![0.0f32; s];
+            let name = r.criterion.as_str();
+            strategy.scores(&view, &mut scores).context(name)?;
+            let mut picked = vec![0u16; r.count];
+            match r.criterion {
+                CriterionChoice::Random | CriterionChoice::Fresh => {
+                    strategy.select(&scores, &mut picked, rng).context(name)?;
+                }
+                _ => {
+                    top_states(&scores, &mut picked);
+                }
+            }
+            Some(QueryResult {
+                scores,
+                states: picked.iter().map(|&x| x as usize).collect(),
+                learned_policy: learned,
+            })
+        }
+    };
+    let result = PosteriorResult {
         method: settings.method,
         num_states: s,
         num_actions: a,
@@ -413,7 +544,33 @@ pub fn estimate_posterior(
         samples: settings.samples,
         solves: estimate.cost.solves,
         acceptance: estimate.walk.map(|w| w.acceptance()),
-    })
+    };
+    Ok((result, chosen))
+}
+
+/// Each kept sample `theta` (rows of `P` in `thetas`) solved again: its value loss of
+/// `policy`, `max_a Q(x, a) - Q(x, policy(x))`, row-major `N x S` (all 0 for a model without
+/// `Q`).
+fn chain_value_losses<M: RewardModel>(
+    problem: &Problem<'_, M>,
+    thetas: &[f32],
+    policy: &[u8],
+    p: usize,
+) -> Result<Vec<f32>, CliError> {
+    let (s, a) = (problem.mdp().num_states(), problem.mdp().num_actions());
+    let mut host = HostWorkspace::new(s, a);
+    let mut ws = host.try_view().context("workspace")?;
+    let mut losses = vec![0.0f32; (thetas.len() / p.max(1)) * s];
+    for (theta, row) in thetas.chunks_exact(p.max(1)).zip(losses.chunks_exact_mut(s)) {
+        problem.solve(theta, &mut ws).context("var")?;
+        if let Some(q) = Likelihood::q_values(problem, &ws) {
+            for ((loss, &action), q_x) in row.iter_mut().zip(policy).zip(q.chunks_exact(a)) {
+                let best = q_x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                *loss = best - q_x.get(action as usize).copied().unwrap_or(best);
+            }
+        }
+    }
+    Ok(losses)
 }
 
 /// The MAP options of the host: the core's defaults with `max_iterations` accepted steps.
@@ -467,7 +624,12 @@ pub fn ascend<M: RewardModel, P: Prior>(
         pairs: &mut pairs,
     };
     let mut state = MapState::new_checked(posterior, options, buffers).context("map")?;
-    let status = state.run(&mut ()).context("map")?;
+    // No step at all with a limit of 0: the start, solved, is the answer.
+    let status = if max_iterations == 0 {
+        MapStatus::IterationLimit
+    } else {
+        state.run(&mut ()).context("map")?
+    };
     let solution = state.solution();
     Ok(Ascent {
         status,

@@ -1,5 +1,5 @@
-//! `query`: the states to ask the expert next, those of largest entropy criterion under the
-//! posterior.
+//! `query`: the states to ask the expert next under the posterior, by a query criterion
+//! (`--strategy`, the paper's entropy by default; [`crate::criteria`]).
 
 use std::path::PathBuf;
 
@@ -7,9 +7,10 @@ use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::json;
 
+use crate::criteria::{CriterionArgs, CriterionChoice, check_alpha};
 use crate::errors::CliError;
 use crate::io;
-use crate::posterior_step::{PosteriorArgs, estimate_posterior};
+use crate::posterior_step::{PosteriorArgs, QueryRequest, estimate_and_query};
 use crate::rendering::{json_line, posterior_header, posterior_table};
 use crate::setup::count_flag;
 
@@ -23,6 +24,14 @@ pub struct Args {
     /// How many distinct states to ask.
     #[arg(long, allow_hyphen_values = true)]
     pub count: i64,
+    /// The query criterion: `entropy` (the paper's `Hbar`), `information-gain` (BALD),
+    /// `var` (ActiveVaR, with `--alpha`), `variance`, `random` or `fresh` (random among the
+    /// states without a pair in the demonstration).
+    #[arg(long, value_enum, default_value_t = CriterionChoice::Entropy)]
+    pub strategy: CriterionChoice,
+    /// The criterion's parameters.
+    #[command(flatten)]
+    pub criterion: CriterionArgs,
     /// The sampler's settings.
     #[command(flatten)]
     pub sampler: PosteriorArgs,
@@ -31,24 +40,36 @@ pub struct Args {
     pub json: bool,
 }
 
-/// Runs `query`: the `--count` distinct states with the largest `Hbar`.
+/// Runs `query`: the `--count` distinct states that `--strategy` asks (by default those of
+/// largest `Hbar`).
 pub fn run(args: &Args) -> Result<String, CliError> {
     let file = io::read_mdp(&args.mdp)?;
     let pairs = io::read_demo(&args.demo, &file)?;
-    let count = count_flag("--count", args.count, 1, file.num_states as i64)? as usize;
+    let count = count_flag("--count", args.count, 1, file.num_states() as i64)? as usize;
     let settings = args.sampler.settings()?;
+    let request = QueryRequest {
+        criterion: args.strategy,
+        alpha: check_alpha(args.criterion.alpha)?,
+        count,
+    };
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(args.sampler.seed);
-    let result = estimate_posterior(&file, &pairs, &settings, &mut rng, None)?;
-    let states = result.top_states(count);
+    let (result, query) = estimate_and_query(&file, &pairs, &settings, &mut rng, request)?;
+    let states = &query.states;
     if args.json {
         return Ok(json_line(&json!({
             "states": states,
+            "strategy": args.strategy.as_str(),
+            "scores": query.scores,
             "entropy": result.entropy,
         })));
     }
     let mut out = posterior_header(&result);
     let names: Vec<String> = states.iter().map(|&x| file.state_name(x)).collect();
-    out.push_str(&format!("queries: {}\n", names.join(", ")));
+    out.push_str(&format!(
+        "queries ({}): {}\n",
+        args.strategy.as_str(),
+        names.join(", ")
+    ));
     out.push_str(&posterior_table(&file, &result));
     Ok(out)
 }

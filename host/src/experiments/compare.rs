@@ -46,7 +46,7 @@ use serde_json::{Map, Value, json};
 
 use super::common::{
     GridMdp, at_least, create_out, files_in, mean_and_stderr, plot_error, progress, random_queries,
-    seconds, trial_seed, write_file, write_summary,
+    seconds, trial_seed, write_file, write_summary, write_svg,
 };
 use crate::criteria::{CriterionArgs, CriterionChoice, CriterionScratch, check_alpha};
 use crate::errors::{CliError, Context};
@@ -138,19 +138,19 @@ pub struct CompareArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// The probability that a move slips to one of the other three.
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.1)]
     pub slip: f32,
     /// The discount.
-    #[arg(long, default_value_t = 0.95)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.95)]
     pub gamma: f32,
     /// The learner's `eta`.
-    #[arg(long, default_value_t = 50.0)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 50.0)]
     pub eta: f32,
     /// The simulated expert.
     #[arg(long, value_enum, default_value_t = ExpertChoice::Boltzmann)]
     pub expert: ExpertChoice,
     /// The Boltzmann expert's `eta` (default: `--eta`).
-    #[arg(long)]
+    #[arg(value_parser = crate::setup::f32_flag, long)]
     pub expert_eta: Option<f32>,
     /// Size of the initial demonstration (distinct random states).
     #[arg(long, default_value_t = 10)]
@@ -172,7 +172,7 @@ pub struct CompareArgs {
     pub proposal: ProposalChoice,
     /// The local sampler's spread per coordinate: the Gaussian's standard deviation, or the
     /// ball's radius over `sqrt(S)` (default 0.03).
-    #[arg(long)]
+    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
     pub spread: Option<f32>,
     /// The mean policy errors whose demonstration sizes the summary compares.
     #[arg(long, value_delimiter = ',', default_value = "0.25,0.2,0.15,0.1")]
@@ -435,7 +435,7 @@ fn criterion_run(
     let (reward, states) = target(st, trial);
     let true_reward = Reward::state(&mdp, &reward).context(&what)?;
     let optimal = Optimal::solve(&mdp, true_reward).context(&what)?;
-    let mut metric = ValueDifference::new(&optimal);
+    let mut metric = ValueDifference::new(&mdp, true_reward, &optimal).context(&what)?;
     let mut expert = match st.expert {
         ExpertChoice::Boltzmann => TrialExpert::Boltzmann(
             BoltzmannExpert::new_checked(
@@ -596,8 +596,8 @@ pub fn merge(args: &MergeArgs) -> Result<String, CliError> {
     let mut wall = 0.0;
     for path in &args.shards {
         let name = path.display().to_string();
-        let bytes = std::fs::read(path)
-            .map_err(|e| CliError::input(format!("{name}: cannot read: {e}")))?;
+        let bytes = crate::io::open_input(&name, path)
+            .and_then(|f| crate::io::read_limited(&name, f))?;
         let file: ShardFile = serde_json::from_slice(&bytes)
             .map_err(|e| CliError::input(format!("{name}: not a compare shard: {e}")))?;
         if file.format != SHARD_FORMAT {
@@ -1025,73 +1025,74 @@ fn draw(
     names: &[&str],
     curves: &[Curve],
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let root = SVGBackend::new(path, (1200, 480)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let (left, right) = root.split_horizontally(600);
-    let colors = [
-        RGBColor(31, 119, 180),
-        RGBColor(214, 39, 40),
-        RGBColor(44, 160, 44),
-        RGBColor(148, 103, 189),
-        RGBColor(0, 0, 0),
-        RGBColor(255, 127, 14),
-    ];
-    let (lo, hi) = (sizes[0] as f64, sizes[sizes.len() - 1] as f64);
-    for (panel, evd) in [(&left, false), (&right, true)] {
-        let value = |c: &Curve, i: usize| if evd { c.mean_evd[i] } else { c.mean[i] };
-        let top = curves
-            .iter()
-            .flat_map(|c| (0..sizes.len()).map(move |i| value(c, i)))
-            .filter(|v| v.is_finite())
-            .fold(0.05f64, f64::max)
-            * 1.05;
-        let title = format!(
-            "{0}x{0}, {1} targets, {2} prior: {3}",
-            st.size,
-            st.reward.as_str(),
-            st.prior.label(),
-            if evd {
-                "expected value difference"
-            } else {
-                "policy error"
-            }
-        );
-        let mut chart = ChartBuilder::on(panel)
-            .caption(title, ("sans-serif", 16))
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(56)
-            .build_cartesian_2d(lo - 2.0..hi + 2.0, 0.0f64..top)?;
-        chart
-            .configure_mesh()
-            .x_desc("demonstration size")
-            .x_label_formatter(&|x| format!("{x:.0}"))
-            .y_desc(if evd { "mean EVD" } else { "mean policy error" })
-            .draw()?;
-        for (c, name) in names.iter().enumerate() {
-            let color = colors[c % colors.len()];
-            let pts: Vec<(f64, f64)> = (0..sizes.len())
-                .map(|i| (sizes[i] as f64, value(&curves[c], i)))
-                .collect();
+    write_svg(path, (1200, 480), |root| {
+        root.fill(&WHITE)?;
+        let (left, right) = root.split_horizontally(600);
+        let colors = [
+            RGBColor(31, 119, 180),
+            RGBColor(214, 39, 40),
+            RGBColor(44, 160, 44),
+            RGBColor(148, 103, 189),
+            RGBColor(0, 0, 0),
+            RGBColor(255, 127, 14),
+        ];
+        let (lo, hi) = (sizes[0] as f64, sizes[sizes.len() - 1] as f64);
+        for (panel, evd) in [(&left, false), (&right, true)] {
+            let value = |c: &Curve, i: usize| if evd { c.mean_evd[i] } else { c.mean[i] };
+            let top = curves
+                .iter()
+                .flat_map(|c| (0..sizes.len()).map(move |i| value(c, i)))
+                .filter(|v| v.is_finite())
+                .fold(0.05f64, f64::max)
+                * 1.05;
+            let title = format!(
+                "{0}x{0}, {1} targets, {2} prior: {3}",
+                st.size,
+                st.reward.as_str(),
+                st.prior.label(),
+                if evd {
+                    "expected value difference"
+                } else {
+                    "policy error"
+                }
+            );
+            let mut chart = ChartBuilder::on(panel)
+                .caption(title, ("sans-serif", 16))
+                .margin(12)
+                .x_label_area_size(36)
+                .y_label_area_size(56)
+                .build_cartesian_2d(lo - 2.0..hi + 2.0, 0.0f64..top)?;
             chart
-                .draw_series(LineSeries::new(pts, color.stroke_width(2)))?
-                .label(format!("{name} ({} trials)", st.trials))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
-                });
-        }
-        if !evd {
-            for &th in &st.thresholds {
-                chart.draw_series(LineSeries::new(vec![(lo, th), (hi, th)], BLACK.mix(0.25)))?;
+                .configure_mesh()
+                .x_desc("demonstration size")
+                .x_label_formatter(&|x| format!("{x:.0}"))
+                .y_desc(if evd { "mean EVD" } else { "mean policy error" })
+                .draw()?;
+            for (c, name) in names.iter().enumerate() {
+                let color = colors[c % colors.len()];
+                let pts: Vec<(f64, f64)> = (0..sizes.len())
+                    .map(|i| (sizes[i] as f64, value(&curves[c], i)))
+                    .collect();
+                chart
+                    .draw_series(LineSeries::new(pts, color.stroke_width(2)))?
+                    .label(format!("{name} ({} trials)", st.trials))
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
+                    });
             }
+            if !evd {
+                for &th in &st.thresholds {
+                    chart.draw_series(LineSeries::new(vec![(lo, th), (hi, th)], BLACK.mix(0.25)))?;
+                }
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()?;
-    }
-    root.present()?;
-    Ok(())
+        root.present()?;
+        Ok(())
+    })
 }

@@ -39,12 +39,13 @@ use serde_json::{Value, json};
 
 use super::common::{
     GridMdp, at_least, create_out, entropy_queries, files_in, mean_and_stderr, plot_error,
-    progress, random_queries, seconds, trial_seed, write_file, write_summary,
+    progress, random_queries, seconds, trial_seed, write_file, write_summary, write_svg,
 };
 use crate::errors::{CliError, Context};
 use crate::memory::{DEMO_CAPACITY, LearnerMemory};
+use crate::metrics::ValueDifference;
 use crate::priors::{GraphSource, HostPrior, PriorArgs, PriorSpec, PriorStorage};
-use crate::setup::{check_eta, jittered_start, positive};
+use crate::setup::{check_eta, check_eta_flag, jittered_start, positive};
 
 /// The two reward families of section 4.3.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -80,16 +81,16 @@ pub struct GridworldArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// The probability that a move slips to one of the other three.
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.1)]
     pub slip: f32,
     /// The discount.
-    #[arg(long, default_value_t = 0.95)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.95)]
     pub gamma: f32,
     /// The learner's `eta` (and the simulated expert's, unless `--expert-eta`).
-    #[arg(long, default_value_t = 50.0)]
+    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 50.0)]
     pub eta: f32,
     /// The simulated expert's Boltzmann `eta` (default: `--eta`).
-    #[arg(long)]
+    #[arg(value_parser = crate::setup::f32_flag, long)]
     pub expert_eta: Option<f32>,
     /// Size of the initial demonstration (distinct random states).
     #[arg(long, default_value_t = 10)]
@@ -105,7 +106,7 @@ pub struct GridworldArgs {
     pub neighbourhood: usize,
     /// General reward: the local sampler's ball radius (default `0.1 sqrt(S)`, so that each
     /// coordinate moves about a tenth of the box side).
-    #[arg(long)]
+    #[arg(value_parser = crate::setup::f32_flag, long)]
     pub radius: Option<f32>,
     /// The mean policy error whose demonstration size the summary compares.
     #[arg(long, default_value_t = 0.02)]
@@ -193,8 +194,7 @@ impl Settings {
             )));
         }
         check_eta(settings.eta)?;
-        check_eta(settings.expert_eta)
-            .map_err(|_| CliError::input("--expert-eta: not a finite number >= 0"))?;
+        check_eta_flag("--expert-eta", settings.expert_eta)?;
         positive("--radius", settings.radius)?;
         if !(0.0..1.0).contains(&settings.gamma) {
             return Err(CliError::input("--gamma: give a number in [0, 1)"));
@@ -231,6 +231,8 @@ impl Which {
 /// One trial of one strategy: the error at each size, the solves, the queries.
 struct TrialCurve {
     errors: Vec<f64>,
+    /// The expected value difference of the learner's policy at the final size.
+    final_evd: f64,
     solves: u64,
 }
 
@@ -316,6 +318,7 @@ impl GoalTables {
 /// One trial of the goal experiment with one strategy.
 fn goal_trial(
     settings: &Settings,
+    mdp: active_irl_core::Mdp<'_>,
     grid: &GridMdp,
     tables: &GoalTables,
     trial: u64,
@@ -348,12 +351,14 @@ fn goal_trial(
     let mut summary_buf = vec![0.0f32; PosteriorSummary::required_len(s, 4, settings.bins, 0)];
     let mut entropy = vec![0.0f32; s];
     let mut errors = Vec::new();
-    loop {
+    let final_evd = loop {
         let map = solve_argmax(&loglik);
         let greedy = &tables.greedy[map * s..(map + 1) * s];
         errors.push(solve::policy_error(q_true, 4, greedy)? as f64);
         if demo_len + settings.queries > settings.max_pairs {
-            break;
+            let mut r = vec![0.0f32; s];
+            grid.grid.goal_reward(setup.goal, &mut r)?;
+            break final_evd(&mdp, &r, greedy)?;
         }
         let queries = match which {
             Which::Random => random_queries(s, settings.queries, &mut rng),
@@ -384,8 +389,24 @@ fn goal_trial(
             add(&mut loglik, Pair { state: x, action });
             demo_len += 1;
         }
-    }
-    Ok(TrialCurve { errors, solves: 0 })
+    };
+    Ok(TrialCurve {
+        errors,
+        final_evd,
+        solves: 0,
+    })
+}
+
+/// The expected value difference of `policy` under the state reward `reward`
+/// ([`crate::metrics`]).
+fn final_evd(
+    mdp: &active_irl_core::Mdp<'_>,
+    reward: &[f32],
+    policy: &[u8],
+) -> Result<f64, active_irl_core::Error> {
+    let reward = Reward::state(mdp, reward)?;
+    let optimal = Optimal::solve(mdp, reward)?;
+    ValueDifference::new(mdp, reward, &optimal)?.evd(mdp, reward, policy)
 }
 
 /// The first index of the largest value (NaN never wins).
@@ -458,8 +479,10 @@ fn general_trial(
     // The error at the final size.
     let last = learner.estimate(&mut rng)?;
     errors.push(solve::policy_error(&q_true, 4, learner.learned_policy())? as f64);
+    let final_evd = final_evd(&mdp, &setup.reward, learner.learned_policy())?;
     Ok(TrialCurve {
         errors,
+        final_evd,
         solves: learner.total_solves() + last.cost.solves as u64,
     })
 }
@@ -515,7 +538,7 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
         .par_iter()
         .map(|&(t, which)| {
             let r = match &tables {
-                Some(tables) => goal_trial(&st, &grid, tables, t, which),
+                Some(tables) => goal_trial(&st, mdp, &grid, tables, t, which),
                 None => general_trial(&st, mdp, prior, &grid, t, which),
             };
             bar.inc(1);
@@ -589,6 +612,16 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
             .unwrap_or(f64::NAN)
     };
     let random_final = last(Which::Random);
+    let mean_evd = |w: Which| {
+        let v: Vec<f64> = jobs
+            .iter()
+            .zip(&results)
+            .filter(|((_, x), _)| *x == w)
+            .map(|(_, r)| r.final_evd)
+            .collect();
+        mean_and_stderr(&v).0
+    };
+    let (active_evd, random_evd) = (mean_evd(Which::Active), mean_evd(Which::Random));
     let active_matches = pairs_to_reach(&points, Which::Active, random_final);
     let solves: u64 = table_solves + results.iter().map(|r| r.solves).sum::<u64>();
     let wall = seconds(start);
@@ -612,6 +645,8 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
                   "rule": "trial t: setup seed trial_seed(run, t, 0), learner trial_seed(run, t, 1), expert trial_seed(run, t, 2)"},
         "pairs_to_reach_threshold": {"active": active_n, "random": random_n, "ratio": ratio},
         "final_error": {"active": last(Which::Active), "random": random_final},
+        "final_evd": {"active": active_evd, "random": random_evd,
+                      "what": "mean over the trials of the expected value difference at the final size: V* - V of the learner's greedy policy under the true reward, averaged over a uniform start"},
         "active_pairs_to_match_random_final": active_matches,
         "paper": if goal {
             json!({"claim": "active reaches the random baseline's error with about 1/3 of the samples", "ratio": 1.0 / 3.0})
@@ -659,6 +694,10 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
         show(active_matches)
     ));
     text.push_str(&format!(
+        "expected value difference at {} pairs: active {active_evd:.4}, random {random_evd:.4}\n",
+        sizes[sizes.len() - 1]
+    ));
+    text.push_str(&format!(
         "{solves} MDP solves, {wall:.2} s; wrote {}\n",
         files_in(
             &st.out,
@@ -674,70 +713,71 @@ fn draw_curve(
     points: &[CurvePoint],
     st: &Settings,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let root = SVGBackend::new(path, (720, 480)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let top = points
-        .iter()
-        .map(|p| p.mean + p.stderr)
-        .fold(0.05f64, f64::max)
-        * 1.05;
-    let (lo, hi) = (st.initial as f64, st.max_pairs as f64);
-    let title = match st.reward {
-        GridReward::Goal => format!(
-            "{0}x{0} grid-world, goal reward (N = {1})",
-            st.size, st.samples
-        ),
-        GridReward::General => format!(
-            "{0}x{0} grid-world, general reward (N = {1})",
-            st.size, st.samples
-        ),
-    };
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 18))
-        .margin(12)
-        .x_label_area_size(36)
-        .y_label_area_size(50)
-        .build_cartesian_2d(lo - 2.0..hi + 2.0, 0.0f64..top)?;
-    chart
-        .configure_mesh()
-        .x_desc("demonstration size")
-        .x_label_formatter(&|x| format!("{x:.0}"))
-        .y_desc("policy error")
-        .draw()?;
-    for (which, color) in [(Which::Active, BLUE), (Which::Random, RED)] {
-        let pts: Vec<(f64, f64)> = points
+    write_svg(path, (720, 480), |root| {
+        root.fill(&WHITE)?;
+        let top = points
             .iter()
-            .filter(|p| p.which == which)
-            .map(|p| (p.size as f64, p.mean))
-            .collect();
+            .map(|p| p.mean + p.stderr)
+            .fold(0.05f64, f64::max)
+            * 1.05;
+        let (lo, hi) = (st.initial as f64, st.max_pairs as f64);
+        let title = match st.reward {
+            GridReward::Goal => format!(
+                "{0}x{0} grid-world, goal reward (N = {1})",
+                st.size, st.samples
+            ),
+            GridReward::General => format!(
+                "{0}x{0} grid-world, general reward (N = {1})",
+                st.size, st.samples
+            ),
+        };
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(50)
+            .build_cartesian_2d(lo - 2.0..hi + 2.0, 0.0f64..top)?;
         chart
-            .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))?
-            .label(format!("{} ({} trials)", which.name(), st.trials))
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
-            });
-        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
-        for p in points.iter().filter(|p| p.which == which) {
-            let x = p.size as f64;
-            chart.draw_series(std::iter::once(PathElement::new(
-                vec![(x, p.mean - p.stderr), (x, p.mean + p.stderr)],
-                color.stroke_width(1),
-            )))?;
+            .configure_mesh()
+            .x_desc("demonstration size")
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .y_desc("policy error")
+            .draw()?;
+        for (which, color) in [(Which::Active, BLUE), (Which::Random, RED)] {
+            let pts: Vec<(f64, f64)> = points
+                .iter()
+                .filter(|p| p.which == which)
+                .map(|p| (p.size as f64, p.mean))
+                .collect();
+            chart
+                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))?
+                .label(format!("{} ({} trials)", which.name(), st.trials))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
+                });
+            chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+            for p in points.iter().filter(|p| p.which == which) {
+                let x = p.size as f64;
+                chart.draw_series(std::iter::once(PathElement::new(
+                    vec![(x, p.mean - p.stderr), (x, p.mean + p.stderr)],
+                    color.stroke_width(1),
+                )))?;
+            }
         }
-    }
-    chart
-        .draw_series(LineSeries::new(
-            vec![(lo, st.threshold), (hi, st.threshold)],
-            BLACK.mix(0.4),
-        ))?
-        .label(format!("error {}", st.threshold))
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK.mix(0.4)));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
-    root.present()?;
-    Ok(())
+        chart
+            .draw_series(LineSeries::new(
+                vec![(lo, st.threshold), (hi, st.threshold)],
+                BLACK.mix(0.4),
+            ))?
+            .label(format!("error {}", st.threshold))
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK.mix(0.4)));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()?;
+        root.present()?;
+        Ok(())
+    })
 }

@@ -133,7 +133,7 @@ fn policy_walk_with_the_gmrf_matches_the_exact_posterior() {
     let v = load_vector("posterior_tiny3");
     let mdp = v.mdp.mdp().unwrap();
     let (s, a) = (mdp.num_states(), mdp.num_actions());
-    let demo = Demonstration::new_checked(mdp, &v.demo).unwrap();
+    let demo = Demonstration::new_checked(&mdp, &v.demo).unwrap();
     let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta)
         .unwrap()
         .with_options(
@@ -160,7 +160,7 @@ fn policy_walk_with_the_gmrf_matches_the_exact_posterior() {
             .map(|i| -1.0 + step * ((k / 5usize.pow((s - 1 - i) as u32)) % 5) as f32)
             .collect();
         problem.solve(&theta, &mut ws).unwrap();
-        let ll = problem.log_likelihood(&ws, demo).unwrap() as f64;
+        let ll = problem.log_likelihood(&ws, &demo).unwrap() as f64;
         let t64: Vec<f64> = theta.iter().map(|&t| t as f64).collect();
         let lp = -(strength as f64) * energy(&ends, &nb, &t64);
         points.push((t64, ll, lp));
@@ -272,13 +272,13 @@ fn expected_value_difference_by_hand() {
     let t = Transitions::new_checked(2, 2, &run_end, &next, &prob).unwrap();
     let mdp = Mdp::new_checked(t, 0.5).unwrap();
     let r = [0.0f32, 1.0];
-    let reward = Reward::state(mdp, &r).unwrap();
-    let optimal = Optimal::solve(mdp, reward).unwrap();
+    let reward = Reward::state(&mdp, &r).unwrap();
+    let optimal = Optimal::solve(&mdp, reward).unwrap();
     assert_eq!(optimal.policy, vec![1, 0]);
-    let mut evd = ValueDifference::new(&optimal);
+    let mut evd = ValueDifference::new(&mdp, reward, &optimal).unwrap();
     assert!((evd.optimal_values()[0] - 1.0).abs() < 1e-4);
-    assert!(evd.evd(mdp, reward, &optimal.policy).unwrap().abs() < 1e-6);
-    let stay = evd.evd(mdp, reward, &[0, 0]).unwrap();
+    assert_eq!(evd.evd(&mdp, reward, &optimal.policy).unwrap(), 0.0);
+    let stay = evd.evd(&mdp, reward, &[0, 0]).unwrap();
     assert!((stay - 0.5).abs() < 1e-4, "{stay}");
 }
 
@@ -337,9 +337,9 @@ fn smooth_files(dir: &Path) -> (String, String) {
         "--seed",
         "2",
     ]);
-    std::fs::write(mdp, &out.stdout).unwrap();
+    std::fs::write(&mdp, &out.stdout).unwrap();
     let demo = dir.join("demo.csv");
-    std::fs::write(demo, "state,action\n0,E\n5,N\n10,W\n15,S\n").unwrap();
+    std::fs::write(&demo, "state,action\n0,E\n5,N\n10,W\n15,S\n").unwrap();
     (
         mdp.to_str().unwrap().to_string(),
         demo.to_str().unwrap().to_string(),

@@ -6,7 +6,8 @@
 use std::path::{Path, PathBuf};
 
 use active_irl::io::{
-    self, InputError, MdpFile, RewardData, demo_csv_line, demo_to_json_value, parse_demo, parse_mdp,
+    self, Features, Grid, InputError, JournalEntry, MdpFile, MdpParts, RewardData, demo_csv_line,
+    demo_to_json_value, parse_demo, parse_journal, parse_mdp,
 };
 use active_irl_core::Pair;
 use active_irl_tests::table::Input::{Edit, Raw, Text};
@@ -266,16 +267,19 @@ fn every_demo_rule_is_rejected_naming_the_field() {
 #[test]
 fn base_mdp_is_valid_and_core_accepts_it() {
     let m = base_mdp();
-    assert_eq!(m.num_states, 4);
+    assert_eq!(m.num_states(), 4);
     assert_eq!(m.num_actions(), 2);
-    assert_eq!(m.run_end, vec![1, 3, 4, 5, 6, 7, 9, 10]);
-    assert_eq!(m.next, vec![0, 1, 0, 0, 2, 1, 3, 2, 3, 3]);
+    assert_eq!(m.csr().0, vec![1, 3, 4, 5, 6, 7, 9, 10]);
+    assert_eq!(m.csr().1, vec![0, 1, 0, 0, 2, 1, 3, 2, 3, 3]);
     let mdp = m.mdp().expect("core accepts it");
     assert_eq!(mdp.num_states(), 4);
-    assert_eq!(m.reward, Some(RewardData::State(vec![0.0, 0.0, 0.0, 1.0])));
-    assert_eq!(m.features.as_ref().map(|f| f.num_params), Some(2));
     assert_eq!(
-        m.grid,
+        m.reward(),
+        Some(&RewardData::State(vec![0.0, 0.0, 0.0, 1.0]))
+    );
+    assert_eq!(m.features().as_ref().map(|f| f.num_params), Some(2));
+    assert_eq!(
+        m.grid(),
         Some(io::Grid {
             width: 2,
             height: 2
@@ -294,8 +298,8 @@ fn optional_fields_may_be_left_out() {
         v.as_object_mut().unwrap().remove(k);
     }
     let m = parse(&v).unwrap();
-    assert!(m.reward.is_none() && m.features.is_none());
-    assert!(m.grid.is_none() && m.state_names.is_none());
+    assert!(m.reward().is_none() && m.features().is_none());
+    assert!(m.grid().is_none() && m.state_names().is_none());
     assert_eq!(m.state_name(2), "2");
 }
 
@@ -322,16 +326,16 @@ fn two_hundred_fifty_five_actions_are_accepted() {
 fn sum_within_tolerance_is_accepted_and_renormalised() {
     let m = parse(&transitions_with(3, 0, json!([[2, 0.5], [3, 0.4999999]]))).unwrap();
     let row = 3 * 2;
-    let (s, e) = (m.run_end[row - 1] as usize, m.run_end[row] as usize);
-    assert_eq!(&m.next[s..e], &[2, 3]);
-    let p = &m.prob[s..e];
+    let (s, e) = (m.csr().0[row - 1] as usize, m.csr().0[row] as usize);
+    assert_eq!(&m.csr().1[s..e], &[2, 3]);
+    let p = &m.csr().2[s..e];
     let sum: f64 = p.iter().map(|&q| f64::from(q)).sum();
     assert!((sum - 1.0).abs() < 1e-7, "renormalised sum {sum}");
     assert!((f64::from(p[0]) - 0.5 / 0.9999999).abs() < 1e-7, "{p:?}");
     assert!(m.mdp().is_ok());
     // A single entry just short of 1 becomes exactly 1.
     let m = parse(&transitions_with(0, 0, json!([[0, 0.9999995]]))).unwrap();
-    assert_eq!(m.prob[0], 1.0);
+    assert_eq!(m.csr().2[0], 1.0);
 }
 
 #[test]
@@ -342,9 +346,9 @@ fn repeated_next_is_summed() {
         json!([[1, 0.3], [0, 0.2], [1, 0.5]]),
     ))
     .unwrap();
-    assert_eq!(m.run_end[..2], [1, 3]);
-    assert_eq!(m.next[1..3], [1, 0]);
-    assert!((m.prob[1] - 0.8).abs() < 1e-7 && (m.prob[2] - 0.2).abs() < 1e-7);
+    assert_eq!(m.csr().0[..2], [1, 3]);
+    assert_eq!(m.csr().1[1..3], [1, 0]);
+    assert!((m.csr().2[1] - 0.8).abs() < 1e-7 && (m.csr().2[2] - 0.2).abs() < 1e-7);
     assert!(m.mdp().is_ok());
 }
 
@@ -352,7 +356,7 @@ fn repeated_next_is_summed() {
 fn state_action_reward_is_read_row_major() {
     let m = parse(&with("reward", json!([[0, 1], [2, 3], [4, 5], [6, 7]]))).unwrap();
     let expected: Vec<f32> = (0..8).map(|i| i as f32).collect();
-    assert_eq!(m.reward, Some(RewardData::StateAction(expected)));
+    assert_eq!(m.reward(), Some(&RewardData::StateAction(expected)));
 }
 
 #[test]
@@ -440,19 +444,19 @@ fn vector_files() -> Vec<PathBuf> {
 }
 
 fn assert_same_mdp(a: &MdpFile, b: &MdpFile) {
-    assert_eq!(a.gamma, b.gamma);
-    assert_eq!(a.actions, b.actions);
-    assert_eq!(a.num_states, b.num_states);
-    assert_eq!(a.run_end, b.run_end);
-    assert_eq!(a.next, b.next);
-    assert_eq!(a.prob.len(), b.prob.len());
-    for (p, q) in a.prob.iter().zip(&b.prob) {
+    assert_eq!(a.gamma(), b.gamma());
+    assert_eq!(a.actions(), b.actions());
+    assert_eq!(a.num_states(), b.num_states());
+    assert_eq!(a.csr().0, b.csr().0);
+    assert_eq!(a.csr().1, b.csr().1);
+    assert_eq!(a.csr().2.len(), b.csr().2.len());
+    for (p, q) in a.csr().2.iter().zip(b.csr().2) {
         assert!((p - q).abs() <= 1e-7, "{p} vs {q}");
     }
-    assert_eq!(a.reward, b.reward);
-    assert_eq!(a.features, b.features);
-    assert_eq!(a.grid, b.grid);
-    assert_eq!(a.state_names, b.state_names);
+    assert_eq!(a.reward(), b.reward());
+    assert_eq!(a.features(), b.features());
+    assert_eq!(a.grid(), b.grid());
+    assert_eq!(a.state_names(), b.state_names());
 }
 
 #[test]
@@ -467,10 +471,10 @@ fn every_vector_parses() {
         m.mdp()
             .unwrap_or_else(|e| panic!("{name}: core rejects: {e}"));
         assert_eq!(
-            m.num_states as u64,
+            m.num_states() as u64,
             doc["mdp"]["num_states"].as_u64().unwrap()
         );
-        if let Some(r) = &m.reward {
+        if let Some(r) = &m.reward() {
             let kind = r.kind();
             let mdp = m.mdp().unwrap();
             active_irl_core::Reward::new_checked(&mdp, kind, r.values())
@@ -494,9 +498,9 @@ fn every_vector_parses() {
 fn vector_files_parse_and_demo_forms_agree() {
     let dir = vectors_dir().join("files");
     let m = io::read_mdp(&dir.join("quadratic1d_paper.mdp.json")).unwrap();
-    assert_eq!(m.num_states, 21);
-    assert_eq!(m.actions, ["l", "r"]);
-    assert_eq!(m.features.as_ref().map(|f| f.num_params), Some(3));
+    assert_eq!(m.num_states(), 21);
+    assert_eq!(m.actions(), ["l", "r"]);
+    assert_eq!(m.features().as_ref().map(|f| f.num_params), Some(3));
     m.mdp().unwrap();
     let from_json = io::read_demo(&dir.join("quadratic1d_paper.demo.json"), &m).unwrap();
     let from_csv = io::read_demo(&dir.join("quadratic1d_paper.demo.csv"), &m).unwrap();
@@ -640,4 +644,151 @@ fn fuzz_readers_never_panic() {
     }
     // Both outcomes must occur, or the mutations test nothing.
     assert!(ok > 100 && err > 100, "ok {ok}, err {err}");
+}
+
+/// An edit of an MDP file's parts that `MdpFile::from_parts` must refuse, naming the field.
+struct PartsRule {
+    name: &'static str,
+    edit: fn(&mut MdpParts),
+    field: &'static str,
+}
+
+impl active_irl_tests::table::Named for PartsRule {
+    fn name(&self) -> &str {
+        self.name
+    }
+}
+
+#[rustfmt::skip]
+const PARTS_RULES: &[PartsRule] = &[
+    PartsRule { name: "gamma_one", edit: |p| p.gamma = 1.0, field: "gamma" },
+    PartsRule { name: "gamma_nan", edit: |p| p.gamma = f32::NAN, field: "gamma" },
+    PartsRule { name: "no_actions", edit: |p| p.actions.clear(), field: "actions" },
+    PartsRule { name: "duplicate_action", edit: |p| p.actions[1] = p.actions[0].clone(), field: "actions[1]" },
+    PartsRule { name: "no_states", edit: |p| p.num_states = 0, field: "num_states" },
+    PartsRule { name: "run_end_short", edit: |p| { p.run_end.pop(); }, field: "transitions" },
+    PartsRule { name: "probability_sum", edit: |p| p.prob[0] *= 0.5, field: "transitions" },
+    PartsRule { name: "next_out_of_range", edit: |p| p.next[0] = 99, field: "transitions" },
+    PartsRule { name: "reward_length", edit: |p| p.reward = Some(RewardData::State(vec![0.0])), field: "reward" },
+    PartsRule { name: "reward_nan", edit: |p| p.reward = Some(RewardData::State(vec![f32::NAN; 4])), field: "reward[0]" },
+    PartsRule { name: "features_shape", edit: |p| p.features = Some(Features { num_params: 3, values: vec![0.0; 8] }), field: "features" },
+    PartsRule { name: "features_empty_rows", edit: |p| p.features = Some(Features { num_params: 0, values: vec![] }), field: "features" },
+    PartsRule { name: "grid", edit: |p| p.grid = Some(Grid { width: 3, height: 1 }), field: "grid" },
+    PartsRule { name: "state_names", edit: |p| p.state_names = Some(vec!["a".into()]), field: "state_names" },
+];
+
+#[test]
+fn mdp_parts_are_checked_like_a_file() {
+    let base = base_mdp();
+    let back = MdpFile::from_parts("parts", base.clone().into_parts()).unwrap();
+    assert_eq!(back, base, "the parts of a valid file build it again");
+    for_each_case(PARTS_RULES, |r| {
+        let mut parts = base.clone().into_parts();
+        (r.edit)(&mut parts);
+        let e = MdpFile::from_parts("parts", parts).expect_err("must be refused");
+        assert_eq!(e.file, "parts");
+        assert_eq!(e.field, r.field, "{e}");
+    });
+}
+
+#[test]
+fn the_padded_layout_keeps_the_pairs_in_order_and_pads_to_the_own_state() {
+    let m = base_mdp();
+    let t = m.mdp().unwrap();
+    let t = t.transitions();
+    let (next, prob) = t
+        .padded()
+        .expect("every row of the base has at most 4 pairs");
+    let (run_end, csr_next, csr_prob) = m.csr();
+    let mut start = 0;
+    for (row, &end) in run_end.iter().enumerate() {
+        let end = end as usize;
+        let k = end - start;
+        assert_eq!(next[row][..k], csr_next[start..end], "row {row}");
+        assert_eq!(prob[row][..k], csr_prob[start..end], "row {row}");
+        let own = (row / m.num_actions()) as u16;
+        assert!(next[row][k..].iter().all(|&y| y == own), "row {row}");
+        assert!(prob[row][k..].iter().all(|&p| p == 0.0), "row {row}");
+        start = end;
+    }
+    // Five next states in one list: the CSR layout.
+    let mut v = base();
+    v["num_states"] = json!(5);
+    v["transitions"] = json!(vec![
+        vec![
+            json!([
+                [0, 0.2],
+                [1, 0.2],
+                [2, 0.2],
+                [3, 0.2],
+                [4, 0.2]
+            ]);
+            2
+        ];
+        5
+    ]);
+    for key in ["reward", "features", "grid", "state_names"] {
+        remove(&mut v, key);
+    }
+    let wide = parse(&v).unwrap();
+    assert!(!wide.mdp().unwrap().transitions().is_padded());
+}
+
+#[test]
+fn an_answer_journal_reads_retractions_and_a_torn_line() {
+    let m = base_mdp();
+    let name = |a: u8| m.action_name(a as usize);
+    let text = format!(
+        "state,action\n0,{}\nretract\n1,{}\n2,{}",
+        name(0),
+        name(1),
+        name(0)
+    );
+    let j = parse_journal("j.csv", text.as_bytes(), &m).unwrap();
+    assert!(j.has_header);
+    assert_eq!(
+        j.entries,
+        vec![
+            (
+                2,
+                JournalEntry::Answer(Pair {
+                    state: 0,
+                    action: 0
+                })
+            ),
+            (3, JournalEntry::Retract),
+            (
+                4,
+                JournalEntry::Answer(Pair {
+                    state: 1,
+                    action: 1
+                })
+            ),
+        ]
+    );
+    let torn = j.torn.as_ref().expect("no newline at the end");
+    assert_eq!(torn.line, 5);
+    assert_eq!(
+        torn.parsed,
+        Some(Some(JournalEntry::Answer(Pair {
+            state: 2,
+            action: 0
+        })))
+    );
+    assert_eq!(
+        j.answers(),
+        vec![Pair {
+            state: 1,
+            action: 1
+        }]
+    );
+    // Half a line does not parse; a half header neither; JSON is not a journal.
+    let half = parse_journal("j.csv", b"state,action\n0,", &m).unwrap();
+    assert_eq!(half.torn.map(|t| (t.offset, t.parsed)), Some((13, None)));
+    let header = parse_journal("j.csv", b"state,act", &m).unwrap();
+    assert!(!header.has_header && header.torn.unwrap().parsed.is_none());
+    assert!(parse_journal("j.csv", b"{}", &m).is_err());
+    // A demonstration has no retractions.
+    let e = parse_demo("d.csv", b"state,action\n0,0\nretract\n", &m).unwrap_err();
+    assert_eq!(e.field, "line 3");
 }

@@ -11,7 +11,12 @@ mod cli_vectors;
 mod core_no_panic;
 mod experiments;
 mod io_rules;
+mod learning;
+mod map;
 mod posterior;
 mod properties;
+#[cfg(unix)]
+mod pty_session;
+mod reliability;
 mod vectors;
 mod vectors_copy;
