@@ -26,7 +26,13 @@ impl ValueDifference {
     /// rather than the difference of two solvers' rounding.
     pub fn new(mdp: &Mdp<'_>, reward: Reward<'_>, target: &Optimal) -> Result<Self, Error> {
         let mut optimal = target.values.clone();
-        solve::evaluate_policy(mdp, reward, &target.policy, &mut optimal, SolveOptions::DEFAULT)?;
+        solve::evaluate_policy(
+            mdp,
+            reward,
+            &target.policy,
+            &mut optimal,
+            SolveOptions::DEFAULT,
+        )?;
         Ok(ValueDifference {
             start: target.values.clone(),
             values: vec![0.0; optimal.len()],

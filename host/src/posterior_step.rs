@@ -561,7 +561,10 @@ fn chain_value_losses<M: RewardModel>(
     let mut host = HostWorkspace::new(s, a);
     let mut ws = host.try_view().context("workspace")?;
     let mut losses = vec![0.0f32; (thetas.len() / p.max(1)) * s];
-    for (theta, row) in thetas.chunks_exact(p.max(1)).zip(losses.chunks_exact_mut(s)) {
+    for (theta, row) in thetas
+        .chunks_exact(p.max(1))
+        .zip(losses.chunks_exact_mut(s))
+    {
         problem.solve(theta, &mut ws).context("var")?;
         if let Some(q) = Likelihood::q_values(problem, &ws) {
             for ((loss, &action), q_x) in row.iter_mut().zip(policy).zip(q.chunks_exact(a)) {

@@ -596,8 +596,8 @@ pub fn merge(args: &MergeArgs) -> Result<String, CliError> {
     let mut wall = 0.0;
     for path in &args.shards {
         let name = path.display().to_string();
-        let bytes = crate::io::open_input(&name, path)
-            .and_then(|f| crate::io::read_limited(&name, f))?;
+        let bytes =
+            crate::io::open_input(&name, path).and_then(|f| crate::io::read_limited(&name, f))?;
         let file: ShardFile = serde_json::from_slice(&bytes)
             .map_err(|e| CliError::input(format!("{name}: not a compare shard: {e}")))?;
         if file.format != SHARD_FORMAT {
@@ -1082,7 +1082,8 @@ fn draw(
             }
             if !evd {
                 for &th in &st.thresholds {
-                    chart.draw_series(LineSeries::new(vec![(lo, th), (hi, th)], BLACK.mix(0.25)))?;
+                    chart
+                        .draw_series(LineSeries::new(vec![(lo, th), (hi, th)], BLACK.mix(0.25)))?;
                 }
             }
             chart

@@ -748,3 +748,274 @@ fn shards_merged_equal_one_run() {
     ]);
     assert_input_error(&out, "merge of two runs", &["settings"]);
 }
+
+/// `query --strategy`: every criterion through the command line, with both samplers. The
+/// states are distinct and inside the grid, the scores are the criterion's (one per state,
+/// non-negative for the information gain, the variance and the value at risk), `fresh` asks
+/// only states without a pair, `entropy` is the default, and each run is seeded.
+#[test]
+fn every_criterion_runs_in_query() {
+    let dir = temp_dir("beyond-query");
+    let (mdp, demo) = smooth_files(&dir);
+    let (mdp, demo) = (mdp.as_str(), demo.as_str());
+    let query = |method: &str, extra: &[&str]| -> Value {
+        let mut args = vec![
+            "query",
+            mdp,
+            demo,
+            "--count",
+            "3",
+            "--method",
+            method,
+            "--eta",
+            "5",
+            "--bounds",
+            "0,1",
+            "--samples",
+            "12",
+            "--burn-in",
+            "40",
+            "--seed",
+            "3",
+            "--prior",
+            "gmrf",
+            "--strength",
+            "2",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        serde_json::from_slice(&run_ok(&args).stdout).unwrap()
+    };
+    for method in ["local", "mcmc"] {
+        let default = query(method, &[]);
+        assert_eq!(default["strategy"], "entropy");
+        for criterion in [
+            "entropy",
+            "information-gain",
+            "var",
+            "variance",
+            "random",
+            "fresh",
+        ] {
+            let v = query(method, &["--strategy", criterion]);
+            let what = format!("{method} {criterion}");
+            assert_eq!(v["strategy"], criterion, "{what}");
+            let states: Vec<u64> = v["states"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_u64().unwrap())
+                .collect();
+            let mut distinct = states.clone();
+            distinct.sort();
+            distinct.dedup();
+            assert_eq!(distinct.len(), 3, "{what}: {states:?}");
+            assert!(states.iter().all(|&x| x < 16), "{what}: {states:?}");
+            let scores: Vec<f64> = v["scores"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
+            assert_eq!(scores.len(), 16, "{what}");
+            if ["information-gain", "var", "variance"].contains(&criterion) {
+                assert!(scores.iter().all(|&x| x >= -1e-6), "{what}: {scores:?}");
+                // The states of largest score, ties to the lowest index.
+                let best = scores.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                assert_eq!(scores[states[0] as usize], best, "{what}: {scores:?}");
+            }
+            if criterion == "entropy" {
+                assert_eq!(v["states"], default["states"], "{what}: the default");
+                assert_eq!(v["scores"], v["entropy"], "{what}: Hbar");
+            }
+            if criterion == "fresh" {
+                assert!(
+                    states.iter().all(|q| ![0, 5, 10, 15].contains(q)),
+                    "{what}: {states:?}"
+                );
+                for (x, &score) in scores.iter().enumerate() {
+                    let asked = [0, 5, 10, 15].contains(&x);
+                    assert_eq!(score, if asked { 0.0 } else { 1.0 }, "{what}: state {x}");
+                }
+            }
+            assert_eq!(
+                v,
+                query(method, &["--strategy", criterion]),
+                "{what}: seeded"
+            );
+        }
+    }
+}
+
+/// `active --target` reports the expected value difference beside the policy error: at
+/// every iteration (non-negative, 0 with the policy error 0 of an optimal policy), and the
+/// final one is the last iteration's; without a target it is null.
+#[test]
+fn active_reports_the_expected_value_difference() {
+    let dir = temp_dir("beyond-active-evd");
+    let (mdp, demo) = smooth_files(&dir);
+    let (mdp, demo) = (mdp.as_str(), demo.as_str());
+    let answers = dir.join("answers.csv");
+    let answers = answers.to_str().unwrap();
+    let base = [
+        "active",
+        mdp,
+        "--demo",
+        demo,
+        "--algorithm",
+        "2",
+        "--iterations",
+        "3",
+        "--queries-per-iter",
+        "2",
+        "--samples",
+        "8",
+        "--target",
+        mdp,
+        "--out",
+        answers,
+    ];
+    let mut args = base.to_vec();
+    args.push("--json");
+    let v: Value = serde_json::from_slice(&run_ok(&args).stdout).unwrap();
+    let iterations = v["iterations"].as_array().unwrap();
+    assert_eq!(iterations.len(), 3);
+    for it in iterations {
+        let evd = it["evd"].as_f64().unwrap();
+        let error = it["policy_error"].as_f64().unwrap();
+        assert!(evd >= -1e-5, "{it}");
+        if error == 0.0 {
+            assert!(evd.abs() < 1e-5, "{it}");
+        }
+    }
+    assert_eq!(v["evd"], iterations[2]["evd"]);
+    let answers = dir.join("answers-text.csv");
+    let mut args = base.to_vec();
+    let last = args.len() - 1;
+    args[last] = answers.to_str().unwrap();
+    let text = String::from_utf8(run_ok(&args).stdout).unwrap();
+    assert!(text.contains("final expected value difference"), "{text}");
+    assert!(text.contains(", EVD "), "{text}");
+}
+
+/// The experiments report the EVD too, and take the prior: the paper's grid-world with the
+/// general reward and a GMRF prior.
+#[test]
+fn gridworld_experiment_takes_the_prior_and_reports_the_evd() {
+    let dir = temp_dir("beyond-gridworld");
+    let text = String::from_utf8(
+        run_ok(&[
+            "experiment",
+            "gridworld",
+            "--reward",
+            "general",
+            "--prior",
+            "gmrf",
+            "--strength",
+            "3",
+            "--size",
+            "4",
+            "--trials",
+            "2",
+            "--samples",
+            "5",
+            "--queries-per-iter",
+            "4",
+            "--max-pairs",
+            "14",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .stdout,
+    )
+    .unwrap();
+    assert!(
+        text.contains("expected value difference at 14 pairs"),
+        "{text}"
+    );
+    let s: Value = serde_json::from_slice(&read(&dir, "summary.json")).unwrap();
+    assert_eq!(s["settings"]["prior"]["kind"], "gmrf");
+    for w in ["active", "random"] {
+        assert!(s["final_evd"][w].as_f64().unwrap() >= -1e-5, "{w}");
+    }
+}
+
+/// Wrong criterion, prior and harness flags: exit code 2 with the flag named, before any
+/// work.
+#[test]
+fn query_and_harness_flags_are_checked() {
+    let dir = temp_dir("beyond-bad-harness");
+    let (mdp, demo) = smooth_files(&dir);
+    let (mdp, demo) = (mdp.as_str(), demo.as_str());
+    let out = dir.join("out");
+    let out = out.to_str().unwrap();
+    let q = [
+        "query",
+        mdp,
+        demo,
+        "--count",
+        "2",
+        "--eta",
+        "5",
+        "--bounds",
+        "0,1",
+        "--samples",
+        "5",
+        "--seed",
+        "1",
+    ];
+    let with = |base: &[&str], extra: &[&str]| -> Vec<String> {
+        base.iter().chain(extra).map(|s| s.to_string()).collect()
+    };
+    let c = [
+        "experiment",
+        "compare",
+        "--size",
+        "3",
+        "--trials",
+        "1",
+        "--max-pairs",
+        "6",
+        "--initial",
+        "2",
+        "--samples",
+        "2",
+        "--out",
+        out,
+    ];
+    let cases: Vec<(Vec<String>, &[&str])> = vec![
+        (with(&q, &["--strategy", "entropic"]), &["--strategy"]),
+        (
+            with(&q, &["--strategy", "var", "--alpha", "0"]),
+            &["--alpha"],
+        ),
+        (
+            with(&q, &["--prior", "gmrf", "--strength", "nan"]),
+            &["--strength"],
+        ),
+        (
+            with(&q, &["--prior", "gaussian", "--prior-std", "1,2"]),
+            &["--prior-std", "16"],
+        ),
+        (
+            with(&c, &["--criteria", "entropy,entropy"]),
+            &["--criteria", "twice"],
+        ),
+        (with(&c, &["--criteria", "bald"]), &["--criteria"]),
+        (with(&c, &["--spread", "0"]), &["--spread"]),
+        (with(&c, &["--shard", "2/2"]), &["--shard"]),
+        (
+            with(&c, &["--prior", "box", "--strength", "1"]),
+            &["--strength"],
+        ),
+        (with(&c, &["--alpha", "2"]), &["--alpha"]),
+    ];
+    for (args, fragments) in &cases {
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        assert_input_error(&run_cli(&refs), &format!("{args:?}"), fragments);
+    }
+    assert!(
+        !Path::new(out).exists(),
+        "nothing written before the flags are checked"
+    );
+}
