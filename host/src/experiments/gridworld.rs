@@ -26,7 +26,6 @@ use active_irl_core::active::{
 use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::likelihood::BoltzmannPolicy;
 use active_irl_core::posterior::Inference;
-use active_irl_core::query::Strategy;
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox};
 use active_irl_core::worlds::World;
 use active_irl_core::{MapOptions, Pair, Problem, Reward, RewardKind, Tabular, random, solve};
@@ -41,6 +40,7 @@ use super::common::{
     GridMdp, at_least, create_out, entropy_queries, files_in, mean_and_stderr, plot_error,
     progress, random_queries, seconds, trial_seed, write_file, write_summary, write_svg,
 };
+use crate::criteria::{CriterionArgs, CriterionChoice, CriterionScratch, check_alpha};
 use crate::errors::{CliError, Context};
 use crate::memory::{DEMO_CAPACITY, LearnerMemory};
 use crate::metrics::ValueDifference;
@@ -65,6 +65,14 @@ pub struct GridworldArgs {
     /// The prior of the general reward (the goal reward's is uniform over the cells).
     #[command(flatten)]
     pub prior: PriorArgs,
+    /// The criterion of the active arm (`active` in the outputs) for the general reward:
+    /// `entropy` (the paper's), `information-gain`, `var`, `variance`, `random` or `fresh`;
+    /// the goal reward's loop is the paper's entropy.
+    #[arg(long, value_enum, default_value_t = CriterionChoice::Entropy)]
+    pub strategy: CriterionChoice,
+    /// The criterion's parameters.
+    #[command(flatten)]
+    pub criterion: CriterionArgs,
     /// The grid side (default: 15 for goal, 10 for general).
     #[arg(long)]
     pub size: Option<usize>,
@@ -121,6 +129,8 @@ pub struct GridworldArgs {
 struct Settings {
     reward: GridReward,
     prior: PriorSpec,
+    strategy: CriterionChoice,
+    alpha: f32,
     size: usize,
     samples: usize,
     queries: usize,
@@ -150,9 +160,16 @@ impl Settings {
                 "--prior: the goal reward's prior is uniform over the cells; --prior is for --reward general",
             ));
         }
+        if goal && a.strategy != CriterionChoice::Entropy {
+            return Err(CliError::input(
+                "--strategy: the goal reward's loop is the paper's entropy; --strategy is for --reward general",
+            ));
+        }
         let settings = Settings {
             reward: a.reward,
             prior,
+            strategy: a.strategy,
+            alpha: check_alpha(a.criterion.alpha)?,
             size,
             samples: a.samples.unwrap_or(if goal { 15 } else { 40 }),
             queries: a.queries_per_iter.unwrap_or(if goal { 10 } else { 2 }),
@@ -454,13 +471,24 @@ fn general_trial(
         },
         samples: settings.samples as u32,
     };
-    let strategy = match which {
-        Which::Active => Strategy::Entropy,
-        Which::Random => Strategy::Random,
+    let choice = match which {
+        Which::Active => settings.strategy,
+        Which::Random => CriterionChoice::Random,
     };
+    let mut scratch = CriterionScratch::new(choice, settings.samples);
+    let strategy = scratch.strategy(choice, settings.alpha).map_err(|_| {
+        active_irl_core::Error::OutOfRange {
+            field: active_irl_core::Field::Option,
+            at: 0,
+            value: settings.alpha,
+        }
+    })?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(settings.seed, trial, 1));
     let start = jittered_start(&prior, s, &mut rng);
     let mut memory = LearnerMemory::new(s, 4, s, settings.bins, s, settings.queries);
+    if choice.needs_losses() {
+        memory = memory.keep_losses(settings.samples);
+    }
     let buffers = memory.buffers(&start, demo.as_mut_view())?;
     let problem = Problem::new_checked(mdp, model, settings.eta)?;
     let mut learner = ActiveLearner::new_checked(problem, prior, strategy, inference, buffers)?;
@@ -633,6 +661,8 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
         "settings": {
             "reward": if goal { "goal" } else { "general" },
             "prior": st.prior,
+            "strategy": if goal { "entropy" } else { st.strategy.as_str() },
+            "alpha": st.alpha,
             "size": st.size, "states": s, "samples": st.samples,
             "queries_per_iter": st.queries, "trials": st.trials, "seed": st.seed,
             "slip": st.slip, "gamma": st.gamma, "eta": st.eta, "expert_eta": st.expert_eta,
@@ -669,6 +699,13 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
         st.queries,
         st.trials
     );
+    if !goal && (st.strategy != CriterionChoice::Entropy || st.prior != PriorSpec::Box) {
+        text.push_str(&format!(
+            "active: --strategy {}, prior {}\n",
+            st.strategy.as_str(),
+            st.prior.label()
+        ));
+    }
     for which in [Which::Active, Which::Random] {
         // At most about a dozen sizes on the line; curve.csv has them all.
         let stride = sizes.len().div_ceil(12).max(1);

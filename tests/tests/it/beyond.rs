@@ -935,9 +935,54 @@ fn gridworld_experiment_takes_the_prior_and_reports_the_evd() {
     );
     let s: Value = serde_json::from_slice(&read(&dir, "summary.json")).unwrap();
     assert_eq!(s["settings"]["prior"]["kind"], "gmrf");
+    assert_eq!(s["settings"]["strategy"], "entropy");
     for w in ["active", "random"] {
         assert!(s["final_evd"][w].as_f64().unwrap() >= -1e-5, "{w}");
     }
+    // Another criterion as the active arm; random stays the same (the same trials).
+    let other = temp_dir("beyond-gridworld-var");
+    let text = String::from_utf8(
+        run_ok(&[
+            "experiment",
+            "gridworld",
+            "--reward",
+            "general",
+            "--prior",
+            "gmrf",
+            "--strength",
+            "3",
+            "--strategy",
+            "var",
+            "--size",
+            "4",
+            "--trials",
+            "2",
+            "--samples",
+            "5",
+            "--queries-per-iter",
+            "4",
+            "--max-pairs",
+            "14",
+            "--out",
+            other.to_str().unwrap(),
+        ])
+        .stdout,
+    )
+    .unwrap();
+    assert!(text.contains("--strategy var"), "{text}");
+    let t: Value = serde_json::from_slice(&read(&other, "summary.json")).unwrap();
+    assert_eq!(t["settings"]["strategy"], "var");
+    assert_eq!(t["final_error"]["random"], s["final_error"]["random"]);
+    // The goal reward's loop is the paper's entropy.
+    let out = run_cli(&[
+        "experiment",
+        "gridworld",
+        "--strategy",
+        "fresh",
+        "--out",
+        other.to_str().unwrap(),
+    ]);
+    assert_input_error(&out, "goal with --strategy", &["--strategy"]);
 }
 
 /// Wrong criterion, prior and harness flags: exit code 2 with the flag named, before any
