@@ -2,35 +2,40 @@
 //! commands (their common flags, [`PosteriorArgs`]) and open to library callers, and the MAP
 //! ascent it starts from (also the `map` command's).
 //!
-//! [`estimate_posterior`] builds the reward model, the problem and the box prior from an MDP
-//! file and a demonstration, then runs either
+//! [`estimate_posterior`] builds the reward model, the problem and the prior (`--prior`,
+//! [`crate::priors`]; the uniform box by default) from an MDP file and a demonstration, then
+//! runs either
 //! - MCMC PolicyWalk (Algorithm 1), from a grid point (the box centre snapped to the
 //!   `delta`-grid from the lower bounds, or a warm start snapped the same way), or
 //! - the local sampler of Algorithm 2: the MAP by gradient ascent (from a seeded jitter
-//!   around the box centre, or a warm start), then `N` points uniform in a ball around it
-//!   (off-box points clamped), warm-started from the MAP's workspace,
+//!   around the box centre, or a warm start), then `N` points of the `--proposal` around it
+//!   (uniform in a ball by default, off-box points clamped), warm-started from the MAP's
+//!   workspace,
 //!
 //! and summarises the samples: mean reward, mean policy (eq. 3), its variance, and the entropy
 //! criterion `Hbar` (eq. 11) with its argmax, the query.
 
 use active_irl_core::map::{MapBuffers, pairs_len};
 use active_irl_core::posterior::{self, Inference, Sampling};
-use active_irl_core::query::top_states;
-use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
+use active_irl_core::query::{Criterion, PosteriorView, top_states};
+use active_irl_core::sampler::{WalkOptions, WalkStep};
 use active_irl_core::{
-    BoxPrior, Demonstration, Likelihood, MapOptions, MapState, MapStatus, Pair, Posterior, Problem,
+    Demonstration, Likelihood, MapOptions, MapState, MapStatus, Pair, Posterior, Prior, Problem,
     RewardKind, RewardModel, SolveOptions,
 };
 use clap::{Args, ValueEnum};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
+use crate::criteria::{CriterionChoice, CriterionScratch};
 use crate::errors::{CliError, Context};
 use crate::io::MdpFile;
 use crate::memory::{HostWorkspace, StepMemory};
 use crate::model::{ModelChoice, ModelInputs};
+use crate::priors::{PriorArgs, PriorSpec, PriorStorage};
+use crate::sampling::{ProposalArgs, ProposalChoice, local_options};
 use crate::setup::{
-    check_eta, check_tolerance, count_flag, default_radius, host_problem, jittered_start,
-    parse_bounds, snap_to_grid,
+    check_eta, check_tolerance, count_flag, host_problem, jittered_start, parse_bounds,
+    snap_to_grid,
 };
 
 /// How the posterior is sampled.
@@ -86,10 +91,17 @@ pub struct PosteriorArgs {
     /// MCMC steps between two kept samples (at least 1).
     #[arg(long, default_value_t = 5, allow_hyphen_values = true)]
     pub thinning: i64,
-    /// Radius of the local sampler's ball (default: a tenth of the widest box side times
-    /// `sqrt(P)`, see `default_radius`).
+    /// Radius of the local sampler's ball, or the Gaussian proposals' standard deviation per
+    /// coordinate (default: a spread of a tenth of the widest box side per coordinate, the
+    /// ball's radius times `sqrt(P)`, see `default_radius`).
     #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
     pub radius: Option<f32>,
+    /// The local sampler's proposal.
+    #[command(flatten)]
+    pub proposal: ProposalArgs,
+    /// The prior.
+    #[command(flatten)]
+    pub prior: PriorArgs,
     /// Histogram bins `K` of the entropy criterion (at least 1).
     #[arg(long, default_value_t = 10, allow_hyphen_values = true)]
     pub bins: i64,
@@ -122,6 +134,8 @@ impl PosteriorArgs {
             burn_in: count_flag("--burn-in", self.burn_in, 0, max)? as u32,
             thinning: count_flag("--thinning", self.thinning, 1, max)? as u32,
             radius: self.radius,
+            proposal: self.proposal.proposal,
+            prior: self.prior.spec()?,
             bins: count_flag("--bins", self.bins, 1, MAX_BINS as i64)? as usize,
             max_iterations: count_flag("--max-iterations", self.max_iterations, 1, max)? as u32,
             tolerance: self.tolerance,
@@ -148,8 +162,13 @@ pub struct PosteriorSettings {
     pub burn_in: u32,
     /// MCMC thinning (at least 1).
     pub thinning: u32,
-    /// Local-sampler radius; `None` for [`default_radius`].
+    /// Local-sampler radius (the ball's) or standard deviation (the Gaussians'); `None` for
+    /// the default spread ([`crate::sampling::local_options`]).
     pub radius: Option<f32>,
+    /// The local sampler's proposal.
+    pub proposal: ProposalChoice,
+    /// The prior.
+    pub prior: PriorSpec,
     /// `K >= 1`.
     pub bins: usize,
     /// MAP iteration limit (local).
@@ -171,6 +190,8 @@ impl PosteriorSettings {
             burn_in: 500,
             thinning: 5,
             radius: None,
+            proposal: ProposalChoice::Ball,
+            prior: PriorSpec::Box,
             bins: 10,
             max_iterations: 200,
             tolerance: 1e-5,
@@ -281,6 +302,62 @@ pub fn estimate_posterior(
     rng: &mut Xoshiro256PlusPlus,
     warm_theta: Option<&[f32]>,
 ) -> Result<PosteriorResult, CliError> {
+    estimate(file, pairs, settings, rng, warm_theta, None).map(|(result, _)| result)
+}
+
+/// What a query criterion asks of the posterior: the criterion, the value at risk's `alpha`
+/// and the number of distinct states to ask.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QueryRequest {
+    /// The criterion.
+    pub criterion: CriterionChoice,
+    /// The value at risk's quantile in `(0, 1]`.
+    pub alpha: f32,
+    /// How many distinct states (`1..=S`).
+    pub count: usize,
+}
+
+/// A criterion's choice.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QueryResult {
+    /// The criterion's score of every state (the larger, the more worth asking).
+    pub scores: Vec<f32>,
+    /// The states asked, distinct.
+    pub states: Vec<usize>,
+    /// The learner's policy the criterion saw: the MAP's greedy policy (`--method local`) or
+    /// the greedy policy of the posterior mean policy (`--method mcmc`).
+    pub learned_policy: Vec<u8>,
+}
+
+/// [`estimate_posterior`], then `request`'s criterion on the posterior: the scores of the
+/// core's criterion, and the `count` states of largest score (ties to the lowest index, as
+/// [`PosteriorResult::top_states`]) or, for `random` and `fresh`, the core's seeded draw
+/// from `rng` after the estimate. For `var` the value losses are those of the learner's
+/// policy: the MAP's, kept by the local sampler for each sample with its weight; with MCMC
+/// the chain's samples are solved again once the posterior mean policy (and its greedy
+/// policy) is known, each with an equal weight.
+pub fn estimate_and_query(
+    file: &MdpFile,
+    pairs: &[Pair],
+    settings: &PosteriorSettings,
+    rng: &mut Xoshiro256PlusPlus,
+    request: QueryRequest,
+) -> Result<(PosteriorResult, QueryResult), CliError> {
+    let (result, query) = estimate(file, pairs, settings, rng, None, Some(request))?;
+    match query {
+        Some(query) => Ok((result, query)),
+        None => Err(CliError::failure("query: no criterion was run")),
+    }
+}
+
+fn estimate(
+    file: &MdpFile,
+    pairs: &[Pair],
+    settings: &PosteriorSettings,
+    rng: &mut Xoshiro256PlusPlus,
+    warm_theta: Option<&[f32]>,
+    request: Option<QueryRequest>,
+) -> Result<(PosteriorResult, Option<QueryResult>), CliError> {
     let options = settings.check()?;
     let inputs = ModelInputs::new(file, settings.model)?;
     let model = inputs.model()?;
@@ -291,7 +368,8 @@ pub fn estimate_posterior(
     let reward_kind = model.kind();
     let reward_len = model.reward_len();
     let (lo, hi) = parse_bounds(&settings.bounds, p)?;
-    let prior = BoxPrior::per_parameter(&lo, &hi).context("--bounds")?;
+    let storage = PriorStorage::for_file(&settings.prior, &lo, &hi, file, &mdp)?;
+    let prior = storage.prior()?;
     if let Some(w) = warm_theta {
         if w.len() != p {
             return Err(CliError::input(format!(
@@ -334,36 +412,42 @@ pub fn estimate_posterior(
             (inference, snap_to_grid(&start, &lo, &hi, delta))
         }
         Method::Local => {
-            let radius = match settings.radius {
-                Some(r) => r,
-                None => {
-                    let r = default_radius(&lo, &hi);
-                    if !(r.is_finite() && r > 0.0) {
-                        return Err(CliError::input(
-                            "--radius: the default (from the widest box side) of a flat box is 0; give --radius",
-                        ));
-                    }
-                    r
-                }
-            };
+            let local = local_options(settings.proposal, settings.radius, &lo, &hi)?;
             let start = match warm_theta {
                 Some(w) => w.to_vec(),
                 None => jittered_start(&prior, p, rng),
             };
             let inference = Inference::Local {
                 map: map_options(settings.max_iterations),
-                local: LocalOptions {
-                    radius,
-                    proposal: LocalProposal::UniformBall,
-                    off_box: OffBox::Clamp,
-                },
+                local,
                 samples: settings.samples as u32,
             };
             (inference, start)
         }
     };
+    if let Some(r) = request
+        && !(1..=s).contains(&r.count)
+    {
+        return Err(CliError::input(format!(
+            "--count: {} is not in 1..={s}",
+            r.count
+        )));
+    }
+    // What the value at risk needs: the learner's policy, and each sample's log weight and
+    // value losses (the local sampler's, kept as it samples), or the chain's samples.
+    let var = request.is_some_and(|r| r.criterion.needs_losses());
+    let n = settings.samples;
+    let local = settings.method == Method::Local;
+    let mut map_policy = vec![0u8; if var && local { s } else { 0 }];
+    let mut log_weights = vec![0.0f32; if var && local { n } else { 0 }];
+    let mut value_losses = vec![0.0f32; if var && local { n * s } else { 0 }];
+    let mut thetas = vec![0.0f32; if var && !local { n * p } else { 0 }];
     let mut memory = StepMemory::new(s, a, p, settings.bins, reward_len);
-    let mut buffers = memory.buffers(&start).context("--bins")?;
+    let mut buffers = memory
+        .buffers_with(&start, &mut map_policy, &mut thetas)
+        .context("--bins")?;
+    buffers.log_weights = &mut log_weights;
+    buffers.value_losses = &mut value_losses;
     let target = Posterior::new_checked(&problem, &prior, demo).context("demo")?;
     let what = match settings.method {
         Method::Mcmc => "mcmc",
@@ -393,7 +477,59 @@ pub fn estimate_posterior(
     summary.mean_entropy(&mut entropy).context(what)?;
     let mut query = [0u16; 1];
     top_states(&entropy, &mut query);
-    Ok(PosteriorResult {
+    let chosen = match request {
+        None => None,
+        Some(r) => {
+            // The learner's policy: the MAP's greedy policy (Algorithm 2), the greedy policy
+            // of the posterior mean (Algorithm 1).
+            let mut learned = vec![0u8; s];
+            if local {
+                let solution = &buffers.solution;
+                learned.copy_from_slice(Likelihood::greedy_policy(&problem, solution));
+            } else {
+                active_irl_core::solve::greedy_policy(&mean_policy, a, &mut learned)
+                    .context("posterior summary")?;
+            }
+            let chain_losses = if var && !local {
+                chain_value_losses(&problem, &buffers.thetas[..], &learned, p)?
+            } else {
+                Vec::new()
+            };
+            let view = PosteriorView {
+                summary,
+                entropy: &entropy,
+                mean_policy: &mean_policy,
+                learned_policy: &learned,
+                demonstration: pairs,
+                log_weights: &buffers.log_weights[..],
+                value_losses: if local {
+                    &buffers.value_losses[..]
+                } else {
+                    &chain_losses
+                },
+            };
+            let mut scratch = CriterionScratch::new(r.criterion, n);
+            let mut strategy = scratch.strategy(r.criterion, r.alpha)?;
+            let mut scores = vec![0.0f32; s];
+            let name = r.criterion.as_str();
+            strategy.scores(&view, &mut scores).context(name)?;
+            let mut picked = vec![0u16; r.count];
+            match r.criterion {
+                CriterionChoice::Random | CriterionChoice::Fresh => {
+                    strategy.select(&scores, &mut picked, rng).context(name)?;
+                }
+                _ => {
+                    top_states(&scores, &mut picked);
+                }
+            }
+            Some(QueryResult {
+                scores,
+                states: picked.iter().map(|&x| x as usize).collect(),
+                learned_policy: learned,
+            })
+        }
+    };
+    let result = PosteriorResult {
         method: settings.method,
         num_states: s,
         num_actions: a,
@@ -408,7 +544,36 @@ pub fn estimate_posterior(
         samples: settings.samples,
         solves: estimate.cost.solves,
         acceptance: estimate.walk.map(|w| w.acceptance()),
-    })
+    };
+    Ok((result, chosen))
+}
+
+/// Each kept sample `theta` (rows of `P` in `thetas`) solved again: its value loss of
+/// `policy`, `max_a Q(x, a) - Q(x, policy(x))`, row-major `N x S` (all 0 for a model without
+/// `Q`).
+fn chain_value_losses<M: RewardModel>(
+    problem: &Problem<'_, M>,
+    thetas: &[f32],
+    policy: &[u8],
+    p: usize,
+) -> Result<Vec<f32>, CliError> {
+    let (s, a) = (problem.mdp().num_states(), problem.mdp().num_actions());
+    let mut host = HostWorkspace::new(s, a);
+    let mut ws = host.try_view().context("workspace")?;
+    let mut losses = vec![0.0f32; (thetas.len() / p.max(1)) * s];
+    for (theta, row) in thetas
+        .chunks_exact(p.max(1))
+        .zip(losses.chunks_exact_mut(s))
+    {
+        problem.solve(theta, &mut ws).context("var")?;
+        if let Some(q) = Likelihood::q_values(problem, &ws) {
+            for ((loss, &action), q_x) in row.iter_mut().zip(policy).zip(q.chunks_exact(a)) {
+                let best = q_x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                *loss = best - q_x.get(action as usize).copied().unwrap_or(best);
+            }
+        }
+    }
+    Ok(losses)
 }
 
 /// The MAP options of the host: the core's defaults with `max_iterations` accepted steps.
@@ -437,8 +602,8 @@ pub struct Ascent {
 
 /// The MAP by gradient ascent from `theta` (updated in place) with the default options and
 /// `max_iterations` steps, in cold workspaces.
-pub fn ascend<M: RewardModel>(
-    posterior: Posterior<'_, Problem<'_, M>, BoxPrior<'_>>,
+pub fn ascend<M: RewardModel, P: Prior>(
+    posterior: Posterior<'_, Problem<'_, M>, P>,
     max_iterations: u32,
     theta: &mut [f32],
 ) -> Result<Ascent, CliError> {

@@ -158,6 +158,12 @@ pub fn host_problem<M: RewardModel>(
 /// The target's `Q*` (for the simulated expert and the policy error); `name` names the
 /// target file in messages.
 pub fn target_q(file: &MdpFile, target: &MdpFile, name: &str) -> Result<Vec<f32>, CliError> {
+    target_optimal(file, target, name).map(|solved| solved.q)
+}
+
+/// The target's reward solved on the target's MDP (`V*`, `Q*`, the greedy policy), after the
+/// checks of [`target_q`].
+pub fn target_optimal(file: &MdpFile, target: &MdpFile, name: &str) -> Result<Optimal, CliError> {
     if target.num_states() != file.num_states() || target.num_actions() != file.num_actions() {
         return Err(CliError::input(format!(
             "{name}: {} states and {} actions, but the MDP has {} and {}",
@@ -178,9 +184,8 @@ pub fn target_q(file: &MdpFile, target: &MdpFile, name: &str) -> Result<Vec<f32>
         }
     };
     let reward = Reward::new_checked(&mdp, kind, values).context(name)?;
-    let solved = Optimal::solve(&mdp, reward)
-        .map_err(|e| solve_error(e, name, &format!("{name}: reward"), target.num_actions()))?;
-    Ok(solved.q)
+    Optimal::solve(&mdp, reward)
+        .map_err(|e| solve_error(e, name, &format!("{name}: reward"), target.num_actions()))
 }
 
 #[cfg(test)]

@@ -20,8 +20,7 @@ use std::sync::{Mutex, MutexGuard, Once, PoisonError};
 
 use active_irl_core::active::{ActiveLearner, BoltzmannExpert, DemoStore, Expert};
 use active_irl_core::posterior::Inference;
-use active_irl_core::query::Strategy;
-use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
+use active_irl_core::sampler::{WalkOptions, WalkStep};
 use active_irl_core::{BoxPrior, MapOptions, Pair, Problem, RewardModel, solve};
 use clap::ValueEnum;
 use fs4::{FileExt, TryLockError};
@@ -29,15 +28,18 @@ use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::{Value, json};
 
+use crate::criteria::{CriterionArgs, CriterionChoice, CriterionScratch, check_alpha};
 use crate::errors::{CliError, Context, EXIT_FAILURE};
 use crate::io::{self, JournalEntry, MdpFile};
 use crate::memory::{DEMO_CAPACITY, LearnerMemory};
+use crate::metrics::TargetScore;
 use crate::model::{ModelChoice, ModelInputs};
 use crate::output;
+use crate::priors::{PriorArgs, PriorSpec, PriorStorage};
 use crate::rendering::{grid_picture, json_line, question_picture};
+use crate::sampling::{ProposalArgs, local_options};
 use crate::setup::{
-    check_eta, check_eta_flag, default_radius, jittered_start, parse_bounds, positive,
-    snap_to_grid, target_q,
+    check_eta, check_eta_flag, jittered_start, parse_bounds, positive, snap_to_grid,
 };
 
 /// Who answers the queries.
@@ -47,14 +49,8 @@ pub enum ExpertKind {
     Human,
 }
 
-/// The two query strategies.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum StrategyChoice {
-    /// The states of largest `Hbar` (eq. 11).
-    Entropy,
-    /// Uniformly random states (the baseline).
-    Random,
-}
+/// The query strategies: the criteria of [`crate::criteria`].
+pub type StrategyChoice = CriterionChoice;
 
 /// Flags of `active`.
 #[derive(clap::Args, Debug, Clone)]
@@ -108,9 +104,15 @@ pub struct Args {
     /// The reward model.
     #[arg(long, value_enum, default_value_t = ModelChoice::Tabular)]
     pub model: ModelChoice,
-    /// The query strategy.
+    /// The prior.
+    #[command(flatten)]
+    pub prior: PriorArgs,
+    /// The query criterion.
     #[arg(long, value_enum, default_value_t = StrategyChoice::Entropy)]
     pub strategy: StrategyChoice,
+    /// The criterion's parameters.
+    #[command(flatten)]
+    pub criterion: CriterionArgs,
     /// Posterior samples `N` per iteration.
     #[arg(long, default_value_t = 100)]
     pub samples: u32,
@@ -123,10 +125,14 @@ pub struct Args {
     /// PolicyWalk's steps between kept samples.
     #[arg(long, default_value_t = 5)]
     pub thinning: u32,
-    /// The local sampler's ball radius (default: a tenth of the widest box side times
-    /// `sqrt(P)`, so that each parameter moves by about a tenth of its side).
+    /// The local sampler's ball radius, or the Gaussian proposals' standard deviation per
+    /// coordinate (default: a tenth of the widest box side per coordinate, the ball's radius
+    /// times `sqrt(P)`).
     #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
     pub radius: Option<f32>,
+    /// The local sampler's proposal.
+    #[command(flatten)]
+    pub proposal: ProposalArgs,
     /// Histogram bins `K` of the entropy criterion.
     #[arg(long, default_value_t = 10)]
     pub bins: usize,
@@ -146,6 +152,9 @@ pub struct IterationRecord {
     pub answers: Vec<u8>,
     /// The learner's policy error against the target after the answers' iteration, if known.
     pub policy_error: Option<f32>,
+    /// The expected value difference of the learner's policy under the target's reward
+    /// ([`crate::metrics`]), if known.
+    pub evd: Option<f64>,
     /// MDP solves spent.
     pub solves: u32,
     /// The largest `Hbar`.
@@ -169,6 +178,8 @@ pub struct ActiveOutcome {
     pub solves: u64,
     /// The final policy's error against the target, if known.
     pub policy_error: Option<f32>,
+    /// The final policy's expected value difference under the target's reward, if known.
+    pub evd: Option<f64>,
     /// The final demonstration (the initial pairs, then the answers).
     pub demonstration: Vec<Pair>,
 }
@@ -581,6 +592,10 @@ pub struct LoopSettings {
     pub inference: Inference,
     /// The query criterion.
     pub strategy: StrategyChoice,
+    /// The value at risk's quantile.
+    pub alpha: f32,
+    /// The prior.
+    pub prior: PriorSpec,
     /// Histogram bins `K` of the entropy criterion.
     pub bins: usize,
     /// The learner's `eta`.
@@ -626,14 +641,9 @@ fn build_settings(
             samples: args.samples,
         }
     } else {
-        let radius = positive("--radius", args.radius.unwrap_or(default_radius(&lo, &hi)))?;
         Inference::Local {
             map: MapOptions::DEFAULT,
-            local: LocalOptions {
-                radius,
-                proposal: LocalProposal::UniformBall,
-                off_box: OffBox::Clamp,
-            },
+            local: local_options(args.proposal.proposal, args.radius, &lo, &hi)?,
             samples: args.samples,
         }
     };
@@ -644,6 +654,12 @@ fn build_settings(
     Ok(LoopSettings {
         inference,
         strategy,
+        alpha: check_alpha(args.criterion.alpha)?,
+        prior: {
+            let prior = args.prior.spec()?;
+            prior.check_dims(num_params, num_states)?;
+            prior
+        },
         bins: args.bins,
         eta: args.eta,
         lo,
@@ -682,31 +698,30 @@ pub fn run_loop<M: RewardModel>(
     settings: &LoopSettings,
     demo: &mut DemoStore<DEMO_CAPACITY>,
     source: &mut impl AnswerSource,
-    target_q: Option<&[f32]>,
+    mut target: Option<&mut TargetScore>,
     mut on_iteration: impl FnMut(&IterationRecord) -> Result<(), CliError>,
 ) -> Result<ActiveOutcome, CliError> {
     let mdp = file.mdp().context("mdp")?;
     let (s, a, p) = (mdp.num_states(), mdp.num_actions(), model.num_params());
-    let prior = BoxPrior::per_parameter(&settings.lo, &settings.hi).context("--bounds")?;
+    let storage = PriorStorage::for_file(&settings.prior, &settings.lo, &settings.hi, file, &mdp)?;
+    let prior = storage.prior()?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(settings.seed);
     let start = loop_start(settings, &mut rng)?;
     let reward_len = model.reward_len();
+    let samples = settings.inference.samples() as usize;
     let mut memory = LearnerMemory::new(s, a, p, settings.bins, reward_len, settings.queries);
+    if settings.strategy.needs_losses() {
+        memory = memory.keep_losses(samples);
+    }
+    let mut scratch = CriterionScratch::new(settings.strategy, samples);
+    let strategy = scratch.strategy(settings.strategy, settings.alpha)?;
     let buffers = memory
         .buffers(&start, demo.as_mut_view())
         .context("buffers")?;
     let problem = Problem::new_checked(mdp, model, settings.eta).context("learner")?;
-    let mut learner = ActiveLearner::new_checked(
-        problem,
-        prior,
-        match settings.strategy {
-            StrategyChoice::Entropy => Strategy::Entropy,
-            StrategyChoice::Random => Strategy::Random,
-        },
-        settings.inference,
-        buffers,
-    )
-    .context("learner")?;
+    let mut learner =
+        ActiveLearner::new_checked(problem, prior, strategy, settings.inference, buffers)
+            .context("learner")?;
     let mut records = Vec::new();
     let total = settings.iterations as usize * settings.queries;
     let mut answered = 0usize;
@@ -745,8 +760,13 @@ pub fn run_loop<M: RewardModel>(
                     .iter()
                     .map(|p| p.action)
                     .collect(),
-                policy_error: target_q
-                    .and_then(|q| solve::policy_error(q, a, it.learned_policy).ok()),
+                policy_error: target
+                    .as_deref()
+                    .and_then(|t| t.policy_error(it.learned_policy).ok()),
+                evd: match target.as_deref_mut() {
+                    Some(t) => Some(t.evd(it.learned_policy)?),
+                    None => None,
+                },
                 solves: it.solves,
                 max_entropy: it.entropy.iter().copied().fold(0.0, f32::max),
                 acceptance: it.acceptance,
@@ -760,9 +780,10 @@ pub fn run_loop<M: RewardModel>(
         extra_solves = u64::from(estimate.cost.solves);
     }
     let policy = learner.learned_policy().to_vec();
-    let policy_error = match records.last() {
-        Some(r) => r.policy_error,
-        None => target_q.and_then(|q| solve::policy_error(q, a, &policy).ok()),
+    let (policy_error, evd) = match (records.last(), target) {
+        (Some(r), _) => (r.policy_error, r.evd),
+        (None, Some(t)) => (t.policy_error(&policy).ok(), Some(t.evd(&policy)?)),
+        (None, None) => (None, None),
     };
     Ok(ActiveOutcome {
         iterations: records,
@@ -771,6 +792,7 @@ pub fn run_loop<M: RewardModel>(
         demo_size: learner.demonstration().len(),
         solves: learner.total_solves() + extra_solves,
         policy_error,
+        evd,
         demonstration: learner.demonstration().to_vec(),
     })
 }
@@ -781,13 +803,13 @@ fn run_with_model(
     args: &Args,
     demo: &mut DemoStore<DEMO_CAPACITY>,
     source: &mut impl AnswerSource,
-    target_q: Option<&[f32]>,
+    target: Option<&mut TargetScore>,
     on_iteration: impl FnMut(&IterationRecord) -> Result<(), CliError>,
 ) -> Result<ActiveOutcome, CliError> {
     let inputs = ModelInputs::new(file, args.model)?;
     let model = inputs.model()?;
     let settings = build_settings(args, model.num_params(), file.num_states())?;
-    run_loop(file, model, &settings, demo, source, target_q, on_iteration)
+    run_loop(file, model, &settings, demo, source, target, on_iteration)
 }
 
 /// Checks `--out`: the answers are CSV, so a JSON name is refused.
@@ -837,10 +859,10 @@ pub fn run(args: &Args) -> Result<String, CliError> {
     for pair in &initial {
         let _ = demo.push(*pair);
     }
-    let target = match &args.target {
+    let mut target = match &args.target {
         Some(path) => {
             let t = io::read_mdp(path)?;
-            Some(target_q(&file, &t, &path.display().to_string())?)
+            Some(TargetScore::new(&file, t, &path.display().to_string())?)
         }
         None => None,
     };
@@ -865,10 +887,13 @@ pub fn run(args: &Args) -> Result<String, CliError> {
         if json {
             return Ok(());
         }
-        let error = r
+        let mut error = r
             .policy_error
             .map(|e| format!(", policy error {e:.3}"))
             .unwrap_or_default();
+        if let Some(evd) = r.evd {
+            error.push_str(&format!(", EVD {evd:.4}"));
+        }
         let line = format!(
             "iteration {}: queried {} ({} solves{error})\n",
             r.iteration,
@@ -877,8 +902,9 @@ pub fn run(args: &Args) -> Result<String, CliError> {
         );
         progress.suspend(|| output::stdout(&line))
     };
-    let (outcome, left_over) = match &target {
-        Some(q) => {
+    let (outcome, left_over) = match target.as_mut() {
+        Some(t) => {
+            let q = &t.q().to_vec();
             let a = file.num_actions();
             let simulated = match args.expert_eta {
                 Some(eta) => {
@@ -894,7 +920,7 @@ pub fn run(args: &Args) -> Result<String, CliError> {
                 }
             };
             let mut recorder = recorder(saved, simulated, log);
-            let outcome = run_with_model(&file, args, &mut demo, &mut recorder, Some(q), print)?;
+            let outcome = run_with_model(&file, args, &mut demo, &mut recorder, Some(t), print)?;
             (outcome, recorder.left_over())
         }
         None => {
@@ -943,6 +969,11 @@ pub fn run(args: &Args) -> Result<String, CliError> {
     if let Some(e) = outcome.policy_error {
         lines.push_str(&format!("final policy error {e:.4}\n"));
     }
+    if let Some(evd) = outcome.evd {
+        lines.push_str(&format!(
+            "final expected value difference {evd:.6} (V* - V of the learner's policy under the target's reward, mean over the states)\n"
+        ));
+    }
     if let Some(grid) = file.grid() {
         lines.push_str(&grid_picture(&file, grid, &outcome.policy, &[]));
     }
@@ -973,6 +1004,7 @@ pub fn outcome_json(outcome: &ActiveOutcome) -> Value {
                 "queries": r.queries,
                 "answers": r.answers,
                 "policy_error": r.policy_error,
+                "evd": r.evd,
                 "solves": r.solves,
                 "max_entropy": r.max_entropy,
                 "acceptance": r.acceptance,
@@ -986,5 +1018,6 @@ pub fn outcome_json(outcome: &ActiveOutcome) -> Value {
         "demo_size": outcome.demo_size,
         "solves": outcome.solves,
         "policy_error": outcome.policy_error,
+        "evd": outcome.evd,
     })
 }

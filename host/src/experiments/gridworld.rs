@@ -7,7 +7,8 @@
 //! draws `N` cells uniformly within Chebyshev distance `--neighbourhood` of the MAP cell and
 //! weights them by their likelihood (self-normalised: the proposal is uniform).
 //!
-//! `--reward general`: `r in [0, 1]^S` with a uniform prior on the box; the core
+//! `--reward general`: `r in [0, 1]^S` with a uniform prior on the box (or `--prior gmrf` /
+//! `gaussian` inside it, [`crate::priors`]); the core
 //! `ActiveLearner` with the tabular model, the projected gradient MAP and the local sampler in
 //! reward space (a uniform ball of radius `--radius`, clamped into the box).
 //!
@@ -25,12 +26,9 @@ use active_irl_core::active::{
 use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::likelihood::BoltzmannPolicy;
 use active_irl_core::posterior::Inference;
-use active_irl_core::query::Strategy;
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox};
 use active_irl_core::worlds::World;
-use active_irl_core::{
-    BoxPrior, MapOptions, Pair, Problem, Reward, RewardKind, Tabular, random, solve,
-};
+use active_irl_core::{MapOptions, Pair, Problem, Reward, RewardKind, Tabular, random, solve};
 use clap::{Args, ValueEnum};
 use plotters::prelude::*;
 use rand_core::SeedableRng;
@@ -42,8 +40,11 @@ use super::common::{
     GridMdp, at_least, create_out, entropy_queries, files_in, mean_and_stderr, plot_error,
     progress, random_queries, seconds, trial_seed, write_file, write_summary, write_svg,
 };
+use crate::criteria::{CriterionArgs, CriterionChoice, CriterionScratch, check_alpha};
 use crate::errors::{CliError, Context};
 use crate::memory::{DEMO_CAPACITY, LearnerMemory};
+use crate::metrics::ValueDifference;
+use crate::priors::{GraphSource, HostPrior, PriorArgs, PriorSpec, PriorStorage};
 use crate::setup::{check_eta, check_eta_flag, jittered_start, positive};
 
 /// The two reward families of section 4.3.
@@ -61,6 +62,17 @@ pub struct GridworldArgs {
     /// The reward family.
     #[arg(long, value_enum, default_value_t = GridReward::Goal)]
     pub reward: GridReward,
+    /// The prior of the general reward (the goal reward's is uniform over the cells).
+    #[command(flatten)]
+    pub prior: PriorArgs,
+    /// The criterion of the active arm (`active` in the outputs) for the general reward:
+    /// `entropy` (the paper's), `information-gain`, `var`, `variance`, `random` or `fresh`;
+    /// the goal reward's loop is the paper's entropy.
+    #[arg(long, value_enum, default_value_t = CriterionChoice::Entropy)]
+    pub strategy: CriterionChoice,
+    /// The criterion's parameters.
+    #[command(flatten)]
+    pub criterion: CriterionArgs,
     /// The grid side (default: 15 for goal, 10 for general).
     #[arg(long)]
     pub size: Option<usize>,
@@ -116,6 +128,9 @@ pub struct GridworldArgs {
 #[derive(Clone, Debug)]
 struct Settings {
     reward: GridReward,
+    prior: PriorSpec,
+    strategy: CriterionChoice,
+    alpha: f32,
     size: usize,
     samples: usize,
     queries: usize,
@@ -139,8 +154,22 @@ impl Settings {
         let goal = a.reward == GridReward::Goal;
         let size = a.size.unwrap_or(if goal { 15 } else { 10 });
         let s = size * size;
+        let prior = a.prior.spec()?;
+        if goal && prior != PriorSpec::Box {
+            return Err(CliError::input(
+                "--prior: the goal reward's prior is uniform over the cells; --prior is for --reward general",
+            ));
+        }
+        if goal && a.strategy != CriterionChoice::Entropy {
+            return Err(CliError::input(
+                "--strategy: the goal reward's loop is the paper's entropy; --strategy is for --reward general",
+            ));
+        }
         let settings = Settings {
             reward: a.reward,
+            prior,
+            strategy: a.strategy,
+            alpha: check_alpha(a.criterion.alpha)?,
             size,
             samples: a.samples.unwrap_or(if goal { 15 } else { 40 }),
             queries: a.queries_per_iter.unwrap_or(if goal { 10 } else { 2 }),
@@ -219,6 +248,8 @@ impl Which {
 /// One trial of one strategy: the error at each size, the solves, the queries.
 struct TrialCurve {
     errors: Vec<f64>,
+    /// The expected value difference of the learner's policy at the final size.
+    final_evd: f64,
     solves: u64,
 }
 
@@ -304,6 +335,7 @@ impl GoalTables {
 /// One trial of the goal experiment with one strategy.
 fn goal_trial(
     settings: &Settings,
+    mdp: active_irl_core::Mdp<'_>,
     grid: &GridMdp,
     tables: &GoalTables,
     trial: u64,
@@ -336,12 +368,14 @@ fn goal_trial(
     let mut summary_buf = vec![0.0f32; PosteriorSummary::required_len(s, 4, settings.bins, 0)];
     let mut entropy = vec![0.0f32; s];
     let mut errors = Vec::new();
-    loop {
+    let final_evd = loop {
         let map = solve_argmax(&loglik);
         let greedy = &tables.greedy[map * s..(map + 1) * s];
         errors.push(solve::policy_error(q_true, 4, greedy)? as f64);
         if demo_len + settings.queries > settings.max_pairs {
-            break;
+            let mut r = vec![0.0f32; s];
+            grid.grid.goal_reward(setup.goal, &mut r)?;
+            break final_evd(&mdp, &r, greedy)?;
         }
         let queries = match which {
             Which::Random => random_queries(s, settings.queries, &mut rng),
@@ -372,8 +406,24 @@ fn goal_trial(
             add(&mut loglik, Pair { state: x, action });
             demo_len += 1;
         }
-    }
-    Ok(TrialCurve { errors, solves: 0 })
+    };
+    Ok(TrialCurve {
+        errors,
+        final_evd,
+        solves: 0,
+    })
+}
+
+/// The expected value difference of `policy` under the state reward `reward`
+/// ([`crate::metrics`]).
+fn final_evd(
+    mdp: &active_irl_core::Mdp<'_>,
+    reward: &[f32],
+    policy: &[u8],
+) -> Result<f64, active_irl_core::Error> {
+    let reward = Reward::state(mdp, reward)?;
+    let optimal = Optimal::solve(mdp, reward)?;
+    ValueDifference::new(mdp, reward, &optimal)?.evd(mdp, reward, policy)
 }
 
 /// The first index of the largest value (NaN never wins).
@@ -391,6 +441,7 @@ fn solve_argmax(v: &[f32]) -> usize {
 fn general_trial(
     settings: &Settings,
     mdp: active_irl_core::Mdp<'_>,
+    prior: HostPrior<'_>,
     grid: &GridMdp,
     trial: u64,
     which: Which,
@@ -411,7 +462,6 @@ fn general_trial(
         let _ = demo.push(Pair { state: x, action });
     }
     let model = Tabular::new(RewardKind::State, s, 4);
-    let prior = BoxPrior::uniform(0.0, 1.0)?;
     let inference = Inference::Local {
         map: MapOptions::DEFAULT,
         local: LocalOptions {
@@ -421,13 +471,24 @@ fn general_trial(
         },
         samples: settings.samples as u32,
     };
-    let strategy = match which {
-        Which::Active => Strategy::Entropy,
-        Which::Random => Strategy::Random,
+    let choice = match which {
+        Which::Active => settings.strategy,
+        Which::Random => CriterionChoice::Random,
     };
+    let mut scratch = CriterionScratch::new(choice, settings.samples);
+    let strategy = scratch.strategy(choice, settings.alpha).map_err(|_| {
+        active_irl_core::Error::OutOfRange {
+            field: active_irl_core::Field::Option,
+            at: 0,
+            value: settings.alpha,
+        }
+    })?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(settings.seed, trial, 1));
     let start = jittered_start(&prior, s, &mut rng);
     let mut memory = LearnerMemory::new(s, 4, s, settings.bins, s, settings.queries);
+    if choice.needs_losses() {
+        memory = memory.keep_losses(settings.samples);
+    }
     let buffers = memory.buffers(&start, demo.as_mut_view())?;
     let problem = Problem::new_checked(mdp, model, settings.eta)?;
     let mut learner = ActiveLearner::new_checked(problem, prior, strategy, inference, buffers)?;
@@ -446,8 +507,10 @@ fn general_trial(
     // The error at the final size.
     let last = learner.estimate(&mut rng)?;
     errors.push(solve::policy_error(&q_true, 4, learner.learned_policy())? as f64);
+    let final_evd = final_evd(&mdp, &setup.reward, learner.learned_policy())?;
     Ok(TrialCurve {
         errors,
+        final_evd,
         solves: learner.total_solves() + last.cost.solves as u64,
     })
 }
@@ -485,6 +548,16 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
         None
     };
     let table_solves = if goal { s as u64 } else { 0 };
+    let storage = PriorStorage::new(
+        &st.prior,
+        &vec![0.0; s],
+        &vec![1.0; s],
+        GraphSource::Grid {
+            width: st.size,
+            height: st.size,
+        },
+    )?;
+    let prior = storage.prior()?;
     let jobs: Vec<(u64, Which)> = (0..st.trials as u64)
         .flat_map(|t| [(t, Which::Active), (t, Which::Random)])
         .collect();
@@ -493,8 +566,8 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
         .par_iter()
         .map(|&(t, which)| {
             let r = match &tables {
-                Some(tables) => goal_trial(&st, &grid, tables, t, which),
-                None => general_trial(&st, mdp, &grid, t, which),
+                Some(tables) => goal_trial(&st, mdp, &grid, tables, t, which),
+                None => general_trial(&st, mdp, prior, &grid, t, which),
             };
             bar.inc(1);
             r
@@ -567,6 +640,16 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
             .unwrap_or(f64::NAN)
     };
     let random_final = last(Which::Random);
+    let mean_evd = |w: Which| {
+        let v: Vec<f64> = jobs
+            .iter()
+            .zip(&results)
+            .filter(|((_, x), _)| *x == w)
+            .map(|(_, r)| r.final_evd)
+            .collect();
+        mean_and_stderr(&v).0
+    };
+    let (active_evd, random_evd) = (mean_evd(Which::Active), mean_evd(Which::Random));
     let active_matches = pairs_to_reach(&points, Which::Active, random_final);
     let solves: u64 = table_solves + results.iter().map(|r| r.solves).sum::<u64>();
     let wall = seconds(start);
@@ -577,6 +660,9 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
         "experiment": if goal { "gridworld-goal" } else { "gridworld-general" },
         "settings": {
             "reward": if goal { "goal" } else { "general" },
+            "prior": st.prior,
+            "strategy": if goal { "entropy" } else { st.strategy.as_str() },
+            "alpha": st.alpha,
             "size": st.size, "states": s, "samples": st.samples,
             "queries_per_iter": st.queries, "trials": st.trials, "seed": st.seed,
             "slip": st.slip, "gamma": st.gamma, "eta": st.eta, "expert_eta": st.expert_eta,
@@ -589,6 +675,8 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
                   "rule": "trial t: setup seed trial_seed(run, t, 0), learner trial_seed(run, t, 1), expert trial_seed(run, t, 2)"},
         "pairs_to_reach_threshold": {"active": active_n, "random": random_n, "ratio": ratio},
         "final_error": {"active": last(Which::Active), "random": random_final},
+        "final_evd": {"active": active_evd, "random": random_evd,
+                      "what": "mean over the trials of the expected value difference at the final size: V* - V of the learner's greedy policy under the true reward, averaged over a uniform start"},
         "active_pairs_to_match_random_final": active_matches,
         "paper": if goal {
             json!({"claim": "active reaches the random baseline's error with about 1/3 of the samples", "ratio": 1.0 / 3.0})
@@ -611,6 +699,13 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
         st.queries,
         st.trials
     );
+    if !goal && (st.strategy != CriterionChoice::Entropy || st.prior != PriorSpec::Box) {
+        text.push_str(&format!(
+            "active: --strategy {}, prior {}\n",
+            st.strategy.as_str(),
+            st.prior.label()
+        ));
+    }
     for which in [Which::Active, Which::Random] {
         // At most about a dozen sizes on the line; curve.csv has them all.
         let stride = sizes.len().div_ceil(12).max(1);
@@ -634,6 +729,10 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
         "active reaches the random baseline's final error ({random_final:.4} at {} pairs) with {} pairs\n",
         sizes[sizes.len() - 1],
         show(active_matches)
+    ));
+    text.push_str(&format!(
+        "expected value difference at {} pairs: active {active_evd:.4}, random {random_evd:.4}\n",
+        sizes[sizes.len() - 1]
     ));
     text.push_str(&format!(
         "{solves} MDP solves, {wall:.2} s; wrote {}\n",
