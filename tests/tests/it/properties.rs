@@ -328,7 +328,12 @@ fn check_map<M: RewardModel>(
         "MAP loglik {final_ll} vs re-evaluated {}",
         again.log_likelihood
     );
-    if converged {
+    // The gradient holds the greedy policy fixed, so it is discontinuous where two actions
+    // tie: a cold solve at the final theta can break a near-tie the other way than the MAP's
+    // warm one did, and then its gradient is another one-sided gradient. The certificate is
+    // checked where the two solves agree on the policy.
+    let same_policy = state.solution().policy() == ws.policy();
+    if converged && same_policy {
         // The uniform box adds no gradient; a factor 2 absorbs the adjoint's f32 noise.
         let pg = projected_gradient(&prior, &final_theta, &fresh_grad);
         prop_assert!(
