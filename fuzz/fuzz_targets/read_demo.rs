@@ -62,7 +62,7 @@ fuzz_target!(|data: &[u8]| {
             return;
         }
     };
-    Demonstration::with_dims(file.num_states, file.num_actions(), &pairs)
+    Demonstration::with_dims(file.num_states(), file.num_actions(), &pairs)
         .expect("an accepted demonstration fits its MDP");
 
     let json = serde_json::to_vec(&demo_to_json_value(&pairs, file)).expect("serialisable");

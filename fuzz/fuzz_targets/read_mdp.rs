@@ -20,10 +20,10 @@ fuzz_target!(|data: &[u8]| {
     };
     let mdp = file.mdp().expect("an accepted file is a valid MDP");
     check_transitions(mdp.transitions());
-    assert_eq!(mdp.num_states(), file.num_states);
-    assert_eq!(mdp.num_actions(), file.actions.len());
-    if let Some(reward) = &file.reward {
-        let expected = reward.kind().len(file.num_states, file.num_actions());
+    assert_eq!(mdp.num_states(), file.num_states());
+    assert_eq!(mdp.num_actions(), file.actions().len());
+    if let Some(reward) = file.reward() {
+        let expected = reward.kind().len(file.num_states(), file.num_actions());
         assert_eq!(reward.values().len(), expected);
         assert!(all_finite(reward.values()), "{reward:?}");
         assert!(matches!(
@@ -31,15 +31,15 @@ fuzz_target!(|data: &[u8]| {
             RewardData::State(_) | RewardData::StateAction(_)
         ));
     }
-    if let Some(f) = &file.features {
+    if let Some(f) = file.features() {
         assert!(f.num_params >= 1);
-        assert_eq!(f.values.len(), file.num_states * f.num_params);
+        assert_eq!(f.values.len(), file.num_states() * f.num_params);
         assert!(all_finite(&f.values));
     }
-    if let Some(names) = &file.state_names {
-        assert_eq!(names.len(), file.num_states);
+    if let Some(names) = file.state_names() {
+        assert_eq!(names.len(), file.num_states());
     }
-    for x in [0, file.num_states - 1, file.num_states] {
+    for x in [0, file.num_states() - 1, file.num_states()] {
         let _ = file.state_name(x);
     }
     for a in 0..=file.num_actions() {
@@ -59,16 +59,18 @@ fuzz_target!(|data: &[u8]| {
             String::from_utf8_lossy(&text)
         )
     });
-    assert_eq!(again.gamma, file.gamma);
-    assert_eq!(again.actions, file.actions);
-    assert_eq!(again.num_states, file.num_states);
-    assert_eq!(again.run_end, file.run_end);
-    assert_eq!(again.next, file.next);
-    for (p, q) in again.prob.iter().zip(&file.prob) {
+    assert_eq!(again.gamma(), file.gamma());
+    assert_eq!(again.actions(), file.actions());
+    assert_eq!(again.num_states(), file.num_states());
+    let (again_run_end, again_next, again_prob) = again.csr();
+    let (run_end, next, prob) = file.csr();
+    assert_eq!(again_run_end, run_end);
+    assert_eq!(again_next, next);
+    for (p, q) in again_prob.iter().zip(prob) {
         assert!((p - q).abs() <= 1e-6, "probability {q} read back as {p}");
     }
-    assert_eq!(again.reward, file.reward);
-    assert_eq!(again.features, file.features);
-    assert_eq!(again.grid, file.grid);
-    assert_eq!(again.state_names, file.state_names);
+    assert_eq!(again.reward(), file.reward());
+    assert_eq!(again.features(), file.features());
+    assert_eq!(again.grid(), file.grid());
+    assert_eq!(again.state_names(), file.state_names());
 });
