@@ -516,6 +516,20 @@ mod tests {
     use rand_core::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
 
+    /// An expert behind `&mut` (how `ActiveLearner::step` borrows one) answers as itself.
+    #[test]
+    fn an_expert_behind_a_mutable_reference_answers_as_itself() {
+        fn ask<E: Expert>(mut expert: E, state: u16) -> Result<u8, E::Error> {
+            expert.answer(state)
+        }
+        let policy = [2u8, 1, 3, 0];
+        let mut expert = PolicyExpert::new(&policy);
+        for (x, &a) in policy.iter().enumerate() {
+            assert_eq!(ask(&mut expert, x as u16), Ok(a));
+        }
+        assert!(ask(&mut expert, 4).is_err());
+    }
+
     /// `BoltzmannExpert` answers each state from that state's Boltzmann policy: over 20,000
     /// seeded answers per state (the states asked in turn), the counts of each action match
     /// `exp(eta Q(x, a)) / sum_b exp(eta Q(x, b))`, computed here in `f64` from the table,

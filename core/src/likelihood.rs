@@ -235,6 +235,28 @@ pub fn check_eta(eta: f32) -> Result<(), Error> {
 mod tests {
     use super::*;
 
+    /// A table that is not whole rows names the length of the whole rows it holds.
+    #[test]
+    fn a_ragged_table_names_the_length_it_needs() {
+        let q = [0.0f32; 7];
+        assert_eq!(
+            BoltzmannPolicy::new_checked(&q, 3, 1.0).map(|_| ()),
+            Err(Error::Shape {
+                field: Field::Q,
+                expected: 6,
+                got: 7
+            })
+        );
+        assert_eq!(
+            BoltzmannPolicy::new_checked(&q[..2], 3, 1.0).map(|_| ()),
+            Err(Error::Shape {
+                field: Field::Q,
+                expected: 3,
+                got: 2
+            })
+        );
+    }
+
     #[test]
     fn eta_zero_is_uniform_even_when_a_row_of_q_spans_more_than_f32() {
         // Found by fuzzing: Q(x, b) - max Q(x, .) overflowed to -inf and 0 * -inf was NaN.

@@ -706,3 +706,21 @@ where
         self.scale
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The policy hash tells apart policies that differ in one state, in the order of two
+    /// states, or only in their length.
+    #[test]
+    fn the_policy_hash_tells_policies_apart() {
+        let policies: [&[u8]; 6] = [&[0, 1], &[1, 0], &[0, 0], &[1, 1], &[0, 1, 0], &[3, 2, 1]];
+        for (i, a) in policies.iter().enumerate() {
+            assert_eq!(policy_hash(a), policy_hash(a));
+            for b in &policies[i + 1..] {
+                assert_ne!(policy_hash(a), policy_hash(b), "{a:?} and {b:?}");
+            }
+        }
+    }
+}

@@ -561,6 +561,29 @@ mod tests {
         (ends, nb)
     }
 
+    /// The MAP's start is the box centre plus at most 5 % of each side, a different point
+    /// per seed.
+    #[test]
+    fn the_jittered_start_stays_within_five_percent_of_the_centre() {
+        let (lo, hi) = ([0.0f32, -10.0, 100.0], [1.0f32, 30.0, 100.5]);
+        let prior = BoxPrior::per_parameter(&lo, &hi).unwrap();
+        let mut previous = [f32::NAN; 3];
+        for seed in 0..200 {
+            let mut start = [0.0f32; 3];
+            prior.jittered_start(&mut Xoshiro256PlusPlus::seed_from_u64(seed), &mut start);
+            for i in 0..3 {
+                let (centre, side) = (0.5 * (lo[i] + hi[i]), hi[i] - lo[i]);
+                assert!(
+                    (start[i] - centre).abs() <= 0.05 * side * (1.0 + 1e-5),
+                    "seed {seed}: start[{i}] = {}, centre {centre}, side {side}",
+                    start[i]
+                );
+            }
+            assert_ne!(start, previous, "seed {seed}");
+            previous = start;
+        }
+    }
+
     #[test]
     fn gmrf_density_and_gradient_by_hand() {
         let (ends, nb) = square();

@@ -337,6 +337,13 @@ mod tests {
         assert_eq!(huge.learner_bytes(), usize::MAX);
         assert_eq!(huge.total_bytes(), usize::MAX);
         assert_eq!(pad(usize::MAX - 1, 4), usize::MAX);
+        // `S A` beyond the limit with few states: `4 (S A + S)` alone would not saturate.
+        let wide = LoopSizing {
+            states: 1,
+            actions: usize::MAX / 8 + 1,
+            ..LoopSizing::new(1, 4, 4, 1, 1)
+        };
+        assert_eq!(wide.workspace_f32_len(), usize::MAX);
     }
 
     #[test]

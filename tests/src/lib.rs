@@ -156,7 +156,12 @@ pub fn cli_binary() -> PathBuf {
                 .expect("target dir")
                 .to_path_buf();
             let bin = dir.join(format!("active-irl{}", std::env::consts::EXE_SUFFIX));
-            let release = dir.file_name().is_some_and(|n| n == "release");
+            // The profile's folder is named after it (`debug` for `dev`): `release`, or the
+            // `mutants` profile of scripts/mutants, builds the binary of the mutated code.
+            let profile = dir
+                .file_name()
+                .and_then(|n| n.to_str())
+                .filter(|&n| n != "debug");
             let mut build = std::process::Command::new(env!("CARGO"));
             build.args([
                 "build",
@@ -166,8 +171,8 @@ pub fn cli_binary() -> PathBuf {
                 "--bin",
                 "active-irl",
             ]);
-            if release {
-                build.arg("--release");
+            if let Some(profile) = profile {
+                build.args(["--profile", profile]);
             }
             let status = build.status().expect("cargo build runs");
             assert!(status.success(), "building the active-irl binary failed");

@@ -736,3 +736,81 @@ fn line_generalised_and_checked() {
         })
     );
 }
+
+/// The nonzero `(successor, probability)` pairs of a run, sorted by successor (a padded row
+/// carries zero-probability padding).
+fn nonzero_run(t: &Transitions<'_>, x: usize, a: usize) -> ([(u16, f32); 8], usize) {
+    let (next, prob) = t.run(x, a).unwrap();
+    let mut pairs = [(0u16, 0.0f32); 8];
+    let mut n = 0;
+    for (&y, &p) in next.iter().zip(prob) {
+        if p > 0.0 {
+            pairs[n] = (y, p);
+            n += 1;
+        }
+    }
+    pairs[..n].sort_by_key(|&(y, _)| y);
+    (pairs, n)
+}
+
+/// The padded build (the firmware's `static`) holds the probabilities of the CSR build for
+/// every state and action, and value iteration on the two layouts reaches the same `Q*`,
+/// also beyond the small-MDP value cache (17 x 17 = 289 states, more than 256).
+#[test]
+fn grid_build_into_padded_storage_matches_the_csr_build() {
+    use crate::mdp::{Mdp, Reward, RewardKind};
+    use crate::solve::{SolveOptions, value_iteration};
+    const S: usize = 289;
+    for (w, h) in [(5usize, 5usize), (17, 17)] {
+        let n = w * h;
+        let g = GridWorld::new_checked(w, h, 0.1).unwrap();
+        let mut csr = TransitionStorage::<S, 4, { S * 16 }>::new();
+        let mut padded = PaddedStorage::<S, 4>::new();
+        let a = g.build_into(&mut csr).unwrap();
+        let b = g.build_into_padded(&mut padded).unwrap();
+        assert!(b.is_padded() && !a.is_padded());
+        assert_eq!((a.num_states(), b.num_states()), (n, n));
+        for x in 0..n {
+            for act in 0..4 {
+                let (pa, na) = nonzero_run(&a, x, act);
+                let (pb, nb) = nonzero_run(&b, x, act);
+                assert_eq!(pa[..na], pb[..nb], "{w}x{h}: state {x}, action {act}");
+            }
+        }
+        let mut reward = [0.0f32; S];
+        for (x, r) in reward.iter_mut().enumerate() {
+            *r = ((x * 37) % 11) as f32 / 10.0;
+        }
+        let (mut va, mut vb) = ([0.0f32; S], [0.0f32; S]);
+        let (mut qa, mut qb) = ([0.0f32; 4 * S], [0.0f32; 4 * S]);
+        for (t, v, q) in [(a, &mut va, &mut qa), (b, &mut vb, &mut qb)] {
+            let mdp = Mdp::new_checked(t, 0.95).unwrap();
+            let r = Reward::new_checked(&mdp, RewardKind::State, &reward[..n]).unwrap();
+            value_iteration(&mdp, r, &mut v[..n], &mut q[..4 * n], SolveOptions::DEFAULT).unwrap();
+        }
+        // Both within 5e-6 of Q* (the certificate at the default tolerance) plus rounding.
+        for (i, (x, y)) in qa[..4 * n].iter().zip(&qb[..4 * n]).enumerate() {
+            assert!((x - y).abs() <= 1e-4, "{w}x{h}: Q[{i}] {x} against {y}");
+        }
+    }
+}
+
+/// A run keeps at most four distinct successors, merged and in ascending order; a state past
+/// `MAX_STATES` and a non-positive probability are dropped, whether the run is full or not.
+#[test]
+fn successors_keep_four_states_in_order_and_drop_the_rest() {
+    let mut run = Successors::EMPTY;
+    run.push(MAX_STATES + 1, 0.5);
+    run.push(2, 0.0);
+    run.push(2, -0.5);
+    assert!(run.is_empty());
+    for y in [5, 1, 3, 1, 0, 9, MAX_STATES + 1] {
+        run.push(y, 0.125);
+    }
+    let mut got = [(0u16, 0.0f32); 4];
+    for (slot, pair) in got.iter_mut().zip(run.pairs()) {
+        *slot = pair;
+    }
+    assert_eq!(run.len(), 4);
+    assert_eq!(got, [(0, 0.125), (1, 0.25), (3, 0.125), (5, 0.125)]);
+}

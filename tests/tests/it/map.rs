@@ -15,22 +15,29 @@ use active_irl_core::{
 };
 use active_irl_tests::WorkspaceBuffers;
 
+/// A smooth objective of the test's own, in `f64`, for the MAP through the core's traits
+/// ([`Curve`]).
+trait Objective {
+    fn p(&self) -> usize;
+    fn value_f64(&self, theta: &[f32]) -> f64;
+    fn gradient_f64(&self, theta: &[f32]) -> Vec<f64>;
+}
+
 /// `F(theta) = -1/2 (theta - m)^T H (theta - m)`, `P <= 4`.
 struct ConcaveQuadratic {
     h: Vec<f64>,
     m: Vec<f64>,
 }
 
-/// The "solution" of [`ConcaveQuadratic`] at a point: its value.
-#[derive(Default)]
-struct Value {
-    value: f32,
-    policy: [u8; 1],
-}
-
-impl ConcaveQuadratic {
+impl Objective for ConcaveQuadratic {
     fn p(&self) -> usize {
         self.m.len()
+    }
+
+    fn value_f64(&self, theta: &[f32]) -> f64 {
+        let g = self.gradient_f64(theta);
+        let d = theta.iter().zip(&self.m).map(|(&t, m)| f64::from(t) - m);
+        0.5 * g.iter().zip(d).map(|(g, d)| g * d).sum::<f64>()
     }
 
     fn gradient_f64(&self, theta: &[f32]) -> Vec<f64> {
@@ -45,9 +52,37 @@ impl ConcaveQuadratic {
     }
 }
 
-impl Likelihood<Value> for ConcaveQuadratic {
+/// `F(theta) = -cos(theta)`, one parameter: convex on `[-pi/2, pi/2]`, concave around its
+/// maximiser `pi`, so a step through the convex part has negative curvature (`s.y < 0`).
+struct NegCosine;
+
+impl Objective for NegCosine {
+    fn p(&self) -> usize {
+        1
+    }
+
+    fn value_f64(&self, theta: &[f32]) -> f64 {
+        -f64::from(theta[0]).cos()
+    }
+
+    fn gradient_f64(&self, theta: &[f32]) -> Vec<f64> {
+        vec![f64::from(theta[0]).sin()]
+    }
+}
+
+/// The "solution" of an [`Objective`] at a point: its value.
+#[derive(Default)]
+struct Value {
+    value: f32,
+    policy: [u8; 1],
+}
+
+/// An [`Objective`] as the core's likelihood (the log-likelihood is the objective).
+struct Curve<'a, T>(&'a T);
+
+impl<T: Objective> Likelihood<Value> for Curve<'_, T> {
     fn num_params(&self) -> usize {
-        self.p()
+        self.0.p()
     }
     fn num_states(&self) -> usize {
         1
@@ -62,13 +97,7 @@ impl Likelihood<Value> for ConcaveQuadratic {
         Ok(())
     }
     fn solve(&self, theta: &[f32], solution: &mut Value) -> Result<Cost, Error> {
-        let g = self.gradient_f64(theta);
-        let d: Vec<f64> = theta
-            .iter()
-            .zip(&self.m)
-            .map(|(&t, m)| f64::from(t) - m)
-            .collect();
-        solution.value = (0.5 * g.iter().zip(&d).map(|(g, d)| g * d).sum::<f64>()) as f32;
+        solution.value = self.0.value_f64(theta) as f32;
         Ok(Cost::value_iteration(1))
     }
     fn log_likelihood(&self, solution: &Value, _: &Demonstration<'_>) -> Result<f32, Error> {
@@ -86,7 +115,7 @@ impl Likelihood<Value> for ConcaveQuadratic {
     }
 }
 
-impl LikelihoodGradient<Value> for ConcaveQuadratic {
+impl<T: Objective> LikelihoodGradient<Value> for Curve<'_, T> {
     fn gradient(
         &self,
         theta: &[f32],
@@ -94,7 +123,7 @@ impl LikelihoodGradient<Value> for ConcaveQuadratic {
         _: &Demonstration<'_>,
         grad: &mut [f32],
     ) -> Result<Cost, Error> {
-        for (g, v) in grad.iter_mut().zip(self.gradient_f64(theta)) {
+        for (g, v) in grad.iter_mut().zip(self.0.gradient_f64(theta)) {
             *g = v as f32;
         }
         Ok(Cost::ZERO)
@@ -131,27 +160,61 @@ fn quadratic_map(
     prior: &BoxPrior<'_>,
     start: &[f32],
 ) -> (MapStatus, Vec<f32>) {
-    let p = f.p();
+    let run = objective_map(f, prior, start, OPTIONS);
+    (run.status, run.theta)
+}
+
+/// How a MAP run ended.
+struct MapRun {
+    status: MapStatus,
+    theta: Vec<f32>,
+    cost: Cost,
+}
+
+/// The MAP of `f` over `prior`'s box from `start` with `options`.
+fn objective_map(
+    f: &impl Objective,
+    prior: &BoxPrior<'_>,
+    start: &[f32],
+    options: MapOptions,
+) -> MapRun {
+    let f = Curve(f);
     let pairs = [Pair {
         state: 0,
         action: 0,
     }];
     let demo = Demonstration::with_dims(1, 1, &pairs).unwrap();
-    let posterior = Posterior::new_checked(f, prior, demo).unwrap();
+    let posterior = Posterior::new_checked(&f, prior, demo).unwrap();
     let (mut solution, mut spare) = (Value::default(), Value::default());
+    run_map(posterior, options, &mut solution, &mut spare, start)
+}
+
+/// Runs the MAP of `posterior` from `start` with `options`, in the two solutions given.
+fn run_map<L: LikelihoodGradient<W>, P: Prior, W>(
+    posterior: Posterior<'_, L, P>,
+    options: MapOptions,
+    solution: &mut W,
+    spare: &mut W,
+    start: &[f32],
+) -> MapRun {
+    let p = start.len();
     let (mut theta, mut grad, mut trial) = (start.to_vec(), vec![0.0; p], vec![0.0; p]);
-    let mut pairs = vec![0.0; pairs_len(p, OPTIONS.memory as usize)];
+    let mut pairs = vec![0.0; pairs_len(p, options.memory as usize)];
     let buffers = MapBuffers {
-        solution: &mut solution,
-        spare: &mut spare,
+        solution,
+        spare,
         theta: &mut theta,
         grad: &mut grad,
         trial: &mut trial,
         pairs: &mut pairs,
     };
-    let mut state = MapState::new_checked(posterior, OPTIONS, buffers).unwrap();
+    let mut state = MapState::new_checked(posterior, options, buffers).unwrap();
     let status = state.run(&mut ()).unwrap();
-    (status, state.theta().to_vec())
+    MapRun {
+        status,
+        theta: state.theta().to_vec(),
+        cost: state.cost(),
+    }
 }
 
 #[test]
@@ -217,6 +280,124 @@ fn map_reaches_the_maximiser_of_a_concave_quadratic() {
     }
 }
 
+/// A first trial that overshoots by far (the first step moves a tenth of the box side, 200
+/// here, where the maximiser is 0.5 away) is brought back by the safeguarded quadratic
+/// interpolation, by at most a tenth per trial (200, 20, 2, then the parabola's exact
+/// maximiser along the line): four trials, where halving the step would take nine.
+#[test]
+fn the_line_search_interpolates_back_from_an_overshoot() {
+    let f = ConcaveQuadratic {
+        h: vec![1.0],
+        m: vec![0.5],
+    };
+    let prior = BoxPrior::uniform(-1000.0, 1000.0).unwrap();
+    let run = objective_map(&f, &prior, &[0.0], OPTIONS);
+    assert_eq!(run.status, MapStatus::Converged, "at {:?}", run.theta);
+    assert!((run.theta[0] - 0.5).abs() <= 1e-3, "at {:?}", run.theta);
+    assert!(
+        run.cost.line_search_trials <= 5,
+        "{} line-search trials",
+        run.cost.line_search_trials
+    );
+}
+
+/// A step through a convex stretch has negative curvature (`s.y < 0`) and must stay out of
+/// the L-BFGS memory (its inverse-Hessian estimate would be negative, the direction one of
+/// descent): on `-cos` over `[0.3, 4]` from 0.4 the first step has `s.y < 0`, and the MAP
+/// still reaches the maximiser `pi`.
+#[test]
+fn a_step_of_negative_curvature_stays_out_of_the_memory() {
+    let prior = BoxPrior::uniform(0.3, 4.0).unwrap();
+    for start in [0.4f32, 0.31] {
+        let run = objective_map(&NegCosine, &prior, &[start], OPTIONS);
+        assert_eq!(
+            run.status,
+            MapStatus::Converged,
+            "from {start}: at {:?}",
+            run.theta
+        );
+        assert!(
+            (f64::from(run.theta[0]) - std::f64::consts::PI).abs() <= 1e-3,
+            "from {start}: at {:?}",
+            run.theta
+        );
+    }
+}
+
+/// The step tolerance is a fraction of each box side: on a box 1e-3 wide, a step of 0.6 of
+/// the side is far above it, and the MAP goes from 9e-4 to the maximiser 3e-4.
+#[test]
+fn steps_are_measured_against_the_box_side() {
+    let f = ConcaveQuadratic {
+        h: vec![1e4],
+        m: vec![3e-4],
+    };
+    let prior = BoxPrior::uniform(0.0, 1e-3).unwrap();
+    let run = objective_map(&f, &prior, &[9e-4], OPTIONS);
+    assert!(
+        (f64::from(run.theta[0]) - 3e-4).abs() <= 1e-6,
+        "{:?} at {:?}",
+        run.status,
+        run.theta
+    );
+}
+
+/// The default stop rules (the greedy policy unchanged for 3 steps that gained less than
+/// `1e-2 (1 + |F|)` in all, or a stalled window) end the ascent near the top: on the
+/// quadratic (maximum 0) the final objective, in `f64` from the definitions, is within 2e-3
+/// of it (the runs end 1e-4 or less below; a stop on three steps' gain alone, without its
+/// tolerance, ends the spectral run 2e-2 below), and on the one-state problem (`F*` from
+/// Newton's method) within `2e-2 (1 + |F*|)`.
+#[test]
+fn the_default_stop_rules_end_near_the_maximum() {
+    let want = bandit_maximiser(
+        &BANDIT_COUNTS.map(|c| c as f64),
+        f64::from(BANDIT_ETA),
+        f64::from(BANDIT_STD),
+    );
+    let best = bandit_objective(&want);
+    // The quadratic's greedy policy never changes: only the gain decides there.
+    let f = ConcaveQuadratic {
+        h: vec![
+            4.0, 1.0, 0.5, 0.0, //
+            1.0, 3.0, 0.0, 0.5, //
+            0.5, 0.0, 2.0, 0.3, //
+            0.0, 0.5, 0.3, 1.0,
+        ],
+        m: vec![0.7, -1.2, 0.3, 1.5],
+    };
+    let prior = BoxPrior::uniform(-2.0, 2.0).unwrap();
+    // With the L-BFGS memory and without it (spectral projected gradient: more steps, where
+    // the stop rules have to wait for the gain to fall).
+    let spectral = MapOptions {
+        memory: 0,
+        ..MapOptions::DEFAULT
+    };
+    let runs = [[-2.0f32, 2.0, -2.0, -2.0], [1.9, 1.9, 1.9, 1.9]]
+        .into_iter()
+        .flat_map(|start| [(start, MapOptions::DEFAULT), (start, spectral)]);
+    for (start, options) in runs {
+        let run = objective_map(&f, &prior, &start, options);
+        let gap = -f.value_f64(&run.theta);
+        assert!(
+            (0.0..=2e-3).contains(&gap),
+            "from {start:?}, memory {}: {:?} at {:?}, {gap} below the maximum 0",
+            options.memory,
+            run.status,
+            run.theta
+        );
+    }
+    for start in [[0.5f32, -4.0, -4.0], [5.0, -5.0, 0.5], [4.0, 3.9, 3.8]] {
+        let (status, theta) = bandit_map(start, MapOptions::DEFAULT);
+        let r: Vec<f64> = theta.iter().map(|&t| f64::from(t)).collect();
+        let gap = best - bandit_objective(&r);
+        assert!(
+            (0.0..=2e-2 * (1.0 + best.abs())).contains(&gap),
+            "from {start:?}: {status:?} at {theta:?}, {gap} below the maximum {best} at {want:?}"
+        );
+    }
+}
+
 /// The maximiser of `sum_a n_a eta r_a - n logsumexp(eta r) - |r|^2 / (2 s^2)` by Newton's
 /// method in `f64` (the objective is strictly concave; its Hessian is
 /// `-n eta^2 (diag(pi) - pi pi^T) - I / s^2`).
@@ -269,15 +450,19 @@ fn bandit_maximiser(counts: &[f64], eta: f64, s: f64) -> Vec<f64> {
     r
 }
 
-#[test]
-fn map_reaches_the_maximiser_of_a_one_state_irl_problem() {
-    // One state, three actions that all stay there: Q(0, a) = r(0, a) + gamma V(0), so the
-    // demonstration's log-likelihood is that of a softmax of eta r.
+/// The one-state problem of the tests below: one state, three actions that all stay there,
+/// so `Q(0, a) = r(0, a) + gamma V(0)` and the demonstration's log-likelihood is that of a
+/// softmax of `eta r`; a Gaussian prior of standard deviation `BANDIT_STD` inside [-5, 5].
+const BANDIT_COUNTS: [usize; 3] = [5, 2, 1];
+const BANDIT_ETA: f32 = 2.0;
+const BANDIT_STD: f32 = 0.8;
+
+/// The MAP of the one-state problem from `start` with `options`.
+fn bandit_map(start: [f32; 3], options: MapOptions) -> (MapStatus, Vec<f32>) {
     let (run_end, next, prob) = ([1u32, 2, 3], [0u16; 3], [1.0f32; 3]);
     let t = Transitions::new_checked(1, 3, &run_end, &next, &prob).unwrap();
     let mdp = Mdp::new_checked(t, 0.9).unwrap();
-    let counts = [5usize, 2, 1];
-    let pairs: Vec<Pair> = counts
+    let pairs: Vec<Pair> = BANDIT_COUNTS
         .iter()
         .enumerate()
         .flat_map(|(a, &c)| {
@@ -291,33 +476,43 @@ fn map_reaches_the_maximiser_of_a_one_state_irl_problem() {
         })
         .collect();
     let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
-    let eta = 2.0f32;
     let problem =
-        Problem::new_checked(mdp, Tabular::new(RewardKind::StateAction, 1, 3), eta).unwrap();
-    let std = 0.8f32;
+        Problem::new_checked(mdp, Tabular::new(RewardKind::StateAction, 1, 3), BANDIT_ETA).unwrap();
     let prior = GaussianPrior::new(
         BoxPrior::uniform(-5.0, 5.0).unwrap(),
         PerParameter::Uniform(0.0),
-        PerParameter::Uniform(std),
+        PerParameter::Uniform(BANDIT_STD),
     );
-    let want = bandit_maximiser(&counts.map(|c| c as f64), f64::from(eta), f64::from(std));
     let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+    let (mut b1, mut b2) = (WorkspaceBuffers::new(1, 3), WorkspaceBuffers::new(1, 3));
+    let (mut solution, mut spare) = (b1.view(1, 3), b2.view(1, 3));
+    let run = run_map(posterior, options, &mut solution, &mut spare, &start);
+    (run.status, run.theta)
+}
+
+/// The one-state problem's log-posterior in `f64`, from the definitions (up to a constant):
+/// `sum_a n_a eta r_a - n logsumexp(eta r) - |r|^2 / (2 s^2)`.
+fn bandit_objective(r: &[f64]) -> f64 {
+    let (eta, s) = (f64::from(BANDIT_ETA), f64::from(BANDIT_STD));
+    let n: f64 = BANDIT_COUNTS.iter().sum::<usize>() as f64;
+    let m = r.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let lse = eta * m + r.iter().map(|&x| (eta * (x - m)).exp()).sum::<f64>().ln();
+    let linear: f64 = BANDIT_COUNTS
+        .iter()
+        .zip(r)
+        .map(|(&c, &x)| c as f64 * eta * x)
+        .sum();
+    linear - n * lse - r.iter().map(|x| x * x).sum::<f64>() / (2.0 * s * s)
+}
+
+#[test]
+fn map_reaches_the_maximiser_of_a_one_state_irl_problem() {
+    let counts = BANDIT_COUNTS;
+    let (eta, std) = (BANDIT_ETA, BANDIT_STD);
+    let prior = BoxPrior::uniform(-5.0, 5.0).unwrap();
+    let want = bandit_maximiser(&counts.map(|c| c as f64), f64::from(eta), f64::from(std));
     for start in [[0.0f32, 0.0, 0.0], [-4.0, 4.0, 3.0], [5.0, -5.0, 0.5]] {
-        let (mut b1, mut b2) = (WorkspaceBuffers::new(1, 3), WorkspaceBuffers::new(1, 3));
-        let (mut solution, mut spare) = (b1.view(1, 3), b2.view(1, 3));
-        let (mut theta, mut grad, mut trial) = (start.to_vec(), vec![0.0; 3], vec![0.0; 3]);
-        let mut map_pairs = vec![0.0; pairs_len(3, OPTIONS.memory as usize)];
-        let buffers = MapBuffers {
-            solution: &mut solution,
-            spare: &mut spare,
-            theta: &mut theta,
-            grad: &mut grad,
-            trial: &mut trial,
-            pairs: &mut map_pairs,
-        };
-        let mut state = MapState::new_checked(posterior, OPTIONS, buffers).unwrap();
-        let status = state.run(&mut ()).unwrap();
-        let theta = state.theta().to_vec();
+        let (status, theta) = bandit_map(start, OPTIONS);
         assert_eq!(status, MapStatus::Converged, "from {start:?}: at {theta:?}");
         // Converged: every projected gradient entry is at most 1e-4 of the side (1e-3); the
         // Hessian's smallest eigenvalue is 1 / s^2 = 1.6, so |theta - r*| <= 1e-3 / 1.6 per

@@ -467,3 +467,108 @@ fn entropy_vector_hbar_query_and_bins() {
         assert_eq!(bin_index(*p, kb) as f64, b, "bin of {p}");
     }
 }
+
+/// A small problem of the tests below: two states, two actions (0 stays, 1 moves to the other
+/// state), a state reward, `eta` 3.
+fn two_state_problem<'a>(
+    run_end: &'a [u32],
+    next: &'a [u16],
+    prob: &'a [f32],
+) -> Problem<'a, Tabular> {
+    let t = active_irl_core::Transitions::new_checked(2, 2, run_end, next, prob).unwrap();
+    let mdp = active_irl_core::Mdp::new_checked(t, 0.9).unwrap();
+    Problem::new_checked(mdp, Tabular::new(RewardKind::State, 2, 2), 3.0).unwrap()
+}
+
+/// Everything a likelihood answers at `theta`, through `L` as given.
+fn answers<'w, L: active_irl_core::LikelihoodGradient<active_irl_core::WorkspaceMut<'w>>>(
+    l: L,
+    theta: &[f32],
+    demo: &Demonstration<'_>,
+    ws: &mut active_irl_core::WorkspaceMut<'w>,
+    near: &mut active_irl_core::WorkspaceMut<'w>,
+) -> String {
+    let dims = (
+        l.num_params(),
+        l.num_states(),
+        l.num_actions(),
+        l.reward_len(),
+    );
+    let checked = l.check_solution(ws);
+    let solved = l.solve(theta, near).unwrap();
+    let near_cost = l.solve_near(theta, near, ws).unwrap();
+    let ll = l.log_likelihood(ws, demo).unwrap();
+    let mut policy = [0.0f32; 4];
+    l.write_policy(ws, &mut policy).unwrap();
+    let mut grad = [0.0f32; 2];
+    let grad_cost = l.gradient(theta, ws, demo, &mut grad).unwrap();
+    format!(
+        "{dims:?} {checked:?} {solved:?} {near_cost:?} {ll} {policy:?} {:?} {:?} {:?} {grad:?} {grad_cost:?}",
+        l.reward(ws),
+        l.greedy_policy(ws),
+        l.q_values(ws)
+    )
+}
+
+/// A likelihood behind a reference (how `Posterior` and the samplers hold one) answers as
+/// the likelihood itself, method by method.
+#[test]
+fn a_likelihood_behind_a_reference_answers_as_itself() {
+    let (run_end, next, prob) = ([1u32, 2, 3, 4], [0u16, 1, 1, 0], [1.0f32; 4]);
+    let problem = two_state_problem(&run_end, &next, &prob);
+    let pairs = [
+        Pair {
+            state: 0,
+            action: 1,
+        },
+        Pair {
+            state: 1,
+            action: 0,
+        },
+    ];
+    let demo = Demonstration::new_checked(problem.mdp(), &pairs).unwrap();
+    let theta = [0.2f32, 0.9];
+    let mut got = Vec::new();
+    for by_reference in [false, true] {
+        let (mut b1, mut b2) = (WorkspaceBuffers::new(2, 2), WorkspaceBuffers::new(2, 2));
+        let (mut ws, mut near) = (b1.view(2, 2), b2.view(2, 2));
+        // `&Problem` is the likelihood here, through the core's `impl Likelihood for &L`.
+        let reference: &Problem<'_, Tabular> = &problem;
+        got.push(if by_reference {
+            answers(reference, &theta, &demo, &mut ws, &mut near)
+        } else {
+            answers(problem, &theta, &demo, &mut ws, &mut near)
+        });
+    }
+    assert_eq!(got[0], got[1]);
+    // And the answers are the problem's: the greedy policy moves to state 1, then stays.
+    assert!(got[0].contains("[1, 0]"), "{}", got[0]);
+}
+
+/// The value losses recorded with a sample are `max_a Q(x, a) - Q(x, pi(x))` for the given
+/// policy, computed here from the sample's `Q*`; a sample of weight `-inf` records none.
+#[test]
+fn a_sample_records_the_value_loss_of_the_given_policy() {
+    let (run_end, next, prob) = ([1u32, 2, 3, 4], [0u16, 1, 1, 0], [1.0f32; 4]);
+    let problem = two_state_problem(&run_end, &next, &prob);
+    let theta = [0.2f32, 0.9];
+    let mut b = WorkspaceBuffers::new(2, 2);
+    let mut ws = b.view(2, 2);
+    problem.solve(&theta, &mut ws).unwrap();
+    let q = problem.q_values(&ws).unwrap().to_vec();
+    // The policy to score: the worse action in each state.
+    let policy = [0u8, 1];
+    let want: Vec<f32> = (0..2)
+        .map(|x| q[2 * x].max(q[2 * x + 1]) - q[2 * x + policy[x] as usize])
+        .collect();
+    assert!(want.iter().all(|&l| l > 0.0), "{q:?}");
+    let mut buf = vec![0.0f32; PosteriorSummary::required_len(2, 2, 4, 2)];
+    let mut summary = PosteriorSummary::new_checked(2, 2, 4, 2, &mut buf).unwrap();
+    let mut losses = [f32::NAN; 4];
+    let mut sink = SampleSink::new(&mut summary).with_value_losses(&mut losses, &policy);
+    sink.record(&problem, &ws, &theta, 0.0).unwrap();
+    sink.record(&problem, &ws, &theta, f32::NEG_INFINITY)
+        .unwrap();
+    assert_eq!(losses[..2], want[..]);
+    assert_eq!(losses[2..], [0.0, 0.0]);
+}
