@@ -61,6 +61,7 @@ fn adjoint_iterations(
     let ratio = solve::certificate_factor(gamma);
     // The l1 size of the constant term, part of the scale of the rounding floor.
     let d_size: f32 = d.iter().map(|v| v.abs()).sum();
+    let subnormal_steps = mu.len() as f32 * f32::MIN_POSITIVE;
     let mut iterations = 0;
     let mut stagnation = solve::Stagnation::new();
     // The padded layout of a small MDP scatters into a fixed array that a next state's low
@@ -96,8 +97,18 @@ fn adjoint_iterations(
         }
         iterations += 1;
         let stalled = stagnation.stalled(change);
+        // The rounding of a sweep is a few ulps of its terms (`|mu|_1 + |d|_1`), and at least
+        // one subnormal step, `eps * f32::MIN_POSITIVE`, per entry (below the normal range the
+        // rounding is absolute: a tiny `d` cycles in subnormal steps).
+        let scale = size + d_size + subnormal_steps;
+        // A stalled iteration sits in an `f32` limit cycle: with a rounding `r_k` per sweep,
+        // consecutive iterates differ by `delta_{k+1} = gamma P_pi^T delta_k + r_k - r_{k-1}`,
+        // so the change of a cycle can reach `2 |r| / (1 - gamma)`, not only `2 |r|` (a
+        // permutation `P_pi`, such as a two-state cycle, keeps it there): the stalled floor
+        // allows that factor.
         let floor = change <= 8.0 * f32::EPSILON * size
-            || solve::at_precision_floor(change, size + d_size, stalled);
+            || solve::at_precision_floor(change, scale, false)
+            || (stalled && change <= solve::FLOOR_ULPS * f32::EPSILON * (1.0 + ratio) * scale);
         let status = solve::stop_status(
             ratio * change <= options.tolerance * size,
             floor,

@@ -9,6 +9,7 @@ mod cli_bad_input;
 mod cli_posterior;
 mod cli_vectors;
 mod core_no_panic;
+mod cost;
 mod experiments;
 mod io_rules;
 mod learning;

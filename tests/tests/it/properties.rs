@@ -16,7 +16,7 @@ use active_irl_core::{
     RewardModel, SolveOptions, Tabular, Transitions,
 };
 use active_irl_tests::WorkspaceBuffers;
-use active_irl_tests::strategies::{RandomCase, config, jitter, q_entry, random_case};
+use active_irl_tests::strategies::{RandomCase, RandomMdp, config, jitter, q_entry, random_case};
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
 
@@ -270,6 +270,7 @@ fn check_map<M: RewardModel>(
     // that an ascent must collect unless the start is already stationary.
     let start_theta = state.theta().to_vec();
     let start_pg = projected_gradient(&prior, &start_theta, state.gradient());
+    let start_gap = value_gap(&case.mdp, state.solution().q());
     let mut seen: Vec<(f32, MapStatus)> = Vec::new();
     let status = state
         .run(&mut |it: &MapIterate| seen.push((it.log_likelihood, it.status)))
@@ -287,11 +288,18 @@ fn check_map<M: RewardModel>(
     let final_ll = state.log_likelihood();
     prop_assert!(final_ll >= start_ll, "{start_ll} -> {final_ll}");
     prop_assert_eq!(final_ll, last);
-    // Ascending means moving: from a start that is not stationary (its projected gradient
-    // above the MAP's own tolerance), the MAP must take a step that gains (a MAP that never
-    // moves, or that steps down the gradient and so has every trial rejected, passes the
-    // monotonicity checks above vacuously).
-    if start_pg > f64::from(options.gradient_tolerance) {
+    // Ascending means moving: from a start that is clearly not stationary, the MAP must take
+    // a step that gains (a MAP that never moves, or that steps down the gradient and so has
+    // every trial rejected, passes the monotonicity checks above vacuously). Clearly: a
+    // projected gradient of a hundred times the MAP's tolerance, so that the gain of a step
+    // is above the `f32` resolution of the log-likelihood (just above the tolerance, a step's
+    // gain can round to nothing: found by this property at 2.7e-4, every trial rejected).
+    // The gradient holds the greedy policy fixed, so at a tie of two actions that lead to
+    // different places (a box bound can make two states' rewards, and so their values, equal)
+    // it is a one-sided gradient that a step across the kink need not follow: every trial can
+    // lose (found by this property: all three state rewards at the upper bound, every trial
+    // rejected). Such starts are skipped, as `GAP_MARGIN` does for the finite differences.
+    if start_pg > 100.0 * f64::from(options.gradient_tolerance) && start_gap > GAP_MARGIN {
         prop_assert!(
             state.iterations() >= 1 && final_ll > start_ll,
             "the MAP did not move from a non-stationary start (projected gradient {start_pg}): \
@@ -299,8 +307,8 @@ fn check_map<M: RewardModel>(
             state.iterations()
         );
     }
-    // A `Converged` status is a certificate: the projected gradient, recomputed below from a
-    // fresh evaluation at the final theta, is within the tolerance.
+    // A `Converged` status is a certificate: the projected gradient of the MAP's own gradient
+    // is within the tolerance, exactly.
     let converged = status == MapStatus::Converged;
     for (i, &t) in state.theta().iter().enumerate() {
         let (lo, hi) = prior.bounds(i);
@@ -333,15 +341,60 @@ fn check_map<M: RewardModel>(
     // warm one did, and then its gradient is another one-sided gradient. The certificate is
     // checked where the two solves agree on the policy.
     let same_policy = state.solution().policy() == ws.policy();
+    if converged {
+        let own = projected_gradient(&prior, &final_theta, state.gradient());
+        prop_assert!(
+            own <= f64::from(options.gradient_tolerance),
+            "Converged with its own projected gradient at {own} ({:?})",
+            state.gradient()
+        );
+    }
+    // And that gradient is the gradient: a fresh solve's, where the two solves agree on the
+    // policy, up to what their accuracy allows. Two solves of the same reward differ in `Q`
+    // by up to their error bounds (about 1e-5 of `|Q|` at the default tolerance, more where
+    // `f32` stalls a slow contraction); the Boltzmann gradient `eta (n_a - n p_a)` moves by
+    // at most `eta^2 n dQ / 2` per unit of `dQ` in the gaps, and the adjoint multiplies by up
+    // to `1 / (1 - gamma)` (found by this property: a fresh solve 2e-5 away in `Q` gave 2.6e-4
+    // where the MAP's own gradient certified 1e-4).
     if converged && same_policy {
-        // The uniform box adds no gradient; a factor 2 absorbs the adjoint's f32 noise.
+        let gamma = f64::from(case.mdp.gamma);
+        let eta = f64::from(case.eta);
+        let q_gap = 2.0 * f64::from(again.solve.error_bound).max(1e-6);
+        let noise = eta * eta * case.demo.len() as f64 * q_gap / (1.0 - gamma);
         let pg = projected_gradient(&prior, &final_theta, &fresh_grad);
         prop_assert!(
-            pg <= 2.0 * f64::from(options.gradient_tolerance),
-            "Converged with a projected gradient of {pg} at {final_theta:?} ({fresh_grad:?})"
+            pg <= 2.0 * f64::from(options.gradient_tolerance) + noise,
+            "Converged with a projected gradient of {pg} (solver noise {noise}) at \
+             {final_theta:?} ({fresh_grad:?})"
         );
     }
     Ok(())
+}
+
+/// The smallest margin, over the states, by which the best action's `Q` beats every action
+/// whose transition row differs from the best one's (actions with the same row tie for every
+/// reward, and their tie makes no kink).
+fn value_gap(mdp: &RandomMdp, q: &[f32]) -> f32 {
+    let a = mdp.num_actions;
+    let row = |i: usize| {
+        let start = if i == 0 {
+            0
+        } else {
+            mdp.run_end[i - 1] as usize
+        };
+        let end = mdp.run_end[i] as usize;
+        (&mdp.next[start..end], &mdp.prob[start..end])
+    };
+    (0..mdp.num_states)
+        .map(|x| {
+            let q_x = &q[x * a..(x + 1) * a];
+            let best = solve_argmax(q_x);
+            (0..a)
+                .filter(|&b| row(x * a + b) != row(x * a + best))
+                .map(|b| q_x[best] - q_x[b])
+                .fold(f32::INFINITY, f32::min)
+        })
+        .fold(f32::INFINITY, f32::min)
 }
 
 /// `max_i |P_B(theta + g) - theta|_i / (hi_i - lo_i)`: the projected gradient relative to
@@ -635,6 +688,89 @@ fn adjoint_regression_limit_cycle() {
         ws.adjoint()
     );
     assert!(adjoint.iterations < 1000, "{adjoint:?}");
+}
+
+/// Regression of a core bug found by `solvers_stop_with_default_options` (about one case in
+/// 60,000, where the demonstrated actions are so clearly optimal that `dLogLik/dQ` is
+/// subnormal): below `f32`'s normal range the rounding is absolute, one subnormal step
+/// `2^-149`, so a relative floor `eps |mu|_1` is less than one step and a tiny `d` cycled
+/// between subnormal iterates for all 100000 iterations (`IterationLimit`, residual 8e-45).
+#[test]
+fn adjoint_regression_subnormal_cycle() {
+    let t = Transitions::new_checked(2, 2, &[1, 2, 3, 4], &[1, 0, 0, 0], &[1.0; 4]).unwrap();
+    let mdp = Mdp::new_checked(t, 0.9).unwrap();
+    let options = SolveOptions {
+        tolerance: 1e-6,
+        max_iterations: 100_000,
+    };
+    // Each of these cycled; the policy (0 -> 1 -> 0) makes `P_pi` a permutation.
+    for d in [
+        [-5.6e-44f32, 5e-44],
+        [-5.6e-44, 5.2e-44],
+        [-5.5e-44, 4.9e-44],
+    ] {
+        let (mut mu, mut scratch) = ([0.0f32; 2], [0.0f32; 2]);
+        let report = active_irl_core::gradient::solve_adjoint(
+            &mdp,
+            &[0, 0],
+            &d,
+            &mut mu,
+            &mut scratch,
+            options,
+        )
+        .unwrap();
+        assert!(
+            report.status.is_converged(),
+            "d = {d:?}: {report:?}, mu = {mu:?}"
+        );
+        assert!(report.iterations < 1000, "d = {d:?}: {report:?}");
+        // The answer is still the fixed point to a few subnormal steps.
+        for x in 0..2 {
+            let fixed = d[x] + 0.9 * mu[1 - x];
+            assert!(
+                (mu[x] - fixed).abs() <= 8e-45 * 8.0,
+                "d = {d:?}: mu = {mu:?}"
+            );
+        }
+    }
+}
+
+/// Regression of a core bug found by `solvers_stop_with_default_options` (about one case in
+/// 4,000): on this 2-state MDP of deterministic moves (`gamma = 0.9495531`; the greedy policy
+/// a two-state cycle, so `P_pi` is a permutation), the adjoint solve's L1 change sat in a
+/// limit cycle at 1.67e-6, above `8 eps (|mu|_1 + |d|_1)`, so it ran all 100000 iterations
+/// and reported `IterationLimit`. A cycle's change can reach `1 / (1 - gamma)` times the
+/// rounding of one sweep; the stalled floor now allows that factor.
+#[test]
+fn adjoint_regression_two_state_cycle() {
+    let t = Transitions::new_checked(2, 2, &[1, 2, 3, 4], &[1, 0, 0, 0], &[1.0; 4]).unwrap();
+    let mdp = Mdp::new_checked(t, 0.9495531).unwrap();
+    let pairs = [(0, 0), (1, 0), (0, 0)].map(|(state, action)| Pair { state, action });
+    let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
+    let model = Tabular::new(RewardKind::StateAction, 2, 2);
+    let problem = Problem::new_checked(mdp, model, 4.140669).unwrap();
+    let start = [-0.212831f32, -0.53585964, 0.0, 0.4684306];
+    let step = [0.0033078385f32, 0.0036985043, -0.009032719, 0.0041588345];
+    let mut buffers = WorkspaceBuffers::new(2, 2);
+    let mut ws = buffers.view(2, 2);
+    let mut grad = [0.0f32; 4];
+    // As the property ran it: a cold evaluation, then a warm one a step away.
+    let mut theta = start;
+    for round in 0..2 {
+        let eval = problem
+            .evaluate(&theta, &mut ws, &demo, Some(&mut grad))
+            .unwrap();
+        let adjoint = eval.adjoint.unwrap();
+        assert!(
+            adjoint.status.is_converged(),
+            "round {round}: {adjoint:?}, mu = {:?}",
+            ws.adjoint()
+        );
+        assert!(adjoint.iterations < 1000, "round {round}: {adjoint:?}");
+        for (t, d) in theta.iter_mut().zip(step) {
+            *t += d;
+        }
+    }
 }
 
 proptest! {
