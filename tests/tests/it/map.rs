@@ -21,6 +21,11 @@ trait Objective {
     fn p(&self) -> usize;
     fn value_f64(&self, theta: &[f32]) -> f64;
     fn gradient_f64(&self, theta: &[f32]) -> Vec<f64>;
+    /// The "greedy policy" at `theta` (what the MAP's policy-stable rule watches): the same
+    /// everywhere unless an objective says otherwise.
+    fn policy(&self, _theta: &[f32]) -> u8 {
+        0
+    }
 }
 
 /// `F(theta) = -1/2 (theta - m)^T H (theta - m)`, `P <= 4`.
@@ -70,6 +75,35 @@ impl Objective for NegCosine {
     }
 }
 
+/// Rosenbrock's valley `F(x, y) = -(1 - x)^2 - 100 (y - x^2)^2` (maximum 0 at `(1, 1)`),
+/// whose ascent creeps along a curved valley, with a "policy" that changes at every point (the
+/// low bits of `x`): the policy-stable rule never ends it, so only the stalled rule and the
+/// certificate can.
+struct RestlessValley;
+
+impl Objective for RestlessValley {
+    fn p(&self) -> usize {
+        2
+    }
+
+    fn value_f64(&self, theta: &[f32]) -> f64 {
+        let (x, y) = (f64::from(theta[0]), f64::from(theta[1]));
+        -(1.0 - x).powi(2) - 100.0 * (y - x * x).powi(2)
+    }
+
+    fn gradient_f64(&self, theta: &[f32]) -> Vec<f64> {
+        let (x, y) = (f64::from(theta[0]), f64::from(theta[1]));
+        vec![
+            2.0 * (1.0 - x) + 400.0 * x * (y - x * x),
+            -200.0 * (y - x * x),
+        ]
+    }
+
+    fn policy(&self, theta: &[f32]) -> u8 {
+        theta[0].to_bits() as u8
+    }
+}
+
 /// The "solution" of an [`Objective`] at a point: its value.
 #[derive(Default)]
 struct Value {
@@ -98,6 +132,7 @@ impl<T: Objective> Likelihood<Value> for Curve<'_, T> {
     }
     fn solve(&self, theta: &[f32], solution: &mut Value) -> Result<Cost, Error> {
         solution.value = self.0.value_f64(theta) as f32;
+        solution.policy = [self.0.policy(theta)];
         Ok(Cost::value_iteration(1))
     }
     fn log_likelihood(&self, solution: &Value, _: &Demonstration<'_>) -> Result<f32, Error> {
@@ -542,6 +577,45 @@ fn map_reaches_the_maximiser_of_a_one_state_irl_problem() {
         assert!(
             pg <= 2e-4,
             "from {start:?}: projected gradient {pg} ({g:?})"
+        );
+    }
+}
+
+/// The stalled rule ends an ascent only when a window of `2 stable_steps` steps gained less
+/// than a tenth of the log-likelihood tolerance: on Rosenbrock's valley, whose policy never
+/// settles, the default rules (with the L-BFGS memory and without it) end within 1e-2 of the
+/// maximum 0 (in `f64`, from the definition), having climbed from -24.2 (they end 3e-12 and
+/// 4e-6 below); a stalled rule that took a window's gain of 0.1 for small (`0.1 + tol (1 +
+/// |F|)` for `0.1 tol (1 + |F|)`) ends the spectral run in the valley, 0.52 below.
+#[test]
+fn the_stalled_rule_waits_for_the_gain_to_stop() {
+    let prior = BoxPrior::uniform(-2.0, 2.0).unwrap();
+    let spectral = MapOptions {
+        memory: 0,
+        max_iterations: 2000,
+        ..MapOptions::DEFAULT
+    };
+    let lbfgs = MapOptions {
+        max_iterations: 2000,
+        ..MapOptions::DEFAULT
+    };
+    for options in [lbfgs, spectral] {
+        let start = [-1.2f32, 1.0];
+        assert!((RestlessValley.value_f64(&start) + 24.2).abs() < 1e-4);
+        let run = objective_map(&RestlessValley, &prior, &start, options);
+        let gap = -RestlessValley.value_f64(&run.theta);
+        assert_ne!(
+            run.status,
+            MapStatus::PolicyStable,
+            "the policy never settles"
+        );
+        assert_ne!(run.status, MapStatus::IterationLimit);
+        assert!(
+            (0.0..=1e-2).contains(&gap),
+            "memory {}: {:?} at {:?}, {gap} below the maximum 0",
+            options.memory,
+            run.status,
+            run.theta
         );
     }
 }
