@@ -75,6 +75,27 @@ impl Objective for NegCosine {
     }
 }
 
+/// `F(x, y, z) = -cos(x) - (y^2 + 10 z^2) / 2`: [`NegCosine`] beside a bowl, so that a step
+/// from the convex stretch of the cosine has negative curvature in `x` while the bowl's
+/// curvature is worth remembering.
+struct CosineAndBowl;
+
+impl Objective for CosineAndBowl {
+    fn p(&self) -> usize {
+        3
+    }
+
+    fn value_f64(&self, theta: &[f32]) -> f64 {
+        let [x, y, z] = [0, 1, 2].map(|i| f64::from(theta[i]));
+        -x.cos() - 0.5 * (y * y + 10.0 * z * z)
+    }
+
+    fn gradient_f64(&self, theta: &[f32]) -> Vec<f64> {
+        let [x, y, z] = [0, 1, 2].map(|i| f64::from(theta[i]));
+        vec![x.sin(), -y, -10.0 * z]
+    }
+}
+
 /// Rosenbrock's valley `F(x, y) = -(1 - x)^2 - 100 (y - x^2)^2` (maximum 0 at `(1, 1)`),
 /// whose ascent creeps along a curved valley, with a "policy" that changes at every point (the
 /// low bits of `x`): the policy-stable rule never ends it, so only the stalled rule and the
@@ -616,6 +637,39 @@ fn the_stalled_rule_waits_for_the_gain_to_stop() {
             options.memory,
             run.status,
             run.theta
+        );
+    }
+}
+
+/// Steps of negative curvature stay out of the L-BFGS memory, and the pairs of the bowl stay
+/// in it: from `x = 0.1` (the cosine's convex stretch) the MAP of [`CosineAndBowl`] converges
+/// to `(pi, 0, 0)` in 14, 12 and 12 solves from three starts; letting those steps into the
+/// memory (the guard `memory > 0 && s.y > 1e-8 s.s` as `||`) makes the direction's safeguard
+/// forget every pair, and the same runs take 34, 22 and 18. A cost bound, deterministic (a
+/// count of solves, not a time), with two solves of slack.
+#[test]
+fn the_memory_keeps_its_curvature_through_a_convex_stretch() {
+    let prior = BoxPrior::uniform(-4.0, 4.0).unwrap();
+    for y0 in [0.5f32, 1.0, 2.0] {
+        let start = [0.1, y0, 1.3 * y0];
+        let run = objective_map(&CosineAndBowl, &prior, &start, OPTIONS);
+        assert_eq!(
+            run.status,
+            MapStatus::Converged,
+            "from {start:?}: {:?}",
+            run.theta
+        );
+        let pi = std::f64::consts::PI;
+        let off = [pi, 0.0, 0.0]
+            .iter()
+            .zip(&run.theta)
+            .map(|(w, &t)| (w - f64::from(t)).abs())
+            .fold(0.0, f64::max);
+        assert!(off <= 1e-3, "from {start:?}: at {:?}", run.theta);
+        assert!(
+            run.cost.solves <= 16,
+            "from {start:?}: {} solves (14 or fewer with the memory kept)",
+            run.cost.solves
         );
     }
 }
