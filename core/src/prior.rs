@@ -584,6 +584,71 @@ mod tests {
         }
     }
 
+    /// `Neighbours::grid` asks for exactly its `2 (W - 1) H + 2 W (H - 1)` entries (each edge
+    /// once from either end): a 3 x 2 grid has 7 edges, 14 entries.
+    #[test]
+    fn a_grid_needs_room_for_every_edge_from_both_ends() {
+        let mut ends = [0u32; 6];
+        let mut nb = [0u16; 14];
+        assert_eq!(Neighbours::grid(3, 2, &mut ends, &mut nb), Ok(14));
+        assert_eq!(ends, [2, 5, 7, 9, 12, 14]);
+        assert_eq!(
+            Neighbours::grid(3, 2, &mut ends, &mut nb[..13]),
+            Err(Error::Shape {
+                field: Field::Features,
+                expected: 14,
+                got: 13
+            })
+        );
+    }
+
+    /// The graph's run ends must not go back, nor past the neighbour list.
+    #[test]
+    fn neighbour_runs_that_go_back_or_overrun_are_refused() {
+        // Nodes 0 and 1 neighbours of each other.
+        let nb = [1u16, 0];
+        assert!(Neighbours::new_checked(&[1, 2], &nb).is_ok());
+        // Two valid runs, then an end (1) before its start (2).
+        assert_eq!(
+            Neighbours::new_checked(&[1, 2, 1, 2], &nb).err(),
+            Some(Error::Index {
+                field: Field::Features,
+                at: 2,
+                value: 1,
+                limit: 3
+            })
+        );
+        // A first run past the end of the list.
+        assert_eq!(
+            Neighbours::new_checked(&[3, 2], &nb).err(),
+            Some(Error::Index {
+                field: Field::Features,
+                at: 0,
+                value: 3,
+                limit: 3
+            })
+        );
+    }
+
+    /// The strength must be finite and not negative (a negative one would reward rough
+    /// rewards).
+    #[test]
+    fn a_negative_or_infinite_strength_is_refused() {
+        let (ends, nb) = square();
+        let graph = || Neighbours::new_checked(&ends, &nb).unwrap();
+        let bounds = BoxPrior::uniform(0.0, 1.0).unwrap();
+        assert!(GmrfPrior::new_checked(bounds, 0.0, graph()).is_ok());
+        for strength in [-1.0, -1e-6, f32::INFINITY, f32::NAN] {
+            assert!(
+                matches!(
+                    GmrfPrior::new_checked(bounds, strength, graph()),
+                    Err(Error::OutOfRange { .. })
+                ),
+                "strength {strength}"
+            );
+        }
+    }
+
     #[test]
     fn gmrf_density_and_gradient_by_hand() {
         let (ends, nb) = square();

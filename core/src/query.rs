@@ -490,6 +490,35 @@ mod tests {
 
     use super::*;
 
+    /// The names the CLI and the experiments' JSON use for the strategies, and whether each
+    /// looks at the posterior, asked directly and through `&mut` (how the loop holds a
+    /// caller's criterion).
+    #[test]
+    fn strategies_say_their_names_and_whether_they_use_the_posterior() {
+        let mut scratch = [(0.0f32, 0.0f32); 4];
+        let var = ValueAtRisk::new_checked(0.95, &mut scratch).unwrap();
+        let mut strategies = [
+            (Strategy::Entropy, "entropy", true),
+            (Strategy::InformationGain, "information-gain", true),
+            (Strategy::ValueAtRisk(var), "var", true),
+            (Strategy::Variance, "variance", true),
+            (Strategy::Random, "random", false),
+            (Strategy::Fresh, "fresh", false),
+        ];
+        for (strategy, name, uses) in strategies.iter_mut() {
+            assert_eq!(strategy.as_str(), *name);
+            assert_eq!(strategy.uses_posterior(), *uses, "{name}");
+            let by_ref: &mut Strategy<'_> = strategy;
+            assert_eq!(
+                Criterion::uses_posterior(&by_ref),
+                *uses,
+                "{name} through &mut"
+            );
+        }
+        assert!(Criterion::uses_posterior(&&mut Entropy));
+        assert!(!Criterion::uses_posterior(&&mut Random));
+    }
+
     #[test]
     fn weighted_quantile_is_the_sorted_scan() {
         // Losses 3, 1, 2, 1 with weights 1, 2, 0, 1 (total 4): sorted by loss the cumulative

@@ -792,6 +792,9 @@ fn grid_build_into_padded_storage_matches_the_csr_build() {
         for (i, (x, y)) in qa[..4 * n].iter().zip(&qb[..4 * n]).enumerate() {
             assert!((x - y).abs() <= 1e-4, "{w}x{h}: Q[{i}] {x} against {y}");
         }
+        // The storage says how many of its states are in use.
+        assert_eq!(padded.num_states(), n);
+        assert_eq!(PaddedStorage::<S, 4>::new().num_states(), 0);
     }
 }
 

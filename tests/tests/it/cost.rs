@@ -4,10 +4,12 @@
 
 use active_irl_core::sampler::{PolicyWalk, WalkStep};
 use active_irl_core::{
-    BoxPrior, Cost, Demonstration, Likelihood, LikelihoodGradient, Posterior, Problem, RewardKind,
-    SolveOptions, SolveStatus, Tabular,
+    BoxPrior, Cost, Demonstration, GaussianPrior, Likelihood, LikelihoodGradient, PerParameter,
+    Posterior, Prior, Problem, RewardKind, SolveOptions, SolveStatus, Tabular,
 };
 use active_irl_tests::{WorkspaceBuffers, load_vector};
+use rand_core::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
 
 /// A solve capped at `max_iterations` sweeps, and the default adjoint.
 fn options(max_iterations: u32) -> SolveOptions {
@@ -133,4 +135,53 @@ fn a_policy_walk_starts_with_one_full_solve() {
     assert_eq!(report.cost, cold, "the initial solve's cost");
     assert_eq!(report.cost.solves, 1);
     assert!(report.cost.value_sweeps > 0);
+}
+
+/// Under a Gaussian prior the chain starts at the log-posterior, log-likelihood plus
+/// log-prior (the first acceptance tests compare against it), and a full solve is counted for
+/// the initial solve and for each proposal whose solve needed a policy improvement.
+#[test]
+fn a_policy_walk_counts_its_log_posterior_and_full_solves() {
+    let v = load_vector("posterior_tiny3");
+    let mdp = v.mdp.mdp().unwrap();
+    let (s, a) = (mdp.num_states(), mdp.num_actions());
+    let demo = Demonstration::new_checked(&mdp, &v.demo).unwrap();
+    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta).unwrap();
+    let prior = GaussianPrior::new(
+        BoxPrior::uniform(-1.0, 1.0).unwrap(),
+        PerParameter::Uniform(0.0),
+        PerParameter::Uniform(0.5),
+    );
+    let mut theta = vec![0.5; s];
+    let log_prior = prior.log_density(&theta);
+    assert!(
+        log_prior.abs() > 0.1,
+        "the prior must matter here: {log_prior}"
+    );
+    let mut proposal_theta = vec![0.0; s];
+    let (mut b1, mut b2) = (WorkspaceBuffers::new(s, a), WorkspaceBuffers::new(s, a));
+    let (mut current, mut proposal) = (b1.view(s, a), b2.view(s, a));
+    let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+    let mut walk = PolicyWalk::new_checked(
+        posterior,
+        WalkStep::Uniform(0.25),
+        &mut current,
+        &mut proposal,
+        &mut theta,
+        &mut proposal_theta,
+    )
+    .unwrap();
+    assert_eq!(walk.log_posterior(), walk.log_likelihood() + log_prior);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+    for _ in 0..400 {
+        walk.step(&mut rng).unwrap();
+    }
+    let report = walk.report();
+    assert_eq!(report.steps, 400);
+    assert!(report.cost.policy_improvements > 0, "{report:?}");
+    assert_eq!(
+        report.full_solves,
+        1 + report.cost.policy_improvements,
+        "{report:?}"
+    );
 }

@@ -572,3 +572,62 @@ fn a_sample_records_the_value_loss_of_the_given_policy() {
     assert_eq!(losses[..2], want[..]);
     assert_eq!(losses[2..], [0.0, 0.0]);
 }
+
+/// Records what Algorithm 1's posterior step shows its observer.
+#[derive(Default)]
+struct WalkLog {
+    steps: Vec<active_irl_core::sampler::WalkIterate>,
+    map_steps: usize,
+}
+
+impl active_irl_core::posterior::StepObserver for WalkLog {
+    fn walk_step(&mut self, iterate: &active_irl_core::sampler::WalkIterate) {
+        self.steps.push(*iterate);
+    }
+    fn map_step(&mut self, _: &active_irl_core::map::MapIterate) {
+        self.map_steps += 1;
+    }
+}
+
+/// `estimate_walk` shows its observer every step of the chain, burn-in and thinning
+/// included, numbered from 1, with the acceptances and solves its report counts.
+#[test]
+fn the_walk_shows_its_observer_every_step() {
+    let v = load_vector("posterior_tiny3");
+    let mdp = v.mdp.mdp().unwrap();
+    let (s, a) = (mdp.num_states(), mdp.num_actions());
+    let demo = Demonstration::new_checked(&mdp, &v.demo).unwrap();
+    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta).unwrap();
+    let prior = BoxPrior::uniform(-1.0, 1.0).unwrap();
+    let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+    let mut memory = active_irl::memory::StepMemory::new(s, a, s, 10, s);
+    let mut buffers = memory.buffers(&vec![0.0; s]).unwrap();
+    let walk = WalkOptions {
+        step: WalkStep::Uniform(0.25),
+        burn_in: 30,
+        thinning: 3,
+    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+    let mut log = WalkLog::default();
+    let estimate = active_irl_core::posterior::estimate_walk(
+        posterior,
+        walk,
+        40,
+        &mut buffers,
+        &mut rng,
+        &mut log,
+    )
+    .unwrap();
+    let report = estimate.walk.unwrap();
+    assert_eq!(report.steps, 30 + 40 * 3);
+    assert_eq!(log.steps.len(), report.steps as usize);
+    assert_eq!(log.map_steps, 0, "Algorithm 1 has no MAP");
+    for (k, it) in log.steps.iter().enumerate() {
+        assert_eq!(it.step as usize, k + 1);
+        assert!(it.log_likelihood.is_finite());
+    }
+    let accepted = log.steps.iter().filter(|it| it.accepted).count();
+    assert_eq!(accepted, report.accepted as usize);
+    assert!(accepted > 0 && accepted < log.steps.len(), "{report:?}");
+    assert_eq!(log.steps.last().unwrap().solves, report.cost.solves);
+}
