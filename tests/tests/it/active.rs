@@ -551,3 +551,22 @@ fn the_experts_error_comes_back_unchanged_and_the_answers_before_it_stay() {
     assert_eq!(seen.0, [1, 3]);
     assert_eq!(learner.demonstration().len(), 1 + 3 * q);
 }
+
+/// The policy error takes any action count the MDP format allows, up to `MAX_ACTIONS`, and
+/// refuses more.
+#[test]
+fn the_policy_error_takes_up_to_the_most_actions() {
+    use active_irl_core::mdp::MAX_ACTIONS;
+    // Two states: the best action is the last one in state 0 and the first in state 1.
+    let a = MAX_ACTIONS;
+    let mut q = vec![0.0f32; 2 * a];
+    q[a - 1] = 1.0;
+    q[a] = 1.0;
+    let policy = [(a - 1) as u8, 3];
+    assert_eq!(solve::policy_error(&q, a, &policy), Ok(0.5));
+    let q = vec![0.0f32; 2 * (a + 1)];
+    assert!(matches!(
+        solve::policy_error(&q, a + 1, &[0, 0]),
+        Err(active_irl_core::Error::Count { got, .. }) if got == a + 1
+    ));
+}

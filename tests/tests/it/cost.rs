@@ -185,3 +185,48 @@ fn a_policy_walk_counts_its_log_posterior_and_full_solves() {
         "{report:?}"
     );
 }
+
+/// A warm solve far from its start: on a 30-state chain, from the solution for a reward at
+/// the left end to a reward at the right end, policy iteration turns one or two states a
+/// round, so its 8 rounds end before the policy is greedy and value iteration finishes the
+/// solve; the cost says so, and the answer is the cold solve's.
+#[test]
+fn a_warm_solve_far_from_its_start_finishes_by_value_iteration() {
+    use active_irl_core::worlds::{Chain, World};
+    use active_irl_core::{Mdp, TransitionStorage};
+    const S: usize = 30;
+    let chain = Chain::new_checked(S).unwrap();
+    let mut storage = TransitionStorage::<S, 2, { 2 * S }>::new();
+    let t = chain.build_into(&mut storage).unwrap();
+    let mdp = Mdp::new_checked(t, 0.9).unwrap();
+    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, S, 2), 1.0).unwrap();
+    let (mut left, mut right) = (vec![0.0f32; S], vec![0.0f32; S]);
+    left[0] = 1.0;
+    right[S - 1] = 1.0;
+    let mut buffers = [(); 3].map(|_| WorkspaceBuffers::new(S, 2));
+    let [b1, b2, b3] = &mut buffers;
+    let (mut near, mut warm, mut cold) = (b1.view(S, 2), b2.view(S, 2), b3.view(S, 2));
+    problem.solve(&left, &mut near).unwrap();
+    assert!(
+        near.policy().iter().all(|&a| a == 0),
+        "all left: {:?}",
+        near.policy()
+    );
+    let cost = problem.solve_near(&right, &near, &mut warm).unwrap();
+    assert_eq!(cost.solves, 1, "{cost:?}");
+    assert_eq!(cost.policy_improvements, 1, "{cost:?}");
+    assert_eq!(cost.policy_evaluations, 8, "{cost:?}");
+    assert_eq!(cost.value_iterations, 1, "{cost:?}");
+    assert!(
+        cost.value_sweeps > 0 && cost.evaluation_sweeps > 0,
+        "{cost:?}"
+    );
+    assert_eq!(cost.iteration_limits, 0, "{cost:?}");
+    problem.solve(&right, &mut cold).unwrap();
+    assert_eq!(warm.policy(), cold.policy());
+    assert!(
+        warm.policy().iter().all(|&a| a == 1),
+        "all right: {:?}",
+        warm.policy()
+    );
+}
