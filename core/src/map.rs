@@ -717,7 +717,10 @@ mod tests {
     fn the_policy_hash_tells_policies_apart() {
         let policies: [&[u8]; 6] = [&[0, 1], &[1, 0], &[0, 0], &[1, 1], &[0, 1, 0], &[3, 2, 1]];
         for (i, a) in policies.iter().enumerate() {
-            assert_eq!(policy_hash(a), policy_hash(a));
+            // Equal contents at another address hash equal (the hash reads the actions only).
+            let mut copy = [0u8; 3];
+            copy[..a.len()].copy_from_slice(a);
+            assert_eq!(policy_hash(a), policy_hash(&copy[..a.len()]));
             for b in &policies[i + 1..] {
                 assert_ne!(policy_hash(a), policy_hash(b), "{a:?} and {b:?}");
             }

@@ -187,6 +187,29 @@ impl SmallValues {
     }
 }
 
+/// The cells a Gauss-Seidel sweep writes, state by state.
+pub(crate) trait StateCells {
+    /// State `x`'s cell (`None` out of range, which a sweep over validated rows never is).
+    fn state_cell(&self, x: usize) -> Option<&Cell<f32>>;
+}
+
+impl StateCells for [Cell<f32>] {
+    #[inline(always)]
+    fn state_cell(&self, x: usize) -> Option<&Cell<f32>> {
+        self.get(x)
+    }
+}
+
+impl StateCells for SmallValues {
+    /// The index's low byte, as [`Values::get_value`] reads: a sweep's states are below the
+    /// loaded length, at most 256, so this is state `x`'s cell without a bounds check (and
+    /// through the same base register as the reads).
+    #[inline(always)]
+    fn state_cell(&self, x: usize) -> Option<&Cell<f32>> {
+        Some(&self.cells[usize::from(x as u8)])
+    }
+}
+
 impl Values for SmallValues {
     #[inline(always)]
     fn at(&self, y: u16) -> f32 {

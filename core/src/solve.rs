@@ -14,7 +14,7 @@ use core::cell::Cell;
 
 use crate::mdp::{
     CsrRows, LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues,
-    Values, padded_dot, with_rows,
+    StateCells, Values, padded_dot, with_rows,
 };
 use crate::observe::Observer;
 
@@ -205,6 +205,50 @@ impl Stagnation {
     }
 }
 
+/// An upper bound on `max |V|` carried through the sweeps, for the precision-floor test.
+///
+/// That test needs `max |V|` only when the change is within a few ulps of it. A sweep moves
+/// no entry by more than its change, so `max |V|` after it is at most the bound before plus
+/// the change; the sweeps add that up, rounded up (the addition and each change's
+/// subtraction round by at most half an ulp: a factor `1 + 4 eps` covers both), and take
+/// `max |V|` itself (a pass over the values) only when the bound could pass the test. So the
+/// decisions are those of taking `max |V|` every sweep.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ValuesScale {
+    bound: f32,
+}
+
+impl ValuesScale {
+    /// The bound of values whose `max |V|` is `exact`.
+    pub(crate) const fn new(exact: f32) -> Self {
+        ValuesScale { bound: exact }
+    }
+
+    /// Records a sweep whose largest change was `change`.
+    #[inline(always)]
+    pub(crate) fn add(&mut self, change: f32) {
+        self.bound = (self.bound + change) * (1.0 + 4.0 * f32::EPSILON);
+    }
+
+    /// After a sweep of change `residual`: takes `max |V|` (from `exact`) when the bound could
+    /// pass the precision-floor test with this residual, and returns whether the test passes
+    /// with it.
+    #[inline(always)]
+    pub(crate) fn at_floor(
+        &mut self,
+        residual: f32,
+        reward_scale: f32,
+        stalled: bool,
+        exact: impl FnOnce() -> f32,
+    ) -> bool {
+        if !at_precision_floor(residual, reward_scale + self.bound, stalled) {
+            return false;
+        }
+        self.bound = exact();
+        at_precision_floor(residual, reward_scale + self.bound, stalled)
+    }
+}
+
 /// Value iteration as a steppable state over borrowed buffers.
 #[derive(Debug)]
 pub struct ValueIteration<'m, 'b> {
@@ -219,6 +263,10 @@ pub struct ValueIteration<'m, 'b> {
     stagnation: Stagnation,
     stalled: bool,
     reward_scale: f32,
+    /// `max |V|`, or a bound of it while the precision floor is out of reach.
+    values_scale: ValuesScale,
+    /// Whether the last sweep's residual is at the precision floor.
+    floor: bool,
     /// The values of a small padded MDP during the sweeps ([`SmallValues`]), written back
     /// into `values` when the iteration ends (it holds `values` until then).
     small: Option<SmallValues>,
@@ -248,6 +296,7 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
         check_len(Field::Values, values, s)?;
         check_len(Field::Q, q, s * a)?;
         check_finite(Field::Values, values)?;
+        let values_scale = ValuesScale::new(max_abs(values));
         let small = match mdp.transitions().layout_rows() {
             LayoutRows::Padded(_) => SmallValues::load(values),
             LayoutRows::Csr(_) => None,
@@ -264,6 +313,8 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
             stagnation: Stagnation::new(),
             stalled: false,
             reward_scale: max_abs(reward.values()),
+            values_scale,
+            floor: false,
             small,
         })
     }
@@ -274,20 +325,28 @@ impl<'m, 'b> ValueIteration<'m, 'b> {
         self.residual = bellman_sweep(&self.mdp, &self.reward, self.values, self.small.as_ref());
         self.iterations += 1;
         self.stalled = self.stagnation.stalled(self.residual);
+        self.values_scale.add(self.residual);
+        let small = self.small.as_ref();
+        let values = &*self.values;
+        self.floor =
+            self.values_scale
+                .at_floor(
+                    self.residual,
+                    self.reward_scale,
+                    self.stalled,
+                    || match small {
+                        Some(small) => max_abs_cells(small.cells()),
+                        None => max_abs(values),
+                    },
+                );
         self.residual
     }
 
     /// The status the current iterate has.
     pub fn status(&self) -> Option<SolveStatus> {
-        let values_scale = match &self.small {
-            Some(small) => max_abs_cells(small.cells()),
-            None => max_abs(self.values),
-        };
-        let scale = self.reward_scale + values_scale;
-        let floor = at_precision_floor(self.residual, scale, self.stalled);
         stop_status(
             self.residual <= self.threshold,
-            floor,
+            self.floor,
             self.iterations,
             self.options.max_iterations,
         )
@@ -346,115 +405,126 @@ fn bellman_sweep(
     let r = reward.values();
     let gamma = mdp.gamma();
     let a_n = mdp.num_actions();
-    match (reward.kind(), mdp.transitions().layout_rows()) {
+    let kind = reward.kind();
+    match mdp.transitions().layout_rows() {
+        LayoutRows::Padded(rows) => match small {
+            Some(small) => padded_bellman_sweep(rows, a_n, kind, r, gamma, small, small),
+            None => {
+                let cells = Cell::from_mut(v).as_slice_of_cells();
+                padded_bellman_sweep(rows, a_n, kind, r, gamma, cells, cells)
+            }
+        },
         // `max_a (r(x) + gamma E_a)` is `r(x) + gamma max_a E_a` exactly (rounding is
         // monotone), with one multiply-add per state instead of per row.
-        (RewardKind::State, LayoutRows::Padded(rows)) => padded_sweep(
-            rows,
-            a_n,
-            v,
-            small,
-            |_, e| e,
-            |x, best| at(r, x) + gamma * best,
-        ),
-        (RewardKind::State, LayoutRows::Csr(rows)) => {
-            sweep_with(rows, mdp, v, |_, e| e, |x, best| at(r, x) + gamma * best)
-        }
-        (RewardKind::StateAction, LayoutRows::Padded(rows)) => padded_sweep(
-            rows,
-            a_n,
-            v,
-            small,
-            |row, e| at(r, row) + gamma * e,
-            |_, best| best,
-        ),
-        (RewardKind::StateAction, LayoutRows::Csr(rows)) => sweep_with(
-            rows,
-            mdp,
-            v,
-            |row, e| at(r, row) + gamma * e,
-            |_, best| best,
-        ),
+        LayoutRows::Csr(rows) => match kind {
+            RewardKind::State => {
+                sweep_with(rows, mdp, v, |_, e| e, |x, best| at(r, x) + gamma * best)
+            }
+            RewardKind::StateAction => sweep_with(
+                rows,
+                mdp,
+                v,
+                |row, e| at(r, row) + gamma * e,
+                |_, best| best,
+            ),
+        },
     }
 }
 
-/// [`sweep_with`] for the padded layout: the rows taken state by state (`A` rows of
-/// [`PADDED_WIDTH`](crate::mdp::PADDED_WIDTH) pairs each) and the values cell by cell, so
-/// that the loop indexes nothing but the next states (read from a [`SmallValues`] copy when
-/// the MDP is small enough).
+/// [`bellman_sweep`] for the padded layout: the rows taken state by state (`A` rows of
+/// [`PADDED_WIDTH`](crate::mdp::PADDED_WIDTH) pairs each) together with the state's reward
+/// entries, and the values cell by cell, so that the loop indexes nothing but the next
+/// states (read from `reads`: the same cells, or a [`SmallValues`] holding them). Four
+/// actions (the grid-worlds') take each state's rows and rewards as fixed-size arrays, so the
+/// loop over them unrolls and reads each reward without a bounds check.
 #[inline(always)]
-fn padded_sweep(
+fn padded_bellman_sweep<C, V>(
     rows: PaddedRows<'_>,
     a_n: usize,
-    v: &mut [f32],
-    small: Option<&SmallValues>,
-    row_value: impl Fn(usize, f32) -> f32,
-    state_value: impl Fn(usize, f32) -> f32,
-) -> f32 {
-    if let Some(small) = small {
-        padded_sweep_in(rows, a_n, small.cells(), small, &row_value, &state_value)
-    } else {
-        let cells = Cell::from_mut(v).as_slice_of_cells();
-        padded_sweep_in(rows, a_n, cells, cells, &row_value, &state_value)
-    }
-}
-
-/// [`padded_sweep`] over `cells` (written), reading the next states' values from `reads`
-/// (the same cells, or a [`SmallValues`] holding them). Four actions (the grid-worlds') take
-/// each state's rows as a fixed-size array, so the loop over them unrolls.
-#[inline(always)]
-fn padded_sweep_in<V: Values + ?Sized>(
-    rows: PaddedRows<'_>,
-    a_n: usize,
-    cells: &[Cell<f32>],
+    kind: RewardKind,
+    r: &[f32],
+    gamma: f32,
+    cells: &C,
     reads: &V,
-    row_value: &impl Fn(usize, f32) -> f32,
-    state_value: &impl Fn(usize, f32) -> f32,
-) -> f32 {
+) -> f32
+where
+    C: StateCells + ?Sized,
+    V: Values + ?Sized,
+{
+    if a_n == 0 {
+        return 0.0;
+    }
+    // A state reward `r(x)`: `r(x) + gamma max_a E_a`, as in [`bellman_sweep`].
+    let by_state = |r: &f32, best: f32| *r + gamma * best;
+    let expectation = |_: &f32, _: usize, e: f32| e;
     if a_n == 4 {
         let states = rows.next.as_chunks::<4>().0.iter();
         let states = states.zip(rows.prob.as_chunks::<4>().0);
-        padded_states_sweep(states, cells, reads, row_value, state_value)
-    } else if a_n > 0 {
+        match kind {
+            RewardKind::State => {
+                padded_states_sweep(states.zip(r), cells, reads, expectation, by_state)
+            }
+            RewardKind::StateAction => padded_states_sweep(
+                states.zip(r.as_chunks::<4>().0),
+                cells,
+                reads,
+                |r: &[f32; 4], a, e| r.get(a).copied().unwrap_or(0.0) + gamma * e,
+                |_, best| best,
+            ),
+        }
+    } else {
         let states = rows.next.chunks_exact(a_n);
         let states = states.zip(rows.prob.chunks_exact(a_n));
-        padded_states_sweep(states, cells, reads, row_value, state_value)
-    } else {
-        0.0
+        match kind {
+            RewardKind::State => {
+                padded_states_sweep(states.zip(r), cells, reads, expectation, by_state)
+            }
+            RewardKind::StateAction => padded_states_sweep(
+                states.zip(r.chunks_exact(a_n)),
+                cells,
+                reads,
+                |r: &[f32], a, e| r.get(a).copied().unwrap_or(0.0) + gamma * e,
+                |_, best| best,
+            ),
+        }
     }
 }
 
-/// The sweep of [`padded_sweep_in`] over the states' rows (`N` and `P` a state's next
-/// states and probabilities: a slice, or an array of the action count).
+/// The sweep of [`padded_bellman_sweep`] over the states' rows and rewards (`N` and `P` a
+/// state's next states and probabilities: a slice, or an array of the action count; `R` its
+/// reward entries): `state_value(r_x, max_a row_value(r_x, a, E_a))` for each state.
 #[inline(always)]
-fn padded_states_sweep<'a, V, N, P>(
-    states: impl Iterator<Item = (&'a N, &'a P)>,
-    cells: &[Cell<f32>],
+fn padded_states_sweep<'a, C, V, N, P, R>(
+    states: impl Iterator<Item = ((&'a N, &'a P), &'a R)>,
+    cells: &C,
     reads: &V,
-    row_value: &impl Fn(usize, f32) -> f32,
-    state_value: &impl Fn(usize, f32) -> f32,
+    row_value: impl Fn(&R, usize, f32) -> f32,
+    state_value: impl Fn(&R, f32) -> f32,
 ) -> f32
 where
+    C: StateCells + ?Sized,
     V: Values + ?Sized,
     N: AsRef<[[u16; PADDED_WIDTH]]> + ?Sized + 'a,
     P: AsRef<[[f32; PADDED_WIDTH]]> + ?Sized + 'a,
+    R: ?Sized + 'a,
 {
     let mut residual = 0.0f32;
-    let mut row = 0usize;
-    for (x, ((next, prob), cell)) in states.zip(cells).enumerate() {
+    for (x, ((next, prob), r)) in states.enumerate() {
+        let Some(cell) = cells.state_cell(x) else {
+            return residual;
+        };
         let mut best = f32::NEG_INFINITY;
-        for (n, p) in next.as_ref().iter().zip(prob.as_ref()) {
+        for (a, (n, p)) in next.as_ref().iter().zip(prob.as_ref()).enumerate() {
             let Some(expected) = padded_dot(n, p, reads) else {
                 return residual;
             };
-            let q = row_value(row, expected);
+            let q = row_value(r, a, expected);
             // A comparison, not `f32::max`: on the Cortex-M4F that is a call.
             if q > best {
                 best = q;
             }
-            row += 1;
         }
-        let value = state_value(x, best);
+        let value = state_value(r, best);
         let change = (value - cell.get()).abs();
         if change > residual {
             residual = change;
@@ -552,6 +622,8 @@ fn padded_backup(
     }
 }
 
+/// [`padded_backup`] reading from `reads`. Four actions (the grid-worlds') take each state's
+/// rows and `Q` entries as fixed-size arrays, so the loop over them unrolls.
 #[inline(always)]
 fn padded_backup_in<V: Values + ?Sized>(
     rows: PaddedRows<'_>,
@@ -560,18 +632,38 @@ fn padded_backup_in<V: Values + ?Sized>(
     q: &mut [f32],
     value: &impl Fn(usize, usize, f32) -> f32,
 ) {
-    if a_n == 0 {
-        return;
+    if a_n == 4 {
+        let states = rows.next.as_chunks::<4>().0.iter();
+        let states = states.zip(rows.prob.as_chunks::<4>().0);
+        padded_states_backup(states.zip(q.as_chunks_mut::<4>().0), 4, reads, value);
+    } else if a_n > 0 {
+        let states = rows.next.chunks_exact(a_n).zip(rows.prob.chunks_exact(a_n));
+        padded_states_backup(states.zip(q.chunks_exact_mut(a_n)), a_n, reads, value);
     }
-    let states = rows.next.chunks_exact(a_n).zip(rows.prob.chunks_exact(a_n));
-    let mut row = 0usize;
-    for (x, ((next, prob), q_x)) in states.zip(q.chunks_exact_mut(a_n)).enumerate() {
-        for ((n, p), q_row) in next.iter().zip(prob).zip(q_x) {
+}
+
+/// The loop of [`padded_backup_in`] over the states' rows and `Q` entries (`N`, `P` and `Q` a
+/// state's next states, probabilities and `Q` entries: slices, or arrays of the action count
+/// `a_n`).
+#[inline(always)]
+fn padded_states_backup<'a, 'q, V, N, P, Q>(
+    states: impl Iterator<Item = ((&'a N, &'a P), &'q mut Q)>,
+    a_n: usize,
+    reads: &V,
+    value: &impl Fn(usize, usize, f32) -> f32,
+) where
+    V: Values + ?Sized,
+    N: AsRef<[[u16; PADDED_WIDTH]]> + ?Sized + 'a,
+    P: AsRef<[[f32; PADDED_WIDTH]]> + ?Sized + 'a,
+    Q: AsMut<[f32]> + ?Sized + 'q,
+{
+    for (x, ((next, prob), q_x)) in states.enumerate() {
+        let rows = next.as_ref().iter().zip(prob.as_ref());
+        for (a, ((n, p), q_row)) in rows.zip(q_x.as_mut()).enumerate() {
             let Some(expected) = padded_dot(n, p, reads) else {
                 return;
             };
-            *q_row = value(x, row, expected);
-            row += 1;
+            *q_row = value(x, x * a_n + a, expected);
         }
     }
 }
@@ -614,13 +706,21 @@ pub fn greedy_policy(q: &[f32], num_actions: usize, policy: &mut [u8]) -> Result
         });
     }
     check_len(Field::Q, q, policy.len() * num_actions)?;
-    for (q_x, pi) in q.chunks_exact(num_actions).zip(policy.iter_mut()) {
-        *pi = argmax(q_x) as u8;
+    // Four actions (the grid-worlds'): fixed-size rows, so `argmax` unrolls.
+    if num_actions == 4 {
+        for (q_x, pi) in q.as_chunks::<4>().0.iter().zip(policy.iter_mut()) {
+            *pi = argmax(q_x) as u8;
+        }
+    } else {
+        for (q_x, pi) in q.chunks_exact(num_actions).zip(policy.iter_mut()) {
+            *pi = argmax(q_x) as u8;
+        }
     }
     Ok(())
 }
 
 /// The index of the largest entry, the first one among ties (NaN never wins).
+#[inline(always)]
 pub(crate) fn argmax(q: &[f32]) -> usize {
     // The best value is kept rather than read back as `q[best]` (a bounds check).
     let Some(&first) = q.first() else {
@@ -640,10 +740,21 @@ pub fn is_greedy(q: &[f32], num_actions: usize, policy: &[u8]) -> bool {
     if num_actions == 0 || q.len() != policy.len().saturating_mul(num_actions) {
         return false;
     }
-    q.chunks_exact(num_actions).zip(policy).all(|(q_x, &pi)| {
-        q_x.get(pi as usize)
-            .is_some_and(|&v| q_x.iter().all(|&w| w <= v))
-    })
+    // Four actions (the grid-worlds'): fixed-size rows, so the inner loop unrolls.
+    if num_actions == 4 {
+        let rows = q.as_chunks::<4>().0.iter();
+        rows.zip(policy).all(|(q_x, &pi)| row_is_greedy(q_x, pi))
+    } else {
+        let rows = q.chunks_exact(num_actions);
+        rows.zip(policy).all(|(q_x, &pi)| row_is_greedy(q_x, pi))
+    }
+}
+
+/// Whether action `pi` attains the maximum of `q_x` (false out of range).
+#[inline(always)]
+fn row_is_greedy(q_x: &[f32], pi: u8) -> bool {
+    q_x.get(pi as usize)
+        .is_some_and(|&v| q_x.iter().all(|&w| w <= v))
 }
 
 /// Evaluates a fixed deterministic policy: `V(x) = r(x,pi(x)) + gamma sum_y P(x,y) V(y)`,
@@ -720,10 +831,7 @@ fn max_abs_cells(v: &[Cell<f32>]) -> f32 {
 /// Policy-evaluation sweeps of `cells` until a status: `sweep` runs one and returns its
 /// change (checked inputs).
 ///
-/// The precision-floor test needs `max |V|` only when the change is within a few ulps of
-/// it: the sweeps carry an upper bound instead (`max |V|` moves by at most the change), and
-/// `max |V|` itself is taken only when the bound could pass the test (the same decisions as
-/// taking it every sweep, without a compare per state).
+/// The precision-floor test takes `max |V|` only when a [`ValuesScale`] bound could pass it.
 #[inline(always)]
 fn evaluation_sweeps(
     cells: &[Cell<f32>],
@@ -732,17 +840,13 @@ fn evaluation_sweeps(
 ) -> SolveReport {
     let mut iterations = 0;
     let mut stagnation = Stagnation::new();
-    let mut scale_bound = max_abs_cells(cells);
+    let mut values_scale = ValuesScale::new(max_abs_cells(cells));
     loop {
         let residual = sweep();
         iterations += 1;
-        scale_bound += residual;
         let stalled = stagnation.stalled(residual);
-        let mut floor = false;
-        if at_precision_floor(residual, reward_scale + scale_bound, stalled) {
-            scale_bound = max_abs_cells(cells);
-            floor = at_precision_floor(residual, reward_scale + scale_bound, stalled);
-        }
+        values_scale.add(residual);
+        let floor = values_scale.at_floor(residual, reward_scale, stalled, || max_abs_cells(cells));
         if let Some(status) = stop_status(residual <= threshold, floor, iterations, max_iterations)
         {
             return SolveReport {
@@ -792,7 +896,10 @@ impl PaddedEvaluation<'_> {
     }
 
     /// One Gauss-Seidel sweep of `V(x) = r(x, pi(x)) + gamma E_{pi(x)}[V]`, state by state;
-    /// returns the largest change.
+    /// returns the largest change. Four actions (the grid-worlds') take each state's rows as
+    /// a fixed-size array and the action as `a & 3` (the policy's actions are below 4,
+    /// checked), so that the row is picked without a bounds check and the arrays are walked
+    /// at a constant stride.
     #[inline(always)]
     fn sweep<'r, V: Values + ?Sized>(
         self,
@@ -802,21 +909,64 @@ impl PaddedEvaluation<'_> {
         width: usize,
         pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
     ) -> f32 {
-        let mut residual = 0.0f32;
-        if self.a_n == 0 {
-            return residual;
-        }
-        // `a_n, width >= 1` (checked); `max(1)` here, where the chunks are made, lets the
-        // compiler drop the zero-size and division panics (also those of `zip`'s length).
-        let a_n = self.a_n.max(1);
+        // `width >= 1` (checked); `max(1)` here, where the chunks are made, lets the compiler
+        // drop the zero-size and division panics (also those of `zip`'s length).
         let rewards = rewards.chunks_exact(width.max(1));
-        let states = (self.rows.next.chunks_exact(a_n)).zip(self.rows.prob.chunks_exact(a_n));
-        for ((((next, prob), cell), &a), r) in states.zip(cells).zip(self.policy).zip(rewards) {
-            let a = a as usize;
-            let (Some(n), Some(p), Some(&r)) = (next.get(a), prob.get(a), pick(r, a)) else {
+        let sweep = PolicySweep {
+            cells,
+            reads,
+            policy: self.policy,
+            gamma: self.gamma,
+        };
+        if self.a_n == 4 {
+            let states = self.rows.next.as_chunks::<4>().0.iter();
+            let states = states.zip(self.rows.prob.as_chunks::<4>().0).zip(rewards);
+            sweep.run(states, |a| a & 3, pick)
+        } else if self.a_n > 0 {
+            let states = self.rows.next.chunks_exact(self.a_n);
+            let states = states
+                .zip(self.rows.prob.chunks_exact(self.a_n))
+                .zip(rewards);
+            sweep.run(states, |a| a, pick)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The loop of [`PaddedEvaluation::sweep`]: the cells it writes, the values its rows read,
+/// the policy.
+struct PolicySweep<'a, V: ?Sized> {
+    cells: &'a [Cell<f32>],
+    reads: &'a V,
+    policy: &'a [u8],
+    gamma: f32,
+}
+
+impl<V: Values + ?Sized> PolicySweep<'_, V> {
+    /// Sweeps the states' rows and rewards (`N` and `P` a state's next states and
+    /// probabilities, a slice or an array of the action count; `action` maps a policy entry to
+    /// its row); returns the largest change.
+    #[inline(always)]
+    fn run<'a, 'r, N, P>(
+        self,
+        states: impl Iterator<Item = ((&'a N, &'a P), &'r [f32])>,
+        action: impl Fn(usize) -> usize,
+        pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
+    ) -> f32
+    where
+        N: AsRef<[[u16; PADDED_WIDTH]]> + ?Sized + 'a,
+        P: AsRef<[[f32; PADDED_WIDTH]]> + ?Sized + 'a,
+    {
+        let mut residual = 0.0f32;
+        for (((next, prob), r), (cell, &a)) in states.zip(self.cells.iter().zip(self.policy)) {
+            let a = action(a as usize);
+            let (Some(n), Some(p), Some(&r)) =
+                (next.as_ref().get(a), prob.as_ref().get(a), pick(r, a))
+            else {
                 break;
             };
-            let Some(expected) = padded_dot(n, p, reads) else {
+            let Some(expected) = padded_dot(n, p, self.reads) else {
                 break;
             };
             let new = r + self.gamma * expected;
@@ -916,4 +1066,81 @@ pub fn policy_error(q_target: &[f32], num_actions: usize, policy: &[u8]) -> Resu
         }
     }
     Ok(wrong as f32 / policy.len() as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand_core::{Rng, SeedableRng};
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    /// A float of either sign spread over many binades: `m * 2^e`, `m` in `[1, 2)`.
+    fn spread(rng: &mut Xoshiro256PlusPlus) -> f32 {
+        let bits = rng.next_u32();
+        let mantissa = 1.0 + (bits >> 9) as f32 / (1u32 << 23) as f32;
+        let exponent = ((bits >> 1) & 0x1f) as i32 - 16;
+        let sign = if bits & 1 == 0 { 1.0 } else { -1.0 };
+        sign * mantissa * libm::exp2f(exponent as f32)
+    }
+
+    /// [`ValuesScale`] stays above `max |V|` through sweeps that move the values in any
+    /// direction and by any amount (sign flips, growth, cancellation), each change rounded as
+    /// a sweep rounds it; taking `max |V|` resets it to the exact value.
+    #[test]
+    fn the_values_scale_bounds_max_abs_through_any_sweep() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(12);
+        for _ in 0..2_000 {
+            let mut v = [0.0f32; 5];
+            for x in &mut v {
+                *x = spread(&mut rng);
+            }
+            let mut scale = ValuesScale::new(max_abs(&v));
+            for sweep in 0..200 {
+                let mut change = 0.0f32;
+                for x in &mut v {
+                    // A small step most of the time (a contraction near its end), a large
+                    // one now and then.
+                    let step = if rng.next_u32() % 4 == 0 {
+                        spread(&mut rng)
+                    } else {
+                        *x * spread(&mut rng) * 1e-3
+                    };
+                    let new = *x + step;
+                    change = change.max((new - *x).abs());
+                    *x = new;
+                }
+                scale.add(change);
+                assert!(
+                    scale.bound >= max_abs(&v),
+                    "sweep {sweep}: {} < {v:?}",
+                    scale.bound
+                );
+                if sweep % 50 == 49 {
+                    // A zero residual is at any floor: the test takes the exact maximum.
+                    assert!(scale.at_floor(0.0, 0.0, true, || max_abs(&v)));
+                    assert_eq!(scale.bound, max_abs(&v));
+                }
+            }
+        }
+    }
+
+    /// The floor test takes `max |V|` only when the bound could pass, and then decides with
+    /// the exact value: a bound far above `max |V|` that passes is replaced, one that cannot
+    /// pass is not.
+    #[test]
+    fn the_values_scale_decides_with_the_exact_maximum() {
+        let mut scale = ValuesScale::new(1.0);
+        // Within 4 ulps of a bound of 1: the exact maximum (1e-3) is taken, and fails.
+        let mut taken = false;
+        assert!(!scale.at_floor(2.0 * f32::EPSILON, 0.0, false, || {
+            taken = true;
+            1e-3
+        }));
+        assert!(taken);
+        assert_eq!(scale.bound, 1e-3);
+        // A residual no bound of 1e-3 could pass: nothing taken.
+        assert!(!scale.at_floor(1e-4, 0.0, true, || unreachable!()));
+        // The reward's scale counts: 4 ulps of 1 + 1e-3.
+        assert!(scale.at_floor(3.0 * f32::EPSILON, 1.0, false, || 1e-3));
+    }
 }
