@@ -473,6 +473,8 @@ where
             ),
         }
     } else {
+        // `a_n >= 1` here; `max(1)` lets the compiler drop the zero-size and division panics.
+        let a_n = a_n.max(1);
         let states = rows.next.chunks_exact(a_n);
         let states = states.zip(rows.prob.chunks_exact(a_n));
         match kind {
@@ -637,8 +639,15 @@ fn padded_backup_in<V: Values + ?Sized>(
         let states = states.zip(rows.prob.as_chunks::<4>().0);
         padded_states_backup(states.zip(q.as_chunks_mut::<4>().0), 4, reads, value);
     } else if a_n > 0 {
-        let states = rows.next.chunks_exact(a_n).zip(rows.prob.chunks_exact(a_n));
-        padded_states_backup(states.zip(q.chunks_exact_mut(a_n)), a_n, reads, value);
+        // `max(1)` where the chunks are made: no zero-size or division panic path. The chunks
+        // are taken in step by hand, not by `zip`, whose length (a division by the chunk
+        // size in an outlined `Zip::new`) would keep one.
+        let a_n = a_n.max(1);
+        let mut next = rows.next.chunks_exact(a_n);
+        let mut prob = rows.prob.chunks_exact(a_n);
+        let mut q = q.chunks_exact_mut(a_n);
+        let states = core::iter::from_fn(move || Some(((next.next()?, prob.next()?), q.next()?)));
+        padded_states_backup(states, a_n, reads, value);
     }
 }
 
@@ -923,10 +932,10 @@ impl PaddedEvaluation<'_> {
             let states = states.zip(self.rows.prob.as_chunks::<4>().0).zip(rewards);
             sweep.run(states, |a| a & 3, pick)
         } else if self.a_n > 0 {
-            let states = self.rows.next.chunks_exact(self.a_n);
-            let states = states
-                .zip(self.rows.prob.chunks_exact(self.a_n))
-                .zip(rewards);
+            // `max(1)` where the chunks are made: no zero-size or division panic path.
+            let a_n = self.a_n.max(1);
+            let states = self.rows.next.chunks_exact(a_n);
+            let states = states.zip(self.rows.prob.chunks_exact(a_n)).zip(rewards);
             sweep.run(states, |a| a, pick)
         } else {
             0.0
