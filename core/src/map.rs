@@ -576,6 +576,11 @@ where
             }
             self.newest = slot;
             self.stored = (self.stored + 1).min(memory);
+        } else if memory > 0 && self.stored == memory {
+            // The step's `y` went into the oldest pair's slot before its curvature was known
+            // (that slot held `g_old` while the gradient was computed): the oldest pair no
+            // longer has its own `y`, so it is forgotten.
+            self.stored = memory - 1;
         }
         // The spectral step for the next gradient direction.
         let (lo, hi) = self.alpha_range;
@@ -725,5 +730,147 @@ mod tests {
                 assert_ne!(policy_hash(a), policy_hash(b), "{a:?} and {b:?}");
             }
         }
+    }
+
+    /// `F(x, y, z) = -cos(x) - (y^2 + 10 z^2) / 2` as a likelihood: a bowl whose pairs have
+    /// positive curvature beside the cosine, whose convex stretch (`|x| < pi/2`) gives steps
+    /// of negative curvature once the bowl has settled.
+    struct CosineAndBowl;
+
+    /// Its "solution": the value at the point.
+    #[derive(Default)]
+    struct Value(f32);
+
+    impl crate::problem::Likelihood<Value> for CosineAndBowl {
+        fn num_params(&self) -> usize {
+            3
+        }
+        fn num_states(&self) -> usize {
+            1
+        }
+        fn num_actions(&self) -> usize {
+            1
+        }
+        fn reward_len(&self) -> usize {
+            0
+        }
+        fn check_solution(&self, _: &Value) -> Result<(), Error> {
+            Ok(())
+        }
+        fn solve(&self, t: &[f32], solution: &mut Value) -> Result<Cost, Error> {
+            let [x, y, z] = [t[0], t[1], t[2]];
+            solution.0 = -libm::cosf(x) - 0.5 * (y * y + 10.0 * z * z);
+            Ok(Cost::value_iteration(1))
+        }
+        fn log_likelihood(
+            &self,
+            solution: &Value,
+            _: &crate::mdp::Demonstration<'_>,
+        ) -> Result<f32, Error> {
+            Ok(solution.0)
+        }
+        fn write_policy(&self, _: &Value, out: &mut [f32]) -> Result<(), Error> {
+            out.fill(1.0);
+            Ok(())
+        }
+        fn reward<'s>(&self, _: &'s Value) -> &'s [f32] {
+            &[]
+        }
+        fn greedy_policy<'s>(&self, _: &'s Value) -> &'s [u8] {
+            &[0]
+        }
+    }
+
+    impl LikelihoodGradient<Value> for CosineAndBowl {
+        fn gradient(
+            &self,
+            t: &[f32],
+            _: &mut Value,
+            _: &crate::mdp::Demonstration<'_>,
+            grad: &mut [f32],
+        ) -> Result<Cost, Error> {
+            grad.copy_from_slice(&[libm::sinf(t[0]), -t[1], -10.0 * t[2]]);
+            Ok(Cost::ZERO)
+        }
+    }
+
+    /// After every step, each pair the L-BFGS memory uses is a step's own `(s, y)` with its
+    /// own `rho = 1 / s.y > 0`. With memories of 1 to 3 pairs the ascent fills the memory
+    /// in the bowl and then takes steps of negative curvature in the cosine's convex
+    /// stretch, which are refused: their `y` was already written into the oldest pair's slot,
+    /// so that pair must be forgotten, not kept with another step's `y` (the check counts
+    /// those refusals, so that it cannot pass without meeting the case).
+    #[test]
+    fn the_memory_holds_only_pairs_of_their_own_steps() {
+        let prior = crate::prior::BoxPrior::uniform(-4.0, 4.0).unwrap();
+        let pairs = [crate::mdp::Pair {
+            state: 0,
+            action: 0,
+        }];
+        let demo = crate::mdp::Demonstration::with_dims(1, 1, &pairs).unwrap();
+        let mut refused_when_full = 0;
+        for memory in 1..=3u32 {
+            for start in [[0.02f32, 1.0, 0.5], [0.05, 2.0, 1.0], [0.1, 3.5, 1.75]] {
+                let posterior = Posterior::new_checked(&CosineAndBowl, &prior, demo).unwrap();
+                let options = MapOptions {
+                    memory,
+                    stable_steps: 0,
+                    max_iterations: 200,
+                    ..MapOptions::DEFAULT
+                };
+                let (mut solution, mut spare) = (Value::default(), Value::default());
+                let (mut theta, mut grad, mut trial) = (start, [0.0f32; 3], [0.0f32; 3]);
+                let mut memory_pairs = [0.0f32; 2 * 3 * 3];
+                let buffers = MapBuffers {
+                    solution: &mut solution,
+                    spare: &mut spare,
+                    theta: &mut theta,
+                    grad: &mut grad,
+                    trial: &mut trial,
+                    pairs: &mut memory_pairs[..pairs_len(3, memory as usize)],
+                };
+                let mut state = MapState::new_checked(posterior, options, buffers).unwrap();
+                let m = memory as usize;
+                loop {
+                    let (newest, stored, steps) = (state.newest, state.stored, state.iterations);
+                    if state.step().unwrap() != MapStatus::Running {
+                        break;
+                    }
+                    // The step just accepted: `trial` holds its `s`, and its `y` went into the
+                    // slot after the newest pair's, whether its curvature was kept or not.
+                    let (_, y) = MapState::<CosineAndBowl, crate::prior::BoxPrior, Value>::pair(
+                        state.pairs,
+                        3,
+                        m,
+                        (newest + 1) % m,
+                    );
+                    let s: &[f32] = state.trial;
+                    if state.iterations > steps && stored == m && dot(s, y) <= 1e-8 * dot(s, s) {
+                        refused_when_full += 1;
+                    }
+                    for k in 0..state.stored {
+                        let slot = (state.newest + m - k) % m;
+                        let (s, y) = MapState::<CosineAndBowl, crate::prior::BoxPrior, Value>::pair(
+                            state.pairs,
+                            3,
+                            m,
+                            slot,
+                        );
+                        let rho = state.rho[slot];
+                        let s_dot_y = dot(s, y);
+                        assert!(
+                            rho > 0.0 && (rho * s_dot_y - 1.0).abs() <= 1e-2,
+                            "memory {m}, from {start:?}, step {}: pair {k} (slot {slot}) has \
+                             rho {rho} but s.y = {s_dot_y}",
+                            state.iterations
+                        );
+                    }
+                }
+            }
+        }
+        assert!(
+            refused_when_full > 0,
+            "no refusal with a full memory was met"
+        );
     }
 }

@@ -768,7 +768,8 @@ fn row_is_greedy(q_x: &[f32], pi: u8) -> bool {
 
 /// Evaluates a fixed deterministic policy: `V(x) = r(x,pi(x)) + gamma sum_y P(x,y) V(y)`,
 /// iterated in place (Gauss-Seidel: each state sees the values already updated in this sweep,
-/// which needs no second buffer and about halves the sweeps on grid-worlds) from the given
+/// which needs no second buffer and about halves the sweeps on grid-worlds; the even states
+/// first, then the odd ones, [`EVALUATION_ORDER`]) from the given
 /// `values`, with the same stop rule as value iteration (the Gauss-Seidel operator is a
 /// `gamma`-contraction in the max norm too).
 pub fn evaluate_policy(
@@ -837,6 +838,26 @@ fn max_abs_cells(v: &[Cell<f32>]) -> f32 {
     m
 }
 
+/// The order of a policy-evaluation sweep: the even states, then the odd ones (every other
+/// state from state `parity`).
+///
+/// In state order, each state's new value is read by the next state's row a few instructions
+/// later (a grid world's west neighbour), so one chain of a load, a multiply, the adds, the
+/// `gamma` multiply and the reward's add runs through every state of every sweep, and the
+/// processor waits on it. In this order two states updated one after the other are not
+/// neighbours on a grid wider than two (east and west are in the other half; north and south
+/// are in the other half when the width is odd, half a row of the half away when it is
+/// even), so their rows overlap in time.
+///
+/// It is still a Gauss-Seidel sweep: every state reads the values already written in this
+/// sweep (the odd half all of the even half's), and the operator is a `gamma`-contraction in
+/// the max norm in any order, so the stop rule and its certificate are unchanged. On the grid
+/// worlds it takes as many sweeps as the state order (32.5 a PolicyWalk proposal on the 10x10
+/// bench); only the last bits of the `f32` sums differ. Both layouts use it, so they stay
+/// bit-identical. Value iteration keeps the state order: its four rows a state already hide
+/// most of the chain (the order measured at most about 10 % there, inside the host's noise).
+const EVALUATION_ORDER: [usize; 2] = [0, 1];
+
 /// Policy-evaluation sweeps of `cells` until a status: `sweep` runs one and returns its
 /// change (checked inputs).
 ///
@@ -904,7 +925,8 @@ impl PaddedEvaluation<'_> {
         }
     }
 
-    /// One Gauss-Seidel sweep of `V(x) = r(x, pi(x)) + gamma E_{pi(x)}[V]`, state by state;
+    /// One Gauss-Seidel sweep of `V(x) = r(x, pi(x)) + gamma E_{pi(x)}[V]` in
+    /// [`EVALUATION_ORDER`];
     /// returns the largest change. Four actions (the grid-worlds') take each state's rows as
     /// a fixed-size array and the action as `a & 3` (the policy's actions are below 4,
     /// checked), so that the row is picked without a bounds check and the arrays are walked
@@ -959,7 +981,7 @@ impl<V: Values + ?Sized> PolicySweep<'_, V> {
     #[inline(always)]
     fn run<'a, 'r, N, P>(
         self,
-        states: impl Iterator<Item = ((&'a N, &'a P), &'r [f32])>,
+        states: impl Iterator<Item = ((&'a N, &'a P), &'r [f32])> + Clone,
         action: impl Fn(usize) -> usize,
         pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
     ) -> f32
@@ -968,22 +990,32 @@ impl<V: Values + ?Sized> PolicySweep<'_, V> {
         P: AsRef<[[f32; PADDED_WIDTH]]> + ?Sized + 'a,
     {
         let mut residual = 0.0f32;
-        for (((next, prob), r), (cell, &a)) in states.zip(self.cells.iter().zip(self.policy)) {
-            let a = action(a as usize);
-            let (Some(n), Some(p), Some(&r)) =
-                (next.as_ref().get(a), prob.as_ref().get(a), pick(r, a))
-            else {
-                break;
-            };
-            let Some(expected) = padded_dot(n, p, self.reads) else {
-                break;
-            };
-            let new = r + self.gamma * expected;
-            let change = (new - cell.get()).abs();
-            if change > residual {
-                residual = change;
+        let states = states.zip(self.cells.iter().zip(self.policy));
+        for parity in EVALUATION_ORDER {
+            let mut half = states.clone();
+            if parity == 1 {
+                half.next();
             }
-            cell.set(new);
+            // Every other state: the loop's `next`, then the skip at its end (`step_by` and
+            // `skip` cost half again the instructions here).
+            while let Some((((next, prob), r), (cell, &a))) = half.next() {
+                let a = action(a as usize);
+                let (Some(n), Some(p), Some(&r)) =
+                    (next.as_ref().get(a), prob.as_ref().get(a), pick(r, a))
+                else {
+                    return residual;
+                };
+                let Some(expected) = padded_dot(n, p, self.reads) else {
+                    return residual;
+                };
+                let new = r + self.gamma * expected;
+                let change = (new - cell.get()).abs();
+                if change > residual {
+                    residual = change;
+                }
+                cell.set(new);
+                half.next();
+            }
         }
         residual
     }
@@ -1002,14 +1034,23 @@ fn csr_evaluation_sweep(
     if values.is_empty() {
         return residual;
     }
-    for (x, (&a, cell)) in policy.iter().zip(values).enumerate() {
-        let row = x * a_n + a as usize;
-        let new = reward.at(x, row) + gamma * rows.expectation(row, values);
-        let change = (new - cell.get()).abs();
-        if change > residual {
-            residual = change;
+    let states = policy.iter().zip(values).enumerate();
+    for parity in EVALUATION_ORDER {
+        let mut half = states.clone();
+        if parity == 1 {
+            half.next();
         }
-        cell.set(new);
+        // Every other state, as in `PolicySweep::run`.
+        while let Some((x, (&a, cell))) = half.next() {
+            let row = x * a_n + a as usize;
+            let new = reward.at(x, row) + gamma * rows.expectation(row, values);
+            let change = (new - cell.get()).abs();
+            if change > residual {
+                residual = change;
+            }
+            cell.set(new);
+            half.next();
+        }
     }
     residual
 }

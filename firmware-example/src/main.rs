@@ -17,7 +17,8 @@
 //!
 //! Machine-readable lines (parsed by `scripts/firmware-check` and `scripts/firmware-sizes`):
 //! `CALIBRATE ...`, `MATH ...` (instructions per `exp` and `ln` call), `PLAN ...` (the
-//! sizing's bytes), `TARGET ...`, `CONFIG ...`, `ITER ...` (one per iteration, with
+//! sizing's bytes), `TARGET ...` (a cold solve), `EVALUATE ...` (a policy evaluation),
+//! `CONFIG ...`, `ITER ...` (one per iteration, with
 //! instruction counts per phase), `TOTAL ...`, `RESULT ...`, `POLICY ...`, `THETA ...`,
 //! `STACK ...`, then `DONE`. Any error or panic exits with a non-zero semihosting status.
 
@@ -34,7 +35,7 @@ use active_irl_core::active::{
 };
 use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::hal::{PinExpert, PinExpertConfig, Presenter};
-use active_irl_core::mdp::PaddedStorage;
+use active_irl_core::mdp::{PADDED_WIDTH, PaddedStorage};
 use active_irl_core::posterior::{Inference, PosteriorBuffers};
 use active_irl_core::query::{Entropy, top_states};
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
@@ -539,6 +540,26 @@ fn main() -> ! {
         target_solve,
         report.iterations,
         nonzeros
+    );
+    // The teacher's policy evaluated from zero values: the Gauss-Seidel evaluation sweep
+    // that the local sampler's warm solves (and PolicyWalk) spend most of their time in,
+    // measured on its own (`m.values` is zeroed again before its next use).
+    m.values.fill(0.0);
+    let t0 = ticks();
+    let evaluation = solve::evaluate_policy(
+        &mdp,
+        reward,
+        &m.target_policy,
+        &mut m.values,
+        SolveOptions::DEFAULT,
+    )
+    .or_fail("target evaluation");
+    let target_evaluation = instructions(t0, ticks());
+    defmt::info!(
+        "EVALUATE instructions={=u64} sweeps={=u32} slots={=usize}",
+        target_evaluation,
+        evaluation.iterations,
+        S * PADDED_WIDTH
     );
     let teacher = Teacher::new(&m.target_policy);
 

@@ -817,3 +817,91 @@ fn successors_keep_four_states_in_order_and_drop_the_rest() {
     assert_eq!(run.len(), 4);
     assert_eq!(got, [(0, 0.125), (1, 0.25), (3, 0.125), (5, 0.125)]);
 }
+
+/// Policy evaluation (the even states, then the odd ones) reaches the policy's fixed point on
+/// both layouts, for odd and even widths, below and above the small-MDP value cache: the
+/// residual `|V - (r + gamma P_pi V)|` is within what the report certifies (`(1 + gamma)`
+/// times its error bound, plus the rounding of values up to `1 / (1 - gamma)`), and the two
+/// layouts agree within that. A sweep that skipped or repeated a state, or wrote one half from
+/// stale values only, would fail the first check or stop early.
+#[test]
+fn policy_evaluation_reaches_the_policys_fixed_point_on_both_layouts() {
+    use crate::mdp::{Mdp, Reward, RewardKind};
+    use crate::solve::{SolveOptions, evaluate_policy};
+    const S: usize = 289;
+    const GAMMA: f32 = 0.95;
+    for (w, h) in [(5usize, 5usize), (6, 4), (17, 17)] {
+        let n = w * h;
+        let g = GridWorld::new_checked(w, h, 0.1).unwrap();
+        let mut csr = TransitionStorage::<S, 4, { S * 16 }>::new();
+        let mut padded = PaddedStorage::<S, 4>::new();
+        let layouts = [
+            g.build_into(&mut csr).unwrap(),
+            g.build_into_padded(&mut padded).unwrap(),
+        ];
+        let mut reward = [0.0f32; S];
+        let mut policy = [0u8; S];
+        for x in 0..n {
+            reward[x] = ((x * 37) % 11) as f32 / 10.0;
+            policy[x] = ((x * 7 + x / 3) % 4) as u8;
+        }
+        let mut values = [[0.0f32; S]; 2];
+        for (t, v) in layouts.iter().zip(&mut values) {
+            let mdp = Mdp::new_checked(*t, GAMMA).unwrap();
+            let r = Reward::new_checked(&mdp, RewardKind::State, &reward[..n]).unwrap();
+            let report =
+                evaluate_policy(&mdp, r, &policy[..n], &mut v[..n], SolveOptions::DEFAULT).unwrap();
+            assert!(report.status.is_converged(), "{w}x{h}: {report:?}");
+            assert!(report.iterations > 10, "{w}x{h}: {report:?}");
+            let allowed = (1.0 + GAMMA) * report.error_bound + 1e-5;
+            for x in 0..n {
+                let (next, prob) = t.run(x, policy[x] as usize).unwrap();
+                let expected: f32 = next
+                    .iter()
+                    .zip(prob)
+                    .map(|(&y, &p)| p * v[y as usize])
+                    .sum();
+                let fixed_point = reward[x] + GAMMA * expected;
+                assert!(
+                    (v[x] - fixed_point).abs() <= allowed,
+                    "{w}x{h}, padded {}: V[{x}] = {} against {fixed_point} ({report:?})",
+                    t.is_padded(),
+                    v[x]
+                );
+            }
+        }
+        for (x, (a, b)) in values[0][..n].iter().zip(&values[1][..n]).enumerate() {
+            assert!((a - b).abs() <= 1e-4, "{w}x{h}: V[{x}] {a} against {b}");
+        }
+        // The padded rows written out as CSR runs (the same terms in the same order, the
+        // zero pads included) evaluate to the same bits: both layouts sweep in one order.
+        let mut run_end = [0u32; 4 * S];
+        let mut next = [0u16; 16 * S];
+        let mut prob = [0.0f32; 16 * S];
+        let mut k = 0;
+        for (row, end) in run_end[..4 * n].iter_mut().enumerate() {
+            let (ys, ps) = layouts[1].run(row / 4, row % 4).unwrap();
+            for (&y, &p) in ys.iter().zip(ps) {
+                (next[k], prob[k]) = (y, p);
+                k += 1;
+            }
+            *end = k as u32;
+        }
+        let same_rows =
+            Transitions::new_checked(n, 4, &run_end[..4 * n], &next[..k], &prob[..k]).unwrap();
+        assert!(!same_rows.is_padded());
+        let mdp = Mdp::new_checked(same_rows, GAMMA).unwrap();
+        let r = Reward::new_checked(&mdp, RewardKind::State, &reward[..n]).unwrap();
+        let mut v = [0.0f32; S];
+        evaluate_policy(&mdp, r, &policy[..n], &mut v[..n], SolveOptions::DEFAULT).unwrap();
+        for x in 0..n {
+            assert_eq!(
+                v[x].to_bits(),
+                values[1][x].to_bits(),
+                "{w}x{h}: V[{x}] {} against {}",
+                v[x],
+                values[1][x]
+            );
+        }
+    }
+}
