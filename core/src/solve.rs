@@ -769,7 +769,8 @@ fn row_is_greedy(q_x: &[f32], pi: u8) -> bool {
 /// Evaluates a fixed deterministic policy: `V(x) = r(x,pi(x)) + gamma sum_y P(x,y) V(y)`,
 /// iterated in place (Gauss-Seidel: each state sees the values already updated in this sweep,
 /// which needs no second buffer and about halves the sweeps on grid-worlds; the even states
-/// first, then the odd ones, [`EVALUATION_ORDER`]) from the given
+/// first, then the odd ones, so that no state waits on the one written just before it) from
+/// the given
 /// `values`, with the same stop rule as value iteration (the Gauss-Seidel operator is a
 /// `gamma`-contraction in the max norm too).
 pub fn evaluate_policy(
