@@ -11,6 +11,7 @@
 
 use crate::error::{Error, Field, check_finite, check_iterations, check_len};
 use core::cell::Cell;
+use core::ops::ControlFlow;
 
 use crate::mdp::{
     CsrRows, LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues,
@@ -859,6 +860,30 @@ fn max_abs_cells(v: &[Cell<f32>]) -> f32 {
 /// most of the chain (the order measured at most about 10 % there, inside the host's noise).
 const EVALUATION_ORDER: [usize; 2] = [0, 1];
 
+/// Calls `body` on the items of `states` in [`EVALUATION_ORDER`] (the even ones, then the
+/// odd ones) until it breaks.
+///
+/// Stepped by hand, the loop's `next` and then a skip at its end: `step_by` and `skip` cost
+/// half again the instructions of a policy-evaluation sweep.
+#[inline(always)]
+fn in_evaluation_order<I: Iterator + Clone>(
+    states: I,
+    mut body: impl FnMut(I::Item) -> ControlFlow<()>,
+) {
+    for parity in EVALUATION_ORDER {
+        let mut half = states.clone();
+        if parity == 1 {
+            half.next();
+        }
+        while let Some(state) = half.next() {
+            if body(state).is_break() {
+                return;
+            }
+            half.next();
+        }
+    }
+}
+
 /// Policy-evaluation sweeps of `cells` until a status: `sweep` runs one and returns its
 /// change (checked inputs).
 ///
@@ -992,32 +1017,24 @@ impl<V: Values + ?Sized> PolicySweep<'_, V> {
     {
         let mut residual = 0.0f32;
         let states = states.zip(self.cells.iter().zip(self.policy));
-        for parity in EVALUATION_ORDER {
-            let mut half = states.clone();
-            if parity == 1 {
-                half.next();
+        in_evaluation_order(states, |(((next, prob), r), (cell, &a))| {
+            let a = action(a as usize);
+            let (Some(n), Some(p), Some(&r)) =
+                (next.as_ref().get(a), prob.as_ref().get(a), pick(r, a))
+            else {
+                return ControlFlow::Break(());
+            };
+            let Some(expected) = padded_dot(n, p, self.reads) else {
+                return ControlFlow::Break(());
+            };
+            let new = r + self.gamma * expected;
+            let change = (new - cell.get()).abs();
+            if change > residual {
+                residual = change;
             }
-            // Every other state: the loop's `next`, then the skip at its end (`step_by` and
-            // `skip` cost half again the instructions here).
-            while let Some((((next, prob), r), (cell, &a))) = half.next() {
-                let a = action(a as usize);
-                let (Some(n), Some(p), Some(&r)) =
-                    (next.as_ref().get(a), prob.as_ref().get(a), pick(r, a))
-                else {
-                    return residual;
-                };
-                let Some(expected) = padded_dot(n, p, self.reads) else {
-                    return residual;
-                };
-                let new = r + self.gamma * expected;
-                let change = (new - cell.get()).abs();
-                if change > residual {
-                    residual = change;
-                }
-                cell.set(new);
-                half.next();
-            }
-        }
+            cell.set(new);
+            ControlFlow::Continue(())
+        });
         residual
     }
 }
@@ -1036,23 +1053,16 @@ fn csr_evaluation_sweep(
         return residual;
     }
     let states = policy.iter().zip(values).enumerate();
-    for parity in EVALUATION_ORDER {
-        let mut half = states.clone();
-        if parity == 1 {
-            half.next();
+    in_evaluation_order(states, |(x, (&a, cell))| {
+        let row = x * a_n + a as usize;
+        let new = reward.at(x, row) + gamma * rows.expectation(row, values);
+        let change = (new - cell.get()).abs();
+        if change > residual {
+            residual = change;
         }
-        // Every other state, as in `PolicySweep::run`.
-        while let Some((x, (&a, cell))) = half.next() {
-            let row = x * a_n + a as usize;
-            let new = reward.at(x, row) + gamma * rows.expectation(row, values);
-            let change = (new - cell.get()).abs();
-            if change > residual {
-                residual = change;
-            }
-            cell.set(new);
-            half.next();
-        }
-    }
+        cell.set(new);
+        ControlFlow::Continue(())
+    });
     residual
 }
 
