@@ -45,6 +45,47 @@ pub(crate) struct CsrRows<'a> {
 pub(crate) struct PaddedRows<'a> {
     pub(crate) next: &'a [[u16; PADDED_WIDTH]],
     pub(crate) prob: &'a [[f32; PADDED_WIDTH]],
+    /// Whether the rows of each state hold the same next states ([`rows_share_next`]),
+    /// found by the constructor.
+    pub(crate) shared_next: bool,
+}
+
+/// Whether each state's `num_actions` rows list the same next states, pair by pair (a
+/// grid world's four actions reach the same four neighbours, each with its own
+/// probabilities, zero where an action cannot get). Value iteration then reads a state's
+/// next values once for all of its rows.
+fn rows_share_next(next: &[[u16; PADDED_WIDTH]], num_actions: usize) -> bool {
+    num_actions > 0
+        && next.chunks_exact(num_actions.max(1)).all(|rows| {
+            rows.split_first()
+                .is_none_or(|(first, rest)| rest.iter().all(|n| n == first))
+        })
+}
+
+/// The values of a padded row's next states, in pair order; `None` when one is out of
+/// range, which validated rows never are (as [`padded_dot`]).
+#[inline(always)]
+pub(crate) fn padded_gather<V: Values + ?Sized>(
+    next: &[u16; PADDED_WIDTH],
+    v: &V,
+) -> Option<[f32; PADDED_WIDTH]> {
+    let mut values = [0.0f32; PADDED_WIDTH];
+    for (value, &y) in values.iter_mut().zip(next) {
+        *value = v.get_value(y)?;
+    }
+    Some(values)
+}
+
+/// `sum_k p_k values_k`, the products added in pair order from the first, as
+/// [`padded_dot`] adds them: `padded_dot(next, prob, v)` is
+/// `padded_dot_gathered(prob, padded_gather(next, v))`, bit for bit.
+#[inline(always)]
+pub(crate) fn padded_dot_gathered(prob: &[f32; PADDED_WIDTH], values: &[f32; PADDED_WIDTH]) -> f32 {
+    let mut acc = prob[0] * values[0];
+    for k in 1..PADDED_WIDTH {
+        acc += prob[k] * values[k];
+    }
+    acc
 }
 
 /// `sum_k p_k v[next_k]` over one padded row, in pair order (the padding's zero
@@ -475,7 +516,11 @@ impl<'a> Transitions<'a> {
         Ok(Transitions {
             num_states,
             num_actions,
-            layout: Layout::Padded(PaddedRows { next, prob }),
+            layout: Layout::Padded(PaddedRows {
+                next,
+                prob,
+                shared_next: rows_share_next(next, num_actions),
+            }),
         })
     }
 
@@ -500,6 +545,15 @@ impl<'a> Transitions<'a> {
     /// Whether the layout is the padded one.
     pub fn is_padded(&self) -> bool {
         matches!(self.layout, Layout::Padded(_))
+    }
+
+    /// Whether the layout is the padded one with the rows of each state listing the same
+    /// next states, pair by pair (as [`World::build_padded`](crate::worlds::World::build_padded)
+    /// writes them when a state's actions reach at most [`PADDED_WIDTH`] states in all).
+    /// Value iteration then reads a state's next values once for all of its rows, with the
+    /// same sums.
+    pub fn shares_next_states(&self) -> bool {
+        matches!(self.layout, Layout::Padded(p) if p.shared_next)
     }
 
     /// The `(next, p)` pairs of state `x` under action `a` (for the padded layout, the whole
@@ -836,7 +890,8 @@ impl<const S: usize, const A: usize> PaddedStorage<S, A> {
         self.transitions()
     }
 
-    /// The validated transitions; [`Error::Count`] ([`Field::NumStates`]) while empty.
+    /// The validated transitions; [`Error::Count`] ([`Field::NumStates`]) while empty. (Looks
+    /// at every row once, for [`Transitions::shares_next_states`].)
     pub fn transitions(&self) -> Result<Transitions<'_>, Error> {
         if self.num_states == 0 {
             return Err(Error::Count {
@@ -852,7 +907,11 @@ impl<const S: usize, const A: usize> PaddedStorage<S, A> {
         Ok(Transitions {
             num_states: self.num_states,
             num_actions: A,
-            layout: Layout::Padded(PaddedRows { next, prob }),
+            layout: Layout::Padded(PaddedRows {
+                next,
+                prob,
+                shared_next: rows_share_next(next, A),
+            }),
         })
     }
 

@@ -15,7 +15,7 @@ use core::ops::ControlFlow;
 
 use crate::mdp::{
     CsrRows, LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues,
-    StateCells, Values, padded_dot, with_rows,
+    StateCells, Values, padded_dot, padded_dot_gathered, padded_gather, with_rows,
 };
 use crate::observe::Observer;
 
@@ -433,7 +433,7 @@ fn bellman_sweep(
 }
 
 /// [`bellman_sweep`] for the padded layout: the rows taken state by state (`A` rows of
-/// [`PADDED_WIDTH`](crate::mdp::PADDED_WIDTH) pairs each) together with the state's reward
+/// [`PADDED_WIDTH`] pairs each) together with the state's reward
 /// entries, and the values cell by cell, so that the loop indexes nothing but the next
 /// states (read from `reads`: the same cells, or a [`SmallValues`] holding them). Four
 /// actions (the grid-worlds') take each state's rows and rewards as fixed-size arrays, so the
@@ -461,16 +461,36 @@ where
     if a_n == 4 {
         let states = rows.next.as_chunks::<4>().0.iter();
         let states = states.zip(rows.prob.as_chunks::<4>().0);
-        match kind {
-            RewardKind::State => {
-                padded_states_sweep(states.zip(r), cells, reads, expectation, by_state)
-            }
-            RewardKind::StateAction => padded_states_sweep(
+        let by_action = |r: &[f32; 4], a: usize, e| r.get(a).copied().unwrap_or(0.0) + gamma * e;
+        let by_row = |_: &[f32; 4], best| best;
+        match (kind, rows.shared_next) {
+            (RewardKind::State, false) => padded_states_sweep::<false, _, _, _, _, _>(
+                states.zip(r),
+                cells,
+                reads,
+                expectation,
+                by_state,
+            ),
+            (RewardKind::State, true) => padded_states_sweep::<true, _, _, _, _, _>(
+                states.zip(r),
+                cells,
+                reads,
+                expectation,
+                by_state,
+            ),
+            (RewardKind::StateAction, false) => padded_states_sweep::<false, _, _, _, _, _>(
                 states.zip(r.as_chunks::<4>().0),
                 cells,
                 reads,
-                |r: &[f32; 4], a, e| r.get(a).copied().unwrap_or(0.0) + gamma * e,
-                |_, best| best,
+                by_action,
+                by_row,
+            ),
+            (RewardKind::StateAction, true) => padded_states_sweep::<true, _, _, _, _, _>(
+                states.zip(r.as_chunks::<4>().0),
+                cells,
+                reads,
+                by_action,
+                by_row,
             ),
         }
     } else {
@@ -479,10 +499,14 @@ where
         let states = rows.next.chunks_exact(a_n);
         let states = states.zip(rows.prob.chunks_exact(a_n));
         match kind {
-            RewardKind::State => {
-                padded_states_sweep(states.zip(r), cells, reads, expectation, by_state)
-            }
-            RewardKind::StateAction => padded_states_sweep(
+            RewardKind::State => padded_states_sweep::<false, _, _, _, _, _>(
+                states.zip(r),
+                cells,
+                reads,
+                expectation,
+                by_state,
+            ),
+            RewardKind::StateAction => padded_states_sweep::<false, _, _, _, _, _>(
                 states.zip(r.chunks_exact(a_n)),
                 cells,
                 reads,
@@ -496,8 +520,14 @@ where
 /// The sweep of [`padded_bellman_sweep`] over the states' rows and rewards (`N` and `P` a
 /// state's next states and probabilities: a slice, or an array of the action count; `R` its
 /// reward entries): `state_value(r_x, max_a row_value(r_x, a, E_a))` for each state.
+///
+/// `SHARED`: the rows of each state list the same next states
+/// ([`Transitions::shares_next_states`](crate::mdp::Transitions::shares_next_states)), so the
+/// state's [`PADDED_WIDTH`] next values are read once, from its first row, and every row's
+/// `E_a` is taken from them: a quarter of the reads and their range checks with four
+/// actions, and the same products added in the same order, so the same bits.
 #[inline(always)]
-fn padded_states_sweep<'a, C, V, N, P, R>(
+fn padded_states_sweep<'a, const SHARED: bool, C, V, N, P, R>(
     states: impl Iterator<Item = ((&'a N, &'a P), &'a R)>,
     cells: &C,
     reads: &V,
@@ -517,14 +547,26 @@ where
             return residual;
         };
         let mut best = f32::NEG_INFINITY;
-        for (a, (n, p)) in next.as_ref().iter().zip(prob.as_ref()).enumerate() {
-            let Some(expected) = padded_dot(n, p, reads) else {
+        if SHARED {
+            let Some(values) = next.as_ref().first().and_then(|n| padded_gather(n, reads)) else {
                 return residual;
             };
-            let q = row_value(r, a, expected);
-            // A comparison, not `f32::max`: on the Cortex-M4F that is a call.
-            if q > best {
-                best = q;
+            for (a, p) in prob.as_ref().iter().enumerate() {
+                let q = row_value(r, a, padded_dot_gathered(p, &values));
+                if q > best {
+                    best = q;
+                }
+            }
+        } else {
+            for (a, (n, p)) in next.as_ref().iter().zip(prob.as_ref()).enumerate() {
+                let Some(expected) = padded_dot(n, p, reads) else {
+                    return residual;
+                };
+                let q = row_value(r, a, expected);
+                // A comparison, not `f32::max`: on the Cortex-M4F that is a call.
+                if q > best {
+                    best = q;
+                }
             }
         }
         let value = state_value(r, best);

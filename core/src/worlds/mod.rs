@@ -96,10 +96,16 @@ pub trait World {
         })
     }
 
-    /// Writes the transitions in the padded layout ([`Transitions::padded_checked`]): row
-    /// `x A + a` holds the successors of `(x, a)` in ascending order, then zero-probability
-    /// pairs (next state `x`). `next` and `prob` must have exactly `S A` rows ([`Error::Shape`]
-    /// otherwise, nothing written).
+    /// Writes the transitions in the padded layout ([`Transitions::padded_checked`]). When
+    /// the actions of state `x` reach at most [`PADDED_WIDTH`] states in all (a grid world's
+    /// four neighbours), each of its rows lists those states in ascending order, with the
+    /// probability of `(x, a)` reaching each, 0 where it does not, and the spare pairs point at
+    /// `x` with probability 0: the rows share their next states
+    /// ([`Transitions::shares_next_states`]), which value iteration reads once a state.
+    /// Otherwise row `x A + a` holds the successors of `(x, a)` in ascending order, then
+    /// zero-probability pairs (next state `x`). Either way the real pairs come in the order of
+    /// [`build`](Self::build)'s runs, so the sums are the same. `next` and `prob` must have
+    /// exactly `S A` rows ([`Error::Shape`] otherwise, nothing written).
     fn build_padded(
         &self,
         next: &mut [[u16; PADDED_WIDTH]],
@@ -109,14 +115,34 @@ pub trait World {
         let rows = self.num_states() * a;
         check_len(Field::NextState, next, rows)?;
         check_len(Field::Probability, prob, rows)?;
-        for (row, (n, p)) in next.iter_mut().zip(prob.iter_mut()).enumerate() {
-            let run = self.successors(row / a, row % a);
+        let states = next.chunks_exact_mut(a).zip(prob.chunks_exact_mut(a));
+        for (x, (next, prob)) in states.enumerate() {
             // The padding points at the state itself, whose value is in the cache anyway.
-            *n = [(row / a).min(MAX_STATES) as u16; PADDED_WIDTH];
-            *p = [0.0; PADDED_WIDTH];
-            for (k, (y, q)) in run.pairs().enumerate() {
-                n[k] = y;
-                p[k] = q;
+            let own = x.min(MAX_STATES) as u16;
+            let shared = reachable(self, x);
+            for (action, (n, p)) in next.iter_mut().zip(prob.iter_mut()).enumerate() {
+                let run = self.successors(x, action);
+                *n = [own; PADDED_WIDTH];
+                *p = [0.0; PADDED_WIDTH];
+                match shared {
+                    Some((states, len)) => {
+                        for (slot, &y) in n.iter_mut().zip(states.iter().take(len)) {
+                            *slot = y;
+                        }
+                        for (y, q) in run.pairs() {
+                            let k = states.iter().take(len).position(|&s| s == y);
+                            if let Some(slot) = k.and_then(|k| p.get_mut(k)) {
+                                *slot = q;
+                            }
+                        }
+                    }
+                    None => {
+                        for (k, (y, q)) in run.pairs().enumerate() {
+                            n[k] = y;
+                            p[k] = q;
+                        }
+                    }
+                }
             }
         }
         Ok(())
@@ -177,6 +203,38 @@ pub trait World {
         }
         storage.fill(n, |run_end, next, prob| self.build(run_end, next, prob))
     }
+}
+
+/// The states that any action of `state` reaches in `world`, ascending, and their number;
+/// `None` when there are more than [`PADDED_WIDTH`].
+fn reachable<W: World + ?Sized>(world: &W, state: usize) -> Option<([u16; PADDED_WIDTH], usize)> {
+    let (mut states, mut len) = ([0u16; PADDED_WIDTH], 0);
+    for action in 0..world.num_actions() {
+        for (y, _) in world.successors(state, action).pairs() {
+            if states.iter().take(len).any(|&s| s == y) {
+                continue;
+            }
+            if len == PADDED_WIDTH {
+                return None;
+            }
+            // Insertion in ascending order, by `get`: no index to check.
+            let mut at = len;
+            while let Some(&before) = at.checked_sub(1).and_then(|b| states.get(b)) {
+                if before < y {
+                    break;
+                }
+                if let Some(slot) = states.get_mut(at) {
+                    *slot = before;
+                }
+                at -= 1;
+            }
+            if let Some(slot) = states.get_mut(at) {
+                *slot = y;
+            }
+            len += 1;
+        }
+    }
+    Some((states, len))
 }
 
 /// The transitions of one state-action: at most [`MAX_SUCCESSORS`] `(next, p)` pairs, next

@@ -905,3 +905,161 @@ fn policy_evaluation_reaches_the_policys_fixed_point_on_both_layouts() {
         }
     }
 }
+
+/// A grid world's padded build lists each state's four neighbours in every row, also without
+/// slip (where each action reaches one of them): the rows share their next states, and value
+/// iteration on them (each state's values read once for its four rows) gives the bits of the
+/// CSR build and of the same rows padded one by one (each row's successors, then padding),
+/// for state and state-action rewards, below and above the small-MDP value cache.
+#[test]
+fn value_iteration_on_rows_that_share_next_states_gives_the_csr_bits() {
+    use crate::mdp::{Mdp, Reward, RewardKind};
+    use crate::solve::{SolveOptions, value_iteration};
+    const S: usize = 289;
+    for (w, h, slip) in [
+        (5usize, 5usize, 0.0f32),
+        (6, 4, 0.1),
+        (17, 17, 0.0),
+        (17, 17, 0.3),
+    ] {
+        let n = w * h;
+        let g = GridWorld::new_checked(w, h, slip).unwrap();
+        let mut csr = TransitionStorage::<S, 4, { S * 16 }>::new();
+        let mut padded = PaddedStorage::<S, 4>::new();
+        let (a, b) = (
+            g.build_into(&mut csr).unwrap(),
+            g.build_into_padded(&mut padded).unwrap(),
+        );
+        assert!(b.shares_next_states() && !a.shares_next_states(), "{w}x{h}");
+        // The same rows, each padded on its own.
+        let mut next = [[0u16; PADDED_WIDTH]; 4 * S];
+        let mut prob = [[0.0f32; PADDED_WIDTH]; 4 * S];
+        for (row, (n_row, p_row)) in next[..4 * n].iter_mut().zip(&mut prob[..4 * n]).enumerate() {
+            let (ys, ps) = a.run(row / 4, row % 4).unwrap();
+            *n_row = [(row / 4) as u16; PADDED_WIDTH];
+            n_row[..ys.len()].copy_from_slice(ys);
+            p_row[..ps.len()].copy_from_slice(ps);
+        }
+        let c = Transitions::padded_checked(n, 4, &next[..4 * n], &prob[..4 * n]).unwrap();
+        assert_eq!(c.shares_next_states(), slip > 0.0, "{w}x{h}, slip {slip}");
+        let mut reward = [0.0f32; 4 * S];
+        for (i, r) in reward.iter_mut().enumerate() {
+            *r = ((i * 37) % 11) as f32 / 10.0 - 0.3;
+        }
+        for kind in [RewardKind::State, RewardKind::StateAction] {
+            let len = kind.len(n, 4);
+            let mut v = [[0.0f32; S]; 3];
+            let mut q = [[0.0f32; 4 * S]; 3];
+            for (t, (v, q)) in [a, b, c].into_iter().zip(v.iter_mut().zip(&mut q)) {
+                let mdp = Mdp::new_checked(t, 0.95).unwrap();
+                let r = Reward::new_checked(&mdp, kind, &reward[..len]).unwrap();
+                value_iteration(&mdp, r, &mut v[..n], &mut q[..4 * n], SolveOptions::DEFAULT)
+                    .unwrap();
+            }
+            for layout in [1, 2] {
+                for (x, (got, want)) in v[layout][..n].iter().zip(&v[0][..n]).enumerate() {
+                    assert_eq!(got.to_bits(), want.to_bits(), "{w}x{h} {kind:?}: V[{x}]");
+                }
+                let (got, want) = (&q[layout][..4 * n], &q[0][..4 * n]);
+                for (i, (got, want)) in got.iter().zip(want).enumerate() {
+                    assert_eq!(got.to_bits(), want.to_bits(), "{w}x{h} {kind:?}: Q[{i}]");
+                }
+            }
+        }
+    }
+}
+
+/// The rows share their next states only when every state's rows list the same ones, pair
+/// by pair; a padded layout says so, a CSR layout never does.
+#[test]
+fn rows_share_next_states_only_when_every_state_lists_the_same_ones() {
+    let next = [[0u16, 1, 1, 1], [0, 1, 1, 1], [1, 0, 0, 0], [1, 0, 0, 0]];
+    let prob = [
+        [1.0f32, 0.0, 0.0, 0.0],
+        [0.5, 0.5, 0.0, 0.0],
+        [1.0, 0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0, 0.0],
+    ];
+    assert!(
+        Transitions::padded_checked(2, 2, &next, &prob)
+            .unwrap()
+            .shares_next_states()
+    );
+    // The same transitions, the second state's second row listing its pairs in another order.
+    let mut other = next;
+    other[3] = [0, 1, 1, 1];
+    let prob_other = [prob[0], prob[1], prob[2], [1.0, 0.0, 0.0, 0.0]];
+    assert!(
+        !Transitions::padded_checked(2, 2, &other, &prob_other)
+            .unwrap()
+            .shares_next_states()
+    );
+    // One action: each state's single row shares with itself.
+    assert!(
+        Transitions::padded_checked(4, 1, &next, &prob)
+            .unwrap()
+            .shares_next_states()
+    );
+    let csr = Transitions::new_checked(2, 1, &[1, 2], &[1, 0], &[1.0, 1.0]).unwrap();
+    assert!(!csr.shares_next_states());
+}
+
+/// A world of six states whose state 0 reaches {5, 3} under one action and {1, 4, 3} under
+/// the other, state 1 five states in all, and every other state itself.
+struct Spread;
+
+impl World for Spread {
+    fn num_states(&self) -> usize {
+        6
+    }
+
+    fn action_names(&self) -> &'static [&'static str] {
+        &["a", "b"]
+    }
+
+    fn successors(&self, state: usize, action: usize) -> Successors {
+        let mut run = Successors::EMPTY;
+        let pairs: &[(usize, f32)] = match (state, action) {
+            (0, 0) => &[(5, 0.75), (3, 0.25)],
+            (0, _) => &[(1, 0.5), (4, 0.25), (3, 0.25)],
+            (1, 0) => &[(0, 0.5), (1, 0.25), (2, 0.25)],
+            (1, _) => &[(3, 0.5), (4, 0.5)],
+            (s, _) => &[(s, 1.0)],
+        };
+        for &(y, p) in pairs {
+            run.push(y, p);
+        }
+        run
+    }
+
+    fn step(&self, state: usize, _: usize) -> Option<usize> {
+        (state < 6).then_some(state)
+    }
+}
+
+/// The padded build lists a state's reachable states (ascending, whatever the order its
+/// actions reach them in) in each of its rows when there are at most four, and falls back
+/// to each row's own successors (then padding) for a state that reaches five: the rows then
+/// do not share their next states, and the probabilities are those of the CSR build.
+#[test]
+fn the_padded_build_lists_a_states_reachable_states_when_at_most_four() {
+    let mut next = [[0u16; PADDED_WIDTH]; 12];
+    let mut prob = [[0.0f32; PADDED_WIDTH]; 12];
+    Spread.build_padded(&mut next, &mut prob).unwrap();
+    assert_eq!((next[0], prob[0]), ([1, 3, 4, 5], [0.0, 0.25, 0.0, 0.75]));
+    assert_eq!((next[1], prob[1]), ([1, 3, 4, 5], [0.5, 0.25, 0.25, 0.0]));
+    assert_eq!((next[2], prob[2]), ([0, 1, 2, 1], [0.5, 0.25, 0.25, 0.0]));
+    assert_eq!((next[3], prob[3]), ([3, 4, 1, 1], [0.5, 0.5, 0.0, 0.0]));
+    assert_eq!((next[4], prob[4]), ([2, 2, 2, 2], [1.0, 0.0, 0.0, 0.0]));
+    let t = Transitions::padded_checked(6, 2, &next, &prob).unwrap();
+    assert!(!t.shares_next_states());
+    // With state 1 reaching four states, every state's rows share them.
+    next[3] = [0, 1, 2, 3];
+    prob[3] = [0.0, 0.0, 0.0, 1.0];
+    next[2] = [0, 1, 2, 3];
+    assert!(
+        Transitions::padded_checked(6, 2, &next, &prob)
+            .unwrap()
+            .shares_next_states()
+    );
+}

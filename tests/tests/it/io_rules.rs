@@ -264,6 +264,45 @@ fn every_demo_rule_is_rejected_naming_the_field() {
 
 // ---- accepted edge cases -----------------------------------------------------------------
 
+/// A file whose rows list their next states in ascending order, with at most four a state
+/// in all, is handed to the solvers with each state's rows listing the same next states
+/// (zero where an action does not reach one), and value iteration on it gives the bits of
+/// the file's CSR rows; a row out of order (the base MDP's `[[1, 0.9], [0, 0.1]]`) keeps
+/// the rows as they are.
+#[test]
+fn rows_in_ascending_order_share_their_next_states_with_the_csr_bits() {
+    use active_irl_core::solve::{SolveOptions, value_iteration};
+    use active_irl_core::{Mdp, Reward, RewardKind, Transitions};
+    assert!(!base_mdp().transitions().unwrap().shares_next_states());
+    let m = parse(&transitions_with(0, 1, json!([[0, 0.1], [1, 0.9]]))).unwrap();
+    let t = m.transitions().unwrap();
+    assert!(t.is_padded() && t.shares_next_states());
+    assert_eq!(
+        t.run(0, 0).unwrap(),
+        (&[0, 1, 0, 0][..], &[1.0, 0.0, 0.0, 0.0][..])
+    );
+    assert_eq!(
+        t.run(0, 1).unwrap(),
+        (&[0, 1, 0, 0][..], &[0.1, 0.9, 0.0, 0.0][..])
+    );
+    assert_eq!(
+        t.run(3, 1).unwrap(),
+        (&[2, 3, 3, 3][..], &[0.0, 1.0, 0.0, 0.0][..])
+    );
+    let (run_end, next, prob) = m.csr();
+    let csr = Transitions::new_checked(4, 2, run_end, next, prob).unwrap();
+    let reward = [0.3f32, -0.7, 0.1, 1.0];
+    let mut v = [[0.0f32; 4]; 2];
+    let mut q = [[0.0f32; 8]; 2];
+    for (t, (v, q)) in [t, csr].into_iter().zip(v.iter_mut().zip(&mut q)) {
+        let mdp = Mdp::new_checked(t, 0.9).unwrap();
+        let r = Reward::new_checked(&mdp, RewardKind::State, &reward).unwrap();
+        value_iteration(&mdp, r, v, q, SolveOptions::DEFAULT).unwrap();
+    }
+    assert_eq!(v[0].map(f32::to_bits), v[1].map(f32::to_bits));
+    assert_eq!(q[0].map(f32::to_bits), q[1].map(f32::to_bits));
+}
+
 #[test]
 fn base_mdp_is_valid_and_core_accepts_it() {
     let m = base_mdp();
@@ -692,7 +731,7 @@ fn mdp_parts_are_checked_like_a_file() {
 }
 
 #[test]
-fn the_padded_layout_keeps_the_pairs_in_order_and_pads_to_the_own_state() {
+fn the_padded_layout_keeps_each_rows_pairs_in_order_and_pads_with_zero_probability() {
     let m = base_mdp();
     let t = m.mdp().unwrap();
     let t = t.transitions();
@@ -703,14 +742,45 @@ fn the_padded_layout_keeps_the_pairs_in_order_and_pads_to_the_own_state() {
     let mut start = 0;
     for (row, &end) in run_end.iter().enumerate() {
         let end = end as usize;
-        let k = end - start;
-        assert_eq!(next[row][..k], csr_next[start..end], "row {row}");
-        assert_eq!(prob[row][..k], csr_prob[start..end], "row {row}");
-        let own = (row / m.num_actions()) as u16;
-        assert!(next[row][k..].iter().all(|&y| y == own), "row {row}");
-        assert!(prob[row][k..].iter().all(|&p| p == 0.0), "row {row}");
+        let state = row / m.num_actions();
+        // The row's real pairs, in the file's order (the base has no zero probability).
+        let pairs: Vec<(u16, f32)> = next[row]
+            .iter()
+            .zip(&prob[row])
+            .filter(|&(_, &p)| p != 0.0)
+            .map(|(&y, &p)| (y, p))
+            .collect();
+        let csr: Vec<(u16, f32)> = csr_next[start..end]
+            .iter()
+            .copied()
+            .zip(csr_prob[start..end].iter().copied())
+            .collect();
+        assert_eq!(pairs, csr, "row {row}");
+        // A padding slot names the own state or one that another action of the state
+        // reaches (the shared next states), never a state the state cannot reach.
+        let state_rows = state * m.num_actions()..(state + 1) * m.num_actions();
+        let state_start = state_rows
+            .start
+            .checked_sub(1)
+            .map_or(0, |r| run_end[r] as usize);
+        let reached = &csr_next[state_start..run_end[state_rows.end - 1] as usize];
+        for (&y, &p) in next[row].iter().zip(&prob[row]) {
+            if p == 0.0 {
+                assert!(
+                    y as usize == state || reached.contains(&y),
+                    "row {row}: {y}"
+                );
+            }
+        }
         start = end;
     }
+    // State 0 lists (1, 0) in a row, not ascending: its rows keep the file's order and pad
+    // with their own state; states 1 to 3 share their next states.
+    assert_eq!(t.run(0, 1).unwrap().0, &[1, 0, 0, 0][..]);
+    assert_eq!(
+        t.run(1, 0).unwrap(),
+        (&[0, 2, 1, 1][..], &[1.0, 0.0, 0.0, 0.0][..])
+    );
     // Five next states in one list: the CSR layout.
     let mut v = base();
     v["num_states"] = json!(5);
