@@ -898,8 +898,10 @@ fn max_abs_cells(v: &[Cell<f32>]) -> f32 {
 /// the max norm in any order, so the stop rule and its certificate are unchanged. On the grid
 /// worlds it takes as many sweeps as the state order (32.5 a PolicyWalk proposal on the 10x10
 /// bench); only the last bits of the `f32` sums differ. Both layouts use it, so they stay
-/// bit-identical. Value iteration keeps the state order: its four rows a state already hide
-/// most of the chain (the order measured at most about 10 % there, inside the host's noise).
+/// bit-identical. Value iteration keeps the state order, and with it its answers: before its
+/// rows shared their next states the order gained it at most about 10 %; with them 2.3-2.6x
+/// on the host, but it moves every cold solve's last bits and with them the experiments' and
+/// the firmware's answers (README, Benchmarks: measured, not shipped).
 const EVALUATION_ORDER: [usize; 2] = [0, 1];
 
 /// Calls `body` on the items of `states` in [`EVALUATION_ORDER`] (the even ones, then the
