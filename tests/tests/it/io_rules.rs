@@ -303,6 +303,28 @@ fn rows_in_ascending_order_share_their_next_states_with_the_csr_bits() {
     assert_eq!(q[0].map(f32::to_bits), q[1].map(f32::to_bits));
 }
 
+/// What `gen gridworld` writes (its rows list their next states in ascending order) reads back
+/// with rows that share their next states, at every slip: the CLI's solves take the shared
+/// sweep on the grid worlds it generates.
+#[test]
+fn generated_grid_worlds_read_back_with_shared_next_states() {
+    for slip in ["0", "0.1", "0.3"] {
+        let out = active_irl_tests::run_ok(&[
+            "gen",
+            "gridworld",
+            "--width",
+            "7",
+            "--height",
+            "4",
+            "--slip",
+            slip,
+        ]);
+        let m = parse_mdp("gen.mdp.json", &out.stdout).unwrap();
+        let t = m.transitions().unwrap();
+        assert!(t.is_padded() && t.shares_next_states(), "slip {slip}");
+    }
+}
+
 #[test]
 fn base_mdp_is_valid_and_core_accepts_it() {
     let m = base_mdp();
