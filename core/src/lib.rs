@@ -7,8 +7,8 @@
 //!    state or state-action reward, [`Demonstration`] the expert's pairs. [`worlds`] builds
 //!    the standard MDPs (grid world, chain, the paper's line) into caller buffers or a
 //!    [`TransitionStorage`].
-//! 2. **Its solution** ([`solve`]): Gauss-Seidel value iteration warm-started from the
-//!    caller's values, stopped by a certified error bound (its status is true: converged,
+//! 2. **Its solution** ([`solve`]): Gauss-Seidel value iteration (the even states, then the
+//!    odd ones) warm-started from the caller's values, stopped by a certified error bound (its status is true: converged,
 //!    precision floor or iteration limit), `Q*`, the greedy policy (ties to the lowest
 //!    action), policy evaluation, the policy error.
 //! 3. **The expert model** ([`likelihood`], eq. 2): the [`BoltzmannPolicy`] of `Q*` with

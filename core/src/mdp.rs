@@ -115,10 +115,6 @@ enum Layout<'a> {
 pub(crate) trait Rows: Copy {
     /// `sum_k p_k v[next_k]` over `row`; `v` is not empty.
     fn expectation<V: Values + ?Sized>(self, row: usize, v: &V) -> f32;
-    /// Calls `f(row, sum_k p_k v[next_k])` for every row in order; `v` is not empty. (A
-    /// sweep over all rows walks the arrays without looking any row up.) `f` may change `v`
-    /// through its cells between two rows (Gauss-Seidel).
-    fn for_each_expectation<V: Values + ?Sized>(self, v: &V, f: impl FnMut(usize, f32));
     /// `out[next_k] += w p_k` over `row`; `out` is not empty.
     fn scatter(self, row: usize, w: f32, out: &mut [f32]);
 }
@@ -295,23 +291,6 @@ impl Rows for CsrRows<'_> {
     }
 
     #[inline(always)]
-    fn for_each_expectation<V: Values + ?Sized>(self, v: &V, mut f: impl FnMut(usize, f32)) {
-        let mut start = 0usize;
-        for (row, &end) in self.run_end.iter().enumerate() {
-            let end = end as usize;
-            let mut acc = 0.0f32;
-            if let (Some(next), Some(prob)) = (self.next.get(start..end), self.prob.get(start..end))
-            {
-                for (&y, &p) in next.iter().zip(prob) {
-                    acc += p * at(v, y);
-                }
-            }
-            f(row, acc);
-            start = end;
-        }
-    }
-
-    #[inline(always)]
     fn scatter(self, row: usize, w: f32, out: &mut [f32]) {
         let (next, prob) = self.run(row);
         let last = out.len().saturating_sub(1);
@@ -334,17 +313,6 @@ impl Rows for PaddedRows<'_> {
             acc += prob[k] * at(v, next[k]);
         }
         acc
-    }
-
-    #[inline(always)]
-    fn for_each_expectation<V: Values + ?Sized>(self, v: &V, mut f: impl FnMut(usize, f32)) {
-        for (row, (next, prob)) in self.next.iter().zip(self.prob).enumerate() {
-            let mut acc = 0.0f32;
-            for k in 0..PADDED_WIDTH {
-                acc += prob[k] * at(v, next[k]);
-            }
-            f(row, acc);
-        }
     }
 
     #[inline(always)]

@@ -519,7 +519,8 @@ where
 
 /// The sweep of [`padded_bellman_sweep`] over the states' rows and rewards (`N` and `P` a
 /// state's next states and probabilities: a slice, or an array of the action count; `R` its
-/// reward entries): `state_value(r_x, max_a row_value(r_x, a, E_a))` for each state.
+/// reward entries): `state_value(r_x, max_a row_value(r_x, a, E_a))` for each state, in
+/// [`EVALUATION_ORDER`].
 ///
 /// `SHARED`: the rows of each state list the same next states
 /// ([`Transitions::shares_next_states`](crate::mdp::Transitions::shares_next_states)), so the
@@ -528,7 +529,7 @@ where
 /// actions, and the same products added in the same order, so the same bits.
 #[inline(always)]
 fn padded_states_sweep<'a, const SHARED: bool, C, V, N, P, R>(
-    states: impl Iterator<Item = ((&'a N, &'a P), &'a R)>,
+    states: impl Iterator<Item = ((&'a N, &'a P), &'a R)> + Clone,
     cells: &C,
     reads: &V,
     row_value: impl Fn(&R, usize, f32) -> f32,
@@ -542,14 +543,14 @@ where
     R: ?Sized + 'a,
 {
     let mut residual = 0.0f32;
-    for (x, ((next, prob), r)) in states.enumerate() {
+    in_evaluation_order(states.enumerate(), |(x, ((next, prob), r))| {
         let Some(cell) = cells.state_cell(x) else {
-            return residual;
+            return ControlFlow::Break(());
         };
         let mut best = f32::NEG_INFINITY;
         if SHARED {
             let Some(values) = next.as_ref().first().and_then(|n| padded_gather(n, reads)) else {
-                return residual;
+                return ControlFlow::Break(());
             };
             for (a, p) in prob.as_ref().iter().enumerate() {
                 let q = row_value(r, a, padded_dot_gathered(p, &values));
@@ -560,7 +561,7 @@ where
         } else {
             for (a, (n, p)) in next.as_ref().iter().zip(prob.as_ref()).enumerate() {
                 let Some(expected) = padded_dot(n, p, reads) else {
-                    return residual;
+                    return ControlFlow::Break(());
                 };
                 let q = row_value(r, a, expected);
                 // A comparison, not `f32::max`: on the Cortex-M4F that is a call.
@@ -570,13 +571,21 @@ where
             }
         }
         let value = state_value(r, best);
-        let change = (value - cell.get()).abs();
-        if change > residual {
-            residual = change;
-        }
-        cell.set(value);
-    }
+        write_state(cell, value, &mut residual);
+        ControlFlow::Continue(())
+    });
     residual
+}
+
+/// A Gauss-Seidel write: `cell` takes `value`, and `residual` the largest `|change|` so far
+/// (a comparison, not `f32::max`: on the Cortex-M4F that is a call).
+#[inline(always)]
+fn write_state(cell: &Cell<f32>, value: f32, residual: &mut f32) {
+    let change = (value - cell.get()).abs();
+    if change > *residual {
+        *residual = change;
+    }
+    cell.set(value);
 }
 
 /// `values[i]`, or 0 out of range (validated lengths never are: no panic path).
@@ -585,8 +594,8 @@ fn at(values: &[f32], i: usize) -> f32 {
     values.get(i).copied().unwrap_or(0.0)
 }
 
-/// One Gauss-Seidel sweep in place: for each state the largest `row_value(row, E_row[v])`
-/// over its rows, then `state_value(x, that)`, written at once so that the next states' rows
+/// One Gauss-Seidel sweep in place: for each state, in [`EVALUATION_ORDER`], the largest
+/// `row_value(row, E_row[v])` over its rows, then `state_value(x, that)`, written at once so that the next states' rows
 /// read it; returns the largest change. (The Gauss-Seidel operator is a `gamma`-contraction
 /// in the max norm too, so the stop rule and its certificate hold; on grid worlds it takes
 /// about half the sweeps of Jacobi's.)
@@ -600,29 +609,22 @@ fn sweep_with<R: Rows>(
 ) -> f32 {
     let a_n = mdp.num_actions();
     let mut residual = 0.0f32;
-    if v.is_empty() {
+    if v.is_empty() || a_n == 0 {
         return residual;
     }
-    let v = core::cell::Cell::from_mut(v).as_slice_of_cells();
-    let (mut x, mut a, mut best) = (0usize, 0usize, f32::NEG_INFINITY);
-    rows.for_each_expectation(v, |row, expected| {
-        let q = row_value(row, expected);
-        // A comparison, not `f32::max`: on the Cortex-M4F that is a call.
-        if q > best {
-            best = q;
-        }
-        a += 1;
-        if a == a_n {
-            if let Some(cell) = v.get(x) {
-                let value = state_value(x, best);
-                let change = (value - cell.get()).abs();
-                if change > residual {
-                    residual = change;
-                }
-                cell.set(value);
+    let v = Cell::from_mut(v).as_slice_of_cells();
+    in_evaluation_order(v.iter().enumerate(), |(x, cell)| {
+        let mut best = f32::NEG_INFINITY;
+        for row in x * a_n..(x + 1) * a_n {
+            let q = row_value(row, rows.expectation(row, v));
+            // A comparison, not `f32::max`: on the Cortex-M4F that is a call.
+            if q > best {
+                best = q;
             }
-            (x, a, best) = (x + 1, 0, f32::NEG_INFINITY);
         }
+        let value = state_value(x, best);
+        write_state(cell, value, &mut residual);
+        ControlFlow::Continue(())
     });
     residual
 }
@@ -680,7 +682,12 @@ fn padded_backup_in<V: Values + ?Sized>(
     if a_n == 4 {
         let states = rows.next.as_chunks::<4>().0.iter();
         let states = states.zip(rows.prob.as_chunks::<4>().0);
-        padded_states_backup(states.zip(q.as_chunks_mut::<4>().0), 4, reads, value);
+        let states = states.zip(q.as_chunks_mut::<4>().0);
+        if rows.shared_next {
+            padded_states_backup::<true, _, _, _, _>(states, 4, reads, value);
+        } else {
+            padded_states_backup::<false, _, _, _, _>(states, 4, reads, value);
+        }
     } else if a_n > 0 {
         // `max(1)` where the chunks are made: no zero-size or division panic path. The chunks
         // are taken in step by hand, not by `zip`, whose length (a division by the chunk
@@ -690,15 +697,19 @@ fn padded_backup_in<V: Values + ?Sized>(
         let mut prob = rows.prob.chunks_exact(a_n);
         let mut q = q.chunks_exact_mut(a_n);
         let states = core::iter::from_fn(move || Some(((next.next()?, prob.next()?), q.next()?)));
-        padded_states_backup(states, a_n, reads, value);
+        padded_states_backup::<false, _, _, _, _>(states, a_n, reads, value);
     }
 }
 
 /// The loop of [`padded_backup_in`] over the states' rows and `Q` entries (`N`, `P` and `Q` a
 /// state's next states, probabilities and `Q` entries: slices, or arrays of the action count
 /// `a_n`).
+///
+/// `SHARED`: every state's rows list the same next states (as in [`padded_states_sweep`]),
+/// so the state's next values are read once, from its first row, for all of its rows: the
+/// same products added in the same order, so the same bits.
 #[inline(always)]
-fn padded_states_backup<'a, 'q, V, N, P, Q>(
+fn padded_states_backup<'a, 'q, const SHARED: bool, V, N, P, Q>(
     states: impl Iterator<Item = ((&'a N, &'a P), &'q mut Q)>,
     a_n: usize,
     reads: &V,
@@ -710,12 +721,21 @@ fn padded_states_backup<'a, 'q, V, N, P, Q>(
     Q: AsMut<[f32]> + ?Sized + 'q,
 {
     for (x, ((next, prob), q_x)) in states.enumerate() {
-        let rows = next.as_ref().iter().zip(prob.as_ref());
-        for (a, ((n, p), q_row)) in rows.zip(q_x.as_mut()).enumerate() {
-            let Some(expected) = padded_dot(n, p, reads) else {
+        if SHARED {
+            let Some(values) = next.as_ref().first().and_then(|n| padded_gather(n, reads)) else {
                 return;
             };
-            *q_row = value(x, x * a_n + a, expected);
+            for (a, (p, q_row)) in prob.as_ref().iter().zip(q_x.as_mut()).enumerate() {
+                *q_row = value(x, x * a_n + a, padded_dot_gathered(p, &values));
+            }
+        } else {
+            let rows = next.as_ref().iter().zip(prob.as_ref());
+            for (a, ((n, p), q_row)) in rows.zip(q_x.as_mut()).enumerate() {
+                let Some(expected) = padded_dot(n, p, reads) else {
+                    return;
+                };
+                *q_row = value(x, x * a_n + a, expected);
+            }
         }
     }
 }
@@ -882,8 +902,8 @@ fn max_abs_cells(v: &[Cell<f32>]) -> f32 {
     m
 }
 
-/// The order of a policy-evaluation sweep: the even states, then the odd ones (every other
-/// state from state `parity`).
+/// The order of every Gauss-Seidel sweep, value iteration's and policy evaluation's: the even
+/// states, then the odd ones (every other state from state `parity`).
 ///
 /// In state order, each state's new value is read by the next state's row a few instructions
 /// later (a grid world's west neighbour), so one chain of a load, a multiply, the adds, the
@@ -896,12 +916,13 @@ fn max_abs_cells(v: &[Cell<f32>]) -> f32 {
 /// It is still a Gauss-Seidel sweep: every state reads the values already written in this
 /// sweep (the odd half all of the even half's), and the operator is a `gamma`-contraction in
 /// the max norm in any order, so the stop rule and its certificate are unchanged. On the grid
-/// worlds it takes as many sweeps as the state order (32.5 a PolicyWalk proposal on the 10x10
-/// bench); only the last bits of the `f32` sums differ. Both layouts use it, so they stay
-/// bit-identical. Value iteration keeps the state order, and with it its answers: before its
-/// rows shared their next states the order gained it at most about 10 %; with them 2.3-2.6x
-/// on the host, but it moves every cold solve's last bits and with them the experiments' and
-/// the firmware's answers (README, Benchmarks: measured, not shipped).
+/// worlds it takes about as many sweeps as the state order (32.5 a PolicyWalk proposal on the
+/// 10x10 bench; 212, 205 and 211 for a cold solve of the 10x10, 32x32 and 64x64 bench grids,
+/// against 211, 212 and 210); only the last bits of the `f32` sums differ. Every layout uses
+/// it, so they stay bit-identical. For value iteration it matters once a state's four rows
+/// share their next states (`Transitions::shares_next_states`): what is left of the sweep's
+/// cost is then that chain, and the order takes the host's sweep from about 0.65 to 0.28 ns a
+/// nonzero (README, Benchmarks).
 const EVALUATION_ORDER: [usize; 2] = [0, 1];
 
 /// Calls `body` on the items of `states` in [`EVALUATION_ORDER`] (the even ones, then the
@@ -1072,11 +1093,7 @@ impl<V: Values + ?Sized> PolicySweep<'_, V> {
                 return ControlFlow::Break(());
             };
             let new = r + self.gamma * expected;
-            let change = (new - cell.get()).abs();
-            if change > residual {
-                residual = change;
-            }
-            cell.set(new);
+            write_state(cell, new, &mut residual);
             ControlFlow::Continue(())
         });
         residual
@@ -1100,11 +1117,7 @@ fn csr_evaluation_sweep(
     in_evaluation_order(states, |(x, (&a, cell))| {
         let row = x * a_n + a as usize;
         let new = reward.at(x, row) + gamma * rows.expectation(row, values);
-        let change = (new - cell.get()).abs();
-        if change > residual {
-            residual = change;
-        }
-        cell.set(new);
+        write_state(cell, new, &mut residual);
         ControlFlow::Continue(())
     });
     residual
@@ -1247,5 +1260,55 @@ mod tests {
         assert!(!scale.at_floor(1e-4, 0.0, true, || unreachable!()));
         // The reward's scale counts: 4 ulps of 1 + 1e-3.
         assert!(scale.at_floor(3.0 * f32::EPSILON, 1.0, false, || 1e-3));
+    }
+
+    /// One sweep of value iteration and of policy evaluation, on every layout and branch
+    /// (CSR, padded with one action, padded with four actions whose rows share their next
+    /// states), updates the even states, then the odd ones: on the chain `x -> x + 1` (the
+    /// last state absorbing), `gamma = 1/2`, `r = 1`, from `V = 0`, state 1 reads state 2's
+    /// new value (1) and states 0 and 2 read the old zeros, so `V = [1, 1.5, 1, 1]`, where the
+    /// state order would give `[1, 1, 1, 1]`.
+    #[test]
+    fn one_sweep_updates_the_even_states_then_the_odd_ones() {
+        use crate::mdp::{Mdp, Reward, Transitions};
+        const S: usize = 4;
+        let succ = |x: usize| (x + 1).min(S - 1) as u16;
+        let run_end: [u32; S] = [1, 2, 3, 4];
+        let next: [u16; S] = core::array::from_fn(succ);
+        let prob = [1.0f32; S];
+        let one: [[u16; PADDED_WIDTH]; S] = core::array::from_fn(|x| [succ(x); PADDED_WIDTH]);
+        let one_p = [[1.0f32, 0.0, 0.0, 0.0]; S];
+        let four: [[u16; PADDED_WIDTH]; 4 * S] =
+            core::array::from_fn(|row| [succ(row / 4); PADDED_WIDTH]);
+        let four_p = [[1.0f32, 0.0, 0.0, 0.0]; 4 * S];
+        let layouts = [
+            Transitions::new_checked(S, 1, &run_end, &next, &prob).unwrap(),
+            Transitions::padded_checked(S, 1, &one, &one_p).unwrap(),
+            Transitions::padded_checked(S, 4, &four, &four_p).unwrap(),
+        ];
+        assert!(layouts[2].shares_next_states());
+        let once = SolveOptions {
+            tolerance: 1e-6,
+            max_iterations: 1,
+        };
+        for transitions in layouts {
+            let a_n = transitions.num_actions();
+            let mdp = Mdp::new_checked(transitions, 0.5).unwrap();
+            let r = [1.0f32; S];
+            let reward = Reward::state(&mdp, &r).unwrap();
+            let mut v = [0.0f32; S];
+            let mut q = [0.0f32; 4 * S];
+            let report = value_iteration(&mdp, reward, &mut v, &mut q[..S * a_n], once).unwrap();
+            assert_eq!(report.status, SolveStatus::IterationLimit);
+            assert_eq!(v, [1.0, 1.5, 1.0, 1.0], "value iteration, {a_n} action(s)");
+            let mut v = [0.0f32; S];
+            let report = evaluate_policy(&mdp, reward, &[0; S], &mut v, once).unwrap();
+            assert_eq!(report.status, SolveStatus::IterationLimit);
+            assert_eq!(
+                v,
+                [1.0, 1.5, 1.0, 1.0],
+                "policy evaluation, {a_n} action(s)"
+            );
+        }
     }
 }

@@ -44,8 +44,9 @@ pub struct CostArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Repetitions (different targets and demonstrations), run one after the other so the
-    /// timings do not compete for the cores.
-    #[arg(long, default_value_t = 3)]
+    /// timings do not compete for the cores. Thirty: one MAP's solves vary from trial to trial
+    /// by about 13, so the mean of three was decided by a single trial.
+    #[arg(long, default_value_t = 30)]
     pub trials: usize,
     /// The demonstration size (distinct random states answered by the expert).
     #[arg(long, default_value_t = 20)]
