@@ -595,8 +595,8 @@ fn at(values: &[f32], i: usize) -> f32 {
 }
 
 /// One Gauss-Seidel sweep in place: for each state, in [`EVALUATION_ORDER`], the largest
-/// `row_value(row, E_row[v])` over its rows, then `state_value(x, that)`, written at once so that the next states' rows
-/// read it; returns the largest change. (The Gauss-Seidel operator is a `gamma`-contraction
+/// `row_value(row, E_row[v])` over its rows, then `state_value(x, that)`, written at once so
+/// that the next states' rows read it; returns the largest change. (The Gauss-Seidel operator is a `gamma`-contraction
 /// in the max norm too, so the stop rule and its certificate hold; on grid worlds it takes
 /// about half the sweeps of Jacobi's.)
 #[inline(always)]
@@ -609,7 +609,7 @@ fn sweep_with<R: Rows>(
 ) -> f32 {
     let a_n = mdp.num_actions();
     let mut residual = 0.0f32;
-    if v.is_empty() || a_n == 0 {
+    if v.is_empty() {
         return residual;
     }
     let v = Cell::from_mut(v).as_slice_of_cells();
@@ -921,8 +921,8 @@ fn max_abs_cells(v: &[Cell<f32>]) -> f32 {
 /// against 211, 212 and 210); only the last bits of the `f32` sums differ. Every layout uses
 /// it, so they stay bit-identical. For value iteration it matters once a state's four rows
 /// share their next states (`Transitions::shares_next_states`): what is left of the sweep's
-/// cost is then that chain, and the order takes the host's sweep from about 0.65 to 0.28 ns a
-/// nonzero (README, Benchmarks).
+/// cost is then that chain, and the order takes the host's sweep from 0.62-0.83 to 0.27-0.45
+/// ns a nonzero (README, Benchmarks).
 const EVALUATION_ORDER: [usize; 2] = [0, 1];
 
 /// Calls `body` on the items of `states` in [`EVALUATION_ORDER`] (the even ones, then the
