@@ -105,6 +105,40 @@ pub(crate) fn padded_dot<V: Values + ?Sized>(
     Some(acc)
 }
 
+/// One padded row of state `x` split at its self-loop: the probabilities with the pairs that
+/// stay at `x` zeroed (in place, so that a sum over them keeps its pair order), and the
+/// probability of staying, `sum_{k: next_k = x} p_k`.
+#[inline(always)]
+pub(crate) fn padded_off_self(
+    next: &[u16; PADDED_WIDTH],
+    prob: &[f32; PADDED_WIDTH],
+    x: usize,
+) -> ([f32; PADDED_WIDTH], f32) {
+    let mut off_self = *prob;
+    let mut stay = 0.0f32;
+    for k in 0..PADDED_WIDTH {
+        if usize::from(next[k]) == x {
+            stay += prob[k];
+            off_self[k] = 0.0;
+        }
+    }
+    (off_self, stay)
+}
+
+/// [`padded_dot`] without the row's self-loop ([`padded_off_self`]): `(sum_{k: next_k != x}
+/// p_k v[next_k], sum_{k: next_k = x} p_k)`, the expectation over the other states and the
+/// probability of staying. `None` when a next state is out of range.
+#[inline(always)]
+pub(crate) fn padded_dot_off_self<V: Values + ?Sized>(
+    next: &[u16; PADDED_WIDTH],
+    prob: &[f32; PADDED_WIDTH],
+    v: &V,
+    x: usize,
+) -> Option<(f32, f32)> {
+    let (off_self, stay) = padded_off_self(next, prob, x);
+    Some((padded_dot(next, &off_self, v)?, stay))
+}
+
 #[derive(Clone, Copy, Debug)]
 enum Layout<'a> {
     Csr(CsrRows<'a>),
@@ -276,6 +310,27 @@ impl<'a> CsrRows<'a> {
             (Some(n), Some(p)) => (n, p),
             _ => (&[], &[]),
         }
+    }
+
+    /// [`Rows::expectation`] of state `x`'s `row` without its self-loop, and the self-loop's
+    /// probability (as [`padded_dot_off_self`], the same sums in the same order).
+    #[inline(always)]
+    pub(crate) fn expectation_off_self<V: Values + ?Sized>(
+        self,
+        row: usize,
+        x: usize,
+        v: &V,
+    ) -> (f32, f32) {
+        let (next, prob) = self.run(row);
+        let (mut acc, mut stay) = (0.0f32, 0.0f32);
+        for (&y, &p) in next.iter().zip(prob) {
+            if usize::from(y) == x {
+                stay += p;
+            } else {
+                acc += p * v.at(y);
+            }
+        }
+        (acc, stay)
     }
 }
 

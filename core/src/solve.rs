@@ -15,7 +15,8 @@ use core::ops::ControlFlow;
 
 use crate::mdp::{
     CsrRows, LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues,
-    StateCells, Values, padded_dot, padded_dot_gathered, padded_gather, with_rows,
+    StateCells, Values, padded_dot, padded_dot_gathered, padded_dot_off_self, padded_gather,
+    padded_off_self, with_rows,
 };
 use crate::observe::Observer;
 
@@ -830,12 +831,13 @@ fn row_is_greedy(q_x: &[f32], pi: u8) -> bool {
 }
 
 /// Evaluates a fixed deterministic policy: `V(x) = r(x,pi(x)) + gamma sum_y P(x,y) V(y)`,
-/// iterated in place (Gauss-Seidel: each state sees the values already updated in this sweep,
-/// which needs no second buffer and about halves the sweeps on grid-worlds; the even states
-/// first, then the odd ones, so that no state waits on the one written just before it) from
-/// the given
-/// `values`, with the same stop rule as value iteration (the Gauss-Seidel operator is a
-/// `gamma`-contraction in the max norm too).
+/// iterated in place from the given `values` by Gauss-Seidel: each state sees the values
+/// already updated in this sweep (no second buffer, and about half the sweeps of Jacobi on
+/// grid-worlds), the even states first, then the odd ones, so that no state waits on the one
+/// written just before it, and each state's equation solved for its own value, the self-loop
+/// `P(x, x)` included (`self_solved`: half the sweeps again where the policy runs into a
+/// wall). The stop rule is value iteration's: this operator is a `gamma`-contraction in the
+/// max norm too, with `V^pi` its fixed point.
 pub fn evaluate_policy(
     mdp: &Mdp<'_>,
     reward: Reward<'_>,
@@ -917,8 +919,9 @@ fn max_abs_cells(v: &[Cell<f32>]) -> f32 {
 /// sweep (the odd half all of the even half's), and the operator is a `gamma`-contraction in
 /// the max norm in any order, so the stop rule and its certificate are unchanged. On the grid
 /// worlds it takes about as many sweeps as the state order (32.5 a PolicyWalk proposal on the
-/// 10x10 bench; 212, 205 and 211 for a cold solve of the 10x10, 32x32 and 64x64 bench grids,
-/// against 211, 212 and 210); only the last bits of the `f32` sums differ. Every layout uses
+/// 10x10 bench before policy evaluation solved its self-loops, 16.1 since; 212, 205 and 211
+/// for a cold solve of the 10x10, 32x32 and 64x64 bench grids, against 211, 212 and 210); only
+/// the last bits of the `f32` sums differ. Every layout uses
 /// it, so they stay bit-identical. For value iteration it matters once a state's four rows
 /// share their next states (`Transitions::shares_next_states`): what is left of the sweep's
 /// cost is then that chain, and the order takes the host's sweep from 0.62-0.83 to 0.27-0.45
@@ -1001,6 +1004,20 @@ impl PaddedEvaluation<'_> {
         pick: impl Fn(&'r [f32], usize) -> Option<&'r f32>,
         limits: (f32, f32, f32, u32),
     ) -> SolveReport {
+        if self.policy.len() <= POLICY_ROWS_STATES {
+            // Filled in place: one copy of the rows in the frame, not a second one moved
+            // out of a constructor.
+            let mut rows = PolicyRows::new();
+            if rows.fill(self, rewards, width, &pick)
+                && let Some(small) = SmallValues::load(values)
+            {
+                let cells = small.cells();
+                let report =
+                    evaluation_sweeps(cells, limits, || rows.sweep(cells, &small, self.gamma));
+                small.store(values);
+                return report;
+            }
+        }
         if let Some(small) = SmallValues::load(values) {
             let cells = small.cells();
             let report = evaluation_sweeps(cells, limits, || {
@@ -1017,8 +1034,8 @@ impl PaddedEvaluation<'_> {
     }
 
     /// One Gauss-Seidel sweep of `V(x) = r(x, pi(x)) + gamma E_{pi(x)}[V]` in
-    /// [`EVALUATION_ORDER`];
-    /// returns the largest change. Four actions (the grid-worlds') take each state's rows as
+    /// [`EVALUATION_ORDER`], each state's self-loop solved ([`self_solved`]); returns the
+    /// largest change. Four actions (the grid-worlds') take each state's rows as
     /// a fixed-size array and the action as `a & 3` (the policy's actions are below 4,
     /// checked), so that the row is picked without a bounds check and the arrays are walked
     /// at a constant stride.
@@ -1056,6 +1073,108 @@ impl PaddedEvaluation<'_> {
     }
 }
 
+/// The state count up to which policy evaluation copies each state's row under the policy
+/// into a [`PolicyRows`] (4 KiB of stack), once an evaluation.
+const POLICY_ROWS_STATES: usize = 128;
+
+/// One state's row under the policy, ready for [`self_solved`]: its next states, their
+/// probabilities with the self-loop zeroed ([`padded_off_self`]), the reward and the
+/// [`stay_divisor`].
+#[derive(Clone, Copy)]
+struct PolicyRow {
+    next: [u16; PADDED_WIDTH],
+    off_self: [f32; PADDED_WIDTH],
+    reward: f32,
+    divisor: f32,
+}
+
+/// The rows of a padded MDP of at most [`POLICY_ROWS_STATES`] states under a fixed policy,
+/// copied once a policy evaluation: its sweeps (8 to 16 a PolicyWalk proposal) then pick no
+/// row by the action, read no reward through the action, and find no self-loop; they gather
+/// four values, add four products and divide by the divisor (the same operations in the
+/// same order as the sweep over the MDP's rows, so the same bits).
+struct PolicyRows {
+    rows: [PolicyRow; POLICY_ROWS_STATES],
+    len: usize,
+}
+
+impl PolicyRows {
+    /// No rows.
+    #[inline(always)]
+    const fn new() -> Self {
+        let empty = PolicyRow {
+            next: [0; PADDED_WIDTH],
+            off_self: [0.0; PADDED_WIDTH],
+            reward: 0.0,
+            divisor: 1.0,
+        };
+        PolicyRows {
+            rows: [empty; POLICY_ROWS_STATES],
+            len: 0,
+        }
+    }
+
+    /// Takes the rows of `evaluation`'s policy (`rewards` holds each state's `width` reward
+    /// entries, `pick` the policy's one); false for more than [`POLICY_ROWS_STATES`] states,
+    /// or when a row or reward is missing (validated inputs never are).
+    #[inline(always)]
+    fn fill<'r>(
+        &mut self,
+        evaluation: PaddedEvaluation<'_>,
+        rewards: &'r [f32],
+        width: usize,
+        pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
+    ) -> bool {
+        let len = evaluation.policy.len();
+        if len > POLICY_ROWS_STATES {
+            return false;
+        }
+        self.len = len;
+        let a_n = evaluation.a_n.max(1);
+        let states = evaluation
+            .policy
+            .iter()
+            .zip(rewards.chunks_exact(width.max(1)));
+        for (x, (row, (&a, r))) in self.rows.iter_mut().zip(states).enumerate() {
+            let a = a as usize;
+            let at = x * a_n + a;
+            let (Some(next), Some(prob), Some(&reward)) = (
+                evaluation.rows.next.get(at),
+                evaluation.rows.prob.get(at),
+                pick(r, a),
+            ) else {
+                return false;
+            };
+            let (off_self, stay) = padded_off_self(next, prob, x);
+            *row = PolicyRow {
+                next: *next,
+                off_self,
+                reward,
+                divisor: stay_divisor(evaluation.gamma, stay),
+            };
+        }
+        true
+    }
+
+    /// One sweep in [`EVALUATION_ORDER`] of `cells`, reading `reads`; returns the largest
+    /// change.
+    #[inline(always)]
+    fn sweep<V: Values + ?Sized>(&self, cells: &[Cell<f32>], reads: &V, gamma: f32) -> f32 {
+        let mut residual = 0.0f32;
+        let rows = self.rows.get(..self.len).unwrap_or(&[]);
+        in_evaluation_order(rows.iter().zip(cells), |(row, cell)| {
+            let Some(values) = padded_gather(&row.next, reads) else {
+                return ControlFlow::Break(());
+            };
+            let off_self = padded_dot_gathered(&row.off_self, &values);
+            let new = (row.reward + gamma * off_self) / row.divisor;
+            write_state(cell, new, &mut residual);
+            ControlFlow::Continue(())
+        });
+        residual
+    }
+}
+
 /// The loop of [`PaddedEvaluation::sweep`]: the cells it writes, the values its rows read,
 /// the policy.
 struct PolicySweep<'a, V: ?Sized> {
@@ -1081,23 +1200,60 @@ impl<V: Values + ?Sized> PolicySweep<'_, V> {
         P: AsRef<[[f32; PADDED_WIDTH]]> + ?Sized + 'a,
     {
         let mut residual = 0.0f32;
-        let states = states.zip(self.cells.iter().zip(self.policy));
-        in_evaluation_order(states, |(((next, prob), r), (cell, &a))| {
+        let states = states.zip(self.cells.iter().zip(self.policy)).zip(0usize..);
+        in_evaluation_order(states, |((((next, prob), r), (cell, &a)), x)| {
             let a = action(a as usize);
             let (Some(n), Some(p), Some(&r)) =
                 (next.as_ref().get(a), prob.as_ref().get(a), pick(r, a))
             else {
                 return ControlFlow::Break(());
             };
-            let Some(expected) = padded_dot(n, p, self.reads) else {
+            let Some((off_self, stay)) = padded_dot_off_self(n, p, self.reads, x) else {
                 return ControlFlow::Break(());
             };
-            let new = r + self.gamma * expected;
-            write_state(cell, new, &mut residual);
+            write_state(
+                cell,
+                self_solved(r, self.gamma, off_self, stay),
+                &mut residual,
+            );
             ControlFlow::Continue(())
         });
         residual
     }
+}
+
+/// Policy evaluation's update of one state `x`, its self-loop solved:
+/// `V(x) = (r(x, pi(x)) + gamma sum_{y != x} P(x, y) V(y)) / (1 - gamma P(x, x))`, from the
+/// expectation over the other states (`off_self`) and the probability of staying (`stay`).
+///
+/// This is the Gauss-Seidel iteration of the linear system `(I - gamma P_pi) V = r_pi` of
+/// policy evaluation proper: each equation solved for its own unknown, the diagonal
+/// `1 - gamma P(x, x)` included, where value iteration's form
+/// `V(x) = r + gamma sum_y P(x, y) V(y)` keeps the state's own old value on its right side.
+/// A state that mostly stays (the policy's action runs into a wall, as at the top of a
+/// reward: 0.925 of staying on a grid world with slip 0.1) then moves to its value at once
+/// instead of by `gamma P(x, x)` = 0.88 of its error a sweep, which decided the sweeps left
+/// once the rest had converged: a PolicyWalk proposal on the 10x10 bench takes 16.1 sweeps
+/// instead of 32.5. The operator is still a `gamma`-contraction in the max norm (the
+/// state's map has Lipschitz constant `gamma (1 - P(x, x)) / (1 - gamma P(x, x)) <= gamma`)
+/// with the same fixed point `V^pi`, so the stop rule and its certificate hold unchanged. A
+/// state without a self-loop divides by exactly 1: its update is value iteration's to the bit.
+/// `stay` is capped at 1 (a row may sum to 1 + [`crate::mdp::PROBABILITY_SUM_TOLERANCE`]), so
+/// the divisor is at least `1 - gamma > 0`.
+#[inline(always)]
+fn self_solved(r: f32, gamma: f32, off_self: f32, stay: f32) -> f32 {
+    (r + gamma * off_self) / stay_divisor(gamma, stay)
+}
+
+/// `1 - gamma min(stay, 1)`, the divisor of [`self_solved`]: exactly 1 without a self-loop,
+/// at least `1 - gamma > 0`; computed once a policy evaluation for each state of a small MDP
+/// ([`PolicyRows`]), the same way at each update otherwise. A division, not a multiply by a
+/// stored reciprocal: that rounds twice, and its extra half ulp kept 5 % of the PolicyWalk
+/// bench's evaluations from the precision floor for another sweep.
+#[inline(always)]
+fn stay_divisor(gamma: f32, stay: f32) -> f32 {
+    let stay = if stay > 1.0 { 1.0 } else { stay };
+    1.0 - gamma * stay
 }
 
 /// [`PaddedEvaluation::sweep`] over the CSR layout.
@@ -1116,8 +1272,12 @@ fn csr_evaluation_sweep(
     let states = policy.iter().zip(values).enumerate();
     in_evaluation_order(states, |(x, (&a, cell))| {
         let row = x * a_n + a as usize;
-        let new = reward.at(x, row) + gamma * rows.expectation(row, values);
-        write_state(cell, new, &mut residual);
+        let (off_self, stay) = rows.expectation_off_self(row, x, values);
+        write_state(
+            cell,
+            self_solved(reward.at(x, row), gamma, off_self, stay),
+            &mut residual,
+        );
         ControlFlow::Continue(())
     });
     residual
@@ -1267,7 +1427,8 @@ mod tests {
     /// states), updates the even states, then the odd ones: on the chain `x -> x + 1` (the
     /// last state absorbing), `gamma = 1/2`, `r = 1`, from `V = 0`, state 1 reads state 2's
     /// new value (1) and states 0 and 2 read the old zeros, so `V = [1, 1.5, 1, 1]`, where the
-    /// state order would give `[1, 1, 1, 1]`.
+    /// state order would give `[1, 1, 1, 1]` (policy evaluation's last entry is 2, its
+    /// self-loop solved: [`self_solved`]).
     #[test]
     fn one_sweep_updates_the_even_states_then_the_odd_ones() {
         use crate::mdp::{Mdp, Reward, Transitions};
@@ -1304,10 +1465,59 @@ mod tests {
             let mut v = [0.0f32; S];
             let report = evaluate_policy(&mdp, reward, &[0; S], &mut v, once).unwrap();
             assert_eq!(report.status, SolveStatus::IterationLimit);
+            // Policy evaluation solves the absorbing state's self-loop: 1 / (1 - 1/2).
             assert_eq!(
                 v,
-                [1.0, 1.5, 1.0, 1.0],
+                [1.0, 1.5, 1.0, 2.0],
                 "policy evaluation, {a_n} action(s)"
+            );
+        }
+    }
+
+    /// Policy evaluation solves each state's self-loop within the sweep: one state that stays
+    /// with probability 1 reaches `r / (1 - gamma)` in its first sweep (value iteration's form
+    /// would move it by `gamma` of its error a sweep), on both layouts; and a self-loop whose
+    /// repeated pairs sum past 1 (within the row tolerance) still divides by a positive
+    /// `1 - gamma`, where `1 - gamma * stay` would turn the value's sign.
+    #[test]
+    fn policy_evaluation_solves_each_states_self_loop() {
+        use crate::mdp::{Mdp, Reward, Transitions};
+        let one_p = [[1.0f32, 0.0, 0.0, 0.0]];
+        let layouts = [
+            Transitions::new_checked(1, 1, &[1], &[0], &[1.0]).unwrap(),
+            Transitions::padded_checked(1, 1, &[[0; PADDED_WIDTH]], &one_p).unwrap(),
+        ];
+        for transitions in layouts {
+            let mdp = Mdp::new_checked(transitions, 0.9).unwrap();
+            let reward = Reward::state(&mdp, &[1.0]).unwrap();
+            let mut v = [0.0f32];
+            let report =
+                evaluate_policy(&mdp, reward, &[0], &mut v, SolveOptions::DEFAULT).unwrap();
+            assert_eq!(v, [1.0 / (1.0 - 0.9f32)], "{report:?}");
+            // The second sweep changes nothing: converged with a zero bound.
+            assert_eq!(report.iterations, 2, "{report:?}");
+            assert_eq!(report.error_bound, 0.0, "{report:?}");
+        }
+        let gamma = 1.0 - f32::EPSILON / 2.0;
+        let over_p = [[0.6f32, 0.400_005, 0.0, 0.0]];
+        let over = [
+            Transitions::new_checked(1, 1, &[2], &[0, 0], &[0.6, 0.400_005]).unwrap(),
+            Transitions::padded_checked(1, 1, &[[0; PADDED_WIDTH]], &over_p).unwrap(),
+        ];
+        for transitions in over {
+            let mdp = Mdp::new_checked(transitions, gamma).unwrap();
+            let reward = Reward::state(&mdp, &[1.0]).unwrap();
+            let mut v = [0.0f32];
+            let once = SolveOptions {
+                max_iterations: 1,
+                ..SolveOptions::DEFAULT
+            };
+            evaluate_policy(&mdp, reward, &[0], &mut v, once).unwrap();
+            assert_eq!(
+                v,
+                [1.0 / (1.0 - gamma)],
+                "padded {}",
+                transitions.is_padded()
             );
         }
     }

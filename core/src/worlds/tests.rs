@@ -819,7 +819,8 @@ fn successors_keep_four_states_in_order_and_drop_the_rest() {
 }
 
 /// Policy evaluation (the even states, then the odd ones) reaches the policy's fixed point on
-/// both layouts, for odd and even widths, below and above the small-MDP value cache: the
+/// both layouts, for odd and even widths, within the policy rows' copy (25 and 24 states),
+/// past it within the small-MDP value cache (144) and past both (289): the
 /// residual `|V - (r + gamma P_pi V)|` is within what the report certifies (`(1 + gamma)`
 /// times its error bound, plus the rounding of values up to `1 / (1 - gamma)`), and the two
 /// layouts agree within that. A sweep that skipped or repeated a state, or wrote one half from
@@ -830,7 +831,7 @@ fn policy_evaluation_reaches_the_policys_fixed_point_on_both_layouts() {
     use crate::solve::{SolveOptions, evaluate_policy};
     const S: usize = 289;
     const GAMMA: f32 = 0.95;
-    for (w, h) in [(5usize, 5usize), (6, 4), (17, 17)] {
+    for (w, h) in [(5usize, 5usize), (6, 4), (12, 12), (17, 17)] {
         let n = w * h;
         let g = GridWorld::new_checked(w, h, 0.1).unwrap();
         let mut csr = TransitionStorage::<S, 4, { S * 16 }>::new();
