@@ -1089,10 +1089,11 @@ struct PolicyRow {
 }
 
 /// The rows of a padded MDP of at most [`POLICY_ROWS_STATES`] states under a fixed policy,
-/// copied once a policy evaluation: its sweeps (8 to 16 a PolicyWalk proposal) then pick no
-/// row by the action, read no reward through the action, and find no self-loop; they gather
-/// four values, add four products and divide by the divisor (the same operations in the
-/// same order as the sweep over the MDP's rows, so the same bits).
+/// copied once a policy evaluation: its sweeps (about 8 an evaluation on the PolicyWalk
+/// bench, two evaluations a proposal) then pick no row by the action, read no reward through
+/// the action, and find no self-loop; they gather four values, add four products and divide
+/// by the divisor (the same operations in the same order as the sweep over the MDP's rows,
+/// so the same bits).
 struct PolicyRows {
     rows: [PolicyRow; POLICY_ROWS_STATES],
     len: usize,
@@ -1248,8 +1249,8 @@ fn self_solved(r: f32, gamma: f32, off_self: f32, stay: f32) -> f32 {
 /// `1 - gamma min(stay, 1)`, the divisor of [`self_solved`]: exactly 1 without a self-loop,
 /// at least `1 - gamma > 0`; computed once a policy evaluation for each state of a small MDP
 /// ([`PolicyRows`]), the same way at each update otherwise. A division, not a multiply by a
-/// stored reciprocal: that rounds twice, and its extra half ulp kept 5 % of the PolicyWalk
-/// bench's evaluations from the precision floor for another sweep.
+/// stored reciprocal: that rounds twice, and its extra half ulp cost the PolicyWalk bench 5 %
+/// more sweeps (16.9 a proposal against 16.1).
 #[inline(always)]
 fn stay_divisor(gamma: f32, stay: f32) -> f32 {
     let stay = if stay > 1.0 { 1.0 } else { stay };
