@@ -36,14 +36,7 @@ pub fn solve_adjoint(
     check_len(Field::Buffer, scratch, s)?;
     check_finite(Field::Buffer, d)?;
     check_finite(Field::Values, mu)?;
-    if let Some(at) = policy.iter().position(|&a| a as usize >= a_n) {
-        return Err(Error::Index {
-            field: Field::Policy,
-            at,
-            value: policy[at] as usize,
-            limit: a_n,
-        });
-    }
+    solve::check_actions(policy, a_n)?;
     Ok(adjoint_iterations(mdp, policy, d, mu, scratch, options))
 }
 

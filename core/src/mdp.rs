@@ -88,6 +88,28 @@ pub(crate) fn padded_dot_gathered(prob: &[f32; PADDED_WIDTH], values: &[f32; PAD
     acc
 }
 
+/// [`padded_dot_gathered`] of several rows over the same gathered values (a state's rows
+/// when they share their next states), bit for bit: each row's products added in pair order
+/// from the first. Written a pair at a time across the rows, so that the compiler can take
+/// the rows as the lanes of one vector on the host (the same operations per row, so the same
+/// bits as one row at a time).
+#[inline(always)]
+pub(crate) fn padded_dots_gathered<const R: usize>(
+    prob: &[[f32; PADDED_WIDTH]; R],
+    values: &[f32; PADDED_WIDTH],
+) -> [f32; R] {
+    let mut acc = [0.0f32; R];
+    for (a, p) in acc.iter_mut().zip(prob) {
+        *a = p[0] * values[0];
+    }
+    for k in 1..PADDED_WIDTH {
+        for (a, p) in acc.iter_mut().zip(prob) {
+            *a += p[k] * values[k];
+        }
+    }
+    acc
+}
+
 /// `sum_k p_k v[next_k]` over one padded row, in pair order (the padding's zero
 /// probabilities add nothing); the first product starts the sum. `None` when a next state
 /// is out of range, which validated rows never are: a compare and a branch never taken per
@@ -116,11 +138,11 @@ pub(crate) fn padded_off_self(
 ) -> ([f32; PADDED_WIDTH], f32) {
     let mut off_self = *prob;
     let mut stay = 0.0f32;
+    // Selects, not branches; adding 0 to `stay >= 0` for the other pairs keeps its bits.
     for k in 0..PADDED_WIDTH {
-        if usize::from(next[k]) == x {
-            stay += prob[k];
-            off_self[k] = 0.0;
-        }
+        let stays = usize::from(next[k]) == x;
+        stay += if stays { prob[k] } else { 0.0 };
+        off_self[k] = if stays { 0.0 } else { prob[k] };
     }
     (off_self, stay)
 }

@@ -15,8 +15,8 @@ use core::ops::ControlFlow;
 
 use crate::mdp::{
     CsrRows, LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues,
-    StateCells, Values, padded_dot, padded_dot_gathered, padded_dot_off_self, padded_gather,
-    padded_off_self, with_rows,
+    StateCells, Values, padded_dot, padded_dot_gathered, padded_dot_off_self, padded_dots_gathered,
+    padded_gather, padded_off_self, with_rows,
 };
 use crate::observe::Observer;
 
@@ -726,6 +726,14 @@ fn padded_states_backup<'a, 'q, const SHARED: bool, V, N, P, Q>(
             let Some(values) = next.as_ref().first().and_then(|n| padded_gather(n, reads)) else {
                 return;
             };
+            // Four actions (the grid-worlds'): the four rows' sums side by side.
+            if let Ok(prob) = <&[[f32; PADDED_WIDTH]; 4]>::try_from(prob.as_ref()) {
+                let expected = padded_dots_gathered(prob, &values);
+                for (a, (e, q_row)) in expected.into_iter().zip(q_x.as_mut()).enumerate() {
+                    *q_row = value(x, x * a_n + a, e);
+                }
+                continue;
+            }
             for (a, (p, q_row)) in prob.as_ref().iter().zip(q_x.as_mut()).enumerate() {
                 *q_row = value(x, x * a_n + a, padded_dot_gathered(p, &values));
             }
@@ -830,27 +838,8 @@ fn row_is_greedy(q_x: &[f32], pi: u8) -> bool {
         .is_some_and(|&v| q_x.iter().all(|&w| w <= v))
 }
 
-/// Evaluates a fixed deterministic policy: `V(x) = r(x,pi(x)) + gamma sum_y P(x,y) V(y)`,
-/// iterated in place from the given `values` by Gauss-Seidel: each state sees the values
-/// already updated in this sweep (no second buffer, and about half the sweeps of Jacobi on
-/// grid-worlds), the even states first, then the odd ones, so that no state waits on the one
-/// written just before it, and each state's equation solved for its own value, the self-loop
-/// `P(x, x)` included (`self_solved`: half the sweeps again where the policy runs into a
-/// wall). The stop rule is value iteration's: this operator is a `gamma`-contraction in the
-/// max norm too, with `V^pi` its fixed point.
-pub fn evaluate_policy(
-    mdp: &Mdp<'_>,
-    reward: Reward<'_>,
-    policy: &[u8],
-    values: &mut [f32],
-    options: SolveOptions,
-) -> Result<SolveReport, Error> {
-    options.check()?;
-    let (s, a_n) = (mdp.num_states(), mdp.num_actions());
-    check_len(Field::Reward, reward.values(), reward.kind().len(s, a_n))?;
-    check_len(Field::Policy, policy, s)?;
-    check_len(Field::Values, values, s)?;
-    check_finite(Field::Values, values)?;
+/// Checks that every action of `policy` is below `a_n`.
+pub(crate) fn check_actions(policy: &[u8], a_n: usize) -> Result<(), Error> {
     if let Some(at) = policy.iter().position(|&a| a as usize >= a_n) {
         return Err(Error::Index {
             field: Field::Policy,
@@ -859,38 +848,137 @@ pub fn evaluate_policy(
             limit: a_n,
         });
     }
-    let gamma = mdp.gamma();
-    let threshold = stop_threshold(options.tolerance, gamma);
-    let reward_scale = max_abs(reward.values());
-    let r = reward.values();
-    let limits = (gamma, threshold, reward_scale, options.max_iterations);
-    let report = match (reward.kind(), mdp.transitions().layout_rows()) {
-        (RewardKind::State, LayoutRows::Padded(rows)) => {
-            let sweep = PaddedEvaluation {
-                rows,
-                a_n,
-                gamma,
-                policy,
-            };
-            sweep.run(values, r, 1, |r, _| r.first(), limits)
+    Ok(())
+}
+
+/// Evaluates a fixed deterministic policy: `V(x) = r(x,pi(x)) + gamma sum_y P(x,y) V(y)`,
+/// iterated in place from the given `values` by Gauss-Seidel: each state sees the values
+/// already updated in this sweep (no second buffer, and about half the sweeps of Jacobi on
+/// grid-worlds), the even states first, then the odd ones, so that no state waits on the one
+/// written just before it, and each state's equation solved for its own value, the self-loop
+/// `P(x, x)` included (`self_solved`: half the sweeps again where the policy runs into a
+/// wall). The stop rule is value iteration's: this operator is a `gamma`-contraction in the
+/// max norm too, with `V^pi` its fixed point.
+///
+/// One [`PolicyEvaluator::evaluate`]; a caller that evaluates the same policy again (a
+/// loose evaluation, then a tight one) keeps a [`PolicyEvaluator`] instead, which copies the
+/// policy's rows once.
+// Not inlined: its rows stay in its own frame, not in a caller's for its whole life.
+#[inline(never)]
+pub fn evaluate_policy(
+    mdp: &Mdp<'_>,
+    reward: Reward<'_>,
+    policy: &[u8],
+    values: &mut [f32],
+    options: SolveOptions,
+) -> Result<SolveReport, Error> {
+    // In place: one copy of the rows in the frame, not a second one moved out of a
+    // constructor.
+    let mut rows = PolicyRows::new();
+    PolicyEvaluator::new(mdp, reward, &mut rows).evaluate(policy, values, options)
+}
+
+/// Policy evaluation ([`evaluate_policy`]) of one MDP and reward, for one policy after
+/// another, in the caller's [`PolicyRows`]: for a padded MDP of at most 128 states it copies
+/// the rows under the policy there and evaluates the same policy again from that copy, so a
+/// second evaluation of an unchanged policy (as [`crate::Likelihood::solve_near`] runs them:
+/// a loose one, then a tight one) copies nothing. Each evaluation gives the bits of
+/// [`evaluate_policy`].
+#[derive(Debug)]
+pub struct PolicyEvaluator<'m, 'r> {
+    mdp: Mdp<'m>,
+    reward: Reward<'m>,
+    rows: &'r mut PolicyRows,
+}
+
+impl<'m, 'r> PolicyEvaluator<'m, 'r> {
+    /// An evaluator of policies of `mdp` under `reward` (checked at each evaluation), its
+    /// copies of the rows in `rows` (whatever they held is dropped).
+    pub fn new(mdp: &Mdp<'m>, reward: Reward<'m>, rows: &'r mut PolicyRows) -> Self {
+        rows.held = None;
+        PolicyEvaluator {
+            mdp: *mdp,
+            reward,
+            rows,
         }
-        (RewardKind::StateAction, LayoutRows::Padded(rows)) => {
-            let sweep = PaddedEvaluation {
-                rows,
-                a_n,
-                gamma,
-                policy,
-            };
-            sweep.run(values, r, a_n, |r, a| r.get(a), limits)
+    }
+
+    /// Evaluates `policy` in place from `values` ([`evaluate_policy`]). Checks: the reward's
+    /// length, `policy` and `values` of length `S`, the actions below `A`, `values` finite.
+    pub fn evaluate(
+        &mut self,
+        policy: &[u8],
+        values: &mut [f32],
+        options: SolveOptions,
+    ) -> Result<SolveReport, Error> {
+        let (mdp, reward) = (&self.mdp, self.reward);
+        options.check()?;
+        let (s, a_n) = (mdp.num_states(), mdp.num_actions());
+        check_len(Field::Reward, reward.values(), reward.kind().len(s, a_n))?;
+        check_len(Field::Policy, policy, s)?;
+        check_len(Field::Values, values, s)?;
+        check_finite(Field::Values, values)?;
+        check_actions(policy, a_n)?;
+        let gamma = mdp.gamma();
+        let threshold = stop_threshold(options.tolerance, gamma);
+        let reward_scale = max_abs(reward.values());
+        let r = reward.values();
+        let limits = (gamma, threshold, reward_scale, options.max_iterations);
+        let report = match (reward.kind(), mdp.transitions().layout_rows()) {
+            (RewardKind::State, LayoutRows::Padded(rows)) => {
+                let sweep = PaddedEvaluation {
+                    rows,
+                    a_n,
+                    gamma,
+                    policy,
+                };
+                let rows = self.rows_for(sweep, r, 1, &|r, _| r.first());
+                sweep.run(rows, values, r, 1, |r, _| r.first(), limits)
+            }
+            (RewardKind::StateAction, LayoutRows::Padded(rows)) => {
+                let sweep = PaddedEvaluation {
+                    rows,
+                    a_n,
+                    gamma,
+                    policy,
+                };
+                let rows = self.rows_for(sweep, r, a_n, &|r, a| r.get(a));
+                sweep.run(rows, values, r, a_n, |r, a| r.get(a), limits)
+            }
+            (_, LayoutRows::Csr(rows)) => {
+                let cells = Cell::from_mut(values).as_slice_of_cells();
+                evaluation_sweeps(cells, limits, || {
+                    csr_evaluation_sweep(rows, &reward, a_n, gamma, policy, cells)
+                })
+            }
+        };
+        Ok(report)
+    }
+
+    /// The rows of `evaluation`'s policy: those held when they are that policy's, else copied
+    /// now; `None` for an MDP of more than [`POLICY_ROWS_STATES`] states.
+    #[inline(always)]
+    fn rows_for<'v>(
+        &mut self,
+        evaluation: PaddedEvaluation<'_>,
+        rewards: &'v [f32],
+        width: usize,
+        pick: &impl Fn(&'v [f32], usize) -> Option<&'v f32>,
+    ) -> Option<&PolicyRows> {
+        let rows = &mut *self.rows;
+        let policy = evaluation.policy;
+        let len = policy.len();
+        let held = rows.policy.get(..len)?;
+        if rows.held != Some(len) || held != policy {
+            rows.held = None;
+            if !rows.fill(evaluation, rewards, width, pick) {
+                return None;
+            }
+            rows.policy.get_mut(..len)?.copy_from_slice(policy);
+            rows.held = Some(len);
         }
-        (_, LayoutRows::Csr(rows)) => {
-            let cells = Cell::from_mut(values).as_slice_of_cells();
-            evaluation_sweeps(cells, limits, || {
-                csr_evaluation_sweep(rows, &reward, a_n, gamma, policy, cells)
-            })
-        }
-    };
-    Ok(report)
+        Some(rows)
+    }
 }
 
 /// The largest `|v_i|` of cells.
@@ -998,25 +1086,20 @@ impl PaddedEvaluation<'_> {
     #[inline(always)]
     fn run<'r>(
         self,
+        rows: Option<&PolicyRows>,
         values: &mut [f32],
         rewards: &'r [f32],
         width: usize,
         pick: impl Fn(&'r [f32], usize) -> Option<&'r f32>,
         limits: (f32, f32, f32, u32),
     ) -> SolveReport {
-        if self.policy.len() <= POLICY_ROWS_STATES {
-            // Filled in place: one copy of the rows in the frame, not a second one moved
-            // out of a constructor.
-            let mut rows = PolicyRows::new();
-            if rows.fill(self, rewards, width, &pick)
-                && let Some(small) = SmallValues::load(values)
-            {
-                let cells = small.cells();
-                let report =
-                    evaluation_sweeps(cells, limits, || rows.sweep(cells, &small, self.gamma));
-                small.store(values);
-                return report;
-            }
+        if let Some(rows) = rows
+            && let Some(small) = SmallValues::load(values)
+        {
+            let cells = small.cells();
+            let report = evaluation_sweeps(cells, limits, || rows.sweep(cells, &small, self.gamma));
+            small.store(values);
+            return report;
         }
         if let Some(small) = SmallValues::load(values) {
             let cells = small.cells();
@@ -1075,50 +1158,139 @@ impl PaddedEvaluation<'_> {
 
 /// The state count up to which policy evaluation copies each state's row under the policy
 /// into a [`PolicyRows`] (4 KiB of stack), once an evaluation.
-const POLICY_ROWS_STATES: usize = 128;
+pub const POLICY_ROWS_STATES: usize = 128;
 
-/// One state's row under the policy, ready for [`self_solved`]: its next states, their
-/// probabilities with the self-loop zeroed ([`padded_off_self`]), the reward and the
-/// [`stay_divisor`].
+/// The states of one [`PolicyBlock`]: four states of one half of [`EVALUATION_ORDER`],
+/// updated side by side.
+const BLOCK_LANES: usize = 4;
+
+/// The blocks of [`PolicyRows`]: each half of at most `POLICY_ROWS_STATES / 2` states in
+/// blocks of [`BLOCK_LANES`].
+const POLICY_BLOCKS: usize = POLICY_ROWS_STATES / BLOCK_LANES;
+
+/// Four consecutive states of one half of [`EVALUATION_ORDER`] (`first`, `first + 2`, ...),
+/// their rows under the policy ready for [`self_solved`], pair by pair across the states:
+/// next states, probabilities with the self-loop zeroed ([`padded_off_self`]), rewards and
+/// [`stay_divisor`]s. A block of fewer states fills its other lanes with a row that reads
+/// state 0 with probability 0 and is never written.
 #[derive(Clone, Copy)]
-struct PolicyRow {
-    next: [u16; PADDED_WIDTH],
-    off_self: [f32; PADDED_WIDTH],
-    reward: f32,
-    divisor: f32,
+struct PolicyBlock {
+    next: [[u16; BLOCK_LANES]; PADDED_WIDTH],
+    off_self: [[f32; BLOCK_LANES]; PADDED_WIDTH],
+    reward: [f32; BLOCK_LANES],
+    divisor: [f32; BLOCK_LANES],
+    first: u16,
+    lanes: u8,
+    /// A state of the block reads one updated before it in the block. Without one, the
+    /// sequential Gauss-Seidel updates read only values from before the block, and computing
+    /// the block's states at once gives their bits.
+    dependent: bool,
 }
 
-/// The rows of a padded MDP of at most [`POLICY_ROWS_STATES`] states under a fixed policy,
-/// copied once a policy evaluation: its sweeps (about 8 an evaluation on the PolicyWalk
-/// bench, two evaluations a proposal) then pick no row by the action, read no reward through
-/// the action, and find no self-loop; they gather four values, add four products and divide
-/// by the divisor (the same operations in the same order as the sweep over the MDP's rows,
-/// so the same bits).
-struct PolicyRows {
-    rows: [PolicyRow; POLICY_ROWS_STATES],
+impl PolicyBlock {
+    /// No states: all zero bytes, so that [`PolicyRows::new`] is a fill with zeros in place
+    /// (a lane past `lanes` computes `0 / 0` and is never written).
+    const EMPTY: PolicyBlock = PolicyBlock {
+        next: [[0; BLOCK_LANES]; PADDED_WIDTH],
+        off_self: [[0.0; BLOCK_LANES]; PADDED_WIDTH],
+        reward: [0.0; BLOCK_LANES],
+        divisor: [0.0; BLOCK_LANES],
+        first: 0,
+        lanes: 0,
+        dependent: false,
+    };
+
+    /// The new values of all lanes from `reads`: each lane's products added in pair order
+    /// from the first, as [`padded_dot_gathered`], then [`self_solved`]'s division. Written a
+    /// pair at a time across the lanes, so that the compiler takes the lanes as one vector on
+    /// the host (the same operations per lane, so the same bits as [`PolicyBlock::lane`]).
+    #[inline(always)]
+    fn lanes_at_once<V: Values + ?Sized>(&self, reads: &V, gamma: f32) -> [f32; BLOCK_LANES] {
+        let (prob, next) = (&self.off_self, &self.next);
+        let mut acc = [0.0f32; BLOCK_LANES];
+        for lane in 0..BLOCK_LANES {
+            acc[lane] = prob[0][lane] * reads.at(next[0][lane]);
+        }
+        for k in 1..PADDED_WIDTH {
+            for lane in 0..BLOCK_LANES {
+                acc[lane] += prob[k][lane] * reads.at(next[k][lane]);
+            }
+        }
+        let mut new = [0.0f32; BLOCK_LANES];
+        for lane in 0..BLOCK_LANES {
+            new[lane] = (self.reward[lane] + gamma * acc[lane]) / self.divisor[lane];
+        }
+        new
+    }
+
+    /// The new value of lane `lane` from `reads` (the same operations as
+    /// [`PolicyBlock::lanes_at_once`]).
+    #[inline(always)]
+    fn lane<V: Values + ?Sized>(&self, lane: usize, reads: &V, gamma: f32) -> f32 {
+        let pair = |k: usize| {
+            let p = self.off_self[k].get(lane).copied().unwrap_or(0.0);
+            let y = self.next[k].get(lane).copied().unwrap_or(0);
+            p * reads.at(y)
+        };
+        let mut acc = pair(0);
+        for k in 1..PADDED_WIDTH {
+            acc += pair(k);
+        }
+        let r = self.reward.get(lane).copied().unwrap_or(0.0);
+        let d = self.divisor.get(lane).copied().unwrap_or(0.0);
+        (r + gamma * acc) / d
+    }
+}
+
+/// Storage for a [`PolicyEvaluator`]: the rows of a padded MDP of at most
+/// [`POLICY_ROWS_STATES`] states under one policy (4.2 KiB; `const fn new()`, so a `static`
+/// or a local filled in place), copied when the policy changes, in blocks of four states of
+/// one half of the even/odd order, pair by pair across the states. The sweeps over them pick
+/// no row by the action, read no reward through the action, and find no self-loop; they
+/// gather the values, add the products and divide by the divisor (about 8 sweeps an
+/// evaluation on the PolicyWalk bench, two evaluations a proposal), four states at once where
+/// none of them reads another one's new value (every block of a grid world at least eight
+/// wide), in state order within the block otherwise: the same operations in the same order as
+/// the sweep over the MDP's rows, so the same bits.
+pub struct PolicyRows {
+    blocks: [PolicyBlock; POLICY_BLOCKS],
     len: usize,
+    /// The policy the blocks hold, its first `len` entries (`None`: none).
+    policy: [u8; POLICY_ROWS_STATES],
+    held: Option<usize>,
+}
+
+impl core::fmt::Debug for PolicyRows {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("PolicyRows")
+            .field("blocks", &self.len)
+            .field("held", &self.held)
+            .finish()
+    }
+}
+
+impl Default for PolicyRows {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 impl PolicyRows {
-    /// No rows.
+    /// No rows (a `const fn`: a `static`, or a local filled in place).
     #[inline(always)]
-    const fn new() -> Self {
-        let empty = PolicyRow {
-            next: [0; PADDED_WIDTH],
-            off_self: [0.0; PADDED_WIDTH],
-            reward: 0.0,
-            divisor: 1.0,
-        };
+    pub const fn new() -> Self {
         PolicyRows {
-            rows: [empty; POLICY_ROWS_STATES],
+            blocks: [PolicyBlock::EMPTY; POLICY_BLOCKS],
             len: 0,
+            policy: [0; POLICY_ROWS_STATES],
+            held: None,
         }
     }
 
     /// Takes the rows of `evaluation`'s policy (`rewards` holds each state's `width` reward
     /// entries, `pick` the policy's one); false for more than [`POLICY_ROWS_STATES`] states,
     /// or when a row or reward is missing (validated inputs never are).
-    #[inline(always)]
+    #[inline(never)]
     fn fill<'r>(
         &mut self,
         evaluation: PaddedEvaluation<'_>,
@@ -1126,34 +1298,49 @@ impl PolicyRows {
         width: usize,
         pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
     ) -> bool {
-        let len = evaluation.policy.len();
-        if len > POLICY_ROWS_STATES {
+        let states = evaluation.policy.len();
+        if states > POLICY_ROWS_STATES {
             return false;
         }
-        self.len = len;
         let a_n = evaluation.a_n.max(1);
-        let states = evaluation
+        // The even half's blocks come first ([`EVALUATION_ORDER`]).
+        let even_blocks = states.div_ceil(2).div_ceil(BLOCK_LANES);
+        let lanes = evaluation
             .policy
             .iter()
             .zip(rewards.chunks_exact(width.max(1)));
-        for (x, (row, (&a, r))) in self.rows.iter_mut().zip(states).enumerate() {
+        for (x, (&a, r)) in lanes.enumerate() {
+            let (half, lane) = ((x / 2) / BLOCK_LANES, (x / 2) % BLOCK_LANES);
             let a = a as usize;
             let at = x * a_n + a;
-            let (Some(next), Some(prob), Some(&reward)) = (
+            let (Some(block), Some(next), Some(prob), Some(&reward)) = (
+                self.blocks.get_mut((x % 2) * even_blocks + half),
                 evaluation.rows.next.get(at),
                 evaluation.rows.prob.get(at),
                 pick(r, a),
             ) else {
                 return false;
             };
+            // A block's first state comes first (state order): it starts the block afresh.
+            if lane == 0 {
+                *block = PolicyBlock::EMPTY;
+                block.first = x as u16;
+            }
             let (off_self, stay) = padded_off_self(next, prob, x);
-            *row = PolicyRow {
-                next: *next,
-                off_self,
-                reward,
-                divisor: stay_divisor(evaluation.gamma, stay),
-            };
+            let mut dependent = block.dependent;
+            for k in 0..PADDED_WIDTH {
+                block.next[k][lane] = next[k];
+                block.off_self[k][lane] = off_self[k];
+                // A state of this block updated before this one: 2, 4, ... states back.
+                let back = x.wrapping_sub(usize::from(next[k]));
+                dependent |= back % 2 == 0 && back >= 2 && back <= 2 * lane;
+            }
+            block.dependent = dependent;
+            block.reward[lane] = reward;
+            block.divisor[lane] = stay_divisor(evaluation.gamma, stay);
+            block.lanes = lane as u8 + 1;
         }
+        self.len = even_blocks + (states / 2).div_ceil(BLOCK_LANES);
         true
     }
 
@@ -1162,16 +1349,35 @@ impl PolicyRows {
     #[inline(always)]
     fn sweep<V: Values + ?Sized>(&self, cells: &[Cell<f32>], reads: &V, gamma: f32) -> f32 {
         let mut residual = 0.0f32;
-        let rows = self.rows.get(..self.len).unwrap_or(&[]);
-        in_evaluation_order(rows.iter().zip(cells), |(row, cell)| {
-            let Some(values) = padded_gather(&row.next, reads) else {
-                return ControlFlow::Break(());
+        for block in self.blocks.get(..self.len).unwrap_or(&[]) {
+            let first = usize::from(block.first);
+            let lanes = usize::from(block.lanes);
+            let Some(cells) = cells.get(first..) else {
+                break;
             };
-            let off_self = padded_dot_gathered(&row.off_self, &values);
-            let new = (row.reward + gamma * off_self) / row.divisor;
-            write_state(cell, new, &mut residual);
-            ControlFlow::Continue(())
-        });
+            if !block.dependent {
+                let new = block.lanes_at_once(reads, gamma);
+                // A whole block: its four cells at once, without a check each.
+                if let (BLOCK_LANES, Some(cells)) = (lanes, cells.first_chunk::<7>()) {
+                    for (lane, value) in new.into_iter().enumerate() {
+                        write_state(&cells[2 * lane], value, &mut residual);
+                    }
+                    continue;
+                }
+                for (lane, &value) in new.iter().enumerate().take(lanes) {
+                    if let Some(cell) = cells.get(2 * lane) {
+                        write_state(cell, value, &mut residual);
+                    }
+                }
+            } else {
+                for lane in 0..lanes {
+                    let value = block.lane(lane, reads, gamma);
+                    if let Some(cell) = cells.get(2 * lane) {
+                        write_state(cell, value, &mut residual);
+                    }
+                }
+            }
+        }
         residual
     }
 }
@@ -1520,6 +1726,84 @@ mod tests {
                 "padded {}",
                 transitions.is_padded()
             );
+        }
+    }
+
+    /// The blocks of a grid world at least eight wide are all independent (no state reads
+    /// one updated before it in its block), so they are updated four at once; on a 6-wide
+    /// grid a state's north neighbour is three states back in its half, and the blocks that
+    /// hold both are updated in state order. The layouts test compares both grids' policy
+    /// evaluations with the CSR layout's bit for bit.
+    #[test]
+    fn policy_blocks_are_independent_unless_a_state_reads_an_earlier_one_of_its_block() {
+        use crate::mdp::{Mdp, PaddedStorage, Reward};
+        use crate::worlds::{GridWorld, World};
+        for (w, h, dependent) in [(10usize, 10usize, 0usize), (8, 8, 0), (6, 4, 6)] {
+            let n = w * h;
+            let g = GridWorld::new_checked(w, h, 0.1).unwrap();
+            let mut storage = PaddedStorage::<100, 4>::new();
+            let mdp = Mdp::new_checked(g.build_into_padded(&mut storage).unwrap(), 0.95).unwrap();
+            let reward = [0.5f32; 100];
+            let reward = Reward::state(&mdp, &reward[..n]).unwrap();
+            let policy = [1u8; 100];
+            let LayoutRows::Padded(rows) = mdp.transitions().layout_rows() else {
+                panic!("padded");
+            };
+            let evaluation = PaddedEvaluation {
+                rows,
+                a_n: 4,
+                gamma: 0.95,
+                policy: &policy[..n],
+            };
+            let mut blocks = PolicyRows::new();
+            assert!(blocks.fill(evaluation, reward.values(), 1, &|r, _| r.first()));
+            let filled = &blocks.blocks[..blocks.len];
+            assert_eq!(filled.len(), 2 * (n / 2).div_ceil(BLOCK_LANES), "{w}x{h}");
+            let states: usize = filled.iter().map(|b| usize::from(b.lanes)).sum();
+            assert_eq!(states, n, "{w}x{h}");
+            let found = filled.iter().filter(|b| b.dependent).count();
+            assert_eq!(found, dependent, "{w}x{h}");
+        }
+    }
+
+    /// A [`PolicyEvaluator`] kept across policies copies the rows again for each new one:
+    /// every evaluation has the bits of a fresh [`evaluate_policy`] from the same values,
+    /// also when an earlier policy comes back and when the policy changes in one state.
+    #[test]
+    fn a_policy_evaluator_gives_each_policy_the_bits_of_a_fresh_evaluation() {
+        use crate::mdp::{Mdp, PaddedStorage, Reward};
+        use crate::worlds::{GridWorld, World};
+        let g = GridWorld::new_checked(10, 10, 0.1).unwrap();
+        let mut storage = PaddedStorage::<100, 4>::new();
+        let mdp = Mdp::new_checked(g.build_into_padded(&mut storage).unwrap(), 0.95).unwrap();
+        let mut reward = [0.0f32; 100];
+        for (x, r) in reward.iter_mut().enumerate() {
+            *r = ((x * 37) % 11) as f32 / 10.0;
+        }
+        let reward = Reward::state(&mdp, &reward).unwrap();
+        let first: [u8; 100] = core::array::from_fn(|x| ((x * 7 + x / 3) % 4) as u8);
+        let mut one_changed = first;
+        one_changed[42] = (one_changed[42] + 1) % 4;
+        let other = [2u8; 100];
+        let loose = SolveOptions {
+            tolerance: 1e-2,
+            ..SolveOptions::DEFAULT
+        };
+        let mut rows = PolicyRows::new();
+        let mut evaluator = PolicyEvaluator::new(&mdp, reward, &mut rows);
+        let mut kept = [0.0f32; 100];
+        let mut fresh = [0.0f32; 100];
+        for (policy, options) in [
+            (&first, loose),
+            (&first, SolveOptions::DEFAULT),
+            (&one_changed, SolveOptions::DEFAULT),
+            (&other, loose),
+            (&first, SolveOptions::DEFAULT),
+        ] {
+            let a = evaluator.evaluate(policy, &mut kept, options).unwrap();
+            let b = evaluate_policy(&mdp, reward, policy, &mut fresh, options).unwrap();
+            assert_eq!(a, b);
+            assert_eq!(kept.map(f32::to_bits), fresh.map(f32::to_bits));
         }
     }
 }

@@ -290,9 +290,12 @@ impl<'b, M: RewardModel> Likelihood<WorkspaceMut<'b>> for Problem<'_, M> {
         }
         let mut greedy = false;
         let mut tight = false;
+        // The tight evaluation reuses the loose one's copy of the policy's rows.
+        let mut rows = solve::PolicyRows::new();
+        let mut evaluator = solve::PolicyEvaluator::new(&mdp, reward, &mut rows);
         for _ in 0..POLICY_ITERATION_ROUNDS {
             let round = if tight { options } else { loose };
-            let evaluation = solve::evaluate_policy(&mdp, reward, ws.policy, ws.values, round)?;
+            let evaluation = evaluator.evaluate(ws.policy, ws.values, round)?;
             cost.policy_evaluations += 1;
             cost.evaluation_sweeps += evaluation.iterations as u64;
             if tight {
