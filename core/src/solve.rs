@@ -970,8 +970,17 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
         let len = policy.len();
         let held = rows.policy.get(..len)?;
         if rows.held != Some(len) || held != policy {
+            // A policy changed in a few states (an improvement step) copies only their rows.
+            let mut before = [0u8; POLICY_ROWS_STATES];
+            let before = match rows.held {
+                Some(n) if n == len => {
+                    before.get_mut(..len)?.copy_from_slice(held);
+                    before.get(..len)
+                }
+                _ => None,
+            };
             rows.held = None;
-            if !rows.fill(evaluation, rewards, width, pick) {
+            if !rows.fill(evaluation, rewards, width, pick, before) {
                 return None;
             }
             rows.policy.get_mut(..len)?.copy_from_slice(policy);
@@ -1200,6 +1209,19 @@ impl PolicyBlock {
         dependent: false,
     };
 
+    /// Whether a state of the block reads one updated before it in the block (2, 4, ...
+    /// states back in its half).
+    fn reads_an_earlier_lane(&self) -> bool {
+        let first = usize::from(self.first);
+        let lanes = usize::from(self.lanes).min(BLOCK_LANES);
+        (1..lanes).any(|lane| {
+            self.next.iter().any(|next| {
+                let back = (first + 2 * lane).wrapping_sub(usize::from(next[lane]));
+                back % 2 == 0 && back >= 2 && back <= 2 * lane
+            })
+        })
+    }
+
     /// The new values of all lanes from `reads`: each lane's products added in pair order
     /// from the first, as [`padded_dot_gathered`], then [`self_solved`]'s division. Written a
     /// pair at a time across the lanes, so that the compiler takes the lanes as one vector on
@@ -1207,13 +1229,20 @@ impl PolicyBlock {
     #[inline(always)]
     fn lanes_at_once<V: Values + ?Sized>(&self, reads: &V, gamma: f32) -> [f32; BLOCK_LANES] {
         let (prob, next) = (&self.off_self, &self.next);
+        // The gathered values first, then the arithmetic on whole arrays: vectors on the host.
+        let mut values = [[0.0f32; BLOCK_LANES]; PADDED_WIDTH];
+        for k in 0..PADDED_WIDTH {
+            for lane in 0..BLOCK_LANES {
+                values[k][lane] = reads.at(next[k][lane]);
+            }
+        }
         let mut acc = [0.0f32; BLOCK_LANES];
         for lane in 0..BLOCK_LANES {
-            acc[lane] = prob[0][lane] * reads.at(next[0][lane]);
+            acc[lane] = prob[0][lane] * values[0][lane];
         }
         for k in 1..PADDED_WIDTH {
             for lane in 0..BLOCK_LANES {
-                acc[lane] += prob[k][lane] * reads.at(next[k][lane]);
+                acc[lane] += prob[k][lane] * values[k][lane];
             }
         }
         let mut new = [0.0f32; BLOCK_LANES];
@@ -1288,8 +1317,10 @@ impl PolicyRows {
     }
 
     /// Takes the rows of `evaluation`'s policy (`rewards` holds each state's `width` reward
-    /// entries, `pick` the policy's one); false for more than [`POLICY_ROWS_STATES`] states,
-    /// or when a row or reward is missing (validated inputs never are).
+    /// entries, `pick` the policy's one): every state's when `held` is `None`, else only those
+    /// of the states whose action differs from `held` (the policy these rows hold, of the
+    /// same MDP and reward). False for more than [`POLICY_ROWS_STATES`] states, or when a row
+    /// or reward is missing (validated inputs never are).
     #[inline(never)]
     fn fill<'r>(
         &mut self,
@@ -1297,6 +1328,7 @@ impl PolicyRows {
         rewards: &'r [f32],
         width: usize,
         pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
+        held: Option<&[u8]>,
     ) -> bool {
         let states = evaluation.policy.len();
         if states > POLICY_ROWS_STATES {
@@ -1309,38 +1341,48 @@ impl PolicyRows {
             .policy
             .iter()
             .zip(rewards.chunks_exact(width.max(1)));
+        // The blocks written (at most 32, `POLICY_BLOCKS`), to look for reads within them.
+        let mut touched = 0u32;
         for (x, (&a, r)) in lanes.enumerate() {
-            let (half, lane) = ((x / 2) / BLOCK_LANES, (x / 2) % BLOCK_LANES);
+            if held.is_some_and(|held| held.get(x) == Some(&a)) {
+                continue;
+            }
+            let (b, lane) = (
+                (x % 2) * even_blocks + (x / 2) / BLOCK_LANES,
+                (x / 2) % BLOCK_LANES,
+            );
             let a = a as usize;
             let at = x * a_n + a;
             let (Some(block), Some(next), Some(prob), Some(&reward)) = (
-                self.blocks.get_mut((x % 2) * even_blocks + half),
+                self.blocks.get_mut(b),
                 evaluation.rows.next.get(at),
                 evaluation.rows.prob.get(at),
                 pick(r, a),
             ) else {
                 return false;
             };
-            // A block's first state comes first (state order): it starts the block afresh.
-            if lane == 0 {
-                *block = PolicyBlock::EMPTY;
-                block.first = x as u16;
-            }
+            touched |= 1 << (b % 32);
             let (off_self, stay) = padded_off_self(next, prob, x);
-            let mut dependent = block.dependent;
             for k in 0..PADDED_WIDTH {
                 block.next[k][lane] = next[k];
                 block.off_self[k][lane] = off_self[k];
-                // A state of this block updated before this one: 2, 4, ... states back.
-                let back = x.wrapping_sub(usize::from(next[k]));
-                dependent |= back % 2 == 0 && back >= 2 && back <= 2 * lane;
             }
-            block.dependent = dependent;
             block.reward[lane] = reward;
             block.divisor[lane] = stay_divisor(evaluation.gamma, stay);
-            block.lanes = lane as u8 + 1;
+            // A block's first state comes first (state order).
+            if lane == 0 {
+                block.first = x as u16;
+            }
+            if held.is_none() {
+                block.lanes = lane as u8 + 1;
+            }
         }
         self.len = even_blocks + (states / 2).div_ceil(BLOCK_LANES);
+        for (b, block) in self.blocks.iter_mut().enumerate() {
+            if touched & (1 << (b % 32)) != 0 {
+                block.dependent = block.reads_an_earlier_lane();
+            }
+        }
         true
     }
 
@@ -1756,7 +1798,7 @@ mod tests {
                 policy: &policy[..n],
             };
             let mut blocks = PolicyRows::new();
-            assert!(blocks.fill(evaluation, reward.values(), 1, &|r, _| r.first()));
+            assert!(blocks.fill(evaluation, reward.values(), 1, &|r, _| r.first(), None));
             let filled = &blocks.blocks[..blocks.len];
             assert_eq!(filled.len(), 2 * (n / 2).div_ceil(BLOCK_LANES), "{w}x{h}");
             let states: usize = filled.iter().map(|b| usize::from(b.lanes)).sum();
