@@ -895,7 +895,7 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
     /// An evaluator of policies of `mdp` under `reward` (checked at each evaluation), its
     /// copies of the rows in `rows` (whatever they held is dropped).
     pub fn new(mdp: &Mdp<'m>, reward: Reward<'m>, rows: &'r mut PolicyRows) -> Self {
-        rows.held = None;
+        rows.held = false;
         PolicyEvaluator {
             mdp: *mdp,
             reward,
@@ -969,22 +969,21 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
         let policy = evaluation.policy;
         let len = policy.len();
         let held = rows.policy.get(..len)?;
-        if rows.held != Some(len) || held != policy {
+        if !rows.held || held != policy {
             // A policy changed in a few states (an improvement step) copies only their rows.
             let mut before = [0u8; POLICY_ROWS_STATES];
-            let before = match rows.held {
-                Some(n) if n == len => {
-                    before.get_mut(..len)?.copy_from_slice(held);
-                    before.get(..len)
-                }
-                _ => None,
+            let before = if rows.held {
+                before.get_mut(..len)?.copy_from_slice(held);
+                before.get(..len)
+            } else {
+                None
             };
-            rows.held = None;
+            rows.held = false;
             if !rows.fill(evaluation, rewards, width, pick, before) {
                 return None;
             }
             rows.policy.get_mut(..len)?.copy_from_slice(policy);
-            rows.held = Some(len);
+            rows.held = true;
         }
         Some(rows)
     }
@@ -1284,9 +1283,10 @@ impl PolicyBlock {
 pub struct PolicyRows {
     blocks: [PolicyBlock; POLICY_BLOCKS],
     len: usize,
-    /// The policy the blocks hold, its first `len` entries (`None`: none).
+    /// The policy the blocks hold (its first `S` entries, the evaluator's MDP's states) when
+    /// `held`; a [`PolicyEvaluator`] starts with `held` false.
     policy: [u8; POLICY_ROWS_STATES],
-    held: Option<usize>,
+    held: bool,
 }
 
 impl core::fmt::Debug for PolicyRows {
@@ -1312,7 +1312,7 @@ impl PolicyRows {
             blocks: [PolicyBlock::EMPTY; POLICY_BLOCKS],
             len: 0,
             policy: [0; POLICY_ROWS_STATES],
-            held: None,
+            held: false,
         }
     }
 
@@ -1341,8 +1341,8 @@ impl PolicyRows {
             .policy
             .iter()
             .zip(rewards.chunks_exact(width.max(1)));
-        // The blocks written (at most 32, `POLICY_BLOCKS`), to look for reads within them.
-        let mut touched = 0u32;
+        // The blocks written, to look for reads within them afterwards.
+        let mut touched = [false; POLICY_BLOCKS];
         for (x, (&a, r)) in lanes.enumerate() {
             if held.is_some_and(|held| held.get(x) == Some(&a)) {
                 continue;
@@ -1353,15 +1353,16 @@ impl PolicyRows {
             );
             let a = a as usize;
             let at = x * a_n + a;
-            let (Some(block), Some(next), Some(prob), Some(&reward)) = (
+            let (Some(block), Some(written), Some(next), Some(prob), Some(&reward)) = (
                 self.blocks.get_mut(b),
+                touched.get_mut(b),
                 evaluation.rows.next.get(at),
                 evaluation.rows.prob.get(at),
                 pick(r, a),
             ) else {
                 return false;
             };
-            touched |= 1 << (b % 32);
+            *written = true;
             let (off_self, stay) = padded_off_self(next, prob, x);
             for k in 0..PADDED_WIDTH {
                 block.next[k][lane] = next[k];
@@ -1378,10 +1379,8 @@ impl PolicyRows {
             }
         }
         self.len = even_blocks + (states / 2).div_ceil(BLOCK_LANES);
-        for (b, block) in self.blocks.iter_mut().enumerate() {
-            if touched & (1 << (b % 32)) != 0 {
-                block.dependent = block.reads_an_earlier_lane();
-            }
+        for (block, _) in self.blocks.iter_mut().zip(touched).filter(|(_, t)| *t) {
+            block.dependent = block.reads_an_earlier_lane();
         }
         true
     }
@@ -1808,9 +1807,65 @@ mod tests {
         }
     }
 
+    /// A policy that changes in one state copies that state's row again and looks again for
+    /// reads within its block: in a 16-state MDP whose action 0 stays and whose action 1 takes
+    /// state 14 halfway to state 8, updated before it in its block (8, 10, 12, 14), state 14
+    /// going with action 1 makes that block one to update in state order (the first block
+    /// untouched); the kept evaluator gives the bits of a fresh one for each policy.
+    #[test]
+    fn a_changed_state_of_a_block_is_looked_at_again() {
+        use crate::mdp::{Mdp, Reward, Transitions};
+        let mut next = [[0u16; PADDED_WIDTH]; 32];
+        let mut prob = [[0.0f32; PADDED_WIDTH]; 32];
+        for x in 0..16 {
+            for a in 0..2 {
+                next[2 * x + a] = [x as u16; PADDED_WIDTH];
+                prob[2 * x + a] = [1.0, 0.0, 0.0, 0.0];
+            }
+        }
+        next[2 * 14 + 1] = [8, 14, 14, 14];
+        prob[2 * 14 + 1] = [0.5, 0.5, 0.0, 0.0];
+        let transitions = Transitions::padded_checked(16, 2, &next, &prob).unwrap();
+        let mdp = Mdp::new_checked(transitions, 0.9).unwrap();
+        let reward: [f32; 16] = core::array::from_fn(|x| (x % 5) as f32 + 1.0);
+        let reward = Reward::state(&mdp, &reward).unwrap();
+        let stay = [0u8; 16];
+        let mut toward_8 = stay;
+        toward_8[14] = 1;
+        let mut rows = PolicyRows::new();
+        let mut evaluator = PolicyEvaluator::new(&mdp, reward, &mut rows);
+        for policy in [&stay, &toward_8, &stay] {
+            let (mut kept, mut fresh) = ([0.0f32; 16], [0.0f32; 16]);
+            let a = evaluator
+                .evaluate(policy, &mut kept, SolveOptions::DEFAULT)
+                .unwrap();
+            let b = evaluate_policy(&mdp, reward, policy, &mut fresh, SolveOptions::DEFAULT);
+            assert_eq!(a, b.unwrap());
+            assert_eq!(kept.map(f32::to_bits), fresh.map(f32::to_bits));
+            let blocks = &evaluator.rows.blocks[..evaluator.rows.len];
+            let dependent: [bool; 4] = core::array::from_fn(|b| blocks[b].dependent);
+            assert_eq!(dependent, [false, policy[14] == 1, false, false]);
+        }
+    }
+
+    /// The rows a policy evaluation keeps (on the stack of `solve_near`, and of
+    /// `evaluate_policy`) are the 4.2 KiB the README and `docs/EMBEDDED.md` count: 32 blocks
+    /// of four states and the policy they hold.
+    #[test]
+    fn policy_rows_take_the_stack_the_docs_count() {
+        assert_eq!(POLICY_BLOCKS * BLOCK_LANES, POLICY_ROWS_STATES);
+        let size = core::mem::size_of::<PolicyRows>();
+        assert!((4096..=4400).contains(&size), "{size} B");
+        extern crate std;
+        let shown = std::format!("{:?}", PolicyRows::new());
+        assert!(shown.starts_with("PolicyRows"), "{shown}");
+    }
+
     /// A [`PolicyEvaluator`] kept across policies copies the rows again for each new one:
     /// every evaluation has the bits of a fresh [`evaluate_policy`] from the same values,
-    /// also when an earlier policy comes back and when the policy changes in one state.
+    /// also when an earlier policy comes back and when the policy changes in one state (only
+    /// its row recopied), and a new evaluator over the same rows under another reward copies
+    /// them afresh.
     #[test]
     fn a_policy_evaluator_gives_each_policy_the_bits_of_a_fresh_evaluation() {
         use crate::mdp::{Mdp, PaddedStorage, Reward};
@@ -1847,5 +1902,26 @@ mod tests {
             assert_eq!(a, b);
             assert_eq!(kept.map(f32::to_bits), fresh.map(f32::to_bits));
         }
+        // The same rows under another reward: a new evaluator copies them afresh, even for
+        // the policy they hold.
+        let mut other_reward = [0.0f32; 100];
+        for (x, r) in other_reward.iter_mut().enumerate() {
+            *r = ((x * 13) % 7) as f32 / 3.0;
+        }
+        let other_reward = Reward::state(&mdp, &other_reward).unwrap();
+        let mut evaluator = PolicyEvaluator::new(&mdp, other_reward, &mut rows);
+        let (mut kept, mut fresh) = ([0.0f32; 100], [0.0f32; 100]);
+        let a = evaluator
+            .evaluate(&first, &mut kept, SolveOptions::DEFAULT)
+            .unwrap();
+        let b = evaluate_policy(
+            &mdp,
+            other_reward,
+            &first,
+            &mut fresh,
+            SolveOptions::DEFAULT,
+        );
+        assert_eq!(a, b.unwrap());
+        assert_eq!(kept.map(f32::to_bits), fresh.map(f32::to_bits));
     }
 }
