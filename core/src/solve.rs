@@ -882,7 +882,8 @@ pub fn evaluate_policy(
 /// another, in the caller's [`PolicyRows`]: for a padded MDP of at most 128 states it copies
 /// the rows under the policy there and evaluates the same policy again from that copy, so a
 /// second evaluation of an unchanged policy (as [`crate::Likelihood::solve_near`] runs them:
-/// a loose one, then a tight one) copies nothing. Each evaluation gives the bits of
+/// a loose one, then a tight one) copies nothing, and one of a policy changed in a few states
+/// (an improvement step) recopies only their rows. Each evaluation gives the bits of
 /// [`evaluate_policy`].
 #[derive(Debug)]
 pub struct PolicyEvaluator<'m, 'r> {
