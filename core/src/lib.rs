@@ -28,8 +28,11 @@
 //! 5. **The MAP reward** ([`map`], eqs. 4-5): projected L-BFGS ascent on the prior's box,
 //!    one [`MapState::step`] at a time, with an [`Observer`].
 //! 6. **The posterior** ([`sampler`], [`posterior`]): MCMC [`sampler::PolicyWalk`]
-//!    (Algorithm 1) or the fixed-size [`sampler::LocalSampler`] around the MAP (Algorithm 2),
-//!    each a `step()` plus a loop; [`posterior::estimate`] is the one posterior step that
+//!    (Algorithm 1; each proposal solved by [`Likelihood::solve_near_own`] from the chain's
+//!    current state, an [`OwnSolution`], which for the tabular MDP reuses that state's `Q`
+//!    and, in workspaces lent [`solve::PolicyRows`] by [`WorkspaceMut::with_policy_rows`],
+//!    its copy of the policy's rows) or the fixed-size [`sampler::LocalSampler`] around the
+//!    MAP (Algorithm 2), each a `step()` plus a loop; [`posterior::estimate`] is the one posterior step that
 //!    every caller runs, with a [`Cost`] record of what it spent.
 //! 7. **The query criterion** ([`entropy`], [`query`], eqs. 10-11):
 //!    [`entropy::PosteriorSummary`] streams the samples into histograms of `pi(x, a)` and
@@ -113,7 +116,7 @@ pub use mdp::{Demonstration, Mdp, Pair, Reward, RewardKind, TransitionStorage, T
 pub use model::{GaussianBumps, Linear, Quadratic, RewardModel, Tabular};
 pub use observe::Observer;
 pub use prior::{BoxPrior, GaussianPrior, GmrfPrior, Neighbours, PerParameter, Prior};
-pub use problem::{Cost, Likelihood, LikelihoodGradient, Posterior};
+pub use problem::{Cost, Likelihood, LikelihoodGradient, OwnSolution, Posterior};
 pub use solve::{SolveOptions, SolveReport, SolveStatus};
 pub use tabular::{Evaluation, Problem};
 pub use workspace::{Workspace, WorkspaceMut};

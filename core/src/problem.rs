@@ -103,6 +103,36 @@ impl Add for Cost {
     }
 }
 
+/// A solution a [`Likelihood`] made itself ([`Likelihood::solve`] or a `solve_near` of the
+/// same likelihood, which succeeded) and that nothing changed since: what
+/// [`Likelihood::solve_near_own`] may rely on. Only the core makes one: PolicyWalk's current
+/// state, which the chain holds by `&mut` from the solve that made it.
+#[derive(Debug)]
+pub struct OwnSolution<'a, W: ?Sized> {
+    solution: &'a W,
+}
+
+// Not derived: the derive would ask `W: Clone`.
+impl<W: ?Sized> Clone for OwnSolution<'_, W> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<W: ?Sized> Copy for OwnSolution<'_, W> {}
+
+impl<'a, W: ?Sized> OwnSolution<'a, W> {
+    /// `solution`, which the caller made with the likelihood it is handed to.
+    pub(crate) fn new(solution: &'a W) -> Self {
+        OwnSolution { solution }
+    }
+
+    /// The solution.
+    pub fn get(self) -> &'a W {
+        self.solution
+    }
+}
+
 /// The expert model `L_theta(D)` (paper eq. 2 for the tabular MDP): solve at a reward
 /// parameter `theta`, then the log-likelihood of a demonstration, the Boltzmann policy and the
 /// reward of that solution.
@@ -131,6 +161,18 @@ pub trait Likelihood<W: ?Sized> {
     fn solve_near(&self, theta: &[f32], near: &W, solution: &mut W) -> Result<Cost, Error> {
         let _ = near;
         self.solve(theta, solution)
+    }
+    /// [`solve_near`](Self::solve_near) from a solution this likelihood made itself, so a
+    /// model may reuse what it knows such a solution holds (the tabular MDP: `near`'s `Q` of
+    /// the states whose reward did not change, and its copy of the policy's rows). The result
+    /// must be `solve_near`'s, bit for bit; the default calls it.
+    fn solve_near_own(
+        &self,
+        theta: &[f32],
+        near: OwnSolution<'_, W>,
+        solution: &mut W,
+    ) -> Result<Cost, Error> {
+        self.solve_near(theta, near.get(), solution)
     }
     /// `ln L(D)` of the demonstration under `solution`.
     fn log_likelihood(&self, solution: &W, demo: &Demonstration<'_>) -> Result<f32, Error>;
@@ -182,6 +224,14 @@ impl<W: ?Sized, L: Likelihood<W> + ?Sized> Likelihood<W> for &L {
     }
     fn solve_near(&self, theta: &[f32], near: &W, solution: &mut W) -> Result<Cost, Error> {
         (**self).solve_near(theta, near, solution)
+    }
+    fn solve_near_own(
+        &self,
+        theta: &[f32],
+        near: OwnSolution<'_, W>,
+        solution: &mut W,
+    ) -> Result<Cost, Error> {
+        (**self).solve_near_own(theta, near, solution)
     }
     fn log_likelihood(&self, solution: &W, demo: &Demonstration<'_>) -> Result<f32, Error> {
         (**self).log_likelihood(solution, demo)

@@ -11,7 +11,7 @@ use crate::entropy::PosteriorSummary;
 use crate::error::{Error, Field, check_finite, check_len};
 use crate::math;
 use crate::observe::Observer;
-use crate::problem::{Cost, Likelihood, Posterior, Prior};
+use crate::problem::{Cost, Likelihood, OwnSolution, Posterior, Prior};
 use crate::random;
 
 /// Where the samples of a sampler go: the streaming summary, and optionally each sample's
@@ -342,7 +342,10 @@ where
         }
         // Not `f32::clamp`: its `lo <= hi` assertion is a panic path.
         *t = math::clamp(*t, lo, hi);
-        let cost = likelihood.solve_near(self.proposal_theta, self.current, self.proposal)?;
+        // `current` is this likelihood's own solution: `new_checked` solved it, and `step`
+        // swaps in only a proposal it solved, both held by `&mut` since.
+        let near = OwnSolution::new(&*self.current);
+        let cost = likelihood.solve_near_own(self.proposal_theta, near, self.proposal)?;
         if cost.policy_improvements > 0 {
             self.report.full_solves += 1;
         }

@@ -11,7 +11,7 @@
 
 use crate::error::{Error, Field, check_finite, check_iterations, check_len};
 use core::cell::Cell;
-use core::ops::ControlFlow;
+use core::ops::{ControlFlow, Range};
 
 use crate::mdp::{
     CsrRows, LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues,
@@ -632,6 +632,13 @@ fn sweep_with<R: Rows>(
 
 /// `q = r + gamma P v` for every state-action (checked inputs).
 fn backup_q(mdp: &Mdp<'_>, reward: &Reward<'_>, v: &[f32], q: &mut [f32]) {
+    backup_q_of(mdp, reward, v, q, 0..v.len());
+}
+
+/// [`backup_q`] for the states in `states` (a range within `0..S`); the other states' `Q`
+/// rows are left as they are. (One copy for both: the firmware's flash.)
+#[inline(never)]
+fn backup_q_of(mdp: &Mdp<'_>, reward: &Reward<'_>, v: &[f32], q: &mut [f32], states: Range<usize>) {
     let a_n = mdp.num_actions();
     let gamma = mdp.gamma();
     if v.is_empty() {
@@ -640,13 +647,15 @@ fn backup_q(mdp: &Mdp<'_>, reward: &Reward<'_>, v: &[f32], q: &mut [f32]) {
     let r = reward.values();
     match (reward.kind(), mdp.transitions().layout_rows()) {
         (RewardKind::State, LayoutRows::Padded(rows)) => {
-            padded_backup(rows, a_n, v, q, |x, _, e| at(r, x) + gamma * e)
+            padded_backup(rows, a_n, v, q, states, |x, _, e| at(r, x) + gamma * e)
         }
         (RewardKind::StateAction, LayoutRows::Padded(rows)) => {
-            padded_backup(rows, a_n, v, q, |_, row, e| at(r, row) + gamma * e)
+            padded_backup(rows, a_n, v, q, states, |_, row, e| at(r, row) + gamma * e)
         }
         (_, LayoutRows::Csr(rows)) => {
-            for (row, q_row) in q.iter_mut().enumerate() {
+            let first = states.start.saturating_mul(a_n);
+            let rows_of_states = q.iter_mut().enumerate().skip(first);
+            for (row, q_row) in rows_of_states.take(states.len().saturating_mul(a_n)) {
                 // `a_n >= 1` (checked); `max(1)` lets the compiler drop the division panic.
                 *q_row = reward.at(row / a_n.max(1), row) + gamma * rows.expectation(row, v);
             }
@@ -662,11 +671,12 @@ fn padded_backup(
     a_n: usize,
     v: &[f32],
     q: &mut [f32],
+    states: Range<usize>,
     value: impl Fn(usize, usize, f32) -> f32,
 ) {
     match SmallValues::load(v) {
-        Some(small) => padded_backup_in(rows, a_n, &small, q, &value),
-        None => padded_backup_in(rows, a_n, v, q, &value),
+        Some(small) => padded_backup_in(rows, a_n, &small, q, states, &value),
+        None => padded_backup_in(rows, a_n, v, q, states, &value),
     }
 }
 
@@ -678,27 +688,45 @@ fn padded_backup_in<V: Values + ?Sized>(
     a_n: usize,
     reads: &V,
     q: &mut [f32],
+    states: Range<usize>,
     value: &impl Fn(usize, usize, f32) -> f32,
 ) {
+    let first = states.start;
     if a_n == 4 {
-        let states = rows.next.as_chunks::<4>().0.iter();
-        let states = states.zip(rows.prob.as_chunks::<4>().0);
-        let states = states.zip(q.as_chunks_mut::<4>().0);
+        // Out of range (not the case: the callers' ranges lie in `0..S`): no state.
+        let next = rows
+            .next
+            .as_chunks::<4>()
+            .0
+            .get(states.clone())
+            .unwrap_or(&[]);
+        let prob = rows
+            .prob
+            .as_chunks::<4>()
+            .0
+            .get(states.clone())
+            .unwrap_or(&[]);
+        let q = q.as_chunks_mut::<4>().0.get_mut(states).unwrap_or(&mut []);
+        let states = next.iter().zip(prob).zip(q);
         if rows.shared_next {
-            padded_states_backup::<true, _, _, _, _>(states, 4, reads, value);
+            padded_states_backup::<true, _, _, _, _>(states, first, 4, reads, value);
         } else {
-            padded_states_backup::<false, _, _, _, _>(states, 4, reads, value);
+            padded_states_backup::<false, _, _, _, _>(states, first, 4, reads, value);
         }
     } else if a_n > 0 {
         // `max(1)` where the chunks are made: no zero-size or division panic path. The chunks
         // are taken in step by hand, not by `zip`, whose length (a division by the chunk
         // size in an outlined `Zip::new`) would keep one.
         let a_n = a_n.max(1);
-        let mut next = rows.next.chunks_exact(a_n);
-        let mut prob = rows.prob.chunks_exact(a_n);
+        let rows_of = states.start.saturating_mul(a_n)..states.end.saturating_mul(a_n);
+        let next = rows.next.get(rows_of.clone()).unwrap_or(&[]);
+        let prob = rows.prob.get(rows_of.clone()).unwrap_or(&[]);
+        let q = q.get_mut(rows_of).unwrap_or(&mut []);
+        let mut next = next.chunks_exact(a_n);
+        let mut prob = prob.chunks_exact(a_n);
         let mut q = q.chunks_exact_mut(a_n);
         let states = core::iter::from_fn(move || Some(((next.next()?, prob.next()?), q.next()?)));
-        padded_states_backup::<false, _, _, _, _>(states, a_n, reads, value);
+        padded_states_backup::<false, _, _, _, _>(states, first, a_n, reads, value);
     }
 }
 
@@ -712,6 +740,7 @@ fn padded_backup_in<V: Values + ?Sized>(
 #[inline(always)]
 fn padded_states_backup<'a, 'q, const SHARED: bool, V, N, P, Q>(
     states: impl Iterator<Item = ((&'a N, &'a P), &'q mut Q)>,
+    first: usize,
     a_n: usize,
     reads: &V,
     value: &impl Fn(usize, usize, f32) -> f32,
@@ -721,7 +750,8 @@ fn padded_states_backup<'a, 'q, const SHARED: bool, V, N, P, Q>(
     P: AsRef<[[f32; PADDED_WIDTH]]> + ?Sized + 'a,
     Q: AsMut<[f32]> + ?Sized + 'q,
 {
-    for (x, ((next, prob), q_x)) in states.enumerate() {
+    for (i, ((next, prob), q_x)) in states.enumerate() {
+        let x = first + i;
         if SHARED {
             let Some(values) = next.as_ref().first().and_then(|n| padded_gather(n, reads)) else {
                 return;
@@ -773,6 +803,53 @@ pub fn q_from_values(
     check_len(Field::Values, values, s)?;
     check_len(Field::Q, q, s * a_n)?;
     backup_q(mdp, &reward, values, q);
+    Ok(())
+}
+
+/// [`q_from_values`] for a reward near one whose backup of the same `values` is known:
+/// `near_q` must be `q_from_values(mdp, near_reward, values)` (the same MDP, a reward of the
+/// same kind). A state whose reward entries have the bits of `near_reward`'s takes its `Q`
+/// rows from `near_q` (the same sums of the same numbers); the states from the first to the
+/// last one whose reward changed are backed up. The result has the bits of
+/// [`q_from_values`]. PolicyWalk's proposal changes one parameter: for a tabular state
+/// reward, one state's rows.
+pub fn q_from_values_near(
+    mdp: &Mdp<'_>,
+    reward: Reward<'_>,
+    values: &[f32],
+    q: &mut [f32],
+    near_reward: &[f32],
+    near_q: &[f32],
+) -> Result<(), Error> {
+    let (s, a_n) = (mdp.num_states(), mdp.num_actions());
+    let r = reward.values();
+    check_len(Field::Reward, r, reward.kind().len(s, a_n))?;
+    check_len(Field::Reward, near_reward, r.len())?;
+    check_len(Field::Values, values, s)?;
+    check_len(Field::Q, q, s * a_n)?;
+    check_len(Field::Q, near_q, s * a_n)?;
+    // Equal lengths (checked): a copy without a length assertion.
+    crate::error::copy_checked(q, near_q);
+    // The first and the last reward entry that changed, and the states between them (every
+    // state backed up in between gets the bits it had, changed or not). A state reward has one
+    // entry per state, a state-action reward `A`.
+    let differs = |(now, then): (&f32, &f32)| now.to_bits() != then.to_bits();
+    let Some(first) = r.iter().zip(near_reward).position(differs) else {
+        return Ok(());
+    };
+    let last = r
+        .iter()
+        .zip(near_reward)
+        .rposition(differs)
+        .unwrap_or(first);
+    let per_state = if r.len() == s { 1 } else { a_n.max(1) };
+    backup_q_of(
+        mdp,
+        &reward,
+        values,
+        q,
+        first / per_state..last / per_state + 1,
+    );
     Ok(())
 }
 
@@ -904,6 +981,19 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
         }
     }
 
+    /// An evaluator over rows that hold a policy's rows of this same `mdp` under another
+    /// reward (what [`crate::Likelihood::solve_near_own`] knows of its `near`): the first copy
+    /// recopies only the states whose action or reward changed. Rows of another MDP would give
+    /// wrong values, so this is not public.
+    pub(crate) fn resume(mdp: &Mdp<'m>, reward: Reward<'m>, rows: &'r mut PolicyRows) -> Self {
+        rows.reward_unchecked = true;
+        PolicyEvaluator {
+            mdp: *mdp,
+            reward,
+            rows,
+        }
+    }
+
     /// Evaluates `policy` in place from `values` ([`evaluate_policy`]). Checks: the reward's
     /// length, `policy` and `values` of length `S`, the actions below `A`, `values` finite.
     pub fn evaluate(
@@ -970,7 +1060,7 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
         let policy = evaluation.policy;
         let len = policy.len();
         let held = rows.policy.get(..len)?;
-        if !rows.held || held != policy {
+        if !rows.held || rows.reward_unchecked || held != policy {
             // A policy changed in a few states (an improvement step) copies only their rows.
             let mut before = [0u8; POLICY_ROWS_STATES];
             let before = if rows.held {
@@ -985,6 +1075,7 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
             }
             rows.policy.get_mut(..len)?.copy_from_slice(policy);
             rows.held = true;
+            rows.reward_unchecked = false;
         }
         Some(rows)
     }
@@ -1288,6 +1379,9 @@ pub struct PolicyRows {
     /// `held`; a [`PolicyEvaluator`] starts with `held` false.
     policy: [u8; POLICY_ROWS_STATES],
     held: bool,
+    /// The rows are held under another reward than the evaluator's (one resumed by
+    /// [`PolicyEvaluator::resume`]): the next copy compares each state's reward too.
+    reward_unchecked: bool,
 }
 
 impl core::fmt::Debug for PolicyRows {
@@ -1314,14 +1408,35 @@ impl PolicyRows {
             len: 0,
             policy: [0; POLICY_ROWS_STATES],
             held: false,
+            reward_unchecked: false,
         }
+    }
+
+    /// Drops what the rows hold (they may be of another MDP now).
+    pub(crate) fn forget(&mut self) {
+        self.held = false;
+    }
+
+    /// Whether the rows hold a policy's rows.
+    pub(crate) fn is_held(&self) -> bool {
+        self.held
+    }
+
+    /// Takes `other`'s rows (field by field: a copy in place, not a clone moved in).
+    pub(crate) fn copy_from(&mut self, other: &PolicyRows) {
+        self.blocks = other.blocks;
+        self.len = other.len;
+        self.policy = other.policy;
+        self.held = other.held;
+        self.reward_unchecked = other.reward_unchecked;
     }
 
     /// Takes the rows of `evaluation`'s policy (`rewards` holds each state's `width` reward
     /// entries, `pick` the policy's one): every state's when `held` is `None`, else only those
     /// of the states whose action differs from `held` (the policy these rows hold, of the
-    /// same MDP and reward). False for more than [`POLICY_ROWS_STATES`] states, or when a row
-    /// or reward is missing (validated inputs never are).
+    /// same MDP) or whose reward differs in its bits from the one held. False for more than
+    /// [`POLICY_ROWS_STATES`] states, or when a row or reward is missing (validated inputs
+    /// never are).
     #[inline(never)]
     fn fill<'r>(
         &mut self,
@@ -1344,22 +1459,26 @@ impl PolicyRows {
             .zip(rewards.chunks_exact(width.max(1)));
         // The blocks written, to look for reads within them afterwards.
         let mut touched = [false; POLICY_BLOCKS];
-        for (x, (&a, r)) in lanes.enumerate() {
-            if held.is_some_and(|held| held.get(x) == Some(&a)) {
-                continue;
-            }
+        for (x, (&action, r)) in lanes.enumerate() {
             let (b, lane) = (
                 (x % 2) * even_blocks + (x / 2) / BLOCK_LANES,
                 (x / 2) % BLOCK_LANES,
             );
-            let a = a as usize;
+            let a = action as usize;
+            let (Some(block), Some(&reward)) = (self.blocks.get_mut(b), pick(r, a)) else {
+                return false;
+            };
+            let held_reward = block.reward.get(lane).map(|r| r.to_bits());
+            if held.is_some_and(|held| held.get(x) == Some(&action))
+                && held_reward == Some(reward.to_bits())
+            {
+                continue;
+            }
             let at = x * a_n + a;
-            let (Some(block), Some(written), Some(next), Some(prob), Some(&reward)) = (
-                self.blocks.get_mut(b),
+            let (Some(written), Some(next), Some(prob)) = (
                 touched.get_mut(b),
                 evaluation.rows.next.get(at),
                 evaluation.rows.prob.get(at),
-                pick(r, a),
             ) else {
                 return false;
             };
@@ -1924,5 +2043,149 @@ mod tests {
         );
         assert_eq!(a, b.unwrap());
         assert_eq!(kept.map(f32::to_bits), fresh.map(f32::to_bits));
+    }
+
+    /// `r` as a state-action reward of `mdp`, or as a state reward.
+    fn reward_of<'a>(mdp: &Mdp<'_>, r: &'a [f32], state_action: bool) -> Reward<'a> {
+        if state_action {
+            Reward::state_action(mdp, r).unwrap()
+        } else {
+            Reward::state(mdp, r).unwrap()
+        }
+    }
+
+    /// `q_from_values_near` gives the bits of a full backup whatever states changed (none,
+    /// the first, the last, two far apart, all), for a state and a state-action reward, on
+    /// the padded grid (rows sharing their next states), the same grid in CSR, and a padded
+    /// MDP of two actions; the states it leaves to `near_q` are those whose reward kept its
+    /// bits.
+    #[test]
+    fn a_backup_near_a_known_one_gives_the_bits_of_a_full_backup() {
+        use crate::mdp::{Mdp, PaddedStorage, TransitionStorage, Transitions};
+        use crate::worlds::{GridWorld, World};
+        let g = GridWorld::new_checked(10, 10, 0.1).unwrap();
+        let mut padded = PaddedStorage::<100, 4>::new();
+        let mut csr = TransitionStorage::<100, 4, 1600>::new();
+        let mut next = [[0u16; PADDED_WIDTH]; 200];
+        let mut prob = [[0.0f32; PADDED_WIDTH]; 200];
+        for x in 0..100 {
+            next[2 * x] = [x as u16; PADDED_WIDTH];
+            prob[2 * x] = [1.0, 0.0, 0.0, 0.0];
+            next[2 * x + 1] = [((x + 1) % 100) as u16, ((x + 37) % 100) as u16, 0, 0];
+            prob[2 * x + 1] = [0.75, 0.25, 0.0, 0.0];
+        }
+        let mdps = [
+            Mdp::new_checked(g.build_into_padded(&mut padded).unwrap(), 0.95).unwrap(),
+            Mdp::new_checked(g.build_into(&mut csr).unwrap(), 0.95).unwrap(),
+            Mdp::new_checked(
+                Transitions::padded_checked(100, 2, &next, &prob).unwrap(),
+                0.9,
+            )
+            .unwrap(),
+        ];
+        let values: [f32; 100] = core::array::from_fn(|x| ((x * 29) % 13) as f32 / 7.0 - 0.5);
+        for mdp in &mdps {
+            let a_n = mdp.num_actions();
+            for state_action in [false, true] {
+                let len = if state_action { 100 * a_n } else { 100 };
+                let near: [f32; 400] = core::array::from_fn(|i| ((i * 37) % 11) as f32 / 10.0);
+                let near = &near[..len];
+                let mut near_q = [0.0f32; 400];
+                q_from_values(
+                    mdp,
+                    reward_of(mdp, near, state_action),
+                    &values,
+                    &mut near_q[..100 * a_n],
+                )
+                .unwrap();
+                let per_state = len / 100;
+                for changed in [&[][..], &[0], &[99], &[3, 57], &[0, 42, 99]] {
+                    let mut now = [0.0f32; 400];
+                    now[..len].copy_from_slice(near);
+                    for &x in changed {
+                        now[x * per_state + per_state - 1] += 0.25;
+                    }
+                    let (mut full, mut known) = ([0.0f32; 400], [0.0f32; 400]);
+                    let reward = reward_of(mdp, &now[..len], state_action);
+                    q_from_values(mdp, reward, &values, &mut full[..100 * a_n]).unwrap();
+                    let (q, near_q) = (&mut known[..100 * a_n], &near_q[..100 * a_n]);
+                    q_from_values_near(mdp, reward, &values, q, near, near_q).unwrap();
+                    let what = (a_n, state_action, changed);
+                    assert_eq!(full.map(f32::to_bits), known.map(f32::to_bits), "{what:?}");
+                    // The changed states' rows did change: the test sees a stale copy.
+                    for &x in changed {
+                        let rows = x * a_n..(x + 1) * a_n;
+                        assert_ne!(full[rows.clone()], near_q[rows], "{what:?} {x}");
+                    }
+                }
+                // Every state changed; and a near reward of another length is refused.
+                let all: [f32; 400] =
+                    core::array::from_fn(|i| near.get(i).map_or(0.0, |r| r * 2.0));
+                let (mut full, mut known) = ([0.0f32; 400], [0.0f32; 400]);
+                let reward = reward_of(mdp, &all[..len], state_action);
+                q_from_values(mdp, reward, &values, &mut full[..100 * a_n]).unwrap();
+                let (q, near_q) = (&mut known[..100 * a_n], &near_q[..100 * a_n]);
+                let short = &near[..len - 1];
+                assert!(q_from_values_near(mdp, reward, &values, q, short, near_q).is_err());
+                q_from_values_near(mdp, reward, &values, q, near, near_q).unwrap();
+                assert_eq!(full.map(f32::to_bits), known.map(f32::to_bits));
+            }
+        }
+    }
+
+    /// Rows resumed under another reward recopy the states whose reward or action changed
+    /// (and only those, so a stale row would show): each evaluation gives the bits of a fresh
+    /// one, for a state and a state-action reward.
+    #[test]
+    fn resumed_rows_recopy_the_states_whose_reward_or_action_changed() {
+        use crate::mdp::{Mdp, PaddedStorage};
+        use crate::worlds::{GridWorld, World};
+        let g = GridWorld::new_checked(10, 10, 0.1).unwrap();
+        let mut storage = PaddedStorage::<100, 4>::new();
+        let mdp = Mdp::new_checked(g.build_into_padded(&mut storage).unwrap(), 0.95).unwrap();
+        let first: [u8; 100] = core::array::from_fn(|x| ((x * 7 + x / 3) % 4) as u8);
+        let mut second = first;
+        second[7] = (second[7] + 1) % 4;
+        for state_action in [false, true] {
+            let len = if state_action { 400 } else { 100 };
+            let before: [f32; 400] = core::array::from_fn(|i| ((i * 37) % 11) as f32 / 10.0);
+            let mut after = before;
+            // State 42's reward under its action in `first` and `second`, and states 0
+            // and 99 (all entries for a state-action reward).
+            for x in [0usize, 42, 99] {
+                let entries = if state_action {
+                    4 * x..4 * x + 4
+                } else {
+                    x..x + 1
+                };
+                for r in &mut after[entries] {
+                    *r += 0.5;
+                }
+            }
+            let mut rows = PolicyRows::new();
+            let mut values = [0.0f32; 100];
+            PolicyEvaluator::new(
+                &mdp,
+                reward_of(&mdp, &before[..len], state_action),
+                &mut rows,
+            )
+            .evaluate(&first, &mut values, SolveOptions::DEFAULT)
+            .unwrap();
+            for (reward, policy) in [(&after, &first), (&after, &second), (&before, &second)] {
+                let reward = reward_of(&mdp, &reward[..len], state_action);
+                let (mut kept, mut fresh) = (values, values);
+                let a = PolicyEvaluator::resume(&mdp, reward, &mut rows)
+                    .evaluate(policy, &mut kept, SolveOptions::DEFAULT)
+                    .unwrap();
+                let b = evaluate_policy(&mdp, reward, policy, &mut fresh, SolveOptions::DEFAULT);
+                assert_eq!(a, b.unwrap(), "{state_action}");
+                assert_eq!(
+                    kept.map(f32::to_bits),
+                    fresh.map(f32::to_bits),
+                    "{state_action}"
+                );
+                values = kept;
+            }
+        }
     }
 }

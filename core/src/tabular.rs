@@ -12,7 +12,7 @@ use crate::gradient;
 use crate::likelihood::{BoltzmannPolicy, check_eta};
 use crate::mdp::{Demonstration, Mdp, Reward, RewardKind};
 use crate::model::RewardModel;
-use crate::problem::{Cost, Likelihood, LikelihoodGradient};
+use crate::problem::{Cost, Likelihood, LikelihoodGradient, OwnSolution};
 use crate::solve::{self, SolveOptions, SolveReport, SolveStatus};
 use crate::workspace::WorkspaceMut;
 
@@ -129,6 +129,10 @@ impl<'a, M: RewardModel> Problem<'a, M> {
         theta: &[f32],
         ws: &mut WorkspaceMut<'_>,
     ) -> Result<SolveReport, Error> {
+        // The rows lent to `ws` may be another MDP's: not this solve's to vouch for.
+        if let Some(rows) = ws.rows.as_deref_mut() {
+            rows.forget();
+        }
         self.check(theta, ws)?;
         let len = self.model.reward_len();
         // `len <= S A` (checked by `new_checked`); `get` has no panic path (a shorter slice
@@ -215,6 +219,109 @@ impl<'a, M: RewardModel> Problem<'a, M> {
     }
 }
 
+impl<M: RewardModel> Problem<'_, M> {
+    /// The body of [`Likelihood::solve_near`]; `own`: `near` is this problem's own solution
+    /// ([`Likelihood::solve_near_own`]).
+    fn solve_near_from(
+        &self,
+        theta: &[f32],
+        near: &WorkspaceMut<'_>,
+        own: bool,
+        ws: &mut WorkspaceMut<'_>,
+    ) -> Result<Cost, Error> {
+        self.check(theta, ws)?;
+        near.check_dims(self.mdp.num_states(), self.mdp.num_actions())?;
+        let options = self.solve_options;
+        let a_n = self.mdp.num_actions();
+        let mdp = self.mdp;
+        // Same dimensions (checked): copies without length assertions.
+        crate::error::copy_checked(ws.values, near.values);
+        crate::error::copy_checked(ws.policy, near.policy);
+        // The adjoint's warm start too, for a gradient at this point (the MAP's next step).
+        crate::error::copy_checked(ws.adjoint, near.adjoint);
+        let len = self.model.reward_len();
+        // As in `solve_with_report`: `get` has no panic path.
+        self.model
+            .reward(theta, ws.reward.get_mut(..len).unwrap_or(&mut []));
+        let reward =
+            Reward::new_checked(&mdp, self.model.kind(), ws.reward.get(..len).unwrap_or(&[]))?;
+        let mut cost = Cost {
+            solves: 1,
+            ..Cost::ZERO
+        };
+        // Modified policy iteration: the policy is first made greedy for the new reward under
+        // the old values (one backup); while it keeps changing, each evaluation stops at a
+        // loose tolerance (the values only have to be good enough to improve on); once it is
+        // greedy after a loose evaluation, the last evaluation runs to the full tolerance and
+        // the policy is checked once more.
+        let loose = SolveOptions {
+            tolerance: options.tolerance * LOOSE_EVALUATION,
+            ..options
+        };
+        if own {
+            // `near.q` is the backup of `near.values` (copied into `ws.values`) under
+            // `near`'s reward: every solve ends with that backup.
+            let near_reward = near.reward.get(..len).unwrap_or(&[]);
+            solve::q_from_values_near(&mdp, reward, ws.values, ws.q, near_reward, near.q)?;
+        } else {
+            solve::q_from_values(&mdp, reward, ws.values, ws.q)?;
+        }
+        let mut improved = !solve::is_greedy(ws.q, a_n, ws.policy);
+        if improved {
+            solve::greedy_policy(ws.q, a_n, ws.policy)?;
+        }
+        let mut greedy = false;
+        let mut tight = false;
+        // The tight evaluation reuses the loose one's copy of the policy's rows: in the rows
+        // lent to `ws`, which then keep them for the next solve near this one, else in a
+        // local copy. An own `near`'s rows are of this MDP, so they are copied and only the
+        // states whose action or reward changed recopied.
+        let mut local_rows;
+        let mut evaluator = match (ws.rows.as_deref_mut(), near.rows.as_deref()) {
+            (Some(rows), Some(near_rows)) if own && near_rows.is_held() => {
+                rows.copy_from(near_rows);
+                solve::PolicyEvaluator::resume(&mdp, reward, rows)
+            }
+            (Some(rows), _) => solve::PolicyEvaluator::new(&mdp, reward, rows),
+            (None, _) => {
+                local_rows = solve::PolicyRows::new();
+                solve::PolicyEvaluator::new(&mdp, reward, &mut local_rows)
+            }
+        };
+        for _ in 0..POLICY_ITERATION_ROUNDS {
+            let round = if tight { options } else { loose };
+            let evaluation = evaluator.evaluate(ws.policy, ws.values, round)?;
+            cost.policy_evaluations += 1;
+            cost.evaluation_sweeps += evaluation.iterations as u64;
+            if tight {
+                cost.iteration_limits += limit(&evaluation);
+            }
+            solve::q_from_values(&mdp, reward, ws.values, ws.q)?;
+            if solve::is_greedy(ws.q, a_n, ws.policy) {
+                if tight {
+                    greedy = true;
+                    break;
+                }
+                tight = true;
+            } else {
+                tight = false;
+                improved = true;
+                solve::greedy_policy(ws.q, a_n, ws.policy)?;
+            }
+        }
+        cost.policy_improvements += u32::from(improved);
+        if !greedy {
+            let report = solve::value_iteration(&mdp, reward, ws.values, ws.q, options)?;
+            cost.value_iterations += 1;
+            cost.value_sweeps += report.iterations as u64;
+            cost.iteration_limits += limit(&report);
+        }
+        // Ties to the lowest action index, as everywhere.
+        solve::greedy_policy(ws.q, a_n, ws.policy)?;
+        Ok(cost)
+    }
+}
+
 impl<'b, M: RewardModel> Likelihood<WorkspaceMut<'b>> for Problem<'_, M> {
     fn num_params(&self) -> usize {
         self.model.num_params()
@@ -254,76 +361,20 @@ impl<'b, M: RewardModel> Likelihood<WorkspaceMut<'b>> for Problem<'_, M> {
         near: &WorkspaceMut<'b>,
         ws: &mut WorkspaceMut<'b>,
     ) -> Result<Cost, Error> {
-        self.check(theta, ws)?;
-        self.check_solution(near)?;
-        let options = self.solve_options;
-        let a_n = self.mdp.num_actions();
-        let mdp = self.mdp;
-        // Same dimensions (checked): copies without length assertions.
-        crate::error::copy_checked(ws.values, near.values);
-        crate::error::copy_checked(ws.policy, near.policy);
-        // The adjoint's warm start too, for a gradient at this point (the MAP's next step).
-        crate::error::copy_checked(ws.adjoint, near.adjoint);
-        let len = self.model.reward_len();
-        // As in `solve_with_report`: `get` has no panic path.
-        self.model
-            .reward(theta, ws.reward.get_mut(..len).unwrap_or(&mut []));
-        let reward =
-            Reward::new_checked(&mdp, self.model.kind(), ws.reward.get(..len).unwrap_or(&[]))?;
-        let mut cost = Cost {
-            solves: 1,
-            ..Cost::ZERO
-        };
-        // Modified policy iteration: the policy is first made greedy for the new reward under
-        // the old values (one backup); while it keeps changing, each evaluation stops at a
-        // loose tolerance (the values only have to be good enough to improve on); once it is
-        // greedy after a loose evaluation, the last evaluation runs to the full tolerance and
-        // the policy is checked once more.
-        let loose = SolveOptions {
-            tolerance: options.tolerance * LOOSE_EVALUATION,
-            ..options
-        };
-        solve::q_from_values(&mdp, reward, ws.values, ws.q)?;
-        let mut improved = !solve::is_greedy(ws.q, a_n, ws.policy);
-        if improved {
-            solve::greedy_policy(ws.q, a_n, ws.policy)?;
-        }
-        let mut greedy = false;
-        let mut tight = false;
-        // The tight evaluation reuses the loose one's copy of the policy's rows.
-        let mut rows = solve::PolicyRows::new();
-        let mut evaluator = solve::PolicyEvaluator::new(&mdp, reward, &mut rows);
-        for _ in 0..POLICY_ITERATION_ROUNDS {
-            let round = if tight { options } else { loose };
-            let evaluation = evaluator.evaluate(ws.policy, ws.values, round)?;
-            cost.policy_evaluations += 1;
-            cost.evaluation_sweeps += evaluation.iterations as u64;
-            if tight {
-                cost.iteration_limits += limit(&evaluation);
-            }
-            solve::q_from_values(&mdp, reward, ws.values, ws.q)?;
-            if solve::is_greedy(ws.q, a_n, ws.policy) {
-                if tight {
-                    greedy = true;
-                    break;
-                }
-                tight = true;
-            } else {
-                tight = false;
-                improved = true;
-                solve::greedy_policy(ws.q, a_n, ws.policy)?;
-            }
-        }
-        cost.policy_improvements += u32::from(improved);
-        if !greedy {
-            let report = solve::value_iteration(&mdp, reward, ws.values, ws.q, options)?;
-            cost.value_iterations += 1;
-            cost.value_sweeps += report.iterations as u64;
-            cost.iteration_limits += limit(&report);
-        }
-        // Ties to the lowest action index, as everywhere.
-        solve::greedy_policy(ws.q, a_n, ws.policy)?;
-        Ok(cost)
+        self.solve_near_from(theta, near, false, ws)
+    }
+
+    /// [`solve_near`](Likelihood::solve_near), knowing that `near`'s `Q` is the backup of its
+    /// values under its reward, and that its policy rows (when lent) are of this MDP: the
+    /// first backup recomputes only the states whose reward changed, and the first evaluation
+    /// recopies only the rows of the states whose action or reward changed. The same bits.
+    fn solve_near_own(
+        &self,
+        theta: &[f32],
+        near: OwnSolution<'_, WorkspaceMut<'b>>,
+        ws: &mut WorkspaceMut<'b>,
+    ) -> Result<Cost, Error> {
+        self.solve_near_from(theta, near.get(), true, ws)
     }
 
     fn log_likelihood(
@@ -375,5 +426,191 @@ impl<'b, M: RewardModel> LikelihoodGradient<WorkspaceMut<'b>> for Problem<'_, M>
             iteration_limits: limit(&report),
             ..Cost::ZERO
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mdp::{PaddedStorage, Pair};
+    use crate::model::Tabular;
+    use crate::prior::BoxPrior;
+    use crate::problem::Posterior;
+    use crate::sampler::{PolicyWalk, WalkStep};
+    use crate::solve::PolicyRows;
+    use crate::workspace::Workspace;
+    use crate::worlds::{GridWorld, World};
+    use rand_core::{Rng, SeedableRng};
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    /// Four workspaces over `owned`, the first two lent `rows`.
+    fn two_with_rows_two_without<'a>(
+        owned: &'a mut [Workspace<100, 4>; 4],
+        rows: &'a mut [PolicyRows; 2],
+    ) -> [WorkspaceMut<'a>; 4] {
+        let [o0, o1, r0, r1] = owned;
+        let [rows0, rows1] = rows;
+        [
+            o0.view().with_policy_rows(rows0),
+            o1.view().with_policy_rows(rows1),
+            r0.view(),
+            r1.view(),
+        ]
+    }
+
+    /// The same answer, bit for bit: values, `Q`, policy and reward.
+    fn assert_same(a: &WorkspaceMut<'_>, b: &WorkspaceMut<'_>, what: &str) {
+        let bits = |v: &[f32]| {
+            v.iter()
+                .map(|x| x.to_bits())
+                .collect::<heapless::Vec<u32, 400>>()
+        };
+        assert_eq!(bits(a.values()), bits(b.values()), "values, {what}");
+        assert_eq!(bits(a.q()), bits(b.q()), "Q, {what}");
+        assert_eq!(a.policy(), b.policy(), "policy, {what}");
+        assert_eq!(bits(a.reward()), bits(b.reward()), "reward, {what}");
+    }
+
+    /// `solve_near_own` (the first backup only where the reward changed, the rows resumed
+    /// from `near`'s) gives `solve_near`'s bits and cost along a walk of single-parameter
+    /// steps with an occasional large one (which changes the greedy policy), for a state and
+    /// a state-action reward; the walk keeps its proposal every other step. And a `solve`
+    /// drops the rows a workspace holds, so that rows of another MDP (slip 0.3) are never
+    /// resumed.
+    #[test]
+    fn solving_near_an_own_solution_gives_the_bits_of_solving_near_it() {
+        let mut storage = PaddedStorage::<100, 4>::new();
+        let g = GridWorld::new_checked(10, 10, 0.1).unwrap();
+        let mdp = Mdp::new_checked(g.build_into_padded(&mut storage).unwrap(), 0.95).unwrap();
+        let mut other_storage = PaddedStorage::<100, 4>::new();
+        let other = GridWorld::new_checked(10, 10, 0.3).unwrap();
+        let other = other.build_into_padded(&mut other_storage).unwrap();
+        let other = Mdp::new_checked(other, 0.95).unwrap();
+        for (kind, len) in [(RewardKind::State, 100), (RewardKind::StateAction, 400)] {
+            let problem = Problem::new_checked(mdp, Tabular::new(kind, 100, 4), 5.0).unwrap();
+            let other = Problem::new_checked(other, Tabular::new(kind, 100, 4), 5.0).unwrap();
+            let mut owned = [const { Workspace::<100, 4>::new() }; 4];
+            let mut rows = [PolicyRows::new(), PolicyRows::new()];
+            let [mut own, mut own_proposal, mut plain, mut plain_proposal] =
+                two_with_rows_two_without(&mut owned, &mut rows);
+            let mut theta = [0.5f32; 400];
+            let theta = &mut theta[..len];
+            // Rows of the other MDP in `own`, then a solve of this one there.
+            other.solve(theta, &mut own).unwrap();
+            other.solve_near(theta, &own, &mut own_proposal).unwrap();
+            core::mem::swap(&mut own, &mut own_proposal);
+            // The same cold start as `plain`'s (a solve starts from the values it finds).
+            own.reset();
+            problem.solve(theta, &mut own).unwrap();
+            problem.solve(theta, &mut plain).unwrap();
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+            let mut improvements = 0;
+            for step in 0..200 {
+                let i = crate::random::below(&mut rng, len as u32) as usize;
+                let change = if step % 25 == 24 { 3.0 } else { 0.05 };
+                let mut proposal = [0.0f32; 400];
+                let proposal = &mut proposal[..len];
+                proposal.copy_from_slice(theta);
+                proposal[i] += if rng.next_u32() & 1 == 1 {
+                    change
+                } else {
+                    -change
+                };
+                let near = OwnSolution::new(&own);
+                let a = problem
+                    .solve_near_own(proposal, near, &mut own_proposal)
+                    .unwrap();
+                let b = problem
+                    .solve_near(proposal, &plain, &mut plain_proposal)
+                    .unwrap();
+                let what = format_args!("{kind:?}, step {step}");
+                assert_eq!(a, b, "cost, {what}");
+                assert_same(&own_proposal, &plain_proposal, &alloc_free(what));
+                improvements += a.policy_improvements;
+                if step % 2 == 0 {
+                    core::mem::swap(&mut own, &mut own_proposal);
+                    core::mem::swap(&mut plain, &mut plain_proposal);
+                    theta.copy_from_slice(proposal);
+                }
+            }
+            assert!(improvements >= 4, "{kind:?}: {improvements} improvements");
+        }
+    }
+
+    /// Lent rows are kept through a reborrow and filled by a solve near another solution;
+    /// lending them again drops what they hold, and so does a `solve`.
+    #[test]
+    fn lent_policy_rows_are_held_until_lent_again_or_solved_over() {
+        let mut storage = PaddedStorage::<100, 4>::new();
+        let g = GridWorld::new_checked(10, 10, 0.1).unwrap();
+        let mdp = Mdp::new_checked(g.build_into_padded(&mut storage).unwrap(), 0.95).unwrap();
+        let problem =
+            Problem::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), 5.0).unwrap();
+        let theta = [0.5f32; 100];
+        let (mut near, mut owned) = (Workspace::<100, 4>::new(), Workspace::<100, 4>::new());
+        let mut near = near.view();
+        problem.solve(&theta, &mut near).unwrap();
+        let mut rows = PolicyRows::new();
+        {
+            let mut ws = owned.view().with_policy_rows(&mut rows);
+            let mut again = ws.reborrow();
+            assert!(again.rows.is_some());
+            problem.solve_near(&theta, &near, &mut again).unwrap();
+        }
+        assert!(rows.is_held());
+        let mut ws = owned.view().with_policy_rows(&mut rows);
+        assert!(!ws.rows.as_deref().is_some_and(PolicyRows::is_held));
+        problem.solve_near(&theta, &near, &mut ws).unwrap();
+        assert!(ws.rows.as_deref().is_some_and(PolicyRows::is_held));
+        problem.solve(&theta, &mut ws).unwrap();
+        assert!(!ws.rows.as_deref().is_some_and(PolicyRows::is_held));
+    }
+
+    /// A test message without an allocator: the first 64 bytes of `args`.
+    fn alloc_free(args: core::fmt::Arguments<'_>) -> heapless::String<64> {
+        let mut s = heapless::String::new();
+        let _ = core::fmt::write(&mut s, args);
+        s
+    }
+
+    /// PolicyWalk over workspaces with policy rows lent takes the same chain as over
+    /// workspaces without: the same parameters, log-posterior, acceptances and costs at each
+    /// step.
+    #[test]
+    fn a_walk_with_policy_rows_takes_the_chain_of_one_without() {
+        let mut storage = PaddedStorage::<100, 4>::new();
+        let g = GridWorld::new_checked(10, 10, 0.1).unwrap();
+        let mdp = Mdp::new_checked(g.build_into_padded(&mut storage).unwrap(), 0.95).unwrap();
+        let pairs: [Pair; 20] = core::array::from_fn(|k| Pair {
+            state: ((k * 37) % 100) as u16,
+            action: ((k * 5) % 4) as u8,
+        });
+        let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
+        let problem =
+            Problem::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), 5.0).unwrap();
+        let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
+        let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+        let mut owned = [const { Workspace::<100, 4>::new() }; 4];
+        let mut rows = [PolicyRows::new(), PolicyRows::new()];
+        let [mut a0, mut a1, mut b0, mut b1] = two_with_rows_two_without(&mut owned, &mut rows);
+        let mut params = [[0.5f32; 100]; 4];
+        let [ta, pa, tb, pb] = &mut params;
+        let step = WalkStep::Uniform(0.05);
+        let mut with = PolicyWalk::new_checked(posterior, step, &mut a0, &mut a1, ta, pa).unwrap();
+        let mut without =
+            PolicyWalk::new_checked(posterior, step, &mut b0, &mut b1, tb, pb).unwrap();
+        let (mut rng_a, mut rng_b) = (
+            Xoshiro256PlusPlus::seed_from_u64(3),
+            Xoshiro256PlusPlus::seed_from_u64(3),
+        );
+        for step in 0..300 {
+            let accepted = with.step(&mut rng_a).unwrap();
+            assert_eq!(accepted, without.step(&mut rng_b).unwrap(), "step {step}");
+            assert_eq!(with.theta(), without.theta(), "step {step}");
+            let (lp_a, lp_b) = (with.log_posterior(), without.log_posterior());
+            assert_eq!(lp_a.to_bits(), lp_b.to_bits(), "step {step}");
+        }
+        assert_eq!(with.report(), without.report());
+        assert!(with.report().full_solves > 1, "{:?}", with.report());
     }
 }

@@ -5,6 +5,7 @@
 //! borrows them through [`WorkspaceMut::from_slices`]. Both give the same [`WorkspaceMut`].
 
 use crate::error::{Error, Field, check_len};
+use crate::solve::PolicyRows;
 
 /// Borrowed working buffers for an MDP with `S` states and `A` actions: one solution of the
 /// tabular likelihood ([`crate::Problem`]) and the warm starts of the next one.
@@ -32,6 +33,9 @@ pub struct WorkspaceMut<'b> {
     pub(crate) grad_reward: &'b mut [f32],
     /// The greedy policy of `Q*` (length `S`).
     pub(crate) policy: &'b mut [u8],
+    /// The rows of the last policy evaluated, when the caller lent some
+    /// ([`with_policy_rows`](Self::with_policy_rows)).
+    pub(crate) rows: Option<&'b mut PolicyRows>,
 }
 
 impl<'b> WorkspaceMut<'b> {
@@ -99,6 +103,7 @@ impl<'b> WorkspaceMut<'b> {
             reward,
             grad_reward,
             policy: bytes,
+            rows: None,
         })
     }
 
@@ -177,7 +182,19 @@ impl<'b> WorkspaceMut<'b> {
             reward: self.reward,
             grad_reward: self.grad_reward,
             policy: self.policy,
+            rows: self.rows.as_deref_mut(),
         }
+    }
+
+    /// Lends the workspace a [`PolicyRows`] (4.2 KiB) to keep the rows of the last policy it
+    /// evaluated. PolicyWalk's next proposal then starts from its current solution's rows and
+    /// recopies only the states whose action or reward changed, instead of all of them
+    /// (MDPs of at most [`crate::solve::POLICY_ROWS_STATES`] states in the padded layout; the
+    /// bits are the same either way). Whatever `rows` held is dropped.
+    pub fn with_policy_rows(mut self, rows: &'b mut PolicyRows) -> Self {
+        rows.forget();
+        self.rows = Some(rows);
+        self
     }
 
     /// Forgets the warm starts (values and adjoint back to zero).
@@ -251,6 +268,7 @@ impl<const S: usize, const A: usize> Workspace<S, A> {
             reward: self.reward.as_flattened_mut(),
             grad_reward: self.grad_reward.as_flattened_mut(),
             policy: &mut self.policy,
+            rows: None,
         }
     }
 }

@@ -21,6 +21,7 @@ use active_irl_core::query::Entropy;
 use active_irl_core::sampler::{
     LocalOptions, LocalProposal, OffBox, PolicyWalk, WalkOptions, WalkStep,
 };
+use active_irl_core::solve::PolicyRows;
 use active_irl_core::worlds::{GridWorld, World as _};
 use active_irl_core::{
     BoxPrior, Demonstration, MapOptions, Mdp, Pair, Posterior, Problem, Reward, RewardKind,
@@ -116,6 +117,7 @@ fn demonstration(policy: &[u8], n: usize, rng: &mut Xoshiro256PlusPlus) -> Vec<P
 struct Buffers {
     floats: Vec<f32>,
     bytes: Vec<u8>,
+    rows: Box<PolicyRows>,
     dims: (usize, usize),
 }
 
@@ -124,6 +126,7 @@ impl Buffers {
         Buffers {
             floats: vec![0.0; WorkspaceMut::f32_len(s, a)],
             bytes: vec![0; s],
+            rows: Box::default(),
             dims: (s, a),
         }
     }
@@ -131,6 +134,7 @@ impl Buffers {
     fn view(&mut self) -> WorkspaceMut<'_> {
         WorkspaceMut::from_slices(self.dims.0, self.dims.1, &mut self.floats, &mut self.bytes)
             .unwrap()
+            .with_policy_rows(&mut self.rows)
     }
 }
 

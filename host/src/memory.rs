@@ -4,18 +4,21 @@
 use active_irl_core::active::ActiveBuffers;
 use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::posterior::PosteriorBuffers;
+use active_irl_core::solve::PolicyRows;
 use active_irl_core::{MapOptions, Pair, WorkspaceMut};
 use heapless::vec::VecView;
 
 /// The largest demonstration the loop keeps (initial pairs plus answers).
 pub const DEMO_CAPACITY: usize = 4096;
 
-/// Owned workspace buffers sized for an MDP.
+/// Owned workspace buffers sized for an MDP, with the policy rows lent to the workspace
+/// ([`WorkspaceMut::with_policy_rows`]).
 pub struct HostWorkspace {
     num_states: usize,
     num_actions: usize,
     floats: Vec<f32>,
     bytes: Vec<u8>,
+    rows: Box<PolicyRows>,
 }
 
 impl HostWorkspace {
@@ -26,17 +29,19 @@ impl HostWorkspace {
             num_actions,
             floats: vec![0.0; WorkspaceMut::f32_len(num_states, num_actions)],
             bytes: vec![0; WorkspaceMut::u8_len(num_states)],
+            rows: Box::default(),
         }
     }
 
     /// Borrows them (zeroed: a cold start).
     pub fn try_view(&mut self) -> Result<WorkspaceMut<'_>, active_irl_core::Error> {
-        WorkspaceMut::from_slices(
+        let ws = WorkspaceMut::from_slices(
             self.num_states,
             self.num_actions,
             &mut self.floats,
             &mut self.bytes,
-        )
+        )?;
+        Ok(ws.with_policy_rows(&mut self.rows))
     }
 }
 

@@ -21,7 +21,7 @@ use active_irl_core::sampler::{
     LocalOptions, LocalProposal, LocalSampler, OffBox, PolicyWalk, SampleSink, WalkOptions,
     WalkStep,
 };
-use active_irl_core::solve::{self, ValueIteration};
+use active_irl_core::solve::{self, PolicyRows, ValueIteration};
 use active_irl_core::worlds::{Chain, GridWorld, Line, Successors, World};
 use active_irl_core::{
     BoltzmannPolicy, BoxPrior, Demonstration, Error, GaussianBumps, GaussianPrior, GmrfPrior,
@@ -126,6 +126,7 @@ fn kind() -> RewardKind {
 struct WsMemory {
     floats: [f32; WorkspaceMut::f32_len(S, A)],
     bytes: [u8; WorkspaceMut::u8_len(S)],
+    rows: PolicyRows,
 }
 
 impl WsMemory {
@@ -133,12 +134,19 @@ impl WsMemory {
         WsMemory {
             floats: [0.0; WorkspaceMut::f32_len(S, A)],
             bytes: [0; WorkspaceMut::u8_len(S)],
+            rows: PolicyRows::new(),
         }
     }
 
     /// A workspace over opaque buffers with opaque dimensions.
     fn view(&mut self) -> Result<WorkspaceMut<'_>, Error> {
         WorkspaceMut::from_slices(n(S), n(A), sl(&mut self.floats), sl(&mut self.bytes))
+    }
+
+    /// [`view`](Self::view) with the policy rows lent (PolicyWalk's copies between steps).
+    fn view_with_rows(&mut self) -> Result<WorkspaceMut<'_>, Error> {
+        let ws = WorkspaceMut::from_slices(n(S), n(A), sl(&mut self.floats), sl(&mut self.bytes))?;
+        Ok(ws.with_policy_rows(&mut self.rows))
     }
 }
 
@@ -385,6 +393,15 @@ fn solvers() -> Result<(), Error> {
             keep(vi.run(&mut |sweep: &solve::Sweep| keep(sweep.residual)));
         }
         keep(solve::q_from_values(&mdp, reward, sl(&mut v), sl(&mut q)));
+        let (mut near_reward, mut near_q) = ([0f32; SA], [0f32; SA]);
+        keep(solve::q_from_values_near(
+            &mdp,
+            reward,
+            sl(&mut v),
+            sl(&mut q),
+            sl(&mut near_reward),
+            sl(&mut near_q),
+        ));
         let mut policy = [0u8; S];
         keep(solve::greedy_policy(sl(&mut q), n(A), sl(&mut policy)));
         keep(solve::is_greedy(sl(&mut q), n(A), sl(&mut policy)));
@@ -783,7 +800,7 @@ fn inference<M: RewardModel>(problem: &Problem<'_, M>, prior: &BoxPrior<'_>) -> 
     keep((target.likelihood().eta(), target.prior().bounds(0)));
     keep(target.demonstration().len());
     let (mut m1, mut m2) = (WsMemory::new(), WsMemory::new());
-    let (mut ws, mut spare) = (m1.view()?, m2.view()?);
+    let (mut ws, mut spare) = (m1.view_with_rows()?, m2.view_with_rows()?);
     let (mut theta, mut grad, mut trial) = ([0f32; P], [0f32; P], [0f32; P]);
     let mut pairs_buf = [0f32; PAIRS];
     keep(target.log_terms(sl(&mut theta), &ws));
