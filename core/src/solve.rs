@@ -2162,15 +2162,16 @@ mod tests {
                     *r += 0.5;
                 }
             }
-            let mut rows = PolicyRows::new();
+            let mut filled = PolicyRows::new();
             let mut values = [0.0f32; 100];
-            PolicyEvaluator::new(
-                &mdp,
-                reward_of(&mdp, &before[..len], state_action),
-                &mut rows,
-            )
-            .evaluate(&first, &mut values, SolveOptions::DEFAULT)
-            .unwrap();
+            let reward = reward_of(&mdp, &before[..len], state_action);
+            PolicyEvaluator::new(&mdp, reward, &mut filled)
+                .evaluate(&first, &mut values, SolveOptions::DEFAULT)
+                .unwrap();
+            // A copy holds what the rows held (the policy and its rows).
+            let mut rows = PolicyRows::new();
+            rows.copy_from(&filled);
+            assert!(rows.is_held() && rows.policy == filled.policy && rows.len == filled.len);
             for (reward, policy) in [(&after, &first), (&after, &second), (&before, &second)] {
                 let reward = reward_of(&mdp, &reward[..len], state_action);
                 let (mut kept, mut fresh) = (values, values);

@@ -474,9 +474,9 @@ mod tests {
     /// `solve_near_own` (the first backup only where the reward changed, the rows resumed
     /// from `near`'s) gives `solve_near`'s bits and cost along a walk of single-parameter
     /// steps with an occasional large one (which changes the greedy policy), for a state and
-    /// a state-action reward; the walk keeps its proposal every other step. And a `solve`
-    /// drops the rows a workspace holds, so that rows of another MDP (slip 0.3) are never
-    /// resumed.
+    /// a state-action reward; the walk keeps its proposal every other step. Rows of another
+    /// MDP (slip 0.3) are never resumed: not by a `solve_near` from a solution that holds
+    /// them, and not after a `solve`, which drops them.
     #[test]
     fn solving_near_an_own_solution_gives_the_bits_of_solving_near_it() {
         let mut storage = PaddedStorage::<100, 4>::new();
@@ -495,12 +495,25 @@ mod tests {
                 two_with_rows_two_without(&mut owned, &mut rows);
             let mut theta = [0.5f32; 400];
             let theta = &mut theta[..len];
-            // Rows of the other MDP in `own`, then a solve of this one there.
+            // Rows of the other MDP in `own`, and the same solution without rows in `plain`.
             other.solve(theta, &mut own).unwrap();
             other.solve_near(theta, &own, &mut own_proposal).unwrap();
             core::mem::swap(&mut own, &mut own_proposal);
-            // The same cold start as `plain`'s (a solve starts from the values it finds).
+            other.solve(theta, &mut plain).unwrap();
+            other
+                .solve_near(theta, &plain, &mut plain_proposal)
+                .unwrap();
+            // A solve near it that is not this problem's own starts its rows afresh.
+            let a = problem.solve_near(theta, &own, &mut own_proposal).unwrap();
+            let b = problem
+                .solve_near(theta, &plain_proposal, &mut plain)
+                .unwrap();
+            assert_eq!(a, b, "{kind:?}, near another MDP's rows");
+            assert_same(&own_proposal, &plain, "near another MDP's rows");
+            // The same cold start in both (a solve starts from the values it finds), the
+            // rows `own` holds dropped.
             own.reset();
+            plain.reset();
             problem.solve(theta, &mut own).unwrap();
             problem.solve(theta, &mut plain).unwrap();
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
@@ -564,6 +577,37 @@ mod tests {
         assert!(ws.rows.as_deref().is_some_and(PolicyRows::is_held));
         problem.solve(&theta, &mut ws).unwrap();
         assert!(!ws.rows.as_deref().is_some_and(PolicyRows::is_held));
+    }
+
+    /// The likelihood's dimensions are the problem's, and a workspace of other dimensions is
+    /// refused: the samplers check their workspaces with `check_solution` before any solve.
+    #[test]
+    fn a_problem_reports_its_dimensions_and_refuses_another_workspace() {
+        let mut storage = PaddedStorage::<100, 4>::new();
+        let g = GridWorld::new_checked(10, 10, 0.1).unwrap();
+        let mdp = Mdp::new_checked(g.build_into_padded(&mut storage).unwrap(), 0.95).unwrap();
+        for (kind, len) in [(RewardKind::State, 100), (RewardKind::StateAction, 400)] {
+            let problem = Problem::new_checked(mdp, Tabular::new(kind, 100, 4), 5.0).unwrap();
+            let l: &dyn Likelihood<WorkspaceMut<'_>> = &problem;
+            let dims = (
+                l.num_params(),
+                l.num_states(),
+                l.num_actions(),
+                l.reward_len(),
+            );
+            assert_eq!(dims, (len, 100, 4, len));
+            let (mut fits, mut other) = (Workspace::<100, 4>::new(), Workspace::<99, 4>::new());
+            assert_eq!(l.check_solution(&fits.view()), Ok(()));
+            let refused = l.check_solution(&other.view());
+            assert!(matches!(
+                refused,
+                Err(Error::Shape {
+                    expected: 100,
+                    got: 99,
+                    ..
+                })
+            ));
+        }
     }
 
     /// A test message without an allocator: the first 64 bytes of `args`.

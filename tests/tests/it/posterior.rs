@@ -10,8 +10,8 @@ use active_irl_core::sampler::{
     WalkStep,
 };
 use active_irl_core::{
-    BoltzmannPolicy, BoxPrior, Demonstration, Likelihood, Posterior, Prior, Problem, RewardKind,
-    SolveOptions, Tabular, solve,
+    BoltzmannPolicy, BoxPrior, Cost, Demonstration, Error, Likelihood, Posterior, Prior, Problem,
+    RewardKind, SolveOptions, Tabular, solve,
 };
 use active_irl_tests::reference::{self, RefMdp};
 use active_irl_tests::{WorkspaceBuffers, assert_close, flatten, load_vector};
@@ -630,4 +630,141 @@ fn the_walk_shows_its_observer_every_step() {
     assert_eq!(accepted, report.accepted as usize);
     assert!(accepted > 0 && accepted < log.steps.len(), "{report:?}");
     assert_eq!(log.steps.last().unwrap().solves, report.cost.solves);
+}
+
+/// The tabular problem behind a wrapper that keeps `Likelihood::solve_near_own`'s default
+/// (which calls `solve_near`): everything else forwarded.
+struct DefaultNearOwn<'p>(&'p Problem<'p, Tabular>);
+
+impl<'w> Likelihood<active_irl_core::WorkspaceMut<'w>> for DefaultNearOwn<'_> {
+    fn num_params(&self) -> usize {
+        self.0.num_params()
+    }
+    fn num_states(&self) -> usize {
+        Likelihood::<active_irl_core::WorkspaceMut<'w>>::num_states(self.0)
+    }
+    fn num_actions(&self) -> usize {
+        Likelihood::<active_irl_core::WorkspaceMut<'w>>::num_actions(self.0)
+    }
+    fn reward_len(&self) -> usize {
+        Likelihood::<active_irl_core::WorkspaceMut<'w>>::reward_len(self.0)
+    }
+    fn check_solution(&self, ws: &active_irl_core::WorkspaceMut<'w>) -> Result<(), Error> {
+        self.0.check_solution(ws)
+    }
+    fn solve(
+        &self,
+        theta: &[f32],
+        ws: &mut active_irl_core::WorkspaceMut<'w>,
+    ) -> Result<Cost, Error> {
+        self.0.solve(theta, ws)
+    }
+    fn solve_near(
+        &self,
+        theta: &[f32],
+        near: &active_irl_core::WorkspaceMut<'w>,
+        ws: &mut active_irl_core::WorkspaceMut<'w>,
+    ) -> Result<Cost, Error> {
+        self.0.solve_near(theta, near, ws)
+    }
+    fn log_likelihood(
+        &self,
+        ws: &active_irl_core::WorkspaceMut<'w>,
+        demo: &Demonstration<'_>,
+    ) -> Result<f32, Error> {
+        self.0.log_likelihood(ws, demo)
+    }
+    fn write_policy(
+        &self,
+        ws: &active_irl_core::WorkspaceMut<'w>,
+        out: &mut [f32],
+    ) -> Result<(), Error> {
+        self.0.write_policy(ws, out)
+    }
+    fn reward<'s>(&self, ws: &'s active_irl_core::WorkspaceMut<'w>) -> &'s [f32] {
+        self.0.reward(ws)
+    }
+    fn greedy_policy<'s>(&self, ws: &'s active_irl_core::WorkspaceMut<'w>) -> &'s [u8] {
+        self.0.greedy_policy(ws)
+    }
+    fn q_values<'s>(&self, ws: &'s active_irl_core::WorkspaceMut<'w>) -> Option<&'s [f32]> {
+        self.0.q_values(ws)
+    }
+}
+
+/// PolicyWalk over the tabular problem itself (its own `solve_near_own`), through a reference
+/// (the core's forwarding `impl Likelihood for &L`) and through a wrapper that keeps the
+/// trait's default `solve_near_own` takes one chain, step by step: the same parameters,
+/// log-posterior bits and report, in workspaces lent policy rows.
+#[test]
+fn a_walk_takes_one_chain_through_the_problem_a_reference_or_the_default_near_solve() {
+    use active_irl_core::mdp::PaddedStorage;
+    use active_irl_core::solve::PolicyRows;
+    use active_irl_core::worlds::{GridWorld, World};
+    let mut storage = PaddedStorage::<64, 4>::new();
+    let g = GridWorld::new_checked(8, 8, 0.1).unwrap();
+    let mdp = active_irl_core::Mdp::new_checked(g.build_into_padded(&mut storage).unwrap(), 0.95)
+        .unwrap();
+    let pairs: Vec<Pair> = (0..12)
+        .map(|k| Pair {
+            state: (k * 5 % 64) as u16,
+            action: (k % 4) as u8,
+        })
+        .collect();
+    let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
+    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, 64, 4), 5.0).unwrap();
+    let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
+    let reference = &problem;
+    let wrapper = DefaultNearOwn(&problem);
+    let mut chains: Vec<Vec<(bool, Vec<f32>, u32)>> = Vec::new();
+    let mut reports = Vec::new();
+    for way in 0..3 {
+        let (mut b0, mut b1) = (WorkspaceBuffers::new(64, 4), WorkspaceBuffers::new(64, 4));
+        let (mut r0, mut r1) = (PolicyRows::new(), PolicyRows::new());
+        let mut w0 = b0.view(64, 4).with_policy_rows(&mut r0);
+        let mut w1 = b1.view(64, 4).with_policy_rows(&mut r1);
+        let (mut theta, mut proposal) = (vec![0.5f32; 64], vec![0.0f32; 64]);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        let step = WalkStep::Uniform(0.05);
+        let mut steps = Vec::new();
+        macro_rules! walk {
+            ($likelihood:expr) => {{
+                let posterior = Posterior::new_checked($likelihood, &prior, demo).unwrap();
+                let mut walk = PolicyWalk::new_checked(
+                    posterior,
+                    step,
+                    &mut w0,
+                    &mut w1,
+                    &mut theta,
+                    &mut proposal,
+                )
+                .unwrap();
+                for _ in 0..200 {
+                    let accepted = walk.step(&mut rng).unwrap();
+                    steps.push((
+                        accepted,
+                        walk.theta().to_vec(),
+                        walk.log_posterior().to_bits(),
+                    ));
+                }
+                walk.report()
+            }};
+        }
+        let report = match way {
+            0 => walk!(&problem),
+            1 => walk!(&reference),
+            _ => walk!(&wrapper),
+        };
+        chains.push(steps);
+        reports.push(report);
+    }
+    assert_eq!(chains[0], chains[1], "through a reference");
+    assert_eq!(chains[0], chains[2], "through the default solve_near_own");
+    assert_eq!(reports[0], reports[1]);
+    assert_eq!(reports[0], reports[2]);
+    assert!(
+        reports[0].accepted > 0 && reports[0].full_solves > 1,
+        "{:?}",
+        reports[0]
+    );
 }
