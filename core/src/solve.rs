@@ -831,8 +831,7 @@ pub fn q_from_values_near(
     // Equal lengths (checked): a copy without a length assertion.
     crate::error::copy_checked(q, near_q);
     // The first and the last reward entry that changed, and the states between them (every
-    // state backed up in between gets the bits it had, changed or not). A state reward has one
-    // entry per state, a state-action reward `A`.
+    // state backed up in between gets the bits it had, changed or not).
     let differs = |(now, then): (&f32, &f32)| now.to_bits() != then.to_bits();
     let Some(first) = r.iter().zip(near_reward).position(differs) else {
         return Ok(());
@@ -842,7 +841,8 @@ pub fn q_from_values_near(
         .zip(near_reward)
         .rposition(differs)
         .unwrap_or(first);
-    let per_state = if r.len() == s { 1 } else { a_n.max(1) };
+    // The entries of one state: 1, or `A` (at least 1: checked).
+    let per_state = reward.kind().len(1, a_n).max(1);
     backup_q_of(
         mdp,
         &reward,
