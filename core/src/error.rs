@@ -243,6 +243,12 @@ pub(crate) fn copy_checked<T: Copy>(dst: &mut [T], src: &[T]) {
 
 /// Checks that every entry is finite.
 pub(crate) fn check_finite(field: Field, slice: &[f32]) -> Result<(), Error> {
+    // Whether all are finite without an exit at each entry (vector code on the host: the
+    // solvers check their buffers at every call, a PolicyWalk step a few hundred entries);
+    // the position only when one is not.
+    if slice.iter().fold(true, |finite, v| finite & v.is_finite()) {
+        return Ok(());
+    }
     match slice.iter().position(|v| !v.is_finite()) {
         Some(at) => Err(Error::NotFinite { field, at }),
         None => Ok(()),

@@ -781,13 +781,37 @@ fn padded_states_backup<'a, 'q, const SHARED: bool, V, N, P, Q>(
 
 /// The largest `|v_i|` (0 for an empty slice; NaN entries are skipped).
 pub fn max_abs(v: &[f32]) -> f32 {
-    let mut m = 0.0f32;
-    for x in v {
-        // A comparison, not `f32::max` (a call on the Cortex-M4F).
-        if x.abs() > m {
-            m = x.abs();
+    largest_magnitude(v, |&x| x)
+}
+
+/// The lanes of [`largest_magnitude`].
+const MAGNITUDE_LANES: usize = 8;
+
+/// The largest `|x|` of `values` read through `get` (0 for none; NaN entries are skipped),
+/// kept in [`MAGNITUDE_LANES`] independent maxima, then the largest of those: the maximum of
+/// a set does not depend on the order it is taken in (a NaN never compares greater, so it
+/// is skipped in any order), so this is the state-by-state loop's result, as vector code on
+/// the host. A comparison, not `f32::max` (a call on the Cortex-M4F).
+#[inline(always)]
+fn largest_magnitude<T>(values: &[T], get: impl Fn(&T) -> f32) -> f32 {
+    let mut lanes = [0.0f32; MAGNITUDE_LANES];
+    let (chunks, rest) = values.as_chunks::<MAGNITUDE_LANES>();
+    for chunk in chunks {
+        for (m, x) in lanes.iter_mut().zip(chunk) {
+            let x = get(x).abs();
+            if x > *m {
+                *m = x;
+            }
         }
     }
+    let mut m = 0.0f32;
+    let mut take = |x: f32| {
+        if x > m {
+            m = x;
+        }
+    };
+    lanes.into_iter().for_each(&mut take);
+    rest.iter().for_each(|x| take(get(x).abs()));
     m
 }
 
@@ -830,11 +854,21 @@ pub fn q_from_values_near(
     check_len(Field::Q, near_q, s * a_n)?;
     // Equal lengths (checked): a copy without a length assertion.
     crate::error::copy_checked(q, near_q);
-    // The first and the last reward entry that changed, and the states between them (every
-    // state backed up in between gets the bits it had, changed or not).
+    // Every state backed up in the range gets the bits it had, changed or not.
+    let changed = changed_states(&reward, near_reward, a_n);
+    if !changed.is_empty() {
+        backup_q_of(mdp, &reward, values, q, changed);
+    }
+    Ok(())
+}
+
+/// The states from the first to the last one with a reward entry that differs in its bits
+/// between `reward` and `near_reward` (of the same length), empty when none does.
+pub(crate) fn changed_states(reward: &Reward<'_>, near_reward: &[f32], a_n: usize) -> Range<usize> {
+    let r = reward.values();
     let differs = |(now, then): (&f32, &f32)| now.to_bits() != then.to_bits();
     let Some(first) = r.iter().zip(near_reward).position(differs) else {
-        return Ok(());
+        return 0..0;
     };
     let last = r
         .iter()
@@ -843,14 +877,7 @@ pub fn q_from_values_near(
         .unwrap_or(first);
     // The entries of one state: 1, or `A` (at least 1: checked).
     let per_state = reward.kind().len(1, a_n).max(1);
-    backup_q_of(
-        mdp,
-        &reward,
-        values,
-        q,
-        first / per_state..last / per_state + 1,
-    );
-    Ok(())
+    first / per_state..last / per_state + 1
 }
 
 /// The greedy policy `pi*(x) = argmax_a Q(x, a)`, ties to the lowest action index.
@@ -917,6 +944,12 @@ fn row_is_greedy(q_x: &[f32], pi: u8) -> bool {
 
 /// Checks that every action of `policy` is below `a_n`.
 pub(crate) fn check_actions(policy: &[u8], a_n: usize) -> Result<(), Error> {
+    // The largest action first, without an exit at each entry (vector code on the host), the
+    // position only when one is out of range.
+    let largest = policy.iter().fold(0u8, |m, &a| m.max(a));
+    if (largest as usize) < a_n || policy.is_empty() {
+        return Ok(());
+    }
     if let Some(at) = policy.iter().position(|&a| a as usize >= a_n) {
         return Err(Error::Index {
             field: Field::Policy,
@@ -982,11 +1015,18 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
     }
 
     /// An evaluator over rows that hold a policy's rows of this same `mdp` under another
-    /// reward (what [`crate::Likelihood::solve_near_own`] knows of its `near`): the first copy
-    /// recopies only the states whose action or reward changed. Rows of another MDP would give
-    /// wrong values, so this is not public.
-    pub(crate) fn resume(mdp: &Mdp<'m>, reward: Reward<'m>, rows: &'r mut PolicyRows) -> Self {
-        rows.reward_unchecked = true;
+    /// reward, equal to `reward` outside the states `reward_changed` (what
+    /// [`crate::Likelihood::solve_near_own`] knows of its `near`): the first copy recopies
+    /// only the states whose action changed, or whose reward in `reward_changed` did. Rows of
+    /// another MDP, or a range that misses a changed reward, would give wrong values, so this
+    /// is not public.
+    pub(crate) fn resume(
+        mdp: &Mdp<'m>,
+        reward: Reward<'m>,
+        rows: &'r mut PolicyRows,
+        reward_changed: Range<usize>,
+    ) -> Self {
+        rows.reward_changed = reward_changed;
         PolicyEvaluator {
             mdp: *mdp,
             reward,
@@ -1060,7 +1100,7 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
         let policy = evaluation.policy;
         let len = policy.len();
         let held = rows.policy.get(..len)?;
-        if !rows.held || rows.reward_unchecked || held != policy {
+        if !rows.held || !rows.reward_changed.is_empty() || held != policy {
             // A policy changed in a few states (an improvement step) copies only their rows.
             let mut before = [0u8; POLICY_ROWS_STATES];
             let before = if rows.held {
@@ -1070,12 +1110,12 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
                 None
             };
             rows.held = false;
-            if !rows.fill(evaluation, rewards, width, pick, before) {
+            let reward_changed = core::mem::replace(&mut rows.reward_changed, 0..0);
+            if !rows.fill(evaluation, rewards, width, pick, before, reward_changed) {
                 return None;
             }
             rows.policy.get_mut(..len)?.copy_from_slice(policy);
             rows.held = true;
-            rows.reward_unchecked = false;
         }
         Some(rows)
     }
@@ -1083,13 +1123,7 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
 
 /// The largest `|v_i|` of cells.
 fn max_abs_cells(v: &[Cell<f32>]) -> f32 {
-    let mut m = 0.0f32;
-    for x in v {
-        if x.get().abs() > m {
-            m = x.get().abs();
-        }
-    }
-    m
+    largest_magnitude(v, Cell::get)
 }
 
 /// The order of every Gauss-Seidel sweep, value iteration's and policy evaluation's: the even
@@ -1256,6 +1290,10 @@ impl PaddedEvaluation<'_> {
     }
 }
 
+/// The states [`PolicyRows::fill`] passes over at once when their actions are the held ones
+/// and their rewards cannot have changed.
+const HELD_RUN: usize = 16;
+
 /// The state count up to which policy evaluation copies each state's row under the policy
 /// into a [`PolicyRows`] (4 KiB of stack), once an evaluation.
 pub const POLICY_ROWS_STATES: usize = 128;
@@ -1338,7 +1376,8 @@ impl PolicyBlock {
         }
         let mut new = [0.0f32; BLOCK_LANES];
         for lane in 0..BLOCK_LANES {
-            new[lane] = (self.reward[lane] + gamma * acc[lane]) / self.divisor[lane];
+            let numerator = self.reward[lane] + gamma * acc[lane];
+            new[lane] = divide_unless_by_one(numerator, self.divisor[lane]);
         }
         new
     }
@@ -1358,7 +1397,7 @@ impl PolicyBlock {
         }
         let r = self.reward.get(lane).copied().unwrap_or(0.0);
         let d = self.divisor.get(lane).copied().unwrap_or(0.0);
-        (r + gamma * acc) / d
+        divide_unless_by_one(r + gamma * acc, d)
     }
 }
 
@@ -1379,9 +1418,9 @@ pub struct PolicyRows {
     /// `held`; a [`PolicyEvaluator`] starts with `held` false.
     policy: [u8; POLICY_ROWS_STATES],
     held: bool,
-    /// The rows are held under another reward than the evaluator's (one resumed by
-    /// [`PolicyEvaluator::resume`]): the next copy compares each state's reward too.
-    reward_unchecked: bool,
+    /// The states whose reward may differ from the one the rows hold (empty but for rows
+    /// resumed by [`PolicyEvaluator::resume`]): the next copy compares their rewards too.
+    reward_changed: Range<usize>,
 }
 
 impl core::fmt::Debug for PolicyRows {
@@ -1408,7 +1447,7 @@ impl PolicyRows {
             len: 0,
             policy: [0; POLICY_ROWS_STATES],
             held: false,
-            reward_unchecked: false,
+            reward_changed: 0..0,
         }
     }
 
@@ -1424,19 +1463,24 @@ impl PolicyRows {
 
     /// Takes `other`'s rows (field by field: a copy in place, not a clone moved in).
     pub(crate) fn copy_from(&mut self, other: &PolicyRows) {
-        self.blocks = other.blocks;
+        // The blocks in use only (25 of 32 at 100 states): the others are never read.
+        let len = other.len.min(POLICY_BLOCKS);
+        if let (Some(to), Some(from)) = (self.blocks.get_mut(..len), other.blocks.get(..len)) {
+            to.copy_from_slice(from);
+        }
         self.len = other.len;
         self.policy = other.policy;
         self.held = other.held;
-        self.reward_unchecked = other.reward_unchecked;
+        self.reward_changed = other.reward_changed.clone();
     }
 
     /// Takes the rows of `evaluation`'s policy (`rewards` holds each state's `width` reward
     /// entries, `pick` the policy's one): every state's when `held` is `None`, else only those
     /// of the states whose action differs from `held` (the policy these rows hold, of the
-    /// same MDP) or whose reward differs in its bits from the one held. False for more than
-    /// [`POLICY_ROWS_STATES`] states, or when a row or reward is missing (validated inputs
-    /// never are).
+    /// same MDP) or, among the states `reward_changed` (those whose reward may differ from
+    /// the one the rows hold), whose reward differs in its bits from the one held. False for
+    /// more than [`POLICY_ROWS_STATES`] states, or when a row or reward is missing (validated
+    /// inputs never are).
     #[inline(never)]
     fn fill<'r>(
         &mut self,
@@ -1445,6 +1489,7 @@ impl PolicyRows {
         width: usize,
         pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
         held: Option<&[u8]>,
+        reward_changed: Range<usize>,
     ) -> bool {
         let states = evaluation.policy.len();
         if states > POLICY_ROWS_STATES {
@@ -1459,7 +1504,28 @@ impl PolicyRows {
             .zip(rewards.chunks_exact(width.max(1)));
         // The blocks written, to look for reads within them afterwards.
         let mut touched = [false; POLICY_BLOCKS];
-        for (x, (&action, r)) in lanes.enumerate() {
+        let mut lanes = lanes.enumerate();
+        while let Some((x, (&action, r))) = lanes.next() {
+            // A run of states of the held actions, none of whose rewards can have changed:
+            // all held (the common case), told by one compare of their actions.
+            if x % HELD_RUN == 0
+                && let Some(held) = held
+                && (reward_changed.end <= x || x + HELD_RUN <= reward_changed.start)
+                && let (Some(now), Some(then)) = (
+                    evaluation.policy.get(x..x + HELD_RUN),
+                    held.get(x..x + HELD_RUN),
+                )
+                && now == then
+            {
+                lanes.nth(HELD_RUN - 2);
+                continue;
+            }
+            // The held action, and a reward that cannot have changed: the held row (told
+            // without the block's place).
+            let kept_action = held.is_some_and(|held| held.get(x) == Some(&action));
+            if kept_action && !reward_changed.contains(&x) {
+                continue;
+            }
             let (b, lane) = (
                 (x % 2) * even_blocks + (x / 2) / BLOCK_LANES,
                 (x / 2) % BLOCK_LANES,
@@ -1469,9 +1535,7 @@ impl PolicyRows {
                 return false;
             };
             let held_reward = block.reward.get(lane).map(|r| r.to_bits());
-            if held.is_some_and(|held| held.get(x) == Some(&action))
-                && held_reward == Some(reward.to_bits())
-            {
+            if kept_action && held_reward == Some(reward.to_bits()) {
                 continue;
             }
             let at = x * a_n + a;
@@ -1610,7 +1674,22 @@ impl<V: Values + ?Sized> PolicySweep<'_, V> {
 /// the divisor is at least `1 - gamma > 0`.
 #[inline(always)]
 fn self_solved(r: f32, gamma: f32, off_self: f32, stay: f32) -> f32 {
-    (r + gamma * off_self) / stay_divisor(gamma, stay)
+    divide_unless_by_one(r + gamma * off_self, stay_divisor(gamma, stay))
+}
+
+/// `numerator / divisor`, without the division when `divisor` is exactly 1 (the
+/// [`stay_divisor`] of a state without a self-loop: a grid world's interior). IEEE division by
+/// 1 is exact, so the result is the division's to the bit; what the branch saves is the
+/// divider's latency (about 10 cycles on the host, 14 on the Cortex-M4F) on the chain of
+/// Gauss-Seidel reads, where each state waits on its north neighbour's new value: the
+/// PolicyWalk bench runs about 1.07x as fast with it (README, Benchmarks).
+#[inline(always)]
+fn divide_unless_by_one(numerator: f32, divisor: f32) -> f32 {
+    if divisor == 1.0 {
+        numerator
+    } else {
+        numerator / divisor
+    }
 }
 
 /// `1 - gamma min(stay, 1)`, the divisor of [`self_solved`]: exactly 1 without a self-loop,
@@ -1727,6 +1806,95 @@ mod tests {
         let exponent = ((bits >> 1) & 0x1f) as i32 - 16;
         let sign = if bits & 1 == 0 { 1.0 } else { -1.0 };
         sign * mantissa * libm::exp2f(exponent as f32)
+    }
+
+    /// The largest magnitude taken in lanes is the state-by-state loop's, and the checks of
+    /// values and actions taken without an exit at each entry name the first entry at fault:
+    /// random lengths (every remainder of the lanes), NaN, infinities and signed zeros at
+    /// random places.
+    #[test]
+    fn the_scans_in_lanes_give_the_loops_results() {
+        fn sequential(v: &[f32]) -> f32 {
+            let mut m = 0.0f32;
+            for x in v {
+                if x.abs() > m {
+                    m = x.abs();
+                }
+            }
+            m
+        }
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        let odd = [
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -0.0,
+            0.0,
+            f32::MAX,
+        ];
+        for _ in 0..3_000 {
+            let len = (rng.next_u32() % 40) as usize;
+            let mut v = [0.0f32; 40];
+            let mut policy = [0u8; 40];
+            for (x, a) in v.iter_mut().zip(&mut policy) {
+                *x = spread(&mut rng);
+                *a = (rng.next_u32() % 4) as u8;
+            }
+            for _ in 0..rng.next_u32() % 3 {
+                let at = (rng.next_u32() % 40) as usize;
+                v[at] = odd[(rng.next_u32() % 6) as usize];
+                policy[at] = 4 + (rng.next_u32() % 3) as u8;
+            }
+            let (v, policy) = (&v[..len], &policy[..len]);
+            assert_eq!(max_abs(v).to_bits(), sequential(v).to_bits(), "{v:?}");
+            let cells: [Cell<f32>; 40] =
+                core::array::from_fn(|i| Cell::new(*v.get(i).unwrap_or(&0.0)));
+            assert_eq!(
+                max_abs_cells(&cells[..len]).to_bits(),
+                sequential(v).to_bits()
+            );
+            let first_bad = v.iter().position(|x| !x.is_finite());
+            match crate::error::check_finite(Field::Values, v) {
+                Ok(()) => assert_eq!(first_bad, None),
+                Err(Error::NotFinite { at, .. }) => assert_eq!(Some(at), first_bad),
+                Err(e) => panic!("{e:?}"),
+            }
+            let first_out = policy.iter().position(|&a| a >= 4);
+            match check_actions(policy, 4) {
+                Ok(()) => assert_eq!(first_out, None),
+                Err(Error::Index { at, value, .. }) => {
+                    assert_eq!((Some(at), value), (first_out, policy[at] as usize))
+                }
+                Err(e) => panic!("{e:?}"),
+            }
+        }
+    }
+
+    /// Skipping a division by exactly 1 gives the division's bits: every finite or infinite
+    /// numerator (random bit patterns, zeros of both signs, subnormals, the extremes) over 1
+    /// and over the divisors of states with a self-loop, which are divided.
+    #[test]
+    fn a_division_by_one_is_skipped_with_the_bits_of_the_division() {
+        let special = [
+            0.0,
+            -0.0,
+            f32::MIN_POSITIVE,
+            -f32::MIN_POSITIVE / 8.0,
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            1.0,
+            -1.0,
+        ];
+        for divisor in [1.0, 1.0 - 0.95 * 0.925, 1.0 - 0.95 * 0.05, 0.05, 2.0] {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(31);
+            let random = core::iter::repeat_with(|| f32::from_bits(rng.next_u32())).take(20_000);
+            for n in special.into_iter().chain(random.filter(|n| !n.is_nan())) {
+                let got = divide_unless_by_one(n, divisor);
+                assert_eq!(got.to_bits(), (n / divisor).to_bits(), "{n:e} / {divisor}");
+            }
+        }
     }
 
     /// [`ValuesScale`] stays above `max |V|` through sweeps that move the values in any
@@ -1917,7 +2085,14 @@ mod tests {
                 policy: &policy[..n],
             };
             let mut blocks = PolicyRows::new();
-            assert!(blocks.fill(evaluation, reward.values(), 1, &|r, _| r.first(), None));
+            assert!(blocks.fill(
+                evaluation,
+                reward.values(),
+                1,
+                &|r, _| r.first(),
+                None,
+                0..0
+            ));
             let filled = &blocks.blocks[..blocks.len];
             assert_eq!(filled.len(), 2 * (n / 2).div_ceil(BLOCK_LANES), "{w}x{h}");
             let states: usize = filled.iter().map(|b| usize::from(b.lanes)).sum();
@@ -2172,10 +2347,13 @@ mod tests {
             let mut rows = PolicyRows::new();
             rows.copy_from(&filled);
             assert!(rows.is_held() && rows.policy == filled.policy && rows.len == filled.len);
-            for (reward, policy) in [(&after, &first), (&after, &second), (&before, &second)] {
-                let reward = reward_of(&mdp, &reward[..len], state_action);
+            let mut held = &before;
+            for (now, policy) in [(&after, &first), (&after, &second), (&before, &second)] {
+                let reward = reward_of(&mdp, &now[..len], state_action);
+                let changed = changed_states(&reward, &held[..len], 4);
+                held = now;
                 let (mut kept, mut fresh) = (values, values);
-                let a = PolicyEvaluator::resume(&mdp, reward, &mut rows)
+                let a = PolicyEvaluator::resume(&mdp, reward, &mut rows, changed)
                     .evaluate(policy, &mut kept, SolveOptions::DEFAULT)
                     .unwrap();
                 let b = evaluate_policy(&mdp, reward, policy, &mut fresh, SolveOptions::DEFAULT);

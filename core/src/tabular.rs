@@ -280,7 +280,9 @@ impl<M: RewardModel> Problem<'_, M> {
         let mut evaluator = match (ws.rows.as_deref_mut(), near.rows.as_deref()) {
             (Some(rows), Some(near_rows)) if own && near_rows.is_held() => {
                 rows.copy_from(near_rows);
-                solve::PolicyEvaluator::resume(&mdp, reward, rows)
+                let near_reward = near.reward.get(..len).unwrap_or(&[]);
+                let changed = solve::changed_states(&reward, near_reward, a_n);
+                solve::PolicyEvaluator::resume(&mdp, reward, rows, changed)
             }
             (Some(rows), _) => solve::PolicyEvaluator::new(&mdp, reward, rows),
             (None, _) => {
