@@ -11,7 +11,8 @@
 //!    odd ones) warm-started from the caller's values, stopped by a certified error bound
 //!    (its status is true: converged, precision floor or iteration limit), `Q*`, the greedy
 //!    policy (ties to the lowest action), policy evaluation (Gauss-Seidel in the same order,
-//!    each state's self-loop solved within its update; a [`solve::PolicyEvaluator`] keeps a
+//!    each state's self-loop solved within its update, without the division where there is
+//!    none; a [`solve::PolicyEvaluator`] keeps a
 //!    small MDP's rows under the policy in the caller's [`solve::PolicyRows`] from one
 //!    evaluation to the next), the policy error.
 //! 3. **The expert model** ([`likelihood`], eq. 2): the [`BoltzmannPolicy`] of `Q*` with

@@ -947,7 +947,7 @@ pub(crate) fn check_actions(policy: &[u8], a_n: usize) -> Result<(), Error> {
     // The largest action first, without an exit at each entry (vector code on the host), the
     // position only when one is out of range.
     let largest = policy.iter().fold(0u8, |m, &a| m.max(a));
-    if (largest as usize) < a_n || policy.is_empty() {
+    if (largest as usize) < a_n {
         return Ok(());
     }
     if let Some(at) = policy.iter().position(|&a| a as usize >= a_n) {
@@ -1290,10 +1290,6 @@ impl PaddedEvaluation<'_> {
     }
 }
 
-/// The states [`PolicyRows::fill`] passes over at once when their actions are the held ones
-/// and their rewards cannot have changed.
-const HELD_RUN: usize = 16;
-
 /// The state count up to which policy evaluation copies each state's row under the policy
 /// into a [`PolicyRows`] (4 KiB of stack), once an evaluation.
 pub const POLICY_ROWS_STATES: usize = 128;
@@ -1504,24 +1500,9 @@ impl PolicyRows {
             .zip(rewards.chunks_exact(width.max(1)));
         // The blocks written, to look for reads within them afterwards.
         let mut touched = [false; POLICY_BLOCKS];
-        let mut lanes = lanes.enumerate();
-        while let Some((x, (&action, r))) = lanes.next() {
-            // A run of states of the held actions, none of whose rewards can have changed:
-            // all held (the common case), told by one compare of their actions.
-            if x % HELD_RUN == 0
-                && let Some(held) = held
-                && (reward_changed.end <= x || x + HELD_RUN <= reward_changed.start)
-                && let (Some(now), Some(then)) = (
-                    evaluation.policy.get(x..x + HELD_RUN),
-                    held.get(x..x + HELD_RUN),
-                )
-                && now == then
-            {
-                lanes.nth(HELD_RUN - 2);
-                continue;
-            }
-            // The held action, and a reward that cannot have changed: the held row (told
-            // without the block's place).
+        for (x, (&action, r)) in lanes.enumerate() {
+            // The held action, and a reward that cannot have changed: the held row (the
+            // common case, told without the block's place).
             let kept_action = held.is_some_and(|held| held.get(x) == Some(&action));
             if kept_action && !reward_changed.contains(&x) {
                 continue;
