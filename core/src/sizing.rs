@@ -49,6 +49,9 @@
 //! assert!((30_000..31_500).contains(&PLAN.learner_bytes()));
 //! assert_eq!(PLAN.padded_transitions_bytes(), 64 * 4 * 4 * 6 + 8);
 //! assert!((7_000..7_300).contains(&PLAN.transitions_bytes()));
+//! // 4.2 KiB a workspace for rows lent to it (an Algorithm 1 loop lends two); none past
+//! // 128 states, where policy evaluation does not copy the rows.
+//! assert!((4_200..4_400).contains(&PLAN.policy_rows_bytes()));
 //! # summary[0] = 1.0;
 //! ```
 
@@ -270,6 +273,21 @@ impl LoopSizing {
             arrays.saturating_add(2 * size_of::<usize>()),
             align_of::<usize>(),
         )
+    }
+
+    /// One [`PolicyRows`](crate::solve::PolicyRows), the rows a workspace may be lent
+    /// ([`WorkspaceMut::with_policy_rows`]) so that PolicyWalk's proposals recopy only the
+    /// rows of the states whose action or reward changed: `size_of::<PolicyRows>()` up to
+    /// [`POLICY_ROWS_STATES`](crate::solve::POLICY_ROWS_STATES) states, 0 past that (policy
+    /// evaluation then reads the rows where they are, and lent rows stay unused). Not in
+    /// [`learner_bytes`](Self::learner_bytes): lending is optional, and an Algorithm 1 loop
+    /// that lends its two workspaces rows needs twice this on top.
+    pub const fn policy_rows_bytes(&self) -> usize {
+        if self.states <= crate::solve::POLICY_ROWS_STATES {
+            size_of::<crate::solve::PolicyRows>()
+        } else {
+            0
+        }
     }
 
     // --- Totals. ---

@@ -146,6 +146,10 @@ macro_rules! plan_test {
                     PLAN.value_losses_bytes(),
                     size_of::<[f32; PLAN.value_loss_samples * S]>()
                 );
+                assert_eq!(
+                    PLAN.policy_rows_bytes(),
+                    size_of::<active_irl_core::solve::PolicyRows>()
+                );
                 assert_eq!(PLAN.learner_bytes(), size_of::<Memory>());
                 assert_eq!(
                     PLAN.total_bytes(),
@@ -217,6 +221,20 @@ fn target_policy<W: World>(world: &W, mdp: &Mdp<'_>, goal: &[f32], policy: &mut 
     let reward = active_irl_core::Reward::state(mdp, goal).unwrap();
     solve::value_iteration(mdp, reward, &mut v, &mut q, SolveOptions::DEFAULT).unwrap();
     solve::greedy_policy(&q, a, policy).unwrap();
+}
+
+/// The rows a workspace may be lent are planned up to `POLICY_ROWS_STATES` states, and none
+/// past it, where policy evaluation does not copy them.
+#[test]
+fn policy_rows_are_planned_up_to_the_states_they_hold() {
+    use active_irl_core::solve::{POLICY_ROWS_STATES, PolicyRows};
+    let plan = |s: usize| LoopSizing::new(s, 4, s * 4 * MAX_SUCCESSORS, s, 16);
+    for s in [1, 64, POLICY_ROWS_STATES] {
+        assert_eq!(plan(s).policy_rows_bytes(), size_of::<PolicyRows>(), "{s}");
+    }
+    for s in [POLICY_ROWS_STATES + 1, 256] {
+        assert_eq!(plan(s).policy_rows_bytes(), 0, "{s}");
+    }
 }
 
 #[test]
