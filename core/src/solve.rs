@@ -1663,7 +1663,7 @@ fn self_solved(r: f32, gamma: f32, off_self: f32, stay: f32) -> f32 {
 /// 1 is exact, so the result is the division's to the bit; what the branch saves is the
 /// divider's latency (about 10 cycles on the host, 14 on the Cortex-M4F) on the chain of
 /// Gauss-Seidel reads, where each state waits on its north neighbour's new value: the
-/// PolicyWalk bench runs about 1.07x as fast with it (README, Benchmarks).
+/// PolicyWalk bench runs about 1.05x as fast with it (README, Benchmarks).
 #[inline(always)]
 fn divide_unless_by_one(numerator: f32, divisor: f32) -> f32 {
     if divisor == 1.0 {
