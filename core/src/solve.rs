@@ -836,7 +836,8 @@ pub fn q_from_values(
 /// rows from `near_q` (the same sums of the same numbers); the states from the first to the
 /// last one whose reward changed are backed up. The result has the bits of
 /// [`q_from_values`]. PolicyWalk's proposal changes one parameter: for a tabular state
-/// reward, one state's rows.
+/// reward, one state's rows. Returns the states backed up (empty when no reward changed):
+/// outside them the reward is `near_reward`'s, to the bit.
 pub fn q_from_values_near(
     mdp: &Mdp<'_>,
     reward: Reward<'_>,
@@ -844,7 +845,7 @@ pub fn q_from_values_near(
     q: &mut [f32],
     near_reward: &[f32],
     near_q: &[f32],
-) -> Result<(), Error> {
+) -> Result<Range<usize>, Error> {
     let (s, a_n) = (mdp.num_states(), mdp.num_actions());
     let r = reward.values();
     check_len(Field::Reward, r, reward.kind().len(s, a_n))?;
@@ -857,9 +858,9 @@ pub fn q_from_values_near(
     // Every state backed up in the range gets the bits it had, changed or not.
     let changed = changed_states(&reward, near_reward, a_n);
     if !changed.is_empty() {
-        backup_q_of(mdp, &reward, values, q, changed);
+        backup_q_of(mdp, &reward, values, q, changed.clone());
     }
-    Ok(())
+    Ok(changed)
 }
 
 /// The states from the first to the last one with a reward entry that differs in its bits
@@ -2265,8 +2266,15 @@ mod tests {
                     let reward = reward_of(mdp, &now[..len], state_action);
                     q_from_values(mdp, reward, &values, &mut full[..100 * a_n]).unwrap();
                     let (q, near_q) = (&mut known[..100 * a_n], &near_q[..100 * a_n]);
-                    q_from_values_near(mdp, reward, &values, q, near, near_q).unwrap();
+                    let backed_up = q_from_values_near(mdp, reward, &values, q, near, near_q);
                     let what = (a_n, state_action, changed);
+                    // The states from the first to the last changed one.
+                    let expected = match changed {
+                        [] => 0..0,
+                        [first, .., last] => *first..last + 1,
+                        [only] => *only..only + 1,
+                    };
+                    assert_eq!(backed_up, Ok(expected), "{what:?}");
                     assert_eq!(full.map(f32::to_bits), known.map(f32::to_bits), "{what:?}");
                     // The changed states' rows did change: the test sees a stale copy.
                     for &x in changed {
@@ -2283,7 +2291,11 @@ mod tests {
                 let (q, near_q) = (&mut known[..100 * a_n], &near_q[..100 * a_n]);
                 let short = &near[..len - 1];
                 assert!(q_from_values_near(mdp, reward, &values, q, short, near_q).is_err());
-                q_from_values_near(mdp, reward, &values, q, near, near_q).unwrap();
+                let backed_up = q_from_values_near(mdp, reward, &values, q, near, near_q);
+                // The states from the first to the last one with a nonzero entry (doubled):
+                // a state reward is 0 at states 0 and 99.
+                let expected = if state_action { 0..100 } else { 1..99 };
+                assert_eq!(backed_up, Ok(expected), "{len}");
                 assert_eq!(full.map(f32::to_bits), known.map(f32::to_bits));
             }
         }

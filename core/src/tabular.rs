@@ -258,14 +258,16 @@ impl<M: RewardModel> Problem<'_, M> {
             tolerance: options.tolerance * LOOSE_EVALUATION,
             ..options
         };
-        if own {
+        // The states whose reward changed from `near`'s (all when `near` is not own).
+        let reward_changed = if own {
             // `near.q` is the backup of `near.values` (copied into `ws.values`) under
             // `near`'s reward: every solve ends with that backup.
             let near_reward = near.reward.get(..len).unwrap_or(&[]);
-            solve::q_from_values_near(&mdp, reward, ws.values, ws.q, near_reward, near.q)?;
+            solve::q_from_values_near(&mdp, reward, ws.values, ws.q, near_reward, near.q)?
         } else {
             solve::q_from_values(&mdp, reward, ws.values, ws.q)?;
-        }
+            0..self.mdp.num_states()
+        };
         let mut improved = !solve::is_greedy(ws.q, a_n, ws.policy);
         if improved {
             solve::greedy_policy(ws.q, a_n, ws.policy)?;
@@ -280,9 +282,7 @@ impl<M: RewardModel> Problem<'_, M> {
         let mut evaluator = match (ws.rows.as_deref_mut(), near.rows.as_deref()) {
             (Some(rows), Some(near_rows)) if own && near_rows.is_held() => {
                 rows.copy_from(near_rows);
-                let near_reward = near.reward.get(..len).unwrap_or(&[]);
-                let changed = solve::changed_states(&reward, near_reward, a_n);
-                solve::PolicyEvaluator::resume(&mdp, reward, rows, changed)
+                solve::PolicyEvaluator::resume(&mdp, reward, rows, reward_changed)
             }
             (Some(rows), _) => solve::PolicyEvaluator::new(&mdp, reward, rows),
             (None, _) => {
