@@ -15,16 +15,16 @@
 use heapless::vec::VecView;
 use rand_core::Rng;
 
-use crate::entropy::PosteriorSummary;
+use crate::boltzmann::BoltzmannPolicy;
 use crate::error::{Error, Field, check_finite, check_len};
-use crate::likelihood::BoltzmannPolicy;
+use crate::likelihood::{Cost, LikelihoodGradient, LogPosterior, Prior};
 use crate::mdp::{Demonstration, Pair};
 use crate::observe::Observer;
 use crate::posterior::{self, Estimate, Inference, PosteriorBuffers, Sampling};
-use crate::problem::{Cost, LikelihoodGradient, Posterior, Prior};
 use crate::query::{Criterion, PosteriorView};
 use crate::random;
 use crate::solve;
+use crate::summary::PosteriorSummary;
 
 /// The oracle: answers a state with the action it would take there. It may fail (a timeout,
 /// a broken link, a closed terminal) with its own error type, which reaches the caller of
@@ -236,7 +236,7 @@ where
         let (s, a) = (self.likelihood.num_states(), self.likelihood.num_actions());
         let b = &mut self.buffers;
         let demo = Demonstration::with_dims(s, a, b.demonstration.as_slice())?;
-        let target = Posterior::new_checked(&self.likelihood, &self.prior, demo)?;
+        let target = LogPosterior::new_checked(&self.likelihood, &self.prior, demo)?;
         let sampling = if self.criterion.uses_posterior() {
             Sampling::Full
         } else {

@@ -15,11 +15,11 @@
 //!    none; a [`solve::PolicyEvaluator`] keeps a
 //!    small MDP's rows under the policy in the caller's [`solve::PolicyRows`] from one
 //!    evaluation to the next), the policy error.
-//! 3. **The expert model** ([`likelihood`], eq. 2): the [`BoltzmannPolicy`] of `Q*` with
+//! 3. **The expert model** ([`boltzmann`], eq. 2): the [`BoltzmannPolicy`] of `Q*` with
 //!    confidence `eta`, in log space, and the log-likelihood of a demonstration.
-//! 4. **The extension points** ([`problem`], [`prior`]): a [`Likelihood`] with its
-//!    [`LikelihoodGradient`], a [`Prior`], and the unnormalised [`Posterior`] (eq. 4) that
-//!    ties them to a demonstration. The tabular MDP's likelihood is [`Problem`] ([`tabular`]:
+//! 4. **The extension points** ([`likelihood`], [`prior`]): a [`Likelihood`] with its
+//!    [`LikelihoodGradient`], a [`Prior`], and the unnormalised [`LogPosterior`] (eq. 4) that
+//!    ties them to a demonstration. The tabular MDP's likelihood is [`TabularLikelihood`] ([`tabular`]:
 //!    an MDP, a reward model of [`model`] ([`Tabular`], [`Linear`], [`Quadratic`],
 //!    [`GaussianBumps`]) and `eta`); its gradient (eqs. 6-8, [`gradient`]) solves the adjoint
 //!    system `T^T mu = d` over the sparse transitions instead of forming `T^-1`. The priors
@@ -35,8 +35,8 @@
 //!    its copy of the policy's rows) or the fixed-size [`sampler::LocalSampler`] around the
 //!    MAP (Algorithm 2), each a `step()` plus a loop; [`posterior::estimate`] is the one posterior step that
 //!    every caller runs, with a [`Cost`] record of what it spent.
-//! 7. **The query criterion** ([`entropy`], [`query`], eqs. 10-11):
-//!    [`entropy::PosteriorSummary`] streams the samples into histograms of `pi(x, a)` and
+//! 7. **The query criterion** ([`summary`], [`query`], eqs. 10-11):
+//!    [`summary::PosteriorSummary`] streams the samples into histograms of `pi(x, a)` and
 //!    gives `Hbar(x)`, the mean policy (eq. 3) and its variance; a [`query::Criterion`]
 //!    ([`query::Entropy`], the paper's; [`query::Random`], the baseline;
 //!    [`query::InformationGain`], [`query::ValueAtRisk`], [`query::Variance`],
@@ -56,7 +56,7 @@
 //!
 //! ```
 //! use active_irl_core::worlds::{Chain, World};
-//! use active_irl_core::{Demonstration, Mdp, Pair, Problem, RewardKind, Tabular, Transitions, WorkspaceMut};
+//! use active_irl_core::{Demonstration, Mdp, Pair, TabularLikelihood, RewardKind, Tabular, Transitions, WorkspaceMut};
 //!
 //! // A 3-state chain (moves L/R, walls at the ends), built into caller buffers.
 //! let chain = Chain::new_checked(3)?;
@@ -67,7 +67,7 @@
 //! // The expert went right twice; the reward is tabular over the states.
 //! let pairs = [Pair { state: 0, action: 1 }, Pair { state: 1, action: 1 }];
 //! let demo = Demonstration::new_checked(&mdp, &pairs)?;
-//! let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, 3, 2), 2.0)?;
+//! let problem = TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, 3, 2), 2.0)?;
 //!
 //! let mut floats = [0f32; WorkspaceMut::f32_len(3, 2)];
 //! let mut bytes = [0u8; WorkspaceMut::u8_len(3)];
@@ -86,7 +86,7 @@
 #![cfg_attr(docsrs, feature(doc_cfg))]
 
 pub mod active;
-pub mod entropy;
+pub mod boltzmann;
 pub mod error;
 pub mod gradient;
 #[cfg(feature = "embedded-hal")]
@@ -100,24 +100,24 @@ pub mod model;
 pub mod observe;
 pub mod posterior;
 pub mod prior;
-pub mod problem;
 pub mod query;
 pub mod random;
 pub mod sampler;
 pub mod sizing;
 pub mod solve;
+pub mod summary;
 pub mod tabular;
 pub mod workspace;
 pub mod worlds;
 
+pub use boltzmann::BoltzmannPolicy;
 pub use error::{Error, Field};
-pub use likelihood::BoltzmannPolicy;
+pub use likelihood::{Cost, Likelihood, LikelihoodGradient, LogPosterior, OwnSolution};
 pub use map::{MapOptions, MapState, MapStatus};
 pub use mdp::{Demonstration, Mdp, Pair, Reward, RewardKind, TransitionStorage, Transitions};
 pub use model::{GaussianBumps, Linear, Quadratic, RewardModel, Tabular};
 pub use observe::Observer;
 pub use prior::{BoxPrior, GaussianPrior, GmrfPrior, Neighbours, PerParameter, Prior};
-pub use problem::{Cost, Likelihood, LikelihoodGradient, OwnSolution, Posterior};
 pub use solve::{SolveOptions, SolveReport, SolveStatus};
-pub use tabular::{Evaluation, Problem};
+pub use tabular::{Evaluation, TabularLikelihood};
 pub use workspace::{Workspace, WorkspaceMut};

@@ -1,273 +1,326 @@
-//! The Boltzmann expert model (paper eq. 2) and the likelihood of a demonstration.
+//! The extension points of the inference: a [`Likelihood`] (with its [`LikelihoodGradient`]),
+//! a [`Prior`], and the unnormalised [`LogPosterior`] that ties them to a demonstration
+//! (paper eq. 4: `P(r | D) ∝ L_r(D) P(r)`), in the spirit of argmin's `CostFunction` and
+//! `Gradient`.
 //!
-//! `L_r(x, a) = exp(eta Q*(x,a) - logsumexp_b eta Q*(x,b))`, computed in log space from the
-//! differences `Q*(x,b) - max_c Q*(x,c)` so that it stays finite and exact for `eta = 500`
-//! and `|Q| = 1000`.
+//! The MAP ([`crate::map`]), the samplers ([`crate::sampler`]), the posterior step
+//! ([`crate::posterior`]) and the active loop ([`crate::active`]) are generic over these
+//! traits, so a new model of the expert (the tabular MDP of [`crate::TabularLikelihood`], the puddle
+//! world's fitted Q-iteration in the host, ...) or a new prior is one `impl`, never a copy of
+//! a sampler.
+//!
+//! A likelihood keeps each solution in caller memory of a type `W` of its choice (for the
+//! tabular MDP, a [`crate::WorkspaceMut`]): the reward, `Q`, the greedy and Boltzmann
+//! policies, and the warm starts of the next solve. Every solve returns a [`Cost`] record, so
+//! that "MDP solves" means one thing everywhere.
 
-use crate::error::{Error, Field, check_len};
-use crate::math;
-use crate::mdp::{Demonstration, MAX_ACTIONS};
+use core::ops::{Add, AddAssign};
 
-/// The Boltzmann (softmax) policy of a `Q` table with confidence `eta`.
-#[derive(Clone, Copy, Debug)]
-pub struct BoltzmannPolicy<'a> {
-    q: &'a [f32],
-    num_actions: usize,
-    eta: f32,
+use crate::error::Error;
+use crate::mdp::Demonstration;
+pub use crate::prior::Prior;
+
+/// What a computation spent, counted apart by kind.
+///
+/// `solves` is the paper's "MDP solves": one per reward `theta` solved for, whatever the
+/// method (value iteration, warm policy iteration, fitted Q-iteration). The other fields
+/// break that work down.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Cost {
+    /// Rewards solved for: one per point `theta` (a MAP trial, a sample, a proposal).
+    pub solves: u32,
+    /// Solves (or parts of one) by value iteration.
+    pub value_iterations: u32,
+    /// Bellman sweeps of those value iterations.
+    pub value_sweeps: u64,
+    /// Policy evaluations (inside warm policy iteration).
+    pub policy_evaluations: u32,
+    /// Sweeps of those policy evaluations.
+    pub evaluation_sweeps: u64,
+    /// Solves whose warm-start policy was no longer greedy (a policy improvement was
+    /// needed).
+    pub policy_improvements: u32,
+    /// Gradients (one adjoint solve each).
+    pub gradients: u32,
+    /// Iterations of those adjoint solves.
+    pub adjoint_iterations: u64,
+    /// MAP line-search trial points (each is also one of the `solves`).
+    pub line_search_trials: u32,
+    /// Iterative solves (value iteration, policy evaluation, adjoint) that stopped at their
+    /// iteration limit rather than with a certificate.
+    pub iteration_limits: u32,
 }
 
-impl<'a> BoltzmannPolicy<'a> {
-    /// Checks `q.len()` is a non-zero multiple of `num_actions`, `q` finite and `eta >= 0`
-    /// finite.
-    pub fn new_checked(q: &'a [f32], num_actions: usize, eta: f32) -> Result<Self, Error> {
-        if num_actions == 0 || num_actions > MAX_ACTIONS {
-            return Err(Error::Count {
-                field: Field::NumActions,
-                min: 1,
-                max: MAX_ACTIONS,
-                got: num_actions,
-            });
+impl Cost {
+    /// One solve by value iteration of `sweeps` sweeps.
+    pub const fn value_iteration(sweeps: u32) -> Cost {
+        Cost {
+            solves: 1,
+            value_iterations: 1,
+            value_sweeps: sweeps as u64,
+            ..Cost::ZERO
         }
-        if q.is_empty() || !q.len().is_multiple_of(num_actions) {
-            let rows = (q.len() / num_actions).max(1);
-            return Err(Error::Shape {
-                field: Field::Q,
-                expected: rows * num_actions,
-                got: q.len(),
-            });
-        }
-        crate::error::check_finite(Field::Q, q)?;
-        check_eta(eta)?;
-        Ok(BoltzmannPolicy {
-            q,
-            num_actions,
-            eta,
+    }
+
+    /// Nothing spent.
+    pub const ZERO: Cost = Cost {
+        solves: 0,
+        value_iterations: 0,
+        value_sweeps: 0,
+        policy_evaluations: 0,
+        evaluation_sweeps: 0,
+        policy_improvements: 0,
+        gradients: 0,
+        adjoint_iterations: 0,
+        line_search_trials: 0,
+        iteration_limits: 0,
+    };
+}
+
+impl AddAssign for Cost {
+    fn add_assign(&mut self, o: Cost) {
+        self.solves = self.solves.saturating_add(o.solves);
+        self.value_iterations = self.value_iterations.saturating_add(o.value_iterations);
+        self.value_sweeps = self.value_sweeps.saturating_add(o.value_sweeps);
+        self.policy_evaluations = self.policy_evaluations.saturating_add(o.policy_evaluations);
+        self.evaluation_sweeps = self.evaluation_sweeps.saturating_add(o.evaluation_sweeps);
+        self.policy_improvements = self
+            .policy_improvements
+            .saturating_add(o.policy_improvements);
+        self.gradients = self.gradients.saturating_add(o.gradients);
+        self.adjoint_iterations = self.adjoint_iterations.saturating_add(o.adjoint_iterations);
+        self.line_search_trials = self.line_search_trials.saturating_add(o.line_search_trials);
+        self.iteration_limits = self.iteration_limits.saturating_add(o.iteration_limits);
+    }
+}
+
+impl Add for Cost {
+    type Output = Cost;
+    fn add(mut self, o: Cost) -> Cost {
+        self += o;
+        self
+    }
+}
+
+/// A solution a [`Likelihood`] made itself ([`Likelihood::solve`] or a `solve_near` of the
+/// same likelihood, which succeeded) and that nothing changed since: what
+/// [`Likelihood::solve_near_own`] may rely on. Only the core makes one: PolicyWalk's current
+/// state, which the chain holds by `&mut` from the solve that made it.
+#[derive(Debug)]
+pub struct OwnSolution<'a, W: ?Sized> {
+    solution: &'a W,
+}
+
+// Not derived: the derive would ask `W: Clone`.
+impl<W: ?Sized> Clone for OwnSolution<'_, W> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<W: ?Sized> Copy for OwnSolution<'_, W> {}
+
+impl<'a, W: ?Sized> OwnSolution<'a, W> {
+    /// `solution`, which the caller made with the likelihood it is handed to.
+    pub(crate) fn new(solution: &'a W) -> Self {
+        OwnSolution { solution }
+    }
+
+    /// The solution.
+    pub fn get(self) -> &'a W {
+        self.solution
+    }
+}
+
+/// The expert model `L_theta(D)` (paper eq. 2 for the tabular MDP): solve at a reward
+/// parameter `theta`, then the log-likelihood of a demonstration, the Boltzmann policy and the
+/// reward of that solution.
+///
+/// `W` is the caller's memory of one solution (for the tabular MDP, a
+/// [`crate::WorkspaceMut`]); it also carries the warm start of the next solve. Every method
+/// checks its inputs and returns an [`Error`] rather than panicking; the checks of `W` and
+/// of a [`Demonstration`] are `O(1)` (both were validated when they were made).
+pub trait Likelihood<W: ?Sized> {
+    /// `P`, the number of reward parameters.
+    fn num_params(&self) -> usize;
+    /// The states of the policy the demonstration is about.
+    fn num_states(&self) -> usize;
+    /// Its actions.
+    fn num_actions(&self) -> usize;
+    /// The length of the reward vector a solution holds (what a posterior summary averages;
+    /// 0 when the model has none to report).
+    fn reward_len(&self) -> usize;
+    /// Checks that `solution` was made for this likelihood's dimensions.
+    fn check_solution(&self, solution: &W) -> Result<(), Error>;
+    /// Solves at `theta` into `solution`, warm-started from what `solution` holds.
+    fn solve(&self, theta: &[f32], solution: &mut W) -> Result<Cost, Error>;
+    /// Solves at `theta` into `solution`, warm-started from `near`, the solution of a nearby
+    /// `theta` (PolicyWalk's current state). The default ignores `near` and calls
+    /// [`solve`](Self::solve).
+    fn solve_near(&self, theta: &[f32], near: &W, solution: &mut W) -> Result<Cost, Error> {
+        let _ = near;
+        self.solve(theta, solution)
+    }
+    /// [`solve_near`](Self::solve_near) from a solution this likelihood made itself, so a
+    /// model may reuse what it knows such a solution holds (the tabular MDP: `near`'s `Q` of
+    /// the states whose reward did not change, and its copy of the policy's rows). The result
+    /// must be `solve_near`'s, bit for bit; the default calls it.
+    fn solve_near_own(
+        &self,
+        theta: &[f32],
+        near: OwnSolution<'_, W>,
+        solution: &mut W,
+    ) -> Result<Cost, Error> {
+        self.solve_near(theta, near.get(), solution)
+    }
+    /// `ln L(D)` of the demonstration under `solution`.
+    fn log_likelihood(&self, solution: &W, demo: &Demonstration<'_>) -> Result<f32, Error>;
+    /// Writes the Boltzmann policy `L(x, a)` of `solution` (`S A` numbers, row-major).
+    fn write_policy(&self, solution: &W, out: &mut [f32]) -> Result<(), Error>;
+    /// The reward of `solution` (`reward_len` numbers).
+    fn reward<'s>(&self, solution: &'s W) -> &'s [f32];
+    /// The greedy policy of `solution` (`S` actions).
+    fn greedy_policy<'s>(&self, solution: &'s W) -> &'s [u8];
+    /// The action values `Q(x, a)` of `solution` (`S A`, row-major), when the model has them
+    /// (what the value-at-risk criterion needs); the default has none.
+    fn q_values<'s>(&self, solution: &'s W) -> Option<&'s [f32]> {
+        let _ = solution;
+        None
+    }
+}
+
+/// The gradient `dLogLik/dtheta` of a [`Likelihood`] (paper eqs. 6-8 for the tabular MDP).
+pub trait LikelihoodGradient<W: ?Sized>: Likelihood<W> {
+    /// The gradient at `solution`, which must hold the solve at the same `theta`; written
+    /// into `grad` (length `P`).
+    fn gradient(
+        &self,
+        theta: &[f32],
+        solution: &mut W,
+        demo: &Demonstration<'_>,
+        grad: &mut [f32],
+    ) -> Result<Cost, Error>;
+}
+
+impl<W: ?Sized, L: Likelihood<W> + ?Sized> Likelihood<W> for &L {
+    fn num_params(&self) -> usize {
+        (**self).num_params()
+    }
+    fn num_states(&self) -> usize {
+        (**self).num_states()
+    }
+    fn num_actions(&self) -> usize {
+        (**self).num_actions()
+    }
+    fn reward_len(&self) -> usize {
+        (**self).reward_len()
+    }
+    fn check_solution(&self, solution: &W) -> Result<(), Error> {
+        (**self).check_solution(solution)
+    }
+    fn solve(&self, theta: &[f32], solution: &mut W) -> Result<Cost, Error> {
+        (**self).solve(theta, solution)
+    }
+    fn solve_near(&self, theta: &[f32], near: &W, solution: &mut W) -> Result<Cost, Error> {
+        (**self).solve_near(theta, near, solution)
+    }
+    fn solve_near_own(
+        &self,
+        theta: &[f32],
+        near: OwnSolution<'_, W>,
+        solution: &mut W,
+    ) -> Result<Cost, Error> {
+        (**self).solve_near_own(theta, near, solution)
+    }
+    fn log_likelihood(&self, solution: &W, demo: &Demonstration<'_>) -> Result<f32, Error> {
+        (**self).log_likelihood(solution, demo)
+    }
+    fn write_policy(&self, solution: &W, out: &mut [f32]) -> Result<(), Error> {
+        (**self).write_policy(solution, out)
+    }
+    fn reward<'s>(&self, solution: &'s W) -> &'s [f32] {
+        (**self).reward(solution)
+    }
+    fn greedy_policy<'s>(&self, solution: &'s W) -> &'s [u8] {
+        (**self).greedy_policy(solution)
+    }
+    fn q_values<'s>(&self, solution: &'s W) -> Option<&'s [f32]> {
+        (**self).q_values(solution)
+    }
+}
+
+impl<W: ?Sized, L: LikelihoodGradient<W> + ?Sized> LikelihoodGradient<W> for &L {
+    fn gradient(
+        &self,
+        theta: &[f32],
+        solution: &mut W,
+        demo: &Demonstration<'_>,
+        grad: &mut [f32],
+    ) -> Result<Cost, Error> {
+        (**self).gradient(theta, solution, demo, grad)
+    }
+}
+
+/// The unnormalised posterior `P(theta | D) ∝ L_theta(D) P(theta)` (paper eq. 4): a
+/// likelihood, a prior and the demonstration, checked against each other once. The MAP climbs
+/// it, PolicyWalk and the local sampler draw from it.
+#[derive(Debug)]
+pub struct LogPosterior<'a, L, P> {
+    likelihood: &'a L,
+    prior: &'a P,
+    demo: Demonstration<'a>,
+}
+
+impl<L, P> Clone for LogPosterior<'_, L, P> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<L, P> Copy for LogPosterior<'_, L, P> {}
+
+impl<'a, L, P: Prior> LogPosterior<'a, L, P> {
+    /// Checks that the prior has the likelihood's `P` parameters and that every pair of the
+    /// demonstration indexes the likelihood's states and actions.
+    pub fn new_checked<W: ?Sized>(
+        likelihood: &'a L,
+        prior: &'a P,
+        demo: Demonstration<'a>,
+    ) -> Result<Self, Error>
+    where
+        L: Likelihood<W>,
+    {
+        prior.check_params(likelihood.num_params())?;
+        demo.check_fits(likelihood.num_states(), likelihood.num_actions())?;
+        Ok(LogPosterior {
+            likelihood,
+            prior,
+            demo,
         })
     }
 
-    /// The number of states of the table.
-    pub fn num_states(&self) -> usize {
-        // `num_actions >= 1` (checked); `checked_div` lets the compiler drop the panic path.
-        self.q.len().checked_div(self.num_actions).unwrap_or(0)
+    /// The likelihood.
+    pub fn likelihood(&self) -> &'a L {
+        self.likelihood
     }
 
-    /// The number of actions.
-    pub fn num_actions(&self) -> usize {
-        self.num_actions
+    /// The prior.
+    pub fn prior(&self) -> &'a P {
+        self.prior
     }
 
-    /// `eta`.
-    pub fn eta(&self) -> f32 {
-        self.eta
+    /// The demonstration.
+    pub fn demonstration(&self) -> &Demonstration<'a> {
+        &self.demo
     }
 
-    /// Row `x` of `Q` (empty out of range: callers pass checked states, and `get` has no
-    /// panic path).
-    fn row(&self, x: usize) -> &'a [f32] {
-        let n = self.num_actions;
-        self.q.get(x * n..(x + 1) * n).unwrap_or(&[])
-    }
-
-    /// `eta (q - m)` for a difference `q - m <= 0`; 0 for `eta = 0` even when the difference
-    /// overflowed to `-inf` (a row of finite `Q` spread wider than `f32`'s range, found by
-    /// fuzzing), where the product would be NaN: the `eta = 0` policy is uniform.
-    #[inline(always)]
-    fn scaled(&self, difference: f32) -> f32 {
-        if self.eta == 0.0 && difference == f32::NEG_INFINITY {
-            0.0
-        } else {
-            self.eta * difference
-        }
-    }
-
-    /// `ln sum_b exp(eta (Q(x,b) - max_c Q(x,c)))`, and that max.
-    fn log_normaliser(&self, x: usize) -> (f32, f32) {
-        let q_x = self.row(x);
-        let m = q_x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        let s: f32 = q_x.iter().map(|&q| math::exp(self.scaled(q - m))).sum();
-        (m, math::ln(s))
-    }
-
-    /// `ln L(x, a)`; `None` when out of range.
-    pub fn log_prob(&self, x: usize, a: usize) -> Option<f32> {
-        if x >= self.num_states() || a >= self.num_actions {
-            return None;
-        }
-        let (m, lse) = self.log_normaliser(x);
-        let q = self.row(x).get(a).copied().unwrap_or(f32::NEG_INFINITY);
-        Some(self.scaled(q - m) - lse)
-    }
-
-    /// Writes `ln L(x, a)` for every state-action (length `S * A`).
-    pub fn write_log_probs(&self, out: &mut [f32]) -> Result<(), Error> {
-        check_len(Field::Buffer, out, self.q.len())?;
-        // `num_actions >= 1` (checked); `max(1)` lets the compiler drop the zero-chunk panic.
-        for (x, out_x) in out.chunks_exact_mut(self.num_actions.max(1)).enumerate() {
-            let (m, lse) = self.log_normaliser(x);
-            for (o, &q) in out_x.iter_mut().zip(self.row(x)) {
-                *o = self.scaled(q - m) - lse;
-            }
-        }
-        Ok(())
-    }
-
-    /// Writes `L(x, a)` for every state-action (length `S * A`).
-    pub fn write_probs(&self, out: &mut [f32]) -> Result<(), Error> {
-        self.write_log_probs(out)?;
-        out.iter_mut().for_each(|v| *v = math::exp(*v));
-        Ok(())
-    }
-
-    /// Writes the probabilities of one state into `out` (length `A`).
-    pub fn write_state_probs(&self, x: usize, out: &mut [f32]) -> Result<(), Error> {
-        check_len(Field::Buffer, out, self.num_actions)?;
-        if x >= self.num_states() {
-            return Err(Error::Index {
-                field: Field::DemoState,
-                at: 0,
-                value: x,
-                limit: self.num_states(),
-            });
-        }
-        let (m, lse) = self.log_normaliser(x);
-        for (o, &q) in out.iter_mut().zip(self.row(x)) {
-            *o = math::exp(self.scaled(q - m) - lse);
-        }
-        Ok(())
-    }
-
-    fn check_demo(&self, demo: &Demonstration<'_>) -> Result<(), Error> {
-        for (at, p) in demo.pairs().iter().enumerate() {
-            if p.state as usize >= self.num_states() {
-                let (value, limit) = (p.state as usize, self.num_states());
-                return Err(Error::Index {
-                    field: Field::DemoState,
-                    at,
-                    value,
-                    limit,
-                });
-            }
-            if p.action as usize >= self.num_actions {
-                let (value, limit) = (p.action as usize, self.num_actions);
-                return Err(Error::Index {
-                    field: Field::DemoAction,
-                    at,
-                    value,
-                    limit,
-                });
-            }
-        }
-        Ok(())
-    }
-
-    /// The log-likelihood of a demonstration, `sum_i ln L(x_i, a_i)`.
-    pub fn log_likelihood(&self, demo: &Demonstration<'_>) -> Result<f32, Error> {
-        self.check_demo(demo)?;
-        Ok(self.log_likelihood_unchecked(demo))
-    }
-
-    /// The sum over the pairs, compensated ([`math::sum`]): a million pairs stay within a few
-    /// ulps of the exact sum.
-    pub(crate) fn log_likelihood_unchecked(&self, demo: &Demonstration<'_>) -> f32 {
-        math::sum(demo.pairs().iter().map(|p| {
-            let (x, a) = (p.state as usize, p.action as usize);
-            let (m, lse) = self.log_normaliser(x);
-            // Checked pairs are in range; `get` has no panic path.
-            let q = self.row(x).get(a).copied().unwrap_or(f32::NEG_INFINITY);
-            self.scaled(q - m) - lse
-        }))
-    }
-
-    /// `dLogLik/dQ*(y, b) = eta sum_i ([y = x_i][b = a_i] - L(x_i, b) [y = x_i])` into `out`
-    /// (length `S * A`).
-    pub fn dloglik_dq(&self, demo: &Demonstration<'_>, out: &mut [f32]) -> Result<(), Error> {
-        self.check_demo(demo)?;
-        check_len(Field::Buffer, out, self.q.len())?;
-        self.dloglik_dq_unchecked(demo, out);
-        Ok(())
-    }
-
-    /// Counts the pairs per state-action first (exact in `f32` up to 2^24 pairs per cell), so
-    /// that `g(x, b) = eta (n(x, b) - n(x) L(x, b))` is rounded once per entry, whatever the
-    /// number of pairs.
-    pub(crate) fn dloglik_dq_unchecked(&self, demo: &Demonstration<'_>, out: &mut [f32]) {
-        out.fill(0.0);
-        // `num_actions >= 1` (checked); `max(1)` lets the compiler drop the zero-chunk panic.
-        let a_n = self.num_actions.max(1);
-        for p in demo.pairs() {
-            // Checked pairs are in range; `get_mut` has no panic path.
-            if let Some(c) = out.get_mut(p.state as usize * a_n + p.action as usize) {
-                *c += 1.0;
-            }
-        }
-        for (x, counts) in out.chunks_exact_mut(a_n).enumerate() {
-            let n: f32 = counts.iter().sum();
-            if n == 0.0 {
-                continue;
-            }
-            let (m, lse) = self.log_normaliser(x);
-            for (o, &q) in counts.iter_mut().zip(self.row(x)) {
-                *o = self.eta * (*o - n * math::exp(self.scaled(q - m) - lse));
-            }
-        }
-    }
-}
-
-/// Checks that `eta` is finite and non-negative.
-pub fn check_eta(eta: f32) -> Result<(), Error> {
-    if !eta.is_finite() {
-        return Err(Error::NotFinite {
-            field: Field::Eta,
-            at: 0,
-        });
-    }
-    if eta < 0.0 {
-        return Err(Error::OutOfRange {
-            field: Field::Eta,
-            at: 0,
-            value: eta,
-        });
-    }
-    Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A table that is not whole rows names the length of the whole rows it holds.
-    #[test]
-    fn a_ragged_table_names_the_length_it_needs() {
-        let q = [0.0f32; 7];
-        assert_eq!(
-            BoltzmannPolicy::new_checked(&q, 3, 1.0).map(|_| ()),
-            Err(Error::Shape {
-                field: Field::Q,
-                expected: 6,
-                got: 7
-            })
-        );
-        assert_eq!(
-            BoltzmannPolicy::new_checked(&q[..2], 3, 1.0).map(|_| ()),
-            Err(Error::Shape {
-                field: Field::Q,
-                expected: 3,
-                got: 2
-            })
-        );
-    }
-
-    #[test]
-    fn eta_zero_is_uniform_even_when_a_row_of_q_spans_more_than_f32() {
-        // Found by fuzzing: Q(x, b) - max Q(x, .) overflowed to -inf and 0 * -inf was NaN.
-        let q = [-1.7095956e38f32, 3.3839237e38, 0.0, 1.0];
-        let pi = BoltzmannPolicy::new_checked(&q, 4, 0.0).unwrap();
-        let mut p = [0.0f32; 4];
-        pi.write_probs(&mut p).unwrap();
-        assert_eq!(p, [0.25; 4]);
-        // With eta > 0 the far action's probability underflows to 0, as it should.
-        let pi = BoltzmannPolicy::new_checked(&q, 4, 1.0).unwrap();
-        pi.write_probs(&mut p).unwrap();
-        assert_eq!(p, [0.0, 1.0, 0.0, 0.0]);
+    /// `(ln L(D), ln P(theta))` at a solved `theta`.
+    pub fn log_terms<W: ?Sized>(&self, theta: &[f32], solution: &W) -> Result<(f32, f32), Error>
+    where
+        L: Likelihood<W>,
+    {
+        let ll = self.likelihood.log_likelihood(solution, &self.demo)?;
+        Ok((ll, self.prior.log_density(theta)))
     }
 }

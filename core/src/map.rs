@@ -40,8 +40,8 @@
 //! [`LikelihoodGradient`] and the [`Prior`].
 
 use crate::error::{Error, Field, check_finite, check_iterations, check_len};
+use crate::likelihood::{Cost, LikelihoodGradient, LogPosterior, Prior};
 use crate::observe::Observer;
-use crate::problem::{Cost, LikelihoodGradient, Posterior, Prior};
 
 /// The largest L-BFGS memory.
 pub const MAX_MEMORY: usize = 8;
@@ -232,7 +232,7 @@ pub struct MapBuffers<'w, W: ?Sized> {
 /// Borrowed state of the gradient ascent.
 #[derive(Debug)]
 pub struct MapState<'p, 'w, L, P, W: ?Sized> {
-    posterior: Posterior<'p, L, P>,
+    posterior: LogPosterior<'p, L, P>,
     options: MapOptions,
     current: &'w mut W,
     spare: &'w mut W,
@@ -268,7 +268,7 @@ where
     /// Projects the start `theta` into the prior's box, solves there (into
     /// `buffers.solution`, warm-started from what it holds) and takes the gradient.
     pub fn new_checked(
-        posterior: Posterior<'p, L, P>,
+        posterior: LogPosterior<'p, L, P>,
         options: MapOptions,
         buffers: MapBuffers<'w, W>,
     ) -> Result<Self, Error> {
@@ -741,7 +741,7 @@ mod tests {
     #[derive(Default)]
     struct Value(f32);
 
-    impl crate::problem::Likelihood<Value> for CosineAndBowl {
+    impl crate::likelihood::Likelihood<Value> for CosineAndBowl {
         fn num_params(&self) -> usize {
             3
         }
@@ -811,7 +811,7 @@ mod tests {
         let mut refused_when_full = 0;
         for memory in 1..=3u32 {
             for start in [[0.02f32, 1.0, 0.5], [0.05, 2.0, 1.0], [0.1, 3.5, 1.75]] {
-                let posterior = Posterior::new_checked(&CosineAndBowl, &prior, demo).unwrap();
+                let posterior = LogPosterior::new_checked(&CosineAndBowl, &prior, demo).unwrap();
                 let options = MapOptions {
                     memory,
                     stable_steps: 0,

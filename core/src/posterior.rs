@@ -16,15 +16,15 @@
 
 use rand_core::Rng;
 
-use crate::entropy::PosteriorSummary;
 use crate::error::{Error, Field, check_finite, check_len};
+use crate::likelihood::{Cost, Likelihood, LikelihoodGradient, LogPosterior, Prior};
 use crate::map::{MapBuffers, MapIterate, MapOptions, MapState, MapStatus};
 use crate::observe::Observer;
-use crate::problem::{Cost, Likelihood, LikelihoodGradient, Posterior, Prior};
 use crate::sampler::{
     LocalOptions, LocalReport, LocalSampler, PolicyWalk, SampleSink, WalkIterate, WalkOptions,
     WalkReport,
 };
+use crate::summary::PosteriorSummary;
 
 /// How the posterior is estimated.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -201,7 +201,7 @@ fn prepare<L: Likelihood<W>, W>(
 /// ([`estimate_walk`]) or Algorithm 2's MAP and local sampler (see the module docs),
 /// streaming every sample into the summary.
 pub fn estimate<L, P, W, R, O>(
-    posterior: Posterior<'_, L, P>,
+    posterior: LogPosterior<'_, L, P>,
     inference: &Inference,
     sampling: Sampling,
     buffers: &mut PosteriorBuffers<'_, W>,
@@ -301,7 +301,7 @@ where
 /// in `buffers.theta`. Uses `solution`, `proposal`, `theta`, `proposal_theta`, the summary
 /// and the optional sample buffers (`grad`, `trial` and `map_policy` are not touched).
 pub fn estimate_walk<L, P, W, R, O>(
-    posterior: Posterior<'_, L, P>,
+    posterior: LogPosterior<'_, L, P>,
     walk: WalkOptions,
     samples: u32,
     buffers: &mut PosteriorBuffers<'_, W>,

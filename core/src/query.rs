@@ -28,10 +28,10 @@
 
 use rand_core::Rng;
 
-use crate::entropy::{PosteriorSummary, shannon};
 use crate::error::{Error, Field, check_len};
 use crate::mdp::Pair;
 use crate::random;
+use crate::summary::{PosteriorSummary, shannon};
 
 /// What a criterion sees of one iteration's posterior.
 #[derive(Clone, Copy, Debug)]

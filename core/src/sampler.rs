@@ -7,12 +7,12 @@
 
 use rand_core::Rng;
 
-use crate::entropy::PosteriorSummary;
 use crate::error::{Error, Field, check_finite, check_len};
+use crate::likelihood::{Cost, Likelihood, LogPosterior, OwnSolution, Prior};
 use crate::math;
 use crate::observe::Observer;
-use crate::problem::{Cost, Likelihood, OwnSolution, Posterior, Prior};
 use crate::random;
+use crate::summary::PosteriorSummary;
 
 /// Where the samples of a sampler go: the streaming summary, and optionally each sample's
 /// parameters (`N x P`, row-major) and its unnormalised log weight (`N`).
@@ -253,7 +253,7 @@ impl WalkReport {
 /// `min(1, exp(lp' - lp))`, `lp` the log-posterior, all in log space.
 #[derive(Debug)]
 pub struct PolicyWalk<'p, 'w, L, P, W: ?Sized> {
-    posterior: Posterior<'p, L, P>,
+    posterior: LogPosterior<'p, L, P>,
     step: WalkStep,
     current: &'w mut W,
     proposal: &'w mut W,
@@ -274,7 +274,7 @@ where
     /// `current` (warm-started from what it holds). `proposal` is a second solution of the
     /// same likelihood; `theta` and `proposal_theta` have length `P`.
     pub fn new_checked(
-        posterior: Posterior<'p, L, P>,
+        posterior: LogPosterior<'p, L, P>,
         step: WalkStep,
         current: &'w mut W,
         proposal: &'w mut W,
@@ -492,7 +492,7 @@ pub struct LocalReport {
 /// the summary).
 #[derive(Debug)]
 pub struct LocalSampler<'p, 'w, L, P, W: ?Sized> {
-    posterior: Posterior<'p, L, P>,
+    posterior: LogPosterior<'p, L, P>,
     center: &'w [f32],
     options: LocalOptions,
     near: &'w W,
@@ -510,7 +510,7 @@ where
     /// Checks the centre (length `P`, finite), its solution `near`, the point buffer (length
     /// `P`), the solution buffer of the points and the radius (finite, `> 0`).
     pub fn new_checked(
-        posterior: Posterior<'p, L, P>,
+        posterior: LogPosterior<'p, L, P>,
         center: &'w [f32],
         options: LocalOptions,
         near: &'w W,

@@ -55,8 +55,8 @@
 //! # summary[0] = 1.0;
 //! ```
 
-use crate::entropy::PosteriorSummary;
 use crate::mdp::Pair;
+use crate::summary::PosteriorSummary;
 use crate::workspace::WorkspaceMut;
 use core::mem::{align_of, size_of};
 

@@ -3,16 +3,16 @@
 //! ([`crate::model`]) and the Boltzmann expert with confidence `eta` (paper eq. 2), with the
 //! gradient of eqs. 6-8 by the adjoint `T^T mu = d` ([`crate::gradient`]).
 //!
-//! [`Problem`] implements [`Likelihood`] and [`LikelihoodGradient`] over a [`WorkspaceMut`],
+//! [`TabularLikelihood`] implements [`Likelihood`] and [`LikelihoodGradient`] over a [`WorkspaceMut`],
 //! which holds one solution (reward, `V`, `Q*`, greedy policy) and the warm starts of the
 //! next solve and of the next adjoint solve.
 
+use crate::boltzmann::{BoltzmannPolicy, check_eta};
 use crate::error::{Error, Field, check_finite, check_len};
 use crate::gradient;
-use crate::likelihood::{BoltzmannPolicy, check_eta};
+use crate::likelihood::{Cost, Likelihood, LikelihoodGradient, OwnSolution};
 use crate::mdp::{Demonstration, Mdp, Reward, RewardKind};
 use crate::model::RewardModel;
-use crate::problem::{Cost, Likelihood, LikelihoodGradient, OwnSolution};
 use crate::solve::{self, SolveOptions, SolveReport, SolveStatus};
 use crate::workspace::WorkspaceMut;
 
@@ -24,7 +24,7 @@ const POLICY_ITERATION_ROUNDS: u32 = 8;
 /// tolerance.
 const LOOSE_EVALUATION: f32 = 1000.0;
 
-/// What one [`Problem::evaluate`] computed.
+/// What one [`TabularLikelihood::evaluate`] computed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Evaluation {
@@ -41,7 +41,7 @@ pub struct Evaluation {
 /// Every method works in a caller-provided [`WorkspaceMut`], whose values and adjoint carry
 /// over from call to call as warm starts.
 #[derive(Clone, Copy, Debug)]
-pub struct Problem<'a, M> {
+pub struct TabularLikelihood<'a, M> {
     mdp: Mdp<'a>,
     model: M,
     eta: f32,
@@ -53,7 +53,7 @@ fn limit(report: &SolveReport) -> u32 {
     u32::from(report.status == SolveStatus::IterationLimit)
 }
 
-impl<'a, M: RewardModel> Problem<'a, M> {
+impl<'a, M: RewardModel> TabularLikelihood<'a, M> {
     /// Checks that the model's reward fits the MDP and that `eta >= 0` is finite.
     pub fn new_checked(mdp: Mdp<'a>, model: M, eta: f32) -> Result<Self, Error> {
         check_eta(eta)?;
@@ -65,7 +65,7 @@ impl<'a, M: RewardModel> Problem<'a, M> {
                 got: model.reward_len(),
             });
         }
-        Ok(Problem {
+        Ok(TabularLikelihood {
             mdp,
             model,
             eta,
@@ -219,7 +219,7 @@ impl<'a, M: RewardModel> Problem<'a, M> {
     }
 }
 
-impl<M: RewardModel> Problem<'_, M> {
+impl<M: RewardModel> TabularLikelihood<'_, M> {
     /// The body of [`Likelihood::solve_near`]; `own`: `near` is this problem's own solution
     /// ([`Likelihood::solve_near_own`]).
     fn solve_near_from(
@@ -324,7 +324,7 @@ impl<M: RewardModel> Problem<'_, M> {
     }
 }
 
-impl<'b, M: RewardModel> Likelihood<WorkspaceMut<'b>> for Problem<'_, M> {
+impl<'b, M: RewardModel> Likelihood<WorkspaceMut<'b>> for TabularLikelihood<'_, M> {
     fn num_params(&self) -> usize {
         self.model.num_params()
     }
@@ -409,7 +409,7 @@ impl<'b, M: RewardModel> Likelihood<WorkspaceMut<'b>> for Problem<'_, M> {
     }
 }
 
-impl<'b, M: RewardModel> LikelihoodGradient<WorkspaceMut<'b>> for Problem<'_, M> {
+impl<'b, M: RewardModel> LikelihoodGradient<WorkspaceMut<'b>> for TabularLikelihood<'_, M> {
     /// Eqs. 6-8: with the greedy policy held fixed, `dLogLik/dr(z,u) = g(z,u) + mu(z)
     /// pi*(z,u)` where the adjoint `mu` solves `mu = d + gamma P_pi^T mu`, `d = gamma P^T g`
     /// (warm-started from the workspace's previous `mu`); then the model's vector-Jacobian
@@ -434,10 +434,10 @@ impl<'b, M: RewardModel> LikelihoodGradient<WorkspaceMut<'b>> for Problem<'_, M>
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::likelihood::LogPosterior;
     use crate::mdp::{PaddedStorage, Pair};
     use crate::model::Tabular;
     use crate::prior::BoxPrior;
-    use crate::problem::Posterior;
     use crate::sampler::{PolicyWalk, WalkStep};
     use crate::solve::PolicyRows;
     use crate::workspace::Workspace;
@@ -489,8 +489,10 @@ mod tests {
         let other = other.build_into_padded(&mut other_storage).unwrap();
         let other = Mdp::new_checked(other, 0.95).unwrap();
         for (kind, len) in [(RewardKind::State, 100), (RewardKind::StateAction, 400)] {
-            let problem = Problem::new_checked(mdp, Tabular::new(kind, 100, 4), 5.0).unwrap();
-            let other = Problem::new_checked(other, Tabular::new(kind, 100, 4), 5.0).unwrap();
+            let problem =
+                TabularLikelihood::new_checked(mdp, Tabular::new(kind, 100, 4), 5.0).unwrap();
+            let other =
+                TabularLikelihood::new_checked(other, Tabular::new(kind, 100, 4), 5.0).unwrap();
             let mut owned = [const { Workspace::<100, 4>::new() }; 4];
             let mut rows = [PolicyRows::new(), PolicyRows::new()];
             let [mut own, mut own_proposal, mut plain, mut plain_proposal] =
@@ -560,7 +562,8 @@ mod tests {
         let g = GridWorld::new_checked(10, 10, 0.1).unwrap();
         let mdp = Mdp::new_checked(g.build_into_padded(&mut storage).unwrap(), 0.95).unwrap();
         let problem =
-            Problem::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), 5.0).unwrap();
+            TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), 5.0)
+                .unwrap();
         let theta = [0.5f32; 100];
         let (mut near, mut owned) = (Workspace::<100, 4>::new(), Workspace::<100, 4>::new());
         let mut near = near.view();
@@ -589,7 +592,8 @@ mod tests {
         let g = GridWorld::new_checked(10, 10, 0.1).unwrap();
         let mdp = Mdp::new_checked(g.build_into_padded(&mut storage).unwrap(), 0.95).unwrap();
         for (kind, len) in [(RewardKind::State, 100), (RewardKind::StateAction, 400)] {
-            let problem = Problem::new_checked(mdp, Tabular::new(kind, 100, 4), 5.0).unwrap();
+            let problem =
+                TabularLikelihood::new_checked(mdp, Tabular::new(kind, 100, 4), 5.0).unwrap();
             let l: &dyn Likelihood<WorkspaceMut<'_>> = &problem;
             let dims = (
                 l.num_params(),
@@ -633,9 +637,10 @@ mod tests {
         });
         let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
         let problem =
-            Problem::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), 5.0).unwrap();
+            TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), 5.0)
+                .unwrap();
         let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
-        let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+        let posterior = LogPosterior::new_checked(&problem, &prior, demo).unwrap();
         let mut owned = [const { Workspace::<100, 4>::new() }; 4];
         let mut rows = [PolicyRows::new(), PolicyRows::new()];
         let [mut a0, mut a1, mut b0, mut b1] = two_with_rows_two_without(&mut owned, &mut rows);

@@ -8,7 +8,7 @@ use crate::error::{Error, Field, check_len};
 use crate::solve::PolicyRows;
 
 /// Borrowed working buffers for an MDP with `S` states and `A` actions: one solution of the
-/// tabular likelihood ([`crate::Problem`]) and the warm starts of the next one.
+/// tabular likelihood ([`crate::TabularLikelihood`]) and the warm starts of the next one.
 ///
 /// The buffers are split once by [`from_slices`](Self::from_slices) and stay private, so
 /// their lengths and the policy's actions are valid by construction: only the core writes

@@ -5,14 +5,14 @@
 use core::mem::size_of;
 
 use active_irl_core::active::{ActiveBuffers, ActiveLearner, DemoStore, PolicyExpert};
-use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::posterior::{Inference, PosteriorBuffers};
 use active_irl_core::query::Entropy;
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
 use active_irl_core::sizing::LoopSizing;
+use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::worlds::{Chain, GridWorld, MAX_SUCCESSORS, World};
 use active_irl_core::{
-    BoxPrior, MapOptions, Mdp, Pair, Prior, Problem, RewardKind, SolveOptions, Tabular,
+    BoxPrior, MapOptions, Mdp, Pair, Prior, RewardKind, SolveOptions, Tabular, TabularLikelihood,
     TransitionStorage, Workspace, solve,
 };
 use rand_core::SeedableRng;
@@ -257,7 +257,8 @@ fn a_learner_runs_over_the_planned_8x8_memory() {
     let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
     prior.jittered_start(&mut rng, &mut memory.theta);
-    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, S, A), 5.0).unwrap();
+    let problem =
+        TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, S, A), 5.0).unwrap();
     let buffers = memory.buffers();
     let mut learner =
         ActiveLearner::new_checked(problem, prior, Entropy, local(5), buffers).unwrap();
@@ -292,7 +293,7 @@ fn a_walk_and_kept_samples_run_over_the_planned_memory() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
     prior.jittered_start(&mut rng, &mut memory.theta);
     let model = Tabular::new(RewardKind::StateAction, S, A);
-    let problem = Problem::new_checked(mdp, model, 5.0).unwrap();
+    let problem = TabularLikelihood::new_checked(mdp, model, 5.0).unwrap();
     let walk = Inference::PolicyWalk {
         walk: WalkOptions {
             step: WalkStep::Uniform(0.25),
@@ -323,7 +324,8 @@ fn the_chain_plan_builds_a_learner() {
         })
         .unwrap();
     memory.theta.fill(0.5);
-    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, S, A), 2.0).unwrap();
+    let problem =
+        TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, S, A), 2.0).unwrap();
     let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
     let mut learner =
         ActiveLearner::new_checked(problem, prior, Entropy, local(4), memory.buffers()).unwrap();

@@ -12,14 +12,14 @@
 use core::sync::atomic::{AtomicU32, Ordering};
 
 use active_irl_core::active::{ActiveBuffers, ActiveLearner, DemoStore};
-use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::posterior::{Inference, PosteriorBuffers};
 use active_irl_core::query::Entropy;
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox};
 use active_irl_core::sizing::LoopSizing;
+use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::{
-    BoxPrior, Error, MapOptions, Mdp, Pair, Prior, Problem, RewardKind, Tabular, Transitions,
-    Workspace,
+    BoxPrior, Error, MapOptions, Mdp, Pair, Prior, RewardKind, Tabular, TabularLikelihood,
+    Transitions, Workspace,
 };
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::{entry, exception};
@@ -138,7 +138,7 @@ fn answer_of(state: u16) -> u8 {
 fn run() -> Result<bool, Error> {
     let transitions = Transitions::new_checked(S, A, &RUN_END, &NEXT, &PROB)?;
     let mdp = Mdp::new_checked(transitions, 0.9)?;
-    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, S, A), 5.0)?;
+    let problem = TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, S, A), 5.0)?;
     let prior = BoxPrior::uniform(0.0, 1.0)?;
     let inference = Inference::Local {
         map: MapOptions::DEFAULT,

@@ -33,17 +33,17 @@ use core::sync::atomic::{AtomicU32, Ordering};
 use active_irl_core::active::{
     ActiveBuffers, ActiveLearner, DemoStore, Expert, Iteration, StepError,
 };
-use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::hal::{PinExpert, PinExpertConfig, Presenter};
 use active_irl_core::mdp::{PADDED_WIDTH, PaddedStorage};
 use active_irl_core::posterior::{Inference, PosteriorBuffers};
 use active_irl_core::query::{Entropy, top_states};
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
 use active_irl_core::sizing::LoopSizing;
+use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::worlds::{GridWorld, MAX_SUCCESSORS, World};
 use active_irl_core::{
-    BoxPrior, Error, Field, MapOptions, Mdp, Pair, Prior, Problem, Reward, RewardKind,
-    SolveOptions, Tabular, Workspace, math, solve,
+    BoxPrior, Error, Field, MapOptions, Mdp, Pair, Prior, Reward, RewardKind, SolveOptions,
+    Tabular, TabularLikelihood, Workspace, math, solve,
 };
 #[cfg(feature = "gmrf")]
 use active_irl_core::{GmrfPrior, Neighbours};
@@ -677,7 +677,7 @@ fn main() -> ! {
         demonstration: l.demo.as_mut_view(),
     };
     let model = Tabular::new(RewardKind::State, S, A);
-    let problem = Problem::new_checked(mdp, model, ETA).or_fail("problem");
+    let problem = TabularLikelihood::new_checked(mdp, model, ETA).or_fail("problem");
     let mut learner =
         ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers).or_fail("learner");
 

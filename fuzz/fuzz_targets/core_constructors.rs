@@ -4,8 +4,8 @@
 
 #![no_main]
 
-use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::mdp::{PADDED_WIDTH, PaddedStorage};
+use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::worlds::{Chain, GridWorld, Line, World};
 use active_irl_core::{
     BoltzmannPolicy, BoxPrior, Demonstration, Pair, Prior, TransitionStorage, Transitions,

@@ -12,7 +12,6 @@
 use active_irl_core::active::{
     ActiveBuffers, ActiveLearner, BoltzmannExpert, Expert, PolicyExpert,
 };
-use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::gradient::solve_adjoint;
 use active_irl_core::map::{MapBuffers, pairs_len};
 use active_irl_core::posterior::{self, Inference, PosteriorBuffers, Sampling};
@@ -22,10 +21,11 @@ use active_irl_core::sampler::{
     WalkStep,
 };
 use active_irl_core::solve;
+use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::{
-    BoltzmannPolicy, BoxPrior, Demonstration, Error, GaussianBumps, Likelihood, Linear, MapOptions,
-    MapState, Mdp, Pair, Posterior, Prior, Problem, Quadratic, Reward, RewardKind, RewardModel,
-    SolveOptions, Tabular, WorkspaceMut,
+    BoltzmannPolicy, BoxPrior, Demonstration, Error, GaussianBumps, Likelihood, Linear,
+    LogPosterior, MapOptions, MapState, Mdp, Pair, Prior, Quadratic, Reward, RewardKind,
+    RewardModel, SolveOptions, Tabular, TabularLikelihood, WorkspaceMut,
 };
 use active_irl_fuzz::{SmallMdp, Unit, all_finite, assert_finite, max_abs, ok};
 use arbitrary::Arbitrary;
@@ -320,9 +320,8 @@ fn pipeline<M: RewardModel + Copy>(
     setup: &Setup,
 ) {
     let (s, a) = (mdp.num_states(), mdp.num_actions());
-    let problem =
-        ok!(ok!(Problem::new_checked(mdp, model, setup.eta))
-            .with_options(setup.solve, setup.adjoint));
+    let problem = ok!(ok!(TabularLikelihood::new_checked(mdp, model, setup.eta))
+        .with_options(setup.solve, setup.adjoint));
     let p = problem.num_params();
     let (lo, hi) = setup.uniform;
     let (lo_v, hi_v) = (vec![lo; p], vec![hi; p]);
@@ -355,7 +354,7 @@ fn pipeline<M: RewardModel + Copy>(
     }
     assert!(ws.policy().iter().all(|&x| (x as usize) < a));
 
-    let posterior = ok!(Posterior::new_checked(&problem, &prior, *demo));
+    let posterior = ok!(LogPosterior::new_checked(&problem, &prior, *demo));
     map(posterior, &theta, setup, must_be_finite);
     samplers(posterior, &theta, setup, input.seed);
     estimate(posterior, &theta, setup, input);
@@ -410,7 +409,7 @@ impl StepMemory {
     /// For `problem`, starting at `start`; with room for every sample's parameters and
     /// weight when `keep_samples`.
     fn new<M: RewardModel>(
-        problem: &Problem<'_, M>,
+        problem: &TabularLikelihood<'_, M>,
         setup: &Setup,
         start: &[f32],
         keep_samples: bool,
@@ -461,7 +460,7 @@ impl StepMemory {
     }
 }
 
-type Target<'p, M> = Posterior<'p, Problem<'p, M>, BoxPrior<'p>>;
+type Target<'p, M> = LogPosterior<'p, TabularLikelihood<'p, M>, BoxPrior<'p>>;
 
 fn map<M: RewardModel + Copy>(
     posterior: Target<'_, M>,
@@ -656,7 +655,7 @@ fn inference(setup: &Setup, walk: bool) -> Inference {
 }
 
 fn learner<M: RewardModel + Copy>(
-    problem: &Problem<'_, M>,
+    problem: &TabularLikelihood<'_, M>,
     prior: &BoxPrior<'_>,
     start: &[f32],
     setup: &Setup,
@@ -682,7 +681,7 @@ fn learner<M: RewardModel + Copy>(
 }
 
 fn ask_tell<M: RewardModel + Copy, C: Criterion>(
-    problem: &Problem<'_, M>,
+    problem: &TabularLikelihood<'_, M>,
     prior: &BoxPrior<'_>,
     criterion: C,
     start: &[f32],

@@ -24,8 +24,8 @@ use active_irl_core::sampler::{
 use active_irl_core::solve::PolicyRows;
 use active_irl_core::worlds::{GridWorld, World as _};
 use active_irl_core::{
-    BoxPrior, Demonstration, MapOptions, Mdp, Pair, Posterior, Problem, Reward, RewardKind,
-    Tabular, Transitions, WorkspaceMut, random,
+    BoxPrior, Demonstration, LogPosterior, MapOptions, Mdp, Pair, Reward, RewardKind, Tabular,
+    TabularLikelihood, Transitions, WorkspaceMut, random,
 };
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -150,9 +150,10 @@ fn policy_walk_rate() {
     let (_, policy) = target(&mdp, &mut rng);
     let pairs = demonstration(&policy, 20, &mut rng);
     let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
-    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), 5.0).unwrap();
+    let problem =
+        TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), 5.0).unwrap();
     let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
-    let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+    let posterior = LogPosterior::new_checked(&problem, &prior, demo).unwrap();
     let steps = 20_000u32;
     let mut rates = Vec::new();
     let mut last = None;
@@ -224,7 +225,8 @@ fn algorithm2_iteration(side: usize, samples: u32, queries: usize) {
         let buffers = memory.buffers(&start, demo.as_mut_view()).unwrap();
         let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
         let problem =
-            Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, 4), 5.0).unwrap();
+            TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, s, 4), 5.0)
+                .unwrap();
         let mut learner =
             ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers).unwrap();
         // The first iteration warms the MAP up; time the second (warm-started, as in the loop).
@@ -249,9 +251,10 @@ fn algorithm1_estimate() {
     let (_, policy) = target(&mdp, &mut rng);
     let pairs = demonstration(&policy, 20, &mut rng);
     let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
-    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), 5.0).unwrap();
+    let problem =
+        TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, 100, 4), 5.0).unwrap();
     let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
-    let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+    let posterior = LogPosterior::new_checked(&problem, &prior, demo).unwrap();
     let mut memory = StepMemory::new(100, 4, 100, 10, 100);
     let mut buffers = memory.buffers(&[0.5f32; 100]).unwrap();
     let t = Instant::now();

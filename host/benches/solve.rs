@@ -8,7 +8,7 @@
 //! - `solve/warm_spot/NxN`, `solve/warm_noise/NxN`: a whole value iteration started from the
 //!   solution of the base reward, after `+0.01` on five random states (`spot`) or after
 //!   scaling every state's reward by `1 + U(-0.01, 0.01)` (`noise`);
-//! - `gradient/*/NxN`: one `Problem::gradient` (tabular state reward, 20 random demonstration
+//! - `gradient/*/NxN`: one `TabularLikelihood::gradient` (tabular state reward, 20 random demonstration
 //!   pairs, eta 5) at a solved point, the adjoint started from zero (`cold`), from the adjoint
 //!   of the base reward (`warm_spot`, `warm_noise`), or from its own converged value
 //!   (`repeat`).
@@ -30,8 +30,8 @@ use active_irl_core::mdp::PADDED_WIDTH;
 use active_irl_core::solve::{ValueIteration, value_iteration};
 use active_irl_core::worlds::{GridWorld, World};
 use active_irl_core::{
-    Demonstration, Mdp, Pair, Problem, Reward, RewardKind, SolveOptions, SolveReport, SolveStatus,
-    Tabular, Transitions, WorkspaceMut,
+    Demonstration, Mdp, Pair, Reward, RewardKind, SolveOptions, SolveReport, SolveStatus, Tabular,
+    TabularLikelihood, Transitions, WorkspaceMut,
 };
 use criterion::{BenchmarkId, Criterion, Throughput};
 use rand_core::{Rng, SeedableRng};
@@ -168,10 +168,10 @@ impl Case {
         Mdp::new_checked(t, GAMMA).expect("mdp")
     }
 
-    fn problem(&self) -> Problem<'_, Tabular> {
+    fn problem(&self) -> TabularLikelihood<'_, Tabular> {
         let mdp = self.mdp();
         let model = Tabular::new(RewardKind::State, self.num_states, GridWorld::NUM_ACTIONS);
-        Problem::new_checked(mdp, model, ETA)
+        TabularLikelihood::new_checked(mdp, model, ETA)
             .and_then(|p| p.with_options(OPTIONS, OPTIONS))
             .expect("problem")
     }
@@ -236,7 +236,7 @@ impl WorkspaceData {
 }
 
 /// The adjoint at the base reward (the warm start of the perturbed gradients).
-fn base_adjoint(case: &Case, problem: &Problem<'_, Tabular>) -> Vec<f32> {
+fn base_adjoint(case: &Case, problem: &TabularLikelihood<'_, Tabular>) -> Vec<f32> {
     let demo = case.demonstration();
     let mut data = WorkspaceData::new(case);
     let mut ws = data.view(case);
@@ -310,7 +310,7 @@ fn time_solve(case: &Case, reward: &[f32], start: Option<&[f32]>) -> (SolveRepor
 /// started from `start` each time, or left as the previous call's result when `None`.
 fn time_gradient(
     case: &Case,
-    problem: &Problem<'_, Tabular>,
+    problem: &TabularLikelihood<'_, Tabular>,
     theta: &[f32],
     start: Option<&[f32]>,
 ) -> (SolveReport, f64) {
@@ -345,7 +345,7 @@ fn time_gradient(
 
 /// The nonzeros of the rows of the greedy policy of `reward` (what one adjoint iteration
 /// reads).
-fn policy_nonzeros(case: &Case, problem: &Problem<'_, Tabular>, reward: &[f32]) -> usize {
+fn policy_nonzeros(case: &Case, problem: &TabularLikelihood<'_, Tabular>, reward: &[f32]) -> usize {
     let mut data = WorkspaceData::new(case);
     let mut ws = data.view(case);
     problem.solve_with_report(reward, &mut ws).expect("solve");

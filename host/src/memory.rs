@@ -2,9 +2,9 @@
 //! ([`HostWorkspace`]) and everything one active learner needs ([`LearnerMemory`]).
 
 use active_irl_core::active::ActiveBuffers;
-use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::posterior::PosteriorBuffers;
 use active_irl_core::solve::PolicyRows;
+use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::{MapOptions, Pair, WorkspaceMut};
 use heapless::vec::VecView;
 

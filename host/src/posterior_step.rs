@@ -20,8 +20,8 @@ use active_irl_core::posterior::{self, Inference, Sampling};
 use active_irl_core::query::{Criterion, PosteriorView, top_states};
 use active_irl_core::sampler::{WalkOptions, WalkStep};
 use active_irl_core::{
-    Demonstration, Likelihood, MapOptions, MapState, MapStatus, Pair, Posterior, Prior, Problem,
-    RewardKind, RewardModel, SolveOptions,
+    Demonstration, Likelihood, LogPosterior, MapOptions, MapState, MapStatus, Pair, Prior,
+    RewardKind, RewardModel, SolveOptions, TabularLikelihood,
 };
 use clap::{Args, ValueEnum};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -448,7 +448,7 @@ fn estimate(
         .context("--bins")?;
     buffers.log_weights = &mut log_weights;
     buffers.value_losses = &mut value_losses;
-    let target = Posterior::new_checked(&problem, &prior, demo).context("demo")?;
+    let target = LogPosterior::new_checked(&problem, &prior, demo).context("demo")?;
     let what = match settings.method {
         Method::Mcmc => "mcmc",
         Method::Local => "local sampler",
@@ -552,7 +552,7 @@ fn estimate(
 /// `policy`, `max_a Q(x, a) - Q(x, policy(x))`, row-major `N x S` (all 0 for a model without
 /// `Q`).
 fn chain_value_losses<M: RewardModel>(
-    problem: &Problem<'_, M>,
+    problem: &TabularLikelihood<'_, M>,
     thetas: &[f32],
     policy: &[u8],
     p: usize,
@@ -603,7 +603,7 @@ pub struct Ascent {
 /// The MAP by gradient ascent from `theta` (updated in place) with the default options and
 /// `max_iterations` steps, in cold workspaces.
 pub fn ascend<M: RewardModel, P: Prior>(
-    posterior: Posterior<'_, Problem<'_, M>, P>,
+    posterior: LogPosterior<'_, TabularLikelihood<'_, M>, P>,
     max_iterations: u32,
     theta: &mut [f32],
 ) -> Result<Ascent, CliError> {

@@ -4,7 +4,7 @@
 //! problem with the host's solve options, and a target MDP's `Q*`.
 
 use active_irl_core::{
-    BoxPrior, Mdp, Prior, Problem, Reward, RewardKind, RewardModel, SolveOptions,
+    BoxPrior, Mdp, Prior, Reward, RewardKind, RewardModel, SolveOptions, TabularLikelihood,
 };
 use rand_core::Rng;
 
@@ -39,7 +39,7 @@ pub fn check_eta(eta: f32) -> Result<(), CliError> {
 
 /// Checks an `eta` flag (`--eta`, `--expert-eta`): finite and `>= 0`.
 pub fn check_eta_flag(flag: &str, eta: f32) -> Result<(), CliError> {
-    active_irl_core::likelihood::check_eta(eta).map_err(|_| {
+    active_irl_core::boltzmann::check_eta(eta).map_err(|_| {
         CliError::input(format!(
             "{flag}: {eta} is not allowed; give a finite number >= 0 (0: a random expert, \
              larger: a more reliable one)"
@@ -141,8 +141,8 @@ pub fn host_problem<M: RewardModel>(
     model: M,
     eta: f32,
     options: SolveOptions,
-) -> Result<Problem<'_, M>, CliError> {
-    Problem::new_checked(mdp, model, eta)
+) -> Result<TabularLikelihood<'_, M>, CliError> {
+    TabularLikelihood::new_checked(mdp, model, eta)
         .and_then(|p| {
             p.with_options(
                 options,

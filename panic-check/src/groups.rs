@@ -6,10 +6,9 @@ use core::hint::black_box;
 use active_irl_core::active::{
     ActiveBuffers, ActiveLearner, BoltzmannExpert, DemoStore, Expert, PolicyExpert,
 };
-use active_irl_core::entropy::{PosteriorSummary, bin_index};
+use active_irl_core::boltzmann::check_eta;
 use active_irl_core::gradient::{solve_adjoint, state_gradient};
 use active_irl_core::hal::{PinExpert, PinExpertConfig};
-use active_irl_core::likelihood::check_eta;
 use active_irl_core::map::{MAX_MEMORY, MapBuffers, pairs_len};
 use active_irl_core::mdp::{PADDED_WIDTH, PaddedStorage};
 use active_irl_core::posterior::{self, Inference, PosteriorBuffers, Sampling};
@@ -22,12 +21,13 @@ use active_irl_core::sampler::{
     WalkStep,
 };
 use active_irl_core::solve::{self, PolicyRows, ValueIteration};
+use active_irl_core::summary::{PosteriorSummary, bin_index};
 use active_irl_core::worlds::{Chain, GridWorld, Line, Successors, World};
 use active_irl_core::{
     BoltzmannPolicy, BoxPrior, Demonstration, Error, GaussianBumps, GaussianPrior, GmrfPrior,
-    Likelihood, LikelihoodGradient, Linear, MapOptions, MapState, Mdp, Neighbours, Pair,
-    PerParameter, Posterior, Prior, Problem, Quadratic, Reward, RewardKind, RewardModel,
-    SolveOptions, Tabular, TransitionStorage, Transitions, Workspace, WorkspaceMut, math, random,
+    Likelihood, LikelihoodGradient, Linear, LogPosterior, MapOptions, MapState, Mdp, Neighbours,
+    Pair, PerParameter, Prior, Quadratic, Reward, RewardKind, RewardModel, SolveOptions, Tabular,
+    TabularLikelihood, TransitionStorage, Transitions, Workspace, WorkspaceMut, math, random,
 };
 use embedded_hal::delay::DelayNs;
 use embedded_hal::digital::{ErrorType, InputPin, OutputPin};
@@ -745,8 +745,8 @@ fn workspace() -> Result<(), Error> {
 
 /// The groups of one reward model: its problem, the inference over it, the learner.
 fn model_groups<M: RewardModel + Copy>(mdp: Mdp<'_>, model: M) -> Result<(), Error> {
-    let problem =
-        Problem::new_checked(mdp, model, n(2.0))?.with_options(solve_options(), solve_options())?;
+    let problem = TabularLikelihood::new_checked(mdp, model, n(2.0))?
+        .with_options(solve_options(), solve_options())?;
     let (mut lo, mut hi) = ([0f32; P], [0f32; P]);
     let prior = BoxPrior::per_parameter(sl(&mut lo), sl(&mut hi))?;
     keep(problem_group(&problem));
@@ -757,7 +757,7 @@ fn model_groups<M: RewardModel + Copy>(mdp: Mdp<'_>, model: M) -> Result<(), Err
 
 /// A tabular problem over a workspace, through its own methods and the traits.
 #[inline(never)]
-fn problem_group<M: RewardModel>(problem: &Problem<'_, M>) -> Result<(), Error> {
+fn problem_group<M: RewardModel>(problem: &TabularLikelihood<'_, M>) -> Result<(), Error> {
     keep((problem.mdp().num_states(), problem.eta()));
     keep((problem.solve_options(), problem.adjoint_options()));
     keep(problem.model().num_params());
@@ -793,10 +793,13 @@ fn problem_group<M: RewardModel>(problem: &Problem<'_, M>) -> Result<(), Error> 
 
 /// The MAP, both samplers and the posterior step over a tabular problem.
 #[inline(never)]
-fn inference<M: RewardModel>(problem: &Problem<'_, M>, prior: &BoxPrior<'_>) -> Result<(), Error> {
+fn inference<M: RewardModel>(
+    problem: &TabularLikelihood<'_, M>,
+    prior: &BoxPrior<'_>,
+) -> Result<(), Error> {
     let mut pairs = [Pair::default(); 8];
     let demo = Demonstration::with_dims(n(S), n(A), sl(&mut pairs))?;
-    let target = Posterior::new_checked(problem, prior, demo)?;
+    let target = LogPosterior::new_checked(problem, prior, demo)?;
     keep((target.likelihood().eta(), target.prior().bounds(0)));
     keep(target.demonstration().len());
     let (mut m1, mut m2) = (WsMemory::new(), WsMemory::new());
@@ -945,7 +948,10 @@ fn inference<M: RewardModel>(problem: &Problem<'_, M>, prior: &BoxPrior<'_>) -> 
 
 /// The ask/tell learner with each criterion, and its step with each expert.
 #[inline(never)]
-fn learner<M: RewardModel>(problem: &Problem<'_, M>, prior: &BoxPrior<'_>) -> Result<(), Error> {
+fn learner<M: RewardModel>(
+    problem: &TabularLikelihood<'_, M>,
+    prior: &BoxPrior<'_>,
+) -> Result<(), Error> {
     let mut policy = [0u8; S];
     let policy = sl(&mut policy);
     if n(true) {

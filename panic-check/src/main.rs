@@ -13,7 +13,7 @@
 //! errors, through `core::fmt`): the proof build leaves it out, and the README lists it.
 //!
 //! What a successful link proves is about the core's own implementations: the algorithms
-//! are generic, and they are linked here with the core's likelihood (`Problem` over each
+//! are generic, and they are linked here with the core's likelihood (`TabularLikelihood` over each
 //! reward model), prior (`BoxPrior`), criteria and experts. A caller's own `Likelihood`,
 //! `Prior` or `Criterion` is code this binary cannot see.
 //!

@@ -21,7 +21,7 @@ use std::sync::{Mutex, MutexGuard, Once, PoisonError};
 use active_irl_core::active::{ActiveLearner, BoltzmannExpert, DemoStore, Expert};
 use active_irl_core::posterior::Inference;
 use active_irl_core::sampler::{WalkOptions, WalkStep};
-use active_irl_core::{BoxPrior, MapOptions, Pair, Problem, RewardModel, solve};
+use active_irl_core::{BoxPrior, MapOptions, Pair, RewardModel, TabularLikelihood, solve};
 use clap::ValueEnum;
 use fs4::{FileExt, TryLockError};
 use rand_core::SeedableRng;
@@ -718,7 +718,7 @@ pub fn run_loop<M: RewardModel>(
     let buffers = memory
         .buffers(&start, demo.as_mut_view())
         .context("buffers")?;
-    let problem = Problem::new_checked(mdp, model, settings.eta).context("learner")?;
+    let problem = TabularLikelihood::new_checked(mdp, model, settings.eta).context("learner")?;
     let mut learner =
         ActiveLearner::new_checked(problem, prior, strategy, settings.inference, buffers)
             .context("learner")?;

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use active_irl_core::{Demonstration, Pair, Posterior, RewardModel, SolveOptions};
+use active_irl_core::{Demonstration, LogPosterior, Pair, RewardModel, SolveOptions};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::json;
@@ -133,7 +133,7 @@ fn run_map(
     let storage = PriorStorage::for_file(&args.prior.spec()?, &lo, &hi, file, &mdp)?;
     let prior = storage.prior()?;
     let problem = host_problem(mdp, model, args.eta, options)?;
-    let posterior = Posterior::new_checked(&problem, &prior, demo).context("demo")?;
+    let posterior = LogPosterior::new_checked(&problem, &prior, demo).context("demo")?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(args.seed);
     let mut theta = jittered_start(&prior, p, &mut rng);
     let ascent = ascend(posterior, args.max_iterations, &mut theta)?;

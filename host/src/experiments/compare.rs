@@ -35,7 +35,9 @@ use active_irl_core::active::{
 };
 use active_irl_core::posterior::Inference;
 use active_irl_core::sampler::{LocalOptions, OffBox};
-use active_irl_core::{MapOptions, Mdp, Pair, Prior, Problem, Reward, RewardKind, Tabular, random};
+use active_irl_core::{
+    MapOptions, Mdp, Pair, Prior, Reward, RewardKind, Tabular, TabularLikelihood, random,
+};
 use clap::{Args, ValueEnum};
 use plotters::prelude::*;
 use rand_core::SeedableRng;
@@ -472,7 +474,8 @@ fn criterion_run(
     let strategy = scratch.strategy(criterion, st.alpha)?;
     let buffers = memory.buffers(&start, demo.as_mut_view()).context(&what)?;
     let problem =
-        Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, 4), st.eta).context(&what)?;
+        TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, s, 4), st.eta)
+            .context(&what)?;
     let mut learner =
         ActiveLearner::new_checked(problem, prior, strategy, inference, buffers).context(&what)?;
     let (mut errors, mut evd) = (Vec::new(), Vec::new());

@@ -17,8 +17,8 @@ use active_irl_core::posterior::{self, Inference, Sampling, StepObserver};
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
 use active_irl_core::worlds::World;
 use active_irl_core::{
-    BoxPrior, Demonstration, MapOptions, Pair, Posterior, Problem, Reward, RewardKind, Tabular,
-    random,
+    BoxPrior, Demonstration, LogPosterior, MapOptions, Pair, Reward, RewardKind, Tabular,
+    TabularLikelihood, random,
 };
 use clap::Args;
 use plotters::prelude::*;
@@ -123,9 +123,9 @@ fn trial(args: &CostArgs, grid: &GridMdp, t: u64, radius: f32) -> Result<Costs, 
     }
     let demo = Demonstration::new_checked(&mdp, &pairs).context("demo")?;
     let model = Tabular::new(RewardKind::State, s, 4);
-    let problem = Problem::new_checked(mdp, model, args.eta).context("problem")?;
+    let problem = TabularLikelihood::new_checked(mdp, model, args.eta).context("problem")?;
     let prior = BoxPrior::uniform(0.0, 1.0).context("prior")?;
-    let posterior = Posterior::new_checked(&problem, &prior, demo).context("posterior")?;
+    let posterior = LogPosterior::new_checked(&problem, &prior, demo).context("posterior")?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, t, 1));
     let centre = jittered_start(&prior, s, &mut rng);
     let mut costs = Costs::default();

@@ -23,12 +23,14 @@ use std::time::Instant;
 use active_irl_core::active::{
     ActiveLearner, BoltzmannExpert, DemoStore, Expert, Iteration, StepError,
 };
-use active_irl_core::entropy::PosteriorSummary;
-use active_irl_core::likelihood::BoltzmannPolicy;
+use active_irl_core::boltzmann::BoltzmannPolicy;
 use active_irl_core::posterior::Inference;
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox};
+use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::worlds::World;
-use active_irl_core::{MapOptions, Pair, Problem, Reward, RewardKind, Tabular, random, solve};
+use active_irl_core::{
+    MapOptions, Pair, Reward, RewardKind, Tabular, TabularLikelihood, random, solve,
+};
 use clap::{Args, ValueEnum};
 use plotters::prelude::*;
 use rand_core::SeedableRng;
@@ -490,7 +492,7 @@ fn general_trial(
         memory = memory.keep_losses(settings.samples);
     }
     let buffers = memory.buffers(&start, demo.as_mut_view())?;
-    let problem = Problem::new_checked(mdp, model, settings.eta)?;
+    let problem = TabularLikelihood::new_checked(mdp, model, settings.eta)?;
     let mut learner = ActiveLearner::new_checked(problem, prior, strategy, inference, buffers)?;
     let mut errors = Vec::new();
     while learner.demonstration().len() + settings.queries <= settings.max_pairs {

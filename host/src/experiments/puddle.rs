@@ -33,13 +33,13 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use active_irl_core::active::{Expert, PolicyExpert};
-use active_irl_core::entropy::PosteriorSummary;
-use active_irl_core::likelihood::BoltzmannPolicy;
+use active_irl_core::boltzmann::BoltzmannPolicy;
 use active_irl_core::posterior::{self, PosteriorBuffers};
 use active_irl_core::sampler::{WalkOptions, WalkStep};
+use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::{
-    BoxPrior, Cost, Demonstration, Error as CoreError, Field, GaussianBumps, Likelihood, Pair,
-    Posterior, RewardModel, random, solve,
+    BoxPrior, Cost, Demonstration, Error as CoreError, Field, GaussianBumps, Likelihood,
+    LogPosterior, Pair, RewardModel, random, solve,
 };
 use clap::Args;
 use nalgebra::DMatrix;
@@ -423,7 +423,7 @@ fn run_chain<'c>(
 ) -> Result<ChainRun<'c>, CoreError> {
     let prior = BoxPrior::per_parameter(&LO, &HI)?;
     let demo = Demonstration::with_dims(likelihood.states, 4, demo)?;
-    let posterior = Posterior::new_checked(likelihood, &prior, demo)?;
+    let posterior = LogPosterior::new_checked(likelihood, &prior, demo)?;
     let walk = WalkOptions {
         step: WalkStep::BoxFraction(1.0 / 20.0),
         burn_in: args.burn_in,

@@ -16,7 +16,7 @@ use active_irl_core::query::Entropy;
 use active_irl_core::sampler::{WalkOptions, WalkStep};
 use active_irl_core::worlds::{Line, World};
 use active_irl_core::{
-    BoxPrior, Mdp, Pair, Problem, Quadratic, Reward, RewardModel, Transitions, solve,
+    BoxPrior, Mdp, Pair, Quadratic, Reward, RewardModel, TabularLikelihood, Transitions, solve,
 };
 use clap::Args;
 use plotters::prelude::*;
@@ -195,7 +195,8 @@ fn run_trial(
                 capacity: DEMO_CAPACITY,
             })?;
     }
-    let problem = Problem::new_checked(mdp, Quadratic::new_checked(&lp.positions)?, args.eta)?;
+    let problem =
+        TabularLikelihood::new_checked(mdp, Quadratic::new_checked(&lp.positions)?, args.eta)?;
     let mut memory = LearnerMemory::new(s, a, 2, k, s, 1).keep_samples(args.samples);
     // The box centre, on the walk's grid.
     let buffers = memory.buffers(&[-0.5, 0.0], demo.as_mut_view())?;

@@ -12,8 +12,8 @@ use active_irl_core::query::{Entropy, Strategy};
 use active_irl_core::sampler::{LocalProposal, OffBox, WalkOptions, WalkStep};
 use active_irl_core::worlds::{GridWorld, Line, World};
 use active_irl_core::{
-    BoxPrior, Error, Mdp, Observer, Pair, Prior, Problem, Quadratic, Reward, RewardKind,
-    RewardModel, Tabular, Transitions, solve,
+    BoxPrior, Error, Mdp, Observer, Pair, Prior, Quadratic, Reward, RewardKind, RewardModel,
+    Tabular, TabularLikelihood, Transitions, solve,
 };
 use active_irl_tests::local_inference;
 use rand_core::SeedableRng;
@@ -122,7 +122,7 @@ fn quadratic_alg1(seed: u64, iterations: usize) -> (Vec<u16>, Vec<f32>, Vec<u8>)
         },
         samples: 400,
     };
-    let problem = Problem::new_checked(mdp, model, 500.0).unwrap();
+    let problem = TabularLikelihood::new_checked(mdp, model, 500.0).unwrap();
     let mut memory = LearnerMemory::new(s, a, 2, k, s, 1);
     let mut demo = initial_demo();
     let buffers = memory.buffers(&[-0.5, 0.0], demo.as_mut_view()).unwrap();
@@ -199,7 +199,7 @@ fn algorithm2_and_random_baseline_run_with_the_same_learner() {
     let mut all_solves = Vec::new();
     for strategy in [Strategy::Entropy, Strategy::Random] {
         let model = Quadratic::new_checked(&lp.positions).unwrap();
-        let problem = Problem::new_checked(lp.mdp(), model, 50.0).unwrap();
+        let problem = TabularLikelihood::new_checked(lp.mdp(), model, 50.0).unwrap();
         let inference = local_inference(0.1, LocalProposal::UniformBall, OffBox::Clamp, 20);
         let mut memory = LearnerMemory::new(s, a, 2, k, s, q);
         let mut demo = initial_demo();
@@ -244,7 +244,7 @@ fn algorithm2_and_random_baseline_run_with_the_same_learner() {
 fn a_full_store_is_an_error_before_asking() {
     let lp = LineProblem::new();
     let model = Quadratic::new_checked(&lp.positions).unwrap();
-    let problem = Problem::new_checked(lp.mdp(), model, 5.0).unwrap();
+    let problem = TabularLikelihood::new_checked(lp.mdp(), model, 5.0).unwrap();
     let prior = BoxPrior::uniform(-1.0, 1.0).unwrap();
     let inference = local_inference(0.1, LocalProposal::Gaussian, OffBox::Reject, 5);
     let mut memory = LearnerMemory::new(21, 2, 2, 10, 21, 1);
@@ -344,8 +344,12 @@ fn grid_trace(case: &GridCase, inference: Inference, drive: Drive, iterations: u
     let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
     let mut start = vec![0.0; s];
     prior.jittered_start(&mut Xoshiro256PlusPlus::seed_from_u64(11), &mut start);
-    let problem =
-        Problem::new_checked(case.built.mdp(), Tabular::new(RewardKind::State, s, a), 5.0).unwrap();
+    let problem = TabularLikelihood::new_checked(
+        case.built.mdp(),
+        Tabular::new(RewardKind::State, s, a),
+        5.0,
+    )
+    .unwrap();
     let mut demo = DemoStore::<64>::new();
     for state in INITIAL_GRID_STATES {
         let action = case.target[state as usize];
@@ -501,8 +505,12 @@ fn the_experts_error_comes_back_unchanged_and_the_answers_before_it_stay() {
     let case = GridCase::new();
     let (s, a, q) = (case.built.num_states, case.built.num_actions, 2);
     let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
-    let problem =
-        Problem::new_checked(case.built.mdp(), Tabular::new(RewardKind::State, s, a), 5.0).unwrap();
+    let problem = TabularLikelihood::new_checked(
+        case.built.mdp(),
+        Tabular::new(RewardKind::State, s, a),
+        5.0,
+    )
+    .unwrap();
     let inference = local_inference(0.2, LocalProposal::UniformBall, OffBox::Clamp, 10);
     let mut memory = LearnerMemory::new(s, a, s, 10, s, q);
     let mut demo = DemoStore::<64>::new();

@@ -8,11 +8,11 @@ use std::path::Path;
 use active_irl::metrics::ValueDifference;
 use active_irl::optimal::Optimal;
 use active_irl::priors::{GraphSource, PriorSpec, PriorStorage};
-use active_irl_core::entropy::PosteriorSummary;
 use active_irl_core::sampler::{PolicyWalk, SampleSink, WalkOptions, WalkStep};
+use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::{
-    BoxPrior, Demonstration, GmrfPrior, Likelihood, Mdp, Neighbours, Posterior, Prior, Problem,
-    Reward, RewardKind, SolveOptions, Tabular, Transitions,
+    BoxPrior, Demonstration, GmrfPrior, Likelihood, LogPosterior, Mdp, Neighbours, Prior, Reward,
+    RewardKind, SolveOptions, Tabular, TabularLikelihood, Transitions,
 };
 use active_irl_tests::strategies::{config, random_mdp};
 use active_irl_tests::{
@@ -134,7 +134,7 @@ fn policy_walk_with_the_gmrf_matches_the_exact_posterior() {
     let mdp = v.mdp.mdp().unwrap();
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let demo = Demonstration::new_checked(&mdp, &v.demo).unwrap();
-    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta)
+    let problem = TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta)
         .unwrap()
         .with_options(
             SolveOptions {
@@ -212,7 +212,7 @@ fn policy_walk_with_the_gmrf_matches_the_exact_posterior() {
     let mut proposal_theta = vec![0.0; s];
     let (mut b1, mut b2) = (WorkspaceBuffers::new(s, a), WorkspaceBuffers::new(s, a));
     let (mut current, mut proposal) = (b1.view(s, a), b2.view(s, a));
-    let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+    let posterior = LogPosterior::new_checked(&problem, &prior, demo).unwrap();
     let mut walk = PolicyWalk::new_checked(
         posterior,
         WalkStep::Uniform(step),

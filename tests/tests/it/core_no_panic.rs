@@ -24,8 +24,8 @@ use active_irl_core::solve;
 use active_irl_core::worlds::{Chain, GridWorld, Line, World};
 use active_irl_core::{
     BoltzmannPolicy, BoxPrior, Demonstration, Error, Field, GaussianBumps, Likelihood,
-    LikelihoodGradient, Linear, MapOptions, MapState, Mdp, Pair, Posterior, Prior, Problem,
-    Quadratic, Reward, RewardKind, RewardModel, SolveOptions, Tabular, TransitionStorage,
+    LikelihoodGradient, Linear, LogPosterior, MapOptions, MapState, Mdp, Pair, Prior, Quadratic,
+    Reward, RewardKind, RewardModel, SolveOptions, Tabular, TabularLikelihood, TransitionStorage,
     Transitions, WorkspaceMut,
 };
 use active_irl_tests::strategies::{
@@ -226,7 +226,7 @@ fn exercise_problem<M: RewardModel + Copy>(
 ) {
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let expected_len = model.kind().len(s, a);
-    let problem = Problem::new_checked(*mdp, model, j.eta);
+    let problem = TabularLikelihood::new_checked(*mdp, model, j.eta);
     let eta_ok = j.eta.is_finite() && j.eta >= 0.0;
     assert_eq!(
         problem.is_ok(),
@@ -356,7 +356,7 @@ fn exercise_problem<M: RewardModel + Copy>(
     let start_len = start.len();
     let lengths_ok = prior.check_params(p).is_ok() && map_grad.len() == p && trial.len() == p;
     // The posterior checks the prior once (see `map_state_with_a_directly_built_invalid_box`).
-    let posterior = Posterior::new_checked(&problem, &prior, demo);
+    let posterior = LogPosterior::new_checked(&problem, &prior, demo);
     assert_eq!(
         posterior.is_ok(),
         prior.check_params(p).is_ok(),
@@ -897,16 +897,16 @@ fn chain_demo() -> Demonstration<'static> {
 }
 
 /// A state-reward problem on the chain, `eta = 1`.
-fn chain_problem() -> Problem<'static, Tabular> {
+fn chain_problem() -> TabularLikelihood<'static, Tabular> {
     let model = Tabular::new(RewardKind::State, 2, 2);
-    Problem::new_checked(chain_mdp(), model, 1.0).unwrap()
+    TabularLikelihood::new_checked(chain_mdp(), model, 1.0).unwrap()
 }
 
 /// A state-reward problem on one state with one action.
-fn one_state_problem() -> Problem<'static, Tabular> {
+fn one_state_problem() -> TabularLikelihood<'static, Tabular> {
     let t = Transitions::new_checked(1, 1, &[1], &[0], &[1.0]).unwrap();
     let mdp = Mdp::new_checked(t, 0.9).unwrap();
-    Problem::new_checked(mdp, Tabular::new(RewardKind::State, 1, 1), 1.0).unwrap()
+    TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, 1, 1), 1.0).unwrap()
 }
 
 /// `WorkspaceMut::from_slices` over `floats` and `bytes` zeroes.
@@ -952,7 +952,7 @@ fn chain_map(prior: BoxPrior<'_>, theta_len: usize) -> Result<(), Error> {
     let (mut ws, mut spare) = (buffers.view(2, 2), spare.view(2, 2));
     let options = MapOptions::DEFAULT;
     let mut pairs = vec![0.0; pairs_len(2, options.memory as usize)];
-    let posterior = Posterior::new_checked(&problem, &prior, chain_demo())?;
+    let posterior = LogPosterior::new_checked(&problem, &prior, chain_demo())?;
     let buffers = MapBuffers {
         solution: &mut ws,
         spare: &mut spare,
@@ -1070,7 +1070,7 @@ const SPECIFIC_ERRORS: &[ErrorCase] = &[
     case("boltzmann_no_actions",    || BoltzmannPolicy::new_checked(&[0.0; 4], 0, 1.0).map(drop),
          Like(|e| matches!(e, E::Count { field: F::NumActions, got: 0, .. }))),
     // Problems: a model of the wrong size, wrong theta lengths, NaN theta, a short gradient.
-    case("model_too_large",         || Problem::new_checked(chain_mdp(), Tabular::new(RewardKind::State, 3, 2), 1.0).map(drop),
+    case("model_too_large",         || TabularLikelihood::new_checked(chain_mdp(), Tabular::new(RewardKind::State, 3, 2), 1.0).map(drop),
          Is(E::Shape { field: F::Reward, expected: 2, got: 3 })),
     case("theta_long",              || chain_evaluate(&[0.0; 3], None),
          Is(E::Shape { field: F::Theta, expected: 2, got: 3 })),
@@ -1163,7 +1163,7 @@ fn one_cell_grid_builds_valid_transitions() {
 /// without `BoxPrior::uniform`/`per_parameter`; `new_checked` only checked the dimensions,
 /// then `BoxPrior::project` called `f32::clamp(lo, hi)`, which panics for `lo > hi` or NaN.
 /// A `PerParameter` box with `hi` shorter than `lo` passed `check_params` and panicked the
-/// same way (`bounds(i)` falls back to `hi = 0`). The MAP now takes a `Posterior`, whose
+/// same way (`bounds(i)` falls back to `hi = 0`). The MAP now takes a `LogPosterior`, whose
 /// constructor checks the prior, and the learner checks it too.
 #[test]
 fn map_state_with_a_directly_built_invalid_box() {
@@ -1186,7 +1186,7 @@ fn map_state_with_a_directly_built_invalid_box() {
         let (mut ws, mut spare) = (buffers.view(1, 1), spare.view(1, 1));
         let (mut theta, mut g, mut trial) = ([0.5f32], [0.0f32], [0.0f32]);
         let mut pairs = vec![0.0; pairs_len(1, MapOptions::DEFAULT.memory as usize)];
-        let r = Posterior::new_checked(&problem, &prior, demo).and_then(|posterior| {
+        let r = LogPosterior::new_checked(&problem, &prior, demo).and_then(|posterior| {
             let buffers = MapBuffers {
                 solution: &mut ws,
                 spare: &mut spare,
@@ -1242,7 +1242,7 @@ fn is_greedy_with_zero_actions() {
 
 /// `Tabular::new` (infallible) multiplies `num_states * num_actions` unchecked in
 /// `RewardKind::len`: `attempt to multiply with overflow` in debug builds (it wraps in
-/// release). Its size then fails `Problem::new_checked` anyway, so only the panic matters.
+/// release). Its size then fails `TabularLikelihood::new_checked` anyway, so only the panic matters.
 #[test]
 fn tabular_with_an_overflowing_size() {
     let model = Tabular::new(RewardKind::StateAction, usize::MAX, 2);

@@ -4,8 +4,8 @@
 
 use active_irl_core::sampler::{PolicyWalk, WalkStep};
 use active_irl_core::{
-    BoxPrior, Cost, Demonstration, GaussianPrior, Likelihood, LikelihoodGradient, PerParameter,
-    Posterior, Prior, Problem, RewardKind, SolveOptions, SolveStatus, Tabular,
+    BoxPrior, Cost, Demonstration, GaussianPrior, Likelihood, LikelihoodGradient, LogPosterior,
+    PerParameter, Prior, RewardKind, SolveOptions, SolveStatus, Tabular, TabularLikelihood,
 };
 use active_irl_tests::{WorkspaceBuffers, load_vector};
 use rand_core::SeedableRng;
@@ -51,10 +51,11 @@ fn a_solve_and_a_gradient_cost_what_their_reports_say() {
     let demo = Demonstration::new_checked(&mdp, &v.demo).unwrap();
     let theta: Vec<f32> = (0..s).map(|i| 0.3 - 0.25 * i as f32).collect();
     for (max_iterations, capped) in [(100_000, false), (3, true)] {
-        let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta)
-            .unwrap()
-            .with_options(options(max_iterations), options(max_iterations))
-            .unwrap();
+        let problem =
+            TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta)
+                .unwrap()
+                .with_options(options(max_iterations), options(max_iterations))
+                .unwrap();
         // The same cold solve twice: once for its report, once for its cost.
         let (mut b1, mut b2) = (WorkspaceBuffers::new(s, a), WorkspaceBuffers::new(s, a));
         let (mut with_report, mut with_cost) = (b1.view(s, a), b2.view(s, a));
@@ -110,7 +111,8 @@ fn a_policy_walk_starts_with_one_full_solve() {
     let mdp = v.mdp.mdp().unwrap();
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let demo = Demonstration::new_checked(&mdp, &v.demo).unwrap();
-    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta).unwrap();
+    let problem =
+        TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta).unwrap();
     let prior = BoxPrior::uniform(-1.0, 1.0).unwrap();
     let mut theta = vec![0.25; s];
     // The initial solve, cold in a workspace of its own, for its sweep count.
@@ -119,7 +121,7 @@ fn a_policy_walk_starts_with_one_full_solve() {
     let mut proposal_theta = vec![0.0; s];
     let (mut b1, mut b2) = (WorkspaceBuffers::new(s, a), WorkspaceBuffers::new(s, a));
     let (mut current, mut proposal) = (b1.view(s, a), b2.view(s, a));
-    let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+    let posterior = LogPosterior::new_checked(&problem, &prior, demo).unwrap();
     let walk = PolicyWalk::new_checked(
         posterior,
         WalkStep::Uniform(0.1),
@@ -146,7 +148,8 @@ fn a_policy_walk_counts_its_log_posterior_and_full_solves() {
     let mdp = v.mdp.mdp().unwrap();
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let demo = Demonstration::new_checked(&mdp, &v.demo).unwrap();
-    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta).unwrap();
+    let problem =
+        TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta).unwrap();
     let prior = GaussianPrior::new(
         BoxPrior::uniform(-1.0, 1.0).unwrap(),
         PerParameter::Uniform(0.0),
@@ -161,7 +164,7 @@ fn a_policy_walk_counts_its_log_posterior_and_full_solves() {
     let mut proposal_theta = vec![0.0; s];
     let (mut b1, mut b2) = (WorkspaceBuffers::new(s, a), WorkspaceBuffers::new(s, a));
     let (mut current, mut proposal) = (b1.view(s, a), b2.view(s, a));
-    let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+    let posterior = LogPosterior::new_checked(&problem, &prior, demo).unwrap();
     let mut walk = PolicyWalk::new_checked(
         posterior,
         WalkStep::Uniform(0.25),
@@ -199,7 +202,8 @@ fn a_warm_solve_far_from_its_start_finishes_by_value_iteration() {
     let mut storage = TransitionStorage::<S, 2, { 2 * S }>::new();
     let t = chain.build_into(&mut storage).unwrap();
     let mdp = Mdp::new_checked(t, 0.9).unwrap();
-    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, S, 2), 1.0).unwrap();
+    let problem =
+        TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, S, 2), 1.0).unwrap();
     let (mut left, mut right) = (vec![0.0f32; S], vec![0.0f32; S]);
     left[0] = 1.0;
     right[S - 1] = 1.0;

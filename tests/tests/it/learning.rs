@@ -17,8 +17,8 @@ use active_irl_core::query::{Entropy, Strategy};
 use active_irl_core::sampler::{LocalProposal, OffBox, WalkOptions, WalkStep};
 use active_irl_core::worlds::{GridWorld, Line, World};
 use active_irl_core::{
-    BoxPrior, Mdp, Pair, Prior, Problem, Quadratic, RewardKind, RewardModel, Tabular, Transitions,
-    random,
+    BoxPrior, Mdp, Pair, Prior, Quadratic, RewardKind, RewardModel, Tabular, TabularLikelihood,
+    Transitions, random,
 };
 use active_irl_tests::local_inference;
 use active_irl_tests::reference::{self, RefMdp};
@@ -112,7 +112,7 @@ fn quadratic_trial(seed: u64) -> Vec<bool> {
         },
         samples: 400,
     };
-    let problem = Problem::new_checked(built.mdp(), model, 500.0).unwrap();
+    let problem = TabularLikelihood::new_checked(built.mdp(), model, 500.0).unwrap();
     let mut memory = LearnerMemory::new(s, a, 2, k, s, 1);
     let mut demo = DemoStore::<64>::new();
     for (state, action) in [(0, 1), (1, 1), (2, 1), (18, 0), (19, 0), (20, 0)] {
@@ -232,7 +232,7 @@ impl GoalGrid {
         let mut start = vec![0.0f32; s];
         prior.jittered_start(&mut setup, &mut start);
         let inference = local_inference(0.8, LocalProposal::UniformBall, OffBox::Clamp, 20);
-        let problem = Problem::new_checked(
+        let problem = TabularLikelihood::new_checked(
             self.built.mdp(),
             Tabular::new(RewardKind::State, s, a),
             learner_eta,

@@ -10,8 +10,8 @@
 use active_irl_core::map::{MapBuffers, pairs_len};
 use active_irl_core::{
     BoxPrior, Cost, Demonstration, Error, GaussianPrior, Likelihood, LikelihoodGradient,
-    MapOptions, MapState, MapStatus, Mdp, Pair, PerParameter, Posterior, Prior, Problem,
-    RewardKind, Tabular, Transitions,
+    LogPosterior, MapOptions, MapState, MapStatus, Mdp, Pair, PerParameter, Prior, RewardKind,
+    Tabular, TabularLikelihood, Transitions,
 };
 use active_irl_tests::WorkspaceBuffers;
 
@@ -240,14 +240,14 @@ fn objective_map(
         action: 0,
     }];
     let demo = Demonstration::with_dims(1, 1, &pairs).unwrap();
-    let posterior = Posterior::new_checked(&f, prior, demo).unwrap();
+    let posterior = LogPosterior::new_checked(&f, prior, demo).unwrap();
     let (mut solution, mut spare) = (Value::default(), Value::default());
     run_map(posterior, options, &mut solution, &mut spare, start)
 }
 
 /// Runs the MAP of `posterior` from `start` with `options`, in the two solutions given.
 fn run_map<L: LikelihoodGradient<W>, P: Prior, W>(
-    posterior: Posterior<'_, L, P>,
+    posterior: LogPosterior<'_, L, P>,
     options: MapOptions,
     solution: &mut W,
     spare: &mut W,
@@ -532,14 +532,18 @@ fn bandit_map(start: [f32; 3], options: MapOptions) -> (MapStatus, Vec<f32>) {
         })
         .collect();
     let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
-    let problem =
-        Problem::new_checked(mdp, Tabular::new(RewardKind::StateAction, 1, 3), BANDIT_ETA).unwrap();
+    let problem = TabularLikelihood::new_checked(
+        mdp,
+        Tabular::new(RewardKind::StateAction, 1, 3),
+        BANDIT_ETA,
+    )
+    .unwrap();
     let prior = GaussianPrior::new(
         BoxPrior::uniform(-5.0, 5.0).unwrap(),
         PerParameter::Uniform(0.0),
         PerParameter::Uniform(BANDIT_STD),
     );
-    let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+    let posterior = LogPosterior::new_checked(&problem, &prior, demo).unwrap();
     let (mut b1, mut b2) = (WorkspaceBuffers::new(1, 3), WorkspaceBuffers::new(1, 3));
     let (mut solution, mut spare) = (b1.view(1, 3), b2.view(1, 3));
     let run = run_map(posterior, options, &mut solution, &mut spare, &start);

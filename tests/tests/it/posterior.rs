@@ -3,15 +3,15 @@
 //! criterion.
 
 use active_irl_core::Pair;
-use active_irl_core::entropy::{PosteriorSummary, bin_index};
 use active_irl_core::query::top_states;
 use active_irl_core::sampler::{
     LocalOptions, LocalProposal, LocalSampler, OffBox, PolicyWalk, SampleSink, WalkOptions,
     WalkStep,
 };
+use active_irl_core::summary::{PosteriorSummary, bin_index};
 use active_irl_core::{
-    BoltzmannPolicy, BoxPrior, Cost, Demonstration, Error, Likelihood, Posterior, Prior, Problem,
-    RewardKind, SolveOptions, Tabular, solve,
+    BoltzmannPolicy, BoxPrior, Cost, Demonstration, Error, Likelihood, LogPosterior, Prior,
+    RewardKind, SolveOptions, Tabular, TabularLikelihood, solve,
 };
 use active_irl_tests::reference::{self, RefMdp};
 use active_irl_tests::{WorkspaceBuffers, assert_close, flatten, load_vector};
@@ -24,7 +24,7 @@ fn policy_walk_matches_the_exact_posterior() {
     let mdp = v.mdp.mdp().unwrap();
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let demo = Demonstration::new_checked(&mdp, &v.demo).unwrap();
-    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta)
+    let problem = TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta)
         .unwrap()
         .with_options(
             SolveOptions {
@@ -50,7 +50,7 @@ fn policy_walk_matches_the_exact_posterior() {
     let mut proposal_theta = vec![0.0; s];
     let (mut b1, mut b2) = (WorkspaceBuffers::new(s, a), WorkspaceBuffers::new(s, a));
     let (mut current, mut proposal) = (b1.view(s, a), b2.view(s, a));
-    let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+    let posterior = LogPosterior::new_checked(&problem, &prior, demo).unwrap();
     let mut walk = PolicyWalk::new_checked(
         posterior,
         WalkStep::Uniform(step),
@@ -194,7 +194,8 @@ fn local_sampler_matches_the_exact_posterior_in_its_ball() {
     let mdp = v.mdp.mdp().unwrap();
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let demo = Demonstration::new_checked(&mdp, &v.demo).unwrap();
-    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta).unwrap();
+    let problem =
+        TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta).unwrap();
     let prior = BoxPrior::uniform(-1.0, 1.0).unwrap();
     let points = flatten(&v.json["expected"]["points"]);
     let map = v.json["expected"]["map_index"].as_u64().unwrap() as usize;
@@ -225,7 +226,7 @@ fn local_sampler_matches_the_exact_posterior_in_its_ball() {
         proposal: LocalProposal::UniformBall,
         off_box: OffBox::Reject,
     };
-    let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+    let posterior = LogPosterior::new_checked(&problem, &prior, demo).unwrap();
     // The centre's own solution: the points are solved near it.
     problem.solve(&center, &mut near).unwrap();
     let mut sampler =
@@ -292,7 +293,8 @@ fn gaussian_proposals_weigh_by_the_exact_posterior_over_the_box() {
     let mdp = v.mdp.mdp().unwrap();
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let demo = Demonstration::new_checked(&mdp, &v.demo).unwrap();
-    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta).unwrap();
+    let problem =
+        TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta).unwrap();
     let prior = BoxPrior::uniform(-1.0, 1.0).unwrap();
     let points = flatten(&v.json["expected"]["points"]);
     let map = v.json["expected"]["map_index"].as_u64().unwrap() as usize;
@@ -321,7 +323,7 @@ fn gaussian_proposals_weigh_by_the_exact_posterior_over_the_box() {
             proposal,
             off_box: OffBox::Reject,
         };
-        let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+        let posterior = LogPosterior::new_checked(&problem, &prior, demo).unwrap();
         problem.solve(&center, &mut near).unwrap();
         let mut sampler =
             LocalSampler::new_checked(posterior, &center, options, &near, &mut ws, &mut point)
@@ -474,10 +476,10 @@ fn two_state_problem<'a>(
     run_end: &'a [u32],
     next: &'a [u16],
     prob: &'a [f32],
-) -> Problem<'a, Tabular> {
+) -> TabularLikelihood<'a, Tabular> {
     let t = active_irl_core::Transitions::new_checked(2, 2, run_end, next, prob).unwrap();
     let mdp = active_irl_core::Mdp::new_checked(t, 0.9).unwrap();
-    Problem::new_checked(mdp, Tabular::new(RewardKind::State, 2, 2), 3.0).unwrap()
+    TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, 2, 2), 3.0).unwrap()
 }
 
 /// Everything a likelihood answers at `theta`, through `L` as given.
@@ -510,7 +512,7 @@ fn answers<'w, L: active_irl_core::LikelihoodGradient<active_irl_core::Workspace
     )
 }
 
-/// A likelihood behind a reference (how `Posterior` and the samplers hold one) answers as
+/// A likelihood behind a reference (how `LogPosterior` and the samplers hold one) answers as
 /// the likelihood itself, method by method.
 #[test]
 fn a_likelihood_behind_a_reference_answers_as_itself() {
@@ -532,8 +534,8 @@ fn a_likelihood_behind_a_reference_answers_as_itself() {
     for by_reference in [false, true] {
         let (mut b1, mut b2) = (WorkspaceBuffers::new(2, 2), WorkspaceBuffers::new(2, 2));
         let (mut ws, mut near) = (b1.view(2, 2), b2.view(2, 2));
-        // `&Problem` is the likelihood here, through the core's `impl Likelihood for &L`.
-        let reference: &Problem<'_, Tabular> = &problem;
+        // `&TabularLikelihood` is the likelihood here, through the core's `impl Likelihood for &L`.
+        let reference: &TabularLikelihood<'_, Tabular> = &problem;
         got.push(if by_reference {
             answers(reference, &theta, &demo, &mut ws, &mut near)
         } else {
@@ -597,9 +599,10 @@ fn the_walk_shows_its_observer_every_step() {
     let mdp = v.mdp.mdp().unwrap();
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let demo = Demonstration::new_checked(&mdp, &v.demo).unwrap();
-    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta).unwrap();
+    let problem =
+        TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, s, a), v.eta).unwrap();
     let prior = BoxPrior::uniform(-1.0, 1.0).unwrap();
-    let posterior = Posterior::new_checked(&problem, &prior, demo).unwrap();
+    let posterior = LogPosterior::new_checked(&problem, &prior, demo).unwrap();
     let mut memory = active_irl::memory::StepMemory::new(s, a, s, 10, s);
     let mut buffers = memory.buffers(&vec![0.0; s]).unwrap();
     let walk = WalkOptions {
@@ -634,7 +637,7 @@ fn the_walk_shows_its_observer_every_step() {
 
 /// The tabular problem behind a wrapper that keeps `Likelihood::solve_near_own`'s default
 /// (which calls `solve_near`): everything else forwarded.
-struct DefaultNearOwn<'p>(&'p Problem<'p, Tabular>);
+struct DefaultNearOwn<'p>(&'p TabularLikelihood<'p, Tabular>);
 
 impl<'w> Likelihood<active_irl_core::WorkspaceMut<'w>> for DefaultNearOwn<'_> {
     fn num_params(&self) -> usize {
@@ -712,7 +715,8 @@ fn a_walk_takes_one_chain_through_the_problem_a_reference_or_the_default_near_so
         })
         .collect();
     let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
-    let problem = Problem::new_checked(mdp, Tabular::new(RewardKind::State, 64, 4), 5.0).unwrap();
+    let problem =
+        TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, 64, 4), 5.0).unwrap();
     let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
     let reference = &problem;
     let wrapper = DefaultNearOwn(&problem);
@@ -729,7 +733,7 @@ fn a_walk_takes_one_chain_through_the_problem_a_reference_or_the_default_near_so
         let mut steps = Vec::new();
         macro_rules! walk {
             ($likelihood:expr) => {{
-                let posterior = Posterior::new_checked($likelihood, &prior, demo).unwrap();
+                let posterior = LogPosterior::new_checked($likelihood, &prior, demo).unwrap();
                 let mut walk = PolicyWalk::new_checked(
                     posterior,
                     step,

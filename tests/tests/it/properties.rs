@@ -11,9 +11,9 @@ use active_irl_core::map::MapIterate;
 use active_irl_core::map::{MapBuffers, pairs_len};
 use active_irl_core::solve::{self, SolveStatus};
 use active_irl_core::{
-    BoltzmannPolicy, BoxPrior, Demonstration, GaussianBumps, Likelihood, Linear, MapOptions,
-    MapState, MapStatus, Mdp, Pair, Posterior, Prior, Problem, Quadratic, Reward, RewardKind,
-    RewardModel, SolveOptions, Tabular, Transitions,
+    BoltzmannPolicy, BoxPrior, Demonstration, GaussianBumps, Likelihood, Linear, LogPosterior,
+    MapOptions, MapState, MapStatus, Mdp, Pair, Prior, Quadratic, Reward, RewardKind, RewardModel,
+    SolveOptions, Tabular, TabularLikelihood, Transitions,
 };
 use active_irl_tests::WorkspaceBuffers;
 use active_irl_tests::strategies::{RandomCase, RandomMdp, config, jitter, q_entry, random_case};
@@ -69,7 +69,7 @@ const ADJOINT: SolveOptions = SolveOptions {
     max_iterations: 5_000,
 };
 
-/// Compares `Problem::gradient` with central differences of `Problem::log_likelihood`;
+/// Compares `TabularLikelihood::gradient` with central differences of `TabularLikelihood::log_likelihood`;
 /// returns whether the case was checked (`false` when a policy tie or a policy change within
 /// the step makes the fixed-policy gradient inapplicable).
 ///
@@ -100,7 +100,7 @@ fn check_gradient<M: RewardModel>(
     let mdp = case.mdp.mdp();
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let demo = Demonstration::new_checked(&mdp, &case.demo).map_err(core_err)?;
-    let problem = Problem::new_checked(mdp, model, case.eta)
+    let problem = TabularLikelihood::new_checked(mdp, model, case.eta)
         .and_then(|p| p.with_options(TIGHT, ADJOINT))
         .map_err(core_err)?;
     let mut buffers = WorkspaceBuffers::new(s, a);
@@ -239,7 +239,7 @@ fn check_map<M: RewardModel>(
     let mdp = case.mdp.mdp();
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let demo = Demonstration::new_checked(&mdp, &case.demo).map_err(core_err)?;
-    let problem = Problem::new_checked(mdp, model, case.eta).map_err(core_err)?;
+    let problem = TabularLikelihood::new_checked(mdp, model, case.eta).map_err(core_err)?;
     let p = start.len();
     let (mut buffers, mut spare) = (WorkspaceBuffers::new(s, a), WorkspaceBuffers::new(s, a));
     let (mut ws, mut spare) = (buffers.view(s, a), spare.view(s, a));
@@ -249,7 +249,7 @@ fn check_map<M: RewardModel>(
         ..MapOptions::DEFAULT
     };
     let mut pairs = vec![0.0f32; pairs_len(p, options.memory as usize)];
-    let posterior = Posterior::new_checked(&problem, &prior, demo).map_err(core_err)?;
+    let posterior = LogPosterior::new_checked(&problem, &prior, demo).map_err(core_err)?;
     let buffers = MapBuffers {
         solution: &mut ws,
         spare: &mut spare,
@@ -635,7 +635,7 @@ fn value_iteration_regression_limit_cycle() {
 
 /// Regression of a core bug found by `gradient_matches_finite_differences`, fixed by the
 /// stagnation-aware stop rule: the adjoint solve of
-/// `Problem::gradient` with the default options (tolerance 1e-6) on this 3-state, 4-action
+/// `TabularLikelihood::gradient` with the default options (tolerance 1e-6) on this 3-state, 4-action
 /// MDP (`gamma = 0.944556`, where `P_pi*` is bipartite: state 0 <-> states 1, 2) alternated
 /// between `mu = [-1.6350858, 0.33385786, 1.3012183]` and `[-1.6350887, 0.33385998,
 /// 1.301219]`; the L1 change stayed at 5.69e-6, above the stop rule (1.9e-7) and the precision
@@ -660,7 +660,7 @@ fn adjoint_regression_limit_cycle() {
     }];
     let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
     let model = Tabular::new(RewardKind::StateAction, 3, 4);
-    let problem = Problem::new_checked(mdp, model, 4.868861).unwrap();
+    let problem = TabularLikelihood::new_checked(mdp, model, 4.868861).unwrap();
     let theta = [
         -0.94553816f32,
         0.0,
@@ -748,7 +748,7 @@ fn adjoint_regression_two_state_cycle() {
     let pairs = [(0, 0), (1, 0), (0, 0)].map(|(state, action)| Pair { state, action });
     let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
     let model = Tabular::new(RewardKind::StateAction, 2, 2);
-    let problem = Problem::new_checked(mdp, model, 4.140669).unwrap();
+    let problem = TabularLikelihood::new_checked(mdp, model, 4.140669).unwrap();
     let start = [-0.212831f32, -0.53585964, 0.0, 0.4684306];
     let step = [0.0033078385f32, 0.0036985043, -0.009032719, 0.0041588345];
     let mut buffers = WorkspaceBuffers::new(2, 2);
@@ -789,7 +789,7 @@ proptest! {
         let (s, a) = (mdp.num_states(), mdp.num_actions());
         let demo = Demonstration::new_checked(&mdp, &case.demo).map_err(core_err)?;
         let model = Tabular::new(RewardKind::StateAction, s, a);
-        let problem = Problem::new_checked(mdp, model, case.eta).map_err(core_err)?;
+        let problem = TabularLikelihood::new_checked(mdp, model, case.eta).map_err(core_err)?;
         let mut buffers = WorkspaceBuffers::new(s, a);
         let mut ws = buffers.view(s, a);
         let mut theta = case.reward_state_action.clone();

@@ -3,7 +3,7 @@
 
 use active_irl::io::RewardData;
 use active_irl_core::{
-    BoltzmannPolicy, Demonstration, Linear, Problem, RewardKind, RewardModel, Tabular,
+    BoltzmannPolicy, Demonstration, Linear, RewardKind, RewardModel, Tabular, TabularLikelihood,
 };
 use active_irl_tests::{GRADIENT_VECTORS, Vector, WorkspaceBuffers, assert_close, load_vector};
 
@@ -19,7 +19,7 @@ struct Outcome {
 fn run<M: RewardModel>(v: &Vector, model: M, theta: &[f32]) -> Outcome {
     let mdp = v.mdp.mdp().expect("valid mdp");
     let demo = Demonstration::new_checked(&mdp, &v.demo).expect("valid demo");
-    let problem = Problem::new_checked(mdp, model, v.eta).expect("valid problem");
+    let problem = TabularLikelihood::new_checked(mdp, model, v.eta).expect("valid problem");
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let mut buffers = WorkspaceBuffers::new(s, a);
     let mut ws = buffers.view(s, a);

@@ -13,8 +13,8 @@
 //! `f32`'s range still combine exactly.
 
 use crate::error::{Error, Field, check_len};
+use crate::likelihood::Likelihood;
 use crate::math;
-use crate::problem::Likelihood;
 
 /// The bin of probability `p` among `bins` equal intervals: 0 if `p <= 1/K`, else
 /// `ceil(p K) - 1` (so `p = 1` goes to bin `K - 1`), computed in `f64` so that the edges are
