@@ -11,7 +11,7 @@
 //! Run with `cargo bench -p active-irl --bench active`. Figures are the median of 5 runs.
 
 use active_irl::memory::{LearnerMemory, StepMemory};
-use active_irl::optimal::Optimal;
+use active_irl::solving::OptimalSolution;
 use std::time::Instant;
 
 use active_irl_core::active::{ActiveLearner, DemoStore, PolicyExpert};
@@ -94,7 +94,7 @@ impl World {
 fn target(mdp: &Mdp<'_>, rng: &mut Xoshiro256PlusPlus) -> (Vec<f32>, Vec<u8>) {
     let s = mdp.num_states();
     let r: Vec<f32> = (0..s).map(|_| random::uniform01(rng)).collect();
-    let policy = Optimal::solve(mdp, Reward::state(mdp, &r).unwrap())
+    let policy = OptimalSolution::solve(mdp, Reward::state(mdp, &r).unwrap())
         .unwrap()
         .policy;
     (r, policy)

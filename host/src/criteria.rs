@@ -65,7 +65,7 @@ impl CriterionChoice {
 #[derive(clap::Args, Debug, Clone)]
 pub struct CriterionArgs {
     /// The value at risk's quantile `alpha` in `(0, 1]` (`--strategy var`).
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = DEFAULT_ALPHA, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = DEFAULT_ALPHA, allow_hyphen_values = true)]
     pub alpha: f32,
 }
 

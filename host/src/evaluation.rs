@@ -8,7 +8,7 @@ use crate::errors::{CliError, Context, solve_error};
 use crate::io::{MdpFile, RewardData};
 use crate::memory::HostWorkspace;
 use crate::model::{FileModel, linear_features, tabular_kind};
-use crate::setup::host_problem;
+use crate::solving::host_problem;
 
 /// The reward a command uses: a model and its parameters.
 pub struct RewardSource<'f> {

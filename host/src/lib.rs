@@ -8,11 +8,10 @@
 //! 3. [`commands`]: one module per subcommand (its `Args` and `run`); a command never imports
 //!    another; `experiment` hands over to [`experiments`], whose modules share
 //!    [`experiments::common`] and never import each other;
-//! 4. the shared leaf modules: [`errors`], [`setup`], [`model`], [`memory`], [`evaluation`],
-//!    [`posterior_step`], [`rendering`], [`optimal`], [`priors`], [`criteria`],
-//!    [`sampling`], [`rewards`], [`metrics`], [`output`] (every write) and [`io`] (the
-//!    file formats); they
-//!    import each other (without a cycle) and the core, never a command, an experiment or
+//! 4. the shared leaf modules: [`errors`], [`flags`], [`starting_points`], [`model`],
+//!    [`memory`], [`evaluation`], [`estimation`], [`rendering`], [`solving`], [`priors`],
+//!    [`criteria`], [`sampling`], [`rewards`], [`metrics`], [`output`] (every write) and
+//!    [`io`] (the file formats); they import each other (without a cycle) and the core, never a command, an experiment or
 //!    the command line;
 //! 5. the core, `active-irl-core`.
 //!
@@ -21,17 +20,18 @@ pub mod cli;
 pub mod commands;
 pub mod criteria;
 pub mod errors;
+pub mod estimation;
 pub mod evaluation;
 pub mod experiments;
+pub mod flags;
 pub mod io;
 pub mod memory;
 pub mod metrics;
 pub mod model;
-pub mod optimal;
 pub mod output;
-pub mod posterior_step;
 pub mod priors;
 pub mod rendering;
 pub mod rewards;
 pub mod sampling;
-pub mod setup;
+pub mod solving;
+pub mod starting_points;

@@ -7,8 +7,8 @@ use active_irl_core::{Error, Mdp, Reward, RewardKind, SolveOptions, solve};
 
 use crate::errors::{CliError, Context};
 use crate::io::{MdpFile, RewardData};
-use crate::optimal::Optimal;
-use crate::setup::target_optimal;
+use crate::solving::OptimalSolution;
+use crate::solving::target_optimal;
 
 /// The true reward solved once (the value of its optimal policy), and the memory of the policy
 /// evaluations.
@@ -24,7 +24,7 @@ impl ValueDifference {
     /// reference is the optimal policy evaluated by the same policy evaluation as the
     /// learner's, warm-started from `V*`, so that the optimal policy's EVD is exactly 0
     /// rather than the difference of two solvers' rounding.
-    pub fn new(mdp: &Mdp<'_>, reward: Reward<'_>, target: &Optimal) -> Result<Self, Error> {
+    pub fn new(mdp: &Mdp<'_>, reward: Reward<'_>, target: &OptimalSolution) -> Result<Self, Error> {
         let mut optimal = target.values.clone();
         solve::evaluate_policy(
             mdp,
@@ -68,7 +68,7 @@ impl ValueDifference {
 pub struct TargetScore {
     file: MdpFile,
     name: String,
-    optimal: Optimal,
+    optimal: OptimalSolution,
     difference: ValueDifference,
 }
 

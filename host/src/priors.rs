@@ -60,15 +60,15 @@ pub struct PriorArgs {
     #[arg(long, value_enum, default_value_t = PriorKind::Box)]
     pub prior: PriorKind,
     /// The GMRF's strength `lambda >= 0` (default 1; only with `--prior gmrf`).
-    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::flags::f32_flag, long, allow_hyphen_values = true)]
     pub strength: Option<f32>,
     /// The Gaussian prior's mean: one value for every parameter or one per parameter
     /// (default: the box centre; only with `--prior gaussian`).
-    #[arg(value_parser = crate::setup::f32_flag, long, value_delimiter = ',', allow_hyphen_values = true)]
+    #[arg(value_parser = crate::flags::f32_flag, long, value_delimiter = ',', allow_hyphen_values = true)]
     pub prior_mean: Option<Vec<f32>>,
     /// The Gaussian prior's standard deviation: one value or one per parameter (default: a
     /// quarter of each box side; only with `--prior gaussian`).
-    #[arg(value_parser = crate::setup::f32_flag, long, value_delimiter = ',', allow_hyphen_values = true)]
+    #[arg(value_parser = crate::flags::f32_flag, long, value_delimiter = ',', allow_hyphen_values = true)]
     pub prior_std: Option<Vec<f32>>,
 }
 

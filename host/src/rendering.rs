@@ -5,8 +5,8 @@
 use active_irl_core::{Pair, RewardKind};
 use serde_json::{Value, json};
 
+use crate::estimation::PosteriorResult;
 use crate::io::{Grid, MdpFile};
-use crate::posterior_step::PosteriorResult;
 
 /// `v` (row-major, rows of `width`) as a list of rows.
 pub fn rows(v: &[f32], width: usize) -> Vec<Vec<f32>> {

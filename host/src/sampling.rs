@@ -114,7 +114,7 @@ mod tests {
     fn the_balls_default_is_the_old_default_radius() {
         let (lo, hi) = (vec![0.0; 100], vec![1.0; 100]);
         let o = local_options(ProposalChoice::Ball, None, &lo, &hi).unwrap();
-        assert!((o.radius - crate::setup::default_radius(&lo, &hi)).abs() < 1e-6);
+        assert!((o.radius - crate::starting_points::default_radius(&lo, &hi)).abs() < 1e-6);
         let o = local_options(ProposalChoice::TruncatedGaussian, None, &lo, &hi).unwrap();
         assert!((o.radius - 0.1).abs() < 1e-7);
         assert!(local_options(ProposalChoice::Gaussian, Some(0.0), &lo, &hi).is_err());

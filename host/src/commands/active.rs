@@ -30,6 +30,7 @@ use serde_json::{Value, json};
 
 use crate::criteria::{CriterionArgs, CriterionChoice, CriterionScratch, check_alpha};
 use crate::errors::{CliError, Context, EXIT_FAILURE};
+use crate::flags::{check_eta, check_eta_flag, parse_bounds, positive};
 use crate::io::{self, JournalEntry, MdpFile};
 use crate::memory::{DEMO_CAPACITY, LearnerMemory};
 use crate::metrics::TargetScore;
@@ -38,9 +39,7 @@ use crate::output;
 use crate::priors::{PriorArgs, PriorSpec, PriorStorage};
 use crate::rendering::{grid_picture, json_line, question_picture};
 use crate::sampling::{ProposalArgs, local_options};
-use crate::setup::{
-    check_eta, check_eta_flag, jittered_start, parse_bounds, positive, snap_to_grid,
-};
+use crate::starting_points::{jittered_start, snap_to_grid};
 
 /// Who answers the queries.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -81,7 +80,7 @@ pub struct Args {
     pub expert: Option<ExpertKind>,
     /// The simulated expert draws from its Boltzmann policy with this `eta` (greedy when
     /// absent).
-    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::flags::f32_flag, long, allow_hyphen_values = true)]
     pub expert_eta: Option<f32>,
     /// Where the answers go (CSV), appended one by one.
     #[arg(long)]
@@ -90,11 +89,11 @@ pub struct Args {
     #[arg(long)]
     pub resume: bool,
     /// The learner's confidence in the expert.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 5.0, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 5.0, allow_hyphen_values = true)]
     pub eta: f32,
     /// The box prior: `LO,HI`, or one pair per parameter.
     #[arg(
-        value_parser = crate::setup::f32_flag,
+        value_parser = crate::flags::f32_flag,
         long,
         value_delimiter = ',',
         allow_hyphen_values = true,
@@ -117,7 +116,7 @@ pub struct Args {
     #[arg(long, default_value_t = 100)]
     pub samples: u32,
     /// PolicyWalk's grid step (default: a twentieth of the first box side).
-    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::flags::f32_flag, long, allow_hyphen_values = true)]
     pub delta: Option<f32>,
     /// PolicyWalk's burn-in steps.
     #[arg(long, default_value_t = 500)]
@@ -128,7 +127,7 @@ pub struct Args {
     /// The local sampler's ball radius, or the Gaussian proposals' standard deviation per
     /// coordinate (default: a tenth of the widest box side per coordinate, the ball's radius
     /// times `sqrt(P)`).
-    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::flags::f32_flag, long, allow_hyphen_values = true)]
     pub radius: Option<f32>,
     /// The local sampler's proposal.
     #[command(flatten)]

@@ -33,10 +33,10 @@ pub enum GenKind {
         #[arg(long)]
         height: usize,
         /// Slip probability: the intended move with `1 - slip`, else one of the others.
-        #[arg(long, default_value_t = 0.1, value_parser = crate::setup::f32_flag)]
+        #[arg(long, default_value_t = 0.1, value_parser = crate::flags::f32_flag)]
         slip: f32,
         /// Discount.
-        #[arg(long, default_value_t = 0.95, value_parser = crate::setup::f32_flag)]
+        #[arg(long, default_value_t = 0.95, value_parser = crate::flags::f32_flag)]
         gamma: f32,
         /// The reward to write.
         #[arg(long, value_enum, default_value_t = GenReward::None)]
@@ -52,7 +52,7 @@ pub enum GenKind {
     /// reward `-(x - 0.15)^2`.
     Quadratic {
         /// Discount.
-        #[arg(long, default_value_t = 0.9, value_parser = crate::setup::f32_flag)]
+        #[arg(long, default_value_t = 0.9, value_parser = crate::flags::f32_flag)]
         gamma: f32,
     },
     /// A deterministic chain with moves L/R and reward 1 at its right end.
@@ -61,7 +61,7 @@ pub enum GenKind {
         #[arg(long)]
         states: usize,
         /// Discount.
-        #[arg(long, default_value_t = 0.9, value_parser = crate::setup::f32_flag)]
+        #[arg(long, default_value_t = 0.9, value_parser = crate::flags::f32_flag)]
         gamma: f32,
     },
 }

@@ -9,9 +9,9 @@ use serde_json::json;
 
 use crate::errors::CliError;
 use crate::evaluation::{RewardSource, evaluate};
+use crate::flags::{check_eta, check_tolerance};
 use crate::io::{self, MdpFile};
 use crate::rendering::{json_line, rows};
-use crate::setup::{check_eta, check_tolerance};
 
 /// Flags of `loglik`.
 #[derive(clap::Args, Debug)]
@@ -21,13 +21,13 @@ pub struct Args {
     /// The demonstration file (JSON or CSV).
     pub demo: PathBuf,
     /// The expert's confidence `eta >= 0`.
-    #[arg(value_parser = crate::setup::f32_flag, long)]
+    #[arg(value_parser = crate::flags::f32_flag, long)]
     pub eta: f32,
     /// Reward parameters for the MDP's features.
-    #[arg(value_parser = crate::setup::f32_flag, long, value_delimiter = ',', allow_hyphen_values = true)]
+    #[arg(value_parser = crate::flags::f32_flag, long, value_delimiter = ',', allow_hyphen_values = true)]
     pub theta: Option<Vec<f32>>,
     /// Value-iteration tolerance.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 1e-5)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 1e-5)]
     pub tolerance: f32,
     /// Print one JSON object.
     #[arg(long)]

@@ -9,12 +9,14 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::json;
 
 use crate::errors::{CliError, Context};
+use crate::estimation::ascend;
+use crate::flags::{check_eta, check_tolerance, parse_bounds};
 use crate::io::{self, MdpFile};
 use crate::model::{FileModel, ModelChoice, ModelInputs};
-use crate::posterior_step::ascend;
 use crate::priors::{PriorArgs, PriorStorage};
 use crate::rendering::{grid_picture, json_line, rows, value_policy_table};
-use crate::setup::{check_eta, check_tolerance, host_problem, jittered_start, parse_bounds};
+use crate::solving::host_problem;
+use crate::starting_points::jittered_start;
 
 /// Flags of `map`.
 #[derive(clap::Args, Debug)]
@@ -24,11 +26,11 @@ pub struct Args {
     /// The demonstration file.
     pub demo: PathBuf,
     /// The expert's confidence `eta >= 0`.
-    #[arg(value_parser = crate::setup::f32_flag, long)]
+    #[arg(value_parser = crate::flags::f32_flag, long)]
     pub eta: f32,
     /// The box: `LO,HI` for every parameter, or `LO1,HI1,LO2,HI2,...` per parameter.
     #[arg(
-        value_parser = crate::setup::f32_flag,
+        value_parser = crate::flags::f32_flag,
         long,
         value_delimiter = ',',
         allow_hyphen_values = true,
@@ -48,7 +50,7 @@ pub struct Args {
     #[arg(long, default_value_t = 200)]
     pub max_iterations: u32,
     /// Value-iteration tolerance.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 1e-5)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 1e-5)]
     pub tolerance: f32,
     /// Print one JSON object.
     #[arg(long)]

@@ -8,8 +8,8 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::json;
 
 use crate::errors::CliError;
+use crate::estimation::{PosteriorArgs, estimate_posterior};
 use crate::io;
-use crate::posterior_step::{PosteriorArgs, estimate_posterior};
 use crate::rendering::{json_line, mean_reward_json, posterior_header, posterior_table, rows};
 
 /// Flags of `posterior`.

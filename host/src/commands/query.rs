@@ -9,10 +9,10 @@ use serde_json::json;
 
 use crate::criteria::{CriterionArgs, CriterionChoice, check_alpha};
 use crate::errors::CliError;
+use crate::estimation::{PosteriorArgs, QueryRequest, estimate_and_query};
+use crate::flags::count_flag;
 use crate::io;
-use crate::posterior_step::{PosteriorArgs, QueryRequest, estimate_and_query};
 use crate::rendering::{json_line, posterior_header, posterior_table};
-use crate::setup::count_flag;
 
 /// Flags of `query`.
 #[derive(clap::Args, Debug)]

@@ -8,9 +8,9 @@ use serde_json::json;
 
 use crate::errors::CliError;
 use crate::evaluation::{RewardSource, evaluate};
+use crate::flags::check_tolerance;
 use crate::io::{self, MdpFile};
 use crate::rendering::{grid_picture, json_line, rows, value_policy_table};
-use crate::setup::check_tolerance;
 
 /// Flags of `solve`.
 #[derive(clap::Args, Debug)]
@@ -18,10 +18,10 @@ pub struct Args {
     /// The MDP file (`active-irl/mdp-v1`).
     pub mdp: PathBuf,
     /// Reward parameters for the MDP's features: `r = features . theta`.
-    #[arg(value_parser = crate::setup::f32_flag, long, value_delimiter = ',', allow_hyphen_values = true)]
+    #[arg(value_parser = crate::flags::f32_flag, long, value_delimiter = ',', allow_hyphen_values = true)]
     pub theta: Option<Vec<f32>>,
     /// Value-iteration tolerance `eps` (distance to V* in the max norm, times two).
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 1e-5)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 1e-5)]
     pub tolerance: f32,
     /// Print one JSON object.
     #[arg(long)]

@@ -52,13 +52,14 @@ use super::common::{
 };
 use crate::criteria::{CriterionArgs, CriterionChoice, CriterionScratch, check_alpha};
 use crate::errors::{CliError, Context};
+use crate::flags::check_eta;
 use crate::memory::{DEMO_CAPACITY, LearnerMemory};
 use crate::metrics::ValueDifference;
-use crate::optimal::Optimal;
 use crate::priors::{GraphSource, HostPrior, PriorArgs, PriorSpec, PriorStorage};
 use crate::rewards::{smooth_reward, uniform_reward};
 use crate::sampling::{ProposalChoice, radius_of};
-use crate::setup::{check_eta, jittered_start};
+use crate::solving::OptimalSolution;
+use crate::starting_points::jittered_start;
 
 /// The local sampler's spread per coordinate when `--spread` is not given (chosen by
 /// measurement: `docs/RESULTS.md`, "Beyond the paper").
@@ -140,19 +141,19 @@ pub struct CompareArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// The probability that a move slips to one of the other three.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.1)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 0.1)]
     pub slip: f32,
     /// The discount.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.95)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 0.95)]
     pub gamma: f32,
     /// The learner's `eta`.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 50.0)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 50.0)]
     pub eta: f32,
     /// The simulated expert.
     #[arg(long, value_enum, default_value_t = ExpertChoice::Boltzmann)]
     pub expert: ExpertChoice,
     /// The Boltzmann expert's `eta` (default: `--eta`).
-    #[arg(value_parser = crate::setup::f32_flag, long)]
+    #[arg(value_parser = crate::flags::f32_flag, long)]
     pub expert_eta: Option<f32>,
     /// Size of the initial demonstration (distinct random states).
     #[arg(long, default_value_t = 10)]
@@ -174,7 +175,7 @@ pub struct CompareArgs {
     pub proposal: ProposalChoice,
     /// The local sampler's spread per coordinate: the Gaussian's standard deviation, or the
     /// ball's radius over `sqrt(S)` (default 0.03).
-    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::flags::f32_flag, long, allow_hyphen_values = true)]
     pub spread: Option<f32>,
     /// The mean policy errors whose demonstration sizes the summary compares.
     #[arg(long, value_delimiter = ',', default_value = "0.25,0.2,0.15,0.1")]
@@ -436,7 +437,7 @@ fn criterion_run(
     let what = format!("trial {trial}, {}", criterion.as_str());
     let (reward, states) = target(st, trial);
     let true_reward = Reward::state(&mdp, &reward).context(&what)?;
-    let optimal = Optimal::solve(&mdp, true_reward).context(&what)?;
+    let optimal = OptimalSolution::solve(&mdp, true_reward).context(&what)?;
     let mut metric = ValueDifference::new(&mdp, true_reward, &optimal).context(&what)?;
     let mut expert = match st.expert {
         ExpertChoice::Boltzmann => TrialExpert::Boltzmann(

@@ -7,7 +7,7 @@
 //! default runs 2,000 burn-in steps and 2,000 samples 5 steps apart, 12,000 steps, the paper's
 //! count. What is measured is what each step and each iteration costs here.
 
-use crate::optimal::Optimal;
+use crate::solving::OptimalSolution;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -31,8 +31,9 @@ use super::common::{
     trial_seed, write_summary, write_svg,
 };
 use crate::errors::{CliError, Context};
+use crate::flags::{check_eta, positive};
 use crate::memory::StepMemory;
-use crate::setup::{check_eta, jittered_start, positive, snap_to_grid};
+use crate::starting_points::{jittered_start, snap_to_grid};
 
 /// Flags of `experiment cost`.
 #[derive(Args, Debug, Clone)]
@@ -52,16 +53,16 @@ pub struct CostArgs {
     #[arg(long, default_value_t = 20)]
     pub demo_size: usize,
     /// The slip probability.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.1)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 0.1)]
     pub slip: f32,
     /// The discount.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.95)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 0.95)]
     pub gamma: f32,
     /// The expert's and the learner's `eta`.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 50.0)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 50.0)]
     pub eta: f32,
     /// Algorithm 1: PolicyWalk's grid step on the `[0, 1]` box.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.05)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 0.05)]
     pub delta: f32,
     /// Algorithm 1: burn-in steps.
     #[arg(long, default_value_t = 2000)]
@@ -76,7 +77,7 @@ pub struct CostArgs {
     #[arg(long, default_value_t = 20)]
     pub samples: usize,
     /// Algorithm 2: the ball radius (default `0.1 sqrt(S)`).
-    #[arg(value_parser = crate::setup::f32_flag, long)]
+    #[arg(value_parser = crate::flags::f32_flag, long)]
     pub radius: Option<f32>,
     /// The output folder.
     #[arg(long, default_value = "results/cost")]
@@ -108,7 +109,7 @@ fn trial(args: &CostArgs, grid: &GridMdp, t: u64, radius: f32) -> Result<Costs, 
     let target: Vec<f32> = (0..s).map(|_| random::uniform01(&mut setup)).collect();
     let states = random_queries(s, args.demo_size.min(s), &mut setup);
     let reward = Reward::state(&mdp, &target).context("target")?;
-    let q = Optimal::solve(&mdp, reward).context("target")?.q;
+    let q = OptimalSolution::solve(&mdp, reward).context("target")?.q;
     let mut expert = BoltzmannExpert::new_checked(
         &q,
         4,

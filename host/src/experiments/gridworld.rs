@@ -16,7 +16,7 @@
 //! demonstration; only the queries differ. The error at each demonstration size is the policy
 //! error (FORMATS.md) of the MAP reward's greedy policy against the target's `Q*`.
 
-use crate::optimal::Optimal;
+use crate::solving::OptimalSolution;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -44,10 +44,11 @@ use super::common::{
 };
 use crate::criteria::{CriterionArgs, CriterionChoice, CriterionScratch, check_alpha};
 use crate::errors::{CliError, Context};
+use crate::flags::{check_eta, check_eta_flag, positive};
 use crate::memory::{DEMO_CAPACITY, LearnerMemory};
 use crate::metrics::ValueDifference;
 use crate::priors::{GraphSource, HostPrior, PriorArgs, PriorSpec, PriorStorage};
-use crate::setup::{check_eta, check_eta_flag, jittered_start, positive};
+use crate::starting_points::jittered_start;
 
 /// The two reward families of section 4.3.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -91,16 +92,16 @@ pub struct GridworldArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// The probability that a move slips to one of the other three.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.1)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 0.1)]
     pub slip: f32,
     /// The discount.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.95)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 0.95)]
     pub gamma: f32,
     /// The learner's `eta` (and the simulated expert's, unless `--expert-eta`).
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 50.0)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 50.0)]
     pub eta: f32,
     /// The simulated expert's Boltzmann `eta` (default: `--eta`).
-    #[arg(value_parser = crate::setup::f32_flag, long)]
+    #[arg(value_parser = crate::flags::f32_flag, long)]
     pub expert_eta: Option<f32>,
     /// Size of the initial demonstration (distinct random states).
     #[arg(long, default_value_t = 10)]
@@ -116,7 +117,7 @@ pub struct GridworldArgs {
     pub neighbourhood: usize,
     /// General reward: the local sampler's ball radius (default `0.1 sqrt(S)`, so that each
     /// coordinate moves about a tenth of the box side).
-    #[arg(value_parser = crate::setup::f32_flag, long)]
+    #[arg(value_parser = crate::flags::f32_flag, long)]
     pub radius: Option<f32>,
     /// The mean policy error whose demonstration size the summary compares.
     #[arg(long, default_value_t = 0.02)]
@@ -302,9 +303,9 @@ impl GoalTables {
             .map(|g| {
                 let mut r = vec![0.0f32; s];
                 grid.grid.goal_reward(g, &mut r)?;
-                let Optimal {
+                let OptimalSolution {
                     q, policy: greedy, ..
-                } = Optimal::solve(&mdp, Reward::state(&mdp, &r)?)?;
+                } = OptimalSolution::solve(&mdp, Reward::state(&mdp, &r)?)?;
                 let policy = BoltzmannPolicy::new_checked(&q, 4, eta)?;
                 let (mut probs, mut log_probs) = (vec![0.0; sa], vec![0.0; sa]);
                 policy.write_probs(&mut probs)?;
@@ -424,7 +425,7 @@ fn final_evd(
     policy: &[u8],
 ) -> Result<f64, active_irl_core::Error> {
     let reward = Reward::state(mdp, reward)?;
-    let optimal = Optimal::solve(mdp, reward)?;
+    let optimal = OptimalSolution::solve(mdp, reward)?;
     ValueDifference::new(mdp, reward, &optimal)?.evd(mdp, reward, policy)
 }
 
@@ -451,7 +452,7 @@ fn general_trial(
     let s = grid.grid.num_states();
     let setup = setup(settings, trial, s);
     // The target's Q*.
-    let q_true = Optimal::solve(&mdp, Reward::state(&mdp, &setup.reward)?)?.q;
+    let q_true = OptimalSolution::solve(&mdp, Reward::state(&mdp, &setup.reward)?)?.q;
     let mut expert = BoltzmannExpert::new_checked(
         &q_true,
         4,

@@ -54,7 +54,7 @@ use super::common::{
     trial_seed, write_file, write_summary, write_svg,
 };
 use crate::errors::{CliError, Context};
-use crate::setup::{check_eta, positive};
+use crate::flags::{check_eta, positive};
 
 /// The true parameters: goal at (0.8, 0.8) worth 1, puddle at (0.45, 0.45) costing 1.
 pub const TRUE_THETA: [f32; 6] = [0.8, 0.8, 0.45, 0.45, 1.0, -1.0];
@@ -102,16 +102,16 @@ pub struct PuddleArgs {
     #[arg(long, default_value_t = 20)]
     pub grid: usize,
     /// The standard deviation of the move noise (0: deterministic moves).
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.01)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 0.01)]
     pub noise: f32,
     /// The bumps' fixed width `alpha`.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.05)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 0.05)]
     pub alpha: f32,
     /// The discount.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.9)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 0.9)]
     pub gamma: f32,
     /// The learner's `eta`.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 20.0)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 20.0)]
     pub eta: f32,
     /// Histogram bins `K` of the entropy criterion.
     #[arg(long, default_value_t = 10)]

@@ -6,7 +6,7 @@
 //! iteration, `burn_in` steps then `N` samples `thinning` steps apart), computes `Hbar`,
 //! queries its largest state and adds the expert's answer.
 
-use crate::optimal::Optimal;
+use crate::solving::OptimalSolution;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -30,8 +30,8 @@ use super::common::{
     write_summary, write_svg,
 };
 use crate::errors::{CliError, Context};
+use crate::flags::{check_eta, positive};
 use crate::memory::{DEMO_CAPACITY, LearnerMemory};
-use crate::setup::{check_eta, positive};
 
 /// The paper's initial demonstration: `(-1, R), (-0.9, R), (-0.8, R), (0.8, L), (0.9, L),
 /// (1.0, L)` (action 0 is left, 1 is right).
@@ -62,13 +62,13 @@ pub struct QuadraticArgs {
     #[arg(long, default_value_t = 5)]
     pub thinning: u32,
     /// PolicyWalk's grid step over `theta`.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.05)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 0.05)]
     pub delta: f32,
     /// The learner's confidence `eta` in the expert.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 500.0)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 500.0)]
     pub eta: f32,
     /// The discount.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 0.9)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 0.9)]
     pub gamma: f32,
     /// Histogram bins `K` of the entropy criterion.
     #[arg(long, default_value_t = 10)]
@@ -159,7 +159,8 @@ impl LineProblem {
         let mut r = vec![0.0; s];
         model.reward(&TRUE_THETA, &mut r);
         let reward = Reward::state(&mdp, &r).context("target")?;
-        let Optimal { q, policy, .. } = Optimal::solve(&mdp, reward).context("target")?;
+        let OptimalSolution { q, policy, .. } =
+            OptimalSolution::solve(&mdp, reward).context("target")?;
         Ok((q, policy))
     }
 }

@@ -3,7 +3,7 @@
 //! errors.
 
 use active_irl::memory::LearnerMemory;
-use active_irl::optimal::Optimal;
+use active_irl::solving::OptimalSolution;
 use active_irl_core::active::{
     ActiveLearner, DemoStore, Expert, Iteration, PolicyExpert, StepError,
 };
@@ -63,7 +63,7 @@ impl Built {
     /// The greedy policy and `Q*` of a state reward.
     fn optimal(&self, reward: &[f32]) -> (Vec<u8>, Vec<f32>) {
         let mdp = self.mdp();
-        let target = Optimal::solve(&mdp, Reward::state(&mdp, reward).unwrap()).unwrap();
+        let target = OptimalSolution::solve(&mdp, Reward::state(&mdp, reward).unwrap()).unwrap();
         (target.policy, target.q)
     }
 }

@@ -6,8 +6,8 @@
 use std::path::Path;
 
 use active_irl::metrics::ValueDifference;
-use active_irl::optimal::Optimal;
 use active_irl::priors::{GraphSource, PriorSpec, PriorStorage};
+use active_irl::solving::OptimalSolution;
 use active_irl_core::sampler::{PolicyWalk, SampleSink, WalkOptions, WalkStep};
 use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::{
@@ -273,7 +273,7 @@ fn expected_value_difference_by_hand() {
     let mdp = Mdp::new_checked(t, 0.5).unwrap();
     let r = [0.0f32, 1.0];
     let reward = Reward::state(&mdp, &r).unwrap();
-    let optimal = Optimal::solve(&mdp, reward).unwrap();
+    let optimal = OptimalSolution::solve(&mdp, reward).unwrap();
     assert_eq!(optimal.policy, vec![1, 0]);
     let mut evd = ValueDifference::new(&mdp, reward, &optimal).unwrap();
     assert!((evd.optimal_values()[0] - 1.0).abs() < 1e-4);

@@ -439,8 +439,8 @@ fn a_missing_file_exits_2_with_nothing_on_stdout() {
 
 #[test]
 fn the_library_call_warm_starts_the_local_map() {
+    use active_irl::estimation::{Method, PosteriorSettings, estimate_posterior};
     use active_irl::model::ModelChoice;
-    use active_irl::posterior_step::{Method, PosteriorSettings, estimate_posterior};
     use rand_core::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
 

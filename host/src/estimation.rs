@@ -28,15 +28,14 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::criteria::{CriterionChoice, CriterionScratch};
 use crate::errors::{CliError, Context};
+use crate::flags::{check_eta, check_tolerance, count_flag, parse_bounds};
 use crate::io::MdpFile;
 use crate::memory::{HostWorkspace, StepMemory};
 use crate::model::{ModelChoice, ModelInputs};
 use crate::priors::{PriorArgs, PriorSpec, PriorStorage};
 use crate::sampling::{ProposalArgs, ProposalChoice, local_options};
-use crate::setup::{
-    check_eta, check_tolerance, count_flag, host_problem, jittered_start, parse_bounds,
-    snap_to_grid,
-};
+use crate::solving::host_problem;
+use crate::starting_points::{jittered_start, snap_to_grid};
 
 /// How the posterior is sampled.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -65,11 +64,11 @@ pub struct PosteriorArgs {
     #[arg(long, value_enum, default_value_t = Method::Mcmc)]
     pub method: Method,
     /// The expert's confidence `eta >= 0`.
-    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::flags::f32_flag, long, allow_hyphen_values = true)]
     pub eta: f32,
     /// The box: `LO,HI` for every parameter, or `LO1,HI1,LO2,HI2,...` per parameter.
     #[arg(
-        value_parser = crate::setup::f32_flag,
+        value_parser = crate::flags::f32_flag,
         long,
         value_delimiter = ',',
         allow_hyphen_values = true,
@@ -83,7 +82,7 @@ pub struct PosteriorArgs {
     #[arg(long)]
     pub seed: u64,
     /// MCMC grid step (default: a twentieth of the first parameter's box side).
-    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::flags::f32_flag, long, allow_hyphen_values = true)]
     pub delta: Option<f32>,
     /// MCMC steps discarded before the first sample.
     #[arg(long, default_value_t = 500, allow_hyphen_values = true)]
@@ -94,7 +93,7 @@ pub struct PosteriorArgs {
     /// Radius of the local sampler's ball, or the Gaussian proposals' standard deviation per
     /// coordinate (default: a spread of a tenth of the widest box side per coordinate, the
     /// ball's radius times `sqrt(P)`, see `default_radius`).
-    #[arg(value_parser = crate::setup::f32_flag, long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::flags::f32_flag, long, allow_hyphen_values = true)]
     pub radius: Option<f32>,
     /// The local sampler's proposal.
     #[command(flatten)]
@@ -112,7 +111,7 @@ pub struct PosteriorArgs {
     #[arg(long, default_value_t = 200, allow_hyphen_values = true)]
     pub max_iterations: i64,
     /// Value-iteration tolerance.
-    #[arg(value_parser = crate::setup::f32_flag, long, default_value_t = 1e-5, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 1e-5, allow_hyphen_values = true)]
     pub tolerance: f32,
 }
 

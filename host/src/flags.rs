@@ -1,0 +1,93 @@
+//! The checks of the flags the commands and the experiments share: every `f32` flag's parser,
+//! `--eta`, `--tolerance`, counts, positive numbers and `--bounds`.
+
+use active_irl_core::{BoxPrior, SolveOptions};
+
+use crate::errors::{CliError, Context};
+
+/// The value parser of every `f32` flag: a decimal number that is finite as a 32-bit float,
+/// so that `1e39` is refused as what it is (it overflows `f32`) rather than as infinity.
+pub fn f32_flag(text: &str) -> Result<f32, String> {
+    let v: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("{text:?} is not a number"))?;
+    if !v.is_finite() {
+        return Err(format!("{text} is not a finite number; give a finite one"));
+    }
+    let v32 = v as f32;
+    if !v32.is_finite() {
+        return Err(format!(
+            "{text} overflows a 32-bit float (its magnitude must be below {:e}); give a smaller number",
+            f32::MAX
+        ));
+    }
+    Ok(v32)
+}
+
+/// Checks `--eta`: finite and `>= 0`.
+pub fn check_eta(eta: f32) -> Result<(), CliError> {
+    check_eta_flag("--eta", eta)
+}
+
+/// Checks an `eta` flag (`--eta`, `--expert-eta`): finite and `>= 0`.
+pub fn check_eta_flag(flag: &str, eta: f32) -> Result<(), CliError> {
+    active_irl_core::boltzmann::check_eta(eta).map_err(|_| {
+        CliError::input(format!(
+            "{flag}: {eta} is not allowed; give a finite number >= 0 (0: a random expert, \
+             larger: a more reliable one)"
+        ))
+    })
+}
+
+/// Checks `--tolerance` and returns the solve options with it.
+pub fn check_tolerance(tolerance: f32) -> Result<SolveOptions, CliError> {
+    let options = SolveOptions {
+        tolerance,
+        ..SolveOptions::DEFAULT
+    };
+    options.check().map_err(|_| {
+        CliError::input(format!(
+            "--tolerance: {tolerance} is not allowed; give a finite number > 0 (the default is {:e})",
+            SolveOptions::DEFAULT.tolerance
+        ))
+    })?;
+    Ok(options)
+}
+
+/// Checks a count flag given as a signed number: `value` in `min..=max`.
+pub fn count_flag(flag: &str, value: i64, min: i64, max: i64) -> Result<u64, CliError> {
+    if value < min || value > max {
+        return Err(CliError::input(format!(
+            "{flag}: {value} is not in {min}..={max}"
+        )));
+    }
+    Ok(value as u64)
+}
+
+/// Checks a positive finite flag.
+pub fn positive(flag: &str, value: f32) -> Result<f32, CliError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(CliError::input(format!(
+            "{flag}: {value} is not a positive number"
+        )))
+    }
+}
+
+/// Parses `--bounds` for `num_params` parameters: `LO,HI` for every parameter, or one
+/// `LO,HI` pair per parameter; returns the lower and the upper corner of the box.
+pub fn parse_bounds(bounds: &[f32], num_params: usize) -> Result<(Vec<f32>, Vec<f32>), CliError> {
+    let (lo, hi): (Vec<f32>, Vec<f32>) = match bounds.len() {
+        2 => (vec![bounds[0]; num_params], vec![bounds[1]; num_params]),
+        n if n == 2 * num_params => bounds.chunks(2).map(|c| (c[0], c[1])).unzip(),
+        n => {
+            return Err(CliError::input(format!(
+                "--bounds: {n} values; give LO,HI or one LO,HI pair per parameter ({num_params} pairs)"
+            )));
+        }
+    };
+    BoxPrior::per_parameter(&lo, &hi).context("--bounds")?;
+    Ok((lo, hi))
+}
