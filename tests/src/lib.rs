@@ -279,6 +279,36 @@ pub fn quadratic_files(dir: &Path) -> (String, String) {
     (mdp.display().to_string(), demo.display().to_string())
 }
 
+/// A smooth 4 x 4 grid-world (`gen gridworld --reward smooth --seed 2`) written to `dir`,
+/// and a demonstration of its greedy policy at states 0, 5, 10 and 15. Returns the two paths.
+pub fn smooth_grid_files(dir: &Path) -> (String, String) {
+    let mdp = dir.join("grid.mdp.json");
+    let out = run_ok(&[
+        "gen",
+        "gridworld",
+        "--width",
+        "4",
+        "--height",
+        "4",
+        "--reward",
+        "smooth",
+        "--seed",
+        "2",
+    ]);
+    std::fs::write(&mdp, &out.stdout).unwrap();
+    let demo = dir.join("demo.csv");
+    std::fs::write(&demo, "state,action\n0,E\n5,N\n10,W\n15,S\n").unwrap();
+    (
+        mdp.to_str().unwrap().to_string(),
+        demo.to_str().unwrap().to_string(),
+    )
+}
+
+/// The bytes of the output file `name` in `dir` (a panic naming it when it cannot be read).
+pub fn read_output(dir: &Path, name: &str) -> Vec<u8> {
+    std::fs::read(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
 /// Whether every entry is finite.
 pub fn all_finite(v: &[f32]) -> bool {
     v.iter().all(|x| x.is_finite())

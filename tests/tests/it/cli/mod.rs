@@ -1,0 +1,16 @@
+//! The `active-irl` binary (`ACTIVE_IRL_BIN`, or the one cargo built): every command's output,
+//! its input errors and exit codes, the priors and criteria on the command line, the
+//! experiments and their harness, and sessions under hostile conditions.
+
+mod active;
+mod bad_input;
+mod compare;
+mod criteria;
+mod experiments;
+mod posterior_and_query;
+mod priors;
+#[cfg(unix)]
+mod pty_session;
+mod reliability;
+mod value_difference;
+mod vectors;

@@ -1,0 +1,14 @@
+//! The core's behaviour through its public API: the test vectors, the properties on random
+//! MDPs, the MAP, the posterior samplers, the GMRF prior, the active-learning loop, learning
+//! quality, the cost counters, and the checked entry points that never panic.
+
+mod active;
+mod cost;
+mod gmrf_prior;
+mod learning_quality;
+mod map;
+mod no_panic;
+mod posterior;
+mod random_mdps;
+mod vectors;
+mod vectors_copy;

@@ -1,0 +1,6 @@
+//! The host library (`active_irl`) called directly: the readers and their rules, the prior
+//! storage and the expected value difference.
+
+mod io_rules;
+mod prior_storage;
+mod value_difference;
