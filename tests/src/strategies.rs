@@ -1,5 +1,5 @@
 //! The proptest strategies of the tests: valid random MDPs and IRL problems (for the
-//! properties), and arbitrary or near-valid inputs to the core's checked entry points (for
+//! property tests of `core::random_mdps`), and arbitrary or near-valid inputs to the core's checked entry points (for
 //! the no-panic tests).
 
 use std::ops::RangeInclusive;
@@ -95,7 +95,7 @@ pub fn random_mdp_in(
     })
 }
 
-/// The properties' random MDP: 2-6 states, `min_actions..=4` actions, `gamma` in
+/// The random MDP of the property tests: 2-6 states, `min_actions..=4` actions, `gamma` in
 /// `[0.5, 0.95]`.
 pub fn random_mdp(min_actions: usize) -> impl Strategy<Value = RandomMdp> {
     random_mdp_in(2..=6, min_actions..=4, 0.5f32..=0.95)

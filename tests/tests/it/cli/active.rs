@@ -52,7 +52,7 @@ fn algorithm1<'a>(mdp: &'a str, demo: &'a str, out: &'a str, iterations: &'a str
 }
 
 #[test]
-fn simulated_expert_paper_problem() {
+fn a_simulated_expert_answers_the_quadratics_queries_with_its_greedy_actions() {
     let dir = temp_dir("active-target");
     let (mdp, demo) = quadratic_files(&dir);
     let out = dir.join("answers.csv").display().to_string();
@@ -165,7 +165,7 @@ fn human_expert_interrupted_and_resumed_matches_an_uninterrupted_session() {
 }
 
 #[test]
-fn same_seed_same_queries() {
+fn the_same_seed_asks_the_same_queries_and_another_seed_others() {
     let dir = temp_dir("active-seed");
     let grid = dir.join("grid.mdp.json");
     let out = run_ok(&[

@@ -156,7 +156,7 @@ fn shards_merged_equal_one_run() {
 /// work.
 #[test]
 fn query_and_harness_flags_are_checked() {
-    let dir = temp_dir("beyond-bad-harness");
+    let dir = temp_dir("compare-bad-flags");
     let (mdp, demo) = smooth_grid_files(&dir);
     let (mdp, demo) = (mdp.as_str(), demo.as_str());
     let out = dir.join("out");

@@ -8,7 +8,7 @@ use serde_json::Value;
 /// the queries, inside the grid, and `fresh` asks only states without a pair.
 #[test]
 fn every_criterion_and_prior_runs_in_active() {
-    let dir = temp_dir("beyond-active");
+    let dir = temp_dir("criteria-active");
     let (mdp, demo) = smooth_grid_files(&dir);
     let (mdp, demo) = (mdp.as_str(), demo.as_str());
     for (k, criterion) in [
@@ -81,7 +81,7 @@ fn every_criterion_and_prior_runs_in_active() {
 /// only states without a pair, `entropy` is the default, and each run is seeded.
 #[test]
 fn every_criterion_runs_in_query() {
-    let dir = temp_dir("beyond-query");
+    let dir = temp_dir("criteria-query");
     let (mdp, demo) = smooth_grid_files(&dir);
     let (mdp, demo) = (mdp.as_str(), demo.as_str());
     let query = |method: &str, extra: &[&str]| -> Value {

@@ -52,7 +52,7 @@ fn gen_smooth_writes_a_reward_in_the_unit_interval() {
 /// runs with the local sampler in `posterior` and `query`.
 #[test]
 fn priors_shape_the_map_and_run_in_posterior_and_query() {
-    let dir = temp_dir("beyond-priors");
+    let dir = temp_dir("priors-map-posterior-query");
     let (mdp, demo) = smooth_grid_files(&dir);
     let (mdp, demo) = (mdp.as_str(), demo.as_str());
     let map = |prior: &[&str]| -> Vec<f64> {
@@ -125,7 +125,7 @@ fn priors_shape_the_map_and_run_in_posterior_and_query() {
 /// any answer is written.
 #[test]
 fn prior_and_criterion_flags_are_checked() {
-    let dir = temp_dir("beyond-bad-flags");
+    let dir = temp_dir("priors-bad-flags");
     let (mdp, demo) = smooth_grid_files(&dir);
     let (mdp, demo) = (mdp.as_str(), demo.as_str());
     let (line, _) = quadratic_files(&dir);

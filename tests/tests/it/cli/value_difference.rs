@@ -11,7 +11,7 @@ use serde_json::Value;
 /// final one is the last iteration's; without a target it is null.
 #[test]
 fn active_reports_the_expected_value_difference() {
-    let dir = temp_dir("beyond-active-evd");
+    let dir = temp_dir("evd-active");
     let (mdp, demo) = smooth_grid_files(&dir);
     let (mdp, demo) = (mdp.as_str(), demo.as_str());
     let answers = dir.join("answers.csv");
@@ -61,7 +61,7 @@ fn active_reports_the_expected_value_difference() {
 /// general reward and a GMRF prior.
 #[test]
 fn gridworld_experiment_takes_the_prior_and_reports_the_evd() {
-    let dir = temp_dir("beyond-gridworld");
+    let dir = temp_dir("evd-gridworld");
     let text = String::from_utf8(
         run_ok(&[
             "experiment",
@@ -99,7 +99,7 @@ fn gridworld_experiment_takes_the_prior_and_reports_the_evd() {
         assert!(s["final_evd"][w].as_f64().unwrap() >= -1e-5, "{w}");
     }
     // Another criterion as the active arm; random stays the same (the same trials).
-    let other = temp_dir("beyond-gridworld-var");
+    let other = temp_dir("evd-gridworld-var");
     let text = String::from_utf8(
         run_ok(&[
             "experiment",

@@ -327,7 +327,7 @@ fn exercise_problem<M: RewardModel + Copy>(
     };
     assert_eq!(prior.is_ok(), prior_ok, "{prior:?}");
     // A box the constructors reject can still be built from the public variants, and goes on
-    // to the MAP (see `map_state_with_a_directly_built_invalid_box`).
+    // to the MAP (see `a_directly_built_invalid_box_is_refused_by_the_map`).
     let prior = prior.unwrap_or(if which % 2 == 0 {
         BoxPrior::Uniform { lo, hi }
     } else {
@@ -355,7 +355,7 @@ fn exercise_problem<M: RewardModel + Copy>(
     let (mut start, mut map_grad, mut trial) = (j.buf(5, p), j.buf(6, p), j.buf(7, p));
     let start_len = start.len();
     let lengths_ok = prior.check_params(p).is_ok() && map_grad.len() == p && trial.len() == p;
-    // The posterior checks the prior once (see `map_state_with_a_directly_built_invalid_box`).
+    // The posterior checks the prior once (see `a_directly_built_invalid_box_is_refused_by_the_map`).
     let posterior = LogPosterior::new_checked(&problem, &prior, demo);
     assert_eq!(
         posterior.is_ok(),
@@ -424,7 +424,7 @@ fn exercise_problem<M: RewardModel + Copy>(
 }
 
 /// Runs `Transitions::new_checked` (and, on success, everything downstream) on raw input,
-/// run ends above `run_end.last()` included (see `transitions_run_end_past_next_len`).
+/// run ends above `run_end.last()` included (see `a_run_end_past_the_nonzeros_is_an_error`).
 fn transitions_case(raw: &RawTransitions, j: &Junk) {
     let (s, a) = (raw.num_states, raw.num_actions);
     let mut run_end = raw.run_end.clone();
@@ -702,7 +702,7 @@ proptest! {
                         (s, g.num_nonzeros())
                     );
                     // Arbitrary counts over what the build left (a zero nonzero count
-                    // included: see `transition_storage_with_counts_past_the_filled_part`):
+                    // included: see `storage_counts_past_the_filled_part_are_refused`):
                     // validated, and an error after the build leaves the storage empty.
                     let r = storage.fill(b.storage_states, |_, _, _| Ok(b.storage_nonzeros));
                     match r {
@@ -837,7 +837,7 @@ proptest! {
                 && alpha.is_finite()
                 && alpha > 0.0
         );
-        // Sizes that overflow included: see `tabular_with_an_overflowing_size`.
+        // Sizes that overflow included: see `a_tabular_model_of_an_overflowing_size_does_not_panic`.
         for kind in [RewardKind::State, RewardKind::StateAction] {
             let _ = Tabular::new(kind, s, a).num_params();
         }
@@ -1123,7 +1123,7 @@ fn specific_errors_carry_the_facts() {
 /// `core/src/mdp.rs` (the `next[k]` read in `Transitions::new_checked`), instead of
 /// `Error::Index { field: RunEnd, at: 1, value: 3, limit: 5 }`.
 #[test]
-fn transitions_run_end_past_next_len() {
+fn a_run_end_past_the_nonzeros_is_an_error() {
     let r = Transitions::new_checked(1, 2, &[5, 3], &[0, 0, 0], &[0.5, 0.5, 1.0]);
     assert!(r.is_err());
 }
@@ -1134,7 +1134,7 @@ fn transitions_run_end_past_next_len() {
 /// slice. The same counts now go through `fill`, which must reject them and leave the storage
 /// empty.
 #[test]
-fn transition_storage_with_counts_past_the_filled_part() {
+fn storage_counts_past_the_filled_part_are_refused() {
     let g = GridWorld::new_checked(2, 2, 0.1).unwrap();
     let mut storage = TransitionStorage::<9, 4, 144>::new();
     g.build_into(&mut storage).unwrap();
@@ -1166,7 +1166,7 @@ fn one_cell_grid_builds_valid_transitions() {
 /// same way (`bounds(i)` falls back to `hi = 0`). The MAP now takes a `LogPosterior`, whose
 /// constructor checks the prior, and the learner checks it too.
 #[test]
-fn map_state_with_a_directly_built_invalid_box() {
+fn a_directly_built_invalid_box_is_refused_by_the_map() {
     let problem = one_state_problem();
     let no_pairs: [Pair; 0] = [];
     let demo = Demonstration::with_dims(1, 1, &no_pairs).unwrap();
@@ -1221,7 +1221,7 @@ fn map_state_with_a_directly_built_invalid_box() {
 /// a valid policy, not the caller's dirty bytes (an out-of-bounds read in the adjoint, found
 /// by this test when the policy was a public field).
 #[test]
-fn gradient_before_solve_with_dirty_policy_bytes() {
+fn a_gradient_before_any_solve_ignores_dirty_policy_bytes() {
     let problem = one_state_problem();
     let mut floats = vec![0.0f32; WorkspaceMut::f32_len(1, 1)];
     let mut bytes = vec![255u8; 1];
@@ -1236,7 +1236,7 @@ fn gradient_before_solve_with_dirty_policy_bytes() {
 /// `solve::is_greedy(q, 0, policy)` calls `chunks_exact(0)` (`chunk size must be non-zero`);
 /// `greedy_policy` checks the same count and returns `Error::Count`.
 #[test]
-fn is_greedy_with_zero_actions() {
+fn is_greedy_is_false_with_zero_actions() {
     assert!(!solve::is_greedy(&[1.0], 0, &[0]));
 }
 
@@ -1244,7 +1244,7 @@ fn is_greedy_with_zero_actions() {
 /// `RewardKind::len`: `attempt to multiply with overflow` in debug builds (it wraps in
 /// release). Its size then fails `TabularLikelihood::new_checked` anyway, so only the panic matters.
 #[test]
-fn tabular_with_an_overflowing_size() {
+fn a_tabular_model_of_an_overflowing_size_does_not_panic() {
     let model = Tabular::new(RewardKind::StateAction, usize::MAX, 2);
     let _ = model.num_params();
 }
@@ -1254,7 +1254,7 @@ fn tabular_with_an_overflowing_size() {
 /// (`core/src/gradient.rs`, in `state_gradient`) in debug builds for a huge count, instead of
 /// `Error::Count { field: NumActions, .. }` as `greedy_policy` returns above 255.
 #[test]
-fn state_gradient_with_a_huge_action_count() {
+fn state_gradient_with_a_huge_action_count_is_an_error() {
     let mut out = [0.0f32; 2];
     assert!(state_gradient(&[0.0; 4], usize::MAX, &mut out).is_err());
 }

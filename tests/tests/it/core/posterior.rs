@@ -382,7 +382,7 @@ fn gaussian_proposals_weigh_by_the_exact_posterior_over_the_box() {
 }
 
 #[test]
-fn entropy_vector_hbar_query_and_bins() {
+fn the_entropy_vector_gives_the_mean_entropy_the_query_and_the_bins() {
     let v = load_vector("entropy_grid5x5");
     let (s, a) = (v.mdp.num_states(), v.mdp.num_actions());
     let k = v.json["K"].as_u64().unwrap() as usize;

@@ -22,7 +22,7 @@ fn files(dir: &Path) -> Vec<String> {
 }
 
 #[test]
-fn copy_is_current() {
+fn the_copied_vectors_equal_the_shared_ones() {
     let copy = active_irl_tests::vectors_dir();
     let copied = files(&copy);
     assert!(

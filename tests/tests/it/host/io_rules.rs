@@ -521,7 +521,7 @@ fn assert_same_mdp(a: &MdpFile, b: &MdpFile) {
 }
 
 #[test]
-fn every_vector_parses() {
+fn every_vector_is_read_accepted_by_the_core_and_written_back() {
     let files = vector_files();
     assert!(files.len() >= 10, "found {} vectors", files.len());
     for path in files {
@@ -556,7 +556,7 @@ fn every_vector_parses() {
 }
 
 #[test]
-fn vector_files_parse_and_demo_forms_agree() {
+fn the_quadratic_files_are_read_and_their_json_and_csv_demos_agree() {
     let dir = vectors_dir().join("files");
     let m = io::read_mdp(&dir.join("quadratic1d_paper.mdp.json")).unwrap();
     assert_eq!(m.num_states(), 21);

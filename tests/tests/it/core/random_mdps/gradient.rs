@@ -127,7 +127,7 @@ proptest! {
     /// `grad_theta` equals central differences of the log-likelihood for the
     /// state and state-action tabular rewards and a linear model with 2-3 features.
     #[test]
-    fn gradient_matches_finite_differences(case in random_case(2)) {
+    fn log_likelihood_gradient_matches_finite_differences(case in random_case(2)) {
         let (s, a) = (case.mdp.num_states, case.mdp.num_actions);
         let tabular = Tabular::new(RewardKind::State, s, a);
         let state = check_gradient(&case, tabular, &case.reward_state)?;

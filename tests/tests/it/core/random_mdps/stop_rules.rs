@@ -154,14 +154,14 @@ const CYCLE_PROB: [f32; 36] = [
     0.15203995,
 ];
 
-/// Regression of a core bug found by `gradient_matches_finite_differences` (when its FD
+/// Regression of a core bug found by `log_likelihood_gradient_matches_finite_differences` (when its FD
 /// solves warm-started one another), fixed by the stagnation-aware stop rule: value
 /// iteration with `SolveOptions::DEFAULT`, warm-started 2e-3 away from the solution,
 /// alternated between two `f32` vectors 9 ulps apart; the residual stayed at 4.29e-6, above
 /// both the stop threshold (4.6e-7) and the precision floor `4 eps max|V|` (2.8e-6), so it
 /// ran all 100000 sweeps and reported `IterationLimit`.
 #[test]
-fn value_iteration_regression_limit_cycle() {
+fn warm_value_iteration_stops_on_a_period_two_limit_cycle() {
     let t = Transitions::new_checked(5, 4, &CYCLE_RUN_END, &CYCLE_NEXT, &CYCLE_PROB).unwrap();
     let mdp = Mdp::new_checked(t, 0.9157869).unwrap();
     let r = [
@@ -180,7 +180,7 @@ fn value_iteration_regression_limit_cycle() {
     assert!(report.iterations < 1000, "{report:?}");
 }
 
-/// Regression of a core bug found by `gradient_matches_finite_differences`, fixed by the
+/// Regression of a core bug found by `log_likelihood_gradient_matches_finite_differences`, fixed by the
 /// stagnation-aware stop rule: the adjoint solve of
 /// `TabularLikelihood::gradient` with the default options (tolerance 1e-6) on this 3-state, 4-action
 /// MDP (`gamma = 0.944556`, where `P_pi*` is bipartite: state 0 <-> states 1, 2) alternated
@@ -189,7 +189,7 @@ fn value_iteration_regression_limit_cycle() {
 /// floor `8 eps |mu|_1` (3.1e-6), so it ran all 100000 iterations and reported
 /// `IterationLimit` (with a gradient accurate to a few ulps).
 #[test]
-fn adjoint_regression_limit_cycle() {
+fn the_adjoint_solve_stops_on_a_bipartite_limit_cycle() {
     let run_end = [1u32, 2, 3, 6, 9, 10, 13, 16, 19, 21, 22, 23];
     let next = [
         0u16, 0, 0, 1, 1, 2, 0, 1, 2, 0, 2, 1, 0, 0, 1, 2, 0, 0, 0, 1, 1, 0, 0,
@@ -243,7 +243,7 @@ fn adjoint_regression_limit_cycle() {
 /// `2^-149`, so a relative floor `eps |mu|_1` is less than one step and a tiny `d` cycled
 /// between subnormal iterates for all 100000 iterations (`IterationLimit`, residual 8e-45).
 #[test]
-fn adjoint_regression_subnormal_cycle() {
+fn the_adjoint_solve_stops_on_a_subnormal_cycle() {
     let t = Transitions::new_checked(2, 2, &[1, 2, 3, 4], &[1, 0, 0, 0], &[1.0; 4]).unwrap();
     let mdp = Mdp::new_checked(t, 0.9).unwrap();
     let options = SolveOptions {
@@ -289,7 +289,7 @@ fn adjoint_regression_subnormal_cycle() {
 /// and reported `IterationLimit`. A cycle's change can reach `1 / (1 - gamma)` times the
 /// rounding of one sweep; the stalled floor now allows that factor.
 #[test]
-fn adjoint_regression_two_state_cycle() {
+fn the_adjoint_solve_stops_on_a_two_state_permutation_cycle() {
     let t = Transitions::new_checked(2, 2, &[1, 2, 3, 4], &[1, 0, 0, 0], &[1.0; 4]).unwrap();
     let mdp = Mdp::new_checked(t, 0.9495531).unwrap();
     let pairs = [(0, 0), (1, 0), (0, 0)].map(|(state, action)| Pair { state, action });
