@@ -1,6 +1,6 @@
 //! The proptest strategies of the tests: valid random MDPs and IRL problems (for the
-//! property tests of `core::random_mdps`), and arbitrary or near-valid inputs to the core's checked entry points (for
-//! the no-panic tests).
+//! property tests of `core::random_mdps`), and arbitrary or near-valid inputs to the core's
+//! checked entry points (for the no-panic tests of `core::no_panic`).
 
 use std::ops::RangeInclusive;
 

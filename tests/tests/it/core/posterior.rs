@@ -591,6 +591,93 @@ impl active_irl_core::posterior::StepObserver for WalkLog {
     }
 }
 
+/// PolicyWalk started off its grid rejects a proposal off the box rather than clamp it to
+/// the edge. The box is `[0, 1]`, the step 0.3 and the start 0.05, so the chain's grid is
+/// 0.05, 0.35, 0.65, 0.95 and neither edge is a whole number of steps from the start (from an
+/// on-grid start, a clamped proposal lands on the grid and the two cannot be told apart). The
+/// posterior is flat (one state, one action: every log-likelihood is 0; a uniform box prior),
+/// so a clamped proposal would be accepted and the chain would sit on an edge. Every step:
+/// the chain is on its grid and never on an edge; a step that counts an off-box proposal is a
+/// rejection that leaves `theta` bit for bit where it was, at an end of the grid, without a
+/// solve; the other steps solve once.
+#[test]
+fn a_walk_started_off_its_grid_rejects_off_box_proposals_instead_of_clamping_them() {
+    let t = active_irl_core::Transitions::new_checked(1, 1, &[1], &[0], &[1.0]).unwrap();
+    let mdp = active_irl_core::Mdp::new_checked(t, 0.9).unwrap();
+    let problem =
+        TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, 1, 1), 1.0).unwrap();
+    let pairs = [Pair {
+        state: 0,
+        action: 0,
+    }];
+    let demo = Demonstration::new_checked(problem.mdp(), &pairs).unwrap();
+    let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
+    let posterior = LogPosterior::new_checked(&problem, &prior, demo).unwrap();
+    let (step, start) = (0.3f32, 0.05f32);
+    let grid = [0.05f32, 0.35, 0.65, 0.95];
+    let (mut b1, mut b2) = (WorkspaceBuffers::new(1, 1), WorkspaceBuffers::new(1, 1));
+    let (mut current, mut proposal) = (b1.view(1, 1), b2.view(1, 1));
+    let (mut theta, mut proposal_theta) = ([start], [0.0f32]);
+    let mut walk = PolicyWalk::new_checked(
+        posterior,
+        WalkStep::Uniform(step),
+        &mut current,
+        &mut proposal,
+        &mut theta,
+        &mut proposal_theta,
+    )
+    .unwrap();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+    let mut off_box_at = [0u32; 4];
+    for n in 1..=4000u32 {
+        let (before, report_before) = (walk.theta()[0], walk.report());
+        let accepted = walk.step(&mut rng).unwrap();
+        let (after, report) = (walk.theta()[0], walk.report());
+        assert!(
+            after != 0.0 && after != 1.0,
+            "step {n}: the chain sits on an edge at {after} (from {before})"
+        );
+        let k = grid
+            .iter()
+            .position(|g| (after - g).abs() < 1e-4)
+            .unwrap_or_else(|| panic!("step {n}: {after} is off the grid {grid:?}"));
+        assert_eq!(report.steps, n);
+        if report.off_box > report_before.off_box {
+            assert_eq!(report.off_box, report_before.off_box + 1, "step {n}");
+            assert!(!accepted, "step {n}: an off-box proposal was accepted");
+            assert_eq!(report.accepted, report_before.accepted, "step {n}");
+            assert_eq!(
+                after.to_bits(),
+                before.to_bits(),
+                "step {n}: the chain moved"
+            );
+            assert!(k == 0 || k == 3, "step {n}: off the box from {before}");
+            assert_eq!(
+                report.cost, report_before.cost,
+                "step {n}: an off-box solve"
+            );
+            off_box_at[k] += 1;
+        } else {
+            assert_eq!(
+                report.cost.solves,
+                report_before.cost.solves + 1,
+                "step {n}: an in-box proposal is solved once"
+            );
+        }
+    }
+    let report = walk.report();
+    assert!(
+        off_box_at[0] > 0 && off_box_at[3] > 0,
+        "off-box proposals at both ends of the grid: {off_box_at:?}"
+    );
+    assert_eq!(report.off_box, off_box_at[0] + off_box_at[3]);
+    // The rejections include every off-box proposal.
+    assert!(
+        report.steps - report.accepted >= report.off_box,
+        "{report:?}"
+    );
+}
+
 /// `estimate_walk` shows its observer every step of the chain, burn-in and thinning
 /// included, numbered from 1, with the acceptances and solves its report counts.
 #[test]
