@@ -1,0 +1,7 @@
+//! The host library (`active_irl`) called directly: the readers and their rules, the prior
+//! storage and the expected value difference; and `docs/FORMATS.md` against the shared spec.
+
+mod formats_copy;
+mod io_rules;
+mod prior_storage;
+mod value_difference;
