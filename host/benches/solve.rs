@@ -357,7 +357,16 @@ fn policy_nonzeros(case: &Case, problem: &TabularLikelihood<'_, Tabular>, reward
         .sum()
 }
 
+/// Prints the solve and gradient tables, each followed by a blank line.
 fn print_summary(cases: &[Case]) {
+    print_solve_summary(cases);
+    println!();
+    print_gradient_summary(cases);
+    println!();
+}
+
+/// The solve table: one sweep, and the cold and warm solves of each case.
+fn print_solve_summary(cases: &[Case]) {
     println!(
         "solve summary: slip {SLIP}, gamma {GAMMA}, eps {}, stop rule max|dV| <= {:.3e}; \
          times are medians of 7 timed batches of >= 100 ms",
@@ -417,7 +426,10 @@ fn print_summary(cases: &[Case]) {
             noise.status.as_str()
         );
     }
-    println!();
+}
+
+/// The gradient table: the adjoint's cold, warm and repeated solves of each case.
+fn print_gradient_summary(cases: &[Case]) {
     println!(
         "gradient summary: tabular state reward, {DEMO_PAIRS} random pairs, eta {ETA}, adjoint \
          tolerance {}; the MDP solve is outside the timing",
@@ -474,7 +486,6 @@ fn print_summary(cases: &[Case]) {
             repeat.status.as_str()
         );
     }
-    println!();
 }
 
 fn bench_sweep(c: &mut Criterion, cases: &[Case]) {

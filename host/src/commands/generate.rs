@@ -86,7 +86,7 @@ pub fn run(args: &Args) -> Result<String, CliError> {
 }
 
 fn generate(kind: &GenKind) -> Result<Value, CliError> {
-    match kind {
+    let parts = match kind {
         GenKind::Gridworld {
             width,
             height,
@@ -95,99 +95,147 @@ fn generate(kind: &GenKind) -> Result<Value, CliError> {
             reward,
             goal,
             seed,
-        } => {
-            check_grid_flags(*width, *height, *slip)?;
-            if goal.is_some() && *reward != GenReward::Goal {
-                return Err(CliError::input(
-                    "--goal: only used with --reward goal; add --reward goal, or drop --goal",
-                ));
-            }
-            let world = worlds::GridWorld::new_checked(*width, *height, *slip)
-                .context("--width/--height/--slip")?;
-            let mut rng = Xoshiro256PlusPlus::seed_from_u64(*seed);
-            let n = world.num_states();
-            let reward = match reward {
-                GenReward::None => None,
-                GenReward::Random => Some(uniform_reward(n, &mut rng)),
-                GenReward::Smooth => Some(smooth_reward(*width, *height, &mut rng)),
-                GenReward::Goal => {
-                    let cell = match goal.as_deref() {
-                        Some([x, y]) => world.state(*x, *y).ok_or_else(|| {
-                            CliError::input(format!("--goal: ({x},{y}) is outside the grid"))
-                        })?,
-                        Some(_) => return Err(CliError::input("--goal: give X,Y")),
-                        None => active_irl_core::random::below(&mut rng, n as u32) as usize,
-                    };
-                    let mut r = vec![0.0; n];
-                    world.goal_reward(cell, &mut r).context("--goal")?;
-                    Some(r)
-                }
-            };
-            let mut parts = build_parts(
-                *gamma,
-                &worlds::GridWorld::ACTIONS,
-                n,
-                world.max_nonzeros(),
-                |e, nx, p| world.build(e, nx, p),
-            )?;
-            parts.reward = reward.map(RewardData::State);
-            parts.grid = Some(Grid {
+        } => gridworld_parts(
+            GridFlags {
                 width: *width,
                 height: *height,
-            });
-            parts.state_names = Some(
-                (0..n)
-                    .map(|s| {
-                        let (x, y) = world.coords(s).unwrap_or((0, 0));
-                        format!("({x},{y})")
-                    })
-                    .collect(),
-            );
-            checked_json(parts)
-        }
-        GenKind::Quadratic { gamma } => {
-            let line = worlds::Line::paper();
-            let n = line.num_states();
-            let mut parts = build_parts(
-                *gamma,
-                &worlds::Line::ACTIONS,
-                n,
-                line.max_nonzeros(),
-                |e, nx, p| line.build(e, nx, p),
-            )?;
-            let mut xs = vec![0.0; n];
-            line.positions(&mut xs).context("positions")?;
-            let mut features = vec![0.0; n * 3];
-            line.quadratic_features(&mut features).context("features")?;
-            parts.reward = Some(RewardData::State(
-                xs.iter().map(|x| -(x - 0.15) * (x - 0.15)).collect(),
-            ));
-            parts.features = Some(Features {
-                num_params: 3,
-                values: features,
-            });
-            parts.state_names = Some(xs.iter().map(|x| format!("{x:.1}")).collect());
-            checked_json(parts)
-        }
-        GenKind::Chain { states, gamma } => {
-            let chain = worlds::Chain::new_checked(*states).map_err(|_| {
-                CliError::input(format!(
-                    "--states: {states} is outside 2..={MAX_STATES}; give a chain of 2 to {MAX_STATES} states"
-                ))
-            })?;
-            let mut parts = build_parts(
-                *gamma,
-                &worlds::Chain::ACTIONS,
-                *states,
-                chain.max_nonzeros(),
-                |e, nx, p| chain.build(e, nx, p),
-            )?;
-            let mut r = vec![0.0; *states];
-            r[*states - 1] = 1.0;
-            parts.reward = Some(RewardData::State(r));
-            checked_json(parts)
-        }
+                slip: *slip,
+                gamma: *gamma,
+            },
+            *reward,
+            goal.as_deref(),
+            *seed,
+        )?,
+        GenKind::Quadratic { gamma } => quadratic_parts(*gamma)?,
+        GenKind::Chain { states, gamma } => chain_parts(*states, *gamma)?,
+    };
+    checked_json(parts)
+}
+
+/// The shape and dynamics flags of `gen gridworld`.
+#[derive(Clone, Copy)]
+struct GridFlags {
+    width: usize,
+    height: usize,
+    slip: f32,
+    gamma: f32,
+}
+
+/// `gen gridworld`: the grid's transitions, its reward, its layout and its cell names.
+fn gridworld_parts(
+    flags: GridFlags,
+    reward: GenReward,
+    goal: Option<&[usize]>,
+    seed: u64,
+) -> Result<MdpParts, CliError> {
+    let GridFlags {
+        width,
+        height,
+        slip,
+        gamma,
+    } = flags;
+    check_grid_flags(width, height, slip)?;
+    if goal.is_some() && reward != GenReward::Goal {
+        return Err(CliError::input(
+            "--goal: only used with --reward goal; add --reward goal, or drop --goal",
+        ));
     }
+    let world = worlds::GridWorld::new_checked(width, height, slip)
+        .context("--width/--height/--slip")?;
+    let num_states = world.num_states();
+    let reward = grid_reward(&world, reward, goal, seed)?;
+    let mut parts = build_parts(
+        gamma,
+        &worlds::GridWorld::ACTIONS,
+        num_states,
+        world.max_nonzeros(),
+        |e, nx, p| world.build(e, nx, p),
+    )?;
+    parts.reward = reward.map(RewardData::State);
+    parts.grid = Some(Grid { width, height });
+    parts.state_names = Some(
+        (0..num_states)
+            .map(|s| {
+                let (x, y) = world.coords(s).unwrap_or((0, 0));
+                format!("({x},{y})")
+            })
+            .collect(),
+    );
+    Ok(parts)
+}
+
+/// The state reward `--reward` asks for on `world` (none for `none`), drawn from `seed`.
+fn grid_reward(
+    world: &worlds::GridWorld,
+    reward: GenReward,
+    goal: Option<&[usize]>,
+    seed: u64,
+) -> Result<Option<Vec<f32>>, CliError> {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let num_states = world.num_states();
+    Ok(match reward {
+        GenReward::None => None,
+        GenReward::Random => Some(uniform_reward(num_states, &mut rng)),
+        GenReward::Smooth => Some(smooth_reward(world.width(), world.height(), &mut rng)),
+        GenReward::Goal => {
+            let cell = match goal {
+                Some([x, y]) => world.state(*x, *y).ok_or_else(|| {
+                    CliError::input(format!("--goal: ({x},{y}) is outside the grid"))
+                })?,
+                Some(_) => return Err(CliError::input("--goal: give X,Y")),
+                None => active_irl_core::random::below(&mut rng, num_states as u32) as usize,
+            };
+            let mut values = vec![0.0; num_states];
+            world.goal_reward(cell, &mut values).context("--goal")?;
+            Some(values)
+        }
+    })
+}
+
+/// `gen quadratic`: the paper's line with its features, reward and positions as names.
+fn quadratic_parts(gamma: f32) -> Result<MdpParts, CliError> {
+    let line = worlds::Line::paper();
+    let num_states = line.num_states();
+    let mut parts = build_parts(
+        gamma,
+        &worlds::Line::ACTIONS,
+        num_states,
+        line.max_nonzeros(),
+        |e, nx, p| line.build(e, nx, p),
+    )?;
+    let mut xs = vec![0.0; num_states];
+    line.positions(&mut xs).context("positions")?;
+    let mut features = vec![0.0; num_states * 3];
+    line.quadratic_features(&mut features).context("features")?;
+    parts.reward = Some(RewardData::State(
+        xs.iter().map(|x| -(x - 0.15) * (x - 0.15)).collect(),
+    ));
+    parts.features = Some(Features {
+        num_params: 3,
+        values: features,
+    });
+    parts.state_names = Some(xs.iter().map(|x| format!("{x:.1}")).collect());
+    Ok(parts)
+}
+
+/// `gen chain`: `states` states in a row, reward 1 at the right end.
+fn chain_parts(states: usize, gamma: f32) -> Result<MdpParts, CliError> {
+    let chain = worlds::Chain::new_checked(states).map_err(|_| {
+        CliError::input(format!(
+            "--states: {states} is outside 2..={MAX_STATES}; give a chain of 2 to {MAX_STATES} states"
+        ))
+    })?;
+    let mut parts = build_parts(
+        gamma,
+        &worlds::Chain::ACTIONS,
+        states,
+        chain.max_nonzeros(),
+        |e, nx, p| chain.build(e, nx, p),
+    )?;
+    let mut reward = vec![0.0; states];
+    reward[states - 1] = 1.0;
+    parts.reward = Some(RewardData::State(reward));
+    Ok(parts)
 }
 
 /// `--width`, `--height` and `--slip` of `gen gridworld`, each checked on its own.
