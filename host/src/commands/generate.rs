@@ -140,8 +140,8 @@ fn gridworld_parts(
             "--goal: only used with --reward goal; add --reward goal, or drop --goal",
         ));
     }
-    let world = worlds::GridWorld::new_checked(width, height, slip)
-        .context("--width/--height/--slip")?;
+    let world =
+        worlds::GridWorld::new_checked(width, height, slip).context("--width/--height/--slip")?;
     let num_states = world.num_states();
     let reward = grid_reward(&world, reward, goal, seed)?;
     let mut parts = build_parts(

@@ -1,0 +1,222 @@
+//! The parts of an MDP file, and the one function that checks them against the rules of
+//! `FORMATS.md` and builds the file.
+
+use active_irl_core::Transitions;
+use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES};
+
+use super::padded::Padded;
+use super::{ErrorContext, Features, Grid, InputError, MdpFile, RewardData, quote};
+
+/// The parts of an MDP file, for [`MdpFile::from_parts`] (which checks them) and from
+/// [`MdpFile::into_parts`]. The transitions are the CSR arrays of [`MdpFile`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct MdpParts {
+    /// The discount factor, `0 <= gamma < 1`.
+    pub gamma: f32,
+    /// The action names, 1 to 255, distinct.
+    pub actions: Vec<String>,
+    /// The number of states, 1 to 65535.
+    pub num_states: usize,
+    /// The CSR run ends, one per state-action.
+    pub run_end: Vec<u32>,
+    /// The next states.
+    pub next: Vec<u16>,
+    /// The probabilities (each run summing to one).
+    pub prob: Vec<f32>,
+    /// The reward, if any.
+    pub reward: Option<RewardData>,
+    /// The features, if any.
+    pub features: Option<Features>,
+    /// The grid layout, if any.
+    pub grid: Option<Grid>,
+    /// The state names, if any.
+    pub state_names: Option<Vec<String>>,
+}
+
+impl MdpParts {
+    /// The transitions and discount, with no reward, features, grid or names.
+    pub fn new(
+        gamma: f32,
+        actions: Vec<String>,
+        num_states: usize,
+        (run_end, next, prob): (Vec<u32>, Vec<u16>, Vec<f32>),
+    ) -> Self {
+        MdpParts {
+            gamma,
+            actions,
+            num_states,
+            run_end,
+            next,
+            prob,
+            reward: None,
+            features: None,
+            grid: None,
+            state_names: None,
+        }
+    }
+}
+
+impl MdpFile {
+    /// Checks `parts` against every rule of `FORMATS.md` (the transitions by the core's
+    /// checked constructor) and builds the file; errors name `file` and the field.
+    pub fn from_parts(file: &str, parts: MdpParts) -> Result<MdpFile, InputError> {
+        let context = ErrorContext { file };
+        let MdpParts {
+            gamma,
+            actions,
+            num_states,
+            run_end,
+            next,
+            prob,
+            reward,
+            features,
+            grid,
+            state_names,
+        } = parts;
+        if !(gamma.is_finite() && (0.0..1.0).contains(&gamma)) {
+            return Err(context.err("gamma", format!("{gamma} is outside 0 <= gamma < 1")));
+        }
+        if actions.is_empty() || actions.len() > MAX_ACTIONS {
+            return Err(context.err(
+                "actions",
+                format!("has {} names, expected 1 to {MAX_ACTIONS}", actions.len()),
+            ));
+        }
+        for (i, name) in actions.iter().enumerate() {
+            if let Some(first) = actions[..i].iter().position(|n| n == name) {
+                return Err(context.err(
+                    format!("actions[{i}]"),
+                    format!(
+                        "duplicate action name {} (also actions[{first}])",
+                        quote(name)
+                    ),
+                ));
+            }
+        }
+        if !(1..=MAX_STATES).contains(&num_states) {
+            return Err(context.err(
+                "num_states",
+                format!("{num_states} is outside 1 to {MAX_STATES}"),
+            ));
+        }
+        let a = actions.len();
+        Transitions::new_checked(num_states, a, &run_end, &next, &prob)
+            .map_err(|e| context.err("transitions", e.to_string()))?;
+        if let Some(r) = &reward {
+            let (expected, shape) = match r {
+                RewardData::State(_) => (num_states, "num_states"),
+                RewardData::StateAction(_) => (num_states * a, "num_states x actions"),
+            };
+            check_values(context, "reward", r.values(), expected, shape)?;
+        }
+        if let Some(f) = &features {
+            if f.num_params == 0 {
+                return Err(context.err("features", "rows of 0 numbers; each row needs P >= 1"));
+            }
+            check_values(
+                context,
+                "features",
+                &f.values,
+                num_states.saturating_mul(f.num_params),
+                "num_states x P",
+            )?;
+        }
+        if let Some(g) = grid
+            && g.width.checked_mul(g.height) != Some(num_states)
+        {
+            return Err(context.err(
+                "grid",
+                format!(
+                    "width * height = {} * {}, expected num_states = {num_states}",
+                    g.width, g.height
+                ),
+            ));
+        }
+        if let Some(names) = &state_names
+            && names.len() != num_states
+        {
+            return Err(context.err(
+                "state_names",
+                format!(
+                    "has {} names, expected num_states = {num_states}",
+                    names.len()
+                ),
+            ));
+        }
+        Ok(MdpFile::assemble(MdpParts {
+            gamma,
+            actions,
+            num_states,
+            run_end,
+            next,
+            prob,
+            reward,
+            features,
+            grid,
+            state_names,
+        }))
+    }
+
+    /// The file of parts already checked, with its padded layout when the rows fit.
+    fn assemble(parts: MdpParts) -> MdpFile {
+        let padded = Padded::of(
+            parts.actions.len(),
+            &parts.run_end,
+            &parts.next,
+            &parts.prob,
+        );
+        MdpFile {
+            gamma: parts.gamma,
+            actions: parts.actions,
+            num_states: parts.num_states,
+            run_end: parts.run_end,
+            next: parts.next,
+            prob: parts.prob,
+            padded,
+            reward: parts.reward,
+            features: parts.features,
+            grid: parts.grid,
+            state_names: parts.state_names,
+        }
+    }
+
+    /// The parts of this file (to edit and check again with [`MdpFile::from_parts`]).
+    pub fn into_parts(self) -> MdpParts {
+        MdpParts {
+            gamma: self.gamma,
+            actions: self.actions,
+            num_states: self.num_states,
+            run_end: self.run_end,
+            next: self.next,
+            prob: self.prob,
+            reward: self.reward,
+            features: self.features,
+            grid: self.grid,
+            state_names: self.state_names,
+        }
+    }
+}
+
+/// Checks that `values` has `expected` entries (`shape` names the count in the message) and
+/// that every one is finite.
+fn check_values(
+    context: ErrorContext<'_>,
+    field: &str,
+    values: &[f32],
+    expected: usize,
+    shape: &str,
+) -> Result<(), InputError> {
+    if values.len() != expected {
+        return Err(context.err(
+            field,
+            format!(
+                "has {} numbers, expected {shape} = {expected}",
+                values.len()
+            ),
+        ));
+    }
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(at) => Err(context.err(format!("{field}[{at}]"), "not a finite number")),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,495 @@
+//! The reader of the MDP file (`active-irl/mdp-v1`, JSON).
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES};
+
+use super::json::{JsonValue, array, describe, finite_f32, number, object, parse_json, top_object};
+use super::limits::read_bytes;
+use super::{
+    ErrorContext, Features, Grid, InputError, MDP_FORMAT, MdpFile, MdpParts,
+    PROBABILITY_SUM_TOLERANCE, RewardData, fmt_f64, quote,
+};
+
+const MDP_FIELDS: &[&str] = &[
+    "format",
+    "gamma",
+    "actions",
+    "num_states",
+    "transitions",
+    "reward",
+    "features",
+    "grid",
+    "state_names",
+];
+const MDP_REQUIRED: &[&str] = &["format", "gamma", "actions", "num_states", "transitions"];
+const GRID_FIELDS: &[&str] = &["width", "height"];
+
+/// Reads and validates an MDP file from its bytes; `file` names it in error messages.
+pub fn parse_mdp(file: &str, bytes: &[u8]) -> Result<MdpFile, InputError> {
+    let context = ErrorContext { file };
+    let root = parse_json(context, bytes)?;
+    let fields = top_object(context, &root, MDP_FORMAT, "an MDP", MDP_FIELDS)?;
+    fields.require_all(context, MDP_REQUIRED)?;
+
+    let gamma = parse_gamma(context, fields.get("gamma").unwrap_or(&JsonValue::Null))?;
+    let actions = parse_actions(context, fields.get("actions").unwrap_or(&JsonValue::Null))?;
+    let num_states = parse_num_states(
+        context,
+        fields.get("num_states").unwrap_or(&JsonValue::Null),
+    )?;
+    let (run_end, next, prob) = parse_transitions(
+        context,
+        fields.get("transitions").unwrap_or(&JsonValue::Null),
+        num_states,
+        actions.len(),
+    )?;
+    let reward = match fields.get("reward") {
+        Some(value) => Some(parse_reward(context, value, num_states, actions.len())?),
+        None => None,
+    };
+    let features = match fields.get("features") {
+        Some(value) => Some(parse_features(context, value, num_states)?),
+        None => None,
+    };
+    let grid = match fields.get("grid") {
+        Some(value) => Some(parse_grid(context, value, num_states)?),
+        None => None,
+    };
+    let state_names = match fields.get("state_names") {
+        Some(value) => Some(parse_state_names(context, value, num_states)?),
+        None => None,
+    };
+    // The JSON's own checks above name the exact field; the parts then pass the checks that
+    // every MDP file passes, however it is built.
+    MdpFile::from_parts(
+        file,
+        MdpParts {
+            gamma,
+            actions,
+            num_states,
+            run_end,
+            next,
+            prob,
+            reward,
+            features,
+            grid,
+            state_names,
+        },
+    )
+}
+
+/// Reads and validates an MDP file; errors name the file by `path` as given.
+pub fn read_mdp(path: &Path) -> Result<MdpFile, InputError> {
+    let file = path.display().to_string();
+    let bytes = read_bytes(&file, path)?;
+    parse_mdp(&file, &bytes)
+}
+
+fn parse_gamma(context: ErrorContext<'_>, value: &JsonValue) -> Result<f32, InputError> {
+    let g = number(context, "gamma", value)?;
+    if !g.is_finite() || !(0.0..1.0).contains(&g) {
+        return Err(context.err("gamma", format!("{} is outside 0 <= gamma < 1", fmt_f64(g))));
+    }
+    let g32 = g as f32;
+    if g32 >= 1.0 {
+        return Err(context.err(
+            "gamma",
+            format!(
+                "{} rounds to 1 as a 32-bit float; gamma must be below 1",
+                fmt_f64(g)
+            ),
+        ));
+    }
+    Ok(g32)
+}
+
+fn parse_actions(context: ErrorContext<'_>, value: &JsonValue) -> Result<Vec<String>, InputError> {
+    let list = array(context, "actions", value, "a list of action names")?;
+    if list.is_empty() || list.len() > MAX_ACTIONS {
+        return Err(context.err(
+            "actions",
+            format!("has {} names, expected 1 to {MAX_ACTIONS}", list.len()),
+        ));
+    }
+    let mut seen: HashMap<&str, usize> = HashMap::with_capacity(list.len());
+    let mut actions = Vec::with_capacity(list.len());
+    for (i, item) in list.iter().enumerate() {
+        let JsonValue::Str(name) = item else {
+            return Err(context.err(
+                format!("actions[{i}]"),
+                format!(
+                    "expected an action name (a string), found {}",
+                    describe(item)
+                ),
+            ));
+        };
+        if let Some(first) = seen.insert(name.as_str(), i) {
+            return Err(context.err(
+                format!("actions[{i}]"),
+                format!(
+                    "duplicate action name {} (also actions[{first}])",
+                    quote(name)
+                ),
+            ));
+        }
+        actions.push(name.clone());
+    }
+    Ok(actions)
+}
+
+fn parse_num_states(context: ErrorContext<'_>, value: &JsonValue) -> Result<usize, InputError> {
+    match value {
+        JsonValue::Int(n) if (1..=MAX_STATES as u64).contains(n) => Ok(*n as usize),
+        _ => Err(context.err(
+            "num_states",
+            format!(
+                "expected an integer from 1 to {MAX_STATES}, found {}",
+                describe(value)
+            ),
+        )),
+    }
+}
+
+type CsrArrays = (Vec<u32>, Vec<u16>, Vec<f32>);
+
+fn parse_transitions(
+    context: ErrorContext<'_>,
+    value: &JsonValue,
+    num_states: usize,
+    num_actions: usize,
+) -> Result<CsrArrays, InputError> {
+    let states = array(
+        context,
+        "transitions",
+        value,
+        "a list with one entry per state",
+    )?;
+    if states.len() != num_states {
+        return Err(context.err(
+            "transitions",
+            format!(
+                "has {} entries, expected num_states = {num_states}",
+                states.len()
+            ),
+        ));
+    }
+    let mut run_end: Vec<u32> = Vec::new();
+    let mut next: Vec<u16> = Vec::new();
+    let mut prob: Vec<f32> = Vec::new();
+    // For merging repeated next states: the row (plus one) where state y was last seen, and
+    // its slot in `acc`. Both are `num_states` long, which is checked and small.
+    let mut seen_row = vec![0u32; num_states];
+    let mut slot = vec![0u32; num_states];
+    let mut acc: Vec<f64> = Vec::new();
+    let mut row_tag: u32 = 0;
+
+    for (x, entry) in states.iter().enumerate() {
+        let lists = match entry {
+            JsonValue::Arr(lists) => lists,
+            other => {
+                return Err(context.err(
+                    format!("transitions[{x}]"),
+                    format!(
+                        "expected a list of {num_actions} action lists (one per action), found {}",
+                        describe(other)
+                    ),
+                ));
+            }
+        };
+        if lists.len() != num_actions {
+            return Err(context.err(
+                format!("transitions[{x}]"),
+                format!(
+                    "has {} action lists, expected {num_actions} (one per action)",
+                    lists.len()
+                ),
+            ));
+        }
+        for (a, list) in lists.iter().enumerate() {
+            let pairs = match list {
+                JsonValue::Arr(pairs) => pairs,
+                other => {
+                    return Err(context.err(
+                        format!("transitions[{x}][{a}]"),
+                        format!(
+                            "expected a list of [next, p] pairs, found {}",
+                            describe(other)
+                        ),
+                    ));
+                }
+            };
+            if pairs.is_empty() {
+                return Err(context.err(
+                    format!("transitions[{x}][{a}]"),
+                    "empty list; each action needs at least one [next, p] pair",
+                ));
+            }
+            // Rows number at most 65535 * 255 < u32::MAX, so the tag never wraps.
+            row_tag += 1;
+            acc.clear();
+            let mut sum = 0.0f64;
+            for (k, pair) in pairs.iter().enumerate() {
+                let field = || format!("transitions[{x}][{a}][{k}]");
+                let (y, p) = match pair {
+                    JsonValue::Arr(v) if v.len() == 2 => (&v[0], &v[1]),
+                    other => {
+                        return Err(context.err(
+                            field(),
+                            format!(
+                                "expected a [next, p] pair (two numbers), found {}",
+                                describe(other)
+                            ),
+                        ));
+                    }
+                };
+                let y = match y {
+                    JsonValue::Int(y) if *y < num_states as u64 => *y as usize,
+                    other => {
+                        return Err(context.err(
+                            field(),
+                            format!(
+                                "next state must be an integer below num_states = {num_states}, found {}",
+                                describe(other)
+                            ),
+                        ));
+                    }
+                };
+                let p = match p.as_f64() {
+                    Some(p) => p,
+                    None => {
+                        return Err(context.err(
+                            field(),
+                            format!("probability must be a number, found {}", describe(p)),
+                        ));
+                    }
+                };
+                if !p.is_finite() || !(0.0..=1.0).contains(&p) {
+                    return Err(context.err(
+                        field(),
+                        format!("probability {} is outside [0, 1]", fmt_f64(p)),
+                    ));
+                }
+                sum += p;
+                if seen_row[y] == row_tag {
+                    acc[slot[y] as usize] += p;
+                } else {
+                    seen_row[y] = row_tag;
+                    slot[y] = acc.len() as u32;
+                    acc.push(p);
+                    next.push(y as u16);
+                }
+            }
+            if (sum - 1.0).abs() > PROBABILITY_SUM_TOLERANCE {
+                return Err(context.err(
+                    format!("transitions[{x}][{a}]"),
+                    format!(
+                        "probabilities sum to {}, expected 1 (within {PROBABILITY_SUM_TOLERANCE:e})",
+                        fmt_f64(sum)
+                    ),
+                ));
+            }
+            prob.extend(acc.iter().map(|&p| (p / sum) as f32));
+            let end = u32::try_from(next.len()).map_err(|_| {
+                context.err(
+                    format!("transitions[{x}][{a}]"),
+                    "too many [next, p] pairs in the file (more than 2^32 - 1)",
+                )
+            })?;
+            run_end.push(end);
+        }
+    }
+    Ok((run_end, next, prob))
+}
+
+fn parse_reward(
+    context: ErrorContext<'_>,
+    value: &JsonValue,
+    num_states: usize,
+    num_actions: usize,
+) -> Result<RewardData, InputError> {
+    let rows = array(
+        context,
+        "reward",
+        value,
+        "a list of num_states numbers or of num_states lists (one number per action)",
+    )?;
+    if rows.len() != num_states {
+        return Err(context.err(
+            "reward",
+            format!(
+                "has {} entries, expected num_states = {num_states}",
+                rows.len()
+            ),
+        ));
+    }
+    let per_action = matches!(rows.first(), Some(JsonValue::Arr(_)));
+    let mut values = Vec::new();
+    for (x, row) in rows.iter().enumerate() {
+        match (per_action, row) {
+            (true, JsonValue::Arr(r)) => {
+                if r.len() != num_actions {
+                    return Err(context.err(
+                        format!("reward[{x}]"),
+                        format!(
+                            "has {} numbers, expected {num_actions} (one per action)",
+                            r.len()
+                        ),
+                    ));
+                }
+                for (a, v) in r.iter().enumerate() {
+                    values.push(finite_f32(context, || format!("reward[{x}][{a}]"), v)?);
+                }
+            }
+            (false, JsonValue::Arr(_)) => {
+                return Err(context.err(
+                    format!("reward[{x}]"),
+                    "expected a number: reward[0] is a number, so this is a state reward",
+                ));
+            }
+            (true, other) => {
+                return Err(context.err(
+                    format!("reward[{x}]"),
+                    format!(
+                        "expected a list of {num_actions} numbers (reward[0] is a list, so this is a state-action reward), found {}",
+                        describe(other)
+                    ),
+                ));
+            }
+            (false, v) => values.push(finite_f32(context, || format!("reward[{x}]"), v)?),
+        }
+    }
+    Ok(if per_action {
+        RewardData::StateAction(values)
+    } else {
+        RewardData::State(values)
+    })
+}
+
+fn parse_features(
+    context: ErrorContext<'_>,
+    value: &JsonValue,
+    num_states: usize,
+) -> Result<Features, InputError> {
+    let rows = array(
+        context,
+        "features",
+        value,
+        "a list of num_states rows of numbers",
+    )?;
+    if rows.len() != num_states {
+        return Err(context.err(
+            "features",
+            format!(
+                "has {} rows, expected num_states = {num_states}",
+                rows.len()
+            ),
+        ));
+    }
+    let mut num_params = 0usize;
+    let mut values = Vec::new();
+    for (x, row) in rows.iter().enumerate() {
+        let JsonValue::Arr(r) = row else {
+            return Err(context.err(
+                format!("features[{x}]"),
+                format!(
+                    "expected a row (a list of numbers), found {}",
+                    describe(row)
+                ),
+            ));
+        };
+        if x == 0 {
+            if r.is_empty() {
+                return Err(context.err("features[0]", "empty row; each row needs P >= 1 numbers"));
+            }
+            num_params = r.len();
+        } else if r.len() != num_params {
+            return Err(context.err(
+                format!("features[{x}]"),
+                format!(
+                    "has {} numbers, expected {num_params} (the length of features[0])",
+                    r.len()
+                ),
+            ));
+        }
+        for (k, v) in r.iter().enumerate() {
+            values.push(finite_f32(context, || format!("features[{x}][{k}]"), v)?);
+        }
+    }
+    Ok(Features { num_params, values })
+}
+
+fn parse_grid(
+    context: ErrorContext<'_>,
+    value: &JsonValue,
+    num_states: usize,
+) -> Result<Grid, InputError> {
+    let fields = object(
+        context,
+        "grid",
+        value,
+        "an object {\"width\": W, \"height\": H}",
+        GRID_FIELDS,
+    )?;
+    fields.require_all(context, GRID_FIELDS)?;
+    let side = |name: &str| -> Result<u64, InputError> {
+        match fields.get(name) {
+            Some(JsonValue::Int(n)) if *n >= 1 => Ok(*n),
+            other => Err(context.err(
+                format!("grid.{name}"),
+                format!(
+                    "expected an integer >= 1, found {}",
+                    describe(other.unwrap_or(&JsonValue::Null))
+                ),
+            )),
+        }
+    };
+    let (w, h) = (side("width")?, side("height")?);
+    match w.checked_mul(h) {
+        Some(n) if n == num_states as u64 => Ok(Grid {
+            width: w as usize,
+            height: h as usize,
+        }),
+        Some(n) => Err(context.err(
+            "grid",
+            format!("width * height = {w} * {h} = {n}, expected num_states = {num_states}"),
+        )),
+        None => Err(context.err(
+            "grid",
+            format!("width * height = {w} * {h} overflows, expected num_states = {num_states}"),
+        )),
+    }
+}
+
+fn parse_state_names(
+    context: ErrorContext<'_>,
+    value: &JsonValue,
+    num_states: usize,
+) -> Result<Vec<String>, InputError> {
+    let list = array(
+        context,
+        "state_names",
+        value,
+        "a list of num_states strings",
+    )?;
+    if list.len() != num_states {
+        return Err(context.err(
+            "state_names",
+            format!(
+                "has {} names, expected num_states = {num_states}",
+                list.len()
+            ),
+        ));
+    }
+    list.iter()
+        .enumerate()
+        .map(|(x, item)| match item {
+            JsonValue::Str(s) => Ok(s.clone()),
+            other => Err(context.err(
+                format!("state_names[{x}]"),
+                format!("expected a string, found {}", describe(other)),
+            )),
+        })
+        .collect()
+}

@@ -1,0 +1,341 @@
+
+//! The readers and writers on a small MDP file, its demonstrations and broken variants.
+
+use active_irl_core::{Pair, RewardKind};
+
+use super::*;
+
+const SMALL: &str = r#"{
+        "format": "active-irl/mdp-v1",
+        "gamma": 0.9,
+        "actions": ["N", "S"],
+        "num_states": 2,
+        "transitions": [
+            [[[1, 0.6], [0, 0.4]], [[0, 1]]],
+            [[[1, 0.5], [0, 0.25], [1, 0.25]], [[0, 0.9999999]]]
+        ],
+        "reward": [[0, 1], [2, 3]],
+        "features": [[1, 0], [0, 1]],
+        "grid": {"width": 1, "height": 2},
+        "state_names": ["a", "b"]
+    }"#;
+
+fn small() -> MdpFile {
+    parse_mdp("small.json", SMALL.as_bytes()).expect("valid")
+}
+
+fn small_with(key: &str, value: &str) -> String {
+    let mut v: serde_json::Value = serde_json::from_str(SMALL).unwrap();
+    v[key] = serde_json::from_str(value).unwrap();
+    v.to_string()
+}
+
+fn err_of(text: &str) -> InputError {
+    parse_mdp("m.json", text.as_bytes()).expect_err("must be rejected")
+}
+
+#[test]
+fn csr_layout_merge_and_renormalise() {
+    let m = small();
+    assert_eq!(m.num_actions(), 2);
+    assert_eq!(m.run_end, vec![2, 3, 5, 6]);
+    assert_eq!(m.next, vec![1, 0, 0, 1, 0, 0]);
+    assert_eq!(m.prob[..3], [0.6, 0.4, 1.0]);
+    // [1, 0.5] and [1, 0.25] merged, first appearance first.
+    assert_eq!(m.prob[3..5], [0.75, 0.25]);
+    assert_eq!(m.prob[5], 1.0);
+    assert_eq!(
+        m.reward,
+        Some(RewardData::StateAction(vec![0.0, 1.0, 2.0, 3.0]))
+    );
+    assert_eq!(
+        m.reward.as_ref().map(RewardData::kind),
+        Some(RewardKind::StateAction)
+    );
+    assert_eq!(
+        m.features,
+        Some(Features {
+            num_params: 2,
+            values: vec![1.0, 0.0, 0.0, 1.0]
+        })
+    );
+    assert_eq!(
+        m.grid,
+        Some(Grid {
+            width: 1,
+            height: 2
+        })
+    );
+    let mdp = m.mdp().expect("core accepts it");
+    assert_eq!(mdp.num_states(), 2);
+    assert!((mdp.gamma() - 0.9).abs() < 1e-7);
+}
+
+#[test]
+fn names_and_indices() {
+    let m = small();
+    assert_eq!(m.action_index("N"), Some(0));
+    assert_eq!(m.action_index("S"), Some(1));
+    assert_eq!(m.action_index("1"), Some(1));
+    assert_eq!(m.action_index("2"), None);
+    assert_eq!(m.action_index("+1"), None);
+    assert_eq!(m.action_index(""), None);
+    assert_eq!(m.action_index("99999999999999999999999"), None);
+    assert_eq!(m.state_name(1), "b");
+    assert_eq!(m.state_name(7), "7");
+    let mut no_names = m.clone();
+    no_names.state_names = None;
+    assert_eq!(no_names.state_name(1), "1");
+}
+
+#[test]
+fn a_name_that_looks_like_an_index_wins() {
+    let text = small_with("actions", r#"["1", "0"]"#);
+    let m = parse_mdp("m.json", text.as_bytes()).unwrap();
+    assert_eq!(m.action_index("1"), Some(0));
+    assert_eq!(m.action_index("0"), Some(1));
+    let line = demo_csv_line(
+        Pair {
+            state: 1,
+            action: 0,
+        },
+        &m,
+    );
+    assert_eq!(line, "1,1\n");
+    let demo = format!("{DEMO_CSV_HEADER}{line}");
+    assert_eq!(
+        parse_demo("d.csv", demo.as_bytes(), &m).unwrap(),
+        vec![Pair {
+            state: 1,
+            action: 0
+        }]
+    );
+}
+
+#[test]
+fn csv_line_falls_back_to_index_for_unsafe_names() {
+    let text = small_with("actions", r#"["a,b", " c"]"#);
+    let m = parse_mdp("m.json", text.as_bytes()).unwrap();
+    assert_eq!(
+        demo_csv_line(
+            Pair {
+                state: 0,
+                action: 0
+            },
+            &m
+        ),
+        "0,0\n"
+    );
+    assert_eq!(
+        demo_csv_line(
+            Pair {
+                state: 1,
+                action: 1
+            },
+            &m
+        ),
+        "1,1\n"
+    );
+}
+
+#[test]
+fn display_with_and_without_field() {
+    let e = InputError::new("f.json", "gamma", "bad");
+    assert_eq!(e.to_string(), "f.json: gamma: bad");
+    let e = InputError::new("f.json", "", "bad");
+    assert_eq!(e.to_string(), "f.json: bad");
+}
+
+#[test]
+fn syntax_errors_keep_the_position() {
+    let e = err_of("{\n  \"format\": \"active-irl/mdp-v1\",\n  \"gamma\": 0.9,,\n}");
+    assert_eq!(e.field, "");
+    assert!(e.message.contains("line 3"), "{e}");
+    assert!(e.to_string().starts_with("m.json: "), "{e}");
+}
+
+#[test]
+fn empty_and_non_object_files() {
+    assert!(err_of("").message.contains("empty"));
+    assert!(err_of(" \n\t").message.contains("empty"));
+    assert!(err_of("[1, 2]").message.contains("a list of 2 items"));
+    assert!(err_of("null").message.contains("null"));
+}
+
+#[test]
+fn repeated_key_is_rejected() {
+    let text = SMALL.replacen("\"gamma\": 0.9,", "\"gamma\": 0.9, \"gamma\": 0.5,", 1);
+    let e = err_of(&text);
+    assert_eq!(e.field, "gamma");
+    assert!(e.message.contains("more than once"), "{e}");
+    let text = small_with("grid", r#"{"width": 1, "height": 2}"#).replacen(
+        "\"height\":2",
+        "\"height\":2,\"height\":2",
+        1,
+    );
+    assert_eq!(err_of(&text).field, "grid.height");
+}
+
+#[test]
+fn unknown_field_suggests_a_name() {
+    let text = SMALL.replacen("\"gamma\"", "\"gammma\"", 1);
+    let e = err_of(&text);
+    assert_eq!(e.field, "gammma");
+    assert!(e.message.contains("did you mean \"gamma\""), "{e}");
+}
+
+#[test]
+fn missing_fields_are_all_named() {
+    let e = err_of(r#"{"format": "active-irl/mdp-v1", "gamma": 0.5}"#);
+    assert_eq!(e.field, "actions");
+    assert!(e.message.contains("num_states"), "{e}");
+    assert!(e.message.contains("transitions"), "{e}");
+    let e = err_of(r#"{"gamma": 0.5}"#);
+    assert_eq!(e.field, "format");
+}
+
+#[test]
+fn gamma_that_rounds_to_one_in_f32() {
+    let e = err_of(&small_with("gamma", "0.99999999999"));
+    assert_eq!(e.field, "gamma");
+    assert!(e.message.contains("32-bit"), "{e}");
+    assert_eq!(err_of(&small_with("gamma", "-0.1")).field, "gamma");
+    assert_eq!(err_of(&small_with("gamma", "\"0.5\"")).field, "gamma");
+}
+
+#[test]
+fn pair_shape_and_types() {
+    let set = |t: &str| small_with("transitions", t);
+    let e = err_of(&set(r#"[[[[1, 0.5, 3]], [[0, 1]]], [[[0, 1]], [[0, 1]]]]"#));
+    assert_eq!(e.field, "transitions[0][0][0]");
+    let e = err_of(&set(r#"[[[[1.0, 1]], [[0, 1]]], [[[0, 1]], [[0, 1]]]]"#));
+    assert_eq!(e.field, "transitions[0][0][0]");
+    let e = err_of(&set(r#"[[[[-1, 1]], [[0, 1]]], [[[0, 1]], [[0, 1]]]]"#));
+    assert_eq!(e.field, "transitions[0][0][0]");
+    let e = err_of(&set(r#"[[[[0, 1]], [[0, "1"]]], [[[0, 1]], [[0, 1]]]]"#));
+    assert_eq!(e.field, "transitions[0][1][0]");
+    let e = err_of(&set(r#"[[[[0, 1]], 5], [[[0, 1]], [[0, 1]]]]"#));
+    assert_eq!(e.field, "transitions[0][1]");
+    let e = err_of(&set(r#"[[[[0, 1]], [[0, 1]]], {}]"#));
+    assert_eq!(e.field, "transitions[1]");
+}
+
+#[test]
+fn reward_kinds_mixed() {
+    assert_eq!(
+        err_of(&small_with("reward", "[1, [1, 2]]")).field,
+        "reward[1]"
+    );
+    assert_eq!(
+        err_of(&small_with("reward", "[[1, 2], 1]")).field,
+        "reward[1]"
+    );
+    assert_eq!(
+        err_of(&small_with("reward", "[1, null]")).field,
+        "reward[1]"
+    );
+    let m = parse_mdp("m.json", small_with("reward", "[1, -2.5]").as_bytes()).unwrap();
+    assert_eq!(m.reward, Some(RewardData::State(vec![1.0, -2.5])));
+}
+
+#[test]
+fn grid_sides_and_overflow() {
+    let e = err_of(&small_with("grid", r#"{"width": 0, "height": 2}"#));
+    assert_eq!(e.field, "grid.width");
+    let e = err_of(&small_with(
+        "grid",
+        r#"{"width": 18446744073709551615, "height": 2}"#,
+    ));
+    assert_eq!(e.field, "grid");
+    assert!(e.message.contains("overflows"), "{e}");
+    let e = err_of(&small_with("grid", r#"{"width": 1}"#));
+    assert_eq!(e.field, "grid.height");
+    let e = err_of(&small_with(
+        "grid",
+        r#"{"width": 1, "height": 2, "depth": 1}"#,
+    ));
+    assert_eq!(e.field, "grid.depth");
+}
+
+#[test]
+fn to_json_value_round_trips() {
+    let m = small();
+    let bytes = serde_json::to_vec(&m.to_json_value()).unwrap();
+    let back = parse_mdp("back.json", &bytes).unwrap();
+    assert_eq!(back, m);
+    // Short decimals, not the f64 expansion of the f32.
+    assert!(String::from_utf8(bytes).unwrap().contains("0.6"));
+}
+
+#[test]
+fn to_json_value_never_panics_on_inconsistent_fields() {
+    let mut m = small();
+    m.run_end = vec![100, 1];
+    m.num_states = 3;
+    m.reward = Some(RewardData::StateAction(vec![f32::NAN]));
+    let v = m.to_json_value();
+    assert!(v.is_object());
+    assert!(parse_mdp("x.json", v.to_string().as_bytes()).is_err());
+}
+
+#[test]
+fn demo_json_and_csv() {
+    let m = small();
+    let json = br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 1, "action": "S"}, {"action": 0, "state": 0}]}"#;
+    let expect = vec![
+        Pair {
+            state: 1,
+            action: 1,
+        },
+        Pair {
+            state: 0,
+            action: 0,
+        },
+    ];
+    assert_eq!(parse_demo("d.json", json, &m).unwrap(), expect);
+    let csv = b"\xEF\xBB\xBF state , action \r\n1,S\r\n 0 , 0 \r\n\r\n\n";
+    assert_eq!(parse_demo("d.csv", csv, &m).unwrap(), expect);
+    let back = demo_to_json_value(&expect, &m).to_string();
+    assert_eq!(parse_demo("d.json", back.as_bytes(), &m).unwrap(), expect);
+    let lines: String = expect.iter().map(|&p| demo_csv_line(p, &m)).collect();
+    assert_eq!(lines, "1,S\n0,N\n");
+    assert!(parse_demo("d.csv", b"state,action", &m).unwrap().is_empty());
+    let empty = br#"{"format": "active-irl/demo-v1", "pairs": []}"#;
+    assert!(parse_demo("d.json", empty, &m).unwrap().is_empty());
+}
+
+#[test]
+fn demo_errors() {
+    let m = small();
+    let e = |bytes: &[u8]| parse_demo("d", bytes, &m).expect_err("must be rejected");
+    assert_eq!(e(b"").field, "");
+    assert_eq!(e(b"state,action\n0,N\n\n1,S\n").field, "line 3");
+    assert_eq!(e(b"state,action\n0\n").field, "line 2");
+    assert_eq!(e(b"state,action\n0,N,1\n").field, "line 2");
+    assert_eq!(e(b"state,action\n-1,N\n").field, "line 2");
+    assert_eq!(e(b"state,action\n0,\xFF\n").field, "line 2");
+    assert_eq!(e(b"action,state\n").field, "line 1");
+    let j = |s: &str| e(s.as_bytes()).field;
+    assert_eq!(j(r#"{"pairs": []}"#), "format");
+    assert_eq!(j(r#"{"format": "active-irl/demo-v1"}"#), "pairs");
+    assert_eq!(
+        j(r#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0}]}"#),
+        "pairs[0].action"
+    );
+    assert_eq!(
+        j(r#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0, "action": "N", "x": 1}]}"#),
+        "pairs[0].x"
+    );
+    assert_eq!(
+        j(r#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0, "action": "1"}]}"#),
+        "pairs[0].action"
+    );
+    assert_eq!(
+        j(r#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0.0, "action": 1}]}"#),
+        "pairs[0].state"
+    );
+    assert_eq!(
+        j(r#"{"format": "active-irl/demo-v1", "pairs": [7]}"#),
+        "pairs[0]"
+    );
+}
