@@ -47,21 +47,21 @@ pub fn demo_to_json_value(pairs: &[Pair], mdp: &MdpFile) -> Value {
                 Some(name) => Value::from(name.as_str()),
                 None => Value::from(p.action),
             };
-            let mut m = Map::new();
-            m.insert("state".into(), Value::from(p.state));
-            m.insert("action".into(), action);
-            Value::Object(m)
+            let mut object = Map::new();
+            object.insert("state".into(), Value::from(p.state));
+            object.insert("action".into(), action);
+            Value::Object(object)
         })
         .collect();
-    let mut m = Map::new();
-    m.insert("format".into(), Value::from(DEMO_FORMAT));
-    m.insert("pairs".into(), Value::Array(list));
-    Value::Object(m)
+    let mut object = Map::new();
+    object.insert("format".into(), Value::from(DEMO_FORMAT));
+    object.insert("pairs".into(), Value::Array(list));
+    Value::Object(object)
 }
 
 /// One CSV demonstration line `state,action\n`, the action by name (by index when the name
 /// would not read back unchanged, e.g. it holds a comma). For append-only logs that start
-/// with [`DEMO_CSV_HEADER`].
+/// with [`DEMO_CSV_HEADER`](super::DEMO_CSV_HEADER).
 pub fn demo_csv_line(pair: Pair, mdp: &MdpFile) -> String {
     format!("{},{}\n", pair.state, mdp.csv_action_token(pair.action))
 }
@@ -82,68 +82,76 @@ fn parse_demo_json(
     )?;
     let mut pairs = Vec::with_capacity(list.len());
     for (i, item) in list.iter().enumerate() {
-        let prefix = format!("pairs[{i}]");
-        let f = object(
-            context,
-            &prefix,
-            item,
-            "an object {\"state\": x, \"action\": a}",
-            PAIR_FIELDS,
-        )?;
-        f.require_all(context, PAIR_FIELDS)?;
-        let state = match f.get("state") {
-            Some(JsonValue::Int(x)) if *x < mdp.num_states as u64 && *x <= u64::from(u16::MAX) => {
-                *x as u16
-            }
-            other => {
-                return Err(context.err(
-                    format!("{prefix}.state"),
-                    format!(
-                        "expected a state index below num_states = {}, found {}",
-                        mdp.num_states,
-                        describe(other.unwrap_or(&JsonValue::Null))
-                    ),
-                ));
-            }
-        };
-        let action = match f.get("action") {
-            Some(JsonValue::Str(name)) => match mdp
-                .actions
-                .iter()
-                .position(|n| n == name)
-                .and_then(|a| u8::try_from(a).ok())
-            {
-                Some(a) => a,
-                None => {
-                    return Err(context.err(
-                        format!("{prefix}.action"),
-                        format!(
-                            "unknown action name {} (actions: {})",
-                            quote(name),
-                            list_names(&mdp.actions)
-                        ),
-                    ));
-                }
-            },
-            Some(JsonValue::Int(a))
-                if *a < mdp.num_actions() as u64 && *a <= u64::from(u8::MAX) =>
-            {
-                *a as u8
-            }
-            other => {
+        pairs.push(parse_demo_pair(context, i, item, mdp)?);
+    }
+    Ok(pairs)
+}
+
+/// Pair `i` of a JSON demonstration: `{"state": x, "action": a}`, the action by name or index.
+fn parse_demo_pair(
+    context: ErrorContext<'_>,
+    i: usize,
+    item: &JsonValue,
+    mdp: &MdpFile,
+) -> Result<Pair, InputError> {
+    let prefix = format!("pairs[{i}]");
+    let pair_fields = object(
+        context,
+        &prefix,
+        item,
+        "an object {\"state\": x, \"action\": a}",
+        PAIR_FIELDS,
+    )?;
+    pair_fields.require_all(context, PAIR_FIELDS)?;
+    let state = match pair_fields.get("state") {
+        Some(JsonValue::Int(x)) if *x < mdp.num_states as u64 && *x <= u64::from(u16::MAX) => {
+            *x as u16
+        }
+        other => {
+            return Err(context.err(
+                format!("{prefix}.state"),
+                format!(
+                    "expected a state index below num_states = {}, found {}",
+                    mdp.num_states,
+                    describe(other.unwrap_or(&JsonValue::Null))
+                ),
+            ));
+        }
+    };
+    let action = match pair_fields.get("action") {
+        Some(JsonValue::Str(name)) => match mdp
+            .actions
+            .iter()
+            .position(|n| n == name)
+            .and_then(|a| u8::try_from(a).ok())
+        {
+            Some(a) => a,
+            None => {
                 return Err(context.err(
                     format!("{prefix}.action"),
                     format!(
-                        "expected an action name or an index below {}, found {}",
-                        mdp.num_actions(),
-                        describe(other.unwrap_or(&JsonValue::Null))
+                        "unknown action name {} (actions: {})",
+                        quote(name),
+                        list_names(&mdp.actions)
                     ),
                 ));
             }
-        };
-        pairs.push(Pair { state, action });
-    }
-    Ok(pairs)
+        },
+        Some(JsonValue::Int(a)) if *a < mdp.num_actions() as u64 && *a <= u64::from(u8::MAX) => {
+            *a as u8
+        }
+        other => {
+            return Err(context.err(
+                format!("{prefix}.action"),
+                format!(
+                    "expected an action name or an index below {}, found {}",
+                    mdp.num_actions(),
+                    describe(other.unwrap_or(&JsonValue::Null))
+                ),
+            ));
+        }
+    };
+    Ok(Pair { state, action })
 }
 
 fn parse_demo_csv(

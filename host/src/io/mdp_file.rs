@@ -48,9 +48,10 @@ pub struct Grid {
     pub height: usize,
 }
 
-/// The contents of an `active-irl/mdp-v1` file, validated: every way to build one checks every
-/// rule of `FORMATS.md` ([`parse_mdp`], [`MdpFile::from_parts`]), and the fields are private,
-/// so an `MdpFile` never holds unvalidated data.
+/// The contents of an `active-irl/mdp-v1` file, validated: every way to build one
+/// ([`parse_mdp`](super::parse_mdp) included) goes through [`MdpFile::from_parts`], which checks
+/// every rule of `FORMATS.md`, and the fields are private to the `io` module, so an `MdpFile`
+/// never holds unvalidated data.
 ///
 /// The transitions are kept in the CSR layout of `active_irl_core::mdp` (what the file is
 /// written back from): the run of row `i = x * A + a` is `run_end[i - 1]..run_end[i]` (with
@@ -60,6 +61,8 @@ pub struct Grid {
 /// padded layout of the same transitions (the real pairs first, in the file's order, then
 /// zero-probability pairs to the row's own state), which [`MdpFile::mdp`] hands out: it solves
 /// bit-identically to the CSR layout, and faster.
+///
+/// [`PADDED_WIDTH`]: active_irl_core::mdp::PADDED_WIDTH
 #[derive(Clone, Debug, PartialEq)]
 pub struct MdpFile {
     pub(super) gamma: f32,
@@ -130,6 +133,8 @@ impl MdpFile {
 
     /// The transitions as the core's checked view: the padded layout when every
     /// state-action has at most [`PADDED_WIDTH`] next states, else the CSR layout.
+    ///
+    /// [`PADDED_WIDTH`]: active_irl_core::mdp::PADDED_WIDTH
     pub fn transitions(&self) -> Result<Transitions<'_>, active_irl_core::Error> {
         match &self.padded {
             Some(p) => {

@@ -58,103 +58,11 @@ impl MdpParts {
 
 impl MdpFile {
     /// Checks `parts` against every rule of `FORMATS.md` (the transitions by the core's
-    /// checked constructor) and builds the file; errors name `file` and the field.
+    /// checked constructor) and builds the file; errors name `file` and the field. Every
+    /// [`MdpFile`] is built here, the reader's included.
     pub fn from_parts(file: &str, parts: MdpParts) -> Result<MdpFile, InputError> {
-        let context = ErrorContext { file };
-        let MdpParts {
-            gamma,
-            actions,
-            num_states,
-            run_end,
-            next,
-            prob,
-            reward,
-            features,
-            grid,
-            state_names,
-        } = parts;
-        if !(gamma.is_finite() && (0.0..1.0).contains(&gamma)) {
-            return Err(context.err("gamma", format!("{gamma} is outside 0 <= gamma < 1")));
-        }
-        if actions.is_empty() || actions.len() > MAX_ACTIONS {
-            return Err(context.err(
-                "actions",
-                format!("has {} names, expected 1 to {MAX_ACTIONS}", actions.len()),
-            ));
-        }
-        for (i, name) in actions.iter().enumerate() {
-            if let Some(first) = actions[..i].iter().position(|n| n == name) {
-                return Err(context.err(
-                    format!("actions[{i}]"),
-                    format!(
-                        "duplicate action name {} (also actions[{first}])",
-                        quote(name)
-                    ),
-                ));
-            }
-        }
-        if !(1..=MAX_STATES).contains(&num_states) {
-            return Err(context.err(
-                "num_states",
-                format!("{num_states} is outside 1 to {MAX_STATES}"),
-            ));
-        }
-        let a = actions.len();
-        Transitions::new_checked(num_states, a, &run_end, &next, &prob)
-            .map_err(|e| context.err("transitions", e.to_string()))?;
-        if let Some(r) = &reward {
-            let (expected, shape) = match r {
-                RewardData::State(_) => (num_states, "num_states"),
-                RewardData::StateAction(_) => (num_states * a, "num_states x actions"),
-            };
-            check_values(context, "reward", r.values(), expected, shape)?;
-        }
-        if let Some(f) = &features {
-            if f.num_params == 0 {
-                return Err(context.err("features", "rows of 0 numbers; each row needs P >= 1"));
-            }
-            check_values(
-                context,
-                "features",
-                &f.values,
-                num_states.saturating_mul(f.num_params),
-                "num_states x P",
-            )?;
-        }
-        if let Some(g) = grid
-            && g.width.checked_mul(g.height) != Some(num_states)
-        {
-            return Err(context.err(
-                "grid",
-                format!(
-                    "width * height = {} * {}, expected num_states = {num_states}",
-                    g.width, g.height
-                ),
-            ));
-        }
-        if let Some(names) = &state_names
-            && names.len() != num_states
-        {
-            return Err(context.err(
-                "state_names",
-                format!(
-                    "has {} names, expected num_states = {num_states}",
-                    names.len()
-                ),
-            ));
-        }
-        Ok(MdpFile::assemble(MdpParts {
-            gamma,
-            actions,
-            num_states,
-            run_end,
-            next,
-            prob,
-            reward,
-            features,
-            grid,
-            state_names,
-        }))
+        parts.check(ErrorContext { file })?;
+        Ok(MdpFile::assemble(parts))
     }
 
     /// The file of parts already checked, with its padded layout when the rows fit.
@@ -195,6 +103,123 @@ impl MdpFile {
             state_names: self.state_names,
         }
     }
+}
+
+impl MdpParts {
+    /// The first rule of `FORMATS.md` these parts break, in the order of the file's fields.
+    fn check(&self, context: ErrorContext<'_>) -> Result<(), InputError> {
+        let (gamma, num_states) = (self.gamma, self.num_states);
+        if !(gamma.is_finite() && (0.0..1.0).contains(&gamma)) {
+            return Err(context.err("gamma", format!("{gamma} is outside 0 <= gamma < 1")));
+        }
+        check_action_names(context, &self.actions)?;
+        if !(1..=MAX_STATES).contains(&num_states) {
+            return Err(context.err(
+                "num_states",
+                format!("{num_states} is outside 1 to {MAX_STATES}"),
+            ));
+        }
+        let num_actions = self.actions.len();
+        Transitions::new_checked(
+            num_states,
+            num_actions,
+            &self.run_end,
+            &self.next,
+            &self.prob,
+        )
+        .map_err(|e| context.err("transitions", e.to_string()))?;
+        if let Some(reward) = &self.reward {
+            let (expected, shape) = match reward {
+                RewardData::State(_) => (num_states, "num_states"),
+                RewardData::StateAction(_) => (num_states * num_actions, "num_states x actions"),
+            };
+            check_values(context, "reward", reward.values(), expected, shape)?;
+        }
+        self.check_layout(context)
+    }
+
+    /// The rules of the features, the grid and the state names.
+    fn check_layout(&self, context: ErrorContext<'_>) -> Result<(), InputError> {
+        let num_states = self.num_states;
+        if let Some(features) = &self.features {
+            if features.num_params == 0 {
+                return Err(context.err("features", "rows of 0 numbers; each row needs P >= 1"));
+            }
+            check_values(
+                context,
+                "features",
+                &features.values,
+                num_states.saturating_mul(features.num_params),
+                "num_states x P",
+            )?;
+        }
+        if let Some(grid) = self.grid
+            && grid.width.checked_mul(grid.height) != Some(num_states)
+        {
+            return Err(context.err(
+                "grid",
+                format!(
+                    "width * height = {} * {}, expected num_states = {num_states}",
+                    grid.width, grid.height
+                ),
+            ));
+        }
+        if let Some(names) = &self.state_names
+            && names.len() != num_states
+        {
+            return Err(state_names_count_error(context, names.len(), num_states));
+        }
+        Ok(())
+    }
+}
+
+/// The rules of the action names: 1 to [`MAX_ACTIONS`], distinct.
+fn check_action_names(context: ErrorContext<'_>, actions: &[String]) -> Result<(), InputError> {
+    if actions.is_empty() || actions.len() > MAX_ACTIONS {
+        return Err(action_count_error(context, actions.len()));
+    }
+    for (i, name) in actions.iter().enumerate() {
+        if let Some(first) = actions[..i].iter().position(|n| n == name) {
+            return Err(duplicate_action_error(context, i, first, name));
+        }
+    }
+    Ok(())
+}
+
+/// The error of a list of `count` action names, outside 1 to [`MAX_ACTIONS`].
+pub(super) fn action_count_error(context: ErrorContext<'_>, count: usize) -> InputError {
+    context.err(
+        "actions",
+        format!("has {count} names, expected 1 to {MAX_ACTIONS}"),
+    )
+}
+
+/// The error of action name `index` repeating action name `first`.
+pub(super) fn duplicate_action_error(
+    context: ErrorContext<'_>,
+    index: usize,
+    first: usize,
+    name: &str,
+) -> InputError {
+    context.err(
+        format!("actions[{index}]"),
+        format!(
+            "duplicate action name {} (also actions[{first}])",
+            quote(name)
+        ),
+    )
+}
+
+/// The error of `count` state names for `num_states` states.
+pub(super) fn state_names_count_error(
+    context: ErrorContext<'_>,
+    count: usize,
+    num_states: usize,
+) -> InputError {
+    context.err(
+        "state_names",
+        format!("has {count} names, expected num_states = {num_states}"),
+    )
 }
 
 /// Checks that `values` has `expected` entries (`shape` names the count in the message) and

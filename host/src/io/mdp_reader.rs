@@ -7,9 +7,10 @@ use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES};
 
 use super::json::{JsonValue, array, describe, finite_f32, number, object, parse_json, top_object};
 use super::limits::read_bytes;
+use super::mdp_parts::{action_count_error, duplicate_action_error, state_names_count_error};
+use super::mdp_transitions::parse_transitions;
 use super::{
-    ErrorContext, Features, Grid, InputError, MDP_FORMAT, MdpFile, MdpParts,
-    PROBABILITY_SUM_TOLERANCE, RewardData, fmt_f64, quote,
+    ErrorContext, Features, Grid, InputError, MDP_FORMAT, MdpFile, MdpParts, RewardData, fmt_f64,
 };
 
 const MDP_FIELDS: &[&str] = &[
@@ -88,30 +89,30 @@ pub fn read_mdp(path: &Path) -> Result<MdpFile, InputError> {
 }
 
 fn parse_gamma(context: ErrorContext<'_>, value: &JsonValue) -> Result<f32, InputError> {
-    let g = number(context, "gamma", value)?;
-    if !g.is_finite() || !(0.0..1.0).contains(&g) {
-        return Err(context.err("gamma", format!("{} is outside 0 <= gamma < 1", fmt_f64(g))));
+    let gamma = number(context, "gamma", value)?;
+    if !gamma.is_finite() || !(0.0..1.0).contains(&gamma) {
+        return Err(context.err(
+            "gamma",
+            format!("{} is outside 0 <= gamma < 1", fmt_f64(gamma)),
+        ));
     }
-    let g32 = g as f32;
-    if g32 >= 1.0 {
+    let gamma32 = gamma as f32;
+    if gamma32 >= 1.0 {
         return Err(context.err(
             "gamma",
             format!(
                 "{} rounds to 1 as a 32-bit float; gamma must be below 1",
-                fmt_f64(g)
+                fmt_f64(gamma)
             ),
         ));
     }
-    Ok(g32)
+    Ok(gamma32)
 }
 
 fn parse_actions(context: ErrorContext<'_>, value: &JsonValue) -> Result<Vec<String>, InputError> {
     let list = array(context, "actions", value, "a list of action names")?;
     if list.is_empty() || list.len() > MAX_ACTIONS {
-        return Err(context.err(
-            "actions",
-            format!("has {} names, expected 1 to {MAX_ACTIONS}", list.len()),
-        ));
+        return Err(action_count_error(context, list.len()));
     }
     let mut seen: HashMap<&str, usize> = HashMap::with_capacity(list.len());
     let mut actions = Vec::with_capacity(list.len());
@@ -126,13 +127,7 @@ fn parse_actions(context: ErrorContext<'_>, value: &JsonValue) -> Result<Vec<Str
             ));
         };
         if let Some(first) = seen.insert(name.as_str(), i) {
-            return Err(context.err(
-                format!("actions[{i}]"),
-                format!(
-                    "duplicate action name {} (also actions[{first}])",
-                    quote(name)
-                ),
-            ));
+            return Err(duplicate_action_error(context, i, first, name));
         }
         actions.push(name.clone());
     }
@@ -150,157 +145,6 @@ fn parse_num_states(context: ErrorContext<'_>, value: &JsonValue) -> Result<usiz
             ),
         )),
     }
-}
-
-type CsrArrays = (Vec<u32>, Vec<u16>, Vec<f32>);
-
-fn parse_transitions(
-    context: ErrorContext<'_>,
-    value: &JsonValue,
-    num_states: usize,
-    num_actions: usize,
-) -> Result<CsrArrays, InputError> {
-    let states = array(
-        context,
-        "transitions",
-        value,
-        "a list with one entry per state",
-    )?;
-    if states.len() != num_states {
-        return Err(context.err(
-            "transitions",
-            format!(
-                "has {} entries, expected num_states = {num_states}",
-                states.len()
-            ),
-        ));
-    }
-    let mut run_end: Vec<u32> = Vec::new();
-    let mut next: Vec<u16> = Vec::new();
-    let mut prob: Vec<f32> = Vec::new();
-    // For merging repeated next states: the row (plus one) where state y was last seen, and
-    // its slot in `acc`. Both are `num_states` long, which is checked and small.
-    let mut seen_row = vec![0u32; num_states];
-    let mut slot = vec![0u32; num_states];
-    let mut acc: Vec<f64> = Vec::new();
-    let mut row_tag: u32 = 0;
-
-    for (x, entry) in states.iter().enumerate() {
-        let lists = match entry {
-            JsonValue::Arr(lists) => lists,
-            other => {
-                return Err(context.err(
-                    format!("transitions[{x}]"),
-                    format!(
-                        "expected a list of {num_actions} action lists (one per action), found {}",
-                        describe(other)
-                    ),
-                ));
-            }
-        };
-        if lists.len() != num_actions {
-            return Err(context.err(
-                format!("transitions[{x}]"),
-                format!(
-                    "has {} action lists, expected {num_actions} (one per action)",
-                    lists.len()
-                ),
-            ));
-        }
-        for (a, list) in lists.iter().enumerate() {
-            let pairs = match list {
-                JsonValue::Arr(pairs) => pairs,
-                other => {
-                    return Err(context.err(
-                        format!("transitions[{x}][{a}]"),
-                        format!(
-                            "expected a list of [next, p] pairs, found {}",
-                            describe(other)
-                        ),
-                    ));
-                }
-            };
-            if pairs.is_empty() {
-                return Err(context.err(
-                    format!("transitions[{x}][{a}]"),
-                    "empty list; each action needs at least one [next, p] pair",
-                ));
-            }
-            // Rows number at most 65535 * 255 < u32::MAX, so the tag never wraps.
-            row_tag += 1;
-            acc.clear();
-            let mut sum = 0.0f64;
-            for (k, pair) in pairs.iter().enumerate() {
-                let field = || format!("transitions[{x}][{a}][{k}]");
-                let (y, p) = match pair {
-                    JsonValue::Arr(v) if v.len() == 2 => (&v[0], &v[1]),
-                    other => {
-                        return Err(context.err(
-                            field(),
-                            format!(
-                                "expected a [next, p] pair (two numbers), found {}",
-                                describe(other)
-                            ),
-                        ));
-                    }
-                };
-                let y = match y {
-                    JsonValue::Int(y) if *y < num_states as u64 => *y as usize,
-                    other => {
-                        return Err(context.err(
-                            field(),
-                            format!(
-                                "next state must be an integer below num_states = {num_states}, found {}",
-                                describe(other)
-                            ),
-                        ));
-                    }
-                };
-                let p = match p.as_f64() {
-                    Some(p) => p,
-                    None => {
-                        return Err(context.err(
-                            field(),
-                            format!("probability must be a number, found {}", describe(p)),
-                        ));
-                    }
-                };
-                if !p.is_finite() || !(0.0..=1.0).contains(&p) {
-                    return Err(context.err(
-                        field(),
-                        format!("probability {} is outside [0, 1]", fmt_f64(p)),
-                    ));
-                }
-                sum += p;
-                if seen_row[y] == row_tag {
-                    acc[slot[y] as usize] += p;
-                } else {
-                    seen_row[y] = row_tag;
-                    slot[y] = acc.len() as u32;
-                    acc.push(p);
-                    next.push(y as u16);
-                }
-            }
-            if (sum - 1.0).abs() > PROBABILITY_SUM_TOLERANCE {
-                return Err(context.err(
-                    format!("transitions[{x}][{a}]"),
-                    format!(
-                        "probabilities sum to {}, expected 1 (within {PROBABILITY_SUM_TOLERANCE:e})",
-                        fmt_f64(sum)
-                    ),
-                ));
-            }
-            prob.extend(acc.iter().map(|&p| (p / sum) as f32));
-            let end = u32::try_from(next.len()).map_err(|_| {
-                context.err(
-                    format!("transitions[{x}][{a}]"),
-                    "too many [next, p] pairs in the file (more than 2^32 - 1)",
-                )
-            })?;
-            run_end.push(end);
-        }
-    }
-    Ok((run_end, next, prob))
 }
 
 fn parse_reward(
@@ -328,17 +172,17 @@ fn parse_reward(
     let mut values = Vec::new();
     for (x, row) in rows.iter().enumerate() {
         match (per_action, row) {
-            (true, JsonValue::Arr(r)) => {
-                if r.len() != num_actions {
+            (true, JsonValue::Arr(action_values)) => {
+                if action_values.len() != num_actions {
                     return Err(context.err(
                         format!("reward[{x}]"),
                         format!(
                             "has {} numbers, expected {num_actions} (one per action)",
-                            r.len()
+                            action_values.len()
                         ),
                     ));
                 }
-                for (a, v) in r.iter().enumerate() {
+                for (a, v) in action_values.iter().enumerate() {
                     values.push(finite_f32(context, || format!("reward[{x}][{a}]"), v)?);
                 }
             }
@@ -390,7 +234,7 @@ fn parse_features(
     let mut num_params = 0usize;
     let mut values = Vec::new();
     for (x, row) in rows.iter().enumerate() {
-        let JsonValue::Arr(r) = row else {
+        let JsonValue::Arr(row_values) = row else {
             return Err(context.err(
                 format!("features[{x}]"),
                 format!(
@@ -400,20 +244,20 @@ fn parse_features(
             ));
         };
         if x == 0 {
-            if r.is_empty() {
+            if row_values.is_empty() {
                 return Err(context.err("features[0]", "empty row; each row needs P >= 1 numbers"));
             }
-            num_params = r.len();
-        } else if r.len() != num_params {
+            num_params = row_values.len();
+        } else if row_values.len() != num_params {
             return Err(context.err(
                 format!("features[{x}]"),
                 format!(
                     "has {} numbers, expected {num_params} (the length of features[0])",
-                    r.len()
+                    row_values.len()
                 ),
             ));
         }
-        for (k, v) in r.iter().enumerate() {
+        for (k, v) in row_values.iter().enumerate() {
             values.push(finite_f32(context, || format!("features[{x}][{k}]"), v)?);
         }
     }
@@ -445,19 +289,23 @@ fn parse_grid(
             )),
         }
     };
-    let (w, h) = (side("width")?, side("height")?);
-    match w.checked_mul(h) {
+    let (width, height) = (side("width")?, side("height")?);
+    match width.checked_mul(height) {
         Some(n) if n == num_states as u64 => Ok(Grid {
-            width: w as usize,
-            height: h as usize,
+            width: width as usize,
+            height: height as usize,
         }),
         Some(n) => Err(context.err(
             "grid",
-            format!("width * height = {w} * {h} = {n}, expected num_states = {num_states}"),
+            format!(
+                "width * height = {width} * {height} = {n}, expected num_states = {num_states}"
+            ),
         )),
         None => Err(context.err(
             "grid",
-            format!("width * height = {w} * {h} overflows, expected num_states = {num_states}"),
+            format!(
+                "width * height = {width} * {height} overflows, expected num_states = {num_states}"
+            ),
         )),
     }
 }
@@ -474,13 +322,7 @@ fn parse_state_names(
         "a list of num_states strings",
     )?;
     if list.len() != num_states {
-        return Err(context.err(
-            "state_names",
-            format!(
-                "has {} names, expected num_states = {num_states}",
-                list.len()
-            ),
-        ));
+        return Err(state_names_count_error(context, list.len(), num_states));
     }
     list.iter()
         .enumerate()

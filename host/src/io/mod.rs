@@ -15,7 +15,8 @@
 //! - `mdp_file`: [`MdpFile`] and its reward, features and grid, with their accessors;
 //! - `mdp_parts`: [`MdpParts`] and the one check that turns them into an [`MdpFile`];
 //! - `padded`: the core's padded layout of a file's transitions;
-//! - `mdp_reader`, `mdp_writer`: the MDP file's JSON, read and written;
+//! - `mdp_reader`, `mdp_writer`: the MDP file's JSON, read and written, `mdp_transitions`:
+//!   the reader of its transitions;
 //! - `demo`, `csv_lines`: the demonstration file (JSON or CSV) and the CSV lines it shares
 //!   with the answer journal;
 //! - `journal`: the answer journal of `active --out`;
@@ -30,6 +31,7 @@ mod limits;
 mod mdp_file;
 mod mdp_parts;
 mod mdp_reader;
+mod mdp_transitions;
 mod mdp_writer;
 mod padded;
 

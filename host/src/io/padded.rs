@@ -46,26 +46,26 @@ impl Padded {
             // Padding points to the row's own state with probability 0.
             let own = u16::try_from(state).ok()?;
             let shared = reachable(&runs);
-            for (ys, ps) in runs {
-                if ys.len() > PADDED_WIDTH {
+            for (run_next, run_prob) in runs {
+                if run_next.len() > PADDED_WIDTH {
                     return None;
                 }
-                let (mut n, mut p) = ([own; PADDED_WIDTH], [0.0f32; PADDED_WIDTH]);
+                let (mut row_next, mut row_prob) = ([own; PADDED_WIDTH], [0.0f32; PADDED_WIDTH]);
                 match &shared {
                     Some(states) => {
-                        n[..states.len()].copy_from_slice(states);
-                        for (y, &q) in ys.iter().zip(ps) {
+                        row_next[..states.len()].copy_from_slice(states);
+                        for (y, &q) in run_next.iter().zip(run_prob) {
                             let k = states.binary_search(y).ok()?;
-                            p[k] = q;
+                            row_prob[k] = q;
                         }
                     }
                     None => {
-                        n[..ys.len()].copy_from_slice(ys);
-                        p[..ps.len()].copy_from_slice(ps);
+                        row_next[..run_next.len()].copy_from_slice(run_next);
+                        row_prob[..run_prob.len()].copy_from_slice(run_prob);
                     }
                 }
-                rows.next.push(n);
-                rows.prob.push(p);
+                rows.next.push(row_next);
+                rows.prob.push(row_prob);
             }
         }
         Some(rows)

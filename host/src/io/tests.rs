@@ -1,4 +1,3 @@
-
 //! The readers and writers on a small MDP file, its demonstrations and broken variants.
 
 use active_irl_core::{Pair, RewardKind};

@@ -1,0 +1,223 @@
+//! The reader of an MDP file's `transitions`: the CSR arrays of [`MdpFile`](super::MdpFile),
+//! with the repeated next states of one list merged and each list renormalised.
+
+use super::json::{JsonValue, array, describe};
+use super::{ErrorContext, InputError, PROBABILITY_SUM_TOLERANCE, fmt_f64};
+
+/// The CSR arrays `(run_end, next, prob)` of the transitions.
+pub(super) type CsrArrays = (Vec<u32>, Vec<u16>, Vec<f32>);
+
+/// Reads `transitions`: one entry per state, each a list of `num_actions` lists of
+/// `[next, p]` pairs.
+pub(super) fn parse_transitions(
+    context: ErrorContext<'_>,
+    value: &JsonValue,
+    num_states: usize,
+    num_actions: usize,
+) -> Result<CsrArrays, InputError> {
+    let states = array(
+        context,
+        "transitions",
+        value,
+        "a list with one entry per state",
+    )?;
+    if states.len() != num_states {
+        return Err(context.err(
+            "transitions",
+            format!(
+                "has {} entries, expected num_states = {num_states}",
+                states.len()
+            ),
+        ));
+    }
+    let mut csr = CsrBuilder::new(num_states);
+    for (x, entry) in states.iter().enumerate() {
+        let lists = action_lists(context, x, entry, num_actions)?;
+        for (a, list) in lists.iter().enumerate() {
+            csr.push_list(context, (x, a), list)?;
+        }
+    }
+    Ok((csr.run_end, csr.next, csr.prob))
+}
+
+/// The action lists of state `x`: `num_actions` of them.
+fn action_lists<'a>(
+    context: ErrorContext<'_>,
+    x: usize,
+    entry: &'a JsonValue,
+    num_actions: usize,
+) -> Result<&'a [JsonValue], InputError> {
+    let lists = match entry {
+        JsonValue::Arr(lists) => lists,
+        other => {
+            return Err(context.err(
+                format!("transitions[{x}]"),
+                format!(
+                    "expected a list of {num_actions} action lists (one per action), found {}",
+                    describe(other)
+                ),
+            ));
+        }
+    };
+    if lists.len() != num_actions {
+        return Err(context.err(
+            format!("transitions[{x}]"),
+            format!(
+                "has {} action lists, expected {num_actions} (one per action)",
+                lists.len()
+            ),
+        ));
+    }
+    Ok(lists)
+}
+
+/// The CSR arrays as they grow, one list (row) at a time, and what merges the repeated next
+/// states of the list being read.
+struct CsrBuilder {
+    num_states: usize,
+    run_end: Vec<u32>,
+    next: Vec<u16>,
+    prob: Vec<f32>,
+    /// The row tag (the row plus one) where state `y` was last seen in a list.
+    seen_row: Vec<u32>,
+    /// The slot of state `y` in `merged`, in the row where it was last seen.
+    slot: Vec<u32>,
+    /// The summed probability of each distinct next state of the current row.
+    merged: Vec<f64>,
+    /// The current row plus one.
+    row_tag: u32,
+}
+
+impl CsrBuilder {
+    /// Empty arrays; the merge scratch is `num_states` long, which is checked and small.
+    fn new(num_states: usize) -> Self {
+        CsrBuilder {
+            num_states,
+            run_end: Vec::new(),
+            next: Vec::new(),
+            prob: Vec::new(),
+            seen_row: vec![0u32; num_states],
+            slot: vec![0u32; num_states],
+            merged: Vec::new(),
+            row_tag: 0,
+        }
+    }
+
+    /// Reads the list of state `x`, action `a` and appends its row.
+    fn push_list(
+        &mut self,
+        context: ErrorContext<'_>,
+        (x, a): (usize, usize),
+        list: &JsonValue,
+    ) -> Result<(), InputError> {
+        let pairs = match list {
+            JsonValue::Arr(pairs) => pairs,
+            other => {
+                return Err(context.err(
+                    format!("transitions[{x}][{a}]"),
+                    format!(
+                        "expected a list of [next, p] pairs, found {}",
+                        describe(other)
+                    ),
+                ));
+            }
+        };
+        if pairs.is_empty() {
+            return Err(context.err(
+                format!("transitions[{x}][{a}]"),
+                "empty list; each action needs at least one [next, p] pair",
+            ));
+        }
+        // Rows number at most 65535 * 255 < u32::MAX, so the tag never wraps.
+        self.row_tag += 1;
+        self.merged.clear();
+        let mut sum = 0.0f64;
+        for (k, pair) in pairs.iter().enumerate() {
+            let field = || format!("transitions[{x}][{a}][{k}]");
+            let (y, p) = parse_pair(context, field, pair, self.num_states)?;
+            sum += p;
+            self.merge(y, p);
+        }
+        if (sum - 1.0).abs() > PROBABILITY_SUM_TOLERANCE {
+            return Err(context.err(
+                format!("transitions[{x}][{a}]"),
+                format!(
+                    "probabilities sum to {}, expected 1 (within {PROBABILITY_SUM_TOLERANCE:e})",
+                    fmt_f64(sum)
+                ),
+            ));
+        }
+        self.prob
+            .extend(self.merged.iter().map(|&p| (p / sum) as f32));
+        let end = u32::try_from(self.next.len()).map_err(|_| {
+            context.err(
+                format!("transitions[{x}][{a}]"),
+                "too many [next, p] pairs in the file (more than 2^32 - 1)",
+            )
+        })?;
+        self.run_end.push(end);
+        Ok(())
+    }
+
+    /// Adds `p` to next state `y` of the current row: to its slot when the row has it,
+    /// else as a new pair.
+    fn merge(&mut self, y: usize, p: f64) {
+        if self.seen_row[y] == self.row_tag {
+            self.merged[self.slot[y] as usize] += p;
+        } else {
+            self.seen_row[y] = self.row_tag;
+            self.slot[y] = self.merged.len() as u32;
+            self.merged.push(p);
+            self.next.push(y as u16);
+        }
+    }
+}
+
+/// One `[next, p]` pair: a next state below `num_states` and a probability in `[0, 1]`.
+fn parse_pair(
+    context: ErrorContext<'_>,
+    field: impl Fn() -> String,
+    pair: &JsonValue,
+    num_states: usize,
+) -> Result<(usize, f64), InputError> {
+    let (y, p) = match pair {
+        JsonValue::Arr(v) if v.len() == 2 => (&v[0], &v[1]),
+        other => {
+            return Err(context.err(
+                field(),
+                format!(
+                    "expected a [next, p] pair (two numbers), found {}",
+                    describe(other)
+                ),
+            ));
+        }
+    };
+    let y = match y {
+        JsonValue::Int(y) if *y < num_states as u64 => *y as usize,
+        other => {
+            return Err(context.err(
+                field(),
+                format!(
+                    "next state must be an integer below num_states = {num_states}, found {}",
+                    describe(other)
+                ),
+            ));
+        }
+    };
+    let p = match p.as_f64() {
+        Some(p) => p,
+        None => {
+            return Err(context.err(
+                field(),
+                format!("probability must be a number, found {}", describe(p)),
+            ));
+        }
+    };
+    if !p.is_finite() || !(0.0..=1.0).contains(&p) {
+        return Err(context.err(
+            field(),
+            format!("probability {} is outside [0, 1]", fmt_f64(p)),
+        ));
+    }
+    Ok((y, p))
+}
