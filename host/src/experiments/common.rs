@@ -1,7 +1,9 @@
 //! What the experiments share: trial seeds, the output folder and its files, the progress
-//! bar and the clock, count checks, the two query strategies, an owned grid-world and the
-//! mean with its standard error.
+//! bar and the clock, count checks, the two query strategies, an owned grid-world, the
+//! mean with its standard error, and the clap flag groups of the trials and of a
+//! grid-world's dynamics (`#[command(flatten)]`).
 
+use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -9,13 +11,16 @@ use active_irl_core::mdp::PADDED_WIDTH;
 use active_irl_core::query::{random_distinct, select_top};
 use active_irl_core::worlds::{GridWorld, World};
 use active_irl_core::{Mdp, Transitions};
+use clap::Args;
 use plotters::coord::Shift;
 use plotters::prelude::{DrawingArea, IntoDrawingArea, SVGBackend};
 use rand_core::Rng;
 use serde_json::Value;
 
 use crate::errors::{CliError, Context};
+use crate::memory::DEMO_CAPACITY;
 use crate::output::write_atomic;
+use crate::priors::{GraphSource, PriorSpec, PriorStorage};
 
 /// The seed of trial `trial` (and of an independent `stream` within it) from the run's seed:
 /// a SplitMix64 mix, so neighbouring seeds give unrelated generators.
@@ -105,6 +110,27 @@ pub fn at_least(flag: &str, value: usize, min: usize) -> Result<(), CliError> {
     Ok(())
 }
 
+/// Checks the demonstration's sizes against the `states`: at most `states` queries per
+/// iteration and initial pairs, and a largest size from `initial` to the learner's capacity.
+pub fn check_demo_sizes(
+    states: usize,
+    queries: usize,
+    initial: usize,
+    max_pairs: usize,
+) -> Result<(), CliError> {
+    if queries > states || initial > states {
+        return Err(CliError::input(format!(
+            "--queries-per-iter and --initial: at most the {states} states"
+        )));
+    }
+    if max_pairs < initial || max_pairs > DEMO_CAPACITY {
+        return Err(CliError::input(format!(
+            "--max-pairs: give {initial} to {DEMO_CAPACITY}"
+        )));
+    }
+    Ok(())
+}
+
 /// The entropy strategy's queries: the core's [`select_top`] (the `q` distinct states of
 /// largest `Hbar`, the slots left at the cut drawn uniformly among the tied states with
 /// `rng`), into a vector (at most `S` states).
@@ -162,6 +188,21 @@ impl GridMdp {
     }
 }
 
+/// The storage of the prior `spec` on the box `[0, 1]^S` of a `size x size` grid (the grid
+/// is the graph of a GMRF prior).
+pub fn unit_box_grid_prior(spec: &PriorSpec, size: usize) -> Result<PriorStorage, CliError> {
+    let s = size * size;
+    PriorStorage::new(
+        spec,
+        &vec![0.0; s],
+        &vec![1.0; s],
+        GraphSource::Grid {
+            width: size,
+            height: size,
+        },
+    )
+}
+
 /// The mean and the standard error of the mean.
 pub fn mean_and_stderr(values: &[f64]) -> (f64, f64) {
     let n = values.len() as f64;
@@ -174,4 +215,45 @@ pub fn mean_and_stderr(values: &[f64]) -> (f64, f64) {
     }
     let var = values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1.0);
     (mean, (var / n).sqrt())
+}
+
+/// An experiment's default count of trials, for [`TrialFlags`].
+pub trait DefaultTrials: Clone + std::fmt::Debug + Send + Sync + 'static {
+    /// The count, as clap shows it in the help.
+    const TRIALS: &'static str;
+}
+
+/// The trials of a run and its seed; `D` gives the experiment's default count. (A type
+/// parameter, not a const one: clap keeps a `default_value_t` in one static shared by every
+/// instance of a generic struct, so a const parameter would show one experiment's default
+/// in the other's help.)
+#[derive(Args, Debug, Clone, Copy)]
+pub struct TrialFlags<D: DefaultTrials> {
+    /// Independent trials (one seed each, run in parallel).
+    #[arg(long, default_value = D::TRIALS)]
+    pub trials: usize,
+    /// The run's seed; trial seeds are derived from it.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    #[arg(skip)]
+    default: PhantomData<D>,
+}
+
+/// A grid-world's dynamics: the slip and the discount.
+#[derive(Args, Debug, Clone, Copy)]
+pub struct GridFlags {
+    /// The probability that a move slips to one of the other three.
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 0.1)]
+    pub slip: f32,
+    /// The discount.
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 0.95)]
+    pub gamma: f32,
+}
+
+/// Refuses a discount outside `[0, 1)`.
+pub fn check_gamma(gamma: f32) -> Result<(), CliError> {
+    if !(0.0..1.0).contains(&gamma) {
+        return Err(CliError::input("--gamma: give a number in [0, 1)"));
+    }
+    Ok(())
 }

@@ -39,15 +39,16 @@ use rayon::prelude::*;
 use serde_json::{Value, json};
 
 use super::common::{
-    GridMdp, at_least, create_out, entropy_queries, files_in, mean_and_stderr, plot_error,
-    progress, random_queries, seconds, trial_seed, write_file, write_summary, write_svg,
+    DefaultTrials, GridFlags, GridMdp, TrialFlags, at_least, check_demo_sizes, check_gamma,
+    create_out, entropy_queries, files_in, mean_and_stderr, plot_error, progress, random_queries,
+    seconds, trial_seed, unit_box_grid_prior, write_file, write_summary, write_svg,
 };
 use crate::criteria::{CriterionArgs, CriterionChoice, CriterionScratch, check_alpha};
 use crate::errors::{CliError, Context};
 use crate::flags::{check_eta, check_eta_flag, positive};
 use crate::memory::{DEMO_CAPACITY, LearnerMemory};
 use crate::metrics::ValueDifference;
-use crate::priors::{GraphSource, HostPrior, PriorArgs, PriorSpec, PriorStorage};
+use crate::priors::{HostPrior, PriorArgs, PriorSpec};
 use crate::starting_points::jittered_start;
 
 /// The two reward families of section 4.3.
@@ -57,6 +58,14 @@ pub enum GridReward {
     Goal,
     /// A general reward `r in [0, 1]^S`.
     General,
+}
+
+/// The default count of trials of `experiment gridworld`.
+#[derive(Clone, Copy, Debug)]
+pub struct GridworldTrials;
+
+impl DefaultTrials for GridworldTrials {
+    const TRIALS: &'static str = "50";
 }
 
 /// Flags of `experiment gridworld`.
@@ -85,18 +94,12 @@ pub struct GridworldArgs {
     /// Queries per iteration (default: 10 for goal, 2 for general).
     #[arg(long)]
     pub queries_per_iter: Option<usize>,
-    /// Independent trials (one seed each, run in parallel).
-    #[arg(long, default_value_t = 50)]
-    pub trials: usize,
-    /// The run's seed; trial seeds are derived from it.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// The probability that a move slips to one of the other three.
-    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 0.1)]
-    pub slip: f32,
-    /// The discount.
-    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 0.95)]
-    pub gamma: f32,
+    /// The trials and the run's seed.
+    #[command(flatten)]
+    pub run: TrialFlags<GridworldTrials>,
+    /// The grid-world's slip and discount.
+    #[command(flatten)]
+    pub grid: GridFlags,
     /// The learner's `eta` (and the simulated expert's, unless `--expert-eta`).
     #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 50.0)]
     pub eta: f32,
@@ -176,10 +179,10 @@ impl Settings {
             size,
             samples: a.samples.unwrap_or(if goal { 15 } else { 40 }),
             queries: a.queries_per_iter.unwrap_or(if goal { 10 } else { 2 }),
-            trials: a.trials,
-            seed: a.seed,
-            slip: a.slip,
-            gamma: a.gamma,
+            trials: a.run.trials,
+            seed: a.run.seed,
+            slip: a.grid.slip,
+            gamma: a.grid.gamma,
             eta: a.eta,
             expert_eta: a.expert_eta.unwrap_or(a.eta),
             initial: a.initial,
@@ -202,23 +205,11 @@ impl Settings {
         at_least("--queries-per-iter", settings.queries, 1)?;
         at_least("--initial", settings.initial, 1)?;
         at_least("--bins", settings.bins, 1)?;
-        if settings.queries > s || settings.initial > s {
-            return Err(CliError::input(format!(
-                "--queries-per-iter and --initial: at most the {s} states"
-            )));
-        }
-        if settings.max_pairs < settings.initial || settings.max_pairs > DEMO_CAPACITY {
-            return Err(CliError::input(format!(
-                "--max-pairs: give {} to {DEMO_CAPACITY}",
-                settings.initial
-            )));
-        }
+        check_demo_sizes(s, settings.queries, settings.initial, settings.max_pairs)?;
         check_eta(settings.eta)?;
         check_eta_flag("--expert-eta", settings.expert_eta)?;
         positive("--radius", settings.radius)?;
-        if !(0.0..1.0).contains(&settings.gamma) {
-            return Err(CliError::input("--gamma: give a number in [0, 1)"));
-        }
+        check_gamma(settings.gamma)?;
         Ok(settings)
     }
 
@@ -537,29 +528,46 @@ fn pairs_to_reach(points: &[CurvePoint], which: Which, threshold: f64) -> Option
 }
 
 /// Runs `experiment gridworld`.
+/// The outcome of every trial: the jobs `(trial, strategy)` and their curves, in job order,
+/// and the solves of the goal tables.
+struct Outcome {
+    jobs: Vec<(u64, Which)>,
+    results: Vec<TrialCurve>,
+    table_solves: u64,
+}
+
+impl Outcome {
+    /// The curves of strategy `which`, by trial.
+    fn of(&self, which: Which) -> impl Iterator<Item = (u64, &TrialCurve)> {
+        self.jobs
+            .iter()
+            .zip(&self.results)
+            .filter(move |((_, w), _)| *w == which)
+            .map(|((t, _), r)| (*t, r))
+    }
+}
+
+/// Runs `experiment gridworld`.
 pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
     let start = Instant::now();
     let st = Settings::resolve(args)?;
     let grid = GridMdp::new(st.size, st.slip, st.gamma)?;
-    let s = grid.grid.num_states();
     create_out(&st.out)?;
+    let outcome = run_trials(&st, &grid)?;
+    report(&st, grid.grid.num_states(), &outcome, start)
+}
+
+/// Runs every trial with both strategies, in parallel.
+fn run_trials(st: &Settings, grid: &GridMdp) -> Result<Outcome, CliError> {
+    let s = grid.grid.num_states();
     let goal = st.reward == GridReward::Goal;
     let mdp = grid.mdp()?;
     let tables = if goal {
-        Some(GoalTables::new(&grid, st.eta)?)
+        Some(GoalTables::new(grid, st.eta)?)
     } else {
         None
     };
-    let table_solves = if goal { s as u64 } else { 0 };
-    let storage = PriorStorage::new(
-        &st.prior,
-        &vec![0.0; s],
-        &vec![1.0; s],
-        GraphSource::Grid {
-            width: st.size,
-            height: st.size,
-        },
-    )?;
+    let storage = unit_box_grid_prior(&st.prior, st.size)?;
     let prior = storage.prior()?;
     let jobs: Vec<(u64, Which)> = (0..st.trials as u64)
         .flat_map(|t| [(t, Which::Active), (t, Which::Random)])
@@ -569,8 +577,8 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
         .par_iter()
         .map(|&(t, which)| {
             let r = match &tables {
-                Some(tables) => goal_trial(&st, mdp, &grid, tables, t, which),
-                None => general_trial(&st, mdp, prior, &grid, t, which),
+                Some(tables) => goal_trial(st, mdp, grid, tables, t, which),
+                None => general_trial(st, mdp, prior, grid, t, which),
             };
             bar.inc(1);
             r
@@ -581,15 +589,21 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
         .into_iter()
         .collect::<Result<_, _>>()
         .context("gridworld trial")?;
-    let sizes = st.sizes();
+    Ok(Outcome {
+        jobs,
+        results,
+        table_solves: if goal { s as u64 } else { 0 },
+    })
+}
+
+/// The mean curve of each strategy, and `trials.csv`.
+fn curve_points(outcome: &Outcome, sizes: &[usize]) -> (Vec<CurvePoint>, String) {
     let mut points = Vec::new();
     let mut per_trial = String::from("strategy,trial,demo_size,error\n");
     for which in [Which::Active, Which::Random] {
         for (i, &size) in sizes.iter().enumerate() {
-            let errs: Vec<f64> = jobs
-                .iter()
-                .zip(&results)
-                .filter(|((_, w), _)| *w == which)
+            let errs: Vec<f64> = outcome
+                .of(which)
                 .filter_map(|(_, r)| r.errors.get(i).copied())
                 .collect();
             let (mean, stderr) = mean_and_stderr(&errs);
@@ -601,16 +615,19 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
                 trials: errs.len(),
             });
         }
-        for ((t, w), r) in jobs.iter().zip(&results) {
-            if *w == which {
-                for (i, e) in r.errors.iter().enumerate() {
-                    per_trial.push_str(&format!("{},{t},{},{e}\n", which.name(), sizes[i]));
-                }
+        for (t, r) in outcome.of(which) {
+            for (i, e) in r.errors.iter().enumerate() {
+                per_trial.push_str(&format!("{},{t},{},{e}\n", which.name(), sizes[i]));
             }
         }
     }
+    (points, per_trial)
+}
+
+/// `curve.csv`.
+fn curve_csv(points: &[CurvePoint]) -> String {
     let mut csv = String::from("strategy,demo_size,mean_error,std_error,trials\n");
-    for p in &points {
+    for p in points {
         csv.push_str(&format!(
             "{},{},{:.6},{:.6},{}\n",
             p.which.name(),
@@ -620,46 +637,92 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
             p.trials
         ));
     }
-    write_file(&st.out, "curve.csv", &csv)?;
+    csv
+}
+
+/// What the summary and the printed lines report.
+struct Findings {
+    active_n: Option<usize>,
+    random_n: Option<usize>,
+    ratio: Option<f64>,
+    active_final: f64,
+    random_final: f64,
+    active_evd: f64,
+    random_evd: f64,
+    active_matches: Option<usize>,
+    solves: u64,
+}
+
+impl Findings {
+    fn new(st: &Settings, points: &[CurvePoint], outcome: &Outcome) -> Self {
+        let active_n = pairs_to_reach(points, Which::Active, st.threshold);
+        let random_n = pairs_to_reach(points, Which::Random, st.threshold);
+        let ratio = match (active_n, random_n) {
+            (Some(a), Some(r)) => Some(a as f64 / r as f64),
+            _ => None,
+        };
+        // The random baseline's final error, and the size at which active learning matches it.
+        let last = |w: Which| {
+            points
+                .iter()
+                .rfind(|p| p.which == w)
+                .map(|p| p.mean)
+                .unwrap_or(f64::NAN)
+        };
+        let random_final = last(Which::Random);
+        let mean_evd = |w: Which| {
+            let v: Vec<f64> = outcome.of(w).map(|(_, r)| r.final_evd).collect();
+            mean_and_stderr(&v).0
+        };
+        Findings {
+            active_n,
+            random_n,
+            ratio,
+            active_final: last(Which::Active),
+            random_final,
+            active_evd: mean_evd(Which::Active),
+            random_evd: mean_evd(Which::Random),
+            active_matches: pairs_to_reach(points, Which::Active, random_final),
+            solves: outcome.table_solves + outcome.results.iter().map(|r| r.solves).sum::<u64>(),
+        }
+    }
+}
+
+/// Writes `curve.csv`, `trials.csv`, the figure and `summary.json`, and returns the printed
+/// summary.
+fn report(st: &Settings, s: usize, outcome: &Outcome, start: Instant) -> Result<String, CliError> {
+    let goal = st.reward == GridReward::Goal;
+    let sizes = st.sizes();
+    let (points, per_trial) = curve_points(outcome, &sizes);
+    write_file(&st.out, "curve.csv", &curve_csv(&points))?;
     write_file(&st.out, "trials.csv", &per_trial)?;
     let figure_name = if goal {
         "figure6-goal.svg"
     } else {
         "figure6-general.svg"
     };
-    draw_curve(&st.out.join(figure_name), &points, &st).map_err(|e| plot_error(figure_name, e))?;
-    let active_n = pairs_to_reach(&points, Which::Active, st.threshold);
-    let random_n = pairs_to_reach(&points, Which::Random, st.threshold);
-    let ratio = match (active_n, random_n) {
-        (Some(a), Some(r)) => Some(a as f64 / r as f64),
-        _ => None,
-    };
-    // The random baseline's final error, and the size at which active learning matches it.
-    let last = |w: Which| {
-        points
-            .iter()
-            .rfind(|p| p.which == w)
-            .map(|p| p.mean)
-            .unwrap_or(f64::NAN)
-    };
-    let random_final = last(Which::Random);
-    let mean_evd = |w: Which| {
-        let v: Vec<f64> = jobs
-            .iter()
-            .zip(&results)
-            .filter(|((_, x), _)| *x == w)
-            .map(|(_, r)| r.final_evd)
-            .collect();
-        mean_and_stderr(&v).0
-    };
-    let (active_evd, random_evd) = (mean_evd(Which::Active), mean_evd(Which::Random));
-    let active_matches = pairs_to_reach(&points, Which::Active, random_final);
-    let solves: u64 = table_solves + results.iter().map(|r| r.solves).sum::<u64>();
+    draw_curve(&st.out.join(figure_name), &points, st).map_err(|e| plot_error(figure_name, e))?;
+    let findings = Findings::new(st, &points, outcome);
     let wall = seconds(start);
+    let files = ["curve.csv", "trials.csv", figure_name, "summary.json"];
+    write_summary(&st.out, &summary(st, s, &findings, wall, &files))?;
+    let mut text = printed_curves(st, &points, &sizes);
+    text.push_str(&printed_findings(st, &sizes, &findings));
+    text.push_str(&format!(
+        "{} MDP solves, {wall:.2} s; wrote {}\n",
+        findings.solves,
+        files_in(&st.out, &files)
+    ));
+    Ok(text)
+}
+
+/// `summary.json`.
+fn summary(st: &Settings, s: usize, f: &Findings, wall: f64, files: &[&str]) -> Value {
+    let goal = st.reward == GridReward::Goal;
     let seeds: Vec<u64> = (0..st.trials as u64)
         .map(|t| trial_seed(st.seed, t, 0))
         .collect();
-    let summary = json!({
+    json!({
         "experiment": if goal { "gridworld-goal" } else { "gridworld-general" },
         "settings": {
             "reward": if goal { "goal" } else { "general" },
@@ -676,23 +739,26 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
         },
         "seeds": {"run": st.seed, "trial_setup": seeds,
                   "rule": "trial t: setup seed trial_seed(run, t, 0), learner trial_seed(run, t, 1), expert trial_seed(run, t, 2)"},
-        "pairs_to_reach_threshold": {"active": active_n, "random": random_n, "ratio": ratio},
-        "final_error": {"active": last(Which::Active), "random": random_final},
-        "final_evd": {"active": active_evd, "random": random_evd,
+        "pairs_to_reach_threshold": {"active": f.active_n, "random": f.random_n, "ratio": f.ratio},
+        "final_error": {"active": f.active_final, "random": f.random_final},
+        "final_evd": {"active": f.active_evd, "random": f.random_evd,
                       "what": "mean over the trials of the expected value difference at the final size: V* - V of the learner's greedy policy under the true reward, averaged over a uniform start"},
-        "active_pairs_to_match_random_final": active_matches,
+        "active_pairs_to_match_random_final": f.active_matches,
         "paper": if goal {
             json!({"claim": "active reaches the random baseline's error with about 1/3 of the samples", "ratio": 1.0 / 3.0})
         } else {
             json!({"claim": "no apparent advantage for active sampling"})
         },
-        "mdp_solves": solves,
-        "goal_table_solves": table_solves,
+        "mdp_solves": f.solves,
+        "goal_table_solves": if goal { s as u64 } else { 0 },
         "wall_seconds": wall,
-        "files": ["curve.csv", "trials.csv", figure_name, "summary.json"],
-    });
-    write_summary(&st.out, &summary)?;
-    let show = |n: Option<usize>| n.map_or(format!("> {}", st.max_pairs), |n| n.to_string());
+        "files": files,
+    })
+}
+
+/// The printed heading and each strategy's curve (at most about a dozen sizes).
+fn printed_curves(st: &Settings, points: &[CurvePoint], sizes: &[usize]) -> String {
+    let goal = st.reward == GridReward::Goal;
     let mut text = format!(
         "gridworld {} (section 4.3): {}x{}, N = {}, {} queries per iteration, {} trials\n",
         if goal { "goal" } else { "general" },
@@ -721,30 +787,30 @@ pub fn run(args: &GridworldArgs) -> Result<String, CliError> {
             .collect();
         text.push_str(&format!("{:>6}: {}\n", which.name(), row.join(" ")));
     }
-    text.push_str(&format!(
+    text
+}
+
+/// The printed comparison of the strategies.
+fn printed_findings(st: &Settings, sizes: &[usize], f: &Findings) -> String {
+    let show = |n: Option<usize>| n.map_or(format!("> {}", st.max_pairs), |n| n.to_string());
+    let last_size = sizes[sizes.len() - 1];
+    let mut text = format!(
         "pairs to reach a mean policy error of {}: active {}, random {}, ratio {} (paper: about 1/3 for the goal reward, no advantage for the general reward)\n",
         st.threshold,
-        show(active_n),
-        show(random_n),
-        ratio.map_or("n/a".into(), |r| format!("{r:.2}"))
+        show(f.active_n),
+        show(f.random_n),
+        f.ratio.map_or("n/a".into(), |r| format!("{r:.2}"))
+    );
+    text.push_str(&format!(
+        "active reaches the random baseline's final error ({:.4} at {last_size} pairs) with {} pairs\n",
+        f.random_final,
+        show(f.active_matches)
     ));
     text.push_str(&format!(
-        "active reaches the random baseline's final error ({random_final:.4} at {} pairs) with {} pairs\n",
-        sizes[sizes.len() - 1],
-        show(active_matches)
+        "expected value difference at {last_size} pairs: active {:.4}, random {:.4}\n",
+        f.active_evd, f.random_evd
     ));
-    text.push_str(&format!(
-        "expected value difference at {} pairs: active {active_evd:.4}, random {random_evd:.4}\n",
-        sizes[sizes.len() - 1]
-    ));
-    text.push_str(&format!(
-        "{solves} MDP solves, {wall:.2} s; wrote {}\n",
-        files_in(
-            &st.out,
-            &["curve.csv", "trials.csv", figure_name, "summary.json"]
-        )
-    ));
-    Ok(text)
+    text
 }
 
 /// Figure 6: mean policy error against demonstration size, with standard-error bars.

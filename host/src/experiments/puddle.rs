@@ -47,11 +47,11 @@ use plotters::prelude::*;
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
-use serde_json::json;
+use serde_json::{Value, json};
 
 use super::common::{
-    at_least, create_out, entropy_queries, files_in, plot_error, progress, random_queries, seconds,
-    trial_seed, write_file, write_summary, write_svg,
+    at_least, check_gamma, create_out, entropy_queries, files_in, plot_error, progress,
+    random_queries, seconds, trial_seed, write_file, write_summary, write_svg,
 };
 use crate::errors::{CliError, Context};
 use crate::flags::{check_eta, positive};
@@ -480,42 +480,58 @@ struct PuddleIteration {
     std: [f64; 6],
 }
 
+/// The resolved settings of `experiment puddle`: the flags, checked, and the candidate
+/// states.
+struct Settings<'a> {
+    args: &'a PuddleArgs,
+    /// The candidate states, `--grid` squared.
+    states: usize,
+}
+
+impl<'a> Settings<'a> {
+    /// Every flag check of `experiment puddle`.
+    fn resolve(args: &'a PuddleArgs) -> Result<Self, CliError> {
+        at_least("--iterations", args.iterations, 1)?;
+        at_least("--chains", args.chains, 1)?;
+        at_least("--samples", args.samples, args.chains)?;
+        at_least("--queries-per-iter", args.queries_per_iter, 1)?;
+        at_least("--initial", args.initial, 1)?;
+        at_least("--batch", args.batch, 8)?;
+        at_least("--rbf", args.rbf, 1)?;
+        at_least("--grid", args.grid, 2)?;
+        at_least("--bins", args.bins, 1)?;
+        positive("--alpha", args.alpha)?;
+        check_eta(args.eta)?;
+        check_gamma(args.gamma)?;
+        if !(args.noise.is_finite() && args.noise >= 0.0) {
+            return Err(CliError::input("--noise: give a number >= 0"));
+        }
+        let s = args.grid * args.grid;
+        if s > u16::MAX as usize || args.queries_per_iter > s || args.initial > s {
+            return Err(CliError::input(
+                "--grid, --queries-per-iter, --initial: too many states",
+            ));
+        }
+        Ok(Settings { args, states: s })
+    }
+
+    /// The candidate states: the cell centres of the `--grid x --grid` lattice.
+    fn positions(&self) -> Vec<[f32; 2]> {
+        let grid = self.args.grid;
+        let h = 1.0 / grid as f32;
+        (0..self.states)
+            .map(|i| [((i % grid) as f32 + 0.5) * h, ((i / grid) as f32 + 0.5) * h])
+            .collect()
+    }
+}
+
 /// Runs `experiment puddle`.
 pub fn run(args: &PuddleArgs) -> Result<String, CliError> {
     let start = Instant::now();
-    at_least("--iterations", args.iterations, 1)?;
-    at_least("--chains", args.chains, 1)?;
-    at_least("--samples", args.samples, args.chains)?;
-    at_least("--queries-per-iter", args.queries_per_iter, 1)?;
-    at_least("--initial", args.initial, 1)?;
-    at_least("--batch", args.batch, 8)?;
-    at_least("--rbf", args.rbf, 1)?;
-    at_least("--grid", args.grid, 2)?;
-    at_least("--bins", args.bins, 1)?;
-    positive("--alpha", args.alpha)?;
-    check_eta(args.eta)?;
-    if !(0.0..1.0).contains(&args.gamma) {
-        return Err(CliError::input("--gamma: give a number in [0, 1)"));
-    }
-    if !(args.noise.is_finite() && args.noise >= 0.0) {
-        return Err(CliError::input("--noise: give a number >= 0"));
-    }
-    let s = args.grid * args.grid;
-    if s > u16::MAX as usize || args.queries_per_iter > s || args.initial > s {
-        return Err(CliError::input(
-            "--grid, --queries-per-iter, --initial: too many states",
-        ));
-    }
+    let st = Settings::resolve(args)?;
+    let s = st.states;
     create_out(&args.out)?;
-    let h = 1.0 / args.grid as f32;
-    let positions: Vec<[f32; 2]> = (0..s)
-        .map(|i| {
-            [
-                ((i % args.grid) as f32 + 0.5) * h,
-                ((i / args.grid) as f32 + 0.5) * h,
-            ]
-        })
-        .collect();
+    let positions = st.positions();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, 0, 0));
     let fqi = Fqi::new(args, &positions, &mut rng);
     let model = GaussianBumps::new_checked(&fqi.origins, args.alpha).context("--alpha")?;
@@ -526,8 +542,7 @@ pub fn run(args: &PuddleArgs) -> Result<String, CliError> {
         states: s,
     };
     // The expert: the greedy policy of the true reward's approximate Q on the grid.
-    let k = fqi.solve.nrows();
-    let mut truth = FqiSolution::new(k, s);
+    let mut truth = FqiSolution::new(fqi.solve.nrows(), s);
     let true_cost = likelihood
         .solve(&TRUE_THETA, &mut truth)
         .context("expert")?;
@@ -538,79 +553,137 @@ pub fn run(args: &PuddleArgs) -> Result<String, CliError> {
         let action = expert.answer(x).context("expert")?;
         demo.push(Pair { state: x, action });
     }
-    // Chains start at the box centre, solved cold.
-    let centre: [f32; 6] = core::array::from_fn(|i| 0.5 * (LO[i] + HI[i]));
-    let per_chain = args.samples / args.chains;
-    let summary_len = PosteriorSummary::required_len(s, 4, args.bins, 0);
-    let mut chains: Vec<ChainMemory> = (0..args.chains)
-        .map(|c| ChainMemory {
-            current: FqiSolution::new(k, s),
-            proposal: FqiSolution::new(k, s),
-            theta: centre,
-            proposal_theta: centre,
-            summary: vec![0.0; summary_len],
-            thetas: vec![0.0; per_chain * 6],
-            rng: Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, 1, c as u64)),
-        })
-        .collect();
-    let mut query_rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, 2, 0));
-    let mut summary_buf = vec![0.0f32; summary_len];
-    let mut entropy = vec![0.0f32; s];
-    let (mut solves, mut sweeps) = (true_cost.solves as u64, true_cost.value_sweeps);
-    let mut records = Vec::new();
+    let mut learning = Learning::new(&st, fqi.solve.nrows(), demo, expert, true_cost);
     let bar = progress(args.iterations as u64, "puddle iterations");
+    let mut records = Vec::new();
     for _ in 0..args.iterations {
-        let runs: Vec<ChainRun> = chains
+        records.push(learning.iteration(&st, &likelihood)?);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let totals = (learning.solves, learning.sweeps);
+    report(&st, &positions, &expert_policy, &records, totals, start)
+}
+
+/// Algorithm 1's state from iteration to iteration: the chains, the demonstration, the
+/// expert, the query generator, the merged summary's memory and the solves so far.
+struct Learning<'e> {
+    chains: Vec<ChainMemory>,
+    demo: Vec<Pair>,
+    expert: PolicyExpert<'e>,
+    query_rng: Xoshiro256PlusPlus,
+    summary_buf: Vec<f32>,
+    entropy: Vec<f32>,
+    per_chain: usize,
+    solves: u64,
+    sweeps: u64,
+}
+
+impl<'e> Learning<'e> {
+    /// Chains at the box centre, solved cold, each with its own seed; the solves of the
+    /// expert's solution counted.
+    fn new(
+        st: &Settings<'_>,
+        features: usize,
+        demo: Vec<Pair>,
+        expert: PolicyExpert<'e>,
+        true_cost: Cost,
+    ) -> Self {
+        let (args, s) = (st.args, st.states);
+        let centre: [f32; 6] = core::array::from_fn(|i| 0.5 * (LO[i] + HI[i]));
+        let per_chain = args.samples / args.chains;
+        let summary_len = PosteriorSummary::required_len(s, 4, args.bins, 0);
+        let chains = (0..args.chains)
+            .map(|c| ChainMemory {
+                current: FqiSolution::new(features, s),
+                proposal: FqiSolution::new(features, s),
+                theta: centre,
+                proposal_theta: centre,
+                summary: vec![0.0; summary_len],
+                thetas: vec![0.0; per_chain * 6],
+                rng: Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, 1, c as u64)),
+            })
+            .collect();
+        Learning {
+            chains,
+            demo,
+            expert,
+            query_rng: Xoshiro256PlusPlus::seed_from_u64(trial_seed(args.seed, 2, 0)),
+            summary_buf: vec![0.0f32; summary_len],
+            entropy: vec![0.0f32; s],
+            per_chain,
+            solves: true_cost.solves as u64,
+            sweeps: true_cost.value_sweeps,
+        }
+    }
+
+    /// One iteration: the chains in parallel, their summaries merged in chain order, the
+    /// queries of largest `Hbar` and the expert's answers.
+    fn iteration(
+        &mut self,
+        st: &Settings<'_>,
+        likelihood: &FittedQ<'_>,
+    ) -> Result<PuddleIteration, CliError> {
+        let (args, s) = (st.args, st.states);
+        let (demo, per_chain) = (&self.demo, self.per_chain);
+        let runs: Vec<ChainRun> = self
+            .chains
             .par_iter_mut()
-            .map(|chain| run_chain(&likelihood, chain, &demo, args, per_chain))
+            .map(|chain| run_chain(likelihood, chain, demo, args, per_chain))
             .collect::<Result<_, _>>()
             .context("policywalk")?;
-        let mut summary = PosteriorSummary::new_checked(s, 4, args.bins, 0, &mut summary_buf)
+        let mut summary = PosteriorSummary::new_checked(s, 4, args.bins, 0, &mut self.summary_buf)
             .context("summary")?;
         let mut samples = Vec::new();
         let (mut accepted, mut steps) = (0u32, 0u32);
         for r in &runs {
             summary.merge(&r.summary).context("summary")?;
             samples.extend_from_slice(&r.samples);
-            solves += r.cost.solves as u64;
-            sweeps += r.cost.value_sweeps;
+            self.solves += r.cost.solves as u64;
+            self.sweeps += r.cost.value_sweeps;
             accepted += r.accepted;
             steps += r.steps;
         }
-        summary.mean_entropy(&mut entropy).context("entropy")?;
-        let queries = entropy_queries(&entropy, args.queries_per_iter, &mut query_rng);
-        let demo_before = demo.clone();
+        summary.mean_entropy(&mut self.entropy).context("entropy")?;
+        let queries = entropy_queries(&self.entropy, args.queries_per_iter, &mut self.query_rng);
+        let demo_before = self.demo.clone();
         for &x in &queries {
-            let action = expert.answer(x).context("expert")?;
-            demo.push(Pair { state: x, action });
+            let action = self.expert.answer(x).context("expert")?;
+            self.demo.push(Pair { state: x, action });
         }
-        let n = samples.len() as f64;
-        let mean: [f64; 6] =
-            core::array::from_fn(|i| samples.iter().map(|t| t[i] as f64).sum::<f64>() / n);
-        let std: [f64; 6] = core::array::from_fn(|i| {
-            (samples
-                .iter()
-                .map(|t| (t[i] as f64 - mean[i]).powi(2))
-                .sum::<f64>()
-                / n)
-                .sqrt()
-        });
-        records.push(PuddleIteration {
+        let (mean, std) = moments(&samples);
+        Ok(PuddleIteration {
             samples,
             queries,
             demo_before,
             acceptance: accepted as f32 / steps.max(1) as f32,
             mean,
             std,
-        });
-        bar.inc(1);
+        })
     }
-    bar.finish_and_clear();
+}
 
+/// The mean and the standard deviation of each parameter over the samples.
+fn moments(samples: &[[f32; 6]]) -> ([f64; 6], [f64; 6]) {
+    let n = samples.len() as f64;
+    let mean: [f64; 6] =
+        core::array::from_fn(|i| samples.iter().map(|t| t[i] as f64).sum::<f64>() / n);
+    let std: [f64; 6] = core::array::from_fn(|i| {
+        (samples
+            .iter()
+            .map(|t| (t[i] as f64 - mean[i]).powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt()
+    });
+    (mean, std)
+}
+
+/// `samples.csv`: every iteration's samples.
+fn samples_csv(records: &[PuddleIteration]) -> String {
     let mut csv = String::from(
         "iteration,sample,mu_goal_x,mu_goal_y,mu_puddle_x,mu_puddle_y,r_goal,r_puddle\n",
     );
-    let mut qcsv = String::from("iteration,state,x,y,action\n");
     for (i, rec) in records.iter().enumerate() {
         for (j, t) in rec.samples.iter().enumerate() {
             csv.push_str(&format!(
@@ -624,6 +697,14 @@ pub fn run(args: &PuddleArgs) -> Result<String, CliError> {
                 t[5]
             ));
         }
+    }
+    csv
+}
+
+/// `queries.csv`: every iteration's queries, where they are and the expert's answers.
+fn queries_csv(records: &[PuddleIteration], positions: &[[f32; 2]], expert: &[u8]) -> String {
+    let mut qcsv = String::from("iteration,state,x,y,action\n");
+    for (i, rec) in records.iter().enumerate() {
         for &x in &rec.queries {
             let p = positions[x as usize];
             qcsv.push_str(&format!(
@@ -631,60 +712,44 @@ pub fn run(args: &PuddleArgs) -> Result<String, CliError> {
                 i + 1,
                 p[0],
                 p[1],
-                ["N", "S", "E", "W"][expert_policy[x as usize] as usize]
+                ["N", "S", "E", "W"][expert[x as usize] as usize]
             ));
         }
     }
-    write_file(&args.out, "samples.csv", &csv)?;
-    write_file(&args.out, "queries.csv", &qcsv)?;
-    let figure = "figure5.svg";
-    draw(&args.out.join(figure), &records, &positions).map_err(|e| plot_error(figure, e))?;
-    let dist = |m: &[f64; 6], a: usize| {
-        ((m[a] - TRUE_THETA[a] as f64).powi(2) + (m[a + 1] - TRUE_THETA[a + 1] as f64).powi(2))
-            .sqrt()
-    };
-    let iterations: Vec<_> = records
-        .iter()
-        .enumerate()
-        .map(|(i, r)| {
-            json!({
-                "iteration": i + 1,
-                "demo_size": r.demo_before.len(),
-                "posterior_mean": r.mean,
-                "posterior_std": r.std,
-                "goal_centre_error": dist(&r.mean, 0),
-                "puddle_centre_error": dist(&r.mean, 2),
-                "acceptance": r.acceptance,
-                "queries": r.queries,
-            })
-        })
-        .collect();
+    qcsv
+}
+
+/// The distance of the mean centre at `a` (0: the goal, 2: the puddle) from the true one.
+fn centre_error(m: &[f64; 6], a: usize) -> f64 {
+    ((m[a] - TRUE_THETA[a] as f64).powi(2) + (m[a + 1] - TRUE_THETA[a + 1] as f64).powi(2)).sqrt()
+}
+
+/// The files of a run.
+const FILES: [&str; 4] = ["samples.csv", "queries.csv", FIGURE, "summary.json"];
+
+/// The figure's file.
+const FIGURE: &str = "figure5.svg";
+
+/// Writes `samples.csv`, `queries.csv`, the figure and `summary.json`, and returns the
+/// printed summary.
+fn report(
+    st: &Settings<'_>,
+    positions: &[[f32; 2]],
+    expert: &[u8],
+    records: &[PuddleIteration],
+    (solves, sweeps): (u64, u64),
+    start: Instant,
+) -> Result<String, CliError> {
+    let args = st.args;
+    write_file(&args.out, "samples.csv", &samples_csv(records))?;
+    write_file(
+        &args.out,
+        "queries.csv",
+        &queries_csv(records, positions, expert),
+    )?;
+    draw(&args.out.join(FIGURE), records, positions).map_err(|e| plot_error(FIGURE, e))?;
     let wall = seconds(start);
-    let last = &records[records.len() - 1];
-    let summary = json!({
-        "experiment": "puddle",
-        "settings": {
-            "iterations": args.iterations, "samples": args.samples, "chains": args.chains,
-            "burn_in": args.burn_in, "thinning": args.thinning,
-            "queries_per_iter": args.queries_per_iter, "initial": args.initial,
-            "batch": args.batch, "rbf": args.rbf, "grid": args.grid, "noise": args.noise,
-            "alpha": args.alpha, "gamma": args.gamma, "eta": args.eta, "bins": args.bins,
-            "true_theta": TRUE_THETA, "box_lo": LO, "box_hi": HI, "step": STEP,
-            "regressor": "Gaussian RBFs on a rbf x rbf grid (width = spacing) plus a constant, ridge least squares (lambda 1e-3), one weight vector per action",
-        },
-        "seeds": {"run": args.seed, "batch_and_demo": trial_seed(args.seed, 0, 0),
-                  "chains": (0..args.chains).map(|c| trial_seed(args.seed, 1, c as u64)).collect::<Vec<_>>(),
-                  "queries": trial_seed(args.seed, 2, 0)},
-        "iterations": iterations,
-        "final_goal_centre_error": dist(&last.mean, 0),
-        "final_puddle_centre_error": dist(&last.mean, 2),
-        "paper": {"claim": "after the first iteration the samples already spread around the true parameters; queries go around the goal and the puddle"},
-        "mdp_solves": solves,
-        "fqi_sweeps": sweeps,
-        "wall_seconds": wall,
-        "files": ["samples.csv", "queries.csv", figure, "summary.json"],
-    });
-    write_summary(&args.out, &summary)?;
+    write_summary(&args.out, &summary(st, records, (solves, sweeps), wall))?;
     let mut text = format!(
         "puddle world (section 4.2): fitted Q-iteration on {} transitions, {} RBFs; Algorithm 1 with N = {}, {} queries per iteration\n",
         args.batch,
@@ -707,12 +772,59 @@ pub fn run(args: &PuddleArgs) -> Result<String, CliError> {
     }
     text.push_str(&format!(
         "{solves} FQI solves ({sweeps} sweeps), {wall:.2} s; wrote {}\n",
-        files_in(
-            &args.out,
-            &["samples.csv", "queries.csv", figure, "summary.json"]
-        )
+        files_in(&args.out, &FILES)
     ));
     Ok(text)
+}
+
+/// `summary.json`.
+fn summary(
+    st: &Settings<'_>,
+    records: &[PuddleIteration],
+    (solves, sweeps): (u64, u64),
+    wall: f64,
+) -> Value {
+    let args = st.args;
+    let iterations: Vec<_> = records
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            json!({
+                "iteration": i + 1,
+                "demo_size": r.demo_before.len(),
+                "posterior_mean": r.mean,
+                "posterior_std": r.std,
+                "goal_centre_error": centre_error(&r.mean, 0),
+                "puddle_centre_error": centre_error(&r.mean, 2),
+                "acceptance": r.acceptance,
+                "queries": r.queries,
+            })
+        })
+        .collect();
+    let last = &records[records.len() - 1];
+    json!({
+        "experiment": "puddle",
+        "settings": {
+            "iterations": args.iterations, "samples": args.samples, "chains": args.chains,
+            "burn_in": args.burn_in, "thinning": args.thinning,
+            "queries_per_iter": args.queries_per_iter, "initial": args.initial,
+            "batch": args.batch, "rbf": args.rbf, "grid": args.grid, "noise": args.noise,
+            "alpha": args.alpha, "gamma": args.gamma, "eta": args.eta, "bins": args.bins,
+            "true_theta": TRUE_THETA, "box_lo": LO, "box_hi": HI, "step": STEP,
+            "regressor": "Gaussian RBFs on a rbf x rbf grid (width = spacing) plus a constant, ridge least squares (lambda 1e-3), one weight vector per action",
+        },
+        "seeds": {"run": args.seed, "batch_and_demo": trial_seed(args.seed, 0, 0),
+                  "chains": (0..args.chains).map(|c| trial_seed(args.seed, 1, c as u64)).collect::<Vec<_>>(),
+                  "queries": trial_seed(args.seed, 2, 0)},
+        "iterations": iterations,
+        "final_goal_centre_error": centre_error(&last.mean, 0),
+        "final_puddle_centre_error": centre_error(&last.mean, 2),
+        "paper": {"claim": "after the first iteration the samples already spread around the true parameters; queries go around the goal and the puddle"},
+        "mdp_solves": solves,
+        "fqi_sweeps": sweeps,
+        "wall_seconds": wall,
+        "files": FILES,
+    })
 }
 
 /// Figure 5: for the first and the last iteration, the posterior samples of both centres

@@ -16,14 +16,16 @@ use active_irl_core::query::Entropy;
 use active_irl_core::sampler::{WalkOptions, WalkStep};
 use active_irl_core::worlds::{Line, World};
 use active_irl_core::{
-    BoxPrior, Mdp, Pair, Quadratic, Reward, RewardModel, TabularLikelihood, Transitions, solve,
+    BoxPrior, Mdp, Pair, Quadratic, Reward, RewardModel, TabularLikelihood, Transitions,
+    WorkspaceMut, solve,
 };
 use clap::Args;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
-use serde_json::json;
+use serde_json::{Value, json};
 
 use super::common::{
     at_least, create_out, files_in, plot_error, progress, seconds, trial_seed, write_file,
@@ -103,6 +105,27 @@ pub struct QuadIteration {
     pub entropy: Vec<f32>,
 }
 
+/// The lower corner of the prior's box over `theta`.
+static BOX_LO: [f32; 2] = [-1.0, -1.0];
+/// The upper corner of the prior's box.
+static BOX_HI: [f32; 2] = [0.0, 1.0];
+
+/// The true reward's `Q*` and its greedy policy (the expert's).
+struct Target {
+    q: Vec<f32>,
+    policy: Vec<u8>,
+}
+
+/// The core's learner of a trial: the tabular likelihood of the quadratic model under the box
+/// prior, with the entropy criterion.
+type QuadLearner<'m> = ActiveLearner<
+    'm,
+    TabularLikelihood<'m, Quadratic<'m>>,
+    BoxPrior<'m>,
+    Entropy,
+    WorkspaceMut<'m>,
+>;
+
 /// The line problem's owned transitions and positions.
 struct LineProblem {
     run_end: Vec<u32>,
@@ -152,7 +175,7 @@ impl LineProblem {
     }
 
     /// `Q*` of the true reward and its greedy policy (the expert).
-    fn target(&self) -> Result<(Vec<f32>, Vec<u8>), CliError> {
+    fn target(&self) -> Result<Target, CliError> {
         let mdp = self.mdp()?;
         let model = Quadratic::new_checked(&self.positions).context("model")?;
         let s = self.positions.len();
@@ -161,24 +184,47 @@ impl LineProblem {
         let reward = Reward::state(&mdp, &r).context("target")?;
         let OptimalSolution { q, policy, .. } =
             OptimalSolution::solve(&mdp, reward).context("target")?;
-        Ok((q, policy))
+        Ok(Target { q, policy })
     }
 }
 
-/// Runs one trial with the core's learner (Algorithm 1 with the entropy criterion and the
-/// optimal expert); `keep` keeps the samples and policies of every iteration for the figure.
-fn run_trial(
-    mdp: Mdp<'_>,
-    lp: &LineProblem,
+/// The resolved settings of `experiment quadratic`: the flags, checked.
+struct Settings<'a> {
+    args: &'a QuadraticArgs,
+}
+
+impl<'a> Settings<'a> {
+    /// Every flag check of `experiment quadratic`.
+    fn resolve(args: &'a QuadraticArgs) -> Result<Self, CliError> {
+        at_least("--trials", args.trials, 1)?;
+        at_least("--iterations", args.iterations, 1)?;
+        at_least("--samples", args.samples, 1)?;
+        at_least("--bins", args.bins, 1)?;
+        positive("--delta", args.delta)?;
+        check_eta(args.eta)?;
+        Ok(Settings { args })
+    }
+
+    /// The seed of trial `t`: `--seed` for the first (the figure's), derived for the others.
+    fn seed(&self, t: usize) -> u64 {
+        if t == 0 {
+            self.args.seed
+        } else {
+            trial_seed(self.args.seed, t as u64, 0)
+        }
+    }
+}
+
+/// The core's learner of one trial: Algorithm 1 (PolicyWalk) with the entropy criterion on
+/// the paper's initial demonstration, from the box centre.
+fn learner<'m>(
+    mdp: Mdp<'m>,
+    lp: &'m LineProblem,
     args: &QuadraticArgs,
-    seed: u64,
-    q_target: &[f32],
-    expert: &[u8],
-    keep: bool,
-) -> Result<Vec<QuadIteration>, active_irl_core::Error> {
-    let (s, a, k) = (lp.positions.len(), 2usize, args.bins);
-    let (lo, hi) = ([-1.0f32, -1.0], [0.0f32, 1.0]);
-    let prior = BoxPrior::per_parameter(&lo, &hi)?;
+    demo: &'m mut DemoStore<DEMO_CAPACITY>,
+    memory: &'m mut LearnerMemory,
+) -> Result<QuadLearner<'m>, active_irl_core::Error> {
+    let prior = BoxPrior::per_parameter(&BOX_LO, &BOX_HI)?;
     let inference = Inference::PolicyWalk {
         walk: WalkOptions {
             step: WalkStep::Uniform(args.delta),
@@ -187,8 +233,6 @@ fn run_trial(
         },
         samples: args.samples as u32,
     };
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-    let mut demo = DemoStore::<DEMO_CAPACITY>::new();
     for &(state, action) in &INITIAL_DEMO {
         demo.push(Pair { state, action })
             .map_err(|_| active_irl_core::Error::Capacity {
@@ -198,11 +242,27 @@ fn run_trial(
     }
     let problem =
         TabularLikelihood::new_checked(mdp, Quadratic::new_checked(&lp.positions)?, args.eta)?;
-    let mut memory = LearnerMemory::new(s, a, 2, k, s, 1).keep_samples(args.samples);
     // The box centre, on the walk's grid.
     let buffers = memory.buffers(&[-0.5, 0.0], demo.as_mut_view())?;
-    let mut learner = ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers)?;
-    let mut teacher = PolicyExpert::new(expert);
+    ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers)
+}
+
+/// Runs one trial with the core's learner (Algorithm 1 with the entropy criterion and the
+/// optimal expert); `keep` keeps the samples and policies of every iteration for the figure.
+fn run_trial(
+    mdp: Mdp<'_>,
+    lp: &LineProblem,
+    args: &QuadraticArgs,
+    seed: u64,
+    target: &Target,
+    keep: bool,
+) -> Result<Vec<QuadIteration>, active_irl_core::Error> {
+    let (s, a, k) = (lp.positions.len(), 2usize, args.bins);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mut demo = DemoStore::<DEMO_CAPACITY>::new();
+    let mut memory = LearnerMemory::new(s, a, 2, k, s, 1).keep_samples(args.samples);
+    let mut learner = learner(mdp, lp, args, &mut demo, &mut memory)?;
+    let mut teacher = PolicyExpert::new(&target.policy);
     let (mut var, mut greedy) = (vec![0.0; s * a], vec![0u8; s]);
     let mut out = Vec::with_capacity(args.iterations);
     for iteration in 1..=args.iterations {
@@ -213,11 +273,12 @@ fn run_trial(
             })?;
         learner.summary().policy_variance(&mut var)?;
         greedy.copy_from_slice(learner.learned_policy());
-        let optimal = solve::policy_error(q_target, a, &greedy)? == 0.0;
+        let optimal = solve::policy_error(&target.q, a, &greedy)? == 0.0;
         let Some(it) = learner.last_iteration() else {
             break;
         };
         let right = |v: &[f32]| v.chunks_exact(2).map(|p| p[1]).collect::<Vec<f32>>();
+        let kept = |f: &dyn Fn() -> Vec<f32>| if keep { f() } else { Vec::new() };
         out.push(QuadIteration {
             iteration,
             query: it.queries[0],
@@ -234,17 +295,9 @@ fn run_trial(
             } else {
                 Vec::new()
             },
-            mean_right: if keep {
-                right(it.mean_policy)
-            } else {
-                Vec::new()
-            },
-            var_right: if keep { right(&var) } else { Vec::new() },
-            entropy: if keep {
-                it.entropy.to_vec()
-            } else {
-                Vec::new()
-            },
+            mean_right: kept(&|| right(it.mean_policy)),
+            var_right: kept(&|| right(&var)),
+            entropy: kept(&|| it.entropy.to_vec()),
         });
     }
     Ok(out)
@@ -253,94 +306,154 @@ fn run_trial(
 /// Runs `experiment quadratic`.
 pub fn run(args: &QuadraticArgs) -> Result<String, CliError> {
     let start = Instant::now();
-    at_least("--trials", args.trials, 1)?;
-    at_least("--iterations", args.iterations, 1)?;
-    at_least("--samples", args.samples, 1)?;
-    at_least("--bins", args.bins, 1)?;
-    positive("--delta", args.delta)?;
-    check_eta(args.eta)?;
+    let st = Settings::resolve(args)?;
     let lp = LineProblem::new(args.gamma)?;
-    let (q_target, expert) = lp.target()?;
-    let mdp = lp.mdp()?;
+    let target = lp.target()?;
     create_out(&args.out)?;
+    let trials = run_trials(&st, &lp, &target)?;
+    report(&st, &lp, &trials, start)
+}
+
+/// Runs every trial, in parallel.
+fn run_trials(
+    st: &Settings<'_>,
+    lp: &LineProblem,
+    target: &Target,
+) -> Result<Vec<Vec<QuadIteration>>, CliError> {
+    let args = st.args;
+    let mdp = lp.mdp()?;
     let bar = progress(args.trials as u64, "quadratic trials");
     let trials: Vec<Result<Vec<QuadIteration>, active_irl_core::Error>> = (0..args.trials)
         .into_par_iter()
         .map(|t| {
-            let seed = if t == 0 {
-                args.seed
-            } else {
-                trial_seed(args.seed, t as u64, 0)
-            };
-            let r = run_trial(mdp, &lp, args, seed, &q_target, &expert, t == 0);
+            let r = run_trial(mdp, lp, args, st.seed(t), target, t == 0);
             bar.inc(1);
             r
         })
         .collect();
     bar.finish_and_clear();
-    let trials: Vec<Vec<QuadIteration>> = trials
+    trials
         .into_iter()
         .collect::<Result<_, _>>()
-        .context("quadratic trial")?;
-    let seeds: Vec<u64> = (0..args.trials)
-        .map(|t| {
-            if t == 0 {
-                args.seed
-            } else {
-                trial_seed(args.seed, t as u64, 0)
-            }
-        })
-        .collect();
-    let x = |s: u16| lp.positions[s as usize];
+        .context("quadratic trial")
+}
 
-    // queries.csv
+/// `queries.csv`: every trial's query at each iteration.
+fn queries_csv(lp: &LineProblem, trials: &[Vec<QuadIteration>]) -> String {
     let mut csv = String::from("trial,iteration,state,x\n");
     for (t, its) in trials.iter().enumerate() {
         for it in its {
             csv.push_str(&format!(
                 "{t},{},{},{:.2}\n",
-                it.iteration,
-                it.query,
-                x(it.query)
+                it.iteration, it.query, lp.positions[it.query as usize]
             ));
         }
     }
-    write_file(&args.out, "queries.csv", &csv)?;
+    csv
+}
 
-    let n = args.iterations;
-    let frac = |f: &dyn Fn(&[QuadIteration], usize) -> bool| -> Vec<f64> {
-        (0..n)
-            .map(|i| trials.iter().filter(|its| f(its, i)).count() as f64 / trials.len() as f64)
-            .collect()
-    };
-    let optimal_by_iteration = frac(&|its, i| its[i].optimal);
-    let optimal_at_or_before = frac(&|its, i| its[..=i].iter().any(|it| it.optimal));
-    let first_optimal: Vec<Option<usize>> = trials
-        .iter()
-        .map(|its| its.iter().find(|it| it.optimal).map(|it| it.iteration))
-        .collect();
-    // The distribution of the queries per iteration: x -> count.
-    let query_distribution: Vec<serde_json::Value> = (0..n)
-        .map(|i| {
-            let mut counts = std::collections::BTreeMap::<u16, usize>::new();
-            for its in &trials {
-                *counts.entry(its[i].query).or_default() += 1;
-            }
-            let list: Vec<_> = counts
+/// What the summary reports over the trials.
+struct Findings {
+    optimal_by_iteration: Vec<f64>,
+    optimal_at_or_before: Vec<f64>,
+    first_optimal: Vec<Option<usize>>,
+    /// The distribution of the queries per iteration: x -> count.
+    query_distribution: Vec<Value>,
+    first_queries: Vec<f64>,
+    solves: u64,
+}
+
+impl Findings {
+    fn new(lp: &LineProblem, trials: &[Vec<QuadIteration>], n: usize) -> Self {
+        let x = |s: u16| lp.positions[s as usize];
+        let frac = |f: &dyn Fn(&[QuadIteration], usize) -> bool| -> Vec<f64> {
+            (0..n)
+                .map(|i| trials.iter().filter(|its| f(its, i)).count() as f64 / trials.len() as f64)
+                .collect()
+        };
+        let query_distribution = (0..n)
+            .map(|i| {
+                let mut counts = std::collections::BTreeMap::<u16, usize>::new();
+                for its in trials {
+                    *counts.entry(its[i].query).or_default() += 1;
+                }
+                let list: Vec<_> = counts
+                    .iter()
+                    .map(|(&s, &c)| json!({"x": round2(x(s)), "count": c}))
+                    .collect();
+                json!({"iteration": i + 1, "queries": list})
+            })
+            .collect();
+        Findings {
+            optimal_by_iteration: frac(&|its, i| its[i].optimal),
+            optimal_at_or_before: frac(&|its, i| its[..=i].iter().any(|it| it.optimal)),
+            first_optimal: trials
                 .iter()
-                .map(|(&s, &c)| json!({"x": round2(x(s)), "count": c}))
-                .collect();
-            json!({"iteration": i + 1, "queries": list})
-        })
-        .collect();
+                .map(|its| its.iter().find(|it| it.optimal).map(|it| it.iteration))
+                .collect(),
+            query_distribution,
+            first_queries: trials[0].iter().map(|it| round2(x(it.query))).collect(),
+            solves: trials.iter().flatten().map(|it| it.solves as u64).sum(),
+        }
+    }
+}
+
+/// Writes `queries.csv`, the figure and `summary.json`, and returns the printed summary.
+fn report(
+    st: &Settings<'_>,
+    lp: &LineProblem,
+    trials: &[Vec<QuadIteration>],
+    start: Instant,
+) -> Result<String, CliError> {
+    let (args, n) = (st.args, st.args.iterations);
+    write_file(&args.out, "queries.csv", &queries_csv(lp, trials))?;
+    let f = Findings::new(lp, trials, n);
     let first = &trials[0];
     let figure = args.out.join("figure3.svg");
     draw_figure(&figure, &lp.positions, first, n).map_err(|e| plot_error("figure3.svg", e))?;
-    let solves: u64 = trials.iter().flatten().map(|it| it.solves as u64).sum();
     let wall = seconds(start);
-    let by5 = optimal_at_or_before.get(4).copied();
-    let first_queries: Vec<f64> = first.iter().map(|it| round2(x(it.query))).collect();
-    let summary = json!({
+    write_summary(&args.out, &summary(st, lp, first, &f, wall))?;
+    let mut text = format!(
+        "quadratic (section 4.1): {} trial(s), N = {}, eta = {}, {} iterations\n",
+        args.trials, args.samples, args.eta, n
+    );
+    text.push_str(&format!(
+        "trial 0 (seed {}): queries x = {:?} (paper: 0, 0.3, 0.1, 0.2); mean policy optimal from iteration {} (paper: 5)\n",
+        args.seed,
+        f.first_queries,
+        f.first_optimal[0].map_or("never".to_string(), |i| i.to_string())
+    ));
+    text.push_str(&format!(
+        "fraction of trials optimal at iteration 1..{n}: {:?}\n",
+        f.optimal_by_iteration
+            .iter()
+            .map(|f| (f * 1000.0).round() / 1000.0)
+            .collect::<Vec<_>>()
+    ));
+    if let Some(by5) = f.optimal_at_or_before.get(4) {
+        text.push_str(&format!("optimal at or before iteration 5: {by5:.3}\n"));
+    }
+    text.push_str(&format!(
+        "{} MDP solves, {:.2} s; wrote {}\n",
+        f.solves,
+        wall,
+        files_in(&args.out, &["queries.csv", "figure3.svg", "summary.json"])
+    ));
+    Ok(text)
+}
+
+/// `summary.json`.
+fn summary(
+    st: &Settings<'_>,
+    lp: &LineProblem,
+    first: &[QuadIteration],
+    f: &Findings,
+    wall: f64,
+) -> Value {
+    let (args, n) = (st.args, st.args.iterations);
+    let x = |s: u16| lp.positions[s as usize];
+    let seeds: Vec<u64> = (0..args.trials).map(|t| st.seed(t)).collect();
+    json!({
         "experiment": "quadratic",
         "settings": {
             "iterations": n, "samples": args.samples, "burn_in": args.burn_in,
@@ -351,51 +464,23 @@ pub fn run(args: &QuadraticArgs) -> Result<String, CliError> {
             "initial_demo": INITIAL_DEMO.iter().map(|&(s, a)| json!({"x": round2(x(s)), "action": if a == 1 {"R"} else {"L"}})).collect::<Vec<_>>(),
         },
         "seeds": seeds,
-        "optimal_by_iteration": optimal_by_iteration,
-        "optimal_at_or_before_iteration": optimal_at_or_before,
-        "optimal_by_iteration_5": by5,
-        "first_optimal_iteration": first_optimal,
+        "optimal_by_iteration": f.optimal_by_iteration,
+        "optimal_at_or_before_iteration": f.optimal_at_or_before,
+        "optimal_by_iteration_5": f.optimal_at_or_before.get(4).copied(),
+        "first_optimal_iteration": f.first_optimal,
         "figure_trial": {
             "seed": args.seed,
-            "queries_x": first_queries,
-            "first_optimal_iteration": first_optimal[0],
+            "queries_x": f.first_queries,
+            "first_optimal_iteration": f.first_optimal[0],
             "max_entropy": first.iter().map(|it| it.max_entropy).collect::<Vec<_>>(),
             "acceptance": first.iter().map(|it| it.acceptance).collect::<Vec<_>>(),
         },
-        "query_distribution": query_distribution,
+        "query_distribution": f.query_distribution,
         "paper": {"queries_x": [0.0, 0.3, 0.1, 0.2], "first_optimal_iteration": 5},
-        "mdp_solves": solves,
+        "mdp_solves": f.solves,
         "wall_seconds": wall,
         "files": ["queries.csv", "figure3.svg", "summary.json"],
-    });
-    write_summary(&args.out, &summary)?;
-    let mut text = format!(
-        "quadratic (section 4.1): {} trial(s), N = {}, eta = {}, {} iterations\n",
-        args.trials, args.samples, args.eta, n
-    );
-    text.push_str(&format!(
-        "trial 0 (seed {}): queries x = {:?} (paper: 0, 0.3, 0.1, 0.2); mean policy optimal from iteration {} (paper: 5)\n",
-        args.seed,
-        first_queries,
-        first_optimal[0].map_or("never".to_string(), |i| i.to_string())
-    ));
-    text.push_str(&format!(
-        "fraction of trials optimal at iteration 1..{n}: {:?}\n",
-        optimal_by_iteration
-            .iter()
-            .map(|f| (f * 1000.0).round() / 1000.0)
-            .collect::<Vec<_>>()
-    ));
-    if let Some(f) = by5 {
-        text.push_str(&format!("optimal at or before iteration 5: {f:.3}\n"));
-    }
-    text.push_str(&format!(
-        "{} MDP solves, {:.2} s; wrote {}\n",
-        solves,
-        wall,
-        files_in(&args.out, &["queries.csv", "figure3.svg", "summary.json"])
-    ));
-    Ok(text)
+    })
 }
 
 /// A position rounded to two decimals, in `f64` (so the JSON shows 0.1, not 0.10000000149).
@@ -420,106 +505,124 @@ fn draw_figure(
         true_model.reward(&TRUE_THETA, &mut r_true);
         for (col, &i) in shown.iter().enumerate() {
             let it = &its[i - 1];
-            let mut chart = ChartBuilder::on(&rows[col])
-                .caption(
-                    format!("iteration {i}: sampled rewards"),
-                    ("sans-serif", 16),
-                )
-                .margin(8)
-                .x_label_area_size(28)
-                .y_label_area_size(40)
-                .build_cartesian_2d(-1.0f32..1.0f32, -4.0f32..0.2f32)?;
-            chart.configure_mesh().x_desc("x").y_desc("r(x)").draw()?;
-            let mut distinct: Vec<[f32; 2]> = Vec::new();
-            for t in &it.samples {
-                let key = [
-                    (t[0] * 100.0).round() / 100.0,
-                    (t[1] * 100.0).round() / 100.0,
-                ];
-                if !distinct.contains(&key) {
-                    distinct.push(key);
-                }
-            }
-            for t in distinct.iter().take(200) {
-                let pts: Vec<(f32, f32)> = (0..=80)
-                    .map(|j| {
-                        let x = -1.0 + j as f32 * 0.025;
-                        (x, t[0] * (x - t[1]) * (x - t[1]))
-                    })
-                    .collect();
-                chart.draw_series(LineSeries::new(pts, BLUE.mix(0.25)))?;
-            }
-            chart
-                .draw_series(LineSeries::new(
-                    xs.iter().zip(&r_true).map(|(&x, &r)| (x, r)),
-                    BLACK.stroke_width(2),
-                ))?
-                .label("true reward")
-                .legend(|(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 16, y)], BLACK.stroke_width(2))
-                });
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::LowerMiddle)
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()?;
-
-            let mut chart = ChartBuilder::on(&rows[shown.len() + col])
-                .caption(
-                    format!(
-                        "iteration {i}: mean policy, query x = {:.1}",
-                        xs[it.query as usize]
-                    ),
-                    ("sans-serif", 16),
-                )
-                .margin(8)
-                .x_label_area_size(28)
-                .y_label_area_size(40)
-                .build_cartesian_2d(-1.05f32..1.05f32, -0.02f32..1.05f32)?;
-            chart
-                .configure_mesh()
-                .x_desc("x")
-                .y_desc("pi(x, R)")
-                .draw()?;
-            chart
-                .draw_series(LineSeries::new(
-                    xs.iter().zip(&it.mean_right).map(|(&x, &p)| (x, p)),
-                    BLUE.stroke_width(2),
-                ))?
-                .label("mean pi(x, R)")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLUE.stroke_width(2)));
-            chart.draw_series(
-                xs.iter()
-                    .zip(&it.mean_right)
-                    .map(|(&x, &p)| Circle::new((x, p), 3, BLUE.filled())),
-            )?;
-            chart
-                .draw_series(xs.iter().zip(&it.var_right).map(|(&x, &v)| {
-                    Rectangle::new([(x - 0.03, 0.0), (x + 0.03, v)], RED.mix(0.6).filled())
-                }))?
-                .label("variance")
-                .legend(|(x, y)| {
-                    Rectangle::new([(x, y - 4), (x + 16, y + 4)], RED.mix(0.6).filled())
-                });
-            let qx = xs[it.query as usize];
-            chart
-                .draw_series(LineSeries::new(
-                    vec![(qx, -0.02), (qx, 1.05)],
-                    GREEN.stroke_width(2),
-                ))?
-                .label("query")
-                .legend(|(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 16, y)], GREEN.stroke_width(2))
-                });
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::MiddleLeft)
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()?;
+            draw_rewards(&rows[col], i, it, xs, &r_true)?;
+            draw_policy(&rows[shown.len() + col], i, it, xs)?;
         }
         root.present()?;
         Ok(())
     })
+}
+
+/// Figure 3's top panel of iteration `i`: the distinct sampled reward curves (at most 200)
+/// and the true reward.
+fn draw_rewards(
+    panel: &DrawingArea<SVGBackend<'_>, Shift>,
+    i: usize,
+    it: &QuadIteration,
+    xs: &[f32],
+    r_true: &[f32],
+) -> Result<(), Box<dyn std::error::Error>> {
+    let mut chart = ChartBuilder::on(panel)
+        .caption(
+            format!("iteration {i}: sampled rewards"),
+            ("sans-serif", 16),
+        )
+        .margin(8)
+        .x_label_area_size(28)
+        .y_label_area_size(40)
+        .build_cartesian_2d(-1.0f32..1.0f32, -4.0f32..0.2f32)?;
+    chart.configure_mesh().x_desc("x").y_desc("r(x)").draw()?;
+    let mut distinct: Vec<[f32; 2]> = Vec::new();
+    for t in &it.samples {
+        let key = [
+            (t[0] * 100.0).round() / 100.0,
+            (t[1] * 100.0).round() / 100.0,
+        ];
+        if !distinct.contains(&key) {
+            distinct.push(key);
+        }
+    }
+    for t in distinct.iter().take(200) {
+        let pts: Vec<(f32, f32)> = (0..=80)
+            .map(|j| {
+                let x = -1.0 + j as f32 * 0.025;
+                (x, t[0] * (x - t[1]) * (x - t[1]))
+            })
+            .collect();
+        chart.draw_series(LineSeries::new(pts, BLUE.mix(0.25)))?;
+    }
+    chart
+        .draw_series(LineSeries::new(
+            xs.iter().zip(r_true).map(|(&x, &r)| (x, r)),
+            BLACK.stroke_width(2),
+        ))?
+        .label("true reward")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerMiddle)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
+}
+
+/// Figure 3's bottom panel of iteration `i`: the mean policy `pi(x, R)`, its variance and
+/// the query.
+fn draw_policy(
+    panel: &DrawingArea<SVGBackend<'_>, Shift>,
+    i: usize,
+    it: &QuadIteration,
+    xs: &[f32],
+) -> Result<(), Box<dyn std::error::Error>> {
+    let mut chart = ChartBuilder::on(panel)
+        .caption(
+            format!(
+                "iteration {i}: mean policy, query x = {:.1}",
+                xs[it.query as usize]
+            ),
+            ("sans-serif", 16),
+        )
+        .margin(8)
+        .x_label_area_size(28)
+        .y_label_area_size(40)
+        .build_cartesian_2d(-1.05f32..1.05f32, -0.02f32..1.05f32)?;
+    chart
+        .configure_mesh()
+        .x_desc("x")
+        .y_desc("pi(x, R)")
+        .draw()?;
+    chart
+        .draw_series(LineSeries::new(
+            xs.iter().zip(&it.mean_right).map(|(&x, &p)| (x, p)),
+            BLUE.stroke_width(2),
+        ))?
+        .label("mean pi(x, R)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLUE.stroke_width(2)));
+    chart.draw_series(
+        xs.iter()
+            .zip(&it.mean_right)
+            .map(|(&x, &p)| Circle::new((x, p), 3, BLUE.filled())),
+    )?;
+    chart
+        .draw_series(xs.iter().zip(&it.var_right).map(|(&x, &v)| {
+            Rectangle::new([(x - 0.03, 0.0), (x + 0.03, v)], RED.mix(0.6).filled())
+        }))?
+        .label("variance")
+        .legend(|(x, y)| Rectangle::new([(x, y - 4), (x + 16, y + 4)], RED.mix(0.6).filled()));
+    let qx = xs[it.query as usize];
+    chart
+        .draw_series(LineSeries::new(
+            vec![(qx, -0.02), (qx, 1.05)],
+            GREEN.stroke_width(2),
+        ))?
+        .label("query")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], GREEN.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::MiddleLeft)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
 }
