@@ -212,6 +212,9 @@ fn experiments_use_only_common_and_the_leaves() {
                 let allowed = match level {
                     0 => true,
                     1 => e != "common" && module.as_deref() == Some("common"),
+                    usize::MAX if module.as_deref() == Some("experiments") => {
+                        e != "common" && p.get(2).map(String::as_str) == Some("common")
+                    }
                     usize::MAX => module.is_some_and(|m| leaves.contains(&m)),
                     _ => false,
                 };
