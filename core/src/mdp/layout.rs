@@ -1,0 +1,158 @@
+//! The two layouts' arrays ([`CsrRows`], [`PaddedRows`]) and the row access the solvers'
+//! hot loops use ([`Rows`], [`with_rows`]).
+
+use super::padded::PADDED_WIDTH;
+use super::values::Values;
+
+#[derive(Clone, Copy, Debug)]
+pub(super) enum Layout<'a> {
+    Csr(CsrRows<'a>),
+    Padded(PaddedRows<'a>),
+}
+
+/// The CSR layout's arrays.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct CsrRows<'a> {
+    pub(super) run_end: &'a [u32],
+    pub(super) next: &'a [u16],
+    pub(super) prob: &'a [f32],
+}
+
+/// The padded layout's arrays.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PaddedRows<'a> {
+    pub(crate) next: &'a [[u16; PADDED_WIDTH]],
+    pub(crate) prob: &'a [[f32; PADDED_WIDTH]],
+    /// Whether the rows of each state hold the same next states ([`rows_share_next`]),
+    /// found by the constructor.
+    pub(crate) shared_next: bool,
+}
+
+/// Whether each state's `num_actions` rows list the same next states, pair by pair (a
+/// grid world's four actions reach the same four neighbours, each with its own
+/// probabilities, zero where an action cannot get). Value iteration then reads a state's
+/// next values once for all of its rows.
+pub(super) fn rows_share_next(next: &[[u16; PADDED_WIDTH]], num_actions: usize) -> bool {
+    num_actions > 0
+        && next.chunks_exact(num_actions.max(1)).all(|rows| {
+            rows.split_first()
+                .is_none_or(|(first, rest)| rest.iter().all(|n| n == first))
+        })
+}
+
+/// Row access of one layout: what the solvers' hot loops need, with no panic path.
+pub(crate) trait Rows: Copy {
+    /// `sum_k p_k v[next_k]` over `row`; `v` is not empty.
+    fn expectation<V: Values + ?Sized>(self, row: usize, v: &V) -> f32;
+    /// `out[next_k] += w p_k` over `row`; `out` is not empty.
+    fn scatter(self, row: usize, w: f32, out: &mut [f32]);
+}
+
+impl<'a> CsrRows<'a> {
+    #[inline(always)]
+    pub(super) fn run(self, row: usize) -> (&'a [u16], &'a [f32]) {
+        let start = match row.checked_sub(1) {
+            Some(prev) => self.run_end.get(prev).map_or(0, |&e| e as usize),
+            None => 0,
+        };
+        let end = self.run_end.get(row).map_or(start, |&e| e as usize);
+        match (self.next.get(start..end), self.prob.get(start..end)) {
+            (Some(n), Some(p)) => (n, p),
+            _ => (&[], &[]),
+        }
+    }
+
+    /// [`Rows::expectation`] of state `x`'s `row` without its self-loop, and the self-loop's
+    /// probability (as [`padded_dot_off_self`](super::padded::padded_dot_off_self), the same sums in the same order).
+    #[inline(always)]
+    pub(crate) fn expectation_off_self<V: Values + ?Sized>(
+        self,
+        row: usize,
+        x: usize,
+        v: &V,
+    ) -> (f32, f32) {
+        let (next, prob) = self.run(row);
+        let (mut acc, mut stay) = (0.0f32, 0.0f32);
+        for (&y, &p) in next.iter().zip(prob) {
+            if usize::from(y) == x {
+                stay += p;
+            } else {
+                acc += p * v.at(y);
+            }
+        }
+        (acc, stay)
+    }
+}
+
+impl Rows for CsrRows<'_> {
+    #[inline(always)]
+    fn expectation<V: Values + ?Sized>(self, row: usize, v: &V) -> f32 {
+        let (next, prob) = self.run(row);
+        let mut acc = 0.0f32;
+        for (&y, &p) in next.iter().zip(prob) {
+            acc += p * at(v, y);
+        }
+        acc
+    }
+
+    #[inline(always)]
+    fn scatter(self, row: usize, w: f32, out: &mut [f32]) {
+        let (next, prob) = self.run(row);
+        let last = out.len().saturating_sub(1);
+        for (&y, &p) in next.iter().zip(prob) {
+            if let Some(o) = out.get_mut((y as usize).min(last)) {
+                *o += w * p;
+            }
+        }
+    }
+}
+
+impl Rows for PaddedRows<'_> {
+    #[inline(always)]
+    fn expectation<V: Values + ?Sized>(self, row: usize, v: &V) -> f32 {
+        let (Some(next), Some(prob)) = (self.next.get(row), self.prob.get(row)) else {
+            return 0.0;
+        };
+        let mut acc = 0.0f32;
+        for k in 0..PADDED_WIDTH {
+            acc += prob[k] * at(v, next[k]);
+        }
+        acc
+    }
+
+    #[inline(always)]
+    fn scatter(self, row: usize, w: f32, out: &mut [f32]) {
+        let (Some(next), Some(prob)) = (self.next.get(row), self.prob.get(row)) else {
+            return;
+        };
+        let last = out.len().saturating_sub(1);
+        for k in 0..PADDED_WIDTH {
+            if let Some(o) = out.get_mut((next[k] as usize).min(last)) {
+                *o += w * prob[k];
+            }
+        }
+    }
+}
+
+#[inline(always)]
+fn at<V: Values + ?Sized>(v: &V, y: u16) -> f32 {
+    v.at(y)
+}
+
+/// Runs `$body` with `$rows` bound to the row access of `$t`'s layout: the body is compiled
+/// once per layout, so each hot loop is specialised (no per-row dispatch).
+macro_rules! with_rows {
+    ($t:expr, |$rows:ident| $body:expr) => {
+        match $t.layout_rows() {
+            $crate::mdp::LayoutRows::Csr($rows) => $body,
+            $crate::mdp::LayoutRows::Padded($rows) => $body,
+        }
+    };
+}
+pub(crate) use with_rows;
+
+/// The row access of a layout, for [`with_rows`].
+pub(crate) enum LayoutRows<'a> {
+    Csr(CsrRows<'a>),
+    Padded(PaddedRows<'a>),
+}

@@ -1,0 +1,245 @@
+//! The validated transitions [`Transitions`], in the CSR or the padded layout, and the limits
+//! their constructors check.
+
+use super::layout::{CsrRows, Layout, LayoutRows, PaddedRows, rows_share_next};
+use super::padded::{PADDED_WIDTH, PaddedRowsRef};
+use crate::error::{Error, Field, check_len};
+
+/// The largest number of states (state indices are `u16`).
+pub const MAX_STATES: usize = 65_535;
+/// The largest number of actions (action indices are `u8`).
+pub const MAX_ACTIONS: usize = 255;
+/// How far the probabilities of one run may sum away from one (in `f32`).
+pub const PROBABILITY_SUM_TOLERANCE: f32 = 1e-5;
+
+/// Checks one row's pairs: next states in range, probabilities finite in `[0, 1]` summing to
+/// one; `first` is the index of its first pair (for the error's position).
+fn check_row(
+    num_states: usize,
+    (state, action): (usize, usize),
+    first: usize,
+    next: &[u16],
+    prob: &[f32],
+) -> Result<(), Error> {
+    let mut sum = 0.0f32;
+    for (k, (&y, &p)) in next.iter().zip(prob).enumerate() {
+        let at = first + k;
+        if y as usize >= num_states {
+            return Err(Error::Index {
+                field: Field::NextState,
+                at,
+                value: y as usize,
+                limit: num_states,
+            });
+        }
+        if !p.is_finite() {
+            return Err(Error::NotFinite {
+                field: Field::Probability,
+                at,
+            });
+        }
+        if !(0.0..=1.0).contains(&p) {
+            return Err(Error::OutOfRange {
+                field: Field::Probability,
+                at,
+                value: p,
+            });
+        }
+        sum += p;
+    }
+    if (sum - 1.0).abs() > PROBABILITY_SUM_TOLERANCE {
+        return Err(Error::ProbabilitySum { state, action, sum });
+    }
+    Ok(())
+}
+
+/// Sparse transition probabilities `P_a(x, y)`, validated.
+#[derive(Clone, Copy, Debug)]
+pub struct Transitions<'a> {
+    pub(super) num_states: usize,
+    pub(super) num_actions: usize,
+    pub(super) layout: Layout<'a>,
+}
+
+impl<'a> Transitions<'a> {
+    /// Checks the CSR arrays and wraps them.
+    ///
+    /// Rules: `1 <= num_states <= 65535`, `1 <= num_actions <= 255`,
+    /// `run_end.len() == num_states * num_actions`, run ends non-decreasing with every run
+    /// non-empty, `next.len() == prob.len() == run_end.last()`, every `next < num_states`,
+    /// every probability finite in `[0, 1]`, and each run summing to one within
+    /// [`PROBABILITY_SUM_TOLERANCE`]. A repeated next state in one run is allowed (summed).
+    pub fn new_checked(
+        num_states: usize,
+        num_actions: usize,
+        run_end: &'a [u32],
+        next: &'a [u16],
+        prob: &'a [f32],
+    ) -> Result<Self, Error> {
+        check_count(Field::NumStates, num_states, MAX_STATES)?;
+        check_count(Field::NumActions, num_actions, MAX_ACTIONS)?;
+        check_len(Field::RunEnd, run_end, num_states * num_actions)?;
+        let nnz = run_end.last().map_or(0, |&e| e as usize);
+        check_len(Field::NextState, next, nnz)?;
+        check_len(Field::Probability, prob, nnz)?;
+        let mut start = 0usize;
+        for (row, &end) in run_end.iter().enumerate() {
+            let end = end as usize;
+            let (state, action) = (row / num_actions, row % num_actions);
+            if end > nnz {
+                return Err(Error::Index {
+                    field: Field::RunEnd,
+                    at: row,
+                    value: end,
+                    limit: nnz + 1,
+                });
+            }
+            if end <= start {
+                if end < start {
+                    return Err(Error::Index {
+                        field: Field::RunEnd,
+                        at: row,
+                        value: end,
+                        limit: start,
+                    });
+                }
+                return Err(Error::EmptyRun { state, action });
+            }
+            check_row(
+                num_states,
+                (state, action),
+                start,
+                &next[start..end],
+                &prob[start..end],
+            )?;
+            start = end;
+        }
+        Ok(Transitions {
+            num_states,
+            num_actions,
+            layout: Layout::Csr(CsrRows {
+                run_end,
+                next,
+                prob,
+            }),
+        })
+    }
+
+    /// Checks the padded arrays (one row of [`PADDED_WIDTH`] pairs per state-action,
+    /// row-major by state) and wraps them.
+    ///
+    /// Rules: as [`new_checked`](Self::new_checked), with `next.len() == prob.len() ==
+    /// num_states * num_actions`; a pair of probability 0 is padding (its next state must
+    /// still be a state), and each row must sum to one.
+    pub fn padded_checked(
+        num_states: usize,
+        num_actions: usize,
+        next: &'a [[u16; PADDED_WIDTH]],
+        prob: &'a [[f32; PADDED_WIDTH]],
+    ) -> Result<Self, Error> {
+        check_count(Field::NumStates, num_states, MAX_STATES)?;
+        check_count(Field::NumActions, num_actions, MAX_ACTIONS)?;
+        let rows = num_states * num_actions;
+        check_len(Field::NextState, next, rows)?;
+        check_len(Field::Probability, prob, rows)?;
+        for (row, (n, p)) in next.iter().zip(prob).enumerate() {
+            let at = (row / num_actions, row % num_actions);
+            check_row(num_states, at, row * PADDED_WIDTH, n, p)?;
+        }
+        Ok(Transitions {
+            num_states,
+            num_actions,
+            layout: Layout::Padded(PaddedRows {
+                next,
+                prob,
+                shared_next: rows_share_next(next, num_actions),
+            }),
+        })
+    }
+
+    /// The number of states `|X|`.
+    pub fn num_states(&self) -> usize {
+        self.num_states
+    }
+
+    /// The number of actions `|A|`.
+    pub fn num_actions(&self) -> usize {
+        self.num_actions
+    }
+
+    /// The number of stored `(next, p)` pairs (with the padded layout's zero pairs).
+    pub fn num_nonzeros(&self) -> usize {
+        match self.layout {
+            Layout::Csr(c) => c.next.len(),
+            Layout::Padded(p) => p.next.len() * PADDED_WIDTH,
+        }
+    }
+
+    /// Whether the layout is the padded one.
+    pub fn is_padded(&self) -> bool {
+        matches!(self.layout, Layout::Padded(_))
+    }
+
+    /// Whether the layout is the padded one with the rows of each state listing the same
+    /// next states, pair by pair (as [`World::build_padded`](crate::worlds::World::build_padded)
+    /// writes them when a state's actions reach at most [`PADDED_WIDTH`] states in all).
+    /// Value iteration then reads a state's next values once for all of its rows, with the
+    /// same sums.
+    pub fn shares_next_states(&self) -> bool {
+        matches!(self.layout, Layout::Padded(p) if p.shared_next)
+    }
+
+    /// The `(next, p)` pairs of state `x` under action `a` (for the padded layout, the whole
+    /// row, zero pairs included), or `None` when out of range.
+    pub fn run(&self, x: usize, a: usize) -> Option<(&'a [u16], &'a [f32])> {
+        if x >= self.num_states || a >= self.num_actions {
+            return None;
+        }
+        let row = x * self.num_actions + a;
+        match self.layout {
+            Layout::Csr(c) => Some(c.run(row)),
+            Layout::Padded(p) => match (p.next.get(row), p.prob.get(row)) {
+                (Some(n), Some(q)) => Some((&n[..], &q[..])),
+                _ => None,
+            },
+        }
+    }
+
+    /// The CSR arrays, as given (`None` for the padded layout).
+    pub fn csr(&self) -> Option<(&'a [u32], &'a [u16], &'a [f32])> {
+        match self.layout {
+            Layout::Csr(c) => Some((c.run_end, c.next, c.prob)),
+            Layout::Padded(_) => None,
+        }
+    }
+
+    /// The padded arrays, as given (`None` for the CSR layout).
+    pub fn padded(&self) -> Option<PaddedRowsRef<'a>> {
+        match self.layout {
+            Layout::Csr(_) => None,
+            Layout::Padded(p) => Some((p.next, p.prob)),
+        }
+    }
+
+    /// The row access of the layout, for [`with_rows`](super::layout::with_rows).
+    #[inline(always)]
+    pub(crate) fn layout_rows(&self) -> LayoutRows<'a> {
+        match self.layout {
+            Layout::Csr(c) => LayoutRows::Csr(c),
+            Layout::Padded(p) => LayoutRows::Padded(p),
+        }
+    }
+}
+
+fn check_count(field: Field, got: usize, max: usize) -> Result<(), Error> {
+    if (1..=max).contains(&got) {
+        Ok(())
+    } else {
+        Err(Error::Count {
+            field,
+            min: 1,
+            max,
+            got,
+        })
+    }
+}

@@ -1,0 +1,144 @@
+//! The values the rows read ([`Values`]: a slice, cells, or a [`SmallValues`] copy of a small
+//! MDP's) and the cells a Gauss-Seidel sweep writes ([`StateCells`]).
+
+use core::cell::Cell;
+
+/// Values the rows read: a plain slice (Jacobi sweeps, the adjoint) or a slice of cells
+/// (Gauss-Seidel sweeps, which write each state's new value while the next states read it).
+pub(crate) trait Values {
+    /// `v[y]`, clamped into range so that the compiler needs no bounds check (validated next
+    /// states are always in range; `v` is not empty).
+    fn at(&self, y: u16) -> f32;
+    /// `v[y]`, `None` out of range (one compare and a branch never taken).
+    fn get_value(&self, y: u16) -> Option<f32>;
+}
+
+impl Values for [f32] {
+    #[inline(always)]
+    fn at(&self, y: u16) -> f32 {
+        let last = self.len().saturating_sub(1);
+        self.get((y as usize).min(last)).copied().unwrap_or(0.0)
+    }
+
+    #[inline(always)]
+    fn get_value(&self, y: u16) -> Option<f32> {
+        self.get(y as usize).copied()
+    }
+}
+
+impl Values for [core::cell::Cell<f32>] {
+    #[inline(always)]
+    fn at(&self, y: u16) -> f32 {
+        let last = self.len().saturating_sub(1);
+        self.get((y as usize).min(last))
+            .map_or(0.0, core::cell::Cell::get)
+    }
+
+    #[inline(always)]
+    fn get_value(&self, y: u16) -> Option<f32> {
+        self.get(y as usize).map(core::cell::Cell::get)
+    }
+}
+
+/// The state count up to which the padded sweeps read the values from a [`SmallValues`].
+pub(crate) const SMALL_STATES: usize = 256;
+
+/// The values of an MDP of at most [`SMALL_STATES`] states, copied into a fixed array that a
+/// next state's low byte indexes. A validated next state `y < S <= 256` is its own low byte,
+/// and every byte is in range of the array, so the sweeps read without a bounds check (a
+/// slice of runtime length needs one compare per pair: a quarter of the pair's instructions
+/// on the Cortex-M4F).
+pub(crate) struct SmallValues {
+    cells: [Cell<f32>; SMALL_STATES],
+    len: usize,
+}
+
+impl core::fmt::Debug for SmallValues {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("SmallValues")
+            .field("len", &self.len)
+            .finish_non_exhaustive()
+    }
+}
+
+impl SmallValues {
+    /// A copy of `v`, or `None` when it has more than [`SMALL_STATES`] entries.
+    #[inline(always)]
+    pub(crate) fn load(v: &[f32]) -> Option<Self> {
+        if v.len() > SMALL_STATES {
+            return None;
+        }
+        let values = SmallValues {
+            cells: [const { Cell::new(0.0) }; SMALL_STATES],
+            len: v.len(),
+        };
+        for (cell, &x) in values.cells.iter().zip(v) {
+            cell.set(x);
+        }
+        Some(values)
+    }
+
+    /// The loaded values, one cell per state.
+    #[inline(always)]
+    pub(crate) fn cells(&self) -> &[Cell<f32>] {
+        self.cells.get(..self.len).unwrap_or(&[])
+    }
+
+    /// Overwrites the loaded values with `v` (of the loaded length).
+    #[inline(always)]
+    pub(crate) fn reload(&self, v: &[f32]) {
+        for (cell, &x) in self.cells().iter().zip(v) {
+            cell.set(x);
+        }
+    }
+
+    /// `v[y] += w` (the index's low byte, as [`Values::get_value`] reads).
+    #[inline(always)]
+    pub(crate) fn add(&self, y: u16, w: f32) {
+        let cell = &self.cells[usize::from(y as u8)];
+        cell.set(cell.get() + w);
+    }
+
+    /// Copies the values back into `v`.
+    #[inline(always)]
+    pub(crate) fn store(&self, v: &mut [f32]) {
+        for (x, cell) in v.iter_mut().zip(self.cells()) {
+            *x = cell.get();
+        }
+    }
+}
+
+/// The cells a Gauss-Seidel sweep writes, state by state.
+pub(crate) trait StateCells {
+    /// State `x`'s cell (`None` out of range, which a sweep over validated rows never is).
+    fn state_cell(&self, x: usize) -> Option<&Cell<f32>>;
+}
+
+impl StateCells for [Cell<f32>] {
+    #[inline(always)]
+    fn state_cell(&self, x: usize) -> Option<&Cell<f32>> {
+        self.get(x)
+    }
+}
+
+impl StateCells for SmallValues {
+    /// The index's low byte, as [`Values::get_value`] reads: a sweep's states are below the
+    /// loaded length, at most 256, so this is state `x`'s cell without a bounds check (and
+    /// through the same base register as the reads).
+    #[inline(always)]
+    fn state_cell(&self, x: usize) -> Option<&Cell<f32>> {
+        Some(&self.cells[usize::from(x as u8)])
+    }
+}
+
+impl Values for SmallValues {
+    #[inline(always)]
+    fn at(&self, y: u16) -> f32 {
+        self.cells[usize::from(y as u8)].get()
+    }
+
+    #[inline(always)]
+    fn get_value(&self, y: u16) -> Option<f32> {
+        Some(self.cells[usize::from(y as u8)].get())
+    }
+}

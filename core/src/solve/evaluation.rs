@@ -1,0 +1,419 @@
+//! Policy evaluation: [`evaluate_policy`] and the [`PolicyEvaluator`] that keeps a small
+//! MDP's rows under the policy, with the Gauss-Seidel sweeps that solve each state's
+//! self-loop, per layout of the transitions.
+
+use core::cell::Cell;
+use core::ops::{ControlFlow, Range};
+
+use super::gauss_seidel::{in_evaluation_order, write_state};
+use super::greedy::check_actions;
+use super::rows::{POLICY_ROWS_STATES, PolicyRows};
+use super::scan::{max_abs, max_abs_cells};
+use super::stop::{
+    SolveOptions, SolveReport, Stagnation, ValuesScale, certificate_factor, stop_status,
+    stop_threshold,
+};
+use crate::error::{Error, Field, check_finite, check_len};
+use crate::mdp::{
+    CsrRows, LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, SmallValues, Values,
+    padded_dot_off_self,
+};
+
+/// Evaluates a fixed deterministic policy: `V(x) = r(x,pi(x)) + gamma sum_y P(x,y) V(y)`,
+/// iterated in place from the given `values` by Gauss-Seidel: each state sees the values
+/// already updated in this sweep (no second buffer, and about half the sweeps of Jacobi on
+/// grid-worlds), the even states first, then the odd ones, so that no state waits on the one
+/// written just before it, and each state's equation solved for its own value, the self-loop
+/// `P(x, x)` included (`self_solved`: half the sweeps again where the policy runs into a
+/// wall). The stop rule is value iteration's: this operator is a `gamma`-contraction in the
+/// max norm too, with `V^pi` its fixed point.
+///
+/// One [`PolicyEvaluator::evaluate`]; a caller that evaluates the same policy again (a
+/// loose evaluation, then a tight one) keeps a [`PolicyEvaluator`] instead, which copies the
+/// policy's rows once.
+// Not inlined: its rows stay in its own frame, not in a caller's for its whole life.
+#[inline(never)]
+pub fn evaluate_policy(
+    mdp: &Mdp<'_>,
+    reward: Reward<'_>,
+    policy: &[u8],
+    values: &mut [f32],
+    options: SolveOptions,
+) -> Result<SolveReport, Error> {
+    // In place: one copy of the rows in the frame, not a second one moved out of a
+    // constructor.
+    let mut rows = PolicyRows::new();
+    PolicyEvaluator::new(mdp, reward, &mut rows).evaluate(policy, values, options)
+}
+
+/// Policy evaluation ([`evaluate_policy`]) of one MDP and reward, for one policy after
+/// another, in the caller's [`PolicyRows`]: for a padded MDP of at most 128 states it copies
+/// the rows under the policy there and evaluates the same policy again from that copy, so a
+/// second evaluation of an unchanged policy (as [`crate::Likelihood::solve_near`] runs them:
+/// a loose one, then a tight one) copies nothing, and one of a policy changed in a few states
+/// (an improvement step) recopies only their rows. Each evaluation gives the bits of
+/// [`evaluate_policy`].
+#[derive(Debug)]
+pub struct PolicyEvaluator<'m, 'r> {
+    mdp: Mdp<'m>,
+    reward: Reward<'m>,
+    pub(super) rows: &'r mut PolicyRows,
+}
+
+impl<'m, 'r> PolicyEvaluator<'m, 'r> {
+    /// An evaluator of policies of `mdp` under `reward` (checked at each evaluation), its
+    /// copies of the rows in `rows` (whatever they held is dropped).
+    pub fn new(mdp: &Mdp<'m>, reward: Reward<'m>, rows: &'r mut PolicyRows) -> Self {
+        rows.held = false;
+        PolicyEvaluator {
+            mdp: *mdp,
+            reward,
+            rows,
+        }
+    }
+
+    /// An evaluator over rows that hold a policy's rows of this same `mdp` under another
+    /// reward, equal to `reward` outside the states `reward_changed` (what
+    /// [`crate::Likelihood::solve_near_own`] knows of its `near`): the first copy recopies
+    /// only the states whose action changed, or whose reward in `reward_changed` did. Rows of
+    /// another MDP, or a range that misses a changed reward, would give wrong values, so this
+    /// is not public.
+    pub(crate) fn resume(
+        mdp: &Mdp<'m>,
+        reward: Reward<'m>,
+        rows: &'r mut PolicyRows,
+        reward_changed: Range<usize>,
+    ) -> Self {
+        rows.reward_changed = reward_changed;
+        PolicyEvaluator {
+            mdp: *mdp,
+            reward,
+            rows,
+        }
+    }
+
+    /// Evaluates `policy` in place from `values` ([`evaluate_policy`]). Checks: the reward's
+    /// length, `policy` and `values` of length `S`, the actions below `A`, `values` finite.
+    pub fn evaluate(
+        &mut self,
+        policy: &[u8],
+        values: &mut [f32],
+        options: SolveOptions,
+    ) -> Result<SolveReport, Error> {
+        let (mdp, reward) = (&self.mdp, self.reward);
+        options.check()?;
+        let (s, a_n) = (mdp.num_states(), mdp.num_actions());
+        check_len(Field::Reward, reward.values(), reward.kind().len(s, a_n))?;
+        check_len(Field::Policy, policy, s)?;
+        check_len(Field::Values, values, s)?;
+        check_finite(Field::Values, values)?;
+        check_actions(policy, a_n)?;
+        let gamma = mdp.gamma();
+        let threshold = stop_threshold(options.tolerance, gamma);
+        let reward_scale = max_abs(reward.values());
+        let r = reward.values();
+        let limits = (gamma, threshold, reward_scale, options.max_iterations);
+        let report = match (reward.kind(), mdp.transitions().layout_rows()) {
+            (RewardKind::State, LayoutRows::Padded(rows)) => {
+                let sweep = PaddedEvaluation {
+                    rows,
+                    a_n,
+                    gamma,
+                    policy,
+                };
+                let rows = self.rows_for(sweep, r, 1, &|r, _| r.first());
+                sweep.run(rows, values, r, 1, |r, _| r.first(), limits)
+            }
+            (RewardKind::StateAction, LayoutRows::Padded(rows)) => {
+                let sweep = PaddedEvaluation {
+                    rows,
+                    a_n,
+                    gamma,
+                    policy,
+                };
+                let rows = self.rows_for(sweep, r, a_n, &|r, a| r.get(a));
+                sweep.run(rows, values, r, a_n, |r, a| r.get(a), limits)
+            }
+            (_, LayoutRows::Csr(rows)) => {
+                let cells = Cell::from_mut(values).as_slice_of_cells();
+                evaluation_sweeps(cells, limits, || {
+                    csr_evaluation_sweep(rows, &reward, a_n, gamma, policy, cells)
+                })
+            }
+        };
+        Ok(report)
+    }
+
+    /// The rows of `evaluation`'s policy: those held when they are that policy's, else copied
+    /// now; `None` for an MDP of more than [`POLICY_ROWS_STATES`] states.
+    #[inline(always)]
+    fn rows_for<'v>(
+        &mut self,
+        evaluation: PaddedEvaluation<'_>,
+        rewards: &'v [f32],
+        width: usize,
+        pick: &impl Fn(&'v [f32], usize) -> Option<&'v f32>,
+    ) -> Option<&PolicyRows> {
+        let rows = &mut *self.rows;
+        let policy = evaluation.policy;
+        let len = policy.len();
+        let held = rows.policy.get(..len)?;
+        if !rows.held || !rows.reward_changed.is_empty() || held != policy {
+            // A policy changed in a few states (an improvement step) copies only their rows.
+            let mut before = [0u8; POLICY_ROWS_STATES];
+            let before = if rows.held {
+                before.get_mut(..len)?.copy_from_slice(held);
+                before.get(..len)
+            } else {
+                None
+            };
+            rows.held = false;
+            let reward_changed = core::mem::replace(&mut rows.reward_changed, 0..0);
+            if !rows.fill(evaluation, rewards, width, pick, before, reward_changed) {
+                return None;
+            }
+            rows.policy.get_mut(..len)?.copy_from_slice(policy);
+            rows.held = true;
+        }
+        Some(rows)
+    }
+}
+
+/// Policy-evaluation sweeps of `cells` until a status: `sweep` runs one and returns its
+/// change (checked inputs).
+///
+/// The precision-floor test takes `max |V|` only when a [`ValuesScale`] bound could pass it.
+#[inline(always)]
+fn evaluation_sweeps(
+    cells: &[Cell<f32>],
+    (gamma, threshold, reward_scale, max_iterations): (f32, f32, f32, u32),
+    mut sweep: impl FnMut() -> f32,
+) -> SolveReport {
+    let mut iterations = 0;
+    let mut stagnation = Stagnation::new();
+    let mut values_scale = ValuesScale::new(max_abs_cells(cells));
+    loop {
+        let residual = sweep();
+        iterations += 1;
+        let stalled = stagnation.stalled(residual);
+        values_scale.add(residual);
+        let floor = values_scale.at_floor(residual, reward_scale, stalled, || max_abs_cells(cells));
+        if let Some(status) = stop_status(residual <= threshold, floor, iterations, max_iterations)
+        {
+            return SolveReport {
+                error_bound: certificate_factor(gamma) * residual,
+                status,
+                iterations,
+                residual,
+            };
+        }
+    }
+}
+
+/// Policy evaluation over the padded layout.
+#[derive(Clone, Copy)]
+pub(super) struct PaddedEvaluation<'a> {
+    pub(super) rows: PaddedRows<'a>,
+    pub(super) a_n: usize,
+    pub(super) gamma: f32,
+    pub(super) policy: &'a [u8],
+}
+
+impl PaddedEvaluation<'_> {
+    /// Sweeps `values` until a status (`rewards` holds each state's `width` reward entries,
+    /// `pick` the policy's one), through a [`SmallValues`] copy when the MDP is small enough.
+    #[inline(always)]
+    fn run<'r>(
+        self,
+        rows: Option<&PolicyRows>,
+        values: &mut [f32],
+        rewards: &'r [f32],
+        width: usize,
+        pick: impl Fn(&'r [f32], usize) -> Option<&'r f32>,
+        limits: (f32, f32, f32, u32),
+    ) -> SolveReport {
+        if let Some(rows) = rows
+            && let Some(small) = SmallValues::load(values)
+        {
+            let cells = small.cells();
+            let report = evaluation_sweeps(cells, limits, || rows.sweep(cells, &small, self.gamma));
+            small.store(values);
+            return report;
+        }
+        if let Some(small) = SmallValues::load(values) {
+            let cells = small.cells();
+            let report = evaluation_sweeps(cells, limits, || {
+                self.sweep(cells, &small, rewards, width, &pick)
+            });
+            small.store(values);
+            report
+        } else {
+            let cells = Cell::from_mut(values).as_slice_of_cells();
+            evaluation_sweeps(cells, limits, || {
+                self.sweep(cells, cells, rewards, width, &pick)
+            })
+        }
+    }
+
+    /// One Gauss-Seidel sweep of `V(x) = r(x, pi(x)) + gamma E_{pi(x)}[V]` in
+    /// [`EVALUATION_ORDER`](super::gauss_seidel::EVALUATION_ORDER), each state's self-loop solved ([`self_solved`]); returns the
+    /// largest change. Four actions (the grid-worlds') take each state's rows as
+    /// a fixed-size array and the action as `a & 3` (the policy's actions are below 4,
+    /// checked), so that the row is picked without a bounds check and the arrays are walked
+    /// at a constant stride.
+    #[inline(always)]
+    fn sweep<'r, V: Values + ?Sized>(
+        self,
+        cells: &[Cell<f32>],
+        reads: &V,
+        rewards: &'r [f32],
+        width: usize,
+        pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
+    ) -> f32 {
+        // `width >= 1` (checked); `max(1)` here, where the chunks are made, lets the compiler
+        // drop the zero-size and division panics (also those of `zip`'s length).
+        let rewards = rewards.chunks_exact(width.max(1));
+        let sweep = PolicySweep {
+            cells,
+            reads,
+            policy: self.policy,
+            gamma: self.gamma,
+        };
+        if self.a_n == 4 {
+            let states = self.rows.next.as_chunks::<4>().0.iter();
+            let states = states.zip(self.rows.prob.as_chunks::<4>().0).zip(rewards);
+            sweep.run(states, |a| a & 3, pick)
+        } else if self.a_n > 0 {
+            // `max(1)` where the chunks are made: no zero-size or division panic path.
+            let a_n = self.a_n.max(1);
+            let states = self.rows.next.chunks_exact(a_n);
+            let states = states.zip(self.rows.prob.chunks_exact(a_n)).zip(rewards);
+            sweep.run(states, |a| a, pick)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The loop of [`PaddedEvaluation::sweep`]: the cells it writes, the values its rows read,
+/// the policy.
+struct PolicySweep<'a, V: ?Sized> {
+    cells: &'a [Cell<f32>],
+    reads: &'a V,
+    policy: &'a [u8],
+    gamma: f32,
+}
+
+impl<V: Values + ?Sized> PolicySweep<'_, V> {
+    /// Sweeps the states' rows and rewards (`N` and `P` a state's next states and
+    /// probabilities, a slice or an array of the action count; `action` maps a policy entry to
+    /// its row); returns the largest change.
+    #[inline(always)]
+    fn run<'a, 'r, N, P>(
+        self,
+        states: impl Iterator<Item = ((&'a N, &'a P), &'r [f32])> + Clone,
+        action: impl Fn(usize) -> usize,
+        pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
+    ) -> f32
+    where
+        N: AsRef<[[u16; PADDED_WIDTH]]> + ?Sized + 'a,
+        P: AsRef<[[f32; PADDED_WIDTH]]> + ?Sized + 'a,
+    {
+        let mut residual = 0.0f32;
+        let states = states.zip(self.cells.iter().zip(self.policy)).zip(0usize..);
+        in_evaluation_order(states, |((((next, prob), r), (cell, &a)), x)| {
+            let a = action(a as usize);
+            let (Some(n), Some(p), Some(&r)) =
+                (next.as_ref().get(a), prob.as_ref().get(a), pick(r, a))
+            else {
+                return ControlFlow::Break(());
+            };
+            let Some((off_self, stay)) = padded_dot_off_self(n, p, self.reads, x) else {
+                return ControlFlow::Break(());
+            };
+            write_state(
+                cell,
+                self_solved(r, self.gamma, off_self, stay),
+                &mut residual,
+            );
+            ControlFlow::Continue(())
+        });
+        residual
+    }
+}
+
+/// Policy evaluation's update of one state `x`, its self-loop solved:
+/// `V(x) = (r(x, pi(x)) + gamma sum_{y != x} P(x, y) V(y)) / (1 - gamma P(x, x))`, from the
+/// expectation over the other states (`off_self`) and the probability of staying (`stay`).
+///
+/// This is the Gauss-Seidel iteration of the linear system `(I - gamma P_pi) V = r_pi` of
+/// policy evaluation proper: each equation solved for its own unknown, the diagonal
+/// `1 - gamma P(x, x)` included, where value iteration's form
+/// `V(x) = r + gamma sum_y P(x, y) V(y)` keeps the state's own old value on its right side.
+/// A state that mostly stays (the policy's action runs into a wall, as at the top of a
+/// reward: 0.925 of staying on a grid world with slip 0.1) then moves to its value at once
+/// instead of by `gamma P(x, x)` = 0.88 of its error a sweep, which decided the sweeps left
+/// once the rest had converged: a PolicyWalk proposal on the 10x10 bench takes 16.1 sweeps
+/// instead of 32.5. The operator is still a `gamma`-contraction in the max norm (the
+/// state's map has Lipschitz constant `gamma (1 - P(x, x)) / (1 - gamma P(x, x)) <= gamma`)
+/// with the same fixed point `V^pi`, so the stop rule and its certificate hold unchanged. A
+/// state without a self-loop divides by exactly 1: its update is value iteration's to the bit.
+/// `stay` is capped at 1 (a row may sum to 1 + [`crate::mdp::PROBABILITY_SUM_TOLERANCE`]), so
+/// the divisor is at least `1 - gamma > 0`.
+#[inline(always)]
+pub(super) fn self_solved(r: f32, gamma: f32, off_self: f32, stay: f32) -> f32 {
+    divide_unless_by_one(r + gamma * off_self, stay_divisor(gamma, stay))
+}
+
+/// `numerator / divisor`, without the division when `divisor` is exactly 1 (the
+/// [`stay_divisor`] of a state without a self-loop: a grid world's interior). IEEE division by
+/// 1 is exact, so the result is the division's to the bit; what the branch saves is the
+/// divider's latency (about 10 cycles on the host, 14 on the Cortex-M4F) on the chain of
+/// Gauss-Seidel reads, where each state waits on its north neighbour's new value: the
+/// PolicyWalk bench runs about 1.05x as fast with it (README, Benchmarks).
+#[inline(always)]
+pub(super) fn divide_unless_by_one(numerator: f32, divisor: f32) -> f32 {
+    if divisor == 1.0 {
+        numerator
+    } else {
+        numerator / divisor
+    }
+}
+
+/// `1 - gamma min(stay, 1)`, the divisor of [`self_solved`]: exactly 1 without a self-loop,
+/// at least `1 - gamma > 0`; computed once a policy evaluation for each state of a small MDP
+/// ([`PolicyRows`]), the same way at each update otherwise. A division, not a multiply by a
+/// stored reciprocal: that rounds twice, and its extra half ulp cost the PolicyWalk bench 5 %
+/// more sweeps (16.9 a proposal against 16.1).
+#[inline(always)]
+pub(super) fn stay_divisor(gamma: f32, stay: f32) -> f32 {
+    let stay = if stay > 1.0 { 1.0 } else { stay };
+    1.0 - gamma * stay
+}
+
+/// [`PaddedEvaluation::sweep`] over the CSR layout.
+fn csr_evaluation_sweep(
+    rows: CsrRows<'_>,
+    reward: &Reward<'_>,
+    a_n: usize,
+    gamma: f32,
+    policy: &[u8],
+    values: &[Cell<f32>],
+) -> f32 {
+    let mut residual = 0.0f32;
+    if values.is_empty() {
+        return residual;
+    }
+    let states = policy.iter().zip(values).enumerate();
+    in_evaluation_order(states, |(x, (&a, cell))| {
+        let row = x * a_n + a as usize;
+        let (off_self, stay) = rows.expectation_off_self(row, x, values);
+        write_state(
+            cell,
+            self_solved(reward.at(x, row), gamma, off_self, stay),
+            &mut residual,
+        );
+        ControlFlow::Continue(())
+    });
+    residual
+}

@@ -1,0 +1,40 @@
+//! Value iteration, `Q*`, the greedy policy and policy evaluation (the paper's section 2).
+//!
+//! Value iteration sweeps Gauss-Seidel-style, in place: `V(x) <- max_a r(x,a) + gamma sum_y
+//! P_a(x,y) V(y)`, each state reading the values already updated in this sweep (about half
+//! the sweeps of the Jacobi form on grid worlds; the operator is a `gamma`-contraction in the
+//! max norm all the same). It stops when `max_x |V_{k+1}(x) - V_k(x)| <= eps (1 - gamma) /
+//! (2 gamma)`, which bounds the distance to `V*` by `eps / 2` in the max norm; every report
+//! carries that certificate. Every solve starts from the `values` the caller passes in, so
+//! passing the previous solution warm-starts it. The hot loops are specialised per layout of
+//! the transitions ([`crate::mdp`]) and have no panic path.
+//!
+//! One job per file: the options, the report and the stop rule (`stop`), value iteration
+//! (`value_iteration`), the `Q` backup (`backup`), the greedy policy and the checks of a
+//! policy's actions (`greedy`), policy evaluation (`evaluation`) and the rows it keeps for a
+//! small MDP (`rows`), the Bellman residual and the policy error (`residual`); the order and
+//! the writes of the Gauss-Seidel sweeps (`gauss_seidel`) and the scans of the values
+//! (`scan`) are shared by the sweeps.
+
+mod backup;
+mod evaluation;
+mod gauss_seidel;
+mod greedy;
+mod residual;
+mod rows;
+mod scan;
+mod stop;
+#[cfg(test)]
+mod tests;
+mod value_iteration;
+
+pub use backup::{q_from_values, q_from_values_near};
+pub use evaluation::{PolicyEvaluator, evaluate_policy};
+pub(crate) use greedy::check_actions;
+pub use greedy::{greedy_policy, is_greedy};
+pub use residual::{bellman_residual, policy_error};
+pub use rows::{POLICY_ROWS_STATES, PolicyRows};
+pub use scan::max_abs;
+pub use stop::{FLOOR_ULPS, SolveOptions, SolveReport, SolveStatus, Sweep, stop_threshold};
+pub(crate) use stop::{Stagnation, at_precision_floor, certificate_factor, stop_status};
+pub use value_iteration::{ValueIteration, value_iteration};

@@ -1,0 +1,381 @@
+//! Value iteration: a steppable [`ValueIteration`] and its Gauss-Seidel Bellman sweeps, one
+//! per layout of the transitions.
+
+use core::cell::Cell;
+use core::ops::ControlFlow;
+
+use super::backup::backup_q;
+use super::gauss_seidel::{in_evaluation_order, write_state};
+use super::scan::{at, max_abs, max_abs_cells};
+use super::stop::{
+    SolveOptions, SolveReport, SolveStatus, Stagnation, Sweep, ValuesScale, certificate_factor,
+    stop_status, stop_threshold,
+};
+use crate::error::{Error, Field, check_finite, check_len};
+use crate::mdp::{
+    LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues, StateCells,
+    Values, padded_dot, padded_dot_gathered, padded_gather,
+};
+use crate::observe::Observer;
+
+/// Value iteration as a steppable state over borrowed buffers.
+#[derive(Debug)]
+pub struct ValueIteration<'m, 'b> {
+    mdp: Mdp<'m>,
+    reward: Reward<'m>,
+    values: &'b mut [f32],
+    q: &'b mut [f32],
+    options: SolveOptions,
+    threshold: f32,
+    iterations: u32,
+    residual: f32,
+    stagnation: Stagnation,
+    stalled: bool,
+    reward_scale: f32,
+    /// `max |V|`, or a bound of it while the precision floor is out of reach.
+    values_scale: ValuesScale,
+    /// Whether the last sweep's residual is at the precision floor.
+    floor: bool,
+    /// The values of a small padded MDP during the sweeps ([`SmallValues`]), written back
+    /// into `values` when the iteration ends (it holds `values` until then).
+    small: Option<SmallValues>,
+}
+
+impl Drop for ValueIteration<'_, '_> {
+    fn drop(&mut self) {
+        if let Some(small) = &self.small {
+            small.store(self.values);
+        }
+    }
+}
+
+impl<'m, 'b> ValueIteration<'m, 'b> {
+    /// Checks the buffers: `values` of length `S`, `q` of length `S * A`; `values` (the warm
+    /// start) must be finite.
+    pub fn new_checked(
+        mdp: &Mdp<'m>,
+        reward: Reward<'m>,
+        values: &'b mut [f32],
+        q: &'b mut [f32],
+        options: SolveOptions,
+    ) -> Result<Self, Error> {
+        options.check()?;
+        let (s, a) = (mdp.num_states(), mdp.num_actions());
+        check_len(Field::Reward, reward.values(), reward.kind().len(s, a))?;
+        check_len(Field::Values, values, s)?;
+        check_len(Field::Q, q, s * a)?;
+        check_finite(Field::Values, values)?;
+        let values_scale = ValuesScale::new(max_abs(values));
+        let small = match mdp.transitions().layout_rows() {
+            LayoutRows::Padded(_) => SmallValues::load(values),
+            LayoutRows::Csr(_) => None,
+        };
+        Ok(ValueIteration {
+            mdp: *mdp,
+            reward,
+            values,
+            q,
+            options,
+            threshold: stop_threshold(options.tolerance, mdp.gamma()),
+            iterations: 0,
+            residual: f32::INFINITY,
+            stagnation: Stagnation::new(),
+            stalled: false,
+            reward_scale: max_abs(reward.values()),
+            values_scale,
+            floor: false,
+            small,
+        })
+    }
+
+    /// One Bellman sweep of the values; returns its residual. (`Q` is filled by
+    /// [`run`](Self::run), from the final values.)
+    pub fn step(&mut self) -> f32 {
+        self.residual = bellman_sweep(&self.mdp, &self.reward, self.values, self.small.as_ref());
+        self.iterations += 1;
+        self.stalled = self.stagnation.stalled(self.residual);
+        self.values_scale.add(self.residual);
+        let small = self.small.as_ref();
+        let values = &*self.values;
+        self.floor =
+            self.values_scale
+                .at_floor(
+                    self.residual,
+                    self.reward_scale,
+                    self.stalled,
+                    || match small {
+                        Some(small) => max_abs_cells(small.cells()),
+                        None => max_abs(values),
+                    },
+                );
+        self.residual
+    }
+
+    /// The status the current iterate has.
+    pub fn status(&self) -> Option<SolveStatus> {
+        stop_status(
+            self.residual <= self.threshold,
+            self.floor,
+            self.iterations,
+            self.options.max_iterations,
+        )
+    }
+
+    /// Sweeps until a status is reached, showing every sweep to `observer`; the values end up
+    /// in the caller's `values` buffer and `Q` in `q`.
+    pub fn run(mut self, observer: &mut impl Observer<Sweep>) -> SolveReport {
+        let status = loop {
+            let residual = self.step();
+            observer.observe(&Sweep {
+                iteration: self.iterations,
+                residual,
+            });
+            if let Some(status) = self.status() {
+                break status;
+            }
+        };
+        if let Some(small) = self.small.take() {
+            small.store(self.values);
+        }
+        backup_q(&self.mdp, &self.reward, self.values, self.q);
+        SolveReport {
+            status,
+            iterations: self.iterations,
+            residual: self.residual,
+            error_bound: certificate_factor(self.mdp.gamma()) * self.residual,
+        }
+    }
+}
+
+/// Solves for `V*` and `Q*` by value iteration (Gauss-Seidel sweeps in place),
+/// warm-started from `values`.
+///
+/// `values` (length `S`) holds the start on entry and `V*` on return, `q` (length `S * A`)
+/// receives `Q*`.
+pub fn value_iteration(
+    mdp: &Mdp<'_>,
+    reward: Reward<'_>,
+    values: &mut [f32],
+    q: &mut [f32],
+    options: SolveOptions,
+) -> Result<SolveReport, Error> {
+    Ok(ValueIteration::new_checked(mdp, reward, values, q, options)?.run(&mut ()))
+}
+
+/// One sweep: `v_next(x) = max_a r(x,a) + gamma sum_y P_a(x,y) v(y)`; returns
+/// `max |v_next - v|`. `Q` is not stored here (that would double the memory traffic of every
+/// sweep); [`ValueIteration::run`] backs it up once from the final values.
+fn bellman_sweep(
+    mdp: &Mdp<'_>,
+    reward: &Reward<'_>,
+    v: &mut [f32],
+    small: Option<&SmallValues>,
+) -> f32 {
+    let r = reward.values();
+    let gamma = mdp.gamma();
+    let a_n = mdp.num_actions();
+    let kind = reward.kind();
+    match mdp.transitions().layout_rows() {
+        LayoutRows::Padded(rows) => match small {
+            Some(small) => padded_bellman_sweep(rows, a_n, kind, r, gamma, small, small),
+            None => {
+                let cells = Cell::from_mut(v).as_slice_of_cells();
+                padded_bellman_sweep(rows, a_n, kind, r, gamma, cells, cells)
+            }
+        },
+        // `max_a (r(x) + gamma E_a)` is `r(x) + gamma max_a E_a` exactly (rounding is
+        // monotone), with one multiply-add per state instead of per row.
+        LayoutRows::Csr(rows) => match kind {
+            RewardKind::State => {
+                sweep_with(rows, mdp, v, |_, e| e, |x, best| at(r, x) + gamma * best)
+            }
+            RewardKind::StateAction => sweep_with(
+                rows,
+                mdp,
+                v,
+                |row, e| at(r, row) + gamma * e,
+                |_, best| best,
+            ),
+        },
+    }
+}
+
+/// [`bellman_sweep`] for the padded layout: the rows taken state by state (`A` rows of
+/// [`PADDED_WIDTH`] pairs each) together with the state's reward
+/// entries, and the values cell by cell, so that the loop indexes nothing but the next
+/// states (read from `reads`: the same cells, or a [`SmallValues`] holding them). Four
+/// actions (the grid-worlds') take each state's rows and rewards as fixed-size arrays, so the
+/// loop over them unrolls and reads each reward without a bounds check.
+#[inline(always)]
+fn padded_bellman_sweep<C, V>(
+    rows: PaddedRows<'_>,
+    a_n: usize,
+    kind: RewardKind,
+    r: &[f32],
+    gamma: f32,
+    cells: &C,
+    reads: &V,
+) -> f32
+where
+    C: StateCells + ?Sized,
+    V: Values + ?Sized,
+{
+    if a_n == 0 {
+        return 0.0;
+    }
+    // A state reward `r(x)`: `r(x) + gamma max_a E_a`, as in [`bellman_sweep`].
+    let by_state = |r: &f32, best: f32| *r + gamma * best;
+    let expectation = |_: &f32, _: usize, e: f32| e;
+    if a_n == 4 {
+        let states = rows.next.as_chunks::<4>().0.iter();
+        let states = states.zip(rows.prob.as_chunks::<4>().0);
+        let by_action = |r: &[f32; 4], a: usize, e| r.get(a).copied().unwrap_or(0.0) + gamma * e;
+        let by_row = |_: &[f32; 4], best| best;
+        match (kind, rows.shared_next) {
+            (RewardKind::State, false) => padded_states_sweep::<false, _, _, _, _, _>(
+                states.zip(r),
+                cells,
+                reads,
+                expectation,
+                by_state,
+            ),
+            (RewardKind::State, true) => padded_states_sweep::<true, _, _, _, _, _>(
+                states.zip(r),
+                cells,
+                reads,
+                expectation,
+                by_state,
+            ),
+            (RewardKind::StateAction, false) => padded_states_sweep::<false, _, _, _, _, _>(
+                states.zip(r.as_chunks::<4>().0),
+                cells,
+                reads,
+                by_action,
+                by_row,
+            ),
+            (RewardKind::StateAction, true) => padded_states_sweep::<true, _, _, _, _, _>(
+                states.zip(r.as_chunks::<4>().0),
+                cells,
+                reads,
+                by_action,
+                by_row,
+            ),
+        }
+    } else {
+        // `a_n >= 1` here; `max(1)` lets the compiler drop the zero-size and division panics.
+        let a_n = a_n.max(1);
+        let states = rows.next.chunks_exact(a_n);
+        let states = states.zip(rows.prob.chunks_exact(a_n));
+        match kind {
+            RewardKind::State => padded_states_sweep::<false, _, _, _, _, _>(
+                states.zip(r),
+                cells,
+                reads,
+                expectation,
+                by_state,
+            ),
+            RewardKind::StateAction => padded_states_sweep::<false, _, _, _, _, _>(
+                states.zip(r.chunks_exact(a_n)),
+                cells,
+                reads,
+                |r: &[f32], a, e| r.get(a).copied().unwrap_or(0.0) + gamma * e,
+                |_, best| best,
+            ),
+        }
+    }
+}
+
+/// The sweep of [`padded_bellman_sweep`] over the states' rows and rewards (`N` and `P` a
+/// state's next states and probabilities: a slice, or an array of the action count; `R` its
+/// reward entries): `state_value(r_x, max_a row_value(r_x, a, E_a))` for each state, in
+/// [`EVALUATION_ORDER`](super::gauss_seidel::EVALUATION_ORDER).
+///
+/// `SHARED`: the rows of each state list the same next states
+/// ([`Transitions::shares_next_states`](crate::mdp::Transitions::shares_next_states)), so the
+/// state's [`PADDED_WIDTH`] next values are read once, from its first row, and every row's
+/// `E_a` is taken from them: a quarter of the reads and their range checks with four
+/// actions, and the same products added in the same order, so the same bits.
+#[inline(always)]
+pub(super) fn padded_states_sweep<'a, const SHARED: bool, C, V, N, P, R>(
+    states: impl Iterator<Item = ((&'a N, &'a P), &'a R)> + Clone,
+    cells: &C,
+    reads: &V,
+    row_value: impl Fn(&R, usize, f32) -> f32,
+    state_value: impl Fn(&R, f32) -> f32,
+) -> f32
+where
+    C: StateCells + ?Sized,
+    V: Values + ?Sized,
+    N: AsRef<[[u16; PADDED_WIDTH]]> + ?Sized + 'a,
+    P: AsRef<[[f32; PADDED_WIDTH]]> + ?Sized + 'a,
+    R: ?Sized + 'a,
+{
+    let mut residual = 0.0f32;
+    in_evaluation_order(states.enumerate(), |(x, ((next, prob), r))| {
+        let Some(cell) = cells.state_cell(x) else {
+            return ControlFlow::Break(());
+        };
+        let mut best = f32::NEG_INFINITY;
+        if SHARED {
+            let Some(values) = next.as_ref().first().and_then(|n| padded_gather(n, reads)) else {
+                return ControlFlow::Break(());
+            };
+            for (a, p) in prob.as_ref().iter().enumerate() {
+                let q = row_value(r, a, padded_dot_gathered(p, &values));
+                if q > best {
+                    best = q;
+                }
+            }
+        } else {
+            for (a, (n, p)) in next.as_ref().iter().zip(prob.as_ref()).enumerate() {
+                let Some(expected) = padded_dot(n, p, reads) else {
+                    return ControlFlow::Break(());
+                };
+                let q = row_value(r, a, expected);
+                // A comparison, not `f32::max`: on the Cortex-M4F that is a call.
+                if q > best {
+                    best = q;
+                }
+            }
+        }
+        let value = state_value(r, best);
+        write_state(cell, value, &mut residual);
+        ControlFlow::Continue(())
+    });
+    residual
+}
+
+/// One Gauss-Seidel sweep in place: for each state, in [`EVALUATION_ORDER`](super::gauss_seidel::EVALUATION_ORDER), the largest
+/// `row_value(row, E_row[v])` over its rows, then `state_value(x, that)`, written at once so
+/// that the next states' rows read it; returns the largest change. (The Gauss-Seidel operator is a `gamma`-contraction
+/// in the max norm too, so the stop rule and its certificate hold; on grid worlds it takes
+/// about half the sweeps of Jacobi's.)
+#[inline(always)]
+fn sweep_with<R: Rows>(
+    rows: R,
+    mdp: &Mdp<'_>,
+    v: &mut [f32],
+    row_value: impl Fn(usize, f32) -> f32,
+    state_value: impl Fn(usize, f32) -> f32,
+) -> f32 {
+    let a_n = mdp.num_actions();
+    let mut residual = 0.0f32;
+    if v.is_empty() {
+        return residual;
+    }
+    let v = Cell::from_mut(v).as_slice_of_cells();
+    in_evaluation_order(v.iter().enumerate(), |(x, cell)| {
+        let mut best = f32::NEG_INFINITY;
+        for row in x * a_n..(x + 1) * a_n {
+            let q = row_value(row, rows.expectation(row, v));
+            // A comparison, not `f32::max`: on the Cortex-M4F that is a call.
+            if q > best {
+                best = q;
+            }
+        }
+        let value = state_value(x, best);
+        write_state(cell, value, &mut residual);
+        ControlFlow::Continue(())
+    });
+    residual
+}
