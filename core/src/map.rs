@@ -519,8 +519,6 @@ where
     fn accept(&mut self, ll: f32, objective: f32) -> Result<MapStatus, Error> {
         let likelihood = self.posterior.likelihood();
         let prior = self.posterior.prior();
-        let p = self.theta.len();
-        let memory = self.options.memory as usize;
         core::mem::swap(&mut self.current, &mut self.spare);
         self.swapped = !self.swapped;
         // s = theta' - theta (kept in `trial`), theta = theta'.
@@ -529,19 +527,7 @@ where
             *x = *t;
             *t = s;
         }
-        // y = g_old - g_new: start with g_old in the next pair slot.
-        let slot = if memory > 0 {
-            (self.newest + 1) % memory
-        } else {
-            0
-        };
-        if let Some(y) = self
-            .pairs
-            .get_mut((memory + slot) * p..(memory + slot + 1) * p)
-        {
-            // Both of length `P`: a copy without a length assertion.
-            crate::error::copy_checked(y, self.grad);
-        }
+        let slot = self.start_pair();
         let s_dot_old = dot(self.trial, self.grad);
         self.cost += likelihood.gradient(
             self.theta,
@@ -557,6 +543,45 @@ where
         let s_dot_s = dot(self.trial, self.trial);
         // s.y with y = g_old - g_new: positive where F curves down along the step.
         let s_dot_y = s_dot_old - dot(self.trial, self.grad);
+        self.finish_pair(slot, s_dot_s, s_dot_y);
+        // The spectral step for the next gradient direction.
+        let (lo, hi) = self.alpha_range;
+        self.alpha = if s_dot_y > 0.0 && s_dot_s > 0.0 {
+            // Not `f32::clamp`: its `lo <= hi` assertion is a panic path.
+            crate::math::clamp(s_dot_s / s_dot_y, lo, hi)
+        } else {
+            hi
+        };
+        self.status = self.status_after_step(gain, objective);
+        Ok(self.status)
+    }
+
+    /// Starts the L-BFGS pair of an accepted step in the slot after the newest and returns
+    /// that slot: its `y = g_old - g_new` begins as `g_old`, the gradient before the step.
+    fn start_pair(&mut self) -> usize {
+        let p = self.theta.len();
+        let memory = self.options.memory as usize;
+        let slot = if memory > 0 {
+            (self.newest + 1) % memory
+        } else {
+            0
+        };
+        if let Some(y) = self
+            .pairs
+            .get_mut((memory + slot) * p..(memory + slot + 1) * p)
+        {
+            // Both of length `P`: a copy without a length assertion.
+            crate::error::copy_checked(y, self.grad);
+        }
+        slot
+    }
+
+    /// Completes the pair of `slot` once the gradient at the new point is known: `y = g_old -
+    /// g_new`, and, when the step's curvature `s.y > 1e-8 s.s` keeps the pair, `s` (in
+    /// `trial`) with `rho = 1 / s.y`.
+    fn finish_pair(&mut self, slot: usize, s_dot_s: f32, s_dot_y: f32) {
+        let p = self.theta.len();
+        let memory = self.options.memory as usize;
         if let Some(y) = self
             .pairs
             .get_mut((memory + slot) * p..(memory + slot + 1) * p)
@@ -582,15 +607,14 @@ where
             // longer has its own `y`, so it is forgotten.
             self.stored = memory - 1;
         }
-        // The spectral step for the next gradient direction.
-        let (lo, hi) = self.alpha_range;
-        self.alpha = if s_dot_y > 0.0 && s_dot_s > 0.0 {
-            // Not `f32::clamp`: its `lo <= hi` assertion is a panic path.
-            crate::math::clamp(s_dot_s / s_dot_y, lo, hi)
-        } else {
-            hi
-        };
+    }
+
+    /// The status after an accepted step that gained `gain` and reached `objective`, by the
+    /// stop rules (stationary, policy stable, stalled, iteration limit); moves the windows of
+    /// the policy-stable and the stalled rules on.
+    fn status_after_step(&mut self, gain: f32, objective: f32) -> MapStatus {
         // The policy-stable rule.
+        let likelihood = self.posterior.likelihood();
         let policy = policy_hash(likelihood.greedy_policy(self.current));
         if policy == self.policy && gain.is_finite() {
             self.stable += 1;
@@ -610,7 +634,7 @@ where
             && self.window >= 2 * self.options.stable_steps
             && objective - self.window_start
                 <= 0.1 * self.options.loglik_tolerance * (1.0 + objective.abs());
-        self.status = if self.stationary() {
+        let status = if self.stationary() {
             MapStatus::Converged
         } else if settled {
             MapStatus::PolicyStable
@@ -630,7 +654,7 @@ where
             self.window_start = objective;
             self.window = 0;
         }
-        Ok(self.status)
+        status
     }
 
     /// Steps until the status is no longer [`MapStatus::Running`], showing each step to

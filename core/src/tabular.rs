@@ -250,14 +250,8 @@ impl<M: RewardModel> TabularLikelihood<'_, M> {
             ..Cost::ZERO
         };
         // Modified policy iteration: the policy is first made greedy for the new reward under
-        // the old values (one backup); while it keeps changing, each evaluation stops at a
-        // loose tolerance (the values only have to be good enough to improve on); once it is
-        // greedy after a loose evaluation, the last evaluation runs to the full tolerance and
-        // the policy is checked once more.
-        let loose = SolveOptions {
-            tolerance: options.tolerance * LOOSE_EVALUATION,
-            ..options
-        };
+        // the old values (one backup), then evaluated and improved
+        // (`policy_iteration_rounds`).
         // The states whose reward changed from `near`'s (all when `near` is not own).
         let reward_changed = if own {
             // `near.q` is the backup of `near.values` (copied into `ws.values`) under
@@ -268,12 +262,10 @@ impl<M: RewardModel> TabularLikelihood<'_, M> {
             solve::q_from_values(&mdp, reward, ws.values, ws.q)?;
             0..self.mdp.num_states()
         };
-        let mut improved = !solve::is_greedy(ws.q, a_n, ws.policy);
+        let improved = !solve::is_greedy(ws.q, a_n, ws.policy);
         if improved {
             solve::greedy_policy(ws.q, a_n, ws.policy)?;
         }
-        let mut greedy = false;
-        let mut tight = false;
         // The tight evaluation reuses the loose one's copy of the policy's rows: in the rows
         // lent to `ws`, which then keep them for the next solve near this one, else in a
         // local copy. An own `near`'s rows are of this MDP, so they are copied and only the
@@ -290,28 +282,15 @@ impl<M: RewardModel> TabularLikelihood<'_, M> {
                 solve::PolicyEvaluator::new(&mdp, reward, &mut local_rows)
             }
         };
-        for _ in 0..POLICY_ITERATION_ROUNDS {
-            let round = if tight { options } else { loose };
-            let evaluation = evaluator.evaluate(ws.policy, ws.values, round)?;
-            cost.policy_evaluations += 1;
-            cost.evaluation_sweeps += evaluation.iterations as u64;
-            if tight {
-                cost.iteration_limits += limit(&evaluation);
-            }
-            solve::q_from_values(&mdp, reward, ws.values, ws.q)?;
-            if solve::is_greedy(ws.q, a_n, ws.policy) {
-                if tight {
-                    greedy = true;
-                    break;
-                }
-                tight = true;
-            } else {
-                tight = false;
-                improved = true;
-                solve::greedy_policy(ws.q, a_n, ws.policy)?;
-            }
-        }
-        cost.policy_improvements += u32::from(improved);
+        let (greedy, improved_in_rounds) = self.policy_iteration_rounds(
+            &mut evaluator,
+            reward,
+            ws.policy,
+            ws.values,
+            ws.q,
+            &mut cost,
+        )?;
+        cost.policy_improvements += u32::from(improved || improved_in_rounds);
         if !greedy {
             let report = solve::value_iteration(&mdp, reward, ws.values, ws.q, options)?;
             cost.value_iterations += 1;
@@ -321,6 +300,53 @@ impl<M: RewardModel> TabularLikelihood<'_, M> {
         // Ties to the lowest action index, as everywhere.
         solve::greedy_policy(ws.q, a_n, ws.policy)?;
         Ok(cost)
+    }
+
+    /// The rounds of modified policy iteration after the first improvement: while the policy
+    /// keeps changing, each evaluation stops at a loose tolerance (the values only have to be
+    /// good enough to improve on); once it is greedy after a loose evaluation, the last
+    /// evaluation runs to the full tolerance and the policy is checked once more. `q` ends as
+    /// the backup of the last values. Returns whether the policy was greedy after that tight
+    /// evaluation (else value iteration has to finish) and whether a round improved it.
+    fn policy_iteration_rounds(
+        &self,
+        evaluator: &mut solve::PolicyEvaluator<'_, '_>,
+        reward: Reward<'_>,
+        policy: &mut [u8],
+        values: &mut [f32],
+        q: &mut [f32],
+        cost: &mut Cost,
+    ) -> Result<(bool, bool), Error> {
+        let options = self.solve_options;
+        let a_n = self.mdp.num_actions();
+        let mdp = self.mdp;
+        let loose = SolveOptions {
+            tolerance: options.tolerance * LOOSE_EVALUATION,
+            ..options
+        };
+        let mut improved = false;
+        let mut tight = false;
+        for _ in 0..POLICY_ITERATION_ROUNDS {
+            let round = if tight { options } else { loose };
+            let evaluation = evaluator.evaluate(policy, values, round)?;
+            cost.policy_evaluations += 1;
+            cost.evaluation_sweeps += evaluation.iterations as u64;
+            if tight {
+                cost.iteration_limits += limit(&evaluation);
+            }
+            solve::q_from_values(&mdp, reward, values, q)?;
+            if solve::is_greedy(q, a_n, policy) {
+                if tight {
+                    return Ok((true, improved));
+                }
+                tight = true;
+            } else {
+                tight = false;
+                improved = true;
+                solve::greedy_policy(q, a_n, policy)?;
+            }
+        }
+        Ok((false, improved))
     }
 }
 
