@@ -48,7 +48,8 @@
 //!
 //! Memory is the caller's: a [`WorkspaceMut`] over slices (sized by
 //! [`WorkspaceMut::f32_len`]) or an owned [`Workspace`] whose `const fn new()` fits a
-//! `static`. Randomness is the caller's too ([`random`], any `rand_core::Rng`), so one seed
+//! `static`; for a whole learner, a [`LearnerStorage`] ([`storage`]) declared from a
+//! [`sizing::LoopSizing`] lends every buffer in one call. Randomness is the caller's too ([`random`], any `rand_core::Rng`), so one seed
 //! gives the same queries on every platform. Every `exp` and `ln` goes through [`math`]
 //! (`libm`, or `micromath` under `fast-math`).
 //!
@@ -105,6 +106,7 @@ pub mod random;
 pub mod sampler;
 pub mod sizing;
 pub mod solve;
+pub mod storage;
 pub mod summary;
 pub mod tabular;
 pub mod workspace;
@@ -119,5 +121,6 @@ pub use model::{GaussianBumps, Linear, Quadratic, RewardModel, Tabular};
 pub use observe::Observer;
 pub use prior::{BoxPrior, GaussianPrior, GmrfPrior, Neighbours, PerParameter, Prior};
 pub use solve::{SolveOptions, SolveReport, SolveStatus};
+pub use storage::LearnerStorage;
 pub use tabular::{Evaluation, TabularLikelihood};
 pub use workspace::{Workspace, WorkspaceMut};

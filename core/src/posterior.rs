@@ -51,6 +51,25 @@ pub enum Inference {
 }
 
 impl Inference {
+    /// Algorithm 2 as the host's `--method local` and the firmware example run it:
+    /// [`MapOptions::DEFAULT`], [`LocalOptions::DEFAULT`], `samples` samples.
+    pub const fn local(samples: u32) -> Self {
+        Inference::Local {
+            map: MapOptions::DEFAULT,
+            local: LocalOptions::DEFAULT,
+            samples,
+        }
+    }
+
+    /// Algorithm 1 as the host's `--method mcmc` runs it: [`WalkOptions::DEFAULT`], `samples`
+    /// samples.
+    pub const fn policy_walk(samples: u32) -> Self {
+        Inference::PolicyWalk {
+            walk: WalkOptions::DEFAULT,
+            samples,
+        }
+    }
+
     /// The number of samples `N`.
     pub fn samples(&self) -> u32 {
         match *self {
@@ -74,6 +93,30 @@ pub enum Sampling {
 /// The caller's memory of the posterior step. Lengths: `theta`, `grad`, `trial`,
 /// `proposal_theta`: `P`; `map_policy`: empty, or `S`; `thetas`: empty, or `N P`;
 /// `log_weights`: empty, or `N`; `value_losses`: empty, or `N S` (with `map_policy`).
+///
+/// An owned [`LearnerStorage`](crate::storage::LearnerStorage) lends all of it for the
+/// tabular likelihood's workspaces. Over other memory (`Vec`s on a host, another
+/// likelihood's solutions), build it with [`new`](Self::new), which takes what both
+/// algorithms use, and add the rest with the `with_` methods:
+///
+/// ```
+/// use active_irl_core::posterior::PosteriorBuffers;
+/// use active_irl_core::summary::PosteriorSummary;
+///
+/// // A likelihood whose solution is its own type (here a stand-in), 3 parameters, 4 states.
+/// #[derive(Default)]
+/// struct Solution;
+/// let (mut theta, mut proposal_theta) = ([0.5f32; 3], [0f32; 3]);
+/// let mut summary = [0f32; PosteriorSummary::required_len(4, 2, 10, 0)];
+/// let summary = PosteriorSummary::new_checked(4, 2, 10, 0, &mut summary)?;
+/// // Enough for PolicyWalk (Algorithm 1); Algorithm 2 needs `with_map` too.
+/// let (mut grad, mut trial) = ([0f32; 3], [0f32; 3]);
+/// let mut pairs = [0f32; active_irl_core::map::pairs_len(3, 8)];
+/// let buffers = PosteriorBuffers::new(Solution, Solution, &mut theta, &mut proposal_theta, summary)
+///     .with_map(&mut grad, &mut trial, &mut pairs);
+/// assert_eq!(buffers.theta, &[0.5; 3]);
+/// # Ok::<(), active_irl_core::Error>(())
+/// ```
 #[derive(Debug)]
 pub struct PosteriorBuffers<'b, W> {
     /// The main solution (the MAP's; the chain's first), and the warm start of every solve.
@@ -104,6 +147,74 @@ pub struct PosteriorBuffers<'b, W> {
     /// Each sample's value loss of the MAP's greedy policy (`map_policy`, which must then be
     /// given): row-major `N x S`, see [`SampleSink::with_value_losses`] (empty: not kept).
     pub value_losses: &'b mut [f32],
+}
+
+impl<'b, W> PosteriorBuffers<'b, W> {
+    /// The buffers that both algorithms use: the two solutions, `theta` (the start) and the
+    /// chain's `proposal_theta` (`P` each), and the summary. Nothing else is kept: the MAP's
+    /// buffers, the MAP policy and the sample buffers are empty until given.
+    pub fn new(
+        solution: W,
+        proposal: W,
+        theta: &'b mut [f32],
+        proposal_theta: &'b mut [f32],
+        summary: PosteriorSummary<'b>,
+    ) -> Self {
+        PosteriorBuffers {
+            solution,
+            proposal,
+            theta,
+            grad: &mut [],
+            trial: &mut [],
+            map_pairs: &mut [],
+            proposal_theta,
+            map_policy: &mut [],
+            summary,
+            thetas: &mut [],
+            log_weights: &mut [],
+            value_losses: &mut [],
+        }
+    }
+
+    /// The MAP's memory (Algorithm 2): the gradient and the trial point (`P` each) and the
+    /// L-BFGS pairs ([`crate::map::pairs_len`]).
+    pub fn with_map(
+        mut self,
+        grad: &'b mut [f32],
+        trial: &'b mut [f32],
+        map_pairs: &'b mut [f32],
+    ) -> Self {
+        self.grad = grad;
+        self.trial = trial;
+        self.map_pairs = map_pairs;
+        self
+    }
+
+    /// Keeps the greedy policy of the MAP's solution (`S`): the learner's policy, and what
+    /// the value losses are measured against.
+    pub fn with_map_policy(mut self, map_policy: &'b mut [u8]) -> Self {
+        self.map_policy = map_policy;
+        self
+    }
+
+    /// Keeps each sample's parameters (`N P`, row-major).
+    pub fn with_thetas(mut self, thetas: &'b mut [f32]) -> Self {
+        self.thetas = thetas;
+        self
+    }
+
+    /// Keeps each sample's unnormalised log weight (`N`).
+    pub fn with_log_weights(mut self, log_weights: &'b mut [f32]) -> Self {
+        self.log_weights = log_weights;
+        self
+    }
+
+    /// Keeps each sample's value losses of the MAP policy (`N S`, row-major; needs
+    /// [`with_map_policy`](Self::with_map_policy)).
+    pub fn with_value_losses(mut self, value_losses: &'b mut [f32]) -> Self {
+        self.value_losses = value_losses;
+        self
+    }
 }
 
 /// Sees the iterates of the posterior step: the MAP's steps, the chain's steps. Both hooks
@@ -226,6 +337,47 @@ where
     };
     let likelihood = posterior.likelihood();
     let b = buffers;
+    let mut estimate = estimate_map(posterior, map, b, observer)?;
+    let mut sink = SampleSink::new(&mut b.summary)
+        .with_thetas(b.thetas)
+        .with_log_weights(b.log_weights)
+        .with_value_losses(b.value_losses, b.map_policy);
+    match sampling {
+        Sampling::MapOnly => {
+            sink.record(likelihood, &b.solution, b.theta, 0.0)?;
+        }
+        Sampling::Full => {
+            let mut sampler = LocalSampler::new_checked(
+                posterior,
+                b.theta,
+                local,
+                &b.solution,
+                &mut b.proposal,
+                b.trial,
+            )?;
+            let report = sampler.run(rng, samples, &mut sink)?;
+            estimate.cost += report.cost;
+            estimate.local = Some(report);
+        }
+    }
+    Ok(estimate)
+}
+
+/// Algorithm 2's MAP: checks the buffers and clears the summary, runs the gradient ascent
+/// from `theta` (left at the MAP, its solution in `solution`), keeps the MAP's greedy policy
+/// when `map_policy` is given, and returns the estimate so far (no sampler counts).
+fn estimate_map<L, P, W, O>(
+    posterior: LogPosterior<'_, L, P>,
+    map: MapOptions,
+    b: &mut PosteriorBuffers<'_, W>,
+    observer: &mut O,
+) -> Result<Estimate, Error>
+where
+    L: LikelihoodGradient<W>,
+    P: Prior,
+    O: StepObserver + ?Sized,
+{
+    let likelihood = posterior.likelihood();
     prepare(likelihood, b, true)?;
     let (log_likelihood, map_status, map_iterations, map_cost, swapped) = {
         let mut state = MapState::new_checked(
@@ -262,37 +414,14 @@ where
         // assertion.
         crate::error::copy_checked(b.map_policy, greedy);
     }
-    let mut sink = SampleSink::new(&mut b.summary)
-        .with_thetas(b.thetas)
-        .with_log_weights(b.log_weights)
-        .with_value_losses(b.value_losses, b.map_policy);
-    let mut estimate = Estimate {
+    Ok(Estimate {
         log_likelihood,
         map_status: Some(map_status),
         map_iterations,
         walk: None,
         local: None,
         cost: map_cost,
-    };
-    match sampling {
-        Sampling::MapOnly => {
-            sink.record(likelihood, &b.solution, b.theta, 0.0)?;
-        }
-        Sampling::Full => {
-            let mut sampler = LocalSampler::new_checked(
-                posterior,
-                b.theta,
-                local,
-                &b.solution,
-                &mut b.proposal,
-                b.trial,
-            )?;
-            let report = sampler.run(rng, samples, &mut sink)?;
-            estimate.cost += report.cost;
-            estimate.local = Some(report);
-        }
-    }
-    Ok(estimate)
+    })
 }
 
 /// Algorithm 1's posterior step, which needs no gradient: clears the summary, runs the

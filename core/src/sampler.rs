@@ -197,6 +197,23 @@ pub struct WalkOptions {
     pub thinning: u32,
 }
 
+impl WalkOptions {
+    /// The defaults of the host's `--method mcmc` and of the firmware example: a step of a
+    /// twentieth of each side of the prior's box ([`WalkStep::BoxFraction`]; on the unit box,
+    /// the CLI's default `--delta` of 0.05), 500 burn-in steps, a sample every 5 steps.
+    pub const DEFAULT: WalkOptions = WalkOptions {
+        step: WalkStep::BoxFraction(1.0 / 20.0),
+        burn_in: 500,
+        thinning: 5,
+    };
+}
+
+impl Default for WalkOptions {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
 /// What an observer of [`PolicyWalk`] sees after each step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -472,6 +489,23 @@ pub struct LocalOptions {
     pub proposal: LocalProposal,
     /// Off-box points.
     pub off_box: OffBox,
+}
+
+impl LocalOptions {
+    /// The firmware example's settings and the host CLI's proposal: uniform in a ball of
+    /// radius 0.1, off-box points clamped into the box. (The CLI's default radius grows with
+    /// the box and the dimension, `0.1 x widest side x sqrt(P)`; set `radius` for that.)
+    pub const DEFAULT: LocalOptions = LocalOptions {
+        radius: 0.1,
+        proposal: LocalProposal::UniformBall,
+        off_box: OffBox::Clamp,
+    };
+}
+
+impl Default for LocalOptions {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
 }
 
 /// Counts of a local-sampler run.
