@@ -11,15 +11,13 @@
 
 use core::sync::atomic::{AtomicU32, Ordering};
 
-use active_irl_core::active::{ActiveBuffers, ActiveLearner, DemoStore};
-use active_irl_core::posterior::{Inference, PosteriorBuffers};
+use active_irl_core::active::ActiveLearner;
+use active_irl_core::posterior::Inference;
 use active_irl_core::query::Entropy;
-use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox};
 use active_irl_core::sizing::LoopSizing;
-use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::{
-    BoxPrior, Error, MapOptions, Mdp, Pair, Prior, RewardKind, Tabular, TabularLikelihood,
-    Transitions, Workspace,
+    BoxPrior, Error, LearnerStorage, Mdp, Pair, Prior, RewardKind, Tabular, TabularLikelihood,
+    Transitions,
 };
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::{entry, exception};
@@ -63,43 +61,14 @@ const DEMO_CAPACITY: usize = 1 + QUESTIONS;
 /// A tabular state reward (`P = S`), one query per iteration, 10 entropy bins.
 const PLAN: LoopSizing = LoopSizing::new(S, A, NNZ, S, DEMO_CAPACITY);
 
-struct Memory {
-    solution: Workspace<S, A>,
-    proposal: Workspace<S, A>,
-    theta: [f32; S],
-    grad: [f32; S],
-    trial: [f32; S],
-    proposal_theta: [f32; S],
-    map_pairs: [f32; PLAN.map_pairs_len()],
-    policy: [u8; S],
-    summary: [f32; PLAN.summary_len()],
-    mean_policy: [f32; PLAN.state_actions()],
-    entropy: [f32; S],
-    scores: [f32; S],
-    queries: [u16; PLAN.queries],
-    demo: DemoStore<DEMO_CAPACITY>,
-}
+/// Everything the learner borrows, declared from the plan.
+type Memory = active_irl_core::learner_storage!(PLAN);
 
 // The sizing is the memory, byte for byte.
 const _: () = assert!(core::mem::size_of::<Memory>() == PLAN.learner_bytes());
 
 /// All zeros: in .bss, no flash image; `take()` hands out the one `&'static mut`.
-static MEMORY: ConstStaticCell<Memory> = ConstStaticCell::new(Memory {
-    solution: Workspace::new(),
-    proposal: Workspace::new(),
-    theta: [0.0; S],
-    grad: [0.0; S],
-    trial: [0.0; S],
-    proposal_theta: [0.0; S],
-    map_pairs: [0.0; PLAN.map_pairs_len()],
-    policy: [0; S],
-    summary: [0.0; PLAN.summary_len()],
-    mean_policy: [0.0; PLAN.state_actions()],
-    entropy: [0.0; S],
-    scores: [0.0; S],
-    queries: [0; PLAN.queries],
-    demo: DemoStore::new(),
-});
+static MEMORY: ConstStaticCell<Memory> = ConstStaticCell::new(LearnerStorage::new());
 
 // --- The answers, from an interrupt. ---
 
@@ -140,51 +109,16 @@ fn run() -> Result<bool, Error> {
     let mdp = Mdp::new_checked(transitions, 0.9)?;
     let problem = TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, S, A), 5.0)?;
     let prior = BoxPrior::uniform(0.0, 1.0)?;
-    let inference = Inference::Local {
-        map: MapOptions::DEFAULT,
-        local: LocalOptions {
-            radius: 0.1,
-            proposal: LocalProposal::UniformBall,
-            off_box: OffBox::Clamp,
-        },
-        samples: 20,
-    };
+    let inference = Inference::local(20);
 
-    let m = MEMORY.take();
+    let buffers = MEMORY.take().lend(&PLAN)?;
     // The demonstration so far: R in the leftmost cell (capacity checked by the plan).
-    let _ = m.demo.push(Pair {
+    let _ = buffers.demonstration.push(Pair {
         state: 0,
         action: 1,
     });
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
-    prior.jittered_start(&mut rng, &mut m.theta);
-    let buffers = ActiveBuffers {
-        posterior: PosteriorBuffers {
-            solution: m.solution.view(),
-            proposal: m.proposal.view(),
-            theta: &mut m.theta,
-            grad: &mut m.grad,
-            trial: &mut m.trial,
-            proposal_theta: &mut m.proposal_theta,
-            map_pairs: &mut m.map_pairs,
-            map_policy: &mut m.policy,
-            summary: PosteriorSummary::new_checked(
-                S,
-                A,
-                PLAN.bins,
-                PLAN.reward_len,
-                &mut m.summary,
-            )?,
-            thetas: &mut [],
-            log_weights: &mut [],
-            value_losses: &mut [],
-        },
-        mean_policy: &mut m.mean_policy,
-        entropy: &mut m.entropy,
-        scores: &mut m.scores,
-        queries: &mut m.queries,
-        demonstration: m.demo.as_mut_view(),
-    };
+    prior.jittered_start(&mut rng, buffers.posterior.theta);
     let mut learner = ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers)?;
 
     for _ in 0..QUESTIONS {

@@ -30,20 +30,17 @@ use core::hint::black_box;
 use core::mem::size_of;
 use core::sync::atomic::{AtomicU32, Ordering};
 
-use active_irl_core::active::{
-    ActiveBuffers, ActiveLearner, DemoStore, Expert, Iteration, StepError,
-};
+use active_irl_core::active::{ActiveLearner, Expert, Iteration, StepError};
 use active_irl_core::hal::{PinExpert, PinExpertConfig, Presenter};
 use active_irl_core::mdp::{PADDED_WIDTH, PaddedStorage};
-use active_irl_core::posterior::{Inference, PosteriorBuffers};
+use active_irl_core::posterior::Inference;
 use active_irl_core::query::{Entropy, top_states};
-use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
+use active_irl_core::sampler::{LocalOptions, WalkOptions, WalkStep};
 use active_irl_core::sizing::LoopSizing;
-use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::worlds::{GridWorld, MAX_SUCCESSORS, World};
 use active_irl_core::{
-    BoxPrior, Error, Field, MapOptions, Mdp, Pair, Prior, Reward, RewardKind, SolveOptions,
-    Tabular, TabularLikelihood, Workspace, math, solve,
+    BoxPrior, Error, Field, LearnerStorage, Mdp, Pair, Prior, Reward, RewardKind, SolveOptions,
+    Tabular, TabularLikelihood, WorkspaceMut, math, solve,
 };
 #[cfg(feature = "gmrf")]
 use active_irl_core::{GmrfPrior, Neighbours};
@@ -67,7 +64,8 @@ const GAMMA: f32 = 0.95;
 const GOAL: (usize, usize) = (6, 5);
 const SEED: u64 = 7;
 const QUERIES: usize = 2;
-const RADIUS: f32 = 0.1;
+/// The local sampler's radius: [`LocalOptions::DEFAULT`]'s.
+const RADIUS: f32 = LocalOptions::DEFAULT.radius;
 /// PolicyWalk's grid step: the host's default, a twentieth of the box side.
 const DELTA: f32 = (HI - LO) / 20.0;
 const ETA: f32 = 5.0;
@@ -104,32 +102,27 @@ const INSTRUCTIONS_PER_TICK: u64 = 40;
 // --- Memory: everything big, in one zero-initialised static (.bss). ---
 
 /// Everything the learner borrows (`ActiveBuffers`), declared from [`PLAN`].
-struct LoopMemory {
-    ws: Workspace<S, A>,
-    proposal: Workspace<S, A>,
-    theta: [f32; P],
-    grad: [f32; P],
-    trial: [f32; P],
-    proposal_theta: [f32; P],
-    map_pairs: [f32; PLAN.map_pairs_len()],
-    map_policy: [u8; S],
-    summary: [f32; PLAN.summary_len()],
-    mean_policy: [f32; PLAN.state_actions()],
-    entropy: [f32; S],
-    scores: [f32; S],
-    queries: [u16; PLAN.queries],
-    demo: DemoStore<DEMO_CAPACITY>,
-}
+type LoopMemory = active_irl_core::learner_storage!(PLAN);
 
 // The plan is the memory, byte for byte, on this target.
 const _: () = assert!(size_of::<LoopMemory>() == PLAN.learner_bytes());
 const _: () = assert!(size_of::<PaddedStorage<S, A>>() == PLAN.padded_transitions_bytes());
 
-/// The firmware's own buffers: the prior's box, the teacher's target, and the scratch of the
-/// standalone phase measurements.
-struct Scratch {
+/// The prior's memory: its box and (feature `gmrf`) the GMRF's neighbour graph, the
+/// grid's 4-neighbours in CSR form, as `Neighbours::grid` writes them (the host builds the
+/// same lists). The prior borrows it for the whole run.
+struct PriorMemory {
     lo: [f32; P],
     hi: [f32; P],
+    #[cfg(feature = "gmrf")]
+    neighbour_ends: [u32; S],
+    #[cfg(feature = "gmrf")]
+    neighbours: [u16; GRID_NEIGHBOURS],
+}
+
+/// The firmware's own buffers: the teacher's target, and the scratch of the standalone
+/// phase measurements.
+struct Scratch {
     goal_reward: [f32; S],
     target_q: [f32; S * A],
     target_policy: [u8; S],
@@ -138,43 +131,29 @@ struct Scratch {
     entropy_again: [f32; S],
     mean_again: [f32; S * A],
     queries_again: [u16; QUERIES],
-    /// The GMRF prior's neighbour graph (feature `gmrf`): the grid's 4-neighbours in CSR
-    /// form, as `Neighbours::grid` writes them (the host builds the same lists).
-    #[cfg(feature = "gmrf")]
-    neighbour_ends: [u32; S],
-    #[cfg(feature = "gmrf")]
-    neighbours: [u16; GRID_NEIGHBOURS],
 }
 
 struct Memory {
     learner: LoopMemory,
     transitions: PaddedStorage<S, A>,
+    prior: PriorMemory,
     scratch: Scratch,
 }
 
 impl Memory {
     const fn new() -> Self {
         Memory {
-            learner: LoopMemory {
-                ws: Workspace::new(),
-                proposal: Workspace::new(),
-                theta: [0.0; P],
-                grad: [0.0; P],
-                trial: [0.0; P],
-                proposal_theta: [0.0; P],
-                map_pairs: [0.0; PLAN.map_pairs_len()],
-                map_policy: [0; S],
-                summary: [0.0; PLAN.summary_len()],
-                mean_policy: [0.0; PLAN.state_actions()],
-                entropy: [0.0; S],
-                scores: [0.0; S],
-                queries: [0; PLAN.queries],
-                demo: DemoStore::new(),
-            },
+            learner: LearnerStorage::new(),
             transitions: PaddedStorage::new(),
-            scratch: Scratch {
+            prior: PriorMemory {
                 lo: [0.0; P],
                 hi: [0.0; P],
+                #[cfg(feature = "gmrf")]
+                neighbour_ends: [0; S],
+                #[cfg(feature = "gmrf")]
+                neighbours: [0; GRID_NEIGHBOURS],
+            },
+            scratch: Scratch {
                 goal_reward: [0.0; S],
                 target_q: [0.0; S * A],
                 target_policy: [0; S],
@@ -183,10 +162,6 @@ impl Memory {
                 entropy_again: [0.0; S],
                 mean_again: [0.0; S * A],
                 queries_again: [0; QUERIES],
-                #[cfg(feature = "gmrf")]
-                neighbour_ends: [0; S],
-                #[cfg(feature = "gmrf")]
-                neighbours: [0; GRID_NEIGHBOURS],
             },
         }
     }
@@ -488,18 +463,30 @@ impl<T> OrFail<T> for Result<T, Error> {
     }
 }
 
+/// The prior of the run: the paper's uniform box, or (feature `gmrf`) the GMRF on the
+/// grid's 4-neighbours inside the same box.
+#[cfg(not(feature = "gmrf"))]
+type LoopPrior = BoxPrior<'static>;
+#[cfg(feature = "gmrf")]
+type LoopPrior = GmrfPrior<'static>;
+
+/// The learner of the run, over the `static` memory.
+type Learner = ActiveLearner<
+    'static,
+    TabularLikelihood<'static, Tabular>,
+    LoopPrior,
+    Entropy,
+    WorkspaceMut<'static>,
+>;
+
+/// The teacher's pins as the learner's expert, noting when it is first asked.
+type LoopExpert<'t> = NotingExpert<PinExpert<RequestPin<'t>, Button<'t>, Clock<'t>, Screen<'t>, A>>;
+
 #[entry]
 fn main() -> ! {
     let peripherals = cortex_m::Peripherals::take().expect("peripherals");
     start_clock(peripherals.SYST);
-    let calibration_loops = 100_000;
-    let calibration_ticks = calibrate(calibration_loops);
-    defmt::info!(
-        "CALIBRATE instructions={=u32} ticks={=u64}",
-        2 * calibration_loops,
-        calibration_ticks
-    );
-
+    calibration();
     math_costs();
     defmt::info!(
         "PLAN learner_bytes={=usize} transitions_bytes={=usize} total_bytes={=usize} memory_bytes={=usize}",
@@ -510,23 +497,56 @@ fn main() -> ! {
     );
 
     let memory = MEMORY.take();
-    let (l, storage, m) = (
+    let (l, storage, prior, m) = (
         &mut memory.learner,
         &mut memory.transitions,
+        &mut memory.prior,
         &mut memory.scratch,
     );
     let grid = GridWorld::new_checked(WIDTH, HEIGHT, SLIP).or_fail("grid");
     let transitions = grid.build_into_padded(storage).or_fail("grid build");
-    let nonzeros = transitions.num_nonzeros();
     let mdp = Mdp::new_checked(transitions, GAMMA).or_fail("mdp");
     let goal = grid.state(GOAL.0, GOAL.1).unwrap_or(0);
     grid.goal_reward(goal, &mut m.goal_reward).or_fail("goal");
+    teacher_policy(&mdp, m);
+    let teacher = Teacher::new(&m.target_policy);
 
-    // The teacher's policy: greedy in the true reward (as the host's --target).
+    let mut rng = NotingRng {
+        inner: Xoshiro256PlusPlus::seed_from_u64(SEED),
+        first_draw: None,
+    };
+    let mut learner = set_up_learner(l, mdp, prior, &m.target_policy, &mut rng.inner);
+    let mut expert = pin_expert(&teacher);
+    let run = run_loop(&mut learner, &mut expert, &mut rng, m);
+    report(&learner, &run, &teacher);
+
+    report_stack();
+    defmt::info!("DONE");
+    debug::exit(debug::EXIT_SUCCESS);
+    loop {
+        cortex_m::asm::bkpt();
+    }
+}
+
+/// Counts the instructions of a countdown loop (the CALIBRATE line).
+fn calibration() {
+    let calibration_loops = 100_000;
+    let calibration_ticks = calibrate(calibration_loops);
+    defmt::info!(
+        "CALIBRATE instructions={=u32} ticks={=u64}",
+        2 * calibration_loops,
+        calibration_ticks
+    );
+}
+
+/// The teacher's policy: greedy in the true reward (as the host's --target), into
+/// `m.target_q` and `m.target_policy`; and that policy evaluated from zero values (the
+/// TARGET and EVALUATE lines).
+fn teacher_policy(mdp: &Mdp<'_>, m: &mut Scratch) {
     let t0 = ticks();
-    let reward = Reward::state(&mdp, &m.goal_reward).or_fail("reward");
+    let reward = Reward::state(mdp, &m.goal_reward).or_fail("reward");
     let report = solve::value_iteration(
-        &mdp,
+        mdp,
         reward,
         &mut m.values,
         &mut m.target_q,
@@ -539,7 +559,7 @@ fn main() -> ! {
         "TARGET solve_instructions={=u64} sweeps={=u32} nonzeros={=usize}",
         target_solve,
         report.iterations,
-        nonzeros
+        mdp.transitions().num_nonzeros()
     );
     // The teacher's policy evaluated from zero values: the Gauss-Seidel evaluation sweep
     // that the local sampler's warm solves (and PolicyWalk) spend most of their time in,
@@ -547,7 +567,7 @@ fn main() -> ! {
     m.values.fill(0.0);
     let t0 = ticks();
     let evaluation = solve::evaluate_policy(
-        &mdp,
+        mdp,
         reward,
         &m.target_policy,
         &mut m.values,
@@ -561,11 +581,23 @@ fn main() -> ! {
         evaluation.iterations,
         S * PADDED_WIDTH
     );
-    let teacher = Teacher::new(&m.target_policy);
+}
 
+/// The learner as the host's `active --algorithm 2 --model tabular` sets it up: the lent
+/// memory, the initial demonstration (the teacher's actions in [`DEMO_STATES`]; the CONFIG
+/// line), the prior, the jittered start (snapped to PolicyWalk's grid for Algorithm 1)
+/// drawn first from `rng`, and the inference settings.
+fn set_up_learner(
+    l: &'static mut LoopMemory,
+    mdp: Mdp<'static>,
+    p: &'static mut PriorMemory,
+    target_policy: &[u8; S],
+    rng: &mut Xoshiro256PlusPlus,
+) -> Learner {
+    let buffers = l.lend(&PLAN).or_fail("memory");
     for &state in &DEMO_STATES {
-        let action = m.target_policy[state as usize];
-        if l.demo.push(Pair { state, action }).is_err() {
+        let action = target_policy[state as usize];
+        if buffers.demonstration.push(Pair { state, action }).is_err() {
             fail(
                 "demo",
                 Error::Capacity {
@@ -575,7 +607,34 @@ fn main() -> ! {
             );
         }
     }
-    let demo_actions = DEMO_STATES.map(|s| m.target_policy[s as usize]);
+    report_config(&DEMO_STATES.map(|s| target_policy[s as usize]));
+    p.lo.fill(LO);
+    p.hi.fill(HI);
+    let prior = loop_prior(p);
+    prior.jittered_start(rng, buffers.posterior.theta);
+    let inference = if ALGORITHM == 1 {
+        for t in buffers.posterior.theta.iter_mut() {
+            *t = snap_to_grid(*t, LO, HI, DELTA);
+        }
+        let walk = WalkOptions {
+            step: WalkStep::Uniform(DELTA),
+            burn_in: BURN_IN,
+            thinning: THINNING,
+        };
+        Inference::PolicyWalk {
+            walk,
+            samples: SAMPLES,
+        }
+    } else {
+        Inference::local(SAMPLES)
+    };
+    let model = Tabular::new(RewardKind::State, S, A);
+    let problem = TabularLikelihood::new_checked(mdp, model, ETA).or_fail("problem");
+    ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers).or_fail("learner")
+}
+
+/// The CONFIG line: the experiment, from which the host run is built.
+fn report_config(demo_actions: &[u8]) {
     defmt::info!(
         "CONFIG width={=usize} height={=usize} slip={=f32} gamma={=f32} goal_x={=usize} goal_y={=usize} seed={=u64} algorithm={=u32} iterations={=usize} queries_per_iter={=usize} samples={=u32} radius={=f32} delta={=f32} burn_in={=u32} thinning={=u32} eta={=f32} bins={=usize} lo={=f32} hi={=f32} demo_states={=[?]} demo_actions={=[u8]} fast_math={=bool} gmrf_strength={=f32}",
         WIDTH,
@@ -598,89 +657,33 @@ fn main() -> ! {
         LO,
         HI,
         &DEMO_STATES[..],
-        &demo_actions[..],
+        demo_actions,
         cfg!(feature = "fast-math"),
         GMRF_STRENGTH,
     );
+}
 
-    // As the host's `loop_start`: one generator, first the jittered start (snapped to
-    // PolicyWalk's grid for Algorithm 1), then the loop.
-    m.lo.fill(LO);
-    m.hi.fill(HI);
-    let bounds = BoxPrior::per_parameter(&m.lo, &m.hi).or_fail("bounds");
-    // The paper's uniform box, or (feature `gmrf`) the GMRF of issue 11 on the grid's
-    // 4-neighbours inside the same box: `ln p(r) = -lambda sum over neighbours (r_i - r_j)^2`.
-    #[cfg(not(feature = "gmrf"))]
-    let prior = bounds;
-    #[cfg(feature = "gmrf")]
-    let prior = {
-        let written = Neighbours::grid(WIDTH, HEIGHT, &mut m.neighbour_ends, &mut m.neighbours)
-            .or_fail("grid neighbours");
-        let graph = Neighbours::new_checked(&m.neighbour_ends, &m.neighbours[..written])
-            .or_fail("neighbours");
-        GmrfPrior::new_checked(bounds, GMRF_STRENGTH, graph).or_fail("gmrf")
-    };
-    let mut rng = NotingRng {
-        inner: Xoshiro256PlusPlus::seed_from_u64(SEED),
-        first_draw: None,
-    };
-    prior.jittered_start(&mut rng.inner, &mut l.theta);
-    let inference = if ALGORITHM == 1 {
-        for t in l.theta.iter_mut() {
-            *t = snap_to_grid(*t, LO, HI, DELTA);
-        }
-        Inference::PolicyWalk {
-            walk: WalkOptions {
-                step: WalkStep::Uniform(DELTA),
-                burn_in: BURN_IN,
-                thinning: THINNING,
-            },
-            samples: SAMPLES,
-        }
-    } else {
-        Inference::Local {
-            map: MapOptions::DEFAULT,
-            local: LocalOptions {
-                radius: RADIUS,
-                proposal: LocalProposal::UniformBall,
-                off_box: OffBox::Clamp,
-            },
-            samples: SAMPLES,
-        }
-    };
-    let buffers = ActiveBuffers {
-        posterior: PosteriorBuffers {
-            solution: l.ws.view(),
-            proposal: l.proposal.view(),
-            theta: &mut l.theta,
-            grad: &mut l.grad,
-            trial: &mut l.trial,
-            proposal_theta: &mut l.proposal_theta,
-            map_pairs: &mut l.map_pairs,
-            map_policy: &mut l.map_policy,
-            summary: PosteriorSummary::new_checked(
-                S,
-                A,
-                PLAN.bins,
-                PLAN.reward_len,
-                &mut l.summary,
-            )
-            .or_fail("summary"),
-            thetas: &mut [],
-            log_weights: &mut [],
-            value_losses: &mut [],
-        },
-        mean_policy: &mut l.mean_policy,
-        entropy: &mut l.entropy,
-        scores: &mut l.scores,
-        queries: &mut l.queries,
-        demonstration: l.demo.as_mut_view(),
-    };
-    let model = Tabular::new(RewardKind::State, S, A);
-    let problem = TabularLikelihood::new_checked(mdp, model, ETA).or_fail("problem");
-    let mut learner =
-        ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers).or_fail("learner");
+/// The paper's uniform box `p.lo..p.hi`.
+#[cfg(not(feature = "gmrf"))]
+fn loop_prior(p: &'static mut PriorMemory) -> LoopPrior {
+    BoxPrior::per_parameter(&p.lo, &p.hi).or_fail("bounds")
+}
 
+/// The GMRF on the grid's 4-neighbours inside the box `p.lo..p.hi`:
+/// `ln p(r) = -lambda sum over neighbours (r_i - r_j)^2`.
+#[cfg(feature = "gmrf")]
+fn loop_prior(p: &'static mut PriorMemory) -> LoopPrior {
+    let bounds = BoxPrior::per_parameter(&p.lo, &p.hi).or_fail("bounds");
+    let written = Neighbours::grid(WIDTH, HEIGHT, &mut p.neighbour_ends, &mut p.neighbours)
+        .or_fail("grid neighbours");
+    let graph =
+        Neighbours::new_checked(&p.neighbour_ends, &p.neighbours[..written]).or_fail("neighbours");
+    GmrfPrior::new_checked(bounds, GMRF_STRENGTH, graph).or_fail("gmrf")
+}
+
+/// The teacher behind the pins: a request line, one bouncing button per action, a
+/// debounce of 5 polls 1 ms apart.
+fn pin_expert(teacher: &Teacher) -> LoopExpert<'_> {
     let config = PinExpertConfig {
         poll_interval_us: 1_000,
         debounce_polls: 5,
@@ -688,25 +691,57 @@ fn main() -> ! {
         active_high: true,
     };
     let buttons: [Button<'_>; A] = core::array::from_fn(|a| Button {
-        teacher: &teacher,
+        teacher,
         action: a as u8,
     });
     let pins = PinExpert::new(
-        RequestPin(&teacher),
+        RequestPin(teacher),
         buttons,
-        Clock(&teacher),
-        Screen(&teacher),
+        Clock(teacher),
+        Screen(teacher),
         config,
     );
-    let mut expert = NotingExpert {
+    NotingExpert {
         inner: pins,
         first_call: None,
-    };
+    }
+}
 
-    let mut all_queries = [0u16; ITERATIONS * QUERIES];
-    let mut all_answers = [0u8; ITERATIONS * QUERIES];
-    let mut policy_error = 0.0f32;
-    let mut totals = [0u64; 6];
+/// What the loop gives the report: every query and answer, the last policy error, the
+/// instructions per phase summed over the iterations, and the whole loop's.
+struct LoopRun {
+    queries: [u16; ITERATIONS * QUERIES],
+    answers: [u8; ITERATIONS * QUERIES],
+    policy_error: f32,
+    /// map, sampler, entropy, expert, solve_cold, total.
+    totals: [u64; 6],
+    instructions: u64,
+}
+
+/// The instructions of one iteration's phases.
+struct Phases {
+    map: u64,
+    sampler: u64,
+    entropy: u64,
+    expert: u64,
+    solve_cold: u64,
+    total: u64,
+}
+
+/// The [`ITERATIONS`] steps of the learner, each timed by phase (an ITER line each).
+fn run_loop(
+    learner: &mut Learner,
+    expert: &mut LoopExpert<'_>,
+    rng: &mut NotingRng<Xoshiro256PlusPlus>,
+    m: &mut Scratch,
+) -> LoopRun {
+    let mut run = LoopRun {
+        queries: [0; ITERATIONS * QUERIES],
+        answers: [0; ITERATIONS * QUERIES],
+        policy_error: 0.0,
+        totals: [0; 6],
+        instructions: 0,
+    };
     let loop_start = ticks();
     for i in 0..ITERATIONS {
         rng.first_draw = None;
@@ -715,7 +750,7 @@ fn main() -> ! {
         let mut solves = 0u32;
         let mut iteration_queries = [0u16; QUERIES];
         let t_start = ticks();
-        let stepped = learner.step(&mut expert, &mut rng, &mut |it: &Iteration<'_>| {
+        let stepped = learner.step(expert, rng, &mut |it: &Iteration<'_>| {
             solves = it.solves;
             iteration_queries.copy_from_slice(it.queries);
         });
@@ -733,88 +768,114 @@ fn main() -> ! {
         }
         let sampler_start = rng.first_draw.unwrap_or(t_end);
         let asked = expert.first_call.unwrap_or(t_end);
-
-        // The entropy phase again, on the same summary: mean Hbar, mean policy, top states.
-        let t_entropy = ticks();
-        let summary = learner.summary();
-        summary
-            .mean_entropy(&mut m.entropy_again)
-            .or_fail("entropy");
-        summary
-            .mean_policy(&mut m.mean_again)
-            .or_fail("mean policy");
-        top_states(&m.entropy_again, &mut m.queries_again);
-        let entropy = instructions(t_entropy, ticks());
-        // One cold solve of the MAP reward.
-        let t_solve = ticks();
-        let map_mdp = learner.likelihood().mdp();
-        let map_reward = Reward::state(map_mdp, learner.theta()).or_fail("map reward");
-        m.values.fill(0.0);
-        solve::value_iteration(
-            map_mdp,
-            map_reward,
-            &mut m.values,
-            &mut m.q,
-            SolveOptions::DEFAULT,
-        )
-        .or_fail("cold solve");
-        let solve_cold = instructions(t_solve, ticks());
-
-        policy_error =
+        let (entropy, solve_cold) = measure_phases(learner, m);
+        run.policy_error =
             solve::policy_error(&m.target_q, A, learner.learned_policy()).or_fail("error");
-        let map = instructions(t_start, sampler_start);
         let sampler_and_choice = instructions(sampler_start, asked);
-        let sampler = sampler_and_choice.saturating_sub(entropy);
-        let expert_phase = instructions(asked, t_end);
-        let total = instructions(t_start, t_end);
-        for (sum, x) in
-            totals
-                .iter_mut()
-                .zip([map, sampler, entropy, expert_phase, solve_cold, total])
-        {
-            *sum += x;
-        }
+        let phases = Phases {
+            map: instructions(t_start, sampler_start),
+            sampler: sampler_and_choice.saturating_sub(entropy),
+            entropy,
+            expert: instructions(asked, t_end),
+            solve_cold,
+            total: instructions(t_start, t_end),
+        };
         let answers = &learner.demonstration()[before..];
         for (k, (q, pair)) in iteration_queries.iter().zip(answers).enumerate() {
-            all_queries[i * QUERIES + k] = *q;
-            all_answers[i * QUERIES + k] = pair.action;
+            run.queries[i * QUERIES + k] = *q;
+            run.answers[i * QUERIES + k] = pair.action;
         }
-        let status = expert.inner.last_status();
-        defmt::info!(
-            "ITER iteration={=usize} queries={=[?]} answers={=[u8]} policy_error={=f32} policy_error_bits={=u32:#x} solves={=u32} map={=u64} sampler={=u64} entropy={=u64} expert={=u64} solve_cold={=u64} total={=u64} press_polls={=u32} bounces={=u32}",
-            i + 1,
-            &iteration_queries[..],
-            &all_answers[i * QUERIES..(i + 1) * QUERIES],
-            policy_error,
-            policy_error.to_bits(),
-            solves,
-            map,
-            sampler,
-            entropy,
-            expert_phase,
-            solve_cold,
-            total,
-            status.press_polls,
-            status.bounces,
-        );
+        report_iteration(i, &iteration_queries, &mut run, solves, &phases, expert);
     }
-    let loop_instructions = instructions(loop_start, ticks());
+    run.instructions = instructions(loop_start, ticks());
+    run
+}
+
+/// The entropy phase again on the learner's summary (mean `Hbar`, mean policy, top states),
+/// and one cold solve of the MAP reward: their instructions.
+fn measure_phases(learner: &Learner, m: &mut Scratch) -> (u64, u64) {
+    let t_entropy = ticks();
+    let summary = learner.summary();
+    summary
+        .mean_entropy(&mut m.entropy_again)
+        .or_fail("entropy");
+    summary
+        .mean_policy(&mut m.mean_again)
+        .or_fail("mean policy");
+    top_states(&m.entropy_again, &mut m.queries_again);
+    let entropy = instructions(t_entropy, ticks());
+    // One cold solve of the MAP reward.
+    let t_solve = ticks();
+    let map_mdp = learner.likelihood().mdp();
+    let map_reward = Reward::state(map_mdp, learner.theta()).or_fail("map reward");
+    m.values.fill(0.0);
+    solve::value_iteration(
+        map_mdp,
+        map_reward,
+        &mut m.values,
+        &mut m.q,
+        SolveOptions::DEFAULT,
+    )
+    .or_fail("cold solve");
+    (entropy, instructions(t_solve, ticks()))
+}
+
+/// Adds iteration `i`'s phases to the totals and prints its ITER line.
+fn report_iteration(
+    i: usize,
+    queries: &[u16; QUERIES],
+    run: &mut LoopRun,
+    solves: u32,
+    phases: &Phases,
+    expert: &LoopExpert<'_>,
+) {
+    let p = phases;
+    for (sum, x) in
+        run.totals
+            .iter_mut()
+            .zip([p.map, p.sampler, p.entropy, p.expert, p.solve_cold, p.total])
+    {
+        *sum += x;
+    }
+    let status = expert.inner.last_status();
+    defmt::info!(
+        "ITER iteration={=usize} queries={=[?]} answers={=[u8]} policy_error={=f32} policy_error_bits={=u32:#x} solves={=u32} map={=u64} sampler={=u64} entropy={=u64} expert={=u64} solve_cold={=u64} total={=u64} press_polls={=u32} bounces={=u32}",
+        i + 1,
+        &queries[..],
+        &run.answers[i * QUERIES..(i + 1) * QUERIES],
+        run.policy_error,
+        run.policy_error.to_bits(),
+        solves,
+        p.map,
+        p.sampler,
+        p.entropy,
+        p.expert,
+        p.solve_cold,
+        p.total,
+        status.press_polls,
+        status.bounces,
+    );
+}
+
+/// The TOTAL, RESULT, POLICY and THETA lines.
+fn report(learner: &Learner, run: &LoopRun, teacher: &Teacher) {
+    let t = &run.totals;
     defmt::info!(
         "TOTAL map={=u64} sampler={=u64} entropy={=u64} expert={=u64} solve_cold={=u64} steps={=u64} loop={=u64}",
-        totals[0],
-        totals[1],
-        totals[2],
-        totals[3],
-        totals[4],
-        totals[5],
-        loop_instructions
+        t[0],
+        t[1],
+        t[2],
+        t[3],
+        t[4],
+        t[5],
+        run.instructions
     );
     defmt::info!(
         "RESULT queries={=[?]} answers={=[u8]} policy_error={=f32} policy_error_bits={=u32:#x} demo_size={=usize} solves={=u64} teacher_answers={=u32}",
-        &all_queries[..],
-        &all_answers[..],
-        policy_error,
-        policy_error.to_bits(),
+        &run.queries[..],
+        &run.answers[..],
+        run.policy_error,
+        run.policy_error.to_bits(),
         learner.demonstration().len(),
         learner.total_solves(),
         teacher.answered.get(),
@@ -825,13 +886,6 @@ fn main() -> ! {
         *bits = t.to_bits();
     }
     defmt::info!("THETA bits={=[?]}", &theta_bits[..]);
-
-    report_stack();
-    defmt::info!("DONE");
-    debug::exit(debug::EXIT_SUCCESS);
-    loop {
-        cortex_m::asm::bkpt();
-    }
 }
 
 /// The stack's high-water mark: cortex-m-rt (feature `paint-stack`) painted everything

@@ -101,20 +101,14 @@ impl StepMemory {
             });
         }
         theta.copy_from_slice(start);
-        Ok(PosteriorBuffers {
-            solution: self.ws.try_view()?,
-            proposal: self.proposal.try_view()?,
-            theta,
-            grad,
-            trial,
-            map_pairs: &mut self.pairs,
-            proposal_theta,
-            map_policy,
-            summary: PosteriorSummary::new_checked(s, a, k, reward_len, &mut self.summary)?,
-            thetas,
-            log_weights: &mut [],
-            value_losses: &mut [],
-        })
+        let (solution, proposal) = (self.ws.try_view()?, self.proposal.try_view()?);
+        let summary = PosteriorSummary::new_checked(s, a, k, reward_len, &mut self.summary)?;
+        Ok(
+            PosteriorBuffers::new(solution, proposal, theta, proposal_theta, summary)
+                .with_map(grad, trial, &mut self.pairs)
+                .with_map_policy(map_policy)
+                .with_thetas(thetas),
+        )
     }
 }
 
@@ -171,11 +165,11 @@ impl LearnerMemory {
         start: &[f32],
         demo: &'m mut VecView<Pair>,
     ) -> Result<ActiveBuffers<'m, WorkspaceMut<'m>>, active_irl_core::Error> {
-        let mut posterior = self
+        let posterior = self
             .step
-            .buffers_with(start, &mut self.policy, &mut self.thetas)?;
-        posterior.log_weights = &mut self.log_weights;
-        posterior.value_losses = &mut self.value_losses;
+            .buffers_with(start, &mut self.policy, &mut self.thetas)?
+            .with_log_weights(&mut self.log_weights)
+            .with_value_losses(&mut self.value_losses);
         Ok(ActiveBuffers {
             posterior,
             mean_policy: &mut self.mean,
