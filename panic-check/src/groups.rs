@@ -3,31 +3,25 @@
 
 use core::hint::black_box;
 
-use active_irl_core::active::{
-    ActiveBuffers, ActiveLearner, BoltzmannExpert, DemoStore, Expert, PolicyExpert,
-};
+use active_irl_core::active::{BoltzmannExpert, Expert, PolicyExpert};
 use active_irl_core::boltzmann::check_eta;
 use active_irl_core::gradient::{solve_adjoint, state_gradient};
 use active_irl_core::hal::{PinExpert, PinExpertConfig};
-use active_irl_core::map::{MAX_MEMORY, MapBuffers, pairs_len};
+use active_irl_core::map::{MAX_MEMORY, pairs_len};
 use active_irl_core::mdp::{PADDED_WIDTH, PaddedStorage};
-use active_irl_core::posterior::{self, Inference, PosteriorBuffers, Sampling};
 use active_irl_core::query::{
     self, Criterion, Entropy, Fresh, InformationGain, PosteriorView, Random, Strategy, ValueAtRisk,
     Variance, fill_from_ties, random_distinct, select_top, top_states,
 };
-use active_irl_core::sampler::{
-    LocalOptions, LocalProposal, LocalSampler, OffBox, PolicyWalk, SampleSink, WalkOptions,
-    WalkStep,
-};
+use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
 use active_irl_core::solve::{self, PolicyRows, ValueIteration};
 use active_irl_core::summary::{PosteriorSummary, bin_index};
 use active_irl_core::worlds::{Chain, GridWorld, Line, Successors, World};
 use active_irl_core::{
     BoltzmannPolicy, BoxPrior, Demonstration, Error, GaussianBumps, GaussianPrior, GmrfPrior,
-    Likelihood, LikelihoodGradient, Linear, LogPosterior, MapOptions, MapState, Mdp, Neighbours,
-    Pair, PerParameter, Prior, Quadratic, Reward, RewardKind, RewardModel, SolveOptions, Tabular,
-    TabularLikelihood, TransitionStorage, Transitions, Workspace, WorkspaceMut, math, random,
+    Likelihood, LikelihoodGradient, Linear, MapOptions, Mdp, Neighbours, Pair, PerParameter, Prior,
+    Quadratic, Reward, RewardKind, RewardModel, SolveOptions, Tabular, TabularLikelihood,
+    TransitionStorage, Transitions, Workspace, WorkspaceMut, math, random,
 };
 use embedded_hal::delay::DelayNs;
 use embedded_hal::digital::{ErrorType, InputPin, OutputPin};
@@ -35,33 +29,33 @@ use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 /// The largest MDP the groups build: states, actions, nonzeros.
-const S: usize = 16;
-const A: usize = 4;
-const SA: usize = S * A;
-const NNZ: usize = SA * PADDED_WIDTH;
+pub(crate) const S: usize = 16;
+pub(crate) const A: usize = 4;
+pub(crate) const SA: usize = S * A;
+pub(crate) const NNZ: usize = SA * PADDED_WIDTH;
 /// Parameters of a reward model (a state-action tabular reward has `S A`).
-const P: usize = SA;
-const BINS: usize = 8;
-const N: usize = 8;
-const SUMMARY: usize = PosteriorSummary::required_len(S, A, BINS, SA);
-const PAIRS: usize = pairs_len(P, MAX_MEMORY);
+pub(crate) const P: usize = SA;
+pub(crate) const BINS: usize = 8;
+pub(crate) const N: usize = 8;
+pub(crate) const SUMMARY: usize = PosteriorSummary::required_len(S, A, BINS, SA);
+pub(crate) const PAIRS: usize = pairs_len(P, MAX_MEMORY);
 
 /// An opaque number.
-fn n<T>(v: T) -> T {
+pub(crate) fn n<T>(v: T) -> T {
     black_box(v)
 }
 
 /// An opaque slice over `buf` (any length, any contents, as far as the optimiser knows).
-fn sl<T>(buf: &mut [T]) -> &mut [T] {
+pub(crate) fn sl<T>(buf: &mut [T]) -> &mut [T] {
     black_box(buf)
 }
 
 /// Keeps a result alive.
-fn keep<T>(v: T) {
+pub(crate) fn keep<T>(v: T) {
     black_box(v);
 }
 
-fn rng() -> Xoshiro256PlusPlus {
+pub(crate) fn rng() -> Xoshiro256PlusPlus {
     Xoshiro256PlusPlus::seed_from_u64(n(7))
 }
 
@@ -72,7 +66,7 @@ fn solve_options() -> SolveOptions {
     }
 }
 
-fn map_options() -> MapOptions {
+pub(crate) fn map_options() -> MapOptions {
     MapOptions {
         max_iterations: n(20),
         initial_step: n(0.1),
@@ -86,7 +80,7 @@ fn map_options() -> MapOptions {
     }
 }
 
-fn local_options() -> LocalOptions {
+pub(crate) fn local_options() -> LocalOptions {
     LocalOptions {
         radius: n(0.1),
         proposal: if n(true) {
@@ -102,7 +96,7 @@ fn local_options() -> LocalOptions {
     }
 }
 
-fn walk_options() -> WalkOptions {
+pub(crate) fn walk_options() -> WalkOptions {
     WalkOptions {
         step: if n(true) {
             WalkStep::Uniform(n(0.05))
@@ -123,14 +117,14 @@ fn kind() -> RewardKind {
 }
 
 /// The memory of one workspace.
-struct WsMemory {
+pub(crate) struct WsMemory {
     floats: [f32; WorkspaceMut::f32_len(S, A)],
     bytes: [u8; WorkspaceMut::u8_len(S)],
     rows: PolicyRows,
 }
 
 impl WsMemory {
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         WsMemory {
             floats: [0.0; WorkspaceMut::f32_len(S, A)],
             bytes: [0; WorkspaceMut::u8_len(S)],
@@ -139,12 +133,12 @@ impl WsMemory {
     }
 
     /// A workspace over opaque buffers with opaque dimensions.
-    fn view(&mut self) -> Result<WorkspaceMut<'_>, Error> {
+    pub(crate) fn view(&mut self) -> Result<WorkspaceMut<'_>, Error> {
         WorkspaceMut::from_slices(n(S), n(A), sl(&mut self.floats), sl(&mut self.bytes))
     }
 
     /// [`view`](Self::view) with the policy rows lent (PolicyWalk's copies between steps).
-    fn view_with_rows(&mut self) -> Result<WorkspaceMut<'_>, Error> {
+    pub(crate) fn view_with_rows(&mut self) -> Result<WorkspaceMut<'_>, Error> {
         let ws = WorkspaceMut::from_slices(n(S), n(A), sl(&mut self.floats), sl(&mut self.bytes))?;
         Ok(ws.with_policy_rows(&mut self.rows))
     }
@@ -750,8 +744,8 @@ fn model_groups<M: RewardModel + Copy>(mdp: Mdp<'_>, model: M) -> Result<(), Err
     let (mut lo, mut hi) = ([0f32; P], [0f32; P]);
     let prior = BoxPrior::per_parameter(sl(&mut lo), sl(&mut hi))?;
     keep(problem_group(&problem));
-    keep(inference(&problem, &prior));
-    keep(learner(&problem, &prior));
+    keep(crate::learning::inference(&problem, &prior));
+    keep(crate::learning::learner(&problem, &prior));
     Ok(())
 }
 
@@ -788,267 +782,5 @@ fn problem_group<M: RewardModel>(problem: &TabularLikelihood<'_, M>) -> Result<(
     keep(problem.reward(&ws).len());
     keep(problem.greedy_policy(&ws).len());
     keep(problem.gradient(sl(&mut theta), &mut ws, &demo, sl(&mut grad)));
-    Ok(())
-}
-
-/// The MAP, both samplers and the posterior step over a tabular problem.
-#[inline(never)]
-fn inference<M: RewardModel>(
-    problem: &TabularLikelihood<'_, M>,
-    prior: &BoxPrior<'_>,
-) -> Result<(), Error> {
-    let mut pairs = [Pair::default(); 8];
-    let demo = Demonstration::with_dims(n(S), n(A), sl(&mut pairs))?;
-    let target = LogPosterior::new_checked(problem, prior, demo)?;
-    keep((target.likelihood().eta(), target.prior().bounds(0)));
-    keep(target.demonstration().len());
-    let (mut m1, mut m2) = (WsMemory::new(), WsMemory::new());
-    let (mut ws, mut spare) = (m1.view_with_rows()?, m2.view_with_rows()?);
-    let (mut theta, mut grad, mut trial) = ([0f32; P], [0f32; P], [0f32; P]);
-    let mut pairs_buf = [0f32; PAIRS];
-    keep(target.log_terms(sl(&mut theta), &ws));
-
-    // The MAP.
-    {
-        let mut map = MapState::new_checked(
-            target,
-            map_options(),
-            MapBuffers {
-                solution: &mut ws,
-                spare: &mut spare,
-                theta: sl(&mut theta),
-                grad: sl(&mut grad),
-                trial: sl(&mut trial),
-                pairs: sl(&mut pairs_buf),
-            },
-        )?;
-        keep(map.step());
-        keep(map.run(&mut |it: &active_irl_core::map::MapIterate| keep(it.log_posterior)));
-        keep(map.iterate());
-        keep((
-            map.theta().len(),
-            map.gradient().len(),
-            map.log_likelihood(),
-        ));
-        keep((
-            map.log_posterior(),
-            map.is_swapped(),
-            map.status(),
-            map.solves(),
-        ));
-        keep((map.cost(), map.iterations(), map.scale()));
-        keep(map.solution().num_states());
-        keep(map.status().as_str());
-    }
-
-    // The samplers into a sink.
-    let mut summary_buf = [0f32; SUMMARY];
-    let mut summary =
-        PosteriorSummary::new_checked(n(S), n(A), n(BINS), n(SA), sl(&mut summary_buf))?;
-    let (mut thetas, mut log_weights) = ([0f32; N * P], [0f32; N]);
-    {
-        let mut sink = SampleSink::new(&mut summary)
-            .with_thetas(sl(&mut thetas))
-            .with_log_weights(sl(&mut log_weights));
-        keep(sink.check_room(n(N), n(P)));
-        let mut proposal_theta = [0f32; P];
-        {
-            let mut walk = PolicyWalk::new_checked(
-                target,
-                walk_options().step,
-                &mut ws,
-                &mut spare,
-                sl(&mut theta),
-                sl(&mut proposal_theta),
-            )?;
-            keep(walk.step(&mut rng()));
-            keep(walk.record(&mut sink));
-            keep(walk.sample(&mut rng(), walk_options(), n(N), &mut sink, &mut ()));
-            keep((
-                walk.theta().len(),
-                walk.log_likelihood(),
-                walk.log_posterior(),
-            ));
-            keep((walk.report().acceptance(), walk.current().num_states()));
-        }
-        let mut point = [0f32; P];
-        let mut local = LocalSampler::new_checked(
-            target,
-            sl(&mut theta),
-            local_options(),
-            &ws,
-            &mut spare,
-            sl(&mut point),
-        )?;
-        keep(local.step(&mut rng()));
-        keep(local.run(&mut rng(), n(N), &mut sink));
-        keep((
-            local.point().len(),
-            local.solution().num_states(),
-            local.report(),
-        ));
-        keep((sink.recorded(), sink.summary().samples()));
-        keep(sink.record(problem, &ws, sl(&mut theta), n(-1.0)));
-    }
-    keep(walk_options().step.delta(prior, n(2)));
-
-    // The posterior step, both algorithms.
-    let mut map_pairs = [0f32; PAIRS];
-    let mut proposal_theta = [0f32; P];
-    let mut map_policy = [0u8; S];
-    let mut buffers = PosteriorBuffers {
-        solution: ws,
-        proposal: spare,
-        theta: sl(&mut theta),
-        grad: sl(&mut grad),
-        trial: sl(&mut trial),
-        map_pairs: sl(&mut map_pairs),
-        proposal_theta: sl(&mut proposal_theta),
-        map_policy: sl(&mut map_policy),
-        summary,
-        thetas: sl(&mut thetas),
-        log_weights: sl(&mut log_weights),
-        value_losses: &mut [],
-    };
-    let local = Inference::Local {
-        map: map_options(),
-        local: local_options(),
-        samples: n(N as u32),
-    };
-    let walk = Inference::PolicyWalk {
-        walk: walk_options(),
-        samples: n(N as u32),
-    };
-    let sampling = if n(true) {
-        Sampling::Full
-    } else {
-        Sampling::MapOnly
-    };
-    let inference = if n(true) { local } else { walk };
-    keep(inference.samples());
-    let e = posterior::estimate(
-        target,
-        &inference,
-        sampling,
-        &mut buffers,
-        &mut rng(),
-        &mut (),
-    );
-    keep(e.map(|e| e.acceptance()));
-    keep(posterior::estimate_walk(
-        target,
-        walk_options(),
-        n(N as u32),
-        &mut buffers,
-        &mut rng(),
-        &mut (),
-    ));
-    Ok(())
-}
-
-/// The ask/tell learner with each criterion, and its step with each expert.
-#[inline(never)]
-fn learner<M: RewardModel>(
-    problem: &TabularLikelihood<'_, M>,
-    prior: &BoxPrior<'_>,
-) -> Result<(), Error> {
-    let mut policy = [0u8; S];
-    let policy = sl(&mut policy);
-    if n(true) {
-        run_learner(problem, prior, Entropy, &mut PolicyExpert::new(policy))
-    } else if n(true) {
-        run_learner(problem, prior, Random, &mut PolicyExpert::new(policy))
-    } else {
-        let strategy = if n(true) {
-            Strategy::Entropy
-        } else {
-            Strategy::Random
-        };
-        let mut q = [0f32; SA];
-        let mut expert = BoltzmannExpert::new_checked(sl(&mut q), n(A), n(2.0), rng())?;
-        run_learner(problem, prior, strategy, &mut expert)
-    }
-}
-
-fn run_learner<L, C, E>(
-    likelihood: &L,
-    prior: &BoxPrior<'_>,
-    criterion: C,
-    expert: &mut E,
-) -> Result<(), Error>
-where
-    L: for<'w> LikelihoodGradient<WorkspaceMut<'w>>,
-    C: Criterion,
-    E: Expert,
-{
-    let (mut m1, mut m2) = (WsMemory::new(), WsMemory::new());
-    let (ws, spare) = (m1.view()?, m2.view()?);
-    let (mut theta, mut grad, mut trial) = ([0f32; P], [0f32; P], [0f32; P]);
-    let (mut map_pairs, mut proposal_theta, mut map_policy) = ([0f32; PAIRS], [0f32; P], [0u8; S]);
-    let mut summary_buf = [0f32; SUMMARY];
-    let summary = PosteriorSummary::new_checked(n(S), n(A), n(BINS), n(SA), sl(&mut summary_buf))?;
-    let (mut mean, mut entropy, mut scores, mut queries) =
-        ([0f32; SA], [0f32; S], [0f32; S], [0u16; 4]);
-    let mut demo = DemoStore::<32>::new();
-    for _ in 0..n(4) {
-        let _ = demo.push(Pair {
-            state: n(1),
-            action: n(0),
-        });
-    }
-    let buffers = ActiveBuffers {
-        posterior: PosteriorBuffers {
-            solution: ws,
-            proposal: spare,
-            theta: sl(&mut theta),
-            grad: sl(&mut grad),
-            trial: sl(&mut trial),
-            map_pairs: sl(&mut map_pairs),
-            proposal_theta: sl(&mut proposal_theta),
-            map_policy: sl(&mut map_policy),
-            summary,
-            thetas: &mut [],
-            log_weights: &mut [],
-            value_losses: &mut [],
-        },
-        mean_policy: sl(&mut mean),
-        entropy: sl(&mut entropy),
-        scores: sl(&mut scores),
-        queries: sl(&mut queries),
-        demonstration: demo.as_mut_view(),
-    };
-    let inference = if n(true) {
-        Inference::Local {
-            map: map_options(),
-            local: local_options(),
-            samples: n(N as u32),
-        }
-    } else {
-        Inference::PolicyWalk {
-            walk: walk_options(),
-            samples: n(N as u32),
-        }
-    };
-    let mut learner = ActiveLearner::new_checked(likelihood, prior, criterion, inference, buffers)?;
-    let mut rng = rng();
-    keep(learner.estimate(&mut rng));
-    let asked = learner.ask(&mut rng).map(|q| q.first().copied());
-    keep(asked);
-    keep(learner.tell(n(3), n(1)));
-    keep(learner.step(expert, &mut rng, &mut ()));
-    if let Some(it) = learner.last_iteration() {
-        keep((it.iteration, it.entropy.len(), it.log_likelihood, it.solves));
-    }
-    keep((
-        learner.iteration(),
-        learner.total_solves(),
-        learner.total_cost(),
-    ));
-    keep((learner.theta().len(), learner.learned_policy().len()));
-    keep((learner.entropy().len(), learner.mean_policy().len()));
-    keep((learner.queries().len(), learner.demonstration().len()));
-    keep((learner.summary().samples(), learner.sample_thetas().len()));
-    keep((learner.likelihood().num_params(), learner.prior().bounds(0)));
-    keep(learner.solution().num_states());
     Ok(())
 }

@@ -23,6 +23,7 @@
 #![no_main]
 
 mod groups;
+mod learning;
 
 use core::hint::black_box;
 
