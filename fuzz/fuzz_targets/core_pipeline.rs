@@ -443,20 +443,19 @@ impl StepMemory {
 
     fn buffers(&mut self) -> Result<PosteriorBuffers<'_, WorkspaceMut<'_>>, Error> {
         let (s, a, k, r) = self.dims;
-        Ok(PosteriorBuffers {
-            solution: self.solution.view(),
-            proposal: self.proposal.view(),
-            theta: &mut self.theta,
-            grad: &mut self.grad,
-            trial: &mut self.trial,
-            map_pairs: &mut self.map_pairs,
-            proposal_theta: &mut self.proposal_theta,
-            map_policy: &mut self.map_policy,
-            summary: PosteriorSummary::new_checked(s, a, k, r, &mut self.summary)?,
-            thetas: &mut self.thetas,
-            log_weights: &mut self.weights,
-            value_losses: &mut [],
-        })
+        let (solution, proposal) = (self.solution.view(), self.proposal.view());
+        let summary = PosteriorSummary::new_checked(s, a, k, r, &mut self.summary)?;
+        Ok(PosteriorBuffers::new(
+            solution,
+            proposal,
+            &mut self.theta,
+            &mut self.proposal_theta,
+            summary,
+        )
+        .with_map(&mut self.grad, &mut self.trial, &mut self.map_pairs)
+        .with_map_policy(&mut self.map_policy)
+        .with_thetas(&mut self.thetas)
+        .with_log_weights(&mut self.weights))
     }
 }
 
@@ -719,14 +718,43 @@ fn ask_tell<M: RewardModel + Copy, C: Criterion>(
         inference(setup, input.walk),
         buffers,
     ));
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(input.seed);
-    let mut expert = PolicyExpert::new(&expert_policy);
     let mut noisy = ok!(BoltzmannExpert::new_checked(
         &expert_q,
         a,
         setup.eta,
         Xoshiro256PlusPlus::seed_from_u64(input.seed ^ 1)
     ));
+    rounds(
+        &mut learner,
+        &mut PolicyExpert::new(&expert_policy),
+        &mut noisy,
+        setup,
+        input.seed,
+    );
+    // Out-of-range answers are typed errors.
+    assert!(learner.tell(s as u16, 0).is_err());
+    assert!(learner.tell(0, a as u8).is_err());
+}
+
+/// The learner's rounds: ask and tell (the first with `expert`'s answers, then `noisy`'s),
+/// or a whole step, in turn; each iteration's queries, policy, `theta` and entropies kept
+/// in range.
+fn rounds<L, C>(
+    learner: &mut ActiveLearner<'_, L, &BoxPrior<'_>, C, WorkspaceMut<'_>>,
+    expert: &mut PolicyExpert<'_>,
+    noisy: &mut impl Expert<Error = Error>,
+    setup: &Setup,
+    seed: u64,
+) where
+    L: for<'w> active_irl_core::LikelihoodGradient<WorkspaceMut<'w>>,
+    C: Criterion,
+{
+    let (s, a) = (
+        learner.likelihood().num_states(),
+        learner.likelihood().num_actions(),
+    );
+    let prior = *learner.prior();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     for round in 0..setup.rounds {
         if round % 2 == 0 {
             let asked = ok!(learner.ask(&mut rng)).to_vec();
@@ -742,7 +770,7 @@ fn ask_tell<M: RewardModel + Copy, C: Criterion>(
             }
         } else {
             ok!(learner
-                .step(&mut expert, &mut rng, &mut ())
+                .step(&mut *expert, &mut rng, &mut ())
                 .map_err(|e| match e {
                     active_irl_core::active::StepError::Learner(e) => e,
                     active_irl_core::active::StepError::Expert(e) => e,
@@ -759,9 +787,6 @@ fn ask_tell<M: RewardModel + Copy, C: Criterion>(
             it.entropy
         );
     }
-    // Out-of-range answers are typed errors.
-    assert!(learner.tell(s as u16, 0).is_err());
-    assert!(learner.tell(0, a as u8).is_err());
 }
 
 fn check_queries(queries: &[u16], s: usize) {
