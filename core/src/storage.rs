@@ -204,3 +204,85 @@ macro_rules! learner_storage {
         >
     };
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mdp::Pair;
+
+    const PLAN: LoopSizing = LoopSizing {
+        queries: 2,
+        ..LoopSizing::new(6, 3, 18, 6, 4)
+    };
+    type Memory = crate::learner_storage!(PLAN);
+
+    #[test]
+    fn lends_buffers_of_the_plan() {
+        let mut memory = Memory::new();
+        let buffers = memory.lend(&PLAN).unwrap();
+        let p = &buffers.posterior;
+        for buffer in [&*p.theta, &*p.grad, &*p.trial, &*p.proposal_theta] {
+            assert_eq!(buffer.len(), 6);
+        }
+        assert_eq!(p.map_pairs.len(), PLAN.map_pairs_len());
+        assert_eq!(p.map_policy.len(), 6);
+        assert!(p.thetas.is_empty() && p.log_weights.is_empty() && p.value_losses.is_empty());
+        assert_eq!((p.summary.num_states(), p.summary.num_actions()), (6, 3));
+        assert_eq!(buffers.mean_policy.len(), 18);
+        assert_eq!((buffers.entropy.len(), buffers.scores.len()), (6, 6));
+        assert_eq!(buffers.queries.len(), 2);
+        assert_eq!(buffers.demonstration.capacity(), 4);
+        assert_eq!(core::mem::size_of::<Memory>(), PLAN.learner_bytes());
+    }
+
+    #[test]
+    fn refuses_another_plan_with_the_field_that_differs() {
+        let mut memory = Memory::new();
+        let field = |plan: LoopSizing, memory: &mut Memory| match memory.lend(&plan) {
+            Err(Error::Shape { field, .. }) => Some(field),
+            _ => None,
+        };
+        let cases = [
+            (LoopSizing { states: 5, ..PLAN }, Field::NumStates),
+            (LoopSizing { actions: 4, ..PLAN }, Field::NumActions),
+            (LoopSizing { params: 7, ..PLAN }, Field::Theta),
+            (LoopSizing { bins: 9, ..PLAN }, Field::Buffer),
+            (
+                LoopSizing {
+                    map_memory: 2,
+                    ..PLAN
+                },
+                Field::Buffer,
+            ),
+            (LoopSizing { queries: 1, ..PLAN }, Field::Option),
+            (
+                LoopSizing {
+                    demo_capacity: 5,
+                    ..PLAN
+                },
+                Field::Samples,
+            ),
+        ];
+        for (plan, expected) in cases {
+            assert_eq!(field(plan, &mut memory), Some(expected), "{plan:?}");
+        }
+    }
+
+    #[test]
+    fn every_lend_starts_a_new_learner() {
+        let mut memory = Memory::new();
+        let buffers = memory.lend(&PLAN).unwrap();
+        buffers
+            .demonstration
+            .push(Pair {
+                state: 1,
+                action: 2,
+            })
+            .unwrap();
+        let mut solution = buffers.posterior.solution;
+        solution.set_values(&[1.0; 6]).unwrap();
+        let buffers = memory.lend(&PLAN).unwrap();
+        assert!(buffers.demonstration.is_empty());
+        assert_eq!(buffers.posterior.solution.values(), &[0.0; 6]);
+    }
+}

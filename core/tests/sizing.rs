@@ -1,18 +1,19 @@
 //! `sizing::LoopSizing` against `core::mem::size_of` of structs that hold every buffer of the
-//! loop, declared from the plan's own counts; and a learner built over each struct, run for
-//! an iteration or two, so the plan's buffers are known to be the ones the loop accepts.
+//! loop, declared from the plan's own counts, and of the core's `LearnerStorage` of the plan;
+//! and a learner built over each, run for an iteration or two, so the plan's buffers are
+//! known to be the ones the loop accepts.
 
 use core::mem::size_of;
 
 use active_irl_core::active::{ActiveBuffers, ActiveLearner, DemoStore, PolicyExpert};
 use active_irl_core::posterior::{Inference, PosteriorBuffers};
 use active_irl_core::query::Entropy;
-use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
+use active_irl_core::sampler::{WalkOptions, WalkStep};
 use active_irl_core::sizing::LoopSizing;
 use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::worlds::{Chain, GridWorld, MAX_SUCCESSORS, World};
 use active_irl_core::{
-    BoxPrior, MapOptions, Mdp, Pair, Prior, RewardKind, SolveOptions, Tabular, TabularLikelihood,
+    BoxPrior, Mdp, Pair, Prior, RewardKind, SolveOptions, Tabular, TabularLikelihood,
     TransitionStorage, Workspace, solve,
 };
 use rand_core::SeedableRng;
@@ -39,7 +40,9 @@ macro_rules! plan_test {
 
             pub type Transitions = TransitionStorage<S, A, NNZ>;
 
-            /// Everything the learner borrows, in one struct.
+            /// Everything the learner borrows, in one struct (a plan's learner runs over it or
+            /// over the core's `LearnerStorage`).
+            #[allow(dead_code)]
             pub struct Memory {
                 pub solution: Workspace<S, A>,
                 pub proposal: Workspace<S, A>,
@@ -60,6 +63,7 @@ macro_rules! plan_test {
                 pub value_losses: [f32; PLAN.value_loss_samples * S],
             }
 
+            #[allow(dead_code)]
             impl Memory {
                 pub fn new() -> Box<Self> {
                     Box::new(Memory {
@@ -84,28 +88,28 @@ macro_rules! plan_test {
                 }
 
                 pub fn buffers(&mut self) -> ActiveBuffers<'_, active_irl_core::WorkspaceMut<'_>> {
+                    let summary = PosteriorSummary::new_checked(
+                        S,
+                        A,
+                        PLAN.bins,
+                        PLAN.reward_len,
+                        &mut self.summary,
+                    )
+                    .unwrap();
+                    let posterior = PosteriorBuffers::new(
+                        self.solution.view(),
+                        self.proposal.view(),
+                        &mut self.theta,
+                        &mut self.proposal_theta,
+                        summary,
+                    )
+                    .with_map(&mut self.grad, &mut self.trial, &mut self.map_pairs)
+                    .with_map_policy(&mut self.map_policy)
+                    .with_thetas(&mut self.thetas)
+                    .with_log_weights(&mut self.log_weights)
+                    .with_value_losses(&mut self.value_losses);
                     ActiveBuffers {
-                        posterior: PosteriorBuffers {
-                            solution: self.solution.view(),
-                            proposal: self.proposal.view(),
-                            theta: &mut self.theta,
-                            grad: &mut self.grad,
-                            trial: &mut self.trial,
-                            proposal_theta: &mut self.proposal_theta,
-                            map_pairs: &mut self.map_pairs,
-                            map_policy: &mut self.map_policy,
-                            summary: PosteriorSummary::new_checked(
-                                S,
-                                A,
-                                PLAN.bins,
-                                PLAN.reward_len,
-                                &mut self.summary,
-                            )
-                            .unwrap(),
-                            thetas: &mut self.thetas,
-                            log_weights: &mut self.log_weights,
-                            value_losses: &mut self.value_losses,
-                        },
+                        posterior,
                         mean_policy: &mut self.mean_policy,
                         entropy: &mut self.entropy,
                         scores: &mut self.scores,
@@ -151,6 +155,13 @@ macro_rules! plan_test {
                     size_of::<active_irl_core::solve::PolicyRows>()
                 );
                 assert_eq!(PLAN.learner_bytes(), size_of::<Memory>());
+                if KEPT == 0 {
+                    assert_eq!(
+                        PLAN.learner_bytes(),
+                        size_of::<active_irl_core::learner_storage!(PLAN)>(),
+                        "the owned storage is the plan"
+                    );
+                }
                 assert_eq!(
                     PLAN.total_bytes(),
                     size_of::<(Memory, Transitions)>(),
@@ -202,18 +213,6 @@ plan_test!(
     kept = 9
 );
 
-fn local(samples: u32) -> Inference {
-    Inference::Local {
-        map: MapOptions::DEFAULT,
-        local: LocalOptions {
-            radius: 0.1,
-            proposal: LocalProposal::UniformBall,
-            off_box: OffBox::Clamp,
-        },
-        samples,
-    }
-}
-
 /// The greedy policy of the goal reward on `world`.
 fn target_policy<W: World>(world: &W, mdp: &Mdp<'_>, goal: &[f32], policy: &mut [u8]) {
     let (s, a) = (world.num_states(), world.num_actions());
@@ -249,19 +248,19 @@ fn a_learner_runs_over_the_planned_8x8_memory() {
     let mut policy = [0u8; S];
     target_policy(&grid, &mdp, &goal, &mut policy);
 
-    let mut memory = Memory::new();
+    let mut memory = Box::new(<active_irl_core::learner_storage!(PLAN)>::new());
+    let buffers = memory.lend(&PLAN).unwrap();
     for state in [0u16, 7, 56, 63] {
         let action = policy[state as usize];
-        memory.demonstration.push(Pair { state, action }).unwrap();
+        buffers.demonstration.push(Pair { state, action }).unwrap();
     }
     let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
-    prior.jittered_start(&mut rng, &mut memory.theta);
+    prior.jittered_start(&mut rng, buffers.posterior.theta);
     let problem =
         TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, S, A), 5.0).unwrap();
-    let buffers = memory.buffers();
     let mut learner =
-        ActiveLearner::new_checked(problem, prior, Entropy, local(5), buffers).unwrap();
+        ActiveLearner::new_checked(problem, prior, Entropy, Inference::local(5), buffers).unwrap();
     let mut expert = PolicyExpert::new(&policy);
     for _ in 0..2 {
         learner.step(&mut expert, &mut rng, &mut ()).unwrap();
@@ -327,8 +326,14 @@ fn the_chain_plan_builds_a_learner() {
     let problem =
         TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, S, A), 2.0).unwrap();
     let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
-    let mut learner =
-        ActiveLearner::new_checked(problem, prior, Entropy, local(4), memory.buffers()).unwrap();
+    let mut learner = ActiveLearner::new_checked(
+        problem,
+        prior,
+        Entropy,
+        Inference::local(4),
+        memory.buffers(),
+    )
+    .unwrap();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
     assert_eq!(learner.ask(&mut rng).unwrap().len(), Q);
 }
