@@ -13,7 +13,10 @@
 //!   [`DemoStore`](crate::active::DemoStore)) on the target it is compiled for;
 //! - the totals: [`learner_bytes`](LoopSizing::learner_bytes) (everything the learner
 //!   borrows) and [`total_bytes`](LoopSizing::total_bytes) (with the transitions, when they
-//!   are built into RAM).
+//!   are built into RAM);
+//! - the owned memory itself: [`learner_storage!`](crate::learner_storage) names the
+//!   [`LearnerStorage`](crate::storage::LearnerStorage) of a plan, `learner_bytes` in size,
+//!   which lends every buffer in one call.
 //!
 //! The formulas are the core's own: [`WorkspaceMut::f32_len`] and [`WorkspaceMut::u8_len`],
 //! [`PosteriorSummary::required_len`], and the layouts of the owned types. The
