@@ -536,7 +536,7 @@ fn exercise_world(world: &impl World, (run_end, nnz, rows): (u16, u16, u16)) {
         return;
     }
     let pick = |fuzzed: u16, right: usize| {
-        if fuzzed % 4 == 0 {
+        if fuzzed.is_multiple_of(4) {
             right
         } else {
             fuzzed as usize % (2 * right + 2)
