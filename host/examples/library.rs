@@ -11,7 +11,7 @@ use std::path::Path;
 
 use active_irl::io;
 use active_irl_core::solve::{self, SolveOptions};
-use active_irl_core::{Demonstration, Problem, Reward, Tabular, WorkspaceMut};
+use active_irl_core::{Demonstration, Reward, Tabular, TabularLikelihood, WorkspaceMut};
 
 fn main() -> Result<(), Box<dyn Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -42,7 +42,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     // The demonstration's log-likelihood under the Boltzmann expert (eq. 2), with the
     // file's reward as the tabular parameter.
     let demo = Demonstration::new_checked(&mdp, &pairs)?;
-    let problem = Problem::new_checked(mdp, Tabular::new(reward.kind(), s, a), eta)?;
+    let problem = TabularLikelihood::new_checked(mdp, Tabular::new(reward.kind(), s, a), eta)?;
     let mut floats = vec![0f32; WorkspaceMut::f32_len(s, a)];
     let mut bytes = vec![0u8; WorkspaceMut::u8_len(s)];
     let mut workspace = WorkspaceMut::from_slices(s, a, &mut floats, &mut bytes)?;
