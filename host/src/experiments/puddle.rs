@@ -431,20 +431,14 @@ fn run_chain<'c>(
     };
     let summary =
         PosteriorSummary::new_checked(likelihood.states, 4, args.bins, 0, &mut chain.summary)?;
-    let mut buffers = PosteriorBuffers {
-        solution: std::mem::take(&mut chain.current),
-        proposal: std::mem::take(&mut chain.proposal),
-        theta: &mut chain.theta,
-        grad: &mut [],
-        trial: &mut [],
-        map_pairs: &mut [],
-        proposal_theta: &mut chain.proposal_theta,
-        map_policy: &mut [],
+    let mut buffers = PosteriorBuffers::new(
+        std::mem::take(&mut chain.current),
+        std::mem::take(&mut chain.proposal),
+        &mut chain.theta,
+        &mut chain.proposal_theta,
         summary,
-        thetas: &mut chain.thetas,
-        log_weights: &mut [],
-        value_losses: &mut [],
-    };
+    )
+    .with_thetas(&mut chain.thetas);
     let estimate = posterior::estimate_walk(
         posterior,
         walk,
