@@ -16,12 +16,13 @@
 //! criterion `Hbar` (eq. 11) with its argmax, the query.
 
 use active_irl_core::map::{MapBuffers, pairs_len};
-use active_irl_core::posterior::{self, Inference, Sampling};
+use active_irl_core::posterior::{self, Estimate, Inference, PosteriorBuffers, Sampling};
 use active_irl_core::query::{Criterion, PosteriorView, top_states};
 use active_irl_core::sampler::{WalkOptions, WalkStep};
+use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::{
     Demonstration, Likelihood, LogPosterior, MapOptions, MapState, MapStatus, Pair, Prior,
-    RewardKind, RewardModel, SolveOptions, TabularLikelihood,
+    RewardKind, RewardModel, SolveOptions, TabularLikelihood, WorkspaceMut,
 };
 use clap::{Args, ValueEnum};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -369,89 +370,22 @@ fn estimate(
     let (lo, hi) = parse_bounds(&settings.bounds, p)?;
     let storage = PriorStorage::for_file(&settings.prior, &lo, &hi, file, &mdp)?;
     let prior = storage.prior()?;
-    if let Some(w) = warm_theta {
-        if w.len() != p {
-            return Err(CliError::input(format!(
-                "warm start: {} values, but the model has {p} parameters",
-                w.len()
-            )));
-        }
-        if let Some(at) = w.iter().position(|t| !t.is_finite()) {
-            return Err(CliError::input(format!(
-                "warm start[{at}]: not a finite number"
-            )));
-        }
-    }
+    check_warm_start(warm_theta, p)?;
     let problem = host_problem(mdp, model, settings.eta, options)?;
-    let (inference, start) = match settings.method {
-        Method::Mcmc => {
-            let delta = match settings.delta {
-                Some(d) => d,
-                None => {
-                    let d = (hi[0] - lo[0]) / 20.0;
-                    if !(d.is_finite() && d > 0.0) {
-                        return Err(CliError::input(
-                            "--delta: the default (HI - LO) / 20 of a flat box is 0; give --delta",
-                        ));
-                    }
-                    d
-                }
-            };
-            let start: Vec<f32> = match warm_theta {
-                Some(w) => w.to_vec(),
-                None => lo.iter().zip(&hi).map(|(l, h)| 0.5 * (l + h)).collect(),
-            };
-            let walk = WalkOptions {
-                step: WalkStep::Uniform(delta),
-                burn_in: settings.burn_in,
-                thinning: settings.thinning,
-            };
-            let samples = settings.samples as u32;
-            let inference = Inference::PolicyWalk { walk, samples };
-            (inference, snap_to_grid(&start, &lo, &hi, delta))
-        }
-        Method::Local => {
-            let local = local_options(settings.proposal, settings.radius, &lo, &hi)?;
-            let start = match warm_theta {
-                Some(w) => w.to_vec(),
-                None => jittered_start(&prior, p, rng),
-            };
-            let inference = Inference::Local {
-                map: map_options(settings.max_iterations),
-                local,
-                samples: settings.samples as u32,
-            };
-            (inference, start)
-        }
-    };
-    if let Some(r) = request
-        && !(1..=s).contains(&r.count)
-    {
-        return Err(CliError::input(format!(
-            "--count: {} is not in 1..={s}",
-            r.count
-        )));
-    }
-    // What the value at risk needs: the learner's policy, and each sample's log weight and
-    // value losses (the local sampler's, kept as it samples), or the chain's samples.
+    let (inference, start) = inference_and_start(settings, (&lo, &hi), &prior, rng, warm_theta)?;
+    check_count(request, s)?;
     let var = request.is_some_and(|r| r.criterion.needs_losses());
     let n = settings.samples;
     let local = settings.method == Method::Local;
-    let mut map_policy = vec![0u8; if var && local { s } else { 0 }];
-    let mut log_weights = vec![0.0f32; if var && local { n } else { 0 }];
-    let mut value_losses = vec![0.0f32; if var && local { n * s } else { 0 }];
-    let mut thetas = vec![0.0f32; if var && !local { n * p } else { 0 }];
+    let mut kept = KeptSamples::new(var, local, (s, n, p));
     let mut memory = StepMemory::new(s, a, p, settings.bins, reward_len);
     let mut buffers = memory
-        .buffers_with(&start, &mut map_policy, &mut thetas)
+        .buffers_with(&start, &mut kept.map_policy, &mut kept.thetas)
         .context("--bins")?;
-    buffers.log_weights = &mut log_weights;
-    buffers.value_losses = &mut value_losses;
+    buffers.log_weights = &mut kept.log_weights;
+    buffers.value_losses = &mut kept.value_losses;
     let target = LogPosterior::new_checked(&problem, &prior, demo).context("demo")?;
-    let what = match settings.method {
-        Method::Mcmc => "mcmc",
-        Method::Local => "local sampler",
-    };
+    let what = if local { "local sampler" } else { "mcmc" };
     let estimate = posterior::estimate(
         target,
         &inference,
@@ -462,89 +396,279 @@ fn estimate(
     )
     .context(what)?;
     let last_theta = buffers.theta.to_vec();
-    let summary = &buffers.summary;
-    let mut mean_reward = vec![0.0f32; reward_len];
-    let mut mean_policy = vec![0.0f32; s * a];
-    let mut policy_variance = vec![0.0f32; s * a];
-    let mut entropy = vec![0.0f32; s];
-    let what = "posterior summary";
-    summary.mean_reward(&mut mean_reward).context(what)?;
-    summary.mean_policy(&mut mean_policy).context(what)?;
-    summary
-        .policy_variance(&mut policy_variance)
-        .context(what)?;
-    summary.mean_entropy(&mut entropy).context(what)?;
+    let means = SummaryMeans::of(&buffers.summary, s, a, reward_len)?;
     let mut query = [0u16; 1];
-    top_states(&entropy, &mut query);
-    let chosen = match request {
-        None => None,
-        Some(r) => {
-            // The learner's policy: the MAP's greedy policy (Algorithm 2), the greedy policy
-            // of the posterior mean (Algorithm 1).
-            let mut learned = vec![0u8; s];
-            if local {
-                let solution = &buffers.solution;
-                learned.copy_from_slice(Likelihood::greedy_policy(&problem, solution));
-            } else {
-                active_irl_core::solve::greedy_policy(&mean_policy, a, &mut learned)
-                    .context("posterior summary")?;
-            }
-            let chain_losses = if var && !local {
-                chain_value_losses(&problem, &buffers.thetas[..], &learned, p)?
-            } else {
-                Vec::new()
+    top_states(&means.entropy, &mut query);
+    let chosen = request
+        .map(|r| {
+            let asked = Asked {
+                problem: &problem,
+                buffers: &buffers,
+                means: &means,
+                pairs,
+                local,
+                num_params: p,
+                samples: n,
             };
-            let view = PosteriorView {
-                summary,
-                entropy: &entropy,
-                mean_policy: &mean_policy,
-                learned_policy: &learned,
-                demonstration: pairs,
-                log_weights: &buffers.log_weights[..],
-                value_losses: if local {
-                    &buffers.value_losses[..]
-                } else {
-                    &chain_losses
-                },
-            };
-            let mut scratch = CriterionScratch::new(r.criterion, n);
-            let mut strategy = scratch.strategy(r.criterion, r.alpha)?;
-            let mut scores = vec![0.0f32; s];
-            let name = r.criterion.as_str();
-            strategy.scores(&view, &mut scores).context(name)?;
-            let mut picked = vec![0u16; r.count];
-            match r.criterion {
-                CriterionChoice::Random | CriterionChoice::Fresh => {
-                    strategy.select(&scores, &mut picked, rng).context(name)?;
-                }
-                _ => {
-                    top_states(&scores, &mut picked);
-                }
+            asked.choose(r, rng)
+        })
+        .transpose()?;
+    let result = means.into_result(
+        settings,
+        (s, a),
+        reward_kind,
+        query[0],
+        last_theta,
+        &estimate,
+    );
+    Ok((result, chosen))
+}
+
+/// The posterior step's settings and start: PolicyWalk's ([`walk_and_start`]), or the local
+/// sampler's from the warm start or a seeded jitter around the box centre.
+fn inference_and_start(
+    settings: &PosteriorSettings,
+    (lo, hi): (&[f32], &[f32]),
+    prior: &impl Prior,
+    rng: &mut Xoshiro256PlusPlus,
+    warm_theta: Option<&[f32]>,
+) -> Result<(Inference, Vec<f32>), CliError> {
+    if settings.method == Method::Mcmc {
+        return walk_and_start(settings, lo, hi, warm_theta);
+    }
+    let local = local_options(settings.proposal, settings.radius, lo, hi)?;
+    let start = match warm_theta {
+        Some(w) => w.to_vec(),
+        None => jittered_start(prior, lo.len(), rng),
+    };
+    let inference = Inference::Local {
+        map: map_options(settings.max_iterations),
+        local,
+        samples: settings.samples as u32,
+    };
+    Ok((inference, start))
+}
+
+/// Checks a query's `--count` against `S`.
+fn check_count(request: Option<QueryRequest>, s: usize) -> Result<(), CliError> {
+    match request {
+        Some(r) if !(1..=s).contains(&r.count) => Err(CliError::input(format!(
+            "--count: {} is not in 1..={s}",
+            r.count
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// What the value at risk needs: the learner's policy, and each sample's log weight and
+/// value losses (the local sampler's, kept as it samples), or the chain's samples; all empty
+/// for the other criteria.
+struct KeptSamples {
+    map_policy: Vec<u8>,
+    log_weights: Vec<f32>,
+    value_losses: Vec<f32>,
+    thetas: Vec<f32>,
+}
+
+impl KeptSamples {
+    /// For `N` samples of `P` parameters over `S` states, when `var` (the value at risk)
+    /// reads them, from the local sampler (`local`) or the chain.
+    fn new(var: bool, local: bool, (s, n, p): (usize, usize, usize)) -> Self {
+        KeptSamples {
+            map_policy: vec![0u8; if var && local { s } else { 0 }],
+            log_weights: vec![0.0f32; if var && local { n } else { 0 }],
+            value_losses: vec![0.0f32; if var && local { n * s } else { 0 }],
+            thetas: vec![0.0f32; if var && !local { n * p } else { 0 }],
+        }
+    }
+}
+
+/// Checks a warm start: `P` finite values.
+fn check_warm_start(warm_theta: Option<&[f32]>, p: usize) -> Result<(), CliError> {
+    let Some(w) = warm_theta else {
+        return Ok(());
+    };
+    if w.len() != p {
+        return Err(CliError::input(format!(
+            "warm start: {} values, but the model has {p} parameters",
+            w.len()
+        )));
+    }
+    if let Some(at) = w.iter().position(|t| !t.is_finite()) {
+        return Err(CliError::input(format!(
+            "warm start[{at}]: not a finite number"
+        )));
+    }
+    Ok(())
+}
+
+/// PolicyWalk's settings and start: the warm start or the box centre, snapped to the
+/// `delta`-grid.
+fn walk_and_start(
+    settings: &PosteriorSettings,
+    lo: &[f32],
+    hi: &[f32],
+    warm_theta: Option<&[f32]>,
+) -> Result<(Inference, Vec<f32>), CliError> {
+    let delta = match settings.delta {
+        Some(d) => d,
+        None => {
+            let d = (hi[0] - lo[0]) / 20.0;
+            if !(d.is_finite() && d > 0.0) {
+                return Err(CliError::input(
+                    "--delta: the default (HI - LO) / 20 of a flat box is 0; give --delta",
+                ));
             }
-            Some(QueryResult {
-                scores,
-                states: picked.iter().map(|&x| x as usize).collect(),
-                learned_policy: learned,
-            })
+            d
         }
     };
-    let result = PosteriorResult {
-        method: settings.method,
-        num_states: s,
-        num_actions: a,
-        reward_kind,
-        mean_reward,
-        mean_policy,
-        policy_variance,
-        entropy,
-        query: query[0] as usize,
-        map_theta: (settings.method == Method::Local).then(|| last_theta.clone()),
-        last_theta,
-        samples: settings.samples,
-        solves: estimate.cost.solves,
-        acceptance: estimate.walk.map(|w| w.acceptance()),
+    let start: Vec<f32> = match warm_theta {
+        Some(w) => w.to_vec(),
+        None => lo.iter().zip(hi).map(|(l, h)| 0.5 * (l + h)).collect(),
     };
-    Ok((result, chosen))
+    let walk = WalkOptions {
+        step: WalkStep::Uniform(delta),
+        burn_in: settings.burn_in,
+        thinning: settings.thinning,
+    };
+    let samples = settings.samples as u32;
+    let inference = Inference::PolicyWalk { walk, samples };
+    Ok((inference, snap_to_grid(&start, lo, hi, delta)))
+}
+
+/// The posterior summary's means: reward, policy, the policy's variance and `Hbar`.
+struct SummaryMeans {
+    mean_reward: Vec<f32>,
+    mean_policy: Vec<f32>,
+    policy_variance: Vec<f32>,
+    entropy: Vec<f32>,
+}
+
+impl SummaryMeans {
+    fn of(
+        summary: &PosteriorSummary<'_>,
+        s: usize,
+        a: usize,
+        reward_len: usize,
+    ) -> Result<Self, CliError> {
+        let mut means = SummaryMeans {
+            mean_reward: vec![0.0f32; reward_len],
+            mean_policy: vec![0.0f32; s * a],
+            policy_variance: vec![0.0f32; s * a],
+            entropy: vec![0.0f32; s],
+        };
+        let what = "posterior summary";
+        summary.mean_reward(&mut means.mean_reward).context(what)?;
+        summary.mean_policy(&mut means.mean_policy).context(what)?;
+        summary
+            .policy_variance(&mut means.policy_variance)
+            .context(what)?;
+        summary.mean_entropy(&mut means.entropy).context(what)?;
+        Ok(means)
+    }
+
+    /// The result of a step of `settings.method` over `S` states and `A` actions.
+    fn into_result(
+        self,
+        settings: &PosteriorSettings,
+        (num_states, num_actions): (usize, usize),
+        reward_kind: RewardKind,
+        query: u16,
+        last_theta: Vec<f32>,
+        estimate: &Estimate,
+    ) -> PosteriorResult {
+        PosteriorResult {
+            method: settings.method,
+            num_states,
+            num_actions,
+            reward_kind,
+            mean_reward: self.mean_reward,
+            mean_policy: self.mean_policy,
+            policy_variance: self.policy_variance,
+            entropy: self.entropy,
+            query: query as usize,
+            map_theta: (settings.method == Method::Local).then(|| last_theta.clone()),
+            last_theta,
+            samples: settings.samples,
+            solves: estimate.cost.solves,
+            acceptance: estimate.walk.map(|w| w.acceptance()),
+        }
+    }
+}
+
+/// What a query criterion reads after the posterior step.
+struct Asked<'a, 'b, M: RewardModel> {
+    problem: &'a TabularLikelihood<'a, M>,
+    buffers: &'a PosteriorBuffers<'b, WorkspaceMut<'b>>,
+    means: &'a SummaryMeans,
+    pairs: &'a [Pair],
+    local: bool,
+    num_params: usize,
+    samples: usize,
+}
+
+impl<M: RewardModel> Asked<'_, '_, M> {
+    /// The learner's policy: the MAP's greedy policy (Algorithm 2), the greedy policy of the
+    /// posterior mean (Algorithm 1).
+    fn learned_policy(&self) -> Result<Vec<u8>, CliError> {
+        let (s, a) = (self.means.entropy.len(), self.problem.mdp().num_actions());
+        let mut learned = vec![0u8; s];
+        if self.local {
+            let solution = &self.buffers.solution;
+            learned.copy_from_slice(Likelihood::greedy_policy(self.problem, solution));
+        } else {
+            active_irl_core::solve::greedy_policy(&self.means.mean_policy, a, &mut learned)
+                .context("posterior summary")?;
+        }
+        Ok(learned)
+    }
+
+    /// `request`'s criterion: its scores and its states.
+    fn choose(
+        &self,
+        r: QueryRequest,
+        rng: &mut Xoshiro256PlusPlus,
+    ) -> Result<QueryResult, CliError> {
+        let learned = self.learned_policy()?;
+        let b = self.buffers;
+        let chain_losses = if r.criterion.needs_losses() && !self.local {
+            chain_value_losses(self.problem, &b.thetas[..], &learned, self.num_params)?
+        } else {
+            Vec::new()
+        };
+        let view = PosteriorView {
+            summary: &b.summary,
+            entropy: &self.means.entropy,
+            mean_policy: &self.means.mean_policy,
+            learned_policy: &learned,
+            demonstration: self.pairs,
+            log_weights: &b.log_weights[..],
+            value_losses: if self.local {
+                &b.value_losses[..]
+            } else {
+                &chain_losses
+            },
+        };
+        let mut scratch = CriterionScratch::new(r.criterion, self.samples);
+        let mut strategy = scratch.strategy(r.criterion, r.alpha)?;
+        let mut scores = vec![0.0f32; self.means.entropy.len()];
+        let name = r.criterion.as_str();
+        strategy.scores(&view, &mut scores).context(name)?;
+        let mut picked = vec![0u16; r.count];
+        match r.criterion {
+            CriterionChoice::Random | CriterionChoice::Fresh => {
+                strategy.select(&scores, &mut picked, rng).context(name)?;
+            }
+            _ => {
+                top_states(&scores, &mut picked);
+            }
+        }
+        Ok(QueryResult {
+            scores,
+            states: picked.iter().map(|&x| x as usize).collect(),
+            learned_policy: learned,
+        })
+    }
 }
 
 /// Each kept sample `theta` (rows of `P` in `thetas`) solved again: its value loss of

@@ -8,12 +8,14 @@
 //! 3. [`commands`]: one module per subcommand (its `Args` and `run`); a command never imports
 //!    another; `experiment` hands over to [`experiments`], whose modules share
 //!    [`experiments::common`] and never import each other;
-//! 4. the shared leaf modules: [`errors`], [`flags`], [`starting_points`], [`model`],
+//! 4. [`learner`]: the high-level ask/tell learner over an MDP file (what `active`, `query`
+//!    and `posterior` run), over the leaf modules;
+//! 5. the shared leaf modules: [`errors`], [`flags`], [`starting_points`], [`model`],
 //!    [`memory`], [`evaluation`], [`estimation`], [`rendering`], [`solving`], [`priors`],
 //!    [`criteria`], [`sampling`], [`rewards`], [`metrics`], [`output`] (every write) and
 //!    [`io`] (the file formats); they import each other (without a cycle) and the core, never a command, an experiment or
 //!    the command line;
-//! 5. the core, `active-irl-core`.
+//! 6. the core, `active-irl-core`.
 //!
 //! `docs/ARCHITECTURE.md` has the module map.
 pub mod cli;
@@ -25,6 +27,7 @@ pub mod evaluation;
 pub mod experiments;
 pub mod flags;
 pub mod io;
+pub mod learner;
 pub mod memory;
 pub mod metrics;
 pub mod model;

@@ -95,99 +95,133 @@ fn generate(kind: &GenKind) -> Result<Value, CliError> {
             reward,
             goal,
             seed,
-        } => {
-            check_grid_flags(*width, *height, *slip)?;
-            if goal.is_some() && *reward != GenReward::Goal {
-                return Err(CliError::input(
-                    "--goal: only used with --reward goal; add --reward goal, or drop --goal",
-                ));
-            }
-            let world = worlds::GridWorld::new_checked(*width, *height, *slip)
-                .context("--width/--height/--slip")?;
-            let mut rng = Xoshiro256PlusPlus::seed_from_u64(*seed);
-            let n = world.num_states();
-            let reward = match reward {
-                GenReward::None => None,
-                GenReward::Random => Some(uniform_reward(n, &mut rng)),
-                GenReward::Smooth => Some(smooth_reward(*width, *height, &mut rng)),
-                GenReward::Goal => {
-                    let cell = match goal.as_deref() {
-                        Some([x, y]) => world.state(*x, *y).ok_or_else(|| {
-                            CliError::input(format!("--goal: ({x},{y}) is outside the grid"))
-                        })?,
-                        Some(_) => return Err(CliError::input("--goal: give X,Y")),
-                        None => active_irl_core::random::below(&mut rng, n as u32) as usize,
-                    };
-                    let mut r = vec![0.0; n];
-                    world.goal_reward(cell, &mut r).context("--goal")?;
-                    Some(r)
-                }
-            };
-            let mut parts = build_parts(
-                *gamma,
-                &worlds::GridWorld::ACTIONS,
-                n,
-                world.max_nonzeros(),
-                |e, nx, p| world.build(e, nx, p),
-            )?;
-            parts.reward = reward.map(RewardData::State);
-            parts.grid = Some(Grid {
-                width: *width,
-                height: *height,
-            });
-            parts.state_names = Some(
-                (0..n)
-                    .map(|s| {
-                        let (x, y) = world.coords(s).unwrap_or((0, 0));
-                        format!("({x},{y})")
-                    })
-                    .collect(),
-            );
-            checked_json(parts)
-        }
-        GenKind::Quadratic { gamma } => {
-            let line = worlds::Line::paper();
-            let n = line.num_states();
-            let mut parts = build_parts(
-                *gamma,
-                &worlds::Line::ACTIONS,
-                n,
-                line.max_nonzeros(),
-                |e, nx, p| line.build(e, nx, p),
-            )?;
-            let mut xs = vec![0.0; n];
-            line.positions(&mut xs).context("positions")?;
-            let mut features = vec![0.0; n * 3];
-            line.quadratic_features(&mut features).context("features")?;
-            parts.reward = Some(RewardData::State(
-                xs.iter().map(|x| -(x - 0.15) * (x - 0.15)).collect(),
-            ));
-            parts.features = Some(Features {
-                num_params: 3,
-                values: features,
-            });
-            parts.state_names = Some(xs.iter().map(|x| format!("{x:.1}")).collect());
-            checked_json(parts)
-        }
-        GenKind::Chain { states, gamma } => {
-            let chain = worlds::Chain::new_checked(*states).map_err(|_| {
-                CliError::input(format!(
-                    "--states: {states} is outside 2..={MAX_STATES}; give a chain of 2 to {MAX_STATES} states"
-                ))
-            })?;
-            let mut parts = build_parts(
-                *gamma,
-                &worlds::Chain::ACTIONS,
-                *states,
-                chain.max_nonzeros(),
-                |e, nx, p| chain.build(e, nx, p),
-            )?;
-            let mut r = vec![0.0; *states];
-            r[*states - 1] = 1.0;
-            parts.reward = Some(RewardData::State(r));
-            checked_json(parts)
-        }
+        } => gridworld(
+            *width,
+            *height,
+            *slip,
+            *gamma,
+            *reward,
+            goal.as_deref(),
+            *seed,
+        ),
+        GenKind::Quadratic { gamma } => quadratic(*gamma),
+        GenKind::Chain { states, gamma } => chain(*states, *gamma),
     }
+}
+
+/// `gen gridworld`.
+fn gridworld(
+    width: usize,
+    height: usize,
+    slip: f32,
+    gamma: f32,
+    reward: GenReward,
+    goal: Option<&[usize]>,
+    seed: u64,
+) -> Result<Value, CliError> {
+    check_grid_flags(width, height, slip)?;
+    if goal.is_some() && reward != GenReward::Goal {
+        return Err(CliError::input(
+            "--goal: only used with --reward goal; add --reward goal, or drop --goal",
+        ));
+    }
+    let world =
+        worlds::GridWorld::new_checked(width, height, slip).context("--width/--height/--slip")?;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let n = world.num_states();
+    let reward = grid_reward(&world, (width, height), reward, goal, &mut rng)?;
+    let mut parts = build_parts(
+        gamma,
+        &worlds::GridWorld::ACTIONS,
+        n,
+        world.max_nonzeros(),
+        |e, nx, p| world.build(e, nx, p),
+    )?;
+    parts.reward = reward.map(RewardData::State);
+    parts.grid = Some(Grid { width, height });
+    parts.state_names = Some(
+        (0..n)
+            .map(|s| {
+                let (x, y) = world.coords(s).unwrap_or((0, 0));
+                format!("({x},{y})")
+            })
+            .collect(),
+    );
+    checked_json(parts)
+}
+
+/// The reward of `gen gridworld --reward`.
+fn grid_reward(
+    world: &worlds::GridWorld,
+    (width, height): (usize, usize),
+    reward: GenReward,
+    goal: Option<&[usize]>,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Result<Option<Vec<f32>>, CliError> {
+    let n = world.num_states();
+    Ok(match reward {
+        GenReward::None => None,
+        GenReward::Random => Some(uniform_reward(n, rng)),
+        GenReward::Smooth => Some(smooth_reward(width, height, rng)),
+        GenReward::Goal => {
+            let cell = match goal {
+                Some([x, y]) => world.state(*x, *y).ok_or_else(|| {
+                    CliError::input(format!("--goal: ({x},{y}) is outside the grid"))
+                })?,
+                Some(_) => return Err(CliError::input("--goal: give X,Y")),
+                None => active_irl_core::random::below(rng, n as u32) as usize,
+            };
+            let mut r = vec![0.0; n];
+            world.goal_reward(cell, &mut r).context("--goal")?;
+            Some(r)
+        }
+    })
+}
+
+/// `gen quadratic`: the paper's line.
+fn quadratic(gamma: f32) -> Result<Value, CliError> {
+    let line = worlds::Line::paper();
+    let n = line.num_states();
+    let mut parts = build_parts(
+        gamma,
+        &worlds::Line::ACTIONS,
+        n,
+        line.max_nonzeros(),
+        |e, nx, p| line.build(e, nx, p),
+    )?;
+    let mut xs = vec![0.0; n];
+    line.positions(&mut xs).context("positions")?;
+    let mut features = vec![0.0; n * 3];
+    line.quadratic_features(&mut features).context("features")?;
+    parts.reward = Some(RewardData::State(
+        xs.iter().map(|x| -(x - 0.15) * (x - 0.15)).collect(),
+    ));
+    parts.features = Some(Features {
+        num_params: 3,
+        values: features,
+    });
+    parts.state_names = Some(xs.iter().map(|x| format!("{x:.1}")).collect());
+    checked_json(parts)
+}
+
+/// `gen chain`.
+fn chain(states: usize, gamma: f32) -> Result<Value, CliError> {
+    let chain = worlds::Chain::new_checked(states).map_err(|_| {
+        CliError::input(format!(
+            "--states: {states} is outside 2..={MAX_STATES}; give a chain of 2 to {MAX_STATES} states"
+        ))
+    })?;
+    let mut parts = build_parts(
+        gamma,
+        &worlds::Chain::ACTIONS,
+        states,
+        chain.max_nonzeros(),
+        |e, nx, p| chain.build(e, nx, p),
+    )?;
+    let mut r = vec![0.0; states];
+    r[states - 1] = 1.0;
+    parts.reward = Some(RewardData::State(r));
+    checked_json(parts)
 }
 
 /// `--width`, `--height` and `--slip` of `gen gridworld`, each checked on its own.

@@ -3,13 +3,12 @@
 
 use std::path::PathBuf;
 
-use rand_core::SeedableRng;
-use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::json;
 
 use crate::errors::CliError;
-use crate::estimation::{PosteriorArgs, estimate_posterior};
+use crate::estimation::PosteriorArgs;
 use crate::io;
+use crate::learner::estimate_posterior;
 use crate::rendering::{json_line, mean_reward_json, posterior_header, posterior_table, rows};
 
 /// Flags of `posterior`.
@@ -32,8 +31,7 @@ pub fn run(args: &Args) -> Result<String, CliError> {
     let file = io::read_mdp(&args.mdp)?;
     let pairs = io::read_demo(&args.demo, &file)?;
     let settings = args.sampler.settings()?;
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(args.sampler.seed);
-    let result = estimate_posterior(&file, &pairs, &settings, &mut rng, None)?;
+    let result = estimate_posterior(&file, &pairs, &settings, args.sampler.seed)?;
     let a = result.num_actions;
     if args.json {
         let mut v = json!({

@@ -3,15 +3,14 @@
 
 use std::path::PathBuf;
 
-use rand_core::SeedableRng;
-use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::json;
 
 use crate::criteria::{CriterionArgs, CriterionChoice, check_alpha};
 use crate::errors::CliError;
-use crate::estimation::{PosteriorArgs, QueryRequest, estimate_and_query};
+use crate::estimation::{PosteriorArgs, QueryRequest};
 use crate::flags::count_flag;
 use crate::io;
+use crate::learner::estimate_and_query;
 use crate::rendering::{json_line, posterior_header, posterior_table};
 
 /// Flags of `query`.
@@ -52,8 +51,8 @@ pub fn run(args: &Args) -> Result<String, CliError> {
         alpha: check_alpha(args.criterion.alpha)?,
         count,
     };
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(args.sampler.seed);
-    let (result, query) = estimate_and_query(&file, &pairs, &settings, &mut rng, request)?;
+    let seed = args.sampler.seed;
+    let (result, query) = estimate_and_query(&file, &pairs, &settings, seed, request)?;
     let states = &query.states;
     if args.json {
         return Ok(json_line(&json!({

@@ -11,6 +11,7 @@ mod cli_vectors;
 mod core_no_panic;
 mod cost;
 mod experiments;
+mod host_learner;
 mod io_rules;
 mod learning;
 mod map;

@@ -1,0 +1,224 @@
+//! [`LearnerBuilder`]: a learner's MDP file, demonstration and settings, with the command
+//! line's defaults.
+
+use std::path::Path;
+
+use active_irl_core::Pair;
+use active_irl_core::RewardModel;
+use rand_core::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+use super::Learner;
+use super::error::{CoreContext, LearnerError};
+use super::owned::{self, Parts};
+use super::settings::{Algorithm, LearnerSettings, loop_start};
+use crate::criteria::{CriterionChoice, CriterionScratch};
+use crate::errors::CliError;
+use crate::io::{self, MdpFile};
+use crate::memory::{DEMO_CAPACITY, LearnerMemory};
+use crate::model::{ModelChoice, ModelInputs};
+use crate::priors::{PriorSpec, PriorStorage};
+use crate::sampling::ProposalChoice;
+
+/// Sets up a [`Learner`]: start from [`Learner::builder`] (or [`Learner::open`]), change
+/// what differs from the defaults ([`LearnerSettings::default`]), then
+/// [`build`](Self::build).
+#[derive(Clone, Debug)]
+pub struct LearnerBuilder {
+    file: MdpFile,
+    demo: Vec<Pair>,
+    settings: LearnerSettings,
+}
+
+impl LearnerBuilder {
+    /// A learner of `file` with no demonstration and the default settings.
+    pub fn new(file: MdpFile) -> Self {
+        LearnerBuilder {
+            file,
+            demo: Vec::new(),
+            settings: LearnerSettings::default(),
+        }
+    }
+
+    /// Reads the MDP file at `path` ([`io::read_mdp`]).
+    pub fn open(path: impl AsRef<Path>) -> Result<Self, LearnerError> {
+        Ok(LearnerBuilder::new(io::read_mdp(path.as_ref())?))
+    }
+
+    /// The MDP file.
+    pub fn file(&self) -> &MdpFile {
+        &self.file
+    }
+
+    /// The initial demonstration.
+    pub fn demo(mut self, pairs: impl Into<Vec<Pair>>) -> Self {
+        self.demo = pairs.into();
+        self
+    }
+
+    /// Reads the initial demonstration from a JSON or CSV file ([`io::read_demo`]).
+    pub fn demo_file(self, path: impl AsRef<Path>) -> Result<Self, LearnerError> {
+        let pairs = io::read_demo(path.as_ref(), &self.file)?;
+        Ok(self.demo(pairs))
+    }
+
+    /// Every setting at once.
+    pub fn settings(mut self, settings: LearnerSettings) -> Self {
+        self.settings = settings;
+        self
+    }
+
+    /// The posterior step (default: [`Algorithm::Local`]).
+    pub fn algorithm(mut self, algorithm: Algorithm) -> Self {
+        self.settings.algorithm = algorithm;
+        self
+    }
+
+    /// The query criterion (default: the entropy).
+    pub fn criterion(mut self, criterion: CriterionChoice) -> Self {
+        self.settings.criterion = criterion;
+        self
+    }
+
+    /// The value at risk's quantile (default 0.95).
+    pub fn alpha(mut self, alpha: f32) -> Self {
+        self.settings.alpha = alpha;
+        self
+    }
+
+    /// The prior (default: uniform on the box).
+    pub fn prior(mut self, prior: PriorSpec) -> Self {
+        self.settings.prior = prior;
+        self
+    }
+
+    /// The box: `[lo, hi]` for every parameter, or one pair per parameter (default `0, 1`).
+    pub fn bounds(mut self, bounds: &[f32]) -> Self {
+        self.settings.bounds = bounds.to_vec();
+        self
+    }
+
+    /// The reward model (default: tabular).
+    pub fn model(mut self, model: ModelChoice) -> Self {
+        self.settings.model = model;
+        self
+    }
+
+    /// The learner's confidence in the expert (default 5).
+    pub fn eta(mut self, eta: f32) -> Self {
+        self.settings.eta = eta;
+        self
+    }
+
+    /// Posterior samples per iteration (default 100).
+    pub fn samples(mut self, samples: u32) -> Self {
+        self.settings.samples = samples;
+        self
+    }
+
+    /// PolicyWalk's grid step (default: a twentieth of the first box side).
+    pub fn delta(mut self, delta: f32) -> Self {
+        self.settings.delta = Some(delta);
+        self
+    }
+
+    /// PolicyWalk's burn-in steps (default 500).
+    pub fn burn_in(mut self, burn_in: u32) -> Self {
+        self.settings.burn_in = burn_in;
+        self
+    }
+
+    /// PolicyWalk's steps between kept samples (default 5).
+    pub fn thinning(mut self, thinning: u32) -> Self {
+        self.settings.thinning = thinning;
+        self
+    }
+
+    /// The local sampler's ball radius or Gaussian deviation (default: a tenth of the widest
+    /// box side per coordinate).
+    pub fn radius(mut self, radius: f32) -> Self {
+        self.settings.radius = Some(radius);
+        self
+    }
+
+    /// Histogram bins `K` of the entropy criterion (default 10).
+    pub fn bins(mut self, bins: usize) -> Self {
+        self.settings.bins = bins;
+        self
+    }
+
+    /// The local sampler's proposal (default: the ball).
+    pub fn proposal(mut self, proposal: ProposalChoice) -> Self {
+        self.settings.proposal = proposal;
+        self
+    }
+
+    /// Queries per iteration (default 1).
+    pub fn queries(mut self, queries: usize) -> Self {
+        self.settings.queries = queries;
+        self
+    }
+
+    /// The seed of every random choice (default 0).
+    pub fn seed(mut self, seed: u64) -> Self {
+        self.settings.seed = seed;
+        self
+    }
+
+    /// Checks the settings and the demonstration and builds the learner (its memory on the
+    /// heap).
+    pub fn build(self) -> Result<Learner, LearnerError> {
+        let LearnerBuilder {
+            file,
+            demo,
+            settings,
+        } = self;
+        let (s, a) = (file.num_states(), file.num_actions());
+        check_demo(&demo, s, a)?;
+        let (num_params, reward_len) = {
+            let inputs = ModelInputs::new(&file, settings.model)?;
+            let model = inputs.model()?;
+            (model.num_params(), model.reward_len())
+        };
+        let loop_settings = settings.resolve(num_params, s)?;
+        let storage = {
+            let mdp = file.mdp().core("mdp")?;
+            let (lo, hi) = (&loop_settings.lo, &loop_settings.hi);
+            PriorStorage::for_file(&loop_settings.prior, lo, hi, &file, &mdp)?
+        };
+        storage.prior()?;
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(loop_settings.seed);
+        let start = loop_start(&loop_settings, &mut rng)?;
+        let samples = loop_settings.inference.samples() as usize;
+        let (bins, queries) = (loop_settings.bins, loop_settings.queries);
+        let mut memory = LearnerMemory::new(s, a, num_params, bins, reward_len, queries);
+        if loop_settings.strategy.needs_losses() {
+            memory = memory.keep_losses(samples);
+        }
+        let owned = owned::build(Parts {
+            file,
+            storage,
+            memory,
+            scratch: CriterionScratch::new(loop_settings.strategy, samples),
+            demo: &demo,
+            settings: &loop_settings,
+            model: settings.model,
+            start: &start,
+        })?;
+        Ok(Learner::from_parts(owned, loop_settings, rng, s, a))
+    }
+}
+
+/// Checks the demonstration's size and its pairs' states and actions.
+fn check_demo(demo: &[Pair], num_states: usize, num_actions: usize) -> Result<(), LearnerError> {
+    if demo.len() > DEMO_CAPACITY {
+        return Err(LearnerError::Host(CliError::input(format!(
+            "demonstration: {} pairs, more than the {DEMO_CAPACITY} the learner holds",
+            demo.len()
+        ))));
+    }
+    for pair in demo {
+        super::check_pair(pair.state, pair.action, num_states, num_actions)?;
+    }
+    Ok(())
+}

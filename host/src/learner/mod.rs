@@ -1,0 +1,346 @@
+//! The high-level learner: the paper's active loop (Algorithm 1 or 2) as `ask` and `tell`
+//! over an MDP file, owning its memory on the heap.
+//!
+//! [`Learner::builder`] takes an [`MdpFile`] (or [`Learner::open`] a path), then a
+//! demonstration, an algorithm, a criterion, a prior and the sampler's settings, each with
+//! the `active` command's default ([`LearnerSettings`]); [`LearnerBuilder::build`] checks
+//! them and sets up the core's [`ActiveLearner`](active_irl_core::active::ActiveLearner)
+//! over the host's memory. Then each iteration:
+//!
+//! - [`Learner::ask`] runs the posterior step on the demonstration and returns the states
+//!   to ask (a batch);
+//! - [`Learner::tell`] records the answer to one of them; [`Learner::retract`] takes back the
+//!   batch's last answer; the answer that completes the batch hands the batch to the core,
+//!   in the order told, and returns the iteration's [`IterationReport`].
+//!
+//! [`Learner::policy`], [`Learner::theta`] and [`Learner::posterior`] read the learner's
+//! state; [`Learner::estimate`] runs one posterior step over the whole demonstration
+//! without asking. Errors are [`LearnerError`]s. [`estimate_posterior`] and
+//! [`estimate_and_query`] run one seeded posterior step without a loop (the `posterior` and
+//! `query` commands).
+//!
+//! ```no_run
+//! use active_irl::learner::{Algorithm, Learner};
+//!
+//! # fn main() -> Result<(), active_irl::learner::LearnerError> {
+//! let mut learner = Learner::open("grid.mdp.json")?
+//!     .algorithm(Algorithm::Local)
+//!     .samples(50)
+//!     .seed(1)
+//!     .build()?;
+//! let states = learner.ask()?.to_vec();
+//! for state in states {
+//!     learner.tell(state, 0)?;
+//! }
+//! println!("{:?}", learner.policy());
+//! # Ok(())
+//! # }
+//! ```
+
+mod builder;
+mod error;
+mod one_step;
+mod owned;
+mod settings;
+
+use active_irl_core::Pair;
+use active_irl_core::posterior::Estimate;
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+pub use builder::LearnerBuilder;
+use error::CoreContext;
+pub use error::LearnerError;
+pub use one_step::{estimate_and_query, estimate_posterior};
+use owned::OwnedLearner;
+pub use settings::{Algorithm, LearnerSettings, LoopSettings, loop_start};
+
+use crate::io::MdpFile;
+
+/// An active learner over an MDP file: the core's loop with its memory, the seeded random
+/// generator and the open batch of questions.
+pub struct Learner {
+    owned: OwnedLearner,
+    settings: LoopSettings,
+    rng: Xoshiro256PlusPlus,
+    num_states: usize,
+    num_actions: usize,
+    /// The answers of the open batch, in the order told.
+    batch: Vec<Pair>,
+    /// Whether the last `ask`'s batch still waits for answers.
+    open: bool,
+    /// The demonstration's length when the open batch was asked.
+    before: usize,
+    last: Option<Estimate>,
+    estimate_solves: u64,
+}
+
+/// One completed iteration: its questions, the answers, and what the posterior step cost.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IterationReport {
+    /// 1-based.
+    pub iteration: u32,
+    /// The states asked.
+    pub queries: Vec<u16>,
+    /// The answers, in the order told.
+    pub answers: Vec<u8>,
+    /// MDP solves of the iteration's posterior step.
+    pub solves: u32,
+    /// The largest `Hbar` of the iteration's posterior.
+    pub max_entropy: f32,
+    /// PolicyWalk's acceptance (0 for Algorithm 2).
+    pub acceptance: f32,
+}
+
+/// The summary of the last posterior step.
+#[derive(Clone, Copy, Debug)]
+pub struct Posterior<'l> {
+    /// The posterior mean policy `pi_D(x, a)` (eq. 3), `S A` row-major.
+    pub mean_policy: &'l [f32],
+    /// `Hbar(x)` (eq. 11).
+    pub entropy: &'l [f32],
+    /// The criterion's scores of the last `ask` (zeros before the first).
+    pub scores: &'l [f32],
+    /// The learner's policy.
+    pub policy: &'l [u8],
+    /// `theta` after the step (the MAP, or the chain's state).
+    pub theta: &'l [f32],
+    /// PolicyWalk's acceptance (MCMC only).
+    pub acceptance: Option<f32>,
+    /// The core's record of the step: its cost by kind, the MAP's status, the samplers'
+    /// counts.
+    pub estimate: Estimate,
+    /// The log-likelihood at `theta` of the demonstration the step saw.
+    pub log_likelihood: f32,
+    /// MDP solves of the step.
+    pub solves: u32,
+}
+
+/// Checks a state and an action against `S` and `A`.
+fn check_pair(state: u16, action: u8, s: usize, a: usize) -> Result<(), LearnerError> {
+    if state as usize >= s {
+        return Err(LearnerError::StateOutOfRange {
+            state: state as usize,
+            num_states: s,
+        });
+    }
+    if action as usize >= a {
+        return Err(LearnerError::ActionOutOfRange {
+            action: action as usize,
+            num_actions: a,
+        });
+    }
+    Ok(())
+}
+
+impl Learner {
+    /// A builder for a learner of `file`, with the command line's defaults.
+    pub fn builder(file: MdpFile) -> LearnerBuilder {
+        LearnerBuilder::new(file)
+    }
+
+    /// A builder for a learner of the MDP file at `path`.
+    pub fn open(path: impl AsRef<std::path::Path>) -> Result<LearnerBuilder, LearnerError> {
+        LearnerBuilder::open(path)
+    }
+
+    fn from_parts(
+        owned: OwnedLearner,
+        settings: LoopSettings,
+        rng: Xoshiro256PlusPlus,
+        num_states: usize,
+        num_actions: usize,
+    ) -> Self {
+        Learner {
+            owned,
+            settings,
+            rng,
+            num_states,
+            num_actions,
+            batch: Vec::new(),
+            open: false,
+            before: 0,
+            last: None,
+            estimate_solves: 0,
+        }
+    }
+
+    /// The next iteration's questions: the posterior step on the demonstration, then the
+    /// criterion's choice of distinct states. Refused while the last batch has unanswered
+    /// questions.
+    pub fn ask(&mut self) -> Result<&[u16], LearnerError> {
+        if self.open {
+            return Err(LearnerError::BatchOpen {
+                unanswered: self.queries().len() - self.batch.len(),
+            });
+        }
+        let rng = &mut self.rng;
+        self.owned
+            .with_learner_mut(|l| l.ask(rng).map(|_| ()))
+            .core("active loop")?;
+        let core = self.owned.borrow_learner();
+        self.last = core.last_iteration().map(|it| it.estimate);
+        self.before = core.demonstration().len();
+        self.batch.clear();
+        self.open = true;
+        Ok(self.queries())
+    }
+
+    /// The first question of the open batch without an answer, if any.
+    pub fn next_question(&self) -> Option<u16> {
+        if !self.open {
+            return None;
+        }
+        let answered = |x: u16| self.batch.iter().any(|p| p.state == x);
+        self.queries().iter().copied().find(|&x| !answered(x))
+    }
+
+    /// The expert takes `action` in `state`. In an open batch, `state` must be one of its
+    /// unanswered questions; the answer that completes the batch tells the core every answer
+    /// and returns the iteration's report. With no open batch, the pair joins the
+    /// demonstration at once.
+    pub fn tell(
+        &mut self,
+        state: u16,
+        action: u8,
+    ) -> Result<Option<IterationReport>, LearnerError> {
+        check_pair(state, action, self.num_states, self.num_actions)?;
+        if !self.open {
+            self.owned
+                .with_learner_mut(|l| l.tell(state, action))
+                .core("active loop")?;
+            return Ok(None);
+        }
+        if self.next_question().is_none() || !self.is_unanswered(state) {
+            return Err(LearnerError::NotAsked { state });
+        }
+        self.batch.push(Pair { state, action });
+        if self.next_question().is_some() {
+            return Ok(None);
+        }
+        self.commit().map(Some)
+    }
+
+    fn is_unanswered(&self, state: u16) -> bool {
+        self.queries().contains(&state) && !self.batch.iter().any(|p| p.state == state)
+    }
+
+    /// Tells the core the batch's answers and reports the iteration.
+    fn commit(&mut self) -> Result<IterationReport, LearnerError> {
+        let batch = std::mem::take(&mut self.batch);
+        self.open = false;
+        self.owned
+            .with_learner_mut(|l| {
+                batch
+                    .iter()
+                    .try_for_each(|pair| l.tell(pair.state, pair.action))
+            })
+            .core("active loop")?;
+        let core = self.owned.borrow_learner();
+        let Some(it) = core.last_iteration() else {
+            return Err(LearnerError::NotEstimated);
+        };
+        let answers = it.demonstration.get(self.before..).unwrap_or_default();
+        Ok(IterationReport {
+            iteration: it.iteration,
+            queries: it.queries.to_vec(),
+            answers: answers.iter().map(|p| p.action).collect(),
+            solves: it.solves,
+            max_entropy: it.entropy.iter().copied().fold(0.0, f32::max),
+            acceptance: it.acceptance,
+        })
+    }
+
+    /// Takes back the last answer of the open batch (its question is asked again) and
+    /// returns it.
+    pub fn retract(&mut self) -> Result<Pair, LearnerError> {
+        if !self.open {
+            return Err(LearnerError::NothingToRetract);
+        }
+        self.batch.pop().ok_or(LearnerError::NothingToRetract)
+    }
+
+    /// One posterior step over the whole demonstration, without asking (with no pairs, the
+    /// posterior is the prior's); refused while a batch is open.
+    pub fn estimate(&mut self) -> Result<Posterior<'_>, LearnerError> {
+        if self.open {
+            return Err(LearnerError::BatchOpen {
+                unanswered: self.queries().len() - self.batch.len(),
+            });
+        }
+        let rng = &mut self.rng;
+        let estimate = self
+            .owned
+            .with_learner_mut(|l| l.estimate(rng))
+            .core("active loop")?;
+        self.estimate_solves += u64::from(estimate.cost.solves);
+        self.last = Some(estimate);
+        self.posterior()
+    }
+
+    /// The summary of the last posterior step (of `ask` or `estimate`).
+    pub fn posterior(&self) -> Result<Posterior<'_>, LearnerError> {
+        let estimate = self.last.ok_or(LearnerError::NotEstimated)?;
+        let core = self.owned.borrow_learner();
+        Ok(Posterior {
+            mean_policy: core.mean_policy(),
+            entropy: core.entropy(),
+            scores: core
+                .last_iteration()
+                .map(|it| it.scores)
+                .unwrap_or_default(),
+            policy: core.learned_policy(),
+            theta: core.theta(),
+            acceptance: estimate.walk.map(|w| w.acceptance()),
+            estimate,
+            log_likelihood: estimate.log_likelihood,
+            solves: estimate.cost.solves,
+        })
+    }
+
+    /// The learner's policy after the last posterior step (the MAP reward's greedy policy
+    /// for Algorithm 2, the greedy actions of the mean policy for Algorithm 1).
+    pub fn policy(&self) -> &[u8] {
+        self.owned.borrow_learner().learned_policy()
+    }
+
+    /// The current `theta` (the MAP, or the chain's state).
+    pub fn theta(&self) -> &[f32] {
+        self.owned.borrow_learner().theta()
+    }
+
+    /// The last `ask`'s questions.
+    pub fn queries(&self) -> &[u16] {
+        self.owned.borrow_learner().queries()
+    }
+
+    /// The answers given to the open batch so far.
+    pub fn batch(&self) -> &[Pair] {
+        &self.batch
+    }
+
+    /// The demonstration the core has: the initial pairs and the completed batches'
+    /// answers.
+    pub fn demonstration(&self) -> &[Pair] {
+        self.owned.borrow_learner().demonstration()
+    }
+
+    /// Iterations asked so far.
+    pub fn iteration(&self) -> u32 {
+        self.owned.borrow_learner().iteration()
+    }
+
+    /// MDP solves of every posterior step (the iterations' and `estimate`'s).
+    pub fn solves(&self) -> u64 {
+        self.owned.borrow_learner().total_solves() + self.estimate_solves
+    }
+
+    /// The MDP file.
+    pub fn file(&self) -> &MdpFile {
+        self.owned.borrow_file()
+    }
+
+    /// The checked settings.
+    pub fn settings(&self) -> &LoopSettings {
+        &self.settings
+    }
+}

@@ -1,0 +1,92 @@
+//! The learner's owned memory and the core's [`ActiveLearner`] that borrows it, held
+//! together on the heap.
+
+use active_irl_core::active::{ActiveLearner, DemoStore};
+use active_irl_core::query::Strategy;
+use active_irl_core::{Pair, TabularLikelihood, WorkspaceMut};
+use ouroboros::self_referencing;
+
+use super::error::{CoreContext, LearnerError};
+use super::settings::LoopSettings;
+use crate::criteria::CriterionScratch;
+use crate::io::MdpFile;
+use crate::memory::{DEMO_CAPACITY, LearnerMemory};
+use crate::model::{FileModel, ModelInputs};
+use crate::priors::{HostPrior, PriorStorage};
+
+/// The core's learner over an MDP file's model, the host's prior and a run-time criterion.
+pub(super) type CoreLearner<'a> = ActiveLearner<
+    'a,
+    TabularLikelihood<'a, FileModel<'a>>,
+    HostPrior<'a>,
+    Strategy<'a>,
+    WorkspaceMut<'a>,
+>;
+
+/// The MDP file, the prior's storage, the buffers, the demonstration and the criterion's
+/// scratch, each boxed, and the core learner that borrows them.
+#[self_referencing]
+pub(super) struct OwnedLearner {
+    pub(super) file: MdpFile,
+    storage: PriorStorage,
+    memory: LearnerMemory,
+    demo: DemoStore<DEMO_CAPACITY>,
+    scratch: CriterionScratch,
+    #[borrows(file)]
+    #[covariant]
+    inputs: ModelInputs<'this>,
+    #[borrows(file, inputs, storage, mut memory, mut demo, mut scratch)]
+    #[covariant]
+    pub(super) learner: CoreLearner<'this>,
+}
+
+/// What [`build`] owns and how it starts.
+pub(super) struct Parts<'s> {
+    pub file: MdpFile,
+    pub storage: PriorStorage,
+    pub memory: LearnerMemory,
+    pub scratch: CriterionScratch,
+    pub demo: &'s [Pair],
+    pub settings: &'s LoopSettings,
+    pub model: crate::model::ModelChoice,
+    pub start: &'s [f32],
+}
+
+/// Moves `parts` to the heap and builds the core learner over them (every buffer checked by
+/// the core).
+pub(super) fn build(parts: Parts<'_>) -> Result<OwnedLearner, LearnerError> {
+    let Parts {
+        file,
+        storage,
+        memory,
+        scratch,
+        demo,
+        settings,
+        model,
+        start,
+    } = parts;
+    let mut store = DemoStore::<DEMO_CAPACITY>::new();
+    for pair in demo {
+        let _ = store.push(*pair);
+    }
+    OwnedLearnerTryBuilder {
+        file,
+        storage,
+        memory,
+        demo: store,
+        scratch,
+        inputs_builder: |file| ModelInputs::new(file, model).map_err(LearnerError::from),
+        learner_builder: |file, inputs, storage, memory, demo, scratch| {
+            let mdp = file.mdp().core("mdp")?;
+            let model = inputs.model()?;
+            let prior = storage.prior()?;
+            let strategy = scratch.strategy(settings.strategy, settings.alpha)?;
+            let buffers = memory.buffers(start, demo.as_mut_view()).core("buffers")?;
+            let likelihood =
+                TabularLikelihood::new_checked(mdp, model, settings.eta).core("learner")?;
+            ActiveLearner::new_checked(likelihood, prior, strategy, settings.inference, buffers)
+                .core("learner")
+        },
+    }
+    .try_build()
+}
