@@ -1,18 +1,21 @@
 //! The host's layering rule (`docs/ARCHITECTURE.md`), checked on the source: nothing imports
 //! `cli`, no command imports another command, no experiment imports another experiment or a
-//! command, and the leaf modules import no command, no experiment and not `cli`.
+//! command, the learner imports only the leaves, and the leaf modules import no command, no
+//! experiment, not the learner and not `cli`. A module is a file `x.rs` or a folder `x/`
+//! (whose files name their siblings through `super::`).
 
 use std::path::{Path, PathBuf};
 
 const LEAVES: &[&str] = &[
     "errors",
-    "setup",
+    "flags",
+    "starting_points",
     "model",
     "memory",
     "evaluation",
-    "posterior_step",
+    "estimation",
     "rendering",
-    "optimal",
+    "solving",
     "priors",
     "criteria",
     "sampling",
@@ -22,6 +25,9 @@ const LEAVES: &[&str] = &[
     "io",
 ];
 
+/// The layer between the commands and the leaves.
+const LEARNER: &str = "learner";
+
 fn src() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("src")
 }
@@ -30,15 +36,42 @@ fn read(rel: &str) -> String {
     std::fs::read_to_string(src().join(rel)).unwrap()
 }
 
+/// The modules of `dir`: its `x.rs` files and its `x/` folders.
 fn modules_in(dir: &str) -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(src().join(dir))
         .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter_map(|n| n.strip_suffix(".rs").map(str::to_string))
+        .map(|e| e.unwrap())
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if e.path().is_dir() {
+                Some(name)
+            } else {
+                name.strip_suffix(".rs").map(str::to_string)
+            }
+        })
         .filter(|n| n != "mod")
         .collect();
     names.sort();
     names
+}
+
+/// The files of the module at `rel` (`x` for `x.rs`, or every file of the folder `x/`),
+/// relative to `src/`; the folder's inner files after its `mod.rs`.
+fn module_files(rel: &str) -> Vec<String> {
+    let file = format!("{rel}.rs");
+    if src().join(&file).is_file() {
+        return vec![file];
+    }
+    let mut files = vec![format!("{rel}/mod.rs")];
+    for inner in modules_in(rel) {
+        files.extend(module_files(&format!("{rel}/{inner}")));
+    }
+    files
+}
+
+/// Whether a file is inside a module folder (where `super::` names a sibling).
+fn is_inner(file: &str, module: &str) -> bool {
+    file != format!("{module}.rs") && file != format!("{module}/mod.rs")
 }
 
 /// The `crate::` and `super::` paths a file names (imports, calls and doc links alike).
@@ -60,8 +93,9 @@ fn paths(text: &str) -> Vec<String> {
 
 #[test]
 fn the_leaf_and_command_modules_exist() {
-    for leaf in LEAVES {
-        assert!(src().join(format!("{leaf}.rs")).is_file(), "{leaf}.rs");
+    for leaf in LEAVES.iter().chain([&LEARNER]) {
+        let (file, folder) = (src().join(format!("{leaf}.rs")), src().join(leaf));
+        assert!(file.is_file() || folder.join("mod.rs").is_file(), "{leaf}");
     }
     assert_eq!(
         modules_in("commands"),
@@ -78,22 +112,23 @@ fn the_leaf_and_command_modules_exist() {
     );
 }
 
+/// The files of the leaves, the learner, the commands and the experiments.
+fn layered_sources() -> Vec<String> {
+    let mut files: Vec<String> = LEAVES.iter().flat_map(|l| module_files(l)).collect();
+    files.extend(module_files(LEARNER));
+    for dir in ["commands", "experiments"] {
+        files.push(format!("{dir}/mod.rs"));
+        for m in modules_in(dir) {
+            files.extend(module_files(&format!("{dir}/{m}")));
+        }
+    }
+    files
+}
+
 #[test]
 fn only_main_names_the_command_line() {
     let mut files = vec!["cli.rs".to_string()];
-    files.extend(LEAVES.iter().map(|l| format!("{l}.rs")));
-    files.extend(
-        modules_in("commands")
-            .iter()
-            .map(|c| format!("commands/{c}.rs")),
-    );
-    files.push("commands/mod.rs".into());
-    files.extend(
-        modules_in("experiments")
-            .iter()
-            .map(|e| format!("experiments/{e}.rs")),
-    );
-    files.push("experiments/mod.rs".into());
+    files.extend(layered_sources());
     for f in files {
         let text = read(&f);
         let named: Vec<String> = paths(&text)
@@ -107,25 +142,44 @@ fn only_main_names_the_command_line() {
 #[test]
 fn commands_do_not_import_each_other() {
     for c in modules_in("commands") {
-        let f = format!("commands/{c}.rs");
-        for p in paths(&read(&f)) {
-            assert!(
-                !p.starts_with("super::") && p != "crate::commands",
-                "{f} names {p}"
-            );
+        let module = format!("commands/{c}");
+        for f in module_files(&module) {
+            for p in paths(&read(&f)) {
+                let sibling = p.starts_with("super::") && is_inner(&f, &module);
+                assert!(
+                    (sibling || !p.starts_with("super::")) && p != "crate::commands",
+                    "{f} names {p}"
+                );
+            }
         }
     }
 }
 
 #[test]
-fn experiments_use_only_common_and_the_leaves() {
+fn experiments_use_only_common_the_learner_and_the_leaves() {
     for e in modules_in("experiments") {
-        let f = format!("experiments/{e}.rs");
+        let module = format!("experiments/{e}");
+        for f in module_files(&module) {
+            for p in paths(&read(&f)) {
+                let allowed = match p.split_once("::") {
+                    Some(("super", m)) => is_inner(&f, &module) || (e != "common" && m == "common"),
+                    Some(("crate", m)) => LEAVES.contains(&m) || m == LEARNER,
+                    _ => false,
+                };
+                assert!(allowed, "{f} names {p}");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_learner_uses_only_the_leaves() {
+    for f in module_files(LEARNER) {
         for p in paths(&read(&f)) {
             let allowed = match p.split_once("::") {
-                Some(("super", m)) => e != "common" && m == "common",
                 Some(("crate", m)) => LEAVES.contains(&m),
-                _ => false,
+                Some(("super", _)) => is_inner(&f, LEARNER),
+                _ => p.starts_with("active_irl::learner"),
             };
             assert!(allowed, "{f} names {p}");
         }
@@ -135,26 +189,23 @@ fn experiments_use_only_common_and_the_leaves() {
 #[test]
 fn leaves_import_no_command_experiment_or_cli() {
     for leaf in LEAVES {
-        let f = format!("{leaf}.rs");
-        for p in paths(&read(&f)) {
-            let allowed = match p.split_once("::") {
-                Some(("crate", m)) => LEAVES.contains(&m),
-                Some(("super", _)) => true,
-                _ => false,
-            };
-            assert!(allowed, "{f} names {p}");
+        for f in module_files(leaf) {
+            for p in paths(&read(&f)) {
+                let allowed = match p.split_once("::") {
+                    Some(("crate", m)) => LEAVES.contains(&m),
+                    Some(("super", _)) => true,
+                    _ => false,
+                };
+                assert!(allowed, "{f} names {p}");
+            }
         }
     }
 }
 
-/// Every `.rs` file under `src/`, relative to it.
+/// Every `.rs` file under `src/` that belongs to a module, relative to it.
 fn all_sources() -> Vec<String> {
     let mut files = vec!["cli.rs".to_string(), "lib.rs".into(), "main.rs".into()];
-    files.extend(LEAVES.iter().map(|l| format!("{l}.rs")));
-    for dir in ["commands", "experiments"] {
-        files.push(format!("{dir}/mod.rs"));
-        files.extend(modules_in(dir).iter().map(|m| format!("{dir}/{m}.rs")));
-    }
+    files.extend(layered_sources());
     files
 }
 

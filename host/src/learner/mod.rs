@@ -98,7 +98,7 @@ pub struct Posterior<'l> {
     pub mean_policy: &'l [f32],
     /// `Hbar(x)` (eq. 11).
     pub entropy: &'l [f32],
-    /// The criterion's scores of the last `ask` (zeros before the first).
+    /// The criterion's scores of the last `ask` (empty before the first).
     pub scores: &'l [f32],
     /// The learner's policy.
     pub policy: &'l [u8],
@@ -210,7 +210,7 @@ impl Learner {
                 .core("active loop")?;
             return Ok(None);
         }
-        if self.next_question().is_none() || !self.is_unanswered(state) {
+        if !self.is_unanswered(state) {
             return Err(LearnerError::NotAsked { state });
         }
         self.batch.push(Pair { state, action });

@@ -336,3 +336,9 @@ fn bad_input_is_a_typed_error() {
     let posterior = empty.estimate().expect("the prior's posterior");
     assert_eq!(posterior.entropy.len(), s);
 }
+
+#[test]
+fn a_learner_can_move_to_another_thread() {
+    fn send<T: Send>() {}
+    send::<Learner>();
+}

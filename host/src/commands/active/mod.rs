@@ -12,6 +12,11 @@
 //! settings changed). A last line without its newline (a crash mid-write) is completed when it
 //! is a whole line and cut off, with a warning, when not, before anything is appended. Ctrl-C
 //! says where the answers are and exits with code 1.
+//!
+//! The loop runs a [`crate::learner::Learner`]. The folder: `args` (the flags and their
+//! conversion into the learner's settings), `answers` (the answer sources: the journal's
+//! replay, the simulated expert), `human` (the prompt: the map, the keys), `journal` (the
+//! answer file: locking, repair, appends, Ctrl-C), `session` (the loop and its records).
 
 mod answers;
 mod args;
