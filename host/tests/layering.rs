@@ -4,12 +4,12 @@
 //! command, and the leaf modules import no command, no experiment and not `cli`.
 //!
 //! A module is a file `name.rs` or a folder `name/` (its `mod.rs` and every file below it).
-//! The leaves are the modules `lib.rs` declares other than `cli`, `commands` and
-//! `experiments`.
+//! The leaves are the modules `lib.rs` declares other than `cli`, `commands`, `experiments`
+//! and `learner`.
 
 use std::path::{Path, PathBuf};
 
-const LAYERS: &[&str] = &["cli", "commands", "experiments"];
+const LAYERS: &[&str] = &["cli", "commands", "experiments", "learner"];
 
 fn src() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("src")
@@ -202,7 +202,7 @@ fn commands_do_not_import_each_other() {
 }
 
 #[test]
-fn experiments_use_only_common_and_the_leaves() {
+fn experiments_use_only_common_the_learner_and_the_leaves() {
     let leaves = leaves();
     for e in modules_in("experiments") {
         for f in module_files("experiments", &e) {
@@ -215,11 +215,25 @@ fn experiments_use_only_common_and_the_leaves() {
                     usize::MAX if module.as_deref() == Some("experiments") => {
                         e != "common" && p.get(2).map(String::as_str) == Some("common")
                     }
-                    usize::MAX => module.is_some_and(|m| leaves.contains(&m)),
+                    usize::MAX => module.is_some_and(|m| m == "learner" || leaves.contains(&m)),
                     _ => false,
                 };
                 assert!(allowed, "{f} names {p:?}");
             }
+        }
+    }
+}
+
+#[test]
+fn the_learner_uses_only_the_leaves() {
+    let leaves = leaves();
+    for f in module_files("", "learner") {
+        let depth = depth_in_module(&f, "learner");
+        for p in paths(&read(&f)) {
+            let (level, module) = reached(&p, depth);
+            let allowed =
+                level == 0 || module.is_some_and(|m| m == "learner" || leaves.contains(&m));
+            assert!(allowed, "{f} names {p:?}");
         }
     }
 }
@@ -245,6 +259,7 @@ fn leaves_import_no_command_experiment_or_cli() {
 /// Every `.rs` file under `src/`, relative to it.
 fn all_sources() -> Vec<String> {
     let mut files = vec!["cli.rs".to_string(), "lib.rs".into(), "main.rs".into()];
+    files.extend(module_files("", "learner"));
     for leaf in leaves() {
         files.extend(module_files("", &leaf));
     }
