@@ -1,4 +1,4 @@
-//! The CLI under hostile conditions and the messages of issue 9: output to a closed pipe and
+//! The CLI under hostile conditions and its messages: output to a closed pipe and
 //! to a full disk, inputs that are devices or too large, a torn answer file, two sessions on
 //! one file, answers left over on resume, the loop's loose numbers, the flags' messages, the
 //! person's keys (any case, `?`, `u` and its replay), and outputs written whole or not at all.

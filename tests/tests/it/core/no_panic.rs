@@ -1128,17 +1128,16 @@ fn a_run_end_past_the_nonzeros_is_an_error() {
     assert!(r.is_err());
 }
 
-/// The same bug through `TransitionStorage::transitions()`, when its counts were public
-/// fields: with `num_states` past the filled states the last run end is an unfilled 0, so
-/// `num_nonzeros = 0` passed the length checks and the first run read `next[0]` of an empty
-/// slice. The same counts now go through `fill`, which must reject them and leave the storage
-/// empty.
+/// The same fault through `TransitionStorage::transitions()`: with `num_states` past the
+/// filled states the last run end would be an unfilled 0, so `num_nonzeros = 0` would pass the
+/// length checks and the first run would read `next[0]` of an empty slice. The counts are set
+/// only through `fill`, which must reject them and leave the storage empty.
 #[test]
 fn storage_counts_past_the_filled_part_are_refused() {
     let g = GridWorld::new_checked(2, 2, 0.1).unwrap();
     let mut storage = TransitionStorage::<9, 4, 144>::new();
     g.build_into(&mut storage).unwrap();
-    // The counts are private now; `fill` is the one way to set them, and it validates.
+    // The counts are private; `fill` is the one way to set them, and it validates.
     assert!(storage.fill(5, |_, _, _| Ok(0)).is_err());
     assert_eq!((storage.num_states(), storage.num_nonzeros()), (0, 0));
     assert!(storage.transitions().is_err());
@@ -1159,12 +1158,11 @@ fn one_cell_grid_builds_valid_transitions() {
     assert!(t.is_ok(), "{t:?}, probabilities {:?}", &prob[..nnz]);
 }
 
-/// The box variants are public, so an inverted or NaN box reached `MapState::new_checked`
-/// without `BoxPrior::uniform`/`per_parameter`; `new_checked` only checked the dimensions,
-/// then `BoxPrior::project` called `f32::clamp(lo, hi)`, which panics for `lo > hi` or NaN.
-/// A `PerParameter` box with `hi` shorter than `lo` passed `check_params` and panicked the
-/// same way (`bounds(i)` falls back to `hi = 0`). The MAP now takes a `LogPosterior`, whose
-/// constructor checks the prior, and the learner checks it too.
+/// The box variants are public, so an inverted or NaN box can reach the MAP without
+/// `BoxPrior::uniform`/`per_parameter`; `BoxPrior::project` would then call
+/// `f32::clamp(lo, hi)`, which panics for `lo > hi` or NaN, and a `PerParameter` box with `hi`
+/// shorter than `lo` would panic the same way (`bounds(i)` falls back to `hi = 0`). The MAP
+/// takes a `LogPosterior`, whose constructor checks the prior, and the learner checks it too.
 #[test]
 fn a_directly_built_invalid_box_is_refused_by_the_map() {
     let problem = one_state_problem();

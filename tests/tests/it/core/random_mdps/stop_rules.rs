@@ -154,12 +154,12 @@ const CYCLE_PROB: [f32; 36] = [
     0.15203995,
 ];
 
-/// Regression of a core bug found by `log_likelihood_gradient_matches_finite_differences` (when its FD
-/// solves warm-started one another), fixed by the stagnation-aware stop rule: value
+/// A case of `log_likelihood_gradient_matches_finite_differences` (its finite-difference
+/// solves warm-started one another) that the stagnation-aware stop rule handles: value
 /// iteration with `SolveOptions::DEFAULT`, warm-started 2e-3 away from the solution,
-/// alternated between two `f32` vectors 9 ulps apart; the residual stayed at 4.29e-6, above
-/// both the stop threshold (4.6e-7) and the precision floor `4 eps max|V|` (2.8e-6), so it
-/// ran all 100000 sweeps and reported `IterationLimit`.
+/// alternates between two `f32` vectors 9 ulps apart; the residual stays at 4.29e-6, above
+/// both the stop threshold (4.6e-7) and the precision floor `4 eps max|V|` (2.8e-6), so
+/// without that rule it would run all 100000 sweeps and report `IterationLimit`.
 #[test]
 fn warm_value_iteration_stops_on_a_period_two_limit_cycle() {
     let t = Transitions::new_checked(5, 4, &CYCLE_RUN_END, &CYCLE_NEXT, &CYCLE_PROB).unwrap();
@@ -180,14 +180,14 @@ fn warm_value_iteration_stops_on_a_period_two_limit_cycle() {
     assert!(report.iterations < 1000, "{report:?}");
 }
 
-/// Regression of a core bug found by `log_likelihood_gradient_matches_finite_differences`, fixed by the
-/// stagnation-aware stop rule: the adjoint solve of
-/// `TabularLikelihood::gradient` with the default options (tolerance 1e-6) on this 3-state, 4-action
-/// MDP (`gamma = 0.944556`, where `P_pi*` is bipartite: state 0 <-> states 1, 2) alternated
-/// between `mu = [-1.6350858, 0.33385786, 1.3012183]` and `[-1.6350887, 0.33385998,
-/// 1.301219]`; the L1 change stayed at 5.69e-6, above the stop rule (1.9e-7) and the precision
-/// floor `8 eps |mu|_1` (3.1e-6), so it ran all 100000 iterations and reported
-/// `IterationLimit` (with a gradient accurate to a few ulps).
+/// A case of `log_likelihood_gradient_matches_finite_differences` that the stagnation-aware
+/// stop rule handles: the adjoint solve of `TabularLikelihood::gradient` with the default
+/// options (tolerance 1e-6) on this 3-state, 4-action MDP (`gamma = 0.944556`, where `P_pi*`
+/// is bipartite: state 0 <-> states 1, 2) alternates between
+/// `mu = [-1.6350858, 0.33385786, 1.3012183]` and `[-1.6350887, 0.33385998, 1.301219]`; the
+/// L1 change stays at 5.69e-6, above the stop rule (1.9e-7) and the precision floor
+/// `8 eps |mu|_1` (3.1e-6), so without that rule it would run all 100000 iterations and
+/// report `IterationLimit` (with a gradient accurate to a few ulps).
 #[test]
 fn the_adjoint_solve_stops_on_a_bipartite_limit_cycle() {
     let run_end = [1u32, 2, 3, 6, 9, 10, 13, 16, 19, 21, 22, 23];
@@ -237,11 +237,11 @@ fn the_adjoint_solve_stops_on_a_bipartite_limit_cycle() {
     assert!(adjoint.iterations < 1000, "{adjoint:?}");
 }
 
-/// Regression of a core bug found by `solvers_stop_with_default_options` (about one case in
-/// 60,000, where the demonstrated actions are so clearly optimal that `dLogLik/dQ` is
-/// subnormal): below `f32`'s normal range the rounding is absolute, one subnormal step
-/// `2^-149`, so a relative floor `eps |mu|_1` is less than one step and a tiny `d` cycled
-/// between subnormal iterates for all 100000 iterations (`IterationLimit`, residual 8e-45).
+/// A case `solvers_stop_with_default_options` finds about once in 60,000, where the
+/// demonstrated actions are so clearly optimal that `dLogLik/dQ` is subnormal: below `f32`'s
+/// normal range the rounding is absolute, one subnormal step `2^-149`, so a relative floor
+/// `eps |mu|_1` is less than one step and a tiny `d` would cycle between subnormal iterates
+/// for all 100000 iterations (`IterationLimit`, residual 8e-45) without an absolute floor.
 #[test]
 fn the_adjoint_solve_stops_on_a_subnormal_cycle() {
     let t = Transitions::new_checked(2, 2, &[1, 2, 3, 4], &[1, 0, 0, 0], &[1.0; 4]).unwrap();
@@ -282,12 +282,12 @@ fn the_adjoint_solve_stops_on_a_subnormal_cycle() {
     }
 }
 
-/// Regression of a core bug found by `solvers_stop_with_default_options` (about one case in
-/// 4,000): on this 2-state MDP of deterministic moves (`gamma = 0.9495531`; the greedy policy
-/// a two-state cycle, so `P_pi` is a permutation), the adjoint solve's L1 change sat in a
-/// limit cycle at 1.67e-6, above `8 eps (|mu|_1 + |d|_1)`, so it ran all 100000 iterations
-/// and reported `IterationLimit`. A cycle's change can reach `1 / (1 - gamma)` times the
-/// rounding of one sweep; the stalled floor now allows that factor.
+/// A case `solvers_stop_with_default_options` finds about once in 4,000: on this 2-state MDP
+/// of deterministic moves (`gamma = 0.9495531`; the greedy policy a two-state cycle, so `P_pi`
+/// is a permutation), the adjoint solve's L1 change sits in a limit cycle at 1.67e-6, above
+/// `8 eps (|mu|_1 + |d|_1)`. A cycle's change can reach `1 / (1 - gamma)` times the rounding
+/// of one sweep, and the stalled floor allows that factor, so the solve stops instead of
+/// running all 100000 iterations.
 #[test]
 fn the_adjoint_solve_stops_on_a_two_state_permutation_cycle() {
     let t = Transitions::new_checked(2, 2, &[1, 2, 3, 4], &[1, 0, 0, 0], &[1.0; 4]).unwrap();
