@@ -18,6 +18,7 @@ use rand_core::Rng;
 use serde_json::Value;
 
 use crate::errors::{CliError, Context};
+use crate::io::{Grid, MdpFile, MdpParts};
 use crate::memory::DEMO_CAPACITY;
 use crate::output::write_atomic;
 use crate::priors::{GraphSource, PriorSpec, PriorStorage};
@@ -186,6 +187,28 @@ impl GridMdp {
         let t = Transitions::padded_checked(s, 4, &self.next, &self.prob).context("grid")?;
         Mdp::new_checked(t, self.gamma).context("--gamma")
     }
+
+    /// The grid as an MDP file (its transitions, its layout, no reward), what a
+    /// [`Learner`](crate::learner::Learner) is built from: the file's padded rows are this
+    /// grid's, pair for pair.
+    pub fn file(&self) -> Result<MdpFile, CliError> {
+        let grid = &self.grid;
+        let (s, rows) = (grid.num_states(), grid.num_states() * grid.num_actions());
+        let mut run_end = vec![0u32; rows];
+        let (mut next, mut prob) = (
+            vec![0u16; grid.num_nonzeros()],
+            vec![0.0f32; grid.num_nonzeros()],
+        );
+        grid.build(&mut run_end, &mut next, &mut prob)
+            .context("grid")?;
+        let actions = GridWorld::ACTIONS.iter().map(|a| a.to_string()).collect();
+        let mut parts = MdpParts::new(self.gamma, actions, s, (run_end, next, prob));
+        parts.grid = Some(Grid {
+            width: grid.width(),
+            height: grid.height(),
+        });
+        Ok(MdpFile::from_parts("grid", parts)?)
+    }
 }
 
 /// The storage of the prior `spec` on the box `[0, 1]^S` of a `size x size` grid (the grid
@@ -256,4 +279,28 @@ pub fn check_gamma(gamma: f32) -> Result<(), CliError> {
         return Err(CliError::input("--gamma: give a number in [0, 1)"));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_grids_file_solves_on_the_grids_own_rows() {
+        for (size, slip) in [(2, 0.0), (3, 0.1), (5, 0.3)] {
+            let grid = GridMdp::new(size, slip, 0.9).expect("grid");
+            let file = grid.file().expect("file");
+            let (ours, theirs) = (grid.mdp().expect("mdp"), file.mdp().expect("mdp"));
+            let (ours, theirs) = (ours.transitions(), theirs.transitions());
+            assert!(theirs.shares_next_states());
+            assert_eq!(ours.padded(), theirs.padded());
+            assert_eq!(
+                file.grid(),
+                Some(Grid {
+                    width: size,
+                    height: size
+                })
+            );
+        }
+    }
 }

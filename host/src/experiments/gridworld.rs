@@ -8,8 +8,8 @@
 //! weights them by their likelihood (self-normalised: the proposal is uniform).
 //!
 //! `--reward general`: `r in [0, 1]^S` with a uniform prior on the box (or `--prior gmrf` /
-//! `gaussian` inside it, [`crate::priors`]); the core
-//! `ActiveLearner` with the tabular model, the projected gradient MAP and the local sampler in
+//! `gaussian` inside it, [`crate::priors`]); the learner of [`crate::learner`] over the
+//! grid's file with the tabular model, the projected gradient MAP and the local sampler in
 //! reward space (a uniform ball of radius `--radius`, clamped into the box).
 //!
 //! Both strategies use the same learner and, per trial, the same target and initial
@@ -20,17 +20,11 @@ use crate::solving::OptimalSolution;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use active_irl_core::active::{
-    ActiveLearner, BoltzmannExpert, DemoStore, Expert, Iteration, StepError,
-};
+use active_irl_core::active::{BoltzmannExpert, Expert};
 use active_irl_core::boltzmann::BoltzmannPolicy;
-use active_irl_core::posterior::Inference;
-use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox};
 use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::worlds::World;
-use active_irl_core::{
-    MapOptions, Pair, Reward, RewardKind, Tabular, TabularLikelihood, random, solve,
-};
+use active_irl_core::{Pair, Reward, random, solve};
 use clap::{Args, ValueEnum};
 use plotters::prelude::*;
 use rand_core::SeedableRng;
@@ -43,13 +37,15 @@ use super::common::{
     create_out, entropy_queries, files_in, mean_and_stderr, plot_error, progress, random_queries,
     seconds, trial_seed, unit_box_grid_prior, write_file, write_summary, write_svg,
 };
-use crate::criteria::{CriterionArgs, CriterionChoice, CriterionScratch, check_alpha};
+use crate::criteria::{CriterionArgs, CriterionChoice, check_alpha};
 use crate::errors::{CliError, Context};
 use crate::flags::{check_eta, check_eta_flag, positive};
-use crate::memory::{DEMO_CAPACITY, LearnerMemory};
+use crate::io::MdpFile;
+use crate::learner::{Algorithm, Learner, LearnerError, LearnerSettings};
 use crate::metrics::ValueDifference;
-use crate::priors::{HostPrior, PriorArgs, PriorSpec};
-use crate::starting_points::jittered_start;
+use crate::model::ModelChoice;
+use crate::priors::{PriorArgs, PriorSpec};
+use crate::sampling::ProposalChoice;
 
 /// The two reward families of section 4.3.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -431,81 +427,90 @@ fn solve_argmax(v: &[f32]) -> usize {
     best
 }
 
-/// One trial of the general-reward experiment with one strategy (the core learner).
+/// The learner's settings of the general-reward experiment: Algorithm 2 (the projected
+/// MAP and the local sampler in a uniform ball of `--radius`) with `criterion` on the box
+/// `[0, 1]^S`, every random draw seeded with `seed`.
+fn learner_settings(settings: &Settings, criterion: CriterionChoice, seed: u64) -> LearnerSettings {
+    LearnerSettings {
+        algorithm: Algorithm::Local,
+        eta: settings.eta,
+        bounds: vec![0.0, 1.0],
+        model: ModelChoice::Tabular,
+        prior: settings.prior.clone(),
+        criterion,
+        alpha: settings.alpha,
+        samples: settings.samples as u32,
+        radius: Some(settings.radius),
+        proposal: ProposalChoice::Ball,
+        bins: settings.bins,
+        queries: settings.queries,
+        seed,
+        ..LearnerSettings::default()
+    }
+}
+
+/// One trial of the general-reward experiment with one strategy (the learner of
+/// [`crate::learner`] over the grid's file).
 fn general_trial(
     settings: &Settings,
-    mdp: active_irl_core::Mdp<'_>,
-    prior: HostPrior<'_>,
-    grid: &GridMdp,
+    (mdp, file): (active_irl_core::Mdp<'_>, &MdpFile),
     trial: u64,
     which: Which,
-) -> Result<TrialCurve, active_irl_core::Error> {
-    let s = grid.grid.num_states();
+) -> Result<TrialCurve, CliError> {
+    let what = "gridworld trial";
+    let within = |e: LearnerError| e.within(what);
+    let s = file.num_states();
     let setup = setup(settings, trial, s);
     // The target's Q*.
-    let q_true = OptimalSolution::solve(&mdp, Reward::state(&mdp, &setup.reward)?)?.q;
+    let q_true = OptimalSolution::solve(&mdp, Reward::state(&mdp, &setup.reward).context(what)?)
+        .context(what)?
+        .q;
     let mut expert = BoltzmannExpert::new_checked(
         &q_true,
         4,
         settings.expert_eta,
         Xoshiro256PlusPlus::seed_from_u64(trial_seed(settings.seed, trial, 2)),
-    )?;
-    let mut demo = DemoStore::<DEMO_CAPACITY>::new();
-    for &x in &setup.states {
-        let action = expert.answer(x)?;
-        let _ = demo.push(Pair { state: x, action });
-    }
-    let model = Tabular::new(RewardKind::State, s, 4);
-    let inference = Inference::Local {
-        map: MapOptions::DEFAULT,
-        local: LocalOptions {
-            radius: settings.radius,
-            proposal: LocalProposal::UniformBall,
-            off_box: OffBox::Clamp,
-        },
-        samples: settings.samples as u32,
-    };
+    )
+    .context(what)?;
+    let demo = setup
+        .states
+        .iter()
+        .map(|&state| {
+            Ok(Pair {
+                state,
+                action: expert.answer(state)?,
+            })
+        })
+        .collect::<Result<Vec<Pair>, active_irl_core::Error>>()
+        .context(what)?;
     let choice = match which {
         Which::Active => settings.strategy,
         Which::Random => CriterionChoice::Random,
     };
-    let mut scratch = CriterionScratch::new(choice, settings.samples);
-    let strategy = scratch.strategy(choice, settings.alpha).map_err(|_| {
-        active_irl_core::Error::OutOfRange {
-            field: active_irl_core::Field::Option,
-            at: 0,
-            value: settings.alpha,
-        }
-    })?;
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(settings.seed, trial, 1));
-    let start = jittered_start(&prior, s, &mut rng);
-    let mut memory = LearnerMemory::new(s, 4, s, settings.bins, s, settings.queries);
-    if choice.needs_losses() {
-        memory = memory.keep_losses(settings.samples);
-    }
-    let buffers = memory.buffers(&start, demo.as_mut_view())?;
-    let problem = TabularLikelihood::new_checked(mdp, model, settings.eta)?;
-    let mut learner = ActiveLearner::new_checked(problem, prior, strategy, inference, buffers)?;
+    let seed = trial_seed(settings.seed, trial, 1);
+    let mut learner = Learner::builder(file.clone())
+        .demo(demo)
+        .settings(learner_settings(settings, choice, seed))
+        .build()
+        .map_err(within)?;
     let mut errors = Vec::new();
     while learner.demonstration().len() + settings.queries <= settings.max_pairs {
-        let mut error = 0.0;
-        learner
-            .step(&mut expert, &mut rng, &mut |it: &Iteration<'_>| {
-                error = solve::policy_error(&q_true, 4, it.learned_policy).unwrap_or(f32::NAN);
-            })
-            .map_err(|e| match e {
-                StepError::Learner(e) | StepError::Expert(e) => e,
-            })?;
+        let queries = learner.ask().map_err(within)?.to_vec();
+        for state in queries {
+            let action = expert.answer(state).context(what)?;
+            learner.tell(state, action).map_err(within)?;
+        }
+        let error = solve::policy_error(&q_true, 4, learner.policy()).unwrap_or(f32::NAN);
         errors.push(error as f64);
     }
     // The error at the final size.
-    let last = learner.estimate(&mut rng)?;
-    errors.push(solve::policy_error(&q_true, 4, learner.learned_policy())? as f64);
-    let final_evd = final_evd(&mdp, &setup.reward, learner.learned_policy())?;
+    learner.estimate().map_err(within)?;
+    errors.push(solve::policy_error(&q_true, 4, learner.policy()).context(what)? as f64);
+    let final_evd = final_evd(&mdp, &setup.reward, learner.policy()).context(what)?;
     Ok(TrialCurve {
         errors,
         final_evd,
-        solves: learner.total_solves() + last.cost.solves as u64,
+        solves: learner.solves(),
     })
 }
 
@@ -567,28 +572,28 @@ fn run_trials(st: &Settings, grid: &GridMdp) -> Result<Outcome, CliError> {
     } else {
         None
     };
-    let storage = unit_box_grid_prior(&st.prior, st.size)?;
-    let prior = storage.prior()?;
+    // The prior's flags, checked before any trial.
+    unit_box_grid_prior(&st.prior, st.size)?.prior()?;
+    let file = grid.file()?;
     let jobs: Vec<(u64, Which)> = (0..st.trials as u64)
         .flat_map(|t| [(t, Which::Active), (t, Which::Random)])
         .collect();
     let bar = progress(jobs.len() as u64, "gridworld trials");
-    let results: Vec<Result<TrialCurve, active_irl_core::Error>> = jobs
+    let results: Vec<Result<TrialCurve, CliError>> = jobs
         .par_iter()
         .map(|&(t, which)| {
             let r = match &tables {
-                Some(tables) => goal_trial(st, mdp, grid, tables, t, which),
-                None => general_trial(st, mdp, prior, grid, t, which),
+                Some(tables) => {
+                    goal_trial(st, mdp, grid, tables, t, which).context("gridworld trial")
+                }
+                None => general_trial(st, (mdp, &file), t, which),
             };
             bar.inc(1);
             r
         })
         .collect();
     bar.finish_and_clear();
-    let results: Vec<TrialCurve> = results
-        .into_iter()
-        .collect::<Result<_, _>>()
-        .context("gridworld trial")?;
+    let results: Vec<TrialCurve> = results.into_iter().collect::<Result<_, _>>()?;
     Ok(Outcome {
         jobs,
         results,

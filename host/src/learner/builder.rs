@@ -28,6 +28,10 @@ pub struct LearnerBuilder {
     file: MdpFile,
     demo: Vec<Pair>,
     settings: LearnerSettings,
+    /// The start of `theta`; `None` for [`loop_start`]'s.
+    start: Option<Vec<f32>>,
+    /// Whether the memory keeps each iteration's posterior samples.
+    keep_samples: bool,
 }
 
 impl LearnerBuilder {
@@ -37,6 +41,8 @@ impl LearnerBuilder {
             file,
             demo: Vec::new(),
             settings: LearnerSettings::default(),
+            start: None,
+            keep_samples: false,
         }
     }
 
@@ -165,6 +171,22 @@ impl LearnerBuilder {
         self
     }
 
+    /// The start of `theta` (default: [`loop_start`]'s, a seeded jitter around the box
+    /// centre, snapped to PolicyWalk's grid for Algorithm 1). A start given here is taken
+    /// as it is and draws nothing from the seeded generator; the core refuses one outside
+    /// the box for Algorithm 1.
+    pub fn start(mut self, theta: impl Into<Vec<f32>>) -> Self {
+        self.start = Some(theta.into());
+        self
+    }
+
+    /// Also keeps the parameters of each iteration's posterior samples
+    /// ([`Learner::sample_thetas`]; default: not kept).
+    pub fn keep_samples(mut self) -> Self {
+        self.keep_samples = true;
+        self
+    }
+
     /// Checks the settings and the demonstration and builds the learner (its memory on the
     /// heap).
     pub fn build(self) -> Result<Learner, LearnerError> {
@@ -172,6 +194,8 @@ impl LearnerBuilder {
             file,
             demo,
             settings,
+            start,
+            keep_samples,
         } = self;
         let (s, a) = (file.num_states(), file.num_actions());
         check_demo(&demo, s, a)?;
@@ -188,12 +212,18 @@ impl LearnerBuilder {
         };
         storage.prior()?;
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(loop_settings.seed);
-        let start = loop_start(&loop_settings, &mut rng)?;
+        let start = match start {
+            Some(theta) => theta,
+            None => loop_start(&loop_settings, &mut rng)?,
+        };
         let samples = loop_settings.inference.samples() as usize;
         let (bins, queries) = (loop_settings.bins, loop_settings.queries);
         let mut memory = LearnerMemory::new(s, a, num_params, bins, reward_len, queries);
         if loop_settings.strategy.needs_losses() {
             memory = memory.keep_losses(samples);
+        }
+        if keep_samples {
+            memory = memory.keep_samples(samples);
         }
         let owned = owned::build(Parts {
             file,

@@ -57,6 +57,17 @@ impl LearnerError {
             _ => crate::errors::EXIT_BAD_INPUT,
         }
     }
+
+    /// The error as the host's, told as arising in `what`: a core error as
+    /// `"{what}: {error}"` (the learner's own context left out), a host error as it is,
+    /// any other as `"{what}: {self}"`.
+    pub fn within(self, what: &str) -> CliError {
+        match self {
+            LearnerError::Host(e) => e,
+            LearnerError::Core { error, .. } => CliError::input(format!("{what}: {error}")),
+            other => CliError::input(format!("{what}: {other}")),
+        }
+    }
 }
 
 impl fmt::Display for LearnerError {

@@ -308,6 +308,22 @@ impl Learner {
         self.owned.borrow_learner().theta()
     }
 
+    /// The parameters of the last posterior step's samples, `N P` row-major (empty unless
+    /// the builder's [`keep_samples`](LearnerBuilder::keep_samples)).
+    pub fn sample_thetas(&self) -> &[f32] {
+        self.owned.borrow_learner().sample_thetas()
+    }
+
+    /// The posterior variance of the policy, `Var[pi(x, a)]` over the last posterior step's
+    /// samples, into `out` (`S A` numbers).
+    pub fn policy_variance(&self, out: &mut [f32]) -> Result<(), LearnerError> {
+        self.owned
+            .borrow_learner()
+            .summary()
+            .policy_variance(out)
+            .core("policy variance")
+    }
+
     /// The last `ask`'s questions.
     pub fn queries(&self) -> &[u16] {
         self.owned.borrow_learner().queries()

@@ -1,14 +1,8 @@
 //! The trials of `experiment compare`: each trial's target and initial demonstration, its
-//! expert, and one run of the core's active learner per criterion.
+//! expert, and one run of the learner ([`crate::learner::Learner`]) per criterion.
 
-use active_irl_core::active::{
-    ActiveLearner, BoltzmannExpert, DemoStore, Expert, Iteration, PolicyExpert, StepError,
-};
-use active_irl_core::posterior::Inference;
-use active_irl_core::sampler::{LocalOptions, OffBox};
-use active_irl_core::{
-    MapOptions, Mdp, Pair, Prior, Reward, RewardKind, Tabular, TabularLikelihood, random,
-};
+use active_irl_core::active::{BoltzmannExpert, Expert, PolicyExpert};
+use active_irl_core::{Mdp, Pair, Prior, Reward, random};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
@@ -16,16 +10,16 @@ use serde::{Deserialize, Serialize};
 
 use super::args::{ExpertChoice, TargetReward};
 use super::settings::Settings;
-use crate::criteria::{CriterionChoice, CriterionScratch};
+use crate::criteria::CriterionChoice;
 use crate::errors::{CliError, Context};
 use crate::experiments::common::{progress, random_queries, trial_seed};
-use crate::memory::{DEMO_CAPACITY, LearnerMemory};
+use crate::io::MdpFile;
+use crate::learner::{Algorithm, Learner, LearnerError, LearnerSettings};
 use crate::metrics::ValueDifference;
-use crate::priors::HostPrior;
+use crate::model::ModelChoice;
 use crate::rewards::{smooth_reward, uniform_reward};
 use crate::sampling::radius_of;
 use crate::solving::OptimalSolution;
-use crate::starting_points::jittered_start;
 
 /// One criterion's run on one trial: the policy error and the EVD at each size, the solves.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -94,83 +88,84 @@ impl<'q> TrialExpert<'q> {
     }
 }
 
-/// The learner's inference: the projected MAP and the local sampler of the settings.
-fn inference(st: &Settings) -> Inference {
-    Inference::Local {
-        map: MapOptions::DEFAULT,
-        local: LocalOptions {
-            radius: radius_of(st.proposal, st.spread, st.states),
-            proposal: st.proposal.core(),
-            off_box: OffBox::Clamp,
-        },
-        samples: st.samples as u32,
-    }
-}
-
-/// One criterion's learner on one trial: the world, the prior, the criterion and the name
-/// its errors carry.
-struct Learning<'a, 'p> {
+/// One criterion's learner on one trial: the world, the criterion and the name its errors
+/// carry.
+struct Learning<'a> {
     st: &'a Settings,
-    mdp: Mdp<'a>,
-    prior: HostPrior<'p>,
+    file: &'a MdpFile,
     criterion: CriterionChoice,
     what: &'a str,
 }
 
-impl Learning<'_, '_> {
-    /// Runs the core's active learner from the demonstration of `states` answered by
-    /// `expert`, stepped until the largest size; `score` sees the learned policy at every
-    /// size. Returns the MDP solves.
+impl Learning<'_> {
+    /// The learner's settings: Algorithm 2 (the projected MAP and the local sampler) with
+    /// the criterion on the box `[0, 1]^S`, every random draw seeded with `seed`.
+    fn settings(&self, seed: u64) -> LearnerSettings {
+        let st = self.st;
+        LearnerSettings {
+            algorithm: Algorithm::Local,
+            eta: st.eta,
+            bounds: vec![0.0, 1.0],
+            model: ModelChoice::Tabular,
+            prior: st.prior.clone(),
+            criterion: self.criterion,
+            alpha: st.alpha,
+            samples: st.samples as u32,
+            radius: Some(radius_of(st.proposal, st.spread, st.states)),
+            proposal: st.proposal,
+            bins: st.bins,
+            queries: st.queries_per_iter,
+            seed,
+            ..LearnerSettings::default()
+        }
+    }
+
+    /// Runs the learner from the demonstration of `states` answered by `expert`, asked
+    /// until the largest size, every random draw of the learner seeded with `seed`; `score`
+    /// sees the learned policy at every size. Returns the MDP solves.
     fn learn(
         &self,
         states: &[u16],
         expert: &mut TrialExpert<'_>,
-        rng: &mut Xoshiro256PlusPlus,
+        seed: u64,
         score: &mut dyn FnMut(&[u8]) -> Result<(), CliError>,
     ) -> Result<u64, CliError> {
-        let (st, s, what) = (self.st, self.st.states, self.what);
-        let mut demo = DemoStore::<DEMO_CAPACITY>::new();
-        for &x in states {
-            let action = expert.answer(x).context(what)?;
-            let _ = demo.push(Pair { state: x, action });
-        }
-        let start = jittered_start(&self.prior, s, rng);
-        let mut memory = LearnerMemory::new(s, 4, s, st.bins, s, st.queries_per_iter);
-        if self.criterion.needs_losses() {
-            memory = memory.keep_losses(st.samples);
-        }
-        let mut scratch = CriterionScratch::new(self.criterion, st.samples);
-        let strategy = scratch.strategy(self.criterion, st.alpha)?;
-        let buffers = memory.buffers(&start, demo.as_mut_view()).context(what)?;
-        let model = Tabular::new(RewardKind::State, s, 4);
-        let problem = TabularLikelihood::new_checked(self.mdp, model, st.eta).context(what)?;
-        let mut learner =
-            ActiveLearner::new_checked(problem, self.prior, strategy, inference(st), buffers)
-                .context(what)?;
-        let mut policy = vec![0u8; s];
+        let (st, what) = (self.st, self.what);
+        let within = |e: LearnerError| e.within(what);
+        let demo = states
+            .iter()
+            .map(|&state| {
+                Ok(Pair {
+                    state,
+                    action: expert.answer(state)?,
+                })
+            })
+            .collect::<Result<Vec<Pair>, active_irl_core::Error>>()
+            .context(what)?;
+        let mut learner = Learner::builder(self.file.clone())
+            .demo(demo)
+            .settings(self.settings(seed))
+            .build()
+            .map_err(within)?;
         while learner.demonstration().len() + st.queries_per_iter <= st.max_pairs {
-            learner
-                .step(expert, rng, &mut |it: &Iteration<'_>| {
-                    policy.copy_from_slice(it.learned_policy);
-                })
-                .map_err(|e| match e {
-                    StepError::Learner(e) | StepError::Expert(e) => e,
-                })
-                .context(what)?;
-            score(&policy)?;
+            let queries = learner.ask().map_err(within)?.to_vec();
+            for state in queries {
+                let action = expert.answer(state).context(what)?;
+                learner.tell(state, action).map_err(within)?;
+            }
+            score(learner.policy())?;
         }
         // The policy at the final size.
-        let last = learner.estimate(rng).context(what)?;
-        score(learner.learned_policy())?;
-        Ok(learner.total_solves() + last.cost.solves as u64)
+        learner.estimate().map_err(within)?;
+        score(learner.policy())?;
+        Ok(learner.solves())
     }
 }
 
 /// One criterion on one trial.
 fn criterion_run(
     st: &Settings,
-    mdp: Mdp<'_>,
-    prior: HostPrior<'_>,
+    (mdp, file): (Mdp<'_>, &MdpFile),
     trial: u64,
     criterion: CriterionChoice,
 ) -> Result<CriterionRun, CliError> {
@@ -182,19 +177,18 @@ fn criterion_run(
     let mut expert = TrialExpert::new(st, &optimal, trial).context(&what)?;
     let learning = Learning {
         st,
-        mdp,
-        prior,
+        file,
         criterion,
         what: &what,
     };
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(st.seed, trial, 1));
     let (mut errors, mut evd) = (Vec::new(), Vec::new());
     let mut score = |policy: &[u8]| -> Result<(), CliError> {
         errors.push(optimal.policy_error(policy).context(&what)? as f64);
         evd.push(metric.evd(&mdp, true_reward, policy).context(&what)?);
         Ok(())
     };
-    let solves = learning.learn(&states, &mut expert, &mut rng, &mut score)?;
+    let seed = trial_seed(st.seed, trial, 1);
+    let solves = learning.learn(&states, &mut expert, seed, &mut score)?;
     Ok(CriterionRun {
         errors,
         evd,
@@ -205,7 +199,7 @@ fn criterion_run(
 /// Runs the trials of `trials` (every criterion on each), in parallel.
 pub(super) fn run_trials(st: &Settings, trials: &[u64]) -> Result<Vec<TrialRecord>, CliError> {
     let grid = st.mdp()?;
-    let mdp = grid.mdp()?;
+    let (mdp, file) = (grid.mdp()?, grid.file()?);
     let storage = st.prior_storage()?;
     let prior = storage.prior()?;
     prior.check_params(st.states).context("--prior")?;
@@ -217,7 +211,7 @@ pub(super) fn run_trials(st: &Settings, trials: &[u64]) -> Result<Vec<TrialRecor
     let runs: Vec<Result<CriterionRun, CliError>> = jobs
         .par_iter()
         .map(|&(t, c)| {
-            let r = criterion_run(st, mdp, prior, t, st.criteria[c]);
+            let r = criterion_run(st, (mdp, &file), t, st.criteria[c]);
             bar.inc(1);
             r
         })
