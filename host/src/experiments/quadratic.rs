@@ -10,20 +10,12 @@ use crate::solving::OptimalSolution;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use active_irl_core::active::{ActiveLearner, DemoStore, PolicyExpert, StepError};
-use active_irl_core::posterior::Inference;
-use active_irl_core::query::Entropy;
-use active_irl_core::sampler::{WalkOptions, WalkStep};
+use active_irl_core::active::{Expert, PolicyExpert};
 use active_irl_core::worlds::{Line, World};
-use active_irl_core::{
-    BoxPrior, Mdp, Pair, Quadratic, Reward, RewardModel, TabularLikelihood, Transitions,
-    WorkspaceMut, solve,
-};
+use active_irl_core::{Mdp, Pair, Quadratic, Reward, RewardModel, Transitions, solve};
 use clap::Args;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use rand_core::SeedableRng;
-use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 use serde_json::{Value, json};
 
@@ -31,9 +23,12 @@ use super::common::{
     at_least, create_out, files_in, plot_error, progress, seconds, trial_seed, write_file,
     write_summary, write_svg,
 };
+use crate::criteria::CriterionChoice;
 use crate::errors::{CliError, Context};
 use crate::flags::{check_eta, positive};
-use crate::memory::{DEMO_CAPACITY, LearnerMemory};
+use crate::io::{MdpFile, MdpParts};
+use crate::learner::{Algorithm, Learner, LearnerError};
+use crate::model::ModelChoice;
 
 /// The paper's initial demonstration: `(-1, R), (-0.9, R), (-0.8, R), (0.8, L), (0.9, L),
 /// (1.0, L)` (action 0 is left, 1 is right).
@@ -116,16 +111,6 @@ struct Target {
     policy: Vec<u8>,
 }
 
-/// The core's learner of a trial: the tabular likelihood of the quadratic model under the box
-/// prior, with the entropy criterion.
-type QuadLearner<'m> = ActiveLearner<
-    'm,
-    TabularLikelihood<'m, Quadratic<'m>>,
-    BoxPrior<'m>,
-    Entropy,
-    WorkspaceMut<'m>,
->;
-
 /// The line problem's owned transitions and positions.
 struct LineProblem {
     run_end: Vec<u32>,
@@ -174,6 +159,17 @@ impl LineProblem {
         Mdp::new_checked(t, self.gamma).context("--gamma")
     }
 
+    /// The line as an MDP file: its transitions in the CSR layout (the file's padded
+    /// layout left out, so the learner solves on these very rows) and its positions as the
+    /// state names (each written in full, so that they read back bit for bit), no reward.
+    fn file(&self) -> Result<MdpFile, CliError> {
+        let actions = Line::ACTIONS.iter().map(|a| a.to_string()).collect();
+        let csr = (self.run_end.clone(), self.next.clone(), self.prob.clone());
+        let mut parts = MdpParts::new(self.gamma, actions, self.positions.len(), csr);
+        parts.state_names = Some(self.positions.iter().map(|x| format!("{x}")).collect());
+        Ok(MdpFile::from_parts("line", parts)?.without_padding())
+    }
+
     /// `Q*` of the true reward and its greedy policy (the expert).
     fn target(&self) -> Result<Target, CliError> {
         let mdp = self.mdp()?;
@@ -215,77 +211,68 @@ impl<'a> Settings<'a> {
     }
 }
 
-/// The core's learner of one trial: Algorithm 1 (PolicyWalk) with the entropy criterion on
-/// the paper's initial demonstration, from the box centre.
-fn learner<'m>(
-    mdp: Mdp<'m>,
-    lp: &'m LineProblem,
-    args: &QuadraticArgs,
-    demo: &'m mut DemoStore<DEMO_CAPACITY>,
-    memory: &'m mut LearnerMemory,
-) -> Result<QuadLearner<'m>, active_irl_core::Error> {
-    let prior = BoxPrior::per_parameter(&BOX_LO, &BOX_HI)?;
-    let inference = Inference::PolicyWalk {
-        walk: WalkOptions {
-            step: WalkStep::Uniform(args.delta),
-            burn_in: args.burn_in,
-            thinning: args.thinning.max(1),
-        },
-        samples: args.samples as u32,
-    };
-    for &(state, action) in &INITIAL_DEMO {
-        demo.push(Pair { state, action })
-            .map_err(|_| active_irl_core::Error::Capacity {
-                field: active_irl_core::Field::Samples,
-                capacity: DEMO_CAPACITY,
-            })?;
-    }
-    let problem =
-        TabularLikelihood::new_checked(mdp, Quadratic::new_checked(&lp.positions)?, args.eta)?;
-    // The box centre, on the walk's grid.
-    let buffers = memory.buffers(&[-0.5, 0.0], demo.as_mut_view())?;
-    ActiveLearner::new_checked(problem, prior, Entropy, inference, buffers)
+/// The learner of one trial: Algorithm 1 (PolicyWalk) of the quadratic model under the
+/// box prior, with the entropy criterion, on the paper's initial demonstration, from the
+/// box centre (on the walk's grid), every random draw seeded with `seed`; it keeps the
+/// samples (for the figure).
+fn learner(file: &MdpFile, args: &QuadraticArgs, seed: u64) -> Result<Learner, LearnerError> {
+    let demo: Vec<Pair> = INITIAL_DEMO
+        .iter()
+        .map(|&(state, action)| Pair { state, action })
+        .collect();
+    Learner::builder(file.clone())
+        .demo(demo)
+        .algorithm(Algorithm::Mcmc)
+        .model(ModelChoice::Quadratic)
+        .bounds(&[BOX_LO[0], BOX_HI[0], BOX_LO[1], BOX_HI[1]])
+        .criterion(CriterionChoice::Entropy)
+        .eta(args.eta)
+        .samples(args.samples as u32)
+        .delta(args.delta)
+        .burn_in(args.burn_in)
+        .thinning(args.thinning)
+        .bins(args.bins)
+        .queries(1)
+        .seed(seed)
+        .start([-0.5, 0.0])
+        .keep_samples()
+        .build()
 }
 
-/// Runs one trial with the core's learner (Algorithm 1 with the entropy criterion and the
-/// optimal expert); `keep` keeps the samples and policies of every iteration for the figure.
+/// Runs one trial with the learner (Algorithm 1 with the entropy criterion and the optimal
+/// expert); `keep` keeps the samples and policies of every iteration for the figure.
 fn run_trial(
-    mdp: Mdp<'_>,
-    lp: &LineProblem,
+    file: &MdpFile,
     args: &QuadraticArgs,
     seed: u64,
     target: &Target,
     keep: bool,
-) -> Result<Vec<QuadIteration>, active_irl_core::Error> {
-    let (s, a, k) = (lp.positions.len(), 2usize, args.bins);
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-    let mut demo = DemoStore::<DEMO_CAPACITY>::new();
-    let mut memory = LearnerMemory::new(s, a, 2, k, s, 1).keep_samples(args.samples);
-    let mut learner = learner(mdp, lp, args, &mut demo, &mut memory)?;
+) -> Result<Vec<QuadIteration>, CliError> {
+    let what = "quadratic trial";
+    let within = |e: LearnerError| e.within(what);
+    let (s, a) = (file.num_states(), 2usize);
+    let mut learner = learner(file, args, seed).map_err(within)?;
     let mut teacher = PolicyExpert::new(&target.policy);
-    let (mut var, mut greedy) = (vec![0.0; s * a], vec![0u8; s]);
+    let mut var = vec![0.0; s * a];
     let mut out = Vec::with_capacity(args.iterations);
     for iteration in 1..=args.iterations {
-        learner
-            .step(&mut teacher, &mut rng, &mut ())
-            .map_err(|e| match e {
-                StepError::Learner(e) | StepError::Expert(e) => e,
-            })?;
-        learner.summary().policy_variance(&mut var)?;
-        greedy.copy_from_slice(learner.learned_policy());
-        let optimal = solve::policy_error(&target.q, a, &greedy)? == 0.0;
-        let Some(it) = learner.last_iteration() else {
+        let query = learner.ask().map_err(within)?[0];
+        let action = teacher.answer(query).context(what)?;
+        let Some(report) = learner.tell(query, action).map_err(within)? else {
             break;
         };
+        learner.policy_variance(&mut var).map_err(within)?;
+        let optimal = solve::policy_error(&target.q, a, learner.policy()).context(what)? == 0.0;
+        let posterior = learner.posterior().map_err(within)?;
         let right = |v: &[f32]| v.chunks_exact(2).map(|p| p[1]).collect::<Vec<f32>>();
         let kept = |f: &dyn Fn() -> Vec<f32>| if keep { f() } else { Vec::new() };
         out.push(QuadIteration {
             iteration,
-            query: it.queries[0],
+            query,
             optimal,
-            max_entropy: it.entropy.iter().copied().fold(0.0, f32::max),
-            solves: it.solves,
-            acceptance: it.acceptance,
+            max_entropy: report.max_entropy,
+            solves: report.solves,
+            acceptance: report.acceptance,
             samples: if keep {
                 learner
                     .sample_thetas()
@@ -295,9 +282,9 @@ fn run_trial(
             } else {
                 Vec::new()
             },
-            mean_right: kept(&|| right(it.mean_policy)),
+            mean_right: kept(&|| right(posterior.mean_policy)),
             var_right: kept(&|| right(&var)),
-            entropy: kept(&|| it.entropy.to_vec()),
+            entropy: kept(&|| posterior.entropy.to_vec()),
         });
     }
     Ok(out)
@@ -321,21 +308,18 @@ fn run_trials(
     target: &Target,
 ) -> Result<Vec<Vec<QuadIteration>>, CliError> {
     let args = st.args;
-    let mdp = lp.mdp()?;
+    let file = lp.file()?;
     let bar = progress(args.trials as u64, "quadratic trials");
-    let trials: Vec<Result<Vec<QuadIteration>, active_irl_core::Error>> = (0..args.trials)
+    let trials: Vec<Result<Vec<QuadIteration>, CliError>> = (0..args.trials)
         .into_par_iter()
         .map(|t| {
-            let r = run_trial(mdp, lp, args, st.seed(t), target, t == 0);
+            let r = run_trial(&file, args, st.seed(t), target, t == 0);
             bar.inc(1);
             r
         })
         .collect();
     bar.finish_and_clear();
-    trials
-        .into_iter()
-        .collect::<Result<_, _>>()
-        .context("quadratic trial")
+    trials.into_iter().collect()
 }
 
 /// `queries.csv`: every trial's query at each iteration.
