@@ -252,3 +252,44 @@ fn check_demo(demo: &[Pair], num_states: usize, num_actions: usize) -> Result<()
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::MdpParts;
+
+    /// Two states, two actions: action 0 stays, action 1 moves to the other state.
+    fn two_states() -> MdpFile {
+        let csr = (vec![1, 2, 3, 4], vec![0, 1, 1, 0], vec![1.0; 4]);
+        let parts = MdpParts::new(0.9, vec!["stay".into(), "move".into()], 2, csr);
+        MdpFile::from_parts("two states", parts).expect("file")
+    }
+
+    #[test]
+    fn a_given_start_is_theta_and_kept_samples_fill_n_by_p() {
+        let mut learner = Learner::builder(two_states())
+            .demo(vec![Pair {
+                state: 0,
+                action: 1,
+            }])
+            .samples(7)
+            .start([0.25, 0.75])
+            .keep_samples()
+            .build()
+            .expect("learner");
+        assert_eq!(learner.theta(), &[0.25, 0.75]);
+        assert_eq!(learner.sample_thetas().len(), 14);
+        learner.ask().expect("ask");
+        let mut var = [0.0; 4];
+        learner.policy_variance(&mut var).expect("variance");
+        assert!(var.iter().all(|v| v.is_finite() && *v >= 0.0));
+        let plain = Learner::builder(two_states()).build().expect("learner");
+        assert!(plain.sample_thetas().is_empty());
+    }
+
+    #[test]
+    fn a_start_of_the_wrong_length_is_refused() {
+        let built = Learner::builder(two_states()).start([0.5]).build();
+        assert!(built.is_err());
+    }
+}
