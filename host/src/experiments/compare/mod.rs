@@ -6,8 +6,8 @@
 //! demonstration of `--initial` distinct random states answered by the expert, a learner seed
 //! and an expert seed. Every criterion runs on that trial from the same target, the same
 //! initial demonstration, the same start `theta` and the same generator seeds; only the
-//! queries differ. The learner is the core's `ActiveLearner` with the tabular state model on
-//! `[0, 1]^S`, the chosen prior (`--prior box|gmrf|gaussian`), the projected MAP (warm-started
+//! queries differ. The learner is [`crate::learner::Learner`] over the grid's MDP file, with
+//! the tabular state model on `[0, 1]^S`, the chosen prior (`--prior box|gmrf|gaussian`), the projected MAP (warm-started
 //! across iterations) and `N` points of the local sampler (`--proposal`, `--spread` per
 //! coordinate). The expert is the Boltzmann policy of the target's `Q*` at `--expert-eta`
 //! (default `--eta`, 50) drawing from the trial's expert seed, or the target's greedy policy
