@@ -28,6 +28,10 @@ pub struct LearnerBuilder {
     file: MdpFile,
     demo: Vec<Pair>,
     settings: LearnerSettings,
+    /// The start of `theta`; `None` for [`loop_start`]'s.
+    start: Option<Vec<f32>>,
+    /// Whether the memory keeps each iteration's posterior samples.
+    keep_samples: bool,
 }
 
 impl LearnerBuilder {
@@ -37,6 +41,8 @@ impl LearnerBuilder {
             file,
             demo: Vec::new(),
             settings: LearnerSettings::default(),
+            start: None,
+            keep_samples: false,
         }
     }
 
@@ -165,6 +171,22 @@ impl LearnerBuilder {
         self
     }
 
+    /// The start of `theta` (default: [`loop_start`]'s, a seeded jitter around the box
+    /// centre, snapped to PolicyWalk's grid for Algorithm 1). A start given here is taken
+    /// as it is and draws nothing from the seeded generator; the core refuses one outside
+    /// the box for Algorithm 1.
+    pub fn start(mut self, theta: impl Into<Vec<f32>>) -> Self {
+        self.start = Some(theta.into());
+        self
+    }
+
+    /// Also keeps the parameters of each iteration's posterior samples
+    /// ([`Learner::sample_thetas`]; default: not kept).
+    pub fn keep_samples(mut self) -> Self {
+        self.keep_samples = true;
+        self
+    }
+
     /// Checks the settings and the demonstration and builds the learner (its memory on the
     /// heap).
     pub fn build(self) -> Result<Learner, LearnerError> {
@@ -172,6 +194,8 @@ impl LearnerBuilder {
             file,
             demo,
             settings,
+            start,
+            keep_samples,
         } = self;
         let (s, a) = (file.num_states(), file.num_actions());
         check_demo(&demo, s, a)?;
@@ -188,12 +212,18 @@ impl LearnerBuilder {
         };
         storage.prior()?;
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(loop_settings.seed);
-        let start = loop_start(&loop_settings, &mut rng)?;
+        let start = match start {
+            Some(theta) => theta,
+            None => loop_start(&loop_settings, &mut rng)?,
+        };
         let samples = loop_settings.inference.samples() as usize;
         let (bins, queries) = (loop_settings.bins, loop_settings.queries);
         let mut memory = LearnerMemory::new(s, a, num_params, bins, reward_len, queries);
         if loop_settings.strategy.needs_losses() {
             memory = memory.keep_losses(samples);
+        }
+        if keep_samples {
+            memory = memory.keep_samples(samples);
         }
         let owned = owned::build(Parts {
             file,
@@ -221,4 +251,45 @@ fn check_demo(demo: &[Pair], num_states: usize, num_actions: usize) -> Result<()
         super::check_pair(pair.state, pair.action, num_states, num_actions)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::MdpParts;
+
+    /// Two states, two actions: action 0 stays, action 1 moves to the other state.
+    fn two_states() -> MdpFile {
+        let csr = (vec![1, 2, 3, 4], vec![0, 1, 1, 0], vec![1.0; 4]);
+        let parts = MdpParts::new(0.9, vec!["stay".into(), "move".into()], 2, csr);
+        MdpFile::from_parts("two states", parts).expect("file")
+    }
+
+    #[test]
+    fn a_given_start_is_theta_and_kept_samples_fill_n_by_p() {
+        let mut learner = Learner::builder(two_states())
+            .demo(vec![Pair {
+                state: 0,
+                action: 1,
+            }])
+            .samples(7)
+            .start([0.25, 0.75])
+            .keep_samples()
+            .build()
+            .expect("learner");
+        assert_eq!(learner.theta(), &[0.25, 0.75]);
+        assert_eq!(learner.sample_thetas().len(), 14);
+        learner.ask().expect("ask");
+        let mut var = [0.0; 4];
+        learner.policy_variance(&mut var).expect("variance");
+        assert!(var.iter().all(|v| v.is_finite() && *v >= 0.0));
+        let plain = Learner::builder(two_states()).build().expect("learner");
+        assert!(plain.sample_thetas().is_empty());
+    }
+
+    #[test]
+    fn a_start_of_the_wrong_length_is_refused() {
+        let built = Learner::builder(two_states()).start([0.5]).build();
+        assert!(built.is_err());
+    }
 }
