@@ -61,7 +61,8 @@ pub enum Command {
     /// Reproduce one of the paper's experiments: CSV, summary.json and an SVG figure in
     /// `--out`, and a summary beside the paper's numbers.
     Experiment(experiment::Args),
-    /// Write a generated MDP file to stdout.
+    /// Write a generated MDP file to stdout, or a demonstration of a target's expert
+    /// (`gen demo`).
     Gen(generate::Args),
 }
 

@@ -1,5 +1,7 @@
 //! `gen`: writes a generated MDP file (a grid-world, the paper's quadratic line, a chain) to
-//! stdout.
+//! stdout, or a demonstration of a target's expert (`gen demo`, in [`demo`]).
+
+pub mod demo;
 
 use active_irl_core::mdp::MAX_STATES;
 use active_irl_core::worlds::{self, World};
@@ -16,14 +18,17 @@ use crate::rewards::{smooth_reward, uniform_reward};
 /// Flags of `gen`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Which MDP.
+    /// Which MDP, or `demo`.
     #[command(subcommand)]
     pub kind: GenKind,
 }
 
-/// The generated MDPs.
+/// The generated MDPs, and the demonstration.
 #[derive(Subcommand, Debug)]
 pub enum GenKind {
+    /// A demonstration of the target's expert (its reward's optimal or Boltzmann policy),
+    /// as CSV or JSON: pairs at drawn states, or trajectories through the transitions.
+    Demo(demo::DemoArgs),
     /// A grid-world with N/S/E/W moves that slip.
     Gridworld {
         /// Columns.
@@ -80,9 +85,12 @@ pub enum GenReward {
     Smooth,
 }
 
-/// Runs `gen` and returns the MDP file it prints on stdout.
+/// Runs `gen` and returns the MDP file (or the demonstration) it prints on stdout.
 pub fn run(args: &Args) -> Result<String, CliError> {
-    generate(&args.kind).map(|v| json_line(&v))
+    match &args.kind {
+        GenKind::Demo(demo) => demo::run(demo),
+        kind => generate(kind).map(|v| json_line(&v)),
+    }
 }
 
 fn generate(kind: &GenKind) -> Result<Value, CliError> {
@@ -108,6 +116,7 @@ fn generate(kind: &GenKind) -> Result<Value, CliError> {
         )?,
         GenKind::Quadratic { gamma } => quadratic_parts(*gamma)?,
         GenKind::Chain { states, gamma } => chain_parts(*states, *gamma)?,
+        GenKind::Demo(_) => return Err(CliError::failure("gen demo writes no MDP")),
     };
     checked_json(parts)
 }

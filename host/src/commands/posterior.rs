@@ -53,7 +53,7 @@ pub fn run(args: &Args) -> Result<String, CliError> {
     let mut out = posterior_header(&result);
     out.push_str(&format!(
         "query: state {} (Hbar {:.4})\n",
-        file.state_name(result.query),
+        file.state_label(result.query),
         result.entropy[result.query]
     ));
     out.push_str(&posterior_table(&file, &result));

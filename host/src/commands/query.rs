@@ -63,7 +63,7 @@ pub fn run(args: &Args) -> Result<String, CliError> {
         })));
     }
     let mut out = posterior_header(&result);
-    let names: Vec<String> = states.iter().map(|&x| file.state_name(x)).collect();
+    let names: Vec<String> = states.iter().map(|&x| file.state_label(x)).collect();
     out.push_str(&format!(
         "queries ({}): {}\n",
         args.strategy.as_str(),

@@ -4,6 +4,7 @@
 use active_irl_core::Pair;
 
 use super::json::strip_bom;
+use super::state_names::StateLookup;
 use super::{ErrorContext, InputError, JournalEntry, MdpFile, RETRACT_LINE, list_names, quote};
 
 pub(super) fn header_ok(line: &str) -> bool {
@@ -13,20 +14,26 @@ pub(super) fn header_ok(line: &str) -> bool {
 
 /// One line after the header, or what is wrong with it (without the file and line).
 pub(super) fn parse_entry(line: &str, mdp: &MdpFile) -> Result<JournalEntry, String> {
+    parse_entry_with(line, mdp, &StateLookup::new(mdp))
+}
+
+/// [`parse_entry`] with the file's state lookup built once. The state is the text before the
+/// line's last comma (a state name may hold commas, `(2,1),E`), by index or by name.
+fn parse_entry_with(
+    line: &str,
+    mdp: &MdpFile,
+    states: &StateLookup<'_>,
+) -> Result<JournalEntry, String> {
     if line == RETRACT_LINE.trim() {
         return Ok(JournalEntry::Retract);
     }
-    let mut cols = line.split(',').map(str::trim);
-    let (Some(state), Some(action), None) = (cols.next(), cols.next(), cols.next()) else {
-        return Err(format!("expected `state,action`, found {}", quote(line)));
-    };
-    let state = parse_csv_state(state, mdp.num_states).ok_or_else(|| {
-        format!(
-            "state {} is not a state index below num_states = {}",
-            quote(state),
-            mdp.num_states
-        )
-    })?;
+    let (state, action) = match line.rsplit_once(',') {
+        Some((state, _)) if state.contains(',') && !states.names_hold_commas() => None,
+        split => split,
+    }
+    .ok_or_else(|| format!("expected `state,action`, found {}", quote(line)))?;
+    let (state, action) = (state.trim(), action.trim());
+    let state = states.find(state)?;
     let action = mdp.action_index(action).ok_or_else(|| {
         format!(
             "unknown action {} (actions: {}; or an index below {})",
@@ -74,6 +81,7 @@ pub(super) fn parse_csv_lines(
         ));
     }
 
+    let states = StateLookup::new(mdp);
     let mut entries = Vec::new();
     let mut blank: Option<usize> = None;
     for (n, line) in lines {
@@ -87,7 +95,8 @@ pub(super) fn parse_csv_lines(
                 "blank line between pairs (only trailing blank lines are allowed)",
             ));
         }
-        let entry = parse_entry(line, mdp).map_err(|m| context.err(format!("line {n}"), m))?;
+        let entry = parse_entry_with(line, mdp, &states)
+            .map_err(|m| context.err(format!("line {n}"), m))?;
         if entry == JournalEntry::Retract && !journal {
             return Err(context.err(
                 format!("line {n}"),
@@ -98,16 +107,4 @@ pub(super) fn parse_csv_lines(
         entries.push((n, entry));
     }
     Ok(entries)
-}
-
-pub(super) fn parse_csv_state(text: &str, num_states: usize) -> Option<u16> {
-    if text.is_empty() || !text.bytes().all(|b| b.is_ascii_digit()) {
-        return None;
-    }
-    let x: u64 = text.parse().ok()?;
-    if x < num_states as u64 {
-        u16::try_from(x).ok()
-    } else {
-        None
-    }
 }

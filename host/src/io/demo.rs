@@ -8,6 +8,7 @@ use serde_json::{Map, Value};
 use super::csv_lines::parse_csv_lines;
 use super::json::{JsonValue, array, describe, object, parse_json, strip_bom, top_object};
 use super::limits::read_bytes;
+use super::state_names::StateLookup;
 use super::{DEMO_FORMAT, ErrorContext, InputError, JournalEntry, MdpFile, list_names, quote};
 
 const DEMO_FIELDS: &[&str] = &["format", "pairs"];
@@ -80,19 +81,22 @@ fn parse_demo_json(
         fields.get("pairs").unwrap_or(&JsonValue::Null),
         "a list of {\"state\": x, \"action\": a} objects",
     )?;
+    let states = StateLookup::new(mdp);
     let mut pairs = Vec::with_capacity(list.len());
     for (i, item) in list.iter().enumerate() {
-        pairs.push(parse_demo_pair(context, i, item, mdp)?);
+        pairs.push(parse_demo_pair(context, i, item, mdp, &states)?);
     }
     Ok(pairs)
 }
 
-/// Pair `i` of a JSON demonstration: `{"state": x, "action": a}`, the action by name or index.
+/// Pair `i` of a JSON demonstration: `{"state": x, "action": a}`, the state and the action
+/// each by index or by name.
 fn parse_demo_pair(
     context: ErrorContext<'_>,
     i: usize,
     item: &JsonValue,
     mdp: &MdpFile,
+    states: &StateLookup<'_>,
 ) -> Result<Pair, InputError> {
     let prefix = format!("pairs[{i}]");
     let pair_fields = object(
@@ -107,11 +111,14 @@ fn parse_demo_pair(
         Some(JsonValue::Int(x)) if *x < mdp.num_states as u64 && *x <= u64::from(u16::MAX) => {
             *x as u16
         }
+        Some(JsonValue::Str(text)) => states
+            .find(text)
+            .map_err(|m| context.err(format!("{prefix}.state"), m))?,
         other => {
             return Err(context.err(
                 format!("{prefix}.state"),
                 format!(
-                    "expected a state index below num_states = {}, found {}",
+                    "expected a state index below num_states = {} or a state name, found {}",
                     mdp.num_states,
                     describe(other.unwrap_or(&JsonValue::Null))
                 ),

@@ -19,6 +19,8 @@
 //!   the reader of its transitions;
 //! - `demo`, `csv_lines`: the demonstration file (JSON or CSV) and the CSV lines it shares
 //!   with the answer journal;
+//! - `state_names`: what a state is called, the lookup of a state by index or name, and the
+//!   label the text outputs show (`7 (2,1)`);
 //! - `journal`: the answer journal of `active --out`;
 //! - `json`: the JSON tree that keeps repeated keys, and the checks of its values.
 
@@ -34,6 +36,7 @@ mod mdp_reader;
 mod mdp_transitions;
 mod mdp_writer;
 mod padded;
+mod state_names;
 
 pub use demo::{demo_csv_line, demo_to_json_value, parse_demo, read_demo};
 pub use error::InputError;
@@ -45,6 +48,7 @@ pub use limits::{
 pub use mdp_file::{Features, Grid, MdpFile, RewardData};
 pub use mdp_parts::MdpParts;
 pub use mdp_reader::{parse_mdp, read_mdp};
+pub use state_names::StateLookup;
 
 use error::{ErrorContext, fmt_f64, list_names, quote};
 

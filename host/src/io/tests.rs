@@ -338,3 +338,59 @@ fn demo_errors() {
         "pairs[0]"
     );
 }
+
+#[test]
+fn states_are_found_by_index_or_name_and_labelled_with_both() {
+    let m = small();
+    let lookup = StateLookup::new(&m);
+    assert_eq!(lookup.find("b"), Ok(1));
+    assert_eq!(lookup.find("0"), Ok(0));
+    assert!(
+        lookup
+            .find("B")
+            .unwrap_err()
+            .contains("unknown state \"B\"")
+    );
+    assert!(lookup.find("2").is_err());
+    assert_eq!(m.state_label(1), "1 (b)");
+
+    // Without names, a grid names its cells `(x,y)`; the label keeps their parentheses.
+    let mut grid = small();
+    grid.state_names = None;
+    let lookup = StateLookup::new(&grid);
+    assert_eq!(lookup.find("(0,1)"), Ok(1));
+    assert!(lookup.find("(1,0)").is_err());
+    assert!(lookup.names_hold_commas());
+    assert_eq!(grid.state_label(1), "1 (0,1)");
+
+    // Neither names nor grid: the index alone.
+    grid.grid = None;
+    assert_eq!(grid.state_label(1), "1");
+    assert!(grid.state_display_name(1).is_none());
+    assert!(!StateLookup::new(&grid).names_hold_commas());
+
+    // A shared name and a name that is another state's index are ambiguous; a name equal to
+    // its own index is not.
+    for (names, text) in [(["x", "x"], "x"), (["1", "y"], "1")] {
+        let mut m = small();
+        m.state_names = Some(names.iter().map(|n| n.to_string()).collect());
+        let message = StateLookup::new(&m).find(text).unwrap_err();
+        assert!(message.contains("ambiguous"), "{names:?} {text}: {message}");
+    }
+    let mut m = small();
+    m.state_names = Some(vec!["0".into(), "one".into()]);
+    assert_eq!(StateLookup::new(&m).find("0"), Ok(0));
+    assert_eq!(m.state_label(0), "0");
+}
+
+#[test]
+fn a_csv_state_may_be_a_name_with_commas() {
+    let mut m = small();
+    m.state_names = Some(vec!["(0,0)".into(), "b".into()]);
+    let pairs = parse_demo("d.csv", b"state,action\n(0,0),S\nb,N\n1,1\n", &m).unwrap();
+    let want = [(0, 1), (1, 0), (1, 1)].map(|(state, action)| Pair { state, action });
+    assert_eq!(pairs, want);
+    // No name holds a comma: a third field is still refused as such.
+    let e = parse_demo("d.csv", b"state,action\n0,1,S\n", &small()).unwrap_err();
+    assert!(e.to_string().contains("expected `state,action`"), "{e}");
+}

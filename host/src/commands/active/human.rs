@@ -44,11 +44,11 @@ impl<R: BufRead> Human<'_, R> {
             .map(|&a| mdp.action_name(a as usize))
             .unwrap_or_default();
         let mut text = format!(
-            "\nquestion {} of {}: what would you do in state {x} ({})? (the learner now \
-             chooses {guess} there)\n",
+            "\nquestion {} of {}: what would you do in state {}? (the learner now chooses \
+             {guess} there)\n",
             q.number,
             q.total,
-            mdp.state_name(x)
+            mdp.state_label(x)
         );
         let answered: Vec<Pair> = q.demonstration.iter().chain(q.batch).copied().collect();
         text.push_str(&question_picture(mdp, q.policy, &answered, Some(x)));
@@ -85,7 +85,7 @@ impl<R: BufRead> Human<'_, R> {
                     output::stderr(&format!(
                         "took back {} for state {}; asking it again\n",
                         mdp.action_name(last.action as usize),
-                        last.state
+                        mdp.state_label(last.state as usize)
                     ))?;
                     return Ok(Some(Reply::Retract));
                 }

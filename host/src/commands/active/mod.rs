@@ -195,7 +195,7 @@ fn iteration_line(file: &MdpFile, r: &IterationRecord) -> String {
     let names = r
         .queries
         .iter()
-        .map(|&x| file.state_name(x as usize))
+        .map(|&x| file.state_label(x as usize))
         .collect::<Vec<_>>()
         .join(", ");
     let mut error = r

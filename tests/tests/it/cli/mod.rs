@@ -6,6 +6,7 @@ mod active;
 mod bad_input;
 mod compare;
 mod criteria;
+mod demos;
 mod experiments;
 mod posterior_and_query;
 mod priors;

@@ -163,11 +163,11 @@ fn next(t: &mut Terminal) -> Next {
     if found.starts_with('{') {
         return Next::End(serde_json::from_str(&found).expect("the result is JSON"));
     }
-    // "question N of T: what would you do in state X (...)"
+    // "question N of T: what would you do in state X?" (or "state X (NAME)?")
     let words: Vec<&str> = found.split_whitespace().collect();
     let number: usize = words[1].parse().expect("the number");
     let total: usize = words[3].trim_end_matches(':').parse().expect("the total");
-    let state: u16 = words[10].parse().expect("the state");
+    let state: u16 = words[10].trim_end_matches('?').parse().expect("the state");
     Next::Question {
         state,
         second: number.is_multiple_of(2),

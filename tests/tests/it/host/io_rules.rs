@@ -235,7 +235,8 @@ const DEMO_RULES: &[Rule] = &[
     // states: an index below S
     rule("state_4",              Raw(br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0, "action": 0}, {"state": 0, "action": 0}, {"state": 4, "action": 0}]}"#), "pairs[2].state"),
     rule("state_huge",           Raw(br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 99999999999, "action": 0}]}"#), "pairs[0].state"),
-    rule("state_string",         Raw(br#"{"format": "active-irl/demo-v1", "pairs": [{"state": "1", "action": 0}]}"#), "pairs[0].state"),
+    rule("state_unknown_name",   Raw(br#"{"format": "active-irl/demo-v1", "pairs": [{"state": "one", "action": 0}]}"#), "pairs[0].state"),
+    rule("state_bool",           Raw(br#"{"format": "active-irl/demo-v1", "pairs": [{"state": true, "action": 0}]}"#), "pairs[0].state"),
     rule("state_missing",        Raw(br#"{"format": "active-irl/demo-v1", "pairs": [{"action": 0}]}"#), "pairs[0].state"),
     rule("pair_unknown_field",   Raw(br#"{"format": "active-irl/demo-v1", "pairs": [{"state": 0, "action": 0, "t": 1}]}"#), "pairs[0].t"),
     rule("csv_state_4",          Raw(b"state,action\n4,L\n"), "line 2"),
