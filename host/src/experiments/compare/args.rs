@@ -21,6 +21,9 @@ pub const DEFAULT_SPREAD: f32 = 0.03;
 pub enum WorldChoice {
     /// A square grid-world with N/S/E/W moves that slip.
     Gridworld,
+    /// The `--mdp` file (set by `--mdp`, not a choice of `--world`).
+    #[value(skip)]
+    File,
 }
 
 /// The target rewards.
@@ -69,6 +72,27 @@ pub struct CompareArgs {
     /// The world.
     #[arg(long, value_enum, default_value_t = WorldChoice::Gridworld)]
     pub world: WorldChoice,
+    /// Run on this MDP file instead of the grid-worlds (its states, actions, transitions and
+    /// discount), with one target: `--target-reward` or `--target-theta`.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["world", "size", "reward", "slip", "gamma"])]
+    pub mdp: Option<PathBuf>,
+    /// With `--mdp`: an MDP file (the same states and actions) whose reward is the target.
+    #[arg(
+        long,
+        value_name = "FILE",
+        requires = "mdp",
+        conflicts_with = "target_theta"
+    )]
+    pub target_reward: Option<PathBuf>,
+    /// With `--mdp`: the target `features . theta` over the `--mdp` file's features.
+    #[arg(
+        long,
+        value_parser = crate::flags::f32_flag,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        requires = "mdp"
+    )]
+    pub target_theta: Option<Vec<f32>>,
     /// The grid side.
     #[arg(long, default_value_t = 10)]
     pub size: usize,

@@ -13,6 +13,11 @@
 //! (default `--eta`, 50) drawing from the trial's expert seed, or the target's greedy policy
 //! with `--expert greedy`.
 //!
+//! With `--mdp FILE` the world is that MDP file and every trial has its one target
+//! (`--target-reward`: another file's reward; `--target-theta`: `features . theta`); the
+//! trials differ by their seeds. The GMRF prior links the file's grid neighbours, or the
+//! states its transitions link.
+//!
 //! At every demonstration size the learner's policy (the MAP reward's greedy policy) is
 //! scored by the policy error (FORMATS.md) and the expected value difference under the true
 //! reward ([`crate::metrics`]). The outputs: `curve.csv`
@@ -31,6 +36,7 @@ mod settings;
 mod shards;
 mod statistics;
 mod trials;
+mod world;
 
 use std::time::Instant;
 
@@ -47,7 +53,7 @@ use settings::Settings;
 /// Runs `experiment compare`.
 pub fn run(args: &CompareArgs) -> Result<String, CliError> {
     let start = Instant::now();
-    let st = Settings::resolve(args)?;
+    let (st, world) = Settings::resolve(args)?;
     let out = args.out.clone().unwrap_or_else(|| st.default_out());
     let trials: Vec<u64> = (0..st.trials as u64)
         .filter(|t| {
@@ -56,10 +62,10 @@ pub fn run(args: &CompareArgs) -> Result<String, CliError> {
         })
         .collect();
     // Checks the world and the prior before any trial runs.
-    st.mdp()?;
-    st.prior_storage()?;
+    world.mdp()?;
+    world.prior_storage(&st.prior)?;
     create_out(&out)?;
-    let records = trials::run_trials(&st, &trials)?;
+    let records = trials::run_trials(&st, &world, &trials)?;
     let wall = seconds(start);
     match args.shard {
         Some(shard) => shards::write_shard(st, shard, records, wall, &out),

@@ -7,12 +7,13 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use super::args::{CompareArgs, DEFAULT_SPREAD, ExpertChoice, TargetReward, WorldChoice};
+use super::world::{FileWorld, World};
 use crate::criteria::{CriterionChoice, check_alpha};
 use crate::errors::CliError;
 use crate::experiments::common::check_gamma;
-use crate::experiments::common::{GridMdp, at_least, check_demo_sizes, unit_box_grid_prior};
+use crate::experiments::common::{GridMdp, at_least, check_demo_sizes};
 use crate::flags::check_eta;
-use crate::priors::{PriorSpec, PriorStorage};
+use crate::priors::PriorSpec;
 use crate::sampling::ProposalChoice;
 
 /// The resolved settings: everything the numbers depend on (written into every shard and
@@ -20,15 +21,24 @@ use crate::sampling::ProposalChoice;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub(super) struct Settings {
     pub(super) world: WorldChoice,
-    pub(super) size: usize,
+    /// The `--mdp` file's name (absent on the grid-worlds).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(super) mdp: Option<String>,
+    /// Where the `--mdp` target comes from (absent on the grid-worlds).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(super) target: Option<String>,
+    /// The grid side (`null` with `--mdp`).
+    pub(super) size: Option<usize>,
     pub(super) states: usize,
-    pub(super) reward: TargetReward,
+    /// The grid's target rewards (`null` with `--mdp`).
+    pub(super) reward: Option<TargetReward>,
     pub(super) prior: PriorSpec,
     pub(super) criteria: Vec<CriterionChoice>,
     pub(super) alpha: f32,
     pub(super) trials: usize,
     pub(super) seed: u64,
-    pub(super) slip: f32,
+    /// The grid's slip (`null` with `--mdp`).
+    pub(super) slip: Option<f32>,
     pub(super) gamma: f32,
     pub(super) eta: f32,
     pub(super) expert: ExpertChoice,
@@ -45,21 +55,27 @@ pub(super) struct Settings {
 }
 
 impl Settings {
-    /// Every flag check and default resolution of `experiment compare`.
-    pub(super) fn resolve(a: &CompareArgs) -> Result<Self, CliError> {
-        let s = a.size * a.size;
+    /// Every flag check and default resolution of `experiment compare`, and the world they
+    /// name (the `--mdp` file read and its target checked, or the grid built).
+    pub(super) fn resolve(a: &CompareArgs) -> Result<(Self, World), CliError> {
+        let file = FileWorld::load(a)?;
+        let grid = file.is_none();
         let st = Settings {
-            world: a.world,
-            size: a.size,
-            states: s,
-            reward: a.reward,
+            world: if grid { a.world } else { WorldChoice::File },
+            mdp: file.as_ref().map(|f| f.name.clone()),
+            target: file.as_ref().map(|f| f.label.clone()),
+            size: grid.then_some(a.size),
+            states: file
+                .as_ref()
+                .map_or(a.size * a.size, |f| f.file.num_states()),
+            reward: grid.then_some(a.reward),
             prior: a.prior.spec()?,
             criteria: a.criteria.clone(),
             alpha: check_alpha(a.criterion.alpha)?,
             trials: a.run.trials,
             seed: a.run.seed,
-            slip: a.grid.slip,
-            gamma: a.grid.gamma,
+            slip: grid.then_some(a.grid.slip),
+            gamma: file.as_ref().map_or(a.grid.gamma, |f| f.file.gamma()),
             eta: a.eta,
             expert: a.expert,
             expert_eta: a.expert_eta.unwrap_or(a.eta),
@@ -74,19 +90,25 @@ impl Settings {
             bootstrap: a.bootstrap,
         };
         st.check()?;
-        Ok(st)
+        let world = match file {
+            Some(f) => World::File(Box::new(f)),
+            None => World::Grid(GridMdp::new(a.size, a.grid.slip, st.gamma)?),
+        };
+        Ok((st, world))
     }
 
     /// The checks of the resolved flags, in the order their errors are reported.
     fn check(&self) -> Result<(), CliError> {
         let (st, s) = (self, self.states);
-        at_least("--size", st.size, 2)?;
+        if let Some(size) = st.size {
+            at_least("--size", size, 2)?;
+        }
         at_least("--trials", st.trials, 1)?;
         at_least("--samples", st.samples, 1)?;
         at_least("--queries-per-iter", st.queries_per_iter, 1)?;
         at_least("--initial", st.initial, 1)?;
         at_least("--bins", st.bins, 1)?;
-        if s > u16::MAX as usize {
+        if st.size.is_some() && s > u16::MAX as usize {
             return Err(CliError::input("--size: at most 255"));
         }
         check_demo_sizes(s, st.queries_per_iter, st.initial, st.max_pairs)?;
@@ -123,22 +145,25 @@ impl Settings {
         sizes
     }
 
-    /// The output folder when `--out` is not given.
+    /// The output folder when `--out` is not given: `results/compare-REWARD-PRIOR`, or
+    /// `results/compare-FILE-PRIOR` with `--mdp` (the file's name up to its first dot).
     pub(super) fn default_out(&self) -> PathBuf {
-        PathBuf::from(format!(
-            "results/compare-{}-{}",
-            self.reward.as_str(),
-            self.prior.label()
-        ))
+        let what = match (&self.mdp, self.reward) {
+            (Some(name), _) => name.split('.').next().unwrap_or(name).to_string(),
+            (None, Some(r)) => r.as_str().to_string(),
+            (None, None) => "mdp".to_string(),
+        };
+        PathBuf::from(format!("results/compare-{what}-{}", self.prior.label()))
     }
 
-    /// The grid-world of every trial.
-    pub(super) fn mdp(&self) -> Result<GridMdp, CliError> {
-        GridMdp::new(self.size, self.slip, self.gamma)
-    }
-
-    /// The learner's prior on `[0, 1]^S`.
-    pub(super) fn prior_storage(&self) -> Result<PriorStorage, CliError> {
-        unit_box_grid_prior(&self.prior, self.size)
+    /// The world in words: `smooth rewards on a 10x10 grid`, or `FILE, target T`.
+    pub(super) fn world_words(&self) -> String {
+        match (&self.mdp, self.size, self.reward) {
+            (Some(name), _, _) => {
+                format!("{name}, target {}", self.target.as_deref().unwrap_or("?"))
+            }
+            (None, Some(n), Some(r)) => format!("{} rewards on a {n}x{n} grid", r.as_str()),
+            _ => "?".to_string(),
+        }
     }
 }

@@ -7,6 +7,8 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 use super::settings::Settings;
 use super::trials::TrialRecord;
+#[cfg(test)]
+use super::{args::CompareArgs, trials::CriterionRun};
 use crate::experiments::common::{mean_and_stderr, trial_seed};
 
 /// The statistics of one criterion at every size.
@@ -14,6 +16,8 @@ pub(super) struct Curve {
     pub(super) mean: Vec<f64>,
     pub(super) stderr: Vec<f64>,
     pub(super) mean_evd: Vec<f64>,
+    /// The standard error of the mean EVD (the figure's band).
+    pub(super) stderr_evd: Vec<f64>,
 }
 
 /// `errors[trial][size]` of criterion `c`.
@@ -37,6 +41,7 @@ pub(super) fn curve(records: &[TrialRecord], c: usize, sizes: usize) -> Curve {
         mean: Vec::new(),
         stderr: Vec::new(),
         mean_evd: Vec::new(),
+        stderr_evd: Vec::new(),
     };
     for i in 0..sizes {
         let e: Vec<f64> = errors.iter().map(|row| row[i]).collect();
@@ -44,7 +49,9 @@ pub(super) fn curve(records: &[TrialRecord], c: usize, sizes: usize) -> Curve {
         let (m, se) = mean_and_stderr(&e);
         out.mean.push(m);
         out.stderr.push(se);
-        out.mean_evd.push(mean_and_stderr(&v).0);
+        let (mv, sv) = mean_and_stderr(&v);
+        out.mean_evd.push(mv);
+        out.stderr_evd.push(sv);
     }
     out
 }
@@ -67,15 +74,21 @@ fn resampled_mean(rows: &[&[f64]], pick: &[usize], sizes: usize) -> Vec<f64> {
     mean
 }
 
-/// `pairs_c / pairs_random`: `+inf` when only random reaches the threshold, 0 when only `c`
-/// does, NaN when neither does.
-fn ratio(c: Option<usize>, r: Option<usize>) -> f64 {
+/// `pairs_c / pairs_random` when both reach the threshold; no ratio when either does not
+/// (a side that does not reach within `--max-pairs` has no count of pairs to divide).
+fn ratio(c: Option<usize>, r: Option<usize>) -> Option<f64> {
     match (c, r) {
-        (Some(c), Some(r)) => c as f64 / r as f64,
-        (None, Some(_)) => f64::INFINITY,
-        (Some(_), None) => 0.0,
-        (None, None) => f64::NAN,
+        (Some(c), Some(r)) => Some(c as f64 / r as f64),
+        _ => None,
     }
+}
+
+/// How many trials' own error curves never reach `threshold` (criterion `c`).
+pub(super) fn trials_not_reached(records: &[TrialRecord], c: usize, threshold: f64) -> usize {
+    records
+        .iter()
+        .filter(|r| !r.runs[c].errors.iter().any(|&e| e <= threshold))
+        .count()
 }
 
 /// The `q`-quantile of sorted values (nearest rank).
@@ -89,9 +102,16 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
 
 /// One criterion against random at one threshold.
 pub(super) struct Contrast {
-    pub(super) ratio: f64,
-    pub(super) interval: (f64, f64),
+    /// The ratio of the mean curves' pairs; `None` when either does not reach.
+    pub(super) ratio: Option<f64>,
+    /// The 2.5% and 97.5% quantiles over the resamples where both reach; `None` when none.
+    pub(super) interval: Option<(f64, f64)>,
+    /// The resamples where both reach.
     pub(super) defined: usize,
+    /// The resamples where the criterion's mean curve does not reach.
+    pub(super) criterion_missed: usize,
+    /// The resamples where random's mean curve does not reach.
+    pub(super) random_missed: usize,
 }
 
 /// The paired bootstrap of the ratio of pairs to `threshold`, criterion `c` against random
@@ -110,6 +130,8 @@ pub(super) fn contrasts(
     // ratios[c][k]: the resamples' ratios at threshold k.
     let mut ratios =
         vec![vec![Vec::with_capacity(st.bootstrap); st.thresholds.len()]; st.criteria.len()];
+    // missed[c][k]: the resamples where the criterion, and where random, does not reach.
+    let mut missed = vec![vec![(0usize, 0usize); st.thresholds.len()]; st.criteria.len()];
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(st.seed, u64::MAX, 3));
     let mut pick = vec![0usize; n];
     for _ in 0..st.bootstrap {
@@ -123,8 +145,10 @@ pub(super) fn contrasts(
         for (k, &th) in st.thresholds.iter().enumerate() {
             let r = pairs_to_reach(&means[random], sizes, th);
             for (c, m) in means.iter().enumerate() {
-                let x = ratio(pairs_to_reach(m, sizes, th), r);
-                if !x.is_nan() {
+                let p = pairs_to_reach(m, sizes, th);
+                missed[c][k].0 += usize::from(p.is_none());
+                missed[c][k].1 += usize::from(r.is_none());
+                if let Some(x) = ratio(p, r) {
                     ratios[c][k].push(x);
                 }
             }
@@ -144,11 +168,70 @@ pub(super) fn contrasts(
                             pairs_to_reach(&curves[c].mean, sizes, th),
                             pairs_to_reach(&curves[random].mean, sizes, th),
                         ),
-                        interval: (quantile(&xs, 0.025), quantile(&xs, 0.975)),
+                        interval: (!xs.is_empty())
+                            .then(|| (quantile(&xs, 0.025), quantile(&xs, 0.975))),
                         defined: xs.len(),
+                        criterion_missed: missed[c][k].0,
+                        random_missed: missed[c][k].1,
                     }
                 })
                 .collect()
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use super::*;
+
+    #[derive(Parser)]
+    struct Flags {
+        #[command(flatten)]
+        compare: CompareArgs,
+    }
+
+    /// A trial where `entropy` falls to 0 at the last size and `random` stays at 0.5.
+    fn record(trial: u64, sizes: usize) -> TrialRecord {
+        let run = |errors: Vec<f64>| CriterionRun {
+            evd: vec![0.0; errors.len()],
+            errors,
+            solves: 1,
+            policy: Vec::new(),
+        };
+        let mut falling = vec![0.5; sizes];
+        falling[sizes - 1] = 0.0;
+        TrialRecord {
+            trial,
+            runs: vec![run(falling), run(vec![0.5; sizes])],
+        }
+    }
+
+    /// When random never reaches a threshold the criterion reaches, there is no ratio (not
+    /// 0, which would read as a win), no interval, and every resample is counted as random's
+    /// miss.
+    #[test]
+    fn a_threshold_random_does_not_reach_has_no_ratio() {
+        let flags = Flags::parse_from([
+            "compare",
+            "--criteria",
+            "entropy,random",
+            "--thresholds",
+            "0.1",
+            "--bootstrap",
+            "20",
+        ]);
+        let (st, _) = Settings::resolve(&flags.compare).unwrap();
+        let sizes = st.sizes();
+        let records: Vec<TrialRecord> = (0..4).map(|t| record(t, sizes.len())).collect();
+        let curves: Vec<Curve> = (0..2).map(|c| curve(&records, c, sizes.len())).collect();
+        let con = contrasts(&st, &records, &sizes, &curves, 1);
+        let x = &con[0][0];
+        assert_eq!(x.ratio, None);
+        assert_eq!(x.interval, None);
+        assert_eq!((x.defined, x.criterion_missed, x.random_missed), (0, 0, 20));
+        assert_eq!(trials_not_reached(&records, 1, 0.1), 4);
+        assert_eq!(trials_not_reached(&records, 0, 0.1), 0);
+    }
 }

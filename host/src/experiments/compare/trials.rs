@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use super::args::{ExpertChoice, TargetReward};
 use super::settings::Settings;
+use super::world::World;
 use crate::criteria::{CriterionChoice, CriterionScratch};
 use crate::errors::{CliError, Context};
 use crate::experiments::common::{progress, random_queries, trial_seed};
@@ -33,6 +34,9 @@ pub(super) struct CriterionRun {
     pub(super) errors: Vec<f64>,
     pub(super) evd: Vec<f64>,
     pub(super) solves: u64,
+    /// The learned policy at the largest size (its EVD is the last of `evd`).
+    #[serde(default)]
+    pub(super) policy: Vec<u8>,
 }
 
 /// One trial: a run per criterion, in the settings' order.
@@ -42,20 +46,25 @@ pub(super) struct TrialRecord {
     pub(super) runs: Vec<CriterionRun>,
 }
 
-/// The trial's target reward and initial states.
-fn target(st: &Settings, trial: u64) -> (Vec<f32>, Vec<u16>) {
+/// The trial's target reward (its kind and values) and initial states: on a grid, a reward
+/// drawn from the trial's seed; on an MDP file, the one target of every trial.
+fn target(st: &Settings, world: &World, trial: u64) -> (RewardKind, Vec<f32>, Vec<u16>) {
     let s = st.states;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(st.seed, trial, 0));
-    let reward = match st.reward {
-        TargetReward::Smooth => smooth_reward(st.size, st.size, &mut rng),
-        TargetReward::General => uniform_reward(s, &mut rng),
-        TargetReward::Goal => {
-            let goal = random::below(&mut rng, s as u32) as usize;
-            (0..s).map(|x| if x == goal { 1.0 } else { 0.0 }).collect()
+    let (kind, reward) = match (world, st.reward, st.size) {
+        (World::File(f), _, _) => (f.kind, f.reward.clone()),
+        (World::Grid(_), Some(TargetReward::Smooth), Some(n)) => {
+            (RewardKind::State, smooth_reward(n, n, &mut rng))
         }
+        (World::Grid(_), Some(TargetReward::Goal), _) => {
+            let goal = random::below(&mut rng, s as u32) as usize;
+            let r = (0..s).map(|x| if x == goal { 1.0 } else { 0.0 }).collect();
+            (RewardKind::State, r)
+        }
+        (World::Grid(_), _, _) => (RewardKind::State, uniform_reward(s, &mut rng)),
     };
     let states = random_queries(s, st.initial, &mut rng);
-    (reward, states)
+    (kind, reward, states)
 }
 
 /// The simulated expert of a trial.
@@ -80,12 +89,13 @@ impl<'q> TrialExpert<'q> {
     fn new(
         st: &Settings,
         optimal: &'q OptimalSolution,
+        actions: usize,
         trial: u64,
     ) -> Result<Self, active_irl_core::Error> {
         Ok(match st.expert {
             ExpertChoice::Boltzmann => TrialExpert::Boltzmann(BoltzmannExpert::new_checked(
                 &optimal.q,
-                4,
+                actions,
                 st.expert_eta,
                 Xoshiro256PlusPlus::seed_from_u64(trial_seed(st.seed, trial, 2)),
             )?),
@@ -129,20 +139,21 @@ impl Learning<'_, '_> {
         score: &mut dyn FnMut(&[u8]) -> Result<(), CliError>,
     ) -> Result<u64, CliError> {
         let (st, s, what) = (self.st, self.st.states, self.what);
+        let a = self.mdp.num_actions();
         let mut demo = DemoStore::<DEMO_CAPACITY>::new();
         for &x in states {
             let action = expert.answer(x).context(what)?;
             let _ = demo.push(Pair { state: x, action });
         }
         let start = jittered_start(&self.prior, s, rng);
-        let mut memory = LearnerMemory::new(s, 4, s, st.bins, s, st.queries_per_iter);
+        let mut memory = LearnerMemory::new(s, a, s, st.bins, s, st.queries_per_iter);
         if self.criterion.needs_losses() {
             memory = memory.keep_losses(st.samples);
         }
         let mut scratch = CriterionScratch::new(self.criterion, st.samples);
         let strategy = scratch.strategy(self.criterion, st.alpha)?;
         let buffers = memory.buffers(&start, demo.as_mut_view()).context(what)?;
-        let model = Tabular::new(RewardKind::State, s, 4);
+        let model = Tabular::new(RewardKind::State, s, a);
         let problem = TabularLikelihood::new_checked(self.mdp, model, st.eta).context(what)?;
         let mut learner =
             ActiveLearner::new_checked(problem, self.prior, strategy, inference(st), buffers)
@@ -169,17 +180,18 @@ impl Learning<'_, '_> {
 /// One criterion on one trial.
 fn criterion_run(
     st: &Settings,
+    world: &World,
     mdp: Mdp<'_>,
     prior: HostPrior<'_>,
     trial: u64,
     criterion: CriterionChoice,
 ) -> Result<CriterionRun, CliError> {
     let what = format!("trial {trial}, {}", criterion.as_str());
-    let (reward, states) = target(st, trial);
-    let true_reward = Reward::state(&mdp, &reward).context(&what)?;
+    let (kind, reward, states) = target(st, world, trial);
+    let true_reward = Reward::new_checked(&mdp, kind, &reward).context(&what)?;
     let optimal = OptimalSolution::solve(&mdp, true_reward).context(&what)?;
     let mut metric = ValueDifference::new(&mdp, true_reward, &optimal).context(&what)?;
-    let mut expert = TrialExpert::new(st, &optimal, trial).context(&what)?;
+    let mut expert = TrialExpert::new(st, &optimal, mdp.num_actions(), trial).context(&what)?;
     let learning = Learning {
         st,
         mdp,
@@ -188,10 +200,12 @@ fn criterion_run(
         what: &what,
     };
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(st.seed, trial, 1));
-    let (mut errors, mut evd) = (Vec::new(), Vec::new());
+    let (mut errors, mut evd, mut last) = (Vec::new(), Vec::new(), Vec::new());
     let mut score = |policy: &[u8]| -> Result<(), CliError> {
         errors.push(optimal.policy_error(policy).context(&what)? as f64);
         evd.push(metric.evd(&mdp, true_reward, policy).context(&what)?);
+        last.clear();
+        last.extend_from_slice(policy);
         Ok(())
     };
     let solves = learning.learn(&states, &mut expert, &mut rng, &mut score)?;
@@ -199,14 +213,18 @@ fn criterion_run(
         errors,
         evd,
         solves,
+        policy: last,
     })
 }
 
 /// Runs the trials of `trials` (every criterion on each), in parallel.
-pub(super) fn run_trials(st: &Settings, trials: &[u64]) -> Result<Vec<TrialRecord>, CliError> {
-    let grid = st.mdp()?;
-    let mdp = grid.mdp()?;
-    let storage = st.prior_storage()?;
+pub(super) fn run_trials(
+    st: &Settings,
+    world: &World,
+    trials: &[u64],
+) -> Result<Vec<TrialRecord>, CliError> {
+    let mdp = world.mdp()?;
+    let storage = world.prior_storage(&st.prior)?;
     let prior = storage.prior()?;
     prior.check_params(st.states).context("--prior")?;
     let jobs: Vec<(u64, usize)> = trials
@@ -217,7 +235,7 @@ pub(super) fn run_trials(st: &Settings, trials: &[u64]) -> Result<Vec<TrialRecor
     let runs: Vec<Result<CriterionRun, CliError>> = jobs
         .par_iter()
         .map(|&(t, c)| {
-            let r = criterion_run(st, mdp, prior, t, st.criteria[c]);
+            let r = criterion_run(st, world, mdp, prior, t, st.criteria[c]);
             bar.inc(1);
             r
         })
