@@ -2,7 +2,7 @@
 //! expert, and one run of the learner ([`crate::learner::Learner`]) per criterion.
 
 use active_irl_core::active::{BoltzmannExpert, Expert, PolicyExpert};
-use active_irl_core::{Mdp, Pair, Prior, Reward, random};
+use active_irl_core::{Mdp, Pair, Prior, Reward, RewardKind, random};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use super::args::{ExpertChoice, TargetReward};
 use super::settings::Settings;
+use super::world::World;
 use crate::criteria::CriterionChoice;
 use crate::errors::{CliError, Context};
 use crate::experiments::common::{progress, random_queries, trial_seed};
@@ -27,6 +28,9 @@ pub(super) struct CriterionRun {
     pub(super) errors: Vec<f64>,
     pub(super) evd: Vec<f64>,
     pub(super) solves: u64,
+    /// The learned policy at the largest size (its EVD is the last of `evd`).
+    #[serde(default)]
+    pub(super) policy: Vec<u8>,
 }
 
 /// One trial: a run per criterion, in the settings' order.
@@ -36,20 +40,25 @@ pub(super) struct TrialRecord {
     pub(super) runs: Vec<CriterionRun>,
 }
 
-/// The trial's target reward and initial states.
-fn target(st: &Settings, trial: u64) -> (Vec<f32>, Vec<u16>) {
+/// The trial's target reward (its kind and values) and initial states: on a grid, a reward
+/// drawn from the trial's seed; on an MDP file, the one target of every trial.
+fn target(st: &Settings, world: &World, trial: u64) -> (RewardKind, Vec<f32>, Vec<u16>) {
     let s = st.states;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(st.seed, trial, 0));
-    let reward = match st.reward {
-        TargetReward::Smooth => smooth_reward(st.size, st.size, &mut rng),
-        TargetReward::General => uniform_reward(s, &mut rng),
-        TargetReward::Goal => {
-            let goal = random::below(&mut rng, s as u32) as usize;
-            (0..s).map(|x| if x == goal { 1.0 } else { 0.0 }).collect()
+    let (kind, reward) = match (world, st.reward, st.size) {
+        (World::File(f), _, _) => (f.kind, f.reward.clone()),
+        (World::Grid(_), Some(TargetReward::Smooth), Some(n)) => {
+            (RewardKind::State, smooth_reward(n, n, &mut rng))
         }
+        (World::Grid(_), Some(TargetReward::Goal), _) => {
+            let goal = random::below(&mut rng, s as u32) as usize;
+            let r = (0..s).map(|x| if x == goal { 1.0 } else { 0.0 }).collect();
+            (RewardKind::State, r)
+        }
+        (World::Grid(_), _, _) => (RewardKind::State, uniform_reward(s, &mut rng)),
     };
     let states = random_queries(s, st.initial, &mut rng);
-    (reward, states)
+    (kind, reward, states)
 }
 
 /// The simulated expert of a trial.
@@ -74,12 +83,13 @@ impl<'q> TrialExpert<'q> {
     fn new(
         st: &Settings,
         optimal: &'q OptimalSolution,
+        actions: usize,
         trial: u64,
     ) -> Result<Self, active_irl_core::Error> {
         Ok(match st.expert {
             ExpertChoice::Boltzmann => TrialExpert::Boltzmann(BoltzmannExpert::new_checked(
                 &optimal.q,
-                4,
+                actions,
                 st.expert_eta,
                 Xoshiro256PlusPlus::seed_from_u64(trial_seed(st.seed, trial, 2)),
             )?),
@@ -165,24 +175,27 @@ impl Learning<'_> {
 /// One criterion on one trial.
 fn criterion_run(
     st: &Settings,
+    world: &World,
     (mdp, file): (Mdp<'_>, &MdpFile),
     trial: u64,
     criterion: CriterionChoice,
 ) -> Result<CriterionRun, CliError> {
     let what = format!("trial {trial}, {}", criterion.as_str());
-    let (reward, states) = target(st, trial);
-    let true_reward = Reward::state(&mdp, &reward).context(&what)?;
+    let (kind, reward, states) = target(st, world, trial);
+    let true_reward = Reward::new_checked(&mdp, kind, &reward).context(&what)?;
     let optimal = OptimalSolution::solve(&mdp, true_reward).context(&what)?;
     let mut metric = ValueDifference::new(&mdp, true_reward, &optimal).context(&what)?;
-    let mut expert = TrialExpert::new(st, &optimal, trial).context(&what)?;
+    let mut expert = TrialExpert::new(st, &optimal, mdp.num_actions(), trial).context(&what)?;
     let learning = Learning {
         st,
         file,
         criterion,
         what: &what,
     };
-    let (mut errors, mut evd) = (Vec::new(), Vec::new());
+    let (mut errors, mut evd, mut last) = (Vec::new(), Vec::new(), Vec::new());
     let mut score = |policy: &[u8]| -> Result<(), CliError> {
+        last.clear();
+        last.extend_from_slice(policy);
         errors.push(optimal.policy_error(policy).context(&what)? as f64);
         evd.push(metric.evd(&mdp, true_reward, policy).context(&what)?);
         Ok(())
@@ -193,14 +206,18 @@ fn criterion_run(
         errors,
         evd,
         solves,
+        policy: last,
     })
 }
 
 /// Runs the trials of `trials` (every criterion on each), in parallel.
-pub(super) fn run_trials(st: &Settings, trials: &[u64]) -> Result<Vec<TrialRecord>, CliError> {
-    let grid = st.mdp()?;
-    let (mdp, file) = (grid.mdp()?, grid.file()?);
-    let storage = st.prior_storage()?;
+pub(super) fn run_trials(
+    st: &Settings,
+    world: &World,
+    trials: &[u64],
+) -> Result<Vec<TrialRecord>, CliError> {
+    let (mdp, file) = (world.mdp()?, world.file()?);
+    let storage = world.prior_storage(&st.prior)?;
     let prior = storage.prior()?;
     prior.check_params(st.states).context("--prior")?;
     let jobs: Vec<(u64, usize)> = trials
@@ -211,7 +228,7 @@ pub(super) fn run_trials(st: &Settings, trials: &[u64]) -> Result<Vec<TrialRecor
     let runs: Vec<Result<CriterionRun, CliError>> = jobs
         .par_iter()
         .map(|&(t, c)| {
-            let r = criterion_run(st, (mdp, &file), t, st.criteria[c]);
+            let r = criterion_run(st, world, (mdp, &file), t, st.criteria[c]);
             bar.inc(1);
             r
         })
