@@ -15,7 +15,9 @@
 //!
 //! [`Learner::policy`], [`Learner::theta`] and [`Learner::posterior`] read the learner's
 //! state; [`Learner::estimate`] runs one posterior step over the whole demonstration
-//! without asking. Errors are [`LearnerError`]s. [`estimate_posterior`] and
+//! without asking, and [`Learner::finish`] is that step at the end of a session: the last
+//! `ask` estimated before its batch was answered, so the final policy and `theta` are
+//! those of `finish`, which has seen every answer. Errors are [`LearnerError`]s. [`estimate_posterior`] and
 //! [`estimate_and_query`] run one seeded posterior step without a loop (the `posterior` and
 //! `query` commands).
 //!
@@ -32,7 +34,8 @@
 //! for state in states {
 //!     learner.tell(state, 0)?;
 //! }
-//! println!("{:?}", learner.policy());
+//! // The estimate over every answer told.
+//! println!("{:?}", learner.finish()?.policy);
 //! # Ok(())
 //! # }
 //! ```
@@ -83,6 +86,9 @@ pub struct IterationReport {
     pub queries: Vec<u16>,
     /// The answers, in the order told.
     pub answers: Vec<u8>,
+    /// The pairs of the demonstration the iteration's posterior step saw (the batch's
+    /// answers not among them).
+    pub demo_size: usize,
     /// MDP solves of the iteration's posterior step.
     pub solves: u32,
     /// The largest `Hbar` of the iteration's posterior.
@@ -244,6 +250,7 @@ impl Learner {
             iteration: it.iteration,
             queries: it.queries.to_vec(),
             answers: answers.iter().map(|p| p.action).collect(),
+            demo_size: self.before,
             solves: it.solves,
             max_entropy: it.entropy.iter().copied().fold(0.0, f32::max),
             acceptance: it.acceptance,
@@ -277,7 +284,15 @@ impl Learner {
         self.posterior()
     }
 
-    /// The summary of the last posterior step (of `ask` or `estimate`).
+    /// The final estimate of a session: one posterior step over the whole demonstration,
+    /// every answer told (the same step as [`Learner::estimate`]). An iteration's policy is
+    /// that of its `ask`, made before its answers were told; after the last batch, call this
+    /// for the estimate that has learned them. Refused while a batch is open.
+    pub fn finish(&mut self) -> Result<Posterior<'_>, LearnerError> {
+        self.estimate()
+    }
+
+    /// The summary of the last posterior step (of `ask`, `estimate` or `finish`).
     pub fn posterior(&self) -> Result<Posterior<'_>, LearnerError> {
         let estimate = self.last.ok_or(LearnerError::NotEstimated)?;
         let core = self.owned.borrow_learner();

@@ -206,8 +206,8 @@ fn iteration_line(file: &MdpFile, r: &IterationRecord) -> String {
         error.push_str(&format!(", EVD {evd:.4}"));
     }
     format!(
-        "iteration {}: queried {names} ({} solves{error})\n",
-        r.iteration, r.solves
+        "iteration {}: queried {names} (estimate on {} pairs, {} solves{error})\n",
+        r.iteration, r.demo_size, r.solves
     )
 }
 
@@ -226,26 +226,40 @@ fn report(
              --iterations to use them\n"
         ));
     }
+    // The final map once: on stdout with the result, or, when stdout has none (JSON, or an
+    // MDP without a grid), on stderr with the person's summary.
+    let map_on_stdout = !args.json && file.grid().is_some();
     if args.expert.is_some() {
         let mut end = format!(
-            "\nthe learner's final policy ({} answers in the demonstration):\n",
+            "\nthe learner's final policy, learned from all {} pairs of the demonstration",
             outcome.demo_size
         );
-        end.push_str(&question_picture(
-            file,
-            &outcome.policy,
-            &outcome.demonstration,
-            None,
-        ));
+        if map_on_stdout {
+            end.push_str(" (below)\n");
+        } else {
+            end.push_str(":\n");
+            end.push_str(&question_picture(
+                file,
+                &outcome.policy,
+                &outcome.demonstration,
+                None,
+            ));
+        }
         end.push_str(&format!("your answers are in {out_name}\n"));
         let _ = output::stderr(&end);
     }
     if args.json {
         return Ok(json_line(&outcome_json(outcome)));
     }
+    let count = outcome.iterations.len();
     let mut lines = format!(
-        "{} iterations, {} pairs in the demonstration, {} MDP solves\n",
-        outcome.iterations.len(),
+        "{count} {}, {} pairs in the demonstration (the final estimate learned from all of \
+         them), {} MDP solves\n",
+        if count == 1 {
+            "iteration"
+        } else {
+            "iterations"
+        },
         outcome.demo_size,
         outcome.solves
     );
@@ -257,7 +271,7 @@ fn report(
             "final expected value difference {evd:.6} (V* - V of the learner's policy under the target's reward, mean over the states)\n"
         ));
     }
-    if let Some(grid) = file.grid() {
+    if let Some(grid) = file.grid().filter(|_| map_on_stdout) {
         lines.push_str(&grid_picture(file, grid, &outcome.policy, &[]));
     }
     Ok(lines)

@@ -19,6 +19,8 @@ pub struct IterationRecord {
     pub queries: Vec<u16>,
     /// The answers.
     pub answers: Vec<u8>,
+    /// The pairs of the demonstration the iteration's estimate saw (before its answers).
+    pub demo_size: usize,
     /// The learner's policy error against the target after the answers' iteration, if known.
     pub policy_error: Option<f32>,
     /// The expected value difference of the learner's policy under the target's reward
@@ -37,9 +39,9 @@ pub struct IterationRecord {
 pub struct ActiveOutcome {
     /// Per iteration.
     pub iterations: Vec<IterationRecord>,
-    /// The learner's final policy.
+    /// The learner's final policy: that of the final estimate, over the whole demonstration.
     pub policy: Vec<u8>,
-    /// The final `theta`.
+    /// The final estimate's `theta`.
     pub theta: Vec<f32>,
     /// The final demonstration size.
     pub demo_size: usize,
@@ -56,8 +58,9 @@ pub struct ActiveOutcome {
 /// Runs `iterations` iterations of `learner`, as ask and tell: each iteration asks the
 /// learner for its queries, gets each reply from `source` (the saved answers, then the live
 /// expert; a retraction takes back the batch's last answer and asks its question again),
-/// and the answer that completes the batch tells the learner. With no iterations, the
-/// learner's estimate of the initial demonstration gives the policy and `theta`.
+/// and the answer that completes the batch tells the learner. Then the learner's final
+/// estimate ([`Learner::finish`]), over the whole demonstration with every answer, gives the
+/// policy, `theta`, the policy error and the EVD.
 pub fn run_loop(
     learner: &mut Learner,
     iterations: u32,
@@ -76,14 +79,11 @@ pub fn run_loop(
         on_iteration(&record)?;
         records.push(record);
     }
-    if iterations == 0 {
-        learner.estimate()?;
-    }
+    learner.finish()?;
     let policy = learner.policy().to_vec();
-    let (policy_error, evd) = match (records.last(), target) {
-        (Some(r), _) => (r.policy_error, r.evd),
-        (None, Some(t)) => (t.policy_error(&policy).ok(), Some(t.evd(&policy)?)),
-        (None, None) => (None, None),
+    let (policy_error, evd) = match target {
+        Some(t) => (t.policy_error(&policy).ok(), Some(t.evd(&policy)?)),
+        None => (None, None),
     };
     Ok(ActiveOutcome {
         iterations: records,
@@ -142,6 +142,7 @@ fn score(
         iteration: report.iteration,
         queries: report.queries,
         answers: report.answers,
+        demo_size: report.demo_size,
         policy_error,
         evd,
         solves: report.solves,
@@ -160,6 +161,7 @@ pub fn outcome_json(outcome: &ActiveOutcome) -> Value {
                 "iteration": r.iteration,
                 "queries": r.queries,
                 "answers": r.answers,
+                "demo_size": r.demo_size,
                 "policy_error": r.policy_error,
                 "evd": r.evd,
                 "solves": r.solves,

@@ -7,6 +7,7 @@ mod bad_input;
 mod compare;
 mod criteria;
 mod experiments;
+mod final_estimate;
 mod posterior_and_query;
 mod priors;
 #[cfg(unix)]

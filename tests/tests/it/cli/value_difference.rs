@@ -47,7 +47,12 @@ fn active_reports_the_expected_value_difference() {
             assert!(evd.abs() < 1e-5, "{it}");
         }
     }
-    assert_eq!(v["evd"], iterations[2]["evd"]);
+    // The final EVD is the final estimate's (over every answer), scored the same way.
+    let evd = v["evd"].as_f64().unwrap();
+    assert!(evd >= -1e-5, "{v}");
+    if v["policy_error"].as_f64().unwrap() == 0.0 {
+        assert!(evd.abs() < 1e-5, "{v}");
+    }
     let answers = dir.join("answers-text.csv");
     let mut args = base.to_vec();
     let last = args.len() - 1;
