@@ -5,11 +5,12 @@
 //! writes one message naming the file, field and index to stderr and exits with code 2; on
 //! success it writes one result (human-readable, or one JSON object with `--json`) to stdout.
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 use crate::commands::{active, experiment, generate, loglik, map, posterior, query, solve};
 use crate::errors::{CliError, EXIT_BAD_INPUT};
-use crate::io::{DEFAULT_MAX_INPUT_BYTES, set_max_input_bytes};
+use crate::flags::InputLimit;
+use crate::io::set_max_input_bytes;
 use crate::output;
 
 /// Active inverse reinforcement learning (Lopes, Melo, Montesano 2009).
@@ -19,26 +20,24 @@ pub struct Cli {
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
-    /// The largest input file read (MDP, demonstration, answer file), in bytes, or with a
-    /// suffix K, M or G (powers of 1024); a larger one is refused.
-    #[arg(long, global = true, value_parser = parse_size, default_value_t = DEFAULT_MAX_INPUT_BYTES)]
-    pub max_input_bytes: u64,
 }
 
-/// A byte count: digits, optionally followed by `K`, `M` or `G` (powers of 1024).
-fn parse_size(text: &str) -> Result<u64, String> {
-    let (digits, shift) = match text.char_indices().last() {
-        Some((at, 'k' | 'K')) => (&text[..at], 10),
-        Some((at, 'm' | 'M')) => (&text[..at], 20),
-        Some((at, 'g' | 'G')) => (&text[..at], 30),
-        _ => (text, 0),
-    };
-    let n: u64 = digits
-        .parse()
-        .map_err(|_| format!("{text:?} is not a byte count (digits, optionally K, M or G)"))?;
-    n.checked_mul(1 << shift)
-        .filter(|&n| n > 0)
-        .ok_or_else(|| format!("{text} is not between 1 byte and 2^64 - 1 bytes"))
+/// The parser of [`Cli`], with every flag's value allowed to be a negative number
+/// (`--gamma -0.5`), so that such a value reaches the command's own range check.
+pub fn command() -> clap::Command {
+    negative_numbers(Cli::command())
+}
+
+fn negative_numbers(command: clap::Command) -> clap::Command {
+    command
+        .mut_args(|arg| {
+            if arg.get_action().takes_values() {
+                arg.allow_negative_numbers(true)
+            } else {
+                arg
+            }
+        })
+        .mut_subcommands(negative_numbers)
 }
 
 /// The subcommands.
@@ -48,12 +47,14 @@ pub enum Command {
     Solve(solve::Args),
     /// Log-likelihood of a demonstration and its gradient.
     Loglik(loglik::Args),
-    /// The MAP reward by projected gradient ascent on a box prior.
+    /// The MAP reward by projected gradient ascent on the prior (`--prior`).
     Map(map::Args),
-    /// The posterior of the reward (MCMC or the local sampler around the MAP): mean reward,
-    /// mean policy and its variance, the entropy criterion and the query.
+    /// The posterior of the reward (`--algorithm 1`: PolicyWalk MCMC; `2`: the local sampler
+    /// around the MAP): mean reward, mean policy and its variance, the entropy criterion and
+    /// the query.
     Posterior(posterior::Args),
-    /// The states to ask the expert next: the largest entropy criterion of the posterior.
+    /// The states to ask the expert next: the largest scores of a query criterion
+    /// (`--strategy`) of the posterior.
     Query(query::Args),
     /// The active-learning loop: estimate the posterior, ask the most uncertain states,
     /// repeat (Algorithms 1 and 2).
@@ -67,7 +68,10 @@ pub enum Command {
 
 /// Parses the arguments, runs the command and returns the process exit code.
 pub fn main_with_args(args: impl IntoIterator<Item = std::ffi::OsString>) -> i32 {
-    let cli = match Cli::try_parse_from(args) {
+    let parsed = command()
+        .try_get_matches_from(args)
+        .and_then(|matches| Cli::from_arg_matches(&matches));
+    let cli = match parsed {
         Ok(cli) => cli,
         Err(e) => {
             let code = if e.use_stderr() { EXIT_BAD_INPUT } else { 0 };
@@ -76,7 +80,6 @@ pub fn main_with_args(args: impl IntoIterator<Item = std::ffi::OsString>) -> i32
             return code;
         }
     };
-    set_max_input_bytes(cli.max_input_bytes);
     match run(&cli.command).and_then(|out| output::stdout(&out)) {
         Ok(()) => 0,
         Err(e) if e.is_quiet() => e.code,
@@ -88,8 +91,28 @@ pub fn main_with_args(args: impl IntoIterator<Item = std::ffi::OsString>) -> i32
     }
 }
 
-/// Runs one command and returns everything it prints on stdout.
+/// The input-size limit of a command that reads files (the default for one that reads none).
+fn input_limit(command: &Command) -> InputLimit {
+    use crate::experiments::ExperimentKind;
+    match command {
+        Command::Solve(args) => args.input,
+        Command::Loglik(args) => args.input,
+        Command::Map(args) => args.input,
+        Command::Posterior(args) => args.input,
+        Command::Query(args) => args.input,
+        Command::Active(args) => args.input,
+        Command::Experiment(args) => match &args.kind {
+            ExperimentKind::Merge(merge) => merge.input,
+            _ => InputLimit::default(),
+        },
+        Command::Gen(_) => InputLimit::default(),
+    }
+}
+
+/// Runs one command (its input-size limit set first) and returns everything it prints on
+/// stdout.
 pub fn run(command: &Command) -> Result<String, CliError> {
+    set_max_input_bytes(input_limit(command).max_input_bytes);
     match command {
         Command::Solve(args) => solve::run(args),
         Command::Loglik(args) => loglik::run(args),

@@ -38,13 +38,16 @@ use crate::sampling::{ProposalArgs, ProposalChoice, local_options};
 use crate::solving::host_problem;
 use crate::starting_points::{jittered_start, snap_to_grid};
 
-/// How the posterior is sampled.
+/// How the posterior is sampled: `--algorithm 1` or `2` on the command line (`mcmc` and
+/// `local` are accepted too).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Method {
-    /// MCMC PolicyWalk over the reward box (Algorithm 1).
+    /// Algorithm 1: PolicyWalk MCMC over the reward box.
+    #[value(name = "1", alias = "mcmc")]
     Mcmc,
-    /// The MAP by gradient ascent, then a fixed number of samples in a ball around it
-    /// (Algorithm 2).
+    /// Algorithm 2: the MAP by gradient ascent, then a fixed number of samples around it
+    /// (`--proposal`).
+    #[value(name = "2", alias = "local")]
     Local,
 }
 
@@ -61,11 +64,12 @@ impl Method {
 /// The flags `posterior` and `query` share.
 #[derive(Args, Debug, Clone)]
 pub struct PosteriorArgs {
-    /// The sampler.
-    #[arg(long, value_enum, default_value_t = Method::Mcmc)]
-    pub method: Method,
+    /// The posterior step: 1 (PolicyWalk MCMC) or 2 (the MAP by gradient ascent plus the
+    /// local sampler), the paper's Algorithms 1 and 2.
+    #[arg(long, alias = "method", value_enum, default_value = "2")]
+    pub algorithm: Method,
     /// The expert's confidence `eta >= 0`.
-    #[arg(value_parser = crate::flags::f32_flag, long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 5.0, allow_hyphen_values = true)]
     pub eta: f32,
     /// The box: `LO,HI` for every parameter, or `LO1,HI1,LO2,HI2,...` per parameter.
     #[arg(
@@ -73,14 +77,14 @@ pub struct PosteriorArgs {
         long,
         value_delimiter = ',',
         allow_hyphen_values = true,
-        required = true
+        default_value = "0,1"
     )]
     pub bounds: Vec<f32>,
     /// The number of posterior samples `N` (at least 1).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 100, allow_hyphen_values = true)]
     pub samples: i64,
-    /// Seed of the sampler (and of the MAP's start for `--method local`).
-    #[arg(long)]
+    /// Seed of the sampler (and of the MAP's start for `--algorithm 2`).
+    #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// MCMC grid step (default: a twentieth of the first parameter's box side).
     #[arg(value_parser = crate::flags::f32_flag, long, allow_hyphen_values = true)]
@@ -93,7 +97,7 @@ pub struct PosteriorArgs {
     pub thinning: i64,
     /// Radius of the local sampler's ball, or the Gaussian proposals' standard deviation per
     /// coordinate (default: a spread of a tenth of the widest box side per coordinate, the
-    /// ball's radius times `sqrt(P)`, see `default_radius`).
+    /// ball's radius times `sqrt(P)`).
     #[arg(value_parser = crate::flags::f32_flag, long, allow_hyphen_values = true)]
     pub radius: Option<f32>,
     /// The local sampler's proposal.
@@ -108,7 +112,7 @@ pub struct PosteriorArgs {
     /// The reward model.
     #[arg(long, value_enum, default_value_t = ModelChoice::Tabular)]
     pub model: ModelChoice,
-    /// The largest number of accepted gradient steps of the MAP (`--method local`).
+    /// The largest number of accepted gradient steps of the MAP (`--algorithm 2`).
     #[arg(long, default_value_t = 200, allow_hyphen_values = true)]
     pub max_iterations: i64,
     /// Value-iteration tolerance.
@@ -125,7 +129,7 @@ impl PosteriorArgs {
     pub fn settings(&self) -> Result<PosteriorSettings, CliError> {
         let max = u32::MAX as i64;
         Ok(PosteriorSettings {
-            method: self.method,
+            method: self.algorithm,
             eta: self.eta,
             bounds: self.bounds.clone(),
             model: self.model,
@@ -324,8 +328,8 @@ pub struct QueryResult {
     pub scores: Vec<f32>,
     /// The states asked, distinct.
     pub states: Vec<usize>,
-    /// The learner's policy the criterion saw: the MAP's greedy policy (`--method local`) or
-    /// the greedy policy of the posterior mean policy (`--method mcmc`).
+    /// The learner's policy the criterion saw: the MAP's greedy policy (`--algorithm 2`) or
+    /// the greedy policy of the posterior mean policy (`--algorithm 1`).
     pub learned_policy: Vec<u8>,
 }
 

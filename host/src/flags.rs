@@ -1,9 +1,44 @@
 //! The checks of the flags the commands and the experiments share: every `f32` flag's parser,
-//! `--eta`, `--tolerance`, counts, positive numbers and `--bounds`.
+//! `--eta`, `--tolerance`, counts, positive numbers and `--bounds`; and the input-size flag of
+//! the commands that read files ([`InputLimit`]).
 
 use active_irl_core::{BoxPrior, SolveOptions};
 
 use crate::errors::{CliError, Context};
+use crate::io::DEFAULT_MAX_INPUT_BYTES;
+
+/// The input-size flag of every command that reads a file.
+#[derive(clap::Args, Debug, Clone, Copy, PartialEq, Eq)]
+pub struct InputLimit {
+    /// The largest input file read (MDP, demonstration, answer or shard file), in bytes, or
+    /// with a suffix K, M or G (powers of 1024); a larger one is refused.
+    #[arg(long, value_parser = parse_size, default_value_t = DEFAULT_MAX_INPUT_BYTES)]
+    pub max_input_bytes: u64,
+}
+
+impl Default for InputLimit {
+    fn default() -> Self {
+        InputLimit {
+            max_input_bytes: DEFAULT_MAX_INPUT_BYTES,
+        }
+    }
+}
+
+/// A byte count: digits, optionally followed by `K`, `M` or `G` (powers of 1024).
+pub fn parse_size(text: &str) -> Result<u64, String> {
+    let (digits, shift) = match text.char_indices().last() {
+        Some((at, 'k' | 'K')) => (&text[..at], 10),
+        Some((at, 'm' | 'M')) => (&text[..at], 20),
+        Some((at, 'g' | 'G')) => (&text[..at], 30),
+        _ => (text, 0),
+    };
+    let n: u64 = digits
+        .parse()
+        .map_err(|_| format!("{text:?} is not a byte count (digits, optionally K, M or G)"))?;
+    n.checked_mul(1 << shift)
+        .filter(|&n| n > 0)
+        .ok_or_else(|| format!("{text} is not between 1 byte and 2^64 - 1 bytes"))
+}
 
 /// The value parser of every `f32` flag: a decimal number that is finite as a 32-bit float,
 /// so that `1e39` is refused as what it is (it overflows `f32`) rather than as infinity.

@@ -49,7 +49,7 @@ impl ProposalChoice {
 /// The proposal flag of the commands that sample (`posterior`, `query`, `active`).
 #[derive(clap::Args, Debug, Clone)]
 pub struct ProposalArgs {
-    /// The local sampler's proposal (`--method local`, `--algorithm 2`): `ball` (uniform in
+    /// The local sampler's proposal (`--algorithm 2`): `ball` (uniform in
     /// a ball of `--radius`), `gaussian` (standard deviation `--radius` per coordinate) or
     /// `truncated-gaussian` (the same, truncated to the box); off-box points of the first two
     /// are clamped into the box.

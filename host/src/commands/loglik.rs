@@ -21,7 +21,7 @@ pub struct Args {
     /// The demonstration file (JSON or CSV).
     pub demo: PathBuf,
     /// The expert's confidence `eta >= 0`.
-    #[arg(value_parser = crate::flags::f32_flag, long)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 5.0)]
     pub eta: f32,
     /// Reward parameters for the MDP's features.
     #[arg(value_parser = crate::flags::f32_flag, long, value_delimiter = ',', allow_hyphen_values = true)]
@@ -29,6 +29,9 @@ pub struct Args {
     /// Value-iteration tolerance.
     #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 1e-5)]
     pub tolerance: f32,
+    /// The input-size limit.
+    #[command(flatten)]
+    pub input: crate::flags::InputLimit,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,

@@ -26,7 +26,7 @@ pub struct Args {
     /// The demonstration file.
     pub demo: PathBuf,
     /// The expert's confidence `eta >= 0`.
-    #[arg(value_parser = crate::flags::f32_flag, long)]
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 5.0)]
     pub eta: f32,
     /// The box: `LO,HI` for every parameter, or `LO1,HI1,LO2,HI2,...` per parameter.
     #[arg(
@@ -34,7 +34,7 @@ pub struct Args {
         long,
         value_delimiter = ',',
         allow_hyphen_values = true,
-        required = true
+        default_value = "0,1"
     )]
     pub bounds: Vec<f32>,
     /// The reward model.
@@ -52,6 +52,9 @@ pub struct Args {
     /// Value-iteration tolerance.
     #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 1e-5)]
     pub tolerance: f32,
+    /// The input-size limit.
+    #[command(flatten)]
+    pub input: crate::flags::InputLimit,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,

@@ -21,6 +21,9 @@ pub struct Args {
     /// The sampler's settings.
     #[command(flatten)]
     pub sampler: PosteriorArgs,
+    /// The input-size limit.
+    #[command(flatten)]
+    pub input: crate::flags::InputLimit,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,

@@ -23,6 +23,9 @@ pub struct Args {
     /// Value-iteration tolerance `eps` (distance to V* in the max norm, times two).
     #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 1e-5)]
     pub tolerance: f32,
+    /// The input-size limit.
+    #[command(flatten)]
+    pub input: crate::flags::InputLimit,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,

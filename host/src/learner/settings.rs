@@ -19,7 +19,7 @@ use crate::starting_points::{jittered_start, snap_to_grid};
 
 /// The posterior step of each iteration: [`Method::Mcmc`] is MCMC PolicyWalk (Algorithm 1),
 /// [`Method::Local`] the MAP by gradient ascent plus the local sampler (Algorithm 2); the
-/// same choice as the `posterior` and `query` commands' `--method`.
+/// same choice as every command's `--algorithm`.
 pub type Algorithm = Method;
 
 /// Everything a learner is set up with, as plain values; [`Default`] gives the `active`

@@ -30,9 +30,10 @@ pub struct Args {
     /// The initial demonstration (JSON or CSV); none when absent.
     #[arg(long)]
     pub demo: Option<PathBuf>,
-    /// 1: PolicyWalk MCMC; 2: MAP by gradient ascent plus the local sampler.
-    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=2))]
-    pub algorithm: u8,
+    /// The posterior step: 1 (PolicyWalk MCMC) or 2 (the MAP by gradient ascent plus the
+    /// local sampler), the paper's Algorithms 1 and 2.
+    #[arg(long, alias = "method", value_enum, default_value = "2")]
+    pub algorithm: Algorithm,
     /// Iterations of the loop.
     #[arg(long, default_value_t = 5)]
     pub iterations: u32,
@@ -105,6 +106,9 @@ pub struct Args {
     /// Histogram bins `K` of the entropy criterion.
     #[arg(long, default_value_t = 10)]
     pub bins: usize,
+    /// The input-size limit.
+    #[command(flatten)]
+    pub input: crate::flags::InputLimit,
     /// Print one JSON object at the end instead of a line per iteration.
     #[arg(long)]
     pub json: bool,
@@ -115,11 +119,7 @@ impl Args {
     /// by [`LearnerSettings::resolve`]).
     pub fn settings(&self) -> Result<LearnerSettings, CliError> {
         Ok(LearnerSettings {
-            algorithm: if self.algorithm == 1 {
-                Algorithm::Mcmc
-            } else {
-                Algorithm::Local
-            },
+            algorithm: self.algorithm,
             eta: self.eta,
             bounds: self.bounds.clone(),
             model: self.model,

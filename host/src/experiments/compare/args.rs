@@ -149,6 +149,9 @@ pub struct MergeArgs {
     /// The output folder (default: the first shard's folder).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// The input-size limit.
+    #[command(flatten)]
+    pub input: crate::flags::InputLimit,
 }
 
 /// One shard of a run: the trials `t` with `t mod count = index`.

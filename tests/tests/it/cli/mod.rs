@@ -15,3 +15,4 @@ mod pty_session;
 mod reliability;
 mod value_difference;
 mod vectors;
+mod vocabulary;

@@ -376,7 +376,7 @@ const BAD_FLAGS: &[BadFlag] = &[
     bad("radius_negative",       BOTH, &["--radius", "-1"], "--radius"),
     bad("delta_0",               BOTH, &["--delta", "0"], "--delta"),
     bad("delta_nan",             BOTH, &["--delta", "nan"], "--delta"),
-    bad("method_unknown",        BOTH, &["--method", "foo"], "--method"),
+    bad("algorithm_unknown",     BOTH, &["--method", "foo"], "--algorithm"),
     bad("bounds_inverted",       BOTH, &["--bounds", "1,0"], "--bounds"),
     bad("thinning_0",            BOTH, &["--thinning", "0"], "--thinning"),
     bad("eta_negative",          BOTH, &["--eta", "-1"], "--eta"),

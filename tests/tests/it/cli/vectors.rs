@@ -134,6 +134,7 @@ fn padded_and_csr_layouts_give_the_same_bits() {
             tolerance: 1e-5,
             json: true,
             time: None,
+            input: Default::default(),
         };
         let a = solve::run_on(&v.mdp, &solve_args).unwrap();
         let b = solve::run_on(&csr, &solve_args).unwrap();
@@ -159,6 +160,7 @@ fn padded_and_csr_layouts_give_the_same_bits() {
             theta,
             tolerance: 1e-5,
             json: true,
+            input: Default::default(),
         };
         let a = loglik::run_on(&v.mdp, &v.demo, &loglik_args).unwrap();
         let b = loglik::run_on(&csr, &v.demo, &loglik_args).unwrap();

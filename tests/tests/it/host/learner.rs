@@ -102,7 +102,10 @@ fn learner_matches_the_active_command_for_both_algorithms() {
             let report = report.expect("the last answer completes the batch");
             assert_eq!(json!(report.answers), record["answers"]);
             assert_eq!(json!(report.solves), record["solves"]);
+            assert_eq!(json!(report.demo_size), record["demo_size"]);
         }
+        // The command reports the final estimate, over every answer.
+        learner.finish().expect("finish");
         assert_eq!(json!(learner.policy()), cli["policy"], "algorithm {flag}");
         assert_eq!(json!(learner.theta()), cli["theta"], "algorithm {flag}");
         assert_eq!(json!(learner.solves()), cli["solves"], "algorithm {flag}");
