@@ -58,6 +58,9 @@ pub struct DemoArgs {
     /// The output format (by default that of `--out`'s extension, else CSV).
     #[arg(long, value_enum)]
     pub format: Option<DemoFormat>,
+    /// The input-size limit.
+    #[command(flatten)]
+    pub input: crate::flags::InputLimit,
 }
 
 /// The formats of a written demonstration.

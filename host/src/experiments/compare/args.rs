@@ -162,6 +162,9 @@ pub struct CompareArgs {
     /// The output folder (default: results/compare-REWARD-PRIOR).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// The input-size limit (`--mdp` and the target's file).
+    #[command(flatten)]
+    pub input: crate::flags::InputLimit,
 }
 
 /// Flags of `experiment merge`.
@@ -173,6 +176,9 @@ pub struct MergeArgs {
     /// The output folder (default: the first shard's folder).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// The input-size limit.
+    #[command(flatten)]
+    pub input: crate::flags::InputLimit,
 }
 
 /// One shard of a run: the trials `t` with `t mod count = index`.

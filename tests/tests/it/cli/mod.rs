@@ -8,6 +8,7 @@ mod compare;
 mod criteria;
 mod demos;
 mod experiments;
+mod final_estimate;
 mod posterior_and_query;
 mod priors;
 #[cfg(unix)]
@@ -15,3 +16,4 @@ mod pty_session;
 mod reliability;
 mod value_difference;
 mod vectors;
+mod vocabulary;
