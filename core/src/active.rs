@@ -17,7 +17,7 @@ use rand_core::Rng;
 
 use crate::boltzmann::BoltzmannPolicy;
 use crate::error::{Error, Field, check_finite, check_len};
-use crate::likelihood::{Cost, LikelihoodGradient, LogPosterior, Prior};
+use crate::likelihood::{Cost, Likelihood, LikelihoodGradient, LogPosterior, Prior};
 use crate::mdp::{Demonstration, Pair};
 use crate::observe::Observer;
 use crate::posterior::{self, Estimate, Inference, PosteriorBuffers, Sampling};
@@ -139,6 +139,19 @@ pub struct ActiveLearner<'b, L, P, C, W> {
     total_cost: Cost,
     last: Option<Estimate>,
     told: usize,
+    excluded: &'b [bool],
+    asked: usize,
+}
+
+/// How many states the criteria never ask ([`ActiveLearner::left_out`]), by reason.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct LeftOut {
+    /// States where no answer can inform the posterior
+    /// ([`Likelihood::uninformative_state`](crate::likelihood::Likelihood::uninformative_state)).
+    pub uninformative: usize,
+    /// States the caller excluded ([`ActiveLearner::exclude`]) that are not uninformative.
+    pub excluded: usize,
 }
 
 impl<'b, L, P, C, W> ActiveLearner<'b, L, P, C, W>
@@ -180,19 +193,17 @@ where
         if !pb.value_losses.is_empty() {
             check_len(Field::Samples, pb.value_losses, n.saturating_mul(s))?;
         }
-        if pb.summary.num_states() != s {
-            return Err(Error::Shape {
-                field: Field::NumStates,
-                expected: s,
-                got: pb.summary.num_states(),
-            });
-        }
-        if pb.summary.num_actions() != a {
-            return Err(Error::Shape {
-                field: Field::NumActions,
-                expected: a,
-                got: pb.summary.num_actions(),
-            });
+        for (field, expected, got) in [
+            (Field::NumStates, s, pb.summary.num_states()),
+            (Field::NumActions, a, pb.summary.num_actions()),
+        ] {
+            if got != expected {
+                return Err(Error::Shape {
+                    field,
+                    expected,
+                    got,
+                });
+            }
         }
         check_len(Field::Buffer, buffers.mean_policy, s.saturating_mul(a))?;
         check_len(Field::Buffer, buffers.entropy, s)?;
@@ -227,7 +238,50 @@ where
             total_cost: Cost::ZERO,
             last: None,
             told: 0,
+            excluded: &[],
+            asked: 0,
         })
+    }
+
+    /// Never asks the states `x` with `excluded[x]` (`S` flags; empty: none). The criteria
+    /// still score them; they are left out of the selection, as the uninformative states
+    /// are, and an iteration asks fewer than the queries' length when fewer states are
+    /// askable (none when none is).
+    ///
+    /// Errors: [`Error::Shape`] unless `excluded` is empty or has `S` flags.
+    pub fn exclude(&mut self, excluded: &'b [bool]) -> Result<(), Error> {
+        let s = self.likelihood.num_states();
+        if !excluded.is_empty() {
+            check_len(Field::Buffer, excluded, s)?;
+        }
+        self.excluded = excluded;
+        Ok(())
+    }
+
+    /// Whether a criterion may ask state `x`: it is neither uninformative nor excluded.
+    pub fn is_askable(&self, x: usize) -> bool {
+        askable(&self.likelihood, self.excluded, x)
+    }
+
+    /// How many states are never asked, and why.
+    pub fn left_out(&self) -> LeftOut {
+        let s = self.likelihood.num_states();
+        let l = &self.likelihood;
+        let uninformative = if l.num_uninformative_states() == 0 {
+            0
+        } else {
+            (0..s).filter(|&x| l.uninformative_state(x)).count()
+        };
+        let excluded = self
+            .excluded
+            .iter()
+            .enumerate()
+            .filter(|&(x, &e)| e && !l.uninformative_state(x))
+            .count();
+        LeftOut {
+            uninformative,
+            excluded,
+        }
     }
 
     /// The posterior step on the demonstration so far, then `Hbar`, the mean policy and the
@@ -282,13 +336,21 @@ where
             value_losses: b.posterior.value_losses,
         };
         self.criterion.scores(&view, b.scores)?;
-        self.criterion.select(b.scores, b.queries, rng)?;
+        let l = &self.likelihood;
+        if l.num_uninformative_states() > 0 {
+            crate::query::zero_scores(b.scores, |x| l.uninformative_state(x));
+        }
+        let excluded = self.excluded;
+        let asked =
+            self.criterion
+                .select_among(b.scores, |x| askable(l, excluded, x), b.queries, rng)?;
+        self.asked = asked;
         self.iteration += 1;
         self.total_solves += estimate.cost.solves as u64;
         self.total_cost += estimate.cost;
         self.last = Some(estimate);
         self.told = 0;
-        Ok(self.buffers.queries)
+        Ok(self.queries())
     }
 
     /// Records an answer: the expert takes `action` in `state` (usually one of the queries
@@ -335,7 +397,7 @@ where
         O: for<'s> Observer<Iteration<'s>> + ?Sized,
     {
         self.ask(rng)?;
-        for i in 0..self.buffers.queries.len() {
+        for i in 0..self.asked {
             // `tell` cannot change the queries, but the compiler cannot see that: `get`.
             let Some(&state) = self.buffers.queries.get(i) else {
                 break;
@@ -359,7 +421,7 @@ where
             entropy: b.entropy,
             mean_policy: b.mean_policy,
             scores: b.scores,
-            queries: b.queries,
+            queries: self.queries(),
             demonstration: b.demonstration.as_slice(),
             theta: b.posterior.theta,
             learned_policy: b.posterior.map_policy,
@@ -405,9 +467,10 @@ where
         self.buffers.mean_policy
     }
 
-    /// The last queries.
+    /// The last queries (fewer than the queries buffer's length when fewer states were
+    /// askable; empty before the first `ask`).
     pub fn queries(&self) -> &[u16] {
-        self.buffers.queries
+        self.buffers.queries.get(..self.asked).unwrap_or_default()
     }
 
     /// The demonstration.
@@ -439,6 +502,12 @@ where
     pub fn solution(&self) -> &W {
         &self.buffers.posterior.solution
     }
+}
+
+/// Whether state `x` may be asked: not uninformative under `likelihood`, not `excluded`.
+fn askable<L: Likelihood<W>, W>(likelihood: &L, excluded: &[bool], x: usize) -> bool {
+    !excluded.get(x).copied().unwrap_or(false)
+        && (likelihood.num_uninformative_states() == 0 || !likelihood.uninformative_state(x))
 }
 
 /// An expert that answers from a fixed policy (for example the greedy policy of the true

@@ -188,6 +188,18 @@ pub trait Likelihood<W: ?Sized> {
         let _ = solution;
         None
     }
+    /// Whether no answer at state `x` can inform the posterior: the policy there is the
+    /// same under every `theta` (the query criteria score such a state 0 and never ask it).
+    /// The default: every state informs.
+    fn uninformative_state(&self, x: usize) -> bool {
+        let _ = x;
+        false
+    }
+    /// How many states are [`uninformative`](Self::uninformative_state) (0 lets the loop
+    /// skip the check); the default 0.
+    fn num_uninformative_states(&self) -> usize {
+        0
+    }
 }
 
 /// The gradient `dLogLik/dtheta` of a [`Likelihood`] (paper eqs. 6-8 for the tabular MDP).
@@ -247,6 +259,12 @@ impl<W: ?Sized, L: Likelihood<W> + ?Sized> Likelihood<W> for &L {
     }
     fn q_values<'s>(&self, solution: &'s W) -> Option<&'s [f32]> {
         (**self).q_values(solution)
+    }
+    fn uninformative_state(&self, x: usize) -> bool {
+        (**self).uninformative_state(x)
+    }
+    fn num_uninformative_states(&self) -> usize {
+        (**self).num_uninformative_states()
     }
 }
 

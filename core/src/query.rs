@@ -25,6 +25,14 @@
 //! among the states tied at the cut are drawn uniformly with the seeded generator, so a
 //! collapsed posterior with `Hbar = 0` everywhere asks random states rather than 0, 1, 2,
 //! ...), [`fill_from_ties`] and [`random_distinct`]. Nothing allocates.
+//!
+//! Each has an `_among` form that selects only among the states a caller's predicate accepts
+//! ([`Criterion::select_among`], [`select_top_among`], ...): the learner leaves out the states
+//! where no answer can inform (every action alike:
+//! [`Likelihood::uninformative_state`](crate::likelihood::Likelihood::uninformative_state),
+//! their scores set to 0 by [`zero_scores`]) and those the caller excludes, and asks fewer
+//! when fewer are askable. With every state askable the draws are the plain forms', bit for
+//! bit.
 
 use rand_core::Rng;
 
@@ -64,15 +72,32 @@ pub trait Criterion {
     /// Writes a score per state into `out` (length `S`): the larger, the more worth asking.
     fn scores(&mut self, view: &PosteriorView<'_>, out: &mut [f32]) -> Result<(), Error>;
 
-    /// Writes `out.len()` distinct states chosen from `scores` into `out`. The default takes
-    /// the largest scores with the ties at the cut drawn uniformly ([`select_top`]).
+    /// Writes `out.len()` distinct states chosen from `scores` into `out`:
+    /// [`select_among`](Self::select_among) with every state askable.
     fn select<R: Rng + ?Sized>(
         &mut self,
         scores: &[f32],
         out: &mut [u16],
         rng: &mut R,
     ) -> Result<(), Error> {
-        select_top(scores, out, rng)
+        self.select_among(scores, |_| true, out, rng).map(|_| ())
+    }
+
+    /// Writes distinct states chosen from `scores` among those `askable` accepts into the
+    /// start of `out` and returns how many: `out.len()`, or fewer when fewer states are
+    /// askable (0 when none is). The default takes the largest scores with the ties at the
+    /// cut drawn uniformly ([`select_top_among`]). With every state askable the draws are
+    /// those of [`select`](Self::select), bit for bit.
+    ///
+    /// Errors: [`Error::Count`] unless `1 <= out.len() <= scores.len() <= 65535`.
+    fn select_among<R: Rng + ?Sized, F: Fn(usize) -> bool>(
+        &mut self,
+        scores: &[f32],
+        askable: F,
+        out: &mut [u16],
+        rng: &mut R,
+    ) -> Result<usize, Error> {
+        select_top_among(scores, askable, out, rng)
     }
 }
 
@@ -90,6 +115,15 @@ impl<C: Criterion + ?Sized> Criterion for &mut C {
         rng: &mut R,
     ) -> Result<(), Error> {
         (**self).select(scores, out, rng)
+    }
+    fn select_among<R: Rng + ?Sized, F: Fn(usize) -> bool>(
+        &mut self,
+        scores: &[f32],
+        askable: F,
+        out: &mut [u16],
+        rng: &mut R,
+    ) -> Result<usize, Error> {
+        (**self).select_among(scores, askable, out, rng)
     }
 }
 
@@ -121,15 +155,18 @@ impl Criterion for Random {
         Ok(())
     }
 
-    fn select<R: Rng + ?Sized>(
+    fn select_among<R: Rng + ?Sized, F: Fn(usize) -> bool>(
         &mut self,
         scores: &[f32],
+        askable: F,
         out: &mut [u16],
         rng: &mut R,
-    ) -> Result<(), Error> {
+    ) -> Result<usize, Error> {
         check_selection(scores.len(), out)?;
-        random_distinct(scores.len(), out, 0, rng);
-        Ok(())
+        let count = out.len().min(count_askable(scores.len(), &askable));
+        let out = out.get_mut(..count).unwrap_or_default();
+        random_distinct_among(scores.len(), askable, out, 0, rng);
+        Ok(count)
     }
 }
 
@@ -339,15 +376,16 @@ impl Criterion for Strategy<'_> {
         }
     }
 
-    fn select<R: Rng + ?Sized>(
+    fn select_among<R: Rng + ?Sized, F: Fn(usize) -> bool>(
         &mut self,
         scores: &[f32],
+        askable: F,
         out: &mut [u16],
         rng: &mut R,
-    ) -> Result<(), Error> {
+    ) -> Result<usize, Error> {
         match self {
-            Strategy::Random => Random.select(scores, out, rng),
-            _ => select_top(scores, out, rng),
+            Strategy::Random => Random.select_among(scores, askable, out, rng),
+            _ => select_top_among(scores, askable, out, rng),
         }
     }
 }
@@ -373,17 +411,42 @@ fn check_selection(num_states: usize, out: &[u16]) -> Result<(), Error> {
     Ok(())
 }
 
+/// How many of the states `0..num_states` `askable` accepts.
+pub fn count_askable<F: Fn(usize) -> bool>(num_states: usize, askable: F) -> usize {
+    (0..num_states).filter(|&x| askable(x)).count()
+}
+
+/// Sets the score of every state `uninformative` accepts to 0 (a state where no answer can
+/// inform scores 0 under every criterion).
+pub fn zero_scores<F: Fn(usize) -> bool>(scores: &mut [f32], uninformative: F) {
+    for (x, score) in scores.iter_mut().enumerate() {
+        if uninformative(x) {
+            *score = 0.0;
+        }
+    }
+}
+
 /// Writes the `out.len()` distinct states with the largest `scores` into `out`, in
 /// decreasing order, ties to the lowest index; returns how many were written (at most
 /// `scores.len()`). Runs in `O(S q)` without allocating; NaN never wins.
 pub fn top_states(scores: &[f32], out: &mut [u16]) -> usize {
+    top_states_among(scores, |_| true, out)
+}
+
+/// [`top_states`] among the states `askable` accepts: returns how many were written (at
+/// most the number of askable states).
+pub fn top_states_among<F: Fn(usize) -> bool>(
+    scores: &[f32],
+    askable: F,
+    out: &mut [u16],
+) -> usize {
     let count = out.len().min(scores.len());
     for i in 0..count {
         // The best score is kept with its state rather than read back as `scores[b]` (a
         // bounds check).
         let mut best: Option<(usize, f32)> = None;
         for (x, &h) in scores.iter().enumerate() {
-            if out[..i].iter().any(|&s| s as usize == x) {
+            if !askable(x) || out[..i].iter().any(|&s| s as usize == x) {
                 continue;
             }
             // `>` keeps the lowest index among ties; NaN never wins.
@@ -391,7 +454,10 @@ pub fn top_states(scores: &[f32], out: &mut [u16]) -> usize {
                 best = Some((x, h));
             }
         }
-        out[i] = best.map_or(0, |(x, _)| x) as u16;
+        let Some((x, _)) = best else {
+            return i;
+        };
+        out[i] = x as u16;
     }
     count
 }
@@ -406,20 +472,50 @@ pub fn select_top<R: Rng + ?Sized>(
     out: &mut [u16],
     rng: &mut R,
 ) -> Result<(), Error> {
+    select_top_among(scores, |_| true, out, rng).map(|_| ())
+}
+
+/// [`select_top`] among the states `askable` accepts, into the start of `out`: returns how
+/// many were written, `out.len()` or the number of askable states if fewer. With every
+/// state askable, the same states and draws as [`select_top`].
+///
+/// Errors: [`Error::Count`] unless `1 <= out.len() <= scores.len() <= 65535`.
+pub fn select_top_among<R: Rng + ?Sized, F: Fn(usize) -> bool>(
+    scores: &[f32],
+    askable: F,
+    out: &mut [u16],
+    rng: &mut R,
+) -> Result<usize, Error> {
     check_selection(scores.len(), out)?;
-    let q = out.len();
-    top_states(scores, out);
-    // `out` is not empty and holds states (checked, and written by `top_states`); `get` has
-    // no panic path.
+    let count = top_states_among(scores, &askable, out);
+    let out = out.get_mut(..count).unwrap_or_default();
+    // `get` has no panic path.
     let Some(&cut) = out.last().and_then(|&x| scores.get(x as usize)) else {
-        return Ok(());
+        return Ok(count);
     };
-    let sure = scores.iter().filter(|&&h| h > cut).count().min(q);
-    let tied = scores.iter().filter(|&&h| h == cut).count();
-    if tied > q - sure {
-        fill_from_ties(scores, cut, tied, out, sure, rng);
+    let sure = askable_scores(scores, &askable)
+        .filter(|&h| h > cut)
+        .count()
+        .min(count);
+    let tied = askable_scores(scores, &askable)
+        .filter(|&h| h == cut)
+        .count();
+    if tied > count - sure {
+        fill_from_ties_among(scores, &askable, cut, tied, out, sure, rng);
     }
-    Ok(())
+    Ok(count)
+}
+
+/// The scores of the askable states.
+fn askable_scores<'s, F: Fn(usize) -> bool>(
+    scores: &'s [f32],
+    askable: &'s F,
+) -> impl Iterator<Item = f32> + 's {
+    scores
+        .iter()
+        .enumerate()
+        .filter(|&(x, _)| askable(x))
+        .map(|(_, &h)| h)
 }
 
 /// Fills `out[from..]` with distinct states drawn uniformly among the `tied` states whose
@@ -433,12 +529,36 @@ pub fn fill_from_ties<R: Rng + ?Sized>(
     from: usize,
     rng: &mut R,
 ) {
-    let tied = tied.min(scores.iter().filter(|&&h| h == cut).count());
+    fill_from_ties_among(scores, |_| true, cut, tied, out, from, rng);
+}
+
+/// [`fill_from_ties`] among the states `askable` accepts (`tied` counts only those).
+pub fn fill_from_ties_among<R: Rng + ?Sized, F: Fn(usize) -> bool>(
+    scores: &[f32],
+    askable: F,
+    cut: f32,
+    tied: usize,
+    out: &mut [u16],
+    from: usize,
+    rng: &mut R,
+) {
+    let is_tied = |x: usize, h: f32| h == cut && askable(x);
+    let tied = tied.min(
+        scores
+            .iter()
+            .enumerate()
+            .filter(|&(x, &h)| is_tied(x, h))
+            .count(),
+    );
     // Without enough tied states the draw below could not finish.
     let free = tied
         - out[..from.min(out.len())]
             .iter()
-            .filter(|&&x| scores.get(x as usize) == Some(&cut))
+            .filter(|&&x| {
+                scores
+                    .get(x as usize)
+                    .is_some_and(|&h| is_tied(x as usize, h))
+            })
             .count()
             .min(tied);
     if free < out.len().saturating_sub(from) {
@@ -450,7 +570,7 @@ pub fn fill_from_ties<R: Rng + ?Sized>(
             let x = scores
                 .iter()
                 .enumerate()
-                .filter(|&(_, &h)| h == cut)
+                .filter(|&(x, &h)| is_tied(x, h))
                 .nth(j)
                 .map_or(0, |(x, _)| x) as u16;
             if !out[..i].contains(&x) {
@@ -469,13 +589,37 @@ pub fn random_distinct<R: Rng + ?Sized>(
     from: usize,
     rng: &mut R,
 ) {
+    random_distinct_among(num_states, |_| true, out, from, rng);
+}
+
+/// [`random_distinct`] among the states `askable` accepts: each draw is uniform over them.
+/// Does nothing when there are not enough of them left. With every state askable, the same
+/// draws as [`random_distinct`].
+pub fn random_distinct_among<R: Rng + ?Sized, F: Fn(usize) -> bool>(
+    num_states: usize,
+    askable: F,
+    out: &mut [u16],
+    from: usize,
+    rng: &mut R,
+) {
     let num_states = num_states.min(crate::mdp::MAX_STATES);
-    if out.len() > num_states || from > out.len() {
+    let n = count_askable(num_states, &askable);
+    let chosen = out[..from.min(out.len())]
+        .iter()
+        .filter(|&&x| (x as usize) < num_states && askable(x as usize))
+        .count();
+    if from > out.len() || out.len() - from > n - chosen.min(n) {
         return;
     }
     for i in from..out.len() {
         loop {
-            let x = random::below(rng, num_states as u32) as u16;
+            let j = random::below(rng, n as u32) as usize;
+            // Every state askable: the `j`-th is `j` (no scan).
+            let x = if n == num_states {
+                j
+            } else {
+                (0..num_states).filter(|&x| askable(x)).nth(j).unwrap_or(0)
+            } as u16;
             if !out[..i].contains(&x) {
                 out[i] = x;
                 break;

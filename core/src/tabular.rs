@@ -371,6 +371,22 @@ impl<'b, M: RewardModel> Likelihood<WorkspaceMut<'b>> for TabularLikelihood<'_, 
         solution.check_dims(self.mdp.num_states(), self.mdp.num_actions())
     }
 
+    /// A model of state kind (tabular state, linear features, quadratic) gives every action
+    /// of a state the same reward, so the states whose actions all have the same transition
+    /// row ([`Transitions::actions_alike`](crate::mdp::Transitions::actions_alike)) have the
+    /// same `Q` for every action under every `theta`. A state-action model gives each action
+    /// its own reward: every state informs.
+    fn uninformative_state(&self, x: usize) -> bool {
+        self.num_uninformative_states() > 0 && self.mdp.transitions().actions_alike(x)
+    }
+
+    fn num_uninformative_states(&self) -> usize {
+        match self.model.kind() {
+            RewardKind::State => self.mdp.transitions().num_alike_states(),
+            RewardKind::StateAction => 0,
+        }
+    }
+
     /// Value iteration warm-started from the workspace's values, then the greedy policy.
     fn solve(&self, theta: &[f32], ws: &mut WorkspaceMut<'b>) -> Result<Cost, Error> {
         let report = self.solve_with_report(theta, ws)?;

@@ -67,12 +67,17 @@ pub struct CriterionArgs {
     /// The value at risk's quantile `alpha` in `(0, 1]` (`--strategy var`).
     #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = DEFAULT_ALPHA, allow_hyphen_values = true)]
     pub alpha: f32,
+    /// States never to ask (state indices, comma-separated), besides the states where no
+    /// answer can inform (all actions alike), which are never asked.
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    pub exclude_states: Vec<usize>,
 }
 
 impl Default for CriterionArgs {
     fn default() -> Self {
         CriterionArgs {
             alpha: DEFAULT_ALPHA,
+            exclude_states: Vec::new(),
         }
     }
 }
@@ -85,6 +90,92 @@ pub fn check_alpha(alpha: f32) -> Result<f32, CliError> {
         Err(CliError::input(format!(
             "--alpha: {alpha} is not in (0, 1]"
         )))
+    }
+}
+
+/// The `--exclude-states` flags of an MDP of `num_states` states (empty when none is
+/// excluded); a state out of range is refused.
+pub fn exclusion_mask(states: &[usize], num_states: usize) -> Result<Vec<bool>, CliError> {
+    if states.is_empty() {
+        return Ok(Vec::new());
+    }
+    let mut mask = vec![false; num_states];
+    for &x in states {
+        let Some(flag) = mask.get_mut(x) else {
+            return Err(CliError::input(format!(
+                "--exclude-states: state {x} is not a state of the MDP (0..{num_states})"
+            )));
+        };
+        *flag = true;
+    }
+    Ok(mask)
+}
+
+/// [`exclusion_mask`], checked to leave at least `queries` states to ask in a world without
+/// uninformative states (the experiments' grid worlds): each iteration then asks `queries`.
+pub fn experiment_mask(
+    states: &[usize],
+    num_states: usize,
+    queries: usize,
+) -> Result<Vec<bool>, CliError> {
+    let mask = exclusion_mask(states, num_states)?;
+    let left = num_states - mask.iter().filter(|&&e| e).count();
+    if left < queries {
+        return Err(CliError::input(format!(
+            "--exclude-states: leaves {left} states to ask, fewer than --queries-per-iter {queries}"
+        )));
+    }
+    Ok(mask)
+}
+
+/// How many states the criteria never ask, and why: `uninformative` states (every action
+/// alike: no answer can inform) and `excluded` ones (`--exclude-states`, not counted again
+/// when uninformative).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LeftOut {
+    /// States where every action has the same transition row and reward.
+    pub uninformative: usize,
+    /// States excluded by `--exclude-states` (and not uninformative).
+    pub excluded: usize,
+}
+
+impl LeftOut {
+    /// The core's count.
+    pub fn of(core: active_irl_core::active::LeftOut) -> Self {
+        LeftOut {
+            uninformative: core.uninformative,
+            excluded: core.excluded,
+        }
+    }
+
+    /// The states left out of `excluded` (the [`exclusion_mask`]) under a likelihood.
+    pub fn count<W, L>(likelihood: &L, excluded: &[bool]) -> Self
+    where
+        L: active_irl_core::likelihood::Likelihood<W>,
+    {
+        let s = likelihood.num_states();
+        let uninformative =
+            |x| likelihood.num_uninformative_states() > 0 && likelihood.uninformative_state(x);
+        LeftOut {
+            uninformative: (0..s).filter(|&x| uninformative(x)).count(),
+            excluded: (0..s)
+                .filter(|&x| excluded.get(x) == Some(&true) && !uninformative(x))
+                .count(),
+        }
+    }
+
+    /// The text line, `left out: 4 states (every action alike: 4; excluded: 0)`, or
+    /// nothing when no state is left out.
+    pub fn line(&self) -> String {
+        if self.uninformative + self.excluded == 0 {
+            return String::new();
+        }
+        format!(
+            "left out: {} states (every action alike, no answer can inform: {}; excluded: {})\n",
+            self.uninformative + self.excluded,
+            self.uninformative,
+            self.excluded
+        )
     }
 }
 

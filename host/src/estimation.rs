@@ -17,7 +17,7 @@
 
 use active_irl_core::map::{MapBuffers, pairs_len};
 use active_irl_core::posterior::{self, Estimate, Inference, PosteriorBuffers, Sampling};
-use active_irl_core::query::{Criterion, PosteriorView, top_states};
+use active_irl_core::query::{Criterion, PosteriorView, top_states, top_states_among, zero_scores};
 use active_irl_core::sampler::{WalkOptions, WalkStep};
 use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::{
@@ -27,7 +27,7 @@ use active_irl_core::{
 use clap::{Args, ValueEnum};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use crate::criteria::{CriterionChoice, CriterionScratch};
+use crate::criteria::{CriterionChoice, CriterionScratch, LeftOut, exclusion_mask};
 use crate::errors::{CliError, Context};
 use crate::flags::{check_eta, check_tolerance, count_flag, parse_bounds};
 use crate::io::MdpFile;
@@ -305,16 +305,18 @@ pub fn estimate_posterior(
     estimate(file, pairs, settings, rng, warm_theta, None).map(|(result, _)| result)
 }
 
-/// What a query criterion asks of the posterior: the criterion, the value at risk's `alpha`
-/// and the number of distinct states to ask.
+/// What a query criterion asks of the posterior: the criterion, the value at risk's `alpha`,
+/// the number of distinct states to ask and the states never to ask.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct QueryRequest {
+pub struct QueryRequest<'a> {
     /// The criterion.
     pub criterion: CriterionChoice,
     /// The value at risk's quantile in `(0, 1]`.
     pub alpha: f32,
-    /// How many distinct states (`1..=S`).
+    /// How many distinct states (`1..=S`; fewer are asked when fewer are askable).
     pub count: usize,
+    /// States never asked (`--exclude-states`), besides the uninformative ones.
+    pub excluded: &'a [usize],
 }
 
 /// A criterion's choice.
@@ -324,6 +326,8 @@ pub struct QueryResult {
     pub scores: Vec<f32>,
     /// The states asked, distinct.
     pub states: Vec<usize>,
+    /// How many states were never asked, and why.
+    pub left_out: LeftOut,
     /// The learner's policy the criterion saw: the MAP's greedy policy (`--method local`) or
     /// the greedy policy of the posterior mean policy (`--method mcmc`).
     pub learned_policy: Vec<u8>,
@@ -341,7 +345,7 @@ pub fn estimate_and_query(
     pairs: &[Pair],
     settings: &PosteriorSettings,
     rng: &mut Xoshiro256PlusPlus,
-    request: QueryRequest,
+    request: QueryRequest<'_>,
 ) -> Result<(PosteriorResult, QueryResult), CliError> {
     let (result, query) = estimate(file, pairs, settings, rng, None, Some(request))?;
     match query {
@@ -356,7 +360,7 @@ fn estimate(
     settings: &PosteriorSettings,
     rng: &mut Xoshiro256PlusPlus,
     warm_theta: Option<&[f32]>,
-    request: Option<QueryRequest>,
+    request: Option<QueryRequest<'_>>,
 ) -> Result<(PosteriorResult, Option<QueryResult>), CliError> {
     let options = settings.check()?;
     let inputs = ModelInputs::new(file, settings.model)?;
@@ -450,7 +454,7 @@ fn inference_and_start(
 }
 
 /// Checks a query's `--count` against `S`.
-fn check_count(request: Option<QueryRequest>, s: usize) -> Result<(), CliError> {
+fn check_count(request: Option<QueryRequest<'_>>, s: usize) -> Result<(), CliError> {
     match request {
         Some(r) if !(1..=s).contains(&r.count) => Err(CliError::input(format!(
             "--count: {} is not in 1..={s}",
@@ -626,7 +630,7 @@ impl<M: RewardModel> Asked<'_, '_, M> {
     /// `request`'s criterion: its scores and its states.
     fn choose(
         &self,
-        r: QueryRequest,
+        r: QueryRequest<'_>,
         rng: &mut Xoshiro256PlusPlus,
     ) -> Result<QueryResult, CliError> {
         let learned = self.learned_policy()?;
@@ -651,21 +655,27 @@ impl<M: RewardModel> Asked<'_, '_, M> {
         };
         let mut scratch = CriterionScratch::new(r.criterion, self.samples);
         let mut strategy = scratch.strategy(r.criterion, r.alpha)?;
-        let mut scores = vec![0.0f32; self.means.entropy.len()];
+        let s = self.means.entropy.len();
+        let mut scores = vec![0.0f32; s];
         let name = r.criterion.as_str();
         strategy.scores(&view, &mut scores).context(name)?;
+        let excluded = exclusion_mask(r.excluded, s)?;
+        let problem = self.problem;
+        let uninformative =
+            |x| problem.num_uninformative_states() > 0 && problem.uninformative_state(x);
+        zero_scores(&mut scores, uninformative);
+        let askable = |x| excluded.get(x) != Some(&true) && !uninformative(x);
         let mut picked = vec![0u16; r.count];
-        match r.criterion {
-            CriterionChoice::Random | CriterionChoice::Fresh => {
-                strategy.select(&scores, &mut picked, rng).context(name)?;
-            }
-            _ => {
-                top_states(&scores, &mut picked);
-            }
-        }
+        let asked = match r.criterion {
+            CriterionChoice::Random | CriterionChoice::Fresh => strategy
+                .select_among(&scores, askable, &mut picked, rng)
+                .context(name)?,
+            _ => top_states_among(&scores, askable, &mut picked),
+        };
         Ok(QueryResult {
             scores,
-            states: picked.iter().map(|&x| x as usize).collect(),
+            states: picked[..asked].iter().map(|&x| x as usize).collect(),
+            left_out: LeftOut::count(problem, &excluded),
             learned_policy: learned,
         })
     }

@@ -11,7 +11,8 @@ use active_irl_core::map::{MAX_MEMORY, pairs_len};
 use active_irl_core::mdp::{PADDED_WIDTH, PaddedStorage};
 use active_irl_core::query::{
     self, Criterion, Entropy, Fresh, InformationGain, PosteriorView, Random, Strategy, ValueAtRisk,
-    Variance, fill_from_ties, random_distinct, select_top, top_states,
+    Variance, count_askable, fill_from_ties, fill_from_ties_among, random_distinct,
+    random_distinct_among, select_top, select_top_among, top_states, top_states_among, zero_scores,
 };
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
 use active_irl_core::solve::{self, PolicyRows, ValueIteration};
@@ -255,6 +256,7 @@ fn mdp_and_storage() -> Result<(), Error> {
         t.is_padded(),
     ));
     keep(t.run(n(3), n(1)));
+    keep((t.actions_alike(n(2)), t.num_alike_states()));
     keep(t.csr());
     keep(t.padded());
     let (mut pnext, mut pprob) = ([[0u16; PADDED_WIDTH]; SA], [[0f32; PADDED_WIDTH]; SA]);
@@ -272,6 +274,7 @@ fn mdp_and_storage() -> Result<(), Error> {
     let values = sl(&mut values);
     let r = Reward::new_checked(&mdp, kind(), values)?;
     keep((r.kind(), r.values()));
+    keep((r.actions_alike(n(1), n(A)), mdp.actions_alike(n(2), &r)));
     keep(Reward::state(&mdp, values));
     keep(Reward::state_action(&mdp, values));
     keep(RewardKind::StateAction.len(n(S), n(A)));
@@ -589,6 +592,8 @@ fn exercise_criterion(c: &mut impl Criterion, view: &PosteriorView<'_>) {
     keep(c.uses_posterior());
     keep(c.scores(view, sl(&mut scores)));
     keep(c.select(sl(&mut scores), sl(&mut out), &mut rng()));
+    let skip = n(2usize);
+    keep(c.select_among(sl(&mut scores), |x| x != skip, sl(&mut out), &mut rng()));
 }
 
 #[inline(never)]
@@ -631,6 +636,27 @@ fn criteria() -> Result<(), Error> {
         &mut rng(),
     );
     random_distinct(n(S), sl(&mut out), n(1), &mut rng());
+    let skip = n(3usize);
+    let askable = |x: usize| x != skip;
+    keep(top_states_among(sl(&mut scores), askable, sl(&mut out)));
+    keep(select_top_among(
+        sl(&mut scores),
+        askable,
+        sl(&mut out),
+        &mut rng(),
+    ));
+    fill_from_ties_among(
+        sl(&mut scores),
+        askable,
+        n(0.5),
+        n(3),
+        sl(&mut out),
+        n(1),
+        &mut rng(),
+    );
+    random_distinct_among(n(S), askable, sl(&mut out), n(1), &mut rng());
+    zero_scores(sl(&mut scores), askable);
+    keep(count_askable(n(S), askable));
     keep(out);
     keep(query::Strategy::Random);
     Ok(())

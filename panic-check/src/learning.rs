@@ -327,6 +327,7 @@ where
     C: Criterion,
     E: Expert,
 {
+    let mut excluded = [n(false); S];
     let mut storage = <active_irl_core::learner_storage!(PLAN)>::new();
     let mut opaque = OpaqueMemory::new();
     let buffers = if n(true) {
@@ -340,8 +341,9 @@ where
     } else {
         opaque.buffers()?
     };
-    let learner =
+    let mut learner =
         ActiveLearner::new_checked(likelihood, prior, criterion, any_inference(), buffers)?;
+    keep(learner.exclude(sl(&mut excluded)));
     exercise_learner(learner, expert);
     Ok(())
 }
@@ -356,6 +358,7 @@ fn exercise_learner<L, C, E>(
     E: Expert,
 {
     let mut rng = rng();
+    keep((learner.is_askable(n(1)), learner.left_out()));
     keep(learner.estimate(&mut rng));
     let asked = learner.ask(&mut rng).map(|q| q.first().copied());
     keep(asked);

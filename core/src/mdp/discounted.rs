@@ -1,5 +1,6 @@
 //! A discounted MDP without its reward ([`Mdp`]): transitions and `gamma`.
 
+use super::reward::Reward;
 use super::transitions::Transitions;
 use crate::error::{Error, Field};
 
@@ -37,6 +38,15 @@ impl<'a> Mdp<'a> {
     /// The discount factor.
     pub fn gamma(&self) -> f32 {
         self.gamma
+    }
+
+    /// Whether state `x` can teach nothing under `reward`: every action has the same
+    /// transition row ([`Transitions::actions_alike`]) and the same reward
+    /// ([`Reward::actions_alike`]), so `Q(x, a)` is the same for every action and the
+    /// Boltzmann policy at `x` is uniform. (Learning a reward of state kind, only the rows
+    /// matter: [`Transitions::actions_alike`] alone.)
+    pub fn actions_alike(&self, x: usize, reward: &Reward<'_>) -> bool {
+        self.transitions.actions_alike(x) && reward.actions_alike(x, self.num_actions())
     }
 
     /// `|X|`.

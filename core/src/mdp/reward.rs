@@ -62,6 +62,22 @@ impl<'a> Reward<'a> {
         self.values
     }
 
+    /// Whether every action of state `x` has the same reward: always for a state reward;
+    /// for a state-action reward, whether the entries of `x` are equal (bit for bit;
+    /// `num_actions` is the MDP's `|A|`). `false` out of range.
+    pub fn actions_alike(&self, x: usize, num_actions: usize) -> bool {
+        match self.kind {
+            RewardKind::State => x < self.values.len(),
+            RewardKind::StateAction => {
+                let start = x.saturating_mul(num_actions);
+                match self.values.get(start..start.saturating_add(num_actions)) {
+                    Some([first, rest @ ..]) => rest.iter().all(|r| r.to_bits() == first.to_bits()),
+                    _ => false,
+                }
+            }
+        }
+    }
+
     /// `r(x, a)`, for row `x * A + a`.
     #[inline(always)]
     pub(crate) fn at(&self, x: usize, row: usize) -> f32 {

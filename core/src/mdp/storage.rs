@@ -81,7 +81,7 @@ impl<const S: usize, const A: usize, const NNZ: usize> TransitionStorage<S, A, N
     }
 
     /// The validated transitions; [`Error::Count`] ([`Field::NumStates`]) while the storage
-    /// is empty.
+    /// is empty. (Looks at every row once, for [`Transitions::num_alike_states`].)
     pub fn transitions(&self) -> Result<Transitions<'_>, Error> {
         if self.num_states == 0 {
             return Err(Error::Count {
@@ -103,7 +103,9 @@ impl<const S: usize, const A: usize, const NNZ: usize> TransitionStorage<S, A, N
                 next,
                 prob,
             }),
-        })
+            alike_states: 0,
+        }
+        .with_alike_count())
     }
 
     /// The number of states in use (0 until filled).
@@ -169,7 +171,8 @@ impl<const S: usize, const A: usize> PaddedStorage<S, A> {
     }
 
     /// The validated transitions; [`Error::Count`] ([`Field::NumStates`]) while empty. (Looks
-    /// at every row once, for [`Transitions::shares_next_states`].)
+    /// at every row once, for [`Transitions::shares_next_states`] and
+    /// [`Transitions::num_alike_states`].)
     pub fn transitions(&self) -> Result<Transitions<'_>, Error> {
         if self.num_states == 0 {
             return Err(Error::Count {
@@ -190,7 +193,9 @@ impl<const S: usize, const A: usize> PaddedStorage<S, A> {
                 prob,
                 shared_next: rows_share_next(next, A),
             }),
-        })
+            alike_states: 0,
+        }
+        .with_alike_count())
     }
 
     /// The number of states in use (0 until filled).

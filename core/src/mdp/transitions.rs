@@ -59,6 +59,25 @@ pub struct Transitions<'a> {
     pub(super) num_states: usize,
     pub(super) num_actions: usize,
     pub(super) layout: Layout<'a>,
+    /// How many states have all their actions alike ([`Transitions::actions_alike`]), found
+    /// by the constructor.
+    pub(super) alike_states: usize,
+}
+
+/// Whether two rows list the same nonzero `(next, p)` pairs in the same order (zero pairs,
+/// the padded layout's padding, are skipped), the probabilities compared exactly.
+fn same_row(first: (&[u16], &[f32]), other: (&[u16], &[f32])) -> bool {
+    nonzero_pairs(first).eq(nonzero_pairs(other))
+}
+
+/// A row's pairs of nonzero probability, the probability as its bits.
+fn nonzero_pairs<'r>(
+    (next, prob): (&'r [u16], &'r [f32]),
+) -> impl Iterator<Item = (u16, u32)> + 'r {
+    next.iter()
+        .zip(prob)
+        .filter(|&(_, &p)| p != 0.0)
+        .map(|(&y, &p)| (y, p.to_bits()))
 }
 
 impl<'a> Transitions<'a> {
@@ -122,7 +141,9 @@ impl<'a> Transitions<'a> {
                 next,
                 prob,
             }),
-        })
+            alike_states: 0,
+        }
+        .with_alike_count())
     }
 
     /// Checks the padded arrays (one row of [`PADDED_WIDTH`] pairs per state-action,
@@ -154,7 +175,43 @@ impl<'a> Transitions<'a> {
                 prob,
                 shared_next: rows_share_next(next, num_actions),
             }),
-        })
+            alike_states: 0,
+        }
+        .with_alike_count())
+    }
+
+    /// Counts the states whose actions are all alike.
+    pub(super) fn with_alike_count(mut self) -> Self {
+        self.alike_states = (0..self.num_states)
+            .filter(|&x| self.actions_alike(x))
+            .count();
+        self
+    }
+
+    /// Whether every action of state `x` has the same transition row: the same nonzero
+    /// `(next, p)` pairs in the same order, the probabilities equal bit for bit (as an
+    /// absorbing state's rows are, every action staying put with probability 1). Rows that
+    /// give the same distribution in another order, or through repeated next states, count
+    /// as different: the check never calls a state alike that is not. `false` out of range;
+    /// always `true` with one action.
+    ///
+    /// Under a state reward `r(x)` (or a model that gives a reward per state: tabular state,
+    /// linear features, quadratic), such a state's `Q(x, a)` is the same for every action,
+    /// whatever the reward, so its Boltzmann policy is uniform under every reward and no
+    /// expert's answer there informs the posterior. A state-action reward can still tell
+    /// its actions apart ([`Mdp::actions_alike`](super::Mdp::actions_alike) compares a
+    /// given reward's entries too).
+    pub fn actions_alike(&self, x: usize) -> bool {
+        let Some(first) = self.run(x, 0) else {
+            return false;
+        };
+        (1..self.num_actions).all(|a| self.run(x, a).is_some_and(|row| same_row(first, row)))
+    }
+
+    /// The number of states whose actions are all alike ([`actions_alike`](Self::actions_alike)),
+    /// counted once by the constructor (0 for a grid world: there is nothing to skip).
+    pub fn num_alike_states(&self) -> usize {
+        self.alike_states
     }
 
     /// The number of states `|X|`.
@@ -241,5 +298,106 @@ fn check_count(field: Field, got: usize, max: usize) -> Result<(), Error> {
             max,
             got,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::likelihood::Likelihood;
+    use crate::mdp::{Mdp, PaddedStorage, Reward, RewardKind, TransitionStorage};
+    use crate::model::Tabular;
+    use crate::tabular::TabularLikelihood;
+    use crate::workspace::WorkspaceMut;
+
+    /// Four states, two actions (CSR): 0 absorbing (both actions stay); 1 whose actions go
+    /// to different states; 2 whose actions give the same distribution pair by pair; 3
+    /// whose actions give the same distribution in another order (counted as different:
+    /// the check never calls a state alike that is not).
+    const RUN_END: [u32; 8] = [1, 2, 3, 4, 6, 8, 10, 12];
+    const NEXT: [u16; 12] = [0, 0, 1, 2, 0, 1, 0, 1, 0, 3, 3, 0];
+    const PROB: [f32; 12] = [
+        1.0, 1.0, 1.0, 1.0, 0.5, 0.5, 0.5, 0.5, 0.25, 0.75, 0.75, 0.25,
+    ];
+
+    #[test]
+    fn states_whose_rows_are_all_alike_are_found_once() {
+        let t = Transitions::new_checked(4, 2, &RUN_END, &NEXT, &PROB).unwrap();
+        let alike: [bool; 4] = core::array::from_fn(|x| t.actions_alike(x));
+        assert_eq!(alike, [true, false, true, false]);
+        assert_eq!(t.num_alike_states(), 2);
+        assert!(!t.actions_alike(4), "out of range");
+        // One action: every state is alike.
+        let one = Transitions::new_checked(2, 1, &[1, 2], &[1, 0], &[1.0, 1.0]).unwrap();
+        assert_eq!(one.num_alike_states(), 2);
+
+        // The same count through the storage, and the padded layout (its zero padding
+        // ignored, wherever it points).
+        let mut storage = TransitionStorage::<4, 2, 12>::new();
+        let filled = storage
+            .fill(4, |run_end, next, prob| {
+                run_end.copy_from_slice(&RUN_END);
+                next.copy_from_slice(&NEXT);
+                prob.copy_from_slice(&PROB);
+                Ok(12)
+            })
+            .unwrap();
+        assert_eq!(filled.num_alike_states(), 2);
+        assert_eq!(storage.transitions().unwrap().num_alike_states(), 2);
+        let mut padded = PaddedStorage::<2, 2>::new();
+        let t = padded
+            .fill(2, |next, prob| {
+                // State 0 stays under both actions (action 1's padding points elsewhere);
+                // state 1 moves to 0 or stays.
+                next.copy_from_slice(&[[0, 0, 0, 0], [0, 1, 1, 1], [0, 0, 0, 0], [1, 0, 0, 0]]);
+                prob.copy_from_slice(&[
+                    [1.0, 0.0, 0.0, 0.0],
+                    [1.0, 0.0, 0.0, 0.0],
+                    [1.0, 0.0, 0.0, 0.0],
+                    [1.0, 0.0, 0.0, 0.0],
+                ]);
+                Ok(())
+            })
+            .unwrap();
+        assert!(t.actions_alike(0) && !t.actions_alike(1));
+        assert_eq!(padded.transitions().unwrap().num_alike_states(), 1);
+    }
+
+    /// Rows alike but the rewards of the actions differ: informative; rows differ:
+    /// informative whatever the reward; rows alike and the rewards equal: uninformative.
+    #[test]
+    fn a_state_is_uninformative_only_when_rows_and_rewards_are_alike() {
+        let t = Transitions::new_checked(4, 2, &RUN_END, &NEXT, &PROB).unwrap();
+        let mdp = Mdp::new_checked(t, 0.9).unwrap();
+        let state = Reward::state(&mdp, &[1.0, 2.0, 3.0, 4.0]).unwrap();
+        let alike: [bool; 4] = core::array::from_fn(|x| mdp.actions_alike(x, &state));
+        assert_eq!(alike, [true, false, true, false]);
+        let values = [0.0, 0.0, 1.0, 1.0, 2.0, 2.5, 3.0, 3.0];
+        let sa = Reward::state_action(&mdp, &values).unwrap();
+        let alike: [bool; 4] = core::array::from_fn(|x| mdp.actions_alike(x, &sa));
+        assert_eq!(
+            alike,
+            [true, false, false, false],
+            "state 2's rewards differ"
+        );
+
+        // Learning a state reward, only the rows matter; a state-action model can tell the
+        // actions apart everywhere.
+        let state_model = Tabular::new(RewardKind::State, 4, 2);
+        let l = TabularLikelihood::new_checked(mdp, state_model, 5.0).unwrap();
+        let un: [bool; 4] =
+            core::array::from_fn(|x| Likelihood::<WorkspaceMut<'_>>::uninformative_state(&l, x));
+        assert_eq!(un, [true, false, true, false]);
+        assert_eq!(
+            Likelihood::<WorkspaceMut<'_>>::num_uninformative_states(&l),
+            2
+        );
+        let sa_model = Tabular::new(RewardKind::StateAction, 4, 2);
+        let l = TabularLikelihood::new_checked(mdp, sa_model, 5.0).unwrap();
+        assert_eq!(
+            Likelihood::<WorkspaceMut<'_>>::num_uninformative_states(&l),
+            0
+        );
+        assert!(!Likelihood::<WorkspaceMut<'_>>::uninformative_state(&l, 0));
     }
 }

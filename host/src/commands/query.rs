@@ -50,6 +50,7 @@ pub fn run(args: &Args) -> Result<String, CliError> {
         criterion: args.strategy,
         alpha: check_alpha(args.criterion.alpha)?,
         count,
+        excluded: &args.criterion.exclude_states,
     };
     let seed = args.sampler.seed;
     let (result, query) = estimate_and_query(&file, &pairs, &settings, seed, request)?;
@@ -60,6 +61,7 @@ pub fn run(args: &Args) -> Result<String, CliError> {
             "strategy": args.strategy.as_str(),
             "scores": query.scores,
             "entropy": result.entropy,
+            "left_out": query.left_out,
         })));
     }
     let mut out = posterior_header(&result);
@@ -69,6 +71,7 @@ pub fn run(args: &Args) -> Result<String, CliError> {
         args.strategy.as_str(),
         names.join(", ")
     ));
+    out.push_str(&query.left_out.line());
     out.push_str(&posterior_table(&file, &result));
     Ok(out)
 }

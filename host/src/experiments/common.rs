@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use active_irl_core::mdp::PADDED_WIDTH;
-use active_irl_core::query::{random_distinct, select_top};
+use active_irl_core::query::{random_distinct, random_distinct_among, select_top_among};
 use active_irl_core::worlds::{GridWorld, World};
 use active_irl_core::{Mdp, Transitions};
 use clap::Args;
@@ -131,13 +131,27 @@ pub fn check_demo_sizes(
     Ok(())
 }
 
-/// The entropy strategy's queries: the core's [`select_top`] (the `q` distinct states of
+/// The entropy strategy's queries: the core's
+/// [`select_top`](active_irl_core::query::select_top) (the `q` distinct states of
 /// largest `Hbar`, the slots left at the cut drawn uniformly among the tied states with
 /// `rng`), into a vector (at most `S` states).
 pub fn entropy_queries<R: Rng + ?Sized>(entropy: &[f32], q: usize, rng: &mut R) -> Vec<u16> {
+    entropy_queries_among(entropy, q, &[], rng)
+}
+
+/// [`entropy_queries`] without the states `excluded` flags (empty: none): the core's
+/// [`select_top_among`]; the same draws when none is excluded.
+pub fn entropy_queries_among<R: Rng + ?Sized>(
+    entropy: &[f32],
+    q: usize,
+    excluded: &[bool],
+    rng: &mut R,
+) -> Vec<u16> {
     let mut out = vec![0u16; q.min(entropy.len())];
-    if select_top(entropy, &mut out, rng).is_err() {
-        out.clear();
+    let askable = |x: usize| excluded.get(x) != Some(&true);
+    match select_top_among(entropy, askable, &mut out, rng) {
+        Ok(n) => out.truncate(n),
+        Err(_) => out.clear(),
     }
     out
 }
@@ -147,6 +161,20 @@ pub fn entropy_queries<R: Rng + ?Sized>(entropy: &[f32], q: usize, rng: &mut R) 
 pub fn random_queries<R: Rng + ?Sized>(num_states: usize, q: usize, rng: &mut R) -> Vec<u16> {
     let mut out = vec![0u16; q.min(num_states)];
     random_distinct(num_states, &mut out, 0, rng);
+    out
+}
+
+/// [`random_queries`] without the states `excluded` flags (`S` flags, at least `q` of them
+/// unset): the core's [`random_distinct_among`]; the same draws when none is excluded.
+pub fn random_queries_among<R: Rng + ?Sized>(
+    num_states: usize,
+    q: usize,
+    excluded: &[bool],
+    rng: &mut R,
+) -> Vec<u16> {
+    let mut out = vec![0u16; q.min(num_states)];
+    let askable = |x: usize| excluded.get(x) != Some(&true);
+    random_distinct_among(num_states, askable, &mut out, 0, rng);
     out
 }
 

@@ -40,10 +40,13 @@ use serde_json::{Value, json};
 
 use super::common::{
     DefaultTrials, GridFlags, GridMdp, TrialFlags, at_least, check_demo_sizes, check_gamma,
-    create_out, entropy_queries, files_in, mean_and_stderr, plot_error, progress, random_queries,
-    seconds, trial_seed, unit_box_grid_prior, write_file, write_summary, write_svg,
+    create_out, entropy_queries_among, files_in, mean_and_stderr, plot_error, progress,
+    random_queries, random_queries_among, seconds, trial_seed, unit_box_grid_prior, write_file,
+    write_summary, write_svg,
 };
-use crate::criteria::{CriterionArgs, CriterionChoice, CriterionScratch, check_alpha};
+use crate::criteria::{
+    CriterionArgs, CriterionChoice, CriterionScratch, check_alpha, experiment_mask,
+};
 use crate::errors::{CliError, Context};
 use crate::flags::{check_eta, check_eta_flag, positive};
 use crate::memory::{DEMO_CAPACITY, LearnerMemory};
@@ -153,6 +156,7 @@ struct Settings {
     radius: f32,
     threshold: f64,
     out: PathBuf,
+    excluded: Vec<bool>,
 }
 
 impl Settings {
@@ -171,7 +175,7 @@ impl Settings {
                 "--strategy: the goal reward's loop is the paper's entropy; --strategy is for --reward general",
             ));
         }
-        let settings = Settings {
+        let mut settings = Settings {
             reward: a.reward,
             prior,
             strategy: a.strategy,
@@ -198,6 +202,7 @@ impl Settings {
                     "results/gridworld-general"
                 })
             }),
+            excluded: Vec::new(),
         };
         at_least("--size", size, 2)?;
         at_least("--trials", settings.trials, 1)?;
@@ -206,6 +211,7 @@ impl Settings {
         at_least("--initial", settings.initial, 1)?;
         at_least("--bins", settings.bins, 1)?;
         check_demo_sizes(s, settings.queries, settings.initial, settings.max_pairs)?;
+        settings.excluded = experiment_mask(&a.criterion.exclude_states, s, settings.queries)?;
         check_eta(settings.eta)?;
         check_eta_flag("--expert-eta", settings.expert_eta)?;
         positive("--radius", settings.radius)?;
@@ -335,7 +341,7 @@ fn goal_trial(
     trial: u64,
     which: Which,
 ) -> Result<TrialCurve, active_irl_core::Error> {
-    let s = tables.s;
+    let (s, ex) = (tables.s, &settings.excluded);
     let sa = s * 4;
     let setup = setup(settings, trial, s);
     let q_true = tables.q(setup.goal);
@@ -372,7 +378,7 @@ fn goal_trial(
             break final_evd(&mdp, &r, greedy)?;
         }
         let queries = match which {
-            Which::Random => random_queries(s, settings.queries, &mut rng),
+            Which::Random => random_queries_among(s, settings.queries, ex, &mut rng),
             Which::Active => {
                 let near: Vec<usize> = (0..s)
                     .filter(|&c| {
@@ -392,7 +398,7 @@ fn goal_trial(
                     )?;
                 }
                 summary.mean_entropy(&mut entropy)?;
-                entropy_queries(&entropy, settings.queries, &mut rng)
+                entropy_queries_among(&entropy, settings.queries, ex, &mut rng)
             }
         };
         for x in queries {
@@ -486,6 +492,7 @@ fn general_trial(
     let buffers = memory.buffers(&start, demo.as_mut_view())?;
     let problem = TabularLikelihood::new_checked(mdp, model, settings.eta)?;
     let mut learner = ActiveLearner::new_checked(problem, prior, strategy, inference, buffers)?;
+    learner.exclude(&settings.excluded)?;
     let mut errors = Vec::new();
     while learner.demonstration().len() + settings.queries <= settings.max_pairs {
         let mut error = 0.0;

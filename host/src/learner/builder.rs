@@ -159,6 +159,12 @@ impl LearnerBuilder {
         self
     }
 
+    /// States never to ask (default: none; the uninformative states are never asked either).
+    pub fn exclude_states(mut self, states: &[usize]) -> Self {
+        self.settings.exclude_states = states.to_vec();
+        self
+    }
+
     /// The seed of every random choice (default 0).
     pub fn seed(mut self, seed: u64) -> Self {
         self.settings.seed = seed;

@@ -308,7 +308,13 @@ impl Learner {
         self.owned.borrow_learner().theta()
     }
 
-    /// The last `ask`'s questions.
+    /// How many states the criterion never asks, and why.
+    pub fn left_out(&self) -> crate::criteria::LeftOut {
+        crate::criteria::LeftOut::of(self.owned.borrow_learner().left_out())
+    }
+
+    /// The last `ask`'s questions (fewer than the queries per iteration when fewer states
+    /// are askable).
     pub fn queries(&self) -> &[u16] {
         self.owned.borrow_learner().queries()
     }

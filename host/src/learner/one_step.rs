@@ -31,7 +31,7 @@ pub fn estimate_and_query(
     pairs: &[Pair],
     settings: &PosteriorSettings,
     seed: u64,
-    request: QueryRequest,
+    request: QueryRequest<'_>,
 ) -> Result<(PosteriorResult, QueryResult), LearnerError> {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     Ok(estimation::estimate_and_query(

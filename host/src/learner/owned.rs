@@ -31,13 +31,19 @@ pub(super) struct OwnedLearner {
     storage: PriorStorage,
     memory: LearnerMemory,
     demo: DemoStore<DEMO_CAPACITY>,
-    scratch: CriterionScratch,
+    selection: Selection,
     #[borrows(file)]
     #[covariant]
     inputs: ModelInputs<'this>,
-    #[borrows(file, inputs, storage, mut memory, mut demo, mut scratch)]
+    #[borrows(file, inputs, storage, mut memory, mut demo, mut selection)]
     #[covariant]
     pub(super) learner: CoreLearner<'this>,
+}
+
+/// What the criterion borrows: its scratch, and the states it must not ask.
+pub(super) struct Selection {
+    scratch: CriterionScratch,
+    excluded: Vec<bool>,
 }
 
 /// What [`build`] owns and how it starts.
@@ -74,9 +80,13 @@ pub(super) fn build(parts: Parts<'_>) -> Result<OwnedLearner, LearnerError> {
         storage,
         memory,
         demo: store,
-        scratch,
+        selection: Selection {
+            scratch,
+            excluded: settings.excluded.clone(),
+        },
         inputs_builder: |file| ModelInputs::new(file, model).map_err(LearnerError::from),
-        learner_builder: |file, inputs, storage, memory, demo, scratch| {
+        learner_builder: |file, inputs, storage, memory, demo, selection| {
+            let Selection { scratch, excluded } = selection;
             let mdp = file.mdp().core("mdp")?;
             let model = inputs.model()?;
             let prior = storage.prior()?;
@@ -84,8 +94,22 @@ pub(super) fn build(parts: Parts<'_>) -> Result<OwnedLearner, LearnerError> {
             let buffers = memory.buffers(start, demo.as_mut_view()).core("buffers")?;
             let likelihood =
                 TabularLikelihood::new_checked(mdp, model, settings.eta).core("learner")?;
-            ActiveLearner::new_checked(likelihood, prior, strategy, settings.inference, buffers)
-                .core("learner")
+            let mut learner = ActiveLearner::new_checked(
+                likelihood,
+                prior,
+                strategy,
+                settings.inference,
+                buffers,
+            )
+            .core("learner")?;
+            learner.exclude(excluded).core("--exclude-states")?;
+            if (0..file.num_states()).all(|x| !learner.is_askable(x)) {
+                return Err(LearnerError::Host(crate::errors::CliError::input(
+                    "--exclude-states: every state is left out (excluded, or every action \
+                     alike), none is left to ask",
+                )));
+            }
+            Ok(learner)
         },
     }
     .try_build()

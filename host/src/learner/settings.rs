@@ -8,7 +8,7 @@ use active_irl_core::posterior::Inference;
 use active_irl_core::sampler::{WalkOptions, WalkStep};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use crate::criteria::{CriterionChoice, DEFAULT_ALPHA, check_alpha};
+use crate::criteria::{CriterionChoice, DEFAULT_ALPHA, check_alpha, exclusion_mask};
 use crate::errors::{CliError, Context};
 use crate::estimation::Method;
 use crate::flags::{check_eta, parse_bounds, positive};
@@ -60,6 +60,8 @@ pub struct LearnerSettings {
     pub queries: usize,
     /// Seed of every random choice of the learner.
     pub seed: u64,
+    /// States never asked (`--exclude-states`), besides the uninformative ones.
+    pub exclude_states: Vec<usize>,
 }
 
 impl Default for LearnerSettings {
@@ -81,6 +83,7 @@ impl Default for LearnerSettings {
             bins: 10,
             queries: 1,
             seed: 0,
+            exclude_states: Vec::new(),
         }
     }
 }
@@ -108,6 +111,8 @@ pub struct LoopSettings {
     pub queries: usize,
     /// The seed.
     pub seed: u64,
+    /// `excluded[x]`: state `x` is never asked (empty: none is excluded).
+    pub excluded: Vec<bool>,
 }
 
 impl LearnerSettings {
@@ -141,6 +146,7 @@ impl LearnerSettings {
             hi,
             queries: self.queries,
             seed: self.seed,
+            excluded: exclusion_mask(&self.exclude_states, num_states)?,
         })
     }
 

@@ -135,6 +135,7 @@ impl Args {
             bins: self.bins,
             queries: self.queries_per_iter,
             seed: self.seed,
+            exclude_states: self.criterion.exclude_states.clone(),
         })
     }
 }

@@ -249,6 +249,7 @@ fn report(
         outcome.demo_size,
         outcome.solves
     );
+    lines.push_str(&outcome.left_out.line());
     if let Some(e) = outcome.policy_error {
         lines.push_str(&format!("final policy error {e:.4}\n"));
     }

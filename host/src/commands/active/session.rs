@@ -6,6 +6,7 @@ use active_irl_core::Pair;
 use serde_json::{Value, json};
 
 use super::answers::{AnswerSource, Question, Reply};
+use crate::criteria::LeftOut;
 use crate::errors::CliError;
 use crate::learner::{IterationReport, Learner};
 use crate::metrics::TargetScore;
@@ -51,6 +52,8 @@ pub struct ActiveOutcome {
     pub evd: Option<f64>,
     /// The final demonstration (the initial pairs, then the answers).
     pub demonstration: Vec<Pair>,
+    /// How many states were never asked, and why.
+    pub left_out: LeftOut,
 }
 
 /// Runs `iterations` iterations of `learner`, as ask and tell: each iteration asks the
@@ -94,6 +97,7 @@ pub fn run_loop(
         policy_error,
         evd,
         demonstration: learner.demonstration().to_vec(),
+        left_out: learner.left_out(),
     })
 }
 
@@ -176,5 +180,6 @@ pub fn outcome_json(outcome: &ActiveOutcome) -> Value {
         "solves": outcome.solves,
         "policy_error": outcome.policy_error,
         "evd": outcome.evd,
+        "left_out": outcome.left_out,
     })
 }

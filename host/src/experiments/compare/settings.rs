@@ -42,6 +42,9 @@ pub(super) struct Settings {
     pub(super) spread: f32,
     pub(super) thresholds: Vec<f64>,
     pub(super) bootstrap: usize,
+    /// `--exclude-states` (written only when given).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub(super) exclude_states: Vec<usize>,
 }
 
 impl Settings {
@@ -72,6 +75,7 @@ impl Settings {
             spread: a.spread.unwrap_or(DEFAULT_SPREAD),
             thresholds: a.thresholds.clone(),
             bootstrap: a.bootstrap,
+            exclude_states: a.criterion.exclude_states.clone(),
         };
         st.check()?;
         Ok(st)
@@ -90,6 +94,7 @@ impl Settings {
             return Err(CliError::input("--size: at most 255"));
         }
         check_demo_sizes(s, st.queries_per_iter, st.initial, st.max_pairs)?;
+        crate::criteria::experiment_mask(&st.exclude_states, s, st.queries_per_iter)?;
         let mut seen = BTreeSet::new();
         if let Some(c) = st.criteria.iter().find(|c| !seen.insert(c.as_str())) {
             return Err(CliError::input(format!(

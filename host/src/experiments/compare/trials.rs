@@ -140,6 +140,7 @@ impl Learning<'_, '_> {
             memory = memory.keep_losses(st.samples);
         }
         let mut scratch = CriterionScratch::new(self.criterion, st.samples);
+        let excluded = crate::criteria::exclusion_mask(&st.exclude_states, s)?;
         let strategy = scratch.strategy(self.criterion, st.alpha)?;
         let buffers = memory.buffers(&start, demo.as_mut_view()).context(what)?;
         let model = Tabular::new(RewardKind::State, s, 4);
@@ -147,6 +148,7 @@ impl Learning<'_, '_> {
         let mut learner =
             ActiveLearner::new_checked(problem, self.prior, strategy, inference(st), buffers)
                 .context(what)?;
+        learner.exclude(&excluded).context(what)?;
         let mut policy = vec![0u8; s];
         while learner.demonstration().len() + st.queries_per_iter <= st.max_pairs {
             learner

@@ -12,5 +12,6 @@ mod priors;
 #[cfg(unix)]
 mod pty_session;
 mod reliability;
+mod uninformative;
 mod value_difference;
 mod vectors;

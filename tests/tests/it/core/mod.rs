@@ -9,6 +9,7 @@ mod learning_quality;
 mod map;
 mod no_panic;
 mod posterior;
+mod query;
 mod random_mdps;
 mod vectors;
 mod vectors_copy;
