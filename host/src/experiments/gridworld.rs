@@ -34,10 +34,11 @@ use serde_json::{Value, json};
 
 use super::common::{
     DefaultTrials, GridFlags, GridMdp, TrialFlags, at_least, check_demo_sizes, check_gamma,
-    create_out, entropy_queries, files_in, mean_and_stderr, plot_error, progress, random_queries,
-    seconds, trial_seed, unit_box_grid_prior, write_file, write_summary, write_svg,
+    create_out, entropy_queries_among, files_in, mean_and_stderr, plot_error, progress,
+    random_queries, random_queries_among, seconds, trial_seed, unit_box_grid_prior, write_file,
+    write_summary, write_svg,
 };
-use crate::criteria::{CriterionArgs, CriterionChoice, check_alpha};
+use crate::criteria::{CriterionArgs, CriterionChoice, check_alpha, experiment_mask};
 use crate::errors::{CliError, Context};
 use crate::flags::{check_eta, check_eta_flag, positive};
 use crate::io::MdpFile;
@@ -149,6 +150,7 @@ struct Settings {
     radius: f32,
     threshold: f64,
     out: PathBuf,
+    excluded: Vec<bool>,
 }
 
 impl Settings {
@@ -167,7 +169,7 @@ impl Settings {
                 "--strategy: the goal reward's loop is the paper's entropy; --strategy is for --reward general",
             ));
         }
-        let settings = Settings {
+        let mut settings = Settings {
             reward: a.reward,
             prior,
             strategy: a.strategy,
@@ -194,6 +196,7 @@ impl Settings {
                     "results/gridworld-general"
                 })
             }),
+            excluded: Vec::new(),
         };
         at_least("--size", size, 2)?;
         at_least("--trials", settings.trials, 1)?;
@@ -202,6 +205,7 @@ impl Settings {
         at_least("--initial", settings.initial, 1)?;
         at_least("--bins", settings.bins, 1)?;
         check_demo_sizes(s, settings.queries, settings.initial, settings.max_pairs)?;
+        settings.excluded = experiment_mask(&a.criterion.exclude_states, s, settings.queries)?;
         check_eta(settings.eta)?;
         check_eta_flag("--expert-eta", settings.expert_eta)?;
         positive("--radius", settings.radius)?;
@@ -331,7 +335,7 @@ fn goal_trial(
     trial: u64,
     which: Which,
 ) -> Result<TrialCurve, active_irl_core::Error> {
-    let s = tables.s;
+    let (s, ex) = (tables.s, &settings.excluded);
     let sa = s * 4;
     let setup = setup(settings, trial, s);
     let q_true = tables.q(setup.goal);
@@ -368,7 +372,7 @@ fn goal_trial(
             break final_evd(&mdp, &r, greedy)?;
         }
         let queries = match which {
-            Which::Random => random_queries(s, settings.queries, &mut rng),
+            Which::Random => random_queries_among(s, settings.queries, ex, &mut rng),
             Which::Active => {
                 let near: Vec<usize> = (0..s)
                     .filter(|&c| {
@@ -388,7 +392,7 @@ fn goal_trial(
                     )?;
                 }
                 summary.mean_entropy(&mut entropy)?;
-                entropy_queries(&entropy, settings.queries, &mut rng)
+                entropy_queries_among(&entropy, settings.queries, ex, &mut rng)
             }
         };
         for x in queries {
@@ -445,6 +449,9 @@ fn learner_settings(settings: &Settings, criterion: CriterionChoice, seed: u64) 
         bins: settings.bins,
         queries: settings.queries,
         seed,
+        exclude_states: (0..settings.excluded.len())
+            .filter(|&x| settings.excluded[x])
+            .collect(),
         ..LearnerSettings::default()
     }
 }

@@ -126,6 +126,7 @@ impl Learning<'_> {
             bins: st.bins,
             queries: st.queries_per_iter,
             seed,
+            exclude_states: st.exclude_states.clone(),
             ..LearnerSettings::default()
         }
     }
