@@ -517,7 +517,8 @@ fn main() -> ! {
     };
     let mut learner = set_up_learner(l, mdp, prior, &m.target_policy, &mut rng.inner);
     let mut expert = pin_expert(&teacher);
-    let run = run_loop(&mut learner, &mut expert, &mut rng, m);
+    let mut run = run_loop(&mut learner, &mut expert, &mut rng, m);
+    final_estimate(&mut learner, &mut rng, m, &mut run);
     report(&learner, &run, &teacher);
 
     report_stack();
@@ -716,6 +717,8 @@ struct LoopRun {
     /// map, sampler, entropy, expert, solve_cold, total.
     totals: [u64; 6],
     instructions: u64,
+    /// The solves of the final estimate (after the loop).
+    final_solves: u64,
 }
 
 /// The instructions of one iteration's phases.
@@ -741,6 +744,7 @@ fn run_loop(
         policy_error: 0.0,
         totals: [0; 6],
         instructions: 0,
+        final_solves: 0,
     };
     let loop_start = ticks();
     for i in 0..ITERATIONS {
@@ -789,6 +793,21 @@ fn run_loop(
     }
     run.instructions = instructions(loop_start, ticks());
     run
+}
+
+/// One more posterior step over the whole demonstration, every answer told (the last
+/// iteration's policy is that of its `ask`, made before its answers), as the host's `active`
+/// ends: the final policy, its error and the solves it took.
+fn final_estimate(
+    learner: &mut Learner,
+    rng: &mut NotingRng<Xoshiro256PlusPlus>,
+    m: &Scratch,
+    run: &mut LoopRun,
+) {
+    let last = learner.estimate(rng).or_fail("final estimate");
+    run.final_solves = u64::from(last.cost.solves);
+    run.policy_error =
+        solve::policy_error(&m.target_q, A, learner.learned_policy()).or_fail("error");
 }
 
 /// The entropy phase again on the learner's summary (mean `Hbar`, mean policy, top states),
@@ -877,7 +896,7 @@ fn report(learner: &Learner, run: &LoopRun, teacher: &Teacher) {
         run.policy_error,
         run.policy_error.to_bits(),
         learner.demonstration().len(),
-        learner.total_solves(),
+        learner.total_solves() + run.final_solves,
         teacher.answered.get(),
     );
     defmt::info!("POLICY policy={=[u8]}", learner.learned_policy());
