@@ -148,7 +148,7 @@ pub struct ActiveLearner<'b, L, P, C, W> {
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct LeftOut {
     /// States where no answer can inform the posterior
-    /// ([`Likelihood::uninformative_state`](crate::likelihood::Likelihood::uninformative_state)).
+    /// ([`Likelihood::uninformative_state`]).
     pub uninformative: usize,
     /// States the caller excluded ([`ActiveLearner::exclude`]) that are not uninformative.
     pub excluded: usize,
