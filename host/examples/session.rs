@@ -3,7 +3,8 @@
 //! greedy policy of the file's own reward) answer each question. Prints the queries and the
 //! final policy error. Run with `cargo run --release -p active-irl --example session`.
 
-use active_irl::commands::generate::{self, GenKind, GenReward};
+use active_irl::commands::generate::{self, GenKind};
+use active_irl::generators::GenReward;
 use active_irl::learner::{Algorithm, Learner};
 use active_irl::metrics::TargetScore;
 use active_irl_core::solve::greedy_policy;

@@ -143,6 +143,7 @@ impl PosteriorArgs {
             bins: count_flag("--bins", self.bins, 1, MAX_BINS as i64)? as usize,
             max_iterations: count_flag("--max-iterations", self.max_iterations, 1, max)? as u32,
             tolerance: self.tolerance,
+            keep_samples: false,
         })
     }
 }
@@ -179,6 +180,9 @@ pub struct PosteriorSettings {
     pub max_iterations: u32,
     /// Value-iteration tolerance.
     pub tolerance: f32,
+    /// Whether the result keeps each sample's parameters and weight
+    /// ([`PosteriorResult::sample_thetas`], [`PosteriorResult::sample_weights`]).
+    pub keep_samples: bool,
 }
 
 impl PosteriorSettings {
@@ -199,6 +203,7 @@ impl PosteriorSettings {
             bins: 10,
             max_iterations: 200,
             tolerance: 1e-5,
+            keep_samples: false,
         }
     }
 
@@ -283,6 +288,12 @@ pub struct PosteriorResult {
     pub solves: u32,
     /// Accepted proposals over steps, burn-in included (MCMC only).
     pub acceptance: Option<f32>,
+    /// Each sample's parameters, row-major `N x P` (empty unless
+    /// [`PosteriorSettings::keep_samples`]).
+    pub sample_thetas: Vec<f32>,
+    /// Each sample's normalised weight, `N` (equal for MCMC; empty unless
+    /// [`PosteriorSettings::keep_samples`]).
+    pub sample_weights: Vec<f32>,
 }
 
 impl PosteriorResult {
@@ -386,6 +397,7 @@ fn estimate(
     let n = settings.samples;
     let local = settings.method == Method::Local;
     let mut kept = KeptSamples::new(var, local, (s, n, p));
+    kept.keep_samples(settings.keep_samples, local, (n, p));
     let mut memory = StepMemory::new(s, a, p, settings.bins, reward_len);
     let mut buffers = memory
         .buffers_with(&start, &mut kept.map_policy, &mut kept.thetas)
@@ -421,7 +433,7 @@ fn estimate(
             asked.choose(r, rng)
         })
         .transpose()?;
-    let result = means.into_result(
+    let mut result = means.into_result(
         settings,
         (s, a),
         reward_kind,
@@ -429,6 +441,10 @@ fn estimate(
         last_theta,
         &estimate,
     );
+    if settings.keep_samples {
+        result.sample_thetas = buffers.thetas.to_vec();
+        result.sample_weights = normalised_weights(&buffers.log_weights[..], n);
+    }
     Ok((result, chosen))
 }
 
@@ -489,6 +505,34 @@ impl KeptSamples {
             thetas: vec![0.0f32; if var && !local { n * p } else { 0 }],
         }
     }
+
+    /// With `keep`, each sample's parameters and (the local sampler's) log weight too.
+    fn keep_samples(&mut self, keep: bool, local: bool, (n, p): (usize, usize)) {
+        if keep {
+            self.thetas.resize(n * p, 0.0);
+            if local {
+                self.log_weights.resize(n, 0.0);
+            }
+        }
+    }
+}
+
+/// The weights of `n` samples from their unnormalised log weights (equal weights when
+/// there are none: PolicyWalk's samples).
+fn normalised_weights(log_weights: &[f32], n: usize) -> Vec<f32> {
+    if log_weights.len() != n || n == 0 {
+        return vec![1.0 / n.max(1) as f32; n];
+    }
+    let top = log_weights
+        .iter()
+        .copied()
+        .fold(f32::NEG_INFINITY, f32::max);
+    let raw: Vec<f64> = log_weights
+        .iter()
+        .map(|&w| f64::from(w - top).exp())
+        .collect();
+    let total: f64 = raw.iter().sum();
+    raw.iter().map(|&w| (w / total) as f32).collect()
 }
 
 /// Checks a warm start: `P` finite values.
@@ -600,6 +644,8 @@ impl SummaryMeans {
             samples: settings.samples,
             solves: estimate.cost.solves,
             acceptance: estimate.walk.map(|w| w.acceptance()),
+            sample_thetas: Vec::new(),
+            sample_weights: Vec::new(),
         }
     }
 }
@@ -650,7 +696,13 @@ impl<M: RewardModel> Asked<'_, '_, M> {
             mean_policy: &self.means.mean_policy,
             learned_policy: &learned,
             demonstration: self.pairs,
-            log_weights: &b.log_weights[..],
+            // The weights the value at risk kept (the criteria read equal weights otherwise,
+            // whether or not the caller keeps the samples).
+            log_weights: if r.criterion.needs_losses() {
+                &b.log_weights[..]
+            } else {
+                &[]
+            },
             value_losses: if self.local {
                 &b.value_losses[..]
             } else {

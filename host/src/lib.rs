@@ -12,8 +12,8 @@
 //!    and `posterior` run), over the leaf modules;
 //! 5. the shared leaf modules: [`errors`], [`flags`], [`starting_points`], [`model`],
 //!    [`memory`], [`evaluation`], [`estimation`], [`rendering`], [`solving`], [`priors`],
-//!    [`criteria`], [`sampling`], [`rewards`], [`metrics`], [`output`] (every write) and
-//!    [`io`] (the file formats); they import each other (without a cycle) and the core, never a command, an experiment or
+//!    [`criteria`], [`sampling`], [`rewards`], [`metrics`], [`generators`],
+//!    [`map_estimate`], [`output`] (every write) and [`io`] (the file formats); they import each other (without a cycle) and the core, never a command, an experiment or
 //!    the command line;
 //! 6. the core, `active-irl-core`.
 //!
@@ -26,8 +26,10 @@ pub mod estimation;
 pub mod evaluation;
 pub mod experiments;
 pub mod flags;
+pub mod generators;
 pub mod io;
 pub mod learner;
+pub mod map_estimate;
 pub mod memory;
 pub mod metrics;
 pub mod model;

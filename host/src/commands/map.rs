@@ -3,20 +3,14 @@
 
 use std::path::PathBuf;
 
-use active_irl_core::{Demonstration, LogPosterior, Pair, RewardModel, SolveOptions};
-use rand_core::SeedableRng;
-use rand_xoshiro::Xoshiro256PlusPlus;
 use serde_json::json;
 
-use crate::errors::{CliError, Context};
-use crate::estimation::ascend;
-use crate::flags::{check_eta, check_tolerance, parse_bounds};
-use crate::io::{self, MdpFile};
-use crate::model::{FileModel, ModelChoice, ModelInputs};
-use crate::priors::{PriorArgs, PriorStorage};
+use crate::errors::CliError;
+use crate::io;
+use crate::map_estimate::{MapSettings, map_estimate};
+use crate::model::ModelChoice;
+use crate::priors::PriorArgs;
 use crate::rendering::{grid_picture, json_line, rows, value_policy_table};
-use crate::solving::host_problem;
-use crate::starting_points::jittered_start;
 
 /// Flags of `map`.
 #[derive(clap::Args, Debug)]
@@ -64,12 +58,17 @@ pub struct Args {
 pub fn run(args: &Args) -> Result<String, CliError> {
     let file = io::read_mdp(&args.mdp)?;
     let pairs = io::read_demo(&args.demo, &file)?;
-    check_eta(args.eta)?;
-    let options = check_tolerance(args.tolerance)?;
-    let mdp = file.mdp().context("mdp")?;
-    let (s, a) = (mdp.num_states(), mdp.num_actions());
-    let inputs = ModelInputs::new(&file, args.model)?;
-    let result = run_map(&file, inputs.model()?, &pairs, args, options)?;
+    let (s, a) = (file.num_states(), file.num_actions());
+    let settings = MapSettings {
+        eta: args.eta,
+        bounds: args.bounds.clone(),
+        model: args.model,
+        prior: args.prior.spec()?,
+        seed: args.seed,
+        max_iterations: args.max_iterations,
+        tolerance: args.tolerance,
+    };
+    let result = map_estimate(&file, &pairs, &settings)?;
     let reward_json = if result.reward.len() == s {
         json!(result.reward)
     } else {
@@ -79,14 +78,14 @@ pub fn run(args: &Args) -> Result<String, CliError> {
         return Ok(json_line(&json!({
             "reward": reward_json,
             "theta": result.theta,
-            "loglik": result.loglik,
+            "loglik": result.log_likelihood,
             "iterations": result.iterations,
             "status": result.status,
         })));
     }
     let mut out = format!(
         "MAP after {} steps ({}), log-likelihood {:.6}, {} MDP solves\n",
-        result.iterations, result.status, result.loglik, result.solves
+        result.iterations, result.status, result.log_likelihood, result.solves
     );
     if result.theta.len() <= 8 {
         out.push_str(&format!("theta {:?}\n", result.theta));
@@ -111,44 +110,4 @@ pub fn run(args: &Args) -> Result<String, CliError> {
         &result.policy,
     ));
     Ok(out)
-}
-
-/// The MAP and what its ascent reported.
-struct MapResult {
-    reward: Vec<f32>,
-    theta: Vec<f32>,
-    policy: Vec<u8>,
-    loglik: f32,
-    iterations: u32,
-    solves: u32,
-    status: &'static str,
-}
-
-fn run_map(
-    file: &MdpFile,
-    model: FileModel<'_>,
-    pairs: &[Pair],
-    args: &Args,
-    options: SolveOptions,
-) -> Result<MapResult, CliError> {
-    let mdp = file.mdp().context("mdp")?;
-    let demo = Demonstration::new_checked(&mdp, pairs).context("demo")?;
-    let p = model.num_params();
-    let (lo, hi) = parse_bounds(&args.bounds, p)?;
-    let storage = PriorStorage::for_file(&args.prior.spec()?, &lo, &hi, file, &mdp)?;
-    let prior = storage.prior()?;
-    let problem = host_problem(mdp, model, args.eta, options)?;
-    let posterior = LogPosterior::new_checked(&problem, &prior, demo).context("demo")?;
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(args.seed);
-    let mut theta = jittered_start(&prior, p, &mut rng);
-    let ascent = ascend(posterior, args.max_iterations, &mut theta)?;
-    Ok(MapResult {
-        reward: ascent.reward,
-        theta,
-        policy: ascent.policy,
-        loglik: ascent.log_likelihood,
-        iterations: ascent.iterations,
-        solves: ascent.solves,
-        status: ascent.status.as_str(),
-    })
 }

@@ -1,11 +1,13 @@
 //! The reader of an MDP file's `transitions`: the CSR arrays of [`MdpFile`](super::MdpFile),
 //! with the repeated next states of one list merged and each list renormalised.
 
+use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES};
+
 use super::json::{JsonValue, array, describe};
 use super::{ErrorContext, InputError, PROBABILITY_SUM_TOLERANCE, fmt_f64};
 
 /// The CSR arrays `(run_end, next, prob)` of the transitions.
-pub(super) type CsrArrays = (Vec<u32>, Vec<u16>, Vec<f32>);
+pub type CsrArrays = (Vec<u32>, Vec<u16>, Vec<f32>);
 
 /// Reads `transitions`: one entry per state, each a list of `num_actions` lists of
 /// `[next, p]` pairs.
@@ -86,6 +88,8 @@ struct CsrBuilder {
     merged: Vec<f64>,
     /// The current row plus one.
     row_tag: u32,
+    /// The sum of the current row's probabilities as given.
+    sum: f64,
 }
 
 impl CsrBuilder {
@@ -100,6 +104,7 @@ impl CsrBuilder {
             slot: vec![0u32; num_states],
             merged: Vec::new(),
             row_tag: 0,
+            sum: 0.0,
         }
     }
 
@@ -128,19 +133,40 @@ impl CsrBuilder {
                 "empty list; each action needs at least one [next, p] pair",
             ));
         }
-        // Rows number at most 65535 * 255 < u32::MAX, so the tag never wraps.
-        self.row_tag += 1;
-        self.merged.clear();
-        let mut sum = 0.0f64;
+        self.start_row();
         for (k, pair) in pairs.iter().enumerate() {
             let field = || format!("transitions[{x}][{a}][{k}]");
             let (y, p) = parse_pair(context, field, pair, self.num_states)?;
-            sum += p;
-            self.merge(y, p);
+            self.add(y, p);
         }
+        self.end_row(context, || format!("transitions[{x}][{a}]"))
+    }
+
+    /// Starts a row: no next state yet.
+    fn start_row(&mut self) {
+        // Rows number at most 65535 * 255 < u32::MAX, so the tag never wraps.
+        self.row_tag += 1;
+        self.merged.clear();
+        self.sum = 0.0;
+    }
+
+    /// Adds the pair `(y, p)`, checked, to the current row.
+    fn add(&mut self, y: usize, p: f64) {
+        self.sum += p;
+        self.merge(y, p);
+    }
+
+    /// Ends the current row (`field` names it): its probabilities must sum to one; they are
+    /// renormalised in `f64` and cast to `f32`.
+    fn end_row(
+        &mut self,
+        context: ErrorContext<'_>,
+        field: impl Fn() -> String,
+    ) -> Result<(), InputError> {
+        let sum = self.sum;
         if (sum - 1.0).abs() > PROBABILITY_SUM_TOLERANCE {
             return Err(context.err(
-                format!("transitions[{x}][{a}]"),
+                field(),
                 format!(
                     "probabilities sum to {}, expected 1 (within {PROBABILITY_SUM_TOLERANCE:e})",
                     fmt_f64(sum)
@@ -149,12 +175,8 @@ impl CsrBuilder {
         }
         self.prob
             .extend(self.merged.iter().map(|&p| (p / sum) as f32));
-        let end = u32::try_from(self.next.len()).map_err(|_| {
-            context.err(
-                format!("transitions[{x}][{a}]"),
-                "too many [next, p] pairs in the file (more than 2^32 - 1)",
-            )
-        })?;
+        let end = u32::try_from(self.next.len())
+            .map_err(|_| context.err(field(), "too many [next, p] pairs (more than 2^32 - 1)"))?;
         self.run_end.push(end);
         Ok(())
     }
@@ -220,4 +242,76 @@ fn parse_pair(
         ));
     }
     Ok((y, p))
+}
+
+/// Transitions given row by row, each row as `(next, p)` pairs in `f64` (the arrays of a
+/// program rather than a file's JSON), checked and merged as the reader checks and merges a
+/// file's lists: each next state below `num_states`, each probability in `[0, 1]`, each row
+/// summing to one within [`PROBABILITY_SUM_TOLERANCE`], repeated next states merged and the
+/// row renormalised in `f64`. The rows come in the file's order, `x * A + a`; errors name
+/// `file` and the row's field as the caller names it.
+pub struct TransitionRows {
+    csr: CsrBuilder,
+    file: String,
+}
+
+impl TransitionRows {
+    /// No rows yet, for `num_states` states and `num_actions` actions (each checked against
+    /// the format's limits).
+    pub fn new(file: &str, num_states: usize, num_actions: usize) -> Result<Self, InputError> {
+        let context = ErrorContext { file };
+        if !(1..=MAX_STATES).contains(&num_states) {
+            return Err(context.err(
+                "num_states",
+                format!("{num_states} is outside 1 to {MAX_STATES}"),
+            ));
+        }
+        if !(1..=MAX_ACTIONS).contains(&num_actions) {
+            return Err(context.err(
+                "actions",
+                format!("{num_actions} actions, expected 1 to {MAX_ACTIONS}"),
+            ));
+        }
+        Ok(TransitionRows {
+            csr: CsrBuilder::new(num_states),
+            file: file.to_string(),
+        })
+    }
+
+    /// Appends the next row, its pairs `(next, p)`; `field` names it in errors.
+    pub fn push_row(&mut self, field: &str, pairs: &[(i64, f64)]) -> Result<(), InputError> {
+        let context = ErrorContext { file: &self.file };
+        let num_states = self.csr.num_states;
+        if pairs.is_empty() {
+            return Err(context.err(
+                field,
+                "no next state; each row needs probabilities summing to 1",
+            ));
+        }
+        self.csr.start_row();
+        for &(y, p) in pairs {
+            let y = usize::try_from(y)
+                .ok()
+                .filter(|&y| y < num_states)
+                .ok_or_else(|| {
+                    context.err(field, format!("next state {y} is not in 0..{num_states}"))
+                })?;
+            if !p.is_finite() || !(0.0..=1.0).contains(&p) {
+                return Err(context.err(
+                    field,
+                    format!(
+                        "probability {} (to state {y}) is outside [0, 1]",
+                        fmt_f64(p)
+                    ),
+                ));
+            }
+            self.csr.add(y, p);
+        }
+        self.csr.end_row(context, || field.to_string())
+    }
+
+    /// The CSR arrays `(run_end, next, prob)` of the rows pushed.
+    pub fn finish(self) -> CsrArrays {
+        (self.csr.run_end, self.csr.next, self.csr.prob)
+    }
 }

@@ -16,7 +16,8 @@
 //! - `mdp_parts`: [`MdpParts`] and the one check that turns them into an [`MdpFile`];
 //! - `padded`: the core's padded layout of a file's transitions;
 //! - `mdp_reader`, `mdp_writer`: the MDP file's JSON, read and written, `mdp_transitions`:
-//!   the reader of its transitions;
+//!   the reader of its transitions, and [`TransitionRows`], the same checks on rows that a
+//!   program gives;
 //! - `demo`, `csv_lines`: the demonstration file (JSON or CSV) and the CSV lines it shares
 //!   with the answer journal;
 //! - `state_names`: what a state is called, the lookup of a state by index or name, and the
@@ -48,6 +49,7 @@ pub use limits::{
 pub use mdp_file::{Features, Grid, MdpFile, RewardData};
 pub use mdp_parts::MdpParts;
 pub use mdp_reader::{parse_mdp, read_mdp};
+pub use mdp_transitions::{CsrArrays, TransitionRows};
 pub use state_names::StateLookup;
 
 use error::{ErrorContext, fmt_f64, list_names, quote};

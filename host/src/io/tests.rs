@@ -394,3 +394,55 @@ fn a_csv_state_may_be_a_name_with_commas() {
     let e = parse_demo("d.csv", b"state,action\n0,1,S\n", &small()).unwrap_err();
     assert!(e.to_string().contains("expected `state,action`"), "{e}");
 }
+
+#[test]
+fn transition_rows_merge_renormalise_and_check_like_the_reader() {
+    let mut rows = TransitionRows::new("P", 3, 1).expect("dims");
+    rows.push_row("P[0][0]", &[(1, 0.25), (2, 0.5), (1, 0.25)])
+        .expect("row 0");
+    rows.push_row("P[0][1]", &[(1, 0.5), (1, 0.5 + 5e-7)])
+        .expect("row 1");
+    rows.push_row("P[0][2]", &[(2, 1.0)]).expect("row 2");
+    let (run_end, next, prob) = rows.finish();
+    assert_eq!(run_end, vec![2, 3, 4]);
+    assert_eq!(next, vec![1, 2, 1, 2]);
+    assert_eq!(prob, vec![0.5, 0.5, 1.0, 1.0]);
+    // The same rows as a file's transitions give the same arrays.
+    let text = r#"{"format": "active-irl/mdp-v1", "gamma": 0.9, "actions": ["a"], "num_states": 3,
+        "transitions": [[[[1, 0.25], [2, 0.5], [1, 0.25]]], [[[1, 0.5], [1, 0.5000005]]], [[[2, 1]]]]}"#;
+    let file = parse_mdp("f", text.as_bytes()).expect("file");
+    assert_eq!(file.csr(), (&run_end[..], &next[..], &prob[..]));
+
+    let err = |pairs: &[(i64, f64)]| {
+        let mut rows = TransitionRows::new("P", 3, 1).expect("dims");
+        rows.push_row("P[0][0]", pairs)
+            .expect_err("a bad row")
+            .to_string()
+    };
+    assert_eq!(
+        err(&[(0, 0.5)]),
+        "P: P[0][0]: probabilities sum to 0.5, expected 1 (within 1e-6)"
+    );
+    assert_eq!(err(&[(3, 1.0)]), "P: P[0][0]: next state 3 is not in 0..3");
+    assert_eq!(
+        err(&[(-1, 1.0)]),
+        "P: P[0][0]: next state -1 is not in 0..3"
+    );
+    assert_eq!(
+        err(&[(0, 1.5), (1, -0.5)]),
+        "P: P[0][0]: probability 1.5 (to state 0) is outside [0, 1]"
+    );
+    assert_eq!(
+        err(&[(0, f64::NAN)]),
+        "P: P[0][0]: probability NaN (to state 0) is outside [0, 1]"
+    );
+    assert!(err(&[]).contains("no next state"));
+    let too_many = TransitionRows::new("P", 70_000, 1)
+        .err()
+        .expect("too many states");
+    assert_eq!(
+        too_many.to_string(),
+        "P: num_states: 70000 is outside 1 to 65535"
+    );
+    assert!(TransitionRows::new("P", 3, 0).is_err());
+}
