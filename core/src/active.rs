@@ -287,6 +287,18 @@ where
     /// The posterior step on the demonstration so far, then `Hbar`, the mean policy and the
     /// learner's policy (no queries are chosen).
     pub fn estimate<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<Estimate, Error> {
+        self.posterior_step(rng, false)
+    }
+
+    /// [`ActiveLearner::estimate`]; with `for_criterion`, when the criterion reads value
+    /// differences, the samples' one-step losses are turned into them (with the scores'
+    /// buffer as scratch, written after by `ask`) against the policy they were recorded
+    /// with, before Algorithm 1's learner policy is updated to the new mean's greedy one.
+    fn posterior_step<R: Rng + ?Sized>(
+        &mut self,
+        rng: &mut R,
+        for_criterion: bool,
+    ) -> Result<Estimate, Error> {
         let (s, a) = (self.likelihood.num_states(), self.likelihood.num_actions());
         let b = &mut self.buffers;
         let demo = Demonstration::with_dims(s, a, b.demonstration.as_slice())?;
@@ -304,6 +316,12 @@ where
             rng,
             &mut (),
         )?;
+        let turn = for_criterion && self.criterion.reads_value_differences();
+        if turn && !b.posterior.value_losses.is_empty() {
+            let pb = &mut b.posterior;
+            self.likelihood
+                .value_differences(pb.map_policy, pb.value_losses, b.scores)?;
+        }
         let summary = &b.posterior.summary;
         summary.mean_entropy(b.entropy)?;
         summary.mean_policy(b.mean_policy)?;
@@ -324,7 +342,7 @@ where
                 capacity: demo.capacity(),
             });
         }
-        let estimate = self.estimate(rng)?;
+        let estimate = self.posterior_step(rng, true)?;
         let b = &mut self.buffers;
         let view = PosteriorView {
             summary: &b.posterior.summary,

@@ -39,7 +39,8 @@
 //!    [`summary::PosteriorSummary`] streams the samples into histograms of `pi(x, a)` and
 //!    gives `Hbar(x)`, the mean policy (eq. 3) and its variance; a [`query::Criterion`]
 //!    ([`query::Entropy`], the paper's; [`query::Random`], the baseline;
-//!    [`query::InformationGain`], [`query::ValueAtRisk`], [`query::Variance`],
+//!    [`query::InformationGain`] (BALD, the Reward-EIG), [`query::ValueAtRisk`] (ActiveVaR),
+//!    [`query::ActionGap`], [`query::Variance`],
 //!    [`query::Fresh`]) picks the queries.
 //! 8. **The loop** ([`active`]): [`active::ActiveLearner::ask`] runs the posterior step and
 //!    returns the query states, [`active::ActiveLearner::tell`] records an answer, and

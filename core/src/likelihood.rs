@@ -200,6 +200,24 @@ pub trait Likelihood<W: ?Sized> {
     fn num_uninformative_states(&self) -> usize {
         0
     }
+    /// Turns each sample's one-step value losses of `policy` into its expected value
+    /// difference from every state, in place: row `i` of `losses` (`N x S`) holds
+    /// `l_i(x) = V*_i(x) - Q*_i(x, policy(x))` and becomes
+    /// `EVD_i(x) = V*_i(x) - V^policy_i(x)`, the value lost by following `policy` from `x`
+    /// onwards under the `i`-th sample's reward. By the performance-difference identity
+    /// `V* - V^pi = (I - gamma P_pi)^{-1} l`, so each row is the value of `policy` under the
+    /// reward `l_i` (a policy evaluation; `scratch` holds `S` values). Returns whether the
+    /// losses were turned: the default, for a model whose transitions the core cannot
+    /// evaluate, leaves them one-step and returns `false`.
+    fn value_differences(
+        &self,
+        policy: &[u8],
+        losses: &mut [f32],
+        scratch: &mut [f32],
+    ) -> Result<bool, Error> {
+        let _ = (policy, losses, scratch);
+        Ok(false)
+    }
 }
 
 /// The gradient `dLogLik/dtheta` of a [`Likelihood`] (paper eqs. 6-8 for the tabular MDP).
@@ -265,6 +283,14 @@ impl<W: ?Sized, L: Likelihood<W> + ?Sized> Likelihood<W> for &L {
     }
     fn num_uninformative_states(&self) -> usize {
         (**self).num_uninformative_states()
+    }
+    fn value_differences(
+        &self,
+        policy: &[u8],
+        losses: &mut [f32],
+        scratch: &mut [f32],
+    ) -> Result<bool, Error> {
+        (**self).value_differences(policy, losses, scratch)
     }
 }
 

@@ -69,6 +69,15 @@ pub trait Criterion {
         true
     }
 
+    /// Whether the criterion reads the view's `value_losses` as each sample's expected value
+    /// differences of the learner's policy ([`Likelihood::value_differences`]) rather than
+    /// its one-step losses; the loop turns the losses before it scores. The default: no.
+    ///
+    /// [`Likelihood::value_differences`]: crate::likelihood::Likelihood::value_differences
+    fn reads_value_differences(&self) -> bool {
+        false
+    }
+
     /// Writes a score per state into `out` (length `S`): the larger, the more worth asking.
     fn scores(&mut self, view: &PosteriorView<'_>, out: &mut [f32]) -> Result<(), Error>;
 
@@ -104,6 +113,9 @@ pub trait Criterion {
 impl<C: Criterion + ?Sized> Criterion for &mut C {
     fn uses_posterior(&self) -> bool {
         (**self).uses_posterior()
+    }
+    fn reads_value_differences(&self) -> bool {
+        (**self).reads_value_differences()
     }
     fn scores(&mut self, view: &PosteriorView<'_>, out: &mut [f32]) -> Result<(), Error> {
         (**self).scores(view, out)
@@ -170,9 +182,11 @@ impl Criterion for Random {
     }
 }
 
-/// Information gain (BALD): the mutual information between the answer at `x` and the reward,
-/// `I(x) = H(mean_theta pi_theta(x, .)) - mean_theta H(pi_theta(x, .))`: large where the
-/// samples disagree with each other, not where each is unsure.
+/// Information gain (BALD, also called the Reward-EIG: the expected information gain about
+/// the reward from one answer): the mutual information between the answer at `x` and the
+/// reward, `I(x) = H(mean_theta pi_theta(x, .)) - mean_theta H(pi_theta(x, .))` (the means
+/// weighted by the samples' weights): large where the samples disagree with each other, not
+/// where each is unsure.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct InformationGain;
 
@@ -229,11 +243,15 @@ impl Criterion for Fresh {
     }
 }
 
-/// Value at risk (ActiveVaR's action-query form, Brown, Cui and Niekum 2018): for each state,
-/// the `alpha`-quantile over the weighted posterior samples of the value lost by following
-/// the learner's current action there, `V_theta(x) - Q_theta(x, pi_L(x))`; the states of
-/// largest risk are asked. Needs the samples' value losses in the view (the posterior
-/// buffers' `value_losses`) and `N` pairs of scratch.
+/// Value at risk (ActiveVaR, Brown, Cui and Niekum 2018): for each state `x`, the weighted
+/// `alpha`-quantile over the posterior samples of the expected value difference of the
+/// learner's policy from `x`,
+/// `EVD_theta(x) = V*_theta(x) - V^{pi_L}_theta(x)` (the learner's whole policy evaluated
+/// under each sample's reward, so the mistakes it makes after leaving `x` count); the states
+/// of largest risk are asked. The quantile is the smallest `EVD` whose cumulative weight, the
+/// samples in increasing order, reaches `alpha` of the total weight. Needs each sample's
+/// losses in the view (the posterior buffers' `value_losses`, turned into value differences
+/// by the loop: [`Criterion::reads_value_differences`]) and `N` pairs of scratch.
 #[derive(Debug)]
 pub struct ValueAtRisk<'a> {
     alpha: f32,
@@ -255,6 +273,10 @@ impl<'a> ValueAtRisk<'a> {
 }
 
 impl Criterion for ValueAtRisk<'_> {
+    fn reads_value_differences(&self) -> bool {
+        true
+    }
+
     fn scores(&mut self, view: &PosteriorView<'_>, out: &mut [f32]) -> Result<(), Error> {
         let s = out.len();
         let n = view.value_losses.len() / s.max(1);
@@ -288,6 +310,20 @@ impl Criterion for ValueAtRisk<'_> {
             *o = weighted_quantile(scratch, self.alpha * total);
         }
         Ok(())
+    }
+}
+
+/// The action gap: the weighted `alpha`-quantile over the posterior samples of the value lost
+/// at `x` by the learner's action there alone, `V*_theta(x) - Q*_theta(x, pi_L(x))` (the
+/// one-step form of [`ValueAtRisk`], which counts only the first step's mistake: a different
+/// criterion, which can pick different states). The quantile is [`ValueAtRisk`]'s, over the
+/// view's one-step `value_losses`.
+#[derive(Debug)]
+pub struct ActionGap<'a>(pub ValueAtRisk<'a>);
+
+impl Criterion for ActionGap<'_> {
+    fn scores(&mut self, view: &PosteriorView<'_>, out: &mut [f32]) -> Result<(), Error> {
+        self.0.scores(view, out)
     }
 }
 
@@ -329,6 +365,8 @@ pub enum Strategy<'a> {
     InformationGain,
     /// [`ValueAtRisk`] (ActiveVaR).
     ValueAtRisk(ValueAtRisk<'a>),
+    /// [`ActionGap`], the one-step form of the value at risk.
+    ActionGap(ActionGap<'a>),
     /// [`Variance`].
     Variance,
     /// [`Random`], the baseline. With Algorithm 2 the loop then skips the local sampler
@@ -340,12 +378,13 @@ pub enum Strategy<'a> {
 }
 
 impl Strategy<'_> {
-    /// `entropy`, `information-gain`, `var`, `variance`, `random` or `fresh`.
+    /// `entropy`, `information-gain`, `var`, `action-gap`, `variance`, `random` or `fresh`.
     pub fn as_str(&self) -> &'static str {
         match self {
             Strategy::Entropy => "entropy",
             Strategy::InformationGain => "information-gain",
             Strategy::ValueAtRisk(_) => "var",
+            Strategy::ActionGap(_) => "action-gap",
             Strategy::Variance => "variance",
             Strategy::Random => "random",
             Strategy::Fresh => "fresh",
@@ -354,11 +393,16 @@ impl Strategy<'_> {
 }
 
 impl Criterion for Strategy<'_> {
+    fn reads_value_differences(&self) -> bool {
+        matches!(self, Strategy::ValueAtRisk(_))
+    }
+
     fn uses_posterior(&self) -> bool {
         match self {
             Strategy::Entropy => Entropy.uses_posterior(),
             Strategy::InformationGain => InformationGain.uses_posterior(),
             Strategy::ValueAtRisk(c) => c.uses_posterior(),
+            Strategy::ActionGap(c) => c.uses_posterior(),
             Strategy::Variance => Variance.uses_posterior(),
             Strategy::Random => Random.uses_posterior(),
             Strategy::Fresh => Fresh.uses_posterior(),
@@ -370,6 +414,7 @@ impl Criterion for Strategy<'_> {
             Strategy::Entropy => Entropy.scores(view, out),
             Strategy::InformationGain => InformationGain.scores(view, out),
             Strategy::ValueAtRisk(c) => c.scores(view, out),
+            Strategy::ActionGap(c) => c.scores(view, out),
             Strategy::Variance => Variance.scores(view, out),
             Strategy::Random => Random.scores(view, out),
             Strategy::Fresh => Fresh.scores(view, out),

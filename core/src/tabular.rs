@@ -449,6 +449,36 @@ impl<'b, M: RewardModel> Likelihood<WorkspaceMut<'b>> for TabularLikelihood<'_, 
     fn q_values<'s>(&self, ws: &'s WorkspaceMut<'b>) -> Option<&'s [f32]> {
         Some(ws.q)
     }
+
+    /// Each row evaluated by [`solve::evaluate_policy`] with the row as a state reward, from
+    /// `V = 0`, with the likelihood's solve options; a value below 0 (the rounding of a state
+    /// where `policy` is optimal) is written as 0.
+    fn value_differences(
+        &self,
+        policy: &[u8],
+        losses: &mut [f32],
+        scratch: &mut [f32],
+    ) -> Result<bool, Error> {
+        let s = self.mdp.num_states();
+        check_len(Field::Policy, policy, s)?;
+        check_len(Field::Values, scratch, s)?;
+        if !losses.len().is_multiple_of(s.max(1)) {
+            return Err(Error::Shape {
+                field: Field::Samples,
+                expected: (losses.len() / s.max(1) + 1) * s,
+                got: losses.len(),
+            });
+        }
+        for row in losses.chunks_exact_mut(s.max(1)) {
+            scratch.fill(0.0);
+            let reward = Reward::new_checked(&self.mdp, RewardKind::State, row)?;
+            solve::evaluate_policy(&self.mdp, reward, policy, scratch, self.solve_options)?;
+            for (loss, &v) in row.iter_mut().zip(scratch.iter()) {
+                *loss = v.max(0.0);
+            }
+        }
+        Ok(true)
+    }
 }
 
 impl<'b, M: RewardModel> LikelihoodGradient<WorkspaceMut<'b>> for TabularLikelihood<'_, M> {

@@ -49,10 +49,11 @@ struct Input {
     calls: Vec<Call>,
 }
 
-const CRITERIA: [CriterionChoice; 6] = [
+const CRITERIA: [CriterionChoice; 7] = [
     CriterionChoice::Entropy,
     CriterionChoice::InformationGain,
     CriterionChoice::Var,
+    CriterionChoice::ActionGap,
     CriterionChoice::Variance,
     CriterionChoice::Random,
     CriterionChoice::Fresh,

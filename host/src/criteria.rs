@@ -4,7 +4,7 @@
 //! parameter (`--alpha` of the value at risk), and [`CriterionScratch`] owns the memory a
 //! criterion needs and builds the core's run-time [`Strategy`].
 
-use active_irl_core::query::{Strategy, ValueAtRisk};
+use active_irl_core::query::{ActionGap, Strategy, ValueAtRisk};
 use clap::ValueEnum;
 use serde::{Deserialize, Serialize};
 
@@ -21,8 +21,12 @@ pub enum CriterionChoice {
     Entropy,
     /// BALD: the mutual information between the expert's answer at `x` and the reward.
     InformationGain,
-    /// ActiveVaR: the largest `alpha`-quantile of the value lost by the learner's action.
+    /// ActiveVaR: the largest `alpha`-quantile over the posterior of the value the learner's
+    /// policy loses from the state on (`V* - V^pi`, its expected value difference).
     Var,
+    /// The largest `alpha`-quantile of the value lost by the learner's action at the state
+    /// alone (`V*(x) - Q*(x, pi(x))`, the one-step form of `var`).
+    ActionGap,
     /// The largest posterior variance of the policy at `x`, summed over the actions.
     Variance,
     /// Uniformly random states (the baseline).
@@ -33,10 +37,11 @@ pub enum CriterionChoice {
 
 impl CriterionChoice {
     /// Every criterion, in the order of the tables.
-    pub const ALL: [CriterionChoice; 6] = [
+    pub const ALL: [CriterionChoice; 7] = [
         CriterionChoice::Entropy,
         CriterionChoice::InformationGain,
         CriterionChoice::Var,
+        CriterionChoice::ActionGap,
         CriterionChoice::Variance,
         CriterionChoice::Random,
         CriterionChoice::Fresh,
@@ -48,6 +53,7 @@ impl CriterionChoice {
             CriterionChoice::Entropy => "entropy",
             CriterionChoice::InformationGain => "information-gain",
             CriterionChoice::Var => "var",
+            CriterionChoice::ActionGap => "action-gap",
             CriterionChoice::Variance => "variance",
             CriterionChoice::Random => "random",
             CriterionChoice::Fresh => "fresh",
@@ -57,14 +63,14 @@ impl CriterionChoice {
     /// Whether the learner must keep each sample's log weight and value losses for it (the
     /// value at risk).
     pub fn needs_losses(self) -> bool {
-        self == CriterionChoice::Var
+        matches!(self, CriterionChoice::Var | CriterionChoice::ActionGap)
     }
 }
 
 /// The criteria's parameters.
 #[derive(clap::Args, Debug, Clone)]
 pub struct CriterionArgs {
-    /// The value at risk's quantile `alpha` in `(0, 1]` (`--strategy var`).
+    /// The value at risk's quantile `alpha` in `(0, 1]` (`--strategy var` and `action-gap`).
     #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = DEFAULT_ALPHA, allow_hyphen_values = true)]
     pub alpha: f32,
     /// States never to ask (state indices, comma-separated), besides the states where no
@@ -210,6 +216,10 @@ impl CriterionScratch {
                 ValueAtRisk::new_checked(check_alpha(alpha)?, &mut self.pairs)
                     .context("--alpha")?,
             ),
+            CriterionChoice::ActionGap => Strategy::ActionGap(ActionGap(
+                ValueAtRisk::new_checked(check_alpha(alpha)?, &mut self.pairs)
+                    .context("--alpha")?,
+            )),
             CriterionChoice::Variance => Strategy::Variance,
             CriterionChoice::Random => Strategy::Random,
             CriterionChoice::Fresh => Strategy::Fresh,

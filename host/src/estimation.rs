@@ -685,11 +685,15 @@ impl<M: RewardModel> Asked<'_, '_, M> {
     ) -> Result<QueryResult, CliError> {
         let learned = self.learned_policy()?;
         let b = self.buffers;
-        let chain_losses = if r.criterion.needs_losses() && !self.local {
-            chain_value_losses(self.problem, &b.thetas[..], &learned, self.num_params)?
-        } else {
-            Vec::new()
-        };
+        let mut scratch = CriterionScratch::new(r.criterion, self.samples);
+        let mut strategy = scratch.strategy(r.criterion, r.alpha)?;
+        let name = r.criterion.as_str();
+        let mut losses = self.value_losses(r.criterion, &learned)?;
+        if strategy.reads_value_differences() && !losses.is_empty() {
+            let mut values = vec![0.0f32; learned.len()];
+            Likelihood::value_differences(self.problem, &learned, &mut losses, &mut values)
+                .context(name)?;
+        }
         let view = PosteriorView {
             summary: &b.summary,
             entropy: &self.means.entropy,
@@ -703,17 +707,10 @@ impl<M: RewardModel> Asked<'_, '_, M> {
             } else {
                 &[]
             },
-            value_losses: if self.local {
-                &b.value_losses[..]
-            } else {
-                &chain_losses
-            },
+            value_losses: &losses,
         };
-        let mut scratch = CriterionScratch::new(r.criterion, self.samples);
-        let mut strategy = scratch.strategy(r.criterion, r.alpha)?;
         let s = self.means.entropy.len();
         let mut scores = vec![0.0f32; s];
-        let name = r.criterion.as_str();
         strategy.scores(&view, &mut scores).context(name)?;
         let excluded = exclusion_mask(r.excluded, s)?;
         let problem = self.problem;
@@ -734,6 +731,30 @@ impl<M: RewardModel> Asked<'_, '_, M> {
             left_out: LeftOut::count(problem, &excluded),
             learned_policy: learned,
         })
+    }
+}
+
+impl<M: RewardModel> Asked<'_, '_, M> {
+    /// Each sample's one-step value losses of `learned` for a criterion that reads them (the
+    /// local sampler's, kept as it sampled, or the chain's samples solved again); empty for
+    /// the others.
+    fn value_losses(
+        &self,
+        criterion: CriterionChoice,
+        learned: &[u8],
+    ) -> Result<Vec<f32>, CliError> {
+        if !criterion.needs_losses() {
+            return Ok(Vec::new());
+        }
+        if self.local {
+            return Ok(self.buffers.value_losses.to_vec());
+        }
+        chain_value_losses(
+            self.problem,
+            &self.buffers.thetas[..],
+            learned,
+            self.num_params,
+        )
     }
 }
 

@@ -10,8 +10,8 @@ use active_irl_core::hal::{PinExpert, PinExpertConfig};
 use active_irl_core::map::{MAX_MEMORY, pairs_len};
 use active_irl_core::mdp::{PADDED_WIDTH, PaddedStorage};
 use active_irl_core::query::{
-    self, Criterion, Entropy, Fresh, InformationGain, PosteriorView, Random, Strategy, ValueAtRisk,
-    Variance, count_askable, fill_from_ties, fill_from_ties_among, random_distinct,
+    self, ActionGap, Criterion, Entropy, Fresh, InformationGain, PosteriorView, Random, Strategy,
+    ValueAtRisk, Variance, count_askable, fill_from_ties, fill_from_ties_among, random_distinct,
     random_distinct_among, select_top, select_top_among, top_states, top_states_among, zero_scores,
 };
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
@@ -589,7 +589,7 @@ fn summary() -> Result<(), Error> {
 fn exercise_criterion(c: &mut impl Criterion, view: &PosteriorView<'_>) {
     let mut scores = [0f32; S];
     let mut out = [0u16; 4];
-    keep(c.uses_posterior());
+    keep((c.uses_posterior(), c.reads_value_differences()));
     keep(c.scores(view, sl(&mut scores)));
     keep(c.select(sl(&mut scores), sl(&mut out), &mut rng()));
     let skip = n(2usize);
@@ -620,6 +620,11 @@ fn criteria() -> Result<(), Error> {
     let mut var_scratch = [(0f32, 0f32); 8];
     exercise_criterion(
         &mut ValueAtRisk::new_checked(n(0.95), sl(&mut var_scratch))?,
+        &view,
+    );
+    let mut gap_scratch = [(0f32, 0f32); 8];
+    exercise_criterion(
+        &mut ActionGap(ValueAtRisk::new_checked(n(0.95), sl(&mut gap_scratch))?),
         &view,
     );
     exercise_criterion(&mut &mut Entropy, &view);
@@ -808,5 +813,8 @@ fn problem_group<M: RewardModel>(problem: &TabularLikelihood<'_, M>) -> Result<(
     keep(problem.reward(&ws).len());
     keep(problem.greedy_policy(&ws).len());
     keep(problem.gradient(sl(&mut theta), &mut ws, &demo, sl(&mut grad)));
+    let (mut policy, mut losses, mut values) = ([0u8; S], [0f32; 2 * S], [0f32; S]);
+    keep(problem.value_differences(sl(&mut policy), sl(&mut losses), sl(&mut values)));
+    keep(l.value_differences(sl(&mut policy), sl(&mut losses), sl(&mut values)));
     Ok(())
 }

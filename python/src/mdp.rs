@@ -352,7 +352,7 @@ impl Mdp {
 
     /// The posterior, then a query criterion's score of every state and the `count` states
     /// it asks (as `active-irl query`): `criterion` is `"entropy"`, `"information-gain"`,
-    /// `"var"` (with `alpha`), `"variance"`, `"random"` or `"fresh"`.
+    /// `"var"` or `"action-gap"` (with `alpha`), `"variance"`, `"random"` or `"fresh"`.
     #[pyo3(signature = (demo, *, criterion="entropy", alpha=0.95, count=1, exclude_states=vec![],
         algorithm=None, eta=5.0, bounds=vec![0.0, 1.0], samples=100, seed=0, model="tabular",
         prior="box", strength=None, prior_mean=None, prior_std=None, delta=None, burn_in=500,

@@ -62,7 +62,7 @@ impl RefMdp {
     }
 
     /// `V^pi` of a deterministic policy by a dense linear solve of `(I - gamma P_pi) V = r_pi`.
-    fn evaluate(&self, r: &[f64], policy: &[usize]) -> Vec<f64> {
+    pub fn evaluate(&self, r: &[f64], policy: &[usize]) -> Vec<f64> {
         let (s, a) = (self.num_states, self.num_actions);
         let mut m = vec![0.0f64; s * (s + 1)];
         for x in 0..s {

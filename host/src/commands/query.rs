@@ -24,8 +24,8 @@ pub struct Args {
     #[arg(long, allow_hyphen_values = true)]
     pub count: i64,
     /// The query criterion: `entropy` (the paper's `Hbar`), `information-gain` (BALD),
-    /// `var` (ActiveVaR, with `--alpha`), `variance`, `random` or `fresh` (random among the
-    /// states without a pair in the demonstration).
+    /// `var` (ActiveVaR, with `--alpha`), `action-gap` (its one-step form), `variance`,
+    /// `random` or `fresh` (random among the states without a pair in the demonstration).
     #[arg(long, value_enum, default_value_t = CriterionChoice::Entropy)]
     pub strategy: CriterionChoice,
     /// The criterion's parameters.

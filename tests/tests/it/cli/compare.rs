@@ -8,6 +8,9 @@ use active_irl_tests::{
 };
 use serde_json::Value;
 
+/// The criteria a comparison runs by default.
+const CRITERIA: usize = 7;
+
 /// A reduced comparison: 3 trials on a 4 x 4 grid, every criterion.
 fn compare_args(out: &str) -> Vec<String> {
     [
@@ -54,7 +57,7 @@ fn compare_runs_every_criterion_on_the_same_trials() {
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     // Sizes 4, 6, ..., 12: five per criterion.
-    assert_eq!(rows.len(), 6 * 5);
+    assert_eq!(rows.len(), CRITERIA * 5);
     for r in &rows {
         let (err, evd): (f64, f64) = (r[2].parse().unwrap(), r[4].parse().unwrap());
         assert!((0.0..=1.0).contains(&err) && evd >= -1e-4, "{r:?}");
@@ -78,6 +81,7 @@ fn compare_runs_every_criterion_on_the_same_trials() {
         "entropy",
         "information-gain",
         "var",
+        "action-gap",
         "variance",
         "random",
         "fresh",
@@ -397,7 +401,7 @@ fn compare_runs_on_an_mdp_file() {
             checked += 1;
         }
     }
-    assert_eq!(checked, 6 * 3);
+    assert_eq!(checked, CRITERIA * 3);
     // A linear target over the file's features runs too.
     let out = dir.join("theta");
     let args = mdp_args(m, &["--target-theta", "1,-0.5"], out.to_str().unwrap());
@@ -498,7 +502,7 @@ fn not_reached_is_never_a_number() {
     let svg = String::from_utf8(read_output(&out, "compare.svg")).unwrap();
     assert_eq!(
         svg.matches("<polygon").count(),
-        2 * 6,
+        2 * CRITERIA,
         "one band a criterion and panel"
     );
     for words in [

@@ -11,5 +11,6 @@ mod no_panic;
 mod posterior;
 mod query;
 mod random_mdps;
+mod value_at_risk;
 mod vectors;
 mod vectors_copy;
