@@ -352,6 +352,7 @@ where
             demonstration: b.demonstration.as_slice(),
             log_weights: b.posterior.log_weights,
             value_losses: b.posterior.value_losses,
+            sample_policies: b.posterior.sample_policies,
         };
         self.criterion.scores(&view, b.scores)?;
         let l = &self.likelihood;

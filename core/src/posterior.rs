@@ -147,6 +147,9 @@ pub struct PosteriorBuffers<'b, W> {
     /// Each sample's value loss of the MAP's greedy policy (`map_policy`, which must then be
     /// given): row-major `N x S`, see [`SampleSink::with_value_losses`] (empty: not kept).
     pub value_losses: &'b mut [f32],
+    /// Each sample's Boltzmann policy, row-major `N x S A`, see
+    /// [`SampleSink::with_policies`] (empty: not kept).
+    pub sample_policies: &'b mut [f32],
 }
 
 impl<'b, W> PosteriorBuffers<'b, W> {
@@ -173,6 +176,7 @@ impl<'b, W> PosteriorBuffers<'b, W> {
             thetas: &mut [],
             log_weights: &mut [],
             value_losses: &mut [],
+            sample_policies: &mut [],
         }
     }
 
@@ -206,6 +210,12 @@ impl<'b, W> PosteriorBuffers<'b, W> {
     /// Keeps each sample's unnormalised log weight (`N`).
     pub fn with_log_weights(mut self, log_weights: &'b mut [f32]) -> Self {
         self.log_weights = log_weights;
+        self
+    }
+
+    /// Keeps each sample's Boltzmann policy (`N S A`, row-major).
+    pub fn with_sample_policies(mut self, sample_policies: &'b mut [f32]) -> Self {
+        self.sample_policies = sample_policies;
         self
     }
 
@@ -341,7 +351,8 @@ where
     let mut sink = SampleSink::new(&mut b.summary)
         .with_thetas(b.thetas)
         .with_log_weights(b.log_weights)
-        .with_value_losses(b.value_losses, b.map_policy);
+        .with_value_losses(b.value_losses, b.map_policy)
+        .with_policies(b.sample_policies);
     match sampling {
         Sampling::MapOnly => {
             sink.record(likelihood, &b.solution, b.theta, 0.0)?;
@@ -448,7 +459,8 @@ where
     let mut sink = SampleSink::new(&mut b.summary)
         .with_thetas(b.thetas)
         .with_log_weights(b.log_weights)
-        .with_value_losses(b.value_losses, b.map_policy);
+        .with_value_losses(b.value_losses, b.map_policy)
+        .with_policies(b.sample_policies);
     let (report, log_likelihood) = {
         let mut chain = PolicyWalk::new_checked(
             posterior,

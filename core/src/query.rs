@@ -41,6 +41,10 @@ use crate::mdp::Pair;
 use crate::random;
 use crate::summary::{PosteriorSummary, shannon};
 
+mod losses;
+
+pub use losses::{ActionGap, PacEig, ValueAtRisk};
+
 /// What a criterion sees of one iteration's posterior.
 #[derive(Clone, Copy, Debug)]
 pub struct PosteriorView<'a> {
@@ -59,6 +63,9 @@ pub struct PosteriorView<'a> {
     /// Each sample's value loss of the learner's policy at the time of sampling (`N x S`,
     /// sample-major; empty when not kept).
     pub value_losses: &'a [f32],
+    /// Each sample's Boltzmann policy `pi_i(x, a)` (`N x S A`, sample-major; empty when not
+    /// kept).
+    pub sample_policies: &'a [f32],
 }
 
 /// A query criterion: scores the states, then selects the queries.
@@ -243,119 +250,6 @@ impl Criterion for Fresh {
     }
 }
 
-/// Value at risk (ActiveVaR, Brown, Cui and Niekum 2018): for each state `x`, the weighted
-/// `alpha`-quantile over the posterior samples of the expected value difference of the
-/// learner's policy from `x`,
-/// `EVD_theta(x) = V*_theta(x) - V^{pi_L}_theta(x)` (the learner's whole policy evaluated
-/// under each sample's reward, so the mistakes it makes after leaving `x` count); the states
-/// of largest risk are asked. The quantile is the smallest `EVD` whose cumulative weight, the
-/// samples in increasing order, reaches `alpha` of the total weight. Needs each sample's
-/// losses in the view (the posterior buffers' `value_losses`, turned into value differences
-/// by the loop: [`Criterion::reads_value_differences`]) and `N` pairs of scratch.
-#[derive(Debug)]
-pub struct ValueAtRisk<'a> {
-    alpha: f32,
-    scratch: &'a mut [(f32, f32)],
-}
-
-impl<'a> ValueAtRisk<'a> {
-    /// The quantile `alpha` in `(0, 1]` (0.95 in the paper) and scratch for `N` samples.
-    pub fn new_checked(alpha: f32, scratch: &'a mut [(f32, f32)]) -> Result<Self, Error> {
-        if !(alpha > 0.0 && alpha <= 1.0) {
-            return Err(Error::OutOfRange {
-                field: Field::Option,
-                at: 0,
-                value: alpha,
-            });
-        }
-        Ok(ValueAtRisk { alpha, scratch })
-    }
-}
-
-impl Criterion for ValueAtRisk<'_> {
-    fn reads_value_differences(&self) -> bool {
-        true
-    }
-
-    fn scores(&mut self, view: &PosteriorView<'_>, out: &mut [f32]) -> Result<(), Error> {
-        let s = out.len();
-        let n = view.value_losses.len() / s.max(1);
-        if n == 0 || n > self.scratch.len() || view.value_losses.len() != n * s {
-            return Err(Error::Shape {
-                field: Field::Samples,
-                expected: self.scratch.len().saturating_mul(s),
-                got: view.value_losses.len(),
-            });
-        }
-        if !view.log_weights.is_empty() {
-            check_len(Field::Samples, view.log_weights, n)?;
-        }
-        let top = view
-            .log_weights
-            .iter()
-            .fold(f32::NEG_INFINITY, |m, &w| if w > m { w } else { m });
-        let scratch = &mut self.scratch[..n];
-        for (x, o) in out.iter_mut().enumerate() {
-            let mut total = 0.0f32;
-            for (k, slot) in scratch.iter_mut().enumerate() {
-                let loss = view.value_losses.get(k * s + x).copied().unwrap_or(0.0);
-                let w = match view.log_weights.get(k) {
-                    Some(&lw) if top.is_finite() => crate::math::exp(lw - top),
-                    Some(_) => 0.0,
-                    None => 1.0,
-                };
-                *slot = (loss, w);
-                total += w;
-            }
-            *o = weighted_quantile(scratch, self.alpha * total);
-        }
-        Ok(())
-    }
-}
-
-/// The action gap: the weighted `alpha`-quantile over the posterior samples of the value lost
-/// at `x` by the learner's action there alone, `V*_theta(x) - Q*_theta(x, pi_L(x))` (the
-/// one-step form of [`ValueAtRisk`], which counts only the first step's mistake: a different
-/// criterion, which can pick different states). The quantile is [`ValueAtRisk`]'s, over the
-/// view's one-step `value_losses`.
-#[derive(Debug)]
-pub struct ActionGap<'a>(pub ValueAtRisk<'a>);
-
-impl Criterion for ActionGap<'_> {
-    fn scores(&mut self, view: &PosteriorView<'_>, out: &mut [f32]) -> Result<(), Error> {
-        self.0.scores(view, out)
-    }
-}
-
-/// The smallest loss whose cumulative weight, over the samples in the order of `(loss,
-/// index)`, reaches `target`, among the samples of positive weight; the largest loss when
-/// none does. `O(N^2)` without sorting: a sort's panic paths (`core`'s quicksort divides
-/// by a length it cannot prove nonzero) would be the only ones left in the core.
-fn weighted_quantile(samples: &[(f32, f32)], target: f32) -> f32 {
-    let mut quantile: Option<f32> = None;
-    let mut largest = f32::NEG_INFINITY;
-    for (k, &(loss, weight)) in samples.iter().enumerate() {
-        if loss.total_cmp(&largest).is_gt() {
-            largest = loss;
-        }
-        let positive = weight > 0.0;
-        if !positive || quantile.is_some_and(|q| q.total_cmp(&loss).is_le()) {
-            continue;
-        }
-        // The weight of the samples up to this one, this one included.
-        let mut reached = 0.0f32;
-        for (j, &(other, w)) in samples.iter().enumerate() {
-            if other.total_cmp(&loss).then(j.cmp(&k)).is_le() {
-                reached += w;
-            }
-        }
-        if reached >= target {
-            quantile = Some(loss);
-        }
-    }
-    quantile.unwrap_or(if samples.is_empty() { 0.0 } else { largest })
-}
-
 /// The core's criteria, chosen at run time.
 #[derive(Debug)]
 pub enum Strategy<'a> {
@@ -367,6 +261,8 @@ pub enum Strategy<'a> {
     ValueAtRisk(ValueAtRisk<'a>),
     /// [`ActionGap`], the one-step form of the value at risk.
     ActionGap(ActionGap<'a>),
+    /// [`PacEig`], the information about whether the learner's policy is good enough.
+    PacEig(PacEig<'a>),
     /// [`Variance`].
     Variance,
     /// [`Random`], the baseline. With Algorithm 2 the loop then skips the local sampler
@@ -378,13 +274,15 @@ pub enum Strategy<'a> {
 }
 
 impl Strategy<'_> {
-    /// `entropy`, `information-gain`, `var`, `action-gap`, `variance`, `random` or `fresh`.
+    /// `entropy`, `information-gain`, `var`, `action-gap`, `pac-eig`, `variance`, `random`
+    /// or `fresh`.
     pub fn as_str(&self) -> &'static str {
         match self {
             Strategy::Entropy => "entropy",
             Strategy::InformationGain => "information-gain",
             Strategy::ValueAtRisk(_) => "var",
             Strategy::ActionGap(_) => "action-gap",
+            Strategy::PacEig(_) => "pac-eig",
             Strategy::Variance => "variance",
             Strategy::Random => "random",
             Strategy::Fresh => "fresh",
@@ -394,7 +292,7 @@ impl Strategy<'_> {
 
 impl Criterion for Strategy<'_> {
     fn reads_value_differences(&self) -> bool {
-        matches!(self, Strategy::ValueAtRisk(_))
+        matches!(self, Strategy::ValueAtRisk(_) | Strategy::PacEig(_))
     }
 
     fn uses_posterior(&self) -> bool {
@@ -403,6 +301,7 @@ impl Criterion for Strategy<'_> {
             Strategy::InformationGain => InformationGain.uses_posterior(),
             Strategy::ValueAtRisk(c) => c.uses_posterior(),
             Strategy::ActionGap(c) => c.uses_posterior(),
+            Strategy::PacEig(c) => c.uses_posterior(),
             Strategy::Variance => Variance.uses_posterior(),
             Strategy::Random => Random.uses_posterior(),
             Strategy::Fresh => Fresh.uses_posterior(),
@@ -415,6 +314,7 @@ impl Criterion for Strategy<'_> {
             Strategy::InformationGain => InformationGain.scores(view, out),
             Strategy::ValueAtRisk(c) => c.scores(view, out),
             Strategy::ActionGap(c) => c.scores(view, out),
+            Strategy::PacEig(c) => c.scores(view, out),
             Strategy::Variance => Variance.scores(view, out),
             Strategy::Random => Random.scores(view, out),
             Strategy::Fresh => Fresh.scores(view, out),
@@ -677,6 +577,7 @@ pub fn random_distinct_among<R: Rng + ?Sized, F: Fn(usize) -> bool>(
 mod tests {
     extern crate std;
 
+    use super::losses::weighted_quantile;
     use super::*;
 
     /// The names the CLI and the experiments' JSON use for the strategies, and whether each
@@ -889,6 +790,7 @@ mod criteria {
             demonstration: demo,
             log_weights,
             value_losses: losses,
+            sample_policies: &[],
         }
     }
 

@@ -23,6 +23,7 @@ pub struct SampleSink<'s, 'b> {
     log_weights: &'s mut [f32],
     losses: &'s mut [f32],
     loss_policy: &'s [u8],
+    policies: &'s mut [f32],
     recorded: usize,
 }
 
@@ -35,8 +36,16 @@ impl<'s, 'b> SampleSink<'s, 'b> {
             log_weights: &mut [],
             losses: &mut [],
             loss_policy: &[],
+            policies: &mut [],
             recorded: 0,
         }
+    }
+
+    /// Also keeps each sample's Boltzmann policy: row `i` of `policies` (`N x S A`) holds
+    /// the `i`-th sample's `pi_i(x, a)` ([`Likelihood::write_policy`]).
+    pub fn with_policies(mut self, policies: &'s mut [f32]) -> Self {
+        self.policies = policies;
+        self
     }
 
     /// Also keeps each sample's parameters, row `i` of `thetas` for the `i`-th sample (a
@@ -91,6 +100,14 @@ impl<'s, 'b> SampleSink<'s, 'b> {
                 got: self.log_weights.len(),
             });
         }
+        let pairs = self.summary.num_states() * self.summary.num_actions();
+        if !self.policies.is_empty() && self.policies.len() < rows.saturating_mul(pairs) {
+            return Err(Error::Shape {
+                field: Field::Samples,
+                expected: rows.saturating_mul(pairs),
+                got: self.policies.len(),
+            });
+        }
         let states = self.loss_policy.len();
         if !self.losses.is_empty() && self.losses.len() < rows.saturating_mul(states) {
             return Err(Error::Shape {
@@ -120,6 +137,10 @@ impl<'s, 'b> SampleSink<'s, 'b> {
         }
         if let Some(w) = self.log_weights.get_mut(i) {
             *w = log_weight;
+        }
+        let pairs = self.summary.num_states() * self.summary.num_actions();
+        if let Some(row) = self.policies.get_mut(i * pairs..(i + 1) * pairs) {
+            likelihood.write_policy(solution, row)?;
         }
         let states = self.loss_policy.len();
         if let Some(row) = self.losses.get_mut(i * states..(i + 1) * states) {

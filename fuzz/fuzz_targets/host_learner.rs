@@ -49,11 +49,12 @@ struct Input {
     calls: Vec<Call>,
 }
 
-const CRITERIA: [CriterionChoice; 7] = [
+const CRITERIA: [CriterionChoice; 8] = [
     CriterionChoice::Entropy,
     CriterionChoice::InformationGain,
     CriterionChoice::Var,
     CriterionChoice::ActionGap,
+    CriterionChoice::PacEig,
     CriterionChoice::Variance,
     CriterionChoice::Random,
     CriterionChoice::Fresh,

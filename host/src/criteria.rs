@@ -4,7 +4,7 @@
 //! parameter (`--alpha` of the value at risk), and [`CriterionScratch`] owns the memory a
 //! criterion needs and builds the core's run-time [`Strategy`].
 
-use active_irl_core::query::{ActionGap, Strategy, ValueAtRisk};
+use active_irl_core::query::{ActionGap, PacEig, Strategy, ValueAtRisk};
 use clap::ValueEnum;
 use serde::{Deserialize, Serialize};
 
@@ -27,6 +27,10 @@ pub enum CriterionChoice {
     /// The largest `alpha`-quantile of the value lost by the learner's action at the state
     /// alone (`V*(x) - Q*(x, pi(x))`, the one-step form of `var`).
     ActionGap,
+    /// PAC-EIG: the mutual information between the expert's answer and whether the
+    /// learner's policy is `epsilon`-optimal (its regret from the start states at most
+    /// `--epsilon`).
+    PacEig,
     /// The largest posterior variance of the policy at `x`, summed over the actions.
     Variance,
     /// Uniformly random states (the baseline).
@@ -37,11 +41,12 @@ pub enum CriterionChoice {
 
 impl CriterionChoice {
     /// Every criterion, in the order of the tables.
-    pub const ALL: [CriterionChoice; 7] = [
+    pub const ALL: [CriterionChoice; 8] = [
         CriterionChoice::Entropy,
         CriterionChoice::InformationGain,
         CriterionChoice::Var,
         CriterionChoice::ActionGap,
+        CriterionChoice::PacEig,
         CriterionChoice::Variance,
         CriterionChoice::Random,
         CriterionChoice::Fresh,
@@ -54,6 +59,7 @@ impl CriterionChoice {
             CriterionChoice::InformationGain => "information-gain",
             CriterionChoice::Var => "var",
             CriterionChoice::ActionGap => "action-gap",
+            CriterionChoice::PacEig => "pac-eig",
             CriterionChoice::Variance => "variance",
             CriterionChoice::Random => "random",
             CriterionChoice::Fresh => "fresh",
@@ -61,9 +67,17 @@ impl CriterionChoice {
     }
 
     /// Whether the learner must keep each sample's log weight and value losses for it (the
-    /// value at risk).
+    /// value at risk, the action gap, PAC-EIG).
     pub fn needs_losses(self) -> bool {
-        matches!(self, CriterionChoice::Var | CriterionChoice::ActionGap)
+        matches!(
+            self,
+            CriterionChoice::Var | CriterionChoice::ActionGap | CriterionChoice::PacEig
+        )
+    }
+
+    /// Whether the learner must keep each sample's Boltzmann policy for it (PAC-EIG).
+    pub fn needs_policies(self) -> bool {
+        self == CriterionChoice::PacEig
     }
 }
 
@@ -77,6 +91,14 @@ pub struct CriterionArgs {
     /// answer can inform (all actions alike), which are never asked.
     #[arg(long, value_name = "LIST", value_delimiter = ',')]
     pub exclude_states: Vec<usize>,
+    /// PAC-EIG's regret threshold `epsilon >= 0`, in the units of the values
+    /// (`--strategy pac-eig`).
+    #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = DEFAULT_EPSILON, allow_hyphen_values = true)]
+    pub epsilon: f32,
+    /// PAC-EIG's start states (indices, comma-separated): the regret is the mean over them
+    /// of the value the learner's policy loses (default: every state).
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    pub start_states: Vec<usize>,
 }
 
 impl Default for CriterionArgs {
@@ -84,7 +106,58 @@ impl Default for CriterionArgs {
         CriterionArgs {
             alpha: DEFAULT_ALPHA,
             exclude_states: Vec::new(),
+            epsilon: DEFAULT_EPSILON,
+            start_states: Vec::new(),
         }
+    }
+}
+
+impl CriterionArgs {
+    /// PAC-EIG's settings, as given.
+    pub fn pac(&self) -> PacSettings {
+        PacSettings {
+            epsilon: self.epsilon,
+            start_states: self.start_states.clone(),
+        }
+    }
+}
+
+/// PAC-EIG's regret threshold when `--epsilon` is not given.
+pub const DEFAULT_EPSILON: f32 = 0.1;
+
+/// PAC-EIG's settings: the regret threshold and the start states (empty: every state).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PacSettings {
+    /// `epsilon >= 0`.
+    pub epsilon: f32,
+    /// The start states of `d0`.
+    pub start_states: Vec<usize>,
+}
+
+impl Default for PacSettings {
+    fn default() -> Self {
+        PacSettings {
+            epsilon: DEFAULT_EPSILON,
+            start_states: Vec::new(),
+        }
+    }
+}
+
+impl PacSettings {
+    /// Checks `epsilon` (finite, `>= 0`) and the start states against `S`.
+    pub fn check(&self, num_states: usize) -> Result<(), CliError> {
+        if !(self.epsilon.is_finite() && self.epsilon >= 0.0) {
+            return Err(CliError::input(format!(
+                "--epsilon: {} is not a finite number >= 0",
+                self.epsilon
+            )));
+        }
+        if let Some(x) = self.start_states.iter().find(|&&x| x >= num_states) {
+            return Err(CliError::input(format!(
+                "--start-states: state {x} is not a state of the MDP (0..{num_states})"
+            )));
+        }
+        Ok(())
     }
 }
 
@@ -185,10 +258,13 @@ impl LeftOut {
     }
 }
 
-/// The memory of a criterion: the value at risk's `N` pairs of scratch.
+/// The memory of a criterion: the value at risk's (and PAC-EIG's) `N` pairs of scratch, and
+/// PAC-EIG's settings.
 #[derive(Clone, Debug, Default)]
 pub struct CriterionScratch {
     pairs: Vec<(f32, f32)>,
+    epsilon: f32,
+    start_states: Vec<u16>,
 }
 
 impl CriterionScratch {
@@ -200,7 +276,16 @@ impl CriterionScratch {
             } else {
                 Vec::new()
             },
+            epsilon: DEFAULT_EPSILON,
+            start_states: Vec::new(),
         }
+    }
+
+    /// PAC-EIG's settings (checked against `S` by [`PacSettings::check`]).
+    pub fn with_pac(mut self, pac: &PacSettings) -> Self {
+        self.epsilon = pac.epsilon;
+        self.start_states = pac.start_states.iter().map(|&x| x as u16).collect();
+        self
     }
 
     /// The core's strategy for `choice`, borrowing this scratch.
@@ -220,6 +305,10 @@ impl CriterionScratch {
                 ValueAtRisk::new_checked(check_alpha(alpha)?, &mut self.pairs)
                     .context("--alpha")?,
             )),
+            CriterionChoice::PacEig => Strategy::PacEig(
+                PacEig::new_checked(self.epsilon, &self.start_states, &mut self.pairs)
+                    .context("--epsilon")?,
+            ),
             CriterionChoice::Variance => Strategy::Variance,
             CriterionChoice::Random => Strategy::Random,
             CriterionChoice::Fresh => Strategy::Fresh,

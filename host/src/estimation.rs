@@ -27,7 +27,7 @@ use active_irl_core::{
 use clap::{Args, ValueEnum};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use crate::criteria::{CriterionChoice, CriterionScratch, LeftOut, exclusion_mask};
+use crate::criteria::{CriterionChoice, CriterionScratch, LeftOut, PacSettings, exclusion_mask};
 use crate::errors::{CliError, Context};
 use crate::flags::{check_eta, check_tolerance, count_flag, parse_bounds};
 use crate::io::MdpFile;
@@ -332,6 +332,8 @@ pub struct QueryRequest<'a> {
     pub count: usize,
     /// States never asked (`--exclude-states`), besides the uninformative ones.
     pub excluded: &'a [usize],
+    /// PAC-EIG's settings (read by `pac-eig` only).
+    pub pac: &'a PacSettings,
 }
 
 /// A criterion's choice.
@@ -393,10 +395,10 @@ fn estimate(
     let problem = host_problem(mdp, model, settings.eta, options)?;
     let (inference, start) = inference_and_start(settings, (&lo, &hi), &prior, rng, warm_theta)?;
     check_count(request, s)?;
-    let var = request.is_some_and(|r| r.criterion.needs_losses());
+
     let n = settings.samples;
     let local = settings.method == Method::Local;
-    let mut kept = KeptSamples::new(var, local, (s, n, p));
+    let mut kept = KeptSamples::new(request, local, (s, a, n, p));
     kept.keep_samples(settings.keep_samples, local, (n, p));
     let mut memory = StepMemory::new(s, a, p, settings.bins, reward_len);
     let mut buffers = memory
@@ -404,6 +406,7 @@ fn estimate(
         .context("--bins")?;
     buffers.log_weights = &mut kept.log_weights;
     buffers.value_losses = &mut kept.value_losses;
+    buffers.sample_policies = &mut kept.sample_policies;
     let target = LogPosterior::new_checked(&problem, &prior, demo).context("demo")?;
     let what = if local { "local sampler" } else { "mcmc" };
     let estimate = posterior::estimate(
@@ -492,17 +495,26 @@ struct KeptSamples {
     log_weights: Vec<f32>,
     value_losses: Vec<f32>,
     thetas: Vec<f32>,
+    sample_policies: Vec<f32>,
 }
 
 impl KeptSamples {
-    /// For `N` samples of `P` parameters over `S` states, when `var` (the value at risk)
-    /// reads them, from the local sampler (`local`) or the chain.
-    fn new(var: bool, local: bool, (s, n, p): (usize, usize, usize)) -> Self {
+    /// For `N` samples of `P` parameters over `S` states and `A` actions, what the
+    /// request's criterion reads (the value losses, the sample policies), from the local
+    /// sampler (`local`) or the chain.
+    fn new(
+        request: Option<QueryRequest<'_>>,
+        local: bool,
+        (s, a, n, p): (usize, usize, usize, usize),
+    ) -> Self {
+        let var = request.is_some_and(|r| r.criterion.needs_losses());
+        let policies = request.is_some_and(|r| r.criterion.needs_policies());
         KeptSamples {
             map_policy: vec![0u8; if var && local { s } else { 0 }],
             log_weights: vec![0.0f32; if var && local { n } else { 0 }],
             value_losses: vec![0.0f32; if var && local { n * s } else { 0 }],
             thetas: vec![0.0f32; if var && !local { n * p } else { 0 }],
+            sample_policies: vec![0.0f32; if policies { n * s * a } else { 0 }],
         }
     }
 
@@ -685,7 +697,8 @@ impl<M: RewardModel> Asked<'_, '_, M> {
     ) -> Result<QueryResult, CliError> {
         let learned = self.learned_policy()?;
         let b = self.buffers;
-        let mut scratch = CriterionScratch::new(r.criterion, self.samples);
+        r.pac.check(self.means.entropy.len())?;
+        let mut scratch = CriterionScratch::new(r.criterion, self.samples).with_pac(r.pac);
         let mut strategy = scratch.strategy(r.criterion, r.alpha)?;
         let name = r.criterion.as_str();
         let mut losses = self.value_losses(r.criterion, &learned)?;
@@ -708,6 +721,7 @@ impl<M: RewardModel> Asked<'_, '_, M> {
                 &[]
             },
             value_losses: &losses,
+            sample_policies: &b.sample_policies[..],
         };
         let s = self.means.entropy.len();
         let mut scores = vec![0.0f32; s];

@@ -123,6 +123,7 @@ pub struct LearnerMemory {
     thetas: Vec<f32>,
     log_weights: Vec<f32>,
     value_losses: Vec<f32>,
+    sample_policies: Vec<f32>,
     num_params: usize,
 }
 
@@ -140,6 +141,7 @@ impl LearnerMemory {
             thetas: Vec::new(),
             log_weights: Vec::new(),
             value_losses: Vec::new(),
+            sample_policies: Vec::new(),
             num_params: p,
         }
     }
@@ -159,6 +161,13 @@ impl LearnerMemory {
         self
     }
 
+    /// Also keeps each of the `samples` posterior samples' Boltzmann policy (`N S A`
+    /// numbers): what PAC-EIG reads.
+    pub fn keep_policies(mut self, samples: usize) -> Self {
+        self.sample_policies = vec![0.0; samples * self.mean.len()];
+        self
+    }
+
     /// The buffers, with `theta` set to `start` and the demonstration `demo`.
     pub fn buffers<'m>(
         &'m mut self,
@@ -169,7 +178,8 @@ impl LearnerMemory {
             .step
             .buffers_with(start, &mut self.policy, &mut self.thetas)?
             .with_log_weights(&mut self.log_weights)
-            .with_value_losses(&mut self.value_losses);
+            .with_value_losses(&mut self.value_losses)
+            .with_sample_policies(&mut self.sample_policies);
         Ok(ActiveBuffers {
             posterior,
             mean_policy: &mut self.mean,

@@ -10,9 +10,10 @@ use active_irl_core::hal::{PinExpert, PinExpertConfig};
 use active_irl_core::map::{MAX_MEMORY, pairs_len};
 use active_irl_core::mdp::{PADDED_WIDTH, PaddedStorage};
 use active_irl_core::query::{
-    self, ActionGap, Criterion, Entropy, Fresh, InformationGain, PosteriorView, Random, Strategy,
-    ValueAtRisk, Variance, count_askable, fill_from_ties, fill_from_ties_among, random_distinct,
-    random_distinct_among, select_top, select_top_among, top_states, top_states_among, zero_scores,
+    self, ActionGap, Criterion, Entropy, Fresh, InformationGain, PacEig, PosteriorView, Random,
+    Strategy, ValueAtRisk, Variance, count_askable, fill_from_ties, fill_from_ties_among,
+    random_distinct, random_distinct_among, select_top, select_top_among, top_states,
+    top_states_among, zero_scores,
 };
 use active_irl_core::sampler::{LocalOptions, LocalProposal, OffBox, WalkOptions, WalkStep};
 use active_irl_core::solve::{self, PolicyRows, ValueIteration};
@@ -609,6 +610,7 @@ fn criteria() -> Result<(), Error> {
         demonstration: &[],
         log_weights: &[],
         value_losses: &[],
+        sample_policies: &[],
     };
     exercise_criterion(&mut Entropy, &view);
     exercise_criterion(&mut Random, &view);
@@ -625,6 +627,12 @@ fn criteria() -> Result<(), Error> {
     let mut gap_scratch = [(0f32, 0f32); 8];
     exercise_criterion(
         &mut ActionGap(ValueAtRisk::new_checked(n(0.95), sl(&mut gap_scratch))?),
+        &view,
+    );
+    let mut pac_scratch = [(0f32, 0f32); 8];
+    let starts = [0u16, 1];
+    exercise_criterion(
+        &mut PacEig::new_checked(n(0.1), &starts, sl(&mut pac_scratch))?,
         &view,
     );
     exercise_criterion(&mut &mut Entropy, &view);

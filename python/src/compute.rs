@@ -2,7 +2,7 @@
 //! `loglik`, `map`, `posterior`, `query`), with the interpreter released while it runs and
 //! numpy arrays out.
 
-use active_irl::criteria::CriterionChoice;
+use active_irl::criteria::{CriterionChoice, PacSettings};
 use active_irl::estimation::{PosteriorResult as HostPosterior, QueryRequest};
 use active_irl::evaluation::{RewardSource, Solved, evaluate};
 use active_irl::flags::check_tolerance;
@@ -152,6 +152,7 @@ pub struct Ask {
     pub alpha: f32,
     pub count: usize,
     pub excluded: Vec<usize>,
+    pub pac: PacSettings,
 }
 
 /// The posterior, then the criterion's scores and states ([`estimate_and_query`]).
@@ -169,6 +170,7 @@ pub fn run_query(
         alpha: ask.alpha,
         count: ask.count,
         excluded: &ask.excluded,
+        pac: &ask.pac,
     };
     let (posterior, query) = py
         .detach(|| estimate_and_query(file, pairs, &settings, sampler.seed, request))

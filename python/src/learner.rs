@@ -1,6 +1,7 @@
 //! `active_irl.Learner`: the host's ask/tell learner (the `active` command's loop) over an
 //! [`Mdp`], with the command line's defaults; a Python callable can be the expert.
 
+use active_irl::criteria::PacSettings;
 use active_irl::learner::{IterationReport, Learner as HostLearner, LearnerSettings};
 use active_irl::priors::PriorArgs;
 use numpy::{PyArray1, PyArray2};
@@ -80,7 +81,7 @@ impl Learner {
     /// iteration. The defaults are those of `active-irl active`.
     #[new]
     #[pyo3(signature = (mdp, demo=None, *, algorithm=None, criterion="entropy", alpha=0.95,
-        queries=1, exclude_states=vec![], eta=5.0, bounds=vec![0.0, 1.0], model="tabular",
+        queries=1, exclude_states=vec![], epsilon=0.1, start_states=vec![], eta=5.0, bounds=vec![0.0, 1.0], model="tabular",
         prior="box", strength=None, prior_mean=None, prior_std=None, samples=100, seed=0,
         delta=None, burn_in=500, thinning=5, radius=None, proposal="ball", bins=10,
         keep_samples=false))]
@@ -94,6 +95,8 @@ impl Learner {
         alpha: f32,
         queries: i64,
         exclude_states: Vec<usize>,
+        epsilon: f32,
+        start_states: Vec<usize>,
         eta: f32,
         bounds: Vec<f32>,
         model: &str,
@@ -127,6 +130,10 @@ impl Learner {
             queries: count("queries", queries, 1, u16::MAX.into())?,
             seed,
             exclude_states,
+            pac: PacSettings {
+                epsilon,
+                start_states,
+            },
             ..LearnerSettings::default()
         };
         Choices {

@@ -4,6 +4,7 @@
 
 use std::path::PathBuf;
 
+use active_irl::criteria::PacSettings;
 use active_irl::generators::{GenReward, GridShape, gridworld_parts};
 use active_irl::io::{self, MdpFile, MdpParts, RewardData};
 use active_irl::map_estimate::MapSettings;
@@ -352,8 +353,10 @@ impl Mdp {
 
     /// The posterior, then a query criterion's score of every state and the `count` states
     /// it asks (as `active-irl query`): `criterion` is `"entropy"`, `"information-gain"`,
-    /// `"var"` or `"action-gap"` (with `alpha`), `"variance"`, `"random"` or `"fresh"`.
+    /// `"var"` or `"action-gap"` (with `alpha`), `"pac-eig"` (with `epsilon` and
+    /// `start_states`), `"variance"`, `"random"` or `"fresh"`.
     #[pyo3(signature = (demo, *, criterion="entropy", alpha=0.95, count=1, exclude_states=vec![],
+        epsilon=0.1, start_states=vec![],
         algorithm=None, eta=5.0, bounds=vec![0.0, 1.0], samples=100, seed=0, model="tabular",
         prior="box", strength=None, prior_mean=None, prior_std=None, delta=None, burn_in=500,
         thinning=5, radius=None, proposal="ball", bins=10, max_iterations=200, tolerance=1e-5))]
@@ -366,6 +369,8 @@ impl Mdp {
         alpha: f32,
         count: usize,
         exclude_states: Vec<usize>,
+        epsilon: f32,
+        start_states: Vec<usize>,
         algorithm: Option<&Bound<'_, PyAny>>,
         eta: f32,
         bounds: Vec<f32>,
@@ -408,6 +413,10 @@ impl Mdp {
             alpha,
             count,
             excluded: exclude_states,
+            pac: PacSettings {
+                epsilon,
+                start_states,
+            },
         };
         compute::run_query(py, &self.file, &pairs, &sampler, &ask)
     }

@@ -64,7 +64,8 @@ def test_posterior(cli, grid, files, algorithm):
         assert result.map_theta is not None and result.acceptance is None
 
 
-CRITERIA = ["entropy", "information-gain", "var", "action-gap", "variance", "random", "fresh"]
+CRITERIA = ["entropy", "information-gain", "var", "action-gap", "pac-eig", "variance",
+            "random", "fresh"]
 
 
 @pytest.mark.parametrize("criterion", CRITERIA)

@@ -17,6 +17,8 @@ DEMO = [(0, 2), (3, 0), (6, 2), (9, 2)]
         (1, "entropy", []),
         (2, "information-gain", []),
         (2, "var", []),
+        (2, "pac-eig", ["--epsilon", 0.5, "--start-states", "0,1"]),
+        (1, "pac-eig", []),
         (1, "variance", []),
         (2, "random", []),
     ],
@@ -33,8 +35,9 @@ def test_ask_tell_equals_the_command_line(tmp_path, cli, grid, algorithm, criter
         "--json", *extra,
     )
     expert = grid.solve().policy
+    kwargs = {"epsilon": 0.5, "start_states": [0, 1]} if extra else {}
     learner = ai.Learner(grid, DEMO, algorithm=algorithm, criterion=criterion,
-                         samples=samples, queries=queries, seed=seed)
+                         samples=samples, queries=queries, seed=seed, **kwargs)
     history = learner.run(lambda x: int(expert[x]), iterations)
     assert [it.queries for it in history] == [it["queries"] for it in expected["iterations"]]
     assert [it.answers for it in history] == [it["answers"] for it in expected["iterations"]]
@@ -104,6 +107,8 @@ def test_out_of_order_calls_raise_runtime_error(grid):
         ({"prior": "gmrf", "prior_mean": [0.0]}, "prior_mean and prior_std: only with prior gaussian"),
         ({"alpha": 2.0}, "alpha"),
         ({"exclude_states": [99]}, "99"),
+        ({"criterion": "pac-eig", "epsilon": -1.0}, "epsilon: -1 is not a finite number >= 0"),
+        ({"start_states": [12]}, "start_states: state 12 is not a state of the MDP (0..12)"),
     ],
 )
 def test_bad_settings_raise_value_error(grid, kwargs, message):

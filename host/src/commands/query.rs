@@ -24,8 +24,9 @@ pub struct Args {
     #[arg(long, allow_hyphen_values = true)]
     pub count: i64,
     /// The query criterion: `entropy` (the paper's `Hbar`), `information-gain` (BALD),
-    /// `var` (ActiveVaR, with `--alpha`), `action-gap` (its one-step form), `variance`,
-    /// `random` or `fresh` (random among the states without a pair in the demonstration).
+    /// `var` (ActiveVaR, with `--alpha`), `action-gap` (its one-step form), `pac-eig` (with
+    /// `--epsilon` and `--start-states`), `variance`, `random` or `fresh` (random among the
+    /// states without a pair in the demonstration).
     #[arg(long, value_enum, default_value_t = CriterionChoice::Entropy)]
     pub strategy: CriterionChoice,
     /// The criterion's parameters.
@@ -49,11 +50,13 @@ pub fn run(args: &Args) -> Result<String, CliError> {
     let pairs = io::read_demo(&args.demo, &file)?;
     let count = count_flag("--count", args.count, 1, file.num_states() as i64)? as usize;
     let settings = args.sampler.settings()?;
+    let pac = args.criterion.pac();
     let request = QueryRequest {
         criterion: args.strategy,
         alpha: check_alpha(args.criterion.alpha)?,
         count,
         excluded: &args.criterion.exclude_states,
+        pac: &pac,
     };
     let seed = args.sampler.seed;
     let (result, query) = estimate_and_query(&file, &pairs, &settings, seed, request)?;

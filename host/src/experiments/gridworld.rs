@@ -38,7 +38,7 @@ use super::common::{
     random_queries, random_queries_among, seconds, trial_seed, unit_box_grid_prior, write_file,
     write_summary, write_svg,
 };
-use crate::criteria::{CriterionArgs, CriterionChoice, check_alpha, experiment_mask};
+use crate::criteria::{CriterionArgs, CriterionChoice, PacSettings, check_alpha, experiment_mask};
 use crate::errors::{CliError, Context};
 use crate::flags::{check_eta, check_eta_flag, positive};
 use crate::io::MdpFile;
@@ -134,6 +134,7 @@ struct Settings {
     prior: PriorSpec,
     strategy: CriterionChoice,
     alpha: f32,
+    pac: PacSettings,
     size: usize,
     samples: usize,
     queries: usize,
@@ -174,6 +175,7 @@ impl Settings {
             prior,
             strategy: a.strategy,
             alpha: check_alpha(a.criterion.alpha)?,
+            pac: a.criterion.pac(),
             size,
             samples: a.samples.unwrap_or(if goal { 15 } else { 40 }),
             queries: a.queries_per_iter.unwrap_or(if goal { 10 } else { 2 }),
@@ -452,6 +454,7 @@ fn learner_settings(settings: &Settings, criterion: CriterionChoice, seed: u64) 
         exclude_states: (0..settings.excluded.len())
             .filter(|&x| settings.excluded[x])
             .collect(),
+        pac: settings.pac.clone(),
         ..LearnerSettings::default()
     }
 }

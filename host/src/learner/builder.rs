@@ -228,6 +228,9 @@ impl LearnerBuilder {
         if loop_settings.strategy.needs_losses() {
             memory = memory.keep_losses(samples);
         }
+        if loop_settings.strategy.needs_policies() {
+            memory = memory.keep_policies(samples);
+        }
         if keep_samples {
             memory = memory.keep_samples(samples);
         }
@@ -235,7 +238,8 @@ impl LearnerBuilder {
             file,
             storage,
             memory,
-            scratch: CriterionScratch::new(loop_settings.strategy, samples),
+            scratch: CriterionScratch::new(loop_settings.strategy, samples)
+                .with_pac(&loop_settings.pac),
             demo: &demo,
             settings: &loop_settings,
             model: settings.model,

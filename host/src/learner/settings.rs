@@ -8,7 +8,7 @@ use active_irl_core::posterior::Inference;
 use active_irl_core::sampler::{WalkOptions, WalkStep};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use crate::criteria::{CriterionChoice, DEFAULT_ALPHA, check_alpha, exclusion_mask};
+use crate::criteria::{CriterionChoice, DEFAULT_ALPHA, PacSettings, check_alpha, exclusion_mask};
 use crate::errors::{CliError, Context};
 use crate::estimation::Method;
 use crate::flags::{check_eta, parse_bounds, positive};
@@ -62,6 +62,8 @@ pub struct LearnerSettings {
     pub seed: u64,
     /// States never asked (`--exclude-states`), besides the uninformative ones.
     pub exclude_states: Vec<usize>,
+    /// PAC-EIG's regret threshold and start states (`--epsilon`, `--start-states`).
+    pub pac: PacSettings,
 }
 
 impl Default for LearnerSettings {
@@ -84,6 +86,7 @@ impl Default for LearnerSettings {
             queries: 1,
             seed: 0,
             exclude_states: Vec::new(),
+            pac: PacSettings::default(),
         }
     }
 }
@@ -113,6 +116,8 @@ pub struct LoopSettings {
     pub seed: u64,
     /// `excluded[x]`: state `x` is never asked (empty: none is excluded).
     pub excluded: Vec<bool>,
+    /// PAC-EIG's settings, checked.
+    pub pac: PacSettings,
 }
 
 impl LearnerSettings {
@@ -134,6 +139,7 @@ impl LearnerSettings {
         }
         let inference = self.inference(&lo, &hi)?;
         let alpha = check_alpha(self.alpha)?;
+        self.pac.check(num_states)?;
         self.prior.check_dims(num_params, num_states)?;
         Ok(LoopSettings {
             inference,
@@ -147,6 +153,7 @@ impl LearnerSettings {
             queries: self.queries,
             seed: self.seed,
             excluded: exclusion_mask(&self.exclude_states, num_states)?,
+            pac: self.pac.clone(),
         })
     }
 

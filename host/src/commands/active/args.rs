@@ -126,6 +126,7 @@ impl Args {
             prior: self.prior.spec()?,
             criterion: self.strategy,
             alpha: self.criterion.alpha,
+            pac: self.criterion.pac(),
             samples: self.samples,
             delta: self.delta,
             burn_in: self.burn_in,

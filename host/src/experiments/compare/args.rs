@@ -107,7 +107,7 @@ pub struct CompareArgs {
         long,
         value_enum,
         value_delimiter = ',',
-        default_value = "entropy,information-gain,var,action-gap,variance,random,fresh"
+        default_value = "entropy,information-gain,var,action-gap,pac-eig,variance,random,fresh"
     )]
     pub criteria: Vec<CriterionChoice>,
     /// The criteria's parameters.

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::args::{CompareArgs, DEFAULT_SPREAD, ExpertChoice, TargetReward, WorldChoice};
 use super::world::{FileWorld, World};
-use crate::criteria::{CriterionChoice, check_alpha};
+use crate::criteria::{CriterionChoice, PacSettings, check_alpha};
 use crate::errors::CliError;
 use crate::experiments::common::check_gamma;
 use crate::experiments::common::{GridMdp, at_least, check_demo_sizes};
@@ -35,6 +35,8 @@ pub(super) struct Settings {
     pub(super) prior: PriorSpec,
     pub(super) criteria: Vec<CriterionChoice>,
     pub(super) alpha: f32,
+    /// PAC-EIG's regret threshold and start states.
+    pub(super) pac: PacSettings,
     pub(super) trials: usize,
     pub(super) seed: u64,
     /// The grid's slip (`null` with `--mdp`).
@@ -75,6 +77,7 @@ impl Settings {
             prior: a.prior.spec()?,
             criteria: a.criteria.clone(),
             alpha: check_alpha(a.criterion.alpha)?,
+            pac: a.criterion.pac(),
             trials: a.run.trials,
             seed: a.run.seed,
             slip: grid.then_some(a.grid.slip),

@@ -127,6 +127,7 @@ impl Learning<'_> {
             queries: st.queries_per_iter,
             seed,
             exclude_states: st.exclude_states.clone(),
+            pac: st.pac.clone(),
             ..LearnerSettings::default()
         }
     }

@@ -9,7 +9,7 @@ use active_irl_tests::{
 use serde_json::Value;
 
 /// The criteria a comparison runs by default.
-const CRITERIA: usize = 7;
+const CRITERIA: usize = 8;
 
 /// A reduced comparison: 3 trials on a 4 x 4 grid, every criterion.
 fn compare_args(out: &str) -> Vec<String> {
@@ -82,6 +82,7 @@ fn compare_runs_every_criterion_on_the_same_trials() {
         "information-gain",
         "var",
         "action-gap",
+        "pac-eig",
         "variance",
         "random",
         "fresh",

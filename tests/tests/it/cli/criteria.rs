@@ -1,5 +1,5 @@
-//! The query criteria on the command line: every criterion with both priors in `active`, and
-//! every criterion with both samplers in `query`.
+//! The query criteria on the command line: every criterion with both priors in `active`,
+//! every criterion with both samplers in `query`, and PAC-EIG's flags.
 
 use active_irl_tests::{run_ok, smooth_grid_files, temp_dir};
 use serde_json::Value;
@@ -15,6 +15,8 @@ fn every_criterion_and_prior_runs_in_active() {
         "entropy",
         "information-gain",
         "var",
+        "action-gap",
+        "pac-eig",
         "variance",
         "random",
         "fresh",
@@ -119,6 +121,8 @@ fn every_criterion_runs_in_query() {
             "entropy",
             "information-gain",
             "var",
+            "action-gap",
+            "pac-eig",
             "variance",
             "random",
             "fresh",
@@ -144,7 +148,15 @@ fn every_criterion_runs_in_query() {
                 .map(|x| x.as_f64().unwrap())
                 .collect();
             assert_eq!(scores.len(), 16, "{what}");
-            if ["information-gain", "var", "variance"].contains(&criterion) {
+            if [
+                "information-gain",
+                "var",
+                "action-gap",
+                "pac-eig",
+                "variance",
+            ]
+            .contains(&criterion)
+            {
                 assert!(scores.iter().all(|&x| x >= -1e-6), "{what}: {scores:?}");
                 // The states of largest score, ties to the lowest index.
                 let best = scores.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
@@ -170,5 +182,81 @@ fn every_criterion_runs_in_query() {
                 "{what}: seeded"
             );
         }
+    }
+}
+
+/// PAC-EIG's flags: `--epsilon` and `--start-states` change its scores, and bad values are
+/// input errors; the value at risk is never below the action gap.
+#[test]
+fn pac_eig_flags_and_the_value_at_risk_forms() {
+    let dir = temp_dir("criteria-pac-eig");
+    let (mdp, demo) = smooth_grid_files(&dir);
+    let query = |extra: &[&str]| -> Vec<f64> {
+        let mut args = vec![
+            "query",
+            &mdp,
+            &demo,
+            "--count",
+            "2",
+            "--samples",
+            "30",
+            "--eta",
+            "20",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let v: Value = serde_json::from_slice(&run_ok(&args).stdout).unwrap();
+        v["scores"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let loose = query(&["--strategy", "pac-eig", "--epsilon", "100"]);
+    let tight = query(&["--strategy", "pac-eig", "--epsilon", "0.01"]);
+    let start = query(&[
+        "--strategy",
+        "pac-eig",
+        "--start-states",
+        "0",
+        "--epsilon",
+        "0.5",
+    ]);
+    // Every sample is good under a loose threshold: no answer can tell it otherwise.
+    assert!(loose.iter().all(|&x| x.abs() < 1e-6), "{loose:?}");
+    assert!(tight.iter().chain(&start).all(|&x| x >= 0.0));
+    let var = query(&["--strategy", "var"]);
+    let gap = query(&["--strategy", "action-gap"]);
+    for (x, (v, g)) in var.iter().zip(&gap).enumerate() {
+        assert!(
+            v + 1e-4 >= *g,
+            "state {x}: var {v} below the action gap {g}"
+        );
+    }
+    for (flags, message) in [
+        (
+            &["--epsilon", "-1"][..],
+            "--epsilon: -1 is not a finite number >= 0",
+        ),
+        (
+            &["--start-states", "99"][..],
+            "--start-states: state 99 is not a state of the MDP",
+        ),
+    ] {
+        let mut args = vec![
+            "query",
+            &mdp,
+            &demo,
+            "--count",
+            "1",
+            "--strategy",
+            "pac-eig",
+        ];
+        args.extend_from_slice(flags);
+        let out = active_irl_tests::run_cli(&args);
+        assert_eq!(out.status.code(), Some(2), "{flags:?}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(message), "{flags:?}: {stderr}");
     }
 }

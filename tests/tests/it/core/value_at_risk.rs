@@ -1,9 +1,10 @@
 //! The value at risk as ActiveVaR defines it: each weighted sample's expected value
 //! difference of the learner's policy, `EVD_i(x) = V*_i(x) - V^pi_i(x)`, against an
 //! independent float64 reference (exact `Q*` and a dense solve for `V^pi`), its weighted
-//! `alpha`-quantile, and the one-step `action-gap` beside it.
+//! `alpha`-quantile, the one-step `action-gap` beside it, and PAC-EIG on the same weighted
+//! samples against its definition.
 
-use active_irl_core::query::{ActionGap, Criterion, PosteriorView, ValueAtRisk};
+use active_irl_core::query::{ActionGap, Criterion, PacEig, PosteriorView, ValueAtRisk};
 use active_irl_core::sampler::{LocalOptions, LocalProposal, LocalSampler, OffBox, SampleSink};
 use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::{
@@ -31,7 +32,7 @@ fn weighted_quantile(values: &[f64], weights: &[f64], alpha: f64) -> f64 {
 }
 
 #[test]
-fn var_is_the_weighted_quantile_of_each_samples_value_difference() {
+fn var_action_gap_and_pac_eig_match_their_definitions_on_weighted_samples() {
     let v = load_vector("posterior_tiny3");
     let mdp = v.mdp.mdp().unwrap();
     let (s, a) = (mdp.num_states(), mdp.num_actions());
@@ -52,6 +53,7 @@ fn var_is_the_weighted_quantile_of_each_samples_value_difference() {
     let mut point = vec![0.0; s];
     let (mut thetas, mut log_weights) = (vec![0.0f32; n * s], vec![0.0f32; n]);
     let mut losses = vec![0.0f32; n * s];
+    let mut policies = vec![0.0f32; n * s * a];
     let options = LocalOptions {
         radius: 0.6,
         proposal: LocalProposal::Gaussian,
@@ -64,7 +66,8 @@ fn var_is_the_weighted_quantile_of_each_samples_value_difference() {
     let mut sink = SampleSink::new(&mut summary)
         .with_thetas(&mut thetas)
         .with_log_weights(&mut log_weights)
-        .with_value_losses(&mut losses, &policy);
+        .with_value_losses(&mut losses, &policy)
+        .with_policies(&mut policies);
     sampler
         .run(&mut Xoshiro256PlusPlus::seed_from_u64(3), n, &mut sink)
         .unwrap();
@@ -124,6 +127,7 @@ fn var_is_the_weighted_quantile_of_each_samples_value_difference() {
         demonstration: &v.demo,
         log_weights: &log_weights,
         value_losses,
+        sample_policies: &policies,
     };
     let alpha = 0.9;
     let mut pairs = vec![(0.0f32, 0.0f32); n];
@@ -160,4 +164,105 @@ fn var_is_the_weighted_quantile_of_each_samples_value_difference() {
             "{x}: var below the action gap"
         );
     }
+    // PAC-EIG from the same samples: each sample's Boltzmann policy against the reference's,
+    // and the scores against the definition, for every state as the start and for one.
+    let eta = f64::from(v.eta);
+    let mut pi_ref = vec![0.0f64; n * s * a];
+    for i in 0..n {
+        let theta: Vec<f64> = thetas[i * s..(i + 1) * s]
+            .iter()
+            .map(|&t| f64::from(t))
+            .collect();
+        let q = reference_mdp.q_star(&reference::broadcast(&theta, a));
+        let pi = reference::boltzmann(&q, a, eta);
+        for (k, &p) in pi.iter().enumerate() {
+            pi_ref[i * s * a + k] = p;
+            if weights[i] > 0.0 {
+                let got = f64::from(policies[i * s * a + k]);
+                assert!((got - p).abs() < 1e-4, "policy {i} {k}: {got} vs {p}");
+            }
+        }
+    }
+    for (epsilon, starts) in [(0.05f32, vec![]), (0.2, vec![]), (0.1, vec![0u16])] {
+        let regret: Vec<f64> = (0..n)
+            .map(|i| {
+                let row = &evd[i * s..(i + 1) * s];
+                if starts.is_empty() {
+                    row.iter().sum::<f64>() / s as f64
+                } else {
+                    starts.iter().map(|&x| row[x as usize]).sum::<f64>() / starts.len() as f64
+                }
+            })
+            .collect();
+        let good: Vec<bool> = regret.iter().map(|&r| r <= f64::from(epsilon)).collect();
+        let want = |w: &[f64]| pac_eig_reference(&pi_ref, w, &good, (n, s, a));
+        let mut pairs = vec![(0.0f32, 0.0f32); n];
+        let mut pac = PacEig::new_checked(epsilon, &starts, &mut pairs).unwrap();
+        assert!(pac.reads_value_differences());
+        let mut got = vec![0.0f32; s];
+        pac.scores(&view(&losses), &mut got).unwrap();
+        let reference = want(&weights);
+        // Within two thousandths of the largest score (the f32 sums and logarithms).
+        let tol = 2e-3 * reference.iter().copied().fold(1e-4, f64::max);
+        for x in 0..s {
+            assert!(
+                (f64::from(got[x]) - reference[x]).abs() < tol,
+                "epsilon {epsilon} {starts:?} state {x}: {} vs {}",
+                got[x],
+                reference[x]
+            );
+        }
+        let good_mass: f64 = (0..n).filter(|&i| good[i]).map(|i| weights[i]).sum();
+        let fraction = good_mass / weights.iter().sum::<f64>();
+        assert!(
+            fraction > 0.0 && fraction < 1.0,
+            "epsilon {epsilon}: {fraction} good"
+        );
+        // The weights matter: a PAC-EIG of equal weights differs.
+        let equal = want(&vec![1.0; n]);
+        let gap = (0..s)
+            .map(|x| (equal[x] - reference[x]).abs())
+            .fold(0.0, f64::max);
+        let top = reference.iter().copied().fold(0.0, f64::max);
+        let worst = (0..s)
+            .map(|x| (f64::from(got[x]) - reference[x]).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            gap > 10.0 * tol,
+            "epsilon {epsilon}: {gap} (scores up to {top}, core off by {worst})"
+        );
+    }
+}
+
+/// PAC-EIG by its definition in float64: `H(mix of all) - sum_g P(g) H(mix of g)` at each
+/// state, the samples of weights `w` split by `good`.
+fn pac_eig_reference(
+    pi: &[f64],
+    w: &[f64],
+    good: &[bool],
+    (n, s, a): (usize, usize, usize),
+) -> Vec<f64> {
+    let total: f64 = w.iter().sum();
+    let p_good: f64 = (0..n).filter(|&i| good[i]).map(|i| w[i]).sum::<f64>() / total;
+    let entropy = |m: &[f64]| -> f64 { m.iter().filter(|&&p| p > 0.0).map(|&p| -p * p.ln()).sum() };
+    let mix = |x: usize, keep: &dyn Fn(usize) -> bool| -> Vec<f64> {
+        let mass: f64 = (0..n).filter(|&i| keep(i)).map(|i| w[i]).sum();
+        (0..a)
+            .map(|b| {
+                let m: f64 = (0..n)
+                    .filter(|&i| keep(i))
+                    .map(|i| w[i] * pi[i * s * a + x * a + b])
+                    .sum();
+                if mass > 0.0 { m / mass } else { 0.0 }
+            })
+            .collect()
+    };
+    (0..s)
+        .map(|x| {
+            let all = entropy(&mix(x, &|_| true));
+            let in_good = entropy(&mix(x, &|i| good[i]));
+            let in_bad = entropy(&mix(x, &|i| !good[i]));
+            (all - p_good * in_good - (1.0 - p_good) * in_bad).max(0.0)
+        })
+        .collect()
 }
