@@ -344,7 +344,11 @@ fn pipeline<M: RewardModel + Copy>(
     let mut ws = ws_mem.view();
     let mut grad = vec![0.0; p];
     let eval = ok!(problem.evaluate(&theta, &mut ws, demo, Some(&mut grad)));
-    let must_be_finite = all_finite(&theta) && tame(ws.reward(), mdp.gamma(), setup.eta);
+    // A tame reward of huge parameters can still have a gradient past `f32` (the quadratic
+    // model's `d r / d theta1 = (x - theta2)^2` at `theta1 = 0`), so the parameters must be
+    // moderate too.
+    let moderate = all_finite(&theta) && max_abs(&theta) < 1e15;
+    let must_be_finite = moderate && tame(ws.reward(), mdp.gamma(), setup.eta);
     if must_be_finite {
         assert!(eval.log_likelihood.is_finite(), "{eval:?}");
         assert!(eval.log_likelihood <= 1e-3, "{eval:?}");
