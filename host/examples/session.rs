@@ -3,6 +3,8 @@
 //! greedy policy of the file's own reward) answer each question. Prints the queries and the
 //! final policy error. Run with `cargo run --release -p active-irl --example session`.
 
+use std::io::Write;
+
 use active_irl::commands::generate::{self, GenKind};
 use active_irl::generators::GenReward;
 use active_irl::learner::{Algorithm, Learner};
@@ -33,16 +35,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .queries(2)
         .seed(1)
         .build()?;
+    let mut out = std::io::stdout().lock();
     for _ in 0..5 {
         let queries = learner.ask()?.to_vec();
-        println!("iteration {}: asked {queries:?}", learner.iteration());
+        writeln!(out, "iteration {}: asked {queries:?}", learner.iteration())?;
         for state in queries {
             learner.tell(state, expert[state as usize])?;
         }
     }
-    println!(
-        "final policy error {:.3}",
-        target.policy_error(learner.policy())?
-    );
+    // The final estimate, over every answer told (the last `ask` came before its answers).
+    let last = learner.finish()?;
+    let error = target.policy_error(last.policy)?;
+    writeln!(out, "final policy error {error:.3}")?;
     Ok(())
 }

@@ -22,9 +22,11 @@
 //! `query` commands).
 //!
 //! ```no_run
+//! use std::io::Write;
+//!
 //! use active_irl::learner::{Algorithm, Learner};
 //!
-//! # fn main() -> Result<(), active_irl::learner::LearnerError> {
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let mut learner = Learner::open("grid.mdp.json")?
 //!     .algorithm(Algorithm::Local)
 //!     .samples(50)
@@ -34,8 +36,9 @@
 //! for state in states {
 //!     learner.tell(state, 0)?;
 //! }
-//! // The estimate over every answer told.
-//! println!("{:?}", learner.finish()?.policy);
+//! // The estimate over every answer told (written through a fallible path: a closed pipe
+//! // or a full disk is an error, not a panic).
+//! writeln!(std::io::stdout(), "{:?}", learner.finish()?.policy)?;
 //! # Ok(())
 //! # }
 //! ```
