@@ -24,7 +24,7 @@ use crate::sampler::{
     LocalOptions, LocalReport, LocalSampler, PolicyWalk, SampleSink, WalkIterate, WalkOptions,
     WalkReport,
 };
-use crate::solve::PolicyRows;
+use crate::solve::LentPolicyRows;
 use crate::summary::PosteriorSummary;
 use crate::workspace::WorkspaceMut;
 
@@ -155,14 +155,14 @@ pub struct PosteriorBuffers<'b, W> {
 }
 
 impl<'b> PosteriorBuffers<'b, WorkspaceMut<'b>> {
-    /// Lends each of the two workspaces a [`PolicyRows`] (5.3 KiB each, for an MDP of at most
+    /// Lends each of the two workspaces a [`PolicyRows`](crate::solve::PolicyRows) (5.3 KiB each by default, for an MDP of at most
     /// [`POLICY_ROWS_STATES`](crate::solve::POLICY_ROWS_STATES) states) through
     /// [`WorkspaceMut::with_policy_rows`]: each solve near the other solution then starts from
     /// its rows (the same bits), and none copies the rows into its own stack frame.
     pub fn with_policy_rows(
         self,
-        solution: &'b mut PolicyRows,
-        proposal: &'b mut PolicyRows,
+        solution: &'b mut LentPolicyRows,
+        proposal: &'b mut LentPolicyRows,
     ) -> Self {
         PosteriorBuffers {
             solution: self.solution.with_policy_rows(solution),

@@ -25,33 +25,51 @@
 //!
 //! What does not change the memory: the number of samples `N` and the algorithm. The
 //! summary streams the samples (`S A K + 3 S A + S + reward_len` numbers however many), and both
-//! algorithms need the same buffers (the learner checks the proposal workspace for both;
-//! Algorithm 2 leaves it untouched). `N` costs memory only when each sample's `theta` and log
+//! algorithms need the same buffers (PolicyWalk solves its proposals into the proposal
+//! workspace, the local sampler its samples). `N` costs memory only when each sample's `theta` and log
 //! weight are kept ([`LoopSizing::kept_samples`]); it costs time in proportion (see the
 //! crate docs' table). The stack is not counted here: the firmware example keeps it within
-//! 4 KiB on the Cortex-M4F (`scripts/firmware-check` measures it and fails past that) by
-//! lending each workspace a `solve::PolicyRows`
-//! ([`policy_rows_bytes`](LoopSizing::policy_rows_bytes) each, outside the plan).
+//! 4 KiB (`scripts/firmware-check` measures it on each board and fails past that on the
+//! Cortex-M4F) by lending each workspace a `solve::PolicyRows` sized to the MDP
+//! ([`policy_row_blocks`](LoopSizing::policy_row_blocks) blocks,
+//! [`policy_rows_bytes`](LoopSizing::policy_rows_bytes) each, outside the plan).
 //!
 //! # Which grid fits which RAM
 //!
 //! A grid-world loop of the example firmware's kind ([`LoopSizing::grid`]: 4 actions, a
 //! tabular state reward, Algorithm 2, 2 queries per iteration, room for 16 pairs), its padded
-//! transitions built into RAM and a `solve::PolicyRows` lent to each of its two workspaces,
-//! with a stack reserve of 4 KiB:
+//! transitions built into RAM and a `solve::PolicyRows` of the MDP's size lent to each of its
+//! two workspaces (the local sampler solves each sample into the proposal workspace),
+//! with a stack reserve of 4 KiB.
+//!
+//! With the default features:
 //!
 //! | RAM | the largest grid, any `N` | its RAM without the stack | the largest `N` of kept samples on a 4 x 4 grid |
 //! | --- | --- | --- | --- |
-//! | 16 KiB | none | - | 0 |
-//! | 32 KiB | 5 x 5 | 24.8 KiB | 124 |
-//! | 64 KiB | 9 x 9 | 56.5 KiB | 606 |
-//! | 128 KiB | 14 x 14 | 110.9 KiB | 1570 |
+//! | 16 KiB | 3 x 3 | 8.1 KiB | - |
+//! | 32 KiB | 6 x 6 | 25.2 KiB | 236 |
+//! | 64 KiB | 9 x 9 | 53.5 KiB | 718 |
+//! | 128 KiB | 14 x 14 | 110.9 KiB | 1682 |
 //!
-//! The lent rows are 10.5 KiB of it up to 128 states (they hold up to 128 states whatever
-//! the MDP), which is what keeps a 16 KiB part out of reach; without them the solvers keep
-//! their copies on the stack instead. `N` costs no memory unless each sample's `theta` and
-//! log weight are kept ([`LoopSizing::kept_samples`], `4 (P + 1)` bytes a sample). The
-//! integration test `core/tests/sizing.rs` recomputes this table from the plans.
+//! With the feature `small-ram`:
+//!
+//! | RAM | the largest grid, any `N` | its RAM without the stack | the largest `N` of kept samples on a 4 x 4 grid |
+//! | --- | --- | --- | --- |
+//! | 16 KiB | 4 x 4 | 10.5 KiB | 22 |
+//! | 32 KiB | 6 x 6 | 23.4 KiB | 263 |
+//! | 64 KiB | 9 x 9 | 51.8 KiB | 745 |
+//! | 128 KiB | 14 x 14 | 110.9 KiB | 1708 |
+//!
+//! Each lent copy of the rows holds a copy of the values that the solvers sweep over (1 KiB
+//! by default, 128 B with `small-ram`, which copies only MDPs of at most 32 states) and 136 B
+//! a block of four states; past 128 states the rows are not lent (the evaluations read the
+//! rows where they are), which is why 14 x 14 needs the same RAM either way. Without lent
+//! rows the solvers keep their copies on the stack instead. `N` costs no memory unless each
+//! sample's `theta` and log weight are kept ([`LoopSizing::kept_samples`], `4 (P + 1)` bytes a sample). The
+//! integration test `core/tests/sizing.rs` recomputes both tables from the plans (on the
+//! host: a 32-bit target's counts are a few bytes smaller), and the firmware check runs the
+//! 4 x 4 learner with `small-ram` on a 16 KiB Cortex-M0 (QEMU's micro:bit): its stack and
+//! statics are in `docs/EMBEDDED.md`.
 //!
 //! Every count saturates at `usize::MAX` instead of overflowing, so no call panics; in a
 //! `const` an absurd size then fails the `static`'s declaration rather than wrapping.
@@ -74,10 +92,12 @@
 //! assert!((30_000..31_500).contains(&PLAN.learner_bytes()));
 //! assert_eq!(PLAN.padded_transitions_bytes(), 64 * 4 * 4 * 6 + 8);
 //! assert!((7_000..7_300).contains(&PLAN.transitions_bytes()));
-//! // 5.3 KiB a workspace for rows lent to it (the example firmware lends two, which keeps
-//! // the solvers' copies off the stack); none past 128 states, where policy evaluation does
-//! // not copy the rows.
-//! assert!((5_200..5_500).contains(&PLAN.policy_rows_bytes()));
+//! // 3.2 KiB for rows lent to a workspace (16 blocks of four states, 2.2 KiB, and the copy
+//! // of the values, 1 KiB, or 128 B with `small-ram`: it keeps the solvers' copies off the
+//! // stack); none past 128 states, where policy evaluation does not copy the rows.
+//! assert_eq!(PLAN.policy_row_blocks(), 16);
+//! let copy = if cfg!(feature = "small-ram") { 128 } else { 1024 };
+//! assert!((2_100 + copy..2_300 + copy).contains(&PLAN.policy_rows_bytes()));
 //! # summary[0] = 1.0;
 //! ```
 
@@ -319,19 +339,35 @@ impl LoopSizing {
         )
     }
 
-    /// One [`PolicyRows`](crate::solve::PolicyRows), the rows a workspace may be lent
-    /// ([`WorkspaceMut::with_policy_rows`]) so that PolicyWalk's proposals recopy only the
-    /// rows of the states whose action or reward changed: `size_of::<PolicyRows>()` up to
+    /// The blocks of a [`PolicyRows`](crate::solve::PolicyRows) that holds the rows of this
+    /// plan's MDP under one policy ([`crate::solve::policy_blocks`]): declare lent rows as
+    /// `PolicyRows<{ PLAN.policy_row_blocks() }>`. 0 past
+    /// [`POLICY_ROWS_STATES`](crate::solve::POLICY_ROWS_STATES) states.
+    pub const fn policy_row_blocks(&self) -> usize {
+        crate::solve::policy_blocks(self.states)
+    }
+
+    /// One [`PolicyRows`](crate::solve::PolicyRows) of [`policy_row_blocks`](Self::policy_row_blocks)
+    /// blocks, the rows a workspace may be lent ([`WorkspaceMut::with_policy_rows`]) so that
+    /// PolicyWalk's proposals recopy only the rows of the states whose action or reward
+    /// changed and the solvers keep their copy of the values off the stack:
+    /// `size_of::<PolicyRows<{ PLAN.policy_row_blocks() }>>()` up to
     /// [`POLICY_ROWS_STATES`](crate::solve::POLICY_ROWS_STATES) states, 0 past that (policy
     /// evaluation then reads the rows where they are, and lent rows stay unused). Not in
-    /// [`learner_bytes`](Self::learner_bytes): lending is optional, and an Algorithm 1 loop
-    /// that lends its two workspaces rows needs twice this on top.
+    /// [`learner_bytes`](Self::learner_bytes): lending is optional, and a loop that lends its
+    /// two workspaces rows needs twice this on top.
     pub const fn policy_rows_bytes(&self) -> usize {
-        if self.states <= crate::solve::POLICY_ROWS_STATES {
-            size_of::<crate::solve::PolicyRows>()
-        } else {
-            0
+        use crate::solve::{POLICY_ROWS_STATES, PolicyBlock, PolicyRows};
+        if self.states > POLICY_ROWS_STATES {
+            return 0;
         }
+        let blocks = self
+            .policy_row_blocks()
+            .saturating_mul(size_of::<PolicyBlock>());
+        pad(
+            core::mem::offset_of!(PolicyRows<0>, blocks).saturating_add(blocks),
+            align_of::<PolicyRows<0>>(),
+        )
     }
 
     // --- Totals. ---

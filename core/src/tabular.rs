@@ -225,7 +225,7 @@ impl<'a, M: RewardModel> TabularLikelihood<'a, M> {
 fn value_iteration_in(
     mdp: &Mdp<'_>,
     reward: Reward<'_>,
-    (values, q, rows): (&mut [f32], &mut [f32], Option<&mut solve::PolicyRows>),
+    (values, q, rows): (&mut [f32], &mut [f32], Option<&mut solve::LentPolicyRows>),
     options: SolveOptions,
 ) -> Result<solve::SolveReport, Error> {
     match rows {
@@ -327,7 +327,7 @@ impl<M: RewardModel> TabularLikelihood<'_, M> {
         q: &mut [f32],
         cost: &mut Cost,
     ) -> Result<(bool, bool), Error> {
-        let mut rows = solve::PolicyRows::new();
+        let mut rows: solve::PolicyRows = solve::PolicyRows::new();
         let mut evaluator = solve::PolicyEvaluator::new(&self.mdp, reward, &mut rows);
         self.policy_iteration_rounds(&mut evaluator, reward, policy, values, q, cost)
     }
@@ -546,7 +546,7 @@ mod tests {
     use crate::model::Tabular;
     use crate::prior::BoxPrior;
     use crate::sampler::{PolicyWalk, WalkStep};
-    use crate::solve::PolicyRows;
+    use crate::solve::{LentPolicyRows, PolicyRows};
     use crate::workspace::Workspace;
     use crate::worlds::{GridWorld, World};
     use rand_core::{Rng, SeedableRng};
@@ -601,7 +601,7 @@ mod tests {
             let other =
                 TabularLikelihood::new_checked(other, Tabular::new(kind, 100, 4), 5.0).unwrap();
             let mut owned = [const { Workspace::<100, 4>::new() }; 4];
-            let mut rows = [PolicyRows::new(), PolicyRows::new()];
+            let mut rows = [<PolicyRows>::new(), <PolicyRows>::new()];
             let [mut own, mut own_proposal, mut plain, mut plain_proposal] =
                 two_with_rows_two_without(&mut owned, &mut rows);
             let mut theta = [0.5f32; 400];
@@ -675,7 +675,7 @@ mod tests {
         let (mut near, mut owned) = (Workspace::<100, 4>::new(), Workspace::<100, 4>::new());
         let mut near = near.view();
         problem.solve(&theta, &mut near).unwrap();
-        let mut rows = PolicyRows::new();
+        let mut rows = <PolicyRows>::new();
         {
             let mut ws = owned.view().with_policy_rows(&mut rows);
             let mut again = ws.reborrow();
@@ -684,11 +684,11 @@ mod tests {
         }
         assert!(rows.is_held());
         let mut ws = owned.view().with_policy_rows(&mut rows);
-        assert!(!ws.rows.as_deref().is_some_and(PolicyRows::is_held));
+        assert!(!ws.rows.as_deref().is_some_and(LentPolicyRows::is_held));
         problem.solve_near(&theta, &near, &mut ws).unwrap();
-        assert!(ws.rows.as_deref().is_some_and(PolicyRows::is_held));
+        assert!(ws.rows.as_deref().is_some_and(LentPolicyRows::is_held));
         problem.solve(&theta, &mut ws).unwrap();
-        assert!(!ws.rows.as_deref().is_some_and(PolicyRows::is_held));
+        assert!(!ws.rows.as_deref().is_some_and(LentPolicyRows::is_held));
     }
 
     /// The likelihood's dimensions are the problem's, and a workspace of other dimensions is
@@ -749,7 +749,7 @@ mod tests {
         let prior = BoxPrior::uniform(0.0, 1.0).unwrap();
         let posterior = LogPosterior::new_checked(&problem, &prior, demo).unwrap();
         let mut owned = [const { Workspace::<100, 4>::new() }; 4];
-        let mut rows = [PolicyRows::new(), PolicyRows::new()];
+        let mut rows = [<PolicyRows>::new(), <PolicyRows>::new()];
         let [mut a0, mut a1, mut b0, mut b1] = two_with_rows_two_without(&mut owned, &mut rows);
         let mut params = [[0.5f32; 100]; 4];
         let [ta, pa, tb, pb] = &mut params;

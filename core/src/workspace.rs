@@ -5,7 +5,7 @@
 //! borrows them through [`WorkspaceMut::from_slices`]. Both give the same [`WorkspaceMut`].
 
 use crate::error::{Error, Field, check_len};
-use crate::solve::PolicyRows;
+use crate::solve::LentPolicyRows;
 
 /// Borrowed working buffers for an MDP with `S` states and `A` actions: one solution of the
 /// tabular likelihood ([`crate::TabularLikelihood`]) and the warm starts of the next one.
@@ -35,7 +35,7 @@ pub struct WorkspaceMut<'b> {
     pub(crate) policy: &'b mut [u8],
     /// The rows of the last policy evaluated, when the caller lent some
     /// ([`with_policy_rows`](Self::with_policy_rows)).
-    pub(crate) rows: Option<&'b mut PolicyRows>,
+    pub(crate) rows: Option<&'b mut LentPolicyRows>,
 }
 
 impl<'b> WorkspaceMut<'b> {
@@ -186,13 +186,14 @@ impl<'b> WorkspaceMut<'b> {
         }
     }
 
-    /// Lends the workspace a [`PolicyRows`] (5.3 KiB) to keep the rows of the last policy it
+    /// Lends the workspace a [`PolicyRows`](crate::solve::PolicyRows) (5.3 KiB by default;
+    /// [`policy_blocks`](crate::solve::policy_blocks) sizes one to an MDP) to keep the rows of the last policy it
     /// evaluated. PolicyWalk's next proposal then starts from its current solution's rows and
     /// recopies only the states whose action or reward changed, instead of all of them
     /// (MDPs of at most [`crate::solve::POLICY_ROWS_STATES`] states in the padded layout; the
     /// bits are the same either way), and the workspace's solves copy a small MDP's values
     /// into them instead of into their stack frames. Whatever `rows` held is dropped.
-    pub fn with_policy_rows(mut self, rows: &'b mut PolicyRows) -> Self {
+    pub fn with_policy_rows(mut self, rows: &'b mut LentPolicyRows) -> Self {
         rows.forget();
         self.rows = Some(rows);
         self

@@ -152,7 +152,7 @@ macro_rules! plan_test {
                 );
                 assert_eq!(
                     PLAN.policy_rows_bytes(),
-                    size_of::<active_irl_core::solve::PolicyRows>()
+                    size_of::<active_irl_core::solve::PolicyRows<{ PLAN.policy_row_blocks() }>>()
                 );
                 assert_eq!(PLAN.learner_bytes(), size_of::<Memory>());
                 if KEPT == 0 {
@@ -222,15 +222,17 @@ fn target_policy<W: World>(world: &W, mdp: &Mdp<'_>, goal: &[f32], policy: &mut 
     solve::greedy_policy(&q, a, policy).unwrap();
 }
 
-/// The rows a workspace may be lent are planned up to `POLICY_ROWS_STATES` states, and none
-/// past it, where policy evaluation does not copy them.
+/// The rows a workspace may be lent are planned to the MDP's size up to
+/// `POLICY_ROWS_STATES` states, and none past it, where policy evaluation does not copy them.
 #[test]
 fn policy_rows_are_planned_up_to_the_states_they_hold() {
     use active_irl_core::solve::{POLICY_ROWS_STATES, PolicyRows};
     let plan = |s: usize| LoopSizing::new(s, 4, s * 4 * MAX_SUCCESSORS, s, 16);
-    for s in [1, 64, POLICY_ROWS_STATES] {
-        assert_eq!(plan(s).policy_rows_bytes(), size_of::<PolicyRows>(), "{s}");
-    }
+    assert_eq!(plan(1).policy_rows_bytes(), size_of::<PolicyRows<1>>());
+    assert_eq!(plan(16).policy_rows_bytes(), size_of::<PolicyRows<4>>());
+    assert_eq!(plan(64).policy_rows_bytes(), size_of::<PolicyRows<16>>());
+    let full = plan(POLICY_ROWS_STATES).policy_rows_bytes();
+    assert_eq!(full, size_of::<PolicyRows>());
     for s in [POLICY_ROWS_STATES + 1, 256] {
         assert_eq!(plan(s).policy_rows_bytes(), 0, "{s}");
     }
@@ -355,8 +357,8 @@ fn largest_grid(ram: usize, stack: usize) -> Option<usize> {
 }
 
 /// The largest `N` whose kept samples (each `theta` and log weight) fit `ram` beside a
-/// 4 x 4 grid's plan with `stack`.
-fn largest_kept_samples(ram: usize, stack: usize) -> usize {
+/// 4 x 4 grid's plan with `stack` ("-" when the grid does not fit).
+fn largest_kept_samples(ram: usize, stack: usize) -> String {
     let base = LoopSizing::grid(4, 2, 16);
     (0..100_000)
         .take_while(|&n| {
@@ -367,10 +369,11 @@ fn largest_kept_samples(ram: usize, stack: usize) -> usize {
             ram_of(&plan, stack) <= ram
         })
         .last()
-        .unwrap_or(0)
+        .map_or("-".to_string(), |n| n.to_string())
 }
 
-/// The table of the sizing module's docs (`Which grid fits which RAM`) is what the plans
+/// The table of the sizing module's docs (`Which grid fits which RAM`) for the features this
+/// test is built with (the default, or `small-ram`; the check runs both) is what the plans
 /// give: for each RAM its largest grid (and that grid's bytes), and the largest `N` of kept
 /// samples on a 4 x 4 grid, with the stack reserve the docs state.
 #[test]
@@ -383,8 +386,16 @@ fn the_ram_table_of_the_docs_is_true() {
         .and_then(|kib| kib.parse().ok())
         .expect("the docs state the stack reserve");
     let stack = reserve * 1024;
-    let rows: Vec<Vec<String>> = docs
+    let heading = if cfg!(feature = "small-ram") {
+        "//! With the feature `small-ram`:"
+    } else {
+        "//! With the default features:"
+    };
+    let table = docs.split(heading).nth(1).expect("the docs' table heading");
+    let rows: Vec<Vec<String>> = table
         .lines()
+        .skip_while(|l| !l.starts_with("//! | RAM"))
+        .take_while(|l| l.starts_with("//! |"))
         .filter_map(|l| l.strip_prefix("//! | "))
         .filter(|l| l.contains(" KiB | "))
         .map(|l| {
@@ -408,10 +419,18 @@ fn the_ram_table_of_the_docs_is_true() {
             None => ["none".to_string(), "-".to_string()],
         };
         assert_eq!(row[1..3], want, "{ram_kib} KiB");
-        assert_eq!(
-            row[3],
-            largest_kept_samples(ram, stack).to_string(),
-            "{ram_kib} KiB"
-        );
+        assert_eq!(row[3], largest_kept_samples(ram, stack), "{ram_kib} KiB");
+    }
+}
+
+#[test]
+#[ignore = "prints the RAM table of the sizing docs: cargo test --test sizing -- --ignored --nocapture"]
+fn print_the_ram_table() {
+    for ram_kib in [16usize, 32, 64, 128] {
+        let (ram, stack) = (ram_kib * 1024, 4096);
+        let grid = largest_grid(ram, stack);
+        let bytes = grid.map(|side| ram_of(&LoopSizing::grid(side, 2, 16), 0) as f64 / 1024.0);
+        let kept = largest_kept_samples(ram, stack);
+        println!("{ram_kib} KiB: {grid:?} {bytes:?} {kept}");
     }
 }

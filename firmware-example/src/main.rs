@@ -1,8 +1,9 @@
 //! Active IRL (Algorithm 2: MAP + local sampler + entropy queries) on a Cortex-M4F
-//! (`thumbv7em-none-eabihf`, QEMU's mps2-an386) or a Cortex-M3 without an FPU
-//! (`thumbv7m-none-eabi`, mps2-an385): the same source for both.
+//! (`thumbv7em-none-eabihf`, QEMU's mps2-an386), a Cortex-M3 without an FPU
+//! (`thumbv7m-none-eabi`, mps2-an385) or a Cortex-M0 with 16 KiB of RAM
+//! (`thumbv6m-none-eabi`, the micro:bit's nRF51): the same source for all three.
 //!
-//! An 8x8 slippery grid world with a goal reward is built by the core's `GridWorld`; a
+//! An 8x8 slippery grid world (4x4 on the Cortex-M0) with a goal reward is built by the core's `GridWorld`; a
 //! simulated teacher who knows the goal answers the learner's queries through
 //! `embedded-hal` pins (`active_irl_core::hal::PinExpert`). The learner is set up exactly as
 //! `active-irl active --algorithm 2 --model tabular` on the host sets it up (the same start
@@ -62,7 +63,8 @@ use static_cell::{ConstStaticCell, StaticCell};
 include!(concat!(env!("OUT_DIR"), "/config.rs"));
 const SLIP: f32 = 0.1;
 const GAMMA: f32 = 0.95;
-const GOAL: (usize, usize) = (6, 5);
+/// Two cells in from the right, three up from the bottom: (6, 5) on the 8x8 grid.
+const GOAL: (usize, usize) = (WIDTH - 2, HEIGHT - 3);
 const SEED: u64 = 7;
 const QUERIES: usize = 2;
 /// The local sampler's radius: [`LocalOptions::DEFAULT`]'s.
@@ -96,9 +98,16 @@ const PLAN: LoopSizing = LoopSizing {
     ..LoopSizing::new(S, A, NNZ, P, DEMO_CAPACITY)
 };
 
-/// SysTick runs from the 25 MHz core clock of the mps2-an386; under `-icount shift=0` one
-/// instruction is one nanosecond, so one tick is 40 instructions (checked by CALIBRATE).
-const INSTRUCTIONS_PER_TICK: u64 = 40;
+/// SysTick runs from the core clock (`CLOCK_HZ`: 25 MHz on the mps2 boards, 16 MHz on the
+/// micro:bit); under `-icount shift=0` one instruction is one nanosecond, so one tick is
+/// `10^9 / CLOCK_HZ` instructions (40 on the mps2 boards, 62.5 on the micro:bit; checked by
+/// CALIBRATE). Counted in half instructions, so that both are whole.
+const HALF_INSTRUCTIONS_PER_TICK: u64 = 2_000_000_000 / CLOCK_HZ;
+
+/// The blocks of the policy rows lent to the workspaces: the MDP's, from the plan.
+const ROW_BLOCKS: usize = PLAN.policy_row_blocks();
+/// The rows lent to each workspace, sized to the MDP.
+type Rows = PolicyRows<ROW_BLOCKS>;
 
 // --- Memory: everything big, in one zero-initialised static (.bss). ---
 
@@ -108,6 +117,7 @@ type LoopMemory = active_irl_core::learner_storage!(PLAN);
 // The plan is the memory, byte for byte, on this target.
 const _: () = assert!(size_of::<LoopMemory>() == PLAN.learner_bytes());
 const _: () = assert!(size_of::<PaddedStorage<S, A>>() == PLAN.padded_transitions_bytes());
+const _: () = assert!(size_of::<Rows>() == PLAN.policy_rows_bytes());
 
 /// The prior's memory: its box and (feature `gmrf`) the GMRF's neighbour graph, the
 /// grid's 4-neighbours in CSR form, as `Neighbours::grid` writes them (the host builds the
@@ -128,17 +138,17 @@ struct Scratch {
     target_q: [f32; S * A],
     target_policy: [u8; S],
     values: [f32; S],
-    q: [f32; S * A],
     entropy_again: [f32; S],
+    /// The mean policy of the entropy phase, then the `Q` of the cold solve.
     mean_again: [f32; S * A],
     queries_again: [u16; QUERIES],
 }
 
 struct Memory {
     learner: LoopMemory,
-    /// The rows of the policy each of the two workspaces last evaluated (lent to them), and
-    /// before that of the teacher's policy (EVALUATE): outside the stack.
-    rows: [PolicyRows; 2],
+    /// The rows of the policy each of the two workspaces last evaluated (lent to them), and before that of the
+    /// teacher's policy (EVALUATE): outside the stack.
+    rows: [Rows; 2],
     transitions: PaddedStorage<S, A>,
     prior: PriorMemory,
     scratch: Scratch,
@@ -152,7 +162,7 @@ impl Memory {
     const fn new() -> Self {
         Memory {
             learner: LearnerStorage::new(),
-            rows: [PolicyRows::new(), PolicyRows::new()],
+            rows: [Rows::new(), Rows::new()],
             transitions: PaddedStorage::new(),
             prior: PriorMemory {
                 lo: [0.0; P],
@@ -168,7 +178,6 @@ impl Memory {
                 target_q: [0.0; S * A],
                 target_policy: [0; S],
                 values: [0.0; S],
-                q: [0.0; S * A],
                 entropy_again: [0.0; S],
                 mean_again: [0.0; S * A],
                 queries_again: [0; QUERIES],
@@ -188,7 +197,8 @@ static WRAPS: AtomicU32 = AtomicU32::new(0);
 
 #[exception]
 fn SysTick() {
-    WRAPS.fetch_add(1, Ordering::Relaxed);
+    // Only this handler writes: a load and a store (the Cortex-M0 has no atomic add).
+    WRAPS.store(WRAPS.load(Ordering::Relaxed) + 1, Ordering::Relaxed);
 }
 
 fn start_clock(mut syst: SYST) {
@@ -214,7 +224,7 @@ fn ticks() -> u64 {
 }
 
 fn instructions(from: u64, to: u64) -> u64 {
-    (to - from) * INSTRUCTIONS_PER_TICK
+    (to - from) * HALF_INSTRUCTIONS_PER_TICK / 2
 }
 
 /// Runs a loop of exactly `2 * n` instructions (`subs` + `bne`) and returns the ticks.
@@ -422,6 +432,7 @@ fn snap_to_grid(t: f32, lo: f32, hi: f32, delta: f32) -> f32 {
 /// Instructions per call of the core's `exp` and `ln` (the backends that `fast-math`
 /// switches), over 1,000 arguments spread like the likelihood's: `exp` on `[-20, 0]`, `ln`
 /// on `(0, 1]`.
+#[inline(never)]
 fn math_costs() {
     const CALLS: u32 = 1_000;
     let time = |f: fn(f32) -> f32, arg: fn(u32) -> f32| {
@@ -499,11 +510,12 @@ fn main() -> ! {
     calibration();
     math_costs();
     defmt::info!(
-        "PLAN learner_bytes={=usize} transitions_bytes={=usize} total_bytes={=usize} memory_bytes={=usize}",
+        "PLAN learner_bytes={=usize} transitions_bytes={=usize} total_bytes={=usize} memory_bytes={=usize} rows_bytes={=usize}",
         PLAN.learner_bytes(),
         PLAN.padded_transitions_bytes(),
         PLAN.learner_bytes() + PLAN.padded_transitions_bytes(),
         size_of::<Memory>(),
+        PLAN.policy_rows_bytes(),
     );
 
     let memory = MEMORY.take();
@@ -550,20 +562,23 @@ fn main() -> ! {
 }
 
 /// Counts the instructions of a countdown loop (the CALIBRATE line).
+#[inline(never)]
 fn calibration() {
     let calibration_loops = 100_000;
     let calibration_ticks = calibrate(calibration_loops);
     defmt::info!(
-        "CALIBRATE instructions={=u32} ticks={=u64}",
+        "CALIBRATE instructions={=u32} ticks={=u64} clock_hz={=u64}",
         2 * calibration_loops,
-        calibration_ticks
+        calibration_ticks,
+        CLOCK_HZ
     );
 }
 
 /// The teacher's policy: greedy in the true reward (as the host's --target), into
 /// `m.target_q` and `m.target_policy`; and that policy evaluated from zero values (the
 /// TARGET and EVALUATE lines).
-fn teacher_policy(mdp: &Mdp<'_>, m: &mut Scratch, rows: &mut PolicyRows) {
+#[inline(never)]
+fn teacher_policy(mdp: &Mdp<'_>, m: &mut Scratch, rows: &mut Rows) {
     let t0 = ticks();
     let reward = Reward::state(mdp, &m.goal_reward).or_fail("reward");
     let report = solve::value_iteration(
@@ -609,7 +624,7 @@ fn teacher_policy(mdp: &Mdp<'_>, m: &mut Scratch, rows: &mut PolicyRows) {
 #[inline(never)]
 fn set_up_learner(
     l: &'static mut LoopMemory,
-    rows: &'static mut [PolicyRows; 2],
+    rows: &'static mut [Rows; 2],
     active: &'static StaticCell<Learner>,
     mdp: Mdp<'static>,
     p: &'static mut PriorMemory,
@@ -661,6 +676,7 @@ fn set_up_learner(
 }
 
 /// The CONFIG line: the experiment, from which the host run is built.
+#[inline(never)]
 fn report_config(demo_actions: &[u8]) {
     defmt::info!(
         "CONFIG width={=usize} height={=usize} slip={=f32} gamma={=f32} goal_x={=usize} goal_y={=usize} seed={=u64} algorithm={=u32} iterations={=usize} queries_per_iter={=usize} samples={=u32} radius={=f32} delta={=f32} burn_in={=u32} thinning={=u32} eta={=f32} bins={=usize} lo={=f32} hi={=f32} demo_states={=[?]} demo_actions={=[u8]} fast_math={=bool} gmrf_strength={=f32}",
@@ -838,6 +854,7 @@ fn final_estimate(
 
 /// The entropy phase again on the learner's summary (mean `Hbar`, mean policy, top states),
 /// and one cold solve of the MAP reward: their instructions.
+#[inline(never)]
 fn measure_phases(learner: &Learner, m: &mut Scratch) -> (u64, u64) {
     let t_entropy = ticks();
     let summary = learner.summary();
@@ -849,7 +866,7 @@ fn measure_phases(learner: &Learner, m: &mut Scratch) -> (u64, u64) {
         .or_fail("mean policy");
     top_states(&m.entropy_again, &mut m.queries_again);
     let entropy = instructions(t_entropy, ticks());
-    // One cold solve of the MAP reward.
+    // One cold solve of the MAP reward (its `Q` over the mean policy, read no more).
     let t_solve = ticks();
     let map_mdp = learner.likelihood().mdp();
     let map_reward = Reward::state(map_mdp, learner.theta()).or_fail("map reward");
@@ -858,7 +875,7 @@ fn measure_phases(learner: &Learner, m: &mut Scratch) -> (u64, u64) {
         map_mdp,
         map_reward,
         &mut m.values,
-        &mut m.q,
+        &mut m.mean_again,
         SolveOptions::DEFAULT,
     )
     .or_fail("cold solve");
@@ -866,6 +883,7 @@ fn measure_phases(learner: &Learner, m: &mut Scratch) -> (u64, u64) {
 }
 
 /// Adds iteration `i`'s phases to the totals and prints its ITER line.
+#[inline(never)]
 fn report_iteration(
     i: usize,
     queries: &[u16; QUERIES],
@@ -903,6 +921,7 @@ fn report_iteration(
 }
 
 /// The TOTAL, RESULT, POLICY and THETA lines.
+#[inline(never)]
 fn report(learner: &Learner, run: &LoopRun, teacher: &Teacher) {
     let t = &run.totals;
     defmt::info!(
@@ -936,6 +955,7 @@ fn report(learner: &Learner, run: &LoopRun, teacher: &Teacher) {
 /// The stack's high-water mark: cortex-m-rt (feature `paint-stack`) painted everything
 /// between `_stack_end` (the end of .bss/.uninit) and `_stack_start` with 0xcccccccc; the
 /// lowest word that is no longer paint is as deep as the stack went.
+#[inline(never)]
 fn report_stack() {
     unsafe extern "C" {
         static _stack_start: u32;

@@ -76,7 +76,7 @@ impl<T> Context<T> for Result<T, active_irl_core::Error> {
     }
 }
 
-/// A solve that overflowed `f32` (the core's "q[i]: not a finite number" from finite inputs),
+/// A solve that overflowed `f32` (the core's "`q[i]`: not a finite number" from finite inputs),
 /// told as what it is: `source` names where the reward came from (`"FILE: reward"`,
 /// `"--theta"`), the state is named, and what to do; any other core error is bad input with
 /// the context `what`.

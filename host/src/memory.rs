@@ -41,7 +41,7 @@ impl HostWorkspace {
             &mut self.floats,
             &mut self.bytes,
         )?;
-        Ok(ws.with_policy_rows(&mut self.rows))
+        Ok(ws.with_policy_rows(&mut *self.rows))
     }
 }
 

@@ -93,13 +93,13 @@ impl TypedGrid {
         &self.types
     }
 
-    /// The type-indicator features, `S x 6`: a 1 in the cell's type column, `1 - gamma` for
-    /// the goal.
+    /// The type-indicator features, `S x 6`: in the cell's type column its
+    /// [`indicator`](Self::indicator), 0 elsewhere.
     pub fn features(&self) -> Features {
         let p = CELL_TYPES.len();
         let mut values = vec![0.0; self.types.len() * p];
         for (row, &t) in values.chunks_mut(p).zip(&self.types) {
-            row[t as usize] = if t == GOAL { 1.0 - self.gamma } else { 1.0 };
+            row[t as usize] = self.indicator(t);
         }
         Features {
             num_params: p,
@@ -107,14 +107,15 @@ impl TypedGrid {
         }
     }
 
-    /// `features . theta`, one value per cell.
+    /// The feature of a cell of type `t` in its own column: 1, or `1 - gamma` for the goal.
+    fn indicator(&self, t: u8) -> f32 {
+        if t == GOAL { 1.0 - self.gamma } else { 1.0 }
+    }
+
+    /// `features . theta`, one value per cell: its type's indicator times its type's reward.
     pub fn reward(&self, theta: &[f32; 6]) -> Vec<f32> {
-        let features = self.features();
-        features
-            .values
-            .chunks(features.num_params)
-            .map(|row| row.iter().zip(theta).map(|(f, t)| f * t).sum())
-            .collect()
+        let type_reward = |t: u8| theta.get(t as usize).map_or(0.0, |r| self.indicator(t) * r);
+        self.types.iter().map(|&t| type_reward(t)).collect()
     }
 
     /// The MDP file's parts: the grid's moves with the goal and the jail absorbing, the
@@ -183,5 +184,27 @@ fn terrain(draw: u32) -> u8 {
     match draw {
         0..=2 => 0,
         d => (d - 2) as u8,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The reward of `theta` is the features times `theta`, cell by cell: the type's reward,
+    /// scaled by `1 - gamma` at the goal.
+    #[test]
+    fn the_reward_is_the_features_times_theta() {
+        let grid = TypedGrid::draw(5, 4, (0.1, 0.9), 11).unwrap();
+        let theta = [0.5, -0.25, -0.75, -1.0, 2.0, -3.0];
+        let features = grid.features();
+        let want: Vec<f32> = features
+            .values
+            .chunks(features.num_params)
+            .map(|row| row.iter().zip(&theta).map(|(f, t)| f * t).sum())
+            .collect();
+        assert_eq!(grid.reward(&theta), want);
+        let goal = grid.types().iter().position(|&t| t == GOAL).unwrap();
+        assert_eq!(grid.reward(&theta)[goal], (1.0 - 0.9f32) * 2.0);
     }
 }

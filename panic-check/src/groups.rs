@@ -425,6 +425,12 @@ fn solvers() -> Result<(), Error> {
             sl(&mut v),
             solve_options(),
         ));
+        // Rows of one block (too small for most MDPs), evaluated twice: the held rows' path.
+        let mut small_rows = PolicyRows::<1>::new();
+        let mut evaluator = solve::PolicyEvaluator::new(&mdp, reward, &mut small_rows);
+        keep(evaluator.evaluate(sl(&mut policy), sl(&mut v), solve_options()));
+        keep(evaluator.evaluate(sl(&mut policy), sl(&mut v), solve_options()));
+        keep(solve::policy_blocks(n(S)));
         keep(solve::bellman_residual(&mdp, reward, sl(&mut v)));
         keep(solve::policy_error(sl(&mut q), n(A), sl(&mut policy)));
         keep(solve::max_abs(sl(&mut v)));

@@ -40,14 +40,23 @@ impl Values for [core::cell::Cell<f32>] {
     }
 }
 
-/// The state count up to which the padded sweeps read the values from a [`SmallValues`].
-pub(crate) const SMALL_STATES: usize = 256;
+/// The state count up to which the padded sweeps read the values from a [`SmallValues`]:
+/// 256 (a copy of 1 KiB), or 32 (128 B) with the feature `small-ram`, for parts of 16 KiB of
+/// RAM, where each copy in a stack frame or in lent rows counts. A power of two.
+pub(crate) const SMALL_STATES: usize = if cfg!(feature = "small-ram") { 32 } else { 256 };
+
+/// The cell of state `y` in a [`SmallValues`]: its low bits, `y` itself for `y <
+/// SMALL_STATES` and in range of the array for any `y`.
+#[inline(always)]
+fn slot(y: usize) -> usize {
+    y & (SMALL_STATES - 1)
+}
 
 /// The values of an MDP of at most [`SMALL_STATES`] states, copied into a fixed array that a
-/// next state's low byte indexes. A validated next state `y < S <= 256` is its own low byte,
-/// and every byte is in range of the array, so the sweeps read without a bounds check (a
-/// slice of runtime length needs one compare per pair: a quarter of the pair's instructions
-/// on the Cortex-M4F).
+/// next state's low bits index. A validated next state `y < S <= SMALL_STATES` is its own
+/// low bits, and every such index is in range of the array, so the sweeps read without a
+/// bounds check (a slice of runtime length needs one compare per pair: a quarter of the
+/// pair's instructions on the Cortex-M4F).
 pub(crate) struct SmallValues {
     cells: [Cell<f32>; SMALL_STATES],
     len: usize,
@@ -113,10 +122,10 @@ impl SmallValues {
         }
     }
 
-    /// `v[y] += w` (the index's low byte, as [`Values::get_value`] reads).
+    /// `v[y] += w` (the index's low bits, as [`Values::get_value`] reads).
     #[inline(always)]
     pub(crate) fn add(&self, y: u16, w: f32) {
-        let cell = &self.cells[usize::from(y as u8)];
+        let cell = &self.cells[slot(usize::from(y))];
         cell.set(cell.get() + w);
     }
 
@@ -143,23 +152,23 @@ impl StateCells for [Cell<f32>] {
 }
 
 impl StateCells for SmallValues {
-    /// The index's low byte, as [`Values::get_value`] reads: a sweep's states are below the
-    /// loaded length, at most 256, so this is state `x`'s cell without a bounds check (and
+    /// The index's low bits, as [`Values::get_value`] reads: a sweep's states are below the
+    /// loaded length, at most [`SMALL_STATES`], so this is state `x`'s cell without a bounds check (and
     /// through the same base register as the reads).
     #[inline(always)]
     fn state_cell(&self, x: usize) -> Option<&Cell<f32>> {
-        Some(&self.cells[usize::from(x as u8)])
+        Some(&self.cells[slot(x)])
     }
 }
 
 impl Values for SmallValues {
     #[inline(always)]
     fn at(&self, y: u16) -> f32 {
-        self.cells[usize::from(y as u8)].get()
+        self.cells[slot(usize::from(y))].get()
     }
 
     #[inline(always)]
     fn get_value(&self, y: u16) -> Option<f32> {
-        Some(self.cells[usize::from(y as u8)].get())
+        Some(self.cells[slot(usize::from(y))].get())
     }
 }

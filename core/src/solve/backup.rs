@@ -173,7 +173,7 @@ fn padded_backup(
     }
 }
 
-/// [`backup_q_of`] through a [`SmallValues`] copy of `v` of its own (`v` of at most 256
+/// [`backup_q_of`] through a [`SmallValues`] copy of `v` of its own (`v` of at most `SMALL_STATES`
 /// entries). Not inlined: the copy (1 KiB) is in this frame only, not in its callers'; and
 /// the sweep that reads it is [`backup_q_of`]'s own, not a second one.
 #[inline(never)]

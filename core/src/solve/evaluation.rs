@@ -7,7 +7,7 @@ use core::ops::{ControlFlow, Range};
 
 use super::gauss_seidel::{in_evaluation_order, write_state};
 use super::greedy::check_actions;
-use super::rows::{POLICY_ROWS_STATES, PolicyBlock, PolicyRows, sweep};
+use super::rows::{LentPolicyRows, PolicyBlock, PolicyRows, sweep};
 use super::scan::{max_abs, max_abs_cells};
 use super::stop::{
     SolveOptions, SolveReport, Stagnation, ValuesScale, certificate_factor, stop_status,
@@ -42,7 +42,7 @@ pub fn evaluate_policy(
 ) -> Result<SolveReport, Error> {
     // In place: one copy of the rows in the frame, not a second one moved out of a
     // constructor.
-    let mut rows = PolicyRows::new();
+    let mut rows: PolicyRows = PolicyRows::new();
     PolicyEvaluator::new(mdp, reward, &mut rows).evaluate(policy, values, options)
 }
 
@@ -57,13 +57,13 @@ pub fn evaluate_policy(
 pub struct PolicyEvaluator<'m, 'r> {
     mdp: Mdp<'m>,
     reward: Reward<'m>,
-    pub(super) rows: &'r mut PolicyRows,
+    pub(super) rows: &'r mut LentPolicyRows,
 }
 
 impl<'m, 'r> PolicyEvaluator<'m, 'r> {
     /// An evaluator of policies of `mdp` under `reward` (checked at each evaluation), its
     /// copies of the rows in `rows` (whatever they held is dropped).
-    pub fn new(mdp: &Mdp<'m>, reward: Reward<'m>, rows: &'r mut PolicyRows) -> Self {
+    pub fn new(mdp: &Mdp<'m>, reward: Reward<'m>, rows: &'r mut LentPolicyRows) -> Self {
         rows.held = false;
         PolicyEvaluator {
             mdp: *mdp,
@@ -81,7 +81,7 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
     pub(crate) fn resume(
         mdp: &Mdp<'m>,
         reward: Reward<'m>,
-        rows: &'r mut PolicyRows,
+        rows: &'r mut LentPolicyRows,
         reward_changed: Range<usize>,
     ) -> Self {
         rows.reward_changed = reward_changed;
@@ -153,7 +153,7 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
     }
 
     /// The rows (when `held`: they hold the policy's) and a copy of `values` in them (for an
-    /// MDP of at most 256 states), for
+    /// MDP of at most `SMALL_STATES` states, 256 by default), for
     /// [`PaddedEvaluation::run`].
     #[inline(always)]
     fn lent(
@@ -167,7 +167,8 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
     }
 
     /// The rows of `evaluation`'s policy: those held when they are that policy's, else copied
-    /// now; `None` for an MDP of more than [`POLICY_ROWS_STATES`] states.
+    /// now; `None` for an MDP of more than [`POLICY_ROWS_STATES`](super::POLICY_ROWS_STATES) states, or more than the
+    /// rows hold.
     #[inline(always)]
     fn rows_for<'v>(
         &mut self,
@@ -175,26 +176,20 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
         rewards: &'v [f32],
         width: usize,
         pick: &impl Fn(&'v [f32], usize) -> Option<&'v f32>,
-    ) -> Option<&PolicyRows> {
+    ) -> Option<&LentPolicyRows> {
         let rows = &mut *self.rows;
         let policy = evaluation.policy;
-        let len = policy.len();
-        let held = rows.policy.get(..len)?;
-        if !rows.held || !rows.reward_changed.is_empty() || held != policy {
+        if !rows.fits(policy.len()) {
+            return None;
+        }
+        if !rows.reward_changed.is_empty() || !rows.holds(policy) {
             // A policy changed in a few states (an improvement step) copies only their rows.
-            let mut before = [0u8; POLICY_ROWS_STATES];
-            let before = if rows.held {
-                before.get_mut(..len)?.copy_from_slice(held);
-                before.get(..len)
-            } else {
-                None
-            };
+            let held = rows.held;
             rows.held = false;
             let reward_changed = core::mem::replace(&mut rows.reward_changed, 0..0);
-            if !rows.fill(evaluation, rewards, width, pick, before, reward_changed) {
+            if !rows.fill(evaluation, rewards, width, pick, held, reward_changed) {
                 return None;
             }
-            rows.policy.get_mut(..len)?.copy_from_slice(policy);
             rows.held = true;
         }
         Some(rows)

@@ -34,7 +34,10 @@ pub use evaluation::{PolicyEvaluator, evaluate_policy};
 pub(crate) use greedy::check_actions;
 pub use greedy::{greedy_policy, is_greedy};
 pub use residual::{bellman_residual, policy_error};
-pub use rows::{POLICY_ROWS_STATES, PolicyRows};
+pub use rows::{
+    LentPolicyRows, POLICY_BLOCKS, POLICY_ROWS_STATES, PolicyBlock, PolicyRows, PolicyRowsOf,
+    policy_blocks,
+};
 pub use scan::max_abs;
 pub use stop::{FLOOR_ULPS, SolveOptions, SolveReport, SolveStatus, Sweep, stop_threshold};
 pub(crate) use stop::{Stagnation, at_precision_floor, certificate_factor, stop_status};

@@ -12,25 +12,39 @@ use crate::mdp::{PADDED_WIDTH, SmallValues, Values, padded_off_self};
 /// into a [`PolicyRows`] (lent, or 5.3 KiB of stack), once an evaluation.
 pub const POLICY_ROWS_STATES: usize = 128;
 
+/// The blocks of a [`PolicyRows`] that holds the rows of MDPs of up to
+/// [`POLICY_ROWS_STATES`] states, its default.
+pub const POLICY_BLOCKS: usize = POLICY_ROWS_STATES / BLOCK_LANES;
+
+/// The blocks the rows of an MDP of `states` states take (each half of the even/odd order
+/// in blocks of four states): the smallest `BLOCKS` of a [`PolicyRows<BLOCKS>`](PolicyRows)
+/// that holds them, 0 past [`POLICY_ROWS_STATES`] (those MDPs' evaluations read the rows
+/// where they are).
+pub const fn policy_blocks(states: usize) -> usize {
+    if states > POLICY_ROWS_STATES {
+        return 0;
+    }
+    states.div_ceil(2).div_ceil(BLOCK_LANES) + (states / 2).div_ceil(BLOCK_LANES)
+}
+
 /// The states of one [`PolicyBlock`]: four states of one half of [`EVALUATION_ORDER`](super::gauss_seidel::EVALUATION_ORDER),
 /// updated side by side.
 pub(super) const BLOCK_LANES: usize = 4;
 
-/// The blocks of [`PolicyRows`]: each half of at most `POLICY_ROWS_STATES / 2` states in
-/// blocks of [`BLOCK_LANES`].
-pub(super) const POLICY_BLOCKS: usize = POLICY_ROWS_STATES / BLOCK_LANES;
-
 /// Four consecutive states of one half of [`EVALUATION_ORDER`](super::gauss_seidel::EVALUATION_ORDER) (`first`, `first + 2`, ...),
 /// their rows under the policy ready for [`self_solved`](super::evaluation::self_solved), pair by pair across the states:
 /// next states, probabilities with the self-loop zeroed ([`padded_off_self`]), rewards and
-/// [`stay_divisor`]s. A block of fewer states fills its other lanes with a row that reads
-/// state 0 with probability 0 and is never written.
+/// [`stay_divisor`]s, and the states' actions under the policy. A block of fewer states fills
+/// its other lanes with a row that reads state 0 with probability 0 and is never written.
+/// Opaque: the element of a [`PolicyRows`]' storage.
 #[derive(Clone, Copy)]
-pub(super) struct PolicyBlock {
+pub struct PolicyBlock {
     next: [[u16; BLOCK_LANES]; PADDED_WIDTH],
     off_self: [[f32; BLOCK_LANES]; PADDED_WIDTH],
     reward: [f32; BLOCK_LANES],
     divisor: [f32; BLOCK_LANES],
+    /// The policy's action in each lane's state.
+    actions: [u8; BLOCK_LANES],
     first: u16,
     pub(super) lanes: u8,
     /// A state of the block reads one updated before it in the block. Without one, the
@@ -47,6 +61,7 @@ impl PolicyBlock {
         off_self: [[0.0; BLOCK_LANES]; PADDED_WIDTH],
         reward: [0.0; BLOCK_LANES],
         divisor: [0.0; BLOCK_LANES],
+        actions: [0; BLOCK_LANES],
         first: 0,
         lanes: 0,
         dependent: false,
@@ -116,9 +131,13 @@ impl PolicyBlock {
 }
 
 /// Storage for a [`PolicyEvaluator`](super::PolicyEvaluator): the rows of a padded MDP of at
-/// most [`POLICY_ROWS_STATES`] states under one policy, and the copy of the values that the
-/// sweeps read (5.3 KiB; `const fn new()`, so a `static` or a local filled in place). The
-/// rows are copied when the policy changes, in blocks of four states of
+/// most `4 * BLOCKS` states (and [`POLICY_ROWS_STATES`]) under one policy, and the copy of
+/// the values that the sweeps read (`const fn new()`, so a `static` or a local filled in
+/// place). The default holds 128 states in 5.3 KiB; [`policy_blocks`] sizes one for a given
+/// MDP (1.6 KiB for 16 states: the 1 KiB copy of the values and 136 B a block of four
+/// states). The solvers borrow any size as a [`LentPolicyRows`]; rows too small for an MDP
+/// are left unused by its evaluations, which then read the rows where they are (the same
+/// bits). The rows are copied when the policy changes, in blocks of four states of
 /// one half of the even/odd order, pair by pair across the states. The sweeps over them pick
 /// no row by the action, read no reward through the action, and find no self-loop; they
 /// gather the values, add the products and divide by the divisor (about 8 sweeps an
@@ -126,12 +145,17 @@ impl PolicyBlock {
 /// none of them reads another one's new value (every block of a grid world at least eight
 /// wide), in state order within the block otherwise: the same operations in the same order as
 /// the sweep over the MDP's rows, so the same bits.
-pub struct PolicyRows {
-    pub(super) blocks: [PolicyBlock; POLICY_BLOCKS],
+pub type PolicyRows<const BLOCKS: usize = POLICY_BLOCKS> = PolicyRowsOf<[PolicyBlock; BLOCKS]>;
+
+/// Policy rows of any size, as the solvers borrow them: a `&mut PolicyRows<BLOCKS>` is one.
+pub type LentPolicyRows = PolicyRowsOf<[PolicyBlock]>;
+
+/// The storage behind [`PolicyRows`] (`B` its blocks: an array, or a slice when lent).
+pub struct PolicyRowsOf<B: ?Sized> {
+    /// The blocks in use.
     pub(super) len: usize,
-    /// The policy the blocks hold (its first `S` entries, the evaluator's MDP's states) when
-    /// `held`; a [`PolicyEvaluator`](super::PolicyEvaluator) starts with `held` false.
-    pub(super) policy: [u8; POLICY_ROWS_STATES],
+    /// Whether the blocks hold a policy's rows (its actions in the blocks); a
+    /// [`PolicyEvaluator`](super::PolicyEvaluator) starts with `held` false.
     pub(super) held: bool,
     /// The states whose reward may differ from the one the rows hold (empty but for rows
     /// resumed by [`PolicyEvaluator::resume`](super::PolicyEvaluator::resume)): the next copy compares their rewards too.
@@ -139,9 +163,10 @@ pub struct PolicyRows {
     /// The values during an evaluation of a small MDP (each evaluation copies them in and
     /// back), and during a lent workspace's value iteration: not in a stack frame.
     pub(crate) values: SmallValues,
+    pub(crate) blocks: B,
 }
 
-impl core::fmt::Debug for PolicyRows {
+impl<B: ?Sized> core::fmt::Debug for PolicyRowsOf<B> {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.debug_struct("PolicyRows")
             .field("blocks", &self.len)
@@ -150,26 +175,50 @@ impl core::fmt::Debug for PolicyRows {
     }
 }
 
-impl Default for PolicyRows {
+impl<const BLOCKS: usize> Default for PolicyRows<BLOCKS> {
     fn default() -> Self {
         Self::new()
     }
 }
 
-impl PolicyRows {
+impl<const BLOCKS: usize> PolicyRows<BLOCKS> {
     /// No rows (a `const fn`: a `static`, or a local filled in place).
     #[inline(always)]
     pub const fn new() -> Self {
-        PolicyRows {
-            blocks: [PolicyBlock::EMPTY; POLICY_BLOCKS],
+        PolicyRowsOf {
             len: 0,
-            policy: [0; POLICY_ROWS_STATES],
             held: false,
             reward_changed: 0..0,
             values: SmallValues::empty(),
+            blocks: [PolicyBlock::EMPTY; BLOCKS],
         }
     }
+}
 
+/// Any size as the one the solvers borrow.
+impl<const BLOCKS: usize> core::ops::Deref for PolicyRows<BLOCKS> {
+    type Target = LentPolicyRows;
+    fn deref(&self) -> &LentPolicyRows {
+        self
+    }
+}
+
+impl<const BLOCKS: usize> core::ops::DerefMut for PolicyRows<BLOCKS> {
+    fn deref_mut(&mut self) -> &mut LentPolicyRows {
+        self
+    }
+}
+
+/// Block and lane of state `x` among `even_blocks` blocks of the even half.
+#[inline(always)]
+fn place(x: usize, even_blocks: usize) -> (usize, usize) {
+    (
+        (x % 2) * even_blocks + (x / 2) / BLOCK_LANES,
+        (x / 2) % BLOCK_LANES,
+    )
+}
+
+impl LentPolicyRows {
     /// Drops what the rows hold (they may be of another MDP now).
     pub(crate) fn forget(&mut self) {
         self.held = false;
@@ -180,25 +229,45 @@ impl PolicyRows {
         self.held
     }
 
-    /// Takes `other`'s rows (field by field: a copy in place, not a clone moved in).
-    pub(crate) fn copy_from(&mut self, other: &PolicyRows) {
+    /// Takes `other`'s rows (field by field: a copy in place, not a clone moved in); holds
+    /// nothing when they do not fit.
+    pub(crate) fn copy_from(&mut self, other: &LentPolicyRows) {
         // The blocks in use only (25 of 32 at 100 states): the others are never read.
-        let len = other.len.min(POLICY_BLOCKS);
-        if let (Some(to), Some(from)) = (self.blocks.get_mut(..len), other.blocks.get(..len)) {
-            to.copy_from_slice(from);
-        }
-        self.len = other.len;
-        self.policy = other.policy;
+        let len = other.len;
+        let (Some(to), Some(from)) = (self.blocks.get_mut(..len), other.blocks.get(..len)) else {
+            self.held = false;
+            return;
+        };
+        to.copy_from_slice(from);
+        self.len = len;
         self.held = other.held;
         self.reward_changed = other.reward_changed.clone();
     }
 
+    /// Whether the rows of an MDP of `states` states fit.
+    pub(super) fn fits(&self, states: usize) -> bool {
+        states <= POLICY_ROWS_STATES && policy_blocks(states) <= self.blocks.len()
+    }
+
+    /// Whether the rows hold `policy`'s (of the MDP they were copied from).
+    pub(super) fn holds(&self, policy: &[u8]) -> bool {
+        let even_blocks = policy.len().div_ceil(2).div_ceil(BLOCK_LANES);
+        self.held
+            && self.len == policy_blocks(policy.len())
+            && policy.iter().enumerate().all(|(x, &action)| {
+                let (b, lane) = place(x, even_blocks);
+                self.blocks
+                    .get(b)
+                    .is_some_and(|block| block.actions.get(lane) == Some(&action))
+            })
+    }
+
     /// Takes the rows of `evaluation`'s policy (`rewards` holds each state's `width` reward
-    /// entries, `pick` the policy's one): every state's when `held` is `None`, else only those
-    /// of the states whose action differs from `held` (the policy these rows hold, of the
+    /// entries, `pick` the policy's one): every state's unless `held`, else only those
+    /// of the states whose action differs from the one held (the rows hold a policy of the
     /// same MDP) or, among the states `reward_changed` (those whose reward may differ from
-    /// the one the rows hold), whose reward differs in its bits from the one held. False for
-    /// more than [`POLICY_ROWS_STATES`] states, or when a row or reward is missing (validated
+    /// the one the rows hold), whose reward differs in its bits from the one held. False when
+    /// the rows do not [`fit`](Self::fits), or when a row or reward is missing (validated
     /// inputs never are).
     #[inline(never)]
     pub(super) fn fill<'r>(
@@ -207,11 +276,11 @@ impl PolicyRows {
         rewards: &'r [f32],
         width: usize,
         pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
-        held: Option<&[u8]>,
+        held: bool,
         reward_changed: Range<usize>,
     ) -> bool {
         let states = evaluation.policy.len();
-        if states > POLICY_ROWS_STATES {
+        if !self.fits(states) {
             return false;
         }
         let a_n = evaluation.a_n.max(1);
@@ -224,18 +293,18 @@ impl PolicyRows {
         // The blocks written, to look for reads within them afterwards.
         let mut touched = [false; POLICY_BLOCKS];
         for (x, (&action, r)) in lanes.enumerate() {
+            let (b, lane) = place(x, even_blocks);
+            let Some(block) = self.blocks.get_mut(b) else {
+                return false;
+            };
             // The held action, and a reward that cannot have changed: the held row (the
-            // common case, told without the block's place).
-            let kept_action = held.is_some_and(|held| held.get(x) == Some(&action));
+            // common case).
+            let kept_action = held && block.actions.get(lane) == Some(&action);
             if kept_action && !reward_changed.contains(&x) {
                 continue;
             }
-            let (b, lane) = (
-                (x % 2) * even_blocks + (x / 2) / BLOCK_LANES,
-                (x / 2) % BLOCK_LANES,
-            );
             let a = action as usize;
-            let (Some(block), Some(&reward)) = (self.blocks.get_mut(b), pick(r, a)) else {
+            let Some(&reward) = pick(r, a) else {
                 return false;
             };
             let held_reward = block.reward.get(lane).map(|r| r.to_bits());
@@ -258,11 +327,12 @@ impl PolicyRows {
             }
             block.reward[lane] = reward;
             block.divisor[lane] = stay_divisor(evaluation.gamma, stay);
+            block.actions[lane] = action;
             // A block's first state comes first (state order).
             if lane == 0 {
                 block.first = x as u16;
             }
-            if held.is_none() {
+            if !held {
                 block.lanes = lane as u8 + 1;
             }
         }

@@ -296,13 +296,13 @@ fn policy_blocks_are_independent_unless_a_state_reads_an_earlier_one_of_its_bloc
             gamma: 0.95,
             policy: &policy[..n],
         };
-        let mut blocks = PolicyRows::new();
+        let mut blocks = <PolicyRows>::new();
         assert!(blocks.fill(
             evaluation,
             reward.values(),
             1,
             &|r, _| r.first(),
-            None,
+            false,
             0..0
         ));
         let filled = &blocks.blocks[..blocks.len];
@@ -339,7 +339,7 @@ fn a_changed_state_of_a_block_is_looked_at_again() {
     let stay = [0u8; 16];
     let mut toward_8 = stay;
     toward_8[14] = 1;
-    let mut rows = PolicyRows::new();
+    let mut rows = <PolicyRows>::new();
     let mut evaluator = PolicyEvaluator::new(&mdp, reward, &mut rows);
     for policy in [&stay, &toward_8, &stay] {
         let (mut kept, mut fresh) = ([0.0f32; 16], [0.0f32; 16]);
@@ -357,16 +357,74 @@ fn a_changed_state_of_a_block_is_looked_at_again() {
 
 /// The rows a policy evaluation keeps (lent to a workspace, or on the stack of
 /// `evaluate_policy` and of a `solve_near` into a workspace without rows) are the 5.3 KiB the
-/// README and `docs/EMBEDDED.md` count: 32 blocks of four states, the policy they hold and
-/// the copy of the values.
+/// README and `docs/EMBEDDED.md` count: 32 blocks of four states with their actions and the
+/// copy of the values (4.4 KiB with `small-ram`, whose copy is 128 B).
 #[test]
 fn policy_rows_take_the_stack_the_docs_count() {
     assert_eq!(POLICY_BLOCKS * BLOCK_LANES, POLICY_ROWS_STATES);
     let size = core::mem::size_of::<PolicyRows>();
-    assert!((5200..=5500).contains(&size), "{size} B");
+    let docs = if cfg!(feature = "small-ram") {
+        4400..=4600
+    } else {
+        5200..=5500
+    };
+    assert!(docs.contains(&size), "{size} B");
     extern crate std;
-    let shown = std::format!("{:?}", PolicyRows::new());
+    let shown = std::format!("{:?}", <PolicyRows>::new());
     assert!(shown.starts_with("PolicyRows"), "{shown}");
+}
+
+/// `policy_blocks` counts each half's blocks of four states: 16 states take 4 blocks, 5
+/// take 2 (3 even states, 2 odd), 128 the default 32, and more than 128 none (those
+/// evaluations read the MDP's rows).
+#[test]
+fn policy_blocks_count_each_halfs_blocks_of_four() {
+    let counts = [0, 1, 2, 4, 5, 16, 17, 100, 128, 129, 1000].map(policy_blocks);
+    assert_eq!(counts, [0, 1, 2, 2, 2, 4, 5, 26, 32, 0, 0]);
+    assert_eq!(policy_blocks(POLICY_ROWS_STATES), POLICY_BLOCKS);
+    let small = core::mem::size_of::<PolicyRows<{ policy_blocks(16) }>>();
+    let block = core::mem::size_of::<PolicyBlock>();
+    assert_eq!(
+        small + (POLICY_BLOCKS - 4) * block,
+        core::mem::size_of::<PolicyRows>()
+    );
+}
+
+/// Rows sized to the MDP (`policy_blocks`) hold its policy's rows as the default does, and
+/// rows too small for it hold nothing: every evaluation has the bits of a fresh one either
+/// way, and a copy into rows too small holds nothing.
+#[test]
+fn rows_sized_to_the_mdp_or_too_small_give_the_bits_of_the_default() {
+    use crate::mdp::{Mdp, PaddedStorage, Reward};
+    use crate::worlds::{GridWorld, World};
+    let g = GridWorld::new_checked(4, 4, 0.2).unwrap();
+    let mut storage = PaddedStorage::<16, 4>::new();
+    let mdp = Mdp::new_checked(g.build_into_padded(&mut storage).unwrap(), 0.9).unwrap();
+    let reward: [f32; 16] = core::array::from_fn(|x| ((x * 5) % 7) as f32 / 6.0);
+    let reward = Reward::state(&mdp, &reward).unwrap();
+    let first: [u8; 16] = core::array::from_fn(|x| ((x * 3 + 1) % 4) as u8);
+    let mut second = first;
+    second[9] = (second[9] + 2) % 4;
+    let mut sized = PolicyRows::<{ policy_blocks(16) }>::new();
+    let mut small = PolicyRows::<3>::new();
+    for policy in [&first, &first, &second] {
+        let mut fresh = [0.0f32; 16];
+        let want = evaluate_policy(&mdp, reward, policy, &mut fresh, SolveOptions::DEFAULT);
+        for rows in [&mut *sized as &mut LentPolicyRows, &mut *small] {
+            let mut values = [0.0f32; 16];
+            let got = PolicyEvaluator::new(&mdp, reward, rows).evaluate(
+                policy,
+                &mut values,
+                SolveOptions::DEFAULT,
+            );
+            assert_eq!(got, want);
+            assert_eq!(values.map(f32::to_bits), fresh.map(f32::to_bits));
+        }
+        assert!(sized.is_held() && sized.holds(policy) && !small.is_held());
+        let mut copy = PolicyRows::<3>::new();
+        copy.copy_from(&sized);
+        assert!(!copy.is_held());
+    }
 }
 
 /// A [`PolicyEvaluator`] kept across policies copies the rows again for each new one:
@@ -394,7 +452,7 @@ fn a_policy_evaluator_gives_each_policy_the_bits_of_a_fresh_evaluation() {
         tolerance: 1e-2,
         ..SolveOptions::DEFAULT
     };
-    let mut rows = PolicyRows::new();
+    let mut rows = <PolicyRows>::new();
     let mut evaluator = PolicyEvaluator::new(&mdp, reward, &mut rows);
     let mut kept = [0.0f32; 100];
     let mut fresh = [0.0f32; 100];
@@ -560,16 +618,16 @@ fn resumed_rows_recopy_the_states_whose_reward_or_action_changed() {
                 *r += 0.5;
             }
         }
-        let mut filled = PolicyRows::new();
+        let mut filled = <PolicyRows>::new();
         let mut values = [0.0f32; 100];
         let reward = reward_of(&mdp, &before[..len], state_action);
         PolicyEvaluator::new(&mdp, reward, &mut filled)
             .evaluate(&first, &mut values, SolveOptions::DEFAULT)
             .unwrap();
         // A copy holds what the rows held (the policy and its rows).
-        let mut rows = PolicyRows::new();
+        let mut rows = <PolicyRows>::new();
         rows.copy_from(&filled);
-        assert!(rows.is_held() && rows.policy == filled.policy && rows.len == filled.len);
+        assert!(rows.is_held() && rows.holds(&first) && rows.len == filled.len);
         let mut held = &before;
         for (now, policy) in [(&after, &first), (&after, &second), (&before, &second)] {
             let reward = reward_of(&mdp, &now[..len], state_action);

@@ -811,7 +811,7 @@ fn a_walk_takes_one_chain_through_the_problem_a_reference_or_the_default_near_so
     let mut reports = Vec::new();
     for way in 0..3 {
         let (mut b0, mut b1) = (WorkspaceBuffers::new(64, 4), WorkspaceBuffers::new(64, 4));
-        let (mut r0, mut r1) = (PolicyRows::new(), PolicyRows::new());
+        let (mut r0, mut r1) = (<PolicyRows>::new(), <PolicyRows>::new());
         let mut w0 = b0.view(64, 4).with_policy_rows(&mut r0);
         let mut w1 = b1.view(64, 4).with_policy_rows(&mut r1);
         let (mut theta, mut proposal) = (vec![0.5f32; 64], vec![0.0f32; 64]);
