@@ -375,20 +375,8 @@ where
         };
         self.criterion.scores(&view, b.scores)?;
         let l = &self.likelihood;
-        if l.num_uninformative_states() > 0 {
-            crate::query::zero_scores(b.scores, |x| l.uninformative_state(x));
-        }
-        if self.horizon > 1
-            && let Some(transitions) = l.transitions()
-        {
-            crate::query::trajectory_scores(
-                &transitions,
-                b.mean_policy,
-                self.horizon,
-                b.scores,
-                self.trajectory_work,
-            )?;
-        }
+        let work = &mut *self.trajectory_work;
+        crate::query::question_scores(l, b.mean_policy, self.horizon, b.scores, work)?;
         let excluded = self.excluded;
         let asked =
             self.criterion

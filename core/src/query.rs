@@ -41,6 +41,7 @@
 use rand_core::Rng;
 
 use crate::error::{Error, Field, check_len};
+use crate::likelihood::Likelihood;
 use crate::mdp::Pair;
 use crate::random;
 use crate::summary::{PosteriorSummary, shannon};
@@ -374,6 +375,32 @@ pub fn zero_scores<F: Fn(usize) -> bool>(scores: &mut [f32], uninformative: F) {
         if uninformative(x) {
             *score = 0.0;
         }
+    }
+}
+
+/// The criterion's per-state `scores` as the loop asks by them, in place: the states where
+/// no answer can inform (the likelihood's [`uninformative_state`](Likelihood::uninformative_state))
+/// zeroed ([`zero_scores`]), then, for a `horizon` above 1 and a likelihood over an MDP's
+/// [`transitions`](Likelihood::transitions), each start state's [`trajectory_scores`] of
+/// `horizon` pairs under `mean_policy` (`S A`; `work` holds `2 S` numbers then, and may be
+/// empty otherwise).
+///
+/// Errors: [`Error::Shape`] when a slice has the wrong length.
+pub fn question_scores<W: ?Sized, L: Likelihood<W> + ?Sized>(
+    likelihood: &L,
+    mean_policy: &[f32],
+    horizon: usize,
+    scores: &mut [f32],
+    work: &mut [f32],
+) -> Result<(), Error> {
+    if likelihood.num_uninformative_states() > 0 {
+        zero_scores(scores, |x| likelihood.uninformative_state(x));
+    }
+    match likelihood.transitions() {
+        Some(transitions) if horizon > 1 => {
+            trajectory_scores(&transitions, mean_policy, horizon, scores, work)
+        }
+        _ => Ok(()),
     }
 }
 

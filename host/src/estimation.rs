@@ -18,7 +18,7 @@
 use active_irl_core::map::{MapBuffers, pairs_len};
 use active_irl_core::posterior::{self, Estimate, Inference, PosteriorBuffers, Sampling};
 use active_irl_core::query::{
-    Criterion, PosteriorView, top_states, top_states_among, trajectory_scores, zero_scores,
+    Criterion, PosteriorView, question_scores, top_states, top_states_among,
 };
 use active_irl_core::sampler::{WalkOptions, WalkStep};
 use active_irl_core::summary::PosteriorSummary;
@@ -736,15 +736,9 @@ impl<M: RewardModel> Asked<'_, '_, M> {
         let problem = self.problem;
         let uninformative =
             |x| problem.num_uninformative_states() > 0 && problem.uninformative_state(x);
-        zero_scores(&mut scores, uninformative);
-        if r.horizon > 1
-            && let Some(transitions) = Likelihood::transitions(problem)
-        {
-            let mut work = vec![0.0f32; 2 * s];
-            let policy = &self.means.mean_policy;
-            trajectory_scores(&transitions, policy, r.horizon, &mut scores, &mut work)
-                .context("--horizon")?;
-        }
+        let mut work = vec![0.0f32; if r.horizon > 1 { 2 * s } else { 0 }];
+        let policy = &self.means.mean_policy;
+        question_scores(problem, policy, r.horizon, &mut scores, &mut work).context("--horizon")?;
         let askable = |x| excluded.get(x) != Some(&true) && !uninformative(x);
         let mut picked = vec![0u16; r.count];
         let asked = match r.criterion {

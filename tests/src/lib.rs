@@ -353,3 +353,57 @@ pub fn local_inference(
         samples,
     }
 }
+
+/// The transitions of a world, built once into owned buffers, as an MDP with `gamma` 0.9.
+pub struct BuiltWorld {
+    /// The world's states `S`.
+    pub num_states: usize,
+    /// The world's actions `A`.
+    pub num_actions: usize,
+    run_end: Vec<u32>,
+    next: Vec<u16>,
+    prob: Vec<f32>,
+}
+
+impl BuiltWorld {
+    /// `world`'s transitions in the general layout.
+    pub fn new(world: &impl active_irl_core::worlds::World) -> Self {
+        let (s, a) = (world.num_states(), world.num_actions());
+        let (mut run_end, mut next, mut prob) = (
+            vec![0; s * a],
+            vec![0; world.max_nonzeros()],
+            vec![0.0; world.max_nonzeros()],
+        );
+        let nnz = world.build(&mut run_end, &mut next, &mut prob).unwrap();
+        next.truncate(nnz);
+        prob.truncate(nnz);
+        BuiltWorld {
+            num_states: s,
+            num_actions: a,
+            run_end,
+            next,
+            prob,
+        }
+    }
+
+    /// The MDP over the buffers, `gamma` 0.9.
+    pub fn mdp(&self) -> active_irl_core::Mdp<'_> {
+        let t = active_irl_core::Transitions::new_checked(
+            self.num_states,
+            self.num_actions,
+            &self.run_end,
+            &self.next,
+            &self.prob,
+        )
+        .unwrap();
+        active_irl_core::Mdp::new_checked(t, 0.9).unwrap()
+    }
+
+    /// The greedy policy and `Q*` of a state reward.
+    pub fn optimal(&self, reward: &[f32]) -> (Vec<u8>, Vec<f32>) {
+        let mdp = self.mdp();
+        let reward = active_irl_core::Reward::state(&mdp, reward).unwrap();
+        let target = active_irl::solving::OptimalSolution::solve(&mdp, reward).unwrap();
+        (target.policy, target.q)
+    }
+}

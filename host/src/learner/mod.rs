@@ -223,7 +223,7 @@ impl Learner {
         if !self.open {
             return None;
         }
-        let h = self.settings.horizon;
+        let h = self.horizon();
         if h > 1 {
             let told = self.batch.len();
             return if !told.is_multiple_of(h) {
@@ -238,13 +238,14 @@ impl Learner {
 
     /// The answers the open batch still waits for.
     fn unanswered(&self) -> usize {
-        let pairs = self.queries().len().saturating_mul(self.settings.horizon);
+        let pairs = self.queries().len().saturating_mul(self.horizon());
         pairs.saturating_sub(self.batch.len())
     }
 
-    /// The pairs each query asks for: 1, or the trajectories' horizon.
+    /// The pairs each query asks for: 1, or the trajectories' horizon (the core learner's,
+    /// set from the settings when it was built).
     pub fn horizon(&self) -> usize {
-        self.settings.horizon
+        self.owned.borrow_learner().horizon()
     }
 
     /// With trajectory queries, moves the open trajectory on after the answer `pair`: the
@@ -280,7 +281,7 @@ impl Learner {
         }
         let pair = Pair { state, action };
         self.batch.push(pair);
-        let h = self.settings.horizon;
+        let h = self.horizon();
         if h > 1 && !self.batch.len().is_multiple_of(h) {
             self.walk_on(pair);
         }
@@ -291,7 +292,7 @@ impl Learner {
     }
 
     fn is_unanswered(&self, state: u16) -> bool {
-        if self.settings.horizon > 1 {
+        if self.horizon() > 1 {
             return self.next_question() == Some(state);
         }
         self.queries().contains(&state) && !self.batch.iter().any(|p| p.state == state)

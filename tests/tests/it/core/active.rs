@@ -3,7 +3,6 @@
 //! errors.
 
 use active_irl::memory::LearnerMemory;
-use active_irl::solving::OptimalSolution;
 use active_irl_core::active::{
     ActiveLearner, DemoStore, Expert, Iteration, PolicyExpert, StepError,
 };
@@ -12,61 +11,12 @@ use active_irl_core::query::{Entropy, Strategy};
 use active_irl_core::sampler::{LocalProposal, OffBox, WalkOptions, WalkStep};
 use active_irl_core::worlds::{GridWorld, Line, World};
 use active_irl_core::{
-    BoxPrior, Error, Mdp, Observer, Pair, Prior, Quadratic, Reward, RewardKind, RewardModel,
-    Tabular, TabularLikelihood, Transitions, solve,
+    BoxPrior, Error, Mdp, Observer, Pair, Prior, Quadratic, RewardKind, RewardModel, Tabular,
+    TabularLikelihood, solve,
 };
-use active_irl_tests::local_inference;
+use active_irl_tests::{BuiltWorld as Built, local_inference};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
-
-/// The transitions of a world, built once into owned buffers.
-struct Built {
-    num_states: usize,
-    num_actions: usize,
-    run_end: Vec<u32>,
-    next: Vec<u16>,
-    prob: Vec<f32>,
-}
-
-impl Built {
-    fn new(world: &impl World) -> Self {
-        let (s, a) = (world.num_states(), world.num_actions());
-        let (mut run_end, mut next, mut prob) = (
-            vec![0; s * a],
-            vec![0; world.max_nonzeros()],
-            vec![0.0; world.max_nonzeros()],
-        );
-        let nnz = world.build(&mut run_end, &mut next, &mut prob).unwrap();
-        next.truncate(nnz);
-        prob.truncate(nnz);
-        Built {
-            num_states: s,
-            num_actions: a,
-            run_end,
-            next,
-            prob,
-        }
-    }
-
-    fn mdp(&self) -> Mdp<'_> {
-        let t = Transitions::new_checked(
-            self.num_states,
-            self.num_actions,
-            &self.run_end,
-            &self.next,
-            &self.prob,
-        )
-        .unwrap();
-        Mdp::new_checked(t, 0.9).unwrap()
-    }
-
-    /// The greedy policy and `Q*` of a state reward.
-    fn optimal(&self, reward: &[f32]) -> (Vec<u8>, Vec<f32>) {
-        let mdp = self.mdp();
-        let target = OptimalSolution::solve(&mdp, Reward::state(&mdp, reward).unwrap()).unwrap();
-        (target.policy, target.q)
-    }
-}
 
 struct LineProblem {
     built: Built,

@@ -117,58 +117,37 @@ use active_irl::memory::LearnerMemory;
 use active_irl_core::active::{ActiveLearner, DemoStore, Iteration, PolicyExpert};
 use active_irl_core::query::Strategy;
 use active_irl_core::sampler::{LocalProposal, OffBox};
-use active_irl_core::worlds::{GridWorld, World};
-use active_irl_core::{BoxPrior, Error, Mdp, Pair, Reward, RewardKind, Tabular, TabularLikelihood};
+use active_irl_core::worlds::GridWorld;
+use active_irl_core::{BoxPrior, Error, Mdp, Pair, RewardKind, Tabular, TabularLikelihood};
+use active_irl_tests::BuiltWorld;
 
 /// A 4 x 4 grid with slip 0.2, its transitions owned.
 struct Slippery {
+    built: BuiltWorld,
     num_states: usize,
     num_actions: usize,
-    run_end: Vec<u32>,
-    next: Vec<u16>,
-    prob: Vec<f32>,
 }
 
 impl Slippery {
     fn new() -> Self {
-        let grid = GridWorld::new_checked(4, 4, 0.2).unwrap();
-        let (s, a) = (grid.num_states(), grid.num_actions());
-        let (mut run_end, mut next, mut prob) = (
-            vec![0; s * a],
-            vec![0; grid.max_nonzeros()],
-            vec![0.0; grid.max_nonzeros()],
-        );
-        let nnz = grid.build(&mut run_end, &mut next, &mut prob).unwrap();
-        next.truncate(nnz);
-        prob.truncate(nnz);
+        let built = BuiltWorld::new(&GridWorld::new_checked(4, 4, 0.2).unwrap());
+        let (num_states, num_actions) = (built.num_states, built.num_actions);
         Slippery {
-            num_states: s,
-            num_actions: a,
-            run_end,
-            next,
-            prob,
+            built,
+            num_states,
+            num_actions,
         }
     }
 
     fn mdp(&self) -> Mdp<'_> {
-        let (s, a) = (self.num_states, self.num_actions);
-        let t =
-            active_irl_core::Transitions::new_checked(s, a, &self.run_end, &self.next, &self.prob)
-                .unwrap();
-        Mdp::new_checked(t, 0.9).unwrap()
+        self.built.mdp()
     }
 
     /// The target's greedy policy: the reward grows with the state index.
     fn target(&self) -> Vec<u8> {
-        let mdp = self.mdp();
         let s = self.num_states;
         let reward: Vec<f32> = (0..s).map(|x| x as f32 / s as f32).collect();
-        let target = active_irl::solving::OptimalSolution::solve(
-            &mdp,
-            Reward::state(&mdp, &reward).unwrap(),
-        )
-        .unwrap();
-        target.policy
+        self.built.optimal(&reward).0
     }
 
     /// A learner of `q` queries a batch with information gain, from the one pair (0, N) in
