@@ -20,9 +20,10 @@ pub fn config(cases: u32) -> ProptestConfig {
 
 // ---- valid random MDPs and problems ------------------------------------------------------
 
-/// The transitions of a random MDP, owned (the core's types borrow them).
+/// The transitions of an MDP, owned (the core's types borrow them): a random one, or a
+/// world's ([`OwnedMdp::of_world`]).
 #[derive(Clone, Debug)]
-pub struct RandomMdp {
+pub struct OwnedMdp {
     pub num_states: usize,
     pub num_actions: usize,
     pub run_end: Vec<u32>,
@@ -31,7 +32,7 @@ pub struct RandomMdp {
     pub gamma: f32,
 }
 
-impl RandomMdp {
+impl OwnedMdp {
     /// The core's view (panics where `gamma` is out of range: see [`random_mdp_in`]).
     pub fn mdp(&self) -> Mdp<'_> {
         let t = Transitions::new_checked(
@@ -43,6 +44,35 @@ impl RandomMdp {
         )
         .expect("random transitions are valid");
         Mdp::new_checked(t, self.gamma).expect("gamma is in range")
+    }
+
+    /// `world`'s transitions in the general layout, discounted by `gamma`.
+    pub fn of_world(world: &impl active_irl_core::worlds::World, gamma: f32) -> Self {
+        let (s, a, most) = (
+            world.num_states(),
+            world.num_actions(),
+            world.max_nonzeros(),
+        );
+        let mut owned = OwnedMdp {
+            num_states: s,
+            num_actions: a,
+            run_end: vec![0; s * a],
+            next: vec![0; most],
+            prob: vec![0.0; most],
+            gamma,
+        };
+        let nnz = (world.build(&mut owned.run_end, &mut owned.next, &mut owned.prob)).unwrap();
+        owned.next.truncate(nnz);
+        owned.prob.truncate(nnz);
+        owned
+    }
+
+    /// The greedy policy and `Q*` of a state reward.
+    pub fn optimal(&self, reward: &[f32]) -> (Vec<u8>, Vec<f32>) {
+        let mdp = self.mdp();
+        let reward = active_irl_core::Reward::state(&mdp, reward).unwrap();
+        let target = active_irl::solving::OptimalSolution::solve(&mdp, reward).unwrap();
+        (target.policy, target.q)
     }
 
     /// The largest distance of a run's probability sum from one.
@@ -65,7 +95,7 @@ pub fn random_mdp_in(
     states: RangeInclusive<usize>,
     actions: RangeInclusive<usize>,
     gamma: impl Strategy<Value = f32>,
-) -> impl Strategy<Value = RandomMdp> {
+) -> impl Strategy<Value = OwnedMdp> {
     (states, actions, gamma).prop_flat_map(|(s, a, gamma)| {
         let run = prop::collection::vec((0..s as u16, 0.05f32..=1.0), 1..=3);
         prop::collection::vec(run, s * a).prop_map(move |runs| {
@@ -83,7 +113,7 @@ pub fn random_mdp_in(
                 }
                 run_end.push(next.len() as u32);
             }
-            RandomMdp {
+            OwnedMdp {
                 num_states: s,
                 num_actions: a,
                 run_end,
@@ -97,14 +127,14 @@ pub fn random_mdp_in(
 
 /// The random MDP of the property tests: 2-6 states, `min_actions..=4` actions, `gamma` in
 /// `[0.5, 0.95]`.
-pub fn random_mdp(min_actions: usize) -> impl Strategy<Value = RandomMdp> {
+pub fn random_mdp(min_actions: usize) -> impl Strategy<Value = OwnedMdp> {
     random_mdp_in(2..=6, min_actions..=4, 0.5f32..=0.95)
 }
 
 /// A random IRL problem on a random MDP.
 #[derive(Clone, Debug)]
 pub struct RandomCase {
-    pub mdp: RandomMdp,
+    pub mdp: OwnedMdp,
     /// A state reward in `[-1, 1]`.
     pub reward_state: Vec<f32>,
     /// A state-action reward in `[-1, 1]`, row-major.
@@ -533,7 +563,7 @@ pub enum Corruption {
 /// wild), then one corruption.
 #[derive(Clone, Debug)]
 pub struct NearValid {
-    pub mdp: RandomMdp,
+    pub mdp: OwnedMdp,
     pub corruption: Corruption,
 }
 

@@ -14,7 +14,8 @@ use active_irl_core::{
     BoxPrior, Error, Mdp, Observer, Pair, Prior, Quadratic, RewardKind, RewardModel, Tabular,
     TabularLikelihood, solve,
 };
-use active_irl_tests::{BuiltWorld as Built, local_inference};
+use active_irl_tests::local_inference;
+use active_irl_tests::strategies::OwnedMdp as Built;
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -29,7 +30,7 @@ impl LineProblem {
         let mut positions = vec![0.0; line.num_states()];
         line.positions(&mut positions).unwrap();
         LineProblem {
-            built: Built::new(&line),
+            built: Built::of_world(&line, 0.9),
             positions,
         }
     }
@@ -236,7 +237,7 @@ struct GridCase {
 impl GridCase {
     fn new() -> Self {
         let grid = GridWorld::new_checked(3, 3, 0.1).unwrap();
-        let built = Built::new(&grid);
+        let built = Built::of_world(&grid, 0.9);
         let mut goal = vec![0.0; grid.num_states()];
         grid.goal_reward(8, &mut goal).unwrap();
         let (target, _) = built.optimal(&goal);

@@ -17,67 +17,24 @@ use active_irl_core::query::{Entropy, Strategy};
 use active_irl_core::sampler::{LocalProposal, OffBox, WalkOptions, WalkStep};
 use active_irl_core::worlds::{GridWorld, Line, World};
 use active_irl_core::{
-    BoxPrior, Mdp, Pair, Prior, Quadratic, RewardKind, RewardModel, Tabular, TabularLikelihood,
-    Transitions, random,
+    BoxPrior, Pair, Prior, Quadratic, RewardKind, RewardModel, Tabular, TabularLikelihood, random,
 };
 use active_irl_tests::local_inference;
 use active_irl_tests::reference::{self, RefMdp};
+use active_irl_tests::strategies::OwnedMdp as Built;
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-/// The transitions of a world, built once into owned buffers.
-struct Built {
-    num_states: usize,
-    num_actions: usize,
-    run_end: Vec<u32>,
-    next: Vec<u16>,
-    prob: Vec<f32>,
-    gamma: f32,
-}
-
-impl Built {
-    fn new(world: &impl World, gamma: f32) -> Self {
-        let (s, a) = (world.num_states(), world.num_actions());
-        let (mut run_end, mut next, mut prob) = (
-            vec![0; s * a],
-            vec![0; world.max_nonzeros()],
-            vec![0.0; world.max_nonzeros()],
-        );
-        let nnz = world.build(&mut run_end, &mut next, &mut prob).unwrap();
-        next.truncate(nnz);
-        prob.truncate(nnz);
-        Built {
-            num_states: s,
-            num_actions: a,
-            run_end,
-            next,
-            prob,
-            gamma,
-        }
-    }
-
-    fn mdp(&self) -> Mdp<'_> {
-        let t = Transitions::new_checked(
-            self.num_states,
-            self.num_actions,
-            &self.run_end,
-            &self.next,
-            &self.prob,
-        )
-        .unwrap();
-        Mdp::new_checked(t, self.gamma).unwrap()
-    }
-
-    /// The exact `Q*` of a state reward (`f64` reference) and its greedy policy.
-    fn target(&self, reward: &[f32]) -> (Vec<f64>, Vec<u8>) {
-        let r: Vec<f64> = reward.iter().map(|&v| f64::from(v)).collect();
-        let q = RefMdp::from_core(&self.mdp()).q_star(&reference::broadcast(&r, self.num_actions));
-        let policy = reference::greedy(&q, self.num_actions)
-            .into_iter()
-            .map(|b| b as u8)
-            .collect();
-        (q, policy)
-    }
+/// The exact `Q*` of a state reward on `built` (`f64` reference) and its greedy policy.
+fn reference_target(built: &Built, reward: &[f32]) -> (Vec<f64>, Vec<u8>) {
+    let r: Vec<f64> = reward.iter().map(|&v| f64::from(v)).collect();
+    let a = built.num_actions;
+    let q = RefMdp::from_core(&built.mdp()).q_star(&reference::broadcast(&r, a));
+    let policy = reference::greedy(&q, a)
+        .into_iter()
+        .map(|b| b as u8)
+        .collect();
+    (q, policy)
 }
 
 fn learner_error<E>(e: StepError<E>) -> String
@@ -94,13 +51,13 @@ where
 /// optimal in every state.
 fn quadratic_trial(seed: u64) -> Vec<bool> {
     let line = Line::paper();
-    let built = Built::new(&line, 0.9);
+    let built = Built::of_world(&line, 0.9);
     let mut positions = vec![0.0; line.num_states()];
     line.positions(&mut positions).unwrap();
     let model = Quadratic::new_checked(&positions).unwrap();
     let mut target_reward = vec![0.0; positions.len()];
     model.reward(&[-1.0, 0.15], &mut target_reward);
-    let (q_target, target) = built.target(&target_reward);
+    let (q_target, target) = reference_target(&built, &target_reward);
     let (s, a, k) = (21, 2, 10);
     let (lo, hi) = ([-1.0f32, -1.0], [0.0f32, 1.0]);
     let prior = BoxPrior::per_parameter(&lo, &hi).unwrap();
@@ -176,7 +133,7 @@ impl GoalGrid {
     fn new() -> Self {
         let grid = GridWorld::new_checked(8, 8, 0.1).unwrap();
         GoalGrid {
-            built: Built::new(&grid, 0.95),
+            built: Built::of_world(&grid, 0.95),
         }
     }
 
@@ -200,7 +157,7 @@ impl GoalGrid {
         let goal = random::below(&mut setup, s as u32) as usize;
         let mut reward = vec![0.0f32; s];
         reward[goal] = 1.0;
-        let (q_target, policy) = self.built.target(&reward);
+        let (q_target, policy) = reference_target(&self.built, &reward);
         let q32: Vec<f32> = q_target.iter().map(|&q| q as f32).collect();
         let mut optimal = PolicyExpert::new(&policy);
         let mut noisy = expert_eta.map(|eta| {

@@ -119,18 +119,18 @@ use active_irl_core::query::Strategy;
 use active_irl_core::sampler::{LocalProposal, OffBox};
 use active_irl_core::worlds::GridWorld;
 use active_irl_core::{BoxPrior, Error, Mdp, Pair, RewardKind, Tabular, TabularLikelihood};
-use active_irl_tests::BuiltWorld;
+use active_irl_tests::strategies::OwnedMdp;
 
 /// A 4 x 4 grid with slip 0.2, its transitions owned.
 struct Slippery {
-    built: BuiltWorld,
+    built: OwnedMdp,
     num_states: usize,
     num_actions: usize,
 }
 
 impl Slippery {
     fn new() -> Self {
-        let built = BuiltWorld::new(&GridWorld::new_checked(4, 4, 0.2).unwrap());
+        let built = OwnedMdp::of_world(&GridWorld::new_checked(4, 4, 0.2).unwrap(), 0.9);
         let (num_states, num_actions) = (built.num_states, built.num_actions);
         Slippery {
             built,

@@ -8,7 +8,7 @@ use active_irl_core::{
     Prior, RewardKind, RewardModel, Tabular, TabularLikelihood,
 };
 use active_irl_tests::WorkspaceBuffers;
-use active_irl_tests::strategies::{RandomCase, RandomMdp, config, jitter, random_case};
+use active_irl_tests::strategies::{OwnedMdp, RandomCase, config, jitter, random_case};
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
 
@@ -160,7 +160,7 @@ fn check_map<M: RewardModel>(
 /// The smallest margin, over the states, by which the best action's `Q` beats every action
 /// whose transition row differs from the best one's (actions with the same row tie for every
 /// reward, and their tie makes no kink).
-fn value_gap(mdp: &RandomMdp, q: &[f32]) -> f32 {
+fn value_gap(mdp: &OwnedMdp, q: &[f32]) -> f32 {
     let a = mdp.num_actions;
     let row = |i: usize| {
         let start = if i == 0 {
