@@ -26,13 +26,12 @@
 #![no_std]
 #![no_main]
 
-use core::cell::Cell;
 use core::hint::black_box;
 use core::mem::size_of;
 use core::sync::atomic::{AtomicU32, Ordering};
 
 use active_irl_core::active::{ActiveLearner, Expert, Iteration, StepError};
-use active_irl_core::hal::{PinExpert, PinExpertConfig, Presenter};
+use active_irl_core::hal::{PinExpert, PinExpertConfig};
 use active_irl_core::mdp::{PADDED_WIDTH, PaddedStorage};
 use active_irl_core::posterior::Inference;
 use active_irl_core::query::{Entropy, top_states};
@@ -51,11 +50,12 @@ use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::{ExceptionFrame, entry, exception};
 use cortex_m_semihosting::debug;
 use defmt_semihosting as _;
-use embedded_hal::delay::DelayNs;
-use embedded_hal::digital::{ErrorKind, ErrorType, InputPin, OutputPin};
 use rand_core::{Rng, SeedableRng, TryRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use static_cell::{ConstStaticCell, StaticCell};
+
+mod teacher;
+use teacher::{Button, Clock, RequestPin, Screen, Teacher};
 
 // --- The experiment (printed in the CONFIG line; the host run is built from it). ---
 
@@ -288,128 +288,6 @@ impl<E: Expert> Expert for NotingExpert<E> {
             self.first_call = Some(ticks());
         }
         self.inner.answer(state)
-    }
-}
-
-// --- The simulated teacher behind the pins. ---
-
-/// Reaction time from the request to the first contact.
-const REACTION_US: u64 = 150_000;
-/// The contact bounces for this long after the first contact and after the release.
-const BOUNCE_US: u64 = 4_000;
-/// The button is held this long after the acknowledgement.
-const HOLD_US: u64 = 60_000;
-
-/// A teacher who knows the target reward: it answers with the greedy policy of the true
-/// reward, pressing one button per action, with bouncing contacts.
-struct Teacher {
-    policy: [u8; S],
-    now_us: Cell<u64>,
-    now_ns: Cell<u32>,
-    shown: Cell<u16>,
-    requested_at: Cell<Option<u64>>,
-    acked_at: Cell<Option<u64>>,
-    answered: Cell<u32>,
-}
-
-impl Teacher {
-    fn new(policy: &[u8; S]) -> Self {
-        Teacher {
-            policy: *policy,
-            now_us: Cell::new(0),
-            now_ns: Cell::new(0),
-            shown: Cell::new(0),
-            requested_at: Cell::new(None),
-            acked_at: Cell::new(None),
-            answered: Cell::new(0),
-        }
-    }
-
-    fn advance_ns(&self, ns: u32) {
-        let total = self.now_ns.get() as u64 + ns as u64;
-        self.now_us.set(self.now_us.get() + total / 1000);
-        self.now_ns.set((total % 1000) as u32);
-    }
-
-    /// Whether button `action` is closed now.
-    fn closed(&self, action: u8) -> bool {
-        let Some(asked) = self.requested_at.get() else {
-            return false;
-        };
-        if action != self.policy[self.shown.get() as usize] {
-            return false;
-        }
-        let now = self.now_us.get();
-        let bouncing = |since: u64| (since / 1000) % 2 == 1;
-        let Some(press) = now.checked_sub(asked + REACTION_US) else {
-            return false;
-        };
-        match self.acked_at.get() {
-            None => press >= BOUNCE_US || !bouncing(press),
-            Some(acked) => {
-                let held = now - acked;
-                if held < HOLD_US {
-                    true
-                } else if held < HOLD_US + BOUNCE_US {
-                    bouncing(held - HOLD_US)
-                } else {
-                    // Released: the query is over.
-                    self.requested_at.set(None);
-                    self.acked_at.set(None);
-                    false
-                }
-            }
-        }
-    }
-}
-
-struct Screen<'t>(&'t Teacher);
-impl Presenter for Screen<'_> {
-    fn show(&mut self, state: u16) -> Result<(), ErrorKind> {
-        self.0.shown.set(state);
-        Ok(())
-    }
-}
-
-struct RequestPin<'t>(&'t Teacher);
-impl ErrorType for RequestPin<'_> {
-    type Error = core::convert::Infallible;
-}
-impl OutputPin for RequestPin<'_> {
-    fn set_high(&mut self) -> Result<(), Self::Error> {
-        self.0.requested_at.set(Some(self.0.now_us.get()));
-        self.0.acked_at.set(None);
-        Ok(())
-    }
-    fn set_low(&mut self) -> Result<(), Self::Error> {
-        if self.0.requested_at.get().is_some() {
-            self.0.acked_at.set(Some(self.0.now_us.get()));
-            self.0.answered.set(self.0.answered.get() + 1);
-        }
-        Ok(())
-    }
-}
-
-struct Button<'t> {
-    teacher: &'t Teacher,
-    action: u8,
-}
-impl ErrorType for Button<'_> {
-    type Error = core::convert::Infallible;
-}
-impl InputPin for Button<'_> {
-    fn is_high(&mut self) -> Result<bool, Self::Error> {
-        Ok(self.teacher.closed(self.action))
-    }
-    fn is_low(&mut self) -> Result<bool, Self::Error> {
-        Ok(!self.teacher.closed(self.action))
-    }
-}
-
-struct Clock<'t>(&'t Teacher);
-impl DelayNs for Clock<'_> {
-    fn delay_ns(&mut self, ns: u32) {
-        self.0.advance_ns(ns);
     }
 }
 
@@ -942,7 +820,7 @@ fn report(learner: &Learner, run: &LoopRun, teacher: &Teacher) {
         run.policy_error.to_bits(),
         learner.demonstration().len(),
         learner.total_solves() + run.final_solves,
-        teacher.answered.get(),
+        teacher.answered(),
     );
     defmt::info!("POLICY policy={=[u8]}", learner.learned_policy());
     let mut theta_bits = [0u32; P];
