@@ -43,6 +43,21 @@ impl<E: Expert + ?Sized> Expert for &mut E {
     }
 }
 
+#[cfg(feature = "embedded-hal-async")]
+mod asynch;
+#[cfg(feature = "embedded-hal-async")]
+#[cfg_attr(docsrs, doc(cfg(feature = "embedded-hal-async")))]
+pub use asynch::{AsyncExpert, AsyncStep};
+
+/// One question of an iteration of [`ActiveLearner::step`]: the query it belongs to, the
+/// pair within the query's trajectory, and the state to ask.
+#[derive(Clone, Copy, Debug)]
+struct Question {
+    query: usize,
+    step: usize,
+    state: u16,
+}
+
 /// A demonstration store of fixed capacity `N`.
 pub type DemoStore<const N: usize> = heapless::Vec<Pair, N>;
 
@@ -448,24 +463,64 @@ where
         E: Expert + ?Sized,
         O: for<'s> Observer<Iteration<'s>> + ?Sized,
     {
-        self.ask(rng)?;
-        for i in 0..self.asked {
-            // `tell` cannot change the queries, but the compiler cannot see that: `get`.
-            let Some(&start) = self.buffers.queries.get(i) else {
-                break;
-            };
-            let mut state = start;
-            for step in 0..self.horizon {
-                let action = expert.answer(state).map_err(StepError::Expert)?;
-                self.tell(state, action)?;
-                if step + 1 < self.horizon {
-                    let moved = self.likelihood.transitions().and_then(|t| {
-                        crate::query::next_state(&t, state as usize, action as usize, rng)
-                    });
-                    state = moved.unwrap_or(state);
-                }
-            }
+        let mut question = self.first_question(rng)?;
+        while let Some(q) = question {
+            let action = expert.answer(q.state).map_err(StepError::Expert)?;
+            question = self.answered(q, action, rng)?;
         }
+        self.show_last(observer)
+    }
+
+    /// `step`'s start: [`ask`](Self::ask), then the first question of the iteration.
+    fn first_question<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<Option<Question>, Error> {
+        self.ask(rng)?;
+        Ok(self.query_question(0))
+    }
+
+    /// The question that starts query `i` of the last `ask` (`None` past the last).
+    fn query_question(&self, i: usize) -> Option<Question> {
+        if i >= self.asked {
+            return None;
+        }
+        // `tell` cannot change the queries, but the compiler cannot see that: `get`.
+        let &state = self.buffers.queries.get(i)?;
+        Some(Question {
+            query: i,
+            step: 0,
+            state,
+        })
+    }
+
+    /// Tells `action` as the answer to `question`, then gives the next question: the state
+    /// the environment moves to within a trajectory query ([`crate::query::next_state`],
+    /// drawn with `rng`), else the next query's start.
+    fn answered<R: Rng + ?Sized>(
+        &mut self,
+        question: Question,
+        action: u8,
+        rng: &mut R,
+    ) -> Result<Option<Question>, Error> {
+        let state = question.state;
+        self.tell(state, action)?;
+        if question.step + 1 < self.horizon {
+            let moved = self
+                .likelihood
+                .transitions()
+                .and_then(|t| crate::query::next_state(&t, state as usize, action as usize, rng));
+            return Ok(Some(Question {
+                step: question.step + 1,
+                state: moved.unwrap_or(state),
+                ..question
+            }));
+        }
+        Ok(self.query_question(question.query + 1))
+    }
+
+    /// `step`'s end: `observer` sees the last iteration.
+    fn show_last<O, X>(&self, observer: &mut O) -> Result<(), StepError<X>>
+    where
+        O: for<'s> Observer<Iteration<'s>> + ?Sized,
+    {
         if let Some(iteration) = self.last_iteration() {
             observer.observe(&iteration);
         }

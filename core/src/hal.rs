@@ -16,11 +16,20 @@
 //! timeout. Every failure is a [`PinExpertError`], which reaches the caller of
 //! [`crate::active::ActiveLearner::step`] unchanged (as `StepError::Expert`); the counts of
 //! the last answer are available from [`PinExpert::last_status`].
+//!
+//! Under the `embedded-hal-async` feature, `asynch::AsyncPinExpert` follows the same
+//! protocol with `embedded-hal-async` waits and delays.
 
 use embedded_hal::delay::DelayNs;
 use embedded_hal::digital::{self, ErrorKind, InputPin, OutputPin};
 
 use crate::active::Expert;
+
+#[cfg(feature = "embedded-hal-async")]
+#[cfg_attr(docsrs, doc(cfg(feature = "embedded-hal-async")))]
+pub mod asynch;
+#[cfg(feature = "embedded-hal-async")]
+mod race;
 
 /// Shows the queried state to the person (or the machine) that answers.
 pub trait Presenter {
@@ -92,6 +101,8 @@ pub enum PinExpertError {
         /// Its error.
         kind: ErrorKind,
     },
+    /// The "any button" line of an `asynch::AsyncPinExpert` failed while it was awaited.
+    Line(ErrorKind),
     /// The presenter failed.
     Present(ErrorKind),
     /// The configuration is unusable (no buttons, more than 255, or `debounce_polls == 0`).
@@ -117,6 +128,7 @@ impl defmt::Format for PinExpertError {
             PinExpertError::Button { action, .. } => {
                 defmt::write!(f, "Button {{ action: {} }}", action)
             }
+            PinExpertError::Line(_) => defmt::write!(f, "Line"),
             PinExpertError::Present(_) => defmt::write!(f, "Present"),
             PinExpertError::Config => defmt::write!(f, "Config"),
         }
@@ -143,12 +155,9 @@ pub struct PinExpertStatus {
 /// `a`), a delay `D` and a presenter `P`.
 #[derive(Debug)]
 pub struct PinExpert<Q, I, D, P, const A: usize> {
-    request: Q,
+    protocol: Protocol<Q, P>,
     buttons: [I; A],
     delay: D,
-    presenter: P,
-    config: PinExpertConfig,
-    last_status: PinExpertStatus,
 }
 
 /// What the buttons read in one poll.
@@ -157,6 +166,166 @@ enum Reading {
     Released,
     One(u8),
     Several,
+}
+
+/// The two waits of a query: for the press, then for the release.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    Press,
+    Release,
+}
+
+impl Phase {
+    /// Whether `reading` is what this phase waits for.
+    fn wanted(self, reading: Reading) -> bool {
+        match self {
+            Phase::Press => matches!(reading, Reading::One(_)),
+            Phase::Release => reading == Reading::Released,
+        }
+    }
+}
+
+/// The debouncing of one phase: the polls made, the run of equal readings, the bounces.
+struct Debounce<'s> {
+    phase: Phase,
+    polls: &'s mut u32,
+    bounces: &'s mut u32,
+    previous: Option<Reading>,
+    run: u32,
+}
+
+impl<'s> Debounce<'s> {
+    /// Counts into the phase's polls of `status` and its bounces.
+    fn new(phase: Phase, status: &'s mut PinExpertStatus) -> Self {
+        let polls = match phase {
+            Phase::Press => &mut status.press_polls,
+            Phase::Release => &mut status.release_polls,
+        };
+        Debounce {
+            phase,
+            polls,
+            bounces: &mut status.bounces,
+            previous: None,
+            run: 0,
+        }
+    }
+
+    /// Counts one poll that read `reading`: whether the phase's reading has now been seen
+    /// `needed` times in a row. A change away from a wanted reading is a bounce.
+    fn feed(&mut self, reading: Reading, needed: u32) -> bool {
+        *self.polls += 1;
+        if self.previous == Some(reading) {
+            self.run += 1;
+        } else {
+            if self.previous.is_some_and(|r| self.phase.wanted(r)) {
+                *self.bounces += 1;
+            }
+            self.previous = Some(reading);
+            self.run = 1;
+        }
+        self.phase.wanted(reading) && self.run >= needed
+    }
+}
+
+/// The request pin, the presenter, the configuration and the last status: the protocol's
+/// steps around the two waits, shared by [`PinExpert`] and `asynch::AsyncPinExpert`.
+#[derive(Debug)]
+struct Protocol<Q, P> {
+    request: Q,
+    presenter: P,
+    config: PinExpertConfig,
+    last_status: PinExpertStatus,
+}
+
+impl<Q, P> Protocol<Q, P> {
+    fn new(request: Q, presenter: P, config: PinExpertConfig) -> Self {
+        Protocol {
+            request,
+            presenter,
+            config,
+            last_status: PinExpertStatus::default(),
+        }
+    }
+}
+
+impl<Q: OutputPin, P: Presenter> Protocol<Q, P> {
+    /// Checks the configuration for `buttons` buttons, shows `state` and raises the request.
+    fn begin(&mut self, state: u16, buttons: usize) -> Result<PinExpertStatus, PinExpertError> {
+        if buttons == 0 || buttons > 256 || self.config.debounce_polls == 0 {
+            return Err(PinExpertError::Config);
+        }
+        self.presenter
+            .show(state)
+            .map_err(PinExpertError::Present)?;
+        self.request.set_high().map_err(request_error)?;
+        Ok(PinExpertStatus {
+            state,
+            ..PinExpertStatus::default()
+        })
+    }
+
+    /// Takes the press's outcome: acknowledges an answer (the request goes low), or withdraws
+    /// the request and returns the first error.
+    fn acknowledge(
+        &mut self,
+        status: &mut PinExpertStatus,
+        pressed: Result<Reading, Option<PinExpertError>>,
+    ) -> Result<(), PinExpertError> {
+        let action = match pressed {
+            Ok(Reading::One(a)) => a,
+            other => {
+                // Withdraw the request; the first error is the one reported.
+                let _ = self.request.set_low();
+                return Err(match other {
+                    Err(Some(e)) => e,
+                    _ => PinExpertError::Timeout {
+                        state: status.state,
+                        polls: status.press_polls,
+                    },
+                });
+            }
+        };
+        self.request.set_low().map_err(request_error)?;
+        status.action = action;
+        Ok(())
+    }
+
+    /// Takes the release's outcome: the answer, kept as the last status, or the error.
+    fn finish(
+        &mut self,
+        status: PinExpertStatus,
+        released: Result<Reading, Option<PinExpertError>>,
+    ) -> Result<u8, PinExpertError> {
+        let (state, action) = (status.state, status.action);
+        released.map_err(|e| e.unwrap_or(PinExpertError::ReleaseTimeout { state, action }))?;
+        self.last_status = status;
+        Ok(action)
+    }
+}
+
+fn request_error<E: digital::Error>(e: E) -> PinExpertError {
+    PinExpertError::RequestPin(e.kind())
+}
+
+/// Reads every button once: none, one or several pressed.
+fn read_buttons<I: InputPin>(
+    buttons: &mut [I],
+    active_high: bool,
+) -> Result<Reading, PinExpertError> {
+    let mut reading = Reading::Released;
+    for (a, pin) in buttons.iter_mut().enumerate() {
+        let high = pin.is_high().map_err(|e| PinExpertError::Button {
+            action: a as u8,
+            kind: digital::Error::kind(&e),
+        })?;
+        if high == active_high {
+            reading = match reading {
+                Reading::Released => Reading::One(a as u8),
+                _ => Reading::Several,
+            };
+        }
+    }
+    Ok(reading)
 }
 
 impl<Q, I, D, P, const A: usize> PinExpert<Q, I, D, P, A>
@@ -175,128 +344,56 @@ where
         config: PinExpertConfig,
     ) -> Self {
         PinExpert {
-            request,
+            protocol: Protocol::new(request, presenter, config),
             buttons,
             delay,
-            presenter,
-            config,
-            last_status: PinExpertStatus::default(),
         }
     }
 
     /// The counts of the last successful answer.
     pub fn last_status(&self) -> PinExpertStatus {
-        self.last_status
+        self.protocol.last_status
     }
 
     /// The configuration.
     pub fn config(&self) -> PinExpertConfig {
-        self.config
+        self.protocol.config
     }
 
     /// Gives the pins, the delay and the presenter back.
     pub fn release(self) -> (Q, [I; A], D, P) {
-        (self.request, self.buttons, self.delay, self.presenter)
+        let Protocol {
+            request, presenter, ..
+        } = self.protocol;
+        (request, self.buttons, self.delay, presenter)
     }
 
     /// Asks `state` and returns the action, with the detailed error on failure.
     pub fn ask(&mut self, state: u16) -> Result<u8, PinExpertError> {
-        if A == 0 || A > 256 || self.config.debounce_polls == 0 {
-            return Err(PinExpertError::Config);
-        }
-        self.presenter
-            .show(state)
-            .map_err(PinExpertError::Present)?;
-        self.request
-            .set_high()
-            .map_err(|e| PinExpertError::RequestPin(digital::Error::kind(&e)))?;
-        let mut status = PinExpertStatus {
-            state,
-            ..PinExpertStatus::default()
-        };
-        let pressed = self.wait_stable(
-            |r| matches!(r, Reading::One(_)),
-            &mut status.press_polls,
-            &mut status.bounces,
-        );
-        let action = match pressed {
-            Ok(Reading::One(a)) => a,
-            other => {
-                // Withdraw the request; the first error is the one reported.
-                let _ = self.request.set_low();
-                return Err(match other {
-                    Err(Some(e)) => e,
-                    _ => PinExpertError::Timeout {
-                        state,
-                        polls: status.press_polls,
-                    },
-                });
-            }
-        };
-        self.request
-            .set_low()
-            .map_err(|e| PinExpertError::RequestPin(digital::Error::kind(&e)))?;
-        status.action = action;
-        match self.wait_stable(
-            |r| r == Reading::Released,
-            &mut status.release_polls,
-            &mut status.bounces,
-        ) {
-            Ok(_) => {}
-            Err(e) => return Err(e.unwrap_or(PinExpertError::ReleaseTimeout { state, action })),
-        }
-        self.last_status = status;
-        Ok(action)
+        let mut status = self.protocol.begin(state, A)?;
+        let pressed = self.wait_stable(Debounce::new(Phase::Press, &mut status));
+        self.protocol.acknowledge(&mut status, pressed)?;
+        let released = self.wait_stable(Debounce::new(Phase::Release, &mut status));
+        self.protocol.finish(status, released)
     }
 
-    /// Polls until a reading accepted by `wanted` has been seen `debounce_polls` times in a
-    /// row; `Err(None)` on a timeout, `Err(Some(e))` on a pin error.
+    /// Polls until the phase's reading has been seen `debounce_polls` times in a row;
+    /// `Err(None)` on a timeout, `Err(Some(e))` on a pin error.
     fn wait_stable(
         &mut self,
-        wanted: impl Fn(Reading) -> bool,
-        polls: &mut u32,
-        bounces: &mut u32,
+        mut debounce: Debounce<'_>,
     ) -> Result<Reading, Option<PinExpertError>> {
-        let mut previous: Option<Reading> = None;
-        let mut run = 0u32;
-        while *polls < self.config.timeout_polls {
-            if *polls > 0 {
-                self.delay.delay_us(self.config.poll_interval_us);
+        let config = self.protocol.config;
+        while *debounce.polls < config.timeout_polls {
+            if *debounce.polls > 0 {
+                self.delay.delay_us(config.poll_interval_us);
             }
-            *polls += 1;
-            let reading = self.read().map_err(Some)?;
-            if previous == Some(reading) {
-                run += 1;
-            } else {
-                if previous.is_some_and(&wanted) {
-                    *bounces += 1;
-                }
-                previous = Some(reading);
-                run = 1;
-            }
-            if wanted(reading) && run >= self.config.debounce_polls {
+            let reading = read_buttons(&mut self.buttons, config.active_high).map_err(Some)?;
+            if debounce.feed(reading, config.debounce_polls) {
                 return Ok(reading);
             }
         }
         Err(None)
-    }
-
-    fn read(&mut self) -> Result<Reading, PinExpertError> {
-        let mut reading = Reading::Released;
-        let active_high = self.config.active_high;
-        for (a, pin) in self.buttons.iter_mut().enumerate() {
-            let high = pin.is_high().map_err(|e| PinExpertError::Button {
-                action: a as u8,
-                kind: digital::Error::kind(&e),
-            })?;
-            if high == active_high {
-                reading = match reading {
-                    Reading::Released => Reading::One(a as u8),
-                    _ => Reading::Several,
-                };
-            }
-        }
-        Ok(reading)
     }
 }
 

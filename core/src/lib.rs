@@ -45,7 +45,9 @@
 //! 8. **The loop** ([`active`]): [`active::ActiveLearner::ask`] runs the posterior step and
 //!    returns the query states, [`active::ActiveLearner::tell`] records an answer, and
 //!    [`active::ActiveLearner::step`] asks an [`active::Expert`] in between. Under the
-//!    `embedded-hal` feature, `hal::PinExpert` is an expert behind GPIO pins.
+//!    `embedded-hal` feature, `hal::PinExpert` is an expert behind GPIO pins; under
+//!    `embedded-hal-async`, `ActiveLearner::step_async` awaits an `active::AsyncExpert`, such
+//!    as `hal::asynch::AsyncPinExpert`, from an async task.
 //!
 //! Memory is the caller's: a [`WorkspaceMut`] over slices (sized by
 //! [`WorkspaceMut::f32_len`]) or an owned [`Workspace`] whose `const fn new()` fits a
