@@ -1,8 +1,10 @@
 //! Shared helpers of the integration tests (`tests/tests/it/`): loading the float64 test
 //! vectors of `tests/vectors/` and the f32 tolerances of their README, running the CLI,
-//! workspace buffers, Algorithm 2's settings, tables of error cases ([`table`]) and the
-//! proptest strategies ([`strategies`]).
+//! workspace buffers, Algorithm 2's settings, tables of error cases ([`table`]), the
+//! proptest strategies ([`strategies`]) and the async loop's expert and executor
+//! ([`asynch`]).
 
+pub mod asynch;
 pub mod reference;
 pub mod strategies;
 pub mod table;

@@ -1,6 +1,6 @@
 //! The active-learning loop (Algorithms 1 and 2) through the core API: the paper's quadratic
-//! problem, determinism, the random baseline, ask/tell against `step`, and the expert's own
-//! errors.
+//! problem, determinism, the random baseline, ask/tell and `step_async` against `step`, and
+//! the expert's own errors.
 
 use active_irl::memory::LearnerMemory;
 use active_irl::solving::OptimalSolution;
@@ -15,6 +15,7 @@ use active_irl_core::{
     BoxPrior, Error, Mdp, Observer, Pair, Prior, Quadratic, Reward, RewardKind, RewardModel,
     Tabular, TabularLikelihood, Transitions, solve,
 };
+use active_irl_tests::asynch::{Hesitant, block_on};
 use active_irl_tests::local_inference;
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -333,6 +334,8 @@ enum Drive {
     Step,
     /// `ask`, the expert's answers, `tell`, recorded from the learner's accessors.
     ByHand,
+    /// `step_async` with the expert behind [`Hesitant`], under [`block_on`].
+    Async,
 }
 
 const INITIAL_GRID_STATES: [u16; 2] = [0, 4];
@@ -378,6 +381,17 @@ fn grid_trace(case: &GridCase, inference: Inference, drive: Drive, iterations: u
                     trace.record(it)
                 })
                 .unwrap(),
+            Drive::Async => {
+                let mut hesitant = Hesitant::new(&mut expert);
+                let (stepped, polls) = block_on(learner.step_async(
+                    &mut hesitant,
+                    &mut rng,
+                    &mut |it: &Iteration<'_>| trace.record(it),
+                ));
+                stepped.unwrap();
+                assert_eq!(hesitant.answers, q, "every query answered");
+                assert_eq!(polls, q + 1, "one wait a query, then done");
+            }
             Drive::ByHand => {
                 let queries = learner.ask(&mut rng).unwrap().to_vec();
                 assert_eq!(learner.queries(), queries.as_slice());
@@ -400,14 +414,24 @@ fn grid_trace(case: &GridCase, inference: Inference, drive: Drive, iterations: u
     trace
 }
 
-/// `ask`/`tell` by hand and `step` with the same expert give the same run, and the run is a
-/// real one: distinct queries each iteration, answered by the expert's policy.
+/// `ask`/`tell` by hand, `step` and `step_async` with the same expert give the same run (the
+/// same queries, answers, solves and `theta` bits), and the run is a real one: distinct
+/// queries each iteration, answered by the expert's policy.
 fn by_hand_matches_step(inference: Inference) {
     let case = GridCase::new();
     let iterations = 3;
     let stepped = grid_trace(&case, inference, Drive::Step, iterations);
     let by_hand = grid_trace(&case, inference, Drive::ByHand, iterations);
     assert_eq!(by_hand, stepped);
+    let awaited = grid_trace(&case, inference, Drive::Async, iterations);
+    assert_eq!(awaited, stepped);
+    let bits = |t: &Trace| -> Vec<Vec<u32>> {
+        t.thetas
+            .iter()
+            .map(|th| th.iter().map(|x| x.to_bits()).collect())
+            .collect()
+    };
+    assert_eq!(bits(&awaited), bits(&stepped), "theta bit for bit");
     assert_eq!(stepped.iterations, [1, 2, 3]);
     let initial = INITIAL_GRID_STATES.len();
     assert_eq!(stepped.demonstration.len(), initial + 2 * iterations);

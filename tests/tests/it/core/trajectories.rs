@@ -1,8 +1,10 @@
 //! Trajectory queries in the core: the start states' scores against the forward
 //! distribution of the states visited, the environment's draws against the transitions, and
-//! the loop's trajectories (`horizon` pairs a query, each step a move of the MDP).
+//! the loop's trajectories (`horizon` pairs a query, each step a move of the MDP), by `step`
+//! and by `step_async`.
 
 use active_irl_core::query::{next_state, trajectory_scores};
+use active_irl_tests::asynch::{Hesitant, block_on};
 use active_irl_tests::strategies::{config, random_mdp};
 use proptest::prelude::*;
 use rand_core::SeedableRng;
@@ -269,6 +271,41 @@ fn the_loop_asks_for_trajectories_through_the_transitions() {
             }
         }
     }
+}
+
+/// `step_async` walks the same trajectories as `step`: with the same seed and answers, the
+/// same pairs (each move drawn from the same generator after the same answer) and the same
+/// `theta` bits.
+#[test]
+fn step_async_walks_the_same_trajectories_as_step() {
+    let world = Slippery::new();
+    let (s, a) = (world.num_states, world.num_actions);
+    let target = world.target();
+    let (q, horizon, iterations) = (2, 3, 3);
+    let run = |awaited: bool| -> (Vec<Pair>, Vec<u32>) {
+        let mut memory = LearnerMemory::new(s, a, s, 10, s, q);
+        let mut demo = DemoStore::<64>::new();
+        let mut learner = world.learner(&mut memory, &mut demo);
+        let mut work = vec![0.0f32; 2 * s];
+        learner.query_trajectories(horizon, &mut work).unwrap();
+        let mut expert = PolicyExpert::new(&target);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(8);
+        for _ in 0..iterations {
+            if awaited {
+                let mut hesitant = Hesitant::new(&mut expert);
+                let (stepped, _) = block_on(learner.step_async(&mut hesitant, &mut rng, &mut ()));
+                stepped.unwrap();
+                assert_eq!(hesitant.answers, q * horizon);
+            } else {
+                learner.step(&mut expert, &mut rng, &mut ()).unwrap();
+            }
+        }
+        let theta = learner.theta().iter().map(|t| t.to_bits()).collect();
+        (learner.demonstration().to_vec(), theta)
+    };
+    let (stepped, awaited) = (run(false), run(true));
+    assert_eq!(stepped.0.len(), 1 + iterations * q * horizon);
+    assert_eq!(awaited, stepped);
 }
 
 /// `ask` needs room for every pair of its trajectories: with exactly `queries x horizon`
