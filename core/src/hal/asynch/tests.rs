@@ -114,13 +114,17 @@ impl OutputPin for Request<'_> {
     }
 }
 
-struct Button<'b>(&'b Bench, u8);
+struct Button<'b> {
+    bench: &'b Bench,
+    action: u8,
+}
 impl ErrorType for Button<'_> {
     type Error = Infallible;
 }
 impl InputPin for Button<'_> {
     fn is_high(&mut self) -> Result<bool, Infallible> {
-        Ok((self.0.pressed() & (1 << self.1) != 0) == self.0.active_high)
+        let bench = self.bench;
+        Ok((bench.pressed() & (1 << self.action) != 0) == bench.active_high)
     }
     fn is_low(&mut self) -> Result<bool, Infallible> {
         self.is_high().map(|h| !h)
@@ -153,12 +157,6 @@ impl Line<'_> {
     }
 }
 impl Wait for Line<'_> {
-    async fn wait_for_high(&mut self) -> Result<(), ErrorKind> {
-        self.level(true).await
-    }
-    async fn wait_for_low(&mut self) -> Result<(), ErrorKind> {
-        self.level(false).await
-    }
     async fn wait_for_rising_edge(&mut self) -> Result<(), ErrorKind> {
         panic!("the expert awaits levels, not edges")
     }
@@ -167,6 +165,12 @@ impl Wait for Line<'_> {
     }
     async fn wait_for_any_edge(&mut self) -> Result<(), ErrorKind> {
         panic!("the expert awaits levels, not edges")
+    }
+    async fn wait_for_high(&mut self) -> Result<(), ErrorKind> {
+        self.level(true).await
+    }
+    async fn wait_for_low(&mut self) -> Result<(), ErrorKind> {
+        self.level(false).await
     }
 }
 
@@ -193,7 +197,7 @@ impl DelayNs for Clock<'_> {
 type Expert<'b> = AsyncPinExpert<Request<'b>, Button<'b>, Line<'b>, Clock<'b>, (), 3>;
 
 fn expert(bench: &Bench, config: PinExpertConfig) -> Expert<'_> {
-    let buttons = [0, 1, 2].map(|a| Button(bench, a));
+    let buttons = [0, 1, 2].map(|action| Button { bench, action });
     AsyncPinExpert::new(
         Request(bench),
         buttons,
