@@ -175,6 +175,7 @@ pub fn run_all() {
 #[inline(never)]
 fn unproven() {
     keep(display());
+    keep(crate::asynch::pins::async_pin_expert());
 }
 
 /// `Display` of the errors and statuses: `core::fmt`'s number formatting keeps its own
@@ -708,7 +709,7 @@ fn answer_through<E: Expert>(mut expert: E, state: u16) -> Result<u8, E::Error> 
 }
 
 /// A pin whose every read is opaque.
-struct OpaquePin;
+pub(crate) struct OpaquePin;
 
 impl ErrorType for OpaquePin {
     type Error = core::convert::Infallible;

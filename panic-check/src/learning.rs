@@ -367,6 +367,7 @@ fn exercise_learner<L, C, E>(
     keep(asked);
     keep(learner.tell(n(3), n(1)));
     keep(learner.step(expert, &mut rng, &mut ()));
+    keep(crate::asynch::step_async(&mut learner, expert, &mut rng));
     if let Some(it) = learner.last_iteration() {
         keep((it.iteration, it.entropy.len(), it.log_likelihood, it.solves));
     }

@@ -10,7 +10,8 @@
 //! (`--features report`, a handler that exists) can attribute the surviving panic call sites
 //! to a group (`scripts/panic-check --report`). The group behind the `unproven` feature is
 //! the API that still has a panic path the optimiser cannot remove (the `Display` of the
-//! errors, through `core::fmt`): the proof build leaves it out, and the README lists it.
+//! errors, through `core::fmt`; `AsyncPinExpert`'s nested futures, see `asynch`): the proof
+//! build leaves it out, and docs/DEVELOPING.md lists it.
 //!
 //! What a successful link proves is about the core's own implementations: the algorithms
 //! are generic, and they are linked here with the core's likelihood (`TabularLikelihood` over each
@@ -22,6 +23,7 @@
 #![no_std]
 #![no_main]
 
+mod asynch;
 mod groups;
 mod learning;
 
