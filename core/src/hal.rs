@@ -186,25 +186,28 @@ impl Phase {
 }
 
 /// The debouncing of one phase: the polls made, the run of equal readings, the bounces.
-struct Debounce<'s> {
+struct Debounce {
     phase: Phase,
-    polls: &'s mut u32,
-    bounces: &'s mut u32,
+    polls: u32,
+    bounces: u32,
     previous: Option<Reading>,
     run: u32,
 }
 
-impl<'s> Debounce<'s> {
-    /// Counts into the phase's polls of `status` and its bounces.
-    fn new(phase: Phase, status: &'s mut PinExpertStatus) -> Self {
-        let polls = match phase {
-            Phase::Press => &mut status.press_polls,
-            Phase::Release => &mut status.release_polls,
-        };
+/// How a phase ended: its counts, and the reading it waited for, `Err(None)` on a timeout or
+/// `Err(Some(e))` on a pin error.
+struct Waited {
+    polls: u32,
+    bounces: u32,
+    outcome: Result<Reading, Option<PinExpertError>>,
+}
+
+impl Debounce {
+    fn new(phase: Phase) -> Self {
         Debounce {
             phase,
-            polls,
-            bounces: &mut status.bounces,
+            polls: 0,
+            bounces: 0,
             previous: None,
             run: 0,
         }
@@ -213,17 +216,26 @@ impl<'s> Debounce<'s> {
     /// Counts one poll that read `reading`: whether the phase's reading has now been seen
     /// `needed` times in a row. A change away from a wanted reading is a bounce.
     fn feed(&mut self, reading: Reading, needed: u32) -> bool {
-        *self.polls += 1;
+        self.polls += 1;
         if self.previous == Some(reading) {
             self.run += 1;
         } else {
             if self.previous.is_some_and(|r| self.phase.wanted(r)) {
-                *self.bounces += 1;
+                self.bounces += 1;
             }
             self.previous = Some(reading);
             self.run = 1;
         }
         self.phase.wanted(reading) && self.run >= needed
+    }
+
+    /// The phase's end, with `outcome`.
+    fn end(&self, outcome: Result<Reading, Option<PinExpertError>>) -> Waited {
+        Waited {
+            polls: self.polls,
+            bounces: self.bounces,
+            outcome,
+        }
     }
 }
 
@@ -264,14 +276,16 @@ impl<Q: OutputPin, P: Presenter> Protocol<Q, P> {
         })
     }
 
-    /// Takes the press's outcome: acknowledges an answer (the request goes low), or withdraws
-    /// the request and returns the first error.
+    /// Takes the press: acknowledges an answer (the request goes low), or withdraws the
+    /// request and returns the first error.
     fn acknowledge(
         &mut self,
         status: &mut PinExpertStatus,
-        pressed: Result<Reading, Option<PinExpertError>>,
+        pressed: Waited,
     ) -> Result<(), PinExpertError> {
-        let action = match pressed {
+        status.press_polls = pressed.polls;
+        status.bounces = pressed.bounces;
+        let action = match pressed.outcome {
             Ok(Reading::One(a)) => a,
             other => {
                 // Withdraw the request; the first error is the one reported.
@@ -290,14 +304,17 @@ impl<Q: OutputPin, P: Presenter> Protocol<Q, P> {
         Ok(())
     }
 
-    /// Takes the release's outcome: the answer, kept as the last status, or the error.
+    /// Takes the release: the answer, kept as the last status, or the error.
     fn finish(
         &mut self,
-        status: PinExpertStatus,
-        released: Result<Reading, Option<PinExpertError>>,
+        mut status: PinExpertStatus,
+        released: Waited,
     ) -> Result<u8, PinExpertError> {
+        status.release_polls = released.polls;
+        status.bounces += released.bounces;
         let (state, action) = (status.state, status.action);
-        released.map_err(|e| e.unwrap_or(PinExpertError::ReleaseTimeout { state, action }))?;
+        let reading = released.outcome;
+        reading.map_err(|e| e.unwrap_or(PinExpertError::ReleaseTimeout { state, action }))?;
         self.last_status = status;
         Ok(action)
     }
@@ -308,8 +325,8 @@ fn request_error<E: digital::Error>(e: E) -> PinExpertError {
 }
 
 /// Reads every button once: none, one or several pressed.
-fn read_buttons<I: InputPin>(
-    buttons: &mut [I],
+fn read_buttons<I: InputPin, const A: usize>(
+    buttons: &mut [I; A],
     active_high: bool,
 ) -> Result<Reading, PinExpertError> {
     let mut reading = Reading::Released;
@@ -371,29 +388,30 @@ where
     /// Asks `state` and returns the action, with the detailed error on failure.
     pub fn ask(&mut self, state: u16) -> Result<u8, PinExpertError> {
         let mut status = self.protocol.begin(state, A)?;
-        let pressed = self.wait_stable(Debounce::new(Phase::Press, &mut status));
+        let pressed = self.wait_stable(Phase::Press);
         self.protocol.acknowledge(&mut status, pressed)?;
-        let released = self.wait_stable(Debounce::new(Phase::Release, &mut status));
+        let released = self.wait_stable(Phase::Release);
         self.protocol.finish(status, released)
     }
 
-    /// Polls until the phase's reading has been seen `debounce_polls` times in a row;
-    /// `Err(None)` on a timeout, `Err(Some(e))` on a pin error.
-    fn wait_stable(
-        &mut self,
-        mut debounce: Debounce<'_>,
-    ) -> Result<Reading, Option<PinExpertError>> {
+    /// Polls until the phase's reading has been seen `debounce_polls` times in a row, or a
+    /// timeout, or a pin error.
+    fn wait_stable(&mut self, phase: Phase) -> Waited {
         let config = self.protocol.config;
-        while *debounce.polls < config.timeout_polls {
-            if *debounce.polls > 0 {
+        let mut debounce = Debounce::new(phase);
+        while debounce.polls < config.timeout_polls {
+            if debounce.polls > 0 {
                 self.delay.delay_us(config.poll_interval_us);
             }
-            let reading = read_buttons(&mut self.buttons, config.active_high).map_err(Some)?;
+            let reading = match read_buttons(&mut self.buttons, config.active_high) {
+                Ok(reading) => reading,
+                Err(e) => return debounce.end(Err(Some(e))),
+            };
             if debounce.feed(reading, config.debounce_polls) {
-                return Ok(reading);
+                return debounce.end(Ok(reading));
             }
         }
-        Err(None)
+        debounce.end(Err(None))
     }
 }
 

@@ -40,7 +40,7 @@ use embedded_hal_async::digital::Wait;
 use super::race::{Winner, race};
 use super::{
     Debounce, Phase, PinExpertConfig, PinExpertError, PinExpertStatus, Presenter, Protocol,
-    Reading, read_buttons,
+    Reading, Waited, read_buttons,
 };
 use crate::active::AsyncExpert;
 
@@ -105,33 +105,32 @@ where
     D: DelayNs,
 {
     /// Reads the buttons until the phase's reading has been seen `debounce_polls` times in a
-    /// row, awaiting the line or the poll interval between two reads; `Err(None)` on a
-    /// timeout, `Err(Some(e))` on a pin error.
-    async fn settle(
-        &mut self,
-        mut debounce: Debounce<'_>,
-    ) -> Result<Reading, Option<PinExpertError>> {
+    /// row, awaiting the line or the poll interval between two reads; or a timeout, or a pin
+    /// error.
+    async fn settle(&mut self, phase: Phase) -> Waited {
         let config = self.protocol.config;
-        while *debounce.polls < config.timeout_polls {
-            let reading = read_buttons(&mut self.buttons, config.active_high).map_err(Some)?;
+        let mut debounce = Debounce::new(phase);
+        while debounce.polls < config.timeout_polls {
+            let reading = match read_buttons(&mut self.buttons, config.active_high) {
+                Ok(reading) => reading,
+                Err(e) => return debounce.end(Err(Some(e))),
+            };
             if debounce.feed(reading, config.debounce_polls) {
-                return Ok(reading);
+                return debounce.end(Ok(reading));
             }
-            if awaits_line(debounce.phase, reading) {
-                let left = config.timeout_polls.saturating_sub(*debounce.polls);
+            if awaits_line(phase, reading) {
+                let left = config.timeout_polls.saturating_sub(debounce.polls);
                 let left_us = left.saturating_mul(config.poll_interval_us);
-                if !self
-                    .await_line(debounce.phase, left_us)
-                    .await
-                    .map_err(Some)?
-                {
-                    return Err(None);
+                match self.await_line(phase, left_us).await {
+                    Ok(true) => {}
+                    Ok(false) => return debounce.end(Err(None)),
+                    Err(e) => return debounce.end(Err(Some(e))),
                 }
             } else {
                 self.delay.delay_us(config.poll_interval_us).await;
             }
         }
-        Err(None)
+        debounce.end(Err(None))
     }
 
     /// Awaits the line's level of `phase` (active for a press, inactive for the release) for
@@ -166,11 +165,9 @@ where
     /// Asks `state` and returns the action, with the detailed error on failure.
     async fn answer(&mut self, state: u16) -> Result<u8, PinExpertError> {
         let mut status = self.protocol.begin(state, A)?;
-        let pressed = self.settle(Debounce::new(Phase::Press, &mut status)).await;
+        let pressed = self.settle(Phase::Press).await;
         self.protocol.acknowledge(&mut status, pressed)?;
-        let released = self
-            .settle(Debounce::new(Phase::Release, &mut status))
-            .await;
+        let released = self.settle(Phase::Release).await;
         self.protocol.finish(status, released)
     }
 }
