@@ -8,7 +8,7 @@ use active_irl_core::boltzmann::check_eta;
 use active_irl_core::gradient::{solve_adjoint, state_gradient};
 use active_irl_core::hal::{PinExpert, PinExpertConfig};
 use active_irl_core::map::{MAX_MEMORY, pairs_len};
-use active_irl_core::mdp::{PADDED_WIDTH, PaddedStorage};
+use active_irl_core::mdp::{CHUNK_WIDTH, PADDED_WIDTH, PaddedStorage, chunk_count, fill_chunks};
 use active_irl_core::query::{
     self, ActionGap, Criterion, Entropy, Fresh, InformationGain, PacEig, PosteriorView, Random,
     Strategy, ValueAtRisk, Variance, count_askable, fill_from_ties, fill_from_ties_among,
@@ -230,14 +230,22 @@ fn parameterised(mdp: Mdp<'_>) {
     }
 }
 
-/// Builds an MDP from opaque CSR or padded arrays and hands it to `f`.
+/// Builds an MDP from opaque CSR, chunked or padded arrays and hands it to `f`.
 #[inline(never)]
 fn with_mdp(f: impl FnOnce(Mdp<'_>)) {
     let (mut run_end, mut next, mut prob) = ([0u32; SA], [0u16; NNZ], [0f32; NNZ]);
     let (mut pnext, mut pprob) = ([[0u16; PADDED_WIDTH]; SA], [[0f32; PADDED_WIDTH]; SA]);
+    let (mut cend, mut cnext, mut cprob) =
+        ([0u32; SA], [[0u16; CHUNK_WIDTH]; NNZ], [[0f32; CHUNK_WIDTH]; NNZ]);
     let (s, a) = (n(S), n(A));
     let t = if n(true) {
         Transitions::new_checked(s, a, sl(&mut run_end), sl(&mut next), sl(&mut prob))
+    } else if n(true) {
+        let csr = (&*sl(&mut run_end), &*sl(&mut next), &*sl(&mut prob));
+        let (ce, cn, cp) = (sl(&mut cend), sl(&mut cnext), sl(&mut cprob));
+        keep(chunk_count(csr.0));
+        keep(fill_chunks(csr, ce, cn, cp));
+        Transitions::chunked_checked(s, a, csr, ce, cn, cp)
     } else {
         Transitions::padded_checked(s, a, sl(&mut pnext), sl(&mut pprob))
     };
@@ -269,6 +277,7 @@ fn mdp_and_storage() -> Result<(), Error> {
         t.num_actions(),
         t.num_nonzeros(),
         t.is_padded(),
+        t.is_chunked(),
     ));
     keep(t.run(n(3), n(1)));
     keep((t.actions_alike(n(2)), t.num_alike_states()));

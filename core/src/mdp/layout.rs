@@ -1,13 +1,15 @@
-//! The two layouts' arrays ([`CsrRows`], [`PaddedRows`]) and the row access the solvers'
-//! hot loops use ([`Rows`], [`with_rows`]).
+//! The layouts' arrays ([`CsrRows`], [`PaddedRows`]; the chunked layout's are in
+//! `chunked`) and the row access the solvers' hot loops use ([`Rows`], [`with_rows`]).
 
-use super::padded::PADDED_WIDTH;
+use super::chunked::ChunkedRows;
+use super::padded::{PADDED_WIDTH, padded_dot_off_self};
 use super::values::Values;
 
 #[derive(Clone, Copy, Debug)]
 pub(super) enum Layout<'a> {
     Csr(CsrRows<'a>),
     Padded(PaddedRows<'a>),
+    Chunked(ChunkedRows<'a>),
 }
 
 /// The CSR layout's arrays.
@@ -44,6 +46,9 @@ pub(super) fn rows_share_next(next: &[[u16; PADDED_WIDTH]], num_actions: usize) 
 pub(crate) trait Rows: Copy {
     /// `sum_k p_k v[next_k]` over `row`; `v` is not empty.
     fn expectation<V: Values + ?Sized>(self, row: usize, v: &V) -> f32;
+    /// [`Rows::expectation`] of state `x`'s `row` without its self-loop, and the self-loop's
+    /// probability (as [`padded_dot_off_self`], the same sums in the same order).
+    fn expectation_off_self<V: Values + ?Sized>(self, row: usize, x: usize, v: &V) -> (f32, f32);
     /// `out[next_k] += w p_k` over `row`; `out` is not empty.
     fn scatter(self, row: usize, w: f32, out: &mut [f32]);
 }
@@ -61,27 +66,6 @@ impl<'a> CsrRows<'a> {
             _ => (&[], &[]),
         }
     }
-
-    /// [`Rows::expectation`] of state `x`'s `row` without its self-loop, and the self-loop's
-    /// probability (as [`padded_dot_off_self`](super::padded::padded_dot_off_self), the same sums in the same order).
-    #[inline(always)]
-    pub(crate) fn expectation_off_self<V: Values + ?Sized>(
-        self,
-        row: usize,
-        x: usize,
-        v: &V,
-    ) -> (f32, f32) {
-        let (next, prob) = self.run(row);
-        let (mut acc, mut stay) = (0.0f32, 0.0f32);
-        for (&y, &p) in next.iter().zip(prob) {
-            if usize::from(y) == x {
-                stay += p;
-            } else {
-                acc += p * v.at(y);
-            }
-        }
-        (acc, stay)
-    }
 }
 
 impl Rows for CsrRows<'_> {
@@ -93,6 +77,20 @@ impl Rows for CsrRows<'_> {
             acc += p * at(v, y);
         }
         acc
+    }
+
+    #[inline(always)]
+    fn expectation_off_self<V: Values + ?Sized>(self, row: usize, x: usize, v: &V) -> (f32, f32) {
+        let (next, prob) = self.run(row);
+        let (mut acc, mut stay) = (0.0f32, 0.0f32);
+        for (&y, &p) in next.iter().zip(prob) {
+            if usize::from(y) == x {
+                stay += p;
+            } else {
+                acc += p * v.at(y);
+            }
+        }
+        (acc, stay)
     }
 
     #[inline(always)]
@@ -121,6 +119,14 @@ impl Rows for PaddedRows<'_> {
     }
 
     #[inline(always)]
+    fn expectation_off_self<V: Values + ?Sized>(self, row: usize, x: usize, v: &V) -> (f32, f32) {
+        let (Some(next), Some(prob)) = (self.next.get(row), self.prob.get(row)) else {
+            return (0.0, 0.0);
+        };
+        padded_dot_off_self(next, prob, v, x).unwrap_or((0.0, 0.0))
+    }
+
+    #[inline(always)]
     fn scatter(self, row: usize, w: f32, out: &mut [f32]) {
         let (Some(next), Some(prob)) = (self.next.get(row), self.prob.get(row)) else {
             return;
@@ -146,6 +152,7 @@ macro_rules! with_rows {
         match $t.layout_rows() {
             $crate::mdp::LayoutRows::Csr($rows) => $body,
             $crate::mdp::LayoutRows::Padded($rows) => $body,
+            $crate::mdp::LayoutRows::Chunked($rows) => $body,
         }
     };
 }
@@ -155,4 +162,5 @@ pub(crate) use with_rows;
 pub(crate) enum LayoutRows<'a> {
     Csr(CsrRows<'a>),
     Padded(PaddedRows<'a>),
+    Chunked(ChunkedRows<'a>),
 }

@@ -1,6 +1,7 @@
 //! The validated transitions [`Transitions`], in the CSR or the padded layout, and the limits
 //! their constructors check.
 
+use super::chunked::{CHUNK_WIDTH, ChunkedRows, check_chunks};
 use super::layout::{CsrRows, Layout, LayoutRows, PaddedRows, rows_share_next};
 use super::padded::{PADDED_WIDTH, PaddedRowsRef};
 use crate::error::{Error, Field, check_len};
@@ -146,6 +147,43 @@ impl<'a> Transitions<'a> {
         .with_alike_count())
     }
 
+    /// Checks the CSR arrays and their chunked layout (each row's pairs in order, in
+    /// `ceil(len / CHUNK_WIDTH)` chunks of [`CHUNK_WIDTH`], the chunk after row `i`'s last at
+    /// `chunk_end[i]`), and wraps them: [`fill_chunks`](super::fill_chunks) writes the chunks
+    /// of CSR arrays into slices of [`chunk_count`](super::chunk_count) chunks. The solvers
+    /// then run a fixed-width inner loop over rows of any length, with the bits of the CSR
+    /// layout (see the module `chunked`); the accessors ([`run`](Self::run),
+    /// [`csr`](Self::csr)) give the CSR arrays.
+    ///
+    /// Rules: as [`new_checked`](Self::new_checked) for the CSR arrays; `chunk_end` as long
+    /// as `run_end`, each row's chunks exactly `ceil(len / CHUNK_WIDTH)` after the previous
+    /// row's, `chunk_next.len() == chunk_prob.len() == chunk_end.last()`, each chunk pair
+    /// equal to the row's CSR pair (the probability to the bit), and the pairs after the
+    /// row's last of probability `+0` with a next state below `num_states`.
+    pub fn chunked_checked(
+        num_states: usize,
+        num_actions: usize,
+        (run_end, next, prob): (&'a [u32], &'a [u16], &'a [f32]),
+        chunk_end: &'a [u32],
+        chunk_next: &'a [[u16; CHUNK_WIDTH]],
+        chunk_prob: &'a [[f32; CHUNK_WIDTH]],
+    ) -> Result<Self, Error> {
+        let csr = Self::new_checked(num_states, num_actions, run_end, next, prob)?;
+        let Layout::Csr(rows) = csr.layout else {
+            return Ok(csr);
+        };
+        check_chunks(rows, num_states, chunk_end, chunk_next, chunk_prob)?;
+        Ok(Transitions {
+            layout: Layout::Chunked(ChunkedRows {
+                csr: rows,
+                chunk_end,
+                next: chunk_next,
+                prob: chunk_prob,
+            }),
+            ..csr
+        })
+    }
+
     /// Checks the padded arrays (one row of [`PADDED_WIDTH`] pairs per state-action,
     /// row-major by state) and wraps them.
     ///
@@ -224,10 +262,11 @@ impl<'a> Transitions<'a> {
         self.num_actions
     }
 
-    /// The number of stored `(next, p)` pairs (with the padded layout's zero pairs).
+    /// The number of stored `(next, p)` pairs (with the padded layout's zero pairs; the
+    /// chunked layout's CSR pairs, without its padding).
     pub fn num_nonzeros(&self) -> usize {
         match self.layout {
-            Layout::Csr(c) => c.next.len(),
+            Layout::Csr(c) | Layout::Chunked(ChunkedRows { csr: c, .. }) => c.next.len(),
             Layout::Padded(p) => p.next.len() * PADDED_WIDTH,
         }
     }
@@ -235,6 +274,11 @@ impl<'a> Transitions<'a> {
     /// Whether the layout is the padded one.
     pub fn is_padded(&self) -> bool {
         matches!(self.layout, Layout::Padded(_))
+    }
+
+    /// Whether the layout is the chunked one ([`chunked_checked`](Self::chunked_checked)).
+    pub fn is_chunked(&self) -> bool {
+        matches!(self.layout, Layout::Chunked(_))
     }
 
     /// Whether the layout is the padded one with the rows of each state listing the same
@@ -254,7 +298,7 @@ impl<'a> Transitions<'a> {
         }
         let row = x * self.num_actions + a;
         match self.layout {
-            Layout::Csr(c) => Some(c.run(row)),
+            Layout::Csr(c) | Layout::Chunked(ChunkedRows { csr: c, .. }) => Some(c.run(row)),
             Layout::Padded(p) => match (p.next.get(row), p.prob.get(row)) {
                 (Some(n), Some(q)) => Some((&n[..], &q[..])),
                 _ => None,
@@ -262,18 +306,20 @@ impl<'a> Transitions<'a> {
         }
     }
 
-    /// The CSR arrays, as given (`None` for the padded layout).
+    /// The CSR arrays, as given (the chunked layout's too; `None` for the padded layout).
     pub fn csr(&self) -> Option<(&'a [u32], &'a [u16], &'a [f32])> {
         match self.layout {
-            Layout::Csr(c) => Some((c.run_end, c.next, c.prob)),
+            Layout::Csr(c) | Layout::Chunked(ChunkedRows { csr: c, .. }) => {
+                Some((c.run_end, c.next, c.prob))
+            }
             Layout::Padded(_) => None,
         }
     }
 
-    /// The padded arrays, as given (`None` for the CSR layout).
+    /// The padded arrays, as given (`None` for the other layouts).
     pub fn padded(&self) -> Option<PaddedRowsRef<'a>> {
         match self.layout {
-            Layout::Csr(_) => None,
+            Layout::Csr(_) | Layout::Chunked(_) => None,
             Layout::Padded(p) => Some((p.next, p.prob)),
         }
     }
@@ -284,6 +330,7 @@ impl<'a> Transitions<'a> {
         match self.layout {
             Layout::Csr(c) => LayoutRows::Csr(c),
             Layout::Padded(p) => LayoutRows::Padded(p),
+            Layout::Chunked(c) => LayoutRows::Chunked(c),
         }
     }
 }

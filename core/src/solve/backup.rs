@@ -145,14 +145,27 @@ fn backup_q_of(
             let value = |_, row, e| at(r, row) + gamma * e;
             padded_backup(rows, a_n, (v, small), q, states, value)
         }
-        (_, LayoutRows::Csr(rows)) => {
-            let first = states.start.saturating_mul(a_n);
-            let rows_of_states = q.iter_mut().enumerate().skip(first);
-            for (row, q_row) in rows_of_states.take(states.len().saturating_mul(a_n)) {
-                // `a_n >= 1` (checked); `max(1)` lets the compiler drop the division panic.
-                *q_row = reward.at(row / a_n.max(1), row) + gamma * rows.expectation(row, v);
-            }
-        }
+        (_, LayoutRows::Csr(rows)) => rows_backup(rows, reward, gamma, a_n, v, q, states),
+        (_, LayoutRows::Chunked(rows)) => rows_backup(rows, reward, gamma, a_n, v, q, states),
+    }
+}
+
+/// [`backup_q_of`] over a layout's [`Rows`] (the CSR and the chunked layouts).
+#[inline(always)]
+fn rows_backup<R: Rows>(
+    rows: R,
+    reward: &Reward<'_>,
+    gamma: f32,
+    a_n: usize,
+    v: &[f32],
+    q: &mut [f32],
+    states: Range<usize>,
+) {
+    let first = states.start.saturating_mul(a_n);
+    let rows_of_states = q.iter_mut().enumerate().skip(first);
+    for (row, q_row) in rows_of_states.take(states.len().saturating_mul(a_n)) {
+        // `a_n >= 1` (checked); `max(1)` lets the compiler drop the division panic.
+        *q_row = reward.at(row / a_n.max(1), row) + gamma * rows.expectation(row, v);
     }
 }
 

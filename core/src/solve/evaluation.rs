@@ -15,7 +15,7 @@ use super::stop::{
 };
 use crate::error::{Error, Field, check_finite, check_len};
 use crate::mdp::{
-    CsrRows, LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, SmallValues, Values,
+    LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues, Values,
     padded_dot_off_self,
 };
 
@@ -145,7 +145,13 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
             (_, LayoutRows::Csr(rows)) => {
                 let cells = Cell::from_mut(values).as_slice_of_cells();
                 evaluation_sweeps(cells, limits, || {
-                    csr_evaluation_sweep(rows, &reward, a_n, gamma, policy, cells)
+                    rows_evaluation_sweep(rows, &reward, a_n, gamma, policy, cells)
+                })
+            }
+            (_, LayoutRows::Chunked(rows)) => {
+                let cells = Cell::from_mut(values).as_slice_of_cells();
+                evaluation_sweeps(cells, limits, || {
+                    rows_evaluation_sweep(rows, &reward, a_n, gamma, policy, cells)
                 })
             }
         };
@@ -407,9 +413,9 @@ pub(super) fn stay_divisor(gamma: f32, stay: f32) -> f32 {
     1.0 - gamma * stay
 }
 
-/// [`PaddedEvaluation::sweep`] over the CSR layout.
-fn csr_evaluation_sweep(
-    rows: CsrRows<'_>,
+/// [`PaddedEvaluation::sweep`] over a layout's [`Rows`] (the CSR and the chunked layouts).
+fn rows_evaluation_sweep<R: Rows>(
+    rows: R,
     reward: &Reward<'_>,
     a_n: usize,
     gamma: f32,

@@ -13,8 +13,8 @@ use super::stop::{
 };
 use crate::error::{Error, Field, check_finite, check_len};
 use crate::mdp::{
-    LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues, StateCells,
-    Values, padded_dot, padded_dot_gathered, padded_gather,
+    ChunkedRows, LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues,
+    StateCells, Values, padded_dot, padded_dot_gathered, padded_gather,
 };
 use crate::observe::Observer;
 
@@ -256,18 +256,41 @@ fn bellman_sweep(
         },
         // `max_a (r(x) + gamma E_a)` is `r(x) + gamma max_a E_a` exactly (rounding is
         // monotone), with one multiply-add per state instead of per row.
-        LayoutRows::Csr(rows) => match kind {
+        LayoutRows::Csr(rows) => rows_bellman_sweep(rows, mdp, kind, r, v),
+        LayoutRows::Chunked(rows) => match kind {
             RewardKind::State => {
-                sweep_with(rows, mdp, v, |_, e| e, |x, best| at(r, x) + gamma * best)
+                chunked_sweep(rows, a_n, v, |_, e| e, |x, best| at(r, x) + gamma * best)
             }
-            RewardKind::StateAction => sweep_with(
+            RewardKind::StateAction => chunked_sweep(
                 rows,
-                mdp,
+                a_n,
                 v,
                 |row, e| at(r, row) + gamma * e,
                 |_, best| best,
             ),
         },
+    }
+}
+
+/// [`bellman_sweep`] over a layout's [`Rows`] (the CSR and the chunked layouts).
+#[inline(always)]
+fn rows_bellman_sweep<R: Rows>(
+    rows: R,
+    mdp: &Mdp<'_>,
+    kind: RewardKind,
+    r: &[f32],
+    v: &mut [f32],
+) -> f32 {
+    let gamma = mdp.gamma();
+    match kind {
+        RewardKind::State => sweep_with(rows, mdp, v, |_, e| e, |x, best| at(r, x) + gamma * best),
+        RewardKind::StateAction => sweep_with(
+            rows,
+            mdp,
+            v,
+            |row, e| at(r, row) + gamma * e,
+            |_, best| best,
+        ),
     }
 }
 
@@ -443,6 +466,37 @@ fn sweep_with<R: Rows>(
             if q > best {
                 best = q;
             }
+        }
+        let value = state_value(x, best);
+        write_state(cell, value, &mut residual);
+        ControlFlow::Continue(())
+    });
+    residual
+}
+
+/// [`sweep_with`] over the chunked layout, state by state: each state's rows' chunks taken
+/// at once ([`ChunkedRows::state`]), the same sums in the same order.
+#[inline(always)]
+fn chunked_sweep(
+    rows: ChunkedRows<'_>,
+    a_n: usize,
+    v: &mut [f32],
+    row_value: impl Fn(usize, f32) -> f32,
+    state_value: impl Fn(usize, f32) -> f32,
+) -> f32 {
+    let mut residual = 0.0f32;
+    let v = Cell::from_mut(v).as_slice_of_cells();
+    in_evaluation_order(v.iter().enumerate(), |(x, cell)| {
+        let mut best = f32::NEG_INFINITY;
+        let first = x * a_n;
+        let done = rows.state(x, a_n).expectations(v, |a, e| {
+            let q = row_value(first + a, e);
+            if q > best {
+                best = q;
+            }
+        });
+        if done.is_none() {
+            return ControlFlow::Break(());
         }
         let value = state_value(x, best);
         write_state(cell, value, &mut residual);

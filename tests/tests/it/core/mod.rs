@@ -3,6 +3,7 @@
 //! quality, the cost counters, and the checked entry points that never panic.
 
 mod active;
+mod chunked_layout;
 mod cost;
 mod gmrf_prior;
 mod learning_quality;
