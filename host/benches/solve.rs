@@ -1,6 +1,7 @@
 //! Solver benchmarks on slippery grid worlds (slip 0.1, gamma 0.95, eps 1e-6).
 //!
-//! For 10x10, 32x32 and 64x64 grids with a seeded random state reward in [-1, 1]:
+//! For 10x10, 32x32 and 64x64 grids with a seeded random state reward in [-1, 1], each in the
+//! CSR layout (`10x10`), the chunked one (`10x10c`) and the padded one (`10x10p`):
 //!
 //! - `sweep/NxN`: one Bellman sweep (`ValueIteration::step`); the throughput is in transition
 //!   nonzeros, so criterion's elements/s is nonzeros per second per sweep;
@@ -20,8 +21,15 @@
 //! `std::time::Instant`: ns per sweep and per nonzero, sweep counts of the cold and warm
 //! solves and adjoint iteration counts, so the derived figures need no arithmetic.
 //!
+//! The same sweeps and cold solves on random sparse MDPs in the CSR and the chunked layouts
+//! (`solve/random.rs`), the two layouts' results checked bit for bit, follow in a second
+//! table.
+//!
 //! Run with `cargo bench -p active-irl --bench solve` (a filter after `--` selects benchmarks;
 //! `-- --summary-only` prints the table and skips criterion).
+
+#[path = "solve/random.rs"]
+mod random;
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -36,6 +44,7 @@ use active_irl_core::{
 use criterion::{BenchmarkId, Criterion, Throughput};
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
+use random::{Chunks, Layout, bench_random_sweep, print_random_summary, random_mdps};
 
 const SIDES: [usize; 3] = [10, 32, 64];
 const SLIP: f32 = 0.1;
@@ -74,9 +83,11 @@ struct Case {
     run_end: Vec<u32>,
     next: Vec<u16>,
     prob: Vec<f32>,
-    /// The same transitions in the padded layout, used when `padded` (what the CLI hands the
-    /// solvers for a grid world's file).
-    padded: bool,
+    /// The layout the solvers get: CSR, chunked (what the CLI hands the solvers for a file
+    /// whose rows do not fit the padded layout) or padded (what it hands them for a grid
+    /// world's file).
+    layout: Layout,
+    chunks: Chunks,
     padded_next: Vec<[u16; PADDED_WIDTH]>,
     padded_prob: Vec<[f32; PADDED_WIDTH]>,
     /// The base reward, uniform in [-1, 1].
@@ -89,7 +100,7 @@ struct Case {
 }
 
 impl Case {
-    fn new(side: usize, padded: bool) -> Case {
+    fn new(side: usize, layout: Layout) -> Case {
         let grid = GridWorld::new_checked(side, side, SLIP).expect("grid");
         let num_states = grid.num_states();
         let mut run_end = vec![0u32; num_states * GridWorld::NUM_ACTIONS];
@@ -101,6 +112,7 @@ impl Case {
         assert_eq!(nnz, grid.num_nonzeros());
         next.truncate(nnz);
         prob.truncate(nnz);
+        let chunks = Chunks::of(&run_end, &next, &prob);
         let rows = num_states * GridWorld::NUM_ACTIONS;
         let mut padded_next = vec![[0u16; PADDED_WIDTH]; rows];
         let mut padded_prob = vec![[0f32; PADDED_WIDTH]; rows];
@@ -131,7 +143,8 @@ impl Case {
             run_end,
             next,
             prob,
-            padded,
+            layout,
+            chunks,
             padded_next,
             padded_prob,
             reward,
@@ -142,12 +155,18 @@ impl Case {
     }
 
     fn name(&self) -> String {
-        let layout = if self.padded { "p" } else { "" };
-        format!("{0}x{0}{layout}", self.side)
+        format!("{0}x{0}{1}", self.side, self.layout.suffix())
     }
 
     fn mdp(&self) -> Mdp<'_> {
-        if self.padded {
+        if self.layout == Layout::Chunked {
+            let csr = (&self.run_end[..], &self.next[..], &self.prob[..]);
+            let t = self
+                .chunks
+                .transitions(self.num_states, GridWorld::NUM_ACTIONS, csr);
+            return Mdp::new_checked(t, GAMMA).expect("mdp");
+        }
+        if self.layout == Layout::Padded {
             let t = Transitions::padded_checked(
                 self.num_states,
                 GridWorld::NUM_ACTIONS,
@@ -591,23 +610,27 @@ fn bench_gradient(c: &mut Criterion, cases: &[Case]) {
 }
 
 fn main() {
-    // Each grid in the general (CSR) layout and in the padded one (`10x10p`).
-    let cases: Vec<Case> = [false, true]
+    // Each grid in the CSR layout, the chunked one (`10x10c`) and the padded one (`10x10p`).
+    let cases: Vec<Case> = [Layout::Csr, Layout::Chunked, Layout::Padded]
         .into_iter()
-        .flat_map(|padded| SIDES.iter().map(move |&side| Case::new(side, padded)))
+        .flat_map(|layout| SIDES.iter().map(move |&side| Case::new(side, layout)))
         .collect();
     // `cargo bench` passes `--bench`; without it (`cargo test --benches`) criterion runs each
     // benchmark once as a test, and the timed summary is skipped.
     let args: Vec<String> = std::env::args().collect();
+    let randoms = random_mdps();
     if args.iter().any(|a| a == "--summary-only") {
         print_summary(&cases);
+        print_random_summary(&randoms);
         return;
     }
     if args.iter().any(|a| a == "--bench") {
         print_summary(&cases);
+        print_random_summary(&randoms);
     }
     let mut c = Criterion::default().configure_from_args();
     bench_sweep(&mut c, &cases);
+    bench_random_sweep(&mut c, &randoms);
     bench_solves(&mut c, &cases);
     bench_gradient(&mut c, &cases);
     c.final_summary();

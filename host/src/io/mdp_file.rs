@@ -2,6 +2,7 @@
 
 use active_irl_core::{Mdp, RewardKind, Transitions};
 
+use super::chunked::Chunked;
 use super::padded::Padded;
 
 /// The reward of an MDP file.
@@ -60,7 +61,9 @@ pub struct Grid {
 /// state-action has at most [`PADDED_WIDTH`] next states, the file also holds the core's
 /// padded layout of the same transitions (the real pairs first, in the file's order, then
 /// zero-probability pairs to the row's own state), which [`MdpFile::mdp`] hands out: it solves
-/// bit-identically to the CSR layout, and faster.
+/// bit-identically to the CSR layout, and faster. Otherwise it holds the core's chunked layout
+/// (each row's pairs in fixed-width chunks, `Transitions::chunked_checked`), which
+/// [`MdpFile::mdp`] hands out instead: the same bits again, and faster.
 ///
 /// [`PADDED_WIDTH`]: active_irl_core::mdp::PADDED_WIDTH
 #[derive(Clone, Debug, PartialEq)]
@@ -72,6 +75,7 @@ pub struct MdpFile {
     pub(super) next: Vec<u16>,
     pub(super) prob: Vec<f32>,
     pub(super) padded: Option<Padded>,
+    pub(super) chunked: Option<Chunked>,
     pub(super) reward: Option<RewardData>,
     pub(super) features: Option<Features>,
     pub(super) grid: Option<Grid>,
@@ -79,10 +83,11 @@ pub struct MdpFile {
 }
 
 impl MdpFile {
-    /// The same file without its padded layout: [`MdpFile::mdp`] then hands out the CSR
-    /// layout (to compare the two).
+    /// The same file without its padded or chunked layout: [`MdpFile::mdp`] then hands out
+    /// the CSR layout (to compare them).
     pub fn without_padding(mut self) -> MdpFile {
         self.padded = None;
+        self.chunked = None;
         self
     }
 
@@ -132,7 +137,8 @@ impl MdpFile {
     }
 
     /// The transitions as the core's checked view: the padded layout when every
-    /// state-action has at most [`PADDED_WIDTH`] next states, else the CSR layout.
+    /// state-action has at most [`PADDED_WIDTH`] next states, else the chunked layout (the
+    /// CSR layout for a file [`without_padding`](MdpFile::without_padding)).
     ///
     /// [`PADDED_WIDTH`]: active_irl_core::mdp::PADDED_WIDTH
     pub fn transitions(&self) -> Result<Transitions<'_>, active_irl_core::Error> {
@@ -140,13 +146,23 @@ impl MdpFile {
             Some(p) => {
                 Transitions::padded_checked(self.num_states, self.num_actions(), &p.next, &p.prob)
             }
-            None => Transitions::new_checked(
-                self.num_states,
-                self.num_actions(),
-                &self.run_end,
-                &self.next,
-                &self.prob,
-            ),
+            None => match &self.chunked {
+                Some(c) => Transitions::chunked_checked(
+                    self.num_states,
+                    self.num_actions(),
+                    (&self.run_end, &self.next, &self.prob),
+                    &c.end,
+                    &c.next,
+                    &c.prob,
+                ),
+                None => Transitions::new_checked(
+                    self.num_states,
+                    self.num_actions(),
+                    &self.run_end,
+                    &self.next,
+                    &self.prob,
+                ),
+            },
         }
     }
 

@@ -4,6 +4,7 @@
 use active_irl_core::Transitions;
 use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES};
 
+use super::chunked::Chunked;
 use super::padded::Padded;
 use super::{ErrorContext, Features, Grid, InputError, MdpFile, RewardData, quote};
 
@@ -65,7 +66,8 @@ impl MdpFile {
         Ok(MdpFile::assemble(parts))
     }
 
-    /// The file of parts already checked, with its padded layout when the rows fit.
+    /// The file of parts already checked, with its padded layout when the rows fit, else its
+    /// chunked layout.
     fn assemble(parts: MdpParts) -> MdpFile {
         let padded = Padded::of(
             parts.actions.len(),
@@ -73,6 +75,10 @@ impl MdpFile {
             &parts.next,
             &parts.prob,
         );
+        let chunked = match padded {
+            Some(_) => None,
+            None => Chunked::of(&parts.run_end, &parts.next, &parts.prob),
+        };
         MdpFile {
             gamma: parts.gamma,
             actions: parts.actions,
@@ -81,6 +87,7 @@ impl MdpFile {
             next: parts.next,
             prob: parts.prob,
             padded,
+            chunked,
             reward: parts.reward,
             features: parts.features,
             grid: parts.grid,

@@ -25,6 +25,7 @@
 //! - `journal`: the answer journal of `active --out`;
 //! - `json`: the JSON tree that keeps repeated keys, and the checks of its values.
 
+mod chunked;
 mod csv_lines;
 mod demo;
 mod error;
