@@ -13,7 +13,7 @@
 //!   pairs again in fixed-width chunks of [`CHUNK_WIDTH`] (the last padded with probability
 //!   0), which [`fill_chunks`] builds from the CSR arrays into the caller's slices of
 //!   [`chunk_count`] chunks: rows of any length, with the padded layout's fixed-width inner
-//!   loop (about 3x fewer ns per nonzero than CSR on the host).
+//!   loop (fewer ns per nonzero than CSR: `docs/BENCHMARKS.md`).
 //!
 //! All give bit-identical solves for the same transitions (padding adds `0 * v = 0` after the
 //! real terms). Everything is checked once by the constructor; after that the solvers' loops
