@@ -33,7 +33,7 @@
 //! Each has an `_among` form that selects only among the states a caller's predicate accepts
 //! ([`Criterion::select_among`], [`select_top_among`], ...): the learner leaves out the states
 //! where no answer can inform (every action alike:
-//! [`Likelihood::uninformative_state`](crate::likelihood::Likelihood::uninformative_state),
+//! [`Likelihood::uninformative_state`],
 //! their scores set to 0 by [`zero_scores`]) and those the caller excludes, and asks fewer
 //! when fewer are askable. With every state askable the draws are the plain forms', bit for
 //! bit.

@@ -93,8 +93,8 @@ impl TypedGrid {
         &self.types
     }
 
-    /// The type-indicator features, `S x 6`: in the cell's type column its
-    /// [`indicator`](Self::indicator), 0 elsewhere.
+    /// The type-indicator features, `S x 6`: in the cell's type column 1 (`1 - gamma` for the
+    /// goal), 0 elsewhere.
     pub fn features(&self) -> Features {
         let p = CELL_TYPES.len();
         let mut values = vec![0.0; self.types.len() * p];

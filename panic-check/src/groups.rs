@@ -236,8 +236,11 @@ fn parameterised(mdp: Mdp<'_>) {
 fn with_mdp(f: impl FnOnce(Mdp<'_>)) {
     let (mut run_end, mut next, mut prob) = ([0u32; SA], [0u16; NNZ], [0f32; NNZ]);
     let (mut pnext, mut pprob) = ([[0u16; PADDED_WIDTH]; SA], [[0f32; PADDED_WIDTH]; SA]);
-    let (mut cend, mut cnext, mut cprob) =
-        ([0u32; SA], [[0u16; CHUNK_WIDTH]; NNZ], [[0f32; CHUNK_WIDTH]; NNZ]);
+    let (mut cend, mut cnext, mut cprob) = (
+        [0u32; SA],
+        [[0u16; CHUNK_WIDTH]; NNZ],
+        [[0f32; CHUNK_WIDTH]; NNZ],
+    );
     let (s, a) = (n(S), n(A));
     let t = if n(true) {
         Transitions::new_checked(s, a, sl(&mut run_end), sl(&mut next), sl(&mut prob))

@@ -31,12 +31,14 @@ pub const fn policy_blocks(states: usize) -> usize {
 /// updated side by side.
 pub(super) const BLOCK_LANES: usize = 4;
 
-/// Four consecutive states of one half of [`EVALUATION_ORDER`](super::gauss_seidel::EVALUATION_ORDER) (`first`, `first + 2`, ...),
-/// their rows under the policy ready for [`self_solved`](super::evaluation::self_solved), pair by pair across the states:
-/// next states, probabilities with the self-loop zeroed ([`padded_off_self`]), rewards and
-/// [`stay_divisor`]s, and the states' actions under the policy. A block of fewer states fills
-/// its other lanes with a row that reads state 0 with probability 0 and is never written.
-/// Opaque: the element of a [`PolicyRows`]' storage.
+/// Opaque: the element of a [`PolicyRows`]' storage, the rows of four states under one policy.
+///
+/// Four consecutive states of one half of the evaluation's even/odd order (`first`,
+/// `first + 2`, ...), their rows under the policy ready for the sweep that solves each state's
+/// self-loop, pair by pair across the states: next states, probabilities with the self-loop
+/// zeroed, rewards and the divisors of the self-loops, and the states' actions under the
+/// policy. A block of fewer states fills its other lanes with a row that reads state 0 with
+/// probability 0 and is never written.
 #[derive(Clone, Copy)]
 pub struct PolicyBlock {
     next: [[u16; BLOCK_LANES]; PADDED_WIDTH],
