@@ -49,7 +49,7 @@
 //! | 16 KiB | 3 x 3 | 8.1 KiB | - |
 //! | 32 KiB | 6 x 6 | 25.2 KiB | 236 |
 //! | 64 KiB | 9 x 9 | 53.5 KiB | 718 |
-//! | 128 KiB | 14 x 14 | 110.9 KiB | 1682 |
+//! | 128 KiB | 14 x 14 | 113.0 KiB | 1682 |
 //!
 //! With the feature `small-ram`:
 //!
@@ -62,9 +62,9 @@
 //!
 //! Each lent copy of the rows holds a copy of the values that the solvers sweep over (1 KiB
 //! by default, 128 B with `small-ram`, which copies only MDPs of at most 32 states) and 136 B
-//! a block of four states; past 128 states the rows are not lent (the evaluations read the
-//! rows where they are), which is why 14 x 14 needs the same RAM either way. Without lent
-//! rows the solvers keep their copies on the stack instead. `N` costs no memory unless each
+//! a block of four states; past 128 states the rows hold no blocks (the evaluations read the
+//! rows where they are), only the copy of the values, and with `small-ram` none is lent
+//! there. Without lent rows the solvers keep their copies on the stack instead. `N` costs no memory unless each
 //! sample's `theta` and log weight are kept ([`LoopSizing::kept_samples`], `4 (P + 1)` bytes a sample). The
 //! integration test `core/tests/sizing.rs` recomputes both tables from the plans (on the
 //! host: a 32-bit target's counts are a few bytes smaller), and the firmware check runs the
@@ -352,13 +352,14 @@ impl LoopSizing {
     /// PolicyWalk's proposals recopy only the rows of the states whose action or reward
     /// changed and the solvers keep their copy of the values off the stack:
     /// `size_of::<PolicyRows<{ PLAN.policy_row_blocks() }>>()` up to
-    /// [`POLICY_ROWS_STATES`](crate::solve::POLICY_ROWS_STATES) states, 0 past that (policy
-    /// evaluation then reads the rows where they are, and lent rows stay unused). Not in
-    /// [`learner_bytes`](Self::learner_bytes): lending is optional, and a loop that lends its
-    /// two workspaces rows needs twice this on top.
+    /// [`POLICY_ROWS_STATES`](crate::solve::POLICY_ROWS_STATES) states, and past that, while
+    /// the solvers copy the MDP's values (up to 256 states; 32 with the feature `small-ram`),
+    /// the rows without blocks (policy evaluation reads the rows where they are), for that
+    /// copy; 0 past both (lent rows would stay unused). Not in [`learner_bytes`](Self::learner_bytes): lending is optional,
+    /// and a loop that lends its two workspaces rows needs twice this on top.
     pub const fn policy_rows_bytes(&self) -> usize {
         use crate::solve::{POLICY_ROWS_STATES, PolicyBlock, PolicyRows};
-        if self.states > POLICY_ROWS_STATES {
+        if self.states > POLICY_ROWS_STATES && self.states > crate::mdp::SMALL_STATES {
             return 0;
         }
         let blocks = self

@@ -223,7 +223,8 @@ fn target_policy<W: World>(world: &W, mdp: &Mdp<'_>, goal: &[f32], policy: &mut 
 }
 
 /// The rows a workspace may be lent are planned to the MDP's size up to
-/// `POLICY_ROWS_STATES` states, and none past it, where policy evaluation does not copy them.
+/// `POLICY_ROWS_STATES` states, then without blocks while the solvers copy the values, and
+/// not at all past that.
 #[test]
 fn policy_rows_are_planned_up_to_the_states_they_hold() {
     use active_irl_core::solve::{POLICY_ROWS_STATES, PolicyRows};
@@ -233,9 +234,17 @@ fn policy_rows_are_planned_up_to_the_states_they_hold() {
     assert_eq!(plan(64).policy_rows_bytes(), size_of::<PolicyRows<16>>());
     let full = plan(POLICY_ROWS_STATES).policy_rows_bytes();
     assert_eq!(full, size_of::<PolicyRows>());
+    // Past 128 states only the copy of the values (256 states at most; 32 with `small-ram`).
+    let copied = if cfg!(feature = "small-ram") { 32 } else { 256 };
     for s in [POLICY_ROWS_STATES + 1, 256] {
-        assert_eq!(plan(s).policy_rows_bytes(), 0, "{s}");
+        let want = if s <= copied {
+            size_of::<PolicyRows<0>>()
+        } else {
+            0
+        };
+        assert_eq!(plan(s).policy_rows_bytes(), want, "{s}");
     }
+    assert_eq!(plan(257).policy_rows_bytes(), 0);
 }
 
 #[test]

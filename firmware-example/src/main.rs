@@ -117,7 +117,9 @@ type LoopMemory = active_irl_core::learner_storage!(PLAN);
 // The plan is the memory, byte for byte, on this target.
 const _: () = assert!(size_of::<LoopMemory>() == PLAN.learner_bytes());
 const _: () = assert!(size_of::<PaddedStorage<S, A>>() == PLAN.padded_transitions_bytes());
-const _: () = assert!(size_of::<Rows>() == PLAN.policy_rows_bytes());
+// The lent rows are the plan's (which lends none past the MDPs whose values the solvers copy).
+const _: () =
+    assert!(PLAN.policy_rows_bytes() == 0 || size_of::<Rows>() == PLAN.policy_rows_bytes());
 
 /// The prior's memory: its box and (feature `gmrf`) the GMRF's neighbour graph, the
 /// grid's 4-neighbours in CSR form, as `Neighbours::grid` writes them (the host builds the

@@ -49,4 +49,4 @@ pub(crate) use padded::{
 pub use reward::{Reward, RewardKind};
 pub use storage::{PaddedStorage, TransitionStorage};
 pub use transitions::{MAX_ACTIONS, MAX_STATES, PROBABILITY_SUM_TOLERANCE, Transitions};
-pub(crate) use values::{SmallValues, StateCells, Values};
+pub(crate) use values::{SMALL_STATES, SmallValues, StateCells, Values};
