@@ -106,6 +106,13 @@ use crate::summary::PosteriorSummary;
 use crate::workspace::WorkspaceMut;
 use core::mem::{align_of, size_of};
 
+/// The largest MDP for which lent policy rows hold something: the rows of its policy (up to
+/// `POLICY_ROWS_STATES` states) or the solvers' copy of its values (up to `SMALL_STATES`).
+const LENT_ROWS_STATES: usize = {
+    let (rows, values) = (crate::solve::POLICY_ROWS_STATES, crate::mdp::SMALL_STATES);
+    if rows > values { rows } else { values }
+};
+
 /// The entropy criterion's bins `K` that [`LoopSizing::new`] assumes (the host's default).
 pub const DEFAULT_BINS: usize = 10;
 
@@ -358,8 +365,8 @@ impl LoopSizing {
     /// copy; 0 past both (lent rows would stay unused). Not in [`learner_bytes`](Self::learner_bytes): lending is optional,
     /// and a loop that lends its two workspaces rows needs twice this on top.
     pub const fn policy_rows_bytes(&self) -> usize {
-        use crate::solve::{POLICY_ROWS_STATES, PolicyBlock, PolicyRows};
-        if self.states > POLICY_ROWS_STATES && self.states > crate::mdp::SMALL_STATES {
+        use crate::solve::{PolicyBlock, PolicyRows};
+        if self.states > LENT_ROWS_STATES {
             return 0;
         }
         let blocks = self
