@@ -85,6 +85,12 @@ pub(crate) struct RandomMdp {
 }
 
 impl RandomMdp {
+    /// Zero values and `Q` to solve into.
+    fn zero_values(&self) -> (Vec<f32>, Vec<f32>) {
+        let s = self.num_states;
+        (vec![0.0; s], vec![0.0; s * self.num_actions])
+    }
+
     fn new(num_states: usize, num_actions: usize) -> RandomMdp {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0x5eed_7a9d + num_states as u64);
         let (mut run_end, mut next, mut prob) = (Vec::new(), Vec::new(), Vec::new());
@@ -180,10 +186,7 @@ pub(crate) fn print_random_summary(mdps: &[RandomMdp]) {
             let mdp = m.mdp(layout);
             let nnz = mdp.transitions().num_nonzeros();
             let reward = Reward::state(&mdp, &m.reward).expect("reward");
-            let (mut values, mut q) = (
-                vec![0.0; m.num_states],
-                vec![0.0; m.num_states * m.num_actions],
-            );
+            let (mut values, mut q) = m.zero_values();
             let mut vi = ValueIteration::new_checked(&mdp, reward, &mut values, &mut q, OPTIONS)
                 .expect("value iteration");
             let sweep = time_ns(
@@ -226,10 +229,7 @@ pub(crate) fn bench_random_sweep(c: &mut Criterion, mdps: &[RandomMdp]) {
         for layout in LAYOUTS {
             let mdp = m.mdp(layout);
             let reward = Reward::state(&mdp, &m.reward).expect("reward");
-            let (mut values, mut q) = (
-                vec![0.0; m.num_states],
-                vec![0.0; m.num_states * m.num_actions],
-            );
+            let (mut values, mut q) = m.zero_values();
             let mut vi = ValueIteration::new_checked(&mdp, reward, &mut values, &mut q, OPTIONS)
                 .expect("value iteration");
             group.throughput(Throughput::Elements(mdp.transitions().num_nonzeros() as u64));
