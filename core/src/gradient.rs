@@ -63,7 +63,7 @@ fn adjoint_iterations(
     let mut small_values = const { SmallValues::empty() };
     let small = match t.layout_rows() {
         LayoutRows::Padded(_) => small_values.fill(d).then_some(&small_values),
-        LayoutRows::Csr(_) | LayoutRows::Chunked(_) => None,
+        _ => None,
     };
     loop {
         let (mut change, mut size) = (0.0f32, 0.0f32);

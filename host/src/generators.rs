@@ -3,6 +3,7 @@
 //! with the flags' checks and messages.
 
 use active_irl_core::mdp::MAX_STATES;
+use active_irl_core::worlds::MAX_WORLD_STATES;
 use active_irl_core::worlds::{self, World};
 use clap::ValueEnum;
 use rand_core::SeedableRng;
@@ -77,7 +78,7 @@ pub fn gridworld_parts(
         &worlds::GridWorld::ACTIONS,
         num_states,
         world.max_nonzeros(),
-        |e, nx, p| world.build(e, nx, p),
+        |e, nx, p| world.build_wide(e, nx, p),
     )?;
     parts.reward = reward.map(RewardData::State);
     parts.grid = Some(Grid { width, height });
@@ -122,7 +123,7 @@ pub fn quadratic_parts(gamma: f32) -> Result<MdpParts, CliError> {
         &worlds::Line::ACTIONS,
         num_states,
         line.max_nonzeros(),
-        |e, nx, p| line.build(e, nx, p),
+        |e, nx, p| line.build_wide(e, nx, p),
     )?;
     let mut xs = vec![0.0; num_states];
     line.positions(&mut xs).context("positions")?;
@@ -151,7 +152,7 @@ pub fn chain_parts(states: usize, gamma: f32) -> Result<MdpParts, CliError> {
         &worlds::Chain::ACTIONS,
         states,
         chain.max_nonzeros(),
-        |e, nx, p| chain.build(e, nx, p),
+        |e, nx, p| chain.build_wide(e, nx, p),
     )?;
     let mut reward = vec![0.0; states];
     reward[states - 1] = 1.0;
@@ -162,16 +163,16 @@ pub fn chain_parts(states: usize, gamma: f32) -> Result<MdpParts, CliError> {
 /// `--width`, `--height` and `--slip` of `gen gridworld`, each checked on its own.
 fn check_grid_flags(width: usize, height: usize, slip: f32) -> Result<(), CliError> {
     for (flag, side) in [("--width", width), ("--height", height)] {
-        if !(1..=MAX_STATES).contains(&side) {
+        if !(1..=MAX_WORLD_STATES).contains(&side) {
             return Err(CliError::input(format!(
-                "{flag}: {side} is outside 1..={MAX_STATES}"
+                "{flag}: {side} is outside 1..={MAX_WORLD_STATES}"
             )));
         }
     }
-    if width * height > MAX_STATES {
+    if width.saturating_mul(height) > MAX_WORLD_STATES {
         return Err(CliError::input(format!(
-            "--width x --height: {width} x {height} = {} cells, more than the {MAX_STATES} states an MDP may have; make the grid smaller",
-            width * height
+            "--width x --height: {width} x {height} = {} cells, more than the {MAX_WORLD_STATES} states an MDP may have; make the grid smaller",
+            width.saturating_mul(height)
         )));
     }
     if !(0.0..=1.0).contains(&slip) {
@@ -199,11 +200,11 @@ fn build_parts(
     actions: &[&str],
     num_states: usize,
     max_nonzeros: usize,
-    build: impl FnOnce(&mut [u32], &mut [u16], &mut [f32]) -> Result<usize, active_irl_core::Error>,
+    build: impl FnOnce(&mut [u32], &mut [u32], &mut [f32]) -> Result<usize, active_irl_core::Error>,
 ) -> Result<MdpParts, CliError> {
     check_gamma(gamma)?;
     let mut run_end = vec![0u32; num_states * actions.len()];
-    let mut next = vec![0u16; max_nonzeros];
+    let mut next = vec![0u32; max_nonzeros];
     let mut prob = vec![0.0f32; max_nonzeros];
     let nnz = build(&mut run_end, &mut next, &mut prob).context("build")?;
     next.truncate(nnz);

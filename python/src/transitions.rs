@@ -152,7 +152,7 @@ pub fn file_rows(kernel: &Kernel) -> PyResult<CsrArrays> {
 pub fn read_reward(
     r: &Bound<'_, PyAny>,
     (s, a): (usize, usize),
-    csr: (&[u32], &[u16], &[f32]),
+    csr: (&[u32], &[u32], &[f32]),
 ) -> PyResult<RewardData> {
     if r.is_instance_of::<PyList>() || r.is_instance_of::<PyTuple>() {
         return per_action_reward(r, (s, a), csr);
@@ -180,7 +180,7 @@ pub fn read_reward(
 fn per_action_reward(
     r: &Bound<'_, PyAny>,
     (s, a): (usize, usize),
-    csr: (&[u32], &[u16], &[f32]),
+    csr: (&[u32], &[u32], &[f32]),
 ) -> PyResult<RewardData> {
     let mut matrices = Vec::with_capacity(a);
     for (action, item) in r.try_iter()?.enumerate() {
@@ -221,7 +221,7 @@ fn per_action_reward(
 
 /// `r(x, a) = sum_y P(y | x, a) R(row, y)` for each row `x * A + a` of the CSR arrays.
 fn expected_reward(
-    (run_end, next, prob): (&[u32], &[u16], &[f32]),
+    (run_end, next, prob): (&[u32], &[u32], &[f32]),
     reward: impl Fn(usize, usize) -> PyResult<f64>,
 ) -> PyResult<Vec<f32>> {
     let mut expected = vec![0.0f32; run_end.len()];

@@ -155,3 +155,33 @@ def test_two_threads_solve_at_once():
     (a0, a1), (b0, b1) = spans
     overlap = min(a1, b1) - max(a0, b0)
     assert overlap > 0.5 * min(a1 - a0, b1 - b0)
+
+
+def test_mdps_past_65535_states(tmp_path, cli):
+    """A 300 x 300 grid world (90,000 states: 32-bit state indices) solves as the command
+    line solves its file, and a scipy.sparse MDP of 70,000 states solves to its bound."""
+    grid = ai.Mdp.gridworld(300, 300, reward="goal", goal=(200, 120))
+    assert grid.num_states == 90_000
+    result = grid.solve()
+    grid.save(tmp_path / "grid.mdp.json")
+    ours = cli("solve", tmp_path / "grid.mdp.json", "--json")
+    np.testing.assert_array_equal(result.values, np.array(ours["values"], dtype=np.float32))
+    assert result.iterations == ours["iterations"]
+
+    import scipy.sparse as sp
+
+    S = 70_000
+    rng = np.random.default_rng(7)
+    # Each action moves to the next state or to a random one: a chain with shortcuts.
+    kernels = []
+    for _ in range(2):
+        rows = np.repeat(np.arange(S), 2)
+        cols = np.stack([(np.arange(S) + 1) % S, rng.integers(0, S, size=S)], axis=1).ravel()
+        kernels.append(sp.csr_matrix((np.full(2 * S, 0.5), (rows, cols)), shape=(S, S)))
+    reward = rng.uniform(size=S)
+    mdp = ai.Mdp.from_arrays(kernels, reward, 0.9)
+    solved = mdp.solve()
+    assert solved.values.shape == (S,)
+    # One Bellman backup of the values moves them by no more than the bound allows.
+    backup = reward + 0.9 * np.max([k @ solved.values for k in kernels], axis=0)
+    assert np.abs(backup - solved.values).max() <= solved.error_bound * 0.1 / 0.9 + 1e-5

@@ -10,6 +10,7 @@
 //! bits while the values are finite (a padding pair reads the row's last next state, whose
 //! value the row reads anyway: the sums differ only where the CSR sum is already infinite).
 
+use super::index::StateIndex;
 use super::layout::{CsrRows, Rows};
 use super::values::Values;
 use crate::error::{Error, Field, check_len};
@@ -202,7 +203,7 @@ impl Rows for ChunkedRows<'_> {
         let (mut acc, mut stay) = (0.0f32, 0.0f32);
         for (n, p) in next.iter().zip(prob) {
             for k in 0..CHUNK_WIDTH {
-                let stays = usize::from(n[k]) == x;
+                let stays = n[k].index() == x;
                 let product = p[k] * v.at(n[k]);
                 stay += if stays { p[k] } else { 0.0 };
                 acc += if stays { 0.0 } else { product };

@@ -1,7 +1,11 @@
 //! The layouts' arrays ([`CsrRows`], [`PaddedRows`]; the chunked layout's are in
 //! `chunked`) and the row access the solvers' hot loops use ([`Rows`], [`with_rows`]).
+//! The CSR and the padded layouts come with 16-bit next states and, with the feature
+//! `wide-states`, with 32-bit ones (the wide layouts, for MDPs past
+//! [`MAX_STATES`](super::MAX_STATES) states): the same code over another index type.
 
 use super::chunked::ChunkedRows;
+use super::index::StateIndex;
 use super::padded::{PADDED_WIDTH, padded_dot_off_self};
 use super::values::Values;
 
@@ -10,20 +14,24 @@ pub(super) enum Layout<'a> {
     Csr(CsrRows<'a>),
     Padded(PaddedRows<'a>),
     Chunked(ChunkedRows<'a>),
+    #[cfg(feature = "wide-states")]
+    WideCsr(CsrRows<'a, u32>),
+    #[cfg(feature = "wide-states")]
+    WidePadded(PaddedRows<'a, u32>),
 }
 
-/// The CSR layout's arrays.
+/// The CSR layout's arrays, the next states of index type `I`.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct CsrRows<'a> {
+pub(crate) struct CsrRows<'a, I = u16> {
     pub(super) run_end: &'a [u32],
-    pub(super) next: &'a [u16],
+    pub(super) next: &'a [I],
     pub(super) prob: &'a [f32],
 }
 
-/// The padded layout's arrays.
+/// The padded layout's arrays, the next states of index type `I`.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct PaddedRows<'a> {
-    pub(crate) next: &'a [[u16; PADDED_WIDTH]],
+pub(crate) struct PaddedRows<'a, I = u16> {
+    pub(crate) next: &'a [[I; PADDED_WIDTH]],
     pub(crate) prob: &'a [[f32; PADDED_WIDTH]],
     /// Whether the rows of each state hold the same next states ([`rows_share_next`]),
     /// found by the constructor.
@@ -34,7 +42,10 @@ pub(crate) struct PaddedRows<'a> {
 /// grid world's four actions reach the same four neighbours, each with its own
 /// probabilities, zero where an action cannot get). Value iteration then reads a state's
 /// next values once for all of its rows.
-pub(super) fn rows_share_next(next: &[[u16; PADDED_WIDTH]], num_actions: usize) -> bool {
+pub(super) fn rows_share_next<I: StateIndex>(
+    next: &[[I; PADDED_WIDTH]],
+    num_actions: usize,
+) -> bool {
     num_actions > 0
         && next.chunks_exact(num_actions.max(1)).all(|rows| {
             rows.split_first()
@@ -53,9 +64,9 @@ pub(crate) trait Rows: Copy {
     fn scatter(self, row: usize, w: f32, out: &mut [f32]);
 }
 
-impl<'a> CsrRows<'a> {
+impl<'a, I: StateIndex> CsrRows<'a, I> {
     #[inline(always)]
-    pub(super) fn run(self, row: usize) -> (&'a [u16], &'a [f32]) {
+    pub(super) fn run(self, row: usize) -> (&'a [I], &'a [f32]) {
         let start = match row.checked_sub(1) {
             Some(prev) => self.run_end.get(prev).map_or(0, |&e| e as usize),
             None => 0,
@@ -68,7 +79,7 @@ impl<'a> CsrRows<'a> {
     }
 }
 
-impl Rows for CsrRows<'_> {
+impl<I: StateIndex> Rows for CsrRows<'_, I> {
     #[inline(always)]
     fn expectation<V: Values + ?Sized>(self, row: usize, v: &V) -> f32 {
         let (next, prob) = self.run(row);
@@ -84,7 +95,7 @@ impl Rows for CsrRows<'_> {
         let (next, prob) = self.run(row);
         let (mut acc, mut stay) = (0.0f32, 0.0f32);
         for (&y, &p) in next.iter().zip(prob) {
-            if usize::from(y) == x {
+            if y.index() == x {
                 stay += p;
             } else {
                 acc += p * v.at(y);
@@ -98,14 +109,14 @@ impl Rows for CsrRows<'_> {
         let (next, prob) = self.run(row);
         let last = out.len().saturating_sub(1);
         for (&y, &p) in next.iter().zip(prob) {
-            if let Some(o) = out.get_mut((y as usize).min(last)) {
+            if let Some(o) = out.get_mut(y.index().min(last)) {
                 *o += w * p;
             }
         }
     }
 }
 
-impl Rows for PaddedRows<'_> {
+impl<I: StateIndex> Rows for PaddedRows<'_, I> {
     #[inline(always)]
     fn expectation<V: Values + ?Sized>(self, row: usize, v: &V) -> f32 {
         let (Some(next), Some(prob)) = (self.next.get(row), self.prob.get(row)) else {
@@ -133,7 +144,7 @@ impl Rows for PaddedRows<'_> {
         };
         let last = out.len().saturating_sub(1);
         for k in 0..PADDED_WIDTH {
-            if let Some(o) = out.get_mut((next[k] as usize).min(last)) {
+            if let Some(o) = out.get_mut(next[k].index().min(last)) {
                 *o += w * prob[k];
             }
         }
@@ -141,7 +152,7 @@ impl Rows for PaddedRows<'_> {
 }
 
 #[inline(always)]
-fn at<V: Values + ?Sized>(v: &V, y: u16) -> f32 {
+fn at<V: Values + ?Sized, I: StateIndex>(v: &V, y: I) -> f32 {
     v.at(y)
 }
 
@@ -153,6 +164,10 @@ macro_rules! with_rows {
             $crate::mdp::LayoutRows::Csr($rows) => $body,
             $crate::mdp::LayoutRows::Padded($rows) => $body,
             $crate::mdp::LayoutRows::Chunked($rows) => $body,
+            #[cfg(feature = "wide-states")]
+            $crate::mdp::LayoutRows::WideCsr($rows) => $body,
+            #[cfg(feature = "wide-states")]
+            $crate::mdp::LayoutRows::WidePadded($rows) => $body,
         }
     };
 }
@@ -163,4 +178,8 @@ pub(crate) enum LayoutRows<'a> {
     Csr(CsrRows<'a>),
     Padded(PaddedRows<'a>),
     Chunked(ChunkedRows<'a>),
+    #[cfg(feature = "wide-states")]
+    WideCsr(CsrRows<'a, u32>),
+    #[cfg(feature = "wide-states")]
+    WidePadded(PaddedRows<'a, u32>),
 }

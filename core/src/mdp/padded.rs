@@ -1,6 +1,7 @@
 //! The padded layout's row width and its kernels: a row's values gathered, its dot products
 //! and its split at the self-loop, in pair order.
 
+use super::index::StateIndex;
 use super::values::Values;
 
 /// The pairs per row of the padded layout.
@@ -13,8 +14,8 @@ pub type PaddedRowsRef<'a> = (&'a [[u16; PADDED_WIDTH]], &'a [[f32; PADDED_WIDTH
 /// The values of a padded row's next states, in pair order; `None` when one is out of
 /// range, which validated rows never are (as [`padded_dot`]).
 #[inline(always)]
-pub(crate) fn padded_gather<V: Values + ?Sized>(
-    next: &[u16; PADDED_WIDTH],
+pub(crate) fn padded_gather<V: Values + ?Sized, I: StateIndex>(
+    next: &[I; PADDED_WIDTH],
     v: &V,
 ) -> Option<[f32; PADDED_WIDTH]> {
     let mut values = [0.0f32; PADDED_WIDTH];
@@ -63,8 +64,8 @@ pub(crate) fn padded_dots_gathered<const R: usize>(
 /// is out of range, which validated rows never are: a compare and a branch never taken per
 /// pair, where clamping the index would cost three instructions on the Cortex-M4F.
 #[inline(always)]
-pub(crate) fn padded_dot<V: Values + ?Sized>(
-    next: &[u16; PADDED_WIDTH],
+pub(crate) fn padded_dot<V: Values + ?Sized, I: StateIndex>(
+    next: &[I; PADDED_WIDTH],
     prob: &[f32; PADDED_WIDTH],
     v: &V,
 ) -> Option<f32> {
@@ -79,8 +80,8 @@ pub(crate) fn padded_dot<V: Values + ?Sized>(
 /// stay at `x` zeroed (in place, so that a sum over them keeps its pair order), and the
 /// probability of staying, `sum_{k: next_k = x} p_k`.
 #[inline(always)]
-pub(crate) fn padded_off_self(
-    next: &[u16; PADDED_WIDTH],
+pub(crate) fn padded_off_self<I: StateIndex>(
+    next: &[I; PADDED_WIDTH],
     prob: &[f32; PADDED_WIDTH],
     x: usize,
 ) -> ([f32; PADDED_WIDTH], f32) {
@@ -88,7 +89,7 @@ pub(crate) fn padded_off_self(
     let mut stay = 0.0f32;
     // Selects, not branches; adding 0 to `stay >= 0` for the other pairs keeps its bits.
     for k in 0..PADDED_WIDTH {
-        let stays = usize::from(next[k]) == x;
+        let stays = next[k].index() == x;
         stay += if stays { prob[k] } else { 0.0 };
         off_self[k] = if stays { 0.0 } else { prob[k] };
     }
@@ -99,8 +100,8 @@ pub(crate) fn padded_off_self(
 /// p_k v[next_k], sum_{k: next_k = x} p_k)`, the expectation over the other states and the
 /// probability of staying. `None` when a next state is out of range.
 #[inline(always)]
-pub(crate) fn padded_dot_off_self<V: Values + ?Sized>(
-    next: &[u16; PADDED_WIDTH],
+pub(crate) fn padded_dot_off_self<V: Values + ?Sized, I: StateIndex>(
+    next: &[I; PADDED_WIDTH],
     prob: &[f32; PADDED_WIDTH],
     v: &V,
     x: usize,

@@ -1,13 +1,18 @@
-//! The validated transitions [`Transitions`], in the CSR or the padded layout, and the limits
-//! their constructors check.
+//! The validated transitions [`Transitions`], in the CSR, the padded or the chunked layout
+//! (and, with the feature `wide-states`, the CSR and the padded layouts with 32-bit next
+//! states), and the limits their constructors check.
 
 use super::chunked::{CHUNK_WIDTH, ChunkedRows, check_chunks};
+use super::index::StateIndex;
 use super::layout::{CsrRows, Layout, LayoutRows, PaddedRows, rows_share_next};
 use super::padded::{PADDED_WIDTH, PaddedRowsRef};
 use crate::error::{Error, Field, check_len};
 
-/// The largest number of states (state indices are `u16`).
+/// The largest number of states of the 16-bit layouts (their state indices are `u16`).
 pub const MAX_STATES: usize = 65_535;
+/// The largest number of states of the wide layouts ([`Transitions::wide_checked`],
+/// [`Transitions::wide_padded_checked`]: 32-bit state indices, feature `wide-states`).
+pub const MAX_WIDE_STATES: usize = u32::MAX as usize;
 /// The largest number of actions (action indices are `u8`).
 pub const MAX_ACTIONS: usize = 255;
 /// How far the probabilities of one run may sum away from one (in `f32`).
@@ -15,21 +20,21 @@ pub const PROBABILITY_SUM_TOLERANCE: f32 = 1e-5;
 
 /// Checks one row's pairs: next states in range, probabilities finite in `[0, 1]` summing to
 /// one; `first` is the index of its first pair (for the error's position).
-fn check_row(
+fn check_row<I: StateIndex>(
     num_states: usize,
     (state, action): (usize, usize),
     first: usize,
-    next: &[u16],
+    next: &[I],
     prob: &[f32],
 ) -> Result<(), Error> {
     let mut sum = 0.0f32;
     for (k, (&y, &p)) in next.iter().zip(prob).enumerate() {
         let at = first + k;
-        if y as usize >= num_states {
+        if y.index() >= num_states {
             return Err(Error::Index {
                 field: Field::NextState,
                 at,
-                value: y as usize,
+                value: y.index(),
                 limit: num_states,
             });
         }
@@ -54,6 +59,91 @@ fn check_row(
     Ok(())
 }
 
+/// Checks the counts (`1..=max_states` states, `1..=MAX_ACTIONS` actions) and returns the
+/// number of rows `S A` (an error when it overflows `usize`).
+fn check_shape(num_states: usize, num_actions: usize, max_states: usize) -> Result<usize, Error> {
+    check_count(Field::NumStates, num_states, max_states)?;
+    check_count(Field::NumActions, num_actions, MAX_ACTIONS)?;
+    num_states.checked_mul(num_actions).ok_or(Error::Count {
+        field: Field::NumStates,
+        min: 1,
+        max: usize::MAX / num_actions.max(1),
+        got: num_states,
+    })
+}
+
+/// [`Transitions::new_checked`]'s checks of the CSR arrays, for next states of type `I`.
+fn check_csr<'a, I: StateIndex>(
+    (num_states, num_actions, max_states): (usize, usize, usize),
+    run_end: &'a [u32],
+    next: &'a [I],
+    prob: &'a [f32],
+) -> Result<CsrRows<'a, I>, Error> {
+    let rows = check_shape(num_states, num_actions, max_states)?;
+    check_len(Field::RunEnd, run_end, rows)?;
+    let nnz = run_end.last().map_or(0, |&e| e as usize);
+    check_len(Field::NextState, next, nnz)?;
+    check_len(Field::Probability, prob, nnz)?;
+    let mut start = 0usize;
+    for (row, &end) in run_end.iter().enumerate() {
+        let end = end as usize;
+        let (state, action) = (row / num_actions, row % num_actions);
+        if end > nnz {
+            return Err(Error::Index {
+                field: Field::RunEnd,
+                at: row,
+                value: end,
+                limit: nnz + 1,
+            });
+        }
+        if end <= start {
+            if end < start {
+                return Err(Error::Index {
+                    field: Field::RunEnd,
+                    at: row,
+                    value: end,
+                    limit: start,
+                });
+            }
+            return Err(Error::EmptyRun { state, action });
+        }
+        check_row(
+            num_states,
+            (state, action),
+            start,
+            &next[start..end],
+            &prob[start..end],
+        )?;
+        start = end;
+    }
+    Ok(CsrRows {
+        run_end,
+        next,
+        prob,
+    })
+}
+
+/// [`Transitions::padded_checked`]'s checks of the padded arrays, for next states of type
+/// `I`.
+fn check_padded<'a, I: StateIndex>(
+    (num_states, num_actions, max_states): (usize, usize, usize),
+    next: &'a [[I; PADDED_WIDTH]],
+    prob: &'a [[f32; PADDED_WIDTH]],
+) -> Result<PaddedRows<'a, I>, Error> {
+    let rows = check_shape(num_states, num_actions, max_states)?;
+    check_len(Field::NextState, next, rows)?;
+    check_len(Field::Probability, prob, rows)?;
+    for (row, (n, p)) in next.iter().zip(prob).enumerate() {
+        let at = (row / num_actions, row % num_actions);
+        check_row(num_states, at, row * PADDED_WIDTH, n, p)?;
+    }
+    Ok(PaddedRows {
+        next,
+        prob,
+        shared_next: rows_share_next(next, num_actions),
+    })
+}
+
 /// Sparse transition probabilities `P_a(x, y)`, validated.
 #[derive(Clone, Copy, Debug)]
 pub struct Transitions<'a> {
@@ -65,23 +155,63 @@ pub struct Transitions<'a> {
     pub(super) alike_states: usize,
 }
 
+/// The next states of one row ([`Pairs`]), as the layout stores them.
+#[derive(Clone, Copy, Debug)]
+enum NextStates<'a> {
+    Narrow(&'a [u16]),
+    #[cfg(feature = "wide-states")]
+    Wide(&'a [u32]),
+}
+
+/// The `(next, p)` pairs of one row ([`Transitions::pairs`]), the next states as `usize`
+/// whatever the layout's index type.
+#[derive(Clone, Debug)]
+pub struct Pairs<'a> {
+    next: NextStates<'a>,
+    prob: &'a [f32],
+    at: usize,
+}
+
+impl Iterator for Pairs<'_> {
+    type Item = (usize, f32);
+
+    fn next(&mut self) -> Option<(usize, f32)> {
+        let p = *self.prob.get(self.at)?;
+        let y = match self.next {
+            NextStates::Narrow(next) => next.get(self.at)?.index(),
+            #[cfg(feature = "wide-states")]
+            NextStates::Wide(next) => next.get(self.at)?.index(),
+        };
+        self.at += 1;
+        Some((y, p))
+    }
+}
+
 /// Whether two rows list the same nonzero `(next, p)` pairs in the same order (zero pairs,
 /// the padded layout's padding, are skipped), the probabilities compared exactly.
-fn same_row(first: (&[u16], &[f32]), other: (&[u16], &[f32])) -> bool {
+fn same_row(first: Pairs<'_>, other: Pairs<'_>) -> bool {
     nonzero_pairs(first).eq(nonzero_pairs(other))
 }
 
 /// A row's pairs of nonzero probability, the probability as its bits.
-fn nonzero_pairs<'r>(
-    (next, prob): (&'r [u16], &'r [f32]),
-) -> impl Iterator<Item = (u16, u32)> + 'r {
-    next.iter()
-        .zip(prob)
-        .filter(|&(_, &p)| p != 0.0)
-        .map(|(&y, &p)| (y, p.to_bits()))
+fn nonzero_pairs(pairs: Pairs<'_>) -> impl Iterator<Item = (usize, u32)> + '_ {
+    pairs
+        .filter(|&(_, p)| p != 0.0)
+        .map(|(y, p)| (y, p.to_bits()))
 }
 
 impl<'a> Transitions<'a> {
+    /// The transitions of `layout`, with the count of alike states.
+    fn of(num_states: usize, num_actions: usize, layout: Layout<'a>) -> Self {
+        Transitions {
+            num_states,
+            num_actions,
+            layout,
+            alike_states: 0,
+        }
+        .with_alike_count()
+    }
+
     /// Checks the CSR arrays and wraps them.
     ///
     /// Rules: `1 <= num_states <= 65535`, `1 <= num_actions <= 255`,
@@ -96,55 +226,27 @@ impl<'a> Transitions<'a> {
         next: &'a [u16],
         prob: &'a [f32],
     ) -> Result<Self, Error> {
-        check_count(Field::NumStates, num_states, MAX_STATES)?;
-        check_count(Field::NumActions, num_actions, MAX_ACTIONS)?;
-        check_len(Field::RunEnd, run_end, num_states * num_actions)?;
-        let nnz = run_end.last().map_or(0, |&e| e as usize);
-        check_len(Field::NextState, next, nnz)?;
-        check_len(Field::Probability, prob, nnz)?;
-        let mut start = 0usize;
-        for (row, &end) in run_end.iter().enumerate() {
-            let end = end as usize;
-            let (state, action) = (row / num_actions, row % num_actions);
-            if end > nnz {
-                return Err(Error::Index {
-                    field: Field::RunEnd,
-                    at: row,
-                    value: end,
-                    limit: nnz + 1,
-                });
-            }
-            if end <= start {
-                if end < start {
-                    return Err(Error::Index {
-                        field: Field::RunEnd,
-                        at: row,
-                        value: end,
-                        limit: start,
-                    });
-                }
-                return Err(Error::EmptyRun { state, action });
-            }
-            check_row(
-                num_states,
-                (state, action),
-                start,
-                &next[start..end],
-                &prob[start..end],
-            )?;
-            start = end;
-        }
-        Ok(Transitions {
-            num_states,
-            num_actions,
-            layout: Layout::Csr(CsrRows {
-                run_end,
-                next,
-                prob,
-            }),
-            alike_states: 0,
-        }
-        .with_alike_count())
+        let shape = (num_states, num_actions, MAX_STATES);
+        let rows = check_csr(shape, run_end, next, prob)?;
+        Ok(Self::of(num_states, num_actions, Layout::Csr(rows)))
+    }
+
+    /// Checks the CSR arrays with 32-bit next states (the wide CSR layout) and wraps them:
+    /// the rules of [`new_checked`](Self::new_checked), with up to [`MAX_WIDE_STATES`]
+    /// states. Every solver runs on it with the bits of the 16-bit layout of the same
+    /// transitions; [`pairs`](Self::pairs) reads its rows ([`run`](Self::run) and
+    /// [`csr`](Self::csr) are for the 16-bit layouts).
+    #[cfg(feature = "wide-states")]
+    pub fn wide_checked(
+        num_states: usize,
+        num_actions: usize,
+        run_end: &'a [u32],
+        next: &'a [u32],
+        prob: &'a [f32],
+    ) -> Result<Self, Error> {
+        let shape = (num_states, num_actions, MAX_WIDE_STATES);
+        let rows = check_csr(shape, run_end, next, prob)?;
+        Ok(Self::of(num_states, num_actions, Layout::WideCsr(rows)))
     }
 
     /// Checks the CSR arrays and their chunked layout (each row's pairs in order, in
@@ -168,20 +270,16 @@ impl<'a> Transitions<'a> {
         chunk_next: &'a [[u16; CHUNK_WIDTH]],
         chunk_prob: &'a [[f32; CHUNK_WIDTH]],
     ) -> Result<Self, Error> {
-        let csr = Self::new_checked(num_states, num_actions, run_end, next, prob)?;
-        let Layout::Csr(rows) = csr.layout else {
-            return Ok(csr);
-        };
+        let shape = (num_states, num_actions, MAX_STATES);
+        let rows = check_csr(shape, run_end, next, prob)?;
         check_chunks(rows, num_states, chunk_end, chunk_next, chunk_prob)?;
-        Ok(Transitions {
-            layout: Layout::Chunked(ChunkedRows {
-                csr: rows,
-                chunk_end,
-                next: chunk_next,
-                prob: chunk_prob,
-            }),
-            ..csr
-        })
+        let chunked = ChunkedRows {
+            csr: rows,
+            chunk_end,
+            next: chunk_next,
+            prob: chunk_prob,
+        };
+        Ok(Self::of(num_states, num_actions, Layout::Chunked(chunked)))
     }
 
     /// Checks the padded arrays (one row of [`PADDED_WIDTH`] pairs per state-action,
@@ -196,26 +294,24 @@ impl<'a> Transitions<'a> {
         next: &'a [[u16; PADDED_WIDTH]],
         prob: &'a [[f32; PADDED_WIDTH]],
     ) -> Result<Self, Error> {
-        check_count(Field::NumStates, num_states, MAX_STATES)?;
-        check_count(Field::NumActions, num_actions, MAX_ACTIONS)?;
-        let rows = num_states * num_actions;
-        check_len(Field::NextState, next, rows)?;
-        check_len(Field::Probability, prob, rows)?;
-        for (row, (n, p)) in next.iter().zip(prob).enumerate() {
-            let at = (row / num_actions, row % num_actions);
-            check_row(num_states, at, row * PADDED_WIDTH, n, p)?;
-        }
-        Ok(Transitions {
-            num_states,
-            num_actions,
-            layout: Layout::Padded(PaddedRows {
-                next,
-                prob,
-                shared_next: rows_share_next(next, num_actions),
-            }),
-            alike_states: 0,
-        }
-        .with_alike_count())
+        let shape = (num_states, num_actions, MAX_STATES);
+        let rows = check_padded(shape, next, prob)?;
+        Ok(Self::of(num_states, num_actions, Layout::Padded(rows)))
+    }
+
+    /// Checks the padded arrays with 32-bit next states (the wide padded layout) and wraps
+    /// them: the rules of [`padded_checked`](Self::padded_checked), with up to
+    /// [`MAX_WIDE_STATES`] states, and the bits of the 16-bit padded layout.
+    #[cfg(feature = "wide-states")]
+    pub fn wide_padded_checked(
+        num_states: usize,
+        num_actions: usize,
+        next: &'a [[u32; PADDED_WIDTH]],
+        prob: &'a [[f32; PADDED_WIDTH]],
+    ) -> Result<Self, Error> {
+        let shape = (num_states, num_actions, MAX_WIDE_STATES);
+        let rows = check_padded(shape, next, prob)?;
+        Ok(Self::of(num_states, num_actions, Layout::WidePadded(rows)))
     }
 
     /// Counts the states whose actions are all alike.
@@ -240,10 +336,13 @@ impl<'a> Transitions<'a> {
     /// its actions apart ([`Mdp::actions_alike`](super::Mdp::actions_alike) compares a
     /// given reward's entries too).
     pub fn actions_alike(&self, x: usize) -> bool {
-        let Some(first) = self.run(x, 0) else {
+        let Some(first) = self.pairs(x, 0) else {
             return false;
         };
-        (1..self.num_actions).all(|a| self.run(x, a).is_some_and(|row| same_row(first, row)))
+        (1..self.num_actions).all(|a| {
+            self.pairs(x, a)
+                .is_some_and(|row| same_row(first.clone(), row))
+        })
     }
 
     /// The number of states whose actions are all alike ([`actions_alike`](Self::actions_alike)),
@@ -268,12 +367,21 @@ impl<'a> Transitions<'a> {
         match self.layout {
             Layout::Csr(c) | Layout::Chunked(ChunkedRows { csr: c, .. }) => c.next.len(),
             Layout::Padded(p) => p.next.len() * PADDED_WIDTH,
+            #[cfg(feature = "wide-states")]
+            Layout::WideCsr(c) => c.next.len(),
+            #[cfg(feature = "wide-states")]
+            Layout::WidePadded(p) => p.next.len() * PADDED_WIDTH,
         }
     }
 
-    /// Whether the layout is the padded one.
+    /// Whether the layout is a padded one (16- or 32-bit next states).
     pub fn is_padded(&self) -> bool {
-        matches!(self.layout, Layout::Padded(_))
+        match self.layout {
+            Layout::Padded(_) => true,
+            #[cfg(feature = "wide-states")]
+            Layout::WidePadded(_) => true,
+            _ => false,
+        }
     }
 
     /// Whether the layout is the chunked one ([`chunked_checked`](Self::chunked_checked)).
@@ -281,17 +389,33 @@ impl<'a> Transitions<'a> {
         matches!(self.layout, Layout::Chunked(_))
     }
 
-    /// Whether the layout is the padded one with the rows of each state listing the same
+    /// Whether the next states are 32-bit ([`wide_checked`](Self::wide_checked),
+    /// [`wide_padded_checked`](Self::wide_padded_checked)).
+    pub fn is_wide(&self) -> bool {
+        match self.layout {
+            #[cfg(feature = "wide-states")]
+            Layout::WideCsr(_) | Layout::WidePadded(_) => true,
+            _ => false,
+        }
+    }
+
+    /// Whether the layout is a padded one with the rows of each state listing the same
     /// next states, pair by pair (as [`World::build_padded`](crate::worlds::World::build_padded)
     /// writes them when a state's actions reach at most [`PADDED_WIDTH`] states in all).
     /// Value iteration then reads a state's next values once for all of its rows, with the
     /// same sums.
     pub fn shares_next_states(&self) -> bool {
-        matches!(self.layout, Layout::Padded(p) if p.shared_next)
+        match self.layout {
+            Layout::Padded(p) => p.shared_next,
+            #[cfg(feature = "wide-states")]
+            Layout::WidePadded(p) => p.shared_next,
+            _ => false,
+        }
     }
 
-    /// The `(next, p)` pairs of state `x` under action `a` (for the padded layout, the whole
-    /// row, zero pairs included), or `None` when out of range.
+    /// The `(next, p)` pairs of state `x` under action `a` in the 16-bit layouts (for the
+    /// padded layout, the whole row, zero pairs included), or `None` when out of range or
+    /// the layout is a wide one ([`pairs`](Self::pairs) reads every layout).
     pub fn run(&self, x: usize, a: usize) -> Option<(&'a [u16], &'a [f32])> {
         if x >= self.num_states || a >= self.num_actions {
             return None;
@@ -299,28 +423,56 @@ impl<'a> Transitions<'a> {
         let row = x * self.num_actions + a;
         match self.layout {
             Layout::Csr(c) | Layout::Chunked(ChunkedRows { csr: c, .. }) => Some(c.run(row)),
-            Layout::Padded(p) => match (p.next.get(row), p.prob.get(row)) {
-                (Some(n), Some(q)) => Some((&n[..], &q[..])),
-                _ => None,
-            },
+            Layout::Padded(p) => padded_row(p, row),
+            #[cfg(feature = "wide-states")]
+            Layout::WideCsr(_) | Layout::WidePadded(_) => None,
         }
     }
 
-    /// The CSR arrays, as given (the chunked layout's too; `None` for the padded layout).
+    /// The `(next, p)` pairs of state `x` under action `a` in any layout, as [`run`](Self::run)
+    /// lists them (the padded layouts' zero pairs included), the next states as `usize`;
+    /// `None` when out of range.
+    pub fn pairs(&self, x: usize, a: usize) -> Option<Pairs<'a>> {
+        if x >= self.num_states || a >= self.num_actions {
+            return None;
+        }
+        #[cfg(feature = "wide-states")]
+        let row = x * self.num_actions + a;
+        let (next, prob) = match self.layout {
+            #[cfg(feature = "wide-states")]
+            Layout::WideCsr(c) => {
+                let (next, prob) = c.run(row);
+                (NextStates::Wide(next), prob)
+            }
+            #[cfg(feature = "wide-states")]
+            Layout::WidePadded(p) => {
+                let (next, prob) = padded_row(p, row)?;
+                (NextStates::Wide(next), prob)
+            }
+            _ => {
+                let (next, prob) = self.run(x, a)?;
+                (NextStates::Narrow(next), prob)
+            }
+        };
+        Some(Pairs { next, prob, at: 0 })
+    }
+
+    /// The CSR arrays, as given (the chunked layout's too; `None` for the padded and the
+    /// wide layouts).
     pub fn csr(&self) -> Option<(&'a [u32], &'a [u16], &'a [f32])> {
         match self.layout {
             Layout::Csr(c) | Layout::Chunked(ChunkedRows { csr: c, .. }) => {
                 Some((c.run_end, c.next, c.prob))
             }
-            Layout::Padded(_) => None,
+            _ => None,
         }
     }
 
-    /// The padded arrays, as given (`None` for the other layouts).
+    /// The padded arrays, as given (`None` for the other layouts, the wide padded one too).
     pub fn padded(&self) -> Option<PaddedRowsRef<'a>> {
         match self.layout {
-            Layout::Csr(_) | Layout::Chunked(_) => None,
             Layout::Padded(p) => Some((p.next, p.prob)),
+            _ => None,
         }
     }
 
@@ -331,7 +483,19 @@ impl<'a> Transitions<'a> {
             Layout::Csr(c) => LayoutRows::Csr(c),
             Layout::Padded(p) => LayoutRows::Padded(p),
             Layout::Chunked(c) => LayoutRows::Chunked(c),
+            #[cfg(feature = "wide-states")]
+            Layout::WideCsr(c) => LayoutRows::WideCsr(c),
+            #[cfg(feature = "wide-states")]
+            Layout::WidePadded(p) => LayoutRows::WidePadded(p),
         }
+    }
+}
+
+/// Row `row` of a padded layout, `None` out of range.
+fn padded_row<I>(rows: PaddedRows<'_, I>, row: usize) -> Option<(&[I], &[f32])> {
+    match (rows.next.get(row), rows.prob.get(row)) {
+        (Some(n), Some(q)) => Some((&n[..], &q[..])),
+        _ => None,
     }
 }
 

@@ -3,40 +3,42 @@
 
 use core::cell::Cell;
 
+use super::index::StateIndex;
+
 /// Values the rows read: a plain slice (Jacobi sweeps, the adjoint) or a slice of cells
 /// (Gauss-Seidel sweeps, which write each state's new value while the next states read it).
 pub(crate) trait Values {
     /// `v[y]`, clamped into range so that the compiler needs no bounds check (validated next
     /// states are always in range; `v` is not empty).
-    fn at(&self, y: u16) -> f32;
+    fn at<I: StateIndex>(&self, y: I) -> f32;
     /// `v[y]`, `None` out of range (one compare and a branch never taken).
-    fn get_value(&self, y: u16) -> Option<f32>;
+    fn get_value<I: StateIndex>(&self, y: I) -> Option<f32>;
 }
 
 impl Values for [f32] {
     #[inline(always)]
-    fn at(&self, y: u16) -> f32 {
+    fn at<I: StateIndex>(&self, y: I) -> f32 {
         let last = self.len().saturating_sub(1);
-        self.get((y as usize).min(last)).copied().unwrap_or(0.0)
+        self.get(y.index().min(last)).copied().unwrap_or(0.0)
     }
 
     #[inline(always)]
-    fn get_value(&self, y: u16) -> Option<f32> {
-        self.get(y as usize).copied()
+    fn get_value<I: StateIndex>(&self, y: I) -> Option<f32> {
+        self.get(y.index()).copied()
     }
 }
 
 impl Values for [core::cell::Cell<f32>] {
     #[inline(always)]
-    fn at(&self, y: u16) -> f32 {
+    fn at<I: StateIndex>(&self, y: I) -> f32 {
         let last = self.len().saturating_sub(1);
-        self.get((y as usize).min(last))
+        self.get(y.index().min(last))
             .map_or(0.0, core::cell::Cell::get)
     }
 
     #[inline(always)]
-    fn get_value(&self, y: u16) -> Option<f32> {
-        self.get(y as usize).map(core::cell::Cell::get)
+    fn get_value<I: StateIndex>(&self, y: I) -> Option<f32> {
+        self.get(y.index()).map(core::cell::Cell::get)
     }
 }
 
@@ -124,8 +126,8 @@ impl SmallValues {
 
     /// `v[y] += w` (the index's low bits, as [`Values::get_value`] reads).
     #[inline(always)]
-    pub(crate) fn add(&self, y: u16, w: f32) {
-        let cell = &self.cells[slot(usize::from(y))];
+    pub(crate) fn add<I: StateIndex>(&self, y: I, w: f32) {
+        let cell = &self.cells[slot(y.index())];
         cell.set(cell.get() + w);
     }
 
@@ -163,12 +165,12 @@ impl StateCells for SmallValues {
 
 impl Values for SmallValues {
     #[inline(always)]
-    fn at(&self, y: u16) -> f32 {
-        self.cells[slot(usize::from(y))].get()
+    fn at<I: StateIndex>(&self, y: I) -> f32 {
+        self.cells[slot(y.index())].get()
     }
 
     #[inline(always)]
-    fn get_value(&self, y: u16) -> Option<f32> {
-        Some(self.cells[slot(usize::from(y))].get())
+    fn get_value<I: StateIndex>(&self, y: I) -> Option<f32> {
+        Some(self.cells[slot(y.index())].get())
     }
 }

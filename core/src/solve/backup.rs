@@ -6,8 +6,8 @@ use core::ops::Range;
 use super::scan::at;
 use crate::error::{Error, Field, check_len};
 use crate::mdp::{
-    LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues, Values,
-    padded_dot, padded_dot_gathered, padded_dots_gathered, padded_gather,
+    LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues, StateIndex,
+    Values, padded_dot, padded_dot_gathered, padded_dots_gathered, padded_gather,
 };
 
 /// `Q(x,a) = r(x,a) + gamma sum_y P_a(x,y) V(y)` for given values (one backup, no max).
@@ -147,6 +147,18 @@ fn backup_q_of(
         }
         (_, LayoutRows::Csr(rows)) => rows_backup(rows, reward, gamma, a_n, v, q, states),
         (_, LayoutRows::Chunked(rows)) => rows_backup(rows, reward, gamma, a_n, v, q, states),
+        #[cfg(feature = "wide-states")]
+        (RewardKind::State, LayoutRows::WidePadded(rows)) => {
+            let value = |x, _, e| at(r, x) + gamma * e;
+            padded_backup(rows, a_n, (v, None), q, states, value)
+        }
+        #[cfg(feature = "wide-states")]
+        (RewardKind::StateAction, LayoutRows::WidePadded(rows)) => {
+            let value = |_, row, e| at(r, row) + gamma * e;
+            padded_backup(rows, a_n, (v, None), q, states, value)
+        }
+        #[cfg(feature = "wide-states")]
+        (_, LayoutRows::WideCsr(rows)) => rows_backup(rows, reward, gamma, a_n, v, q, states),
     }
 }
 
@@ -172,8 +184,8 @@ fn rows_backup<R: Rows>(
 /// [`backup_q`] over the padded layout, state by state: `q(x, a) = value(x, row, E_row[v])`
 /// (reading `v` from the caller's [`SmallValues`] copy of it when there is one).
 #[inline(always)]
-fn padded_backup(
-    rows: PaddedRows<'_>,
+fn padded_backup<I: StateIndex>(
+    rows: PaddedRows<'_, I>,
     a_n: usize,
     (v, small): (&[f32], Option<&SmallValues>),
     q: &mut [f32],
@@ -205,8 +217,8 @@ fn backup_q_copying(
 /// [`padded_backup`] reading from `reads`. Four actions (the grid-worlds') take each state's
 /// rows and `Q` entries as fixed-size arrays, so the loop over them unrolls.
 #[inline(always)]
-fn padded_backup_in<V: Values + ?Sized>(
-    rows: PaddedRows<'_>,
+fn padded_backup_in<V: Values + ?Sized, I: StateIndex>(
+    rows: PaddedRows<'_, I>,
     a_n: usize,
     reads: &V,
     q: &mut [f32],
@@ -231,9 +243,9 @@ fn padded_backup_in<V: Values + ?Sized>(
         let q = q.as_chunks_mut::<4>().0.get_mut(states).unwrap_or(&mut []);
         let states = next.iter().zip(prob).zip(q);
         if rows.shared_next {
-            padded_states_backup::<true, _, _, _, _>(states, first, 4, reads, value);
+            padded_states_backup::<true, _, _, _, _, _>(states, first, 4, reads, value);
         } else {
-            padded_states_backup::<false, _, _, _, _>(states, first, 4, reads, value);
+            padded_states_backup::<false, _, _, _, _, _>(states, first, 4, reads, value);
         }
     } else if a_n > 0 {
         // `max(1)` where the chunks are made: no zero-size or division panic path. The chunks
@@ -248,7 +260,7 @@ fn padded_backup_in<V: Values + ?Sized>(
         let mut prob = prob.chunks_exact(a_n);
         let mut q = q.chunks_exact_mut(a_n);
         let states = core::iter::from_fn(move || Some(((next.next()?, prob.next()?), q.next()?)));
-        padded_states_backup::<false, _, _, _, _>(states, first, a_n, reads, value);
+        padded_states_backup::<false, _, _, _, _, _>(states, first, a_n, reads, value);
     }
 }
 
@@ -260,7 +272,7 @@ fn padded_backup_in<V: Values + ?Sized>(
 /// so the state's next values are read once, from its first row, for all of its rows: the
 /// same products added in the same order, so the same bits.
 #[inline(always)]
-fn padded_states_backup<'a, 'q, const SHARED: bool, V, N, P, Q>(
+fn padded_states_backup<'a, 'q, const SHARED: bool, V, N, P, Q, I>(
     states: impl Iterator<Item = ((&'a N, &'a P), &'q mut Q)>,
     first: usize,
     a_n: usize,
@@ -268,9 +280,10 @@ fn padded_states_backup<'a, 'q, const SHARED: bool, V, N, P, Q>(
     value: &impl Fn(usize, usize, f32) -> f32,
 ) where
     V: Values + ?Sized,
-    N: AsRef<[[u16; PADDED_WIDTH]]> + ?Sized + 'a,
+    N: AsRef<[[I; PADDED_WIDTH]]> + ?Sized + 'a,
     P: AsRef<[[f32; PADDED_WIDTH]]> + ?Sized + 'a,
     Q: AsMut<[f32]> + ?Sized + 'q,
+    I: StateIndex,
 {
     for (i, ((next, prob), q_x)) in states.enumerate() {
         let x = first + i;

@@ -143,16 +143,20 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
                 sweep.run(lent, values, r, a_n, |r, a| r.get(a), limits)
             }
             (_, LayoutRows::Csr(rows)) => {
-                let cells = Cell::from_mut(values).as_slice_of_cells();
-                evaluation_sweeps(cells, limits, || {
-                    rows_evaluation_sweep(rows, &reward, a_n, gamma, policy, cells)
-                })
+                rows_evaluation(rows, (&reward, a_n, policy), values, limits)
             }
             (_, LayoutRows::Chunked(rows)) => {
-                let cells = Cell::from_mut(values).as_slice_of_cells();
-                evaluation_sweeps(cells, limits, || {
-                    rows_evaluation_sweep(rows, &reward, a_n, gamma, policy, cells)
-                })
+                rows_evaluation(rows, (&reward, a_n, policy), values, limits)
+            }
+            // The wide layouts' MDPs are past the held rows' size: the rows' sweep, whose
+            // padded rows split at the self-loop as `PaddedEvaluation`'s do.
+            #[cfg(feature = "wide-states")]
+            (_, LayoutRows::WideCsr(rows)) => {
+                rows_evaluation(rows, (&reward, a_n, policy), values, limits)
+            }
+            #[cfg(feature = "wide-states")]
+            (_, LayoutRows::WidePadded(rows)) => {
+                rows_evaluation(rows, (&reward, a_n, policy), values, limits)
             }
         };
         Ok(report)
@@ -413,7 +417,22 @@ pub(super) fn stay_divisor(gamma: f32, stay: f32) -> f32 {
     1.0 - gamma * stay
 }
 
-/// [`PaddedEvaluation::sweep`] over a layout's [`Rows`] (the CSR and the chunked layouts).
+/// [`evaluation_sweeps`] of [`rows_evaluation_sweep`] over the cells of `values`.
+fn rows_evaluation<R: Rows>(
+    rows: R,
+    (reward, a_n, policy): (&Reward<'_>, usize, &[u8]),
+    values: &mut [f32],
+    limits: (f32, f32, f32, u32),
+) -> SolveReport {
+    let cells = Cell::from_mut(values).as_slice_of_cells();
+    let gamma = limits.0;
+    evaluation_sweeps(cells, limits, || {
+        rows_evaluation_sweep(rows, reward, a_n, gamma, policy, cells)
+    })
+}
+
+/// [`PaddedEvaluation::sweep`] over a layout's [`Rows`] (the CSR, the chunked and the wide
+/// layouts).
 fn rows_evaluation_sweep<R: Rows>(
     rows: R,
     reward: &Reward<'_>,

@@ -14,7 +14,7 @@ use super::stop::{
 use crate::error::{Error, Field, check_finite, check_len};
 use crate::mdp::{
     ChunkedRows, LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues,
-    StateCells, Values, padded_dot, padded_dot_gathered, padded_gather,
+    StateCells, StateIndex, Values, padded_dot, padded_dot_gathered, padded_gather,
 };
 use crate::observe::Observer;
 
@@ -257,6 +257,13 @@ fn bellman_sweep(
         // `max_a (r(x) + gamma E_a)` is `r(x) + gamma max_a E_a` exactly (rounding is
         // monotone), with one multiply-add per state instead of per row.
         LayoutRows::Csr(rows) => rows_bellman_sweep(rows, mdp, kind, r, v),
+        #[cfg(feature = "wide-states")]
+        LayoutRows::WidePadded(rows) => {
+            let cells = Cell::from_mut(v).as_slice_of_cells();
+            padded_bellman_sweep(rows, a_n, kind, r, gamma, cells, cells)
+        }
+        #[cfg(feature = "wide-states")]
+        LayoutRows::WideCsr(rows) => rows_bellman_sweep(rows, mdp, kind, r, v),
         LayoutRows::Chunked(rows) => match kind {
             RewardKind::State => {
                 chunked_sweep(rows, a_n, v, |_, e| e, |x, best| at(r, x) + gamma * best)
@@ -301,8 +308,8 @@ fn rows_bellman_sweep<R: Rows>(
 /// actions (the grid-worlds') take each state's rows and rewards as fixed-size arrays, so the
 /// loop over them unrolls and reads each reward without a bounds check.
 #[inline(always)]
-fn padded_bellman_sweep<C, V>(
-    rows: PaddedRows<'_>,
+fn padded_bellman_sweep<C, V, I>(
+    rows: PaddedRows<'_, I>,
     a_n: usize,
     kind: RewardKind,
     r: &[f32],
@@ -313,6 +320,7 @@ fn padded_bellman_sweep<C, V>(
 where
     C: StateCells + ?Sized,
     V: Values + ?Sized,
+    I: StateIndex,
 {
     if a_n == 0 {
         return 0.0;
@@ -326,28 +334,28 @@ where
         let by_action = |r: &[f32; 4], a: usize, e| r.get(a).copied().unwrap_or(0.0) + gamma * e;
         let by_row = |_: &[f32; 4], best| best;
         match (kind, rows.shared_next) {
-            (RewardKind::State, false) => padded_states_sweep::<false, _, _, _, _, _>(
+            (RewardKind::State, false) => padded_states_sweep::<false, _, _, _, _, _, _>(
                 states.zip(r),
                 cells,
                 reads,
                 expectation,
                 by_state,
             ),
-            (RewardKind::State, true) => padded_states_sweep::<true, _, _, _, _, _>(
+            (RewardKind::State, true) => padded_states_sweep::<true, _, _, _, _, _, _>(
                 states.zip(r),
                 cells,
                 reads,
                 expectation,
                 by_state,
             ),
-            (RewardKind::StateAction, false) => padded_states_sweep::<false, _, _, _, _, _>(
+            (RewardKind::StateAction, false) => padded_states_sweep::<false, _, _, _, _, _, _>(
                 states.zip(r.as_chunks::<4>().0),
                 cells,
                 reads,
                 by_action,
                 by_row,
             ),
-            (RewardKind::StateAction, true) => padded_states_sweep::<true, _, _, _, _, _>(
+            (RewardKind::StateAction, true) => padded_states_sweep::<true, _, _, _, _, _, _>(
                 states.zip(r.as_chunks::<4>().0),
                 cells,
                 reads,
@@ -361,14 +369,14 @@ where
         let states = rows.next.chunks_exact(a_n);
         let states = states.zip(rows.prob.chunks_exact(a_n));
         match kind {
-            RewardKind::State => padded_states_sweep::<false, _, _, _, _, _>(
+            RewardKind::State => padded_states_sweep::<false, _, _, _, _, _, _>(
                 states.zip(r),
                 cells,
                 reads,
                 expectation,
                 by_state,
             ),
-            RewardKind::StateAction => padded_states_sweep::<false, _, _, _, _, _>(
+            RewardKind::StateAction => padded_states_sweep::<false, _, _, _, _, _, _>(
                 states.zip(r.chunks_exact(a_n)),
                 cells,
                 reads,
@@ -390,7 +398,7 @@ where
 /// `E_a` is taken from them: a quarter of the reads and their range checks with four
 /// actions, and the same products added in the same order, so the same bits.
 #[inline(always)]
-pub(super) fn padded_states_sweep<'a, const SHARED: bool, C, V, N, P, R>(
+pub(super) fn padded_states_sweep<'a, const SHARED: bool, C, V, N, P, R, I>(
     states: impl Iterator<Item = ((&'a N, &'a P), &'a R)> + Clone,
     cells: &C,
     reads: &V,
@@ -400,9 +408,10 @@ pub(super) fn padded_states_sweep<'a, const SHARED: bool, C, V, N, P, R>(
 where
     C: StateCells + ?Sized,
     V: Values + ?Sized,
-    N: AsRef<[[u16; PADDED_WIDTH]]> + ?Sized + 'a,
+    N: AsRef<[[I; PADDED_WIDTH]]> + ?Sized + 'a,
     P: AsRef<[[f32; PADDED_WIDTH]]> + ?Sized + 'a,
     R: ?Sized + 'a,
+    I: StateIndex,
 {
     let mut residual = 0.0f32;
     in_evaluation_order(states.enumerate(), |(x, ((next, prob), r))| {

@@ -1,8 +1,8 @@
 //! The slippery grid world.
 
+use super::MAX_WORLD_STATES;
 use super::{Successors, World};
 use crate::error::{Error, Field, check_len};
-use crate::mdp::MAX_STATES;
 
 /// A `width x height` grid world with four moves and slip.
 ///
@@ -23,29 +23,30 @@ impl GridWorld {
     /// The number of actions.
     pub const NUM_ACTIONS: usize = 4;
 
-    /// Checks `width >= 1`, `height >= 1`, `width * height <= 65535` (without overflow) and
-    /// `slip` finite in `[0, 1]`.
+    /// Checks `width >= 1`, `height >= 1`, `width * height <= MAX_WORLD_STATES` (65535, or
+    /// `u32::MAX` with the feature `wide-states`; without overflow) and `slip` finite in
+    /// `[0, 1]`.
     ///
-    /// Errors: [`Error::Count`] with [`Field::Grid`] for a zero (or above 65535) side,
+    /// Errors: [`Error::Count`] with [`Field::Grid`] for a zero (or too large) side,
     /// [`Field::NumStates`] for too many cells; [`Error::NotFinite`] or [`Error::OutOfRange`]
     /// with [`Field::Option`] for the slip.
     pub fn new_checked(width: usize, height: usize, slip: f32) -> Result<Self, Error> {
         for side in [width, height] {
-            if !(1..=MAX_STATES).contains(&side) {
+            if !(1..=MAX_WORLD_STATES).contains(&side) {
                 return Err(Error::Count {
                     field: Field::Grid,
                     min: 1,
-                    max: MAX_STATES,
+                    max: MAX_WORLD_STATES,
                     got: side,
                 });
             }
         }
         let cells = width.saturating_mul(height);
-        if cells > MAX_STATES {
+        if cells > MAX_WORLD_STATES {
             return Err(Error::Count {
                 field: Field::NumStates,
                 min: 1,
-                max: MAX_STATES,
+                max: MAX_WORLD_STATES,
                 got: cells,
             });
         }

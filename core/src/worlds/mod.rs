@@ -35,7 +35,18 @@ pub use grid::GridWorld;
 pub use line::Line;
 
 use crate::error::{Error, Field, check_len};
-use crate::mdp::{MAX_STATES, PADDED_WIDTH, PaddedStorage, TransitionStorage, Transitions};
+use crate::mdp::{
+    MAX_STATES, MAX_WIDE_STATES, PADDED_WIDTH, PaddedStorage, StateIndex, TransitionStorage,
+    Transitions,
+};
+
+/// The largest world: [`MAX_WIDE_STATES`] states with the feature `wide-states` (built by
+/// [`World::build_wide`] and [`World::build_wide_padded`]), else [`MAX_STATES`].
+pub const MAX_WORLD_STATES: usize = if cfg!(feature = "wide-states") {
+    MAX_WIDE_STATES
+} else {
+    MAX_STATES
+};
 
 /// The most `(next, p)` pairs of one state-action in a [`World`].
 pub const MAX_SUCCESSORS: usize = PADDED_WIDTH;
@@ -82,18 +93,29 @@ pub trait World {
     /// [`num_nonzeros`](Self::num_nonzeros) (at most [`max_nonzeros`](Self::max_nonzeros)),
     /// else [`Error::Shape`] (with [`Field::RunEnd`], [`Field::NextState`] or
     /// [`Field::Probability`]) and nothing is written. The valid transitions are then
-    /// `(run_end, &next[..nnz], &prob[..nnz])`.
+    /// `(run_end, &next[..nnz], &prob[..nnz])`. A world of more than [`MAX_STATES`] states
+    /// is [`Error::Count`] ([`Field::NumStates`]): its next states take
+    /// [`build_wide`](Self::build_wide).
     fn build(
         &self,
         run_end: &mut [u32],
         next: &mut [u16],
         prob: &mut [f32],
     ) -> Result<usize, Error> {
-        let a = self.num_actions().max(1);
-        let rows = self.num_states() * a;
-        fill(rows, self.num_nonzeros(), run_end, next, prob, |row| {
-            self.successors(row / a, row % a)
-        })
+        check_states(self.num_states(), MAX_STATES)?;
+        build_csr(self, run_end, next, prob)
+    }
+
+    /// [`build`](Self::build) with 32-bit next states, for
+    /// [`Transitions::wide_checked`]: worlds of up to [`MAX_WIDE_STATES`] states.
+    #[cfg(feature = "wide-states")]
+    fn build_wide(
+        &self,
+        run_end: &mut [u32],
+        next: &mut [u32],
+        prob: &mut [f32],
+    ) -> Result<usize, Error> {
+        build_csr(self, run_end, next, prob)
     }
 
     /// Writes the transitions in the padded layout ([`Transitions::padded_checked`]). When
@@ -105,47 +127,27 @@ pub trait World {
     /// Otherwise row `x A + a` holds the successors of `(x, a)` in ascending order, then
     /// zero-probability pairs (next state `x`). Either way the real pairs come in the order of
     /// [`build`](Self::build)'s runs, so the sums are the same. `next` and `prob` must have
-    /// exactly `S A` rows ([`Error::Shape`] otherwise, nothing written).
+    /// exactly `S A` rows ([`Error::Shape`] otherwise, nothing written). A world of more
+    /// than [`MAX_STATES`] states is [`Error::Count`] ([`Field::NumStates`]): its next
+    /// states take [`build_wide_padded`](Self::build_wide_padded).
     fn build_padded(
         &self,
         next: &mut [[u16; PADDED_WIDTH]],
         prob: &mut [[f32; PADDED_WIDTH]],
     ) -> Result<(), Error> {
-        let a = self.num_actions().max(1);
-        let rows = self.num_states() * a;
-        check_len(Field::NextState, next, rows)?;
-        check_len(Field::Probability, prob, rows)?;
-        let states = next.chunks_exact_mut(a).zip(prob.chunks_exact_mut(a));
-        for (x, (next, prob)) in states.enumerate() {
-            // The padding points at the state itself, whose value is in the cache anyway.
-            let own = x.min(MAX_STATES) as u16;
-            let shared = reachable(self, x);
-            for (action, (n, p)) in next.iter_mut().zip(prob.iter_mut()).enumerate() {
-                let run = self.successors(x, action);
-                *n = [own; PADDED_WIDTH];
-                *p = [0.0; PADDED_WIDTH];
-                match shared {
-                    Some((states, len)) => {
-                        for (slot, &y) in n.iter_mut().zip(states.iter().take(len)) {
-                            *slot = y;
-                        }
-                        for (y, q) in run.pairs() {
-                            let k = states.iter().take(len).position(|&s| s == y);
-                            if let Some(slot) = k.and_then(|k| p.get_mut(k)) {
-                                *slot = q;
-                            }
-                        }
-                    }
-                    None => {
-                        for (k, (y, q)) in run.pairs().enumerate() {
-                            n[k] = y;
-                            p[k] = q;
-                        }
-                    }
-                }
-            }
-        }
-        Ok(())
+        check_states(self.num_states(), MAX_STATES)?;
+        build_padded_rows(self, next, prob)
+    }
+
+    /// [`build_padded`](Self::build_padded) with 32-bit next states, for
+    /// [`Transitions::wide_padded_checked`]: worlds of up to [`MAX_WIDE_STATES`] states.
+    #[cfg(feature = "wide-states")]
+    fn build_wide_padded(
+        &self,
+        next: &mut [[u32; PADDED_WIDTH]],
+        prob: &mut [[f32; PADDED_WIDTH]],
+    ) -> Result<(), Error> {
+        build_padded_rows(self, next, prob)
     }
 
     /// Builds into a fixed-size padded storage (e.g. a `static`) and returns the validated
@@ -205,10 +207,94 @@ pub trait World {
     }
 }
 
+/// [`Error::Count`] ([`Field::NumStates`]) when a world of `num_states` states does not fit
+/// next states of at most `max` states.
+fn check_states(num_states: usize, max: usize) -> Result<(), Error> {
+    if num_states > max {
+        return Err(Error::Count {
+            field: Field::NumStates,
+            min: 1,
+            max,
+            got: num_states,
+        });
+    }
+    Ok(())
+}
+
+/// [`World::build`] for next states of type `I`.
+fn build_csr<W: World + ?Sized, I: StateIndex>(
+    world: &W,
+    run_end: &mut [u32],
+    next: &mut [I],
+    prob: &mut [f32],
+) -> Result<usize, Error> {
+    let a = world.num_actions().max(1);
+    let rows = world.num_states() * a;
+    fill(rows, world.num_nonzeros(), run_end, next, prob, |row| {
+        world.successors(row / a, row % a)
+    })
+}
+
+/// [`World::build_padded`] for next states of type `I`.
+fn build_padded_rows<W: World + ?Sized, I: StateIndex>(
+    world: &W,
+    next: &mut [[I; PADDED_WIDTH]],
+    prob: &mut [[f32; PADDED_WIDTH]],
+) -> Result<(), Error> {
+    let a = world.num_actions().max(1);
+    let rows = world.num_states() * a;
+    check_len(Field::NextState, next, rows)?;
+    check_len(Field::Probability, prob, rows)?;
+    let states = next.chunks_exact_mut(a).zip(prob.chunks_exact_mut(a));
+    for (x, (next, prob)) in states.enumerate() {
+        // The padding points at the state itself, whose value is in the cache anyway.
+        let own = index_of(x)?;
+        let shared = reachable(world, x);
+        for (action, (n, p)) in next.iter_mut().zip(prob.iter_mut()).enumerate() {
+            let run = world.successors(x, action);
+            *n = [own; PADDED_WIDTH];
+            *p = [0.0; PADDED_WIDTH];
+            match shared {
+                Some((states, len)) => {
+                    for (slot, &y) in n.iter_mut().zip(states.iter().take(len)) {
+                        *slot = index_of(y)?;
+                    }
+                    for (y, q) in run.pairs() {
+                        let k = states.iter().take(len).position(|&s| s == y);
+                        if let Some(slot) = k.and_then(|k| p.get_mut(k)) {
+                            *slot = q;
+                        }
+                    }
+                }
+                None => {
+                    for ((slot_n, slot_p), (y, q)) in
+                        n.iter_mut().zip(p.iter_mut()).zip(run.pairs())
+                    {
+                        *slot_n = index_of(y)?;
+                        *slot_p = q;
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// State `x` as a next state of type `I`; [`Error::Count`] when it does not fit (the
+/// builders check the world's size first, so it always does).
+fn index_of<I: StateIndex>(x: usize) -> Result<I, Error> {
+    I::from_index(x).ok_or(Error::Count {
+        field: Field::NumStates,
+        min: 1,
+        max: MAX_STATES,
+        got: x,
+    })
+}
+
 /// The states that any action of `state` reaches in `world`, ascending, and their number;
 /// `None` when there are more than [`PADDED_WIDTH`].
-fn reachable<W: World + ?Sized>(world: &W, state: usize) -> Option<([u16; PADDED_WIDTH], usize)> {
-    let (mut states, mut len) = ([0u16; PADDED_WIDTH], 0);
+fn reachable<W: World + ?Sized>(world: &W, state: usize) -> Option<([usize; PADDED_WIDTH], usize)> {
+    let (mut states, mut len) = ([0usize; PADDED_WIDTH], 0);
     for action in 0..world.num_actions() {
         for (y, _) in world.successors(state, action).pairs() {
             if states.iter().take(len).any(|&s| s == y) {
@@ -241,7 +327,7 @@ fn reachable<W: World + ?Sized>(world: &W, state: usize) -> Option<([u16; PADDED
 /// ascending, no next state repeated, no zero probability.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Successors {
-    next: [u16; 4],
+    next: [u32; 4],
     prob: [f32; 4],
     len: usize,
 }
@@ -263,13 +349,15 @@ impl Successors {
 
     /// Adds probability `p` of moving to `y`: merged into an existing entry for `y`, else
     /// inserted in ascending order; zero (or negative) probabilities are dropped.
-    /// (A state above 65535 or a fifth distinct state is dropped.)
+    /// (A state above [`MAX_WIDE_STATES`] or a fifth distinct state is dropped.)
     pub fn push(&mut self, y: usize, p: f32) {
-        // Positive probabilities only, and only states that fit a `u16`.
-        if p <= 0.0 || y > MAX_STATES || self.len >= self.next.len() {
+        // Positive probabilities only, and only states that fit a `u32`.
+        let Some(y) = u32::from_index(y) else {
+            return;
+        };
+        if p <= 0.0 || self.len >= self.next.len() {
             return;
         }
-        let y = y as u16;
         let mut at = 0;
         while at < self.len && self.next[at] < y {
             at += 1;
@@ -291,10 +379,10 @@ impl Successors {
     }
 
     /// The `(next, p)` pairs, next ascending.
-    pub fn pairs(&self) -> impl Iterator<Item = (u16, f32)> + '_ {
+    pub fn pairs(&self) -> impl Iterator<Item = (usize, f32)> + '_ {
         self.next
             .iter()
-            .copied()
+            .map(|&y| y.index())
             .zip(self.prob.iter().copied())
             .take(self.len)
     }
@@ -312,11 +400,11 @@ impl Successors {
 
 /// Checks the three CSR buffers against `rows` run ends and `nnz` nonzeros, then writes the
 /// runs `run(row)` for `row` in `0..rows`; returns the number of nonzeros written.
-fn fill(
+fn fill<I: StateIndex>(
     rows: usize,
     nnz: usize,
     run_end: &mut [u32],
-    next: &mut [u16],
+    next: &mut [I],
     prob: &mut [f32],
     run: impl Fn(usize) -> Successors,
 ) -> Result<usize, Error> {
@@ -335,7 +423,7 @@ fn fill(
                     got: written,
                 });
             };
-            *n_slot = y;
+            *n_slot = index_of(y)?;
             *p_slot = p;
             written += 1;
         }

@@ -214,7 +214,7 @@ fn grid_rejects_bad_parameters() {
     let count = |field, got| Error::Count {
         field,
         min: 1,
-        max: 65535,
+        max: super::MAX_WORLD_STATES,
         got,
     };
     assert_eq!(
@@ -225,14 +225,21 @@ fn grid_rejects_bad_parameters() {
         GridWorld::new_checked(3, 0, 0.1),
         Err(count(Field::Grid, 0))
     );
-    assert_eq!(
-        GridWorld::new_checked(256, 256, 0.1),
-        Err(count(Field::NumStates, 65536))
-    );
-    assert_eq!(
-        GridWorld::new_checked(65535, 65535, 0.1),
-        Err(count(Field::NumStates, 65535 * 65535))
-    );
+    if cfg!(feature = "wide-states") {
+        assert_eq!(
+            GridWorld::new_checked(65536, 65536, 0.1),
+            Err(count(Field::NumStates, 65536 * 65536))
+        );
+    } else {
+        assert_eq!(
+            GridWorld::new_checked(256, 256, 0.1),
+            Err(count(Field::NumStates, 65536))
+        );
+        assert_eq!(
+            GridWorld::new_checked(65535, 65535, 0.1),
+            Err(count(Field::NumStates, 65535 * 65535))
+        );
+    }
     assert!(matches!(
         GridWorld::new_checked(usize::MAX, 2, 0.1),
         Err(Error::Count { .. })
@@ -242,7 +249,7 @@ fn grid_rejects_bad_parameters() {
         Err(Error::Count { .. })
     ));
     assert!(matches!(
-        GridWorld::new_checked(65536, 1, 0.1),
+        GridWorld::new_checked(super::MAX_WORLD_STATES + 1, 1, 0.1),
         Err(Error::Count {
             field: Field::Grid,
             ..
@@ -799,18 +806,22 @@ fn grid_build_into_padded_storage_matches_the_csr_build() {
 }
 
 /// A run keeps at most four distinct successors, merged and in ascending order; a state past
-/// `MAX_STATES` and a non-positive probability are dropped, whether the run is full or not.
+/// `MAX_WIDE_STATES` and a non-positive probability are dropped, whether the run is full or
+/// not; a state past the 16-bit limit is kept.
 #[test]
 fn successors_keep_four_states_in_order_and_drop_the_rest() {
     let mut run = Successors::EMPTY;
-    run.push(MAX_STATES + 1, 0.5);
+    run.push(crate::mdp::MAX_WIDE_STATES + 1, 0.5);
     run.push(2, 0.0);
     run.push(2, -0.5);
     assert!(run.is_empty());
-    for y in [5, 1, 3, 1, 0, 9, MAX_STATES + 1] {
+    run.push(MAX_STATES + 1, 0.5);
+    assert_eq!(run.pairs().next(), Some((MAX_STATES + 1, 0.5)));
+    let mut run = Successors::EMPTY;
+    for y in [5, 1, 3, 1, 0, 9, crate::mdp::MAX_WIDE_STATES + 1] {
         run.push(y, 0.125);
     }
-    let mut got = [(0u16, 0.0f32); 4];
+    let mut got = [(0usize, 0.0f32); 4];
     for (slot, pair) in got.iter_mut().zip(run.pairs()) {
         *slot = pair;
     }

@@ -111,6 +111,10 @@ fn parse_demo_pair(
         Some(JsonValue::Int(x)) if *x < mdp.num_states as u64 && *x <= u64::from(u16::MAX) => {
             *x as u16
         }
+        Some(JsonValue::Int(x)) if *x < mdp.num_states as u64 => {
+            let m = super::state_names::past_16_bits(&x.to_string(), *x as usize);
+            return Err(context.err(format!("{prefix}.state"), m));
+        }
         Some(JsonValue::Str(text)) => states
             .find(text)
             .map_err(|m| context.err(format!("{prefix}.state"), m))?,

@@ -3,7 +3,7 @@
 use active_irl_core::{Mdp, RewardKind, Transitions};
 
 use super::chunked::Chunked;
-use super::padded::Padded;
+use super::padded::PaddedLayout;
 
 /// The reward of an MDP file.
 #[derive(Clone, Debug, PartialEq)]
@@ -72,9 +72,12 @@ pub struct MdpFile {
     pub(super) actions: Vec<String>,
     pub(super) num_states: usize,
     pub(super) run_end: Vec<u32>,
-    pub(super) next: Vec<u16>,
+    pub(super) next: Vec<u32>,
+    /// `next` as 16-bit indices, for a file of at most 65,535 states (the layouts of the
+    /// core's firmware-sized MDPs).
+    pub(super) narrow: Option<Vec<u16>>,
     pub(super) prob: Vec<f32>,
-    pub(super) padded: Option<Padded>,
+    pub(super) padded: Option<PaddedLayout>,
     pub(super) chunked: Option<Chunked>,
     pub(super) reward: Option<RewardData>,
     pub(super) features: Option<Features>,
@@ -101,7 +104,7 @@ impl MdpFile {
         &self.actions
     }
 
-    /// The number of states, 1 to 65535.
+    /// The number of states, 1 to `MAX_WIDE_STATES` (`u32::MAX`).
     pub fn num_states(&self) -> usize {
         self.num_states
     }
@@ -112,7 +115,7 @@ impl MdpFile {
     }
 
     /// The CSR arrays `(run_end, next, prob)` of the transitions (see [`MdpFile`]).
-    pub fn csr(&self) -> (&[u32], &[u16], &[f32]) {
+    pub fn csr(&self) -> (&[u32], &[u32], &[f32]) {
         (&self.run_end, &self.next, &self.prob)
     }
 
@@ -142,27 +145,28 @@ impl MdpFile {
     ///
     /// [`PADDED_WIDTH`]: active_irl_core::mdp::PADDED_WIDTH
     pub fn transitions(&self) -> Result<Transitions<'_>, active_irl_core::Error> {
-        match &self.padded {
-            Some(p) => {
-                Transitions::padded_checked(self.num_states, self.num_actions(), &p.next, &p.prob)
+        let (s, a) = (self.num_states, self.num_actions());
+        match (&self.padded, &self.chunked, &self.narrow) {
+            (Some(PaddedLayout::Narrow(p)), _, _) => {
+                Transitions::padded_checked(s, a, &p.next, &p.prob)
             }
-            None => match &self.chunked {
-                Some(c) => Transitions::chunked_checked(
-                    self.num_states,
-                    self.num_actions(),
-                    (&self.run_end, &self.next, &self.prob),
-                    &c.end,
-                    &c.next,
-                    &c.prob,
-                ),
-                None => Transitions::new_checked(
-                    self.num_states,
-                    self.num_actions(),
-                    &self.run_end,
-                    &self.next,
-                    &self.prob,
-                ),
-            },
+            (Some(PaddedLayout::Wide(p)), _, _) => {
+                Transitions::wide_padded_checked(s, a, &p.next, &p.prob)
+            }
+            (None, Some(c), Some(next)) => Transitions::chunked_checked(
+                s,
+                a,
+                (&self.run_end, next, &self.prob),
+                &c.end,
+                &c.next,
+                &c.prob,
+            ),
+            (None, _, Some(next)) => {
+                Transitions::new_checked(s, a, &self.run_end, next, &self.prob)
+            }
+            (None, _, None) => {
+                Transitions::wide_checked(s, a, &self.run_end, &self.next, &self.prob)
+            }
         }
     }
 

@@ -2,10 +2,10 @@
 //! `FORMATS.md` and builds the file.
 
 use active_irl_core::Transitions;
-use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES};
+use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES, MAX_WIDE_STATES};
 
 use super::chunked::Chunked;
-use super::padded::Padded;
+use super::padded::{Padded, PaddedLayout};
 use super::{ErrorContext, Features, Grid, InputError, MdpFile, RewardData, quote};
 
 /// The parts of an MDP file, for [`MdpFile::from_parts`] (which checks them) and from
@@ -16,12 +16,12 @@ pub struct MdpParts {
     pub gamma: f32,
     /// The action names, 1 to 255, distinct.
     pub actions: Vec<String>,
-    /// The number of states, 1 to 65535.
+    /// The number of states, 1 to `MAX_WIDE_STATES` (`u32::MAX`).
     pub num_states: usize,
     /// The CSR run ends, one per state-action.
     pub run_end: Vec<u32>,
     /// The next states.
-    pub next: Vec<u16>,
+    pub next: Vec<u32>,
     /// The probabilities (each run summing to one).
     pub prob: Vec<f32>,
     /// The reward, if any.
@@ -35,19 +35,20 @@ pub struct MdpParts {
 }
 
 impl MdpParts {
-    /// The transitions and discount, with no reward, features, grid or names.
-    pub fn new(
+    /// The transitions and discount, with no reward, features, grid or names; the next
+    /// states of any unsigned type up to `u32` (a 16-bit builder's are widened).
+    pub fn new<I: Into<u32>>(
         gamma: f32,
         actions: Vec<String>,
         num_states: usize,
-        (run_end, next, prob): (Vec<u32>, Vec<u16>, Vec<f32>),
+        (run_end, next, prob): (Vec<u32>, Vec<I>, Vec<f32>),
     ) -> Self {
         MdpParts {
             gamma,
             actions,
             num_states,
             run_end,
-            next,
+            next: next.into_iter().map(Into::into).collect(),
             prob,
             reward: None,
             features: None,
@@ -67,17 +68,21 @@ impl MdpFile {
     }
 
     /// The file of parts already checked, with its padded layout when the rows fit, else its
-    /// chunked layout.
+    /// chunked layout (16-bit next states only: a wide file's rows that do not fit the
+    /// padded layout stay CSR), and its 16-bit next states when it has at most
+    /// [`MAX_STATES`] states.
     fn assemble(parts: MdpParts) -> MdpFile {
-        let padded = Padded::of(
-            parts.actions.len(),
-            &parts.run_end,
-            &parts.next,
-            &parts.prob,
-        );
-        let chunked = match padded {
-            Some(_) => None,
-            None => Chunked::of(&parts.run_end, &parts.next, &parts.prob),
+        let narrow: Option<Vec<u16>> = (parts.num_states <= MAX_STATES)
+            .then(|| parts.next.iter().map(|&y| u16::try_from(y).ok()).collect())
+            .flatten();
+        let csr = (&parts.run_end[..], &parts.next[..], &parts.prob[..]);
+        let padded = match narrow {
+            Some(_) => Padded::of(parts.actions.len(), csr).map(PaddedLayout::Narrow),
+            None => Padded::of(parts.actions.len(), csr).map(PaddedLayout::Wide),
+        };
+        let chunked = match (&padded, &narrow) {
+            (None, Some(next)) => Chunked::of(&parts.run_end, next, &parts.prob),
+            _ => None,
         };
         MdpFile {
             gamma: parts.gamma,
@@ -85,6 +90,7 @@ impl MdpFile {
             num_states: parts.num_states,
             run_end: parts.run_end,
             next: parts.next,
+            narrow,
             prob: parts.prob,
             padded,
             chunked,
@@ -120,14 +126,14 @@ impl MdpParts {
             return Err(context.err("gamma", format!("{gamma} is outside 0 <= gamma < 1")));
         }
         check_action_names(context, &self.actions)?;
-        if !(1..=MAX_STATES).contains(&num_states) {
+        if !(1..=MAX_WIDE_STATES).contains(&num_states) {
             return Err(context.err(
                 "num_states",
-                format!("{num_states} is outside 1 to {MAX_STATES}"),
+                format!("{num_states} is outside 1 to {MAX_WIDE_STATES}"),
             ));
         }
         let num_actions = self.actions.len();
-        Transitions::new_checked(
+        Transitions::wide_checked(
             num_states,
             num_actions,
             &self.run_end,

@@ -3,7 +3,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES};
+use active_irl_core::mdp::{MAX_ACTIONS, MAX_WIDE_STATES};
 
 use super::json::{JsonValue, array, describe, finite_f32, number, object, parse_json, top_object};
 use super::limits::read_bytes;
@@ -136,11 +136,11 @@ fn parse_actions(context: ErrorContext<'_>, value: &JsonValue) -> Result<Vec<Str
 
 fn parse_num_states(context: ErrorContext<'_>, value: &JsonValue) -> Result<usize, InputError> {
     match value {
-        JsonValue::Int(n) if (1..=MAX_STATES as u64).contains(n) => Ok(*n as usize),
+        JsonValue::Int(n) if (1..=MAX_WIDE_STATES as u64).contains(n) => Ok(*n as usize),
         _ => Err(context.err(
             "num_states",
             format!(
-                "expected an integer from 1 to {MAX_STATES}, found {}",
+                "expected an integer from 1 to {MAX_WIDE_STATES}, found {}",
                 describe(value)
             ),
         )),

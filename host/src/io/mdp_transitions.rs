@@ -1,13 +1,13 @@
 //! The reader of an MDP file's `transitions`: the CSR arrays of [`MdpFile`](super::MdpFile),
 //! with the repeated next states of one list merged and each list renormalised.
 
-use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES};
+use active_irl_core::mdp::{MAX_ACTIONS, MAX_WIDE_STATES};
 
 use super::json::{JsonValue, array, describe};
 use super::{ErrorContext, InputError, PROBABILITY_SUM_TOLERANCE, fmt_f64};
 
 /// The CSR arrays `(run_end, next, prob)` of the transitions.
-pub type CsrArrays = (Vec<u32>, Vec<u16>, Vec<f32>);
+pub type CsrArrays = (Vec<u32>, Vec<u32>, Vec<f32>);
 
 /// Reads `transitions`: one entry per state, each a list of `num_actions` lists of
 /// `[next, p]` pairs.
@@ -78,7 +78,7 @@ fn action_lists<'a>(
 struct CsrBuilder {
     num_states: usize,
     run_end: Vec<u32>,
-    next: Vec<u16>,
+    next: Vec<u32>,
     prob: Vec<f32>,
     /// The row tag (the row plus one) where state `y` was last seen in a list.
     seen_row: Vec<u32>,
@@ -190,7 +190,7 @@ impl CsrBuilder {
             self.seen_row[y] = self.row_tag;
             self.slot[y] = self.merged.len() as u32;
             self.merged.push(p);
-            self.next.push(y as u16);
+            self.next.push(y as u32);
         }
     }
 }
@@ -260,10 +260,10 @@ impl TransitionRows {
     /// the format's limits).
     pub fn new(file: &str, num_states: usize, num_actions: usize) -> Result<Self, InputError> {
         let context = ErrorContext { file };
-        if !(1..=MAX_STATES).contains(&num_states) {
+        if !(1..=MAX_WIDE_STATES).contains(&num_states) {
             return Err(context.err(
                 "num_states",
-                format!("{num_states} is outside 1 to {MAX_STATES}"),
+                format!("{num_states} is outside 1 to {MAX_WIDE_STATES}"),
             ));
         }
         if !(1..=MAX_ACTIONS).contains(&num_actions) {

@@ -1,17 +1,28 @@
-//! The core's padded layout of a file's transitions, derived from its CSR arrays.
+//! The core's padded layout of a file's transitions, derived from its CSR arrays: with
+//! 16-bit next states for a file of at most 65,535 states, 32-bit ones past that.
 
 use active_irl_core::mdp::PADDED_WIDTH;
 
-/// The padded layout's rows, derived from the CSR arrays.
+/// The padded layout of a file, in the index type its size takes.
 #[derive(Clone, Debug, PartialEq)]
-pub(super) struct Padded {
-    pub(super) next: Vec<[u16; PADDED_WIDTH]>,
+pub(super) enum PaddedLayout {
+    /// `Transitions::padded_checked`'s rows.
+    Narrow(Padded<u16>),
+    /// `Transitions::wide_padded_checked`'s rows.
+    Wide(Padded<u32>),
+}
+
+/// The padded layout's rows, derived from the CSR arrays, the next states of type `I`.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct Padded<I> {
+    pub(super) next: Vec<[I; PADDED_WIDTH]>,
     pub(super) prob: Vec<[f32; PADDED_WIDTH]>,
 }
 
-impl Padded {
-    /// The padded rows of the CSR arrays, or `None` when a row has more than
-    /// [`PADDED_WIDTH`] pairs (the arrays are consistent: checked by the caller).
+impl<I: Copy + TryFrom<u32>> Padded<I> {
+    /// The padded rows of the CSR arrays `(run_end, next, prob)`, or `None` when a row has
+    /// more than [`PADDED_WIDTH`] pairs or a state does not fit `I` (the arrays are
+    /// consistent: checked by the caller).
     ///
     /// A state whose rows list their next states in ascending order and reach at most
     /// [`PADDED_WIDTH`] states in all gets them in every row, ascending, with zero
@@ -22,17 +33,16 @@ impl Padded {
     /// keep their order, so the sums are those of the CSR rows.
     pub(super) fn of(
         num_actions: usize,
-        run_end: &[u32],
-        next: &[u16],
-        prob: &[f32],
-    ) -> Option<Padded> {
+        (run_end, next, prob): (&[u32], &[u32], &[f32]),
+    ) -> Option<Padded<I>> {
         let mut rows = Padded {
             next: Vec::with_capacity(run_end.len()),
             prob: Vec::with_capacity(run_end.len()),
         };
+        let index = |y: u32| I::try_from(y).ok();
         let mut start = 0usize;
         for (state, ends) in run_end.chunks(num_actions.max(1)).enumerate() {
-            let runs: Vec<(&[u16], &[f32])> = ends
+            let runs: Vec<(&[u32], &[f32])> = ends
                 .iter()
                 .map(|&end| {
                     let run = (
@@ -44,25 +54,24 @@ impl Padded {
                 })
                 .collect::<Option<_>>()?;
             // Padding points to the row's own state with probability 0.
-            let own = u16::try_from(state).ok()?;
+            let own = index(u32::try_from(state).ok()?)?;
             let shared = reachable(&runs);
             for (run_next, run_prob) in runs {
                 if run_next.len() > PADDED_WIDTH {
                     return None;
                 }
                 let (mut row_next, mut row_prob) = ([own; PADDED_WIDTH], [0.0f32; PADDED_WIDTH]);
+                let listed = shared.as_deref().unwrap_or(run_next);
+                for (slot, &y) in row_next.iter_mut().zip(listed) {
+                    *slot = index(y)?;
+                }
                 match &shared {
                     Some(states) => {
-                        row_next[..states.len()].copy_from_slice(states);
                         for (y, &q) in run_next.iter().zip(run_prob) {
-                            let k = states.binary_search(y).ok()?;
-                            row_prob[k] = q;
+                            row_prob[states.binary_search(y).ok()?] = q;
                         }
                     }
-                    None => {
-                        row_next[..run_next.len()].copy_from_slice(run_next);
-                        row_prob[..run_prob.len()].copy_from_slice(run_prob);
-                    }
+                    None => row_prob[..run_prob.len()].copy_from_slice(run_prob),
                 }
                 rows.next.push(row_next);
                 rows.prob.push(row_prob);
@@ -74,11 +83,11 @@ impl Padded {
 
 /// The next states that a state's runs reach, ascending, when each run lists its own in
 /// ascending order and there are at most [`PADDED_WIDTH`] in all; else `None`.
-fn reachable(runs: &[(&[u16], &[f32])]) -> Option<Vec<u16>> {
+fn reachable(runs: &[(&[u32], &[f32])]) -> Option<Vec<u32>> {
     if !runs.iter().all(|(ys, _)| ys.is_sorted_by(|a, b| a < b)) {
         return None;
     }
-    let mut states: Vec<u16> = runs.iter().flat_map(|(ys, _)| ys.iter().copied()).collect();
+    let mut states: Vec<u32> = runs.iter().flat_map(|(ys, _)| ys.iter().copied()).collect();
     states.sort_unstable();
     states.dedup();
     (states.len() <= PADDED_WIDTH).then_some(states)

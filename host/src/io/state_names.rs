@@ -93,7 +93,7 @@ impl<'f> StateLookup<'f> {
             }
             (None, None, _) => return Err(self.file.unknown_state(text)),
         };
-        u16::try_from(found).map_err(|_| self.file.unknown_state(text))
+        u16::try_from(found).map_err(|_| past_16_bits(text, found))
     }
 }
 
@@ -145,6 +145,16 @@ impl MdpFile {
             shown.join(", ")
         )
     }
+}
+
+/// The message for state `x` (given as `text`) of an MDP past 65,535 states that a
+/// demonstration, an answer or a question cannot hold: their state indices are 16-bit.
+pub(super) fn past_16_bits(text: &str, x: usize) -> String {
+    format!(
+        "state {} is state {x}: demonstrations, questions and answers hold states 0 to 65535 \
+         (16-bit state indices; `solve` and `gen` take MDPs of any size)",
+        quote(text)
+    )
 }
 
 /// `text` as a decimal number: ASCII digits only.

@@ -437,12 +437,12 @@ fn transition_rows_merge_renormalise_and_check_like_the_reader() {
         "P: P[0][0]: probability NaN (to state 0) is outside [0, 1]"
     );
     assert!(err(&[]).contains("no next state"));
-    let too_many = TransitionRows::new("P", 70_000, 1)
+    let too_many = TransitionRows::new("P", 5_000_000_000, 1)
         .err()
         .expect("too many states");
     assert_eq!(
         too_many.to_string(),
-        "P: num_states: 70000 is outside 1 to 65535"
+        "P: num_states: 5000000000 is outside 1 to 4294967295"
     );
     assert!(TransitionRows::new("P", 3, 0).is_err());
 }

@@ -278,7 +278,7 @@ mod tests {
 
     /// Two states, two actions: action 0 stays, action 1 moves to the other state.
     fn two_states() -> MdpFile {
-        let csr = (vec![1, 2, 3, 4], vec![0, 1, 1, 0], vec![1.0; 4]);
+        let csr = (vec![1, 2, 3, 4], vec![0u32, 1, 1, 0], vec![1.0; 4]);
         let parts = MdpParts::new(0.9, vec!["stay".into(), "move".into()], 2, csr);
         MdpFile::from_parts("two states", parts).expect("file")
     }

@@ -9,6 +9,7 @@ mod criteria;
 mod demos;
 mod experiments;
 mod final_estimate;
+mod large_mdps;
 mod posterior_and_query;
 mod priors;
 #[cfg(unix)]

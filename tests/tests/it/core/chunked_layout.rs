@@ -25,23 +25,23 @@ fn below(rng: &mut Xoshiro256PlusPlus, n: usize) -> usize {
     (rng.next_u64() % n as u64) as usize
 }
 
-fn unit(rng: &mut Xoshiro256PlusPlus) -> f32 {
+pub(super) fn unit(rng: &mut Xoshiro256PlusPlus) -> f32 {
     (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32
 }
 
 /// A random MDP's CSR arrays and its chunks.
-struct Case {
-    states: usize,
-    actions: usize,
-    gamma: f32,
-    csr: (Vec<u32>, Vec<u16>, Vec<f32>),
-    chunks: (Vec<u32>, Vec<[u16; CHUNK_WIDTH]>, Vec<[f32; CHUNK_WIDTH]>),
+pub(super) struct Case {
+    pub(super) states: usize,
+    pub(super) actions: usize,
+    pub(super) gamma: f32,
+    pub(super) csr: (Vec<u32>, Vec<u16>, Vec<f32>),
+    pub(super) chunks: (Vec<u32>, Vec<[u16; CHUNK_WIDTH]>, Vec<[f32; CHUNK_WIDTH]>),
 }
 
 impl Case {
     /// Rows of 1-20 pairs (every fifth row 4, 5 or 8 long), a self-loop in about a third,
     /// a repeated next state or a zero probability now and then.
-    fn new(seed: u64) -> Case {
+    pub(super) fn new(seed: u64) -> Case {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
         let (states, actions) = (2 + below(&mut rng, 30), 1 + below(&mut rng, 5));
         let (mut run_end, mut next, mut prob) = (vec![], vec![], vec![]);
@@ -103,7 +103,13 @@ fn bits(v: &[f32]) -> Vec<u32> {
 }
 
 /// Everything the solvers give on one layout, as bits.
-fn solve_all(case: &Case, t: Transitions<'_>, r: &[f32], kind: RewardKind, seed: u64) -> String {
+pub(super) fn solve_all(
+    case: &Case,
+    t: Transitions<'_>,
+    r: &[f32],
+    kind: RewardKind,
+    seed: u64,
+) -> String {
     let mdp = Mdp::new_checked(t, case.gamma).unwrap();
     let (s, a) = (case.states, case.actions);
     let reward = Reward::new_checked(&mdp, kind, r).unwrap();

@@ -16,3 +16,4 @@ mod trajectories;
 mod value_at_risk;
 mod vectors;
 mod vectors_copy;
+mod wide_layouts;

@@ -21,7 +21,7 @@ use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES, PROBABILITY_SUM_TOLERANCE};
 use active_irl_core::query::Entropy;
 use active_irl_core::sampler::{LocalProposal, OffBox};
 use active_irl_core::solve;
-use active_irl_core::worlds::{Chain, GridWorld, Line, World};
+use active_irl_core::worlds::{Chain, GridWorld, Line, MAX_WORLD_STATES, World};
 use active_irl_core::{
     BoltzmannPolicy, BoxPrior, Demonstration, Error, Field, GaussianBumps, Likelihood,
     LikelihoodGradient, Linear, LogPosterior, MapOptions, MapState, Mdp, Pair, Prior, Quadratic,
@@ -635,15 +635,15 @@ fn build_with(
 ) {
     if num_states > 4096 {
         // Large models: only the cheap failing shapes (empty buffers).
+        // Past the 16-bit builders' limit, the count is refused first.
         let r = build(&mut [], &mut [], &mut []);
+        let refused = if num_states > MAX_STATES {
+            Field::NumStates
+        } else {
+            Field::RunEnd
+        };
         assert!(
-            matches!(
-                r,
-                Err(Error::Shape {
-                    field: Field::RunEnd,
-                    ..
-                })
-            ),
+            matches!(r, Err(Error::Shape { field, .. } | Error::Count { field, .. }) if field == refused),
             "{r:?}"
         );
         return;
@@ -684,7 +684,7 @@ proptest! {
         match GridWorld::new_checked(b.width, b.height, b.slip) {
             Ok(g) => {
                 let s = g.num_states();
-                prop_assert!((1..=MAX_STATES).contains(&s));
+                prop_assert!((1..=MAX_WORLD_STATES).contains(&s));
                 prop_assert!((0.0..=1.0).contains(&b.slip));
                 let _ = (g.state(i, k), g.coords(i), g.chebyshev(i, k), g.step(i, k % 6));
                 let _ = (g.width(), g.height(), g.slip(), g.max_nonzeros());
@@ -974,6 +974,12 @@ fn grid_build(run_end: usize, next: usize) -> Result<(), Error> {
     grid2x2().build(&mut r, &mut n, &mut p).map(drop)
 }
 
+/// The 16-bit build of a `width x height` grid into empty buffers.
+fn grid_build_of(width: usize, height: usize) -> Result<(), Error> {
+    let grid = GridWorld::new_checked(width, height, 0.1)?;
+    grid.build(&mut [], &mut [], &mut []).map(drop)
+}
+
 /// What a failing call must return.
 enum Want {
     /// Exactly this error.
@@ -1089,8 +1095,10 @@ const SPECIFIC_ERRORS: &[ErrorCase] = &[
     case("per_parameter_inverted",  || BoxPrior::per_parameter(&[0.0, 2.0], &[1.0, 1.0]).map(drop),
          Is(E::Bounds { at: 1, lo: 2.0, hi: 1.0 })),
     case("grid_width_0",            || GridWorld::new_checked(0, 3, 0.1).map(drop),
-         Is(E::Count { field: F::Grid, min: 1, max: MAX_STATES, got: 0 })),
-    case("grid_65536_cells",        || GridWorld::new_checked(256, 256, 0.1).map(drop),
+         Is(E::Count { field: F::Grid, min: 1, max: MAX_WORLD_STATES, got: 0 })),
+    case("grid_2_32_cells",         || GridWorld::new_checked(65536, 65536, 0.1).map(drop),
+         Is(E::Count { field: F::NumStates, min: 1, max: MAX_WORLD_STATES, got: 65536 * 65536 })),
+    case("grid_65536_cells_16_bit", || grid_build_of(256, 256),
          Is(E::Count { field: F::NumStates, min: 1, max: MAX_STATES, got: 65536 })),
     case("grid_slip_1_5",           || GridWorld::new_checked(2, 2, 1.5).map(drop),
          Is(E::OutOfRange { field: F::Option, at: 0, value: 1.5 })),

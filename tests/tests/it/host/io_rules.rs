@@ -125,9 +125,11 @@ const MDP_RULES: &[Rule] = &[
     rule("actions_256",           Edit(|v| v["actions"] = action_names(256)), "actions"),
     rule("actions_string",        Edit(|v| v["actions"] = json!("LR")), "actions"),
     rule("actions_number",        Edit(|v| v["actions"] = json!(["L", 7])), "actions[1]"),
-    // num_states: 1 to 65535, an integer, checked against the data
+    // num_states: 1 to 4294967295 (32-bit state indices), an integer, checked against the
+    // data
     rule("num_states_0",          Edit(|v| v["num_states"] = json!(0)), "num_states"),
-    rule("num_states_65536",      Edit(|v| v["num_states"] = json!(65536)), "num_states"),
+    rule("num_states_2_32",       Edit(|v| v["num_states"] = json!(4_294_967_296u64)), "num_states"),
+    rule("num_states_65536",      Edit(|v| v["num_states"] = json!(65536)), "transitions"),
     rule("num_states_negative",   Edit(|v| v["num_states"] = json!(-1)), "num_states"),
     rule("num_states_float",      Edit(|v| v["num_states"] = json!(4.0)), "num_states"),
     rule("num_states_1e30",       Edit(|v| v["num_states"] = json!(1e30)), "num_states"),
@@ -290,8 +292,9 @@ fn rows_in_ascending_order_share_their_next_states_with_the_csr_bits() {
         t.run(3, 1).unwrap(),
         (&[2, 3, 3, 3][..], &[0.0, 1.0, 0.0, 0.0][..])
     );
+    // The file's CSR arrays (32-bit next states) in the wide CSR layout.
     let (run_end, next, prob) = m.csr();
-    let csr = Transitions::new_checked(4, 2, run_end, next, prob).unwrap();
+    let csr = Transitions::wide_checked(4, 2, run_end, next, prob).unwrap();
     let reward = [0.3f32, -0.7, 0.1, 1.0];
     let mut v = [[0.0f32; 4]; 2];
     let mut q = [[0.0f32; 8]; 2];
@@ -767,13 +770,13 @@ fn the_padded_layout_keeps_each_rows_pairs_in_order_and_pads_with_zero_probabili
         let end = end as usize;
         let state = row / m.num_actions();
         // The row's real pairs, in the file's order (the base has no zero probability).
-        let pairs: Vec<(u16, f32)> = next[row]
+        let pairs: Vec<(u32, f32)> = next[row]
             .iter()
             .zip(&prob[row])
             .filter(|&(_, &p)| p != 0.0)
-            .map(|(&y, &p)| (y, p))
+            .map(|(&y, &p)| (u32::from(y), p))
             .collect();
-        let csr: Vec<(u16, f32)> = csr_next[start..end]
+        let csr: Vec<(u32, f32)> = csr_next[start..end]
             .iter()
             .copied()
             .zip(csr_prob[start..end].iter().copied())
@@ -790,7 +793,7 @@ fn the_padded_layout_keeps_each_rows_pairs_in_order_and_pads_with_zero_probabili
         for (&y, &p) in next[row].iter().zip(&prob[row]) {
             if p == 0.0 {
                 assert!(
-                    y as usize == state || reached.contains(&y),
+                    y as usize == state || reached.contains(&u32::from(y)),
                     "row {row}: {y}"
                 );
             }
