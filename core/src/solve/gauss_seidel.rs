@@ -28,28 +28,65 @@ use core::ops::ControlFlow;
 /// ns a nonzero (README, Benchmarks).
 pub(super) const EVALUATION_ORDER: [usize; 2] = [0, 1];
 
+/// Past this many states (the 16-bit layouts' limit: only the wide layouts of the feature
+/// `wide-states` get there), the sweeps take [`EVALUATION_ORDER`] block by block
+/// ([`ORDER_BLOCK`]).
+pub(super) const BLOCKED_ORDER_PAST: usize = crate::mdp::MAX_STATES;
+
+/// The states of one block of the blocked order: the evens, then the odds of each run of
+/// this many states in turn, so that the odd half finds its rows in the cache where the even
+/// half left them. Over all states at once, the even half streams every other state's rows
+/// from memory and the odd half streams them again (the processor fetches the lines of the
+/// neighbouring state with each), which halves the speed of a sweep at a million states
+/// (`docs/BENCHMARKS.md`, the `large` bench). Smaller MDPs fit the caches whole and keep
+/// the plain order, so their solves keep their bits.
+pub(super) const ORDER_BLOCK: usize = 2048;
+
 /// Calls `body` on the items of `states` in [`EVALUATION_ORDER`] (the even ones, then the
-/// odd ones) until it breaks.
-///
-/// Stepped by hand, the loop's `next` and then a skip at its end: `step_by` and `skip` cost
-/// half again the instructions of a policy-evaluation sweep.
+/// odd ones) until it breaks; past [`BLOCKED_ORDER_PAST`] items, in that order within each
+/// block of [`ORDER_BLOCK`] items in turn. Either is a Gauss-Seidel sweep (every state reads
+/// the values already written), so the stop rule and its certificate are the same.
 #[inline(always)]
 pub(super) fn in_evaluation_order<I: Iterator + Clone>(
     states: I,
     mut body: impl FnMut(I::Item) -> ControlFlow<()>,
 ) {
+    // Without the wide layouts no MDP gets past the limit: no second copy of the sweep.
+    if !cfg!(feature = "wide-states") || states.size_hint().0 <= BLOCKED_ORDER_PAST {
+        let _ = in_halves(states, &mut body);
+        return;
+    }
+    let mut rest = states;
+    loop {
+        if in_halves(rest.clone().take(ORDER_BLOCK), &mut body).is_break() {
+            return;
+        }
+        if rest.nth(ORDER_BLOCK - 1).is_none() {
+            return;
+        }
+    }
+}
+
+/// The items of `states` in [`EVALUATION_ORDER`] until `body` breaks (and then the break).
+///
+/// Stepped by hand, the loop's `next` and then a skip at its end: `step_by` and `skip` cost
+/// half again the instructions of a policy-evaluation sweep.
+#[inline(always)]
+fn in_halves<I: Iterator + Clone>(
+    states: I,
+    body: &mut impl FnMut(I::Item) -> ControlFlow<()>,
+) -> ControlFlow<()> {
     for parity in EVALUATION_ORDER {
         let mut half = states.clone();
         if parity == 1 {
             half.next();
         }
         while let Some(state) = half.next() {
-            if body(state).is_break() {
-                return;
-            }
+            body(state)?;
             half.next();
         }
     }
+    ControlFlow::Continue(())
 }
 
 /// A Gauss-Seidel write: `cell` takes `value`, and `residual` the largest `|change|` so far
@@ -61,4 +98,54 @@ pub(super) fn write_state(cell: &Cell<f32>, value: f32, residual: &mut f32) {
         *residual = change;
     }
     cell.set(value);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The evens then the odds of the `len` states from `first`.
+    fn halves(first: usize, len: usize) -> impl Iterator<Item = usize> {
+        let evens = (0..len.div_ceil(2)).map(move |i| first + 2 * i);
+        evens.chain((0..len / 2).map(move |i| first + 1 + 2 * i))
+    }
+
+    /// Walks the order of `n` states against `want`, breaking after `stop`; the count seen.
+    fn check(n: usize, stop: usize, mut want: impl Iterator<Item = usize>) -> usize {
+        let mut seen = 0;
+        in_evaluation_order(0..n, |x| {
+            if seen == stop {
+                return ControlFlow::Break(());
+            }
+            assert_eq!(Some(x), want.next(), "item {seen}");
+            seen += 1;
+            ControlFlow::Continue(())
+        });
+        seen
+    }
+
+    #[test]
+    fn small_mdps_take_the_evens_then_the_odds() {
+        assert_eq!(check(7, usize::MAX, [0, 2, 4, 6, 1, 3, 5].into_iter()), 7);
+        assert_eq!(check(7, 3, halves(0, 7)), 3, "a break ends the sweep");
+        let n = BLOCKED_ORDER_PAST;
+        assert_eq!(check(n, usize::MAX, halves(0, n)), n);
+    }
+
+    /// Past the limit (the wide layouts), every state once, block by block, each block's
+    /// evens before its odds, the last block short.
+    #[cfg(feature = "wide-states")]
+    #[test]
+    fn large_mdps_take_each_block_in_halves() {
+        let n = BLOCKED_ORDER_PAST + 1001;
+        let blocks = || {
+            (0..n.div_ceil(ORDER_BLOCK)).flat_map(move |k| {
+                let first = k * ORDER_BLOCK;
+                halves(first, ORDER_BLOCK.min(n - first))
+            })
+        };
+        assert_eq!(check(n, usize::MAX, blocks()), n);
+        let stop = ORDER_BLOCK + 5;
+        assert_eq!(check(n, stop, blocks()), stop, "a break ends the sweep");
+    }
 }
