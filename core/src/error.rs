@@ -48,6 +48,8 @@ pub enum Field {
     Samples,
     /// A histogram bin count.
     Bins,
+    /// A range of states (the block of a sweep).
+    States,
 }
 
 /// Everything that can go wrong in the core. Every public entry point validates its inputs
@@ -164,6 +166,7 @@ impl fmt::Display for Field {
             Field::Grid => "grid",
             Field::Samples => "samples",
             Field::Bins => "bins",
+            Field::States => "states",
         };
         f.write_str(name)
     }

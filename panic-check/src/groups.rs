@@ -1,6 +1,7 @@
 //! The groups of the API the proof links. Every input is opaque (`black_box`), and so is
 //! every result, so that nothing is folded away or dropped as unused.
 
+use core::cell::Cell;
 use core::hint::black_box;
 
 use active_irl_core::active::{BoltzmannExpert, Expert, PolicyExpert};
@@ -417,6 +418,18 @@ fn solvers() -> Result<(), Error> {
             keep(vi.step());
             keep(vi.status());
             keep(vi.run(&mut |sweep: &solve::Sweep| keep(sweep.residual)));
+        }
+        if let Ok(block) = solve::BlockSweep::new_checked(&mdp, reward, n(3)..n(11)) {
+            keep(block.sweep(Cell::from_mut(sl(&mut v)).as_slice_of_cells()));
+            keep(block.states());
+        }
+        if let Ok(mut stop) =
+            solve::StopRule::new_checked(&mdp, &reward, sl(&mut v), solve_options())
+        {
+            stop.record(n(0.5), || solve::max_abs(sl(&mut v)));
+            keep(stop.status());
+            keep(stop.iterations());
+            keep(stop.report(n(solve::SolveStatus::Converged)));
         }
         keep(solve::q_from_values(&mdp, reward, sl(&mut v), sl(&mut q)));
         let (mut near_reward, mut near_q) = ([0f32; SA], [0f32; SA]);

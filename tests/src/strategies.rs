@@ -1,12 +1,18 @@
 //! The proptest strategies of the tests: valid random MDPs and IRL problems (for the
 //! property tests of `core::random_mdps`), and arbitrary or near-valid inputs to the core's
-//! checked entry points (for the no-panic tests of `core::no_panic`).
+//! checked entry points (for the no-panic tests of `core::no_panic`); seeded MDPs and rewards
+//! drawn once (a grid world in two layouts, a random MDP, a reward).
 
 use std::ops::RangeInclusive;
 
-use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES};
-use active_irl_core::{MapOptions, Mdp, Pair, SolveOptions, Transitions};
+use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES, PADDED_WIDTH};
+use active_irl_core::worlds::{GridWorld, World};
+use active_irl_core::{MapOptions, Mdp, Pair, RewardKind, SolveOptions, Transitions};
 use proptest::prelude::*;
+use proptest::strategy::ValueTree;
+use proptest::test_runner::TestRunner;
+use rand_core::{Rng, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
 
 /// `cases` random cases, no failure files written (a failure prints its minimal input).
 pub fn config(cases: u32) -> ProptestConfig {
@@ -123,6 +129,56 @@ pub fn random_mdp_in(
             }
         })
     })
+}
+
+/// One random MDP of [`random_mdp_in`], the same on every run (the first draw of proptest's
+/// deterministic runner): `states` states, `actions` actions, `gamma` in `[0.85, 0.9]`.
+pub fn seeded_random_mdp(states: usize, actions: usize) -> OwnedMdp {
+    random_mdp_in(states..=states, actions..=actions, 0.85f32..=0.9)
+        .new_tree(&mut TestRunner::deterministic())
+        .expect("a random MDP")
+        .current()
+}
+
+/// A reward of `kind` for `mdp` with entries in `[-1, 1)`, from a generator seeded by `seed`.
+pub fn seeded_reward(mdp: &Mdp<'_>, kind: RewardKind, seed: u64) -> Vec<f32> {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let len = kind.len(mdp.num_states(), mdp.num_actions());
+    (0..len)
+        .map(|_| (rng.next_u32() >> 8) as f32 / (1 << 23) as f32 - 1.0)
+        .collect()
+}
+
+/// A `side x side` grid world of slip 0.1 and `gamma` 0.95: its CSR arrays and its padded
+/// rows (whose four actions share their next states).
+pub struct PaddedGrid {
+    pub csr: OwnedMdp,
+    pub next: Vec<[u16; PADDED_WIDTH]>,
+    pub prob: Vec<[f32; PADDED_WIDTH]>,
+}
+
+impl PaddedGrid {
+    pub fn new(side: usize) -> Self {
+        let g = GridWorld::new_checked(side, side, 0.1).expect("a grid");
+        let rows = g.num_states() * g.num_actions();
+        let (mut next, mut prob) = (
+            vec![[0; PADDED_WIDTH]; rows],
+            vec![[0.0; PADDED_WIDTH]; rows],
+        );
+        g.build_padded(&mut next, &mut prob).expect("padded rows");
+        PaddedGrid {
+            csr: OwnedMdp::of_world(&g, 0.95),
+            next,
+            prob,
+        }
+    }
+
+    /// The MDP in the padded layout.
+    pub fn padded(&self) -> Mdp<'_> {
+        let (s, a) = (self.csr.num_states, self.csr.num_actions);
+        let t = Transitions::padded_checked(s, a, &self.next, &self.prob).expect("padded");
+        Mdp::new_checked(t, self.csr.gamma).expect("gamma")
+    }
 }
 
 /// The random MDP of the property tests: 2-6 states, `min_actions..=4` actions, `gamma` in

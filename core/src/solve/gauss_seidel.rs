@@ -1,8 +1,10 @@
 //! What every Gauss-Seidel sweep shares, value iteration's and policy evaluation's: the order
-//! of the states and the write of a state's new value.
+//! of the states, the write of a state's new value, and which states a value-iteration sweep
+//! updates (all of them, or a block).
 
 use core::cell::Cell;
-use core::ops::ControlFlow;
+use core::iter::{Enumerate, Zip};
+use core::ops::{ControlFlow, Range};
 
 /// The order of every Gauss-Seidel sweep, value iteration's and policy evaluation's: the even
 /// states, then the odd ones (every other state from state `parity`).
@@ -61,4 +63,51 @@ pub(super) fn write_state(cell: &Cell<f32>, value: f32, residual: &mut f32) {
         *residual = change;
     }
     cell.set(value);
+}
+
+/// The states a value-iteration sweep updates: all of them ([`AllStates`]) or a block of them
+/// (a `Range` within `0..S`), each with its own copy of the sweep's loops: the whole sweep's
+/// takes the arrays as they are and counts its states from 0 (as `enumerate`), a block's
+/// takes the block's part of them and counts from its first state.
+pub(super) trait SweepStates: Clone {
+    /// The items of a sweep's states, each after its state.
+    type Indexed<I: Iterator + Clone>: Iterator<Item = (usize, I::Item)> + Clone;
+    /// The part of `items` (`per` a state, from state 0 on) that holds the states' items (none
+    /// when it is too short, which validated arrays never are).
+    fn of<'a, T>(&self, items: &'a [T], per: usize) -> &'a [T];
+    /// `items` (one a state, from the first state on), each after its state.
+    fn indexed<I: Iterator + Clone>(&self, items: I) -> Self::Indexed<I>;
+}
+
+/// Every state.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct AllStates;
+
+impl SweepStates for AllStates {
+    type Indexed<I: Iterator + Clone> = Enumerate<I>;
+
+    #[inline(always)]
+    fn of<'a, T>(&self, items: &'a [T], _: usize) -> &'a [T] {
+        items
+    }
+
+    #[inline(always)]
+    fn indexed<I: Iterator + Clone>(&self, items: I) -> Enumerate<I> {
+        items.enumerate()
+    }
+}
+
+impl SweepStates for Range<usize> {
+    type Indexed<I: Iterator + Clone> = Zip<Range<usize>, I>;
+
+    #[inline(always)]
+    fn of<'a, T>(&self, items: &'a [T], per: usize) -> &'a [T] {
+        let entries = self.start.saturating_mul(per)..self.end.saturating_mul(per);
+        items.get(entries).unwrap_or(&[])
+    }
+
+    #[inline(always)]
+    fn indexed<I: Iterator + Clone>(&self, items: I) -> Zip<Range<usize>, I> {
+        self.clone().zip(items)
+    }
 }

@@ -14,9 +14,12 @@
 //! policy's actions (`greedy`), policy evaluation (`evaluation`) and the rows it keeps for a
 //! small MDP (`rows`), the Bellman residual and the policy error (`residual`); the order and
 //! the writes of the Gauss-Seidel sweeps (`gauss_seidel`) and the scans of the values
-//! (`scan`) are shared by the sweeps.
+//! (`scan`) are shared by the sweeps; value iteration's sweep over a block of states, for a
+//! caller that sweeps blocks side by side (`block`: [`BlockSweep`], with [`StopRule`], the
+//! stop rule as a value).
 
 mod backup;
+mod block;
 mod evaluation;
 mod gauss_seidel;
 mod greedy;
@@ -30,6 +33,7 @@ mod value_iteration;
 
 pub use backup::{q_from_values, q_from_values_near};
 pub(crate) use backup::{q_from_values_in, q_from_values_near_in};
+pub use block::BlockSweep;
 pub use evaluation::{PolicyEvaluator, evaluate_policy};
 pub(crate) use greedy::check_actions;
 pub use greedy::{greedy_policy, is_greedy};
@@ -39,7 +43,9 @@ pub use rows::{
     policy_blocks,
 };
 pub use scan::max_abs;
-pub use stop::{FLOOR_ULPS, SolveOptions, SolveReport, SolveStatus, Sweep, stop_threshold};
+pub use stop::{
+    FLOOR_ULPS, SolveOptions, SolveReport, SolveStatus, StopRule, Sweep, stop_threshold,
+};
 pub(crate) use stop::{Stagnation, at_precision_floor, certificate_factor, stop_status};
 pub(crate) use value_iteration::value_iteration_in;
 pub use value_iteration::{ValueIteration, value_iteration};

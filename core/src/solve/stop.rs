@@ -1,7 +1,10 @@
 //! The stopping settings of the iterative solvers, their report, and the stop rule: the
-//! threshold, the precision floor and the detection of an iteration that no longer contracts.
+//! threshold, the precision floor and the detection of an iteration that no longer contracts;
+//! value iteration's rule kept over its sweeps as one value ([`StopRule`]).
 
-use crate::error::{Error, Field, check_iterations};
+use super::scan::max_abs;
+use crate::error::{Error, Field, check_finite, check_iterations, check_len};
+use crate::mdp::{Mdp, Reward};
 
 /// Stopping settings of the iterative solvers.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -231,5 +234,98 @@ impl ValuesScale {
         }
         self.bound = exact();
         at_precision_floor(residual, reward_scale + self.bound, stalled)
+    }
+}
+
+/// Value iteration's stop rule, kept over its sweeps: the certified threshold
+/// ([`stop_threshold`]), the precision floor (a change within a few ulps of the largest term of
+/// a sweep, or within [`FLOOR_ULPS`] and no longer falling) and the iteration limit, checked in
+/// that order after each sweep.
+///
+/// [`value_iteration`](super::value_iteration) and [`ValueIteration`](super::ValueIteration)
+/// keep one; a caller that sweeps the values its own way keeps one too and gets the same
+/// statuses and report for the same residuals. The certificate holds for any sweep whose
+/// operator is a `gamma`-contraction in the max norm with `V*` as its fixed point (a
+/// Gauss-Seidel sweep in any order, or one that reads some states' values from the previous
+/// sweep: the blocks of a parallel sweep), with `residual` its largest change over all states.
+#[derive(Clone, Copy, Debug)]
+pub struct StopRule {
+    gamma: f32,
+    threshold: f32,
+    max_iterations: u32,
+    iterations: u32,
+    residual: f32,
+    stagnation: Stagnation,
+    reward_scale: f32,
+    /// `max |V|`, or a bound of it while the precision floor is out of reach.
+    values_scale: ValuesScale,
+    /// Whether the last sweep's residual is at the precision floor.
+    floor: bool,
+}
+
+impl StopRule {
+    /// The rule of a value iteration of `mdp` and `reward` from `values` (the warm start, of
+    /// length `S`, finite) with `options`; checks the options, the reward's and the values'
+    /// lengths and the values' finiteness.
+    pub fn new_checked(
+        mdp: &Mdp<'_>,
+        reward: &Reward<'_>,
+        values: &[f32],
+        options: SolveOptions,
+    ) -> Result<Self, Error> {
+        options.check()?;
+        let (s, a) = (mdp.num_states(), mdp.num_actions());
+        check_len(Field::Reward, reward.values(), reward.kind().len(s, a))?;
+        check_len(Field::Values, values, s)?;
+        check_finite(Field::Values, values)?;
+        Ok(StopRule {
+            gamma: mdp.gamma(),
+            threshold: stop_threshold(options.tolerance, mdp.gamma()),
+            max_iterations: options.max_iterations,
+            iterations: 0,
+            residual: f32::INFINITY,
+            stagnation: Stagnation::new(),
+            reward_scale: max_abs(reward.values()),
+            values_scale: ValuesScale::new(max_abs(values)),
+            floor: false,
+        })
+    }
+
+    /// Records a sweep whose largest change over all states was `residual`; `max_abs_values`
+    /// gives `max |V|` after it, called only when the residual is near the precision floor.
+    #[inline(always)]
+    pub fn record(&mut self, residual: f32, max_abs_values: impl FnOnce() -> f32) {
+        self.residual = residual;
+        self.iterations += 1;
+        let stalled = self.stagnation.stalled(residual);
+        self.values_scale.add(residual);
+        self.floor =
+            self.values_scale
+                .at_floor(residual, self.reward_scale, stalled, max_abs_values);
+    }
+
+    /// How the iteration ends after the sweeps recorded so far, or `None` to go on.
+    pub fn status(&self) -> Option<SolveStatus> {
+        stop_status(
+            self.residual <= self.threshold,
+            self.floor,
+            self.iterations,
+            self.max_iterations,
+        )
+    }
+
+    /// The sweeps recorded.
+    pub fn iterations(&self) -> u32 {
+        self.iterations
+    }
+
+    /// The report of an iteration that ended with `status` after the sweeps recorded.
+    pub fn report(&self, status: SolveStatus) -> SolveReport {
+        SolveReport {
+            status,
+            iterations: self.iterations,
+            residual: self.residual,
+            error_bound: certificate_factor(self.gamma) * self.residual,
+        }
     }
 }

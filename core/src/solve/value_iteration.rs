@@ -2,16 +2,13 @@
 //! per layout of the transitions.
 
 use core::cell::Cell;
-use core::ops::ControlFlow;
+use core::ops::{ControlFlow, Range};
 
 use super::backup::backup_q_from;
-use super::gauss_seidel::{in_evaluation_order, write_state};
+use super::gauss_seidel::{AllStates, SweepStates, in_evaluation_order, write_state};
 use super::scan::{at, max_abs, max_abs_cells};
-use super::stop::{
-    SolveOptions, SolveReport, SolveStatus, Stagnation, Sweep, ValuesScale, certificate_factor,
-    stop_status, stop_threshold,
-};
-use crate::error::{Error, Field, check_finite, check_len};
+use super::stop::{SolveOptions, SolveReport, SolveStatus, StopRule, Sweep};
+use crate::error::{Error, Field, check_len};
 use crate::mdp::{
     ChunkedRows, LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues,
     StateCells, Values, padded_dot, padded_dot_gathered, padded_gather,
@@ -43,17 +40,7 @@ struct Sweeps<'m, 'b> {
     reward: Reward<'m>,
     values: &'b mut [f32],
     q: &'b mut [f32],
-    options: SolveOptions,
-    threshold: f32,
-    iterations: u32,
-    residual: f32,
-    stagnation: Stagnation,
-    stalled: bool,
-    reward_scale: f32,
-    /// `max |V|`, or a bound of it while the precision floor is out of reach.
-    values_scale: ValuesScale,
-    /// Whether the last sweep's residual is at the precision floor.
-    floor: bool,
+    stop: StopRule,
 }
 
 impl<'m, 'b> Sweeps<'m, 'b> {
@@ -65,27 +52,14 @@ impl<'m, 'b> Sweeps<'m, 'b> {
         q: &'b mut [f32],
         options: SolveOptions,
     ) -> Result<Self, Error> {
-        options.check()?;
-        let (s, a) = (mdp.num_states(), mdp.num_actions());
-        check_len(Field::Reward, reward.values(), reward.kind().len(s, a))?;
-        check_len(Field::Values, values, s)?;
-        check_len(Field::Q, q, s * a)?;
-        check_finite(Field::Values, values)?;
-        let values_scale = ValuesScale::new(max_abs(values));
+        let stop = StopRule::new_checked(mdp, &reward, values, options)?;
+        check_len(Field::Q, q, mdp.num_states() * mdp.num_actions())?;
         Ok(Sweeps {
             mdp: *mdp,
             reward,
             values,
             q,
-            options,
-            threshold: stop_threshold(options.tolerance, mdp.gamma()),
-            iterations: 0,
-            residual: f32::INFINITY,
-            stagnation: Stagnation::new(),
-            stalled: false,
-            reward_scale: max_abs(reward.values()),
-            values_scale,
-            floor: false,
+            stop,
         })
     }
 
@@ -97,33 +71,19 @@ impl<'m, 'b> Sweeps<'m, 'b> {
     /// [`ValueIteration::step`], the values in `small` when it is given.
     #[inline(always)]
     fn step(&mut self, small: Option<&SmallValues>) -> f32 {
-        self.residual = bellman_sweep(&self.mdp, &self.reward, self.values, small);
-        self.iterations += 1;
-        self.stalled = self.stagnation.stalled(self.residual);
-        self.values_scale.add(self.residual);
+        let cells = Cell::from_mut(&mut *self.values).as_slice_of_cells();
+        let residual = whole_sweep(&self.mdp, &self.reward, cells, small);
         let values = &*self.values;
-        self.floor =
-            self.values_scale
-                .at_floor(
-                    self.residual,
-                    self.reward_scale,
-                    self.stalled,
-                    || match small {
-                        Some(small) => max_abs_cells(small.cells()),
-                        None => max_abs(values),
-                    },
-                );
-        self.residual
+        self.stop.record(residual, || match small {
+            Some(small) => max_abs_cells(small.cells()),
+            None => max_abs(values),
+        });
+        residual
     }
 
     /// [`ValueIteration::status`].
     fn status(&self) -> Option<SolveStatus> {
-        stop_status(
-            self.residual <= self.threshold,
-            self.floor,
-            self.iterations,
-            self.options.max_iterations,
-        )
+        self.stop.status()
     }
 
     /// [`ValueIteration::run`], the values in `small` when it is given (written back at the
@@ -137,7 +97,7 @@ impl<'m, 'b> Sweeps<'m, 'b> {
         let status = loop {
             let residual = self.step(small);
             observer.observe(&Sweep {
-                iteration: self.iterations,
+                iteration: self.stop.iterations(),
                 residual,
             });
             if let Some(status) = self.status() {
@@ -150,12 +110,7 @@ impl<'m, 'b> Sweeps<'m, 'b> {
             small.store(self.values);
         }
         backup_q_from(&self.mdp, &self.reward, self.values, small, self.q);
-        SolveReport {
-            status,
-            iterations: self.iterations,
-            residual: self.residual,
-            error_bound: certificate_factor(self.mdp.gamma()) * self.residual,
-        }
+        self.stop.report(status)
     }
 }
 
@@ -233,14 +188,39 @@ pub(crate) fn value_iteration_in(
     Ok(sweeps.run(small, &mut ()))
 }
 
-/// One sweep: `v_next(x) = max_a r(x,a) + gamma sum_y P_a(x,y) v(y)`; returns
-/// `max |v_next - v|`. `Q` is not stored here (that would double the memory traffic of every
-/// sweep); [`ValueIteration::run`] backs it up once from the final values.
+/// [`bellman_sweep`] of every state.
+fn whole_sweep(
+    mdp: &Mdp<'_>,
+    reward: &Reward<'_>,
+    cells: &[Cell<f32>],
+    small: Option<&SmallValues>,
+) -> f32 {
+    bellman_sweep(mdp, reward, cells, small, AllStates)
+}
+
+/// [`bellman_sweep`] of the states in `states` (within `0..S`), reading and writing `cells`.
+pub(super) fn block_sweep(
+    mdp: &Mdp<'_>,
+    reward: &Reward<'_>,
+    cells: &[Cell<f32>],
+    states: Range<usize>,
+) -> f32 {
+    bellman_sweep(mdp, reward, cells, None, states)
+}
+
+/// One sweep of the states in `states` (all of them, or a block within `0..S`):
+/// `v_next(x) = max_a r(x,a) + gamma sum_y P_a(x,y) v(y)` written into `cells` (one cell per
+/// state, all of them read), or into `small` when it is given (a [`SmallValues`] copy of the
+/// cells, which a padded sweep then reads and writes instead); returns the largest
+/// `|v_next - v|` of those states. `Q` is not stored here (that would double the memory
+/// traffic of every sweep); [`ValueIteration::run`] backs it up once from the final values.
+#[inline(always)]
 fn bellman_sweep(
     mdp: &Mdp<'_>,
     reward: &Reward<'_>,
-    v: &mut [f32],
+    cells: &[Cell<f32>],
     small: Option<&SmallValues>,
+    states: impl SweepStates,
 ) -> f32 {
     let r = reward.values();
     let gamma = mdp.gamma();
@@ -248,23 +228,24 @@ fn bellman_sweep(
     let kind = reward.kind();
     match mdp.transitions().layout_rows() {
         LayoutRows::Padded(rows) => match small {
-            Some(small) => padded_bellman_sweep(rows, a_n, kind, r, gamma, small, small),
-            None => {
-                let cells = Cell::from_mut(v).as_slice_of_cells();
-                padded_bellman_sweep(rows, a_n, kind, r, gamma, cells, cells)
-            }
+            Some(small) => padded_bellman_sweep(rows, a_n, reward, gamma, (small, small), states),
+            None => padded_bellman_sweep(rows, a_n, reward, gamma, (cells, cells), states),
         },
         // `max_a (r(x) + gamma E_a)` is `r(x) + gamma max_a E_a` exactly (rounding is
         // monotone), with one multiply-add per state instead of per row.
-        LayoutRows::Csr(rows) => rows_bellman_sweep(rows, mdp, kind, r, v),
+        LayoutRows::Csr(rows) => rows_bellman_sweep(rows, mdp, kind, r, cells, states),
         LayoutRows::Chunked(rows) => match kind {
-            RewardKind::State => {
-                chunked_sweep(rows, a_n, v, |_, e| e, |x, best| at(r, x) + gamma * best)
-            }
+            RewardKind::State => chunked_sweep(
+                rows,
+                a_n,
+                (cells, states),
+                |_, e| e,
+                |x, best| at(r, x) + gamma * best,
+            ),
             RewardKind::StateAction => chunked_sweep(
                 rows,
                 a_n,
-                v,
+                (cells, states),
                 |row, e| at(r, row) + gamma * e,
                 |_, best| best,
             ),
@@ -279,15 +260,23 @@ fn rows_bellman_sweep<R: Rows>(
     mdp: &Mdp<'_>,
     kind: RewardKind,
     r: &[f32],
-    v: &mut [f32],
+    v: &[Cell<f32>],
+    states: impl SweepStates,
 ) -> f32 {
     let gamma = mdp.gamma();
+    let block = (v, states);
     match kind {
-        RewardKind::State => sweep_with(rows, mdp, v, |_, e| e, |x, best| at(r, x) + gamma * best),
+        RewardKind::State => sweep_with(
+            rows,
+            mdp,
+            block,
+            |_, e| e,
+            |x, best| at(r, x) + gamma * best,
+        ),
         RewardKind::StateAction => sweep_with(
             rows,
             mdp,
-            v,
+            block,
             |row, e| at(r, row) + gamma * e,
             |_, best| best,
         ),
@@ -297,18 +286,17 @@ fn rows_bellman_sweep<R: Rows>(
 /// [`bellman_sweep`] for the padded layout: the rows taken state by state (`A` rows of
 /// [`PADDED_WIDTH`] pairs each) together with the state's reward
 /// entries, and the values cell by cell, so that the loop indexes nothing but the next
-/// states (read from `reads`: the same cells, or a [`SmallValues`] holding them). Four
-/// actions (the grid-worlds') take each state's rows and rewards as fixed-size arrays, so the
-/// loop over them unrolls and reads each reward without a bounds check.
+/// states (writing `cells` and reading `reads`: the same cells, or a [`SmallValues`] holding
+/// them). Four actions (the grid-worlds') take each state's rows and rewards as fixed-size
+/// arrays, so the loop over them unrolls and reads each reward without a bounds check.
 #[inline(always)]
 fn padded_bellman_sweep<C, V>(
     rows: PaddedRows<'_>,
     a_n: usize,
-    kind: RewardKind,
-    r: &[f32],
+    reward: &Reward<'_>,
     gamma: f32,
-    cells: &C,
-    reads: &V,
+    (cells, reads): (&C, &V),
+    states: impl SweepStates,
 ) -> f32
 where
     C: StateCells + ?Sized,
@@ -317,40 +305,38 @@ where
     if a_n == 0 {
         return 0.0;
     }
+    let (kind, r) = (reward.kind(), reward.values());
     // A state reward `r(x)`: `r(x) + gamma max_a E_a`, as in [`bellman_sweep`].
     let by_state = |r: &f32, best: f32| *r + gamma * best;
     let expectation = |_: &f32, _: usize, e: f32| e;
+    let values = (cells, reads);
     if a_n == 4 {
-        let states = rows.next.as_chunks::<4>().0.iter();
-        let states = states.zip(rows.prob.as_chunks::<4>().0);
+        let rows_of = states.of(rows.next.as_chunks::<4>().0, 1).iter();
+        let rows_of = rows_of.zip(states.of(rows.prob.as_chunks::<4>().0, 1));
         let by_action = |r: &[f32; 4], a: usize, e| r.get(a).copied().unwrap_or(0.0) + gamma * e;
         let by_row = |_: &[f32; 4], best| best;
         match (kind, rows.shared_next) {
             (RewardKind::State, false) => padded_states_sweep::<false, _, _, _, _, _>(
-                states.zip(r),
-                cells,
-                reads,
+                states.indexed(rows_of.zip(states.of(r, 1))),
+                values,
                 expectation,
                 by_state,
             ),
             (RewardKind::State, true) => padded_states_sweep::<true, _, _, _, _, _>(
-                states.zip(r),
-                cells,
-                reads,
+                states.indexed(rows_of.zip(states.of(r, 1))),
+                values,
                 expectation,
                 by_state,
             ),
             (RewardKind::StateAction, false) => padded_states_sweep::<false, _, _, _, _, _>(
-                states.zip(r.as_chunks::<4>().0),
-                cells,
-                reads,
+                states.indexed(rows_of.zip(states.of(r.as_chunks::<4>().0, 1))),
+                values,
                 by_action,
                 by_row,
             ),
             (RewardKind::StateAction, true) => padded_states_sweep::<true, _, _, _, _, _>(
-                states.zip(r.as_chunks::<4>().0),
-                cells,
-                reads,
+                states.indexed(rows_of.zip(states.of(r.as_chunks::<4>().0, 1))),
+                values,
                 by_action,
                 by_row,
             ),
@@ -358,20 +344,18 @@ where
     } else {
         // `a_n >= 1` here; `max(1)` lets the compiler drop the zero-size and division panics.
         let a_n = a_n.max(1);
-        let states = rows.next.chunks_exact(a_n);
-        let states = states.zip(rows.prob.chunks_exact(a_n));
+        let rows_of = states.of(rows.next, a_n).chunks_exact(a_n);
+        let rows_of = rows_of.zip(states.of(rows.prob, a_n).chunks_exact(a_n));
         match kind {
             RewardKind::State => padded_states_sweep::<false, _, _, _, _, _>(
-                states.zip(r),
-                cells,
-                reads,
+                states.indexed(rows_of.zip(states.of(r, 1))),
+                values,
                 expectation,
                 by_state,
             ),
             RewardKind::StateAction => padded_states_sweep::<false, _, _, _, _, _>(
-                states.zip(r.chunks_exact(a_n)),
-                cells,
-                reads,
+                states.indexed(rows_of.zip(states.of(r, a_n).chunks_exact(a_n))),
+                values,
                 |r: &[f32], a, e| r.get(a).copied().unwrap_or(0.0) + gamma * e,
                 |_, best| best,
             ),
@@ -381,8 +365,10 @@ where
 
 /// The sweep of [`padded_bellman_sweep`] over the states' rows and rewards (`N` and `P` a
 /// state's next states and probabilities: a slice, or an array of the action count; `R` its
-/// reward entries): `state_value(r_x, max_a row_value(r_x, a, E_a))` for each state, in
-/// [`EVALUATION_ORDER`](super::gauss_seidel::EVALUATION_ORDER).
+/// reward entries, each after its state `x`; written into `cells`, the values read from
+/// `reads`): `state_value(r_x, max_a row_value(r_x, a, E_a))` for each state, in
+/// [`EVALUATION_ORDER`](super::gauss_seidel::EVALUATION_ORDER) of their offsets from the
+/// first.
 ///
 /// `SHARED`: the rows of each state list the same next states
 /// ([`Transitions::shares_next_states`](crate::mdp::Transitions::shares_next_states)), so the
@@ -391,9 +377,8 @@ where
 /// actions, and the same products added in the same order, so the same bits.
 #[inline(always)]
 pub(super) fn padded_states_sweep<'a, const SHARED: bool, C, V, N, P, R>(
-    states: impl Iterator<Item = ((&'a N, &'a P), &'a R)> + Clone,
-    cells: &C,
-    reads: &V,
+    states: impl Iterator<Item = (usize, ((&'a N, &'a P), &'a R))> + Clone,
+    (cells, reads): (&C, &V),
     row_value: impl Fn(&R, usize, f32) -> f32,
     state_value: impl Fn(&R, f32) -> f32,
 ) -> f32
@@ -405,7 +390,7 @@ where
     R: ?Sized + 'a,
 {
     let mut residual = 0.0f32;
-    in_evaluation_order(states.enumerate(), |(x, ((next, prob), r))| {
+    in_evaluation_order(states, |(x, ((next, prob), r))| {
         let Some(cell) = cells.state_cell(x) else {
             return ControlFlow::Break(());
         };
@@ -439,16 +424,18 @@ where
     residual
 }
 
-/// One Gauss-Seidel sweep in place: for each state, in [`EVALUATION_ORDER`](super::gauss_seidel::EVALUATION_ORDER), the largest
-/// `row_value(row, E_row[v])` over its rows, then `state_value(x, that)`, written at once so
-/// that the next states' rows read it; returns the largest change. (The Gauss-Seidel operator is a `gamma`-contraction
-/// in the max norm too, so the stop rule and its certificate hold; on grid worlds it takes
-/// about half the sweeps of Jacobi's.)
+/// One Gauss-Seidel sweep in place of the states `states` of `v` (one cell per state of the
+/// MDP): for each of them, in [`EVALUATION_ORDER`](super::gauss_seidel::EVALUATION_ORDER) of
+/// their offsets from the first, the largest `row_value(row, E_row[v])` over its rows, then
+/// `state_value(x, that)`, written at once so that the next states' rows read it; returns the
+/// largest change. (The Gauss-Seidel operator is a `gamma`-contraction in the max norm too,
+/// so the stop rule and its certificate hold; on grid worlds it takes about half the sweeps
+/// of Jacobi's.)
 #[inline(always)]
 fn sweep_with<R: Rows>(
     rows: R,
     mdp: &Mdp<'_>,
-    v: &mut [f32],
+    (v, states): (&[Cell<f32>], impl SweepStates),
     row_value: impl Fn(usize, f32) -> f32,
     state_value: impl Fn(usize, f32) -> f32,
 ) -> f32 {
@@ -457,8 +444,8 @@ fn sweep_with<R: Rows>(
     if v.is_empty() {
         return residual;
     }
-    let v = Cell::from_mut(v).as_slice_of_cells();
-    in_evaluation_order(v.iter().enumerate(), |(x, cell)| {
+    let block = states.of(v, 1);
+    in_evaluation_order(states.indexed(block.iter()), |(x, cell)| {
         let mut best = f32::NEG_INFINITY;
         for row in x * a_n..(x + 1) * a_n {
             let q = row_value(row, rows.expectation(row, v));
@@ -480,17 +467,17 @@ fn sweep_with<R: Rows>(
 fn chunked_sweep(
     rows: ChunkedRows<'_>,
     a_n: usize,
-    v: &mut [f32],
+    (v, states): (&[Cell<f32>], impl SweepStates),
     row_value: impl Fn(usize, f32) -> f32,
     state_value: impl Fn(usize, f32) -> f32,
 ) -> f32 {
     let mut residual = 0.0f32;
-    let v = Cell::from_mut(v).as_slice_of_cells();
-    in_evaluation_order(v.iter().enumerate(), |(x, cell)| {
+    let block = states.of(v, 1);
+    in_evaluation_order(states.indexed(block.iter()), |(x, cell)| {
         let mut best = f32::NEG_INFINITY;
-        let first = x * a_n;
+        let first_row = x * a_n;
         let done = rows.state(x, a_n).expectations(v, |a, e| {
-            let q = row_value(first + a, e);
+            let q = row_value(first_row + a, e);
             if q > best {
                 best = q;
             }

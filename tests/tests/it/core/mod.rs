@@ -1,8 +1,10 @@
 //! The core's behaviour through its public API: the test vectors, the properties on random
-//! MDPs, the MAP, the posterior samplers, the GMRF prior, the active-learning loop, learning
-//! quality, the cost counters, and the checked entry points that never panic.
+//! MDPs, value iteration's sweep over a block of states, the MAP, the posterior samplers, the
+//! GMRF prior, the active-learning loop, learning quality, the cost counters, and the checked
+//! entry points that never panic.
 
 mod active;
+mod block_sweep;
 mod chunked_layout;
 mod cost;
 mod gmrf_prior;

@@ -1,0 +1,297 @@
+//! Value iteration's sweep over a block of states (`solve::BlockSweep`) and the stop rule as a
+//! value (`solve::StopRule`), on every layout (CSR, chunked, padded with four actions whose
+//! rows share their next states, padded with two actions that do not) and both reward kinds:
+//! the block of every state is value iteration's sweep to the bit, with the same residuals,
+//! statuses and report; any other block updates its states, and only them, in the even/odd
+//! order of their offsets from its first state, as a state-by-state reference computes them;
+//! the constructor and the sweep refuse what does not fit.
+
+use std::cell::Cell;
+use std::ops::Range;
+
+use active_irl_core::mdp::{CHUNK_WIDTH, PADDED_WIDTH, chunk_count, fill_chunks};
+use active_irl_core::solve::{BlockSweep, StopRule, ValueIteration, value_iteration};
+use active_irl_core::{Error, Field, Mdp, Reward, RewardKind, SolveOptions, Transitions};
+use active_irl_tests::strategies::{OwnedMdp, PaddedGrid, seeded_random_mdp, seeded_reward};
+use rand_core::{Rng, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+const OPTIONS: SolveOptions = SolveOptions {
+    tolerance: 1e-6,
+    max_iterations: 400,
+};
+
+/// The padded rows of an MDP: next states and probabilities.
+type PaddedRows = (Vec<[u16; PADDED_WIDTH]>, Vec<[f32; PADDED_WIDTH]>);
+
+/// One MDP's transitions in the CSR layout, its chunks, and its padded rows.
+struct Layouts {
+    csr: OwnedMdp,
+    chunks: (Vec<u32>, Vec<[u16; CHUNK_WIDTH]>, Vec<[f32; CHUNK_WIDTH]>),
+    padded: Option<PaddedRows>,
+}
+
+impl Layouts {
+    fn new(csr: OwnedMdp, padded: Option<PaddedRows>) -> Self {
+        let c = chunk_count(&csr.run_end);
+        let mut chunks = (
+            vec![0; csr.run_end.len()],
+            vec![[0; 4]; c],
+            vec![[0.0; 4]; c],
+        );
+        let rows = (&csr.run_end[..], &csr.next[..], &csr.prob[..]);
+        fill_chunks(rows, &mut chunks.0, &mut chunks.1, &mut chunks.2).unwrap();
+        Layouts {
+            csr,
+            chunks,
+            padded,
+        }
+    }
+
+    /// A slippery grid world, with its padded rows (sharing their next states).
+    fn grid(side: usize) -> Self {
+        let g = PaddedGrid::new(side);
+        Layouts::new(g.csr, Some((g.next, g.prob)))
+    }
+
+    /// A seeded random MDP of two actions and at most three next states a row, with the
+    /// padded rows of the same pairs (which do not share their next states).
+    fn random(states: usize) -> Self {
+        let csr = seeded_random_mdp(states, 2);
+        let padded = (0..csr.run_end.len())
+            .map(|row| {
+                let start = row.checked_sub(1).map_or(0, |r| csr.run_end[r] as usize);
+                let end = csr.run_end[row] as usize;
+                let (mut n, mut p) = ([0u16; 4], [0f32; 4]);
+                n[..end - start].copy_from_slice(&csr.next[start..end]);
+                p[..end - start].copy_from_slice(&csr.prob[start..end]);
+                (n, p)
+            })
+            .unzip();
+        Layouts::new(csr, Some(padded))
+    }
+
+    /// Each layout's MDP, named.
+    fn mdps(&self) -> Vec<(&'static str, Mdp<'_>)> {
+        let c = &self.csr;
+        let (s, a) = (c.num_states, c.num_actions);
+        let csr = (&c.run_end[..], &c.next[..], &c.prob[..]);
+        let (e, n, p) = &self.chunks;
+        let mut mdps = vec![
+            ("csr", c.mdp()),
+            (
+                "chunked",
+                Mdp::new_checked(
+                    Transitions::chunked_checked(s, a, csr, e, n, p).unwrap(),
+                    c.gamma,
+                )
+                .unwrap(),
+            ),
+        ];
+        if let Some((n, p)) = &self.padded {
+            let t = Transitions::padded_checked(s, a, n, p).unwrap();
+            mdps.push(("padded", Mdp::new_checked(t, c.gamma).unwrap()));
+        }
+        mdps
+    }
+}
+
+fn bits(v: &[f32]) -> Vec<u32> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+fn cells(v: &mut [f32]) -> &[Cell<f32>] {
+    Cell::from_mut(v).as_slice_of_cells()
+}
+
+/// The sweep of `states` state by state from the transitions' pairs, in the even/odd order
+/// of the offsets from the first: each row's sum from `+0` in pair order, the state reward
+/// added after the largest row's (`r(x) + gamma max_a E_a`), a state-action reward to each
+/// row's (`max_a r(x,a) + gamma E_a`). Returns the largest change.
+fn reference_sweep(mdp: &Mdp<'_>, reward: &Reward<'_>, v: &mut [f32], states: Range<usize>) -> f32 {
+    let (t, a_n, gamma, r) = (
+        mdp.transitions(),
+        mdp.num_actions(),
+        mdp.gamma(),
+        reward.values(),
+    );
+    let order = states
+        .clone()
+        .step_by(2)
+        .chain(states.clone().skip(1).step_by(2));
+    let mut residual = 0.0f32;
+    for x in order {
+        let mut best = f32::NEG_INFINITY;
+        for a in 0..a_n {
+            let (next, prob) = t.run(x, a).unwrap();
+            let mut e = 0.0f32;
+            for (&y, &p) in next.iter().zip(prob) {
+                e += p * v[y as usize];
+            }
+            let q = match reward.kind() {
+                RewardKind::State => e,
+                RewardKind::StateAction => r[x * a_n + a] + gamma * e,
+            };
+            if q > best {
+                best = q;
+            }
+        }
+        let value = match reward.kind() {
+            RewardKind::State => r[x] + gamma * best,
+            RewardKind::StateAction => best,
+        };
+        residual = residual.max((value - v[x]).abs());
+        v[x] = value;
+    }
+    residual
+}
+
+fn cases() -> Vec<Layouts> {
+    vec![Layouts::grid(10), Layouts::grid(23), Layouts::random(97)]
+}
+
+#[test]
+fn the_block_of_every_state_is_a_sweep_of_value_iteration() {
+    for layouts in cases() {
+        for (name, mdp) in layouts.mdps() {
+            for kind in [RewardKind::State, RewardKind::StateAction] {
+                let r = seeded_reward(&mdp, kind, 3);
+                let reward = Reward::new_checked(&mdp, kind, &r).unwrap();
+                let (s, a) = (mdp.num_states(), mdp.num_actions());
+                let what = format!("{name}, {s} states, {kind:?}");
+                let (mut v, mut q) = (vec![0.0; s], vec![0.0; s * a]);
+                let mut vi =
+                    ValueIteration::new_checked(&mdp, reward, &mut v, &mut q, OPTIONS).unwrap();
+                let mut block_v = vec![0.0; s];
+                let block = BlockSweep::new_checked(&mdp, reward, 0..s).unwrap();
+                let mut stop = StopRule::new_checked(&mdp, &reward, &block_v, OPTIONS).unwrap();
+                let status = loop {
+                    let residual = block.sweep(cells(&mut block_v)).unwrap();
+                    assert_eq!(residual.to_bits(), vi.step().to_bits(), "{what}");
+                    stop.record(residual, || active_irl_core::solve::max_abs(&block_v));
+                    assert_eq!(stop.status(), vi.status(), "{what}");
+                    if let Some(status) = stop.status() {
+                        break status;
+                    }
+                };
+                drop(vi);
+                assert_eq!(bits(&v), bits(&block_v), "{what}");
+                // The report of a whole solve: the same status, sweeps, residual and bound.
+                let (mut v, mut q) = (vec![0.0; s], vec![0.0; s * a]);
+                let solved = value_iteration(&mdp, reward, &mut v, &mut q, OPTIONS).unwrap();
+                assert_eq!(stop.report(status), solved, "{what}");
+                assert_eq!(stop.iterations(), solved.iterations, "{what}");
+                assert_eq!(bits(&v), bits(&block_v), "{what}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_block_updates_its_states_in_even_odd_order_and_no_other() {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(17);
+    for layouts in cases() {
+        for (name, mdp) in layouts.mdps() {
+            let s = mdp.num_states();
+            for kind in [RewardKind::State, RewardKind::StateAction] {
+                let r = seeded_reward(&mdp, kind, 5);
+                let reward = Reward::new_checked(&mdp, kind, &r).unwrap();
+                let start: Vec<f32> = seeded_reward(&mdp, RewardKind::State, 9);
+                // Blocks that start at even and odd states, one state, the last ones, none.
+                let mut blocks = vec![0..1, s - 1..s, 3..3, 1..s, s / 2..s];
+                for _ in 0..8 {
+                    let a = (rng.next_u32() as usize) % s;
+                    let b = (rng.next_u32() as usize) % (s + 1);
+                    blocks.push(a.min(b)..a.max(b));
+                }
+                for states in blocks {
+                    let what = format!("{name}, {s} states, {kind:?}, {states:?}");
+                    let sweep = BlockSweep::new_checked(&mdp, reward, states.clone()).unwrap();
+                    assert_eq!(sweep.states(), states, "{what}");
+                    let (mut got, mut want) = (start.clone(), start.clone());
+                    for _ in 0..3 {
+                        let residual = sweep.sweep(cells(&mut got)).unwrap();
+                        let expected = reference_sweep(&mdp, &reward, &mut want, states.clone());
+                        assert_eq!(residual.to_bits(), expected.to_bits(), "{what}");
+                        assert_eq!(bits(&got), bits(&want), "{what}");
+                    }
+                    let outside = (0..s).filter(|x| !states.contains(x));
+                    for x in outside {
+                        assert_eq!(got[x].to_bits(), start[x].to_bits(), "{what}: state {x}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_block_sweep_refuses_what_does_not_fit() {
+    let layouts = Layouts::grid(4);
+    let (_, mdp) = layouts.mdps().remove(0);
+    let r = vec![0.5; 16];
+    let reward = Reward::state(&mdp, &r).unwrap();
+    let past_end = Error::Index {
+        field: Field::States,
+        at: 1,
+        value: 17,
+        limit: 17,
+    };
+    assert_eq!(
+        BlockSweep::new_checked(&mdp, reward, 0..17).unwrap_err(),
+        past_end
+    );
+    let backwards = Error::Index {
+        field: Field::States,
+        at: 0,
+        value: 5,
+        limit: 4,
+    };
+    #[allow(clippy::reversed_empty_ranges)]
+    let range = 5..3;
+    assert_eq!(
+        BlockSweep::new_checked(&mdp, reward, range).unwrap_err(),
+        backwards
+    );
+    // A reward of another MDP (another length).
+    let other = Layouts::grid(3);
+    let (_, small) = other.mdps().remove(0);
+    let small_r = vec![0.5; 9];
+    let small_reward = Reward::state(&small, &small_r).unwrap();
+    assert!(matches!(
+        BlockSweep::new_checked(&mdp, small_reward, 0..4),
+        Err(Error::Shape {
+            field: Field::Reward,
+            ..
+        })
+    ));
+    // Values of another length; an empty block sweeps nothing.
+    let sweep = BlockSweep::new_checked(&mdp, reward, 16..16).unwrap();
+    let mut short = vec![0.0; 15];
+    assert!(matches!(
+        sweep.sweep(cells(&mut short)),
+        Err(Error::Shape {
+            field: Field::Values,
+            ..
+        })
+    ));
+    let mut v = vec![1.0; 16];
+    assert_eq!(sweep.sweep(cells(&mut v)), Ok(0.0));
+    assert_eq!(v, vec![1.0; 16]);
+    // The stop rule checks what value iteration checks.
+    let mut v = vec![0.0; 16];
+    v[3] = f32::NAN;
+    assert_eq!(
+        StopRule::new_checked(&mdp, &reward, &v, OPTIONS).unwrap_err(),
+        Error::NotFinite {
+            field: Field::Values,
+            at: 3
+        }
+    );
+    let bad = SolveOptions {
+        max_iterations: 0,
+        ..OPTIONS
+    };
+    assert!(StopRule::new_checked(&mdp, &reward, &[0.0; 16], bad).is_err());
+    assert!(StopRule::new_checked(&mdp, &reward, &[0.0; 15], OPTIONS).is_err());
+}
