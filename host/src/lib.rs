@@ -13,7 +13,8 @@
 //! 5. the shared leaf modules: [`errors`], [`flags`], [`starting_points`], [`model`],
 //!    [`memory`], [`evaluation`], [`estimation`], [`rendering`], [`solving`], [`priors`],
 //!    [`criteria`], [`sampling`], [`rewards`], [`metrics`], [`generators`],
-//!    [`map_estimate`], [`typed_grid`], [`output`] (every write) and [`io`] (the file formats); they import each other (without a cycle) and the core, never a command, an experiment or
+//!    [`map_estimate`], [`typed_grid`], [`parallel`] (value iteration on several threads),
+//!    [`output`] (every write) and [`io`] (the file formats); they import each other (without a cycle) and the core, never a command, an experiment or
 //!    the command line;
 //! 6. the core, `active-irl-core`.
 //!
@@ -34,6 +35,7 @@ pub mod memory;
 pub mod metrics;
 pub mod model;
 pub mod output;
+pub mod parallel;
 pub mod priors;
 pub mod rendering;
 pub mod rewards;

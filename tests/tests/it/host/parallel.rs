@@ -1,0 +1,276 @@
+//! Value iteration on several threads (`active_irl::parallel`) against the core's: one thread
+//! gives `solve::value_iteration`'s values, `Q` and report bit for bit (grid worlds in the
+//! padded and the CSR layouts, a random CSR MDP, both reward kinds, cold and warm starts, the
+//! iteration limit); 2, 3 and 4 threads give values within the tolerance of the core's
+//! (64x64 and 255x255 grids, a random CSR MDP), the same bits on every run, the residual of
+//! all the blocks, and the core's errors; the blocks cover the states in aligned ranges.
+
+use std::num::NonZeroUsize;
+
+use active_irl::parallel::{self, BLOCK_ALIGN, NONZEROS_PER_THREAD};
+use active_irl_core::solve::{self, q_from_values, value_iteration};
+use active_irl_core::{Error, Field, Mdp, Reward, RewardKind, SolveOptions, SolveStatus};
+use active_irl_tests::strategies::{PaddedGrid as Grid, seeded_random_mdp, seeded_reward};
+
+const OPTIONS: SolveOptions = SolveOptions {
+    tolerance: 1e-4,
+    max_iterations: 100_000,
+};
+
+fn threads(n: usize) -> NonZeroUsize {
+    NonZeroUsize::new(n).unwrap()
+}
+
+fn bits(v: &[f32]) -> Vec<u32> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+/// The parallel solve on `t` threads from `start`: the values and the report.
+fn on_threads(
+    mdp: &Mdp<'_>,
+    reward: Reward<'_>,
+    start: &[f32],
+    options: SolveOptions,
+    t: usize,
+) -> (Vec<f32>, parallel::ParallelReport) {
+    let mut v = start.to_vec();
+    let report = parallel::value_iteration(mdp, reward, &mut v, options, threads(t)).unwrap();
+    (v, report)
+}
+
+/// The core's solve from `start`: the values, `Q` and the report.
+fn core_solve(
+    mdp: &Mdp<'_>,
+    reward: Reward<'_>,
+    start: &[f32],
+    options: SolveOptions,
+) -> (Vec<f32>, Vec<f32>, solve::SolveReport) {
+    let mut v = start.to_vec();
+    let mut q = vec![0.0; mdp.num_states() * mdp.num_actions()];
+    let report = value_iteration(mdp, reward, &mut v, &mut q, options).unwrap();
+    (v, q, report)
+}
+
+#[test]
+fn one_thread_gives_the_cores_value_iteration_bit_for_bit() {
+    let (grid, small, random) = (Grid::new(64), Grid::new(10), seeded_random_mdp(700, 3));
+    let mdps = [
+        ("64x64 padded", grid.padded()),
+        ("64x64 csr", grid.csr.mdp()),
+        ("10x10 padded", small.padded()),
+        ("random csr", random.mdp()),
+    ];
+    let capped = SolveOptions {
+        max_iterations: 7,
+        ..OPTIONS
+    };
+    let floor = SolveOptions {
+        tolerance: 1e-9,
+        ..OPTIONS
+    };
+    for (name, mdp) in &mdps {
+        for kind in [RewardKind::State, RewardKind::StateAction] {
+            let r = seeded_reward(mdp, kind, 1);
+            let reward = Reward::new_checked(mdp, kind, &r).unwrap();
+            let zeros = vec![0.0; mdp.num_states()];
+            let warm = seeded_reward(mdp, RewardKind::State, 2);
+            for (start, options) in [
+                (&zeros, OPTIONS),
+                (&warm, OPTIONS),
+                (&zeros, capped),
+                (&zeros, floor),
+            ] {
+                let what = format!("{name}, {kind:?}, {options:?}");
+                let (v, q, report) = core_solve(mdp, reward, start, options);
+                let (pv, parallel) = on_threads(mdp, reward, start, options, 1);
+                assert_eq!(parallel.threads, 1, "{what}");
+                assert_eq!(parallel.report, report, "{what}");
+                assert_eq!(bits(&pv), bits(&v), "{what}");
+                let mut pq = vec![0.0; q.len()];
+                q_from_values(mdp, reward, &pv, &mut pq).unwrap();
+                assert_eq!(bits(&pq), bits(&q), "{what}");
+            }
+        }
+    }
+}
+
+/// Loose enough that every solve ends at its certificate (`1e-4` meets the `f32` floor on
+/// the grids).
+const CERTIFIED: SolveOptions = SolveOptions {
+    tolerance: 1e-3,
+    max_iterations: 100_000,
+};
+
+#[test]
+fn more_threads_stay_within_the_tolerance_of_one() {
+    let (grid, large, random) = (Grid::new(64), Grid::new(255), seeded_random_mdp(3_000, 3));
+    let mdps = [
+        ("64x64 padded", grid.padded()),
+        ("64x64 csr", grid.csr.mdp()),
+        ("255x255 padded", large.padded()),
+        ("random csr", random.mdp()),
+    ];
+    for (name, mdp) in &mdps {
+        let r = seeded_reward(mdp, RewardKind::State, 4);
+        let reward = Reward::state(mdp, &r).unwrap();
+        let zeros = vec![0.0; mdp.num_states()];
+        let (v, _, report) = core_solve(mdp, reward, &zeros, CERTIFIED);
+        assert_eq!(report.status, SolveStatus::Converged, "{name}");
+        for t in [2, 3, 4] {
+            let what = format!("{name}, {t} threads");
+            let (pv, parallel) = on_threads(mdp, reward, &zeros, CERTIFIED, t);
+            assert_eq!(parallel.threads, t, "{what}");
+            // Both converged: each within eps / 2 of V*, so within eps of each other.
+            assert_eq!(parallel.report.status, SolveStatus::Converged, "{what}");
+            assert!(
+                parallel.report.error_bound <= CERTIFIED.tolerance / 2.0,
+                "{what}"
+            );
+            let gap = v
+                .iter()
+                .zip(&pv)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f32::max);
+            assert!(gap <= CERTIFIED.tolerance, "{what}: {gap}");
+            // The sweeps read stale blocks: another iterate than one thread's.
+            assert_ne!(bits(&pv), bits(&v), "{what}");
+        }
+    }
+}
+
+#[test]
+fn a_thread_count_gives_the_same_bits_on_every_run() {
+    let grid = Grid::new(64);
+    let random = seeded_random_mdp(2_000, 3);
+    for mdp in [grid.padded(), random.mdp()] {
+        let r = seeded_reward(&mdp, RewardKind::StateAction, 6);
+        let reward = Reward::state_action(&mdp, &r).unwrap();
+        let zeros = vec![0.0; mdp.num_states()];
+        for t in [2, 3] {
+            let (first, report) = on_threads(&mdp, reward, &zeros, OPTIONS, t);
+            for _ in 0..4 {
+                let (again, again_report) = on_threads(&mdp, reward, &zeros, OPTIONS, t);
+                assert_eq!(again_report, report);
+                assert_eq!(bits(&again), bits(&first));
+            }
+        }
+    }
+}
+
+/// The report's residual is the largest change of any block's state in the last sweep, its
+/// bound the certificate of that, and the iteration limit stops after that many sweeps.
+#[test]
+fn the_residual_is_all_the_blocks_and_the_limit_is_kept() {
+    let grid = Grid::new(64);
+    let mdp = grid.padded();
+    let r = seeded_reward(&mdp, RewardKind::State, 8);
+    let reward = Reward::state(&mdp, &r).unwrap();
+    let zeros = vec![0.0; mdp.num_states()];
+    for t in [2, 4] {
+        for k in [1, 5, 30] {
+            let limit = |k| SolveOptions {
+                max_iterations: k,
+                ..OPTIONS
+            };
+            let (before, _) = on_threads(&mdp, reward, &zeros, limit(k), t);
+            let (after, done) = on_threads(&mdp, reward, &zeros, limit(k + 1), t);
+            assert_eq!(done.report.status, SolveStatus::IterationLimit);
+            assert_eq!(done.report.iterations, k + 1);
+            let change = before
+                .iter()
+                .zip(&after)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f32::max);
+            assert_eq!(done.report.residual.to_bits(), change.to_bits(), "{t} {k}");
+            let gamma = mdp.gamma();
+            let bound = gamma / (1.0 - gamma) * change;
+            assert_eq!(
+                done.report.error_bound.to_bits(),
+                bound.to_bits(),
+                "{t} {k}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_parallel_solve_refuses_what_the_core_refuses() {
+    let grid = Grid::new(20);
+    let mdp = grid.padded();
+    let r = seeded_reward(&mdp, RewardKind::State, 8);
+    let reward = Reward::state(&mdp, &r).unwrap();
+    let mut short = vec![0.0; 399];
+    let e = parallel::value_iteration(&mdp, reward, &mut short, OPTIONS, threads(2));
+    assert!(
+        matches!(
+            e,
+            Err(Error::Shape {
+                field: Field::Values,
+                ..
+            })
+        ),
+        "{e:?}"
+    );
+    let mut v = vec![0.0; 400];
+    v[7] = f32::INFINITY;
+    let e = parallel::value_iteration(&mdp, reward, &mut v, OPTIONS, threads(2));
+    assert_eq!(
+        e,
+        Err(Error::NotFinite {
+            field: Field::Values,
+            at: 7
+        })
+    );
+    let bad = SolveOptions {
+        tolerance: 0.0,
+        ..OPTIONS
+    };
+    let mut v = vec![0.0; 400];
+    assert!(parallel::value_iteration(&mdp, reward, &mut v, bad, threads(2)).is_err());
+}
+
+#[test]
+fn the_blocks_cover_the_states_in_aligned_ranges() {
+    for s in [1, 2, 15, 16, 17, 100, 4_096, 65_025, 65_535] {
+        for t in [1, 2, 3, 4, 7, 64, 5_000] {
+            let blocks = parallel::blocks(s, threads(t));
+            assert!(
+                !blocks.is_empty() && blocks.len() <= t,
+                "{s} {t}: {blocks:?}"
+            );
+            assert_eq!(blocks.first().map(|b| b.start), Some(0), "{s} {t}");
+            assert_eq!(blocks.last().map(|b| b.end), Some(s), "{s} {t}");
+            for pair in blocks.windows(2) {
+                assert_eq!(pair[0].end, pair[1].start, "{s} {t}");
+            }
+            for b in &blocks {
+                assert!(
+                    !b.is_empty() && b.start % BLOCK_ALIGN == 0,
+                    "{s} {t}: {b:?}"
+                );
+            }
+            // As many blocks as asked for, unless there are fewer groups of aligned states;
+            // groups shared out evenly.
+            let groups = s.div_ceil(BLOCK_ALIGN);
+            assert_eq!(blocks.len(), t.min(groups), "{s} {t}");
+            let lengths: Vec<usize> = blocks
+                .iter()
+                .map(|b| b.len().div_ceil(BLOCK_ALIGN))
+                .collect();
+            let (short, long) = (lengths.iter().min().unwrap(), lengths.iter().max().unwrap());
+            assert!(long - short <= 1, "{s} {t}: {lengths:?}");
+        }
+    }
+}
+
+#[test]
+fn a_small_mdp_is_worth_one_thread() {
+    let (small, large) = (Grid::new(64), Grid::new(255));
+    let (small, large) = (small.padded(), large.padded());
+    assert!(small.transitions().num_nonzeros() < 2 * NONZEROS_PER_THREAD);
+    assert_eq!(parallel::useful_threads(&small, threads(8)).get(), 1);
+    let worth = large.transitions().num_nonzeros() / NONZEROS_PER_THREAD;
+    assert!(worth >= 2);
+    assert_eq!(parallel::useful_threads(&large, threads(2)).get(), 2);
+    assert_eq!(parallel::useful_threads(&large, threads(64)).get(), worth);
+}
