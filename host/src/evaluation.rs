@@ -1,13 +1,18 @@
 //! One solve of one reward, for `solve` and `loglik`: the reward they use (the file's own, or
 //! `features . theta` with `--theta`) and what the solve, the log-likelihood and its gradient
-//! produced.
+//! produced; the solve alone on several threads, for `solve`.
 
-use active_irl_core::{Demonstration, Pair, RewardModel, SolveOptions, Tabular};
+use std::num::NonZeroUsize;
+
+use active_irl_core::{
+    Demonstration, Error, Field, Pair, Reward, RewardModel, SolveOptions, Tabular, solve,
+};
 
 use crate::errors::{CliError, Context, solve_error};
 use crate::io::{MdpFile, RewardData};
 use crate::memory::HostWorkspace;
 use crate::model::{FileModel, linear_features, tabular_kind};
+use crate::parallel;
 use crate::solving::host_problem;
 
 /// The reward a command uses: a model and its parameters.
@@ -126,4 +131,53 @@ pub fn evaluate(
         grad_state_action: ws.grad_state_action().to_vec(),
         grad_theta,
     })
+}
+
+/// Solves `file` for `source` on up to `threads` threads, and returns what the solve produced
+/// (no demonstration: the log-likelihood of no pairs, 0, and no gradient) with the threads
+/// that swept: [`parallel::value_iteration`] when the MDP is worth more than one thread
+/// ([`parallel::useful_threads`]), otherwise [`evaluate`] (the same bits as one thread of
+/// the parallel solve).
+pub fn solve_on_threads(
+    file: &MdpFile,
+    source: &RewardSource<'_>,
+    options: SolveOptions,
+    threads: NonZeroUsize,
+) -> Result<(Solved, usize), CliError> {
+    let mdp = file.mdp().context("mdp")?;
+    let threads = parallel::useful_threads(&mdp, threads);
+    if threads.get() == 1 {
+        return Ok((evaluate(file, source, &[], 0.0, options, false)?, 1));
+    }
+    let (s, a) = (mdp.num_states(), mdp.num_actions());
+    let fail = |e| solve_error(e, "solve", &source.label, a);
+    let mut r = vec![0.0; source.model.reward_len()];
+    source.model.reward(&source.theta, &mut r);
+    let reward = Reward::new_checked(&mdp, source.model.kind(), &r).map_err(fail)?;
+    let mut values = vec![0.0; s];
+    let solved = parallel::value_iteration(&mdp, reward, &mut values, options, threads);
+    let solved = solved.map_err(fail)?;
+    let mut q = vec![0.0; s * a];
+    solve::q_from_values(&mdp, reward, &values, &mut q).map_err(fail)?;
+    if let Some(at) = q.iter().position(|v| !v.is_finite()) {
+        return Err(fail(Error::NotFinite {
+            field: Field::Q,
+            at,
+        }));
+    }
+    let mut policy = vec![0; s];
+    solve::greedy_policy(&q, a, &mut policy).map_err(fail)?;
+    let report = solved.report;
+    let solved_file = Solved {
+        values,
+        q,
+        policy,
+        iterations: report.iterations,
+        status: report.status.as_str(),
+        error_bound: report.error_bound,
+        loglik: 0.0,
+        grad_state_action: Vec::new(),
+        grad_theta: Vec::new(),
+    };
+    Ok((solved_file, solved.threads))
 }

@@ -1,6 +1,8 @@
 //! The checks of the flags the commands and the experiments share: every `f32` flag's parser,
-//! `--eta`, `--tolerance`, counts, positive numbers and `--bounds`; and the input-size flag of
-//! the commands that read files ([`InputLimit`]).
+//! `--eta`, `--tolerance`, counts, `--threads`, positive numbers and `--bounds`; and the
+//! input-size flag of the commands that read files ([`InputLimit`]).
+
+use std::num::NonZeroUsize;
 
 use active_irl_core::{BoxPrior, SolveOptions};
 
@@ -98,6 +100,22 @@ pub fn count_flag(flag: &str, value: i64, min: i64, max: i64) -> Result<u64, Cli
         )));
     }
     Ok(value as u64)
+}
+
+/// The most threads `--threads` takes.
+pub const MAX_THREADS: i64 = 1024;
+
+/// Checks `--threads` (1 to [`MAX_THREADS`]); without it, the number of cores (1 when the
+/// system does not say).
+pub fn threads_flag(threads: Option<i64>) -> Result<NonZeroUsize, CliError> {
+    let Some(threads) = threads else {
+        return Ok(std::thread::available_parallelism().unwrap_or(NonZeroUsize::MIN));
+    };
+    let checked = count_flag("--threads", threads, 1, MAX_THREADS)?;
+    Ok(usize::try_from(checked)
+        .ok()
+        .and_then(NonZeroUsize::new)
+        .unwrap_or(NonZeroUsize::MIN))
 }
 
 /// Checks a positive finite flag.

@@ -7,8 +7,8 @@ use std::time::Instant;
 use serde_json::json;
 
 use crate::errors::CliError;
-use crate::evaluation::{RewardSource, evaluate};
-use crate::flags::check_tolerance;
+use crate::evaluation::{RewardSource, solve_on_threads};
+use crate::flags::{check_tolerance, threads_flag};
 use crate::io::{self, MdpFile};
 use crate::rendering::{grid_picture, json_line, rows, value_policy_table};
 
@@ -23,6 +23,12 @@ pub struct Args {
     /// Value-iteration tolerance `eps` (distance to V* in the max norm, times two).
     #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 1e-5)]
     pub tolerance: f32,
+    /// The threads of the solve, at least 1 (default: the number of cores). Each sweeps a
+    /// block of consecutive states; an MDP uses one thread for each 250,000 transition
+    /// nonzeros at most, so a small one is solved on one thread. The values differ from one
+    /// thread's within the tolerance. The other commands solve on one thread.
+    #[arg(long, allow_hyphen_values = true)]
+    pub threads: Option<i64>,
     /// The input-size limit.
     #[command(flatten)]
     pub input: crate::flags::InputLimit,
@@ -45,9 +51,10 @@ pub fn run(args: &Args) -> Result<String, CliError> {
 /// Runs `solve` on `file` (read from `args.mdp`) and returns what it prints on stdout.
 pub fn run_on(file: &MdpFile, args: &Args) -> Result<String, CliError> {
     let options = check_tolerance(args.tolerance)?;
+    let threads = threads_flag(args.threads)?;
     let source = RewardSource::new(file, &args.mdp.display().to_string(), args.theta.as_deref())?;
-    let solve = || evaluate(file, &source, &[], 0.0, options, false);
-    let (s, seconds) = match args.time {
+    let solve = || solve_on_threads(file, &source, options, threads);
+    let ((s, threads), seconds) = match args.time {
         None => (solve()?, None),
         Some(runs) => {
             let mut times = Vec::with_capacity(runs as usize);
@@ -73,6 +80,7 @@ pub fn run_on(file: &MdpFile, args: &Args) -> Result<String, CliError> {
             "iterations": s.iterations,
             "status": s.status,
             "error_bound": s.error_bound,
+            "threads": threads,
         });
         if let (Some(seconds), Some(map)) = (seconds, object.as_object_mut()) {
             map.insert("solve_seconds".into(), json!(seconds));
@@ -80,8 +88,11 @@ pub fn run_on(file: &MdpFile, args: &Args) -> Result<String, CliError> {
         return Ok(json_line(&object));
     }
     let mut out = format!(
-        "solved in {} sweeps ({}, |V - V*| <= {:.3e})\n",
-        s.iterations, s.status, s.error_bound
+        "solved in {} sweeps on {threads} thread{} ({}, |V - V*| <= {:.3e})\n",
+        s.iterations,
+        if threads == 1 { "" } else { "s" },
+        s.status,
+        s.error_bound
     );
     if let (Some(seconds), Some(runs)) = (seconds, args.time) {
         out.push_str(&format!(

@@ -14,6 +14,7 @@ mod priors;
 #[cfg(unix)]
 mod pty_session;
 mod reliability;
+mod threads;
 mod trajectories;
 mod uninformative;
 mod value_difference;

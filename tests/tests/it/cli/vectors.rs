@@ -132,6 +132,7 @@ fn padded_and_csr_layouts_give_the_same_bits() {
             mdp: mdp.clone().into(),
             theta: theta.clone(),
             tolerance: 1e-5,
+            threads: None,
             json: true,
             time: None,
             input: Default::default(),

@@ -202,6 +202,7 @@ fn negative_numbers_reach_the_range_checks() {
         ),
         (&["map", &mdp, &demo, "--eta", "-1"], "--eta"),
         (&["map", &mdp, &demo, "--tolerance", "-1"], "--tolerance"),
+        (&["solve", &mdp, "--threads", "-2"], "--threads"),
         (&["loglik", &mdp, &demo, "--eta", "-2"], "--eta"),
         (&["posterior", &mdp, &demo, "--samples", "-3"], "--samples"),
         (&["query", &mdp, &demo, "--count", "-1"], "--count"),
