@@ -24,7 +24,7 @@ pub struct Args {
     #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 1e-5)]
     pub tolerance: f32,
     /// The threads of the solve, at least 1 (default: the number of cores). Each sweeps a
-    /// block of consecutive states; an MDP uses one thread for each 250,000 transition
+    /// block of consecutive states; an MDP uses one thread for each 100,000 transition
     /// nonzeros at most, so a small one is solved on one thread. The values differ from one
     /// thread's within the tolerance. The other commands solve on one thread.
     #[arg(long, allow_hyphen_values = true)]

@@ -74,8 +74,8 @@ fn a_small_mdp_is_solved_on_one_thread_whatever_the_flag() {
 #[test]
 fn a_large_mdp_takes_the_threads_asked_for_within_the_tolerance() {
     let dir = temp_dir("threads-large");
-    // 180 x 180 states, 16 padded pairs each: 518,400 nonzeros, worth two threads.
-    let mdp = grid_file(&dir, 180);
+    // 128 x 128 states, 16 padded pairs each: 262,144 nonzeros, worth two threads.
+    let mdp = grid_file(&dir, 128);
     let tolerance = "1e-3";
     let one = run_json(&[
         "solve",
@@ -98,7 +98,7 @@ fn a_large_mdp_takes_the_threads_asked_for_within_the_tolerance() {
             "--tolerance",
             tolerance,
         ]);
-        // At most one thread for each 250,000 nonzeros.
+        // At most one thread for each 100,000 nonzeros.
         assert_eq!(many["threads"], 2, "--threads {t}");
         assert_eq!(many["status"], "converged");
         let gap = values(&one)
@@ -107,7 +107,7 @@ fn a_large_mdp_takes_the_threads_asked_for_within_the_tolerance() {
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         assert!(gap <= 1e-3, "--threads {t}: {gap}");
-        assert_eq!(many["policy"].as_array().unwrap().len(), 180 * 180);
+        assert_eq!(many["policy"].as_array().unwrap().len(), 128 * 128);
     }
     let text = run_ok(&["solve", &mdp, "--threads", "2", "--tolerance", tolerance]).stdout;
     let text = String::from_utf8(text).unwrap();

@@ -6,8 +6,8 @@
 //! the core's [`BlockSweep`] (the states of its block read the values of the block already
 //! updated in this sweep, in the core's even/odd order), and the other blocks' values as they
 //! were at the end of the previous sweep (Jacobi across the blocks). After the sweep each
-//! thread publishes its block and its residual, waits for the others at a barrier, and copies
-//! their blocks into its copy; every thread then holds the same values and takes the same
+//! thread publishes its block and its residual, waits for the others at a barrier (which
+//! spins before it sleeps: `barrier`), and copies their blocks into its copy; every thread then holds the same values and takes the same
 //! decision of the core's [`StopRule`] over the largest residual of all the blocks.
 //!
 //! The certificate stands. One sweep maps the values `V` to `F(V)`: state `x` of block `b`
@@ -31,22 +31,27 @@ use std::cell::Cell;
 use std::num::NonZeroUsize;
 use std::ops::Range;
 use std::sync::mpsc::{Sender, channel};
-use std::sync::{Barrier, PoisonError, RwLock};
+use std::sync::{PoisonError, RwLock};
 use std::thread;
 
 use active_irl_core::solve::{self, BlockSweep, StopRule};
 use active_irl_core::{Error, Mdp, Reward, SolveOptions, SolveReport};
+
+use barrier::SweepBarrier;
+
+mod barrier;
 
 /// The first state of every block is a multiple of this: even, so that a block's even/odd
 /// order is the whole sweep's restricted to it, and 16 values (64 bytes, a cache line), so
 /// that no two threads write one line of the published values.
 pub const BLOCK_ALIGN: usize = 16;
 
-/// The transition nonzeros below which one more thread costs more than it gives
-/// ([`useful_threads`]): two threads' barriers and copies each sweep take a few tens of
-/// microseconds on a 2-core x86_64 machine, the sweep of this many nonzeros about 100
-/// (docs/BENCHMARKS.md, the parallel sweep).
-pub const NONZEROS_PER_THREAD: usize = 250_000;
+/// The transition nonzeros a thread needs to pay its way ([`useful_threads`]): the threads'
+/// exchange and barrier take 5 to 10 microseconds a sweep on a 2-core x86_64 virtual
+/// machine, the sweep of this many nonzeros 25 to 40 (two threads solve a 90x90 grid, 129,600
+/// nonzeros, about 1.7 times as fast as one, a 64x64 grid, 65,536, between 0.95 and 1.7
+/// times: docs/BENCHMARKS.md, the parallel sweep).
+pub const NONZEROS_PER_THREAD: usize = 100_000;
 
 /// How a parallel solve ended, and on how many threads.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -138,10 +143,11 @@ fn on_threads(sweeps: &[BlockSweep<'_>], stop: StopRule, start: &[f32]) -> Optio
 
 /// What the workers share: each block's values and residual after a sweep, in two slots the
 /// sweeps take in turn (a worker writes the next sweep's slot while another may still read
-/// this one's), and the barrier that ends each sweep.
+/// this one's), and the barrier that ends each sweep (whose early threads spin first when
+/// there are no more threads than cores).
 struct Shared {
     slots: [Vec<RwLock<Published>>; 2],
-    barrier: Barrier,
+    barrier: SweepBarrier,
 }
 
 /// One block's values and residual after a sweep.
@@ -161,9 +167,10 @@ impl Shared {
             [_] => Vec::new(),
             _ => sweeps.iter().map(|s| RwLock::new(published(s))).collect(),
         };
+        let cores = thread::available_parallelism().map_or(1, NonZeroUsize::get);
         Shared {
             slots: [slot(), slot()],
-            barrier: Barrier::new(sweeps.len()),
+            barrier: SweepBarrier::new(sweeps.len(), sweeps.len() <= cores),
         }
     }
 }
