@@ -25,11 +25,18 @@
 //! (`solve/random.rs`), the two layouts' results checked bit for bit, follow in a second
 //! table.
 //!
+//! The parallel solve (`active_irl::parallel`) on the largest grids at 1 and 2 threads, and a
+//! STREAM-like triad over the bytes of one sweep (`solve/parallel.rs`), follow in a third and
+//! a fourth table.
+//!
 //! Run with `cargo bench -p active-irl --bench solve` (a filter after `--` selects benchmarks;
-//! `-- --summary-only` prints the table and skips criterion).
+//! `-- --summary-only` prints the tables and skips criterion; `-- --parallel-only` prints only
+//! the parallel and the triad tables).
 
 #[path = "solve/random.rs"]
 mod random;
+#[path = "solve/parallel.rs"]
+mod threads;
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -618,15 +625,21 @@ fn main() {
     // `cargo bench` passes `--bench`; without it (`cargo test --benches`) criterion runs each
     // benchmark once as a test, and the timed summary is skipped.
     let args: Vec<String> = std::env::args().collect();
+    if args.iter().any(|a| a == "--parallel-only") {
+        threads::print_parallel_summary();
+        return;
+    }
     let randoms = random_mdps();
     if args.iter().any(|a| a == "--summary-only") {
         print_summary(&cases);
         print_random_summary(&randoms);
+        threads::print_parallel_summary();
         return;
     }
     if args.iter().any(|a| a == "--bench") {
         print_summary(&cases);
         print_random_summary(&randoms);
+        threads::print_parallel_summary();
     }
     let mut c = Criterion::default().configure_from_args();
     bench_sweep(&mut c, &cases);
