@@ -23,10 +23,11 @@ pub struct Args {
     /// Value-iteration tolerance `eps` (distance to V* in the max norm, times two).
     #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 1e-5)]
     pub tolerance: f32,
-    /// The threads of the solve, at least 1 (default: the number of cores). Each sweeps a
-    /// block of consecutive states; an MDP uses one thread for each 100,000 transition
-    /// nonzeros at most, so a small one is solved on one thread. The values differ from one
-    /// thread's within the tolerance. The other commands solve on one thread.
+    /// The threads of the solve, at least 1 (default: the number of cores). They sweep blocks
+    /// of consecutive states; an MDP uses one thread for each 100,000 transition nonzeros at
+    /// most, so a small one is solved on one thread. The values differ from one thread's
+    /// within the tolerance, and are the same for every count from 2 to 16. The other commands
+    /// solve on one thread.
     #[arg(long, allow_hyphen_values = true)]
     pub threads: Option<i64>,
     /// The input-size limit.

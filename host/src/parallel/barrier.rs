@@ -6,12 +6,12 @@ use std::sync::{Condvar, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 /// How long a thread that arrives early spins before it sleeps. A sweep's threads arrive
-/// within a few microseconds of each other; a thread that sleeps instead is woken about
-/// 30 to 80 microseconds late on this 2-core virtual machine (its wake-up goes through the
-/// hypervisor), more than the sweep of a 128x128 grid's block takes (docs/BENCHMARKS.md, the
-/// parallel sweep). The spinning thread yields its core every few spins: the scheduler may
-/// have put both threads of a short solve on one core, and the other one is then waiting for
-/// it.
+/// within a few microseconds of each other; with a barrier that puts them to sleep, two
+/// threads spent 34 to 37 microseconds a sweep in it on a 2-core x86_64 virtual machine (a
+/// wake-up goes through the hypervisor: docs/BENCHMARKS.md, value iteration on several
+/// threads), about as long as a whole sweep of a 128x128 grid on two threads. The spinning
+/// thread yields its core every few spins: the scheduler may have put both threads of a
+/// short solve on one core, and the other one is then waiting for it.
 pub(super) const SPIN: Duration = Duration::from_micros(200);
 
 /// The spins between two reads of the clock.

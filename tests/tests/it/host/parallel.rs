@@ -2,12 +2,13 @@
 //! gives `solve::value_iteration`'s values, `Q` and report bit for bit (grid worlds in the
 //! padded and the CSR layouts, a random CSR MDP, both reward kinds, cold and warm starts, the
 //! iteration limit); 2, 3 and 4 threads give values within the tolerance of the core's
-//! (64x64 and 255x255 grids, a random CSR MDP), the same bits on every run, the residual of
-//! all the blocks, and the core's errors; the blocks cover the states in aligned ranges.
+//! (64x64 and 255x255 grids, a random CSR MDP), the same bits on every run and for every
+//! thread count up to the blocks, the residual of all the blocks, and the core's errors; the
+//! blocks cover the states in aligned ranges.
 
 use std::num::NonZeroUsize;
 
-use active_irl::parallel::{self, BLOCK_ALIGN, NONZEROS_PER_THREAD};
+use active_irl::parallel::{self, BLOCK_ALIGN, BLOCKS, NONZEROS_PER_THREAD};
 use active_irl_core::solve::{self, q_from_values, value_iteration};
 use active_irl_core::{Error, Field, Mdp, Reward, RewardKind, SolveOptions, SolveStatus};
 use active_irl_tests::strategies::{PaddedGrid as Grid, seeded_random_mdp, seeded_reward};
@@ -136,6 +137,28 @@ fn more_threads_stay_within_the_tolerance_of_one() {
             assert_ne!(bits(&pv), bits(&v), "{what}");
         }
     }
+}
+
+/// The blocks do not depend on the thread count from 2 to `BLOCKS`, nor the result on which
+/// thread sweeps which block: every count gives the same bits (and one thread the core's).
+#[test]
+fn every_thread_count_from_two_gives_the_same_bits() {
+    let grid = Grid::new(64);
+    let mdp = grid.padded();
+    let r = seeded_reward(&mdp, RewardKind::State, 10);
+    let reward = Reward::state(&mdp, &r).unwrap();
+    let zeros = vec![0.0; mdp.num_states()];
+    let (two, report) = on_threads(&mdp, reward, &zeros, OPTIONS, 2);
+    for t in [3, 4, 7, BLOCKS] {
+        let (again, again_report) = on_threads(&mdp, reward, &zeros, OPTIONS, t);
+        assert_eq!(again_report.threads, t);
+        assert_eq!(again_report.report, report.report, "{t} threads");
+        assert_eq!(bits(&again), bits(&two), "{t} threads");
+    }
+    // More threads than the blocks: as many blocks as threads, another iterate.
+    let (many, many_report) = on_threads(&mdp, reward, &zeros, OPTIONS, BLOCKS + 1);
+    assert_eq!(many_report.threads, BLOCKS + 1);
+    assert_ne!(bits(&many), bits(&two));
 }
 
 #[test]
