@@ -3,7 +3,10 @@
 //! a cold solve at each thread count; and a STREAM-like triad `a[i] = b[i] + s c[i]` over
 //! arrays of the bytes one sweep reads (the transitions' next states and probabilities, and
 //! the values), on one thread and on two, against which the sweep's effective bandwidth
-//! (those bytes over its time) is given as a percentage.
+//! (those bytes over its time) is given as a percentage; and the triad over the bytes of a
+//! 1000x1000 grid's sweep, past the last-level cache. The runs of one table are timed back to
+//! back, round by round, and each speedup is the median of the rounds' ratios, so that the
+//! machine's drift between the runs cancels.
 
 use std::hint::black_box;
 use std::num::NonZeroUsize;
@@ -17,7 +20,7 @@ use active_irl_core::worlds::GridWorld;
 use active_irl_core::{Reward, SolveOptions, SolveStatus};
 
 use crate::random::Layout;
-use crate::{Buffers, Case, OPTIONS, time_ns};
+use crate::{Buffers, Case, OPTIONS};
 
 /// The sides of the grids timed: the largest the 16-bit state indices allow (65,025
 /// states). Add a side here to time it.
@@ -38,66 +41,85 @@ fn sweep_bytes(states: usize) -> usize {
     rows * PADDED_WIDTH * (2 + 4) + states * 4
 }
 
-/// The median ns of `SWEEPS` sweeps of the parallel solve on `threads` threads (the
-/// threads' start included), per sweep.
-fn parallel_sweep_ns(case: &Case, threads: usize) -> f64 {
-    let mdp = case.mdp();
-    let reward = Reward::state(&mdp, &case.reward).expect("reward");
+/// A run of `SWEEPS` sweeps of the parallel solve on `threads` threads from `V = 0` (the
+/// threads' start included).
+fn parallel_sweeps<'a>(case: &'a Case, threads: usize) -> impl FnMut() + 'a {
     let options = SolveOptions {
         tolerance: 1e-30,
         max_iterations: SWEEPS,
     };
     let threads = NonZeroUsize::new(threads).expect("threads");
     let mut v = vec![0.0; case.num_states];
-    let mut run = || {
+    let mdp = case.mdp();
+    let reward = Reward::state(&mdp, &case.reward).expect("reward");
+    move || {
         v.fill(0.0);
         let solved = parallel::value_iteration(&mdp, reward, &mut v, options, threads);
         let solved = solved.expect("parallel sweeps");
         assert_eq!(solved.report.status, SolveStatus::IterationLimit);
-        black_box(solved)
-    };
-    run();
-    time_ns(
-        || {
-            run();
-        },
-        BATCH,
-    ) / f64::from(SWEEPS)
+        black_box(solved);
+    }
 }
 
-/// The median ns of one cold parallel solve on `threads` threads, and its sweeps.
-fn parallel_solve_ns(case: &Case, threads: usize) -> (f64, u32, usize) {
-    let mdp = case.mdp();
-    let reward = Reward::state(&mdp, &case.reward).expect("reward");
+/// A cold parallel solve on `threads` threads, and its sweeps and threads.
+fn parallel_solve(case: &Case, threads: usize) -> (impl FnMut() + '_, u32, usize) {
     let threads = NonZeroUsize::new(threads).expect("threads");
     let mut v = vec![0.0; case.num_states];
-    let mut run = || {
+    let mdp = case.mdp();
+    let reward = Reward::state(&mdp, &case.reward).expect("reward");
+    let mut run = move || {
         v.fill(0.0);
         parallel::value_iteration(&mdp, reward, &mut v, OPTIONS, threads).expect("solve")
     };
     let solved = run();
-    let ns = time_ns(
-        || {
-            black_box(run());
-        },
-        BATCH,
-    );
-    (ns, solved.report.iterations, solved.threads)
+    let run = move || {
+        black_box(run());
+    };
+    (run, solved.report.iterations, solved.threads)
 }
 
-/// The median ns of one sweep of the core's `ValueIteration::step`.
-fn core_sweep_ns(case: &Case) -> f64 {
+/// The median ns of a call of each of `runs`, timed back to back: 7 rounds of a batch of
+/// each in turn (a batch at least `BATCH`), and the median over the rounds of the first's
+/// time over each one's, in which the machine's drift between the runs cancels.
+fn back_to_back(runs: &mut [&mut dyn FnMut()]) -> (Vec<f64>, Vec<f64>) {
+    let calls: Vec<u64> = runs
+        .iter_mut()
+        .map(|run| {
+            let t = Instant::now();
+            run();
+            (BATCH.as_secs_f64() / t.elapsed().as_secs_f64().max(1e-9)).ceil() as u64
+        })
+        .collect();
+    let mut times = vec![Vec::new(); runs.len()];
+    for _ in 0..7 {
+        for ((run, &n), times) in runs.iter_mut().zip(&calls).zip(&mut times) {
+            let t = Instant::now();
+            for _ in 0..n.max(1) {
+                run();
+            }
+            times.push(t.elapsed().as_nanos() as f64 / n.max(1) as f64);
+        }
+    }
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let ratios = times
+        .iter()
+        .map(|t| median(times[0].iter().zip(t).map(|(a, b)| a / b).collect()))
+        .collect();
+    (times.into_iter().map(median).collect(), ratios)
+}
+
+/// One sweep of the core's `ValueIteration::step` over `b`'s values.
+fn core_sweep<'a>(case: &'a Case, b: &'a mut Buffers) -> impl FnMut() + 'a {
     let mdp = case.mdp();
     let reward = Reward::state(&mdp, &case.reward).expect("reward");
-    let mut b = Buffers::new(case);
     let mut vi = ValueIteration::new_checked(&mdp, reward, &mut b.values, &mut b.q, OPTIONS)
         .expect("value iteration");
-    time_ns(
-        || {
-            black_box(vi.step());
-        },
-        BATCH,
-    )
+    move || {
+        black_box(vi.step());
+    }
 }
 
 /// `a[i] = b[i] + s c[i]` over `a`, `b` and `c`, with `s` opaque.
@@ -163,7 +185,8 @@ pub(crate) fn print_parallel_summary() {
         .collect();
     println!(
         "parallel summary: the padded grids, {SWEEPS} sweeps from V = 0 (the threads' start \
-         included) and cold solves, threads {THREADS:?}; medians of 7 batches of >= {} ms",
+         included) and cold solves, threads {THREADS:?}; medians of 7 rounds of batches of \
+         >= {} ms timed back to back, the speedups medians of the rounds' ratios",
         BATCH.as_millis()
     );
     println!(
@@ -183,35 +206,39 @@ pub(crate) fn print_parallel_summary() {
     );
     let mut sweeps = Vec::new();
     for case in &cases {
-        let nnz = case.num_states * GridWorld::NUM_ACTIONS * PADDED_WIDTH;
-        let core = core_sweep_ns(case);
-        let per_thread: Vec<f64> = THREADS
-            .iter()
-            .map(|&t| parallel_sweep_ns(case, t))
-            .collect();
-        let solves: Vec<(f64, u32, usize)> = THREADS
-            .iter()
-            .map(|&t| parallel_solve_ns(case, t))
-            .collect();
-        for (&(_, _, used), &asked) in solves.iter().zip(&THREADS) {
-            assert_eq!(used, asked, "{}: threads", case.name());
-        }
+        let nnz = (case.num_states * GridWorld::NUM_ACTIONS * PADDED_WIDTH) as f64;
+        let mut buffers = Buffers::new(case);
+        let (mut core, mut one, mut two) = (
+            core_sweep(case, &mut buffers),
+            parallel_sweeps(case, THREADS[0]),
+            parallel_sweeps(case, THREADS[1]),
+        );
+        let (ns, sweep_ratio) = back_to_back(&mut [&mut core, &mut one, &mut two]);
+        let per_thread = [ns[1] / f64::from(SWEEPS), ns[2] / f64::from(SWEEPS)];
+        let (mut one, sweeps_one, used_one) = parallel_solve(case, THREADS[0]);
+        let (mut two, sweeps_two, used_two) = parallel_solve(case, THREADS[1]);
+        assert_eq!([used_one, used_two], THREADS, "{}: threads", case.name());
+        let (solve_ns, solve_ratio) = back_to_back(&mut [&mut one, &mut two]);
         println!(
             "{:>8} {:>7} {:>8} | {:>8.3} | {:>8.3} {:>8.3} {:>7.2} | {:>9.2} {:>6} {:>9.2} {:>6} {:>7.2}",
             case.name(),
             case.num_states,
             nnz,
-            core / nnz as f64,
-            per_thread[0] / nnz as f64,
-            per_thread[1] / nnz as f64,
-            per_thread[0] / per_thread[1],
-            solves[0].0 / 1e6,
-            solves[0].1,
-            solves[1].0 / 1e6,
-            solves[1].1,
-            solves[0].0 / solves[1].0
+            ns[0] / nnz,
+            per_thread[0] / nnz,
+            per_thread[1] / nnz,
+            sweep_ratio[2] / sweep_ratio[1],
+            solve_ns[0] / 1e6,
+            sweeps_one,
+            solve_ns[1] / 1e6,
+            sweeps_two,
+            solve_ratio[1]
         );
-        sweeps.push((case.name(), sweep_bytes(case.num_states), per_thread));
+        sweeps.push((
+            case.name(),
+            sweep_bytes(case.num_states),
+            per_thread.to_vec(),
+        ));
     }
     println!();
     print_triad_summary(&sweeps);
