@@ -122,12 +122,13 @@ fn sweep_blocks(
             _ => {
                 let sweep = stop.iterations();
                 let now = &shared.slots[(sweep % 2) as usize];
-                let before = &shared.slots[((sweep + 1) % 2) as usize];
+                let before = &shared.slots[(1 - sweep % 2) as usize];
                 while let Some(block) = shared.take(sweep) {
+                    // Every block taken is one of `sweeps` (and of each slot).
                     let (Some(own), Some(published), Some(old)) =
                         (sweeps.get(block), now.get(block), before.get(block))
                     else {
-                        break;
+                        continue;
                     };
                     let swept = own.sweep(Cell::from_mut(&mut values[..]).as_slice_of_cells());
                     let own_values = values.get_mut(own.states()).unwrap_or(&mut []);
