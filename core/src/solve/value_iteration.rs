@@ -5,13 +5,13 @@ use core::cell::Cell;
 use core::ops::{ControlFlow, Range};
 
 use super::backup::backup_q_from;
-use super::gauss_seidel::{AllStates, SweepStates, in_evaluation_order, write_state};
+use super::gauss_seidel::{AllStates, Blocked, SweepStates, past_blocked_order, write_state};
 use super::scan::{at, max_abs, max_abs_cells};
 use super::stop::{SolveOptions, SolveReport, SolveStatus, StopRule, Sweep};
 use crate::error::{Error, Field, check_len};
 use crate::mdp::{
     ChunkedRows, LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues,
-    StateCells, Values, padded_dot, padded_dot_gathered, padded_gather,
+    StateCells, StateIndex, Values, padded_dot, padded_dot_gathered, padded_gather,
 };
 use crate::observe::Observer;
 
@@ -195,7 +195,11 @@ fn whole_sweep(
     cells: &[Cell<f32>],
     small: Option<&SmallValues>,
 ) -> f32 {
-    bellman_sweep(mdp, reward, cells, small, AllStates)
+    if past_blocked_order(cells.len()) {
+        bellman_sweep(mdp, reward, cells, small, Blocked(AllStates))
+    } else {
+        bellman_sweep(mdp, reward, cells, small, AllStates)
+    }
 }
 
 /// [`bellman_sweep`] of the states in `states` (within `0..S`), reading and writing `cells`.
@@ -205,7 +209,11 @@ pub(super) fn block_sweep(
     cells: &[Cell<f32>],
     states: Range<usize>,
 ) -> f32 {
-    bellman_sweep(mdp, reward, cells, None, states)
+    if past_blocked_order(mdp.num_states()) {
+        bellman_sweep(mdp, reward, cells, None, Blocked(states))
+    } else {
+        bellman_sweep(mdp, reward, cells, None, states)
+    }
 }
 
 /// One sweep of the states in `states` (all of them, or a block within `0..S`):
@@ -234,6 +242,12 @@ fn bellman_sweep(
         // `max_a (r(x) + gamma E_a)` is `r(x) + gamma max_a E_a` exactly (rounding is
         // monotone), with one multiply-add per state instead of per row.
         LayoutRows::Csr(rows) => rows_bellman_sweep(rows, mdp, kind, r, cells, states),
+        #[cfg(feature = "wide-states")]
+        LayoutRows::WidePadded(rows) => {
+            padded_bellman_sweep(rows, a_n, reward, gamma, (cells, cells), states)
+        }
+        #[cfg(feature = "wide-states")]
+        LayoutRows::WideCsr(rows) => rows_bellman_sweep(rows, mdp, kind, r, cells, states),
         LayoutRows::Chunked(rows) => match kind {
             RewardKind::State => chunked_sweep(
                 rows,
@@ -290,8 +304,8 @@ fn rows_bellman_sweep<R: Rows>(
 /// them). Four actions (the grid-worlds') take each state's rows and rewards as fixed-size
 /// arrays, so the loop over them unrolls and reads each reward without a bounds check.
 #[inline(always)]
-fn padded_bellman_sweep<C, V>(
-    rows: PaddedRows<'_>,
+fn padded_bellman_sweep<C, V, I>(
+    rows: PaddedRows<'_, I>,
     a_n: usize,
     reward: &Reward<'_>,
     gamma: f32,
@@ -301,6 +315,7 @@ fn padded_bellman_sweep<C, V>(
 where
     C: StateCells + ?Sized,
     V: Values + ?Sized,
+    I: StateIndex,
 {
     if a_n == 0 {
         return 0.0;
@@ -316,26 +331,32 @@ where
         let by_action = |r: &[f32; 4], a: usize, e| r.get(a).copied().unwrap_or(0.0) + gamma * e;
         let by_row = |_: &[f32; 4], best| best;
         match (kind, rows.shared_next) {
-            (RewardKind::State, false) => padded_states_sweep::<false, _, _, _, _, _>(
-                states.indexed(rows_of.zip(states.of(r, 1))),
+            (RewardKind::State, false) => padded_states_sweep::<false, _, _, _, _, _, _>(
+                (&states, states.indexed(rows_of.zip(states.of(r, 1)))),
                 values,
                 expectation,
                 by_state,
             ),
-            (RewardKind::State, true) => padded_states_sweep::<true, _, _, _, _, _>(
-                states.indexed(rows_of.zip(states.of(r, 1))),
+            (RewardKind::State, true) => padded_states_sweep::<true, _, _, _, _, _, _>(
+                (&states, states.indexed(rows_of.zip(states.of(r, 1)))),
                 values,
                 expectation,
                 by_state,
             ),
-            (RewardKind::StateAction, false) => padded_states_sweep::<false, _, _, _, _, _>(
-                states.indexed(rows_of.zip(states.of(r.as_chunks::<4>().0, 1))),
+            (RewardKind::StateAction, false) => padded_states_sweep::<false, _, _, _, _, _, _>(
+                (
+                    &states,
+                    states.indexed(rows_of.zip(states.of(r.as_chunks::<4>().0, 1))),
+                ),
                 values,
                 by_action,
                 by_row,
             ),
-            (RewardKind::StateAction, true) => padded_states_sweep::<true, _, _, _, _, _>(
-                states.indexed(rows_of.zip(states.of(r.as_chunks::<4>().0, 1))),
+            (RewardKind::StateAction, true) => padded_states_sweep::<true, _, _, _, _, _, _>(
+                (
+                    &states,
+                    states.indexed(rows_of.zip(states.of(r.as_chunks::<4>().0, 1))),
+                ),
                 values,
                 by_action,
                 by_row,
@@ -347,14 +368,17 @@ where
         let rows_of = states.of(rows.next, a_n).chunks_exact(a_n);
         let rows_of = rows_of.zip(states.of(rows.prob, a_n).chunks_exact(a_n));
         match kind {
-            RewardKind::State => padded_states_sweep::<false, _, _, _, _, _>(
-                states.indexed(rows_of.zip(states.of(r, 1))),
+            RewardKind::State => padded_states_sweep::<false, _, _, _, _, _, _>(
+                (&states, states.indexed(rows_of.zip(states.of(r, 1)))),
                 values,
                 expectation,
                 by_state,
             ),
-            RewardKind::StateAction => padded_states_sweep::<false, _, _, _, _, _>(
-                states.indexed(rows_of.zip(states.of(r, a_n).chunks_exact(a_n))),
+            RewardKind::StateAction => padded_states_sweep::<false, _, _, _, _, _, _>(
+                (
+                    &states,
+                    states.indexed(rows_of.zip(states.of(r, a_n).chunks_exact(a_n))),
+                ),
                 values,
                 |r: &[f32], a, e| r.get(a).copied().unwrap_or(0.0) + gamma * e,
                 |_, best| best,
@@ -376,8 +400,11 @@ where
 /// `E_a` is taken from them: a quarter of the reads and their range checks with four
 /// actions, and the same products added in the same order, so the same bits.
 #[inline(always)]
-pub(super) fn padded_states_sweep<'a, const SHARED: bool, C, V, N, P, R>(
-    states: impl Iterator<Item = (usize, ((&'a N, &'a P), &'a R))> + Clone,
+pub(super) fn padded_states_sweep<'a, const SHARED: bool, C, V, N, P, R, I>(
+    (order, states): (
+        &impl SweepStates,
+        impl Iterator<Item = (usize, ((&'a N, &'a P), &'a R))> + Clone,
+    ),
     (cells, reads): (&C, &V),
     row_value: impl Fn(&R, usize, f32) -> f32,
     state_value: impl Fn(&R, f32) -> f32,
@@ -385,12 +412,13 @@ pub(super) fn padded_states_sweep<'a, const SHARED: bool, C, V, N, P, R>(
 where
     C: StateCells + ?Sized,
     V: Values + ?Sized,
-    N: AsRef<[[u16; PADDED_WIDTH]]> + ?Sized + 'a,
+    N: AsRef<[[I; PADDED_WIDTH]]> + ?Sized + 'a,
     P: AsRef<[[f32; PADDED_WIDTH]]> + ?Sized + 'a,
     R: ?Sized + 'a,
+    I: StateIndex,
 {
     let mut residual = 0.0f32;
-    in_evaluation_order(states, |(x, ((next, prob), r))| {
+    order.in_order(states, |(x, ((next, prob), r))| {
         let Some(cell) = cells.state_cell(x) else {
             return ControlFlow::Break(());
         };
@@ -445,7 +473,7 @@ fn sweep_with<R: Rows>(
         return residual;
     }
     let block = states.of(v, 1);
-    in_evaluation_order(states.indexed(block.iter()), |(x, cell)| {
+    states.in_order(states.indexed(block.iter()), |(x, cell)| {
         let mut best = f32::NEG_INFINITY;
         for row in x * a_n..(x + 1) * a_n {
             let q = row_value(row, rows.expectation(row, v));
@@ -473,7 +501,7 @@ fn chunked_sweep(
 ) -> f32 {
     let mut residual = 0.0f32;
     let block = states.of(v, 1);
-    in_evaluation_order(states.indexed(block.iter()), |(x, cell)| {
+    states.in_order(states.indexed(block.iter()), |(x, cell)| {
         let mut best = f32::NEG_INFINITY;
         let first_row = x * a_n;
         let done = rows.state(x, a_n).expectations(v, |a, e| {
