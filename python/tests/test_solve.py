@@ -164,7 +164,8 @@ def test_mdps_past_65535_states(tmp_path, cli):
     assert grid.num_states == 90_000
     result = grid.solve()
     grid.save(tmp_path / "grid.mdp.json")
-    ours = cli("solve", tmp_path / "grid.mdp.json", "--json")
+    # One thread: the core's sweep (more threads give other bits within the tolerance).
+    ours = cli("solve", tmp_path / "grid.mdp.json", "--json", "--threads", 1)
     np.testing.assert_array_equal(result.values, np.array(ours["values"], dtype=np.float32))
     assert result.iterations == ours["iterations"]
 

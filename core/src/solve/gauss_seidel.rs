@@ -1,8 +1,10 @@
 //! What every Gauss-Seidel sweep shares, value iteration's and policy evaluation's: the order
-//! of the states and the write of a state's new value.
+//! of the states, the write of a state's new value, and which states a value-iteration sweep
+//! updates (all of them, or a block).
 
 use core::cell::Cell;
-use core::ops::ControlFlow;
+use core::iter::{Enumerate, Zip};
+use core::ops::{ControlFlow, Range};
 
 /// The order of every Gauss-Seidel sweep, value iteration's and policy evaluation's: the even
 /// states, then the odd ones (every other state from state `parity`).
@@ -98,6 +100,109 @@ pub(super) fn write_state(cell: &Cell<f32>, value: f32, residual: &mut f32) {
         *residual = change;
     }
     cell.set(value);
+}
+
+/// Whether the sweeps of an MDP of `num_states` states take the blocked order (never without
+/// the wide layouts, so that no second copy of a sweep is compiled).
+#[inline(always)]
+pub(super) fn past_blocked_order(num_states: usize) -> bool {
+    cfg!(feature = "wide-states") && num_states > BLOCKED_ORDER_PAST
+}
+
+/// The states a value-iteration sweep updates, and their order: all of them ([`AllStates`])
+/// or a block of them (a `Range` within `0..S`), in [`EVALUATION_ORDER`] over all of them or,
+/// [`Blocked`], within each run of [`ORDER_BLOCK`] of them in turn. Each is its own copy of
+/// the sweep's loops, with one call of a state's work, which the compiler then inlines (from
+/// two calls it keeps it a function of its own, a quarter more instructions a padded sweep).
+/// The whole sweep takes the arrays as they are and counts its states from 0 (as
+/// `enumerate`), a block takes the block's part of them and counts from its first state.
+pub(super) trait SweepStates: Clone {
+    /// The items of a sweep's states, each after its state.
+    type Indexed<I: Iterator + Clone>: Iterator<Item = (usize, I::Item)> + Clone;
+    /// The part of `items` (`per` a state, from state 0 on) that holds the states' items (none
+    /// when it is too short, which validated arrays never are).
+    fn of<'a, T>(&self, items: &'a [T], per: usize) -> &'a [T];
+    /// `items` (one a state, from the first state on), each after its state.
+    fn indexed<I: Iterator + Clone>(&self, items: I) -> Self::Indexed<I>;
+    /// Calls `body` on `items` (the states' items) in the sweep's order until it breaks.
+    #[inline(always)]
+    fn in_order<I: Iterator + Clone>(
+        &self,
+        items: I,
+        mut body: impl FnMut(I::Item) -> ControlFlow<()>,
+    ) {
+        let _ = in_halves(items, &mut body);
+    }
+}
+
+/// Every state.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct AllStates;
+
+impl SweepStates for AllStates {
+    type Indexed<I: Iterator + Clone> = Enumerate<I>;
+
+    #[inline(always)]
+    fn of<'a, T>(&self, items: &'a [T], _: usize) -> &'a [T] {
+        items
+    }
+
+    #[inline(always)]
+    fn indexed<I: Iterator + Clone>(&self, items: I) -> Enumerate<I> {
+        items.enumerate()
+    }
+}
+
+impl SweepStates for Range<usize> {
+    type Indexed<I: Iterator + Clone> = Zip<Range<usize>, I>;
+
+    #[inline(always)]
+    fn of<'a, T>(&self, items: &'a [T], per: usize) -> &'a [T] {
+        let entries = self.start.saturating_mul(per)..self.end.saturating_mul(per);
+        items.get(entries).unwrap_or(&[])
+    }
+
+    #[inline(always)]
+    fn indexed<I: Iterator + Clone>(&self, items: I) -> Zip<Range<usize>, I> {
+        self.clone().zip(items)
+    }
+}
+
+/// The states of `S` in the blocked order: [`EVALUATION_ORDER`] within each run of
+/// [`ORDER_BLOCK`] of them in turn, from the first (what the sweeps of an MDP past
+/// [`BLOCKED_ORDER_PAST`] states take).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Blocked<S>(pub(super) S);
+
+impl<S: SweepStates> SweepStates for Blocked<S> {
+    type Indexed<I: Iterator + Clone> = S::Indexed<I>;
+
+    #[inline(always)]
+    fn of<'a, T>(&self, items: &'a [T], per: usize) -> &'a [T] {
+        self.0.of(items, per)
+    }
+
+    #[inline(always)]
+    fn indexed<I: Iterator + Clone>(&self, items: I) -> S::Indexed<I> {
+        self.0.indexed(items)
+    }
+
+    #[inline(always)]
+    fn in_order<I: Iterator + Clone>(
+        &self,
+        items: I,
+        mut body: impl FnMut(I::Item) -> ControlFlow<()>,
+    ) {
+        let mut rest = items;
+        loop {
+            if in_halves(rest.clone().take(ORDER_BLOCK), &mut body).is_break() {
+                return;
+            }
+            if rest.nth(ORDER_BLOCK - 1).is_none() {
+                return;
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -26,7 +26,8 @@ fn a_grid_past_65535_states_is_generated_and_solved() {
     let path = dir.join("grid.mdp.json");
     std::fs::write(&path, &out.stdout).unwrap();
     let path = path.to_str().unwrap();
-    let solved = run_json(&["solve", path, "--json"]);
+    // One thread: the core's sweep (more threads give other bits within the tolerance).
+    let solved = run_json(&["solve", path, "--json", "--threads", "1"]);
     let values: Vec<f32> = flatten(&solved["values"])
         .iter()
         .map(|&v| v as f32)
