@@ -325,42 +325,35 @@ where
     let by_state = |r: &f32, best: f32| *r + gamma * best;
     let expectation = |_: &f32, _: usize, e: f32| e;
     let values = (cells, reads);
+    let r_states = states.of(r, 1);
     if a_n == 4 {
         let rows_of = states.of(rows.next.as_chunks::<4>().0, 1).iter();
         let rows_of = rows_of.zip(states.of(rows.prob.as_chunks::<4>().0, 1));
         let by_action = |r: &[f32; 4], a: usize, e| r.get(a).copied().unwrap_or(0.0) + gamma * e;
         let by_row = |_: &[f32; 4], best| best;
+        // Each state's items with its reward entry, or its four.
+        let of_state = (&states, states.indexed(rows_of.clone().zip(r_states)));
+        let r_rows = states.of(r.as_chunks::<4>().0, 1);
+        let of_rows = (&states, states.indexed(rows_of.zip(r_rows)));
         match (kind, rows.shared_next) {
             (RewardKind::State, false) => padded_states_sweep::<false, _, _, _, _, _, _>(
-                (&states, states.indexed(rows_of.zip(states.of(r, 1)))),
+                of_state,
                 values,
                 expectation,
                 by_state,
             ),
             (RewardKind::State, true) => padded_states_sweep::<true, _, _, _, _, _, _>(
-                (&states, states.indexed(rows_of.zip(states.of(r, 1)))),
+                of_state,
                 values,
                 expectation,
                 by_state,
             ),
-            (RewardKind::StateAction, false) => padded_states_sweep::<false, _, _, _, _, _, _>(
-                (
-                    &states,
-                    states.indexed(rows_of.zip(states.of(r.as_chunks::<4>().0, 1))),
-                ),
-                values,
-                by_action,
-                by_row,
-            ),
-            (RewardKind::StateAction, true) => padded_states_sweep::<true, _, _, _, _, _, _>(
-                (
-                    &states,
-                    states.indexed(rows_of.zip(states.of(r.as_chunks::<4>().0, 1))),
-                ),
-                values,
-                by_action,
-                by_row,
-            ),
+            (RewardKind::StateAction, false) => {
+                padded_states_sweep::<false, _, _, _, _, _, _>(of_rows, values, by_action, by_row)
+            }
+            (RewardKind::StateAction, true) => {
+                padded_states_sweep::<true, _, _, _, _, _, _>(of_rows, values, by_action, by_row)
+            }
         }
     } else {
         // `a_n >= 1` here; `max(1)` lets the compiler drop the zero-size and division panics.
@@ -369,7 +362,7 @@ where
         let rows_of = rows_of.zip(states.of(rows.prob, a_n).chunks_exact(a_n));
         match kind {
             RewardKind::State => padded_states_sweep::<false, _, _, _, _, _, _>(
-                (&states, states.indexed(rows_of.zip(states.of(r, 1)))),
+                (&states, states.indexed(rows_of.zip(r_states))),
                 values,
                 expectation,
                 by_state,

@@ -1,7 +1,7 @@
 //! Value iteration on several threads (`active_irl::parallel`) against the core's: one thread
 //! gives `solve::value_iteration`'s values, `Q` and report bit for bit (grid worlds in the
 //! padded and the CSR layouts, a random CSR MDP, both reward kinds, cold and warm starts, the
-//! iteration limit); 2, 3 and 4 threads give values within the tolerance of the core's
+//! iteration limit, a 300x300 grid past 65,535 states in the wide padded layout); 2, 3 and 4 threads give values within the tolerance of the core's
 //! (64x64 and 255x255 grids, a random CSR MDP), the same bits on every run and for every
 //! thread count up to the blocks, the residual of all the blocks, and the core's errors; the
 //! blocks cover the states in aligned ranges.
@@ -9,8 +9,12 @@
 use std::num::NonZeroUsize;
 
 use active_irl::parallel::{self, BLOCK_ALIGN, BLOCKS, NONZEROS_PER_THREAD};
+use active_irl_core::mdp::PADDED_WIDTH;
 use active_irl_core::solve::{self, q_from_values, value_iteration};
-use active_irl_core::{Error, Field, Mdp, Reward, RewardKind, SolveOptions, SolveStatus};
+use active_irl_core::worlds::{GridWorld, World};
+use active_irl_core::{
+    Error, Field, Mdp, Reward, RewardKind, SolveOptions, SolveStatus, Transitions,
+};
 use active_irl_tests::strategies::{PaddedGrid as Grid, seeded_random_mdp, seeded_reward};
 
 const OPTIONS: SolveOptions = SolveOptions {
@@ -101,6 +105,38 @@ const CERTIFIED: SolveOptions = SolveOptions {
     tolerance: 1e-3,
     max_iterations: 100_000,
 };
+
+/// Past 65,535 states (the wide padded layout, whose sweeps take the even/odd order block by
+/// block): one thread gives the core's bits, two and three stay within the tolerance.
+#[test]
+fn a_grid_past_65535_states_on_one_thread_and_more() {
+    let g = GridWorld::new_checked(300, 300, 0.1).unwrap();
+    let s = g.num_states();
+    let (mut next, mut prob) = (vec![[0u32; PADDED_WIDTH]; s * 4], vec![[0.0; 4]; s * 4]);
+    g.build_wide_padded(&mut next, &mut prob).unwrap();
+    let t = Transitions::wide_padded_checked(s, 4, &next, &prob).unwrap();
+    let mdp = Mdp::new_checked(t, 0.95).unwrap();
+    let r = seeded_reward(&mdp, RewardKind::State, 12);
+    let reward = Reward::state(&mdp, &r).unwrap();
+    let zeros = vec![0.0; s];
+    let (v, q, report) = core_solve(&mdp, reward, &zeros, CERTIFIED);
+    let (pv, one) = on_threads(&mdp, reward, &zeros, CERTIFIED, 1);
+    assert_eq!(one.report, report);
+    assert_eq!(bits(&pv), bits(&v));
+    let mut pq = vec![0.0; q.len()];
+    q_from_values(&mdp, reward, &pv, &mut pq).unwrap();
+    assert_eq!(bits(&pq), bits(&q));
+    for t in [2, 3] {
+        let (pv, many) = on_threads(&mdp, reward, &zeros, CERTIFIED, t);
+        assert_eq!(many.report.status, SolveStatus::Converged, "{t} threads");
+        let gap = v
+            .iter()
+            .zip(&pv)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f32::max);
+        assert!(gap <= CERTIFIED.tolerance, "{t} threads: {gap}");
+    }
+}
 
 #[test]
 fn more_threads_stay_within_the_tolerance_of_one() {
