@@ -1,12 +1,12 @@
-//! Value iteration on several threads (`active_irl::parallel`) on the largest grid worlds, in
-//! the padded layout, at 1 and 2 threads: the time a sweep, in ns a nonzero, and the speedup;
-//! a cold solve at each thread count; and a STREAM-like triad `a[i] = b[i] + s c[i]` over
-//! arrays of the bytes one sweep reads (the transitions' next states and probabilities, and
-//! the values), on one thread and on two, against which the sweep's effective bandwidth
-//! (those bytes over its time) is given as a percentage; and the triad over the bytes of a
-//! 1000x1000 grid's sweep, past the last-level cache. The runs of one table are timed back to
-//! back, round by round, and each speedup is the median of the rounds' ratios, so that the
-//! machine's drift between the runs cancels.
+//! Value iteration on several threads (`active_irl::parallel`) on the largest grid worlds
+//! (255x255 with 16-bit next states, 1000x1000 with 32-bit ones, both padded), at 1 and 2
+//! threads: the time a sweep, in ns a nonzero, and the speedup; a cold solve at each thread
+//! count; and a STREAM-like triad `a[i] = b[i] + s c[i]` over arrays of the bytes one sweep
+//! reads (the transitions' next states and probabilities, and the values), on one thread and
+//! on two, against which the sweep's effective bandwidth (those bytes over its time) is given
+//! as a percentage. The runs of one table are timed back to back, round by round, and each
+//! speedup is the median of the rounds' ratios, so that the machine's drift between the runs
+//! cancels.
 
 use std::hint::black_box;
 use std::num::NonZeroUsize;
@@ -17,14 +17,16 @@ use active_irl::parallel;
 use active_irl_core::mdp::PADDED_WIDTH;
 use active_irl_core::solve::ValueIteration;
 use active_irl_core::worlds::GridWorld;
-use active_irl_core::{Reward, SolveOptions, SolveStatus};
+use active_irl_core::worlds::World;
+use active_irl_core::{Mdp, Reward, SolveOptions, SolveStatus, Transitions};
+use rand_core::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
 
-use crate::random::Layout;
-use crate::{Buffers, Case, OPTIONS};
+use crate::{GAMMA, OPTIONS, SLIP, unit};
 
-/// The sides of the grids timed: the largest the 16-bit state indices allow (65,025
-/// states). Add a side here to time it.
-const SIDES: &[usize] = &[255];
+/// The sides of the grids timed: the largest with 16-bit next states (65,025 states), and a
+/// million states with 32-bit ones. Add a side here to time it.
+const SIDES: &[usize] = &[255, 1000];
 /// The thread counts timed; the speedup is the first's time over the others'.
 const THREADS: [usize; 2] = [1, 2];
 /// The sweeps of a timed run of sweeps (a solve stopped by its iteration limit, far from the
@@ -33,17 +35,78 @@ const SWEEPS: u32 = 60;
 /// A timed batch lasts at least this.
 const BATCH: Duration = Duration::from_millis(200);
 
-/// The bytes one sweep of a padded grid of `states` states reads: its next states (`u16`)
-/// and probabilities (`f32`), `PADDED_WIDTH` of each a row, and the values (the reward, 4
-/// bytes a state, is not counted).
-fn sweep_bytes(states: usize) -> usize {
-    let rows = states * GridWorld::NUM_ACTIONS;
-    rows * PADDED_WIDTH * (2 + 4) + states * 4
+/// A grid world of the bench (slip `SLIP`, `gamma` `GAMMA`, the state reward of the other
+/// tables' grids, uniform in `[-1, 1]`) in the padded layout, with 16-bit next states up to
+/// 65,535 states and 32-bit ones (the wide padded layout) past that.
+struct Grid {
+    side: usize,
+    num_states: usize,
+    narrow: Vec<[u16; PADDED_WIDTH]>,
+    wide: Vec<[u32; PADDED_WIDTH]>,
+    prob: Vec<[f32; PADDED_WIDTH]>,
+    reward: Vec<f32>,
+}
+
+impl Grid {
+    fn new(side: usize) -> Grid {
+        let world = GridWorld::new_checked(side, side, SLIP).expect("grid");
+        let num_states = world.num_states();
+        let rows = num_states * GridWorld::NUM_ACTIONS;
+        let mut prob = vec![[0.0; PADDED_WIDTH]; rows];
+        let (mut narrow, mut wide) = (Vec::new(), Vec::new());
+        if num_states <= usize::from(u16::MAX) {
+            narrow = vec![[0; PADDED_WIDTH]; rows];
+            world.build_padded(&mut narrow, &mut prob).expect("padded");
+        } else {
+            wide = vec![[0; PADDED_WIDTH]; rows];
+            world
+                .build_wide_padded(&mut wide, &mut prob)
+                .expect("wide padded");
+        }
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(0x5eed_0000 + side as u64);
+        let reward = (0..num_states)
+            .map(|_| 2.0 * unit(&mut rng) - 1.0)
+            .collect();
+        Grid {
+            side,
+            num_states,
+            narrow,
+            wide,
+            prob,
+            reward,
+        }
+    }
+
+    fn name(&self) -> String {
+        let layout = if self.wide.is_empty() { "p" } else { "w" };
+        format!("{0}x{0}{layout}", self.side)
+    }
+
+    fn mdp(&self) -> Mdp<'_> {
+        let (s, a) = (self.num_states, GridWorld::NUM_ACTIONS);
+        let t = if self.wide.is_empty() {
+            Transitions::padded_checked(s, a, &self.narrow, &self.prob)
+        } else {
+            Transitions::wide_padded_checked(s, a, &self.wide, &self.prob)
+        };
+        Mdp::new_checked(t.expect("transitions"), GAMMA).expect("mdp")
+    }
+
+    fn nonzeros(&self) -> usize {
+        self.prob.len() * PADDED_WIDTH
+    }
+
+    /// The bytes one sweep reads: the next states (2 or 4 bytes) and the probabilities, and
+    /// the values (the reward, 4 bytes a state, is not counted).
+    fn sweep_bytes(&self) -> usize {
+        let index = if self.wide.is_empty() { 2 } else { 4 };
+        self.nonzeros() * (index + 4) + self.num_states * 4
+    }
 }
 
 /// A run of `SWEEPS` sweeps of the parallel solve on `threads` threads from `V = 0` (the
 /// threads' start included).
-fn parallel_sweeps<'a>(case: &'a Case, threads: usize) -> impl FnMut() + 'a {
+fn parallel_sweeps<'a>(case: &'a Grid, threads: usize) -> impl FnMut() + 'a {
     let options = SolveOptions {
         tolerance: 1e-30,
         max_iterations: SWEEPS,
@@ -62,7 +125,7 @@ fn parallel_sweeps<'a>(case: &'a Case, threads: usize) -> impl FnMut() + 'a {
 }
 
 /// A cold parallel solve on `threads` threads, and its sweeps and threads.
-fn parallel_solve(case: &Case, threads: usize) -> (impl FnMut() + '_, u32, usize) {
+fn parallel_solve(case: &Grid, threads: usize) -> (impl FnMut() + '_, u32, usize) {
     let threads = NonZeroUsize::new(threads).expect("threads");
     let mut v = vec![0.0; case.num_states];
     let mdp = case.mdp();
@@ -111,12 +174,16 @@ fn back_to_back(runs: &mut [&mut dyn FnMut()]) -> (Vec<f64>, Vec<f64>) {
     (times.into_iter().map(median).collect(), ratios)
 }
 
-/// One sweep of the core's `ValueIteration::step` over `b`'s values.
-fn core_sweep<'a>(case: &'a Case, b: &'a mut Buffers) -> impl FnMut() + 'a {
+/// One sweep of the core's `ValueIteration::step` over `values` (and `q`, which `run` would
+/// fill).
+fn core_sweep<'a>(
+    case: &'a Grid,
+    (values, q): (&'a mut [f32], &'a mut [f32]),
+) -> impl FnMut() + 'a {
     let mdp = case.mdp();
     let reward = Reward::state(&mdp, &case.reward).expect("reward");
-    let mut vi = ValueIteration::new_checked(&mdp, reward, &mut b.values, &mut b.q, OPTIONS)
-        .expect("value iteration");
+    let mut vi =
+        ValueIteration::new_checked(&mdp, reward, values, q, OPTIONS).expect("value iteration");
     move || {
         black_box(vi.step());
     }
@@ -179,10 +246,7 @@ fn triad_gbs(bytes: usize, threads: usize) -> f64 {
 
 /// Prints the parallel sweep's table and the triad's, each followed by a blank line.
 pub(crate) fn print_parallel_summary() {
-    let cases: Vec<Case> = SIDES
-        .iter()
-        .map(|&side| Case::new(side, Layout::Padded))
-        .collect();
+    let cases: Vec<Grid> = SIDES.iter().map(|&side| Grid::new(side)).collect();
     println!(
         "parallel summary: the padded grids, {SWEEPS} sweeps from V = 0 (the threads' start \
          included) and cold solves, threads {THREADS:?}; medians of 7 rounds of batches of \
@@ -206,10 +270,11 @@ pub(crate) fn print_parallel_summary() {
     );
     let mut sweeps = Vec::new();
     for case in &cases {
-        let nnz = (case.num_states * GridWorld::NUM_ACTIONS * PADDED_WIDTH) as f64;
-        let mut buffers = Buffers::new(case);
+        let nnz = case.nonzeros() as f64;
+        let mut values = vec![0.0; case.num_states];
+        let mut q = vec![0.0; case.num_states * GridWorld::NUM_ACTIONS];
         let (mut core, mut one, mut two) = (
-            core_sweep(case, &mut buffers),
+            core_sweep(case, (&mut values, &mut q)),
             parallel_sweeps(case, THREADS[0]),
             parallel_sweeps(case, THREADS[1]),
         );
@@ -234,11 +299,7 @@ pub(crate) fn print_parallel_summary() {
             sweeps_two,
             solve_ratio[1]
         );
-        sweeps.push((
-            case.name(),
-            sweep_bytes(case.num_states),
-            per_thread.to_vec(),
-        ));
+        sweeps.push((case.name(), case.sweep_bytes(), per_thread.to_vec()));
     }
     println!();
     print_triad_summary(&sweeps);
@@ -256,21 +317,6 @@ fn print_triad_summary(sweeps: &[(String, usize, Vec<f64>)]) {
     println!(
         "{:>8} {:>8} | {:>9} {:>9} | {:>9} {:>6} | {:>9} {:>6}",
         "grid", "MB", "triad 1t", "triad 2t", "sweep 1t", "%", "sweep 2t", "%"
-    );
-    // The bytes of a 1000x1000 grid's sweep, past the last-level cache: the memory's own
-    // bandwidth, for comparison (no sweep: 16-bit state indices stop at 65,535 states).
-    let memory = sweep_bytes(1_000_000);
-    let triads: Vec<f64> = THREADS.iter().map(|&t| triad_gbs(memory, t)).collect();
-    println!(
-        "{:>8} {:>8.2} | {:>9.2} {:>9.2} | {:>9} {:>6} | {:>9} {:>6}",
-        "1000x1000",
-        memory as f64 / 1e6,
-        triads[0],
-        triads[1],
-        "-",
-        "-",
-        "-",
-        "-"
     );
     for (name, bytes, per_thread) in sweeps {
         let triads: Vec<f64> = THREADS.iter().map(|&t| triad_gbs(*bytes, t)).collect();
