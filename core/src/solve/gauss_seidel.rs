@@ -53,18 +53,26 @@ pub(super) fn in_evaluation_order<I: Iterator + Clone>(
     states: I,
     mut body: impl FnMut(I::Item) -> ControlFlow<()>,
 ) {
-    // Without the wide layouts no MDP gets past the limit: no second copy of the sweep.
-    if !cfg!(feature = "wide-states") || states.size_hint().0 <= BLOCKED_ORDER_PAST {
-        let _ = in_halves(states, &mut body);
-        return;
-    }
-    let mut rest = states;
-    loop {
-        if in_halves(rest.clone().take(ORDER_BLOCK), &mut body).is_break() {
-            return;
-        }
-        if rest.nth(ORDER_BLOCK - 1).is_none() {
-            return;
+    // Without the wide layouts no MDP gets past the limit: the plain order alone.
+    #[cfg(not(feature = "wide-states"))]
+    let _ = in_halves(states, &mut body);
+    // With them, one call of the loop (so that `body` is inlined once, not in two copies):
+    // a smaller MDP is one block of all its states.
+    #[cfg(feature = "wide-states")]
+    {
+        let block = if states.size_hint().0 <= BLOCKED_ORDER_PAST {
+            usize::MAX
+        } else {
+            ORDER_BLOCK
+        };
+        let mut rest = states;
+        loop {
+            if in_halves(rest.clone().take(block), &mut body).is_break() {
+                return;
+            }
+            if block == usize::MAX || rest.nth(block - 1).is_none() {
+                return;
+            }
         }
     }
 }
