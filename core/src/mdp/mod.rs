@@ -17,8 +17,8 @@
 //!
 //! The CSR and the padded layouts hold next states as `u16`, for MDPs of at most
 //! [`MAX_STATES`] states (two bytes a pair: the firmware's layouts). With the feature
-//! `wide-states` they come with `u32` next states too ([`Transitions::wide_checked`],
-//! [`Transitions::wide_padded_checked`]: up to [`MAX_WIDE_STATES`] states), the same solver
+//! `wide-states` they come with `u32` next states too (`Transitions::wide_checked`,
+//! `Transitions::wide_padded_checked`: up to [`MAX_WIDE_STATES`] states), the same solver
 //! code over the other index type; [`Transitions::pairs`] reads the rows of any layout.
 //!
 #![cfg_attr(

@@ -10,8 +10,8 @@ use crate::error::{Error, Field, check_len};
 
 /// The largest number of states of the 16-bit layouts (their state indices are `u16`).
 pub const MAX_STATES: usize = 65_535;
-/// The largest number of states of the wide layouts ([`Transitions::wide_checked`],
-/// [`Transitions::wide_padded_checked`]: 32-bit state indices, feature `wide-states`).
+/// The largest number of states of the wide layouts (`Transitions::wide_checked`,
+/// `Transitions::wide_padded_checked`: 32-bit state indices, feature `wide-states`).
 pub const MAX_WIDE_STATES: usize = u32::MAX as usize;
 /// The largest number of actions (action indices are `u8`).
 pub const MAX_ACTIONS: usize = 255;
@@ -389,8 +389,8 @@ impl<'a> Transitions<'a> {
         matches!(self.layout, Layout::Chunked(_))
     }
 
-    /// Whether the next states are 32-bit ([`wide_checked`](Self::wide_checked),
-    /// [`wide_padded_checked`](Self::wide_padded_checked)).
+    /// Whether the next states are 32-bit (`wide_checked`, `wide_padded_checked`: feature
+    /// `wide-states`).
     pub fn is_wide(&self) -> bool {
         match self.layout {
             #[cfg(feature = "wide-states")]

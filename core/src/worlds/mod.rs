@@ -41,7 +41,7 @@ use crate::mdp::{
 };
 
 /// The largest world: [`MAX_WIDE_STATES`] states with the feature `wide-states` (built by
-/// [`World::build_wide`] and [`World::build_wide_padded`]), else [`MAX_STATES`].
+/// `World::build_wide` and `World::build_wide_padded`), else [`MAX_STATES`].
 pub const MAX_WORLD_STATES: usize = if cfg!(feature = "wide-states") {
     MAX_WIDE_STATES
 } else {
@@ -95,7 +95,7 @@ pub trait World {
     /// [`Field::Probability`]) and nothing is written. The valid transitions are then
     /// `(run_end, &next[..nnz], &prob[..nnz])`. A world of more than [`MAX_STATES`] states
     /// is [`Error::Count`] ([`Field::NumStates`]): its next states take
-    /// [`build_wide`](Self::build_wide).
+    /// `build_wide` (feature `wide-states`).
     fn build(
         &self,
         run_end: &mut [u32],
@@ -129,7 +129,7 @@ pub trait World {
     /// [`build`](Self::build)'s runs, so the sums are the same. `next` and `prob` must have
     /// exactly `S A` rows ([`Error::Shape`] otherwise, nothing written). A world of more
     /// than [`MAX_STATES`] states is [`Error::Count`] ([`Field::NumStates`]): its next
-    /// states take [`build_wide_padded`](Self::build_wide_padded).
+    /// states take `build_wide_padded` (feature `wide-states`).
     fn build_padded(
         &self,
         next: &mut [[u16; PADDED_WIDTH]],
