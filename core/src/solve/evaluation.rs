@@ -5,7 +5,7 @@
 use core::cell::Cell;
 use core::ops::{ControlFlow, Range};
 
-use super::gauss_seidel::{in_evaluation_order, write_state};
+use super::gauss_seidel::{AllStates, BLOCKED_ORDER_PAST, SweepStates, write_state};
 use super::greedy::check_actions;
 use super::rows::{LentPolicyRows, PolicyBlock, PolicyRows, sweep};
 use super::scan::{max_abs, max_abs_cells};
@@ -15,9 +15,14 @@ use super::stop::{
 };
 use crate::error::{Error, Field, check_finite, check_len};
 use crate::mdp::{
-    LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues, Values,
-    padded_dot_off_self,
+    LayoutRows, MAX_STATES, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues,
+    Values, padded_dot_off_self,
 };
+
+// The 16-bit layouts hold at most `MAX_STATES` states, never past the blocked order's limit:
+// their sweeps take the plain order (`AllStates`) without a choice, the wide layouts' that of
+// `past_blocked_order` (`wide_evaluation`).
+const _: () = assert!(MAX_STATES <= BLOCKED_ORDER_PAST);
 
 /// Evaluates a fixed deterministic policy: `V(x) = r(x,pi(x)) + gamma sum_y P(x,y) V(y)`,
 /// iterated in place from the given `values` by Gauss-Seidel: each state sees the values
@@ -143,20 +148,20 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
                 sweep.run(lent, values, r, a_n, |r, a| r.get(a), limits)
             }
             (_, LayoutRows::Csr(rows)) => {
-                rows_evaluation(rows, (&reward, a_n, policy), values, limits)
+                rows_evaluation(rows, (&reward, a_n, policy), values, limits, AllStates)
             }
             (_, LayoutRows::Chunked(rows)) => {
-                rows_evaluation(rows, (&reward, a_n, policy), values, limits)
+                rows_evaluation(rows, (&reward, a_n, policy), values, limits, AllStates)
             }
             // The wide layouts' MDPs are past the held rows' size: the rows' sweep, whose
             // padded rows split at the self-loop as `PaddedEvaluation`'s do.
             #[cfg(feature = "wide-states")]
             (_, LayoutRows::WideCsr(rows)) => {
-                rows_evaluation(rows, (&reward, a_n, policy), values, limits)
+                wide_evaluation(rows, (&reward, a_n, policy), values, limits)
             }
             #[cfg(feature = "wide-states")]
             (_, LayoutRows::WidePadded(rows)) => {
-                rows_evaluation(rows, (&reward, a_n, policy), values, limits)
+                wide_evaluation(rows, (&reward, a_n, policy), values, limits)
             }
         };
         Ok(report)
@@ -333,7 +338,8 @@ struct PolicySweep<'a, V: ?Sized> {
 impl<V: Values + ?Sized> PolicySweep<'_, V> {
     /// Sweeps the states' rows and rewards (`N` and `P` a state's next states and
     /// probabilities, a slice or an array of the action count; `action` maps a policy entry to
-    /// its row); returns the largest change.
+    /// its row) in the plain order ([`AllStates`]: a 16-bit layout is never past the blocked
+    /// order's limit); returns the largest change.
     #[inline(always)]
     fn run<'a, 'r, N, P>(
         self,
@@ -347,7 +353,7 @@ impl<V: Values + ?Sized> PolicySweep<'_, V> {
     {
         let mut residual = 0.0f32;
         let states = states.zip(self.cells.iter().zip(self.policy)).zip(0usize..);
-        in_evaluation_order(states, |((((next, prob), r), (cell, &a)), x)| {
+        AllStates.in_order(states, |((((next, prob), r), (cell, &a)), x)| {
             let a = action(a as usize);
             let (Some(n), Some(p), Some(&r)) =
                 (next.as_ref().get(a), prob.as_ref().get(a), pick(r, a))
@@ -417,36 +423,55 @@ pub(super) fn stay_divisor(gamma: f32, stay: f32) -> f32 {
     1.0 - gamma * stay
 }
 
-/// [`evaluation_sweeps`] of [`rows_evaluation_sweep`] over the cells of `values`.
+/// [`evaluation_sweeps`] of [`rows_evaluation_sweep`] over the cells of `values`, the
+/// states in `order`'s order.
 fn rows_evaluation<R: Rows>(
     rows: R,
     (reward, a_n, policy): (&Reward<'_>, usize, &[u8]),
     values: &mut [f32],
     limits: (f32, f32, f32, u32),
+    order: impl SweepStates,
 ) -> SolveReport {
     let cells = Cell::from_mut(values).as_slice_of_cells();
-    let gamma = limits.0;
+    let of_policy = (reward, a_n, limits.0, policy);
     evaluation_sweeps(cells, limits, || {
-        rows_evaluation_sweep(rows, reward, a_n, gamma, policy, cells)
+        rows_evaluation_sweep(rows, of_policy, cells, order.clone())
     })
 }
 
+/// [`rows_evaluation`] of a wide layout: in the blocked order past [`BLOCKED_ORDER_PAST`]
+/// states ([`past_blocked_order`](super::gauss_seidel::past_blocked_order), asked once for all
+/// the sweeps), else in the plain one.
+#[cfg(feature = "wide-states")]
+fn wide_evaluation<R: Rows>(
+    rows: R,
+    of_policy: (&Reward<'_>, usize, &[u8]),
+    values: &mut [f32],
+    limits: (f32, f32, f32, u32),
+) -> SolveReport {
+    use super::gauss_seidel::{Blocked, past_blocked_order};
+    if past_blocked_order(values.len()) {
+        rows_evaluation(rows, of_policy, values, limits, Blocked(AllStates))
+    } else {
+        rows_evaluation(rows, of_policy, values, limits, AllStates)
+    }
+}
+
 /// [`PaddedEvaluation::sweep`] over a layout's [`Rows`] (the CSR, the chunked and the wide
-/// layouts).
+/// layouts), the states in `order`'s order (all of them: [`AllStates`], or
+/// [`Blocked`](super::gauss_seidel::Blocked)`(AllStates)`).
 fn rows_evaluation_sweep<R: Rows>(
     rows: R,
-    reward: &Reward<'_>,
-    a_n: usize,
-    gamma: f32,
-    policy: &[u8],
+    (reward, a_n, gamma, policy): (&Reward<'_>, usize, f32, &[u8]),
     values: &[Cell<f32>],
+    order: impl SweepStates,
 ) -> f32 {
     let mut residual = 0.0f32;
     if values.is_empty() {
         return residual;
     }
-    let states = policy.iter().zip(values).enumerate();
-    in_evaluation_order(states, |(x, (&a, cell))| {
+    let states = order.indexed(policy.iter().zip(values));
+    order.in_order(states, |(x, (&a, cell))| {
         let row = x * a_n + a as usize;
         let (off_self, stay) = rows.expectation_off_self(row, x, values);
         write_state(

@@ -1,6 +1,6 @@
 //! What every Gauss-Seidel sweep shares, value iteration's and policy evaluation's: the order
-//! of the states, the write of a state's new value, and which states a value-iteration sweep
-//! updates (all of them, or a block).
+//! of the states, the write of a state's new value, and which states a sweep updates (all of
+//! them, or a block: value iteration's over a range).
 
 use core::cell::Cell;
 use core::iter::{Enumerate, Zip};
@@ -32,7 +32,7 @@ pub(super) const EVALUATION_ORDER: [usize; 2] = [0, 1];
 
 /// Past this many states (the 16-bit layouts' limit: only the wide layouts of the feature
 /// `wide-states` get there), the sweeps take [`EVALUATION_ORDER`] block by block
-/// ([`ORDER_BLOCK`]).
+/// ([`ORDER_BLOCK`], [`Blocked`]); [`past_blocked_order`] tells a solve which, once.
 pub(super) const BLOCKED_ORDER_PAST: usize = crate::mdp::MAX_STATES;
 
 /// The states of one block of the blocked order: the evens, then the odds of each run of
@@ -43,39 +43,6 @@ pub(super) const BLOCKED_ORDER_PAST: usize = crate::mdp::MAX_STATES;
 /// (`docs/BENCHMARKS.md`, the `large` bench). Smaller MDPs fit the caches whole and keep
 /// the plain order, so their solves keep their bits.
 pub(super) const ORDER_BLOCK: usize = 2048;
-
-/// Calls `body` on the items of `states` in [`EVALUATION_ORDER`] (the even ones, then the
-/// odd ones) until it breaks; past [`BLOCKED_ORDER_PAST`] items, in that order within each
-/// block of [`ORDER_BLOCK`] items in turn. Either is a Gauss-Seidel sweep (every state reads
-/// the values already written), so the stop rule and its certificate are the same.
-#[inline(always)]
-pub(super) fn in_evaluation_order<I: Iterator + Clone>(
-    states: I,
-    mut body: impl FnMut(I::Item) -> ControlFlow<()>,
-) {
-    // Without the wide layouts no MDP gets past the limit: the plain order alone.
-    #[cfg(not(feature = "wide-states"))]
-    let _ = in_halves(states, &mut body);
-    // With them, one call of the loop (so that `body` is inlined once, not in two copies):
-    // a smaller MDP is one block of all its states.
-    #[cfg(feature = "wide-states")]
-    {
-        let block = if states.size_hint().0 <= BLOCKED_ORDER_PAST {
-            usize::MAX
-        } else {
-            ORDER_BLOCK
-        };
-        let mut rest = states;
-        loop {
-            if in_halves(rest.clone().take(block), &mut body).is_break() {
-                return;
-            }
-            if block == usize::MAX || rest.nth(block - 1).is_none() {
-                return;
-            }
-        }
-    }
-}
 
 /// The items of `states` in [`EVALUATION_ORDER`] until `body` breaks (and then the break).
 ///
@@ -110,20 +77,23 @@ pub(super) fn write_state(cell: &Cell<f32>, value: f32, residual: &mut f32) {
     cell.set(value);
 }
 
-/// Whether the sweeps of an MDP of `num_states` states take the blocked order (never without
-/// the wide layouts, so that no second copy of a sweep is compiled).
+/// Whether the sweeps of an MDP of `num_states` states take the blocked order ([`Blocked`]),
+/// or [`EVALUATION_ORDER`] over all of them: never without the wide layouts, so that no
+/// second copy of a sweep is compiled.
 #[inline(always)]
 pub(super) fn past_blocked_order(num_states: usize) -> bool {
     cfg!(feature = "wide-states") && num_states > BLOCKED_ORDER_PAST
 }
 
-/// The states a value-iteration sweep updates, and their order: all of them ([`AllStates`])
-/// or a block of them (a `Range` within `0..S`), in [`EVALUATION_ORDER`] over all of them or,
-/// [`Blocked`], within each run of [`ORDER_BLOCK`] of them in turn. Each is its own copy of
-/// the sweep's loops, with one call of a state's work, which the compiler then inlines (from
-/// two calls it keeps it a function of its own, a quarter more instructions a padded sweep).
-/// The whole sweep takes the arrays as they are and counts its states from 0 (as
-/// `enumerate`), a block takes the block's part of them and counts from its first state.
+/// The states a sweep updates, and their order: all of them ([`AllStates`]: value
+/// iteration's and policy evaluation's) or a block of them (a `Range` within `0..S`: value
+/// iteration's over a block), in [`EVALUATION_ORDER`] over all of them or, [`Blocked`],
+/// within each run of [`ORDER_BLOCK`] of them in turn. Each is its own copy of the sweep's
+/// loops, with one call of a state's work, which the compiler then inlines (from two calls it
+/// keeps it a function of its own, a quarter more instructions a padded sweep); a solve picks
+/// one with [`past_blocked_order`] before its sweeps. The whole sweep takes the arrays as they
+/// are and counts its states from 0 (as `enumerate`), a block takes the block's part of them
+/// and counts from its first state.
 pub(super) trait SweepStates: Clone {
     /// The items of a sweep's states, each after its state.
     type Indexed<I: Iterator + Clone>: Iterator<Item = (usize, I::Item)> + Clone;
@@ -223,10 +193,16 @@ mod tests {
         evens.chain((0..len / 2).map(move |i| first + 1 + 2 * i))
     }
 
-    /// Walks the order of `n` states against `want`, breaking after `stop`; the count seen.
-    fn check(n: usize, stop: usize, mut want: impl Iterator<Item = usize>) -> usize {
+    /// Walks `order`'s order of `n` states against `want`, breaking after `stop`; the count
+    /// seen.
+    fn check(
+        order: impl SweepStates,
+        n: usize,
+        stop: usize,
+        mut want: impl Iterator<Item = usize>,
+    ) -> usize {
         let mut seen = 0;
-        in_evaluation_order(0..n, |x| {
+        order.in_order(0..n, |x| {
             if seen == stop {
                 return ControlFlow::Break(());
             }
@@ -239,10 +215,16 @@ mod tests {
 
     #[test]
     fn small_mdps_take_the_evens_then_the_odds() {
-        assert_eq!(check(7, usize::MAX, [0, 2, 4, 6, 1, 3, 5].into_iter()), 7);
-        assert_eq!(check(7, 3, halves(0, 7)), 3, "a break ends the sweep");
+        let want = [0, 2, 4, 6, 1, 3, 5].into_iter();
+        assert_eq!(check(AllStates, 7, usize::MAX, want), 7);
+        assert_eq!(
+            check(AllStates, 7, 3, halves(0, 7)),
+            3,
+            "a break ends the sweep"
+        );
         let n = BLOCKED_ORDER_PAST;
-        assert_eq!(check(n, usize::MAX, halves(0, n)), n);
+        assert!(!past_blocked_order(n));
+        assert_eq!(check(AllStates, n, usize::MAX, halves(0, n)), n);
     }
 
     /// Past the limit (the wide layouts), every state once, block by block, each block's
@@ -251,14 +233,23 @@ mod tests {
     #[test]
     fn large_mdps_take_each_block_in_halves() {
         let n = BLOCKED_ORDER_PAST + 1001;
+        assert!(past_blocked_order(n));
         let blocks = || {
             (0..n.div_ceil(ORDER_BLOCK)).flat_map(move |k| {
                 let first = k * ORDER_BLOCK;
                 halves(first, ORDER_BLOCK.min(n - first))
             })
         };
-        assert_eq!(check(n, usize::MAX, blocks()), n);
+        assert_eq!(check(Blocked(AllStates), n, usize::MAX, blocks()), n);
         let stop = ORDER_BLOCK + 5;
-        assert_eq!(check(n, stop, blocks()), stop, "a break ends the sweep");
+        let seen = check(Blocked(AllStates), n, stop, blocks());
+        assert_eq!(seen, stop, "a break ends the sweep");
+    }
+
+    /// Without the wide layouts no MDP takes the blocked order.
+    #[cfg(not(feature = "wide-states"))]
+    #[test]
+    fn without_the_wide_layouts_no_mdp_takes_the_blocked_order() {
+        assert!(!past_blocked_order(usize::MAX));
     }
 }

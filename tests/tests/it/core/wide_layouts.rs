@@ -1,13 +1,15 @@
 //! The wide layouts (32-bit next states, the core's feature `wide-states`) against the
 //! 16-bit ones: the same bits from every solver on seeded random CSR MDPs and on grid worlds
-//! in both the CSR and the padded layouts, the limits of each constructor, and a grid past
-//! 65,535 states solved in both wide layouts to its certificate.
+//! in both the CSR and the padded layouts, the limits of each constructor, a grid past
+//! 65,535 states solved in both wide layouts to its certificate, and the blocked order of the
+//! sweeps past 65,535 states (policy evaluation's and value iteration's) against a
+//! state-by-state reference.
 
 use active_irl_core::mdp::{MAX_STATES, MAX_WIDE_STATES, PADDED_WIDTH};
-use active_irl_core::solve::{bellman_residual, greedy_policy, value_iteration};
+use active_irl_core::solve::{bellman_residual, evaluate_policy, greedy_policy, value_iteration};
 use active_irl_core::worlds::{GridWorld, World};
 use active_irl_core::{Error, Field, Mdp, Reward, RewardKind, SolveOptions, Transitions};
-use rand_core::SeedableRng;
+use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 use super::chunked_layout::{Case, solve_all, unit};
@@ -236,5 +238,167 @@ fn a_grid_past_65535_states_solves_in_both_wide_layouts() {
     }
     for y in 0..120 {
         assert_eq!(policy[grid.state(200, y).unwrap()], n, "(200, {y})");
+    }
+}
+
+/// The states of the core's blocked order (`solve/gauss_seidel.rs`), taken by the sweeps of
+/// an MDP past [`MAX_STATES`] states: each run of this many in turn, its evens, then its odds.
+const ORDER_BLOCK: usize = 2048;
+
+/// The states `0..n` in the sweeps' order: the evens, then the odds, of each run of `block`.
+fn sweep_order(n: usize, block: usize) -> Vec<usize> {
+    let starts = (0..n).step_by(block);
+    let halves = |first: usize| {
+        let end = (first + block).min(n);
+        (first..end).step_by(2).chain((first + 1..end).step_by(2))
+    };
+    starts.flat_map(halves).collect()
+}
+
+/// One Gauss-Seidel sweep of `v` state by state in `order`, in `f32` as the core's sums:
+/// `update(x, v)` is state `x`'s new value from the values so far.
+fn reference_sweep(order: &[usize], v: &mut [f32], update: impl Fn(usize, &[f32]) -> f32) {
+    for &x in order {
+        v[x] = update(x, v);
+    }
+}
+
+/// Policy evaluation's update of state `x` under action `a` (row `pairs`): the other
+/// states' expectation in the row's order and the self-loop solved, without the division
+/// when it is by 1.
+fn evaluation_update(pairs: &[(usize, f32)], x: usize, r: f32, gamma: f32, v: &[f32]) -> f32 {
+    let (mut off_self, mut stay) = (0.0f32, 0.0f32);
+    for &(y, p) in pairs {
+        if y == x {
+            stay += p;
+        } else {
+            off_self += p * v[y];
+        }
+    }
+    let divisor = 1.0 - gamma * stay.min(1.0);
+    let numerator = r + gamma * off_self;
+    if divisor == 1.0 {
+        numerator
+    } else {
+        numerator / divisor
+    }
+}
+
+/// Value iteration's update of state `x` (its rows `rows`, a reward `r(a)` of each action):
+/// the largest `r(a) + gamma E_a`, each expectation in its row's order.
+fn bellman_update(
+    rows: &[Vec<(usize, f32)>],
+    r: impl Fn(usize) -> f32,
+    gamma: f32,
+    v: &[f32],
+) -> f32 {
+    let mut best = f32::NEG_INFINITY;
+    for (a, pairs) in rows.iter().enumerate() {
+        let e = pairs.iter().fold(0.0f32, |acc, &(y, p)| acc + p * v[y]);
+        let q = r(a) + gamma * e;
+        if q > best {
+            best = q;
+        }
+    }
+    best
+}
+
+/// Past [`MAX_STATES`] states, two sweeps of policy evaluation and of value iteration in
+/// both wide layouts have the bits of the state-by-state reference in the blocked order
+/// (each run of [`ORDER_BLOCK`] states in turn, its evens before its odds; the last run
+/// short), not those of the plain order (all the evens, then all the odds), on a random MDP
+/// of four distinct next states a row (a self-loop in about a quarter of the rows), a random
+/// start, policy and reward of either kind.
+#[test]
+fn past_65535_states_the_sweeps_take_the_blocked_order() {
+    let (s, a_n, gamma) = (MAX_STATES + 3001, 2, 0.9f32);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(65_536);
+    let mut below = |n: usize| (rng.next_u64() % n as u64) as usize;
+    let mut rows: Vec<Vec<(usize, f32)>> = Vec::with_capacity(s * a_n);
+    for row in 0..s * a_n {
+        let mut next = if below(4) == 0 {
+            vec![row / a_n]
+        } else {
+            vec![]
+        };
+        while next.len() < PADDED_WIDTH {
+            let y = below(s);
+            if !next.contains(&y) {
+                next.push(y);
+            }
+        }
+        let weights: Vec<f32> = (0..PADDED_WIDTH)
+            .map(|_| 1.0 + below(1000) as f32)
+            .collect();
+        let total: f32 = weights.iter().sum();
+        rows.push(
+            next.into_iter()
+                .zip(weights.iter().map(|w| w / total))
+                .collect(),
+        );
+    }
+    let policy: Vec<u8> = (0..s).map(|_| below(a_n) as u8).collect();
+    let start: Vec<f32> = (0..s).map(|_| below(2001) as f32 / 1000.0 - 1.0).collect();
+    let reward: Vec<f32> = (0..s * a_n)
+        .map(|_| below(2001) as f32 / 1000.0 - 1.0)
+        .collect();
+    let run_end: Vec<u32> = (1..=rows.len())
+        .map(|k| (k * PADDED_WIDTH) as u32)
+        .collect();
+    let next: Vec<u32> = rows.iter().flatten().map(|&(y, _)| y as u32).collect();
+    let prob: Vec<f32> = rows.iter().flatten().map(|&(_, p)| p).collect();
+    let padded_next: Vec<[u32; PADDED_WIDTH]> = next.as_chunks().0.to_vec();
+    let padded_prob: Vec<[f32; PADDED_WIDTH]> = prob.as_chunks().0.to_vec();
+    let layouts = [
+        Transitions::wide_checked(s, a_n, &run_end, &next, &prob).unwrap(),
+        Transitions::wide_padded_checked(s, a_n, &padded_next, &padded_prob).unwrap(),
+    ];
+    let twice = SolveOptions {
+        tolerance: 1e-6,
+        max_iterations: 2,
+    };
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let (blocked, plain) = (sweep_order(s, ORDER_BLOCK), sweep_order(s, s));
+    for kind in [RewardKind::State, RewardKind::StateAction] {
+        let r = &reward[..kind.len(s, a_n)];
+        let r_of = |x: usize, a: usize| match kind {
+            RewardKind::State => r[x],
+            RewardKind::StateAction => r[x * a_n + a],
+        };
+        let evaluation = |x: usize, v: &[f32]| {
+            let a = usize::from(policy[x]);
+            evaluation_update(&rows[x * a_n + a], x, r_of(x, a), gamma, v)
+        };
+        let bellman = |x: usize, v: &[f32]| {
+            bellman_update(&rows[x * a_n..(x + 1) * a_n], |a| r_of(x, a), gamma, v)
+        };
+        let twice_in = |order: &[usize], update: &dyn Fn(usize, &[f32]) -> f32| {
+            let mut v = start.clone();
+            reference_sweep(order, &mut v, update);
+            reference_sweep(order, &mut v, update);
+            bits(&v)
+        };
+        let want_evaluation = twice_in(&blocked, &evaluation);
+        let want_bellman = twice_in(&blocked, &bellman);
+        assert_ne!(want_evaluation, twice_in(&plain, &evaluation), "{kind:?}");
+        assert_ne!(want_bellman, twice_in(&plain, &bellman), "{kind:?}");
+        for t in layouts {
+            let mdp = Mdp::new_checked(t, gamma).unwrap();
+            let reward = Reward::new_checked(&mdp, kind, r).unwrap();
+            let mut v = start.clone();
+            evaluate_policy(&mdp, reward, &policy, &mut v, twice).unwrap();
+            assert!(
+                bits(&v) == want_evaluation,
+                "evaluation, {kind:?}, padded {}",
+                t.is_padded()
+            );
+            let (mut v, mut q) = (start.clone(), vec![0.0f32; s * a_n]);
+            value_iteration(&mdp, reward, &mut v, &mut q, twice).unwrap();
+            assert!(
+                bits(&v) == want_bellman,
+                "value iteration, {kind:?}, padded {}",
+                t.is_padded()
+            );
+        }
     }
 }
