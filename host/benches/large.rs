@@ -9,6 +9,9 @@
 //! is the median of a few runs, so the whole takes about a minute. `cargo test --benches`
 //! runs it on small sizes only, as a test.
 
+#[path = "common/random_rows.rs"]
+mod random_rows;
+
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -16,8 +19,9 @@ use active_irl_core::mdp::PADDED_WIDTH;
 use active_irl_core::solve::{ValueIteration, value_iteration};
 use active_irl_core::worlds::{GridWorld, World};
 use active_irl_core::{Mdp, Reward, SolveOptions, SolveReport, Transitions};
-use rand_core::{Rng, SeedableRng};
+use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
+use random_rows::{index, random_rows};
 
 const GAMMA: f32 = 0.95;
 const OPTIONS: SolveOptions = SolveOptions {
@@ -89,33 +93,16 @@ fn grid(side: usize) -> Case {
     }
 }
 
-/// A random sparse MDP: `k` distinct next states a row, uniform in `lo..=hi`, ascending,
-/// random weights; a state reward uniform in `[-1, 1]`; seeded by its size.
-fn random(states: usize, actions: usize, (lo, hi): (usize, usize)) -> Case {
+/// A random sparse MDP: `lo..=hi` distinct next states a row, ascending, integer weights
+/// (`random_rows`); a state reward uniform in `[-1, 1]`; seeded by its size.
+fn random(states: usize, actions: usize, successors: (usize, usize)) -> Case {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(0x1a_26e + states as u64);
-    let below = |rng: &mut Xoshiro256PlusPlus, n: usize| (rng.next_u64() % n as u64) as usize;
-    let (mut run_end, mut next, mut prob) = (Vec::new(), Vec::new(), Vec::new());
-    let mut row: Vec<u32> = Vec::with_capacity(hi);
-    for _ in 0..states * actions {
-        let k = lo + below(&mut rng, hi - lo + 1);
-        row.clear();
-        while row.len() < k {
-            let y = below(&mut rng, states) as u32;
-            if !row.contains(&y) {
-                row.push(y);
-            }
-        }
-        row.sort_unstable();
-        let weights: Vec<f64> = (0..k)
-            .map(|_| 0.05 + below(&mut rng, 1000) as f64)
-            .collect();
-        let total: f64 = weights.iter().sum();
-        next.extend_from_slice(&row);
-        prob.extend(weights.iter().map(|w| (w / total) as f32));
-        run_end.push(next.len() as u32);
-    }
+    let (run_end, next, prob) =
+        random_rows::<u32>(&mut rng, (states, states * actions), successors, |rng| {
+            index(rng, 1000) as f64
+        });
     let reward = (0..states)
-        .map(|_| below(&mut rng, 2001) as f32 / 1000.0 - 1.0)
+        .map(|_| index(&mut rng, 2001) as f32 / 1000.0 - 1.0)
         .collect();
     let bytes = next.len() * 8 + run_end.len() * 4 + states * 12;
     Case {

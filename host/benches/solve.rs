@@ -35,6 +35,8 @@
 
 #[path = "solve/random.rs"]
 mod random;
+#[path = "common/random_rows.rs"]
+mod random_rows;
 #[path = "solve/parallel.rs"]
 mod threads;
 
@@ -52,6 +54,7 @@ use criterion::{BenchmarkId, Criterion, Throughput};
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use random::{Chunks, Layout, bench_random_sweep, print_random_summary, random_mdps};
+use random_rows::index;
 
 const SIDES: [usize; 3] = [10, 32, 64];
 const SLIP: f32 = 0.1;
@@ -75,11 +78,6 @@ type Variant<'a> = (&'static str, &'a [f32], Option<&'a [f32]>);
 /// A uniform `f32` in `[0, 1)` from the top 24 bits.
 fn unit(rng: &mut Xoshiro256PlusPlus) -> f32 {
     (rng.next_u32() >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
-}
-
-/// A uniform index in `0..n` (the modulo bias is irrelevant here).
-fn index(rng: &mut Xoshiro256PlusPlus, n: usize) -> usize {
-    (rng.next_u64() % n as u64) as usize
 }
 
 /// One grid world with its transitions, rewards and demonstration, all owned.

@@ -14,7 +14,8 @@ use criterion::{BenchmarkId, Criterion, Throughput};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use crate::{GAMMA, OPTIONS, index, time_ns, unit};
+use crate::random_rows::random_rows;
+use crate::{GAMMA, OPTIONS, time_ns, unit};
 
 /// `(states, actions)` of the random MDPs.
 const SIZES: [(usize, usize); 3] = [(1_000, 8), (10_000, 6), (60_000, 4)];
@@ -93,24 +94,12 @@ impl RandomMdp {
 
     fn new(num_states: usize, num_actions: usize) -> RandomMdp {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0x5eed_7a9d + num_states as u64);
-        let (mut run_end, mut next, mut prob) = (Vec::new(), Vec::new(), Vec::new());
-        let mut row: Vec<u16> = Vec::with_capacity(MAX_SUCCESSORS);
-        for _ in 0..num_states * num_actions {
-            let k = MIN_SUCCESSORS + index(&mut rng, MAX_SUCCESSORS - MIN_SUCCESSORS + 1);
-            row.clear();
-            while row.len() < k {
-                let y = index(&mut rng, num_states) as u16;
-                if !row.contains(&y) {
-                    row.push(y);
-                }
-            }
-            row.sort_unstable();
-            let weights: Vec<f64> = (0..k).map(|_| 0.05 + f64::from(unit(&mut rng))).collect();
-            let total: f64 = weights.iter().sum();
-            next.extend_from_slice(&row);
-            prob.extend(weights.iter().map(|w| (w / total) as f32));
-            run_end.push(next.len() as u32);
-        }
+        let (run_end, next, prob) = random_rows::<u16>(
+            &mut rng,
+            (num_states, num_states * num_actions),
+            (MIN_SUCCESSORS, MAX_SUCCESSORS),
+            |rng| f64::from(unit(rng)),
+        );
         let reward = (0..num_states)
             .map(|_| 2.0 * unit(&mut rng) - 1.0)
             .collect();
