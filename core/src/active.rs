@@ -18,7 +18,7 @@ use rand_core::Rng;
 use crate::boltzmann::BoltzmannPolicy;
 use crate::error::{Error, Field, check_finite, check_len};
 use crate::likelihood::{Cost, Likelihood, LikelihoodGradient, LogPosterior, Prior};
-use crate::mdp::{Demonstration, Pair};
+use crate::mdp::{Demonstration, Pair, StateId};
 use crate::observe::Observer;
 use crate::posterior::{self, Estimate, Inference, PosteriorBuffers, Sampling};
 use crate::query::{Criterion, PosteriorView};
@@ -33,12 +33,12 @@ pub trait Expert {
     /// Why an answer failed.
     type Error;
     /// The action for `state`.
-    fn answer(&mut self, state: u16) -> Result<u8, Self::Error>;
+    fn answer(&mut self, state: StateId) -> Result<u8, Self::Error>;
 }
 
 impl<E: Expert + ?Sized> Expert for &mut E {
     type Error = E::Error;
-    fn answer(&mut self, state: u16) -> Result<u8, E::Error> {
+    fn answer(&mut self, state: StateId) -> Result<u8, E::Error> {
         (**self).answer(state)
     }
 }
@@ -55,7 +55,7 @@ pub use asynch::{AsyncExpert, AsyncStep};
 struct Question {
     query: usize,
     step: usize,
-    state: u16,
+    state: StateId,
 }
 
 /// A demonstration store of fixed capacity `N`.
@@ -103,7 +103,7 @@ pub struct ActiveBuffers<'b, W> {
     /// The criterion's scores of the last iteration.
     pub scores: &'b mut [f32],
     /// The last iteration's queries.
-    pub queries: &'b mut [u16],
+    pub queries: &'b mut [StateId],
     /// The demonstration: the initial pairs, then every answer told.
     pub demonstration: &'b mut VecView<Pair>,
 }
@@ -121,7 +121,7 @@ pub struct Iteration<'s> {
     /// The criterion's scores.
     pub scores: &'s [f32],
     /// The states queried.
-    pub queries: &'s [u16],
+    pub queries: &'s [StateId],
     /// The demonstration now (with the answers told so far).
     pub demonstration: &'s [Pair],
     /// `theta` after this iteration (the MAP, or the chain's state).
@@ -367,7 +367,7 @@ where
     /// One iteration's question: the posterior step, then the criterion's choice of the
     /// query states (distinct). Fails with [`Error::Capacity`], before any work, when the
     /// demonstration has no room left for their answers.
-    pub fn ask<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<&[u16], Error> {
+    pub fn ask<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<&[StateId], Error> {
         let demo = &self.buffers.demonstration;
         let pairs = self.buffers.queries.len().saturating_mul(self.horizon);
         if demo.capacity() - demo.len() < pairs {
@@ -407,7 +407,7 @@ where
 
     /// Records an answer: the expert takes `action` in `state` (usually one of the queries
     /// of the last [`ask`](Self::ask), but any state may be told).
-    pub fn tell(&mut self, state: u16, action: u8) -> Result<(), Error> {
+    pub fn tell(&mut self, state: StateId, action: u8) -> Result<(), Error> {
         let (s, a) = (self.likelihood.num_states(), self.likelihood.num_actions());
         if state as usize >= s {
             return Err(Error::Index {
@@ -573,7 +573,7 @@ where
 
     /// The last queries (fewer than the queries buffer's length when fewer states were
     /// askable; empty before the first `ask`).
-    pub fn queries(&self) -> &[u16] {
+    pub fn queries(&self) -> &[StateId] {
         self.buffers.queries.get(..self.asked).unwrap_or_default()
     }
 
@@ -660,7 +660,7 @@ impl<'a> PolicyExpert<'a> {
 
 impl Expert for PolicyExpert<'_> {
     type Error = Error;
-    fn answer(&mut self, state: u16) -> Result<u8, Error> {
+    fn answer(&mut self, state: StateId) -> Result<u8, Error> {
         self.policy
             .get(state as usize)
             .copied()
@@ -693,7 +693,7 @@ impl<'a, R: Rng> BoltzmannExpert<'a, R> {
 
 impl<R: Rng> Expert for BoltzmannExpert<'_, R> {
     type Error = Error;
-    fn answer(&mut self, state: u16) -> Result<u8, Error> {
+    fn answer(&mut self, state: StateId) -> Result<u8, Error> {
         let x = state as usize;
         let u = random::uniform01(&mut self.rng);
         let mut acc = 0.0f32;
@@ -722,13 +722,13 @@ mod tests {
     /// An expert behind `&mut` (how `ActiveLearner::step` borrows one) answers as itself.
     #[test]
     fn an_expert_behind_a_mutable_reference_answers_as_itself() {
-        fn ask<E: Expert>(mut expert: E, state: u16) -> Result<u8, E::Error> {
+        fn ask<E: Expert>(mut expert: E, state: StateId) -> Result<u8, E::Error> {
             expert.answer(state)
         }
         let policy = [2u8, 1, 3, 0];
         let mut expert = PolicyExpert::new(&policy);
         for (x, &a) in policy.iter().enumerate() {
-            assert_eq!(ask(&mut expert, x as u16), Ok(a));
+            assert_eq!(ask(&mut expert, x as StateId), Ok(a));
         }
         assert!(ask(&mut expert, 4).is_err());
     }
@@ -756,7 +756,7 @@ mod tests {
         let mut counts = [[0u32; 3]; 4];
         for _ in 0..n {
             for (x, row) in counts.iter_mut().enumerate() {
-                let b = expert.answer(x as u16).unwrap() as usize;
+                let b = expert.answer(x as StateId).unwrap() as usize;
                 row[b] += 1;
             }
         }
@@ -790,7 +790,7 @@ mod tests {
         let policy = [2u8, 0, 1];
         let mut expert = PolicyExpert::new(&policy);
         for (x, &b) in policy.iter().enumerate() {
-            assert_eq!(expert.answer(x as u16), Ok(b));
+            assert_eq!(expert.answer(x as StateId), Ok(b));
         }
         assert!(expert.answer(3).is_err());
     }

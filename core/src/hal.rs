@@ -24,6 +24,7 @@ use embedded_hal::delay::DelayNs;
 use embedded_hal::digital::{self, ErrorKind, InputPin, OutputPin};
 
 use crate::active::Expert;
+use crate::mdp::StateId;
 
 #[cfg(feature = "embedded-hal-async")]
 #[cfg_attr(docsrs, doc(cfg(feature = "embedded-hal-async")))]
@@ -34,12 +35,12 @@ mod race;
 /// Shows the queried state to the person (or the machine) that answers.
 pub trait Presenter {
     /// Shows `state`; an error ends the query with [`PinExpertError::Present`].
-    fn show(&mut self, state: u16) -> Result<(), ErrorKind>;
+    fn show(&mut self, state: StateId) -> Result<(), ErrorKind>;
 }
 
 /// Shows nothing (the state is known by other means).
 impl Presenter for () {
-    fn show(&mut self, _state: u16) -> Result<(), ErrorKind> {
+    fn show(&mut self, _state: StateId) -> Result<(), ErrorKind> {
         Ok(())
     }
 }
@@ -81,14 +82,14 @@ pub enum PinExpertError {
     /// No stable press within the timeout.
     Timeout {
         /// The state asked.
-        state: u16,
+        state: StateId,
         /// The polls made.
         polls: u32,
     },
     /// The buttons were not released within the timeout after an answer.
     ReleaseTimeout {
         /// The state asked.
-        state: u16,
+        state: StateId,
         /// The action that was taken.
         action: u8,
     },
@@ -140,7 +141,7 @@ impl defmt::Format for PinExpertError {
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct PinExpertStatus {
     /// The state asked.
-    pub state: u16,
+    pub state: StateId,
     /// The action answered.
     pub action: u8,
     /// Polls until the press was accepted.
@@ -262,7 +263,7 @@ impl<Q, P> Protocol<Q, P> {
 
 impl<Q: OutputPin, P: Presenter> Protocol<Q, P> {
     /// Checks the configuration for `buttons` buttons, shows `state` and raises the request.
-    fn begin(&mut self, state: u16, buttons: usize) -> Result<PinExpertStatus, PinExpertError> {
+    fn begin(&mut self, state: StateId, buttons: usize) -> Result<PinExpertStatus, PinExpertError> {
         if buttons == 0 || buttons > 256 || self.config.debounce_polls == 0 {
             return Err(PinExpertError::Config);
         }
@@ -386,7 +387,7 @@ where
     }
 
     /// Asks `state` and returns the action, with the detailed error on failure.
-    pub fn ask(&mut self, state: u16) -> Result<u8, PinExpertError> {
+    pub fn ask(&mut self, state: StateId) -> Result<u8, PinExpertError> {
         let mut status = self.protocol.begin(state, A)?;
         let pressed = self.wait_stable(Phase::Press);
         self.protocol.acknowledge(&mut status, pressed)?;
@@ -423,7 +424,7 @@ where
     P: Presenter,
 {
     type Error = PinExpertError;
-    fn answer(&mut self, state: u16) -> Result<u8, PinExpertError> {
+    fn answer(&mut self, state: StateId) -> Result<u8, PinExpertError> {
         self.ask(state)
     }
 }
@@ -611,9 +612,9 @@ mod tests {
         }
     }
 
-    struct Shown(Vec<u16>);
+    struct Shown(Vec<StateId>);
     impl Presenter for &mut Shown {
-        fn show(&mut self, state: u16) -> Result<(), ErrorKind> {
+        fn show(&mut self, state: StateId) -> Result<(), ErrorKind> {
             self.0.push(state);
             Ok(())
         }

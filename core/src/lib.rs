@@ -119,7 +119,10 @@ pub use boltzmann::BoltzmannPolicy;
 pub use error::{Error, Field};
 pub use likelihood::{Cost, Likelihood, LikelihoodGradient, LogPosterior, OwnSolution};
 pub use map::{MapOptions, MapState, MapStatus};
-pub use mdp::{Demonstration, Mdp, Pair, Reward, RewardKind, TransitionStorage, Transitions};
+pub use mdp::{
+    Demonstration, MAX_STATE_ID, Mdp, Pair, Reward, RewardKind, StateId, TransitionStorage,
+    Transitions,
+};
 pub use model::{GaussianBumps, Linear, Quadratic, RewardModel, Tabular};
 pub use observe::Observer;
 pub use prior::{BoxPrior, GaussianPrior, GmrfPrior, Neighbours, PerParameter, Prior};

@@ -316,13 +316,22 @@ impl<'a> Neighbours<'a> {
     /// The states linked by any transition of `transitions` (in either direction, self-links
     /// left out), written into `ends` (length `S`) and `neighbours`; returns the number
     /// written. `O(S * nonzeros)`: meant for setting up, once. Errors ([`Error::Shape`]) when
-    /// `neighbours` is too small (its first entries are then written).
+    /// `neighbours` is too small (its first entries are then written), [`Error::Count`] past
+    /// [`MAX_STATES`](crate::mdp::MAX_STATES) states (the graph holds 16-bit states).
     pub fn from_transitions(
         transitions: &crate::mdp::Transitions<'_>,
         ends: &mut [u32],
         neighbours: &mut [u16],
     ) -> Result<usize, Error> {
         let (s, a) = (transitions.num_states(), transitions.num_actions());
+        if s > crate::mdp::MAX_STATES {
+            return Err(Error::Count {
+                field: Field::NumStates,
+                min: 1,
+                max: crate::mdp::MAX_STATES,
+                got: s,
+            });
+        }
         check_len(Field::Features, ends, s)?;
         let mut k = 0usize;
         for x in 0..s {

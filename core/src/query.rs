@@ -42,7 +42,7 @@ use rand_core::Rng;
 
 use crate::error::{Error, Field, check_len};
 use crate::likelihood::Likelihood;
-use crate::mdp::Pair;
+use crate::mdp::{Pair, StateId};
 use crate::random;
 use crate::summary::{PosteriorSummary, shannon};
 
@@ -100,7 +100,7 @@ pub trait Criterion {
     fn select<R: Rng + ?Sized>(
         &mut self,
         scores: &[f32],
-        out: &mut [u16],
+        out: &mut [StateId],
         rng: &mut R,
     ) -> Result<(), Error> {
         self.select_among(scores, |_| true, out, rng).map(|_| ())
@@ -112,12 +112,13 @@ pub trait Criterion {
     /// cut drawn uniformly ([`select_top_among`]). With every state askable the draws are
     /// those of [`select`](Self::select), bit for bit.
     ///
-    /// Errors: [`Error::Count`] unless `1 <= out.len() <= scores.len() <= 65535`.
+    /// Errors: [`Error::Count`] unless `1 <= out.len() <= scores.len()` and `scores.len()` is at
+    /// most [`MAX_STATE_ID`](crate::MAX_STATE_ID).
     fn select_among<R: Rng + ?Sized, F: Fn(usize) -> bool>(
         &mut self,
         scores: &[f32],
         askable: F,
-        out: &mut [u16],
+        out: &mut [StateId],
         rng: &mut R,
     ) -> Result<usize, Error> {
         select_top_among(scores, askable, out, rng)
@@ -137,7 +138,7 @@ impl<C: Criterion + ?Sized> Criterion for &mut C {
     fn select<R: Rng + ?Sized>(
         &mut self,
         scores: &[f32],
-        out: &mut [u16],
+        out: &mut [StateId],
         rng: &mut R,
     ) -> Result<(), Error> {
         (**self).select(scores, out, rng)
@@ -146,7 +147,7 @@ impl<C: Criterion + ?Sized> Criterion for &mut C {
         &mut self,
         scores: &[f32],
         askable: F,
-        out: &mut [u16],
+        out: &mut [StateId],
         rng: &mut R,
     ) -> Result<usize, Error> {
         (**self).select_among(scores, askable, out, rng)
@@ -185,7 +186,7 @@ impl Criterion for Random {
         &mut self,
         scores: &[f32],
         askable: F,
-        out: &mut [u16],
+        out: &mut [StateId],
         rng: &mut R,
     ) -> Result<usize, Error> {
         check_selection(scores.len(), out)?;
@@ -332,7 +333,7 @@ impl Criterion for Strategy<'_> {
         &mut self,
         scores: &[f32],
         askable: F,
-        out: &mut [u16],
+        out: &mut [StateId],
         rng: &mut R,
     ) -> Result<usize, Error> {
         match self {
@@ -342,13 +343,13 @@ impl Criterion for Strategy<'_> {
     }
 }
 
-/// Checks `1 <= out.len() <= num_states <= 65535`.
-fn check_selection(num_states: usize, out: &[u16]) -> Result<(), Error> {
-    if num_states > crate::mdp::MAX_STATES {
+/// Checks `1 <= out.len() <= num_states <= MAX_STATE_ID` (the largest [`StateId`]).
+fn check_selection(num_states: usize, out: &[StateId]) -> Result<(), Error> {
+    if num_states > crate::mdp::MAX_STATE_ID {
         return Err(Error::Count {
             field: Field::NumStates,
             min: 1,
-            max: crate::mdp::MAX_STATES,
+            max: crate::mdp::MAX_STATE_ID,
             got: num_states,
         });
     }
@@ -407,7 +408,7 @@ pub fn question_scores<W: ?Sized, L: Likelihood<W> + ?Sized>(
 /// Writes the `out.len()` distinct states with the largest `scores` into `out`, in
 /// decreasing order, ties to the lowest index; returns how many were written (at most
 /// `scores.len()`). Runs in `O(S q)` without allocating; NaN never wins.
-pub fn top_states(scores: &[f32], out: &mut [u16]) -> usize {
+pub fn top_states(scores: &[f32], out: &mut [StateId]) -> usize {
     top_states_among(scores, |_| true, out)
 }
 
@@ -416,7 +417,7 @@ pub fn top_states(scores: &[f32], out: &mut [u16]) -> usize {
 pub fn top_states_among<F: Fn(usize) -> bool>(
     scores: &[f32],
     askable: F,
-    out: &mut [u16],
+    out: &mut [StateId],
 ) -> usize {
     let count = out.len().min(scores.len());
     for i in 0..count {
@@ -435,7 +436,7 @@ pub fn top_states_among<F: Fn(usize) -> bool>(
         let Some((x, _)) = best else {
             return i;
         };
-        out[i] = x as u16;
+        out[i] = x as StateId;
     }
     count
 }
@@ -444,10 +445,11 @@ pub fn top_states_among<F: Fn(usize) -> bool>(
 /// the cut are drawn uniformly among all the states tied at the cut: the states strictly
 /// above the cut are certain; the rest is a uniform draw (without replacement) from the tie.
 ///
-/// Errors: [`Error::Count`] unless `1 <= out.len() <= scores.len() <= 65535`.
+/// Errors: [`Error::Count`] unless `1 <= out.len() <= scores.len()` and `scores.len()` is at
+/// most [`MAX_STATE_ID`](crate::MAX_STATE_ID).
 pub fn select_top<R: Rng + ?Sized>(
     scores: &[f32],
-    out: &mut [u16],
+    out: &mut [StateId],
     rng: &mut R,
 ) -> Result<(), Error> {
     select_top_among(scores, |_| true, out, rng).map(|_| ())
@@ -457,11 +459,12 @@ pub fn select_top<R: Rng + ?Sized>(
 /// many were written, `out.len()` or the number of askable states if fewer. With every
 /// state askable, the same states and draws as [`select_top`].
 ///
-/// Errors: [`Error::Count`] unless `1 <= out.len() <= scores.len() <= 65535`.
+/// Errors: [`Error::Count`] unless `1 <= out.len() <= scores.len()` and `scores.len()` is at
+/// most [`MAX_STATE_ID`](crate::MAX_STATE_ID).
 pub fn select_top_among<R: Rng + ?Sized, F: Fn(usize) -> bool>(
     scores: &[f32],
     askable: F,
-    out: &mut [u16],
+    out: &mut [StateId],
     rng: &mut R,
 ) -> Result<usize, Error> {
     check_selection(scores.len(), out)?;
@@ -503,7 +506,7 @@ pub fn fill_from_ties<R: Rng + ?Sized>(
     scores: &[f32],
     cut: f32,
     tied: usize,
-    out: &mut [u16],
+    out: &mut [StateId],
     from: usize,
     rng: &mut R,
 ) {
@@ -516,7 +519,7 @@ pub fn fill_from_ties_among<R: Rng + ?Sized, F: Fn(usize) -> bool>(
     askable: F,
     cut: f32,
     tied: usize,
-    out: &mut [u16],
+    out: &mut [StateId],
     from: usize,
     rng: &mut R,
 ) {
@@ -550,7 +553,7 @@ pub fn fill_from_ties_among<R: Rng + ?Sized, F: Fn(usize) -> bool>(
                 .enumerate()
                 .filter(|&(x, &h)| is_tied(x, h))
                 .nth(j)
-                .map_or(0, |(x, _)| x) as u16;
+                .map_or(0, |(x, _)| x) as StateId;
             if !out[..i].contains(&x) {
                 out[i] = x;
                 break;
@@ -563,7 +566,7 @@ pub fn fill_from_ties_among<R: Rng + ?Sized, F: Fn(usize) -> bool>(
 /// those already in `out[..from]`. Does nothing when there are not enough states left.
 pub fn random_distinct<R: Rng + ?Sized>(
     num_states: usize,
-    out: &mut [u16],
+    out: &mut [StateId],
     from: usize,
     rng: &mut R,
 ) {
@@ -576,11 +579,11 @@ pub fn random_distinct<R: Rng + ?Sized>(
 pub fn random_distinct_among<R: Rng + ?Sized, F: Fn(usize) -> bool>(
     num_states: usize,
     askable: F,
-    out: &mut [u16],
+    out: &mut [StateId],
     from: usize,
     rng: &mut R,
 ) {
-    let num_states = num_states.min(crate::mdp::MAX_STATES);
+    let num_states = num_states.min(crate::mdp::MAX_STATE_ID);
     let n = count_askable(num_states, &askable);
     let chosen = out[..from.min(out.len())]
         .iter()
@@ -597,7 +600,7 @@ pub fn random_distinct_among<R: Rng + ?Sized, F: Fn(usize) -> bool>(
                 j
             } else {
                 (0..num_states).filter(|&x| askable(x)).nth(j).unwrap_or(0)
-            } as u16;
+            } as StateId;
             if !out[..i].contains(&x) {
                 out[i] = x;
                 break;
@@ -661,10 +664,10 @@ mod tests {
     #[test]
     fn top_states_takes_distinct_largest_lowest_first() {
         let h = [0.1, 0.5, 0.5, 0.2, 0.5];
-        let mut out = [0u16; 3];
+        let mut out = [0; 3];
         assert_eq!(top_states(&h, &mut out), 3);
         assert_eq!(out, [1, 2, 4]);
-        let mut out = [0u16; 9];
+        let mut out = [0; 9];
         assert_eq!(top_states(&h, &mut out), 5);
         assert_eq!(&out[..5], &[1, 2, 4, 3, 0]);
     }
@@ -675,14 +678,14 @@ mod tests {
         let h = [0.9, 0.5, 0.5, 0.5, 0.1];
         let mut seen = [false; 5];
         for _ in 0..200 {
-            let mut out = [0u16; 2];
+            let mut out = [0; 2];
             select_top(&h, &mut out, &mut rng).unwrap();
             assert_eq!(out[0], 0);
             assert!((1..=3).contains(&out[1]));
             seen[out[1] as usize] = true;
         }
         assert_eq!(seen, [false, true, true, true, false]);
-        let mut out = [0u16; 6];
+        let mut out = [0; 6];
         assert!(select_top(&h, &mut out, &mut rng).is_err());
     }
 
@@ -722,7 +725,7 @@ mod tests {
         let mut ordered = [0u32; 36];
         let mut each = [0u32; 9];
         for _ in 0..n {
-            let mut out = [0u16; 3];
+            let mut out = [0; 3];
             select_top(&h, &mut out, &mut rng).unwrap();
             assert_eq!(out[0], 3, "the sure state first: {out:?}");
             let (i, j) = (out[1] as usize, out[2] as usize);
@@ -758,7 +761,7 @@ mod tests {
         let flat = [0.0f32; 10];
         let mut counts = [0u32; 10];
         for _ in 0..n {
-            let mut out = [0u16; 1];
+            let mut out = [0; 1];
             select_top(&flat, &mut out, &mut rng).unwrap();
             counts[out[0] as usize] += 1;
         }
@@ -770,7 +773,7 @@ mod tests {
         // The paper's criterion selects the same way.
         let mut counts = [0u32; 10];
         for _ in 0..n {
-            let mut out = [0u16; 1];
+            let mut out = [0; 1];
             Strategy::Entropy.select(&flat, &mut out, &mut rng).unwrap();
             counts[out[0] as usize] += 1;
         }
@@ -784,7 +787,7 @@ mod tests {
     #[test]
     fn helpers_never_loop_forever_on_impossible_requests() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
-        let mut out = [7u16; 3];
+        let mut out = [7; 3];
         random_distinct(2, &mut out, 0, &mut rng);
         assert_eq!(out, [7, 7, 7]);
         fill_from_ties(&[0.0, 1.0], 1.0, 1, &mut out, 0, &mut rng);
@@ -882,7 +885,7 @@ mod criteria {
         }];
         let v = view(&summary, &mean, &demo, &[], &[]);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
-        let (mut scores, mut out) = ([0.0f32; 2], [0u16; 1]);
+        let (mut scores, mut out) = ([0.0f32; 2], [0; 1]);
         for _ in 0..20 {
             Fresh.scores(&v, &mut scores).unwrap();
             Fresh.select(&scores, &mut out, &mut rng).unwrap();

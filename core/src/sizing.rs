@@ -40,7 +40,8 @@
 //! tabular state reward, Algorithm 2, 2 queries per iteration, room for 16 pairs), its padded
 //! transitions built into RAM and a `solve::PolicyRows` of the MDP's size lent to each of its
 //! two workspaces (the local sampler solves each sample into the proposal workspace),
-//! with a stack reserve of 4 KiB.
+//! with a stack reserve of 4 KiB. The figures are for 16-bit states ([`StateId`](crate::StateId)
+//! without `wide-states`, the firmware's).
 //!
 //! With the default features:
 //!
@@ -101,7 +102,7 @@
 //! # summary[0] = 1.0;
 //! ```
 
-use crate::mdp::Pair;
+use crate::mdp::{Pair, StateId};
 use crate::summary::PosteriorSummary;
 use crate::workspace::WorkspaceMut;
 use core::mem::{align_of, size_of};
@@ -285,9 +286,9 @@ impl LoopSizing {
         self.states.saturating_mul(size_of::<f32>())
     }
 
-    /// The query states of one iteration: `q` `u16`s.
+    /// The query states of one iteration: `q` [`StateId`](crate::StateId)s.
     pub const fn queries_bytes(&self) -> usize {
-        self.queries.saturating_mul(size_of::<u16>())
+        self.queries.saturating_mul(size_of::<StateId>())
     }
 
     /// The demonstration store, a [`DemoStore<N>`](crate::active::DemoStore) of

@@ -28,6 +28,7 @@
 
 use crate::active::{ActiveBuffers, DemoStore};
 use crate::error::{Error, Field};
+use crate::mdp::StateId;
 use crate::posterior::PosteriorBuffers;
 use crate::sizing::LoopSizing;
 use crate::summary::PosteriorSummary;
@@ -62,7 +63,7 @@ pub struct LearnerStorage<
     mean_policy: [[f32; A]; S],
     entropy: [f32; S],
     scores: [f32; S],
-    queries: [u16; Q],
+    queries: [StateId; Q],
     demonstration: DemoStore<D>,
 }
 

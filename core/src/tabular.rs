@@ -739,7 +739,7 @@ mod tests {
         let g = GridWorld::new_checked(10, 10, 0.1).unwrap();
         let mdp = Mdp::new_checked(g.build_into_padded(&mut storage).unwrap(), 0.95).unwrap();
         let pairs: [Pair; 20] = core::array::from_fn(|k| Pair {
-            state: ((k * 37) % 100) as u16,
+            state: ((k * 37) % 100) as crate::StateId,
             action: ((k * 5) % 4) as u8,
         });
         let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();

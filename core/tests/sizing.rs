@@ -56,7 +56,7 @@ macro_rules! plan_test {
                 pub mean_policy: [f32; PLAN.state_actions()],
                 pub entropy: [f32; S],
                 pub scores: [f32; S],
-                pub queries: [u16; Q],
+                pub queries: [active_irl_core::StateId; Q],
                 pub demonstration: DemoStore<DEMO>,
                 pub thetas: [f32; KEPT * P],
                 pub log_weights: [f32; KEPT],
@@ -131,7 +131,10 @@ macro_rules! plan_test {
                 assert_eq!(PLAN.summary_bytes(), size_of::<[f32; PLAN.summary_len()]>());
                 assert_eq!(PLAN.mean_policy_bytes(), size_of::<[f32; S * A]>());
                 assert_eq!(PLAN.state_vector_bytes(), size_of::<[f32; S]>());
-                assert_eq!(PLAN.queries_bytes(), size_of::<[u16; Q]>());
+                assert_eq!(
+                    PLAN.queries_bytes(),
+                    size_of::<[active_irl_core::StateId; Q]>()
+                );
                 assert_eq!(PLAN.demonstration_bytes(), size_of::<DemoStore<DEMO>>());
                 assert_eq!(
                     PLAN.kept_samples_bytes(),
@@ -261,7 +264,7 @@ fn a_learner_runs_over_the_planned_8x8_memory() {
 
     let mut memory = Box::new(<active_irl_core::learner_storage!(PLAN)>::new());
     let buffers = memory.lend(&PLAN).unwrap();
-    for state in [0u16, 7, 56, 63] {
+    for state in [0, 7, 56, 63] {
         let action = policy[state as usize];
         buffers.demonstration.push(Pair { state, action }).unwrap();
     }
@@ -384,8 +387,13 @@ fn largest_kept_samples(ram: usize, stack: usize) -> String {
 /// The table of the sizing module's docs (`Which grid fits which RAM`) for the features this
 /// test is built with (the default, or `small-ram`; the check runs both) is what the plans
 /// give: for each RAM its largest grid (and that grid's bytes), and the largest `N` of kept
-/// samples on a 4 x 4 grid, with the stack reserve the docs state.
+/// samples on a 4 x 4 grid, with the stack reserve the docs state. The table is the
+/// firmware's, with 16-bit states: `wide-states` widens the pairs and the questions.
 #[test]
+#[cfg_attr(
+    feature = "wide-states",
+    ignore = "the table holds 16-bit states; `wide-states` widens them"
+)]
 fn the_ram_table_of_the_docs_is_true() {
     let docs = include_str!("../src/sizing.rs");
     let reserve: usize = docs

@@ -4,6 +4,7 @@
 
 #![no_main]
 
+use active_irl_core::StateId;
 use active_irl_core::mdp::{PADDED_WIDTH, PaddedStorage};
 use active_irl_core::sizing::LoopSizing;
 use active_irl_core::summary::PosteriorSummary;
@@ -55,7 +56,7 @@ enum Case {
     Demo {
         states: Count,
         actions: Count,
-        pairs: Vec<(u16, u8)>,
+        pairs: Vec<(StateId, u8)>,
         fits: (Count, Count),
     },
     Workspace {
@@ -248,7 +249,7 @@ fn padded(
 }
 
 /// A demonstration: accepted exactly when every pair is in range.
-fn demo(states: Count, actions: Count, pairs: Vec<(u16, u8)>, fits: (Count, Count)) {
+fn demo(states: Count, actions: Count, pairs: Vec<(StateId, u8)>, fits: (Count, Count)) {
     let pairs: Vec<Pair> = pairs
         .into_iter()
         .map(|(state, action)| Pair { state, action })

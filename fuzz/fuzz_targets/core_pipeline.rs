@@ -9,6 +9,7 @@
 
 #![no_main]
 
+use active_irl_core::StateId;
 use active_irl_core::active::{
     ActiveBuffers, ActiveLearner, BoltzmannExpert, Expert, PolicyExpert,
 };
@@ -128,7 +129,7 @@ fn run(input: Input) {
         .iter()
         .take(32)
         .map(|&(x, b)| Pair {
-            state: (x as usize % s) as u16,
+            state: (x as usize % s) as StateId,
             action: b % a as u8,
         })
         .collect();
@@ -702,7 +703,7 @@ fn ask_tell<M: RewardModel + Copy, C: Criterion>(
 
     let mut memory = StepMemory::new(problem, setup, start, false);
     let (mut mean, mut entropy, mut scores) = (vec![0.0; s * a], vec![0.0; s], vec![0.0; s]);
-    let mut queries = vec![0u16; setup.queries.min(s + 1)];
+    let mut queries = vec![0; setup.queries.min(s + 1)];
     let mut store = heapless::Vec::<Pair, 64>::new();
     for &pair in pairs {
         let _ = store.push(pair);
@@ -736,7 +737,7 @@ fn ask_tell<M: RewardModel + Copy, C: Criterion>(
         input.seed,
     );
     // Out-of-range answers are typed errors.
-    assert!(learner.tell(s as u16, 0).is_err());
+    assert!(learner.tell(s as StateId, 0).is_err());
     assert!(learner.tell(0, a as u8).is_err());
 }
 
@@ -793,7 +794,7 @@ fn rounds<L, C>(
     }
 }
 
-fn check_queries(queries: &[u16], s: usize) {
+fn check_queries(queries: &[StateId], s: usize) {
     for (i, &x) in queries.iter().enumerate() {
         assert!((x as usize) < s, "query {x} is not a state");
         assert!(

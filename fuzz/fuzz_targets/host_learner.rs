@@ -11,6 +11,7 @@ use active_irl::criteria::CriterionChoice;
 use active_irl::io::parse_mdp;
 use active_irl::learner::{Algorithm, Learner};
 use active_irl_core::Pair;
+use active_irl_core::StateId;
 use active_irl_fuzz::SmallMdp;
 use arbitrary::Arbitrary;
 use libfuzzer_sys::fuzz_target;
@@ -27,7 +28,7 @@ enum Call {
     },
     /// Tells any pair, asked or not, in range or not.
     Tell {
-        state: u16,
+        state: StateId,
         action: u8,
     },
     Retract,
@@ -39,7 +40,7 @@ enum Call {
 struct Input {
     mdp: SmallMdp,
     reward: Vec<i8>,
-    demo: Vec<(u16, u8)>,
+    demo: Vec<(StateId, u8)>,
     mcmc: bool,
     criterion: u8,
     queries: u8,

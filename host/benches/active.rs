@@ -14,6 +14,7 @@ use active_irl::memory::{LearnerMemory, StepMemory};
 use active_irl::solving::OptimalSolution;
 use std::time::Instant;
 
+use active_irl_core::StateId;
 use active_irl_core::active::{ActiveLearner, DemoStore, PolicyExpert};
 use active_irl_core::mdp::PADDED_WIDTH;
 use active_irl_core::posterior::{self, Inference};
@@ -104,7 +105,7 @@ fn target(mdp: &Mdp<'_>, rng: &mut Xoshiro256PlusPlus) -> (Vec<f32>, Vec<u8>) {
 fn demonstration(policy: &[u8], n: usize, rng: &mut Xoshiro256PlusPlus) -> Vec<Pair> {
     (0..n)
         .map(|_| {
-            let state = random::below(rng, policy.len() as u32) as u16;
+            let state = random::below(rng, policy.len() as u32) as StateId;
             Pair {
                 state,
                 action: policy[state as usize],
@@ -202,7 +203,7 @@ fn algorithm2_iteration(side: usize, samples: u32, queries: usize) {
         let mut expert = PolicyExpert::new(&policy);
         let mut demo = DemoStore::<256>::new();
         for _ in 0..10 {
-            let state = random::below(&mut rng, s as u32) as u16;
+            let state = random::below(&mut rng, s as u32) as StateId;
             demo.push(Pair {
                 state,
                 action: policy[state as usize],

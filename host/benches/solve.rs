@@ -38,6 +38,7 @@ mod random;
 #[path = "solve/parallel.rs"]
 mod threads;
 
+use active_irl_core::StateId;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
@@ -139,7 +140,7 @@ impl Case {
             .collect();
         let demo = (0..DEMO_PAIRS)
             .map(|_| Pair {
-                state: index(&mut rng, num_states) as u16,
+                state: index(&mut rng, num_states) as StateId,
                 action: index(&mut rng, GridWorld::NUM_ACTIONS) as u8,
             })
             .collect();

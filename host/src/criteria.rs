@@ -4,6 +4,7 @@
 //! parameter (`--alpha` of the value at risk), and [`CriterionScratch`] owns the memory a
 //! criterion needs and builds the core's run-time [`Strategy`].
 
+use active_irl_core::StateId;
 use active_irl_core::query::{ActionGap, PacEig, Strategy, ValueAtRisk};
 use clap::ValueEnum;
 use serde::{Deserialize, Serialize};
@@ -308,7 +309,7 @@ impl LeftOut {
 pub struct CriterionScratch {
     pairs: Vec<(f32, f32)>,
     epsilon: f32,
-    start_states: Vec<u16>,
+    start_states: Vec<StateId>,
 }
 
 impl CriterionScratch {
@@ -328,7 +329,7 @@ impl CriterionScratch {
     /// PAC-EIG's settings (checked against `S` by [`PacSettings::check`]).
     pub fn with_pac(mut self, pac: &PacSettings) -> Self {
         self.epsilon = pac.epsilon;
-        self.start_states = pac.start_states.iter().map(|&x| x as u16).collect();
+        self.start_states = pac.start_states.iter().map(|&x| x as StateId).collect();
         self
     }
 

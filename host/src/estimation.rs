@@ -15,6 +15,7 @@
 //! and summarises the samples: mean reward, mean policy (eq. 3), its variance, and the entropy
 //! criterion `Hbar` (eq. 11) with its argmax, the query.
 
+use active_irl_core::StateId;
 use active_irl_core::map::{MapBuffers, pairs_len};
 use active_irl_core::posterior::{self, Estimate, Inference, PosteriorBuffers, Sampling};
 use active_irl_core::query::{
@@ -302,7 +303,7 @@ impl PosteriorResult {
     /// The `q` distinct states with the largest `Hbar`, ties to the lowest index (at most
     /// `S`).
     pub fn top_states(&self, q: usize) -> Vec<usize> {
-        let mut out = vec![0u16; q.min(self.entropy.len())];
+        let mut out = vec![0; q.min(self.entropy.len())];
         let n = top_states(&self.entropy, &mut out);
         out[..n].iter().map(|&x| x as usize).collect()
     }
@@ -426,7 +427,7 @@ fn estimate(
     .context(what)?;
     let last_theta = buffers.theta.to_vec();
     let means = SummaryMeans::of(&buffers.summary, s, a, reward_len)?;
-    let mut query = [0u16; 1];
+    let mut query = [0; 1];
     top_states(&means.entropy, &mut query);
     let chosen = request
         .map(|r| {
@@ -643,7 +644,7 @@ impl SummaryMeans {
         settings: &PosteriorSettings,
         (num_states, num_actions): (usize, usize),
         reward_kind: RewardKind,
-        query: u16,
+        query: StateId,
         last_theta: Vec<f32>,
         estimate: &Estimate,
     ) -> PosteriorResult {
@@ -740,7 +741,7 @@ impl<M: RewardModel> Asked<'_, '_, M> {
         let policy = &self.means.mean_policy;
         question_scores(problem, policy, r.horizon, &mut scores, &mut work).context("--horizon")?;
         let askable = |x| excluded.get(x) != Some(&true) && !uninformative(x);
-        let mut picked = vec![0u16; r.count];
+        let mut picked = vec![0; r.count];
         let asked = match r.criterion {
             CriterionChoice::Random | CriterionChoice::Fresh => strategy
                 .select_among(&scores, askable, &mut picked, rng)

@@ -1,6 +1,7 @@
 //! Owned memory for the core's borrowed buffers: a solve workspace sized for an MDP
 //! ([`HostWorkspace`]) and everything one active learner needs ([`LearnerMemory`]).
 
+use active_irl_core::StateId;
 use active_irl_core::active::ActiveBuffers;
 use active_irl_core::posterior::PosteriorBuffers;
 use active_irl_core::solve::PolicyRows;
@@ -119,7 +120,7 @@ pub struct LearnerMemory {
     entropy: Vec<f32>,
     scores: Vec<f32>,
     policy: Vec<u8>,
-    queries: Vec<u16>,
+    queries: Vec<StateId>,
     thetas: Vec<f32>,
     log_weights: Vec<f32>,
     value_losses: Vec<f32>,

@@ -125,11 +125,11 @@ impl TypedGrid {
         let (s, a) = (world.num_states(), world.num_actions());
         let mut run_end = vec![0u32; s * a];
         let (mut next, mut prob) = (
-            vec![0u16; world.num_nonzeros()],
+            vec![0u32; world.num_nonzeros()],
             vec![0.0f32; world.num_nonzeros()],
         );
         world
-            .build(&mut run_end, &mut next, &mut prob)
+            .build_wide(&mut run_end, &mut next, &mut prob)
             .context("grid")?;
         let rows = self.absorbing_rows((&run_end, &next, &prob));
         let actions = GridWorld::ACTIONS.iter().map(|a| a.to_string()).collect();
@@ -147,15 +147,15 @@ impl TypedGrid {
     /// The CSR rows of the plain grid with every action of the goal and the jail a self-loop.
     fn absorbing_rows(
         &self,
-        (run_end, next, prob): (&[u32], &[u16], &[f32]),
-    ) -> (Vec<u32>, Vec<u16>, Vec<f32>) {
+        (run_end, next, prob): (&[u32], &[u32], &[f32]),
+    ) -> (Vec<u32>, Vec<u32>, Vec<f32>) {
         let a = self.world.num_actions();
         let (mut ends, mut nx, mut pr) = (Vec::new(), Vec::new(), Vec::new());
         let mut start = 0usize;
         for (row, &end) in run_end.iter().enumerate() {
             let state = row / a;
             if matches!(self.types[state], GOAL | JAIL) {
-                nx.push(state as u16);
+                nx.push(state as u32);
                 pr.push(1.0);
             } else {
                 let run = start..end as usize;

@@ -2,7 +2,7 @@
 //! state an index or a name (`"(2,1)"` on a grid), each action an index or a name (`"N"`).
 
 use active_irl::io::{MdpFile, StateLookup};
-use active_irl_core::Pair;
+use active_irl_core::{Pair, StateId};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyString;
@@ -40,7 +40,7 @@ pub fn read_state(
     value: &Bound<'_, PyAny>,
     lookup: &StateLookup<'_>,
     file: &MdpFile,
-) -> Result<u16, String> {
+) -> Result<StateId, String> {
     if value.is_instance_of::<PyString>() {
         let text: String = value.extract().map_err(|e: PyErr| e.to_string())?;
         return lookup.find(&text);
@@ -48,7 +48,7 @@ pub fn read_state(
     let index: i64 = value
         .extract()
         .map_err(|_| "state: must be an index or a name".to_string())?;
-    match u16::try_from(index) {
+    match StateId::try_from(index) {
         Ok(x) if (x as usize) < file.num_states() => Ok(x),
         _ => Err(format!("state {index} is not in 0..{}", file.num_states())),
     }

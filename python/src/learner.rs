@@ -4,6 +4,7 @@
 use active_irl::criteria::{MAX_HORIZON, PacSettings};
 use active_irl::learner::{IterationReport, Learner as HostLearner, LearnerSettings};
 use active_irl::priors::PriorArgs;
+use active_irl_core::StateId;
 use numpy::{PyArray1, PyArray2};
 use std::sync::{Mutex, MutexGuard};
 
@@ -185,14 +186,14 @@ impl Learner {
 
     /// The next iteration's questions: the posterior step on the demonstration, then the
     /// criterion's distinct states. Raises `RuntimeError` while questions are unanswered.
-    fn ask(&mut self, py: Python<'_>) -> PyResult<Vec<u16>> {
+    fn ask(&mut self, py: Python<'_>) -> PyResult<Vec<StateId>> {
         let inner = self.host_mut()?;
         py.detach(|| inner.ask().map(|q| q.to_vec()))
             .map_err(learner_error)
     }
 
     /// The first unanswered question of the open batch, or `None`.
-    fn next_question(&self) -> PyResult<Option<u16>> {
+    fn next_question(&self) -> PyResult<Option<StateId>> {
         Ok(self.host()?.next_question())
     }
 
@@ -219,7 +220,7 @@ impl Learner {
 
     /// Takes back the open batch's last answer (its question is asked again) and returns it
     /// as `(state, action)`.
-    fn retract(&mut self) -> PyResult<(u16, u8)> {
+    fn retract(&mut self) -> PyResult<(StateId, u8)> {
         let pair = self.host_mut()?.retract().map_err(learner_error)?;
         Ok((pair.state, pair.action))
     }
@@ -282,7 +283,7 @@ impl Learner {
 
     /// The demonstration: the initial pairs and the completed batches' answers.
     #[getter]
-    fn demonstration(&self) -> PyResult<Vec<(u16, u8)>> {
+    fn demonstration(&self) -> PyResult<Vec<(StateId, u8)>> {
         let inner = self.host()?;
         Ok(inner
             .demonstration()
@@ -293,7 +294,7 @@ impl Learner {
 
     /// The last `ask`'s questions.
     #[getter]
-    fn queries(&self) -> PyResult<Vec<u16>> {
+    fn queries(&self) -> PyResult<Vec<StateId>> {
         Ok(self.host()?.queries().to_vec())
     }
 

@@ -1,5 +1,6 @@
 //! What the computations return: read-only records of numpy arrays and numbers.
 
+use active_irl_core::StateId;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
@@ -92,7 +93,7 @@ pub struct Iteration {
     /// 1-based.
     pub iteration: u32,
     /// The states asked.
-    pub queries: Vec<u16>,
+    pub queries: Vec<StateId>,
     /// The answers, in the order told.
     pub answers: Vec<u32>,
     /// The pairs the iteration's posterior step saw (before its answers).

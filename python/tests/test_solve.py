@@ -169,6 +169,22 @@ def test_mdps_past_65535_states(tmp_path, cli):
     np.testing.assert_array_equal(result.values, np.array(ours["values"], dtype=np.float32))
     assert result.iterations == ours["iterations"]
 
+    # Pairs past 65,535: the Boltzmann log-likelihood from Q at those very states (a random
+    # reward, so that a state cut to 16 bits would give another value).
+    noisy = ai.Mdp.gridworld(300, 300, reward="random", seed=1)
+    q = 5.0 * noisy.solve(tolerance=1e-6).q.astype(np.float64).reshape(90_000, 4)
+    pairs = [(70_000, 0), (89_999, 2), (65_536, 1)]
+
+    def from_q(states):
+        rows = q[[states(x) for x, _ in pairs]]
+        top = rows.max(axis=1, keepdims=True)
+        log_z = top[:, 0] + np.log(np.exp(rows - top).sum(axis=1))
+        return float(sum(rows[k, a] - log_z[k] for k, (_, a) in enumerate(pairs)))
+
+    assert abs(from_q(lambda x: x) - from_q(lambda x: x % 65_536)) > 1e-2
+    got = noisy.log_likelihood(pairs, eta=5.0, tolerance=1e-6)
+    assert got == pytest.approx(from_q(lambda x: x), abs=1e-3)
+
     import scipy.sparse as sp
 
     S = 70_000

@@ -24,7 +24,7 @@ impl<E> Hesitant<E> {
 
 impl<E: Expert> AsyncExpert for Hesitant<E> {
     type Error = E::Error;
-    async fn answer(&mut self, state: u16) -> Result<u8, E::Error> {
+    async fn answer(&mut self, state: active_irl_core::StateId) -> Result<u8, E::Error> {
         let mut waited = false;
         poll_fn(|cx| {
             if waited {

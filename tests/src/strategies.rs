@@ -7,7 +7,7 @@ use std::ops::RangeInclusive;
 
 use active_irl_core::mdp::{MAX_ACTIONS, MAX_STATES, PADDED_WIDTH};
 use active_irl_core::worlds::{GridWorld, World};
-use active_irl_core::{MapOptions, Mdp, Pair, RewardKind, SolveOptions, Transitions};
+use active_irl_core::{MapOptions, Mdp, Pair, RewardKind, SolveOptions, StateId, Transitions};
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use proptest::test_runner::TestRunner;
@@ -211,7 +211,7 @@ pub struct RandomCase {
 pub fn random_case(min_actions: usize) -> impl Strategy<Value = RandomCase> {
     random_mdp(min_actions).prop_flat_map(|m| {
         let (s, a) = (m.num_states, m.num_actions);
-        let pair = (0..s as u16, 0..a as u8).prop_map(|(state, action)| Pair { state, action });
+        let pair = (0..s as StateId, 0..a as u8).prop_map(|(state, action)| Pair { state, action });
         let linear = (2usize..=3).prop_flat_map(move |p| {
             (
                 Just(p),
@@ -347,7 +347,7 @@ pub struct Junk {
     /// 16 buffer lengths, one per buffer slot.
     pub lens: Vec<Len>,
     /// Demonstrated pairs, some out of range.
-    pub pairs: Vec<(u16, u8)>,
+    pub pairs: Vec<(StateId, u8)>,
     /// Policy bytes, some out of range.
     pub bytes: Vec<u8>,
     pub eta: f32,
@@ -415,7 +415,7 @@ fn wild_junk() -> impl Strategy<Value = Junk> {
         );
     (
         (pool(), prop::collection::vec(len(), 16)),
-        prop::collection::vec((0u16..8, 0u8..6), 0..6),
+        prop::collection::vec((0..8 as StateId, 0u8..6), 0..6),
         prop::collection::vec(prop_oneof![4 => 0u8..4, 1 => any::<u8>()], 0..10),
         options,
         (wild_count(MAX_ACTIONS), (any::<usize>(), 0usize..8)),

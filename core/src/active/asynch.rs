@@ -7,6 +7,7 @@ use rand_core::Rng;
 
 use super::{ActiveLearner, Iteration, StepError};
 use crate::likelihood::{LikelihoodGradient, Prior};
+use crate::mdp::StateId;
 use crate::observe::Observer;
 use crate::query::Criterion;
 
@@ -17,12 +18,12 @@ pub trait AsyncExpert {
     /// Why an answer failed.
     type Error;
     /// The action for `state`.
-    fn answer(&mut self, state: u16) -> impl Future<Output = Result<u8, Self::Error>>;
+    fn answer(&mut self, state: StateId) -> impl Future<Output = Result<u8, Self::Error>>;
 }
 
 impl<E: AsyncExpert + ?Sized> AsyncExpert for &mut E {
     type Error = E::Error;
-    fn answer(&mut self, state: u16) -> impl Future<Output = Result<u8, E::Error>> {
+    fn answer(&mut self, state: StateId) -> impl Future<Output = Result<u8, E::Error>> {
         (**self).answer(state)
     }
 }

@@ -43,6 +43,7 @@ use super::{
     Reading, Waited, read_buttons,
 };
 use crate::active::AsyncExpert;
+use crate::mdp::StateId;
 
 /// The async expert behind one request pin `Q`, `A` button pins `I` (button `a` answers
 /// action `a`), the "any button" line `W`, an async delay `D` and a presenter `P`.
@@ -163,7 +164,7 @@ where
 {
     type Error = PinExpertError;
     /// Asks `state` and returns the action, with the detailed error on failure.
-    async fn answer(&mut self, state: u16) -> Result<u8, PinExpertError> {
+    async fn answer(&mut self, state: StateId) -> Result<u8, PinExpertError> {
         let mut status = self.protocol.begin(state, A)?;
         let pressed = self.settle(Phase::Press).await;
         self.protocol.acknowledge(&mut status, pressed)?;

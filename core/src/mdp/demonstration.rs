@@ -1,15 +1,32 @@
 //! The expert's demonstration: its pairs ([`Pair`]) checked against the states and actions
-//! ([`Demonstration`]).
+//! ([`Demonstration`]), and the integer type that names a state in them ([`StateId`]).
 
 use super::discounted::Mdp;
 use crate::error::{Error, Field};
+
+/// A state as the pairs, the questions and the expert's answers name it: `u16` (two bytes,
+/// the firmware's), `u32` with the feature `wide-states` (for MDPs past
+/// [`MAX_STATES`](super::MAX_STATES) states). Code that builds one from an index writes
+/// `x as StateId` (or `StateId::try_from(x)`) and so compiles either way.
+#[cfg(not(feature = "wide-states"))]
+pub type StateId = u16;
+/// A state as the pairs, the questions and the expert's answers name it: `u16` (two bytes,
+/// the firmware's), `u32` with the feature `wide-states` (for MDPs past
+/// [`MAX_STATES`](super::MAX_STATES) states). Code that builds one from an index writes
+/// `x as StateId` (or `StateId::try_from(x)`) and so compiles either way.
+#[cfg(feature = "wide-states")]
+pub type StateId = u32;
+
+/// The largest state index a [`StateId`] holds: the most states the pairs, the questions and
+/// the learning loop can name (65,535, or 2^32 - 1 with `wide-states`).
+pub const MAX_STATE_ID: usize = StateId::MAX as usize;
 
 /// A demonstration pair `(x_i, a_i)`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Pair {
     /// The state.
-    pub state: u16,
+    pub state: StateId,
     /// The action the expert took there.
     pub action: u8,
 }

@@ -68,7 +68,7 @@ mod values;
 
 pub(crate) use chunked::ChunkedRows;
 pub use chunked::{CHUNK_WIDTH, chunk_count, fill_chunks};
-pub use demonstration::{Demonstration, Pair};
+pub use demonstration::{Demonstration, MAX_STATE_ID, Pair, StateId};
 pub use discounted::Mdp;
 pub(crate) use index::StateIndex;
 pub(crate) use layout::{LayoutRows, PaddedRows, Rows, with_rows};

@@ -4,6 +4,7 @@
 
 use super::{Criterion, PosteriorView};
 use crate::error::{Error, Field, check_len};
+use crate::mdp::StateId;
 
 /// The number of samples `N` the view's `value_losses` hold for `S` states, at most
 /// `capacity` (a criterion's scratch).
@@ -124,7 +125,7 @@ impl Criterion for ActionGap<'_> {
 #[derive(Debug)]
 pub struct PacEig<'a> {
     epsilon: f32,
-    start_states: &'a [u16],
+    start_states: &'a [StateId],
     scratch: &'a mut [(f32, f32)],
 }
 
@@ -133,7 +134,7 @@ impl<'a> PacEig<'a> {
     /// state) and scratch for `N` samples.
     pub fn new_checked(
         epsilon: f32,
-        start_states: &'a [u16],
+        start_states: &'a [StateId],
         scratch: &'a mut [(f32, f32)],
     ) -> Result<Self, Error> {
         if !(epsilon.is_finite() && epsilon >= 0.0) {

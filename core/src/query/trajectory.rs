@@ -21,7 +21,7 @@
 use rand_core::Rng;
 
 use crate::error::{Error, Field, check_len};
-use crate::mdp::Transitions;
+use crate::mdp::{StateId, Transitions};
 use crate::random::uniform01;
 
 /// A next state of `(x, a)` drawn from `P_a(x, .)`: one uniform draw of `rng` against the
@@ -32,13 +32,15 @@ pub fn next_state<R: Rng + ?Sized>(
     x: usize,
     a: usize,
     rng: &mut R,
-) -> Option<u16> {
-    let (next, prob) = transitions.run(x, a)?;
+) -> Option<StateId> {
+    let pairs = transitions.pairs(x, a)?;
     let u = uniform01(rng);
     let (mut total, mut last) = (0.0f32, None);
-    for (&y, &p) in next.iter().zip(prob) {
+    for (y, p) in pairs {
         if p > 0.0 {
-            last = Some(y);
+            // Every next state of a checked MDP fits its layout's index type, which a
+            // `StateId` holds.
+            last = Some(y as StateId);
             total += p;
             if u < total {
                 return last;
@@ -99,13 +101,11 @@ fn expected_next(transitions: &Transitions<'_>, x: usize, pi: &[f32], u: &[f32])
         if weight == 0.0 {
             continue;
         }
-        let Some((next, prob)) = transitions.run(x, action) else {
+        let Some(pairs) = transitions.pairs(x, action) else {
             continue;
         };
-        let row: f32 = next
-            .iter()
-            .zip(prob)
-            .map(|(&y, &p)| p * u.get(y as usize).copied().unwrap_or(0.0))
+        let row: f32 = pairs
+            .map(|(y, p)| p * u.get(y).copied().unwrap_or(0.0))
             .sum();
         total += weight * row;
     }

@@ -3,6 +3,7 @@
 //! mean with its standard error, and the clap flag groups of the trials and of a
 //! grid-world's dynamics (`#[command(flatten)]`).
 
+use active_irl_core::StateId;
 use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -136,7 +137,7 @@ pub fn check_demo_sizes(
 /// [`select_top`](active_irl_core::query::select_top) (the `q` distinct states of
 /// largest `Hbar`, the slots left at the cut drawn uniformly among the tied states with
 /// `rng`), into a vector (at most `S` states).
-pub fn entropy_queries<R: Rng + ?Sized>(entropy: &[f32], q: usize, rng: &mut R) -> Vec<u16> {
+pub fn entropy_queries<R: Rng + ?Sized>(entropy: &[f32], q: usize, rng: &mut R) -> Vec<StateId> {
     entropy_queries_among(entropy, q, &[], rng)
 }
 
@@ -147,8 +148,8 @@ pub fn entropy_queries_among<R: Rng + ?Sized>(
     q: usize,
     excluded: &[bool],
     rng: &mut R,
-) -> Vec<u16> {
-    let mut out = vec![0u16; q.min(entropy.len())];
+) -> Vec<StateId> {
+    let mut out = vec![0; q.min(entropy.len())];
     let askable = |x: usize| excluded.get(x) != Some(&true);
     match select_top_among(entropy, askable, &mut out, rng) {
         Ok(n) => out.truncate(n),
@@ -159,8 +160,8 @@ pub fn entropy_queries_among<R: Rng + ?Sized>(
 
 /// `q` distinct states drawn uniformly (the random baseline): the core's
 /// [`random_distinct`], into a vector (at most `S` states).
-pub fn random_queries<R: Rng + ?Sized>(num_states: usize, q: usize, rng: &mut R) -> Vec<u16> {
-    let mut out = vec![0u16; q.min(num_states)];
+pub fn random_queries<R: Rng + ?Sized>(num_states: usize, q: usize, rng: &mut R) -> Vec<StateId> {
+    let mut out = vec![0; q.min(num_states)];
     random_distinct(num_states, &mut out, 0, rng);
     out
 }
@@ -172,8 +173,8 @@ pub fn random_queries_among<R: Rng + ?Sized>(
     q: usize,
     excluded: &[bool],
     rng: &mut R,
-) -> Vec<u16> {
-    let mut out = vec![0u16; q.min(num_states)];
+) -> Vec<StateId> {
+    let mut out = vec![0; q.min(num_states)];
     let askable = |x: usize| excluded.get(x) != Some(&true);
     random_distinct_among(num_states, askable, &mut out, 0, rng);
     out

@@ -17,6 +17,7 @@
 //! error (FORMATS.md) of the MAP reward's greedy policy against the target's `Q*`.
 
 use crate::solving::OptimalSolution;
+use active_irl_core::StateId;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -256,7 +257,7 @@ struct TrialSetup {
     /// The target reward (general reward).
     reward: Vec<f32>,
     /// The initial states.
-    states: Vec<u16>,
+    states: Vec<StateId>,
 }
 
 fn setup(settings: &Settings, trial: u64, num_states: usize) -> TrialSetup {

@@ -7,6 +7,7 @@
 //! queries its largest state and adds the expert's answer.
 
 use crate::solving::OptimalSolution;
+use active_irl_core::StateId;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -32,7 +33,7 @@ use crate::model::ModelChoice;
 
 /// The paper's initial demonstration: `(-1, R), (-0.9, R), (-0.8, R), (0.8, L), (0.9, L),
 /// (1.0, L)` (action 0 is left, 1 is right).
-pub const INITIAL_DEMO: [(u16, u8); 6] = [(0, 1), (1, 1), (2, 1), (18, 0), (19, 0), (20, 0)];
+pub const INITIAL_DEMO: [(StateId, u8); 6] = [(0, 1), (1, 1), (2, 1), (18, 0), (19, 0), (20, 0)];
 
 /// The true parameters: `r(x) = -(x - 0.15)^2`.
 pub const TRUE_THETA: [f32; 2] = [-1.0, 0.15];
@@ -81,7 +82,7 @@ pub struct QuadIteration {
     /// 1-based.
     pub iteration: usize,
     /// The queried state.
-    pub query: u16,
+    pub query: StateId,
     /// Whether the greedy actions of the mean policy are optimal in every state.
     pub optimal: bool,
     /// The largest `Hbar`.
@@ -349,7 +350,7 @@ struct Findings {
 
 impl Findings {
     fn new(lp: &LineProblem, trials: &[Vec<QuadIteration>], n: usize) -> Self {
-        let x = |s: u16| lp.positions[s as usize];
+        let x = |s: StateId| lp.positions[s as usize];
         let frac = |f: &dyn Fn(&[QuadIteration], usize) -> bool| -> Vec<f64> {
             (0..n)
                 .map(|i| trials.iter().filter(|its| f(its, i)).count() as f64 / trials.len() as f64)
@@ -357,7 +358,7 @@ impl Findings {
         };
         let query_distribution = (0..n)
             .map(|i| {
-                let mut counts = std::collections::BTreeMap::<u16, usize>::new();
+                let mut counts = std::collections::BTreeMap::<StateId, usize>::new();
                 for its in trials {
                     *counts.entry(its[i].query).or_default() += 1;
                 }
@@ -435,7 +436,7 @@ fn summary(
     wall: f64,
 ) -> Value {
     let (args, n) = (st.args, st.args.iterations);
-    let x = |s: u16| lp.positions[s as usize];
+    let x = |s: StateId| lp.positions[s as usize];
     let seeds: Vec<u64> = (0..args.trials).map(|t| st.seed(t)).collect();
     json!({
         "experiment": "quadratic",

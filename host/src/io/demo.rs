@@ -1,5 +1,6 @@
 //! The demonstration file (`active-irl/demo-v1`): its readers (JSON or CSV) and writers.
 
+use active_irl_core::StateId;
 use std::path::Path;
 
 use active_irl_core::Pair;
@@ -108,11 +109,11 @@ fn parse_demo_pair(
     )?;
     pair_fields.require_all(context, PAIR_FIELDS)?;
     let state = match pair_fields.get("state") {
-        Some(JsonValue::Int(x)) if *x < mdp.num_states as u64 && *x <= u64::from(u16::MAX) => {
-            *x as u16
+        Some(JsonValue::Int(x)) if *x < mdp.num_states as u64 && *x <= u64::from(StateId::MAX) => {
+            *x as StateId
         }
         Some(JsonValue::Int(x)) if *x < mdp.num_states as u64 => {
-            let m = super::state_names::past_16_bits(&x.to_string(), *x as usize);
+            let m = super::state_names::past_state_ids(&x.to_string(), *x as usize);
             return Err(context.err(format!("{prefix}.state"), m));
         }
         Some(JsonValue::Str(text)) => states

@@ -2,6 +2,7 @@
 //! else its `(x,y)` cell on a grid), finds a state a demonstration gives by index or by name,
 //! and labels a state in the text outputs (`7 (2,1)`).
 
+use active_irl_core::StateId;
 use std::collections::HashMap;
 
 use super::{MdpFile, quote};
@@ -68,7 +69,7 @@ impl<'f> StateLookup<'f> {
     /// (digits only) or a name of [`MdpFile::state_display_name`], compared exactly. An index
     /// that is also another state's name, and a name two states share, are ambiguous: the
     /// error says so (and an unknown text gets one listing a few names), without the file.
-    pub fn find(&self, text: &str) -> Result<u16, String> {
+    pub fn find(&self, text: &str) -> Result<StateId, String> {
         let by_index = parse_number(text).filter(|&x| x < self.file.num_states);
         let (first, second) = self.named(text);
         let mut others = [first, second]
@@ -93,7 +94,7 @@ impl<'f> StateLookup<'f> {
             }
             (None, None, _) => return Err(self.file.unknown_state(text)),
         };
-        u16::try_from(found).map_err(|_| past_16_bits(text, found))
+        StateId::try_from(found).map_err(|_| past_state_ids(text, found))
     }
 }
 
@@ -122,7 +123,7 @@ impl MdpFile {
 
     /// The state `text` gives, as [`StateLookup::find`] (for one text; build a
     /// [`StateLookup`] once to look up many).
-    pub fn state_index(&self, text: &str) -> Result<u16, String> {
+    pub fn state_index(&self, text: &str) -> Result<StateId, String> {
         StateLookup::new(self).find(text)
     }
 
@@ -147,13 +148,14 @@ impl MdpFile {
     }
 }
 
-/// The message for state `x` (given as `text`) of an MDP past 65,535 states that a
-/// demonstration, an answer or a question cannot hold: their state indices are 16-bit.
-pub(super) fn past_16_bits(text: &str, x: usize) -> String {
+/// The message for state `x` (given as `text`) that a [`StateId`] cannot hold (past
+/// [`MAX_STATE_ID`](active_irl_core::MAX_STATE_ID), the largest state a demonstration, an
+/// answer or a question can name).
+pub(super) fn past_state_ids(text: &str, x: usize) -> String {
     format!(
-        "state {} is state {x}: demonstrations, questions and answers hold states 0 to 65535 \
-         (16-bit state indices; `solve` and `gen` take MDPs of any size)",
-        quote(text)
+        "state {} is state {x}: demonstrations, questions and answers hold states 0 to {}",
+        quote(text),
+        active_irl_core::MAX_STATE_ID
     )
 }
 

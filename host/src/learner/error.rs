@@ -1,5 +1,6 @@
 //! The learner's typed errors.
 
+use active_irl_core::StateId;
 use std::fmt;
 
 use crate::errors::CliError;
@@ -35,7 +36,7 @@ pub enum LearnerError {
     /// for).
     NotAsked {
         /// The state given.
-        state: u16,
+        state: StateId,
     },
     /// `retract` with no answer of the open batch to take back.
     NothingToRetract,

@@ -51,6 +51,7 @@ mod settings;
 
 use active_irl_core::Likelihood;
 use active_irl_core::Pair;
+use active_irl_core::StateId;
 use active_irl_core::posterior::Estimate;
 use active_irl_core::query::next_state;
 use rand_core::SeedableRng;
@@ -90,7 +91,7 @@ pub struct Learner {
 /// on, and the seeded generator of the environment's moves (its own stream, seeded from the
 /// learner's seed, so that the learner's draws are those of single-state queries).
 struct Walk {
-    current: u16,
+    current: StateId,
     rng: Xoshiro256PlusPlus,
 }
 
@@ -103,7 +104,7 @@ pub struct IterationReport {
     /// 1-based.
     pub iteration: u32,
     /// The states asked.
-    pub queries: Vec<u16>,
+    pub queries: Vec<StateId>,
     /// The answers, in the order told.
     pub answers: Vec<u8>,
     /// The pairs of the demonstration the iteration's posterior step saw (the batch's
@@ -142,7 +143,7 @@ pub struct Posterior<'l> {
 }
 
 /// Checks a state and an action against `S` and `A`.
-fn check_pair(state: u16, action: u8, s: usize, a: usize) -> Result<(), LearnerError> {
+fn check_pair(state: StateId, action: u8, s: usize, a: usize) -> Result<(), LearnerError> {
     if state as usize >= s {
         return Err(LearnerError::StateOutOfRange {
             state: state as usize,
@@ -198,7 +199,7 @@ impl Learner {
     /// The next iteration's questions: the posterior step on the demonstration, then the
     /// criterion's choice of distinct states. Refused while the last batch has unanswered
     /// questions.
-    pub fn ask(&mut self) -> Result<&[u16], LearnerError> {
+    pub fn ask(&mut self) -> Result<&[StateId], LearnerError> {
         if self.open {
             return Err(LearnerError::BatchOpen {
                 unanswered: self.unanswered(),
@@ -219,7 +220,7 @@ impl Learner {
     /// The first question of the open batch without an answer, if any. With trajectory
     /// queries: the state the open trajectory is in, or at the end of one the next start
     /// state (the starts in the order asked).
-    pub fn next_question(&self) -> Option<u16> {
+    pub fn next_question(&self) -> Option<StateId> {
         if !self.open {
             return None;
         }
@@ -232,7 +233,7 @@ impl Learner {
                 self.queries().get(told / h).copied()
             };
         }
-        let answered = |x: u16| self.batch.iter().any(|p| p.state == x);
+        let answered = |x: StateId| self.batch.iter().any(|p| p.state == x);
         self.queries().iter().copied().find(|&x| !answered(x))
     }
 
@@ -266,7 +267,7 @@ impl Learner {
     /// demonstration at once.
     pub fn tell(
         &mut self,
-        state: u16,
+        state: StateId,
         action: u8,
     ) -> Result<Option<IterationReport>, LearnerError> {
         check_pair(state, action, self.num_states, self.num_actions)?;
@@ -291,7 +292,7 @@ impl Learner {
         self.commit().map(Some)
     }
 
-    fn is_unanswered(&self, state: u16) -> bool {
+    fn is_unanswered(&self, state: StateId) -> bool {
         if self.horizon() > 1 {
             return self.next_question() == Some(state);
         }
@@ -417,7 +418,7 @@ impl Learner {
 
     /// The last `ask`'s questions (fewer than the queries per iteration when fewer states
     /// are askable).
-    pub fn queries(&self) -> &[u16] {
+    pub fn queries(&self) -> &[StateId] {
         self.owned.borrow_learner().queries()
     }
 

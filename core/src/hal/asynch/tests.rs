@@ -208,7 +208,7 @@ fn expert(bench: &Bench, config: PinExpertConfig) -> Expert<'_> {
     )
 }
 
-fn status(s: PinExpertStatus) -> (u16, u8, u32, u32, u32) {
+fn status(s: PinExpertStatus) -> (crate::StateId, u8, u32, u32, u32) {
     (s.state, s.action, s.press_polls, s.release_polls, s.bounces)
 }
 
@@ -403,7 +403,7 @@ fn an_unusable_configuration_touches_no_pin() {
 #[test]
 fn two_queries_in_a_row_through_a_mutable_reference() {
     let bench = Bench::new(&[(0, 0), (2_000, B0), (10_000, 0), (30_000, B2), (40_000, 0)]);
-    async fn through<E: AsyncExpert>(mut expert: E, state: u16) -> Result<u8, E::Error> {
+    async fn through<E: AsyncExpert>(mut expert: E, state: crate::StateId) -> Result<u8, E::Error> {
         expert.answer(state).await
     }
     let mut e = expert(&bench, CONFIG);

@@ -3,6 +3,7 @@
 //! live answer written to the journal before it is returned.
 
 use active_irl_core::Pair;
+use active_irl_core::StateId;
 use active_irl_core::active::{BoltzmannExpert, Expert};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -23,7 +24,7 @@ pub enum Reply {
 /// One question of the loop, with what an expert may want to see.
 pub struct Question<'q> {
     /// The state asked.
-    pub state: u16,
+    pub state: StateId,
     /// The question's number in this session (1-based; the questions of a resumed session go
     /// on from those answered before).
     pub number: usize,

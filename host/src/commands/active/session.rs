@@ -3,6 +3,7 @@
 //! as JSON.
 
 use active_irl_core::Pair;
+use active_irl_core::StateId;
 use serde_json::{Value, json};
 
 use super::answers::{AnswerSource, Question, Reply};
@@ -17,7 +18,7 @@ pub struct IterationRecord {
     /// 1-based.
     pub iteration: u32,
     /// The queried states.
-    pub queries: Vec<u16>,
+    pub queries: Vec<StateId>,
     /// The answers.
     pub answers: Vec<u8>,
     /// The pairs of the demonstration the iteration's estimate saw (before its answers).

@@ -2,6 +2,7 @@
 //! Boltzmann with `--expert-eta`), at states drawn uniformly or from a list, or along
 //! trajectories through the MDP's transitions; written as CSV or JSON.
 
+use active_irl_core::StateId;
 use std::path::{Path, PathBuf};
 
 use active_irl_core::Pair;
@@ -76,12 +77,12 @@ pub enum DemoFormat {
 /// Where the states of the pairs come from.
 enum Draws {
     /// `count` pairs at states drawn uniformly from `states` (every state when empty).
-    States { count: usize, states: Vec<u16> },
+    States { count: usize, states: Vec<StateId> },
     /// `count` trajectories of `horizon` pairs from `start` (drawn uniformly when absent).
     Trajectories {
         count: usize,
         horizon: usize,
-        start: Option<u16>,
+        start: Option<StateId>,
     },
 }
 
@@ -92,7 +93,7 @@ enum DemoExpert<'q> {
 }
 
 impl DemoExpert<'_> {
-    fn answer(&mut self, state: u16) -> Result<u8, CliError> {
+    fn answer(&mut self, state: StateId) -> Result<u8, CliError> {
         match self {
             DemoExpert::Greedy(policy) => policy
                 .get(state as usize)
@@ -158,7 +159,7 @@ fn demonstrate(
             pairs.reserve(*count);
             for _ in 0..*count {
                 let state = if states.is_empty() {
-                    below(rng, num_states) as u16
+                    below(rng, num_states) as StateId
                 } else {
                     states[below(rng, states.len() as u32) as usize]
                 };
@@ -174,7 +175,7 @@ fn demonstrate(
             pairs.reserve(count * horizon);
             let mdp = file.mdp().context("the MDP")?;
             for _ in 0..*count {
-                let mut state = start.unwrap_or_else(|| below(rng, num_states) as u16);
+                let mut state = start.unwrap_or_else(|| below(rng, num_states) as StateId);
                 for step in 0..*horizon {
                     let action = expert.answer(state)?;
                     pairs.push(Pair { state, action });
@@ -230,7 +231,7 @@ fn draws(args: &DemoArgs, file: &MdpFile) -> Result<Draws, CliError> {
 }
 
 /// `--states`: the states of a comma-separated list, each by index or by name.
-fn state_list(list: &str, lookup: &StateLookup<'_>) -> Result<Vec<u16>, CliError> {
+fn state_list(list: &str, lookup: &StateLookup<'_>) -> Result<Vec<StateId>, CliError> {
     let items = split_list(list);
     if items.iter().all(|t| t.is_empty()) {
         return Err(CliError::input(

@@ -1,6 +1,7 @@
 //! The trials of `experiment compare`: each trial's target and initial demonstration, its
 //! expert, and one run of the learner ([`crate::learner::Learner`]) per criterion.
 
+use active_irl_core::StateId;
 use active_irl_core::active::{BoltzmannExpert, Expert, PolicyExpert};
 use active_irl_core::{Mdp, Pair, Prior, Reward, RewardKind, random};
 use rand_core::SeedableRng;
@@ -41,7 +42,7 @@ pub(super) struct TrialRecord {
 
 /// The trial's target reward (its kind and values) and initial states: on a grid, a reward
 /// drawn from the trial's seed; on an MDP file, the one target of every trial.
-fn target(st: &Settings, world: &World, trial: u64) -> (RewardKind, Vec<f32>, Vec<u16>) {
+fn target(st: &Settings, world: &World, trial: u64) -> (RewardKind, Vec<f32>, Vec<StateId>) {
     let s = st.states;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(st.seed, trial, 0));
     let (kind, reward) = match (world, st.reward, st.size) {
@@ -69,7 +70,7 @@ enum TrialExpert<'q> {
 
 impl Expert for TrialExpert<'_> {
     type Error = active_irl_core::Error;
-    fn answer(&mut self, state: u16) -> Result<u8, Self::Error> {
+    fn answer(&mut self, state: StateId) -> Result<u8, Self::Error> {
         match self {
             TrialExpert::Boltzmann(e) => e.answer(state),
             TrialExpert::Greedy(e) => e.answer(state),
@@ -139,7 +140,7 @@ impl Learning<'_> {
     /// sees the learned policy at every size. Returns the MDP solves.
     fn learn(
         &self,
-        states: &[u16],
+        states: &[StateId],
         expert: &mut TrialExpert<'_>,
         seed: u64,
         score: &mut dyn FnMut(&[u8]) -> Result<(), CliError>,

@@ -39,6 +39,7 @@ mod fqi;
 mod report;
 mod world;
 
+use active_irl_core::StateId;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -126,7 +127,7 @@ pub struct PuddleArgs {
 /// One iteration's record.
 struct PuddleIteration {
     samples: Vec<[f32; 6]>,
-    queries: Vec<u16>,
+    queries: Vec<StateId>,
     demo_before: Vec<Pair>,
     acceptance: f32,
     mean: [f64; 6],

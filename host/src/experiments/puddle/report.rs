@@ -3,6 +3,7 @@
 //! `sqrt(alpha)`, the bumps' width, of the target goal or puddle, and among the cells that
 //! locate each centre when the lattice reference exists).
 
+use active_irl_core::StateId;
 use std::path::Path;
 use std::time::Instant;
 
@@ -60,7 +61,7 @@ struct Placement {
 }
 
 impl Placement {
-    fn of(queries: &[u16], out: &Outcome<'_>, radius: f32) -> Self {
+    fn of(queries: &[StateId], out: &Outcome<'_>, radius: f32) -> Self {
         let points = || queries.iter().map(|&x| out.positions[x as usize]);
         let count = |at: usize| {
             points()

@@ -1,31 +1,27 @@
 //! MDPs past 65,535 states on the command line: `gen gridworld` writes a 300 x 300 grid,
-//! `solve` solves it with the bits of the core's wide padded layout, and a demonstration
-//! naming a state its 16-bit pairs cannot hold is an input error that says why.
+//! `solve` solves it with the bits of the core's wide padded layout, and the learning
+//! commands take demonstrations at states past 65,535.
 
 use active_irl_core::mdp::PADDED_WIDTH;
 use active_irl_core::solve::value_iteration;
 use active_irl_core::worlds::{GridWorld, World};
 use active_irl_core::{Mdp, Reward, RewardKind, SolveOptions, Transitions};
-use active_irl_tests::{assert_input_error, flatten, run_cli, run_json, run_ok, temp_dir};
+use active_irl_tests::{flatten, run_json, run_ok, temp_dir};
+
+/// `gen gridworld --width 300 --height 300` with `flags`, written into `dir`: its path.
+fn grid_300(dir: &std::path::Path, flags: &[&str]) -> String {
+    let mut args = vec!["gen", "gridworld", "--width", "300", "--height", "300"];
+    args.extend_from_slice(flags);
+    let path = dir.join("grid.mdp.json");
+    std::fs::write(&path, run_ok(&args).stdout).unwrap();
+    path.to_str().unwrap().to_string()
+}
 
 #[test]
 fn a_grid_past_65535_states_is_generated_and_solved() {
     let dir = temp_dir("large-grid");
-    let out = run_ok(&[
-        "gen",
-        "gridworld",
-        "--width",
-        "300",
-        "--height",
-        "300",
-        "--reward",
-        "goal",
-        "--goal",
-        "200,120",
-    ]);
-    let path = dir.join("grid.mdp.json");
-    std::fs::write(&path, &out.stdout).unwrap();
-    let path = path.to_str().unwrap();
+    let path = grid_300(&dir, &["--reward", "goal", "--goal", "200,120"]);
+    let path = path.as_str();
     // One thread: the core's sweep (more threads give other bits within the tolerance).
     let solved = run_json(&["solve", path, "--json", "--threads", "1"]);
     let values: Vec<f32> = flatten(&solved["values"])
@@ -49,14 +45,55 @@ fn a_grid_past_65535_states_is_generated_and_solved() {
     assert_eq!(solved["iterations"], report.iterations);
     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&values), bits(&v));
+}
 
-    // A demonstration pair at state 70,000 cannot be held: an input error naming the limit.
+/// `loglik` of pairs at states past 65,535 on a typed 300 x 300 grid is the Boltzmann
+/// log-likelihood `sum eta Q(x, a) - log sum_b exp(eta Q(x, b))` from `solve`'s `Q` at those
+/// very states (a state cut to 16 bits would read another state's row).
+#[test]
+fn the_learning_commands_take_pairs_past_65535() {
+    let dir = temp_dir("large-demo");
+    let path = grid_300(&dir, &["--reward", "typed", "--seed", "3"]);
+    let path = path.as_str();
+    let pairs = [(70_000usize, 0usize), (70_001, 1), (89_999, 2), (5, 3)];
     let demo = dir.join("far.csv");
-    std::fs::write(&demo, "state,action\n70000,N\n").unwrap();
-    let out = run_cli(&["map", path, demo.to_str().unwrap()]);
-    assert_input_error(
-        &out,
-        "a pair past 65535",
-        &["70000", "0 to 65535", "16-bit"],
+    let rows: String = pairs.iter().map(|(x, a)| format!("{x},{a}\n")).collect();
+    std::fs::write(&demo, format!("state,action\n{rows}")).unwrap();
+    let demo = demo.to_str().unwrap();
+
+    let solved = run_json(&[
+        "solve",
+        path,
+        "--json",
+        "--threads",
+        "1",
+        "--tolerance",
+        "1e-6",
+    ]);
+    let from_q = |states: &dyn Fn(usize) -> usize| -> f64 {
+        pairs
+            .iter()
+            .map(|&(x, a)| {
+                let q: Vec<f64> = flatten(&solved["q"][states(x)])
+                    .iter()
+                    .map(|&v| 5.0 * v)
+                    .collect();
+                let top = q.iter().cloned().fold(f64::MIN, f64::max);
+                let log_z = top + q.iter().map(|v| (v - top).exp()).sum::<f64>().ln();
+                q[a] - log_z
+            })
+            .sum()
+    };
+    let expected = from_q(&|x| x);
+    // The check can tell: the states cut to 16 bits give another log-likelihood.
+    assert!((expected - from_q(&|x| x % 65_536)).abs() > 1e-2);
+    let loglik = run_json(&["loglik", path, demo, "--eta", "5", "--json"]);
+    let got = loglik["loglik"].as_f64().unwrap();
+    assert!(
+        (got - expected).abs() < 1e-3,
+        "loglik {got}, from Q {expected}"
     );
+    let grad = flatten(&loglik["grad_state"]);
+    assert_eq!(grad.len(), 90_000);
+    assert!(grad[70_000] != 0.0 && grad[89_999] != 0.0);
 }

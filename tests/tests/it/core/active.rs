@@ -3,6 +3,7 @@
 //! the expert's own errors.
 
 use active_irl::memory::LearnerMemory;
+use active_irl_core::StateId;
 use active_irl_core::active::{
     ActiveLearner, DemoStore, Expert, Iteration, PolicyExpert, StepError,
 };
@@ -59,7 +60,7 @@ fn initial_demo() -> DemoStore<64> {
 
 /// Runs Algorithm 1 on the quadratic problem; returns the queried states per iteration, the
 /// final chain state and the learned policy.
-fn quadratic_alg1(seed: u64, iterations: usize) -> (Vec<u16>, Vec<f32>, Vec<u8>) {
+fn quadratic_alg1(seed: u64, iterations: usize) -> (Vec<StateId>, Vec<f32>, Vec<u8>) {
     let lp = LineProblem::new();
     let mdp = lp.mdp();
     let model = Quadratic::new_checked(&lp.positions).unwrap();
@@ -108,7 +109,7 @@ fn quadratic_alg1(seed: u64, iterations: usize) -> (Vec<u16>, Vec<f32>, Vec<u8>)
 fn quadratic_queries_bisect_toward_the_optimum() {
     let (queries, _, policy) = quadratic_alg1(1, 5);
     let lp = LineProblem::new();
-    let x = |s: u16| lp.positions[s as usize];
+    let x = |s: StateId| lp.positions[s as usize];
     // The first query lies strictly between the demonstrated regions.
     assert!(
         x(queries[0]) > -0.8 && x(queries[0]) < 0.8,
@@ -252,7 +253,7 @@ struct Trace {
     /// The iteration number after each iteration.
     iterations: Vec<u32>,
     /// The queries of each iteration.
-    queries: Vec<Vec<u16>>,
+    queries: Vec<Vec<StateId>>,
     /// `theta` after each iteration.
     thetas: Vec<Vec<f32>>,
     /// The learned policy after each iteration.
@@ -289,7 +290,7 @@ enum Drive {
     Async,
 }
 
-const INITIAL_GRID_STATES: [u16; 2] = [0, 4];
+const INITIAL_GRID_STATES: [StateId; 2] = [0, 4];
 
 /// Runs `iterations` iterations of the loop with `q` queries each on the grid, from the same
 /// seeded start whatever the drive.
@@ -454,7 +455,7 @@ struct FlakyExpert<'a> {
 
 impl Expert for FlakyExpert<'_> {
     type Error = LinkDown;
-    fn answer(&mut self, state: u16) -> Result<u8, LinkDown> {
+    fn answer(&mut self, state: StateId) -> Result<u8, LinkDown> {
         if self.left == 0 {
             return Err(LinkDown {
                 answered: self.answered,

@@ -4,6 +4,7 @@
 //! Bellman residual and the likelihood gradient give the same bits (values, `Q`, policies,
 //! statuses and sweep counts), and the constructor rejects chunks that differ from the rows.
 
+use active_irl_core::StateId;
 use active_irl_core::mdp::{CHUNK_WIDTH, chunk_count, fill_chunks};
 use active_irl_core::solve::{
     bellman_residual, evaluate_policy, greedy_policy, q_from_values, value_iteration,
@@ -127,7 +128,7 @@ pub(super) fn solve_all(
     // The gradient of a tabular reward of `kind` at a demonstration of random pairs.
     let pairs: Vec<Pair> = (0..6)
         .map(|_| Pair {
-            state: below(&mut rng, s) as u16,
+            state: below(&mut rng, s) as StateId,
             action: below(&mut rng, a) as u8,
         })
         .collect();

@@ -9,6 +9,7 @@
 //! reference (`active_irl_tests::reference`), with the FORMATS.md rule.
 
 use active_irl::memory::LearnerMemory;
+use active_irl_core::StateId;
 use active_irl_core::active::{
     ActiveLearner, BoltzmannExpert, DemoStore, Expert, Iteration, PolicyExpert, StepError,
 };
@@ -169,14 +170,14 @@ impl GoalGrid {
             )
             .unwrap()
         });
-        let mut answer = |x: u16| -> u8 {
+        let mut answer = |x: StateId| -> u8 {
             match noisy.as_mut() {
                 Some(e) => e.answer(x).unwrap(),
                 None => optimal.answer(x).unwrap(),
             }
         };
         let mut demo = DemoStore::<64>::new();
-        let mut initial = [0u16; 4];
+        let mut initial = [0; 4];
         active_irl_core::query::random_distinct(s, &mut initial, 0, &mut setup);
         for &x in &initial {
             demo.push(Pair {

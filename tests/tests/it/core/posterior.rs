@@ -3,6 +3,7 @@
 //! criterion.
 
 use active_irl_core::Pair;
+use active_irl_core::StateId;
 use active_irl_core::query::top_states;
 use active_irl_core::sampler::{
     LocalOptions, LocalProposal, LocalSampler, OffBox, PolicyWalk, SampleSink, WalkOptions,
@@ -405,7 +406,7 @@ fn the_entropy_vector_gives_the_mean_entropy_the_query_and_the_bins() {
     let mut hbar = vec![0.0; s];
     summary.mean_entropy(&mut hbar).unwrap();
     assert_close("entropy_grid5x5", "hbar", &hbar, &v.expected("hbar"), 1e-5);
-    let mut query = [0u16; 1];
+    let mut query = [0; 1];
     top_states(&hbar, &mut query);
     assert_eq!(query[0] as f64, v.expected_scalar("query"));
 
@@ -797,7 +798,7 @@ fn a_walk_takes_one_chain_through_the_problem_a_reference_or_the_default_near_so
         .unwrap();
     let pairs: Vec<Pair> = (0..12)
         .map(|k| Pair {
-            state: (k * 5 % 64) as u16,
+            state: (k * 5 % 64) as StateId,
             action: (k % 4) as u8,
         })
         .collect();

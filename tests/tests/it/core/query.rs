@@ -19,7 +19,7 @@ fn selections_skip_the_states_left_out() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
     for _ in 0..200 {
         for scores in [&flat, &peaked] {
-            let mut out = [99u16; 3];
+            let mut out = [99; 3];
             assert_eq!(select_top_among(scores, askable, &mut out, &mut rng), Ok(3));
             assert!(out.iter().all(|&x| askable(x as usize)), "{out:?}");
             assert_eq!(
@@ -28,7 +28,7 @@ fn selections_skip_the_states_left_out() {
             );
             assert!(out.iter().all(|&x| askable(x as usize)), "{out:?}");
         }
-        let mut out = [99u16; 7];
+        let mut out = [99; 7];
         assert_eq!(
             select_top_among(&peaked, askable, &mut out, &mut rng),
             Ok(5)
@@ -41,7 +41,7 @@ fn selections_skip_the_states_left_out() {
         five.sort_unstable();
         assert_eq!(five, [1, 2, 4, 5, 7]);
     }
-    let mut out = [0u16; 2];
+    let mut out = [0; 2];
     assert_eq!(top_states_among(&peaked, askable, &mut out), 2);
     assert_eq!(
         out,
@@ -63,7 +63,7 @@ fn selections_skip_the_states_left_out() {
         Xoshiro256PlusPlus::seed_from_u64(9),
     );
     for _ in 0..100 {
-        let (mut x, mut y) = ([0u16; 3], [0u16; 3]);
+        let (mut x, mut y) = ([0; 3], [0; 3]);
         select_top(&flat, &mut x, &mut a).unwrap();
         assert_eq!(select_top_among(&flat, |_| true, &mut y, &mut b), Ok(3));
         assert_eq!(x, y);

@@ -245,7 +245,7 @@ fn the_loop_asks_for_trajectories_through_the_transitions() {
                 let reached = ys
                     .iter()
                     .zip(ps)
-                    .any(|(&y, &p)| y == step[1].state && p > 0.0);
+                    .any(|(&y, &p)| usize::from(y) == step[1].state as usize && p > 0.0);
                 assert!(reached, "{:?} cannot follow {:?}", step[1], step[0]);
             }
         }
@@ -372,8 +372,8 @@ fn the_loops_buffers_are_checked_and_a_borrowed_likelihood_has_transitions() {
         let mut memory = LearnerMemory::new(s, a, s, 10, s, 2);
         let mut demo = DemoStore::<64>::new();
         let mut buffers = memory.buffers(&start, demo.as_mut_view()).unwrap();
-        let (mut short, mut none, mut many) = (vec![0.0f32; s - 1], [0u16; 0], vec![0u16; s + 1]);
-        let mut every = vec![0u16; s];
+        let (mut short, mut none, mut many) = (vec![0.0f32; s - 1], [0; 0], vec![0; s + 1]);
+        let mut every = vec![0; s];
         let mut short_policy = vec![0.0f32; s * a - 1];
         let what = match case {
             0 => {

@@ -4,6 +4,7 @@
 //! `alpha`-quantile, the one-step `action-gap` beside it, and PAC-EIG on the same weighted
 //! samples against its definition.
 
+use active_irl_core::StateId;
 use active_irl_core::query::{ActionGap, Criterion, PacEig, PosteriorView, ValueAtRisk};
 use active_irl_core::sampler::{LocalOptions, LocalProposal, LocalSampler, OffBox, SampleSink};
 use active_irl_core::summary::PosteriorSummary;
@@ -183,7 +184,7 @@ fn var_action_gap_and_pac_eig_match_their_definitions_on_weighted_samples() {
             }
         }
     }
-    for (epsilon, starts) in [(0.05f32, vec![]), (0.2, vec![]), (0.1, vec![0u16])] {
+    for (epsilon, starts) in [(0.05f32, vec![]), (0.2, vec![]), (0.1, vec![0 as StateId])] {
         let regret: Vec<f64> = (0..n)
             .map(|i| {
                 let row = &evd[i * s..(i + 1) * s];

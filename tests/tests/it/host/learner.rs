@@ -6,6 +6,7 @@ use active_irl::io::{MdpFile, read_mdp};
 use active_irl::learner::{Algorithm, Learner, LearnerError};
 use active_irl::metrics::TargetScore;
 use active_irl_core::Pair;
+use active_irl_core::StateId;
 use active_irl_core::solve::greedy_policy;
 use active_irl_tests::{run_json, run_ok, temp_dir};
 use serde_json::{Value, json};
@@ -182,7 +183,7 @@ fn ask_tell_and_retract_keep_the_batch() {
         learner.estimate(),
         Err(LearnerError::BatchOpen { .. })
     ));
-    let other = (0..file.num_states() as u16)
+    let other = (0..file.num_states() as StateId)
         .find(|x| !queries.contains(x))
         .expect("a state not asked");
     assert!(matches!(
@@ -272,7 +273,9 @@ fn bad_input_is_a_typed_error() {
     let (path, file) = grid_file(&dir);
     let (s, a) = (file.num_states(), file.num_actions());
     let mut learner = learner(&file, Algorithm::Local);
-    let err = learner.tell(s as u16, 0).expect_err("state out of range");
+    let err = learner
+        .tell(s as StateId, 0)
+        .expect_err("state out of range");
     assert!(
         matches!(err, LearnerError::StateOutOfRange { state, num_states } if state == s && num_states == s)
     );
@@ -281,7 +284,7 @@ fn bad_input_is_a_typed_error() {
     assert!(matches!(err, LearnerError::ActionOutOfRange { action, .. } if action == a));
     let bad_demo = Learner::builder(file.clone())
         .demo(vec![Pair {
-            state: s as u16,
+            state: s as StateId,
             action: 0,
         }])
         .build();

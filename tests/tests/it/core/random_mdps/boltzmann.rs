@@ -1,6 +1,7 @@
 //! The Boltzmann policy at extreme confidence: its rows sum to one and its logarithms, the
 //! likelihood and its `Q` gradient stay finite.
 
+use active_irl_core::StateId;
 use active_irl_core::{BoltzmannPolicy, Demonstration, Mdp, Pair, Transitions};
 use active_irl_tests::strategies::{config, q_entry};
 use proptest::prelude::*;
@@ -17,7 +18,7 @@ proptest! {
         (s, a, q) in (1usize..=6, 1usize..=6)
             .prop_flat_map(|(s, a)| (Just(s), Just(a), prop::collection::vec(q_entry(), s * a))),
         other_eta in 0.0f32..=500.0,
-        demo in prop::collection::vec((any::<u16>(), any::<u8>()), 0..=8),
+        demo in prop::collection::vec((any::<StateId>(), any::<u8>()), 0..=8),
     ) {
         for eta in [500.0f32, other_eta] {
             let pi = BoltzmannPolicy::new_checked(&q, a, eta).map_err(core_err)?;
@@ -48,7 +49,7 @@ proptest! {
             // demonstrated state's gradient row sums to zero (softmax).
             let pairs: Vec<Pair> = demo
                 .iter()
-                .map(|&(x, b)| Pair { state: x % s as u16, action: b % a as u8 })
+                .map(|&(x, b)| Pair { state: x % s as StateId, action: b % a as u8 })
                 .collect();
             let run_end: Vec<u32> = (1..=(s * a) as u32).collect();
             let next = vec![0u16; s * a];
