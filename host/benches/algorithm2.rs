@@ -10,8 +10,8 @@
 //! size (the process's high-water mark, reset before each size).
 //!
 //! `cargo bench -p active-irl --bench algorithm2` runs 100 x 100, 316 x 316 (99,856 states)
-//! and 1000 x 1000 (a million states; about a minute and a half); `cargo test --benches` runs
-//! a 30 x 30 grid only, as a test.
+//! and 1000 x 1000 (a million states; some minutes), `-- --sides 100,316` the sides listed;
+//! `cargo test --benches` runs a 30 x 30 grid only, as a test.
 
 use std::time::Instant;
 
@@ -103,8 +103,19 @@ fn reset_peak() {
 }
 
 fn main() {
-    let quick = !std::env::args().any(|a| a == "--bench");
-    let sides: &[usize] = if quick { &[30] } else { &[100, 316, 1000] };
+    let args: Vec<String> = std::env::args().collect();
+    let quick = !args.iter().any(|a| a == "--bench");
+    // `-- --sides 100,316` runs those sides only.
+    let chosen: Option<Vec<usize>> = args
+        .iter()
+        .position(|a| a == "--sides")
+        .and_then(|i| args.get(i + 1))
+        .map(|list| list.split(',').filter_map(|n| n.parse().ok()).collect());
+    let sides = match (&chosen, quick) {
+        (Some(list), _) => list.clone(),
+        (None, true) => vec![30],
+        (None, false) => vec![100, 316, 1000],
+    };
     println!(
         "one Algorithm 2 iteration (the learner's ask): grid, slip 0.1, gamma 0.95, a linear \
          reward of {} block indicators, {PAIRS} pairs, N = {SAMPLES}, 1 query, one thread",
@@ -124,7 +135,7 @@ fn main() {
         "ns/nnz",
         "peak MB"
     );
-    for &side in sides {
+    for side in sides {
         reset_peak();
         let file = grid_file(side);
         let nnz = file.csr().1.len();
