@@ -40,7 +40,7 @@
 //! tabular state reward, Algorithm 2, 2 queries per iteration, room for 16 pairs), its padded
 //! transitions built into RAM and a `solve::PolicyRows` of the MDP's size lent to each of its
 //! two workspaces (the local sampler solves each sample into the proposal workspace),
-//! with a stack reserve of 4 KiB. The figures are for 16-bit states ([`StateId`](crate::StateId)
+//! with a stack reserve of 4 KiB. The figures are for 16-bit states ([`StateId`]
 //! without `wide-states`, the firmware's).
 //!
 //! With the default features:
@@ -286,7 +286,7 @@ impl LoopSizing {
         self.states.saturating_mul(size_of::<f32>())
     }
 
-    /// The query states of one iteration: `q` [`StateId`](crate::StateId)s.
+    /// The query states of one iteration: `q` [`StateId`]s.
     pub const fn queries_bytes(&self) -> usize {
         self.queries.saturating_mul(size_of::<StateId>())
     }
