@@ -16,12 +16,12 @@ use super::stop::{
 use crate::error::{Error, Field, check_finite, check_len};
 use crate::mdp::{
     LayoutRows, MAX_STATES, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues,
-    Values, padded_dot_off_self,
+    StateIndex, Values, padded_dot_off_self,
 };
 
 // The 16-bit layouts hold at most `MAX_STATES` states, never past the blocked order's limit:
 // their sweeps take the plain order (`AllStates`) without a choice, the wide layouts' that of
-// `past_blocked_order` (`wide_evaluation`).
+// `past_blocked_order` (`wide_csr_evaluation`, `wide_padded_evaluation`).
 const _: () = assert!(MAX_STATES <= BLOCKED_ORDER_PAST);
 
 /// Evaluates a fixed deterministic policy: `V(x) = r(x,pi(x)) + gamma sum_y P(x,y) V(y)`,
@@ -153,15 +153,21 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
             (_, LayoutRows::Chunked(rows)) => {
                 rows_evaluation(rows, (&reward, a_n, policy), values, limits, AllStates)
             }
-            // The wide layouts' MDPs are past the held rows' size: the rows' sweep, whose
-            // padded rows split at the self-loop as `PaddedEvaluation`'s do.
+            // The wide layouts' MDPs are past the held rows' size: the rows' sweep for the
+            // CSR one, the padded kernel straight over the rows for the padded one.
             #[cfg(feature = "wide-states")]
             (_, LayoutRows::WideCsr(rows)) => {
-                wide_evaluation(rows, (&reward, a_n, policy), values, limits)
+                wide_csr_evaluation(rows, (&reward, a_n, policy), values, limits)
             }
             #[cfg(feature = "wide-states")]
-            (_, LayoutRows::WidePadded(rows)) => {
-                wide_evaluation(rows, (&reward, a_n, policy), values, limits)
+            (kind, LayoutRows::WidePadded(rows)) => {
+                let sweep = PaddedEvaluation {
+                    rows,
+                    a_n,
+                    gamma,
+                    policy,
+                };
+                wide_padded_evaluation(sweep, (kind, r), values, limits)
             }
         };
         Ok(report)
@@ -242,10 +248,10 @@ fn evaluation_sweeps(
     }
 }
 
-/// Policy evaluation over the padded layout.
+/// Policy evaluation over the padded layout (16-bit next states, or 32-bit ones: `I`).
 #[derive(Clone, Copy)]
-pub(super) struct PaddedEvaluation<'a> {
-    pub(super) rows: PaddedRows<'a>,
+pub(super) struct PaddedEvaluation<'a, I = u16> {
+    pub(super) rows: PaddedRows<'a, I>,
     pub(super) a_n: usize,
     pub(super) gamma: f32,
     pub(super) policy: &'a [u8],
@@ -273,7 +279,7 @@ impl PaddedEvaluation<'_> {
                     evaluation_sweeps(cells, limits, || sweep(rows, cells, small, self.gamma))
                 }
                 None => evaluation_sweeps(cells, limits, || {
-                    self.sweep(cells, small, rewards, width, &pick)
+                    self.sweep(cells, small, (rewards, width, &pick), AllStates)
                 }),
             };
             small.store(values);
@@ -281,11 +287,13 @@ impl PaddedEvaluation<'_> {
         } else {
             let cells = Cell::from_mut(values).as_slice_of_cells();
             evaluation_sweeps(cells, limits, || {
-                self.sweep(cells, cells, rewards, width, &pick)
+                self.sweep(cells, cells, (rewards, width, &pick), AllStates)
             })
         }
     }
+}
 
+impl<I: StateIndex> PaddedEvaluation<'_, I> {
     /// One Gauss-Seidel sweep of `V(x) = r(x, pi(x)) + gamma E_{pi(x)}[V]` in
     /// [`EVALUATION_ORDER`](super::gauss_seidel::EVALUATION_ORDER), each state's self-loop solved ([`self_solved`]); returns the
     /// largest change. Four actions (the grid-worlds') take each state's rows as
@@ -297,9 +305,12 @@ impl PaddedEvaluation<'_> {
         self,
         cells: &[Cell<f32>],
         reads: &V,
-        rewards: &'r [f32],
-        width: usize,
-        pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
+        (rewards, width, pick): (
+            &'r [f32],
+            usize,
+            &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
+        ),
+        order: impl SweepStates,
     ) -> f32 {
         // `width >= 1` (checked); `max(1)` here, where the chunks are made, lets the compiler
         // drop the zero-size and division panics (also those of `zip`'s length).
@@ -313,13 +324,13 @@ impl PaddedEvaluation<'_> {
         if self.a_n == 4 {
             let states = self.rows.next.as_chunks::<4>().0.iter();
             let states = states.zip(self.rows.prob.as_chunks::<4>().0).zip(rewards);
-            sweep.run(states, |a| a & 3, pick)
+            sweep.run(states, |a| a & 3, pick, order)
         } else if self.a_n > 0 {
             // `max(1)` where the chunks are made: no zero-size or division panic path.
             let a_n = self.a_n.max(1);
             let states = self.rows.next.chunks_exact(a_n);
             let states = states.zip(self.rows.prob.chunks_exact(a_n)).zip(rewards);
-            sweep.run(states, |a| a, pick)
+            sweep.run(states, |a| a, pick, order)
         } else {
             0.0
         }
@@ -338,22 +349,23 @@ struct PolicySweep<'a, V: ?Sized> {
 impl<V: Values + ?Sized> PolicySweep<'_, V> {
     /// Sweeps the states' rows and rewards (`N` and `P` a state's next states and
     /// probabilities, a slice or an array of the action count; `action` maps a policy entry to
-    /// its row) in the plain order ([`AllStates`]: a 16-bit layout is never past the blocked
-    /// order's limit); returns the largest change.
+    /// its row) in `order`'s order (the plain one, [`AllStates`], for a 16-bit layout, which
+    /// is never past the blocked order's limit); returns the largest change.
     #[inline(always)]
-    fn run<'a, 'r, N, P>(
+    fn run<'a, 'r, N, P, I: StateIndex + 'a>(
         self,
         states: impl Iterator<Item = ((&'a N, &'a P), &'r [f32])> + Clone,
         action: impl Fn(usize) -> usize,
         pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
+        order: impl SweepStates,
     ) -> f32
     where
-        N: AsRef<[[u16; PADDED_WIDTH]]> + ?Sized + 'a,
+        N: AsRef<[[I; PADDED_WIDTH]]> + ?Sized + 'a,
         P: AsRef<[[f32; PADDED_WIDTH]]> + ?Sized + 'a,
     {
         let mut residual = 0.0f32;
-        let states = states.zip(self.cells.iter().zip(self.policy)).zip(0usize..);
-        AllStates.in_order(states, |((((next, prob), r), (cell, &a)), x)| {
+        let states = order.indexed(states.zip(self.cells.iter().zip(self.policy)));
+        order.in_order(states, |(x, (((next, prob), r), (cell, &a)))| {
             let a = action(a as usize);
             let (Some(n), Some(p), Some(&r)) =
                 (next.as_ref().get(a), prob.as_ref().get(a), pick(r, a))
@@ -439,11 +451,11 @@ fn rows_evaluation<R: Rows>(
     })
 }
 
-/// [`rows_evaluation`] of a wide layout: in the blocked order past [`BLOCKED_ORDER_PAST`]
+/// [`rows_evaluation`] of the wide CSR layout: in the blocked order past [`BLOCKED_ORDER_PAST`]
 /// states ([`past_blocked_order`](super::gauss_seidel::past_blocked_order), asked once for all
 /// the sweeps), else in the plain one.
 #[cfg(feature = "wide-states")]
-fn wide_evaluation<R: Rows>(
+fn wide_csr_evaluation<R: Rows>(
     rows: R,
     of_policy: (&Reward<'_>, usize, &[u8]),
     values: &mut [f32],
@@ -454,6 +466,53 @@ fn wide_evaluation<R: Rows>(
         rows_evaluation(rows, of_policy, values, limits, Blocked(AllStates))
     } else {
         rows_evaluation(rows, of_policy, values, limits, AllStates)
+    }
+}
+
+/// [`evaluation_sweeps`] of the padded kernel ([`PaddedEvaluation::sweep`]) over the wide
+/// padded layout, in the blocked order past [`BLOCKED_ORDER_PAST`] states (asked once for all
+/// the sweeps), else in the plain one; `rewards` of the reward's `kind`. The same updates in
+/// the same order as the rows' sweep ([`rows_evaluation_sweep`]), with the padded layout's
+/// fixed-width rows.
+#[cfg(feature = "wide-states")]
+fn wide_padded_evaluation(
+    evaluation: PaddedEvaluation<'_, u32>,
+    rewards: (RewardKind, &[f32]),
+    values: &mut [f32],
+    limits: (f32, f32, f32, u32),
+) -> SolveReport {
+    use super::gauss_seidel::{Blocked, past_blocked_order};
+    if past_blocked_order(values.len()) {
+        padded_evaluation_in(evaluation, rewards, values, limits, Blocked(AllStates))
+    } else {
+        padded_evaluation_in(evaluation, rewards, values, limits, AllStates)
+    }
+}
+
+/// [`wide_padded_evaluation`] in `order`.
+#[cfg(feature = "wide-states")]
+fn padded_evaluation_in(
+    evaluation: PaddedEvaluation<'_, u32>,
+    (kind, rewards): (RewardKind, &[f32]),
+    values: &mut [f32],
+    limits: (f32, f32, f32, u32),
+    order: impl SweepStates,
+) -> SolveReport {
+    let cells = Cell::from_mut(values).as_slice_of_cells();
+    match kind {
+        RewardKind::State => {
+            let pick = |r, _| <[f32]>::first(r);
+            evaluation_sweeps(cells, limits, || {
+                evaluation.sweep(cells, cells, (rewards, 1, &pick), order.clone())
+            })
+        }
+        RewardKind::StateAction => {
+            let pick = |r, a| <[f32]>::get(r, a);
+            let width = evaluation.a_n;
+            evaluation_sweeps(cells, limits, || {
+                evaluation.sweep(cells, cells, (rewards, width, &pick), order.clone())
+            })
+        }
     }
 }
 
