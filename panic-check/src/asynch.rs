@@ -10,7 +10,7 @@ use core::task::{Context, Poll, Waker};
 use active_irl_core::active::{ActiveLearner, AsyncExpert, AsyncStep, Expert};
 use active_irl_core::likelihood::LikelihoodGradient;
 use active_irl_core::query::Criterion;
-use active_irl_core::{BoxPrior, WorkspaceMut};
+use active_irl_core::{BoxPrior, StateId, WorkspaceMut};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::groups::n;
@@ -44,7 +44,7 @@ struct Awaited<'e, E>(&'e mut E);
 
 impl<E: Expert> AsyncExpert for Awaited<'_, E> {
     type Error = E::Error;
-    async fn answer(&mut self, state: u16) -> Result<u8, E::Error> {
+    async fn answer(&mut self, state: StateId) -> Result<u8, E::Error> {
         opaque_readiness().await;
         self.0.answer(state)
     }

@@ -23,7 +23,7 @@ use active_irl_core::worlds::{Chain, GridWorld, Line, Successors, World};
 use active_irl_core::{
     BoltzmannPolicy, BoxPrior, Demonstration, Error, GaussianBumps, GaussianPrior, GmrfPrior,
     Likelihood, LikelihoodGradient, Linear, MapOptions, Mdp, Neighbours, Pair, PerParameter, Prior,
-    Quadratic, Reward, RewardKind, RewardModel, SolveOptions, Tabular, TabularLikelihood,
+    Quadratic, Reward, RewardKind, RewardModel, SolveOptions, StateId, Tabular, TabularLikelihood,
     TransitionStorage, Transitions, Workspace, WorkspaceMut, math, random,
 };
 use embedded_hal::delay::DelayNs;
@@ -232,11 +232,14 @@ fn parameterised(mdp: Mdp<'_>) {
     }
 }
 
-/// Builds an MDP from opaque CSR, chunked or padded arrays and hands it to `f`.
+/// Builds an MDP from opaque CSR, chunked or padded arrays (with `wide-states`, also their
+/// 32-bit CSR or padded ones) and hands it to `f`.
 #[inline(never)]
 fn with_mdp(f: impl FnOnce(Mdp<'_>)) {
     let (mut run_end, mut next, mut prob) = ([0u32; SA], [0u16; NNZ], [0f32; NNZ]);
     let (mut pnext, mut pprob) = ([[0u16; PADDED_WIDTH]; SA], [[0f32; PADDED_WIDTH]; SA]);
+    #[cfg(feature = "wide-states")]
+    let (mut wnext, mut wpnext) = ([0u32; NNZ], [[0u32; PADDED_WIDTH]; SA]);
     let (mut cend, mut cnext, mut cprob) = (
         [0u32; SA],
         [[0u16; CHUNK_WIDTH]; NNZ],
@@ -253,6 +256,14 @@ fn with_mdp(f: impl FnOnce(Mdp<'_>)) {
         Transitions::chunked_checked(s, a, csr, ce, cn, cp)
     } else {
         Transitions::padded_checked(s, a, sl(&mut pnext), sl(&mut pprob))
+    };
+    #[cfg(feature = "wide-states")]
+    let t = if n(true) {
+        t
+    } else if n(true) {
+        Transitions::wide_checked(s, a, sl(&mut run_end), sl(&mut wnext), sl(&mut prob))
+    } else {
+        Transitions::wide_padded_checked(s, a, sl(&mut wpnext), sl(&mut pprob))
     };
     if let Ok(mdp) = t.and_then(|t| Mdp::new_checked(t, n(0.9))) {
         f(mdp);
@@ -636,7 +647,7 @@ fn summary() -> Result<(), Error> {
 
 fn exercise_criterion(c: &mut impl Criterion, view: &PosteriorView<'_>) {
     let mut scores = [0f32; S];
-    let mut out = [0u16; 4];
+    let mut out: [StateId; 4] = [0; 4];
     keep((c.uses_posterior(), c.reads_value_differences()));
     keep(c.scores(view, sl(&mut scores)));
     keep(c.select(sl(&mut scores), sl(&mut out), &mut rng()));
@@ -677,14 +688,14 @@ fn criteria() -> Result<(), Error> {
         &view,
     );
     let mut pac_scratch = [(0f32, 0f32); 8];
-    let starts = [0u16, 1];
+    let starts: [StateId; 2] = [0, 1];
     exercise_criterion(
         &mut PacEig::new_checked(n(0.1), &starts, sl(&mut pac_scratch))?,
         &view,
     );
     exercise_criterion(&mut &mut Entropy, &view);
     let mut scores = [0f32; S];
-    let mut out = [0u16; 4];
+    let mut out: [StateId; 4] = [0; 4];
     keep(top_states(sl(&mut scores), sl(&mut out)));
     keep(select_top(sl(&mut scores), sl(&mut out), &mut rng()));
     fill_from_ties(
@@ -735,7 +746,7 @@ fn experts() -> Result<(), Error> {
 }
 
 /// An answer through the `Expert` impl for `&mut E`.
-fn answer_through<E: Expert>(mut expert: E, state: u16) -> Result<u8, E::Error> {
+fn answer_through<E: Expert>(mut expert: E, state: StateId) -> Result<u8, E::Error> {
     expert.answer(state)
 }
 

@@ -12,7 +12,7 @@ use active_irl_core::sizing::LoopSizing;
 use active_irl_core::summary::PosteriorSummary;
 use active_irl_core::{
     BoxPrior, Demonstration, Error, Likelihood, LikelihoodGradient, LogPosterior, MapState, Pair,
-    Prior, RewardModel, TabularLikelihood, WorkspaceMut,
+    Prior, RewardModel, StateId, TabularLikelihood, WorkspaceMut,
 };
 
 use crate::groups::{
@@ -255,7 +255,7 @@ struct OpaqueMemory {
     mean: [f32; SA],
     entropy: [f32; S],
     scores: [f32; S],
-    queries: [u16; 4],
+    queries: [StateId; 4],
     demo: DemoStore<32>,
 }
 

@@ -357,9 +357,12 @@ where
         }
     } else {
         // `a_n >= 1` here; `max(1)` lets the compiler drop the zero-size and division panics.
+        // The chunks are taken in step by hand, not by `zip`, whose length (a division by the
+        // chunk size in an outlined `Zip::new`) would keep one.
         let a_n = a_n.max(1);
-        let rows_of = states.of(rows.next, a_n).chunks_exact(a_n);
-        let rows_of = rows_of.zip(states.of(rows.prob, a_n).chunks_exact(a_n));
+        let mut next = states.of(rows.next, a_n).chunks_exact(a_n);
+        let mut prob = states.of(rows.prob, a_n).chunks_exact(a_n);
+        let rows_of = core::iter::from_fn(move || Some((next.next()?, prob.next()?)));
         match kind {
             RewardKind::State => padded_states_sweep::<false, _, _, _, _, _, _>(
                 (&states, states.indexed(rows_of.zip(r_states))),
