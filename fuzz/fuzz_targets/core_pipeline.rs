@@ -153,21 +153,21 @@ fn run(input: Input) {
     };
     match &input.model {
         ModelChoice::TabularState | ModelChoice::TabularStateAction => {
-            pipeline(mdp, Tabular::new(kind, s, a), &demo, &input, &setup);
+            pipeline(mdp, Tabular::new(kind, s, a), &demo, &input, (&setup, 1.0));
         }
         ModelChoice::Linear { features, .. } => {
             let f: Vec<f32> = (0..s * p_linear)
                 .map(|i| features.get(i).map_or(0.0, |u| u.within(-1.0, 1.0)))
                 .collect();
             let model = ok!(Linear::new_checked(&f, s, p_linear));
-            pipeline(mdp, model, &demo, &input, &setup);
+            pipeline(mdp, model, &demo, &input, (&setup, max_abs(&f)));
         }
         ModelChoice::Quadratic { positions } => {
             let x: Vec<f32> = (0..s)
                 .map(|i| positions.get(i).map_or(0.0, |u| u.within(-1.0, 1.0)))
                 .collect();
             let model = ok!(Quadratic::new_checked(&x));
-            pipeline(mdp, model, &demo, &input, &setup);
+            pipeline(mdp, model, &demo, &input, (&setup, max_abs(&x)));
         }
         ModelChoice::Bumps { positions, alpha } => {
             let x: Vec<[f32; 2]> = (0..s)
@@ -178,7 +178,8 @@ fn run(input: Input) {
                 })
                 .collect();
             let model = ok!(GaussianBumps::new_checked(&x, alpha.within(0.01, 1.0)));
-            pipeline(mdp, model, &demo, &input, &setup);
+            let scale = x.iter().flatten().fold(0.0f32, |m, v| m.max(v.abs()));
+            pipeline(mdp, model, &demo, &input, (&setup, scale));
         }
     }
 }
@@ -313,12 +314,14 @@ fn solvers(mdp: &Mdp<'_>, kind: RewardKind, values: &[f32], options: SolveOption
     }
 }
 
+/// `inputs` is the largest magnitude among the model's inputs (its features or positions; 1
+/// for the tabular model): the gradient in `theta` scales with it.
 fn pipeline<M: RewardModel + Copy>(
     mdp: Mdp<'_>,
     model: M,
     demo: &Demonstration<'_>,
     input: &Input,
-    setup: &Setup,
+    (setup, inputs): (&Setup, f32),
 ) {
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let problem = ok!(ok!(TabularLikelihood::new_checked(mdp, model, setup.eta))
@@ -350,17 +353,24 @@ fn pipeline<M: RewardModel + Copy>(
     // moderate too.
     let moderate = all_finite(&theta) && max_abs(&theta) < 1e15;
     let must_be_finite = moderate && tame(ws.reward(), mdp.gamma(), setup.eta);
+    // A tame reward of huge features (and tiny parameters) has a gradient in `theta` of the
+    // features' size times `dLogLik/dr`'s, which can pass `f32`: the gradient and the MAP
+    // are checked where that product is moderate.
+    let gradient_scale = inputs * setup.eta.max(1.0) / (1.0 - mdp.gamma());
+    let gradient_finite = must_be_finite && gradient_scale.is_finite() && gradient_scale < 1e25;
     if must_be_finite {
         assert!(eval.log_likelihood.is_finite(), "{eval:?}");
         assert!(eval.log_likelihood <= 1e-3, "{eval:?}");
-        assert_finite("gradient", &grad);
         assert_finite("Q*", ws.q());
         assert_finite("dLogLik/dr", ws.grad_state_action());
+    }
+    if gradient_finite {
+        assert_finite("gradient", &grad);
     }
     assert!(ws.policy().iter().all(|&x| (x as usize) < a));
 
     let posterior = ok!(LogPosterior::new_checked(&problem, &prior, *demo));
-    map(posterior, &theta, setup, must_be_finite);
+    map(posterior, &theta, setup, gradient_finite);
     samplers(posterior, &theta, setup, input.seed);
     estimate(posterior, &theta, setup, input);
     learner(&problem, &prior, &theta, setup, input, &pairs_of(demo));
