@@ -151,6 +151,36 @@ pub fn seeded_reward(mdp: &Mdp<'_>, kind: RewardKind, seed: u64) -> Vec<f32> {
 
 /// A `side x side` grid world of slip 0.1 and `gamma` 0.95: its CSR arrays and its padded
 /// rows (whose four actions share their next states).
+/// A `side x side` grid world (slip 0.1) in the wide padded layout (32-bit next states):
+/// its next states and probabilities, a row of each per state and action.
+pub struct WidePaddedGrid {
+    pub world: GridWorld,
+    pub next: Vec<[u32; PADDED_WIDTH]>,
+    pub prob: Vec<[f32; PADDED_WIDTH]>,
+}
+
+impl WidePaddedGrid {
+    pub fn new(side: usize) -> Self {
+        let world = GridWorld::new_checked(side, side, 0.1).expect("a grid");
+        let rows = world.num_states() * world.num_actions();
+        let (mut next, mut prob) = (
+            vec![[0; PADDED_WIDTH]; rows],
+            vec![[0.0; PADDED_WIDTH]; rows],
+        );
+        world
+            .build_wide_padded(&mut next, &mut prob)
+            .expect("wide padded rows");
+        WidePaddedGrid { world, next, prob }
+    }
+
+    /// The MDP, `gamma` 0.95.
+    pub fn mdp(&self) -> Mdp<'_> {
+        let (s, a) = (self.world.num_states(), self.world.num_actions());
+        let t = Transitions::wide_padded_checked(s, a, &self.next, &self.prob).expect("wide");
+        Mdp::new_checked(t, 0.95).expect("mdp")
+    }
+}
+
 pub struct PaddedGrid {
     pub csr: OwnedMdp,
     pub next: Vec<[u16; PADDED_WIDTH]>,

@@ -109,13 +109,9 @@ fn parse_demo_pair(
     )?;
     pair_fields.require_all(context, PAIR_FIELDS)?;
     let state = match pair_fields.get("state") {
-        Some(JsonValue::Int(x)) if *x < mdp.num_states as u64 && *x <= u64::from(StateId::MAX) => {
-            *x as StateId
-        }
-        Some(JsonValue::Int(x)) if *x < mdp.num_states as u64 => {
-            let m = super::state_names::past_state_ids(&x.to_string(), *x as usize);
-            return Err(context.err(format!("{prefix}.state"), m));
-        }
+        Some(JsonValue::Int(x)) if *x < mdp.num_states as u64 => StateId::try_from(*x)
+            .map_err(|_| super::state_names::past_state_ids(&x.to_string(), *x as usize))
+            .map_err(|m| context.err(format!("{prefix}.state"), m))?,
         Some(JsonValue::Str(text)) => states
             .find(text)
             .map_err(|m| context.err(format!("{prefix}.state"), m))?,

@@ -2,10 +2,10 @@
 //! `solve` solves it with the bits of the core's wide padded layout, and the learning
 //! commands take demonstrations at states past 65,535.
 
-use active_irl_core::mdp::PADDED_WIDTH;
 use active_irl_core::solve::value_iteration;
-use active_irl_core::worlds::{GridWorld, World};
-use active_irl_core::{Mdp, Reward, RewardKind, SolveOptions, Transitions};
+use active_irl_core::worlds::World;
+use active_irl_core::{Reward, RewardKind, SolveOptions};
+use active_irl_tests::strategies::WidePaddedGrid;
 use active_irl_tests::{flatten, run_json, run_ok, temp_dir};
 
 /// `gen gridworld --width 300 --height 300` with `flags`, written into `dir`: its path.
@@ -31,14 +31,10 @@ fn a_grid_past_65535_states_is_generated_and_solved() {
     assert_eq!(values.len(), 90_000);
 
     // The core's solve of the same grid in the wide padded layout, from V = 0.
-    let grid = GridWorld::new_checked(300, 300, 0.1).unwrap();
-    let s = grid.num_states();
-    let (mut next, mut prob) = (vec![[0u32; PADDED_WIDTH]; s * 4], vec![[0.0; 4]; s * 4]);
-    grid.build_wide_padded(&mut next, &mut prob).unwrap();
-    let t = Transitions::wide_padded_checked(s, 4, &next, &prob).unwrap();
-    let mdp = Mdp::new_checked(t, 0.95).unwrap();
+    let grid = WidePaddedGrid::new(300);
+    let (mdp, s) = (grid.mdp(), grid.world.num_states());
     let mut reward = vec![0.0f32; s];
-    reward[grid.state(200, 120).unwrap()] = 1.0;
+    reward[grid.world.state(200, 120).unwrap()] = 1.0;
     let r = Reward::new_checked(&mdp, RewardKind::State, &reward).unwrap();
     let (mut v, mut q) = (vec![0.0f32; s], vec![0.0f32; s * 4]);
     let report = value_iteration(&mdp, r, &mut v, &mut q, SolveOptions::DEFAULT).unwrap();

@@ -9,13 +9,12 @@
 use std::num::NonZeroUsize;
 
 use active_irl::parallel::{self, BLOCK_ALIGN, BLOCKS, NONZEROS_PER_THREAD};
-use active_irl_core::mdp::PADDED_WIDTH;
 use active_irl_core::solve::{self, q_from_values, value_iteration};
-use active_irl_core::worlds::{GridWorld, World};
-use active_irl_core::{
-    Error, Field, Mdp, Reward, RewardKind, SolveOptions, SolveStatus, Transitions,
+use active_irl_core::worlds::World;
+use active_irl_core::{Error, Field, Mdp, Reward, RewardKind, SolveOptions, SolveStatus};
+use active_irl_tests::strategies::{
+    PaddedGrid as Grid, WidePaddedGrid, seeded_random_mdp, seeded_reward,
 };
-use active_irl_tests::strategies::{PaddedGrid as Grid, seeded_random_mdp, seeded_reward};
 
 const OPTIONS: SolveOptions = SolveOptions {
     tolerance: 1e-4,
@@ -110,12 +109,8 @@ const CERTIFIED: SolveOptions = SolveOptions {
 /// block): one thread gives the core's bits, two and three stay within the tolerance.
 #[test]
 fn a_grid_past_65535_states_on_one_thread_and_more() {
-    let g = GridWorld::new_checked(300, 300, 0.1).unwrap();
-    let s = g.num_states();
-    let (mut next, mut prob) = (vec![[0u32; PADDED_WIDTH]; s * 4], vec![[0.0; 4]; s * 4]);
-    g.build_wide_padded(&mut next, &mut prob).unwrap();
-    let t = Transitions::wide_padded_checked(s, 4, &next, &prob).unwrap();
-    let mdp = Mdp::new_checked(t, 0.95).unwrap();
+    let grid = WidePaddedGrid::new(300);
+    let (mdp, s) = (grid.mdp(), grid.world.num_states());
     let r = seeded_reward(&mdp, RewardKind::State, 12);
     let reward = Reward::state(&mdp, &r).unwrap();
     let zeros = vec![0.0; s];
