@@ -1,8 +1,9 @@
 //! Value iteration past 65,535 states, in the core's wide layouts (32-bit next states): a
-//! 1000 x 1000 grid world in the wide padded layout and random sparse MDPs of 100k and 1M
-//! states in the wide CSR layout; the 255 x 255 grid in both padded layouts (what the wide
-//! indices cost where both apply, and that both give the same bits); and a STREAM-like triad
-//! `a[i] = b[i] + s c[i]` over as many bytes as the 1M-state grid's sweep reads, for the
+//! 1000 x 1000 grid world in the wide padded layout and in the shared one (its next states
+//! once a state, as the CLI holds it) and random sparse MDPs of 100k and 1M states in the
+//! wide CSR layout; the 255 x 255 grid in both padded layouts (what the wide indices cost
+//! where both apply, and that both give the same bits); and a STREAM-like triad
+//! `a[i] = b[i] + s c[i]` over as many bytes as each 1M-state grid's sweep reads, for the
 //! fraction of the memory bandwidth a sweep reaches.
 //!
 //! `cargo bench -p active-irl --bench large` prints one table (single-threaded); each figure
@@ -40,6 +41,11 @@ enum Wide {
         next: Vec<[u32; PADDED_WIDTH]>,
         prob: Vec<[f32; PADDED_WIDTH]>,
     },
+    /// The shared layout: `next` one entry a state.
+    Shared {
+        next: Vec<[u32; PADDED_WIDTH]>,
+        prob: Vec<[f32; PADDED_WIDTH]>,
+    },
     Csr {
         run_end: Vec<u32>,
         next: Vec<u32>,
@@ -62,6 +68,7 @@ impl Case {
         let (s, a) = (self.states, self.actions);
         match &self.wide {
             Wide::Padded { next, prob } => Transitions::wide_padded_checked(s, a, next, prob),
+            Wide::Shared { next, prob } => Transitions::wide_shared_checked(s, a, next, prob),
             Wide::Csr {
                 run_end,
                 next,
@@ -72,22 +79,32 @@ impl Case {
     }
 }
 
-/// A `side x side` grid with slip 0.1 and a goal reward, in the wide padded layout.
-fn grid(side: usize) -> Case {
+/// A `side x side` grid with slip 0.1 and a goal reward, in the wide padded layout or
+/// (`shared`) the shared one.
+fn grid(side: usize, shared: bool) -> Case {
     let world = GridWorld::new_checked(side, side, 0.1).expect("grid");
     let (s, rows) = (world.num_states(), world.num_states() * 4);
-    let (mut next, mut prob) = (vec![[0u32; 4]; rows], vec![[0.0f32; 4]; rows]);
-    world
-        .build_wide_padded(&mut next, &mut prob)
-        .expect("build");
+    let lists = if shared { s } else { rows };
+    let (mut next, mut prob) = (vec![[0u32; 4]; lists], vec![[0.0f32; 4]; rows]);
+    let built = if shared {
+        world.build_wide_shared(&mut next, &mut prob)
+    } else {
+        world.build_wide_padded(&mut next, &mut prob)
+    };
+    built.expect("build");
     let mut reward = vec![0.0f32; s];
     reward[world.state(side * 9 / 10, side * 9 / 10).expect("goal")] = 1.0;
-    let bytes = rows * PADDED_WIDTH * 8 + s * 12;
+    let bytes = (lists + rows) * PADDED_WIDTH * 4 + s * 12;
+    let (name, wide) = if shared {
+        (format!("{side}x{side}s"), Wide::Shared { next, prob })
+    } else {
+        (format!("{side}x{side}"), Wide::Padded { next, prob })
+    };
     Case {
-        name: format!("{side}x{side}"),
+        name,
         states: s,
         actions: 4,
-        wide: Wide::Padded { next, prob },
+        wide,
         reward,
         bytes,
     }
@@ -196,12 +213,14 @@ fn main() {
         "{:>9} {:>9} {:>7} {:>10} | {:>9} {:>7} {:>6} | {:>8} {:>6} | status",
         "mdp", "states", "actions", "nnz", "sweep ms", "ns/nnz", "GB/s", "cold s", "sweeps"
     );
-    let big = grid(side);
-    let mdp = Mdp::new_checked(big.transitions(), GAMMA).expect("mdp");
-    let (sweep, report, cold, _) = time_case(&mdp, &big.reward);
-    print_row(&big, sweep, &report, cold);
-    let sweep_gbps = big.bytes as f64 / sweep;
-
+    let mut bandwidths = Vec::new();
+    for shared in [false, true] {
+        let big = grid(side, shared);
+        let mdp = Mdp::new_checked(big.transitions(), GAMMA).expect("mdp");
+        let (sweep, report, cold, _) = time_case(&mdp, &big.reward);
+        print_row(&big, sweep, &report, cold);
+        bandwidths.push((big.name.clone(), big.bytes, big.bytes as f64 / sweep));
+    }
     for &(states, actions, range) in randoms {
         let case = random(states, actions, range);
         let mdp = Mdp::new_checked(case.transitions(), GAMMA).expect("mdp");
@@ -209,20 +228,21 @@ fn main() {
         print_row(&case, sweep, &report, cold);
     }
     compare_widths(if quick { 64 } else { 255 });
-    let triad = triad_gbps(big.bytes);
-    println!(
-        "triad a = b + s c over {:.0} MB: {triad:.1} GB/s; the {} sweep reads {sweep_gbps:.1} \
-         GB/s, {:.0} % of it",
-        big.bytes as f64 / 1e6,
-        big.name,
-        100.0 * sweep_gbps / triad
-    );
+    for (name, bytes, sweep_gbps) in bandwidths {
+        let triad = triad_gbps(bytes);
+        println!(
+            "triad a = b + s c over {:.0} MB: {triad:.1} GB/s; the {name} sweep reads \
+             {sweep_gbps:.1} GB/s, {:.0} % of it",
+            bytes as f64 / 1e6,
+            100.0 * sweep_gbps / triad
+        );
+    }
 }
 
 /// The `side x side` grid in the 16-bit and the wide padded layouts: a sweep's ns a nonzero
 /// in each, and the same bits from a cold solve.
 fn compare_widths(side: usize) {
-    let wide = grid(side);
+    let wide = grid(side, false);
     let world = GridWorld::new_checked(side, side, 0.1).expect("grid");
     let rows = world.num_states() * 4;
     let (mut next, mut prob) = (vec![[0u16; 4]; rows], vec![[0.0f32; 4]; rows]);

@@ -233,13 +233,15 @@ fn parameterised(mdp: Mdp<'_>) {
 }
 
 /// Builds an MDP from opaque CSR, chunked or padded arrays (with `wide-states`, also their
-/// 32-bit CSR or padded ones) and hands it to `f`.
+/// 32-bit CSR or padded ones, or the shared layout's) and hands it to `f`.
 #[inline(never)]
 fn with_mdp(f: impl FnOnce(Mdp<'_>)) {
     let (mut run_end, mut next, mut prob) = ([0u32; SA], [0u16; NNZ], [0f32; NNZ]);
     let (mut pnext, mut pprob) = ([[0u16; PADDED_WIDTH]; SA], [[0f32; PADDED_WIDTH]; SA]);
     #[cfg(feature = "wide-states")]
     let (mut wnext, mut wpnext) = ([0u32; NNZ], [[0u32; PADDED_WIDTH]; SA]);
+    #[cfg(feature = "wide-states")]
+    let mut shared = [[0u32; PADDED_WIDTH]; S];
     let (mut cend, mut cnext, mut cprob) = (
         [0u32; SA],
         [[0u16; CHUNK_WIDTH]; NNZ],
@@ -262,8 +264,10 @@ fn with_mdp(f: impl FnOnce(Mdp<'_>)) {
         t
     } else if n(true) {
         Transitions::wide_checked(s, a, sl(&mut run_end), sl(&mut wnext), sl(&mut prob))
-    } else {
+    } else if n(true) {
         Transitions::wide_padded_checked(s, a, sl(&mut wpnext), sl(&mut pprob))
+    } else {
+        Transitions::wide_shared_checked(s, a, sl(&mut shared), sl(&mut pprob))
     };
     if let Ok(mdp) = t.and_then(|t| Mdp::new_checked(t, n(0.9))) {
         f(mdp);
@@ -367,6 +371,12 @@ fn exercise_world(w: &impl World) -> Result<(), Error> {
     keep(w.build(sl(&mut run_end), sl(&mut next), sl(&mut prob)));
     let (mut pnext, mut pprob) = ([[0u16; PADDED_WIDTH]; SA], [[0f32; PADDED_WIDTH]; SA]);
     keep(w.build_padded(sl(&mut pnext), sl(&mut pprob)));
+    #[cfg(feature = "wide-states")]
+    {
+        let mut wide = [[0u32; PADDED_WIDTH]; SA];
+        keep(w.build_wide_padded(sl(&mut wide), sl(&mut pprob)));
+        keep(w.build_wide_shared(sl(&mut wide), sl(&mut pprob)));
+    }
     let mut storage = TransitionStorage::<S, A, NNZ>::new();
     keep(w.build_into(&mut storage).map(|t| t.num_nonzeros()));
     let mut storage2 = TransitionStorage::<S, 2, NNZ>::new();

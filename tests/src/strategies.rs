@@ -152,11 +152,13 @@ pub fn seeded_reward(mdp: &Mdp<'_>, kind: RewardKind, seed: u64) -> Vec<f32> {
 /// A `side x side` grid world of slip 0.1 and `gamma` 0.95: its CSR arrays and its padded
 /// rows (whose four actions share their next states).
 /// A `side x side` grid world (slip 0.1) in the wide padded layout (32-bit next states):
-/// its next states and probabilities, a row of each per state and action.
+/// its next states and probabilities, a row of each per state and action; and its next
+/// states once a state (`shared_next`), for the shared layout of the same rows.
 pub struct WidePaddedGrid {
     pub world: GridWorld,
     pub next: Vec<[u32; PADDED_WIDTH]>,
     pub prob: Vec<[f32; PADDED_WIDTH]>,
+    pub shared_next: Vec<[u32; PADDED_WIDTH]>,
 }
 
 impl WidePaddedGrid {
@@ -170,7 +172,20 @@ impl WidePaddedGrid {
         world
             .build_wide_padded(&mut next, &mut prob)
             .expect("wide padded rows");
-        WidePaddedGrid { world, next, prob }
+        let shared_next = next.iter().step_by(world.num_actions()).copied().collect();
+        WidePaddedGrid {
+            world,
+            next,
+            prob,
+            shared_next,
+        }
+    }
+
+    /// The MDP in the shared layout, `gamma` 0.95.
+    pub fn shared_mdp(&self) -> Mdp<'_> {
+        let (s, a) = (self.world.num_states(), self.world.num_actions());
+        let t = Transitions::wide_shared_checked(s, a, &self.shared_next, &self.prob);
+        Mdp::new_checked(t.expect("shared"), 0.95).expect("mdp")
     }
 
     /// The MDP, `gamma` 0.95.

@@ -1,8 +1,9 @@
-//! The layouts' arrays ([`CsrRows`], [`PaddedRows`]; the chunked layout's are in
-//! `chunked`) and the row access the solvers' hot loops use ([`Rows`], [`with_rows`]).
+//! The layouts' arrays ([`CsrRows`], [`PaddedRows`], [`SharedRows`]; the chunked layout's
+//! are in `chunked`) and the row access the solvers' hot loops use ([`Rows`], [`with_rows`]).
 //! The CSR and the padded layouts come with 16-bit next states and, with the feature
 //! `wide-states`, with 32-bit ones (the wide layouts, for MDPs past
-//! [`MAX_STATES`](super::MAX_STATES) states): the same code over another index type.
+//! [`MAX_STATES`](super::MAX_STATES) states): the same code over another index type. The
+//! shared layout (32-bit only) is the padded one with each state's next states stored once.
 
 use super::chunked::ChunkedRows;
 use super::index::StateIndex;
@@ -18,6 +19,8 @@ pub(super) enum Layout<'a> {
     WideCsr(CsrRows<'a, u32>),
     #[cfg(feature = "wide-states")]
     WidePadded(PaddedRows<'a, u32>),
+    #[cfg(feature = "wide-states")]
+    WideShared(SharedRows<'a, u32>),
 }
 
 /// The CSR layout's arrays, the next states of index type `I`.
@@ -36,6 +39,33 @@ pub(crate) struct PaddedRows<'a, I = u16> {
     /// Whether the rows of each state hold the same next states ([`rows_share_next`]),
     /// found by the constructor.
     pub(crate) shared_next: bool,
+}
+
+/// The shared layout's arrays: the padded layout's rows of a state that all list the same
+/// next states, those stored once for the state (`next`, one entry a state) and the rows'
+/// probabilities as the padded layout's (`prob`, one entry a state-action, `num_actions`
+/// of them a state). The same sums as the padded layout of the same rows, from a quarter of
+/// its next states' bytes with four actions.
+#[cfg(feature = "wide-states")]
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SharedRows<'a, I = u32> {
+    pub(crate) next: &'a [[I; PADDED_WIDTH]],
+    pub(crate) prob: &'a [[f32; PADDED_WIDTH]],
+    /// `|A|`, at least 1 (checked by the constructor).
+    pub(crate) num_actions: usize,
+}
+
+#[cfg(feature = "wide-states")]
+impl<'a, I> SharedRows<'a, I> {
+    /// The next states and the probabilities of `row`, `None` out of range.
+    #[inline(always)]
+    pub(crate) fn row(
+        self,
+        row: usize,
+    ) -> Option<(&'a [I; PADDED_WIDTH], &'a [f32; PADDED_WIDTH])> {
+        let state = row.checked_div(self.num_actions)?;
+        Some((self.next.get(state)?, self.prob.get(row)?))
+    }
 }
 
 /// Whether each state's `num_actions` rows list the same next states, pair by pair (a
@@ -122,11 +152,7 @@ impl<I: StateIndex> Rows for PaddedRows<'_, I> {
         let (Some(next), Some(prob)) = (self.next.get(row), self.prob.get(row)) else {
             return 0.0;
         };
-        let mut acc = 0.0f32;
-        for k in 0..PADDED_WIDTH {
-            acc += prob[k] * at(v, next[k]);
-        }
-        acc
+        padded_expectation(next, prob, v)
     }
 
     #[inline(always)]
@@ -139,14 +165,61 @@ impl<I: StateIndex> Rows for PaddedRows<'_, I> {
 
     #[inline(always)]
     fn scatter(self, row: usize, w: f32, out: &mut [f32]) {
-        let (Some(next), Some(prob)) = (self.next.get(row), self.prob.get(row)) else {
-            return;
-        };
-        let last = out.len().saturating_sub(1);
-        for k in 0..PADDED_WIDTH {
-            if let Some(o) = out.get_mut(next[k].index().min(last)) {
-                *o += w * prob[k];
-            }
+        if let (Some(next), Some(prob)) = (self.next.get(row), self.prob.get(row)) {
+            padded_scatter(next, prob, w, out);
+        }
+    }
+}
+
+#[cfg(feature = "wide-states")]
+impl<I: StateIndex> Rows for SharedRows<'_, I> {
+    #[inline(always)]
+    fn expectation<V: Values + ?Sized>(self, row: usize, v: &V) -> f32 {
+        self.row(row)
+            .map_or(0.0, |(next, prob)| padded_expectation(next, prob, v))
+    }
+
+    #[inline(always)]
+    fn expectation_off_self<V: Values + ?Sized>(self, row: usize, x: usize, v: &V) -> (f32, f32) {
+        self.row(row).map_or((0.0, 0.0), |(next, prob)| {
+            padded_dot_off_self(next, prob, v, x).unwrap_or((0.0, 0.0))
+        })
+    }
+
+    #[inline(always)]
+    fn scatter(self, row: usize, w: f32, out: &mut [f32]) {
+        if let Some((next, prob)) = self.row(row) {
+            padded_scatter(next, prob, w, out);
+        }
+    }
+}
+
+/// `sum_k p_k v[next_k]` over one padded row, from `+0` in pair order.
+#[inline(always)]
+fn padded_expectation<V: Values + ?Sized, I: StateIndex>(
+    next: &[I; PADDED_WIDTH],
+    prob: &[f32; PADDED_WIDTH],
+    v: &V,
+) -> f32 {
+    let mut acc = 0.0f32;
+    for k in 0..PADDED_WIDTH {
+        acc += prob[k] * at(v, next[k]);
+    }
+    acc
+}
+
+/// `out[next_k] += w p_k` over one padded row (the padding's zero probabilities add `+0`).
+#[inline(always)]
+fn padded_scatter<I: StateIndex>(
+    next: &[I; PADDED_WIDTH],
+    prob: &[f32; PADDED_WIDTH],
+    w: f32,
+    out: &mut [f32],
+) {
+    let last = out.len().saturating_sub(1);
+    for k in 0..PADDED_WIDTH {
+        if let Some(o) = out.get_mut(next[k].index().min(last)) {
+            *o += w * prob[k];
         }
     }
 }
@@ -168,6 +241,8 @@ macro_rules! with_rows {
             $crate::mdp::LayoutRows::WideCsr($rows) => $body,
             #[cfg(feature = "wide-states")]
             $crate::mdp::LayoutRows::WidePadded($rows) => $body,
+            #[cfg(feature = "wide-states")]
+            $crate::mdp::LayoutRows::WideShared($rows) => $body,
         }
     };
 }
@@ -182,4 +257,6 @@ pub(crate) enum LayoutRows<'a> {
     WideCsr(CsrRows<'a, u32>),
     #[cfg(feature = "wide-states")]
     WidePadded(PaddedRows<'a, u32>),
+    #[cfg(feature = "wide-states")]
+    WideShared(SharedRows<'a, u32>),
 }

@@ -71,6 +71,8 @@ pub use chunked::{CHUNK_WIDTH, chunk_count, fill_chunks};
 pub use demonstration::{Demonstration, MAX_STATE_ID, Pair, StateId};
 pub use discounted::Mdp;
 pub(crate) use index::StateIndex;
+#[cfg(feature = "wide-states")]
+pub(crate) use layout::SharedRows;
 pub(crate) use layout::{LayoutRows, PaddedRows, Rows, with_rows};
 pub use padded::{PADDED_WIDTH, PaddedRowsRef};
 pub(crate) use padded::{

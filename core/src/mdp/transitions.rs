@@ -4,6 +4,8 @@
 
 use super::chunked::{CHUNK_WIDTH, ChunkedRows, check_chunks};
 use super::index::StateIndex;
+#[cfg(feature = "wide-states")]
+use super::layout::SharedRows;
 use super::layout::{CsrRows, Layout, LayoutRows, PaddedRows, rows_share_next};
 use super::padded::{PADDED_WIDTH, PaddedRowsRef};
 use crate::error::{Error, Field, check_len};
@@ -141,6 +143,31 @@ fn check_padded<'a, I: StateIndex>(
         next,
         prob,
         shared_next: rows_share_next(next, num_actions),
+    })
+}
+
+/// [`Transitions::wide_shared_checked`]'s checks of the shared arrays: each row's pairs
+/// those of the state's next states and the row's probabilities, checked as a padded row.
+#[cfg(feature = "wide-states")]
+fn check_shared<'a>(
+    (num_states, num_actions): (usize, usize),
+    next: &'a [[u32; PADDED_WIDTH]],
+    prob: &'a [[f32; PADDED_WIDTH]],
+) -> Result<SharedRows<'a, u32>, Error> {
+    let rows = check_shape(num_states, num_actions, MAX_WIDE_STATES)?;
+    check_len(Field::NextState, next, num_states)?;
+    check_len(Field::Probability, prob, rows)?;
+    let states = next.iter().zip(prob.chunks_exact(num_actions.max(1)));
+    for (state, (n, probs)) in states.enumerate() {
+        for (action, p) in probs.iter().enumerate() {
+            let first = (state * num_actions + action) * PADDED_WIDTH;
+            check_row(num_states, (state, action), first, n, p)?;
+        }
+    }
+    Ok(SharedRows {
+        next,
+        prob,
+        num_actions,
     })
 }
 
@@ -314,6 +341,26 @@ impl<'a> Transitions<'a> {
         Ok(Self::of(num_states, num_actions, Layout::WidePadded(rows)))
     }
 
+    /// Checks the arrays of the shared layout and wraps them: padded rows whose next states
+    /// are those of their state, stored once for it (`next`, one entry a state, row-major
+    /// `prob`, one entry a state-action); the rules of
+    /// [`wide_padded_checked`](Self::wide_padded_checked) for the rows `(next[x], prob[x A +
+    /// a])`, with `next.len() == num_states`. The solvers give the bits of the padded layout of
+    /// the same rows ([`shares_next_states`](Self::shares_next_states) is `true`) and read a
+    /// quarter of its next states' bytes with four actions: what a sweep streams from memory
+    /// past the caches (`docs/BENCHMARKS.md`, the `large` bench). A world writes them with
+    /// [`World::build_wide_shared`](crate::worlds::World::build_wide_shared).
+    #[cfg(feature = "wide-states")]
+    pub fn wide_shared_checked(
+        num_states: usize,
+        num_actions: usize,
+        next: &'a [[u32; PADDED_WIDTH]],
+        prob: &'a [[f32; PADDED_WIDTH]],
+    ) -> Result<Self, Error> {
+        let rows = check_shared((num_states, num_actions), next, prob)?;
+        Ok(Self::of(num_states, num_actions, Layout::WideShared(rows)))
+    }
+
     /// Counts the states whose actions are all alike.
     pub(super) fn with_alike_count(mut self) -> Self {
         self.alike_states = (0..self.num_states)
@@ -371,15 +418,18 @@ impl<'a> Transitions<'a> {
             Layout::WideCsr(c) => c.next.len(),
             #[cfg(feature = "wide-states")]
             Layout::WidePadded(p) => p.next.len() * PADDED_WIDTH,
+            #[cfg(feature = "wide-states")]
+            Layout::WideShared(p) => p.prob.len() * PADDED_WIDTH,
         }
     }
 
-    /// Whether the layout is a padded one (16- or 32-bit next states).
+    /// Whether the layout is a padded one (16- or 32-bit next states, the shared layout's
+    /// too).
     pub fn is_padded(&self) -> bool {
         match self.layout {
             Layout::Padded(_) => true,
             #[cfg(feature = "wide-states")]
-            Layout::WidePadded(_) => true,
+            Layout::WidePadded(_) | Layout::WideShared(_) => true,
             _ => false,
         }
     }
@@ -389,26 +439,28 @@ impl<'a> Transitions<'a> {
         matches!(self.layout, Layout::Chunked(_))
     }
 
-    /// Whether the next states are 32-bit (`wide_checked`, `wide_padded_checked`: feature
-    /// `wide-states`).
+    /// Whether the next states are 32-bit (`wide_checked`, `wide_padded_checked`,
+    /// `wide_shared_checked`: feature `wide-states`).
     pub fn is_wide(&self) -> bool {
         match self.layout {
             #[cfg(feature = "wide-states")]
-            Layout::WideCsr(_) | Layout::WidePadded(_) => true,
+            Layout::WideCsr(_) | Layout::WidePadded(_) | Layout::WideShared(_) => true,
             _ => false,
         }
     }
 
     /// Whether the layout is a padded one with the rows of each state listing the same
     /// next states, pair by pair (as [`World::build_padded`](crate::worlds::World::build_padded)
-    /// writes them when a state's actions reach at most [`PADDED_WIDTH`] states in all).
-    /// Value iteration then reads a state's next values once for all of its rows, with the
-    /// same sums.
+    /// writes them when a state's actions reach at most [`PADDED_WIDTH`] states in all; the
+    /// shared layout always). Value iteration then reads a state's next values once for all
+    /// of its rows, with the same sums.
     pub fn shares_next_states(&self) -> bool {
         match self.layout {
             Layout::Padded(p) => p.shared_next,
             #[cfg(feature = "wide-states")]
             Layout::WidePadded(p) => p.shared_next,
+            #[cfg(feature = "wide-states")]
+            Layout::WideShared(_) => true,
             _ => false,
         }
     }
@@ -425,7 +477,7 @@ impl<'a> Transitions<'a> {
             Layout::Csr(c) | Layout::Chunked(ChunkedRows { csr: c, .. }) => Some(c.run(row)),
             Layout::Padded(p) => padded_row(p, row),
             #[cfg(feature = "wide-states")]
-            Layout::WideCsr(_) | Layout::WidePadded(_) => None,
+            Layout::WideCsr(_) | Layout::WidePadded(_) | Layout::WideShared(_) => None,
         }
     }
 
@@ -448,6 +500,11 @@ impl<'a> Transitions<'a> {
             Layout::WidePadded(p) => {
                 let (next, prob) = padded_row(p, row)?;
                 (NextStates::Wide(next), prob)
+            }
+            #[cfg(feature = "wide-states")]
+            Layout::WideShared(p) => {
+                let (next, prob) = p.row(row)?;
+                (NextStates::Wide(&next[..]), &prob[..])
             }
             _ => {
                 let (next, prob) = self.run(x, a)?;
@@ -487,6 +544,8 @@ impl<'a> Transitions<'a> {
             Layout::WideCsr(c) => LayoutRows::WideCsr(c),
             #[cfg(feature = "wide-states")]
             Layout::WidePadded(p) => LayoutRows::WidePadded(p),
+            #[cfg(feature = "wide-states")]
+            Layout::WideShared(p) => LayoutRows::WideShared(p),
         }
     }
 }

@@ -5,6 +5,8 @@ use core::ops::Range;
 
 use super::scan::at;
 use crate::error::{Error, Field, check_len};
+#[cfg(feature = "wide-states")]
+use crate::mdp::SharedRows;
 use crate::mdp::{
     LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues, StateIndex,
     Values, padded_dot, padded_dot_gathered, padded_dots_gathered, padded_gather,
@@ -158,6 +160,16 @@ fn backup_q_of(
             padded_backup(rows, a_n, (v, None), q, states, value)
         }
         #[cfg(feature = "wide-states")]
+        (RewardKind::State, LayoutRows::WideShared(rows)) => {
+            let value = |x, _, e| at(r, x) + gamma * e;
+            shared_backup(rows, a_n, (v, q), states, &value)
+        }
+        #[cfg(feature = "wide-states")]
+        (RewardKind::StateAction, LayoutRows::WideShared(rows)) => {
+            let value = |_, row, e| at(r, row) + gamma * e;
+            shared_backup(rows, a_n, (v, q), states, &value)
+        }
+        #[cfg(feature = "wide-states")]
         (_, LayoutRows::WideCsr(rows)) => rows_backup(rows, reward, gamma, a_n, v, q, states),
     }
 }
@@ -228,40 +240,83 @@ fn padded_backup_in<V: Values + ?Sized, I: StateIndex>(
     let first = states.start;
     if a_n == 4 {
         // Out of range (not the case: the callers' ranges lie in `0..S`): no state.
-        let next = rows
-            .next
-            .as_chunks::<4>()
-            .0
-            .get(states.clone())
-            .unwrap_or(&[]);
-        let prob = rows
-            .prob
-            .as_chunks::<4>()
-            .0
-            .get(states.clone())
-            .unwrap_or(&[]);
-        let q = q.as_chunks_mut::<4>().0.get_mut(states).unwrap_or(&mut []);
-        let states = next.iter().zip(prob).zip(q);
+        let next = rows.next.as_chunks::<4>().0.get(states.clone());
+        let (prob, q) = four_rows_of(rows.prob, q, states);
+        let states = next.unwrap_or(&[]).iter().zip(prob).zip(q);
         if rows.shared_next {
             padded_states_backup::<true, _, _, _, _, _>(states, first, 4, reads, value);
         } else {
             padded_states_backup::<false, _, _, _, _, _>(states, first, 4, reads, value);
         }
     } else if a_n > 0 {
-        // `max(1)` where the chunks are made: no zero-size or division panic path. The chunks
-        // are taken in step by hand, not by `zip`, whose length (a division by the chunk
-        // size in an outlined `Zip::new`) would keep one.
+        // `max(1)` where the chunks are made: no zero-size or division panic path.
         let a_n = a_n.max(1);
-        let rows_of = states.start.saturating_mul(a_n)..states.end.saturating_mul(a_n);
-        let next = rows.next.get(rows_of.clone()).unwrap_or(&[]);
-        let prob = rows.prob.get(rows_of.clone()).unwrap_or(&[]);
-        let q = q.get_mut(rows_of).unwrap_or(&mut []);
-        let mut next = next.chunks_exact(a_n);
-        let mut prob = prob.chunks_exact(a_n);
-        let mut q = q.chunks_exact_mut(a_n);
-        let states = core::iter::from_fn(move || Some(((next.next()?, prob.next()?), q.next()?)));
+        let of_states = states.start.saturating_mul(a_n)..states.end.saturating_mul(a_n);
+        let mut next = rows.next.get(of_states).unwrap_or(&[]).chunks_exact(a_n);
+        let next = core::iter::from_fn(move || next.next());
+        let states = rows_of(next, (rows.prob, q), states, a_n);
         padded_states_backup::<false, _, _, _, _, _>(states, first, a_n, reads, value);
     }
+}
+
+/// [`backup_q_of`] over the shared layout: [`padded_backup_in`]'s loops over each state's
+/// next states, stored once for it.
+#[cfg(feature = "wide-states")]
+#[inline(always)]
+fn shared_backup(
+    rows: SharedRows<'_, u32>,
+    a_n: usize,
+    (v, q): (&[f32], &mut [f32]),
+    states: Range<usize>,
+    value: &impl Fn(usize, usize, f32) -> f32,
+) {
+    let first = states.start;
+    let next = rows
+        .next
+        .as_chunks::<1>()
+        .0
+        .get(states.clone())
+        .unwrap_or(&[]);
+    if a_n == 4 {
+        let (prob, q) = four_rows_of(rows.prob, q, states);
+        let states = next.iter().zip(prob).zip(q);
+        padded_states_backup::<true, _, _, _, _, _>(states, first, 4, v, value);
+    } else if a_n > 0 {
+        let states = rows_of(next.iter(), (rows.prob, q), states, a_n.max(1));
+        padded_states_backup::<true, _, _, _, _, _>(states, first, a_n, v, value);
+    }
+}
+
+/// The probabilities and the `Q` entries of the states `states` of four actions, as a
+/// state's four rows; none out of range (the callers' ranges lie in `0..S`).
+#[inline(always)]
+fn four_rows_of<'a, 'q>(
+    prob: &'a [[f32; PADDED_WIDTH]],
+    q: &'q mut [f32],
+    states: Range<usize>,
+) -> (&'a [[[f32; PADDED_WIDTH]; 4]], &'q mut [[f32; 4]]) {
+    let prob = prob.as_chunks::<4>().0.get(states.clone()).unwrap_or(&[]);
+    (
+        prob,
+        q.as_chunks_mut::<4>().0.get_mut(states).unwrap_or(&mut []),
+    )
+}
+
+/// Each state of `states` with its next states (`next`, one item a state), its `a_n` rows'
+/// probabilities and its `Q` entries, `a_n >= 1`. The chunks are taken in step by hand, not by
+/// `zip`, whose length (a division by the chunk size in an outlined `Zip::new`) would keep a
+/// panic path.
+#[inline(always)]
+fn rows_of<'a, 'q, T>(
+    mut next: impl Iterator<Item = T>,
+    (prob, q): (&'a [[f32; PADDED_WIDTH]], &'q mut [f32]),
+    states: Range<usize>,
+    a_n: usize,
+) -> impl Iterator<Item = ((T, &'a [[f32; PADDED_WIDTH]]), &'q mut [f32])> {
+    let rows = states.start.saturating_mul(a_n)..states.end.saturating_mul(a_n);
+    let mut prob = prob.get(rows.clone()).unwrap_or(&[]).chunks_exact(a_n);
+    let mut q = q.get_mut(rows).unwrap_or(&mut []).chunks_exact_mut(a_n);
+    core::iter::from_fn(move || Some(((next.next()?, prob.next()?), q.next()?)))
 }
 
 /// The loop of [`padded_backup_in`] over the states' rows and `Q` entries (`N`, `P` and `Q` a

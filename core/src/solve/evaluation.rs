@@ -4,6 +4,7 @@
 
 use core::cell::Cell;
 use core::ops::{ControlFlow, Range};
+use core::slice::ChunksExact;
 
 use super::gauss_seidel::{AllStates, BLOCKED_ORDER_PAST, SweepStates, write_state};
 use super::greedy::check_actions;
@@ -14,6 +15,8 @@ use super::stop::{
     stop_threshold,
 };
 use crate::error::{Error, Field, check_finite, check_len};
+#[cfg(feature = "wide-states")]
+use crate::mdp::SharedRows;
 use crate::mdp::{
     LayoutRows, MAX_STATES, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues,
     StateIndex, Values, padded_dot_off_self,
@@ -161,13 +164,13 @@ impl<'m, 'r> PolicyEvaluator<'m, 'r> {
             }
             #[cfg(feature = "wide-states")]
             (kind, LayoutRows::WidePadded(rows)) => {
-                let sweep = PaddedEvaluation {
-                    rows,
-                    a_n,
-                    gamma,
-                    policy,
-                };
-                wide_padded_evaluation(sweep, (kind, r), values, limits)
+                let of_policy = (a_n, gamma, policy);
+                wide_padded_evaluation(rows, of_policy, (kind, r), values, limits)
+            }
+            #[cfg(feature = "wide-states")]
+            (kind, LayoutRows::WideShared(rows)) => {
+                let of_policy = (a_n, gamma, policy);
+                wide_padded_evaluation(rows, of_policy, (kind, r), values, limits)
             }
         };
         Ok(report)
@@ -248,10 +251,11 @@ fn evaluation_sweeps(
     }
 }
 
-/// Policy evaluation over the padded layout (16-bit next states, or 32-bit ones: `I`).
+/// Policy evaluation over the padded layout's rows `R` (16-bit next states, or 32-bit ones),
+/// or the shared layout's ([`EvaluationRows`]).
 #[derive(Clone, Copy)]
-pub(super) struct PaddedEvaluation<'a, I = u16> {
-    pub(super) rows: PaddedRows<'a, I>,
+pub(super) struct PaddedEvaluation<'a, R = PaddedRows<'a>> {
+    pub(super) rows: R,
     pub(super) a_n: usize,
     pub(super) gamma: f32,
     pub(super) policy: &'a [u8],
@@ -293,7 +297,7 @@ impl PaddedEvaluation<'_> {
     }
 }
 
-impl<I: StateIndex> PaddedEvaluation<'_, I> {
+impl<R: EvaluationRows> PaddedEvaluation<'_, R> {
     /// One Gauss-Seidel sweep of `V(x) = r(x, pi(x)) + gamma E_{pi(x)}[V]` in
     /// [`EVALUATION_ORDER`](super::gauss_seidel::EVALUATION_ORDER), each state's self-loop solved ([`self_solved`]); returns the
     /// largest change. Four actions (the grid-worlds') take each state's rows as
@@ -321,25 +325,67 @@ impl<I: StateIndex> PaddedEvaluation<'_, I> {
             policy: self.policy,
             gamma: self.gamma,
         };
-        if self.a_n == 4 {
-            let states = self.rows.next.as_chunks::<4>().0.iter();
-            let states = states.zip(self.rows.prob.as_chunks::<4>().0).zip(rewards);
-            sweep.run(states, |a| a & 3, pick, order)
-        } else if self.a_n > 0 {
-            // `max(1)` where the chunks are made: no zero-size or division panic path.
-            let a_n = self.a_n.max(1);
-            let states = self.rows.next.chunks_exact(a_n);
-            let states = states.zip(self.rows.prob.chunks_exact(a_n)).zip(rewards);
-            sweep.run(states, |a| a, pick, order)
+        self.rows
+            .sweep_states(sweep, self.a_n, rewards, pick, order)
+    }
+}
+
+/// The rows of a padded layout as policy evaluation's sweep takes them, state by state
+/// ([`PolicySweep::over`]): each state's next states (its rows', or the one list they share)
+/// with its rows' probabilities.
+pub(super) trait EvaluationRows: Copy {
+    /// The sweep of `sweep` over the states' rows, `a_n` a state, and their `rewards`.
+    fn sweep_states<'r, V: Values + ?Sized>(
+        self,
+        sweep: PolicySweep<'_, V>,
+        a_n: usize,
+        rewards: ChunksExact<'r, f32>,
+        pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
+        order: impl SweepStates,
+    ) -> f32;
+}
+
+impl<I: StateIndex> EvaluationRows for PaddedRows<'_, I> {
+    #[inline(always)]
+    fn sweep_states<'r, V: Values + ?Sized>(
+        self,
+        sweep: PolicySweep<'_, V>,
+        a_n: usize,
+        rewards: ChunksExact<'r, f32>,
+        pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
+        order: impl SweepStates,
+    ) -> f32 {
+        if a_n == 4 {
+            let next = self.next.as_chunks::<4>().0.iter();
+            sweep.over::<false, _, _>((next, self.prob, a_n), rewards, pick, order)
         } else {
-            0.0
+            // `max(1)` where the chunks are made: no zero-size or division panic path.
+            let next = self.next.chunks_exact(a_n.max(1));
+            sweep.over::<false, _, _>((next, self.prob, a_n), rewards, pick, order)
         }
+    }
+}
+
+/// The shared layout: each state's one list of next states, for all of its rows.
+#[cfg(feature = "wide-states")]
+impl EvaluationRows for SharedRows<'_, u32> {
+    #[inline(always)]
+    fn sweep_states<'r, V: Values + ?Sized>(
+        self,
+        sweep: PolicySweep<'_, V>,
+        a_n: usize,
+        rewards: ChunksExact<'r, f32>,
+        pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
+        order: impl SweepStates,
+    ) -> f32 {
+        let next = self.next.as_chunks::<1>().0.iter();
+        sweep.over::<true, _, _>((next, self.prob, a_n), rewards, pick, order)
     }
 }
 
 /// The loop of [`PaddedEvaluation::sweep`]: the cells it writes, the values its rows read,
 /// the policy.
-struct PolicySweep<'a, V: ?Sized> {
+pub(super) struct PolicySweep<'a, V: ?Sized> {
     cells: &'a [Cell<f32>],
     reads: &'a V,
     policy: &'a [u8],
@@ -347,12 +393,46 @@ struct PolicySweep<'a, V: ?Sized> {
 }
 
 impl<V: Values + ?Sized> PolicySweep<'_, V> {
+    /// [`PolicySweep::run`] over each state's next states (`next`: its `a_n` rows', or with
+    /// `SHARED` the one list they share), the rows' probabilities (`prob`, all of them) and
+    /// the states' reward entries: a state's four rows as a fixed-size array, the action as
+    /// `a & 3`, with four actions; slices of `a_n` otherwise.
+    #[inline(always)]
+    fn over<'a, 'r, const SHARED: bool, N, I: StateIndex + 'a>(
+        self,
+        (next, prob, a_n): (
+            impl Iterator<Item = &'a N> + Clone,
+            &'a [[f32; PADDED_WIDTH]],
+            usize,
+        ),
+        rewards: ChunksExact<'r, f32>,
+        pick: &impl Fn(&'r [f32], usize) -> Option<&'r f32>,
+        order: impl SweepStates,
+    ) -> f32
+    where
+        N: AsRef<[[I; PADDED_WIDTH]]> + ?Sized + 'a,
+    {
+        if a_n == 4 {
+            let states = next.zip(prob.as_chunks::<4>().0).zip(rewards);
+            self.run::<SHARED, _, _, _>(states, |a| a & 3, pick, order)
+        } else if a_n > 0 {
+            // `max(1)` where the chunks are made: no zero-size or division panic path.
+            let states = next.zip(prob.chunks_exact(a_n.max(1))).zip(rewards);
+            self.run::<SHARED, _, _, _>(states, |a| a, pick, order)
+        } else {
+            0.0
+        }
+    }
+
     /// Sweeps the states' rows and rewards (`N` and `P` a state's next states and
     /// probabilities, a slice or an array of the action count; `action` maps a policy entry to
     /// its row) in `order`'s order (the plain one, [`AllStates`], for a 16-bit layout, which
     /// is never past the blocked order's limit); returns the largest change.
+    ///
+    /// `SHARED`: a state's rows share its next states, `N` the one list of them (the shared
+    /// layout's).
     #[inline(always)]
-    fn run<'a, 'r, N, P, I: StateIndex + 'a>(
+    fn run<'a, 'r, const SHARED: bool, N, P, I: StateIndex + 'a>(
         self,
         states: impl Iterator<Item = ((&'a N, &'a P), &'r [f32])> + Clone,
         action: impl Fn(usize) -> usize,
@@ -367,9 +447,12 @@ impl<V: Values + ?Sized> PolicySweep<'_, V> {
         let states = order.indexed(states.zip(self.cells.iter().zip(self.policy)));
         order.in_order(states, |(x, (((next, prob), r), (cell, &a)))| {
             let a = action(a as usize);
-            let (Some(n), Some(p), Some(&r)) =
-                (next.as_ref().get(a), prob.as_ref().get(a), pick(r, a))
-            else {
+            let n = if SHARED {
+                next.as_ref().first()
+            } else {
+                next.as_ref().get(a)
+            };
+            let (Some(n), Some(p), Some(&r)) = (n, prob.as_ref().get(a), pick(r, a)) else {
                 return ControlFlow::Break(());
             };
             let Some((off_self, stay)) = padded_dot_off_self(n, p, self.reads, x) else {
@@ -470,18 +553,26 @@ fn wide_csr_evaluation<R: Rows>(
 }
 
 /// [`evaluation_sweeps`] of the padded kernel ([`PaddedEvaluation::sweep`]) over the wide
-/// padded layout, in the blocked order past [`BLOCKED_ORDER_PAST`] states (asked once for all
-/// the sweeps), else in the plain one; `rewards` of the reward's `kind`. The same updates in
-/// the same order as the rows' sweep ([`rows_evaluation_sweep`]), with the padded layout's
-/// fixed-width rows.
+/// padded or the shared layout's `rows` (policy `policy` of an MDP of `a_n` actions and
+/// discount `gamma`), in the blocked order past [`BLOCKED_ORDER_PAST`] states
+/// (asked once for all the sweeps), else in the plain one; `rewards` of the reward's `kind`.
+/// The same updates in the same order as the rows' sweep ([`rows_evaluation_sweep`]), with
+/// the padded layout's fixed-width rows.
 #[cfg(feature = "wide-states")]
 fn wide_padded_evaluation(
-    evaluation: PaddedEvaluation<'_, u32>,
+    rows: impl EvaluationRows,
+    (a_n, gamma, policy): (usize, f32, &[u8]),
     rewards: (RewardKind, &[f32]),
     values: &mut [f32],
     limits: (f32, f32, f32, u32),
 ) -> SolveReport {
     use super::gauss_seidel::{Blocked, past_blocked_order};
+    let evaluation = PaddedEvaluation {
+        rows,
+        a_n,
+        gamma,
+        policy,
+    };
     if past_blocked_order(values.len()) {
         padded_evaluation_in(evaluation, rewards, values, limits, Blocked(AllStates))
     } else {
@@ -492,7 +583,7 @@ fn wide_padded_evaluation(
 /// [`wide_padded_evaluation`] in `order`.
 #[cfg(feature = "wide-states")]
 fn padded_evaluation_in(
-    evaluation: PaddedEvaluation<'_, u32>,
+    evaluation: PaddedEvaluation<'_, impl EvaluationRows>,
     (kind, rewards): (RewardKind, &[f32]),
     values: &mut [f32],
     limits: (f32, f32, f32, u32),

@@ -9,6 +9,8 @@ use super::gauss_seidel::{AllStates, Blocked, SweepStates, past_blocked_order, w
 use super::scan::{at, max_abs, max_abs_cells};
 use super::stop::{SolveOptions, SolveReport, SolveStatus, StopRule, Sweep};
 use crate::error::{Error, Field, check_len};
+#[cfg(feature = "wide-states")]
+use crate::mdp::SharedRows;
 use crate::mdp::{
     ChunkedRows, LayoutRows, Mdp, PADDED_WIDTH, PaddedRows, Reward, RewardKind, Rows, SmallValues,
     StateCells, StateIndex, Values, padded_dot, padded_dot_gathered, padded_gather,
@@ -247,6 +249,10 @@ fn bellman_sweep(
             padded_bellman_sweep(rows, a_n, reward, gamma, (cells, cells), states)
         }
         #[cfg(feature = "wide-states")]
+        LayoutRows::WideShared(rows) => {
+            shared_bellman_sweep(rows, (a_n, reward, gamma), cells, states)
+        }
+        #[cfg(feature = "wide-states")]
         LayoutRows::WideCsr(rows) => rows_bellman_sweep(rows, mdp, kind, r, cells, states),
         LayoutRows::Chunked(rows) => match kind {
             RewardKind::State => chunked_sweep(
@@ -309,7 +315,7 @@ fn padded_bellman_sweep<C, V, I>(
     a_n: usize,
     reward: &Reward<'_>,
     gamma: f32,
-    (cells, reads): (&C, &V),
+    values: (&C, &V),
     states: impl SweepStates,
 ) -> f32
 where
@@ -317,60 +323,98 @@ where
     V: Values + ?Sized,
     I: StateIndex,
 {
-    if a_n == 0 {
-        return 0.0;
+    let of_mdp = (a_n, reward, gamma);
+    if a_n == 4 {
+        let next = states.of(rows.next.as_chunks::<4>().0, 1).iter();
+        if rows.shared_next {
+            states_bellman_sweep::<true, _, _, _, _>((next, rows.prob), of_mdp, values, states)
+        } else {
+            states_bellman_sweep::<false, _, _, _, _>((next, rows.prob), of_mdp, values, states)
+        }
+    } else {
+        // `max(1)` lets the compiler drop the zero-size and division panics. The chunks are
+        // taken in step by hand, not by `zip`, whose length (a division by the chunk size in
+        // an outlined `Zip::new`) would keep one.
+        let mut next = states.of(rows.next, a_n.max(1)).chunks_exact(a_n.max(1));
+        let next = core::iter::from_fn(move || next.next());
+        states_bellman_sweep::<false, _, _, _, _>((next, rows.prob), of_mdp, values, states)
     }
+}
+
+/// [`bellman_sweep`] for the shared layout: [`padded_bellman_sweep`]'s loops over each
+/// state's next states, stored once for it, and its rows' probabilities.
+#[cfg(feature = "wide-states")]
+#[inline(always)]
+fn shared_bellman_sweep(
+    rows: SharedRows<'_, u32>,
+    (a_n, reward, gamma): (usize, &Reward<'_>, f32),
+    cells: &[Cell<f32>],
+    states: impl SweepStates,
+) -> f32 {
+    let next = states.of(rows.next.as_chunks::<1>().0, 1).iter();
+    let of_mdp = (a_n, reward, gamma);
+    states_bellman_sweep::<true, _, _, _, _>((next, rows.prob), of_mdp, (cells, cells), states)
+}
+
+/// The sweep of the padded layouts over each state's next states (`next`: its rows', or
+/// the one list its rows share) and the rows' probabilities (`prob`, all of them): each
+/// state's probabilities and reward entries taken with its next states, as fixed-size arrays
+/// with four actions, as slices of `a_n` otherwise ([`padded_states_sweep`]).
+#[inline(always)]
+fn states_bellman_sweep<'a, const SHARED: bool, C, V, N, I>(
+    (next, prob): (
+        impl Iterator<Item = &'a N> + Clone,
+        &'a [[f32; PADDED_WIDTH]],
+    ),
+    (a_n, reward, gamma): (usize, &Reward<'a>, f32),
+    values: (&C, &V),
+    states: impl SweepStates,
+) -> f32
+where
+    C: StateCells + ?Sized,
+    V: Values + ?Sized,
+    N: AsRef<[[I; PADDED_WIDTH]]> + ?Sized + 'a,
+    I: StateIndex + 'a,
+{
     let (kind, r) = (reward.kind(), reward.values());
     // A state reward `r(x)`: `r(x) + gamma max_a E_a`, as in [`bellman_sweep`].
     let by_state = |r: &f32, best: f32| *r + gamma * best;
     let expectation = |_: &f32, _: usize, e: f32| e;
-    let values = (cells, reads);
     let r_states = states.of(r, 1);
     if a_n == 4 {
-        let rows_of = states.of(rows.next.as_chunks::<4>().0, 1).iter();
-        let rows_of = rows_of.zip(states.of(rows.prob.as_chunks::<4>().0, 1));
-        let by_action = |r: &[f32; 4], a: usize, e| r.get(a).copied().unwrap_or(0.0) + gamma * e;
-        let by_row = |_: &[f32; 4], best| best;
-        // Each state's items with its reward entry, or its four.
+        let rows_of = next.zip(states.of(prob.as_chunks::<4>().0, 1));
         let of_state = (&states, states.indexed(rows_of.clone().zip(r_states)));
         let r_rows = states.of(r.as_chunks::<4>().0, 1);
         let of_rows = (&states, states.indexed(rows_of.zip(r_rows)));
-        match (kind, rows.shared_next) {
-            (RewardKind::State, false) => padded_states_sweep::<false, _, _, _, _, _, _>(
+        let by_action = |r: &[f32; 4], a: usize, e| r.get(a).copied().unwrap_or(0.0) + gamma * e;
+        match kind {
+            RewardKind::State => padded_states_sweep::<SHARED, _, _, _, _, _, _>(
                 of_state,
                 values,
                 expectation,
                 by_state,
             ),
-            (RewardKind::State, true) => padded_states_sweep::<true, _, _, _, _, _, _>(
-                of_state,
+            RewardKind::StateAction => padded_states_sweep::<SHARED, _, _, _, _, _, _>(
+                of_rows,
                 values,
-                expectation,
-                by_state,
+                by_action,
+                |_, b| b,
             ),
-            (RewardKind::StateAction, false) => {
-                padded_states_sweep::<false, _, _, _, _, _, _>(of_rows, values, by_action, by_row)
-            }
-            (RewardKind::StateAction, true) => {
-                padded_states_sweep::<true, _, _, _, _, _, _>(of_rows, values, by_action, by_row)
-            }
         }
-    } else {
-        // `a_n >= 1` here; `max(1)` lets the compiler drop the zero-size and division panics.
-        // The chunks are taken in step by hand, not by `zip`, whose length (a division by the
-        // chunk size in an outlined `Zip::new`) would keep one.
+    } else if a_n > 0 {
+        // `a_n >= 1` here; `max(1)`, and the chunks in step by hand: no panic path (above).
         let a_n = a_n.max(1);
-        let mut next = states.of(rows.next, a_n).chunks_exact(a_n);
-        let mut prob = states.of(rows.prob, a_n).chunks_exact(a_n);
+        let mut prob = states.of(prob, a_n).chunks_exact(a_n);
+        let mut next = next;
         let rows_of = core::iter::from_fn(move || Some((next.next()?, prob.next()?)));
         match kind {
-            RewardKind::State => padded_states_sweep::<false, _, _, _, _, _, _>(
+            RewardKind::State => padded_states_sweep::<SHARED, _, _, _, _, _, _>(
                 (&states, states.indexed(rows_of.zip(r_states))),
                 values,
                 expectation,
                 by_state,
             ),
-            RewardKind::StateAction => padded_states_sweep::<false, _, _, _, _, _, _>(
+            RewardKind::StateAction => padded_states_sweep::<SHARED, _, _, _, _, _, _>(
                 (
                     &states,
                     states.indexed(rows_of.zip(states.of(r, a_n).chunks_exact(a_n))),
@@ -380,6 +424,8 @@ where
                 |_, best| best,
             ),
         }
+    } else {
+        0.0
     }
 }
 

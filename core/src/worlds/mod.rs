@@ -150,6 +150,21 @@ pub trait World {
         build_padded_rows(self, next, prob)
     }
 
+    /// The shared layout's arrays ([`Transitions::wide_shared_checked`]): each state's next
+    /// states once (`next`, `S` entries) as [`build_padded`](Self::build_padded) lists them in
+    /// every row when they are shared, and the rows' probabilities (`prob`, `S A` rows).
+    /// [`Error::Shape`] when a length is not those, [`Error::Capacity`]
+    /// ([`Field::NextState`]) when a state's actions reach more than [`PADDED_WIDTH`] states
+    /// in all (its rows cannot share them; take `build_wide_padded`).
+    #[cfg(feature = "wide-states")]
+    fn build_wide_shared(
+        &self,
+        next: &mut [[u32; PADDED_WIDTH]],
+        prob: &mut [[f32; PADDED_WIDTH]],
+    ) -> Result<(), Error> {
+        build_shared_rows(self, next, prob)
+    }
+
     /// Builds into a fixed-size padded storage (e.g. a `static`) and returns the validated
     /// transitions; errors as [`build_into`](Self::build_into).
     fn build_into_padded<'s, const S: usize, const A: usize>(
@@ -273,6 +288,40 @@ fn build_padded_rows<W: World + ?Sized, I: StateIndex>(
                         *slot_n = index_of(y)?;
                         *slot_p = q;
                     }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// [`World::build_wide_shared`].
+#[cfg(feature = "wide-states")]
+fn build_shared_rows<W: World + ?Sized>(
+    world: &W,
+    next: &mut [[u32; PADDED_WIDTH]],
+    prob: &mut [[f32; PADDED_WIDTH]],
+) -> Result<(), Error> {
+    let a = world.num_actions().max(1);
+    check_len(Field::NextState, next, world.num_states())?;
+    check_len(Field::Probability, prob, world.num_states() * a)?;
+    for (x, (n, p)) in next.iter_mut().zip(prob.chunks_exact_mut(a)).enumerate() {
+        let Some((states, len)) = reachable(world, x) else {
+            return Err(Error::Capacity {
+                field: Field::NextState,
+                capacity: PADDED_WIDTH,
+            });
+        };
+        *n = [index_of(x)?; PADDED_WIDTH];
+        for (slot, &y) in n.iter_mut().zip(states.iter().take(len)) {
+            *slot = index_of(y)?;
+        }
+        for (action, row) in p.iter_mut().enumerate() {
+            *row = [0.0; PADDED_WIDTH];
+            for (y, q) in world.successors(x, action).pairs() {
+                let k = states.iter().take(len).position(|&s| s == y);
+                if let Some(slot) = k.and_then(|k| row.get_mut(k)) {
+                    *slot = q;
                 }
             }
         }

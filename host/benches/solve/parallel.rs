@@ -1,5 +1,6 @@
 //! Value iteration on several threads (`active_irl::parallel`) on the largest grid worlds
-//! (255x255 with 16-bit next states, 1000x1000 with 32-bit ones, both padded), at 1 and 2
+//! (255x255 padded with 16-bit next states, 1000x1000 in the shared layout, 32-bit next
+//! states once a state, as the CLI and the Python module hold it), at 1 and 2
 //! threads: the time a sweep, in ns a nonzero, and the speedup; a cold solve at each thread
 //! count; and a STREAM-like triad `a[i] = b[i] + s c[i]` over arrays of the bytes one sweep
 //! reads (the transitions' next states and probabilities, and the values), on one thread and
@@ -36,8 +37,9 @@ const SWEEPS: u32 = 60;
 const BATCH: Duration = Duration::from_millis(200);
 
 /// A grid world of the bench (slip `SLIP`, `gamma` `GAMMA`, the state reward of the other
-/// tables' grids, uniform in `[-1, 1]`) in the padded layout, with 16-bit next states up to
-/// 65,535 states and 32-bit ones (the wide padded layout) past that.
+/// tables' grids, uniform in `[-1, 1]`) in the padded layout with 16-bit next states up to
+/// 65,535 states, and past that in the shared layout (`wide`: 32-bit next states, one entry
+/// a state).
 struct Grid {
     side: usize,
     num_states: usize,
@@ -58,10 +60,10 @@ impl Grid {
             narrow = vec![[0; PADDED_WIDTH]; rows];
             world.build_padded(&mut narrow, &mut prob).expect("padded");
         } else {
-            wide = vec![[0; PADDED_WIDTH]; rows];
+            wide = vec![[0; PADDED_WIDTH]; num_states];
             world
-                .build_wide_padded(&mut wide, &mut prob)
-                .expect("wide padded");
+                .build_wide_shared(&mut wide, &mut prob)
+                .expect("shared");
         }
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0x5eed_0000 + side as u64);
         let reward = (0..num_states)
@@ -78,7 +80,7 @@ impl Grid {
     }
 
     fn name(&self) -> String {
-        let layout = if self.wide.is_empty() { "p" } else { "w" };
+        let layout = if self.wide.is_empty() { "p" } else { "s" };
         format!("{0}x{0}{layout}", self.side)
     }
 
@@ -87,7 +89,7 @@ impl Grid {
         let t = if self.wide.is_empty() {
             Transitions::padded_checked(s, a, &self.narrow, &self.prob)
         } else {
-            Transitions::wide_padded_checked(s, a, &self.wide, &self.prob)
+            Transitions::wide_shared_checked(s, a, &self.wide, &self.prob)
         };
         Mdp::new_checked(t.expect("transitions"), GAMMA).expect("mdp")
     }
@@ -96,11 +98,16 @@ impl Grid {
         self.prob.len() * PADDED_WIDTH
     }
 
-    /// The bytes one sweep reads: the next states (2 or 4 bytes) and the probabilities, and
-    /// the values (the reward, 4 bytes a state, is not counted).
+    /// The bytes one sweep reads: the next states (2 bytes a pair, or the shared layout's 16
+    /// bytes a state) and the probabilities, and the values (the reward, 4 bytes a state, is
+    /// not counted).
     fn sweep_bytes(&self) -> usize {
-        let index = if self.wide.is_empty() { 2 } else { 4 };
-        self.nonzeros() * (index + 4) + self.num_states * 4
+        let next = if self.wide.is_empty() {
+            self.nonzeros() * 2
+        } else {
+            self.num_states * PADDED_WIDTH * 4
+        };
+        next + self.nonzeros() * 4 + self.num_states * 4
     }
 }
 

@@ -140,8 +140,9 @@ impl MdpFile {
     }
 
     /// The transitions as the core's checked view: the padded layout when every
-    /// state-action has at most [`PADDED_WIDTH`] next states, else the chunked layout (the
-    /// CSR layout for a file [`without_padding`](MdpFile::without_padding)).
+    /// state-action has at most [`PADDED_WIDTH`] next states (past 65,535 states the shared
+    /// one when each state's rows share their next states), else the chunked layout (the CSR
+    /// layout for a file [`without_padding`](MdpFile::without_padding)).
     ///
     /// [`PADDED_WIDTH`]: active_irl_core::mdp::PADDED_WIDTH
     pub fn transitions(&self) -> Result<Transitions<'_>, active_irl_core::Error> {
@@ -152,6 +153,9 @@ impl MdpFile {
             }
             (Some(PaddedLayout::Wide(p)), _, _) => {
                 Transitions::wide_padded_checked(s, a, &p.next, &p.prob)
+            }
+            (Some(PaddedLayout::WideShared(p)), _, _) => {
+                Transitions::wide_shared_checked(s, a, &p.next, &p.prob)
             }
             (None, Some(c), Some(next)) => Transitions::chunked_checked(
                 s,

@@ -78,7 +78,8 @@ impl MdpFile {
         let csr = (&parts.run_end[..], &parts.next[..], &parts.prob[..]);
         let padded = match narrow {
             Some(_) => Padded::of(parts.actions.len(), csr).map(PaddedLayout::Narrow),
-            None => Padded::of(parts.actions.len(), csr).map(PaddedLayout::Wide),
+            None => Padded::of(parts.actions.len(), csr)
+                .map(|rows| PaddedLayout::wide(rows, parts.actions.len())),
         };
         let chunked = match (&padded, &narrow) {
             (None, Some(next)) => Chunked::of(&parts.run_end, next, &parts.prob),

@@ -1,5 +1,6 @@
 //! The core's padded layout of a file's transitions, derived from its CSR arrays: with
-//! 16-bit next states for a file of at most 65,535 states, 32-bit ones past that.
+//! 16-bit next states for a file of at most 65,535 states, 32-bit ones past that (the shared
+//! layout when the states' rows share their next states).
 
 use active_irl_core::mdp::PADDED_WIDTH;
 
@@ -10,6 +11,27 @@ pub(super) enum PaddedLayout {
     Narrow(Padded<u16>),
     /// `Transitions::wide_padded_checked`'s rows.
     Wide(Padded<u32>),
+    /// `Transitions::wide_shared_checked`'s arrays: the wide padded rows of a file whose
+    /// states' rows share their next states, those once a state (`next` of `S` entries).
+    WideShared(Padded<u32>),
+}
+
+impl PaddedLayout {
+    /// The layout of wide padded rows of `num_actions` actions a state: the shared one when
+    /// every state's rows list the same next states, which a sweep then reads once a state
+    /// from a quarter of the bytes (four actions).
+    pub(super) fn wide(rows: Padded<u32>, num_actions: usize) -> PaddedLayout {
+        let a = num_actions.max(1);
+        let states = rows.next.chunks_exact(a);
+        if !states.clone().all(|r| r.iter().all(|n| *n == r[0])) {
+            return PaddedLayout::Wide(rows);
+        }
+        let next = states.map(|r| r[0]).collect();
+        PaddedLayout::WideShared(Padded {
+            next,
+            prob: rows.prob,
+        })
+    }
 }
 
 /// The padded layout's rows, derived from the CSR arrays, the next states of type `I`.
@@ -91,4 +113,41 @@ fn reachable(runs: &[(&[u32], &[f32])]) -> Option<Vec<u32>> {
     states.sort_unstable();
     states.dedup();
     (states.len() <= PADDED_WIDTH).then_some(states)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two states of two actions: their rows share their next states (the shared layout, one
+    /// list a state), until one row lists another.
+    #[test]
+    fn wide_rows_that_share_their_next_states_take_the_shared_layout() {
+        let next = vec![[0, 1, 0, 0], [0, 1, 0, 0], [1, 0, 1, 1], [1, 0, 1, 1]];
+        let prob = vec![
+            [1.0, 0.0, 0.0, 0.0],
+            [0.5, 0.5, 0.0, 0.0],
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+        ];
+        let rows = Padded {
+            next: next.clone(),
+            prob: prob.clone(),
+        };
+        let shared = Padded {
+            next: vec![[0, 1, 0, 0], [1, 0, 1, 1]],
+            prob: prob.clone(),
+        };
+        assert_eq!(
+            PaddedLayout::wide(rows, 2),
+            PaddedLayout::WideShared(shared)
+        );
+        let mut apart = next.clone();
+        apart[3] = [1, 0, 0, 1];
+        let rows = Padded { next: apart, prob };
+        assert_eq!(
+            PaddedLayout::wide(rows.clone(), 2),
+            PaddedLayout::Wide(rows)
+        );
+    }
 }

@@ -1,26 +1,28 @@
 //! The wide layouts (32-bit next states, the core's feature `wide-states`) against the
 //! 16-bit ones: the same bits from every solver on seeded random CSR MDPs and on grid worlds
-//! in both the CSR and the padded layouts, the limits of each constructor, a grid past
-//! 65,535 states solved in both wide layouts to its certificate, and the blocked order of the
-//! sweeps past 65,535 states (policy evaluation's and value iteration's) against a
-//! state-by-state reference.
+//! in both the CSR and the padded layouts, the shared layout against the padded one (grid
+//! worlds and random MDPs whose rows share their next states), the limits of each
+//! constructor, a grid past 65,535 states solved in the wide layouts to its certificate, and
+//! the blocked order of the sweeps past 65,535 states (policy evaluation's and value
+//! iteration's) against a state-by-state reference.
 
 use active_irl_core::mdp::{MAX_STATES, MAX_WIDE_STATES, PADDED_WIDTH};
 use active_irl_core::solve::{bellman_residual, evaluate_policy, greedy_policy, value_iteration};
-use active_irl_core::worlds::{GridWorld, World};
+use active_irl_core::worlds::{GridWorld, Successors, World};
 use active_irl_core::{Error, Field, Mdp, Reward, RewardKind, SolveOptions, Transitions};
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 use super::chunked_layout::{Case, solve_all, unit};
 
-/// A grid world's four layouts: 16- and 32-bit, CSR and padded.
+/// A grid world's five layouts: 16- and 32-bit, CSR and padded, and the shared one.
 struct GridLayouts {
     states: usize,
     csr: (Vec<u32>, Vec<u16>, Vec<f32>),
     wide_csr: (Vec<u32>, Vec<u32>, Vec<f32>),
     padded: (Vec<[u16; PADDED_WIDTH]>, Vec<[f32; PADDED_WIDTH]>),
     wide_padded: (Vec<[u32; PADDED_WIDTH]>, Vec<[f32; PADDED_WIDTH]>),
+    shared: (Vec<[u32; PADDED_WIDTH]>, Vec<[f32; PADDED_WIDTH]>),
 }
 
 impl GridLayouts {
@@ -45,16 +47,25 @@ impl GridLayouts {
         let mut wide_padded = (vec![[0; 4]; rows], vec![[0.0; 4]; rows]);
         grid.build_wide_padded(&mut wide_padded.0, &mut wide_padded.1)
             .unwrap();
+        let mut shared = (vec![[0; 4]; s], vec![[0.0; 4]; rows]);
+        grid.build_wide_shared(&mut shared.0, &mut shared.1)
+            .unwrap();
         GridLayouts {
             states: s,
             csr,
             wide_csr,
             padded,
             wide_padded,
+            shared,
         }
     }
 
-    /// The four, 16-bit CSR first.
+    /// The shared layout.
+    fn shared(&self) -> Transitions<'_> {
+        Transitions::wide_shared_checked(self.states, 4, &self.shared.0, &self.shared.1).unwrap()
+    }
+
+    /// The four others, 16-bit CSR first.
     fn all(&self) -> [Transitions<'_>; 4] {
         let s = self.states;
         let (r, n, p) = &self.csr;
@@ -115,11 +126,21 @@ fn the_wide_layouts_of_grid_worlds_solve_with_the_bits_of_the_16_bit_ones() {
         let grid = GridWorld::new_checked(w, h, 0.05 + 0.3 * unit(&mut rng)).unwrap();
         let layouts = GridLayouts::new(&grid);
         let [csr, wide_csr, padded, wide_padded] = layouts.all();
+        let shared = layouts.shared();
         assert!(wide_padded.is_padded() && wide_padded.is_wide());
         assert_eq!(
             wide_padded.shares_next_states(),
             padded.shares_next_states()
         );
+        assert!(shared.is_padded() && shared.is_wide() && shared.shares_next_states());
+        assert_eq!(shared.num_nonzeros(), padded.num_nonzeros());
+        assert_eq!(shared.num_alike_states(), padded.num_alike_states());
+        for x in 0..grid.num_states() {
+            for a in 0..4 {
+                let listed: Vec<(usize, f32)> = padded.pairs(x, a).unwrap().collect();
+                assert_eq!(shared.pairs(x, a).unwrap().collect::<Vec<_>>(), listed);
+            }
+        }
         let case = Case {
             states: grid.num_states(),
             actions: 4,
@@ -136,8 +157,113 @@ fn the_wide_layouts_of_grid_worlds_solve_with_the_bits_of_the_16_bit_ones() {
             assert_eq!(solve_all(&case, wide_csr, &reward, kind, seed), want);
             let want = solve_all(&case, padded, &reward, kind, seed);
             assert_eq!(solve_all(&case, wide_padded, &reward, kind, seed), want);
+            assert_eq!(solve_all(&case, shared, &reward, kind, seed), want);
         }
     }
+}
+
+/// Random MDPs whose states' rows share four next states (a self-loop now and then, a zero
+/// probability where an action does not reach one), of 1 to 5 actions: the shared layout
+/// gives the bits of the wide padded layout of the same rows (each state's next states in
+/// each of its rows).
+#[test]
+fn the_shared_layout_solves_with_the_bits_of_the_padded_one() {
+    for seed in 0..150u64 {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ 0x54a4ed);
+        let mut below = |n: usize| (rng.next_u64() % n as u64) as usize;
+        let (s, a_n) = (2 + below(30), 1 + below(5));
+        let shared_next: Vec<[u32; PADDED_WIDTH]> = (0..s)
+            .map(|x| {
+                core::array::from_fn(|k| if k == 0 && below(3) == 0 { x } else { below(s) } as u32)
+            })
+            .collect();
+        let prob: Vec<[f32; PADDED_WIDTH]> = (0..s * a_n)
+            .map(|_| {
+                let w: [f32; PADDED_WIDTH] = core::array::from_fn(|_| {
+                    if below(4) == 0 {
+                        0.0
+                    } else {
+                        1.0 + below(999) as f32
+                    }
+                });
+                let total: f32 = w.iter().sum::<f32>().max(1.0);
+                let mut p = w.map(|w| w / total);
+                if p.iter().all(|&q| q == 0.0) {
+                    p[below(PADDED_WIDTH)] = 1.0;
+                }
+                p
+            })
+            .collect();
+        let next: Vec<[u32; PADDED_WIDTH]> =
+            (0..s * a_n).map(|row| shared_next[row / a_n]).collect();
+        let padded = Transitions::wide_padded_checked(s, a_n, &next, &prob).unwrap();
+        let shared = Transitions::wide_shared_checked(s, a_n, &shared_next, &prob).unwrap();
+        assert!(padded.shares_next_states() && shared.shares_next_states());
+        assert_eq!(shared.num_alike_states(), padded.num_alike_states());
+        let case = Case {
+            states: s,
+            actions: a_n,
+            gamma: 0.5 + 0.45 * below(1000) as f32 / 1000.0,
+            ..Case::new(0)
+        };
+        for kind in [RewardKind::State, RewardKind::StateAction] {
+            let reward: Vec<f32> = (0..kind.len(s, a_n))
+                .map(|_| below(2001) as f32 / 1000.0 - 1.0)
+                .collect();
+            let want = solve_all(&case, padded, &reward, kind, seed);
+            assert_eq!(
+                solve_all(&case, shared, &reward, kind, seed),
+                want,
+                "seed {seed}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_shared_layout_refuses_arrays_that_are_not_its_rows() {
+    let next = [[0u32, 1, 1, 1], [1, 0, 0, 0]];
+    let prob = [[0.5f32, 0.5, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]];
+    // One next-state list a state: two, not one per row (2 actions, 1 state).
+    assert!(matches!(
+        Transitions::wide_shared_checked(1, 2, &next, &prob),
+        Err(Error::Shape {
+            field: Field::NextState,
+            expected: 1,
+            got: 2
+        })
+    ));
+    // A state's next state past the states, in the position of the row's pair.
+    assert_eq!(
+        Transitions::wide_shared_checked(2, 1, &[[0, 1, 1, 1], [1, 2, 0, 0]], &prob).unwrap_err(),
+        Error::Index {
+            field: Field::NextState,
+            at: 5,
+            value: 2,
+            limit: 2
+        }
+    );
+    // A row that does not sum to one: state 1, action 0.
+    let unsummed = [[0.5f32, 0.5, 0.0, 0.0], [0.5, 0.0, 0.0, 0.0]];
+    assert!(matches!(
+        Transitions::wide_shared_checked(2, 1, &next, &unsummed),
+        Err(Error::ProbabilitySum {
+            state: 1,
+            action: 0,
+            ..
+        })
+    ));
+    assert!(Transitions::wide_shared_checked(2, 1, &next, &prob).is_ok());
+    // A world whose state reaches more than four states cannot share them.
+    let star = Star;
+    let (mut n, mut p) = (vec![[0u32; 4]; 6], vec![[0.0f32; 4]; 30]);
+    assert_eq!(
+        star.build_wide_shared(&mut n, &mut p).unwrap_err(),
+        Error::Capacity {
+            field: Field::NextState,
+            capacity: PADDED_WIDTH
+        }
+    );
 }
 
 #[test]
@@ -191,11 +317,11 @@ fn each_layout_refuses_what_its_indices_cannot_hold() {
     );
 }
 
-/// A 300 x 300 grid (90,000 states): both wide layouts give the same bits, the solve meets
+/// A 300 x 300 grid (90,000 states): the three wide layouts give the same bits, the solve meets
 /// its certificate, and the greedy policy walks every cell of the goal's row and column
 /// towards the goal.
 #[test]
-fn a_grid_past_65535_states_solves_in_both_wide_layouts() {
+fn a_grid_past_65535_states_solves_in_the_wide_layouts() {
     let grid = GridWorld::new_checked(300, 300, 0.1).unwrap();
     let layouts = GridLayouts::new(&grid);
     let (s, goal) = (grid.num_states(), grid.state(200, 120).unwrap());
@@ -204,6 +330,7 @@ fn a_grid_past_65535_states_solves_in_both_wide_layouts() {
     let (pn, pp) = &layouts.wide_padded;
     let wide_padded = Transitions::wide_padded_checked(s, 4, pn, pp).unwrap();
     assert!(wide_padded.shares_next_states());
+    let shared = layouts.shared();
     let mut reward = vec![0.0f32; s];
     reward[goal] = 1.0;
     let options = SolveOptions {
@@ -211,7 +338,7 @@ fn a_grid_past_65535_states_solves_in_both_wide_layouts() {
         max_iterations: 2_000,
     };
     let mut solved = Vec::new();
-    for t in [wide_csr, wide_padded] {
+    for t in [wide_csr, wide_padded, shared] {
         let mdp = Mdp::new_checked(t, 0.95).unwrap();
         let r = Reward::new_checked(&mdp, RewardKind::State, &reward).unwrap();
         let (mut v, mut q) = (vec![0.0f32; s], vec![0.0f32; s * 4]);
@@ -227,9 +354,11 @@ fn a_grid_past_65535_states_solves_in_both_wide_layouts() {
         solved.push((v, q, policy, report));
     }
     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    assert_eq!(bits(&solved[0].0), bits(&solved[1].0));
-    assert_eq!(bits(&solved[0].1), bits(&solved[1].1));
-    assert_eq!(solved[0].3, solved[1].3);
+    for other in &solved[1..] {
+        assert_eq!(bits(&solved[0].0), bits(&other.0));
+        assert_eq!(bits(&solved[0].1), bits(&other.1));
+        assert_eq!(solved[0].3, other.3);
+    }
     let policy = &solved[1].2;
     // Actions N, S, E, W: west of the goal go east, south of it go north.
     let (n, e) = (0u8, 2u8);
@@ -304,10 +433,11 @@ fn bellman_update(
 }
 
 /// Past [`MAX_STATES`] states, two sweeps of policy evaluation and of value iteration in
-/// both wide layouts have the bits of the state-by-state reference in the blocked order
+/// the wide layouts (CSR, padded, shared) have the bits of the state-by-state reference in the blocked order
 /// (each run of [`ORDER_BLOCK`] states in turn, its evens before its odds; the last run
 /// short), not those of the plain order (all the evens, then all the odds), on a random MDP
-/// of four distinct next states a row (a self-loop in about a quarter of the rows), a random
+/// whose states' rows share four distinct next states (a self-loop in about a quarter of the
+/// states), each row its own probabilities, a random
 /// start, policy and reward of either kind.
 #[test]
 fn past_65535_states_the_sweeps_take_the_blocked_order() {
@@ -315,27 +445,23 @@ fn past_65535_states_the_sweeps_take_the_blocked_order() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(65_536);
     let mut below = |n: usize| (rng.next_u64() % n as u64) as usize;
     let mut rows: Vec<Vec<(usize, f32)>> = Vec::with_capacity(s * a_n);
-    for row in 0..s * a_n {
-        let mut next = if below(4) == 0 {
-            vec![row / a_n]
-        } else {
-            vec![]
-        };
+    for x in 0..s {
+        // The state's next states, which its rows share.
+        let mut next = if below(4) == 0 { vec![x] } else { vec![] };
         while next.len() < PADDED_WIDTH {
             let y = below(s);
             if !next.contains(&y) {
                 next.push(y);
             }
         }
-        let weights: Vec<f32> = (0..PADDED_WIDTH)
-            .map(|_| 1.0 + below(1000) as f32)
-            .collect();
-        let total: f32 = weights.iter().sum();
-        rows.push(
-            next.into_iter()
-                .zip(weights.iter().map(|w| w / total))
-                .collect(),
-        );
+        for _ in 0..a_n {
+            let weights: Vec<f32> = (0..PADDED_WIDTH)
+                .map(|_| 1.0 + below(1000) as f32)
+                .collect();
+            let total: f32 = weights.iter().sum();
+            let row = next.iter().copied();
+            rows.push(row.zip(weights.iter().map(|w| w / total)).collect());
+        }
     }
     let policy: Vec<u8> = (0..s).map(|_| below(a_n) as u8).collect();
     let start: Vec<f32> = (0..s).map(|_| below(2001) as f32 / 1000.0 - 1.0).collect();
@@ -349,9 +475,11 @@ fn past_65535_states_the_sweeps_take_the_blocked_order() {
     let prob: Vec<f32> = rows.iter().flatten().map(|&(_, p)| p).collect();
     let padded_next: Vec<[u32; PADDED_WIDTH]> = next.as_chunks().0.to_vec();
     let padded_prob: Vec<[f32; PADDED_WIDTH]> = prob.as_chunks().0.to_vec();
+    let shared_next: Vec<[u32; PADDED_WIDTH]> = padded_next.iter().step_by(a_n).copied().collect();
     let layouts = [
         Transitions::wide_checked(s, a_n, &run_end, &next, &prob).unwrap(),
         Transitions::wide_padded_checked(s, a_n, &padded_next, &padded_prob).unwrap(),
+        Transitions::wide_shared_checked(s, a_n, &shared_next, &padded_prob).unwrap(),
     ];
     let twice = SolveOptions {
         tolerance: 1e-6,
@@ -387,18 +515,46 @@ fn past_65535_states_the_sweeps_take_the_blocked_order() {
             let reward = Reward::new_checked(&mdp, kind, r).unwrap();
             let mut v = start.clone();
             evaluate_policy(&mdp, reward, &policy, &mut v, twice).unwrap();
+            let layout = (t.is_padded(), t.shares_next_states());
             assert!(
                 bits(&v) == want_evaluation,
-                "evaluation, {kind:?}, padded {}",
-                t.is_padded()
+                "evaluation, {kind:?}, padded and shared {layout:?}"
             );
             let (mut v, mut q) = (start.clone(), vec![0.0f32; s * a_n]);
             value_iteration(&mdp, reward, &mut v, &mut q, twice).unwrap();
             assert!(
                 bits(&v) == want_bellman,
-                "value iteration, {kind:?}, padded {}",
-                t.is_padded()
+                "value iteration, {kind:?}, padded and shared {layout:?}"
             );
+        }
+    }
+}
+
+/// Six states and five actions: action `a` moves state 0 to state `a + 1`, every other
+/// state stays; state 0 reaches five states.
+struct Star;
+
+impl World for Star {
+    fn num_states(&self) -> usize {
+        6
+    }
+
+    fn action_names(&self) -> &'static [&'static str] {
+        &["a", "b", "c", "d", "e"]
+    }
+
+    fn successors(&self, state: usize, action: usize) -> Successors {
+        match self.step(state, action) {
+            Some(y) => Successors::single(y),
+            None => Successors::EMPTY,
+        }
+    }
+
+    fn step(&self, state: usize, action: usize) -> Option<usize> {
+        match (state, action) {
+            (0, a) if a < 5 => Some(a + 1),
+            (x, a) if x < 6 && a < 5 => Some(x),
+            _ => None,
         }
     }
 }

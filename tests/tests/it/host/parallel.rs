@@ -10,7 +10,6 @@ use std::num::NonZeroUsize;
 
 use active_irl::parallel::{self, BLOCK_ALIGN, BLOCKS, NONZEROS_PER_THREAD};
 use active_irl_core::solve::{self, q_from_values, value_iteration};
-use active_irl_core::worlds::World;
 use active_irl_core::{Error, Field, Mdp, Reward, RewardKind, SolveOptions, SolveStatus};
 use active_irl_tests::strategies::{
     PaddedGrid as Grid, WidePaddedGrid, seeded_random_mdp, seeded_reward,
@@ -105,12 +104,19 @@ const CERTIFIED: SolveOptions = SolveOptions {
     max_iterations: 100_000,
 };
 
-/// Past 65,535 states (the wide padded layout, whose sweeps take the even/odd order block by
-/// block): one thread gives the core's bits, two and three stay within the tolerance.
+/// Past 65,535 states (the wide padded and the shared layouts, whose sweeps take the
+/// even/odd order block by block): one thread gives the core's bits, two and three stay
+/// within the tolerance.
 #[test]
 fn a_grid_past_65535_states_on_one_thread_and_more() {
     let grid = WidePaddedGrid::new(300);
-    let (mdp, s) = (grid.mdp(), grid.world.num_states());
+    for mdp in [grid.mdp(), grid.shared_mdp()] {
+        past_65535_states_on_threads(&mdp);
+    }
+}
+
+fn past_65535_states_on_threads(mdp: &Mdp<'_>) {
+    let (mdp, s) = (*mdp, mdp.num_states());
     let r = seeded_reward(&mdp, RewardKind::State, 12);
     let reward = Reward::state(&mdp, &r).unwrap();
     let zeros = vec![0.0; s];
