@@ -254,6 +254,22 @@ fn the_shared_layout_refuses_arrays_that_are_not_its_rows() {
         })
     ));
     assert!(Transitions::wide_shared_checked(2, 1, &next, &prob).is_ok());
+    // A probability out of range in state 1's second row: its pair's position among all
+    // the rows' pairs.
+    let two_actions = [
+        [0.5f32, 0.5, 0.0, 0.0],
+        [1.0, 0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0, 0.0],
+        [0.5, 0.0, 1.5, 0.0],
+    ];
+    assert_eq!(
+        Transitions::wide_shared_checked(2, 2, &next, &two_actions).unwrap_err(),
+        Error::OutOfRange {
+            field: Field::Probability,
+            at: 14,
+            value: 1.5
+        }
+    );
     // A world whose state reaches more than four states cannot share them.
     let star = Star;
     let (mut n, mut p) = (vec![[0u32; 4]; 6], vec![[0.0f32; 4]; 30]);
