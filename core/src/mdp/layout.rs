@@ -260,3 +260,57 @@ pub(crate) enum LayoutRows<'a> {
     #[cfg(feature = "wide-states")]
     WideShared(SharedRows<'a, u32>),
 }
+
+#[cfg(all(test, feature = "wide-states"))]
+mod tests {
+    use super::*;
+
+    /// The shared layout's row access gives the padded layout's sums, row by row, for the
+    /// rows of two states of three actions that share each state's next states (a self-loop
+    /// in the first): the expectations, those without the self-loop, and the scatters.
+    #[test]
+    fn shared_rows_read_as_the_padded_rows_of_the_same_states() {
+        let next = [[0u32, 1, 2, 0], [2, 1, 0, 1]];
+        let prob = [
+            [0.5, 0.25, 0.25, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.125, 0.0, 0.75, 0.125],
+            [0.25, 0.5, 0.125, 0.125],
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.5, 0.5],
+        ];
+        let rows_next: [[u32; PADDED_WIDTH]; 6] = core::array::from_fn(|row| next[row / 3]);
+        let padded = PaddedRows {
+            next: &rows_next,
+            prob: &prob,
+            shared_next: true,
+        };
+        let shared = SharedRows {
+            next: &next,
+            prob: &prob,
+            num_actions: 3,
+        };
+        let v = [1.5f32, -2.0, 0.75];
+        for row in 0..6 {
+            let x = row / 3;
+            assert_eq!(
+                shared.expectation(row, &v[..]),
+                padded.expectation(row, &v[..])
+            );
+            let off = shared.expectation_off_self(row, x, &v[..]);
+            assert_eq!(
+                off,
+                padded.expectation_off_self(row, x, &v[..]),
+                "row {row}"
+            );
+            let (mut a, mut b) = ([0.0f32; 3], [0.0f32; 3]);
+            shared.scatter(row, 0.5, &mut a);
+            padded.scatter(row, 0.5, &mut b);
+            assert_eq!(a, b, "row {row}");
+        }
+        // A self-loop's share: state 0's first row stays with 0.5 (a pair of next state 0 at
+        // probability 0.5, and the padding's 0).
+        assert_eq!(shared.expectation_off_self(0, 0, &v[..]), (-0.3125, 0.5));
+        assert_eq!(shared.row(6), None);
+    }
+}
