@@ -149,8 +149,6 @@ pub fn seeded_reward(mdp: &Mdp<'_>, kind: RewardKind, seed: u64) -> Vec<f32> {
         .collect()
 }
 
-/// A `side x side` grid world of slip 0.1 and `gamma` 0.95: its CSR arrays and its padded
-/// rows (whose four actions share their next states).
 /// A `side x side` grid world (slip 0.1) in the wide padded layout (32-bit next states):
 /// its next states and probabilities, a row of each per state and action; and its next
 /// states once a state (`shared_next`), for the shared layout of the same rows.
@@ -196,6 +194,8 @@ impl WidePaddedGrid {
     }
 }
 
+/// A `side x side` grid world of slip 0.1 and `gamma` 0.95: its CSR arrays and its padded
+/// rows (whose four actions share their next states).
 pub struct PaddedGrid {
     pub csr: OwnedMdp,
     pub next: Vec<[u16; PADDED_WIDTH]>,

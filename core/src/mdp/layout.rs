@@ -20,7 +20,7 @@ pub(super) enum Layout<'a> {
     #[cfg(feature = "wide-states")]
     WidePadded(PaddedRows<'a, u32>),
     #[cfg(feature = "wide-states")]
-    WideShared(SharedRows<'a, u32>),
+    WideShared(SharedRows<'a>),
 }
 
 /// The CSR layout's arrays, the next states of index type `I`.
@@ -48,21 +48,21 @@ pub(crate) struct PaddedRows<'a, I = u16> {
 /// its next states' bytes with four actions.
 #[cfg(feature = "wide-states")]
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct SharedRows<'a, I = u32> {
-    pub(crate) next: &'a [[I; PADDED_WIDTH]],
+pub(crate) struct SharedRows<'a> {
+    pub(crate) next: &'a [[u32; PADDED_WIDTH]],
     pub(crate) prob: &'a [[f32; PADDED_WIDTH]],
     /// `|A|`, at least 1 (checked by the constructor).
     pub(crate) num_actions: usize,
 }
 
 #[cfg(feature = "wide-states")]
-impl<'a, I> SharedRows<'a, I> {
+impl<'a> SharedRows<'a> {
     /// The next states and the probabilities of `row`, `None` out of range.
     #[inline(always)]
     pub(crate) fn row(
         self,
         row: usize,
-    ) -> Option<(&'a [I; PADDED_WIDTH], &'a [f32; PADDED_WIDTH])> {
+    ) -> Option<(&'a [u32; PADDED_WIDTH], &'a [f32; PADDED_WIDTH])> {
         let state = row.checked_div(self.num_actions)?;
         Some((self.next.get(state)?, self.prob.get(row)?))
     }
@@ -172,7 +172,7 @@ impl<I: StateIndex> Rows for PaddedRows<'_, I> {
 }
 
 #[cfg(feature = "wide-states")]
-impl<I: StateIndex> Rows for SharedRows<'_, I> {
+impl Rows for SharedRows<'_> {
     #[inline(always)]
     fn expectation<V: Values + ?Sized>(self, row: usize, v: &V) -> f32 {
         self.row(row)
@@ -258,7 +258,7 @@ pub(crate) enum LayoutRows<'a> {
     #[cfg(feature = "wide-states")]
     WidePadded(PaddedRows<'a, u32>),
     #[cfg(feature = "wide-states")]
-    WideShared(SharedRows<'a, u32>),
+    WideShared(SharedRows<'a>),
 }
 
 #[cfg(all(test, feature = "wide-states"))]

@@ -153,7 +153,7 @@ fn check_shared<'a>(
     (num_states, num_actions): (usize, usize),
     next: &'a [[u32; PADDED_WIDTH]],
     prob: &'a [[f32; PADDED_WIDTH]],
-) -> Result<SharedRows<'a, u32>, Error> {
+) -> Result<SharedRows<'a>, Error> {
     let rows = check_shape(num_states, num_actions, MAX_WIDE_STATES)?;
     check_len(Field::NextState, next, num_states)?;
     check_len(Field::Probability, prob, rows)?;

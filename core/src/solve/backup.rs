@@ -264,7 +264,7 @@ fn padded_backup_in<V: Values + ?Sized, I: StateIndex>(
 #[cfg(feature = "wide-states")]
 #[inline(always)]
 fn shared_backup(
-    rows: SharedRows<'_, u32>,
+    rows: SharedRows<'_>,
     a_n: usize,
     (v, q): (&[f32], &mut [f32]),
     states: Range<usize>,
@@ -281,7 +281,8 @@ fn shared_backup(
         let (prob, q) = four_rows_of(rows.prob, q, states);
         let states = next.iter().zip(prob).zip(q);
         padded_states_backup::<true, _, _, _, _, _>(states, first, 4, v, value);
-    } else if a_n > 0 {
+    } else {
+        // `max(1)`: no zero-size or division panic path (a checked MDP has an action).
         let states = rows_of(next.iter(), (rows.prob, q), states, a_n.max(1));
         padded_states_backup::<true, _, _, _, _, _>(states, first, a_n, v, value);
     }

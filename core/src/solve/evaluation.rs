@@ -368,7 +368,7 @@ impl<I: StateIndex> EvaluationRows for PaddedRows<'_, I> {
 
 /// The shared layout: each state's one list of next states, for all of its rows.
 #[cfg(feature = "wide-states")]
-impl EvaluationRows for SharedRows<'_, u32> {
+impl EvaluationRows for SharedRows<'_> {
     #[inline(always)]
     fn sweep_states<'r, V: Values + ?Sized>(
         self,

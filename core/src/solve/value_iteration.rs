@@ -346,7 +346,7 @@ where
 #[cfg(feature = "wide-states")]
 #[inline(always)]
 fn shared_bellman_sweep(
-    rows: SharedRows<'_, u32>,
+    rows: SharedRows<'_>,
     (a_n, reward, gamma): (usize, &Reward<'_>, f32),
     cells: &[Cell<f32>],
     states: impl SweepStates,

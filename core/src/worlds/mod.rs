@@ -267,21 +267,14 @@ fn build_padded_rows<W: World + ?Sized, I: StateIndex>(
         let shared = reachable(world, x);
         for (action, (n, p)) in next.iter_mut().zip(prob.iter_mut()).enumerate() {
             let run = world.successors(x, action);
-            *n = [own; PADDED_WIDTH];
-            *p = [0.0; PADDED_WIDTH];
             match shared {
-                Some((states, len)) => {
-                    for (slot, &y) in n.iter_mut().zip(states.iter().take(len)) {
-                        *slot = index_of(y)?;
-                    }
-                    for (y, q) in run.pairs() {
-                        let k = states.iter().take(len).position(|&s| s == y);
-                        if let Some(slot) = k.and_then(|k| p.get_mut(k)) {
-                            *slot = q;
-                        }
-                    }
+                Some(states) => {
+                    *n = shared_next(x, states)?;
+                    *p = shared_prob(run, states);
                 }
                 None => {
+                    *n = [own; PADDED_WIDTH];
+                    *p = [0.0; PADDED_WIDTH];
                     for ((slot_n, slot_p), (y, q)) in
                         n.iter_mut().zip(p.iter_mut()).zip(run.pairs())
                     {
@@ -312,21 +305,41 @@ fn build_shared_rows<W: World + ?Sized>(
                 capacity: PADDED_WIDTH,
             });
         };
-        *n = [index_of(x)?; PADDED_WIDTH];
-        for (slot, &y) in n.iter_mut().zip(states.iter().take(len)) {
-            *slot = index_of(y)?;
-        }
+        *n = shared_next(x, (states, len))?;
         for (action, row) in p.iter_mut().enumerate() {
-            *row = [0.0; PADDED_WIDTH];
-            for (y, q) in world.successors(x, action).pairs() {
-                let k = states.iter().take(len).position(|&s| s == y);
-                if let Some(slot) = k.and_then(|k| row.get_mut(k)) {
-                    *slot = q;
-                }
-            }
+            *row = shared_prob(world.successors(x, action), (states, len));
         }
     }
     Ok(())
+}
+
+/// The padded row of next states that the rows of state `x` share: the `states` it reaches
+/// ([`reachable`]), then padding at `x` itself (whose value is in the cache anyway).
+fn shared_next<I: StateIndex>(
+    x: usize,
+    (states, len): ([usize; PADDED_WIDTH], usize),
+) -> Result<[I; PADDED_WIDTH], Error> {
+    let mut next = [index_of(x)?; PADDED_WIDTH];
+    for (slot, &y) in next.iter_mut().zip(states.iter().take(len)) {
+        *slot = index_of(y)?;
+    }
+    Ok(next)
+}
+
+/// The probabilities of `run` over the shared next states `states` ([`shared_next`]): each
+/// pair's at its next state's place, 0 where the run does not reach one.
+fn shared_prob(
+    run: Successors,
+    (states, len): ([usize; PADDED_WIDTH], usize),
+) -> [f32; PADDED_WIDTH] {
+    let mut prob = [0.0; PADDED_WIDTH];
+    for (y, q) in run.pairs() {
+        let k = states.iter().take(len).position(|&s| s == y);
+        if let Some(slot) = k.and_then(|k| prob.get_mut(k)) {
+            *slot = q;
+        }
+    }
+    prob
 }
 
 /// State `x` as a next state of type `I`; [`Error::Count`] when it does not fit (the

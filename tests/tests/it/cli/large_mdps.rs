@@ -1,5 +1,6 @@
 //! MDPs past 65,535 states on the command line: `gen gridworld` writes a 300 x 300 grid,
-//! `solve` solves it with the bits of the core's wide padded layout, and the learning
+//! `solve` (which holds it in the shared layout) solves it with the bits of the core's wide
+//! padded layout, and the learning
 //! commands take demonstrations at states past 65,535.
 
 use active_irl_core::solve::value_iteration;
