@@ -11,7 +11,10 @@
 //! value the row reads anyway: the sums differ only where the CSR sum is already infinite).
 
 use super::index::StateIndex;
+#[cfg(feature = "chunked-kernels")]
+use super::layout::PaddedRows;
 use super::layout::{CsrRows, Rows};
+use super::padded::padded_gather;
 use super::values::Values;
 use crate::error::{Error, Field, check_len};
 
@@ -27,7 +30,14 @@ pub(crate) struct ChunkedRows<'a> {
     pub(super) chunk_end: &'a [u32],
     pub(super) next: &'a [[u16; CHUNK_WIDTH]],
     pub(super) prob: &'a [[f32; CHUNK_WIDTH]],
+    /// Whether the rows of every state list the same next states, chunk for chunk, in at
+    /// most [`SHARED_CHUNKS`] chunks each ([`chunks_share_next`]).
+    pub(crate) shared_next: bool,
 }
+
+/// The most chunks a row may take for value iteration to read a state's next values once for
+/// all of its rows when they share them ([`chunks_share_next`]): 32 values on the stack.
+pub(crate) const SHARED_CHUNKS: usize = 8;
 
 /// The chunks a run of `len` pairs takes.
 const fn chunks_of(len: usize) -> usize {
@@ -164,6 +174,30 @@ pub(super) fn check_chunks(
     Ok(())
 }
 
+/// Whether the chunked rows ending at `chunk_end` (checked: in order, within `next`) of
+/// every state of `num_actions` actions list the same next states, chunk for chunk (so the
+/// same count of chunks), in at most [`SHARED_CHUNKS`] chunks a row: value iteration then
+/// reads a state's next values once for all of its rows, with the same sums
+/// ([`StateChunks::shared_expectations`]). `false` without actions.
+pub(super) fn chunks_share_next(
+    chunk_end: &[u32],
+    next: &[[u16; CHUNK_WIDTH]],
+    num_actions: usize,
+) -> bool {
+    let mut start = 0usize;
+    num_actions > 0
+        && chunk_end.chunks_exact(num_actions.max(1)).all(|ends| {
+            let first_end = ends.first().map_or(start, |&e| e as usize);
+            let first = next.get(start..first_end);
+            first_end.wrapping_sub(start) <= SHARED_CHUNKS
+                && ends.iter().all(|&end| {
+                    let row = next.get(start..end as usize);
+                    start = end as usize;
+                    row.is_some() && row == first
+                })
+        })
+}
+
 impl<'a> ChunkedRows<'a> {
     /// The chunks of `row` (empty out of range, which a checked row never is).
     #[inline(always)]
@@ -221,6 +255,20 @@ impl Rows for ChunkedRows<'_> {
 }
 
 impl<'a> ChunkedRows<'a> {
+    /// The chunks as padded rows when every row takes one chunk (at most [`CHUNK_WIDTH`]
+    /// pairs: a row has one at least, so the chunks are one a row then): the padded layout's
+    /// sums over them are the CSR sums but for the start from `+0` (`+0 + e` of the padded
+    /// sum `e` is the CSR sum, bit for bit: the two differ only when every product is `-0`).
+    #[cfg(feature = "chunked-kernels")]
+    #[inline(always)]
+    pub(crate) fn one_chunk_rows(self) -> Option<PaddedRows<'a>> {
+        (self.chunk_end.len() == self.next.len()).then_some(PaddedRows {
+            next: self.next,
+            prob: self.prob,
+            shared_next: self.shared_next,
+        })
+    }
+
     /// The chunks of the rows of state `x` of `a_n` actions, and each row's end among them
     /// (from the state's first chunk); empty out of range.
     #[inline(always)]
@@ -258,6 +306,39 @@ pub(crate) struct StateChunks<'a> {
 }
 
 impl StateChunks<'_> {
+    /// [`expectations`](Self::expectations) of rows that share their next states
+    /// ([`chunks_share_next`]): the next values of the first row's chunks read once for all
+    /// of them, each row's products added in pair order from `+0` as there, so the same bits;
+    /// `None` when a next state is out of range or a row longer than [`SHARED_CHUNKS`]
+    /// chunks (neither in checked rows that share their next states).
+    #[inline(always)]
+    pub(crate) fn shared_expectations<V: Values + ?Sized>(
+        &self,
+        v: &V,
+        mut row: impl FnMut(usize, f32),
+    ) -> Option<()> {
+        let len = (*self.ends.first()? as usize).wrapping_sub(self.start);
+        let mut gathered = [[0.0f32; CHUNK_WIDTH]; SHARED_CHUNKS];
+        let values = gathered.get_mut(..len)?;
+        for (out, n) in values.iter_mut().zip(self.next) {
+            *out = padded_gather(n, v)?;
+        }
+        // The rows split off by hand: `chunks_exact` would divide by `len`.
+        let mut prob = self.prob;
+        for a in 0..self.ends.len() {
+            let (p, rest) = prob.split_at_checked(len)?;
+            prob = rest;
+            let mut acc = 0.0f32;
+            for (p, value) in p.iter().zip(&*values) {
+                for k in 0..CHUNK_WIDTH {
+                    acc += p[k] * value[k];
+                }
+            }
+            row(a, acc);
+        }
+        Some(())
+    }
+
     /// Calls `row(a, E_a)` for each row `a` of the state in order, `E_a` its
     /// [`Rows::expectation`] with the same bits; `None` when a next state is out of range
     /// (checked rows never are).

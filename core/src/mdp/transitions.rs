@@ -2,7 +2,7 @@
 //! (and, with the feature `wide-states`, the CSR and the padded layouts with 32-bit next
 //! states), and the limits their constructors check.
 
-use super::chunked::{CHUNK_WIDTH, ChunkedRows, check_chunks};
+use super::chunked::{CHUNK_WIDTH, ChunkedRows, check_chunks, chunks_share_next};
 use super::index::StateIndex;
 #[cfg(feature = "wide-states")]
 use super::layout::SharedRows;
@@ -305,6 +305,7 @@ impl<'a> Transitions<'a> {
             chunk_end,
             next: chunk_next,
             prob: chunk_prob,
+            shared_next: chunks_share_next(chunk_end, chunk_next, num_actions),
         };
         Ok(Self::of(num_states, num_actions, Layout::Chunked(chunked)))
     }
@@ -449,14 +450,16 @@ impl<'a> Transitions<'a> {
         }
     }
 
-    /// Whether the layout is a padded one with the rows of each state listing the same
-    /// next states, pair by pair (as [`World::build_padded`](crate::worlds::World::build_padded)
+    /// Whether the layout is a padded or the chunked one with the rows of each state listing
+    /// the same next states, pair by pair (as [`World::build_padded`](crate::worlds::World::build_padded)
     /// writes them when a state's actions reach at most [`PADDED_WIDTH`] states in all; the
-    /// shared layout always). Value iteration then reads a state's next values once for all
-    /// of its rows, with the same sums.
+    /// shared layout always; the chunked layout when they take at most 8 chunks, 32 pairs,
+    /// a row). Value iteration then reads a state's next values once for all of its rows,
+    /// with the same sums.
     pub fn shares_next_states(&self) -> bool {
         match self.layout {
             Layout::Padded(p) => p.shared_next,
+            Layout::Chunked(c) => c.shared_next,
             #[cfg(feature = "wide-states")]
             Layout::WidePadded(p) => p.shared_next,
             #[cfg(feature = "wide-states")]

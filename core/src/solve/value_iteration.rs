@@ -65,9 +65,15 @@ impl<'m, 'b> Sweeps<'m, 'b> {
         })
     }
 
-    /// Whether the sweeps read the values from a [`SmallValues`] copy (a padded MDP).
+    /// Whether the sweeps read the values from a [`SmallValues`] copy (a padded MDP, or with
+    /// the feature `chunked-kernels` a chunked one of one chunk a row).
     fn reads_small(&self) -> bool {
-        matches!(self.mdp.transitions().layout_rows(), LayoutRows::Padded(_))
+        match self.mdp.transitions().layout_rows() {
+            LayoutRows::Padded(_) => true,
+            #[cfg(feature = "chunked-kernels")]
+            LayoutRows::Chunked(rows) => rows.one_chunk_rows().is_some(),
+            _ => false,
+        }
     }
 
     /// [`ValueIteration::step`], the values in `small` when it is given.
@@ -238,15 +244,29 @@ fn bellman_sweep(
     let kind = reward.kind();
     match mdp.transitions().layout_rows() {
         LayoutRows::Padded(rows) => match small {
-            Some(small) => padded_bellman_sweep(rows, a_n, reward, gamma, (small, small), states),
-            None => padded_bellman_sweep(rows, a_n, reward, gamma, (cells, cells), states),
+            Some(small) => padded_bellman_sweep::<false, _, _, _>(
+                rows,
+                a_n,
+                reward,
+                gamma,
+                (small, small),
+                states,
+            ),
+            None => padded_bellman_sweep::<false, _, _, _>(
+                rows,
+                a_n,
+                reward,
+                gamma,
+                (cells, cells),
+                states,
+            ),
         },
         // `max_a (r(x) + gamma E_a)` is `r(x) + gamma max_a E_a` exactly (rounding is
         // monotone), with one multiply-add per state instead of per row.
         LayoutRows::Csr(rows) => rows_bellman_sweep(rows, mdp, kind, r, cells, states),
         #[cfg(feature = "wide-states")]
         LayoutRows::WidePadded(rows) => {
-            padded_bellman_sweep(rows, a_n, reward, gamma, (cells, cells), states)
+            padded_bellman_sweep::<false, _, _, _>(rows, a_n, reward, gamma, (cells, cells), states)
         }
         #[cfg(feature = "wide-states")]
         LayoutRows::WideShared(rows) => {
@@ -254,22 +274,87 @@ fn bellman_sweep(
         }
         #[cfg(feature = "wide-states")]
         LayoutRows::WideCsr(rows) => rows_bellman_sweep(rows, mdp, kind, r, cells, states),
-        LayoutRows::Chunked(rows) => match kind {
-            RewardKind::State => chunked_sweep(
-                rows,
-                a_n,
-                (cells, states),
-                |_, e| e,
-                |x, best| at(r, x) + gamma * best,
-            ),
-            RewardKind::StateAction => chunked_sweep(
-                rows,
-                a_n,
-                (cells, states),
-                |row, e| at(r, row) + gamma * e,
-                |_, best| best,
-            ),
-        },
+        LayoutRows::Chunked(rows) => {
+            chunked_bellman_sweep(rows, (a_n, reward, gamma), cells, small, states)
+        }
+    }
+}
+
+/// [`bellman_sweep`] for the chunked layout: with the feature `chunked-kernels`, rows of one
+/// chunk each with the padded sweep's loops, each row's sum from `+0` (the values in `small`
+/// when it is given), and rows that share each state's next states read once a state; else,
+/// or for other rows, [`chunked_sweep`]. The same bits every way.
+#[cfg(feature = "chunked-kernels")]
+#[inline(always)]
+fn chunked_bellman_sweep(
+    rows: ChunkedRows<'_>,
+    (a_n, reward, gamma): (usize, &Reward<'_>, f32),
+    cells: &[Cell<f32>],
+    small: Option<&SmallValues>,
+    states: impl SweepStates,
+) -> f32 {
+    let (kind, r) = (reward.kind(), reward.values());
+    let of_mdp = (a_n, kind, r, gamma);
+    match (rows.one_chunk_rows(), small) {
+        (Some(padded), Some(small)) => padded_bellman_sweep::<true, _, _, _>(
+            padded,
+            a_n,
+            reward,
+            gamma,
+            (small, small),
+            states,
+        ),
+        (Some(padded), None) => padded_bellman_sweep::<true, _, _, _>(
+            padded,
+            a_n,
+            reward,
+            gamma,
+            (cells, cells),
+            states,
+        ),
+        (None, _) if rows.shared_next => chunked_rows_sweep::<true>(rows, of_mdp, cells, states),
+        (None, _) => chunked_rows_sweep::<false>(rows, of_mdp, cells, states),
+    }
+}
+
+/// [`bellman_sweep`] for the chunked layout without the feature `chunked-kernels`:
+/// [`chunked_sweep`] (`small` is never given).
+#[cfg(not(feature = "chunked-kernels"))]
+#[inline(always)]
+fn chunked_bellman_sweep(
+    rows: ChunkedRows<'_>,
+    (a_n, reward, gamma): (usize, &Reward<'_>, f32),
+    cells: &[Cell<f32>],
+    _: Option<&SmallValues>,
+    states: impl SweepStates,
+) -> f32 {
+    let of_mdp = (a_n, reward.kind(), reward.values(), gamma);
+    chunked_rows_sweep::<false>(rows, of_mdp, cells, states)
+}
+
+/// [`chunked_bellman_sweep`] over the chunks of each state's rows ([`chunked_sweep`]).
+#[inline(always)]
+fn chunked_rows_sweep<const SHARED: bool>(
+    rows: ChunkedRows<'_>,
+    (a_n, kind, r, gamma): (usize, RewardKind, &[f32], f32),
+    cells: &[Cell<f32>],
+    states: impl SweepStates,
+) -> f32 {
+    match kind {
+        RewardKind::State => chunked_sweep::<SHARED>(
+            rows,
+            a_n,
+            (cells, states),
+            |_, e| e,
+            |x, best| at(r, x) + gamma * best,
+        ),
+        RewardKind::StateAction => chunked_sweep::<SHARED>(
+            rows,
+            a_n,
+            (cells, states),
+            |row, e| at(r, row) + gamma * e,
+            |_, best| best,
+        ),
     }
 }
 
@@ -310,7 +395,7 @@ fn rows_bellman_sweep<R: Rows>(
 /// them). Four actions (the grid-worlds') take each state's rows and rewards as fixed-size
 /// arrays, so the loop over them unrolls and reads each reward without a bounds check.
 #[inline(always)]
-fn padded_bellman_sweep<C, V, I>(
+fn padded_bellman_sweep<const FROM_ZERO: bool, C, V, I>(
     rows: PaddedRows<'_, I>,
     a_n: usize,
     reward: &Reward<'_>,
@@ -327,9 +412,19 @@ where
     if a_n == 4 {
         let next = states.of(rows.next.as_chunks::<4>().0, 1).iter();
         if rows.shared_next {
-            states_bellman_sweep::<true, _, _, _, _>((next, rows.prob), of_mdp, values, states)
+            states_bellman_sweep::<true, FROM_ZERO, _, _, _, _>(
+                (next, rows.prob),
+                of_mdp,
+                values,
+                states,
+            )
         } else {
-            states_bellman_sweep::<false, _, _, _, _>((next, rows.prob), of_mdp, values, states)
+            states_bellman_sweep::<false, FROM_ZERO, _, _, _, _>(
+                (next, rows.prob),
+                of_mdp,
+                values,
+                states,
+            )
         }
     } else {
         // `max(1)` lets the compiler drop the zero-size and division panics. The chunks are
@@ -337,7 +432,12 @@ where
         // an outlined `Zip::new`) would keep one.
         let mut next = states.of(rows.next, a_n.max(1)).chunks_exact(a_n.max(1));
         let next = core::iter::from_fn(move || next.next());
-        states_bellman_sweep::<false, _, _, _, _>((next, rows.prob), of_mdp, values, states)
+        states_bellman_sweep::<false, FROM_ZERO, _, _, _, _>(
+            (next, rows.prob),
+            of_mdp,
+            values,
+            states,
+        )
     }
 }
 
@@ -353,7 +453,12 @@ fn shared_bellman_sweep(
 ) -> f32 {
     let next = states.of(rows.next.as_chunks::<1>().0, 1).iter();
     let of_mdp = (a_n, reward, gamma);
-    states_bellman_sweep::<true, _, _, _, _>((next, rows.prob), of_mdp, (cells, cells), states)
+    states_bellman_sweep::<true, false, _, _, _, _>(
+        (next, rows.prob),
+        of_mdp,
+        (cells, cells),
+        states,
+    )
 }
 
 /// The sweep of the padded layouts over each state's next states (`next`: its rows', or
@@ -361,7 +466,7 @@ fn shared_bellman_sweep(
 /// state's probabilities and reward entries taken with its next states, as fixed-size arrays
 /// with four actions, as slices of `a_n` otherwise ([`padded_states_sweep`]).
 #[inline(always)]
-fn states_bellman_sweep<'a, const SHARED: bool, C, V, N, I>(
+fn states_bellman_sweep<'a, const SHARED: bool, const FROM_ZERO: bool, C, V, N, I>(
     (next, prob): (
         impl Iterator<Item = &'a N> + Clone,
         &'a [[f32; PADDED_WIDTH]],
@@ -377,8 +482,12 @@ where
     I: StateIndex + 'a,
 {
     let (kind, r) = (reward.kind(), reward.values());
+    // `FROM_ZERO`: each row's sum as the CSR layout's, from `+0` (the chunked layout's rows):
+    // `+0 + e` of the padded sum `e`. With a state reward, `+0 + max_a E_a` (the same bits
+    // as the largest of the `+0 + E_a`: `+0 + e` only turns `-0` into `+0`, equal in order).
+    let start = |e: f32| if FROM_ZERO { 0.0 + e } else { e };
     // A state reward `r(x)`: `r(x) + gamma max_a E_a`, as in [`bellman_sweep`].
-    let by_state = |r: &f32, best: f32| *r + gamma * best;
+    let by_state = |r: &f32, best: f32| *r + gamma * start(best);
     let expectation = |_: &f32, _: usize, e: f32| e;
     let r_states = states.of(r, 1);
     if a_n == 4 {
@@ -386,7 +495,8 @@ where
         let of_state = (&states, states.indexed(rows_of.clone().zip(r_states)));
         let r_rows = states.of(r.as_chunks::<4>().0, 1);
         let of_rows = (&states, states.indexed(rows_of.zip(r_rows)));
-        let by_action = |r: &[f32; 4], a: usize, e| r.get(a).copied().unwrap_or(0.0) + gamma * e;
+        let by_action =
+            |r: &[f32; 4], a: usize, e| r.get(a).copied().unwrap_or(0.0) + gamma * start(e);
         match kind {
             RewardKind::State => padded_states_sweep::<SHARED, _, _, _, _, _, _>(
                 of_state,
@@ -420,7 +530,7 @@ where
                     states.indexed(rows_of.zip(states.of(r, a_n).chunks_exact(a_n))),
                 ),
                 values,
-                |r: &[f32], a, e| r.get(a).copied().unwrap_or(0.0) + gamma * e,
+                |r: &[f32], a, e| r.get(a).copied().unwrap_or(0.0) + gamma * start(e),
                 |_, best| best,
             ),
         }
@@ -532,9 +642,10 @@ fn sweep_with<R: Rows>(
 }
 
 /// [`sweep_with`] over the chunked layout, state by state: each state's rows' chunks taken
-/// at once ([`ChunkedRows::state`]), the same sums in the same order.
+/// at once ([`ChunkedRows::state`]), the same sums in the same order; `SHARED`, the rows of
+/// each state list the same next states, read once for all of them.
 #[inline(always)]
-fn chunked_sweep(
+fn chunked_sweep<const SHARED: bool>(
     rows: ChunkedRows<'_>,
     a_n: usize,
     (v, states): (&[Cell<f32>], impl SweepStates),
@@ -546,12 +657,18 @@ fn chunked_sweep(
     states.in_order(states.indexed(block.iter()), |(x, cell)| {
         let mut best = f32::NEG_INFINITY;
         let first_row = x * a_n;
-        let done = rows.state(x, a_n).expectations(v, |a, e| {
+        let state = rows.state(x, a_n);
+        let of_row = |a, e| {
             let q = row_value(first_row + a, e);
             if q > best {
                 best = q;
             }
-        });
+        };
+        let done = if SHARED {
+            state.shared_expectations(v, of_row)
+        } else {
+            state.expectations(v, of_row)
+        };
         if done.is_none() {
             return ControlFlow::Break(());
         }
