@@ -1,6 +1,7 @@
 //! The general layouts on random sparse MDPs: 1k, 10k and 60k states (the core indexes states
 //! by `u16`: at most 65,535), 8, 6 and 4 actions,
-//! 5 to 20 distinct next states a row (ascending, as a sparse matrix lists them), seeded;
+//! 5 to 20 distinct next states a row (ascending, as a sparse matrix lists them), seeded, and
+//! the 10k one's sizes with the rows of each state listing the same next states (`r10ks`);
 //! one sweep and one cold solve in the CSR and the chunked layouts, whose results are
 //! checked bit for bit against each other.
 
@@ -83,6 +84,9 @@ pub(crate) struct RandomMdp {
     prob: Vec<f32>,
     chunks: Chunks,
     reward: Vec<f32>,
+    /// Whether the rows of each state list the same next states (each row's probabilities
+    /// its own).
+    shared: bool,
 }
 
 impl RandomMdp {
@@ -92,14 +96,18 @@ impl RandomMdp {
         (vec![0.0; s], vec![0.0; s * self.num_actions])
     }
 
-    fn new(num_states: usize, num_actions: usize) -> RandomMdp {
+    fn new(num_states: usize, num_actions: usize, shared: bool) -> RandomMdp {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0x5eed_7a9d + num_states as u64);
-        let (run_end, next, prob) = random_rows::<u16>(
+        let rows = if shared { num_states } else { num_states * num_actions };
+        let (mut run_end, mut next, mut prob) = random_rows::<u16>(
             &mut rng,
-            (num_states, num_states * num_actions),
+            (num_states, rows),
             (MIN_SUCCESSORS, MAX_SUCCESSORS),
             |rng| f64::from(unit(rng)),
         );
+        if shared {
+            (run_end, next, prob) = share_rows((&run_end, &next), num_actions, &mut rng);
+        }
         let reward = (0..num_states)
             .map(|_| 2.0 * unit(&mut rng) - 1.0)
             .collect();
@@ -112,12 +120,15 @@ impl RandomMdp {
             prob,
             chunks,
             reward,
+            shared,
         }
     }
 
-    /// `r1k`, `r10k`, `r100k`, with the layout's suffix.
+    /// `r1k`, `r10k`, `r60k` (`r10ks` when the rows share their next states), with the
+    /// layout's suffix.
     fn name(&self, layout: Layout) -> String {
-        format!("r{}k{}", self.num_states / 1000, layout.suffix())
+        let shared = if self.shared { "s" } else { "" };
+        format!("r{}k{shared}{}", self.num_states / 1000, layout.suffix())
     }
 
     fn mdp(&self, layout: Layout) -> Mdp<'_> {
@@ -145,12 +156,39 @@ impl RandomMdp {
     }
 }
 
-/// The random MDPs of [`SIZES`].
+/// The CSR rows of `actions` rows a state, each listing the next states of the state's one
+/// row of `lists` (`run_end`, `next`) with probabilities of its own (in proportion to
+/// weights `0.05 + U(0, 1)`).
+fn share_rows(
+    (run_end, next): (&[u32], &[u16]),
+    actions: usize,
+    rng: &mut Xoshiro256PlusPlus,
+) -> (Vec<u32>, Vec<u16>, Vec<f32>) {
+    let (mut ends, mut ys, mut ps) = (vec![], vec![], vec![]);
+    let mut start = 0usize;
+    for &end in run_end {
+        let list = &next[start..end as usize];
+        start = end as usize;
+        for _ in 0..actions {
+            let weights: Vec<f64> = list.iter().map(|_| 0.05 + f64::from(unit(rng))).collect();
+            let total: f64 = weights.iter().sum();
+            ys.extend_from_slice(list);
+            ps.extend(weights.iter().map(|w| (w / total) as f32));
+            ends.push(u32::try_from(ys.len()).expect("a run end of 32 bits"));
+        }
+    }
+    (ends, ys, ps)
+}
+
+/// The random MDPs of [`SIZES`], and the 10k one's sizes with rows that share each state's
+/// next states.
 pub(crate) fn random_mdps() -> Vec<RandomMdp> {
-    SIZES
+    let mut mdps: Vec<RandomMdp> = SIZES
         .iter()
-        .map(|&(states, actions)| RandomMdp::new(states, actions))
-        .collect()
+        .map(|&(states, actions)| RandomMdp::new(states, actions, false))
+        .collect();
+    mdps.push(RandomMdp::new(10_000, 6, true));
+    mdps
 }
 
 /// The layouts a random MDP is timed in (it does not fit the padded one).
