@@ -648,3 +648,40 @@ fn resumed_rows_recopy_the_states_whose_reward_or_action_changed() {
         }
     }
 }
+
+/// The chunked layout's sweep (with or without the feature `chunked-kernels`) solves with the
+/// bits of the CSR layout: three states of two actions, rows of 1 to 6 pairs (two chunks).
+#[test]
+fn the_chunked_sweep_solves_with_the_bits_of_csr() {
+    use crate::Transitions;
+    use crate::mdp::{CHUNK_WIDTH, chunk_count, fill_chunks};
+    let run_end = [6u32, 7, 10, 15, 16, 21];
+    let next = [
+        0u16, 1, 2, 0, 1, 2, 1, 0, 1, 2, 2, 1, 0, 1, 2, 0, 0, 1, 2, 1, 2,
+    ];
+    let sixth = 1.0 / 6.0;
+    let prob = [
+        sixth, sixth, sixth, sixth, sixth, sixth, 1.0, 0.25, 0.25, 0.5, 0.2, 0.2, 0.2, 0.2, 0.2,
+        1.0, 0.2, 0.2, 0.2, 0.2, 0.2,
+    ];
+    assert_eq!(chunk_count(&run_end), 9);
+    let (mut end, mut cn, mut cp) = (
+        [0u32; 6],
+        [[0u16; CHUNK_WIDTH]; 9],
+        [[0f32; CHUNK_WIDTH]; 9],
+    );
+    fill_chunks((&run_end, &next, &prob), &mut end, &mut cn, &mut cp).unwrap();
+    let csr = Transitions::new_checked(3, 2, &run_end, &next, &prob).unwrap();
+    let chunked = Transitions::chunked_checked(3, 2, (&run_end, &next, &prob), &end, &cn, &cp);
+    let solve = |t: Transitions<'_>| {
+        let mdp = Mdp::new_checked(t, 0.9).unwrap();
+        let r = [1.0f32, -0.5, 0.25];
+        let reward = Reward::state(&mdp, &r).unwrap();
+        let (mut v, mut q) = ([0.0f32; 3], [0.0f32; 6]);
+        let report = value_iteration(&mdp, reward, &mut v, &mut q, SolveOptions::default());
+        (report.unwrap(), v.map(f32::to_bits), q.map(f32::to_bits))
+    };
+    let want = solve(csr);
+    assert!(want.0.iterations > 10, "{want:?}");
+    assert_eq!(solve(chunked.unwrap()), want);
+}

@@ -98,7 +98,11 @@ impl RandomMdp {
 
     fn new(num_states: usize, num_actions: usize, shared: bool) -> RandomMdp {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0x5eed_7a9d + num_states as u64);
-        let rows = if shared { num_states } else { num_states * num_actions };
+        let rows = if shared {
+            num_states
+        } else {
+            num_states * num_actions
+        };
         let (mut run_end, mut next, mut prob) = random_rows::<u16>(
             &mut rng,
             (num_states, rows),
