@@ -284,7 +284,6 @@ fn bellman_sweep(
 /// chunk each with the padded sweep's loops, each row's sum from `+0` (the values in `small`
 /// when it is given), and rows that share each state's next states read once a state; else,
 /// or for other rows, [`chunked_sweep`]. The same bits every way.
-#[cfg(feature = "chunked-kernels")]
 #[inline(always)]
 fn chunked_bellman_sweep(
     rows: ChunkedRows<'_>,
@@ -293,42 +292,29 @@ fn chunked_bellman_sweep(
     small: Option<&SmallValues>,
     states: impl SweepStates,
 ) -> f32 {
-    let (kind, r) = (reward.kind(), reward.values());
-    let of_mdp = (a_n, kind, r, gamma);
-    match (rows.one_chunk_rows(), small) {
-        (Some(padded), Some(small)) => padded_bellman_sweep::<true, _, _, _>(
-            padded,
-            a_n,
-            reward,
-            gamma,
-            (small, small),
-            states,
-        ),
-        (Some(padded), None) => padded_bellman_sweep::<true, _, _, _>(
-            padded,
-            a_n,
-            reward,
-            gamma,
-            (cells, cells),
-            states,
-        ),
-        (None, _) if rows.shared_next => chunked_rows_sweep::<true>(rows, of_mdp, cells, states),
-        (None, _) => chunked_rows_sweep::<false>(rows, of_mdp, cells, states),
-    }
-}
-
-/// [`bellman_sweep`] for the chunked layout without the feature `chunked-kernels`:
-/// [`chunked_sweep`] (`small` is never given).
-#[cfg(not(feature = "chunked-kernels"))]
-#[inline(always)]
-fn chunked_bellman_sweep(
-    rows: ChunkedRows<'_>,
-    (a_n, reward, gamma): (usize, &Reward<'_>, f32),
-    cells: &[Cell<f32>],
-    _: Option<&SmallValues>,
-    states: impl SweepStates,
-) -> f32 {
     let of_mdp = (a_n, reward.kind(), reward.values(), gamma);
+    #[cfg(feature = "chunked-kernels")]
+    match (rows.one_chunk_rows(), small) {
+        (Some(padded), Some(small)) => {
+            let values = (small, small);
+            return padded_bellman_sweep::<true, _, _, _>(
+                padded, a_n, reward, gamma, values, states,
+            );
+        }
+        (Some(padded), None) => {
+            let values = (cells, cells);
+            return padded_bellman_sweep::<true, _, _, _>(
+                padded, a_n, reward, gamma, values, states,
+            );
+        }
+        (None, _) if rows.shared_next => {
+            return chunked_rows_sweep::<true>(rows, of_mdp, cells, states);
+        }
+        (None, _) => {}
+    }
+    // Without the feature no sweep is given a copy of a chunked MDP's values.
+    #[cfg(not(feature = "chunked-kernels"))]
+    let _ = small;
     chunked_rows_sweep::<false>(rows, of_mdp, cells, states)
 }
 

@@ -160,9 +160,9 @@ impl RandomMdp {
     }
 }
 
-/// The CSR rows of `actions` rows a state, each listing the next states of the state's one
-/// row of `lists` (`run_end`, `next`) with probabilities of its own (in proportion to
-/// weights `0.05 + U(0, 1)`).
+/// CSR rows of `actions` rows a state from one list of next states a state (`run_end`,
+/// `next`: one row a state): each row lists its state's, with probabilities of its own (in
+/// proportion to weights `0.05 + U(0, 1)`).
 fn share_rows(
     (run_end, next): (&[u32], &[u16]),
     actions: usize,
