@@ -300,6 +300,7 @@ fn mdp_and_storage() -> Result<(), Error> {
         t.is_chunked(),
     ));
     keep(t.run(n(3), n(1)));
+    keep(t.reads_of(n(2)..n(9)));
     keep((t.actions_alike(n(2)), t.num_alike_states()));
     keep(t.csr());
     keep(t.padded());
@@ -443,6 +444,7 @@ fn solvers() -> Result<(), Error> {
         if let Ok(block) = solve::BlockSweep::new_checked(&mdp, reward, n(3)..n(11)) {
             keep(block.sweep(Cell::from_mut(sl(&mut v)).as_slice_of_cells()));
             keep(block.states());
+            keep(mdp.transitions().reads_of(n(3)..n(11)));
         }
         if let Ok(mut stop) =
             solve::StopRule::new_checked(&mdp, &reward, sl(&mut v), solve_options())

@@ -61,6 +61,7 @@ mod discounted;
 mod index;
 mod layout;
 mod padded;
+mod reads;
 mod reward;
 mod storage;
 mod transitions;

@@ -2,17 +2,22 @@
 //! consecutive states ([`blocks`]), and the number of threads an MDP is worth
 //! ([`useful_threads`]).
 //!
-//! With `T > 1` threads the states are cut into `K = max(BLOCKS, T)` blocks. Each sweep, the
-//! threads take the blocks in turn, the next one free whenever a thread is done with one
-//! (a slow core sweeps fewer), and sweep each Gauss-Seidel-style with the core's
-//! [`BlockSweep`] over a private copy of all the values: the states of the block read the
-//! values of the block already updated in this sweep (in the core's even/odd order) and every
-//! other state's value as it was at the end of the previous sweep (Jacobi across the blocks).
-//! A thread publishes each block it swept with its residual and puts the block's old values
-//! back into its copy; after a barrier (which spins before it sleeps: `barrier`) every thread
-//! copies all the published blocks into its copy, so every thread holds the same values, and
-//! takes the same decision of the core's [`StopRule`] over the largest residual of all the
-//! blocks (`worker`).
+//! With `T > 1` threads the states are cut into `K = max(BLOCKS, T)` blocks. Each sweep,
+//! every thread claims blocks one at a time: first those of its own run of consecutive
+//! blocks (the `t`-th of `T` equal runs), then any other still free, from the far end of
+//! another thread's run (a thread on a slow core sweeps fewer). It sweeps each
+//! Gauss-Seidel-style with the core's [`BlockSweep`] over its private copy of the values:
+//! the states of the block read the values of the block already updated in this sweep (in
+//! the core's even/odd order) and every other state's value as it was at the end of the
+//! previous sweep (Jacobi across the blocks). A thread publishes each block it swept with its
+//! residual. Before it sweeps a block it brings its copy up to the previous sweep over the
+//! states the block reads ([`Transitions::reads_of`](active_irl_core::Transitions::reads_of)),
+//! copying from the published blocks the pieces of 1,024 states that it holds from another
+//! sweep: a thread that sweeps its own run again finds those current but for the edges that
+//! its neighbours' blocks read, so on a grid it copies little more than it publishes. After a
+//! barrier (which spins before it sleeps: `barrier`) every thread takes the same decision of
+//! the core's [`StopRule`] over the largest residual of all the blocks (`worker`), and at the
+//! end copies all the published blocks.
 //!
 //! The certificate stands. One sweep maps the values `V` to `F(V)`: state `x` of block `b`
 //! takes `max_a r(x,a) + gamma sum_y P_a(x,y) W(y)`, where `W(y)` is `F(V)(y)` for the states
@@ -108,19 +113,34 @@ pub fn value_iteration(
         1 => NonZeroUsize::MIN,
         t => NonZeroUsize::new(t.max(BLOCKS)).unwrap_or(NonZeroUsize::MIN),
     };
-    let sweeps = blocks(s, count)
+    let blocks = blocks(s, count)
         .into_iter()
-        .map(|states| BlockSweep::new_checked(mdp, reward, states))
+        .map(|states| block(mdp, reward, states))
         .collect::<Result<Vec<_>, _>>()?;
-    let threads = threads.get().min(sweeps.len());
-    let (solved, threads) = match worker::on_threads(&sweeps, threads, stop, values) {
+    let threads = threads.get().min(blocks.len());
+    let (solved, threads) = match worker::on_threads(&blocks, threads, stop, values) {
         Some(solved) => (solved, threads),
         None => {
-            let all = [BlockSweep::new_checked(mdp, reward, 0..s)?];
+            let all = [block(mdp, reward, 0..s)?];
             (worker::on_this_thread(&all, stop, values), 1)
         }
     };
     let (solution, report) = solved?;
     worker::copy(values, &solution);
     Ok(ParallelReport { report, threads })
+}
+
+/// The block of `states`: its checked sweep and the range of the states its sweep reads.
+fn block<'m>(
+    mdp: &Mdp<'m>,
+    reward: Reward<'m>,
+    states: Range<usize>,
+) -> Result<worker::Block<'m>, Error> {
+    let sweep = BlockSweep::new_checked(mdp, reward, states.clone())?;
+    // One block of all the states (a solve on one thread) reads them all.
+    let reads = match states.len() == mdp.num_states() {
+        true => states,
+        false => mdp.transitions().reads_of(states),
+    };
+    Ok(worker::Block { sweep, reads })
 }

@@ -393,13 +393,14 @@ fn puddle_fitted_q_iteration_against_the_exact_lattice_solution() {
     }
 }
 
-/// Where the default run asks in its first two iterations (N = 800, 10 queries each): the
-/// first iteration around the goal (at least 5 of 10 queries within `sqrt(alpha)` of it),
-/// the second among the cells that locate the puddle (at least 3 whose exact greedy action
-/// changes when the puddle moves by one move, at least one within `sqrt(alpha)` of it).
-/// The slowest test of this file: two full iterations, about 25 s on two cores.
+/// Where the default run stands and asks in its first two iterations (N = 800, 10 queries
+/// each, an initial demonstration of 30 cells): after the first, both centres within 0.1 of
+/// the target's (the paper's "already spread around the true parameters") and at least 3
+/// queries among the cells that locate the puddle (whose exact greedy action changes when it
+/// moves by one move); in the second, at least one within `sqrt(alpha)` of the puddle.
+/// The slowest test of this file: two full iterations, about 20 s on two cores.
 #[test]
-fn puddle_queries_go_to_the_goal_then_to_the_puddle() {
+fn puddle_samples_stand_around_the_target_and_the_queries_reach_the_puddle() {
     let dir = temp_dir("experiment-puddle-queries");
     run(&[
         "experiment",
@@ -412,7 +413,9 @@ fn puddle_queries_go_to_the_goal_then_to_the_puddle() {
     let s = summary(&dir);
     let its = s["iterations"].as_array().expect("iterations");
     let count = |i: usize, key: &str| its[i][key].as_u64().unwrap_or_else(|| panic!("{key}"));
-    assert!(count(0, "queries_near_goal") >= 5, "{}", its[0]);
-    assert!(count(1, "queries_puddle_sensitive") >= 3, "{}", its[1]);
+    let error = |i: usize, key: &str| its[i][key].as_f64().unwrap_or_else(|| panic!("{key}"));
+    assert!(error(0, "goal_centre_error") < 0.1, "{}", its[0]);
+    assert!(error(0, "puddle_centre_error") < 0.1, "{}", its[0]);
+    assert!(count(0, "queries_puddle_sensitive") >= 3, "{}", its[0]);
     assert!(count(1, "queries_near_puddle") >= 1, "{}", its[1]);
 }

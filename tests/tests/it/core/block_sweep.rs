@@ -12,7 +12,9 @@ use std::ops::Range;
 use active_irl_core::mdp::{CHUNK_WIDTH, PADDED_WIDTH, chunk_count, fill_chunks};
 use active_irl_core::solve::{BlockSweep, StopRule, ValueIteration, value_iteration};
 use active_irl_core::{Error, Field, Mdp, Reward, RewardKind, SolveOptions, Transitions};
-use active_irl_tests::strategies::{OwnedMdp, PaddedGrid, seeded_random_mdp, seeded_reward};
+use active_irl_tests::strategies::{
+    OwnedMdp, PaddedGrid, WidePaddedGrid, seeded_random_mdp, seeded_reward,
+};
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -294,4 +296,135 @@ fn a_block_sweep_refuses_what_does_not_fit() {
     };
     assert!(StopRule::new_checked(&mdp, &reward, &[0.0; 16], bad).is_err());
     assert!(StopRule::new_checked(&mdp, &reward, &[0.0; 15], OPTIONS).is_err());
+}
+
+/// The chunks of `layouts` with the padding of each row's last chunk naming a state far from
+/// the row's (`S - 1`, `S - 2`, `S - 3` in turn, or `0`): allowed, and read by the sweep.
+fn padding_elsewhere(layouts: &Layouts) -> Vec<[u16; CHUNK_WIDTH]> {
+    let (c, (ends, next, _)) = (&layouts.csr, &layouts.chunks);
+    let s = c.num_states;
+    let mut next = next.clone();
+    for (row, &end) in c.run_end.iter().enumerate() {
+        let start = row.checked_sub(1).map_or(0, |r| c.run_end[r] as usize);
+        let len = end as usize - start;
+        let last = ends[row] as usize - 1;
+        if !len.is_multiple_of(CHUNK_WIDTH) {
+            let far = [s - 1, s - 2, s - 3, 0][row % 4] as u16;
+            next[last][len % CHUNK_WIDTH..].fill(far);
+        }
+    }
+    next
+}
+
+/// The smallest range that holds `states` and every next state the rows of `states` store,
+/// from the pairs (the padded layouts' zero pairs among them) or from the chunks given.
+fn span_by_hand(
+    mdp: &Mdp<'_>,
+    states: Range<usize>,
+    chunks: Option<(&[u32], &[[u16; CHUNK_WIDTH]])>,
+) -> Range<usize> {
+    let (t, a_n) = (mdp.transitions(), mdp.num_actions());
+    let (mut low, mut high) = (states.start, states.end);
+    for x in states {
+        for a in 0..a_n {
+            let named: Vec<usize> = match chunks {
+                Some((ends, next)) => {
+                    let row = x * a_n + a;
+                    let first = row.checked_sub(1).map_or(0, |r| ends[r] as usize);
+                    next[first..ends[row] as usize]
+                        .iter()
+                        .flatten()
+                        .map(|&y| y as usize)
+                        .collect()
+                }
+                None => t.pairs(x, a).unwrap().map(|(y, _)| y).collect(),
+            };
+            for y in named {
+                (low, high) = (low.min(y), high.max(y + 1));
+            }
+        }
+    }
+    low..high
+}
+
+/// `reads_of` is every value a block's sweep reads: sweeping the block over values that are
+/// NaN outside it gives the bits of the sweep over the values themselves (a NaN read even
+/// with probability 0 would show); and no more: its ends are those of the block or states
+/// that its rows name (every layout, the chunked layout with its padding elsewhere too).
+#[test]
+fn a_block_reads_the_values_of_reads_of_and_no_others() {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(23);
+    for layouts in cases() {
+        let far = padding_elsewhere(&layouts);
+        let c = &layouts.csr;
+        let (s, a) = (c.num_states, c.num_actions);
+        let csr = (&c.run_end[..], &c.next[..], &c.prob[..]);
+        let (ends, _, prob) = &layouts.chunks;
+        let t = Transitions::chunked_checked(s, a, csr, ends, &far, prob).unwrap();
+        let elsewhere = Mdp::new_checked(t, c.gamma).unwrap();
+        let mut mdps: Vec<_> = layouts
+            .mdps()
+            .into_iter()
+            .map(|(n, m)| (n, m, None))
+            .collect();
+        mdps.push((
+            "chunked, padding elsewhere",
+            elsewhere,
+            Some((&ends[..], &far[..])),
+        ));
+        mdps[1].2 = Some((&ends[..], &layouts.chunks.1[..]));
+        for (name, mdp, chunks) in mdps {
+            let r = seeded_reward(&mdp, RewardKind::State, 2);
+            let reward = Reward::state(&mdp, &r).unwrap();
+            let start = seeded_reward(&mdp, RewardKind::State, 4);
+            let mut blocks = vec![0..s, 0..1, s - 1..s, 5..5, s..s];
+            for _ in 0..10 {
+                let (x, y) = (
+                    rng.next_u32() as usize % s,
+                    rng.next_u32() as usize % (s + 1),
+                );
+                blocks.push(x.min(y)..x.max(y));
+            }
+            for states in blocks {
+                let what = format!("{name}, {s} states, {states:?}");
+                let reads = mdp.transitions().reads_of(states.clone());
+                assert_eq!(reads, span_by_hand(&mdp, states.clone(), chunks), "{what}");
+                let mut nan = start.clone();
+                for (x, v) in nan.iter_mut().enumerate() {
+                    if !reads.contains(&x) {
+                        *v = f32::NAN;
+                    }
+                }
+                let mut want = start.clone();
+                let sweep = BlockSweep::new_checked(&mdp, reward, states.clone()).unwrap();
+                let residual = sweep.sweep(cells(&mut nan)).unwrap();
+                assert_eq!(
+                    residual.to_bits(),
+                    sweep.sweep(cells(&mut want)).unwrap().to_bits(),
+                    "{what}"
+                );
+                assert_eq!(bits(&nan[states.clone()]), bits(&want[states]), "{what}");
+            }
+        }
+    }
+}
+
+/// `reads_of` in the wide layouts (a grid past 65,535 states, padded and shared) and out of
+/// range: clipped to the states.
+#[test]
+fn reads_of_holds_a_wide_grids_neighbours_and_clips_its_range() {
+    let grid = WidePaddedGrid::new(300);
+    for mdp in [grid.mdp(), grid.shared_mdp()] {
+        let t = mdp.transitions();
+        for states in [0..1, 300..600, 45_000..46_000, 89_999..90_000] {
+            assert_eq!(
+                t.reads_of(states.clone()),
+                span_by_hand(&mdp, states.clone(), None)
+            );
+        }
+        // A row of the grid reaches the rows above and below it, no further.
+        assert_eq!(t.reads_of(300..600), 0..900);
+        assert_eq!(t.reads_of(89_000..200_000), 88_700..90_000);
+        assert_eq!(t.reads_of(95_000..96_000), 90_000..90_000);
+    }
 }

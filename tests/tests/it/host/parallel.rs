@@ -6,10 +6,11 @@
 //! thread count up to the blocks, the residual of all the blocks, and the core's errors; the
 //! blocks cover the states in aligned ranges.
 
+use std::cell::Cell;
 use std::num::NonZeroUsize;
 
 use active_irl::parallel::{self, BLOCK_ALIGN, BLOCKS, NONZEROS_PER_THREAD};
-use active_irl_core::solve::{self, q_from_values, value_iteration};
+use active_irl_core::solve::{self, BlockSweep, StopRule, q_from_values, value_iteration};
 use active_irl_core::{Error, Field, Mdp, Reward, RewardKind, SolveOptions, SolveStatus};
 use active_irl_tests::strategies::{
     PaddedGrid as Grid, WidePaddedGrid, seeded_random_mdp, seeded_reward,
@@ -196,6 +197,66 @@ fn every_thread_count_from_two_gives_the_same_bits() {
     let (many, many_report) = on_threads(&mdp, reward, &zeros, OPTIONS, BLOCKS + 1);
     assert_eq!(many_report.threads, BLOCKS + 1);
     assert_ne!(bits(&many), bits(&two));
+}
+
+/// The scheme the threads run, on one thread: each sweep, every block of [`BLOCKS`] swept
+/// by the core's [`BlockSweep`] over a copy of the values of the sweep before (its own
+/// states in place), the swept blocks put together, the largest block residual recorded.
+fn blocks_over_the_sweep_before(
+    mdp: &Mdp<'_>,
+    reward: Reward<'_>,
+    start: &[f32],
+    options: SolveOptions,
+) -> (Vec<f32>, solve::SolveReport) {
+    let mut stop = StopRule::new_checked(mdp, &reward, start, options).unwrap();
+    let sweeps: Vec<BlockSweep<'_>> = parallel::blocks(mdp.num_states(), threads(BLOCKS))
+        .into_iter()
+        .map(|states| BlockSweep::new_checked(mdp, reward, states).unwrap())
+        .collect();
+    let mut v = start.to_vec();
+    loop {
+        let mut next = v.clone();
+        let mut residual = 0.0f32;
+        for sweep in &sweeps {
+            let mut copy = v.clone();
+            let r = sweep.sweep(Cell::from_mut(&mut copy[..]).as_slice_of_cells());
+            residual = residual.max(r.unwrap());
+            next[sweep.states()].copy_from_slice(&copy[sweep.states()]);
+        }
+        v = next;
+        stop.record(residual, || solve::max_abs(&v));
+        if let Some(status) = stop.status() {
+            return (v, stop.report(status));
+        }
+    }
+}
+
+/// Whichever thread sweeps a block and whatever its copy of the values held before, the block
+/// reads the values of the sweep before: 2 and 3 threads give the bits of the scheme run on
+/// one thread (a grid whose blocks span several of the pieces a thread refreshes, past 65,535
+/// states in the shared layout too, and a random MDP whose rows read every block).
+#[test]
+fn threads_give_the_bits_of_the_blocks_swept_over_the_sweep_before() {
+    let (grid, wide, random) = (
+        Grid::new(255),
+        WidePaddedGrid::new(300),
+        seeded_random_mdp(2_000, 3),
+    );
+    for (name, mdp) in [
+        ("255x255", grid.padded()),
+        ("300x300 shared", wide.shared_mdp()),
+        ("random", random.mdp()),
+    ] {
+        let r = seeded_reward(&mdp, RewardKind::State, 8);
+        let reward = Reward::state(&mdp, &r).unwrap();
+        let zeros = vec![0.0; mdp.num_states()];
+        let (v, report) = blocks_over_the_sweep_before(&mdp, reward, &zeros, OPTIONS);
+        for t in [2, 3] {
+            let (pv, parallel) = on_threads(&mdp, reward, &zeros, OPTIONS, t);
+            assert_eq!(parallel.report, report, "{name}, {t} threads");
+            assert_eq!(bits(&pv), bits(&v), "{name}, {t} threads");
+        }
+    }
 }
 
 #[test]
