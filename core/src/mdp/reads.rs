@@ -43,10 +43,8 @@ impl Transitions<'_> {
 fn runs(ends: &[u32], rows: Range<usize>) -> Range<usize> {
     let at = |row: usize| ends.get(row).map_or(0, |&e| e as usize);
     let first = rows.start.checked_sub(1).map_or(0, at);
-    match rows.end.checked_sub(1) {
-        Some(last) if rows.start < rows.end => first..at(last).max(first),
-        _ => first..first,
-    }
+    let last = rows.end.checked_sub(1).map_or(0, at);
+    first..last.max(first)
 }
 
 /// `items[range]`, empty when out of range.

@@ -4,7 +4,9 @@
 //! the block of every state is value iteration's sweep to the bit, with the same residuals,
 //! statuses and report; any other block updates its states, and only them, in the even/odd
 //! order of their offsets from its first state, as a state-by-state reference computes them;
-//! the constructor and the sweep refuse what does not fit.
+//! the constructor and the sweep refuse what does not fit. `Transitions::reads_of` holds every
+//! value a block's sweep reads and no more (the chunked layout with its padding elsewhere
+//! and the wide layouts too).
 
 use std::cell::Cell;
 use std::ops::Range;

@@ -2,8 +2,8 @@
 //! gives `solve::value_iteration`'s values, `Q` and report bit for bit (grid worlds in the
 //! padded and the CSR layouts, a random CSR MDP, both reward kinds, cold and warm starts, the
 //! iteration limit, a 300x300 grid past 65,535 states in the wide padded layout); 2, 3 and 4 threads give values within the tolerance of the core's
-//! (64x64 and 255x255 grids, a random CSR MDP), the same bits on every run and for every
-//! thread count up to the blocks, the residual of all the blocks, and the core's errors; the
+//! (64x64 and 255x255 grids, a random CSR MDP), the bits of the blocks swept over the sweep
+//! before on one thread, the same bits on every run and for every thread count up to the blocks, the residual of all the blocks, and the core's errors; the
 //! blocks cover the states in aligned ranges.
 
 use std::cell::Cell;
