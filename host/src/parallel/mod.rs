@@ -57,9 +57,8 @@ pub const BLOCK_ALIGN: usize = 16;
 pub const BLOCKS: usize = 16;
 
 /// The transition nonzeros a thread needs to pay its way ([`useful_threads`]): the threads'
-/// exchange and barrier take 5 to 10 microseconds a sweep on a 2-core x86_64 virtual
-/// machine, the sweep of this many nonzeros 25 to 40 (docs/BENCHMARKS.md, value iteration on
-/// several threads).
+/// claims, copies and barrier cost a few microseconds a sweep, the sweep of this many
+/// nonzeros several times that (docs/BENCHMARKS.md, value iteration on several threads).
 pub const NONZEROS_PER_THREAD: usize = 100_000;
 
 /// How a parallel solve ended, and on how many threads.
