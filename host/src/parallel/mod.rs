@@ -136,10 +136,11 @@ fn block<'m>(
     states: Range<usize>,
 ) -> Result<worker::Block<'m>, Error> {
     let sweep = BlockSweep::new_checked(mdp, reward, states.clone())?;
-    // One block of all the states (a solve on one thread) reads them all.
-    let reads = match states.len() == mdp.num_states() {
-        true => states,
-        false => mdp.transitions().reads_of(states),
+    // One block of all the states (a solve on one thread) reads them all: no scan.
+    let reads = if states.len() == mdp.num_states() {
+        states
+    } else {
+        mdp.transitions().reads_of(states)
     };
     Ok(worker::Block { sweep, reads })
 }

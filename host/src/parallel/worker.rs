@@ -222,10 +222,9 @@ fn sweep_blocks(
                 (Some(now), largest_residual(now)?)
             }
         };
-        match now {
-            None => stop.record(residual, || solve::max_abs(&local.values)),
-            Some(now) => stop.record(residual, || published_max_abs(now)),
-        }
+        // With several blocks the copy is not whole: the published blocks are.
+        let max_abs = || now.map_or_else(|| solve::max_abs(&local.values), published_max_abs);
+        stop.record(residual, max_abs);
         if let Some(status) = stop.status() {
             if let Some(now) = now {
                 gather(now, blocks, &mut local.values);

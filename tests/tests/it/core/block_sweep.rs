@@ -361,20 +361,17 @@ fn a_block_reads_the_values_of_reads_of_and_no_others() {
         let c = &layouts.csr;
         let (s, a) = (c.num_states, c.num_actions);
         let csr = (&c.run_end[..], &c.next[..], &c.prob[..]);
-        let (ends, _, prob) = &layouts.chunks;
+        let (ends, next, prob) = &layouts.chunks;
         let t = Transitions::chunked_checked(s, a, csr, ends, &far, prob).unwrap();
         let elsewhere = Mdp::new_checked(t, c.gamma).unwrap();
+        // The chunked layouts' spans counted from their chunks, the others' from the pairs.
         let mut mdps: Vec<_> = layouts
             .mdps()
             .into_iter()
-            .map(|(n, m)| (n, m, None))
+            .map(|(n, m)| (n, m, (n == "chunked").then_some((&ends[..], &next[..]))))
             .collect();
-        mdps.push((
-            "chunked, padding elsewhere",
-            elsewhere,
-            Some((&ends[..], &far[..])),
-        ));
-        mdps[1].2 = Some((&ends[..], &layouts.chunks.1[..]));
+        let far_chunks = Some((&ends[..], &far[..]));
+        mdps.push(("chunked, padding elsewhere", elsewhere, far_chunks));
         for (name, mdp, chunks) in mdps {
             let r = seeded_reward(&mdp, RewardKind::State, 2);
             let reward = Reward::state(&mdp, &r).unwrap();
