@@ -17,7 +17,8 @@
 //!    ascends.
 //!
 //! Each trial point is solved near the current solution ([`crate::Likelihood::solve_near`]:
-//! for the tabular MDP, warm policy iteration from the current greedy policy) into a second
+//! for the tabular MDP, warm policy iteration from the current greedy policy, value iteration
+//! from its values past 65,535 states) into a second
 //! solution buffer, which becomes the current one when the trial is accepted: a rejected
 //! trial costs no re-solve.
 //!

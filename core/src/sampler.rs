@@ -261,11 +261,12 @@ pub struct WalkReport {
     pub off_box: u32,
     /// The solves that were more than one policy evaluation: the initial solve, and the
     /// proposals whose current policy was no longer greedy (policy improvement, or value
-    /// iteration after a few rounds).
+    /// iteration after a few rounds); past 65,535 states every proposal's (value iteration).
     pub full_solves: u32,
     /// What the walk spent: one solve per in-box proposal and the initial solve; a
     /// proposal's solve is warm policy iteration from the current greedy policy (usually one
-    /// policy evaluation, more when the policy must improve).
+    /// policy evaluation, more when the policy must improve; value iteration from the current
+    /// values past 65,535 states).
     pub cost: Cost,
 }
 
@@ -384,7 +385,7 @@ where
         // swaps in only a proposal it solved, both held by `&mut` since.
         let near = OwnSolution::new(&*self.current);
         let cost = likelihood.solve_near_own(self.proposal_theta, near, self.proposal)?;
-        if cost.policy_improvements > 0 {
+        if cost.policy_improvements > 0 || cost.value_iterations > 0 {
             self.report.full_solves += 1;
         }
         self.report.cost += cost;
@@ -543,8 +544,8 @@ pub struct LocalReport {
 
 /// The local sampler of Algorithm 2: points around the MAP `center`, each solved once near
 /// the MAP's solution ([`Likelihood::solve_near`]: for the tabular MDP, policy iteration from
-/// the MAP's greedy policy), weighted by `prior x likelihood / proposal` (self-normalised by
-/// the summary).
+/// the MAP's greedy policy, value iteration from its values past 65,535 states), weighted by
+/// `prior x likelihood / proposal` (self-normalised by the summary).
 #[derive(Debug)]
 pub struct LocalSampler<'p, 'w, L, P, W: ?Sized> {
     posterior: LogPosterior<'p, L, P>,

@@ -24,6 +24,25 @@ const POLICY_ITERATION_ROUNDS: u32 = 8;
 /// tolerance.
 const LOOSE_EVALUATION: f32 = 1000.0;
 
+/// Past this many states (the 16-bit layouts' limit: only the wide layouts of the feature
+/// `wide-states` get there), [`Likelihood::solve_near`] is value iteration from `near`'s
+/// values rather than policy iteration from its policy. A policy evaluation's sweep fetches
+/// the same cache lines as value iteration's (a state's rows lie together), so it costs
+/// about as much; and the larger the MDP, the more states of near-tied actions (far from
+/// every reward, or inside a wide region of one reward) the loose evaluations leave
+/// flipping, so that more rounds run and more solves end by value iteration after the last
+/// (`docs/BENCHMARKS.md`, the `algorithm2` bench). Smaller MDPs keep policy iteration, and
+/// with it their bits.
+const POLICY_ITERATION_UP_TO: usize = crate::mdp::MAX_STATES;
+
+/// Whether a warm solve of an MDP of `num_states` states is value iteration
+/// ([`POLICY_ITERATION_UP_TO`]): never without the wide layouts, so the firmware's solve
+/// compiles without the branch.
+#[inline(always)]
+fn warm_value_iteration(num_states: usize) -> bool {
+    cfg!(feature = "wide-states") && num_states > POLICY_ITERATION_UP_TO
+}
+
 /// What one [`TabularLikelihood::evaluate`] computed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -260,13 +279,16 @@ impl<M: RewardModel> TabularLikelihood<'_, M> {
             .reward(theta, ws.reward.get_mut(..len).unwrap_or(&mut []));
         let reward =
             Reward::new_checked(&mdp, self.model.kind(), ws.reward.get(..len).unwrap_or(&[]))?;
+        if warm_value_iteration(self.mdp.num_states()) {
+            let solution = (&mut *ws.values, &mut *ws.q, ws.rows.as_deref_mut());
+            return self.value_iteration_near(reward, solution, ws.policy);
+        }
         let mut cost = Cost {
             solves: 1,
             ..Cost::ZERO
         };
-        // Modified policy iteration: the policy is first made greedy for the new reward under
-        // the old values (one backup), then evaluated and improved
-        // (`policy_iteration_rounds`).
+        // Modified policy iteration: the policy made greedy for the new reward under the old
+        // values (one backup), then evaluated and improved (`policy_iteration_rounds`).
         // The states whose reward changed from `near`'s (all when `near` is not own).
         let reward_changed = if own {
             // `near.q` is the backup of `near.values` (copied into `ws.values`) under
@@ -313,6 +335,27 @@ impl<M: RewardModel> TabularLikelihood<'_, M> {
         // Ties to the lowest action index, as everywhere.
         solve::greedy_policy(ws.q, a_n, ws.policy)?;
         Ok(cost)
+    }
+
+    /// [`solve_near_from`](Self::solve_near_from) past [`POLICY_ITERATION_UP_TO`] states:
+    /// value iteration from the values copied from `near`, then the greedy policy.
+    fn value_iteration_near(
+        &self,
+        reward: Reward<'_>,
+        (values, q, rows): (&mut [f32], &mut [f32], Option<&mut solve::LentPolicyRows>),
+        policy: &mut [u8],
+    ) -> Result<Cost, Error> {
+        let report = value_iteration_in(
+            &self.mdp,
+            reward,
+            (values, &mut *q, rows),
+            self.solve_options,
+        )?;
+        solve::greedy_policy(q, self.mdp.num_actions(), policy)?;
+        Ok(Cost {
+            iteration_limits: limit(&report),
+            ..Cost::value_iteration(report.iterations)
+        })
     }
 
     /// [`policy_iteration_rounds`](Self::policy_iteration_rounds) over rows of its own, for
@@ -434,6 +477,7 @@ impl<'b, M: RewardModel> Likelihood<WorkspaceMut<'b>> for TabularLikelihood<'_, 
     /// Warm policy iteration from `near`'s greedy policy and values: usually that policy is
     /// still greedy for the new reward (one Gauss-Seidel policy evaluation); otherwise one or
     /// two improvements follow, and after a few rounds value iteration finishes the solve.
+    /// Past 65,535 states (the 16-bit layouts' limit), value iteration from `near`'s values.
     fn solve_near(
         &self,
         theta: &[f32],

@@ -2,14 +2,20 @@
 //! 16-bit ones: the same bits from every solver on seeded random CSR MDPs and on grid worlds
 //! in both the CSR and the padded layouts, the shared layout against the padded one (grid
 //! worlds and random MDPs whose rows share their next states), the limits of each
-//! constructor, a grid past 65,535 states solved in the wide layouts to its certificate, and
-//! the blocked order of the sweeps past 65,535 states (policy evaluation's and value
-//! iteration's) against a state-by-state reference.
+//! constructor, a grid past 65,535 states solved in the wide layouts to its certificate, a
+//! warm solve past 65,535 states (value iteration from the near values), and the blocked
+//! order of the sweeps past 65,535 states (policy evaluation's and value iteration's) against
+//! a state-by-state reference.
 
 use active_irl_core::mdp::{MAX_STATES, MAX_WIDE_STATES, PADDED_WIDTH};
+use active_irl_core::sampler::{PolicyWalk, WalkStep};
 use active_irl_core::solve::{bellman_residual, evaluate_policy, greedy_policy, value_iteration};
 use active_irl_core::worlds::{GridWorld, Successors, World};
-use active_irl_core::{Error, Field, Mdp, Reward, RewardKind, SolveOptions, Transitions};
+use active_irl_core::{
+    BoxPrior, Cost, Demonstration, Error, Field, Likelihood, LogPosterior, Mdp, Pair, Reward,
+    RewardKind, SolveOptions, StateId, Tabular, TabularLikelihood, Transitions,
+};
+use active_irl_tests::WorkspaceBuffers;
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -384,6 +390,106 @@ fn a_grid_past_65535_states_solves_in_the_wide_layouts() {
     for y in 0..120 {
         assert_eq!(policy[grid.state(200, y).unwrap()], n, "(200, {y})");
     }
+}
+
+/// Past 65,535 states a warm solve (`solve_near`) is value iteration from `near`'s values:
+/// it costs one value iteration and gives the values, `Q` and greedy policy of
+/// `value_iteration` from those values, bit for bit. At 65,535 states (a 255 x 257 grid) it is
+/// policy iteration from `near`'s policy, as in the 16-bit layouts.
+#[test]
+fn past_65535_states_a_warm_solve_is_value_iteration_from_the_near_values() {
+    let options = SolveOptions {
+        tolerance: 1e-4,
+        max_iterations: 2_000,
+    };
+    for (width, height, past) in [(256, 256, true), (255, 257, false)] {
+        let grid = GridWorld::new_checked(width, height, 0.1).unwrap();
+        let s = grid.num_states();
+        assert_eq!(s > MAX_STATES, past);
+        let (mut next, mut prob) = (vec![[0; 4]; s], vec![[0.0; 4]; s * 4]);
+        grid.build_wide_shared(&mut next, &mut prob).unwrap();
+        let t = Transitions::wide_shared_checked(s, 4, &next, &prob).unwrap();
+        let mdp = Mdp::new_checked(t, 0.95).unwrap();
+        let problem =
+            TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, s, 4), 1.0)
+                .unwrap()
+                .with_options(options, options)
+                .unwrap();
+        let mut near_theta = vec![0.0f32; s];
+        near_theta[grid.state(200, 120).unwrap()] = 1.0;
+        let mut theta = near_theta.clone();
+        theta[grid.state(30, 40).unwrap()] = 0.5;
+        let (mut b1, mut b2) = (WorkspaceBuffers::new(s, 4), WorkspaceBuffers::new(s, 4));
+        let (mut near, mut warm) = (b1.view(s, 4), b2.view(s, 4));
+        problem.solve(&near_theta, &mut near).unwrap();
+        let cost = problem.solve_near(&theta, &near, &mut warm).unwrap();
+        if !past {
+            assert!(cost.policy_evaluations > 0, "{width}x{height}: {cost:?}");
+            continue;
+        }
+        let (mut v, mut q) = (near.values().to_vec(), vec![0.0f32; s * 4]);
+        let r = Reward::new_checked(&mdp, RewardKind::State, &theta).unwrap();
+        let report = value_iteration(&mdp, r, &mut v, &mut q, options).unwrap();
+        assert!(report.status.is_converged(), "{report:?}");
+        assert_eq!(cost, Cost::value_iteration(report.iterations), "{report:?}");
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(warm.values()), bits(&v));
+        assert_eq!(bits(warm.q()), bits(&q));
+        let mut policy = vec![0u8; s];
+        greedy_policy(&q, 4, &mut policy).unwrap();
+        assert_eq!(warm.policy(), &policy[..]);
+        // The new reward's pull: east of the old goal's column, (31, 40) goes west to it.
+        assert_eq!(policy[grid.state(31, 40).unwrap()], 3);
+    }
+}
+
+/// Past 65,535 states each of PolicyWalk's proposals is solved by value iteration from the
+/// current values, and the report counts it a full solve.
+#[test]
+fn past_65535_states_every_policy_walk_proposal_is_a_full_solve() {
+    let grid = GridWorld::new_checked(256, 256, 0.1).unwrap();
+    let s = grid.num_states();
+    let (mut next, mut prob) = (vec![[0; 4]; s], vec![[0.0; 4]; s * 4]);
+    grid.build_wide_shared(&mut next, &mut prob).unwrap();
+    let t = Transitions::wide_shared_checked(s, 4, &next, &prob).unwrap();
+    let mdp = Mdp::new_checked(t, 0.95).unwrap();
+    let options = SolveOptions {
+        tolerance: 1e-3,
+        max_iterations: 2_000,
+    };
+    let problem = TabularLikelihood::new_checked(mdp, Tabular::new(RewardKind::State, s, 4), 1.0)
+        .unwrap()
+        .with_options(options, options)
+        .unwrap();
+    let pairs = [Pair {
+        state: grid.state(10, 10).unwrap() as StateId,
+        action: 2,
+    }];
+    let demo = Demonstration::new_checked(&mdp, &pairs).unwrap();
+    let prior = BoxPrior::uniform(-1.0, 1.0).unwrap();
+    let posterior = LogPosterior::new_checked(&problem, &prior, demo).unwrap();
+    let (mut theta, mut proposal_theta) = (vec![0.0f32; s], vec![0.0f32; s]);
+    let (mut b1, mut b2) = (WorkspaceBuffers::new(s, 4), WorkspaceBuffers::new(s, 4));
+    let (mut current, mut proposal) = (b1.view(s, 4), b2.view(s, 4));
+    let mut walk = PolicyWalk::new_checked(
+        posterior,
+        WalkStep::Uniform(0.25),
+        &mut current,
+        &mut proposal,
+        &mut theta,
+        &mut proposal_theta,
+    )
+    .unwrap();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+    for _ in 0..4 {
+        walk.step(&mut rng).unwrap();
+    }
+    let report = walk.report();
+    let proposals = report.steps - report.off_box;
+    assert!(proposals > 0, "{report:?}");
+    assert_eq!(report.full_solves, 1 + proposals, "{report:?}");
+    assert_eq!(report.cost.value_iterations, 1 + proposals, "{report:?}");
+    assert_eq!(report.cost.policy_evaluations, 0, "{report:?}");
 }
 
 /// The states of the core's blocked order (`solve/gauss_seidel.rs`), taken by the sweeps of
