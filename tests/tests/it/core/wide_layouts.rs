@@ -394,8 +394,9 @@ fn a_grid_past_65535_states_solves_in_the_wide_layouts() {
 
 /// Past 65,535 states a warm solve (`solve_near`) is value iteration from `near`'s values:
 /// it costs one value iteration and gives the values, `Q` and greedy policy of
-/// `value_iteration` from those values, bit for bit. At 65,535 states (a 255 x 257 grid) it is
-/// policy iteration from `near`'s policy, as in the 16-bit layouts.
+/// `value_iteration` from those values, bit for bit, and capped, it counts the iteration limit.
+/// At 65,535 states (a 255 x 257 grid) it is policy iteration from `near`'s policy, as in the
+/// 16-bit layouts.
 #[test]
 fn past_65535_states_a_warm_solve_is_value_iteration_from_the_near_values() {
     let options = SolveOptions {
@@ -440,6 +441,18 @@ fn past_65535_states_a_warm_solve_is_value_iteration_from_the_near_values() {
         assert_eq!(warm.policy(), &policy[..]);
         // The new reward's pull: east of the old goal's column, (31, 40) goes west to it.
         assert_eq!(policy[grid.state(31, 40).unwrap()], 3);
+        // Capped at 3 sweeps: the cost counts the iteration limit.
+        let capped = SolveOptions {
+            max_iterations: 3,
+            ..options
+        };
+        let problem = problem.with_options(capped, options).unwrap();
+        let cost = problem.solve_near(&theta, &near, &mut warm).unwrap();
+        let limited = Cost {
+            iteration_limits: 1,
+            ..Cost::value_iteration(3)
+        };
+        assert_eq!(cost, limited);
     }
 }
 
