@@ -18,9 +18,8 @@
 //!
 //! Each trial point is solved near the current solution ([`crate::Likelihood::solve_near`]:
 //! for the tabular MDP, warm policy iteration from the current greedy policy, value iteration
-//! from its values past 65,535 states) into a second
-//! solution buffer, which becomes the current one when the trial is accepted: a rejected
-//! trial costs no re-solve.
+//! from its values past 65,535 states) into a second solution buffer, which becomes the
+//! current one when the trial is accepted: a rejected trial costs no re-solve.
 //!
 //! Stop rules, each status true as stated:
 //! - [`MapStatus::Converged`]: a certificate of first-order optimality, the projected gradient
