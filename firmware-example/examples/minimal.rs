@@ -169,7 +169,7 @@ fn main() -> ! {
 /// The core does not panic; a panic here is the program's own (`expect` above). On a device,
 /// log and reset (`cortex_m::peripheral::SCB::sys_reset`); under QEMU, exit with a failure.
 /// `info` is left unread: reading any of it (the message, even the location) keeps every
-/// panic site's formatting code, `core::fmt` with its float printing, about 30 KiB of flash.
+/// panic site's formatting code, `core::fmt` with its float printing, about 4 KiB of flash.
 /// A debugger finds the panic from the stack.
 #[panic_handler]
 fn panic(_info: &core::panic::PanicInfo<'_>) -> ! {
