@@ -31,7 +31,7 @@
 //!
 //! Run with `cargo bench -p active-irl --bench solve` (a filter after `--` selects benchmarks;
 //! `-- --summary-only` prints the tables and skips criterion; `-- --parallel-only` prints only
-//! the parallel and the triad tables).
+//! the parallel and the triad tables, `-- --random-only` only the random MDPs' table).
 
 #[path = "solve/random.rs"]
 mod random;
@@ -629,6 +629,10 @@ fn main() {
         return;
     }
     let randoms = random_mdps();
+    if args.iter().any(|a| a == "--random-only") {
+        print_random_summary(&randoms);
+        return;
+    }
     if args.iter().any(|a| a == "--summary-only") {
         print_summary(&cases);
         print_random_summary(&randoms);
