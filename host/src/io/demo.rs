@@ -130,7 +130,7 @@ fn parse_demo_pair(
         Some(JsonValue::Str(name)) => match mdp
             .actions
             .iter()
-            .position(|n| n == name)
+            .position(|n| **n == **name)
             .and_then(|a| u8::try_from(a).ok())
         {
             Some(a) => a,

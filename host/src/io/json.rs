@@ -7,7 +7,9 @@ use serde::de::{self, Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
 
 use super::{ErrorContext, InputError, fmt_f64, quote};
 
-/// A parsed JSON value. Objects keep their entries in file order, repeats included.
+/// A parsed JSON value. Objects keep their entries in file order, repeats included. Strings,
+/// lists and objects are boxed slices, each exactly its length (a value takes 24 bytes, and a
+/// list no spare capacity).
 #[derive(Debug)]
 pub(super) enum JsonValue {
     Null,
@@ -18,9 +20,9 @@ pub(super) enum JsonValue {
     Neg(i64),
     /// Any other number (serde_json never produces a non-finite one).
     Float(f64),
-    Str(String),
-    Arr(Vec<JsonValue>),
-    Obj(Vec<(String, JsonValue)>),
+    Str(Box<str>),
+    Arr(Box<[JsonValue]>),
+    Obj(Box<[(String, JsonValue)]>),
 }
 
 impl JsonValue {
@@ -65,10 +67,10 @@ impl<'de> Visitor<'de> for JsonValueVisitor {
         Ok(JsonValue::Float(v))
     }
     fn visit_str<E: de::Error>(self, v: &str) -> Result<JsonValue, E> {
-        Ok(JsonValue::Str(v.to_owned()))
+        Ok(JsonValue::Str(v.into()))
     }
     fn visit_string<E: de::Error>(self, v: String) -> Result<JsonValue, E> {
-        Ok(JsonValue::Str(v))
+        Ok(JsonValue::Str(v.into_boxed_str()))
     }
     fn visit_unit<E: de::Error>(self) -> Result<JsonValue, E> {
         Ok(JsonValue::Null)
@@ -82,14 +84,14 @@ impl<'de> Visitor<'de> for JsonValueVisitor {
         while let Some(item) = seq.next_element()? {
             items.push(item);
         }
-        Ok(JsonValue::Arr(items))
+        Ok(JsonValue::Arr(items.into_boxed_slice()))
     }
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<JsonValue, A::Error> {
         let mut entries = Vec::new();
         while let Some((key, value)) = map.next_entry::<String, JsonValue>()? {
             entries.push((key, value));
         }
-        Ok(JsonValue::Obj(entries))
+        Ok(JsonValue::Obj(entries.into_boxed_slice()))
     }
 }
 
@@ -196,7 +198,7 @@ pub(super) fn top_object<'a>(
                 format!("missing required field (expected \"{format}\")"),
             ));
         }
-        Some((_, JsonValue::Str(s))) if s == format => {}
+        Some((_, JsonValue::Str(s))) if **s == *format => {}
         Some((_, other)) => {
             return Err(context.err(
                 "format",

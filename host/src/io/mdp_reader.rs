@@ -5,7 +5,8 @@ use std::path::Path;
 
 use active_irl_core::mdp::{MAX_ACTIONS, MAX_WIDE_STATES};
 
-use super::json::{JsonValue, array, describe, finite_f32, number, object, parse_json, top_object};
+use super::json::{JsonValue, array, describe, finite_f32, number, object, top_object};
+use super::json_transitions::{MdpJson, Transitions, parse_mdp_json};
 use super::limits::read_bytes;
 use super::mdp_parts::{action_count_error, duplicate_action_error, state_names_count_error};
 use super::mdp_transitions::parse_transitions;
@@ -30,7 +31,7 @@ const GRID_FIELDS: &[&str] = &["width", "height"];
 /// Reads and validates an MDP file from its bytes; `file` names it in error messages.
 pub fn parse_mdp(file: &str, bytes: &[u8]) -> Result<MdpFile, InputError> {
     let context = ErrorContext { file };
-    let root = parse_json(context, bytes)?;
+    let MdpJson { root, transitions } = parse_mdp_json(context, bytes)?;
     let fields = top_object(context, &root, MDP_FORMAT, "an MDP", MDP_FIELDS)?;
     fields.require_all(context, MDP_REQUIRED)?;
 
@@ -40,12 +41,11 @@ pub fn parse_mdp(file: &str, bytes: &[u8]) -> Result<MdpFile, InputError> {
         context,
         fields.get("num_states").unwrap_or(&JsonValue::Null),
     )?;
-    let (run_end, next, prob) = parse_transitions(
-        context,
-        fields.get("transitions").unwrap_or(&JsonValue::Null),
-        num_states,
-        actions.len(),
-    )?;
+    // `fields` holds a `null` for `transitions`, which was read beside them.
+    let transitions = transitions.unwrap_or(Transitions::Json(JsonValue::Null));
+    let (run_end, next, prob) =
+        parse_transitions(context, &transitions, num_states, actions.len())?;
+    drop(transitions);
     let reward = match fields.get("reward") {
         Some(value) => Some(parse_reward(context, value, num_states, actions.len())?),
         None => None,
@@ -126,10 +126,10 @@ fn parse_actions(context: ErrorContext<'_>, value: &JsonValue) -> Result<Vec<Str
                 ),
             ));
         };
-        if let Some(first) = seen.insert(name.as_str(), i) {
+        if let Some(first) = seen.insert(name, i) {
             return Err(duplicate_action_error(context, i, first, name));
         }
-        actions.push(name.clone());
+        actions.push(name.to_string());
     }
     Ok(actions)
 }
@@ -327,7 +327,7 @@ fn parse_state_names(
     list.iter()
         .enumerate()
         .map(|(x, item)| match item {
-            JsonValue::Str(s) => Ok(s.clone()),
+            JsonValue::Str(s) => Ok(s.to_string()),
             other => Err(context.err(
                 format!("state_names[{x}]"),
                 format!("expected a string, found {}", describe(other)),

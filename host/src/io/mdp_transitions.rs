@@ -4,14 +4,50 @@
 use active_irl_core::mdp::{MAX_ACTIONS, MAX_WIDE_STATES};
 
 use super::json::{JsonValue, array, describe};
+use super::json_transitions::{ActionList, NumberPair, StateEntry, Transitions};
 use super::{ErrorContext, InputError, PROBABILITY_SUM_TOLERANCE, fmt_f64};
 
 /// The CSR arrays `(run_end, next, prob)` of the transitions.
 pub type CsrArrays = (Vec<u32>, Vec<u32>, Vec<f32>);
 
 /// Reads `transitions`: one entry per state, each a list of `num_actions` lists of
-/// `[next, p]` pairs.
+/// `[next, p]` pairs, in the compact form of the reader or as JSON, the same checks either way.
 pub(super) fn parse_transitions(
+    context: ErrorContext<'_>,
+    value: &Transitions,
+    num_states: usize,
+    num_actions: usize,
+) -> Result<CsrArrays, InputError> {
+    let states = match value {
+        Transitions::States(states) => states,
+        Transitions::Json(value) => {
+            return parse_json_transitions(context, value, num_states, num_actions);
+        }
+    };
+    check_state_count(context, states.len(), num_states)?;
+    let mut csr = CsrBuilder::new(num_states);
+    for (x, entry) in states.iter().enumerate() {
+        let lists = match entry {
+            StateEntry::Lists(lists) => lists,
+            StateEntry::Json(entry) => {
+                let lists = action_lists(context, x, entry, num_actions)?;
+                csr.push_json_lists(context, x, lists)?;
+                continue;
+            }
+        };
+        check_action_count(context, x, lists.len(), num_actions)?;
+        for (a, list) in lists.iter().enumerate() {
+            match list {
+                ActionList::Pairs(pairs) => csr.push_pairs(context, (x, a), pairs)?,
+                ActionList::Json(list) => csr.push_list(context, (x, a), list)?,
+            }
+        }
+    }
+    Ok((csr.run_end, csr.next, csr.prob))
+}
+
+/// [`parse_transitions`] of a `transitions` held as JSON.
+fn parse_json_transitions(
     context: ErrorContext<'_>,
     value: &JsonValue,
     num_states: usize,
@@ -23,23 +59,44 @@ pub(super) fn parse_transitions(
         value,
         "a list with one entry per state",
     )?;
-    if states.len() != num_states {
-        return Err(context.err(
-            "transitions",
-            format!(
-                "has {} entries, expected num_states = {num_states}",
-                states.len()
-            ),
-        ));
-    }
+    check_state_count(context, states.len(), num_states)?;
     let mut csr = CsrBuilder::new(num_states);
     for (x, entry) in states.iter().enumerate() {
         let lists = action_lists(context, x, entry, num_actions)?;
-        for (a, list) in lists.iter().enumerate() {
-            csr.push_list(context, (x, a), list)?;
-        }
+        csr.push_json_lists(context, x, lists)?;
     }
     Ok((csr.run_end, csr.next, csr.prob))
+}
+
+/// `transitions` has `len` entries, one per state.
+fn check_state_count(
+    context: ErrorContext<'_>,
+    len: usize,
+    num_states: usize,
+) -> Result<(), InputError> {
+    if len != num_states {
+        return Err(context.err(
+            "transitions",
+            format!("has {len} entries, expected num_states = {num_states}"),
+        ));
+    }
+    Ok(())
+}
+
+/// `transitions[x]` has `len` action lists, one per action.
+fn check_action_count(
+    context: ErrorContext<'_>,
+    x: usize,
+    len: usize,
+    num_actions: usize,
+) -> Result<(), InputError> {
+    if len != num_actions {
+        return Err(context.err(
+            format!("transitions[{x}]"),
+            format!("has {len} action lists, expected {num_actions} (one per action)"),
+        ));
+    }
+    Ok(())
 }
 
 /// The action lists of state `x`: `num_actions` of them.
@@ -61,15 +118,7 @@ fn action_lists<'a>(
             ));
         }
     };
-    if lists.len() != num_actions {
-        return Err(context.err(
-            format!("transitions[{x}]"),
-            format!(
-                "has {} action lists, expected {num_actions} (one per action)",
-                lists.len()
-            ),
-        ));
-    }
+    check_action_count(context, x, lists.len(), num_actions)?;
     Ok(lists)
 }
 
@@ -127,16 +176,43 @@ impl CsrBuilder {
                 ));
             }
         };
-        if pairs.is_empty() {
-            return Err(context.err(
-                format!("transitions[{x}][{a}]"),
-                "empty list; each action needs at least one [next, p] pair",
-            ));
-        }
+        check_not_empty(context, (x, a), pairs.len())?;
         self.start_row();
         for (k, pair) in pairs.iter().enumerate() {
             let field = || format!("transitions[{x}][{a}][{k}]");
             let (y, p) = parse_pair(context, field, pair, self.num_states)?;
+            self.add(y, p);
+        }
+        self.end_row(context, || format!("transitions[{x}][{a}]"))
+    }
+
+    /// Reads the action lists of state `x`, given as JSON, and appends their rows.
+    fn push_json_lists(
+        &mut self,
+        context: ErrorContext<'_>,
+        x: usize,
+        lists: &[JsonValue],
+    ) -> Result<(), InputError> {
+        for (a, list) in lists.iter().enumerate() {
+            self.push_list(context, (x, a), list)?;
+        }
+        Ok(())
+    }
+
+    /// [`push_list`](Self::push_list) of a list read in the compact form.
+    fn push_pairs(
+        &mut self,
+        context: ErrorContext<'_>,
+        (x, a): (usize, usize),
+        pairs: &[NumberPair],
+    ) -> Result<(), InputError> {
+        check_not_empty(context, (x, a), pairs.len())?;
+        self.start_row();
+        for (k, pair) in pairs.iter().enumerate() {
+            let field = || format!("transitions[{x}][{a}][{k}]");
+            let next = JsonValue::Int(pair.next.into());
+            let prob = JsonValue::Float(pair.prob);
+            let (y, p) = check_pair(context, field, (&next, &prob), self.num_states)?;
             self.add(y, p);
         }
         self.end_row(context, || format!("transitions[{x}][{a}]"))
@@ -202,18 +278,26 @@ fn parse_pair(
     pair: &JsonValue,
     num_states: usize,
 ) -> Result<(usize, f64), InputError> {
-    let (y, p) = match pair {
-        JsonValue::Arr(v) if v.len() == 2 => (&v[0], &v[1]),
-        other => {
-            return Err(context.err(
-                field(),
-                format!(
-                    "expected a [next, p] pair (two numbers), found {}",
-                    describe(other)
-                ),
-            ));
-        }
-    };
+    match pair {
+        JsonValue::Arr(v) if v.len() == 2 => check_pair(context, field, (&v[0], &v[1]), num_states),
+        other => Err(context.err(
+            field(),
+            format!(
+                "expected a [next, p] pair (two numbers), found {}",
+                describe(other)
+            ),
+        )),
+    }
+}
+
+/// The two items of a `[next, p]` pair: a next state below `num_states` and a probability
+/// in `[0, 1]`.
+fn check_pair(
+    context: ErrorContext<'_>,
+    field: impl Fn() -> String,
+    (y, p): (&JsonValue, &JsonValue),
+    num_states: usize,
+) -> Result<(usize, f64), InputError> {
     let y = match y {
         JsonValue::Int(y) if *y < num_states as u64 => *y as usize,
         other => {
@@ -242,6 +326,21 @@ fn parse_pair(
         ));
     }
     Ok((y, p))
+}
+
+/// An action list has at least one pair.
+fn check_not_empty(
+    context: ErrorContext<'_>,
+    (x, a): (usize, usize),
+    len: usize,
+) -> Result<(), InputError> {
+    if len == 0 {
+        return Err(context.err(
+            format!("transitions[{x}][{a}]"),
+            "empty list; each action needs at least one [next, p] pair",
+        ));
+    }
+    Ok(())
 }
 
 /// Transitions given row by row, each row as `(next, p)` pairs in `f64` (the arrays of a

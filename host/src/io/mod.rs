@@ -23,7 +23,8 @@
 //! - `state_names`: what a state is called, the lookup of a state by index or name, and the
 //!   label the text outputs show (`7 (2,1)`);
 //! - `journal`: the answer journal of `active --out`;
-//! - `json`: the JSON tree that keeps repeated keys, and the checks of its values.
+//! - `json`: the JSON tree that keeps repeated keys, and the checks of its values;
+//!   `json_transitions`: the MDP file's JSON with its transitions' pairs held compactly.
 
 mod chunked;
 mod csv_lines;
@@ -31,6 +32,7 @@ mod demo;
 mod error;
 mod journal;
 mod json;
+mod json_transitions;
 mod limits;
 mod mdp_file;
 mod mdp_parts;

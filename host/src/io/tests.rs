@@ -446,3 +446,59 @@ fn transition_rows_merge_renormalise_and_check_like_the_reader() {
     );
     assert!(TransitionRows::new("P", 3, 0).is_err());
 }
+
+/// The transitions of `text` (an MDP file) read in the compact form and as the plain JSON
+/// tree: the same arrays, or the same error.
+fn both_forms(text: &str) -> [Result<mdp_transitions::CsrArrays, InputError>; 2] {
+    let context = ErrorContext { file: "m.json" };
+    let compact = json_transitions::parse_mdp_json(context, text.as_bytes())
+        .expect("valid JSON")
+        .transitions
+        .expect("has transitions");
+    let tree = json::parse_json(context, text.as_bytes()).expect("valid JSON");
+    let json::JsonValue::Obj(entries) = tree else {
+        panic!("an object")
+    };
+    let (_, value) = entries
+        .into_vec()
+        .into_iter()
+        .find(|(k, _)| k == "transitions")
+        .unwrap();
+    let plain = json_transitions::Transitions::Json(value);
+    [&compact, &plain].map(|t| mdp_transitions::parse_transitions(context, t, 2, 2))
+}
+
+#[test]
+fn compact_and_plain_transitions_read_alike() {
+    let cases = [
+        r#"[[[[1, 0.6], [0, 0.4]], [[0, 1]]], [[[1, 0.5], [0, 0.25], [1, 0.25]], [[0, 1.0]]]]"#,
+        // Shapes the compact form does not take, first and after pairs it took.
+        r#"[[[[1, 0.5, 3]], [[0, 1]]], [[[0, 1]], [[0, 1]]]]"#,
+        r#"[[[[1, 0.5], [0, 0.25], [1.0, 0.25]], [[0, 1]]], [[[0, 1]], [[0, 1]]]]"#,
+        r#"[[[[1, 0.5], [0, 0.25], "x"], [[0, 1]]], [[[0, 1]], [[0, 1]]]]"#,
+        r#"[[[[1, 0.5], [0, "0.5"]], [[0, 1]]], [[[0, 1]], [[0, 1]]]]"#,
+        r#"[[[[1, 0.5], [-1, 0.5]], [[0, 1]]], [[[0, 1]], [[0, 1]]]]"#,
+        r#"[[[[1, 0.5], [4294967296, 0.5]], [[0, 1]]], [[[0, 1]], [[0, 1]]]]"#,
+        // Values the checks refuse in compact lists.
+        r#"[[[[1, 0.5], [2, 0.5]], [[0, 1]]], [[[0, 1]], [[0, 1]]]]"#,
+        r#"[[[[1, 1.5], [0, -0.5]], [[0, 1]]], [[[0, 1]], [[0, 1]]]]"#,
+        r#"[[[[1, 0.5], [0, 0.2]], [[0, 1]]], [[[0, 1]], [[0, 1]]]]"#,
+        r#"[[[], [[0, 1]]], [[[0, 1]], [[0, 1]]]]"#,
+        // Entries and lists that are not lists, or too few or many.
+        r#"[[[[0, 1]], 5], [[[0, 1]], [[0, 1]]]]"#,
+        r#"[[[[0, 1]], [[0, 1]]], {}]"#,
+        r#"[[[[0, 1]]], [[[0, 1]], [[0, 1]]]]"#,
+        r#"[[[[0, 1]], [[0, 1]], [[0, 1]]], [[[0, 1]], [[0, 1]]]]"#,
+        r#"[[[[0, 1]], [[0, 1]]]]"#,
+        r#"{"a": 1}"#,
+        r#"null"#,
+    ];
+    for t in cases {
+        let [compact, plain] = both_forms(&small_with("transitions", t));
+        assert_eq!(compact, plain, "{t}");
+    }
+    let [first, _] = both_forms(&small_with("transitions", cases[0]));
+    assert_eq!(first.expect("valid").0, vec![2, 3, 5, 6]);
+    let [third, _] = both_forms(&small_with("transitions", cases[3]));
+    assert_eq!(third.expect_err("refused").field, "transitions[0][0][2]");
+}
