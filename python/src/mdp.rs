@@ -8,7 +8,6 @@ use active_irl::criteria::{MAX_HORIZON, PacSettings};
 use active_irl::generators::{GenReward, GridShape, gridworld_parts};
 use active_irl::io::{self, MdpFile, MdpParts, RewardData};
 use active_irl::map_estimate::MapSettings;
-use active_irl::rendering::json_line;
 use numpy::{AllowTypeChange, PyArrayLikeDyn};
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyValueError};
 use pyo3::prelude::*;
@@ -150,7 +149,7 @@ impl Mdp {
 
     /// Writes the MDP file (`active-irl/mdp-v1`, one line of JSON).
     fn save(&self, path: PathBuf) -> PyResult<()> {
-        std::fs::write(&path, json_line(&self.file.to_json_value()))
+        std::fs::write(&path, self.file.to_json_line())
             .map_err(|e| PyOSError::new_err(format!("{}: {e}", path.display())))
     }
 

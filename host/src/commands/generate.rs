@@ -5,13 +5,11 @@
 pub mod demo;
 
 use clap::Subcommand;
-use serde_json::Value;
 
 use crate::errors::CliError;
 pub use crate::generators::GenReward;
 use crate::generators::{GridShape, chain_parts, gridworld_parts, quadratic_parts};
 use crate::io::{MdpFile, MdpParts};
-use crate::rendering::json_line;
 
 /// Flags of `gen`.
 #[derive(clap::Args, Debug)]
@@ -73,11 +71,11 @@ pub enum GenKind {
 pub fn run(args: &Args) -> Result<String, CliError> {
     match &args.kind {
         GenKind::Demo(demo) => demo::run(demo),
-        kind => generate(kind).map(|v| json_line(&v)),
+        kind => generate(kind),
     }
 }
 
-fn generate(kind: &GenKind) -> Result<Value, CliError> {
+fn generate(kind: &GenKind) -> Result<String, CliError> {
     let parts = match kind {
         GenKind::Gridworld {
             width,
@@ -105,8 +103,8 @@ fn generate(kind: &GenKind) -> Result<Value, CliError> {
     checked_json(parts)
 }
 
-/// The generated file, checked like any MDP file, as JSON.
-fn checked_json(parts: MdpParts) -> Result<Value, CliError> {
+/// The generated file, checked like any MDP file, as a line of JSON.
+fn checked_json(parts: MdpParts) -> Result<String, CliError> {
     let file = MdpFile::from_parts("the generated MDP", parts)?;
-    Ok(file.to_json_value())
+    Ok(file.to_json_line())
 }

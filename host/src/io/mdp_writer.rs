@@ -1,96 +1,185 @@
-//! The writer of the MDP file: an [`MdpFile`] as `active-irl/mdp-v1` JSON.
+//! The writer of the MDP file: an [`MdpFile`] as `active-irl/mdp-v1` JSON, serialised field
+//! by field from the file's arrays (no tree of JSON values: a million-state file's text is
+//! the only copy written).
 
-use serde_json::{Map, Value};
+use serde::ser::{Serialize, SerializeMap, SerializeSeq, Serializer};
+use serde_json::Value;
 
-use super::{MDP_FORMAT, MdpFile, RewardData};
+use super::{Grid, MDP_FORMAT, MdpFile, RewardData};
 
 impl MdpFile {
-    /// This MDP as an `active-irl/mdp-v1` JSON object (read back by [`parse_mdp`](super::parse_mdp)).
+    /// This MDP as an `active-irl/mdp-v1` JSON object (read back by [`parse_mdp`](super::parse_mdp)):
+    /// the object that [`to_json_line`](Self::to_json_line) writes.
     ///
     /// Numbers are written in the shortest decimal form that reads back as the same `f32`.
     /// Never panics, even on inconsistent fields (which the checked constructors rule out).
     pub fn to_json_value(&self) -> Value {
-        let num_actions = self.num_actions();
-        let mut transitions = Vec::with_capacity(self.num_states.min(self.run_end.len()));
-        let mut start = 0usize;
-        for x in 0..self.num_states {
-            let mut lists = Vec::with_capacity(num_actions);
-            for a in 0..num_actions {
-                let row = x.saturating_mul(num_actions).saturating_add(a);
-                let end = self.run_end.get(row).map_or(start, |&e| e as usize);
-                let next = self.next.get(start..end).unwrap_or(&[]);
-                let prob = self.prob.get(start..end).unwrap_or(&[]);
-                let list: Vec<Value> = next
-                    .iter()
-                    .zip(prob)
-                    .map(|(&y, &p)| Value::Array(vec![Value::from(y), f32_value(p)]))
-                    .collect();
-                lists.push(Value::Array(list));
-                start = end;
-            }
-            transitions.push(Value::Array(lists));
-        }
+        serde_json::to_value(FileJson(self)).unwrap_or(Value::Null)
+    }
 
-        let mut object = Map::new();
-        object.insert("format".into(), Value::from(MDP_FORMAT));
-        object.insert("gamma".into(), f32_value(self.gamma));
-        object.insert(
-            "actions".into(),
-            Value::Array(
-                self.actions
-                    .iter()
-                    .map(|n| Value::from(n.as_str()))
-                    .collect(),
-            ),
-        );
-        object.insert("num_states".into(), Value::from(self.num_states));
-        object.insert("transitions".into(), Value::Array(transitions));
-        match &self.reward {
-            Some(RewardData::State(values)) => {
-                object.insert("reward".into(), f32_list(values));
-            }
-            Some(RewardData::StateAction(values)) => {
-                let rows = values.chunks(num_actions.max(1)).map(f32_list).collect();
-                object.insert("reward".into(), Value::Array(rows));
-            }
-            None => {}
-        }
-        if let Some(features) = &self.features {
-            let rows = features
-                .values
-                .chunks(features.num_params.max(1))
-                .map(f32_list)
-                .collect();
-            object.insert("features".into(), Value::Array(rows));
-        }
-        if let Some(grid) = self.grid {
-            let mut grid_object = Map::new();
-            grid_object.insert("width".into(), Value::from(grid.width));
-            grid_object.insert("height".into(), Value::from(grid.height));
-            object.insert("grid".into(), Value::Object(grid_object));
-        }
-        if let Some(names) = &self.state_names {
-            object.insert(
-                "state_names".into(),
-                Value::Array(names.iter().map(|n| Value::from(n.as_str())).collect()),
-            );
-        }
-        Value::Object(object)
+    /// This MDP as one line of `active-irl/mdp-v1` JSON: the text of
+    /// [`to_json_value`](Self::to_json_value) (its keys in order) and a newline, written
+    /// without building that value.
+    pub fn to_json_line(&self) -> String {
+        let mut line = serde_json::to_string(&FileJson(self)).unwrap_or_else(|_| "null".into());
+        line.push('\n');
+        line
     }
 }
 
-/// `v` as a JSON number in the shortest decimal form that reads back as the same `f32`
-/// (`null` when not finite).
-fn f32_value(v: f32) -> Value {
-    let short: f64 = v.to_string().parse().unwrap_or(f64::from(v));
-    let decimal = if short as f32 == v {
-        short
-    } else {
-        f64::from(v)
-    };
-    Value::from(decimal)
+/// The file's object, its keys in the order of a `serde_json` object's (sorted).
+struct FileJson<'a>(&'a MdpFile);
+
+impl Serialize for FileJson<'_> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let file = self.0;
+        let num_actions = file.num_actions().max(1);
+        let mut map = serializer.serialize_map(None)?;
+        map.serialize_entry("actions", &file.actions)?;
+        if let Some(features) = &file.features {
+            let rows = Rows(&features.values, features.num_params.max(1));
+            map.serialize_entry("features", &rows)?;
+        }
+        map.serialize_entry("format", MDP_FORMAT)?;
+        map.serialize_entry("gamma", &F32(file.gamma))?;
+        if let Some(grid) = file.grid {
+            map.serialize_entry("grid", &GridJson(grid))?;
+        }
+        map.serialize_entry("num_states", &file.num_states)?;
+        match &file.reward {
+            Some(RewardData::State(values)) => map.serialize_entry("reward", &F32s(values))?,
+            Some(RewardData::StateAction(values)) => {
+                map.serialize_entry("reward", &Rows(values, num_actions))?;
+            }
+            None => {}
+        }
+        if let Some(names) = &file.state_names {
+            map.serialize_entry("state_names", names)?;
+        }
+        map.serialize_entry("transitions", &TransitionsJson(file))?;
+        map.end()
+    }
 }
 
-fn f32_list(values: &[f32]) -> Value {
-    Value::Array(values.iter().map(|&v| f32_value(v)).collect())
+/// `{"height": .., "width": ..}`.
+struct GridJson(Grid);
+
+impl Serialize for GridJson {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut map = serializer.serialize_map(Some(2))?;
+        map.serialize_entry("height", &self.0.height)?;
+        map.serialize_entry("width", &self.0.width)?;
+        map.end()
+    }
+}
+
+/// `transitions`: for each state, for each action, its `[next, p]` pairs.
+struct TransitionsJson<'a>(&'a MdpFile);
+
+impl Serialize for TransitionsJson<'_> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let file = self.0;
+        let num_actions = file.num_actions();
+        let mut states = serializer.serialize_seq(Some(file.num_states))?;
+        let mut start = 0usize;
+        for x in 0..file.num_states {
+            let first_row = x.saturating_mul(num_actions);
+            let state = StateJson {
+                file,
+                rows: first_row..first_row.saturating_add(num_actions),
+                start,
+            };
+            states.serialize_element(&state)?;
+            start = state.end();
+        }
+        states.end()
+    }
+}
+
+/// The action lists of one state: its rows, the first starting at pair `start`.
+struct StateJson<'a> {
+    file: &'a MdpFile,
+    rows: std::ops::Range<usize>,
+    start: usize,
+}
+
+impl StateJson<'_> {
+    /// The end of `row`'s pairs (`start` for a row past the arrays).
+    fn row_end(&self, row: usize, start: usize) -> usize {
+        self.file.run_end.get(row).map_or(start, |&e| e as usize)
+    }
+
+    /// The end of the state's last row.
+    fn end(&self) -> usize {
+        self.rows
+            .clone()
+            .fold(self.start, |start, row| self.row_end(row, start))
+    }
+}
+
+impl Serialize for StateJson<'_> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut lists = serializer.serialize_seq(Some(self.rows.len()))?;
+        let mut start = self.start;
+        for row in self.rows.clone() {
+            let end = self.row_end(row, start);
+            let next = self.file.next.get(start..end).unwrap_or(&[]);
+            let prob = self.file.prob.get(start..end).unwrap_or(&[]);
+            lists.serialize_element(&PairsJson(next, prob))?;
+            start = end;
+        }
+        lists.end()
+    }
+}
+
+/// One action list: `[[next, p], ...]`.
+struct PairsJson<'a>(&'a [u32], &'a [f32]);
+
+impl Serialize for PairsJson<'_> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut pairs = serializer.serialize_seq(Some(self.0.len().min(self.1.len())))?;
+        for (&y, &p) in self.0.iter().zip(self.1) {
+            pairs.serialize_element(&(y, F32(p)))?;
+        }
+        pairs.end()
+    }
+}
+
+/// Rows of `width` values each, as lists.
+struct Rows<'a>(&'a [f32], usize);
+
+impl Serialize for Rows<'_> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_seq(self.0.chunks(self.1).map(F32s))
+    }
+}
+
+/// A list of `f32` values.
+struct F32s<'a>(&'a [f32]);
+
+impl Serialize for F32s<'_> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_seq(self.0.iter().map(|&v| F32(v)))
+    }
+}
+
+/// An `f32` as a JSON number in the shortest decimal form that reads back as the same `f32`
+/// (`null` when not finite).
+struct F32(f32);
+
+impl Serialize for F32 {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let v = self.0;
+        let short: f64 = v.to_string().parse().unwrap_or(f64::from(v));
+        let decimal = if short as f32 == v {
+            short
+        } else {
+            f64::from(v)
+        };
+        if decimal.is_finite() {
+            serializer.serialize_f64(decimal)
+        } else {
+            serializer.serialize_unit()
+        }
+    }
 }

@@ -267,6 +267,26 @@ fn to_json_value_round_trips() {
 }
 
 #[test]
+fn the_json_line_is_the_json_value_as_text() {
+    let state_reward = parse_mdp("s.json", small_with("reward", "[0.5, -1e-7]").as_bytes());
+    let mut bare: serde_json::Value = serde_json::from_str(SMALL).unwrap();
+    for key in ["reward", "features", "grid", "state_names"] {
+        bare.as_object_mut().unwrap().remove(key);
+    }
+    let bare = parse_mdp("b.json", bare.to_string().as_bytes());
+    for m in [small(), state_reward.unwrap(), bare.unwrap()] {
+        let line = m.to_json_line();
+        // The keys in the value's (sorted) order, the numbers as it writes them.
+        assert_eq!(line, format!("{}\n", m.to_json_value()));
+        assert_eq!(parse_mdp("back.json", line.as_bytes()).unwrap(), m);
+    }
+    let line = small().to_json_line();
+    assert!(line.starts_with(r#"{"actions":["N","S"],"features":[[1.0,0.0],[0.0,1.0]],"#));
+    assert!(line.contains(r#""grid":{"height":2,"width":1},"num_states":2,"reward":[[0.0,1.0],"#));
+    assert!(line.ends_with("[[[1,0.75],[0,0.25]],[[0,1.0]]]]}\n"));
+}
+
+#[test]
 fn to_json_value_never_panics_on_inconsistent_fields() {
     let mut m = small();
     m.run_end = vec![100, 1];
@@ -275,6 +295,7 @@ fn to_json_value_never_panics_on_inconsistent_fields() {
     let v = m.to_json_value();
     assert!(v.is_object());
     assert!(parse_mdp("x.json", v.to_string().as_bytes()).is_err());
+    assert!(parse_mdp("x.json", m.to_json_line().as_bytes()).is_err());
 }
 
 #[test]
