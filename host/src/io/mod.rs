@@ -7,7 +7,8 @@
 //! allocates from a count it has not checked against the data actually present.
 //!
 //! The JSON is first read into a small tree of our own (not `serde_json::Value`) so that a
-//! repeated key in an object is reported instead of silently overwritten.
+//! repeated key in an object is reported instead of silently overwritten; an MDP file's
+//! `transitions` beside it, their `[next, p]` pairs in 16 bytes each (`json_transitions`).
 //!
 //! The files of this module, each private behind the re-exports below:
 //! - `error`: [`InputError`], the context that names one file in it, the message helpers;
