@@ -81,54 +81,40 @@ impl Serialize for TransitionsJson<'_> {
         let file = self.0;
         let num_actions = file.num_actions();
         let mut states = serializer.serialize_seq(Some(file.num_states))?;
-        let mut start = 0usize;
         for x in 0..file.num_states {
             let first_row = x.saturating_mul(num_actions);
-            let state = StateJson {
-                file,
-                rows: first_row..first_row.saturating_add(num_actions),
-                start,
-            };
-            states.serialize_element(&state)?;
-            start = state.end();
+            let rows = first_row..first_row.saturating_add(num_actions);
+            states.serialize_element(&StateJson { file, rows })?;
         }
         states.end()
     }
 }
 
-/// The action lists of one state: its rows, the first starting at pair `start`.
+/// The action lists of one state: its rows.
 struct StateJson<'a> {
     file: &'a MdpFile,
     rows: std::ops::Range<usize>,
-    start: usize,
 }
 
 impl StateJson<'_> {
-    /// The end of `row`'s pairs (`start` for a row past the arrays).
-    fn row_end(&self, row: usize, start: usize) -> usize {
-        self.file.run_end.get(row).map_or(start, |&e| e as usize)
-    }
-
-    /// The end of the state's last row.
-    fn end(&self) -> usize {
-        self.rows
-            .clone()
-            .fold(self.start, |start, row| self.row_end(row, start))
+    /// The pairs of `row`: `run_end[row - 1]..run_end[row]` (from 0 for the first row), none
+    /// for a row past the arrays.
+    fn pairs(&self, row: usize) -> PairsJson<'_> {
+        let run_end = &self.file.run_end;
+        let start = row
+            .checked_sub(1)
+            .and_then(|prev| run_end.get(prev))
+            .map_or(0, |&e| e as usize);
+        let end = run_end.get(row).map_or(start, |&e| e as usize);
+        let next = self.file.next.get(start..end).unwrap_or(&[]);
+        let prob = self.file.prob.get(start..end).unwrap_or(&[]);
+        PairsJson(next, prob)
     }
 }
 
 impl Serialize for StateJson<'_> {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let mut lists = serializer.serialize_seq(Some(self.rows.len()))?;
-        let mut start = self.start;
-        for row in self.rows.clone() {
-            let end = self.row_end(row, start);
-            let next = self.file.next.get(start..end).unwrap_or(&[]);
-            let prob = self.file.prob.get(start..end).unwrap_or(&[]);
-            lists.serialize_element(&PairsJson(next, prob))?;
-            start = end;
-        }
-        lists.end()
+        serializer.collect_seq(self.rows.clone().map(|row| self.pairs(row)))
     }
 }
 
