@@ -2,6 +2,8 @@
 //! by field from the file's arrays (no tree of JSON values: a million-state file's text is
 //! the only copy written).
 
+use std::cell::Cell;
+
 use serde::ser::{Serialize, SerializeMap, SerializeSeq, Serializer};
 use serde_json::Value;
 
@@ -81,19 +83,26 @@ impl Serialize for TransitionsJson<'_> {
         let file = self.0;
         let num_actions = file.num_actions();
         let mut states = serializer.serialize_seq(Some(file.num_states))?;
+        let decimals = Decimals::new();
         for x in 0..file.num_states {
             let first_row = x.saturating_mul(num_actions);
             let rows = first_row..first_row.saturating_add(num_actions);
-            states.serialize_element(&StateJson { file, rows })?;
+            let decimals = &decimals;
+            states.serialize_element(&StateJson {
+                file,
+                rows,
+                decimals,
+            })?;
         }
         states.end()
     }
 }
 
-/// The action lists of one state: its rows.
+/// The action lists of one state: its rows, their probabilities' decimals from `decimals`.
 struct StateJson<'a> {
     file: &'a MdpFile,
     rows: std::ops::Range<usize>,
+    decimals: &'a Decimals,
 }
 
 impl StateJson<'_> {
@@ -108,7 +117,7 @@ impl StateJson<'_> {
         let end = run_end.get(row).map_or(start, |&e| e as usize);
         let next = self.file.next.get(start..end).unwrap_or(&[]);
         let prob = self.file.prob.get(start..end).unwrap_or(&[]);
-        PairsJson(next, prob)
+        PairsJson(next, prob, self.decimals)
     }
 }
 
@@ -119,13 +128,13 @@ impl Serialize for StateJson<'_> {
 }
 
 /// One action list: `[[next, p], ...]`.
-struct PairsJson<'a>(&'a [u32], &'a [f32]);
+struct PairsJson<'a>(&'a [u32], &'a [f32], &'a Decimals);
 
 impl Serialize for PairsJson<'_> {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
         let mut pairs = serializer.serialize_seq(Some(self.0.len().min(self.1.len())))?;
         for (&y, &p) in self.0.iter().zip(self.1) {
-            pairs.serialize_element(&(y, F32(p)))?;
+            pairs.serialize_element(&(y, Decimal(self.2.of(p))))?;
         }
         pairs.end()
     }
@@ -155,17 +164,94 @@ struct F32(f32);
 
 impl Serialize for F32 {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let v = self.0;
-        let short: f64 = v.to_string().parse().unwrap_or(f64::from(v));
-        let decimal = if short as f32 == v {
-            short
-        } else {
-            f64::from(v)
-        };
-        if decimal.is_finite() {
-            serializer.serialize_f64(decimal)
+        Decimal(shortest_decimal(self.0)).serialize(serializer)
+    }
+}
+
+/// A [`shortest_decimal`] as a JSON number (`null` when not finite).
+struct Decimal(f64);
+
+impl Serialize for Decimal {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        if self.0.is_finite() {
+            serializer.serialize_f64(self.0)
         } else {
             serializer.serialize_unit()
         }
+    }
+}
+
+/// The `f64` of the shortest decimal that reads back as `v` (`f32`'s shortest text, read as
+/// an `f64`), which a JSON writer then writes as that decimal; `v` itself when that text does
+/// not read back (never, for a finite `v`).
+fn shortest_decimal(v: f32) -> f64 {
+    let short: f64 = v.to_string().parse().unwrap_or(f64::from(v));
+    if short as f32 == v {
+        short
+    } else {
+        f64::from(v)
+    }
+}
+
+/// The slots of [`Decimals`], a power of two.
+const DECIMAL_SLOTS: usize = 64;
+
+/// The [`shortest_decimal`]s of the `f32`s written last, one a slot chosen by the value's
+/// bits: a file's transition probabilities repeat a few values (a grid world's slip), whose
+/// text is then formatted once rather than once a pair (the formatting is most of the
+/// writer's time otherwise).
+struct Decimals([Cell<Option<(u32, f64)>>; DECIMAL_SLOTS]);
+
+impl Decimals {
+    fn new() -> Self {
+        Decimals(std::array::from_fn(|_| Cell::new(None)))
+    }
+
+    /// `shortest_decimal(v)`, from its slot when it holds `v`'s bits.
+    fn of(&self, v: f32) -> f64 {
+        let bits = v.to_bits();
+        // A multiplicative hash's top bits: `DECIMAL_SLOTS` is 2^6.
+        let slot = self.0.get((bits.wrapping_mul(0x9E37_79B9) >> 26) as usize);
+        match slot.map(Cell::get) {
+            Some(Some((held, decimal))) if held == bits => decimal,
+            _ => {
+                let decimal = shortest_decimal(v);
+                if let Some(slot) = slot {
+                    slot.set(Some((bits, decimal)));
+                }
+                decimal
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Decimals, shortest_decimal};
+
+    /// A held decimal is the one of the value asked for, also when values share a slot, and
+    /// every value's is its shortest decimal's, bit for bit.
+    #[test]
+    fn decimals_are_the_shortest_decimals_of_the_values_asked_for() {
+        let decimals = Decimals::new();
+        let values: Vec<f32> = (0..4_000u32)
+            .map(|i| (i % 97) as f32 / 97.0 - (i % 5) as f32 * 1e-7)
+            .chain([
+                0.0,
+                -0.0,
+                1.0,
+                0.9,
+                0.1 / 3.0,
+                f32::MIN_POSITIVE,
+                f32::MAX,
+                1e-45,
+            ])
+            .collect();
+        for &v in values.iter().chain(values.iter().rev()) {
+            let (held, fresh) = (decimals.of(v), shortest_decimal(v));
+            assert_eq!(held.to_bits(), fresh.to_bits(), "{v:e}");
+            assert_eq!(held as f32, v, "{v:e}");
+        }
+        assert_eq!(shortest_decimal(0.1).to_bits(), 0.1f64.to_bits());
     }
 }
