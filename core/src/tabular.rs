@@ -13,7 +13,7 @@ use crate::gradient;
 use crate::likelihood::{Cost, Likelihood, LikelihoodGradient, OwnSolution};
 use crate::mdp::{Demonstration, Mdp, Reward, RewardKind, Transitions};
 use crate::model::RewardModel;
-use crate::solve::{self, SolveOptions, SolveReport, SolveStatus};
+use crate::solve::{self, SolveOptions, SolveReport, SolveStatus, ValuesSolver};
 use crate::workspace::WorkspaceMut;
 
 /// Rounds of policy iteration in [`Likelihood::solve_near`] before value iteration takes over
@@ -66,6 +66,8 @@ pub struct TabularLikelihood<'a, M> {
     eta: f32,
     solve_options: SolveOptions,
     adjoint_options: SolveOptions,
+    /// What solves the values past 65,535 states, when lent ([`Self::with_values_solver`]).
+    values_solver: Option<&'a dyn ValuesSolver>,
 }
 
 fn limit(report: &SolveReport) -> u32 {
@@ -93,7 +95,18 @@ impl<'a, M: RewardModel> TabularLikelihood<'a, M> {
                 tolerance: 1e-6,
                 max_iterations: 100_000,
             },
+            values_solver: None,
         })
+    }
+
+    /// Lends `solver` the value iterations of the solves past 65,535 states (the wide
+    /// layouts': [`Likelihood::solve`] and the warm solves of [`Likelihood::solve_near`]),
+    /// such as the host's value iteration on several threads: each solve's values are
+    /// `solver`'s, its `Q` their backup, its report `solver`'s. Smaller MDPs keep the core's
+    /// solvers, and with them their bits; the adjoint solves of the gradient stay the core's.
+    pub fn with_values_solver(mut self, solver: &'a dyn ValuesSolver) -> Self {
+        self.values_solver = Some(solver);
+        self
     }
 
     /// Replaces the stopping settings of the MDP solve and of the adjoint solve.
@@ -164,7 +177,7 @@ impl<'a, M: RewardModel> TabularLikelihood<'a, M> {
             ws.reward.get(..len).unwrap_or(&[]),
         )?;
         let (values, q, rows) = (&mut *ws.values, &mut *ws.q, ws.rows.as_deref_mut());
-        let report = value_iteration_in(&self.mdp, reward, (values, q, rows), self.solve_options)?;
+        let report = self.value_iteration(reward, (values, q, rows))?;
         solve::greedy_policy(ws.q, self.mdp.num_actions(), ws.policy)?;
         Ok(report)
     }
@@ -254,6 +267,24 @@ fn value_iteration_in(
 }
 
 impl<M: RewardModel> TabularLikelihood<'_, M> {
+    /// Value iteration of `reward` into the solution's values and `Q` with the solve's
+    /// options: by the lent [`ValuesSolver`] past 65,535 states (`Q` backed up from its
+    /// values), by the core otherwise.
+    fn value_iteration(
+        &self,
+        reward: Reward<'_>,
+        (values, q, rows): (&mut [f32], &mut [f32], Option<&mut solve::LentPolicyRows>),
+    ) -> Result<SolveReport, Error> {
+        match self.values_solver {
+            Some(solver) if warm_value_iteration(self.mdp.num_states()) => {
+                let report = solver.solve_values(&self.mdp, reward, values, self.solve_options)?;
+                solve::q_from_values(&self.mdp, reward, values, q)?;
+                Ok(report)
+            }
+            _ => value_iteration_in(&self.mdp, reward, (values, q, rows), self.solve_options),
+        }
+    }
+
     /// The body of [`Likelihood::solve_near`]; `own`: `near` is this problem's own solution
     /// ([`Likelihood::solve_near_own`]).
     fn solve_near_from(
@@ -345,12 +376,7 @@ impl<M: RewardModel> TabularLikelihood<'_, M> {
         (values, q, rows): (&mut [f32], &mut [f32], Option<&mut solve::LentPolicyRows>),
         policy: &mut [u8],
     ) -> Result<Cost, Error> {
-        let report = value_iteration_in(
-            &self.mdp,
-            reward,
-            (values, &mut *q, rows),
-            self.solve_options,
-        )?;
+        let report = self.value_iteration(reward, (values, &mut *q, rows))?;
         solve::greedy_policy(q, self.mdp.num_actions(), policy)?;
         Ok(Cost {
             iteration_limits: limit(&report),

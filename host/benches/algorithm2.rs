@@ -10,9 +10,11 @@
 //! size (the process's high-water mark, reset before each size).
 //!
 //! `cargo bench -p active-irl --bench algorithm2` runs 100 x 100, 316 x 316 (99,856 states)
-//! and 1000 x 1000 (a million states; some minutes), `-- --sides 100,316` the sides listed;
-//! `cargo test --benches` runs a 30 x 30 grid only, as a test.
+//! and 1000 x 1000 (a million states; some minutes), `-- --sides 100,316` the sides listed,
+//! on one thread; `-- --threads N` on `N` (the solves past 65,535 states, as `active
+//! --threads`); `cargo test --benches` runs a 30 x 30 grid only, as a test.
 
+use std::num::NonZeroUsize;
 use std::time::Instant;
 
 use active_irl::generators::{GenReward, GridShape, gridworld_parts};
@@ -102,23 +104,35 @@ fn reset_peak() {
     let _ = std::fs::write("/proc/self/clear_refs", "5");
 }
 
-fn main() {
+/// The sides to run and the threads of the solves past 65,535 states, from the arguments.
+fn sides_and_threads() -> (Vec<usize>, NonZeroUsize) {
     let args: Vec<String> = std::env::args().collect();
     let quick = !args.iter().any(|a| a == "--bench");
+    let value_of = |flag: &str| {
+        let at = args.iter().position(|a| a == flag)?;
+        args.get(at + 1)
+    };
     // `-- --sides 100,316` runs those sides only.
-    let chosen: Option<Vec<usize>> = args
-        .iter()
-        .position(|a| a == "--sides")
-        .and_then(|i| args.get(i + 1))
-        .map(|list| list.split(',').filter_map(|n| n.parse().ok()).collect());
-    let sides = match (&chosen, quick) {
-        (Some(list), _) => list.clone(),
+    let chosen: Option<Vec<usize>> =
+        value_of("--sides").map(|list| list.split(',').filter_map(|n| n.parse().ok()).collect());
+    // `-- --threads 2` lends the learner's solves past 65,535 states two threads.
+    let threads = value_of("--threads")
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(NonZeroUsize::MIN);
+    let sides = match (chosen, quick) {
+        (Some(list), _) => list,
         (None, true) => vec![30],
         (None, false) => vec![100, 316, 1000],
     };
+    (sides, threads)
+}
+
+fn main() {
+    let (sides, threads) = sides_and_threads();
     println!(
         "one Algorithm 2 iteration (the learner's ask): grid, slip 0.1, gamma 0.95, a linear \
-         reward of {} block indicators, {PAIRS} pairs, N = {SAMPLES}, 1 query, one thread",
+         reward of {} block indicators, {PAIRS} pairs, N = {SAMPLES}, 1 query, {threads} \
+         thread(s) past 65,535 states",
         BLOCKS * BLOCKS
     );
     println!(
@@ -147,6 +161,7 @@ fn main() {
             .samples(SAMPLES)
             .queries(1)
             .seed(1)
+            .threads(threads)
             .build()
             .expect("learner");
         let start = Instant::now();

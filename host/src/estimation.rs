@@ -27,15 +27,20 @@ use active_irl_core::{
     Demonstration, Likelihood, LogPosterior, MapOptions, MapState, MapStatus, Pair, Prior,
     RewardKind, RewardModel, SolveOptions, TabularLikelihood, WorkspaceMut,
 };
+use std::num::NonZeroUsize;
+
 use clap::{Args, ValueEnum};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::criteria::{CriterionChoice, CriterionScratch, LeftOut, PacSettings, exclusion_mask};
 use crate::errors::{CliError, Context};
-use crate::flags::{check_eta, check_tolerance, count_flag, parse_bounds};
+use crate::flags::{
+    check_eta, check_tolerance, count_flag, default_threads, parse_bounds, threads_flag,
+};
 use crate::io::MdpFile;
 use crate::memory::{HostWorkspace, StepMemory};
 use crate::model::{ModelChoice, ModelInputs};
+use crate::parallel::Threads;
 use crate::priors::{PriorArgs, PriorSpec, PriorStorage};
 use crate::sampling::{ProposalArgs, ProposalChoice, local_options};
 use crate::solving::host_problem;
@@ -121,6 +126,12 @@ pub struct PosteriorArgs {
     /// Value-iteration tolerance.
     #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 1e-5, allow_hyphen_values = true)]
     pub tolerance: f32,
+    /// The threads of the solves of an MDP past 65,535 states, at least 1 (default: the
+    /// number of cores; as many as the MDP is worth, one per 100,000 nonzeros). Their values
+    /// agree with one thread's to the tolerance, not bit for bit: `--threads 1` for the same
+    /// numbers on every machine.
+    #[arg(long, allow_hyphen_values = true)]
+    pub threads: Option<i64>,
 }
 
 /// The largest `K` of the entropy histogram (the core's limit).
@@ -147,6 +158,7 @@ impl PosteriorArgs {
             max_iterations: count_flag("--max-iterations", self.max_iterations, 1, max)? as u32,
             tolerance: self.tolerance,
             keep_samples: false,
+            threads: threads_flag(self.threads)?,
         })
     }
 }
@@ -186,6 +198,8 @@ pub struct PosteriorSettings {
     /// Whether the result keeps each sample's parameters and weight
     /// ([`PosteriorResult::sample_thetas`], [`PosteriorResult::sample_weights`]).
     pub keep_samples: bool,
+    /// The threads of the solves past 65,535 states ([`Threads`]).
+    pub threads: NonZeroUsize,
 }
 
 impl PosteriorSettings {
@@ -207,6 +221,7 @@ impl PosteriorSettings {
             max_iterations: 200,
             tolerance: 1e-5,
             keep_samples: false,
+            threads: default_threads(),
         }
     }
 
@@ -399,7 +414,8 @@ fn estimate(
     let storage = PriorStorage::for_file(&settings.prior, &lo, &hi, file, &mdp)?;
     let prior = storage.prior()?;
     check_warm_start(warm_theta, p)?;
-    let problem = host_problem(mdp, model, settings.eta, options)?;
+    let threads = Threads(settings.threads);
+    let problem = host_problem(mdp, model, settings.eta, options)?.with_values_solver(&threads);
     let (inference, start) = inference_and_start(settings, (&lo, &hi), &prior, rng, warm_theta)?;
     check_count(request, s)?;
 

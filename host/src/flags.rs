@@ -105,11 +105,17 @@ pub fn count_flag(flag: &str, value: i64, min: i64, max: i64) -> Result<u64, Cli
 /// The most threads `--threads` takes.
 pub const MAX_THREADS: i64 = 1024;
 
+/// The threads of a solve when none are asked for: the number of cores (1 when the system
+/// does not say).
+pub fn default_threads() -> NonZeroUsize {
+    std::thread::available_parallelism().unwrap_or(NonZeroUsize::MIN)
+}
+
 /// Checks `--threads` (1 to [`MAX_THREADS`]); without it, the number of cores (1 when the
 /// system does not say).
 pub fn threads_flag(threads: Option<i64>) -> Result<NonZeroUsize, CliError> {
     let Some(threads) = threads else {
-        return Ok(std::thread::available_parallelism().unwrap_or(NonZeroUsize::MIN));
+        return Ok(default_threads());
     };
     let checked = count_flag("--threads", threads, 1, MAX_THREADS)?;
     Ok(usize::try_from(checked)

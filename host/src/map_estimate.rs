@@ -2,6 +2,8 @@
 //! `Mdp.map_estimate`): projected gradient ascent on the log-posterior from a seeded jitter
 //! around the box centre, for the tabular, linear or quadratic model and any prior.
 
+use std::num::NonZeroUsize;
+
 use active_irl_core::{Demonstration, LogPosterior, Pair, RewardModel};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -11,6 +13,7 @@ use crate::estimation::ascend;
 use crate::flags::{check_eta, check_tolerance, parse_bounds};
 use crate::io::MdpFile;
 use crate::model::{ModelChoice, ModelInputs};
+use crate::parallel::Threads;
 use crate::priors::{PriorSpec, PriorStorage};
 use crate::solving::host_problem;
 use crate::starting_points::jittered_start;
@@ -32,6 +35,8 @@ pub struct MapSettings {
     pub max_iterations: u32,
     /// Value-iteration tolerance.
     pub tolerance: f32,
+    /// The threads of the solves of an MDP past 65,535 states ([`Threads`]).
+    pub threads: NonZeroUsize,
 }
 
 /// The MAP and what its ascent reported.
@@ -69,7 +74,8 @@ pub fn map_estimate(
     let (lo, hi) = parse_bounds(&settings.bounds, p)?;
     let storage = PriorStorage::for_file(&settings.prior, &lo, &hi, file, &mdp)?;
     let prior = storage.prior()?;
-    let problem = host_problem(mdp, model, settings.eta, options)?;
+    let threads = Threads(settings.threads);
+    let problem = host_problem(mdp, model, settings.eta, options)?.with_values_solver(&threads);
     let posterior = LogPosterior::new_checked(&problem, &prior, demo).context("demo")?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(settings.seed);
     let mut theta = jittered_start(&prior, p, &mut rng);

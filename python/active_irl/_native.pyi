@@ -116,8 +116,9 @@ class Mdp:
         seed: int = 0,
         max_iterations: int = 200,
         tolerance: float = 1e-5,
+        threads: int | None = None,
     ) -> MapResult:
-        """The MAP reward of a demonstration (as `active-irl map`; bounds default to [0.0, 1.0])."""
+        """The MAP reward of a demonstration (as `active-irl map`; bounds default to [0.0, 1.0]; threads: of the solves past 65,535 states, default the cores)."""
     def posterior(
         self,
         demo: Demo,
@@ -140,6 +141,7 @@ class Mdp:
         bins: int = 10,
         max_iterations: int = 200,
         tolerance: float = 1e-5,
+        threads: int | None = None,
     ) -> PosteriorResult:
         """The reward's posterior by Algorithm 1 or 2 (as `active-irl posterior`; bounds default to [0.0, 1.0])."""
     def query_scores(
@@ -171,6 +173,7 @@ class Mdp:
         bins: int = 10,
         max_iterations: int = 200,
         tolerance: float = 1e-5,
+        threads: int | None = None,
     ) -> QueryResult:
         """The posterior, a criterion's score of every state and the count states it asks (as `active-irl query`)."""
 
@@ -207,6 +210,7 @@ class Learner:
         proposal: str = "ball",
         bins: int = 10,
         keep_samples: bool = False,
+        threads: int | None = None,
     ) -> Learner:
         """A learner of mdp's reward from demo (exclude_states defaults to [], bounds to [0.0, 1.0])."""
     def ask(self) -> list[int]:

@@ -13,7 +13,7 @@ use pyo3::prelude::*;
 
 use crate::arrays::{matrix, vector};
 use crate::demo::{read_action, read_pairs, read_state};
-use crate::errors::learner_error;
+use crate::errors::{host_error, learner_error};
 use crate::mdp::{Mdp, algorithm_or_default};
 use crate::results::Iteration;
 use crate::settings::{self, choice, count};
@@ -109,7 +109,7 @@ impl Learner {
         queries=1, exclude_states=vec![], epsilon=0.1, start_states=vec![], horizon=1, eta=5.0, bounds=vec![0.0, 1.0], model="tabular",
         prior="box", strength=None, prior_mean=None, prior_std=None, samples=100, seed=0,
         delta=None, burn_in=500, thinning=5, radius=None, proposal="ball", bins=10,
-        keep_samples=false))]
+        keep_samples=false, threads=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -139,6 +139,7 @@ impl Learner {
         proposal: &str,
         bins: i64,
         keep_samples: bool,
+        threads: Option<i64>,
     ) -> PyResult<Learner> {
         let pairs = read_pairs(demo, &mdp.file)?;
         let prior = settings::prior(prior, strength, prior_mean, prior_std)?;
@@ -161,6 +162,7 @@ impl Learner {
                 epsilon,
                 start_states,
             },
+            threads: active_irl::flags::threads_flag(threads).map_err(host_error)?,
             ..LearnerSettings::default()
         };
         Choices {

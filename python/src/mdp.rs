@@ -269,7 +269,8 @@ impl Mdp {
     /// The MAP reward of a demonstration by gradient ascent on the log-posterior (as
     /// `active-irl map`).
     #[pyo3(signature = (demo, *, eta=5.0, bounds=vec![0.0, 1.0], model="tabular", prior="box",
-        strength=None, prior_mean=None, prior_std=None, seed=0, max_iterations=200, tolerance=1e-5))]
+        strength=None, prior_mean=None, prior_std=None, seed=0, max_iterations=200, tolerance=1e-5,
+        threads=None))]
     #[allow(clippy::too_many_arguments)]
     fn map_estimate(
         &self,
@@ -285,6 +286,7 @@ impl Mdp {
         seed: u64,
         max_iterations: u32,
         tolerance: f32,
+        threads: Option<i64>,
     ) -> PyResult<MapResult> {
         let pairs = read_pairs(Some(demo), &self.file)?;
         let prior = settings::prior(prior, strength, prior_mean, prior_std)?;
@@ -296,6 +298,7 @@ impl Mdp {
             seed,
             max_iterations,
             tolerance,
+            threads: active_irl::flags::threads_flag(threads).map_err(host_error)?,
         };
         compute::run_map(py, &self.file, &pairs, &settings)
     }
@@ -305,7 +308,8 @@ impl Mdp {
     #[pyo3(signature = (demo, *, algorithm=None, eta=5.0, bounds=vec![0.0, 1.0], samples=100,
         seed=0, model="tabular", prior="box", strength=None, prior_mean=None, prior_std=None,
         delta=None, burn_in=500, thinning=5, radius=None, proposal="ball", bins=10,
-        max_iterations=200, tolerance=1e-5))]
+        max_iterations=200, tolerance=1e-5,
+        threads=None))]
     #[allow(clippy::too_many_arguments)]
     fn posterior(
         &self,
@@ -329,6 +333,7 @@ impl Mdp {
         bins: i64,
         max_iterations: i64,
         tolerance: f32,
+        threads: Option<i64>,
     ) -> PyResult<PosteriorResult> {
         let pairs = read_pairs(Some(demo), &self.file)?;
         let sampler = Sampler {
@@ -347,6 +352,7 @@ impl Mdp {
             model: model.into(),
             max_iterations,
             tolerance,
+            threads,
         };
         compute::run_posterior(py, &self.file, &pairs, &sampler)
     }
@@ -361,7 +367,8 @@ impl Mdp {
         epsilon=0.1, start_states=vec![], horizon=1,
         algorithm=None, eta=5.0, bounds=vec![0.0, 1.0], samples=100, seed=0, model="tabular",
         prior="box", strength=None, prior_mean=None, prior_std=None, delta=None, burn_in=500,
-        thinning=5, radius=None, proposal="ball", bins=10, max_iterations=200, tolerance=1e-5))]
+        thinning=5, radius=None, proposal="ball", bins=10, max_iterations=200, tolerance=1e-5,
+        threads=None))]
     #[allow(clippy::too_many_arguments)]
     fn query_scores(
         &self,
@@ -392,6 +399,7 @@ impl Mdp {
         bins: i64,
         max_iterations: i64,
         tolerance: f32,
+        threads: Option<i64>,
     ) -> PyResult<QueryResult> {
         let pairs = read_pairs(Some(demo), &self.file)?;
         let sampler = Sampler {
@@ -410,6 +418,7 @@ impl Mdp {
             model: model.into(),
             max_iterations,
             tolerance,
+            threads,
         };
         let ask = Ask {
             criterion: choice("criterion", criterion)?,

@@ -82,6 +82,7 @@ pub struct Sampler {
     pub model: String,
     pub max_iterations: i64,
     pub tolerance: f32,
+    pub threads: Option<i64>,
 }
 
 impl Sampler {
@@ -105,6 +106,7 @@ impl Sampler {
             model: choice("model", &self.model)?,
             max_iterations: self.max_iterations,
             tolerance: self.tolerance,
+            threads: self.threads,
         })
     }
 }

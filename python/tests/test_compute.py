@@ -114,3 +114,20 @@ def test_reward_and_theta_arguments(grid):
         grid.solve(tolerance=0.0)
     with pytest.raises(ValueError, match="eta"):
         grid.log_likelihood(DEMO, eta=float("nan"))
+
+
+def test_threads_are_the_command_lines(cli, files):
+    """`threads` is `--threads`: 0 is refused, by name; a small MDP solves on one thread
+    whatever it says, so every count gives the command line's bits."""
+    mdp_path, demo = files
+    mdp = ai.Mdp.load(mdp_path)
+    for call in (lambda: mdp.map_estimate(DEMO, threads=0),
+                 lambda: mdp.posterior(DEMO, threads=0),
+                 lambda: mdp.query_scores(DEMO, threads=0),
+                 lambda: ai.Learner(mdp, DEMO, threads=0)):
+        with pytest.raises(ValueError, match="threads: 0 is not in 1"):
+            call()
+    expected = cli("map", mdp_path, demo, "--threads", 2, "--json")
+    for threads in (None, 1, 3):
+        result = mdp.map_estimate(DEMO, threads=threads)
+        np.testing.assert_array_equal(result.theta, f32(expected["theta"]))

@@ -16,7 +16,8 @@
 //! the writes of the Gauss-Seidel sweeps (`gauss_seidel`) and the scans of the values
 //! (`scan`) are shared by the sweeps; value iteration's sweep over a block of states, for a
 //! caller that sweeps blocks side by side (`block`: [`BlockSweep`], with [`StopRule`], the
-//! stop rule as a value).
+//! stop rule as a value); the values solved by another executor, lent to a likelihood
+//! (`values_solver`: [`ValuesSolver`]).
 
 mod backup;
 mod block;
@@ -30,6 +31,7 @@ mod stop;
 #[cfg(test)]
 mod tests;
 mod value_iteration;
+mod values_solver;
 
 pub use backup::{q_from_values, q_from_values_near};
 pub(crate) use backup::{q_from_values_in, q_from_values_near_in};
@@ -49,3 +51,4 @@ pub use stop::{
 pub(crate) use stop::{Stagnation, at_precision_floor, certificate_factor, stop_status};
 pub(crate) use value_iteration::value_iteration_in;
 pub use value_iteration::{ValueIteration, value_iteration};
+pub use values_solver::ValuesSolver;

@@ -1,6 +1,7 @@
 //! [`LearnerBuilder`]: a learner's MDP file, demonstration and settings, with the command
 //! line's defaults.
 
+use std::num::NonZeroUsize;
 use std::path::Path;
 
 use active_irl_core::Pair;
@@ -176,6 +177,15 @@ impl LearnerBuilder {
     /// States never to ask (default: none; the uninformative states are never asked either).
     pub fn exclude_states(mut self, states: &[usize]) -> Self {
         self.settings.exclude_states = states.to_vec();
+        self
+    }
+
+    /// The threads of the solves of an MDP past 65,535 states (the default: the number of
+    /// cores); smaller MDPs solve on one, with the same bits everywhere. Past them the
+    /// values agree with one thread's to the solve's tolerance: `1` for the same numbers on
+    /// every machine.
+    pub fn threads(mut self, threads: NonZeroUsize) -> Self {
+        self.settings.threads = threads;
         self
     }
 

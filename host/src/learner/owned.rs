@@ -12,6 +12,7 @@ use crate::criteria::CriterionScratch;
 use crate::io::MdpFile;
 use crate::memory::{DEMO_CAPACITY, LearnerMemory};
 use crate::model::{FileModel, ModelInputs};
+use crate::parallel::Threads;
 use crate::priors::{HostPrior, PriorStorage};
 
 /// The core's learner over an MDP file's model, the host's prior and a run-time criterion.
@@ -41,11 +42,13 @@ pub(super) struct OwnedLearner {
 }
 
 /// What the criterion borrows: its scratch, the states it must not ask and the trajectory
-/// scores' work (`2 S` numbers for trajectory queries, else empty).
+/// scores' work (`2 S` numbers for trajectory queries, else empty); and the threads the
+/// likelihood's solves past 65,535 states borrow.
 pub(super) struct Selection {
     scratch: CriterionScratch,
     excluded: Vec<bool>,
     trajectory: Vec<f32>,
+    threads: Threads,
 }
 
 /// What [`build`] owns and how it starts.
@@ -91,6 +94,7 @@ pub(super) fn build(parts: Parts<'_>) -> Result<OwnedLearner, LearnerError> {
             scratch,
             excluded: settings.excluded.clone(),
             trajectory,
+            threads: Threads(settings.threads),
         },
         inputs_builder: |file| ModelInputs::new(file, model).map_err(LearnerError::from),
         learner_builder: |file, inputs, storage, memory, demo, selection| {
@@ -98,14 +102,17 @@ pub(super) fn build(parts: Parts<'_>) -> Result<OwnedLearner, LearnerError> {
                 scratch,
                 excluded,
                 trajectory,
+                threads,
             } = selection;
+            let threads: &Threads = threads;
             let mdp = file.mdp().core("mdp")?;
             let model = inputs.model()?;
             let prior = storage.prior()?;
             let strategy = scratch.strategy(settings.strategy, settings.alpha)?;
             let buffers = memory.buffers(start, demo.as_mut_view()).core("buffers")?;
-            let likelihood =
-                TabularLikelihood::new_checked(mdp, model, settings.eta).core("learner")?;
+            let likelihood = TabularLikelihood::new_checked(mdp, model, settings.eta)
+                .core("learner")?
+                .with_values_solver(threads);
             let mut learner = ActiveLearner::new_checked(
                 likelihood,
                 prior,

@@ -2,6 +2,8 @@
 //! and their checked form [`LoopSettings`] (the core's inference settings, the box, the
 //! prior), with the start of `theta` ([`loop_start`]).
 
+use std::num::NonZeroUsize;
+
 use active_irl_core::BoxPrior;
 use active_irl_core::MapOptions;
 use active_irl_core::posterior::Inference;
@@ -13,7 +15,7 @@ use crate::criteria::{
 };
 use crate::errors::{CliError, Context};
 use crate::estimation::Method;
-use crate::flags::{check_eta, parse_bounds, positive};
+use crate::flags::{check_eta, default_threads, parse_bounds, positive};
 use crate::model::ModelChoice;
 use crate::priors::PriorSpec;
 use crate::sampling::{ProposalChoice, local_options};
@@ -69,6 +71,10 @@ pub struct LearnerSettings {
     /// The pairs of each query: 1 for single-state queries, `H` for trajectories of `H`
     /// steps from each queried start state (`--query trajectory --horizon H`).
     pub horizon: usize,
+    /// The threads of the solves of an MDP past 65,535 states (`--threads`; the default: the
+    /// number of cores), their values to the solve's tolerance rather than bit for bit one
+    /// thread's ([`crate::parallel::Threads`]).
+    pub threads: NonZeroUsize,
 }
 
 impl Default for LearnerSettings {
@@ -93,6 +99,7 @@ impl Default for LearnerSettings {
             exclude_states: Vec::new(),
             pac: PacSettings::default(),
             horizon: 1,
+            threads: default_threads(),
         }
     }
 }
@@ -126,6 +133,8 @@ pub struct LoopSettings {
     pub pac: PacSettings,
     /// The pairs of each query (1, or the trajectories' horizon).
     pub horizon: usize,
+    /// The threads of the solves past 65,535 states.
+    pub threads: NonZeroUsize,
 }
 
 impl LearnerSettings {
@@ -169,6 +178,7 @@ impl LearnerSettings {
             excluded: exclusion_mask(&self.exclude_states, num_states)?,
             pac: self.pac.clone(),
             horizon: self.horizon,
+            threads: self.threads,
         })
     }
 

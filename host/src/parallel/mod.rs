@@ -1,6 +1,7 @@
 //! Value iteration on several threads: [`value_iteration`], the states cut into blocks of
-//! consecutive states ([`blocks`]), and the number of threads an MDP is worth
-//! ([`useful_threads`]).
+//! consecutive states ([`blocks`]), the number of threads an MDP is worth
+//! ([`useful_threads`]), and [`Threads`], the core's [`ValuesSolver`] that solves a
+//! likelihood's values with it.
 //!
 //! With `T > 1` threads the states are cut into `K = max(BLOCKS, T)` blocks. Each sweep,
 //! every thread claims blocks one at a time: first those of its own run of consecutive
@@ -39,7 +40,7 @@
 use std::num::NonZeroUsize;
 use std::ops::Range;
 
-use active_irl_core::solve::{BlockSweep, StopRule};
+use active_irl_core::solve::{BlockSweep, StopRule, ValuesSolver};
 use active_irl_core::{Error, Mdp, Reward, SolveOptions, SolveReport};
 
 mod barrier;
@@ -143,4 +144,25 @@ fn block<'m>(
         mdp.transitions().reads_of(states)
     };
     Ok(worker::Block { sweep, reads })
+}
+
+/// Value iteration on at most this many threads (as many as the MDP is worth,
+/// [`useful_threads`]), lent to a [`TabularLikelihood`](active_irl_core::TabularLikelihood)
+/// ([`with_values_solver`](active_irl_core::TabularLikelihood::with_values_solver)): the
+/// values of its solves past 65,535 states, to the solve's tolerance rather than bit for bit
+/// those of one thread (the sweeps' order is this module's).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Threads(pub NonZeroUsize);
+
+impl ValuesSolver for Threads {
+    fn solve_values(
+        &self,
+        mdp: &Mdp<'_>,
+        reward: Reward<'_>,
+        values: &mut [f32],
+        options: SolveOptions,
+    ) -> Result<SolveReport, Error> {
+        let threads = useful_threads(mdp, self.0);
+        value_iteration(mdp, reward, values, options, threads).map(|solved| solved.report)
+    }
 }

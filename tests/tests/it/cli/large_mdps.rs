@@ -1,13 +1,13 @@
 //! MDPs past 65,535 states on the command line: `gen gridworld` writes a 300 x 300 grid,
 //! `solve` (which holds it in the shared layout) solves it with the bits of the core's wide
-//! padded layout, and the learning
-//! commands take demonstrations at states past 65,535.
+//! padded layout, the learning commands take demonstrations at states past 65,535, and
+//! `map`, `posterior`, `query` and `active` solve such an MDP on `--threads`.
 
 use active_irl_core::solve::value_iteration;
 use active_irl_core::worlds::World;
 use active_irl_core::{Reward, RewardKind, SolveOptions};
 use active_irl_tests::strategies::WidePaddedGrid;
-use active_irl_tests::{flatten, run_json, run_ok, temp_dir};
+use active_irl_tests::{assert_input_error, flatten, run_cli, run_json, run_ok, temp_dir};
 
 /// `gen gridworld --width 300 --height 300` with `flags`, written into `dir`: its path.
 fn grid_300(dir: &std::path::Path, flags: &[&str]) -> String {
@@ -93,4 +93,66 @@ fn the_learning_commands_take_pairs_past_65535() {
     let grad = flatten(&loglik["grad_state"]);
     assert_eq!(grad.len(), 90_000);
     assert!(grad[70_000] != 0.0 && grad[89_999] != 0.0);
+}
+
+/// `map`, `posterior`, `query` and `active` take `--threads` (1 to the limit; 0 exits 2
+/// naming the flag). Past 65,535 states two threads solve in another order than one: the MAP
+/// of a linear reward on a typed 300 x 300 grid comes within the tolerances of one thread's,
+/// not to the bit, and so does the posterior's mean reward.
+#[test]
+fn the_learning_commands_solve_past_65535_on_threads() {
+    let dir = temp_dir("large-threads");
+    let path = grid_300(&dir, &["--reward", "typed", "--seed", "3"]);
+    let path = path.as_str();
+    let demo = dir.join("far.csv");
+    std::fs::write(&demo, "state,action\n70000,0\n70001,1\n89999,2\n5,3\n").unwrap();
+    let demo = demo.to_str().unwrap();
+    let out = dir.join("answers.csv");
+    let out = out.to_str().unwrap();
+    for command in [
+        vec!["map", path, demo],
+        vec!["posterior", path, demo],
+        vec!["query", path, demo],
+        vec![
+            "active", path, "--demo", demo, "--target", path, "--out", out,
+        ],
+    ] {
+        let mut args = command.clone();
+        args.extend(["--threads", "0"]);
+        assert_input_error(&run_cli(&args), "0", &["--threads"]);
+    }
+    let linear = ["--model", "linear", "--json"];
+    let map = |threads: &str| {
+        let mut args = vec!["map", path, demo, "--threads", threads];
+        args.extend(linear);
+        run_json(&args)
+    };
+    let (one, two) = (map("1"), map("2"));
+    let (theta1, theta2) = (flatten(&one["theta"]), flatten(&two["theta"]));
+    assert_eq!(theta1.len(), 6);
+    assert_ne!(theta1, theta2, "two threads solve in another order");
+    for (a, b) in theta1.iter().zip(&theta2) {
+        assert!((a - b).abs() < 1e-2, "{theta1:?} against {theta2:?}");
+    }
+    let posterior = |threads: &str| {
+        let mut args = vec![
+            "posterior",
+            path,
+            demo,
+            "--samples",
+            "3",
+            "--threads",
+            threads,
+        ];
+        args.extend(linear);
+        flatten(&run_json(&args)["mean_reward"])
+    };
+    let (mean1, mean2) = (posterior("1"), posterior("2"));
+    assert_eq!(mean1.len(), 90_000);
+    let apart = mean1
+        .iter()
+        .zip(&mean2)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(apart > 0.0 && apart < 1e-2, "{apart}");
 }

@@ -16,6 +16,7 @@ mod query;
 mod random_mdps;
 mod trajectories;
 mod value_at_risk;
+mod values_solver;
 mod vectors;
 mod vectors_copy;
 mod wide_layouts;

@@ -4,14 +4,19 @@
 //! iteration limit, a 300x300 grid past 65,535 states in the wide padded layout); 2, 3 and 4 threads give values within the tolerance of the core's
 //! (64x64 and 255x255 grids, a random CSR MDP), the bits of the blocks swept over the sweep
 //! before on one thread, the same bits on every run and for every thread count up to the blocks, the residual of all the blocks, and the core's errors; the
-//! blocks cover the states in aligned ranges.
+//! blocks cover the states in aligned ranges; `parallel::Threads` lent to a likelihood past
+//! 65,535 states solves its values (one thread the likelihood's own bits, two within the
+//! tolerance, `Q` their backup).
 
 use std::cell::Cell;
 use std::num::NonZeroUsize;
 
 use active_irl::parallel::{self, BLOCK_ALIGN, BLOCKS, NONZEROS_PER_THREAD};
 use active_irl_core::solve::{self, BlockSweep, StopRule, q_from_values, value_iteration};
-use active_irl_core::{Error, Field, Mdp, Reward, RewardKind, SolveOptions, SolveStatus};
+use active_irl_core::{
+    Error, Field, Mdp, Reward, RewardKind, SolveOptions, SolveStatus, Tabular, TabularLikelihood,
+};
+use active_irl_tests::WorkspaceBuffers;
 use active_irl_tests::strategies::{
     PaddedGrid as Grid, WidePaddedGrid, seeded_random_mdp, seeded_reward,
 };
@@ -394,4 +399,61 @@ fn a_small_mdp_is_worth_one_thread() {
     assert!(worth >= 2);
     assert_eq!(parallel::useful_threads(&large, threads(2)).get(), 2);
     assert_eq!(parallel::useful_threads(&large, threads(64)).get(), worth);
+}
+
+/// A likelihood's cold solve with `solver` lent (or none): the values, `Q` and the report.
+fn likelihood_solve(
+    mdp: Mdp<'_>,
+    theta: &[f32],
+    solver: Option<&parallel::Threads>,
+) -> (Vec<f32>, Vec<f32>, solve::SolveReport) {
+    let s = mdp.num_states();
+    let model = Tabular::new(RewardKind::State, s, mdp.num_actions());
+    let mut problem = TabularLikelihood::new_checked(mdp, model, 1.0)
+        .unwrap()
+        .with_options(OPTIONS, OPTIONS)
+        .unwrap();
+    if let Some(solver) = solver {
+        problem = problem.with_values_solver(solver);
+    }
+    let mut buffers = WorkspaceBuffers::new(s, mdp.num_actions());
+    let mut ws = buffers.view(s, mdp.num_actions());
+    let report = problem.solve_with_report(theta, &mut ws).unwrap();
+    (ws.values().to_vec(), ws.q().to_vec(), report)
+}
+
+/// `parallel::Threads` lent to a likelihood past 65,535 states (a 300x300 grid in the wide
+/// padded layout): one thread gives the likelihood's own solve bit for bit; two give other
+/// bits, within the two solves' certificates of each other, a converged report, and `Q` the
+/// backup of their values.
+#[test]
+fn threads_lent_to_a_likelihood_solve_its_values() {
+    let grid = WidePaddedGrid::new(300);
+    let mdp = grid.mdp();
+    let theta = seeded_reward(&mdp, RewardKind::State, 21);
+    let own = likelihood_solve(mdp, &theta, None);
+    let one = likelihood_solve(mdp, &theta, Some(&parallel::Threads(threads(1))));
+    assert_eq!(
+        (bits(&one.0), bits(&one.1), one.2),
+        (bits(&own.0), bits(&own.1), own.2)
+    );
+    let (values, q, report) = likelihood_solve(mdp, &theta, Some(&parallel::Threads(threads(2))));
+    assert!(report.status.is_converged(), "{report:?}");
+    assert_ne!(
+        bits(&values),
+        bits(&own.0),
+        "two threads sweep in another order"
+    );
+    // Both within their certificates of `V*`.
+    let apart = values
+        .iter()
+        .zip(&own.0)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max);
+    let bound = report.error_bound + own.2.error_bound;
+    assert!(apart > 0.0 && apart <= bound, "{apart} > {bound}");
+    let r = Reward::new_checked(&mdp, RewardKind::State, &theta).unwrap();
+    let mut backup = vec![0.0f32; q.len()];
+    q_from_values(&mdp, r, &values, &mut backup).unwrap();
+    assert_eq!(bits(&q), bits(&backup));
 }
