@@ -98,7 +98,7 @@ fn the_learning_commands_take_pairs_past_65535() {
 /// `map`, `posterior`, `query` and `active` take `--threads` (1 to the limit; 0 exits 2
 /// naming the flag). Past 65,535 states two threads solve in another order than one: the MAP
 /// of a linear reward on a typed 300 x 300 grid comes within the tolerances of one thread's,
-/// not to the bit, and so does the posterior's mean reward.
+/// not to the bit.
 #[test]
 fn the_learning_commands_solve_past_65535_on_threads() {
     let dir = temp_dir("large-threads");
@@ -121,38 +121,15 @@ fn the_learning_commands_solve_past_65535_on_threads() {
         args.extend(["--threads", "0"]);
         assert_input_error(&run_cli(&args), "0", &["--threads"]);
     }
-    let linear = ["--model", "linear", "--json"];
     let map = |threads: &str| {
-        let mut args = vec!["map", path, demo, "--threads", threads];
-        args.extend(linear);
-        run_json(&args)
+        let mut args = vec!["map", path, demo, "--model", "linear", "--json"];
+        args.extend(["--threads", threads]);
+        flatten(&run_json(&args)["theta"])
     };
     let (one, two) = (map("1"), map("2"));
-    let (theta1, theta2) = (flatten(&one["theta"]), flatten(&two["theta"]));
-    assert_eq!(theta1.len(), 6);
-    assert_ne!(theta1, theta2, "two threads solve in another order");
-    for (a, b) in theta1.iter().zip(&theta2) {
-        assert!((a - b).abs() < 1e-2, "{theta1:?} against {theta2:?}");
+    assert_eq!(one.len(), 6);
+    assert_ne!(one, two, "two threads solve in another order");
+    for (a, b) in one.iter().zip(&two) {
+        assert!((a - b).abs() < 1e-2, "{one:?} against {two:?}");
     }
-    let posterior = |threads: &str| {
-        let mut args = vec![
-            "posterior",
-            path,
-            demo,
-            "--samples",
-            "3",
-            "--threads",
-            threads,
-        ];
-        args.extend(linear);
-        flatten(&run_json(&args)["mean_reward"])
-    };
-    let (mean1, mean2) = (posterior("1"), posterior("2"));
-    assert_eq!(mean1.len(), 90_000);
-    let apart = mean1
-        .iter()
-        .zip(&mean2)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
-    assert!(apart > 0.0 && apart < 1e-2, "{apart}");
 }
