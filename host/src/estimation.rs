@@ -15,6 +15,8 @@
 //! and summarises the samples: mean reward, mean policy (eq. 3), its variance, and the entropy
 //! criterion `Hbar` (eq. 11) with its argmax, the query.
 
+use std::num::NonZeroUsize;
+
 use active_irl_core::StateId;
 use active_irl_core::map::{MapBuffers, pairs_len};
 use active_irl_core::posterior::{self, Estimate, Inference, PosteriorBuffers, Sampling};
@@ -27,15 +29,13 @@ use active_irl_core::{
     Demonstration, Likelihood, LogPosterior, MapOptions, MapState, MapStatus, Pair, Prior,
     RewardKind, RewardModel, SolveOptions, TabularLikelihood, WorkspaceMut,
 };
-use std::num::NonZeroUsize;
-
 use clap::{Args, ValueEnum};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::criteria::{CriterionChoice, CriterionScratch, LeftOut, PacSettings, exclusion_mask};
 use crate::errors::{CliError, Context};
 use crate::flags::{
-    check_eta, check_tolerance, count_flag, default_threads, parse_bounds, threads_flag,
+    SolveThreads, check_eta, check_tolerance, count_flag, default_threads, parse_bounds,
 };
 use crate::io::MdpFile;
 use crate::memory::{HostWorkspace, StepMemory};
@@ -126,12 +126,9 @@ pub struct PosteriorArgs {
     /// Value-iteration tolerance.
     #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 1e-5, allow_hyphen_values = true)]
     pub tolerance: f32,
-    /// The threads of the solves of an MDP past 65,535 states, at least 1 (default: the
-    /// number of cores; as many as the MDP is worth, one per 100,000 nonzeros). Their values
-    /// agree with one thread's to the tolerance, not bit for bit: `--threads 1` for the same
-    /// numbers on every machine.
-    #[arg(long, allow_hyphen_values = true)]
-    pub threads: Option<i64>,
+    /// The threads of the solves past 65,535 states.
+    #[command(flatten)]
+    pub threads: SolveThreads,
 }
 
 /// The largest `K` of the entropy histogram (the core's limit).
@@ -158,7 +155,7 @@ impl PosteriorArgs {
             max_iterations: count_flag("--max-iterations", self.max_iterations, 1, max)? as u32,
             tolerance: self.tolerance,
             keep_samples: false,
-            threads: threads_flag(self.threads)?,
+            threads: self.threads.get()?,
         })
     }
 }

@@ -102,6 +102,24 @@ pub fn count_flag(flag: &str, value: i64, min: i64, max: i64) -> Result<u64, Cli
     Ok(value as u64)
 }
 
+/// The `--threads` flag of the learning commands (`map`, `posterior`, `query`, `active`).
+#[derive(clap::Args, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SolveThreads {
+    /// The threads of the solves of an MDP past 65,535 states, at least 1 (default: the
+    /// number of cores; as many as the MDP is worth, one per 100,000 nonzeros). Their values
+    /// agree with one thread's to the tolerance, not bit for bit: `--threads 1` for the same
+    /// numbers on every machine.
+    #[arg(long, allow_hyphen_values = true)]
+    pub threads: Option<i64>,
+}
+
+impl SolveThreads {
+    /// The threads asked for, checked ([`threads_flag`]).
+    pub fn get(self) -> Result<NonZeroUsize, CliError> {
+        threads_flag(self.threads)
+    }
+}
+
 /// The most threads `--threads` takes.
 pub const MAX_THREADS: i64 = 1024;
 

@@ -3,6 +3,7 @@
 //! `"mcmc"`, `"local"`), and the command line's defaults.
 
 use active_irl::estimation::{Method, PosteriorArgs};
+use active_irl::flags::SolveThreads;
 use active_irl::priors::{PriorArgs, PriorKind, PriorSpec};
 use active_irl::sampling::ProposalArgs;
 use clap::ValueEnum;
@@ -106,7 +107,9 @@ impl Sampler {
             model: choice("model", &self.model)?,
             max_iterations: self.max_iterations,
             tolerance: self.tolerance,
-            threads: self.threads,
+            threads: SolveThreads {
+                threads: self.threads,
+            },
         })
     }
 }

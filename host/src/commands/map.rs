@@ -46,12 +46,9 @@ pub struct Args {
     /// Value-iteration tolerance.
     #[arg(value_parser = crate::flags::f32_flag, long, default_value_t = 1e-5)]
     pub tolerance: f32,
-    /// The threads of the solves of an MDP past 65,535 states, at least 1 (default: the
-    /// number of cores; as many as the MDP is worth, one per 100,000 nonzeros). Their values
-    /// agree with one thread's to the tolerance, not bit for bit: `--threads 1` for the same
-    /// numbers on every machine.
-    #[arg(long, allow_hyphen_values = true)]
-    pub threads: Option<i64>,
+    /// The threads of the solves past 65,535 states.
+    #[command(flatten)]
+    pub threads: crate::flags::SolveThreads,
     /// The input-size limit.
     #[command(flatten)]
     pub input: crate::flags::InputLimit,
@@ -73,7 +70,7 @@ pub fn run(args: &Args) -> Result<String, CliError> {
         seed: args.seed,
         max_iterations: args.max_iterations,
         tolerance: args.tolerance,
-        threads: crate::flags::threads_flag(args.threads)?,
+        threads: args.threads.get()?,
     };
     let result = map_estimate(&file, &pairs, &settings)?;
     let reward_json = if result.reward.len() == s {

@@ -87,11 +87,10 @@ impl Serialize for TransitionsJson<'_> {
         for x in 0..file.num_states {
             let first_row = x.saturating_mul(num_actions);
             let rows = first_row..first_row.saturating_add(num_actions);
-            let decimals = &decimals;
             states.serialize_element(&StateJson {
                 file,
                 rows,
-                decimals,
+                decimals: &decimals,
             })?;
         }
         states.end()

@@ -6,7 +6,7 @@ use clap::ValueEnum;
 
 use crate::criteria::{CriterionArgs, CriterionChoice};
 use crate::errors::CliError;
-use crate::flags::threads_flag;
+use crate::flags::SolveThreads;
 use crate::learner::{Algorithm, LearnerSettings};
 use crate::model::ModelChoice;
 use crate::priors::PriorArgs;
@@ -44,12 +44,9 @@ pub struct Args {
     /// Seed of every random choice of the learner.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// The threads of the solves of an MDP past 65,535 states, at least 1 (default: the
-    /// number of cores; as many as the MDP is worth, one per 100,000 nonzeros). Their values
-    /// agree with one thread's to the tolerance, not bit for bit: `--threads 1` for the same
-    /// session on every machine.
-    #[arg(long, allow_hyphen_values = true)]
-    pub threads: Option<i64>,
+    /// The threads of the solves past 65,535 states.
+    #[command(flatten)]
+    pub threads: SolveThreads,
     /// Simulate the expert with this MDP file's reward (same states and actions).
     #[arg(long)]
     pub target: Option<PathBuf>,
@@ -145,7 +142,7 @@ impl Args {
             seed: self.seed,
             exclude_states: self.criterion.exclude_states.clone(),
             horizon: self.criterion.horizon()?,
-            threads: threads_flag(self.threads)?,
+            threads: self.threads.get()?,
         })
     }
 }
