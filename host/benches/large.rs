@@ -3,8 +3,8 @@
 //! once a state, as the CLI holds it) and random sparse MDPs of 100k and 1M states in the
 //! wide CSR layout; the 255 x 255 grid in both padded layouts (what the wide indices cost
 //! where both apply, and that both give the same bits); and a STREAM-like triad
-//! `a[i] = b[i] + s c[i]` over as many bytes as each 1M-state grid's sweep reads, for the
-//! fraction of the memory bandwidth a sweep reaches.
+//! `a[i] = b[i] + s c[i]` over as many bytes as each 1M-state grid's sweep reads, timed in
+//! turn with that grid's sweeps, for the fraction of the memory bandwidth a sweep reaches.
 //!
 //! `cargo bench -p active-irl --bench large` prints one table (single-threaded); each figure
 //! is the median of a few runs, so the whole takes about a minute. `cargo test --benches`
@@ -31,6 +31,8 @@ const OPTIONS: SolveOptions = SolveOptions {
 };
 /// Sweeps timed for a sweep's median.
 const SWEEPS: usize = 7;
+/// Rounds of a sweep and a triad, in alternation, for the bandwidths' medians.
+const ROUNDS: usize = 9;
 
 /// A random MDP's states, actions and range of next states a row.
 type RandomSize = (usize, usize, (usize, usize));
@@ -165,18 +167,40 @@ fn time_case(mdp: &Mdp<'_>, reward: &[f32]) -> (f64, SolveReport, f64, Vec<f32>)
     (sweep, report, t.elapsed().as_nanos() as f64, v)
 }
 
-/// The triad's bandwidth over three arrays of `bytes` in all, in GB/s (the median of 7).
-fn triad_gbps(bytes: usize) -> f64 {
+/// The bandwidth of a sweep of `mdp` and of a triad over three arrays of `bytes` in all,
+/// timed in alternation (a sweep, then a triad, [`ROUNDS`] times, so that the machine's
+/// drift reaches both alike): the medians of the sweep's and the triad's GB/s and of the
+/// rounds' ratios of the two.
+fn bandwidths(mdp: &Mdp<'_>, reward: &[f32], bytes: usize) -> (f64, f64, f64) {
+    let (s, a) = (mdp.num_states(), mdp.num_actions());
+    let reward = Reward::state(mdp, reward).expect("reward");
+    let (mut v, mut q) = (vec![0.0f32; s], vec![0.0f32; s * a]);
+    let mut vi = ValueIteration::new_checked(mdp, reward, &mut v, &mut q, OPTIONS).expect("vi");
     let n = bytes / 12;
-    let (mut a, b, c) = (vec![0.0f32; n], vec![1.0f32; n], vec![2.0f32; n]);
-    let s = black_box(3.0f32);
-    let ns = median_ns(7, || {
-        for ((a, &b), &c) in a.iter_mut().zip(&b).zip(&c) {
-            *a = b + s * c;
-        }
-        black_box(&mut a);
-    });
-    (n * 12) as f64 / ns
+    let (mut x, y, z) = (vec![0.0f32; n], vec![1.0f32; n], vec![2.0f32; n]);
+    let c = black_box(3.0f32);
+    let mut rounds: Vec<(f64, f64)> = (0..ROUNDS)
+        .map(|_| {
+            let sweep = median_ns(1, || {
+                black_box(vi.step());
+            });
+            let triad = median_ns(1, || {
+                for ((x, &y), &z) in x.iter_mut().zip(&y).zip(&z) {
+                    *x = y + c * z;
+                }
+                black_box(&mut x);
+            });
+            (bytes as f64 / sweep, (n * 12) as f64 / triad)
+        })
+        .collect();
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let ratio = median(rounds.iter().map(|&(s, t)| s / t).collect());
+    let triad = median(rounds.iter().map(|&(_, t)| t).collect());
+    rounds.sort_by(|l, r| l.0.total_cmp(&r.0));
+    (rounds[rounds.len() / 2].0, triad, ratio)
 }
 
 fn print_row(case: &Case, sweep: f64, report: &SolveReport, cold: f64) {
@@ -213,13 +237,14 @@ fn main() {
         "{:>9} {:>9} {:>7} {:>10} | {:>9} {:>7} {:>6} | {:>8} {:>6} | status",
         "mdp", "states", "actions", "nnz", "sweep ms", "ns/nnz", "GB/s", "cold s", "sweeps"
     );
-    let mut bandwidths = Vec::new();
+    let mut triads = Vec::new();
     for shared in [false, true] {
         let big = grid(side, shared);
         let mdp = Mdp::new_checked(big.transitions(), GAMMA).expect("mdp");
         let (sweep, report, cold, _) = time_case(&mdp, &big.reward);
         print_row(&big, sweep, &report, cold);
-        bandwidths.push((big.name.clone(), big.bytes, big.bytes as f64 / sweep));
+        let (sweep_gbps, triad, ratio) = bandwidths(&mdp, &big.reward, big.bytes);
+        triads.push((big.name.clone(), big.bytes, sweep_gbps, triad, ratio));
     }
     for &(states, actions, range) in randoms {
         let case = random(states, actions, range);
@@ -228,13 +253,13 @@ fn main() {
         print_row(&case, sweep, &report, cold);
     }
     compare_widths(if quick { 64 } else { 255 });
-    for (name, bytes, sweep_gbps) in bandwidths {
-        let triad = triad_gbps(bytes);
+    for (name, bytes, sweep_gbps, triad, ratio) in triads {
         println!(
-            "triad a = b + s c over {:.0} MB: {triad:.1} GB/s; the {name} sweep reads \
-             {sweep_gbps:.1} GB/s, {:.0} % of it",
+            "{name}, {ROUNDS} rounds of a sweep and a triad a = b + s c over its {:.0} MB in \
+             turn: the sweep reads {sweep_gbps:.1} GB/s, the triad {triad:.1} GB/s; the \
+             rounds' ratio {:.0} %",
             bytes as f64 / 1e6,
-            100.0 * sweep_gbps / triad
+            100.0 * ratio
         );
     }
 }

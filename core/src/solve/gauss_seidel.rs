@@ -36,13 +36,18 @@ pub(super) const EVALUATION_ORDER: [usize; 2] = [0, 1];
 pub(super) const BLOCKED_ORDER_PAST: usize = crate::mdp::MAX_STATES;
 
 /// The states of one block of the blocked order: the evens, then the odds of each run of
-/// this many states in turn, so that the odd half finds its rows in the cache where the even
-/// half left them. Over all states at once, the even half streams every other state's rows
-/// from memory and the odd half streams them again (the processor fetches the lines of the
-/// neighbouring state with each), which halves the speed of a sweep at a million states
-/// (`docs/BENCHMARKS.md`, the `large` bench). Smaller MDPs fit the caches whole and keep
-/// the plain order, so their solves keep their bits.
-pub(super) const ORDER_BLOCK: usize = 2048;
+/// this many states in turn. A run's rows (16 lines of a padded layout's probabilities with
+/// four actions) are still in the first-level cache when its odd half reads them after its
+/// even half, and every array of the sweep is read in order, a run after the other, as the
+/// processor's prefetchers follow best. Over all states at once, the even half streams every
+/// other state's rows from memory and the odd half streams them again (the processor fetches
+/// the lines of the neighbouring state with each), which halves the speed of a sweep at a
+/// million states, and runs of 2,048 states (which fit the second-level cache, not the first)
+/// sweep the padded layouts slower than these (`docs/BENCHMARKS.md`, the `large` bench). A multiple of 16 states is a cache line of
+/// values, as the host's parallel blocks (`BLOCK_ALIGN`), so that a block's order is the
+/// whole sweep's restricted to it. Smaller MDPs fit the caches whole and keep the plain
+/// order, so their solves keep their bits.
+pub(super) const ORDER_BLOCK: usize = 16;
 
 /// The items of `states` in [`EVALUATION_ORDER`] until `body` breaks (and then the break).
 ///

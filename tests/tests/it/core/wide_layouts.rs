@@ -507,7 +507,7 @@ fn past_65535_states_every_policy_walk_proposal_is_a_full_solve() {
 
 /// The states of the core's blocked order (`solve/gauss_seidel.rs`), taken by the sweeps of
 /// an MDP past [`MAX_STATES`] states: each run of this many in turn, its evens, then its odds.
-const ORDER_BLOCK: usize = 2048;
+const ORDER_BLOCK: usize = 16;
 
 /// The states `0..n` in the sweeps' order: the evens, then the odds, of each run of `block`.
 fn sweep_order(n: usize, block: usize) -> Vec<usize> {
