@@ -5,13 +5,12 @@
 //! count; and a STREAM-like triad `a[i] = b[i] + s c[i]` over arrays of the bytes one sweep
 //! reads (the transitions' next states and probabilities, and the values), on one thread and
 //! on two, against which the sweep's effective bandwidth (those bytes over its time) is given
-//! as a percentage. The runs of one table are timed back to back, round by round, and each
-//! speedup is the median of the rounds' ratios, so that the machine's drift between the runs
-//! cancels.
+//! as a percentage. The runs of one table are timed back to back, round by round (the triads
+//! in the rounds of the sweeps), and each speedup and percentage is the median of the rounds'
+//! ratios, so that the machine's drift between the runs cancels.
 
 use std::hint::black_box;
 use std::num::NonZeroUsize;
-use std::sync::Barrier;
 use std::time::{Duration, Instant};
 
 use active_irl::parallel;
@@ -148,10 +147,37 @@ fn parallel_solve(case: &Grid, threads: usize) -> (impl FnMut() + '_, u32, usize
     (run, solved.report.iterations, solved.threads)
 }
 
-/// The median ns of a call of each of `runs`, timed back to back: 7 rounds of a batch of
-/// each in turn (a batch at least `BATCH`), and the median over the rounds of the first's
-/// time over each one's, in which the machine's drift between the runs cancels.
-fn back_to_back(runs: &mut [&mut dyn FnMut()]) -> (Vec<f64>, Vec<f64>) {
+/// What [`back_to_back`] measured: each run's ns a call in each round, their medians, and
+/// the medians over the rounds of the first run's time over each one's.
+struct Rounds {
+    times: Vec<Vec<f64>>,
+    medians: Vec<f64>,
+    ratios: Vec<f64>,
+}
+
+impl Rounds {
+    /// The median over the rounds of run `i`'s time (scaled by `per_i`) over run `j`'s
+    /// (scaled by `per_j`).
+    fn ratio(&self, (i, per_i): (usize, f64), (j, per_j): (usize, f64)) -> f64 {
+        median(
+            self.times[i]
+                .iter()
+                .zip(&self.times[j])
+                .map(|(a, b)| (a * per_i) / (b * per_j))
+                .collect(),
+        )
+    }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// The ns of a call of each of `runs`, timed back to back: 7 rounds of a batch of each in
+/// turn (a batch at least `BATCH`), so that the machine's drift between the runs cancels in
+/// the rounds' ratios.
+fn back_to_back(runs: &mut [&mut dyn FnMut()]) -> Rounds {
     let calls: Vec<u64> = runs
         .iter_mut()
         .map(|run| {
@@ -170,15 +196,16 @@ fn back_to_back(runs: &mut [&mut dyn FnMut()]) -> (Vec<f64>, Vec<f64>) {
             times.push(t.elapsed().as_nanos() as f64 / n.max(1) as f64);
         }
     }
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
     let ratios = times
         .iter()
         .map(|t| median(times[0].iter().zip(t).map(|(a, b)| a / b).collect()))
         .collect();
-    (times.into_iter().map(median).collect(), ratios)
+    let medians = times.iter().cloned().map(median).collect();
+    Rounds {
+        times,
+        medians,
+        ratios,
+    }
 }
 
 /// One sweep of the core's `ValueIteration::step` over `values` (and `q`, which `run` would
@@ -203,52 +230,34 @@ fn triad(a: &mut [f32], b: &[f32], c: &[f32], s: f32) {
     }
 }
 
-/// The triad's bandwidth in GB/s on `threads` threads, over three arrays of `bytes` in all
-/// (each thread its share of each array): the bytes of the three arrays over the median time
-/// of a pass, as STREAM counts them (the writes' cache-line reads are not counted).
-fn triad_gbs(bytes: usize, threads: usize) -> f64 {
+/// Passes of the triad on `threads` threads over three arrays of `bytes` in all (each
+/// thread its share of each array), as a run of [`back_to_back`], and the passes a call
+/// makes: enough for 20 ms on one thread at the first pass's speed, so that starting the
+/// threads costs little of a call.
+fn triad_passes(bytes: usize, threads: usize) -> (impl FnMut(), u32) {
     let n = bytes / 12;
     let (mut a, b, c) = (vec![0.0f32; n], vec![1.0f32; n], vec![2.0f32; n]);
     let share = n.div_ceil(threads);
-    // Passes a batch: enough for `BATCH` on one thread at the first pass's speed.
     let t = Instant::now();
     triad(&mut a, &b, &c, black_box(3.0));
-    let passes = (BATCH.as_secs_f64() / t.elapsed().as_secs_f64().max(1e-9)).ceil() as u32;
+    let passes = (0.02 / t.elapsed().as_secs_f64().max(1e-9)).ceil() as u32;
     let passes = passes.clamp(1, 1 << 20);
-    let barrier = Barrier::new(threads);
-    let mut batches: Vec<f64> = std::thread::scope(|scope| {
-        let parts = a
-            .chunks_mut(share)
-            .zip(b.chunks(share))
-            .zip(c.chunks(share));
-        let mut handles = Vec::new();
-        for ((a, b), c) in parts {
-            let barrier = &barrier;
-            handles.push(scope.spawn(move || {
-                let mut times = Vec::new();
-                for _ in 0..7 {
-                    barrier.wait();
-                    let t = Instant::now();
+    let run = move || {
+        std::thread::scope(|scope| {
+            let parts = a
+                .chunks_mut(share)
+                .zip(b.chunks(share))
+                .zip(c.chunks(share));
+            for ((a, b), c) in parts {
+                scope.spawn(move || {
                     for _ in 0..passes {
                         triad(black_box(&mut *a), b, c, black_box(3.0));
                     }
-                    barrier.wait();
-                    times.push(t.elapsed().as_secs_f64() / f64::from(passes));
-                }
-                times
-            }));
-        }
-        let all: Vec<Vec<f64>> = handles
-            .into_iter()
-            .map(|h| h.join().expect("triad"))
-            .collect();
-        // A batch ends when its last thread ends: the largest of the threads' times.
-        (0..7)
-            .map(|i| all.iter().map(|t| t[i]).fold(0.0, f64::max))
-            .collect()
-    });
-    batches.sort_by(f64::total_cmp);
-    (3 * n * 4) as f64 / batches[batches.len() / 2] / 1e9
+                });
+            }
+        });
+    };
+    (run, passes)
 }
 
 /// Prints the parallel sweep's table and the triad's, each followed by a blank line.
@@ -285,12 +294,23 @@ pub(crate) fn print_parallel_summary() {
             parallel_sweeps(case, THREADS[0]),
             parallel_sweeps(case, THREADS[1]),
         );
-        let (ns, sweep_ratio) = back_to_back(&mut [&mut core, &mut one, &mut two]);
+        let (mut triad_one, passes_one) = triad_passes(case.sweep_bytes(), THREADS[0]);
+        let (mut triad_two, passes_two) = triad_passes(case.sweep_bytes(), THREADS[1]);
+        let runs = back_to_back(&mut [
+            &mut core,
+            &mut one,
+            &mut two,
+            &mut triad_one,
+            &mut triad_two,
+        ]);
+        let (ns, sweep_ratio) = (&runs.medians, &runs.ratios);
         let per_thread = [ns[1] / f64::from(SWEEPS), ns[2] / f64::from(SWEEPS)];
+        sweeps.push(Bandwidth::of(case, &runs, [passes_one, passes_two]));
         let (mut one, sweeps_one, used_one) = parallel_solve(case, THREADS[0]);
         let (mut two, sweeps_two, used_two) = parallel_solve(case, THREADS[1]);
         assert_eq!([used_one, used_two], THREADS, "{}: threads", case.name());
-        let (solve_ns, solve_ratio) = back_to_back(&mut [&mut one, &mut two]);
+        let solve = back_to_back(&mut [&mut one, &mut two]);
+        let (solve_ns, solve_ratio) = (&solve.medians, &solve.ratios);
         println!(
             "{:>8} {:>7} {:>8} | {:>8.3} | {:>8.3} {:>8.3} {:>7.2} | {:>9.2} {:>6} {:>9.2} {:>6} {:>7.2}",
             case.name(),
@@ -306,38 +326,73 @@ pub(crate) fn print_parallel_summary() {
             sweeps_two,
             solve_ratio[1]
         );
-        sweeps.push((case.name(), case.sweep_bytes(), per_thread.to_vec()));
     }
     println!();
     print_triad_summary(&sweeps);
     println!();
 }
 
+/// A grid's sweep against the triad over its bytes, on each thread count of [`THREADS`]:
+/// the medians of their GB/s and of the rounds' ratios of the two (timed in turn, in the
+/// rounds of [`back_to_back`]: runs 1 and 2 the sweeps, 3 and 4 the triads).
+struct Bandwidth {
+    name: String,
+    bytes: usize,
+    sweep: [f64; 2],
+    triad: [f64; 2],
+    ratio: [f64; 2],
+}
+
+impl Bandwidth {
+    fn of(case: &Grid, runs: &Rounds, passes: [u32; 2]) -> Bandwidth {
+        let bytes = case.sweep_bytes();
+        // The triad's own bytes (three whole arrays of `f32`), as STREAM counts them (the
+        // writes' cache-line reads are not counted).
+        let triad_bytes = (bytes / 12 * 12) as f64;
+        let per_sweep = 1.0 / f64::from(SWEEPS);
+        let at = |k: usize| {
+            let per_pass = 1.0 / f64::from(passes[k]);
+            let sweep = bytes as f64 / (runs.medians[1 + k] * per_sweep);
+            let triad = triad_bytes / (runs.medians[3 + k] * per_pass);
+            let ratio =
+                runs.ratio((3 + k, per_pass), (1 + k, per_sweep)) * bytes as f64 / triad_bytes;
+            (sweep, triad, ratio)
+        };
+        let (one, two) = (at(0), at(1));
+        Bandwidth {
+            name: case.name(),
+            bytes,
+            sweep: [one.0, two.0],
+            triad: [one.1, two.1],
+            ratio: [one.2, two.2],
+        }
+    }
+}
+
 /// The triad over each grid's sweep bytes on 1 and 2 threads, and the sweep's effective
 /// bandwidth (those bytes over its time) as a percentage of the triad's on as many threads.
-fn print_triad_summary(sweeps: &[(String, usize, Vec<f64>)]) {
+fn print_triad_summary(sweeps: &[Bandwidth]) {
     println!(
         "bandwidth: a STREAM-like triad a[i] = b[i] + s c[i] over three f32 arrays of the bytes \
-         one sweep reads (next states, probabilities, values), against the sweep's bytes over \
-         its time"
+         one sweep reads (next states, probabilities, values), timed in turn with the sweeps, \
+         against the sweep's bytes over its time (GB/s: medians; %: the median of the rounds' \
+         ratios)"
     );
     println!(
         "{:>8} {:>8} | {:>9} {:>9} | {:>9} {:>6} | {:>9} {:>6}",
         "grid", "MB", "triad 1t", "triad 2t", "sweep 1t", "%", "sweep 2t", "%"
     );
-    for (name, bytes, per_thread) in sweeps {
-        let triads: Vec<f64> = THREADS.iter().map(|&t| triad_gbs(*bytes, t)).collect();
-        let sweep: Vec<f64> = per_thread.iter().map(|ns| *bytes as f64 / ns).collect();
+    for b in sweeps {
         println!(
             "{:>8} {:>8.2} | {:>9.2} {:>9.2} | {:>9.2} {:>6.1} | {:>9.2} {:>6.1}",
-            name,
-            *bytes as f64 / 1e6,
-            triads[0],
-            triads[1],
-            sweep[0],
-            100.0 * sweep[0] / triads[0],
-            sweep[1],
-            100.0 * sweep[1] / triads[1]
+            b.name,
+            b.bytes as f64 / 1e6,
+            b.triad[0],
+            b.triad[1],
+            b.sweep[0],
+            100.0 * b.ratio[0],
+            b.sweep[1],
+            100.0 * b.ratio[1]
         );
     }
 }
