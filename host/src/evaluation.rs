@@ -96,18 +96,20 @@ pub struct Solved {
 }
 
 /// Solves `file` for `source` and evaluates the log-likelihood of `pairs` with `eta` (and
-/// its gradient when `gradient`).
+/// its gradient when `gradient`); past 65,535 states the solve's value iteration on up to
+/// `threads` threads ([`parallel::Threads`]; one gives the core's bits).
 pub fn evaluate(
     file: &MdpFile,
     source: &RewardSource<'_>,
-    pairs: &[Pair],
-    eta: f32,
+    (pairs, eta): (&[Pair], f32),
     options: SolveOptions,
     gradient: bool,
+    threads: NonZeroUsize,
 ) -> Result<Solved, CliError> {
     let mdp = file.mdp().context("mdp")?;
     let demo = Demonstration::new_checked(&mdp, pairs).context("demo")?;
-    let problem = host_problem(mdp, source.model, eta, options)?;
+    let threads = parallel::Threads(threads);
+    let problem = host_problem(mdp, source.model, eta, options)?.with_values_solver(&threads);
     let mut host = HostWorkspace::new(mdp.num_states(), mdp.num_actions());
     let mut ws = host.try_view().context("workspace")?;
     let theta = &source.theta;
@@ -147,7 +149,10 @@ pub fn solve_on_threads(
     let mdp = file.mdp().context("mdp")?;
     let threads = parallel::useful_threads(&mdp, threads);
     if threads.get() == 1 {
-        return Ok((evaluate(file, source, &[], 0.0, options, false)?, 1));
+        return Ok((
+            evaluate(file, source, (&[], 0.0), options, false, NonZeroUsize::MIN)?,
+            1,
+        ));
     }
     let (s, a) = (mdp.num_states(), mdp.num_actions());
     let fail = |e| solve_error(e, "solve", &source.label, a);

@@ -102,7 +102,8 @@ pub fn count_flag(flag: &str, value: i64, min: i64, max: i64) -> Result<u64, Cli
     Ok(value as u64)
 }
 
-/// The `--threads` flag of the learning commands (`map`, `posterior`, `query`, `active`).
+/// The `--threads` flag of the learning commands (`loglik`, `map`, `posterior`, `query`,
+/// `active`).
 #[derive(clap::Args, Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct SolveThreads {
     /// The threads of the solves of an MDP past 65,535 states, at least 1 (default: the

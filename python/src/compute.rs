@@ -61,7 +61,8 @@ pub fn run_solve(
     tolerance: f32,
 ) -> PyResult<Solved> {
     let options = check_tolerance(tolerance).map_err(host_error)?;
-    py.detach(|| evaluate(file, source, pairs, eta, options, false))
+    let one = std::num::NonZeroUsize::MIN;
+    py.detach(|| evaluate(file, source, (pairs, eta), options, false, one))
         .map_err(host_error)
 }
 

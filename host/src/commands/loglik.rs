@@ -32,6 +32,9 @@ pub struct Args {
     /// The input-size limit.
     #[command(flatten)]
     pub input: crate::flags::InputLimit,
+    /// The threads of the solve past 65,535 states.
+    #[command(flatten)]
+    pub threads: crate::flags::SolveThreads,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -50,8 +53,9 @@ pub fn run_on(file: &MdpFile, pairs: &[Pair], args: &Args) -> Result<String, Cli
     let eta = args.eta;
     check_eta(eta)?;
     let options = check_tolerance(args.tolerance)?;
+    let threads = args.threads.get()?;
     let source = RewardSource::new(file, &args.mdp.display().to_string(), args.theta.as_deref())?;
-    let s = evaluate(file, &source, pairs, eta, options, true)?;
+    let s = evaluate(file, &source, (pairs, eta), options, true, threads)?;
     let a = file.num_actions();
     let grad_state: Vec<f32> = s
         .grad_state_action

@@ -95,10 +95,11 @@ fn the_learning_commands_take_pairs_past_65535() {
     assert!(grad[70_000] != 0.0 && grad[89_999] != 0.0);
 }
 
-/// `map`, `posterior`, `query` and `active` take `--threads` (1 to the limit; 0 exits 2
-/// naming the flag). Past 65,535 states two threads solve in another order than one: the MAP
-/// of a linear reward on a typed 300 x 300 grid comes within the tolerances of one thread's,
-/// not to the bit.
+/// `loglik`, `map`, `posterior`, `query` and `active` take `--threads` (1 to the limit; 0
+/// exits 2 naming the flag). Past 65,535 states two threads solve in another order than one:
+/// the MAP of a linear reward on a typed 300 x 300 grid comes within the tolerances of one
+/// thread's, not to the bit, and so does the log-likelihood's gradient (here to the bit: the
+/// values' last bits that differ are not those the four pairs read).
 #[test]
 fn the_learning_commands_solve_past_65535_on_threads() {
     let dir = temp_dir("large-threads");
@@ -110,6 +111,7 @@ fn the_learning_commands_solve_past_65535_on_threads() {
     let out = dir.join("answers.csv");
     let out = out.to_str().unwrap();
     for command in [
+        vec!["loglik", path, demo],
         vec!["map", path, demo],
         vec!["posterior", path, demo],
         vec!["query", path, demo],
@@ -131,5 +133,14 @@ fn the_learning_commands_solve_past_65535_on_threads() {
     assert_ne!(one, two, "two threads solve in another order");
     for (a, b) in one.iter().zip(&two) {
         assert!((a - b).abs() < 1e-2, "{one:?} against {two:?}");
+    }
+    let gradient = |threads: &str| {
+        let args = ["loglik", path, demo, "--json", "--threads", threads];
+        flatten(&run_json(&args)["grad_state"])
+    };
+    let (one, two) = (gradient("1"), gradient("2"));
+    assert_eq!(one.len(), 90_000);
+    for (a, b) in one.iter().zip(&two) {
+        assert!((a - b).abs() < 1e-3, "{a} against {b}");
     }
 }

@@ -162,6 +162,7 @@ fn padded_and_csr_layouts_give_the_same_bits() {
             tolerance: 1e-5,
             json: true,
             input: Default::default(),
+            threads: Default::default(),
         };
         let a = loglik::run_on(&v.mdp, &v.demo, &loglik_args).unwrap();
         let b = loglik::run_on(&csr, &v.demo, &loglik_args).unwrap();
