@@ -43,10 +43,11 @@ pub(super) const BLOCKED_ORDER_PAST: usize = crate::mdp::MAX_STATES;
 /// other state's rows from memory and the odd half streams them again (the processor fetches
 /// the lines of the neighbouring state with each), which halves the speed of a sweep at a
 /// million states, and runs of 2,048 states (which fit the second-level cache, not the first)
-/// sweep the padded layouts slower than these (`docs/BENCHMARKS.md`, the `large` bench). A multiple of 16 states is a cache line of
-/// values, as the host's parallel blocks (`BLOCK_ALIGN`), so that a block's order is the
-/// whole sweep's restricted to it. Smaller MDPs fit the caches whole and keep the plain
-/// order, so their solves keep their bits.
+/// sweep the padded layouts slower than these (`docs/BENCHMARKS.md`, the `large` bench).
+/// Sixteen states are a cache line of values, and the host's parallel blocks start at
+/// multiples of 16 (`BLOCK_ALIGN`), so that a block's order is the whole sweep's restricted
+/// to it. Smaller MDPs fit the caches whole and keep the plain order, so their solves keep
+/// their bits.
 pub(super) const ORDER_BLOCK: usize = 16;
 
 /// The items of `states` in [`EVALUATION_ORDER`] until `body` breaks (and then the break).

@@ -98,8 +98,8 @@ fn the_learning_commands_take_pairs_past_65535() {
 /// `loglik`, `map`, `posterior`, `query` and `active` take `--threads` (1 to the limit; 0
 /// exits 2 naming the flag). Past 65,535 states two threads solve in another order than one:
 /// the MAP of a linear reward on a typed 300 x 300 grid comes within the tolerances of one
-/// thread's, not to the bit, and so does the log-likelihood's gradient (here to the bit: the
-/// values' last bits that differ are not those the four pairs read).
+/// thread's, not to the bit, and so do the log-likelihood and its gradient of a pair at a
+/// state whose value the two solve to other last bits.
 #[test]
 fn the_learning_commands_solve_past_65535_on_threads() {
     let dir = temp_dir("large-threads");
@@ -134,13 +134,21 @@ fn the_learning_commands_solve_past_65535_on_threads() {
     for (a, b) in one.iter().zip(&two) {
         assert!((a - b).abs() < 1e-2, "{one:?} against {two:?}");
     }
-    let gradient = |threads: &str| {
-        let args = ["loglik", path, demo, "--json", "--threads", threads];
-        flatten(&run_json(&args)["grad_state"])
+    // A pair at a state whose value two threads solve to other last bits than one (the
+    // parallel solve gives the same bits on every run and for every thread count from 2).
+    let near = dir.join("near.csv");
+    std::fs::write(&near, "state,action\n70156,0\n").unwrap();
+    let near = near.to_str().unwrap();
+    let loglik = |threads: &str| {
+        let args = ["loglik", path, near, "--json", "--threads", threads];
+        let out = run_json(&args);
+        (out["loglik"].as_f64().unwrap(), flatten(&out["grad_state"]))
     };
-    let (one, two) = (gradient("1"), gradient("2"));
-    assert_eq!(one.len(), 90_000);
-    for (a, b) in one.iter().zip(&two) {
+    let ((one, one_grad), (two, two_grad)) = (loglik("1"), loglik("2"));
+    assert_ne!(one, two, "two threads solve in another order");
+    assert!((one - two).abs() < 1e-3, "{one} against {two}");
+    assert_eq!(one_grad.len(), 90_000);
+    for (a, b) in one_grad.iter().zip(&two_grad) {
         assert!((a - b).abs() < 1e-3, "{a} against {b}");
     }
 }
